@@ -1,0 +1,228 @@
+//! `optiworld bench`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context as _, bail};
+use clap::Parser;
+
+use optiworld::plan::{Metrics, Variant};
+use optiworld::{PlanOutcome, PlanRequest, Planner, Scene};
+
+use super::common::{load_scene, scenes_dir};
+
+/// Run every variant on every scene and write the ablation table (table.md, table.csv:
+/// Viol.@succ., Accel., Jerk, Energy, goal error, path length), or with --timing measure
+/// re-planning after a λ change and world builds at 64³, 96³, 128³ and 192³.
+#[derive(Parser, Debug)]
+pub struct Bench {
+    /// Scene folders, or folders of scenes (e.g. a `synth --bench` output). Default: the bundled scenes.
+    scenes: Vec<PathBuf>,
+    /// Output folder for table.md / table.csv / timing.md.
+    #[arg(long, default_value = "bench-out")]
+    out: PathBuf,
+    /// Timing mode instead of the ablation table.
+    #[arg(long)]
+    timing: bool,
+    /// Re-plans per scene and resolution in timing mode.
+    #[arg(long, default_value_t = 30)]
+    repeats: usize,
+    /// Write one Rerun recording per scene (full variant) into OUT/rerun/.
+    #[arg(long)]
+    rerun: bool,
+}
+
+/// Every scene folder under `paths` (a folder with scene.json or points.exr is a scene).
+pub fn collect_scenes(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+    let roots = if paths.is_empty() { vec![scenes_dir()] } else { paths.to_vec() };
+    let is_scene = |p: &Path| p.join("scene.json").is_file() || p.join("points.exr").is_file();
+    let mut out = Vec::new();
+    for r in roots {
+        if is_scene(&r) {
+            out.push(r);
+            continue;
+        }
+        let mut subs: Vec<PathBuf> = std::fs::read_dir(&r)
+            .with_context(|| format!("cannot read {}", r.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| is_scene(p))
+            .collect();
+        subs.sort();
+        if subs.is_empty() {
+            bail!("{}: no scene folders found", r.display());
+        }
+        out.extend(subs);
+    }
+    Ok(out)
+}
+
+/// Aggregated metrics of one variant over a set of scenes.
+#[derive(Default, Debug, Clone)]
+pub struct Row {
+    pub plans: usize,
+    pub successes: usize,
+    pub violations_among_success: usize,
+    pub accel: f64,
+    pub jerk: f64,
+    pub energy: f64,
+    pub goal_error: f64,
+    pub path_length: f64,
+}
+
+impl Row {
+    pub fn add(&mut self, m: &Metrics) {
+        self.plans += 1;
+        if m.success() {
+            self.successes += 1;
+            if m.violation {
+                self.violations_among_success += 1;
+            }
+        }
+        self.accel += m.acceleration as f64;
+        self.jerk += m.jerk as f64;
+        self.energy += m.energy as f64;
+        self.goal_error += m.goal_error as f64;
+        self.path_length += m.path_length as f64;
+    }
+
+    pub fn viol_at_succ(&self) -> f64 {
+        if self.successes == 0 { f64::NAN } else { self.violations_among_success as f64 / self.successes as f64 }
+    }
+
+    fn mean(&self, v: f64) -> f64 {
+        v / self.plans.max(1) as f64
+    }
+}
+
+impl Bench {
+    pub fn run(&self) -> anyhow::Result<()> {
+        let scenes = collect_scenes(&self.scenes)?;
+        std::fs::create_dir_all(&self.out).with_context(|| format!("cannot create {}", self.out.display()))?;
+        if self.timing {
+            return self.run_timing(&scenes);
+        }
+        let bar = indicatif::ProgressBar::new((scenes.len() * Variant::ALL.len()) as u64);
+        let mut rows: Vec<Row> = vec![Row::default(); Variant::ALL.len()];
+        let mut failures = Vec::new();
+        for path in &scenes {
+            let scene = load_scene(path)?;
+            let mut planner = Planner::new();
+            for (vi, v) in Variant::ALL.iter().enumerate() {
+                let mut req = PlanRequest::new(scene.annotation.clone());
+                req.variant = *v;
+                match planner.plan(&scene, &req) {
+                    Ok(PlanOutcome::Planned(p)) => {
+                        rows[vi].add(&p.metrics);
+                        if self.rerun && *v == Variant::Full {
+                            let dir = self.out.join("rerun");
+                            std::fs::create_dir_all(&dir)?;
+                            optiworld::export::rerun_log::write_recording(&dir.join(format!("{}.rrd", scene.name)), &scene, Some(&p), None)?;
+                        }
+                    }
+                    Ok(PlanOutcome::NoPlan(why)) => failures.push(format!("{} {v}: {why}", scene.name)),
+                    Err(e) => failures.push(format!("{} {v}: {e}", scene.name)),
+                }
+                bar.inc(1);
+            }
+        }
+        bar.finish_and_clear();
+        let (md, csv) = render_table(&rows);
+        std::fs::write(self.out.join("table.md"), &md)?;
+        std::fs::write(self.out.join("table.csv"), &csv)?;
+        print!("{md}");
+        for f in &failures {
+            println!("failed: {f}");
+        }
+        println!("wrote {}/table.md and table.csv ({} scenes)", self.out.display(), scenes.len());
+        Ok(())
+    }
+
+    fn run_timing(&self, scenes: &[PathBuf]) -> anyhow::Result<()> {
+        let mut md = String::from("| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 |\n|---|---|---|---|---|---|---|\n");
+        let bar = indicatif::ProgressBar::new((scenes.len() * 4) as u64);
+        for res in [64u32, 96, 128, 192] {
+            let mut builds = Vec::new();
+            let mut replans = Vec::new();
+            let mut seeds = Vec::new();
+            let mut refines = Vec::new();
+            let mut voxels = 0usize;
+            for path in scenes {
+                let scene: Scene = load_scene(path)?;
+                let mut ann = scene.annotation.clone();
+                ann.weights.resolution = res;
+                for _ in 0..3 {
+                    let t = Instant::now();
+                    let w = optiworld::WorldState::build(&scene, &ann, &optiworld::WorldConfig { resolution: res, ..Default::default() })?;
+                    builds.push(t.elapsed().as_secs_f64() * 1e3);
+                    voxels = voxels.max(w.grid.len());
+                }
+                let mut planner = Planner::new();
+                let mut req = PlanRequest::new(ann.clone());
+                let _ = planner.plan(&scene, &req)?;
+                for i in 0..self.repeats {
+                    // A λ change, as a slider drag makes it.
+                    req.annotation.weights.safe = ann.weights.safe * (0.5 + (i % 10) as f32 * 0.1);
+                    if let PlanOutcome::Planned(p) = planner.plan(&scene, &req)? {
+                        replans.push(p.timing_ms.total);
+                        seeds.push(p.timing_ms.seed);
+                        refines.push(p.timing_ms.refine);
+                    }
+                }
+                bar.inc(1);
+            }
+            let q = |v: &mut Vec<f64>, p: f64| -> f64 {
+                v.sort_by(f64::total_cmp);
+                if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * p).round() as usize] }
+            };
+            writeln!(
+                md,
+                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                q(&mut builds, 0.5),
+                q(&mut replans, 0.5),
+                q(&mut replans, 0.95),
+                q(&mut seeds, 0.5),
+                q(&mut refines, 0.5)
+            )?;
+        }
+        bar.finish_and_clear();
+        std::fs::write(self.out.join("timing.md"), &md)?;
+        print!("{md}");
+        Ok(())
+    }
+}
+
+/// The ablation table in the paper's form, as Markdown and CSV.
+pub fn render_table(rows: &[Row]) -> (String, String) {
+    let mut md = String::from(
+        "| Variant | Viol.@succ. ↓ | Accel. ↓ (1e-4) | Jerk ↓ (1e-4) | Energy ↓ (1e-4) | Goal err. ↓ (m) | Path len. (m) | Success |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut csv = String::from("variant,viol_at_succ,accel,jerk,energy,goal_error,path_length,successes,plans\n");
+    for (v, r) in Variant::ALL.iter().zip(rows) {
+        let _ = writeln!(
+            md,
+            "| {v} | {:.3} | {:.2} | {:.2} | {:.2} | {:.4} | {:.3} | {}/{} |",
+            r.viol_at_succ(),
+            r.mean(r.accel) * 1e4,
+            r.mean(r.jerk) * 1e4,
+            r.mean(r.energy) * 1e4,
+            r.mean(r.goal_error),
+            r.mean(r.path_length),
+            r.successes,
+            r.plans
+        );
+        let _ = writeln!(
+            csv,
+            "{v},{},{},{},{},{},{},{},{}",
+            r.viol_at_succ(),
+            r.mean(r.accel),
+            r.mean(r.jerk),
+            r.mean(r.energy),
+            r.mean(r.goal_error),
+            r.mean(r.path_length),
+            r.successes,
+            r.plans
+        );
+    }
+    (md, csv)
+}

@@ -1,0 +1,116 @@
+//! Options shared by the planning subcommands, and their validation.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, bail};
+use clap::Args;
+
+use optiworld::plan::refine::RefineSettings;
+use optiworld::scene::Goal;
+use optiworld::world::WorldConfig;
+use optiworld::{PlanRequest, Scene, Variant};
+
+/// Where the bundled scenes live (next to Cargo.toml, or next to the binary).
+pub fn scenes_dir() -> PathBuf {
+    let candidates = [
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes"),
+        PathBuf::from("scenes"),
+    ];
+    candidates.iter().find(|p| p.is_dir()).cloned().unwrap_or_else(|| candidates[0].clone())
+}
+
+/// Loads a scene folder with the path in any error.
+pub fn load_scene(path: &Path) -> anyhow::Result<Scene> {
+    Scene::load(path).with_context(|| format!("cannot load scene {}", path.display()))
+}
+
+/// Planner options as given on the command line.
+#[derive(Args, Debug, Clone)]
+pub struct PlannerArgs {
+    /// Goal as a 3D surface point in the scene frame, metres: X,Y,Z.
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub goal: Option<String>,
+    /// Goal as the surface seen at pixel U,V of the first frame.
+    #[arg(long, value_name = "U,V")]
+    pub goal_pixel: Option<String>,
+    /// Which annotated goal to plan to (when no --goal is given).
+    #[arg(long, default_value_t = 0)]
+    pub goal_index: usize,
+    /// Planner variant: full, euclidean, no-safety, no-efficiency, no-smoothness, no-semantics.
+    #[arg(long, default_value = "full")]
+    pub variant: String,
+    /// Set a weight or parameter, e.g. --set safe=0 --set resolution=64 (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Number of frame positions.
+    #[arg(long, default_value_t = 49)]
+    pub frames: usize,
+    /// Label id of the object to move (overrides the annotation).
+    #[arg(long)]
+    pub object: Option<u16>,
+}
+
+fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        bail!("{what} needs {N} comma-separated numbers, got {s:?}");
+    }
+    let mut out = [0f32; N];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p.parse().with_context(|| format!("{what}: {p:?} is not a number"))?;
+        if !o.is_finite() {
+            bail!("{what}: {p:?} is not finite");
+        }
+    }
+    Ok(out)
+}
+
+/// Parses a variant name with a helpful error.
+pub fn parse_variant(s: &str) -> anyhow::Result<Variant> {
+    Variant::parse(s).with_context(|| {
+        let names: Vec<&str> = Variant::ALL.iter().map(|v| v.as_str()).collect();
+        format!("unknown variant {s:?}; known: {}", names.join(", "))
+    })
+}
+
+impl PlannerArgs {
+    /// The request these options make on `scene`.
+    pub fn request(&self, scene: &Scene) -> anyhow::Result<PlanRequest> {
+        let mut ann = scene.annotation.clone();
+        if let Some(o) = self.object {
+            if scene.label(o).is_none() {
+                bail!("label {o} does not exist in {}", scene.dir.display());
+            }
+            ann.object = Some(o);
+        }
+        let mut goal_index = self.goal_index;
+        if let Some(g) = &self.goal {
+            ann.goals = vec![Goal { pixel: None, point: Some(parse_floats::<3>(g, "--goal")?) }];
+            goal_index = 0;
+        } else if let Some(g) = &self.goal_pixel {
+            let [u, v] = parse_floats::<2>(g, "--goal-pixel")?;
+            if u < 0.0 || v < 0.0 {
+                bail!("--goal-pixel must be non-negative");
+            }
+            ann.goals = vec![Goal { pixel: Some([u as u32, v as u32]), point: None }];
+            goal_index = 0;
+        }
+        if goal_index >= ann.goals.len().max(1) {
+            bail!("--goal-index {goal_index} but the annotation has {} goal(s)", ann.goals.len());
+        }
+        for s in &self.set {
+            ann.weights.set_from_str(s).with_context(|| format!("--set {s}"))?;
+        }
+        if self.frames < 4 {
+            bail!("--frames must be at least 4");
+        }
+        Ok(PlanRequest {
+            annotation: ann,
+            variant: parse_variant(&self.variant)?,
+            goal_index,
+            frames: self.frames,
+            world: WorldConfig::default(),
+            refine: RefineSettings::default(),
+        })
+    }
+}

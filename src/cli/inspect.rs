@@ -1,0 +1,112 @@
+//! `optiworld inspect SCENE [--json]`.
+
+use std::path::PathBuf;
+
+use clap::Parser;
+use serde_json::json;
+
+use optiworld::world::roles::resolve_label_roles;
+
+use super::common::load_scene;
+
+/// Print a scene's image size, valid point count, intrinsics, labels (role, risk, points),
+/// up vector and annotation summary. Works on scene folders, MoGe `infer` folders and
+/// PLY files.
+#[derive(Parser, Debug)]
+pub struct Inspect {
+    /// Scene folder, MoGe output folder, or a .ply file.
+    scene: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+impl Inspect {
+    pub fn run(&self) -> anyhow::Result<()> {
+        if self.scene.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply")) {
+            return self.run_ply();
+        }
+        let scene = load_scene(&self.scene)?;
+        let roles = resolve_label_roles(&scene, &scene.annotation);
+        let labels: Vec<_> = scene
+            .labels
+            .iter()
+            .zip(&roles)
+            .map(|(l, r)| {
+                json!({
+                    "id": l.id, "name": l.name, "role": r.role.as_str(), "risk": r.risk,
+                    "points": scene.label_point_count(l.id),
+                })
+            })
+            .collect();
+        let k = scene.intrinsics;
+        let a = &scene.annotation;
+        let out = json!({
+            "name": scene.name,
+            "width": scene.width,
+            "height": scene.height,
+            "valid_points": scene.valid_count(),
+            "intrinsics": { "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy },
+            "labels": labels,
+            "up": [scene.up.x, scene.up.y, scene.up.z],
+            "up_source": scene.up_source,
+            "annotation": {
+                "object": a.object,
+                "goals": a.goals.len(),
+                "instruction": a.instruction,
+                "hazard_strokes": a.hazard_strokes.len(),
+                "complete": a.is_complete(),
+            },
+        });
+        if self.json {
+            println!("{}", serde_json::to_string_pretty(&out)?);
+            return Ok(());
+        }
+        println!("scene       {} ({})", scene.name, scene.dir.display());
+        println!("image       {}x{}", scene.width, scene.height);
+        println!("valid       {} of {} points", scene.valid_count(), scene.width * scene.height);
+        println!("intrinsics  fx {:.2} fy {:.2} cx {:.2} cy {:.2}", k.fx, k.fy, k.cx, k.cy);
+        println!("up          [{:.3}, {:.3}, {:.3}] ({:?})", scene.up.x, scene.up.y, scene.up.z, scene.up_source);
+        println!("labels");
+        for (l, r) in scene.labels.iter().zip(&roles) {
+            println!(
+                "  {:>3}  {:<22} {:<19} risk {:.2}  {:>7} points",
+                l.id,
+                l.name,
+                r.role.as_str(),
+                r.risk,
+                scene.label_point_count(l.id)
+            );
+        }
+        let object = a.object.and_then(|o| scene.label(o)).map_or("-".to_string(), |l| l.name.clone());
+        println!("annotation  object {object}, {} goal(s), {} hazard stroke(s)", a.goals.len(), a.hazard_strokes.len());
+        if !a.instruction.is_empty() {
+            println!("            \"{}\"", a.instruction);
+        }
+        Ok(())
+    }
+
+    fn run_ply(&self) -> anyhow::Result<()> {
+        let cloud = optiworld::scene::ply::read_ply(&self.scene)?;
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for p in &cloud.points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let out = json!({
+            "points": cloud.points.len(),
+            "colors": cloud.colors.is_some(),
+            "bounds": { "min": lo, "max": hi },
+        });
+        if self.json {
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        } else {
+            println!("point cloud {} ({} points, colours: {})", self.scene.display(), cloud.points.len(), cloud.colors.is_some());
+            println!("bounds      min {lo:?} max {hi:?}");
+        }
+        Ok(())
+    }
+}

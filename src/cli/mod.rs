@@ -1,0 +1,76 @@
+//! Subcommands, one file each. Each is a `clap::Parser` whose doc comments are its `--help`.
+
+mod bench;
+mod common;
+mod export;
+mod import;
+mod inspect;
+mod plan;
+mod synth;
+#[cfg(all(feature = "viewer", any()))]
+mod view;
+
+use clap::{Parser, Subcommand};
+
+/// OptiWorld Studio: plan physically preferable object motion for video generation, and
+/// export it as Diffusion-as-Shader inputs. Without a subcommand, opens the editor on the
+/// bundled teaser scene.
+#[derive(Parser, Debug)]
+#[command(name = "optiworld", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print a scene's size, points, intrinsics, labels and annotation.
+    Inspect(inspect::Inspect),
+    /// Generate synthetic scenes (the bundled ones, or a seeded benchmark set).
+    Synth(synth::Synth),
+    /// Turn other tools' outputs into a scene folder (RGB-D frames).
+    #[command(subcommand)]
+    Import(import::Import),
+    /// Plan the object's motion on a scene and print its metrics.
+    Plan(plan::PlanCmd),
+    /// Run every variant on every scene (ablation table) or time re-planning.
+    Bench(bench::Bench),
+    /// Export DaS inputs (one plan, or a dataset of many).
+    #[command(subcommand)]
+    Export(export::Export),
+    /// Open the interactive editor on a scene, a MoGe folder, or a folder of scenes.
+    #[cfg(all(feature = "viewer", any()))]
+    View(view::View),
+    /// Run the editor windowless with a script (screenshots, plans, exports).
+    #[cfg(all(feature = "viewer", any()))]
+    Headless(view::Headless),
+}
+
+impl Cli {
+    /// Runs the chosen subcommand.
+    pub fn run(&self) -> anyhow::Result<()> {
+        match &self.command {
+            Some(Command::Inspect(c)) => c.run(),
+            Some(Command::Synth(c)) => c.run(),
+            Some(Command::Import(c)) => c.run(),
+            Some(Command::Plan(c)) => c.run(),
+            Some(Command::Bench(c)) => c.run(),
+            Some(Command::Export(c)) => c.run(),
+            #[cfg(all(feature = "viewer", any()))]
+            Some(Command::View(c)) => c.run(),
+            #[cfg(all(feature = "viewer", any()))]
+            Some(Command::Headless(c)) => c.run(),
+            None => default_action(),
+        }
+    }
+}
+
+#[cfg(all(feature = "viewer", any()))]
+fn default_action() -> anyhow::Result<()> {
+    view::View::default_scene().run()
+}
+
+#[cfg(not(all(feature = "viewer", any())))]
+fn default_action() -> anyhow::Result<()> {
+    anyhow::bail!("this build has no editor (feature `viewer` is off); see `optiworld --help`")
+}

@@ -1,0 +1,77 @@
+//! `optiworld plan`.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Parser;
+
+use optiworld::{PlanOutcome, Planner};
+
+use super::common::{PlannerArgs, load_scene};
+
+/// Plan the object's motion: world → fields → A* seed → refinement → 49 frames. Prints
+/// the metrics; writes plan.json with --out and a Rerun recording with --rerun.
+#[derive(Parser, Debug)]
+pub struct PlanCmd {
+    /// Scene folder (or MoGe folder with an annotation).
+    scene: PathBuf,
+    #[command(flatten)]
+    planner: PlannerArgs,
+    /// Write the plan as JSON.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a Rerun recording (.rrd).
+    #[arg(long)]
+    rerun: Option<PathBuf>,
+    /// Print the plan summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+impl PlanCmd {
+    pub fn run(&self) -> anyhow::Result<()> {
+        let scene = load_scene(&self.scene)?;
+        let req = self.planner.request(&scene)?;
+        let mut planner = Planner::new();
+        let outcome = planner.plan(&scene, &req).with_context(|| format!("cannot plan on {}", self.scene.display()))?;
+        let plan = match outcome {
+            PlanOutcome::Planned(p) => p,
+            PlanOutcome::NoPlan(why) => anyhow::bail!("no plan: {why}"),
+        };
+        if let Some(out) = &self.out {
+            plan.save(out)?;
+        }
+        if let Some(rrd) = &self.rerun {
+            optiworld::export::rerun_log::write_recording(rrd, &scene, Some(&plan), None)?;
+        }
+        let m = plan.metrics;
+        if self.json {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&serde_json::json!({
+                    "status": plan.status, "variant": plan.variant, "metrics": m,
+                    "timing_ms": plan.timing_ms, "expansions": plan.expansions, "notes": plan.notes,
+                }))?
+            );
+            return Ok(());
+        }
+        println!("scene        {} ({}), variant {}", scene.name, self.scene.display(), plan.variant);
+        println!("status       {:?}", plan.status);
+        for n in &plan.notes {
+            println!("note         {n}");
+        }
+        println!("goal error   {:.4} m", m.goal_error);
+        println!("violation    {} ({} unsafe frames, min hazard clearance {:.3} m, max penetration {:.4} m)", m.violation, m.unsafe_frames, m.min_hazard_clearance, m.max_penetration);
+        println!("accel        {:.3e}", m.acceleration);
+        println!("jerk         {:.3e}", m.jerk);
+        println!("path length  {:.4} m", m.path_length);
+        println!("energy       {:.3e}", m.energy);
+        let t = plan.timing_ms;
+        println!(
+            "timing       world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",
+            t.world, t.fields, t.seed, plan.expansions, t.refine, plan.refine_iterations, t.total
+        );
+        println!("grid         {}x{}x{} at {:.1} mm", plan.grid_dims[0], plan.grid_dims[1], plan.grid_dims[2], plan.cell_m * 1000.0);
+        Ok(())
+    }
+}

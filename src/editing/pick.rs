@@ -1,0 +1,96 @@
+//! Screen-space picking: which scene point is under the cursor.
+//!
+//! A [`ScreenProjector`] maps scene-frame points to viewport pixels through a
+//! view-projection matrix (built by the app from its camera, in the scene frame). Picking
+//! takes the front-most point within a pixel radius of the cursor.
+
+use crate::math::{Mat4, Vec3};
+
+/// Projects scene-frame points to viewport pixels (origin top-left, y down).
+#[derive(Clone, Copy, Debug)]
+pub struct ScreenProjector {
+    /// clip = view_proj · [p, 1] (OpenGL/wgpu style clip space, x right, y up).
+    pub view_proj: Mat4,
+    /// Viewport size in pixels.
+    pub width: f32,
+    pub height: f32,
+}
+
+impl ScreenProjector {
+    /// Pixel coordinates and NDC depth of `p`, or `None` when behind the camera or clipped.
+    #[inline]
+    pub fn project(&self, p: &Vec3) -> Option<(f32, f32, f32)> {
+        let c = self.view_proj * nalgebra::Vector4::new(p.x, p.y, p.z, 1.0);
+        if c.w <= 1e-6 {
+            return None;
+        }
+        let (x, y) = (c.x / c.w, c.y / c.w);
+        if !(-1.0..=1.0).contains(&x) || !(-1.0..=1.0).contains(&y) {
+            return None;
+        }
+        Some(((x + 1.0) * 0.5 * self.width, (1.0 - y) * 0.5 * self.height, c.w))
+    }
+}
+
+/// The index of the front-most valid point within `radius_px` of `cursor`.
+///
+/// Front-most is by view distance (clip w); among points within a few millimetres of the
+/// front-most, the one nearest the cursor wins.
+pub fn pick_point(
+    projector: &ScreenProjector,
+    points: &[[f32; 3]],
+    valid: &[bool],
+    cursor: (f32, f32),
+    radius_px: f32,
+) -> Option<usize> {
+    let r2 = radius_px * radius_px;
+    let mut best: Option<(f32, f32, usize)> = None;
+    for (i, p) in points.iter().enumerate() {
+        if !valid[i] {
+            continue;
+        }
+        let Some((x, y, w)) = projector.project(&Vec3::new(p[0], p[1], p[2])) else { continue };
+        let d2 = (x - cursor.0).powi(2) + (y - cursor.1).powi(2);
+        if d2 > r2 {
+            continue;
+        }
+        let better = match best {
+            None => true,
+            Some((bw, bd, _)) => w < bw - 0.005 || (w < bw + 0.005 && d2 < bd),
+        };
+        if better {
+            best = Some((w, d2, i));
+        }
+    }
+    best.map(|(_, _, i)| i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A camera at the origin looking down +z (scene frame), 90° fov, as a clip matrix.
+    pub fn test_projector() -> ScreenProjector {
+        // x_ndc = x/z, y_ndc = -y/z (scene y is down), w = z.
+        let m = Mat4::new(
+            1.0, 0.0, 0.0, 0.0, //
+            0.0, -1.0, 0.0, 0.0, //
+            0.0, 0.0, 0.0, 0.1, //
+            0.0, 0.0, 1.0, 0.0,
+        );
+        ScreenProjector { view_proj: m, width: 200.0, height: 200.0 }
+    }
+
+    #[test]
+    fn picks_front_most_under_cursor() {
+        let pr = test_projector();
+        let pts = [[0.0, 0.0, 2.0], [0.0, 0.0, 1.0], [0.5, 0.0, 1.0], [0.0, 0.0, -1.0]];
+        let valid = [true; 4];
+        assert_eq!(pick_point(&pr, &pts, &valid, (100.0, 100.0), 3.0), Some(1));
+        // (0.5, 0, 1) projects to x = 150.
+        assert_eq!(pick_point(&pr, &pts, &valid, (150.0, 100.0), 3.0), Some(2));
+        assert_eq!(pick_point(&pr, &pts, &valid, (10.0, 10.0), 3.0), None);
+        let only_far = [true, false, false, false];
+        assert_eq!(pick_point(&pr, &pts, &only_far, (100.0, 100.0), 3.0), Some(0));
+    }
+}

@@ -1,0 +1,289 @@
+//! Diffusion as Shader inputs (appendix "Generation"; facts in shared/reference/formats.md):
+//! the 720×480 first frame, the 49-frame tracking video, the prompt, the per-frame object
+//! motions and the exact `demo.py` command.
+//!
+//! The tracking video follows DaS's MoGe path to the pixel:
+//! - every valid point-map pixel is a point, coloured once from frame 0: R = column,
+//!   G = row (each mapped linearly onto 0..255 across the point map), B = inverse depth
+//!   normalised by its 2nd/98th percentiles (numpy's linear percentile), clipped, ×255;
+//! - per frame the object's points get the planned rigid translation (DaS's
+//!   `M_t = T(c)·A_t·T(−c)` with A_t a translation), the rest stay static;
+//! - projection with the scene intrinsics rescaled to 720×480; pixel = truncation of
+//!   (u, v); a filled 3×3 splat; painter's order far → near, no z-buffer; black background.
+//!
+//! Points are sorted by depth once: the background never moves and a translation shifts
+//! all object depths equally, so each frame merges two presorted lists in O(n).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::video;
+use crate::math::{Vec3, vec3};
+use crate::plan::Plan;
+use crate::scene::{Intrinsics, Scene, SceneError};
+
+/// DaS's frame size.
+pub const DAS_WIDTH: u32 = 720;
+pub const DAS_HEIGHT: u32 = 480;
+/// DaS's frame count.
+pub const DAS_FRAMES: usize = 49;
+/// fps written to the MP4 (DaS uses 8 for image input; the model ignores it).
+pub const DAS_FPS: u32 = 8;
+
+/// How the scene image is framed into 720×480.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Fit {
+    /// Resize without keeping the aspect ratio, exactly as DaS's `demo.py` does.
+    #[default]
+    Stretch,
+    /// Centre-crop to 3:2, then resize; intrinsics shifted and scaled to match.
+    Crop,
+}
+
+impl Fit {
+    /// Parses `stretch` / `crop`.
+    pub fn parse(s: &str) -> Option<Fit> {
+        match s {
+            "stretch" => Some(Fit::Stretch),
+            "crop" => Some(Fit::Crop),
+            _ => None,
+        }
+    }
+
+    /// The crop window `(x0, y0, w, h)` in source pixels.
+    pub fn window(self, width: u32, height: u32) -> (u32, u32, u32, u32) {
+        match self {
+            Fit::Stretch => (0, 0, width, height),
+            Fit::Crop => {
+                let target = DAS_WIDTH as f64 / DAS_HEIGHT as f64;
+                let aspect = width as f64 / height as f64;
+                if aspect > target {
+                    let w = (height as f64 * target).round() as u32;
+                    ((width - w) / 2, 0, w, height)
+                } else {
+                    let h = (width as f64 / target).round() as u32;
+                    (0, (height - h) / 2, width, h)
+                }
+            }
+        }
+    }
+
+    /// Intrinsics of the 720×480 output.
+    pub fn intrinsics(self, k: &Intrinsics) -> Intrinsics {
+        let (x0, y0, w, h) = self.window(k.width, k.height);
+        k.cropped(x0 as f32, y0 as f32, w, h).resized(DAS_WIDTH, DAS_HEIGHT)
+    }
+}
+
+/// The first frame as DaS sees it (720×480).
+pub fn first_frame(scene: &Scene, fit: Fit) -> image::RgbImage {
+    let (x0, y0, w, h) = fit.window(scene.width as u32, scene.height as u32);
+    let view = image::imageops::crop_imm(&scene.image, x0, y0, w, h).to_image();
+    image::imageops::resize(&view, DAS_WIDTH, DAS_HEIGHT, image::imageops::FilterType::Triangle)
+}
+
+/// numpy's `np.percentile(values, q)` with linear interpolation, on sorted values.
+pub fn percentile_sorted(sorted: &[f32], q: f64) -> f32 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let pos = q / 100.0 * (sorted.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = pos.ceil() as usize;
+    let t = pos - lo as f64;
+    (sorted[lo] as f64 * (1.0 - t) + sorted[hi] as f64 * t) as f32
+}
+
+/// Points of the tracking video: position, fixed colour, whether it moves.
+pub struct TrackingPoints {
+    /// Static points sorted far → near.
+    pub statics: Vec<([f32; 3], [u8; 3])>,
+    /// Object points sorted far → near.
+    pub moving: Vec<([f32; 3], [u8; 3])>,
+}
+
+/// DaS colours for every valid point; `moving(i)` says which pixels belong to the object.
+pub fn tracking_points(scene: &Scene, moving: impl Fn(usize) -> bool) -> TrackingPoints {
+    let (w, h) = (scene.width, scene.height);
+    let mut inv: Vec<f32> = scene
+        .valid_indices()
+        .map(|i| 1.0 / scene.points[i][2])
+        .filter(|v| v.is_finite())
+        .collect();
+    inv.sort_by(f32::total_cmp);
+    let p2 = percentile_sorted(&inv, 2.0);
+    let p98 = percentile_sorted(&inv, 98.0);
+    let span = (p98 - p2).max(1e-12);
+    let sx = 255.0 / (w.max(2) - 1) as f32;
+    let sy = 255.0 / (h.max(2) - 1) as f32;
+    let mut statics = Vec::new();
+    let mut movers = Vec::new();
+    for i in scene.valid_indices() {
+        let p = scene.points[i];
+        if p[2] <= 0.0 {
+            continue;
+        }
+        let (x, y) = ((i % w) as f32, (i / w) as f32);
+        let b = ((1.0 / p[2] - p2) / span).clamp(0.0, 1.0);
+        let color = [(x * sx).round() as u8, (y * sy).round() as u8, (b * 255.0).round() as u8];
+        if moving(i) {
+            movers.push((p, color));
+        } else {
+            statics.push((p, color));
+        }
+    }
+    // Far first; a stable sort keeps pixel order among equal depths.
+    statics.sort_by(|a, b| b.0[2].total_cmp(&a.0[2]));
+    movers.sort_by(|a, b| b.0[2].total_cmp(&a.0[2]));
+    TrackingPoints { statics, moving: movers }
+}
+
+#[inline]
+fn splat(frame: &mut [u8], k: &Intrinsics, p: [f32; 3], c: [u8; 3]) {
+    if p[2] <= 1e-6 {
+        return;
+    }
+    let u = k.fx * p[0] / p[2] + k.cx;
+    let v = k.fy * p[1] / p[2] + k.cy;
+    if !(u.is_finite() && v.is_finite()) || u < -2.0 || v < -2.0 || u > k.width as f32 + 2.0 || v > k.height as f32 + 2.0 {
+        return;
+    }
+    // Truncation, as DaS's `int(u)`.
+    let (px, py) = (u as i64, v as i64);
+    let (w, h) = (k.width as i64, k.height as i64);
+    for y in (py - 1).max(0)..=(py + 1).min(h - 1) {
+        let row = (y * w) as usize;
+        for x in (px - 1).max(0)..=(px + 1).min(w - 1) {
+            let o = (row + x as usize) * 3;
+            frame[o..o + 3].copy_from_slice(&c);
+        }
+    }
+}
+
+/// Renders one tracking frame (RGB, `k.width`×`k.height`) with the object translated by `shift`.
+pub fn render_frame(points: &TrackingPoints, k: &Intrinsics, shift: Vec3) -> Vec<u8> {
+    let mut frame = vec![0u8; (k.width * k.height * 3) as usize];
+    let (mut i, mut j) = (0, 0);
+    let (s, m) = (&points.statics, &points.moving);
+    let moved = |p: [f32; 3]| [p[0] + shift.x, p[1] + shift.y, p[2] + shift.z];
+    while i < s.len() || j < m.len() {
+        let take_static = j >= m.len() || (i < s.len() && s[i].0[2] >= m[j].0[2] + shift.z);
+        if take_static {
+            splat(&mut frame, k, s[i].0, s[i].1);
+            i += 1;
+        } else {
+            splat(&mut frame, k, moved(m[j].0), m[j].1);
+            j += 1;
+        }
+    }
+    frame
+}
+
+/// Renders all frames for per-frame object translations, in parallel over the cores.
+pub fn render_frames(points: &TrackingPoints, k: &Intrinsics, shifts: &[Vec3]) -> Vec<Vec<u8>> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 8);
+    let chunk = shifts.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = shifts
+            .chunks(chunk)
+            .map(|part| s.spawn(move || part.iter().map(|d| render_frame(points, k, *d)).collect::<Vec<_>>()))
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
+    })
+}
+
+/// Per-frame object translations of a plan (frame t minus frame 0), scene frame.
+pub fn plan_shifts(plan: &Plan) -> Vec<Vec3> {
+    let f = plan.frame_points();
+    let Some(&p0) = f.first() else { return Vec::new() };
+    f.iter().map(|p| p - p0).collect()
+}
+
+/// DaS's `[T,4,4]` object motions: M_t = T(c)·A_t·T(−c) with A_t = translation → T(Δ_t).
+pub fn object_motions(shifts: &[Vec3]) -> Vec<[[f32; 4]; 4]> {
+    shifts
+        .iter()
+        .map(|d| [[1.0, 0.0, 0.0, d.x], [0.0, 1.0, 0.0, d.y], [0.0, 0.0, 1.0, d.z], [0.0, 0.0, 0.0, 1.0]])
+        .collect()
+}
+
+/// Options of a DaS export.
+#[derive(Clone, Debug)]
+pub struct DasOptions {
+    pub fit: Fit,
+    /// Prompt override; the annotation's instruction otherwise.
+    pub prompt: Option<String>,
+}
+
+/// What was written.
+#[derive(Clone, Debug, Serialize)]
+pub struct DasExport {
+    pub dir: PathBuf,
+    pub frames: usize,
+    pub render_ms: f64,
+    pub encode_ms: f64,
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), SceneError> {
+    crate::scene::annotation::write_atomic(path, text.as_bytes())
+}
+
+/// Writes the full DaS input folder for `plan` on `scene`.
+pub fn export_das(scene: &Scene, plan: &Plan, options: &DasOptions, dir: &Path) -> Result<DasExport, SceneError> {
+    std::fs::create_dir_all(dir).map_err(|e| SceneError::io(dir, e))?;
+    if plan.frames.len() != DAS_FRAMES {
+        return Err(SceneError::format(
+            dir.join("plan.json"),
+            format!("DaS needs {DAS_FRAMES} frames, the plan has {}", plan.frames.len()),
+        ));
+    }
+    let ff_path = dir.join("first_frame.png");
+    first_frame(scene, options.fit)
+        .save(&ff_path)
+        .map_err(|e| SceneError::format(&ff_path, format!("cannot write PNG: {e}")))?;
+
+    let t = std::time::Instant::now();
+    let k = options.fit.intrinsics(&scene.intrinsics);
+    let object = plan.object;
+    let points = tracking_points(scene, |i| scene.label_map[i] == object);
+    let shifts = plan_shifts(plan);
+    let frames = render_frames(&points, &k, &shifts);
+    let render_ms = t.elapsed().as_secs_f64() * 1e3;
+
+    let t = std::time::Instant::now();
+    let video_path = dir.join("tracking.mp4");
+    video::write_mp4(&video_path, DAS_WIDTH as usize, DAS_HEIGHT as usize, DAS_FPS, &frames)
+        .map_err(|e| SceneError::format(&video_path, e.to_string()))?;
+    let encode_ms = t.elapsed().as_secs_f64() * 1e3;
+
+    let prompt = options.prompt.clone().unwrap_or_else(|| scene.annotation.instruction.clone());
+    let prompt = prompt.replace('\n', " ");
+    write_text(&dir.join("prompt.txt"), &format!("{prompt}\n"))?;
+    let motions = serde_json::to_string(&object_motions(&shifts)).unwrap_or_default();
+    write_text(&dir.join("object_motions.json"), &motions)?;
+    plan.save(&dir.join("plan.json"))?;
+    let quoted = prompt.replace('\\', "\\\\").replace('"', "\\\"");
+    let command = format!(
+        "python demo.py --input_path first_frame.png --prompt \"{quoted}\" --tracking_path tracking.mp4 --checkpoint_path EXCAI/Diffusion-As-Shader --output_dir outputs\n"
+    );
+    write_text(&dir.join("das_command.txt"), &command)?;
+    Ok(DasExport { dir: dir.to_path_buf(), frames: frames.len(), render_ms, encode_ms })
+}
+
+/// Reads `object_motions.json` back (for checks).
+pub fn read_object_motions(path: &Path) -> Result<Vec<[[f32; 4]; 4]>, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| SceneError::format(path, format!("invalid motions: {e}")))
+}
+
+/// The scene-frame position of a point after frame `t`'s motion.
+pub fn apply_motion(m: &[[f32; 4]; 4], p: [f32; 3]) -> Vec3 {
+    let v = vec3(p);
+    Vec3::new(
+        m[0][0] * v.x + m[0][1] * v.y + m[0][2] * v.z + m[0][3],
+        m[1][0] * v.x + m[1][1] * v.y + m[1][2] * v.z + m[1][3],
+        m[2][0] * v.x + m[2][1] * v.y + m[2][2] * v.z + m[2][3],
+    )
+}

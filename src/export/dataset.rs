@@ -1,0 +1,116 @@
+//! Batches in DaS's dataset layout (DaS `assets/dataset.md`): `prompt.txt`, `images.txt`,
+//! `trackings.txt` (one line per sample, paths relative to the root), `images/00000.png`,
+//! `tracking/00000_tracking.mp4`, plus our `labels.jsonl` with each sample's scene, goal,
+//! weights, variant and metrics.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, Fit};
+use super::video;
+use crate::plan::{Metrics, Plan, Variant, Weights};
+use crate::scene::{Scene, SceneError};
+
+/// One line of `labels.jsonl`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SampleLabel {
+    pub index: usize,
+    pub scene: String,
+    pub case: String,
+    pub goal_index: usize,
+    pub goal: [f32; 3],
+    pub variant: Variant,
+    pub weights: Weights,
+    pub metrics: Metrics,
+    pub prompt: String,
+    pub image: String,
+    pub tracking: String,
+}
+
+/// An open dataset folder being written sample by sample.
+pub struct DatasetWriter {
+    root: PathBuf,
+    prompts: Vec<String>,
+    images: Vec<String>,
+    trackings: Vec<String>,
+    labels: Vec<SampleLabel>,
+    fit: Fit,
+}
+
+impl DatasetWriter {
+    /// Creates `root/images` and `root/tracking`.
+    pub fn create(root: &Path, fit: Fit) -> Result<Self, SceneError> {
+        for sub in ["images", "tracking"] {
+            let d = root.join(sub);
+            std::fs::create_dir_all(&d).map_err(|e| SceneError::io(&d, e))?;
+        }
+        Ok(Self { root: root.to_path_buf(), prompts: Vec::new(), images: Vec::new(), trackings: Vec::new(), labels: Vec::new(), fit })
+    }
+
+    /// Adds one sample: the scene's first frame and the plan's tracking video.
+    pub fn add(&mut self, scene: &Scene, plan: &Plan, case: &str, prompt: &str) -> Result<(), SceneError> {
+        let i = self.labels.len();
+        let image = format!("images/{i:05}.png");
+        let tracking = format!("tracking/{i:05}_tracking.mp4");
+        let img_path = self.root.join(&image);
+        das::first_frame(scene, self.fit)
+            .save(&img_path)
+            .map_err(|e| SceneError::format(&img_path, format!("cannot write PNG: {e}")))?;
+        let k = self.fit.intrinsics(&scene.intrinsics);
+        let points = das::tracking_points(scene, |p| scene.label_map[p] == plan.object);
+        let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
+        let vid = self.root.join(&tracking);
+        video::write_mp4(&vid, DAS_WIDTH as usize, DAS_HEIGHT as usize, DAS_FPS, &frames)
+            .map_err(|e| SceneError::format(&vid, e.to_string()))?;
+        let prompt = prompt.replace('\n', " ");
+        self.prompts.push(prompt.clone());
+        self.images.push(image.clone());
+        self.trackings.push(tracking.clone());
+        self.labels.push(SampleLabel {
+            index: i,
+            scene: scene.name.clone(),
+            case: case.to_string(),
+            goal_index: plan.goal_index,
+            goal: plan.goal,
+            variant: plan.variant,
+            weights: plan.weights,
+            metrics: plan.metrics,
+            prompt,
+            image,
+            tracking,
+        });
+        Ok(())
+    }
+
+    /// Number of samples so far.
+    pub fn len(&self) -> usize {
+        self.labels.len()
+    }
+
+    /// Whether no sample was added.
+    pub fn is_empty(&self) -> bool {
+        self.labels.is_empty()
+    }
+
+    /// Writes the index files and `labels.jsonl`.
+    pub fn finish(self) -> Result<Vec<SampleLabel>, SceneError> {
+        let write_lines = |name: &str, lines: &[String]| -> Result<(), SceneError> {
+            let mut text = lines.join("\n");
+            text.push('\n');
+            crate::scene::annotation::write_atomic(&self.root.join(name), text.as_bytes())
+        };
+        write_lines("prompt.txt", &self.prompts)?;
+        write_lines("images.txt", &self.images)?;
+        write_lines("trackings.txt", &self.trackings)?;
+        let path = self.root.join("labels.jsonl");
+        let mut buf = Vec::new();
+        for l in &self.labels {
+            let line = serde_json::to_string(l).map_err(|e| SceneError::format(&path, e.to_string()))?;
+            writeln!(buf, "{line}").map_err(|e| SceneError::io(&path, e))?;
+        }
+        crate::scene::annotation::write_atomic(&path, &buf)?;
+        Ok(self.labels)
+    }
+}

@@ -1,0 +1,139 @@
+//! Rerun recordings (`.rrd`, Rerun 0.36): scene points in RGB and by role, the camera
+//! (pinhole + first frame), hazards and goal, seed and refined path, the object on a
+//! `frame` timeline, the optimisation energy per iteration, and the tracking frames.
+//!
+//! Entity layout (scene frame = the first camera's frame, RDF):
+//! `world/points`, `world/roles`, `world/hazards`, `world/goal`, `world/camera`
+//! (Pinhole), `world/camera/image`, `world/camera/tracking` (per frame),
+//! `world/plan/seed`, `world/plan/refined`, `world/plan/frames`, `world/object`
+//! (per frame), `plots/energy` (per `iteration`).
+
+use std::path::Path;
+
+use crate::math::vec3;
+use crate::plan::Plan;
+use crate::scene::{Role, Scene};
+use crate::world::roles::resolve_pixel_roles;
+
+/// Why a recording could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: cannot write Rerun recording: {reason}")]
+pub struct RerunError {
+    pub path: String,
+    pub reason: String,
+}
+
+/// The entity paths a recording holds (for tests and docs).
+pub const ENTITIES: [&str; 11] = [
+    "world/points",
+    "world/roles",
+    "world/hazards",
+    "world/goal",
+    "world/camera",
+    "world/camera/image",
+    "world/plan/seed",
+    "world/plan/refined",
+    "world/plan/frames",
+    "world/object",
+    "plots/energy",
+];
+
+/// Writes a recording of `scene`, its `plan`, and optionally the tracking `frames`
+/// (RGB, `size`) to `path`.
+pub fn write_recording(
+    path: &Path,
+    scene: &Scene,
+    plan: Option<&Plan>,
+    tracking: Option<(&[Vec<u8>], [u32; 2])>,
+) -> Result<(), RerunError> {
+    let err = |e: &dyn std::fmt::Display| RerunError { path: path.display().to_string(), reason: e.to_string() };
+    let rec = rerun::RecordingStreamBuilder::new("optiworld")
+        .save(path)
+        .map_err(|e| err(&e))?;
+    let log = |r: rerun::RecordingStreamResult<()>| r.map_err(|e| err(&e));
+
+    log(rec.log_static("world", &rerun::ViewCoordinates::RDF()))?;
+    let idx: Vec<usize> = scene.valid_indices().collect();
+    let positions: Vec<[f32; 3]> = idx.iter().map(|&i| scene.points[i]).collect();
+    let rgb: Vec<rerun::Color> = idx
+        .iter()
+        .map(|&i| {
+            let p = scene.image.as_raw();
+            rerun::Color::from_rgb(p[i * 3], p[i * 3 + 1], p[i * 3 + 2])
+        })
+        .collect();
+    log(rec.log_static("world/points", &rerun::Points3D::new(positions.clone()).with_colors(rgb).with_radii([0.002])))?;
+    let (roles, risks) = resolve_pixel_roles(scene, &scene.annotation);
+    let role_colors: Vec<rerun::Color> = idx
+        .iter()
+        .map(|&i| {
+            let c = roles[i].color();
+            rerun::Color::from_rgb(c[0], c[1], c[2])
+        })
+        .collect();
+    log(rec.log_static("world/roles", &rerun::Points3D::new(positions).with_colors(role_colors).with_radii([0.002])))?;
+    let hazards: Vec<[f32; 3]> = idx
+        .iter()
+        .filter(|&&i| roles[i].is_hazard() && risks[i] > 0.0 && roles[i] != Role::ManipulableObject)
+        .map(|&i| scene.points[i])
+        .collect();
+    log(rec.log_static(
+        "world/hazards",
+        &rerun::Points3D::new(hazards).with_colors([rerun::Color::from_rgb(240, 50, 50)]).with_radii([0.004]),
+    ))?;
+
+    let k = scene.intrinsics;
+    log(rec.log_static(
+        "world/camera",
+        &rerun::Pinhole::from_focal_length_and_resolution([k.fx, k.fy], [k.width as f32, k.height as f32])
+            .with_principal_point([k.cx, k.cy]),
+    ))?;
+    log(rec.log_static(
+        "world/camera/image",
+        &rerun::Image::from_rgb24(scene.image.as_raw().clone(), [scene.width as u32, scene.height as u32]),
+    ))?;
+
+    if let Some(plan) = plan {
+        log(rec.log_static(
+            "world/goal",
+            &rerun::Points3D::new([plan.goal]).with_colors([rerun::Color::from_rgb(80, 220, 90)]).with_radii([0.015]),
+        ))?;
+        log(rec.log_static(
+            "world/plan/seed",
+            &rerun::LineStrips3D::new([plan.seed.clone()]).with_colors([rerun::Color::from_rgb(200, 200, 200)]).with_radii([0.002]),
+        ))?;
+        log(rec.log_static(
+            "world/plan/refined",
+            &rerun::LineStrips3D::new([plan.curve.clone()]).with_colors([rerun::Color::from_rgb(255, 170, 0)]).with_radii([0.005]),
+        ))?;
+        log(rec.log_static("world/plan/frames", &rerun::Points3D::new(plan.frames.clone()).with_radii([0.004])))?;
+        let body: Vec<[f32; 3]> = scene
+            .valid_indices()
+            .filter(|&i| scene.label_map[i] == plan.object)
+            .map(|i| scene.points[i])
+            .collect();
+        let p0 = plan.frames.first().map(|p| vec3(*p)).unwrap_or_default();
+        for (t, p) in plan.frames.iter().enumerate() {
+            rec.set_time_sequence("frame", t as i64);
+            let d = vec3(*p) - p0;
+            let moved: Vec<[f32; 3]> = body.iter().map(|b| [b[0] + d.x, b[1] + d.y, b[2] + d.z]).collect();
+            log(rec.log(
+                "world/object",
+                &rerun::Points3D::new(moved).with_colors([rerun::Color::from_rgb(60, 200, 255)]).with_radii([0.003]),
+            ))?;
+            if let Some((frames, size)) = tracking
+                && let Some(f) = frames.get(t)
+            {
+                log(rec.log("world/camera/tracking", &rerun::Image::from_rgb24(f.clone(), size)))?;
+            }
+        }
+        rec.disable_timeline("frame");
+        for (i, e) in plan.energy_trace.iter().enumerate() {
+            rec.set_time_sequence("iteration", i as i64);
+            log(rec.log("plots/energy", &rerun::Scalars::single(*e as f64)))?;
+        }
+        rec.disable_timeline("iteration");
+    }
+    rec.flush_blocking().map_err(|e| err(&e))?;
+    Ok(())
+}

@@ -1,0 +1,251 @@
+//! H.264 in MP4, written in-process: frames are encoded with Cisco's OpenH264 (the
+//! `openh264` crate, built from source, no ffmpeg at run time) as yuv420p and muxed
+//! with the `mp4` crate (AVCC samples, SPS/PPS in the `avcC` box). The same crates decode
+//! it back for tests and for checks.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use openh264::OpenH264API;
+use openh264::encoder::{BitRate, Encoder, EncoderConfig, FrameRate, FrameType, QpRange, RateControlMode, UsageType};
+use openh264::formats::{RgbSliceU8, YUVBuffer};
+
+/// Why a video could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum VideoError {
+    #[error("{path}: {reason}")]
+    Io { path: String, reason: String },
+    #[error("H.264 encoder: {0}")]
+    Encode(String),
+    #[error("{path}: cannot decode: {reason}")]
+    Decode { path: String, reason: String },
+}
+
+/// Splits an Annex B byte stream into NAL units (without start codes).
+fn split_annex_b(stream: &[u8]) -> Vec<&[u8]> {
+    let mut starts = Vec::new();
+    let mut i = 0;
+    while i + 3 <= stream.len() {
+        if stream[i] == 0 && stream[i + 1] == 0 && stream[i + 2] == 1 {
+            starts.push(i + 3);
+            i += 3;
+        } else {
+            i += 1;
+        }
+    }
+    let mut out = Vec::with_capacity(starts.len());
+    for (k, &s) in starts.iter().enumerate() {
+        let mut e = if k + 1 < starts.len() { starts[k + 1] - 3 } else { stream.len() };
+        // A 4-byte start code leaves one zero byte at the end of the previous unit.
+        while e > s && stream[e - 1] == 0 && k + 1 < starts.len() {
+            e -= 1;
+        }
+        if e > s {
+            out.push(&stream[s..e]);
+        }
+    }
+    out
+}
+
+/// Encodes RGB frames (`width`×`height`×3, row-major) as an H.264 MP4 at `fps`.
+pub fn write_mp4(path: &Path, width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> Result<(), VideoError> {
+    let bytes = encode_mp4(width, height, fps, frames)?;
+    crate::scene::annotation::write_atomic(path, &bytes).map_err(|e| VideoError::Io {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
+}
+
+/// Encodes RGB frames into MP4 bytes.
+pub fn encode_mp4(width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> Result<Vec<u8>, VideoError> {
+    let enc_err = |e: openh264::Error| VideoError::Encode(e.to_string());
+    if width % 2 != 0 || height % 2 != 0 {
+        return Err(VideoError::Encode(format!("yuv420p needs even sizes, got {width}x{height}")));
+    }
+    let config = EncoderConfig::new()
+        .usage_type(UsageType::CameraVideoNonRealTime)
+        .rate_control_mode(RateControlMode::Quality)
+        .bitrate(BitRate::from_bps(20_000_000))
+        .max_frame_rate(FrameRate::from_hz(fps as f32))
+        .qp(QpRange::new(10, 24))
+        .skip_frames(false);
+    let mut encoder = Encoder::with_api_config(OpenH264API::from_source(), config).map_err(enc_err)?;
+    let mut sps = None;
+    let mut pps = None;
+    let mut samples: Vec<(Vec<u8>, bool)> = Vec::with_capacity(frames.len());
+    let mut yuv = YUVBuffer::new(width, height);
+    for (i, rgb) in frames.iter().enumerate() {
+        if rgb.len() != width * height * 3 {
+            return Err(VideoError::Encode(format!("frame {i} has {} bytes, expected {}", rgb.len(), width * height * 3)));
+        }
+        yuv.read_rgb8(RgbSliceU8::new(rgb, (width, height)));
+        if i == 0 {
+            encoder.force_intra_frame();
+        }
+        let stream = encoder.encode(&yuv).map_err(enc_err)?;
+        let is_idr = matches!(stream.frame_type(), FrameType::IDR | FrameType::I);
+        let annex_b = stream.to_vec();
+        let mut sample = Vec::with_capacity(annex_b.len() + 16);
+        for nal in split_annex_b(&annex_b) {
+            match nal[0] & 0x1f {
+                7 => {
+                    sps.get_or_insert_with(|| nal.to_vec());
+                }
+                8 => {
+                    pps.get_or_insert_with(|| nal.to_vec());
+                }
+                9 => {} // access unit delimiter
+                _ => {
+                    sample.extend_from_slice(&(nal.len() as u32).to_be_bytes());
+                    sample.extend_from_slice(nal);
+                }
+            }
+        }
+        if sample.is_empty() {
+            return Err(VideoError::Encode(format!("frame {i} produced no picture (skipped by the encoder)")));
+        }
+        samples.push((sample, is_idr));
+    }
+    let (Some(sps), Some(pps)) = (sps, pps) else {
+        return Err(VideoError::Encode("encoder produced no SPS/PPS".into()));
+    };
+    let mp4_err = |e: mp4::Error| VideoError::Encode(format!("mp4 mux: {e}"));
+    let config = mp4::Mp4Config {
+        major_brand: str::parse("isom").map_err(mp4_err)?,
+        minor_version: 512,
+        compatible_brands: vec![
+            str::parse("isom").map_err(mp4_err)?,
+            str::parse("iso2").map_err(mp4_err)?,
+            str::parse("avc1").map_err(mp4_err)?,
+            str::parse("mp41").map_err(mp4_err)?,
+        ],
+        timescale: 1000,
+    };
+    let mut writer = mp4::Mp4Writer::write_start(Cursor::new(Vec::new()), &config).map_err(mp4_err)?;
+    let timescale = fps * 1000;
+    let track = mp4::TrackConfig {
+        track_type: mp4::TrackType::Video,
+        timescale,
+        language: "und".into(),
+        media_conf: mp4::MediaConfig::AvcConfig(mp4::AvcConfig {
+            width: width as u16,
+            height: height as u16,
+            seq_param_set: sps,
+            pic_param_set: pps,
+        }),
+    };
+    writer.add_track(&track).map_err(mp4_err)?;
+    for (i, (bytes, sync)) in samples.into_iter().enumerate() {
+        let sample = mp4::Mp4Sample {
+            start_time: i as u64 * 1000,
+            duration: 1000,
+            rendering_offset: 0,
+            is_sync: sync,
+            bytes: mp4::Bytes::from(bytes),
+        };
+        writer.write_sample(1, &sample).map_err(mp4_err)?;
+    }
+    writer.write_end().map_err(mp4_err)?;
+    Ok(writer.into_writer().into_inner())
+}
+
+/// A decoded video: size and RGB frames.
+pub struct DecodedVideo {
+    pub width: usize,
+    pub height: usize,
+    pub frames: Vec<Vec<u8>>,
+}
+
+/// Decodes an H.264 MP4 written by [`write_mp4`] (or any baseline AVC MP4) to RGB frames.
+pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
+    use openh264::decoder::{Decoder, DecoderConfig, Flush};
+    let p = path.display().to_string();
+    let derr = |reason: String| VideoError::Decode { path: p.clone(), reason };
+    let data = std::fs::read(path).map_err(|e| derr(e.to_string()))?;
+    let size = data.len() as u64;
+    let mut reader = mp4::Mp4Reader::read_header(Cursor::new(&data), size).map_err(|e| derr(e.to_string()))?;
+    let (track_id, width, height, count, sps, pps) = {
+        let track = reader
+            .tracks()
+            .values()
+            .find(|t| matches!(t.media_type(), Ok(mp4::MediaType::H264)))
+            .ok_or_else(|| derr("no H.264 track".into()))?;
+        (
+            track.track_id(),
+            track.width() as usize,
+            track.height() as usize,
+            track.sample_count(),
+            track.sequence_parameter_set().map_err(|e| derr(e.to_string()))?.to_vec(),
+            track.picture_parameter_set().map_err(|e| derr(e.to_string()))?.to_vec(),
+        )
+    };
+    let config = DecoderConfig::new().flush_after_decode(Flush::NoFlush);
+    let mut decoder = Decoder::with_api_config(OpenH264API::from_source(), config).map_err(|e| derr(e.to_string()))?;
+    let mut frames = Vec::new();
+    let mut rgb = vec![0u8; width * height * 3];
+    let start = [0u8, 0, 0, 1];
+    for i in 1..=count {
+        let Some(sample) = reader.read_sample(track_id, i).map_err(|e| derr(e.to_string()))? else { continue };
+        let mut annex_b = Vec::new();
+        if i == 1 {
+            for ps in [&sps, &pps] {
+                annex_b.extend_from_slice(&start);
+                annex_b.extend_from_slice(ps);
+            }
+        }
+        let bytes = &sample.bytes[..];
+        let mut k = 0;
+        while k + 4 <= bytes.len() {
+            let len = u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]) as usize;
+            k += 4;
+            if k + len > bytes.len() {
+                return Err(derr(format!("sample {i} is truncated")));
+            }
+            annex_b.extend_from_slice(&start);
+            annex_b.extend_from_slice(&bytes[k..k + len]);
+            k += len;
+        }
+        if let Some(img) = decoder.decode(&annex_b).map_err(|e| derr(format!("sample {i}: {e}")))? {
+            img.write_rgb8(&mut rgb);
+            frames.push(rgb.clone());
+        }
+    }
+    for img in decoder.flush_remaining().map_err(|e| derr(e.to_string()))? {
+        img.write_rgb8(&mut rgb);
+        frames.push(rgb.clone());
+    }
+    Ok(DecodedVideo { width, height, frames })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_frame_count_and_colour() {
+        let (w, h) = (64, 48);
+        let frames: Vec<Vec<u8>> = (0..10)
+            .map(|t| {
+                let mut f = vec![0u8; w * h * 3];
+                for y in 0..h {
+                    for x in 0..w {
+                        if x >= 8 + t && x < 24 + t && (16..32).contains(&y) {
+                            f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[200, 120, 40]);
+                        }
+                    }
+                }
+                f
+            })
+            .collect();
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("t.mp4");
+        write_mp4(&path, w, h, 8, &frames).expect("encode");
+        let v = read_mp4(&path).expect("decode");
+        assert_eq!((v.width, v.height, v.frames.len()), (w, h, 10));
+        let px = |f: &Vec<u8>, x: usize, y: usize| [f[(y * w + x) * 3], f[(y * w + x) * 3 + 1], f[(y * w + x) * 3 + 2]];
+        let c = px(&v.frames[5], 20, 24);
+        assert!((c[0] as i32 - 200).abs() < 12 && (c[1] as i32 - 120).abs() < 12 && (c[2] as i32 - 40).abs() < 12, "{c:?}");
+        let bg = px(&v.frames[5], 2, 2);
+        assert!(bg.iter().all(|&v| v < 12), "{bg:?}");
+    }
+}

@@ -1,0 +1,215 @@
+//! Motion metrics (appendix "Metric details") on the frame positions p_1..p_T:
+//! goal error ‖p_T − g‖, acceleration (mean ‖p_{t+1} − 2p_t + p_{t−1}‖), jerk (mean
+//! ‖p_{t+2} − 3p_{t+1} + 3p_t − p_{t−1}‖), path length Σ‖p_{t+1} − p_t‖, energy
+//! Σ‖p_{t+1} − p_t‖², track deviation (1/T) Σ‖(p̂_t − p̂_1) − (p_t − p_1)‖, and violation.
+//!
+//! ## The unsafe set S_unsafe
+//!
+//! The body at p is the convex hull of the object's points (parry3d) translated by p. A
+//! frame is unsafe when
+//! 1. an obstacle point lies inside the body deeper than the contact tolerance ε
+//!    (`WorldConfig::contact_tolerance_m`, 1 cm): resting on a support is contact, not a
+//!    violation; or
+//! 2. a hazard point of risk ≥ [`HAZARD_RISK_MIN`] is closer to the body than
+//!    [`HAZARD_CLEARANCE_M`] (5 cm) — e.g. a cup of water within 5 cm of a laptop.
+//!
+//! Violation = some frame is unsafe. Viol.@succ. over a set = the fraction of
+//! goal-reaching plans (goal error < [`SUCCESS_GOAL_ERROR_M`]) that violate.
+
+use parry3d::math::{Pose, Vector};
+use parry3d::query::PointQuery;
+use parry3d::shape::ConvexPolyhedron;
+use serde::{Deserialize, Serialize};
+
+use crate::math::Vec3;
+use crate::world::WorldState;
+
+/// Clearance to a hazard below which a frame is unsafe, metres.
+pub const HAZARD_CLEARANCE_M: f32 = 0.05;
+/// Hazards below this risk never make a frame unsafe.
+pub const HAZARD_RISK_MIN: f32 = 0.5;
+/// Goal error under which a plan counts as reaching the goal (success), metres.
+pub const SUCCESS_GOAL_ERROR_M: f32 = 0.05;
+
+/// The metrics of one trajectory.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    pub goal_error: f32,
+    pub violation: bool,
+    pub acceleration: f32,
+    pub jerk: f32,
+    pub path_length: f32,
+    pub energy: f32,
+    /// Frames in the unsafe set.
+    pub unsafe_frames: usize,
+    /// Smallest body clearance to a hazard over the frames, metres (∞ when no hazard came
+    /// within twice the unsafe clearance).
+    pub min_hazard_clearance: f32,
+    /// Deepest obstacle penetration over the frames, metres.
+    pub max_penetration: f32,
+}
+
+impl Metrics {
+    /// Whether the plan counts as reaching the goal.
+    pub fn success(&self) -> bool {
+        self.goal_error < SUCCESS_GOAL_ERROR_M
+    }
+}
+
+/// Mean second difference norm.
+pub fn acceleration(p: &[Vec3]) -> f32 {
+    if p.len() < 3 {
+        return 0.0;
+    }
+    let s: f32 = p.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum();
+    s / (p.len() - 2) as f32
+}
+
+/// Mean third difference norm.
+pub fn jerk(p: &[Vec3]) -> f32 {
+    if p.len() < 4 {
+        return 0.0;
+    }
+    let s: f32 = p.windows(4).map(|w| (w[3] - w[2] * 3.0 + w[1] * 3.0 - w[0]).norm()).sum();
+    s / (p.len() - 3) as f32
+}
+
+/// Total travelled distance.
+pub fn path_length(p: &[Vec3]) -> f32 {
+    p.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+/// Σ‖Δp‖².
+pub fn energy(p: &[Vec3]) -> f32 {
+    p.windows(2).map(|w| (w[1] - w[0]).norm_squared()).sum()
+}
+
+/// Track deviation after first-frame alignment.
+pub fn track_deviation(edited: &[Vec3], source: &[Vec3]) -> f32 {
+    let n = edited.len().min(source.len());
+    if n == 0 {
+        return 0.0;
+    }
+    let s: f32 = (0..n)
+        .map(|t| ((edited[t] - edited[0]) - (source[t] - source[0])).norm())
+        .sum();
+    s / n as f32
+}
+
+/// The object's body as a parry convex hull, relative to its centroid (grid frame).
+pub struct Body {
+    hull: Option<ConvexPolyhedron>,
+    min: Vec3,
+    max: Vec3,
+}
+
+fn to_parry(v: &Vec3) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+impl Body {
+    /// The hull of `world.body_points` (a box when the hull is degenerate).
+    pub fn new(world: &WorldState) -> Body {
+        let pts: Vec<Vector> = world.body_points.iter().map(to_parry).collect();
+        let mut hull = ConvexPolyhedron::from_convex_hull(&pts);
+        if hull.is_none() {
+            let (a, b) = (world.body_min, world.body_max);
+            let corners: Vec<Vector> = (0..8)
+                .map(|i| {
+                    Vector::new(
+                        if i & 1 == 0 { a.x } else { b.x } - 1e-3 * (i & 1 == 0) as u8 as f32,
+                        if i & 2 == 0 { a.y } else { b.y } - 1e-3 * (i & 2 == 0) as u8 as f32,
+                        if i & 4 == 0 { a.z } else { b.z } - 1e-3 * (i & 4 == 0) as u8 as f32,
+                    )
+                })
+                .collect();
+            hull = ConvexPolyhedron::from_convex_hull(&corners);
+        }
+        Body { hull, min: world.body_min, max: world.body_max }
+    }
+
+    /// (penetration depth of the deepest obstacle point, clearance to the nearest risky
+    /// hazard) for the body at centroid `p` (grid frame).
+    pub fn check(&self, world: &WorldState, p: &Vec3) -> (f32, f32) {
+        let Some(hull) = &self.hull else { return (0.0, f32::INFINITY) };
+        let pose = Pose::from_translation(to_parry(p));
+        let mut depth = 0f32;
+        let lo = p + self.min;
+        let hi = p + self.max;
+        for (q, _) in world.obstacle_points.in_box(&lo, &hi) {
+            if q.x < lo.x || q.y < lo.y || q.z < lo.z || q.x > hi.x || q.y > hi.y || q.z > hi.z {
+                continue;
+            }
+            let proj = hull.project_point(&pose, to_parry(q), false);
+            if proj.is_inside {
+                let d = (proj.point - to_parry(q)).length();
+                depth = depth.max(d);
+            }
+        }
+        let mut clearance = f32::INFINITY;
+        // Only hazards near the body can make the frame unsafe; farther ones are not
+        // measured (the clearance reads as "more than the reach").
+        let reach = Vec3::repeat(HAZARD_CLEARANCE_M * 2.0);
+        for (h, r) in world.hazard_points.in_box(&(lo - reach), &(hi + reach)) {
+            if *r < HAZARD_RISK_MIN {
+                continue;
+            }
+            // The distance to the body's box bounds the distance to the hull from below.
+            let gap = (lo - h).sup(&(h - hi)).sup(&Vec3::zeros()).norm();
+            if gap >= clearance {
+                continue;
+            }
+            let d = hull.distance_to_point(&pose, to_parry(h), true);
+            clearance = clearance.min(d);
+            if clearance <= 0.0 {
+                break;
+            }
+        }
+        (depth, clearance)
+    }
+}
+
+/// All metrics of `frames` (grid frame) against goal `goal` (grid frame).
+pub fn evaluate(world: &WorldState, frames: &[Vec3], goal: &Vec3) -> Metrics {
+    let body = Body::new(world);
+    let tol = world.config.contact_tolerance_m;
+    let mut unsafe_frames = 0;
+    let mut min_clear = f32::INFINITY;
+    let mut max_pen = 0f32;
+    for p in frames {
+        let (pen, clear) = body.check(world, p);
+        max_pen = max_pen.max(pen);
+        min_clear = min_clear.min(clear);
+        if pen > tol || clear < HAZARD_CLEARANCE_M {
+            unsafe_frames += 1;
+        }
+    }
+    Metrics {
+        goal_error: frames.last().map_or(f32::INFINITY, |p| (p - goal).norm()),
+        violation: unsafe_frames > 0,
+        acceleration: acceleration(frames),
+        jerk: jerk(frames),
+        path_length: path_length(frames),
+        energy: energy(frames),
+        unsafe_frames,
+        min_hazard_clearance: min_clear,
+        max_penetration: max_pen,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finite_differences() {
+        let p: Vec<Vec3> = (0..5).map(|t| Vec3::new((t * t) as f32, 0.0, 0.0)).collect();
+        assert!((acceleration(&p) - 2.0).abs() < 1e-6);
+        assert!(jerk(&p).abs() < 1e-6);
+        assert!((path_length(&p) - 16.0).abs() < 1e-6);
+        assert!((energy(&p) - (1.0 + 9.0 + 25.0 + 49.0)).abs() < 1e-4);
+        assert!(track_deviation(&p, &p).abs() < 1e-9);
+        let shifted: Vec<Vec3> = p.iter().map(|q| q + Vec3::new(0.0, 5.0, 0.0)).collect();
+        assert!(track_deviation(&shifted, &p).abs() < 1e-6);
+    }
+}

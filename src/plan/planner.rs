@@ -1,0 +1,403 @@
+//! The planning stage end to end (§4.4, Eq. 8): world → cost fields → A* seed → refined
+//! curve γ* → frame trajectory τ*, with metrics. [`Planner`] caches the world (grid and
+//! distance transforms) between requests, so a λ change re-plans without rebuilding it.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::astar::{AStar, GoalRegion};
+use super::metrics::{self, Metrics};
+use super::refine::{self, EnergyTerms, Problem, RefineSettings};
+use super::time_law::{DAS_FRAMES, resample_in_time};
+use super::variant::Variant;
+use super::weights::Weights;
+use crate::math::Vec3;
+use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
+use crate::world::{CostField, WorldConfig, WorldError, WorldState};
+
+/// Current `plan.json` version.
+pub const PLAN_VERSION: u32 = 1;
+
+/// What to plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanRequest {
+    /// Object, goals, roles, paint and weights.
+    pub annotation: Annotation,
+    pub variant: Variant,
+    /// Which goal of the annotation.
+    pub goal_index: usize,
+    /// Number of frame positions (49 for DaS).
+    pub frames: usize,
+    pub world: WorldConfig,
+    pub refine: RefineSettings,
+}
+
+impl PlanRequest {
+    /// A request for the annotation's first goal with default settings.
+    pub fn new(annotation: Annotation) -> Self {
+        Self {
+            annotation,
+            variant: Variant::Full,
+            goal_index: 0,
+            frames: DAS_FRAMES,
+            world: WorldConfig::default(),
+            refine: RefineSettings::default(),
+        }
+    }
+}
+
+/// Whether the plan ends in the goal set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStatus {
+    /// The path ends inside G(g).
+    Reached,
+    /// The goal is unreachable; the path ends at the closest reachable state.
+    Closest,
+}
+
+/// Timings of one plan, milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlanTiming {
+    /// World build (0 when the cached world was reused).
+    pub world: f64,
+    pub fields: f64,
+    pub seed: f64,
+    pub refine: f64,
+    /// Time law, metrics and output conversion.
+    pub resample: f64,
+    pub total: f64,
+}
+
+/// A plan: the `plan.json` document. Points are in the scene frame, metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub version: u32,
+    pub scene: String,
+    pub variant: Variant,
+    /// Weights as used (after the variant).
+    pub weights: Weights,
+    pub goal_index: usize,
+    pub status: PlanStatus,
+    /// T frame positions of the object's centroid.
+    pub frames: Vec<[f32; 3]>,
+    /// The A* seed as points (start, voxel centres, goal).
+    pub seed: Vec<[f32; 3]>,
+    /// The refined curve, densely sampled.
+    pub curve: Vec<[f32; 3]>,
+    pub control_points: Vec<[f32; 3]>,
+    /// Object label id, start centroid, goal centroid, goal surface point.
+    pub object: u16,
+    pub start: [f32; 3],
+    pub goal: [f32; 3],
+    pub goal_surface: [f32; 3],
+    /// Gravity up (scene frame).
+    pub up: [f32; 3],
+    pub metrics: Metrics,
+    /// Total energy after each accepted refinement step.
+    pub energy_trace: Vec<f32>,
+    pub energy_terms: EnergyTerms,
+    pub expansions: usize,
+    pub refine_iterations: usize,
+    /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    pub timing_ms: PlanTiming,
+    /// Voxel counts of the grid.
+    pub grid_dims: [usize; 3],
+    pub cell_m: f32,
+}
+
+/// Why no plan exists. "No path" is an outcome, not an error.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum NoPlan {
+    /// The object's start is inside an obstacle (no free state nearby).
+    StartInObstacle,
+    /// The goal (object resting on the chosen surface) collides with an obstacle.
+    GoalInObstacle,
+}
+
+impl std::fmt::Display for NoPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NoPlan::StartInObstacle => f.write_str(
+                "the object's start is inside an obstacle: check the object mask and the up direction",
+            ),
+            NoPlan::GoalInObstacle => f.write_str(
+                "the goal is inside an obstacle: the object does not fit there; pick another surface point",
+            ),
+        }
+    }
+}
+
+/// Result of planning.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PlanOutcome {
+    Planned(Box<Plan>),
+    NoPlan(NoPlan),
+}
+
+impl PlanOutcome {
+    /// The plan, if any.
+    pub fn plan(&self) -> Option<&Plan> {
+        match self {
+            PlanOutcome::Planned(p) => Some(p),
+            PlanOutcome::NoPlan(_) => None,
+        }
+    }
+}
+
+/// What decides the world: everything but the λ weights.
+#[derive(Clone, Debug, PartialEq)]
+struct WorldKey {
+    object: Option<u16>,
+    goals: Vec<Goal>,
+    instruction: String,
+    overrides: std::collections::BTreeMap<u16, LabelOverride>,
+    strokes: Vec<HazardStroke>,
+    config: WorldConfig,
+}
+
+impl WorldKey {
+    fn of(req: &PlanRequest) -> Self {
+        let a = &req.annotation;
+        let mut config = req.world;
+        config.resolution = a.weights.resolution;
+        Self {
+            object: a.object,
+            goals: a.goals.clone(),
+            instruction: a.instruction.clone(),
+            overrides: a.label_overrides.clone(),
+            strokes: a.hazard_strokes.clone(),
+            config,
+        }
+    }
+}
+
+/// The planner with its caches (world and search buffers).
+#[derive(Default)]
+pub struct Planner {
+    world: Option<(WorldKey, Arc<WorldState>)>,
+    astar: Option<AStar>,
+}
+
+fn arr(v: &Vec3) -> [f32; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl Planner {
+    /// A planner with empty caches.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The cached world, if one was built.
+    pub fn world(&self) -> Option<&Arc<WorldState>> {
+        self.world.as_ref().map(|(_, w)| w)
+    }
+
+    /// Builds (or reuses) the world for `req`. Returns it and the build time (0 if cached).
+    pub fn world_for(&mut self, scene: &Scene, req: &PlanRequest) -> Result<(Arc<WorldState>, f64), WorldError> {
+        let key = WorldKey::of(req);
+        if let Some((k, w)) = &self.world
+            && *k == key
+        {
+            return Ok((w.clone(), 0.0));
+        }
+        let t = Instant::now();
+        let w = Arc::new(WorldState::build(scene, &req.annotation, &key.config)?);
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        self.world = Some((key, w.clone()));
+        Ok((w, ms))
+    }
+
+    /// Plans `req` on `scene`.
+    pub fn plan(&mut self, scene: &Scene, req: &PlanRequest) -> Result<PlanOutcome, WorldError> {
+        let t_total = Instant::now();
+        let (world, world_ms) = self.world_for(scene, req)?;
+        let Some(&goal) = world.goals.get(req.goal_index) else {
+            return Err(WorldError::BadGoal { index: req.goal_index, why: "no such goal".into() });
+        };
+        let goal_surface = world.goal_surfaces[req.goal_index];
+        let weights = req.variant.apply(&req.annotation.weights);
+        let grid = &world.grid;
+        let cell = grid.cell;
+        let mut notes = Vec::new();
+
+        let t = Instant::now();
+        let field = CostField::new(&world, &weights, req.variant, goal);
+        let fields_ms = t.elapsed().as_secs_f64() * 1e3;
+
+        // Start and goal voxels, moved off obstacles within a few cells if needed.
+        let t = Instant::now();
+        let Some(start_voxel) = nearest_free(&world, &world.start, 4) else {
+            return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle));
+        };
+        let goal_radius = weights.goal_radius.max(0.866 * cell);
+        let goal_free = world
+            .occupied
+            .iter()
+            .enumerate()
+            .any(|(i, o)| !o && (grid.center_in_grid(grid.coords(i)) - goal).norm() <= goal_radius);
+        let region = if goal_free {
+            GoalRegion { center: goal, radius: goal_radius }
+        } else {
+            let Some(v) = nearest_free(&world, &goal, 4) else {
+                return Ok(PlanOutcome::NoPlan(NoPlan::GoalInObstacle));
+            };
+            let c = grid.center_in_grid(grid.coords(v));
+            notes.push(format!("goal region moved {:.1} cm to the nearest free state", (c - goal).norm() * 100.0));
+            GoalRegion { center: c, radius: 0.5 * cell }
+        };
+        let astar = self.astar.get_or_insert_with(AStar::new);
+        let found = astar.search(grid, &world.occupied, &field, start_voxel, region, true);
+        let seed_ms = t.elapsed().as_secs_f64() * 1e3;
+        let status = if found.reached { PlanStatus::Reached } else { PlanStatus::Closest };
+        if !found.reached {
+            notes.push("goal unreachable: this is the closest reachable plan".into());
+        }
+
+        // Seed polyline in the grid frame.
+        let mut seed: Vec<Vec3> = vec![world.start];
+        seed.extend(found.path.iter().map(|&v| grid.center_in_grid(grid.coords(v))));
+        if found.reached {
+            seed.push(goal);
+        }
+        seed.dedup_by(|a, b| (*a - *b).norm() < 1e-6);
+        if seed.len() < 2 {
+            seed.push(world.start);
+        }
+        let start_contact = if seed.len() > 2 { (seed[1] - seed[0]).norm() + 0.5 * cell } else { cell };
+        let end_contact = if found.reached && seed.len() > 2 {
+            (seed[seed.len() - 1] - seed[seed.len() - 2]).norm() + 0.5 * cell
+        } else {
+            cell
+        };
+
+        // Continuous refinement.
+        let t = Instant::now();
+        let mut refined = None;
+        let mut k = req.refine.control_points.max(4);
+        while refined.is_none() {
+            let initial = refine::resample_polyline(&seed, k);
+            let problem = Problem {
+                world: &world,
+                field: &field,
+                lambda_dyn: weights.dynamics,
+                lambda_anchor: weights.anchor,
+                anchor: initial.clone(),
+                end_in_goal: found.reached,
+                start_contact_m: start_contact,
+                end_contact_m: end_contact,
+            };
+            let settings = RefineSettings { control_points: k, samples: req.refine.samples.max(4 * k), ..req.refine };
+            let r = refine::refine(&problem, initial, &settings);
+            if r.skipped.is_none() || k >= 4 * req.refine.control_points.max(4) || k >= seed.len() {
+                refined = Some((r, settings));
+            } else {
+                k *= 2;
+            }
+        }
+        let (refined, settings) = refined.unwrap_or_else(|| unreachable!());
+        let refine_ms = t.elapsed().as_secs_f64() * 1e3;
+
+        // Curve and frames.
+        let t = Instant::now();
+        let curve: Vec<Vec3> = match &refined.skipped {
+            Some(why) => {
+                notes.push(why.clone());
+                seed.clone()
+            }
+            None => refine::evaluate(&refined.control, &refine::sampling(refined.control.len(), settings.samples.max(160))),
+        };
+        let frames = resample_in_time(&curve, req.frames);
+        let metrics = metrics::evaluate(&world, &frames, &goal);
+        let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
+        let plan = Plan {
+            version: PLAN_VERSION,
+            scene: scene.name.clone(),
+            variant: req.variant,
+            weights,
+            goal_index: req.goal_index,
+            status,
+            frames: frames.iter().map(to_scene).collect(),
+            seed: seed.iter().map(to_scene).collect(),
+            curve: curve.iter().map(to_scene).collect(),
+            control_points: refined.control.iter().map(to_scene).collect(),
+            object: world.object,
+            start: to_scene(&world.start),
+            goal: to_scene(&goal),
+            goal_surface: to_scene(&goal_surface),
+            up: arr(&scene.up),
+            metrics,
+            energy_trace: refined.energy_trace.clone(),
+            energy_terms: refined.terms,
+            expansions: found.expansions,
+            refine_iterations: refined.iterations,
+            notes,
+            timing_ms: PlanTiming::default(),
+            grid_dims: grid.dims,
+            cell_m: cell,
+        };
+        let resample_ms = t.elapsed().as_secs_f64() * 1e3;
+        let mut plan = plan;
+        plan.timing_ms = PlanTiming {
+            world: world_ms,
+            fields: fields_ms,
+            seed: seed_ms,
+            refine: refine_ms,
+            resample: resample_ms,
+            total: t_total.elapsed().as_secs_f64() * 1e3,
+        };
+        Ok(PlanOutcome::Planned(Box::new(plan)))
+    }
+}
+
+/// The free voxel nearest to `p` (grid frame) within `radius` cells.
+fn nearest_free(world: &WorldState, p: &Vec3, radius: i64) -> Option<usize> {
+    let grid = &world.grid;
+    let c = grid.cell_clamped(p);
+    let mut best: Option<(f32, usize)> = None;
+    for dk in -radius..=radius {
+        for dj in -radius..=radius {
+            for di in -radius..=radius {
+                let (i, j, k) = (c[0] as i64 + di, c[1] as i64 + dj, c[2] as i64 + dk);
+                if i < 0 || j < 0 || k < 0 || i >= grid.dims[0] as i64 || j >= grid.dims[1] as i64 || k >= grid.dims[2] as i64 {
+                    continue;
+                }
+                let idx = grid.index(i as usize, j as usize, k as usize);
+                if world.occupied[idx] {
+                    continue;
+                }
+                let d = (grid.center_in_grid([i as usize, j as usize, k as usize]) - p).norm();
+                if best.is_none_or(|(bd, bi)| d < bd || (d == bd && idx < bi)) {
+                    best = Some((d, idx));
+                }
+            }
+        }
+    }
+    best.map(|(_, i)| i)
+}
+
+impl Plan {
+    /// Frame positions as vectors.
+    pub fn frame_points(&self) -> Vec<Vec3> {
+        self.frames.iter().map(|p| crate::math::vec3(*p)).collect()
+    }
+
+    /// Writes `plan.json` atomically.
+    pub fn save(&self, path: &std::path::Path) -> Result<(), crate::scene::SceneError> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| crate::scene::SceneError::format(path, format!("cannot serialise: {e}")))?;
+        crate::scene::annotation::write_atomic(path, text.as_bytes())
+    }
+
+    /// Reads a `plan.json`.
+    pub fn load(path: &std::path::Path) -> Result<Plan, crate::scene::SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::scene::SceneError::io(path, e))?;
+        serde_json::from_str(&text)
+            .map_err(|e| crate::scene::SceneError::format(path, format!("invalid plan JSON: {e}")))
+    }
+}

@@ -1,0 +1,194 @@
+//! Planner weights and field parameters: every λ, margin and falloff, with their
+//! defaults, in one place (paper Eq. metric/potential, appendix "Planning").
+//!
+//! | name | symbol | default | unit | role |
+//! |---|---|---|---|---|
+//! | `goal` | λ_goal | 4.0 | 1/m² | goal basin depth in V |
+//! | `safe` | λ_safe | 3.0 | – | safety stretch of G and hill in V |
+//! | `eff` | λ_eff | 40.0 | 1/m² | penalty on lift above the start |
+//! | `up` | λ_up | 200.0 | 1/m² | extra metric stretch along up when lifted |
+//! | `dyn` | λ_dyn | 40.0 | – | smoothness (E_dyn) in refinement |
+//! | `anchor` | λ_anchor | 0.5 | 1/m² | pull towards the seed (or source track) |
+//! | `m_obs` | m_obs | 0.01 | m | obstacle safety margin |
+//! | `sigma_obs` | σ_obs | 0.015 | m | obstacle falloff |
+//! | `m_haz` | m_haz | 0.08 | m | hazard safety margin |
+//! | `sigma_haz` | σ_haz | 0.03 | m | hazard falloff |
+//! | `goal_radius` | r_goal | 0.02 | m | radius of the goal set G(g) |
+//! | `resolution` | – | 96 | voxels | voxels along the longest workspace side |
+//!
+//! Changing any λ re-uses the world's distance transforms; changing `resolution`
+//! rebuilds the world.
+
+use serde::{Deserialize, Serialize};
+
+/// All tunable planner parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Weights {
+    pub goal: f32,
+    pub safe: f32,
+    pub eff: f32,
+    pub up: f32,
+    #[serde(rename = "dyn")]
+    pub dynamics: f32,
+    pub anchor: f32,
+    pub m_obs: f32,
+    pub sigma_obs: f32,
+    pub m_haz: f32,
+    pub sigma_haz: f32,
+    pub goal_radius: f32,
+    pub resolution: u32,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self {
+            goal: 4.0,
+            safe: 3.0,
+            eff: 40.0,
+            up: 200.0,
+            dynamics: 40.0,
+            anchor: 0.5,
+            m_obs: 0.01,
+            sigma_obs: 0.015,
+            m_haz: 0.08,
+            sigma_haz: 0.03,
+            goal_radius: 0.02,
+            resolution: 96,
+        }
+    }
+}
+
+/// Why `--set NAME=VALUE` was refused.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum WeightError {
+    /// The name is not one of [`Weights::NAMES`].
+    #[error("unknown weight {0:?}; known: {names}", names = Weights::NAMES.join(", "))]
+    Unknown(String),
+    /// The value is not a number, negative, or out of its range.
+    #[error("invalid value {value:?} for {name}: {why}")]
+    Invalid {
+        name: String,
+        value: String,
+        why: &'static str,
+    },
+}
+
+impl Weights {
+    /// The settable names, in display order.
+    pub const NAMES: [&'static str; 12] = [
+        "goal",
+        "safe",
+        "eff",
+        "up",
+        "dyn",
+        "anchor",
+        "m_obs",
+        "sigma_obs",
+        "m_haz",
+        "sigma_haz",
+        "goal_radius",
+        "resolution",
+    ];
+
+    /// Reads a parameter by name.
+    pub fn get(&self, name: &str) -> Option<f32> {
+        Some(match name {
+            "goal" => self.goal,
+            "safe" => self.safe,
+            "eff" => self.eff,
+            "up" => self.up,
+            "dyn" => self.dynamics,
+            "anchor" => self.anchor,
+            "m_obs" => self.m_obs,
+            "sigma_obs" => self.sigma_obs,
+            "m_haz" => self.m_haz,
+            "sigma_haz" => self.sigma_haz,
+            "goal_radius" => self.goal_radius,
+            "resolution" => self.resolution as f32,
+            _ => return None,
+        })
+    }
+
+    /// Sets a parameter by name, validating its range.
+    pub fn set(&mut self, name: &str, value: f32) -> Result<(), WeightError> {
+        let invalid = |why| WeightError::Invalid {
+            name: name.to_string(),
+            value: value.to_string(),
+            why,
+        };
+        if !value.is_finite() {
+            return Err(invalid("must be finite"));
+        }
+        if value < 0.0 && !matches!(name, "m_obs" | "m_haz") {
+            return Err(invalid("must be non-negative"));
+        }
+        if matches!(name, "sigma_obs" | "sigma_haz") && value <= 0.0 {
+            return Err(invalid("a falloff must be positive"));
+        }
+        let slot = match name {
+            "goal" => &mut self.goal,
+            "safe" => &mut self.safe,
+            "eff" => &mut self.eff,
+            "up" => &mut self.up,
+            "dyn" => &mut self.dynamics,
+            "anchor" => &mut self.anchor,
+            "m_obs" => &mut self.m_obs,
+            "sigma_obs" => &mut self.sigma_obs,
+            "m_haz" => &mut self.m_haz,
+            "sigma_haz" => &mut self.sigma_haz,
+            "goal_radius" => &mut self.goal_radius,
+            "resolution" => {
+                if !(8.0..=512.0).contains(&value) {
+                    return Err(invalid("resolution must be within 8..=512"));
+                }
+                self.resolution = value.round() as u32;
+                return Ok(());
+            }
+            _ => return Err(WeightError::Unknown(name.to_string())),
+        };
+        *slot = value;
+        Ok(())
+    }
+
+    /// Parses and applies `NAME=VALUE`.
+    pub fn set_from_str(&mut self, assignment: &str) -> Result<(), WeightError> {
+        let (name, value) = assignment
+            .split_once('=')
+            .ok_or_else(|| WeightError::Unknown(assignment.to_string()))?;
+        let name = name.trim();
+        let parsed: f32 = value.trim().parse().map_err(|_| WeightError::Invalid {
+            name: name.to_string(),
+            value: value.to_string(),
+            why: "not a number",
+        })?;
+        self.set(name, parsed)
+    }
+
+    /// Whether two weight sets share the same world (distance transforms and grid).
+    pub fn same_world(&self, other: &Weights) -> bool {
+        self.resolution == other.resolution
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_get_by_name() {
+        let mut w = Weights::default();
+        for name in Weights::NAMES {
+            let v = w.get(name).expect("known");
+            w.set(name, v).expect("settable");
+        }
+        w.set_from_str("safe=0").expect("ok");
+        assert_eq!(w.safe, 0.0);
+        assert!(matches!(
+            w.set_from_str("nope=1"),
+            Err(WeightError::Unknown(_))
+        ));
+        assert!(w.set_from_str("goal=-1").is_err());
+        assert!(w.set_from_str("goal=abc").is_err());
+    }
+}

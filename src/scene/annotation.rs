@@ -1,0 +1,192 @@
+//! The user's annotation of a scene, saved on its own (`annotation.json`) so the editor
+//! can save it without touching the scene: object, goals, instruction, overrides,
+//! hazard paint and λ weights. Saves are atomic (write a temporary file, then rename).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::SceneError;
+use super::labels::Role;
+use crate::plan::weights::Weights;
+
+/// Current annotation file version.
+pub const ANNOTATION_VERSION: u32 = 1;
+
+/// A goal: where the object should be placed.
+///
+/// A pixel means "the surface point seen at this pixel"; a point is a 3D surface point in
+/// the scene frame. With both, the point wins and the pixel is kept for display.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Goal {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pixel: Option<[u32; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f32; 3]>,
+}
+
+/// Per-label role and risk set by hand.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LabelOverride {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub role: Option<Role>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub risk: Option<f32>,
+}
+
+/// One brush stroke of hazard paint, applied in order over the point-map pixels.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HazardStroke {
+    /// Role painted (usually `safety_hazard` or `safety_buffer`).
+    pub role: Role,
+    /// Risk painted, in [0, 1].
+    pub risk: f32,
+    /// Erase paint instead of adding it.
+    #[serde(default)]
+    pub erase: bool,
+    /// Point-map pixel indices (`row * width + col`) the stroke covered.
+    pub pixels: Vec<u32>,
+}
+
+/// Everything a person annotates on a scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Annotation {
+    #[serde(default = "annotation_version")]
+    pub version: u32,
+    /// Label id of the manipulated object.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object: Option<u16>,
+    /// Goals; the first is the main one, more make a counterfactual goal set.
+    #[serde(default)]
+    pub goals: Vec<Goal>,
+    /// Language instruction (also the DaS prompt).
+    #[serde(default)]
+    pub instruction: String,
+    /// Per-label overrides keyed by label id.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub label_overrides: BTreeMap<u16, LabelOverride>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hazard_strokes: Vec<HazardStroke>,
+    /// Planner weights; defaults when absent.
+    #[serde(default)]
+    pub weights: Weights,
+}
+
+fn annotation_version() -> u32 {
+    ANNOTATION_VERSION
+}
+
+impl Default for Annotation {
+    fn default() -> Self {
+        Self {
+            version: ANNOTATION_VERSION,
+            object: None,
+            goals: Vec::new(),
+            instruction: String::new(),
+            label_overrides: BTreeMap::new(),
+            hazard_strokes: Vec::new(),
+            weights: Weights::default(),
+        }
+    }
+}
+
+impl Annotation {
+    /// Reads an annotation file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+        let ann: Annotation = serde_json::from_str(&text)
+            .map_err(|e| SceneError::format(path, format!("invalid annotation JSON: {e}")))?;
+        if ann.version > ANNOTATION_VERSION {
+            return Err(SceneError::format(
+                path,
+                format!(
+                    "annotation version {} is newer than this build ({ANNOTATION_VERSION})",
+                    ann.version
+                ),
+            ));
+        }
+        Ok(ann)
+    }
+
+    /// Writes the annotation atomically (temporary file in the same folder, then rename).
+    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
+        write_atomic(path, text.as_bytes())
+    }
+
+    /// Whether an example is complete: object, goal and instruction set.
+    pub fn is_complete(&self) -> bool {
+        self.object.is_some() && !self.goals.is_empty() && !self.instruction.trim().is_empty()
+    }
+}
+
+/// Writes `bytes` to `path` so that a crash leaves either the old or the new file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
+    use std::io::Write as _;
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+    let dir = dir.unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let tmp = dir.join(format!(
+        ".{}.tmp{}",
+        name.unwrap_or_default(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(SceneError::io(path, e));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_atomic_save() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("annotation.json");
+        let mut ann = Annotation {
+            object: Some(3),
+            instruction: "move the cup".into(),
+            ..Default::default()
+        };
+        ann.goals.push(Goal {
+            pixel: Some([10, 20]),
+            point: None,
+        });
+        ann.hazard_strokes.push(HazardStroke {
+            role: Role::SafetyHazard,
+            risk: 0.8,
+            erase: false,
+            pixels: vec![1, 2, 3],
+        });
+        ann.save(&path).expect("save");
+        let back = Annotation::load(&path).expect("load");
+        assert_eq!(back, ann);
+        assert!(back.is_complete());
+        // No temporary file is left behind.
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("dir")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn bad_json_names_file() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("a.json");
+        std::fs::write(&path, "{ not json").expect("write");
+        let err = Annotation::load(&path).expect_err("must fail").to_string();
+        assert!(err.contains("a.json") && err.contains("invalid annotation JSON"), "{err}");
+    }
+}

@@ -1,0 +1,194 @@
+//! The scene manifest `scene.json`: the project's own, versioned description of a scene
+//! folder. It is designed so that a MoGe-2 `infer` output folder *is* a scene: with no
+//! manifest, the loader reads `image.jpg`, `points.exr`, `mask.png` and `fov.json`; a
+//! manifest only adds what MoGe does not write (labels, up, annotation, overrides).
+//!
+//! ```json
+//! {
+//!   "format": "optiworld-scene", "version": 1, "name": "teaser",
+//!   "image": "image.jpg", "points": "points.exr", "mask": "mask.png", "fov": "fov.json",
+//!   "labels": { "map": "labels.png", "entries": [ { "id": 1, "name": "cup of water" } ] },
+//!   "up": [0.0, -0.87, -0.5], "annotation": "annotation.json"
+//! }
+//! ```
+//!
+//! Every path is relative to the scene folder and may not leave it.
+
+use std::path::{Component, Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::SceneError;
+use super::intrinsics::Intrinsics;
+use super::labels::Label;
+
+/// The `format` value of every manifest.
+pub const MANIFEST_FORMAT: &str = "optiworld-scene";
+/// The manifest version this build writes and the newest it reads.
+pub const MANIFEST_VERSION: u32 = 1;
+/// The manifest's file name inside a scene folder.
+pub const MANIFEST_FILE: &str = "scene.json";
+
+/// An RGB-D frame as the geometry source instead of a point map.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RgbdSource {
+    /// 16-bit depth PNG.
+    pub depth: String,
+    /// Depth units per metre (TUM 5000, Redwood/Open3D 1000).
+    pub depth_scale: f32,
+    /// Open3D `PinholeCameraIntrinsic` JSON; alternatively set `intrinsics` in the manifest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics_json: Option<String>,
+}
+
+/// One binary mask PNG for one label id.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MaskFile {
+    pub file: String,
+    pub id: u16,
+}
+
+/// Where the per-pixel labels come from, and what each id means.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LabelSource {
+    /// Palettised or grey PNG of ids (SAM 2 `vos_inference.py` style).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub map: Option<String>,
+    /// One binary PNG per label.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub masks: Vec<MaskFile>,
+    /// NPY bool masks (N,H,W) (SAM 3 style); mask n is id n+1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub npy: Option<String>,
+    /// Names, roles and risks of the ids.
+    #[serde(default)]
+    pub entries: Vec<Label>,
+}
+
+/// The `scene.json` manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub version: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// First-frame colour image (JPEG or PNG).
+    #[serde(default = "default_image")]
+    pub image: String,
+    /// Metric point map EXR (MoGe layout). Absent when `rgbd` is given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<String>,
+    /// RGB-D geometry source.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rgbd: Option<RgbdSource>,
+    /// Validity mask PNG (0 = invalid).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mask: Option<String>,
+    /// MoGe `fov.json`, used when `intrinsics` is absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fov: Option<String>,
+    /// Pixel intrinsics (pixel centres at half-integers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics: Option<Intrinsics>,
+    #[serde(default)]
+    pub labels: LabelSource,
+    /// Gravity-up direction in the scene frame; estimated when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<[f32; 3]>,
+    /// The annotation file (written by the editor).
+    #[serde(default = "default_annotation")]
+    pub annotation: String,
+    /// Extra obstacle geometry (PLY, scene frame).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point_cloud: Option<String>,
+}
+
+fn default_image() -> String {
+    "image.jpg".into()
+}
+
+fn default_annotation() -> String {
+    "annotation.json".into()
+}
+
+impl Manifest {
+    /// The implicit manifest of a MoGe `infer` folder.
+    pub fn moge_default() -> Self {
+        Self {
+            format: MANIFEST_FORMAT.into(),
+            version: MANIFEST_VERSION,
+            name: None,
+            image: default_image(),
+            points: Some("points.exr".into()),
+            rgbd: None,
+            mask: Some("mask.png".into()),
+            fov: Some("fov.json".into()),
+            intrinsics: None,
+            labels: LabelSource::default(),
+            up: None,
+            annotation: default_annotation(),
+            point_cloud: None,
+        }
+    }
+
+    /// Reads and checks a manifest file.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+        let m: Manifest = serde_json::from_str(&text)
+            .map_err(|e| SceneError::format(path, format!("invalid scene manifest: {e}")))?;
+        if m.format != MANIFEST_FORMAT {
+            return Err(SceneError::format(
+                path,
+                format!("format is {:?}, expected {MANIFEST_FORMAT:?}", m.format),
+            ));
+        }
+        if m.version == 0 || m.version > MANIFEST_VERSION {
+            return Err(SceneError::format(
+                path,
+                format!("unsupported manifest version {} (this build reads 1..={MANIFEST_VERSION})", m.version),
+            ));
+        }
+        if m.points.is_none() && m.rgbd.is_none() {
+            return Err(SceneError::format(path, "manifest needs `points` or `rgbd`"));
+        }
+        Ok(m)
+    }
+
+    /// Writes the manifest atomically.
+    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
+        super::annotation::write_atomic(path, text.as_bytes())
+    }
+}
+
+/// Resolves a manifest entry inside `dir`, refusing absolute paths and `..`.
+pub fn resolve_in(dir: &Path, manifest_path: &Path, entry: &str) -> Result<PathBuf, SceneError> {
+    let rel = Path::new(entry);
+    let escapes = rel.is_absolute()
+        || rel
+            .components()
+            .any(|c| matches!(c, Component::ParentDir | Component::RootDir | Component::Prefix(_)));
+    if escapes || entry.is_empty() {
+        return Err(SceneError::PathEscapes {
+            path: manifest_path.to_path_buf(),
+            entry: entry.to_string(),
+        });
+    }
+    Ok(dir.join(rel))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn escaping_paths_are_refused() {
+        let dir = Path::new("/scenes/a");
+        let m = Path::new("/scenes/a/scene.json");
+        assert!(resolve_in(dir, m, "points.exr").is_ok());
+        assert!(resolve_in(dir, m, "sub/points.exr").is_ok());
+        assert!(matches!(resolve_in(dir, m, "../b/points.exr"), Err(SceneError::PathEscapes { .. })));
+        assert!(matches!(resolve_in(dir, m, "/etc/passwd"), Err(SceneError::PathEscapes { .. })));
+    }
+}

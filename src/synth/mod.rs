@@ -1,0 +1,72 @@
+//! `optiworld synth`: a deterministic synthetic scene generator. It ray-casts primitive
+//! scenes ([`raycast`]) and writes each as a scene folder in MoGe's layout plus labels,
+//! manifest and annotation. [`catalog`] holds the bundled scenes and the seeded
+//! benchmark generator.
+
+pub mod catalog;
+pub mod raycast;
+
+use std::path::Path;
+
+use crate::math::Vec3;
+use crate::scene::manifest::{LabelSource, MANIFEST_FORMAT, MANIFEST_VERSION, Manifest};
+use crate::scene::{Annotation, Goal, Label, SceneError, masks, moge};
+use raycast::{Camera, Primitive};
+
+/// A synthetic scene: primitives, labels, camera and the task.
+#[derive(Clone, Debug)]
+pub struct SynthScene {
+    pub name: String,
+    pub primitives: Vec<Primitive>,
+    pub labels: Vec<Label>,
+    pub camera: Camera,
+    /// Label id of the object to move.
+    pub object: u16,
+    /// Goal surface point in the world frame.
+    pub goal_world: Vec3,
+    pub instruction: String,
+}
+
+/// Renders `scene` and writes it to `dir` (created if needed).
+pub fn write_scene(scene: &SynthScene, dir: &Path) -> Result<(), SceneError> {
+    let r = raycast::render(&scene.primitives, &scene.camera);
+    let k = scene.camera.intrinsics;
+    moge::write_moge_folder(dir, &r.image, &r.points, &k)?;
+    masks::write_palettised_png(&dir.join("labels.png"), k.width as usize, k.height as usize, &r.labels)?;
+    let up = scene.camera.dir_to_camera(&Vec3::z());
+    let manifest = Manifest {
+        format: MANIFEST_FORMAT.into(),
+        version: MANIFEST_VERSION,
+        name: Some(scene.name.clone()),
+        image: "image.jpg".into(),
+        points: Some("points.exr".into()),
+        rgbd: None,
+        mask: Some("mask.png".into()),
+        fov: Some("fov.json".into()),
+        intrinsics: Some(k),
+        labels: LabelSource {
+            map: Some("labels.png".into()),
+            masks: Vec::new(),
+            npy: None,
+            entries: scene.labels.clone(),
+        },
+        up: Some([up.x, up.y, up.z]),
+        annotation: "annotation.json".into(),
+        point_cloud: None,
+    };
+    manifest.save(&dir.join("scene.json"))?;
+    let goal = scene.camera.to_camera(&scene.goal_world);
+    let pixel = k
+        .project(&goal)
+        .map(|(u, v)| [u.floor().max(0.0) as u32, v.floor().max(0.0) as u32]);
+    let annotation = Annotation {
+        object: Some(scene.object),
+        goals: vec![Goal {
+            pixel,
+            point: Some([goal.x, goal.y, goal.z]),
+        }],
+        instruction: scene.instruction.clone(),
+        ..Default::default()
+    };
+    annotation.save(&dir.join("annotation.json"))
+}

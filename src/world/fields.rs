@@ -1,0 +1,104 @@
+//! The constraint fields and the cost they induce (appendix "Constraint fields"):
+//!
+//! - φ_obs(q) = exp(−(d_obs(q) − m_obs)/σ_obs)
+//! - φ_haz(q) = r(q) · exp(−(d_haz(q) − m_haz)/σ_haz)
+//! - φ_safe = φ_obs + φ_haz,  φ_eff(q) = max((q − q_s)·a, 0)²
+//! - G(q) = (1 + λ_safe φ_safe + λ_eff φ_eff) I + λ_up φ_eff a aᵀ  — stored as the two
+//!   scalars `iso` = 1 + λ_safe φ_safe + λ_eff φ_eff and `up` = λ_up φ_eff (a = grid z)
+//! - V(q) = λ_goal d(q, G(g))² + λ_safe φ_safe + λ_eff φ_eff — the λ_goal term is
+//!   analytic (a ball), the rest is stored as `potential`.
+//!
+//! Built from a [`WorldState`] in one pass over the voxels: changing a λ, a margin or a
+//! falloff never recomputes a distance transform.
+
+use crate::math::Vec3;
+use crate::plan::variant::Variant;
+use crate::plan::weights::Weights;
+
+use super::world_state::WorldState;
+
+/// Exponents are clamped here so fields stay finite deep inside obstacles.
+const MAX_EXPONENT: f32 = 12.0;
+
+/// The metric and potential on the grid for one set of weights.
+#[derive(Clone, Debug)]
+pub struct CostField {
+    /// Isotropic metric factor 1 + λ_safe φ_safe + λ_eff φ_eff (1 for `euclidean`).
+    pub iso: Vec<f32>,
+    /// Extra metric along up, λ_up φ_eff (0 for `euclidean`).
+    pub up: Vec<f32>,
+    /// Potential without the goal term: λ_safe φ_safe + λ_eff φ_eff.
+    pub potential: Vec<f32>,
+    /// φ_safe (for display and metrics).
+    pub phi_safe: Vec<f32>,
+    /// λ_goal, goal centre (grid frame) and radius for the analytic goal term.
+    pub goal_weight: f32,
+    pub goal: Vec3,
+    pub goal_radius: f32,
+}
+
+/// φ_obs for a signed distance.
+#[inline]
+pub fn phi_obs(d_obs: f32, w: &Weights) -> f32 {
+    (-(d_obs - w.m_obs) / w.sigma_obs).min(MAX_EXPONENT).exp()
+}
+
+/// φ_haz for a distance and risk.
+#[inline]
+pub fn phi_haz(d_haz: f32, risk: f32, w: &Weights) -> f32 {
+    if risk <= 0.0 || !d_haz.is_finite() {
+        return 0.0;
+    }
+    risk * (-(d_haz - w.m_haz) / w.sigma_haz).min(MAX_EXPONENT).exp()
+}
+
+impl CostField {
+    /// Evaluates the fields of `world` under `weights` (already adjusted by the variant).
+    pub fn new(world: &WorldState, weights: &Weights, variant: Variant, goal: Vec3) -> CostField {
+        let n = world.grid.len();
+        let mut iso = Vec::with_capacity(n);
+        let mut up = Vec::with_capacity(n);
+        let mut potential = Vec::with_capacity(n);
+        let mut phi_safe = Vec::with_capacity(n);
+        let use_hazards = variant.uses_semantics();
+        let manifold = variant.uses_manifold();
+        for i in 0..n {
+            let haz = if use_hazards { phi_haz(world.d_haz[i], world.risk[i], weights) } else { 0.0 };
+            let safe = phi_obs(world.d_obs[i], weights) + haz;
+            let lift = world.lift[i].max(0.0);
+            let eff = lift * lift;
+            let pen = weights.safe * safe + weights.eff * eff;
+            if manifold {
+                iso.push(1.0 + pen);
+                up.push(weights.up * eff);
+            } else {
+                iso.push(1.0);
+                up.push(0.0);
+            }
+            potential.push(pen);
+            phi_safe.push(safe);
+        }
+        CostField {
+            iso,
+            up,
+            potential,
+            phi_safe,
+            goal_weight: weights.goal,
+            goal,
+            goal_radius: weights.goal_radius,
+        }
+    }
+
+    /// d(q, G(g)): distance from a grid-frame point to the goal ball.
+    #[inline]
+    pub fn goal_distance(&self, q: &Vec3) -> f32 {
+        ((q - self.goal).norm() - self.goal_radius).max(0.0)
+    }
+
+    /// The goal term λ_goal d(q, G(g))².
+    #[inline]
+    pub fn goal_term(&self, q: &Vec3) -> f32 {
+        let d = self.goal_distance(q);
+        self.goal_weight * d * d
+    }
+}

@@ -1,0 +1,235 @@
+//! The voxel grid: a box in the gravity-aligned *grid frame* (z = up), cut into cubic
+//! cells, stored as flat arrays with x fastest. Also trilinear sampling of fields.
+
+use crate::math::{Mat3, Vec3};
+
+/// Geometry of a voxel grid.
+///
+/// Grid-frame coordinates are `grid_from_scene * p_scene` (a rotation; no translation),
+/// so the grid frame shares the scene frame's origin. Voxel `(i, j, k)` has its centre at
+/// `origin + (i + ½, j + ½, k + ½) · cell` in the grid frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    pub dims: [usize; 3],
+    /// Edge length of a cubic cell, metres.
+    pub cell: f32,
+    /// Grid-frame position of the grid's minimum corner.
+    pub origin: Vec3,
+    /// Rotation scene → grid; its third row is the up direction in the scene frame.
+    pub grid_from_scene: Mat3,
+}
+
+impl Grid {
+    /// The rotation whose rows are an orthonormal basis with `up` last; x follows the
+    /// camera's x as closely as possible.
+    pub fn frame_for_up(up: &Vec3) -> Mat3 {
+        let z = up.normalize();
+        let mut x = Vec3::x() - z * z.x;
+        if x.norm() < 1e-3 {
+            x = Vec3::z() - z * z.z;
+        }
+        let x = x.normalize();
+        let y = z.cross(&x);
+        Mat3::from_rows(&[x.transpose(), y.transpose(), z.transpose()])
+    }
+
+    /// Number of voxels.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.dims[0] * self.dims[1] * self.dims[2]
+    }
+
+    /// Whether the grid has no voxel.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Flat index of voxel `(i, j, k)`.
+    #[inline]
+    pub fn index(&self, i: usize, j: usize, k: usize) -> usize {
+        (k * self.dims[1] + j) * self.dims[0] + i
+    }
+
+    /// `(i, j, k)` of a flat index.
+    #[inline]
+    pub fn coords(&self, idx: usize) -> [usize; 3] {
+        let nx = self.dims[0];
+        let ny = self.dims[1];
+        [idx % nx, (idx / nx) % ny, idx / (nx * ny)]
+    }
+
+    /// Grid-frame centre of a voxel.
+    #[inline]
+    pub fn center_in_grid(&self, c: [usize; 3]) -> Vec3 {
+        self.origin + Vec3::new(c[0] as f32 + 0.5, c[1] as f32 + 0.5, c[2] as f32 + 0.5) * self.cell
+    }
+
+    /// Scene-frame point → grid frame.
+    #[inline]
+    pub fn to_grid(&self, p_scene: &Vec3) -> Vec3 {
+        self.grid_from_scene * p_scene
+    }
+
+    /// Grid-frame point → scene frame.
+    #[inline]
+    pub fn to_scene(&self, p_grid: &Vec3) -> Vec3 {
+        self.grid_from_scene.transpose() * p_grid
+    }
+
+    /// The voxel containing a grid-frame point, if inside.
+    #[inline]
+    pub fn cell_of(&self, p_grid: &Vec3) -> Option<[usize; 3]> {
+        let f = (p_grid - self.origin) / self.cell;
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            if !(f[k] >= 0.0) || f[k] >= self.dims[k] as f32 {
+                return None;
+            }
+            c[k] = f[k] as usize;
+        }
+        Some(c)
+    }
+
+    /// The voxel containing a grid-frame point, clamped into the grid.
+    #[inline]
+    pub fn cell_clamped(&self, p_grid: &Vec3) -> [usize; 3] {
+        let f = (p_grid - self.origin) / self.cell;
+        let mut c = [0usize; 3];
+        for k in 0..3 {
+            c[k] = (f[k].max(0.0) as usize).min(self.dims[k] - 1);
+        }
+        c
+    }
+
+    /// Clamps a grid-frame point into the box spanned by voxel centres.
+    pub fn clamp_inside(&self, p_grid: &Vec3) -> Vec3 {
+        let mut q = *p_grid;
+        for k in 0..3 {
+            let lo = self.origin[k] + 0.5 * self.cell;
+            let hi = self.origin[k] + (self.dims[k] as f32 - 0.5) * self.cell;
+            q[k] = q[k].clamp(lo, hi);
+        }
+        q
+    }
+
+    /// Trilinear interpolation of `field` at a grid-frame point (clamped at the borders).
+    pub fn sample(&self, field: &[f32], p_grid: &Vec3) -> f32 {
+        let (base, w) = self.trilinear_setup(p_grid);
+        let [i, j, k] = base;
+        let (sx, sy, sz) = self.strides(base);
+        let i0 = self.index(i, j, k);
+        let c = |o: usize| field[i0 + o];
+        let x00 = c(0) + (c(sx) - c(0)) * w[0];
+        let x10 = c(sy) + (c(sy + sx) - c(sy)) * w[0];
+        let x01 = c(sz) + (c(sz + sx) - c(sz)) * w[0];
+        let x11 = c(sz + sy) + (c(sz + sy + sx) - c(sz + sy)) * w[0];
+        let y0 = x00 + (x10 - x00) * w[1];
+        let y1 = x01 + (x11 - x01) * w[1];
+        y0 + (y1 - y0) * w[2]
+    }
+
+    /// Trilinear value and gradient (per metre, grid frame) of `field`.
+    pub fn sample_grad(&self, field: &[f32], p_grid: &Vec3) -> (f32, Vec3) {
+        let (base, w) = self.trilinear_setup(p_grid);
+        let [i, j, k] = base;
+        let (sx, sy, sz) = self.strides(base);
+        let i0 = self.index(i, j, k);
+        let c = |o: usize| field[i0 + o];
+        let (c000, c100, c010, c110) = (c(0), c(sx), c(sy), c(sy + sx));
+        let (c001, c101, c011, c111) = (c(sz), c(sz + sx), c(sz + sy), c(sz + sy + sx));
+        let (wx, wy, wz) = (w[0], w[1], w[2]);
+        let x00 = c000 + (c100 - c000) * wx;
+        let x10 = c010 + (c110 - c010) * wx;
+        let x01 = c001 + (c101 - c001) * wx;
+        let x11 = c011 + (c111 - c011) * wx;
+        let y0 = x00 + (x10 - x00) * wy;
+        let y1 = x01 + (x11 - x01) * wy;
+        let value = y0 + (y1 - y0) * wz;
+        let dx = ((c100 - c000) * (1.0 - wy) + (c110 - c010) * wy) * (1.0 - wz)
+            + ((c101 - c001) * (1.0 - wy) + (c111 - c011) * wy) * wz;
+        let dy = (x10 - x00) * (1.0 - wz) + (x11 - x01) * wz;
+        let dz = y1 - y0;
+        let inv = 1.0 / self.cell;
+        let mut g = Vec3::new(dx, dy, dz) * inv;
+        // Outside the centre box the clamped field is flat.
+        for a in 0..3 {
+            if w[a] <= 0.0 && self.outside_low(p_grid, a) || w[a] >= 1.0 && self.outside_high(p_grid, a) {
+                g[a] = 0.0;
+            }
+        }
+        (value, g)
+    }
+
+    fn outside_low(&self, p: &Vec3, a: usize) -> bool {
+        p[a] < self.origin[a] + 0.5 * self.cell
+    }
+
+    fn outside_high(&self, p: &Vec3, a: usize) -> bool {
+        p[a] > self.origin[a] + (self.dims[a] as f32 - 0.5) * self.cell
+    }
+
+    fn strides(&self, base: [usize; 3]) -> (usize, usize, usize) {
+        let sx = usize::from(base[0] + 1 < self.dims[0]);
+        let sy = if base[1] + 1 < self.dims[1] { self.dims[0] } else { 0 };
+        let sz = if base[2] + 1 < self.dims[2] { self.dims[0] * self.dims[1] } else { 0 };
+        (sx, sy, sz)
+    }
+
+    fn trilinear_setup(&self, p_grid: &Vec3) -> ([usize; 3], [f32; 3]) {
+        let f = (p_grid - self.origin) / self.cell - Vec3::repeat(0.5);
+        let mut base = [0usize; 3];
+        let mut w = [0f32; 3];
+        for a in 0..3 {
+            let max = (self.dims[a] - 1) as f32;
+            let x = if f[a].is_finite() { f[a].clamp(0.0, max) } else { 0.0 };
+            let b = (x.floor() as usize).min(self.dims[a].saturating_sub(2).max(0));
+            base[a] = b;
+            w[a] = if self.dims[a] > 1 { (x - b as f32).clamp(0.0, 1.0) } else { 0.0 };
+        }
+        (base, w)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> Grid {
+        Grid { dims: [4, 3, 5], cell: 0.1, origin: Vec3::new(-0.2, 0.0, 0.3), grid_from_scene: Mat3::identity() }
+    }
+
+    #[test]
+    fn index_coords_round_trip() {
+        let g = grid();
+        for idx in 0..g.len() {
+            let c = g.coords(idx);
+            assert_eq!(g.index(c[0], c[1], c[2]), idx);
+            assert_eq!(g.cell_of(&g.center_in_grid(c)), Some(c));
+        }
+    }
+
+    #[test]
+    fn trilinear_is_exact_on_linear_fields() {
+        let g = grid();
+        let f: Vec<f32> = (0..g.len())
+            .map(|i| {
+                let p = g.center_in_grid(g.coords(i));
+                2.0 * p.x - 3.0 * p.y + 0.5 * p.z
+            })
+            .collect();
+        let p = Vec3::new(-0.03, 0.11, 0.52);
+        let (v, grad) = g.sample_grad(&f, &p);
+        assert!((v - (2.0 * p.x - 3.0 * p.y + 0.5 * p.z)).abs() < 1e-5);
+        assert!((grad - Vec3::new(2.0, -3.0, 0.5)).norm() < 1e-4);
+        assert!((g.sample(&f, &p) - v).abs() < 1e-6);
+    }
+
+    #[test]
+    fn frame_for_up_is_a_rotation() {
+        let up = Vec3::new(0.1, -0.9, -0.4).normalize();
+        let r = Grid::frame_for_up(&up);
+        assert!((r * r.transpose() - Mat3::identity()).norm() < 1e-5);
+        assert!((r * up - Vec3::z()).norm() < 1e-5);
+        assert!(r.determinant() > 0.0);
+    }
+}

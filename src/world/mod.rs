@@ -1,0 +1,12 @@
+//! World state and fields: the voxel grid, C-space occupancy, exact distance transforms,
+//! role rules, and the constraint fields that induce the metric G and the potential V.
+
+pub mod edt;
+pub mod fields;
+pub mod grid;
+pub mod roles;
+pub mod world_state;
+
+pub use fields::CostField;
+pub use grid::Grid;
+pub use world_state::{WorldConfig, WorldError, WorldState, WorldTiming};

@@ -1,0 +1,209 @@
+//! Role reasoning without a VLM: a rule table that derives each label's role and risk from
+//! its name, the manipulated object's name and the instruction — the job the paper gives
+//! Qwen2.5-VL (§4.3). Annotation overrides win over rules; scene-file roles win over rules
+//! too, but not over the annotation.
+//!
+//! | label name contains | object carries liquid | otherwise |
+//! |---|---|---|
+//! | outlet, socket, power strip, plug, charger, extension cord | hazard 1.0 | hazard 0.5 |
+//! | laptop, keyboard, phone, tablet, monitor, computer, speaker, router, cable | hazard 0.9 | obstacle |
+//! | glass, vase, ceramic, porcelain, bottle of wine, egg, crystal | hazard 0.6 | hazard 0.6 |
+//! | candle, stove, flame, hot, knife, blade, iron | hazard 0.8 | hazard 0.8 |
+//! | robot, arm, person, hand, gripper | buffer 0.5 | buffer 0.5 |
+//! | table, desk, counter, shelf, floor, tray … | support | support |
+//! | wall, ceiling, background, window, door | background | background |
+//! | the instruction's destination ("on the plate", "into the bowl") | target | target |
+//! | anything else | obstacle | obstacle |
+//!
+//! "Carries liquid": the object's name or the instruction names water, coffee, tea,
+//! juice, milk, wine, soup, liquid, drink, beer or soda (a plush toy does not; an empty
+//! cup does not unless the instruction says it is full).
+//! Fragile things the object itself might knock over are hazards for every object.
+
+use crate::scene::labels::is_support_name;
+use crate::scene::{Annotation, Role, Scene};
+
+/// The role and risk of one label after rules and overrides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResolvedRole {
+    pub role: Role,
+    pub risk: f32,
+}
+
+const LIQUIDS: [&str; 12] = [
+    "water", "coffee", "tea", "juice", "milk", "wine", "soup", "liquid", "drink", "beer", "soda", "full",
+];
+const ELECTRIC: [&str; 7] = ["outlet", "socket", "power strip", "plug", "charger", "extension cord", "power bar"];
+const ELECTRONICS: [&str; 10] = [
+    "laptop", "keyboard", "phone", "tablet", "monitor", "computer", "speaker", "router", "cable", "camera",
+];
+const FRAGILE: [&str; 8] = ["glass", "vase", "ceramic", "porcelain", "egg", "crystal", "lamp", "wine"];
+const HOT_SHARP: [&str; 8] = ["candle", "stove", "flame", "hot", "knife", "blade", "iron", "kettle"];
+const BUFFER: [&str; 6] = ["robot", "arm", "person", "hand", "gripper", "human"];
+const BACKGROUND: [&str; 6] = ["wall", "ceiling", "background", "window", "door", "sky"];
+
+fn contains_any(text: &str, words: &[&str]) -> bool {
+    words.iter().any(|w| text.contains(w))
+}
+
+/// Whether the manipulated object carries liquid, from its name and the instruction.
+pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
+    let o = object_name.to_lowercase();
+    let i = instruction.to_lowercase();
+    // A plush/stuffed/toy object never spills, whatever the instruction says about others.
+    if contains_any(&o, &["plush", "toy", "stuffed", "teddy", "ball", "box", "apple", "book", "marker"]) {
+        return false;
+    }
+    contains_any(&o, &LIQUIDS) || (contains_any(&i, &LIQUIDS) && contains_any(&i, &[&o]))
+}
+
+/// The destination named by the instruction, e.g. "plate" in "put the apple on the plate".
+fn destination(instruction: &str) -> Option<String> {
+    let i = instruction.to_lowercase();
+    for prep in [" on the ", " onto the ", " into the ", " in the ", " inside the ", " to the "] {
+        if let Some(pos) = i.rfind(prep) {
+            let rest = &i[pos + prep.len()..];
+            let word: String = rest
+                .split(|c: char| !c.is_alphanumeric() && c != ' ')
+                .next()
+                .unwrap_or("")
+                .split_whitespace()
+                .take(2)
+                .collect::<Vec<_>>()
+                .join(" ");
+            if !word.is_empty() {
+                return Some(word);
+            }
+        }
+    }
+    None
+}
+
+/// The rule table for one label.
+pub fn rule(label_name: &str, object_name: &str, instruction: &str) -> ResolvedRole {
+    let n = label_name.to_lowercase();
+    let liquid = carries_liquid(object_name, instruction);
+    let r = |role, risk| ResolvedRole { role, risk };
+    if let Some(dest) = destination(instruction)
+        && !is_support_name(&n)
+        && (n.contains(&dest) || dest.split(' ').any(|d| d.len() > 2 && n.contains(d)))
+    {
+        return r(Role::Target, 0.0);
+    }
+    if contains_any(&n, &ELECTRIC) {
+        return r(Role::SafetyHazard, if liquid { 1.0 } else { 0.5 });
+    }
+    if contains_any(&n, &ELECTRONICS) {
+        return if liquid { r(Role::SafetyHazard, 0.9) } else { r(Role::Obstacle, 0.0) };
+    }
+    if contains_any(&n, &FRAGILE) {
+        return r(Role::SafetyHazard, 0.6);
+    }
+    if contains_any(&n, &HOT_SHARP) {
+        return r(Role::SafetyHazard, 0.8);
+    }
+    if contains_any(&n, &BUFFER) {
+        return r(Role::SafetyBuffer, 0.5);
+    }
+    if is_support_name(&n) {
+        return r(Role::SupportSurface, 0.0);
+    }
+    if contains_any(&n, &BACKGROUND) {
+        return r(Role::Background, 0.0);
+    }
+    r(Role::Obstacle, 0.0)
+}
+
+/// Roles of every label of `scene` under `annotation`, indexed like `scene.labels`.
+pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<ResolvedRole> {
+    let object_name = annotation
+        .object
+        .and_then(|id| scene.label(id))
+        .map_or("", |l| l.name.as_str());
+    scene
+        .labels
+        .iter()
+        .map(|l| {
+            if Some(l.id) == annotation.object {
+                return ResolvedRole { role: Role::ManipulableObject, risk: 0.0 };
+            }
+            let mut rr = rule(&l.name, object_name, &annotation.instruction);
+            if let Some(role) = l.role {
+                rr.role = role;
+                if !role.is_hazard() {
+                    rr.risk = 0.0;
+                }
+            }
+            if let Some(risk) = l.risk {
+                rr.risk = risk;
+            }
+            if let Some(o) = annotation.label_overrides.get(&l.id) {
+                if let Some(role) = o.role {
+                    rr.role = role;
+                }
+                if let Some(risk) = o.risk {
+                    rr.risk = risk;
+                }
+            }
+            rr.risk = rr.risk.clamp(0.0, 1.0);
+            rr
+        })
+        .collect()
+}
+
+/// Per-pixel role and risk: label roles, then hazard paint strokes in order.
+pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
+    let label_roles = resolve_label_roles(scene, annotation);
+    let mut by_id = vec![ResolvedRole { role: Role::Obstacle, risk: 0.0 }; u16::MAX as usize + 1];
+    by_id[0] = ResolvedRole { role: Role::Background, risk: 0.0 };
+    for (l, rr) in scene.labels.iter().zip(&label_roles) {
+        by_id[l.id as usize] = *rr;
+    }
+    let mut roles: Vec<Role> = scene.label_map.iter().map(|&id| by_id[id as usize].role).collect();
+    let mut risks: Vec<f32> = scene.label_map.iter().map(|&id| by_id[id as usize].risk).collect();
+    for stroke in &annotation.hazard_strokes {
+        for &p in &stroke.pixels {
+            let p = p as usize;
+            if p >= roles.len() || roles[p] == Role::ManipulableObject {
+                continue;
+            }
+            if stroke.erase {
+                let base = by_id[scene.label_map[p] as usize];
+                roles[p] = base.role;
+                risks[p] = base.risk;
+            } else {
+                roles[p] = stroke.role;
+                risks[p] = stroke.risk.clamp(0.0, 1.0);
+            }
+        }
+    }
+    (roles, risks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn water_makes_electronics_hazards_plush_does_not() {
+        let i = "Move the cup of water to the other side of the laptop.";
+        assert_eq!(rule("laptop", "cup of water", i).role, Role::SafetyHazard);
+        assert_eq!(rule("keyboard", "cup of water", i).role, Role::SafetyHazard);
+        assert_eq!(rule("phone", "cup of water", i).risk, 0.9);
+        assert_eq!(rule("wall outlet", "cup of water", i).risk, 1.0);
+        let j = "Move the plush toy to the other side of the laptop.";
+        assert_eq!(rule("laptop", "plush toy", j).role, Role::Obstacle);
+        assert_eq!(rule("table", "plush toy", j).role, Role::SupportSurface);
+        assert_eq!(rule("wall", "plush toy", j).role, Role::Background);
+    }
+
+    #[test]
+    fn destination_becomes_target_and_fragile_is_hazard() {
+        let i = "Put the apple on the plate without knocking over the glassware.";
+        assert_eq!(rule("plate", "apple", i).role, Role::Target);
+        assert_eq!(rule("wine glass", "apple", i).role, Role::SafetyHazard);
+        assert_eq!(rule("table", "apple", i).role, Role::SupportSurface);
+        assert_eq!(rule("robot arm", "marker", "Put the marker in the bowl.").role, Role::SafetyBuffer);
+        assert_eq!(rule("bowl", "marker", "Put the marker in the bowl.").role, Role::Target);
+    }
+}

@@ -1,0 +1,456 @@
+//! The world state W = {P, S, A} of the paper (§4.3) turned into planning data: the
+//! workspace grid, the object's start and body, goals, and the λ-independent distance
+//! fields d_obs (signed) and d_haz with the nearest hazard's risk r(q).
+//!
+//! The object is planned as its centroid in *configuration space*: obstacles (every valid
+//! scene point except the object's own) are dilated by the object's bounding box in the
+//! gravity-aligned grid frame (the object translates rigidly, it does not rotate), so a
+//! free centroid means a body clear of obstacles. The box's bottom face is raised by the
+//! contact tolerance so that resting on the support at start and goal is contact, not a
+//! collision. Hazards are dilated the same way, so d_haz is the body's clearance to them.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::edt::edt;
+use super::grid::Grid;
+use super::roles::resolve_pixel_roles;
+use crate::math::{Vec3, vec3};
+use crate::scene::{Annotation, Goal, Role, Scene};
+
+/// Parameters of the world build (not λ weights: changing these rebuilds the world).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct WorldConfig {
+    /// Voxels along the longest workspace side.
+    pub resolution: u32,
+    /// Horizontal margin around start and goals, metres (at least this, more for long moves).
+    pub margin_m: f32,
+    /// Head room above the higher of start and goal, metres.
+    pub headroom_m: f32,
+    /// Contact tolerance: how far the body may sink into its support (metres).
+    pub contact_tolerance_m: f32,
+    /// Treat objects as solid down to their support along −up (hidden volume is occupied).
+    pub solidify_objects: bool,
+    /// Ignore hazards (the `no-semantics` ablation).
+    pub ignore_semantics: bool,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            resolution: 96,
+            margin_m: 0.25,
+            headroom_m: 0.35,
+            contact_tolerance_m: 0.01,
+            solidify_objects: true,
+            ignore_semantics: false,
+        }
+    }
+}
+
+/// Why no world could be built. Each says how to fix it.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum WorldError {
+    /// The annotation names no object: click one of its points (or set `object`).
+    #[error("no object selected: choose the object to move")]
+    NoObject,
+    /// The object label has no valid point in the point map.
+    #[error("object label {0} has no valid point in the point map")]
+    EmptyObject(u16),
+    /// No goal: click a surface point (or pass --goal / --goal-pixel).
+    #[error("no goal set: click a surface point for the object to go to")]
+    NoGoal,
+    /// A goal pixel outside the image or on an invalid point.
+    #[error("goal {index}: {why}")]
+    BadGoal { index: usize, why: String },
+}
+
+/// Timings of the build, milliseconds.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct WorldTiming {
+    pub occupancy_ms: f64,
+    pub edt_ms: f64,
+    pub total_ms: f64,
+}
+
+/// The planning world for one scene + annotation.
+#[derive(Clone, Debug)]
+pub struct WorldState {
+    pub grid: Grid,
+    pub config: WorldConfig,
+    /// Object label id.
+    pub object: u16,
+    /// Start centroid q_s, grid frame.
+    pub start: Vec3,
+    /// Goal centroids (object resting on the goal surface), grid frame.
+    pub goals: Vec<Vec3>,
+    /// The goal surface points as given, grid frame.
+    pub goal_surfaces: Vec<Vec3>,
+    /// Body bounding box relative to the centroid, grid frame (min, max corners).
+    pub body_min: Vec3,
+    pub body_max: Vec3,
+    /// Object points relative to the centroid, grid frame (for exact body checks).
+    pub body_points: Vec<Vec3>,
+    /// Configuration-space occupancy (body would overlap an obstacle).
+    pub occupied: Vec<bool>,
+    /// Signed C-space distance to obstacles, metres (negative inside).
+    pub d_obs: Vec<f32>,
+    /// C-space distance to hazards, metres (`f32::INFINITY` where there are none).
+    pub d_haz: Vec<f32>,
+    /// Risk of the nearest hazard.
+    pub risk: Vec<f32>,
+    /// Height above the start along up, metres: (q − q_s)·a.
+    pub lift: Vec<f32>,
+    /// Obstacle points (grid frame) bucketed by voxel, for exact body checks.
+    pub obstacle_points: PointBuckets,
+    /// Hazard points (grid frame) with their risk, bucketed by voxel.
+    pub hazard_points: PointBuckets,
+    pub timing: WorldTiming,
+}
+
+/// Resolves a goal to a surface point in the scene frame.
+pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Vec3, WorldError> {
+    if let Some(p) = goal.point {
+        let v = vec3(p);
+        if v.iter().all(|c| c.is_finite()) {
+            return Ok(v);
+        }
+        return Err(WorldError::BadGoal { index, why: "goal point is not finite".into() });
+    }
+    let Some([u, v]) = goal.pixel else {
+        return Err(WorldError::BadGoal { index, why: "goal has neither pixel nor point".into() });
+    };
+    if u as usize >= scene.width || v as usize >= scene.height {
+        return Err(WorldError::BadGoal {
+            index,
+            why: format!("pixel ({u}, {v}) is outside the {}x{} image", scene.width, scene.height),
+        });
+    }
+    // The clicked pixel, or the nearest valid pixel within a few pixels.
+    for r in 0..=4i64 {
+        for dv in -r..=r {
+            for du in -r..=r {
+                let (x, y) = (u as i64 + du, v as i64 + dv);
+                if x < 0 || y < 0 {
+                    continue;
+                }
+                if let Some(p) = scene.point_at(x as u32, y as u32) {
+                    return Ok(p);
+                }
+            }
+        }
+    }
+    Err(WorldError::BadGoal { index, why: format!("no valid 3D point at pixel ({u}, {v})") })
+}
+
+impl WorldState {
+    /// Builds the world: grid, C-space occupancy, EDTs, risk and lift fields.
+    pub fn build(scene: &Scene, annotation: &Annotation, config: &WorldConfig) -> Result<WorldState, WorldError> {
+        let t0 = Instant::now();
+        let object = annotation.object.ok_or(WorldError::NoObject)?;
+        if annotation.goals.is_empty() {
+            return Err(WorldError::NoGoal);
+        }
+        let rot = Grid::frame_for_up(&scene.up);
+        let (roles, risks) = resolve_pixel_roles(scene, annotation);
+
+        // Object points and centroid.
+        let obj_idx: Vec<usize> = scene.valid_indices().filter(|&i| scene.label_map[i] == object).collect();
+        if obj_idx.is_empty() {
+            return Err(WorldError::EmptyObject(object));
+        }
+        let obj_pts: Vec<Vec3> = obj_idx.iter().map(|&i| rot * vec3(scene.points[i])).collect();
+        let start = obj_pts.iter().sum::<Vec3>() / obj_pts.len() as f32;
+        let mut body_min = Vec3::repeat(f32::INFINITY);
+        let mut body_max = Vec3::repeat(f32::NEG_INFINITY);
+        for p in &obj_pts {
+            body_min = body_min.inf(&(p - start));
+            body_max = body_max.sup(&(p - start));
+        }
+        let body_points: Vec<Vec3> = obj_pts.iter().map(|p| p - start).collect();
+
+        // Goals: the object resting on the goal surface point.
+        let mut goals = Vec::new();
+        let mut goal_surfaces = Vec::new();
+        for (i, g) in annotation.goals.iter().enumerate() {
+            let s = rot * goal_surface_point(scene, g, i)?;
+            goal_surfaces.push(s);
+            goals.push(Vec3::new(s.x, s.y, s.z - body_min.z));
+        }
+
+        // Workspace bounds (grid frame).
+        let mut lo = start;
+        let mut hi = start;
+        for g in &goals {
+            lo = lo.inf(g);
+            hi = hi.sup(g);
+        }
+        let span = (hi - lo).xy().norm();
+        let margin = config.margin_m.max(0.4 * span);
+        let reach = body_max.sup(&(-body_min)).xy().norm();
+        lo.x -= margin + reach;
+        lo.y -= margin + reach;
+        hi.x += margin + reach;
+        hi.y += margin + reach;
+        lo.z = lo.z + body_min.z - 0.06;
+        hi.z += config.headroom_m + body_max.z;
+        let extent = hi - lo;
+        let longest = extent.max();
+        let res = config.resolution.max(8) as f32;
+        let cell = longest / res;
+        let dims = [
+            ((extent.x / cell).ceil() as usize).max(2),
+            ((extent.y / cell).ceil() as usize).max(2),
+            ((extent.z / cell).ceil() as usize).max(2),
+        ];
+        let grid = Grid { dims, cell, origin: lo, grid_from_scene: rot };
+        let n = grid.len();
+
+        // Obstacle and hazard voxels from points.
+        let mut obstacle_voxel = vec![false; n];
+        let mut solid_column = vec![false; n];
+        let mut hazard_risk = vec![0f32; n];
+        let mut obstacle_points = Vec::new();
+        let mut hazard_points = Vec::new();
+        let mut push_point = |p: Vec3, role: Role, risk: f32| {
+            let Some(c) = grid.cell_of(&p) else { return };
+            let idx = grid.index(c[0], c[1], c[2]);
+            obstacle_voxel[idx] = true;
+            obstacle_points.push(p);
+            if config.solidify_objects && !matches!(role, Role::SupportSurface | Role::Background) {
+                solid_column[idx] = true;
+            }
+            if role.is_hazard() && risk > 0.0 && !config.ignore_semantics {
+                hazard_risk[idx] = hazard_risk[idx].max(risk);
+                hazard_points.push((p, risk));
+            }
+        };
+        for i in scene.valid_indices() {
+            if scene.label_map[i] == object || roles[i] == Role::ManipulableObject {
+                continue;
+            }
+            push_point(rot * vec3(scene.points[i]), roles[i], risks[i]);
+        }
+        for p in &scene.extra_points {
+            push_point(rot * vec3(*p), Role::Obstacle, 0.0);
+        }
+        if config.solidify_objects {
+            extrude_down(&grid, &mut obstacle_voxel, &solid_column);
+        }
+
+        // C-space: dilate by the body box (bottom raised by the contact tolerance).
+        let tol = config.contact_tolerance_m.max(0.0);
+        let dil_min = Vec3::new(body_min.x, body_min.y, (body_min.z + tol).min(0.0));
+        let window = |a: usize| -> (i64, i64) {
+            // q is blocked by obstacle voxel o when o − q ∈ [dil_min, body_max] (per axis).
+            let lo = (dil_min[a] / cell).round() as i64;
+            let hi = (body_max[a] / cell).round() as i64;
+            (lo, hi)
+        };
+        let windows = [window(0), window(1), window(2)];
+        let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
+        let hazard_c = dilate_max(&grid, &hazard_risk, windows);
+        let t_occ = t0.elapsed().as_secs_f64() * 1e3;
+
+        // Signed distance to C-obstacles, distance to C-hazards.
+        let t1 = Instant::now();
+        let outside = edt(dims, &occupied, false).sq_dist;
+        let free: Vec<bool> = occupied.iter().map(|o| !o).collect();
+        let inside = edt(dims, &free, false).sq_dist;
+        let half = 0.5 * cell;
+        let d_obs: Vec<f32> = (0..n)
+            .map(|i| {
+                if occupied[i] {
+                    -(inside[i].sqrt() * cell - half).max(0.0)
+                } else if outside[i].is_finite() {
+                    outside[i].sqrt() * cell - half
+                } else {
+                    1.0e3
+                }
+            })
+            .collect();
+        let hazard_site: Vec<bool> = hazard_c.iter().map(|&r| r > 0.0).collect();
+        let (d_haz, risk) = if hazard_site.iter().any(|&s| s) {
+            let dt = edt(dims, &hazard_site, true);
+            let nearest = dt.nearest.unwrap_or_default();
+            let d: Vec<f32> = dt.sq_dist.iter().map(|&s| (s.sqrt() * cell - half).max(0.0)).collect();
+            let r: Vec<f32> = nearest
+                .iter()
+                .map(|&j| if j == super::edt::NO_SITE { 0.0 } else { hazard_c[j as usize] })
+                .collect();
+            (d, r)
+        } else {
+            (vec![f32::INFINITY; n], vec![0.0; n])
+        };
+        let lift: Vec<f32> = (0..n)
+            .map(|i| grid.center_in_grid(grid.coords(i)).z - start.z)
+            .collect();
+        let t_edt = t1.elapsed().as_secs_f64() * 1e3;
+
+        let obstacle_points = PointBuckets::new(&grid, obstacle_points.into_iter().map(|p| (p, 0.0)).collect());
+        let hazard_points = PointBuckets::new(&grid, hazard_points);
+
+        Ok(WorldState {
+            grid,
+            config: *config,
+            object,
+            start,
+            goals,
+            goal_surfaces,
+            body_min,
+            body_max,
+            body_points,
+            occupied,
+            d_obs,
+            d_haz,
+            risk,
+            lift,
+            obstacle_points,
+            hazard_points,
+            timing: WorldTiming { occupancy_ms: t_occ, edt_ms: t_edt, total_ms: t0.elapsed().as_secs_f64() * 1e3 },
+        })
+    }
+
+    /// Whether the centroid at a grid-frame point is in free C-space (nearest voxel).
+    pub fn is_free(&self, p_grid: &Vec3) -> bool {
+        match self.grid.cell_of(p_grid) {
+            Some(c) => !self.occupied[self.grid.index(c[0], c[1], c[2])],
+            None => false,
+        }
+    }
+
+}
+
+/// Points (grid frame, with a value such as risk) bucketed by voxel in CSR layout, for
+/// box queries in time proportional to the points near the box.
+#[derive(Clone, Debug, Default)]
+pub struct PointBuckets {
+    dims: [usize; 3],
+    points: Vec<(Vec3, f32)>,
+    /// `start[v]..start[v + 1]` are the points of voxel `v`.
+    start: Vec<u32>,
+    grid: Option<Grid>,
+}
+
+impl PointBuckets {
+    /// Buckets `points` (clamped into the grid).
+    pub fn new(grid: &Grid, points: Vec<(Vec3, f32)>) -> Self {
+        let n = grid.len();
+        let cells: Vec<usize> = points
+            .iter()
+            .map(|(p, _)| {
+                let c = grid.cell_clamped(p);
+                grid.index(c[0], c[1], c[2])
+            })
+            .collect();
+        let mut start = vec![0u32; n + 1];
+        for &c in &cells {
+            start[c + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut sorted = vec![(Vec3::zeros(), 0.0); points.len()];
+        for (p, &c) in points.into_iter().zip(&cells) {
+            sorted[fill[c] as usize] = p;
+            fill[c] += 1;
+        }
+        Self { dims: grid.dims, points: sorted, start, grid: Some(grid.clone()) }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether there is no point.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// All points.
+    pub fn all(&self) -> &[(Vec3, f32)] {
+        &self.points
+    }
+
+    /// Points in voxels overlapping the grid-frame box `[lo, hi]`.
+    pub fn in_box(&self, lo: &Vec3, hi: &Vec3) -> impl Iterator<Item = &(Vec3, f32)> {
+        let grid = self.grid.as_ref();
+        let (a, b) = match grid {
+            Some(g) => (g.cell_clamped(lo), g.cell_clamped(hi)),
+            None => ([1, 1, 1], [0, 0, 0]),
+        };
+        let nx = self.dims[0];
+        let ny = self.dims[1];
+        (a[2]..=b[2]).flat_map(move |k| {
+            (a[1]..=b[1]).flat_map(move |j| {
+                let i0 = (k * ny + j) * nx + a[0];
+                let i1 = (k * ny + j) * nx + b[0];
+                let s = self.start[i0] as usize;
+                let e = self.start[i1 + 1] as usize;
+                self.points[s..e].iter()
+            })
+        })
+    }
+}
+
+/// Fills each column below a solid (object) voxel down to the next occupied voxel.
+fn extrude_down(grid: &Grid, occ: &mut [bool], solid: &[bool]) {
+    let [nx, ny, nz] = grid.dims;
+    for j in 0..ny {
+        for i in 0..nx {
+            let mut filling = false;
+            for k in (0..nz).rev() {
+                let idx = grid.index(i, j, k);
+                if solid[idx] {
+                    filling = true;
+                } else if occ[idx] {
+                    filling = false;
+                } else if filling {
+                    occ[idx] = true;
+                }
+            }
+        }
+    }
+}
+
+/// `out[q] = OR occ[q + o]` for offsets `o` in the per-axis windows (separable).
+fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool> {
+    let as_f: Vec<f32> = occ.iter().map(|&o| if o { 1.0 } else { 0.0 }).collect();
+    dilate_max(grid, &as_f, windows).into_iter().map(|v| v > 0.0).collect()
+}
+
+/// `out[q] = max v[q + o]` for offsets `o` in the per-axis windows (separable, O(n·w)).
+fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
+    let mut cur = v.to_vec();
+    let dims = grid.dims;
+    let strides = [1usize, dims[0], dims[0] * dims[1]];
+    for a in 0..3 {
+        let (wlo, whi) = windows[a];
+        if wlo == 0 && whi == 0 {
+            continue;
+        }
+        let mut next = vec![0f32; cur.len()];
+        let len = dims[a] as i64;
+        for (idx, out) in next.iter_mut().enumerate() {
+            let c = grid.coords(idx)[a] as i64;
+            let base = idx - c as usize * strides[a];
+            let from = (c + wlo).max(0);
+            let to = (c + whi).min(len - 1);
+            let mut m = 0f32;
+            let mut t = from;
+            while t <= to {
+                let x = cur[base + t as usize * strides[a]];
+                if x > m {
+                    m = x;
+                }
+                t += 1;
+            }
+            *out = m;
+        }
+        cur = next;
+    }
+    cur
+}
