@@ -28,7 +28,7 @@ pub mod scene;
 pub mod synth;
 pub mod world;
 
-#[cfg(all(feature = "viewer", any()))]
+#[cfg(feature = "viewer")]
 pub mod app;
 
 pub use plan::{Plan, PlanOutcome, PlanRequest, Planner, Variant, Weights};

@@ -7,7 +7,7 @@ mod import;
 mod inspect;
 mod plan;
 mod synth;
-#[cfg(all(feature = "viewer", any()))]
+#[cfg(feature = "viewer")]
 mod view;
 
 use clap::{Parser, Subcommand};
@@ -39,10 +39,10 @@ enum Command {
     #[command(subcommand)]
     Export(export::Export),
     /// Open the interactive editor on a scene, a MoGe folder, or a folder of scenes.
-    #[cfg(all(feature = "viewer", any()))]
+    #[cfg(feature = "viewer")]
     View(view::View),
     /// Run the editor windowless with a script (screenshots, plans, exports).
-    #[cfg(all(feature = "viewer", any()))]
+    #[cfg(feature = "viewer")]
     Headless(view::Headless),
 }
 
@@ -56,21 +56,21 @@ impl Cli {
             Some(Command::Plan(c)) => c.run(),
             Some(Command::Bench(c)) => c.run(),
             Some(Command::Export(c)) => c.run(),
-            #[cfg(all(feature = "viewer", any()))]
+            #[cfg(feature = "viewer")]
             Some(Command::View(c)) => c.run(),
-            #[cfg(all(feature = "viewer", any()))]
+            #[cfg(feature = "viewer")]
             Some(Command::Headless(c)) => c.run(),
             None => default_action(),
         }
     }
 }
 
-#[cfg(all(feature = "viewer", any()))]
+#[cfg(feature = "viewer")]
 fn default_action() -> anyhow::Result<()> {
     view::View::default_scene().run()
 }
 
-#[cfg(not(all(feature = "viewer", any())))]
+#[cfg(not(feature = "viewer"))]
 fn default_action() -> anyhow::Result<()> {
     anyhow::bail!("this build has no editor (feature `viewer` is off); see `optiworld --help`")
 }

@@ -1,0 +1,44 @@
+//! Benchmark annotation sessions (OptiBench-I2V style): per-example status and the
+//! benchmark manifest (one JSONL line per example with its annotation).
+
+use std::path::Path;
+
+use crate::scene::{Annotation, Scene};
+
+/// Whether an example is annotated and valid: object, goal and instruction set, and (for
+/// the open scene) a plan found. Other scenes are judged from their saved annotation.
+pub fn example_status(path: &Path, open: Option<(&Annotation, bool)>) -> bool {
+    match open {
+        Some((a, planned)) => a.is_complete() && planned,
+        None => {
+            let ann = path.join("annotation.json");
+            Annotation::load(&ann).map(|a| a.is_complete()).unwrap_or(false)
+        }
+    }
+}
+
+/// Writes `manifest.jsonl`: one line per scene with its name, path, image and annotation.
+pub fn write_manifest(paths: &[std::path::PathBuf], out: &Path) -> Result<usize, String> {
+    let mut text = String::new();
+    let mut n = 0;
+    for p in paths {
+        let line = match Scene::load(p) {
+            Ok(scene) => serde_json::json!({
+                "scene": scene.name,
+                "path": p.display().to_string(),
+                "image": scene.dir.join(&scene.manifest.image).display().to_string(),
+                "width": scene.width,
+                "height": scene.height,
+                "object": scene.annotation.object.and_then(|o| scene.label(o)).map(|l| l.name.clone()),
+                "complete": scene.annotation.is_complete(),
+                "annotation": scene.annotation,
+            }),
+            Err(e) => serde_json::json!({ "path": p.display().to_string(), "error": e.to_string() }),
+        };
+        text.push_str(&line.to_string());
+        text.push('\n');
+        n += 1;
+    }
+    crate::scene::annotation::write_atomic(out, text.as_bytes()).map_err(|e| e.to_string())?;
+    Ok(n)
+}

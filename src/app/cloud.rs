@@ -1,0 +1,189 @@
+//! The scene's point map drawn as one mesh: a vertex per valid pixel, two triangles per
+//! pixel quad whose corners are valid and depth-continuous (relative depth jump under 4 %),
+//! unlit with per-vertex colours — a single draw however many points. Colours follow the
+//! colour mode (photo, role, risk, cost) and are rewritten in place when it changes;
+//! painted hazard pixels are tinted in every mode.
+
+use std::sync::Arc;
+
+use bevy::asset::RenderAssetUsages;
+use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::prelude::*;
+
+use super::convert::arr_to_bevy;
+use super::state::{ColorMode, Edit, PlanState, Session, ViewSettings};
+use crate::editing::slice::heat_color;
+use crate::math::vec3;
+use crate::scene::{Role, Scene};
+use crate::world::roles::resolve_pixel_roles;
+
+/// Marks the point-cloud entity.
+#[derive(Component)]
+pub struct PointCloud {
+    /// Vertex index → pixel index.
+    pixels: Vec<u32>,
+    mesh: Handle<Mesh>,
+    scene_generation: u64,
+    colored: Option<(ColorMode, u64, u64)>,
+}
+
+fn srgb_to_linear(c: u8) -> f32 {
+    let v = c as f32 / 255.0;
+    if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
+}
+
+/// Builds the mesh of `scene`: positions (Bevy world) and the vertex → pixel map.
+pub fn build_mesh(scene: &Scene) -> (Mesh, Vec<u32>) {
+    let (w, h) = (scene.width, scene.height);
+    let mut vertex_of = vec![u32::MAX; w * h];
+    let mut positions = Vec::new();
+    let mut pixels = Vec::new();
+    for i in scene.valid_indices() {
+        vertex_of[i] = positions.len() as u32;
+        positions.push(arr_to_bevy(scene.points[i]).to_array());
+        pixels.push(i as u32);
+    }
+    let z = |i: usize| scene.points[i][2];
+    let continuous = |a: usize, b: usize| {
+        let (za, zb) = (z(a), z(b));
+        (za - zb).abs() < 0.04 * za.min(zb)
+    };
+    let mut indices = Vec::new();
+    for y in 0..h.saturating_sub(1) {
+        for x in 0..w.saturating_sub(1) {
+            let (a, b, c, d) = (y * w + x, y * w + x + 1, (y + 1) * w + x, (y + 1) * w + x + 1);
+            let ok = |i: usize| vertex_of[i] != u32::MAX;
+            // Triangle a-c-b and b-c-d (counter-clockwise as seen from the camera in Bevy's frame).
+            if ok(a) && ok(b) && ok(c) && continuous(a, b) && continuous(a, c) && continuous(b, c) {
+                indices.extend_from_slice(&[vertex_of[a], vertex_of[c], vertex_of[b]]);
+            }
+            if ok(b) && ok(c) && ok(d) && continuous(b, d) && continuous(c, d) && continuous(b, c) {
+                indices.extend_from_slice(&[vertex_of[b], vertex_of[c], vertex_of[d]]);
+            }
+        }
+    }
+    let n = positions.len();
+    let mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
+        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, vec![[1.0f32, 1.0, 1.0, 1.0]; n])
+        .with_inserted_indices(Indices::U32(indices));
+    (mesh, pixels)
+}
+
+/// Colours per vertex for a colour mode (linear RGBA).
+pub fn vertex_colors(scene: &Scene, edit: &Edit, plan: &PlanState, mode: ColorMode, pixels: &[u32]) -> Vec<[f32; 4]> {
+    let (roles, risks) = resolve_pixel_roles(scene, &edit.annotation);
+    let mut painted = vec![false; scene.width * scene.height];
+    for s in &edit.annotation.hazard_strokes {
+        for &p in &s.pixels {
+            if let Some(v) = painted.get_mut(p as usize) {
+                *v = !s.erase;
+            }
+        }
+    }
+    let cost = (mode == ColorMode::Cost).then(|| cost_values(scene, plan, pixels)).flatten();
+    pixels
+        .iter()
+        .enumerate()
+        .map(|(v, &p)| {
+            let p = p as usize;
+            let mut c = match mode {
+                ColorMode::Photo => {
+                    let px = scene.image.as_raw();
+                    [srgb_to_linear(px[p * 3]), srgb_to_linear(px[p * 3 + 1]), srgb_to_linear(px[p * 3 + 2])]
+                }
+                ColorMode::Role => roles[p].color().map(srgb_to_linear),
+                ColorMode::Risk => {
+                    let r = if roles[p].is_hazard() { risks[p] } else { 0.0 };
+                    heat_color(r).map(|x| x * x)
+                }
+                ColorMode::Cost => match &cost {
+                    Some(values) => heat_color(values[v]).map(|x| x * x),
+                    None => [0.2, 0.2, 0.2],
+                },
+            };
+            if painted[p] && roles[p].is_hazard() && mode == ColorMode::Photo {
+                c = [0.5 * c[0] + 0.5 * 0.85, 0.5 * c[1] * 0.3, 0.5 * c[2] * 0.3];
+            }
+            if roles[p] == Role::ManipulableObject && mode == ColorMode::Photo {
+                c = [c[0] * 0.7, c[1] * 0.7 + 0.15, c[2] * 0.7 + 0.3];
+            }
+            [c[0], c[1], c[2], 1.0]
+        })
+        .collect()
+}
+
+/// The normalised cost of placing the object on each point (V without the goal term,
+/// sampled where the object's centroid would be when resting there).
+fn cost_values(scene: &Scene, plan: &PlanState, pixels: &[u32]) -> Option<Vec<f32>> {
+    let (world, field) = (plan.world.as_ref()?, plan.field.as_ref()?);
+    let lift = -world.body_min.z + world.grid.cell;
+    let raw: Vec<f32> = pixels
+        .iter()
+        .map(|&p| {
+            let mut q = world.grid.to_grid(&vec3(scene.points[p as usize]));
+            q.z += lift;
+            world.grid.sample(&field.potential, &q)
+        })
+        .collect();
+    let max = legend_max(field.potential.iter().copied());
+    Some(raw.into_iter().map(|v| (v / max).clamp(0.0, 1.0)).collect())
+}
+
+/// A robust top of the colour scale (the 98th percentile of positive values).
+pub fn legend_max(values: impl Iterator<Item = f32>) -> f32 {
+    let mut v: Vec<f32> = values.filter(|x| x.is_finite() && *x > 0.0).collect();
+    if v.is_empty() {
+        return 1.0;
+    }
+    let k = ((v.len() - 1) as f32 * 0.98) as usize;
+    let (_, kth, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+    kth.max(1e-6)
+}
+
+/// Rebuilds the mesh when another scene opens and recolours it when needed.
+pub fn update_point_cloud(
+    mut commands: Commands,
+    session: Res<Session>,
+    edit: Res<Edit>,
+    plan: Res<PlanState>,
+    view: Res<ViewSettings>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut clouds: Query<(Entity, &mut PointCloud)>,
+) {
+    let Some(scene): Option<&Arc<Scene>> = session.scene.as_ref() else {
+        for (e, _) in &clouds {
+            commands.entity(e).despawn();
+        }
+        return;
+    };
+    let mut found = false;
+    for (e, mut cloud) in &mut clouds {
+        if cloud.scene_generation != session.generation {
+            commands.entity(e).despawn();
+            continue;
+        }
+        found = true;
+        let cost_gen = if view.color_mode == ColorMode::Cost { plan.result_generation } else { 0 };
+        let key = (view.color_mode, edit.revision, cost_gen);
+        if cloud.colored != Some(key) {
+            let colors = vertex_colors(scene, &edit, &plan, view.color_mode, &cloud.pixels);
+            if let Some(mut mesh) = meshes.get_mut(&cloud.mesh) {
+                mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colors);
+            }
+            cloud.colored = Some(key);
+        }
+    }
+    if !found {
+        let (mesh, pixels) = build_mesh(scene);
+        let handle = meshes.add(mesh);
+        let material = materials.add(StandardMaterial { base_color: Color::WHITE, unlit: true, cull_mode: None, ..default() });
+        commands.spawn((
+            Mesh3d(handle.clone()),
+            MeshMaterial3d(material),
+            Transform::IDENTITY,
+            PointCloud { pixels, mesh: handle, scene_generation: session.generation, colored: None },
+        ));
+    }
+}

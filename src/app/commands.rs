@@ -1,0 +1,298 @@
+//! Editor commands: everything a panel, a shortcut, a click or a headless script wants
+//! done goes through [`EditorCommand`], applied in one place ([`apply_commands`]), so
+//! the UI and scripts share one code path and every edit lands in the undo history.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use bevy::prelude::*;
+
+use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
+use crate::plan::Variant;
+use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Role, Scene};
+
+/// A request to change the editor's state.
+#[derive(Message, Clone, Debug)]
+pub enum EditorCommand {
+    SelectObject(u16),
+    /// Set the goal to a surface pixel/point; `add` keeps the other goals.
+    SetGoal { goal: Goal, add: bool },
+    ClearGoals,
+    /// Paint (or erase) hazard on point-map pixels.
+    Paint { pixels: Vec<u32>, role: Role, risk: f32, erase: bool },
+    SetWeight { name: String, value: f32 },
+    SetVariant(Variant),
+    SetGoalIndex(usize),
+    SetInstruction(String),
+    SetLabel { id: u16, role: Option<Role>, risk: Option<f32> },
+    ReplaceAnnotation(Box<Annotation>, String),
+    Undo,
+    Redo,
+    Save,
+    /// Save the annotation to another file.
+    SaveAs(PathBuf),
+    LoadAnnotation(PathBuf),
+    OpenScene(usize),
+    NextScene,
+    PreviousScene,
+    SetTool(Tool),
+    SetColorMode(ColorMode),
+    SetLandscape(LandscapeMode),
+    SetFrame(usize),
+    TogglePlay,
+    /// Keep the current plan on screen beside new ones.
+    PinPlan,
+    ClearPinned,
+}
+
+/// Loads scene `index` of the session.
+pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, index: usize) {
+    let Some(path) = session.paths.get(index).cloned() else { return };
+    session.current = index;
+    session.generation += 1;
+    *plan = PlanState::default();
+    edit.history.clear();
+    edit.dirty = false;
+    edit.revision += 1;
+    edit.goal_index = 0;
+    match Scene::load(&path) {
+        Ok(scene) => {
+            let mut annotation = scene.annotation.clone();
+            // Crash recovery: a newer autosave beside the annotation wins, and says so.
+            let auto = autosave_path(&scene.annotation_path);
+            if let Ok(text) = std::fs::read_to_string(&auto)
+                && let Ok(recovered) = serde_json::from_str::<Annotation>(&text)
+                && recovered != annotation
+            {
+                annotation = recovered;
+                edit.dirty = true;
+                edit.message = format!("recovered unsaved edits from {}", auto.display());
+            } else {
+                edit.message = format!("opened {}", path.display());
+            }
+            edit.annotation = annotation;
+            session.scene = Some(Arc::new(scene));
+            session.load_error = None;
+        }
+        Err(e) => {
+            session.scene = None;
+            session.load_error = Some(e.to_string());
+            edit.message = format!("cannot open scene: {e}");
+        }
+    }
+}
+
+/// Where unsaved edits are autosaved.
+pub fn autosave_path(annotation: &std::path::Path) -> PathBuf {
+    let name = annotation.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    annotation.with_file_name(format!(".{name}.autosave"))
+}
+
+/// Applies every pending command.
+pub fn apply_commands(
+    mut commands: MessageReader<EditorCommand>,
+    mut session: ResMut<Session>,
+    mut edit: ResMut<Edit>,
+    mut view: ResMut<ViewSettings>,
+    mut plan: ResMut<PlanState>,
+) {
+    for cmd in commands.read() {
+        apply_one(cmd.clone(), &mut session, &mut edit, &mut view, &mut plan);
+    }
+}
+
+fn apply_one(cmd: EditorCommand, session: &mut Session, edit: &mut Edit, view: &mut ViewSettings, plan: &mut PlanState) {
+    let mut next = edit.annotation.clone();
+    let what: &str = match cmd {
+        EditorCommand::SelectObject(id) => {
+            next.object = Some(id);
+            "select object"
+        }
+        EditorCommand::SetGoal { goal, add } => {
+            if !add {
+                next.goals.clear();
+            }
+            next.goals.push(goal);
+            if !add {
+                edit.goal_index = 0;
+            }
+            "set goal"
+        }
+        EditorCommand::ClearGoals => {
+            next.goals.clear();
+            edit.goal_index = 0;
+            "clear goals"
+        }
+        EditorCommand::Paint { pixels, role, risk, erase } => {
+            if pixels.is_empty() {
+                return;
+            }
+            next.hazard_strokes.push(HazardStroke { role, risk, erase, pixels });
+            if erase { "erase paint" } else { "paint hazard" }
+        }
+        EditorCommand::SetWeight { name, value } => {
+            if let Err(e) = next.weights.set(&name, value) {
+                edit.message = e.to_string();
+                return;
+            }
+            "change weight"
+        }
+        EditorCommand::SetVariant(v) => {
+            edit.variant = v;
+            edit.revision += 1;
+            return;
+        }
+        EditorCommand::SetGoalIndex(i) => {
+            edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
+            edit.revision += 1;
+            return;
+        }
+        EditorCommand::SetInstruction(text) => {
+            next.instruction = text;
+            "edit instruction"
+        }
+        EditorCommand::SetLabel { id, role, risk } => {
+            let entry = next.label_overrides.entry(id).or_insert_with(LabelOverride::default);
+            if role.is_some() {
+                entry.role = role;
+            }
+            if let Some(r) = risk {
+                entry.risk = Some(r.clamp(0.0, 1.0));
+            }
+            "edit label"
+        }
+        EditorCommand::ReplaceAnnotation(a, why) => {
+            next = *a;
+            edit.message = why;
+            "load annotation"
+        }
+        EditorCommand::Undo => {
+            let mut a = edit.annotation.clone();
+            edit.message = match edit.history.undo(&mut a) {
+                Some(w) => format!("undid {w}"),
+                None => "nothing to undo".into(),
+            };
+            edit.annotation = a;
+            edit.dirty = true;
+            edit.revision += 1;
+            return;
+        }
+        EditorCommand::Redo => {
+            let mut a = edit.annotation.clone();
+            edit.message = match edit.history.redo(&mut a) {
+                Some(w) => format!("redid {w}"),
+                None => "nothing to redo".into(),
+            };
+            edit.annotation = a;
+            edit.dirty = true;
+            edit.revision += 1;
+            return;
+        }
+        EditorCommand::Save => {
+            if let Some(scene) = &session.scene {
+                save_to(edit, &scene.annotation_path.clone());
+            }
+            return;
+        }
+        EditorCommand::SaveAs(path) => {
+            save_to(edit, &path);
+            return;
+        }
+        EditorCommand::LoadAnnotation(path) => {
+            match Annotation::load(&path) {
+                Ok(a) => apply_one(EditorCommand::ReplaceAnnotation(Box::new(a), format!("loaded {}", path.display())), session, edit, view, plan),
+                Err(e) => edit.message = e.to_string(),
+            }
+            return;
+        }
+        EditorCommand::OpenScene(i) => {
+            open_scene(session, edit, plan, i);
+            view.pinned.clear();
+            return;
+        }
+        EditorCommand::NextScene => {
+            let n = session.paths.len();
+            if n > 1 {
+                let i = (session.current + 1) % n;
+                apply_one(EditorCommand::OpenScene(i), session, edit, view, plan);
+            }
+            return;
+        }
+        EditorCommand::PreviousScene => {
+            let n = session.paths.len();
+            if n > 1 {
+                let i = (session.current + n - 1) % n;
+                apply_one(EditorCommand::OpenScene(i), session, edit, view, plan);
+            }
+            return;
+        }
+        EditorCommand::SetTool(t) => {
+            view.tool = t;
+            return;
+        }
+        EditorCommand::SetColorMode(m) => {
+            view.color_mode = m;
+            return;
+        }
+        EditorCommand::SetLandscape(m) => {
+            view.landscape = m;
+            return;
+        }
+        EditorCommand::SetFrame(f) => {
+            view.frame = f;
+            view.playing = false;
+            return;
+        }
+        EditorCommand::TogglePlay => {
+            view.playing = !view.playing;
+            view.play_time = 0.0;
+            return;
+        }
+        EditorCommand::PinPlan => {
+            if let Some(p) = &plan.plan {
+                let palette = [[0.9, 0.3, 0.9], [0.3, 0.9, 0.9], [0.9, 0.9, 0.3], [0.5, 0.6, 1.0], [1.0, 0.5, 0.3]];
+                let c = palette[view.pinned.len() % palette.len()];
+                let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
+                view.pinned.push((name, p.clone(), c));
+            }
+            return;
+        }
+        EditorCommand::ClearPinned => {
+            view.pinned.clear();
+            return;
+        }
+    };
+    let mut current = edit.annotation.clone();
+    if edit.history.apply(what, &mut current, next) {
+        edit.annotation = current;
+        edit.dirty = true;
+        edit.revision += 1;
+        edit.message = what.to_string();
+    }
+}
+
+fn save_to(edit: &mut Edit, path: &std::path::Path) {
+    match edit.annotation.save(path) {
+        Ok(()) => {
+            edit.dirty = false;
+            let _ = std::fs::remove_file(autosave_path(path));
+            edit.message = format!("saved {}", path.display());
+        }
+        Err(e) => edit.message = format!("save failed: {e}"),
+    }
+}
+
+/// Writes unsaved edits to the autosave file every few seconds.
+pub fn autosave(time: Res<Time>, session: Res<Session>, mut edit: ResMut<Edit>) {
+    edit.autosave_timer += time.delta_secs();
+    if edit.autosave_timer < 5.0 || !edit.dirty {
+        return;
+    }
+    edit.autosave_timer = 0.0;
+    if let Some(scene) = &session.scene {
+        let path = autosave_path(&scene.annotation_path);
+        if let Ok(text) = serde_json::to_string_pretty(&edit.annotation) {
+            let _ = crate::scene::annotation::write_atomic(&path, text.as_bytes());
+        }
+    }
+}

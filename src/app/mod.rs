@@ -1,0 +1,320 @@
+//! The editor: Bevy + egui plugins over the planner core (no planning maths here).
+//!
+//! [`EditorPlugin`] holds everything the editor does and runs the same with a window
+//! ([`run_editor`]) or without one ([`headless::run_headless`], rendering offscreen into an
+//! image). Systems are ordered Input → Commands → Plan → Visualise → Ui.
+
+pub mod benchmark;
+pub mod camera;
+pub mod cloud;
+pub mod commands;
+pub mod convert;
+pub mod headless;
+pub mod input;
+pub mod landscape;
+pub mod overlay;
+pub mod planning;
+pub mod state;
+pub mod tools;
+pub mod ui;
+
+use std::path::PathBuf;
+
+use bevy::camera::Viewport;
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+use bevy::window::{PrimaryWindow, WindowCloseRequested};
+use bevy_egui::input::{egui_wants_any_keyboard_input, egui_wants_any_pointer_input};
+use bevy_egui::{EguiPlugin, EguiPrimaryContextPass};
+
+use camera::{CameraCommand, OrbitCamera};
+use commands::{EditorCommand, open_scene};
+use state::{Edit, PlanState, Session, ViewSettings};
+
+/// Export and file actions (they may open native dialogs, so they are not edits).
+#[derive(Message, Clone, Debug)]
+pub enum ExportRequest {
+    /// Export DaS inputs to a folder (a dialog asks when `None`).
+    Das(Option<PathBuf>),
+    /// Save a Rerun recording.
+    Rerun(Option<PathBuf>),
+    /// Save a screenshot of the window.
+    Screenshot(Option<PathBuf>),
+    /// Write the benchmark manifest of the session.
+    BenchmarkManifest,
+    /// Pick an annotation file to open.
+    OpenAnnotationDialog,
+}
+
+/// Sizes of the egui panels (logical pixels), for the 3D viewport.
+#[derive(Resource, Default, Clone, Copy, Debug)]
+pub struct UiLayout {
+    pub left: f32,
+    pub right: f32,
+    pub bottom: f32,
+    /// Show the side panels (Tab toggles; headless scripts may hide them).
+    pub hidden: bool,
+    /// Whether a quit with unsaved edits waits for an answer.
+    pub confirm_quit: bool,
+}
+
+/// System order within a frame.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+pub enum EditorSystems {
+    Input,
+    Commands,
+    Plan,
+    Visualise,
+}
+
+/// Whether the app renders to a window or to an offscreen image.
+#[derive(Resource, Clone, Debug)]
+pub enum RenderSurface {
+    Window,
+    Image(Handle<Image>, UVec2),
+}
+
+/// The whole editor as one plugin (window-independent).
+pub struct EditorPlugin {
+    pub scenes: Vec<PathBuf>,
+}
+
+impl Plugin for EditorPlugin {
+    fn build(&self, app: &mut App) {
+        let mut session = Session { paths: self.scenes.clone(), current: 0, scene: None, load_error: None, generation: 0 };
+        let mut edit = Edit::default();
+        let mut plan = PlanState::default();
+        open_scene(&mut session, &mut edit, &mut plan, 0);
+        app.insert_resource(session)
+            .insert_resource(edit)
+            .insert_resource(plan)
+            .init_resource::<ViewSettings>()
+            .init_resource::<UiLayout>()
+            .init_resource::<tools::Hover>()
+            .init_resource::<planning::PlanTask>()
+            .init_resource::<landscape::LandscapeLegend>()
+            .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
+            .add_message::<EditorCommand>()
+            .add_message::<CameraCommand>()
+            .add_message::<ExportRequest>()
+            .init_gizmo_group::<overlay::PathGizmos>()
+            .configure_sets(Update, (EditorSystems::Input, EditorSystems::Commands, EditorSystems::Plan, EditorSystems::Visualise).chain())
+            .add_systems(Startup, (overlay::configure_gizmos, spawn_camera))
+            .add_systems(
+                Update,
+                (
+                    (
+                        (camera::orbit_input, tools::tool_input).run_if(not(egui_wants_any_pointer_input)),
+                        tools::update_hover,
+                        input::keyboard_shortcuts.run_if(not(egui_wants_any_keyboard_input)),
+                    )
+                        .in_set(EditorSystems::Input),
+                    (commands::apply_commands, camera::apply_camera_commands, handle_exports, commands::autosave)
+                        .chain()
+                        .in_set(EditorSystems::Commands),
+                    planning::drive_planning.in_set(EditorSystems::Plan),
+                    (
+                        camera::fit_camera_to_scene,
+                        camera::sync_camera_transform,
+                        cloud::update_point_cloud,
+                        landscape::update_landscape,
+                        overlay::animate_playback,
+                        overlay::draw_overlays,
+                        landscape::draw_path_on_terrain,
+                        apply_viewport,
+                    )
+                        .chain()
+                        .in_set(EditorSystems::Visualise),
+                ),
+            )
+            .add_systems(EguiPrimaryContextPass, (ui::editor_ui, quit_dialog));
+    }
+}
+
+fn spawn_camera(mut commands: Commands, surface: Res<RenderSurface>) {
+    let target = match &*surface {
+        RenderSurface::Image(handle, _) => Some(bevy::camera::RenderTarget::Image(handle.clone().into())),
+        RenderSurface::Window => None,
+    };
+    let mut e = commands.spawn((
+        Camera3d::default(),
+        Camera { ..default() },
+        Projection::Perspective(PerspectiveProjection::default()),
+        bevy::core_pipeline::tonemapping::Tonemapping::None,
+        Msaa::Sample4,
+        OrbitCamera::default(),
+        Transform::IDENTITY,
+    ));
+    if let Some(t) = &target {
+        e.insert(t.clone());
+    }
+    // egui gets its own full-size camera drawn on top, so shrinking the 3D viewport
+    // never changes the size egui lays out in.
+    let mut ui = commands.spawn((
+        Camera2d,
+        Camera { order: 1, clear_color: ClearColorConfig::None, ..default() },
+        bevy::camera::visibility::RenderLayers::none(),
+        bevy_egui::PrimaryEguiContext,
+    ));
+    if let Some(t) = target {
+        ui.insert(t);
+    }
+}
+
+/// Keeps the 3D viewport out from under the side panels.
+fn apply_viewport(
+    layout: Res<UiLayout>,
+    surface: Res<RenderSurface>,
+    window: Query<&Window, With<PrimaryWindow>>,
+    mut cams: Query<&mut Camera, With<OrbitCamera>>,
+) {
+    let (size, scale) = match &*surface {
+        RenderSurface::Window => match window.single() {
+            Ok(w) => (UVec2::new(w.physical_width(), w.physical_height()), w.scale_factor()),
+            Err(_) => return,
+        },
+        RenderSurface::Image(_, size) => (*size, 1.0),
+    };
+    let (left, right, bottom) = if layout.hidden { (0.0, 0.0, 0.0) } else { (layout.left, layout.right, layout.bottom) };
+    let pos = UVec2::new((left * scale) as u32, 0);
+    let cut = UVec2::new(((left + right) * scale) as u32, (bottom * scale) as u32);
+    let view = size.saturating_sub(cut).max(UVec2::new(16, 16));
+    for mut cam in &mut cams {
+        let want = Some(Viewport { physical_position: pos, physical_size: view, ..default() });
+        if cam.viewport.as_ref().map(|v| (v.physical_position, v.physical_size)) != want.as_ref().map(|v| (v.physical_position, v.physical_size)) {
+            cam.viewport = want;
+        }
+    }
+}
+
+fn default_export_dir(scene: &crate::scene::Scene, what: &str) -> PathBuf {
+    scene.dir.join(format!("{what}-{}", plan_stamp()))
+}
+
+fn plan_stamp() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    format!("{secs}")
+}
+
+fn handle_exports(
+    mut reader: MessageReader<ExportRequest>,
+    mut commands: Commands,
+    session: Res<Session>,
+    plan: Res<PlanState>,
+    surface: Res<RenderSurface>,
+    mut edit: ResMut<Edit>,
+    mut out: MessageWriter<EditorCommand>,
+) {
+    for req in reader.read() {
+        let Some(scene) = &session.scene else { continue };
+        let windowed = matches!(*surface, RenderSurface::Window);
+        match req {
+            ExportRequest::Das(dir) => {
+                let Some(p) = &plan.plan else {
+                    edit.message = "no plan to export".into();
+                    continue;
+                };
+                let dir = match dir {
+                    Some(d) => d.clone(),
+                    None if windowed => match rfd::FileDialog::new().set_directory(&scene.dir).pick_folder() {
+                        Some(d) => d,
+                        None => continue,
+                    },
+                    None => default_export_dir(scene, "das"),
+                };
+                let mut scene_now = (**scene).clone();
+                scene_now.annotation = edit.annotation.clone();
+                let options = crate::export::das::DasOptions { fit: crate::export::das::Fit::Stretch, prompt: None };
+                edit.message = match crate::export::das::export_das(&scene_now, p, &options, &dir) {
+                    Ok(r) => format!("DaS inputs written to {} ({:.0} ms)", r.dir.display(), r.render_ms + r.encode_ms),
+                    Err(e) => format!("export failed: {e}"),
+                };
+            }
+            ExportRequest::Rerun(path) => {
+                let path = path.clone().unwrap_or_else(|| scene.dir.join(format!("{}-{}.rrd", scene.name, plan_stamp())));
+                let mut scene_now = (**scene).clone();
+                scene_now.annotation = edit.annotation.clone();
+                edit.message = match crate::export::rerun_log::write_recording(&path, &scene_now, plan.plan.as_deref(), None) {
+                    Ok(()) => format!("Rerun recording written to {}", path.display()),
+                    Err(e) => e.to_string(),
+                };
+            }
+            ExportRequest::Screenshot(path) => {
+                let path = path.clone().unwrap_or_else(|| PathBuf::from(format!("optiworld-{}.png", plan_stamp())));
+                let shot = match &*surface {
+                    RenderSurface::Window => Screenshot::primary_window(),
+                    RenderSurface::Image(h, _) => Screenshot::image(h.clone()),
+                };
+                commands.spawn(shot).observe(save_to_disk(path.clone()));
+                edit.message = format!("screenshot → {}", path.display());
+            }
+            ExportRequest::BenchmarkManifest => {
+                let path = session.paths.first().and_then(|p| p.parent()).map_or(PathBuf::from("manifest.jsonl"), |d| d.join("manifest.jsonl"));
+                edit.message = match benchmark::write_manifest(&session.paths, &path) {
+                    Ok(n) => format!("benchmark manifest with {n} examples → {}", path.display()),
+                    Err(e) => format!("manifest failed: {e}"),
+                };
+            }
+            ExportRequest::OpenAnnotationDialog => {
+                if windowed
+                    && let Some(f) = rfd::FileDialog::new().add_filter("annotation", &["json"]).set_directory(&scene.dir).pick_file()
+                {
+                    out.write(EditorCommand::LoadAnnotation(f));
+                }
+            }
+        }
+    }
+}
+
+/// Asks before quitting with unsaved edits.
+fn quit_dialog(
+    mut contexts: bevy_egui::EguiContexts,
+    mut close: MessageReader<WindowCloseRequested>,
+    mut layout: ResMut<UiLayout>,
+    edit: Res<Edit>,
+    mut out: MessageWriter<EditorCommand>,
+    mut exit: MessageWriter<AppExit>,
+) -> Result {
+    for _ in close.read() {
+        if edit.dirty {
+            layout.confirm_quit = true;
+        } else {
+            exit.write(AppExit::Success);
+        }
+    }
+    if !layout.confirm_quit {
+        return Ok(());
+    }
+    let ctx = contexts.ctx_mut()?;
+    bevy_egui::egui::Window::new("Unsaved changes").collapsible(false).resizable(false).show(ctx, |ui| {
+        ui.label("The annotation has unsaved edits.");
+        ui.horizontal(|ui| {
+            if ui.button("Save and quit").clicked() {
+                out.write(EditorCommand::Save);
+                exit.write(AppExit::Success);
+            }
+            if ui.button("Quit without saving").clicked() {
+                exit.write(AppExit::Success);
+            }
+            if ui.button("Cancel").clicked() {
+                layout.confirm_quit = false;
+            }
+        });
+    });
+    Ok(())
+}
+
+/// Opens the editor window on `scenes` (the first is shown).
+pub fn run_editor(scenes: Vec<PathBuf>) -> AppExit {
+    App::new()
+        .add_plugins(DefaultPlugins.set(WindowPlugin {
+            primary_window: Some(Window { title: "OptiWorld Studio".into(), resolution: (1600, 960).into(), ..default() }),
+            close_when_requested: false,
+            ..default()
+        }))
+        .add_plugins(EguiPlugin::default())
+        .insert_resource(bevy_egui::EguiGlobalSettings { auto_create_primary_context: false, ..default() })
+        .insert_resource(RenderSurface::Window)
+        .add_plugins(EditorPlugin { scenes })
+        .run()
+}

@@ -1,0 +1,117 @@
+//! Live re-planning off the main thread: every edit bumps the revision; when no task is
+//! running the newest revision is planned on Bevy's `AsyncComputeTaskPool`. The planner
+//! (and with it the cached world and search buffers) travels into the task and back, so
+//! a λ change re-plans without rebuilding the distance transforms. Results for stale
+//! revisions are kept off screen: the newest request always wins.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use bevy::prelude::*;
+use bevy::tasks::futures::check_ready;
+use bevy::tasks::{AsyncComputeTaskPool, Task};
+
+use super::state::{Edit, PlanState, Session};
+use crate::plan::planner::PlanRequest;
+use crate::plan::{Plan, PlanOutcome, Planner};
+use crate::scene::Scene;
+use crate::world::{CostField, WorldState};
+
+struct Finished {
+    planner: Planner,
+    revision: u64,
+    scene_generation: u64,
+    result: Result<(Arc<Plan>, Arc<WorldState>, Arc<CostField>), String>,
+    ms: f64,
+}
+
+/// The running task and the planner when idle.
+#[derive(Resource, Default)]
+pub struct PlanTask {
+    task: Option<Task<Finished>>,
+    planner: Option<Planner>,
+    planner_scene: u64,
+}
+
+fn run_plan(mut planner: Planner, scene: Arc<Scene>, req: PlanRequest, revision: u64, scene_generation: u64) -> Finished {
+    let t = Instant::now();
+    let result = match planner.plan(&scene, &req) {
+        Ok(PlanOutcome::Planned(plan)) => {
+            let world = planner.world().cloned();
+            match world {
+                Some(world) => {
+                    let goal = world.goals[req.goal_index];
+                    let weights = req.variant.apply(&req.annotation.weights);
+                    let field = CostField::new(&world, &weights, req.variant, goal);
+                    Ok((Arc::new(*plan), world, Arc::new(field)))
+                }
+                None => Err("internal: no world after planning".into()),
+            }
+        }
+        Ok(PlanOutcome::NoPlan(why)) => Err(format!("no plan: {why}")),
+        Err(e) => Err(e.to_string()),
+    };
+    Finished { planner, revision, scene_generation, result, ms: t.elapsed().as_secs_f64() * 1e3 }
+}
+
+/// Starts a task for the newest revision when idle, and collects finished ones.
+pub fn drive_planning(mut task: ResMut<PlanTask>, session: Res<Session>, edit: Res<Edit>, mut state: ResMut<PlanState>) {
+    if let Some(t) = task.task.as_mut()
+        && let Some(done) = check_ready(t)
+    {
+        task.task = None;
+        task.planner = Some(done.planner);
+        task.planner_scene = done.scene_generation;
+        state.running = None;
+        if done.scene_generation == session.generation {
+            state.answered_revision = Some(done.revision);
+            state.last_ms = done.ms;
+            state.result_generation += 1;
+            match done.result {
+                Ok((plan, world, field)) => {
+                    state.problem = None;
+                    state.plan = Some(plan);
+                    state.world = Some(world);
+                    state.field = Some(field);
+                }
+                Err(why) => {
+                    state.problem = Some(why);
+                    state.plan = None;
+                }
+            }
+        }
+    }
+    if task.task.is_some() || state.answered_revision == Some(edit.revision) {
+        return;
+    }
+    let Some(scene) = session.scene.clone() else { return };
+    let ann = &edit.annotation;
+    if ann.object.is_none() || ann.goals.is_empty() {
+        if state.answered_revision != Some(edit.revision) {
+            state.answered_revision = Some(edit.revision);
+            state.plan = None;
+            state.problem = Some(if ann.object.is_none() {
+                "select the object to move (tool O, click one of its points)".into()
+            } else {
+                "set a goal (tool G, click a surface point)".into()
+            });
+            state.result_generation += 1;
+        }
+        return;
+    }
+    let planner = match task.planner.take() {
+        Some(p) if task.planner_scene == session.generation => p,
+        _ => Planner::new(),
+    };
+    let mut req = PlanRequest::new(ann.clone());
+    req.variant = edit.variant;
+    req.goal_index = edit.goal_index.min(ann.goals.len() - 1);
+    let (revision, generation) = (edit.revision, session.generation);
+    state.running = Some(revision);
+    task.task = Some(AsyncComputeTaskPool::get().spawn(async move { run_plan(planner, scene, req, revision, generation) }));
+}
+
+/// Whether the newest edit is planned and shown (used by headless waits).
+pub fn plan_settled(state: &PlanState, edit: &Edit, task: &PlanTask) -> bool {
+    task.task.is_none() && state.answered_revision == Some(edit.revision)
+}

@@ -1,0 +1,186 @@
+//! Editor resources: the open session, the annotation being edited, view settings and
+//! the planning state. Plain data; systems in the other files read and change it.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use bevy::prelude::*;
+
+use crate::editing::History;
+use crate::editing::slice::SliceQuantity;
+use crate::plan::{Plan, Variant};
+use crate::scene::{Annotation, Role, Scene};
+use crate::world::{CostField, WorldState};
+
+/// The scenes of this session (one scene, or a benchmark folder) and the open one.
+#[derive(Resource)]
+pub struct Session {
+    pub paths: Vec<PathBuf>,
+    pub current: usize,
+    pub scene: Option<Arc<Scene>>,
+    /// Why the current scene failed to load, shown in the UI.
+    pub load_error: Option<String>,
+    /// Bumped whenever another scene is opened.
+    pub generation: u64,
+}
+
+/// The tool under the left mouse button.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Tool {
+    /// Click a point of the object to move.
+    SelectObject,
+    /// Click a surface point to set the goal (shift adds a goal).
+    #[default]
+    Goal,
+    /// Paint hazard with the brush.
+    Paint,
+    /// Erase hazard paint.
+    Erase,
+}
+
+impl Tool {
+    pub const ALL: [Tool; 4] = [Tool::SelectObject, Tool::Goal, Tool::Paint, Tool::Erase];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Tool::SelectObject => "Object (O)",
+            Tool::Goal => "Goal (G)",
+            Tool::Paint => "Paint hazard (B)",
+            Tool::Erase => "Erase paint (E)",
+        }
+    }
+}
+
+/// How points are coloured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ColorMode {
+    #[default]
+    Photo,
+    Role,
+    Risk,
+    Cost,
+}
+
+impl ColorMode {
+    pub const ALL: [ColorMode; 4] = [ColorMode::Photo, ColorMode::Role, ColorMode::Risk, ColorMode::Cost];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            ColorMode::Photo => "Photo (1)",
+            ColorMode::Role => "Role (2)",
+            ColorMode::Risk => "Risk (3)",
+            ColorMode::Cost => "Cost (4)",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<ColorMode> {
+        Some(match s {
+            "photo" => ColorMode::Photo,
+            "role" => ColorMode::Role,
+            "risk" => ColorMode::Risk,
+            "cost" => ColorMode::Cost,
+            _ => return None,
+        })
+    }
+}
+
+/// How the cost landscape is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LandscapeMode {
+    #[default]
+    Off,
+    /// A flat heat-map slice.
+    Slice,
+    /// The slice lifted into a height field.
+    Terrain,
+}
+
+/// What the view shows and how.
+#[derive(Resource)]
+pub struct ViewSettings {
+    pub tool: Tool,
+    pub color_mode: ColorMode,
+    pub landscape: LandscapeMode,
+    pub slice_quantity: SliceQuantity,
+    /// Slice height offset from the object's start height, metres.
+    pub slice_offset_m: f32,
+    pub show_seed: bool,
+    pub show_frames: bool,
+    /// Colour the refined path by speed (else by cost).
+    pub path_by_speed: bool,
+    /// The scrubbed frame.
+    pub frame: usize,
+    pub playing: bool,
+    pub play_time: f32,
+    pub brush_radius_px: f32,
+    pub paint_role: Role,
+    pub paint_risk: f32,
+    pub show_help: bool,
+    /// Pinned plans shown beside the current one.
+    pub pinned: Vec<(String, Arc<Plan>, [f32; 3])>,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        Self {
+            tool: Tool::Goal,
+            color_mode: ColorMode::Photo,
+            landscape: LandscapeMode::Off,
+            slice_quantity: SliceQuantity::Potential,
+            slice_offset_m: 0.0,
+            show_seed: true,
+            show_frames: true,
+            path_by_speed: true,
+            frame: 0,
+            playing: false,
+            play_time: 0.0,
+            brush_radius_px: 18.0,
+            paint_role: Role::SafetyHazard,
+            paint_risk: 0.9,
+            show_help: false,
+            pinned: Vec::new(),
+        }
+    }
+}
+
+/// The annotation being edited, with its history.
+#[derive(Resource, Default)]
+pub struct Edit {
+    pub annotation: Annotation,
+    pub variant: Variant,
+    pub goal_index: usize,
+    pub history: History,
+    /// Unsaved changes.
+    pub dirty: bool,
+    /// Bumped on every change that needs a re-plan.
+    pub revision: u64,
+    /// Seconds since the last autosave check.
+    pub autosave_timer: f32,
+    /// Last message for the status line.
+    pub message: String,
+}
+
+/// Planning results and the task state.
+#[derive(Resource, Default)]
+pub struct PlanState {
+    /// The newest result (plan or message) and the revision it answers.
+    pub plan: Option<Arc<Plan>>,
+    pub world: Option<Arc<WorldState>>,
+    pub field: Option<Arc<CostField>>,
+    pub answered_revision: Option<u64>,
+    /// Why there is no plan (unreachable, no object, …).
+    pub problem: Option<String>,
+    /// Revision currently being planned.
+    pub running: Option<u64>,
+    /// Wall time of the last plan, ms.
+    pub last_ms: f64,
+    /// Bumped when a new result arrives (views rebuild on change).
+    pub result_generation: u64,
+}
+
+impl PlanState {
+    /// Whether the shown plan answers the latest edit.
+    pub fn is_current(&self, revision: u64) -> bool {
+        self.answered_revision == Some(revision) && self.running.is_none()
+    }
+}

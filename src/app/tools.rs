@@ -1,0 +1,107 @@
+//! Mouse tools over the 3D view: hover read-out, click to select the object or set a goal
+//! (shift adds a goal), and the screen-space hazard brush (drag to paint, scroll with Ctrl
+//! to resize). All maths lives in `crate::editing`; this file only gathers input.
+
+use bevy::input::mouse::AccumulatedMouseScroll;
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+
+use super::commands::EditorCommand;
+use super::convert::clip_from_scene;
+use super::state::{Session, Tool, ViewSettings};
+use crate::editing::brush::{self, Brush};
+use crate::editing::pick::{ScreenProjector, pick_point};
+use crate::scene::Goal;
+
+/// What is under the cursor.
+#[derive(Resource, Default, Clone, Debug)]
+pub struct Hover {
+    pub cursor: Option<Vec2>,
+    /// Pixel index of the point under the cursor.
+    pub pixel: Option<usize>,
+    /// The stroke being painted (screen points).
+    pub stroke: Vec<(f32, f32)>,
+}
+
+/// The scene-frame projector of a camera (viewport in logical pixels).
+pub fn projector(camera: &Camera, transform: &GlobalTransform) -> Option<ScreenProjector> {
+    let size = camera.logical_viewport_size()?;
+    let clip_from_world = camera.clip_from_view() * transform.affine().inverse();
+    Some(ScreenProjector { view_proj: clip_from_scene(clip_from_world.into()), width: size.x, height: size.y })
+}
+
+/// Updates the hover read-out from the cursor (skipped when the cursor did not move).
+pub fn update_hover(
+    window: Query<&Window, With<PrimaryWindow>>,
+    cams: Query<(&Camera, &GlobalTransform), With<super::camera::OrbitCamera>>,
+    session: Res<Session>,
+    layout: Res<super::UiLayout>,
+    mut hover: ResMut<Hover>,
+) {
+    let Some(scene) = &session.scene else { return };
+    let Ok(window) = window.single() else { return };
+    // Cursor in 3D-viewport coordinates (the viewport starts right of the left panel).
+    let left = if layout.hidden { 0.0 } else { layout.left };
+    let cursor = window.cursor_position().map(|c| c - Vec2::new(left, 0.0)).filter(|c| c.x >= 0.0);
+    if cursor == hover.cursor {
+        return;
+    }
+    hover.cursor = cursor;
+    let (Some(c), Ok((camera, t))) = (cursor, cams.single()) else {
+        hover.pixel = None;
+        return;
+    };
+    let Some(pr) = projector(camera, t) else { return };
+    hover.pixel = pick_point(&pr, &scene.points, &scene.valid, (c.x, c.y), 6.0);
+}
+
+/// Clicks and brush strokes → editor commands.
+pub fn tool_input(
+    buttons: Res<ButtonInput<MouseButton>>,
+    keys: Res<ButtonInput<KeyCode>>,
+    scroll: Res<AccumulatedMouseScroll>,
+    cams: Query<(&Camera, &GlobalTransform), With<super::camera::OrbitCamera>>,
+    session: Res<Session>,
+    mut view: ResMut<ViewSettings>,
+    mut hover: ResMut<Hover>,
+    mut out: MessageWriter<EditorCommand>,
+) {
+    let Some(scene) = &session.scene else { return };
+    let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
+    let ctrl = keys.pressed(KeyCode::ControlLeft) || keys.pressed(KeyCode::ControlRight);
+    if ctrl && scroll.delta.y != 0.0 {
+        view.brush_radius_px = (view.brush_radius_px * (1.0 + 0.1 * scroll.delta.y)).clamp(2.0, 200.0);
+    }
+    match view.tool {
+        Tool::SelectObject | Tool::Goal => {
+            if !buttons.just_pressed(MouseButton::Left) {
+                return;
+            }
+            let Some(pixel) = hover.pixel else { return };
+            if view.tool == Tool::SelectObject {
+                let label = scene.label_map[pixel];
+                if label != 0 {
+                    out.write(EditorCommand::SelectObject(label));
+                }
+            } else {
+                let (x, y) = ((pixel % scene.width) as u32, (pixel / scene.width) as u32);
+                let p = scene.points[pixel];
+                out.write(EditorCommand::SetGoal { goal: Goal { pixel: Some([x, y]), point: Some(p) }, add: shift });
+            }
+        }
+        Tool::Paint | Tool::Erase => {
+            if buttons.pressed(MouseButton::Left)
+                && let Some(c) = hover.cursor
+            {
+                hover.stroke.push((c.x, c.y));
+            }
+            if buttons.just_released(MouseButton::Left) && !hover.stroke.is_empty() {
+                let Ok((camera, t)) = cams.single() else { return };
+                let Some(pr) = projector(camera, t) else { return };
+                let stroke = std::mem::take(&mut hover.stroke);
+                let pixels = brush::select(&pr, &scene.points, &scene.valid, &stroke, &Brush { radius_px: view.brush_radius_px, ..Default::default() });
+                out.write(EditorCommand::Paint { pixels, role: view.paint_role, risk: view.paint_risk, erase: view.tool == Tool::Erase });
+            }
+        }
+    }
+}
