@@ -10,7 +10,7 @@
 //! | `dyn` | λ_dyn | 40.0 | – | smoothness (E_dyn) in refinement |
 //! | `anchor` | λ_anchor | 0.5 | 1/m² | pull towards the seed (or source track) |
 //! | `m_obs` | m_obs | 0.01 | m | obstacle safety margin |
-//! | `sigma_obs` | σ_obs | 0.015 | m | obstacle falloff |
+//! | `sigma_obs` | σ_obs | 0.03 | m | obstacle falloff |
 //! | `m_haz` | m_haz | 0.08 | m | hazard safety margin |
 //! | `sigma_haz` | σ_haz | 0.03 | m | hazard falloff |
 //! | `goal_radius` | r_goal | 0.02 | m | radius of the goal set G(g) |
@@ -50,7 +50,7 @@ impl Default for Weights {
             dynamics: 40.0,
             anchor: 0.5,
             m_obs: 0.01,
-            sigma_obs: 0.015,
+            sigma_obs: 0.03,
             m_haz: 0.08,
             sigma_haz: 0.03,
             goal_radius: 0.02,
