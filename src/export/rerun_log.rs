@@ -137,3 +137,21 @@ pub fn write_recording(
     rec.flush_blocking().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// Reads a recording back with the SDK's decoder and lists its entity paths (sorted),
+/// with the number of chunks per path.
+pub fn read_entity_paths(path: &Path) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
+    use rerun::external::re_log_encoding::Decoder;
+    let err = |e: &dyn std::fmt::Display| RerunError { path: path.display().to_string(), reason: e.to_string() };
+    let file = std::fs::File::open(path).map_err(|e| err(&e))?;
+    let decoder = Decoder::<rerun::log::LogMsg>::decode_eager(std::io::BufReader::new(file)).map_err(|e| err(&e))?;
+    let mut out = std::collections::BTreeMap::new();
+    for msg in decoder {
+        let msg = msg.map_err(|e| err(&e))?;
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).map_err(|e| err(&e))?;
+            *out.entry(chunk.entity_path().to_string().trim_start_matches('/').to_string()).or_insert(0) += 1;
+        }
+    }
+    Ok(out)
+}

@@ -63,7 +63,7 @@ pub fn encode_mp4(width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> 
         return Err(VideoError::Encode(format!("yuv420p needs even sizes, got {width}x{height}")));
     }
     let config = EncoderConfig::new()
-        .usage_type(UsageType::CameraVideoNonRealTime)
+        .usage_type(UsageType::CameraVideoRealTime)
         .rate_control_mode(RateControlMode::Quality)
         .bitrate(BitRate::from_bps(20_000_000))
         .max_frame_rate(FrameRate::from_hz(fps as f32))

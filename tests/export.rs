@@ -1,0 +1,244 @@
+//! DaS exports checked to the pixel, the video decoded by real decoders, and Rerun
+//! recordings re-read with the SDK's decoder.
+
+mod common;
+
+use std::path::Path;
+
+use common::scenes;
+use optiworld::export::das::{self, DAS_FRAMES, DAS_HEIGHT, DAS_WIDTH, DasOptions, Fit};
+use optiworld::export::{rerun_log, video};
+use optiworld::math::vec3;
+use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Scene};
+
+fn teaser_plan() -> (Scene, Plan) {
+    let scene = Scene::load(&scenes().join("teaser")).expect("teaser");
+    let req = PlanRequest::new(scene.annotation.clone());
+    let PlanOutcome::Planned(p) = Planner::new().plan(&scene, &req).expect("plan") else { panic!("no plan") };
+    (scene, *p)
+}
+
+/// The DaS colour of point-map pixel `i`, computed independently of the exporter.
+fn das_color(scene: &Scene, i: usize) -> [u8; 3] {
+    let mut inv: Vec<f64> = scene.valid_indices().map(|j| 1.0 / scene.points[j][2] as f64).collect();
+    inv.sort_by(f64::total_cmp);
+    let pct = |q: f64| {
+        let pos = q / 100.0 * (inv.len() - 1) as f64;
+        let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+        inv[lo] + (inv[hi] - inv[lo]) * (pos - lo as f64)
+    };
+    let (p2, p98) = (pct(2.0), pct(98.0));
+    let (x, y) = (i % scene.width, i / scene.width);
+    let b = ((1.0 / scene.points[i][2] as f64 - p2) / (p98 - p2)).clamp(0.0, 1.0);
+    [
+        (255.0 * x as f64 / (scene.width - 1) as f64).round() as u8,
+        (255.0 * y as f64 / (scene.height - 1) as f64).round() as u8,
+        (b * 255.0).round() as u8,
+    ]
+}
+
+fn project(k: &optiworld::scene::Intrinsics, p: [f32; 3]) -> (i64, i64) {
+    ((k.fx * p[0] / p[2] + k.cx) as i64, (k.fy * p[1] / p[2] + k.cy) as i64)
+}
+
+fn px(frame: &[u8], x: i64, y: i64) -> [u8; 3] {
+    let o = ((y * DAS_WIDTH as i64 + x) * 3) as usize;
+    [frame[o], frame[o + 1], frame[o + 2]]
+}
+
+#[test]
+fn tracking_frames_follow_the_das_rule_to_the_pixel() {
+    let (mut scene, plan) = teaser_plan();
+    // Invalidate a band of rows so some output pixels have nothing projected onto them.
+    for y in 0..20 {
+        for x in 0..scene.width {
+            scene.valid[y * scene.width + x] = false;
+        }
+    }
+    let k = Fit::Stretch.intrinsics(&scene.intrinsics);
+    let object = plan.object;
+    let pts = das::tracking_points(&scene, |i| scene.label_map[i] == object);
+    let shifts = das::plan_shifts(&plan);
+    let frames = das::render_frames(&pts, &k, &shifts);
+    assert_eq!(frames.len(), DAS_FRAMES);
+
+    // Frame 0: the winner at a pixel is the nearest point whose 3×3 splat covers it.
+    let valid: Vec<usize> = scene.valid_indices().collect();
+    for &probe in &[valid[valid.len() / 3], valid[valid.len() / 2], valid[2 * valid.len() / 3]] {
+        let (u, v) = project(&k, scene.points[probe]);
+        let mut best: Option<(f32, usize)> = None;
+        for &j in &valid {
+            let (a, b) = project(&k, scene.points[j]);
+            if (a - u).abs() <= 1 && (b - v).abs() <= 1 {
+                let z = scene.points[j][2];
+                if best.is_none_or(|(bz, _)| z < bz) {
+                    best = Some((z, j));
+                }
+            }
+        }
+        let (_, j) = best.expect("covered");
+        assert_eq!(px(&frames[0], u, v), das_color(&scene, j), "pixel ({u}, {v})");
+    }
+    // Black where nothing projects (the invalidated top band maps to the top 30 rows).
+    for y in 0..25 {
+        for x in 0..DAS_WIDTH as i64 {
+            assert_eq!(px(&frames[0], x, y), [0, 0, 0], "({x}, {y}) should be black");
+        }
+    }
+    // The object's splats move by the projected translation.
+    let obj: Vec<usize> = valid.iter().copied().filter(|&i| scene.label_map[i] == object).collect();
+    let top = *obj.iter().min_by(|a, b| scene.points[**a][2].total_cmp(&scene.points[**b][2])).expect("object");
+    let t = DAS_FRAMES - 1;
+    let d = shifts[t];
+    let moved = [scene.points[top][0] + d.x, scene.points[top][1] + d.y, scene.points[top][2] + d.z];
+    let (mu, mv) = project(&k, moved);
+    let c = px(&frames[t], mu, mv);
+    assert!(obj.iter().any(|&i| das_color(&scene, i) == c), "frame {t}: ({mu}, {mv}) shows {c:?}, not an object colour");
+    let (u0, v0) = project(&k, scene.points[top]);
+    assert!((mu - u0).abs() + (mv - v0).abs() > 20, "the object must have moved on screen");
+    // The background is static: away from the object's path, frames are identical.
+    let mut lo = (i64::MAX, i64::MAX);
+    let mut hi = (i64::MIN, i64::MIN);
+    for s in &shifts {
+        for &i in &obj {
+            let p = scene.points[i];
+            let (a, b) = project(&k, [p[0] + s.x, p[1] + s.y, p[2] + s.z]);
+            lo = (lo.0.min(a - 2), lo.1.min(b - 2));
+            hi = (hi.0.max(a + 2), hi.1.max(b + 2));
+        }
+    }
+    for y in 0..DAS_HEIGHT as i64 {
+        for x in 0..DAS_WIDTH as i64 {
+            if x >= lo.0 && x <= hi.0 && y >= lo.1 && y <= hi.1 {
+                continue;
+            }
+            assert_eq!(px(&frames[0], x, y), px(&frames[t], x, y), "background pixel ({x}, {y}) changed");
+        }
+    }
+}
+
+fn python_decode(video: &Path) -> Option<(usize, usize, usize, usize, usize, usize)> {
+    let script = r#"
+import sys, av, cv2
+p = sys.argv[1]
+c = av.open(p)
+frames = [f.to_ndarray(format="rgb24") for f in c.decode(video=0)]
+cap = cv2.VideoCapture(p)
+n = 0
+w = h = 0
+while True:
+    ok, img = cap.read()
+    if not ok:
+        break
+    n += 1
+    h, w = img.shape[:2]
+print(len(frames), frames[0].shape[1], frames[0].shape[0], n, w, h)
+"#;
+    let out = std::process::Command::new("python3").arg("-c").arg(script).arg(video).output().ok()?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
+            "PyAV/OpenCV decode failed: {err}"
+        );
+        eprintln!("python decoders unavailable, skipped: {}", err.lines().last().unwrap_or(""));
+        return None;
+    }
+    let v: Vec<usize> = String::from_utf8_lossy(&out.stdout).split_whitespace().filter_map(|s| s.parse().ok()).collect();
+    Some((v[0], v[1], v[2], v[3], v[4], v[5]))
+}
+
+#[test]
+fn das_export_folder_decodes_as_das_reads_it() {
+    let (scene, plan) = teaser_plan();
+    let dir = tempfile::tempdir().expect("tmp");
+    let r = das::export_das(&scene, &plan, &DasOptions { fit: Fit::Stretch, prompt: None }, dir.path()).expect("export");
+    assert_eq!(r.frames, 49);
+    for f in ["first_frame.png", "tracking.mp4", "prompt.txt", "object_motions.json", "plan.json", "das_command.txt"] {
+        assert!(dir.path().join(f).is_file(), "missing {f}");
+    }
+    let ff = image::open(dir.path().join("first_frame.png")).expect("png");
+    assert_eq!((ff.width(), ff.height()), (720, 480));
+    let cmd = std::fs::read_to_string(dir.path().join("das_command.txt")).expect("cmd");
+    assert!(cmd.starts_with("python demo.py --input_path first_frame.png --prompt \"Move the cup of water"), "{cmd}");
+    assert!(cmd.contains("--tracking_path tracking.mp4"));
+    assert_eq!(std::fs::read_to_string(dir.path().join("prompt.txt")).expect("p").trim(), scene.annotation.instruction);
+
+    // Rust decoder: exactly 49 frames of 720×480, colours close to the rendered ones.
+    let decoded = video::read_mp4(&dir.path().join("tracking.mp4")).expect("decode");
+    assert_eq!((decoded.width, decoded.height, decoded.frames.len()), (720, 480, 49));
+    let k = Fit::Stretch.intrinsics(&scene.intrinsics);
+    let pts = das::tracking_points(&scene, |i| scene.label_map[i] == plan.object);
+    let rendered = das::render_frame(&pts, &k, vec3([0.0; 3]));
+    let err: f64 = rendered.iter().zip(&decoded.frames[0]).map(|(a, b)| (*a as f64 - *b as f64).abs()).sum::<f64>() / rendered.len() as f64;
+    assert!(err < 6.0, "mean decode error {err}");
+    // Real decoders (PyAV = ffmpeg, OpenCV) when installed.
+    if let Some((n, w, h, n_cv, w_cv, h_cv)) = python_decode(&dir.path().join("tracking.mp4")) {
+        assert_eq!((n, w, h), (49, 720, 480), "PyAV");
+        assert_eq!((n_cv, w_cv, h_cv), (49, 720, 480), "OpenCV");
+    }
+
+    // object_motions.json: 49 4×4 matrices; applied to the start they give the frames.
+    let motions = das::read_object_motions(&dir.path().join("object_motions.json")).expect("motions");
+    let saved = Plan::load(&dir.path().join("plan.json")).expect("plan");
+    assert_eq!(motions.len(), 49);
+    for (m, f) in motions.iter().zip(&saved.frames) {
+        assert!((das::apply_motion(m, saved.start) - vec3(*f)).norm() < 1e-5);
+        assert_eq!(m[3], [0.0, 0.0, 0.0, 1.0]);
+    }
+}
+
+#[test]
+fn crop_fit_keeps_projection_consistent() {
+    let (scene, _) = teaser_plan();
+    let k = Fit::Crop.intrinsics(&scene.intrinsics);
+    // 480×320 is already 3:2, so crop equals stretch here; a 4:3 image is cropped.
+    assert_eq!(k, Fit::Stretch.intrinsics(&scene.intrinsics));
+    let k43 = optiworld::scene::Intrinsics { fx: 500.0, fy: 500.0, cx: 320.0, cy: 240.0, width: 640, height: 480 };
+    let (x0, y0, w, h) = Fit::Crop.window(640, 480);
+    assert_eq!((x0, y0, w, h), (0, 26, 640, 427));
+    let kc = Fit::Crop.intrinsics(&k43);
+    // A point on the optical axis stays at the image centre.
+    let (u, v) = kc.project(&optiworld::math::Vec3::new(0.0, 0.0, 2.0)).expect("front");
+    assert!((u - 360.0).abs() < 0.01 && (v - (240.0 - 26.0) * 480.0 / 427.0).abs() < 0.01);
+}
+
+#[test]
+fn rerun_recording_is_written_and_reread() {
+    let (scene, plan) = teaser_plan();
+    let dir = tempfile::tempdir().expect("tmp");
+    let path = dir.path().join("teaser.rrd");
+    let frames = vec![vec![0u8; 8 * 6 * 3]; 49];
+    rerun_log::write_recording(&path, &scene, Some(&plan), Some((&frames, [8, 6]))).expect("write");
+    let entities = rerun_log::read_entity_paths(&path).expect("decode");
+    for e in rerun_log::ENTITIES {
+        assert!(entities.contains_key(e), "missing {e}: {entities:?}");
+    }
+    assert!(entities["world/object"] >= 1);
+    assert!(entities.contains_key("world/camera/tracking"));
+    let (ok, _, err) = common::run(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--rerun", dir.path().join("cli.rrd").to_str().expect("utf8")]);
+    assert!(ok, "{err}");
+    assert!(rerun_log::read_entity_paths(&dir.path().join("cli.rrd")).expect("decode").contains_key("world/plan/refined"));
+}
+
+#[test]
+fn das_dataset_layout() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("ds");
+    let (ok, _, err) = common::run(&[
+        "export", "das-dataset",
+        scenes().join("teaser").to_str().expect("utf8"),
+        scenes().join("clutter").to_str().expect("utf8"),
+        "--variants", "full,no-safety", "--out", out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{err}");
+    let lines = |f: &str| std::fs::read_to_string(out.join(f)).expect(f).lines().map(String::from).collect::<Vec<_>>();
+    assert_eq!(lines("prompt.txt").len(), 4);
+    assert_eq!(lines("images.txt")[0], "images/00000.png");
+    assert_eq!(lines("trackings.txt")[3], "tracking/00003_tracking.mp4");
+    assert!(out.join("tracking/00003_tracking.mp4").is_file());
+    let labels = lines("labels.jsonl");
+    let l1: serde_json::Value = serde_json::from_str(&labels[1]).expect("json");
+    assert_eq!(l1["variant"], "no-safety");
+    assert_eq!(l1["metrics"]["violation"], true);
+}

@@ -1,0 +1,202 @@
+//! Planner behaviour: A* optimality, no plan through obstacles, the teaser's detour,
+//! the paper's ablation orderings on the bundled scenes, and determinism.
+
+mod common;
+
+use common::scenes;
+use optiworld::math::Vec3;
+use optiworld::plan::astar::{AStar, GoalRegion};
+use optiworld::plan::metrics;
+use optiworld::world::{CostField, Grid};
+use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant};
+use proptest::prelude::*;
+
+fn plan(scene: &Scene, variant: Variant) -> optiworld::Plan {
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    req.variant = variant;
+    match Planner::new().plan(scene, &req).expect("plan") {
+        PlanOutcome::Planned(p) => *p,
+        PlanOutcome::NoPlan(why) => panic!("no plan: {why}"),
+    }
+}
+
+fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
+    let n = grid.len();
+    let mut s = seed | 1;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f32 / (1u64 << 53) as f32
+    };
+    let occupied: Vec<bool> = (0..n).map(|_| next() < 0.25).collect();
+    let iso: Vec<f32> = (0..n).map(|_| 1.0 + 4.0 * next()).collect();
+    let up: Vec<f32> = (0..n).map(|_| 2.0 * next()).collect();
+    let potential: Vec<f32> = (0..n).map(|_| 3.0 * next()).collect();
+    let goal = grid.center_in_grid([grid.dims[0] - 1, grid.dims[1] - 1, grid.dims[2] - 1]);
+    let field = CostField { iso, up, potential, phi_safe: vec![0.0; n], goal_weight: 2.0, goal, goal_radius: 0.01 };
+    (occupied, field)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(40))]
+    /// A* with its heuristic finds the same optimal cost as plain Dijkstra.
+    #[test]
+    fn astar_is_optimal(nx in 3usize..9, ny in 3usize..9, nz in 2usize..6, seed in any::<u64>()) {
+        let grid = Grid { dims: [nx, ny, nz], cell: 0.1, origin: Vec3::zeros(), grid_from_scene: optiworld::math::Mat3::identity() };
+        let (mut occupied, field) = random_field(&grid, seed);
+        occupied[0] = false;
+        let last = grid.len() - 1;
+        occupied[last] = false;
+        let region = GoalRegion { center: field.goal, radius: 0.05 };
+        let mut a = AStar::new();
+        let with_h = a.search(&grid, &occupied, &field, 0, region, true);
+        let dijkstra = a.search(&grid, &occupied, &field, 0, region, false);
+        prop_assert_eq!(with_h.reached, dijkstra.reached);
+        if with_h.reached {
+            prop_assert!((with_h.cost - dijkstra.cost).abs() <= 1e-4 * dijkstra.cost.max(1.0), "A* {} vs Dijkstra {}", with_h.cost, dijkstra.cost);
+            prop_assert!(with_h.expansions <= dijkstra.expansions);
+            // The path only visits free voxels.
+            prop_assert!(with_h.path.iter().all(|&v| !occupied[v]));
+        }
+    }
+}
+
+/// Over many random benchmark worlds (obstacles placed at random), the full planner's
+/// body never penetrates an obstacle deeper than the contact tolerance.
+#[test]
+fn body_never_enters_obstacles() {
+    for i in 0..12 {
+        let s = optiworld::synth::catalog::bench_scene(1234, i, (160, 108));
+        let dir = tempfile::tempdir().expect("tmp");
+        optiworld::synth::write_scene(&s, dir.path()).expect("write");
+        let scene = Scene::load(dir.path()).expect("load");
+        for variant in [Variant::Full, Variant::NoSafety] {
+            let mut req = PlanRequest::new(scene.annotation.clone());
+            req.variant = variant;
+            req.annotation.weights.resolution = 64;
+            let Ok(PlanOutcome::Planned(p)) = Planner::new().plan(&scene, &req) else { continue };
+            assert!(
+                p.metrics.max_penetration <= 0.01 + 1e-4,
+                "scene {i} {variant}: body penetrates {:.4} m",
+                p.metrics.max_penetration
+            );
+        }
+    }
+}
+
+#[test]
+fn teaser_full_goes_around_the_laptop_no_safety_cuts_across() {
+    let scene = Scene::load(&scenes().join("teaser")).expect("teaser");
+    let full = plan(&scene, Variant::Full);
+    let cut = plan(&scene, Variant::NoSafety);
+    assert!(full.metrics.success() && cut.metrics.success());
+    assert!(!full.metrics.violation, "full plan violates: {:?}", full.metrics);
+    assert!(cut.metrics.violation, "no-safety should cut across the laptop: {:?}", cut.metrics);
+    assert!(full.metrics.min_hazard_clearance > metrics::HAZARD_CLEARANCE_M);
+    assert!(full.metrics.path_length > cut.metrics.path_length);
+    // 49 frames starting at rest at the object and ending at the goal.
+    assert_eq!(full.frames.len(), 49);
+    let f = full.frame_points();
+    assert!((f[0] - optiworld::math::vec3(full.start)).norm() < 1e-4);
+    assert!((f[1] - f[0]).norm() < 0.2 * (f[25] - f[24]).norm());
+    assert!(full.metrics.goal_error <= full.weights.goal_radius + 1e-4);
+    assert!(full.energy_trace.len() >= 2 && full.energy_trace.last() < full.energy_trace.first());
+}
+
+#[test]
+fn ablation_orderings_hold_on_bundled_scenes() {
+    let names = optiworld::synth::catalog::BUNDLED;
+    let mut rows = std::collections::HashMap::new();
+    for v in Variant::ALL {
+        let (mut succ, mut viol, mut acc, mut jerk, mut energy) = (0usize, 0usize, 0f32, 0f32, 0f32);
+        for n in names {
+            let scene = Scene::load(&scenes().join(n)).expect("scene");
+            let p = plan(&scene, v);
+            let m = p.metrics;
+            if m.success() {
+                succ += 1;
+                viol += m.violation as usize;
+            }
+            acc += m.acceleration;
+            jerk += m.jerk;
+            energy += m.energy;
+        }
+        rows.insert(v, (viol as f32 / succ.max(1) as f32, acc, jerk, energy, succ));
+    }
+    let full = rows[&Variant::Full];
+    assert_eq!(full.4, names.len(), "full reaches every goal");
+    assert!(full.0 < rows[&Variant::NoSafety].0, "Viol.@succ. full {:?} vs no-safety {:?}", full, rows[&Variant::NoSafety]);
+    assert!(full.0 <= rows[&Variant::Euclidean].0, "Viol.@succ. full vs euclidean");
+    assert!(full.1 < rows[&Variant::NoSmoothness].1, "Accel. full {} vs no-smoothness {}", full.1, rows[&Variant::NoSmoothness].1);
+    assert!(full.2 < rows[&Variant::NoSmoothness].2, "Jerk full {} vs no-smoothness {}", full.2, rows[&Variant::NoSmoothness].2);
+    assert!(full.3 < rows[&Variant::NoEfficiency].3, "Energy full {} vs no-efficiency {}", full.3, rows[&Variant::NoEfficiency].3);
+}
+
+#[test]
+fn same_inputs_give_bit_identical_plans() {
+    let scene = Scene::load(&scenes().join("clutter")).expect("scene");
+    let mut a = plan(&scene, Variant::Full);
+    let mut b = plan(&scene, Variant::Full);
+    a.timing_ms = Default::default();
+    b.timing_ms = Default::default();
+    assert_eq!(serde_json::to_string(&a).expect("a"), serde_json::to_string(&b).expect("b"));
+}
+
+#[test]
+fn lambda_change_reuses_the_world() {
+    let scene = Scene::load(&scenes().join("teaser")).expect("scene");
+    let mut planner = Planner::new();
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    let first = planner.plan(&scene, &req).expect("plan");
+    let w1 = planner.world().expect("world").clone();
+    req.annotation.weights.safe = 1.0;
+    let second = planner.plan(&scene, &req).expect("plan");
+    assert!(std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")), "a λ change must not rebuild the world");
+    assert_eq!(second.plan().expect("plan").timing_ms.world, 0.0);
+    assert!(first.plan().expect("plan").timing_ms.world > 0.0);
+    req.annotation.weights.resolution = 48;
+    planner.plan(&scene, &req).expect("plan");
+    assert!(!std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")));
+}
+
+#[test]
+fn unreachable_goal_and_goal_in_obstacle_are_outcomes() {
+    let scene = Scene::load(&scenes().join("teaser")).expect("scene");
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    // A goal on the wall just above the table: the object cannot rest inside the wall.
+    let col = scene.width / 2;
+    let row = (0..scene.height).filter(|&y| scene.label_map[y * scene.width + col] == 2).max().expect("wall");
+    let p = scene.points[row * scene.width + col];
+    req.annotation.goals = vec![optiworld::scene::Goal { pixel: None, point: Some(p) }];
+    match Planner::new().plan(&scene, &req).expect("runs") {
+        PlanOutcome::NoPlan(why) => assert!(why.to_string().contains("obstacle"), "{why}"),
+        PlanOutcome::Planned(plan) => assert!(
+            plan.status == optiworld::plan::PlanStatus::Closest || plan.notes.iter().any(|n| n.contains("goal")),
+            "a goal inside an obstacle must be reported: {:?}",
+            plan.notes
+        ),
+    }
+    let mut none = PlanRequest::new(scene.annotation.clone());
+    none.annotation.object = None;
+    assert!(Planner::new().plan(&scene, &none).is_err());
+}
+
+#[test]
+fn plan_cli_writes_plan_json() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("plan.json");
+    let (ok, stdout, err) = common::run(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--variant", "no-safety", "--set", "resolution=64", "--out", out.to_str().expect("utf8")]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("violation    true"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("plan")).expect("json");
+    assert_eq!(v["frames"].as_array().expect("frames").len(), 49);
+    for k in ["goal_error", "violation", "acceleration", "jerk", "path_length", "energy"] {
+        assert!(v["metrics"].get(k).is_some(), "{k}");
+    }
+    assert_eq!(v["variant"], "no-safety");
+    assert_eq!(v["weights"]["safe"], 0.0);
+    assert!(v["seed"].as_array().expect("seed").len() > 2);
+    common::run_fails_with(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--set", "bogus=1"], &["unknown weight"]);
+    common::run_fails_with(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--variant", "fast"], &["unknown variant"]);
+}
