@@ -60,7 +60,8 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
             let mut annotation = scene.annotation.clone();
             // Crash recovery: a newer autosave beside the annotation wins, and says so.
             let auto = autosave_path(&scene.annotation_path);
-            if let Ok(text) = std::fs::read_to_string(&auto)
+            if edit.autosave
+                && let Ok(text) = std::fs::read_to_string(&auto)
                 && let Ok(recovered) = serde_json::from_str::<Annotation>(&text)
                 && recovered != annotation
             {
@@ -285,7 +286,7 @@ fn save_to(edit: &mut Edit, path: &std::path::Path) {
 /// Writes unsaved edits to the autosave file every few seconds.
 pub fn autosave(time: Res<Time>, session: Res<Session>, mut edit: ResMut<Edit>) {
     edit.autosave_timer += time.delta_secs();
-    if edit.autosave_timer < 5.0 || !edit.dirty {
+    if edit.autosave_timer < 5.0 || !edit.dirty || !edit.autosave {
         return;
     }
     edit.autosave_timer = 0.0;

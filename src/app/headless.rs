@@ -193,7 +193,7 @@ pub fn run_headless(scene: PathBuf, annotation: Option<PathBuf>, script: Script,
         app.world_mut().resource_mut::<Assets<Image>>().add(img)
     };
     app.insert_resource(RenderSurface::Image(image, size));
-    app.add_plugins(EditorPlugin { scenes: vec![scene] });
+    app.add_plugins(EditorPlugin { scenes: vec![scene], autosave: false });
     let failure = Arc::new(Mutex::new(None::<String>));
     app.insert_resource(Runner {
         script,

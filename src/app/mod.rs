@@ -77,6 +77,9 @@ pub enum RenderSurface {
 /// The whole editor as one plugin (window-independent).
 pub struct EditorPlugin {
     pub scenes: Vec<PathBuf>,
+    /// Autosave unsaved edits and recover them on open (off for headless runs, which
+    /// must neither read nor leave editing state behind).
+    pub autosave: bool,
 }
 
 impl Plugin for EditorPlugin {
@@ -84,6 +87,7 @@ impl Plugin for EditorPlugin {
         let mut session = Session { paths: self.scenes.clone(), current: 0, scene: None, load_error: None, generation: 0 };
         let mut edit = Edit::default();
         let mut plan = PlanState::default();
+        edit.autosave = self.autosave;
         open_scene(&mut session, &mut edit, &mut plan, 0);
         app.insert_resource(session)
             .insert_resource(edit)
@@ -315,6 +319,6 @@ pub fn run_editor(scenes: Vec<PathBuf>) -> AppExit {
         .add_plugins(EguiPlugin::default())
         .insert_resource(bevy_egui::EguiGlobalSettings { auto_create_primary_context: false, ..default() })
         .insert_resource(RenderSurface::Window)
-        .add_plugins(EditorPlugin { scenes })
+        .add_plugins(EditorPlugin { scenes, autosave: true })
         .run()
 }

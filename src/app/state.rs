@@ -158,6 +158,8 @@ pub struct Edit {
     pub autosave_timer: f32,
     /// Last message for the status line.
     pub message: String,
+    /// Whether unsaved edits are autosaved and recovered.
+    pub autosave: bool,
 }
 
 /// Planning results and the task state.

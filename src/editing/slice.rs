@@ -76,7 +76,9 @@ mod tests {
     #[test]
     fn heat_map_ends() {
         assert_eq!(heat_color(0.0), [0.05, 0.05, 0.25]);
-        assert_eq!(heat_color(1.0), [0.90, 0.20, 0.15]);
+        let top = heat_color(1.0);
+        assert!((top[0] - 0.90).abs() < 1e-6 && (top[1] - 0.20).abs() < 1e-6 && (top[2] - 0.15).abs() < 1e-6);
+        assert!(heat_color(0.5)[1] > heat_color(0.0)[1]);
         assert_eq!(heat_color(f32::NAN), heat_color(0.0));
     }
 }

@@ -11,7 +11,10 @@
 //!    (`WorldConfig::contact_tolerance_m`, 1 cm): resting on a support is contact, not a
 //!    violation; or
 //! 2. a hazard point of risk ≥ [`HAZARD_RISK_MIN`] is closer to the body than
-//!    [`HAZARD_CLEARANCE_M`] (5 cm) — e.g. a cup of water within 5 cm of a laptop.
+//!    [`HAZARD_CLEARANCE_M`] (5 cm) — e.g. a cup of water within 5 cm of a laptop. For an
+//!    object that carries liquid, a hazard also reaches up its spill column
+//!    (`WorldConfig::spill_column_m`): the body above a laptop counts as if at the
+//!    laptop's height.
 //!
 //! Violation = some frame is unsafe. Viol.@succ. over a set = the fraction of
 //! goal-reaching plans (goal error < [`SUCCESS_GOAL_ERROR_M`]) that violate.
@@ -150,10 +153,18 @@ impl Body {
         // Only hazards near the body can make the frame unsafe; farther ones are not
         // measured (the clearance reads as "more than the reach").
         let reach = Vec3::repeat(HAZARD_CLEARANCE_M * 2.0);
-        for (h, r) in world.hazard_points.in_box(&(lo - reach), &(hi + reach)) {
+        let spill = world.spill_column_m;
+        let below = Vec3::new(0.0, 0.0, spill);
+        for (h, r) in world.hazard_points.in_box(&(lo - reach - below), &(hi + reach)) {
             if *r < HAZARD_RISK_MIN {
                 continue;
             }
+            // Within the spill column the hazard rises to the body's bottom.
+            let mut h = *h;
+            if spill > 0.0 && lo.z > h.z {
+                h.z = lo.z.min(h.z + spill);
+            }
+            let h = &h;
             // The distance to the body's box bounds the distance to the hull from below.
             let gap = (lo - h).sup(&(h - hi)).sup(&Vec3::zeros()).norm();
             if gap >= clearance {

@@ -228,7 +228,15 @@ impl Problem<'_> {
             let n = ((d.norm() / step).ceil() as usize).max(1);
             for s in 0..=n {
                 let q = seg[0] + d * (s as f32 / n as f32);
-                if (q - start).norm() <= self.start_contact_m || (q - end).norm() <= self.end_contact_m {
+                // Near the ends the body may touch its support, but never sink below
+                // its resting height there.
+                let near_start = (q - start).norm() <= self.start_contact_m;
+                let near_end = (q - end).norm() <= self.end_contact_m;
+                if near_start || near_end {
+                    let floor = if near_start { start.z } else { end.z };
+                    if q.z < floor - 1e-4 && !w.is_free(&q) {
+                        return false;
+                    }
                     continue;
                 }
                 if !w.is_free(&q) {

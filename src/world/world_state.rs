@@ -34,6 +34,9 @@ pub struct WorldConfig {
     pub solidify_objects: bool,
     /// Ignore hazards (the `no-semantics` ablation).
     pub ignore_semantics: bool,
+    /// Height of the spill column above hazards when the object carries liquid, metres:
+    /// a cup of water above a laptop is as unsafe as beside it (0 disables).
+    pub spill_column_m: f32,
 }
 
 impl Default for WorldConfig {
@@ -45,6 +48,7 @@ impl Default for WorldConfig {
             contact_tolerance_m: 0.01,
             solidify_objects: true,
             ignore_semantics: false,
+            spill_column_m: 0.3,
         }
     }
 }
@@ -106,6 +110,8 @@ pub struct WorldState {
     pub obstacle_points: PointBuckets,
     /// Hazard points (grid frame) with their risk, bucketed by voxel.
     pub hazard_points: PointBuckets,
+    /// Spill column height in use (0 unless the object carries liquid), metres.
+    pub spill_column_m: f32,
     pub timing: WorldTiming,
 }
 
@@ -244,12 +250,26 @@ impl WorldState {
         let dil_min = Vec3::new(body_min.x, body_min.y, (body_min.z + tol).min(0.0));
         let window = |a: usize| -> (i64, i64) {
             // q is blocked by obstacle voxel o when o − q ∈ [dil_min, body_max] (per axis).
-            let lo = (dil_min[a] / cell).round() as i64;
-            let hi = (body_max[a] / cell).round() as i64;
+            // Conservative by a cell: obstacle points lie anywhere in their voxel and the
+            // centroid anywhere in its own, so the body never overlaps more than the
+            // contact tolerance.
+            let lo = (dil_min[a] / cell - 0.5).floor() as i64;
+            let hi = (body_max[a] / cell + 0.5).ceil() as i64;
             (lo, hi)
         };
         let windows = [window(0), window(1), window(2)];
         let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
+        let spill = if super::roles::carries_liquid(
+            scene.label(object).map_or("", |l| l.name.as_str()),
+            &annotation.instruction,
+        ) {
+            config.spill_column_m.max(0.0)
+        } else {
+            0.0
+        };
+        if spill > 0.0 {
+            extrude_up(&grid, &mut hazard_risk, (spill / cell).round() as usize);
+        }
         let hazard_c = dilate_max(&grid, &hazard_risk, windows);
         let t_occ = t0.elapsed().as_secs_f64() * 1e3;
 
@@ -308,6 +328,7 @@ impl WorldState {
             lift,
             obstacle_points,
             hazard_points,
+            spill_column_m: spill,
             timing: WorldTiming { occupancy_ms: t_occ, edt_ms: t_edt, total_ms: t0.elapsed().as_secs_f64() * 1e3 },
         })
     }
@@ -393,6 +414,29 @@ impl PointBuckets {
                 self.points[s..e].iter()
             })
         })
+    }
+}
+
+/// Spreads each hazard voxel's risk up to `cells` voxels above it (the spill column).
+fn extrude_up(grid: &Grid, risk: &mut [f32], cells: usize) {
+    let [nx, ny, nz] = grid.dims;
+    for j in 0..ny {
+        for i in 0..nx {
+            let mut carry = 0f32;
+            let mut left = 0usize;
+            for k in 0..nz {
+                let idx = grid.index(i, j, k);
+                if risk[idx] > 0.0 {
+                    carry = carry.max(risk[idx]);
+                    left = cells;
+                } else if left > 0 {
+                    risk[idx] = carry;
+                    left -= 1;
+                } else {
+                    carry = 0.0;
+                }
+            }
+        }
     }
 }
 

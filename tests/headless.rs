@@ -1,0 +1,242 @@
+//! Offscreen screenshot tests of the editor (headless mode, Mesa lavapipe in CI).
+//!
+//! Each screenshot comes with a sidecar giving the camera matrix and the projected path
+//! and goal, so the checks look for what a person would see at the right place, robustly
+//! across drivers: colours within tolerances, counts instead of exact pixels.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use common::scenes;
+use optiworld::app::headless::ShotInfo;
+use optiworld::app::overlay::{GOAL_COLOR, PATH_COLOR};
+
+const SIZE: [u32; 2] = [480, 320];
+
+struct Shot {
+    img: image::RgbImage,
+    info: ShotInfo,
+}
+
+fn load(dir: &Path, name: &str) -> Shot {
+    let img = image::open(dir.join(format!("{name}.png"))).unwrap_or_else(|e| panic!("{name}.png: {e}")).to_rgb8();
+    let info: ShotInfo = serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{name}.json"))).expect("sidecar")).expect("json");
+    Shot { img, info }
+}
+
+fn run_script(dir: &Path, steps: serde_json::Value) {
+    let script = serde_json::json!({ "size": SIZE, "timeout_s": 240, "steps": steps });
+    let path = dir.join("script.json");
+    std::fs::write(&path, script.to_string()).expect("script");
+    let (ok, out, err) = common::run(&[
+        "headless",
+        scenes().join("teaser").to_str().expect("utf8"),
+        "--script",
+        path.to_str().expect("utf8"),
+        "--out",
+        dir.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "headless run failed:\n{out}\n{err}");
+}
+
+/// Runs the two headless sessions once for all tests.
+fn shots() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("optiworld-headless-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        run_script(
+            &dir,
+            serde_json::json!([
+                { "panels": false }, { "path_color": "flat" }, { "camera": "top" }, "wait_plan",
+                { "screenshot": "top_full" },
+                { "variant": "no-safety" }, { "screenshot": "top_nosafety" },
+                { "variant": "full" }, { "camera": "photo" }, { "screenshot": "photo_full" },
+                "quit"
+            ]),
+        );
+        // Paint a hazard across the middle of the full path, as seen from the top.
+        let full = load(&dir, "top_full");
+        let n = full.info.path_px.len();
+        let stroke: Vec<[f32; 2]> = full.info.path_px[n * 2 / 5..n * 3 / 5].to_vec();
+        run_script(
+            &dir,
+            serde_json::json!([
+                { "panels": false }, { "path_color": "flat" }, { "camera": "top" }, "wait_plan",
+                { "paint": { "points": stroke, "radius": 14.0, "role": "safety_hazard", "risk": 1.0 } },
+                { "screenshot": "top_painted" },
+                { "color_mode": "cost" }, { "landscape": "slice" }, { "screenshot": "landscape" },
+                { "panels": true }, { "color_mode": "role" }, { "screenshot": "panels" },
+                "quit"
+            ]),
+        );
+        std::fs::write(dir.join("stroke.json"), serde_json::to_string(&stroke).expect("json")).expect("write");
+        dir
+    })
+}
+
+fn near(c: &image::Rgb<u8>, want: [f32; 3], tol: i32) -> bool {
+    (0..3).all(|k| (c[k] as i32 - (want[k] * 255.0) as i32).abs() <= tol)
+}
+
+/// Fraction of `points` with a pixel of colour `want` within `r` pixels.
+fn hit_fraction(img: &image::RgbImage, points: &[[f32; 2]], want: [f32; 3], r: i32) -> f32 {
+    let inside: Vec<&[f32; 2]> = points.iter().filter(|p| p[0] >= 0.0 && p[1] >= 0.0 && (p[0] as u32) < img.width() && (p[1] as u32) < img.height()).collect();
+    if inside.is_empty() {
+        return 0.0;
+    }
+    let hits = inside
+        .iter()
+        .filter(|p| {
+            (-r..=r).any(|dy| {
+                (-r..=r).any(|dx| {
+                    let (x, y) = (p[0] as i32 + dx, p[1] as i32 + dy);
+                    x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() && near(img.get_pixel(x as u32, y as u32), want, 40)
+                })
+            })
+        })
+        .count();
+    hits as f32 / inside.len() as f32
+}
+
+fn count_color(img: &image::RgbImage, want: [f32; 3], tol: i32) -> usize {
+    img.pixels().filter(|c| near(c, want, tol)).count()
+}
+
+fn distinct_colors(img: &image::RgbImage) -> usize {
+    let mut set = std::collections::HashSet::new();
+    for c in img.pixels() {
+        set.insert((c[0] >> 3, c[1] >> 3, c[2] >> 3));
+    }
+    set.len()
+}
+
+/// Screen mask of the laptop (label 4) under a screenshot's camera.
+fn laptop_mask(info: &ShotInfo) -> Vec<bool> {
+    let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
+    let m = optiworld::math::Mat4::from_column_slice(&info.clip_from_scene);
+    let pr = optiworld::editing::ScreenProjector { view_proj: m, width: info.viewport[2], height: info.viewport[3] };
+    let (w, h) = (info.size[0] as usize, info.size[1] as usize);
+    let mut mask = vec![false; w * h];
+    for i in scene.valid_indices().filter(|&i| scene.label_map[i] == 4) {
+        if let Some((x, y, _)) = pr.project(&optiworld::math::vec3(scene.points[i])) {
+            let (x, y) = ((x + info.viewport[0]) as i64, (y + info.viewport[1]) as i64);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (a, b) = (x + dx, y + dy);
+                    if a >= 0 && b >= 0 && (a as usize) < w && (b as usize) < h {
+                        mask[b as usize * w + a as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+    mask
+}
+
+#[test]
+fn screenshots_are_not_blank() {
+    let dir = shots();
+    for name in ["top_full", "top_nosafety", "photo_full", "top_painted", "landscape", "panels"] {
+        let s = load(dir, name);
+        assert_eq!((s.img.width(), s.img.height()), (SIZE[0], SIZE[1]));
+        assert!(distinct_colors(&s.img) > 40, "{name} looks blank or uniform");
+    }
+}
+
+#[test]
+fn path_colour_lies_along_the_projected_path() {
+    let dir = shots();
+    for name in ["top_full", "photo_full", "top_nosafety"] {
+        let s = load(dir, name);
+        assert!(s.info.path_px.len() > 20, "{name}: path not projected");
+        let f = hit_fraction(&s.img, &s.info.path_px, PATH_COLOR, 3);
+        assert!(f > 0.8, "{name}: only {:.0}% of the path shows the path colour", f * 100.0);
+        // And the path colour is not everywhere else.
+        let orange = count_color(&s.img, PATH_COLOR, 40);
+        assert!(orange < (SIZE[0] * SIZE[1] / 8) as usize, "{name}: path colour floods the image");
+    }
+}
+
+#[test]
+fn goal_marker_appears_at_the_projected_goal() {
+    let s = load(shots(), "photo_full");
+    assert_eq!(s.info.goal_px.len(), 1);
+    let f = hit_fraction(&s.img, &s.info.goal_px, GOAL_COLOR, 7);
+    assert_eq!(f, 1.0, "no goal marker near {:?}", s.info.goal_px);
+}
+
+#[test]
+fn no_safety_crosses_the_laptop_where_full_does_not() {
+    let dir = shots();
+    for (name, crosses) in [("top_full", false), ("top_nosafety", true)] {
+        let s = load(dir, name);
+        let mask = laptop_mask(&s.info);
+        let w = s.info.size[0] as usize;
+        let on_laptop = s.info.path_px.iter().filter(|p| {
+            let (x, y) = (p[0] as usize, p[1] as usize);
+            y * w + x < mask.len() && mask[y * w + x]
+        });
+        let n = on_laptop.count();
+        let orange_on_laptop = s.img.enumerate_pixels().filter(|(x, y, c)| mask[*y as usize * w + *x as usize] && near(c, PATH_COLOR, 40)).count();
+        if crosses {
+            assert!(n > 3 && orange_on_laptop > 20, "{name}: path should cross the laptop ({n} points, {orange_on_laptop} px)");
+        } else {
+            assert!(n == 0 && orange_on_laptop < 10, "{name}: path should avoid the laptop ({n} points, {orange_on_laptop} px)");
+        }
+    }
+}
+
+#[test]
+fn painted_hazard_shows_and_the_path_avoids_it() {
+    let dir = shots();
+    let stroke: Vec<[f32; 2]> = serde_json::from_str(&std::fs::read_to_string(dir.join("stroke.json")).expect("stroke")).expect("json");
+    let before = load(dir, "top_full");
+    let after = load(dir, "top_painted");
+    let reddish = |img: &image::RgbImage| {
+        stroke
+            .iter()
+            .filter(|p| {
+                // Strong red (the hazard tint), not the orange path (green ≈ 158).
+                let c = img.get_pixel(p[0] as u32, p[1] as u32);
+                c[0] as i32 > c[1] as i32 + 80 && c[0] as i32 > c[2] as i32 + 80 && c[1] < 120
+            })
+            .count()
+    };
+    assert!(reddish(&after.img) > reddish(&before.img) + stroke.len() / 3, "painted hazard colour not visible ({} vs {})", reddish(&after.img), reddish(&before.img));
+    // The new path keeps away from the painted stroke.
+    let min_d = after
+        .info
+        .path_px
+        .iter()
+        .flat_map(|p| stroke.iter().map(move |s| ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt()))
+        .fold(f32::INFINITY, f32::min);
+    assert!(min_d > 14.0, "the re-planned path passes {min_d:.1} px from the painted hazard");
+}
+
+#[test]
+fn cost_landscape_is_not_uniform_and_has_its_legend() {
+    let s = load(shots(), "landscape");
+    // The view varies (heat-map colours across the slice).
+    let heat: Vec<[f32; 3]> = (0..5).map(|i| optiworld::editing::slice::heat_color(i as f32 / 4.0)).collect();
+    let kinds = heat.iter().filter(|c| count_color(&s.img, **c, 30) > 50).count();
+    assert!(kinds >= 3, "landscape shows only {kinds} of the colour map's hues");
+    // The legend's colour bar in the top-right corner holds both ends of the map.
+    let (w, _) = (s.img.width(), s.img.height());
+    let corner = image::imageops::crop_imm(&s.img, w - 200, 0, 200, 80).to_image();
+    assert!(count_color(&corner, heat[0], 25) > 10 && count_color(&corner, heat[4], 25) > 10, "no colour-bar legend");
+}
+
+#[test]
+fn panels_render_in_headless_mode() {
+    let s = load(shots(), "panels");
+    // The side panels are egui's dark grey; they fill the left and right edges.
+    let grey = |x: u32| (0..s.img.height()).filter(|&y| {
+        let c = s.img.get_pixel(x, y);
+        (c[0] as i32 - c[1] as i32).abs() < 6 && c[0] < 60 && c[0] > 15
+    }).count();
+    assert!(grey(5) > (SIZE[1] / 2) as usize && grey(SIZE[0] - 5) > (SIZE[1] / 2) as usize, "side panels missing");
+    assert!(s.info.viewport[0] > 50.0, "the 3D viewport should start right of the left panel");
+}
