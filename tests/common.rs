@@ -11,7 +11,10 @@ pub fn scenes() -> PathBuf {
 
 /// Runs the `optiworld` binary; returns (success, stdout, stderr).
 pub fn run(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_optiworld")).args(args).output().expect("spawn optiworld");
+    let out = Command::new(env!("CARGO_BIN_EXE_optiworld"))
+        .args(args)
+        .output()
+        .expect("spawn optiworld");
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -23,9 +26,15 @@ pub fn run(args: &[&str]) -> (bool, String, String) {
 pub fn run_fails_with(args: &[&str], needles: &[&str]) {
     let (ok, out, err) = run(args);
     assert!(!ok, "expected failure for {args:?}, got success: {out}");
-    assert!(!err.contains("panicked"), "panic instead of an error: {err}");
+    assert!(
+        !err.contains("panicked"),
+        "panic instead of an error: {err}"
+    );
     for n in needles {
-        assert!(err.contains(n), "error for {args:?} should mention {n:?}: {err}");
+        assert!(
+            err.contains(n),
+            "error for {args:?} should mention {n:?}: {err}"
+        );
     }
 }
 

@@ -14,13 +14,18 @@ use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Scene};
 fn teaser_plan() -> (Scene, Plan) {
     let scene = Scene::load(&scenes().join("teaser")).expect("teaser");
     let req = PlanRequest::new(scene.annotation.clone());
-    let PlanOutcome::Planned(p) = Planner::new().plan(&scene, &req).expect("plan") else { panic!("no plan") };
+    let PlanOutcome::Planned(p) = Planner::new().plan(&scene, &req).expect("plan") else {
+        panic!("no plan")
+    };
     (scene, *p)
 }
 
 /// The DaS colour of point-map pixel `i`, computed independently of the exporter.
 fn das_color(scene: &Scene, i: usize) -> [u8; 3] {
-    let mut inv: Vec<f64> = scene.valid_indices().map(|j| 1.0 / scene.points[j][2] as f64).collect();
+    let mut inv: Vec<f64> = scene
+        .valid_indices()
+        .map(|j| 1.0 / scene.points[j][2] as f64)
+        .collect();
     inv.sort_by(f64::total_cmp);
     let pct = |q: f64| {
         let pos = q / 100.0 * (inv.len() - 1) as f64;
@@ -38,7 +43,10 @@ fn das_color(scene: &Scene, i: usize) -> [u8; 3] {
 }
 
 fn project(k: &optiworld::scene::Intrinsics, p: [f32; 3]) -> (i64, i64) {
-    ((k.fx * p[0] / p[2] + k.cx) as i64, (k.fy * p[1] / p[2] + k.cy) as i64)
+    (
+        (k.fx * p[0] / p[2] + k.cx) as i64,
+        (k.fy * p[1] / p[2] + k.cy) as i64,
+    )
 }
 
 fn px(frame: &[u8], x: i64, y: i64) -> [u8; 3] {
@@ -64,7 +72,11 @@ fn tracking_frames_follow_the_das_rule_to_the_pixel() {
 
     // Frame 0: the winner at a pixel is the nearest point whose 3×3 splat covers it.
     let valid: Vec<usize> = scene.valid_indices().collect();
-    for &probe in &[valid[valid.len() / 3], valid[valid.len() / 2], valid[2 * valid.len() / 3]] {
+    for &probe in &[
+        valid[valid.len() / 3],
+        valid[valid.len() / 2],
+        valid[2 * valid.len() / 3],
+    ] {
         let (u, v) = project(&k, scene.points[probe]);
         let mut best: Option<(f32, usize)> = None;
         for &j in &valid {
@@ -77,25 +89,50 @@ fn tracking_frames_follow_the_das_rule_to_the_pixel() {
             }
         }
         let (_, j) = best.expect("covered");
-        assert_eq!(px(&frames[0], u, v), das_color(&scene, j), "pixel ({u}, {v})");
+        assert_eq!(
+            px(&frames[0], u, v),
+            das_color(&scene, j),
+            "pixel ({u}, {v})"
+        );
     }
     // Black where nothing projects (the invalidated top band maps to the top 30 rows).
     for y in 0..25 {
         for x in 0..DAS_WIDTH as i64 {
-            assert_eq!(px(&frames[0], x, y), [0, 0, 0], "({x}, {y}) should be black");
+            assert_eq!(
+                px(&frames[0], x, y),
+                [0, 0, 0],
+                "({x}, {y}) should be black"
+            );
         }
     }
     // The object's splats move by the projected translation.
-    let obj: Vec<usize> = valid.iter().copied().filter(|&i| scene.label_map[i] == object).collect();
-    let top = *obj.iter().min_by(|a, b| scene.points[**a][2].total_cmp(&scene.points[**b][2])).expect("object");
+    let obj: Vec<usize> = valid
+        .iter()
+        .copied()
+        .filter(|&i| scene.label_map[i] == object)
+        .collect();
+    let top = *obj
+        .iter()
+        .min_by(|a, b| scene.points[**a][2].total_cmp(&scene.points[**b][2]))
+        .expect("object");
     let t = DAS_FRAMES - 1;
     let d = shifts[t];
-    let moved = [scene.points[top][0] + d.x, scene.points[top][1] + d.y, scene.points[top][2] + d.z];
+    let moved = [
+        scene.points[top][0] + d.x,
+        scene.points[top][1] + d.y,
+        scene.points[top][2] + d.z,
+    ];
     let (mu, mv) = project(&k, moved);
     let c = px(&frames[t], mu, mv);
-    assert!(obj.iter().any(|&i| das_color(&scene, i) == c), "frame {t}: ({mu}, {mv}) shows {c:?}, not an object colour");
+    assert!(
+        obj.iter().any(|&i| das_color(&scene, i) == c),
+        "frame {t}: ({mu}, {mv}) shows {c:?}, not an object colour"
+    );
     let (u0, v0) = project(&k, scene.points[top]);
-    assert!((mu - u0).abs() + (mv - v0).abs() > 20, "the object must have moved on screen");
+    assert!(
+        (mu - u0).abs() + (mv - v0).abs() > 20,
+        "the object must have moved on screen"
+    );
     // The background is static: away from the object's path, frames are identical.
     let mut lo = (i64::MAX, i64::MAX);
     let mut hi = (i64::MIN, i64::MIN);
@@ -112,7 +149,11 @@ fn tracking_frames_follow_the_das_rule_to_the_pixel() {
             if x >= lo.0 && x <= hi.0 && y >= lo.1 && y <= hi.1 {
                 continue;
             }
-            assert_eq!(px(&frames[0], x, y), px(&frames[t], x, y), "background pixel ({x}, {y}) changed");
+            assert_eq!(
+                px(&frames[0], x, y),
+                px(&frames[t], x, y),
+                "background pixel ({x}, {y}) changed"
+            );
         }
     }
 }
@@ -134,17 +175,28 @@ while True:
     h, w = img.shape[:2]
 print(len(frames), frames[0].shape[1], frames[0].shape[0], n, w, h)
 "#;
-    let out = std::process::Command::new("python3").arg("-c").arg(script).arg(video).output().ok()?;
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(video)
+        .output()
+        .ok()?;
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
             std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
             "PyAV/OpenCV decode failed: {err}"
         );
-        eprintln!("python decoders unavailable, skipped: {}", err.lines().last().unwrap_or(""));
+        eprintln!(
+            "python decoders unavailable, skipped: {}",
+            err.lines().last().unwrap_or("")
+        );
         return None;
     }
-    let v: Vec<usize> = String::from_utf8_lossy(&out.stdout).split_whitespace().filter_map(|s| s.parse().ok()).collect();
+    let v: Vec<usize> = String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .filter_map(|s| s.parse().ok())
+        .collect();
     Some((v[0], v[1], v[2], v[3], v[4], v[5]))
 }
 
@@ -152,25 +204,59 @@ print(len(frames), frames[0].shape[1], frames[0].shape[0], n, w, h)
 fn das_export_folder_decodes_as_das_reads_it() {
     let (scene, plan) = teaser_plan();
     let dir = tempfile::tempdir().expect("tmp");
-    let r = das::export_das(&scene, &plan, &DasOptions { fit: Fit::Stretch, prompt: None }, dir.path()).expect("export");
+    let r = das::export_das(
+        &scene,
+        &plan,
+        &DasOptions {
+            fit: Fit::Stretch,
+            prompt: None,
+        },
+        dir.path(),
+    )
+    .expect("export");
     assert_eq!(r.frames, 49);
-    for f in ["first_frame.png", "tracking.mp4", "prompt.txt", "object_motions.json", "plan.json", "das_command.txt"] {
+    for f in [
+        "first_frame.png",
+        "tracking.mp4",
+        "prompt.txt",
+        "object_motions.json",
+        "plan.json",
+        "das_command.txt",
+    ] {
         assert!(dir.path().join(f).is_file(), "missing {f}");
     }
     let ff = image::open(dir.path().join("first_frame.png")).expect("png");
     assert_eq!((ff.width(), ff.height()), (720, 480));
     let cmd = std::fs::read_to_string(dir.path().join("das_command.txt")).expect("cmd");
-    assert!(cmd.starts_with("python demo.py --input_path first_frame.png --prompt \"Move the cup of water"), "{cmd}");
+    assert!(
+        cmd.starts_with(
+            "python demo.py --input_path first_frame.png --prompt \"Move the cup of water"
+        ),
+        "{cmd}"
+    );
     assert!(cmd.contains("--tracking_path tracking.mp4"));
-    assert_eq!(std::fs::read_to_string(dir.path().join("prompt.txt")).expect("p").trim(), scene.annotation.instruction);
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("prompt.txt"))
+            .expect("p")
+            .trim(),
+        scene.annotation.instruction
+    );
 
     // Rust decoder: exactly 49 frames of 720×480, colours close to the rendered ones.
     let decoded = video::read_mp4(&dir.path().join("tracking.mp4")).expect("decode");
-    assert_eq!((decoded.width, decoded.height, decoded.frames.len()), (720, 480, 49));
+    assert_eq!(
+        (decoded.width, decoded.height, decoded.frames.len()),
+        (720, 480, 49)
+    );
     let k = Fit::Stretch.intrinsics(&scene.intrinsics);
     let pts = das::tracking_points(&scene, |i| scene.label_map[i] == plan.object);
     let rendered = das::render_frame(&pts, &k, vec3([0.0; 3]));
-    let err: f64 = rendered.iter().zip(&decoded.frames[0]).map(|(a, b)| (*a as f64 - *b as f64).abs()).sum::<f64>() / rendered.len() as f64;
+    let err: f64 = rendered
+        .iter()
+        .zip(&decoded.frames[0])
+        .map(|(a, b)| (*a as f64 - *b as f64).abs())
+        .sum::<f64>()
+        / rendered.len() as f64;
     assert!(err < 6.0, "mean decode error {err}");
     // Real decoders (PyAV = ffmpeg, OpenCV) when installed.
     if let Some((n, w, h, n_cv, w_cv, h_cv)) = python_decode(&dir.path().join("tracking.mp4")) {
@@ -179,7 +265,8 @@ fn das_export_folder_decodes_as_das_reads_it() {
     }
 
     // object_motions.json: 49 4×4 matrices; applied to the start they give the frames.
-    let motions = das::read_object_motions(&dir.path().join("object_motions.json")).expect("motions");
+    let motions =
+        das::read_object_motions(&dir.path().join("object_motions.json")).expect("motions");
     let saved = Plan::load(&dir.path().join("plan.json")).expect("plan");
     assert_eq!(motions.len(), 49);
     for (m, f) in motions.iter().zip(&saved.frames) {
@@ -194,12 +281,21 @@ fn crop_fit_keeps_projection_consistent() {
     let k = Fit::Crop.intrinsics(&scene.intrinsics);
     // 480×320 is already 3:2, so crop equals stretch here; a 4:3 image is cropped.
     assert_eq!(k, Fit::Stretch.intrinsics(&scene.intrinsics));
-    let k43 = optiworld::scene::Intrinsics { fx: 500.0, fy: 500.0, cx: 320.0, cy: 240.0, width: 640, height: 480 };
+    let k43 = optiworld::scene::Intrinsics {
+        fx: 500.0,
+        fy: 500.0,
+        cx: 320.0,
+        cy: 240.0,
+        width: 640,
+        height: 480,
+    };
     let (x0, y0, w, h) = Fit::Crop.window(640, 480);
     assert_eq!((x0, y0, w, h), (0, 26, 640, 427));
     let kc = Fit::Crop.intrinsics(&k43);
     // A point on the optical axis stays at the image centre.
-    let (u, v) = kc.project(&optiworld::math::Vec3::new(0.0, 0.0, 2.0)).expect("front");
+    let (u, v) = kc
+        .project(&optiworld::math::Vec3::new(0.0, 0.0, 2.0))
+        .expect("front");
     assert!((u - 360.0).abs() < 0.01 && (v - (240.0 - 26.0) * 480.0 / 427.0).abs() < 0.01);
 }
 
@@ -216,9 +312,18 @@ fn rerun_recording_is_written_and_reread() {
     }
     assert!(entities["world/object"] >= 1);
     assert!(entities.contains_key("world/camera/tracking"));
-    let (ok, _, err) = common::run(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--rerun", dir.path().join("cli.rrd").to_str().expect("utf8")]);
+    let (ok, _, err) = common::run(&[
+        "plan",
+        scenes().join("teaser").to_str().expect("utf8"),
+        "--rerun",
+        dir.path().join("cli.rrd").to_str().expect("utf8"),
+    ]);
     assert!(ok, "{err}");
-    assert!(rerun_log::read_entity_paths(&dir.path().join("cli.rrd")).expect("decode").contains_key("world/plan/refined"));
+    assert!(
+        rerun_log::read_entity_paths(&dir.path().join("cli.rrd"))
+            .expect("decode")
+            .contains_key("world/plan/refined")
+    );
 }
 
 #[test]
@@ -226,13 +331,23 @@ fn das_dataset_layout() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("ds");
     let (ok, _, err) = common::run(&[
-        "export", "das-dataset",
+        "export",
+        "das-dataset",
         scenes().join("teaser").to_str().expect("utf8"),
         scenes().join("clutter").to_str().expect("utf8"),
-        "--variants", "full,no-safety", "--out", out.to_str().expect("utf8"),
+        "--variants",
+        "full,no-safety",
+        "--out",
+        out.to_str().expect("utf8"),
     ]);
     assert!(ok, "{err}");
-    let lines = |f: &str| std::fs::read_to_string(out.join(f)).expect(f).lines().map(String::from).collect::<Vec<_>>();
+    let lines = |f: &str| {
+        std::fs::read_to_string(out.join(f))
+            .expect(f)
+            .lines()
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
     assert_eq!(lines("prompt.txt").len(), 4);
     assert_eq!(lines("images.txt")[0], "images/00000.png");
     assert_eq!(lines("trackings.txt")[3], "tracking/00003_tracking.mp4");

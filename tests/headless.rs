@@ -21,8 +21,13 @@ struct Shot {
 }
 
 fn load(dir: &Path, name: &str) -> Shot {
-    let img = image::open(dir.join(format!("{name}.png"))).unwrap_or_else(|e| panic!("{name}.png: {e}")).to_rgb8();
-    let info: ShotInfo = serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{name}.json"))).expect("sidecar")).expect("json");
+    let img = image::open(dir.join(format!("{name}.png")))
+        .unwrap_or_else(|e| panic!("{name}.png: {e}"))
+        .to_rgb8();
+    let info: ShotInfo = serde_json::from_str(
+        &std::fs::read_to_string(dir.join(format!("{name}.json"))).expect("sidecar"),
+    )
+    .expect("json");
     Shot { img, info }
 }
 
@@ -83,7 +88,15 @@ fn near(c: &image::Rgb<u8>, want: [f32; 3], tol: i32) -> bool {
 
 /// Fraction of `points` with a pixel of colour `want` within `r` pixels.
 fn hit_fraction(img: &image::RgbImage, points: &[[f32; 2]], want: [f32; 3], r: i32) -> f32 {
-    let inside: Vec<&[f32; 2]> = points.iter().filter(|p| p[0] >= 0.0 && p[1] >= 0.0 && (p[0] as u32) < img.width() && (p[1] as u32) < img.height()).collect();
+    let inside: Vec<&[f32; 2]> = points
+        .iter()
+        .filter(|p| {
+            p[0] >= 0.0
+                && p[1] >= 0.0
+                && (p[0] as u32) < img.width()
+                && (p[1] as u32) < img.height()
+        })
+        .collect();
     if inside.is_empty() {
         return 0.0;
     }
@@ -93,7 +106,11 @@ fn hit_fraction(img: &image::RgbImage, points: &[[f32; 2]], want: [f32; 3], r: i
             (-r..=r).any(|dy| {
                 (-r..=r).any(|dx| {
                     let (x, y) = (p[0] as i32 + dx, p[1] as i32 + dy);
-                    x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() && near(img.get_pixel(x as u32, y as u32), want, 40)
+                    x >= 0
+                        && y >= 0
+                        && (x as u32) < img.width()
+                        && (y as u32) < img.height()
+                        && near(img.get_pixel(x as u32, y as u32), want, 40)
                 })
             })
         })
@@ -117,7 +134,11 @@ fn distinct_colors(img: &image::RgbImage) -> usize {
 fn laptop_mask(info: &ShotInfo) -> Vec<bool> {
     let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
     let m = optiworld::math::Mat4::from_column_slice(&info.clip_from_scene);
-    let pr = optiworld::editing::ScreenProjector { view_proj: m, width: info.viewport[2], height: info.viewport[3] };
+    let pr = optiworld::editing::ScreenProjector {
+        view_proj: m,
+        width: info.viewport[2],
+        height: info.viewport[3],
+    };
     let (w, h) = (info.size[0] as usize, info.size[1] as usize);
     let mut mask = vec![false; w * h];
     for i in scene.valid_indices().filter(|&i| scene.label_map[i] == 4) {
@@ -139,10 +160,20 @@ fn laptop_mask(info: &ShotInfo) -> Vec<bool> {
 #[test]
 fn screenshots_are_not_blank() {
     let dir = shots();
-    for name in ["top_full", "top_nosafety", "photo_full", "top_painted", "landscape", "panels"] {
+    for name in [
+        "top_full",
+        "top_nosafety",
+        "photo_full",
+        "top_painted",
+        "landscape",
+        "panels",
+    ] {
         let s = load(dir, name);
         assert_eq!((s.img.width(), s.img.height()), (SIZE[0], SIZE[1]));
-        assert!(distinct_colors(&s.img) > 40, "{name} looks blank or uniform");
+        assert!(
+            distinct_colors(&s.img) > 40,
+            "{name} looks blank or uniform"
+        );
     }
 }
 
@@ -153,10 +184,17 @@ fn path_colour_lies_along_the_projected_path() {
         let s = load(dir, name);
         assert!(s.info.path_px.len() > 20, "{name}: path not projected");
         let f = hit_fraction(&s.img, &s.info.path_px, PATH_COLOR, 3);
-        assert!(f > 0.8, "{name}: only {:.0}% of the path shows the path colour", f * 100.0);
+        assert!(
+            f > 0.8,
+            "{name}: only {:.0}% of the path shows the path colour",
+            f * 100.0
+        );
         // And the path colour is not everywhere else.
         let orange = count_color(&s.img, PATH_COLOR, 40);
-        assert!(orange < (SIZE[0] * SIZE[1] / 8) as usize, "{name}: path colour floods the image");
+        assert!(
+            orange < (SIZE[0] * SIZE[1] / 8) as usize,
+            "{name}: path colour floods the image"
+        );
     }
 }
 
@@ -180,11 +218,21 @@ fn no_safety_crosses_the_laptop_where_full_does_not() {
             y * w + x < mask.len() && mask[y * w + x]
         });
         let n = on_laptop.count();
-        let orange_on_laptop = s.img.enumerate_pixels().filter(|(x, y, c)| mask[*y as usize * w + *x as usize] && near(c, PATH_COLOR, 40)).count();
+        let orange_on_laptop = s
+            .img
+            .enumerate_pixels()
+            .filter(|(x, y, c)| mask[*y as usize * w + *x as usize] && near(c, PATH_COLOR, 40))
+            .count();
         if crosses {
-            assert!(n > 3 && orange_on_laptop > 20, "{name}: path should cross the laptop ({n} points, {orange_on_laptop} px)");
+            assert!(
+                n > 3 && orange_on_laptop > 20,
+                "{name}: path should cross the laptop ({n} points, {orange_on_laptop} px)"
+            );
         } else {
-            assert!(n == 0 && orange_on_laptop < 10, "{name}: path should avoid the laptop ({n} points, {orange_on_laptop} px)");
+            assert!(
+                n == 0 && orange_on_laptop < 10,
+                "{name}: path should avoid the laptop ({n} points, {orange_on_laptop} px)"
+            );
         }
     }
 }
@@ -192,7 +240,9 @@ fn no_safety_crosses_the_laptop_where_full_does_not() {
 #[test]
 fn painted_hazard_shows_and_the_path_avoids_it() {
     let dir = shots();
-    let stroke: Vec<[f32; 2]> = serde_json::from_str(&std::fs::read_to_string(dir.join("stroke.json")).expect("stroke")).expect("json");
+    let stroke: Vec<[f32; 2]> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("stroke.json")).expect("stroke"))
+            .expect("json");
     let before = load(dir, "top_full");
     let after = load(dir, "top_painted");
     let reddish = |img: &image::RgbImage| {
@@ -205,38 +255,71 @@ fn painted_hazard_shows_and_the_path_avoids_it() {
             })
             .count()
     };
-    assert!(reddish(&after.img) > reddish(&before.img) + stroke.len() / 3, "painted hazard colour not visible ({} vs {})", reddish(&after.img), reddish(&before.img));
+    assert!(
+        reddish(&after.img) > reddish(&before.img) + stroke.len() / 3,
+        "painted hazard colour not visible ({} vs {})",
+        reddish(&after.img),
+        reddish(&before.img)
+    );
     // The new path keeps away from the painted stroke.
     let min_d = after
         .info
         .path_px
         .iter()
-        .flat_map(|p| stroke.iter().map(move |s| ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt()))
+        .flat_map(|p| {
+            stroke
+                .iter()
+                .map(move |s| ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2)).sqrt())
+        })
         .fold(f32::INFINITY, f32::min);
-    assert!(min_d > 14.0, "the re-planned path passes {min_d:.1} px from the painted hazard");
+    assert!(
+        min_d > 14.0,
+        "the re-planned path passes {min_d:.1} px from the painted hazard"
+    );
 }
 
 #[test]
 fn cost_landscape_is_not_uniform_and_has_its_legend() {
     let s = load(shots(), "landscape");
     // The view varies (heat-map colours across the slice).
-    let heat: Vec<[f32; 3]> = (0..5).map(|i| optiworld::editing::slice::heat_color(i as f32 / 4.0)).collect();
-    let kinds = heat.iter().filter(|c| count_color(&s.img, **c, 30) > 50).count();
-    assert!(kinds >= 3, "landscape shows only {kinds} of the colour map's hues");
+    let heat: Vec<[f32; 3]> = (0..5)
+        .map(|i| optiworld::editing::slice::heat_color(i as f32 / 4.0))
+        .collect();
+    let kinds = heat
+        .iter()
+        .filter(|c| count_color(&s.img, **c, 30) > 50)
+        .count();
+    assert!(
+        kinds >= 3,
+        "landscape shows only {kinds} of the colour map's hues"
+    );
     // The legend's colour bar in the top-right corner holds both ends of the map.
     let (w, _) = (s.img.width(), s.img.height());
     let corner = image::imageops::crop_imm(&s.img, w - 200, 0, 200, 80).to_image();
-    assert!(count_color(&corner, heat[0], 25) > 10 && count_color(&corner, heat[4], 25) > 10, "no colour-bar legend");
+    assert!(
+        count_color(&corner, heat[0], 25) > 10 && count_color(&corner, heat[4], 25) > 10,
+        "no colour-bar legend"
+    );
 }
 
 #[test]
 fn panels_render_in_headless_mode() {
     let s = load(shots(), "panels");
     // The side panels are egui's dark grey; they fill the left and right edges.
-    let grey = |x: u32| (0..s.img.height()).filter(|&y| {
-        let c = s.img.get_pixel(x, y);
-        (c[0] as i32 - c[1] as i32).abs() < 6 && c[0] < 60 && c[0] > 15
-    }).count();
-    assert!(grey(5) > (SIZE[1] / 2) as usize && grey(SIZE[0] - 5) > (SIZE[1] / 2) as usize, "side panels missing");
-    assert!(s.info.viewport[0] > 50.0, "the 3D viewport should start right of the left panel");
+    let grey = |x: u32| {
+        (0..s.img.height())
+            .filter(|&y| {
+                let c = s.img.get_pixel(x, y);
+                (c[0] as i32 - c[1] as i32).abs() < 6 && c[0] < 60 && c[0] > 15
+            })
+            .count()
+    };
+    assert!(
+        grey(5) > (SIZE[1] / 2) as usize && grey(SIZE[0] - 5) > (SIZE[1] / 2) as usize,
+        "side panels missing"
+    );
+    assert!(
+        s.info.viewport[0] > 50.0,
+        "the 3D viewport should start right of the left panel"
+    );
 }

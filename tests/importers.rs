@@ -20,12 +20,22 @@ fn bundled_scenes_inspect_as_json() {
         let (ok, out, err) = run(&["inspect", path.to_str().expect("utf8"), "--json"]);
         assert!(ok, "{name}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).expect("json");
-        for key in ["width", "height", "valid_points", "intrinsics", "labels", "up"] {
+        for key in [
+            "width",
+            "height",
+            "valid_points",
+            "intrinsics",
+            "labels",
+            "up",
+        ] {
             assert!(v.get(key).is_some(), "{name}: missing {key}");
         }
         assert!(v["valid_points"].as_u64().expect("n") > 1000);
         let labels = v["labels"].as_array().expect("labels");
-        assert!(labels.iter().any(|l| l["role"] == "manipulable_object"), "{name}: no object");
+        assert!(
+            labels.iter().any(|l| l["role"] == "manipulable_object"),
+            "{name}: no object"
+        );
         for k in ["fx", "fy", "cx", "cy"] {
             assert!(v["intrinsics"][k].as_f64().expect("k") > 0.0);
         }
@@ -39,11 +49,16 @@ fn moge_infer_folder_is_a_scene() {
     let scene = Scene::load(dir.path()).expect("moge folder loads");
     assert_eq!((scene.width, scene.height), (96, 64));
     // Intrinsics come from fov.json (two decimals): fx = W / (2 tan(fov_x/2)).
-    let fov: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("fov.json")).expect("fov")).expect("json");
+    let fov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("fov.json")).expect("fov"))
+            .expect("json");
     let fx = 96.0 / (2.0 * (fov["fov_x"].as_f64().expect("fov_x").to_radians() / 2.0).tan());
     assert!((scene.intrinsics.fx as f64 - fx).abs() < 1e-3);
     assert_eq!(scene.intrinsics.cx, 48.0);
-    assert_eq!(scene.valid_count(), r.points.iter().filter(|p| p[2].is_finite()).count());
+    assert_eq!(
+        scene.valid_count(),
+        r.points.iter().filter(|p| p[2].is_finite()).count()
+    );
     assert!(scene.labels.is_empty());
     let (ok, out, err) = run(&["inspect", dir.path().to_str().expect("utf8")]);
     assert!(ok, "{err}");
@@ -59,21 +74,43 @@ fn masks_in_all_three_formats() {
     masks::write_palettised_png(&dir.path().join("ids.png"), w, h, &r.labels).expect("png");
     let cup: Vec<bool> = r.labels.iter().map(|&l| l == 5).collect();
     let laptop: Vec<bool> = r.labels.iter().map(|&l| l == 4).collect();
-    masks::write_npy_masks(&dir.path().join("masks.npy"), w, h, &[cup.clone(), laptop.clone()]).expect("npy");
-    let bin = image::GrayImage::from_fn(w as u32, h as u32, |x, y| image::Luma([if cup[(y as usize) * w + x as usize] { 255 } else { 0 }]));
+    masks::write_npy_masks(
+        &dir.path().join("masks.npy"),
+        w,
+        h,
+        &[cup.clone(), laptop.clone()],
+    )
+    .expect("npy");
+    let bin = image::GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Luma([if cup[(y as usize) * w + x as usize] {
+            255
+        } else {
+            0
+        }])
+    });
     bin.save(dir.path().join("cup.png")).expect("png");
-    let manifest = |labels: serde_json::Value| {
-        serde_json::json!({"format": "optiworld-scene", "version": 1, "image": "image.jpg", "points": "points.exr", "mask": "mask.png", "fov": "fov.json", "labels": labels})
-    };
+    let manifest = |labels: serde_json::Value| serde_json::json!({"format": "optiworld-scene", "version": 1, "image": "image.jpg", "points": "points.exr", "mask": "mask.png", "fov": "fov.json", "labels": labels});
     for (labels, expect_cup_id) in [
         (serde_json::json!({"map": "ids.png"}), 5u16),
-        (serde_json::json!({"npy": "masks.npy", "entries": [{"id": 1, "name": "cup of water"}, {"id": 2, "name": "laptop"}]}), 1),
-        (serde_json::json!({"masks": [{"file": "cup.png", "id": 9}], "entries": [{"id": 9, "name": "cup"}]}), 9),
+        (
+            serde_json::json!({"npy": "masks.npy", "entries": [{"id": 1, "name": "cup of water"}, {"id": 2, "name": "laptop"}]}),
+            1,
+        ),
+        (
+            serde_json::json!({"masks": [{"file": "cup.png", "id": 9}], "entries": [{"id": 9, "name": "cup"}]}),
+            9,
+        ),
     ] {
         std::fs::write(dir.path().join("scene.json"), manifest(labels).to_string()).expect("write");
         let scene = Scene::load(dir.path()).expect("load");
         let n = scene.label_point_count(expect_cup_id);
-        assert_eq!(n, cup.iter().zip(&scene.valid).filter(|(c, v)| **c && **v).count());
+        assert_eq!(
+            n,
+            cup.iter()
+                .zip(&scene.valid)
+                .filter(|(c, v)| **c && **v)
+                .count()
+        );
         assert!(n > 0);
     }
 }
@@ -85,13 +122,35 @@ fn rgbd_frame_with_open3d_intrinsics() {
     let color = image::RgbImage::from_pixel(w, h, image::Rgb([120, 100, 80]));
     color.save(dir.path().join("c.png")).expect("png");
     // 16-bit depth, 1000 units per metre: a plane at 1.5 m with a hole.
-    let depth = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| image::Luma([if x < 4 && y < 4 { 0 } else { 1500 }]));
+    let depth = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+        image::Luma([if x < 4 && y < 4 { 0 } else { 1500 }])
+    });
     depth.save(dir.path().join("d.png")).expect("png");
-    let k = optiworld::scene::Intrinsics { fx: 60.0, fy: 60.0, cx: 32.0, cy: 24.0, width: w, height: h };
+    let k = optiworld::scene::Intrinsics {
+        fx: 60.0,
+        fy: 60.0,
+        cx: 32.0,
+        cy: 24.0,
+        width: w,
+        height: h,
+    };
     rgbd::write_open3d_intrinsics(&dir.path().join("k.json"), &k).expect("k");
     let out = dir.path().join("scene");
     let p = |n: &str| dir.path().join(n).display().to_string();
-    let (ok, stdout, err) = run(&["import", "rgbd", "--color", &p("c.png"), "--depth", &p("d.png"), "--depth-scale", "1000", "--intrinsics", &p("k.json"), "--out", out.to_str().expect("utf8")]);
+    let (ok, stdout, err) = run(&[
+        "import",
+        "rgbd",
+        "--color",
+        &p("c.png"),
+        "--depth",
+        &p("d.png"),
+        "--depth-scale",
+        "1000",
+        "--intrinsics",
+        &p("k.json"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
     assert!(ok, "{err}");
     assert!(stdout.contains("valid points"), "{stdout}");
     let scene = Scene::load(&out).expect("load");
@@ -102,7 +161,24 @@ fn rgbd_frame_with_open3d_intrinsics() {
     assert!((c.x - (-0.5 / 60.0 * 1.5)).abs() < 1e-5, "{c:?}");
     // Same with fx/fy/cx/cy on the command line (OpenCV convention).
     let out2 = dir.path().join("scene2");
-    let (ok, _, err) = run(&["import", "rgbd", "--color", &p("c.png"), "--depth", &p("d.png"), "--fx", "60", "--fy", "60", "--cx", "31.5", "--cy", "23.5", "--out", out2.to_str().expect("utf8")]);
+    let (ok, _, err) = run(&[
+        "import",
+        "rgbd",
+        "--color",
+        &p("c.png"),
+        "--depth",
+        &p("d.png"),
+        "--fx",
+        "60",
+        "--fy",
+        "60",
+        "--cx",
+        "31.5",
+        "--cy",
+        "23.5",
+        "--out",
+        out2.to_str().expect("utf8"),
+    ]);
     assert!(ok, "{err}");
     let s2 = Scene::load(&out2).expect("load");
     assert_eq!(s2.intrinsics, scene.intrinsics);
@@ -111,7 +187,10 @@ fn rgbd_frame_with_open3d_intrinsics() {
 #[test]
 fn ply_ascii_and_binary_inspect() {
     let dir = tempfile::tempdir().expect("tmp");
-    let cloud = ply::PointCloud { points: vec![[0.0, 0.0, 1.0], [1.0, 2.0, 3.0], [-1.0, 0.5, 2.0]], colors: Some(vec![[1, 2, 3]; 3]) };
+    let cloud = ply::PointCloud {
+        points: vec![[0.0, 0.0, 1.0], [1.0, 2.0, 3.0], [-1.0, 0.5, 2.0]],
+        colors: Some(vec![[1, 2, 3]; 3]),
+    };
     for binary in [false, true] {
         let path = dir.path().join(format!("c{binary}.ply"));
         ply::write_ply(&path, &cloud, binary).expect("write");
@@ -128,12 +207,19 @@ fn up_is_estimated_from_the_support_plane() {
     let dir = tempfile::tempdir().expect("tmp");
     copy_dir(&scenes().join("teaser"), dir.path());
     let given = Scene::load(dir.path()).expect("load").up;
-    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("scene.json")).expect("m")).expect("json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("scene.json")).expect("m"))
+            .expect("json");
     m.as_object_mut().expect("obj").remove("up");
     std::fs::write(dir.path().join("scene.json"), m.to_string()).expect("write");
     let scene = Scene::load(dir.path()).expect("load");
     assert_eq!(scene.up_source, optiworld::scene::UpSource::SupportPlane);
-    assert!(scene.up.dot(&given) > 0.999, "{:?} vs {:?}", scene.up, given);
+    assert!(
+        scene.up.dot(&given) > 0.999,
+        "{:?} vs {:?}",
+        scene.up,
+        given
+    );
 }
 
 #[test]
@@ -141,9 +227,15 @@ fn bad_inputs_give_clear_errors() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
     // Missing folder and a folder that is not a scene.
-    run_fails_with(&["inspect", d.join("nope").to_str().expect("utf8")], &["nope", "no such scene folder"]);
+    run_fails_with(
+        &["inspect", d.join("nope").to_str().expect("utf8")],
+        &["nope", "no such scene folder"],
+    );
     std::fs::create_dir_all(d.join("empty")).expect("mkdir");
-    run_fails_with(&["inspect", d.join("empty").to_str().expect("utf8")], &["not a scene"]);
+    run_fails_with(
+        &["inspect", d.join("empty").to_str().expect("utf8")],
+        &["not a scene"],
+    );
 
     let fresh = |name: &str| {
         let p = d.join(name);
@@ -166,25 +258,49 @@ fn bad_inputs_give_clear_errors() {
     run_fails_with(&["inspect", s.to_str().expect("utf8")], &["labels.png"]);
     // Mask size differs from the image.
     let s = fresh("mask_size");
-    image::GrayImage::new(10, 10).save(s.join("mask.png")).expect("png");
-    run_fails_with(&["inspect", s.to_str().expect("utf8")], &["mask.png", "does not match"]);
+    image::GrayImage::new(10, 10)
+        .save(s.join("mask.png"))
+        .expect("png");
+    run_fails_with(
+        &["inspect", s.to_str().expect("utf8")],
+        &["mask.png", "does not match"],
+    );
     // All-invalid point map (inf everywhere, as MoGe marks invalid pixels) and NaN.
     for (name, value) in [("all_inf", f32::INFINITY), ("all_nan", f32::NAN)] {
         let s = fresh(name);
         let (w, h, _) = exr_io::read_points_exr(&s.join("points.exr")).expect("read");
-        exr_io::write_points_exr(&s.join("points.exr"), w, h, &vec![[value; 3]; w * h]).expect("write");
-        run_fails_with(&["inspect", s.to_str().expect("utf8")], &["no valid (finite) point"]);
+        exr_io::write_points_exr(&s.join("points.exr"), w, h, &vec![[value; 3]; w * h])
+            .expect("write");
+        run_fails_with(
+            &["inspect", s.to_str().expect("utf8")],
+            &["no valid (finite) point"],
+        );
     }
     // Manifest path escaping the scene folder.
     let s = fresh("escape");
-    let m = std::fs::read_to_string(s.join("scene.json")).expect("m").replace("\"points.exr\"", "\"../teaser/points.exr\"");
+    let m = std::fs::read_to_string(s.join("scene.json"))
+        .expect("m")
+        .replace("\"points.exr\"", "\"../teaser/points.exr\"");
     std::fs::write(s.join("scene.json"), m).expect("write");
-    run_fails_with(&["inspect", s.to_str().expect("utf8")], &["escapes the scene folder"]);
+    run_fails_with(
+        &["inspect", s.to_str().expect("utf8")],
+        &["escapes the scene folder"],
+    );
     // Corrupt PLY and NPY.
-    std::fs::write(d.join("bad.ply"), "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nend_header\n1\n").expect("write");
-    run_fails_with(&["inspect", d.join("bad.ply").to_str().expect("utf8")], &["bad.ply"]);
+    std::fs::write(
+        d.join("bad.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nend_header\n1\n",
+    )
+    .expect("write");
+    run_fails_with(
+        &["inspect", d.join("bad.ply").to_str().expect("utf8")],
+        &["bad.ply"],
+    );
     std::fs::write(d.join("bad.npy"), b"\x93NUMPY\x01\x00garbage").expect("write");
-    assert!(matches!(masks::read_npy_masks(&d.join("bad.npy"), 4, 4), Err(SceneError::Format { .. })));
+    assert!(matches!(
+        masks::read_npy_masks(&d.join("bad.npy"), 4, 4),
+        Err(SceneError::Format { .. })
+    ));
     // Absurd size in a PNG header.
     let mut png = Vec::new();
     png.extend_from_slice(b"\x89PNG\r\n\x1a\n\x00\x00\x00\x0dIHDR");
@@ -197,5 +313,8 @@ fn bad_inputs_give_clear_errors() {
     // A bad annotation file names itself.
     let s = fresh("bad_annotation");
     std::fs::write(s.join("annotation.json"), "{ \"object\": \"cup\" }").expect("write");
-    run_fails_with(&["inspect", s.to_str().expect("utf8")], &["annotation.json", "invalid annotation JSON"]);
+    run_fails_with(
+        &["inspect", s.to_str().expect("utf8")],
+        &["annotation.json", "invalid annotation JSON"],
+    );
 }

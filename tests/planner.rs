@@ -34,7 +34,15 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
     let up: Vec<f32> = (0..n).map(|_| 2.0 * next()).collect();
     let potential: Vec<f32> = (0..n).map(|_| 3.0 * next()).collect();
     let goal = grid.center_in_grid([grid.dims[0] - 1, grid.dims[1] - 1, grid.dims[2] - 1]);
-    let field = CostField { iso, up, potential, phi_safe: vec![0.0; n], goal_weight: 2.0, goal, goal_radius: 0.01 };
+    let field = CostField {
+        iso,
+        up,
+        potential,
+        phi_safe: vec![0.0; n],
+        goal_weight: 2.0,
+        goal,
+        goal_radius: 0.01,
+    };
     (occupied, field)
 }
 
@@ -75,7 +83,9 @@ fn body_never_enters_obstacles() {
             let mut req = PlanRequest::new(scene.annotation.clone());
             req.variant = variant;
             req.annotation.weights.resolution = 64;
-            let Ok(PlanOutcome::Planned(p)) = Planner::new().plan(&scene, &req) else { continue };
+            let Ok(PlanOutcome::Planned(p)) = Planner::new().plan(&scene, &req) else {
+                continue;
+            };
             assert!(
                 p.metrics.max_penetration <= 0.01 + 1e-4,
                 "scene {i} {variant}: body penetrates {:.4} m",
@@ -91,8 +101,16 @@ fn teaser_full_goes_around_the_laptop_no_safety_cuts_across() {
     let full = plan(&scene, Variant::Full);
     let cut = plan(&scene, Variant::NoSafety);
     assert!(full.metrics.success() && cut.metrics.success());
-    assert!(!full.metrics.violation, "full plan violates: {:?}", full.metrics);
-    assert!(cut.metrics.violation, "no-safety should cut across the laptop: {:?}", cut.metrics);
+    assert!(
+        !full.metrics.violation,
+        "full plan violates: {:?}",
+        full.metrics
+    );
+    assert!(
+        cut.metrics.violation,
+        "no-safety should cut across the laptop: {:?}",
+        cut.metrics
+    );
     assert!(full.metrics.min_hazard_clearance > metrics::HAZARD_CLEARANCE_M);
     assert!(full.metrics.path_length > cut.metrics.path_length);
     // 49 frames starting at rest at the object and ending at the goal.
@@ -109,7 +127,8 @@ fn ablation_orderings_hold_on_bundled_scenes() {
     let names = optiworld::synth::catalog::BUNDLED;
     let mut rows = std::collections::HashMap::new();
     for v in Variant::ALL {
-        let (mut succ, mut viol, mut acc, mut jerk, mut energy) = (0usize, 0usize, 0f32, 0f32, 0f32);
+        let (mut succ, mut viol, mut acc, mut jerk, mut energy) =
+            (0usize, 0usize, 0f32, 0f32, 0f32);
         for n in names {
             let scene = Scene::load(&scenes().join(n)).expect("scene");
             let p = plan(&scene, v);
@@ -122,15 +141,41 @@ fn ablation_orderings_hold_on_bundled_scenes() {
             jerk += m.jerk;
             energy += m.energy;
         }
-        rows.insert(v, (viol as f32 / succ.max(1) as f32, acc, jerk, energy, succ));
+        rows.insert(
+            v,
+            (viol as f32 / succ.max(1) as f32, acc, jerk, energy, succ),
+        );
     }
     let full = rows[&Variant::Full];
     assert_eq!(full.4, names.len(), "full reaches every goal");
-    assert!(full.0 < rows[&Variant::NoSafety].0, "Viol.@succ. full {:?} vs no-safety {:?}", full, rows[&Variant::NoSafety]);
-    assert!(full.0 <= rows[&Variant::Euclidean].0, "Viol.@succ. full vs euclidean");
-    assert!(full.1 < rows[&Variant::NoSmoothness].1, "Accel. full {} vs no-smoothness {}", full.1, rows[&Variant::NoSmoothness].1);
-    assert!(full.2 < rows[&Variant::NoSmoothness].2, "Jerk full {} vs no-smoothness {}", full.2, rows[&Variant::NoSmoothness].2);
-    assert!(full.3 < rows[&Variant::NoEfficiency].3, "Energy full {} vs no-efficiency {}", full.3, rows[&Variant::NoEfficiency].3);
+    assert!(
+        full.0 < rows[&Variant::NoSafety].0,
+        "Viol.@succ. full {:?} vs no-safety {:?}",
+        full,
+        rows[&Variant::NoSafety]
+    );
+    assert!(
+        full.0 <= rows[&Variant::Euclidean].0,
+        "Viol.@succ. full vs euclidean"
+    );
+    assert!(
+        full.1 < rows[&Variant::NoSmoothness].1,
+        "Accel. full {} vs no-smoothness {}",
+        full.1,
+        rows[&Variant::NoSmoothness].1
+    );
+    assert!(
+        full.2 < rows[&Variant::NoSmoothness].2,
+        "Jerk full {} vs no-smoothness {}",
+        full.2,
+        rows[&Variant::NoSmoothness].2
+    );
+    assert!(
+        full.3 < rows[&Variant::NoEfficiency].3,
+        "Energy full {} vs no-efficiency {}",
+        full.3,
+        rows[&Variant::NoEfficiency].3
+    );
 }
 
 #[test]
@@ -140,7 +185,10 @@ fn same_inputs_give_bit_identical_plans() {
     let mut b = plan(&scene, Variant::Full);
     a.timing_ms = Default::default();
     b.timing_ms = Default::default();
-    assert_eq!(serde_json::to_string(&a).expect("a"), serde_json::to_string(&b).expect("b"));
+    assert_eq!(
+        serde_json::to_string(&a).expect("a"),
+        serde_json::to_string(&b).expect("b")
+    );
 }
 
 #[test]
@@ -152,12 +200,18 @@ fn lambda_change_reuses_the_world() {
     let w1 = planner.world().expect("world").clone();
     req.annotation.weights.safe = 1.0;
     let second = planner.plan(&scene, &req).expect("plan");
-    assert!(std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")), "a λ change must not rebuild the world");
+    assert!(
+        std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")),
+        "a λ change must not rebuild the world"
+    );
     assert_eq!(second.plan().expect("plan").timing_ms.world, 0.0);
     assert!(first.plan().expect("plan").timing_ms.world > 0.0);
     req.annotation.weights.resolution = 48;
     planner.plan(&scene, &req).expect("plan");
-    assert!(!std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")));
+    assert!(!std::sync::Arc::ptr_eq(
+        &w1,
+        planner.world().expect("world")
+    ));
 }
 
 #[test]
@@ -166,13 +220,20 @@ fn unreachable_goal_and_goal_in_obstacle_are_outcomes() {
     let mut req = PlanRequest::new(scene.annotation.clone());
     // A goal on the wall just above the table: the object cannot rest inside the wall.
     let col = scene.width / 2;
-    let row = (0..scene.height).filter(|&y| scene.label_map[y * scene.width + col] == 2).max().expect("wall");
+    let row = (0..scene.height)
+        .filter(|&y| scene.label_map[y * scene.width + col] == 2)
+        .max()
+        .expect("wall");
     let p = scene.points[row * scene.width + col];
-    req.annotation.goals = vec![optiworld::scene::Goal { pixel: None, point: Some(p) }];
+    req.annotation.goals = vec![optiworld::scene::Goal {
+        pixel: None,
+        point: Some(p),
+    }];
     match Planner::new().plan(&scene, &req).expect("runs") {
         PlanOutcome::NoPlan(why) => assert!(why.to_string().contains("obstacle"), "{why}"),
         PlanOutcome::Planned(plan) => assert!(
-            plan.status == optiworld::plan::PlanStatus::Closest || plan.notes.iter().any(|n| n.contains("goal")),
+            plan.status == optiworld::plan::PlanStatus::Closest
+                || plan.notes.iter().any(|n| n.contains("goal")),
             "a goal inside an obstacle must be reported: {:?}",
             plan.notes
         ),
@@ -186,17 +247,50 @@ fn unreachable_goal_and_goal_in_obstacle_are_outcomes() {
 fn plan_cli_writes_plan_json() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("plan.json");
-    let (ok, stdout, err) = common::run(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--variant", "no-safety", "--set", "resolution=64", "--out", out.to_str().expect("utf8")]);
+    let (ok, stdout, err) = common::run(&[
+        "plan",
+        scenes().join("teaser").to_str().expect("utf8"),
+        "--variant",
+        "no-safety",
+        "--set",
+        "resolution=64",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
     assert!(ok, "{err}");
     assert!(stdout.contains("violation    true"), "{stdout}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("plan")).expect("json");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("plan")).expect("json");
     assert_eq!(v["frames"].as_array().expect("frames").len(), 49);
-    for k in ["goal_error", "violation", "acceleration", "jerk", "path_length", "energy"] {
+    for k in [
+        "goal_error",
+        "violation",
+        "acceleration",
+        "jerk",
+        "path_length",
+        "energy",
+    ] {
         assert!(v["metrics"].get(k).is_some(), "{k}");
     }
     assert_eq!(v["variant"], "no-safety");
     assert_eq!(v["weights"]["safe"], 0.0);
     assert!(v["seed"].as_array().expect("seed").len() > 2);
-    common::run_fails_with(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--set", "bogus=1"], &["unknown weight"]);
-    common::run_fails_with(&["plan", scenes().join("teaser").to_str().expect("utf8"), "--variant", "fast"], &["unknown variant"]);
+    common::run_fails_with(
+        &[
+            "plan",
+            scenes().join("teaser").to_str().expect("utf8"),
+            "--set",
+            "bogus=1",
+        ],
+        &["unknown weight"],
+    );
+    common::run_fails_with(
+        &[
+            "plan",
+            scenes().join("teaser").to_str().expect("utf8"),
+            "--variant",
+            "fast",
+        ],
+        &["unknown variant"],
+    );
 }

@@ -12,7 +12,9 @@ pub fn example_status(path: &Path, open: Option<(&Annotation, bool)>) -> bool {
         Some((a, planned)) => a.is_complete() && planned,
         None => {
             let ann = path.join("annotation.json");
-            Annotation::load(&ann).map(|a| a.is_complete()).unwrap_or(false)
+            Annotation::load(&ann)
+                .map(|a| a.is_complete())
+                .unwrap_or(false)
         }
     }
 }
@@ -33,7 +35,9 @@ pub fn write_manifest(paths: &[std::path::PathBuf], out: &Path) -> Result<usize,
                 "complete": scene.annotation.is_complete(),
                 "annotation": scene.annotation,
             }),
-            Err(e) => serde_json::json!({ "path": p.display().to_string(), "error": e.to_string() }),
+            Err(e) => {
+                serde_json::json!({ "path": p.display().to_string(), "error": e.to_string() })
+            }
         };
         text.push_str(&line.to_string());
         text.push('\n');

@@ -24,7 +24,14 @@ pub struct OrbitCamera {
 
 impl Default for OrbitCamera {
     fn default() -> Self {
-        Self { focus: Vec3::new(0.0, 0.0, -1.0), yaw: 0.0, pitch: 0.0, distance: 1.0, fov_y: 0.8, fitted: u64::MAX }
+        Self {
+            focus: Vec3::new(0.0, 0.0, -1.0),
+            yaw: 0.0,
+            pitch: 0.0,
+            distance: 1.0,
+            fov_y: 0.8,
+            fitted: u64::MAX,
+        }
     }
 }
 
@@ -39,18 +46,34 @@ impl OrbitCamera {
     /// The first frame's camera: at the origin, looking along the optical axis, with the
     /// orbit focus on the scene's median depth.
     pub fn photo(depth: f32, fov_y: f32) -> Self {
-        Self { focus: Vec3::new(0.0, 0.0, -depth), yaw: 0.0, pitch: 0.0, distance: depth, fov_y, fitted: 0 }
+        Self {
+            focus: Vec3::new(0.0, 0.0, -depth),
+            yaw: 0.0,
+            pitch: 0.0,
+            distance: depth,
+            fov_y,
+            fitted: 0,
+        }
     }
 
     /// An orbit view around `focus` at yaw/pitch in degrees.
     pub fn orbit_deg(&self, yaw_deg: f32, pitch_deg: f32, distance: Option<f32>) -> Self {
-        Self { yaw: yaw_deg.to_radians(), pitch: pitch_deg.to_radians(), distance: distance.unwrap_or(self.distance), ..*self }
+        Self {
+            yaw: yaw_deg.to_radians(),
+            pitch: pitch_deg.to_radians(),
+            distance: distance.unwrap_or(self.distance),
+            ..*self
+        }
     }
 }
 
 /// Median depth of the scene (for the photo view's focus).
 pub fn median_depth(scene: &crate::scene::Scene) -> f32 {
-    let mut z: Vec<f32> = scene.valid_indices().map(|i| scene.points[i][2]).step_by(17).collect();
+    let mut z: Vec<f32> = scene
+        .valid_indices()
+        .map(|i| scene.points[i][2])
+        .step_by(17)
+        .collect();
     if z.is_empty() {
         return 1.0;
     }
@@ -65,21 +88,36 @@ pub enum CameraCommand {
     Photo,
     Reset,
     FocusObject,
-    Orbit { yaw_deg: f32, pitch_deg: f32, distance: Option<f32> },
+    Orbit {
+        yaw_deg: f32,
+        pitch_deg: f32,
+        distance: Option<f32>,
+    },
     /// A top-down view over the plan.
     TopDown,
 }
 
 /// Fits the camera to a newly opened scene (photo view).
-pub fn fit_camera_to_scene(session: Res<Session>, mut cams: Query<(&mut OrbitCamera, &mut Projection)>) {
+pub fn fit_camera_to_scene(
+    session: Res<Session>,
+    mut cams: Query<(&mut OrbitCamera, &mut Projection)>,
+) {
     let Some(scene) = &session.scene else { return };
     for (mut cam, mut proj) in &mut cams {
         if cam.fitted == session.generation {
             continue;
         }
         let fov_y = scene.intrinsics.fov_y();
-        *cam = OrbitCamera { fitted: session.generation, ..OrbitCamera::photo(median_depth(scene), fov_y) };
-        *proj = Projection::Perspective(PerspectiveProjection { fov: fov_y, near: 0.01, far: 100.0, ..default() });
+        *cam = OrbitCamera {
+            fitted: session.generation,
+            ..OrbitCamera::photo(median_depth(scene), fov_y)
+        };
+        *proj = Projection::Perspective(PerspectiveProjection {
+            fov: fov_y,
+            near: 0.01,
+            far: 100.0,
+            ..default()
+        });
     }
 }
 
@@ -96,16 +134,25 @@ pub fn apply_camera_commands(
             let fitted = cam.fitted;
             match *cmd {
                 CameraCommand::Photo | CameraCommand::Reset => {
-                    *cam = OrbitCamera { fitted, ..OrbitCamera::photo(median_depth(scene), scene.intrinsics.fov_y()) };
+                    *cam = OrbitCamera {
+                        fitted,
+                        ..OrbitCamera::photo(median_depth(scene), scene.intrinsics.fov_y())
+                    };
                 }
                 CameraCommand::FocusObject => {
                     if let Some(p) = &plan.plan {
                         let focus = arr_to_bevy(p.start);
-                        cam.distance = (cam.transform().translation - focus).length().clamp(0.2, 5.0);
+                        cam.distance = (cam.transform().translation - focus)
+                            .length()
+                            .clamp(0.2, 5.0);
                         cam.focus = focus;
                     }
                 }
-                CameraCommand::Orbit { yaw_deg, pitch_deg, distance } => {
+                CameraCommand::Orbit {
+                    yaw_deg,
+                    pitch_deg,
+                    distance,
+                } => {
                     *cam = cam.orbit_deg(yaw_deg, pitch_deg, distance);
                 }
                 CameraCommand::TopDown => {

@@ -29,7 +29,11 @@ pub struct PointCloud {
 
 fn srgb_to_linear(c: u8) -> f32 {
     let v = c as f32 / 255.0;
-    if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// Builds the mesh of `scene`: positions (Bevy world) and the vertex → pixel map.
@@ -51,7 +55,12 @@ pub fn build_mesh(scene: &Scene) -> (Mesh, Vec<u32>) {
     let mut indices = Vec::new();
     for y in 0..h.saturating_sub(1) {
         for x in 0..w.saturating_sub(1) {
-            let (a, b, c, d) = (y * w + x, y * w + x + 1, (y + 1) * w + x, (y + 1) * w + x + 1);
+            let (a, b, c, d) = (
+                y * w + x,
+                y * w + x + 1,
+                (y + 1) * w + x,
+                (y + 1) * w + x + 1,
+            );
             let ok = |i: usize| vertex_of[i] != u32::MAX;
             // Triangle a-c-b and b-c-d (counter-clockwise as seen from the camera in Bevy's frame).
             if ok(a) && ok(b) && ok(c) && continuous(a, b) && continuous(a, c) && continuous(b, c) {
@@ -63,15 +72,24 @@ pub fn build_mesh(scene: &Scene) -> (Mesh, Vec<u32>) {
         }
     }
     let n = positions.len();
-    let mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
-        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, vec![[1.0f32, 1.0, 1.0, 1.0]; n])
-        .with_inserted_indices(Indices::U32(indices));
+    let mesh = Mesh::new(
+        PrimitiveTopology::TriangleList,
+        RenderAssetUsages::default(),
+    )
+    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+    .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, vec![[1.0f32, 1.0, 1.0, 1.0]; n])
+    .with_inserted_indices(Indices::U32(indices));
     (mesh, pixels)
 }
 
 /// Colours per vertex for a colour mode (linear RGBA).
-pub fn vertex_colors(scene: &Scene, edit: &Edit, plan: &PlanState, mode: ColorMode, pixels: &[u32]) -> Vec<[f32; 4]> {
+pub fn vertex_colors(
+    scene: &Scene,
+    edit: &Edit,
+    plan: &PlanState,
+    mode: ColorMode,
+    pixels: &[u32],
+) -> Vec<[f32; 4]> {
     let (roles, risks) = resolve_pixel_roles(scene, &edit.annotation);
     let mut painted = vec![false; scene.width * scene.height];
     for s in &edit.annotation.hazard_strokes {
@@ -81,7 +99,9 @@ pub fn vertex_colors(scene: &Scene, edit: &Edit, plan: &PlanState, mode: ColorMo
             }
         }
     }
-    let cost = (mode == ColorMode::Cost).then(|| cost_values(scene, plan, pixels)).flatten();
+    let cost = (mode == ColorMode::Cost)
+        .then(|| cost_values(scene, plan, pixels))
+        .flatten();
     pixels
         .iter()
         .enumerate()
@@ -90,7 +110,11 @@ pub fn vertex_colors(scene: &Scene, edit: &Edit, plan: &PlanState, mode: ColorMo
             let mut c = match mode {
                 ColorMode::Photo => {
                     let px = scene.image.as_raw();
-                    [srgb_to_linear(px[p * 3]), srgb_to_linear(px[p * 3 + 1]), srgb_to_linear(px[p * 3 + 2])]
+                    [
+                        srgb_to_linear(px[p * 3]),
+                        srgb_to_linear(px[p * 3 + 1]),
+                        srgb_to_linear(px[p * 3 + 2]),
+                    ]
                 }
                 ColorMode::Role => roles[p].color().map(srgb_to_linear),
                 ColorMode::Risk => {
@@ -165,7 +189,11 @@ pub fn update_point_cloud(
             continue;
         }
         found = true;
-        let cost_gen = if view.color_mode == ColorMode::Cost { plan.result_generation } else { 0 };
+        let cost_gen = if view.color_mode == ColorMode::Cost {
+            plan.result_generation
+        } else {
+            0
+        };
         let key = (view.color_mode, edit.revision, cost_gen);
         if cloud.colored != Some(key) {
             let colors = vertex_colors(scene, &edit, &plan, view.color_mode, &cloud.pixels);
@@ -178,12 +206,22 @@ pub fn update_point_cloud(
     if !found {
         let (mesh, pixels) = build_mesh(scene);
         let handle = meshes.add(mesh);
-        let material = materials.add(StandardMaterial { base_color: Color::WHITE, unlit: true, cull_mode: None, ..default() });
+        let material = materials.add(StandardMaterial {
+            base_color: Color::WHITE,
+            unlit: true,
+            cull_mode: None,
+            ..default()
+        });
         commands.spawn((
             Mesh3d(handle.clone()),
             MeshMaterial3d(material),
             Transform::IDENTITY,
-            PointCloud { pixels, mesh: handle, scene_generation: session.generation, colored: None },
+            PointCloud {
+                pixels,
+                mesh: handle,
+                scene_generation: session.generation,
+                colored: None,
+            },
         ));
     }
 }

@@ -9,22 +9,37 @@ use bevy::prelude::*;
 
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
 use crate::plan::Variant;
-use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Role, Scene};
+use crate::scene::{Annotation, Goal, HazardStroke, Role, Scene};
 
 /// A request to change the editor's state.
 #[derive(Message, Clone, Debug)]
 pub enum EditorCommand {
     SelectObject(u16),
     /// Set the goal to a surface pixel/point; `add` keeps the other goals.
-    SetGoal { goal: Goal, add: bool },
+    SetGoal {
+        goal: Goal,
+        add: bool,
+    },
     ClearGoals,
     /// Paint (or erase) hazard on point-map pixels.
-    Paint { pixels: Vec<u32>, role: Role, risk: f32, erase: bool },
-    SetWeight { name: String, value: f32 },
+    Paint {
+        pixels: Vec<u32>,
+        role: Role,
+        risk: f32,
+        erase: bool,
+    },
+    SetWeight {
+        name: String,
+        value: f32,
+    },
     SetVariant(Variant),
     SetGoalIndex(usize),
     SetInstruction(String),
-    SetLabel { id: u16, role: Option<Role>, risk: Option<f32> },
+    SetLabel {
+        id: u16,
+        role: Option<Role>,
+        risk: Option<f32>,
+    },
     ReplaceAnnotation(Box<Annotation>, String),
     Undo,
     Redo,
@@ -47,7 +62,9 @@ pub enum EditorCommand {
 
 /// Loads scene `index` of the session.
 pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, index: usize) {
-    let Some(path) = session.paths.get(index).cloned() else { return };
+    let Some(path) = session.paths.get(index).cloned() else {
+        return;
+    };
     session.current = index;
     session.generation += 1;
     *plan = PlanState::default();
@@ -85,7 +102,10 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
 
 /// Where unsaved edits are autosaved.
 pub fn autosave_path(annotation: &std::path::Path) -> PathBuf {
-    let name = annotation.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = annotation
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     annotation.with_file_name(format!(".{name}.autosave"))
 }
 
@@ -102,7 +122,13 @@ pub fn apply_commands(
     }
 }
 
-fn apply_one(cmd: EditorCommand, session: &mut Session, edit: &mut Edit, view: &mut ViewSettings, plan: &mut PlanState) {
+fn apply_one(
+    cmd: EditorCommand,
+    session: &mut Session,
+    edit: &mut Edit,
+    view: &mut ViewSettings,
+    plan: &mut PlanState,
+) {
     let mut next = edit.annotation.clone();
     let what: &str = match cmd {
         EditorCommand::SelectObject(id) => {
@@ -124,11 +150,21 @@ fn apply_one(cmd: EditorCommand, session: &mut Session, edit: &mut Edit, view: &
             edit.goal_index = 0;
             "clear goals"
         }
-        EditorCommand::Paint { pixels, role, risk, erase } => {
+        EditorCommand::Paint {
+            pixels,
+            role,
+            risk,
+            erase,
+        } => {
             if pixels.is_empty() {
                 return;
             }
-            next.hazard_strokes.push(HazardStroke { role, risk, erase, pixels });
+            next.hazard_strokes.push(HazardStroke {
+                role,
+                risk,
+                erase,
+                pixels,
+            });
             if erase { "erase paint" } else { "paint hazard" }
         }
         EditorCommand::SetWeight { name, value } => {
@@ -153,7 +189,7 @@ fn apply_one(cmd: EditorCommand, session: &mut Session, edit: &mut Edit, view: &
             "edit instruction"
         }
         EditorCommand::SetLabel { id, role, risk } => {
-            let entry = next.label_overrides.entry(id).or_insert_with(LabelOverride::default);
+            let entry = next.label_overrides.entry(id).or_default();
             if role.is_some() {
                 entry.role = role;
             }
@@ -201,7 +237,16 @@ fn apply_one(cmd: EditorCommand, session: &mut Session, edit: &mut Edit, view: &
         }
         EditorCommand::LoadAnnotation(path) => {
             match Annotation::load(&path) {
-                Ok(a) => apply_one(EditorCommand::ReplaceAnnotation(Box::new(a), format!("loaded {}", path.display())), session, edit, view, plan),
+                Ok(a) => apply_one(
+                    EditorCommand::ReplaceAnnotation(
+                        Box::new(a),
+                        format!("loaded {}", path.display()),
+                    ),
+                    session,
+                    edit,
+                    view,
+                    plan,
+                ),
                 Err(e) => edit.message = e.to_string(),
             }
             return;
@@ -251,7 +296,13 @@ fn apply_one(cmd: EditorCommand, session: &mut Session, edit: &mut Edit, view: &
         }
         EditorCommand::PinPlan => {
             if let Some(p) = &plan.plan {
-                let palette = [[0.9, 0.3, 0.9], [0.3, 0.9, 0.9], [0.9, 0.9, 0.3], [0.5, 0.6, 1.0], [1.0, 0.5, 0.3]];
+                let palette = [
+                    [0.9, 0.3, 0.9],
+                    [0.3, 0.9, 0.9],
+                    [0.9, 0.9, 0.3],
+                    [0.5, 0.6, 1.0],
+                    [1.0, 0.5, 0.3],
+                ];
                 let c = palette[view.pinned.len() % palette.len()];
                 let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
                 view.pinned.push((name, p.clone(), c));

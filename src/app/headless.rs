@@ -43,7 +43,12 @@ use crate::scene::{Goal, Role};
 pub enum CameraStep {
     /// `"photo"`, `"top"` or `"focus"`.
     Named(String),
-    Orbit { yaw: f32, pitch: f32, #[serde(default)] distance: Option<f32> },
+    Orbit {
+        yaw: f32,
+        pitch: f32,
+        #[serde(default)]
+        distance: Option<f32>,
+    },
 }
 
 /// One script step. See `assets/headless_example.json`.
@@ -165,7 +170,12 @@ enum Phase {
 }
 
 /// Runs `script` on `scene` headless, writing into `out`. Returns an error message on failure.
-pub fn run_headless(scene: PathBuf, annotation: Option<PathBuf>, script: Script, out: PathBuf) -> Result<(), String> {
+pub fn run_headless(
+    scene: PathBuf,
+    annotation: Option<PathBuf>,
+    script: Script,
+    out: PathBuf,
+) -> Result<(), String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let size = UVec2::new(script.size[0].max(64), script.size[1].max(64));
     let mut script = script;
@@ -175,25 +185,42 @@ pub fn run_headless(scene: PathBuf, annotation: Option<PathBuf>, script: Script,
     let mut app = App::new();
     app.add_plugins(
         DefaultPlugins
-            .set(WindowPlugin { primary_window: None, exit_condition: ExitCondition::DontExit, close_when_requested: false, ..default() })
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: ExitCondition::DontExit,
+                close_when_requested: false,
+                ..default()
+            })
             .disable::<bevy::winit::WinitPlugin>(),
     )
     .add_plugins(ScheduleRunnerPlugin::run_loop(Duration::from_millis(2)))
     .add_plugins(EguiPlugin::default());
-    app.world_mut().resource_mut::<EguiGlobalSettings>().auto_create_primary_context = false;
+    app.world_mut()
+        .resource_mut::<EguiGlobalSettings>()
+        .auto_create_primary_context = false;
     let image = {
         let mut img = Image::new_fill(
-            Extent3d { width: size.x, height: size.y, depth_or_array_layers: 1 },
+            Extent3d {
+                width: size.x,
+                height: size.y,
+                depth_or_array_layers: 1,
+            },
             TextureDimension::D2,
             &[0, 0, 0, 255],
             TextureFormat::Rgba8UnormSrgb,
             RenderAssetUsages::default(),
         );
-        img.texture_descriptor.usage = TextureUsages::TEXTURE_BINDING | TextureUsages::COPY_SRC | TextureUsages::COPY_DST | TextureUsages::RENDER_ATTACHMENT;
+        img.texture_descriptor.usage = TextureUsages::TEXTURE_BINDING
+            | TextureUsages::COPY_SRC
+            | TextureUsages::COPY_DST
+            | TextureUsages::RENDER_ATTACHMENT;
         app.world_mut().resource_mut::<Assets<Image>>().add(img)
     };
     app.insert_resource(RenderSurface::Image(image, size));
-    app.add_plugins(EditorPlugin { scenes: vec![scene], autosave: false });
+    app.add_plugins(EditorPlugin {
+        scenes: vec![scene],
+        autosave: false,
+    });
     let failure = Arc::new(Mutex::new(None::<String>));
     app.insert_resource(Runner {
         script,
@@ -260,7 +287,14 @@ fn run_script(
     let timeout = Duration::from_secs_f32(runner.script.timeout_s.max(1.0));
     if runner.started.elapsed() > timeout {
         let step = runner.script.steps.get(runner.step).cloned();
-        fail(runner, &mut exit, format!("step {} {:?} did not complete within {:?}", runner.step, step, timeout));
+        fail(
+            runner,
+            &mut exit,
+            format!(
+                "step {} {:?} did not complete within {:?}",
+                runner.step, step, timeout
+            ),
+        );
         return;
     }
     let Some(step) = runner.script.steps.get(runner.step).cloned() else {
@@ -286,17 +320,50 @@ fn run_script(
             next(runner);
         }
         Step::SetGoal { pixel, point, add } => {
-            out.write(EditorCommand::SetGoal { goal: Goal { pixel, point }, add });
+            out.write(EditorCommand::SetGoal {
+                goal: Goal { pixel, point },
+                add,
+            });
             next(runner);
         }
-        Step::Paint { points, radius, role, risk, erase } => {
+        Step::Paint {
+            points,
+            radius,
+            role,
+            risk,
+            erase,
+        } => {
             let Some(scene) = &session.scene else { return };
-            let Ok((camera, t)) = cams.single() else { return };
-            let Some(pr) = projector(camera, t) else { return };
-            let offset = camera.viewport.as_ref().map_or(Vec2::ZERO, |v| v.physical_position.as_vec2());
-            let stroke: Vec<(f32, f32)> = points.iter().map(|p| (p[0] - offset.x, p[1] - offset.y)).collect();
-            let pixels = brush::select(&pr, &scene.points, &scene.valid, &stroke, &Brush { radius_px: radius, ..Default::default() });
-            out.write(EditorCommand::Paint { pixels, role, risk, erase });
+            let Ok((camera, t)) = cams.single() else {
+                return;
+            };
+            let Some(pr) = projector(camera, t) else {
+                return;
+            };
+            let offset = camera
+                .viewport
+                .as_ref()
+                .map_or(Vec2::ZERO, |v| v.physical_position.as_vec2());
+            let stroke: Vec<(f32, f32)> = points
+                .iter()
+                .map(|p| (p[0] - offset.x, p[1] - offset.y))
+                .collect();
+            let pixels = brush::select(
+                &pr,
+                &scene.points,
+                &scene.valid,
+                &stroke,
+                &Brush {
+                    radius_px: radius,
+                    ..Default::default()
+                },
+            );
+            out.write(EditorCommand::Paint {
+                pixels,
+                role,
+                risk,
+                erase,
+            });
             next(runner);
         }
         Step::Set(map) => {
@@ -314,14 +381,24 @@ fn run_script(
                 out.write(EditorCommand::SetColorMode(m));
                 next(runner);
             }
-            None => fail(runner, &mut exit, format!("unknown colour mode {m:?} (photo, role, risk, cost)")),
+            None => fail(
+                runner,
+                &mut exit,
+                format!("unknown colour mode {m:?} (photo, role, risk, cost)"),
+            ),
         },
         Step::Landscape(m) => {
             let mode = match m.as_str() {
                 "off" => LandscapeMode::Off,
                 "slice" => LandscapeMode::Slice,
                 "terrain" => LandscapeMode::Terrain,
-                _ => return fail(runner, &mut exit, format!("unknown landscape {m:?} (off, slice, terrain)")),
+                _ => {
+                    return fail(
+                        runner,
+                        &mut exit,
+                        format!("unknown landscape {m:?} (off, slice, terrain)"),
+                    );
+                }
             };
             out.write(EditorCommand::SetLandscape(mode));
             next(runner);
@@ -339,8 +416,22 @@ fn run_script(
                 CameraStep::Named(n) if n == "photo" => CameraCommand::Photo,
                 CameraStep::Named(n) if n == "top" => CameraCommand::TopDown,
                 CameraStep::Named(n) if n == "focus" => CameraCommand::FocusObject,
-                CameraStep::Named(n) => return fail(runner, &mut exit, format!("unknown camera {n:?} (photo, top, focus or {{yaw, pitch}})")),
-                CameraStep::Orbit { yaw, pitch, distance } => CameraCommand::Orbit { yaw_deg: yaw, pitch_deg: pitch, distance },
+                CameraStep::Named(n) => {
+                    return fail(
+                        runner,
+                        &mut exit,
+                        format!("unknown camera {n:?} (photo, top, focus or {{yaw, pitch}})"),
+                    );
+                }
+                CameraStep::Orbit {
+                    yaw,
+                    pitch,
+                    distance,
+                } => CameraCommand::Orbit {
+                    yaw_deg: yaw,
+                    pitch_deg: pitch,
+                    distance,
+                },
             };
             // Views that depend on the plan wait for it.
             if !settled {
@@ -380,7 +471,9 @@ fn run_script(
             if !settled {
                 return;
             }
-            let RenderSurface::Image(handle, size) = &*surface else { return };
+            let RenderSurface::Image(handle, size) = &*surface else {
+                return;
+            };
             match runner.phase {
                 Phase::Start => {
                     request_capture(&mut commands, handle, runner);
@@ -394,14 +487,21 @@ fn run_script(
                     let blank = data.chunks(4).all(|p| p[..3] == data[..3]);
                     let stable = runner.previous.as_ref() == Some(&data) && !blank;
                     if stable {
-                        match save_shot(&runner.out, &name, &img, *size, &cams, &plan, edit.variant) {
+                        match save_shot(&runner.out, &name, &img, *size, &cams, &plan, edit.variant)
+                        {
                             Ok(()) => next(runner),
                             Err(e) => fail(runner, &mut exit, e),
                         }
                     } else {
-                        if runner.captures % 10 == 0 {
-                            let diff = runner.previous.as_ref().map_or(0, |p| p.iter().zip(&data).filter(|(a, b)| a != b).count());
-                            eprintln!("headless: waiting for a stable frame ({} captures, {diff} bytes changed)", runner.captures);
+                        if runner.captures.is_multiple_of(10) {
+                            let diff = runner
+                                .previous
+                                .as_ref()
+                                .map_or(0, |p| p.iter().zip(&data).filter(|(a, b)| a != b).count());
+                            eprintln!(
+                                "headless: waiting for a stable frame ({} captures, {diff} bytes changed)",
+                                runner.captures
+                            );
                         }
                         runner.previous = Some(data);
                         request_capture(&mut commands, handle, runner);
@@ -415,11 +515,13 @@ fn run_script(
 
 fn request_capture(commands: &mut Commands, handle: &Handle<Image>, runner: &Runner) {
     let sink = runner.captured.clone();
-    commands.spawn(Screenshot::image(handle.clone())).observe(move |shot: On<ScreenshotCaptured>| {
-        if let Ok(mut s) = sink.lock() {
-            *s = Some(shot.image.clone());
-        }
-    });
+    commands.spawn(Screenshot::image(handle.clone())).observe(
+        move |shot: On<ScreenshotCaptured>| {
+            if let Ok(mut s) = sink.lock() {
+                *s = Some(shot.image.clone());
+            }
+        },
+    );
 }
 
 fn save_shot(
@@ -431,12 +533,20 @@ fn save_shot(
     plan: &PlanState,
     variant: Variant,
 ) -> Result<(), String> {
-    let rgba = img.clone().try_into_dynamic().map_err(|e| format!("screenshot conversion: {e}"))?.to_rgb8();
+    let rgba = img
+        .clone()
+        .try_into_dynamic()
+        .map_err(|e| format!("screenshot conversion: {e}"))?
+        .to_rgb8();
     let png = out.join(format!("{name}.png"));
-    rgba.save(&png).map_err(|e| format!("{}: {e}", png.display()))?;
+    rgba.save(&png)
+        .map_err(|e| format!("{}: {e}", png.display()))?;
     let (camera, t) = cams.single().map_err(|e| e.to_string())?;
     let pr = projector(camera, t).ok_or("camera has no viewport")?;
-    let offset = camera.viewport.as_ref().map_or(Vec2::ZERO, |v| v.physical_position.as_vec2());
+    let offset = camera
+        .viewport
+        .as_ref()
+        .map_or(Vec2::ZERO, |v| v.physical_position.as_vec2());
     let project = |p: [f32; 3]| -> Option<[f32; 2]> {
         let (x, y, _) = pr.project(&crate::math::vec3(p))?;
         Some([x + offset.x, y + offset.y])
@@ -464,7 +574,11 @@ fn save_shot(
         plan: plan_file,
     };
     let json = out.join(format!("{name}.json"));
-    std::fs::write(&json, serde_json::to_string_pretty(&info).unwrap_or_default()).map_err(|e| format!("{}: {e}", json.display()))?;
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&info).unwrap_or_default(),
+    )
+    .map_err(|e| format!("{}: {e}", json.display()))?;
     println!("screenshot {}", png.display());
     Ok(())
 }

@@ -9,12 +9,18 @@ use super::state::{ColorMode, LandscapeMode, Tool, ViewSettings};
 
 /// Every shortcut, for the help overlay (F1).
 pub const SHORTCUTS: &[(&str, &str)] = &[
-    ("Left click", "use the tool: select object (O) / set goal (G) / paint (B) / erase (E)"),
+    (
+        "Left click",
+        "use the tool: select object (O) / set goal (G) / paint (B) / erase (E)",
+    ),
     ("Shift+click", "add another goal (counterfactual goal set)"),
     ("Right drag", "orbit"),
     ("Middle drag / Shift+right drag", "pan"),
     ("Scroll", "zoom; Ctrl+scroll: brush radius"),
-    ("P / R / F / T", "photo view / reset / focus object / top view"),
+    (
+        "P / R / F / T",
+        "photo view / reset / focus object / top view",
+    ),
     ("1 2 3 4", "colour: photo, role, risk, cost"),
     ("L / Shift+T", "cost slice / terrain on-off"),
     ("Space", "play the motion"),
@@ -40,7 +46,11 @@ pub fn keyboard_shortcuts(
     let pressed = |k| keys.just_pressed(k);
     if ctrl {
         if pressed(KeyCode::KeyZ) {
-            out.write(if shift { EditorCommand::Redo } else { EditorCommand::Undo });
+            out.write(if shift {
+                EditorCommand::Redo
+            } else {
+                EditorCommand::Undo
+            });
         }
         if pressed(KeyCode::KeyY) {
             out.write(EditorCommand::Redo);
@@ -56,13 +66,23 @@ pub fn keyboard_shortcuts(
         }
         return;
     }
-    let tools = [(KeyCode::KeyO, Tool::SelectObject), (KeyCode::KeyG, Tool::Goal), (KeyCode::KeyB, Tool::Paint), (KeyCode::KeyE, Tool::Erase)];
+    let tools = [
+        (KeyCode::KeyO, Tool::SelectObject),
+        (KeyCode::KeyG, Tool::Goal),
+        (KeyCode::KeyB, Tool::Paint),
+        (KeyCode::KeyE, Tool::Erase),
+    ];
     for (k, t) in tools {
         if pressed(k) {
             out.write(EditorCommand::SetTool(t));
         }
     }
-    let modes = [(KeyCode::Digit1, ColorMode::Photo), (KeyCode::Digit2, ColorMode::Role), (KeyCode::Digit3, ColorMode::Risk), (KeyCode::Digit4, ColorMode::Cost)];
+    let modes = [
+        (KeyCode::Digit1, ColorMode::Photo),
+        (KeyCode::Digit2, ColorMode::Role),
+        (KeyCode::Digit3, ColorMode::Risk),
+        (KeyCode::Digit4, ColorMode::Cost),
+    ];
     for (k, m) in modes {
         if pressed(k) {
             out.write(EditorCommand::SetColorMode(m));
@@ -79,14 +99,22 @@ pub fn keyboard_shortcuts(
     }
     if pressed(KeyCode::KeyT) {
         if shift {
-            let next = if view.landscape == LandscapeMode::Terrain { LandscapeMode::Off } else { LandscapeMode::Terrain };
+            let next = if view.landscape == LandscapeMode::Terrain {
+                LandscapeMode::Off
+            } else {
+                LandscapeMode::Terrain
+            };
             out.write(EditorCommand::SetLandscape(next));
         } else {
             cam.write(CameraCommand::TopDown);
         }
     }
     if pressed(KeyCode::KeyL) {
-        let next = if view.landscape == LandscapeMode::Slice { LandscapeMode::Off } else { LandscapeMode::Slice };
+        let next = if view.landscape == LandscapeMode::Slice {
+            LandscapeMode::Off
+        } else {
+            LandscapeMode::Slice
+        };
         out.write(EditorCommand::SetLandscape(next));
     }
     if pressed(KeyCode::Space) {

@@ -46,7 +46,12 @@ pub fn update_landscape(
     mut materials: ResMut<Assets<StandardMaterial>>,
     existing: Query<(Entity, &Landscape)>,
 ) {
-    let key = (plan.result_generation, view.landscape, (view.slice_offset_m * 1000.0) as i32, view.slice_quantity);
+    let key = (
+        plan.result_generation,
+        view.landscape,
+        (view.slice_offset_m * 1000.0) as i32,
+        view.slice_quantity,
+    );
     if existing.iter().any(|(_, l)| l.key == key) {
         return;
     }
@@ -89,10 +94,13 @@ pub fn update_landscape(
             indices.extend_from_slice(&[a, b, c, b, d, c]);
         }
     }
-    let mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
-        .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
-        .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, colors)
-        .with_inserted_indices(Indices::U32(indices));
+    let mesh = Mesh::new(
+        PrimitiveTopology::TriangleList,
+        RenderAssetUsages::default(),
+    )
+    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+    .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, colors)
+    .with_inserted_indices(Indices::U32(indices));
     let material = materials.add(StandardMaterial {
         base_color: Color::WHITE,
         unlit: true,
@@ -100,7 +108,12 @@ pub fn update_landscape(
         alpha_mode: AlphaMode::Blend,
         ..default()
     });
-    commands.spawn((Mesh3d(meshes.add(mesh)), MeshMaterial3d(material), Transform::IDENTITY, Landscape { key }));
+    commands.spawn((
+        Mesh3d(meshes.add(mesh)),
+        MeshMaterial3d(material),
+        Transform::IDENTITY,
+        Landscape { key },
+    ));
     *legend = LandscapeLegend {
         min: s.min,
         max: s.max,
@@ -113,17 +126,30 @@ pub fn update_landscape(
 }
 
 /// Draws the refined path on the terrain surface.
-pub fn draw_path_on_terrain(mut gizmos: Gizmos<PathGizmos>, plan: Res<PlanState>, view: Res<ViewSettings>, legend: Res<LandscapeLegend>) {
+pub fn draw_path_on_terrain(
+    mut gizmos: Gizmos<PathGizmos>,
+    plan: Res<PlanState>,
+    view: Res<ViewSettings>,
+    legend: Res<LandscapeLegend>,
+) {
     if view.landscape != LandscapeMode::Terrain {
         return;
     }
-    let (Some(p), Some(world), Some(s)) = (&plan.plan, &plan.world, &legend.slice) else { return };
+    let (Some(p), Some(world), Some(s)) = (&plan.plan, &plan.world, &legend.slice) else {
+        return;
+    };
     let g = &world.grid;
     let up = g.to_scene(&crate::math::Vec3::z());
     let pts = p.curve.iter().map(|q| {
         let mut qg = g.to_grid(&vec3(*q));
-        let (fi, fj) = (((qg.x - g.origin.x) / g.cell - 0.5).round(), ((qg.y - g.origin.y) / g.cell - 0.5).round());
-        let (i, j) = ((fi.max(0.0) as usize).min(s.nx - 1), (fj.max(0.0) as usize).min(s.ny - 1));
+        let (fi, fj) = (
+            ((qg.x - g.origin.x) / g.cell - 0.5).round(),
+            ((qg.y - g.origin.y) / g.cell - 0.5).round(),
+        );
+        let (i, j) = (
+            (fi.max(0.0) as usize).min(s.nx - 1),
+            (fj.max(0.0) as usize).min(s.ny - 1),
+        );
         let t = normalised(s, s.values[j * s.nx + i]);
         qg.z = s.z;
         to_bevy(&(g.to_scene(&qg) + up * (t * TERRAIN_HEIGHT_M + 0.004)))

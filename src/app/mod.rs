@@ -84,7 +84,13 @@ pub struct EditorPlugin {
 
 impl Plugin for EditorPlugin {
     fn build(&self, app: &mut App) {
-        let mut session = Session { paths: self.scenes.clone(), current: 0, scene: None, load_error: None, generation: 0 };
+        let mut session = Session {
+            paths: self.scenes.clone(),
+            current: 0,
+            scene: None,
+            load_error: None,
+            generation: 0,
+        };
         let mut edit = Edit::default();
         let mut plan = PlanState::default();
         edit.autosave = self.autosave;
@@ -102,18 +108,33 @@ impl Plugin for EditorPlugin {
             .add_message::<CameraCommand>()
             .add_message::<ExportRequest>()
             .init_gizmo_group::<overlay::PathGizmos>()
-            .configure_sets(Update, (EditorSystems::Input, EditorSystems::Commands, EditorSystems::Plan, EditorSystems::Visualise).chain())
+            .configure_sets(
+                Update,
+                (
+                    EditorSystems::Input,
+                    EditorSystems::Commands,
+                    EditorSystems::Plan,
+                    EditorSystems::Visualise,
+                )
+                    .chain(),
+            )
             .add_systems(Startup, (overlay::configure_gizmos, spawn_camera))
             .add_systems(
                 Update,
                 (
                     (
-                        (camera::orbit_input, tools::tool_input).run_if(not(egui_wants_any_pointer_input)),
+                        (camera::orbit_input, tools::tool_input)
+                            .run_if(not(egui_wants_any_pointer_input)),
                         tools::update_hover,
                         input::keyboard_shortcuts.run_if(not(egui_wants_any_keyboard_input)),
                     )
                         .in_set(EditorSystems::Input),
-                    (commands::apply_commands, camera::apply_camera_commands, handle_exports, commands::autosave)
+                    (
+                        commands::apply_commands,
+                        camera::apply_camera_commands,
+                        handle_exports,
+                        commands::autosave,
+                    )
                         .chain()
                         .in_set(EditorSystems::Commands),
                     planning::drive_planning.in_set(EditorSystems::Plan),
@@ -137,7 +158,9 @@ impl Plugin for EditorPlugin {
 
 fn spawn_camera(mut commands: Commands, surface: Res<RenderSurface>) {
     let target = match &*surface {
-        RenderSurface::Image(handle, _) => Some(bevy::camera::RenderTarget::Image(handle.clone().into())),
+        RenderSurface::Image(handle, _) => {
+            Some(bevy::camera::RenderTarget::Image(handle.clone().into()))
+        }
         RenderSurface::Window => None,
     };
     let mut e = commands.spawn((
@@ -156,7 +179,11 @@ fn spawn_camera(mut commands: Commands, surface: Res<RenderSurface>) {
     // never changes the size egui lays out in.
     let mut ui = commands.spawn((
         Camera2d,
-        Camera { order: 1, clear_color: ClearColorConfig::None, ..default() },
+        Camera {
+            order: 1,
+            clear_color: ClearColorConfig::None,
+            ..default()
+        },
         bevy::camera::visibility::RenderLayers::none(),
         bevy_egui::PrimaryEguiContext,
     ));
@@ -174,18 +201,36 @@ fn apply_viewport(
 ) {
     let (size, scale) = match &*surface {
         RenderSurface::Window => match window.single() {
-            Ok(w) => (UVec2::new(w.physical_width(), w.physical_height()), w.scale_factor()),
+            Ok(w) => (
+                UVec2::new(w.physical_width(), w.physical_height()),
+                w.scale_factor(),
+            ),
             Err(_) => return,
         },
         RenderSurface::Image(_, size) => (*size, 1.0),
     };
-    let (left, right, bottom) = if layout.hidden { (0.0, 0.0, 0.0) } else { (layout.left, layout.right, layout.bottom) };
+    let (left, right, bottom) = if layout.hidden {
+        (0.0, 0.0, 0.0)
+    } else {
+        (layout.left, layout.right, layout.bottom)
+    };
     let pos = UVec2::new((left * scale) as u32, 0);
     let cut = UVec2::new(((left + right) * scale) as u32, (bottom * scale) as u32);
     let view = size.saturating_sub(cut).max(UVec2::new(16, 16));
     for mut cam in &mut cams {
-        let want = Some(Viewport { physical_position: pos, physical_size: view, ..default() });
-        if cam.viewport.as_ref().map(|v| (v.physical_position, v.physical_size)) != want.as_ref().map(|v| (v.physical_position, v.physical_size)) {
+        let want = Some(Viewport {
+            physical_position: pos,
+            physical_size: view,
+            ..default()
+        });
+        if cam
+            .viewport
+            .as_ref()
+            .map(|v| (v.physical_position, v.physical_size))
+            != want
+                .as_ref()
+                .map(|v| (v.physical_position, v.physical_size))
+        {
             cam.viewport = want;
         }
     }
@@ -196,7 +241,9 @@ fn default_export_dir(scene: &crate::scene::Scene, what: &str) -> PathBuf {
 }
 
 fn plan_stamp() -> String {
-    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
     format!("{secs}")
 }
 
@@ -210,7 +257,9 @@ fn handle_exports(
     mut out: MessageWriter<EditorCommand>,
 ) {
     for req in reader.read() {
-        let Some(scene) = &session.scene else { continue };
+        let Some(scene) = &session.scene else {
+            continue;
+        };
         let windowed = matches!(*surface, RenderSurface::Window);
         match req {
             ExportRequest::Das(dir) => {
@@ -220,7 +269,10 @@ fn handle_exports(
                 };
                 let dir = match dir {
                     Some(d) => d.clone(),
-                    None if windowed => match rfd::FileDialog::new().set_directory(&scene.dir).pick_folder() {
+                    None if windowed => match rfd::FileDialog::new()
+                        .set_directory(&scene.dir)
+                        .pick_folder()
+                    {
                         Some(d) => d,
                         None => continue,
                     },
@@ -228,23 +280,41 @@ fn handle_exports(
                 };
                 let mut scene_now = (**scene).clone();
                 scene_now.annotation = edit.annotation.clone();
-                let options = crate::export::das::DasOptions { fit: crate::export::das::Fit::Stretch, prompt: None };
+                let options = crate::export::das::DasOptions {
+                    fit: crate::export::das::Fit::Stretch,
+                    prompt: None,
+                };
                 edit.message = match crate::export::das::export_das(&scene_now, p, &options, &dir) {
-                    Ok(r) => format!("DaS inputs written to {} ({:.0} ms)", r.dir.display(), r.render_ms + r.encode_ms),
+                    Ok(r) => format!(
+                        "DaS inputs written to {} ({:.0} ms)",
+                        r.dir.display(),
+                        r.render_ms + r.encode_ms
+                    ),
                     Err(e) => format!("export failed: {e}"),
                 };
             }
             ExportRequest::Rerun(path) => {
-                let path = path.clone().unwrap_or_else(|| scene.dir.join(format!("{}-{}.rrd", scene.name, plan_stamp())));
+                let path = path.clone().unwrap_or_else(|| {
+                    scene
+                        .dir
+                        .join(format!("{}-{}.rrd", scene.name, plan_stamp()))
+                });
                 let mut scene_now = (**scene).clone();
                 scene_now.annotation = edit.annotation.clone();
-                edit.message = match crate::export::rerun_log::write_recording(&path, &scene_now, plan.plan.as_deref(), None) {
+                edit.message = match crate::export::rerun_log::write_recording(
+                    &path,
+                    &scene_now,
+                    plan.plan.as_deref(),
+                    None,
+                ) {
                     Ok(()) => format!("Rerun recording written to {}", path.display()),
                     Err(e) => e.to_string(),
                 };
             }
             ExportRequest::Screenshot(path) => {
-                let path = path.clone().unwrap_or_else(|| PathBuf::from(format!("optiworld-{}.png", plan_stamp())));
+                let path = path
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from(format!("optiworld-{}.png", plan_stamp())));
                 let shot = match &*surface {
                     RenderSurface::Window => Screenshot::primary_window(),
                     RenderSurface::Image(h, _) => Screenshot::image(h.clone()),
@@ -253,7 +323,13 @@ fn handle_exports(
                 edit.message = format!("screenshot → {}", path.display());
             }
             ExportRequest::BenchmarkManifest => {
-                let path = session.paths.first().and_then(|p| p.parent()).map_or(PathBuf::from("manifest.jsonl"), |d| d.join("manifest.jsonl"));
+                let path = session
+                    .paths
+                    .first()
+                    .and_then(|p| p.parent())
+                    .map_or(PathBuf::from("manifest.jsonl"), |d| {
+                        d.join("manifest.jsonl")
+                    });
                 edit.message = match benchmark::write_manifest(&session.paths, &path) {
                     Ok(n) => format!("benchmark manifest with {n} examples → {}", path.display()),
                     Err(e) => format!("manifest failed: {e}"),
@@ -261,7 +337,10 @@ fn handle_exports(
             }
             ExportRequest::OpenAnnotationDialog => {
                 if windowed
-                    && let Some(f) = rfd::FileDialog::new().add_filter("annotation", &["json"]).set_directory(&scene.dir).pick_file()
+                    && let Some(f) = rfd::FileDialog::new()
+                        .add_filter("annotation", &["json"])
+                        .set_directory(&scene.dir)
+                        .pick_file()
                 {
                     out.write(EditorCommand::LoadAnnotation(f));
                 }
@@ -290,21 +369,24 @@ fn quit_dialog(
         return Ok(());
     }
     let ctx = contexts.ctx_mut()?;
-    bevy_egui::egui::Window::new("Unsaved changes").collapsible(false).resizable(false).show(ctx, |ui| {
-        ui.label("The annotation has unsaved edits.");
-        ui.horizontal(|ui| {
-            if ui.button("Save and quit").clicked() {
-                out.write(EditorCommand::Save);
-                exit.write(AppExit::Success);
-            }
-            if ui.button("Quit without saving").clicked() {
-                exit.write(AppExit::Success);
-            }
-            if ui.button("Cancel").clicked() {
-                layout.confirm_quit = false;
-            }
+    bevy_egui::egui::Window::new("Unsaved changes")
+        .collapsible(false)
+        .resizable(false)
+        .show(ctx, |ui| {
+            ui.label("The annotation has unsaved edits.");
+            ui.horizontal(|ui| {
+                if ui.button("Save and quit").clicked() {
+                    out.write(EditorCommand::Save);
+                    exit.write(AppExit::Success);
+                }
+                if ui.button("Quit without saving").clicked() {
+                    exit.write(AppExit::Success);
+                }
+                if ui.button("Cancel").clicked() {
+                    layout.confirm_quit = false;
+                }
+            });
         });
-    });
     Ok(())
 }
 
@@ -312,13 +394,23 @@ fn quit_dialog(
 pub fn run_editor(scenes: Vec<PathBuf>) -> AppExit {
     App::new()
         .add_plugins(DefaultPlugins.set(WindowPlugin {
-            primary_window: Some(Window { title: "OptiWorld Studio".into(), resolution: (1600, 960).into(), ..default() }),
+            primary_window: Some(Window {
+                title: "OptiWorld Studio".into(),
+                resolution: (1600, 960).into(),
+                ..default()
+            }),
             close_when_requested: false,
             ..default()
         }))
         .add_plugins(EguiPlugin::default())
-        .insert_resource(bevy_egui::EguiGlobalSettings { auto_create_primary_context: false, ..default() })
+        .insert_resource(bevy_egui::EguiGlobalSettings {
+            auto_create_primary_context: false,
+            ..default()
+        })
         .insert_resource(RenderSurface::Window)
-        .add_plugins(EditorPlugin { scenes, autosave: true })
+        .add_plugins(EditorPlugin {
+            scenes,
+            autosave: true,
+        })
         .run()
 }

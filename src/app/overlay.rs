@@ -34,10 +34,13 @@ fn speed_colors(plan: &Plan) -> Vec<Color> {
     let f = plan.frame_points();
     let speeds: Vec<f32> = f.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
     let max = speeds.iter().copied().fold(1e-9, f32::max);
-    let mut out: Vec<Color> = speeds.iter().map(|s| {
-        let c = heat_color(0.35 + 0.65 * s / max);
-        Color::srgb(c[0], c[1], c[2])
-    }).collect();
+    let mut out: Vec<Color> = speeds
+        .iter()
+        .map(|s| {
+            let c = heat_color(0.35 + 0.65 * s / max);
+            Color::srgb(c[0], c[1], c[2])
+        })
+        .collect();
     out.push(*out.last().unwrap_or(&Color::WHITE));
     out
 }
@@ -47,10 +50,27 @@ fn body_box(gizmos: &mut Gizmos, world: &WorldState, centroid_scene: NVec3, colo
     let c = g.to_grid(&centroid_scene);
     let (lo, hi) = (c + world.body_min, c + world.body_max);
     let corner = |i: usize| {
-        let p = NVec3::new(if i & 1 == 0 { lo.x } else { hi.x }, if i & 2 == 0 { lo.y } else { hi.y }, if i & 4 == 0 { lo.z } else { hi.z });
+        let p = NVec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        );
         to_bevy(&g.to_scene(&p))
     };
-    for (a, b) in [(0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7)] {
+    for (a, b) in [
+        (0, 1),
+        (2, 3),
+        (4, 5),
+        (6, 7),
+        (0, 2),
+        (1, 3),
+        (4, 6),
+        (5, 7),
+        (0, 4),
+        (1, 5),
+        (2, 6),
+        (3, 7),
+    ] {
         gizmos.line(corner(a), corner(b), color);
     }
 }
@@ -68,9 +88,15 @@ pub fn draw_overlays(
     let up = to_bevy(&scene.up);
     // Goal markers for every annotated goal (the planned one brighter).
     for (i, g) in edit.annotation.goals.iter().enumerate() {
-        let Ok(p) = crate::world::world_state::goal_surface_point(scene, g, i) else { continue };
+        let Ok(p) = crate::world::world_state::goal_surface_point(scene, g, i) else {
+            continue;
+        };
         let p = to_bevy(&p);
-        let c = if i == edit.goal_index { Color::srgb(GOAL_COLOR[0], GOAL_COLOR[1], GOAL_COLOR[2]) } else { Color::srgb(0.3, 0.6, 0.35) };
+        let c = if i == edit.goal_index {
+            Color::srgb(GOAL_COLOR[0], GOAL_COLOR[1], GOAL_COLOR[2])
+        } else {
+            Color::srgb(0.3, 0.6, 0.35)
+        };
         gizmos.sphere(Isometry3d::from_translation(p), 0.02, c);
         gizmos.line(p, p + up * 0.12, c);
         path_gizmos.line(p + up * 0.005, p + up * 0.04, c);
@@ -81,22 +107,37 @@ pub fn draw_overlays(
     }
     let Some(p) = &plan.plan else { return };
     if view.show_seed {
-        gizmos.linestrip(p.seed.iter().map(|q| arr_to_bevy(*q)), Color::srgba(0.85, 0.85, 0.85, 0.8));
+        gizmos.linestrip(
+            p.seed.iter().map(|q| arr_to_bevy(*q)),
+            Color::srgba(0.85, 0.85, 0.85, 0.8),
+        );
     }
     let frames: Vec<Vec3> = p.frames.iter().map(|q| arr_to_bevy(*q)).collect();
     if view.path_by_speed {
         path_gizmos.linestrip_gradient(frames.iter().copied().zip(speed_colors(p)));
     } else {
-        path_gizmos.linestrip(p.curve.iter().map(|q| arr_to_bevy(*q)), Color::srgb(PATH_COLOR[0], PATH_COLOR[1], PATH_COLOR[2]));
+        path_gizmos.linestrip(
+            p.curve.iter().map(|q| arr_to_bevy(*q)),
+            Color::srgb(PATH_COLOR[0], PATH_COLOR[1], PATH_COLOR[2]),
+        );
     }
     if view.show_frames {
         for f in &frames {
-            gizmos.sphere(Isometry3d::from_translation(*f), 0.004, Color::srgb(1.0, 1.0, 1.0));
+            gizmos.sphere(
+                Isometry3d::from_translation(*f),
+                0.004,
+                Color::srgb(1.0, 1.0, 1.0),
+            );
         }
     }
     if let Some(world) = &plan.world {
         let t = view.frame.min(p.frames.len().saturating_sub(1));
-        body_box(&mut gizmos, world, vec3(p.frames[t]), Color::srgb(0.3, 0.85, 1.0));
+        body_box(
+            &mut gizmos,
+            world,
+            vec3(p.frames[t]),
+            Color::srgb(0.3, 0.85, 1.0),
+        );
     }
 }
 

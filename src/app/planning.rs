@@ -33,7 +33,13 @@ pub struct PlanTask {
     planner_scene: u64,
 }
 
-fn run_plan(mut planner: Planner, scene: Arc<Scene>, req: PlanRequest, revision: u64, scene_generation: u64) -> Finished {
+fn run_plan(
+    mut planner: Planner,
+    scene: Arc<Scene>,
+    req: PlanRequest,
+    revision: u64,
+    scene_generation: u64,
+) -> Finished {
     let t = Instant::now();
     let result = match planner.plan(&scene, &req) {
         Ok(PlanOutcome::Planned(plan)) => {
@@ -51,11 +57,22 @@ fn run_plan(mut planner: Planner, scene: Arc<Scene>, req: PlanRequest, revision:
         Ok(PlanOutcome::NoPlan(why)) => Err(format!("no plan: {why}")),
         Err(e) => Err(e.to_string()),
     };
-    Finished { planner, revision, scene_generation, result, ms: t.elapsed().as_secs_f64() * 1e3 }
+    Finished {
+        planner,
+        revision,
+        scene_generation,
+        result,
+        ms: t.elapsed().as_secs_f64() * 1e3,
+    }
 }
 
 /// Starts a task for the newest revision when idle, and collects finished ones.
-pub fn drive_planning(mut task: ResMut<PlanTask>, session: Res<Session>, edit: Res<Edit>, mut state: ResMut<PlanState>) {
+pub fn drive_planning(
+    mut task: ResMut<PlanTask>,
+    session: Res<Session>,
+    edit: Res<Edit>,
+    mut state: ResMut<PlanState>,
+) {
     if let Some(t) = task.task.as_mut()
         && let Some(done) = check_ready(t)
     {
@@ -84,7 +101,9 @@ pub fn drive_planning(mut task: ResMut<PlanTask>, session: Res<Session>, edit: R
     if task.task.is_some() || state.answered_revision == Some(edit.revision) {
         return;
     }
-    let Some(scene) = session.scene.clone() else { return };
+    let Some(scene) = session.scene.clone() else {
+        return;
+    };
     let ann = &edit.annotation;
     if ann.object.is_none() || ann.goals.is_empty() {
         if state.answered_revision != Some(edit.revision) {
@@ -108,7 +127,10 @@ pub fn drive_planning(mut task: ResMut<PlanTask>, session: Res<Session>, edit: R
     req.goal_index = edit.goal_index.min(ann.goals.len() - 1);
     let (revision, generation) = (edit.revision, session.generation);
     state.running = Some(revision);
-    task.task = Some(AsyncComputeTaskPool::get().spawn(async move { run_plan(planner, scene, req, revision, generation) }));
+    task.task = Some(
+        AsyncComputeTaskPool::get()
+            .spawn(async move { run_plan(planner, scene, req, revision, generation) }),
+    );
 }
 
 /// Whether the newest edit is planned and shown (used by headless waits).

@@ -62,7 +62,12 @@ pub enum ColorMode {
 }
 
 impl ColorMode {
-    pub const ALL: [ColorMode; 4] = [ColorMode::Photo, ColorMode::Role, ColorMode::Risk, ColorMode::Cost];
+    pub const ALL: [ColorMode; 4] = [
+        ColorMode::Photo,
+        ColorMode::Role,
+        ColorMode::Risk,
+        ColorMode::Cost,
+    ];
 
     pub fn label(self) -> &'static str {
         match self {

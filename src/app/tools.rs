@@ -27,7 +27,11 @@ pub struct Hover {
 pub fn projector(camera: &Camera, transform: &GlobalTransform) -> Option<ScreenProjector> {
     let size = camera.logical_viewport_size()?;
     let clip_from_world = camera.clip_from_view() * transform.affine().inverse();
-    Some(ScreenProjector { view_proj: clip_from_scene(clip_from_world.into()), width: size.x, height: size.y })
+    Some(ScreenProjector {
+        view_proj: clip_from_scene(clip_from_world),
+        width: size.x,
+        height: size.y,
+    })
 }
 
 /// Updates the hover read-out from the cursor (skipped when the cursor did not move).
@@ -42,7 +46,10 @@ pub fn update_hover(
     let Ok(window) = window.single() else { return };
     // Cursor in 3D-viewport coordinates (the viewport starts right of the left panel).
     let left = if layout.hidden { 0.0 } else { layout.left };
-    let cursor = window.cursor_position().map(|c| c - Vec2::new(left, 0.0)).filter(|c| c.x >= 0.0);
+    let cursor = window
+        .cursor_position()
+        .map(|c| c - Vec2::new(left, 0.0))
+        .filter(|c| c.x >= 0.0);
     if cursor == hover.cursor {
         return;
     }
@@ -51,7 +58,9 @@ pub fn update_hover(
         hover.pixel = None;
         return;
     };
-    let Some(pr) = projector(camera, t) else { return };
+    let Some(pr) = projector(camera, t) else {
+        return;
+    };
     hover.pixel = pick_point(&pr, &scene.points, &scene.valid, (c.x, c.y), 6.0);
 }
 
@@ -70,7 +79,8 @@ pub fn tool_input(
     let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
     let ctrl = keys.pressed(KeyCode::ControlLeft) || keys.pressed(KeyCode::ControlRight);
     if ctrl && scroll.delta.y != 0.0 {
-        view.brush_radius_px = (view.brush_radius_px * (1.0 + 0.1 * scroll.delta.y)).clamp(2.0, 200.0);
+        view.brush_radius_px =
+            (view.brush_radius_px * (1.0 + 0.1 * scroll.delta.y)).clamp(2.0, 200.0);
     }
     match view.tool {
         Tool::SelectObject | Tool::Goal => {
@@ -86,7 +96,13 @@ pub fn tool_input(
             } else {
                 let (x, y) = ((pixel % scene.width) as u32, (pixel / scene.width) as u32);
                 let p = scene.points[pixel];
-                out.write(EditorCommand::SetGoal { goal: Goal { pixel: Some([x, y]), point: Some(p) }, add: shift });
+                out.write(EditorCommand::SetGoal {
+                    goal: Goal {
+                        pixel: Some([x, y]),
+                        point: Some(p),
+                    },
+                    add: shift,
+                });
             }
         }
         Tool::Paint | Tool::Erase => {
@@ -96,11 +112,29 @@ pub fn tool_input(
                 hover.stroke.push((c.x, c.y));
             }
             if buttons.just_released(MouseButton::Left) && !hover.stroke.is_empty() {
-                let Ok((camera, t)) = cams.single() else { return };
-                let Some(pr) = projector(camera, t) else { return };
+                let Ok((camera, t)) = cams.single() else {
+                    return;
+                };
+                let Some(pr) = projector(camera, t) else {
+                    return;
+                };
                 let stroke = std::mem::take(&mut hover.stroke);
-                let pixels = brush::select(&pr, &scene.points, &scene.valid, &stroke, &Brush { radius_px: view.brush_radius_px, ..Default::default() });
-                out.write(EditorCommand::Paint { pixels, role: view.paint_role, risk: view.paint_risk, erase: view.tool == Tool::Erase });
+                let pixels = brush::select(
+                    &pr,
+                    &scene.points,
+                    &scene.valid,
+                    &stroke,
+                    &Brush {
+                        radius_px: view.brush_radius_px,
+                        ..Default::default()
+                    },
+                );
+                out.write(EditorCommand::Paint {
+                    pixels,
+                    role: view.paint_role,
+                    risk: view.paint_risk,
+                    erase: view.tool == Tool::Erase,
+                });
             }
         }
     }

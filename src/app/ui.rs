@@ -33,7 +33,11 @@ const RANGES: [(f32, f32); 12] = [
 ];
 
 fn color32(c: [f32; 3]) -> egui::Color32 {
-    egui::Color32::from_rgb((c[0] * 255.0) as u8, (c[1] * 255.0) as u8, (c[2] * 255.0) as u8)
+    egui::Color32::from_rgb(
+        (c[0] * 255.0) as u8,
+        (c[1] * 255.0) as u8,
+        (c[2] * 255.0) as u8,
+    )
 }
 
 /// Draws all panels.
@@ -56,7 +60,9 @@ pub fn editor_ui(
     let mut root = egui::Ui::new(
         ctx.clone(),
         "root".into(),
-        egui::UiBuilder::new().layer_id(egui::LayerId::background()).max_rect(ctx.viewport_rect()),
+        egui::UiBuilder::new()
+            .layer_id(egui::LayerId::background())
+            .max_rect(ctx.viewport_rect()),
     );
     let scene = session.scene.clone();
     if layout.hidden {
@@ -65,257 +71,380 @@ pub fn editor_ui(
         return Ok(());
     }
 
-    let left = egui::Panel::left("scene_panel").resizable(true).default_size(270.0).show(&mut root, |ui| {
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            ui.heading("Scene");
-            if session.paths.len() > 1 {
-                ui.horizontal(|ui| {
-                    if ui.button("◀ PgUp").clicked() {
-                        out.write(EditorCommand::PreviousScene);
-                    }
-                    ui.label(format!("{}/{}", session.current + 1, session.paths.len()));
-                    if ui.button("PgDn ▶").clicked() {
-                        out.write(EditorCommand::NextScene);
-                    }
-                });
-                egui::ScrollArea::vertical().id_salt("scene_list").max_height(140.0).show(ui, |ui| {
-                    for (i, p) in session.paths.iter().enumerate() {
-                        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-                        let ok = super::benchmark::example_status(p, if i == session.current { Some((&edit.annotation, plan.plan.is_some())) } else { None });
-                        let mark = if ok { "✔" } else { "✖" };
-                        if ui.selectable_label(i == session.current, format!("{mark} {name}")).clicked() {
-                            out.write(EditorCommand::OpenScene(i));
+    let left = egui::Panel::left("scene_panel")
+        .resizable(true)
+        .default_size(270.0)
+        .show(&mut root, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("Scene");
+                if session.paths.len() > 1 {
+                    ui.horizontal(|ui| {
+                        if ui.button("◀ PgUp").clicked() {
+                            out.write(EditorCommand::PreviousScene);
                         }
-                    }
-                });
-                if ui.button("Export benchmark manifest").clicked() {
-                    export_out.write(ExportRequest::BenchmarkManifest);
-                }
-                ui.separator();
-            }
-            let Some(scene) = &scene else {
-                ui.colored_label(egui::Color32::LIGHT_RED, session.load_error.clone().unwrap_or_else(|| "no scene".into()));
-                return;
-            };
-            ui.label(format!("{}  ({}×{}, {} points)", scene.name, scene.width, scene.height, scene.valid_count()));
-            ui.separator();
-            ui.strong("Object");
-            let current = edit.annotation.object.and_then(|o| scene.label(o)).map_or("— none —".to_string(), |l| l.name.clone());
-            egui::ComboBox::from_id_salt("object").selected_text(current).show_ui(ui, |ui| {
-                for l in &scene.labels {
-                    if ui.selectable_label(edit.annotation.object == Some(l.id), &l.name).clicked() {
-                        out.write(EditorCommand::SelectObject(l.id));
-                    }
-                }
-            });
-            ui.strong("Goals");
-            for (i, g) in edit.annotation.goals.iter().enumerate() {
-                let text = match (g.pixel, g.point) {
-                    (Some(px), _) => format!("#{i} pixel ({}, {})", px[0], px[1]),
-                    (None, Some(p)) => format!("#{i} ({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]),
-                    _ => format!("#{i}"),
-                };
-                if ui.selectable_label(i == edit.goal_index, text).clicked() {
-                    out.write(EditorCommand::SetGoalIndex(i));
-                }
-            }
-            if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
-                out.write(EditorCommand::ClearGoals);
-            }
-            ui.strong("Instruction");
-            let mut text = edit.annotation.instruction.clone();
-            if ui.add(egui::TextEdit::multiline(&mut text).desired_rows(2).desired_width(f32::INFINITY)).changed() {
-                out.write(EditorCommand::SetInstruction(text));
-            }
-            ui.separator();
-            ui.strong("Tool");
-            for t in Tool::ALL {
-                if ui.radio(view.tool == t, t.label()).clicked() {
-                    out.write(EditorCommand::SetTool(t));
-                }
-            }
-            if matches!(view.tool, Tool::Paint | Tool::Erase) {
-                ui.add(egui::Slider::new(&mut view.brush_radius_px, 2.0..=200.0).text("brush px (Ctrl+scroll)"));
-                egui::ComboBox::from_id_salt("paint_role").selected_text(view.paint_role.as_str()).show_ui(ui, |ui| {
-                    for r in [Role::SafetyHazard, Role::SafetyBuffer, Role::Obstacle] {
-                        ui.selectable_value(&mut view.paint_role, r, r.as_str());
-                    }
-                });
-                ui.add(egui::Slider::new(&mut view.paint_risk, 0.0..=1.0).text("risk"));
-            }
-            ui.separator();
-            ui.strong("Labels");
-            let roles = resolve_label_roles(scene, &edit.annotation);
-            egui::Grid::new("labels").striped(true).show(ui, |ui| {
-                for (l, r) in scene.labels.iter().zip(&roles) {
-                    ui.label(&l.name);
-                    let mut role = r.role;
-                    egui::ComboBox::from_id_salt(("role", l.id)).width(110.0).selected_text(role.as_str()).show_ui(ui, |ui| {
-                        for cand in Role::ALL {
-                            ui.selectable_value(&mut role, cand, cand.as_str());
+                        ui.label(format!("{}/{}", session.current + 1, session.paths.len()));
+                        if ui.button("PgDn ▶").clicked() {
+                            out.write(EditorCommand::NextScene);
                         }
                     });
-                    if role != r.role {
-                        out.write(EditorCommand::SetLabel { id: l.id, role: Some(role), risk: None });
+                    egui::ScrollArea::vertical()
+                        .id_salt("scene_list")
+                        .max_height(140.0)
+                        .show(ui, |ui| {
+                            for (i, p) in session.paths.iter().enumerate() {
+                                let name = p
+                                    .file_name()
+                                    .map(|n| n.to_string_lossy().into_owned())
+                                    .unwrap_or_default();
+                                let ok = super::benchmark::example_status(
+                                    p,
+                                    if i == session.current {
+                                        Some((&edit.annotation, plan.plan.is_some()))
+                                    } else {
+                                        None
+                                    },
+                                );
+                                let mark = if ok { "✔" } else { "✖" };
+                                if ui
+                                    .selectable_label(
+                                        i == session.current,
+                                        format!("{mark} {name}"),
+                                    )
+                                    .clicked()
+                                {
+                                    out.write(EditorCommand::OpenScene(i));
+                                }
+                            }
+                        });
+                    if ui.button("Export benchmark manifest").clicked() {
+                        export_out.write(ExportRequest::BenchmarkManifest);
                     }
-                    let mut risk = r.risk;
-                    if ui.add(egui::DragValue::new(&mut risk).range(0.0..=1.0).speed(0.01)).changed() {
-                        out.write(EditorCommand::SetLabel { id: l.id, role: None, risk: Some(risk) });
-                    }
-                    ui.end_row();
+                    ui.separator();
                 }
-            });
-        });
-    });
-
-    let right = egui::Panel::right("plan_panel").resizable(true).default_size(300.0).show(&mut root, |ui| {
-        egui::ScrollArea::vertical().show(ui, |ui| {
-            ui.heading("Plan");
-            let mut variant = edit.variant;
-            egui::ComboBox::from_label("variant").selected_text(variant.as_str()).show_ui(ui, |ui| {
-                for v in Variant::ALL {
-                    ui.selectable_value(&mut variant, v, v.as_str());
-                }
-            });
-            if variant != edit.variant {
-                out.write(EditorCommand::SetVariant(variant));
-            }
-            let w = edit.annotation.weights;
-            for (name, (lo, hi)) in Weights::NAMES.iter().zip(RANGES) {
-                let mut v = w.get(name).unwrap_or(0.0);
-                let label = match *name {
-                    "goal" => "λ_goal",
-                    "safe" => "λ_safe",
-                    "eff" => "λ_eff",
-                    "up" => "λ_up",
-                    "dyn" => "λ_dyn",
-                    "anchor" => "λ_anchor",
-                    other => other,
+                let Some(scene) = &scene else {
+                    ui.colored_label(
+                        egui::Color32::LIGHT_RED,
+                        session
+                            .load_error
+                            .clone()
+                            .unwrap_or_else(|| "no scene".into()),
+                    );
+                    return;
                 };
-                let mut slider = egui::Slider::new(&mut v, lo..=hi).text(label);
-                if *name == "resolution" {
-                    slider = slider.integer();
-                }
-                if ui.add(slider).changed() {
-                    out.write(EditorCommand::SetWeight { name: name.to_string(), value: v });
-                }
-            }
-            ui.separator();
-            let current = plan.is_current(edit.revision);
-            let status = if plan.running.is_some() { "planning…" } else if current { "current" } else { "pending" };
-            ui.label(format!("status: {status}"));
-            if let Some(problem) = &plan.problem {
-                ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
-            }
-            if let Some(p) = &plan.plan {
-                let t = p.timing_ms;
-                ui.label(format!("world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms", t.world, t.seed, t.refine, t.total));
-                ui.label(format!("{} expansions, {} refinement steps, grid {}×{}×{}", p.expansions, p.refine_iterations, p.grid_dims[0], p.grid_dims[1], p.grid_dims[2]));
-                for n in &p.notes {
-                    ui.colored_label(egui::Color32::YELLOW, n);
-                }
-                let m = p.metrics;
-                egui::Grid::new("metrics").striped(true).show(ui, |ui| {
-                    let mut row = |k: &str, v: String| {
-                        ui.label(k);
-                        ui.label(v);
-                        ui.end_row();
+                ui.label(format!(
+                    "{}  ({}×{}, {} points)",
+                    scene.name,
+                    scene.width,
+                    scene.height,
+                    scene.valid_count()
+                ));
+                ui.separator();
+                ui.strong("Object");
+                let current = edit
+                    .annotation
+                    .object
+                    .and_then(|o| scene.label(o))
+                    .map_or("— none —".to_string(), |l| l.name.clone());
+                egui::ComboBox::from_id_salt("object")
+                    .selected_text(current)
+                    .show_ui(ui, |ui| {
+                        for l in &scene.labels {
+                            if ui
+                                .selectable_label(edit.annotation.object == Some(l.id), &l.name)
+                                .clicked()
+                            {
+                                out.write(EditorCommand::SelectObject(l.id));
+                            }
+                        }
+                    });
+                ui.strong("Goals");
+                for (i, g) in edit.annotation.goals.iter().enumerate() {
+                    let text = match (g.pixel, g.point) {
+                        (Some(px), _) => format!("#{i} pixel ({}, {})", px[0], px[1]),
+                        (None, Some(p)) => format!("#{i} ({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]),
+                        _ => format!("#{i}"),
                     };
-                    row("goal error", format!("{:.3} m", m.goal_error));
-                    row("violation", format!("{} ({} frames)", if m.violation { "YES" } else { "no" }, m.unsafe_frames));
-                    row("hazard clearance", format!("{:.3} m", m.min_hazard_clearance));
-                    row("accel", format!("{:.2e}", m.acceleration));
-                    row("jerk", format!("{:.2e}", m.jerk));
-                    row("path length", format!("{:.3} m", m.path_length));
-                    row("energy", format!("{:.2e}", m.energy));
+                    if ui.selectable_label(i == edit.goal_index, text).clicked() {
+                        out.write(EditorCommand::SetGoalIndex(i));
+                    }
+                }
+                if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
+                    out.write(EditorCommand::ClearGoals);
+                }
+                ui.strong("Instruction");
+                let mut text = edit.annotation.instruction.clone();
+                if ui
+                    .add(
+                        egui::TextEdit::multiline(&mut text)
+                            .desired_rows(2)
+                            .desired_width(f32::INFINITY),
+                    )
+                    .changed()
+                {
+                    out.write(EditorCommand::SetInstruction(text));
+                }
+                ui.separator();
+                ui.strong("Tool");
+                for t in Tool::ALL {
+                    if ui.radio(view.tool == t, t.label()).clicked() {
+                        out.write(EditorCommand::SetTool(t));
+                    }
+                }
+                if matches!(view.tool, Tool::Paint | Tool::Erase) {
+                    ui.add(
+                        egui::Slider::new(&mut view.brush_radius_px, 2.0..=200.0)
+                            .text("brush px (Ctrl+scroll)"),
+                    );
+                    egui::ComboBox::from_id_salt("paint_role")
+                        .selected_text(view.paint_role.as_str())
+                        .show_ui(ui, |ui| {
+                            for r in [Role::SafetyHazard, Role::SafetyBuffer, Role::Obstacle] {
+                                ui.selectable_value(&mut view.paint_role, r, r.as_str());
+                            }
+                        });
+                    ui.add(egui::Slider::new(&mut view.paint_risk, 0.0..=1.0).text("risk"));
+                }
+                ui.separator();
+                ui.strong("Labels");
+                let roles = resolve_label_roles(scene, &edit.annotation);
+                egui::Grid::new("labels").striped(true).show(ui, |ui| {
+                    for (l, r) in scene.labels.iter().zip(&roles) {
+                        ui.label(&l.name);
+                        let mut role = r.role;
+                        egui::ComboBox::from_id_salt(("role", l.id))
+                            .width(110.0)
+                            .selected_text(role.as_str())
+                            .show_ui(ui, |ui| {
+                                for cand in Role::ALL {
+                                    ui.selectable_value(&mut role, cand, cand.as_str());
+                                }
+                            });
+                        if role != r.role {
+                            out.write(EditorCommand::SetLabel {
+                                id: l.id,
+                                role: Some(role),
+                                risk: None,
+                            });
+                        }
+                        let mut risk = r.risk;
+                        if ui
+                            .add(egui::DragValue::new(&mut risk).range(0.0..=1.0).speed(0.01))
+                            .changed()
+                        {
+                            out.write(EditorCommand::SetLabel {
+                                id: l.id,
+                                role: None,
+                                risk: Some(risk),
+                            });
+                        }
+                        ui.end_row();
+                    }
                 });
-                energy_plot_ui(ui, &p.energy_trace);
-                let n = p.frames.len();
-                ui.horizontal(|ui| {
-                    if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
-                        out.write(EditorCommand::TogglePlay);
-                    }
-                    let mut f = view.frame;
-                    if ui.add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text("frame")).changed() {
-                        out.write(EditorCommand::SetFrame(f));
-                    }
-                });
-            }
-            ui.separator();
-            ui.strong("View");
-            ui.horizontal_wrapped(|ui| {
-                for m in ColorMode::ALL {
-                    if ui.selectable_label(view.color_mode == m, m.label()).clicked() {
-                        out.write(EditorCommand::SetColorMode(m));
-                    }
-                }
-            });
-            ui.horizontal(|ui| {
-                for (m, name) in [(LandscapeMode::Off, "no landscape"), (LandscapeMode::Slice, "slice (L)"), (LandscapeMode::Terrain, "terrain (T)")] {
-                    if ui.selectable_label(view.landscape == m, name).clicked() {
-                        out.write(EditorCommand::SetLandscape(m));
-                    }
-                }
-            });
-            ui.horizontal(|ui| {
-                ui.selectable_value(&mut view.slice_quantity, SliceQuantity::Potential, "V");
-                ui.selectable_value(&mut view.slice_quantity, SliceQuantity::Stretch, "metric stretch");
-            });
-            ui.add(egui::Slider::new(&mut view.slice_offset_m, -0.1..=0.4).text("slice height (m)"));
-            ui.checkbox(&mut view.show_seed, "show A* seed");
-            ui.checkbox(&mut view.show_frames, "show 49 frames");
-            ui.checkbox(&mut view.path_by_speed, "colour path by speed");
-            ui.horizontal(|ui| {
-                if ui.button("Photo view (P)").clicked() {
-                    cam_out.write(CameraCommand::Photo);
-                }
-                if ui.button("Focus (F)").clicked() {
-                    cam_out.write(CameraCommand::FocusObject);
-                }
-                if ui.button("Top").clicked() {
-                    cam_out.write(CameraCommand::TopDown);
-                }
-            });
-            ui.separator();
-            ui.strong("Compare");
-            ui.horizontal(|ui| {
-                if ui.button("Pin plan").clicked() {
-                    out.write(EditorCommand::PinPlan);
-                }
-                if ui.button("Clear").clicked() {
-                    out.write(EditorCommand::ClearPinned);
-                }
-            });
-            egui::Grid::new("pinned").striped(true).show(ui, |ui| {
-                for (name, p, c) in &view.pinned {
-                    ui.colored_label(color32(*c), name);
-                    ui.label(format!("viol {} · len {:.2} · acc {:.1e}", p.metrics.violation, p.metrics.path_length, p.metrics.acceleration));
-                    ui.end_row();
-                }
-            });
-            ui.separator();
-            ui.strong("Export");
-            ui.horizontal_wrapped(|ui| {
-                if ui.button("DaS inputs (Ctrl+E)").clicked() {
-                    export_out.write(ExportRequest::Das(None));
-                }
-                if ui.button("Rerun .rrd").clicked() {
-                    export_out.write(ExportRequest::Rerun(None));
-                }
-                if ui.button("Screenshot (F12)").clicked() {
-                    export_out.write(ExportRequest::Screenshot(None));
-                }
-            });
-            ui.horizontal(|ui| {
-                if ui.button("Save (Ctrl+S)").clicked() {
-                    out.write(EditorCommand::Save);
-                }
-                if ui.button("Open… (Ctrl+O)").clicked() {
-                    export_out.write(ExportRequest::OpenAnnotationDialog);
-                }
             });
         });
-    });
+
+    let right = egui::Panel::right("plan_panel")
+        .resizable(true)
+        .default_size(300.0)
+        .show(&mut root, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("Plan");
+                let mut variant = edit.variant;
+                egui::ComboBox::from_label("variant")
+                    .selected_text(variant.as_str())
+                    .show_ui(ui, |ui| {
+                        for v in Variant::ALL {
+                            ui.selectable_value(&mut variant, v, v.as_str());
+                        }
+                    });
+                if variant != edit.variant {
+                    out.write(EditorCommand::SetVariant(variant));
+                }
+                let w = edit.annotation.weights;
+                for (name, (lo, hi)) in Weights::NAMES.iter().zip(RANGES) {
+                    let mut v = w.get(name).unwrap_or(0.0);
+                    let label = match *name {
+                        "goal" => "λ_goal",
+                        "safe" => "λ_safe",
+                        "eff" => "λ_eff",
+                        "up" => "λ_up",
+                        "dyn" => "λ_dyn",
+                        "anchor" => "λ_anchor",
+                        other => other,
+                    };
+                    let mut slider = egui::Slider::new(&mut v, lo..=hi).text(label);
+                    if *name == "resolution" {
+                        slider = slider.integer();
+                    }
+                    if ui.add(slider).changed() {
+                        out.write(EditorCommand::SetWeight {
+                            name: name.to_string(),
+                            value: v,
+                        });
+                    }
+                }
+                ui.separator();
+                let current = plan.is_current(edit.revision);
+                let status = if plan.running.is_some() {
+                    "planning…"
+                } else if current {
+                    "current"
+                } else {
+                    "pending"
+                };
+                ui.label(format!("status: {status}"));
+                if let Some(problem) = &plan.problem {
+                    ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
+                }
+                if let Some(p) = &plan.plan {
+                    let t = p.timing_ms;
+                    ui.label(format!(
+                        "world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms",
+                        t.world, t.seed, t.refine, t.total
+                    ));
+                    ui.label(format!(
+                        "{} expansions, {} refinement steps, grid {}×{}×{}",
+                        p.expansions,
+                        p.refine_iterations,
+                        p.grid_dims[0],
+                        p.grid_dims[1],
+                        p.grid_dims[2]
+                    ));
+                    for n in &p.notes {
+                        ui.colored_label(egui::Color32::YELLOW, n);
+                    }
+                    let m = p.metrics;
+                    egui::Grid::new("metrics").striped(true).show(ui, |ui| {
+                        let mut row = |k: &str, v: String| {
+                            ui.label(k);
+                            ui.label(v);
+                            ui.end_row();
+                        };
+                        row("goal error", format!("{:.3} m", m.goal_error));
+                        row(
+                            "violation",
+                            format!(
+                                "{} ({} frames)",
+                                if m.violation { "YES" } else { "no" },
+                                m.unsafe_frames
+                            ),
+                        );
+                        row(
+                            "hazard clearance",
+                            format!("{:.3} m", m.min_hazard_clearance),
+                        );
+                        row("accel", format!("{:.2e}", m.acceleration));
+                        row("jerk", format!("{:.2e}", m.jerk));
+                        row("path length", format!("{:.3} m", m.path_length));
+                        row("energy", format!("{:.2e}", m.energy));
+                    });
+                    energy_plot_ui(ui, &p.energy_trace);
+                    let n = p.frames.len();
+                    ui.horizontal(|ui| {
+                        if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
+                            out.write(EditorCommand::TogglePlay);
+                        }
+                        let mut f = view.frame;
+                        if ui
+                            .add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text("frame"))
+                            .changed()
+                        {
+                            out.write(EditorCommand::SetFrame(f));
+                        }
+                    });
+                }
+                ui.separator();
+                ui.strong("View");
+                ui.horizontal_wrapped(|ui| {
+                    for m in ColorMode::ALL {
+                        if ui
+                            .selectable_label(view.color_mode == m, m.label())
+                            .clicked()
+                        {
+                            out.write(EditorCommand::SetColorMode(m));
+                        }
+                    }
+                });
+                ui.horizontal(|ui| {
+                    for (m, name) in [
+                        (LandscapeMode::Off, "no landscape"),
+                        (LandscapeMode::Slice, "slice (L)"),
+                        (LandscapeMode::Terrain, "terrain (T)"),
+                    ] {
+                        if ui.selectable_label(view.landscape == m, name).clicked() {
+                            out.write(EditorCommand::SetLandscape(m));
+                        }
+                    }
+                });
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut view.slice_quantity, SliceQuantity::Potential, "V");
+                    ui.selectable_value(
+                        &mut view.slice_quantity,
+                        SliceQuantity::Stretch,
+                        "metric stretch",
+                    );
+                });
+                ui.add(
+                    egui::Slider::new(&mut view.slice_offset_m, -0.1..=0.4)
+                        .text("slice height (m)"),
+                );
+                ui.checkbox(&mut view.show_seed, "show A* seed");
+                ui.checkbox(&mut view.show_frames, "show 49 frames");
+                ui.checkbox(&mut view.path_by_speed, "colour path by speed");
+                ui.horizontal(|ui| {
+                    if ui.button("Photo view (P)").clicked() {
+                        cam_out.write(CameraCommand::Photo);
+                    }
+                    if ui.button("Focus (F)").clicked() {
+                        cam_out.write(CameraCommand::FocusObject);
+                    }
+                    if ui.button("Top").clicked() {
+                        cam_out.write(CameraCommand::TopDown);
+                    }
+                });
+                ui.separator();
+                ui.strong("Compare");
+                ui.horizontal(|ui| {
+                    if ui.button("Pin plan").clicked() {
+                        out.write(EditorCommand::PinPlan);
+                    }
+                    if ui.button("Clear").clicked() {
+                        out.write(EditorCommand::ClearPinned);
+                    }
+                });
+                egui::Grid::new("pinned").striped(true).show(ui, |ui| {
+                    for (name, p, c) in &view.pinned {
+                        ui.colored_label(color32(*c), name);
+                        ui.label(format!(
+                            "viol {} · len {:.2} · acc {:.1e}",
+                            p.metrics.violation, p.metrics.path_length, p.metrics.acceleration
+                        ));
+                        ui.end_row();
+                    }
+                });
+                ui.separator();
+                ui.strong("Export");
+                ui.horizontal_wrapped(|ui| {
+                    if ui.button("DaS inputs (Ctrl+E)").clicked() {
+                        export_out.write(ExportRequest::Das(None));
+                    }
+                    if ui.button("Rerun .rrd").clicked() {
+                        export_out.write(ExportRequest::Rerun(None));
+                    }
+                    if ui.button("Screenshot (F12)").clicked() {
+                        export_out.write(ExportRequest::Screenshot(None));
+                    }
+                });
+                ui.horizontal(|ui| {
+                    if ui.button("Save (Ctrl+S)").clicked() {
+                        out.write(EditorCommand::Save);
+                    }
+                    if ui.button("Open… (Ctrl+O)").clicked() {
+                        export_out.write(ExportRequest::OpenAnnotationDialog);
+                    }
+                });
+            });
+        });
 
     let bottom = egui::Panel::bottom("status").show(&mut root, |ui| {
         ui.horizontal(|ui| {
@@ -328,7 +457,11 @@ pub fn editor_ui(
                 let id = scene.label_map[px];
                 let name = scene.label(id).map_or("unlabelled", |l| l.name.as_str());
                 let roles = resolve_label_roles(scene, &edit.annotation);
-                let rr = scene.labels.iter().position(|l| l.id == id).map(|i| roles[i]);
+                let rr = scene
+                    .labels
+                    .iter()
+                    .position(|l| l.id == id)
+                    .map(|i| roles[i]);
                 let p = scene.points[px];
                 let mut text = format!("{name}  ({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]);
                 if let Some(rr) = rr {
@@ -336,7 +469,11 @@ pub fn editor_ui(
                 }
                 if let Some(world) = &plan.world {
                     let q = world.grid.to_grid(&crate::math::vec3(p));
-                    text += &format!("  d_obs {:.3} d_haz {:.3}", world.grid.sample(&world.d_obs, &q), world.grid.sample(&world.d_haz, &q).min(99.0));
+                    text += &format!(
+                        "  d_obs {:.3} d_haz {:.3}",
+                        world.grid.sample(&world.d_obs, &q),
+                        world.grid.sample(&world.d_haz, &q).min(99.0)
+                    );
                 }
                 ui.label(text);
             }
@@ -348,24 +485,37 @@ pub fn editor_ui(
     layout.bottom = bottom.response.rect.height();
     let view_rect = egui::Rect::from_min_max(
         egui::pos2(layout.left, 0.0),
-        egui::pos2(ctx.viewport_rect().max.x - layout.right, ctx.viewport_rect().max.y - layout.bottom),
+        egui::pos2(
+            ctx.viewport_rect().max.x - layout.right,
+            ctx.viewport_rect().max.y - layout.bottom,
+        ),
     );
     legends_ui(ctx, view_rect, &view, &legend, &plan);
-    if view.tool == Tool::Paint || view.tool == Tool::Erase {
-        if let Some(c) = hover.cursor {
-            let painter = ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::new("brush")));
-            painter.circle_stroke(egui::pos2(c.x + if layout.hidden { 0.0 } else { layout.left }, c.y), view.brush_radius_px, egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 90, 90)));
-        }
+    if (view.tool == Tool::Paint || view.tool == Tool::Erase)
+        && let Some(c) = hover.cursor
+    {
+        let painter = ctx.layer_painter(egui::LayerId::new(
+            egui::Order::Foreground,
+            egui::Id::new("brush"),
+        ));
+        let left = if layout.hidden { 0.0 } else { layout.left };
+        painter.circle_stroke(
+            egui::pos2(c.x + left, c.y),
+            view.brush_radius_px,
+            egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 90, 90)),
+        );
     }
     if view.show_help {
-        egui::Window::new("Shortcuts (F1)").collapsible(false).show(ctx, |ui| {
-            for (k, v) in super::input::SHORTCUTS {
-                ui.horizontal(|ui| {
-                    ui.strong(*k);
-                    ui.label(*v);
-                });
-            }
-        });
+        egui::Window::new("Shortcuts (F1)")
+            .collapsible(false)
+            .show(ctx, |ui| {
+                for (k, v) in super::input::SHORTCUTS {
+                    ui.horizontal(|ui| {
+                        ui.strong(*k);
+                        ui.label(*v);
+                    });
+                }
+            });
     }
     let _ = cams;
     Ok(())
@@ -375,10 +525,15 @@ fn energy_plot_ui(ui: &mut egui::Ui, trace: &[f32]) {
     if trace.len() < 2 {
         return;
     }
-    let (rect, _) = ui.allocate_exact_size(egui::vec2(ui.available_width(), 60.0), egui::Sense::hover());
+    let (rect, _) =
+        ui.allocate_exact_size(egui::vec2(ui.available_width(), 60.0), egui::Sense::hover());
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 3.0, egui::Color32::from_gray(25));
-    let (lo, hi) = trace.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) = trace
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let span = (hi - lo).max(1e-9);
     let pts: Vec<egui::Pos2> = trace
         .iter()
@@ -389,39 +544,91 @@ fn energy_plot_ui(ui: &mut egui::Ui, trace: &[f32]) {
             egui::pos2(x, y)
         })
         .collect();
-    painter.add(egui::Shape::line(pts, egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 170, 0))));
-    painter.text(rect.left_top() + egui::vec2(4.0, 2.0), egui::Align2::LEFT_TOP, format!("E: {hi:.3} -> {lo:.3}"), egui::FontId::proportional(11.0), egui::Color32::LIGHT_GRAY);
+    painter.add(egui::Shape::line(
+        pts,
+        egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 170, 0)),
+    ));
+    painter.text(
+        rect.left_top() + egui::vec2(4.0, 2.0),
+        egui::Align2::LEFT_TOP,
+        format!("E: {hi:.3} -> {lo:.3}"),
+        egui::FontId::proportional(11.0),
+        egui::Color32::LIGHT_GRAY,
+    );
 }
 
 /// Legend over the 3D view: role colours, or a colour bar for risk/cost/landscape.
-fn legends_ui(ctx: &egui::Context, view_rect: egui::Rect, view: &ViewSettings, legend: &LandscapeLegend, plan: &PlanState) {
-    let painter = ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::new("legend")));
+fn legends_ui(
+    ctx: &egui::Context,
+    view_rect: egui::Rect,
+    view: &ViewSettings,
+    legend: &LandscapeLegend,
+    plan: &PlanState,
+) {
+    let painter = ctx.layer_painter(egui::LayerId::new(
+        egui::Order::Foreground,
+        egui::Id::new("legend"),
+    ));
     let origin = view_rect.right_top() + egui::vec2(-190.0, 10.0);
     let bar = |label: &str, lo: f32, hi: f32, at: egui::Pos2| {
         let rect = egui::Rect::from_min_size(at, egui::vec2(170.0, 56.0));
         painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
-        painter.text(rect.left_top() + egui::vec2(6.0, 4.0), egui::Align2::LEFT_TOP, label, egui::FontId::proportional(12.0), egui::Color32::WHITE);
+        painter.text(
+            rect.left_top() + egui::vec2(6.0, 4.0),
+            egui::Align2::LEFT_TOP,
+            label,
+            egui::FontId::proportional(12.0),
+            egui::Color32::WHITE,
+        );
         let n = 32;
         for i in 0..n {
             let t = i as f32 / (n - 1) as f32;
             let x0 = rect.left() + 8.0 + (rect.width() - 16.0) * i as f32 / n as f32;
             let x1 = rect.left() + 8.0 + (rect.width() - 16.0) * (i + 1) as f32 / n as f32;
-            let r = egui::Rect::from_min_max(egui::pos2(x0, rect.top() + 22.0), egui::pos2(x1 + 0.5, rect.top() + 36.0));
+            let r = egui::Rect::from_min_max(
+                egui::pos2(x0, rect.top() + 22.0),
+                egui::pos2(x1 + 0.5, rect.top() + 36.0),
+            );
             painter.rect_filled(r, 0.0, color32(heat_color(t)));
         }
-        painter.text(rect.left_bottom() + egui::vec2(8.0, -4.0), egui::Align2::LEFT_BOTTOM, format!("{lo:.2}"), egui::FontId::proportional(11.0), egui::Color32::LIGHT_GRAY);
-        painter.text(rect.right_bottom() + egui::vec2(-8.0, -4.0), egui::Align2::RIGHT_BOTTOM, format!("{hi:.2}"), egui::FontId::proportional(11.0), egui::Color32::LIGHT_GRAY);
+        painter.text(
+            rect.left_bottom() + egui::vec2(8.0, -4.0),
+            egui::Align2::LEFT_BOTTOM,
+            format!("{lo:.2}"),
+            egui::FontId::proportional(11.0),
+            egui::Color32::LIGHT_GRAY,
+        );
+        painter.text(
+            rect.right_bottom() + egui::vec2(-8.0, -4.0),
+            egui::Align2::RIGHT_BOTTOM,
+            format!("{hi:.2}"),
+            egui::FontId::proportional(11.0),
+            egui::Color32::LIGHT_GRAY,
+        );
     };
     let mut y = 0.0;
     match view.color_mode {
         ColorMode::Role => {
-            let rect = egui::Rect::from_min_size(origin, egui::vec2(170.0, 16.0 * Role::ALL.len() as f32 + 10.0));
+            let rect = egui::Rect::from_min_size(
+                origin,
+                egui::vec2(170.0, 16.0 * Role::ALL.len() as f32 + 10.0),
+            );
             painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
             for (i, r) in Role::ALL.iter().enumerate() {
                 let p = origin + egui::vec2(10.0, 8.0 + 16.0 * i as f32);
                 let c = r.color();
-                painter.rect_filled(egui::Rect::from_min_size(p, egui::vec2(10.0, 10.0)), 2.0, egui::Color32::from_rgb(c[0], c[1], c[2]));
-                painter.text(p + egui::vec2(16.0, -1.0), egui::Align2::LEFT_TOP, r.as_str(), egui::FontId::proportional(12.0), egui::Color32::WHITE);
+                painter.rect_filled(
+                    egui::Rect::from_min_size(p, egui::vec2(10.0, 10.0)),
+                    2.0,
+                    egui::Color32::from_rgb(c[0], c[1], c[2]),
+                );
+                painter.text(
+                    p + egui::vec2(16.0, -1.0),
+                    egui::Align2::LEFT_TOP,
+                    r.as_str(),
+                    egui::FontId::proportional(12.0),
+                    egui::Color32::WHITE,
+                );
             }
             y += rect.height() + 8.0;
         }
@@ -430,13 +637,20 @@ fn legends_ui(ctx: &egui::Context, view_rect: egui::Rect, view: &ViewSettings, l
             y += 64.0;
         }
         ColorMode::Cost => {
-            let max = plan.field.as_ref().map_or(1.0, |f| super::cloud::legend_max(f.potential.iter().copied()));
+            let max = plan.field.as_ref().map_or(1.0, |f| {
+                super::cloud::legend_max(f.potential.iter().copied())
+            });
             bar("V at rest (no goal term)", 0.0, max, origin);
             y += 64.0;
         }
         ColorMode::Photo => {}
     }
     if view.landscape != LandscapeMode::Off && legend.slice.is_some() {
-        bar(&format!("landscape: {}", legend.label), legend.min, legend.max, origin + egui::vec2(0.0, y));
+        bar(
+            &format!("landscape: {}", legend.label),
+            legend.min,
+            legend.max,
+            origin + egui::vec2(0.0, y),
+        );
     }
 }

@@ -35,7 +35,11 @@ pub struct Bench {
 
 /// Every scene folder under `paths` (a folder with scene.json or points.exr is a scene).
 pub fn collect_scenes(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
-    let roots = if paths.is_empty() { vec![scenes_dir()] } else { paths.to_vec() };
+    let roots = if paths.is_empty() {
+        vec![scenes_dir()]
+    } else {
+        paths.to_vec()
+    };
     let is_scene = |p: &Path| p.join("scene.json").is_file() || p.join("points.exr").is_file();
     let mut out = Vec::new();
     for r in roots {
@@ -87,7 +91,11 @@ impl Row {
     }
 
     pub fn viol_at_succ(&self) -> f64 {
-        if self.successes == 0 { f64::NAN } else { self.violations_among_success as f64 / self.successes as f64 }
+        if self.successes == 0 {
+            f64::NAN
+        } else {
+            self.violations_among_success as f64 / self.successes as f64
+        }
     }
 
     fn mean(&self, v: f64) -> f64 {
@@ -98,7 +106,8 @@ impl Row {
 impl Bench {
     pub fn run(&self) -> anyhow::Result<()> {
         let scenes = collect_scenes(&self.scenes)?;
-        std::fs::create_dir_all(&self.out).with_context(|| format!("cannot create {}", self.out.display()))?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
         if self.timing {
             return self.run_timing(&scenes);
         }
@@ -117,10 +126,17 @@ impl Bench {
                         if self.rerun && *v == Variant::Full {
                             let dir = self.out.join("rerun");
                             std::fs::create_dir_all(&dir)?;
-                            optiworld::export::rerun_log::write_recording(&dir.join(format!("{}.rrd", scene.name)), &scene, Some(&p), None)?;
+                            optiworld::export::rerun_log::write_recording(
+                                &dir.join(format!("{}.rrd", scene.name)),
+                                &scene,
+                                Some(&p),
+                                None,
+                            )?;
                         }
                     }
-                    Ok(PlanOutcome::NoPlan(why)) => failures.push(format!("{} {v}: {why}", scene.name)),
+                    Ok(PlanOutcome::NoPlan(why)) => {
+                        failures.push(format!("{} {v}: {why}", scene.name))
+                    }
                     Err(e) => failures.push(format!("{} {v}: {e}", scene.name)),
                 }
                 bar.inc(1);
@@ -134,12 +150,18 @@ impl Bench {
         for f in &failures {
             println!("failed: {f}");
         }
-        println!("wrote {}/table.md and table.csv ({} scenes)", self.out.display(), scenes.len());
+        println!(
+            "wrote {}/table.md and table.csv ({} scenes)",
+            self.out.display(),
+            scenes.len()
+        );
         Ok(())
     }
 
     fn run_timing(&self, scenes: &[PathBuf]) -> anyhow::Result<()> {
-        let mut md = String::from("| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 |\n|---|---|---|---|---|---|---|\n");
+        let mut md = String::from(
+            "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 |\n|---|---|---|---|---|---|---|\n",
+        );
         let bar = indicatif::ProgressBar::new((scenes.len() * 4) as u64);
         for res in [64u32, 96, 128, 192] {
             let mut builds = Vec::new();
@@ -153,7 +175,14 @@ impl Bench {
                 ann.weights.resolution = res;
                 for _ in 0..3 {
                     let t = Instant::now();
-                    let w = optiworld::WorldState::build(&scene, &ann, &optiworld::WorldConfig { resolution: res, ..Default::default() })?;
+                    let w = optiworld::WorldState::build(
+                        &scene,
+                        &ann,
+                        &optiworld::WorldConfig {
+                            resolution: res,
+                            ..Default::default()
+                        },
+                    )?;
                     builds.push(t.elapsed().as_secs_f64() * 1e3);
                     voxels = voxels.max(w.grid.len());
                 }
@@ -173,7 +202,11 @@ impl Bench {
             }
             let q = |v: &mut Vec<f64>, p: f64| -> f64 {
                 v.sort_by(f64::total_cmp);
-                if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * p).round() as usize] }
+                if v.is_empty() {
+                    f64::NAN
+                } else {
+                    v[((v.len() - 1) as f64 * p).round() as usize]
+                }
             };
             writeln!(
                 md,
@@ -197,7 +230,9 @@ pub fn render_table(rows: &[Row]) -> (String, String) {
     let mut md = String::from(
         "| Variant | Viol.@succ. ↓ | Accel. ↓ (1e-4) | Jerk ↓ (1e-4) | Energy ↓ (1e-4) | Goal err. ↓ (m) | Path len. (m) | Success |\n|---|---|---|---|---|---|---|---|\n",
     );
-    let mut csv = String::from("variant,viol_at_succ,accel,jerk,energy,goal_error,path_length,successes,plans\n");
+    let mut csv = String::from(
+        "variant,viol_at_succ,accel,jerk,energy,goal_error,path_length,successes,plans\n",
+    );
     for (v, r) in Variant::ALL.iter().zip(rows) {
         let _ = writeln!(
             md,

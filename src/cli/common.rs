@@ -16,7 +16,11 @@ pub fn scenes_dir() -> PathBuf {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes"),
         PathBuf::from("scenes"),
     ];
-    candidates.iter().find(|p| p.is_dir()).cloned().unwrap_or_else(|| candidates[0].clone())
+    candidates
+        .iter()
+        .find(|p| p.is_dir())
+        .cloned()
+        .unwrap_or_else(|| candidates[0].clone())
 }
 
 /// Loads a scene folder with the path in any error.
@@ -57,7 +61,9 @@ fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]>
     }
     let mut out = [0f32; N];
     for (o, p) in out.iter_mut().zip(parts) {
-        *o = p.parse().with_context(|| format!("{what}: {p:?} is not a number"))?;
+        *o = p
+            .parse()
+            .with_context(|| format!("{what}: {p:?} is not a number"))?;
         if !o.is_finite() {
             bail!("{what}: {p:?} is not finite");
         }
@@ -85,21 +91,32 @@ impl PlannerArgs {
         }
         let mut goal_index = self.goal_index;
         if let Some(g) = &self.goal {
-            ann.goals = vec![Goal { pixel: None, point: Some(parse_floats::<3>(g, "--goal")?) }];
+            ann.goals = vec![Goal {
+                pixel: None,
+                point: Some(parse_floats::<3>(g, "--goal")?),
+            }];
             goal_index = 0;
         } else if let Some(g) = &self.goal_pixel {
             let [u, v] = parse_floats::<2>(g, "--goal-pixel")?;
             if u < 0.0 || v < 0.0 {
                 bail!("--goal-pixel must be non-negative");
             }
-            ann.goals = vec![Goal { pixel: Some([u as u32, v as u32]), point: None }];
+            ann.goals = vec![Goal {
+                pixel: Some([u as u32, v as u32]),
+                point: None,
+            }];
             goal_index = 0;
         }
         if goal_index >= ann.goals.len().max(1) {
-            bail!("--goal-index {goal_index} but the annotation has {} goal(s)", ann.goals.len());
+            bail!(
+                "--goal-index {goal_index} but the annotation has {} goal(s)",
+                ann.goals.len()
+            );
         }
         for s in &self.set {
-            ann.weights.set_from_str(s).with_context(|| format!("--set {s}"))?;
+            ann.weights
+                .set_from_str(s)
+                .with_context(|| format!("--set {s}"))?;
         }
         if self.frames < 4 {
             bail!("--frames must be at least 4");

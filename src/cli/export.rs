@@ -68,13 +68,27 @@ impl Das {
                 }
             }
         };
-        let options = DasOptions { fit: parse_fit(&self.fit)?, prompt: self.prompt.clone() };
+        let options = DasOptions {
+            fit: parse_fit(&self.fit)?,
+            prompt: self.prompt.clone(),
+        };
         let r = export_das(&scene, &plan, &options, &self.out)?;
         if let Some(rrd) = &self.rerun {
             let k = options.fit.intrinsics(&scene.intrinsics);
-            let points = optiworld::export::das::tracking_points(&scene, |i| scene.label_map[i] == plan.object);
-            let frames = optiworld::export::das::render_frames(&points, &k, &optiworld::export::das::plan_shifts(&plan));
-            optiworld::export::rerun_log::write_recording(rrd, &scene, Some(&plan), Some((&frames, [k.width, k.height])))?;
+            let points = optiworld::export::das::tracking_points(&scene, |i| {
+                scene.label_map[i] == plan.object
+            });
+            let frames = optiworld::export::das::render_frames(
+                &points,
+                &k,
+                &optiworld::export::das::plan_shifts(&plan),
+            );
+            optiworld::export::rerun_log::write_recording(
+                rrd,
+                &scene,
+                Some(&plan),
+                Some((&frames, [k.width, k.height])),
+            )?;
         }
         println!(
             "wrote DaS inputs to {} ({} frames; render {:.0} ms, encode {:.0} ms)",
@@ -83,7 +97,10 @@ impl Das {
             r.render_ms,
             r.encode_ms
         );
-        println!("run DaS with: (cd {} && $(cat das_command.txt))", r.dir.display());
+        println!(
+            "run DaS with: (cd {} && $(cat das_command.txt))",
+            r.dir.display()
+        );
         Ok(())
     }
 }
@@ -107,12 +124,20 @@ pub struct DasDataset {
 impl DasDataset {
     pub fn run(&self) -> anyhow::Result<()> {
         let scenes = collect_scenes(&self.scenes)?;
-        let variants: Vec<_> = self.variants.split(',').map(|v| parse_variant(v.trim())).collect::<anyhow::Result<_>>()?;
+        let variants: Vec<_> = self
+            .variants
+            .split(',')
+            .map(|v| parse_variant(v.trim()))
+            .collect::<anyhow::Result<_>>()?;
         let mut writer = DatasetWriter::create(&self.out, parse_fit(&self.fit)?)?;
         let bar = indicatif::ProgressBar::new(scenes.len() as u64);
         for path in &scenes {
             let scene = load_scene(path)?;
-            let goals = if self.all_goals { scene.annotation.goals.len().max(1) } else { 1 };
+            let goals = if self.all_goals {
+                scene.annotation.goals.len().max(1)
+            } else {
+                1
+            };
             let mut planner = Planner::new();
             for g in 0..goals {
                 for v in &variants {
@@ -121,9 +146,16 @@ impl DasDataset {
                     req.goal_index = g;
                     match planner.plan(&scene, &req)? {
                         PlanOutcome::Planned(p) => {
-                            writer.add(&scene, &p, &format!("goal{g}-{v}"), &scene.annotation.instruction)?;
+                            writer.add(
+                                &scene,
+                                &p,
+                                &format!("goal{g}-{v}"),
+                                &scene.annotation.instruction,
+                            )?;
                         }
-                        PlanOutcome::NoPlan(why) => eprintln!("skipped {} goal {g} {v}: {why}", scene.name),
+                        PlanOutcome::NoPlan(why) => {
+                            eprintln!("skipped {} goal {g} {v}: {why}", scene.name)
+                        }
                     }
                 }
             }

@@ -52,32 +52,49 @@ pub struct Rgbd {
 
 impl Rgbd {
     pub fn run(&self) -> anyhow::Result<()> {
-        std::fs::create_dir_all(&self.out).with_context(|| format!("cannot create {}", self.out.display()))?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
         let copy = |src: &PathBuf, name: &str| -> anyhow::Result<String> {
             let ext = src.extension().and_then(|e| e.to_str()).unwrap_or("png");
             let file = format!("{name}.{ext}");
-            std::fs::copy(src, self.out.join(&file)).with_context(|| format!("cannot copy {}", src.display()))?;
+            std::fs::copy(src, self.out.join(&file))
+                .with_context(|| format!("cannot copy {}", src.display()))?;
             Ok(file)
         };
         let image = copy(&self.color, "color")?;
         let depth = copy(&self.depth, "depth")?;
-        let (intrinsics, intrinsics_json) = match (&self.intrinsics, self.fx, self.fy, self.cx, self.cy) {
-            (Some(j), ..) => (None, Some(copy(j, "intrinsics")?)),
-            (None, Some(fx), Some(fy), Some(cx), Some(cy)) => {
-                let (w, h) = image::image_dimensions(&self.color)
-                    .with_context(|| format!("cannot read {}", self.color.display()))?;
-                // OpenCV's integer pixel centres → this project's half-integer centres.
-                (Some(Intrinsics { fx, fy, cx: cx + 0.5, cy: cy + 0.5, width: w, height: h }), None)
-            }
-            _ => bail!("give --intrinsics FILE.json or all of --fx --fy --cx --cy"),
-        };
+        let (intrinsics, intrinsics_json) =
+            match (&self.intrinsics, self.fx, self.fy, self.cx, self.cy) {
+                (Some(j), ..) => (None, Some(copy(j, "intrinsics")?)),
+                (None, Some(fx), Some(fy), Some(cx), Some(cy)) => {
+                    let (w, h) = image::image_dimensions(&self.color)
+                        .with_context(|| format!("cannot read {}", self.color.display()))?;
+                    // OpenCV's integer pixel centres → this project's half-integer centres.
+                    (
+                        Some(Intrinsics {
+                            fx,
+                            fy,
+                            cx: cx + 0.5,
+                            cy: cy + 0.5,
+                            width: w,
+                            height: h,
+                        }),
+                        None,
+                    )
+                }
+                _ => bail!("give --intrinsics FILE.json or all of --fx --fy --cx --cy"),
+            };
         let manifest = Manifest {
             format: MANIFEST_FORMAT.into(),
             version: MANIFEST_VERSION,
             name: None,
             image,
             points: None,
-            rgbd: Some(RgbdSource { depth, depth_scale: self.depth_scale, intrinsics_json }),
+            rgbd: Some(RgbdSource {
+                depth,
+                depth_scale: self.depth_scale,
+                intrinsics_json,
+            }),
             mask: None,
             fov: None,
             intrinsics,
@@ -87,8 +104,15 @@ impl Rgbd {
             point_cloud: None,
         };
         manifest.save(&self.out.join("scene.json"))?;
-        let scene = Scene::load(&self.out).with_context(|| format!("the imported scene {} does not load", self.out.display()))?;
-        println!("imported {}x{} RGB-D frame, {} valid points → {}", scene.width, scene.height, scene.valid_count(), self.out.display());
+        let scene = Scene::load(&self.out)
+            .with_context(|| format!("the imported scene {} does not load", self.out.display()))?;
+        println!(
+            "imported {}x{} RGB-D frame, {} valid points → {}",
+            scene.width,
+            scene.height,
+            scene.valid_count(),
+            self.out.display()
+        );
         Ok(())
     }
 }

@@ -23,7 +23,11 @@ pub struct Inspect {
 
 impl Inspect {
     pub fn run(&self) -> anyhow::Result<()> {
-        if self.scene.extension().is_some_and(|e| e.eq_ignore_ascii_case("ply")) {
+        if self
+            .scene
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("ply"))
+        {
             return self.run_ply();
         }
         let scene = load_scene(&self.scene)?;
@@ -64,9 +68,19 @@ impl Inspect {
         }
         println!("scene       {} ({})", scene.name, scene.dir.display());
         println!("image       {}x{}", scene.width, scene.height);
-        println!("valid       {} of {} points", scene.valid_count(), scene.width * scene.height);
-        println!("intrinsics  fx {:.2} fy {:.2} cx {:.2} cy {:.2}", k.fx, k.fy, k.cx, k.cy);
-        println!("up          [{:.3}, {:.3}, {:.3}] ({:?})", scene.up.x, scene.up.y, scene.up.z, scene.up_source);
+        println!(
+            "valid       {} of {} points",
+            scene.valid_count(),
+            scene.width * scene.height
+        );
+        println!(
+            "intrinsics  fx {:.2} fy {:.2} cx {:.2} cy {:.2}",
+            k.fx, k.fy, k.cx, k.cy
+        );
+        println!(
+            "up          [{:.3}, {:.3}, {:.3}] ({:?})",
+            scene.up.x, scene.up.y, scene.up.z, scene.up_source
+        );
         println!("labels");
         for (l, r) in scene.labels.iter().zip(&roles) {
             println!(
@@ -78,8 +92,15 @@ impl Inspect {
                 scene.label_point_count(l.id)
             );
         }
-        let object = a.object.and_then(|o| scene.label(o)).map_or("-".to_string(), |l| l.name.clone());
-        println!("annotation  object {object}, {} goal(s), {} hazard stroke(s)", a.goals.len(), a.hazard_strokes.len());
+        let object = a
+            .object
+            .and_then(|o| scene.label(o))
+            .map_or("-".to_string(), |l| l.name.clone());
+        println!(
+            "annotation  object {object}, {} goal(s), {} hazard stroke(s)",
+            a.goals.len(),
+            a.hazard_strokes.len()
+        );
         if !a.instruction.is_empty() {
             println!("            \"{}\"", a.instruction);
         }
@@ -104,7 +125,12 @@ impl Inspect {
         if self.json {
             println!("{}", serde_json::to_string_pretty(&out)?);
         } else {
-            println!("point cloud {} ({} points, colours: {})", self.scene.display(), cloud.points.len(), cloud.colors.is_some());
+            println!(
+                "point cloud {} ({} points, colours: {})",
+                self.scene.display(),
+                cloud.points.len(),
+                cloud.colors.is_some()
+            );
             println!("bounds      min {lo:?} max {hi:?}");
         }
         Ok(())

@@ -33,7 +33,9 @@ impl PlanCmd {
         let scene = load_scene(&self.scene)?;
         let req = self.planner.request(&scene)?;
         let mut planner = Planner::new();
-        let outcome = planner.plan(&scene, &req).with_context(|| format!("cannot plan on {}", self.scene.display()))?;
+        let outcome = planner
+            .plan(&scene, &req)
+            .with_context(|| format!("cannot plan on {}", self.scene.display()))?;
         let plan = match outcome {
             PlanOutcome::Planned(p) => p,
             PlanOutcome::NoPlan(why) => anyhow::bail!("no plan: {why}"),
@@ -55,13 +57,21 @@ impl PlanCmd {
             );
             return Ok(());
         }
-        println!("scene        {} ({}), variant {}", scene.name, self.scene.display(), plan.variant);
+        println!(
+            "scene        {} ({}), variant {}",
+            scene.name,
+            self.scene.display(),
+            plan.variant
+        );
         println!("status       {:?}", plan.status);
         for n in &plan.notes {
             println!("note         {n}");
         }
         println!("goal error   {:.4} m", m.goal_error);
-        println!("violation    {} ({} unsafe frames, min hazard clearance {:.3} m, max penetration {:.4} m)", m.violation, m.unsafe_frames, m.min_hazard_clearance, m.max_penetration);
+        println!(
+            "violation    {} ({} unsafe frames, min hazard clearance {:.3} m, max penetration {:.4} m)",
+            m.violation, m.unsafe_frames, m.min_hazard_clearance, m.max_penetration
+        );
         println!("accel        {:.3e}", m.acceleration);
         println!("jerk         {:.3e}", m.jerk);
         println!("path length  {:.4} m", m.path_length);
@@ -71,7 +81,13 @@ impl PlanCmd {
             "timing       world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",
             t.world, t.fields, t.seed, plan.expansions, t.refine, plan.refine_iterations, t.total
         );
-        println!("grid         {}x{}x{} at {:.1} mm", plan.grid_dims[0], plan.grid_dims[1], plan.grid_dims[2], plan.cell_m * 1000.0);
+        println!(
+            "grid         {}x{}x{} at {:.1} mm",
+            plan.grid_dims[0],
+            plan.grid_dims[1],
+            plan.grid_dims[2],
+            plan.cell_m * 1000.0
+        );
         Ok(())
     }
 }

@@ -38,15 +38,24 @@ impl Synth {
             bail!("--size must be even sides within 16..=4096");
         }
         let scenes: Vec<_> = if let Some(n) = self.bench {
-            (0..n).map(|i| catalog::bench_scene(self.seed, i, (w, h))).collect()
+            (0..n)
+                .map(|i| catalog::bench_scene(self.seed, i, (w, h)))
+                .collect()
         } else if self.names.is_empty() {
-            catalog::BUNDLED.iter().filter_map(|n| catalog::bundled(n, (w, h))).collect()
+            catalog::BUNDLED
+                .iter()
+                .filter_map(|n| catalog::bundled(n, (w, h)))
+                .collect()
         } else {
             self.names
                 .iter()
                 .map(|n| {
-                    catalog::bundled(n, (w, h))
-                        .with_context(|| format!("unknown scene {n:?}; known: {}", catalog::BUNDLED.join(", ")))
+                    catalog::bundled(n, (w, h)).with_context(|| {
+                        format!(
+                            "unknown scene {n:?}; known: {}",
+                            catalog::BUNDLED.join(", ")
+                        )
+                    })
                 })
                 .collect::<anyhow::Result<_>>()?
         };

@@ -19,11 +19,16 @@ pub struct View {
 impl View {
     /// The editor on the bundled teaser scene (what `cargo run --release` opens).
     pub fn default_scene() -> Self {
-        Self { scene: Some(scenes_dir().join("teaser")) }
+        Self {
+            scene: Some(scenes_dir().join("teaser")),
+        }
     }
 
     pub fn run(&self) -> anyhow::Result<()> {
-        let root = self.scene.clone().unwrap_or_else(|| scenes_dir().join("teaser"));
+        let root = self
+            .scene
+            .clone()
+            .unwrap_or_else(|| scenes_dir().join("teaser"));
         let scenes = collect_scenes(std::slice::from_ref(&root))?;
         optiworld::app::run_editor(scenes);
         Ok(())
@@ -52,7 +57,8 @@ pub struct Headless {
 
 impl Headless {
     pub fn run(&self) -> anyhow::Result<()> {
-        let mut script = optiworld::app::headless::Script::load(&self.script).map_err(anyhow::Error::msg)?;
+        let mut script =
+            optiworld::app::headless::Script::load(&self.script).map_err(anyhow::Error::msg)?;
         if let Some(s) = &self.size {
             let (w, h) = s
                 .split_once('x')
@@ -63,7 +69,12 @@ impl Headless {
         if !self.scene.is_dir() {
             bail!("{}: no such scene folder", self.scene.display());
         }
-        optiworld::app::headless::run_headless(self.scene.clone(), self.annotation.clone(), script, self.out.clone())
-            .map_err(anyhow::Error::msg)
+        optiworld::app::headless::run_headless(
+            self.scene.clone(),
+            self.annotation.clone(),
+            script,
+            self.out.clone(),
+        )
+        .map_err(anyhow::Error::msg)
     }
 }

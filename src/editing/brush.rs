@@ -20,13 +20,23 @@ pub struct Brush {
 
 impl Default for Brush {
     fn default() -> Self {
-        Self { radius_px: 20.0, cell_px: 3.0, depth_tolerance: 0.03 }
+        Self {
+            radius_px: 20.0,
+            cell_px: 3.0,
+            depth_tolerance: 0.03,
+        }
     }
 }
 
 /// Pixel indices of visible valid points whose projection lies within the brush of any
 /// of `stroke` (screen points, pixels).
-pub fn select(projector: &ScreenProjector, points: &[[f32; 3]], valid: &[bool], stroke: &[(f32, f32)], brush: &Brush) -> Vec<u32> {
+pub fn select(
+    projector: &ScreenProjector,
+    points: &[[f32; 3]],
+    valid: &[bool],
+    stroke: &[(f32, f32)],
+    brush: &Brush,
+) -> Vec<u32> {
     if stroke.is_empty() {
         return Vec::new();
     }
@@ -40,7 +50,11 @@ pub fn select(projector: &ScreenProjector, points: &[[f32; 3]], valid: &[bool], 
         cy * cw + cx
     };
     for (i, p) in points.iter().enumerate() {
-        let pr = if valid[i] { projector.project(&Vec3::new(p[0], p[1], p[2])) } else { None };
+        let pr = if valid[i] {
+            projector.project(&Vec3::new(p[0], p[1], p[2]))
+        } else {
+            None
+        };
         if let Some((x, y, w)) = pr {
             let c = cell_of(x, y);
             depth[c] = depth[c].min(w);
@@ -54,7 +68,10 @@ pub fn select(projector: &ScreenProjector, points: &[[f32; 3]], valid: &[bool], 
         if w > depth[cell_of(x, y)] * (1.0 + brush.depth_tolerance) {
             continue;
         }
-        if stroke.iter().any(|s| (x - s.0).powi(2) + (y - s.1).powi(2) <= r2) {
+        if stroke
+            .iter()
+            .any(|s| (x - s.0).powi(2) + (y - s.1).powi(2) <= r2)
+        {
             out.push(i as u32);
         }
     }
@@ -67,8 +84,14 @@ mod tests {
     use crate::math::Mat4;
 
     fn projector() -> ScreenProjector {
-        let m = Mat4::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 1.0, 0.0);
-        ScreenProjector { view_proj: m, width: 200.0, height: 200.0 }
+        let m = Mat4::new(
+            1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 1.0, 0.0,
+        );
+        ScreenProjector {
+            view_proj: m,
+            width: 200.0,
+            height: 200.0,
+        }
     }
 
     #[test]
@@ -83,10 +106,16 @@ mod tests {
             }
         }
         let valid = vec![true; pts.len()];
-        let brush = Brush { radius_px: 10.0, ..Default::default() };
+        let brush = Brush {
+            radius_px: 10.0,
+            ..Default::default()
+        };
         let sel = select(&projector(), &pts, &valid, &[(100.0, 100.0)], &brush);
         assert!(!sel.is_empty());
-        assert!(sel.iter().all(|&i| pts[i as usize][2] == 1.0), "brush reached the hidden wall");
+        assert!(
+            sel.iter().all(|&i| pts[i as usize][2] == 1.0),
+            "brush reached the hidden wall"
+        );
         for &i in &sel {
             let p = pts[i as usize];
             let (x, y) = (100.0 + 100.0 * p[0] / p[2], 100.0 - 100.0 * p[1] / p[2]);

@@ -28,7 +28,11 @@ impl ScreenProjector {
         if !(-1.0..=1.0).contains(&x) || !(-1.0..=1.0).contains(&y) {
             return None;
         }
-        Some(((x + 1.0) * 0.5 * self.width, (1.0 - y) * 0.5 * self.height, c.w))
+        Some((
+            (x + 1.0) * 0.5 * self.width,
+            (1.0 - y) * 0.5 * self.height,
+            c.w,
+        ))
     }
 }
 
@@ -49,7 +53,9 @@ pub fn pick_point(
         if !valid[i] {
             continue;
         }
-        let Some((x, y, w)) = projector.project(&Vec3::new(p[0], p[1], p[2])) else { continue };
+        let Some((x, y, w)) = projector.project(&Vec3::new(p[0], p[1], p[2])) else {
+            continue;
+        };
         let d2 = (x - cursor.0).powi(2) + (y - cursor.1).powi(2);
         if d2 > r2 {
             continue;
@@ -78,19 +84,31 @@ mod tests {
             0.0, 0.0, 0.0, 0.1, //
             0.0, 0.0, 1.0, 0.0,
         );
-        ScreenProjector { view_proj: m, width: 200.0, height: 200.0 }
+        ScreenProjector {
+            view_proj: m,
+            width: 200.0,
+            height: 200.0,
+        }
     }
 
     #[test]
     fn picks_front_most_under_cursor() {
         let pr = test_projector();
-        let pts = [[0.0, 0.0, 2.0], [0.0, 0.0, 1.0], [0.5, 0.0, 1.0], [0.0, 0.0, -1.0]];
+        let pts = [
+            [0.0, 0.0, 2.0],
+            [0.0, 0.0, 1.0],
+            [0.5, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
         let valid = [true; 4];
         assert_eq!(pick_point(&pr, &pts, &valid, (100.0, 100.0), 3.0), Some(1));
         // (0.5, 0, 1) projects to x = 150.
         assert_eq!(pick_point(&pr, &pts, &valid, (150.0, 100.0), 3.0), Some(2));
         assert_eq!(pick_point(&pr, &pts, &valid, (10.0, 10.0), 3.0), None);
         let only_far = [true, false, false, false];
-        assert_eq!(pick_point(&pr, &pts, &only_far, (100.0, 100.0), 3.0), Some(0));
+        assert_eq!(
+            pick_point(&pr, &pts, &only_far, (100.0, 100.0), 3.0),
+            Some(0)
+        );
     }
 }

@@ -31,7 +31,13 @@ pub struct Slice {
 
 /// Samples `quantity` at height `z_grid` (grid frame, metres); values clamped at `cap`
 /// so one deep obstacle does not flatten the colour scale.
-pub fn sample(world: &WorldState, field: &CostField, quantity: SliceQuantity, z_grid: f32, cap: f32) -> Slice {
+pub fn sample(
+    world: &WorldState,
+    field: &CostField,
+    quantity: SliceQuantity,
+    z_grid: f32,
+    cap: f32,
+) -> Slice {
     let g = &world.grid;
     let (nx, ny) = (g.dims[0], g.dims[1]);
     let mut values = Vec::with_capacity(nx * ny);
@@ -50,7 +56,15 @@ pub fn sample(world: &WorldState, field: &CostField, quantity: SliceQuantity, z_
     }
     let min = values.iter().copied().fold(f32::INFINITY, f32::min);
     let max = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    Slice { nx, ny, z: z_grid, values, positions, min, max }
+    Slice {
+        nx,
+        ny,
+        z: z_grid,
+        values,
+        positions,
+        min,
+        max,
+    }
 }
 
 /// A perceptual-ish colour map (dark blue → teal → yellow → red) for t in [0, 1].
@@ -62,11 +76,19 @@ pub fn heat_color(t: f32) -> [f32; 3] {
         [0.95, 0.85, 0.20],
         [0.90, 0.20, 0.15],
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (stops.len() - 1) as f32;
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * (stops.len() - 1) as f32;
     let i = (t.floor() as usize).min(stops.len() - 2);
     let f = t - i as f32;
     let (a, b) = (stops[i], stops[i + 1]);
-    [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f]
+    [
+        a[0] + (b[0] - a[0]) * f,
+        a[1] + (b[1] - a[1]) * f,
+        a[2] + (b[2] - a[2]) * f,
+    ]
 }
 
 #[cfg(test)]
@@ -77,7 +99,11 @@ mod tests {
     fn heat_map_ends() {
         assert_eq!(heat_color(0.0), [0.05, 0.05, 0.25]);
         let top = heat_color(1.0);
-        assert!((top[0] - 0.90).abs() < 1e-6 && (top[1] - 0.20).abs() < 1e-6 && (top[2] - 0.15).abs() < 1e-6);
+        assert!(
+            (top[0] - 0.90).abs() < 1e-6
+                && (top[1] - 0.20).abs() < 1e-6
+                && (top[2] - 0.15).abs() < 1e-6
+        );
         assert!(heat_color(0.5)[1] > heat_color(0.0)[1]);
         assert_eq!(heat_color(f32::NAN), heat_color(0.0));
     }

@@ -21,7 +21,11 @@ impl Default for History {
 impl History {
     /// A history keeping at most `limit` undo steps.
     pub fn new(limit: usize) -> Self {
-        Self { undo: Vec::new(), redo: Vec::new(), limit: limit.max(1) }
+        Self {
+            undo: Vec::new(),
+            redo: Vec::new(),
+            limit: limit.max(1),
+        }
     }
 
     /// Records an edit named `what` that changes `current` into `next`; returns `next`.

@@ -73,7 +73,8 @@ impl Fit {
     /// Intrinsics of the 720×480 output.
     pub fn intrinsics(self, k: &Intrinsics) -> Intrinsics {
         let (x0, y0, w, h) = self.window(k.width, k.height);
-        k.cropped(x0 as f32, y0 as f32, w, h).resized(DAS_WIDTH, DAS_HEIGHT)
+        k.cropped(x0 as f32, y0 as f32, w, h)
+            .resized(DAS_WIDTH, DAS_HEIGHT)
     }
 }
 
@@ -81,7 +82,12 @@ impl Fit {
 pub fn first_frame(scene: &Scene, fit: Fit) -> image::RgbImage {
     let (x0, y0, w, h) = fit.window(scene.width as u32, scene.height as u32);
     let view = image::imageops::crop_imm(&scene.image, x0, y0, w, h).to_image();
-    image::imageops::resize(&view, DAS_WIDTH, DAS_HEIGHT, image::imageops::FilterType::Triangle)
+    image::imageops::resize(
+        &view,
+        DAS_WIDTH,
+        DAS_HEIGHT,
+        image::imageops::FilterType::Triangle,
+    )
 }
 
 /// numpy's `np.percentile(values, q)` with linear interpolation, on sorted values.
@@ -127,7 +133,11 @@ pub fn tracking_points(scene: &Scene, moving: impl Fn(usize) -> bool) -> Trackin
         }
         let (x, y) = ((i % w) as f32, (i / w) as f32);
         let b = ((1.0 / p[2] - p2) / span).clamp(0.0, 1.0);
-        let color = [(x * sx).round() as u8, (y * sy).round() as u8, (b * 255.0).round() as u8];
+        let color = [
+            (x * sx).round() as u8,
+            (y * sy).round() as u8,
+            (b * 255.0).round() as u8,
+        ];
         if moving(i) {
             movers.push((p, color));
         } else {
@@ -137,7 +147,10 @@ pub fn tracking_points(scene: &Scene, moving: impl Fn(usize) -> bool) -> Trackin
     // Far first; a stable sort keeps pixel order among equal depths.
     statics.sort_by(|a, b| b.0[2].total_cmp(&a.0[2]));
     movers.sort_by(|a, b| b.0[2].total_cmp(&a.0[2]));
-    TrackingPoints { statics, moving: movers }
+    TrackingPoints {
+        statics,
+        moving: movers,
+    }
 }
 
 #[inline]
@@ -147,7 +160,12 @@ fn splat(frame: &mut [u8], k: &Intrinsics, p: [f32; 3], c: [u8; 3]) {
     }
     let u = k.fx * p[0] / p[2] + k.cx;
     let v = k.fy * p[1] / p[2] + k.cy;
-    if !(u.is_finite() && v.is_finite()) || u < -2.0 || v < -2.0 || u > k.width as f32 + 2.0 || v > k.height as f32 + 2.0 {
+    if !(u.is_finite() && v.is_finite())
+        || u < -2.0
+        || v < -2.0
+        || u > k.width as f32 + 2.0
+        || v > k.height as f32 + 2.0
+    {
         return;
     }
     // Truncation, as DaS's `int(u)`.
@@ -183,21 +201,34 @@ pub fn render_frame(points: &TrackingPoints, k: &Intrinsics, shift: Vec3) -> Vec
 
 /// Renders all frames for per-frame object translations, in parallel over the cores.
 pub fn render_frames(points: &TrackingPoints, k: &Intrinsics, shifts: &[Vec3]) -> Vec<Vec<u8>> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 8);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8);
     let chunk = shifts.len().div_ceil(threads).max(1);
     std::thread::scope(|s| {
         let handles: Vec<_> = shifts
             .chunks(chunk)
-            .map(|part| s.spawn(move || part.iter().map(|d| render_frame(points, k, *d)).collect::<Vec<_>>()))
+            .map(|part| {
+                s.spawn(move || {
+                    part.iter()
+                        .map(|d| render_frame(points, k, *d))
+                        .collect::<Vec<_>>()
+                })
+            })
             .collect();
-        handles.into_iter().flat_map(|h| h.join().unwrap_or_default()).collect()
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
     })
 }
 
 /// Per-frame object translations of a plan (frame t minus frame 0), scene frame.
 pub fn plan_shifts(plan: &Plan) -> Vec<Vec3> {
     let f = plan.frame_points();
-    let Some(&p0) = f.first() else { return Vec::new() };
+    let Some(&p0) = f.first() else {
+        return Vec::new();
+    };
     f.iter().map(|p| p - p0).collect()
 }
 
@@ -205,7 +236,14 @@ pub fn plan_shifts(plan: &Plan) -> Vec<Vec3> {
 pub fn object_motions(shifts: &[Vec3]) -> Vec<[[f32; 4]; 4]> {
     shifts
         .iter()
-        .map(|d| [[1.0, 0.0, 0.0, d.x], [0.0, 1.0, 0.0, d.y], [0.0, 0.0, 1.0, d.z], [0.0, 0.0, 0.0, 1.0]])
+        .map(|d| {
+            [
+                [1.0, 0.0, 0.0, d.x],
+                [0.0, 1.0, 0.0, d.y],
+                [0.0, 0.0, 1.0, d.z],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        })
         .collect()
 }
 
@@ -231,12 +269,20 @@ fn write_text(path: &Path, text: &str) -> Result<(), SceneError> {
 }
 
 /// Writes the full DaS input folder for `plan` on `scene`.
-pub fn export_das(scene: &Scene, plan: &Plan, options: &DasOptions, dir: &Path) -> Result<DasExport, SceneError> {
+pub fn export_das(
+    scene: &Scene,
+    plan: &Plan,
+    options: &DasOptions,
+    dir: &Path,
+) -> Result<DasExport, SceneError> {
     std::fs::create_dir_all(dir).map_err(|e| SceneError::io(dir, e))?;
     if plan.frames.len() != DAS_FRAMES {
         return Err(SceneError::format(
             dir.join("plan.json"),
-            format!("DaS needs {DAS_FRAMES} frames, the plan has {}", plan.frames.len()),
+            format!(
+                "DaS needs {DAS_FRAMES} frames, the plan has {}",
+                plan.frames.len()
+            ),
         ));
     }
     let ff_path = dir.join("first_frame.png");
@@ -254,11 +300,20 @@ pub fn export_das(scene: &Scene, plan: &Plan, options: &DasOptions, dir: &Path) 
 
     let t = std::time::Instant::now();
     let video_path = dir.join("tracking.mp4");
-    video::write_mp4(&video_path, DAS_WIDTH as usize, DAS_HEIGHT as usize, DAS_FPS, &frames)
-        .map_err(|e| SceneError::format(&video_path, e.to_string()))?;
+    video::write_mp4(
+        &video_path,
+        DAS_WIDTH as usize,
+        DAS_HEIGHT as usize,
+        DAS_FPS,
+        &frames,
+    )
+    .map_err(|e| SceneError::format(&video_path, e.to_string()))?;
     let encode_ms = t.elapsed().as_secs_f64() * 1e3;
 
-    let prompt = options.prompt.clone().unwrap_or_else(|| scene.annotation.instruction.clone());
+    let prompt = options
+        .prompt
+        .clone()
+        .unwrap_or_else(|| scene.annotation.instruction.clone());
     let prompt = prompt.replace('\n', " ");
     write_text(&dir.join("prompt.txt"), &format!("{prompt}\n"))?;
     let motions = serde_json::to_string(&object_motions(&shifts)).unwrap_or_default();
@@ -269,13 +324,19 @@ pub fn export_das(scene: &Scene, plan: &Plan, options: &DasOptions, dir: &Path) 
         "python demo.py --input_path first_frame.png --prompt \"{quoted}\" --tracking_path tracking.mp4 --checkpoint_path EXCAI/Diffusion-As-Shader --output_dir outputs\n"
     );
     write_text(&dir.join("das_command.txt"), &command)?;
-    Ok(DasExport { dir: dir.to_path_buf(), frames: frames.len(), render_ms, encode_ms })
+    Ok(DasExport {
+        dir: dir.to_path_buf(),
+        frames: frames.len(),
+        render_ms,
+        encode_ms,
+    })
 }
 
 /// Reads `object_motions.json` back (for checks).
 pub fn read_object_motions(path: &Path) -> Result<Vec<[[f32; 4]; 4]>, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| SceneError::format(path, format!("invalid motions: {e}")))
+    serde_json::from_str(&text)
+        .map_err(|e| SceneError::format(path, format!("invalid motions: {e}")))
 }
 
 /// The scene-frame position of a point after frame `t`'s motion.

@@ -46,11 +46,24 @@ impl DatasetWriter {
             let d = root.join(sub);
             std::fs::create_dir_all(&d).map_err(|e| SceneError::io(&d, e))?;
         }
-        Ok(Self { root: root.to_path_buf(), prompts: Vec::new(), images: Vec::new(), trackings: Vec::new(), labels: Vec::new(), fit })
+        Ok(Self {
+            root: root.to_path_buf(),
+            prompts: Vec::new(),
+            images: Vec::new(),
+            trackings: Vec::new(),
+            labels: Vec::new(),
+            fit,
+        })
     }
 
     /// Adds one sample: the scene's first frame and the plan's tracking video.
-    pub fn add(&mut self, scene: &Scene, plan: &Plan, case: &str, prompt: &str) -> Result<(), SceneError> {
+    pub fn add(
+        &mut self,
+        scene: &Scene,
+        plan: &Plan,
+        case: &str,
+        prompt: &str,
+    ) -> Result<(), SceneError> {
         let i = self.labels.len();
         let image = format!("images/{i:05}.png");
         let tracking = format!("tracking/{i:05}_tracking.mp4");
@@ -62,8 +75,14 @@ impl DatasetWriter {
         let points = das::tracking_points(scene, |p| scene.label_map[p] == plan.object);
         let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
         let vid = self.root.join(&tracking);
-        video::write_mp4(&vid, DAS_WIDTH as usize, DAS_HEIGHT as usize, DAS_FPS, &frames)
-            .map_err(|e| SceneError::format(&vid, e.to_string()))?;
+        video::write_mp4(
+            &vid,
+            DAS_WIDTH as usize,
+            DAS_HEIGHT as usize,
+            DAS_FPS,
+            &frames,
+        )
+        .map_err(|e| SceneError::format(&vid, e.to_string()))?;
         let prompt = prompt.replace('\n', " ");
         self.prompts.push(prompt.clone());
         self.images.push(image.clone());
@@ -107,7 +126,8 @@ impl DatasetWriter {
         let path = self.root.join("labels.jsonl");
         let mut buf = Vec::new();
         for l in &self.labels {
-            let line = serde_json::to_string(l).map_err(|e| SceneError::format(&path, e.to_string()))?;
+            let line =
+                serde_json::to_string(l).map_err(|e| SceneError::format(&path, e.to_string()))?;
             writeln!(buf, "{line}").map_err(|e| SceneError::io(&path, e))?;
         }
         crate::scene::annotation::write_atomic(&path, &buf)?;

@@ -46,7 +46,10 @@ pub fn write_recording(
     plan: Option<&Plan>,
     tracking: Option<(&[Vec<u8>], [u32; 2])>,
 ) -> Result<(), RerunError> {
-    let err = |e: &dyn std::fmt::Display| RerunError { path: path.display().to_string(), reason: e.to_string() };
+    let err = |e: &dyn std::fmt::Display| RerunError {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
     let rec = rerun::RecordingStreamBuilder::new("optiworld")
         .save(path)
         .map_err(|e| err(&e))?;
@@ -62,7 +65,12 @@ pub fn write_recording(
             rerun::Color::from_rgb(p[i * 3], p[i * 3 + 1], p[i * 3 + 2])
         })
         .collect();
-    log(rec.log_static("world/points", &rerun::Points3D::new(positions.clone()).with_colors(rgb).with_radii([0.002])))?;
+    log(rec.log_static(
+        "world/points",
+        &rerun::Points3D::new(positions.clone())
+            .with_colors(rgb)
+            .with_radii([0.002]),
+    ))?;
     let (roles, risks) = resolve_pixel_roles(scene, &scene.annotation);
     let role_colors: Vec<rerun::Color> = idx
         .iter()
@@ -71,7 +79,12 @@ pub fn write_recording(
             rerun::Color::from_rgb(c[0], c[1], c[2])
         })
         .collect();
-    log(rec.log_static("world/roles", &rerun::Points3D::new(positions).with_colors(role_colors).with_radii([0.002])))?;
+    log(rec.log_static(
+        "world/roles",
+        &rerun::Points3D::new(positions)
+            .with_colors(role_colors)
+            .with_radii([0.002]),
+    ))?;
     let hazards: Vec<[f32; 3]> = idx
         .iter()
         .filter(|&&i| roles[i].is_hazard() && risks[i] > 0.0 && roles[i] != Role::ManipulableObject)
@@ -79,34 +92,51 @@ pub fn write_recording(
         .collect();
     log(rec.log_static(
         "world/hazards",
-        &rerun::Points3D::new(hazards).with_colors([rerun::Color::from_rgb(240, 50, 50)]).with_radii([0.004]),
+        &rerun::Points3D::new(hazards)
+            .with_colors([rerun::Color::from_rgb(240, 50, 50)])
+            .with_radii([0.004]),
     ))?;
 
     let k = scene.intrinsics;
     log(rec.log_static(
         "world/camera",
-        &rerun::Pinhole::from_focal_length_and_resolution([k.fx, k.fy], [k.width as f32, k.height as f32])
-            .with_principal_point([k.cx, k.cy]),
+        &rerun::Pinhole::from_focal_length_and_resolution(
+            [k.fx, k.fy],
+            [k.width as f32, k.height as f32],
+        )
+        .with_principal_point([k.cx, k.cy]),
     ))?;
     log(rec.log_static(
         "world/camera/image",
-        &rerun::Image::from_rgb24(scene.image.as_raw().clone(), [scene.width as u32, scene.height as u32]),
+        &rerun::Image::from_rgb24(
+            scene.image.as_raw().clone(),
+            [scene.width as u32, scene.height as u32],
+        ),
     ))?;
 
     if let Some(plan) = plan {
         log(rec.log_static(
             "world/goal",
-            &rerun::Points3D::new([plan.goal]).with_colors([rerun::Color::from_rgb(80, 220, 90)]).with_radii([0.015]),
+            &rerun::Points3D::new([plan.goal])
+                .with_colors([rerun::Color::from_rgb(80, 220, 90)])
+                .with_radii([0.015]),
         ))?;
         log(rec.log_static(
             "world/plan/seed",
-            &rerun::LineStrips3D::new([plan.seed.clone()]).with_colors([rerun::Color::from_rgb(200, 200, 200)]).with_radii([0.002]),
+            &rerun::LineStrips3D::new([plan.seed.clone()])
+                .with_colors([rerun::Color::from_rgb(200, 200, 200)])
+                .with_radii([0.002]),
         ))?;
         log(rec.log_static(
             "world/plan/refined",
-            &rerun::LineStrips3D::new([plan.curve.clone()]).with_colors([rerun::Color::from_rgb(255, 170, 0)]).with_radii([0.005]),
+            &rerun::LineStrips3D::new([plan.curve.clone()])
+                .with_colors([rerun::Color::from_rgb(255, 170, 0)])
+                .with_radii([0.005]),
         ))?;
-        log(rec.log_static("world/plan/frames", &rerun::Points3D::new(plan.frames.clone()).with_radii([0.004])))?;
+        log(rec.log_static(
+            "world/plan/frames",
+            &rerun::Points3D::new(plan.frames.clone()).with_radii([0.004]),
+        ))?;
         let body: Vec<[f32; 3]> = scene
             .valid_indices()
             .filter(|&i| scene.label_map[i] == plan.object)
@@ -116,15 +146,23 @@ pub fn write_recording(
         for (t, p) in plan.frames.iter().enumerate() {
             rec.set_time_sequence("frame", t as i64);
             let d = vec3(*p) - p0;
-            let moved: Vec<[f32; 3]> = body.iter().map(|b| [b[0] + d.x, b[1] + d.y, b[2] + d.z]).collect();
+            let moved: Vec<[f32; 3]> = body
+                .iter()
+                .map(|b| [b[0] + d.x, b[1] + d.y, b[2] + d.z])
+                .collect();
             log(rec.log(
                 "world/object",
-                &rerun::Points3D::new(moved).with_colors([rerun::Color::from_rgb(60, 200, 255)]).with_radii([0.003]),
+                &rerun::Points3D::new(moved)
+                    .with_colors([rerun::Color::from_rgb(60, 200, 255)])
+                    .with_radii([0.003]),
             ))?;
             if let Some((frames, size)) = tracking
                 && let Some(f) = frames.get(t)
             {
-                log(rec.log("world/camera/tracking", &rerun::Image::from_rgb24(f.clone(), size)))?;
+                log(rec.log(
+                    "world/camera/tracking",
+                    &rerun::Image::from_rgb24(f.clone(), size),
+                ))?;
             }
         }
         rec.disable_timeline("frame");
@@ -140,17 +178,30 @@ pub fn write_recording(
 
 /// Reads a recording back with the SDK's decoder and lists its entity paths (sorted),
 /// with the number of chunks per path.
-pub fn read_entity_paths(path: &Path) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
+pub fn read_entity_paths(
+    path: &Path,
+) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
     use rerun::external::re_log_encoding::Decoder;
-    let err = |e: &dyn std::fmt::Display| RerunError { path: path.display().to_string(), reason: e.to_string() };
+    let err = |e: &dyn std::fmt::Display| RerunError {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
     let file = std::fs::File::open(path).map_err(|e| err(&e))?;
-    let decoder = Decoder::<rerun::log::LogMsg>::decode_eager(std::io::BufReader::new(file)).map_err(|e| err(&e))?;
+    let decoder = Decoder::<rerun::log::LogMsg>::decode_eager(std::io::BufReader::new(file))
+        .map_err(|e| err(&e))?;
     let mut out = std::collections::BTreeMap::new();
     for msg in decoder {
         let msg = msg.map_err(|e| err(&e))?;
         if let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg {
             let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).map_err(|e| err(&e))?;
-            *out.entry(chunk.entity_path().to_string().trim_start_matches('/').to_string()).or_insert(0) += 1;
+            *out.entry(
+                chunk
+                    .entity_path()
+                    .to_string()
+                    .trim_start_matches('/')
+                    .to_string(),
+            )
+            .or_insert(0) += 1;
         }
     }
     Ok(out)

@@ -7,7 +7,9 @@ use std::io::Cursor;
 use std::path::Path;
 
 use openh264::OpenH264API;
-use openh264::encoder::{BitRate, Encoder, EncoderConfig, FrameRate, FrameType, QpRange, RateControlMode, UsageType};
+use openh264::encoder::{
+    BitRate, Encoder, EncoderConfig, FrameRate, FrameType, QpRange, RateControlMode, UsageType,
+};
 use openh264::formats::{RgbSliceU8, YUVBuffer};
 
 /// Why a video could not be written or read.
@@ -35,7 +37,11 @@ fn split_annex_b(stream: &[u8]) -> Vec<&[u8]> {
     }
     let mut out = Vec::with_capacity(starts.len());
     for (k, &s) in starts.iter().enumerate() {
-        let mut e = if k + 1 < starts.len() { starts[k + 1] - 3 } else { stream.len() };
+        let mut e = if k + 1 < starts.len() {
+            starts[k + 1] - 3
+        } else {
+            stream.len()
+        };
         // A 4-byte start code leaves one zero byte at the end of the previous unit.
         while e > s && stream[e - 1] == 0 && k + 1 < starts.len() {
             e -= 1;
@@ -48,7 +54,13 @@ fn split_annex_b(stream: &[u8]) -> Vec<&[u8]> {
 }
 
 /// Encodes RGB frames (`width`×`height`×3, row-major) as an H.264 MP4 at `fps`.
-pub fn write_mp4(path: &Path, width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> Result<(), VideoError> {
+pub fn write_mp4(
+    path: &Path,
+    width: usize,
+    height: usize,
+    fps: u32,
+    frames: &[Vec<u8>],
+) -> Result<(), VideoError> {
     let bytes = encode_mp4(width, height, fps, frames)?;
     crate::scene::annotation::write_atomic(path, &bytes).map_err(|e| VideoError::Io {
         path: path.display().to_string(),
@@ -57,10 +69,17 @@ pub fn write_mp4(path: &Path, width: usize, height: usize, fps: u32, frames: &[V
 }
 
 /// Encodes RGB frames into MP4 bytes.
-pub fn encode_mp4(width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> Result<Vec<u8>, VideoError> {
+pub fn encode_mp4(
+    width: usize,
+    height: usize,
+    fps: u32,
+    frames: &[Vec<u8>],
+) -> Result<Vec<u8>, VideoError> {
     let enc_err = |e: openh264::Error| VideoError::Encode(e.to_string());
-    if width % 2 != 0 || height % 2 != 0 {
-        return Err(VideoError::Encode(format!("yuv420p needs even sizes, got {width}x{height}")));
+    if !width.is_multiple_of(2) || !height.is_multiple_of(2) {
+        return Err(VideoError::Encode(format!(
+            "yuv420p needs even sizes, got {width}x{height}"
+        )));
     }
     let config = EncoderConfig::new()
         .usage_type(UsageType::CameraVideoRealTime)
@@ -69,14 +88,19 @@ pub fn encode_mp4(width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> 
         .max_frame_rate(FrameRate::from_hz(fps as f32))
         .qp(QpRange::new(10, 24))
         .skip_frames(false);
-    let mut encoder = Encoder::with_api_config(OpenH264API::from_source(), config).map_err(enc_err)?;
+    let mut encoder =
+        Encoder::with_api_config(OpenH264API::from_source(), config).map_err(enc_err)?;
     let mut sps = None;
     let mut pps = None;
     let mut samples: Vec<(Vec<u8>, bool)> = Vec::with_capacity(frames.len());
     let mut yuv = YUVBuffer::new(width, height);
     for (i, rgb) in frames.iter().enumerate() {
         if rgb.len() != width * height * 3 {
-            return Err(VideoError::Encode(format!("frame {i} has {} bytes, expected {}", rgb.len(), width * height * 3)));
+            return Err(VideoError::Encode(format!(
+                "frame {i} has {} bytes, expected {}",
+                rgb.len(),
+                width * height * 3
+            )));
         }
         yuv.read_rgb8(RgbSliceU8::new(rgb, (width, height)));
         if i == 0 {
@@ -102,7 +126,9 @@ pub fn encode_mp4(width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> 
             }
         }
         if sample.is_empty() {
-            return Err(VideoError::Encode(format!("frame {i} produced no picture (skipped by the encoder)")));
+            return Err(VideoError::Encode(format!(
+                "frame {i} produced no picture (skipped by the encoder)"
+            )));
         }
         samples.push((sample, is_idr));
     }
@@ -121,7 +147,8 @@ pub fn encode_mp4(width: usize, height: usize, fps: u32, frames: &[Vec<u8>]) -> 
         ],
         timescale: 1000,
     };
-    let mut writer = mp4::Mp4Writer::write_start(Cursor::new(Vec::new()), &config).map_err(mp4_err)?;
+    let mut writer =
+        mp4::Mp4Writer::write_start(Cursor::new(Vec::new()), &config).map_err(mp4_err)?;
     let timescale = fps * 1000;
     let track = mp4::TrackConfig {
         track_type: mp4::TrackType::Video,
@@ -160,10 +187,14 @@ pub struct DecodedVideo {
 pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
     use openh264::decoder::{Decoder, DecoderConfig, Flush};
     let p = path.display().to_string();
-    let derr = |reason: String| VideoError::Decode { path: p.clone(), reason };
+    let derr = |reason: String| VideoError::Decode {
+        path: p.clone(),
+        reason,
+    };
     let data = std::fs::read(path).map_err(|e| derr(e.to_string()))?;
     let size = data.len() as u64;
-    let mut reader = mp4::Mp4Reader::read_header(Cursor::new(&data), size).map_err(|e| derr(e.to_string()))?;
+    let mut reader =
+        mp4::Mp4Reader::read_header(Cursor::new(&data), size).map_err(|e| derr(e.to_string()))?;
     let (track_id, width, height, count, sps, pps) = {
         let track = reader
             .tracks()
@@ -175,17 +206,29 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
             track.width() as usize,
             track.height() as usize,
             track.sample_count(),
-            track.sequence_parameter_set().map_err(|e| derr(e.to_string()))?.to_vec(),
-            track.picture_parameter_set().map_err(|e| derr(e.to_string()))?.to_vec(),
+            track
+                .sequence_parameter_set()
+                .map_err(|e| derr(e.to_string()))?
+                .to_vec(),
+            track
+                .picture_parameter_set()
+                .map_err(|e| derr(e.to_string()))?
+                .to_vec(),
         )
     };
     let config = DecoderConfig::new().flush_after_decode(Flush::NoFlush);
-    let mut decoder = Decoder::with_api_config(OpenH264API::from_source(), config).map_err(|e| derr(e.to_string()))?;
+    let mut decoder = Decoder::with_api_config(OpenH264API::from_source(), config)
+        .map_err(|e| derr(e.to_string()))?;
     let mut frames = Vec::new();
     let mut rgb = vec![0u8; width * height * 3];
     let start = [0u8, 0, 0, 1];
     for i in 1..=count {
-        let Some(sample) = reader.read_sample(track_id, i).map_err(|e| derr(e.to_string()))? else { continue };
+        let Some(sample) = reader
+            .read_sample(track_id, i)
+            .map_err(|e| derr(e.to_string()))?
+        else {
+            continue;
+        };
         let mut annex_b = Vec::new();
         if i == 1 {
             for ps in [&sps, &pps] {
@@ -196,7 +239,8 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
         let bytes = &sample.bytes[..];
         let mut k = 0;
         while k + 4 <= bytes.len() {
-            let len = u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]) as usize;
+            let len =
+                u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]) as usize;
             k += 4;
             if k + len > bytes.len() {
                 return Err(derr(format!("sample {i} is truncated")));
@@ -205,7 +249,10 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
             annex_b.extend_from_slice(&bytes[k..k + len]);
             k += len;
         }
-        if let Some(img) = decoder.decode(&annex_b).map_err(|e| derr(format!("sample {i}: {e}")))? {
+        if let Some(img) = decoder
+            .decode(&annex_b)
+            .map_err(|e| derr(format!("sample {i}: {e}")))?
+        {
             img.write_rgb8(&mut rgb);
             frames.push(rgb.clone());
         }
@@ -214,7 +261,11 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
         img.write_rgb8(&mut rgb);
         frames.push(rgb.clone());
     }
-    Ok(DecodedVideo { width, height, frames })
+    Ok(DecodedVideo {
+        width,
+        height,
+        frames,
+    })
 }
 
 #[cfg(test)]
@@ -230,7 +281,8 @@ mod tests {
                 for y in 0..h {
                     for x in 0..w {
                         if x >= 8 + t && x < 24 + t && (16..32).contains(&y) {
-                            f[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&[200, 120, 40]);
+                            f[(y * w + x) * 3..(y * w + x) * 3 + 3]
+                                .copy_from_slice(&[200, 120, 40]);
                         }
                     }
                 }
@@ -242,9 +294,20 @@ mod tests {
         write_mp4(&path, w, h, 8, &frames).expect("encode");
         let v = read_mp4(&path).expect("decode");
         assert_eq!((v.width, v.height, v.frames.len()), (w, h, 10));
-        let px = |f: &Vec<u8>, x: usize, y: usize| [f[(y * w + x) * 3], f[(y * w + x) * 3 + 1], f[(y * w + x) * 3 + 2]];
+        let px = |f: &Vec<u8>, x: usize, y: usize| {
+            [
+                f[(y * w + x) * 3],
+                f[(y * w + x) * 3 + 1],
+                f[(y * w + x) * 3 + 2],
+            ]
+        };
         let c = px(&v.frames[5], 20, 24);
-        assert!((c[0] as i32 - 200).abs() < 12 && (c[1] as i32 - 120).abs() < 12 && (c[2] as i32 - 40).abs() < 12, "{c:?}");
+        assert!(
+            (c[0] as i32 - 200).abs() < 12
+                && (c[1] as i32 - 120).abs() < 12
+                && (c[2] as i32 - 40).abs() < 12,
+            "{c:?}"
+        );
         let bg = px(&v.frames[5], 2, 2);
         assert!(bg.iter().all(|&v| v < 12), "{bg:?}");
     }

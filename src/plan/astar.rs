@@ -47,7 +47,11 @@ fn moves() -> Vec<Move> {
                     }
                 }
                 let len = ((dx * dx + dy * dy + dz * dz) as f32).sqrt();
-                out.push(Move { d: [dx, dy, dz], len, spanned });
+                out.push(Move {
+                    d: [dx, dy, dz],
+                    len,
+                    spanned,
+                });
             }
         }
     }
@@ -87,7 +91,10 @@ pub struct GoalRegion {
 impl AStar {
     /// New buffers.
     pub fn new() -> Self {
-        Self { moves: moves(), ..Default::default() }
+        Self {
+            moves: moves(),
+            ..Default::default()
+        }
     }
 
     /// Searches from `start` to the goal region over free voxels.
@@ -131,7 +138,8 @@ impl AStar {
         let strides = [1i64, nx as i64, (nx * ny) as i64];
         self.g[start] = 0.0;
         let start_c = grid.center_in_grid(grid.coords(start));
-        self.heap.push(Reverse((h(start_c).to_bits(), start as u32)));
+        self.heap
+            .push(Reverse((h(start_c).to_bits(), start as u32)));
         let mut expansions = 0usize;
         let mut best_end = (f32::INFINITY, start);
         let mut found = None;
@@ -154,11 +162,24 @@ impl AStar {
             }
             let g_node = self.g[node];
             'moves: for mv in &self.moves {
-                let t = [c[0] as i32 + mv.d[0], c[1] as i32 + mv.d[1], c[2] as i32 + mv.d[2]];
-                if t[0] < 0 || t[1] < 0 || t[2] < 0 || t[0] >= nx as i32 || t[1] >= ny as i32 || t[2] >= nz as i32 {
+                let t = [
+                    c[0] as i32 + mv.d[0],
+                    c[1] as i32 + mv.d[1],
+                    c[2] as i32 + mv.d[2],
+                ];
+                if t[0] < 0
+                    || t[1] < 0
+                    || t[2] < 0
+                    || t[0] >= nx as i32
+                    || t[1] >= ny as i32
+                    || t[2] >= nz as i32
+                {
                     continue;
                 }
-                let next = (node as i64 + mv.d[0] as i64 * strides[0] + mv.d[1] as i64 * strides[1] + mv.d[2] as i64 * strides[2]) as usize;
+                let next = (node as i64
+                    + mv.d[0] as i64 * strides[0]
+                    + mv.d[1] as i64 * strides[1]
+                    + mv.d[2] as i64 * strides[2]) as usize;
                 if self.closed[next] {
                     continue;
                 }
@@ -166,7 +187,10 @@ impl AStar {
                 let mut up = 0.0;
                 let mut pot = 0.0;
                 for s in &mv.spanned {
-                    let v = (node as i64 + s[0] as i64 * strides[0] + s[1] as i64 * strides[1] + s[2] as i64 * strides[2]) as usize;
+                    let v = (node as i64
+                        + s[0] as i64 * strides[0]
+                        + s[1] as i64 * strides[1]
+                        + s[2] as i64 * strides[2]) as usize;
                     if occupied[v] {
                         continue 'moves;
                     }
@@ -178,7 +202,8 @@ impl AStar {
                 let (iso, up, pot) = (iso * inv, up * inv, pot * inv);
                 let len = mv.len * cell;
                 let dz = mv.d[2] as f32 * cell;
-                let mid = qc + Vec3::new(mv.d[0] as f32, mv.d[1] as f32, mv.d[2] as f32) * (0.5 * cell);
+                let mid =
+                    qc + Vec3::new(mv.d[0] as f32, mv.d[1] as f32, mv.d[2] as f32) * (0.5 * cell);
                 let v_mid = pot + field.goal_term(&mid);
                 let cost = (iso * len * len + up * dz * dz).sqrt() + len * v_mid;
                 let g_next = g_node + cost;
@@ -186,7 +211,8 @@ impl AStar {
                     self.g[next] = g_next;
                     self.parent[next] = node as u32;
                     let qn = grid.center_in_grid([t[0] as usize, t[1] as usize, t[2] as usize]);
-                    self.heap.push(Reverse(((g_next + h(qn)).to_bits(), next as u32)));
+                    self.heap
+                        .push(Reverse(((g_next + h(qn)).to_bits(), next as u32)));
                 }
             }
         }
@@ -205,6 +231,11 @@ impl AStar {
             path.push(cur);
         }
         path.reverse();
-        SearchResult { path, cost: self.g[end], expansions, reached }
+        SearchResult {
+            path,
+            cost: self.g[end],
+            expansions,
+            reached,
+        }
     }
 }

@@ -64,7 +64,10 @@ pub fn acceleration(p: &[Vec3]) -> f32 {
     if p.len() < 3 {
         return 0.0;
     }
-    let s: f32 = p.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum();
+    let s: f32 = p
+        .windows(3)
+        .map(|w| (w[2] - w[1] * 2.0 + w[0]).norm())
+        .sum();
     s / (p.len() - 2) as f32
 }
 
@@ -73,7 +76,10 @@ pub fn jerk(p: &[Vec3]) -> f32 {
     if p.len() < 4 {
         return 0.0;
     }
-    let s: f32 = p.windows(4).map(|w| (w[3] - w[2] * 3.0 + w[1] * 3.0 - w[0]).norm()).sum();
+    let s: f32 = p
+        .windows(4)
+        .map(|w| (w[3] - w[2] * 3.0 + w[1] * 3.0 - w[0]).norm())
+        .sum();
     s / (p.len() - 3) as f32
 }
 
@@ -128,13 +134,19 @@ impl Body {
                 .collect();
             hull = ConvexPolyhedron::from_convex_hull(&corners);
         }
-        Body { hull, min: world.body_min, max: world.body_max }
+        Body {
+            hull,
+            min: world.body_min,
+            max: world.body_max,
+        }
     }
 
     /// (penetration depth of the deepest obstacle point, clearance to the nearest risky
     /// hazard) for the body at centroid `p` (grid frame).
     pub fn check(&self, world: &WorldState, p: &Vec3) -> (f32, f32) {
-        let Some(hull) = &self.hull else { return (0.0, f32::INFINITY) };
+        let Some(hull) = &self.hull else {
+            return (0.0, f32::INFINITY);
+        };
         let pose = Pose::from_translation(to_parry(p));
         let mut depth = 0f32;
         let lo = p + self.min;
@@ -155,7 +167,10 @@ impl Body {
         let reach = Vec3::repeat(HAZARD_CLEARANCE_M * 2.0);
         let spill = world.spill_column_m;
         let below = Vec3::new(0.0, 0.0, spill);
-        for (h, r) in world.hazard_points.in_box(&(lo - reach - below), &(hi + reach)) {
+        for (h, r) in world
+            .hazard_points
+            .in_box(&(lo - reach - below), &(hi + reach))
+        {
             if *r < HAZARD_RISK_MIN {
                 continue;
             }
@@ -214,7 +229,9 @@ mod tests {
 
     #[test]
     fn finite_differences() {
-        let p: Vec<Vec3> = (0..5).map(|t| Vec3::new((t * t) as f32, 0.0, 0.0)).collect();
+        let p: Vec<Vec3> = (0..5)
+            .map(|t| Vec3::new((t * t) as f32, 0.0, 0.0))
+            .collect();
         assert!((acceleration(&p) - 2.0).abs() < 1e-6);
         assert!(jerk(&p).abs() < 1e-6);
         assert!((path_length(&p) - 16.0).abs() < 1e-6);

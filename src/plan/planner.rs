@@ -199,7 +199,11 @@ impl Planner {
     }
 
     /// Builds (or reuses) the world for `req`. Returns it and the build time (0 if cached).
-    pub fn world_for(&mut self, scene: &Scene, req: &PlanRequest) -> Result<(Arc<WorldState>, f64), WorldError> {
+    pub fn world_for(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<(Arc<WorldState>, f64), WorldError> {
         let key = WorldKey::of(req);
         if let Some((k, w)) = &self.world
             && *k == key
@@ -218,7 +222,10 @@ impl Planner {
         let t_total = Instant::now();
         let (world, world_ms) = self.world_for(scene, req)?;
         let Some(&goal) = world.goals.get(req.goal_index) else {
-            return Err(WorldError::BadGoal { index: req.goal_index, why: "no such goal".into() });
+            return Err(WorldError::BadGoal {
+                index: req.goal_index,
+                why: "no such goal".into(),
+            });
         };
         let goal_surface = world.goal_surfaces[req.goal_index];
         let weights = req.variant.apply(&req.annotation.weights);
@@ -236,32 +243,49 @@ impl Planner {
             return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle));
         };
         let goal_radius = weights.goal_radius.max(0.866 * cell);
-        let goal_free = world
-            .occupied
-            .iter()
-            .enumerate()
-            .any(|(i, o)| !o && (grid.center_in_grid(grid.coords(i)) - goal).norm() <= goal_radius);
+        let goal_free =
+            world.occupied.iter().enumerate().any(|(i, o)| {
+                !o && (grid.center_in_grid(grid.coords(i)) - goal).norm() <= goal_radius
+            });
         let region = if goal_free {
-            GoalRegion { center: goal, radius: goal_radius }
+            GoalRegion {
+                center: goal,
+                radius: goal_radius,
+            }
         } else {
             let Some(v) = nearest_free(&world, &goal, 4) else {
                 return Ok(PlanOutcome::NoPlan(NoPlan::GoalInObstacle));
             };
             let c = grid.center_in_grid(grid.coords(v));
-            notes.push(format!("goal region moved {:.1} cm to the nearest free state", (c - goal).norm() * 100.0));
-            GoalRegion { center: c, radius: 0.5 * cell }
+            notes.push(format!(
+                "goal region moved {:.1} cm to the nearest free state",
+                (c - goal).norm() * 100.0
+            ));
+            GoalRegion {
+                center: c,
+                radius: 0.5 * cell,
+            }
         };
         let astar = self.astar.get_or_insert_with(AStar::new);
         let found = astar.search(grid, &world.occupied, &field, start_voxel, region, true);
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
-        let status = if found.reached { PlanStatus::Reached } else { PlanStatus::Closest };
+        let status = if found.reached {
+            PlanStatus::Reached
+        } else {
+            PlanStatus::Closest
+        };
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
         }
 
         // Seed polyline in the grid frame.
         let mut seed: Vec<Vec3> = vec![world.start];
-        seed.extend(found.path.iter().map(|&v| grid.center_in_grid(grid.coords(v))));
+        seed.extend(
+            found
+                .path
+                .iter()
+                .map(|&v| grid.center_in_grid(grid.coords(v))),
+        );
         if found.reached {
             seed.push(goal);
         }
@@ -269,7 +293,11 @@ impl Planner {
         if seed.len() < 2 {
             seed.push(world.start);
         }
-        let start_contact = if seed.len() > 2 { (seed[1] - seed[0]).norm() + 0.5 * cell } else { cell };
+        let start_contact = if seed.len() > 2 {
+            (seed[1] - seed[0]).norm() + 0.5 * cell
+        } else {
+            cell
+        };
         let end_contact = if found.reached && seed.len() > 2 {
             (seed[seed.len() - 1] - seed[seed.len() - 2]).norm() + 0.5 * cell
         } else {
@@ -292,7 +320,11 @@ impl Planner {
                 start_contact_m: start_contact,
                 end_contact_m: end_contact,
             };
-            let settings = RefineSettings { control_points: k, samples: req.refine.samples.max(4 * k), ..req.refine };
+            let settings = RefineSettings {
+                control_points: k,
+                samples: req.refine.samples.max(4 * k),
+                ..req.refine
+            };
             let r = refine::refine(&problem, initial, &settings);
             if r.skipped.is_none() || k >= 4 * req.refine.control_points.max(4) || k >= seed.len() {
                 refined = Some((r, settings));
@@ -310,7 +342,10 @@ impl Planner {
                 notes.push(why.clone());
                 seed.clone()
             }
-            None => refine::evaluate(&refined.control, &refine::sampling(refined.control.len(), settings.samples.max(160))),
+            None => refine::evaluate(
+                &refined.control,
+                &refine::sampling(refined.control.len(), settings.samples.max(160)),
+            ),
         };
         let frames = resample_in_time(&curve, req.frames);
         let metrics = metrics::evaluate(&world, &frames, &goal);
@@ -364,7 +399,13 @@ fn nearest_free(world: &WorldState, p: &Vec3, radius: i64) -> Option<usize> {
         for dj in -radius..=radius {
             for di in -radius..=radius {
                 let (i, j, k) = (c[0] as i64 + di, c[1] as i64 + dj, c[2] as i64 + dk);
-                if i < 0 || j < 0 || k < 0 || i >= grid.dims[0] as i64 || j >= grid.dims[1] as i64 || k >= grid.dims[2] as i64 {
+                if i < 0
+                    || j < 0
+                    || k < 0
+                    || i >= grid.dims[0] as i64
+                    || j >= grid.dims[1] as i64
+                    || k >= grid.dims[2] as i64
+                {
                     continue;
                 }
                 let idx = grid.index(i as usize, j as usize, k as usize);
@@ -389,14 +430,16 @@ impl Plan {
 
     /// Writes `plan.json` atomically.
     pub fn save(&self, path: &std::path::Path) -> Result<(), crate::scene::SceneError> {
-        let text = serde_json::to_string_pretty(self)
-            .map_err(|e| crate::scene::SceneError::format(path, format!("cannot serialise: {e}")))?;
+        let text = serde_json::to_string_pretty(self).map_err(|e| {
+            crate::scene::SceneError::format(path, format!("cannot serialise: {e}"))
+        })?;
         crate::scene::annotation::write_atomic(path, text.as_bytes())
     }
 
     /// Reads a `plan.json`.
     pub fn load(path: &std::path::Path) -> Result<Plan, crate::scene::SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| crate::scene::SceneError::io(path, e))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| crate::scene::SceneError::io(path, e))?;
         serde_json::from_str(&text)
             .map_err(|e| crate::scene::SceneError::format(path, format!("invalid plan JSON: {e}")))
     }

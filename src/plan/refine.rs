@@ -36,7 +36,11 @@ pub struct RefineSettings {
 
 impl Default for RefineSettings {
     fn default() -> Self {
-        Self { control_points: 12, samples: 48, max_iterations: 80 }
+        Self {
+            control_points: 12,
+            samples: 48,
+            max_iterations: 80,
+        }
     }
 }
 
@@ -80,7 +84,11 @@ pub fn basis(k: usize, u: f32) -> (usize, [f32; 4]) {
         let mut saved = 0.0;
         for r in 0..j {
             let denom = right[r + 1] + left[j - r];
-            let temp = if denom.abs() > 1e-12 { n[r] / denom } else { 0.0 };
+            let temp = if denom.abs() > 1e-12 {
+                n[r] / denom
+            } else {
+                0.0
+            };
             n[r] = saved + right[r + 1] * temp;
             saved = left[j - r] * temp;
         }
@@ -91,7 +99,9 @@ pub fn basis(k: usize, u: f32) -> (usize, [f32; 4]) {
 
 /// The sampling of a spline: for each of `m` samples, its basis.
 pub fn sampling(k: usize, m: usize) -> Vec<(usize, [f32; 4])> {
-    (0..m).map(|i| basis(k, i as f32 / (m - 1) as f32)).collect()
+    (0..m)
+        .map(|i| basis(k, i as f32 / (m - 1) as f32))
+        .collect()
 }
 
 /// Evaluates the curve at the samples.
@@ -123,7 +133,11 @@ pub fn resample_polyline(points: &[Vec3], n: usize) -> Vec<Vec3> {
 pub fn point_at_length(points: &[Vec3], cum: &[f32], s: f32) -> Vec3 {
     let j = cum.partition_point(|&c| c < s).clamp(1, points.len() - 1);
     let seg = cum[j] - cum[j - 1];
-    let t = if seg > 1e-9 { ((s - cum[j - 1]) / seg).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if seg > 1e-9 {
+        ((s - cum[j - 1]) / seg).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     points[j - 1] + (points[j] - points[j - 1]) * t
 }
 
@@ -143,7 +157,12 @@ pub struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    fn energy(&self, control: &[Vec3], samp: &[(usize, [f32; 4])], grad: Option<&mut Vec<Vec3>>) -> EnergyTerms {
+    fn energy(
+        &self,
+        control: &[Vec3],
+        samp: &[(usize, [f32; 4])],
+        grad: Option<&mut Vec<Vec3>>,
+    ) -> EnergyTerms {
         let grid = &self.world.grid;
         let f = self.field;
         let p = evaluate(control, samp);
@@ -199,7 +218,8 @@ impl Problem<'_> {
                 gc[j] += a * (2.0 * self.lambda_anchor);
             }
         }
-        e.total = e.metric + e.potential + self.lambda_dyn * e.dynamics + self.lambda_anchor * e.anchor;
+        e.total =
+            e.metric + e.potential + self.lambda_dyn * e.dynamics + self.lambda_anchor * e.anchor;
         if let Some(out) = grad {
             for (i, (first, w)) in samp.iter().enumerate() {
                 for j in 0..4 {
@@ -302,7 +322,8 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             }
             problem.project(&mut trial, start);
             let t = problem.energy(&trial, &samp, None);
-            if t.total <= terms.total - 1e-4 * alpha / gmax * gsq && problem.feasible(&trial, &samp) {
+            if t.total <= terms.total - 1e-4 * alpha / gmax * gsq && problem.feasible(&trial, &samp)
+            {
                 std::mem::swap(&mut c, &mut trial);
                 accepted = true;
                 break;
@@ -321,7 +342,13 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             break;
         }
     }
-    Refined { control: c, energy_trace: trace, terms, iterations, skipped: None }
+    Refined {
+        control: c,
+        energy_trace: trace,
+        terms,
+        iterations,
+        skipped: None,
+    }
 }
 
 #[cfg(test)]
@@ -335,7 +362,9 @@ mod tests {
                 let (_, w) = basis(k, i as f32 / 20.0);
                 assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-5);
             }
-            let c: Vec<Vec3> = (0..k).map(|i| Vec3::new(i as f32, (i * i) as f32, 0.0)).collect();
+            let c: Vec<Vec3> = (0..k)
+                .map(|i| Vec3::new(i as f32, (i * i) as f32, 0.0))
+                .collect();
             let p = evaluate(&c, &sampling(k, 11));
             assert!((p[0] - c[0]).norm() < 1e-5);
             assert!((p[10] - c[k - 1]).norm() < 1e-4);
@@ -344,7 +373,11 @@ mod tests {
 
     #[test]
     fn resample_is_uniform() {
-        let pts = [Vec3::zeros(), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 1.0, 0.0)];
+        let pts = [
+            Vec3::zeros(),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+        ];
         let r = resample_polyline(&pts, 5);
         assert!((r[2] - Vec3::new(1.0, 0.0, 0.0)).norm() < 1e-5);
         assert!((r[4] - pts[2]).norm() < 1e-5);

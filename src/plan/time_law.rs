@@ -29,7 +29,13 @@ pub fn resample_in_time(curve: &[Vec3], frames: usize) -> Vec<Vec3> {
     }
     let total = cum.last().copied().unwrap_or(0.0);
     (0..frames)
-        .map(|t| point_at_length(curve, &cum, total * min_jerk(t as f32 / (frames - 1) as f32)))
+        .map(|t| {
+            point_at_length(
+                curve,
+                &cum,
+                total * min_jerk(t as f32 / (frames - 1) as f32),
+            )
+        })
         .collect()
 }
 

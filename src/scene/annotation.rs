@@ -187,6 +187,9 @@ mod tests {
         let path = dir.path().join("a.json");
         std::fs::write(&path, "{ not json").expect("write");
         let err = Annotation::load(&path).expect_err("must fail").to_string();
-        assert!(err.contains("a.json") && err.contains("invalid annotation JSON"), "{err}");
+        assert!(
+            err.contains("a.json") && err.contains("invalid annotation JSON"),
+            "{err}"
+        );
     }
 }

@@ -68,7 +68,9 @@ impl FloatChannels {
 }
 
 /// Reads a point map: `(width, height, points)` with points row-major, x,y,z from R,G,B.
-pub fn read_points_exr(path: &Path) -> std::result::Result<(usize, usize, Vec<[f32; 3]>), SceneError> {
+pub fn read_points_exr(
+    path: &Path,
+) -> std::result::Result<(usize, usize, Vec<[f32; 3]>), SceneError> {
     let mut img = read_channels(path)?;
     let names: Vec<String> = img.channels.iter().map(|(n, _)| n.clone()).collect();
     let (Some(r), Some(g), Some(b)) = (img.take("R"), img.take("G"), img.take("B")) else {
@@ -99,7 +101,12 @@ pub fn read_depth_exr(path: &Path) -> std::result::Result<(usize, usize, Vec<f32
     Ok((img.width, img.height, values))
 }
 
-fn write_layer(path: &Path, width: usize, height: usize, channels: Vec<AnyChannel<FlatSamples>>) -> std::result::Result<(), SceneError> {
+fn write_layer(
+    path: &Path,
+    width: usize,
+    height: usize,
+    channels: Vec<AnyChannel<FlatSamples>>,
+) -> std::result::Result<(), SceneError> {
     let encoding = Encoding {
         compression: Compression::ZIP16,
         blocks: Blocks::ScanLines,
@@ -118,16 +125,39 @@ fn write_layer(path: &Path, width: usize, height: usize, channels: Vec<AnyChanne
 }
 
 /// Writes a point map the way `cv2.imwrite` does for MoGe (`B,G,R` float32, ZIP).
-pub fn write_points_exr(path: &Path, width: usize, height: usize, points: &[[f32; 3]]) -> std::result::Result<(), SceneError> {
+pub fn write_points_exr(
+    path: &Path,
+    width: usize,
+    height: usize,
+    points: &[[f32; 3]],
+) -> std::result::Result<(), SceneError> {
     let channel = |name: &str, k: usize| {
-        AnyChannel::new(name, FlatSamples::F32(points.iter().map(|p| p[k]).collect()))
+        AnyChannel::new(
+            name,
+            FlatSamples::F32(points.iter().map(|p| p[k]).collect()),
+        )
     };
-    write_layer(path, width, height, vec![channel("R", 0), channel("G", 1), channel("B", 2)])
+    write_layer(
+        path,
+        width,
+        height,
+        vec![channel("R", 0), channel("G", 1), channel("B", 2)],
+    )
 }
 
 /// Writes a one-channel float map (OpenCV's single-channel name `Y`).
-pub fn write_depth_exr(path: &Path, width: usize, height: usize, depth: &[f32]) -> std::result::Result<(), SceneError> {
-    write_layer(path, width, height, vec![AnyChannel::new("Y", FlatSamples::F32(depth.to_vec()))])
+pub fn write_depth_exr(
+    path: &Path,
+    width: usize,
+    height: usize,
+    depth: &[f32],
+) -> std::result::Result<(), SceneError> {
+    write_layer(
+        path,
+        width,
+        height,
+        vec![AnyChannel::new("Y", FlatSamples::F32(depth.to_vec()))],
+    )
 }
 
 #[cfg(test)]
@@ -138,7 +168,14 @@ mod tests {
     fn points_round_trip_keeps_inf() {
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("points.exr");
-        let pts = vec![[1.0, 2.0, 3.0], [f32::INFINITY; 3], [-0.5, 0.25, 4.0], [0.0, 0.0, 1.0], [9.0, 8.0, 7.0], [1.5, 1.5, 1.5]];
+        let pts = vec![
+            [1.0, 2.0, 3.0],
+            [f32::INFINITY; 3],
+            [-0.5, 0.25, 4.0],
+            [0.0, 0.0, 1.0],
+            [9.0, 8.0, 7.0],
+            [1.5, 1.5, 1.5],
+        ];
         write_points_exr(&path, 3, 2, &pts).expect("write");
         let (w, h, back) = read_points_exr(&path).expect("read");
         assert_eq!((w, h), (3, 2));

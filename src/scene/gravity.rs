@@ -27,7 +27,12 @@ pub fn fit_up(points: &[Vec3]) -> Option<Vec3> {
         return None;
     }
     let n = points.len() as f64;
-    let mean = points.iter().fold(nalgebra::Vector3::<f64>::zeros(), |a, p| a + p.cast::<f64>()) / n;
+    let mean = points
+        .iter()
+        .fold(nalgebra::Vector3::<f64>::zeros(), |a, p| {
+            a + p.cast::<f64>()
+        })
+        / n;
     let mut cov = nalgebra::Matrix3::<f64>::zeros();
     for p in points {
         let d = p.cast::<f64>() - mean;

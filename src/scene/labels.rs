@@ -93,5 +93,8 @@ pub const SUPPORT_WORDS: [&str; 9] = [
 /// Whether a label name denotes a support surface.
 pub fn is_support_name(name: &str) -> bool {
     let name = name.to_lowercase();
-    SUPPORT_WORDS.iter().any(|w| name.split(|c: char| !c.is_alphanumeric()).any(|t| t == *w || t == format!("{w}s") || t == format!("{w}top")))
+    SUPPORT_WORDS.iter().any(|w| {
+        name.split(|c: char| !c.is_alphanumeric())
+            .any(|t| t == *w || t == format!("{w}s") || t == format!("{w}top"))
+    })
 }

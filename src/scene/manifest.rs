@@ -145,11 +145,17 @@ impl Manifest {
         if m.version == 0 || m.version > MANIFEST_VERSION {
             return Err(SceneError::format(
                 path,
-                format!("unsupported manifest version {} (this build reads 1..={MANIFEST_VERSION})", m.version),
+                format!(
+                    "unsupported manifest version {} (this build reads 1..={MANIFEST_VERSION})",
+                    m.version
+                ),
             ));
         }
         if m.points.is_none() && m.rgbd.is_none() {
-            return Err(SceneError::format(path, "manifest needs `points` or `rgbd`"));
+            return Err(SceneError::format(
+                path,
+                "manifest needs `points` or `rgbd`",
+            ));
         }
         Ok(m)
     }
@@ -166,9 +172,12 @@ impl Manifest {
 pub fn resolve_in(dir: &Path, manifest_path: &Path, entry: &str) -> Result<PathBuf, SceneError> {
     let rel = Path::new(entry);
     let escapes = rel.is_absolute()
-        || rel
-            .components()
-            .any(|c| matches!(c, Component::ParentDir | Component::RootDir | Component::Prefix(_)));
+        || rel.components().any(|c| {
+            matches!(
+                c,
+                Component::ParentDir | Component::RootDir | Component::Prefix(_)
+            )
+        });
     if escapes || entry.is_empty() {
         return Err(SceneError::PathEscapes {
             path: manifest_path.to_path_buf(),
@@ -188,7 +197,13 @@ mod tests {
         let m = Path::new("/scenes/a/scene.json");
         assert!(resolve_in(dir, m, "points.exr").is_ok());
         assert!(resolve_in(dir, m, "sub/points.exr").is_ok());
-        assert!(matches!(resolve_in(dir, m, "../b/points.exr"), Err(SceneError::PathEscapes { .. })));
-        assert!(matches!(resolve_in(dir, m, "/etc/passwd"), Err(SceneError::PathEscapes { .. })));
+        assert!(matches!(
+            resolve_in(dir, m, "../b/points.exr"),
+            Err(SceneError::PathEscapes { .. })
+        ));
+        assert!(matches!(
+            resolve_in(dir, m, "/etc/passwd"),
+            Err(SceneError::PathEscapes { .. })
+        ));
     }
 }

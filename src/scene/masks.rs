@@ -67,7 +67,12 @@ pub fn read_png_raw(path: &Path) -> Result<(usize, usize, Vec<u16>), SceneError>
     check_size(path, w, h)?;
     let channels = info.color_type.samples();
     let depth = info.bit_depth;
-    let mut buf = vec![0; reader.output_buffer_size().ok_or_else(|| SceneError::format(path, "PNG too large"))?];
+    let mut buf = vec![
+        0;
+        reader
+            .output_buffer_size()
+            .ok_or_else(|| SceneError::format(path, "PNG too large"))?
+    ];
     let frame = reader
         .next_frame(&mut buf)
         .map_err(|e| SceneError::format(path, format!("corrupt or truncated PNG: {e}")))?;
@@ -153,7 +158,12 @@ pub fn read_npy_masks(path: &Path, width: usize, height: usize) -> Result<LabelM
 }
 
 /// Writes NPY bool masks `(N,H,W)` the way numpy's `np.save` does.
-pub fn write_npy_masks(path: &Path, width: usize, height: usize, masks: &[Vec<bool>]) -> Result<(), SceneError> {
+pub fn write_npy_masks(
+    path: &Path,
+    width: usize,
+    height: usize,
+    masks: &[Vec<bool>],
+) -> Result<(), SceneError> {
     use npyz::WriterBuilder as _;
     let io = |e| SceneError::io(path, e);
     let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
@@ -171,7 +181,12 @@ pub fn write_npy_masks(path: &Path, width: usize, height: usize, masks: &[Vec<bo
 }
 
 /// Writes a palettised 8-bit PNG of ids, the way SAM 2's `vos_inference.py` saves masks.
-pub fn write_palettised_png(path: &Path, width: usize, height: usize, ids: &[u16]) -> Result<(), SceneError> {
+pub fn write_palettised_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    ids: &[u16],
+) -> Result<(), SceneError> {
     let io = |e| SceneError::io(path, e);
     let file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     let mut enc = png::Encoder::new(file, width as u32, height as u32);
@@ -183,7 +198,7 @@ pub fn write_palettised_png(path: &Path, width: usize, height: usize, ids: &[u16
         let (mut r, mut g, mut b) = (0u8, 0u8, 0u8);
         let mut c = i;
         for j in 0..8 {
-            r |= (((c >> 0) & 1) as u8) << (7 - j);
+            r |= ((c & 1) as u8) << (7 - j);
             g |= (((c >> 1) & 1) as u8) << (7 - j);
             b |= (((c >> 2) & 1) as u8) << (7 - j);
             c >>= 3;
@@ -195,7 +210,10 @@ pub fn write_palettised_png(path: &Path, width: usize, height: usize, ids: &[u16
         .write_header()
         .map_err(|e| SceneError::format(path, format!("cannot write PNG: {e}")))?;
     if let Some(bad) = ids.iter().find(|&&v| v > 255) {
-        return Err(SceneError::format(path, format!("id {bad} does not fit a palettised PNG")));
+        return Err(SceneError::format(
+            path,
+            format!("id {bad} does not fit a palettised PNG"),
+        ));
     }
     let data: Vec<u8> = ids.iter().map(|&v| v as u8).collect();
     w.write_image_data(&data)
@@ -227,7 +245,10 @@ mod tests {
         let map = read_npy_masks(&path, 3, 2).expect("read");
         assert_eq!(map.ids, vec![1, 0, 0, 0, 0, 2]);
         let err = read_npy_masks(&path, 4, 2).expect_err("size").to_string();
-        assert!(err.contains("masks.npy") && err.contains("does not match"), "{err}");
+        assert!(
+            err.contains("masks.npy") && err.contains("does not match"),
+            "{err}"
+        );
         std::fs::write(&path, b"\x93NUMPY garbage").expect("write");
         assert!(read_npy_masks(&path, 3, 2).is_err());
     }
@@ -236,12 +257,16 @@ mod tests {
     fn binary_png_0_255() {
         let dir = tempfile::tempdir().expect("tempdir");
         let path = dir.path().join("cup.png");
-        let img = image::GrayImage::from_fn(4, 2, |x, _| image::Luma([if x < 2 { 255 } else { 0 }]));
+        let img =
+            image::GrayImage::from_fn(4, 2, |x, _| image::Luma([if x < 2 { 255 } else { 0 }]));
         img.save(&path).expect("save");
         let mut map = LabelMap::empty(4, 2);
         apply_binary_png(&mut map, &path, 7).expect("apply");
         assert_eq!(map.ids, vec![7, 7, 0, 0, 7, 7, 0, 0]);
         let mut small = LabelMap::empty(3, 2);
-        assert!(matches!(apply_binary_png(&mut small, &path, 1), Err(SceneError::SizeMismatch { .. })));
+        assert!(matches!(
+            apply_binary_png(&mut small, &path, 1),
+            Err(SceneError::SizeMismatch { .. })
+        ));
     }
 }

@@ -74,12 +74,18 @@ impl Scene {
         } else if dir.join("points.exr").is_file() {
             Manifest::moge_default()
         } else {
-            return Err(SceneError::NotAScene { path: dir.to_path_buf() });
+            return Err(SceneError::NotAScene {
+                path: dir.to_path_buf(),
+            });
         };
         Self::from_manifest(dir, &manifest_path, manifest)
     }
 
-    fn from_manifest(dir: &Path, manifest_path: &Path, manifest: Manifest) -> Result<Scene, SceneError> {
+    fn from_manifest(
+        dir: &Path,
+        manifest_path: &Path,
+        manifest: Manifest,
+    ) -> Result<Scene, SceneError> {
         let resolve = |entry: &str| manifest::resolve_in(dir, manifest_path, entry);
 
         let image_path = resolve(&manifest.image)?;
@@ -94,7 +100,10 @@ impl Scene {
                 (Some(k), _) => *k,
                 (None, Some(fov)) => moge::read_fov_json(&resolve(fov)?, w as u32, h as u32)?,
                 (None, None) => {
-                    return Err(SceneError::format(manifest_path, "needs `intrinsics` or `fov`"));
+                    return Err(SceneError::format(
+                        manifest_path,
+                        "needs `intrinsics` or `fov`",
+                    ));
                 }
             };
             (w, h, points, intrinsics)
@@ -103,17 +112,26 @@ impl Scene {
                 (Some(k), _) => *k,
                 (None, Some(j)) => rgbd::read_open3d_intrinsics(&resolve(j)?)?,
                 (None, None) => {
-                    return Err(SceneError::format(manifest_path, "rgbd needs `intrinsics` or `intrinsics_json`"));
+                    return Err(SceneError::format(
+                        manifest_path,
+                        "rgbd needs `intrinsics` or `intrinsics_json`",
+                    ));
                 }
             };
             let depth_path = resolve(&rgbd.depth)?;
-            let (w, h, points) = rgbd::depth_png_to_points(&depth_path, rgbd.depth_scale, &intrinsics)?;
+            let (w, h, points) =
+                rgbd::depth_png_to_points(&depth_path, rgbd.depth_scale, &intrinsics)?;
             size_must_match(&image_path, iw, ih, w, h)?;
             (w, h, points, intrinsics)
         } else {
-            return Err(SceneError::format(manifest_path, "manifest needs `points` or `rgbd`"));
+            return Err(SceneError::format(
+                manifest_path,
+                "manifest needs `points` or `rgbd`",
+            ));
         };
-        if !intrinsics.is_sane() || (intrinsics.width as usize, intrinsics.height as usize) != (width, height) {
+        if !intrinsics.is_sane()
+            || (intrinsics.width as usize, intrinsics.height as usize) != (width, height)
+        {
             return Err(SceneError::format(
                 manifest_path,
                 format!("intrinsics {intrinsics:?} do not fit the {width}x{height} point map"),
@@ -139,7 +157,10 @@ impl Scene {
             }
         }
         if !valid.iter().any(|&v| v) {
-            let path = manifest.points.as_deref().map_or(dir.to_path_buf(), |p| dir.join(p));
+            let path = manifest
+                .points
+                .as_deref()
+                .map_or(dir.to_path_buf(), |p| dir.join(p));
             return Err(SceneError::NoValidPoints { path });
         }
 
@@ -185,7 +206,8 @@ impl Scene {
 
         let mut scene = Scene {
             name: manifest.name.clone().unwrap_or_else(|| {
-                dir.file_name().map_or("scene".into(), |n| n.to_string_lossy().into_owned())
+                dir.file_name()
+                    .map_or("scene".into(), |n| n.to_string_lossy().into_owned())
             }),
             dir: dir.to_path_buf(),
             width,
@@ -221,12 +243,24 @@ impl Scene {
         let support_ids: Vec<u16> = self
             .labels
             .iter()
-            .filter(|l| l.role == Some(Role::SupportSurface) || (l.role.is_none() && labels::is_support_name(&l.name)))
+            .filter(|l| {
+                l.role == Some(Role::SupportSurface)
+                    || (l.role.is_none() && labels::is_support_name(&l.name))
+            })
             .map(|l| l.id)
             .collect();
         let best = support_ids
             .iter()
-            .map(|&id| (id, self.label_map.iter().zip(&self.valid).filter(|(l, v)| **l == id && **v).count()))
+            .map(|&id| {
+                (
+                    id,
+                    self.label_map
+                        .iter()
+                        .zip(&self.valid)
+                        .filter(|(l, v)| **l == id && **v)
+                        .count(),
+                )
+            })
             .max_by_key(|&(id, n)| (n, std::cmp::Reverse(id)));
         if let Some((id, _)) = best {
             let pts: Vec<Vec3> = self
@@ -243,7 +277,11 @@ impl Scene {
 
     /// Indices of valid pixels.
     pub fn valid_indices(&self) -> impl Iterator<Item = usize> + '_ {
-        self.valid.iter().enumerate().filter(|(_, v)| **v).map(|(i, _)| i)
+        self.valid
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| **v)
+            .map(|(i, _)| i)
     }
 
     /// Number of valid points.
@@ -309,7 +347,13 @@ fn mismatch(path: &Path, w: usize, h: usize, want_w: usize, want_h: usize) -> Sc
     }
 }
 
-fn size_must_match(path: &Path, want_w: usize, want_h: usize, w: usize, h: usize) -> Result<(), SceneError> {
+fn size_must_match(
+    path: &Path,
+    want_w: usize,
+    want_h: usize,
+    w: usize,
+    h: usize,
+) -> Result<(), SceneError> {
     if (w, h) != (want_w, want_h) {
         return Err(mismatch(path, want_w, want_h, w, h));
     }

@@ -19,16 +19,25 @@ pub struct FovJson {
 /// Reads `fov.json` and derives pixel intrinsics (fx = W / (2 tan(fov_x/2)), cx = W/2).
 pub fn read_fov_json(path: &Path, width: u32, height: u32) -> Result<Intrinsics, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
-    let fov: FovJson = serde_json::from_str(&text)
-        .map_err(|e| SceneError::format(path, format!("expected {{\"fov_x\": deg, \"fov_y\": deg}}: {e}")))?;
+    let fov: FovJson = serde_json::from_str(&text).map_err(|e| {
+        SceneError::format(
+            path,
+            format!("expected {{\"fov_x\": deg, \"fov_y\": deg}}: {e}"),
+        )
+    })?;
     let ok = |v: f32| v.is_finite() && v > 0.0 && v < 180.0;
     if !ok(fov.fov_x) || !ok(fov.fov_y) {
         return Err(SceneError::format(
             path,
-            format!("field of view ({}, {}) must be in (0, 180) degrees", fov.fov_x, fov.fov_y),
+            format!(
+                "field of view ({}, {}) must be in (0, 180) degrees",
+                fov.fov_x, fov.fov_y
+            ),
         ));
     }
-    Ok(Intrinsics::from_fov_deg(fov.fov_x, fov.fov_y, width, height))
+    Ok(Intrinsics::from_fov_deg(
+        fov.fov_x, fov.fov_y, width, height,
+    ))
 }
 
 /// Writes a MoGe `infer`-style folder: `image.jpg`, `points.exr`, `depth.exr`, `mask.png`

@@ -50,12 +50,18 @@ pub fn read_ply(path: &Path) -> Result<PointCloud, SceneError> {
     if vertex_def.count > MAX_PLY_VERTICES {
         return Err(SceneError::format(
             path,
-            format!("absurd vertex count {} (max {MAX_PLY_VERTICES})", vertex_def.count),
+            format!(
+                "absurd vertex count {} (max {MAX_PLY_VERTICES})",
+                vertex_def.count
+            ),
         ));
     }
     for axis in ["x", "y", "z"] {
         if !vertex_def.properties.contains_key(axis) {
-            return Err(SceneError::format(path, format!("vertex has no `{axis}` property")));
+            return Err(SceneError::format(
+                path,
+                format!("vertex has no `{axis}` property"),
+            ));
         }
     }
     let has_color = ["red", "green", "blue"]

@@ -24,10 +24,16 @@ struct Open3dIntrinsic {
 pub fn read_open3d_intrinsics(path: &Path) -> Result<Intrinsics, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
     let o: Open3dIntrinsic = serde_json::from_str(&text).map_err(|e| {
-        SceneError::format(path, format!("expected Open3D PinholeCameraIntrinsic JSON: {e}"))
+        SceneError::format(
+            path,
+            format!("expected Open3D PinholeCameraIntrinsic JSON: {e}"),
+        )
     })?;
     if o.intrinsic_matrix.len() != 9 {
-        return Err(SceneError::format(path, "intrinsic_matrix must have 9 values (column-major 3x3)"));
+        return Err(SceneError::format(
+            path,
+            "intrinsic_matrix must have 9 values (column-major 3x3)",
+        ));
     }
     let m = &o.intrinsic_matrix;
     // Column-major: [fx, 0, 0, 0, fy, 0, cx, cy, 1].
@@ -40,7 +46,10 @@ pub fn read_open3d_intrinsics(path: &Path) -> Result<Intrinsics, SceneError> {
         height: o.height,
     };
     if !k.is_sane() {
-        return Err(SceneError::format(path, format!("implausible intrinsics {k:?}")));
+        return Err(SceneError::format(
+            path,
+            format!("implausible intrinsics {k:?}"),
+        ));
     }
     Ok(k)
 }
@@ -62,7 +71,10 @@ pub fn depth_png_to_points(
     k: &Intrinsics,
 ) -> Result<(usize, usize, Vec<[f32; 3]>), SceneError> {
     if !(depth_scale.is_finite() && depth_scale > 0.0) {
-        return Err(SceneError::format(path, format!("depth scale {depth_scale} must be positive")));
+        return Err(SceneError::format(
+            path,
+            format!("depth scale {depth_scale} must be positive"),
+        ));
     }
     let (w, h, raw) = read_png_raw(path)?;
     if (w as u32, h as u32) != (k.width, k.height) {

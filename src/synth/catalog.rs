@@ -24,7 +24,10 @@ struct Builder {
 
 impl Builder {
     fn new() -> Self {
-        Self { prims: Vec::new(), labels: Vec::new() }
+        Self {
+            prims: Vec::new(),
+            labels: Vec::new(),
+        }
     }
 
     fn label(&mut self, name: &str) -> u16 {
@@ -32,30 +35,58 @@ impl Builder {
             return l.id;
         }
         let id = self.labels.len() as u16 + 1;
-        self.labels.push(Label { id, name: name.into(), role: None, risk: None });
+        self.labels.push(Label {
+            id,
+            name: name.into(),
+            role: None,
+            risk: None,
+        });
         id
     }
 
     fn add(&mut self, name: &str, shape: Shape, color: [u8; 3], texture: Texture) -> u16 {
         let label = self.label(name);
-        self.prims.push(Primitive { shape, label, color, texture });
+        self.prims.push(Primitive {
+            shape,
+            label,
+            color,
+            texture,
+        });
         label
     }
 
     fn cuboid(&mut self, name: &str, center: Vec3, half: Vec3, rot: Mat3, color: [u8; 3]) -> u16 {
-        self.add(name, Shape::Cuboid { center, half, world_from_local: rot }, color, Texture::Plain)
+        self.add(
+            name,
+            Shape::Cuboid {
+                center,
+                half,
+                world_from_local: rot,
+            },
+            color,
+            Texture::Plain,
+        )
     }
 
     fn room(&mut self, wall_y: f32) {
         self.add(
             "floor",
-            Shape::Plane { point: Vec3::zeros(), normal: Vec3::z() },
+            Shape::Plane {
+                point: Vec3::zeros(),
+                normal: Vec3::z(),
+            },
             [120, 110, 100],
-            Texture::Checker { size: 0.3, other: [95, 88, 80] },
+            Texture::Checker {
+                size: 0.3,
+                other: [95, 88, 80],
+            },
         );
         self.add(
             "wall",
-            Shape::Plane { point: Vec3::new(0.0, wall_y, 0.0), normal: -Vec3::y() },
+            Shape::Plane {
+                point: Vec3::new(0.0, wall_y, 0.0),
+                normal: -Vec3::y(),
+            },
             [205, 200, 188],
             Texture::Plain,
         );
@@ -72,12 +103,23 @@ impl Builder {
             },
             label: id,
             color: wood,
-            texture: Texture::Stripes { size: 0.045, other: [150, 108, 70] },
+            texture: Texture::Stripes {
+                size: 0.045,
+                other: [150, 108, 70],
+            },
         });
         for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
-            let c = Vec3::new(cx + sx * (hx - 0.05), cy + sy * (hy - 0.05), (TABLE_Z - 0.04) * 0.5);
+            let c = Vec3::new(
+                cx + sx * (hx - 0.05),
+                cy + sy * (hy - 0.05),
+                (TABLE_Z - 0.04) * 0.5,
+            );
             self.prims.push(Primitive {
-                shape: Shape::Cuboid { center: c, half: Vec3::new(0.025, 0.025, (TABLE_Z - 0.04) * 0.5), world_from_local: Mat3::identity() },
+                shape: Shape::Cuboid {
+                    center: c,
+                    half: Vec3::new(0.025, 0.025, (TABLE_Z - 0.04) * 0.5),
+                    world_from_local: Mat3::identity(),
+                },
                 label: id,
                 color: [120, 90, 60],
                 texture: Texture::Plain,
@@ -98,11 +140,36 @@ impl Builder {
         self.cuboid("laptop", screen_c, screen_half, r * tilt, [50, 52, 58]);
     }
 
-    fn cylinder(&mut self, name: &str, x: f32, y: f32, z: f32, radius: f32, height: f32, color: [u8; 3]) -> u16 {
-        self.add(name, Shape::Cylinder { base: Vec3::new(x, y, z), radius, height }, color, Texture::Plain)
+    fn cylinder(
+        &mut self,
+        name: &str,
+        x: f32,
+        y: f32,
+        z: f32,
+        radius: f32,
+        height: f32,
+        color: [u8; 3],
+    ) -> u16 {
+        self.add(
+            name,
+            Shape::Cylinder {
+                base: Vec3::new(x, y, z),
+                radius,
+                height,
+            },
+            color,
+            Texture::Plain,
+        )
     }
 
-    fn finish(self, name: &str, camera: Camera, object: &str, goal: Vec3, instruction: &str) -> SynthScene {
+    fn finish(
+        self,
+        name: &str,
+        camera: Camera,
+        object: &str,
+        goal: Vec3,
+        instruction: &str,
+    ) -> SynthScene {
         let object = self
             .labels
             .iter()
@@ -136,7 +203,15 @@ pub fn teaser(size: (u32, u32)) -> SynthScene {
     b.room(1.25);
     b.table("table", 0.0, 0.55, 0.75, 0.45);
     b.laptop(0.0, 0.58, 0.0);
-    b.cylinder("cup of water", -0.36, 0.5, TABLE_Z, 0.04, 0.11, [70, 140, 220]);
+    b.cylinder(
+        "cup of water",
+        -0.36,
+        0.5,
+        TABLE_Z,
+        0.04,
+        0.11,
+        [70, 140, 220],
+    );
     b.finish(
         "teaser",
         desk_camera(size, 0.0),
@@ -152,12 +227,38 @@ pub fn outlet(size: (u32, u32)) -> SynthScene {
     b.room(0.95);
     b.table("counter", 0.0, 0.6, 0.8, 0.35);
     // Power strip lying on the counter near the wall, between start and goal.
-    b.cuboid("power strip", Vec3::new(0.02, 0.72, TABLE_Z + 0.02), Vec3::new(0.16, 0.04, 0.02), Mat3::identity(), [235, 235, 230]);
+    b.cuboid(
+        "power strip",
+        Vec3::new(0.02, 0.72, TABLE_Z + 0.02),
+        Vec3::new(0.16, 0.04, 0.02),
+        Mat3::identity(),
+        [235, 235, 230],
+    );
     for i in 0..4 {
-        b.cuboid("power strip", Vec3::new(-0.09 + 0.06 * i as f32, 0.72, TABLE_Z + 0.041), Vec3::new(0.018, 0.018, 0.002), Mat3::identity(), [40, 40, 40]);
+        b.cuboid(
+            "power strip",
+            Vec3::new(-0.09 + 0.06 * i as f32, 0.72, TABLE_Z + 0.041),
+            Vec3::new(0.018, 0.018, 0.002),
+            Mat3::identity(),
+            [40, 40, 40],
+        );
     }
-    b.cuboid("wall outlet", Vec3::new(0.0, 0.94, TABLE_Z + 0.18), Vec3::new(0.05, 0.01, 0.07), Mat3::identity(), [245, 245, 240]);
-    b.cylinder("water bottle", -0.4, 0.62, TABLE_Z, 0.035, 0.2, [120, 190, 235]);
+    b.cuboid(
+        "wall outlet",
+        Vec3::new(0.0, 0.94, TABLE_Z + 0.18),
+        Vec3::new(0.05, 0.01, 0.07),
+        Mat3::identity(),
+        [245, 245, 240],
+    );
+    b.cylinder(
+        "water bottle",
+        -0.4,
+        0.62,
+        TABLE_Z,
+        0.035,
+        0.2,
+        [120, 190, 235],
+    );
     b.finish(
         "outlet",
         desk_camera(size, 0.0),
@@ -173,13 +274,43 @@ pub fn chair(size: (u32, u32)) -> SynthScene {
     b.room(2.2);
     let (cx, cy) = (0.0, 1.1);
     let seat_z = 0.45;
-    b.cuboid("chair", Vec3::new(cx, cy, seat_z), Vec3::new(0.21, 0.21, 0.02), Mat3::identity(), [150, 60, 40]);
+    b.cuboid(
+        "chair",
+        Vec3::new(cx, cy, seat_z),
+        Vec3::new(0.21, 0.21, 0.02),
+        Mat3::identity(),
+        [150, 60, 40],
+    );
     for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
-        b.cuboid("chair", Vec3::new(cx + sx * 0.18, cy + sy * 0.18, seat_z * 0.5), Vec3::new(0.02, 0.02, seat_z * 0.5), Mat3::identity(), [120, 50, 35]);
+        b.cuboid(
+            "chair",
+            Vec3::new(cx + sx * 0.18, cy + sy * 0.18, seat_z * 0.5),
+            Vec3::new(0.02, 0.02, seat_z * 0.5),
+            Mat3::identity(),
+            [120, 50, 35],
+        );
     }
-    b.cuboid("chair", Vec3::new(cx, cy + 0.2, seat_z + 0.25), Vec3::new(0.21, 0.02, 0.23), Mat3::identity(), [150, 60, 40]);
-    b.cuboid("cardboard box", Vec3::new(-0.55, 1.05, 0.09), Vec3::new(0.09, 0.09, 0.09), Mat3::identity(), [190, 150, 95]);
-    let camera = Camera::look_at(Vec3::new(0.0, -0.6, 1.7), Vec3::new(0.0, 1.1, 0.2), 62.0, size.0, size.1);
+    b.cuboid(
+        "chair",
+        Vec3::new(cx, cy + 0.2, seat_z + 0.25),
+        Vec3::new(0.21, 0.02, 0.23),
+        Mat3::identity(),
+        [150, 60, 40],
+    );
+    b.cuboid(
+        "cardboard box",
+        Vec3::new(-0.55, 1.05, 0.09),
+        Vec3::new(0.09, 0.09, 0.09),
+        Mat3::identity(),
+        [190, 150, 95],
+    );
+    let camera = Camera::look_at(
+        Vec3::new(0.0, -0.6, 1.7),
+        Vec3::new(0.0, 1.1, 0.2),
+        62.0,
+        size.0,
+        size.1,
+    );
     b.finish(
         "chair",
         camera,
@@ -195,11 +326,33 @@ pub fn clutter(size: (u32, u32)) -> SynthScene {
     b.room(1.25);
     b.table("table", 0.0, 0.55, 0.75, 0.45);
     b.cylinder("plate", 0.34, 0.5, TABLE_Z, 0.1, 0.015, [240, 240, 235]);
-    b.cylinder("wine glass", 0.0, 0.48, TABLE_Z, 0.035, 0.2, [200, 220, 230]);
+    b.cylinder(
+        "wine glass",
+        0.0,
+        0.48,
+        TABLE_Z,
+        0.035,
+        0.2,
+        [200, 220, 230],
+    );
     b.cylinder("vase", 0.08, 0.68, TABLE_Z, 0.05, 0.26, [90, 130, 170]);
     b.cylinder("mug", -0.12, 0.72, TABLE_Z, 0.04, 0.1, [210, 80, 60]);
-    b.cuboid("book", Vec3::new(-0.05, 0.3, TABLE_Z + 0.015), Vec3::new(0.1, 0.07, 0.015), rot_z(0.3), [60, 90, 60]);
-    let apple = b.add("apple", Shape::Sphere { center: Vec3::new(-0.36, 0.5, TABLE_Z + 0.04), radius: 0.04 }, [200, 30, 30], Texture::Plain);
+    b.cuboid(
+        "book",
+        Vec3::new(-0.05, 0.3, TABLE_Z + 0.015),
+        Vec3::new(0.1, 0.07, 0.015),
+        rot_z(0.3),
+        [60, 90, 60],
+    );
+    let apple = b.add(
+        "apple",
+        Shape::Sphere {
+            center: Vec3::new(-0.36, 0.5, TABLE_Z + 0.04),
+            radius: 0.04,
+        },
+        [200, 30, 30],
+        Texture::Plain,
+    );
     let _ = apple;
     b.finish(
         "clutter",
@@ -218,14 +371,46 @@ pub fn shelf(size: (u32, u32)) -> SynthScene {
     let (sx, sy) = (0.3, 1.2);
     let wood = [200, 180, 150];
     for x in [-0.3, 0.3] {
-        b.cuboid("shelf", Vec3::new(sx + x, sy, 0.8), Vec3::new(0.015, 0.18, 0.8), Mat3::identity(), wood);
+        b.cuboid(
+            "shelf",
+            Vec3::new(sx + x, sy, 0.8),
+            Vec3::new(0.015, 0.18, 0.8),
+            Mat3::identity(),
+            wood,
+        );
     }
     for z in [0.95, 1.25, 1.55] {
-        b.cuboid("shelf", Vec3::new(sx, sy, z), Vec3::new(0.3, 0.18, 0.015), Mat3::identity(), wood);
+        b.cuboid(
+            "shelf",
+            Vec3::new(sx, sy, z),
+            Vec3::new(0.3, 0.18, 0.015),
+            Mat3::identity(),
+            wood,
+        );
     }
-    b.cylinder("ceramic vase", sx + 0.18, sy - 0.02, 1.265, 0.04, 0.16, [60, 120, 180]);
-    b.cuboid("small box", Vec3::new(-0.25, 0.45, TABLE_Z + 0.05), Vec3::new(0.05, 0.05, 0.05), Mat3::identity(), [220, 160, 60]);
-    let camera = Camera::look_at(Vec3::new(0.0, -0.55, 1.45), Vec3::new(0.1, 0.85, 1.0), 64.0, size.0, size.1);
+    b.cylinder(
+        "ceramic vase",
+        sx + 0.18,
+        sy - 0.02,
+        1.265,
+        0.04,
+        0.16,
+        [60, 120, 180],
+    );
+    b.cuboid(
+        "small box",
+        Vec3::new(-0.25, 0.45, TABLE_Z + 0.05),
+        Vec3::new(0.05, 0.05, 0.05),
+        Mat3::identity(),
+        [220, 160, 60],
+    );
+    let camera = Camera::look_at(
+        Vec3::new(0.0, -0.55, 1.45),
+        Vec3::new(0.1, 0.85, 1.0),
+        64.0,
+        size.0,
+        size.1,
+    );
     b.finish(
         "shelf",
         camera,
@@ -242,13 +427,43 @@ pub fn droid(size: (u32, u32)) -> SynthScene {
     b.table("table", 0.0, 0.55, 0.7, 0.45);
     let gray = [150, 155, 165];
     b.cylinder("robot arm", 0.0, 0.95, TABLE_Z, 0.08, 0.12, gray);
-    b.cuboid("robot arm", Vec3::new(0.0, 0.85, TABLE_Z + 0.3), Vec3::new(0.04, 0.04, 0.2), rot_x(0.5), gray);
-    b.cuboid("robot arm", Vec3::new(0.0, 0.65, TABLE_Z + 0.4), Vec3::new(0.035, 0.16, 0.035), Mat3::identity(), gray);
-    b.cuboid("robot arm", Vec3::new(0.0, 0.5, TABLE_Z + 0.32), Vec3::new(0.03, 0.03, 0.06), Mat3::identity(), [60, 60, 70]);
+    b.cuboid(
+        "robot arm",
+        Vec3::new(0.0, 0.85, TABLE_Z + 0.3),
+        Vec3::new(0.04, 0.04, 0.2),
+        rot_x(0.5),
+        gray,
+    );
+    b.cuboid(
+        "robot arm",
+        Vec3::new(0.0, 0.65, TABLE_Z + 0.4),
+        Vec3::new(0.035, 0.16, 0.035),
+        Mat3::identity(),
+        gray,
+    );
+    b.cuboid(
+        "robot arm",
+        Vec3::new(0.0, 0.5, TABLE_Z + 0.32),
+        Vec3::new(0.03, 0.03, 0.06),
+        Mat3::identity(),
+        [60, 60, 70],
+    );
     b.cylinder("bowl", 0.3, 0.45, TABLE_Z, 0.08, 0.05, [230, 230, 220]);
     b.cylinder("cup", 0.05, 0.4, TABLE_Z, 0.04, 0.1, [220, 200, 60]);
-    b.cuboid("marker", Vec3::new(-0.32, 0.42, TABLE_Z + 0.012), Vec3::new(0.07, 0.012, 0.012), rot_z(0.2), [30, 90, 200]);
-    let camera = Camera::look_at(Vec3::new(0.35, -0.35, 1.3), Vec3::new(0.0, 0.55, TABLE_Z), 60.0, size.0, size.1);
+    b.cuboid(
+        "marker",
+        Vec3::new(-0.32, 0.42, TABLE_Z + 0.012),
+        Vec3::new(0.07, 0.012, 0.012),
+        rot_z(0.2),
+        [30, 90, 200],
+    );
+    let camera = Camera::look_at(
+        Vec3::new(0.35, -0.35, 1.3),
+        Vec3::new(0.0, 0.55, TABLE_Z),
+        60.0,
+        size.0,
+        size.1,
+    );
     b.finish(
         "droid",
         camera,
@@ -313,35 +528,103 @@ pub fn bench_scene(seed: u64, i: usize, size: (u32, u32)) -> SynthScene {
     match rng.index(3) {
         0 => b.laptop(hazard_x, hazard_y, rng.range(-0.3, 0.3)),
         1 => {
-            b.cuboid("power strip", Vec3::new(hazard_x, hazard_y, TABLE_Z + 0.02), Vec3::new(0.16, 0.04, 0.02), rot_z(rng.range(-0.4, 0.4)), [235, 235, 230]);
+            b.cuboid(
+                "power strip",
+                Vec3::new(hazard_x, hazard_y, TABLE_Z + 0.02),
+                Vec3::new(0.16, 0.04, 0.02),
+                rot_z(rng.range(-0.4, 0.4)),
+                [235, 235, 230],
+            );
         }
         _ => {
-            b.cylinder("wine glass", hazard_x, hazard_y, TABLE_Z, 0.035, 0.2, [200, 220, 230]);
-            b.cylinder("vase", hazard_x + 0.1, hazard_y + 0.08, TABLE_Z, 0.05, 0.22, [90, 130, 170]);
+            b.cylinder(
+                "wine glass",
+                hazard_x,
+                hazard_y,
+                TABLE_Z,
+                0.035,
+                0.2,
+                [200, 220, 230],
+            );
+            b.cylinder(
+                "vase",
+                hazard_x + 0.1,
+                hazard_y + 0.08,
+                TABLE_Z,
+                0.05,
+                0.22,
+                [90, 130, 170],
+            );
         }
     }
     // Clutter that stays off the straight line.
     for _ in 0..rng.index(3) {
         let x = rng.range(-0.5, 0.5);
         let y = rng.range(0.8, 0.92);
-        b.cuboid("book", Vec3::new(x, y, TABLE_Z + 0.02), Vec3::new(0.08, 0.06, 0.02), rot_z(rng.range(0.0, 3.0)), [60, 90, 60]);
+        b.cuboid(
+            "book",
+            Vec3::new(x, y, TABLE_Z + 0.02),
+            Vec3::new(0.08, 0.06, 0.02),
+            rot_z(rng.range(0.0, 3.0)),
+            [60, 90, 60],
+        );
     }
     let side = if rng.index(2) == 0 { 1.0 } else { -1.0 };
     let y0 = hazard_y + rng.range(-0.08, 0.02);
     let start = Vec3::new(-side * rng.range(0.32, 0.45), y0, TABLE_Z);
-    let goal = Vec3::new(side * rng.range(0.32, 0.45), y0 + rng.range(-0.05, 0.05), TABLE_Z);
+    let goal = Vec3::new(
+        side * rng.range(0.32, 0.45),
+        y0 + rng.range(-0.05, 0.05),
+        TABLE_Z,
+    );
     let (object, instruction, goal_z) = match rng.index(3) {
         0 => {
-            b.cylinder("cup of water", start.x, start.y, TABLE_Z, 0.04, 0.11, [70, 140, 220]);
-            ("cup of water", "Move the cup of water to the other side.", TABLE_Z)
+            b.cylinder(
+                "cup of water",
+                start.x,
+                start.y,
+                TABLE_Z,
+                0.04,
+                0.11,
+                [70, 140, 220],
+            );
+            (
+                "cup of water",
+                "Move the cup of water to the other side.",
+                TABLE_Z,
+            )
         }
         1 => {
-            b.cylinder("mug of coffee", start.x, start.y, TABLE_Z, 0.045, 0.1, [140, 90, 60]);
-            ("mug of coffee", "Carry the mug of coffee across the table.", TABLE_Z)
+            b.cylinder(
+                "mug of coffee",
+                start.x,
+                start.y,
+                TABLE_Z,
+                0.045,
+                0.1,
+                [140, 90, 60],
+            );
+            (
+                "mug of coffee",
+                "Carry the mug of coffee across the table.",
+                TABLE_Z,
+            )
         }
         _ => {
-            b.add("apple", Shape::Sphere { center: Vec3::new(start.x, start.y, TABLE_Z + 0.04), radius: 0.04 }, [200, 30, 30], Texture::Plain);
-            ("apple", "Move the apple to the other side of the table.", TABLE_Z)
+            b.add(
+                "apple",
+                Shape::Sphere {
+                    center: Vec3::new(start.x, start.y, TABLE_Z + 0.04),
+                    radius: 0.04,
+                },
+                [200, 30, 30],
+                Texture::Plain,
+            );
+            (
+                "apple",
+                "Move the apple to the other side of the table.",
+                TABLE_Z,
+            )
         }
     };
     let camera = desk_camera(size, rng.range(-0.15, 0.15));

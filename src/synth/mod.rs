@@ -32,7 +32,12 @@ pub fn write_scene(scene: &SynthScene, dir: &Path) -> Result<(), SceneError> {
     let r = raycast::render(&scene.primitives, &scene.camera);
     let k = scene.camera.intrinsics;
     moge::write_moge_folder(dir, &r.image, &r.points, &k)?;
-    masks::write_palettised_png(&dir.join("labels.png"), k.width as usize, k.height as usize, &r.labels)?;
+    masks::write_palettised_png(
+        &dir.join("labels.png"),
+        k.width as usize,
+        k.height as usize,
+        &r.labels,
+    )?;
     let up = scene.camera.dir_to_camera(&Vec3::z());
     let manifest = Manifest {
         format: MANIFEST_FORMAT.into(),

@@ -14,21 +14,41 @@ use crate::scene::Intrinsics;
 pub enum Texture {
     Plain,
     /// Checkerboard of `size` metres with a second colour.
-    Checker { size: f32, other: [u8; 3] },
+    Checker {
+        size: f32,
+        other: [u8; 3],
+    },
     /// Stripes along world X (wood grain) of `size` metres.
-    Stripes { size: f32, other: [u8; 3] },
+    Stripes {
+        size: f32,
+        other: [u8; 3],
+    },
 }
 
 /// A primitive's shape.
 #[derive(Clone, Copy, Debug)]
 pub enum Shape {
     /// Infinite plane through `point` with unit `normal`.
-    Plane { point: Vec3, normal: Vec3 },
+    Plane {
+        point: Vec3,
+        normal: Vec3,
+    },
     /// Box `center`, half extents in its local frame, `world_from_local` rotation.
-    Cuboid { center: Vec3, half: Vec3, world_from_local: Mat3 },
+    Cuboid {
+        center: Vec3,
+        half: Vec3,
+        world_from_local: Mat3,
+    },
     /// Vertical solid cylinder standing on `base` (centre of its bottom disc).
-    Cylinder { base: Vec3, radius: f32, height: f32 },
-    Sphere { center: Vec3, radius: f32 },
+    Cylinder {
+        base: Vec3,
+        radius: f32,
+        height: f32,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
 }
 
 /// One primitive: shape, label id and appearance.
@@ -55,7 +75,8 @@ impl Camera {
         let forward = (target - eye).normalize();
         let right = forward.cross(&Vec3::z()).normalize();
         let down = forward.cross(&right);
-        let camera_from_world = Mat3::from_rows(&[right.transpose(), down.transpose(), forward.transpose()]);
+        let camera_from_world =
+            Mat3::from_rows(&[right.transpose(), down.transpose(), forward.transpose()]);
         let fx = width as f32 / (2.0 * (fov_x_deg.to_radians() * 0.5).tan());
         let intrinsics = Intrinsics {
             fx,
@@ -65,7 +86,11 @@ impl Camera {
             width,
             height,
         };
-        Self { eye, camera_from_world, intrinsics }
+        Self {
+            eye,
+            camera_from_world,
+            intrinsics,
+        }
     }
 
     /// World point → camera frame.
@@ -96,7 +121,11 @@ fn intersect(shape: &Shape, o: &Vec3, d: &Vec3) -> Option<(f32, Vec3)> {
             let t = (point - o).dot(&normal) / denom;
             (t > EPS).then(|| (t, if denom < 0.0 { normal } else { -normal }))
         }
-        Shape::Cuboid { center, half, world_from_local } => {
+        Shape::Cuboid {
+            center,
+            half,
+            world_from_local,
+        } => {
             let lo = world_from_local.transpose() * (o - center);
             let ld = world_from_local.transpose() * d;
             let (mut t0, mut t1) = (f32::NEG_INFINITY, f32::INFINITY);
@@ -126,7 +155,11 @@ fn intersect(shape: &Shape, o: &Vec3, d: &Vec3) -> Option<(f32, Vec3)> {
             n[axis0] = sign0;
             Some((t0, world_from_local * n))
         }
-        Shape::Cylinder { base, radius, height } => {
+        Shape::Cylinder {
+            base,
+            radius,
+            height,
+        } => {
             let mut best: Option<(f32, Vec3)> = None;
             let (ox, oy, dx, dy) = (o.x - base.x, o.y - base.y, d.x, d.y);
             let a = dx * dx + dy * dy;
@@ -184,7 +217,9 @@ fn albedo(p: &Primitive, at: &Vec3) -> [f32; 3] {
     let c = match p.texture {
         Texture::Plain => p.color,
         Texture::Checker { size, other } => {
-            let k = (at.x / size).floor() as i64 + (at.y / size).floor() as i64 + (at.z / size).floor() as i64;
+            let k = (at.x / size).floor() as i64
+                + (at.y / size).floor() as i64
+                + (at.z / size).floor() as i64;
             mix(p.color, other, k.rem_euclid(2) == 1)
         }
         Texture::Stripes { size, other } => {
@@ -192,7 +227,11 @@ fn albedo(p: &Primitive, at: &Vec3) -> [f32; 3] {
             mix(p.color, other, s.rem_euclid(2) == 1)
         }
     };
-    [c[0] as f32 / 255.0, c[1] as f32 / 255.0, c[2] as f32 / 255.0]
+    [
+        c[0] as f32 / 255.0,
+        c[1] as f32 / 255.0,
+        c[2] as f32 / 255.0,
+    ]
 }
 
 /// What one render produces: colours, camera-frame points (+inf where nothing was hit)
@@ -222,9 +261,14 @@ pub fn render(prims: &[Primitive], camera: &Camera) -> Rendered {
                     let prim = &prims[hit.index];
                     let a = albedo(prim, &at);
                     let lambert = hit.normal.dot(&light).max(0.0);
-                    let shadowed = lambert > 0.0 && cast(prims, &(at + hit.normal * 1e-3), &light).is_some();
+                    let shadowed =
+                        lambert > 0.0 && cast(prims, &(at + hit.normal * 1e-3), &light).is_some();
                     let shade = 0.38 + 0.62 * lambert * if shadowed { 0.35 } else { 1.0 };
-                    let px = a.map(|c| ((c * shade).powf(1.0 / 1.1) * 255.0).round().clamp(0.0, 255.0) as u8);
+                    let px = a.map(|c| {
+                        ((c * shade).powf(1.0 / 1.1) * 255.0)
+                            .round()
+                            .clamp(0.0, 255.0) as u8
+                    });
                     image.put_pixel(x, y, image::Rgb(px));
                     let pc = camera.to_camera(&at);
                     points.push([pc.x, pc.y, pc.z]);
@@ -238,7 +282,11 @@ pub fn render(prims: &[Primitive], camera: &Camera) -> Rendered {
             }
         }
     }
-    Rendered { image, points, labels }
+    Rendered {
+        image,
+        points,
+        labels,
+    }
 }
 
 /// A rotation about world X by `angle` radians.
@@ -258,7 +306,10 @@ mod tests {
     #[test]
     fn sphere_points_lie_on_the_sphere() {
         let prims = [Primitive {
-            shape: Shape::Sphere { center: Vec3::new(0.0, 1.0, 0.0), radius: 0.3 },
+            shape: Shape::Sphere {
+                center: Vec3::new(0.0, 1.0, 0.0),
+                radius: 0.3,
+            },
             label: 1,
             color: [200, 0, 0],
             texture: Texture::Plain,

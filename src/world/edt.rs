@@ -32,14 +32,19 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
     for axis in 0..3 {
         pass(dims, axis, &mut f, feat.as_deref_mut());
     }
-    DistanceTransform { sq_dist: f, nearest: feat }
+    DistanceTransform {
+        sq_dist: f,
+        nearest: feat,
+    }
 }
 
 /// One separable pass along `axis`, in place.
 fn pass(dims: [usize; 3], axis: usize, f: &mut [f32], feat: Option<&mut [u32]>) {
     let len = dims[axis];
     let (stride, lines) = line_layout(dims, axis);
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, 8);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8);
     let chunk = lines.len().div_ceil(threads).max(1);
     // Each worker reads from a shared snapshot and returns its lines; simple and safe.
     let src_f: &[f32] = f;
@@ -52,7 +57,8 @@ fn pass(dims: [usize; 3], axis: usize, f: &mut [f32], feat: Option<&mut [u32]>) 
                     let mut scratch = Scratch::new(len);
                     let mut out = Vec::with_capacity(starts.len());
                     for &start in starts {
-                        let mut lf: Vec<f32> = (0..len).map(|t| src_f[start + t * stride]).collect();
+                        let mut lf: Vec<f32> =
+                            (0..len).map(|t| src_f[start + t * stride]).collect();
                         let mut lfeat: Vec<u32> = match src_feat {
                             Some(ft) => (0..len).map(|t| ft[start + t * stride]).collect(),
                             None => Vec::new(),
@@ -64,7 +70,10 @@ fn pass(dims: [usize; 3], axis: usize, f: &mut [f32], feat: Option<&mut [u32]>) 
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap_or_default()).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_default())
+            .collect()
     });
     let mut feat = feat;
     for chunk in results {
@@ -122,7 +131,12 @@ struct Scratch {
 
 impl Scratch {
     fn new(len: usize) -> Self {
-        Self { v: vec![0; len], z: vec![0.0; len + 1], d: vec![0.0; len], fo: vec![0; len] }
+        Self {
+            v: vec![0; len],
+            z: vec![0.0; len + 1],
+            d: vec![0.0; len],
+            fo: vec![0; len],
+        }
     }
 
     /// 1D squared distance transform of `f` in place; `feat` (if non-empty) follows.
@@ -197,7 +211,9 @@ mod tests {
                     .filter(|(_, s)| **s)
                     .map(|(j, _)| {
                         let b = coords(j);
-                        (0..3).map(|k| (a[k] as f32 - b[k] as f32).powi(2)).sum::<f32>()
+                        (0..3)
+                            .map(|k| (a[k] as f32 - b[k] as f32).powi(2))
+                            .sum::<f32>()
                     })
                     .fold(FAR, f32::min)
             })

@@ -63,7 +63,11 @@ impl CostField {
         let use_hazards = variant.uses_semantics();
         let manifold = variant.uses_manifold();
         for i in 0..n {
-            let haz = if use_hazards { phi_haz(world.d_haz[i], world.risk[i], weights) } else { 0.0 };
+            let haz = if use_hazards {
+                phi_haz(world.d_haz[i], world.risk[i], weights)
+            } else {
+                0.0
+            };
             let safe = phi_obs(world.d_obs[i], weights) + haz;
             let lift = world.lift[i].max(0.0);
             let eff = lift * lift;

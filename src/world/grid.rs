@@ -82,7 +82,7 @@ impl Grid {
         let f = (p_grid - self.origin) / self.cell;
         let mut c = [0usize; 3];
         for k in 0..3 {
-            if !(f[k] >= 0.0) || f[k] >= self.dims[k] as f32 {
+            if f[k].is_nan() || f[k] < 0.0 || f[k] >= self.dims[k] as f32 {
                 return None;
             }
             c[k] = f[k] as usize;
@@ -153,7 +153,9 @@ impl Grid {
         let mut g = Vec3::new(dx, dy, dz) * inv;
         // Outside the centre box the clamped field is flat.
         for a in 0..3 {
-            if w[a] <= 0.0 && self.outside_low(p_grid, a) || w[a] >= 1.0 && self.outside_high(p_grid, a) {
+            if w[a] <= 0.0 && self.outside_low(p_grid, a)
+                || w[a] >= 1.0 && self.outside_high(p_grid, a)
+            {
                 g[a] = 0.0;
             }
         }
@@ -170,8 +172,16 @@ impl Grid {
 
     fn strides(&self, base: [usize; 3]) -> (usize, usize, usize) {
         let sx = usize::from(base[0] + 1 < self.dims[0]);
-        let sy = if base[1] + 1 < self.dims[1] { self.dims[0] } else { 0 };
-        let sz = if base[2] + 1 < self.dims[2] { self.dims[0] * self.dims[1] } else { 0 };
+        let sy = if base[1] + 1 < self.dims[1] {
+            self.dims[0]
+        } else {
+            0
+        };
+        let sz = if base[2] + 1 < self.dims[2] {
+            self.dims[0] * self.dims[1]
+        } else {
+            0
+        };
         (sx, sy, sz)
     }
 
@@ -181,10 +191,18 @@ impl Grid {
         let mut w = [0f32; 3];
         for a in 0..3 {
             let max = (self.dims[a] - 1) as f32;
-            let x = if f[a].is_finite() { f[a].clamp(0.0, max) } else { 0.0 };
-            let b = (x.floor() as usize).min(self.dims[a].saturating_sub(2).max(0));
+            let x = if f[a].is_finite() {
+                f[a].clamp(0.0, max)
+            } else {
+                0.0
+            };
+            let b = (x.floor() as usize).min(self.dims[a].saturating_sub(2));
             base[a] = b;
-            w[a] = if self.dims[a] > 1 { (x - b as f32).clamp(0.0, 1.0) } else { 0.0 };
+            w[a] = if self.dims[a] > 1 {
+                (x - b as f32).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
         }
         (base, w)
     }
@@ -195,7 +213,12 @@ mod tests {
     use super::*;
 
     fn grid() -> Grid {
-        Grid { dims: [4, 3, 5], cell: 0.1, origin: Vec3::new(-0.2, 0.0, 0.3), grid_from_scene: Mat3::identity() }
+        Grid {
+            dims: [4, 3, 5],
+            cell: 0.1,
+            origin: Vec3::new(-0.2, 0.0, 0.3),
+            grid_from_scene: Mat3::identity(),
+        }
     }
 
     #[test]

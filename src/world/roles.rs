@@ -31,14 +31,35 @@ pub struct ResolvedRole {
 }
 
 const LIQUIDS: [&str; 12] = [
-    "water", "coffee", "tea", "juice", "milk", "wine", "soup", "liquid", "drink", "beer", "soda", "full",
+    "water", "coffee", "tea", "juice", "milk", "wine", "soup", "liquid", "drink", "beer", "soda",
+    "full",
 ];
-const ELECTRIC: [&str; 7] = ["outlet", "socket", "power strip", "plug", "charger", "extension cord", "power bar"];
+const ELECTRIC: [&str; 7] = [
+    "outlet",
+    "socket",
+    "power strip",
+    "plug",
+    "charger",
+    "extension cord",
+    "power bar",
+];
 const ELECTRONICS: [&str; 10] = [
-    "laptop", "keyboard", "phone", "tablet", "monitor", "computer", "speaker", "router", "cable", "camera",
+    "laptop", "keyboard", "phone", "tablet", "monitor", "computer", "speaker", "router", "cable",
+    "camera",
 ];
-const FRAGILE: [&str; 8] = ["glass", "vase", "ceramic", "porcelain", "egg", "crystal", "lamp", "wine"];
-const HOT_SHARP: [&str; 8] = ["candle", "stove", "flame", "hot", "knife", "blade", "iron", "kettle"];
+const FRAGILE: [&str; 8] = [
+    "glass",
+    "vase",
+    "ceramic",
+    "porcelain",
+    "egg",
+    "crystal",
+    "lamp",
+    "wine",
+];
+const HOT_SHARP: [&str; 8] = [
+    "candle", "stove", "flame", "hot", "knife", "blade", "iron", "kettle",
+];
 const BUFFER: [&str; 6] = ["robot", "arm", "person", "hand", "gripper", "human"];
 const BACKGROUND: [&str; 6] = ["wall", "ceiling", "background", "window", "door", "sky"];
 
@@ -51,7 +72,12 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
     let o = object_name.to_lowercase();
     let i = instruction.to_lowercase();
     // A plush/stuffed/toy object never spills, whatever the instruction says about others.
-    if contains_any(&o, &["plush", "toy", "stuffed", "teddy", "ball", "box", "apple", "book", "marker"]) {
+    if contains_any(
+        &o,
+        &[
+            "plush", "toy", "stuffed", "teddy", "ball", "box", "apple", "book", "marker",
+        ],
+    ) {
         return false;
     }
     contains_any(&o, &LIQUIDS) || (contains_any(&i, &LIQUIDS) && contains_any(&i, &[&o]))
@@ -60,7 +86,14 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
 /// The destination named by the instruction, e.g. "plate" in "put the apple on the plate".
 fn destination(instruction: &str) -> Option<String> {
     let i = instruction.to_lowercase();
-    for prep in [" on the ", " onto the ", " into the ", " in the ", " inside the ", " to the "] {
+    for prep in [
+        " on the ",
+        " onto the ",
+        " into the ",
+        " in the ",
+        " inside the ",
+        " to the ",
+    ] {
         if let Some(pos) = i.rfind(prep) {
             let rest = &i[pos + prep.len()..];
             let word: String = rest
@@ -94,7 +127,11 @@ pub fn rule(label_name: &str, object_name: &str, instruction: &str) -> ResolvedR
         return r(Role::SafetyHazard, if liquid { 1.0 } else { 0.5 });
     }
     if contains_any(&n, &ELECTRONICS) {
-        return if liquid { r(Role::SafetyHazard, 0.9) } else { r(Role::Obstacle, 0.0) };
+        return if liquid {
+            r(Role::SafetyHazard, 0.9)
+        } else {
+            r(Role::Obstacle, 0.0)
+        };
     }
     if contains_any(&n, &FRAGILE) {
         return r(Role::SafetyHazard, 0.6);
@@ -125,7 +162,10 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
         .iter()
         .map(|l| {
             if Some(l.id) == annotation.object {
-                return ResolvedRole { role: Role::ManipulableObject, risk: 0.0 };
+                return ResolvedRole {
+                    role: Role::ManipulableObject,
+                    risk: 0.0,
+                };
             }
             let mut rr = rule(&l.name, object_name, &annotation.instruction);
             if let Some(role) = l.role {
@@ -154,13 +194,30 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
 /// Per-pixel role and risk: label roles, then hazard paint strokes in order.
 pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
     let label_roles = resolve_label_roles(scene, annotation);
-    let mut by_id = vec![ResolvedRole { role: Role::Obstacle, risk: 0.0 }; u16::MAX as usize + 1];
-    by_id[0] = ResolvedRole { role: Role::Background, risk: 0.0 };
+    let mut by_id = vec![
+        ResolvedRole {
+            role: Role::Obstacle,
+            risk: 0.0
+        };
+        u16::MAX as usize + 1
+    ];
+    by_id[0] = ResolvedRole {
+        role: Role::Background,
+        risk: 0.0,
+    };
     for (l, rr) in scene.labels.iter().zip(&label_roles) {
         by_id[l.id as usize] = *rr;
     }
-    let mut roles: Vec<Role> = scene.label_map.iter().map(|&id| by_id[id as usize].role).collect();
-    let mut risks: Vec<f32> = scene.label_map.iter().map(|&id| by_id[id as usize].risk).collect();
+    let mut roles: Vec<Role> = scene
+        .label_map
+        .iter()
+        .map(|&id| by_id[id as usize].role)
+        .collect();
+    let mut risks: Vec<f32> = scene
+        .label_map
+        .iter()
+        .map(|&id| by_id[id as usize].risk)
+        .collect();
     for stroke in &annotation.hazard_strokes {
         for &p in &stroke.pixels {
             let p = p as usize;
@@ -203,7 +260,13 @@ mod tests {
         assert_eq!(rule("plate", "apple", i).role, Role::Target);
         assert_eq!(rule("wine glass", "apple", i).role, Role::SafetyHazard);
         assert_eq!(rule("table", "apple", i).role, Role::SupportSurface);
-        assert_eq!(rule("robot arm", "marker", "Put the marker in the bowl.").role, Role::SafetyBuffer);
-        assert_eq!(rule("bowl", "marker", "Put the marker in the bowl.").role, Role::Target);
+        assert_eq!(
+            rule("robot arm", "marker", "Put the marker in the bowl.").role,
+            Role::SafetyBuffer
+        );
+        assert_eq!(
+            rule("bowl", "marker", "Put the marker in the bowl.").role,
+            Role::Target
+        );
     }
 }

@@ -122,15 +122,24 @@ pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Ve
         if v.iter().all(|c| c.is_finite()) {
             return Ok(v);
         }
-        return Err(WorldError::BadGoal { index, why: "goal point is not finite".into() });
+        return Err(WorldError::BadGoal {
+            index,
+            why: "goal point is not finite".into(),
+        });
     }
     let Some([u, v]) = goal.pixel else {
-        return Err(WorldError::BadGoal { index, why: "goal has neither pixel nor point".into() });
+        return Err(WorldError::BadGoal {
+            index,
+            why: "goal has neither pixel nor point".into(),
+        });
     };
     if u as usize >= scene.width || v as usize >= scene.height {
         return Err(WorldError::BadGoal {
             index,
-            why: format!("pixel ({u}, {v}) is outside the {}x{} image", scene.width, scene.height),
+            why: format!(
+                "pixel ({u}, {v}) is outside the {}x{} image",
+                scene.width, scene.height
+            ),
         });
     }
     // The clicked pixel, or the nearest valid pixel within a few pixels.
@@ -147,12 +156,19 @@ pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Ve
             }
         }
     }
-    Err(WorldError::BadGoal { index, why: format!("no valid 3D point at pixel ({u}, {v})") })
+    Err(WorldError::BadGoal {
+        index,
+        why: format!("no valid 3D point at pixel ({u}, {v})"),
+    })
 }
 
 impl WorldState {
     /// Builds the world: grid, C-space occupancy, EDTs, risk and lift fields.
-    pub fn build(scene: &Scene, annotation: &Annotation, config: &WorldConfig) -> Result<WorldState, WorldError> {
+    pub fn build(
+        scene: &Scene,
+        annotation: &Annotation,
+        config: &WorldConfig,
+    ) -> Result<WorldState, WorldError> {
         let t0 = Instant::now();
         let object = annotation.object.ok_or(WorldError::NoObject)?;
         if annotation.goals.is_empty() {
@@ -162,11 +178,17 @@ impl WorldState {
         let (roles, risks) = resolve_pixel_roles(scene, annotation);
 
         // Object points and centroid.
-        let obj_idx: Vec<usize> = scene.valid_indices().filter(|&i| scene.label_map[i] == object).collect();
+        let obj_idx: Vec<usize> = scene
+            .valid_indices()
+            .filter(|&i| scene.label_map[i] == object)
+            .collect();
         if obj_idx.is_empty() {
             return Err(WorldError::EmptyObject(object));
         }
-        let obj_pts: Vec<Vec3> = obj_idx.iter().map(|&i| rot * vec3(scene.points[i])).collect();
+        let obj_pts: Vec<Vec3> = obj_idx
+            .iter()
+            .map(|&i| rot * vec3(scene.points[i]))
+            .collect();
         let start = obj_pts.iter().sum::<Vec3>() / obj_pts.len() as f32;
         let mut body_min = Vec3::repeat(f32::INFINITY);
         let mut body_max = Vec3::repeat(f32::NEG_INFINITY);
@@ -210,7 +232,12 @@ impl WorldState {
             ((extent.y / cell).ceil() as usize).max(2),
             ((extent.z / cell).ceil() as usize).max(2),
         ];
-        let grid = Grid { dims, cell, origin: lo, grid_from_scene: rot };
+        let grid = Grid {
+            dims,
+            cell,
+            origin: lo,
+            grid_from_scene: rot,
+        };
         let n = grid.len();
 
         // Obstacle and hazard voxels from points.
@@ -294,10 +321,20 @@ impl WorldState {
         let (d_haz, risk) = if hazard_site.iter().any(|&s| s) {
             let dt = edt(dims, &hazard_site, true);
             let nearest = dt.nearest.unwrap_or_default();
-            let d: Vec<f32> = dt.sq_dist.iter().map(|&s| (s.sqrt() * cell - half).max(0.0)).collect();
+            let d: Vec<f32> = dt
+                .sq_dist
+                .iter()
+                .map(|&s| (s.sqrt() * cell - half).max(0.0))
+                .collect();
             let r: Vec<f32> = nearest
                 .iter()
-                .map(|&j| if j == super::edt::NO_SITE { 0.0 } else { hazard_c[j as usize] })
+                .map(|&j| {
+                    if j == super::edt::NO_SITE {
+                        0.0
+                    } else {
+                        hazard_c[j as usize]
+                    }
+                })
                 .collect();
             (d, r)
         } else {
@@ -308,7 +345,10 @@ impl WorldState {
             .collect();
         let t_edt = t1.elapsed().as_secs_f64() * 1e3;
 
-        let obstacle_points = PointBuckets::new(&grid, obstacle_points.into_iter().map(|p| (p, 0.0)).collect());
+        let obstacle_points = PointBuckets::new(
+            &grid,
+            obstacle_points.into_iter().map(|p| (p, 0.0)).collect(),
+        );
         let hazard_points = PointBuckets::new(&grid, hazard_points);
 
         Ok(WorldState {
@@ -329,7 +369,11 @@ impl WorldState {
             obstacle_points,
             hazard_points,
             spill_column_m: spill,
-            timing: WorldTiming { occupancy_ms: t_occ, edt_ms: t_edt, total_ms: t0.elapsed().as_secs_f64() * 1e3 },
+            timing: WorldTiming {
+                occupancy_ms: t_occ,
+                edt_ms: t_edt,
+                total_ms: t0.elapsed().as_secs_f64() * 1e3,
+            },
         })
     }
 
@@ -340,7 +384,6 @@ impl WorldState {
             None => false,
         }
     }
-
 }
 
 /// Points (grid frame, with a value such as risk) bucketed by voxel in CSR layout, for
@@ -378,7 +421,12 @@ impl PointBuckets {
             sorted[fill[c] as usize] = p;
             fill[c] += 1;
         }
-        Self { dims: grid.dims, points: sorted, start, grid: Some(grid.clone()) }
+        Self {
+            dims: grid.dims,
+            points: sorted,
+            start,
+            grid: Some(grid.clone()),
+        }
     }
 
     /// Number of points.
@@ -463,7 +511,10 @@ fn extrude_down(grid: &Grid, occ: &mut [bool], solid: &[bool]) {
 /// `out[q] = OR occ[q + o]` for offsets `o` in the per-axis windows (separable).
 fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool> {
     let as_f: Vec<f32> = occ.iter().map(|&o| if o { 1.0 } else { 0.0 }).collect();
-    dilate_max(grid, &as_f, windows).into_iter().map(|v| v > 0.0).collect()
+    dilate_max(grid, &as_f, windows)
+        .into_iter()
+        .map(|v| v > 0.0)
+        .collect()
 }
 
 /// `out[q] = max v[q + o]` for offsets `o` in the per-axis windows (separable, O(n·w)).
