@@ -24,7 +24,16 @@ struct Move {
     d: [i32; 3],
     /// Length in cells.
     len: f32,
-    spanned: Vec<[i32; 3]>,
+    /// The spanned voxels as indices into the 3×3×3 neighbourhood of the source.
+    spanned: Vec<usize>,
+    /// Index of the target in the neighbourhood.
+    target: usize,
+}
+
+/// Index of offset `s` in a 3×3×3 neighbourhood.
+#[inline]
+fn local(s: [i32; 3]) -> usize {
+    ((s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1)) as usize
 }
 
 fn moves() -> Vec<Move> {
@@ -39,7 +48,7 @@ fn moves() -> Vec<Move> {
                 for sz in [0, dz] {
                     for sy in [0, dy] {
                         for sx in [0, dx] {
-                            let s = [sx, sy, sz];
+                            let s = local([sx, sy, sz]);
                             if !spanned.contains(&s) {
                                 spanned.push(s);
                             }
@@ -51,6 +60,7 @@ fn moves() -> Vec<Move> {
                     d: [dx, dy, dz],
                     len,
                     spanned,
+                    target: local([dx, dy, dz]),
                 });
             }
         }
@@ -161,58 +171,68 @@ impl AStar {
                 best_end = (dg, node);
             }
             let g_node = self.g[node];
-            'moves: for mv in &self.moves {
-                let t = [
-                    c[0] as i32 + mv.d[0],
-                    c[1] as i32 + mv.d[1],
-                    c[2] as i32 + mv.d[2],
-                ];
-                if t[0] < 0
-                    || t[1] < 0
-                    || t[2] < 0
-                    || t[0] >= nx as i32
-                    || t[1] >= ny as i32
-                    || t[2] >= nz as i32
-                {
+            // Load the 3×3×3 neighbourhood once; every move reads its spanned voxels from
+            // it (27 loads instead of up to 124 per expansion). Outside the grid = blocked.
+            let mut block = [[f32::NAN; 3]; 27];
+            let mut index = [usize::MAX; 27];
+            for dz in -1i32..=1 {
+                let z = c[2] as i32 + dz;
+                if z < 0 || z >= nz as i32 {
                     continue;
                 }
-                let next = (node as i64
-                    + mv.d[0] as i64 * strides[0]
-                    + mv.d[1] as i64 * strides[1]
-                    + mv.d[2] as i64 * strides[2]) as usize;
-                if self.closed[next] {
+                for dy in -1i32..=1 {
+                    let y = c[1] as i32 + dy;
+                    if y < 0 || y >= ny as i32 {
+                        continue;
+                    }
+                    for dx in -1i32..=1 {
+                        let x = c[0] as i32 + dx;
+                        if x < 0 || x >= nx as i32 {
+                            continue;
+                        }
+                        let v = (node as i64
+                            + dx as i64 * strides[0]
+                            + dy as i64 * strides[1]
+                            + dz as i64 * strides[2]) as usize;
+                        let l = local([dx, dy, dz]);
+                        index[l] = v;
+                        if !occupied[v] {
+                            block[l] = [field.iso[v], field.up[v], field.potential[v]];
+                        }
+                    }
+                }
+            }
+            'moves: for mv in &self.moves {
+                let next = index[mv.target];
+                if next == usize::MAX || self.closed[next] {
                     continue;
                 }
                 let mut iso = 0.0;
                 let mut up = 0.0;
                 let mut pot = 0.0;
-                for s in &mv.spanned {
-                    let v = (node as i64
-                        + s[0] as i64 * strides[0]
-                        + s[1] as i64 * strides[1]
-                        + s[2] as i64 * strides[2]) as usize;
-                    if occupied[v] {
+                for &l in &mv.spanned {
+                    let b = block[l];
+                    if b[0].is_nan() {
                         continue 'moves;
                     }
-                    iso += field.iso[v];
-                    up += field.up[v];
-                    pot += field.potential[v];
+                    iso += b[0];
+                    up += b[1];
+                    pot += b[2];
                 }
                 let inv = 1.0 / mv.spanned.len() as f32;
                 let (iso, up, pot) = (iso * inv, up * inv, pot * inv);
                 let len = mv.len * cell;
                 let dz = mv.d[2] as f32 * cell;
-                let mid =
-                    qc + Vec3::new(mv.d[0] as f32, mv.d[1] as f32, mv.d[2] as f32) * (0.5 * cell);
+                let step = Vec3::new(mv.d[0] as f32, mv.d[1] as f32, mv.d[2] as f32) * cell;
+                let mid = qc + step * 0.5;
                 let v_mid = pot + field.goal_term(&mid);
                 let cost = (iso * len * len + up * dz * dz).sqrt() + len * v_mid;
                 let g_next = g_node + cost;
                 if g_next < self.g[next] {
                     self.g[next] = g_next;
                     self.parent[next] = node as u32;
-                    let qn = grid.center_in_grid([t[0] as usize, t[1] as usize, t[2] as usize]);
                     self.heap
-                        .push(Reverse(((g_next + h(qn)).to_bits(), next as u32)));
+                        .push(Reverse(((g_next + h(qc + step)).to_bits(), next as u32)));
                 }
             }
         }
