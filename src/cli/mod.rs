@@ -2,6 +2,7 @@
 
 mod bench;
 mod common;
+mod counterfactual;
 mod export;
 mod import;
 mod inspect;
@@ -35,6 +36,8 @@ enum Command {
     Plan(plan::PlanCmd),
     /// Run every variant on every scene (ablation table) or time re-planning.
     Bench(bench::Bench),
+    /// One scene, many plans: other goals, a weight sweep or variants, labelled.
+    Counterfactual(counterfactual::Counterfactual),
     /// Export DaS inputs (one plan, or a dataset of many).
     #[command(subcommand)]
     Export(export::Export),
@@ -56,6 +59,7 @@ impl Cli {
             Some(Command::Plan(c)) => c.run(),
             Some(Command::Bench(c)) => c.run(),
             Some(Command::Export(c)) => c.run(),
+            Some(Command::Counterfactual(c)) => c.run(),
             #[cfg(feature = "viewer")]
             Some(Command::View(c)) => c.run(),
             #[cfg(feature = "viewer")]

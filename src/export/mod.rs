@@ -3,5 +3,6 @@
 
 pub mod das;
 pub mod dataset;
+pub mod overview;
 pub mod rerun_log;
 pub mod video;

@@ -45,8 +45,9 @@ pub struct Metrics {
     pub energy: f32,
     /// Frames in the unsafe set.
     pub unsafe_frames: usize,
-    /// Smallest body clearance to a hazard over the frames, metres (∞ when no hazard came
-    /// within twice the unsafe clearance).
+    /// Smallest body clearance to a hazard over the frames, metres (∞ — `null` in JSON —
+    /// when no hazard came within twice the unsafe clearance).
+    #[serde(with = "infinite_as_null")]
     pub min_hazard_clearance: f32,
     /// Deepest obstacle penetration over the frames, metres.
     pub max_penetration: f32,
@@ -56,6 +57,23 @@ impl Metrics {
     /// Whether the plan counts as reaching the goal.
     pub fn success(&self) -> bool {
         self.goal_error < SUCCESS_GOAL_ERROR_M
+    }
+}
+
+/// JSON has no infinity: write ∞ as `null` and read `null` back as ∞.
+mod infinite_as_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f32(*v)
+        } else {
+            s.serialize_none()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        Ok(Option::<f32>::deserialize(d)?.unwrap_or(f32::INFINITY))
     }
 }
 

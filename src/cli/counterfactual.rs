@@ -1,0 +1,182 @@
+//! `optiworld counterfactual`.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context as _, bail};
+use clap::Parser;
+
+use optiworld::export::dataset::DatasetWriter;
+use optiworld::export::overview::{PALETTE, render_overview};
+use optiworld::scene::Goal;
+use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
+
+use super::common::{load_scene, parse_variant};
+
+/// Counterfactual exploration (paper §5.4): one scene, one plan per case where only the
+/// goal, one weight, or the variant changes. Writes one plan per case, `labels.jsonl`
+/// (parameters and metrics), `overview.png` (all paths over the first frame, numbered
+/// legend) with `overview.md`, and with --das a DaS dataset of every case.
+#[derive(Parser, Debug)]
+pub struct Counterfactual {
+    scene: PathBuf,
+    /// JSON list of goals ([{"pixel": [u, v]} | {"point": [x, y, z]}, …]); `annotation` uses the annotated goals.
+    #[arg(long, conflicts_with_all = ["sweep", "variants"])]
+    goals: Option<String>,
+    /// Sweep one weight: NAME=START:STOP:N (N cases, inclusive).
+    #[arg(long, conflicts_with = "variants")]
+    sweep: Option<String>,
+    /// Comma-separated variants.
+    #[arg(long)]
+    variants: Option<String>,
+    /// Also export every case as DaS inputs (dataset layout) into OUT/das.
+    #[arg(long)]
+    das: bool,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+struct Case {
+    name: String,
+    request: PlanRequest,
+}
+
+impl Counterfactual {
+    fn cases(&self, base: &PlanRequest) -> anyhow::Result<Vec<Case>> {
+        let mut cases = Vec::new();
+        if let Some(g) = &self.goals {
+            let goals: Vec<Goal> = if g == "annotation" {
+                base.annotation.goals.clone()
+            } else {
+                let text =
+                    std::fs::read_to_string(g).with_context(|| format!("cannot read {g}"))?;
+                serde_json::from_str(&text)
+                    .with_context(|| format!("{g}: expected a JSON list of goals"))?
+            };
+            if goals.is_empty() {
+                bail!("no goals to plan to");
+            }
+            for (i, goal) in goals.into_iter().enumerate() {
+                let mut r = base.clone();
+                r.annotation.goals = vec![goal];
+                r.goal_index = 0;
+                cases.push(Case {
+                    name: format!("goal {i}"),
+                    request: r,
+                });
+            }
+        } else if let Some(s) = &self.sweep {
+            let (name, range) = s
+                .split_once('=')
+                .with_context(|| format!("--sweep {s:?}: expected NAME=START:STOP:N"))?;
+            let parts: Vec<&str> = range.split(':').collect();
+            let [a, b, n] = parts.as_slice() else {
+                bail!("--sweep {s:?}: expected NAME=START:STOP:N")
+            };
+            let (a, b): (f32, f32) = (
+                a.parse().context("sweep start")?,
+                b.parse().context("sweep stop")?,
+            );
+            let n: usize = n.parse().context("sweep count")?;
+            if n < 1 {
+                bail!("--sweep needs at least one case");
+            }
+            for i in 0..n {
+                let v = if n == 1 {
+                    a
+                } else {
+                    a + (b - a) * i as f32 / (n - 1) as f32
+                };
+                let mut r = base.clone();
+                r.annotation
+                    .weights
+                    .set(name, v)
+                    .with_context(|| format!("--sweep {name}={v}"))?;
+                cases.push(Case {
+                    name: format!("{name}={v:.3}"),
+                    request: r,
+                });
+            }
+        } else if let Some(list) = &self.variants {
+            for v in list.split(',') {
+                let mut r = base.clone();
+                r.variant = parse_variant(v.trim())?;
+                cases.push(Case {
+                    name: r.variant.to_string(),
+                    request: r,
+                });
+            }
+        } else {
+            bail!("give --goals, --sweep or --variants");
+        }
+        Ok(cases)
+    }
+
+    pub fn run(&self) -> anyhow::Result<()> {
+        let scene = load_scene(&self.scene)?;
+        let base = PlanRequest::new(scene.annotation.clone());
+        let cases = self.cases(&base)?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
+        let mut planner = Planner::new();
+        let mut plans: Vec<(String, Plan)> = Vec::new();
+        let mut labels = String::new();
+        let mut table = String::from(
+            "| # | case | variant | goal error (m) | violation | accel | jerk | path (m) | energy |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        let bar = indicatif::ProgressBar::new(cases.len() as u64);
+        for (i, case) in cases.iter().enumerate() {
+            match planner.plan(&scene, &case.request)? {
+                PlanOutcome::Planned(p) => {
+                    let file = format!("case_{i:02}.plan.json");
+                    p.save(&self.out.join(&file))?;
+                    let m = p.metrics;
+                    let line = serde_json::json!({
+                        "index": i, "case": case.name, "plan": file, "variant": p.variant,
+                        "goal": p.goal, "goal_surface": p.goal_surface, "weights": p.weights, "metrics": m,
+                    });
+                    writeln!(labels, "{line}")?;
+                    let c = PALETTE[plans.len() % PALETTE.len()];
+                    writeln!(
+                        table,
+                        "| {} <span style=\"color:#{:02x}{:02x}{:02x}\">■</span> | {} | {} | {:.4} | {} | {:.2e} | {:.2e} | {:.3} | {:.2e} |",
+                        plans.len(),
+                        c[0],
+                        c[1],
+                        c[2],
+                        case.name,
+                        p.variant,
+                        m.goal_error,
+                        m.violation,
+                        m.acceleration,
+                        m.jerk,
+                        m.path_length,
+                        m.energy
+                    )?;
+                    plans.push((case.name.clone(), *p));
+                }
+                PlanOutcome::NoPlan(why) => eprintln!("case {i} ({}): no plan: {why}", case.name),
+            }
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        std::fs::write(self.out.join("labels.jsonl"), &labels)?;
+        std::fs::write(self.out.join("overview.md"), &table)?;
+        let refs: Vec<&Plan> = plans.iter().map(|(_, p)| p).collect();
+        let img = render_overview(&scene, &refs, 2);
+        img.save(self.out.join("overview.png"))
+            .context("writing overview.png")?;
+        if self.das {
+            let mut writer =
+                DatasetWriter::create(&self.out.join("das"), optiworld::export::das::Fit::Stretch)?;
+            for (name, p) in &plans {
+                writer.add(&scene, p, name, &scene.annotation.instruction)?;
+            }
+            writer.finish()?;
+        }
+        print!("{table}");
+        println!("wrote {} case(s) to {}", plans.len(), self.out.display());
+        let _ = Variant::Full;
+        Ok(())
+    }
+}
