@@ -26,6 +26,7 @@ pub mod math;
 pub mod plan;
 pub mod scene;
 pub mod synth;
+pub mod tracks;
 pub mod world;
 
 #[cfg(feature = "viewer")]

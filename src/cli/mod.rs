@@ -3,6 +3,7 @@
 mod bench;
 mod common;
 mod counterfactual;
+mod edit_video;
 mod export;
 mod import;
 mod inspect;
@@ -38,6 +39,8 @@ enum Command {
     Bench(bench::Bench),
     /// One scene, many plans: other goals, a weight sweep or variants, labelled.
     Counterfactual(counterfactual::Counterfactual),
+    /// Improve the object motion of a source video from its SpatialTrackerV2 3D tracks.
+    EditVideo(edit_video::EditVideo),
     /// Export DaS inputs (one plan, or a dataset of many).
     #[command(subcommand)]
     Export(export::Export),
@@ -60,6 +63,7 @@ impl Cli {
             Some(Command::Bench(c)) => c.run(),
             Some(Command::Export(c)) => c.run(),
             Some(Command::Counterfactual(c)) => c.run(),
+            Some(Command::EditVideo(c)) => c.run(),
             #[cfg(feature = "viewer")]
             Some(Command::View(c)) => c.run(),
             #[cfg(feature = "viewer")]

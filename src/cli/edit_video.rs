@@ -1,0 +1,121 @@
+//! `optiworld edit-video`.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{Context as _, bail};
+use clap::Parser;
+
+use optiworld::export::das::{DasOptions, Fit, export_das};
+use optiworld::scene::masks::read_binary_png;
+use optiworld::tracks::{EditOptions, Tracks, edit_tracks};
+
+use super::common::load_scene;
+
+/// Video dynamics editing: improve the object motion of a SpatialTrackerV2 result.
+/// Writes the edited tracks (same npz keys/layout), DaS inputs for the edited motion and a
+/// source-vs-edited metrics table (track deviation, acceleration, jerk, path length, energy).
+#[derive(Parser, Debug)]
+pub struct EditVideo {
+    /// SpatialTrackerV2 result (`inference.py` → results/NAME_result.npz).
+    tracks: PathBuf,
+    /// Foreground/arm mask PNG (frame 0, tracks' resolution) selecting the editable tracks.
+    #[arg(long)]
+    mask: PathBuf,
+    /// A scene for the same first frame (else built from the npz's depth and intrinsics).
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Set a weight, e.g. --set anchor=6 (repeatable); `anchor` pulls toward the source track.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Name of the foreground object (drives role rules, e.g. "cup of water").
+    #[arg(long, default_value = "object")]
+    object_name: String,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl EditVideo {
+    pub fn run(&self) -> anyhow::Result<()> {
+        let tracks = Tracks::load(&self.tracks)?;
+        let (mw, mh, mask) = read_binary_png(&self.mask)?;
+        if (mw, mh) != (tracks.width, tracks.height) {
+            bail!(
+                "{}: mask is {mw}x{mh}, the tracks are {}x{}",
+                self.mask.display(),
+                tracks.width,
+                tracks.height
+            );
+        }
+        let scene = match &self.scene {
+            Some(s) => {
+                let sc = load_scene(s)?;
+                if (sc.width, sc.height) != (mw, mh) {
+                    bail!(
+                        "{}: scene is {}x{}, the mask {mw}x{mh}",
+                        s.display(),
+                        sc.width,
+                        sc.height
+                    );
+                }
+                Some(sc)
+            }
+            None => None,
+        };
+        let mut options = EditOptions {
+            object_name: self.object_name.clone(),
+            ..Default::default()
+        };
+        for s in &self.set {
+            options
+                .annotation
+                .weights
+                .set_from_str(s)
+                .with_context(|| format!("--set {s}"))?;
+        }
+        options.anchor = options.annotation.weights.anchor.max(options.anchor);
+        let result = edit_tracks(&tracks, &mask, scene, &options)?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
+        let stem = self
+            .tracks
+            .file_stem()
+            .map_or("tracks".into(), |s| s.to_string_lossy().into_owned());
+        let npz = self.out.join(format!("{stem}_edited.npz"));
+        tracks.write_with_coords(&npz, &result.coords)?;
+        export_das(
+            &result.scene,
+            &result.plan,
+            &DasOptions {
+                fit: Fit::Stretch,
+                prompt: None,
+            },
+            &self.out.join("das"),
+        )?;
+        let (s, e) = (result.source_metrics, result.edited_metrics);
+        let mut md = String::from(
+            "| track | Track dev. ↓ (m) | Accel. ↓ | Jerk ↓ | Path len. ↓ (m) | Energy ↓ |\n|---|---|---|---|---|---|\n",
+        );
+        for (name, m) in [("source", s), ("edited", e)] {
+            writeln!(
+                md,
+                "| {name} | {:.4} | {:.3e} | {:.3e} | {:.4} | {:.3e} |",
+                m.track_deviation, m.acceleration, m.jerk, m.path_length, m.energy
+            )?;
+        }
+        std::fs::write(self.out.join("metrics.md"), &md)?;
+        std::fs::write(
+            self.out.join("metrics.json"),
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "source": s, "edited": e, "foreground_tracks": result.foreground.iter().filter(|f| **f).count() }),
+            )?,
+        )?;
+        print!("{md}");
+        println!(
+            "wrote {} and DaS inputs to {}",
+            npz.display(),
+            self.out.join("das").display()
+        );
+        Ok(())
+    }
+}

@@ -1,0 +1,415 @@
+//! The editing method: representative object track → hybrid seed (autonomous plan and
+//! source track) → refinement anchored to the source track → rigid per-frame translation
+//! of every foreground track.
+
+use serde::Serialize;
+
+use super::spatracker::Tracks;
+use crate::math::{Vec3, vec3};
+use crate::plan::metrics;
+use crate::plan::refine::{self, Problem, RefineSettings, resample_polyline};
+use crate::plan::time_law::resample_in_time;
+use crate::plan::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
+use crate::scene::annotation::Annotation;
+use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
+use crate::world::CostField;
+
+/// Editing options.
+#[derive(Clone, Debug)]
+pub struct EditOptions {
+    /// λ_anchor towards the source track (the intent to keep).
+    pub anchor: f32,
+    /// Tracks with a visibility score below this are ignored in a frame (SpatialTrackerV2
+    /// scores run 0.2..1.2).
+    pub visibility_min: f32,
+    /// Name given to the foreground object (drives the role rules).
+    pub object_name: String,
+    /// Planner weights (λ etc.).
+    pub annotation: Annotation,
+}
+
+impl Default for EditOptions {
+    fn default() -> Self {
+        Self {
+            anchor: 4.0,
+            visibility_min: 0.5,
+            object_name: "object".into(),
+            annotation: Annotation::default(),
+        }
+    }
+}
+
+/// Metrics of one track (paper Table 3 columns).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct TrackMetrics {
+    pub track_deviation: f32,
+    pub acceleration: f32,
+    pub jerk: f32,
+    pub path_length: f32,
+    pub energy: f32,
+}
+
+fn track_metrics(p: &[Vec3], source: &[Vec3]) -> TrackMetrics {
+    TrackMetrics {
+        track_deviation: metrics::track_deviation(p, source),
+        acceleration: metrics::acceleration(p),
+        jerk: metrics::jerk(p),
+        path_length: metrics::path_length(p),
+        energy: metrics::energy(p),
+    }
+}
+
+/// What editing produced.
+#[derive(Clone, Debug)]
+pub struct EditResult {
+    /// Representative source track (T frames, scene frame).
+    pub source: Vec<Vec3>,
+    /// Edited representative track (T frames).
+    pub edited: Vec<Vec3>,
+    /// Edited coords (T, N, 3) for all tracks.
+    pub coords: Vec<f32>,
+    /// Which tracks are foreground.
+    pub foreground: Vec<bool>,
+    pub source_metrics: TrackMetrics,
+    pub edited_metrics: TrackMetrics,
+    /// The planner's view, with frames replaced by the edited track resampled to 49 (for DaS).
+    pub plan: Plan,
+    pub scene: Scene,
+}
+
+/// Builds the first frame's scene from the tracks (depth + intrinsics + video frame 0) with
+/// the foreground mask as the object.
+pub fn scene_from_tracks(tracks: &Tracks, mask: &[bool], object_name: &str) -> Scene {
+    let (w, h) = (tracks.width, tracks.height);
+    let (fx, fy, cx, cy) = tracks.k(0);
+    // OpenCV's integer pixel centres → half-integer centres.
+    let intrinsics = Intrinsics {
+        fx,
+        fy,
+        cx: cx + 0.5,
+        cy: cy + 0.5,
+        width: w as u32,
+        height: h as u32,
+    };
+    let mut points = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let z = tracks.depths[y * w + x];
+            if z.is_finite() && z > 0.0 {
+                points.push([(x as f32 - cx) / fx * z, (y as f32 - cy) / fy * z, z]);
+            } else {
+                points.push([f32::INFINITY; 3]);
+            }
+        }
+    }
+    let plane = w * h;
+    let image = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let i = y as usize * w + x as usize;
+        let c = |k: usize| (tracks.video[k * plane + i].clamp(0.0, 1.0) * 255.0).round() as u8;
+        image::Rgb([c(0), c(1), c(2)])
+    });
+    let valid: Vec<bool> = points.iter().map(crate::math::is_finite3).collect();
+    let manifest = crate::scene::Manifest::moge_default();
+    let mut scene = Scene {
+        name: tracks
+            .path
+            .file_stem()
+            .map_or("tracks".into(), |s| s.to_string_lossy().into_owned()),
+        dir: tracks
+            .path
+            .parent()
+            .map(|p| p.to_path_buf())
+            .unwrap_or_default(),
+        width: w,
+        height: h,
+        image,
+        points,
+        valid,
+        intrinsics,
+        label_map: mask.iter().map(|&m| u16::from(m)).collect(),
+        labels: vec![Label {
+            id: 1,
+            name: object_name.into(),
+            role: Some(Role::ManipulableObject),
+            risk: None,
+        }],
+        up: crate::scene::gravity::camera_up(),
+        up_source: crate::scene::UpSource::CameraFallback,
+        extra_points: Vec::new(),
+        annotation_path: std::path::PathBuf::from("annotation.json"),
+        annotation: Annotation::default(),
+        manifest,
+    };
+    scene.annotation.object = Some(1);
+    scene
+}
+
+/// Foreground tracks: those whose frame-0 projection falls inside `mask` (H×W).
+pub fn foreground_tracks(tracks: &Tracks, mask: &[bool]) -> Vec<bool> {
+    let (fx, fy, cx, cy) = tracks.k(0);
+    (0..tracks.points)
+        .map(|n| {
+            let p = tracks.at(0, n);
+            if p[2] <= 0.0 {
+                return false;
+            }
+            let (u, v) = (
+                (fx * p[0] / p[2] + cx).round(),
+                (fy * p[1] / p[2] + cy).round(),
+            );
+            u >= 0.0
+                && v >= 0.0
+                && (u as usize) < tracks.width
+                && (v as usize) < tracks.height
+                && mask[v as usize * tracks.width + u as usize]
+        })
+        .collect()
+}
+
+/// The representative object track: per frame, the component-wise median displacement
+/// of the visible foreground tracks since frame 0 (robust to outliers), added to `origin`.
+/// Frames without a visible track repeat the previous displacement.
+pub fn representative_track(
+    tracks: &Tracks,
+    fg: &[bool],
+    visibility_min: f32,
+    origin: Vec3,
+) -> Vec<Vec3> {
+    let mut out = Vec::with_capacity(tracks.frames);
+    let mut last = Vec3::zeros();
+    for t in 0..tracks.frames {
+        let mut d: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for n in (0..tracks.points).filter(|&n| fg[n]) {
+            if tracks.visibs[t * tracks.points + n] < visibility_min
+                || tracks.visibs[n] < visibility_min
+            {
+                continue;
+            }
+            let (a, b) = (tracks.at(t, n), tracks.at(0, n));
+            for k in 0..3 {
+                d[k].push(a[k] - b[k]);
+            }
+        }
+        if !d[0].is_empty() {
+            let med = |v: &mut Vec<f32>| {
+                v.sort_by(f32::total_cmp);
+                let m = v.len() / 2;
+                if v.len() % 2 == 1 {
+                    v[m]
+                } else {
+                    0.5 * (v[m - 1] + v[m])
+                }
+            };
+            last = Vec3::new(med(&mut d[0]), med(&mut d[1]), med(&mut d[2]));
+        }
+        out.push(origin + last);
+    }
+    out
+}
+
+/// Places the edited curve in time with the source's own timing: frame t goes to the
+/// source's fraction of travelled arc length at t, smoothed (5-frame moving average,
+/// kept monotone and pinned to 0 and 1 at the ends), so the edit keeps when the object
+/// moves while removing jitter and detours.
+pub fn retime_like_source(curve: &[Vec3], source: &[Vec3]) -> Vec<Vec3> {
+    let n = source.len();
+    let mut cum = vec![0f32];
+    for w in source.windows(2) {
+        cum.push(cum.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
+    }
+    let total = cum.last().copied().unwrap_or(0.0).max(1e-9);
+    let raw: Vec<f32> = cum.iter().map(|c| c / total).collect();
+    let mut progress: Vec<f32> = (0..n)
+        .map(|t| {
+            let (a, b) = (t.saturating_sub(2), (t + 2).min(n - 1));
+            raw[a..=b].iter().sum::<f32>() / (b - a + 1) as f32
+        })
+        .collect();
+    progress[0] = 0.0;
+    progress[n - 1] = 1.0;
+    for t in 1..n {
+        progress[t] = progress[t].max(progress[t - 1]).min(1.0);
+    }
+    let mut ccum = vec![0f32];
+    for w in curve.windows(2) {
+        ccum.push(ccum.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
+    }
+    let length = ccum.last().copied().unwrap_or(0.0);
+    progress
+        .iter()
+        .map(|s| crate::plan::refine::point_at_length(curve, &ccum, s * length))
+        .collect()
+}
+
+/// Why editing failed.
+#[derive(Debug, thiserror::Error)]
+pub enum EditError {
+    #[error("no foreground track falls inside the mask; check the mask and the tracks' resolution")]
+    NoForeground,
+    #[error("the mask covers no valid depth pixel of frame 0")]
+    EmptyObject,
+    #[error("planning failed: {0}")]
+    Plan(String),
+}
+
+/// Edits the motion of the foreground object.
+pub fn edit_tracks(
+    tracks: &Tracks,
+    mask: &[bool],
+    scene: Option<Scene>,
+    options: &EditOptions,
+) -> Result<EditResult, EditError> {
+    let fg = foreground_tracks(tracks, mask);
+    if !fg.iter().any(|&f| f) {
+        return Err(EditError::NoForeground);
+    }
+    let mut scene = scene.unwrap_or_else(|| scene_from_tracks(tracks, mask, &options.object_name));
+    let object = scene.annotation.object.unwrap_or(1);
+    let obj: Vec<Vec3> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == object)
+        .map(|i| vec3(scene.points[i]))
+        .collect();
+    if obj.is_empty() {
+        return Err(EditError::EmptyObject);
+    }
+    let origin = obj.iter().sum::<Vec3>() / obj.len() as f32;
+    let source = representative_track(tracks, &fg, options.visibility_min, origin);
+
+    // The goal: the object resting where the source track ends.
+    let up = scene.up;
+    let rest = origin.dot(&up) - obj.iter().map(|p| p.dot(&up)).fold(f32::INFINITY, f32::min);
+    let end = *source.last().unwrap_or(&origin);
+    let surface = end - up * rest;
+    let mut ann = options.annotation.clone();
+    ann.object = Some(object);
+    ann.goals = vec![Goal {
+        pixel: None,
+        point: Some([surface.x, surface.y, surface.z]),
+    }];
+    scene.annotation = ann.clone();
+
+    // The autonomous plan.
+    let mut planner = Planner::new();
+    let req = PlanRequest {
+        variant: Variant::Full,
+        ..PlanRequest::new(ann.clone())
+    };
+    let plan = match planner
+        .plan(&scene, &req)
+        .map_err(|e| EditError::Plan(e.to_string()))?
+    {
+        PlanOutcome::Planned(p) => *p,
+        PlanOutcome::NoPlan(why) => return Err(EditError::Plan(why.to_string())),
+    };
+    let world = planner
+        .world()
+        .cloned()
+        .ok_or_else(|| EditError::Plan("no world".into()))?;
+    let g = &world.grid;
+    let goal_grid = world.goals[0];
+    let weights = plan.weights;
+    let field = CostField::new(&world, &weights, Variant::Full, goal_grid);
+
+    // Hybrid seed: halfway between the autonomous curve and the source track, where
+    // feasible; the refinement is anchored to the source track.
+    // Contact zones as in the planner: from each end to its first free voxel.
+    let seed: Vec<Vec3> = plan.seed.iter().map(|p| g.to_grid(&vec3(*p))).collect();
+    let contact = |a: usize, b: usize| -> f32 {
+        if seed.len() > 2 {
+            (seed[a] - seed[b]).norm() + 0.5 * g.cell
+        } else {
+            g.cell
+        }
+    };
+    let auto_pts: Vec<Vec3> = plan.curve.iter().map(|p| g.to_grid(&vec3(*p))).collect();
+    // The source slides in contact with its support (and jitters into it); the anchor
+    // targets are lifted just out of occupied C-space so the refinement can reach them.
+    let mut src_pts: Vec<Vec3> = source
+        .iter()
+        .map(|p| {
+            let mut q = g.to_grid(p);
+            let mut lifted = 0.0;
+            while !world.is_free(&q) && lifted < 0.1 {
+                q.z += 0.25 * g.cell;
+                lifted += 0.25 * g.cell;
+            }
+            q
+        })
+        .collect();
+    src_pts[0] = world.start;
+    let mut result = None;
+    // As in the planner: more control points when the smoothed seed cuts a corner.
+    for k in [12usize, 24, 48] {
+        let a = resample_polyline(&auto_pts, k);
+        let s = resample_polyline(&src_pts, k);
+        let problem = Problem {
+            world: &world,
+            field: &field,
+            lambda_dyn: weights.dynamics,
+            lambda_anchor: options.anchor,
+            anchor: s.clone(),
+            end_in_goal: true,
+            start_contact_m: contact(0, 1),
+            end_contact_m: contact(seed.len() - 1, seed.len().saturating_sub(2)),
+        };
+        let settings = RefineSettings {
+            control_points: k,
+            samples: 4 * k,
+            max_iterations: 150,
+        };
+        let samp = refine::sampling(k, settings.samples);
+        let hybrid: Vec<Vec3> = a.iter().zip(&s).map(|(x, y)| (x + y) * 0.5).collect();
+        let init = if problem.feasible(&hybrid, &samp) {
+            hybrid
+        } else {
+            a
+        };
+        let refined = refine::refine(&problem, init, &settings);
+        if refined.skipped.is_none() {
+            result = Some(refined);
+            break;
+        }
+    }
+    let curve: Vec<Vec3> = match &result {
+        Some(r) => refine::evaluate(&r.control, &refine::sampling(r.control.len(), 200))
+            .iter()
+            .map(|p| g.to_scene(p))
+            .collect(),
+        // Every smoothed seed touched an obstacle: keep the autonomous plan's curve.
+        None => plan.curve.iter().map(|p| vec3(*p)).collect(),
+    };
+    let edited = retime_like_source(&curve, &source);
+
+    // Rigid translation of every foreground track; background tracks as in the source.
+    let mut coords = tracks.coords.clone();
+    for t in 0..tracks.frames {
+        let d = edited[t] - edited[0];
+        for n in (0..tracks.points).filter(|&n| fg[n]) {
+            let p0 = tracks.at(0, n);
+            let o = (t * tracks.points + n) * 3;
+            coords[o] = p0[0] + d.x;
+            coords[o + 1] = p0[1] + d.y;
+            coords[o + 2] = p0[2] + d.z;
+        }
+    }
+    let source_metrics = track_metrics(&source, &source);
+    let edited_metrics = track_metrics(&edited, &source);
+    let mut das_plan = plan;
+    das_plan.frames = resample_in_time(&curve, crate::plan::time_law::DAS_FRAMES)
+        .iter()
+        .map(|p| [p.x, p.y, p.z])
+        .collect();
+    das_plan.curve = curve.iter().map(|p| [p.x, p.y, p.z]).collect();
+    das_plan.energy_trace = result.map(|r| r.energy_trace).unwrap_or_default();
+    Ok(EditResult {
+        source,
+        edited,
+        coords,
+        foreground: fg,
+        source_metrics,
+        edited_metrics,
+        plan: das_plan,
+        scene,
+    })
+}

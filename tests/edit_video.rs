@@ -1,0 +1,254 @@
+//! Video dynamics editing on synthetic SpatialTrackerV2 results.
+
+mod common;
+
+use optiworld::math::Vec3;
+use optiworld::synth::{catalog, raycast};
+use optiworld::tracks::spatracker::write_npz;
+use optiworld::tracks::{EditOptions, Tracks, edit_tracks};
+
+const T: usize = 40;
+
+/// A teaser-like scene rendered small, with source tracks: the cup moves around the laptop
+/// with a detour upward and per-frame jitter; background tracks stay put.
+fn write_source(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let s = catalog::teaser((160, 108));
+    let r = raycast::render(&s.primitives, &s.camera);
+    let k = s.camera.intrinsics;
+    let (w, h) = (k.width as usize, k.height as usize);
+    // OpenCV-convention intrinsics as SpatialTrackerV2 stores them.
+    let (fx, fy, cx, cy) = (k.fx, k.fy, k.cx - 0.5, k.cy - 0.5);
+    let depth: Vec<f32> = r
+        .points
+        .iter()
+        .map(|p| if p[2].is_finite() { p[2] } else { 0.0 })
+        .collect();
+    let mask: Vec<bool> = r.labels.iter().map(|&l| l == s.object).collect();
+    // Query points: a regular pixel grid (SpatialTrackerV2's default), every 4 px.
+    let mut queries = Vec::new();
+    for y in (0..h).step_by(4) {
+        for x in (0..w).step_by(4) {
+            if depth[y * w + x] > 0.0 {
+                queries.push((y * w + x, mask[y * w + x]));
+            }
+        }
+    }
+    let n = queries.len();
+    // A source motion in the camera frame: to the goal around the front of the laptop,
+    // lifted in the middle (a detour), with jitter.
+    let start = s.camera.to_camera(&Vec3::new(-0.36, 0.5, 0.8));
+    let goal = s.camera.to_camera(&Vec3::new(0.36, 0.5, 0.8));
+    let front = s.camera.to_camera(&Vec3::new(0.0, 0.2, 0.86));
+    let mut seed = 17u64;
+    let mut jitter = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.03
+    };
+    let mut coords = Vec::with_capacity(T * n * 3);
+    let mut visibs = Vec::with_capacity(T * n);
+    for t in 0..T {
+        let a = t as f32 / (T - 1) as f32;
+        // Quadratic Bézier through `front`.
+        let p = start * (1.0 - a) * (1.0 - a) + front * (2.0 * a * (1.0 - a)) + goal * (a * a);
+        let d = p - start + Vec3::new(jitter(), jitter(), jitter());
+        let d = if t == 0 || t == T - 1 { p - start } else { d };
+        for &(i, fg) in &queries {
+            let q = r.points[i];
+            let shift = if fg { d } else { Vec3::zeros() };
+            coords.extend_from_slice(&[q[0] + shift.x, q[1] + shift.y, q[2] + shift.z]);
+            visibs.push(if fg && t % 7 == 3 && i % 3 == 0 {
+                0.3
+            } else {
+                1.1
+            });
+        }
+    }
+    let mut extr = Vec::new();
+    let mut intr = Vec::new();
+    let mut depths = Vec::new();
+    let mut video = Vec::new();
+    for _ in 0..T {
+        extr.extend_from_slice(&[
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        ]);
+        intr.extend_from_slice(&[fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]);
+        depths.extend_from_slice(&depth);
+        for c in 0..3 {
+            video.extend(r.image.pixels().map(|p| p[c] as f32 / 255.0));
+        }
+    }
+    let path = dir.join("demo_result.npz");
+    let (tt, nn, hh, ww) = (T as u64, n as u64, h as u64, w as u64);
+    write_npz(
+        &path,
+        &[
+            ("coords", vec![tt, nn, 3], &coords),
+            ("extrinsics", vec![tt, 4, 4], &extr),
+            ("intrinsics", vec![tt, 3, 3], &intr),
+            ("depths", vec![tt, hh, ww], &depths),
+            ("video", vec![tt, 3, hh, ww], &video),
+            ("visibs", vec![tt, nn, 1], &visibs),
+        ],
+    )
+    .expect("npz");
+    let mask_path = dir.join("fg.png");
+    image::GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Luma([if mask[y as usize * w + x as usize] {
+            255
+        } else {
+            0
+        }])
+    })
+    .save(&mask_path)
+    .expect("mask");
+    (path, mask_path)
+}
+
+#[test]
+fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let (npz, mask_path) = write_source(dir.path());
+    let tracks = Tracks::load(&npz).expect("load");
+    let (_, _, mask) = optiworld::scene::masks::read_binary_png(&mask_path).expect("mask");
+    let mut options = EditOptions {
+        object_name: "cup of water".into(),
+        ..Default::default()
+    };
+    options.annotation.weights.resolution = 64;
+    let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    let (s, e) = (r.source_metrics, r.edited_metrics);
+    assert!(e.acceleration < s.acceleration, "accel {e:?} vs {s:?}");
+    assert!(e.jerk < s.jerk, "jerk {e:?} vs {s:?}");
+    assert!(e.path_length < s.path_length, "path {e:?} vs {s:?}");
+    // The edit keeps a clearance above the support that the sliding, jittering source does
+    // not (conservative C-space + φ_obs): most of the deviation is that lift.
+    assert!(
+        e.track_deviation < 0.1 * s.path_length,
+        "deviation {} of a {} m track",
+        e.track_deviation,
+        s.path_length
+    );
+    assert!(
+        (r.edited[0] - r.source[0]).norm() < 1e-4,
+        "starts where the source starts"
+    );
+    assert!(
+        (r.edited[T - 1] - r.source[T - 1]).norm() < 0.04,
+        "ends where the source ends ({:.3} m)",
+        (r.edited[T - 1] - r.source[T - 1]).norm()
+    );
+    // Background tracks are untouched; foreground tracks move rigidly.
+    let fg = r.foreground.iter().position(|&f| f).expect("fg");
+    let bg = r.foreground.iter().position(|&f| !f).expect("bg");
+    for t in 0..T {
+        let o = (t * tracks.points + bg) * 3;
+        assert_eq!(&r.coords[o..o + 3], &tracks.coords[o..o + 3]);
+        let of = (t * tracks.points + fg) * 3;
+        let d = Vec3::new(r.coords[of], r.coords[of + 1], r.coords[of + 2])
+            - Vec3::from(tracks.at(0, fg));
+        assert!((d - (r.edited[t] - r.edited[0])).norm() < 1e-5);
+    }
+}
+
+#[test]
+fn cli_writes_edited_npz_das_inputs_and_metrics() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let (npz, mask) = write_source(dir.path());
+    let out = dir.path().join("out");
+    let (ok, stdout, err) = common::run(&[
+        "edit-video",
+        npz.to_str().expect("utf8"),
+        "--mask",
+        mask.to_str().expect("utf8"),
+        "--set",
+        "resolution=64",
+        "--object-name",
+        "cup of water",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("| edited |"), "{stdout}");
+    // The edited file has the same keys and shapes; tools reading SpatialTrackerV2 read it.
+    let edited = Tracks::load(&out.join("demo_result_edited.npz")).expect("edited npz");
+    let source = Tracks::load(&npz).expect("source");
+    assert_eq!(
+        (edited.frames, edited.points, edited.width, edited.height),
+        (source.frames, source.points, source.width, source.height)
+    );
+    assert_eq!(edited.video, source.video);
+    assert_ne!(edited.coords, source.coords);
+    assert!(out.join("das/tracking.mp4").is_file() && out.join("das/first_frame.png").is_file());
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).expect("m"))
+            .expect("json");
+    assert!(m["edited"]["jerk"].as_f64() < m["source"]["jerk"].as_f64());
+}
+
+#[test]
+fn malformed_npz_gives_clear_errors() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let coords = vec![0.0f32; 5 * 2 * 3];
+    // Missing keys.
+    write_npz(
+        &d.join("missing.npz"),
+        &[("coords", vec![5, 2, 3], &coords)],
+    )
+    .expect("npz");
+    let e = Tracks::load(&d.join("missing.npz"))
+        .expect_err("missing")
+        .to_string();
+    assert!(
+        e.contains("missing.npz") && e.contains("missing array `intrinsics`"),
+        "{e}"
+    );
+    // Wrong shape.
+    write_npz(&d.join("shape.npz"), &[("coords", vec![5, 6], &coords)]).expect("npz");
+    let e = Tracks::load(&d.join("shape.npz"))
+        .expect_err("shape")
+        .to_string();
+    assert!(e.contains("`coords` has shape [5, 6]"), "{e}");
+    // NaN.
+    let mut bad = vec![0.0f32; 5 * 2 * 3];
+    bad[3] = f32::NAN;
+    let k = vec![1.0f32; 5 * 9];
+    let e4 = vec![0.0f32; 5 * 16];
+    let v = vec![1.0f32; 5 * 2];
+    let dep = vec![1.0f32; 5 * 4 * 4];
+    let vid = vec![0.5f32; 5 * 3 * 4 * 4];
+    write_npz(
+        &d.join("nan.npz"),
+        &[
+            ("coords", vec![5, 2, 3], &bad),
+            ("intrinsics", vec![5, 3, 3], &k),
+            ("extrinsics", vec![5, 4, 4], &e4),
+            ("visibs", vec![5, 2, 1], &v),
+            ("depths", vec![5, 4, 4], &dep),
+            ("video", vec![5, 3, 4, 4], &vid),
+        ],
+    )
+    .expect("npz");
+    let e = Tracks::load(&d.join("nan.npz"))
+        .expect_err("nan")
+        .to_string();
+    assert!(e.contains("non-finite"), "{e}");
+    std::fs::write(d.join("junk.npz"), b"not a zip").expect("write");
+    let e = Tracks::load(&d.join("junk.npz"))
+        .expect_err("junk")
+        .to_string();
+    assert!(e.contains("junk.npz") && e.contains("not a .npz"), "{e}");
+    common::run_fails_with(
+        &[
+            "edit-video",
+            d.join("junk.npz").to_str().expect("utf8"),
+            "--mask",
+            "x.png",
+            "--out",
+            d.to_str().expect("utf8"),
+        ],
+        &["junk.npz"],
+    );
+}
