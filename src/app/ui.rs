@@ -448,7 +448,7 @@ pub fn editor_ui(
 
     let bottom = egui::Panel::bottom("status").show(&mut root, |ui| {
         ui.horizontal(|ui| {
-            let dirty = if edit.dirty { "● unsaved" } else { "saved" };
+            let dirty = if edit.dirty { "* unsaved" } else { "saved" };
             ui.label(dirty);
             ui.separator();
             ui.label(&edit.message);
