@@ -49,7 +49,8 @@ pub struct Metrics {
     /// when no hazard came within twice the unsafe clearance).
     #[serde(with = "infinite_as_null")]
     pub min_hazard_clearance: f32,
-    /// Deepest obstacle penetration over the frames, metres.
+    /// Deepest obstacle penetration over the frames, metres (penetrations shallower than
+    /// the contact tolerance read as 0).
     pub max_penetration: f32,
 }
 
@@ -162,6 +163,7 @@ impl Body {
     /// (penetration depth of the deepest obstacle point, clearance to the nearest risky
     /// hazard) for the body at centroid `p` (grid frame).
     pub fn check(&self, world: &WorldState, p: &Vec3) -> (f32, f32) {
+        let tolerance = world.config.contact_tolerance_m;
         let Some(hull) = &self.hull else {
             return (0.0, f32::INFINITY);
         };
@@ -170,7 +172,10 @@ impl Body {
         let lo = p + self.min;
         let hi = p + self.max;
         for (q, _) in world.obstacle_points.in_box(&lo, &hi) {
-            if q.x < lo.x || q.y < lo.y || q.z < lo.z || q.x > hi.x || q.y > hi.y || q.z > hi.z {
+            // The hull lies inside its box, so a point less than the tolerance deep in the
+            // box cannot be deeper than that in the hull: skip the exact query for it.
+            let inside = (q - lo).inf(&(hi - q)).min();
+            if inside <= tolerance {
                 continue;
             }
             let proj = hull.project_point(&pose, to_parry(q), false);

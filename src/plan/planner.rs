@@ -180,6 +180,7 @@ impl WorldKey {
 #[derive(Default)]
 pub struct Planner {
     world: Option<(WorldKey, Arc<WorldState>)>,
+    safety: Option<crate::world::fields::SafetyFields>,
     astar: Option<AStar>,
 }
 
@@ -214,6 +215,7 @@ impl Planner {
         let w = Arc::new(WorldState::build(scene, &req.annotation, &key.config)?);
         let ms = t.elapsed().as_secs_f64() * 1e3;
         self.world = Some((key, w.clone()));
+        self.safety = None;
         Ok((w, ms))
     }
 
@@ -234,7 +236,21 @@ impl Planner {
         let mut notes = Vec::new();
 
         let t = Instant::now();
-        let field = CostField::new(&world, &weights, req.variant, goal);
+        if !self
+            .safety
+            .as_ref()
+            .is_some_and(|s| s.fits(&weights, req.variant))
+        {
+            self.safety = Some(crate::world::fields::SafetyFields::new(
+                &world,
+                &weights,
+                req.variant,
+            ));
+        }
+        let field = match &self.safety {
+            Some(safety) => CostField::with_safety(&world, safety, &weights, req.variant, goal),
+            None => CostField::new(&world, &weights, req.variant, goal),
+        };
         let fields_ms = t.elapsed().as_secs_f64() * 1e3;
 
         // Start and goal voxels, moved off obstacles within a few cells if needed.

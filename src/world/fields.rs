@@ -52,23 +52,82 @@ pub fn phi_haz(d_haz: f32, risk: f32, w: &Weights) -> f32 {
     risk * (-(d_haz - w.m_haz) / w.sigma_haz).min(MAX_EXPONENT).exp()
 }
 
+/// φ_obs and φ_haz per voxel: they depend on the margins and falloffs but not on any λ,
+/// so a λ change re-weights them without a single `exp`.
+#[derive(Clone, Debug)]
+pub struct SafetyFields {
+    /// (m_obs, σ_obs, m_haz, σ_haz, semantics on) they were computed for.
+    pub key: (u32, u32, u32, u32, bool),
+    pub phi_obs: Vec<f32>,
+    pub phi_haz: Vec<f32>,
+}
+
+impl SafetyFields {
+    fn key(weights: &Weights, variant: Variant) -> (u32, u32, u32, u32, bool) {
+        (
+            weights.m_obs.to_bits(),
+            weights.sigma_obs.to_bits(),
+            weights.m_haz.to_bits(),
+            weights.sigma_haz.to_bits(),
+            variant.uses_semantics(),
+        )
+    }
+
+    /// Computes φ_obs and φ_haz on every voxel.
+    pub fn new(world: &WorldState, weights: &Weights, variant: Variant) -> Self {
+        let use_hazards = variant.uses_semantics();
+        let phi_obs = world.d_obs.iter().map(|&d| phi_obs(d, weights)).collect();
+        let phi_haz = if use_hazards {
+            world
+                .d_haz
+                .iter()
+                .zip(&world.risk)
+                .map(|(&d, &r)| phi_haz(d, r, weights))
+                .collect()
+        } else {
+            vec![0.0; world.grid.len()]
+        };
+        Self {
+            key: Self::key(weights, variant),
+            phi_obs,
+            phi_haz,
+        }
+    }
+
+    /// Whether these fields fit `weights` and `variant`.
+    pub fn fits(&self, weights: &Weights, variant: Variant) -> bool {
+        self.key == Self::key(weights, variant)
+    }
+}
+
 impl CostField {
     /// Evaluates the fields of `world` under `weights` (already adjusted by the variant).
     pub fn new(world: &WorldState, weights: &Weights, variant: Variant, goal: Vec3) -> CostField {
+        Self::with_safety(
+            world,
+            &SafetyFields::new(world, weights, variant),
+            weights,
+            variant,
+            goal,
+        )
+    }
+
+    /// Like [`CostField::new`] with φ_obs/φ_haz already computed.
+    pub fn with_safety(
+        world: &WorldState,
+        safety: &SafetyFields,
+        weights: &Weights,
+        variant: Variant,
+        goal: Vec3,
+    ) -> CostField {
         let n = world.grid.len();
         let mut iso = Vec::with_capacity(n);
         let mut up = Vec::with_capacity(n);
         let mut potential = Vec::with_capacity(n);
         let mut phi_safe = Vec::with_capacity(n);
-        let use_hazards = variant.uses_semantics();
         let manifold = variant.uses_manifold();
         for i in 0..n {
-            let haz = if use_hazards {
-                phi_haz(world.d_haz[i], world.risk[i], weights)
-            } else {
-                0.0
-            };
-            let safe = phi_obs(world.d_obs[i], weights) + haz;
+            let safe = safety.phi_obs[i] + safety.phi_haz[i];
             let lift = world.lift[i].max(0.0);
             let eff = lift * lift;
             let pen = weights.safe * safe + weights.eff * eff;
