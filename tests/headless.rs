@@ -74,6 +74,9 @@ fn shots() -> &'static PathBuf {
                 { "screenshot": "top_painted" },
                 { "color_mode": "cost" }, { "landscape": "slice" }, { "screenshot": "landscape" },
                 { "panels": true }, { "color_mode": "role" }, { "screenshot": "panels" },
+                { "panels": false }, { "color_mode": "photo" }, { "landscape": "off" },
+                { "sweep": { "name": "safe", "start": 0.0, "stop": 3.0, "steps": 3 } },
+                { "screenshot": "sweep" },
                 "quit"
             ]),
         );
@@ -299,6 +302,20 @@ fn cost_landscape_is_not_uniform_and_has_its_legend() {
     assert!(
         count_color(&corner, heat[0], 25) > 10 && count_color(&corner, heat[4], 25) > 10,
         "no colour-bar legend"
+    );
+}
+
+#[test]
+fn a_sweep_pins_one_coloured_path_per_step() {
+    let s = load(shots(), "sweep");
+    let palette = optiworld::app::commands::PALETTE;
+    let shown = palette[..3]
+        .iter()
+        .filter(|c| count_color(&s.img, **c, 30) > 30)
+        .count();
+    assert_eq!(
+        shown, 3,
+        "each of the 3 swept plans should show in its own colour"
     );
 }
 

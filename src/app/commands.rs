@@ -57,8 +57,22 @@ pub enum EditorCommand {
     TogglePlay,
     /// Keep the current plan on screen beside new ones.
     PinPlan,
+    /// Make pinned plan `i` current (its weights, variant and goal).
+    MakeCurrent(usize),
     ClearPinned,
 }
+
+/// Colours of pinned plans.
+pub const PALETTE: [[f32; 3]; 8] = [
+    [0.9, 0.3, 0.9],
+    [0.3, 0.9, 0.9],
+    [0.9, 0.9, 0.3],
+    [0.5, 0.6, 1.0],
+    [1.0, 0.5, 0.3],
+    [0.4, 1.0, 0.5],
+    [1.0, 0.3, 0.4],
+    [0.8, 0.8, 0.8],
+];
 
 /// Loads scene `index` of the session.
 pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, index: usize) {
@@ -296,18 +310,25 @@ fn apply_one(
         }
         EditorCommand::PinPlan => {
             if let Some(p) = &plan.plan {
-                let palette = [
-                    [0.9, 0.3, 0.9],
-                    [0.3, 0.9, 0.9],
-                    [0.9, 0.9, 0.3],
-                    [0.5, 0.6, 1.0],
-                    [1.0, 0.5, 0.3],
-                ];
-                let c = palette[view.pinned.len() % palette.len()];
+                let color = PALETTE[view.pinned.len() % PALETTE.len()];
                 let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
-                view.pinned.push((name, p.clone(), c));
+                view.pinned.push(super::state::Pinned {
+                    name,
+                    plan: p.clone(),
+                    color,
+                    visible: true,
+                });
             }
             return;
+        }
+        EditorCommand::MakeCurrent(i) => {
+            let Some(pinned) = view.pinned.get(i).cloned() else {
+                return;
+            };
+            edit.variant = pinned.plan.variant;
+            edit.goal_index = pinned.plan.goal_index;
+            next.weights = pinned.plan.weights;
+            "use pinned plan's weights"
         }
         EditorCommand::ClearPinned => {
             view.pinned.clear();

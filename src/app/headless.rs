@@ -91,6 +91,13 @@ pub enum Step {
     /// Show or hide the side panels.
     Panels(bool),
     WaitPlan,
+    /// Run the sweep tool and wait for it: `{"sweep": {"name": "safe", "start": 0, "stop": 3, "steps": 3}}`.
+    Sweep {
+        name: String,
+        start: f32,
+        stop: f32,
+        steps: usize,
+    },
     Screenshot(String),
     ExportDas(PathBuf),
     Quit,
@@ -265,6 +272,7 @@ fn run_script(
     mut export: MessageWriter<ExportRequest>,
     mut exit: MessageWriter<AppExit>,
     sink: Res<FailureSink>,
+    mut sweep: ResMut<super::sweep::Sweep>,
 ) {
     let runner = &mut *runner;
     if runner.phase == Phase::Done {
@@ -455,6 +463,32 @@ fn run_script(
         Step::WaitPlan => {
             if settled {
                 next(runner);
+            }
+        }
+        Step::Sweep {
+            name,
+            start,
+            stop,
+            steps,
+        } => {
+            if !settled {
+                return;
+            }
+            match runner.phase {
+                Phase::Start => {
+                    sweep.name = name;
+                    sweep.start = start;
+                    sweep.stop = stop;
+                    sweep.steps = steps;
+                    sweep.start(&session, &edit);
+                    runner.phase = Phase::Capture;
+                }
+                _ => {
+                    if !sweep.running() {
+                        println!("sweep: {}", sweep.message);
+                        next(runner);
+                    }
+                }
             }
         }
         Step::ExportDas(dir) => {

@@ -15,6 +15,7 @@ pub mod landscape;
 pub mod overlay;
 pub mod planning;
 pub mod state;
+pub mod sweep;
 pub mod tools;
 pub mod ui;
 
@@ -103,6 +104,7 @@ impl Plugin for EditorPlugin {
             .init_resource::<tools::Hover>()
             .init_resource::<planning::PlanTask>()
             .init_resource::<landscape::LandscapeLegend>()
+            .init_resource::<sweep::Sweep>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<EditorCommand>()
             .add_message::<CameraCommand>()
@@ -137,7 +139,7 @@ impl Plugin for EditorPlugin {
                     )
                         .chain()
                         .in_set(EditorSystems::Commands),
-                    planning::drive_planning.in_set(EditorSystems::Plan),
+                    (planning::drive_planning, sweep::drive_sweep).in_set(EditorSystems::Plan),
                     (
                         camera::fit_camera_to_scene,
                         camera::sync_camera_transform,

@@ -101,9 +101,12 @@ pub fn draw_overlays(
         gizmos.line(p, p + up * 0.12, c);
         path_gizmos.line(p + up * 0.005, p + up * 0.04, c);
     }
-    for (_, pinned, c) in &view.pinned {
-        let color = Color::srgb(c[0], c[1], c[2]);
-        path_gizmos.linestrip(pinned.curve.iter().map(|p| arr_to_bevy(*p)), color);
+    for pinned in view.pinned.iter().filter(|p| p.visible) {
+        let c = pinned.color;
+        path_gizmos.linestrip(
+            pinned.plan.curve.iter().map(|p| arr_to_bevy(*p)),
+            Color::srgb(c[0], c[1], c[2]),
+        );
     }
     let Some(p) = &plan.plan else { return };
     if view.show_seed {

@@ -100,6 +100,15 @@ pub enum LandscapeMode {
     Terrain,
 }
 
+/// A plan kept on screen for comparison.
+#[derive(Clone, Debug)]
+pub struct Pinned {
+    pub name: String,
+    pub plan: Arc<Plan>,
+    pub color: [f32; 3],
+    pub visible: bool,
+}
+
 /// What the view shows and how.
 #[derive(Resource)]
 pub struct ViewSettings {
@@ -122,7 +131,7 @@ pub struct ViewSettings {
     pub paint_risk: f32,
     pub show_help: bool,
     /// Pinned plans shown beside the current one.
-    pub pinned: Vec<(String, Arc<Plan>, [f32; 3])>,
+    pub pinned: Vec<Pinned>,
 }
 
 impl Default for ViewSettings {

@@ -55,6 +55,7 @@ pub fn editor_ui(
     mut cam_out: MessageWriter<CameraCommand>,
     mut export_out: MessageWriter<ExportRequest>,
     cams: Query<&OrbitCamera>,
+    mut sweep: ResMut<super::sweep::Sweep>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -412,16 +413,73 @@ pub fn editor_ui(
                         out.write(EditorCommand::ClearPinned);
                     }
                 });
+                let mut make_current = None;
                 egui::Grid::new("pinned").striped(true).show(ui, |ui| {
-                    for (name, p, c) in &view.pinned {
-                        ui.colored_label(color32(*c), name);
+                    ui.label("");
+                    ui.label("plan");
+                    ui.label("goal err · viol · accel · jerk · len · energy");
+                    ui.label("");
+                    ui.end_row();
+                    for (i, pin) in view.pinned.iter_mut().enumerate() {
+                        ui.checkbox(&mut pin.visible, "");
+                        ui.colored_label(color32(pin.color), &pin.name);
+                        let m = pin.plan.metrics;
                         ui.label(format!(
-                            "viol {} · len {:.2} · acc {:.1e}",
-                            p.metrics.violation, p.metrics.path_length, p.metrics.acceleration
+                            "{:.3} · {} · {:.1e} · {:.1e} · {:.2} · {:.1e}",
+                            m.goal_error,
+                            if m.violation { "yes" } else { "no" },
+                            m.acceleration,
+                            m.jerk,
+                            m.path_length,
+                            m.energy
                         ));
+                        if ui
+                            .small_button("use")
+                            .on_hover_text("make this plan's weights current")
+                            .clicked()
+                        {
+                            make_current = Some(i);
+                        }
                         ui.end_row();
                     }
                 });
+                if let Some(i) = make_current {
+                    out.write(EditorCommand::MakeCurrent(i));
+                }
+                ui.separator();
+                ui.strong("Sweep");
+                ui.horizontal(|ui| {
+                    egui::ComboBox::from_id_salt("sweep_name")
+                        .selected_text(sweep.name.clone())
+                        .show_ui(ui, |ui| {
+                            for n in Weights::NAMES.iter().filter(|n| **n != "resolution") {
+                                ui.selectable_value(&mut sweep.name, n.to_string(), *n);
+                            }
+                        });
+                    ui.add(
+                        egui::DragValue::new(&mut sweep.start)
+                            .speed(0.05)
+                            .prefix("from "),
+                    );
+                    ui.add(
+                        egui::DragValue::new(&mut sweep.stop)
+                            .speed(0.05)
+                            .prefix("to "),
+                    );
+                    ui.add(
+                        egui::DragValue::new(&mut sweep.steps)
+                            .range(1..=12)
+                            .prefix("n "),
+                    );
+                });
+                ui.horizontal(|ui| {
+                    let run = ui.add_enabled(!sweep.running(), egui::Button::new("Run sweep"));
+                    if run.clicked() {
+                        sweep.start(&session, &edit);
+                    }
+                    ui.label(&sweep.message);
+                });
+                sweep_plot_ui(ui, &sweep);
                 ui.separator();
                 ui.strong("Export");
                 ui.horizontal_wrapped(|ui| {
@@ -519,6 +577,65 @@ pub fn editor_ui(
     }
     let _ = cams;
     Ok(())
+}
+
+/// Metrics against the swept weight: path length (orange), acceleration (cyan), and red
+/// ticks where a plan violates.
+fn sweep_plot_ui(ui: &mut egui::Ui, sweep: &super::sweep::Sweep) {
+    if sweep.results.len() < 2 {
+        return;
+    }
+    let (rect, _) =
+        ui.allocate_exact_size(egui::vec2(ui.available_width(), 70.0), egui::Sense::hover());
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 3.0, egui::Color32::from_gray(25));
+    let xs: Vec<f32> = sweep.results.iter().map(|(v, _)| *v).collect();
+    let (x0, x1) = (
+        xs.iter().copied().fold(f32::INFINITY, f32::min),
+        xs.iter().copied().fold(f32::NEG_INFINITY, f32::max),
+    );
+    let series = |f: &dyn Fn(&crate::plan::Metrics) -> f32, color: egui::Color32| {
+        let ys: Vec<f32> = sweep.results.iter().map(|(_, p)| f(&p.metrics)).collect();
+        let (lo, hi) = (
+            ys.iter().copied().fold(f32::INFINITY, f32::min),
+            ys.iter().copied().fold(f32::NEG_INFINITY, f32::max),
+        );
+        let pts: Vec<egui::Pos2> = xs
+            .iter()
+            .zip(&ys)
+            .map(|(x, y)| {
+                let px = rect.left() + 6.0 + (rect.width() - 12.0) * (x - x0) / (x1 - x0).max(1e-9);
+                let py =
+                    rect.bottom() - 6.0 - (rect.height() - 20.0) * (y - lo) / (hi - lo).max(1e-9);
+                egui::pos2(px, py)
+            })
+            .collect();
+        painter.add(egui::Shape::line(pts, egui::Stroke::new(1.5, color)));
+    };
+    series(&|m| m.path_length, egui::Color32::from_rgb(255, 170, 0));
+    series(&|m| m.acceleration, egui::Color32::from_rgb(80, 200, 255));
+    for (v, p) in &sweep.results {
+        if p.metrics.violation {
+            let px = rect.left() + 6.0 + (rect.width() - 12.0) * (v - x0) / (x1 - x0).max(1e-9);
+            painter.line_segment(
+                [
+                    egui::pos2(px, rect.top() + 2.0),
+                    egui::pos2(px, rect.top() + 10.0),
+                ],
+                egui::Stroke::new(2.0, egui::Color32::RED),
+            );
+        }
+    }
+    painter.text(
+        rect.left_top() + egui::vec2(4.0, 2.0),
+        egui::Align2::LEFT_TOP,
+        format!(
+            "{}: path length (orange), accel (cyan), violation (red)",
+            sweep.name
+        ),
+        egui::FontId::proportional(10.0),
+        egui::Color32::LIGHT_GRAY,
+    );
 }
 
 fn energy_plot_ui(ui: &mut egui::Ui, trace: &[f32]) {

@@ -1,0 +1,120 @@
+//! The sweep tool: vary one weight over N steps off the main thread, pin every resulting
+//! path (its own colour) and plot how the metrics change with the weight.
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+use bevy::tasks::futures::check_ready;
+use bevy::tasks::{AsyncComputeTaskPool, Task};
+
+use super::state::{Edit, Session, ViewSettings};
+use crate::plan::{Plan, PlanOutcome, PlanRequest, Planner};
+
+/// Sweep settings and results.
+#[derive(Resource)]
+pub struct Sweep {
+    pub name: String,
+    pub start: f32,
+    pub stop: f32,
+    pub steps: usize,
+    pub results: Vec<(f32, Arc<Plan>)>,
+    pub message: String,
+    task: Option<Task<Vec<(f32, Result<Plan, String>)>>>,
+}
+
+impl Default for Sweep {
+    fn default() -> Self {
+        Self {
+            name: "safe".into(),
+            start: 0.0,
+            stop: 3.0,
+            steps: 5,
+            results: Vec::new(),
+            message: String::new(),
+            task: None,
+        }
+    }
+}
+
+impl Sweep {
+    /// Whether a sweep is running.
+    pub fn running(&self) -> bool {
+        self.task.is_some()
+    }
+
+    /// Starts a sweep of the current annotation (replacing earlier results).
+    pub fn start(&mut self, session: &Session, edit: &Edit) {
+        let Some(scene) = session.scene.clone() else {
+            return;
+        };
+        let (name, a, b, n) = (self.name.clone(), self.start, self.stop, self.steps.max(1));
+        let mut req = PlanRequest::new(edit.annotation.clone());
+        req.variant = edit.variant;
+        req.goal_index = edit
+            .goal_index
+            .min(edit.annotation.goals.len().saturating_sub(1));
+        self.results.clear();
+        self.message = format!("sweeping {name} over {n} steps…");
+        self.task = Some(AsyncComputeTaskPool::get().spawn(async move {
+            let mut planner = Planner::new();
+            (0..n)
+                .map(|i| {
+                    let v = if n == 1 {
+                        a
+                    } else {
+                        a + (b - a) * i as f32 / (n - 1) as f32
+                    };
+                    let mut r = req.clone();
+                    let out = match r.annotation.weights.set(&name, v) {
+                        Err(e) => Err(e.to_string()),
+                        Ok(()) => match planner.plan(&scene, &r) {
+                            Ok(PlanOutcome::Planned(p)) => Ok(*p),
+                            Ok(PlanOutcome::NoPlan(why)) => Err(why.to_string()),
+                            Err(e) => Err(e.to_string()),
+                        },
+                    };
+                    (v, out)
+                })
+                .collect()
+        }));
+    }
+}
+
+/// Collects a finished sweep and pins its plans.
+pub fn drive_sweep(mut sweep: ResMut<Sweep>, mut view: ResMut<ViewSettings>) {
+    let Some(task) = sweep.task.as_mut() else {
+        return;
+    };
+    let Some(done) = check_ready(task) else {
+        return;
+    };
+    sweep.task = None;
+    let name = sweep.name.clone();
+    let mut failed = 0;
+    for (v, r) in done {
+        match r {
+            Ok(p) => {
+                let p = Arc::new(p);
+                let c =
+                    super::commands::PALETTE[view.pinned.len() % super::commands::PALETTE.len()];
+                view.pinned.push(super::state::Pinned {
+                    name: format!("{name}={v:.3}"),
+                    plan: p.clone(),
+                    color: c,
+                    visible: true,
+                });
+                sweep.results.push((v, p));
+            }
+            Err(_) => failed += 1,
+        }
+    }
+    sweep.message = format!(
+        "{} plans pinned{}",
+        sweep.results.len(),
+        if failed > 0 {
+            format!(", {failed} without a plan")
+        } else {
+            String::new()
+        }
+    );
+}
