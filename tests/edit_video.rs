@@ -252,3 +252,45 @@ fn malformed_npz_gives_clear_errors() {
         &["junk.npz"],
     );
 }
+
+#[test]
+fn editor_shows_source_and_edited_tracks_side_by_side() {
+    use optiworld::app::tracks_view::{EDITED_COLOR, SOURCE_COLOR};
+    let dir = tempfile::tempdir().expect("tmp");
+    let (npz, mask) = write_source(dir.path());
+    let script = dir.path().join("s.json");
+    std::fs::write(
+        &script,
+        r#"{"size": [480, 320], "timeout_s": 240, "steps": [{"panels": false}, {"camera": "photo"}, "wait_plan", {"screenshot": "tracks"}, "quit"]}"#,
+    )
+    .expect("script");
+    let out = dir.path().join("shots");
+    let (ok, stdout, err) = common::run(&[
+        "headless",
+        "--tracks",
+        npz.to_str().expect("utf8"),
+        "--mask",
+        mask.to_str().expect("utf8"),
+        "--script",
+        script.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{stdout}\n{err}");
+    let img = image::open(out.join("tracks.png")).expect("png").to_rgb8();
+    let count = |c: [f32; 3]| {
+        img.pixels()
+            .filter(|p| (0..3).all(|k| (p[k] as i32 - (c[k] * 255.0) as i32).abs() < 40))
+            .count()
+    };
+    assert!(
+        count(SOURCE_COLOR) > 40,
+        "source track not visible ({} px)",
+        count(SOURCE_COLOR)
+    );
+    assert!(
+        count(EDITED_COLOR) > 40,
+        "edited track not visible ({} px)",
+        count(EDITED_COLOR)
+    );
+}

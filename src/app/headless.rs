@@ -180,6 +180,7 @@ enum Phase {
 pub fn run_headless(
     scene: PathBuf,
     annotation: Option<PathBuf>,
+    tracks: Option<super::tracks_view::TracksOverlay>,
     script: Script,
     out: PathBuf,
 ) -> Result<(), String> {
@@ -227,6 +228,7 @@ pub fn run_headless(
     app.add_plugins(EditorPlugin {
         scenes: vec![scene],
         autosave: false,
+        tracks,
     });
     let failure = Arc::new(Mutex::new(None::<String>));
     app.insert_resource(Runner {

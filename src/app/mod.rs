@@ -17,6 +17,7 @@ pub mod planning;
 pub mod state;
 pub mod sweep;
 pub mod tools;
+pub mod tracks_view;
 pub mod ui;
 
 use std::path::PathBuf;
@@ -81,6 +82,8 @@ pub struct EditorPlugin {
     /// Autosave unsaved edits and recover them on open (off for headless runs, which
     /// must neither read nor leave editing state behind).
     pub autosave: bool,
+    /// A video-editing session to show instead of scene folders.
+    pub tracks: Option<tracks_view::TracksOverlay>,
 }
 
 impl Plugin for EditorPlugin {
@@ -95,7 +98,17 @@ impl Plugin for EditorPlugin {
         let mut edit = Edit::default();
         let mut plan = PlanState::default();
         edit.autosave = self.autosave;
-        open_scene(&mut session, &mut edit, &mut plan, 0);
+        match &self.tracks {
+            Some(t) => {
+                edit.annotation = t.scene.annotation.clone();
+                edit.message = "video editing session: source (blue) vs edited (green)".into();
+                session.scene = Some(t.scene.clone());
+                session.generation = 1;
+                edit.autosave = false;
+                app.insert_resource(t.clone());
+            }
+            None => open_scene(&mut session, &mut edit, &mut plan, 0),
+        }
         app.insert_resource(session)
             .insert_resource(edit)
             .insert_resource(plan)
@@ -147,6 +160,7 @@ impl Plugin for EditorPlugin {
                         landscape::update_landscape,
                         overlay::animate_playback,
                         overlay::draw_overlays,
+                        tracks_view::draw_tracks,
                         landscape::draw_path_on_terrain,
                         apply_viewport,
                     )
@@ -393,7 +407,7 @@ fn quit_dialog(
 }
 
 /// Opens the editor window on `scenes` (the first is shown).
-pub fn run_editor(scenes: Vec<PathBuf>) -> AppExit {
+pub fn run_editor(scenes: Vec<PathBuf>, tracks: Option<tracks_view::TracksOverlay>) -> AppExit {
     App::new()
         .add_plugins(DefaultPlugins.set(WindowPlugin {
             primary_window: Some(Window {
@@ -413,6 +427,7 @@ pub fn run_editor(scenes: Vec<PathBuf>) -> AppExit {
         .add_plugins(EditorPlugin {
             scenes,
             autosave: true,
+            tracks,
         })
         .run()
 }

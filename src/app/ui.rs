@@ -56,6 +56,7 @@ pub fn editor_ui(
     mut export_out: MessageWriter<ExportRequest>,
     cams: Query<&OrbitCamera>,
     mut sweep: ResMut<super::sweep::Sweep>,
+    mut tracks: Option<ResMut<super::tracks_view::TracksOverlay>>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -480,6 +481,9 @@ pub fn editor_ui(
                     ui.label(&sweep.message);
                 });
                 sweep_plot_ui(ui, &sweep);
+                if let Some(t) = tracks.as_deref_mut() {
+                    super::tracks_view::tracks_ui(ui, t);
+                }
                 ui.separator();
                 ui.strong("Export");
                 ui.horizontal_wrapped(|ui| {

@@ -14,6 +14,53 @@ use super::common::scenes_dir;
 pub struct View {
     /// Scene folder or folder of scenes (default: the bundled teaser scene).
     scene: Option<PathBuf>,
+    #[command(flatten)]
+    tracks: TracksArgs,
+}
+
+/// A video-editing session to open instead of a scene.
+#[derive(clap::Args, Debug, Default)]
+pub struct TracksArgs {
+    /// SpatialTrackerV2 result: show its source vs edited object motion side by side.
+    #[arg(long)]
+    tracks: Option<PathBuf>,
+    /// Foreground mask PNG for --tracks.
+    #[arg(long, requires = "tracks")]
+    mask: Option<PathBuf>,
+    /// Name of the foreground object for --tracks.
+    #[arg(long, default_value = "object")]
+    object_name: String,
+}
+
+impl TracksArgs {
+    /// Runs the edit and packs what the editor shows.
+    pub fn overlay(&self) -> anyhow::Result<Option<optiworld::app::tracks_view::TracksOverlay>> {
+        let Some(path) = &self.tracks else {
+            return Ok(None);
+        };
+        let mask_path = self.mask.as_ref().context("--tracks needs --mask")?;
+        let tracks = optiworld::tracks::Tracks::load(path)?;
+        let (w, h, mask) = optiworld::scene::masks::read_binary_png(mask_path)?;
+        if (w, h) != (tracks.width, tracks.height) {
+            bail!(
+                "{}: mask is {w}x{h}, the tracks are {}x{}",
+                mask_path.display(),
+                tracks.width,
+                tracks.height
+            );
+        }
+        let options = optiworld::tracks::EditOptions {
+            object_name: self.object_name.clone(),
+            ..Default::default()
+        };
+        let result = optiworld::tracks::edit_tracks(&tracks, &mask, None, &options)?;
+        Ok(Some(optiworld::app::tracks_view::TracksOverlay::new(
+            &result,
+            &tracks.coords,
+            tracks.frames,
+            tracks.points,
+        )))
+    }
 }
 
 impl View {
@@ -21,16 +68,22 @@ impl View {
     pub fn default_scene() -> Self {
         Self {
             scene: Some(scenes_dir().join("teaser")),
+            tracks: TracksArgs::default(),
         }
     }
 
     pub fn run(&self) -> anyhow::Result<()> {
-        let root = self
-            .scene
-            .clone()
-            .unwrap_or_else(|| scenes_dir().join("teaser"));
-        let scenes = collect_scenes(std::slice::from_ref(&root))?;
-        optiworld::app::run_editor(scenes);
+        let overlay = self.tracks.overlay()?;
+        let scenes = if overlay.is_some() {
+            Vec::new()
+        } else {
+            let root = self
+                .scene
+                .clone()
+                .unwrap_or_else(|| scenes_dir().join("teaser"));
+            collect_scenes(std::slice::from_ref(&root))?
+        };
+        optiworld::app::run_editor(scenes, overlay);
         Ok(())
     }
 }
@@ -40,7 +93,11 @@ impl View {
 /// See assets/headless_example.json.
 #[derive(Parser, Debug)]
 pub struct Headless {
-    scene: PathBuf,
+    /// Scene folder (not needed with --tracks).
+    #[arg(required_unless_present = "tracks")]
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    tracks: TracksArgs,
     /// Annotation to load first.
     #[arg(long)]
     annotation: Option<PathBuf>,
@@ -66,12 +123,15 @@ impl Headless {
                 .with_context(|| format!("--size {s:?}: expected WxH"))?;
             script.size = [w, h];
         }
-        if !self.scene.is_dir() {
-            bail!("{}: no such scene folder", self.scene.display());
+        let overlay = self.tracks.overlay()?;
+        let scene = self.scene.clone().unwrap_or_default();
+        if overlay.is_none() && !scene.is_dir() {
+            bail!("{}: no such scene folder", scene.display());
         }
         optiworld::app::headless::run_headless(
-            self.scene.clone(),
+            scene,
             self.annotation.clone(),
+            overlay,
             script,
             self.out.clone(),
         )
