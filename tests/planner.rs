@@ -38,7 +38,6 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
         iso,
         up,
         potential,
-        phi_safe: vec![0.0; n],
         goal_weight: 2.0,
         goal,
         goal_radius: 0.01,

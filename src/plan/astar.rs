@@ -198,12 +198,19 @@ impl AStar {
         let cell = grid.cell;
         let delta_half = 0.5 * 3f32.sqrt() * cell;
         let lambda_goal = field.goal_weight;
+        let same_center = goal.center == field.goal;
         let h = |c: Vec3| -> f32 {
             if !use_heuristic {
                 return 0.0;
             }
-            let euclid = ((c - goal.center).norm() - goal.radius).max(0.0);
-            let d = (field.goal_distance(&c) - delta_half).max(0.0);
+            let to_region = (c - goal.center).norm();
+            let euclid = (to_region - goal.radius).max(0.0);
+            let to_goal = if same_center {
+                to_region
+            } else {
+                (c - field.goal).norm()
+            };
+            let d = ((to_goal - field.goal_radius).max(0.0) - delta_half).max(0.0);
             euclid + lambda_goal * d * d * d / 3.0
         };
         let is_goal = |c: &Vec3| (c - goal.center).norm() <= goal.radius;

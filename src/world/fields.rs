@@ -29,8 +29,6 @@ pub struct CostField {
     pub up: Vec<f32>,
     /// Potential without the goal term: λ_safe φ_safe + λ_eff φ_eff.
     pub potential: Vec<f32>,
-    /// φ_safe (for display and metrics).
-    pub phi_safe: Vec<f32>,
     /// λ_goal, goal centre (grid frame) and radius for the analytic goal term.
     pub goal_weight: f32,
     pub goal: Vec3,
@@ -124,7 +122,6 @@ impl CostField {
         let mut iso = Vec::with_capacity(n);
         let mut up = Vec::with_capacity(n);
         let mut potential = Vec::with_capacity(n);
-        let mut phi_safe = Vec::with_capacity(n);
         let manifold = variant.uses_manifold();
         for i in 0..n {
             let safe = safety.phi_obs[i] + safety.phi_haz[i];
@@ -139,13 +136,11 @@ impl CostField {
                 up.push(0.0);
             }
             potential.push(pen);
-            phi_safe.push(safe);
         }
         CostField {
             iso,
             up,
             potential,
-            phi_safe,
             goal_weight: weights.goal,
             goal,
             goal_radius: weights.goal_radius,
