@@ -111,15 +111,24 @@ pub fn evaluate(control: &[Vec3], samp: &[(usize, [f32; 4])]) -> Vec<Vec3> {
         .collect()
 }
 
+/// Cumulative arc lengths of a polyline: `[0, |p1 − p0|, …, total]`.
+pub fn cumulative_lengths(points: &[Vec3]) -> Vec<f32> {
+    let mut cum = Vec::with_capacity(points.len());
+    let mut total = 0.0;
+    cum.push(0.0);
+    for w in points.windows(2) {
+        total += (w[1] - w[0]).norm();
+        cum.push(total);
+    }
+    cum
+}
+
 /// Resamples a polyline into `n` points equally spaced by arc length.
 pub fn resample_polyline(points: &[Vec3], n: usize) -> Vec<Vec3> {
     if points.len() < 2 || n < 2 {
         return vec![points.first().copied().unwrap_or_else(Vec3::zeros); n.max(1)];
     }
-    let mut cum = vec![0f32];
-    for w in points.windows(2) {
-        cum.push(cum.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
-    }
+    let cum = cumulative_lengths(points);
     let total = cum.last().copied().unwrap_or(0.0);
     (0..n)
         .map(|i| {

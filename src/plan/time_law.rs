@@ -5,7 +5,7 @@
 
 use crate::math::Vec3;
 
-use super::refine::point_at_length;
+use super::refine::{cumulative_lengths, point_at_length};
 
 /// DaS's frame count.
 pub const DAS_FRAMES: usize = 49;
@@ -23,10 +23,7 @@ pub fn resample_in_time(curve: &[Vec3], frames: usize) -> Vec<Vec3> {
     if curve.len() < 2 {
         return vec![curve.first().copied().unwrap_or_else(Vec3::zeros); frames];
     }
-    let mut cum = vec![0f32];
-    for w in curve.windows(2) {
-        cum.push(cum.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
-    }
+    let cum = cumulative_lengths(curve);
     let total = cum.last().copied().unwrap_or(0.0);
     (0..frames)
         .map(|t| {

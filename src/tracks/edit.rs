@@ -7,7 +7,7 @@ use serde::Serialize;
 use super::spatracker::Tracks;
 use crate::math::{Vec3, vec3};
 use crate::plan::metrics;
-use crate::plan::refine::{self, Problem, RefineSettings, resample_polyline};
+use crate::plan::refine::{self, Problem, RefineSettings, cumulative_lengths, resample_polyline};
 use crate::plan::time_law::resample_in_time;
 use crate::plan::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 use crate::scene::annotation::Annotation;
@@ -213,10 +213,7 @@ pub fn representative_track(
 /// moves while removing jitter and detours.
 pub fn retime_like_source(curve: &[Vec3], source: &[Vec3]) -> Vec<Vec3> {
     let n = source.len();
-    let mut cum = vec![0f32];
-    for w in source.windows(2) {
-        cum.push(cum.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
-    }
+    let cum = cumulative_lengths(source);
     let total = cum.last().copied().unwrap_or(0.0).max(1e-9);
     let raw: Vec<f32> = cum.iter().map(|c| c / total).collect();
     let mut progress: Vec<f32> = (0..n)
@@ -230,10 +227,7 @@ pub fn retime_like_source(curve: &[Vec3], source: &[Vec3]) -> Vec<Vec3> {
     for t in 1..n {
         progress[t] = progress[t].max(progress[t - 1]).min(1.0);
     }
-    let mut ccum = vec![0f32];
-    for w in curve.windows(2) {
-        ccum.push(ccum.last().copied().unwrap_or(0.0) + (w[1] - w[0]).norm());
-    }
+    let ccum = cumulative_lengths(curve);
     let length = ccum.last().copied().unwrap_or(0.0);
     progress
         .iter()
