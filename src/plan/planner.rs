@@ -322,9 +322,9 @@ impl Planner {
 
         // Continuous refinement.
         let t = Instant::now();
-        let mut refined = None;
         let mut k = req.refine.control_points.max(4);
-        while refined.is_none() {
+        // More control points when the smoothed seed cuts a corner (up to 4×).
+        let (refined, settings) = loop {
             let initial = refine::resample_polyline(&seed, k);
             let problem = Problem {
                 world: &world,
@@ -343,12 +343,10 @@ impl Planner {
             };
             let r = refine::refine(&problem, initial, &settings);
             if r.skipped.is_none() || k >= 4 * req.refine.control_points.max(4) || k >= seed.len() {
-                refined = Some((r, settings));
-            } else {
-                k *= 2;
+                break (r, settings);
             }
-        }
-        let (refined, settings) = refined.unwrap_or_else(|| unreachable!());
+            k *= 2;
+        };
         let refine_ms = t.elapsed().as_secs_f64() * 1e3;
 
         // Curve and frames.
