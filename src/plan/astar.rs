@@ -274,25 +274,49 @@ impl AStar {
                     }
                 }
             }
-            'moves: for mv in &self.moves {
+            // Sums over every box a move spans, built axis by axis (lines along x, then
+            // planes, then boxes): 54 additions instead of up to 124. A blocked voxel is NaN
+            // and poisons every box containing it.
+            let add = |a: [f32; 3], b: [f32; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
+            let at = |e: [i32; 3]| local(e);
+            let mut lines = [[0f32; 3]; 27];
+            for z in -1..=1 {
+                for y in -1..=1 {
+                    let c = block[at([0, y, z])];
+                    lines[at([0, y, z])] = c;
+                    lines[at([1, y, z])] = add(c, block[at([1, y, z])]);
+                    lines[at([-1, y, z])] = add(c, block[at([-1, y, z])]);
+                }
+            }
+            let mut planes = [[0f32; 3]; 27];
+            for z in -1..=1 {
+                for x in -1..=1 {
+                    let c = lines[at([x, 0, z])];
+                    planes[at([x, 0, z])] = c;
+                    planes[at([x, 1, z])] = add(c, lines[at([x, 1, z])]);
+                    planes[at([x, -1, z])] = add(c, lines[at([x, -1, z])]);
+                }
+            }
+            let mut boxes = [[0f32; 3]; 27];
+            for y in -1..=1 {
+                for x in -1..=1 {
+                    let c = planes[at([x, y, 0])];
+                    boxes[at([x, y, 0])] = c;
+                    boxes[at([x, y, 1])] = add(c, planes[at([x, y, 1])]);
+                    boxes[at([x, y, -1])] = add(c, planes[at([x, y, -1])]);
+                }
+            }
+            for mv in &self.moves {
                 let next = index[mv.target];
                 if next == usize::MAX || self.stamp[next] == closed {
                     continue;
                 }
-                let mut iso = 0.0;
-                let mut up = 0.0;
-                let mut pot = 0.0;
-                for &l in &mv.spanned {
-                    let b = block[l];
-                    if b[0].is_nan() {
-                        continue 'moves;
-                    }
-                    iso += b[0];
-                    up += b[1];
-                    pot += b[2];
+                let b = boxes[mv.target];
+                if b[0].is_nan() {
+                    continue;
                 }
                 let inv = 1.0 / mv.spanned.len() as f32;
-                let (iso, up, pot) = (iso * inv, up * inv, pot * inv);
+                let (iso, up, pot) = (b[0] * inv, b[1] * inv, b[2] * inv);
                 let len = mv.len * cell;
                 let dz = mv.d[2] as f32 * cell;
                 let step = Vec3::new(mv.d[0] as f32, mv.d[1] as f32, mv.d[2] as f32) * cell;
