@@ -33,7 +33,6 @@ use super::planning::{PlanTask, plan_settled};
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, ViewSettings};
 use super::tools::projector;
 use super::{EditorPlugin, ExportRequest, RenderSurface, UiLayout};
-use crate::editing::brush::{self, Brush};
 use crate::plan::Variant;
 use crate::scene::{Goal, Role};
 
@@ -347,9 +346,6 @@ fn run_script(
             let Ok((camera, t)) = cams.single() else {
                 return;
             };
-            let Some(pr) = projector(camera, t) else {
-                return;
-            };
             let offset = camera
                 .viewport
                 .as_ref()
@@ -358,16 +354,9 @@ fn run_script(
                 .iter()
                 .map(|p| (p[0] - offset.x, p[1] - offset.y))
                 .collect();
-            let pixels = brush::select(
-                &pr,
-                &scene.points,
-                &scene.valid,
-                &stroke,
-                &Brush {
-                    radius_px: radius,
-                    ..Default::default()
-                },
-            );
+            let Some(pixels) = super::tools::brush_pixels(scene, camera, t, &stroke, radius) else {
+                return;
+            };
             out.write(EditorCommand::Paint {
                 pixels,
                 role,

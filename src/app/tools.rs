@@ -34,6 +34,28 @@ pub fn projector(camera: &Camera, transform: &GlobalTransform) -> Option<ScreenP
     })
 }
 
+/// The point-map pixels a brush stroke (viewport pixels) covers under `camera`: the one
+/// brush path for mouse strokes and scripted ones.
+pub fn brush_pixels(
+    scene: &crate::scene::Scene,
+    camera: &Camera,
+    transform: &GlobalTransform,
+    stroke: &[(f32, f32)],
+    radius_px: f32,
+) -> Option<Vec<u32>> {
+    let pr = projector(camera, transform)?;
+    Some(brush::select(
+        &pr,
+        &scene.points,
+        &scene.valid,
+        stroke,
+        &Brush {
+            radius_px,
+            ..Default::default()
+        },
+    ))
+}
+
 /// Updates the hover read-out from the cursor (skipped when the cursor did not move).
 pub fn update_hover(
     window: Query<&Window, With<PrimaryWindow>>,
@@ -115,20 +137,11 @@ pub fn tool_input(
                 let Ok((camera, t)) = cams.single() else {
                     return;
                 };
-                let Some(pr) = projector(camera, t) else {
+                let stroke = std::mem::take(&mut hover.stroke);
+                let Some(pixels) = brush_pixels(scene, camera, t, &stroke, view.brush_radius_px)
+                else {
                     return;
                 };
-                let stroke = std::mem::take(&mut hover.stroke);
-                let pixels = brush::select(
-                    &pr,
-                    &scene.points,
-                    &scene.valid,
-                    &stroke,
-                    &Brush {
-                        radius_px: view.brush_radius_px,
-                        ..Default::default()
-                    },
-                );
                 out.write(EditorCommand::Paint {
                     pixels,
                     role: view.paint_role,
