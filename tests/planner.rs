@@ -41,32 +41,88 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
         goal_weight: 2.0,
         goal,
         goal_radius: 0.01,
+        climb: optiworld::world::Climb::default(),
     };
     (occupied, field)
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(40))]
-    /// A* with its heuristic finds the same optimal cost as plain Dijkstra.
+    /// A* with its heuristic, forward and from both ends, finds the same optimal cost as
+    /// plain Dijkstra.
     #[test]
-    fn astar_is_optimal(nx in 3usize..9, ny in 3usize..9, nz in 2usize..6, seed in any::<u64>()) {
+    fn astar_is_optimal(nx in 3usize..9, ny in 3usize..9, nz in 2usize..6, goal_cells in 0.4f32..2.5, seed in any::<u64>()) {
         let grid = Grid { dims: [nx, ny, nz], cell: 0.1, origin: Vec3::zeros(), grid_from_scene: optiworld::math::Mat3::identity() };
         let (mut occupied, field) = random_field(&grid, seed);
         occupied[0] = false;
         let last = grid.len() - 1;
         occupied[last] = false;
+        let region = GoalRegion { center: field.goal, radius: goal_cells * grid.cell };
+        assert_optimal(&grid, &occupied, &field, region)?;
+    }
+
+    /// The same with fields that charge for rising above the start as the efficiency
+    /// terms do (potential ≥ λ_eff Z², metric ≥ 1 + (λ_eff + λ_up) Z² along up), and the
+    /// goal above the start, where the heuristic's climb bounds are active.
+    #[test]
+    fn astar_is_optimal_when_climbing(nx in 3usize..8, ny in 3usize..8, nz in 3usize..9, eff in 0.0f32..60.0, up in 0.0f32..300.0, seed in any::<u64>()) {
+        let grid = Grid { dims: [nx, ny, nz], cell: 0.1, origin: Vec3::zeros(), grid_from_scene: optiworld::math::Mat3::identity() };
+        let (mut occupied, mut field) = random_field(&grid, seed);
+        let base = grid.center_in_grid([0, 0, 0]).z;
+        for i in 0..grid.len() {
+            let lift = (grid.center_in_grid(grid.coords(i)).z - base).max(0.0);
+            field.iso[i] += eff * lift * lift;
+            field.up[i] += up * lift * lift;
+            field.potential[i] += eff * lift * lift;
+        }
+        field.climb = optiworld::world::Climb { base, potential_weight: eff, metric_weight: eff + up };
+        occupied[0] = false;
+        let last = grid.len() - 1;
+        occupied[last] = false;
         let region = GoalRegion { center: field.goal, radius: 0.05 };
-        let mut a = AStar::new();
-        let with_h = a.search(&grid, &occupied, &field, 0, region, true);
-        let dijkstra = a.search(&grid, &occupied, &field, 0, region, false);
-        prop_assert_eq!(with_h.reached, dijkstra.reached);
-        if with_h.reached {
-            prop_assert!((with_h.cost - dijkstra.cost).abs() <= 1e-4 * dijkstra.cost.max(1.0), "A* {} vs Dijkstra {}", with_h.cost, dijkstra.cost);
-            prop_assert!(with_h.expansions <= dijkstra.expansions);
-            // The path only visits free voxels.
-            prop_assert!(with_h.path.iter().all(|&v| !occupied[v]));
+        assert_optimal(&grid, &occupied, &field, region)?;
+    }
+}
+
+fn assert_optimal(
+    grid: &Grid,
+    occupied: &[bool],
+    field: &CostField,
+    region: GoalRegion,
+) -> Result<(), TestCaseError> {
+    let mut a = AStar::new();
+    let dijkstra = a.search(grid, occupied, field, 0, region, false);
+    let forward = a.search(grid, occupied, field, 0, region, true);
+    let both = a.search_bidirectional(grid, occupied, field, 0, region);
+    for (name, r) in [("A*", &forward), ("bidirectional A*", &both)] {
+        prop_assert_eq!(r.reached, dijkstra.reached, "{}", name);
+        // The path only visits free voxels, from the start, with neighbouring steps.
+        prop_assert_eq!(r.path[0], 0);
+        prop_assert!(r.path.iter().all(|&v| !occupied[v]));
+        for w in r.path.windows(2) {
+            let (p, q) = (grid.coords(w[0]), grid.coords(w[1]));
+            prop_assert!((0..3).all(|k| p[k].abs_diff(q[k]) <= 1) && p != q);
+        }
+        if dijkstra.reached {
+            prop_assert!(
+                (r.cost - dijkstra.cost).abs() <= 1e-4 * dijkstra.cost.max(1.0),
+                "{} {} vs Dijkstra {}",
+                name,
+                r.cost,
+                dijkstra.cost
+            );
+            let end = grid.center_in_grid(grid.coords(*r.path.last().expect("path")));
+            prop_assert!((end - region.center).norm() <= region.radius);
+        } else {
+            // Unreachable: both end at a reachable voxel nearest to the goal.
+            let gap = |p: &[usize]| {
+                (grid.center_in_grid(grid.coords(*p.last().expect("path"))) - region.center).norm()
+            };
+            prop_assert_eq!(gap(&r.path), gap(&dijkstra.path));
         }
     }
+    prop_assert!(forward.expansions <= dijkstra.expansions);
+    Ok(())
 }
 
 /// Over many random benchmark worlds (obstacles placed at random), the full planner's

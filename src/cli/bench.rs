@@ -28,6 +28,9 @@ pub struct Bench {
     /// Re-plans per scene and resolution in timing mode.
     #[arg(long, default_value_t = 30)]
     repeats: usize,
+    /// Grid resolutions timed in timing mode.
+    #[arg(long, value_delimiter = ',', default_values_t = [64u32, 96, 128, 192])]
+    resolutions: Vec<u32>,
     /// Write one Rerun recording per scene (full variant) into OUT/rerun/.
     #[arg(long)]
     rerun: bool,
@@ -162,8 +165,11 @@ impl Bench {
         let mut md = String::from(
             "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 |\n|---|---|---|---|---|---|---|\n",
         );
-        let bar = indicatif::ProgressBar::new((scenes.len() * 4) as u64);
-        for res in [64u32, 96, 128, 192] {
+        let mut per_scene = String::from(
+            "\n| resolution | scene | voxels | A* expansions | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 |\n|---|---|---|---|---|---|---|---|---|\n",
+        );
+        let bar = indicatif::ProgressBar::new((scenes.len() * self.resolutions.len()) as u64);
+        for &res in &self.resolutions {
             let mut builds = Vec::new();
             let mut replans = Vec::new();
             let mut seeds = Vec::new();
@@ -189,6 +195,10 @@ impl Bench {
                 let mut planner = Planner::new();
                 let mut req = PlanRequest::new(ann.clone());
                 let _ = planner.plan(&scene, &req)?;
+                let (first_seed, first_refine, first_total) =
+                    (seeds.len(), refines.len(), replans.len());
+                let mut expansions = 0;
+                let (mut fields, mut frames) = (Vec::new(), Vec::new());
                 for i in 0..self.repeats {
                     // A λ change, as a slider drag makes it.
                     req.annotation.weights.safe = ann.weights.safe * (0.5 + (i % 10) as f32 * 0.1);
@@ -196,8 +206,27 @@ impl Bench {
                         replans.push(p.timing_ms.total);
                         seeds.push(p.timing_ms.seed);
                         refines.push(p.timing_ms.refine);
+                        expansions = expansions.max(p.expansions);
+                        fields.push(p.timing_ms.fields);
+                        frames.push(p.timing_ms.resample);
                     }
                 }
+                let median = |v: &[f64]| {
+                    let mut v = v.to_vec();
+                    v.sort_by(f64::total_cmp);
+                    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+                };
+                writeln!(
+                    per_scene,
+                    "| {res}³ | {} | {} | {expansions} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                    scene.name,
+                    planner.world().map_or(0, |w| w.grid.len()),
+                    median(&fields),
+                    median(&seeds[first_seed..]),
+                    median(&refines[first_refine..]),
+                    median(&frames),
+                    median(&replans[first_total..]),
+                )?;
                 bar.inc(1);
             }
             let q = |v: &mut Vec<f64>, p: f64| -> f64 {
@@ -219,6 +248,7 @@ impl Bench {
             )?;
         }
         bar.finish_and_clear();
+        md.push_str(&per_scene);
         std::fs::write(self.out.join("timing.md"), &md)?;
         print!("{md}");
         Ok(())

@@ -6,63 +6,107 @@
 //!   spans; the goal term of V is evaluated analytically at q_ij.
 //! - A move is allowed only if every voxel it spans is free (no corner cutting), so the
 //!   straight segment between the centres stays in free C-space.
-//! - Heuristic h(q) = (|q − g| − R) + λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³, with R the
-//!   goal-voxel radius and δ = √3·cell the longest move. Both parts are lower bounds
-//!   (G ⪰ I, V ≥ λ_goal d², and a path must pass through every distance level), and the
-//!   heuristic is consistent, so the first goal voxel popped is optimal.
-//! - Flat arrays indexed by voxel, reused between searches; no hashing per node.
+//! - Heuristic h = h_metric + h_goal + h_climb, one lower bound for each part of the cost
+//!   (each consistent, so their sum is; the first goal voxel popped is optimal):
+//!   - h_metric = max(|q − g| − R, F(Z_g) − F(Z)) bounds the sqrt term, with R the goal
+//!     region's radius: G ⪰ I, and on the manifold rising through height Z above the
+//!     start costs at least ∫ sqrt(1 + (λ_eff + λ_up) z²) dz =: F;
+//!   - h_goal = λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³ bounds the goal term of V (a path
+//!     passes every distance level; δ = √3·cell, the longest move, covers the midpoint
+//!     rule);
+//!   - h_climb = λ_eff/3 · (Z_g³ − Z³) bounds the efficiency term of V for a goal region
+//!     whose lowest point Z_g lies above Z.
+//!
+//!   Z is taken half a cell low (a move rises at most a cell, its midpoint half of it).
+//!   Backward (toward the start, for the bidirectional search) the same parts read
+//!   max(|q − s|, F(Z)), max(Φ(s) − Φ(q), 0) and λ_eff/3 · Z³.
+//! - The planner searches from both ends at once ([`AStar::search_bidirectional`], NBA*),
+//!   optimal like the forward search ([`AStar::search`]) and tested against Dijkstra.
+//! - Flat arrays indexed by voxel, reused between searches; no hashing per node. One
+//!   expansion evaluates all 26 moves in fixed-size loops over the 3×3×3 neighbourhood
+//!   (which the compiler vectorises, sqrt included) before touching the open list.
 
 use crate::math::Vec3;
 use crate::world::{CostField, Grid};
 
-/// A move to a neighbour: voxel offset and the offsets of the voxels it spans.
-#[derive(Clone, Debug)]
-struct Move {
-    d: [i32; 3],
-    /// Length in cells.
-    len: f32,
-    /// The spanned voxels as indices into the 3×3×3 neighbourhood of the source.
-    spanned: Vec<usize>,
-    /// Index of the target in the neighbourhood.
-    target: usize,
-}
+/// Slots of the 3×3×3 neighbourhood, indexed by `local`; slot 13 is the centre.
+const SLOTS: usize = 27;
+const CENTRE: usize = local([0, 0, 0]);
 
 /// Index of offset `s` in a 3×3×3 neighbourhood.
 #[inline]
-fn local(s: [i32; 3]) -> usize {
+const fn local(s: [i32; 3]) -> usize {
     ((s[0] + 1) + 3 * (s[1] + 1) + 9 * (s[2] + 1)) as usize
 }
 
-fn moves() -> Vec<Move> {
-    let mut out = Vec::with_capacity(26);
-    for dz in -1..=1 {
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                if (dx, dy, dz) == (0, 0, 0) {
-                    continue;
-                }
-                let mut spanned = Vec::new();
-                for sz in [0, dz] {
-                    for sy in [0, dy] {
-                        for sx in [0, dx] {
-                            let s = local([sx, sy, sz]);
-                            if !spanned.contains(&s) {
-                                spanned.push(s);
-                            }
-                        }
-                    }
-                }
-                let len = ((dx * dx + dy * dy + dz * dz) as f32).sqrt();
-                out.push(Move {
-                    d: [dx, dy, dz],
-                    len,
-                    spanned,
-                    target: local([dx, dy, dz]),
-                });
+/// Offset of neighbourhood slot `l`.
+const fn offset(l: usize) -> [i32; 3] {
+    [
+        (l % 3) as i32 - 1,
+        ((l / 3) % 3) as i32 - 1,
+        (l / 9) as i32 - 1,
+    ]
+}
+
+/// Per-slot constants of the move to that neighbour (in cells).
+struct MoveTable {
+    /// Offset along x, y, z.
+    d: [[f32; SLOTS]; 3],
+    /// Length |Δq|.
+    len: [f32; SLOTS],
+    /// 1 / number of voxels the move spans (the box between source and target).
+    inv_spanned: [f32; SLOTS],
+}
+
+impl MoveTable {
+    fn new() -> Self {
+        let mut t = MoveTable {
+            d: [[0.0; SLOTS]; 3],
+            len: [0.0; SLOTS],
+            inv_spanned: [0.0; SLOTS],
+        };
+        for l in 0..SLOTS {
+            let o = offset(l);
+            let nonzero = o.iter().filter(|&&v| v != 0).count();
+            for (d, &o) in t.d.iter_mut().zip(&o) {
+                d[l] = o as f32;
             }
+            t.len[l] = (nonzero as f32).sqrt();
+            t.inv_spanned[l] = 1.0 / (1u32 << nonzero) as f32;
+        }
+        t
+    }
+}
+
+/// Sums of a field over every box between the centre slot and each slot: lines along
+/// x, then planes, then boxes (54 additions instead of up to 124). A NaN (blocked) voxel
+/// poisons every box that contains it.
+#[inline]
+fn box_sums(block: &[f32; SLOTS]) -> [f32; SLOTS] {
+    let mut lines = [0f32; SLOTS];
+    for yz in 0..9 {
+        let c = block[3 * yz + 1];
+        lines[3 * yz] = c + block[3 * yz];
+        lines[3 * yz + 1] = c;
+        lines[3 * yz + 2] = c + block[3 * yz + 2];
+    }
+    let mut planes = [0f32; SLOTS];
+    for z in 0..3 {
+        for x in 0..3 {
+            let c = lines[9 * z + 3 + x];
+            planes[9 * z + x] = c + lines[9 * z + x];
+            planes[9 * z + 3 + x] = c;
+            planes[9 * z + 6 + x] = c + lines[9 * z + 6 + x];
         }
     }
-    out
+    let mut boxes = [0f32; SLOTS];
+    for xy in 0..9 {
+        let c = planes[9 + xy];
+        boxes[xy] = c + planes[xy];
+        boxes[9 + xy] = c;
+        boxes[18 + xy] = c + planes[18 + xy];
+    }
+    boxes
 }
 
 /// A radix heap over `u32` keys (here: the bits of non-negative `f32` f-values, which
@@ -126,15 +170,36 @@ impl RadixHeap {
     }
 }
 
-/// Reusable search buffers.
-#[derive(Default)]
+/// Search state of one voxel on one side, kept together: a neighbour costs one cache
+/// miss, not three.
+#[derive(Clone, Copy)]
+struct Node {
+    /// Cost from this side's source.
+    g: f32,
+    parent: u32,
+    /// `2·generation` opened in this search, `2·generation + 1` closed; older = unseen.
+    stamp: u32,
+}
+
+const UNSEEN: Node = Node {
+    g: f32::INFINITY,
+    parent: u32::MAX,
+    stamp: 0,
+};
+
+/// Reusable search buffers (both directions).
 pub struct AStar {
-    g: Vec<f32>,
-    parent: Vec<u32>,
-    stamp: Vec<u32>,
+    forward: Vec<Node>,
+    backward: Vec<Node>,
     generation: u32,
-    heap: RadixHeap,
-    moves: Vec<Move>,
+    heaps: [RadixHeap; 2],
+    moves: MoveTable,
+}
+
+impl Default for AStar {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// What a search found.
@@ -144,7 +209,7 @@ pub struct SearchResult {
     pub path: Vec<usize>,
     /// Cost of the path (sum of c_ij).
     pub cost: f32,
-    /// Nodes expanded.
+    /// Nodes expanded (both directions).
     pub expansions: usize,
     /// Whether the end voxel is a goal voxel (else: the closest reachable voxel).
     pub reached: bool,
@@ -157,18 +222,272 @@ pub struct GoalRegion {
     pub radius: f32,
 }
 
+/// ∫₀^Z sqrt(1 + k z²) dz, the least metric length of rising from lift 0 to Z.
+fn rise_length(z: f32, k: f32) -> f32 {
+    if k <= 0.0 {
+        return z;
+    }
+    let s = k.sqrt();
+    0.5 * (z * (1.0 + k * z * z).sqrt() + (s * z).asinh() / s)
+}
+
+/// A lower bound on the cost between a voxel and one end of the search (module docs):
+/// h = max(|q − T| − R, metric[z]) + max(sign·(Φ(q) − Φ_ref), 0) + potential[z], with
+/// Φ(q) = λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³ and the z-only climb parts per layer.
+struct Heuristic {
+    /// 0 turns the search into Dijkstra.
+    weight: f32,
+    target: Vec3,
+    target_radius: f32,
+    /// +1 toward the goal (Φ falls to 0 there), −1 toward the start (Φ rises to Φ(s)).
+    sign: f32,
+    reference: f32,
+    lambda_goal: f32,
+    goal: Vec3,
+    goal_radius: f32,
+    delta_half: f32,
+    /// Per grid layer: the climb bound on the metric part and on the potential part.
+    metric: Vec<f32>,
+    potential: Vec<f32>,
+}
+
+impl Heuristic {
+    /// Toward the goal region: climbing to its lowest point.
+    fn toward_goal(grid: &Grid, field: &CostField, goal: &GoalRegion, weight: f32) -> Self {
+        let climb = &field.climb;
+        let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell).max(0.0);
+        let z_goal = lifted(goal.center.z - goal.radius);
+        let f_goal = rise_length(z_goal, climb.metric_weight);
+        let p_goal = z_goal * z_goal * z_goal;
+        let (metric, potential) = (0..grid.dims[2])
+            .map(|k| {
+                let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell);
+                if z < z_goal {
+                    (
+                        (f_goal - rise_length(z, climb.metric_weight)).max(0.0),
+                        climb.potential_weight / 3.0 * (p_goal - z * z * z),
+                    )
+                } else {
+                    (0.0, 0.0)
+                }
+            })
+            .unzip();
+        Self {
+            weight,
+            target: goal.center,
+            target_radius: goal.radius,
+            sign: 1.0,
+            reference: 0.0,
+            lambda_goal: field.goal_weight,
+            goal: field.goal,
+            goal_radius: field.goal_radius,
+            delta_half: 0.5 * 3f32.sqrt() * grid.cell,
+            metric,
+            potential,
+        }
+    }
+
+    /// Toward the start voxel centre `start`: descending to lift 0.
+    fn toward_start(grid: &Grid, field: &CostField, start: Vec3, weight: f32) -> Self {
+        let climb = &field.climb;
+        let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell).max(0.0);
+        let (metric, potential) = (0..grid.dims[2])
+            .map(|k| {
+                let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell);
+                (
+                    rise_length(z, climb.metric_weight),
+                    climb.potential_weight / 3.0 * z * z * z,
+                )
+            })
+            .unzip();
+        let mut h = Self {
+            weight,
+            target: start,
+            target_radius: 0.0,
+            sign: -1.0,
+            reference: 0.0,
+            lambda_goal: field.goal_weight,
+            goal: field.goal,
+            goal_radius: field.goal_radius,
+            delta_half: 0.5 * 3f32.sqrt() * grid.cell,
+            metric,
+            potential,
+        };
+        h.reference = h.phi(start);
+        h
+    }
+
+    /// Φ(q).
+    #[inline]
+    fn phi(&self, q: Vec3) -> f32 {
+        let d = (((q - self.goal).norm() - self.goal_radius).max(0.0) - self.delta_half).max(0.0);
+        self.lambda_goal * d * d * d / 3.0
+    }
+
+    /// h at a point of layer `k`.
+    fn at(&self, q: Vec3, k: usize) -> f32 {
+        let euclid = ((q - self.target).norm() - self.target_radius).max(0.0);
+        let phi = (self.sign * (self.phi(q) - self.reference)).max(0.0);
+        self.weight * (euclid.max(self.metric[k]) + phi + self.potential[k])
+    }
+
+    /// h at the 27 voxels around the voxel `c` with centre `qc`, branch-free.
+    #[inline]
+    fn around(&self, moves: &MoveTable, cell: f32, c: [usize; 3], qc: Vec3) -> [f32; SLOTS] {
+        let nz = self.metric.len();
+        let layer = |dz: usize| (c[2] + dz).saturating_sub(1).min(nz - 1);
+        let metric = [0, 1, 2].map(|z| self.metric[layer(z)]);
+        let potential = [0, 1, 2].map(|z| self.potential[layer(z)]);
+        let r = qc - self.target;
+        let rg = qc - self.goal;
+        let mut h = [0f32; SLOTS];
+        for (l, h) in h.iter_mut().enumerate() {
+            let (dx, dy, dz) = (
+                moves.d[0][l] * cell,
+                moves.d[1][l] * cell,
+                moves.d[2][l] * cell,
+            );
+            let (tx, ty, tz) = (r.x + dx, r.y + dy, r.z + dz);
+            let euclid = ((tx * tx + ty * ty + tz * tz).sqrt() - self.target_radius).max(0.0);
+            let (gx, gy, gz) = (rg.x + dx, rg.y + dy, rg.z + dz);
+            let to_ball = ((gx * gx + gy * gy + gz * gz).sqrt() - self.goal_radius).max(0.0);
+            let d = (to_ball - self.delta_half).max(0.0);
+            let phi = (self.sign * (self.lambda_goal * d * d * d / 3.0 - self.reference)).max(0.0);
+            let z = l / 9;
+            *h = self.weight * (euclid.max(metric[z]) + phi + potential[z]);
+        }
+        h
+    }
+}
+
+/// The grid, the free voxels and the field one search runs on.
+struct Graph<'a> {
+    grid: &'a Grid,
+    occupied: &'a [bool],
+    field: &'a CostField,
+    /// Flat-index offset of each neighbourhood slot.
+    slot_offset: [i64; SLOTS],
+}
+
+impl<'a> Graph<'a> {
+    fn new(grid: &'a Grid, occupied: &'a [bool], field: &'a CostField) -> Self {
+        let [nx, ny, _] = grid.dims;
+        let strides = [1i64, nx as i64, (nx * ny) as i64];
+        let mut slot_offset = [0i64; SLOTS];
+        for (l, o) in slot_offset.iter_mut().enumerate() {
+            let d = offset(l);
+            *o = d[0] as i64 * strides[0] + d[1] as i64 * strides[1] + d[2] as i64 * strides[2];
+        }
+        Self {
+            grid,
+            occupied,
+            field,
+            slot_offset,
+        }
+    }
+
+    /// Neighbour of `node` in slot `l` (only meaningful where the move cost is a number).
+    #[inline]
+    fn neighbour(&self, node: usize, l: usize) -> usize {
+        (node as i64 + self.slot_offset[l]) as usize
+    }
+
+    /// The cost c_ij of the move from `node` (at `c`, centre `qc`) into every slot; NaN
+    /// where the move spans a blocked voxel or leaves the grid. Symmetric: c_ij = c_ji.
+    #[inline]
+    fn move_costs(&self, moves: &MoveTable, node: usize, c: [usize; 3], qc: Vec3) -> [f32; SLOTS] {
+        let field = self.field;
+        let [nx, ny, nz] = self.grid.dims;
+        // The 3×3×3 neighbourhood, one field per array; NaN = blocked or outside.
+        let mut iso = [f32::NAN; SLOTS];
+        let mut up = [f32::NAN; SLOTS];
+        let mut pot = [f32::NAN; SLOTS];
+        let lo = [c[0] == 0, c[1] == 0, c[2] == 0];
+        let hi = [c[0] + 1 == nx, c[1] + 1 == ny, c[2] + 1 == nz];
+        for z in 0..3 {
+            if (z == 0 && lo[2]) || (z == 2 && hi[2]) {
+                continue;
+            }
+            for y in 0..3 {
+                if (y == 0 && lo[1]) || (y == 2 && hi[1]) {
+                    continue;
+                }
+                for x in 0..3 {
+                    if (x == 0 && lo[0]) || (x == 2 && hi[0]) {
+                        continue;
+                    }
+                    let l = 9 * z + 3 * y + x;
+                    let v = self.neighbour(node, l);
+                    if !self.occupied[v] {
+                        iso[l] = field.iso[v];
+                        up[l] = field.up[v];
+                        pot[l] = field.potential[v];
+                    }
+                }
+            }
+        }
+        let (iso, up, pot) = (box_sums(&iso), box_sums(&up), box_sums(&pot));
+        let cell = self.grid.cell;
+        let rg = qc - field.goal;
+        let mut cost = [0f32; SLOTS];
+        for (l, cost) in cost.iter_mut().enumerate() {
+            let (dx, dy, dz) = (
+                moves.d[0][l] * cell,
+                moves.d[1][l] * cell,
+                moves.d[2][l] * cell,
+            );
+            let len = moves.len[l] * cell;
+            let inv = moves.inv_spanned[l];
+            // V at the midpoint: the stored potential plus the analytic goal term.
+            let (mx, my, mz) = (rg.x + 0.5 * dx, rg.y + 0.5 * dy, rg.z + 0.5 * dz);
+            let dm = ((mx * mx + my * my + mz * mz).sqrt() - field.goal_radius).max(0.0);
+            let v_mid = pot[l] * inv + field.goal_weight * dm * dm;
+            *cost = (inv * (iso[l] * len * len + up[l] * dz * dz)).sqrt() + len * v_mid;
+        }
+        cost
+    }
+}
+
+/// Follows parents from `v` to a source (parent = u32::MAX).
+fn chain(nodes: &[Node], mut v: usize) -> Vec<usize> {
+    let mut out = vec![v];
+    while nodes[v].parent != u32::MAX {
+        v = nodes[v].parent as usize;
+        out.push(v);
+    }
+    out
+}
+
 impl AStar {
     /// New buffers.
     pub fn new() -> Self {
         Self {
-            moves: moves(),
-            ..Default::default()
+            forward: Vec::new(),
+            backward: Vec::new(),
+            generation: 0,
+            heaps: [RadixHeap::default(), RadixHeap::default()],
+            moves: MoveTable::new(),
         }
     }
 
-    /// Searches from `start` to the goal region over free voxels.
+    /// Starts a search: fresh stamps for both directions. Returns (open, closed).
+    fn begin(&mut self, n: usize) -> (u32, u32) {
+        if self.forward.len() != n || self.generation >= u32::MAX / 2 - 1 {
+            self.forward = vec![UNSEEN; n];
+            self.backward = vec![UNSEEN; n];
+            self.generation = 0;
+        }
+        self.generation += 1;
+        for heap in &mut self.heaps {
+            heap.clear();
+        }
+        (2 * self.generation, 2 * self.generation + 1)
+    }
+
+    /// Searches from `start` to the goal region over free voxels, forward only.
     ///
-    /// With `use_heuristic = false` this is plain Dijkstra (used by tests).
+    /// With `use_heuristic = false` this is plain Dijkstra (used by tests). If the goal is
+    /// unreachable the result ends at the reachable voxel nearest to the goal's centre.
     pub fn search(
         &mut self,
         grid: &Grid,
@@ -178,59 +497,30 @@ impl AStar {
         goal: GoalRegion,
         use_heuristic: bool,
     ) -> SearchResult {
-        let n = grid.len();
-        if self.moves.is_empty() {
-            self.moves = moves();
-        }
-        // Generation stamps instead of clearing three voxel-sized arrays per search:
-        // `stamp[v] == 2·gen` opened in this search, `2·gen + 1` closed; older = unseen.
-        if self.g.len() != n || self.generation >= u32::MAX / 2 - 1 {
-            self.g = vec![f32::INFINITY; n];
-            self.parent = vec![u32::MAX; n];
-            self.stamp = vec![0; n];
-            self.generation = 0;
-        }
-        self.generation += 1;
-        let open = 2 * self.generation;
-        let closed = open + 1;
-        self.heap.clear();
-
-        let cell = grid.cell;
-        let delta_half = 0.5 * 3f32.sqrt() * cell;
-        let lambda_goal = field.goal_weight;
-        let same_center = goal.center == field.goal;
-        let h = |c: Vec3| -> f32 {
-            if !use_heuristic {
-                return 0.0;
-            }
-            let to_region = (c - goal.center).norm();
-            let euclid = (to_region - goal.radius).max(0.0);
-            let to_goal = if same_center {
-                to_region
-            } else {
-                (c - field.goal).norm()
-            };
-            let d = ((to_goal - field.goal_radius).max(0.0) - delta_half).max(0.0);
-            euclid + lambda_goal * d * d * d / 3.0
-        };
+        let (open, closed) = self.begin(grid.len());
+        let graph = Graph::new(grid, occupied, field);
+        let heuristic =
+            Heuristic::toward_goal(grid, field, &goal, if use_heuristic { 1.0 } else { 0.0 });
+        let (nodes, heap, moves) = (&mut self.forward, &mut self.heaps[0], &self.moves);
         let is_goal = |c: &Vec3| (c - goal.center).norm() <= goal.radius;
 
-        let [nx, ny, nz] = grid.dims;
-        let strides = [1i64, nx as i64, (nx * ny) as i64];
-        self.g[start] = 0.0;
-        self.parent[start] = u32::MAX;
-        self.stamp[start] = open;
-        let start_c = grid.center_in_grid(grid.coords(start));
-        self.heap.push(h(start_c).to_bits(), start as u32);
+        nodes[start] = Node {
+            g: 0.0,
+            parent: u32::MAX,
+            stamp: open,
+        };
+        let start_c = grid.coords(start);
+        let start_h = heuristic.at(grid.center_in_grid(start_c), start_c[2]);
+        heap.push(start_h.to_bits(), start as u32);
         let mut expansions = 0usize;
         let mut best_end = (f32::INFINITY, start);
         let mut found = None;
-        while let Some((_, node)) = self.heap.pop() {
+        while let Some((_, node)) = heap.pop() {
             let node = node as usize;
-            if self.stamp[node] == closed {
+            if nodes[node].stamp == closed {
                 continue;
             }
-            self.stamp[node] = closed;
+            nodes[node].stamp = closed;
             expansions += 1;
             let c = grid.coords(node);
             let qc = grid.center_in_grid(c);
@@ -242,94 +532,26 @@ impl AStar {
             if dg < best_end.0 {
                 best_end = (dg, node);
             }
-            let g_node = self.g[node];
-            // Load the 3×3×3 neighbourhood once; every move reads its spanned voxels from
-            // it (27 loads instead of up to 124 per expansion). Outside the grid = blocked.
-            let mut block = [[f32::NAN; 3]; 27];
-            let mut index = [usize::MAX; 27];
-            for dz in -1i32..=1 {
-                let z = c[2] as i32 + dz;
-                if z < 0 || z >= nz as i32 {
+            let g_node = nodes[node].g;
+            let cost = graph.move_costs(moves, node, c, qc);
+            let h = heuristic.around(moves, grid.cell, c, qc);
+            for l in (0..SLOTS).filter(|&l| l != CENTRE) {
+                if cost[l].is_nan() {
                     continue;
                 }
-                for dy in -1i32..=1 {
-                    let y = c[1] as i32 + dy;
-                    if y < 0 || y >= ny as i32 {
-                        continue;
-                    }
-                    for dx in -1i32..=1 {
-                        let x = c[0] as i32 + dx;
-                        if x < 0 || x >= nx as i32 {
-                            continue;
-                        }
-                        let v = (node as i64
-                            + dx as i64 * strides[0]
-                            + dy as i64 * strides[1]
-                            + dz as i64 * strides[2]) as usize;
-                        let l = local([dx, dy, dz]);
-                        index[l] = v;
-                        if !occupied[v] {
-                            block[l] = [field.iso[v], field.up[v], field.potential[v]];
-                        }
-                    }
-                }
-            }
-            // Sums over every box a move spans, built axis by axis (lines along x, then
-            // planes, then boxes): 54 additions instead of up to 124. A blocked voxel is NaN
-            // and poisons every box containing it.
-            let add = |a: [f32; 3], b: [f32; 3]| [a[0] + b[0], a[1] + b[1], a[2] + b[2]];
-            let at = |e: [i32; 3]| local(e);
-            let mut lines = [[0f32; 3]; 27];
-            for z in -1..=1 {
-                for y in -1..=1 {
-                    let c = block[at([0, y, z])];
-                    lines[at([0, y, z])] = c;
-                    lines[at([1, y, z])] = add(c, block[at([1, y, z])]);
-                    lines[at([-1, y, z])] = add(c, block[at([-1, y, z])]);
-                }
-            }
-            let mut planes = [[0f32; 3]; 27];
-            for z in -1..=1 {
-                for x in -1..=1 {
-                    let c = lines[at([x, 0, z])];
-                    planes[at([x, 0, z])] = c;
-                    planes[at([x, 1, z])] = add(c, lines[at([x, 1, z])]);
-                    planes[at([x, -1, z])] = add(c, lines[at([x, -1, z])]);
-                }
-            }
-            let mut boxes = [[0f32; 3]; 27];
-            for y in -1..=1 {
-                for x in -1..=1 {
-                    let c = planes[at([x, y, 0])];
-                    boxes[at([x, y, 0])] = c;
-                    boxes[at([x, y, 1])] = add(c, planes[at([x, y, 1])]);
-                    boxes[at([x, y, -1])] = add(c, planes[at([x, y, -1])]);
-                }
-            }
-            for mv in &self.moves {
-                let next = index[mv.target];
-                if next == usize::MAX || self.stamp[next] == closed {
+                let next = graph.neighbour(node, l);
+                let state = nodes[next];
+                if state.stamp == closed {
                     continue;
                 }
-                let b = boxes[mv.target];
-                if b[0].is_nan() {
-                    continue;
-                }
-                let inv = 1.0 / mv.spanned.len() as f32;
-                let (iso, up, pot) = (b[0] * inv, b[1] * inv, b[2] * inv);
-                let len = mv.len * cell;
-                let dz = mv.d[2] as f32 * cell;
-                let step = Vec3::new(mv.d[0] as f32, mv.d[1] as f32, mv.d[2] as f32) * cell;
-                let mid = qc + step * 0.5;
-                let v_mid = pot + field.goal_term(&mid);
-                let cost = (iso * len * len + up * dz * dz).sqrt() + len * v_mid;
-                let g_next = g_node + cost;
-                if self.stamp[next] != open || g_next < self.g[next] {
-                    self.stamp[next] = open;
-                    self.g[next] = g_next;
-                    self.parent[next] = node as u32;
-                    self.heap
-                        .push((g_next + h(qc + step)).to_bits(), next as u32);
+                let g_next = g_node + cost[l];
+                if state.stamp != open || g_next < state.g {
+                    nodes[next] = Node {
+                        g: g_next,
+                        parent: node as u32,
+                        stamp: open,
+                    };
+                    heap.push((g_next + h[l]).to_bits(), next as u32);
                 }
             }
         }
@@ -337,22 +559,144 @@ impl AStar {
             Some(e) => (e, true),
             None => (best_end.1, false),
         };
-        let mut path = vec![end];
-        let mut cur = end;
-        while cur != start {
-            let p = self.parent[cur];
-            if p == u32::MAX {
-                break;
-            }
-            cur = p as usize;
-            path.push(cur);
-        }
+        let mut path = chain(nodes, end);
         path.reverse();
         SearchResult {
             path,
-            cost: self.g[end],
+            cost: nodes[end].g,
             expansions,
             reached,
+        }
+    }
+
+    /// The same optimal search from both ends at once (NBA*, Pijls & Post 2009): a
+    /// forward search from `start` and a backward one from every free goal voxel, with
+    /// the heuristics above (consistent both ways; c_ij is symmetric). A node is
+    /// expanded by at most one side; it is pruned when f ≥ L or g + F_other − h_other ≥
+    /// L (L = best meeting cost so far, F = the other side's smallest key), and the search
+    /// stops when a side's smallest key reaches L. Meeting in the middle expands far
+    /// fewer voxels when, as here, both ends sit in the costly layer near a surface.
+    /// Falls back to [`AStar::search`] (closest reachable voxel) if the sides never meet.
+    pub fn search_bidirectional(
+        &mut self,
+        grid: &Grid,
+        occupied: &[bool],
+        field: &CostField,
+        start: usize,
+        goal: GoalRegion,
+    ) -> SearchResult {
+        let (open, closed) = self.begin(grid.len());
+        let graph = Graph::new(grid, occupied, field);
+        let start_q = grid.center_in_grid(grid.coords(start));
+        let heuristics = [
+            Heuristic::toward_goal(grid, field, &goal, 1.0),
+            Heuristic::toward_start(grid, field, start_q, 1.0),
+        ];
+        let moves = &self.moves;
+        let [heap_f, heap_b] = &mut self.heaps;
+        let heaps = [heap_f, heap_b];
+        let sides = [&mut self.forward, &mut self.backward];
+
+        // Sources: the start forward, every free goal voxel backward.
+        sides[0][start] = Node {
+            g: 0.0,
+            parent: u32::MAX,
+            stamp: open,
+        };
+        heaps[0].push(
+            heuristics[0].at(start_q, grid.coords(start)[2]).to_bits(),
+            start as u32,
+        );
+        let mut best = f32::INFINITY;
+        let mut meet = None;
+        for v in grid.voxels_within(&goal.center, goal.radius) {
+            if occupied[v] {
+                continue;
+            }
+            sides[1][v] = Node {
+                g: 0.0,
+                parent: u32::MAX,
+                stamp: open,
+            };
+            let c = grid.coords(v);
+            heaps[1].push(
+                heuristics[1].at(grid.center_in_grid(c), c[2]).to_bits(),
+                v as u32,
+            );
+            if v == start {
+                best = 0.0;
+                meet = Some(v);
+            }
+        }
+
+        let mut smallest = [0f32; 2];
+        let mut expansions = 0usize;
+        loop {
+            // Expand on the side with the smaller open list.
+            let side = usize::from(heaps[1].len < heaps[0].len);
+            let other = 1 - side;
+            let Some((key, node)) = heaps[side].pop() else {
+                break;
+            };
+            let key = f32::from_bits(key);
+            if key >= best {
+                break;
+            }
+            smallest[side] = key;
+            let node = node as usize;
+            if sides[0][node].stamp == closed || sides[1][node].stamp == closed {
+                continue;
+            }
+            sides[side][node].stamp = closed;
+            let g_node = sides[side][node].g;
+            let c = grid.coords(node);
+            let qc = grid.center_in_grid(c);
+            let h_other = heuristics[other].at(qc, c[2]);
+            if g_node + smallest[other] - h_other >= best {
+                continue;
+            }
+            expansions += 1;
+            let cost = graph.move_costs(moves, node, c, qc);
+            let h = heuristics[side].around(moves, grid.cell, c, qc);
+            for l in (0..SLOTS).filter(|&l| l != CENTRE) {
+                if cost[l].is_nan() {
+                    continue;
+                }
+                let next = graph.neighbour(node, l);
+                let (mine, theirs) = (sides[side][next], sides[other][next]);
+                if mine.stamp == closed || theirs.stamp == closed {
+                    continue;
+                }
+                let g_next = g_node + cost[l];
+                if mine.stamp != open || g_next < mine.g {
+                    sides[side][next] = Node {
+                        g: g_next,
+                        parent: node as u32,
+                        stamp: open,
+                    };
+                    if g_next + h[l] < best {
+                        heaps[side].push((g_next + h[l]).to_bits(), next as u32);
+                    }
+                    if theirs.stamp == open && g_next + theirs.g < best {
+                        best = g_next + theirs.g;
+                        meet = Some(next);
+                    }
+                }
+            }
+        }
+        let Some(meet) = meet else {
+            let mut closest = self.search(grid, occupied, field, start, goal, true);
+            closest.expansions += expansions;
+            return closest;
+        };
+        let mut path = chain(sides[0], meet);
+        path.reverse();
+        path.extend(chain(sides[1], meet).into_iter().skip(1));
+        SearchResult {
+            path,
+            cost: best,
+            expansions,
+            reached: true,
         }
     }
 }

@@ -184,32 +184,33 @@ impl Body {
                 depth = depth.max(d);
             }
         }
-        let mut clearance = f32::INFINITY;
         // Only hazards near the body can make the frame unsafe; farther ones are not
-        // measured (the clearance reads as "more than the reach").
+        // measured (the clearance reads as "more than the reach"). They are taken by their
+        // gap to the body's box (a lower bound on the distance to the hull), nearest
+        // first, so the exact distance is computed only while one could be nearer.
         let reach = Vec3::repeat(HAZARD_CLEARANCE_M * 2.0);
         let spill = world.spill_column_m;
         let below = Vec3::new(0.0, 0.0, spill);
-        for (h, r) in world
+        let mut candidates: Vec<(f32, Vec3)> = world
             .hazard_points
             .in_box(&(lo - reach - below), &(hi + reach))
-        {
-            if *r < HAZARD_RISK_MIN {
-                continue;
-            }
-            // Within the spill column the hazard rises to the body's bottom.
-            let mut h = *h;
-            if spill > 0.0 && lo.z > h.z {
-                h.z = lo.z.min(h.z + spill);
-            }
-            let h = &h;
-            // The distance to the body's box bounds the distance to the hull from below.
-            let gap = (lo - h).sup(&(h - hi)).sup(&Vec3::zeros()).norm();
+            .filter(|(_, r)| *r >= HAZARD_RISK_MIN)
+            .map(|(h, _)| {
+                // Within the spill column the hazard rises to the body's bottom.
+                let mut h = *h;
+                if spill > 0.0 && lo.z > h.z {
+                    h.z = lo.z.min(h.z + spill);
+                }
+                ((lo - h).sup(&(h - hi)).sup(&Vec3::zeros()).norm(), h)
+            })
+            .collect();
+        candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let mut clearance = f32::INFINITY;
+        for (gap, h) in candidates {
             if gap >= clearance {
-                continue;
+                break;
             }
-            let d = hull.distance_to_point(&pose, to_parry(h), true);
-            clearance = clearance.min(d);
+            clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&h), true));
             if clearance <= 0.0 {
                 break;
             }
@@ -220,7 +221,12 @@ impl Body {
 
 /// All metrics of `frames` (grid frame) against goal `goal` (grid frame).
 pub fn evaluate(world: &WorldState, frames: &[Vec3], goal: &Vec3) -> Metrics {
-    let body = Body::new(world);
+    evaluate_with(world, &Body::new(world), frames, goal)
+}
+
+/// [`evaluate`] with the body of `world` already built (its hull depends only on the
+/// world, so a planner keeps it across λ changes).
+pub fn evaluate_with(world: &WorldState, body: &Body, frames: &[Vec3], goal: &Vec3) -> Metrics {
     let tol = world.config.contact_tolerance_m;
     let mut unsafe_frames = 0;
     let mut min_clear = f32::INFINITY;

@@ -181,6 +181,10 @@ impl WorldKey {
 pub struct Planner {
     world: Option<(WorldKey, Arc<WorldState>)>,
     safety: Option<crate::world::fields::SafetyFields>,
+    /// The last cost field, re-evaluated in place on the next plan.
+    field: Option<CostField>,
+    /// The object's hull for the metrics (depends on the world only).
+    body: Option<Arc<metrics::Body>>,
     astar: Option<AStar>,
 }
 
@@ -216,6 +220,7 @@ impl Planner {
         let ms = t.elapsed().as_secs_f64() * 1e3;
         self.world = Some((key, w.clone()));
         self.safety = None;
+        self.body = None;
         Ok((w, ms))
     }
 
@@ -247,9 +252,15 @@ impl Planner {
                 req.variant,
             ));
         }
-        let field = match &self.safety {
-            Some(safety) => CostField::with_safety(&world, safety, &weights, req.variant, goal),
-            None => CostField::new(&world, &weights, req.variant, goal),
+        let safety = self.safety.get_or_insert_with(|| {
+            crate::world::fields::SafetyFields::new(&world, &weights, req.variant)
+        });
+        let field = match self.field.take() {
+            Some(mut field) => {
+                field.update(&world, safety, &weights, req.variant, goal);
+                field
+            }
+            None => CostField::with_safety(&world, safety, &weights, req.variant, goal),
         };
         let fields_ms = t.elapsed().as_secs_f64() * 1e3;
 
@@ -259,10 +270,9 @@ impl Planner {
             return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle));
         };
         let goal_radius = weights.goal_radius.max(0.866 * cell);
-        let goal_free =
-            world.occupied.iter().enumerate().any(|(i, o)| {
-                !o && (grid.center_in_grid(grid.coords(i)) - goal).norm() <= goal_radius
-            });
+        let goal_free = grid
+            .voxels_within(&goal, goal_radius)
+            .any(|i| !world.occupied[i]);
         let region = if goal_free {
             GoalRegion {
                 center: goal,
@@ -283,7 +293,7 @@ impl Planner {
             }
         };
         let astar = self.astar.get_or_insert_with(AStar::new);
-        let found = astar.search(grid, &world.occupied, &field, start_voxel, region, true);
+        let found = astar.search_bidirectional(grid, &world.occupied, &field, start_voxel, region);
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
         let status = if found.reached {
             PlanStatus::Reached
@@ -362,7 +372,10 @@ impl Planner {
             ),
         };
         let frames = resample_in_time(&curve, req.frames);
-        let metrics = metrics::evaluate(&world, &frames, &goal);
+        let body = self
+            .body
+            .get_or_insert_with(|| Arc::new(metrics::Body::new(&world)));
+        let metrics = metrics::evaluate_with(&world, body, &frames, &goal);
         let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
         let plan = Plan {
             version: PLAN_VERSION,
@@ -400,6 +413,7 @@ impl Planner {
             resample: resample_ms,
             total: t_total.elapsed().as_secs_f64() * 1e3,
         };
+        self.field = Some(field);
         Ok(PlanOutcome::Planned(Box::new(plan)))
     }
 }

@@ -33,6 +33,22 @@ pub struct CostField {
     pub goal_weight: f32,
     pub goal: Vec3,
     pub goal_radius: f32,
+    /// What the efficiency terms charge for rising above the start (for A*'s heuristic).
+    pub climb: Climb,
+}
+
+/// The part of the cost that rising above the start must pay, as lower bounds: with
+/// Z = max(lift, 0), `potential` ≥ λ_eff Z² and, on the manifold, ΔqᵀGΔq ≥
+/// (1 + (λ_eff + λ_up) Z²) Δz². A* turns these into a consistent heuristic for goals
+/// above the start.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Climb {
+    /// Grid-frame height (z) of the start, where lift is 0.
+    pub base: f32,
+    /// λ_eff: the potential holds at least this · Z².
+    pub potential_weight: f32,
+    /// λ_eff + λ_up on the manifold, 0 for `euclidean`.
+    pub metric_weight: f32,
 }
 
 /// φ_obs for a signed distance.
@@ -118,33 +134,68 @@ impl CostField {
         variant: Variant,
         goal: Vec3,
     ) -> CostField {
-        let n = world.grid.len();
-        let mut iso = Vec::with_capacity(n);
-        let mut up = Vec::with_capacity(n);
-        let mut potential = Vec::with_capacity(n);
-        let manifold = variant.uses_manifold();
-        for i in 0..n {
-            let safe = safety.phi_obs[i] + safety.phi_haz[i];
-            let lift = world.lift[i].max(0.0);
-            let eff = lift * lift;
-            let pen = weights.safe * safe + weights.eff * eff;
-            if manifold {
-                iso.push(1.0 + pen);
-                up.push(weights.up * eff);
-            } else {
-                iso.push(1.0);
-                up.push(0.0);
-            }
-            potential.push(pen);
-        }
-        CostField {
-            iso,
-            up,
-            potential,
-            goal_weight: weights.goal,
+        let mut field = CostField {
+            iso: Vec::new(),
+            up: Vec::new(),
+            potential: Vec::new(),
+            goal_weight: 0.0,
             goal,
-            goal_radius: weights.goal_radius,
+            goal_radius: 0.0,
+            climb: Climb::default(),
+        };
+        field.update(world, safety, weights, variant, goal);
+        field
+    }
+
+    /// Re-evaluates the field in place (no allocation when the grid is unchanged): what
+    /// a λ change costs.
+    pub fn update(
+        &mut self,
+        world: &WorldState,
+        safety: &SafetyFields,
+        weights: &Weights,
+        variant: Variant,
+        goal: Vec3,
+    ) {
+        let n = world.grid.len();
+        for a in [&mut self.iso, &mut self.up, &mut self.potential] {
+            a.resize(n, 0.0);
         }
+        let manifold = variant.uses_manifold();
+        let (safe_w, eff_w, up_w) = (weights.safe, weights.eff, weights.up);
+        let inputs = safety
+            .phi_obs
+            .iter()
+            .zip(&safety.phi_haz)
+            .zip(&world.lift)
+            .map(|((&o, &h), &lift)| {
+                let lift = lift.max(0.0);
+                let eff = lift * lift;
+                (safe_w * (o + h) + eff_w * eff, eff)
+            });
+        let outputs = self
+            .iso
+            .iter_mut()
+            .zip(&mut self.up)
+            .zip(&mut self.potential);
+        for (((iso, up), potential), (pen, eff)) in outputs.zip(inputs) {
+            if manifold {
+                *iso = 1.0 + pen;
+                *up = up_w * eff;
+            } else {
+                *iso = 1.0;
+                *up = 0.0;
+            }
+            *potential = pen;
+        }
+        self.goal_weight = weights.goal;
+        self.goal = goal;
+        self.goal_radius = weights.goal_radius;
+        self.climb = Climb {
+            base: world.start.z,
+            potential_weight: eff_w,
+            metric_weight: if manifold { eff_w + up_w } else { 0.0 },
+        };
     }
 
     /// d(q, G(g)): distance from a grid-frame point to the goal ball.

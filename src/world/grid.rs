@@ -206,6 +206,31 @@ impl Grid {
         }
         (base, w)
     }
+
+    /// The voxels whose centres lie within `radius` of `p` (grid frame).
+    pub fn voxels_within(&self, p: &Vec3, radius: f32) -> impl Iterator<Item = usize> + '_ {
+        let grid = self;
+        let range = |a: usize| {
+            let lo = ((p[a] - radius - grid.origin[a]) / grid.cell - 0.5)
+                .ceil()
+                .max(0.0) as usize;
+            let hi = ((p[a] + radius - grid.origin[a]) / grid.cell - 0.5).floor();
+            let hi = if hi < 0.0 {
+                0
+            } else {
+                (hi as usize + 1).min(grid.dims[a])
+            };
+            lo..hi
+        };
+        let (rx, ry, rz) = (range(0), range(1), range(2));
+        let p = *p;
+        rz.flat_map(move |k| {
+            let rx = rx.clone();
+            ry.clone()
+                .flat_map(move |j| rx.clone().map(move |i| grid.index(i, j, k)))
+        })
+        .filter(move |&i| (grid.center_in_grid(grid.coords(i)) - p).norm() <= radius)
+    }
 }
 
 #[cfg(test)]
@@ -254,5 +279,29 @@ mod tests {
         assert!((r * r.transpose() - Mat3::identity()).norm() < 1e-5);
         assert!((r * up - Vec3::z()).norm() < 1e-5);
         assert!(r.determinant() > 0.0);
+    }
+
+    #[test]
+    fn voxels_within_matches_a_scan_of_the_grid() {
+        let grid = Grid {
+            dims: [7, 5, 6],
+            cell: 0.1,
+            origin: Vec3::new(-0.2, 0.1, 0.05),
+            grid_from_scene: Mat3::identity(),
+        };
+        for (p, r) in [
+            (Vec3::new(0.1, 0.3, 0.3), 0.12),
+            (Vec3::new(-0.3, 0.0, 0.0), 0.2),
+            (Vec3::new(0.45, 0.55, 0.6), 0.07),
+            (Vec3::new(5.0, 5.0, 5.0), 0.3),
+            (Vec3::new(0.15, 0.35, 0.4), 0.0),
+        ] {
+            let mut fast: Vec<usize> = grid.voxels_within(&p, r).collect();
+            fast.sort_unstable();
+            let scan: Vec<usize> = (0..grid.len())
+                .filter(|&i| (grid.center_in_grid(grid.coords(i)) - p).norm() <= r)
+                .collect();
+            assert_eq!(fast, scan, "p {p:?} r {r}");
+        }
     }
 }

@@ -7,6 +7,6 @@ pub mod grid;
 pub mod roles;
 pub mod world_state;
 
-pub use fields::CostField;
+pub use fields::{Climb, CostField};
 pub use grid::Grid;
 pub use world_state::{WorldConfig, WorldError, WorldState, WorldTiming};
