@@ -38,6 +38,7 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
         iso,
         up,
         potential,
+        search: Vec::new(),
         goal_weight: 2.0,
         goal,
         goal_radius: 0.01,
@@ -90,10 +91,13 @@ fn assert_optimal(
     field: &CostField,
     region: GoalRegion,
 ) -> Result<(), TestCaseError> {
+    let mut field = field.clone();
+    field.pack(occupied);
+    let field = &field;
     let mut a = AStar::new();
-    let dijkstra = a.search(grid, occupied, field, 0, region, false);
-    let forward = a.search(grid, occupied, field, 0, region, true);
-    let both = a.search_bidirectional(grid, occupied, field, 0, region);
+    let dijkstra = a.search(grid, field, 0, region, false);
+    let forward = a.search(grid, field, 0, region, true);
+    let both = a.search_bidirectional(grid, field, 0, region);
     for (name, r) in [("A*", &forward), ("bidirectional A*", &both)] {
         prop_assert_eq!(r.reached, dijkstra.reached, "{}", name);
         // The path only visits free voxels, from the start, with neighbouring steps.

@@ -8,14 +8,14 @@
 //!   straight segment between the centres stays in free C-space.
 //! - Heuristic h = h_metric + h_goal + h_climb, one lower bound for each part of the cost
 //!   (each consistent, so their sum is; the first goal voxel popped is optimal):
-//!   - h_metric = max(|q − g| − R, F(Z_g) − F(Z)) bounds the sqrt term, with R the goal
-//!     region's radius: G ⪰ I, and on the manifold rising through height Z above the
-//!     start costs at least ∫ sqrt(1 + (λ_eff + λ_up) z²) dz =: F;
+//!   - h_metric = max(|q − g| − R, |F(Z) − F(Z_g)|) bounds the sqrt term, with R the
+//!     goal region's radius and Z_g its height nearest to Z: G ⪰ I, and on the manifold
+//!     moving up or down through the heights Z above the start costs at least
+//!     ∫ sqrt(1 + (λ_eff + λ_up) z²) dz =: F;
 //!   - h_goal = λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³ bounds the goal term of V (a path
 //!     passes every distance level; δ = √3·cell, the longest move, covers the midpoint
 //!     rule);
-//!   - h_climb = λ_eff/3 · (Z_g³ − Z³) bounds the efficiency term of V for a goal region
-//!     whose lowest point Z_g lies above Z.
+//!   - h_climb = λ_eff/3 · |Z³ − Z_g³| bounds the efficiency term of V.
 //!
 //!   Z is taken half a cell low (a move rises at most a cell, its midpoint half of it).
 //!   Backward (toward the start, for the bidirectional search) the same parts read
@@ -170,22 +170,49 @@ impl RadixHeap {
     }
 }
 
-/// Search state of one voxel on one side, kept together: a neighbour costs one cache
-/// miss, not three.
+/// Search state of one voxel on one side in 8 bytes, so a neighbour costs one cache
+/// miss, not three: the cost from this side's source, and a link holding the stamp
+/// (`2·generation` opened in this search, `2·generation + 1` closed, older = unseen) over
+/// the neighbourhood slot of the parent (5 bits, [`NO_PARENT`] at a source).
 #[derive(Clone, Copy)]
 struct Node {
-    /// Cost from this side's source.
     g: f32,
-    parent: u32,
-    /// `2·generation` opened in this search, `2·generation + 1` closed; older = unseen.
-    stamp: u32,
+    link: u32,
 }
+
+const NO_PARENT: u32 = 31;
+/// Generations fit the link's 27 stamp bits.
+const MAX_GENERATION: u32 = (1 << 26) - 2;
 
 const UNSEEN: Node = Node {
     g: f32::INFINITY,
-    parent: u32::MAX,
-    stamp: 0,
+    link: NO_PARENT,
 };
+
+impl Node {
+    #[inline]
+    fn new(g: f32, stamp: u32, parent_slot: u32) -> Node {
+        Node {
+            g,
+            link: (stamp << 5) | parent_slot,
+        }
+    }
+
+    #[inline]
+    fn stamp(self) -> u32 {
+        self.link >> 5
+    }
+
+    #[inline]
+    fn parent_slot(self) -> u32 {
+        self.link & 31
+    }
+
+    #[inline]
+    fn set_stamp(&mut self, stamp: u32) {
+        self.link = (stamp << 5) | self.parent_slot();
+    }
+}
 
 /// Reusable search buffers (both directions).
 pub struct AStar {
@@ -252,24 +279,23 @@ struct Heuristic {
 }
 
 impl Heuristic {
-    /// Toward the goal region: climbing to its lowest point.
+    /// Toward the goal region: climbing or descending to its nearest height.
     fn toward_goal(grid: &Grid, field: &CostField, goal: &GoalRegion, weight: f32) -> Self {
         let climb = &field.climb;
         let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell).max(0.0);
-        let z_goal = lifted(goal.center.z - goal.radius);
-        let f_goal = rise_length(z_goal, climb.metric_weight);
-        let p_goal = z_goal * z_goal * z_goal;
+        let (z_lo, z_hi) = (
+            lifted(goal.center.z - goal.radius),
+            lifted(goal.center.z + goal.radius),
+        );
+        // F and λ_eff/3·Z³ are potentials in Z: moving between two heights costs at
+        // least their difference, up or down.
+        let f = |z: f32| rise_length(z, climb.metric_weight);
+        let psi = |z: f32| climb.potential_weight / 3.0 * z * z * z;
         let (metric, potential) = (0..grid.dims[2])
             .map(|k| {
                 let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell);
-                if z < z_goal {
-                    (
-                        (f_goal - rise_length(z, climb.metric_weight)).max(0.0),
-                        climb.potential_weight / 3.0 * (p_goal - z * z * z),
-                    )
-                } else {
-                    (0.0, 0.0)
-                }
+                let z_goal = z.clamp(z_lo, z_hi);
+                ((f(z) - f(z_goal)).abs(), (psi(z) - psi(z_goal)).abs())
             })
             .unzip();
         Self {
@@ -360,17 +386,16 @@ impl Heuristic {
     }
 }
 
-/// The grid, the free voxels and the field one search runs on.
+/// The grid and the field one search runs on (free voxels: [`CostField::search`]).
 struct Graph<'a> {
     grid: &'a Grid,
-    occupied: &'a [bool],
     field: &'a CostField,
     /// Flat-index offset of each neighbourhood slot.
     slot_offset: [i64; SLOTS],
 }
 
 impl<'a> Graph<'a> {
-    fn new(grid: &'a Grid, occupied: &'a [bool], field: &'a CostField) -> Self {
+    fn new(grid: &'a Grid, field: &'a CostField) -> Self {
         let [nx, ny, _] = grid.dims;
         let strides = [1i64, nx as i64, (nx * ny) as i64];
         let mut slot_offset = [0i64; SLOTS];
@@ -380,7 +405,6 @@ impl<'a> Graph<'a> {
         }
         Self {
             grid,
-            occupied,
             field,
             slot_offset,
         }
@@ -417,12 +441,8 @@ impl<'a> Graph<'a> {
                         continue;
                     }
                     let l = 9 * z + 3 * y + x;
-                    let v = self.neighbour(node, l);
-                    if !self.occupied[v] {
-                        iso[l] = field.iso[v];
-                        up[l] = field.up[v];
-                        pot[l] = field.potential[v];
-                    }
+                    let [i, u, p, _] = field.search[self.neighbour(node, l)];
+                    (iso[l], up[l], pot[l]) = (i, u, p);
                 }
             }
         }
@@ -448,11 +468,11 @@ impl<'a> Graph<'a> {
     }
 }
 
-/// Follows parents from `v` to a source (parent = u32::MAX).
-fn chain(nodes: &[Node], mut v: usize) -> Vec<usize> {
+/// Follows parents from `v` to a source.
+fn chain(graph: &Graph, nodes: &[Node], mut v: usize) -> Vec<usize> {
     let mut out = vec![v];
-    while nodes[v].parent != u32::MAX {
-        v = nodes[v].parent as usize;
+    while nodes[v].parent_slot() != NO_PARENT {
+        v = graph.neighbour(v, nodes[v].parent_slot() as usize);
         out.push(v);
     }
     out
@@ -472,7 +492,7 @@ impl AStar {
 
     /// Starts a search: fresh stamps for both directions. Returns (open, closed).
     fn begin(&mut self, n: usize) -> (u32, u32) {
-        if self.forward.len() != n || self.generation >= u32::MAX / 2 - 1 {
+        if self.forward.len() != n || self.generation >= MAX_GENERATION {
             self.forward = vec![UNSEEN; n];
             self.backward = vec![UNSEEN; n];
             self.generation = 0;
@@ -491,24 +511,19 @@ impl AStar {
     pub fn search(
         &mut self,
         grid: &Grid,
-        occupied: &[bool],
         field: &CostField,
         start: usize,
         goal: GoalRegion,
         use_heuristic: bool,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
-        let graph = Graph::new(grid, occupied, field);
+        let graph = Graph::new(grid, field);
         let heuristic =
             Heuristic::toward_goal(grid, field, &goal, if use_heuristic { 1.0 } else { 0.0 });
         let (nodes, heap, moves) = (&mut self.forward, &mut self.heaps[0], &self.moves);
         let is_goal = |c: &Vec3| (c - goal.center).norm() <= goal.radius;
 
-        nodes[start] = Node {
-            g: 0.0,
-            parent: u32::MAX,
-            stamp: open,
-        };
+        nodes[start] = Node::new(0.0, open, NO_PARENT);
         let start_c = grid.coords(start);
         let start_h = heuristic.at(grid.center_in_grid(start_c), start_c[2]);
         heap.push(start_h.to_bits(), start as u32);
@@ -517,10 +532,10 @@ impl AStar {
         let mut found = None;
         while let Some((_, node)) = heap.pop() {
             let node = node as usize;
-            if nodes[node].stamp == closed {
+            if nodes[node].stamp() == closed {
                 continue;
             }
-            nodes[node].stamp = closed;
+            nodes[node].set_stamp(closed);
             expansions += 1;
             let c = grid.coords(node);
             let qc = grid.center_in_grid(c);
@@ -541,16 +556,13 @@ impl AStar {
                 }
                 let next = graph.neighbour(node, l);
                 let state = nodes[next];
-                if state.stamp == closed {
+                if state.stamp() == closed {
                     continue;
                 }
                 let g_next = g_node + cost[l];
-                if state.stamp != open || g_next < state.g {
-                    nodes[next] = Node {
-                        g: g_next,
-                        parent: node as u32,
-                        stamp: open,
-                    };
+                if state.stamp() != open || g_next < state.g {
+                    // The parent is the target's opposite neighbour.
+                    nodes[next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
                     heap.push((g_next + h[l]).to_bits(), next as u32);
                 }
             }
@@ -559,7 +571,7 @@ impl AStar {
             Some(e) => (e, true),
             None => (best_end.1, false),
         };
-        let mut path = chain(nodes, end);
+        let mut path = chain(&graph, nodes, end);
         path.reverse();
         SearchResult {
             path,
@@ -580,13 +592,12 @@ impl AStar {
     pub fn search_bidirectional(
         &mut self,
         grid: &Grid,
-        occupied: &[bool],
         field: &CostField,
         start: usize,
         goal: GoalRegion,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
-        let graph = Graph::new(grid, occupied, field);
+        let graph = Graph::new(grid, field);
         let start_q = grid.center_in_grid(grid.coords(start));
         let heuristics = [
             Heuristic::toward_goal(grid, field, &goal, 1.0),
@@ -598,11 +609,7 @@ impl AStar {
         let sides = [&mut self.forward, &mut self.backward];
 
         // Sources: the start forward, every free goal voxel backward.
-        sides[0][start] = Node {
-            g: 0.0,
-            parent: u32::MAX,
-            stamp: open,
-        };
+        sides[0][start] = Node::new(0.0, open, NO_PARENT);
         heaps[0].push(
             heuristics[0].at(start_q, grid.coords(start)[2]).to_bits(),
             start as u32,
@@ -610,14 +617,10 @@ impl AStar {
         let mut best = f32::INFINITY;
         let mut meet = None;
         for v in grid.voxels_within(&goal.center, goal.radius) {
-            if occupied[v] {
+            if field.search[v][0].is_nan() {
                 continue;
             }
-            sides[1][v] = Node {
-                g: 0.0,
-                parent: u32::MAX,
-                stamp: open,
-            };
+            sides[1][v] = Node::new(0.0, open, NO_PARENT);
             let c = grid.coords(v);
             heaps[1].push(
                 heuristics[1].at(grid.center_in_grid(c), c[2]).to_bits(),
@@ -632,8 +635,10 @@ impl AStar {
         let mut smallest = [0f32; 2];
         let mut expansions = 0usize;
         loop {
-            // Expand on the side with the smaller open list.
-            let side = usize::from(heaps[1].len < heaps[0].len);
+            // Expand forward unless the backward open list is less than half as long (a
+            // 2:1 cardinality rule: on the bundled scenes at 96³ it expands 163 k voxels
+            // in all, against 189 k for 1:1 and 383 k for the forward search alone).
+            let side = usize::from(2 * heaps[1].len < heaps[0].len);
             let other = 1 - side;
             let Some((key, node)) = heaps[side].pop() else {
                 break;
@@ -644,10 +649,10 @@ impl AStar {
             }
             smallest[side] = key;
             let node = node as usize;
-            if sides[0][node].stamp == closed || sides[1][node].stamp == closed {
+            if sides[0][node].stamp() == closed || sides[1][node].stamp() == closed {
                 continue;
             }
-            sides[side][node].stamp = closed;
+            sides[side][node].set_stamp(closed);
             let g_node = sides[side][node].g;
             let c = grid.coords(node);
             let qc = grid.center_in_grid(c);
@@ -664,20 +669,16 @@ impl AStar {
                 }
                 let next = graph.neighbour(node, l);
                 let (mine, theirs) = (sides[side][next], sides[other][next]);
-                if mine.stamp == closed || theirs.stamp == closed {
+                if mine.stamp() == closed || theirs.stamp() == closed {
                     continue;
                 }
                 let g_next = g_node + cost[l];
-                if mine.stamp != open || g_next < mine.g {
-                    sides[side][next] = Node {
-                        g: g_next,
-                        parent: node as u32,
-                        stamp: open,
-                    };
+                if mine.stamp() != open || g_next < mine.g {
+                    sides[side][next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
                     if g_next + h[l] < best {
                         heaps[side].push((g_next + h[l]).to_bits(), next as u32);
                     }
-                    if theirs.stamp == open && g_next + theirs.g < best {
+                    if theirs.stamp() == open && g_next + theirs.g < best {
                         best = g_next + theirs.g;
                         meet = Some(next);
                     }
@@ -685,13 +686,13 @@ impl AStar {
             }
         }
         let Some(meet) = meet else {
-            let mut closest = self.search(grid, occupied, field, start, goal, true);
+            let mut closest = self.search(grid, field, start, goal, true);
             closest.expansions += expansions;
             return closest;
         };
-        let mut path = chain(sides[0], meet);
+        let mut path = chain(&graph, sides[0], meet);
         path.reverse();
-        path.extend(chain(sides[1], meet).into_iter().skip(1));
+        path.extend(chain(&graph, sides[1], meet).into_iter().skip(1));
         SearchResult {
             path,
             cost: best,

@@ -293,7 +293,7 @@ impl Planner {
             }
         };
         let astar = self.astar.get_or_insert_with(AStar::new);
-        let found = astar.search_bidirectional(grid, &world.occupied, &field, start_voxel, region);
+        let found = astar.search_bidirectional(grid, &field, start_voxel, region);
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
         let status = if found.reached {
             PlanStatus::Reached

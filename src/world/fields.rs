@@ -29,6 +29,9 @@ pub struct CostField {
     pub up: Vec<f32>,
     /// Potential without the goal term: λ_safe φ_safe + λ_eff φ_eff.
     pub potential: Vec<f32>,
+    /// What the seed search reads per voxel, interleaved so a voxel is one load:
+    /// [iso, up, potential, 0], all NaN on occupied voxels (see [`CostField::pack`]).
+    pub search: Vec<[f32; 4]>,
     /// λ_goal, goal centre (grid frame) and radius for the analytic goal term.
     pub goal_weight: f32,
     pub goal: Vec3,
@@ -138,6 +141,7 @@ impl CostField {
             iso: Vec::new(),
             up: Vec::new(),
             potential: Vec::new(),
+            search: Vec::new(),
             goal_weight: 0.0,
             goal,
             goal_radius: 0.0,
@@ -188,6 +192,7 @@ impl CostField {
             }
             *potential = pen;
         }
+        self.pack(&world.occupied);
         self.goal_weight = weights.goal;
         self.goal = goal;
         self.goal_radius = weights.goal_radius;
@@ -196,6 +201,25 @@ impl CostField {
             potential_weight: eff_w,
             metric_weight: if manifold { eff_w + up_w } else { 0.0 },
         };
+    }
+
+    /// Rebuilds [`CostField::search`] from the three fields and the occupancy.
+    pub fn pack(&mut self, occupied: &[bool]) {
+        self.search.clear();
+        self.search.extend(
+            self.iso
+                .iter()
+                .zip(&self.up)
+                .zip(&self.potential)
+                .zip(occupied)
+                .map(|(((&iso, &up), &pot), &blocked)| {
+                    if blocked {
+                        [f32::NAN; 4]
+                    } else {
+                        [iso, up, pot, 0.0]
+                    }
+                }),
+        );
     }
 
     /// d(q, G(g)): distance from a grid-frame point to the goal ball.
