@@ -59,6 +59,7 @@ fn shots() -> &'static PathBuf {
                 { "screenshot": "top_full" },
                 { "variant": "no-safety" }, { "screenshot": "top_nosafety" },
                 { "variant": "full" }, { "camera": "photo" }, { "screenshot": "photo_full" },
+                { "frame": 48 }, { "screenshot": "photo_frame48" },
                 "quit"
             ]),
         );
@@ -207,6 +208,54 @@ fn goal_marker_appears_at_the_projected_goal() {
     assert_eq!(s.info.goal_px.len(), 1);
     let f = hit_fraction(&s.img, &s.info.goal_px, GOAL_COLOR, 7);
     assert_eq!(f, 1.0, "no goal marker near {:?}", s.info.goal_px);
+}
+
+#[test]
+fn the_object_is_drawn_where_the_scrubbed_frame_puts_it() {
+    let dir = shots();
+    let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
+    let object = scene.annotation.object.expect("object");
+    // The object's median photo colour.
+    let mut colours: Vec<[u8; 3]> = (0..scene.width * scene.height)
+        .filter(|&i| scene.valid[i] && scene.label_map[i] == object)
+        .map(|i| {
+            let p = scene.image.as_raw();
+            [p[3 * i], p[3 * i + 1], p[3 * i + 2]]
+        })
+        .collect();
+    assert!(!colours.is_empty());
+    let median = |k: usize, v: &mut Vec<[u8; 3]>| {
+        v.sort_by_key(|c| c[k]);
+        v[v.len() / 2][k] as f32 / 255.0
+    };
+    let colour = [
+        median(0, &mut colours),
+        median(1, &mut colours),
+        median(2, &mut colours),
+    ];
+    let (first, last) = (load(dir, "photo_full"), load(dir, "photo_frame48"));
+    let end = *last.info.path_px.last().expect("path");
+    let around = |shot: &Shot, at: [f32; 2]| {
+        let mut n = 0;
+        for y in (at[1] as i32 - 30).max(0)..(at[1] as i32 + 30).min(SIZE[1] as i32) {
+            for x in (at[0] as i32 - 30).max(0)..(at[0] as i32 + 30).min(SIZE[0] as i32) {
+                n += usize::from(near(shot.img.get_pixel(x as u32, y as u32), colour, 30));
+            }
+        }
+        n
+    };
+    let (at_end_first, at_end_last) = (around(&first, end), around(&last, end));
+    println!(
+        "object colour {colour:?}: {at_end_first} px at the goal at frame 0, {at_end_last} at frame 48"
+    );
+    assert!(
+        at_end_last >= 40,
+        "the object is not drawn at the goal at frame 48 ({at_end_last} px)"
+    );
+    assert!(
+        at_end_first * 5 <= at_end_last,
+        "the object's colour is at the goal already at frame 0 ({at_end_first} vs {at_end_last} px)"
+    );
 }
 
 #[test]

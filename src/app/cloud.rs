@@ -3,6 +3,9 @@
 //! unlit with per-vertex colours — a single draw however many points. Colours follow the
 //! colour mode (photo, role, risk, cost) and are rewritten in place when it changes;
 //! painted hazard pixels are tinted in every mode.
+//!
+//! The manipulated object also gets a mesh of its own (its pixels, photo colours), moved
+//! rigidly along the plan to the scrubbed frame: the object as the video will show it.
 
 use std::sync::Arc;
 
@@ -38,11 +41,16 @@ fn srgb_to_linear(c: u8) -> f32 {
 
 /// Builds the mesh of `scene`: positions (Bevy world) and the vertex → pixel map.
 pub fn build_mesh(scene: &Scene) -> (Mesh, Vec<u32>) {
+    build_mesh_of(scene, |_| true)
+}
+
+/// Builds the mesh of the valid pixels of `scene` that `keep` accepts.
+pub fn build_mesh_of(scene: &Scene, keep: impl Fn(usize) -> bool) -> (Mesh, Vec<u32>) {
     let (w, h) = (scene.width, scene.height);
     let mut vertex_of = vec![u32::MAX; w * h];
     let mut positions = Vec::new();
     let mut pixels = Vec::new();
-    for i in scene.valid_indices() {
+    for i in scene.valid_indices().filter(|&i| keep(i)) {
         vertex_of[i] = positions.len() as u32;
         positions.push(arr_to_bevy(scene.points[i]).to_array());
         pixels.push(i as u32);
@@ -82,6 +90,23 @@ pub fn build_mesh(scene: &Scene) -> (Mesh, Vec<u32>) {
     (mesh, pixels)
 }
 
+/// Photo colours of `pixels` (linear RGBA).
+fn photo_colors(scene: &Scene, pixels: &[u32]) -> Vec<[f32; 4]> {
+    let px = scene.image.as_raw();
+    pixels
+        .iter()
+        .map(|&p| {
+            let p = p as usize * 3;
+            [
+                srgb_to_linear(px[p]),
+                srgb_to_linear(px[p + 1]),
+                srgb_to_linear(px[p + 2]),
+                1.0,
+            ]
+        })
+        .collect()
+}
+
 /// Colours per vertex for a colour mode (linear RGBA).
 pub fn vertex_colors(
     scene: &Scene,
@@ -109,12 +134,8 @@ pub fn vertex_colors(
             let p = p as usize;
             let mut c = match mode {
                 ColorMode::Photo => {
-                    let px = scene.image.as_raw();
-                    [
-                        srgb_to_linear(px[p * 3]),
-                        srgb_to_linear(px[p * 3 + 1]),
-                        srgb_to_linear(px[p * 3 + 2]),
-                    ]
+                    let [r, g, b, _] = photo_colors(scene, &[p as u32])[0];
+                    [r, g, b]
                 }
                 ColorMode::Role => roles[p].color().map(srgb_to_linear),
                 ColorMode::Risk => {
@@ -221,6 +242,80 @@ pub fn update_point_cloud(
                 mesh: handle,
                 scene_generation: session.generation,
                 colored: None,
+            },
+        ));
+    }
+}
+
+/// Marks the moving copy of the manipulated object.
+#[derive(Component)]
+pub struct ObjectGhost {
+    scene_generation: u64,
+    object: u16,
+}
+
+/// Keeps the object's ghost mesh in step with the plan: rebuilt when the scene or the
+/// object changes, translated by frame[t] − frame[0] for the scrubbed frame t, hidden
+/// while there is no plan or at frame 0 (where it is the object itself).
+pub fn update_object_ghost(
+    mut commands: Commands,
+    session: Res<Session>,
+    plan: Res<PlanState>,
+    view: Res<ViewSettings>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut ghosts: Query<(Entity, &ObjectGhost, &mut Transform, &mut Visibility)>,
+) {
+    let target = session
+        .scene
+        .as_ref()
+        .zip(plan.plan.as_ref())
+        .map(|(scene, p)| (scene, p, p.object));
+    let mut found = false;
+    for (e, ghost, mut transform, mut visibility) in &mut ghosts {
+        let Some((_, p, object)) = target.filter(|_| ghost.scene_generation == session.generation)
+        else {
+            commands.entity(e).despawn();
+            continue;
+        };
+        if ghost.object != object {
+            commands.entity(e).despawn();
+            continue;
+        }
+        found = true;
+        let t = view.frame.min(p.frames.len().saturating_sub(1));
+        let offset = match (p.frames.get(t), p.frames.first()) {
+            (Some(&f), Some(&f0)) => arr_to_bevy(f) - arr_to_bevy(f0),
+            _ => Vec3::ZERO,
+        };
+        transform.translation = offset;
+        *visibility = if offset.length() > 1e-3 {
+            Visibility::Visible
+        } else {
+            Visibility::Hidden
+        };
+    }
+    if let Some((scene, _, object)) = target
+        && !found
+    {
+        let (mut mesh, pixels) = build_mesh_of(scene, |i| scene.label_map[i] == object);
+        if pixels.is_empty() {
+            return;
+        }
+        mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, photo_colors(scene, &pixels));
+        commands.spawn((
+            Mesh3d(meshes.add(mesh)),
+            MeshMaterial3d(materials.add(StandardMaterial {
+                base_color: Color::WHITE,
+                unlit: true,
+                cull_mode: None,
+                ..default()
+            })),
+            Transform::IDENTITY,
+            Visibility::Hidden,
+            ObjectGhost {
+                scene_generation: session.generation,
+                object,
             },
         ));
     }

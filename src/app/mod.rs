@@ -157,6 +157,7 @@ impl Plugin for EditorPlugin {
                         camera::fit_camera_to_scene,
                         camera::sync_camera_transform,
                         cloud::update_point_cloud,
+                        cloud::update_object_ghost,
                         landscape::update_landscape,
                         overlay::animate_playback,
                         overlay::draw_overlays,
