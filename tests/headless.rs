@@ -389,3 +389,69 @@ fn panels_render_in_headless_mode() {
         "the 3D viewport should start right of the left panel"
     );
 }
+
+/// The photo view lines the point map up with the image pixel for pixel, also when the
+/// principal point is off the image centre (a teaser rendered with cx, cy shifted).
+#[test]
+fn photo_view_lines_up_with_an_off_centre_image() {
+    let dir = std::env::temp_dir().join(format!("optiworld-offcentre-{}", std::process::id()));
+    let scene_dir = dir.join("scene");
+    let mut synth = optiworld::synth::catalog::teaser((SIZE[0], SIZE[1]));
+    synth.camera.intrinsics.cx -= 55.0;
+    synth.camera.intrinsics.cy += 30.0;
+    optiworld::synth::write_scene(&synth, &scene_dir).expect("write scene");
+    let script = serde_json::json!({ "size": SIZE, "timeout_s": 240, "steps": [
+        { "panels": false }, { "camera": "photo" }, "wait_plan", { "screenshot": "photo" }, "quit"
+    ]});
+    std::fs::write(dir.join("script.json"), script.to_string()).expect("script");
+    let (ok, out, err) = common::run(&[
+        "headless",
+        scene_dir.to_str().expect("utf8"),
+        "--script",
+        dir.join("script.json").to_str().expect("utf8"),
+        "--out",
+        dir.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "headless run failed:\n{out}\n{err}");
+    let shot = image::open(dir.join("photo.png"))
+        .expect("screenshot")
+        .to_rgb8();
+    let photo = image::open(scene_dir.join("image.jpg"))
+        .expect("image")
+        .to_rgb8();
+    // Mean absolute difference with the image shifted by (dx, dy), over the overlap.
+    let mad = |dx: i32, dy: i32| {
+        let (mut sum, mut n) = (0u64, 0u64);
+        for y in 4..SIZE[1] as i32 - 4 {
+            for x in 4..SIZE[0] as i32 - 4 {
+                let (a, b) = (
+                    shot.get_pixel(x as u32, y as u32),
+                    photo.get_pixel((x + dx) as u32, (y + dy) as u32),
+                );
+                sum += (0..3).map(|k| a[k].abs_diff(b[k]) as u64).sum::<u64>();
+                n += 3;
+            }
+        }
+        sum as f64 / n as f64
+    };
+    let aligned = mad(0, 0);
+    let mut best = (aligned, 0, 0);
+    for dy in -4..=4 {
+        for dx in -4..=4 {
+            let m = mad(dx, dy);
+            if m < best.0 {
+                best = (m, dx, dy);
+            }
+        }
+    }
+    println!("photo view vs image: {aligned:.2} grey levels at (0, 0), best {best:?}");
+    assert_eq!(
+        (best.1, best.2),
+        (0, 0),
+        "the photo view is offset from the image"
+    );
+    assert!(
+        aligned < 8.0,
+        "the photo view differs from the image by {aligned:.1} grey levels"
+    );
+}

@@ -1,10 +1,14 @@
 //! The 3D camera: orbit (right drag), pan (middle drag or shift+right), zoom (scroll),
-//! a "photo view" that returns to the first frame's own camera (the scene origin with the
-//! image's vertical field of view), reset, and focus on the object. Mouse input is taken
-//! only when egui does not want it.
+//! a "photo view" that returns to the first frame's own camera (the scene origin, seen
+//! through the image's own pinhole: [`PinholeProjection`]), reset, and focus on the
+//! object. Mouse input is taken only when egui does not want it.
 
+use bevy::camera::{CameraProjection, SubCameraView};
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
+use bevy::math::Vec3A;
 use bevy::prelude::*;
+
+use crate::scene::Intrinsics;
 
 use super::convert::{arr_to_bevy, to_bevy};
 use super::state::{PlanState, Session};
@@ -67,6 +71,109 @@ impl OrbitCamera {
     }
 }
 
+/// The first image's pinhole camera as a Bevy projection: a frustum through the image's
+/// edges as the intrinsics place them around the principal point (off-axis when the
+/// principal point is off the image centre, as in most RGB-D calibrations), so the photo
+/// view lines the point map up with the image pixel for pixel at the image's aspect. The
+/// image fills the view's height; a wider or narrower view shows more or less on both
+/// sides of the image centre.
+/// Reverse-z with an infinite far plane, like Bevy's perspective.
+#[derive(Clone, Copy, Debug)]
+pub struct PinholeProjection {
+    /// Tangents of the image's edges in view space (y up).
+    pub left: f32,
+    pub right: f32,
+    pub bottom: f32,
+    pub top: f32,
+    pub near: f32,
+    pub far: f32,
+    /// Width / height of the view.
+    pub aspect: f32,
+    /// Width / height of the image.
+    pub image_aspect: f32,
+}
+
+impl PinholeProjection {
+    /// The projection of intrinsics `k` (pixel centres at half-integers: the image spans
+    /// u ∈ [0, W], v ∈ [0, H]).
+    pub fn new(k: &Intrinsics) -> Self {
+        Self {
+            left: -k.cx / k.fx,
+            right: (k.width as f32 - k.cx) / k.fx,
+            bottom: -(k.height as f32 - k.cy) / k.fy,
+            top: k.cy / k.fy,
+            near: 0.01,
+            far: 100.0,
+            aspect: k.width as f32 / k.height.max(1) as f32,
+            image_aspect: k.width as f32 / k.height.max(1) as f32,
+        }
+    }
+
+    /// Tangent bounds (left, right, bottom, top) of the whole view: the image's own when
+    /// the view has the image's aspect (non-square pixels stretched as an image viewer
+    /// shows them), wider or narrower about the image centre otherwise.
+    fn bounds(&self) -> (f32, f32, f32, f32) {
+        let mid = 0.5 * (self.left + self.right);
+        let half = 0.5 * (self.right - self.left) * self.aspect / self.image_aspect;
+        (mid - half, mid + half, self.bottom, self.top)
+    }
+
+    fn matrix(&self, (l, r, b, t): (f32, f32, f32, f32)) -> Mat4 {
+        Mat4::from_cols(
+            Vec4::new(2.0 / (r - l), 0.0, 0.0, 0.0),
+            Vec4::new(0.0, 2.0 / (t - b), 0.0, 0.0),
+            Vec4::new((r + l) / (r - l), (t + b) / (t - b), 0.0, -1.0),
+            Vec4::new(0.0, 0.0, self.near, 0.0),
+        )
+    }
+}
+
+impl CameraProjection for PinholeProjection {
+    fn get_clip_from_view(&self) -> Mat4 {
+        self.matrix(self.bounds())
+    }
+
+    fn get_clip_from_view_for_sub(&self, sub: &SubCameraView) -> Mat4 {
+        let (l, r, b, t) = self.bounds();
+        let (fw, fh) = (sub.full_size.x as f32, sub.full_size.y as f32);
+        let (sw, sh) = (sub.size.x as f32, sub.size.y as f32);
+        // Sub-view offsets count y from the top.
+        let (ox, oy) = (sub.offset.x, fh - (sub.offset.y + sh));
+        self.matrix((
+            l + (r - l) * ox / fw,
+            l + (r - l) * (ox + sw) / fw,
+            b + (t - b) * oy / fh,
+            b + (t - b) * (oy + sh) / fh,
+        ))
+    }
+
+    fn update(&mut self, width: f32, height: f32) {
+        if width > 0.0 && height > 0.0 {
+            self.aspect = width / height;
+        }
+    }
+
+    fn far(&self) -> f32 {
+        self.far
+    }
+
+    fn get_frustum_corners(&self, z_near: f32, z_far: f32) -> [Vec3A; 8] {
+        let (l, r, b, t) = self.bounds();
+        let (n, f) = (z_near.abs(), z_far.abs());
+        // The order Bevy's cascades expect: bottom right, top right, top left, bottom left.
+        [
+            Vec3A::new(r * n, b * n, z_near),
+            Vec3A::new(r * n, t * n, z_near),
+            Vec3A::new(l * n, t * n, z_near),
+            Vec3A::new(l * n, b * n, z_near),
+            Vec3A::new(r * f, b * f, z_far),
+            Vec3A::new(r * f, t * f, z_far),
+            Vec3A::new(l * f, t * f, z_far),
+            Vec3A::new(l * f, b * f, z_far),
+        ]
+    }
+}
+
 /// Median depth of the scene (for the photo view's focus).
 pub fn median_depth(scene: &crate::scene::Scene) -> f32 {
     let mut z: Vec<f32> = scene
@@ -112,12 +219,7 @@ pub fn fit_camera_to_scene(
             fitted: session.generation,
             ..OrbitCamera::photo(median_depth(scene), fov_y)
         };
-        *proj = Projection::Perspective(PerspectiveProjection {
-            fov: fov_y,
-            near: 0.01,
-            far: 100.0,
-            ..default()
-        });
+        *proj = Projection::custom(PinholeProjection::new(&scene.intrinsics));
     }
 }
 
@@ -206,6 +308,49 @@ pub fn sync_camera_transform(mut cams: Query<(&OrbitCamera, &mut Transform)>) {
         let want = cam.transform();
         if *t != want {
             *t = want;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// In the photo view a scene point lands on the pixel the intrinsics project it to,
+    /// principal point off the centre included.
+    #[test]
+    fn photo_view_projects_like_the_intrinsics() {
+        let k = Intrinsics {
+            fx: 500.0,
+            fy: 510.0,
+            cx: 290.0,
+            cy: 205.0,
+            width: 640,
+            height: 480,
+        };
+        let projection = PinholeProjection::new(&k);
+        let clip_from_world = projection.get_clip_from_view()
+            * OrbitCamera::photo(1.5, k.fov_y())
+                .transform()
+                .to_matrix()
+                .inverse();
+        for p in [
+            crate::math::Vec3::new(0.1, -0.2, 1.3),
+            crate::math::Vec3::new(-0.4, 0.3, 2.0),
+            crate::math::Vec3::new(0.0, 0.0, 0.7),
+        ] {
+            let (u, v) = k.project(&p).expect("in front");
+            let clip = clip_from_world * super::to_bevy(&p).extend(1.0);
+            let ndc = clip.truncate() / clip.w;
+            let (pu, pv) = (
+                (ndc.x + 1.0) * 0.5 * k.width as f32,
+                (1.0 - ndc.y) * 0.5 * k.height as f32,
+            );
+            assert!(
+                (pu - u).abs() < 1e-2 && (pv - v).abs() < 1e-2,
+                "{p:?}: ({pu}, {pv}) vs ({u}, {v})"
+            );
+            assert!(ndc.z > 0.0 && ndc.z < 1.0);
         }
     }
 }
