@@ -185,6 +185,7 @@ fn teaser_full_goes_around_the_laptop_no_safety_cuts_across() {
 fn ablation_orderings_hold_on_bundled_scenes() {
     let names = optiworld::synth::catalog::BUNDLED;
     let mut rows = std::collections::HashMap::new();
+    let mut clearance = std::collections::HashMap::new();
     for v in Variant::ALL {
         let (mut succ, mut viol, mut acc, mut jerk, mut energy) =
             (0usize, 0usize, 0f32, 0f32, 0f32);
@@ -192,6 +193,7 @@ fn ablation_orderings_hold_on_bundled_scenes() {
             let scene = Scene::load(&scenes().join(n)).expect("scene");
             let p = plan(&scene, v);
             let m = p.metrics;
+            clearance.insert((v, n), m.min_hazard_clearance);
             if m.success() {
                 succ += 1;
                 viol += m.violation as usize;
@@ -213,10 +215,26 @@ fn ablation_orderings_hold_on_bundled_scenes() {
         full,
         rows[&Variant::NoSafety]
     );
+    // Both stay clear of the 5 cm unsafe band on these scenes (Viol.@succ. ties at 0), but
+    // the manifold keeps the object farther from hazards: on every scene at least as far
+    // as the euclidean variant, and farther on at least one.
     assert!(
         full.0 <= rows[&Variant::Euclidean].0,
         "Viol.@succ. full vs euclidean"
     );
+    let mut farther = 0;
+    for n in names {
+        let (f, e) = (
+            clearance[&(Variant::Full, n)],
+            clearance[&(Variant::Euclidean, n)],
+        );
+        assert!(
+            f >= e - 1e-4,
+            "{n}: hazard clearance full {f} < euclidean {e}"
+        );
+        farther += usize::from(f > e + 1e-3);
+    }
+    assert!(farther >= 1, "the manifold never adds hazard clearance");
     assert!(
         full.1 < rows[&Variant::NoSmoothness].1,
         "Accel. full {} vs no-smoothness {}",

@@ -65,7 +65,7 @@ pub fn collect_scenes(paths: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
 }
 
 /// Aggregated metrics of one variant over a set of scenes.
-#[derive(Default, Debug, Clone)]
+#[derive(Debug, Clone)]
 pub struct Row {
     pub plans: usize,
     pub successes: usize,
@@ -75,6 +75,24 @@ pub struct Row {
     pub energy: f64,
     pub goal_error: f64,
     pub path_length: f64,
+    /// Smallest hazard clearance of any plan (∞ when no plan came within reach of one).
+    pub min_hazard_clearance: f64,
+}
+
+impl Default for Row {
+    fn default() -> Self {
+        Self {
+            plans: 0,
+            successes: 0,
+            violations_among_success: 0,
+            accel: 0.0,
+            jerk: 0.0,
+            energy: 0.0,
+            goal_error: 0.0,
+            path_length: 0.0,
+            min_hazard_clearance: f64::INFINITY,
+        }
+    }
 }
 
 impl Row {
@@ -91,6 +109,7 @@ impl Row {
         self.energy += m.energy as f64;
         self.goal_error += m.goal_error as f64;
         self.path_length += m.path_length as f64;
+        self.min_hazard_clearance = self.min_hazard_clearance.min(m.min_hazard_clearance as f64);
     }
 
     pub fn viol_at_succ(&self) -> f64 {
@@ -258,15 +277,24 @@ impl Bench {
 /// The ablation table in the paper's form, as Markdown and CSV.
 pub fn render_table(rows: &[Row]) -> (String, String) {
     let mut md = String::from(
-        "| Variant | Viol.@succ. ↓ | Accel. ↓ (1e-4) | Jerk ↓ (1e-4) | Energy ↓ (1e-4) | Goal err. ↓ (m) | Path len. (m) | Success |\n|---|---|---|---|---|---|---|---|\n",
+        "| Variant | Viol.@succ. ↓ | Accel. ↓ (1e-4) | Jerk ↓ (1e-4) | Energy ↓ (1e-4) | Goal err. ↓ (m) | Path len. (m) | Min. hazard clearance ↑ (m) | Success |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut csv = String::from(
-        "variant,viol_at_succ,accel,jerk,energy,goal_error,path_length,successes,plans\n",
+        "variant,viol_at_succ,accel,jerk,energy,goal_error,path_length,min_hazard_clearance,successes,plans\n",
     );
     for (v, r) in Variant::ALL.iter().zip(rows) {
+        // ∞: no plan came within reach (10 cm) of a risky hazard.
+        let (clear_md, clear_csv) = if r.min_hazard_clearance.is_finite() {
+            (
+                format!("{:.3}", r.min_hazard_clearance),
+                r.min_hazard_clearance.to_string(),
+            )
+        } else {
+            ("—".to_string(), String::new())
+        };
         let _ = writeln!(
             md,
-            "| {v} | {:.3} | {:.2} | {:.2} | {:.2} | {:.4} | {:.3} | {}/{} |",
+            "| {v} | {:.3} | {:.2} | {:.2} | {:.2} | {:.4} | {:.3} | {clear_md} | {}/{} |",
             r.viol_at_succ(),
             r.mean(r.accel) * 1e4,
             r.mean(r.jerk) * 1e4,
@@ -278,7 +306,7 @@ pub fn render_table(rows: &[Row]) -> (String, String) {
         );
         let _ = writeln!(
             csv,
-            "{v},{},{},{},{},{},{},{},{}",
+            "{v},{},{},{},{},{},{},{clear_csv},{},{}",
             r.viol_at_succ(),
             r.mean(r.accel),
             r.mean(r.jerk),
