@@ -18,8 +18,8 @@
 //!   - h_climb = λ_eff/3 · |Z³ − Z_g³| bounds the efficiency term of V.
 //!
 //!   Z is taken half a cell low (a move rises at most a cell, its midpoint half of it).
-//!   Backward (toward the start, for the bidirectional search) the same parts read
-//!   max(|q − s|, F(Z)), max(Φ(s) − Φ(q), 0) and λ_eff/3 · Z³.
+//!   Backward (toward the start s, for the bidirectional search) the same parts read
+//!   max(|q − s|, |F(Z) − F(Z_s)|), max(Φ(s) − Φ(q), 0) and λ_eff/3 · |Z³ − Z_s³|.
 //! - The planner searches from both ends at once ([`AStar::search_bidirectional`], NBA*),
 //!   optimal like the forward search ([`AStar::search`]) and tested against Dijkstra.
 //! - Flat arrays indexed by voxel, reused between searches; no hashing per node. One
@@ -75,6 +75,18 @@ impl MoveTable {
             t.inv_spanned[l] = 1.0 / (1u32 << nonzero) as f32;
         }
         t
+    }
+}
+
+impl MoveTable {
+    /// The move into slot `l` in metres.
+    #[inline]
+    fn step(&self, l: usize, cell: f32) -> (f32, f32, f32) {
+        (
+            self.d[0][l] * cell,
+            self.d[1][l] * cell,
+            self.d[2][l] * cell,
+        )
     }
 }
 
@@ -279,58 +291,44 @@ struct Heuristic {
 }
 
 impl Heuristic {
-    /// Toward the goal region: climbing or descending to its nearest height.
+    /// Toward the goal region.
     fn toward_goal(grid: &Grid, field: &CostField, goal: &GoalRegion, weight: f32) -> Self {
+        Self::toward(grid, field, goal.center, goal.radius, 1.0, weight)
+    }
+
+    /// Toward the start voxel centre `start`.
+    fn toward_start(grid: &Grid, field: &CostField, start: Vec3, weight: f32) -> Self {
+        Self::toward(grid, field, start, 0.0, -1.0, weight)
+    }
+
+    /// Toward the voxels within `radius` of `target`; `sign` as in [`Heuristic::sign`].
+    fn toward(
+        grid: &Grid,
+        field: &CostField,
+        target: Vec3,
+        radius: f32,
+        sign: f32,
+        weight: f32,
+    ) -> Self {
         let climb = &field.climb;
         let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell).max(0.0);
-        let (z_lo, z_hi) = (
-            lifted(goal.center.z - goal.radius),
-            lifted(goal.center.z + goal.radius),
-        );
+        let (z_lo, z_hi) = (lifted(target.z - radius), lifted(target.z + radius));
         // F and λ_eff/3·Z³ are potentials in Z: moving between two heights costs at
-        // least their difference, up or down.
+        // least their difference, up or down; the target's nearest height is the end.
         let f = |z: f32| rise_length(z, climb.metric_weight);
         let psi = |z: f32| climb.potential_weight / 3.0 * z * z * z;
         let (metric, potential) = (0..grid.dims[2])
             .map(|k| {
                 let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell);
-                let z_goal = z.clamp(z_lo, z_hi);
-                ((f(z) - f(z_goal)).abs(), (psi(z) - psi(z_goal)).abs())
-            })
-            .unzip();
-        Self {
-            weight,
-            target: goal.center,
-            target_radius: goal.radius,
-            sign: 1.0,
-            reference: 0.0,
-            lambda_goal: field.goal_weight,
-            goal: field.goal,
-            goal_radius: field.goal_radius,
-            delta_half: 0.5 * 3f32.sqrt() * grid.cell,
-            metric,
-            potential,
-        }
-    }
-
-    /// Toward the start voxel centre `start`: descending to lift 0.
-    fn toward_start(grid: &Grid, field: &CostField, start: Vec3, weight: f32) -> Self {
-        let climb = &field.climb;
-        let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell).max(0.0);
-        let (metric, potential) = (0..grid.dims[2])
-            .map(|k| {
-                let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell);
-                (
-                    rise_length(z, climb.metric_weight),
-                    climb.potential_weight / 3.0 * z * z * z,
-                )
+                let end = z.clamp(z_lo, z_hi);
+                ((f(z) - f(end)).abs(), (psi(z) - psi(end)).abs())
             })
             .unzip();
         let mut h = Self {
             weight,
-            target: start,
-            target_radius: 0.0,
-            sign: -1.0,
+            target,
+            target_radius: radius,
+            sign,
             reference: 0.0,
             lambda_goal: field.goal_weight,
             goal: field.goal,
@@ -339,7 +337,9 @@ impl Heuristic {
             metric,
             potential,
         };
-        h.reference = h.phi(start);
+        if sign < 0.0 {
+            h.reference = h.phi(target);
+        }
         h
     }
 
@@ -368,11 +368,7 @@ impl Heuristic {
         let rg = qc - self.goal;
         let mut h = [0f32; SLOTS];
         for (l, h) in h.iter_mut().enumerate() {
-            let (dx, dy, dz) = (
-                moves.d[0][l] * cell,
-                moves.d[1][l] * cell,
-                moves.d[2][l] * cell,
-            );
+            let (dx, dy, dz) = moves.step(l, cell);
             let (tx, ty, tz) = (r.x + dx, r.y + dy, r.z + dz);
             let euclid = ((tx * tx + ty * ty + tz * tz).sqrt() - self.target_radius).max(0.0);
             let (gx, gy, gz) = (rg.x + dx, rg.y + dy, rg.z + dz);
@@ -451,11 +447,7 @@ impl<'a> Graph<'a> {
         let rg = qc - field.goal;
         let mut cost = [0f32; SLOTS];
         for (l, cost) in cost.iter_mut().enumerate() {
-            let (dx, dy, dz) = (
-                moves.d[0][l] * cell,
-                moves.d[1][l] * cell,
-                moves.d[2][l] * cell,
-            );
+            let (dx, dy, dz) = moves.step(l, cell);
             let len = moves.len[l] * cell;
             let inv = moves.inv_spanned[l];
             // V at the midpoint: the stored potential plus the analytic goal term.
