@@ -26,6 +26,9 @@
 //!   expansion evaluates all 26 moves in fixed-size loops over the 3×3×3 neighbourhood
 //!   (which the compiler vectorises, sqrt included) before touching the open list.
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
 use crate::math::Vec3;
 use crate::world::{CostField, Grid};
 
@@ -90,95 +93,73 @@ impl MoveTable {
     }
 }
 
-/// Sums of a field over every box between the centre slot and each slot: lines along
-/// x, then planes, then boxes (54 additions instead of up to 124). A NaN (blocked) voxel
-/// poisons every box that contains it.
+/// Sums of the fields over every box between the centre slot and each slot: lines along
+/// x, then planes, then boxes (54 four-lane additions instead of up to 124). A NaN
+/// (blocked) voxel poisons every box that contains it.
 #[inline]
-fn box_sums(block: &[f32; SLOTS]) -> [f32; SLOTS] {
-    let mut lines = [0f32; SLOTS];
+fn box_sums(block: &[[f32; 4]; SLOTS]) -> [[f32; 4]; SLOTS] {
+    #[inline(always)]
+    fn add(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
+        [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
+    }
+    let mut lines = [[0f32; 4]; SLOTS];
     for yz in 0..9 {
         let c = block[3 * yz + 1];
-        lines[3 * yz] = c + block[3 * yz];
+        lines[3 * yz] = add(c, block[3 * yz]);
         lines[3 * yz + 1] = c;
-        lines[3 * yz + 2] = c + block[3 * yz + 2];
+        lines[3 * yz + 2] = add(c, block[3 * yz + 2]);
     }
-    let mut planes = [0f32; SLOTS];
+    let mut planes = [[0f32; 4]; SLOTS];
     for z in 0..3 {
         for x in 0..3 {
             let c = lines[9 * z + 3 + x];
-            planes[9 * z + x] = c + lines[9 * z + x];
+            planes[9 * z + x] = add(c, lines[9 * z + x]);
             planes[9 * z + 3 + x] = c;
-            planes[9 * z + 6 + x] = c + lines[9 * z + 6 + x];
+            planes[9 * z + 6 + x] = add(c, lines[9 * z + 6 + x]);
         }
     }
-    let mut boxes = [0f32; SLOTS];
+    let mut boxes = [[0f32; 4]; SLOTS];
     for xy in 0..9 {
         let c = planes[9 + xy];
-        boxes[xy] = c + planes[xy];
+        boxes[xy] = add(c, planes[xy]);
         boxes[9 + xy] = c;
-        boxes[18 + xy] = c + planes[18 + xy];
+        boxes[18 + xy] = add(c, planes[18 + xy]);
     }
     boxes
 }
 
-/// A radix heap over `u32` keys (here: the bits of non-negative `f32` f-values, which
-/// order like the floats). A* with a consistent heuristic pops keys in non-decreasing
-/// order, which is all a radix heap needs; pushing costs O(1), popping amortised
-/// O(log key range), about 4× cheaper than `BinaryHeap` here (`bench --timing`).
-/// A key below the last popped one (float rounding) is raised to it.
+/// The open list: a binary heap of entries packing an f-value's bits (non-negative `f32`
+/// bits order like the floats) above the voxel index into one `u64`, so a comparison is
+/// one integer compare and ties go to the lower index. Measured as fast here as a radix
+/// heap over the same keys (`bench --timing`), with less code.
 #[derive(Default)]
-struct RadixHeap {
-    last: u32,
-    len: usize,
-    buckets: Vec<Vec<(u32, u32)>>,
+struct OpenList {
+    heap: BinaryHeap<Reverse<u64>>,
 }
 
-impl RadixHeap {
+impl OpenList {
     fn clear(&mut self) {
-        self.last = 0;
-        self.len = 0;
-        if self.buckets.len() != 33 {
-            self.buckets = (0..33).map(|_| Vec::new()).collect();
-        }
-        for b in &mut self.buckets {
-            b.clear();
-        }
+        self.heap.clear();
+    }
+
+    fn len(&self) -> usize {
+        self.heap.len()
     }
 
     #[inline]
-    fn bucket(&self, key: u32) -> usize {
-        (32 - (key ^ self.last).leading_zeros()) as usize
+    fn push(&mut self, f: f32, voxel: usize) {
+        self.heap
+            .push(Reverse((u64::from(f.to_bits()) << 32) | voxel as u64));
     }
 
+    /// The entry with the smallest f: (f, voxel).
     #[inline]
-    fn push(&mut self, key: u32, value: u32) {
-        let key = key.max(self.last);
-        let b = self.bucket(key);
-        self.buckets[b].push((key, value));
-        self.len += 1;
-    }
-
-    fn pop(&mut self) -> Option<(u32, u32)> {
-        if self.len == 0 {
-            return None;
-        }
-        if self.buckets[0].is_empty() {
-            let i = self.buckets.iter().position(|b| !b.is_empty())?;
-            let items = std::mem::take(&mut self.buckets[i]);
-            self.last = items.iter().map(|e| e.0).min().unwrap_or(self.last);
-            for (k, v) in &items {
-                let b = self.bucket(*k);
-                self.buckets[b].push((*k, *v));
-            }
-            // Keep the allocation for reuse.
-            let mut items = items;
-            items.clear();
-            if self.buckets[i].is_empty() {
-                self.buckets[i] = items;
-            }
-        }
-        self.len -= 1;
-        self.buckets[0].pop()
+    fn pop(&mut self) -> Option<(f32, usize)> {
+        let Reverse(e) = self.heap.pop()?;
+        Some((
+            f32::from_bits((e >> 32) as u32),
+            (e & u64::from(u32::MAX)) as usize,
+        ))
     }
 }
 
@@ -231,7 +212,7 @@ pub struct AStar {
     forward: Vec<Node>,
     backward: Vec<Node>,
     generation: u32,
-    heaps: [RadixHeap; 2],
+    heaps: [OpenList; 2],
     moves: MoveTable,
 }
 
@@ -418,10 +399,8 @@ impl<'a> Graph<'a> {
     fn move_costs(&self, moves: &MoveTable, node: usize, c: [usize; 3], qc: Vec3) -> [f32; SLOTS] {
         let field = self.field;
         let [nx, ny, nz] = self.grid.dims;
-        // The 3×3×3 neighbourhood, one field per array; NaN = blocked or outside.
-        let mut iso = [f32::NAN; SLOTS];
-        let mut up = [f32::NAN; SLOTS];
-        let mut pot = [f32::NAN; SLOTS];
+        // The 3×3×3 neighbourhood; NaN = blocked or outside.
+        let mut block = [[f32::NAN; 4]; SLOTS];
         let lo = [c[0] == 0, c[1] == 0, c[2] == 0];
         let hi = [c[0] + 1 == nx, c[1] + 1 == ny, c[2] + 1 == nz];
         for z in 0..3 {
@@ -437,12 +416,11 @@ impl<'a> Graph<'a> {
                         continue;
                     }
                     let l = 9 * z + 3 * y + x;
-                    let [i, u, p, _] = field.search[self.neighbour(node, l)];
-                    (iso[l], up[l], pot[l]) = (i, u, p);
+                    block[l] = field.search[self.neighbour(node, l)];
                 }
             }
         }
-        let (iso, up, pot) = (box_sums(&iso), box_sums(&up), box_sums(&pot));
+        let boxes = box_sums(&block);
         let cell = self.grid.cell;
         let rg = qc - field.goal;
         let mut cost = [0f32; SLOTS];
@@ -453,8 +431,9 @@ impl<'a> Graph<'a> {
             // V at the midpoint: the stored potential plus the analytic goal term.
             let (mx, my, mz) = (rg.x + 0.5 * dx, rg.y + 0.5 * dy, rg.z + 0.5 * dz);
             let dm = ((mx * mx + my * my + mz * mz).sqrt() - field.goal_radius).max(0.0);
-            let v_mid = pot[l] * inv + field.goal_weight * dm * dm;
-            *cost = (inv * (iso[l] * len * len + up[l] * dz * dz)).sqrt() + len * v_mid;
+            let [iso, up, pot, _] = boxes[l];
+            let v_mid = pot * inv + field.goal_weight * dm * dm;
+            *cost = (inv * (iso * len * len + up * dz * dz)).sqrt() + len * v_mid;
         }
         cost
     }
@@ -477,7 +456,7 @@ impl AStar {
             forward: Vec::new(),
             backward: Vec::new(),
             generation: 0,
-            heaps: [RadixHeap::default(), RadixHeap::default()],
+            heaps: [OpenList::default(), OpenList::default()],
             moves: MoveTable::new(),
         }
     }
@@ -518,12 +497,11 @@ impl AStar {
         nodes[start] = Node::new(0.0, open, NO_PARENT);
         let start_c = grid.coords(start);
         let start_h = heuristic.at(grid.center_in_grid(start_c), start_c[2]);
-        heap.push(start_h.to_bits(), start as u32);
+        heap.push(start_h, start);
         let mut expansions = 0usize;
         let mut best_end = (f32::INFINITY, start);
         let mut found = None;
         while let Some((_, node)) = heap.pop() {
-            let node = node as usize;
             if nodes[node].stamp() == closed {
                 continue;
             }
@@ -555,7 +533,7 @@ impl AStar {
                 if state.stamp() != open || g_next < state.g {
                     // The parent is the target's opposite neighbour.
                     nodes[next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
-                    heap.push((g_next + h[l]).to_bits(), next as u32);
+                    heap.push(g_next + h[l], next);
                 }
             }
         }
@@ -602,10 +580,7 @@ impl AStar {
 
         // Sources: the start forward, every free goal voxel backward.
         sides[0][start] = Node::new(0.0, open, NO_PARENT);
-        heaps[0].push(
-            heuristics[0].at(start_q, grid.coords(start)[2]).to_bits(),
-            start as u32,
-        );
+        heaps[0].push(heuristics[0].at(start_q, grid.coords(start)[2]), start);
         let mut best = f32::INFINITY;
         let mut meet = None;
         for v in grid.voxels_within(&goal.center, goal.radius) {
@@ -614,10 +589,7 @@ impl AStar {
             }
             sides[1][v] = Node::new(0.0, open, NO_PARENT);
             let c = grid.coords(v);
-            heaps[1].push(
-                heuristics[1].at(grid.center_in_grid(c), c[2]).to_bits(),
-                v as u32,
-            );
+            heaps[1].push(heuristics[1].at(grid.center_in_grid(c), c[2]), v);
             if v == start {
                 best = 0.0;
                 meet = Some(v);
@@ -630,17 +602,15 @@ impl AStar {
             // Expand forward unless the backward open list is less than half as long (a
             // 2:1 cardinality rule: on the bundled scenes at 96³ it expands 163 k voxels
             // in all, against 189 k for 1:1 and 383 k for the forward search alone).
-            let side = usize::from(2 * heaps[1].len < heaps[0].len);
+            let side = usize::from(2 * heaps[1].len() < heaps[0].len());
             let other = 1 - side;
             let Some((key, node)) = heaps[side].pop() else {
                 break;
             };
-            let key = f32::from_bits(key);
             if key >= best {
                 break;
             }
             smallest[side] = key;
-            let node = node as usize;
             if sides[0][node].stamp() == closed || sides[1][node].stamp() == closed {
                 continue;
             }
@@ -648,8 +618,10 @@ impl AStar {
             let g_node = sides[side][node].g;
             let c = grid.coords(node);
             let qc = grid.center_in_grid(c);
-            let h_other = heuristics[other].at(qc, c[2]);
-            if g_node + smallest[other] - h_other >= best {
+            // (No bound to prune against before the sides first meet.)
+            if best < f32::INFINITY
+                && g_node + smallest[other] - heuristics[other].at(qc, c[2]) >= best
+            {
                 continue;
             }
             expansions += 1;
@@ -668,7 +640,7 @@ impl AStar {
                 if mine.stamp() != open || g_next < mine.g {
                     sides[side][next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
                     if g_next + h[l] < best {
-                        heaps[side].push((g_next + h[l]).to_bits(), next as u32);
+                        heaps[side].push(g_next + h[l], next);
                     }
                     if theirs.stamp() == open && g_next + theirs.g < best {
                         best = g_next + theirs.g;
