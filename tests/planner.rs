@@ -35,10 +35,7 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
     let potential: Vec<f32> = (0..n).map(|_| 3.0 * next()).collect();
     let goal = grid.center_in_grid([grid.dims[0] - 1, grid.dims[1] - 1, grid.dims[2] - 1]);
     let field = CostField {
-        iso,
-        up,
-        potential,
-        search: Vec::new(),
+        cells: (0..n).map(|i| [iso[i], up[i], potential[i], 0.0]).collect(),
         goal_weight: 2.0,
         goal,
         goal_radius: 0.01,
@@ -72,9 +69,10 @@ proptest! {
         let base = grid.center_in_grid([0, 0, 0]).z;
         for i in 0..grid.len() {
             let lift = (grid.center_in_grid(grid.coords(i)).z - base).max(0.0);
-            field.iso[i] += eff * lift * lift;
-            field.up[i] += up * lift * lift;
-            field.potential[i] += eff * lift * lift;
+            let c = &mut field.cells[i];
+            c[0] += eff * lift * lift;
+            c[1] += up * lift * lift;
+            c[2] += eff * lift * lift;
         }
         field.climb = optiworld::world::Climb { base, potential_weight: eff, metric_weight: eff + up };
         occupied[0] = false;
@@ -92,7 +90,7 @@ fn assert_optimal(
     region: GoalRegion,
 ) -> Result<(), TestCaseError> {
     let mut field = field.clone();
-    field.pack(occupied);
+    field.block(occupied);
     let field = &field;
     let mut a = AStar::new();
     let dijkstra = a.search(grid, field, 0, region, false);

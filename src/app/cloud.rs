@@ -18,6 +18,7 @@ use super::state::{ColorMode, Edit, PlanState, Session, ViewSettings};
 use crate::editing::slice::heat_color;
 use crate::math::vec3;
 use crate::scene::{Role, Scene};
+use crate::world::fields::POTENTIAL;
 use crate::world::roles::resolve_pixel_roles;
 
 /// Marks the point-cloud entity.
@@ -168,10 +169,10 @@ fn cost_values(scene: &Scene, plan: &PlanState, pixels: &[u32]) -> Option<Vec<f3
         .map(|&p| {
             let mut q = world.grid.to_grid(&vec3(scene.points[p as usize]));
             q.z += lift;
-            world.grid.sample(&field.potential, &q)
+            world.grid.sample(&field.lane(POTENTIAL), &q)
         })
         .collect();
-    let max = legend_max(field.potential.iter().copied());
+    let max = legend_max(field.cells.iter().map(|c| c[POTENTIAL]));
     Some(raw.into_iter().map(|v| (v / max).clamp(0.0, 1.0)).collect())
 }
 

@@ -14,6 +14,7 @@ use super::{ExportRequest, UiLayout};
 use crate::editing::slice::{SliceQuantity, heat_color};
 use crate::plan::{Variant, Weights};
 use crate::scene::Role;
+use crate::world::fields::POTENTIAL;
 use crate::world::roles::resolve_label_roles;
 
 /// Slider ranges of the weights, in `Weights::NAMES` order.
@@ -759,7 +760,7 @@ fn legends_ui(
         }
         ColorMode::Cost => {
             let max = plan.field.as_ref().map_or(1.0, |f| {
-                super::cloud::legend_max(f.potential.iter().copied())
+                super::cloud::legend_max(f.cells.iter().map(|c| c[POTENTIAL]))
             });
             bar("V at rest (no goal term)", 0.0, max, origin);
             y += 64.0;

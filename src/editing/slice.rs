@@ -3,6 +3,7 @@
 //! the metric stretch — for the heat map and the terrain view.
 
 use crate::math::Vec3;
+use crate::world::fields::{ISO, POTENTIAL};
 use crate::world::{CostField, WorldState};
 
 /// Which quantity the slice shows.
@@ -47,8 +48,10 @@ pub fn sample(
             let mut p = g.center_in_grid([i, j, 0]);
             p.z = z_grid;
             let v = match quantity {
-                SliceQuantity::Potential => g.sample(&field.potential, &p) + field.goal_term(&p),
-                SliceQuantity::Stretch => g.sample(&field.iso, &p),
+                SliceQuantity::Potential => {
+                    g.sample(&field.lane(POTENTIAL), &p) + field.goal_term(&p)
+                }
+                SliceQuantity::Stretch => g.sample(&field.lane(ISO), &p),
             };
             values.push(v.min(cap));
             positions.push(p);

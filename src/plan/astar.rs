@@ -30,6 +30,7 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use crate::math::Vec3;
+use crate::world::fields::BLOCKED;
 use crate::world::{CostField, Grid};
 
 /// Slots of the 3×3×3 neighbourhood, indexed by `local`; slot 13 is the centre.
@@ -416,7 +417,7 @@ impl<'a> Graph<'a> {
                         continue;
                     }
                     let l = 9 * z + 3 * y + x;
-                    block[l] = field.search[self.neighbour(node, l)];
+                    block[l] = field.cells[self.neighbour(node, l)];
                 }
             }
         }
@@ -431,9 +432,10 @@ impl<'a> Graph<'a> {
             // V at the midpoint: the stored potential plus the analytic goal term.
             let (mx, my, mz) = (rg.x + 0.5 * dx, rg.y + 0.5 * dy, rg.z + 0.5 * dz);
             let dm = ((mx * mx + my * my + mz * mz).sqrt() - field.goal_radius).max(0.0);
-            let [iso, up, pot, _] = boxes[l];
+            // `blocked` is 0, or NaN if the move spans an occupied voxel.
+            let [iso, up, pot, blocked] = boxes[l];
             let v_mid = pot * inv + field.goal_weight * dm * dm;
-            *cost = (inv * (iso * len * len + up * dz * dz)).sqrt() + len * v_mid;
+            *cost = (inv * (iso * len * len + up * dz * dz)).sqrt() + len * v_mid + blocked;
         }
         cost
     }
@@ -584,7 +586,7 @@ impl AStar {
         let mut best = f32::INFINITY;
         let mut meet = None;
         for v in grid.voxels_within(&goal.center, goal.radius) {
-            if field.search[v][0].is_nan() {
+            if field.cells[v][BLOCKED].is_nan() {
                 continue;
             }
             sides[1][v] = Node::new(0.0, open, NO_PARENT);

@@ -21,6 +21,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
+use crate::world::fields::{ISO, POTENTIAL, UP};
 use crate::world::{CostField, WorldState};
 
 /// Refinement sizes and limits.
@@ -185,9 +186,9 @@ impl Problem<'_> {
             let mid = grid.clamp_inside(&((p[i] + p[i + 1]) * 0.5));
             let len2 = d.norm_squared();
             let len = len2.sqrt();
-            let (iso, giso) = grid.sample_grad(&f.iso, &mid);
-            let (up, gup) = grid.sample_grad(&f.up, &mid);
-            let (pot, gpot) = grid.sample_grad(&f.potential, &mid);
+            let (iso, giso) = grid.sample_grad(&f.lane(ISO), &mid);
+            let (up, gup) = grid.sample_grad(&f.lane(UP), &mid);
+            let (pot, gpot) = grid.sample_grad(&f.lane(POTENTIAL), &mid);
             let gd = f.goal_distance(&mid);
             let v = pot + f.goal_weight * gd * gd;
             e.metric += scale * (iso * len2 + up * d.z * d.z);

@@ -4,9 +4,12 @@
 //! - φ_haz(q) = r(q) · exp(−(d_haz(q) − m_haz)/σ_haz)
 //! - φ_safe = φ_obs + φ_haz,  φ_eff(q) = max((q − q_s)·a, 0)²
 //! - G(q) = (1 + λ_safe φ_safe + λ_eff φ_eff) I + λ_up φ_eff a aᵀ  — stored as the two
-//!   scalars `iso` = 1 + λ_safe φ_safe + λ_eff φ_eff and `up` = λ_up φ_eff (a = grid z)
+//!   scalars iso = 1 + λ_safe φ_safe + λ_eff φ_eff and up = λ_up φ_eff (a = grid z)
 //! - V(q) = λ_goal d(q, G(g))² + λ_safe φ_safe + λ_eff φ_eff — the λ_goal term is
-//!   analytic (a ball), the rest is stored as `potential`.
+//!   analytic (a ball), the rest is stored as the potential.
+//!
+//! The three stored fields are interleaved per voxel with an occupancy lane, so the seed
+//! search reads a voxel in one load and a λ change writes one array.
 //!
 //! Built from a [`WorldState`] in one pass over the voxels: changing a λ, a margin or a
 //! falloff never recomputes a distance transform.
@@ -15,23 +18,29 @@ use crate::math::Vec3;
 use crate::plan::variant::Variant;
 use crate::plan::weights::Weights;
 
+use super::grid::Lane;
 use super::world_state::WorldState;
 
 /// Exponents are clamped here so fields stay finite deep inside obstacles.
 const MAX_EXPONENT: f32 = 12.0;
 
+/// Lanes of [`CostField::cells`]: the isotropic metric factor 1 + λ_safe φ_safe +
+/// λ_eff φ_eff (1 for `euclidean`)…
+pub const ISO: usize = 0;
+/// … the extra metric along up, λ_up φ_eff (0 for `euclidean`)…
+pub const UP: usize = 1;
+/// … the potential without the goal term, λ_safe φ_safe + λ_eff φ_eff…
+pub const POTENTIAL: usize = 2;
+/// … and 0 on free voxels, NaN on occupied ones (a sum over voxels that include an
+/// occupied one is NaN: how the seed search rules out moves through obstacles).
+pub const BLOCKED: usize = 3;
+
 /// The metric and potential on the grid for one set of weights.
 #[derive(Clone, Debug)]
 pub struct CostField {
-    /// Isotropic metric factor 1 + λ_safe φ_safe + λ_eff φ_eff (1 for `euclidean`).
-    pub iso: Vec<f32>,
-    /// Extra metric along up, λ_up φ_eff (0 for `euclidean`).
-    pub up: Vec<f32>,
-    /// Potential without the goal term: λ_safe φ_safe + λ_eff φ_eff.
-    pub potential: Vec<f32>,
-    /// What the seed search reads per voxel, interleaved so a voxel is one load:
-    /// [iso, up, potential, 0], all NaN on occupied voxels (see [`CostField::pack`]).
-    pub search: Vec<[f32; 4]>,
+    /// Per voxel: [iso, up, potential, blocked] (lanes [`ISO`], [`UP`], [`POTENTIAL`],
+    /// [`BLOCKED`]).
+    pub cells: Vec<[f32; 4]>,
     /// λ_goal, goal centre (grid frame) and radius for the analytic goal term.
     pub goal_weight: f32,
     pub goal: Vec3,
@@ -138,10 +147,7 @@ impl CostField {
         goal: Vec3,
     ) -> CostField {
         let mut field = CostField {
-            iso: Vec::new(),
-            up: Vec::new(),
-            potential: Vec::new(),
-            search: Vec::new(),
+            cells: Vec::new(),
             goal_weight: 0.0,
             goal,
             goal_radius: 0.0,
@@ -161,38 +167,27 @@ impl CostField {
         variant: Variant,
         goal: Vec3,
     ) {
-        let n = world.grid.len();
-        for a in [&mut self.iso, &mut self.up, &mut self.potential] {
-            a.resize(n, 0.0);
-        }
         let manifold = variant.uses_manifold();
         let (safe_w, eff_w, up_w) = (weights.safe, weights.eff, weights.up);
-        let inputs = safety
+        let cells = safety
             .phi_obs
             .iter()
             .zip(&safety.phi_haz)
             .zip(&world.lift)
-            .map(|((&o, &h), &lift)| {
+            .zip(&world.occupied)
+            .map(|(((&o, &h), &lift), &occupied)| {
                 let lift = lift.max(0.0);
                 let eff = lift * lift;
-                (safe_w * (o + h) + eff_w * eff, eff)
+                let pen = safe_w * (o + h) + eff_w * eff;
+                let blocked = if occupied { f32::NAN } else { 0.0 };
+                if manifold {
+                    [1.0 + pen, up_w * eff, pen, blocked]
+                } else {
+                    [1.0, 0.0, pen, blocked]
+                }
             });
-        let outputs = self
-            .iso
-            .iter_mut()
-            .zip(&mut self.up)
-            .zip(&mut self.potential);
-        for (((iso, up), potential), (pen, eff)) in outputs.zip(inputs) {
-            if manifold {
-                *iso = 1.0 + pen;
-                *up = up_w * eff;
-            } else {
-                *iso = 1.0;
-                *up = 0.0;
-            }
-            *potential = pen;
-        }
-        self.pack(&world.occupied);
+        self.cells.clear();
+        self.cells.extend(cells);
         self.goal_weight = weights.goal;
         self.goal = goal;
         self.goal_radius = weights.goal_radius;
@@ -203,23 +198,19 @@ impl CostField {
         };
     }
 
-    /// Rebuilds [`CostField::search`] from the three fields and the occupancy.
-    pub fn pack(&mut self, occupied: &[bool]) {
-        self.search.clear();
-        self.search.extend(
-            self.iso
-                .iter()
-                .zip(&self.up)
-                .zip(&self.potential)
-                .zip(occupied)
-                .map(|(((&iso, &up), &pot), &blocked)| {
-                    if blocked {
-                        [f32::NAN; 4]
-                    } else {
-                        [iso, up, pot, 0.0]
-                    }
-                }),
-        );
+    /// Marks `occupied` voxels in the [`BLOCKED`] lane (0 free, NaN occupied).
+    pub fn block(&mut self, occupied: &[bool]) {
+        for (c, &o) in self.cells.iter_mut().zip(occupied) {
+            c[BLOCKED] = if o { f32::NAN } else { 0.0 };
+        }
+    }
+
+    /// One lane of the cells, for sampling (e.g. `grid.sample(&field.lane(POTENTIAL), p)`).
+    pub fn lane(&self, lane: usize) -> Lane<'_> {
+        Lane {
+            cells: &self.cells,
+            lane,
+        }
     }
 
     /// d(q, G(g)): distance from a grid-frame point to the goal ball.

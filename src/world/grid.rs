@@ -19,6 +19,39 @@ pub struct Grid {
     pub grid_from_scene: Mat3,
 }
 
+/// Values on the voxels of a grid, by flat index, as the samplers read them.
+pub trait Lattice {
+    fn at(&self, index: usize) -> f32;
+}
+
+impl Lattice for [f32] {
+    #[inline]
+    fn at(&self, index: usize) -> f32 {
+        self[index]
+    }
+}
+
+impl Lattice for Vec<f32> {
+    #[inline]
+    fn at(&self, index: usize) -> f32 {
+        self[index]
+    }
+}
+
+/// One lane of per-voxel interleaved values.
+#[derive(Clone, Copy)]
+pub struct Lane<'a> {
+    pub cells: &'a [[f32; 4]],
+    pub lane: usize,
+}
+
+impl Lattice for Lane<'_> {
+    #[inline]
+    fn at(&self, index: usize) -> f32 {
+        self.cells[index][self.lane]
+    }
+}
+
 impl Grid {
     /// The rotation whose rows are an orthonormal basis with `up` last; x follows the
     /// camera's x as closely as possible.
@@ -113,12 +146,12 @@ impl Grid {
     }
 
     /// Trilinear interpolation of `field` at a grid-frame point (clamped at the borders).
-    pub fn sample(&self, field: &[f32], p_grid: &Vec3) -> f32 {
+    pub fn sample<F: Lattice + ?Sized>(&self, field: &F, p_grid: &Vec3) -> f32 {
         let (base, w) = self.trilinear_setup(p_grid);
         let [i, j, k] = base;
         let (sx, sy, sz) = self.strides(base);
         let i0 = self.index(i, j, k);
-        let c = |o: usize| field[i0 + o];
+        let c = |o: usize| field.at(i0 + o);
         let x00 = c(0) + (c(sx) - c(0)) * w[0];
         let x10 = c(sy) + (c(sy + sx) - c(sy)) * w[0];
         let x01 = c(sz) + (c(sz + sx) - c(sz)) * w[0];
@@ -129,12 +162,12 @@ impl Grid {
     }
 
     /// Trilinear value and gradient (per metre, grid frame) of `field`.
-    pub fn sample_grad(&self, field: &[f32], p_grid: &Vec3) -> (f32, Vec3) {
+    pub fn sample_grad<F: Lattice + ?Sized>(&self, field: &F, p_grid: &Vec3) -> (f32, Vec3) {
         let (base, w) = self.trilinear_setup(p_grid);
         let [i, j, k] = base;
         let (sx, sy, sz) = self.strides(base);
         let i0 = self.index(i, j, k);
-        let c = |o: usize| field[i0 + o];
+        let c = |o: usize| field.at(i0 + o);
         let (c000, c100, c010, c110) = (c(0), c(sx), c(sy), c(sy + sx));
         let (c001, c101, c011, c111) = (c(sz), c(sz + sx), c(sz + sy), c(sz + sy + sx));
         let (wx, wy, wz) = (w[0], w[1], w[2]);
