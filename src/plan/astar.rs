@@ -80,9 +80,7 @@ impl MoveTable {
         }
         t
     }
-}
 
-impl MoveTable {
     /// The move into slot `l` in metres.
     #[inline]
     fn step(&self, l: usize, cell: f32) -> (f32, f32, f32) {
