@@ -28,16 +28,67 @@ pub struct PointCloud {
     pixels: Vec<u32>,
     mesh: Handle<Mesh>,
     scene_generation: u64,
-    colored: Option<(ColorMode, u64, u64)>,
+    colored: Option<ColourInputs>,
+    /// (mode, edit revision, cost-mode result) last looked at.
+    seen: Option<(ColorMode, u64, Option<u64>)>,
+}
+
+/// Everything the cloud's colours depend on: the mode, what decides roles and painted
+/// pixels, and (cost mode) the plan result. Weights are not in it, so dragging a slider
+/// does not recolour a million points.
+#[derive(Clone, PartialEq)]
+struct ColourInputs {
+    mode: ColorMode,
+    object: Option<u16>,
+    instruction: String,
+    overrides: std::collections::BTreeMap<u16, crate::scene::LabelOverride>,
+    strokes: Vec<crate::scene::HazardStroke>,
+    cost_generation: u64,
+}
+
+impl ColourInputs {
+    fn of(mode: ColorMode, edit: &Edit, plan: &PlanState) -> Self {
+        let a = &edit.annotation;
+        Self {
+            mode,
+            object: a.object,
+            instruction: a.instruction.clone(),
+            overrides: a.label_overrides.clone(),
+            strokes: a.hazard_strokes.clone(),
+            cost_generation: if mode == ColorMode::Cost {
+                plan.result_generation
+            } else {
+                0
+            },
+        }
+    }
+
+    /// Whether these are the inputs now, compared without cloning.
+    fn current(&self, mode: ColorMode, edit: &Edit, plan: &PlanState) -> bool {
+        let a = &edit.annotation;
+        self.mode == mode
+            && self.object == a.object
+            && self.instruction == a.instruction
+            && self.overrides == a.label_overrides
+            && self.strokes == a.hazard_strokes
+            && (mode != ColorMode::Cost || self.cost_generation == plan.result_generation)
+    }
 }
 
 fn srgb_to_linear(c: u8) -> f32 {
-    let v = c as f32 / 255.0;
-    if v <= 0.04045 {
-        v / 12.92
-    } else {
-        ((v + 0.055) / 1.055).powf(2.4)
-    }
+    /// The sRGB transfer function for every byte, computed once (a `powf` per channel
+    /// was most of a million-point recolour).
+    static LINEAR: std::sync::LazyLock<[f32; 256]> = std::sync::LazyLock::new(|| {
+        std::array::from_fn(|c| {
+            let v = c as f32 / 255.0;
+            if v <= 0.04045 {
+                v / 12.92
+            } else {
+                ((v + 0.055) / 1.055).powf(2.4)
+            }
+        })
+    });
+    LINEAR[c as usize]
 }
 
 /// Builds the mesh of `scene`: positions (Bevy world) and the vertex → pixel map.
@@ -91,19 +142,24 @@ pub fn build_mesh_of(scene: &Scene, keep: impl Fn(usize) -> bool) -> (Mesh, Vec<
     (mesh, pixels)
 }
 
+/// Photo colour of pixel `p` (linear RGB).
+#[inline]
+fn photo_color(scene: &Scene, p: usize) -> [f32; 3] {
+    let px = &scene.image.as_raw()[3 * p..3 * p + 3];
+    [
+        srgb_to_linear(px[0]),
+        srgb_to_linear(px[1]),
+        srgb_to_linear(px[2]),
+    ]
+}
+
 /// Photo colours of `pixels` (linear RGBA).
 fn photo_colors(scene: &Scene, pixels: &[u32]) -> Vec<[f32; 4]> {
-    let px = scene.image.as_raw();
     pixels
         .iter()
         .map(|&p| {
-            let p = p as usize * 3;
-            [
-                srgb_to_linear(px[p]),
-                srgb_to_linear(px[p + 1]),
-                srgb_to_linear(px[p + 2]),
-                1.0,
-            ]
+            let [r, g, b] = photo_color(scene, p as usize);
+            [r, g, b, 1.0]
         })
         .collect()
 }
@@ -134,10 +190,7 @@ pub fn vertex_colors(
         .map(|(v, &p)| {
             let p = p as usize;
             let mut c = match mode {
-                ColorMode::Photo => {
-                    let [r, g, b, _] = photo_colors(scene, &[p as u32])[0];
-                    [r, g, b]
-                }
+                ColorMode::Photo => photo_color(scene, p),
                 ColorMode::Role => roles[p].color().map(srgb_to_linear),
                 ColorMode::Risk => {
                     let r = if roles[p].is_hazard() { risks[p] } else { 0.0 };
@@ -211,18 +264,25 @@ pub fn update_point_cloud(
             continue;
         }
         found = true;
-        let cost_gen = if view.color_mode == ColorMode::Cost {
-            plan.result_generation
-        } else {
-            0
-        };
-        let key = (view.color_mode, edit.revision, cost_gen);
-        if cloud.colored != Some(key) {
-            let colors = vertex_colors(scene, &edit, &plan, view.color_mode, &cloud.pixels);
+        // Compare the colour inputs only when something was edited (a stroke list can be
+        // long), and recolour only when they changed.
+        let mode = view.color_mode;
+        let cost_generation = (mode == ColorMode::Cost).then_some(plan.result_generation);
+        let seen = (mode, edit.revision, cost_generation);
+        if cloud.seen == Some(seen) {
+            continue;
+        }
+        cloud.seen = Some(seen);
+        if !cloud
+            .colored
+            .as_ref()
+            .is_some_and(|c| c.current(mode, &edit, &plan))
+        {
+            let colors = vertex_colors(scene, &edit, &plan, mode, &cloud.pixels);
             if let Some(mut mesh) = meshes.get_mut(&cloud.mesh) {
                 mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colors);
             }
-            cloud.colored = Some(key);
+            cloud.colored = Some(ColourInputs::of(mode, &edit, &plan));
         }
     }
     if !found {
@@ -243,6 +303,7 @@ pub fn update_point_cloud(
                 mesh: handle,
                 scene_generation: session.generation,
                 colored: None,
+                seen: None,
             },
         ));
     }
@@ -319,5 +380,39 @@ pub fn update_object_ghost(
                 object,
             },
         ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A weight change keeps the colours; a painted stroke, another object or (in cost
+    /// mode) a new plan result recolours.
+    #[test]
+    fn colours_follow_their_inputs_only() {
+        let mut edit = Edit::default();
+        let mut plan = PlanState::default();
+        let photo = ColourInputs::of(ColorMode::Photo, &edit, &plan);
+        edit.annotation.weights.safe = 0.5;
+        edit.revision += 1;
+        plan.result_generation += 1;
+        assert!(photo.current(ColorMode::Photo, &edit, &plan));
+        assert!(!photo.current(ColorMode::Role, &edit, &plan));
+        let cost = ColourInputs::of(ColorMode::Cost, &edit, &plan);
+        plan.result_generation += 1;
+        assert!(!cost.current(ColorMode::Cost, &edit, &plan));
+        edit.annotation
+            .hazard_strokes
+            .push(crate::scene::HazardStroke {
+                pixels: vec![1, 2, 3],
+                role: Role::SafetyHazard,
+                risk: 0.9,
+                erase: false,
+            });
+        assert!(!photo.current(ColorMode::Photo, &edit, &plan));
+        edit.annotation.hazard_strokes.clear();
+        edit.annotation.object = Some(3);
+        assert!(!photo.current(ColorMode::Photo, &edit, &plan));
     }
 }
