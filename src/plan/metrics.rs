@@ -163,6 +163,13 @@ impl Body {
     /// (penetration depth of the deepest obstacle point, clearance to the nearest risky
     /// hazard) for the body at centroid `p` (grid frame).
     pub fn check(&self, world: &WorldState, p: &Vec3) -> (f32, f32) {
+        self.check_below(world, p, f32::INFINITY)
+    }
+
+    /// [`Body::check`], with the clearance exact only where it is below `needed`: above it,
+    /// the clearance returned is some value ≥ `needed` (the exact distance is not worth its
+    /// hull queries when it can change neither the verdict nor the minimum).
+    pub fn check_below(&self, world: &WorldState, p: &Vec3, needed: f32) -> (f32, f32) {
         let tolerance = world.config.contact_tolerance_m;
         let Some(hull) = &self.hull else {
             return (0.0, f32::INFINITY);
@@ -203,11 +210,12 @@ impl Body {
                 }
                 ((lo - h).sup(&(h - hi)).sup(&Vec3::zeros()).norm(), h)
             })
+            .filter(|(gap, _)| *gap < needed)
             .collect();
         candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut clearance = f32::INFINITY;
         for (gap, h) in candidates {
-            if gap >= clearance {
+            if gap >= clearance.min(needed) {
                 break;
             }
             clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&h), true));
@@ -232,7 +240,9 @@ pub fn evaluate_with(world: &WorldState, body: &Body, frames: &[Vec3], goal: &Ve
     let mut min_clear = f32::INFINITY;
     let mut max_pen = 0f32;
     for p in frames {
-        let (pen, clear) = body.check(world, p);
+        // Exact where it matters: below the unsafe threshold (the verdict) or below the
+        // smallest clearance so far (the metric).
+        let (pen, clear) = body.check_below(world, p, min_clear.max(HAZARD_CLEARANCE_M));
         max_pen = max_pen.max(pen);
         min_clear = min_clear.min(clear);
         if pen > tol || clear < HAZARD_CLEARANCE_M {
