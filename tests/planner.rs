@@ -369,3 +369,40 @@ fn plan_cli_writes_plan_json() {
         &["unknown variant"],
     );
 }
+
+/// The metrics compute the hazard clearance exactly only where it can matter; the result
+/// equals the exact per-frame check everywhere.
+#[test]
+fn thresholded_clearance_equals_the_exact_check() {
+    for (name, variant) in [
+        ("teaser", Variant::Full),
+        ("teaser", Variant::NoSafety),
+        ("clutter", Variant::Euclidean),
+        ("outlet", Variant::NoSemantics),
+    ] {
+        let scene = Scene::load(&scenes().join(name)).expect("scene");
+        let mut planner = Planner::new();
+        let mut req = PlanRequest::new(scene.annotation.clone());
+        req.variant = variant;
+        let PlanOutcome::Planned(p) = planner.plan(&scene, &req).expect("plan") else {
+            panic!("{name}: no plan");
+        };
+        let world = planner.world().expect("world");
+        let body = metrics::Body::new(world);
+        let (mut min_clear, mut unsafe_frames) = (f32::INFINITY, 0);
+        for f in p.frame_points() {
+            let (pen, clear) = body.check(world, &world.grid.to_grid(&f));
+            min_clear = min_clear.min(clear);
+            unsafe_frames += usize::from(
+                pen > world.config.contact_tolerance_m || clear < metrics::HAZARD_CLEARANCE_M,
+            );
+        }
+        // (Frames go through the scene frame and back: equal up to rounding.)
+        let got = p.metrics.min_hazard_clearance;
+        assert!(
+            got == min_clear || (got - min_clear).abs() < 1e-5,
+            "{name} {variant}: {got} vs exact {min_clear}"
+        );
+        assert_eq!(p.metrics.unsafe_frames, unsafe_frames, "{name} {variant}");
+    }
+}
