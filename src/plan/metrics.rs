@@ -127,6 +127,10 @@ pub fn track_deviation(edited: &[Vec3], source: &[Vec3]) -> f32 {
 /// The object's body as a parry convex hull, relative to its centroid (grid frame).
 pub struct Body {
     hull: Option<ConvexPolyhedron>,
+    /// The hull's face planes (outward normal n, offset o: n·x ≤ o inside), relative to
+    /// the centroid. The hull lies in every such half-space, so max(n·x − o) over the
+    /// planes is a lower bound on a point's distance to it: a cheap filter before GJK.
+    planes: Vec<(Vec3, f32)>,
     min: Vec3,
     max: Vec3,
 }
@@ -153,8 +157,20 @@ impl Body {
                 .collect();
             hull = ConvexPolyhedron::from_convex_hull(&corners);
         }
+        let planes = hull.as_ref().map_or_else(Vec::new, |h| {
+            h.faces()
+                .iter()
+                .map(|f| {
+                    let n = Vec3::new(f.normal.x, f.normal.y, f.normal.z);
+                    let v = h.points()
+                        [h.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
+                    (n, n.dot(&Vec3::new(v.x, v.y, v.z)))
+                })
+                .collect()
+        });
         Body {
             hull,
+            planes,
             min: world.body_min,
             max: world.body_max,
         }
@@ -215,8 +231,13 @@ impl Body {
         candidates.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut clearance = f32::INFINITY;
         for (gap, h) in candidates {
-            if gap >= clearance.min(needed) {
+            let bound = clearance.min(needed);
+            if gap >= bound {
                 break;
+            }
+            let local = h - p;
+            if self.planes.iter().any(|(n, o)| n.dot(&local) - o >= bound) {
+                continue;
             }
             clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&h), true));
             if clearance <= 0.0 {
