@@ -225,7 +225,7 @@ fn cost_values(scene: &Scene, plan: &PlanState, pixels: &[u32]) -> Option<Vec<f3
             world.grid.sample(&field.lane(POTENTIAL), &q)
         })
         .collect();
-    let max = legend_max(field.cells.iter().map(|c| c[POTENTIAL]));
+    let max = plan.cost_scale;
     Some(raw.into_iter().map(|v| (v / max).clamp(0.0, 1.0)).collect())
 }
 

@@ -15,14 +15,23 @@ use super::state::{Edit, PlanState, Session};
 use crate::plan::planner::PlanRequest;
 use crate::plan::{Plan, PlanOutcome, Planner};
 use crate::scene::Scene;
+use crate::world::fields::POTENTIAL;
 use crate::world::{CostField, WorldState};
 
 struct Finished {
     planner: Planner,
     revision: u64,
     scene_generation: u64,
-    result: Result<(Arc<Plan>, Arc<WorldState>, Arc<CostField>), String>,
+    result: Result<Planned, String>,
     ms: f64,
+}
+
+/// What a plan shows in the editor.
+struct Planned {
+    plan: Arc<Plan>,
+    world: Arc<WorldState>,
+    field: Arc<CostField>,
+    cost_scale: f32,
 }
 
 /// The running task and the planner when idle.
@@ -42,18 +51,19 @@ fn run_plan(
 ) -> Finished {
     let t = Instant::now();
     let result = match planner.plan(&scene, &req) {
-        Ok(PlanOutcome::Planned(plan)) => {
-            let world = planner.world().cloned();
-            match world {
-                Some(world) => {
-                    let goal = world.goals[req.goal_index];
-                    let weights = req.variant.apply(&req.annotation.weights);
-                    let field = CostField::new(&world, &weights, req.variant, goal);
-                    Ok((Arc::new(*plan), world, Arc::new(field)))
-                }
-                None => Err("internal: no world after planning".into()),
+        Ok(PlanOutcome::Planned(plan)) => match (planner.world(), planner.field()) {
+            (Some(world), Some(field)) => {
+                // The colour scale of cost views, once per result, off the main thread.
+                let cost_scale = super::cloud::legend_max(field.cells.iter().map(|c| c[POTENTIAL]));
+                Ok(Planned {
+                    plan: Arc::new(*plan),
+                    world: world.clone(),
+                    field: field.clone(),
+                    cost_scale,
+                })
             }
-        }
+            _ => Err("internal: no world after planning".into()),
+        },
         Ok(PlanOutcome::NoPlan(why)) => Err(format!("no plan: {why}")),
         Err(e) => Err(e.to_string()),
     };
@@ -85,11 +95,12 @@ pub fn drive_planning(
             state.last_ms = done.ms;
             state.result_generation += 1;
             match done.result {
-                Ok((plan, world, field)) => {
+                Ok(p) => {
                     state.problem = None;
-                    state.plan = Some(plan);
-                    state.world = Some(world);
-                    state.field = Some(field);
+                    state.plan = Some(p.plan);
+                    state.world = Some(p.world);
+                    state.field = Some(p.field);
+                    state.cost_scale = p.cost_scale;
                 }
                 Err(why) => {
                     state.problem = Some(why);

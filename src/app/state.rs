@@ -183,6 +183,8 @@ pub struct PlanState {
     pub plan: Option<Arc<Plan>>,
     pub world: Option<Arc<WorldState>>,
     pub field: Option<Arc<CostField>>,
+    /// Top of the colour scale of V in cost views (98th percentile of `field`).
+    pub cost_scale: f32,
     pub answered_revision: Option<u64>,
     /// Why there is no plan (unreachable, no object, …).
     pub problem: Option<String>,

@@ -14,7 +14,6 @@ use super::{ExportRequest, UiLayout};
 use crate::editing::slice::{SliceQuantity, heat_color};
 use crate::plan::{Variant, Weights};
 use crate::scene::Role;
-use crate::world::fields::POTENTIAL;
 use crate::world::roles::resolve_label_roles;
 
 /// Slider ranges of the weights, in `Weights::NAMES` order.
@@ -759,9 +758,11 @@ fn legends_ui(
             y += 64.0;
         }
         ColorMode::Cost => {
-            let max = plan.field.as_ref().map_or(1.0, |f| {
-                super::cloud::legend_max(f.cells.iter().map(|c| c[POTENTIAL]))
-            });
+            let max = if plan.field.is_some() {
+                plan.cost_scale
+            } else {
+                1.0
+            };
             bar("V at rest (no goal term)", 0.0, max, origin);
             y += 64.0;
         }

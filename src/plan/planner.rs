@@ -181,8 +181,8 @@ impl WorldKey {
 pub struct Planner {
     world: Option<(WorldKey, Arc<WorldState>)>,
     safety: Option<crate::world::fields::SafetyFields>,
-    /// The last cost field, re-evaluated in place on the next plan.
-    field: Option<CostField>,
+    /// The last plan's cost field, re-evaluated in place on the next plan.
+    field: Option<Arc<CostField>>,
     /// The object's hull for the metrics (depends on the world only).
     body: Option<Arc<metrics::Body>>,
     astar: Option<AStar>,
@@ -201,6 +201,11 @@ impl Planner {
     /// The cached world, if one was built.
     pub fn world(&self) -> Option<&Arc<WorldState>> {
         self.world.as_ref().map(|(_, w)| w)
+    }
+
+    /// The cost field of the last plan.
+    pub fn field(&self) -> Option<&Arc<CostField>> {
+        self.field.as_ref()
     }
 
     /// Builds (or reuses) the world for `req`. Returns it and the build time (0 if cached).
@@ -241,21 +246,17 @@ impl Planner {
         let mut notes = Vec::new();
 
         let t = Instant::now();
-        if !self
-            .safety
-            .as_ref()
-            .is_some_and(|s| s.fits(&weights, req.variant))
-        {
-            self.safety = Some(crate::world::fields::SafetyFields::new(
+        let safety = match &mut self.safety {
+            Some(s) if s.fits(&weights, req.variant) => s,
+            slot => slot.insert(crate::world::fields::SafetyFields::new(
                 &world,
                 &weights,
                 req.variant,
-            ));
-        }
-        let safety = self.safety.get_or_insert_with(|| {
-            crate::world::fields::SafetyFields::new(&world, &weights, req.variant)
-        });
-        let field = match self.field.take() {
+            )),
+        };
+        // Re-evaluate the last field in place unless someone (the editor's view) still
+        // holds it.
+        let field = match self.field.take().and_then(|f| Arc::try_unwrap(f).ok()) {
             Some(mut field) => {
                 field.update(&world, safety, &weights, req.variant, goal);
                 field
@@ -413,7 +414,7 @@ impl Planner {
             resample: resample_ms,
             total: t_total.elapsed().as_secs_f64() * 1e3,
         };
-        self.field = Some(field);
+        self.field = Some(Arc::new(field));
         Ok(PlanOutcome::Planned(Box::new(plan)))
     }
 }

@@ -12,7 +12,6 @@ use crate::plan::time_law::resample_in_time;
 use crate::plan::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 use crate::scene::annotation::Annotation;
 use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
-use crate::world::CostField;
 
 /// Editing options.
 #[derive(Clone, Debug)]
@@ -300,10 +299,12 @@ pub fn edit_tracks(
         .world()
         .cloned()
         .ok_or_else(|| EditError::Plan("no world".into()))?;
+    let field = planner
+        .field()
+        .cloned()
+        .ok_or_else(|| EditError::Plan("no cost field".into()))?;
     let g = &world.grid;
-    let goal_grid = world.goals[0];
     let weights = plan.weights;
-    let field = CostField::new(&world, &weights, Variant::Full, goal_grid);
 
     // Hybrid seed: halfway between the autonomous curve and the source track, where
     // feasible; the refinement is anchored to the source track.
