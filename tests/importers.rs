@@ -2,6 +2,8 @@
 
 mod common;
 
+use std::path::Path;
+
 use common::{copy_dir, run, run_fails_with, scenes};
 use optiworld::scene::{Scene, SceneError, exr_io, masks, moge, ply, rgbd};
 use optiworld::synth::{catalog, raycast};
@@ -135,23 +137,20 @@ fn rgbd_frame_with_open3d_intrinsics() {
         height: h,
     };
     rgbd::write_open3d_intrinsics(&dir.path().join("k.json"), &k).expect("k");
-    let out = dir.path().join("scene");
     let p = |n: &str| dir.path().join(n).display().to_string();
-    let (ok, stdout, err) = run(&[
-        "import",
-        "rgbd",
-        "--color",
-        &p("c.png"),
-        "--depth",
-        &p("d.png"),
-        "--depth-scale",
-        "1000",
-        "--intrinsics",
-        &p("k.json"),
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
-    assert!(ok, "{err}");
+    // `import rgbd` of c.png + d.png with the given further arguments into `out`.
+    let import = |options: &[&str], out: &Path| {
+        let (color, depth, out) = (p("c.png"), p("d.png"), out.display().to_string());
+        let mut args = vec!["import", "rgbd", "--color", &color, "--depth", &depth];
+        args.extend_from_slice(options);
+        args.extend_from_slice(&["--out", &out]);
+        let (ok, stdout, err) = run(&args);
+        assert!(ok, "{err}");
+        stdout
+    };
+    let out = dir.path().join("scene");
+    let k_json = p("k.json");
+    let stdout = import(&["--depth-scale", "1000", "--intrinsics", &k_json], &out);
     assert!(stdout.contains("valid points"), "{stdout}");
     let scene = Scene::load(&out).expect("load");
     assert_eq!(scene.valid_count(), (w * h - 16) as usize);
@@ -161,25 +160,8 @@ fn rgbd_frame_with_open3d_intrinsics() {
     assert!((c.x - (-0.5 / 60.0 * 1.5)).abs() < 1e-5, "{c:?}");
     // Same with fx/fy/cx/cy on the command line (OpenCV convention).
     let out2 = dir.path().join("scene2");
-    let (ok, _, err) = run(&[
-        "import",
-        "rgbd",
-        "--color",
-        &p("c.png"),
-        "--depth",
-        &p("d.png"),
-        "--fx",
-        "60",
-        "--fy",
-        "60",
-        "--cx",
-        "31.5",
-        "--cy",
-        "23.5",
-        "--out",
-        out2.to_str().expect("utf8"),
-    ]);
-    assert!(ok, "{err}");
+    let opencv = ["--fx", "60", "--fy", "60", "--cx", "31.5", "--cy", "23.5"];
+    import(&opencv, &out2);
     let s2 = Scene::load(&out2).expect("load");
     assert_eq!(s2.intrinsics, scene.intrinsics);
 }

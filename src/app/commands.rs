@@ -217,22 +217,19 @@ fn apply_one(
             edit.message = why;
             "load annotation"
         }
-        EditorCommand::Undo => {
+        EditorCommand::Undo | EditorCommand::Redo => {
+            let undo = matches!(cmd, EditorCommand::Undo);
             let mut a = edit.annotation.clone();
-            edit.message = match edit.history.undo(&mut a) {
-                Some(w) => format!("undid {w}"),
-                None => "nothing to undo".into(),
+            let done = if undo {
+                edit.history.undo(&mut a)
+            } else {
+                edit.history.redo(&mut a)
             };
-            edit.annotation = a;
-            edit.dirty = true;
-            edit.revision += 1;
-            return;
-        }
-        EditorCommand::Redo => {
-            let mut a = edit.annotation.clone();
-            edit.message = match edit.history.redo(&mut a) {
-                Some(w) => format!("redid {w}"),
-                None => "nothing to redo".into(),
+            edit.message = match (done, undo) {
+                (Some(w), true) => format!("undid {w}"),
+                (Some(w), false) => format!("redid {w}"),
+                (None, true) => "nothing to undo".into(),
+                (None, false) => "nothing to redo".into(),
             };
             edit.annotation = a;
             edit.dirty = true;
