@@ -54,13 +54,14 @@ fn safety_sweep_enters_the_hazard_only_without_safety() {
         .expect("overview")
         .to_rgb8();
     assert!(img.width() >= 480);
-    let orange = img
+    let first = optiworld::export::overview::PALETTE[0];
+    let drawn = img
         .pixels()
-        .filter(|c| c[0] > 230 && (140..180).contains(&c[1]) && c[2] < 30)
+        .filter(|c| (0..3).all(|k| c[k].abs_diff(first[k]) <= 20))
         .count();
     assert!(
-        orange > 200,
-        "case 0's colour should draw a path ({orange} px)"
+        drawn > 200,
+        "case 0's colour should draw a path ({drawn} px)"
     );
 }
 

@@ -357,10 +357,9 @@ fn cost_landscape_is_not_uniform_and_has_its_legend() {
 #[test]
 fn a_sweep_pins_one_coloured_path_per_step() {
     let s = load(shots(), "sweep");
-    let palette = optiworld::app::commands::PALETTE;
-    let shown = palette[..3]
-        .iter()
-        .filter(|c| count_color(&s.img, **c, 30) > 30)
+    let shown = (0..3)
+        .map(optiworld::export::overview::palette_color)
+        .filter(|c| count_color(&s.img, *c, 30) > 30)
         .count();
     assert_eq!(
         shown, 3,

@@ -62,18 +62,6 @@ pub enum EditorCommand {
     ClearPinned,
 }
 
-/// Colours of pinned plans.
-pub const PALETTE: [[f32; 3]; 8] = [
-    [0.9, 0.3, 0.9],
-    [0.3, 0.9, 0.9],
-    [0.9, 0.9, 0.3],
-    [0.5, 0.6, 1.0],
-    [1.0, 0.5, 0.3],
-    [0.4, 1.0, 0.5],
-    [1.0, 0.3, 0.4],
-    [0.8, 0.8, 0.8],
-];
-
 /// Loads scene `index` of the session.
 pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, index: usize) {
     let Some(path) = session.paths.get(index).cloned() else {
@@ -307,7 +295,7 @@ fn apply_one(
         }
         EditorCommand::PinPlan => {
             if let Some(p) = &plan.plan {
-                let color = PALETTE[view.pinned.len() % PALETTE.len()];
+                let color = crate::export::overview::palette_color(view.pinned.len());
                 let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
                 view.pinned.push(super::state::Pinned {
                     name,

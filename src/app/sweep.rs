@@ -95,8 +95,7 @@ pub fn drive_sweep(mut sweep: ResMut<Sweep>, mut view: ResMut<ViewSettings>) {
         match r {
             Ok(p) => {
                 let p = Arc::new(p);
-                let c =
-                    super::commands::PALETTE[view.pinned.len() % super::commands::PALETTE.len()];
+                let c = crate::export::overview::palette_color(view.pinned.len());
                 view.pinned.push(super::state::Pinned {
                     name: format!("{name}={v:.3}"),
                     plan: p.clone(),

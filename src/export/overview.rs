@@ -7,21 +7,28 @@ use crate::math::vec3;
 use crate::plan::Plan;
 use crate::scene::Scene;
 
-/// Distinct colours for up to a dozen cases, then repeating.
+/// Colours of plans shown side by side, here and in the editor's pinned plans: distinct
+/// from each other, from the editor's orange current path and from wood and table tones;
+/// they repeat after a dozen.
 pub const PALETTE: [[u8; 3]; 12] = [
-    [255, 160, 0],
-    [40, 200, 255],
-    [255, 60, 160],
-    [120, 255, 80],
+    [230, 77, 230],
+    [77, 230, 230],
+    [230, 230, 77],
+    [128, 153, 255],
+    [255, 128, 77],
+    [102, 255, 128],
+    [255, 77, 102],
+    [204, 204, 204],
     [180, 120, 255],
-    [255, 255, 60],
-    [0, 255, 200],
-    [255, 100, 60],
-    [100, 160, 255],
-    [220, 220, 220],
-    [255, 0, 255],
-    [160, 255, 160],
+    [0, 200, 120],
+    [255, 200, 220],
+    [40, 120, 255],
 ];
+
+/// Colour `i` of [`PALETTE`] (repeating) as 0–1 sRGB floats.
+pub fn palette_color(i: usize) -> [f32; 3] {
+    PALETTE[i % PALETTE.len()].map(|c| c as f32 / 255.0)
+}
 
 const DIGITS: [[u8; 5]; 10] = [
     [0b111, 0b101, 0b101, 0b101, 0b111],
