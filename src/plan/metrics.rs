@@ -248,14 +248,9 @@ impl Body {
     }
 }
 
-/// All metrics of `frames` (grid frame) against goal `goal` (grid frame).
-pub fn evaluate(world: &WorldState, frames: &[Vec3], goal: &Vec3) -> Metrics {
-    evaluate_with(world, &Body::new(world), frames, goal)
-}
-
-/// [`evaluate`] with the body of `world` already built (its hull depends only on the
-/// world, so a planner keeps it across λ changes).
-pub fn evaluate_with(world: &WorldState, body: &Body, frames: &[Vec3], goal: &Vec3) -> Metrics {
+/// All metrics of `frames` (grid frame) against goal `goal` (grid frame), for the body
+/// of `world` (built once per world: its hull does not change with the weights).
+pub fn evaluate(world: &WorldState, body: &Body, frames: &[Vec3], goal: &Vec3) -> Metrics {
     let tol = world.config.contact_tolerance_m;
     let mut unsafe_frames = 0;
     let mut min_clear = f32::INFINITY;

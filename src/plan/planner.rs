@@ -184,7 +184,7 @@ pub struct Planner {
     /// The last plan's cost field, re-evaluated in place on the next plan.
     field: Option<Arc<CostField>>,
     /// The object's hull for the metrics (depends on the world only).
-    body: Option<Arc<metrics::Body>>,
+    body: Option<metrics::Body>,
     astar: Option<AStar>,
 }
 
@@ -373,10 +373,8 @@ impl Planner {
             ),
         };
         let frames = resample_in_time(&curve, req.frames);
-        let body = self
-            .body
-            .get_or_insert_with(|| Arc::new(metrics::Body::new(&world)));
-        let metrics = metrics::evaluate_with(&world, body, &frames, &goal);
+        let body = self.body.get_or_insert_with(|| metrics::Body::new(&world));
+        let metrics = metrics::evaluate(&world, body, &frames, &goal);
         let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
         let plan = Plan {
             version: PLAN_VERSION,
