@@ -22,9 +22,3 @@ pub fn vec3(p: [f32; 3]) -> Vec3 {
 pub fn is_finite3(p: &[f32; 3]) -> bool {
     p[0].is_finite() && p[1].is_finite() && p[2].is_finite()
 }
-
-/// Linear interpolation `a + (b - a) t`.
-#[inline]
-pub fn lerp(a: Vec3, b: Vec3, t: f32) -> Vec3 {
-    a + (b - a) * t
-}

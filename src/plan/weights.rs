@@ -164,11 +164,6 @@ impl Weights {
         })?;
         self.set(name, parsed)
     }
-
-    /// Whether two weight sets share the same world (distance transforms and grid).
-    pub fn same_world(&self, other: &Weights) -> bool {
-        self.resolution == other.resolution
-    }
 }
 
 #[cfg(test)]

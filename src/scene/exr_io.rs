@@ -87,20 +87,6 @@ pub fn read_points_exr(
     Ok((img.width, img.height, points))
 }
 
-/// Reads a one-channel float map (`Y`, `Z`, `R` or the only channel).
-pub fn read_depth_exr(path: &Path) -> std::result::Result<(usize, usize, Vec<f32>), SceneError> {
-    let mut img = read_channels(path)?;
-    let names: Vec<String> = img.channels.iter().map(|(n, _)| n.clone()).collect();
-    let values = ["Y", "Z", "R", "depth"]
-        .into_iter()
-        .find_map(|n| img.take(n))
-        .or_else(|| (img.channels.len() == 1).then(|| img.channels.remove(0).1))
-        .ok_or_else(|| {
-            SceneError::format(path, format!("expected one depth channel, found {names:?}"))
-        })?;
-    Ok((img.width, img.height, values))
-}
-
 fn write_layer(
     path: &Path,
     width: usize,

@@ -33,18 +33,6 @@ impl Intrinsics {
         }
     }
 
-    /// From MoGe's normalised intrinsics (fx in width units, fy in height units).
-    pub fn from_normalized(k: [[f32; 3]; 3], width: u32, height: u32) -> Self {
-        Self {
-            fx: k[0][0] * width as f32,
-            fy: k[1][1] * height as f32,
-            cx: k[0][2] * width as f32,
-            cy: k[1][2] * height as f32,
-            width,
-            height,
-        }
-    }
-
     /// Projects a camera-frame point to continuous pixel coordinates; `None` behind the camera.
     #[inline]
     pub fn project(&self, p: &Vec3) -> Option<(f32, f32)> {

@@ -312,11 +312,6 @@ impl Scene {
         let i = y * self.width + x;
         self.valid[i].then(|| vec3(self.points[i]))
     }
-
-    /// Saves the annotation next to the scene (atomic).
-    pub fn save_annotation(&self) -> Result<(), SceneError> {
-        self.annotation.save(&self.annotation_path)
-    }
 }
 
 fn read_rgb(path: &Path) -> Result<image::RgbImage, SceneError> {
