@@ -454,3 +454,22 @@ fn photo_view_lines_up_with_an_off_centre_image() {
         "the photo view differs from the image by {aligned:.1} grey levels"
     );
 }
+
+/// Without a display the editor says so and points to headless mode, without a panic.
+#[cfg(target_os = "linux")]
+#[test]
+fn the_editor_without_a_display_is_a_clear_error() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"))
+        .arg("view")
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("spawn optiworld");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("no display") && err.contains("headless"),
+        "{err}"
+    );
+}

@@ -83,6 +83,16 @@ impl View {
                 .unwrap_or_else(|| scenes_dir().join("teaser"));
             collect_scenes(std::slice::from_ref(&root))?
         };
+        // Without a display winit can only panic; say what to do instead.
+        if cfg!(target_os = "linux")
+            && std::env::var_os("DISPLAY").is_none()
+            && std::env::var_os("WAYLAND_DISPLAY").is_none()
+        {
+            bail!(
+                "no display (neither DISPLAY nor WAYLAND_DISPLAY is set): the editor needs a \
+                 window; use `optiworld headless` for offscreen work"
+            );
+        }
         optiworld::app::run_editor(scenes, overlay);
         Ok(())
     }
