@@ -25,6 +25,7 @@ pub mod export;
 pub mod math;
 pub mod plan;
 pub mod scene;
+pub mod scratch;
 pub mod synth;
 pub mod tracks;
 pub mod world;

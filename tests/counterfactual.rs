@@ -16,7 +16,7 @@ fn labels(dir: &std::path::Path) -> Vec<serde_json::Value> {
 
 #[test]
 fn safety_sweep_enters_the_hazard_only_without_safety() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let (ok, _, err) = run(&[
         "counterfactual",
         scenes().join("teaser").to_str().expect("utf8"),
@@ -67,7 +67,7 @@ fn safety_sweep_enters_the_hazard_only_without_safety() {
 
 #[test]
 fn two_goals_give_two_paths_ending_at_their_goals() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let goals = dir.path().join("goals.json");
     std::fs::write(&goals, r#"[{"pixel": [366, 160]}, {"pixel": [300, 250]}]"#).expect("goals");
     let (ok, _, err) = run(&[

@@ -108,7 +108,7 @@ fn write_source(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBu
 
 #[test]
 fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let (npz, mask_path) = write_source(dir.path());
     let tracks = Tracks::load(&npz).expect("load");
     let (_, _, mask) = optiworld::scene::masks::read_binary_png(&mask_path).expect("mask");
@@ -154,7 +154,7 @@ fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
 
 #[test]
 fn cli_writes_edited_npz_das_inputs_and_metrics() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let (npz, mask) = write_source(dir.path());
     let out = dir.path().join("out");
     let (ok, stdout, err) = common::run(&[
@@ -189,7 +189,7 @@ fn cli_writes_edited_npz_das_inputs_and_metrics() {
 
 #[test]
 fn malformed_npz_gives_clear_errors() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let d = dir.path();
     let coords = vec![0.0f32; 5 * 2 * 3];
     // Missing keys.
@@ -256,7 +256,7 @@ fn malformed_npz_gives_clear_errors() {
 #[test]
 fn editor_shows_source_and_edited_tracks_side_by_side() {
     use optiworld::app::tracks_view::{EDITED_COLOR, SOURCE_COLOR};
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let (npz, mask) = write_source(dir.path());
     let script = dir.path().join("s.json");
     std::fs::write(

@@ -203,7 +203,7 @@ print(len(frames), frames[0].shape[1], frames[0].shape[0], n, w, h)
 #[test]
 fn das_export_folder_decodes_as_das_reads_it() {
     let (scene, plan) = teaser_plan();
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let r = das::export_das(
         &scene,
         &plan,
@@ -302,7 +302,7 @@ fn crop_fit_keeps_projection_consistent() {
 #[test]
 fn rerun_recording_is_written_and_reread() {
     let (scene, plan) = teaser_plan();
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let path = dir.path().join("teaser.rrd");
     let frames = vec![vec![0u8; 8 * 6 * 3]; 49];
     rerun_log::write_recording(&path, &scene, Some(&plan), Some((&frames, [8, 6]))).expect("write");
@@ -328,7 +328,7 @@ fn rerun_recording_is_written_and_reread() {
 
 #[test]
 fn das_dataset_layout() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let out = dir.path().join("ds");
     let (ok, _, err) = common::run(&[
         "export",

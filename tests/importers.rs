@@ -46,7 +46,7 @@ fn bundled_scenes_inspect_as_json() {
 
 #[test]
 fn moge_infer_folder_is_a_scene() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let r = moge_folder(dir.path());
     let scene = Scene::load(dir.path()).expect("moge folder loads");
     assert_eq!((scene.width, scene.height), (96, 64));
@@ -69,7 +69,7 @@ fn moge_infer_folder_is_a_scene() {
 
 #[test]
 fn masks_in_all_three_formats() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let r = moge_folder(dir.path());
     let (w, h) = (96, 64);
     // SAM 2 palettised ids, SAM 3 NPY (N,H,W) bool, and a binary PNG per object.
@@ -119,7 +119,7 @@ fn masks_in_all_three_formats() {
 
 #[test]
 fn rgbd_frame_with_open3d_intrinsics() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let (w, h) = (64u32, 48u32);
     let color = image::RgbImage::from_pixel(w, h, image::Rgb([120, 100, 80]));
     color.save(dir.path().join("c.png")).expect("png");
@@ -168,7 +168,7 @@ fn rgbd_frame_with_open3d_intrinsics() {
 
 #[test]
 fn ply_ascii_and_binary_inspect() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let cloud = ply::PointCloud {
         points: vec![[0.0, 0.0, 1.0], [1.0, 2.0, 3.0], [-1.0, 0.5, 2.0]],
         colors: Some(vec![[1, 2, 3]; 3]),
@@ -186,7 +186,7 @@ fn ply_ascii_and_binary_inspect() {
 
 #[test]
 fn up_is_estimated_from_the_support_plane() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     copy_dir(&scenes().join("teaser"), dir.path());
     let given = Scene::load(dir.path()).expect("load").up;
     let mut m: serde_json::Value =
@@ -206,7 +206,7 @@ fn up_is_estimated_from_the_support_plane() {
 
 #[test]
 fn bad_inputs_give_clear_errors() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let d = dir.path();
     // Missing folder and a folder that is not a scene.
     run_fails_with(

@@ -9,7 +9,6 @@ use optiworld::plan::astar::{AStar, GoalRegion};
 use optiworld::plan::metrics;
 use optiworld::world::{CostField, Grid};
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant};
-use proptest::prelude::*;
 
 fn plan(scene: &Scene, variant: Variant) -> optiworld::Plan {
     let mut req = PlanRequest::new(scene.annotation.clone());
@@ -44,27 +43,75 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
     (occupied, field)
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(40))]
-    /// A* with its heuristic, forward and from both ends, finds the same optimal cost as
-    /// plain Dijkstra.
-    #[test]
-    fn astar_is_optimal(nx in 3usize..9, ny in 3usize..9, nz in 2usize..6, goal_cells in 0.4f32..2.5, seed in any::<u64>()) {
-        let grid = Grid { dims: [nx, ny, nz], cell: 0.1, origin: Vec3::zeros(), grid_from_scene: optiworld::math::Mat3::identity() };
+/// Small deterministic generator for the randomised cases (SplitMix64).
+fn splitmix(s: &mut u64) -> u64 {
+    *s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *s;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn uniform(rng: &mut u64, lo: f32, hi: f32) -> f32 {
+    lo + (hi - lo) * ((splitmix(rng) >> 40) as f32 / (1u64 << 24) as f32)
+}
+
+fn pick(rng: &mut u64, lo: usize, hi: usize) -> usize {
+    lo + (splitmix(rng) as usize) % (hi - lo)
+}
+
+/// A* with its heuristic, forward and from both ends, finds the same optimal cost as
+/// plain Dijkstra (40 seeded random worlds).
+#[test]
+fn astar_is_optimal() {
+    let mut rng = 0xA57A_u64;
+    for _ in 0..40 {
+        let (nx, ny, nz) = (
+            pick(&mut rng, 3, 9),
+            pick(&mut rng, 3, 9),
+            pick(&mut rng, 2, 6),
+        );
+        let goal_cells = uniform(&mut rng, 0.4, 2.5);
+        let seed = splitmix(&mut rng);
+        let grid = Grid {
+            dims: [nx, ny, nz],
+            cell: 0.1,
+            origin: Vec3::zeros(),
+            grid_from_scene: optiworld::math::Mat3::identity(),
+        };
         let (mut occupied, field) = random_field(&grid, seed);
         occupied[0] = false;
         let last = grid.len() - 1;
         occupied[last] = false;
-        let region = GoalRegion { center: field.goal, radius: goal_cells * grid.cell };
-        assert_optimal(&grid, &occupied, &field, region)?;
+        let region = GoalRegion {
+            center: field.goal,
+            radius: goal_cells * grid.cell,
+        };
+        assert_optimal(&grid, &occupied, &field, region);
     }
+}
 
-    /// The same with fields that charge for rising above the start as the efficiency
-    /// terms do (potential ≥ λ_eff Z², metric ≥ 1 + (λ_eff + λ_up) Z² along up), and the
-    /// goal above the start, where the heuristic's climb bounds are active.
-    #[test]
-    fn astar_is_optimal_when_climbing(nx in 3usize..8, ny in 3usize..8, nz in 3usize..9, eff in 0.0f32..60.0, up in 0.0f32..300.0, seed in any::<u64>()) {
-        let grid = Grid { dims: [nx, ny, nz], cell: 0.1, origin: Vec3::zeros(), grid_from_scene: optiworld::math::Mat3::identity() };
+/// The same with fields that charge for rising above the start as the efficiency
+/// terms do (potential ≥ λ_eff Z², metric ≥ 1 + (λ_eff + λ_up) Z² along up), and the
+/// goal above the start, where the heuristic's climb bounds are active.
+#[test]
+fn astar_is_optimal_when_climbing() {
+    let mut rng = 0xC11B_u64;
+    for _ in 0..40 {
+        let (nx, ny, nz) = (
+            pick(&mut rng, 3, 8),
+            pick(&mut rng, 3, 8),
+            pick(&mut rng, 3, 9),
+        );
+        let eff = uniform(&mut rng, 0.0, 60.0);
+        let up = uniform(&mut rng, 0.0, 300.0);
+        let seed = splitmix(&mut rng);
+        let grid = Grid {
+            dims: [nx, ny, nz],
+            cell: 0.1,
+            origin: Vec3::zeros(),
+            grid_from_scene: optiworld::math::Mat3::identity(),
+        };
         let (mut occupied, mut field) = random_field(&grid, seed);
         let base = grid.center_in_grid([0, 0, 0]).z;
         for i in 0..grid.len() {
@@ -74,21 +121,23 @@ proptest! {
             c[1] += up * lift * lift;
             c[2] += eff * lift * lift;
         }
-        field.climb = optiworld::world::Climb { base, potential_weight: eff, metric_weight: eff + up };
+        field.climb = optiworld::world::Climb {
+            base,
+            potential_weight: eff,
+            metric_weight: eff + up,
+        };
         occupied[0] = false;
         let last = grid.len() - 1;
         occupied[last] = false;
-        let region = GoalRegion { center: field.goal, radius: 0.05 };
-        assert_optimal(&grid, &occupied, &field, region)?;
+        let region = GoalRegion {
+            center: field.goal,
+            radius: 0.05,
+        };
+        assert_optimal(&grid, &occupied, &field, region);
     }
 }
 
-fn assert_optimal(
-    grid: &Grid,
-    occupied: &[bool],
-    field: &CostField,
-    region: GoalRegion,
-) -> Result<(), TestCaseError> {
+fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: GoalRegion) {
     let mut field = field.clone();
     field.block(occupied);
     let field = &field;
@@ -97,16 +146,16 @@ fn assert_optimal(
     let forward = a.search(grid, field, 0, region, true);
     let both = a.search_bidirectional(grid, field, 0, region);
     for (name, r) in [("A*", &forward), ("bidirectional A*", &both)] {
-        prop_assert_eq!(r.reached, dijkstra.reached, "{}", name);
+        assert_eq!(r.reached, dijkstra.reached, "{}", name);
         // The path only visits free voxels, from the start, with neighbouring steps.
-        prop_assert_eq!(r.path[0], 0);
-        prop_assert!(r.path.iter().all(|&v| !occupied[v]));
+        assert_eq!(r.path[0], 0);
+        assert!(r.path.iter().all(|&v| !occupied[v]));
         for w in r.path.windows(2) {
             let (p, q) = (grid.coords(w[0]), grid.coords(w[1]));
-            prop_assert!((0..3).all(|k| p[k].abs_diff(q[k]) <= 1) && p != q);
+            assert!((0..3).all(|k| p[k].abs_diff(q[k]) <= 1) && p != q);
         }
         if dijkstra.reached {
-            prop_assert!(
+            assert!(
                 (r.cost - dijkstra.cost).abs() <= 1e-4 * dijkstra.cost.max(1.0),
                 "{} {} vs Dijkstra {}",
                 name,
@@ -114,17 +163,16 @@ fn assert_optimal(
                 dijkstra.cost
             );
             let end = grid.center_in_grid(grid.coords(*r.path.last().expect("path")));
-            prop_assert!((end - region.center).norm() <= region.radius);
+            assert!((end - region.center).norm() <= region.radius);
         } else {
             // Unreachable: both end at a reachable voxel nearest to the goal.
             let gap = |p: &[usize]| {
                 (grid.center_in_grid(grid.coords(*p.last().expect("path"))) - region.center).norm()
             };
-            prop_assert_eq!(gap(&r.path), gap(&dijkstra.path));
+            assert_eq!(gap(&r.path), gap(&dijkstra.path));
         }
     }
-    prop_assert!(forward.expansions <= dijkstra.expansions);
-    Ok(())
+    assert!(forward.expansions <= dijkstra.expansions);
 }
 
 /// Over many random benchmark worlds (obstacles placed at random), the full planner's
@@ -133,7 +181,7 @@ fn assert_optimal(
 fn body_never_enters_obstacles() {
     for i in 0..12 {
         let s = optiworld::synth::catalog::bench_scene(1234, i, (160, 108));
-        let dir = tempfile::tempdir().expect("tmp");
+        let dir = optiworld::scratch::tempdir().expect("tmp");
         optiworld::synth::write_scene(&s, dir.path()).expect("write");
         let scene = Scene::load(dir.path()).expect("load");
         for variant in [Variant::Full, Variant::NoSafety] {
@@ -320,7 +368,7 @@ fn unreachable_goal_and_goal_in_obstacle_are_outcomes() {
 
 #[test]
 fn plan_cli_writes_plan_json() {
-    let dir = tempfile::tempdir().expect("tmp");
+    let dir = optiworld::scratch::tempdir().expect("tmp");
     let out = dir.path().join("plan.json");
     let (ok, stdout, err) = common::run(&[
         "plan",

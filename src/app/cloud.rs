@@ -17,7 +17,7 @@ use super::convert::arr_to_bevy;
 use super::state::{ColorMode, Edit, PlanState, Session, ViewSettings};
 use crate::editing::slice::heat_color;
 use crate::math::vec3;
-use crate::scene::{Role, Scene};
+use crate::scene::{PointStatus, Role, Scene};
 use crate::world::fields::POTENTIAL;
 use crate::world::roles::resolve_pixel_roles;
 
@@ -55,7 +55,7 @@ impl ColourInputs {
             instruction: a.instruction.clone(),
             overrides: a.label_overrides.clone(),
             strokes: a.hazard_strokes.clone(),
-            cost_generation: if mode == ColorMode::Cost {
+            cost_generation: if mode.needs_plan() {
                 plan.result_generation
             } else {
                 0
@@ -71,7 +71,7 @@ impl ColourInputs {
             && self.instruction == a.instruction
             && self.overrides == a.label_overrides
             && self.strokes == a.hazard_strokes
-            && (mode != ColorMode::Cost || self.cost_generation == plan.result_generation)
+            && (!mode.needs_plan() || self.cost_generation == plan.result_generation)
     }
 }
 
@@ -200,6 +200,10 @@ pub fn vertex_colors(
                     Some(values) => heat_color(values[v]).map(|x| x * x),
                     None => [0.2, 0.2, 0.2],
                 },
+                ColorMode::Filters => match plan.world.as_ref().map(|w| w.filtered.status[p]) {
+                    Some(PointStatus::Kept) | None => photo_color(scene, p).map(|x| 0.25 * x),
+                    Some(status) => filter_color(status).map(srgb_to_linear),
+                },
             };
             if painted[p] && roles[p].is_hazard() && mode == ColorMode::Photo {
                 c = [0.5 * c[0] + 0.5 * 0.85, 0.5 * c[1] * 0.3, 0.5 * c[2] * 0.3];
@@ -210,6 +214,18 @@ pub fn vertex_colors(
             [c[0], c[1], c[2], 1.0]
         })
         .collect()
+}
+
+/// The colour (sRGB) of a point the filters dropped, by reason.
+pub fn filter_color(status: PointStatus) -> [u8; 3] {
+    match status {
+        PointStatus::Kept => [128, 128, 128],
+        PointStatus::Invalid => [90, 90, 90],
+        PointStatus::Outlier => [255, 60, 200],
+        PointStatus::OcclusionEdge => [255, 200, 0],
+        PointStatus::ObjectRim => [0, 220, 255],
+        PointStatus::ObjectOutlier => [160, 90, 255],
+    }
 }
 
 /// The normalised cost of placing the object on each point (V without the goal term,
@@ -267,7 +283,7 @@ pub fn update_point_cloud(
         // Compare the colour inputs only when something was edited (a stroke list can be
         // long), and recolour only when they changed.
         let mode = view.color_mode;
-        let cost_generation = (mode == ColorMode::Cost).then_some(plan.result_generation);
+        let cost_generation = mode.needs_plan().then_some(plan.result_generation);
         let seen = (mode, edit.revision, cost_generation);
         if cloud.seen == Some(seen) {
             continue;

@@ -32,6 +32,8 @@ pub enum EditorCommand {
         name: String,
         value: f32,
     },
+    /// Replace the point-map filter settings (rebuilds the world).
+    SetFilters(crate::scene::PointFilters),
     SetVariant(Variant),
     SetGoalIndex(usize),
     SetInstruction(String),
@@ -175,6 +177,14 @@ fn apply_one(
                 return;
             }
             "change weight"
+        }
+        EditorCommand::SetFilters(f) => {
+            if let Err(e) = f.validate() {
+                edit.message = e;
+                return;
+            }
+            next.filters = f;
+            "change point filters"
         }
         EditorCommand::SetVariant(v) => {
             edit.variant = v;

@@ -82,6 +82,7 @@ pub fn keyboard_shortcuts(
         (KeyCode::Digit2, ColorMode::Role),
         (KeyCode::Digit3, ColorMode::Risk),
         (KeyCode::Digit4, ColorMode::Cost),
+        (KeyCode::Digit5, ColorMode::Filters),
     ];
     for (k, m) in modes {
         if pressed(k) {

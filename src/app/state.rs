@@ -59,14 +59,17 @@ pub enum ColorMode {
     Role,
     Risk,
     Cost,
+    /// What the point-map filters dropped, coloured by reason; kept points dimmed.
+    Filters,
 }
 
 impl ColorMode {
-    pub const ALL: [ColorMode; 4] = [
+    pub const ALL: [ColorMode; 5] = [
         ColorMode::Photo,
         ColorMode::Role,
         ColorMode::Risk,
         ColorMode::Cost,
+        ColorMode::Filters,
     ];
 
     pub fn label(self) -> &'static str {
@@ -75,7 +78,13 @@ impl ColorMode {
             ColorMode::Role => "Role (2)",
             ColorMode::Risk => "Risk (3)",
             ColorMode::Cost => "Cost (4)",
+            ColorMode::Filters => "Filters (5)",
         }
+    }
+
+    /// Whether the colours come from the latest plan result (world or field).
+    pub fn needs_plan(self) -> bool {
+        matches!(self, ColorMode::Cost | ColorMode::Filters)
     }
 
     pub fn parse(s: &str) -> Option<ColorMode> {
@@ -84,6 +93,7 @@ impl ColorMode {
             "role" => ColorMode::Role,
             "risk" => ColorMode::Risk,
             "cost" => ColorMode::Cost,
+            "filters" => ColorMode::Filters,
             _ => return None,
         })
     }

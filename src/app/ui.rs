@@ -13,7 +13,7 @@ use super::tools::Hover;
 use super::{ExportRequest, UiLayout};
 use crate::editing::slice::{SliceQuantity, heat_color};
 use crate::plan::{Variant, Weights};
-use crate::scene::Role;
+use crate::scene::{PointStatus, Role};
 use crate::world::roles::resolve_label_roles;
 
 /// Slider ranges of the weights, in `Weights::NAMES` order.
@@ -285,6 +285,7 @@ pub fn editor_ui(
                         });
                     }
                 }
+                filters_panel(ui, &edit.annotation.filters, &mut out);
                 ui.separator();
                 let current = plan.is_current(edit.revision);
                 let status = if plan.running.is_some() {
@@ -530,6 +531,10 @@ pub fn editor_ui(
                     text += &format!("  {} r={:.2}", rr.role.as_str(), rr.risk);
                 }
                 if let Some(world) = &plan.world {
+                    let status = world.filtered.status[px];
+                    if !status.is_kept() {
+                        text += &format!("  dropped: {}", status.reason());
+                    }
                     let q = world.grid.to_grid(&crate::math::vec3(p));
                     text += &format!(
                         "  d_obs {:.3} d_haz {:.3}",
@@ -766,6 +771,51 @@ fn legends_ui(
             bar("V at rest (no goal term)", 0.0, max, origin);
             y += 64.0;
         }
+        ColorMode::Filters => {
+            let shown = [
+                PointStatus::OcclusionEdge,
+                PointStatus::Outlier,
+                PointStatus::ObjectRim,
+                PointStatus::ObjectOutlier,
+            ];
+            let rect = egui::Rect::from_min_size(
+                origin,
+                egui::vec2(230.0, 16.0 * (shown.len() + 1) as f32 + 10.0),
+            );
+            painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
+            let filtered = plan.world.as_ref().map(|w| &w.filtered);
+            for (i, s) in shown.iter().enumerate() {
+                let p = origin + egui::vec2(10.0, 8.0 + 16.0 * i as f32);
+                let c = super::cloud::filter_color(*s);
+                painter.rect_filled(
+                    egui::Rect::from_min_size(p, egui::vec2(10.0, 10.0)),
+                    2.0,
+                    egui::Color32::from_rgb(c[0], c[1], c[2]),
+                );
+                let name = match s {
+                    PointStatus::OcclusionEdge => "flying pixel (occlusion edge)",
+                    PointStatus::Outlier => "outlier (no support)",
+                    PointStatus::ObjectRim => "object mask rim",
+                    _ => "object depth outlier",
+                };
+                let n = filtered.map_or(0, |f| f.count(*s));
+                painter.text(
+                    p + egui::vec2(16.0, -1.0),
+                    egui::Align2::LEFT_TOP,
+                    format!("{name}: {n}"),
+                    egui::FontId::proportional(12.0),
+                    egui::Color32::WHITE,
+                );
+            }
+            painter.text(
+                origin + egui::vec2(10.0, 8.0 + 16.0 * shown.len() as f32),
+                egui::Align2::LEFT_TOP,
+                "kept points dimmed",
+                egui::FontId::proportional(12.0),
+                egui::Color32::LIGHT_GRAY,
+            );
+            y += rect.height() + 8.0;
+        }
         ColorMode::Photo => {}
     }
     if view.landscape != LandscapeMode::Off && legend.slice.is_some() {
@@ -776,4 +826,50 @@ fn legends_ui(
             origin + egui::vec2(0.0, y),
         );
     }
+}
+
+/// The point-map filter settings (scene::point_filter); any change is one undoable edit.
+fn filters_panel(
+    ui: &mut egui::Ui,
+    filters: &crate::scene::PointFilters,
+    out: &mut MessageWriter<EditorCommand>,
+) {
+    egui::CollapsingHeader::new("Point-map filters")
+        .default_open(false)
+        .show(ui, |ui| {
+            let mut f = *filters;
+            ui.checkbox(
+                &mut f.occlusion_edges,
+                "drop flying pixels at occlusion edges",
+            )
+            .on_hover_text("MoGe's occlusion-edge criterion; keeps the nearest surface");
+            ui.add(egui::Slider::new(&mut f.edge_tol, 0.005..=0.2).text("edge tol"));
+            ui.add(egui::Slider::new(&mut f.edge_thickness_px, 1..=6).text("edge band px"));
+            ui.checkbox(&mut f.outliers, "drop outliers without local support");
+            ui.add(egui::Slider::new(&mut f.depth_tol, 0.005..=0.2).text("depth tol"));
+            ui.add(egui::Slider::new(&mut f.min_support, 0..=12).text("min support"));
+            ui.add(egui::Slider::new(&mut f.window_px, 1..=6).text("window px"));
+            ui.add(egui::Slider::new(&mut f.object_erode_px, 0..=8).text("object erode px"));
+            ui.add(egui::Slider::new(&mut f.object_band_px, 0..=8).text("object band px"));
+            ui.add(
+                egui::Slider::new(&mut f.object_depth_mads, 0.0..=10.0).text("object depth MADs"),
+            );
+            ui.add(egui::Slider::new(&mut f.hazard_grow_px, 0..=6).text("hazard grow px"));
+            ui.add(egui::Slider::new(&mut f.smooth_px, 0..=6).text("depth smoothing px"));
+            ui.add(
+                egui::Slider::new(&mut f.repair_radius_m, 0.0..=0.2).text("start/goal repair m"),
+            );
+            ui.horizontal(|ui| {
+                if ui.button("defaults").clicked() {
+                    f = crate::scene::PointFilters::default();
+                }
+                if ui.button("all off").clicked() {
+                    f = crate::scene::PointFilters::off();
+                }
+            });
+            if f != *filters {
+                out.write(EditorCommand::SetFilters(f));
+            }
+            ui.label("Colour mode Filters (5) shows what they drop.");
+        });
 }

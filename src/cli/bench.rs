@@ -34,6 +34,20 @@ pub struct Bench {
     /// Write one Rerun recording per scene (full variant) into OUT/rerun/.
     #[arg(long)]
     rerun: bool,
+    /// Robustness mode: the bundled scenes (and `--robustness-set N` seeded benchmark
+    /// scenes) clean and with each realistic defect alone and all together, judged on
+    /// the clean geometry → OUT/robustness.md, robustness.json.
+    #[arg(long)]
+    robustness: bool,
+    /// Seeded benchmark scenes added in robustness mode.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    robustness_set: usize,
+    /// Defect level in robustness mode (1 = typical MoGe/SAM output).
+    #[arg(long, default_value_t = 1.0)]
+    level: f32,
+    /// Seed of the defects and of the benchmark set in robustness mode.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
 }
 
 /// Every scene folder under `paths` (a folder with scene.json or points.exr is a scene).
@@ -127,9 +141,12 @@ impl Row {
 
 impl Bench {
     pub fn run(&self) -> anyhow::Result<()> {
-        let scenes = collect_scenes(&self.scenes)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
+        if self.robustness {
+            return self.run_robustness();
+        }
+        let scenes = collect_scenes(&self.scenes)?;
         if self.timing {
             return self.run_timing(&scenes);
         }
@@ -176,6 +193,48 @@ impl Bench {
             "wrote {}/table.md and table.csv ({} scenes)",
             self.out.display(),
             scenes.len()
+        );
+        Ok(())
+    }
+
+    fn run_robustness(&self) -> anyhow::Result<()> {
+        use optiworld::synth::{catalog, robustness};
+        if !self.level.is_finite() || !(0.0..=4.0).contains(&self.level) {
+            bail!("--level must be within 0..=4");
+        }
+        let size = (480, 320);
+        let mut scenes: Vec<_> = catalog::BUNDLED
+            .iter()
+            .filter_map(|n| catalog::bundled(n, size))
+            .collect();
+        scenes.extend((0..self.robustness_set).map(|i| catalog::bench_scene(self.seed, i, size)));
+        let cases = robustness::standard_cases(self.level, self.seed);
+        let work = self.out.join("robustness-scenes");
+        let bar = indicatif::ProgressBar::new(scenes.len() as u64);
+        let mut all = Vec::new();
+        let t = Instant::now();
+        for s in &scenes {
+            all.extend(
+                robustness::study_scene(s, &cases, &work)
+                    .with_context(|| format!("robustness study of {}", s.name))?,
+            );
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let md = robustness::render_markdown(&all);
+        std::fs::write(self.out.join("robustness.md"), &md)?;
+        std::fs::write(
+            self.out.join("robustness.json"),
+            serde_json::to_string_pretty(&all)?,
+        )?;
+        print!("{md}");
+        println!(
+            "wrote {}/robustness.md and robustness.json ({} scenes × {} cases, {:.1} s; scenes in {})",
+            self.out.display(),
+            scenes.len(),
+            cases.len(),
+            t.elapsed().as_secs_f64(),
+            work.display()
         );
         Ok(())
     }

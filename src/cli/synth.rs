@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::Parser;
 
-use optiworld::synth::{catalog, write_scene};
+use optiworld::synth::realism::{Defect, Realism};
+use optiworld::synth::{catalog, write_scene_with};
 
 /// Generate synthetic scenes with the built-in ray caster: the bundled scenes by name
 /// (default: all six into ./scenes), or a seeded benchmark set with --bench N.
@@ -25,6 +26,13 @@ pub struct Synth {
     /// Render size WxH.
     #[arg(long, default_value = "480x320")]
     size: String,
+    /// Apply realistic defects at this level (0 = clean, 1 = typical MoGe-2/SAM output,
+    /// 2 = twice as bad); the clean scene is kept in each folder's `clean/`.
+    #[arg(long, default_value_t = 0.0, value_name = "LEVEL")]
+    realism: f32,
+    /// Which defects with --realism: flying, outliers, metric, masks, holes (default: all).
+    #[arg(long, value_delimiter = ',')]
+    defects: Vec<String>,
 }
 
 impl Synth {
@@ -59,10 +67,42 @@ impl Synth {
                 })
                 .collect::<anyhow::Result<_>>()?
         };
+        if !self.realism.is_finite() || !(0.0..=4.0).contains(&self.realism) {
+            bail!("--realism must be within 0..=4");
+        }
+        let realism = if self.realism > 0.0 {
+            let defects = if self.defects.is_empty() {
+                Defect::ALL.to_vec()
+            } else {
+                self.defects
+                    .iter()
+                    .map(|d| {
+                        Defect::parse(d).with_context(|| {
+                            format!(
+                                "unknown defect {d:?}; known: {}",
+                                Defect::ALL.map(|d| d.name()).join(", ")
+                            )
+                        })
+                    })
+                    .collect::<anyhow::Result<_>>()?
+            };
+            Some(Realism {
+                level: self.realism,
+                defects,
+                seed: self.seed,
+            })
+        } else {
+            None
+        };
         let bar = indicatif::ProgressBar::new(scenes.len() as u64);
-        for s in &scenes {
+        for (i, s) in scenes.iter().enumerate() {
             let dir = self.out.join(&s.name);
-            write_scene(s, &dir).with_context(|| format!("writing {}", dir.display()))?;
+            let realism = realism.as_ref().map(|r| Realism {
+                seed: r.seed ^ (i as u64).wrapping_mul(0x9E37_79B9),
+                ..r.clone()
+            });
+            write_scene_with(s, &dir, realism.as_ref())
+                .with_context(|| format!("writing {}", dir.display()))?;
             bar.inc(1);
         }
         bar.finish_and_clear();

@@ -289,7 +289,7 @@ mod tests {
                 f
             })
             .collect();
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("t.mp4");
         write_mp4(&path, w, h, 8, &frames).expect("encode");
         let v = read_mp4(&path).expect("decode");

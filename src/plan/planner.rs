@@ -15,6 +15,7 @@ use super::variant::Variant;
 use super::weights::Weights;
 use crate::math::Vec3;
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
+use crate::world::world_state::Blocker;
 use crate::world::{CostField, WorldConfig, WorldError, WorldState};
 
 /// Current `plan.json` version.
@@ -113,20 +114,28 @@ pub struct Plan {
 /// Why no plan exists. "No path" is an outcome, not an error.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum NoPlan {
-    /// The object's start is inside an obstacle (no free state nearby).
-    StartInObstacle,
+    /// The object's start is inside an obstacle (no free state within the repair
+    /// radius); `blockers` says what overlaps it.
+    StartInObstacle { radius_m: f32, blockers: String },
     /// The goal (object resting on the chosen surface) collides with an obstacle.
-    GoalInObstacle,
+    GoalInObstacle { radius_m: f32, blockers: String },
 }
 
 impl std::fmt::Display for NoPlan {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            NoPlan::StartInObstacle => f.write_str(
-                "the object's start is inside an obstacle: check the object mask and the up direction",
+            NoPlan::StartInObstacle { radius_m, blockers } => write!(
+                f,
+                "the object's start is inside an obstacle, with no free state within {:.0} cm: \
+                 {blockers}; erase those points with the brush, fix the label's role or the \
+                 object mask, or check the up direction",
+                radius_m * 100.0
             ),
-            NoPlan::GoalInObstacle => f.write_str(
-                "the goal is inside an obstacle: the object does not fit there; pick another surface point",
+            NoPlan::GoalInObstacle { radius_m, blockers } => write!(
+                f,
+                "the goal is inside an obstacle, with no free state within {:.0} cm: {blockers}; \
+                 the object does not fit there: pick another surface point",
+                radius_m * 100.0
             ),
         }
     }
@@ -157,6 +166,7 @@ struct WorldKey {
     instruction: String,
     overrides: std::collections::BTreeMap<u16, LabelOverride>,
     strokes: Vec<HazardStroke>,
+    filters: crate::scene::PointFilters,
     config: WorldConfig,
 }
 
@@ -171,6 +181,7 @@ impl WorldKey {
             instruction: a.instruction.clone(),
             overrides: a.label_overrides.clone(),
             strokes: a.hazard_strokes.clone(),
+            filters: a.filters,
             config,
         }
     }
@@ -267,9 +278,25 @@ impl Planner {
 
         // Start and goal voxels, moved off obstacles within a few cells if needed.
         let t = Instant::now();
-        let Some(start_voxel) = nearest_free(&world, &world.start, 4) else {
-            return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle));
+        let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
+        let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
+        let Some(start_voxel) = nearest_free(&world, &world.start, repair_cells) else {
+            return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle {
+                radius_m: repair_m,
+                blockers: Blocker::describe(&world.blockers_at(scene, &world.start)),
+            }));
         };
+        // A start voxel blocked only by the grid's one-voxel conservatism moves silently;
+        // one blocked by points says which.
+        let start_blockers = world.blockers_at(scene, &world.start);
+        if !start_blockers.is_empty() {
+            let c = grid.center_in_grid(grid.coords(start_voxel));
+            notes.push(format!(
+                "start moved {:.1} cm to the nearest free state: {} overlap the object at rest",
+                (c - world.start).norm() * 100.0,
+                Blocker::describe(&start_blockers)
+            ));
+        }
         let goal_radius = weights.goal_radius.max(0.866 * cell);
         let goal_free = grid
             .voxels_within(&goal, goal_radius)
@@ -280,14 +307,26 @@ impl Planner {
                 radius: goal_radius,
             }
         } else {
-            let Some(v) = nearest_free(&world, &goal, 4) else {
-                return Ok(PlanOutcome::NoPlan(NoPlan::GoalInObstacle));
+            let Some(v) = nearest_free(&world, &goal, repair_cells) else {
+                return Ok(PlanOutcome::NoPlan(NoPlan::GoalInObstacle {
+                    radius_m: repair_m,
+                    blockers: Blocker::describe(&world.blockers_at(scene, &goal)),
+                }));
             };
             let c = grid.center_in_grid(grid.coords(v));
-            notes.push(format!(
-                "goal region moved {:.1} cm to the nearest free state",
-                (c - goal).norm() * 100.0
-            ));
+            let blockers = world.blockers_at(scene, &goal);
+            notes.push(if blockers.is_empty() {
+                format!(
+                    "goal region moved {:.1} cm to the nearest free state",
+                    (c - goal).norm() * 100.0
+                )
+            } else {
+                format!(
+                    "goal region moved {:.1} cm to the nearest free state: {} overlap the object there",
+                    (c - goal).norm() * 100.0,
+                    Blocker::describe(&blockers)
+                )
+            });
             GoalRegion {
                 center: c,
                 radius: 0.5 * cell,

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use super::SceneError;
 use super::labels::Role;
+use super::point_filter::PointFilters;
 use crate::plan::weights::Weights;
 
 /// Current annotation file version.
@@ -71,6 +72,9 @@ pub struct Annotation {
     /// Planner weights; defaults when absent.
     #[serde(default)]
     pub weights: Weights,
+    /// Point-map filters (defaults: on).
+    #[serde(default)]
+    pub filters: PointFilters,
 }
 
 fn annotation_version() -> u32 {
@@ -87,6 +91,7 @@ impl Default for Annotation {
             label_overrides: BTreeMap::new(),
             hazard_strokes: Vec::new(),
             weights: Weights::default(),
+            filters: PointFilters::default(),
         }
     }
 }
@@ -152,7 +157,7 @@ mod tests {
 
     #[test]
     fn round_trip_and_atomic_save() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("annotation.json");
         let mut ann = Annotation {
             object: Some(3),
@@ -183,7 +188,7 @@ mod tests {
 
     #[test]
     fn bad_json_names_file() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("a.json");
         std::fs::write(&path, "{ not json").expect("write");
         let err = Annotation::load(&path).expect_err("must fail").to_string();

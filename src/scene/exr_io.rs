@@ -152,7 +152,7 @@ mod tests {
 
     #[test]
     fn points_round_trip_keeps_inf() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("points.exr");
         let pts = vec![
             [1.0, 2.0, 3.0],
@@ -172,7 +172,7 @@ mod tests {
 
     #[test]
     fn truncated_file_is_an_error() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("points.exr");
         let pts = vec![[1.0, 2.0, 3.0]; 64 * 64];
         write_points_exr(&path, 64, 64, &pts).expect("write");

@@ -227,7 +227,7 @@ mod tests {
 
     #[test]
     fn palettised_png_keeps_raw_ids() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("00000.png");
         let ids: Vec<u16> = (0..12).map(|i| (i % 4) as u16).collect();
         write_palettised_png(&path, 4, 3, &ids).expect("write");
@@ -237,7 +237,7 @@ mod tests {
 
     #[test]
     fn npy_masks_and_shape_errors() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("masks.npy");
         let a = vec![true, false, false, false, false, false];
         let b = vec![false, false, false, false, false, true];
@@ -255,7 +255,7 @@ mod tests {
 
     #[test]
     fn binary_png_0_255() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("cup.png");
         let img =
             image::GrayImage::from_fn(4, 2, |x, _| image::Luma([if x < 2 { 255 } else { 0 }]));

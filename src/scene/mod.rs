@@ -13,6 +13,7 @@ pub mod manifest;
 pub mod masks;
 pub mod moge;
 pub mod ply;
+pub mod point_filter;
 pub mod rgbd;
 
 use std::path::{Path, PathBuf};
@@ -24,6 +25,7 @@ pub use intrinsics::Intrinsics;
 pub use labels::{Label, Role};
 pub use manifest::Manifest;
 pub use masks::LabelMap;
+pub use point_filter::{PointFilters, PointStatus};
 
 use crate::math::{Vec3, is_finite3, vec3};
 

@@ -153,7 +153,7 @@ mod tests {
 
     #[test]
     fn ascii_and_binary_round_trip() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let cloud = PointCloud {
             points: vec![[0.0, 1.0, 2.0], [-1.5, 0.25, 3.0]],
             colors: Some(vec![[255, 0, 10], [1, 2, 3]]),
@@ -174,7 +174,7 @@ mod tests {
 
     #[test]
     fn float_colours_and_truncation() {
-        let dir = tempfile::tempdir().expect("tempdir");
+        let dir = crate::scratch::tempdir().expect("tempdir");
         let path = dir.path().join("f.ply");
         std::fs::write(
             &path,

@@ -221,6 +221,40 @@ pub fn teaser(size: (u32, u32)) -> SynthScene {
     )
 }
 
+/// A test of thin obstacles: a cup between whose start and goal stands an 8 mm panel,
+/// 40 cm long and 35 cm tall, seen edge-on (2–3 px wide in the image), with a 1 cm cable
+/// lying across the table. Point-map filters must keep both.
+pub fn thin_panel(size: (u32, u32)) -> SynthScene {
+    let mut b = Builder::new();
+    b.room(1.25);
+    b.table("table", 0.0, 0.55, 0.75, 0.45);
+    b.cuboid(
+        "panel",
+        Vec3::new(0.0, 0.55, TABLE_Z + 0.175),
+        Vec3::new(0.004, 0.2, 0.175),
+        Mat3::identity(),
+        [180, 180, 170],
+    );
+    b.add(
+        "cable",
+        Shape::Cuboid {
+            center: Vec3::new(0.0, 0.3, TABLE_Z + 0.005),
+            half: Vec3::new(0.6, 0.005, 0.005),
+            world_from_local: Mat3::identity(),
+        },
+        [30, 30, 30],
+        Texture::Plain,
+    );
+    b.cylinder("cup", -0.22, 0.55, TABLE_Z, 0.035, 0.09, [200, 90, 60]);
+    b.finish(
+        "thin_panel",
+        desk_camera(size, 0.0),
+        "cup",
+        Vec3::new(0.22, 0.55, TABLE_Z),
+        "Move the cup to the other side of the panel.",
+    )
+}
+
 /// A power outlet on the counter and on the wall; a water bottle passes by.
 pub fn outlet(size: (u32, u32)) -> SynthScene {
     let mut b = Builder::new();

@@ -5,6 +5,8 @@
 
 pub mod catalog;
 pub mod raycast;
+pub mod realism;
+pub mod robustness;
 
 use std::path::Path;
 
@@ -29,7 +31,42 @@ pub struct SynthScene {
 
 /// Renders `scene` and writes it to `dir` (created if needed).
 pub fn write_scene(scene: &SynthScene, dir: &Path) -> Result<(), SceneError> {
-    let r = raycast::render(&scene.primitives, &scene.camera);
+    write_scene_with(scene, dir, None)
+}
+
+/// Renders `scene`, applies `realism`'s defects (if any) to the point map and labels,
+/// and writes it to `dir`. With defects, the clean scene is written to `dir/clean/` as
+/// well: the ground truth that robustness is judged against.
+pub fn write_scene_with(
+    scene: &SynthScene,
+    dir: &Path,
+    realism: Option<&realism::Realism>,
+) -> Result<(), SceneError> {
+    let mut r = raycast::render(&scene.primitives, &scene.camera);
+    let k = scene.camera.intrinsics;
+    if let Some(realism) = realism {
+        write_rendered(scene, &r, &dir.join(CLEAN_DIR))?;
+        realism::apply(
+            realism,
+            &mut r.points,
+            &mut r.labels,
+            k.width as usize,
+            k.height as usize,
+            scene.object,
+        );
+    }
+    write_rendered(scene, &r, dir)
+}
+
+/// The sub-folder of a realistic scene that holds its clean version.
+pub const CLEAN_DIR: &str = "clean";
+
+/// Writes an already rendered scene to `dir`.
+pub fn write_rendered(
+    scene: &SynthScene,
+    r: &raycast::Rendered,
+    dir: &Path,
+) -> Result<(), SceneError> {
     let k = scene.camera.intrinsics;
     moge::write_moge_folder(dir, &r.image, &r.points, &k)?;
     masks::write_palettised_png(

@@ -236,6 +236,7 @@ fn albedo(p: &Primitive, at: &Vec3) -> [f32; 3] {
 
 /// What one render produces: colours, camera-frame points (+inf where nothing was hit)
 /// and label ids, all row-major.
+#[derive(Clone)]
 pub struct Rendered {
     pub image: image::RgbImage,
     pub points: Vec<[f32; 3]>,

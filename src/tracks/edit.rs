@@ -258,11 +258,9 @@ pub fn edit_tracks(
     }
     let mut scene = scene.unwrap_or_else(|| scene_from_tracks(tracks, mask, &options.object_name));
     let object = scene.annotation.object.unwrap_or(1);
-    let obj: Vec<Vec3> = scene
-        .valid_indices()
-        .filter(|&i| scene.label_map[i] == object)
-        .map(|i| vec3(scene.points[i]))
-        .collect();
+    // The body as the planner takes it (filtered), so the track's origin is the start.
+    let obj: Vec<Vec3> =
+        crate::world::world_state::object_body_points(&scene, &options.annotation, object);
     if obj.is_empty() {
         return Err(EditError::EmptyObject);
     }

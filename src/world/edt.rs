@@ -198,7 +198,6 @@ impl Scratch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use proptest::prelude::*;
 
     fn brute(dims: [usize; 3], site: &[bool]) -> Vec<f32> {
         let [nx, ny, _] = dims;
@@ -220,34 +219,48 @@ mod tests {
             .collect()
     }
 
-    proptest! {
-        #![proptest_config(ProptestConfig::with_cases(64))]
-        #[test]
-        fn edt_matches_brute_force(
-            nx in 1usize..9, ny in 1usize..9, nz in 1usize..9,
-            seed in any::<u64>(), density in 0.0f64..0.4,
-        ) {
+    /// Small deterministic generator for the randomised cases (SplitMix64).
+    fn splitmix(s: &mut u64) -> u64 {
+        *s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    #[test]
+    fn edt_matches_brute_force() {
+        let mut rng = 0x5EED_u64;
+        for case in 0..64 {
+            let mut pick = |lo: usize, hi: usize| lo + (splitmix(&mut rng) as usize) % (hi - lo);
+            let (nx, ny, nz) = (pick(1, 9), pick(1, 9), pick(1, 9));
+            let density = (splitmix(&mut rng) >> 11) as f64 / (1u64 << 53) as f64 * 0.4;
+            let seed = splitmix(&mut rng);
             let dims = [nx, ny, nz];
             let n = nx * ny * nz;
             let mut s = seed;
-            let site: Vec<bool> = (0..n).map(|_| {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                ((s >> 33) as f64 / (1u64 << 31) as f64) < density
-            }).collect();
+            let site: Vec<bool> = (0..n)
+                .map(|_| {
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    ((s >> 33) as f64 / (1u64 << 31) as f64) < density
+                })
+                .collect();
             let dt = edt(dims, &site, true);
             let expect = brute(dims, &site);
             let nearest = dt.nearest.expect("features");
             for i in 0..n {
-                prop_assert_eq!(dt.sq_dist[i], expect[i], "voxel {}", i);
+                assert_eq!(dt.sq_dist[i], expect[i], "case {case} voxel {i}");
                 if expect[i].is_finite() {
                     let j = nearest[i] as usize;
-                    prop_assert!(site[j]);
+                    assert!(site[j]);
                     let a = [i % nx, (i / nx) % ny, i / (nx * ny)];
                     let b = [j % nx, (j / nx) % ny, j / (nx * ny)];
                     let d: f32 = (0..3).map(|k| (a[k] as f32 - b[k] as f32).powi(2)).sum();
-                    prop_assert_eq!(d, expect[i]);
+                    assert_eq!(d, expect[i], "case {case} voxel {i}");
                 } else {
-                    prop_assert_eq!(nearest[i], NO_SITE);
+                    assert_eq!(nearest[i], NO_SITE, "case {case} voxel {i}");
                 }
             }
         }

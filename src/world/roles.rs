@@ -237,6 +237,59 @@ pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>
     (roles, risks)
 }
 
+/// Grows hazard pixels by up to `px` pixels onto kept neighbours at the same depth
+/// (within `depth_tol`, relative), one ring per pass: segmentation masks of hazards
+/// are often eroded by 1–2 px, and the eroded rim is part of the hazard. The moved
+/// object and pixels the filters dropped are never grown onto.
+pub fn grow_hazards(
+    roles: &mut [Role],
+    risks: &mut [f32],
+    points: &[[f32; 3]],
+    kept: &[bool],
+    width: usize,
+    height: usize,
+    px: u32,
+    depth_tol: f32,
+) {
+    for _ in 0..px {
+        let mut grown: Vec<(usize, Role, f32)> = Vec::new();
+        for y in 0..height {
+            for x in 0..width {
+                let i = y * width + x;
+                if !kept[i] || roles[i].is_hazard() || roles[i] == Role::ManipulableObject {
+                    continue;
+                }
+                let zi = points[i][2];
+                let mut best: Option<(Role, f32)> = None;
+                for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+                    if xx < 0 || yy < 0 || xx >= width as i64 || yy >= height as i64 {
+                        continue;
+                    }
+                    let j = yy as usize * width + xx as usize;
+                    if kept[j]
+                        && roles[j].is_hazard()
+                        && (points[j][2] - zi).abs() <= depth_tol * zi
+                        && best.is_none_or(|(_, r)| risks[j] > r)
+                    {
+                        best = Some((roles[j], risks[j]));
+                    }
+                }
+                if let Some((role, risk)) = best {
+                    grown.push((i, role, risk));
+                }
+            }
+        }
+        if grown.is_empty() {
+            break;
+        }
+        for (i, role, risk) in grown {
+            roles[i] = role;
+            risks[i] = risk;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,9 +15,10 @@ use serde::Serialize;
 
 use super::edt::edt;
 use super::grid::Grid;
-use super::roles::resolve_pixel_roles;
+use super::roles::{grow_hazards, resolve_pixel_roles};
 use crate::math::{Vec3, vec3};
-use crate::scene::{Annotation, Goal, Role, Scene};
+use crate::scene::point_filter::{FilteredPoints, filter_points};
+use crate::scene::{Annotation, Goal, PointStatus, Role, Scene};
 
 /// Parameters of the world build (not λ weights: changing these rebuilds the world).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -73,6 +74,8 @@ pub enum WorldError {
 /// Timings of the build, milliseconds.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct WorldTiming {
+    /// Point-map filters and role resolution.
+    pub filter_ms: f64,
     pub occupancy_ms: f64,
     pub edt_ms: f64,
     pub total_ms: f64,
@@ -106,13 +109,89 @@ pub struct WorldState {
     pub risk: Vec<f32>,
     /// Height above the start along up, metres: (q − q_s)·a.
     pub lift: Vec<f32>,
-    /// Obstacle points (grid frame) bucketed by voxel, for exact body checks.
+    /// Obstacle points (grid frame) bucketed by voxel, for exact body checks; the value
+    /// is the point's label id ([`EXTRA_POINT_LABEL`] for the extra point cloud).
     pub obstacle_points: PointBuckets,
     /// Hazard points (grid frame) with their risk, bucketed by voxel.
     pub hazard_points: PointBuckets,
     /// Spill column height in use (0 unless the object carries liquid), metres.
     pub spill_column_m: f32,
+    /// What the point-map filters kept and dropped, per pixel.
+    pub filtered: FilteredPoints,
     pub timing: WorldTiming,
+}
+
+/// The label value of obstacle points from the scene's extra point cloud.
+pub const EXTRA_POINT_LABEL: f32 = -1.0;
+
+/// Obstacle points of one label that overlap the body at some position.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Blocker {
+    /// Label name (or "extra point cloud").
+    pub label: String,
+    pub points: usize,
+    /// Their mean, scene frame, metres.
+    pub center: [f32; 3],
+}
+
+impl Blocker {
+    /// "12 points of 'table' around (0.12, 0.30, 0.95) m" for a list of blockers.
+    pub fn describe(blockers: &[Blocker]) -> String {
+        if blockers.is_empty() {
+            return "no single point overlaps the body there (the C-space grid is conservative \
+                    by a voxel: try a finer resolution)"
+                .into();
+        }
+        blockers
+            .iter()
+            .map(|b| {
+                format!(
+                    "{} point{} of '{}' around ({:.2}, {:.2}, {:.2}) m",
+                    b.points,
+                    if b.points == 1 { "" } else { "s" },
+                    b.label,
+                    b.center[0],
+                    b.center[1],
+                    b.center[2]
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+/// The pixels of the object's body: what the filters kept of its label, or every valid
+/// pixel of it when the filters left nothing (a tiny object).
+fn body_pixels(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<usize> {
+    let kept: Vec<usize> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == object && filtered.kept(i))
+        .collect();
+    if !kept.is_empty() {
+        return kept;
+    }
+    scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == object)
+        .collect()
+}
+
+/// The object's body points in the scene frame, as the world build takes them (after the
+/// point-map filters of `annotation`): what the planner's start centroid averages.
+pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -> Vec<Vec3> {
+    let filtered = filter_points(
+        &scene.points,
+        &scene.valid,
+        &scene.label_map,
+        scene.width,
+        scene.height,
+        Some(object),
+        &annotation.filters,
+    );
+    body_pixels(scene, &filtered, object)
+        .into_iter()
+        .map(|i| vec3(filtered.points[i]))
+        .collect()
 }
 
 /// Resolves a goal to a surface point in the scene frame.
@@ -175,20 +254,42 @@ impl WorldState {
             return Err(WorldError::NoGoal);
         }
         let rot = Grid::frame_for_up(&scene.up);
-        let (roles, risks) = resolve_pixel_roles(scene, annotation);
+        let filters = &annotation.filters;
+        let t_filter = Instant::now();
+        let filtered = filter_points(
+            &scene.points,
+            &scene.valid,
+            &scene.label_map,
+            scene.width,
+            scene.height,
+            Some(object),
+            filters,
+        );
+        let (mut roles, mut risks) = resolve_pixel_roles(scene, annotation);
+        if filters.hazard_grow_px > 0 {
+            let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
+            grow_hazards(
+                &mut roles,
+                &mut risks,
+                &scene.points,
+                &kept,
+                scene.width,
+                scene.height,
+                filters.hazard_grow_px,
+                filters.depth_tol,
+            );
+        }
+        let filter_ms = t_filter.elapsed().as_secs_f64() * 1e3;
 
-        // Object points and centroid.
-        let obj_idx: Vec<usize> = scene
-            .valid_indices()
-            .filter(|&i| scene.label_map[i] == object)
+        // Object points and centroid: the body is what the filters kept of the object.
+        let points = &filtered.points;
+        let obj_pts: Vec<Vec3> = body_pixels(scene, &filtered, object)
+            .iter()
+            .map(|&i| rot * vec3(points[i]))
             .collect();
-        if obj_idx.is_empty() {
+        if obj_pts.is_empty() {
             return Err(WorldError::EmptyObject(object));
         }
-        let obj_pts: Vec<Vec3> = obj_idx
-            .iter()
-            .map(|&i| rot * vec3(scene.points[i]))
-            .collect();
         let start = obj_pts.iter().sum::<Vec3>() / obj_pts.len() as f32;
         let mut body_min = Vec3::repeat(f32::INFINITY);
         let mut body_max = Vec3::repeat(f32::NEG_INFINITY);
@@ -202,7 +303,17 @@ impl WorldState {
         let mut goals = Vec::new();
         let mut goal_surfaces = Vec::new();
         for (i, g) in annotation.goals.iter().enumerate() {
-            let s = rot * goal_surface_point(scene, g, i)?;
+            // A clicked pixel reads the smoothed map where the filters kept it.
+            let smoothed = match (g.point, g.pixel) {
+                (None, Some([u, v]))
+                    if (u as usize) < scene.width && (v as usize) < scene.height =>
+                {
+                    let p = v as usize * scene.width + u as usize;
+                    filtered.kept(p).then(|| vec3(points[p]))
+                }
+                _ => None,
+            };
+            let s = rot * smoothed.map_or_else(|| goal_surface_point(scene, g, i), Ok)?;
             goal_surfaces.push(s);
             goals.push(Vec3::new(s.x, s.y, s.z - body_min.z));
         }
@@ -246,11 +357,11 @@ impl WorldState {
         let mut hazard_risk = vec![0f32; n];
         let mut obstacle_points = Vec::new();
         let mut hazard_points = Vec::new();
-        let mut push_point = |p: Vec3, role: Role, risk: f32| {
+        let mut push_point = |p: Vec3, role: Role, risk: f32, label: f32| {
             let Some(c) = grid.cell_of(&p) else { return };
             let idx = grid.index(c[0], c[1], c[2]);
             obstacle_voxel[idx] = true;
-            obstacle_points.push(p);
+            obstacle_points.push((p, label));
             if config.solidify_objects && !matches!(role, Role::SupportSurface | Role::Background) {
                 solid_column[idx] = true;
             }
@@ -260,13 +371,21 @@ impl WorldState {
             }
         };
         for i in scene.valid_indices() {
-            if scene.label_map[i] == object || roles[i] == Role::ManipulableObject {
+            if scene.label_map[i] == object
+                || roles[i] == Role::ManipulableObject
+                || filtered.status[i] != PointStatus::Kept
+            {
                 continue;
             }
-            push_point(rot * vec3(scene.points[i]), roles[i], risks[i]);
+            push_point(
+                rot * vec3(points[i]),
+                roles[i],
+                risks[i],
+                scene.label_map[i] as f32,
+            );
         }
         for p in &scene.extra_points {
-            push_point(rot * vec3(*p), Role::Obstacle, 0.0);
+            push_point(rot * vec3(*p), Role::Obstacle, 0.0, EXTRA_POINT_LABEL);
         }
         if config.solidify_objects {
             extrude_down(&grid, &mut obstacle_voxel, &solid_column);
@@ -345,10 +464,7 @@ impl WorldState {
             .collect();
         let t_edt = t1.elapsed().as_secs_f64() * 1e3;
 
-        let obstacle_points = PointBuckets::new(
-            &grid,
-            obstacle_points.into_iter().map(|p| (p, 0.0)).collect(),
-        );
+        let obstacle_points = PointBuckets::new(&grid, obstacle_points);
         let hazard_points = PointBuckets::new(&grid, hazard_points);
 
         Ok(WorldState {
@@ -369,12 +485,62 @@ impl WorldState {
             obstacle_points,
             hazard_points,
             spill_column_m: spill,
+            filtered,
             timing: WorldTiming {
+                filter_ms,
                 occupancy_ms: t_occ,
                 edt_ms: t_edt,
                 total_ms: t0.elapsed().as_secs_f64() * 1e3,
             },
         })
+    }
+
+    /// The obstacle points that overlap the body (its box, bottom raised by the contact
+    /// tolerance) with its centroid at `p_grid`, grouped by label, most points first.
+    pub fn blockers_at(&self, scene: &Scene, p_grid: &Vec3) -> Vec<Blocker> {
+        let tol = self.config.contact_tolerance_m.max(0.0);
+        let lo = p_grid
+            + Vec3::new(
+                self.body_min.x,
+                self.body_min.y,
+                (self.body_min.z + tol).min(0.0),
+            );
+        let hi = p_grid + self.body_max;
+        let mut groups: Vec<(i64, usize, Vec3)> = Vec::new();
+        for (q, label) in self.obstacle_points.in_box(&lo, &hi) {
+            if (0..3).any(|a| q[a] < lo[a] || q[a] > hi[a]) {
+                continue;
+            }
+            let key = *label as i64;
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => {
+                    g.1 += 1;
+                    g.2 += q;
+                }
+                None => groups.push((key, 1, *q)),
+            }
+        }
+        groups.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        groups
+            .into_iter()
+            .map(|(key, count, sum)| {
+                let label = if key < 0 {
+                    "extra point cloud".to_string()
+                } else if key == 0 {
+                    "unlabelled".to_string()
+                } else {
+                    scene
+                        .label(key as u16)
+                        .map_or_else(|| format!("label {key}"), |l| l.name.clone())
+                };
+                let c = self.grid.to_scene(&(sum / count as f32));
+                Blocker {
+                    label,
+                    points: count,
+                    center: [c.x, c.y, c.z],
+                }
+            })
+            .collect()
     }
 
     /// Whether the centroid at a grid-frame point is in free C-space (nearest voxel).

@@ -1,0 +1,680 @@
+//! Point-map filters: which pixels of a real point map are trustworthy geometry.
+//!
+//! Monocular point maps (MoGe-2) and RGB-D frames are not clean renders (formats.md):
+//! points at occlusion edges are interpolated between foreground and background and
+//! float in mid-air ("flying pixels"), a few pixels are far off their true depth
+//! (specular, dark, thin structures), and segmentation masks bleed 1–3 px onto their
+//! surroundings. The world is built only from the pixels these filters keep; each
+//! dropped pixel carries the reason ([`PointStatus`]) so the editor can show it.
+//!
+//! The steps, each with its parameter in [`PointFilters`] (part of the annotation):
+//!
+//! 1. **Local support** (`outliers`): a point needs at least `min_support` other valid
+//!    points in its `(2·window_px+1)²` image window whose depth is within `depth_tol`
+//!    (relative) of its own. Isolated outliers have none; a surface, a cable or an
+//!    edge-on laptop screen one pixel wide has neighbours along itself.
+//! 2. **Occlusion edges** (`occlusion_edges`): MoGe's `depth_occlusion_edge_numpy`
+//!    criterion on disparity (a pixel whose disparity exceeds its window's mean by
+//!    `edge_tol` is a foreground edge, one below it a background edge; the edge band is
+//!    where both, dilated by `edge_thickness_px`, meet), with two changes measured on
+//!    noisy maps: the tolerance is relative depth (MoGe's 2/max(H, W) flags every pixel
+//!    once a map has 0.5 % depth noise), and inside the band only the points behind the
+//!    nearest supported surface are dropped. The nearest surface is real geometry — the
+//!    rim of a cup, a cable, a table edge — while flying pixels and the far side lie
+//!    behind it.
+//! 3. **Object body** (needs the object): the moved object's body is its mask eroded by
+//!    `object_erode_px` (less when that would leave too little); the eroded rim and a
+//!    ring of `object_band_px` around the mask are neither object nor obstacle (mask
+//!    bleed, eroded masks and small holes all fall there). Body points behind another
+//!    body point of their edge window (by more than `depth_tol`) and points more than
+//!    `object_depth_mads` robust deviations (MAD) from the body's median depth are
+//!    dropped too: bleed onto what lies behind the silhouette.
+//!
+//! 4. **Depth smoothing** (`smooth_px`): per-pixel depth noise (0.5 % of depth is
+//!    6 mm at 1.2 m) makes a table top centimetres thick and an object's box too big
+//!    to rest on it. Each kept point moves along its ray to the mean disparity of the
+//!    kept neighbours within `depth_tol` of its depth in a `(2·smooth_px+1)²` window —
+//!    exact on planes (disparity is affine in the pixel coordinates there), and edge-
+//!    preserving because other surfaces are outside the tolerance.
+//!
+//! Step 5, growing eroded hazard masks, works on roles and lives with them
+//! ([`crate::world::roles::grow_hazards`]); its parameter is `hazard_grow_px`.
+
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the point-map filters; defaults are on. Changing one rebuilds the world.
+///
+/// | name | default | unit | what |
+/// |---|---|---|---|
+/// | `outliers` | true | – | drop points without local depth support |
+/// | `window_px` | 2 | px | half-size of the support and edge windows |
+/// | `min_support` | 2 | points | neighbours needed within `depth_tol` |
+/// | `depth_tol` | 0.02 | relative | depth agreement of neighbours / the near surface |
+/// | `occlusion_edges` | true | – | drop flying pixels at occlusion edges |
+/// | `edge_tol` | 0.02 | relative | disparity jump that makes an edge |
+/// | `edge_thickness_px` | 2 | px | half-width of the edge band |
+/// | `object_erode_px` | 3 | px | erosion of the object mask for its body |
+/// | `object_band_px` | 3 | px | ring around the object mask ignored entirely |
+/// | `object_depth_mads` | 4 | MADs | object depth outlier bound (0 disables) |
+/// | `hazard_grow_px` | 2 | px | hazard masks grown onto same-depth neighbours |
+/// | `smooth_px` | 2 | px | half-size of the edge-preserving depth smoothing (0 = off) |
+/// | `repair_radius_m` | 0.05 | m | how far start and goal may move off stray points |
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PointFilters {
+    pub outliers: bool,
+    pub window_px: u32,
+    pub min_support: u32,
+    pub depth_tol: f32,
+    pub occlusion_edges: bool,
+    pub edge_tol: f32,
+    pub edge_thickness_px: u32,
+    pub object_erode_px: u32,
+    pub object_band_px: u32,
+    pub object_depth_mads: f32,
+    pub hazard_grow_px: u32,
+    pub smooth_px: u32,
+    pub repair_radius_m: f32,
+}
+
+impl Default for PointFilters {
+    fn default() -> Self {
+        Self {
+            outliers: true,
+            window_px: 2,
+            min_support: 2,
+            depth_tol: 0.02,
+            occlusion_edges: true,
+            edge_tol: 0.02,
+            edge_thickness_px: 2,
+            object_erode_px: 3,
+            object_band_px: 3,
+            object_depth_mads: 4.0,
+            hazard_grow_px: 2,
+            smooth_px: 2,
+            repair_radius_m: 0.05,
+        }
+    }
+}
+
+impl PointFilters {
+    /// Every filter off: the point map is used as it is.
+    pub fn off() -> Self {
+        Self {
+            outliers: false,
+            occlusion_edges: false,
+            object_erode_px: 0,
+            object_band_px: 0,
+            object_depth_mads: 0.0,
+            hazard_grow_px: 0,
+            smooth_px: 0,
+            repair_radius_m: 0.0,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every value is finite and in its range; says which is not.
+    pub fn validate(&self) -> Result<(), String> {
+        let px = [
+            ("window_px", self.window_px),
+            ("edge_thickness_px", self.edge_thickness_px),
+            ("object_erode_px", self.object_erode_px),
+            ("object_band_px", self.object_band_px),
+            ("hazard_grow_px", self.hazard_grow_px),
+            ("smooth_px", self.smooth_px),
+        ];
+        for (name, v) in px {
+            if v > 16 {
+                return Err(format!(
+                    "filters.{name} = {v}: must be within 0..=16 pixels"
+                ));
+            }
+        }
+        if self.min_support > 48 {
+            return Err(format!(
+                "filters.min_support = {}: must be within 0..=48",
+                self.min_support
+            ));
+        }
+        for (name, v) in [("depth_tol", self.depth_tol), ("edge_tol", self.edge_tol)] {
+            if !v.is_finite() || !(0.0..=1.0).contains(&v) {
+                return Err(format!("filters.{name} = {v}: must be within [0, 1]"));
+            }
+        }
+        if !self.object_depth_mads.is_finite() || !(0.0..=100.0).contains(&self.object_depth_mads) {
+            return Err(format!(
+                "filters.object_depth_mads = {}: must be within [0, 100]",
+                self.object_depth_mads
+            ));
+        }
+        if !self.repair_radius_m.is_finite() || !(0.0..=1.0).contains(&self.repair_radius_m) {
+            return Err(format!(
+                "filters.repair_radius_m = {}: must be within [0, 1] m",
+                self.repair_radius_m
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the filters decided for one pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[repr(u8)]
+pub enum PointStatus {
+    /// Used as geometry.
+    Kept,
+    /// Not a point: non-finite, outside MoGe's mask, or zero depth.
+    Invalid,
+    /// No neighbour at its depth: an isolated outlier.
+    Outlier,
+    /// Behind the nearest surface at an occlusion edge: a flying pixel.
+    OcclusionEdge,
+    /// On the moved object's mask rim or just outside it: neither object nor obstacle.
+    ObjectRim,
+    /// Labelled as the object but far from the object's depth (mask bleed).
+    ObjectOutlier,
+}
+
+impl PointStatus {
+    /// Whether the point is used as geometry.
+    pub fn is_kept(self) -> bool {
+        self == PointStatus::Kept
+    }
+
+    /// Why the point was dropped, for a hover read-out.
+    pub fn reason(self) -> &'static str {
+        match self {
+            PointStatus::Kept => "kept",
+            PointStatus::Invalid => "invalid point (non-finite, masked out or zero depth)",
+            PointStatus::Outlier => "outlier: no neighbour at its depth",
+            PointStatus::OcclusionEdge => {
+                "flying pixel: behind the nearest surface at an occlusion edge"
+            }
+            PointStatus::ObjectRim => "object mask rim: neither object nor obstacle",
+            PointStatus::ObjectOutlier => "labelled object but far from the object's depth",
+        }
+    }
+}
+
+/// Per-pixel filter result with counts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilteredPoints {
+    pub status: Vec<PointStatus>,
+    /// The point map after depth smoothing (kept pixels moved along their rays; the
+    /// others as given), scene frame.
+    pub points: Vec<[f32; 3]>,
+    /// Erosion actually used for the object body, pixels.
+    pub object_erode_px: u32,
+}
+
+impl FilteredPoints {
+    /// Number of pixels with `status`.
+    pub fn count(&self, status: PointStatus) -> usize {
+        self.status.iter().filter(|&&s| s == status).count()
+    }
+
+    /// Whether pixel `i` is used as geometry.
+    pub fn kept(&self, i: usize) -> bool {
+        self.status[i].is_kept()
+    }
+}
+
+/// Depth used by the filters: z when in front of the camera, else none.
+fn depth(p: &[f32; 3]) -> Option<f32> {
+    (p[2] > 1e-6 && p[2].is_finite()).then_some(p[2])
+}
+
+/// The object-independent filters (steps 1 and 2) over a `width`×`height` point map.
+pub fn filter_geometry(
+    points: &[[f32; 3]],
+    valid: &[bool],
+    width: usize,
+    height: usize,
+    settings: &PointFilters,
+) -> Vec<PointStatus> {
+    let n = width * height;
+    debug_assert_eq!(points.len(), n);
+    let z: Vec<f32> = (0..n)
+        .map(|i| {
+            if valid[i] {
+                depth(&points[i]).unwrap_or(0.0)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut status: Vec<PointStatus> = z
+        .iter()
+        .map(|&d| {
+            if d > 0.0 {
+                PointStatus::Kept
+            } else {
+                PointStatus::Invalid
+            }
+        })
+        .collect();
+    let w = settings.window_px as i64;
+    let (wi, hi) = (width as i64, height as i64);
+    let window = |i: usize| {
+        let (x, y) = ((i % width) as i64, (i / width) as i64);
+        let (x0, x1) = ((x - w).max(0) as usize, (x + w).min(wi - 1) as usize);
+        let (y0, y1) = ((y - w).max(0) as usize, (y + w).min(hi - 1) as usize);
+        (x0, x1, y0, y1)
+    };
+
+    if settings.outliers && settings.min_support > 0 {
+        let tol = settings.depth_tol;
+        let support: Vec<bool> = (0..n)
+            .map(|i| {
+                let zi = z[i];
+                if zi <= 0.0 {
+                    return true;
+                }
+                let (x0, x1, y0, y1) = window(i);
+                let mut count = 0u32;
+                for y in y0..=y1 {
+                    for &zj in &z[y * width + x0..=y * width + x1] {
+                        if zj > 0.0 && (zj - zi).abs() <= tol * zi {
+                            count += 1;
+                        }
+                    }
+                }
+                // The pixel itself is counted once above.
+                count > settings.min_support
+            })
+            .collect();
+        for i in 0..n {
+            if !support[i] {
+                status[i] = PointStatus::Outlier;
+            }
+        }
+    }
+
+    if settings.occlusion_edges && settings.edge_thickness_px > 0 {
+        let m: Vec<bool> = status.iter().map(|s| s.is_kept()).collect();
+        let disp: Vec<f32> = (0..n)
+            .map(|i| if m[i] { 1.0 / z[i] } else { 0.0 })
+            .collect();
+        let t = settings.edge_thickness_px as i64;
+        let (mean, near) = window_mean_and_min(&disp, &z, &m, width, height, t);
+        let tol = 1.0 + settings.edge_tol;
+        let fg: Vec<bool> = (0..n).map(|i| m[i] && disp[i] > tol * mean[i]).collect();
+        let bg: Vec<bool> = (0..n).map(|i| m[i] && mean[i] > tol * disp[i]).collect();
+        let fg = dilate(&fg, width, height, t as usize);
+        let bg = dilate(&bg, width, height, t as usize);
+        let keep_tol = 1.0 + settings.depth_tol.max(settings.edge_tol);
+        for i in 0..n {
+            if m[i] && fg[i] && bg[i] && z[i] > keep_tol * near[i] {
+                status[i] = PointStatus::OcclusionEdge;
+            }
+        }
+    }
+    status
+}
+
+/// Step 3: marks the object's rim, ring and depth outliers in `status`. Returns the
+/// erosion used (reduced when the full one would leave under a third of the object's
+/// kept points, or fewer than 12).
+pub fn filter_object(
+    status: &mut [PointStatus],
+    points: &[[f32; 3]],
+    label_map: &[u16],
+    width: usize,
+    height: usize,
+    object: u16,
+    settings: &PointFilters,
+) -> u32 {
+    let n = width * height;
+    let mask: Vec<bool> = label_map.iter().map(|&l| l == object).collect();
+    let kept_in = |m: &[bool], status: &[PointStatus]| {
+        (0..n).filter(|&i| m[i] && status[i].is_kept()).count()
+    };
+    let total = kept_in(&mask, status);
+    if total == 0 {
+        return 0;
+    }
+    let mut erode_px = settings.object_erode_px;
+    let interior = loop {
+        let interior = erode(&mask, width, height, erode_px as usize);
+        let k = kept_in(&interior, status);
+        if erode_px == 0 || (3 * k >= total && k >= 12) {
+            break interior;
+        }
+        erode_px -= 1;
+    };
+    let ring = dilate(&mask, width, height, settings.object_band_px as usize);
+    for i in 0..n {
+        if status[i].is_kept() && ring[i] && !interior[i] {
+            status[i] = PointStatus::ObjectRim;
+        }
+    }
+    // Body pixels behind another body pixel of their window: mask bleed onto what lies
+    // behind the object's silhouette (and flying pixels under the object's label).
+    let t = settings.edge_thickness_px.max(1) as i64;
+    let tol = 1.0 + settings.depth_tol;
+    let core: Vec<bool> = (0..n).map(|i| interior[i] && status[i].is_kept()).collect();
+    let mut behind = Vec::new();
+    for i in 0..n {
+        if !core[i] {
+            continue;
+        }
+        let (x, y) = ((i % width) as i64, (i / width) as i64);
+        let zi = points[i][2];
+        let mut near = zi;
+        for yy in (y - t).max(0)..=(y + t).min(height as i64 - 1) {
+            for xx in (x - t).max(0)..=(x + t).min(width as i64 - 1) {
+                let j = yy as usize * width + xx as usize;
+                if core[j] {
+                    near = near.min(points[j][2]);
+                }
+            }
+        }
+        if zi > tol * near {
+            behind.push(i);
+        }
+    }
+    for i in behind {
+        status[i] = PointStatus::ObjectOutlier;
+    }
+    if settings.object_depth_mads > 0.0 {
+        let mut zs: Vec<f32> = (0..n)
+            .filter(|&i| interior[i] && status[i].is_kept())
+            .map(|i| points[i][2])
+            .collect();
+        if zs.len() >= 8 {
+            let med = median(&mut zs);
+            let mut dev: Vec<f32> = zs.iter().map(|z| (z - med).abs()).collect();
+            let mad = median(&mut dev);
+            let bound = settings.object_depth_mads * 1.4826 * mad + settings.depth_tol * med;
+            for i in 0..n {
+                if interior[i] && status[i].is_kept() && (points[i][2] - med).abs() > bound {
+                    status[i] = PointStatus::ObjectOutlier;
+                }
+            }
+        }
+    }
+    erode_px
+}
+
+/// All steps for a scene's point map; `object` adds step 3.
+pub fn filter_points(
+    points: &[[f32; 3]],
+    valid: &[bool],
+    label_map: &[u16],
+    width: usize,
+    height: usize,
+    object: Option<u16>,
+    settings: &PointFilters,
+) -> FilteredPoints {
+    let mut status = filter_geometry(points, valid, width, height, settings);
+    let object_erode_px = match object {
+        Some(id) => filter_object(&mut status, points, label_map, width, height, id, settings),
+        None => 0,
+    };
+    let points = smooth_depth(points, &status, width, height, settings);
+    FilteredPoints {
+        status,
+        points,
+        object_erode_px,
+    }
+}
+
+/// Step 4: edge-preserving depth smoothing of the kept points (see the module docs).
+pub fn smooth_depth(
+    points: &[[f32; 3]],
+    status: &[PointStatus],
+    width: usize,
+    height: usize,
+    settings: &PointFilters,
+) -> Vec<[f32; 3]> {
+    let r = settings.smooth_px as i64;
+    if r == 0 {
+        return points.to_vec();
+    }
+    let tol = settings.depth_tol;
+    let z: Vec<f32> = (0..points.len())
+        .map(|i| {
+            if status[i].is_kept() {
+                points[i][2]
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let mut out = points.to_vec();
+    for y in 0..height {
+        let y0 = (y as i64 - r).max(0) as usize;
+        let y1 = (y as i64 + r).min(height as i64 - 1) as usize;
+        for x in 0..width {
+            let i = y * width + x;
+            let zi = z[i];
+            if zi <= 0.0 {
+                continue;
+            }
+            let x0 = (x as i64 - r).max(0) as usize;
+            let x1 = (x as i64 + r).min(width as i64 - 1) as usize;
+            let (mut s, mut c) = (0f32, 0f32);
+            for yy in y0..=y1 {
+                for &zj in &z[yy * width + x0..=yy * width + x1] {
+                    if zj > 0.0 && (zj - zi).abs() <= tol * zi {
+                        s += 1.0 / zj;
+                        c += 1.0;
+                    }
+                }
+            }
+            let k = (c / s) / zi;
+            out[i] = points[i].map(|v| v * k);
+        }
+    }
+    out
+}
+
+fn median(v: &mut [f32]) -> f32 {
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
+    *m
+}
+
+/// Mask-weighted window mean of `disp` and window minimum of `z` over masked pixels,
+/// `(2t+1)²` windows clipped at the image border (separable passes).
+fn window_mean_and_min(
+    disp: &[f32],
+    z: &[f32],
+    m: &[bool],
+    width: usize,
+    height: usize,
+    t: i64,
+) -> (Vec<f32>, Vec<f32>) {
+    let n = width * height;
+    // Horizontal pass: sums of disparity, counts and minima of depth per row window.
+    let mut hs = vec![0f32; n];
+    let mut hc = vec![0f32; n];
+    let mut hm = vec![f32::INFINITY; n];
+    for y in 0..height {
+        let row = y * width;
+        for x in 0..width {
+            let x0 = (x as i64 - t).max(0) as usize;
+            let x1 = (x as i64 + t).min(width as i64 - 1) as usize;
+            let (mut s, mut c, mut mn) = (0f32, 0f32, f32::INFINITY);
+            for j in row + x0..=row + x1 {
+                if m[j] {
+                    s += disp[j];
+                    c += 1.0;
+                    mn = mn.min(z[j]);
+                }
+            }
+            hs[row + x] = s;
+            hc[row + x] = c;
+            hm[row + x] = mn;
+        }
+    }
+    let mut mean = vec![0f32; n];
+    let mut near = vec![f32::INFINITY; n];
+    for y in 0..height {
+        let y0 = (y as i64 - t).max(0) as usize;
+        let y1 = (y as i64 + t).min(height as i64 - 1) as usize;
+        for x in 0..width {
+            let (mut s, mut c, mut mn) = (0f32, 0f32, f32::INFINITY);
+            for yy in y0..=y1 {
+                let j = yy * width + x;
+                s += hs[j];
+                c += hc[j];
+                mn = mn.min(hm[j]);
+            }
+            let i = y * width + x;
+            mean[i] = if c > 0.0 { s / c } else { 0.0 };
+            near[i] = mn;
+        }
+    }
+    (mean, near)
+}
+
+/// Square dilation by `r` pixels (MoGe's 3×3 dilation `r` times), separable.
+pub fn dilate(mask: &[bool], width: usize, height: usize, r: usize) -> Vec<bool> {
+    if r == 0 {
+        return mask.to_vec();
+    }
+    morph(mask, width, height, r, true)
+}
+
+/// Square erosion by `r` pixels; outside the image counts as outside the mask.
+pub fn erode(mask: &[bool], width: usize, height: usize, r: usize) -> Vec<bool> {
+    if r == 0 {
+        return mask.to_vec();
+    }
+    morph(mask, width, height, r, false)
+}
+
+/// Separable running OR (`any`) or AND over `(2r+1)` windows along rows then columns,
+/// with prefix counts so the cost does not grow with `r`.
+fn morph(mask: &[bool], width: usize, height: usize, r: usize, any: bool) -> Vec<bool> {
+    let pass = |src: &[bool], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
+        let mut out = vec![false; src.len()];
+        let mut prefix = vec![0u32; len + 1];
+        for line in 0..lines {
+            for k in 0..len {
+                prefix[k + 1] = prefix[k] + src[at(line, k)] as u32;
+            }
+            for k in 0..len {
+                let a = k.saturating_sub(r);
+                let b = (k + r).min(len - 1);
+                let ones = prefix[b + 1] - prefix[a];
+                out[at(line, k)] = if any {
+                    ones > 0
+                } else {
+                    // A window clipped by the border has outside pixels: not all set.
+                    ones as usize == 2 * r + 1
+                };
+            }
+        }
+        out
+    };
+    let rows = pass(mask, width, height, &|y, x| y * width + x);
+    pass(&rows, height, width, &|x, y| y * width + x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fronto-parallel wall at 2 m with a box at 1 m in the middle.
+    fn wall_with_box(w: usize, h: usize) -> Vec<[f32; 3]> {
+        (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                let z = if (20..40).contains(&x) && (20..40).contains(&y) {
+                    1.0
+                } else {
+                    2.0
+                };
+                [
+                    (x as f32 - 30.0) * z / 100.0,
+                    (y as f32 - 30.0) * z / 100.0,
+                    z,
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn clean_map_keeps_all_but_the_far_side_of_edges() {
+        let (w, h) = (60, 60);
+        let pts = wall_with_box(w, h);
+        let valid = vec![true; w * h];
+        let s = filter_geometry(&pts, &valid, w, h, &PointFilters::default());
+        for (i, st) in s.iter().enumerate() {
+            let (x, y) = ((i % w) as i64, (i / w) as i64);
+            // Distance in pixels (Chebyshev) to the box [20, 40)².
+            let gap = (20 - x).max(x - 39).max(20 - y).max(y - 39);
+            if gap <= 0 {
+                assert!(st.is_kept(), "box pixel ({x}, {y}) dropped");
+            } else if gap > 2 * PointFilters::default().edge_thickness_px as i64 {
+                assert!(st.is_kept(), "wall pixel ({x}, {y}) dropped");
+            }
+        }
+    }
+
+    #[test]
+    fn flying_pixels_and_outliers_are_dropped() {
+        let (w, h) = (60, 60);
+        let mut pts = wall_with_box(w, h);
+        // A flying column left of the box (between 1 m and 2 m) and an outlier.
+        for y in 20..40 {
+            let i = y * w + 19;
+            let k = 1.5 / pts[i][2];
+            pts[i] = pts[i].map(|c| c * k);
+        }
+        let o = 50 * w + 50;
+        pts[o] = pts[o].map(|c| c * 0.6);
+        let valid = vec![true; w * h];
+        let s = filter_geometry(&pts, &valid, w, h, &PointFilters::default());
+        assert_eq!(s[o], PointStatus::Outlier);
+        for y in 21..39 {
+            assert_ne!(s[y * w + 19], PointStatus::Kept, "row {y}");
+            // The box's own edge is the near surface: kept.
+            assert_eq!(s[y * w + 20], PointStatus::Kept, "row {y}");
+        }
+    }
+
+    #[test]
+    fn a_one_pixel_cable_survives() {
+        let (w, h) = (60, 60);
+        let mut pts = wall_with_box(w, h);
+        for x in 0..w {
+            let i = 10 * w + x;
+            let k = 1.2 / pts[i][2];
+            pts[i] = pts[i].map(|c| c * k);
+        }
+        let valid = vec![true; w * h];
+        let s = filter_geometry(&pts, &valid, w, h, &PointFilters::default());
+        for x in 0..w {
+            assert_eq!(s[10 * w + x], PointStatus::Kept, "cable pixel {x}");
+        }
+    }
+
+    #[test]
+    fn morphology_matches_brute_force() {
+        let (w, h) = (13, 9);
+        let mask: Vec<bool> = (0..w * h).map(|i| (i * 7919) % 5 == 0).collect();
+        for r in 0..4usize {
+            let d = dilate(&mask, w, h, r);
+            let e = erode(&mask, w, h, r);
+            for y in 0..h {
+                for x in 0..w {
+                    let (mut any, mut all) = (false, true);
+                    for yy in y as i64 - r as i64..=y as i64 + r as i64 {
+                        for xx in x as i64 - r as i64..=x as i64 + r as i64 {
+                            let inside = xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64;
+                            let v = inside && mask[yy as usize * w + xx as usize];
+                            any |= v;
+                            all &= v;
+                        }
+                    }
+                    assert_eq!(d[y * w + x], any);
+                    assert_eq!(e[y * w + x], all);
+                }
+            }
+        }
+    }
+}

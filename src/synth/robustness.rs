@@ -1,0 +1,223 @@
+//! Robustness to realistic inputs, measured: plan a synthetic scene clean and with
+//! [`realism`](super::realism) defects, and judge the realistic plan against the
+//! *clean* geometry the generator knows (the damaged map cannot be trusted to judge
+//! itself).
+//!
+//! The realistic plan's motion is applied to the true object: frame positions are
+//! shifted by the difference of the two start centroids (the object moves rigidly, so
+//! what the video shows is the displacement), then the plan metrics of
+//! [`crate::plan::metrics`] are evaluated in the true world: the clean map with every
+//! filter off, so the judge's object is the whole object. The clean plan (default
+//! filters on the clean map) is judged the same way.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::realism::{self, Realism};
+use super::{SynthScene, raycast, write_rendered};
+use crate::math::{Vec3, vec3};
+use crate::plan::metrics::{self, Metrics};
+use crate::{PlanOutcome, PlanRequest, Planner, Scene, WorldState};
+
+/// One scene under one set of defects.
+#[derive(Clone, Debug, Serialize)]
+pub struct RobustnessCase {
+    pub scene: String,
+    /// Defect names joined by `+`, or `clean`.
+    pub defects: String,
+    /// The clean plan succeeded without violation (only such scenes count).
+    pub clean_ok: bool,
+    /// The realistic plan, judged on the clean geometry.
+    pub metrics: Option<Metrics>,
+    /// Realistic path length over the clean one.
+    pub path_length_ratio: f32,
+    /// Realistic minus clean smallest hazard clearance, metres (0 when neither comes near).
+    pub clearance_diff_m: f32,
+    /// Realistic minus clean body box size (width, depth, height in the grid frame), metres.
+    pub body_diff_m: [f32; 3],
+    /// Realistic minus clean start centroid distance, metres.
+    pub start_offset_m: f32,
+    /// Why there is no realistic plan, or its notes.
+    pub note: String,
+}
+
+impl RobustnessCase {
+    /// Success without violation, path length within 15 % and hazard clearance within
+    /// 2 cm of the clean plan's (issue "real-world inputs").
+    pub fn passes(&self) -> bool {
+        self.metrics.as_ref().is_some_and(|m| {
+            m.success()
+                && !m.violation
+                && (self.path_length_ratio - 1.0).abs() <= 0.15
+                && self.clearance_diff_m.abs() <= 0.02
+        })
+    }
+}
+
+fn plan_of(scene: &Scene) -> Result<(crate::Plan, std::sync::Arc<WorldState>), String> {
+    let mut planner = Planner::new();
+    let req = PlanRequest::new(scene.annotation.clone());
+    match planner.plan(scene, &req) {
+        Ok(PlanOutcome::Planned(p)) => {
+            let world = planner.world().cloned().ok_or("no world")?;
+            Ok((*p, world))
+        }
+        Ok(PlanOutcome::NoPlan(why)) => Err(format!("no plan: {why}")),
+        Err(e) => Err(format!("no world: {e}")),
+    }
+}
+
+/// The true object's start centroid, scene frame.
+fn truth_start(truth: &WorldState) -> [f32; 3] {
+    let p = truth.grid.to_scene(&truth.start);
+    [p.x, p.y, p.z]
+}
+
+/// The clearance a metric reports, capped at twice the unsafe band: beyond it the
+/// metric itself reads "nothing near" (∞) and differences do not matter for safety.
+fn clearance(m: &Metrics) -> f32 {
+    m.min_hazard_clearance
+        .min(2.0 * metrics::HAZARD_CLEARANCE_M)
+}
+
+/// Runs `cases` (name, defects) on `scene`, writing the scene folders under `work`.
+pub fn study_scene(
+    scene: &SynthScene,
+    cases: &[(String, Realism)],
+    work: &Path,
+) -> Result<Vec<RobustnessCase>, crate::SceneError> {
+    let rendered = raycast::render(&scene.primitives, &scene.camera);
+    let k = scene.camera.intrinsics;
+    let clean_dir = work.join(&scene.name).join("clean");
+    write_rendered(scene, &rendered, &clean_dir)?;
+    let clean_scene = Scene::load(&clean_dir)?;
+    let clean = plan_of(&clean_scene);
+    // The judge: the clean point map as it is (no filter erodes the true object).
+    let mut truth_scene = clean_scene.clone();
+    truth_scene.annotation.filters = crate::scene::PointFilters::off();
+    let truth = {
+        let config = crate::WorldConfig {
+            resolution: truth_scene.annotation.weights.resolution,
+            ..Default::default()
+        };
+        WorldState::build(&truth_scene, &truth_scene.annotation, &config)
+            .map_err(|e| format!("no true world: {e}"))
+    };
+    let mut out = Vec::new();
+    for (name, realism) in cases {
+        let mut r = rendered.clone();
+        realism::apply(
+            realism,
+            &mut r.points,
+            &mut r.labels,
+            k.width as usize,
+            k.height as usize,
+            scene.object,
+        );
+        let dir = work.join(&scene.name).join(name);
+        write_rendered(scene, &r, &dir)?;
+        let mut case = RobustnessCase {
+            scene: scene.name.clone(),
+            defects: name.clone(),
+            clean_ok: false,
+            metrics: None,
+            path_length_ratio: f32::NAN,
+            clearance_diff_m: f32::NAN,
+            body_diff_m: [f32::NAN; 3],
+            start_offset_m: f32::NAN,
+            note: String::new(),
+        };
+        let (Ok((clean_plan, clean_world)), Ok(truth)) = (&clean, &truth) else {
+            case.note = clean.as_ref().err().cloned().unwrap_or_default();
+            out.push(case);
+            continue;
+        };
+        let judge = |plan: &crate::Plan| {
+            let grid = &truth.grid;
+            let shift = vec3(truth_start(truth)) - vec3(plan.start);
+            let frames: Vec<Vec3> = plan
+                .frames
+                .iter()
+                .map(|p| grid.to_grid(&(vec3(*p) + shift)))
+                .collect();
+            let goal = grid.to_grid(&vec3(clean_plan.goal)) + truth.start
+                - grid.to_grid(&vec3(clean_plan.start));
+            let body = metrics::Body::new(truth);
+            metrics::evaluate(truth, &body, &frames, &goal)
+        };
+        let clean_m = judge(clean_plan);
+        case.clean_ok = clean_m.success() && !clean_m.violation;
+        let result = Scene::load(&dir)
+            .map_err(|e| e.to_string())
+            .and_then(|s| plan_of(&s));
+        match result {
+            Ok((plan, world)) => {
+                let size = |w: &WorldState| w.body_max - w.body_min;
+                let d = size(&world) - size(clean_world);
+                case.body_diff_m = [d.x, d.y, d.z];
+                case.start_offset_m = (vec3(plan.start) - vec3(clean_plan.start)).norm();
+                let m = judge(&plan);
+                case.path_length_ratio = m.path_length / clean_m.path_length.max(1e-6);
+                case.clearance_diff_m = clearance(&m) - clearance(&clean_m);
+                case.note = plan.notes.join("; ");
+                case.metrics = Some(m);
+            }
+            Err(e) => case.note = e,
+        }
+        out.push(case);
+    }
+    Ok(out)
+}
+
+/// The standard cases: each defect alone at `level`, then all together.
+pub fn standard_cases(level: f32, seed: u64) -> Vec<(String, Realism)> {
+    let mut cases: Vec<(String, Realism)> = realism::Defect::ALL
+        .iter()
+        .map(|&d| (d.name().to_string(), Realism::only(d, level, seed)))
+        .collect();
+    cases.push(("all".into(), Realism::all(level, seed)));
+    cases
+}
+
+/// A markdown table of the cases plus the pass rate over clean successes.
+pub fn render_markdown(cases: &[RobustnessCase]) -> String {
+    let mut md = String::from(
+        "| scene | defects | clean ok | success | violation | goal err (cm) | path len ratio | clearance diff (cm) | body size diff (cm) | start offset (cm) | pass | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for c in cases {
+        let (succ, viol, err) = match &c.metrics {
+            Some(m) => (
+                m.success().to_string(),
+                m.violation.to_string(),
+                format!("{:.1}", m.goal_error * 100.0),
+            ),
+            None => ("–".into(), "–".into(), "–".into()),
+        };
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.1} | {:.1}, {:.1}, {:.1} | {:.1} | {} | {} |\n",
+            c.scene,
+            c.defects,
+            c.clean_ok,
+            succ,
+            viol,
+            err,
+            c.path_length_ratio,
+            c.clearance_diff_m * 100.0,
+            c.body_diff_m[0] * 100.0,
+            c.body_diff_m[1] * 100.0,
+            c.body_diff_m[2] * 100.0,
+            c.start_offset_m * 100.0,
+            if c.passes() { "✔" } else { "✘" },
+            c.note.replace('|', "/")
+        ));
+    }
+    let counted: Vec<&RobustnessCase> = cases.iter().filter(|c| c.clean_ok).collect();
+    let passed = counted.iter().filter(|c| c.passes()).count();
+    md.push_str(&format!(
+        "\nPassed {passed} of {} cases whose clean scene succeeds ({:.1} %).\n",
+        counted.len(),
+        100.0 * passed as f64 / counted.len().max(1) as f64
+    ));
+    md
+}
