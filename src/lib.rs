@@ -23,6 +23,7 @@
 pub mod editing;
 pub mod export;
 pub mod math;
+pub mod paths;
 pub mod plan;
 pub mod scene;
 pub mod scratch;

@@ -230,7 +230,7 @@ fn das_export_folder_decodes_as_das_reads_it() {
     let cmd = std::fs::read_to_string(dir.path().join("das_command.txt")).expect("cmd");
     assert!(
         cmd.starts_with(
-            "python demo.py --input_path first_frame.png --prompt \"Move the cup of water"
+            "python demo.py --input_path first_frame.png --prompt 'Move the cup of water"
         ),
         "{cmd}"
     );

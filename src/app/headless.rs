@@ -134,7 +134,43 @@ impl Script {
     /// Reads a script (JSON).
     pub fn load(path: &Path) -> Result<Script, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: invalid script: {e}", path.display()))
+        let script: Script = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
+        script
+            .validate()
+            .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
+        Ok(script)
+    }
+
+    /// Checks what a script may ask for: a render size of 64..=8192 per side, a step
+    /// timeout within (0, 3600] s, sweeps of at most 256 steps, screenshot names inside
+    /// the output folder.
+    pub fn validate(&self) -> Result<(), String> {
+        let [w, h] = self.size;
+        if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
+            return Err(format!("size {w}x{h}: each side must be within 64..=8192"));
+        }
+        if !self.timeout_s.is_finite() || self.timeout_s <= 0.0 || self.timeout_s > 3600.0 {
+            return Err(format!(
+                "timeout_s {}: must be within (0, 3600] seconds",
+                self.timeout_s
+            ));
+        }
+        for (i, step) in self.steps.iter().enumerate() {
+            match step {
+                Step::Sweep {
+                    steps, start, stop, ..
+                } if *steps == 0 || *steps > 256 || !start.is_finite() || !stop.is_finite() => {
+                    return Err(format!(
+                        "step {i}: sweep needs 1..=256 steps and finite start/stop"
+                    ));
+                }
+                Step::Screenshot(name) => crate::paths::check_relative(name)
+                    .map_err(|e| format!("step {i}: screenshot {e}"))?,
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 
@@ -183,6 +219,7 @@ pub fn run_headless(
     script: Script,
     out: PathBuf,
 ) -> Result<(), String> {
+    script.validate()?;
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let size = UVec2::new(script.size[0].max(64), script.size[1].max(64));
     let mut script = script;
@@ -293,7 +330,7 @@ fn run_script(
         fail(runner, &mut exit, format!("scene failed to load: {why}"));
         return;
     }
-    let timeout = Duration::from_secs_f32(runner.script.timeout_s.max(1.0));
+    let timeout = Duration::from_secs_f32(runner.script.timeout_s.clamp(1.0, 3600.0));
     if runner.started.elapsed() > timeout {
         let step = runner.script.steps.get(runner.step).cloned();
         fail(
@@ -606,4 +643,27 @@ fn save_shot(
     .map_err(|e| format!("{}: {e}", json.display()))?;
     println!("screenshot {}", png.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod script_tests {
+    use super::*;
+
+    fn script(json: &str) -> Result<(), String> {
+        let s: Script = serde_json::from_str(json).map_err(|e| e.to_string())?;
+        s.validate()
+    }
+
+    #[test]
+    fn hostile_scripts_are_refused() {
+        assert!(script(r#"{"steps": []}"#).is_ok());
+        assert!(script(r#"{"timeout_s": 1e20, "steps": []}"#).is_err());
+        assert!(script(r#"{"timeout_s": -1, "steps": []}"#).is_err());
+        assert!(script(r#"{"size": [100000, 100000], "steps": []}"#).is_err());
+        let sweep = r#"{"steps": [{"sweep": {"name": "safe", "start": 0, "stop": 3, "steps": 100000000}}]}"#;
+        assert!(script(sweep).is_err());
+        assert!(script(r#"{"steps": [{"screenshot": "../../x"}]}"#).is_err());
+        assert!(script(r#"{"steps": [{"screenshot": "/tmp/x"}]}"#).is_err());
+        assert!(script(r#"{"steps": [{"screenshot": "shot"}]}"#).is_ok());
+    }
 }

@@ -166,7 +166,10 @@ impl Bench {
                             let dir = self.out.join("rerun");
                             std::fs::create_dir_all(&dir)?;
                             optiworld::export::rerun_log::write_recording(
-                                &dir.join(format!("{}.rrd", scene.name)),
+                                &dir.join(format!(
+                                    "{}.rrd",
+                                    optiworld::paths::file_stem(&scene.name)
+                                )),
                                 &scene,
                                 Some(&p),
                                 None,
@@ -241,7 +244,7 @@ impl Bench {
 
     fn run_timing(&self, scenes: &[PathBuf]) -> anyhow::Result<()> {
         let mut md = String::from(
-            "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 |\n|---|---|---|---|---|---|---|\n",
+            "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 |\n|---|---|---|---|---|---|---|---|---|\n",
         );
         let mut per_scene = String::from(
             "\n| resolution | scene | voxels | A* expansions | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 |\n|---|---|---|---|---|---|---|---|---|\n",
@@ -249,6 +252,8 @@ impl Bench {
         let bar = indicatif::ProgressBar::new((scenes.len() * self.resolutions.len()) as u64);
         for &res in &self.resolutions {
             let mut builds = Vec::new();
+            let mut filters = Vec::new();
+            let mut rebuilds = Vec::new();
             let mut replans = Vec::new();
             let mut seeds = Vec::new();
             let mut refines = Vec::new();
@@ -269,6 +274,28 @@ impl Bench {
                     )?;
                     builds.push(t.elapsed().as_secs_f64() * 1e3);
                     voxels = voxels.max(w.grid.len());
+                    // The object-independent filtering (once per scene and setting) and
+                    // a rebuild that reuses it (a goal click or a hazard stroke).
+                    let t = Instant::now();
+                    let g = optiworld::scene::point_filter::filter_scene_geometry(
+                        &scene.points,
+                        &scene.valid,
+                        scene.width,
+                        scene.height,
+                        &ann.filters,
+                    );
+                    filters.push(t.elapsed().as_secs_f64() * 1e3);
+                    let t = Instant::now();
+                    optiworld::WorldState::build_with(
+                        &scene,
+                        &ann,
+                        &optiworld::WorldConfig {
+                            resolution: res,
+                            ..Default::default()
+                        },
+                        Some(&g),
+                    )?;
+                    rebuilds.push(t.elapsed().as_secs_f64() * 1e3);
                 }
                 let mut planner = Planner::new();
                 let mut req = PlanRequest::new(ann.clone());
@@ -317,12 +344,14 @@ impl Bench {
             };
             writeln!(
                 md,
-                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
                 q(&mut builds, 0.5),
                 q(&mut replans, 0.5),
                 q(&mut replans, 0.95),
                 q(&mut seeds, 0.5),
-                q(&mut refines, 0.5)
+                q(&mut refines, 0.5),
+                q(&mut filters, 0.5),
+                q(&mut rebuilds, 0.5)
             )?;
         }
         bar.finish_and_clear();

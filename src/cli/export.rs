@@ -98,7 +98,7 @@ impl Das {
             r.encode_ms
         );
         println!(
-            "run DaS with: (cd {} && $(cat das_command.txt))",
+            "run DaS with: (cd {} && sh das_command.txt)",
             r.dir.display()
         );
         Ok(())

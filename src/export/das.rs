@@ -264,6 +264,23 @@ pub struct DasExport {
     pub encode_ms: f64,
 }
 
+/// A prompt as one line: control characters (a `\r` would shift every later line of a
+/// dataset's `prompt.txt`) become spaces, runs of white space one space.
+pub fn one_line(text: &str) -> String {
+    text.chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect::<String>()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `text` as one POSIX shell word: single-quoted, with `'` written as `'\''`, so no
+/// `$`, backtick or quote in a prompt is ever interpreted by the shell.
+pub fn shell_quote(text: &str) -> String {
+    format!("'{}'", text.replace('\'', "'\\''"))
+}
+
 fn write_text(path: &Path, text: &str) -> Result<(), SceneError> {
     crate::scene::annotation::write_atomic(path, text.as_bytes())
 }
@@ -314,14 +331,14 @@ pub fn export_das(
         .prompt
         .clone()
         .unwrap_or_else(|| scene.annotation.instruction.clone());
-    let prompt = prompt.replace('\n', " ");
+    let prompt = one_line(&prompt);
     write_text(&dir.join("prompt.txt"), &format!("{prompt}\n"))?;
     let motions = serde_json::to_string(&object_motions(&shifts)).unwrap_or_default();
     write_text(&dir.join("object_motions.json"), &motions)?;
     plan.save(&dir.join("plan.json"))?;
-    let quoted = prompt.replace('\\', "\\\\").replace('"', "\\\"");
     let command = format!(
-        "python demo.py --input_path first_frame.png --prompt \"{quoted}\" --tracking_path tracking.mp4 --checkpoint_path EXCAI/Diffusion-As-Shader --output_dir outputs\n"
+        "python demo.py --input_path first_frame.png --prompt {} --tracking_path tracking.mp4 --checkpoint_path EXCAI/Diffusion-As-Shader --output_dir outputs\n",
+        shell_quote(&prompt)
     );
     write_text(&dir.join("das_command.txt"), &command)?;
     Ok(DasExport {

@@ -83,7 +83,7 @@ impl DatasetWriter {
             &frames,
         )
         .map_err(|e| SceneError::format(&vid, e.to_string()))?;
-        let prompt = prompt.replace('\n', " ");
+        let prompt = super::das::one_line(prompt);
         self.prompts.push(prompt.clone());
         self.images.push(image.clone());
         self.trackings.push(tracking.clone());

@@ -43,6 +43,43 @@ const DIGITS: [[u8; 5]; 10] = [
     [0b111, 0b101, 0b111, 0b001, 0b111],
 ];
 
+/// The part of segment `a`–`b` inside the box `[lo, hi]` (Liang–Barsky), if any.
+fn clip_segment(
+    a: (f32, f32),
+    b: (f32, f32),
+    lo: (f32, f32),
+    hi: (f32, f32),
+) -> Option<((f32, f32), (f32, f32))> {
+    if ![a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0f32, 1f32);
+    for (p, q) in [
+        (-dx, a.0 - lo.0),
+        (dx, hi.0 - a.0),
+        (-dy, a.1 - lo.1),
+        (dy, hi.1 - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then_some((
+        (a.0 + t0 * dx, a.1 + t0 * dy),
+        (a.0 + t1 * dx, a.1 + t1 * dy),
+    ))
+}
+
 fn disc(img: &mut image::RgbImage, x: f32, y: f32, r: f32, c: [u8; 3]) {
     let (w, h) = (img.width() as i32, img.height() as i32);
     let ri = r.ceil() as i32;
@@ -99,8 +136,17 @@ pub fn render_overview(scene: &Scene, plans: &[&Plan], scale: u32) -> image::Rgb
             .iter()
             .filter_map(|p| k.project(&vec3(*p)))
             .collect();
+        let margin = 2.0 * scale as f32;
+        let (lo, hi) = (
+            (-margin, -margin),
+            (w as f32 + margin, img.height() as f32 + margin),
+        );
         for seg in pts.windows(2) {
-            let (a, b) = (seg[0], seg[1]);
+            // Only the visible part: a point projected far away (near the camera plane)
+            // would otherwise be stepped to pixel by pixel.
+            let Some((a, b)) = clip_segment(seg[0], seg[1], lo, hi) else {
+                continue;
+            };
             let n = ((b.0 - a.0).hypot(b.1 - a.1).ceil() as usize).max(1);
             for s in 0..=n {
                 let t = s as f32 / n as f32;
@@ -139,4 +185,22 @@ pub fn render_overview(scene: &Scene, plans: &[&Plan], scale: u32) -> image::Rgb
         number(&mut img, 4 + 6 * s, y + s / 2, i, s, [255, 255, 255]);
     }
     img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn far_segments_are_clipped_to_the_image() {
+        let (lo, hi) = ((0.0, 0.0), (100.0, 50.0));
+        let c = clip_segment((-1e19, 25.0), (1e19, 25.0), lo, hi).expect("crosses");
+        assert!(c.0.0.abs() < 1e3 && (c.1.0 - 100.0).abs() < 1e3, "{c:?}");
+        assert!(clip_segment((-10.0, -10.0), (-5.0, 200.0), lo, hi).is_none());
+        assert!(clip_segment((f32::NAN, 0.0), (1.0, 1.0), lo, hi).is_none());
+        assert_eq!(
+            clip_segment((10.0, 10.0), (20.0, 20.0), lo, hi),
+            Some(((10.0, 10.0), (20.0, 20.0)))
+        );
+    }
 }

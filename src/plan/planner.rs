@@ -14,6 +14,7 @@ use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
 use super::weights::Weights;
 use crate::math::Vec3;
+use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
 use crate::world::world_state::Blocker;
 use crate::world::{CostField, WorldConfig, WorldError, WorldState};
@@ -187,6 +188,39 @@ impl WorldKey {
     }
 }
 
+/// Which point map a cache belongs to: its folder, size and a sample of its points
+/// (cheap, and a reloaded or edited map of the same folder differs in the sample).
+#[derive(Clone, Debug, PartialEq)]
+struct SceneFingerprint {
+    dir: std::path::PathBuf,
+    size: (usize, usize),
+    sample: Vec<u32>,
+}
+
+impl SceneFingerprint {
+    fn of(scene: &Scene) -> Self {
+        let n = scene.points.len();
+        let step = (n / 257).max(1);
+        let sample = (0..n)
+            .step_by(step)
+            .flat_map(|i| {
+                let p = scene.points[i];
+                [
+                    p[0].to_bits()
+                        ^ p[1].to_bits().rotate_left(11)
+                        ^ p[2].to_bits().rotate_left(22),
+                    scene.valid[i] as u32,
+                ]
+            })
+            .collect();
+        Self {
+            dir: scene.dir.clone(),
+            size: (scene.width, scene.height),
+            sample,
+        }
+    }
+}
+
 /// The planner with its caches (world and search buffers).
 #[derive(Default)]
 pub struct Planner {
@@ -196,6 +230,9 @@ pub struct Planner {
     field: Option<Arc<CostField>>,
     /// The object's hull for the metrics (depends on the world only).
     body: Option<metrics::Body>,
+    /// The object-independent point-map filtering of the last scene, with its scene's
+    /// fingerprint: reused by every world rebuild of that scene (goal click, paint).
+    geometry: Option<(SceneFingerprint, Arc<GeometryFilter>)>,
     astar: Option<AStar>,
 }
 
@@ -232,7 +269,28 @@ impl Planner {
             return Ok((w.clone(), 0.0));
         }
         let t = Instant::now();
-        let w = Arc::new(WorldState::build(scene, &req.annotation, &key.config)?);
+        let print = SceneFingerprint::of(scene);
+        let filters = &req.annotation.filters;
+        let geometry = match &self.geometry {
+            Some((p, g)) if *p == print && g.settings == filters.geometry_part() => g.clone(),
+            _ => {
+                let g = Arc::new(filter_scene_geometry(
+                    &scene.points,
+                    &scene.valid,
+                    scene.width,
+                    scene.height,
+                    filters,
+                ));
+                self.geometry = Some((print, g.clone()));
+                g
+            }
+        };
+        let w = Arc::new(WorldState::build_with(
+            scene,
+            &req.annotation,
+            &key.config,
+            Some(&geometry),
+        )?);
         let ms = t.elapsed().as_secs_f64() * 1e3;
         self.world = Some((key, w.clone()));
         self.safety = None;

@@ -151,6 +151,42 @@ impl Weights {
         Ok(())
     }
 
+    /// Upper bound of each parameter (a value above it is a typo or an attack, and can
+    /// overflow the fields), in [`Weights::NAMES`] order.
+    pub const MAX: [f32; 12] = [
+        1.0e4, 1.0e3, 1.0e5, 1.0e5, 1.0e4, 1.0e4, 1.0, 10.0, 1.0, 10.0, 10.0, 512.0,
+    ];
+
+    /// Checks every parameter as [`Weights::set`] would, plus an upper bound: what a
+    /// file may hold. Says which value is wrong and why.
+    pub fn validate(&self) -> Result<(), WeightError> {
+        for (name, max) in Self::NAMES.iter().zip(Self::MAX) {
+            let v = self.get(name).unwrap_or(f32::NAN);
+            let mut probe = Weights::default();
+            probe.set(name, v)?;
+            let too_big = if *name == "m_obs" || *name == "m_haz" {
+                v.abs() > max
+            } else {
+                v > max
+            };
+            if too_big || (*name == "resolution" && self.resolution as f32 != v) {
+                return Err(WeightError::Invalid {
+                    name: name.to_string(),
+                    value: v.to_string(),
+                    why: "out of range (see the table in plan/weights.rs)",
+                });
+            }
+        }
+        if !(8..=512).contains(&self.resolution) {
+            return Err(WeightError::Invalid {
+                name: "resolution".into(),
+                value: self.resolution.to_string(),
+                why: "resolution must be within 8..=512",
+            });
+        }
+        Ok(())
+    }
+
     /// Parses and applies `NAME=VALUE`.
     pub fn set_from_str(&mut self, assignment: &str) -> Result<(), WeightError> {
         let (name, value) = assignment

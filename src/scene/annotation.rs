@@ -12,6 +12,10 @@ use super::labels::Role;
 use super::point_filter::PointFilters;
 use crate::plan::weights::Weights;
 
+/// Largest scene coordinate a goal may have, metres: farther is a corrupt value (and
+/// would make a grid of absurd cells).
+pub const MAX_COORDINATE_M: f32 = 1.0e4;
+
 /// Current annotation file version.
 pub const ANNOTATION_VERSION: u32 = 1;
 
@@ -102,6 +106,8 @@ impl Annotation {
         let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
         let ann: Annotation = serde_json::from_str(&text)
             .map_err(|e| SceneError::format(path, format!("invalid annotation JSON: {e}")))?;
+        ann.validate()
+            .map_err(|why| SceneError::format(path, why))?;
         if ann.version > ANNOTATION_VERSION {
             return Err(SceneError::format(
                 path,
@@ -114,8 +120,48 @@ impl Annotation {
         Ok(ann)
     }
 
+    /// Checks every value a file may hold: weights and filters in range, risks in
+    /// [0, 1], goal points finite and within 10 km. Says which value is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        self.weights
+            .validate()
+            .map_err(|e| format!("weights: {e}"))?;
+        self.filters.validate()?;
+        for (i, g) in self.goals.iter().enumerate() {
+            if let Some(p) = g.point
+                && p.iter()
+                    .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
+            {
+                return Err(format!(
+                    "goal {i}: point {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                ));
+            }
+        }
+        for (id, o) in &self.label_overrides {
+            if let Some(r) = o.risk
+                && !(0.0..=1.0).contains(&r)
+            {
+                return Err(format!(
+                    "label_overrides.{id}: risk {r} must be within [0, 1]"
+                ));
+            }
+        }
+        for (i, s) in self.hazard_strokes.iter().enumerate() {
+            if !(0.0..=1.0).contains(&s.risk) {
+                return Err(format!(
+                    "hazard_strokes[{i}]: risk {} must be within [0, 1]",
+                    s.risk
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Writes the annotation atomically (temporary file in the same folder, then rename).
+    /// Refuses to write what this build could not read back.
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        self.validate()
+            .map_err(|why| SceneError::format(path, format!("not saved: {why}")))?;
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
         write_atomic(path, text.as_bytes())

@@ -33,6 +33,14 @@ fn read_channels(path: &Path) -> std::result::Result<FloatChannels, SceneError> 
         .ok_or_else(|| SceneError::format(path, "OpenEXR file has no layer"))?;
     let size = header.layer_size;
     check_size(path, size.0, size.1)?;
+    // Every layer, channel and level the reader would decode, as f32 (and as read).
+    let mut declared: u64 = 0;
+    for h in &meta.headers {
+        let px = (h.layer_size.0 as u64).saturating_mul(h.layer_size.1 as u64);
+        let channels = h.channels.list.len() as u64;
+        declared = declared.saturating_add(px.saturating_mul(channels).saturating_mul(8));
+    }
+    super::limits::check_decode(path, declared, "the OpenEXR header's layers")?;
 
     let image = read()
         .no_deep_data()

@@ -151,11 +151,45 @@ impl Manifest {
                 ),
             ));
         }
+        let mut m = m;
         if m.points.is_none() && m.rgbd.is_none() {
-            return Err(SceneError::format(
-                path,
-                "manifest needs `points` or `rgbd`",
-            ));
+            // A manifest beside a MoGe `infer` folder may only add labels: default to
+            // the MoGe files present, as a folder without a manifest does.
+            let dir = path.parent().unwrap_or(Path::new("."));
+            if dir.join("points.exr").is_file() {
+                m.points = Some("points.exr".into());
+                if m.mask.is_none() && dir.join("mask.png").is_file() {
+                    m.mask = Some("mask.png".into());
+                }
+                if m.fov.is_none() && m.intrinsics.is_none() && dir.join("fov.json").is_file() {
+                    m.fov = Some("fov.json".into());
+                }
+            } else {
+                return Err(SceneError::format(
+                    path,
+                    "manifest needs `points` or `rgbd` (and there is no MoGe points.exr beside it)",
+                ));
+            }
+        }
+        if let Some(up) = m.up {
+            let v = up.map(f64::from);
+            let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if !norm.is_finite() || up.iter().any(|c| !c.is_finite()) {
+                return Err(SceneError::format(
+                    path,
+                    format!("`up` {up:?} is not a finite direction"),
+                ));
+            }
+            if norm < 1e-6 {
+                return Err(SceneError::format(
+                    path,
+                    format!(
+                        "`up` {up:?} is zero: give the gravity-up direction, or leave it out to estimate it"
+                    ),
+                ));
+            }
+            // Normalised here (in f64) so that huge components cannot overflow later.
+            m.up = Some(v.map(|c| (c / norm) as f32));
         }
         Ok(m)
     }
@@ -184,7 +218,38 @@ pub fn resolve_in(dir: &Path, manifest_path: &Path, entry: &str) -> Result<PathB
             entry: entry.to_string(),
         });
     }
-    Ok(dir.join(rel))
+    let path = dir.join(rel);
+    confine(dir, &path)?;
+    Ok(path)
+}
+
+/// Checks that `path`, if it exists, is a regular file inside `dir` once symbolic links
+/// are resolved: a link out of the scene folder is refused (it would be read and
+/// exported), and so are FIFOs, devices and folders (reading them hangs or never ends).
+pub fn confine(dir: &Path, path: &Path) -> Result<(), SceneError> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        // Absent (an annotation not saved yet): the reader reports it if it needs it.
+        return Ok(());
+    };
+    let real = std::fs::canonicalize(path).map_err(|e| SceneError::io(path, e))?;
+    let root = std::fs::canonicalize(dir).map_err(|e| SceneError::io(dir, e))?;
+    if !real.starts_with(&root) {
+        return Err(SceneError::format(
+            path,
+            format!(
+                "resolves to {} outside the scene folder {} (a symbolic link?): copy the file into the folder",
+                real.display(),
+                root.display()
+            ),
+        ));
+    }
+    if !meta.is_file() {
+        return Err(SceneError::format(
+            path,
+            "not a regular file (a folder, FIFO or device): scene files must be plain files",
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

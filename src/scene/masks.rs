@@ -128,6 +128,8 @@ pub fn read_npy_masks(path: &Path, width: usize, height: usize) -> Result<LabelM
     let npy = npyz::NpyFile::new(&bytes[..])
         .map_err(|e| SceneError::format(path, format!("not a NPY file: {e}")))?;
     let shape: Vec<u64> = npy.shape().to_vec();
+    let declared = shape.iter().fold(8u64, |acc, &d| acc.saturating_mul(d));
+    super::limits::check_decode(path, declared, &format!("masks of shape {shape:?}"))?;
     let (n, h, w) = match shape.as_slice() {
         [n, h, w] => (*n, *h, *w),
         [n, 1, h, w] => (*n, *h, *w),

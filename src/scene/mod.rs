@@ -9,6 +9,7 @@ pub mod exr_io;
 pub mod gravity;
 pub mod intrinsics;
 pub mod labels;
+pub mod limits;
 pub mod manifest;
 pub mod masks;
 pub mod moge;
@@ -71,6 +72,7 @@ impl Scene {
             ));
         }
         let manifest_path = dir.join(manifest::MANIFEST_FILE);
+        manifest::confine(dir, &manifest_path)?;
         let manifest = if manifest_path.is_file() {
             Manifest::load(&manifest_path)?
         } else if dir.join("points.exr").is_file() {
@@ -191,11 +193,14 @@ impl Scene {
         }
 
         let extra_points = match &manifest.point_cloud {
-            Some(entry) => ply::read_ply(&resolve(entry)?)?
-                .points
-                .into_iter()
-                .filter(is_finite3)
-                .collect(),
+            Some(entry) => {
+                let pts: Vec<[f32; 3]> = ply::read_ply(&resolve(entry)?)?
+                    .points
+                    .into_iter()
+                    .filter(is_finite3)
+                    .collect();
+                to_camera_axes(pts)
+            }
             None => Vec::new(),
         };
 
@@ -314,6 +319,18 @@ impl Scene {
         let i = y * self.width + x;
         self.valid[i].then(|| vec3(self.points[i]))
     }
+}
+
+/// Extra points in the scene's OpenCV axes (x right, y down, z forward). MoGe's
+/// `pointcloud.ply` is written in OpenGL axes (x right, y up, z back): a cloud whose
+/// points lie mostly behind the camera (z < 0) is that, and is turned into OpenCV axes
+/// (y and z negated) so it lines up with `points.exr`.
+pub fn to_camera_axes(points: Vec<[f32; 3]>) -> Vec<[f32; 3]> {
+    let behind = points.iter().filter(|p| p[2] < 0.0).count();
+    if points.is_empty() || 2 * behind <= points.len() {
+        return points;
+    }
+    points.into_iter().map(|[x, y, z]| [x, -y, -z]).collect()
 }
 
 fn read_rgb(path: &Path) -> Result<image::RgbImage, SceneError> {

@@ -43,6 +43,26 @@ pub fn read_ply(path: &Path) -> Result<PointCloud, SceneError> {
     let header = parser
         .read_header(&mut reader)
         .map_err(|e| SceneError::format(path, format!("invalid PLY header: {e}")))?;
+    // Each element row takes at least one byte in any encoding: a header declaring more
+    // rows than the file has bytes is refused before the reader allocates them.
+    let file_len = std::fs::metadata(path).map_or(0, |m| m.len());
+    for (name, e) in &header.elements {
+        if e.count as u64 > file_len {
+            return Err(SceneError::format(
+                path,
+                format!(
+                    "element `{name}` declares {} rows but the file has only {file_len} bytes",
+                    e.count
+                ),
+            ));
+        }
+        let row = (e.properties.len().max(1) as u64).saturating_mul(16);
+        super::limits::check_decode(
+            path,
+            (e.count as u64).saturating_mul(row),
+            "the PLY elements",
+        )?;
+    }
     let vertex_def = header
         .elements
         .get("vertex")

@@ -10,7 +10,7 @@
 //! The steps, each with its parameter in [`PointFilters`] (part of the annotation):
 //!
 //! 1. **Local support** (`outliers`): a point needs at least `min_support` other valid
-//!    points in its `(2·window_px+1)²` image window whose depth is within `depth_tol`
+//!    points in its `(2·window_px+1)²` image window (3×3) whose depth is within `depth_tol`
 //!    (relative) of its own. Isolated outliers have none; a surface, a cable or an
 //!    edge-on laptop screen one pixel wide has neighbours along itself.
 //! 2. **Occlusion edges** (`occlusion_edges`): MoGe's `depth_occlusion_edge_numpy`
@@ -40,6 +40,8 @@
 //! Step 5, growing eroded hazard masks, works on roles and lives with them
 //! ([`crate::world::roles::grow_hazards`]); its parameter is `hazard_grow_px`.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the point-map filters; defaults are on. Changing one rebuilds the world.
@@ -47,8 +49,8 @@ use serde::{Deserialize, Serialize};
 /// | name | default | unit | what |
 /// |---|---|---|---|
 /// | `outliers` | true | – | drop points without local depth support |
-/// | `window_px` | 2 | px | half-size of the support and edge windows |
-/// | `min_support` | 2 | points | neighbours needed within `depth_tol` |
+/// | `window_px` | 1 | px | half-size of the support window (3×3) |
+/// | `min_support` | 1 | points | neighbours needed within `depth_tol` |
 /// | `depth_tol` | 0.02 | relative | depth agreement of neighbours / the near surface |
 /// | `occlusion_edges` | true | – | drop flying pixels at occlusion edges |
 /// | `edge_tol` | 0.02 | relative | disparity jump that makes an edge |
@@ -81,8 +83,8 @@ impl Default for PointFilters {
     fn default() -> Self {
         Self {
             outliers: true,
-            window_px: 2,
-            min_support: 2,
+            window_px: 1,
+            min_support: 1,
             depth_tol: 0.02,
             occlusion_edges: true,
             edge_tol: 0.02,
@@ -202,8 +204,8 @@ impl PointStatus {
 pub struct FilteredPoints {
     pub status: Vec<PointStatus>,
     /// The point map after depth smoothing (kept pixels moved along their rays; the
-    /// others as given), scene frame.
-    pub points: Vec<[f32; 3]>,
+    /// others as given), scene frame; shared with the [`GeometryFilter`] it came from.
+    pub points: Arc<Vec<[f32; 3]>>,
     /// Erosion actually used for the object body, pixels.
     pub object_erode_px: u32,
 }
@@ -272,12 +274,11 @@ pub fn filter_geometry(
                     return true;
                 }
                 let (x0, x1, y0, y1) = window(i);
+                let (lo, hi) = (zi * (1.0 - tol), zi * (1.0 + tol));
                 let mut count = 0u32;
                 for y in y0..=y1 {
                     for &zj in &z[y * width + x0..=y * width + x1] {
-                        if zj > 0.0 && (zj - zi).abs() <= tol * zi {
-                            count += 1;
-                        }
+                        count += (zj >= lo && zj <= hi) as u32;
                     }
                 }
                 // The pixel itself is counted once above.
@@ -397,6 +398,73 @@ pub fn filter_object(
     erode_px
 }
 
+/// The object-independent steps (1, 2 and 4) of one point map: computed once per scene
+/// and setting, reused across object, goal, paint and λ edits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeometryFilter {
+    /// The settings' geometry part it was computed with ([`PointFilters::geometry_part`]).
+    pub settings: PointFilters,
+    pub status: Vec<PointStatus>,
+    pub points: Arc<Vec<[f32; 3]>>,
+}
+
+impl PointFilters {
+    /// The settings with the object-only ones zeroed: equal for two settings exactly
+    /// when their [`GeometryFilter`]s are equal.
+    pub fn geometry_part(&self) -> PointFilters {
+        PointFilters {
+            object_erode_px: 0,
+            object_band_px: 0,
+            object_depth_mads: 0.0,
+            hazard_grow_px: 0,
+            repair_radius_m: 0.0,
+            // The object step reads these two.
+            edge_thickness_px: self.edge_thickness_px,
+            depth_tol: self.depth_tol,
+            ..*self
+        }
+    }
+}
+
+/// Steps 1, 2 and 4 over a `width`×`height` point map.
+pub fn filter_scene_geometry(
+    points: &[[f32; 3]],
+    valid: &[bool],
+    width: usize,
+    height: usize,
+    settings: &PointFilters,
+) -> GeometryFilter {
+    let status = filter_geometry(points, valid, width, height, settings);
+    let smoothed = smooth_depth(points, &status, width, height, settings);
+    GeometryFilter {
+        settings: settings.geometry_part(),
+        status,
+        points: Arc::new(smoothed),
+    }
+}
+
+/// Adds step 3 for `object` to a geometry filter of the same point map.
+pub fn filter_object_with(
+    geometry: &GeometryFilter,
+    points: &[[f32; 3]],
+    label_map: &[u16],
+    width: usize,
+    height: usize,
+    object: Option<u16>,
+    settings: &PointFilters,
+) -> FilteredPoints {
+    let mut status = geometry.status.clone();
+    let object_erode_px = match object {
+        Some(id) => filter_object(&mut status, points, label_map, width, height, id, settings),
+        None => 0,
+    };
+    FilteredPoints {
+        status,
+        points: geometry.points.clone(),
+        object_erode_px,
+    }
+}
+
 /// All steps for a scene's point map; `object` adds step 3.
 pub fn filter_points(
     points: &[[f32; 3]],
@@ -407,17 +475,10 @@ pub fn filter_points(
     object: Option<u16>,
     settings: &PointFilters,
 ) -> FilteredPoints {
-    let mut status = filter_geometry(points, valid, width, height, settings);
-    let object_erode_px = match object {
-        Some(id) => filter_object(&mut status, points, label_map, width, height, id, settings),
-        None => 0,
-    };
-    let points = smooth_depth(points, &status, width, height, settings);
-    FilteredPoints {
-        status,
-        points,
-        object_erode_px,
-    }
+    let geometry = filter_scene_geometry(points, valid, width, height, settings);
+    filter_object_with(
+        &geometry, points, label_map, width, height, object, settings,
+    )
 }
 
 /// Step 4: edge-preserving depth smoothing of the kept points (see the module docs).
@@ -442,28 +503,45 @@ pub fn smooth_depth(
             }
         })
         .collect();
-    let mut out = points.to_vec();
-    for y in 0..height {
-        let y0 = (y as i64 - r).max(0) as usize;
-        let y1 = (y as i64 + r).min(height as i64 - 1) as usize;
-        for x in 0..width {
-            let i = y * width + x;
-            let zi = z[i];
-            if zi <= 0.0 {
-                continue;
-            }
-            let x0 = (x as i64 - r).max(0) as usize;
-            let x1 = (x as i64 + r).min(width as i64 - 1) as usize;
-            let (mut s, mut c) = (0f32, 0f32);
-            for yy in y0..=y1 {
-                for &zj in &z[yy * width + x0..=yy * width + x1] {
-                    if zj > 0.0 && (zj - zi).abs() <= tol * zi {
-                        s += 1.0 / zj;
-                        c += 1.0;
+    let disp: Vec<f32> = z
+        .iter()
+        .map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 })
+        .collect();
+    // Separable: a gated mean of disparity along rows, then of those means along
+    // columns, both gated by the original depth (exact on planes like the 2D window,
+    // 2r+1 taps a pass instead of (2r+1)²).
+    let r = r as usize;
+    let gated_mean =
+        |values: &[f32], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
+            let mut out = vec![0f32; values.len()];
+            for line in 0..lines {
+                for k in 0..len {
+                    let i = at(line, k);
+                    let zi = z[i];
+                    if zi <= 0.0 {
+                        continue;
                     }
+                    let (lo, hi) = (zi * (1.0 - tol), zi * (1.0 + tol));
+                    let (mut s, mut c) = (0f32, 0f32);
+                    for kk in k.saturating_sub(r)..=(k + r).min(len - 1) {
+                        let j = at(line, kk);
+                        let zj = z[j];
+                        if zj >= lo && zj <= hi {
+                            s += values[j];
+                            c += 1.0;
+                        }
+                    }
+                    out[i] = s / c;
                 }
             }
-            let k = (c / s) / zi;
+            out
+        };
+    let rows = gated_mean(&disp, width, height, &|y, x| y * width + x);
+    let both = gated_mean(&rows, height, width, &|x, y| y * width + x);
+    let mut out = points.to_vec();
+    for i in 0..points.len() {
+        if z[i] > 0.0 && both[i] > 0.0 {
+            let k = (1.0 / both[i]) / z[i];
             out[i] = points[i].map(|v| v * k);
         }
     }

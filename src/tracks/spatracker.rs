@@ -66,6 +66,13 @@ fn read_f32(
     };
     let shape = npy.shape().to_vec();
     let dtype = npy.dtype();
+    // What the header declares, as f64, against the decode budget before inflating.
+    let declared = shape.iter().fold(8u64, |acc, &d| acc.saturating_mul(d));
+    crate::scene::limits::check_decode(path, declared, &format!("`{key}` of shape {shape:?}"))
+        .map_err(|e| TrackError::Io {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
     let data = match npy.into_vec::<f32>() {
         Ok(v) => v,
         Err(_) => {

@@ -17,7 +17,9 @@ use super::edt::edt;
 use super::grid::Grid;
 use super::roles::{grow_hazards, resolve_pixel_roles};
 use crate::math::{Vec3, vec3};
-use crate::scene::point_filter::{FilteredPoints, filter_points};
+use crate::scene::point_filter::{
+    FilteredPoints, GeometryFilter, filter_object_with, filter_points, filter_scene_geometry,
+};
 use crate::scene::{Annotation, Goal, PointStatus, Role, Scene};
 
 /// Parameters of the world build (not λ weights: changing these rebuilds the world).
@@ -198,12 +200,13 @@ pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -
 pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Vec3, WorldError> {
     if let Some(p) = goal.point {
         let v = vec3(p);
-        if v.iter().all(|c| c.is_finite()) {
+        let limit = crate::scene::annotation::MAX_COORDINATE_M;
+        if v.iter().all(|c| c.is_finite() && c.abs() <= limit) {
             return Ok(v);
         }
         return Err(WorldError::BadGoal {
             index,
-            why: "goal point is not finite".into(),
+            why: format!("goal point {p:?} must be finite and within {limit} m of the camera"),
         });
     }
     let Some([u, v]) = goal.pixel else {
@@ -248,6 +251,17 @@ impl WorldState {
         annotation: &Annotation,
         config: &WorldConfig,
     ) -> Result<WorldState, WorldError> {
+        Self::build_with(scene, annotation, config, None)
+    }
+
+    /// [`WorldState::build`] reusing the object-independent point-map filtering of an
+    /// earlier build of the same scene (used when its settings match).
+    pub fn build_with(
+        scene: &Scene,
+        annotation: &Annotation,
+        config: &WorldConfig,
+        geometry: Option<&GeometryFilter>,
+    ) -> Result<WorldState, WorldError> {
         let t0 = Instant::now();
         let object = annotation.object.ok_or(WorldError::NoObject)?;
         if annotation.goals.is_empty() {
@@ -256,9 +270,23 @@ impl WorldState {
         let rot = Grid::frame_for_up(&scene.up);
         let filters = &annotation.filters;
         let t_filter = Instant::now();
-        let filtered = filter_points(
+        let fresh;
+        let geometry = match geometry {
+            Some(g) if g.settings == filters.geometry_part() => g,
+            _ => {
+                fresh = filter_scene_geometry(
+                    &scene.points,
+                    &scene.valid,
+                    scene.width,
+                    scene.height,
+                    filters,
+                );
+                &fresh
+            }
+        };
+        let filtered = filter_object_with(
+            geometry,
             &scene.points,
-            &scene.valid,
             &scene.label_map,
             scene.width,
             scene.height,

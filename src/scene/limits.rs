@@ -1,0 +1,38 @@
+//! One memory budget for every decoder, checked against what a file *declares* before
+//! anything is allocated: a 5 KB EXR header can declare 256 channels of 16384², a
+//! 160-byte PLY a quintillion elements, an NPZ entry a gigabyte behind a few bytes of
+//! deflate. Default 2 GiB; `OPTIWORLD_MAX_DECODE_BYTES` sets another (bytes).
+
+use std::path::Path;
+
+use super::SceneError;
+
+/// The default budget: 2 GiB.
+pub const DEFAULT_DECODE_BUDGET: u64 = 2 << 30;
+
+/// The budget in force (the environment variable, else the default).
+pub fn decode_budget() -> u64 {
+    std::env::var("OPTIWORLD_MAX_DECODE_BYTES")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .filter(|&v| v > 0)
+        .unwrap_or(DEFAULT_DECODE_BUDGET)
+}
+
+/// Refuses a decode of `bytes` (what the file declares, computed without overflow by
+/// the caller or saturated) above the budget, naming the file and what was declared.
+pub fn check_decode(path: &Path, bytes: u64, what: &str) -> Result<(), SceneError> {
+    let budget = decode_budget();
+    if bytes > budget {
+        return Err(SceneError::format(
+            path,
+            format!(
+                "{what} would need {} MiB, above the decode budget of {} MiB \
+                 (OPTIWORLD_MAX_DECODE_BYTES raises it)",
+                bytes / (1 << 20),
+                budget / (1 << 20)
+            ),
+        ));
+    }
+    Ok(())
+}
