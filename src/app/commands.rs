@@ -69,6 +69,19 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
     let Some(path) = session.paths.get(index).cloned() else {
         return;
     };
+    // Unsaved edits of the scene being left are kept in its autosave (recovered when it
+    // is opened again), never dropped.
+    let mut kept = None;
+    if edit.dirty
+        && let Some(scene) = &session.scene
+    {
+        let auto = autosave_path(&scene.annotation_path);
+        if let Ok(text) = serde_json::to_string_pretty(&edit.annotation)
+            && crate::scene::annotation::write_atomic(&auto, text.as_bytes()).is_ok()
+        {
+            kept = Some(auto);
+        }
+    }
     session.current = index;
     session.generation += 1;
     *plan = PlanState::default();
@@ -79,18 +92,38 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
     match Scene::load(&path) {
         Ok(scene) => {
             let mut annotation = scene.annotation.clone();
-            // Crash recovery: a newer autosave beside the annotation wins, and says so.
+            // Crash recovery: an autosave *newer* than the annotation file is recovered,
+            // and says so; an older one (the file was saved since) is left alone, and
+            // says that too.
             let auto = autosave_path(&scene.annotation_path);
+            let newer = autosave_is_newer(&auto, &scene.annotation_path);
+            edit.message = format!("opened {}", path.display());
             if edit.autosave
                 && let Ok(text) = std::fs::read_to_string(&auto)
                 && let Ok(recovered) = serde_json::from_str::<Annotation>(&text)
+                && recovered.validate().is_ok()
                 && recovered != annotation
             {
-                annotation = recovered;
-                edit.dirty = true;
-                edit.message = format!("recovered unsaved edits from {}", auto.display());
-            } else {
-                edit.message = format!("opened {}", path.display());
+                if newer {
+                    annotation = recovered;
+                    edit.dirty = true;
+                    edit.message = format!(
+                        "recovered unsaved edits from {} (save to keep them, undo history starts here)",
+                        auto.display()
+                    );
+                } else {
+                    edit.message = format!(
+                        "opened {}; an older autosave {} was not applied (the annotation was saved after it)",
+                        path.display(),
+                        auto.display()
+                    );
+                }
+            }
+            if let Some(k) = &kept {
+                edit.message += &format!(
+                    "; unsaved edits of the previous scene kept in {}",
+                    k.display()
+                );
             }
             edit.annotation = annotation;
             session.scene = Some(Arc::new(scene));
@@ -101,6 +134,17 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
             session.load_error = Some(e.to_string());
             edit.message = format!("cannot open scene: {e}");
         }
+    }
+}
+
+/// Whether the autosave exists and was written after the annotation file (or the file
+/// does not exist).
+pub fn autosave_is_newer(auto: &std::path::Path, annotation: &std::path::Path) -> bool {
+    let modified = |p: &std::path::Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    match (modified(auto), modified(annotation)) {
+        (Some(a), Some(f)) => a > f,
+        (Some(_), None) => true,
+        _ => false,
     }
 }
 
@@ -362,5 +406,73 @@ pub fn autosave(time: Res<Time>, session: Res<Session>, mut edit: ResMut<Edit>) 
         if let Ok(text) = serde_json::to_string_pretty(&edit.annotation) {
             let _ = crate::scene::annotation::write_atomic(&path, text.as_bytes());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn teaser_copy(root: &std::path::Path, name: &str) -> PathBuf {
+        let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/teaser");
+        let dst = root.join(name);
+        std::fs::create_dir_all(&dst).expect("mkdir");
+        for e in std::fs::read_dir(&src).expect("read_dir").flatten() {
+            std::fs::copy(e.path(), dst.join(e.file_name())).expect("copy");
+        }
+        dst
+    }
+
+    fn session(paths: Vec<PathBuf>) -> (Session, Edit, PlanState) {
+        let session = Session {
+            paths,
+            current: 0,
+            scene: None,
+            load_error: None,
+            generation: 0,
+        };
+        let edit = Edit {
+            autosave: true,
+            ..Default::default()
+        };
+        (session, edit, PlanState::default())
+    }
+
+    /// An autosave older than the annotation file is not applied; a newer one is; the
+    /// unsaved edits of a scene being left are kept in its autosave.
+    #[test]
+    fn autosaves_recover_only_newer_work_and_scene_switches_keep_edits() {
+        let dir = crate::scratch::tempdir().expect("tmp");
+        let a = teaser_copy(dir.path(), "a");
+        let b = teaser_copy(dir.path(), "b");
+        let ann_path = a.join("annotation.json");
+        let auto = autosave_path(&ann_path);
+        let mut stale = Annotation::load(&ann_path).expect("annotation");
+        stale.instruction = "stale autosave".into();
+        std::fs::write(&auto, serde_json::to_string(&stale).expect("json")).expect("write");
+        // The annotation saved after the autosave.
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let saved = std::fs::read_to_string(&ann_path).expect("read");
+        std::fs::write(&ann_path, saved).expect("touch");
+        let (mut s, mut e, mut p) = session(vec![a.clone(), b.clone()]);
+        open_scene(&mut s, &mut e, &mut p, 0);
+        assert_ne!(e.annotation.instruction, "stale autosave", "{}", e.message);
+        assert!(e.message.contains("older autosave"), "{}", e.message);
+
+        // A newer autosave is recovered.
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        stale.instruction = "newer autosave".into();
+        std::fs::write(&auto, serde_json::to_string(&stale).expect("json")).expect("write");
+        open_scene(&mut s, &mut e, &mut p, 0);
+        assert_eq!(e.annotation.instruction, "newer autosave");
+        assert!(e.dirty);
+
+        // Switching to b keeps a's unsaved edits in a's autosave.
+        e.annotation.instruction = "unsaved edit".into();
+        open_scene(&mut s, &mut e, &mut p, 1);
+        let kept: Annotation =
+            serde_json::from_str(&std::fs::read_to_string(&auto).expect("autosave")).expect("json");
+        assert_eq!(kept.instruction, "unsaved edit");
+        assert!(e.message.contains("kept in"), "{}", e.message);
     }
 }

@@ -371,8 +371,8 @@ fn quit_dialog(
     mut contexts: bevy_egui::EguiContexts,
     mut close: MessageReader<WindowCloseRequested>,
     mut layout: ResMut<UiLayout>,
-    edit: Res<Edit>,
-    mut out: MessageWriter<EditorCommand>,
+    mut edit: ResMut<Edit>,
+    session: Res<Session>,
     mut exit: MessageWriter<AppExit>,
 ) -> Result {
     for _ in close.read() {
@@ -392,11 +392,28 @@ fn quit_dialog(
         .show(ctx, |ui| {
             ui.label("The annotation has unsaved edits.");
             ui.horizontal(|ui| {
+                // Saved here, before the exit is sent: a queued save command would run
+                // after the app has already exited.
                 if ui.button("Save and quit").clicked() {
-                    out.write(EditorCommand::Save);
-                    exit.write(AppExit::Success);
+                    match session.scene.as_ref().map(|s| s.annotation_path.clone()) {
+                        Some(path) => match edit.annotation.save(&path) {
+                            Ok(()) => {
+                                let _ = std::fs::remove_file(commands::autosave_path(&path));
+                                edit.dirty = false;
+                                exit.write(AppExit::Success);
+                            }
+                            Err(e) => edit.message = format!("save failed, not quitting: {e}"),
+                        },
+                        None => {
+                            exit.write(AppExit::Success);
+                        }
+                    }
                 }
+                // Discarded edits must not come back on the next open.
                 if ui.button("Quit without saving").clicked() {
+                    if let Some(s) = &session.scene {
+                        let _ = std::fs::remove_file(commands::autosave_path(&s.annotation_path));
+                    }
                     exit.write(AppExit::Success);
                 }
                 if ui.button("Cancel").clicked() {
