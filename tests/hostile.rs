@@ -209,3 +209,20 @@ fn a_manifest_that_only_adds_labels_defaults_to_the_moge_files() {
     assert!(loaded.valid_count() > 1000);
     assert_eq!(loaded.label(1).map(|l| l.name.as_str()), Some("table"));
 }
+
+/// The decode budget is checked against what the EXR header declares, before decoding.
+#[test]
+fn the_decode_budget_refuses_large_declared_sizes() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"))
+        .args(["inspect", s(&scenes().join("teaser"))])
+        .env("OPTIWORLD_MAX_DECODE_BYTES", "100000")
+        .output()
+        .expect("spawn");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("points.exr") && err.contains("decode budget"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}

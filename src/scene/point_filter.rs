@@ -326,6 +326,54 @@ pub fn filter_object(
     object: u16,
     settings: &PointFilters,
 ) -> u32 {
+    // Work on the object's bounding box plus every window the steps reach: the same
+    // result as on the whole image, at the cost of the object's size.
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, &l) in label_map.iter().enumerate() {
+        if l == object {
+            let (x, y) = (i % width, i / width);
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(y);
+            y1 = y1.max(y);
+        }
+    }
+    if x0 > x1 {
+        return 0;
+    }
+    let m = (settings.object_band_px + settings.edge_thickness_px.max(1) + 1) as usize;
+    let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
+    let (x1, y1) = ((x1 + m).min(width - 1), (y1 + m).min(height - 1));
+    let (sw, sh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let at = |i: usize| (y0 + i / sw) * width + x0 + i % sw;
+    let mut sub_status: Vec<PointStatus> = (0..sw * sh).map(|i| status[at(i)]).collect();
+    let sub_points: Vec<[f32; 3]> = (0..sw * sh).map(|i| points[at(i)]).collect();
+    let sub_labels: Vec<u16> = (0..sw * sh).map(|i| label_map[at(i)]).collect();
+    let erode_px = filter_object_in(
+        &mut sub_status,
+        &sub_points,
+        &sub_labels,
+        sw,
+        sh,
+        object,
+        settings,
+    );
+    for (i, st) in sub_status.into_iter().enumerate() {
+        status[at(i)] = st;
+    }
+    erode_px
+}
+
+/// [`filter_object`] over a whole (cropped) image.
+fn filter_object_in(
+    status: &mut [PointStatus],
+    points: &[[f32; 3]],
+    label_map: &[u16],
+    width: usize,
+    height: usize,
+    object: u16,
+    settings: &PointFilters,
+) -> u32 {
     let n = width * height;
     let mask: Vec<bool> = label_map.iter().map(|&l| l == object).collect();
     let kept_in = |m: &[bool], status: &[PointStatus]| {
@@ -729,6 +777,35 @@ mod tests {
         for x in 0..w {
             assert_eq!(s[10 * w + x], PointStatus::Kept, "cable pixel {x}");
         }
+    }
+
+    /// The cropped object step equals the same step over the whole image.
+    #[test]
+    fn object_step_on_the_crop_equals_the_whole_image() {
+        let (w, h) = (60, 60);
+        let mut pts = wall_with_box(w, h);
+        let labels: Vec<u16> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                // The box's label bleeds 2 px onto the wall on its left.
+                if (18..40).contains(&x) && (20..40).contains(&y) {
+                    2
+                } else {
+                    1
+                }
+            })
+            .collect();
+        pts[25 * w + 30][2] = 1.5;
+        let valid = vec![true; w * h];
+        let f = PointFilters::default();
+        let geometry = filter_geometry(&pts, &valid, w, h, &f);
+        let mut cropped = geometry.clone();
+        let mut whole = geometry.clone();
+        let a = filter_object(&mut cropped, &pts, &labels, w, h, 2, &f);
+        let b = filter_object_in(&mut whole, &pts, &labels, w, h, 2, &f);
+        assert_eq!(a, b);
+        assert_eq!(cropped, whole);
+        assert!(cropped.contains(&PointStatus::ObjectRim));
     }
 
     #[test]
