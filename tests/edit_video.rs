@@ -118,6 +118,9 @@ fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
     };
     options.annotation.weights.resolution = 64;
     let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    // A scene made from tracks saves its annotation beside the tracks file.
+    let scene = optiworld::tracks::edit::scene_from_tracks(&tracks, &mask, "cup of water");
+    assert_eq!(scene.annotation_path.parent(), npz.parent());
     let (s, e) = (r.source_metrics, r.edited_metrics);
     assert!(e.acceleration < s.acceleration, "accel {e:?} vs {s:?}");
     assert!(e.jerk < s.jerk, "jerk {e:?} vs {s:?}");

@@ -135,7 +135,14 @@ pub fn scene_from_tracks(tracks: &Tracks, mask: &[bool], object_name: &str) -> S
         up: crate::scene::gravity::camera_up(),
         up_source: crate::scene::UpSource::CameraFallback,
         extra_points: Vec::new(),
-        annotation_path: std::path::PathBuf::from("annotation.json"),
+        // Beside the tracks file, never the working directory.
+        annotation_path: tracks.path.with_file_name(format!(
+            "{}.annotation.json",
+            tracks
+                .path
+                .file_stem()
+                .map_or("tracks".into(), |s| s.to_string_lossy().into_owned())
+        )),
         annotation: Annotation::default(),
         manifest,
     };
