@@ -60,6 +60,21 @@ fn pick(rng: &mut u64, lo: usize, hi: usize) -> usize {
     lo + (splitmix(rng) as usize) % (hi - lo)
 }
 
+/// A random world of 10 cm voxels with `dims`: field, occupancy with both corners free.
+fn random_world(dims: [usize; 3], seed: u64) -> (Grid, Vec<bool>, CostField) {
+    let grid = Grid {
+        dims,
+        cell: 0.1,
+        origin: Vec3::zeros(),
+        grid_from_scene: optiworld::math::Mat3::identity(),
+    };
+    let (mut occupied, field) = random_field(&grid, seed);
+    occupied[0] = false;
+    let last = grid.len() - 1;
+    occupied[last] = false;
+    (grid, occupied, field)
+}
+
 /// A* with its heuristic, forward and from both ends, finds the same optimal cost as
 /// plain Dijkstra (40 seeded random worlds).
 #[test]
@@ -73,16 +88,7 @@ fn astar_is_optimal() {
         );
         let goal_cells = uniform(&mut rng, 0.4, 2.5);
         let seed = splitmix(&mut rng);
-        let grid = Grid {
-            dims: [nx, ny, nz],
-            cell: 0.1,
-            origin: Vec3::zeros(),
-            grid_from_scene: optiworld::math::Mat3::identity(),
-        };
-        let (mut occupied, field) = random_field(&grid, seed);
-        occupied[0] = false;
-        let last = grid.len() - 1;
-        occupied[last] = false;
+        let (grid, occupied, field) = random_world([nx, ny, nz], seed);
         let region = GoalRegion {
             center: field.goal,
             radius: goal_cells * grid.cell,
@@ -106,13 +112,7 @@ fn astar_is_optimal_when_climbing() {
         let eff = uniform(&mut rng, 0.0, 60.0);
         let up = uniform(&mut rng, 0.0, 300.0);
         let seed = splitmix(&mut rng);
-        let grid = Grid {
-            dims: [nx, ny, nz],
-            cell: 0.1,
-            origin: Vec3::zeros(),
-            grid_from_scene: optiworld::math::Mat3::identity(),
-        };
-        let (mut occupied, mut field) = random_field(&grid, seed);
+        let (grid, occupied, mut field) = random_world([nx, ny, nz], seed);
         let base = grid.center_in_grid([0, 0, 0]).z;
         for i in 0..grid.len() {
             let lift = (grid.center_in_grid(grid.coords(i)).z - base).max(0.0);
@@ -126,9 +126,6 @@ fn astar_is_optimal_when_climbing() {
             potential_weight: eff,
             metric_weight: eff + up,
         };
-        occupied[0] = false;
-        let last = grid.len() - 1;
-        occupied[last] = false;
         let region = GoalRegion {
             center: field.goal,
             radius: 0.05,

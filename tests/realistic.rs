@@ -3,7 +3,6 @@
 
 mod common;
 
-use optiworld::math::vec3;
 use optiworld::scene::{PointFilters, PointStatus, masks, rgbd};
 use optiworld::synth::realism::{Defect, Realism};
 use optiworld::synth::robustness::{self, RobustnessCase};
@@ -205,7 +204,6 @@ fn stray_points_at_the_start_are_repaired_or_named() {
     };
     let text = why.to_string();
     assert!(text.contains("3 points of 'table' around ("), "{text}");
-    let _ = vec3(scene.points[far[0]]);
 }
 
 /// An RGB-D frame with mixed pixels at depth edges, zero-depth holes and noise (16-bit
@@ -225,14 +223,7 @@ fn rgbd_frame_with_mixed_pixels_and_holes_plans() {
         defects: vec![Defect::Flying, Defect::Metric, Defect::Holes, Defect::Masks],
         seed: 4,
     };
-    optiworld::synth::realism::apply(
-        &realism,
-        &mut r.points,
-        &mut r.labels,
-        k.width as usize,
-        k.height as usize,
-        s.object,
-    );
+    realism.apply_to(&mut r, &s);
     let out = dir.path().join("rgbd");
     std::fs::create_dir_all(&out).expect("mkdir");
     r.image.save(out.join("color.png")).expect("png");
@@ -277,24 +268,13 @@ fn rgbd_frame_with_mixed_pixels_and_holes_plans() {
             PlanOutcome::NoPlan(why) => panic!("{}: no plan: {why}", scene.name),
         }
     };
-    let (clean_plan, clean_world) = plan_of(&clean);
+    let (clean_plan, _) = plan_of(&clean);
     let (plan, _) = plan_of(&scene);
     // Judged on the clean geometry, motion applied to the true object.
-    let shift = vec3(clean_plan.start) - vec3(plan.start);
-    let grid = &clean_world.grid;
-    let frames: Vec<_> = plan
-        .frames
-        .iter()
-        .map(|p| grid.to_grid(&(vec3(*p) + shift)))
-        .collect();
-    let body = optiworld::plan::metrics::Body::new(&clean_world);
-    let m = optiworld::plan::metrics::evaluate(
-        &clean_world,
-        &body,
-        &frames,
-        &grid.to_grid(&vec3(clean_plan.goal)),
-    );
+    let judge = robustness::Judge::new(&clean, &clean_plan).expect("judge");
+    let m = judge.metrics(&plan);
+    let clean_m = judge.metrics(&clean_plan);
     assert!(m.success() && !m.violation, "{m:?} notes {:?}", plan.notes);
-    let ratio = m.path_length / clean_plan.metrics.path_length;
+    let ratio = m.path_length / clean_m.path_length;
     assert!((ratio - 1.0).abs() <= 0.15, "path length ratio {ratio}");
 }

@@ -338,15 +338,22 @@ impl Planner {
         let t = Instant::now();
         let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
         let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
+        // Points overlapping the body are looked up only where the voxel is blocked (not
+        // on every re-plan); blocked only by the grid's one-voxel conservatism, the start
+        // moves silently, blocked by points, the note says which.
+        let start_cell = grid.cell_clamped(&world.start);
+        let start_blockers =
+            if world.occupied[grid.index(start_cell[0], start_cell[1], start_cell[2])] {
+                world.blockers_at(scene, &world.start)
+            } else {
+                Vec::new()
+            };
         let Some(start_voxel) = nearest_free(&world, &world.start, repair_cells) else {
             return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle {
                 radius_m: repair_m,
-                blockers: Blocker::describe(&world.blockers_at(scene, &world.start)),
+                blockers: Blocker::describe(&start_blockers),
             }));
         };
-        // A start voxel blocked only by the grid's one-voxel conservatism moves silently;
-        // one blocked by points says which.
-        let start_blockers = world.blockers_at(scene, &world.start);
         if !start_blockers.is_empty() {
             let c = grid.center_in_grid(grid.coords(start_voxel));
             notes.push(format!(
@@ -365,14 +372,14 @@ impl Planner {
                 radius: goal_radius,
             }
         } else {
+            let blockers = world.blockers_at(scene, &goal);
             let Some(v) = nearest_free(&world, &goal, repair_cells) else {
                 return Ok(PlanOutcome::NoPlan(NoPlan::GoalInObstacle {
                     radius_m: repair_m,
-                    blockers: Blocker::describe(&world.blockers_at(scene, &goal)),
+                    blockers: Blocker::describe(&blockers),
                 }));
             };
             let c = grid.center_in_grid(grid.coords(v));
-            let blockers = world.blockers_at(scene, &goal);
             notes.push(if blockers.is_empty() {
                 format!(
                     "goal region moved {:.1} cm to the nearest free state",

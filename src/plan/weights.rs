@@ -169,20 +169,13 @@ impl Weights {
             } else {
                 v > max
             };
-            if too_big || (*name == "resolution" && self.resolution as f32 != v) {
+            if too_big {
                 return Err(WeightError::Invalid {
                     name: name.to_string(),
                     value: v.to_string(),
                     why: "out of range (see the table in plan/weights.rs)",
                 });
             }
-        }
-        if !(8..=512).contains(&self.resolution) {
-            return Err(WeightError::Invalid {
-                name: "resolution".into(),
-                value: self.resolution.to_string(),
-                why: "resolution must be within 8..=512",
-            });
         }
         Ok(())
     }

@@ -33,9 +33,10 @@
 //! 4. **Depth smoothing** (`smooth_px`): per-pixel depth noise (0.5 % of depth is
 //!    6 mm at 1.2 m) makes a table top centimetres thick and an object's box too big
 //!    to rest on it. Each kept point moves along its ray to the mean disparity of the
-//!    kept neighbours within `depth_tol` of its depth in a `(2·smooth_px+1)²` window —
-//!    exact on planes (disparity is affine in the pixel coordinates there), and edge-
-//!    preserving because other surfaces are outside the tolerance.
+//!    kept neighbours within `depth_tol` of its depth, `smooth_px` pixels along its row,
+//!    then along its column (separable) — exact on planes (disparity is affine in the
+//!    pixel coordinates there), and edge-preserving because other surfaces are outside
+//!    the tolerance.
 //!
 //! Step 5, growing eroded hazard masks, works on roles and lives with them
 //! ([`crate::world::roles::grow_hazards`]); its parameter is `hazard_grow_px`.
@@ -466,9 +467,6 @@ impl PointFilters {
             object_depth_mads: 0.0,
             hazard_grow_px: 0,
             repair_radius_m: 0.0,
-            // The object step reads these two.
-            edge_thickness_px: self.edge_thickness_px,
-            depth_tol: self.depth_tol,
             ..*self
         }
     }

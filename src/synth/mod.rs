@@ -43,17 +43,9 @@ pub fn write_scene_with(
     realism: Option<&realism::Realism>,
 ) -> Result<(), SceneError> {
     let mut r = raycast::render(&scene.primitives, &scene.camera);
-    let k = scene.camera.intrinsics;
     if let Some(realism) = realism {
         write_rendered(scene, &r, &dir.join(CLEAN_DIR))?;
-        realism::apply(
-            realism,
-            &mut r.points,
-            &mut r.labels,
-            k.width as usize,
-            k.height as usize,
-            scene.object,
-        );
+        realism.apply_to(&mut r, scene);
     }
     write_rendered(scene, &r, dir)
 }

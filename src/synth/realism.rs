@@ -80,6 +80,19 @@ impl Realism {
         }
     }
 
+    /// Applies the defects to a render of `scene` (its moved object's mask bleeds).
+    pub fn apply_to(&self, rendered: &mut super::raycast::Rendered, scene: &super::SynthScene) {
+        let k = scene.camera.intrinsics;
+        apply(
+            self,
+            &mut rendered.points,
+            &mut rendered.labels,
+            k.width as usize,
+            k.height as usize,
+            scene.object,
+        );
+    }
+
     fn has(&self, d: Defect) -> bool {
         self.level > 0.0 && self.defects.contains(&d)
     }

@@ -68,10 +68,45 @@ fn plan_of(scene: &Scene) -> Result<(crate::Plan, std::sync::Arc<WorldState>), S
     }
 }
 
-/// The true object's start centroid, scene frame.
-fn truth_start(truth: &WorldState) -> [f32; 3] {
-    let p = truth.grid.to_scene(&truth.start);
-    [p.x, p.y, p.z]
+/// Judges plans of a scene on its clean map with every filter off (the true object):
+/// each plan's displacement is applied to the true object's start and the plan metrics
+/// are evaluated there, against the clean plan's goal.
+pub struct Judge {
+    truth: WorldState,
+    body: metrics::Body,
+    /// The goal of the true object, grid frame of `truth`.
+    goal: Vec3,
+}
+
+impl Judge {
+    /// The judge of plans made for `clean_scene`, whose own plan is `clean_plan`.
+    pub fn new(clean_scene: &Scene, clean_plan: &crate::Plan) -> Result<Judge, String> {
+        let mut annotation = clean_scene.annotation.clone();
+        annotation.filters = crate::scene::PointFilters::off();
+        let config = crate::WorldConfig {
+            resolution: annotation.weights.resolution,
+            ..Default::default()
+        };
+        let truth = WorldState::build(clean_scene, &annotation, &config)
+            .map_err(|e| format!("no true world: {e}"))?;
+        let grid = &truth.grid;
+        let goal = grid.to_grid(&vec3(clean_plan.goal)) + truth.start
+            - grid.to_grid(&vec3(clean_plan.start));
+        let body = metrics::Body::new(&truth);
+        Ok(Judge { truth, body, goal })
+    }
+
+    /// The metrics of `plan` applied to the true object.
+    pub fn metrics(&self, plan: &crate::Plan) -> Metrics {
+        let grid = &self.truth.grid;
+        let shift = grid.to_scene(&self.truth.start) - vec3(plan.start);
+        let frames: Vec<Vec3> = plan
+            .frames
+            .iter()
+            .map(|p| grid.to_grid(&(vec3(*p) + shift)))
+            .collect();
+        metrics::evaluate(&self.truth, &self.body, &frames, &self.goal)
+    }
 }
 
 /// The clearance a metric reports, capped at twice the unsafe band: beyond it the
@@ -88,33 +123,23 @@ pub fn study_scene(
     work: &Path,
 ) -> Result<Vec<RobustnessCase>, crate::SceneError> {
     let rendered = raycast::render(&scene.primitives, &scene.camera);
-    let k = scene.camera.intrinsics;
     let clean_dir = work.join(&scene.name).join("clean");
     write_rendered(scene, &rendered, &clean_dir)?;
     let clean_scene = Scene::load(&clean_dir)?;
     let clean = plan_of(&clean_scene);
-    // The judge: the clean point map as it is (no filter erodes the true object).
-    let mut truth_scene = clean_scene.clone();
-    truth_scene.annotation.filters = crate::scene::PointFilters::off();
-    let truth = {
-        let config = crate::WorldConfig {
-            resolution: truth_scene.annotation.weights.resolution,
-            ..Default::default()
-        };
-        WorldState::build(&truth_scene, &truth_scene.annotation, &config)
-            .map_err(|e| format!("no true world: {e}"))
-    };
+    // The judge and the clean plan's own metrics, once per scene.
+    let judged = clean
+        .as_ref()
+        .map_err(Clone::clone)
+        .and_then(|(plan, world)| {
+            let judge = Judge::new(&clean_scene, plan)?;
+            let m = judge.metrics(plan);
+            Ok((judge, m, plan, world))
+        });
     let mut out = Vec::new();
     for (name, realism) in cases {
         let mut r = rendered.clone();
-        realism::apply(
-            realism,
-            &mut r.points,
-            &mut r.labels,
-            k.width as usize,
-            k.height as usize,
-            scene.object,
-        );
+        realism.apply_to(&mut r, scene);
         let dir = work.join(&scene.name).join(name);
         write_rendered(scene, &r, &dir)?;
         let mut case = RobustnessCase {
@@ -128,25 +153,14 @@ pub fn study_scene(
             start_offset_m: f32::NAN,
             note: String::new(),
         };
-        let (Ok((clean_plan, clean_world)), Ok(truth)) = (&clean, &truth) else {
-            case.note = clean.as_ref().err().cloned().unwrap_or_default();
-            out.push(case);
-            continue;
+        let (judge, clean_m, clean_plan, clean_world) = match &judged {
+            Ok(j) => j,
+            Err(e) => {
+                case.note = e.clone();
+                out.push(case);
+                continue;
+            }
         };
-        let judge = |plan: &crate::Plan| {
-            let grid = &truth.grid;
-            let shift = vec3(truth_start(truth)) - vec3(plan.start);
-            let frames: Vec<Vec3> = plan
-                .frames
-                .iter()
-                .map(|p| grid.to_grid(&(vec3(*p) + shift)))
-                .collect();
-            let goal = grid.to_grid(&vec3(clean_plan.goal)) + truth.start
-                - grid.to_grid(&vec3(clean_plan.start));
-            let body = metrics::Body::new(truth);
-            metrics::evaluate(truth, &body, &frames, &goal)
-        };
-        let clean_m = judge(clean_plan);
         case.clean_ok = clean_m.success() && !clean_m.violation;
         let result = Scene::load(&dir)
             .map_err(|e| e.to_string())
@@ -154,12 +168,12 @@ pub fn study_scene(
         match result {
             Ok((plan, world)) => {
                 let size = |w: &WorldState| w.body_max - w.body_min;
-                let d = size(&world) - size(clean_world);
+                let d = size(&world) - size(clean_world.as_ref());
                 case.body_diff_m = [d.x, d.y, d.z];
                 case.start_offset_m = (vec3(plan.start) - vec3(clean_plan.start)).norm();
-                let m = judge(&plan);
+                let m = judge.metrics(&plan);
                 case.path_length_ratio = m.path_length / clean_m.path_length.max(1e-6);
-                case.clearance_diff_m = clearance(&m) - clearance(&clean_m);
+                case.clearance_diff_m = clearance(&m) - clearance(clean_m);
                 case.note = plan.notes.join("; ");
                 case.metrics = Some(m);
             }
