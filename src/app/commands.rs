@@ -7,7 +7,10 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 
-use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
+use super::state::{
+    ColorMode, Edit, LandscapeMode, PlanState, Prompt, Session, Tool, ViewSettings,
+};
+use crate::editing::annotation_file::{OpenAnnotation, RecoveryChoice, SaveError};
 use crate::plan::Variant;
 use crate::scene::{Annotation, Goal, HazardStroke, Role, Scene};
 
@@ -45,9 +48,21 @@ pub enum EditorCommand {
     ReplaceAnnotation(Box<Annotation>, String),
     Undo,
     Redo,
+    /// Save to the open file; asks first (a [`Prompt::Conflict`]) when the file changed
+    /// on disk since it was opened.
     Save,
+    /// Save, then exit once the file is written (not before; not at all if it fails).
+    SaveAndQuit,
+    /// Exit, dropping unsaved edits and this editor's autosave of them.
+    QuitWithoutSaving,
+    /// Write the autosave now (what the 5-second timer does; headless scripts use it).
+    Autosave,
     /// Save the annotation to another file.
     SaveAs(PathBuf),
+    /// Answer a [`Prompt::Recover`].
+    ResolveRecovery(RecoveryChoice),
+    /// Answer a [`Prompt::Conflict`].
+    ResolveConflict(ConflictChoice),
     LoadAnnotation(PathBuf),
     OpenScene(usize),
     NextScene,
@@ -64,23 +79,30 @@ pub enum EditorCommand {
     ClearPinned,
 }
 
+/// The answers to a [`Prompt::Conflict`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConflictChoice {
+    /// Write this editor's annotation over the file on disk.
+    Overwrite,
+    /// Leave the file as it is; write this editor's annotation beside it
+    /// (`NAME.mine-N.json`).
+    SaveCopy,
+    Cancel,
+}
+
 /// Loads scene `index` of the session.
 pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, index: usize) {
     let Some(path) = session.paths.get(index).cloned() else {
         return;
     };
-    // Unsaved edits of the scene being left are kept in its autosave (recovered when it
+    // Unsaved edits of the scene being left are kept in its autosave (offered when it
     // is opened again), never dropped.
     let mut kept = None;
     if edit.dirty
-        && let Some(scene) = &session.scene
+        && let Some(file) = &mut edit.file
+        && file.autosave(&edit.annotation).is_ok()
     {
-        let auto = autosave_path(&scene.annotation_path);
-        if let Ok(text) = serde_json::to_string_pretty(&edit.annotation)
-            && crate::scene::annotation::write_atomic(&auto, text.as_bytes()).is_ok()
-        {
-            kept = Some(auto);
-        }
+        kept = Some(file.autosave_path());
     }
     session.current = index;
     session.generation += 1;
@@ -89,33 +111,26 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
     edit.dirty = false;
     edit.revision += 1;
     edit.goal_index = 0;
+    edit.prompt = None;
     match Scene::load(&path) {
         Ok(scene) => {
-            let mut annotation = scene.annotation.clone();
-            // Crash recovery: an autosave *newer* than the annotation file is recovered,
-            // and says so; an older one (the file was saved since) is left alone, and
-            // says that too.
-            let auto = autosave_path(&scene.annotation_path);
-            let newer = autosave_is_newer(&auto, &scene.annotation_path);
+            let file = OpenAnnotation::open(&scene.annotation_path);
             edit.message = format!("opened {}", path.display());
-            if edit.autosave
-                && let Ok(text) = std::fs::read_to_string(&auto)
-                && let Ok(recovered) = serde_json::from_str::<Annotation>(&text)
-                && recovered.validate().is_ok()
-                && recovered != annotation
-            {
-                if newer {
-                    annotation = recovered;
-                    edit.dirty = true;
+            // Crash recovery: an autosave *newer* than the annotation file is offered
+            // (recover / discard / keep both), never applied silently; an older one (the
+            // file was saved since) is left alone, and the status line says so.
+            if edit.autosave {
+                if let Some(r) = file.recovery(&scene.annotation) {
                     edit.message = format!(
-                        "recovered unsaved edits from {} (save to keep them, undo history starts here)",
-                        auto.display()
+                        "found unsaved edits in {}: recover, discard or keep both?",
+                        r.autosave.display()
                     );
-                } else {
+                    edit.prompt = Some(Prompt::Recover(r));
+                } else if file.has_stale_autosave() {
                     edit.message = format!(
                         "opened {}; an older autosave {} was not applied (the annotation was saved after it)",
                         path.display(),
-                        auto.display()
+                        file.autosave_path().display()
                     );
                 }
             }
@@ -125,36 +140,18 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
                     k.display()
                 );
             }
-            edit.annotation = annotation;
+            edit.annotation = scene.annotation.clone();
+            edit.file = Some(file);
             session.scene = Some(Arc::new(scene));
             session.load_error = None;
         }
         Err(e) => {
             session.scene = None;
             session.load_error = Some(e.to_string());
+            edit.file = None;
             edit.message = format!("cannot open scene: {e}");
         }
     }
-}
-
-/// Whether the autosave exists and was written after the annotation file (or the file
-/// does not exist).
-pub fn autosave_is_newer(auto: &std::path::Path, annotation: &std::path::Path) -> bool {
-    let modified = |p: &std::path::Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    match (modified(auto), modified(annotation)) {
-        (Some(a), Some(f)) => a > f,
-        (Some(_), None) => true,
-        _ => false,
-    }
-}
-
-/// Where unsaved edits are autosaved.
-pub fn autosave_path(annotation: &std::path::Path) -> PathBuf {
-    let name = annotation
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    annotation.with_file_name(format!(".{name}.autosave"))
 }
 
 /// Applies every pending command.
@@ -164,9 +161,126 @@ pub fn apply_commands(
     mut edit: ResMut<Edit>,
     mut view: ResMut<ViewSettings>,
     mut plan: ResMut<PlanState>,
+    mut exit: MessageWriter<AppExit>,
 ) {
     for cmd in commands.read() {
-        apply_one(cmd.clone(), &mut session, &mut edit, &mut view, &mut plan);
+        if !apply_file_command(cmd, &mut edit, &mut exit) {
+            apply_one(cmd.clone(), &mut session, &mut edit, &mut view, &mut plan);
+        }
+    }
+}
+
+/// Saving, autosaving, quitting and the answers to prompts; `false` for other commands.
+/// Exits are written only after the save they wait for has succeeded.
+fn apply_file_command(
+    cmd: &EditorCommand,
+    edit: &mut Edit,
+    exit: &mut MessageWriter<AppExit>,
+) -> bool {
+    match cmd {
+        EditorCommand::Save => {
+            save_open_file(edit, false, false, exit);
+        }
+        EditorCommand::SaveAndQuit => {
+            save_open_file(edit, false, true, exit);
+        }
+        EditorCommand::QuitWithoutSaving => {
+            // Discarded edits must not be offered again on the next open.
+            if let Some(file) = &mut edit.file {
+                file.remove_own_autosave();
+            }
+            exit.write(AppExit::Success);
+        }
+        EditorCommand::Autosave => write_autosave(edit),
+        EditorCommand::SaveAs(path) => match edit.annotation.save(path) {
+            Ok(()) => edit.message = format!("saved a copy as {}", path.display()),
+            Err(e) => edit.message = format!("save failed: {e}"),
+        },
+        EditorCommand::ResolveRecovery(choice) => {
+            let (Some(Prompt::Recover(r)), Some(file)) = (edit.prompt.take(), &mut edit.file)
+            else {
+                return true;
+            };
+            match file.resolve(r, *choice, edit.annotation.clone()) {
+                Ok((annotation, dirty, message)) => {
+                    edit.annotation = annotation;
+                    edit.dirty = dirty;
+                    edit.history.clear();
+                    edit.revision += 1;
+                    edit.message = message;
+                }
+                Err(e) => edit.message = format!("could not keep both: {e}"),
+            }
+        }
+        EditorCommand::ResolveConflict(choice) => {
+            let Some(Prompt::Conflict { then_quit }) = edit.prompt.take() else {
+                return true;
+            };
+            match choice {
+                ConflictChoice::Overwrite => save_open_file(edit, true, then_quit, exit),
+                ConflictChoice::SaveCopy => {
+                    let Some(file) = &edit.file else { return true };
+                    edit.message = match file.save_copy(&edit.annotation, "mine") {
+                        Ok(p) => format!(
+                            "the file on disk was left as it is; yours is saved as {} (still unsaved here)",
+                            p.display()
+                        ),
+                        Err(e) => format!("save failed: {e}"),
+                    };
+                }
+                ConflictChoice::Cancel => edit.message = "not saved".into(),
+            }
+        }
+        _ => return false,
+    }
+    true
+}
+
+/// Saves to the open file (asking first when it changed on disk, unless `overwrite`),
+/// then exits if `then_quit` and the save succeeded.
+fn save_open_file(
+    edit: &mut Edit,
+    overwrite: bool,
+    then_quit: bool,
+    exit: &mut MessageWriter<AppExit>,
+) {
+    let Some(file) = &mut edit.file else {
+        if then_quit {
+            exit.write(AppExit::Success);
+        }
+        return;
+    };
+    match file.save(&edit.annotation, overwrite) {
+        Ok(()) => {
+            edit.dirty = false;
+            edit.message = format!("saved {}", file.path.display());
+            if then_quit {
+                exit.write(AppExit::Success);
+            }
+        }
+        Err(e @ SaveError::ChangedOnDisk { .. }) => {
+            edit.message = e.to_string();
+            edit.prompt = Some(Prompt::Conflict { then_quit });
+        }
+        Err(e) => {
+            edit.message = if then_quit {
+                format!("save failed, not quitting: {e}")
+            } else {
+                format!("save failed: {e}")
+            }
+        }
+    }
+}
+
+/// Writes unsaved edits to the open file's autosave.
+fn write_autosave(edit: &mut Edit) {
+    if !edit.dirty {
+        return;
+    }
+    if let Some(file) = &mut edit.file
+        && let Err(e) = file.autosave(&edit.annotation)
+    {
+        edit.message = format!("autosave failed: {e}");
     }
 }
 
@@ -278,16 +392,13 @@ fn apply_one(
             edit.revision += 1;
             return;
         }
-        EditorCommand::Save => {
-            if let Some(scene) = &session.scene {
-                save_to(edit, &scene.annotation_path.clone());
-            }
-            return;
-        }
-        EditorCommand::SaveAs(path) => {
-            save_to(edit, &path);
-            return;
-        }
+        EditorCommand::Save
+        | EditorCommand::SaveAndQuit
+        | EditorCommand::QuitWithoutSaving
+        | EditorCommand::Autosave
+        | EditorCommand::SaveAs(_)
+        | EditorCommand::ResolveRecovery(_)
+        | EditorCommand::ResolveConflict(_) => return,
         EditorCommand::LoadAnnotation(path) => {
             match Annotation::load(&path) {
                 Ok(a) => apply_one(
@@ -383,30 +494,14 @@ fn apply_one(
     }
 }
 
-fn save_to(edit: &mut Edit, path: &std::path::Path) {
-    match edit.annotation.save(path) {
-        Ok(()) => {
-            edit.dirty = false;
-            let _ = std::fs::remove_file(autosave_path(path));
-            edit.message = format!("saved {}", path.display());
-        }
-        Err(e) => edit.message = format!("save failed: {e}"),
-    }
-}
-
 /// Writes unsaved edits to the autosave file every few seconds.
-pub fn autosave(time: Res<Time>, session: Res<Session>, mut edit: ResMut<Edit>) {
+pub fn autosave(time: Res<Time>, mut edit: ResMut<Edit>) {
     edit.autosave_timer += time.delta_secs();
     if edit.autosave_timer < 5.0 || !edit.dirty || !edit.autosave {
         return;
     }
     edit.autosave_timer = 0.0;
-    if let Some(scene) = &session.scene {
-        let path = autosave_path(&scene.annotation_path);
-        if let Ok(text) = serde_json::to_string_pretty(&edit.annotation) {
-            let _ = crate::scene::annotation::write_atomic(&path, text.as_bytes());
-        }
-    }
+    write_autosave(&mut edit);
 }
 
 #[cfg(test)]
@@ -438,10 +533,12 @@ mod tests {
         (session, edit, PlanState::default())
     }
 
-    /// An autosave older than the annotation file is not applied; a newer one is; the
-    /// unsaved edits of a scene being left are kept in its autosave.
+    /// An autosave older than the annotation file is not offered; a newer one is asked
+    /// about (recover / discard / keep both), never applied silently; the unsaved edits
+    /// of a scene being left are kept in its autosave.
     #[test]
-    fn autosaves_recover_only_newer_work_and_scene_switches_keep_edits() {
+    fn autosaves_are_asked_about_only_when_newer_and_scene_switches_keep_edits() {
+        use crate::editing::annotation_file::autosave_path;
         let dir = crate::scratch::tempdir().expect("tmp");
         let a = teaser_copy(dir.path(), "a");
         let b = teaser_copy(dir.path(), "b");
@@ -458,21 +555,29 @@ mod tests {
         open_scene(&mut s, &mut e, &mut p, 0);
         assert_ne!(e.annotation.instruction, "stale autosave", "{}", e.message);
         assert!(e.message.contains("older autosave"), "{}", e.message);
+        assert!(e.prompt.is_none());
 
-        // A newer autosave is recovered.
+        // A newer autosave is offered, not applied.
         std::thread::sleep(std::time::Duration::from_millis(20));
         stale.instruction = "newer autosave".into();
         std::fs::write(&auto, serde_json::to_string(&stale).expect("json")).expect("write");
         open_scene(&mut s, &mut e, &mut p, 0);
-        assert_eq!(e.annotation.instruction, "newer autosave");
-        assert!(e.dirty);
+        assert_ne!(e.annotation.instruction, "newer autosave");
+        assert!(
+            matches!(e.prompt, Some(Prompt::Recover(_))),
+            "{}",
+            e.message
+        );
+        assert!(!e.dirty);
 
         // Switching to b keeps a's unsaved edits in a's autosave.
         e.annotation.instruction = "unsaved edit".into();
+        e.dirty = true;
         open_scene(&mut s, &mut e, &mut p, 1);
         let kept: Annotation =
             serde_json::from_str(&std::fs::read_to_string(&auto).expect("autosave")).expect("json");
         assert_eq!(kept.instruction, "unsaved edit");
         assert!(e.message.contains("kept in"), "{}", e.message);
+        assert!(e.prompt.is_none(), "b has no autosave");
     }
 }

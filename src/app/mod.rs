@@ -105,6 +105,9 @@ impl Plugin for EditorPlugin {
                 session.scene = Some(t.scene.clone());
                 session.generation = 1;
                 edit.autosave = false;
+                edit.file = Some(crate::editing::annotation_file::OpenAnnotation::open(
+                    &t.scene.annotation_path,
+                ));
                 app.insert_resource(t.clone());
             }
             None => open_scene(&mut session, &mut edit, &mut plan, 0),
@@ -169,7 +172,7 @@ impl Plugin for EditorPlugin {
                         .in_set(EditorSystems::Visualise),
                 ),
             )
-            .add_systems(EguiPrimaryContextPass, (ui::editor_ui, quit_dialog));
+            .add_systems(EguiPrimaryContextPass, (ui::editor_ui, file_dialogs));
     }
 }
 
@@ -366,13 +369,15 @@ fn handle_exports(
     }
 }
 
-/// Asks before quitting with unsaved edits.
-fn quit_dialog(
+/// The questions the editor asks in its window: quitting with unsaved edits, an
+/// autosave found on open, a file changed on disk under a save. Each answer is an
+/// [`EditorCommand`]; nothing here writes files or exits by itself.
+fn file_dialogs(
     mut contexts: bevy_egui::EguiContexts,
     mut close: MessageReader<WindowCloseRequested>,
     mut layout: ResMut<UiLayout>,
-    mut edit: ResMut<Edit>,
-    session: Res<Session>,
+    edit: Res<Edit>,
+    mut out: MessageWriter<EditorCommand>,
     mut exit: MessageWriter<AppExit>,
 ) -> Result {
     for _ in close.read() {
@@ -382,46 +387,101 @@ fn quit_dialog(
             exit.write(AppExit::Success);
         }
     }
+    let ctx = contexts.ctx_mut()?;
+    use bevy_egui::egui;
+    let modal = |title: &str| {
+        egui::Window::new(title.to_string())
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+    };
+    match &edit.prompt {
+        Some(state::Prompt::Recover(r)) => {
+            modal("Unsaved edits found").show(ctx, |ui| {
+                ui.label(format!(
+                    "{} holds edits that were not saved{}, newer than {}.",
+                    r.autosave.display(),
+                    r.modified.map(age_text).unwrap_or_default(),
+                    edit.file
+                        .as_ref()
+                        .map_or(String::new(), |f| f.path.display().to_string())
+                ));
+                ui.horizontal(|ui| {
+                    use crate::editing::annotation_file::RecoveryChoice as C;
+                    for (label, hint, choice) in [
+                        ("Recover", "continue with the autosave's edits", C::Recover),
+                        ("Discard", "delete the autosave, keep the file", C::Discard),
+                        (
+                            "Keep both",
+                            "keep the file; write the edits to a copy beside it",
+                            C::KeepBoth,
+                        ),
+                    ] {
+                        if ui.button(label).on_hover_text(hint).clicked() {
+                            out.write(EditorCommand::ResolveRecovery(choice));
+                        }
+                    }
+                });
+            });
+            return Ok(());
+        }
+        Some(state::Prompt::Conflict { .. }) => {
+            modal("File changed on disk").show(ctx, |ui| {
+                ui.label(format!(
+                    "{} was changed since it was opened (another editor or a script). \
+                     Saving now would replace those changes.",
+                    edit.file
+                        .as_ref()
+                        .map_or(String::new(), |f| f.path.display().to_string())
+                ));
+                ui.horizontal(|ui| {
+                    use commands::ConflictChoice as C;
+                    for (label, choice) in [
+                        ("Overwrite", C::Overwrite),
+                        ("Save mine as a copy", C::SaveCopy),
+                        ("Cancel", C::Cancel),
+                    ] {
+                        if ui.button(label).clicked() {
+                            out.write(EditorCommand::ResolveConflict(choice));
+                        }
+                    }
+                });
+            });
+            return Ok(());
+        }
+        None => {}
+    }
     if !layout.confirm_quit {
         return Ok(());
     }
-    let ctx = contexts.ctx_mut()?;
-    bevy_egui::egui::Window::new("Unsaved changes")
-        .collapsible(false)
-        .resizable(false)
-        .show(ctx, |ui| {
-            ui.label("The annotation has unsaved edits.");
-            ui.horizontal(|ui| {
-                // Saved here, before the exit is sent: a queued save command would run
-                // after the app has already exited.
-                if ui.button("Save and quit").clicked() {
-                    match session.scene.as_ref().map(|s| s.annotation_path.clone()) {
-                        Some(path) => match edit.annotation.save(&path) {
-                            Ok(()) => {
-                                let _ = std::fs::remove_file(commands::autosave_path(&path));
-                                edit.dirty = false;
-                                exit.write(AppExit::Success);
-                            }
-                            Err(e) => edit.message = format!("save failed, not quitting: {e}"),
-                        },
-                        None => {
-                            exit.write(AppExit::Success);
-                        }
-                    }
-                }
-                // Discarded edits must not come back on the next open.
-                if ui.button("Quit without saving").clicked() {
-                    if let Some(s) = &session.scene {
-                        let _ = std::fs::remove_file(commands::autosave_path(&s.annotation_path));
-                    }
-                    exit.write(AppExit::Success);
-                }
-                if ui.button("Cancel").clicked() {
-                    layout.confirm_quit = false;
-                }
-            });
+    modal("Unsaved changes").show(ctx, |ui| {
+        ui.label("The annotation has unsaved edits.");
+        ui.horizontal(|ui| {
+            // The exit is written by the command once the file is saved (a failed or
+            // refused save does not quit).
+            if ui.button("Save and quit").clicked() {
+                out.write(EditorCommand::SaveAndQuit);
+                layout.confirm_quit = false;
+            }
+            if ui.button("Quit without saving").clicked() {
+                out.write(EditorCommand::QuitWithoutSaving);
+            }
+            if ui.button("Cancel").clicked() {
+                layout.confirm_quit = false;
+            }
         });
+    });
     Ok(())
+}
+
+/// ", N minutes ago" for a file time.
+fn age_text(t: std::time::SystemTime) -> String {
+    match std::time::SystemTime::now().duration_since(t) {
+        Ok(d) if d.as_secs() < 120 => format!(", {} s ago", d.as_secs()),
+        Ok(d) if d.as_secs() < 7200 => format!(", {} min ago", d.as_secs() / 60),
+        Ok(d) => format!(", {} h ago", d.as_secs() / 3600),
+        Err(_) => String::new(),
+    }
 }
 
 /// Opens the editor window on `scenes` (the first is shown).

@@ -7,6 +7,7 @@ use std::sync::Arc;
 use bevy::prelude::*;
 
 use crate::editing::History;
+use crate::editing::annotation_file::{OpenAnnotation, Recovery};
 use crate::editing::slice::SliceQuantity;
 use crate::plan::{Plan, Variant};
 use crate::scene::{Annotation, Role, Scene};
@@ -184,6 +185,20 @@ pub struct Edit {
     pub message: String,
     /// Whether unsaved edits are autosaved and recovered.
     pub autosave: bool,
+    /// The annotation file being edited: its state on disk and its autosave.
+    pub file: Option<OpenAnnotation>,
+    /// A question waiting for the user (recover an autosave, overwrite a changed file).
+    pub prompt: Option<Prompt>,
+}
+
+/// A question the editor must ask before going on; nothing is decided silently.
+#[derive(Clone, Debug)]
+pub enum Prompt {
+    /// An autosave newer than the file was found when the scene was opened.
+    Recover(Recovery),
+    /// A save found the file changed on disk since it was opened; `then_quit` when the
+    /// save came from "Save and quit".
+    Conflict { then_quit: bool },
 }
 
 /// Planning results and the task state.

@@ -1,9 +1,11 @@
-//! The editor's logic without the editor: undo history, picking and brush maths, and
-//! cost-slice sampling. Pure functions over core types, so they are unit-tested here
+//! The editor's logic without the editor: the open annotation file and its autosave,
+//! undo history, picking and brush maths, cost-slice sampling and headless scripts. Pure functions over core types, so they are unit-tested here
 //! and the Bevy app stays a thin shell.
 
+pub mod annotation_file;
 pub mod brush;
 pub mod pick;
+pub mod script;
 pub mod slice;
 pub mod undo;
 

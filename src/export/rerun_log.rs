@@ -10,9 +10,13 @@
 
 use std::path::Path;
 
+#[cfg(feature = "rerun")]
 use crate::math::vec3;
 use crate::plan::Plan;
-use crate::scene::{Role, Scene};
+#[cfg(feature = "rerun")]
+use crate::scene::Role;
+use crate::scene::Scene;
+#[cfg(feature = "rerun")]
 use crate::world::roles::resolve_pixel_roles;
 
 /// Why a recording could not be written.
@@ -38,8 +42,18 @@ pub const ENTITIES: [&str; 11] = [
     "plots/energy",
 ];
 
+/// What a build without the `rerun` feature answers.
+#[cfg(not(feature = "rerun"))]
+fn without_rerun(path: &Path) -> RerunError {
+    RerunError {
+        path: path.display().to_string(),
+        reason: "this build has no Rerun support (rebuild with the default `rerun` feature)".into(),
+    }
+}
+
 /// Writes a recording of `scene`, its `plan`, and optionally the tracking `frames`
 /// (RGB, `size`) to `path`.
+#[cfg(feature = "rerun")]
 pub fn write_recording(
     path: &Path,
     scene: &Scene,
@@ -178,6 +192,7 @@ pub fn write_recording(
 
 /// Reads a recording back with the SDK's decoder and lists its entity paths (sorted),
 /// with the number of chunks per path.
+#[cfg(feature = "rerun")]
 pub fn read_entity_paths(
     path: &Path,
 ) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
@@ -205,4 +220,23 @@ pub fn read_entity_paths(
         }
     }
     Ok(out)
+}
+
+/// Writes a recording (this build has no Rerun support: always an error).
+#[cfg(not(feature = "rerun"))]
+pub fn write_recording(
+    path: &Path,
+    _scene: &Scene,
+    _plan: Option<&Plan>,
+    _tracking: Option<(&[Vec<u8>], [u32; 2])>,
+) -> Result<(), RerunError> {
+    Err(without_rerun(path))
+}
+
+/// Reads a recording back (this build has no Rerun support: always an error).
+#[cfg(not(feature = "rerun"))]
+pub fn read_entity_paths(
+    path: &Path,
+) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
+    Err(without_rerun(path))
 }

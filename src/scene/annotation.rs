@@ -173,7 +173,8 @@ impl Annotation {
     }
 }
 
-/// Writes `bytes` to `path` so that a crash leaves either the old or the new file.
+/// Writes `bytes` to `path` so that a crash leaves either the old or the new file:
+/// a temporary file in the same folder, fsync, rename over the target, fsync the folder.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
     use std::io::Write as _;
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
@@ -188,7 +189,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        // The rename itself reaches the disk with the folder's metadata (power loss).
+        #[cfg(unix)]
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
     })();
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);

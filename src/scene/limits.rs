@@ -4,14 +4,28 @@
 //! deflate. Default 2 GiB; `OPTIWORLD_MAX_DECODE_BYTES` sets another (bytes).
 
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::SceneError;
 
 /// The default budget: 2 GiB.
 pub const DEFAULT_DECODE_BUDGET: u64 = 2 << 30;
 
-/// The budget in force (the environment variable, else the default).
+/// A budget set by the program itself (0 = none), above the environment variable.
+static PROCESS_BUDGET: AtomicU64 = AtomicU64::new(0);
+
+/// Sets the budget for the rest of this process (the fuzz targets use a small one).
+pub fn set_decode_budget(bytes: u64) {
+    PROCESS_BUDGET.store(bytes, Ordering::Relaxed);
+}
+
+/// The budget in force: one set by [`set_decode_budget`], else the environment
+/// variable, else the default.
 pub fn decode_budget() -> u64 {
+    let own = PROCESS_BUDGET.load(Ordering::Relaxed);
+    if own > 0 {
+        return own;
+    }
     std::env::var("OPTIWORLD_MAX_DECODE_BYTES")
         .ok()
         .and_then(|v| v.trim().parse::<u64>().ok())

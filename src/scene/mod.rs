@@ -333,7 +333,9 @@ pub fn to_camera_axes(points: Vec<[f32; 3]>) -> Vec<[f32; 3]> {
     points.into_iter().map(|[x, y, z]| [x, -y, -z]).collect()
 }
 
-fn read_rgb(path: &Path) -> Result<image::RgbImage, SceneError> {
+/// Reads the first image (PNG or JPEG, format guessed from the bytes) as RGB, refusing
+/// sizes above the pixel cap before decoding.
+pub fn read_rgb(path: &Path) -> Result<image::RgbImage, SceneError> {
     let reader = image::ImageReader::open(path)
         .map_err(|e| SceneError::io(path, e))?
         .with_guessed_format()

@@ -1,0 +1,155 @@
+//! Headless scripts: the steps the headless editor runs (`view --script`), as data.
+//!
+//! Parsing and validation live in the core so the CLI can refuse a bad script before
+//! starting a renderer, and so the fuzz target exercises the same code the editor runs.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::plan::Variant;
+use crate::scene::Role;
+
+/// A camera step: a named view or orbit angles (degrees).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum CameraStep {
+    /// `"photo"`, `"top"` or `"focus"`.
+    Named(String),
+    Orbit {
+        yaw: f32,
+        pitch: f32,
+        #[serde(default)]
+        distance: Option<f32>,
+    },
+}
+
+/// One script step. See `assets/headless_example.json`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Step {
+    LoadAnnotation(PathBuf),
+    SelectObject(u16),
+    SetGoal {
+        #[serde(default)]
+        pixel: Option<[u32; 2]>,
+        #[serde(default)]
+        point: Option<[f32; 3]>,
+        #[serde(default)]
+        add: bool,
+    },
+    /// A brush stroke: screen points in image pixels, radius in pixels.
+    Paint {
+        points: Vec<[f32; 2]>,
+        radius: f32,
+        #[serde(default = "default_role")]
+        role: Role,
+        #[serde(default = "default_risk")]
+        risk: f32,
+        #[serde(default)]
+        erase: bool,
+    },
+    /// Weights by name, e.g. `{"set": {"safe": 0.0}}`.
+    Set(BTreeMap<String, f32>),
+    Variant(Variant),
+    /// `photo`, `role`, `risk`, `cost`.
+    ColorMode(String),
+    /// `off`, `slice`, `terrain`; `slice_quantity` `potential`/`stretch`.
+    Landscape(String),
+    SliceQuantity(String),
+    Camera(CameraStep),
+    Frame(usize),
+    /// `speed` or `flat` (a single colour, for pixel tests).
+    PathColor(String),
+    /// Show or hide the side panels.
+    Panels(bool),
+    WaitPlan,
+    /// Run the sweep tool and wait for it: `{"sweep": {"name": "safe", "start": 0, "stop": 3, "steps": 3}}`.
+    Sweep {
+        name: String,
+        start: f32,
+        stop: f32,
+        steps: usize,
+    },
+    Screenshot(String),
+    ExportDas(PathBuf),
+    /// Save the annotation to the scene's file (fails the script if the file changed on
+    /// disk since it was opened).
+    Save,
+    /// Write the autosave of unsaved edits now.
+    Autosave,
+    Quit,
+}
+
+fn default_role() -> Role {
+    Role::SafetyHazard
+}
+
+fn default_risk() -> f32 {
+    0.9
+}
+
+/// A headless script.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Script {
+    /// Render size (default 1280×720).
+    #[serde(default = "default_size")]
+    pub size: [u32; 2],
+    /// Per-step timeout in seconds.
+    #[serde(default = "default_timeout")]
+    pub timeout_s: f32,
+    pub steps: Vec<Step>,
+}
+
+fn default_size() -> [u32; 2] {
+    [1280, 720]
+}
+
+fn default_timeout() -> f32 {
+    120.0
+}
+
+impl Script {
+    /// Reads a script (JSON).
+    pub fn load(path: &Path) -> Result<Script, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let script: Script = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
+        script
+            .validate()
+            .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
+        Ok(script)
+    }
+
+    /// Checks what a script may ask for: a render size of 64..=8192 per side, a step
+    /// timeout within (0, 3600] s, sweeps of at most 256 steps, screenshot names inside
+    /// the output folder.
+    pub fn validate(&self) -> Result<(), String> {
+        let [w, h] = self.size;
+        if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
+            return Err(format!("size {w}x{h}: each side must be within 64..=8192"));
+        }
+        if !self.timeout_s.is_finite() || self.timeout_s <= 0.0 || self.timeout_s > 3600.0 {
+            return Err(format!(
+                "timeout_s {}: must be within (0, 3600] seconds",
+                self.timeout_s
+            ));
+        }
+        for (i, step) in self.steps.iter().enumerate() {
+            match step {
+                Step::Sweep {
+                    steps, start, stop, ..
+                } if *steps == 0 || *steps > 256 || !start.is_finite() || !stop.is_finite() => {
+                    return Err(format!(
+                        "step {i}: sweep needs 1..=256 steps and finite start/stop"
+                    ));
+                }
+                Step::Screenshot(name) => crate::paths::check_relative(name)
+                    .map_err(|e| format!("step {i}: screenshot {e}"))?,
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+}

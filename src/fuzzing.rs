@@ -1,0 +1,312 @@
+//! Entry points for the fuzz targets (`fuzz/`) and for their regression replays
+//! (`tests/fuzz_regressions.rs`): each feeds raw bytes to one importer the way a user's
+//! file reaches it — written to a file and read through the importer's public function —
+//! so the replay under stable `cargo test` runs exactly what the fuzzer ran.
+//!
+//! An importer may refuse any input with an error; it must never panic, hang or
+//! allocate beyond the decode budget ([`crate::scene::limits`]).
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use crate::scene::Intrinsics;
+
+/// The importers that take files from outside.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Importer {
+    /// `scene.json`, `annotation.json`, MoGe's `fov.json` and Open3D's
+    /// `intrinsic.json`, chosen by the first byte (the rest is the file).
+    SceneJson,
+    /// A headless script (`view --script`).
+    Script,
+    /// A MoGe `points.exr` point map.
+    Exr,
+    /// The first image (PNG/JPEG, format guessed as the scene loader does) and the label
+    /// maps (palettised or 16-bit id PNG, binary mask PNG).
+    Image,
+    /// A 16-bit depth PNG of an RGB-D import.
+    DepthPng,
+    /// SAM-style `masks.npy` (N×H×W booleans).
+    Npy,
+    /// A point cloud (`.ply`, ASCII or binary).
+    Ply,
+    /// A SpatialTrackerV2 result (`.npz`).
+    Npz,
+}
+
+impl Importer {
+    /// Every importer, with the fuzz target's name.
+    pub const ALL: [(Importer, &'static str); 8] = [
+        (Importer::SceneJson, "scene_json"),
+        (Importer::Script, "script"),
+        (Importer::Exr, "exr"),
+        (Importer::Image, "image"),
+        (Importer::DepthPng, "depth_png"),
+        (Importer::Npy, "npy"),
+        (Importer::Ply, "ply"),
+        (Importer::Npz, "npz"),
+    ];
+
+    /// The importer a fuzz target name stands for.
+    pub fn from_name(name: &str) -> Option<Importer> {
+        Self::ALL.iter().find(|(_, n)| *n == name).map(|(i, _)| *i)
+    }
+
+    /// The file name the bytes are written to (extensions matter to some readers).
+    fn file_name(self, selector: u8) -> &'static str {
+        match self {
+            Importer::SceneJson => match selector % 4 {
+                0 => "scene.json",
+                1 => "annotation.json",
+                2 => "fov.json",
+                _ => "intrinsic.json",
+            },
+            Importer::Script => "script.json",
+            Importer::Exr => "points.exr",
+            Importer::Image => "image.png",
+            Importer::DepthPng => "depth.png",
+            Importer::Npy => "masks.npy",
+            Importer::Ply => "cloud.ply",
+            Importer::Npz => "tracks.npz",
+        }
+    }
+}
+
+/// The decode budget while fuzzing: 64 MiB, far below libFuzzer's 2 GiB RSS limit, so
+/// an input that passes the budget check but then needs a few copies still fits.
+pub const FUZZ_DECODE_BUDGET: u64 = 64 << 20;
+
+/// The image size the seeds have and the size-checked importers expect (the camera of
+/// the depth PNG, the masks' H×W): other sizes are refused after decoding.
+pub const SEED_SIZE: (usize, usize) = (8, 6);
+
+/// One folder per process for the files the bytes are written to.
+fn work_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        crate::scene::limits::set_decode_budget(FUZZ_DECODE_BUDGET);
+        let dir = std::env::temp_dir().join(format!("optiworld-fuzz-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        dir
+    })
+}
+
+/// Feeds `data` to `importer`. `Ok` with a short description of what was read, or the
+/// importer's error message; a panic here is a bug.
+pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
+    let (selector, body) = match importer {
+        Importer::SceneJson => match data.split_first() {
+            Some((s, rest)) => (*s, rest),
+            None => return Err("empty".into()),
+        },
+        _ => (0, data),
+    };
+    let path = work_dir().join(importer.file_name(selector));
+    std::fs::write(&path, body).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = |e: &dyn std::fmt::Display| e.to_string();
+    let k = Intrinsics::from_fov_deg(60.0, 45.0, SEED_SIZE.0 as u32, SEED_SIZE.1 as u32);
+    match importer {
+        Importer::SceneJson => match selector % 4 {
+            0 => crate::scene::manifest::Manifest::load(&path)
+                .map(|m| format!("manifest {m:?}"))
+                .map_err(|e| text(&e)),
+            1 => crate::scene::Annotation::load(&path)
+                .map(|a| format!("annotation, {} goals", a.goals.len()))
+                .map_err(|e| text(&e)),
+            2 => crate::scene::moge::read_fov_json(&path, SEED_SIZE.0 as u32, SEED_SIZE.1 as u32)
+                .map(|k| format!("fov {:.1}x{:.1}", k.fov_x(), k.fov_y()))
+                .map_err(|e| text(&e)),
+            _ => crate::scene::rgbd::read_open3d_intrinsics(&path)
+                .map(|k| format!("intrinsics {}x{}", k.width, k.height))
+                .map_err(|e| text(&e)),
+        },
+        Importer::Script => crate::editing::script::Script::load(&path)
+            .map(|s| format!("script, {} steps", s.steps.len())),
+        Importer::Exr => crate::scene::exr_io::read_points_exr(&path)
+            .map(|(w, h, _)| format!("points {w}x{h}"))
+            .map_err(|e| text(&e)),
+        Importer::Image => {
+            let rgb = crate::scene::read_rgb(&path).map(|i| i.dimensions());
+            let raw = crate::scene::masks::read_png_raw(&path).map(|(w, h, _)| (w, h));
+            let ids = crate::scene::masks::read_id_png(&path).map(|m| m.width);
+            let binary = crate::scene::masks::read_binary_png(&path).map(|(w, h, _)| (w, h));
+            let any = rgb.is_ok() || raw.is_ok() || ids.is_ok() || binary.is_ok();
+            let summary = format!(
+                "rgb {:?}, raw {:?}, ids {:?}, binary {:?}",
+                rgb.map_err(|e| text(&e)),
+                raw.map_err(|e| text(&e)),
+                ids.map_err(|e| text(&e)),
+                binary.map_err(|e| text(&e))
+            );
+            if any { Ok(summary) } else { Err(summary) }
+        }
+        Importer::DepthPng => crate::scene::rgbd::depth_png_to_points(&path, 1000.0, &k)
+            .map(|(w, h, _)| format!("depth {w}x{h}"))
+            .map_err(|e| text(&e)),
+        Importer::Npy => crate::scene::masks::read_npy_masks(&path, SEED_SIZE.0, SEED_SIZE.1)
+            .map(|m| format!("masks {}x{}", m.width, m.height))
+            .map_err(|e| text(&e)),
+        Importer::Ply => crate::scene::ply::read_ply(&path)
+            .map(|c| format!("{} points", c.points.len()))
+            .map_err(|e| text(&e)),
+        Importer::Npz => crate::tracks::spatracker::Tracks::load(&path)
+            .map(|t| format!("tracks {}x{}", t.frames, t.points))
+            .map_err(|e| text(&e)),
+    }
+}
+
+/// Writes a small seed corpus, `dir/<target>/<n>`: valid files of every kind, made by
+/// the project's own writers (the formats the real tools write) and small, so the
+/// fuzzer mutates headers rather than megabytes of samples. Every seed must be accepted
+/// by [`feed`] (the replay test checks it).
+pub fn write_seeds(dir: &Path) -> Result<usize, String> {
+    let io = |p: &Path, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
+    let scratch = crate::scratch::tempdir().map_err(|e| io(dir, &e))?;
+    let tmp = scratch.path();
+    let (w, h) = SEED_SIZE;
+    let k = Intrinsics::from_fov_deg(60.0, 45.0, w as u32, h as u32);
+    let points: Vec<[f32; 3]> = (0..w * h)
+        .map(|i| {
+            let (u, v) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
+            let z = if i % 7 == 3 {
+                f32::INFINITY
+            } else {
+                1.0 + 0.01 * v
+            };
+            let ray = k.ray(u, v);
+            [ray.x * z, ray.y * z, z]
+        })
+        .collect();
+    let ids: Vec<u16> = (0..w * h).map(|i| ((i % w) / 3) as u16).collect();
+    let mut seeds: Vec<(&str, Vec<u8>)> = Vec::new();
+    let mut read = |target: &'static str, path: &Path, prefix: Option<u8>| -> Result<(), String> {
+        let mut bytes = prefix.map(|b| vec![b]).unwrap_or_default();
+        bytes.extend(std::fs::read(path).map_err(|e| io(path, &e))?);
+        seeds.push((target, bytes));
+        Ok(())
+    };
+    let scene_err = |e: crate::scene::SceneError| e.to_string();
+
+    // JSON: a bundled-style manifest and annotation, fov.json, Open3D intrinsics, script.
+    let manifest = tmp.join("scene.json");
+    crate::scene::manifest::Manifest::moge_default()
+        .save(&manifest)
+        .map_err(scene_err)?;
+    read("scene_json", &manifest, Some(0))?;
+    let ann = tmp.join("annotation.json");
+    let mut a = crate::scene::Annotation::default();
+    a.goals.push(crate::scene::Goal {
+        pixel: Some([3, 2]),
+        point: Some([0.1, 0.0, 1.0]),
+    });
+    a.save(&ann).map_err(scene_err)?;
+    read("scene_json", &ann, Some(1))?;
+    let fov = tmp.join("fov.json");
+    std::fs::write(&fov, br#"{"fov_x": 60.00, "fov_y": 45.00}"#).map_err(|e| io(&fov, &e))?;
+    read("scene_json", &fov, Some(2))?;
+    let intr = tmp.join("intrinsic.json");
+    crate::scene::rgbd::write_open3d_intrinsics(&intr, &k).map_err(scene_err)?;
+    read("scene_json", &intr, Some(3))?;
+    let script = tmp.join("script.json");
+    std::fs::write(
+        &script,
+        br#"{"size": [320, 240], "timeout_s": 30, "steps": [
+            {"select_object": 1}, {"set_goal": {"pixel": [10, 20]}},
+            {"paint": {"points": [[1, 2], [3, 4]], "radius": 5}},
+            {"set": {"safe": 1.5}}, {"variant": "full"}, {"camera": {"yaw": 10, "pitch": 20}},
+            {"sweep": {"name": "safe", "start": 0, "stop": 3, "steps": 3}},
+            "wait_plan", {"screenshot": "a"}, "quit"]}"#,
+    )
+    .map_err(|e| io(&script, &e))?;
+    read("script", &script, None)?;
+
+    // Point maps, images, masks, clouds, tracks.
+    let exr = tmp.join("points.exr");
+    crate::scene::exr_io::write_points_exr(&exr, w, h, &points).map_err(scene_err)?;
+    read("exr", &exr, None)?;
+    let rgb = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        image::Rgb([(x * 30) as u8, (y * 40) as u8, 128])
+    });
+    let jpg = tmp.join("image.jpg");
+    rgb.save(&jpg).map_err(|e| io(&jpg, &e))?;
+    read("image", &jpg, None)?;
+    let pal = tmp.join("labels.png");
+    crate::scene::masks::write_palettised_png(&pal, w, h, &ids).map_err(scene_err)?;
+    read("image", &pal, None)?;
+    let id16 = tmp.join("ids16.png");
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w as u32, h as u32, |x, y| {
+        image::Luma([ids[y as usize * w + x as usize]])
+    })
+    .save(&id16)
+    .map_err(|e| io(&id16, &e))?;
+    read("image", &id16, None)?;
+    read("depth_png", &id16, None)?;
+    let binary = tmp.join("mask.png");
+    image::GrayImage::from_fn(w as u32, h as u32, |x, _| {
+        image::Luma([if x < 4 { 255 } else { 0 }])
+    })
+    .save(&binary)
+    .map_err(|e| io(&binary, &e))?;
+    read("image", &binary, None)?;
+    let npy = tmp.join("masks.npy");
+    let masks: Vec<Vec<bool>> = (0..2u16)
+        .map(|m| ids.iter().map(|&i| i == m).collect())
+        .collect();
+    crate::scene::masks::write_npy_masks(&npy, w, h, &masks).map_err(scene_err)?;
+    read("npy", &npy, None)?;
+    let cloud = crate::scene::ply::PointCloud {
+        points: points
+            .iter()
+            .copied()
+            .filter(crate::math::is_finite3)
+            .take(6)
+            .collect(),
+        colors: Some(vec![[200, 100, 50]; 6]),
+    };
+    for (name, binary) in [("ascii.ply", false), ("binary.ply", true)] {
+        let ply = tmp.join(name);
+        crate::scene::ply::write_ply(&ply, &cloud, binary).map_err(scene_err)?;
+        read("ply", &ply, None)?;
+    }
+    let npz = tmp.join("tracks.npz");
+    let (t, n) = (4usize, 3usize);
+    let coords: Vec<f32> = (0..t * n * 3).map(|i| 0.1 * (i % 5) as f32 + 1.0).collect();
+    let extr: Vec<f32> = (0..t)
+        .flat_map(|_| {
+            [
+                1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.,
+            ]
+        })
+        .collect();
+    let intr_t: Vec<f32> = (0..t)
+        .flat_map(|_| [k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0])
+        .collect();
+    let depths: Vec<f32> = (0..t * w * h).map(|i| 1.0 + 0.001 * i as f32).collect();
+    let video: Vec<f32> = (0..t * 3 * w * h)
+        .map(|i| (i % 255) as f32 / 255.0)
+        .collect();
+    let visibs = vec![1.0f32; t * n];
+    let (tt, nn, hh, ww) = (t as u64, n as u64, h as u64, w as u64);
+    crate::tracks::spatracker::write_npz(
+        &npz,
+        &[
+            ("coords", vec![tt, nn, 3], &coords),
+            ("extrinsics", vec![tt, 4, 4], &extr),
+            ("intrinsics", vec![tt, 3, 3], &intr_t),
+            ("depths", vec![tt, hh, ww], &depths),
+            ("video", vec![tt, 3, hh, ww], &video),
+            ("visibs", vec![tt, nn, 1], &visibs),
+        ],
+    )
+    .map_err(|e| e.to_string())?;
+    read("npz", &npz, None)?;
+
+    let count = seeds.len();
+    for (i, (target, bytes)) in seeds.into_iter().enumerate() {
+        let d = dir.join(target);
+        std::fs::create_dir_all(&d).map_err(|e| io(&d, &e))?;
+        let p = d.join(format!("seed-{i:02}"));
+        std::fs::write(&p, bytes).map_err(|e| io(&p, &e))?;
+    }
+    Ok(count)
+}
