@@ -226,3 +226,15 @@ fn the_decode_budget_refuses_large_declared_sizes() {
     );
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// The crafted 14 KB EXR (256 half channels of 16384², 128 GiB declared) as a scene's
+/// point map: refused by the decode budget, naming the file, no allocation attempted.
+#[test]
+fn a_crafted_exr_header_is_refused_before_decoding() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene = fresh(dir.path(), "exr");
+    let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fuzz/exr/crafted-256-half-channels-16384x16384.exr");
+    std::fs::copy(&fixture, scene.join("points.exr")).expect("copy fixture");
+    run_fails_with(&["inspect", s(&scene)], &["points.exr", "decode budget"]);
+}

@@ -12,6 +12,7 @@ use std::sync::Arc;
 use bevy::asset::RenderAssetUsages;
 use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
+use bevy::render::render_resource::AsBindGroup;
 
 use super::convert::arr_to_bevy;
 use super::state::{ColorMode, Edit, PlanState, Session, ViewSettings};
@@ -20,6 +21,33 @@ use crate::math::vec3;
 use crate::scene::{PointStatus, Role, Scene};
 use crate::world::fields::POTENTIAL;
 use crate::world::roles::resolve_pixel_roles;
+
+/// The material of the point cloud and the object ghost: per-vertex colour, unlit, both
+/// faces (src/app/cloud.wgsl).
+#[derive(Asset, TypePath, AsBindGroup, Clone, Debug, Default)]
+pub struct CloudMaterial {}
+
+impl Material for CloudMaterial {
+    fn fragment_shader() -> bevy::shader::ShaderRef {
+        "embedded://optiworld/app/cloud.wgsl".into()
+    }
+
+    fn specialize(
+        _pipeline: &bevy::pbr::MaterialPipeline,
+        descriptor: &mut bevy::render::render_resource::RenderPipelineDescriptor,
+        _layout: &bevy::mesh::MeshVertexBufferLayoutRef,
+        _key: bevy::pbr::MaterialPipelineKey<Self>,
+    ) -> Result<(), bevy::render::render_resource::SpecializedMeshPipelineError> {
+        descriptor.primitive.cull_mode = None;
+        Ok(())
+    }
+}
+
+/// Registers [`CloudMaterial`] and its shader.
+pub fn register_material(app: &mut App) {
+    bevy::asset::embedded_asset!(app, "cloud.wgsl");
+    app.add_plugins(MaterialPlugin::<CloudMaterial>::default());
+}
 
 /// Marks the point-cloud entity.
 #[derive(Component)]
@@ -91,35 +119,84 @@ fn srgb_to_linear(c: u8) -> f32 {
     LINEAR[c as usize]
 }
 
-/// Builds the mesh of `scene`: positions (Bevy world) and the vertex → pixel map.
-pub fn build_mesh(scene: &Scene) -> (Mesh, Vec<u32>) {
-    build_mesh_of(scene, |_| true)
+/// Triangles a point-cloud mesh may have on a software rasteriser (Mesa's lavapipe,
+/// SwiftShader), where triangle setup is single-threaded: the full 480×320 teaser mesh
+/// (300 k triangles) draws in ~0.2 s a frame with [`CloudMaterial`] (it took 3.5 s with
+/// StandardMaterial and 4× MSAA); a 1 M-point map is drawn at stride 3 instead of 2 M
+/// triangles.
+pub const SOFTWARE_TRIANGLE_BUDGET: usize = 320_000;
+
+/// Triangles a point-cloud mesh may have on a GPU (beyond this a frame costs more than
+/// the detail is worth: a 4K point map at full density is 16 M triangles).
+pub const GPU_TRIANGLE_BUDGET: usize = 4_000_000;
+
+/// Whether the adapter rasterises on the CPU (wgpu's `DeviceType::Cpu`; bevy does not
+/// re-export the enum, so its name is compared).
+pub fn is_software_adapter(info: Option<&bevy::render::renderer::RenderAdapterInfo>) -> bool {
+    info.is_some_and(|i| format!("{:?}", i.device_type) == "Cpu")
 }
 
-/// Builds the mesh of the valid pixels of `scene` that `keep` accepts.
-pub fn build_mesh_of(scene: &Scene, keep: impl Fn(usize) -> bool) -> (Mesh, Vec<u32>) {
+/// The pixel stride of the displayed mesh: the smallest `s` whose `valid / s²` pixels
+/// give at most `budget` triangles. `OPTIWORLD_CLOUD_STRIDE` forces one (1 = every pixel).
+pub fn mesh_stride(valid_pixels: usize, budget: usize) -> usize {
+    if let Some(s) = std::env::var("OPTIWORLD_CLOUD_STRIDE")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|s| (1..=64).contains(s))
+    {
+        return s;
+    }
+    let mut s = 1;
+    while s < 64 && 2 * valid_pixels / (s * s) > budget {
+        s += 1;
+    }
+    s
+}
+
+/// Builds the mesh of `scene` at pixel `stride`: positions (Bevy world) and the vertex
+/// → pixel map.
+pub fn build_mesh(scene: &Scene, stride: usize) -> (Mesh, Vec<u32>) {
+    build_mesh_of(scene, |_| true, stride)
+}
+
+/// Builds the mesh of the valid pixels of `scene` that `keep` accepts, one vertex every
+/// `stride` pixels in x and y, two triangles per quad of neighbouring vertices whose
+/// corners are valid and depth-continuous (relative jump under 4 % per pixel of stride).
+pub fn build_mesh_of(
+    scene: &Scene,
+    keep: impl Fn(usize) -> bool,
+    stride: usize,
+) -> (Mesh, Vec<u32>) {
     let (w, h) = (scene.width, scene.height);
+    let s = stride.max(1);
+    let valid = |i: usize| crate::math::is_finite3(&scene.points[i]) && keep(i);
     let mut vertex_of = vec![u32::MAX; w * h];
     let mut positions = Vec::new();
     let mut pixels = Vec::new();
-    for i in scene.valid_indices().filter(|&i| keep(i)) {
-        vertex_of[i] = positions.len() as u32;
-        positions.push(arr_to_bevy(scene.points[i]).to_array());
-        pixels.push(i as u32);
+    for y in (0..h).step_by(s) {
+        for x in (0..w).step_by(s) {
+            let i = y * w + x;
+            if valid(i) {
+                vertex_of[i] = positions.len() as u32;
+                positions.push(arr_to_bevy(scene.points[i]).to_array());
+                pixels.push(i as u32);
+            }
+        }
     }
     let z = |i: usize| scene.points[i][2];
+    let tolerance = 0.04 * s as f32;
     let continuous = |a: usize, b: usize| {
         let (za, zb) = (z(a), z(b));
-        (za - zb).abs() < 0.04 * za.min(zb)
+        (za - zb).abs() < tolerance * za.min(zb)
     };
     let mut indices = Vec::new();
-    for y in 0..h.saturating_sub(1) {
-        for x in 0..w.saturating_sub(1) {
+    for y in (0..h.saturating_sub(s)).step_by(s) {
+        for x in (0..w.saturating_sub(s)).step_by(s) {
             let (a, b, c, d) = (
                 y * w + x,
-                y * w + x + 1,
-                (y + 1) * w + x,
-                (y + 1) * w + x + 1,
+                y * w + x + s,
+                (y + s) * w + x,
+                (y + s) * w + x + s,
             );
             let ok = |i: usize| vertex_of[i] != u32::MAX;
             // Triangle a-c-b and b-c-d (counter-clockwise as seen from the camera in Bevy's frame).
@@ -264,8 +341,9 @@ pub fn update_point_cloud(
     plan: Res<PlanState>,
     view: Res<ViewSettings>,
     mut meshes: ResMut<Assets<Mesh>>,
-    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut materials: ResMut<Assets<CloudMaterial>>,
     mut clouds: Query<(Entity, &mut PointCloud)>,
+    adapter: Option<Res<bevy::render::renderer::RenderAdapterInfo>>,
 ) {
     let Some(scene): Option<&Arc<Scene>> = session.scene.as_ref() else {
         for (e, _) in &clouds {
@@ -302,14 +380,14 @@ pub fn update_point_cloud(
         }
     }
     if !found {
-        let (mesh, pixels) = build_mesh(scene);
+        let budget = if is_software_adapter(adapter.as_deref()) {
+            SOFTWARE_TRIANGLE_BUDGET
+        } else {
+            GPU_TRIANGLE_BUDGET
+        };
+        let (mesh, pixels) = build_mesh(scene, mesh_stride(scene.valid_count(), budget));
         let handle = meshes.add(mesh);
-        let material = materials.add(StandardMaterial {
-            base_color: Color::WHITE,
-            unlit: true,
-            cull_mode: None,
-            ..default()
-        });
+        let material = materials.add(CloudMaterial {});
         commands.spawn((
             Mesh3d(handle.clone()),
             MeshMaterial3d(material),
@@ -341,7 +419,7 @@ pub fn update_object_ghost(
     plan: Res<PlanState>,
     view: Res<ViewSettings>,
     mut meshes: ResMut<Assets<Mesh>>,
-    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut materials: ResMut<Assets<CloudMaterial>>,
     mut ghosts: Query<(Entity, &ObjectGhost, &mut Transform, &mut Visibility)>,
 ) {
     let target = session
@@ -376,19 +454,14 @@ pub fn update_object_ghost(
     if let Some((scene, _, object)) = target
         && !found
     {
-        let (mut mesh, pixels) = build_mesh_of(scene, |i| scene.label_map[i] == object);
+        let (mut mesh, pixels) = build_mesh_of(scene, |i| scene.label_map[i] == object, 1);
         if pixels.is_empty() {
             return;
         }
         mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, photo_colors(scene, &pixels));
         commands.spawn((
             Mesh3d(meshes.add(mesh)),
-            MeshMaterial3d(materials.add(StandardMaterial {
-                base_color: Color::WHITE,
-                unlit: true,
-                cull_mode: None,
-                ..default()
-            })),
+            MeshMaterial3d(materials.add(CloudMaterial {})),
             Transform::IDENTITY,
             Visibility::Hidden,
             ObjectGhost {

@@ -125,7 +125,7 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
                         "found unsaved edits in {}: recover, discard or keep both?",
                         r.autosave.display()
                     );
-                    edit.prompt = Some(Prompt::Recover(r));
+                    edit.prompt = Some(Prompt::Recover(Box::new(r)));
                 } else if file.has_stale_autosave() {
                     edit.message = format!(
                         "opened {}; an older autosave {} was not applied (the annotation was saved after it)",
@@ -201,7 +201,7 @@ fn apply_file_command(
             else {
                 return true;
             };
-            match file.resolve(r, *choice, edit.annotation.clone()) {
+            match file.resolve(*r, *choice, edit.annotation.clone()) {
                 Ok((annotation, dirty, message)) => {
                     edit.annotation = annotation;
                     edit.dirty = dirty;

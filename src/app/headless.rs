@@ -63,6 +63,11 @@ struct Runner {
     captured: Arc<Mutex<Option<Image>>>,
     previous: Option<Vec<u8>>,
     captures: usize,
+    /// Frames run since the current step started, and when the last frame ran.
+    frames: usize,
+    last_frame: Instant,
+    /// The longest frame of the current step.
+    slowest_frame: Duration,
     failure: Option<String>,
 }
 
@@ -138,6 +143,9 @@ pub fn run_headless(
         captured: Arc::new(Mutex::new(None)),
         previous: None,
         captures: 0,
+        frames: 0,
+        last_frame: Instant::now(),
+        slowest_frame: Duration::ZERO,
         failure: None,
     });
     app.insert_resource(FailureSink(failure.clone()));
@@ -178,6 +186,9 @@ fn run_script(
     if runner.phase == Phase::Done {
         return;
     }
+    runner.frames += 1;
+    runner.slowest_frame = runner.slowest_frame.max(runner.last_frame.elapsed());
+    runner.last_frame = Instant::now();
     let fail = |runner: &mut Runner, exit: &mut MessageWriter<AppExit>, msg: String| {
         eprintln!("headless: {msg}");
         if let Ok(mut f) = sink.0.lock() {
@@ -223,6 +234,8 @@ fn run_script(
         runner.phase = Phase::Start;
         runner.previous = None;
         runner.captures = 0;
+        runner.frames = 0;
+        runner.slowest_frame = Duration::ZERO;
     };
     match step {
         Step::LoadAnnotation(p) => {
@@ -427,7 +440,16 @@ fn run_script(
                     if stable {
                         match save_shot(&runner.out, &name, &img, *size, &cams, &plan, edit.variant)
                         {
-                            Ok(()) => next(runner),
+                            Ok(()) => {
+                                println!(
+                                    "  {:.1} s, {} frames (slowest {:.0} ms), {} captures",
+                                    runner.started.elapsed().as_secs_f32(),
+                                    runner.frames,
+                                    runner.slowest_frame.as_secs_f32() * 1e3,
+                                    runner.captures
+                                );
+                                next(runner)
+                            }
                             Err(e) => fail(runner, &mut exit, e),
                         }
                     } else {

@@ -112,6 +112,7 @@ impl Plugin for EditorPlugin {
             }
             None => open_scene(&mut session, &mut edit, &mut plan, 0),
         }
+        cloud::register_material(app);
         app.insert_resource(session)
             .insert_resource(edit)
             .insert_resource(plan)
@@ -176,7 +177,18 @@ impl Plugin for EditorPlugin {
     }
 }
 
-fn spawn_camera(mut commands: Commands, surface: Res<RenderSurface>) {
+fn spawn_camera(
+    mut commands: Commands,
+    surface: Res<RenderSurface>,
+    adapter: Option<Res<bevy::render::renderer::RenderAdapterInfo>>,
+) {
+    // 4× MSAA multiplied a software rasteriser's frame time by 2.7 (lavapipe, teaser);
+    // GPUs keep it for smooth gizmo lines.
+    let msaa = if cloud::is_software_adapter(adapter.as_deref()) {
+        Msaa::Off
+    } else {
+        Msaa::Sample4
+    };
     let target = match &*surface {
         RenderSurface::Image(handle, _) => {
             Some(bevy::camera::RenderTarget::Image(handle.clone().into()))
@@ -188,7 +200,7 @@ fn spawn_camera(mut commands: Commands, surface: Res<RenderSurface>) {
         Camera { ..default() },
         Projection::Perspective(PerspectiveProjection::default()),
         bevy::core_pipeline::tonemapping::Tonemapping::None,
-        Msaa::Sample4,
+        msaa,
         OrbitCamera::default(),
         Transform::IDENTITY,
     ));
@@ -206,6 +218,7 @@ fn spawn_camera(mut commands: Commands, surface: Res<RenderSurface>) {
         },
         bevy::camera::visibility::RenderLayers::none(),
         bevy_egui::PrimaryEguiContext,
+        msaa,
     ));
     if let Some(t) = target {
         ui.insert(t);

@@ -195,7 +195,7 @@ pub struct Edit {
 #[derive(Clone, Debug)]
 pub enum Prompt {
     /// An autosave newer than the file was found when the scene was opened.
-    Recover(Recovery),
+    Recover(Box<Recovery>),
     /// A save found the file changed on disk since it was opened; `then_quit` when the
     /// save came from "Save and quit".
     Conflict { then_quit: bool },

@@ -49,7 +49,7 @@ impl FileStamp {
 /// which is all a comparison in one process needs).
 pub fn content_hash(bytes: &[u8]) -> u64 {
     #[allow(deprecated)]
-    let mut h = std::hash::SipHasher::new_with_keys(0x6f70_7469, 0x776f_726c_64);
+    let mut h = std::hash::SipHasher::new_with_keys(0x6f70_7469, 0x0077_6f72_6c64);
     h.write(bytes);
     h.finish()
 }
@@ -199,7 +199,7 @@ impl OpenAnnotation {
         }
         let text = std::fs::read_to_string(&auto).ok()?;
         let annotation: Annotation = serde_json::from_str(&text).ok()?;
-        (annotation.validate().is_ok() && annotation != *loaded).then(|| Recovery {
+        (annotation.validate().is_ok() && annotation != *loaded).then_some(Recovery {
             autosave: auto,
             annotation,
             modified: Some(modified),
