@@ -244,12 +244,14 @@ impl Bench {
 
     fn run_timing(&self, scenes: &[PathBuf]) -> anyhow::Result<()> {
         let mut md = String::from(
-            "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 |\n|---|---|---|---|---|---|---|---|---|\n",
+            "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         let mut per_scene = String::from(
-            "\n| resolution | scene | voxels | A* expansions | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 |\n|---|---|---|---|---|---|---|---|---|\n",
+            "\n| resolution | scene | voxels | A* expansions | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 | re-plan ms p95 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         let bar = indicatif::ProgressBar::new((scenes.len() * self.resolutions.len()) as u64);
+        // Per scene and resolution, for scripts (assets/bench/compare_peer.py).
+        let mut rows_json = Vec::new();
         for &res in &self.resolutions {
             let mut builds = Vec::new();
             let mut filters = Vec::new();
@@ -257,6 +259,7 @@ impl Bench {
             let mut replans = Vec::new();
             let mut seeds = Vec::new();
             let mut refines = Vec::new();
+            let mut edits = Vec::new();
             let mut voxels = 0usize;
             for path in scenes {
                 let scene: Scene = load_scene(path)?;
@@ -316,50 +319,162 @@ impl Bench {
                         frames.push(p.timing_ms.resample);
                     }
                 }
-                let median = |v: &[f64]| {
+                // Edit-to-path latency: what a person waits for after a goal click (some
+                // clicks enlarge the grid) or a hazard stroke: world rebuild + plan.
+                let first_edit = edits.len();
+                req.annotation.weights.safe = ann.weights.safe;
+                for i in 0..self.repeats {
+                    req.annotation = edit_of(&scene, &ann, i);
+                    let t = Instant::now();
+                    let _ = planner.plan(&scene, &req)?;
+                    edits.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                let voxels_now = planner.world().map_or(0, |w| w.grid.len());
+                let first_build = builds.len() - 3;
+                let q_of = |v: &[f64], p: f64| {
                     let mut v = v.to_vec();
                     v.sort_by(f64::total_cmp);
-                    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+                    percentile_sorted(&v, p)
                 };
                 writeln!(
                     per_scene,
-                    "| {res}³ | {} | {} | {expansions} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                    "| {res}³ | {} | {voxels_now} | {expansions} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
                     scene.name,
-                    planner.world().map_or(0, |w| w.grid.len()),
-                    median(&fields),
-                    median(&seeds[first_seed..]),
-                    median(&refines[first_refine..]),
-                    median(&frames),
-                    median(&replans[first_total..]),
+                    q_of(&fields, 0.5),
+                    q_of(&seeds[first_seed..], 0.5),
+                    q_of(&refines[first_refine..], 0.5),
+                    q_of(&frames, 0.5),
+                    q_of(&replans[first_total..], 0.5),
+                    q_of(&replans[first_total..], 0.95),
+                    q_of(&edits[first_edit..], 0.5),
+                    q_of(&edits[first_edit..], 0.95),
                 )?;
+                rows_json.push(serde_json::json!({
+                    "scene": scene.name,
+                    "folder": path,
+                    "resolution": res,
+                    "voxels": voxels_now,
+                    "expansions": expansions,
+                    "world_build_ms_p50": q_of(&builds[first_build..], 0.5),
+                    "rebuild_ms_p50": q_of(&rebuilds[rebuilds.len() - 3..], 0.5),
+                    "replan_ms_p50": q_of(&replans[first_total..], 0.5),
+                    "replan_ms_p95": q_of(&replans[first_total..], 0.95),
+                    "seed_ms_p50": q_of(&seeds[first_seed..], 0.5),
+                    "refine_ms_p50": q_of(&refines[first_refine..], 0.5),
+                    "edit_ms_p50": q_of(&edits[first_edit..], 0.5),
+                    "edit_ms_p95": q_of(&edits[first_edit..], 0.95),
+                }));
                 bar.inc(1);
             }
             let q = |v: &mut Vec<f64>, p: f64| -> f64 {
                 v.sort_by(f64::total_cmp);
-                if v.is_empty() {
-                    f64::NAN
-                } else {
-                    v[((v.len() - 1) as f64 * p).round() as usize]
-                }
+                percentile_sorted(v, p)
             };
             writeln!(
                 md,
-                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
                 q(&mut builds, 0.5),
                 q(&mut replans, 0.5),
                 q(&mut replans, 0.95),
                 q(&mut seeds, 0.5),
                 q(&mut refines, 0.5),
                 q(&mut filters, 0.5),
-                q(&mut rebuilds, 0.5)
+                q(&mut rebuilds, 0.5),
+                q(&mut edits, 0.5),
+                q(&mut edits, 0.95)
             )?;
         }
         bar.finish_and_clear();
         md.push_str(&per_scene);
         std::fs::write(self.out.join("timing.md"), &md)?;
+        std::fs::write(
+            self.out.join("timing.json"),
+            serde_json::to_string_pretty(&rows_json)?,
+        )?;
         print!("{md}");
         Ok(())
     }
+}
+
+/// The value at quantile `p` of sorted `v` (nearest rank; NaN when empty).
+fn percentile_sorted(v: &[f64], p: f64) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[((v.len() - 1) as f64 * p).round() as usize]
+    }
+}
+
+/// The `i`-th edit of the latency benchmark, alternating as a person works: even `i` a
+/// goal click on another surface pixel (up to ±60 px from the annotated goal, so some
+/// clicks enlarge the grid), odd `i` a hazard stroke (a 12-px disc) on a pixel between
+/// the object and the goal. Deterministic.
+fn edit_of(scene: &Scene, base: &optiworld::Annotation, i: usize) -> optiworld::Annotation {
+    let mut a = base.clone();
+    let (w, h) = (scene.width as i64, scene.height as i64);
+    let goal_px = a
+        .goals
+        .first()
+        .and_then(|g| {
+            g.pixel.map(|p| (p[0] as i64, p[1] as i64)).or_else(|| {
+                let p = g.point?;
+                let (u, v) = scene.intrinsics.project(&optiworld::math::vec3(p))?;
+                Some((u as i64, v as i64))
+            })
+        })
+        .unwrap_or((w / 2, h / 2));
+    let object_px = a
+        .object
+        .and_then(|id| {
+            let (mut su, mut sv, mut n) = (0i64, 0i64, 0i64);
+            for (k, &l) in scene.label_map.iter().enumerate() {
+                if l == id && scene.valid[k] {
+                    su += k as i64 % w;
+                    sv += k as i64 / w;
+                    n += 1;
+                }
+            }
+            (n > 0).then(|| (su / n, sv / n))
+        })
+        .unwrap_or(goal_px);
+    // A fixed low-discrepancy walk (golden-ratio steps), the same on every run.
+    let f = |k: usize, m: f64| ((k as f64 * m).fract() * 2.0 - 1.0) * 60.0;
+    let pick = |u: i64, v: i64| -> Option<u32> {
+        let (u, v) = (u.clamp(0, w - 1), v.clamp(0, h - 1));
+        let k = (v * w + u) as usize;
+        (scene.valid[k] && Some(scene.label_map[k]) != a.object).then_some(k as u32)
+    };
+    if i.is_multiple_of(2) {
+        for k in i..i + 50 {
+            let (u, v) = (
+                goal_px.0 + f(k, 0.618_034) as i64,
+                goal_px.1 + f(k, 0.754_878) as i64 / 2,
+            );
+            if let Some(p) = pick(u, v) {
+                a.goals = vec![optiworld::scene::Goal {
+                    pixel: Some([p % w as u32, p / w as u32]),
+                    point: None,
+                }];
+                break;
+            }
+        }
+    } else {
+        let t = 0.3 + 0.4 * ((i as f64 * 0.618_034).fract());
+        let cu = object_px.0 + ((goal_px.0 - object_px.0) as f64 * t) as i64;
+        let cv = object_px.1 + ((goal_px.1 - object_px.1) as f64 * t) as i64 - 10;
+        let pixels: Vec<u32> = (-12i64..=12)
+            .flat_map(|dv| (-12i64..=12).map(move |du| (du, dv)))
+            .filter(|(du, dv)| du * du + dv * dv <= 144)
+            .filter_map(|(du, dv)| pick(cu + du, cv + dv))
+            .collect();
+        a.hazard_strokes.push(optiworld::scene::HazardStroke {
+            role: optiworld::scene::Role::SafetyHazard,
+            risk: 0.9,
+            erase: false,
+            pixels,
+        });
+    }
+    a
 }
 
 /// The ablation table in the paper's form, as Markdown and CSV.

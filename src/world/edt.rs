@@ -49,24 +49,37 @@ fn pass(dims: [usize; 3], axis: usize, f: &mut [f32], feat: Option<&mut [u32]>) 
     // Each worker reads from a shared snapshot and returns its lines; simple and safe.
     let src_f: &[f32] = f;
     let src_feat: Option<&[u32]> = feat.as_deref();
-    let results: Vec<Vec<(usize, Vec<f32>, Vec<u32>)>> = std::thread::scope(|s| {
+    // Per worker: the starts of the lines it changed and their values, back to back.
+    type Lines = (Vec<usize>, Vec<f32>, Vec<u32>);
+    let results: Vec<Lines> = std::thread::scope(|s| {
         let handles: Vec<_> = lines
             .chunks(chunk)
             .map(|starts| {
                 s.spawn(move || {
                     let mut scratch = Scratch::new(len);
-                    let mut out = Vec::with_capacity(starts.len());
+                    let (mut done, mut all_f, mut all_feat) = (Vec::new(), Vec::new(), Vec::new());
+                    let mut lf = vec![0f32; len];
+                    let mut lfeat = Vec::new();
                     for &start in starts {
-                        let mut lf: Vec<f32> =
-                            (0..len).map(|t| src_f[start + t * stride]).collect();
-                        let mut lfeat: Vec<u32> = match src_feat {
-                            Some(ft) => (0..len).map(|t| ft[start + t * stride]).collect(),
-                            None => Vec::new(),
-                        };
+                        // A line without a site (free air far from everything) stays FAR.
+                        let mut any = false;
+                        for (t, x) in lf.iter_mut().enumerate() {
+                            *x = src_f[start + t * stride];
+                            any |= *x < FAR;
+                        }
+                        if !any {
+                            continue;
+                        }
+                        lfeat.clear();
+                        if let Some(ft) = src_feat {
+                            lfeat.extend((0..len).map(|t| ft[start + t * stride]));
+                        }
                         scratch.run(&mut lf, &mut lfeat);
-                        out.push((start, lf, lfeat));
+                        done.push(start);
+                        all_f.extend_from_slice(&lf);
+                        all_feat.extend_from_slice(&lfeat);
                     }
-                    out
+                    (done, all_f, all_feat)
                 })
             })
             .collect();
@@ -76,12 +89,14 @@ fn pass(dims: [usize; 3], axis: usize, f: &mut [f32], feat: Option<&mut [u32]>) 
             .collect()
     });
     let mut feat = feat;
-    for chunk in results {
-        for (start, lf, lfeat) in chunk {
+    for (starts, all_f, all_feat) in results {
+        for (l, start) in starts.into_iter().enumerate() {
+            let lf = &all_f[l * len..(l + 1) * len];
             for t in 0..len {
                 f[start + t * stride] = lf[t];
             }
             if let Some(ft) = feat.as_deref_mut() {
+                let lfeat = &all_feat[l * len..(l + 1) * len];
                 for t in 0..len {
                     ft[start + t * stride] = lfeat[t];
                 }

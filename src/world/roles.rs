@@ -251,41 +251,64 @@ pub fn grow_hazards(
     px: u32,
     depth_tol: f32,
 ) {
+    let n = width * height;
+    // Only pixels beside a hazard can grow: start from the hazard pixels, then from
+    // what the last pass grew (the same result as scanning every pixel each pass).
+    let mut frontier: Vec<usize> = (0..n)
+        .filter(|&i| kept[i] && roles[i].is_hazard())
+        .collect();
+    let mut queued = vec![false; n];
+    let neighbours = |i: usize| {
+        let (x, y) = (i % width, i / width);
+        [
+            (x > 0).then(|| i - 1),
+            (x + 1 < width).then(|| i + 1),
+            (y > 0).then(|| i - width),
+            (y + 1 < height).then(|| i + width),
+        ]
+        .into_iter()
+        .flatten()
+    };
     for _ in 0..px {
+        let mut candidates = Vec::new();
+        for &j in &frontier {
+            for i in neighbours(j) {
+                if !queued[i]
+                    && kept[i]
+                    && !roles[i].is_hazard()
+                    && roles[i] != Role::ManipulableObject
+                {
+                    queued[i] = true;
+                    candidates.push(i);
+                }
+            }
+        }
         let mut grown: Vec<(usize, Role, f32)> = Vec::new();
-        for y in 0..height {
-            for x in 0..width {
-                let i = y * width + x;
-                if !kept[i] || roles[i].is_hazard() || roles[i] == Role::ManipulableObject {
-                    continue;
+        for &i in &candidates {
+            queued[i] = false;
+            let zi = points[i][2];
+            let mut best: Option<(Role, f32)> = None;
+            for j in neighbours(i) {
+                if kept[j]
+                    && roles[j].is_hazard()
+                    && (points[j][2] - zi).abs() <= depth_tol * zi
+                    && best.is_none_or(|(_, r)| risks[j] > r)
+                {
+                    best = Some((roles[j], risks[j]));
                 }
-                let zi = points[i][2];
-                let mut best: Option<(Role, f32)> = None;
-                for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
-                    let (xx, yy) = (x as i64 + dx, y as i64 + dy);
-                    if xx < 0 || yy < 0 || xx >= width as i64 || yy >= height as i64 {
-                        continue;
-                    }
-                    let j = yy as usize * width + xx as usize;
-                    if kept[j]
-                        && roles[j].is_hazard()
-                        && (points[j][2] - zi).abs() <= depth_tol * zi
-                        && best.is_none_or(|(_, r)| risks[j] > r)
-                    {
-                        best = Some((roles[j], risks[j]));
-                    }
-                }
-                if let Some((role, risk)) = best {
-                    grown.push((i, role, risk));
-                }
+            }
+            if let Some((role, risk)) = best {
+                grown.push((i, role, risk));
             }
         }
         if grown.is_empty() {
             break;
         }
+        frontier.clear();
         for (i, role, risk) in grown {
             roles[i] = role;
             risks[i] = risk;
+            frontier.push(i);
         }
     }
 }
@@ -293,6 +316,88 @@ pub fn grow_hazards(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The frontier version of `grow_hazards` equals scanning every pixel each pass.
+    #[test]
+    fn hazard_growth_from_the_frontier_equals_the_full_scan() {
+        fn full_scan(
+            roles: &mut [Role],
+            risks: &mut [f32],
+            points: &[[f32; 3]],
+            kept: &[bool],
+            (width, height): (usize, usize),
+            px: u32,
+            depth_tol: f32,
+        ) {
+            for _ in 0..px {
+                let mut grown = Vec::new();
+                for i in 0..width * height {
+                    let (x, y) = ((i % width) as i64, (i / width) as i64);
+                    if !kept[i] || roles[i].is_hazard() || roles[i] == Role::ManipulableObject {
+                        continue;
+                    }
+                    let mut best: Option<(Role, f32)> = None;
+                    for (dx, dy) in [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)] {
+                        let (xx, yy) = (x + dx, y + dy);
+                        if xx < 0 || yy < 0 || xx >= width as i64 || yy >= height as i64 {
+                            continue;
+                        }
+                        let j = yy as usize * width + xx as usize;
+                        if kept[j]
+                            && roles[j].is_hazard()
+                            && (points[j][2] - points[i][2]).abs() <= depth_tol * points[i][2]
+                            && best.is_none_or(|(_, r)| risks[j] > r)
+                        {
+                            best = Some((roles[j], risks[j]));
+                        }
+                    }
+                    if let Some(b) = best {
+                        grown.push((i, b));
+                    }
+                }
+                if grown.is_empty() {
+                    break;
+                }
+                for (i, (role, risk)) in grown {
+                    roles[i] = role;
+                    risks[i] = risk;
+                }
+            }
+        }
+        let mut seed = 7u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 33) as u32
+        };
+        for _ in 0..30 {
+            let (w, h) = (3 + next() as usize % 20, 3 + next() as usize % 15);
+            let n = w * h;
+            let all = [
+                Role::SupportSurface,
+                Role::Obstacle,
+                Role::SafetyHazard,
+                Role::SafetyBuffer,
+                Role::ManipulableObject,
+            ];
+            let roles: Vec<Role> = (0..n)
+                .map(|_| all[next() as usize % if next() % 4 == 0 { 5 } else { 2 }])
+                .collect();
+            let risks: Vec<f32> = (0..n).map(|_| (next() % 10) as f32 / 10.0).collect();
+            let points: Vec<[f32; 3]> = (0..n)
+                .map(|_| [0.0, 0.0, 1.0 + (next() % 3) as f32 * 0.01])
+                .collect();
+            let kept: Vec<bool> = (0..n).map(|_| next() % 7 != 0).collect();
+            let px = next() % 4;
+            let (mut r1, mut k1) = (roles.clone(), risks.clone());
+            let (mut r2, mut k2) = (roles.clone(), risks.clone());
+            grow_hazards(&mut r1, &mut k1, &points, &kept, w, h, px, 0.015);
+            full_scan(&mut r2, &mut k2, &points, &kept, (w, h), px, 0.015);
+            assert_eq!(r1, r2);
+            assert_eq!(k1, k2);
+        }
+    }
 
     #[test]
     fn water_makes_electronics_hazards_plush_does_not() {

@@ -711,35 +711,160 @@ fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool>
         .collect()
 }
 
-/// `out[q] = max v[q + o]` for offsets `o` in the per-axis windows (separable, O(n·w)).
+/// `out[q] = max(0, max v[q + o])` for offsets `o` in the per-axis windows (separable),
+/// one line at a time with the van Herk / Gil-Werman sliding maximum: three comparisons
+/// a voxel whatever the window (the direct loop was O(n·w) and the world build's
+/// largest cost at 96³).
 fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
     let mut cur = v.to_vec();
     let dims = grid.dims;
     let strides = [1usize, dims[0], dims[0] * dims[1]];
+    let mut line = SlidingMax::default();
     for a in 0..3 {
         let (wlo, whi) = windows[a];
         if wlo == 0 && whi == 0 {
             continue;
         }
+        let (b1, b2) = match a {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
         let mut next = vec![0f32; cur.len()];
-        let len = dims[a] as i64;
-        for (idx, out) in next.iter_mut().enumerate() {
-            let c = grid.coords(idx)[a] as i64;
-            let base = idx - c as usize * strides[a];
-            let from = (c + wlo).max(0);
-            let to = (c + whi).min(len - 1);
-            let mut m = 0f32;
-            let mut t = from;
-            while t <= to {
-                let x = cur[base + t as usize * strides[a]];
-                if x > m {
-                    m = x;
+        for outer in 0..dims[b2] {
+            for inner in 0..dims[b1] {
+                let base = inner * strides[b1] + outer * strides[b2];
+                // Most lines are free air (all 0): their output is 0 already.
+                if (0..dims[a]).all(|t| cur[base + t * strides[a]] <= 0.0) {
+                    continue;
                 }
-                t += 1;
+                line.run(&cur, base, strides[a], dims[a], wlo, whi);
+                for (t, m) in line.out.iter().enumerate() {
+                    next[base + t * strides[a]] = *m;
+                }
             }
-            *out = m;
         }
         cur = next;
     }
     cur
+}
+
+/// Buffers of the sliding maximum over one grid line.
+#[derive(Default)]
+struct SlidingMax {
+    padded: Vec<f32>,
+    prefix: Vec<f32>,
+    suffix: Vec<f32>,
+    out: Vec<f32>,
+}
+
+impl SlidingMax {
+    /// `out[t] = max(0, max line[t + wlo ..= t + whi])` for the `len` samples of `v` at
+    /// `base + t·stride` (samples outside the line count as 0).
+    fn run(&mut self, v: &[f32], base: usize, stride: usize, len: usize, wlo: i64, whi: i64) {
+        let k = (whi - wlo + 1).max(1) as usize;
+        // Zero padding wide enough for any window position: index `pad + t` holds sample t.
+        let pad = wlo.unsigned_abs().max(whi.unsigned_abs()) as usize;
+        let total = len + 2 * pad;
+        self.padded.clear();
+        self.padded.resize(total, 0.0);
+        for t in 0..len {
+            self.padded[pad + t] = v[base + t * stride];
+        }
+        self.prefix.resize(total, 0.0);
+        self.suffix.resize(total, 0.0);
+        // Running maxima within blocks of k, forwards and backwards (no division in the
+        // loops: block by block).
+        for (x, (p, q)) in self
+            .padded
+            .chunks(k)
+            .zip(self.prefix.chunks_mut(k).zip(self.suffix.chunks_mut(k)))
+        {
+            let mut m = f32::NEG_INFINITY;
+            for (xi, pi) in x.iter().zip(p.iter_mut()) {
+                m = m.max(*xi);
+                *pi = m;
+            }
+            let mut m = f32::NEG_INFINITY;
+            for (xi, qi) in x.iter().zip(q.iter_mut()).rev() {
+                m = m.max(*xi);
+                *qi = m;
+            }
+        }
+        self.out.clear();
+        for t in 0..len {
+            let s = (pad as i64 + t as i64 + wlo) as usize;
+            let e = s + k - 1;
+            self.out.push(self.suffix[s].max(self.prefix[e]).max(0.0));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sliding-maximum dilation equals the direct definition on random grids and
+    /// windows (lopsided, one-sided, wider than the grid).
+    #[test]
+    fn sliding_max_dilation_matches_the_definition() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        };
+        for case in 0..40 {
+            let dims = [
+                1 + (next() % 9) as usize,
+                1 + (next() % 7) as usize,
+                1 + (next() % 6) as usize,
+            ];
+            let grid = Grid {
+                dims,
+                cell: 0.01,
+                origin: Vec3::zeros(),
+                grid_from_scene: crate::math::Mat3::identity(),
+            };
+            let n = dims[0] * dims[1] * dims[2];
+            let v: Vec<f32> = (0..n)
+                .map(|_| {
+                    if next() % 3 == 0 {
+                        (next() % 100) as f32 / 100.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let mut w = || {
+                let lo = -((next() % 5) as i64);
+                let hi = (next() % 12) as i64 - 2;
+                (lo.min(hi), hi.max(lo))
+            };
+            let windows = [w(), w(), w()];
+            let fast = dilate_max(&grid, &v, windows);
+            for (idx, &got) in fast.iter().enumerate() {
+                let c = grid.coords(idx);
+                let mut want = 0f32;
+                for dz in windows[2].0..=windows[2].1 {
+                    for dy in windows[1].0..=windows[1].1 {
+                        for dx in windows[0].0..=windows[0].1 {
+                            let q = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
+                            if (0..3).all(|a| q[a] >= 0 && q[a] < dims[a] as i64) {
+                                let j = q[0] as usize
+                                    + dims[0] * (q[1] as usize + dims[1] * q[2] as usize);
+                                want = want.max(v[j]);
+                            }
+                        }
+                    }
+                }
+                assert_eq!(
+                    got, want,
+                    "case {case} dims {dims:?} windows {windows:?} at {c:?}"
+                );
+            }
+        }
+    }
 }
