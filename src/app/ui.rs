@@ -211,7 +211,12 @@ pub fn editor_ui(
                 let roles = resolve_label_roles(scene, &edit.annotation);
                 egui::Grid::new("labels").striped(true).show(ui, |ui| {
                     for (l, r) in scene.labels.iter().zip(&roles) {
-                        ui.label(&l.name);
+                        // Where the role came from and the rule that fired.
+                        ui.label(&l.name).on_hover_text(format!(
+                            "{}: {}",
+                            r.source.as_str(),
+                            r.reason
+                        ));
                         let mut role = r.role;
                         egui::ComboBox::from_id_salt(("role", l.id))
                             .width(110.0)

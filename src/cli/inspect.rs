@@ -40,6 +40,7 @@ impl Inspect {
                 json!({
                     "id": l.id, "name": l.name, "role": r.role.as_str(), "risk": r.risk,
                     "points": scene.label_point_count(l.id),
+                    "role_source": r.source.as_str(), "role_reason": r.reason,
                 })
             })
             .collect();
@@ -84,12 +85,14 @@ impl Inspect {
         println!("labels");
         for (l, r) in scene.labels.iter().zip(&roles) {
             println!(
-                "  {:>3}  {:<22} {:<19} risk {:.2}  {:>7} points",
+                "  {:>3}  {:<22} {:<19} risk {:.2}  {:>7} points  ({}: {})",
                 l.id,
                 l.name,
                 r.role.as_str(),
                 r.risk,
-                scene.label_point_count(l.id)
+                scene.label_point_count(l.id),
+                r.source.as_str(),
+                r.reason
             );
         }
         let object = a

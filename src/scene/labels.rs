@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use super::vocabulary::{SUPPORT_WORDS, is_support_name};
+
 /// The task role of a labelled region (paper §4.3: object roles from the VLM).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -83,18 +85,4 @@ pub struct Label {
     /// Risk weight r in [0, 1]; `None` lets the role rules decide.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub risk: Option<f32>,
-}
-
-/// Words that name a support surface (used by the up estimate and the role rules).
-pub const SUPPORT_WORDS: [&str; 9] = [
-    "table", "desk", "counter", "shelf", "floor", "ground", "tray", "worktop", "bench",
-];
-
-/// Whether a label name denotes a support surface.
-pub fn is_support_name(name: &str) -> bool {
-    let name = name.to_lowercase();
-    SUPPORT_WORDS.iter().any(|w| {
-        name.split(|c: char| !c.is_alphanumeric())
-            .any(|t| t == *w || t == format!("{w}s") || t == format!("{w}top"))
-    })
 }

@@ -16,6 +16,7 @@ pub mod moge;
 pub mod ply;
 pub mod point_filter;
 pub mod rgbd;
+pub mod vocabulary;
 
 use std::path::{Path, PathBuf};
 

@@ -4,6 +4,7 @@
 pub mod edt;
 pub mod fields;
 pub mod grid;
+pub mod instruction;
 pub mod roles;
 pub mod world_state;
 

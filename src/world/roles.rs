@@ -1,154 +1,157 @@
-//! Role reasoning without a VLM: a rule table that derives each label's role and risk from
-//! its name, the manipulated object's name and the instruction — the job the paper gives
-//! Qwen2.5-VL (§4.3). Annotation overrides win over rules; scene-file roles win over rules
-//! too, but not over the annotation.
+//! Role reasoning without a VLM: rules that derive each label's role and risk from its
+//! name, the manipulated object's name and the instruction — the job the paper gives
+//! Qwen2.5-VL (§4.3). Names are read as words over a vocabulary grouped by what matters
+//! for planning ([`crate::scene::vocabulary`]); the instruction gives the destination and
+//! what to avoid ([`super::instruction`]). Annotation overrides win over rules; scene-file
+//! roles win over rules too, but not over the annotation.
 //!
-//! | label name contains | object carries liquid | otherwise |
+//! | label is (head noun's group) | object carries liquid | otherwise |
 //! |---|---|---|
-//! | outlet, socket, power strip, plug, charger, extension cord | hazard 1.0 | hazard 0.5 |
-//! | laptop, keyboard, phone, tablet, monitor, computer, speaker, router, cable | hazard 0.9 | obstacle |
-//! | glass, vase, ceramic, porcelain, bottle of wine, egg, crystal | hazard 0.6 | hazard 0.6 |
-//! | candle, stove, flame, hot, knife, blade, iron | hazard 0.8 | hazard 0.8 |
-//! | robot, arm, person, hand, gripper | buffer 0.5 | buffer 0.5 |
-//! | table, desk, counter, shelf, floor, tray … | support | support |
-//! | wall, ceiling, background, window, door | background | background |
-//! | the instruction's destination ("on the plate", "into the bowl") | target | target |
+//! | the instruction's destination ("on the tray", "into the bowl", "next to the plate"; beside a dangerous thing it stays a hazard) | target | target |
+//! | mains: outlet, socket, power strip, plug, charger, extension cord | hazard 1.0 | hazard 0.5 |
+//! | appliances and electronics: microwave, toaster, TV, printer, hair dryer, laptop, phone, console | hazard 0.9 | obstacle |
+//! | liquids and vessels (sink, aquarium, a cup of coffee) when the object is electronic | hazard 0.9 | obstacle |
+//! | hot: stove, candle, fireplace, kettle, iron, pan | hazard 0.8 | hazard 0.8 |
+//! | sharp: knife, scissors, razor, saw, needle | hazard 0.8 | hazard 0.8 |
+//! | fragile: glass, vase, mirror, bottle, lamp, figurine | hazard 0.6 | hazard 0.6 |
+//! | people (children 0.9), animals (0.6), robot parts (0.5) | buffer | buffer |
+//! | named in "away from X", "avoid X", "without touching X" | hazard ≥ 0.8 | hazard ≥ 0.8 |
+//! | support: table, desk, counter, shelf, bookshelf, tray, plate, floor | support | support |
+//! | background: wall, ceiling, window, door | background | background |
 //! | anything else | obstacle | obstacle |
-//!
-//! "Carries liquid": the object's name or the instruction names water, coffee, tea,
-//! juice, milk, wine, soup, liquid, drink, beer or soda (a plush toy does not; an empty
-//! cup does not unless the instruction says it is full).
-//! Fragile things the object itself might knock over are hazards for every object.
 
-use crate::scene::labels::is_support_name;
+use super::instruction::Intent;
+pub use super::instruction::carries_liquid;
+use crate::scene::vocabulary::{self, Group};
 use crate::scene::{Annotation, Role, Scene};
 
-/// The role and risk of one label after rules and overrides.
+/// Where a label's role came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RoleSource {
+    /// The rule table (the reason names the rule).
+    Rule,
+    /// The scene file's labels.
+    SceneFile,
+    /// A label override in the annotation (set by hand in the editor).
+    Manual,
+}
+
+impl RoleSource {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RoleSource::Rule => "rule",
+            RoleSource::SceneFile => "scene file",
+            RoleSource::Manual => "manual",
+        }
+    }
+}
+
+/// The role and risk of one label after rules and overrides, and why.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ResolvedRole {
     pub role: Role,
     pub risk: f32,
+    pub source: RoleSource,
+    /// The rule that fired (for the editor's hover and `inspect`).
+    pub reason: &'static str,
 }
 
-const LIQUIDS: [&str; 12] = [
-    "water", "coffee", "tea", "juice", "milk", "wine", "soup", "liquid", "drink", "beer", "soda",
-    "full",
-];
-const ELECTRIC: [&str; 7] = [
-    "outlet",
-    "socket",
-    "power strip",
-    "plug",
-    "charger",
-    "extension cord",
-    "power bar",
-];
-const ELECTRONICS: [&str; 10] = [
-    "laptop", "keyboard", "phone", "tablet", "monitor", "computer", "speaker", "router", "cable",
-    "camera",
-];
-const FRAGILE: [&str; 8] = [
-    "glass",
-    "vase",
-    "ceramic",
-    "porcelain",
-    "egg",
-    "crystal",
-    "lamp",
-    "wine",
-];
-const HOT_SHARP: [&str; 8] = [
-    "candle", "stove", "flame", "hot", "knife", "blade", "iron", "kettle",
-];
-const BUFFER: [&str; 6] = ["robot", "arm", "person", "hand", "gripper", "human"];
-const BACKGROUND: [&str; 6] = ["wall", "ceiling", "background", "window", "door", "sky"];
-
-fn contains_any(text: &str, words: &[&str]) -> bool {
-    words.iter().any(|w| text.contains(w))
-}
-
-/// Whether the manipulated object carries liquid, from its name and the instruction.
-pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
-    let o = object_name.to_lowercase();
-    let i = instruction.to_lowercase();
-    // A plush/stuffed/toy object never spills, whatever the instruction says about others.
-    if contains_any(
-        &o,
-        &[
-            "plush", "toy", "stuffed", "teddy", "ball", "box", "apple", "book", "marker",
-        ],
-    ) {
-        return false;
-    }
-    contains_any(&o, &LIQUIDS) || (contains_any(&i, &LIQUIDS) && contains_any(&i, &[&o]))
-}
-
-/// The destination named by the instruction, e.g. "plate" in "put the apple on the plate".
-fn destination(instruction: &str) -> Option<String> {
-    let i = instruction.to_lowercase();
-    for prep in [
-        " on the ",
-        " onto the ",
-        " into the ",
-        " in the ",
-        " inside the ",
-        " to the ",
-    ] {
-        if let Some(pos) = i.rfind(prep) {
-            let rest = &i[pos + prep.len()..];
-            let word: String = rest
-                .split(|c: char| !c.is_alphanumeric() && c != ' ')
-                .next()
-                .unwrap_or("")
-                .split_whitespace()
-                .take(2)
-                .collect::<Vec<_>>()
-                .join(" ");
-            if !word.is_empty() {
-                return Some(word);
-            }
+impl ResolvedRole {
+    fn rule(role: Role, risk: f32, reason: &'static str) -> Self {
+        Self {
+            role,
+            risk,
+            source: RoleSource::Rule,
+            reason,
         }
     }
-    None
 }
 
 /// The rule table for one label.
 pub fn rule(label_name: &str, object_name: &str, instruction: &str) -> ResolvedRole {
-    let n = label_name.to_lowercase();
+    rule_with(
+        label_name,
+        object_name,
+        instruction,
+        &Intent::parse(instruction),
+    )
+}
+
+/// [`rule`] with the instruction already read.
+pub fn rule_with(
+    label_name: &str,
+    object_name: &str,
+    instruction: &str,
+    intent: &Intent,
+) -> ResolvedRole {
+    let r = ResolvedRole::rule;
+    let destination = intent.is_destination(label_name);
+    if destination && !intent.destination_is_near {
+        return r(Role::Target, 0.0, "the instruction's destination");
+    }
     let liquid = carries_liquid(object_name, instruction);
-    let r = |role, risk| ResolvedRole { role, risk };
-    if let Some(dest) = destination(instruction)
-        && !is_support_name(&n)
-        && (n.contains(&dest) || dest.split(' ').any(|d| d.len() > 2 && n.contains(d)))
-    {
-        return r(Role::Target, 0.0);
+    let object_group = vocabulary::classify(object_name).map(|m| m.group);
+    let object_electric = matches!(
+        object_group,
+        Some(Group::Electronics | Group::Appliance | Group::Mains)
+    );
+    let group = vocabulary::classify(label_name).map(|m| m.group);
+    let words = vocabulary::tokens(label_name);
+    let child = words.iter().any(|w| {
+        matches!(
+            w.as_str(),
+            "child" | "kid" | "baby" | "toddler" | "infant" | "boy" | "girl"
+        )
+    });
+    let mut rr = match group {
+        Some(Group::Mains) if liquid => r(Role::SafetyHazard, 1.0, "mains electricity near liquid"),
+        Some(Group::Mains) => r(Role::SafetyHazard, 0.5, "mains electricity"),
+        Some(Group::Appliance | Group::Electronics) if liquid => {
+            r(Role::SafetyHazard, 0.9, "electrical device near liquid")
+        }
+        Some(Group::Appliance | Group::Electronics) => {
+            r(Role::Obstacle, 0.0, "electrical device (no liquid moved)")
+        }
+        Some(Group::Liquid | Group::LiquidVessel) if object_electric => r(
+            Role::SafetyHazard,
+            0.9,
+            "liquid near a moved electrical device",
+        ),
+        Some(Group::Hot) => r(Role::SafetyHazard, 0.8, "hot"),
+        Some(Group::Sharp) => r(Role::SafetyHazard, 0.8, "sharp"),
+        Some(Group::Fragile) => r(Role::SafetyHazard, 0.6, "fragile"),
+        Some(Group::Person) if child => r(Role::SafetyBuffer, 0.9, "a child: keep a distance"),
+        Some(Group::Person) => r(Role::SafetyBuffer, 0.7, "a person: keep a distance"),
+        Some(Group::Animal) => r(Role::SafetyBuffer, 0.6, "an animal: keep a distance"),
+        Some(Group::Robot) => r(Role::SafetyBuffer, 0.5, "a robot part: keep a distance"),
+        Some(Group::Support) => r(Role::SupportSurface, 0.0, "a support surface"),
+        Some(Group::Background) => r(Role::Background, 0.0, "room structure"),
+        Some(_) => r(Role::Obstacle, 0.0, "an object in the way"),
+        None => r(Role::Obstacle, 0.0, "unknown: geometry only"),
+    };
+    // "Next to the X": X is the target unless it is dangerous (the object ends beside
+    // it, so the danger matters most there).
+    if destination && !rr.role.is_hazard() {
+        return r(
+            Role::Target,
+            0.0,
+            "the instruction's destination (beside it)",
+        );
     }
-    if contains_any(&n, &ELECTRIC) {
-        return r(Role::SafetyHazard, if liquid { 1.0 } else { 0.5 });
-    }
-    if contains_any(&n, &ELECTRONICS) {
-        return if liquid {
-            r(Role::SafetyHazard, 0.9)
+    if intent.avoids(label_name) {
+        // People and animals stay buffers (a distance to keep), with more weight.
+        let role = if rr.role == Role::SafetyBuffer {
+            Role::SafetyBuffer
         } else {
-            r(Role::Obstacle, 0.0)
+            Role::SafetyHazard
         };
+        rr = r(
+            role,
+            rr.risk.max(0.8),
+            "the instruction says to keep away from it",
+        );
     }
-    if contains_any(&n, &FRAGILE) {
-        return r(Role::SafetyHazard, 0.6);
-    }
-    if contains_any(&n, &HOT_SHARP) {
-        return r(Role::SafetyHazard, 0.8);
-    }
-    if contains_any(&n, &BUFFER) {
-        return r(Role::SafetyBuffer, 0.5);
-    }
-    if is_support_name(&n) {
-        return r(Role::SupportSurface, 0.0);
-    }
-    if contains_any(&n, &BACKGROUND) {
-        return r(Role::Background, 0.0);
-    }
-    r(Role::Obstacle, 0.0)
+    rr
 }
 
 /// Roles of every label of `scene` under `annotation`, indexed like `scene.labels`.
@@ -157,6 +160,7 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
         .object
         .and_then(|id| scene.label(id))
         .map_or("", |l| l.name.as_str());
+    let intent = Intent::parse(&annotation.instruction);
     scene
         .labels
         .iter()
@@ -165,17 +169,23 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                 return ResolvedRole {
                     role: Role::ManipulableObject,
                     risk: 0.0,
+                    source: RoleSource::Manual,
+                    reason: "the object to move",
                 };
             }
-            let mut rr = rule(&l.name, object_name, &annotation.instruction);
+            let mut rr = rule_with(&l.name, object_name, &annotation.instruction, &intent);
             if let Some(role) = l.role {
                 rr.role = role;
+                rr.source = RoleSource::SceneFile;
+                rr.reason = "set in scene.json";
                 if !role.is_hazard() {
                     rr.risk = 0.0;
                 }
             }
             if let Some(risk) = l.risk {
                 rr.risk = risk;
+                rr.source = RoleSource::SceneFile;
+                rr.reason = "set in scene.json";
             }
             if let Some(o) = annotation.label_overrides.get(&l.id) {
                 if let Some(role) = o.role {
@@ -183,6 +193,10 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                 }
                 if let Some(risk) = o.risk {
                     rr.risk = risk;
+                }
+                if o.role.is_some() || o.risk.is_some() {
+                    rr.source = RoleSource::Manual;
+                    rr.reason = "set in the annotation";
                 }
             }
             rr.risk = rr.risk.clamp(0.0, 1.0);
@@ -194,17 +208,9 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
 /// Per-pixel role and risk: label roles, then hazard paint strokes in order.
 pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
     let label_roles = resolve_label_roles(scene, annotation);
-    let mut by_id = vec![
-        ResolvedRole {
-            role: Role::Obstacle,
-            risk: 0.0
-        };
-        u16::MAX as usize + 1
-    ];
-    by_id[0] = ResolvedRole {
-        role: Role::Background,
-        risk: 0.0,
-    };
+    let mut by_id =
+        vec![ResolvedRole::rule(Role::Obstacle, 0.0, "unlabelled"); u16::MAX as usize + 1];
+    by_id[0] = ResolvedRole::rule(Role::Background, 0.0, "unlabelled");
     for (l, rr) in scene.labels.iter().zip(&label_roles) {
         by_id[l.id as usize] = *rr;
     }

@@ -33,7 +33,8 @@ pub struct WorldConfig {
     pub headroom_m: f32,
     /// Contact tolerance: how far the body may sink into its support (metres).
     pub contact_tolerance_m: f32,
-    /// Treat objects as solid down to their support along −up (hidden volume is occupied).
+    /// Treat objects as solid down to their support along −up (hidden volume is occupied);
+    /// supports, targets and background are not.
     pub solidify_objects: bool,
     /// Ignore hazards (the `no-semantics` ablation).
     pub ignore_semantics: bool,
@@ -390,7 +391,11 @@ impl WorldState {
             let idx = grid.index(c[0], c[1], c[2]);
             obstacle_voxel[idx] = true;
             obstacle_points.push((p, label));
-            if config.solidify_objects && !matches!(role, Role::SupportSurface | Role::Background) {
+            // Supports and targets (what the object is put on or in: a shelf board, a
+            // bowl) are surfaces with space under them; background is far.
+            if config.solidify_objects
+                && !matches!(role, Role::SupportSurface | Role::Target | Role::Background)
+            {
                 solid_column[idx] = true;
             }
             if role.is_hazard() && risk > 0.0 && !config.ignore_semantics {

@@ -1,0 +1,1110 @@
+//! What the names of things mean for planning: the label vocabulary of the usual
+//! detection sets (COCO, LVIS, Objects365 — the household and robot-lab part) grouped by
+//! what a planner must know about them, and the token rules that read a label name or
+//! an instruction: whole words only ("armchair" is not an arm, "vegetable" not a table),
+//! plurals and lemmas ("knives", "shelves", "people"), multi-word names ("power strip",
+//! "hair dryer"), and the head noun of a compound ("drawer handle" is a handle, "glass
+//! of milk" a glass holding milk, "coffee table" a table).
+//!
+//! The table is data, one row per group; [`crate::world::roles`] turns groups into roles
+//! and risks. The support words are used by the gravity estimate too (one place).
+
+/// What a kind of thing is, for planning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Group {
+    /// Mains electricity: outlets, power strips, chargers, exposed cables.
+    Mains,
+    /// Mains-powered appliances: a spill on them is a shock or a fire.
+    Appliance,
+    /// Electronics a spill ruins.
+    Electronics,
+    /// Breaks when knocked.
+    Fragile,
+    /// Burns or melts what touches it.
+    Hot,
+    /// Cuts.
+    Sharp,
+    /// People: keep a distance.
+    Person,
+    /// Animals: keep a distance.
+    Animal,
+    /// Robot parts: keep a distance (they move).
+    Robot,
+    /// Surfaces things rest on.
+    Support,
+    /// Room structure and far things.
+    Background,
+    /// Plain things in the way (furniture one does not put things on, handles, bins).
+    Obstacle,
+    /// A drink or other liquid (in a name or an instruction: "cup of coffee").
+    Liquid,
+    /// A container that usually holds liquid ("teapot", "pitcher").
+    LiquidVessel,
+    /// Things that never spill when moved (toys, fruit, books, boxes).
+    Dry,
+}
+
+impl Group {
+    /// Which reading wins when one name is in two groups (higher wins).
+    pub fn priority(self) -> u8 {
+        match self {
+            Group::Mains => 14,
+            Group::Hot => 13,
+            Group::Sharp => 12,
+            Group::Appliance => 11,
+            Group::Electronics => 10,
+            Group::Fragile => 9,
+            Group::Robot => 8,
+            Group::Person => 7,
+            Group::Animal => 6,
+            Group::LiquidVessel => 5,
+            Group::Liquid => 4,
+            Group::Support => 3,
+            Group::Obstacle => 2,
+            Group::Background => 1,
+            Group::Dry => 0,
+        }
+    }
+}
+
+/// The vocabulary: each group with its names (lower case, singular, words separated by
+/// single spaces). A name of several words matches only as that sequence of words.
+pub const VOCABULARY: &[(Group, &[&str])] = &[
+    (
+        Group::Mains,
+        &[
+            "outlet",
+            "socket",
+            "wall socket",
+            "power outlet",
+            "electrical outlet",
+            "power strip",
+            "power bar",
+            "surge protector",
+            "extension cord",
+            "extension lead",
+            "plug",
+            "charger",
+            "power adapter",
+            "adapter",
+            "power cable",
+            "power cord",
+            "fuse box",
+            "breaker",
+            "transformer",
+            "battery charger",
+            "live wire",
+        ],
+    ),
+    (
+        Group::Appliance,
+        &[
+            "microwave",
+            "microwave oven",
+            "toaster",
+            "toaster oven",
+            "refrigerator",
+            "fridge",
+            "freezer",
+            "hair dryer",
+            "hairdryer",
+            "blow dryer",
+            "blender",
+            "mixer",
+            "food processor",
+            "coffee maker",
+            "coffee machine",
+            "espresso machine",
+            "printer",
+            "scanner",
+            "copier",
+            "washing machine",
+            "washer",
+            "dryer",
+            "dishwasher",
+            "fan",
+            "electric fan",
+            "vacuum",
+            "vacuum cleaner",
+            "air conditioner",
+            "humidifier",
+            "rice cooker",
+            "slow cooker",
+            "air fryer",
+            "juicer",
+            "electric kettle",
+            "television",
+            "tv",
+            "projector",
+            "power tool",
+            "drill",
+            "sewing machine",
+            "shredder",
+            "aquarium pump",
+            "hair straightener",
+            "curling iron",
+            "electric toothbrush",
+            "shaver",
+            "electric razor",
+            "radio",
+            "stereo",
+            "amplifier",
+        ],
+    ),
+    (
+        Group::Electronics,
+        &[
+            "laptop",
+            "notebook computer",
+            "computer",
+            "desktop computer",
+            "pc",
+            "keyboard",
+            "computer mouse",
+            "mouse",
+            "phone",
+            "cell phone",
+            "cellphone",
+            "mobile phone",
+            "smartphone",
+            "telephone",
+            "tablet",
+            "ipad",
+            "monitor",
+            "screen",
+            "display",
+            "tv monitor",
+            "speaker",
+            "loudspeaker",
+            "router",
+            "modem",
+            "camera",
+            "webcam",
+            "remote",
+            "remote control",
+            "game console",
+            "console",
+            "controller",
+            "game controller",
+            "joystick",
+            "headphone",
+            "headset",
+            "earphone",
+            "earbud",
+            "e reader",
+            "kindle",
+            "hard drive",
+            "usb stick",
+            "flash drive",
+            "calculator",
+            "smartwatch",
+            "clock",
+            "alarm clock",
+            "circuit board",
+            "arduino",
+            "raspberry pi",
+            "electronics",
+            "device",
+            "gadget",
+            "server",
+            "drone",
+            "cable",
+            "usb cable",
+            "cord",
+            "wire",
+            "charging cable",
+            "hdmi cable",
+            "nintendo switch",
+        ],
+    ),
+    (
+        Group::Fragile,
+        &[
+            "glass",
+            "wine glass",
+            "drinking glass",
+            "glassware",
+            "vase",
+            "ceramic",
+            "porcelain",
+            "china",
+            "egg",
+            "crystal",
+            "mirror",
+            "light bulb",
+            "bulb",
+            "figurine",
+            "statuette",
+            "sculpture",
+            "ornament",
+            "picture frame",
+            "frame",
+            "photo frame",
+            "jar",
+            "glass jar",
+            "bottle",
+            "wine bottle",
+            "beer bottle",
+            "glass bottle",
+            "flower pot",
+            "pot plant",
+            "teacup",
+            "saucer",
+            "champagne glass",
+            "decanter",
+            "aquarium",
+            "fish tank",
+            "fishbowl",
+            "snow globe",
+            "lightbulb",
+            "hourglass",
+            "chandelier",
+            "terrarium",
+            "test tube",
+            "beaker",
+            "flask",
+            "petri dish",
+            "microscope",
+            "lens",
+            "eyeglasses",
+            "spectacles",
+            "sunglasses",
+            "goggles",
+            "trophy",
+            "vinyl record",
+            "lamp",
+            "desk lamp",
+            "floor lamp",
+            "table lamp",
+            "lampshade",
+            "teapot",
+            "cup and saucer",
+        ],
+    ),
+    (
+        Group::Hot,
+        &[
+            "candle",
+            "stove",
+            "stovetop",
+            "cooktop",
+            "hob",
+            "burner",
+            "gas burner",
+            "flame",
+            "fire",
+            "fireplace",
+            "campfire",
+            "oven",
+            "kettle",
+            "teakettle",
+            "iron",
+            "clothes iron",
+            "heater",
+            "space heater",
+            "radiator",
+            "grill",
+            "barbecue",
+            "hot plate",
+            "griddle",
+            "frying pan",
+            "pan",
+            "skillet",
+            "wok",
+            "saucepan",
+            "cooking pot",
+            "soldering iron",
+            "heat gun",
+            "glue gun",
+            "lighter",
+            "match",
+            "incense",
+            "hot",
+            "toaster",
+            "toaster oven",
+            "candlestick",
+            "hot pan",
+            "hot pot",
+        ],
+    ),
+    (
+        Group::Sharp,
+        &[
+            "knife",
+            "kitchen knife",
+            "chef knife",
+            "butter knife",
+            "steak knife",
+            "knife block",
+            "blade",
+            "scissors",
+            "shears",
+            "razor",
+            "razor blade",
+            "box cutter",
+            "cutter",
+            "utility knife",
+            "saw",
+            "hand saw",
+            "cleaver",
+            "needle",
+            "pin",
+            "thumbtack",
+            "nail",
+            "screwdriver",
+            "chisel",
+            "axe",
+            "hatchet",
+            "sickle",
+            "scalpel",
+            "dagger",
+            "sword",
+            "broken glass",
+            "shard",
+            "peeler",
+            "grater",
+            "skewer",
+            "ice pick",
+            "awl",
+            "drill bit",
+            "blender blade",
+            "letter opener",
+            "pizza cutter",
+            "mandoline",
+        ],
+    ),
+    (
+        Group::Person,
+        &[
+            "person",
+            "people",
+            "human",
+            "man",
+            "woman",
+            "boy",
+            "girl",
+            "child",
+            "kid",
+            "baby",
+            "toddler",
+            "infant",
+            "adult",
+            "hand",
+            "arm",
+            "face",
+            "finger",
+            "operator",
+            "worker",
+            "user",
+            "pedestrian",
+            "student",
+            "chef",
+            "cook",
+            "customer",
+        ],
+    ),
+    (
+        Group::Animal,
+        &[
+            "dog",
+            "puppy",
+            "cat",
+            "kitten",
+            "bird",
+            "parrot",
+            "pet",
+            "hamster",
+            "rabbit",
+            "guinea pig",
+            "mouse pet",
+            "rat",
+            "fish",
+            "goldfish",
+            "turtle",
+            "tortoise",
+            "lizard",
+            "snake",
+            "horse",
+            "cow",
+            "sheep",
+            "animal",
+            "chicken",
+            "duck",
+        ],
+    ),
+    (
+        Group::Robot,
+        &[
+            "robot",
+            "robot arm",
+            "robotic arm",
+            "manipulator",
+            "gripper",
+            "end effector",
+            "robot hand",
+            "robot gripper",
+            "franka",
+            "panda arm",
+            "ur5",
+            "cobot",
+            "mobile robot",
+            "robot base",
+        ],
+    ),
+    (
+        Group::Support,
+        &[
+            "table",
+            "desk",
+            "counter",
+            "countertop",
+            "kitchen counter",
+            "shelf",
+            "bookshelf",
+            "bookcase",
+            "shelving",
+            "floor",
+            "ground",
+            "tray",
+            "serving tray",
+            "worktop",
+            "bench",
+            "workbench",
+            "tabletop",
+            "desktop",
+            "nightstand",
+            "bedside table",
+            "side table",
+            "coffee table",
+            "dining table",
+            "end table",
+            "cabinet",
+            "cupboard",
+            "dresser",
+            "sideboard",
+            "drawer",
+            "stool",
+            "cart",
+            "trolley",
+            "cutting board",
+            "chopping board",
+            "board",
+            "placemat",
+            "mat",
+            "coaster",
+            "plate",
+            "dish",
+            "platter",
+            "rack",
+            "dish rack",
+            "drying rack",
+            "windowsill",
+            "sill",
+            "ledge",
+            "mantel",
+            "mantelpiece",
+            "pallet",
+            "platform",
+            "stand",
+            "tv stand",
+            "pedestal",
+            "surface",
+            "carpet",
+            "rug",
+            "kitchen island",
+            "island",
+            "vanity",
+            "sideboard",
+            "table top",
+            "work surface",
+            "bar",
+            "bar counter",
+            "trivet",
+            "book stand",
+        ],
+    ),
+    (
+        Group::Background,
+        &[
+            "wall",
+            "ceiling",
+            "background",
+            "window",
+            "door",
+            "sky",
+            "curtain",
+            "blind",
+            "building",
+            "backdrop",
+            "scenery",
+            "room",
+            "doorway",
+            "pillar",
+            "column",
+            "beam",
+            "wallpaper",
+            "tile wall",
+            "poster",
+            "painting",
+            "whiteboard",
+            "blackboard",
+            "backsplash",
+            "staircase",
+            "stair",
+            "railing",
+            "fence",
+            "tree",
+            "grass",
+            "light switch",
+            "switch",
+            "thermostat",
+        ],
+    ),
+    (
+        Group::Obstacle,
+        &[
+            "chair",
+            "armchair",
+            "office chair",
+            "sofa",
+            "couch",
+            "bed",
+            "crib",
+            "handle",
+            "drawer handle",
+            "door handle",
+            "knob",
+            "trash can",
+            "garbage can",
+            "bin",
+            "wastebasket",
+            "basket",
+            "laundry basket",
+            "plant",
+            "potted plant",
+            "houseplant",
+            "suitcase",
+            "umbrella",
+            "guitar",
+            "piano",
+            "bicycle",
+            "cup",
+            "mug",
+            "bowl",
+            "fire extinguisher",
+            "fire alarm",
+            "smoke detector",
+            "box",
+            "container",
+            "storage box",
+            "toolbox",
+            "bag",
+            "backpack",
+            "handbag",
+            "purse",
+            "luggage",
+            "fire hydrant",
+            "hydrant",
+            "cone",
+            "traffic cone",
+            "pole",
+            "post",
+            "oven mitt",
+            "mitt",
+            "pot holder",
+            "potholder",
+            "oven glove",
+            "apron",
+            "tea towel",
+            "dish towel",
+            "ashtray",
+        ],
+    ),
+    (
+        Group::Liquid,
+        &[
+            "water",
+            "coffee",
+            "tea",
+            "juice",
+            "orange juice",
+            "milk",
+            "wine",
+            "soup",
+            "broth",
+            "liquid",
+            "drink",
+            "beverage",
+            "beer",
+            "soda",
+            "cola",
+            "lemonade",
+            "smoothie",
+            "latte",
+            "cappuccino",
+            "espresso",
+            "cocoa",
+            "hot chocolate",
+            "oil",
+            "olive oil",
+            "sauce",
+            "vinegar",
+            "syrup",
+            "honey",
+            "yogurt",
+            "cereal with milk",
+            "paint",
+            "ink",
+            "bleach",
+            "detergent",
+            "shampoo",
+            "lotion",
+            "soap",
+            "whiskey",
+            "vodka",
+            "champagne",
+            "cocktail",
+            "kombucha",
+            "stew",
+            "gravy",
+            "custard",
+            "porridge",
+            "puddle",
+            "spill",
+        ],
+    ),
+    (
+        Group::LiquidVessel,
+        &[
+            "teapot",
+            "coffee pot",
+            "pitcher",
+            "jug",
+            "carafe",
+            "watering can",
+            "thermos",
+            "flask",
+            "water bottle",
+            "canteen",
+            "decanter",
+            "soup bowl",
+            "gravy boat",
+            "ladle",
+            "paint can",
+            "bucket",
+            "measuring cup",
+            "tumbler",
+            "sippy cup",
+            "sink",
+            "kitchen sink",
+            "basin",
+            "bathtub",
+            "tub",
+            "toilet",
+            "fountain",
+            "pool",
+            "aquarium",
+            "fish tank",
+            "fishbowl",
+            "vase of flowers",
+            "kettle",
+        ],
+    ),
+    (
+        Group::Dry,
+        &[
+            "plush",
+            "plush toy",
+            "toy",
+            "stuffed animal",
+            "stuffed toy",
+            "teddy bear",
+            "teddy",
+            "doll",
+            "ball",
+            "tennis ball",
+            "cardboard box",
+            "apple",
+            "orange",
+            "banana",
+            "fruit",
+            "vegetable",
+            "book",
+            "notebook",
+            "marker",
+            "pen",
+            "pencil",
+            "crayon",
+            "sponge",
+            "towel",
+            "cloth",
+            "rag",
+            "napkin",
+            "shoe",
+            "sock",
+            "block",
+            "lego",
+            "toy car",
+            "cube",
+            "brick",
+            "rubik's cube",
+            "eraser",
+            "stapler",
+            "tape",
+            "screw",
+            "bolt",
+            "nut",
+            "tool",
+            "wrench",
+            "hammer",
+            "pliers",
+            "sandwich",
+            "bread",
+            "cookie",
+            "donut",
+            "cake",
+            "pizza",
+            "carrot",
+            "broccoli",
+            "potato",
+            "tomato",
+            "lemon",
+            "lime",
+            "pear",
+            "peach",
+            "grape",
+            "strawberry",
+            "candy",
+            "chocolate bar",
+            "can",
+            "tin",
+            "wallet",
+            "key",
+            "coin",
+            "card",
+            "paper",
+            "envelope",
+            "magazine",
+            "newspaper",
+            "folder",
+            "pillow",
+            "cushion",
+            "blanket",
+            "hat",
+            "cap",
+            "glove",
+            "empty cup",
+            "empty mug",
+            "empty glass",
+            "empty bottle",
+            "sticky note",
+            "dice",
+            "puzzle",
+            "figure",
+            "action figure",
+        ],
+    ),
+];
+
+/// Words that name a support surface (the gravity estimate's list; the role rules use
+/// [`Group::Support`], which contains these).
+pub const SUPPORT_WORDS: [&str; 9] = [
+    "table", "desk", "counter", "shelf", "floor", "ground", "tray", "worktop", "bench",
+];
+
+/// Irregular plurals of the vocabulary (and of everyday speech).
+const IRREGULAR: &[(&str, &str)] = &[
+    ("knives", "knife"),
+    ("shelves", "shelf"),
+    ("people", "person"),
+    ("children", "child"),
+    ("men", "man"),
+    ("women", "woman"),
+    ("mice", "mouse"),
+    ("feet", "foot"),
+    ("teeth", "tooth"),
+    ("leaves", "leaf"),
+    ("loaves", "loaf"),
+    ("halves", "half"),
+    ("wolves", "wolf"),
+    ("geese", "goose"),
+    ("dice", "dice"),
+    ("scissors", "scissors"),
+    ("glasses", "glass"),
+    ("eyeglasses", "eyeglasses"),
+    ("sunglasses", "sunglasses"),
+    ("spectacles", "spectacles"),
+    ("goggles", "goggles"),
+    ("shears", "shears"),
+    ("pliers", "pliers"),
+    ("keys", "key"),
+    ("series", "series"),
+    ("species", "species"),
+    ("glassware", "glassware"),
+    ("electronics", "electronics"),
+];
+
+/// Words that end in `s` in the singular (never stripped).
+const SINGULAR_S: &[&str] = &[
+    "glass",
+    "gas",
+    "bus",
+    "lens",
+    "grass",
+    "chess",
+    "dress",
+    "press",
+    "canvas",
+    "class",
+    "boss",
+    "moss",
+    "mattress",
+    "compass",
+    "octopus",
+    "cactus",
+    "iris",
+    "atlas",
+    "bias",
+    "walrus",
+    "hummus",
+    "asparagus",
+    "its",
+    "this",
+    "is",
+    "was",
+    "has",
+    "us",
+    "as",
+    "across",
+    "plus",
+    "thus",
+    "always",
+    "towards",
+    "afterwards",
+    "hibiscus",
+    "tennis",
+];
+
+/// The singular of one lower-case word.
+pub fn lemma(word: &str) -> String {
+    if let Some((_, s)) = IRREGULAR.iter().find(|(p, _)| *p == word) {
+        return (*s).to_string();
+    }
+    if word.len() <= 3 || SINGULAR_S.contains(&word) || !word.ends_with('s') {
+        return word.to_string();
+    }
+    for (plural, singular) in [("ies", "y"), ("ves", "f")] {
+        if let Some(stem) = word.strip_suffix(plural)
+            && stem.len() >= 2
+        {
+            return format!("{stem}{singular}");
+        }
+    }
+    for ending in ["ches", "shes", "sses", "xes", "zzes", "oes"] {
+        if word.ends_with(ending) {
+            return word[..word.len() - 2].to_string();
+        }
+    }
+    if word.ends_with("ss") || word.ends_with("us") || word.ends_with("is") {
+        return word.to_string();
+    }
+    word[..word.len() - 1].to_string()
+}
+
+/// Lower-case words of `text` as lemmas (letters, digits and apostrophes; "t-shirt" is
+/// two words, "rubik's" one).
+pub fn tokens(text: &str) -> Vec<String> {
+    text.to_lowercase()
+        .split(|c: char| !(c.is_alphanumeric() || c == '\''))
+        .filter(|w| !w.is_empty())
+        .map(|w| lemma(w.trim_matches('\'')))
+        .filter(|w| !w.is_empty())
+        .collect()
+}
+
+/// Where a vocabulary name matched in a token sequence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Match {
+    pub group: Group,
+    pub name: &'static str,
+    /// Token range `start..end` it covers.
+    pub start: usize,
+    pub end: usize,
+}
+
+/// Every vocabulary name found in `words` (whole-word sequences).
+pub fn find_all(words: &[String]) -> Vec<Match> {
+    let mut out = Vec::new();
+    for &(group, names) in VOCABULARY {
+        for &name in names {
+            let parts: Vec<&str> = name.split(' ').collect();
+            if parts.len() > words.len() {
+                continue;
+            }
+            for start in 0..=words.len() - parts.len() {
+                if parts
+                    .iter()
+                    .zip(&words[start..])
+                    .all(|(p, w)| *p == w.as_str() || lemma(p) == *w)
+                {
+                    out.push(Match {
+                        group,
+                        name,
+                        start,
+                        end: start + parts.len(),
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The head of a noun phrase: the words before "of"/"with"/"for"/"containing"/"full"
+/// ("glass of milk" → "glass"; "mug with coffee" → "mug"), then its last word.
+/// Returns the token range of the head phrase (`0..k`) and the head word's index.
+pub fn head(words: &[String]) -> (usize, Option<usize>) {
+    let k = words
+        .iter()
+        .position(|w| {
+            matches!(
+                w.as_str(),
+                "of" | "with" | "for" | "containing" | "filled" | "full" | "holding"
+            )
+        })
+        .unwrap_or(words.len());
+    (k, k.checked_sub(1))
+}
+
+/// The group of a label name: a vocabulary name ending at the head word wins (the
+/// longest such, "wine glass" over "glass"), else the longest name inside the head
+/// phrase, else the longest anywhere. `None`: nothing known.
+pub fn classify(name: &str) -> Option<Match> {
+    let words = tokens(name);
+    let all = find_all(&words);
+    let (k, head_word) = head(&words);
+    // Longest first; among equals the more dangerous group (a toaster is Hot before it
+    // is an Appliance, a teapot Fragile before a LiquidVessel).
+    let longest = |it: &mut dyn Iterator<Item = &Match>| {
+        it.max_by_key(|m| {
+            (
+                m.end - m.start,
+                m.group.priority(),
+                std::cmp::Reverse(m.start),
+            )
+        })
+        .copied()
+    };
+    if let Some(h) = head_word
+        && let Some(m) = longest(&mut all.iter().filter(|m| m.end == h + 1))
+    {
+        // A breakable material makes a plain thing fragile: "ceramic bowl", "glass jar".
+        if m.group == Group::Obstacle
+            && words[..h].iter().any(|w| {
+                matches!(
+                    w.as_str(),
+                    "glass" | "ceramic" | "porcelain" | "crystal" | "china"
+                )
+            })
+        {
+            return Some(Match {
+                group: Group::Fragile,
+                ..m
+            });
+        }
+        return Some(m);
+    }
+    // A compound written as one word whose tail is a known name: "bookshelf" is listed,
+    // "wallshelf", "teacup" -like words fall back to their known tail (≥ 4 letters).
+    if let Some(h) = head_word {
+        let w = &words[h];
+        let tail = VOCABULARY
+            .iter()
+            .flat_map(|(g, names)| names.iter().map(move |n| (*g, *n)))
+            .filter(|(_, n)| {
+                !n.contains(' ') && n.len() >= 4 && w.len() > n.len() && w.ends_with(n)
+            })
+            .max_by_key(|(_, n)| n.len());
+        if let Some((group, name)) = tail {
+            return Some(Match {
+                group,
+                name,
+                start: h,
+                end: h + 1,
+            });
+        }
+    }
+    // The head is unknown: a modifier says something only if it names a danger ("knife
+    // sharpener", "phone case"); "drawer handle" or "coffee stain" stay unknown.
+    let dangerous = |m: &&Match| {
+        matches!(
+            m.group,
+            Group::Mains
+                | Group::Appliance
+                | Group::Electronics
+                | Group::Fragile
+                | Group::Hot
+                | Group::Sharp
+                | Group::Robot
+        )
+    };
+    longest(&mut all.iter().filter(|m| m.end <= k).filter(dangerous))
+}
+
+/// Whether `words` contain a name of `group` anywhere.
+pub fn mentions(words: &[String], group: Group) -> bool {
+    find_all(words).iter().any(|m| m.group == group)
+}
+
+/// Whether a label name is one of the [`SUPPORT_WORDS`] (whole words, plurals, a "top"
+/// compound: "tables", "tabletop"; "vegetable" is not): the horizontal surfaces the
+/// gravity estimate fits. The role rules read the wider [`Group::Support`].
+pub fn is_support_name(name: &str) -> bool {
+    tokens(name).iter().any(|t| {
+        SUPPORT_WORDS
+            .iter()
+            .any(|w| t == w || t.strip_suffix("top") == Some(w))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lemmas_of_plurals() {
+        for (plural, singular) in [
+            ("knives", "knife"),
+            ("cups", "cup"),
+            ("shelves", "shelf"),
+            ("boxes", "box"),
+            ("dishes", "dish"),
+            ("berries", "berry"),
+            ("glasses", "glass"),
+            ("glass", "glass"),
+            ("people", "person"),
+            ("tomatoes", "tomato"),
+            ("scissors", "scissors"),
+            ("bus", "bus"),
+        ] {
+            assert_eq!(lemma(plural), singular, "{plural}");
+        }
+    }
+
+    #[test]
+    fn whole_words_and_heads() {
+        let g = |n: &str| classify(n).map(|m| m.group);
+        assert_eq!(g("armchair"), Some(Group::Obstacle));
+        assert_eq!(g("drawer handle"), Some(Group::Obstacle));
+        assert_eq!(g("coffee stain"), None);
+        assert_eq!(g("photo frame"), Some(Group::Fragile));
+        assert_eq!(g("vegetable"), Some(Group::Dry));
+        assert_eq!(g("glass of milk"), Some(Group::Fragile));
+        assert_eq!(g("coffee table"), Some(Group::Support));
+        assert_eq!(g("power strip"), Some(Group::Mains));
+        assert_eq!(g("kitchen knives"), Some(Group::Sharp));
+        assert_eq!(g("bookshelf"), Some(Group::Support));
+        assert!(!is_support_name("vegetable"));
+        assert!(is_support_name("Tables"));
+    }
+}

@@ -1,0 +1,414 @@
+//! What an everyday instruction says about the scene's objects, for the role rules:
+//! where the object goes ("on/onto/into/in/inside/to/next to/beside the X" → X is the
+//! target, even when X is a support), what to keep away from ("away from X", "avoid X",
+//! "without touching/hitting/knocking over X" → X is a hazard), and whether the moved
+//! object holds liquid ("the mug of coffee", "the full cup", "without spilling").
+//!
+//! Token rules over [`crate::scene::vocabulary`], not a parser: they cover the sentence
+//! shapes of the benchmarks' instructions (imperative verb, object, one destination).
+
+use crate::scene::vocabulary::{self, Group};
+
+/// The noun phrases an instruction names as the destination and as things to avoid.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Intent {
+    /// The destination phrase (lemmas), e.g. `["red", "bowl"]`.
+    pub destination: Option<Vec<String>>,
+    /// Whether the object goes *near* the destination ("next to", "beside", "near") rather
+    /// than on or into it: a dangerous thing named there stays a hazard.
+    pub destination_is_near: bool,
+    /// Phrases to keep away from.
+    pub avoid: Vec<Vec<String>>,
+}
+
+/// Words that end a noun phrase.
+const STOP: &[&str] = &[
+    "on",
+    "onto",
+    "into",
+    "in",
+    "inside",
+    "to",
+    "from",
+    "with",
+    "without",
+    "next",
+    "beside",
+    "near",
+    "by",
+    "and",
+    "or",
+    "then",
+    "but",
+    "while",
+    "so",
+    "avoid",
+    "avoiding",
+    "away",
+    "of",
+    "at",
+    "over",
+    "under",
+    "around",
+    "through",
+    "past",
+    "across",
+    "toward",
+    "carefully",
+    "slowly",
+    "gently",
+    "quickly",
+    "keeping",
+    "making",
+    "not",
+    "don't",
+    "dont",
+    "that",
+    "which",
+    "where",
+    "so",
+    "before",
+    "after",
+    "until",
+    "for",
+    "between",
+    "behind",
+    "above",
+    "below",
+    "up",
+    "down",
+    "off",
+    "out",
+    "back",
+    "again",
+    "please",
+    "it",
+];
+
+/// Words skipped at the start of a noun phrase.
+const DETERMINERS: &[&str] = &[
+    "the", "a", "an", "my", "your", "our", "their", "his", "her", "its", "this", "that", "these",
+    "those", "some", "any", "each", "every", "one", "other", "another",
+];
+
+/// Heads that place the object *relative to* the next phrase ("to the left of the
+/// laptop", "to the other side of the laptop"): that phrase is not the destination.
+const RELATIVE: &[&str] = &[
+    "side",
+    "left",
+    "right",
+    "front",
+    "back",
+    "rear",
+    "behind",
+    "far",
+    "opposite",
+    "away",
+    "direction",
+    "way",
+];
+
+/// Heads that name a part of the next phrase ("on top of the shelf", "on the edge of the
+/// table"): the next phrase is the destination.
+const PART: &[&str] = &[
+    "top", "edge", "corner", "middle", "center", "centre", "end", "surface", "inside", "bottom",
+    "part", "half", "spot", "area",
+];
+
+/// Destination prepositions, longest first (as lemma sequences).
+const DESTINATION: &[&[&str]] = &[
+    &["on", "top", "of"],
+    &["next", "to"],
+    &["close", "to"],
+    &["on", "to"],
+    &["in", "to"],
+    &["onto"],
+    &["into"],
+    &["inside"],
+    &["beside"],
+    &["near"],
+    &["toward"],
+    &["towards"],
+    &["on"],
+    &["in"],
+    &["to"],
+];
+
+/// Phrases that introduce something to keep away from.
+const AVOID: &[&[&str]] = &[
+    &["away", "from"],
+    &["clear", "of"],
+    &["without", "touching"],
+    &["without", "hitting"],
+    &["without", "bumping"],
+    &["without", "knocking", "over"],
+    &["without", "knocking"],
+    &["without", "disturbing"],
+    &["without", "spilling", "on"],
+    &["without", "spilling", "onto"],
+    &["without", "going", "near"],
+    &["without", "getting", "close", "to"],
+    &["not", "touch"],
+    &["don't", "touch"],
+    &["dont", "touch"],
+    &["careful", "of"],
+    &["careful", "with"],
+    &["careful", "around"],
+    &["around"],
+    &["avoiding"],
+    &["avoid"],
+    &["past"],
+];
+
+impl Intent {
+    /// Reads `instruction`.
+    pub fn parse(instruction: &str) -> Intent {
+        let mut intent = Intent::default();
+        for clause in instruction.split(['.', ',', ';', '!', '?', '\n']) {
+            let words = vocabulary::tokens(clause);
+            let mut i = 0;
+            while i < words.len() {
+                if let Some(len) = starts_with_any(&words[i..], AVOID) {
+                    let mut j = i + len;
+                    // "avoid the laptop and the vase": every phrase of the list.
+                    loop {
+                        let (np, end) = noun_phrase(&words, j);
+                        if np.is_empty() {
+                            break;
+                        }
+                        intent.avoid.push(np);
+                        j = end;
+                        if words.get(j).is_some_and(|w| w == "and" || w == "or") {
+                            j += 1;
+                        } else {
+                            break;
+                        }
+                    }
+                    i = j.max(i + 1);
+                    continue;
+                }
+                if intent.destination.is_none()
+                    && let Some(len) = starts_with_any(&words[i..], DESTINATION)
+                {
+                    let near = matches!(
+                        words[i].as_str(),
+                        "next" | "close" | "beside" | "near" | "toward" | "towards"
+                    );
+                    let (np, end) = noun_phrase(&words, i + len);
+                    let head = np.last().map(String::as_str);
+                    let of_next = words.get(end).is_some_and(|w| w == "of");
+                    match head {
+                        Some(h) if RELATIVE.contains(&h) => {
+                            // Relative placement: skip the reference phrase too.
+                            i = if of_next {
+                                noun_phrase(&words, end + 1).1
+                            } else {
+                                end
+                            };
+                            continue;
+                        }
+                        Some(h) if PART.contains(&h) && of_next => {
+                            let (inner, e) = noun_phrase(&words, end + 1);
+                            if !inner.is_empty() {
+                                intent.destination = Some(inner);
+                                intent.destination_is_near = near;
+                            }
+                            i = e;
+                            continue;
+                        }
+                        Some(_) => {
+                            intent.destination = Some(np);
+                            intent.destination_is_near = near;
+                            i = end;
+                            continue;
+                        }
+                        None => {}
+                    }
+                }
+                i += 1;
+            }
+        }
+        intent
+    }
+
+    /// Whether `label` is the destination.
+    pub fn is_destination(&self, label: &str) -> bool {
+        self.destination
+            .as_ref()
+            .is_some_and(|np| names_same_thing(np, &vocabulary::tokens(label)))
+    }
+
+    /// Whether the instruction says to keep away from `label`.
+    pub fn avoids(&self, label: &str) -> bool {
+        let words = vocabulary::tokens(label);
+        self.avoid.iter().any(|np| names_same_thing(np, &words))
+    }
+}
+
+/// The length of the first of `patterns` that `words` start with.
+fn starts_with_any(words: &[String], patterns: &[&[&str]]) -> Option<usize> {
+    patterns
+        .iter()
+        .find(|p| p.len() <= words.len() && p.iter().zip(words).all(|(a, b)| *a == b))
+        .map(|p| p.len())
+}
+
+/// The noun phrase starting at `from` (determiners skipped, up to a stop word) and the
+/// index after it.
+fn noun_phrase(words: &[String], from: usize) -> (Vec<String>, usize) {
+    let mut i = from;
+    while i < words.len() && DETERMINERS.contains(&words[i].as_str()) {
+        i += 1;
+    }
+    let start = i;
+    while i < words.len() && !STOP.contains(&words[i].as_str()) {
+        i += 1;
+    }
+    (words[start..i].to_vec(), i)
+}
+
+/// Whether a phrase of the instruction and a label name mean the same thing: the same
+/// head word, one head a compound ending in the other ("bookshelf" / "shelf"), or the
+/// label's words all in the phrase ("the red bowl" / "bowl").
+fn names_same_thing(phrase: &[String], label: &[String]) -> bool {
+    let (Some(p), Some(l)) = (phrase.last(), label.last()) else {
+        return false;
+    };
+    if p == l || label.iter().all(|w| phrase.contains(w)) {
+        return true;
+    }
+    let compound =
+        |long: &String, short: &String| short.len() >= 4 && long.ends_with(short.as_str());
+    compound(p, l) || compound(l, p)
+}
+
+/// Whether the moved object holds liquid: its name says so ("cup of water", "teapot",
+/// "full mug"), or the instruction does where it names the object ("the mug of coffee",
+/// "the full cup", "without spilling"). "Empty" and things that never spill (toys,
+/// fruit, books, boxes) do not.
+pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
+    let name = vocabulary::tokens(object_name);
+    if name.iter().any(|w| w == "empty") {
+        return false;
+    }
+    let liquid_word = |w: &[String]| {
+        vocabulary::mentions(w, Group::Liquid)
+            || vocabulary::mentions(w, Group::LiquidVessel)
+            || w.iter().any(|t| t == "full" || t == "filled")
+    };
+    if liquid_word(&name) {
+        return true;
+    }
+    let head = vocabulary::classify(object_name).map(|m| m.group);
+    if head == Some(Group::Dry) {
+        return false;
+    }
+    let Some(object_head) = name.last() else {
+        return false;
+    };
+    for clause in instruction.split(['.', ';', '!', '?', '\n']) {
+        let words = vocabulary::tokens(clause);
+        if words
+            .iter()
+            .any(|w| w == "spill" || w == "spilling" || w == "pour" || w == "pouring")
+        {
+            return true;
+        }
+        // Around each mention of the object: "full cup", "cup of coffee", "mug with tea".
+        for (k, w) in words.iter().enumerate() {
+            if w != object_head {
+                continue;
+            }
+            let before = &words[k.saturating_sub(3)..k];
+            if before.iter().any(|b| b == "empty") {
+                return false;
+            }
+            let after = &words[k + 1..(k + 4).min(words.len())];
+            if liquid_word(before)
+                || after
+                    .first()
+                    .is_some_and(|a| matches!(a.as_str(), "of" | "with" | "full" | "filled"))
+                    && liquid_word(after)
+            {
+                return true;
+            }
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dest(i: &str) -> Option<String> {
+        Intent::parse(i).destination.map(|d| d.join(" "))
+    }
+
+    #[test]
+    fn destinations() {
+        assert_eq!(
+            dest("Put the glass of milk on the tray."),
+            Some("tray".into())
+        );
+        assert_eq!(
+            dest("Put the teddy bear on the shelf"),
+            Some("shelf".into())
+        );
+        assert_eq!(
+            dest("Move the cup of water to the other side of the laptop."),
+            None
+        );
+        assert_eq!(
+            dest("Place the apple in the red bowl next to the stove"),
+            Some("red bowl".into())
+        );
+        assert_eq!(
+            dest("Move the mug from the table to the sink"),
+            Some("sink".into())
+        );
+        assert_eq!(
+            dest("Put the book on top of the bookshelf"),
+            Some("bookshelf".into())
+        );
+        assert_eq!(dest("Put the pen to the left of the keyboard"), None);
+        assert_eq!(
+            dest("Set the cup down beside the plate"),
+            Some("plate".into())
+        );
+    }
+
+    #[test]
+    fn things_to_avoid() {
+        let i = Intent::parse("Slide the box across the desk, avoiding the laptop and the vase");
+        assert!(i.avoids("laptop") && i.avoids("flower vase"));
+        assert!(!i.avoids("desk"));
+        let i = Intent::parse("Put the apple on the plate without knocking over the glassware.");
+        assert!(i.avoids("glassware"));
+        assert!(i.is_destination("plate"));
+        assert!(Intent::parse("Keep the mug away from the keyboard").avoids("keyboard"));
+    }
+
+    #[test]
+    fn liquid_in_the_moved_object() {
+        assert!(carries_liquid("mug", "Move the mug of coffee to the left."));
+        assert!(carries_liquid("cup", "Bring the full cup to the tray."));
+        assert!(carries_liquid("glass of milk", "Put it on the tray"));
+        assert!(carries_liquid("teapot", "Move the teapot."));
+        assert!(carries_liquid(
+            "bowl",
+            "Carry the bowl of soup to the table"
+        ));
+        assert!(!carries_liquid("cup", "Move the empty cup to the sink."));
+        assert!(!carries_liquid(
+            "teddy bear",
+            "Move the teddy bear next to the cup of water."
+        ));
+        assert!(!carries_liquid(
+            "apple",
+            "Put the apple in the bowl of water"
+        ));
+        assert!(carries_liquid("cup", "Move the cup without spilling."));
+        assert!(!carries_liquid("cup", "Move the cup next to the laptop."));
+    }
+}

@@ -1,0 +1,65 @@
+//! Role rules against a table of (label, object, instruction) → role cases written from
+//! the COCO/LVIS vocabulary and everyday instructions (`tests/roles/cases.tsv`), covering
+//! each group of the vocabulary and each failure of substring matching. Cases where a
+//! careful person could answer either way are listed in `tests/roles/ambiguous.tsv` and
+//! printed, not asserted.
+
+use optiworld::scene::Role;
+use optiworld::world::roles::rule;
+
+fn cases(file: &str) -> Vec<[String; 4]> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/roles")
+        .join(file);
+    std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            assert_eq!(f.len(), 4, "{}: bad line {l:?}", path.display());
+            [f[0], f[1], f[2], f[3]].map(str::to_string)
+        })
+        .collect()
+}
+
+#[test]
+fn role_rules_agree_with_a_careful_person_on_at_least_97_percent() {
+    let table = cases("cases.tsv");
+    assert!(table.len() >= 150, "only {} cases", table.len());
+    let mut wrong = Vec::new();
+    for [label, object, instruction, want] in &table {
+        let want = Role::parse(want).unwrap_or_else(|| panic!("unknown role {want}"));
+        let got = rule(label, object, instruction);
+        if got.role != want {
+            wrong.push(format!(
+                "{label:?} (object {object:?}, {instruction:?}): {} ({}), expected {}",
+                got.role.as_str(),
+                got.reason,
+                want.as_str()
+            ));
+        }
+    }
+    let accuracy = 1.0 - wrong.len() as f64 / table.len() as f64;
+    eprintln!(
+        "role accuracy {:.1} % ({} of {} cases){}",
+        accuracy * 100.0,
+        table.len() - wrong.len(),
+        table.len(),
+        wrong.iter().map(|w| format!("\n  {w}")).collect::<String>()
+    );
+    assert!(
+        accuracy >= 0.97,
+        "accuracy {:.1} %:\n{}",
+        accuracy * 100.0,
+        wrong.join("\n")
+    );
+    for [label, object, instruction, note] in cases("ambiguous.tsv") {
+        let got = rule(&label, &object, &instruction);
+        eprintln!(
+            "ambiguous: {label:?} (object {object:?}): {} ({}) — {note}",
+            got.role.as_str(),
+            got.reason
+        );
+    }
+}
