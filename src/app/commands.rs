@@ -360,6 +360,9 @@ fn apply_one(
         }
         EditorCommand::SetLabel { id, role, risk } => {
             let entry = next.label_overrides.entry(id).or_default();
+            // A person's edit: no longer the model's answer.
+            entry.source = None;
+            entry.reason = None;
             if role.is_some() {
                 entry.role = role;
             }

@@ -19,6 +19,7 @@ pub mod sweep;
 pub mod tools;
 pub mod tracks_view;
 pub mod ui;
+pub mod vlm_roles;
 
 use std::path::PathBuf;
 
@@ -122,6 +123,7 @@ impl Plugin for EditorPlugin {
             .init_resource::<planning::PlanTask>()
             .init_resource::<landscape::LandscapeLegend>()
             .init_resource::<sweep::Sweep>()
+            .init_resource::<vlm_roles::VlmRoles>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<EditorCommand>()
             .add_message::<CameraCommand>()
@@ -156,7 +158,12 @@ impl Plugin for EditorPlugin {
                     )
                         .chain()
                         .in_set(EditorSystems::Commands),
-                    (planning::drive_planning, sweep::drive_sweep).in_set(EditorSystems::Plan),
+                    (
+                        planning::drive_planning,
+                        sweep::drive_sweep,
+                        vlm_roles::finish_vlm_request,
+                    )
+                        .in_set(EditorSystems::Plan),
                     (
                         camera::fit_camera_to_scene,
                         camera::sync_camera_transform,

@@ -57,6 +57,7 @@ pub fn editor_ui(
     cams: Query<&OrbitCamera>,
     mut sweep: ResMut<super::sweep::Sweep>,
     mut tracks: Option<ResMut<super::tracks_view::TracksOverlay>>,
+    mut vlm: ResMut<super::vlm_roles::VlmRoles>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -208,6 +209,7 @@ pub fn editor_ui(
                 }
                 ui.separator();
                 ui.strong("Labels");
+                vlm_row(ui, &mut vlm, &session, &edit);
                 let roles = resolve_label_roles(scene, &edit.annotation);
                 egui::Grid::new("labels").striped(true).show(ui, |ui| {
                     for (l, r) in scene.labels.iter().zip(&roles) {
@@ -877,4 +879,34 @@ fn filters_panel(
             }
             ui.label("Colour mode Filters (5) shows what they drop.");
         });
+}
+
+/// The "Ask VLM" row: endpoint, model, and the button (greyed while a request runs).
+fn vlm_row(
+    ui: &mut egui::Ui,
+    vlm: &mut super::vlm_roles::VlmRoles,
+    session: &Session,
+    edit: &Edit,
+) {
+    ui.horizontal(|ui| {
+        ui.add(
+            egui::TextEdit::singleline(&mut vlm.url)
+                .desired_width(150.0)
+                .hint_text("http://host:port/v1"),
+        )
+        .on_hover_text("OpenAI-compatible endpoint (vLLM, Ollama, llama.cpp server)");
+        ui.add(egui::TextEdit::singleline(&mut vlm.model).desired_width(110.0))
+            .on_hover_text("model name");
+        let busy = vlm.busy();
+        if ui
+            .add_enabled(
+                !busy,
+                egui::Button::new(if busy { "asking…" } else { "Ask VLM" }),
+            )
+            .on_hover_text("roles from the model: the first frame, the labels and the instruction")
+            .clicked()
+        {
+            vlm.ask(session, edit);
+        }
+    });
 }

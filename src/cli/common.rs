@@ -52,6 +52,20 @@ pub struct PlannerArgs {
     /// Label id of the object to move (overrides the annotation).
     #[arg(long)]
     pub object: Option<u16>,
+    /// Where label roles come from: `rules` (the rule table) or `vlm` (ask the model at
+    /// --vlm-url first; what it gets wrong or leaves out falls back to the rules).
+    #[arg(long, default_value = "rules", value_parser = ["rules", "vlm"])]
+    pub roles: String,
+    /// OpenAI-compatible endpoint (vLLM, Ollama, llama.cpp server), e.g.
+    /// http://localhost:8000/v1 (or OPTIWORLD_VLM_URL).
+    #[arg(long)]
+    pub vlm_url: Option<String>,
+    /// Model name, e.g. Qwen/Qwen2.5-VL-7B-Instruct (or OPTIWORLD_VLM_MODEL).
+    #[arg(long)]
+    pub vlm_model: Option<String>,
+    /// Seconds to wait for the model.
+    #[arg(long, default_value_t = 60.0)]
+    pub vlm_timeout_s: f32,
 }
 
 fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]> {
@@ -117,6 +131,38 @@ impl PlannerArgs {
             ann.weights
                 .set_from_str(s)
                 .with_context(|| format!("--set {s}"))?;
+        }
+        if self.roles == "vlm" {
+            let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+            let Some(url) = self.vlm_url.clone().or_else(|| env("OPTIWORLD_VLM_URL")) else {
+                bail!("--roles vlm needs --vlm-url (or OPTIWORLD_VLM_URL)");
+            };
+            let model = self
+                .vlm_model
+                .clone()
+                .or_else(|| env("OPTIWORLD_VLM_MODEL"))
+                .unwrap_or_else(|| optiworld::world::vlm::DEFAULT_MODEL.to_string());
+            if !(self.vlm_timeout_s.is_finite() && self.vlm_timeout_s > 0.0) {
+                bail!("--vlm-timeout-s must be a positive number of seconds");
+            }
+            let cfg = optiworld::world::vlm::VlmConfig {
+                url,
+                model,
+                timeout: std::time::Duration::from_secs_f32(self.vlm_timeout_s.min(3600.0)),
+            };
+            match optiworld::world::vlm::ask(scene, &ann, &cfg) {
+                Ok(answer) => {
+                    for d in &answer.dropped {
+                        eprintln!("note: VLM answer: {d} (the rules decide that label)");
+                    }
+                    optiworld::world::vlm::apply(
+                        &mut ann,
+                        &answer,
+                        &optiworld::world::vlm::source_mark(&cfg.model),
+                    );
+                }
+                Err(e) => eprintln!("warning: VLM roles unavailable, using the rules: {e}"),
+            }
         }
         if self.frames < 4 {
             bail!("--frames must be at least 4");

@@ -13,6 +13,8 @@ use super::bench::collect_scenes;
 use super::common::{PlannerArgs, load_scene, parse_variant};
 
 #[derive(Subcommand, Debug)]
+// Parsed once per run: the size difference of the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 pub enum Export {
     /// Write DaS inputs for one plan: first_frame.png, tracking.mp4 (49×720×480 H.264),
     /// prompt.txt, object_motions.json, plan.json, das_command.txt.

@@ -31,13 +31,19 @@ pub struct Goal {
     pub point: Option<[f32; 3]>,
 }
 
-/// Per-label role and risk set by hand.
+/// Per-label role and risk set by hand or by a VLM.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LabelOverride {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub role: Option<Role>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub risk: Option<f32>,
+    /// Who set it: absent = by hand, `vlm:MODEL` = a model's answer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// Why (a model's short reason).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 /// One brush stroke of hazard paint, applied in order over the point-map pixels.

@@ -6,6 +6,7 @@ pub mod fields;
 pub mod grid;
 pub mod instruction;
 pub mod roles;
+pub mod vlm;
 pub mod world_state;
 
 pub use fields::{Climb, CostField};

@@ -34,6 +34,8 @@ pub enum RoleSource {
     SceneFile,
     /// A label override in the annotation (set by hand in the editor).
     Manual,
+    /// A label override a vision-language model gave (`source: vlm:MODEL`).
+    Vlm,
 }
 
 impl RoleSource {
@@ -42,6 +44,7 @@ impl RoleSource {
             RoleSource::Rule => "rule",
             RoleSource::SceneFile => "scene file",
             RoleSource::Manual => "manual",
+            RoleSource::Vlm => "VLM",
         }
     }
 }
@@ -195,8 +198,13 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                     rr.risk = risk;
                 }
                 if o.role.is_some() || o.risk.is_some() {
-                    rr.source = RoleSource::Manual;
-                    rr.reason = "set in the annotation";
+                    if o.source.as_deref().is_some_and(|s| s.starts_with("vlm:")) {
+                        rr.source = RoleSource::Vlm;
+                        rr.reason = "a VLM's answer (reason in the annotation)";
+                    } else {
+                        rr.source = RoleSource::Manual;
+                        rr.reason = "set in the annotation";
+                    }
                 }
             }
             rr.risk = rr.risk.clamp(0.0, 1.0);
