@@ -4,6 +4,7 @@ mod bench;
 mod common;
 mod counterfactual;
 mod edit_video;
+mod evaluate;
 mod export;
 mod import;
 mod inspect;
@@ -41,6 +42,10 @@ enum Command {
     Counterfactual(counterfactual::Counterfactual),
     /// Improve the object motion of a source video from its SpatialTrackerV2 3D tracks.
     EditVideo(edit_video::EditVideo),
+    /// Score a generated video from its SpatialTrackerV2 tracks, as the paper does.
+    Evaluate(evaluate::Evaluate),
+    /// Score many generated videos (a JSONL manifest) into the paper's table.
+    EvaluateBench(evaluate::EvaluateBench),
     /// Export DaS inputs (one plan, or a dataset of many).
     #[command(subcommand)]
     Export(export::Export),
@@ -64,6 +69,8 @@ impl Cli {
             Some(Command::Export(c)) => c.run(),
             Some(Command::Counterfactual(c)) => c.run(),
             Some(Command::EditVideo(c)) => c.run(),
+            Some(Command::Evaluate(c)) => c.run(),
+            Some(Command::EvaluateBench(c)) => c.run(),
             #[cfg(feature = "viewer")]
             Some(Command::View(c)) => c.run(),
             #[cfg(feature = "viewer")]

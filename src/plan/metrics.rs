@@ -62,7 +62,7 @@ impl Metrics {
 }
 
 /// JSON has no infinity: write ∞ as `null` and read `null` back as ∞.
-mod infinite_as_null {
+pub mod infinite_as_null {
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {

@@ -1,0 +1,305 @@
+//! Scoring generated videos from SpatialTrackerV2-style tracks made here from known
+//! motions (a plan's frames, a straight detour through the hazard) with another metric
+//! scale, depth noise, a quarter of the resolution and occlusions in `visibs`.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use optiworld::math::{Vec3, vec3};
+use optiworld::plan::metrics;
+use optiworld::tracks::Tracks;
+use optiworld::tracks::evaluate::{evaluate_video, mean_std};
+use optiworld::tracks::spatracker::write_npz;
+use optiworld::{PlanOutcome, PlanRequest, Planner, Scene};
+
+/// The tracker's unit is this many scene metres.
+const TRUE_SCALE: f32 = 1.7;
+const DOWN: usize = 4;
+
+fn teaser() -> Scene {
+    Scene::load(&common::scenes().join("teaser")).expect("teaser")
+}
+
+fn plan_of(scene: &Scene) -> optiworld::Plan {
+    match Planner::new()
+        .plan(scene, &PlanRequest::new(scene.annotation.clone()))
+        .expect("plan")
+    {
+        PlanOutcome::Planned(p) => *p,
+        PlanOutcome::NoPlan(why) => panic!("no plan: {why}"),
+    }
+}
+
+/// Writes the tracks a tracker would give for the object moving along `frames` (scene
+/// frame, starting at `start`), in tracker units, at 1/DOWN of the scene's resolution.
+fn write_tracks(scene: &Scene, frames: &[Vec3], start: Vec3, path: &Path) {
+    let object = scene.annotation.object.expect("object");
+    let (w, h) = (scene.width / DOWN, scene.height / DOWN);
+    let t_n = frames.len();
+    // Foreground points on the object, background points on the table (static).
+    let mut pts: Vec<(Vec3, bool)> = Vec::new();
+    for i in scene.valid_indices().step_by(7) {
+        let fg = scene.label_map[i] == object;
+        if fg || i % 301 == 0 {
+            pts.push((vec3(scene.points[i]), fg));
+        }
+    }
+    let n = pts.len();
+    let mut coords = Vec::with_capacity(t_n * n * 3);
+    let mut visibs = Vec::with_capacity(t_n * n);
+    for (t, f) in frames.iter().enumerate() {
+        for (k, (p, fg)) in pts.iter().enumerate() {
+            let q = if *fg { p + (f - start) } else { *p };
+            coords.extend_from_slice(&[q.x / TRUE_SCALE, q.y / TRUE_SCALE, q.z / TRUE_SCALE]);
+            // Some foreground points occluded now and then.
+            visibs.push(if *fg && t % 5 == 2 && k % 3 == 0 {
+                0.3
+            } else {
+                1.1
+            });
+        }
+    }
+    let k = scene.intrinsics;
+    let (fx, fy) = (k.fx / DOWN as f32, k.fy / DOWN as f32);
+    let (cx, cy) = (k.cx / DOWN as f32, k.cy / DOWN as f32);
+    let mut intr = Vec::new();
+    let mut extr = Vec::new();
+    let mut depths = Vec::new();
+    for _ in 0..t_n {
+        intr.extend_from_slice(&[fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]);
+        extr.extend_from_slice(&[
+            1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        ]);
+    }
+    for t in 0..t_n {
+        for v in 0..h {
+            for u in 0..w {
+                let i = (v * DOWN + DOWN / 2) * scene.width + u * DOWN + DOWN / 2;
+                let z = scene.points[i][2];
+                // ±1 % depth noise; 0 where the tracker is not confident.
+                let noise = 1.0 + 0.01 * (((u * 7 + v * 13 + t) % 21) as f32 / 10.0 - 1.0);
+                depths.push(if scene.valid[i] && (u + v) % 9 != 0 {
+                    z / TRUE_SCALE * noise
+                } else {
+                    0.0
+                });
+            }
+        }
+    }
+    let video = vec![0.5f32; t_n * 3 * h * w];
+    let (tt, nn, hh, ww) = (t_n as u64, n as u64, h as u64, w as u64);
+    write_npz(
+        path,
+        &[
+            ("coords", vec![tt, nn, 3], &coords),
+            ("extrinsics", vec![tt, 4, 4], &extr),
+            ("intrinsics", vec![tt, 3, 3], &intr),
+            ("depths", vec![tt, hh, ww], &depths),
+            ("video", vec![tt, 3, hh, ww], &video),
+            ("visibs", vec![tt, nn, 1], &visibs),
+        ],
+    )
+    .expect("npz");
+}
+
+/// A straight line from the start to the goal (through the laptop in the teaser), with
+/// the rest-to-rest time law.
+fn straight(start: Vec3, goal: Vec3, n: usize) -> Vec<Vec3> {
+    (0..n)
+        .map(|k| {
+            let u = k as f32 / (n - 1) as f32;
+            let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+            start + (goal - start) * s
+        })
+        .collect()
+}
+
+struct Fixture {
+    _dir: optiworld::scratch::ScratchDir,
+    scene: Scene,
+    plan: optiworld::Plan,
+    plan_path: PathBuf,
+    good: PathBuf,
+    detour: PathBuf,
+}
+
+fn fixture() -> Fixture {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene = teaser();
+    let plan = plan_of(&scene);
+    let plan_path = dir.path().join("plan.json");
+    plan.save(&plan_path).expect("save plan");
+    let frames: Vec<Vec3> = plan.frames.iter().map(|f| vec3(*f)).collect();
+    let start = vec3(plan.start);
+    let good = dir.path().join("good.npz");
+    write_tracks(&scene, &frames, start, &good);
+    let detour = dir.path().join("detour.npz");
+    write_tracks(
+        &scene,
+        &straight(start, vec3(plan.goal), frames.len()),
+        start,
+        &detour,
+    );
+    Fixture {
+        _dir: dir,
+        scene,
+        plan,
+        plan_path,
+        good,
+        detour,
+    }
+}
+
+#[test]
+fn metrics_match_the_known_motion_and_the_scale_is_recovered() {
+    let f = fixture();
+    let tracks = Tracks::load(&f.good).expect("tracks");
+    let e = evaluate_video(
+        &f.scene,
+        &f.scene.annotation,
+        &tracks,
+        None,
+        Some(&f.plan),
+        None,
+    )
+    .expect("evaluate");
+    let m = &e.metrics;
+    assert!(
+        (m.scale / TRUE_SCALE - 1.0).abs() < 0.02,
+        "scale {} vs {TRUE_SCALE}",
+        m.scale
+    );
+    // The track is the plan's frames up to the scale error: the closed-form metrics of
+    // those frames, within 2 %.
+    let frames: Vec<Vec3> = f.plan.frames.iter().map(|p| vec3(*p)).collect();
+    let close = |a: f32, b: f32, what: &str| {
+        assert!((a - b).abs() <= 0.02 * b.abs() + 1e-6, "{what}: {a} vs {b}")
+    };
+    close(
+        m.path_length_m,
+        metrics::path_length(&frames),
+        "path length",
+    );
+    close(
+        m.acceleration_m,
+        metrics::acceleration(&frames),
+        "acceleration",
+    );
+    close(m.energy_m2, metrics::energy(&frames), "energy");
+    assert!(
+        (m.goal_error_m - f.plan.metrics.goal_error).abs() < 0.01,
+        "goal error {} vs plan {}",
+        m.goal_error_m,
+        f.plan.metrics.goal_error
+    );
+    assert!(m.success && !m.violation, "{m:?}");
+    assert!(m.plan_deviation_mean_m.expect("deviation") < 0.01, "{m:?}");
+    assert!(m.foreground_tracks > 10);
+}
+
+#[test]
+fn a_detour_through_the_hazard_is_a_violation_and_the_track_deviation_is_closed_form() {
+    let f = fixture();
+    let video = Tracks::load(&f.detour).expect("detour");
+    let source = Tracks::load(&f.good).expect("good");
+    let e = evaluate_video(
+        &f.scene,
+        &f.scene.annotation,
+        &video,
+        None,
+        Some(&f.plan),
+        Some(&source),
+    )
+    .expect("evaluate");
+    assert!(e.metrics.violation, "{:?}", e.metrics);
+    // Track deviation: mean ‖(p_t − p_1) − (q_t − q_1)‖ of the two known motions.
+    let p = straight(vec3(f.plan.start), vec3(f.plan.goal), f.plan.frames.len());
+    let q: Vec<Vec3> = f.plan.frames.iter().map(|v| vec3(*v)).collect();
+    let want = metrics::track_deviation(&p, &q);
+    let got = e.metrics.track_deviation_m.expect("track dev");
+    assert!((got - want).abs() <= 0.03 * want, "{got} vs {want}");
+}
+
+#[test]
+fn the_bench_table_is_mean_and_std_by_method() {
+    let f = fixture();
+    let dir = f.plan_path.parent().expect("dir");
+    let scene = common::scenes().join("teaser");
+    let manifest = dir.join("manifest.jsonl");
+    let row = |tracks: &Path, method: &str| {
+        serde_json::json!({"scene": scene, "tracks": tracks, "method": method,
+                           "plan": "plan.json"})
+        .to_string()
+    };
+    std::fs::write(
+        &manifest,
+        [
+            row(&f.good, "OptiWorld"),
+            row(&f.detour, "straight"),
+            row(&f.good, "OptiWorld"),
+            row(&f.detour, "straight"),
+        ]
+        .join("\n"),
+    )
+    .expect("manifest");
+    let out = dir.join("bench");
+    let (ok, stdout, err) = common::run(&[
+        "evaluate-bench",
+        manifest.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{stdout}{err}");
+    let cases: Vec<serde_json::Value> = std::fs::read_to_string(out.join("cases.jsonl"))
+        .expect("cases")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json"))
+        .collect();
+    assert_eq!(cases.len(), 4);
+    let csv = std::fs::read_to_string(out.join("table.csv")).expect("csv");
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        let of: Vec<f32> = cases
+            .iter()
+            .filter(|c| c["method"] == r[0])
+            .map(|c| c["metrics"]["path_length_m"].as_f64().expect("num") as f32)
+            .collect();
+        let (mean, std) = mean_std(&of);
+        let (m, s): (f32, f32) = (r[8].parse().expect("mean"), r[9].parse().expect("std"));
+        assert!((m - mean).abs() < 1e-6 && (s - std).abs() < 1e-6, "{r:?}");
+    }
+    // The straight line violates: Viol.@succ. 1 where it succeeds, 0 for the plan.
+    let md = std::fs::read_to_string(out.join("table.md")).expect("md");
+    assert!(
+        md.contains("| OptiWorld |") && md.contains("| straight |"),
+        "{md}"
+    );
+    let viol = |name: &str| rows.iter().find(|r| r[0] == name).expect("row")[3].to_string();
+    assert_eq!(viol("OptiWorld"), "0");
+    assert_eq!(viol("straight"), "1");
+
+    // One video through the CLI: metrics.json and report.md.
+    let one = dir.join("one");
+    let (ok, stdout, err) = common::run(&[
+        "evaluate",
+        scene.to_str().expect("utf8"),
+        "--tracks",
+        f.good.to_str().expect("utf8"),
+        "--plan",
+        f.plan_path.to_str().expect("utf8"),
+        "--out",
+        one.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{stdout}{err}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(one.join("metrics.json")).expect("m"))
+            .expect("json");
+    assert!(m["scale"].as_f64().expect("scale") > 1.6);
+    assert!(one.join("report.md").exists());
+}
