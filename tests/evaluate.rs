@@ -284,7 +284,19 @@ fn the_bench_table_is_mean_and_std_by_method() {
     assert_eq!(viol("OptiWorld"), "0");
     assert_eq!(viol("straight"), "1");
 
-    // One video through the CLI: metrics.json and report.md.
+    // One video through the CLI: metrics.json and report.md, with the flickering of an
+    // H.264 video (the DaS tracking video stands in for a generated one).
+    let das = dir.join("das");
+    let (ok, stdout, err) = common::run(&[
+        "export",
+        "das",
+        scene.to_str().expect("utf8"),
+        "--plan",
+        f.plan_path.to_str().expect("utf8"),
+        "--out",
+        das.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{stdout}{err}");
     let one = dir.join("one");
     let (ok, stdout, err) = common::run(&[
         "evaluate",
@@ -293,6 +305,8 @@ fn the_bench_table_is_mean_and_std_by_method() {
         f.good.to_str().expect("utf8"),
         "--plan",
         f.plan_path.to_str().expect("utf8"),
+        "--video",
+        das.join("tracking.mp4").to_str().expect("utf8"),
         "--out",
         one.to_str().expect("utf8"),
     ]);
@@ -301,5 +315,7 @@ fn the_bench_table_is_mean_and_std_by_method() {
         serde_json::from_str(&std::fs::read_to_string(one.join("metrics.json")).expect("m"))
             .expect("json");
     assert!(m["scale"].as_f64().expect("scale") > 1.6);
+    let flicker = m["temporal_flickering"].as_f64().expect("flickering");
+    assert!(flicker > 0.5 && flicker <= 1.0, "{flicker}");
     assert!(one.join("report.md").exists());
 }

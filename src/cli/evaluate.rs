@@ -37,6 +37,10 @@ pub struct Evaluate {
     source: Option<PathBuf>,
     #[arg(long)]
     out: PathBuf,
+    /// The generated video (H.264 MP4, as DaS writes it): adds VBench's temporal
+    /// flickering score.
+    #[arg(long)]
+    video: Option<PathBuf>,
     /// Also write a Rerun recording of the aligned track beside the plan (out/evaluate.rrd).
     #[arg(long)]
     rerun: bool,
@@ -99,7 +103,12 @@ impl Evaluate {
             plan: self.plan.as_deref(),
             source: self.source.as_deref(),
         };
-        let (eval, scene, plan) = run_case(&case)?;
+        let (mut eval, scene, plan) = run_case(&case)?;
+        if let Some(v) = &self.video {
+            let decoded = optiworld::export::video::read_mp4(v)?;
+            eval.metrics.temporal_flickering =
+                optiworld::tracks::evaluate::temporal_flickering(&decoded.frames).map(|(s, _)| s);
+        }
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         let m = &eval.metrics;
@@ -141,7 +150,8 @@ fn report_md(tracks: &Path, m: &VideoMetrics) -> String {
          | path length (m) | {:.4} |\n| energy (m²) | {:.3e} |\n\
          | min hazard clearance (m) | {} |\n| max penetration (m) | {:.4} |\n\
          | track deviation vs source (m) | {} |\n\
-         | plan deviation mean / max (m) | {} / {} |\n",
+         | plan deviation mean / max (m) | {} / {} |\n\
+         | temporal flickering (VBench, 1 = none) | {} |\n",
         tracks.display(),
         m.frames,
         m.foreground_tracks,
@@ -165,6 +175,7 @@ fn report_md(tracks: &Path, m: &VideoMetrics) -> String {
         opt(m.track_deviation_m),
         opt(m.plan_deviation_mean_m),
         opt(m.plan_deviation_max_m),
+        opt(m.temporal_flickering),
     )
 }
 

@@ -216,6 +216,11 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
                 .to_vec(),
         )
     };
+    if width == 0 || height == 0 || width > 16384 || height > 16384 {
+        return Err(derr(format!(
+            "frame size {width}x{height} is outside 1..=16384"
+        )));
+    }
     let config = DecoderConfig::new().flush_after_decode(Flush::NoFlush);
     let mut decoder = Decoder::with_api_config(OpenH264API::from_source(), config)
         .map_err(|e| derr(e.to_string()))?;

@@ -52,6 +52,31 @@ pub struct VideoMetrics {
     /// resampling the track to the plan's frame count).
     pub plan_deviation_mean_m: Option<f32>,
     pub plan_deviation_max_m: Option<f32>,
+    /// VBench's temporal flickering score of the video, (255 − mean |frame_{t+1} −
+    /// frame_t|) / 255 over RGB 0..255 (1 = no flicker); with a decoded video only.
+    #[serde(default)]
+    pub temporal_flickering: Option<f32>,
+}
+
+/// VBench's temporal flickering: (255 − mean absolute difference of consecutive RGB
+/// frames) / 255, and the mean difference itself. `None` for fewer than two frames.
+pub fn temporal_flickering(frames: &[Vec<u8>]) -> Option<(f32, f32)> {
+    if frames.len() < 2 {
+        return None;
+    }
+    let mut total = 0f64;
+    for pair in frames.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        let n = a.len().min(b.len()).max(1);
+        let sum: u64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| u64::from(x.abs_diff(*y)))
+            .sum();
+        total += sum as f64 / n as f64;
+    }
+    let mae = (total / (frames.len() - 1) as f64) as f32;
+    Some(((255.0 - mae) / 255.0, mae))
 }
 
 /// The evaluation: metrics and the aligned representative track (scene frame).
@@ -266,6 +291,7 @@ pub fn evaluate_video(
             track_deviation_m,
             plan_deviation_mean_m: plan_mean,
             plan_deviation_max_m: plan_max,
+            temporal_flickering: None,
         },
         track,
         source_track,
@@ -393,6 +419,17 @@ mod tests {
         // Σ(x − 2.5)² = 5, / (n − 1) = 5/3.
         assert!((s - (5.0f32 / 3.0).sqrt()).abs() < 1e-6);
         assert_eq!(mean_std(&[7.0]), (7.0, 0.0));
+    }
+
+    #[test]
+    fn flickering_by_hand() {
+        // Frames alternating 0 and 51 everywhere: mean difference 51 → (255 − 51)/255.
+        let f: Vec<Vec<u8>> = (0..4)
+            .map(|t| vec![if t % 2 == 0 { 0 } else { 51 }; 12])
+            .collect();
+        let (score, mae) = temporal_flickering(&f).expect("score");
+        assert!((mae - 51.0).abs() < 1e-4 && (score - 0.8).abs() < 1e-6);
+        assert_eq!(temporal_flickering(&f[..1]), None);
     }
 
     #[test]
