@@ -6,7 +6,6 @@ use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 
 use optiworld::export::das::{DasOptions, Fit, export_das};
-use optiworld::export::dataset::DatasetWriter;
 use optiworld::{Plan, PlanOutcome, Planner};
 
 use super::bench::collect_scenes;
@@ -124,48 +123,39 @@ pub struct DasDataset {
 }
 
 impl DasDataset {
+    /// One code path with `dataset cases/run/merge`: the cases of these scenes run into
+    /// `--out` (per-case folders under `cases/`), then merge into the DaS layout; cases
+    /// without a plan are reported and left out.
     pub fn run(&self) -> anyhow::Result<()> {
+        use optiworld::export::batch;
         let scenes = collect_scenes(&self.scenes)?;
         let variants: Vec<_> = self
             .variants
             .split(',')
             .map(|v| parse_variant(v.trim()))
             .collect::<anyhow::Result<_>>()?;
-        let mut writer = DatasetWriter::create(&self.out, parse_fit(&self.fit)?)?;
-        let bar = indicatif::ProgressBar::new(scenes.len() as u64);
-        for path in &scenes {
-            let scene = load_scene(path)?;
-            let goals = if self.all_goals {
-                scene.annotation.goals.len().max(1)
-            } else {
-                1
-            };
-            let mut planner = Planner::new();
-            for g in 0..goals {
-                for v in &variants {
-                    let mut req = optiworld::PlanRequest::new(scene.annotation.clone());
-                    req.variant = *v;
-                    req.goal_index = g;
-                    match planner.plan(&scene, &req)? {
-                        PlanOutcome::Planned(p) => {
-                            writer.add(
-                                &scene,
-                                &p,
-                                &format!("goal{g}-{v}"),
-                                &scene.annotation.instruction,
-                            )?;
-                        }
-                        PlanOutcome::NoPlan(why) => {
-                            eprintln!("skipped {} goal {g} {v}: {why}", scene.name)
-                        }
-                    }
-                }
-            }
-            bar.inc(1);
-        }
+        let fit = parse_fit(&self.fit)?;
+        let cases = batch::expand(&scenes, &variants, self.all_goals, &[])?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
+        batch::write_cases(&self.out.join("cases.jsonl"), &cases)?;
+        let bar = indicatif::ProgressBar::new(cases.len() as u64);
+        let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+        batch::run(&cases, &self.out, true, fit, jobs, &|k, _| {
+            bar.set_position(k as u64)
+        })?;
         bar.finish_and_clear();
-        let n = writer.len();
-        writer.finish()?;
+        let (_, failed, _) = batch::status(&cases, &self.out);
+        for id in &failed {
+            let f = self.out.join("failures").join(format!("{id}.json"));
+            let why = std::fs::read_to_string(&f).unwrap_or_default();
+            eprintln!("skipped case {id}: {why}");
+        }
+        let kept: Vec<_> = cases
+            .into_iter()
+            .filter(|c| batch::is_done(&self.out, &c.id))
+            .collect();
+        let n = batch::merge(&kept, &self.out).map_err(anyhow::Error::msg)?;
         println!("wrote {n} samples to {}", self.out.display());
         Ok(())
     }

@@ -3,6 +3,7 @@
 mod bench;
 mod common;
 mod counterfactual;
+mod dataset;
 mod edit_video;
 mod evaluate;
 mod export;
@@ -46,6 +47,9 @@ enum Command {
     Evaluate(evaluate::Evaluate),
     /// Score many generated videos (a JSONL manifest) into the paper's table.
     EvaluateBench(evaluate::EvaluateBench),
+    /// Sharded dataset runs for clusters: cases → run (per shard) → merge; status.
+    #[command(subcommand)]
+    Dataset(dataset::Dataset),
     /// Export DaS inputs (one plan, or a dataset of many).
     #[command(subcommand)]
     Export(export::Export),
@@ -70,6 +74,7 @@ impl Cli {
             Some(Command::Counterfactual(c)) => c.run(),
             Some(Command::EditVideo(c)) => c.run(),
             Some(Command::Evaluate(c)) => c.run(),
+            Some(Command::Dataset(c)) => c.run(),
             Some(Command::EvaluateBench(c)) => c.run(),
             #[cfg(feature = "viewer")]
             Some(Command::View(c)) => c.run(),

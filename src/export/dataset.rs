@@ -1,15 +1,16 @@
-//! Batches in DaS's dataset layout (DaS `assets/dataset.md`): `prompt.txt`, `images.txt`,
-//! `trackings.txt` (one line per sample, paths relative to the root), `images/00000.png`,
-//! `tracking/00000_tracking.mp4`, plus our `labels.jsonl` with each sample's scene, goal,
-//! weights, variant and metrics.
+//! Plans already made, written in DaS's dataset layout (DaS `assets/dataset.md`):
+//! `prompt.txt`, `images.txt`, `trackings.txt` (one line per sample, paths relative to
+//! the root), `images/00000.png`, `tracking/00000_tracking.mp4`, plus our `labels.jsonl`
+//! with each sample's scene, goal, weights, variant and metrics. `counterfactual --das`
+//! uses it (its cases have free goal points); datasets of scenes × goals × variants ×
+//! sweeps go through [`super::batch`], which renders samples with the same function.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, Fit};
-use super::video;
+use super::das::Fit;
 use crate::plan::{Metrics, Plan, Variant, Weights};
 use crate::scene::{Scene, SceneError};
 
@@ -67,22 +68,13 @@ impl DatasetWriter {
         let i = self.labels.len();
         let image = format!("images/{i:05}.png");
         let tracking = format!("tracking/{i:05}_tracking.mp4");
-        let img_path = self.root.join(&image);
-        das::first_frame(scene, self.fit)
-            .save(&img_path)
-            .map_err(|e| SceneError::format(&img_path, format!("cannot write PNG: {e}")))?;
-        let k = self.fit.intrinsics(&scene.intrinsics);
-        let points = das::tracking_points(scene, |p| scene.label_map[p] == plan.object);
-        let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
-        let vid = self.root.join(&tracking);
-        video::write_mp4(
-            &vid,
-            DAS_WIDTH as usize,
-            DAS_HEIGHT as usize,
-            DAS_FPS,
-            &frames,
-        )
-        .map_err(|e| SceneError::format(&vid, e.to_string()))?;
+        super::batch::write_das_sample(
+            scene,
+            plan,
+            self.fit,
+            &self.root.join(&image),
+            &self.root.join(&tracking),
+        )?;
         let prompt = super::das::one_line(prompt);
         self.prompts.push(prompt.clone());
         self.images.push(image.clone());

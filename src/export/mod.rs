@@ -1,6 +1,7 @@
 //! Exports: DaS inputs (first frame, tracking video, prompt, motions), DaS datasets for
 //! batches, and Rerun recordings.
 
+pub mod batch;
 pub mod das;
 pub mod dataset;
 pub mod overview;

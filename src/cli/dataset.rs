@@ -1,0 +1,210 @@
+//! `optiworld dataset cases|run|merge|status`: sharded batch runs for clusters.
+
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::{Parser, Subcommand};
+
+use optiworld::export::batch::{self, Sweep};
+use optiworld::export::das::Fit;
+
+use super::bench::collect_scenes;
+use super::common::parse_variant;
+
+#[derive(Subcommand, Debug)]
+pub enum Dataset {
+    /// Expand scenes × goals × variants × sweep values into cases.jsonl (stable ids).
+    Cases(Cases),
+    /// Run the cases of one shard into DIR/cases/<id>/ (resumable; failures recorded).
+    Run(Run),
+    /// Check every case is complete and write labels.jsonl and the DaS layout.
+    Merge(Merge),
+    /// Done / failed / missing counts, per shard.
+    Status(Status),
+}
+
+impl Dataset {
+    pub fn run(&self) -> anyhow::Result<()> {
+        match self {
+            Dataset::Cases(c) => c.run(),
+            Dataset::Run(c) => c.run(),
+            Dataset::Merge(c) => c.run(),
+            Dataset::Status(c) => c.run(),
+        }
+    }
+}
+
+#[derive(Parser, Debug)]
+pub struct Cases {
+    /// Scene folders or folders of scenes.
+    scenes: Vec<PathBuf>,
+    /// Variants (comma-separated).
+    #[arg(long, default_value = "full")]
+    variants: String,
+    /// `annotation` (the first annotated goal) or `all` (every annotated goal).
+    #[arg(long, default_value = "annotation", value_parser = ["annotation", "all"])]
+    goals: String,
+    /// A weight sweep NAME=A:B:N (repeatable; the product of all sweeps).
+    #[arg(long = "sweep", value_name = "NAME=A:B:N")]
+    sweeps: Vec<String>,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl Cases {
+    fn run(&self) -> anyhow::Result<()> {
+        let scenes = collect_scenes(&self.scenes)?;
+        let variants: Vec<_> = self
+            .variants
+            .split(',')
+            .map(|v| parse_variant(v.trim()))
+            .collect::<anyhow::Result<_>>()?;
+        let sweeps: Vec<Sweep> = self
+            .sweeps
+            .iter()
+            .map(|s| Sweep::parse(s).map_err(anyhow::Error::msg))
+            .collect::<anyhow::Result<_>>()?;
+        for s in &sweeps {
+            optiworld::Weights::default()
+                .set_from_str(&format!("{}=1", s.name))
+                .with_context(|| format!("--sweep {}", s.name))?;
+        }
+        let cases = batch::expand(&scenes, &variants, self.goals == "all", &sweeps)?;
+        batch::write_cases(&self.out, &cases)?;
+        println!("wrote {} cases to {}", cases.len(), self.out.display());
+        Ok(())
+    }
+}
+
+#[derive(Parser, Debug)]
+pub struct Run {
+    /// The case list (from `dataset cases`).
+    cases: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Shard I/N; default from SLURM_ARRAY_TASK_ID/COUNT or JOB_COMPLETION_INDEX with
+    /// --shard-count / OPTIWORLD_SHARD_COUNT, else 0/1.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Shard count for Kubernetes Indexed Jobs (JOB_COMPLETION_INDEX).
+    #[arg(long)]
+    shard_count: Option<usize>,
+    /// Also write the DaS inputs of each case.
+    #[arg(long)]
+    das: bool,
+    #[arg(long, default_value = "stretch")]
+    fit: String,
+    /// Worker threads (default: the machine's cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+impl Run {
+    fn run(&self) -> anyhow::Result<()> {
+        let all = batch::read_cases(&self.cases)?;
+        let (i, n) = match &self.shard {
+            Some(s) => batch::parse_shard(s).map_err(anyhow::Error::msg)?,
+            None => batch::shard_from_env(self.shard_count).map_err(anyhow::Error::msg)?,
+        };
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("cannot create {}", self.out.display()))?;
+        // The case list travels with the run (merge reads it); a different list for the
+        // same folder is refused.
+        let copy = self.out.join("cases.jsonl");
+        match batch::read_cases(&copy) {
+            Ok(existing) if existing != all => anyhow::bail!(
+                "{} holds another case list; use a fresh --out",
+                copy.display()
+            ),
+            Ok(_) => {}
+            Err(_) => batch::write_cases(&copy, &all)?,
+        }
+        let cases = batch::shard(&all, i, n);
+        let fit = Fit::parse(&self.fit).with_context(|| format!("--fit {:?}", self.fit))?;
+        let jobs = self
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .clamp(1, 256);
+        let t = Instant::now();
+        let terminal = std::io::stderr().is_terminal();
+        let bar = indicatif::ProgressBar::new(cases.len() as u64);
+        if terminal {
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} cases  {per_sec}  eta {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+        } else {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        }
+        let step = (cases.len() / 20).max(1);
+        let progress = |k: usize, total: usize| {
+            bar.set_position(k as u64);
+            if !terminal && (k.is_multiple_of(step) || k == total) {
+                let s = t.elapsed().as_secs_f64();
+                eprintln!(
+                    "shard {i}/{n}: {k}/{total} cases, {:.2} cases/s",
+                    k as f64 / s.max(1e-9)
+                );
+            }
+        };
+        let summary = batch::run(&cases, &self.out, self.das, fit, jobs, &progress)?;
+        bar.finish_and_clear();
+        let s = t.elapsed().as_secs_f64();
+        println!(
+            "shard {i}/{n}: {} done, {} already complete, {} failed in {s:.1} s ({:.2} cases/s, {jobs} jobs)",
+            summary.done,
+            summary.skipped,
+            summary.failed,
+            summary.done as f64 / s.max(1e-9)
+        );
+        Ok(())
+    }
+}
+
+#[derive(Parser, Debug)]
+pub struct Merge {
+    /// The run folder.
+    dir: PathBuf,
+}
+
+impl Merge {
+    fn run(&self) -> anyhow::Result<()> {
+        let cases = batch::read_cases(&self.dir.join("cases.jsonl"))?;
+        let n = batch::merge(&cases, &self.dir).map_err(anyhow::Error::msg)?;
+        println!("merged {n} cases into {}", self.dir.display());
+        Ok(())
+    }
+}
+
+#[derive(Parser, Debug)]
+pub struct Status {
+    /// The run folder.
+    dir: PathBuf,
+    /// Shards to report (default 1: the whole list).
+    #[arg(long, default_value_t = 1)]
+    shards: usize,
+}
+
+impl Status {
+    fn run(&self) -> anyhow::Result<()> {
+        let cases = batch::read_cases(&self.dir.join("cases.jsonl"))?;
+        println!("| shard | cases | done | failed | missing |\n|---|---|---|---|---|");
+        for i in 0..self.shards.max(1) {
+            let part = batch::shard(&cases, i, self.shards.max(1));
+            let (d, f, m) = batch::status(&part, &self.dir);
+            println!(
+                "| {i}/{} | {} | {} | {} | {} |",
+                self.shards.max(1),
+                part.len(),
+                d.len(),
+                f.len(),
+                m.len()
+            );
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,549 @@
+//! Datasets at scale: a deterministic list of cases (scenes × goals × variants × sweep
+//! values), shards of it run as separate processes by whatever job runner a cluster has
+//! (Slurm arrays, Kubernetes Indexed Jobs), resumable, and a verified merge into one
+//! dataset that is byte-identical however many shards ran and in whatever order.
+//!
+//! - A case's id is a hash of its content (scene folder name, a hash of the scene's
+//!   input files, goal, variant, weight settings), so ids are stable across machines.
+//! - Each case is written to `DIR/cases/<id>/` through a temporary folder renamed into
+//!   place: a case is complete or absent, never partial; a re-run skips complete cases.
+//! - A case that fails is recorded in `DIR/failures/<id>.json`; the run goes on.
+//! - Shard `i` of `n` holds cases `k` with `k mod n = i` of the case list.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, Fit};
+use super::video;
+use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
+use crate::scene::annotation::write_atomic;
+use crate::scene::{Scene, SceneError};
+
+/// One case of a dataset.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Case {
+    pub id: String,
+    /// The scene folder as given (relative paths are relative to where `run` starts).
+    pub scene: PathBuf,
+    pub scene_name: String,
+    /// Hash of the scene's input files (hex).
+    pub scene_hash: String,
+    pub goal_index: usize,
+    pub variant: Variant,
+    /// Weight settings applied over the annotation's, in order (`NAME=VALUE`).
+    pub set: Vec<String>,
+}
+
+/// What one finished case holds (`cases/<id>/labels.json`; one line of the merged
+/// `labels.jsonl` with its index).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CaseLabel {
+    pub id: String,
+    pub scene: String,
+    pub goal_index: usize,
+    pub goal: [f32; 3],
+    pub variant: Variant,
+    pub weights: crate::plan::Weights,
+    pub set: Vec<String>,
+    pub metrics: Metrics,
+    pub prompt: String,
+    /// Whether the DaS inputs were written.
+    pub das: bool,
+}
+
+/// A sweep of one weight: `NAME=A:B:N`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sweep {
+    pub name: String,
+    pub values: Vec<f32>,
+}
+
+impl Sweep {
+    /// Parses `NAME=A:B:N` (N values from A to B).
+    pub fn parse(s: &str) -> Result<Sweep, String> {
+        let (name, range) = s
+            .split_once('=')
+            .ok_or_else(|| format!("sweep {s:?}: expected NAME=A:B:N"))?;
+        let p: Vec<&str> = range.split(':').collect();
+        let bad = || format!("sweep {s:?}: expected NAME=A:B:N with numbers");
+        if p.len() != 3 {
+            return Err(bad());
+        }
+        let a: f32 = p[0].trim().parse().map_err(|_| bad())?;
+        let b: f32 = p[1].trim().parse().map_err(|_| bad())?;
+        let n: usize = p[2].trim().parse().map_err(|_| bad())?;
+        if !(a.is_finite() && b.is_finite()) || n == 0 || n > 10_000 {
+            return Err(format!("sweep {s:?}: A, B finite and 1 ≤ N ≤ 10000"));
+        }
+        let values = (0..n)
+            .map(|k| {
+                if n == 1 {
+                    a
+                } else {
+                    a + (b - a) * k as f32 / (n - 1) as f32
+                }
+            })
+            .collect();
+        Ok(Sweep {
+            name: name.trim().to_string(),
+            values,
+        })
+    }
+}
+
+fn hex(h: u64) -> String {
+    format!("{h:016x}")
+}
+
+/// A hash of the scene folder's input files (sorted by name; hidden files such as
+/// autosaves excluded).
+pub fn scene_hash(dir: &Path) -> Result<String, SceneError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| SceneError::io(dir, e))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.is_file()
+                && !p
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    files.sort();
+    let mut h = crate::editing::annotation_file::content_hash(b"optiworld-scene");
+    for f in files {
+        let bytes = std::fs::read(&f).map_err(|e| SceneError::io(&f, e))?;
+        let name = f
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        h ^= crate::editing::annotation_file::content_hash(name.as_bytes()).rotate_left(7);
+        h = h.wrapping_mul(0x100_0000_01b3) ^ crate::editing::annotation_file::content_hash(&bytes);
+    }
+    Ok(hex(h))
+}
+
+/// Expands scenes × goals × variants × sweep values into cases, in a deterministic
+/// order (scenes as given, then goals, variants, sweep values; the first sweep varies
+/// slowest).
+pub fn expand(
+    scenes: &[PathBuf],
+    variants: &[Variant],
+    all_goals: bool,
+    sweeps: &[Sweep],
+) -> Result<Vec<Case>, SceneError> {
+    let mut combos: Vec<Vec<String>> = vec![Vec::new()];
+    for s in sweeps {
+        combos = combos
+            .into_iter()
+            .flat_map(|c| {
+                s.values.iter().map(move |v| {
+                    let mut c = c.clone();
+                    c.push(format!("{}={v}", s.name));
+                    c
+                })
+            })
+            .collect();
+    }
+    let mut out = Vec::new();
+    for dir in scenes {
+        let scene = Scene::load(dir)?;
+        let hash = scene_hash(dir)?;
+        let goals = if all_goals {
+            scene.annotation.goals.len().max(1)
+        } else {
+            1
+        };
+        for goal_index in 0..goals {
+            for &variant in variants {
+                for set in &combos {
+                    let key = serde_json::json!({
+                        "scene": scene.name, "hash": hash, "goal": goal_index,
+                        "variant": variant, "set": set,
+                    })
+                    .to_string();
+                    out.push(Case {
+                        id: hex(crate::editing::annotation_file::content_hash(
+                            key.as_bytes(),
+                        )),
+                        scene: dir.clone(),
+                        scene_name: scene.name.clone(),
+                        scene_hash: hash.clone(),
+                        goal_index,
+                        variant,
+                        set: set.clone(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Reads a case list (JSONL).
+pub fn read_cases(path: &Path) -> Result<Vec<Case>, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            serde_json::from_str(l)
+                .map_err(|e| SceneError::format(path, format!("line {}: {e}", i + 1)))
+        })
+        .collect()
+}
+
+/// Writes a case list (JSONL), atomically.
+pub fn write_cases(path: &Path, cases: &[Case]) -> Result<(), SceneError> {
+    let mut text = String::new();
+    for c in cases {
+        text.push_str(
+            &serde_json::to_string(c).map_err(|e| SceneError::format(path, e.to_string()))?,
+        );
+        text.push('\n');
+    }
+    write_atomic(path, text.as_bytes())
+}
+
+/// The cases of shard `index` of `count`.
+pub fn shard(cases: &[Case], index: usize, count: usize) -> Vec<Case> {
+    cases
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % count.max(1) == index)
+        .map(|(_, c)| c.clone())
+        .collect()
+}
+
+/// The shard from the job runner's environment: `SLURM_ARRAY_TASK_ID` /
+/// `SLURM_ARRAY_TASK_COUNT` (Slurm arrays), else `JOB_COMPLETION_INDEX` with `count`
+/// or `OPTIWORLD_SHARD_COUNT` (Kubernetes Indexed Jobs), else 0 of 1.
+pub fn shard_from_env(count: Option<usize>) -> Result<(usize, usize), String> {
+    let var = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
+    let num = |k: &str, v: String| {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{k}={v:?} is not a number"))
+    };
+    let pair = if let Some(id) = var("SLURM_ARRAY_TASK_ID") {
+        let n = var("SLURM_ARRAY_TASK_COUNT")
+            .ok_or("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not")?;
+        (
+            num("SLURM_ARRAY_TASK_ID", id)?,
+            num("SLURM_ARRAY_TASK_COUNT", n)?,
+        )
+    } else if let Some(id) = var("JOB_COMPLETION_INDEX") {
+        let n = match count {
+            Some(n) => n,
+            None => num(
+                "OPTIWORLD_SHARD_COUNT",
+                var("OPTIWORLD_SHARD_COUNT").ok_or(
+                    "JOB_COMPLETION_INDEX is set: give --shard-count or OPTIWORLD_SHARD_COUNT",
+                )?,
+            )?,
+        };
+        (num("JOB_COMPLETION_INDEX", id)?, n)
+    } else {
+        (0, 1)
+    };
+    if pair.1 == 0 || pair.0 >= pair.1 {
+        return Err(format!(
+            "shard {}/{} is not within 0..{}",
+            pair.0, pair.1, pair.1
+        ));
+    }
+    Ok(pair)
+}
+
+/// Parses `I/N`.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("--shard {s:?}: expected I/N"))?;
+    let (i, n): (usize, usize) = (
+        i.trim()
+            .parse()
+            .map_err(|_| format!("--shard {s:?}: expected I/N"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("--shard {s:?}: expected I/N"))?,
+    );
+    if n == 0 || i >= n {
+        return Err(format!("--shard {s:?}: I must be within 0..N"));
+    }
+    Ok((i, n))
+}
+
+/// The folder of a finished case.
+pub fn case_dir(out: &Path, id: &str) -> PathBuf {
+    out.join("cases").join(id)
+}
+
+/// Whether a case is complete (its folder exists: it was renamed into place whole).
+pub fn is_done(out: &Path, id: &str) -> bool {
+    case_dir(out, id).join("labels.json").is_file()
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    pub done: usize,
+    pub skipped: usize,
+    pub failed: usize,
+}
+
+/// Runs `cases` into `out` with `jobs` worker threads (each plans its cases on its own
+/// planner), writing DaS inputs when `das`. `progress` is called after every case with
+/// (finished, total).
+pub fn run(
+    cases: &[Case],
+    out: &Path,
+    das: bool,
+    fit: Fit,
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<RunSummary, SceneError> {
+    for sub in ["cases", "failures"] {
+        let d = out.join(sub);
+        std::fs::create_dir_all(&d).map_err(|e| SceneError::io(&d, e))?;
+    }
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let (done, skipped, failed) = (
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+    );
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1) {
+            s.spawn(|| {
+                let mut planner = Planner::new();
+                let mut scenes: BTreeMap<PathBuf, Scene> = BTreeMap::new();
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(case) = cases.get(k) else { break };
+                    if is_done(out, &case.id) {
+                        skipped.fetch_add(1, Ordering::Relaxed);
+                    } else {
+                        match run_case(case, out, das, fit, &mut planner, &mut scenes) {
+                            Ok(()) => {
+                                done.fetch_add(1, Ordering::Relaxed);
+                                let _ = std::fs::remove_file(
+                                    out.join("failures").join(format!("{}.json", case.id)),
+                                );
+                            }
+                            Err(e) => {
+                                failed.fetch_add(1, Ordering::Relaxed);
+                                let f = out.join("failures").join(format!("{}.json", case.id));
+                                let body = serde_json::json!({"id": case.id, "case": case,
+                                                              "error": e});
+                                let _ = write_atomic(&f, body.to_string().as_bytes());
+                            }
+                        }
+                    }
+                    progress(finished.fetch_add(1, Ordering::Relaxed) + 1, cases.len());
+                }
+            });
+        }
+    });
+    Ok(RunSummary {
+        done: done.into_inner(),
+        skipped: skipped.into_inner(),
+        failed: failed.into_inner(),
+    })
+}
+
+/// Plans one case and writes it whole: into a temporary folder, renamed into place.
+fn run_case(
+    case: &Case,
+    out: &Path,
+    das: bool,
+    fit: Fit,
+    planner: &mut Planner,
+    scenes: &mut BTreeMap<PathBuf, Scene>,
+) -> Result<(), String> {
+    if !scenes.contains_key(&case.scene) {
+        let scene = Scene::load(&case.scene).map_err(|e| e.to_string())?;
+        scenes.insert(case.scene.clone(), scene);
+    }
+    let scene = &scenes[&case.scene];
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    req.variant = case.variant;
+    req.goal_index = case.goal_index;
+    for s in &case.set {
+        req.annotation
+            .weights
+            .set_from_str(s)
+            .map_err(|e| format!("set {s}: {e}"))?;
+    }
+    let plan = match planner.plan(scene, &req).map_err(|e| e.to_string())? {
+        PlanOutcome::Planned(p) => p,
+        PlanOutcome::NoPlan(why) => return Err(format!("no plan: {why}")),
+    };
+    let tmp = out
+        .join("cases")
+        .join(format!(".tmp-{}-{}", case.id, std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    let result = (|| -> Result<(), String> {
+        let e = |e: &dyn std::fmt::Display| e.to_string();
+        plan.save(&tmp.join("plan.json")).map_err(|x| e(&x))?;
+        let prompt = das::one_line(&scene.annotation.instruction);
+        if das {
+            write_das_sample(
+                scene,
+                &plan,
+                fit,
+                &tmp.join("first_frame.png"),
+                &tmp.join("tracking.mp4"),
+            )
+            .map_err(|x| e(&x))?;
+            std::fs::write(tmp.join("prompt.txt"), format!("{prompt}\n")).map_err(|x| e(&x))?;
+        }
+        let label = CaseLabel {
+            id: case.id.clone(),
+            scene: case.scene_name.clone(),
+            goal_index: plan.goal_index,
+            goal: plan.goal,
+            variant: plan.variant,
+            weights: plan.weights,
+            set: case.set.clone(),
+            metrics: plan.metrics,
+            prompt,
+            das,
+        };
+        // labels.json last: the mark of a complete case.
+        std::fs::write(
+            tmp.join("labels.json"),
+            serde_json::to_string(&label).map_err(|x| e(&x))?,
+        )
+        .map_err(|x| e(&x))?;
+        let dst = case_dir(out, &case.id);
+        let _ = std::fs::remove_dir_all(&dst);
+        std::fs::rename(&tmp, &dst).map_err(|x| e(&x))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    result
+}
+
+/// Writes one DaS sample: the scene's first frame at DaS's size and the plan's tracking
+/// video (the files `export das` and the dataset layout hold).
+pub fn write_das_sample(
+    scene: &Scene,
+    plan: &crate::plan::Plan,
+    fit: Fit,
+    image: &Path,
+    tracking: &Path,
+) -> Result<(), SceneError> {
+    das::first_frame(scene, fit)
+        .save(image)
+        .map_err(|e| SceneError::format(image, format!("cannot write PNG: {e}")))?;
+    let k = fit.intrinsics(&scene.intrinsics);
+    let points = das::tracking_points(scene, |p| scene.label_map[p] == plan.object);
+    let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
+    video::write_mp4(
+        tracking,
+        DAS_WIDTH as usize,
+        DAS_HEIGHT as usize,
+        DAS_FPS,
+        &frames,
+    )
+    .map_err(|e| SceneError::format(tracking, e.to_string()))
+}
+
+/// Done / failed / missing ids of `cases` under `out`.
+pub fn status(cases: &[Case], out: &Path) -> (Vec<String>, Vec<String>, Vec<String>) {
+    let (mut done, mut failed, mut missing) = (Vec::new(), Vec::new(), Vec::new());
+    for c in cases {
+        if is_done(out, &c.id) {
+            done.push(c.id.clone());
+        } else if out
+            .join("failures")
+            .join(format!("{}.json", c.id))
+            .is_file()
+        {
+            failed.push(c.id.clone());
+        } else {
+            missing.push(c.id.clone());
+        }
+    }
+    (done, failed, missing)
+}
+
+/// Merges a complete run: `labels.jsonl` in case order and, when the cases hold DaS
+/// inputs, DaS's dataset layout (`prompt.txt`, `images.txt`, `trackings.txt`,
+/// `videos.txt`, `images/`, `tracking/`). Refuses with the missing and failed ids when
+/// the run is incomplete. The output depends only on the case list and the cases.
+pub fn merge(cases: &[Case], out: &Path) -> Result<usize, String> {
+    let (_, failed, missing) = status(cases, out);
+    if !failed.is_empty() || !missing.is_empty() {
+        return Err(format!(
+            "the run is incomplete: {} missing ({}), {} failed ({}); run the missing shards \
+             again (complete cases are skipped)",
+            missing.len(),
+            missing
+                .iter()
+                .take(10)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", "),
+            failed.len(),
+            failed
+                .iter()
+                .take(10)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    let io = |p: &Path, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
+    let mut labels = String::new();
+    let (mut prompts, mut images, mut trackings, mut videos) =
+        (String::new(), String::new(), String::new(), String::new());
+    let mut any_das = false;
+    for (i, c) in cases.iter().enumerate() {
+        let dir = case_dir(out, &c.id);
+        let lp = dir.join("labels.json");
+        let text = std::fs::read_to_string(&lp).map_err(|e| io(&lp, &e))?;
+        let label: CaseLabel = serde_json::from_str(&text).map_err(|e| io(&lp, &e))?;
+        let mut v = serde_json::to_value(&label).map_err(|e| io(&lp, &e))?;
+        v["index"] = serde_json::json!(i);
+        if label.das {
+            any_das = true;
+            let image = format!("images/{i:05}.png");
+            let tracking = format!("tracking/{i:05}_tracking.mp4");
+            for sub in ["images", "tracking", "videos"] {
+                let d = out.join(sub);
+                std::fs::create_dir_all(&d).map_err(|e| io(&d, &e))?;
+            }
+            for (from, to) in [("first_frame.png", &image), ("tracking.mp4", &tracking)] {
+                let (src, dst) = (dir.join(from), out.join(to));
+                std::fs::copy(&src, &dst).map_err(|e| io(&src, &e))?;
+            }
+            prompts.push_str(&format!("{}\n", label.prompt));
+            images.push_str(&format!("{image}\n"));
+            trackings.push_str(&format!("{tracking}\n"));
+            videos.push_str(&format!("videos/{i:05}.mp4\n"));
+            v["image"] = serde_json::json!(image);
+            v["tracking"] = serde_json::json!(tracking);
+        }
+        labels.push_str(&v.to_string());
+        labels.push('\n');
+    }
+    let w = |name: &str, s: &str| {
+        write_atomic(&out.join(name), s.as_bytes()).map_err(|e| e.to_string())
+    };
+    w("labels.jsonl", &labels)?;
+    if any_das {
+        w("prompt.txt", &prompts)?;
+        w("images.txt", &images)?;
+        w("trackings.txt", &trackings)?;
+        w("videos.txt", &videos)?;
+    }
+    Ok(cases.len())
+}

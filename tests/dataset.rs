@@ -1,0 +1,236 @@
+//! Sharded dataset runs: shards as separate processes, resumed after `kill -9`, merged
+//! byte for byte equal to one unsharded run; failures recorded without stopping the run;
+//! an incomplete run is not merged.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_optiworld"))
+}
+
+fn ok(cmd: &mut Command) -> String {
+    let out = cmd.output().expect("spawn");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{cmd:?}: {text}");
+    text
+}
+
+/// Every file under `dir` except the per-case folders and failures: the merged dataset.
+fn merged_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).expect("read_dir").flatten() {
+            let p = e.path();
+            let rel = p.strip_prefix(dir).expect("prefix").to_path_buf();
+            if rel.starts_with("cases") || rel.starts_with("failures") {
+                continue;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((rel, std::fs::read(&p).expect("read")));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn make_cases(dir: &Path) -> PathBuf {
+    let cases = dir.join("cases.jsonl");
+    let scenes = common::scenes();
+    ok(bin().args([
+        "dataset",
+        "cases",
+        scenes.join("teaser").to_str().expect("utf8"),
+        scenes.join("chair").to_str().expect("utf8"),
+        "--variants",
+        "full,no-safety",
+        "--sweep",
+        "safe=1:3:2",
+        "--out",
+        cases.to_str().expect("utf8"),
+    ]));
+    cases
+}
+
+#[test]
+fn three_shards_in_parallel_merge_to_the_single_run_byte_for_byte() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let cases = make_cases(dir.path());
+    let single = dir.path().join("single");
+    ok(bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&single)
+        .args(["--das", "--jobs", "2"]));
+    ok(bin().args(["dataset", "merge"]).arg(&single));
+
+    let sharded = dir.path().join("sharded");
+    let children: Vec<_> = (0..3)
+        .map(|i| {
+            let mut cmd = bin();
+            cmd.args(["dataset", "run"])
+                .arg(&cases)
+                .arg("--out")
+                .arg(&sharded)
+                .args(["--das", "--jobs", "1"])
+                .env_remove("SLURM_ARRAY_TASK_ID")
+                .env_remove("JOB_COMPLETION_INDEX");
+            // Shard 0 from --shard, 1 as a Kubernetes Indexed Job, 2 as a Slurm array task.
+            match i {
+                0 => cmd.args(["--shard", "0/3"]),
+                1 => cmd
+                    .env("JOB_COMPLETION_INDEX", "1")
+                    .env("OPTIWORLD_SHARD_COUNT", "3"),
+                _ => cmd
+                    .env("SLURM_ARRAY_TASK_ID", "2")
+                    .env("SLURM_ARRAY_TASK_COUNT", "3"),
+            };
+            cmd.stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("spawn")
+        })
+        .collect();
+    // All three run at once, writing into the same folder.
+    for c in children {
+        let out = c.wait_with_output().expect("wait");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let status = ok(bin()
+        .args(["dataset", "status"])
+        .arg(&sharded)
+        .args(["--shards", "3"]));
+    assert!(status.contains("| 2/3 |"), "{status}");
+    ok(bin().args(["dataset", "merge"]).arg(&sharded));
+    let (a, b) = (merged_files(&single), merged_files(&sharded));
+    assert!(a.iter().any(|(p, _)| p.ends_with("labels.jsonl")));
+    assert!(a.iter().any(|(p, _)| p.starts_with("tracking")));
+    assert_eq!(
+        a.iter().map(|(p, _)| p).collect::<Vec<_>>(),
+        b.iter().map(|(p, _)| p).collect::<Vec<_>>()
+    );
+    for ((p, x), (_, y)) in a.iter().zip(&b) {
+        assert!(
+            x == y,
+            "{} differs between the single and the sharded run",
+            p.display()
+        );
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_run() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let cases = make_cases(dir.path());
+    let reference = dir.path().join("reference");
+    ok(bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&reference)
+        .args(["--das", "--jobs", "1"]));
+    ok(bin().args(["dataset", "merge"]).arg(&reference));
+
+    let out = dir.path().join("killed");
+    let mut child = bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&out)
+        .args(["--das", "--jobs", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let done = |d: &Path| {
+        std::fs::read_dir(d.join("cases"))
+            .map(|r| {
+                r.flatten()
+                    .filter(|e| e.path().join("labels.json").is_file())
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    let t = Instant::now();
+    while done(&out) < 2 && t.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().expect("kill -9");
+    child.wait().expect("reap");
+    let before = done(&out);
+    assert!(
+        (2..8).contains(&before),
+        "{before} cases done before the kill"
+    );
+    // An incomplete run is not merged.
+    let refused = bin()
+        .args(["dataset", "merge"])
+        .arg(&out)
+        .output()
+        .expect("merge");
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("missing"));
+    // Restarted: only the missing cases run.
+    let text = ok(bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&out)
+        .args(["--das", "--jobs", "1"]));
+    assert!(
+        text.contains(&format!("{} done, {before} already complete", 8 - before)),
+        "{text}"
+    );
+    ok(bin().args(["dataset", "merge"]).arg(&out));
+    assert_eq!(merged_files(&reference), merged_files(&out));
+
+    // A case that cannot run lands in failures/ and the others still complete.
+    let bad = dir.path().join("bad.jsonl");
+    let mut lines: Vec<String> = std::fs::read_to_string(&cases)
+        .expect("cases")
+        .lines()
+        .map(String::from)
+        .collect();
+    let mut v: serde_json::Value = serde_json::from_str(&lines[1]).expect("json");
+    v["id"] = serde_json::json!("badcase");
+    v["set"] = serde_json::json!(["nonsense=1"]);
+    lines[1] = v.to_string();
+    std::fs::write(&bad, lines.join("\n")).expect("bad");
+    let out = dir.path().join("with-failure");
+    let text = ok(bin()
+        .args(["dataset", "run"])
+        .arg(&bad)
+        .arg("--out")
+        .arg(&out)
+        .args(["--jobs", "2"]));
+    assert!(
+        text.contains("7 done") && text.contains("1 failed"),
+        "{text}"
+    );
+    let failure = std::fs::read_to_string(out.join("failures/badcase.json")).expect("failure");
+    assert!(failure.contains("nonsense"), "{failure}");
+    let refused = bin()
+        .args(["dataset", "merge"])
+        .arg(&out)
+        .output()
+        .expect("merge");
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("badcase"));
+}
