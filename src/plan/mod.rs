@@ -6,8 +6,9 @@ pub mod metrics;
 pub mod planner;
 pub mod refine;
 pub mod time_law;
-pub mod variant;
-pub mod weights;
+// Weights and variants are part of the annotation file format: they live in `scene`
+// (below `world`), re-exported here where the planner's users look for them.
+pub use crate::scene::{variant, weights};
 
 pub use metrics::Metrics;
 pub use planner::{NoPlan, Plan, PlanOutcome, PlanRequest, PlanStatus, PlanTiming, Planner};

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::SceneError;
 use super::labels::Role;
 use super::point_filter::PointFilters;
-use crate::plan::weights::Weights;
+use super::weights::Weights;
 
 /// Largest scene coordinate a goal may have, metres: farther is a corrupt value (and
 /// would make a grid of absurd cells).

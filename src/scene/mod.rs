@@ -16,7 +16,9 @@ pub mod moge;
 pub mod ply;
 pub mod point_filter;
 pub mod rgbd;
+pub mod variant;
 pub mod vocabulary;
+pub mod weights;
 
 use std::path::{Path, PathBuf};
 

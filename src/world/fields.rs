@@ -15,8 +15,8 @@
 //! falloff never recomputes a distance transform.
 
 use crate::math::Vec3;
-use crate::plan::variant::Variant;
-use crate::plan::weights::Weights;
+use crate::scene::variant::Variant;
+use crate::scene::weights::Weights;
 
 use super::grid::Lane;
 use super::world_state::WorldState;
