@@ -26,8 +26,22 @@ fn every_committed_fuzz_finding_is_refused_cleanly() {
             let answer = feed(importer, &bytes);
             let s = t.elapsed().as_secs_f32();
             assert!(s < 10.0, "{}: took {s:.1} s", file.display());
-            if let Err(e) = &answer {
-                assert!(!e.is_empty(), "{}: empty error", file.display());
+            // Every finding so far is malformed: it must be refused, and one whose name
+            // says where the fix is ("header", "elements", "channels") refused there,
+            // before anything large was allocated.
+            let e = answer.expect_err(&format!("{}: accepted", file.display()));
+            let name = file
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            for (tag, needle) in [
+                ("header", "header"),
+                ("elements", "junk"),
+                ("channels", "decode budget"),
+            ] {
+                if name.contains(tag) {
+                    assert!(e.contains(needle), "{}: {e}", file.display());
+                }
             }
             replayed += 1;
         }

@@ -254,9 +254,15 @@ fn apply_viewport(
     } else {
         (layout.left, layout.right, layout.bottom)
     };
-    let pos = UVec2::new((left * scale) as u32, 0);
+    // Inside the target whatever the panels claim (panels wider than a small render
+    // target once put the viewport past its edge: a wgpu validation error).
+    let min = UVec2::new(16, 16).min(size);
+    let pos = UVec2::new(((left * scale) as u32).min(size.x - min.x), 0);
     let cut = UVec2::new(((left + right) * scale) as u32, (bottom * scale) as u32);
-    let view = size.saturating_sub(cut).max(UVec2::new(16, 16));
+    let view = size
+        .saturating_sub(cut)
+        .max(min)
+        .min(size.saturating_sub(pos));
     for mut cam in &mut cams {
         let want = Some(Viewport {
             physical_position: pos,

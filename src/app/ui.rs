@@ -881,21 +881,23 @@ fn filters_panel(
         });
 }
 
-/// The "Ask VLM" row: endpoint, model, and the button (greyed while a request runs).
+/// "Roles from a VLM" (collapsed by default): endpoint, model, and the button (greyed
+/// while a request runs). Stacked, so the panel keeps its width.
 fn vlm_row(
     ui: &mut egui::Ui,
     vlm: &mut super::vlm_roles::VlmRoles,
     session: &Session,
     edit: &Edit,
 ) {
-    ui.horizontal(|ui| {
+    ui.collapsing("Roles from a VLM", |ui| {
+        let w = ui.available_width().min(220.0);
         ui.add(
             egui::TextEdit::singleline(&mut vlm.url)
-                .desired_width(150.0)
+                .desired_width(w)
                 .hint_text("http://host:port/v1"),
         )
         .on_hover_text("OpenAI-compatible endpoint (vLLM, Ollama, llama.cpp server)");
-        ui.add(egui::TextEdit::singleline(&mut vlm.model).desired_width(110.0))
+        ui.add(egui::TextEdit::singleline(&mut vlm.model).desired_width(w))
             .on_hover_text("model name");
         let busy = vlm.busy();
         if ui

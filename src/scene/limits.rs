@@ -50,3 +50,43 @@ pub fn check_decode(path: &Path, bytes: u64, what: &str) -> Result<(), SceneErro
     }
     Ok(())
 }
+
+/// The largest NPY header accepted (numpy's own `max_header_size` default is 10 000).
+pub const MAX_NPY_HEADER: u64 = 64 << 10;
+
+/// Checks the header length an NPY stream starting with `head` declares before a reader
+/// allocates it (a 22-byte file can declare a 4 GiB header): at most [`MAX_NPY_HEADER`],
+/// and within `total` bytes when the stream's length is known.
+pub fn check_npy_header(path: &Path, head: &[u8], total: Option<u64>) -> Result<(), SceneError> {
+    if head.len() < 10 || &head[..6] != b"\x93NUMPY" {
+        return Err(SceneError::format(
+            path,
+            "not a NPY file (no \\x93NUMPY magic)",
+        ));
+    }
+    let (len, prefix) = match head[6] {
+        1 => (u64::from(u16::from_le_bytes([head[8], head[9]])), 10u64),
+        2 | 3 if head.len() >= 12 => (
+            u64::from(u32::from_le_bytes([head[8], head[9], head[10], head[11]])),
+            12,
+        ),
+        v => {
+            return Err(SceneError::format(
+                path,
+                format!("NPY format version {v} is not 1, 2 or 3"),
+            ));
+        }
+    };
+    if len > MAX_NPY_HEADER {
+        return Err(SceneError::format(
+            path,
+            format!("the NPY header declares {len} bytes (at most {MAX_NPY_HEADER})"),
+        ));
+    }
+    if let Some(t) = total
+        && prefix + len > t
+    {
+        return Err(SceneError::format(path, "truncated NPY header"));
+    }
+    Ok(())
+}

@@ -125,6 +125,7 @@ pub fn read_id_png(path: &Path) -> Result<LabelMap, SceneError> {
 /// Reads SAM 3-style NPY bool masks `(N,H,W)` or `(N,1,H,W)`: mask `n` gets id `n+1`.
 pub fn read_npy_masks(path: &Path, width: usize, height: usize) -> Result<LabelMap, SceneError> {
     let bytes = std::fs::read(path).map_err(|e| SceneError::io(path, e))?;
+    super::limits::check_npy_header(path, &bytes, Some(bytes.len() as u64))?;
     let npy = npyz::NpyFile::new(&bytes[..])
         .map_err(|e| SceneError::format(path, format!("not a NPY file: {e}")))?;
     let shape: Vec<u64> = npy.shape().to_vec();

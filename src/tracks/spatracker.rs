@@ -61,6 +61,22 @@ fn read_f32(
         path: path.to_path_buf(),
         reason: format!("`{key}`: {e}"),
     };
+    // The entry's NPY header length, checked before npyz allocates it.
+    {
+        use std::io::Read as _;
+        let Ok(mut entry) = arc.zip_archive().by_name(&format!("{key}.npy")) else {
+            return Ok(None);
+        };
+        let size = entry.size();
+        let mut head = Vec::with_capacity(12);
+        (&mut entry).take(12).read_to_end(&mut head).map_err(io)?;
+        crate::scene::limits::check_npy_header(path, &head, Some(size)).map_err(|e| {
+            TrackError::Io {
+                path: path.to_path_buf(),
+                reason: format!("`{key}`: {e}"),
+            }
+        })?;
+    }
     let Some(npy) = arc.by_name(key).map_err(io)? else {
         return Ok(None);
     };
