@@ -22,3 +22,13 @@ pub fn vec3(p: [f32; 3]) -> Vec3 {
 pub fn is_finite3(p: &[f32; 3]) -> bool {
     p[0].is_finite() && p[1].is_finite() && p[2].is_finite()
 }
+
+/// The median of `v` (the upper middle for an even count), reordering `v`; NaN when empty.
+pub fn median_in_place(v: &mut [f32]) -> f32 {
+    if v.is_empty() {
+        return f32::NAN;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
+    *m
+}

@@ -26,8 +26,8 @@ use crate::scene::{Intrinsics, Scene, SceneError};
 /// DaS's frame size.
 pub const DAS_WIDTH: u32 = 720;
 pub const DAS_HEIGHT: u32 = 480;
-/// DaS's frame count.
-pub const DAS_FRAMES: usize = 49;
+/// DaS's frame count (one constant: the planner resamples to it).
+pub use crate::plan::time_law::DAS_FRAMES;
 /// fps written to the MP4 (DaS uses 8 for image input; the model ignores it).
 pub const DAS_FPS: u32 = 8;
 

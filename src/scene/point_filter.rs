@@ -595,9 +595,7 @@ pub fn smooth_depth(
 }
 
 fn median(v: &mut [f32]) -> f32 {
-    let mid = v.len() / 2;
-    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
-    *m
+    crate::math::median_in_place(v)
 }
 
 /// Mask-weighted window mean of `disp` and window minimum of `z` over masked pixels,

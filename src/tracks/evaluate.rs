@@ -135,13 +135,9 @@ pub fn estimate_scale(scene: &Scene, tracks: &Tracks) -> Option<(f32, f32, usize
     if ratios.len() < 20 {
         return None;
     }
-    let median = |v: &mut Vec<f32>| {
-        v.sort_by(f32::total_cmp);
-        v[v.len() / 2]
-    };
-    let s = median(&mut ratios);
+    let s = crate::math::median_in_place(&mut ratios);
     let mut dev: Vec<f32> = ratios.iter().map(|r| (r - s).abs()).collect();
-    let mad = median(&mut dev);
+    let mad = crate::math::median_in_place(&mut dev);
     Some((s, mad / s, ratios.len()))
 }
 
