@@ -76,7 +76,7 @@ fn random_world(dims: [usize; 3], seed: u64) -> (Grid, Vec<bool>, CostField) {
 }
 
 /// A* with its heuristic, forward and from both ends, finds the same optimal cost as
-/// plain Dijkstra (40 seeded random worlds).
+/// plain Dijkstra, and weighted A* stays within its bound (40 seeded random worlds).
 #[test]
 fn astar_is_optimal() {
     let mut rng = 0xA57A_u64;
@@ -170,6 +170,21 @@ fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: Goa
         }
     }
     assert!(forward.expansions <= dijkstra.expansions);
+    // Weighted A* (the planner's default seed search): within ε of the optimum.
+    if dijkstra.reached {
+        for eps in [1.5f32, 2.0, 3.0] {
+            let w = a.search_weighted(grid, field, 0, region, eps);
+            assert!(w.reached);
+            assert!(w.path.iter().all(|&v| !occupied[v]));
+            assert!(
+                w.cost >= dijkstra.cost * (1.0 - 1e-4)
+                    && w.cost <= eps * dijkstra.cost * (1.0 + 1e-4),
+                "ε {eps}: {} vs optimal {}",
+                w.cost,
+                dijkstra.cost
+            );
+        }
+    }
 }
 
 /// Over many random benchmark worlds (obstacles placed at random), the full planner's

@@ -17,7 +17,7 @@ use crate::scene::{PointStatus, Role};
 use crate::world::roles::resolve_label_roles;
 
 /// Slider ranges of the weights, in `Weights::NAMES` order.
-const RANGES: [(f32, f32); 12] = [
+const RANGES: [(f32, f32); 13] = [
     (0.0, 20.0),
     (0.0, 20.0),
     (0.0, 200.0),
@@ -30,6 +30,7 @@ const RANGES: [(f32, f32); 12] = [
     (0.005, 0.15),
     (0.005, 0.1),
     (32.0, 192.0),
+    (1.0, 3.0),
 ];
 
 fn color32(c: [f32; 3]) -> egui::Color32 {

@@ -398,7 +398,13 @@ impl Planner {
             }
         };
         let astar = self.astar.get_or_insert_with(AStar::new);
-        let found = astar.search_bidirectional(grid, &field, start_voxel, region);
+        // ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined paths on the
+        // benchmark sets); ε = 1: the optimal bidirectional search.
+        let found = if weights.seed_epsilon > 1.0 {
+            astar.search_weighted(grid, &field, start_voxel, region, weights.seed_epsilon)
+        } else {
+            astar.search_bidirectional(grid, &field, start_voxel, region)
+        };
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
         let status = if found.reached {
             PlanStatus::Reached

@@ -15,6 +15,7 @@
 //! | `sigma_haz` | σ_haz | 0.03 | m | hazard falloff |
 //! | `goal_radius` | r_goal | 0.02 | m | radius of the goal set G(g) |
 //! | `resolution` | – | 96 | voxels | voxels along the longest workspace side |
+//! | `seed_epsilon` | ε | 2.0 | – | seed search bound: cost ≤ ε × optimal (1 = optimal) |
 //!
 //! Changing any λ re-uses the world's distance transforms; changing `resolution`
 //! rebuilds the world.
@@ -38,6 +39,8 @@ pub struct Weights {
     pub sigma_haz: f32,
     pub goal_radius: f32,
     pub resolution: u32,
+    /// The seed search's suboptimality bound ε (module docs; 1 = optimal A*).
+    pub seed_epsilon: f32,
 }
 
 impl Default for Weights {
@@ -55,6 +58,7 @@ impl Default for Weights {
             sigma_haz: 0.03,
             goal_radius: 0.02,
             resolution: 96,
+            seed_epsilon: 2.0,
         }
     }
 }
@@ -76,7 +80,7 @@ pub enum WeightError {
 
 impl Weights {
     /// The settable names, in display order.
-    pub const NAMES: [&'static str; 12] = [
+    pub const NAMES: [&'static str; 13] = [
         "goal",
         "safe",
         "eff",
@@ -89,6 +93,7 @@ impl Weights {
         "sigma_haz",
         "goal_radius",
         "resolution",
+        "seed_epsilon",
     ];
 
     /// Reads a parameter by name.
@@ -106,6 +111,7 @@ impl Weights {
             "sigma_haz" => self.sigma_haz,
             "goal_radius" => self.goal_radius,
             "resolution" => self.resolution as f32,
+            "seed_epsilon" => self.seed_epsilon,
             _ => return None,
         })
     }
@@ -138,6 +144,12 @@ impl Weights {
             "m_haz" => &mut self.m_haz,
             "sigma_haz" => &mut self.sigma_haz,
             "goal_radius" => &mut self.goal_radius,
+            "seed_epsilon" => {
+                if value < 1.0 {
+                    return Err(invalid("the seed bound ε must be at least 1 (1 = optimal)"));
+                }
+                &mut self.seed_epsilon
+            }
             "resolution" => {
                 if !(8.0..=512.0).contains(&value) {
                     return Err(invalid("resolution must be within 8..=512"));
@@ -153,8 +165,8 @@ impl Weights {
 
     /// Upper bound of each parameter (a value above it is a typo or an attack, and can
     /// overflow the fields), in [`Weights::NAMES`] order.
-    pub const MAX: [f32; 12] = [
-        1.0e4, 1.0e3, 1.0e5, 1.0e5, 1.0e4, 1.0e4, 1.0, 10.0, 1.0, 10.0, 10.0, 512.0,
+    pub const MAX: [f32; 13] = [
+        1.0e4, 1.0e3, 1.0e5, 1.0e5, 1.0e4, 1.0e4, 1.0, 10.0, 1.0, 10.0, 10.0, 512.0, 10.0,
     ];
 
     /// Checks every parameter as [`Weights::set`] would, plus an upper bound: what a
