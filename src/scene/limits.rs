@@ -54,9 +54,10 @@ pub fn check_decode(path: &Path, bytes: u64, what: &str) -> Result<(), SceneErro
 /// The largest NPY header accepted (numpy's own `max_header_size` default is 10 000).
 pub const MAX_NPY_HEADER: u64 = 64 << 10;
 
-/// Checks the header length an NPY stream starting with `head` declares before a reader
-/// allocates it (a 22-byte file can declare a 4 GiB header): at most [`MAX_NPY_HEADER`],
-/// and within `total` bytes when the stream's length is known.
+/// Checks the header an NPY stream starting with `head` declares before a reader parses
+/// it: its length (a 22-byte file can declare a 4 GiB header) at most
+/// [`MAX_NPY_HEADER`] and within `total` bytes when the stream's length is known, and,
+/// as far as `head` holds it, its nesting.
 pub fn check_npy_header(path: &Path, head: &[u8], total: Option<u64>) -> Result<(), SceneError> {
     if head.len() < 10 || &head[..6] != b"\x93NUMPY" {
         return Err(SceneError::format(
@@ -87,6 +88,28 @@ pub fn check_npy_header(path: &Path, head: &[u8], total: Option<u64>) -> Result<
         && prefix + len > t
     {
         return Err(SceneError::format(path, "truncated NPY header"));
+    }
+    // The header is a Python dict literal; its parser backtracks exponentially on deep
+    // nesting (a 192-byte header of `{` took minutes). Real headers nest 2 deep (4 for
+    // structured dtypes).
+    let end = ((prefix + len) as usize).min(head.len());
+    let mut depth = 0i32;
+    let mut deepest = 0i32;
+    for &b in &head[(prefix as usize).min(end)..end] {
+        match b {
+            b'{' | b'(' | b'[' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            b'}' | b')' | b']' => depth -= 1,
+            _ => {}
+        }
+    }
+    if deepest > 4 {
+        return Err(SceneError::format(
+            path,
+            format!("the NPY header nests {deepest} deep (a numpy header nests at most 4)"),
+        ));
     }
     Ok(())
 }

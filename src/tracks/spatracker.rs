@@ -68,8 +68,12 @@ fn read_f32(
             return Ok(None);
         };
         let size = entry.size();
-        let mut head = Vec::with_capacity(12);
-        (&mut entry).take(12).read_to_end(&mut head).map_err(io)?;
+        // The prefix and the whole header (at most MAX_NPY_HEADER bytes).
+        let mut head = Vec::new();
+        (&mut entry)
+            .take(12 + crate::scene::limits::MAX_NPY_HEADER)
+            .read_to_end(&mut head)
+            .map_err(io)?;
         crate::scene::limits::check_npy_header(path, &head, Some(size)).map_err(|e| {
             TrackError::Io {
                 path: path.to_path_buf(),
