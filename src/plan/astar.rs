@@ -210,6 +210,9 @@ impl Node {
 
 /// Reusable search buffers (both directions).
 pub struct AStar {
+    /// Expansions after which the forward search gives up with an empty path (the
+    /// planner's weighted seed then falls back to the optimal bidirectional search).
+    pub expansion_cap: usize,
     forward: Vec<Node>,
     backward: Vec<Node>,
     generation: u32,
@@ -455,6 +458,7 @@ impl AStar {
     /// New buffers.
     pub fn new() -> Self {
         Self {
+            expansion_cap: usize::MAX,
             forward: Vec::new(),
             backward: Vec::new(),
             generation: 0,
@@ -532,6 +536,14 @@ impl AStar {
             }
             nodes[node].set_stamp(closed);
             expansions += 1;
+            if expansions > self.expansion_cap {
+                return SearchResult {
+                    path: Vec::new(),
+                    cost: f32::INFINITY,
+                    expansions,
+                    reached: false,
+                };
+            }
             let c = grid.coords(node);
             let qc = grid.center_in_grid(c);
             if is_goal(&qc) {

@@ -400,8 +400,20 @@ impl Planner {
         let astar = self.astar.get_or_insert_with(AStar::new);
         // ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined paths on the
         // benchmark sets); ε = 1: the optimal bidirectional search.
+        // A goal in a pocket the weighted search runs into the wrong way (the shelf
+        // scene: 159 k expansions against 21 k for the bidirectional search) is capped at
+        // 60 k expansions (3× the usual) and handed to the optimal search.
         let found = if weights.seed_epsilon > 1.0 {
-            astar.search_weighted(grid, &field, start_voxel, region, weights.seed_epsilon)
+            astar.expansion_cap = 60_000;
+            let w = astar.search_weighted(grid, &field, start_voxel, region, weights.seed_epsilon);
+            astar.expansion_cap = usize::MAX;
+            if w.path.is_empty() {
+                let mut b = astar.search_bidirectional(grid, &field, start_voxel, region);
+                b.expansions += w.expansions;
+                b
+            } else {
+                w
+            }
         } else {
             astar.search_bidirectional(grid, &field, start_voxel, region)
         };
