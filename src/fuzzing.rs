@@ -286,17 +286,17 @@ pub fn write_seeds(dir: &Path) -> Result<usize, String> {
         .map(|i| (i % 255) as f32 / 255.0)
         .collect();
     let visibs = vec![1.0f32; t * n];
-    let (tt, nn, hh, ww) = (t as u64, n as u64, h as u64, w as u64);
-    crate::tracks::spatracker::write_npz(
+    crate::tracks::spatracker::write_result(
         &npz,
-        &[
-            ("coords", vec![tt, nn, 3], &coords),
-            ("extrinsics", vec![tt, 4, 4], &extr),
-            ("intrinsics", vec![tt, 3, 3], &intr_t),
-            ("depths", vec![tt, hh, ww], &depths),
-            ("video", vec![tt, 3, hh, ww], &video),
-            ("visibs", vec![tt, nn, 1], &visibs),
-        ],
+        (t, n, h, w),
+        &crate::tracks::spatracker::ResultArrays {
+            coords: &coords,
+            extrinsics: &extr,
+            intrinsics: &intr_t,
+            depths: &depths,
+            video: &video,
+            visibs: &visibs,
+        },
     )
     .map_err(|e| e.to_string())?;
     read("npz", &npz, None)?;

@@ -4,7 +4,7 @@ mod common;
 
 use optiworld::math::Vec3;
 use optiworld::synth::{catalog, raycast};
-use optiworld::tracks::spatracker::write_npz;
+use optiworld::tracks::spatracker::{ResultArrays, write_npz, write_result};
 use optiworld::tracks::{EditOptions, Tracks, edit_tracks};
 
 const T: usize = 40;
@@ -80,17 +80,17 @@ fn write_source(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBu
         }
     }
     let path = dir.join("demo_result.npz");
-    let (tt, nn, hh, ww) = (T as u64, n as u64, h as u64, w as u64);
-    write_npz(
+    write_result(
         &path,
-        &[
-            ("coords", vec![tt, nn, 3], &coords),
-            ("extrinsics", vec![tt, 4, 4], &extr),
-            ("intrinsics", vec![tt, 3, 3], &intr),
-            ("depths", vec![tt, hh, ww], &depths),
-            ("video", vec![tt, 3, hh, ww], &video),
-            ("visibs", vec![tt, nn, 1], &visibs),
-        ],
+        (T, n, h, w),
+        &ResultArrays {
+            coords: &coords,
+            extrinsics: &extr,
+            intrinsics: &intr,
+            depths: &depths,
+            video: &video,
+            visibs: &visibs,
+        },
     )
     .expect("npz");
     let mask_path = dir.join("fg.png");

@@ -10,7 +10,7 @@ use optiworld::math::{Vec3, vec3};
 use optiworld::plan::metrics;
 use optiworld::tracks::Tracks;
 use optiworld::tracks::evaluate::{evaluate_video, mean_std};
-use optiworld::tracks::spatracker::write_npz;
+use optiworld::tracks::spatracker::{ResultArrays, write_result};
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene};
 
 /// The tracker's unit is this many scene metres.
@@ -88,17 +88,17 @@ fn write_tracks(scene: &Scene, frames: &[Vec3], start: Vec3, path: &Path) {
         }
     }
     let video = vec![0.5f32; t_n * 3 * h * w];
-    let (tt, nn, hh, ww) = (t_n as u64, n as u64, h as u64, w as u64);
-    write_npz(
+    write_result(
         path,
-        &[
-            ("coords", vec![tt, nn, 3], &coords),
-            ("extrinsics", vec![tt, 4, 4], &extr),
-            ("intrinsics", vec![tt, 3, 3], &intr),
-            ("depths", vec![tt, hh, ww], &depths),
-            ("video", vec![tt, 3, hh, ww], &video),
-            ("visibs", vec![tt, nn, 1], &visibs),
-        ],
+        (t_n, n, h, w),
+        &ResultArrays {
+            coords: &coords,
+            extrinsics: &extr,
+            intrinsics: &intr,
+            depths: &depths,
+            video: &video,
+            visibs: &visibs,
+        },
     )
     .expect("npz");
 }

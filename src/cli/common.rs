@@ -85,6 +85,11 @@ fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]>
     Ok(out)
 }
 
+/// Parses a comma-separated list of variant names.
+pub fn parse_variants(list: &str) -> anyhow::Result<Vec<Variant>> {
+    list.split(',').map(|v| parse_variant(v.trim())).collect()
+}
+
 /// Parses a variant name with a helpful error.
 pub fn parse_variant(s: &str) -> anyhow::Result<Variant> {
     Variant::parse(s).with_context(|| {

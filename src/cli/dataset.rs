@@ -11,7 +11,7 @@ use optiworld::export::batch::{self, Sweep};
 use optiworld::export::das::Fit;
 
 use super::bench::collect_scenes;
-use super::common::parse_variant;
+use super::common::parse_variants;
 
 #[derive(Subcommand, Debug)]
 pub enum Dataset {
@@ -56,11 +56,7 @@ pub struct Cases {
 impl Cases {
     fn run(&self) -> anyhow::Result<()> {
         let scenes = collect_scenes(&self.scenes)?;
-        let variants: Vec<_> = self
-            .variants
-            .split(',')
-            .map(|v| parse_variant(v.trim()))
-            .collect::<anyhow::Result<_>>()?;
+        let variants = parse_variants(&self.variants)?;
         let sweeps: Vec<Sweep> = self
             .sweeps
             .iter()

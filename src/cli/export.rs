@@ -9,7 +9,7 @@ use optiworld::export::das::{DasOptions, Fit, export_das};
 use optiworld::{Plan, PlanOutcome, Planner};
 
 use super::bench::collect_scenes;
-use super::common::{PlannerArgs, load_scene, parse_variant};
+use super::common::{PlannerArgs, load_scene, parse_variants};
 
 #[derive(Subcommand, Debug)]
 // Parsed once per run: the size difference of the variants costs nothing.
@@ -129,11 +129,7 @@ impl DasDataset {
     pub fn run(&self) -> anyhow::Result<()> {
         use optiworld::export::batch;
         let scenes = collect_scenes(&self.scenes)?;
-        let variants: Vec<_> = self
-            .variants
-            .split(',')
-            .map(|v| parse_variant(v.trim()))
-            .collect::<anyhow::Result<_>>()?;
+        let variants = parse_variants(&self.variants)?;
         let fit = parse_fit(&self.fit)?;
         let cases = batch::expand(&scenes, &variants, self.all_goals, &[])?;
         std::fs::create_dir_all(&self.out)

@@ -245,6 +245,43 @@ impl Tracks {
     }
 }
 
+/// The arrays of a SpatialTrackerV2 result, row-major float32, for [`write_result`].
+pub struct ResultArrays<'a> {
+    /// (T, N, 3)
+    pub coords: &'a [f32],
+    /// (T, 4, 4)
+    pub extrinsics: &'a [f32],
+    /// (T, 3, 3)
+    pub intrinsics: &'a [f32],
+    /// (T, H, W)
+    pub depths: &'a [f32],
+    /// (T, 3, H, W)
+    pub video: &'a [f32],
+    /// (T, N) (written as (T, N, 1))
+    pub visibs: &'a [f32],
+}
+
+/// Writes a whole SpatialTrackerV2 result of `t` frames, `n` tracks at `h`×`w` with the
+/// keys and shapes `inference.py` saves (tests, fuzz seeds, synthetic sources).
+pub fn write_result(
+    path: &Path,
+    (t, n, h, w): (usize, usize, usize, usize),
+    a: &ResultArrays,
+) -> Result<(), TrackError> {
+    let (t, n, h, w) = (t as u64, n as u64, h as u64, w as u64);
+    write_npz(
+        path,
+        &[
+            ("coords", vec![t, n, 3], a.coords),
+            ("extrinsics", vec![t, 4, 4], a.extrinsics),
+            ("intrinsics", vec![t, 3, 3], a.intrinsics),
+            ("depths", vec![t, h, w], a.depths),
+            ("video", vec![t, 3, h, w], a.video),
+            ("visibs", vec![t, n, 1], a.visibs),
+        ],
+    )
+}
+
 /// Writes a SpatialTrackerV2-style result (for tests and synthetic sources), as
 /// `np.savez` does (uncompressed, `NAME.npy` entries, float32).
 pub fn write_npz(path: &Path, arrays: &[(&str, Vec<u64>, &[f32])]) -> Result<(), TrackError> {
