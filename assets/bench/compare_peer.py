@@ -49,21 +49,31 @@ with tempfile.TemporaryDirectory() as tmp:
         for _ in range(a.runs):
             out = run([sys.executable, a.peer, scene, "--object", obj, "--hazard", hazards[0]["name"],
                        "--goal", fmt(plan["goal"]), "--up", fmt(plan["up"]), "--n", str(a.n)])
-            peer.append(json.loads(out.strip().splitlines()[-1])["ms"])
-        med = lambda k: statistics.median(p[k] for p in peer)
+            peer.append(json.loads(out.strip().splitlines()[-1]))
+        med = lambda k: statistics.median(p["ms"][k] for p in peer)
         o = ours[os.path.normpath(scene)]
-        rows.append((info["name"], o, {k: med(k) for k in ("world", "seed", "refine", "replan")}))
-    print(f"| scene ({a.n}³) | world ms ours / peer | × | seed ms ours / peer | × | re-plan ms ours / peer | × |")
-    print("|---|---|---|---|---|---|---|")
-    ratios = {"world": [], "seed": [], "replan": []}
-    for name, o, p in rows:
+        peer_voxels = peer[0]["dims"][0] * peer[0]["dims"][1] * peer[0]["dims"][2]
+        rows.append((info["name"], o, {k: med(k) for k in ("world", "seed", "refine", "replan")}, peer_voxels))
+    # "world": ours is a fresh build with the point-map filters (depth-edge, outlier and
+    # smoothing passes over the image, which the peer does not have); "rebuild" reuses
+    # them (what the editor does after a goal click or a hazard stroke) and is the same
+    # work as the peer's world: voxelise, C-space, distance transforms.
+    print(f"| scene ({a.n}³) | voxels ours / peer | world ms ours / peer | × | rebuild ms ours / peer | × "
+          f"| seed ms ours / peer | × | re-plan ms ours / peer | × |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    ratios = {"world": [], "rebuild": [], "seed": [], "replan": []}
+    for name, o, p, pv in rows:
         r_w = p["world"] / o["world_build_ms_p50"]
+        r_b = p["world"] / o["rebuild_ms_p50"]
         r_s = p["seed"] / o["seed_ms_p50"]
         r_r = p["replan"] / o["replan_ms_p50"]
-        ratios["world"].append(r_w); ratios["seed"].append(r_s); ratios["replan"].append(r_r)
-        print(f"| {name} | {o['world_build_ms_p50']:.1f} / {p['world']:.1f} | {r_w:.1f} | "
+        for k, r in (("world", r_w), ("rebuild", r_b), ("seed", r_s), ("replan", r_r)):
+            ratios[k].append(r)
+        print(f"| {name} | {o['voxels']} / {pv} | {o['world_build_ms_p50']:.1f} / {p['world']:.1f} | {r_w:.1f} | "
+              f"{o['rebuild_ms_p50']:.1f} / {p['world']:.1f} | {r_b:.1f} | "
               f"{o['seed_ms_p50']:.1f} / {p['seed']:.1f} | {r_s:.1f} | "
               f"{o['replan_ms_p50']:.1f} / {p['replan']:.0f} | {r_r:.0f} |")
     if rows:
         g = lambda v: statistics.geometric_mean(v)
-        print(f"| geometric mean | | {g(ratios['world']):.1f} | | {g(ratios['seed']):.1f} | | {g(ratios['replan']):.0f} |")
+        print(f"| geometric mean | | | {g(ratios['world']):.1f} | | {g(ratios['rebuild']):.1f} | | "
+              f"{g(ratios['seed']):.1f} | | {g(ratios['replan']):.0f} |")

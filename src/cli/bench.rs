@@ -249,143 +249,81 @@ impl Bench {
         let mut per_scene = String::from(
             "\n| resolution | scene | voxels | A* expansions | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 | re-plan ms p95 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
+        let mut phases = String::from(
+            "\nWorld rebuild phases (the point-map filters reused), p50 over scenes and builds; obstacle and hazard sides run side by side.\n\n| resolution | roles ms | voxelize ms | obstacle side ms | hazard side ms | rebuild ms |\n|---|---|---|---|---|---|\n",
+        );
         let bar = indicatif::ProgressBar::new((scenes.len() * self.resolutions.len()) as u64);
         // Per scene and resolution, for scripts (assets/bench/compare_peer.py).
         let mut rows_json = Vec::new();
         for &res in &self.resolutions {
-            let mut builds = Vec::new();
-            let mut filters = Vec::new();
-            let mut rebuilds = Vec::new();
-            let mut replans = Vec::new();
-            let mut seeds = Vec::new();
-            let mut refines = Vec::new();
-            let mut edits = Vec::new();
+            let mut all = SceneTiming::default();
             let mut voxels = 0usize;
             for path in scenes {
-                let scene: Scene = load_scene(path)?;
-                let mut ann = scene.annotation.clone();
-                ann.weights.resolution = res;
-                for _ in 0..3 {
-                    let t = Instant::now();
-                    let w = optiworld::WorldState::build(
-                        &scene,
-                        &ann,
-                        &optiworld::WorldConfig {
-                            resolution: res,
-                            ..Default::default()
-                        },
-                    )?;
-                    builds.push(t.elapsed().as_secs_f64() * 1e3);
-                    voxels = voxels.max(w.grid.len());
-                    // The object-independent filtering (once per scene and setting) and
-                    // a rebuild that reuses it (a goal click or a hazard stroke).
-                    let t = Instant::now();
-                    let g = optiworld::scene::point_filter::filter_scene_geometry(
-                        &scene.points,
-                        &scene.valid,
-                        scene.width,
-                        scene.height,
-                        &ann.filters,
-                    );
-                    filters.push(t.elapsed().as_secs_f64() * 1e3);
-                    let t = Instant::now();
-                    optiworld::WorldState::build_with(
-                        &scene,
-                        &ann,
-                        &optiworld::WorldConfig {
-                            resolution: res,
-                            ..Default::default()
-                        },
-                        Some(&g),
-                    )?;
-                    rebuilds.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-                let mut planner = Planner::new();
-                let mut req = PlanRequest::new(ann.clone());
-                let _ = planner.plan(&scene, &req)?;
-                let (first_seed, first_refine, first_total) =
-                    (seeds.len(), refines.len(), replans.len());
-                let mut expansions = 0;
-                let (mut fields, mut frames) = (Vec::new(), Vec::new());
-                for i in 0..self.repeats {
-                    // A λ change, as a slider drag makes it.
-                    req.annotation.weights.safe = ann.weights.safe * (0.5 + (i % 10) as f32 * 0.1);
-                    if let PlanOutcome::Planned(p) = planner.plan(&scene, &req)? {
-                        replans.push(p.timing_ms.total);
-                        seeds.push(p.timing_ms.seed);
-                        refines.push(p.timing_ms.refine);
-                        expansions = expansions.max(p.expansions);
-                        fields.push(p.timing_ms.fields);
-                        frames.push(p.timing_ms.resample);
-                    }
-                }
-                // Edit-to-path latency: what a person waits for after a goal click (some
-                // clicks enlarge the grid) or a hazard stroke: world rebuild + plan.
-                let first_edit = edits.len();
-                req.annotation.weights.safe = ann.weights.safe;
-                for i in 0..self.repeats {
-                    req.annotation = edit_of(&scene, &ann, i);
-                    let t = Instant::now();
-                    let _ = planner.plan(&scene, &req)?;
-                    edits.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-                let voxels_now = planner.world().map_or(0, |w| w.grid.len());
-                let first_build = builds.len() - 3;
-                let q_of = |v: &[f64], p: f64| {
-                    let mut v = v.to_vec();
-                    v.sort_by(f64::total_cmp);
-                    percentile_sorted(&v, p)
-                };
+                let t = self.time_scene(path, res)?;
+                voxels = voxels.max(t.voxels);
                 writeln!(
                     per_scene,
-                    "| {res}³ | {} | {voxels_now} | {expansions} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
-                    scene.name,
-                    q_of(&fields, 0.5),
-                    q_of(&seeds[first_seed..], 0.5),
-                    q_of(&refines[first_refine..], 0.5),
-                    q_of(&frames, 0.5),
-                    q_of(&replans[first_total..], 0.5),
-                    q_of(&replans[first_total..], 0.95),
-                    q_of(&edits[first_edit..], 0.5),
-                    q_of(&edits[first_edit..], 0.95),
+                    "| {res}³ | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                    t.scene,
+                    t.voxels,
+                    t.expansions,
+                    p50(&t.fields),
+                    p50(&t.seeds),
+                    p50(&t.refines),
+                    p50(&t.frames),
+                    p50(&t.replans),
+                    quantile(&t.replans, 0.95),
+                    p50(&t.edits),
+                    quantile(&t.edits, 0.95),
                 )?;
                 rows_json.push(serde_json::json!({
-                    "scene": scene.name,
+                    "scene": t.scene,
                     "folder": path,
                     "resolution": res,
-                    "voxels": voxels_now,
-                    "expansions": expansions,
-                    "world_build_ms_p50": q_of(&builds[first_build..], 0.5),
-                    "rebuild_ms_p50": q_of(&rebuilds[rebuilds.len() - 3..], 0.5),
-                    "replan_ms_p50": q_of(&replans[first_total..], 0.5),
-                    "replan_ms_p95": q_of(&replans[first_total..], 0.95),
-                    "seed_ms_p50": q_of(&seeds[first_seed..], 0.5),
-                    "refine_ms_p50": q_of(&refines[first_refine..], 0.5),
-                    "edit_ms_p50": q_of(&edits[first_edit..], 0.5),
-                    "edit_ms_p95": q_of(&edits[first_edit..], 0.95),
+                    "voxels": t.voxels,
+                    "expansions": t.expansions,
+                    "world_build_ms_p50": p50(&t.builds),
+                    "point_filters_ms_p50": p50(&t.filters),
+                    "rebuild_ms_p50": p50(&t.rebuilds),
+                    "replan_ms_p50": p50(&t.replans),
+                    "replan_ms_p95": quantile(&t.replans, 0.95),
+                    "seed_ms_p50": p50(&t.seeds),
+                    "refine_ms_p50": p50(&t.refines),
+                    "edit_ms_p50": p50(&t.edits),
+                    "edit_ms_p95": quantile(&t.edits, 0.95),
                 }));
+                all.append(t);
                 bar.inc(1);
             }
-            let q = |v: &mut Vec<f64>, p: f64| -> f64 {
-                v.sort_by(f64::total_cmp);
-                percentile_sorted(v, p)
-            };
             writeln!(
                 md,
                 "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
-                q(&mut builds, 0.5),
-                q(&mut replans, 0.5),
-                q(&mut replans, 0.95),
-                q(&mut seeds, 0.5),
-                q(&mut refines, 0.5),
-                q(&mut filters, 0.5),
-                q(&mut rebuilds, 0.5),
-                q(&mut edits, 0.5),
-                q(&mut edits, 0.95)
+                p50(&all.builds),
+                p50(&all.replans),
+                quantile(&all.replans, 0.95),
+                p50(&all.seeds),
+                p50(&all.refines),
+                p50(&all.filters),
+                p50(&all.rebuilds),
+                p50(&all.edits),
+                quantile(&all.edits, 0.95)
+            )?;
+            let phase = |f: fn(&optiworld::world::WorldTiming) -> f64| {
+                p50(&all.phases.iter().map(f).collect::<Vec<_>>())
+            };
+            writeln!(
+                phases,
+                "| {res}³ | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                phase(|t| t.roles_ms),
+                phase(|t| t.voxelize_ms),
+                phase(|t| t.obstacle_ms),
+                phase(|t| t.hazard_ms),
+                phase(|t| t.total_ms),
             )?;
         }
         bar.finish_and_clear();
         md.push_str(&per_scene);
+        md.push_str(&phases);
         std::fs::write(self.out.join("timing.md"), &md)?;
         std::fs::write(
             self.out.join("timing.json"),
@@ -394,10 +332,116 @@ impl Bench {
         print!("{md}");
         Ok(())
     }
+
+    /// One scene at one resolution: 3 world builds (fresh, then a rebuild reusing the
+    /// point-map filters), `repeats` re-plans after a λ change and `repeats` edits (world
+    /// rebuild + plan after a goal click or a hazard stroke).
+    fn time_scene(&self, path: &Path, res: u32) -> anyhow::Result<SceneTiming> {
+        let scene: Scene = load_scene(path)?;
+        let mut ann = scene.annotation.clone();
+        ann.weights.resolution = res;
+        let config = optiworld::WorldConfig {
+            resolution: res,
+            ..Default::default()
+        };
+        let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+        let mut t = SceneTiming {
+            scene: scene.name.clone(),
+            ..Default::default()
+        };
+        for _ in 0..3 {
+            let start = Instant::now();
+            let w = optiworld::WorldState::build(&scene, &ann, &config)?;
+            t.builds.push(ms(start));
+            t.voxels = t.voxels.max(w.grid.len());
+            // The object-independent filtering (once per scene and setting) and a rebuild
+            // that reuses it (a goal click or a hazard stroke).
+            let start = Instant::now();
+            let g = optiworld::scene::point_filter::filter_scene_geometry(
+                &scene.points,
+                &scene.valid,
+                scene.width,
+                scene.height,
+                &ann.filters,
+            );
+            t.filters.push(ms(start));
+            let start = Instant::now();
+            let w = optiworld::WorldState::build_with(&scene, &ann, &config, Some(&g))?;
+            t.rebuilds.push(ms(start));
+            t.phases.push(w.timing);
+        }
+        let mut planner = Planner::new();
+        let mut req = PlanRequest::new(ann.clone());
+        let _ = planner.plan(&scene, &req)?;
+        for i in 0..self.repeats {
+            // A λ change, as a slider drag makes it.
+            req.annotation.weights.safe = ann.weights.safe * (0.5 + (i % 10) as f32 * 0.1);
+            if let PlanOutcome::Planned(p) = planner.plan(&scene, &req)? {
+                t.replans.push(p.timing_ms.total);
+                t.seeds.push(p.timing_ms.seed);
+                t.refines.push(p.timing_ms.refine);
+                t.expansions = t.expansions.max(p.expansions);
+                t.fields.push(p.timing_ms.fields);
+                t.frames.push(p.timing_ms.resample);
+            }
+        }
+        // Edit-to-path latency: what a person waits for after a goal click (some clicks
+        // enlarge the grid) or a hazard stroke: world rebuild + plan.
+        req.annotation.weights.safe = ann.weights.safe;
+        for i in 0..self.repeats {
+            req.annotation = edit_of(&scene, &ann, i);
+            let start = Instant::now();
+            let _ = planner.plan(&scene, &req)?;
+            t.edits.push(ms(start));
+        }
+        t.voxels = planner.world().map_or(t.voxels, |w| w.grid.len());
+        Ok(t)
+    }
 }
 
-/// The value at quantile `p` of sorted `v` (nearest rank; NaN when empty).
-fn percentile_sorted(v: &[f64], p: f64) -> f64 {
+/// What [`Bench::time_scene`] measured, milliseconds per sample.
+#[derive(Default)]
+struct SceneTiming {
+    scene: String,
+    voxels: usize,
+    expansions: usize,
+    builds: Vec<f64>,
+    filters: Vec<f64>,
+    rebuilds: Vec<f64>,
+    phases: Vec<optiworld::world::WorldTiming>,
+    replans: Vec<f64>,
+    seeds: Vec<f64>,
+    refines: Vec<f64>,
+    fields: Vec<f64>,
+    frames: Vec<f64>,
+    edits: Vec<f64>,
+}
+
+impl SceneTiming {
+    /// Pools another scene's samples into these.
+    fn append(&mut self, mut other: SceneTiming) {
+        self.builds.append(&mut other.builds);
+        self.filters.append(&mut other.filters);
+        self.rebuilds.append(&mut other.rebuilds);
+        self.phases.append(&mut other.phases);
+        self.replans.append(&mut other.replans);
+        self.seeds.append(&mut other.seeds);
+        self.refines.append(&mut other.refines);
+        self.fields.append(&mut other.fields);
+        self.frames.append(&mut other.frames);
+        self.edits.append(&mut other.edits);
+    }
+}
+
+/// The median of `v` (NaN when empty).
+fn p50(v: &[f64]) -> f64 {
+    quantile(v, 0.5)
+}
+
+/// The value at quantile `p` of `v` (nearest rank; NaN when empty).
+fn quantile(v: &[f64], p: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
     if v.is_empty() {
         f64::NAN
     } else {

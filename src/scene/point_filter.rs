@@ -257,35 +257,29 @@ pub fn filter_geometry(
             }
         })
         .collect();
-    let w = settings.window_px as i64;
-    let (wi, hi) = (width as i64, height as i64);
-    let window = |i: usize| {
-        let (x, y) = ((i % width) as i64, (i / width) as i64);
-        let (x0, x1) = ((x - w).max(0) as usize, (x + w).min(wi - 1) as usize);
-        let (y0, y1) = ((y - w).max(0) as usize, (y + w).min(hi - 1) as usize);
-        (x0, x1, y0, y1)
-    };
-
+    let w = settings.window_px as usize;
     if settings.outliers && settings.min_support > 0 {
         let tol = settings.depth_tol;
-        let support: Vec<bool> = (0..n)
-            .map(|i| {
-                let zi = z[i];
+        let mut support = vec![true; n];
+        rows_in_parallel(&mut support, width, |y, row| {
+            let (y0, y1) = (y.saturating_sub(w), (y + w).min(height - 1));
+            for (x, out) in row.iter_mut().enumerate() {
+                let zi = z[y * width + x];
                 if zi <= 0.0 {
-                    return true;
+                    continue;
                 }
-                let (x0, x1, y0, y1) = window(i);
+                let (x0, x1) = (x.saturating_sub(w), (x + w).min(width - 1));
                 let (lo, hi) = (zi * (1.0 - tol), zi * (1.0 + tol));
                 let mut count = 0u32;
-                for y in y0..=y1 {
-                    for &zj in &z[y * width + x0..=y * width + x1] {
+                for yy in y0..=y1 {
+                    for &zj in &z[yy * width + x0..=yy * width + x1] {
                         count += (zj >= lo && zj <= hi) as u32;
                     }
                 }
                 // The pixel itself is counted once above.
-                count > settings.min_support
-            })
-            .collect();
+                *out = count > settings.min_support;
+            }
+        });
         for i in 0..n {
             if !support[i] {
                 status[i] = PointStatus::Outlier;
@@ -555,35 +549,48 @@ pub fn smooth_depth(
         .collect();
     // Separable: a gated mean of disparity along rows, then of those means along
     // columns, both gated by the original depth (exact on planes like the 2D window,
-    // 2r+1 taps a pass instead of (2r+1)²).
+    // 2r+1 taps a pass instead of (2r+1)²). Both passes walk the image row by row.
     let r = r as usize;
-    let gated_mean =
-        |values: &[f32], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
-            let mut out = vec![0f32; values.len()];
-            for line in 0..lines {
-                for k in 0..len {
-                    let i = at(line, k);
-                    let zi = z[i];
-                    if zi <= 0.0 {
-                        continue;
-                    }
-                    let (lo, hi) = (zi * (1.0 - tol), zi * (1.0 + tol));
-                    let (mut s, mut c) = (0f32, 0f32);
-                    for kk in k.saturating_sub(r)..=(k + r).min(len - 1) {
-                        let j = at(line, kk);
-                        let zj = z[j];
-                        if zj >= lo && zj <= hi {
-                            s += values[j];
-                            c += 1.0;
-                        }
-                    }
-                    out[i] = s / c;
+    let gate = |zi: f32, zj: f32| zj >= zi * (1.0 - tol) && zj <= zi * (1.0 + tol);
+    let mut rows = vec![0f32; disp.len()];
+    rows_in_parallel(&mut rows, width, |y, row| {
+        let line = y * width..(y + 1) * width;
+        let (zl, dl) = (&z[line.clone()], &disp[line]);
+        for (x, out) in row.iter_mut().enumerate() {
+            let zi = zl[x];
+            if zi <= 0.0 {
+                continue;
+            }
+            let (mut s, mut c) = (0f32, 0f32);
+            for xx in x.saturating_sub(r)..=(x + r).min(width - 1) {
+                if gate(zi, zl[xx]) {
+                    s += dl[xx];
+                    c += 1.0;
                 }
             }
-            out
-        };
-    let rows = gated_mean(&disp, width, height, &|y, x| y * width + x);
-    let both = gated_mean(&rows, height, width, &|x, y| y * width + x);
+            *out = s / c;
+        }
+    });
+    let mut both = vec![0f32; disp.len()];
+    rows_in_parallel(&mut both, width, |y, row| {
+        let zl = &z[y * width..(y + 1) * width];
+        let mut count = vec![0f32; width];
+        for yy in y.saturating_sub(r)..=(y + r).min(height - 1) {
+            let other = yy * width..(yy + 1) * width;
+            let (zo, ro) = (&z[other.clone()], &rows[other]);
+            for x in 0..width {
+                if zl[x] > 0.0 && gate(zl[x], zo[x]) {
+                    row[x] += ro[x];
+                    count[x] += 1.0;
+                }
+            }
+        }
+        for (out, c) in row.iter_mut().zip(&count) {
+            if *c > 0.0 {
+                *out /= c;
+            }
+        }
+    });
     let mut out = points.to_vec();
     for i in 0..points.len() {
         if z[i] > 0.0 && both[i] > 0.0 {
@@ -609,47 +616,83 @@ fn window_mean_and_min(
     t: i64,
 ) -> (Vec<f32>, Vec<f32>) {
     let n = width * height;
-    // Horizontal pass: sums of disparity, counts and minima of depth per row window.
-    let mut hs = vec![0f32; n];
-    let mut hc = vec![0f32; n];
-    let mut hm = vec![f32::INFINITY; n];
-    for y in 0..height {
-        let row = y * width;
-        for x in 0..width {
-            let x0 = (x as i64 - t).max(0) as usize;
-            let x1 = (x as i64 + t).min(width as i64 - 1) as usize;
-            let (mut s, mut c, mut mn) = (0f32, 0f32, f32::INFINITY);
-            for j in row + x0..=row + x1 {
-                if m[j] {
-                    s += disp[j];
-                    c += 1.0;
-                    mn = mn.min(z[j]);
-                }
-            }
-            hs[row + x] = s;
-            hc[row + x] = c;
-            hm[row + x] = mn;
+    let t = t.max(0) as usize;
+    // Horizontal pass: sum of disparity, count and minimum depth per row window, over
+    // masked copies (0 / ∞ outside the mask) so the loops have no branch.
+    let dm: Vec<f32> = disp
+        .iter()
+        .zip(m)
+        .map(|(&d, &k)| if k { d } else { 0.0 })
+        .collect();
+    let cm: Vec<f32> = m.iter().map(|&k| k as u8 as f32).collect();
+    let zm: Vec<f32> = z
+        .iter()
+        .zip(m)
+        .map(|(&d, &k)| if k { d } else { f32::INFINITY })
+        .collect();
+    let mut horizontal = vec![(0f32, 0f32, f32::INFINITY); n];
+    rows_in_parallel(&mut horizontal, width, |y, row| {
+        let line = y * width..(y + 1) * width;
+        let (dl, cl, zl) = (&dm[line.clone()], &cm[line.clone()], &zm[line]);
+        for (x, out) in row.iter_mut().enumerate() {
+            let (x0, x1) = (x.saturating_sub(t), (x + t).min(width - 1));
+            let s: f32 = dl[x0..=x1].iter().sum();
+            let c: f32 = cl[x0..=x1].iter().sum();
+            let mn = zl[x0..=x1].iter().fold(f32::INFINITY, |a, &b| a.min(b));
+            *out = (s, c, mn);
         }
-    }
-    let mut mean = vec![0f32; n];
-    let mut near = vec![f32::INFINITY; n];
-    for y in 0..height {
-        let y0 = (y as i64 - t).max(0) as usize;
-        let y1 = (y as i64 + t).min(height as i64 - 1) as usize;
-        for x in 0..width {
+    });
+    let mut both = vec![(0f32, f32::INFINITY); n];
+    rows_in_parallel(&mut both, width, |y, row| {
+        let (y0, y1) = (y.saturating_sub(t), (y + t).min(height - 1));
+        for (x, out) in row.iter_mut().enumerate() {
             let (mut s, mut c, mut mn) = (0f32, 0f32, f32::INFINITY);
             for yy in y0..=y1 {
-                let j = yy * width + x;
-                s += hs[j];
-                c += hc[j];
-                mn = mn.min(hm[j]);
+                let (hs, hc, hm) = horizontal[yy * width + x];
+                s += hs;
+                c += hc;
+                mn = mn.min(hm);
             }
-            let i = y * width + x;
-            mean[i] = if c > 0.0 { s / c } else { 0.0 };
-            near[i] = mn;
+            *out = (if c > 0.0 { s / c } else { 0.0 }, mn);
         }
+    });
+    both.into_iter().unzip()
+}
+
+/// Fills `out`, an image `width` wide, row by row with `row(y, out_row)`; the rows are
+/// split in bands over the cores when the image is large enough to pay for the threads.
+/// Each row is computed from read-only inputs, so the result does not depend on the split.
+fn rows_in_parallel<T: Send>(out: &mut [T], width: usize, row: impl Fn(usize, &mut [T]) + Sync) {
+    if width == 0 {
+        return;
     }
-    (mean, near)
+    let height = out.len() / width;
+    let bands = if out.len() < 1 << 16 {
+        1
+    } else {
+        std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
+    };
+    let per = height.div_ceil(bands).max(1);
+    let band = |b: usize, chunk: &mut [T]| {
+        for (r, line) in chunk.chunks_mut(width).enumerate() {
+            row(b * per + r, line);
+        }
+    };
+    if bands == 1 {
+        band(0, out);
+        return;
+    }
+    std::thread::scope(|s| {
+        let band = &band;
+        let mut chunks = out.chunks_mut(per * width).enumerate();
+        let first = chunks.next();
+        for (b, chunk) in chunks {
+            s.spawn(move || band(b, chunk));
+        }
+        if let Some((b, chunk)) = first {
+            band(b, chunk);
+        }
+    });
 }
 
 /// Square dilation by `r` pixels (MoGe's 3×3 dilation `r` times), separable.
@@ -668,32 +711,44 @@ pub fn erode(mask: &[bool], width: usize, height: usize, r: usize) -> Vec<bool> 
     morph(mask, width, height, r, false)
 }
 
-/// Separable running OR (`any`) or AND over `(2r+1)` windows along rows then columns,
-/// with prefix counts so the cost does not grow with `r`.
+/// Separable running OR (`any`) or AND over `(2r+1)` windows along rows then columns;
+/// the row pass with prefix counts (its cost does not grow with `r`), both passes row by
+/// row.
 fn morph(mask: &[bool], width: usize, height: usize, r: usize, any: bool) -> Vec<bool> {
-    let pass = |src: &[bool], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
-        let mut out = vec![false; src.len()];
-        let mut prefix = vec![0u32; len + 1];
-        for line in 0..lines {
-            for k in 0..len {
-                prefix[k + 1] = prefix[k] + src[at(line, k)] as u32;
-            }
-            for k in 0..len {
-                let a = k.saturating_sub(r);
-                let b = (k + r).min(len - 1);
-                let ones = prefix[b + 1] - prefix[a];
-                out[at(line, k)] = if any {
-                    ones > 0
-                } else {
-                    // A window clipped by the border has outside pixels: not all set.
-                    ones as usize == 2 * r + 1
-                };
+    let full = 2 * r + 1;
+    let decide = |ones: usize| {
+        if any {
+            ones > 0
+        } else {
+            // A window clipped by the border has outside pixels: not all set.
+            ones == full
+        }
+    };
+    let mut rows = vec![false; mask.len()];
+    rows_in_parallel(&mut rows, width, |y, row| {
+        let src = &mask[y * width..(y + 1) * width];
+        let mut prefix = vec![0usize; width + 1];
+        for x in 0..width {
+            prefix[x + 1] = prefix[x] + src[x] as usize;
+        }
+        for (x, out) in row.iter_mut().enumerate() {
+            let (a, b) = (x.saturating_sub(r), (x + r).min(width - 1));
+            *out = decide(prefix[b + 1] - prefix[a]);
+        }
+    });
+    let mut out = vec![false; mask.len()];
+    rows_in_parallel(&mut out, width, |y, row| {
+        let mut ones = vec![0usize; width];
+        for yy in y.saturating_sub(r)..=(y + r).min(height - 1) {
+            for (o, &v) in ones.iter_mut().zip(&rows[yy * width..(yy + 1) * width]) {
+                *o += v as usize;
             }
         }
-        out
-    };
-    let rows = pass(mask, width, height, &|y, x| y * width + x);
-    pass(&rows, height, width, &|x, y| y * width + x)
+        for (o, &c) in row.iter_mut().zip(&ones) {
+            *o = decide(c);
+        }
+    });
+    out
 }
 
 #[cfg(test)]
@@ -802,6 +857,22 @@ mod tests {
         assert_eq!(a, b);
         assert_eq!(cropped, whole);
         assert!(cropped.contains(&PointStatus::ObjectRim));
+    }
+
+    #[test]
+    fn row_bands_cover_every_row_once() {
+        // Large enough for the bands (≥ 2^16 pixels), an odd height.
+        let (w, h) = (300, 331);
+        let mut out = vec![(0usize, 0usize); w * h];
+        rows_in_parallel(&mut out, w, |y, row| {
+            for (x, o) in row.iter_mut().enumerate() {
+                o.0 += y;
+                o.1 += x + 1;
+            }
+        });
+        for (i, &(y, x)) in out.iter().enumerate() {
+            assert_eq!((y, x), (i / w, i % w + 1));
+        }
     }
 
     #[test]

@@ -932,32 +932,82 @@ pub struct Match {
     pub end: usize,
 }
 
-/// Every vocabulary name found in `words` (whole-word sequences).
-pub fn find_all(words: &[String]) -> Vec<Match> {
-    let mut out = Vec::new();
+/// One vocabulary name split into words, each also as its lemma.
+struct Entry {
+    group: Group,
+    name: &'static str,
+    parts: Vec<&'static str>,
+    lemmas: Vec<String>,
+}
+
+/// The vocabulary's names in table order, and for every first word (as written and as
+/// its lemma) the names starting with it: label names are matched on every world build,
+/// and scanning ~1000 names with a lemma per comparison cost milliseconds.
+struct Index {
+    entries: Vec<Entry>,
+    by_first: std::collections::HashMap<String, Vec<usize>>,
+}
+
+static INDEX: std::sync::LazyLock<Index> = std::sync::LazyLock::new(|| {
+    let mut entries = Vec::new();
+    let mut by_first: std::collections::HashMap<String, Vec<usize>> = Default::default();
     for &(group, names) in VOCABULARY {
         for &name in names {
-            let parts: Vec<&str> = name.split(' ').collect();
-            if parts.len() > words.len() {
-                continue;
+            let parts: Vec<&'static str> = name.split(' ').collect();
+            let lemmas: Vec<String> = parts.iter().map(|p| lemma(p)).collect();
+            let e = entries.len();
+            by_first.entry(parts[0].to_string()).or_default().push(e);
+            if lemmas[0] != parts[0] {
+                by_first.entry(lemmas[0].clone()).or_default().push(e);
             }
-            for start in 0..=words.len() - parts.len() {
-                if parts
+            entries.push(Entry {
+                group,
+                name,
+                parts,
+                lemmas,
+            });
+        }
+    }
+    Index { entries, by_first }
+});
+
+/// Every vocabulary name found in `words` (whole-word sequences), in table order.
+pub fn find_all(words: &[String]) -> Vec<Match> {
+    let index = &*INDEX;
+    let mut found: Vec<(usize, usize)> = Vec::new();
+    for (start, w) in words.iter().enumerate() {
+        let Some(candidates) = index.by_first.get(w) else {
+            continue;
+        };
+        for &e in candidates {
+            let entry = &index.entries[e];
+            let n = entry.parts.len();
+            if start + n <= words.len()
+                && entry
+                    .parts
                     .iter()
+                    .zip(&entry.lemmas)
                     .zip(&words[start..])
-                    .all(|(p, w)| *p == w.as_str() || lemma(p) == *w)
-                {
-                    out.push(Match {
-                        group,
-                        name,
-                        start,
-                        end: start + parts.len(),
-                    });
-                }
+                    .all(|((p, l), w)| *p == w.as_str() || l == w)
+            {
+                found.push((e, start));
             }
         }
     }
-    out
+    found.sort_unstable();
+    found.dedup();
+    found
+        .into_iter()
+        .map(|(e, start)| {
+            let entry = &index.entries[e];
+            Match {
+                group: entry.group,
+                name: entry.name,
+                start,
+                end: start + entry.parts.len(),
+            }
+        })
+        .collect()
 }
 
 /// The head of a noun phrase: the words before "of"/"with"/"for"/"containing"/"full"

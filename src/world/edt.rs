@@ -4,7 +4,7 @@
 //! The transform also carries, for every voxel, the flat index of its nearest site (the
 //! *feature transform*), which the hazard field uses to read the risk r(q) of the nearest
 //! hazard. Distances are between voxel centres, in cells; callers scale by the cell size.
-//! Lines of each pass are independent and split over the available cores.
+//! The z pass sweeps whole slabs; the x and y passes of each xy slab run on one core.
 
 /// Squared distance of a voxel with no site in its connected grid.
 pub const FAR: f32 = f32::INFINITY;
@@ -19,194 +19,216 @@ pub struct DistanceTransform {
 }
 
 /// Distance from every voxel to the nearest `site` voxel (squared, in cells²).
+///
+/// The first pass runs along z on the binary sites as two sweeps over whole xy slabs
+/// (contiguous rows, no parabolas needed for 0/∞ input); the x and y passes both stay
+/// inside one slab, so the slabs are split over the cores and transformed in place.
 pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform {
-    let n = dims[0] * dims[1] * dims[2];
+    let [nx, ny, nz] = dims;
+    let n = nx * ny * nz;
     assert_eq!(site.len(), n, "site mask must match the grid");
-    let mut f: Vec<f32> = site.iter().map(|&s| if s { 0.0 } else { FAR }).collect();
-    let mut feat: Option<Vec<u32>> = features.then(|| {
-        site.iter()
-            .enumerate()
-            .map(|(i, &s)| if s { i as u32 } else { NO_SITE })
-            .collect()
-    });
-    for axis in 0..3 {
-        pass(dims, axis, &mut f, feat.as_deref_mut());
+    let slab = nx * ny;
+    let mut f = vec![FAR; n];
+    let mut feat: Option<Vec<u32>> = features.then(|| vec![NO_SITE; n]);
+    if n == 0 {
+        return DistanceTransform {
+            sq_dist: f,
+            nearest: feat,
+        };
     }
+
+    // Pass z, forward then backward: the nearest site above and below in each column.
+    let mut last = vec![u32::MAX; slab];
+    for k in 0..nz {
+        let row = k * slab..(k + 1) * slab;
+        for (c, (&s, out)) in site[row.clone()]
+            .iter()
+            .zip(&mut f[row.clone()])
+            .enumerate()
+        {
+            if s {
+                last[c] = k as u32;
+            }
+            if last[c] != u32::MAX {
+                let d = (k as u32 - last[c]) as f32;
+                *out = d * d;
+            }
+        }
+        if let Some(ft) = feat.as_deref_mut() {
+            for (c, out) in ft[row].iter_mut().enumerate() {
+                if last[c] != u32::MAX {
+                    *out = last[c] * slab as u32 + c as u32;
+                }
+            }
+        }
+    }
+    last.fill(u32::MAX);
+    for k in (0..nz).rev() {
+        let row = k * slab..(k + 1) * slab;
+        for c in 0..slab {
+            let i = row.start + c;
+            if site[i] {
+                last[c] = k as u32;
+            }
+            if last[c] != u32::MAX {
+                let d = (last[c] - k as u32) as f32;
+                if d * d < f[i] {
+                    f[i] = d * d;
+                    if let Some(ft) = feat.as_deref_mut() {
+                        ft[i] = last[c] * slab as u32 + c as u32;
+                    }
+                }
+            }
+        }
+    }
+
+    // Passes x and y, slab by slab, the slabs split over the cores.
+    let threads = if n < 1 << 15 {
+        1
+    } else {
+        std::thread::available_parallelism()
+            .map_or(1, |t| t.get())
+            .clamp(1, 8)
+    };
+    let per = nz.div_ceil(threads).max(1) * slab;
+    let transform = |f: &mut [f32], ft: &mut [u32]| {
+        let mut scratch = Scratch::new(nx.max(ny));
+        let (mut lf, mut lfeat) = (Vec::with_capacity(ny), Vec::with_capacity(ny));
+        for (k, fs) in f.chunks_mut(slab).enumerate() {
+            let fts = if ft.is_empty() {
+                &mut [][..]
+            } else {
+                &mut ft[k * slab..(k + 1) * slab]
+            };
+            for j in 0..ny {
+                let row = j * nx..(j + 1) * nx;
+                let fr = if fts.is_empty() {
+                    &mut [][..]
+                } else {
+                    &mut fts[row.clone()]
+                };
+                scratch.run(&mut fs[row], fr);
+            }
+            for i in 0..nx {
+                lf.clear();
+                lf.extend((0..ny).map(|j| fs[j * nx + i]));
+                lfeat.clear();
+                if !fts.is_empty() {
+                    lfeat.extend((0..ny).map(|j| fts[j * nx + i]));
+                }
+                if scratch.run(&mut lf, &mut lfeat) {
+                    for (j, &v) in lf.iter().enumerate() {
+                        fs[j * nx + i] = v;
+                    }
+                    for (j, &v) in lfeat.iter().enumerate() {
+                        fts[j * nx + i] = v;
+                    }
+                }
+            }
+        }
+    };
+    let mut no_feat: Vec<u32> = Vec::new();
+    std::thread::scope(|s| {
+        let feat_chunks: Vec<&mut [u32]> = match feat.as_deref_mut() {
+            Some(ft) => ft.chunks_mut(per).collect(),
+            None => Vec::new(),
+        };
+        let mut feat_chunks = feat_chunks.into_iter();
+        let mut jobs = f.chunks_mut(per).peekable();
+        while let Some(fc) = jobs.next() {
+            let fc_feat = feat_chunks.next();
+            let transform = &transform;
+            if jobs.peek().is_none() {
+                // The last chunk runs on this thread.
+                transform(fc, fc_feat.unwrap_or(&mut no_feat[..]));
+            } else {
+                s.spawn(move || transform(fc, fc_feat.unwrap_or(&mut [][..])));
+            }
+        }
+    });
     DistanceTransform {
         sq_dist: f,
         nearest: feat,
     }
 }
 
-/// One separable pass along `axis`, in place.
-fn pass(dims: [usize; 3], axis: usize, f: &mut [f32], feat: Option<&mut [u32]>) {
-    let len = dims[axis];
-    let (stride, lines) = line_layout(dims, axis);
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8);
-    let chunk = lines.len().div_ceil(threads).max(1);
-    // Each worker reads from a shared snapshot and returns its lines; simple and safe.
-    let src_f: &[f32] = f;
-    let src_feat: Option<&[u32]> = feat.as_deref();
-    // Per worker: the starts of the lines it changed and their values, back to back.
-    type Lines = (Vec<usize>, Vec<f32>, Vec<u32>);
-    let results: Vec<Lines> = std::thread::scope(|s| {
-        let handles: Vec<_> = lines
-            .chunks(chunk)
-            .map(|starts| {
-                s.spawn(move || {
-                    let mut scratch = Scratch::new(len);
-                    let (mut done, mut all_f, mut all_feat) = (Vec::new(), Vec::new(), Vec::new());
-                    let mut lf = vec![0f32; len];
-                    let mut lfeat = Vec::new();
-                    for &start in starts {
-                        // A line without a site (free air far from everything) stays FAR.
-                        let mut any = false;
-                        for (t, x) in lf.iter_mut().enumerate() {
-                            *x = src_f[start + t * stride];
-                            any |= *x < FAR;
-                        }
-                        if !any {
-                            continue;
-                        }
-                        lfeat.clear();
-                        if let Some(ft) = src_feat {
-                            lfeat.extend((0..len).map(|t| ft[start + t * stride]));
-                        }
-                        scratch.run(&mut lf, &mut lfeat);
-                        done.push(start);
-                        all_f.extend_from_slice(&lf);
-                        all_feat.extend_from_slice(&lfeat);
-                    }
-                    (done, all_f, all_feat)
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_default())
-            .collect()
-    });
-    let mut feat = feat;
-    for (starts, all_f, all_feat) in results {
-        for (l, start) in starts.into_iter().enumerate() {
-            let lf = &all_f[l * len..(l + 1) * len];
-            for t in 0..len {
-                f[start + t * stride] = lf[t];
-            }
-            if let Some(ft) = feat.as_deref_mut() {
-                let lfeat = &all_feat[l * len..(l + 1) * len];
-                for t in 0..len {
-                    ft[start + t * stride] = lfeat[t];
-                }
-            }
-        }
-    }
-}
-
-/// The stride along `axis` and the start index of every line along it.
-fn line_layout(dims: [usize; 3], axis: usize) -> (usize, Vec<usize>) {
-    let [nx, ny, nz] = dims;
-    let mut starts = Vec::new();
-    match axis {
-        0 => {
-            for k in 0..nz {
-                for j in 0..ny {
-                    starts.push((k * ny + j) * nx);
-                }
-            }
-            (1, starts)
-        }
-        1 => {
-            for k in 0..nz {
-                for i in 0..nx {
-                    starts.push(k * ny * nx + i);
-                }
-            }
-            (nx, starts)
-        }
-        _ => {
-            for j in 0..ny {
-                for i in 0..nx {
-                    starts.push(j * nx + i);
-                }
-            }
-            (nx * ny, starts)
-        }
-    }
-}
-
+/// Per-line buffers of the lower envelope, one entry per parabola (site) on it: its
+/// position, its value f(p), f(p) + p², where it starts to be the lowest, its feature.
 struct Scratch {
-    v: Vec<usize>,
-    z: Vec<f32>,
-    d: Vec<f32>,
-    fo: Vec<u32>,
+    site: Vec<f32>,
+    value: Vec<f32>,
+    height: Vec<f32>,
+    from: Vec<f32>,
+    feature: Vec<u32>,
 }
 
 impl Scratch {
     fn new(len: usize) -> Self {
         Self {
-            v: vec![0; len],
-            z: vec![0.0; len + 1],
-            d: vec![0.0; len],
-            fo: vec![0; len],
+            site: vec![0.0; len],
+            value: vec![0.0; len],
+            height: vec![0.0; len],
+            from: vec![0.0; len],
+            feature: vec![0; len],
         }
     }
 
     /// 1D squared distance transform of `f` in place; `feat` (if non-empty) follows.
-    fn run(&mut self, f: &mut [f32], feat: &mut [u32]) {
-        let n = f.len();
-        let Some(first) = f.iter().position(|x| x.is_finite()) else {
-            return; // no site on this line: everything stays FAR
-        };
-        let (v, z) = (&mut self.v, &mut self.z);
-        let mut k = 0usize;
-        v[0] = first;
-        z[0] = f32::NEG_INFINITY;
-        z[1] = f32::INFINITY;
-        for q in first + 1..n {
-            if !f[q].is_finite() {
+    /// Returns false when the line is left as it was: no finite value (no site reaches
+    /// it yet), or all zero (every voxel is a site).
+    fn run(&mut self, f: &mut [f32], feat: &mut [u32]) -> bool {
+        let with_feat = !feat.is_empty();
+        // Lower envelope of the parabolas (x − p)² + f(p), left to right, in one scan
+        // that also notices the lines with nothing to do. Values are integers below
+        // 2^24 (squared cell distances), so the f32 arithmetic is exact.
+        let mut count = 0usize;
+        let mut all_zero = true;
+        for (q, &fq) in f.iter().enumerate() {
+            all_zero &= fq == 0.0;
+            if fq == FAR {
                 continue;
             }
-            let fq = f[q] + (q * q) as f32;
-            loop {
-                let p = v[k];
-                let s = (fq - (f[p] + (p * p) as f32)) / (2.0 * (q as f32 - p as f32));
-                if s <= z[k] {
-                    if k == 0 {
-                        // Parabola q dominates everything to the left of the envelope start.
-                        v[0] = q;
-                        z[1] = f32::INFINITY;
-                        break;
-                    }
-                    k -= 1;
+            let qf = q as f32;
+            let hq = fq + qf * qf;
+            let mut s = f32::NEG_INFINITY;
+            while count > 0 {
+                let k = count - 1;
+                // Where parabola q gets below parabola k.
+                s = (hq - self.height[k]) / (2.0 * (qf - self.site[k]));
+                if s <= self.from[k] {
+                    count -= 1;
+                    s = f32::NEG_INFINITY;
                 } else {
-                    k += 1;
-                    v[k] = q;
-                    z[k] = s;
-                    z[k + 1] = f32::INFINITY;
                     break;
                 }
             }
+            self.site[count] = qf;
+            self.value[count] = fq;
+            self.height[count] = hq;
+            self.from[count] = s;
+            if with_feat {
+                self.feature[count] = feat[q];
+            }
+            count += 1;
         }
+        if count == 0 || all_zero {
+            return false;
+        }
+        // Read the envelope left to right; everything it needs is in the buffers, so the
+        // line is overwritten in place.
         let mut k = 0usize;
-        let with_feat = !feat.is_empty();
-        for q in 0..n {
-            while z[k + 1] < q as f32 {
+        for (q, out) in f.iter_mut().enumerate() {
+            let qf = q as f32;
+            while k + 1 < count && self.from[k + 1] < qf {
                 k += 1;
             }
-            let p = v[k];
-            let dq = q as f32 - p as f32;
-            self.d[q] = dq * dq + f[p];
+            let dq = qf - self.site[k];
+            *out = dq * dq + self.value[k];
             if with_feat {
-                self.fo[q] = feat[p];
+                feat[q] = self.feature[k];
             }
         }
-        f.copy_from_slice(&self.d[..n]);
-        if with_feat {
-            feat.copy_from_slice(&self.fo[..n]);
-        }
+        true
     }
 }
 
@@ -241,6 +263,33 @@ mod tests {
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
+    }
+
+    #[test]
+    fn edt_on_a_grid_split_over_threads_matches_brute_force() {
+        // Large enough for the slab split (≥ 2^15 voxels), sparse sites.
+        let dims = [41usize, 37, 29];
+        let [nx, ny, _] = dims;
+        let n = dims.iter().product::<usize>();
+        let mut rng = 0xD15C_u64;
+        let mut site = vec![false; n];
+        for _ in 0..60 {
+            site[(splitmix(&mut rng) as usize) % n] = true;
+        }
+        let coords = |i: usize| [i % nx, (i / nx) % ny, i / (nx * ny)];
+        let sites: Vec<[usize; 3]> = (0..n).filter(|&i| site[i]).map(coords).collect();
+        let dt = edt(dims, &site, true);
+        let nearest = dt.nearest.expect("features");
+        for i in 0..n {
+            let a = coords(i);
+            let sq = |b: &[usize; 3]| -> f32 {
+                (0..3).map(|k| (a[k] as f32 - b[k] as f32).powi(2)).sum()
+            };
+            let want = sites.iter().map(sq).fold(FAR, f32::min);
+            assert_eq!(dt.sq_dist[i], want, "voxel {i}");
+            assert!(site[nearest[i] as usize]);
+            assert_eq!(sq(&coords(nearest[i] as usize)), want, "voxel {i}");
+        }
     }
 
     #[test]

@@ -216,22 +216,14 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
 /// Per-pixel role and risk: label roles, then hazard paint strokes in order.
 pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
     let label_roles = resolve_label_roles(scene, annotation);
-    let mut by_id =
-        vec![ResolvedRole::rule(Role::Obstacle, 0.0, "unlabelled"); u16::MAX as usize + 1];
-    by_id[0] = ResolvedRole::rule(Role::Background, 0.0, "unlabelled");
+    // Role and risk by label id (unlisted ids are unlabelled obstacles, 0 background).
+    let mut by_id = vec![(Role::Obstacle, 0f32); u16::MAX as usize + 1];
+    by_id[0] = (Role::Background, 0.0);
     for (l, rr) in scene.labels.iter().zip(&label_roles) {
-        by_id[l.id as usize] = *rr;
+        by_id[l.id as usize] = (rr.role, rr.risk);
     }
-    let mut roles: Vec<Role> = scene
-        .label_map
-        .iter()
-        .map(|&id| by_id[id as usize].role)
-        .collect();
-    let mut risks: Vec<f32> = scene
-        .label_map
-        .iter()
-        .map(|&id| by_id[id as usize].risk)
-        .collect();
+    let (mut roles, mut risks): (Vec<Role>, Vec<f32>) =
+        scene.label_map.iter().map(|&id| by_id[id as usize]).unzip();
     for stroke in &annotation.hazard_strokes {
         for &p in &stroke.pixels {
             let p = p as usize;
@@ -239,9 +231,7 @@ pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>
                 continue;
             }
             if stroke.erase {
-                let base = by_id[scene.label_map[p] as usize];
-                roles[p] = base.role;
-                risks[p] = base.risk;
+                (roles[p], risks[p]) = by_id[scene.label_map[p] as usize];
             } else {
                 roles[p] = stroke.role;
                 risks[p] = stroke.risk.clamp(0.0, 1.0);

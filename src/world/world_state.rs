@@ -36,8 +36,6 @@ pub struct WorldConfig {
     /// Treat objects as solid down to their support along −up (hidden volume is occupied);
     /// supports, targets and background are not.
     pub solidify_objects: bool,
-    /// Ignore hazards (the `no-semantics` ablation).
-    pub ignore_semantics: bool,
     /// Height of the spill column above hazards when the object carries liquid, metres:
     /// a cup of water above a laptop is as unsafe as beside it (0 disables).
     pub spill_column_m: f32,
@@ -51,7 +49,6 @@ impl Default for WorldConfig {
             headroom_m: 0.35,
             contact_tolerance_m: 0.01,
             solidify_objects: true,
-            ignore_semantics: false,
             spill_column_m: 0.3,
         }
     }
@@ -77,10 +74,16 @@ pub enum WorldError {
 /// Timings of the build, milliseconds.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct WorldTiming {
-    /// Point-map filters and role resolution.
-    pub filter_ms: f64,
-    pub occupancy_ms: f64,
-    pub edt_ms: f64,
+    /// The object-independent point-map filters (0 when an earlier build's were reused).
+    pub geometry_filter_ms: f64,
+    /// The object's filters, role resolution and hazard growing.
+    pub roles_ms: f64,
+    /// Points into voxels (objects solid down to their support).
+    pub voxelize_ms: f64,
+    /// C-space occupancy, its signed distance and the obstacle point buckets.
+    pub obstacle_ms: f64,
+    /// C-space risk, hazard distance and nearest risk (runs beside the obstacle side).
+    pub hazard_ms: f64,
     pub total_ms: f64,
 }
 
@@ -270,7 +273,6 @@ impl WorldState {
         }
         let rot = Grid::frame_for_up(&scene.up);
         let filters = &annotation.filters;
-        let t_filter = Instant::now();
         let fresh;
         let geometry = match geometry {
             Some(g) if g.settings == filters.geometry_part() => g,
@@ -285,6 +287,8 @@ impl WorldState {
                 &fresh
             }
         };
+        let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let t_roles = Instant::now();
         let filtered = filter_object_with(
             geometry,
             &scene.points,
@@ -308,7 +312,7 @@ impl WorldState {
                 filters.depth_tol,
             );
         }
-        let filter_ms = t_filter.elapsed().as_secs_f64() * 1e3;
+        let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
 
         // Object points and centroid: the body is what the filters kept of the object.
         let points = &filtered.points;
@@ -347,97 +351,10 @@ impl WorldState {
             goals.push(Vec3::new(s.x, s.y, s.z - body_min.z));
         }
 
-        // Workspace bounds (grid frame).
-        let mut lo = start;
-        let mut hi = start;
-        for g in &goals {
-            lo = lo.inf(g);
-            hi = hi.sup(g);
-        }
-        let span = (hi - lo).xy().norm();
-        let margin = config.margin_m.max(0.4 * span);
-        let reach = body_max.sup(&(-body_min)).xy().norm();
-        lo.x -= margin + reach;
-        lo.y -= margin + reach;
-        hi.x += margin + reach;
-        hi.y += margin + reach;
-        lo.z = lo.z + body_min.z - 0.06;
-        hi.z += config.headroom_m + body_max.z;
-        let extent = hi - lo;
-        let longest = extent.max();
-        let res = config.resolution.max(8) as f32;
-        let cell = longest / res;
-        let dims = [
-            ((extent.x / cell).ceil() as usize).max(2),
-            ((extent.y / cell).ceil() as usize).max(2),
-            ((extent.z / cell).ceil() as usize).max(2),
-        ];
-        let grid = Grid {
-            dims,
-            cell,
-            origin: lo,
-            grid_from_scene: rot,
-        };
-        let n = grid.len();
-
-        // Obstacle and hazard voxels from points.
-        let mut obstacle_voxel = vec![false; n];
-        let mut solid_column = vec![false; n];
-        let mut hazard_risk = vec![0f32; n];
-        let mut obstacle_points = Vec::new();
-        let mut hazard_points = Vec::new();
-        let mut push_point = |p: Vec3, role: Role, risk: f32, label: f32| {
-            let Some(c) = grid.cell_of(&p) else { return };
-            let idx = grid.index(c[0], c[1], c[2]);
-            obstacle_voxel[idx] = true;
-            obstacle_points.push((p, label));
-            // Supports and targets (what the object is put on or in: a shelf board, a
-            // bowl) are surfaces with space under them; background is far.
-            if config.solidify_objects
-                && !matches!(role, Role::SupportSurface | Role::Target | Role::Background)
-            {
-                solid_column[idx] = true;
-            }
-            if role.is_hazard() && risk > 0.0 && !config.ignore_semantics {
-                hazard_risk[idx] = hazard_risk[idx].max(risk);
-                hazard_points.push((p, risk));
-            }
-        };
-        for i in scene.valid_indices() {
-            if scene.label_map[i] == object
-                || roles[i] == Role::ManipulableObject
-                || filtered.status[i] != PointStatus::Kept
-            {
-                continue;
-            }
-            push_point(
-                rot * vec3(points[i]),
-                roles[i],
-                risks[i],
-                scene.label_map[i] as f32,
-            );
-        }
-        for p in &scene.extra_points {
-            push_point(rot * vec3(*p), Role::Obstacle, 0.0, EXTRA_POINT_LABEL);
-        }
-        if config.solidify_objects {
-            extrude_down(&grid, &mut obstacle_voxel, &solid_column);
-        }
-
-        // C-space: dilate by the body box (bottom raised by the contact tolerance).
-        let tol = config.contact_tolerance_m.max(0.0);
-        let dil_min = Vec3::new(body_min.x, body_min.y, (body_min.z + tol).min(0.0));
-        let window = |a: usize| -> (i64, i64) {
-            // q is blocked by obstacle voxel o when o − q ∈ [dil_min, body_max] (per axis).
-            // Conservative by a cell: obstacle points lie anywhere in their voxel and the
-            // centroid anywhere in its own, so the body never overlaps more than the
-            // contact tolerance.
-            let lo = (dil_min[a] / cell - 0.5).floor() as i64;
-            let hi = (body_max[a] / cell + 0.5).ceil() as i64;
-            (lo, hi)
-        };
-        let windows = [window(0), window(1), window(2)];
-        let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
+        let grid = workspace_grid(start, &goals, body_min, body_max, config, rot);
+        let t_voxels = Instant::now();
+        let voxels = voxelize(scene, &filtered, &roles, &risks, object, &grid, config);
+        let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
         let spill = if super::roles::carries_liquid(
             scene.label(object).map_or("", |l| l.name.as_str()),
             &annotation.instruction,
@@ -446,59 +363,53 @@ impl WorldState {
         } else {
             0.0
         };
-        if spill > 0.0 {
-            extrude_up(&grid, &mut hazard_risk, (spill / cell).round() as usize);
-        }
-        let hazard_c = dilate_max(&grid, &hazard_risk, windows);
-        let t_occ = t0.elapsed().as_secs_f64() * 1e3;
-
-        // Signed distance to C-obstacles, distance to C-hazards.
-        let t1 = Instant::now();
-        let outside = edt(dims, &occupied, false).sq_dist;
-        let free: Vec<bool> = occupied.iter().map(|o| !o).collect();
-        let inside = edt(dims, &free, false).sq_dist;
-        let half = 0.5 * cell;
-        let d_obs: Vec<f32> = (0..n)
-            .map(|i| {
-                if occupied[i] {
-                    -(inside[i].sqrt() * cell - half).max(0.0)
-                } else if outside[i].is_finite() {
-                    outside[i].sqrt() * cell - half
-                } else {
-                    1.0e3
+        let windows = body_windows(&grid, body_min, body_max, config);
+        // The obstacle side (C-space occupancy, signed distance) and the hazard side
+        // (C-space risk, distance and nearest risk) are independent: one runs beside
+        // the other (each transform also splits its slabs over the cores).
+        let Voxels {
+            obstacle_voxel,
+            solid_column: _,
+            hazard_risk,
+            obstacle_points,
+            obstacle_cells,
+            hazard_points,
+            hazard_cells,
+        } = voxels;
+        let ((occupied, d_obs, obstacle_points, obstacle_ms), hazard) = std::thread::scope(|s| {
+            let hazard = s.spawn(|| {
+                let t = Instant::now();
+                let mut hazard_risk = hazard_risk;
+                if spill > 0.0 {
+                    extrude_up(
+                        &grid,
+                        &mut hazard_risk,
+                        (spill / grid.cell).round() as usize,
+                    );
                 }
+                let hazard_c = dilate_max(&grid, &hazard_risk, windows);
+                let (d_haz, risk) = hazard_distance(&grid, &hazard_c);
+                let points = PointBuckets::with_cells(&grid, hazard_points, &hazard_cells);
+                (d_haz, risk, points, t.elapsed().as_secs_f64() * 1e3)
+            });
+            let t = Instant::now();
+            let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
+            let d_obs = signed_obstacle_distance(&grid, &occupied);
+            let points = PointBuckets::with_cells(&grid, obstacle_points, &obstacle_cells);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let hazard = hazard
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            ((occupied, d_obs, points, ms), hazard)
+        });
+        let (d_haz, risk, hazard_points, hazard_ms) = hazard;
+        let slab = grid.dims[0] * grid.dims[1];
+        let lift: Vec<f32> = (0..grid.dims[2])
+            .flat_map(|k| {
+                let z = grid.center_in_grid([0, 0, k]).z - start.z;
+                std::iter::repeat_n(z, slab)
             })
             .collect();
-        let hazard_site: Vec<bool> = hazard_c.iter().map(|&r| r > 0.0).collect();
-        let (d_haz, risk) = if hazard_site.iter().any(|&s| s) {
-            let dt = edt(dims, &hazard_site, true);
-            let nearest = dt.nearest.unwrap_or_default();
-            let d: Vec<f32> = dt
-                .sq_dist
-                .iter()
-                .map(|&s| (s.sqrt() * cell - half).max(0.0))
-                .collect();
-            let r: Vec<f32> = nearest
-                .iter()
-                .map(|&j| {
-                    if j == super::edt::NO_SITE {
-                        0.0
-                    } else {
-                        hazard_c[j as usize]
-                    }
-                })
-                .collect();
-            (d, r)
-        } else {
-            (vec![f32::INFINITY; n], vec![0.0; n])
-        };
-        let lift: Vec<f32> = (0..n)
-            .map(|i| grid.center_in_grid(grid.coords(i)).z - start.z)
-            .collect();
-        let t_edt = t1.elapsed().as_secs_f64() * 1e3;
-
-        let obstacle_points = PointBuckets::new(&grid, obstacle_points);
-        let hazard_points = PointBuckets::new(&grid, hazard_points);
 
         Ok(WorldState {
             grid,
@@ -520,9 +431,11 @@ impl WorldState {
             spill_column_m: spill,
             filtered,
             timing: WorldTiming {
-                filter_ms,
-                occupancy_ms: t_occ,
-                edt_ms: t_edt,
+                geometry_filter_ms,
+                roles_ms,
+                voxelize_ms,
+                obstacle_ms,
+                hazard_ms,
                 total_ms: t0.elapsed().as_secs_f64() * 1e3,
             },
         })
@@ -599,24 +512,32 @@ pub struct PointBuckets {
 impl PointBuckets {
     /// Buckets `points` (clamped into the grid).
     pub fn new(grid: &Grid, points: Vec<(Vec3, f32)>) -> Self {
-        let n = grid.len();
-        let cells: Vec<usize> = points
+        let cells: Vec<u32> = points
             .iter()
             .map(|(p, _)| {
                 let c = grid.cell_clamped(p);
-                grid.index(c[0], c[1], c[2])
+                grid.index(c[0], c[1], c[2]) as u32
             })
             .collect();
+        Self::with_cells(grid, points, &cells)
+    }
+
+    /// Buckets `points` whose flat voxel indices are already known (`cells[i]` for
+    /// `points[i]`, all inside the grid).
+    fn with_cells(grid: &Grid, points: Vec<(Vec3, f32)>, cells: &[u32]) -> Self {
+        let n = grid.len();
+        debug_assert_eq!(points.len(), cells.len());
         let mut start = vec![0u32; n + 1];
-        for &c in &cells {
-            start[c + 1] += 1;
+        for &c in cells {
+            start[c as usize + 1] += 1;
         }
         for i in 0..n {
             start[i + 1] += start[i];
         }
         let mut fill = start.clone();
         let mut sorted = vec![(Vec3::zeros(), 0.0); points.len()];
-        for (p, &c) in points.into_iter().zip(&cells) {
+        for (p, &c) in points.into_iter().zip(cells) {
+            let c = c as usize;
             sorted[fill[c] as usize] = p;
             fill[c] += 1;
         }
@@ -664,6 +585,262 @@ impl PointBuckets {
     }
 }
 
+/// The grid around start and goals (grid frame): a horizontal margin (more for long
+/// moves) plus the body's reach, the body's depth below and head room above.
+fn workspace_grid(
+    start: Vec3,
+    goals: &[Vec3],
+    body_min: Vec3,
+    body_max: Vec3,
+    config: &WorldConfig,
+    grid_from_scene: crate::math::Mat3,
+) -> Grid {
+    let mut lo = start;
+    let mut hi = start;
+    for g in goals {
+        lo = lo.inf(g);
+        hi = hi.sup(g);
+    }
+    let span = (hi - lo).xy().norm();
+    let margin = config.margin_m.max(0.4 * span);
+    let reach = body_max.sup(&(-body_min)).xy().norm();
+    lo.x -= margin + reach;
+    lo.y -= margin + reach;
+    hi.x += margin + reach;
+    hi.y += margin + reach;
+    lo.z = lo.z + body_min.z - 0.06;
+    hi.z += config.headroom_m + body_max.z;
+    let extent = hi - lo;
+    let cell = extent.max() / config.resolution.max(8) as f32;
+    let dims = [
+        ((extent.x / cell).ceil() as usize).max(2),
+        ((extent.y / cell).ceil() as usize).max(2),
+        ((extent.z / cell).ceil() as usize).max(2),
+    ];
+    Grid {
+        dims,
+        cell,
+        origin: lo,
+        grid_from_scene,
+    }
+}
+
+/// What the point map puts in the grid: occupied voxels (objects solid down to their
+/// support), hazard risk per voxel, and the points themselves with their voxels.
+struct Voxels {
+    obstacle_voxel: Vec<bool>,
+    /// Voxels of points of solid things (objects), filled down to their support.
+    solid_column: Vec<bool>,
+    hazard_risk: Vec<f32>,
+    /// Grid-frame points and their label ids (as f32, [`EXTRA_POINT_LABEL`] for extras).
+    obstacle_points: Vec<(Vec3, f32)>,
+    obstacle_cells: Vec<u32>,
+    /// Grid-frame hazard points and their risks.
+    hazard_points: Vec<(Vec3, f32)>,
+    hazard_cells: Vec<u32>,
+}
+
+impl Voxels {
+    fn empty(n: usize) -> Self {
+        Self {
+            obstacle_voxel: vec![false; n],
+            solid_column: vec![false; n],
+            hazard_risk: vec![0f32; n],
+            obstacle_points: Vec::new(),
+            obstacle_cells: Vec::new(),
+            hazard_points: Vec::new(),
+            hazard_cells: Vec::new(),
+        }
+    }
+
+    /// Adds one grid-frame point of `role` (outside the grid: ignored).
+    fn push(&mut self, grid: &Grid, solidify: bool, p: Vec3, role: Role, risk: f32, label: f32) {
+        let Some(c) = grid.cell_of(&p) else { return };
+        let idx = grid.index(c[0], c[1], c[2]);
+        self.obstacle_voxel[idx] = true;
+        self.obstacle_points.push((p, label));
+        self.obstacle_cells.push(idx as u32);
+        // Supports and targets (what the object is put on or in: a shelf board, a bowl)
+        // are surfaces with space under them; background is far.
+        if solidify && !matches!(role, Role::SupportSurface | Role::Target | Role::Background) {
+            self.solid_column[idx] = true;
+        }
+        if role.is_hazard() && risk > 0.0 {
+            self.hazard_risk[idx] = self.hazard_risk[idx].max(risk);
+            self.hazard_points.push((p, risk));
+            self.hazard_cells.push(idx as u32);
+        }
+    }
+
+    /// Adds the voxels and points of `other` (its points after these).
+    fn merge(&mut self, mut other: Voxels) {
+        let cells = self.obstacle_voxel.iter_mut().zip(&other.obstacle_voxel);
+        for (a, b) in cells.zip(self.solid_column.iter_mut().zip(&other.solid_column)) {
+            *a.0 |= *a.1;
+            *b.0 |= *b.1;
+        }
+        for (a, b) in self.hazard_risk.iter_mut().zip(&other.hazard_risk) {
+            *a = a.max(*b);
+        }
+        self.obstacle_points.append(&mut other.obstacle_points);
+        self.obstacle_cells.append(&mut other.obstacle_cells);
+        self.hazard_points.append(&mut other.hazard_points);
+        self.hazard_cells.append(&mut other.hazard_cells);
+    }
+}
+
+/// Puts every kept point of the scene but the object's (and the other movable things')
+/// into the grid, the image split in bands over the cores (merged in pixel order, so the
+/// result does not depend on the split).
+fn voxelize(
+    scene: &Scene,
+    filtered: &FilteredPoints,
+    roles: &[Role],
+    risks: &[f32],
+    object: u16,
+    grid: &Grid,
+    config: &WorldConfig,
+) -> Voxels {
+    let n = grid.len();
+    let rot = grid.grid_from_scene;
+    let solidify = config.solidify_objects;
+    let band = |pixels: std::ops::Range<usize>| {
+        let mut v = Voxels::empty(n);
+        for i in pixels {
+            if !scene.valid[i]
+                || scene.label_map[i] == object
+                || roles[i] == Role::ManipulableObject
+                || filtered.status[i] != PointStatus::Kept
+            {
+                continue;
+            }
+            let p = rot * vec3(filtered.points[i]);
+            v.push(
+                grid,
+                solidify,
+                p,
+                roles[i],
+                risks[i],
+                scene.label_map[i] as f32,
+            );
+        }
+        v
+    };
+    let pixels = scene.valid.len();
+    let bands = if pixels < 1 << 16 {
+        1
+    } else {
+        std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
+    };
+    let per = pixels.div_ceil(bands);
+    let mut parts: Vec<Voxels> = std::thread::scope(|s| {
+        let band = &band;
+        let handles: Vec<_> = (1..bands)
+            .map(|b| s.spawn(move || band(b * per..((b + 1) * per).min(pixels))))
+            .collect();
+        let mut parts = vec![band(0..per.min(pixels))];
+        parts.extend(
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+        );
+        parts
+    })
+    .into_iter()
+    .collect();
+    let mut v = parts.remove(0);
+    for part in parts {
+        v.merge(part);
+    }
+    for p in &scene.extra_points {
+        v.push(
+            grid,
+            solidify,
+            rot * vec3(*p),
+            Role::Obstacle,
+            0.0,
+            EXTRA_POINT_LABEL,
+        );
+    }
+    if solidify {
+        extrude_down(grid, &mut v.obstacle_voxel, &v.solid_column);
+    }
+    v
+}
+
+/// The C-space windows of the body box, in cells per axis: centroid q is blocked by
+/// obstacle voxel o when o − q ∈ [body_min (bottom raised by the contact tolerance),
+/// body_max]. Conservative by a cell: obstacle points lie anywhere in their voxel and
+/// the centroid anywhere in its own, so the body never overlaps more than the contact
+/// tolerance.
+fn body_windows(
+    grid: &Grid,
+    body_min: Vec3,
+    body_max: Vec3,
+    config: &WorldConfig,
+) -> [(i64, i64); 3] {
+    let tol = config.contact_tolerance_m.max(0.0);
+    let dil_min = Vec3::new(body_min.x, body_min.y, (body_min.z + tol).min(0.0));
+    let window = |a: usize| -> (i64, i64) {
+        let lo = (dil_min[a] / grid.cell - 0.5).floor() as i64;
+        let hi = (body_max[a] / grid.cell + 0.5).ceil() as i64;
+        (lo, hi)
+    };
+    [window(0), window(1), window(2)]
+}
+
+/// Signed distance to the C-obstacles, metres: positive outside (to the nearest
+/// occupied voxel's face), negative inside (to the nearest free one), 1000 when the grid
+/// has no obstacle.
+fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
+    let outside = edt(grid.dims, occupied, false).sq_dist;
+    let free: Vec<bool> = occupied.iter().map(|o| !o).collect();
+    let inside = edt(grid.dims, &free, false).sq_dist;
+    let (cell, half) = (grid.cell, 0.5 * grid.cell);
+    occupied
+        .iter()
+        .zip(outside.iter().zip(&inside))
+        .map(|(&occ, (&out, &inn))| {
+            if occ {
+                -(inn.sqrt() * cell - half).max(0.0)
+            } else if out.is_finite() {
+                out.sqrt() * cell - half
+            } else {
+                1.0e3
+            }
+        })
+        .collect()
+}
+
+/// Distance to the C-hazards (metres, ∞ without hazards) and the risk of the nearest one.
+fn hazard_distance(grid: &Grid, hazard_c: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let n = grid.len();
+    let site: Vec<bool> = hazard_c.iter().map(|&r| r > 0.0).collect();
+    if !site.iter().any(|&s| s) {
+        return (vec![f32::INFINITY; n], vec![0.0; n]);
+    }
+    let dt = edt(grid.dims, &site, true);
+    let half = 0.5 * grid.cell;
+    let d = dt
+        .sq_dist
+        .iter()
+        .map(|&s| (s.sqrt() * grid.cell - half).max(0.0))
+        .collect();
+    let r = dt
+        .nearest
+        .unwrap_or_default()
+        .iter()
+        .map(|&j| {
+            if j == super::edt::NO_SITE {
+                0.0
+            } else {
+                hazard_c[j as usize]
+            }
+        })
+        .collect();
+    (d, r)
+}
+
 /// Spreads each hazard voxel's risk up to `cells` voxels above it (the spill column).
 fn extrude_up(grid: &Grid, risk: &mut [f32], cells: usize) {
     let [nx, ny, nz] = grid.dims;
@@ -707,13 +884,57 @@ fn extrude_down(grid: &Grid, occ: &mut [bool], solid: &[bool]) {
     }
 }
 
-/// `out[q] = OR occ[q + o]` for offsets `o` in the per-axis windows (separable).
+/// `out[q] = OR occ[q + o]` for offsets `o` in the per-axis windows (separable): per line,
+/// one backward sweep for the next occupied cell and one forward pass reading it.
 fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool> {
-    let as_f: Vec<f32> = occ.iter().map(|&o| if o { 1.0 } else { 0.0 }).collect();
-    dilate_max(grid, &as_f, windows)
-        .into_iter()
-        .map(|v| v > 0.0)
-        .collect()
+    let mut cur = occ.to_vec();
+    let dims = grid.dims;
+    let strides = [1usize, dims[0], dims[0] * dims[1]];
+    let mut next_true = Vec::new();
+    for a in 0..3 {
+        let (wlo, whi) = windows[a];
+        if wlo == 0 && whi == 0 {
+            continue;
+        }
+        let (b1, b2) = match a {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        };
+        let len = dims[a];
+        let stride = strides[a];
+        let mut out = vec![false; cur.len()];
+        for outer in 0..dims[b2] {
+            for inner in 0..dims[b1] {
+                let base = inner * strides[b1] + outer * strides[b2];
+                // next_true[t]: the first occupied cell at or after t (len when none).
+                next_true.clear();
+                next_true.resize(len + 1, len);
+                let mut any = false;
+                for t in (0..len).rev() {
+                    next_true[t] = if cur[base + t * stride] {
+                        any = true;
+                        t
+                    } else {
+                        next_true[t + 1]
+                    };
+                }
+                if !any {
+                    continue;
+                }
+                for t in 0..len {
+                    // Occupied when some cell of [t + wlo, t + whi] is.
+                    let from = (t as i64 + wlo).clamp(0, len as i64) as usize;
+                    let to = t as i64 + whi;
+                    if to >= 0 && (next_true[from] as i64) <= to.min(len as i64 - 1) {
+                        out[base + t * stride] = true;
+                    }
+                }
+            }
+        }
+        cur = out;
+    }
+    cur
 }
 
 /// `out[q] = max(0, max v[q + o])` for offsets `o` in the per-axis windows (separable),
@@ -721,8 +942,20 @@ fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool>
 /// a voxel whatever the window (the direct loop was O(n·w) and the world build's
 /// largest cost at 96³).
 fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
-    let mut cur = v.to_vec();
     let dims = grid.dims;
+    // Only lines through the box of non-zero cells carry anything (hazards are small):
+    // the box grows by the window along each axis as the passes run.
+    let mut bbox = [(usize::MAX, 0usize); 3];
+    for (idx, _) in v.iter().enumerate().filter(|(_, x)| **x > 0.0) {
+        let c = grid.coords(idx);
+        for a in 0..3 {
+            bbox[a] = (bbox[a].0.min(c[a]), bbox[a].1.max(c[a]));
+        }
+    }
+    let mut cur: Vec<f32> = v.iter().map(|&x| x.max(0.0)).collect();
+    if bbox[0].0 == usize::MAX {
+        return cur;
+    }
     let strides = [1usize, dims[0], dims[0] * dims[1]];
     let mut line = SlidingMax::default();
     for a in 0..3 {
@@ -736,8 +969,8 @@ fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
             _ => (0, 1),
         };
         let mut next = vec![0f32; cur.len()];
-        for outer in 0..dims[b2] {
-            for inner in 0..dims[b1] {
+        for outer in bbox[b2].0..=bbox[b2].1 {
+            for inner in bbox[b1].0..=bbox[b1].1 {
                 let base = inner * strides[b1] + outer * strides[b2];
                 // Most lines are free air (all 0): their output is 0 already.
                 if (0..dims[a]).all(|t| cur[base + t * strides[a]] <= 0.0) {
@@ -750,6 +983,12 @@ fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
             }
         }
         cur = next;
+        // A non-zero cell s reaches the outputs t with s ∈ [t + wlo, t + whi].
+        let last = dims[a] as i64 - 1;
+        bbox[a] = (
+            (bbox[a].0 as i64 - whi).clamp(0, last) as usize,
+            (bbox[a].1 as i64 - wlo).clamp(0, last) as usize,
+        );
     }
     cur
 }
@@ -850,7 +1089,14 @@ mod tests {
             };
             let windows = [w(), w(), w()];
             let fast = dilate_max(&grid, &v, windows);
+            let occ: Vec<bool> = v.iter().map(|&x| x > 0.0).collect();
+            let fast_bool = dilate_bool(&grid, &occ, windows);
             for (idx, &got) in fast.iter().enumerate() {
+                assert_eq!(
+                    fast_bool[idx],
+                    got > 0.0,
+                    "boolean dilation, case {case} dims {dims:?} windows {windows:?} at {idx}"
+                );
                 let c = grid.coords(idx);
                 let mut want = 0f32;
                 for dz in windows[2].0..=windows[2].1 {
