@@ -65,17 +65,17 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
     last.fill(u32::MAX);
     for k in (0..nz).rev() {
         let row = k * slab..(k + 1) * slab;
-        for c in 0..slab {
+        for (c, l) in last.iter_mut().enumerate() {
             let i = row.start + c;
             if site[i] {
-                last[c] = k as u32;
+                *l = k as u32;
             }
-            if last[c] != u32::MAX {
-                let d = (last[c] - k as u32) as f32;
+            if *l != u32::MAX {
+                let d = (*l - k as u32) as f32;
                 if d * d < f[i] {
                     f[i] = d * d;
                     if let Some(ft) = feat.as_deref_mut() {
-                        ft[i] = last[c] * slab as u32 + c as u32;
+                        ft[i] = *l * slab as u32 + c as u32;
                     }
                 }
             }
