@@ -1,7 +1,10 @@
 //! Benchmark annotation sessions (OptiBench-I2V style): per-example status and the
 //! benchmark manifest (one JSONL line per example with its annotation).
 
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::SystemTime;
 
 use crate::scene::{Annotation, Scene};
 
@@ -10,11 +13,42 @@ use crate::scene::{Annotation, Scene};
 pub fn example_status(path: &Path, open: Option<(&Annotation, bool)>) -> bool {
     match open {
         Some((a, planned)) => a.is_complete() && planned,
-        None => {
-            let ann = path.join("annotation.json");
-            Annotation::load(&ann)
-                .map(|a| a.is_complete())
-                .unwrap_or(false)
+        None => saved_status(path),
+    }
+}
+
+fn saved_status(path: &Path) -> bool {
+    Annotation::load(&path.join("annotation.json"))
+        .map(|a| a.is_complete())
+        .unwrap_or(false)
+}
+
+/// The saved status of the session's other scenes, read again only when a scene's
+/// annotation.json changes (modification time and length): the scene list is drawn every
+/// frame and used to parse every annotation each time.
+#[derive(Default)]
+pub struct StatusCache {
+    entries: Mutex<HashMap<PathBuf, ((Option<SystemTime>, u64), bool)>>,
+}
+
+impl StatusCache {
+    /// [`example_status`], from the cache where the file is unchanged.
+    pub fn status(&self, path: &Path, open: Option<(&Annotation, bool)>) -> bool {
+        if open.is_some() {
+            return example_status(path, open);
+        }
+        let stamp = std::fs::metadata(path.join("annotation.json"))
+            .map_or((None, 0), |m| (m.modified().ok(), m.len()));
+        let Ok(mut entries) = self.entries.lock() else {
+            return saved_status(path);
+        };
+        match entries.get(path) {
+            Some((s, ok)) if *s == stamp => *ok,
+            _ => {
+                let ok = saved_status(path);
+                entries.insert(path.to_path_buf(), (stamp, ok));
+                ok
+            }
         }
     }
 }

@@ -11,6 +11,7 @@ use super::state::{
     ColorMode, Edit, LandscapeMode, PlanState, Prompt, Session, Tool, ViewSettings,
 };
 use crate::editing::annotation_file::{OpenAnnotation, RecoveryChoice, SaveError};
+use crate::editing::slice::SliceQuantity;
 use crate::plan::Variant;
 use crate::scene::{Annotation, Goal, HazardStroke, Role, Scene};
 
@@ -77,6 +78,133 @@ pub enum EditorCommand {
     /// Make pinned plan `i` current (its weights, variant and goal).
     MakeCurrent(usize),
     ClearPinned,
+}
+
+/// A change of how the editor shows things: never part of the annotation, never undone.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub enum ViewCommand {
+    /// The hazard brush.
+    Brush {
+        radius_px: f32,
+        role: Role,
+        risk: f32,
+    },
+    /// What the landscape slice shows and its height above the start, metres.
+    Slice {
+        quantity: SliceQuantity,
+        offset_m: f32,
+    },
+    /// Which path overlays are drawn.
+    Overlays {
+        seed: bool,
+        frames: bool,
+        path_by_speed: bool,
+    },
+    /// Show or hide pinned plan `index`.
+    PinVisible { index: usize, visible: bool },
+    /// Show or hide the video-editing tracks (source and edited).
+    ShowTracks(bool),
+}
+
+/// Settings and starts of the editor's background tasks besides planning.
+#[derive(Message, Clone, Debug, PartialEq)]
+pub enum TaskCommand {
+    /// The weight sweep: which weight, from, to, steps.
+    SweepSettings {
+        name: String,
+        start: f32,
+        stop: f32,
+        steps: usize,
+    },
+    /// Run the sweep on the current annotation.
+    RunSweep,
+    /// The VLM endpoint and model for role suggestions.
+    VlmEndpoint { url: String, model: String },
+    /// Ask the VLM for the labels' roles.
+    AskVlm,
+}
+
+/// Applies [`ViewCommand`]s.
+pub fn apply_view_commands(
+    mut commands: MessageReader<ViewCommand>,
+    mut view: ResMut<ViewSettings>,
+    mut tracks: Option<ResMut<super::tracks_view::TracksOverlay>>,
+) {
+    for cmd in commands.read() {
+        match cmd.clone() {
+            ViewCommand::Brush {
+                radius_px,
+                role,
+                risk,
+            } => {
+                view.brush_radius_px = radius_px.clamp(2.0, 200.0);
+                view.paint_role = role;
+                view.paint_risk = risk.clamp(0.0, 1.0);
+            }
+            ViewCommand::Slice { quantity, offset_m } => {
+                view.slice_quantity = quantity;
+                view.slice_offset_m = offset_m;
+            }
+            ViewCommand::Overlays {
+                seed,
+                frames,
+                path_by_speed,
+            } => {
+                view.show_seed = seed;
+                view.show_frames = frames;
+                view.path_by_speed = path_by_speed;
+            }
+            ViewCommand::PinVisible { index, visible } => {
+                if let Some(pin) = view.pinned.get_mut(index) {
+                    pin.visible = visible;
+                }
+            }
+            ViewCommand::ShowTracks(show) => {
+                if let Some(t) = tracks.as_deref_mut() {
+                    t.show = show;
+                }
+            }
+        }
+    }
+}
+
+/// Applies [`TaskCommand`]s (starting a sweep or a VLM request).
+pub fn apply_task_commands(
+    mut commands: MessageReader<TaskCommand>,
+    session: Res<Session>,
+    edit: Res<Edit>,
+    mut sweep: ResMut<super::sweep::Sweep>,
+    mut vlm: ResMut<super::vlm_roles::VlmRoles>,
+) {
+    for cmd in commands.read() {
+        match cmd.clone() {
+            TaskCommand::SweepSettings {
+                name,
+                start,
+                stop,
+                steps,
+            } => {
+                sweep.name = name;
+                sweep.start = start;
+                sweep.stop = stop;
+                sweep.steps = steps.clamp(1, 12);
+            }
+            TaskCommand::RunSweep => {
+                if !sweep.running() {
+                    sweep.start(&session, &edit);
+                }
+            }
+            TaskCommand::VlmEndpoint { url, model } => {
+                vlm.url = url;
+                vlm.model = model;
+            }
+            TaskCommand::AskVlm => {
+                if !vlm.busy() {
+                    vlm.ask(&session, &edit);
+                }
+            }
+        }
+    }
 }
 
 /// The answers to a [`Prompt::Conflict`].
@@ -528,6 +656,7 @@ mod tests {
             scene: None,
             load_error: None,
             generation: 0,
+            statuses: Default::default(),
         };
         let edit = Edit {
             autosave: true,

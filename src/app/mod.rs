@@ -95,6 +95,7 @@ impl Plugin for EditorPlugin {
             scene: None,
             load_error: None,
             generation: 0,
+            statuses: Default::default(),
         };
         let mut edit = Edit::default();
         let mut plan = PlanState::default();
@@ -126,6 +127,8 @@ impl Plugin for EditorPlugin {
             .init_resource::<vlm_roles::VlmRoles>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<EditorCommand>()
+            .add_message::<commands::ViewCommand>()
+            .add_message::<commands::TaskCommand>()
             .add_message::<CameraCommand>()
             .add_message::<ExportRequest>()
             .init_gizmo_group::<overlay::PathGizmos>()
@@ -152,6 +155,8 @@ impl Plugin for EditorPlugin {
                         .in_set(EditorSystems::Input),
                     (
                         commands::apply_commands,
+                        commands::apply_view_commands,
+                        commands::apply_task_commands,
                         camera::apply_camera_commands,
                         handle_exports,
                         commands::autosave,

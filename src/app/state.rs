@@ -23,6 +23,18 @@ pub struct Session {
     pub load_error: Option<String>,
     /// Bumped whenever another scene is opened.
     pub generation: u64,
+    /// The other scenes' saved annotation status, for the scene list.
+    pub statuses: super::benchmark::StatusCache,
+}
+
+impl Session {
+    /// Whether scene `index` is annotated and valid (`open`: the annotation being edited
+    /// and whether it has a plan, for the open scene).
+    pub fn example_status(&self, index: usize, open: Option<(&Annotation, bool)>) -> bool {
+        self.paths
+            .get(index)
+            .is_some_and(|p| self.statuses.status(p, open))
+    }
 }
 
 /// The tool under the left mouse button.

@@ -83,10 +83,20 @@ pub fn draw_tracks(
 }
 
 /// The source-vs-edited table (in the plan panel).
-pub fn tracks_ui(ui: &mut egui::Ui, overlay: &mut TracksOverlay) {
+pub fn tracks_ui(
+    ui: &mut egui::Ui,
+    overlay: &TracksOverlay,
+    out: &mut MessageWriter<super::commands::ViewCommand>,
+) {
     ui.separator();
     ui.strong("Video editing: source vs edited");
-    ui.checkbox(&mut overlay.show, "show tracks (source blue, edited green)");
+    let mut show = overlay.show;
+    if ui
+        .checkbox(&mut show, "show tracks (source blue, edited green)")
+        .changed()
+    {
+        out.write(super::commands::ViewCommand::ShowTracks(show));
+    }
     egui::Grid::new("tracks_metrics")
         .striped(true)
         .show(ui, |ui| {

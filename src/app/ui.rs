@@ -5,15 +5,15 @@
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, egui};
 
-use super::camera::{CameraCommand, OrbitCamera};
-use super::commands::EditorCommand;
+use super::camera::CameraCommand;
+use super::commands::{EditorCommand, TaskCommand, ViewCommand};
 use super::landscape::LandscapeLegend;
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
 use super::tools::Hover;
 use super::{ExportRequest, UiLayout};
 use crate::editing::slice::{SliceQuantity, heat_color};
 use crate::plan::{Variant, Weights};
-use crate::scene::{PointStatus, Role};
+use crate::scene::{PointStatus, Role, Scene};
 use crate::world::roles::resolve_label_roles;
 
 /// Slider ranges of the weights, in `Weights::NAMES` order.
@@ -41,26 +41,28 @@ fn color32(c: [f32; 3]) -> egui::Color32 {
     )
 }
 
-/// Draws all panels.
+/// Draws all panels: each panel function reads what it shows and sends commands; none
+/// writes editor state itself.
 #[allow(clippy::too_many_arguments)]
 pub fn editor_ui(
     mut contexts: EguiContexts,
     session: Res<Session>,
     edit: Res<Edit>,
     plan: Res<PlanState>,
-    mut view: ResMut<ViewSettings>,
+    view: Res<ViewSettings>,
     hover: Res<Hover>,
     legend: Res<LandscapeLegend>,
     mut layout: ResMut<UiLayout>,
-    mut out: MessageWriter<EditorCommand>,
-    mut cam_out: MessageWriter<CameraCommand>,
-    mut export_out: MessageWriter<ExportRequest>,
-    cams: Query<&OrbitCamera>,
-    mut sweep: ResMut<super::sweep::Sweep>,
-    mut tracks: Option<ResMut<super::tracks_view::TracksOverlay>>,
-    mut vlm: ResMut<super::vlm_roles::VlmRoles>,
+    mut out: Out,
+    sweep: Res<super::sweep::Sweep>,
+    tracks: Option<Res<super::tracks_view::TracksOverlay>>,
+    vlm: Res<super::vlm_roles::VlmRoles>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
+    if layout.hidden {
+        legends_ui(ctx, ctx.viewport_rect(), &view, &legend, &plan);
+        return Ok(());
+    }
     let mut root = egui::Ui::new(
         ctx.clone(),
         "root".into(),
@@ -68,13 +70,6 @@ pub fn editor_ui(
             .layer_id(egui::LayerId::background())
             .max_rect(ctx.viewport_rect()),
     );
-    let scene = session.scene.clone();
-    if layout.hidden {
-        let r = ctx.viewport_rect();
-        legends_ui(ctx, r, &view, &legend, &plan);
-        return Ok(());
-    }
-
     let left = egui::Panel::left("scene_panel")
         .resizable(true)
         .default_size(270.0)
@@ -82,477 +77,46 @@ pub fn editor_ui(
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Scene");
                 if session.paths.len() > 1 {
-                    ui.horizontal(|ui| {
-                        if ui.button("◀ PgUp").clicked() {
-                            out.write(EditorCommand::PreviousScene);
-                        }
-                        ui.label(format!("{}/{}", session.current + 1, session.paths.len()));
-                        if ui.button("PgDn ▶").clicked() {
-                            out.write(EditorCommand::NextScene);
-                        }
-                    });
-                    egui::ScrollArea::vertical()
-                        .id_salt("scene_list")
-                        .max_height(140.0)
-                        .show(ui, |ui| {
-                            for (i, p) in session.paths.iter().enumerate() {
-                                let name = p
-                                    .file_name()
-                                    .map(|n| n.to_string_lossy().into_owned())
-                                    .unwrap_or_default();
-                                let ok = super::benchmark::example_status(
-                                    p,
-                                    if i == session.current {
-                                        Some((&edit.annotation, plan.plan.is_some()))
-                                    } else {
-                                        None
-                                    },
-                                );
-                                let mark = if ok { "✔" } else { "✖" };
-                                if ui
-                                    .selectable_label(
-                                        i == session.current,
-                                        format!("{mark} {name}"),
-                                    )
-                                    .clicked()
-                                {
-                                    out.write(EditorCommand::OpenScene(i));
-                                }
-                            }
-                        });
-                    if ui.button("Export benchmark manifest").clicked() {
-                        export_out.write(ExportRequest::BenchmarkManifest);
-                    }
-                    ui.separator();
+                    scene_list_ui(ui, &session, &edit, &plan, &mut out);
                 }
-                let Some(scene) = &scene else {
+                let Some(scene) = &session.scene else {
                     ui.colored_label(
                         egui::Color32::LIGHT_RED,
-                        session
-                            .load_error
-                            .clone()
-                            .unwrap_or_else(|| "no scene".into()),
+                        session.load_error.as_deref().unwrap_or("no scene"),
                     );
                     return;
                 };
-                ui.label(format!(
-                    "{}  ({}×{}, {} points)",
-                    scene.name,
-                    scene.width,
-                    scene.height,
-                    scene.valid_count()
-                ));
-                ui.separator();
-                ui.strong("Object");
-                let current = edit
-                    .annotation
-                    .object
-                    .and_then(|o| scene.label(o))
-                    .map_or("— none —".to_string(), |l| l.name.clone());
-                egui::ComboBox::from_id_salt("object")
-                    .selected_text(current)
-                    .show_ui(ui, |ui| {
-                        for l in &scene.labels {
-                            if ui
-                                .selectable_label(edit.annotation.object == Some(l.id), &l.name)
-                                .clicked()
-                            {
-                                out.write(EditorCommand::SelectObject(l.id));
-                            }
-                        }
-                    });
-                ui.strong("Goals");
-                for (i, g) in edit.annotation.goals.iter().enumerate() {
-                    let text = match (g.pixel, g.point) {
-                        (Some(px), _) => format!("#{i} pixel ({}, {})", px[0], px[1]),
-                        (None, Some(p)) => format!("#{i} ({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]),
-                        _ => format!("#{i}"),
-                    };
-                    if ui.selectable_label(i == edit.goal_index, text).clicked() {
-                        out.write(EditorCommand::SetGoalIndex(i));
-                    }
-                }
-                if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
-                    out.write(EditorCommand::ClearGoals);
-                }
-                ui.strong("Instruction");
-                let mut text = edit.annotation.instruction.clone();
-                if ui
-                    .add(
-                        egui::TextEdit::multiline(&mut text)
-                            .desired_rows(2)
-                            .desired_width(f32::INFINITY),
-                    )
-                    .changed()
-                {
-                    out.write(EditorCommand::SetInstruction(text));
-                }
-                ui.separator();
-                ui.strong("Tool");
-                for t in Tool::ALL {
-                    if ui.radio(view.tool == t, t.label()).clicked() {
-                        out.write(EditorCommand::SetTool(t));
-                    }
-                }
-                if matches!(view.tool, Tool::Paint | Tool::Erase) {
-                    ui.add(
-                        egui::Slider::new(&mut view.brush_radius_px, 2.0..=200.0)
-                            .text("brush px (Ctrl+scroll)"),
-                    );
-                    egui::ComboBox::from_id_salt("paint_role")
-                        .selected_text(view.paint_role.as_str())
-                        .show_ui(ui, |ui| {
-                            for r in [Role::SafetyHazard, Role::SafetyBuffer, Role::Obstacle] {
-                                ui.selectable_value(&mut view.paint_role, r, r.as_str());
-                            }
-                        });
-                    ui.add(egui::Slider::new(&mut view.paint_risk, 0.0..=1.0).text("risk"));
-                }
+                annotation_ui(ui, scene, &edit, &view, &mut out);
                 ui.separator();
                 ui.strong("Labels");
-                vlm_row(ui, &mut vlm, &session, &edit);
-                let roles = resolve_label_roles(scene, &edit.annotation);
-                egui::Grid::new("labels").striped(true).show(ui, |ui| {
-                    for (l, r) in scene.labels.iter().zip(&roles) {
-                        // Where the role came from and the rule that fired.
-                        ui.label(&l.name).on_hover_text(format!(
-                            "{}: {}",
-                            r.source.as_str(),
-                            r.reason
-                        ));
-                        let mut role = r.role;
-                        egui::ComboBox::from_id_salt(("role", l.id))
-                            .width(110.0)
-                            .selected_text(role.as_str())
-                            .show_ui(ui, |ui| {
-                                for cand in Role::ALL {
-                                    ui.selectable_value(&mut role, cand, cand.as_str());
-                                }
-                            });
-                        if role != r.role {
-                            out.write(EditorCommand::SetLabel {
-                                id: l.id,
-                                role: Some(role),
-                                risk: None,
-                            });
-                        }
-                        let mut risk = r.risk;
-                        if ui
-                            .add(egui::DragValue::new(&mut risk).range(0.0..=1.0).speed(0.01))
-                            .changed()
-                        {
-                            out.write(EditorCommand::SetLabel {
-                                id: l.id,
-                                role: None,
-                                risk: Some(risk),
-                            });
-                        }
-                        ui.end_row();
-                    }
-                });
+                vlm_row(ui, &vlm, &mut out);
+                labels_ui(ui, scene, &edit, &mut out);
             });
         });
-
     let right = egui::Panel::right("plan_panel")
         .resizable(true)
         .default_size(300.0)
         .show(&mut root, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Plan");
-                let mut variant = edit.variant;
-                egui::ComboBox::from_label("variant")
-                    .selected_text(variant.as_str())
-                    .show_ui(ui, |ui| {
-                        for v in Variant::ALL {
-                            ui.selectable_value(&mut variant, v, v.as_str());
-                        }
-                    });
-                if variant != edit.variant {
-                    out.write(EditorCommand::SetVariant(variant));
-                }
-                let w = edit.annotation.weights;
-                for (name, (lo, hi)) in Weights::NAMES.iter().zip(RANGES) {
-                    let mut v = w.get(name).unwrap_or(0.0);
-                    let label = match *name {
-                        "goal" => "λ_goal",
-                        "safe" => "λ_safe",
-                        "eff" => "λ_eff",
-                        "up" => "λ_up",
-                        "dyn" => "λ_dyn",
-                        "anchor" => "λ_anchor",
-                        other => other,
-                    };
-                    let mut slider = egui::Slider::new(&mut v, lo..=hi).text(label);
-                    if *name == "resolution" {
-                        slider = slider.integer();
-                    }
-                    if ui.add(slider).changed() {
-                        out.write(EditorCommand::SetWeight {
-                            name: name.to_string(),
-                            value: v,
-                        });
-                    }
-                }
-                filters_panel(ui, &edit.annotation.filters, &mut out);
+                weights_ui(ui, &edit, &mut out);
                 ui.separator();
-                let current = plan.is_current(edit.revision);
-                let status = if plan.running.is_some() {
-                    "planning…"
-                } else if current {
-                    "current"
-                } else {
-                    "pending"
-                };
-                ui.label(format!("status: {status}"));
-                if let Some(problem) = &plan.problem {
-                    ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
-                }
-                if let Some(p) = &plan.plan {
-                    let t = p.timing_ms;
-                    ui.label(format!(
-                        "world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms",
-                        t.world, t.seed, t.refine, t.total
-                    ));
-                    ui.label(format!(
-                        "{} expansions, {} refinement steps, grid {}×{}×{}",
-                        p.expansions,
-                        p.refine_iterations,
-                        p.grid_dims[0],
-                        p.grid_dims[1],
-                        p.grid_dims[2]
-                    ));
-                    for n in &p.notes {
-                        ui.colored_label(egui::Color32::YELLOW, n);
-                    }
-                    let m = p.metrics;
-                    egui::Grid::new("metrics").striped(true).show(ui, |ui| {
-                        let mut row = |k: &str, v: String| {
-                            ui.label(k);
-                            ui.label(v);
-                            ui.end_row();
-                        };
-                        row("goal error", format!("{:.3} m", m.goal_error));
-                        row(
-                            "violation",
-                            format!(
-                                "{} ({} frames)",
-                                if m.violation { "YES" } else { "no" },
-                                m.unsafe_frames
-                            ),
-                        );
-                        row(
-                            "hazard clearance",
-                            format!("{:.3} m", m.min_hazard_clearance),
-                        );
-                        row("accel", format!("{:.2e}", m.acceleration));
-                        row("jerk", format!("{:.2e}", m.jerk));
-                        row("path length", format!("{:.3} m", m.path_length));
-                        row("energy", format!("{:.2e}", m.energy));
-                    });
-                    energy_plot_ui(ui, &p.energy_trace);
-                    let n = p.frames.len();
-                    ui.horizontal(|ui| {
-                        if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
-                            out.write(EditorCommand::TogglePlay);
-                        }
-                        let mut f = view.frame;
-                        if ui
-                            .add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text("frame"))
-                            .changed()
-                        {
-                            out.write(EditorCommand::SetFrame(f));
-                        }
-                    });
+                plan_result_ui(ui, &edit, &plan, &view, &mut out);
+                ui.separator();
+                view_ui(ui, &view, &mut out);
+                ui.separator();
+                compare_ui(ui, &view, &mut out);
+                ui.separator();
+                sweep_ui(ui, &sweep, &mut out);
+                if let Some(t) = tracks.as_deref() {
+                    super::tracks_view::tracks_ui(ui, t, &mut out.view);
                 }
                 ui.separator();
-                ui.strong("View");
-                ui.horizontal_wrapped(|ui| {
-                    for m in ColorMode::ALL {
-                        if ui
-                            .selectable_label(view.color_mode == m, m.label())
-                            .clicked()
-                        {
-                            out.write(EditorCommand::SetColorMode(m));
-                        }
-                    }
-                });
-                ui.horizontal(|ui| {
-                    for (m, name) in [
-                        (LandscapeMode::Off, "no landscape"),
-                        (LandscapeMode::Slice, "slice (L)"),
-                        (LandscapeMode::Terrain, "terrain (T)"),
-                    ] {
-                        if ui.selectable_label(view.landscape == m, name).clicked() {
-                            out.write(EditorCommand::SetLandscape(m));
-                        }
-                    }
-                });
-                ui.horizontal(|ui| {
-                    ui.selectable_value(&mut view.slice_quantity, SliceQuantity::Potential, "V");
-                    ui.selectable_value(
-                        &mut view.slice_quantity,
-                        SliceQuantity::Stretch,
-                        "metric stretch",
-                    );
-                });
-                ui.add(
-                    egui::Slider::new(&mut view.slice_offset_m, -0.1..=0.4)
-                        .text("slice height (m)"),
-                );
-                ui.checkbox(&mut view.show_seed, "show A* seed");
-                ui.checkbox(&mut view.show_frames, "show 49 frames");
-                ui.checkbox(&mut view.path_by_speed, "colour path by speed");
-                ui.horizontal(|ui| {
-                    if ui.button("Photo view (P)").clicked() {
-                        cam_out.write(CameraCommand::Photo);
-                    }
-                    if ui.button("Focus (F)").clicked() {
-                        cam_out.write(CameraCommand::FocusObject);
-                    }
-                    if ui.button("Top").clicked() {
-                        cam_out.write(CameraCommand::TopDown);
-                    }
-                });
-                ui.separator();
-                ui.strong("Compare");
-                ui.horizontal(|ui| {
-                    if ui.button("Pin plan").clicked() {
-                        out.write(EditorCommand::PinPlan);
-                    }
-                    if ui.button("Clear").clicked() {
-                        out.write(EditorCommand::ClearPinned);
-                    }
-                });
-                let mut make_current = None;
-                egui::Grid::new("pinned").striped(true).show(ui, |ui| {
-                    ui.label("");
-                    ui.label("plan");
-                    ui.label("goal err · viol · accel · jerk · len · energy");
-                    ui.label("");
-                    ui.end_row();
-                    for (i, pin) in view.pinned.iter_mut().enumerate() {
-                        ui.checkbox(&mut pin.visible, "");
-                        ui.colored_label(color32(pin.color), &pin.name);
-                        let m = pin.plan.metrics;
-                        ui.label(format!(
-                            "{:.3} · {} · {:.1e} · {:.1e} · {:.2} · {:.1e}",
-                            m.goal_error,
-                            if m.violation { "yes" } else { "no" },
-                            m.acceleration,
-                            m.jerk,
-                            m.path_length,
-                            m.energy
-                        ));
-                        if ui
-                            .small_button("use")
-                            .on_hover_text("make this plan's weights current")
-                            .clicked()
-                        {
-                            make_current = Some(i);
-                        }
-                        ui.end_row();
-                    }
-                });
-                if let Some(i) = make_current {
-                    out.write(EditorCommand::MakeCurrent(i));
-                }
-                ui.separator();
-                ui.strong("Sweep");
-                ui.horizontal(|ui| {
-                    egui::ComboBox::from_id_salt("sweep_name")
-                        .selected_text(sweep.name.clone())
-                        .show_ui(ui, |ui| {
-                            for n in Weights::NAMES.iter().filter(|n| **n != "resolution") {
-                                ui.selectable_value(&mut sweep.name, n.to_string(), *n);
-                            }
-                        });
-                    ui.add(
-                        egui::DragValue::new(&mut sweep.start)
-                            .speed(0.05)
-                            .prefix("from "),
-                    );
-                    ui.add(
-                        egui::DragValue::new(&mut sweep.stop)
-                            .speed(0.05)
-                            .prefix("to "),
-                    );
-                    ui.add(
-                        egui::DragValue::new(&mut sweep.steps)
-                            .range(1..=12)
-                            .prefix("n "),
-                    );
-                });
-                ui.horizontal(|ui| {
-                    let run = ui.add_enabled(!sweep.running(), egui::Button::new("Run sweep"));
-                    if run.clicked() {
-                        sweep.start(&session, &edit);
-                    }
-                    ui.label(&sweep.message);
-                });
-                sweep_plot_ui(ui, &sweep);
-                if let Some(t) = tracks.as_deref_mut() {
-                    super::tracks_view::tracks_ui(ui, t);
-                }
-                ui.separator();
-                ui.strong("Export");
-                ui.horizontal_wrapped(|ui| {
-                    if ui.button("DaS inputs (Ctrl+E)").clicked() {
-                        export_out.write(ExportRequest::Das(None));
-                    }
-                    if ui.button("Rerun .rrd").clicked() {
-                        export_out.write(ExportRequest::Rerun(None));
-                    }
-                    if ui.button("Screenshot (F12)").clicked() {
-                        export_out.write(ExportRequest::Screenshot(None));
-                    }
-                });
-                ui.horizontal(|ui| {
-                    if ui.button("Save (Ctrl+S)").clicked() {
-                        out.write(EditorCommand::Save);
-                    }
-                    if ui.button("Open… (Ctrl+O)").clicked() {
-                        export_out.write(ExportRequest::OpenAnnotationDialog);
-                    }
-                });
+                export_ui(ui, &mut out);
             });
         });
-
     let bottom = egui::Panel::bottom("status").show(&mut root, |ui| {
-        ui.horizontal(|ui| {
-            let dirty = if edit.dirty { "* unsaved" } else { "saved" };
-            ui.label(dirty);
-            ui.separator();
-            ui.label(&edit.message);
-            ui.separator();
-            if let (Some(scene), Some(px)) = (&scene, hover.pixel) {
-                let id = scene.label_map[px];
-                let name = scene.label(id).map_or("unlabelled", |l| l.name.as_str());
-                let roles = resolve_label_roles(scene, &edit.annotation);
-                let rr = scene
-                    .labels
-                    .iter()
-                    .position(|l| l.id == id)
-                    .map(|i| roles[i]);
-                let p = scene.points[px];
-                let mut text = format!("{name}  ({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]);
-                if let Some(rr) = rr {
-                    text += &format!("  {} r={:.2}", rr.role.as_str(), rr.risk);
-                }
-                if let Some(world) = &plan.world {
-                    let status = world.filtered.status[px];
-                    if !status.is_kept() {
-                        text += &format!("  dropped: {}", status.reason());
-                    }
-                    let q = world.grid.to_grid(&crate::math::vec3(p));
-                    text += &format!(
-                        "  d_obs {:.3} d_haz {:.3}",
-                        world.grid.sample(&world.d_obs, &q),
-                        world.grid.sample(&world.d_haz, &q).min(99.0)
-                    );
-                }
-                ui.label(text);
-            }
-        });
+        status_bar_ui(ui, &session, &edit, &plan, &hover);
     });
 
     layout.left = left.response.rect.width();
@@ -566,34 +130,544 @@ pub fn editor_ui(
         ),
     );
     legends_ui(ctx, view_rect, &view, &legend, &plan);
-    if (view.tool == Tool::Paint || view.tool == Tool::Erase)
-        && let Some(c) = hover.cursor
-    {
-        let painter = ctx.layer_painter(egui::LayerId::new(
-            egui::Order::Foreground,
-            egui::Id::new("brush"),
-        ));
-        let left = if layout.hidden { 0.0 } else { layout.left };
-        painter.circle_stroke(
-            egui::pos2(c.x + left, c.y),
-            view.brush_radius_px,
-            egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 90, 90)),
-        );
-    }
+    brush_cursor_ui(ctx, &view, &hover, layout.left);
     if view.show_help {
-        egui::Window::new("Shortcuts (F1)")
-            .collapsible(false)
-            .show(ctx, |ui| {
-                for (k, v) in super::input::SHORTCUTS {
-                    ui.horizontal(|ui| {
-                        ui.strong(*k);
-                        ui.label(*v);
-                    });
+        help_ui(ctx);
+    }
+    Ok(())
+}
+
+/// The message writers the panels send to.
+#[derive(bevy::ecs::system::SystemParam)]
+pub struct Out<'w> {
+    pub edit: MessageWriter<'w, EditorCommand>,
+    pub view: MessageWriter<'w, ViewCommand>,
+    pub task: MessageWriter<'w, TaskCommand>,
+    pub camera: MessageWriter<'w, CameraCommand>,
+    pub export: MessageWriter<'w, ExportRequest>,
+}
+
+/// The session's scenes with their annotation status (multi-scene sessions).
+fn scene_list_ui(
+    ui: &mut egui::Ui,
+    session: &Session,
+    edit: &Edit,
+    plan: &PlanState,
+    out: &mut Out,
+) {
+    ui.horizontal(|ui| {
+        if ui.button("◀ PgUp").clicked() {
+            out.edit.write(EditorCommand::PreviousScene);
+        }
+        ui.label(format!("{}/{}", session.current + 1, session.paths.len()));
+        if ui.button("PgDn ▶").clicked() {
+            out.edit.write(EditorCommand::NextScene);
+        }
+    });
+    egui::ScrollArea::vertical()
+        .id_salt("scene_list")
+        .max_height(140.0)
+        .show(ui, |ui| {
+            for (i, p) in session.paths.iter().enumerate() {
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                let current =
+                    (i == session.current).then_some((&edit.annotation, plan.plan.is_some()));
+                let mark = if session.example_status(i, current) {
+                    "✔"
+                } else {
+                    "✖"
+                };
+                if ui
+                    .selectable_label(i == session.current, format!("{mark} {name}"))
+                    .clicked()
+                {
+                    out.edit.write(EditorCommand::OpenScene(i));
+                }
+            }
+        });
+    if ui.button("Export benchmark manifest").clicked() {
+        out.export.write(ExportRequest::BenchmarkManifest);
+    }
+    ui.separator();
+}
+
+/// Scene facts, the object, goals, instruction and the tools with the brush.
+fn annotation_ui(
+    ui: &mut egui::Ui,
+    scene: &Scene,
+    edit: &Edit,
+    view: &ViewSettings,
+    out: &mut Out,
+) {
+    ui.label(format!(
+        "{}  ({}×{}, {} points)",
+        scene.name,
+        scene.width,
+        scene.height,
+        scene.valid_count()
+    ));
+    ui.separator();
+    ui.strong("Object");
+    let current = edit
+        .annotation
+        .object
+        .and_then(|o| scene.label(o))
+        .map_or("— none —".to_string(), |l| l.name.clone());
+    egui::ComboBox::from_id_salt("object")
+        .selected_text(current)
+        .show_ui(ui, |ui| {
+            for l in &scene.labels {
+                if ui
+                    .selectable_label(edit.annotation.object == Some(l.id), &l.name)
+                    .clicked()
+                {
+                    out.edit.write(EditorCommand::SelectObject(l.id));
+                }
+            }
+        });
+    ui.strong("Goals");
+    for (i, g) in edit.annotation.goals.iter().enumerate() {
+        let text = match (g.pixel, g.point) {
+            (Some(px), _) => format!("#{i} pixel ({}, {})", px[0], px[1]),
+            (None, Some(p)) => format!("#{i} ({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]),
+            _ => format!("#{i}"),
+        };
+        if ui.selectable_label(i == edit.goal_index, text).clicked() {
+            out.edit.write(EditorCommand::SetGoalIndex(i));
+        }
+    }
+    if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
+        out.edit.write(EditorCommand::ClearGoals);
+    }
+    ui.strong("Instruction");
+    let mut text = edit.annotation.instruction.clone();
+    if ui
+        .add(
+            egui::TextEdit::multiline(&mut text)
+                .desired_rows(2)
+                .desired_width(f32::INFINITY),
+        )
+        .changed()
+    {
+        out.edit.write(EditorCommand::SetInstruction(text));
+    }
+    ui.separator();
+    ui.strong("Tool");
+    for t in Tool::ALL {
+        if ui.radio(view.tool == t, t.label()).clicked() {
+            out.edit.write(EditorCommand::SetTool(t));
+        }
+    }
+    if matches!(view.tool, Tool::Paint | Tool::Erase) {
+        let (mut radius_px, mut role, mut risk) =
+            (view.brush_radius_px, view.paint_role, view.paint_risk);
+        ui.add(egui::Slider::new(&mut radius_px, 2.0..=200.0).text("brush px (Ctrl+scroll)"));
+        egui::ComboBox::from_id_salt("paint_role")
+            .selected_text(role.as_str())
+            .show_ui(ui, |ui| {
+                for r in [Role::SafetyHazard, Role::SafetyBuffer, Role::Obstacle] {
+                    ui.selectable_value(&mut role, r, r.as_str());
                 }
             });
+        ui.add(egui::Slider::new(&mut risk, 0.0..=1.0).text("risk"));
+        if (radius_px, role, risk) != (view.brush_radius_px, view.paint_role, view.paint_risk) {
+            out.view.write(ViewCommand::Brush {
+                radius_px,
+                role,
+                risk,
+            });
+        }
     }
-    let _ = cams;
-    Ok(())
+}
+
+/// Every label's role and risk, with where the role came from; changes are edits.
+fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut Out) {
+    let roles = resolve_label_roles(scene, &edit.annotation);
+    egui::Grid::new("labels").striped(true).show(ui, |ui| {
+        for (l, r) in scene.labels.iter().zip(&roles) {
+            // Where the role came from and the rule that fired.
+            ui.label(&l.name)
+                .on_hover_text(format!("{}: {}", r.source.as_str(), r.reason));
+            let mut role = r.role;
+            egui::ComboBox::from_id_salt(("role", l.id))
+                .width(110.0)
+                .selected_text(role.as_str())
+                .show_ui(ui, |ui| {
+                    for cand in Role::ALL {
+                        ui.selectable_value(&mut role, cand, cand.as_str());
+                    }
+                });
+            if role != r.role {
+                out.edit.write(EditorCommand::SetLabel {
+                    id: l.id,
+                    role: Some(role),
+                    risk: None,
+                });
+            }
+            let mut risk = r.risk;
+            if ui
+                .add(egui::DragValue::new(&mut risk).range(0.0..=1.0).speed(0.01))
+                .changed()
+            {
+                out.edit.write(EditorCommand::SetLabel {
+                    id: l.id,
+                    role: None,
+                    risk: Some(risk),
+                });
+            }
+            ui.end_row();
+        }
+    });
+}
+
+/// The variant, the λ sliders and the point-map filters.
+fn weights_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut Out) {
+    let mut variant = edit.variant;
+    egui::ComboBox::from_label("variant")
+        .selected_text(variant.as_str())
+        .show_ui(ui, |ui| {
+            for v in Variant::ALL {
+                ui.selectable_value(&mut variant, v, v.as_str());
+            }
+        });
+    if variant != edit.variant {
+        out.edit.write(EditorCommand::SetVariant(variant));
+    }
+    let w = edit.annotation.weights;
+    for (name, (lo, hi)) in Weights::NAMES.iter().zip(RANGES) {
+        let mut v = w.get(name).unwrap_or(0.0);
+        let label = match *name {
+            "goal" => "λ_goal",
+            "safe" => "λ_safe",
+            "eff" => "λ_eff",
+            "up" => "λ_up",
+            "dyn" => "λ_dyn",
+            "anchor" => "λ_anchor",
+            other => other,
+        };
+        let mut slider = egui::Slider::new(&mut v, lo..=hi).text(label);
+        if *name == "resolution" {
+            slider = slider.integer();
+        }
+        if ui.add(slider).changed() {
+            out.edit.write(EditorCommand::SetWeight {
+                name: name.to_string(),
+                value: v,
+            });
+        }
+    }
+    filters_panel(ui, &edit.annotation.filters, &mut out.edit);
+}
+
+/// Planning status, timings, notes, metrics, the energy trace and playback.
+fn plan_result_ui(
+    ui: &mut egui::Ui,
+    edit: &Edit,
+    plan: &PlanState,
+    view: &ViewSettings,
+    out: &mut Out,
+) {
+    let status = if plan.running.is_some() {
+        "planning…"
+    } else if plan.is_current(edit.revision) {
+        "current"
+    } else {
+        "pending"
+    };
+    ui.label(format!("status: {status}"));
+    if let Some(problem) = &plan.problem {
+        ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
+    }
+    let Some(p) = &plan.plan else {
+        return;
+    };
+    let t = p.timing_ms;
+    ui.label(format!(
+        "world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms",
+        t.world, t.seed, t.refine, t.total
+    ));
+    ui.label(format!(
+        "{} expansions, {} refinement steps, grid {}×{}×{}",
+        p.expansions, p.refine_iterations, p.grid_dims[0], p.grid_dims[1], p.grid_dims[2]
+    ));
+    for n in &p.notes {
+        ui.colored_label(egui::Color32::YELLOW, n);
+    }
+    let m = p.metrics;
+    egui::Grid::new("metrics").striped(true).show(ui, |ui| {
+        let mut row = |k: &str, v: String| {
+            ui.label(k);
+            ui.label(v);
+            ui.end_row();
+        };
+        row("goal error", format!("{:.3} m", m.goal_error));
+        row(
+            "violation",
+            format!(
+                "{} ({} frames)",
+                if m.violation { "YES" } else { "no" },
+                m.unsafe_frames
+            ),
+        );
+        row(
+            "hazard clearance",
+            format!("{:.3} m", m.min_hazard_clearance),
+        );
+        row("accel", format!("{:.2e}", m.acceleration));
+        row("jerk", format!("{:.2e}", m.jerk));
+        row("path length", format!("{:.3} m", m.path_length));
+        row("energy", format!("{:.2e}", m.energy));
+    });
+    energy_plot_ui(ui, &p.energy_trace);
+    let n = p.frames.len();
+    ui.horizontal(|ui| {
+        if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
+            out.edit.write(EditorCommand::TogglePlay);
+        }
+        let mut f = view.frame;
+        if ui
+            .add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text("frame"))
+            .changed()
+        {
+            out.edit.write(EditorCommand::SetFrame(f));
+        }
+    });
+}
+
+/// Colour mode, landscape, slice, overlays and camera presets.
+fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Out) {
+    ui.strong("View");
+    ui.horizontal_wrapped(|ui| {
+        for m in ColorMode::ALL {
+            if ui
+                .selectable_label(view.color_mode == m, m.label())
+                .clicked()
+            {
+                out.edit.write(EditorCommand::SetColorMode(m));
+            }
+        }
+    });
+    ui.horizontal(|ui| {
+        for (m, name) in [
+            (LandscapeMode::Off, "no landscape"),
+            (LandscapeMode::Slice, "slice (L)"),
+            (LandscapeMode::Terrain, "top view (T)"),
+        ] {
+            if ui.selectable_label(view.landscape == m, name).clicked() {
+                out.edit.write(EditorCommand::SetLandscape(m));
+            }
+        }
+    });
+    let (mut quantity, mut offset_m) = (view.slice_quantity, view.slice_offset_m);
+    ui.horizontal(|ui| {
+        ui.selectable_value(&mut quantity, SliceQuantity::Potential, "V");
+        ui.selectable_value(&mut quantity, SliceQuantity::Stretch, "metric stretch");
+    });
+    ui.add(egui::Slider::new(&mut offset_m, -0.1..=0.4).text("slice height (m)"));
+    if (quantity, offset_m) != (view.slice_quantity, view.slice_offset_m) {
+        out.view.write(ViewCommand::Slice { quantity, offset_m });
+    }
+    let (mut seed, mut frames, mut path_by_speed) =
+        (view.show_seed, view.show_frames, view.path_by_speed);
+    ui.checkbox(&mut seed, "show A* seed");
+    ui.checkbox(&mut frames, "show 49 frames");
+    ui.checkbox(&mut path_by_speed, "colour path by speed");
+    if (seed, frames, path_by_speed) != (view.show_seed, view.show_frames, view.path_by_speed) {
+        out.view.write(ViewCommand::Overlays {
+            seed,
+            frames,
+            path_by_speed,
+        });
+    }
+    ui.horizontal(|ui| {
+        if ui.button("Photo view (P)").clicked() {
+            out.camera.write(CameraCommand::Photo);
+        }
+        if ui.button("Focus (F)").clicked() {
+            out.camera.write(CameraCommand::FocusObject);
+        }
+        if ui.button("Top").clicked() {
+            out.camera.write(CameraCommand::TopDown);
+        }
+    });
+}
+
+/// Pinned plans side by side: visibility, metrics, "use".
+fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Out) {
+    ui.strong("Compare");
+    ui.horizontal(|ui| {
+        if ui.button("Pin plan").clicked() {
+            out.edit.write(EditorCommand::PinPlan);
+        }
+        if ui.button("Clear").clicked() {
+            out.edit.write(EditorCommand::ClearPinned);
+        }
+    });
+    egui::Grid::new("pinned").striped(true).show(ui, |ui| {
+        ui.label("");
+        ui.label("plan");
+        ui.label("goal err · viol · accel · jerk · len · energy");
+        ui.label("");
+        ui.end_row();
+        for (index, pin) in view.pinned.iter().enumerate() {
+            let mut visible = pin.visible;
+            if ui.checkbox(&mut visible, "").changed() {
+                out.view.write(ViewCommand::PinVisible { index, visible });
+            }
+            ui.colored_label(color32(pin.color), &pin.name);
+            let m = pin.plan.metrics;
+            ui.label(format!(
+                "{:.3} · {} · {:.1e} · {:.1e} · {:.2} · {:.1e}",
+                m.goal_error,
+                if m.violation { "yes" } else { "no" },
+                m.acceleration,
+                m.jerk,
+                m.path_length,
+                m.energy
+            ));
+            if ui
+                .small_button("use")
+                .on_hover_text("make this plan's weights current")
+                .clicked()
+            {
+                out.edit.write(EditorCommand::MakeCurrent(index));
+            }
+            ui.end_row();
+        }
+    });
+}
+
+/// The weight sweep's settings, its button and its plot.
+fn sweep_ui(ui: &mut egui::Ui, sweep: &super::sweep::Sweep, out: &mut Out) {
+    ui.strong("Sweep");
+    let (mut name, mut start, mut stop, mut steps) =
+        (sweep.name.clone(), sweep.start, sweep.stop, sweep.steps);
+    ui.horizontal(|ui| {
+        egui::ComboBox::from_id_salt("sweep_name")
+            .selected_text(name.clone())
+            .show_ui(ui, |ui| {
+                for n in Weights::NAMES.iter().filter(|n| **n != "resolution") {
+                    ui.selectable_value(&mut name, n.to_string(), *n);
+                }
+            });
+        ui.add(egui::DragValue::new(&mut start).speed(0.05).prefix("from "));
+        ui.add(egui::DragValue::new(&mut stop).speed(0.05).prefix("to "));
+        ui.add(egui::DragValue::new(&mut steps).range(1..=12).prefix("n "));
+    });
+    if (&name, start, stop, steps) != (&sweep.name, sweep.start, sweep.stop, sweep.steps) {
+        out.task.write(TaskCommand::SweepSettings {
+            name,
+            start,
+            stop,
+            steps,
+        });
+    }
+    ui.horizontal(|ui| {
+        let run = ui.add_enabled(!sweep.running(), egui::Button::new("Run sweep"));
+        if run.clicked() {
+            out.task.write(TaskCommand::RunSweep);
+        }
+        ui.label(&sweep.message);
+    });
+    sweep_plot_ui(ui, sweep);
+}
+
+/// DaS, Rerun and screenshot exports; save and open.
+fn export_ui(ui: &mut egui::Ui, out: &mut Out) {
+    ui.strong("Export");
+    ui.horizontal_wrapped(|ui| {
+        if ui.button("DaS inputs (Ctrl+E)").clicked() {
+            out.export.write(ExportRequest::Das(None));
+        }
+        if ui.button("Rerun .rrd").clicked() {
+            out.export.write(ExportRequest::Rerun(None));
+        }
+        if ui.button("Screenshot (F12)").clicked() {
+            out.export.write(ExportRequest::Screenshot(None));
+        }
+    });
+    ui.horizontal(|ui| {
+        if ui.button("Save (Ctrl+S)").clicked() {
+            out.edit.write(EditorCommand::Save);
+        }
+        if ui.button("Open… (Ctrl+O)").clicked() {
+            out.export.write(ExportRequest::OpenAnnotationDialog);
+        }
+    });
+}
+
+/// Saved state, the last message and what is under the cursor (label, role, filter
+/// verdict, distances).
+fn status_bar_ui(
+    ui: &mut egui::Ui,
+    session: &Session,
+    edit: &Edit,
+    plan: &PlanState,
+    hover: &Hover,
+) {
+    ui.horizontal(|ui| {
+        ui.label(if edit.dirty { "* unsaved" } else { "saved" });
+        ui.separator();
+        ui.label(&edit.message);
+        ui.separator();
+        let (Some(scene), Some(px)) = (&session.scene, hover.pixel) else {
+            return;
+        };
+        let id = scene.label_map[px];
+        let name = scene.label(id).map_or("unlabelled", |l| l.name.as_str());
+        let p = scene.points[px];
+        let mut text = format!("{name}  ({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]);
+        if let Some(i) = scene.labels.iter().position(|l| l.id == id) {
+            let rr = resolve_label_roles(scene, &edit.annotation)[i];
+            text += &format!("  {} r={:.2}", rr.role.as_str(), rr.risk);
+        }
+        if let Some(world) = &plan.world {
+            let status = world.filtered.status[px];
+            if !status.is_kept() {
+                text += &format!("  dropped: {}", status.reason());
+            }
+            let q = world.grid.to_grid(&crate::math::vec3(p));
+            text += &format!(
+                "  d_obs {:.3} d_haz {:.3}",
+                world.grid.sample(&world.d_obs, &q),
+                world.grid.sample(&world.d_haz, &q).min(99.0)
+            );
+        }
+        ui.label(text);
+    });
+}
+
+/// The brush outline at the cursor while painting or erasing.
+fn brush_cursor_ui(ctx: &egui::Context, view: &ViewSettings, hover: &Hover, left: f32) {
+    let (Tool::Paint | Tool::Erase, Some(c)) = (view.tool, hover.cursor) else {
+        return;
+    };
+    let painter = ctx.layer_painter(egui::LayerId::new(
+        egui::Order::Foreground,
+        egui::Id::new("brush"),
+    ));
+    painter.circle_stroke(
+        egui::pos2(c.x + left, c.y),
+        view.brush_radius_px,
+        egui::Stroke::new(1.5, egui::Color32::from_rgb(255, 90, 90)),
+    );
+}
+
+/// The shortcuts window (F1).
+fn help_ui(ctx: &egui::Context) {
+    egui::Window::new("Shortcuts (F1)")
+        .collapsible(false)
+        .show(ctx, |ui| {
+            for (k, v) in super::input::SHORTCUTS {
+                ui.horizontal(|ui| {
+                    ui.strong(*k);
+                    ui.label(*v);
+                });
+            }
+        });
 }
 
 /// Metrics against the swept weight: path length (orange), acceleration (cyan), and red
@@ -884,22 +958,21 @@ fn filters_panel(
 
 /// "Roles from a VLM" (collapsed by default): endpoint, model, and the button (greyed
 /// while a request runs). Stacked, so the panel keeps its width.
-fn vlm_row(
-    ui: &mut egui::Ui,
-    vlm: &mut super::vlm_roles::VlmRoles,
-    session: &Session,
-    edit: &Edit,
-) {
+fn vlm_row(ui: &mut egui::Ui, vlm: &super::vlm_roles::VlmRoles, out: &mut Out) {
     ui.collapsing("Roles from a VLM", |ui| {
         let w = ui.available_width().min(220.0);
+        let (mut url, mut model) = (vlm.url.clone(), vlm.model.clone());
         ui.add(
-            egui::TextEdit::singleline(&mut vlm.url)
+            egui::TextEdit::singleline(&mut url)
                 .desired_width(w)
                 .hint_text("http://host:port/v1"),
         )
         .on_hover_text("OpenAI-compatible endpoint (vLLM, Ollama, llama.cpp server)");
-        ui.add(egui::TextEdit::singleline(&mut vlm.model).desired_width(w))
+        ui.add(egui::TextEdit::singleline(&mut model).desired_width(w))
             .on_hover_text("model name");
+        if (&url, &model) != (&vlm.url, &vlm.model) {
+            out.task.write(TaskCommand::VlmEndpoint { url, model });
+        }
         let busy = vlm.busy();
         if ui
             .add_enabled(
@@ -909,7 +982,7 @@ fn vlm_row(
             .on_hover_text("roles from the model: the first frame, the labels and the instruction")
             .clicked()
         {
-            vlm.ask(session, edit);
+            out.task.write(TaskCommand::AskVlm);
         }
     });
 }
