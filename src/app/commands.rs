@@ -104,6 +104,8 @@ pub enum ViewCommand {
     PinVisible { index: usize, visible: bool },
     /// Show or hide the video-editing tracks (source and edited).
     ShowTracks(bool),
+    /// Show or hide the side panels and the status bar (the 3D view fills the window).
+    ShowPanels(bool),
 }
 
 /// Settings and starts of the editor's background tasks besides planning.
@@ -124,11 +126,55 @@ pub enum TaskCommand {
     AskVlm,
 }
 
+/// One message to any of the editor's command queues.
+#[derive(Clone, Debug)]
+pub enum Emit {
+    Edit(EditorCommand),
+    View(ViewCommand),
+    Task(TaskCommand),
+    Camera(super::camera::CameraCommand),
+    Export(super::ExportRequest),
+}
+
+/// The writers of every command queue: what panels and scripts send through.
+#[derive(bevy::ecs::system::SystemParam)]
+pub struct CommandWriters<'w> {
+    pub edit: MessageWriter<'w, EditorCommand>,
+    pub view: MessageWriter<'w, ViewCommand>,
+    pub task: MessageWriter<'w, TaskCommand>,
+    pub camera: MessageWriter<'w, super::camera::CameraCommand>,
+    pub export: MessageWriter<'w, super::ExportRequest>,
+}
+
+impl CommandWriters<'_> {
+    /// Sends `e` to its queue.
+    pub fn send(&mut self, e: Emit) {
+        match e {
+            Emit::Edit(c) => {
+                self.edit.write(c);
+            }
+            Emit::View(c) => {
+                self.view.write(c);
+            }
+            Emit::Task(c) => {
+                self.task.write(c);
+            }
+            Emit::Camera(c) => {
+                self.camera.write(c);
+            }
+            Emit::Export(c) => {
+                self.export.write(c);
+            }
+        }
+    }
+}
+
 /// Applies [`ViewCommand`]s.
 pub fn apply_view_commands(
     mut commands: MessageReader<ViewCommand>,
     mut view: ResMut<ViewSettings>,
     mut tracks: Option<ResMut<super::tracks_view::TracksOverlay>>,
+    mut layout: ResMut<super::UiLayout>,
 ) {
     for cmd in commands.read() {
         match cmd.clone() {
@@ -164,6 +210,7 @@ pub fn apply_view_commands(
                     t.show = show;
                 }
             }
+            ViewCommand::ShowPanels(show) => layout.hidden = !show,
         }
     }
 }
@@ -512,15 +559,18 @@ fn apply_one(
             } else {
                 edit.history.redo(&mut a)
             };
-            edit.message = match (done, undo) {
+            edit.message = match (done.as_deref(), undo) {
                 (Some(w), true) => format!("undid {w}"),
                 (Some(w), false) => format!("redid {w}"),
                 (None, true) => "nothing to undo".into(),
                 (None, false) => "nothing to redo".into(),
             };
-            edit.annotation = a;
-            edit.dirty = true;
-            edit.revision += 1;
+            // Nothing undone is no edit: not dirty, nothing to re-plan.
+            if done.is_some() {
+                edit.annotation = a;
+                edit.dirty = true;
+                edit.revision += 1;
+            }
             return;
         }
         EditorCommand::Save
@@ -647,6 +697,63 @@ mod tests {
             std::fs::copy(e.path(), dst.join(e.file_name())).expect("copy");
         }
         dst
+    }
+
+    /// An app with the command systems and the editor's resources, no window or GPU.
+    fn command_app() -> App {
+        let (session, edit, plan) = session(Vec::new());
+        let mut app = App::new();
+        app.insert_resource(session)
+            .insert_resource(edit)
+            .insert_resource(plan)
+            .init_resource::<ViewSettings>()
+            .init_resource::<super::super::UiLayout>()
+            .add_message::<EditorCommand>()
+            .add_message::<ViewCommand>()
+            .add_message::<AppExit>()
+            .add_systems(Update, (apply_commands, apply_view_commands));
+        app
+    }
+
+    #[test]
+    fn undo_and_redo_with_empty_history_leave_the_annotation_clean() {
+        let mut app = command_app();
+        app.world_mut().write_message(EditorCommand::Undo);
+        app.world_mut().write_message(EditorCommand::Redo);
+        app.update();
+        let edit = app.world().resource::<Edit>();
+        assert!(!edit.dirty);
+        assert_eq!(edit.revision, 0);
+        assert!(!edit.history.can_redo());
+    }
+
+    #[test]
+    fn an_edit_is_undoable_and_a_view_command_is_not_an_edit() {
+        let mut app = command_app();
+        app.world_mut().write_message(EditorCommand::SetInstruction(
+            "put the cup on the shelf".into(),
+        ));
+        app.world_mut().write_message(ViewCommand::Brush {
+            radius_px: 900.0,
+            role: Role::SafetyBuffer,
+            risk: 0.4,
+        });
+        app.world_mut()
+            .write_message(ViewCommand::ShowPanels(false));
+        app.update();
+        let edit = app.world().resource::<Edit>();
+        assert!(edit.dirty);
+        assert_eq!(edit.revision, 1);
+        assert_eq!(edit.annotation.instruction, "put the cup on the shelf");
+        let view = app.world().resource::<ViewSettings>();
+        assert_eq!(view.brush_radius_px, 200.0, "clamped to the slider's range");
+        assert_eq!(view.paint_role, Role::SafetyBuffer);
+        assert!(app.world().resource::<super::super::UiLayout>().hidden);
+        app.world_mut().write_message(EditorCommand::Undo);
+        app.update();
+        let edit = app.world().resource::<Edit>();
+        assert_eq!(edit.annotation.instruction, "");
+        assert_eq!(edit.revision, 2, "an undo is a new revision to plan");
     }
 
     fn session(paths: Vec<PathBuf>) -> (Session, Edit, PlanState) {

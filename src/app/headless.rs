@@ -26,13 +26,14 @@ use bevy_egui::{EguiGlobalSettings, EguiPlugin};
 use serde::{Deserialize, Serialize};
 
 use super::camera::{CameraCommand, OrbitCamera};
-use super::commands::EditorCommand;
+use super::commands::{CommandWriters, EditorCommand, Emit, TaskCommand, ViewCommand};
 use super::convert::arr_to_bevy;
 use super::planning::{PlanTask, plan_settled};
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, ViewSettings};
 use super::tools::projector;
-use super::{EditorPlugin, ExportRequest, RenderSurface, UiLayout};
+use super::{EditorPlugin, ExportRequest, RenderSurface};
 pub use crate::editing::script::{CameraStep, Script, Step};
+use crate::editing::slice::SliceQuantity;
 use crate::plan::Variant;
 use crate::scene::Goal;
 
@@ -60,6 +61,8 @@ struct Runner {
     step: usize,
     started: Instant,
     phase: Phase,
+    /// Sweeps finished before this step started its own.
+    sweeps_before: u64,
     captured: Arc<Mutex<Option<Image>>>,
     previous: Option<Vec<u8>>,
     captures: usize,
@@ -140,6 +143,7 @@ pub fn run_headless(
         step: 0,
         started: Instant::now(),
         phase: Phase::Start,
+        sweeps_before: 0,
         captured: Arc::new(Mutex::new(None)),
         previous: None,
         captures: 0,
@@ -163,24 +167,120 @@ pub fn run_headless(
 #[derive(Resource)]
 struct FailureSink(Arc<Mutex<Option<String>>>);
 
-#[allow(clippy::too_many_arguments)]
+/// What a script step sends when it only sends messages: the same messages the panels
+/// send for the same change. `None` for the steps that wait, paint or capture; an error
+/// names what the step got wrong.
+pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit>, String>> {
+    let edit = |c| Some(Ok(vec![Emit::Edit(c)]));
+    let view_cmd = |c| Some(Ok(vec![Emit::View(c)]));
+    match step.clone() {
+        Step::LoadAnnotation(p) => edit(EditorCommand::LoadAnnotation(p)),
+        Step::SelectObject(id) => edit(EditorCommand::SelectObject(id)),
+        Step::SetGoal { pixel, point, add } => edit(EditorCommand::SetGoal {
+            goal: Goal { pixel, point },
+            add,
+        }),
+        Step::Set(map) => Some(Ok(map
+            .into_iter()
+            .map(|(name, value)| Emit::Edit(EditorCommand::SetWeight { name, value }))
+            .collect())),
+        Step::Variant(v) => edit(EditorCommand::SetVariant(v)),
+        Step::ColorMode(m) => Some(
+            ColorMode::parse(&m)
+                .map(|m| vec![Emit::Edit(EditorCommand::SetColorMode(m))])
+                .ok_or_else(|| format!("unknown colour mode {m:?} (photo, role, risk, cost)")),
+        ),
+        Step::Landscape(m) => Some(
+            match m.as_str() {
+                "off" => Ok(LandscapeMode::Off),
+                "slice" => Ok(LandscapeMode::Slice),
+                "terrain" => Ok(LandscapeMode::Terrain),
+                _ => Err(format!("unknown landscape {m:?} (off, slice, terrain)")),
+            }
+            .map(|mode| vec![Emit::Edit(EditorCommand::SetLandscape(mode))]),
+        ),
+        Step::SliceQuantity(q) => Some(
+            match q.as_str() {
+                "potential" => Ok(SliceQuantity::Potential),
+                "stretch" => Ok(SliceQuantity::Stretch),
+                _ => Err(format!("unknown slice quantity {q:?} (potential, stretch)")),
+            }
+            .map(|quantity| {
+                vec![Emit::View(ViewCommand::Slice {
+                    quantity,
+                    offset_m: view.slice_offset_m,
+                })]
+            }),
+        ),
+        Step::Frame(f) => edit(EditorCommand::SetFrame(f)),
+        Step::PathColor(c) => view_cmd(ViewCommand::Overlays {
+            seed: view.show_seed,
+            frames: view.show_frames,
+            path_by_speed: c != "flat",
+        }),
+        Step::Panels(show) => view_cmd(ViewCommand::ShowPanels(show)),
+        Step::Save => edit(EditorCommand::Save),
+        Step::Autosave => edit(EditorCommand::Autosave),
+        Step::Paint { .. }
+        | Step::Camera(_)
+        | Step::WaitPlan
+        | Step::Sweep { .. }
+        | Step::ExportDas(_)
+        | Step::Quit
+        | Step::Screenshot(_) => None,
+    }
+}
+
+/// The camera command of a camera step.
+fn camera_command(c: CameraStep) -> Result<CameraCommand, String> {
+    match c {
+        CameraStep::Named(n) if n == "photo" => Ok(CameraCommand::Photo),
+        CameraStep::Named(n) if n == "top" => Ok(CameraCommand::TopDown),
+        CameraStep::Named(n) if n == "focus" => Ok(CameraCommand::FocusObject),
+        CameraStep::Named(n) => Err(format!(
+            "unknown camera {n:?} (photo, top, focus or {{yaw, pitch}})"
+        )),
+        CameraStep::Orbit {
+            yaw,
+            pitch,
+            distance,
+        } => Ok(CameraCommand::Orbit {
+            yaw_deg: yaw,
+            pitch_deg: pitch,
+            distance,
+        }),
+    }
+}
+
+/// How a step went this frame.
+enum Progress {
+    /// Not yet: the same step runs again next frame.
+    Wait,
+    Next,
+    Fail(String),
+    Quit,
+}
+
+/// The editor state a script step reads.
+#[derive(bevy::ecs::system::SystemParam)]
+struct ScriptView<'w, 's> {
+    session: Res<'w, Session>,
+    edit: Res<'w, Edit>,
+    plan: Res<'w, PlanState>,
+    task: Res<'w, PlanTask>,
+    view: Res<'w, ViewSettings>,
+    sweep: Res<'w, super::sweep::Sweep>,
+    surface: Res<'w, RenderSurface>,
+    cams: Query<'w, 's, (&'static Camera, &'static GlobalTransform), With<OrbitCamera>>,
+}
+
 fn run_script(
     mut runner: ResMut<Runner>,
     mut commands: Commands,
-    session: Res<Session>,
-    edit: Res<Edit>,
-    plan: Res<PlanState>,
-    task: Res<PlanTask>,
-    mut view: ResMut<ViewSettings>,
-    mut layout: ResMut<UiLayout>,
-    surface: Res<RenderSurface>,
-    cams: Query<(&Camera, &GlobalTransform), With<OrbitCamera>>,
-    mut out: MessageWriter<EditorCommand>,
-    mut cam_out: MessageWriter<CameraCommand>,
-    mut export: MessageWriter<ExportRequest>,
+    state: ScriptView,
+    mut out: CommandWriters,
     mut exit: MessageWriter<AppExit>,
     sink: Res<FailureSink>,
-    mut sweep: ResMut<super::sweep::Sweep>,
 ) {
     let runner = &mut *runner;
     if runner.phase == Phase::Done {
@@ -189,287 +289,221 @@ fn run_script(
     runner.frames += 1;
     runner.slowest_frame = runner.slowest_frame.max(runner.last_frame.elapsed());
     runner.last_frame = Instant::now();
-    let fail = |runner: &mut Runner, exit: &mut MessageWriter<AppExit>, msg: String| {
-        eprintln!("headless: {msg}");
-        if let Ok(mut f) = sink.0.lock() {
-            *f = Some(msg.clone());
-        }
-        runner.failure = Some(msg);
-        runner.phase = Phase::Done;
-        exit.write(AppExit::error());
+    let progress = match blocked(runner, &state) {
+        Some(why) => Progress::Fail(why),
+        None => match runner.script.steps.get(runner.step).cloned() {
+            None => Progress::Quit,
+            Some(step) => run_step(runner, step, &state, &mut commands, &mut out),
+        },
     };
-    if session.scene.is_none() {
-        let why = session.load_error.clone().unwrap_or_default();
-        fail(runner, &mut exit, format!("scene failed to load: {why}"));
-        return;
+    match progress {
+        Progress::Wait => {}
+        Progress::Next => {
+            runner.step += 1;
+            runner.started = Instant::now();
+            runner.phase = Phase::Start;
+            runner.previous = None;
+            runner.captures = 0;
+            runner.frames = 0;
+            runner.slowest_frame = Duration::ZERO;
+        }
+        Progress::Quit => {
+            runner.phase = Phase::Done;
+            exit.write(AppExit::Success);
+        }
+        Progress::Fail(msg) => {
+            eprintln!("headless: {msg}");
+            if let Ok(mut f) = sink.0.lock() {
+                *f = Some(msg.clone());
+            }
+            runner.failure = Some(msg);
+            runner.phase = Phase::Done;
+            exit.write(AppExit::error());
+        }
+    }
+}
+
+/// Why the script cannot go on at all: no scene, the step's timeout, or a question (a
+/// save refused because the file changed on disk; nothing was overwritten).
+fn blocked(runner: &Runner, state: &ScriptView) -> Option<String> {
+    if state.session.scene.is_none() {
+        let why = state.session.load_error.clone().unwrap_or_default();
+        return Some(format!("scene failed to load: {why}"));
     }
     let timeout = Duration::from_secs_f32(runner.script.timeout_s.clamp(1.0, 3600.0));
     if runner.started.elapsed() > timeout {
-        let step = runner.script.steps.get(runner.step).cloned();
-        fail(
-            runner,
-            &mut exit,
-            format!(
-                "step {} {:?} did not complete within {:?}",
-                runner.step, step, timeout
-            ),
-        );
-        return;
+        let step = runner.script.steps.get(runner.step);
+        return Some(format!(
+            "step {} {:?} did not complete within {:?}",
+            runner.step, step, timeout
+        ));
     }
-    // A script cannot answer questions: a save refused because the file changed on disk
-    // fails the run (nothing was overwritten).
-    if let Some(super::state::Prompt::Conflict { .. }) = &edit.prompt {
-        fail(runner, &mut exit, edit.message.clone());
-        return;
+    if let Some(super::state::Prompt::Conflict { .. }) = &state.edit.prompt {
+        return Some(state.edit.message.clone());
     }
-    let Some(step) = runner.script.steps.get(runner.step).cloned() else {
-        runner.phase = Phase::Done;
-        exit.write(AppExit::Success);
-        return;
-    };
-    let settled = plan_settled(&plan, &edit, &task);
-    let next = |runner: &mut Runner| {
-        runner.step += 1;
-        runner.started = Instant::now();
-        runner.phase = Phase::Start;
-        runner.previous = None;
-        runner.captures = 0;
-        runner.frames = 0;
-        runner.slowest_frame = Duration::ZERO;
-    };
+    None
+}
+
+/// One frame of step `step`.
+fn run_step(
+    runner: &mut Runner,
+    step: Step,
+    state: &ScriptView,
+    commands: &mut Commands,
+    out: &mut CommandWriters,
+) -> Progress {
+    if let Some(messages) = step_messages(&step, &state.view) {
+        return match messages {
+            Ok(messages) => {
+                messages.into_iter().for_each(|m| out.send(m));
+                Progress::Next
+            }
+            Err(why) => Progress::Fail(why),
+        };
+    }
+    let settled = plan_settled(&state.plan, &state.edit, &state.task);
     match step {
-        Step::LoadAnnotation(p) => {
-            out.write(EditorCommand::LoadAnnotation(p));
-            next(runner);
-        }
-        Step::SelectObject(id) => {
-            out.write(EditorCommand::SelectObject(id));
-            next(runner);
-        }
-        Step::SetGoal { pixel, point, add } => {
-            out.write(EditorCommand::SetGoal {
-                goal: Goal { pixel, point },
-                add,
-            });
-            next(runner);
-        }
         Step::Paint {
             points,
             radius,
             role,
             risk,
             erase,
-        } => {
-            let Some(scene) = &session.scene else { return };
-            let Ok((camera, t)) = cams.single() else {
-                return;
-            };
-            let offset = camera
-                .viewport
-                .as_ref()
-                .map_or(Vec2::ZERO, |v| v.physical_position.as_vec2());
-            let stroke: Vec<(f32, f32)> = points
-                .iter()
-                .map(|p| (p[0] - offset.x, p[1] - offset.y))
-                .collect();
-            let Some(pixels) = super::tools::brush_pixels(scene, camera, t, &stroke, radius) else {
-                return;
-            };
-            out.write(EditorCommand::Paint {
-                pixels,
-                role,
-                risk,
-                erase,
-            });
-            next(runner);
-        }
-        Step::Set(map) => {
-            for (name, value) in map {
-                out.write(EditorCommand::SetWeight { name, value });
+        } => match paint_pixels(state, &points, radius) {
+            Some(pixels) => {
+                out.edit.write(EditorCommand::Paint {
+                    pixels,
+                    role,
+                    risk,
+                    erase,
+                });
+                Progress::Next
             }
-            next(runner);
-        }
-        Step::Variant(v) => {
-            out.write(EditorCommand::SetVariant(v));
-            next(runner);
-        }
-        Step::ColorMode(m) => match ColorMode::parse(&m) {
-            Some(m) => {
-                out.write(EditorCommand::SetColorMode(m));
-                next(runner);
-            }
-            None => fail(
-                runner,
-                &mut exit,
-                format!("unknown colour mode {m:?} (photo, role, risk, cost)"),
-            ),
+            None => Progress::Wait,
         },
-        Step::Landscape(m) => {
-            let mode = match m.as_str() {
-                "off" => LandscapeMode::Off,
-                "slice" => LandscapeMode::Slice,
-                "terrain" => LandscapeMode::Terrain,
-                _ => {
-                    return fail(
-                        runner,
-                        &mut exit,
-                        format!("unknown landscape {m:?} (off, slice, terrain)"),
-                    );
-                }
-            };
-            out.write(EditorCommand::SetLandscape(mode));
-            next(runner);
-        }
-        Step::SliceQuantity(q) => {
-            view.slice_quantity = match q.as_str() {
-                "potential" => crate::editing::slice::SliceQuantity::Potential,
-                "stretch" => crate::editing::slice::SliceQuantity::Stretch,
-                _ => return fail(runner, &mut exit, format!("unknown slice quantity {q:?}")),
-            };
-            next(runner);
-        }
-        Step::Camera(c) => {
-            let cmd = match c {
-                CameraStep::Named(n) if n == "photo" => CameraCommand::Photo,
-                CameraStep::Named(n) if n == "top" => CameraCommand::TopDown,
-                CameraStep::Named(n) if n == "focus" => CameraCommand::FocusObject,
-                CameraStep::Named(n) => {
-                    return fail(
-                        runner,
-                        &mut exit,
-                        format!("unknown camera {n:?} (photo, top, focus or {{yaw, pitch}})"),
-                    );
-                }
-                CameraStep::Orbit {
-                    yaw,
-                    pitch,
-                    distance,
-                } => CameraCommand::Orbit {
-                    yaw_deg: yaw,
-                    pitch_deg: pitch,
-                    distance,
-                },
-            };
+        Step::Camera(c) => match camera_command(c) {
             // Views that depend on the plan wait for it.
-            if !settled {
-                return;
+            Ok(_) if !settled => Progress::Wait,
+            Ok(cmd) => {
+                out.camera.write(cmd);
+                Progress::Next
             }
-            cam_out.write(cmd);
-            next(runner);
-        }
-        Step::Frame(f) => {
-            out.write(EditorCommand::SetFrame(f));
-            next(runner);
-        }
-        Step::PathColor(c) => {
-            view.path_by_speed = c != "flat";
-            next(runner);
-        }
-        Step::Panels(show) => {
-            layout.hidden = !show;
-            next(runner);
-        }
-        Step::WaitPlan => {
-            if settled {
-                next(runner);
-            }
-        }
+            Err(why) => Progress::Fail(why),
+        },
+        Step::WaitPlan if settled => Progress::Next,
+        Step::Sweep { .. } | Step::ExportDas(_) | Step::Screenshot(_) if !settled => Progress::Wait,
         Step::Sweep {
             name,
             start,
             stop,
             steps,
-        } => {
-            if !settled {
-                return;
+        } => match runner.phase {
+            Phase::Start => {
+                out.task.write(TaskCommand::SweepSettings {
+                    name,
+                    start,
+                    stop,
+                    steps,
+                });
+                out.task.write(TaskCommand::RunSweep);
+                runner.sweeps_before = state.sweep.finished;
+                runner.phase = Phase::Capture;
+                Progress::Wait
             }
-            match runner.phase {
-                Phase::Start => {
-                    sweep.name = name;
-                    sweep.start = start;
-                    sweep.stop = stop;
-                    sweep.steps = steps;
-                    sweep.start(&session, &edit);
-                    runner.phase = Phase::Capture;
-                }
-                _ => {
-                    if !sweep.running() {
-                        println!("sweep: {}", sweep.message);
-                        next(runner);
-                    }
-                }
+            _ if state.sweep.finished > runner.sweeps_before => {
+                println!("sweep: {}", state.sweep.message);
+                Progress::Next
             }
-        }
+            _ => Progress::Wait,
+        },
         Step::ExportDas(dir) => {
-            if settled {
-                export.write(ExportRequest::Das(Some(dir)));
-                next(runner);
-            }
+            out.export.write(ExportRequest::Das(Some(dir)));
+            Progress::Next
         }
-        Step::Save => {
-            out.write(EditorCommand::Save);
-            next(runner);
+        Step::Quit => Progress::Quit,
+        Step::Screenshot(name) => screenshot_step(runner, &name, state, commands),
+        _ => Progress::Wait,
+    }
+}
+
+/// The point-map pixels under a brush stroke given in image pixels.
+fn paint_pixels(state: &ScriptView, points: &[[f32; 2]], radius: f32) -> Option<Vec<u32>> {
+    let scene = state.session.scene.as_ref()?;
+    let (camera, t) = state.cams.single().ok()?;
+    let offset = camera
+        .viewport
+        .as_ref()
+        .map_or(Vec2::ZERO, |v| v.physical_position.as_vec2());
+    let stroke: Vec<(f32, f32)> = points
+        .iter()
+        .map(|p| (p[0] - offset.x, p[1] - offset.y))
+        .collect();
+    super::tools::brush_pixels(scene, camera, t, &stroke, radius)
+}
+
+/// Captures until two consecutive captures are identical and not blank, then saves.
+fn screenshot_step(
+    runner: &mut Runner,
+    name: &str,
+    state: &ScriptView,
+    commands: &mut Commands,
+) -> Progress {
+    let RenderSurface::Image(handle, size) = &*state.surface else {
+        return Progress::Wait;
+    };
+    match runner.phase {
+        Phase::Start => {
+            request_capture(commands, handle, runner);
+            runner.phase = Phase::Capture;
+            Progress::Wait
         }
-        Step::Autosave => {
-            out.write(EditorCommand::Autosave);
-            next(runner);
-        }
-        Step::Quit => {
-            runner.phase = Phase::Done;
-            exit.write(AppExit::Success);
-        }
-        Step::Screenshot(name) => {
-            if !settled {
-                return;
-            }
-            let RenderSurface::Image(handle, size) = &*surface else {
-                return;
+        Phase::Capture => {
+            let got = runner.captured.lock().ok().and_then(|mut c| c.take());
+            let Some(img) = got else {
+                return Progress::Wait;
             };
-            match runner.phase {
-                Phase::Start => {
-                    request_capture(&mut commands, handle, runner);
-                    runner.phase = Phase::Capture;
-                }
-                Phase::Capture => {
-                    let got = runner.captured.lock().ok().and_then(|mut c| c.take());
-                    let Some(img) = got else { return };
-                    runner.captures += 1;
-                    let data = img.data.clone().unwrap_or_default();
-                    let blank = data.chunks(4).all(|p| p[..3] == data[..3]);
-                    let stable = runner.previous.as_ref() == Some(&data) && !blank;
-                    if stable {
-                        match save_shot(&runner.out, &name, &img, *size, &cams, &plan, edit.variant)
-                        {
-                            Ok(()) => {
-                                println!(
-                                    "  {:.1} s, {} frames (slowest {:.0} ms), {} captures",
-                                    runner.started.elapsed().as_secs_f32(),
-                                    runner.frames,
-                                    runner.slowest_frame.as_secs_f32() * 1e3,
-                                    runner.captures
-                                );
-                                next(runner)
-                            }
-                            Err(e) => fail(runner, &mut exit, e),
-                        }
-                    } else {
-                        if runner.captures.is_multiple_of(10) {
-                            let diff = runner
-                                .previous
-                                .as_ref()
-                                .map_or(0, |p| p.iter().zip(&data).filter(|(a, b)| a != b).count());
-                            eprintln!(
-                                "headless: waiting for a stable frame ({} captures, {diff} bytes changed)",
-                                runner.captures
-                            );
-                        }
-                        runner.previous = Some(data);
-                        request_capture(&mut commands, handle, runner);
+            runner.captures += 1;
+            let data = img.data.clone().unwrap_or_default();
+            let blank = data.chunks(4).all(|p| p[..3] == data[..3]);
+            if runner.previous.as_ref() == Some(&data) && !blank {
+                let variant = state.edit.variant;
+                return match save_shot(
+                    &runner.out,
+                    name,
+                    &img,
+                    *size,
+                    &state.cams,
+                    &state.plan,
+                    variant,
+                ) {
+                    Ok(()) => {
+                        println!(
+                            "  {:.1} s, {} frames (slowest {:.0} ms), {} captures",
+                            runner.started.elapsed().as_secs_f32(),
+                            runner.frames,
+                            runner.slowest_frame.as_secs_f32() * 1e3,
+                            runner.captures
+                        );
+                        Progress::Next
                     }
-                }
-                Phase::Done => {}
+                    Err(e) => Progress::Fail(e),
+                };
             }
+            if runner.captures.is_multiple_of(10) {
+                let diff = runner
+                    .previous
+                    .as_ref()
+                    .map_or(0, |p| p.iter().zip(&data).filter(|(a, b)| a != b).count());
+                eprintln!(
+                    "headless: waiting for a stable frame ({} captures, {diff} bytes changed)",
+                    runner.captures
+                );
+            }
+            runner.previous = Some(data);
+            request_capture(commands, handle, runner);
+            Progress::Wait
         }
+        Phase::Done => Progress::Wait,
     }
 }
 
@@ -550,6 +584,46 @@ mod script_tests {
     fn script(json: &str) -> Result<(), String> {
         let s: Script = serde_json::from_str(json).map_err(|e| e.to_string())?;
         s.validate()
+    }
+
+    #[test]
+    fn steps_send_the_messages_the_panels_send() {
+        let view = ViewSettings {
+            show_seed: false,
+            slice_offset_m: 0.12,
+            ..Default::default()
+        };
+        let sent = |step: Step| format!("{:?}", step_messages(&step, &view));
+        // The panels send these for the same changes (ui.rs view_ui, the panel toggle).
+        let ui = |e: Emit| format!("{:?}", Some(Ok::<_, String>(vec![e])));
+        assert_eq!(
+            sent(Step::PathColor("flat".into())),
+            ui(Emit::View(ViewCommand::Overlays {
+                seed: false,
+                frames: view.show_frames,
+                path_by_speed: false,
+            }))
+        );
+        assert_eq!(
+            sent(Step::SliceQuantity("stretch".into())),
+            ui(Emit::View(ViewCommand::Slice {
+                quantity: SliceQuantity::Stretch,
+                offset_m: 0.12,
+            }))
+        );
+        assert_eq!(
+            sent(Step::Panels(false)),
+            ui(Emit::View(ViewCommand::ShowPanels(false)))
+        );
+        assert_eq!(
+            sent(Step::Variant(Variant::NoSafety)),
+            ui(Emit::Edit(EditorCommand::SetVariant(Variant::NoSafety)))
+        );
+        let bad = step_messages(&Step::Landscape("cubist".into()), &view);
+        assert!(matches!(bad, Some(Err(e)) if e.contains("cubist")));
+        // Steps that wait or capture are not plain messages.
+        assert!(step_messages(&Step::WaitPlan, &view).is_none());
+        assert!(step_messages(&Step::Screenshot("a".into()), &view).is_none());
     }
 
     #[test]

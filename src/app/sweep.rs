@@ -19,6 +19,8 @@ pub struct Sweep {
     pub steps: usize,
     pub results: Vec<(f32, Arc<Plan>)>,
     pub message: String,
+    /// Sweeps finished so far (scripts wait for the one they started).
+    pub finished: u64,
     task: Option<Task<Vec<(f32, Result<Plan, String>)>>>,
 }
 
@@ -31,6 +33,7 @@ impl Default for Sweep {
             steps: 5,
             results: Vec::new(),
             message: String::new(),
+            finished: 0,
             task: None,
         }
     }
@@ -89,6 +92,7 @@ pub fn drive_sweep(mut sweep: ResMut<Sweep>, mut view: ResMut<ViewSettings>) {
         return;
     };
     sweep.task = None;
+    sweep.finished += 1;
     let name = sweep.name.clone();
     let mut failed = 0;
     for (v, r) in done {

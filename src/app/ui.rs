@@ -6,7 +6,7 @@ use bevy::prelude::*;
 use bevy_egui::{EguiContexts, egui};
 
 use super::camera::CameraCommand;
-use super::commands::{EditorCommand, TaskCommand, ViewCommand};
+use super::commands::{CommandWriters, EditorCommand, TaskCommand, ViewCommand};
 use super::landscape::LandscapeLegend;
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
 use super::tools::Hover;
@@ -53,7 +53,7 @@ pub fn editor_ui(
     hover: Res<Hover>,
     legend: Res<LandscapeLegend>,
     mut layout: ResMut<UiLayout>,
-    mut out: Out,
+    mut out: CommandWriters,
     sweep: Res<super::sweep::Sweep>,
     tracks: Option<Res<super::tracks_view::TracksOverlay>>,
     vlm: Res<super::vlm_roles::VlmRoles>,
@@ -137,23 +137,13 @@ pub fn editor_ui(
     Ok(())
 }
 
-/// The message writers the panels send to.
-#[derive(bevy::ecs::system::SystemParam)]
-pub struct Out<'w> {
-    pub edit: MessageWriter<'w, EditorCommand>,
-    pub view: MessageWriter<'w, ViewCommand>,
-    pub task: MessageWriter<'w, TaskCommand>,
-    pub camera: MessageWriter<'w, CameraCommand>,
-    pub export: MessageWriter<'w, ExportRequest>,
-}
-
 /// The session's scenes with their annotation status (multi-scene sessions).
 fn scene_list_ui(
     ui: &mut egui::Ui,
     session: &Session,
     edit: &Edit,
     plan: &PlanState,
-    out: &mut Out,
+    out: &mut CommandWriters,
 ) {
     ui.horizontal(|ui| {
         if ui.button("◀ PgUp").clicked() {
@@ -200,7 +190,7 @@ fn annotation_ui(
     scene: &Scene,
     edit: &Edit,
     view: &ViewSettings,
-    out: &mut Out,
+    out: &mut CommandWriters,
 ) {
     ui.label(format!(
         "{}  ({}×{}, {} points)",
@@ -284,7 +274,7 @@ fn annotation_ui(
 }
 
 /// Every label's role and risk, with where the role came from; changes are edits.
-fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut Out) {
+fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWriters) {
     let roles = resolve_label_roles(scene, &edit.annotation);
     egui::Grid::new("labels").striped(true).show(ui, |ui| {
         for (l, r) in scene.labels.iter().zip(&roles) {
@@ -324,7 +314,7 @@ fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut Out) {
 }
 
 /// The variant, the λ sliders and the point-map filters.
-fn weights_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut Out) {
+fn weights_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriters) {
     let mut variant = edit.variant;
     egui::ComboBox::from_label("variant")
         .selected_text(variant.as_str())
@@ -368,7 +358,7 @@ fn plan_result_ui(
     edit: &Edit,
     plan: &PlanState,
     view: &ViewSettings,
-    out: &mut Out,
+    out: &mut CommandWriters,
 ) {
     let status = if plan.running.is_some() {
         "planning…"
@@ -438,7 +428,7 @@ fn plan_result_ui(
 }
 
 /// Colour mode, landscape, slice, overlays and camera presets.
-fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Out) {
+fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
     ui.strong("View");
     ui.horizontal_wrapped(|ui| {
         for m in ColorMode::ALL {
@@ -496,7 +486,7 @@ fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Out) {
 }
 
 /// Pinned plans side by side: visibility, metrics, "use".
-fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Out) {
+fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
     ui.strong("Compare");
     ui.horizontal(|ui| {
         if ui.button("Pin plan").clicked() {
@@ -541,7 +531,7 @@ fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Out) {
 }
 
 /// The weight sweep's settings, its button and its plot.
-fn sweep_ui(ui: &mut egui::Ui, sweep: &super::sweep::Sweep, out: &mut Out) {
+fn sweep_ui(ui: &mut egui::Ui, sweep: &super::sweep::Sweep, out: &mut CommandWriters) {
     ui.strong("Sweep");
     let (mut name, mut start, mut stop, mut steps) =
         (sweep.name.clone(), sweep.start, sweep.stop, sweep.steps);
@@ -576,7 +566,7 @@ fn sweep_ui(ui: &mut egui::Ui, sweep: &super::sweep::Sweep, out: &mut Out) {
 }
 
 /// DaS, Rerun and screenshot exports; save and open.
-fn export_ui(ui: &mut egui::Ui, out: &mut Out) {
+fn export_ui(ui: &mut egui::Ui, out: &mut CommandWriters) {
     ui.strong("Export");
     ui.horizontal_wrapped(|ui| {
         if ui.button("DaS inputs (Ctrl+E)").clicked() {
@@ -958,7 +948,7 @@ fn filters_panel(
 
 /// "Roles from a VLM" (collapsed by default): endpoint, model, and the button (greyed
 /// while a request runs). Stacked, so the panel keeps its width.
-fn vlm_row(ui: &mut egui::Ui, vlm: &super::vlm_roles::VlmRoles, out: &mut Out) {
+fn vlm_row(ui: &mut egui::Ui, vlm: &super::vlm_roles::VlmRoles, out: &mut CommandWriters) {
     ui.collapsing("Roles from a VLM", |ui| {
         let w = ui.available_width().min(220.0);
         let (mut url, mut model) = (vlm.url.clone(), vlm.model.clone());
