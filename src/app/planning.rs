@@ -12,8 +12,8 @@ use bevy::tasks::futures::check_ready;
 use bevy::tasks::{AsyncComputeTaskPool, Task};
 
 use super::state::{Edit, PlanState, Session};
-use crate::plan::planner::PlanRequest;
-use crate::plan::{Plan, PlanOutcome, Planner};
+use crate::plan::planner::{PlanRequest, PlannedInWorld};
+use crate::plan::{Plan, Planner};
 use crate::scene::Scene;
 use crate::world::fields::POTENTIAL;
 use crate::world::{CostField, WorldState};
@@ -50,21 +50,18 @@ fn run_plan(
     scene_generation: u64,
 ) -> Finished {
     let t = Instant::now();
-    let result = match planner.plan(&scene, &req) {
-        Ok(PlanOutcome::Planned(plan)) => match (planner.world(), planner.field()) {
-            (Some(world), Some(field)) => {
-                // The colour scale of cost views, once per result, off the main thread.
-                let cost_scale = super::cloud::legend_max(field.cells.iter().map(|c| c[POTENTIAL]));
-                Ok(Planned {
-                    plan: Arc::new(*plan),
-                    world: world.clone(),
-                    field: field.clone(),
-                    cost_scale,
-                })
-            }
-            _ => Err("internal: no world after planning".into()),
-        },
-        Ok(PlanOutcome::NoPlan(why)) => Err(format!("no plan: {why}")),
+    let result = match planner.plan_in_world(&scene, &req) {
+        Ok(Ok(PlannedInWorld { plan, world, field })) => {
+            // The colour scale of cost views, once per result, off the main thread.
+            let cost_scale = super::cloud::legend_max(field.cells.iter().map(|c| c[POTENTIAL]));
+            Ok(Planned {
+                plan: Arc::new(*plan),
+                world,
+                field,
+                cost_scale,
+            })
+        }
+        Ok(Err(why)) => Err(format!("no plan: {why}")),
         Err(e) => Err(e.to_string()),
     };
     Finished {

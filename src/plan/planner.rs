@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::astar::{AStar, GoalRegion};
+use super::astar::{AStar, GoalRegion, SearchResult};
 use super::metrics::{self, Metrics};
 use super::refine::{self, EnergyTerms, Problem, RefineSettings};
 use super::time_law::{DAS_FRAMES, resample_in_time};
@@ -16,6 +16,7 @@ use super::weights::Weights;
 use crate::math::Vec3;
 use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
+use crate::world::grid::Grid;
 use crate::world::world_state::Blocker;
 use crate::world::{CostField, WorldConfig, WorldError, WorldState};
 
@@ -300,6 +301,19 @@ impl Planner {
 
     /// Plans `req` on `scene`.
     pub fn plan(&mut self, scene: &Scene, req: &PlanRequest) -> Result<PlanOutcome, WorldError> {
+        Ok(match self.plan_in_world(scene, req)? {
+            Ok(planned) => PlanOutcome::Planned(planned.plan),
+            Err(why) => PlanOutcome::NoPlan(why),
+        })
+    }
+
+    /// [`Planner::plan`] with the world and cost field the plan was made in (what the
+    /// editor shows and what the video editor refines in).
+    pub fn plan_in_world(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<Result<PlannedInWorld, NoPlan>, WorldError> {
         let t_total = Instant::now();
         let (world, world_ms) = self.world_for(scene, req)?;
         let Some(&goal) = world.goals.get(req.goal_index) else {
@@ -308,178 +322,39 @@ impl Planner {
                 why: "no such goal".into(),
             });
         };
-        let goal_surface = world.goal_surfaces[req.goal_index];
         let weights = req.variant.apply(&req.annotation.weights);
         let grid = &world.grid;
-        let cell = grid.cell;
         let mut notes = Vec::new();
 
         let t = Instant::now();
-        let safety = match &mut self.safety {
-            Some(s) if s.fits(&weights, req.variant) => s,
-            slot => slot.insert(crate::world::fields::SafetyFields::new(
-                &world,
-                &weights,
-                req.variant,
-            )),
-        };
-        // Re-evaluate the last field in place unless someone (the editor's view) still
-        // holds it.
-        let field = match self.field.take().and_then(|f| Arc::try_unwrap(f).ok()) {
-            Some(mut field) => {
-                field.update(&world, safety, &weights, req.variant, goal);
-                field
-            }
-            None => CostField::with_safety(&world, safety, &weights, req.variant, goal),
-        };
+        let field = self.cost_field(&world, &weights, req.variant, goal);
         let fields_ms = t.elapsed().as_secs_f64() * 1e3;
 
-        // Start and goal voxels, moved off obstacles within a few cells if needed.
         let t = Instant::now();
         let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
-        let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
-        // Points overlapping the body are looked up only where the voxel is blocked (not
-        // on every re-plan); blocked only by the grid's one-voxel conservatism, the start
-        // moves silently, blocked by points, the note says which.
-        let start_cell = grid.cell_clamped(&world.start);
-        let start_blockers =
-            if world.occupied[grid.index(start_cell[0], start_cell[1], start_cell[2])] {
-                world.blockers_at(scene, &world.start)
-            } else {
-                Vec::new()
+        let (start_voxel, region) =
+            match search_ends(scene, &world, &weights, goal, repair_m, &mut notes) {
+                Ok(ends) => ends,
+                Err(why) => return Ok(Err(why)),
             };
-        let Some(start_voxel) = nearest_free(&world, &world.start, repair_cells) else {
-            return Ok(PlanOutcome::NoPlan(NoPlan::StartInObstacle {
-                radius_m: repair_m,
-                blockers: Blocker::describe(&start_blockers),
-            }));
-        };
-        if !start_blockers.is_empty() {
-            let c = grid.center_in_grid(grid.coords(start_voxel));
-            notes.push(format!(
-                "start moved {:.1} cm to the nearest free state: {} overlap the object at rest",
-                (c - world.start).norm() * 100.0,
-                Blocker::describe(&start_blockers)
-            ));
-        }
-        let goal_radius = weights.goal_radius.max(0.866 * cell);
-        let goal_free = grid
-            .voxels_within(&goal, goal_radius)
-            .any(|i| !world.occupied[i]);
-        let region = if goal_free {
-            GoalRegion {
-                center: goal,
-                radius: goal_radius,
-            }
-        } else {
-            let blockers = world.blockers_at(scene, &goal);
-            let Some(v) = nearest_free(&world, &goal, repair_cells) else {
-                return Ok(PlanOutcome::NoPlan(NoPlan::GoalInObstacle {
-                    radius_m: repair_m,
-                    blockers: Blocker::describe(&blockers),
-                }));
-            };
-            let c = grid.center_in_grid(grid.coords(v));
-            notes.push(if blockers.is_empty() {
-                format!(
-                    "goal region moved {:.1} cm to the nearest free state",
-                    (c - goal).norm() * 100.0
-                )
-            } else {
-                format!(
-                    "goal region moved {:.1} cm to the nearest free state: {} overlap the object there",
-                    (c - goal).norm() * 100.0,
-                    Blocker::describe(&blockers)
-                )
-            });
-            GoalRegion {
-                center: c,
-                radius: 0.5 * cell,
-            }
-        };
         let astar = self.astar.get_or_insert_with(AStar::new);
-        // ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined paths on the
-        // benchmark sets); ε = 1: the optimal bidirectional search.
-        // A goal in a pocket the weighted search runs into the wrong way (the shelf
-        // scene: 159 k expansions against 21 k for the bidirectional search) is capped at
-        // 60 k expansions (3× the usual) and handed to the optimal search.
-        let found = if weights.seed_epsilon > 1.0 {
-            astar.expansion_cap = 60_000;
-            let w = astar.search_weighted(grid, &field, start_voxel, region, weights.seed_epsilon);
-            astar.expansion_cap = usize::MAX;
-            if w.path.is_empty() {
-                let mut b = astar.search_bidirectional(grid, &field, start_voxel, region);
-                b.expansions += w.expansions;
-                b
-            } else {
-                w
-            }
-        } else {
-            astar.search_bidirectional(grid, &field, start_voxel, region)
-        };
+        let found = seed_search(
+            astar,
+            grid,
+            &field,
+            start_voxel,
+            region,
+            weights.seed_epsilon,
+        );
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
-        let status = if found.reached {
-            PlanStatus::Reached
-        } else {
-            PlanStatus::Closest
-        };
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
         }
+        let seed = seed_polyline(&world, &found, goal);
 
-        // Seed polyline in the grid frame.
-        let mut seed: Vec<Vec3> = vec![world.start];
-        seed.extend(
-            found
-                .path
-                .iter()
-                .map(|&v| grid.center_in_grid(grid.coords(v))),
-        );
-        if found.reached {
-            seed.push(goal);
-        }
-        seed.dedup_by(|a, b| (*a - *b).norm() < 1e-6);
-        if seed.len() < 2 {
-            seed.push(world.start);
-        }
-        let start_contact = if seed.len() > 2 {
-            (seed[1] - seed[0]).norm() + 0.5 * cell
-        } else {
-            cell
-        };
-        let end_contact = if found.reached && seed.len() > 2 {
-            (seed[seed.len() - 1] - seed[seed.len() - 2]).norm() + 0.5 * cell
-        } else {
-            cell
-        };
-
-        // Continuous refinement.
         let t = Instant::now();
-        let mut k = req.refine.control_points.max(4);
-        // More control points when the smoothed seed cuts a corner (up to 4×).
-        let (refined, settings) = loop {
-            let initial = refine::resample_polyline(&seed, k);
-            let problem = Problem {
-                world: &world,
-                field: &field,
-                lambda_dyn: weights.dynamics,
-                lambda_anchor: weights.anchor,
-                anchor: initial.clone(),
-                end_in_goal: found.reached,
-                start_contact_m: start_contact,
-                end_contact_m: end_contact,
-            };
-            let settings = RefineSettings {
-                control_points: k,
-                samples: req.refine.samples.max(4 * k),
-                ..req.refine
-            };
-            let r = refine::refine(&problem, initial, &settings);
-            if r.skipped.is_none() || k >= 4 * req.refine.control_points.max(4) || k >= seed.len() {
-                break (r, settings);
-            }
-            k *= 2;
-        };
+        let (refined, settings) =
+            refine_seed(&world, &field, &weights, &req.refine, &seed, found.reached);
         let refine_ms = t.elapsed().as_secs_f64() * 1e3;
 
         // Curve and frames.
@@ -498,13 +373,17 @@ impl Planner {
         let body = self.body.get_or_insert_with(|| metrics::Body::new(&world));
         let metrics = metrics::evaluate(&world, body, &frames, &goal);
         let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
-        let plan = Plan {
+        let mut plan = Plan {
             version: PLAN_VERSION,
             scene: scene.name.clone(),
             variant: req.variant,
             weights,
             goal_index: req.goal_index,
-            status,
+            status: if found.reached {
+                PlanStatus::Reached
+            } else {
+                PlanStatus::Closest
+            },
             frames: frames.iter().map(to_scene).collect(),
             seed: seed.iter().map(to_scene).collect(),
             curve: curve.iter().map(to_scene).collect(),
@@ -512,7 +391,7 @@ impl Planner {
             object: world.object,
             start: to_scene(&world.start),
             goal: to_scene(&goal),
-            goal_surface: to_scene(&goal_surface),
+            goal_surface: to_scene(&world.goal_surfaces[req.goal_index]),
             up: arr(&scene.up),
             metrics,
             energy_trace: refined.energy_trace.clone(),
@@ -522,21 +401,213 @@ impl Planner {
             notes,
             timing_ms: PlanTiming::default(),
             grid_dims: grid.dims,
-            cell_m: cell,
+            cell_m: grid.cell,
         };
-        let resample_ms = t.elapsed().as_secs_f64() * 1e3;
-        let mut plan = plan;
         plan.timing_ms = PlanTiming {
             world: world_ms,
             fields: fields_ms,
             seed: seed_ms,
             refine: refine_ms,
-            resample: resample_ms,
+            resample: t.elapsed().as_secs_f64() * 1e3,
             total: t_total.elapsed().as_secs_f64() * 1e3,
         };
-        self.field = Some(Arc::new(field));
-        Ok(PlanOutcome::Planned(Box::new(plan)))
+        let field = Arc::new(field);
+        self.field = Some(field.clone());
+        Ok(Ok(PlannedInWorld {
+            plan: Box::new(plan),
+            world,
+            field,
+        }))
     }
+
+    /// The cost field for `goal` under `weights`: the λ-scaled safety fields are kept
+    /// while the weights they depend on are unchanged, and the last field is
+    /// re-evaluated in place unless someone (the editor's view) still holds it.
+    fn cost_field(
+        &mut self,
+        world: &Arc<WorldState>,
+        weights: &Weights,
+        variant: Variant,
+        goal: Vec3,
+    ) -> CostField {
+        let safety = match &mut self.safety {
+            Some(s) if s.fits(weights, variant) => s,
+            slot => slot.insert(crate::world::fields::SafetyFields::new(
+                world, weights, variant,
+            )),
+        };
+        match self.field.take().and_then(|f| Arc::try_unwrap(f).ok()) {
+            Some(mut field) => {
+                field.update(world, safety, weights, variant, goal);
+                field
+            }
+            None => CostField::with_safety(world, safety, weights, variant, goal),
+        }
+    }
+}
+
+/// A plan with the world and the cost field it was made in.
+pub struct PlannedInWorld {
+    pub plan: Box<Plan>,
+    pub world: Arc<WorldState>,
+    pub field: Arc<CostField>,
+}
+
+/// The start voxel and the goal region of the search, each moved off obstacles within
+/// `repair_m` if needed (with a note naming what overlapped the object there).
+fn search_ends(
+    scene: &Scene,
+    world: &WorldState,
+    weights: &Weights,
+    goal: Vec3,
+    repair_m: f32,
+    notes: &mut Vec<String>,
+) -> Result<(usize, GoalRegion), NoPlan> {
+    let grid = &world.grid;
+    let cell = grid.cell;
+    let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
+    // Points overlapping the body are looked up only where the voxel is blocked (not on
+    // every re-plan); blocked only by the grid's one-voxel conservatism, the start moves
+    // silently, blocked by points, the note says which.
+    let start_cell = grid.cell_clamped(&world.start);
+    let start_blockers = if world.occupied[grid.index(start_cell[0], start_cell[1], start_cell[2])]
+    {
+        world.blockers_at(scene, &world.start)
+    } else {
+        Vec::new()
+    };
+    let Some(start_voxel) = nearest_free(world, &world.start, repair_cells) else {
+        return Err(NoPlan::StartInObstacle {
+            radius_m: repair_m,
+            blockers: Blocker::describe(&start_blockers),
+        });
+    };
+    if !start_blockers.is_empty() {
+        let c = grid.center_in_grid(grid.coords(start_voxel));
+        notes.push(format!(
+            "start moved {:.1} cm to the nearest free state: {} overlap the object at rest",
+            (c - world.start).norm() * 100.0,
+            Blocker::describe(&start_blockers)
+        ));
+    }
+    let goal_radius = weights.goal_radius.max(0.866 * cell);
+    if grid
+        .voxels_within(&goal, goal_radius)
+        .any(|i| !world.occupied[i])
+    {
+        let region = GoalRegion {
+            center: goal,
+            radius: goal_radius,
+        };
+        return Ok((start_voxel, region));
+    }
+    let blockers = world.blockers_at(scene, &goal);
+    let Some(v) = nearest_free(world, &goal, repair_cells) else {
+        return Err(NoPlan::GoalInObstacle {
+            radius_m: repair_m,
+            blockers: Blocker::describe(&blockers),
+        });
+    };
+    let c = grid.center_in_grid(grid.coords(v));
+    let moved = (c - goal).norm() * 100.0;
+    notes.push(if blockers.is_empty() {
+        format!("goal region moved {moved:.1} cm to the nearest free state")
+    } else {
+        format!(
+            "goal region moved {moved:.1} cm to the nearest free state: {} overlap the object there",
+            Blocker::describe(&blockers)
+        )
+    });
+    let region = GoalRegion {
+        center: c,
+        radius: 0.5 * cell,
+    };
+    Ok((start_voxel, region))
+}
+
+/// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
+/// paths on the benchmark sets); ε = 1: the optimal bidirectional search. A goal in a
+/// pocket the weighted search runs into the wrong way (the shelf scene: 159 k expansions
+/// against 21 k for the bidirectional search) is capped at 60 k expansions (3× the
+/// usual) and handed to the optimal search.
+fn seed_search(
+    astar: &mut AStar,
+    grid: &Grid,
+    field: &CostField,
+    start: usize,
+    region: GoalRegion,
+    epsilon: f32,
+) -> SearchResult {
+    if epsilon <= 1.0 {
+        return astar.search_bidirectional(grid, field, start, region);
+    }
+    astar.expansion_cap = 60_000;
+    let weighted = astar.search_weighted(grid, field, start, region, epsilon);
+    astar.expansion_cap = usize::MAX;
+    if !weighted.path.is_empty() {
+        return weighted;
+    }
+    let mut optimal = astar.search_bidirectional(grid, field, start, region);
+    optimal.expansions += weighted.expansions;
+    optimal
+}
+
+/// Continuous refinement of `seed` (Eq. 8), with more control points when the smoothed
+/// seed cuts a corner (up to 4×).
+fn refine_seed(
+    world: &WorldState,
+    field: &CostField,
+    weights: &Weights,
+    base: &RefineSettings,
+    seed: &[Vec3],
+    reached: bool,
+) -> (refine::Refined, RefineSettings) {
+    let (start_contact, end_contact) = refine::contact_zones(seed, reached, world.grid.cell);
+    let k0 = base.control_points.max(4);
+    let ladder: Vec<usize> = [k0, 2 * k0, 4 * k0]
+        .into_iter()
+        .take_while(|&k| k == k0 || k / 2 < seed.len())
+        .collect();
+    refine::refine_escalating(&ladder, |k| {
+        let initial = refine::resample_polyline(seed, k);
+        let problem = Problem {
+            world,
+            field,
+            lambda_dyn: weights.dynamics,
+            lambda_anchor: weights.anchor,
+            anchor: initial.clone(),
+            end_in_goal: reached,
+            start_contact_m: start_contact,
+            end_contact_m: end_contact,
+        };
+        let settings = RefineSettings {
+            control_points: k,
+            samples: base.samples.max(4 * k),
+            ..*base
+        };
+        (problem, initial, settings)
+    })
+}
+
+/// The seed polyline in the grid frame: the start, the searched voxel centres, and the
+/// goal when reached (repeated points dropped; at least two points).
+fn seed_polyline(world: &WorldState, found: &SearchResult, goal: Vec3) -> Vec<Vec3> {
+    let grid = &world.grid;
+    let mut seed: Vec<Vec3> = vec![world.start];
+    seed.extend(
+        found
+            .path
+            .iter()
+            .map(|&v| grid.center_in_grid(grid.coords(v))),
+    );
+    if found.reached {
+        seed.push(goal);
+    }
+    seed.dedup_by(|a, b| (*a - *b).norm() < 1e-6);
+    if seed.len() < 2 {
+        seed.push(world.start);
+    }
+    seed
 }
 
 /// The free voxel nearest to `p` (grid frame) within `radius` cells.

@@ -295,6 +295,48 @@ impl Problem<'_> {
     }
 }
 
+/// The contact zones of a seed polyline (grid frame), metres from each end: the first
+/// (and, when it reaches the goal, the last) step of the seed plus half a cell, where
+/// the body may touch its support; one cell when the seed has no intermediate point.
+pub fn contact_zones(seed: &[Vec3], reached: bool, cell: f32) -> (f32, f32) {
+    let n = seed.len();
+    let start = if n > 2 {
+        (seed[1] - seed[0]).norm() + 0.5 * cell
+    } else {
+        cell
+    };
+    let end = if reached && n > 2 {
+        (seed[n - 1] - seed[n - 2]).norm() + 0.5 * cell
+    } else {
+        cell
+    };
+    (start, end)
+}
+
+/// Refines with each control-point count of `ladder` in turn until the smoothed seed
+/// stays clear of obstacles (`skipped` is `None`), and returns that try, or the last one.
+/// `setup(k)` gives the problem, the initial control points and the settings for `k`
+/// control points. The planner and the video editor escalate the same way.
+pub fn refine_escalating<'a>(
+    ladder: &[usize],
+    mut setup: impl FnMut(usize) -> (Problem<'a>, Vec<Vec3>, RefineSettings),
+) -> (Refined, RefineSettings) {
+    let mut last = None;
+    for &k in ladder {
+        let (problem, initial, settings) = setup(k);
+        let r = refine(&problem, initial, &settings);
+        let done = r.skipped.is_none();
+        last = Some((r, settings));
+        if done {
+            break;
+        }
+    }
+    last.unwrap_or_else(|| {
+        let (problem, initial, settings) = setup(4);
+        (refine(&problem, initial, &settings), settings)
+    })
+}
+
 /// Refines `initial` control points (grid frame; `initial[0]` is the fixed start).
 pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettings) -> Refined {
     let k = initial.len();

@@ -7,9 +7,10 @@ use serde::Serialize;
 use super::spatracker::Tracks;
 use crate::math::{Vec3, vec3};
 use crate::plan::metrics;
+use crate::plan::planner::PlannedInWorld;
 use crate::plan::refine::{self, Problem, RefineSettings, cumulative_lengths, resample_polyline};
 use crate::plan::time_law::resample_in_time;
-use crate::plan::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
+use crate::plan::{Plan, PlanRequest, Planner, Variant};
 use crate::scene::annotation::Annotation;
 use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
 
@@ -293,35 +294,21 @@ pub fn edit_tracks(
         variant: Variant::Full,
         ..PlanRequest::new(ann.clone())
     };
-    let plan = match planner
-        .plan(&scene, &req)
+    let PlannedInWorld { plan, world, field } = match planner
+        .plan_in_world(&scene, &req)
         .map_err(|e| EditError::Plan(e.to_string()))?
     {
-        PlanOutcome::Planned(p) => *p,
-        PlanOutcome::NoPlan(why) => return Err(EditError::Plan(why.to_string())),
+        Ok(planned) => planned,
+        Err(why) => return Err(EditError::Plan(why.to_string())),
     };
-    let world = planner
-        .world()
-        .cloned()
-        .ok_or_else(|| EditError::Plan("no world".into()))?;
-    let field = planner
-        .field()
-        .cloned()
-        .ok_or_else(|| EditError::Plan("no cost field".into()))?;
+    let plan = *plan;
     let g = &world.grid;
     let weights = plan.weights;
 
     // Hybrid seed: halfway between the autonomous curve and the source track, where
     // feasible; the refinement is anchored to the source track.
-    // Contact zones as in the planner: from each end to its first free voxel.
     let seed: Vec<Vec3> = plan.seed.iter().map(|p| g.to_grid(&vec3(*p))).collect();
-    let contact = |a: usize, b: usize| -> f32 {
-        if seed.len() > 2 {
-            (seed[a] - seed[b]).norm() + 0.5 * g.cell
-        } else {
-            g.cell
-        }
-    };
+    let (start_contact, end_contact) = refine::contact_zones(&seed, true, g.cell);
     let auto_pts: Vec<Vec3> = plan.curve.iter().map(|p| g.to_grid(&vec3(*p))).collect();
     // The source slides in contact with its support (and jitters into it); the anchor
     // targets are lifted just out of occupied C-space so the refinement can reach them.
@@ -338,9 +325,8 @@ pub fn edit_tracks(
         })
         .collect();
     src_pts[0] = world.start;
-    let mut result = None;
-    // As in the planner: more control points when the smoothed seed cuts a corner.
-    for k in [12usize, 24, 48] {
+    // More control points when the smoothed seed cuts a corner, as the planner does.
+    let (refined, _) = refine::refine_escalating(&[12, 24, 48], |k| {
         let a = resample_polyline(&auto_pts, k);
         let s = resample_polyline(&src_pts, k);
         let problem = Problem {
@@ -350,8 +336,8 @@ pub fn edit_tracks(
             lambda_anchor: options.anchor,
             anchor: s.clone(),
             end_in_goal: true,
-            start_contact_m: contact(0, 1),
-            end_contact_m: contact(seed.len() - 1, seed.len().saturating_sub(2)),
+            start_contact_m: start_contact,
+            end_contact_m: end_contact,
         };
         let settings = RefineSettings {
             control_points: k,
@@ -365,12 +351,9 @@ pub fn edit_tracks(
         } else {
             a
         };
-        let refined = refine::refine(&problem, init, &settings);
-        if refined.skipped.is_none() {
-            result = Some(refined);
-            break;
-        }
-    }
+        (problem, init, settings)
+    });
+    let result = refined.skipped.is_none().then_some(refined);
     let curve: Vec<Vec3> = match &result {
         Some(r) => refine::evaluate(&r.control, &refine::sampling(r.control.len(), 200))
             .iter()

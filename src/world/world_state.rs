@@ -289,68 +289,12 @@ impl WorldState {
         };
         let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t_roles = Instant::now();
-        let filtered = filter_object_with(
-            geometry,
-            &scene.points,
-            &scene.label_map,
-            scene.width,
-            scene.height,
-            Some(object),
-            filters,
-        );
-        let (mut roles, mut risks) = resolve_pixel_roles(scene, annotation);
-        if filters.hazard_grow_px > 0 {
-            let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
-            grow_hazards(
-                &mut roles,
-                &mut risks,
-                &scene.points,
-                &kept,
-                scene.width,
-                scene.height,
-                filters.hazard_grow_px,
-                filters.depth_tol,
-            );
-        }
+        let (filtered, roles, risks) = filter_and_roles(scene, annotation, geometry, object);
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
 
-        // Object points and centroid: the body is what the filters kept of the object.
-        let points = &filtered.points;
-        let obj_pts: Vec<Vec3> = body_pixels(scene, &filtered, object)
-            .iter()
-            .map(|&i| rot * vec3(points[i]))
-            .collect();
-        if obj_pts.is_empty() {
-            return Err(WorldError::EmptyObject(object));
-        }
-        let start = obj_pts.iter().sum::<Vec3>() / obj_pts.len() as f32;
-        let mut body_min = Vec3::repeat(f32::INFINITY);
-        let mut body_max = Vec3::repeat(f32::NEG_INFINITY);
-        for p in &obj_pts {
-            body_min = body_min.inf(&(p - start));
-            body_max = body_max.sup(&(p - start));
-        }
-        let body_points: Vec<Vec3> = obj_pts.iter().map(|p| p - start).collect();
-
-        // Goals: the object resting on the goal surface point.
-        let mut goals = Vec::new();
-        let mut goal_surfaces = Vec::new();
-        for (i, g) in annotation.goals.iter().enumerate() {
-            // A clicked pixel reads the smoothed map where the filters kept it.
-            let smoothed = match (g.point, g.pixel) {
-                (None, Some([u, v]))
-                    if (u as usize) < scene.width && (v as usize) < scene.height =>
-                {
-                    let p = v as usize * scene.width + u as usize;
-                    filtered.kept(p).then(|| vec3(points[p]))
-                }
-                _ => None,
-            };
-            let s = rot * smoothed.map_or_else(|| goal_surface_point(scene, g, i), Ok)?;
-            goal_surfaces.push(s);
-            goals.push(Vec3::new(s.x, s.y, s.z - body_min.z));
-        }
-
+        let body = ObjectBody::of(scene, &filtered, object, rot)?;
+        let (start, body_min, body_max) = (body.start, body.min, body.max);
+        let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
         let grid = workspace_grid(start, &goals, body_min, body_max, config, rot);
         let t_voxels = Instant::now();
         let voxels = voxelize(scene, &filtered, &roles, &risks, object, &grid, config);
@@ -420,7 +364,7 @@ impl WorldState {
             goal_surfaces,
             body_min,
             body_max,
-            body_points,
+            body_points: body.points,
             occupied,
             d_obs,
             d_haz,
@@ -583,6 +527,110 @@ impl PointBuckets {
             })
         })
     }
+}
+
+/// The object's filters, then every pixel's role and risk (hazard masks grown by
+/// `hazard_grow_px` onto kept neighbours at the same depth).
+fn filter_and_roles(
+    scene: &Scene,
+    annotation: &Annotation,
+    geometry: &GeometryFilter,
+    object: u16,
+) -> (FilteredPoints, Vec<Role>, Vec<f32>) {
+    let filters = &annotation.filters;
+    let filtered = filter_object_with(
+        geometry,
+        &scene.points,
+        &scene.label_map,
+        scene.width,
+        scene.height,
+        Some(object),
+        filters,
+    );
+    let (mut roles, mut risks) = resolve_pixel_roles(scene, annotation);
+    if filters.hazard_grow_px > 0 {
+        let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
+        grow_hazards(
+            &mut roles,
+            &mut risks,
+            &scene.points,
+            &kept,
+            scene.width,
+            scene.height,
+            filters.hazard_grow_px,
+            filters.depth_tol,
+        );
+    }
+    (filtered, roles, risks)
+}
+
+/// The moved object as the world sees it (grid frame): what the filters kept of it.
+struct ObjectBody {
+    /// Centroid: the start state.
+    start: Vec3,
+    /// Box of the points around the centroid.
+    min: Vec3,
+    max: Vec3,
+    /// The points relative to the centroid.
+    points: Vec<Vec3>,
+}
+
+impl ObjectBody {
+    fn of(
+        scene: &Scene,
+        filtered: &FilteredPoints,
+        object: u16,
+        grid_from_scene: crate::math::Mat3,
+    ) -> Result<Self, WorldError> {
+        let pts: Vec<Vec3> = body_pixels(scene, filtered, object)
+            .iter()
+            .map(|&i| grid_from_scene * vec3(filtered.points[i]))
+            .collect();
+        if pts.is_empty() {
+            return Err(WorldError::EmptyObject(object));
+        }
+        let start = pts.iter().sum::<Vec3>() / pts.len() as f32;
+        let points: Vec<Vec3> = pts.iter().map(|p| p - start).collect();
+        let mut min = Vec3::repeat(f32::INFINITY);
+        let mut max = Vec3::repeat(f32::NEG_INFINITY);
+        for p in &points {
+            min = min.inf(p);
+            max = max.sup(p);
+        }
+        Ok(Self {
+            start,
+            min,
+            max,
+            points,
+        })
+    }
+}
+
+/// Goal states (the object resting on each goal surface point: the centroid `-body_min_z`
+/// above it) and the surface points, grid frame.
+fn goal_states(
+    scene: &Scene,
+    annotation: &Annotation,
+    filtered: &FilteredPoints,
+    grid_from_scene: crate::math::Mat3,
+    body_min_z: f32,
+) -> Result<(Vec<Vec3>, Vec<Vec3>), WorldError> {
+    let mut goals = Vec::new();
+    let mut surfaces = Vec::new();
+    for (i, g) in annotation.goals.iter().enumerate() {
+        // A clicked pixel reads the smoothed map where the filters kept it.
+        let smoothed = match (g.point, g.pixel) {
+            (None, Some([u, v])) if (u as usize) < scene.width && (v as usize) < scene.height => {
+                let p = v as usize * scene.width + u as usize;
+                filtered.kept(p).then(|| vec3(filtered.points[p]))
+            }
+            _ => None,
+        };
+        let s = grid_from_scene * smoothed.map_or_else(|| goal_surface_point(scene, g, i), Ok)?;
+        surfaces.push(s);
+        goals.push(Vec3::new(s.x, s.y, s.z - body_min_z));
+    }
+    Ok((goals, surfaces))
 }
 
 /// The grid around start and goals (grid frame): a horizontal margin (more for long
