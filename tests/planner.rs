@@ -172,17 +172,29 @@ fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: Goa
     assert!(forward.expansions <= dijkstra.expansions);
     // Weighted A* (the planner's default seed search): within ε of the optimum.
     if dijkstra.reached {
-        for eps in [1.5f32, 2.0, 3.0] {
-            let w = a.search_weighted(grid, field, 0, region, eps);
-            assert!(w.reached);
-            assert!(w.path.iter().all(|&v| !occupied[v]));
-            assert!(
-                w.cost >= dijkstra.cost * (1.0 - 1e-4)
-                    && w.cost <= eps * dijkstra.cost * (1.0 + 1e-4),
-                "ε {eps}: {} vs optimal {}",
-                w.cost,
-                dijkstra.cost
-            );
+        for eps in [1.0f32, 1.5, 2.0, 3.0] {
+            let forward = a.search_weighted(grid, field, 0, region, eps);
+            // Backwards from the goal region (the planner's second try): the same bound,
+            // a path from the start into the region.
+            let reverse = a.search_weighted_reverse(grid, field, 0, region, eps);
+            for (dir, w) in [("forward", forward), ("reverse", reverse)] {
+                assert!(w.reached, "{dir}");
+                assert_eq!(w.path[0], 0, "{dir}");
+                assert!(w.path.iter().all(|&v| !occupied[v]));
+                for s in w.path.windows(2) {
+                    let (p, q) = (grid.coords(s[0]), grid.coords(s[1]));
+                    assert!((0..3).all(|k| p[k].abs_diff(q[k]) <= 1) && p != q);
+                }
+                let end = grid.center_in_grid(grid.coords(*w.path.last().expect("path")));
+                assert!((end - region.center).norm() <= region.radius, "{dir}");
+                assert!(
+                    w.cost >= dijkstra.cost * (1.0 - 1e-4)
+                        && w.cost <= eps * dijkstra.cost * (1.0 + 1e-4),
+                    "{dir} ε {eps}: {} vs optimal {}",
+                    w.cost,
+                    dijkstra.cost
+                );
+            }
         }
     }
 }

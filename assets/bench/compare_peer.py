@@ -47,9 +47,16 @@ with tempfile.TemporaryDirectory() as tmp:
         fmt = lambda v: ",".join(f"{x:.6f}" for x in v)
         peer = []
         for _ in range(a.runs):
-            out = run([sys.executable, a.peer, scene, "--object", obj, "--hazard", hazards[0]["name"],
-                       "--goal", fmt(plan["goal"]), "--up", fmt(plan["up"]), "--n", str(a.n)])
-            peer.append(json.loads(out.strip().splitlines()[-1]))
+            cmd = [sys.executable, a.peer, scene, "--object", obj, "--hazard", hazards[0]["name"],
+                   "--goal=" + fmt(plan["goal"]), "--up=" + fmt(plan["up"]), "--n", str(a.n)]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                # The peer's half-height body model can block goals the project reaches.
+                print(f"{scene}: the peer failed, skipped: {r.stderr.strip().splitlines()[-1]}", file=sys.stderr)
+                break
+            peer.append(json.loads(r.stdout.strip().splitlines()[-1]))
+        if len(peer) < a.runs:
+            continue
         med = lambda k: statistics.median(p["ms"][k] for p in peer)
         o = ours[os.path.normpath(scene)]
         peer_voxels = peer[0]["dims"][0] * peer[0]["dims"][1] * peer[0]["dims"][2]

@@ -459,6 +459,7 @@ fn write_autosave(edit: &mut Edit) {
     }
 }
 
+/// Applies one command: view commands, session commands, or an undoable annotation edit.
 fn apply_one(
     cmd: EditorCommand,
     session: &mut Session,
@@ -466,8 +467,54 @@ fn apply_one(
     view: &mut ViewSettings,
     plan: &mut PlanState,
 ) {
+    use EditorCommand as C;
+    match cmd {
+        C::SetTool(_)
+        | C::SetColorMode(_)
+        | C::SetLandscape(_)
+        | C::SetFrame(_)
+        | C::TogglePlay
+        | C::PinPlan
+        | C::ClearPinned => apply_view(cmd, view, plan),
+        C::OpenScene(_)
+        | C::NextScene
+        | C::PreviousScene
+        | C::SetVariant(_)
+        | C::SetGoalIndex(_)
+        | C::Undo
+        | C::Redo
+        | C::LoadAnnotation(_) => apply_session(cmd, session, edit, view, plan),
+        // Written by `apply_file_command`.
+        C::Save
+        | C::SaveAndQuit
+        | C::QuitWithoutSaving
+        | C::Autosave
+        | C::SaveAs(_)
+        | C::ResolveRecovery(_)
+        | C::ResolveConflict(_) => {}
+        _ => {
+            if let Some((what, next)) = annotation_edit(cmd, edit, view) {
+                let mut current = edit.annotation.clone();
+                if edit.history.apply(what, &mut current, next) {
+                    edit.annotation = current;
+                    edit.dirty = true;
+                    edit.revision += 1;
+                    edit.message = what.to_string();
+                }
+            }
+        }
+    }
+}
+
+/// The undoable edits: the next annotation and what the edit is called in the history;
+/// `None` when there is nothing to change (the message says why, if anything is wrong).
+fn annotation_edit(
+    cmd: EditorCommand,
+    edit: &mut Edit,
+    view: &ViewSettings,
+) -> Option<(&'static str, Annotation)> {
     let mut next = edit.annotation.clone();
-    let what: &str = match cmd {
+    let what = match cmd {
         EditorCommand::SelectObject(id) => {
             next.object = Some(id);
             "select object"
@@ -475,11 +522,9 @@ fn apply_one(
         EditorCommand::SetGoal { goal, add } => {
             if !add {
                 next.goals.clear();
-            }
-            next.goals.push(goal);
-            if !add {
                 edit.goal_index = 0;
             }
+            next.goals.push(goal);
             "set goal"
         }
         EditorCommand::ClearGoals => {
@@ -494,7 +539,7 @@ fn apply_one(
             erase,
         } => {
             if pixels.is_empty() {
-                return;
+                return None;
             }
             next.hazard_strokes.push(HazardStroke {
                 role,
@@ -507,27 +552,17 @@ fn apply_one(
         EditorCommand::SetWeight { name, value } => {
             if let Err(e) = next.weights.set(&name, value) {
                 edit.message = e.to_string();
-                return;
+                return None;
             }
             "change weight"
         }
         EditorCommand::SetFilters(f) => {
             if let Err(e) = f.validate() {
                 edit.message = e;
-                return;
+                return None;
             }
             next.filters = f;
             "change point filters"
-        }
-        EditorCommand::SetVariant(v) => {
-            edit.variant = v;
-            edit.revision += 1;
-            return;
-        }
-        EditorCommand::SetGoalIndex(i) => {
-            edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
-            edit.revision += 1;
-            return;
         }
         EditorCommand::SetInstruction(text) => {
             next.instruction = text;
@@ -551,6 +586,49 @@ fn apply_one(
             edit.message = why;
             "load annotation"
         }
+        EditorCommand::MakeCurrent(i) => {
+            let pinned = view.pinned.get(i)?;
+            edit.variant = pinned.plan.variant;
+            edit.goal_index = pinned.plan.goal_index;
+            next.weights = pinned.plan.weights;
+            "use pinned plan's weights"
+        }
+        _ => return None,
+    };
+    Some((what, next))
+}
+
+/// Scene switching, the planned variant and goal, undo/redo and loading an annotation.
+fn apply_session(
+    cmd: EditorCommand,
+    session: &mut Session,
+    edit: &mut Edit,
+    view: &mut ViewSettings,
+    plan: &mut PlanState,
+) {
+    let n = session.paths.len();
+    match cmd {
+        EditorCommand::OpenScene(i) => {
+            open_scene(session, edit, plan, i);
+            view.pinned.clear();
+        }
+        EditorCommand::NextScene | EditorCommand::PreviousScene if n > 1 => {
+            let step = if matches!(cmd, EditorCommand::NextScene) {
+                1
+            } else {
+                n - 1
+            };
+            let i = (session.current + step) % n;
+            apply_session(EditorCommand::OpenScene(i), session, edit, view, plan);
+        }
+        EditorCommand::SetVariant(v) => {
+            edit.variant = v;
+            edit.revision += 1;
+        }
+        EditorCommand::SetGoalIndex(i) => {
+            edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
+            edit.revision += 1;
+        }
         EditorCommand::Undo | EditorCommand::Redo => {
             let undo = matches!(cmd, EditorCommand::Undo);
             let mut a = edit.annotation.clone();
@@ -571,73 +649,32 @@ fn apply_one(
                 edit.dirty = true;
                 edit.revision += 1;
             }
-            return;
         }
-        EditorCommand::Save
-        | EditorCommand::SaveAndQuit
-        | EditorCommand::QuitWithoutSaving
-        | EditorCommand::Autosave
-        | EditorCommand::SaveAs(_)
-        | EditorCommand::ResolveRecovery(_)
-        | EditorCommand::ResolveConflict(_) => return,
-        EditorCommand::LoadAnnotation(path) => {
-            match Annotation::load(&path) {
-                Ok(a) => apply_one(
-                    EditorCommand::ReplaceAnnotation(
-                        Box::new(a),
-                        format!("loaded {}", path.display()),
-                    ),
-                    session,
-                    edit,
-                    view,
-                    plan,
-                ),
-                Err(e) => edit.message = e.to_string(),
+        EditorCommand::LoadAnnotation(path) => match Annotation::load(&path) {
+            Ok(a) => {
+                let why = format!("loaded {}", path.display());
+                let replace = EditorCommand::ReplaceAnnotation(Box::new(a), why);
+                apply_one(replace, session, edit, view, plan);
             }
-            return;
-        }
-        EditorCommand::OpenScene(i) => {
-            open_scene(session, edit, plan, i);
-            view.pinned.clear();
-            return;
-        }
-        EditorCommand::NextScene => {
-            let n = session.paths.len();
-            if n > 1 {
-                let i = (session.current + 1) % n;
-                apply_one(EditorCommand::OpenScene(i), session, edit, view, plan);
-            }
-            return;
-        }
-        EditorCommand::PreviousScene => {
-            let n = session.paths.len();
-            if n > 1 {
-                let i = (session.current + n - 1) % n;
-                apply_one(EditorCommand::OpenScene(i), session, edit, view, plan);
-            }
-            return;
-        }
-        EditorCommand::SetTool(t) => {
-            view.tool = t;
-            return;
-        }
-        EditorCommand::SetColorMode(m) => {
-            view.color_mode = m;
-            return;
-        }
-        EditorCommand::SetLandscape(m) => {
-            view.landscape = m;
-            return;
-        }
+            Err(e) => edit.message = e.to_string(),
+        },
+        _ => {}
+    }
+}
+
+/// Tool, colour mode, landscape, playback and pinned plans: never part of the annotation.
+fn apply_view(cmd: EditorCommand, view: &mut ViewSettings, plan: &PlanState) {
+    match cmd {
+        EditorCommand::SetTool(t) => view.tool = t,
+        EditorCommand::SetColorMode(m) => view.color_mode = m,
+        EditorCommand::SetLandscape(m) => view.landscape = m,
         EditorCommand::SetFrame(f) => {
             view.frame = f;
             view.playing = false;
-            return;
         }
         EditorCommand::TogglePlay => {
             view.playing = !view.playing;
             view.play_time = 0.0;
-            return;
         }
         EditorCommand::PinPlan => {
             if let Some(p) = &plan.plan {
@@ -650,28 +687,9 @@ fn apply_one(
                     visible: true,
                 });
             }
-            return;
         }
-        EditorCommand::MakeCurrent(i) => {
-            let Some(pinned) = view.pinned.get(i).cloned() else {
-                return;
-            };
-            edit.variant = pinned.plan.variant;
-            edit.goal_index = pinned.plan.goal_index;
-            next.weights = pinned.plan.weights;
-            "use pinned plan's weights"
-        }
-        EditorCommand::ClearPinned => {
-            view.pinned.clear();
-            return;
-        }
-    };
-    let mut current = edit.annotation.clone();
-    if edit.history.apply(what, &mut current, next) {
-        edit.annotation = current;
-        edit.dirty = true;
-        edit.revision += 1;
-        edit.message = what.to_string();
+        EditorCommand::ClearPinned => view.pinned.clear(),
+        _ => {}
     }
 }
 

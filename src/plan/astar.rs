@@ -588,6 +588,82 @@ impl AStar {
         }
     }
 
+    /// Weighted A* run backwards: from every free voxel of the goal region to `start`,
+    /// with the heuristic toward the start (consistent, c_ij is symmetric), so the same
+    /// ε bound holds. A goal in a pocket (under a shelf board, inside a box) is hard to
+    /// find from outside and easy to leave: the forward search floods the space in front
+    /// of the pocket, the backward one walks out of it. The path runs from `start` to a
+    /// goal voxel like the forward search's; empty when `expansion_cap` stops it or the
+    /// start is not reached.
+    pub fn search_weighted_reverse(
+        &mut self,
+        grid: &Grid,
+        field: &CostField,
+        start: usize,
+        goal: GoalRegion,
+        epsilon: f32,
+    ) -> SearchResult {
+        let (open, closed) = self.begin(grid.len());
+        let graph = Graph::new(grid, field);
+        let start_q = grid.center_in_grid(grid.coords(start));
+        let heuristic = Heuristic::toward_start(grid, field, start_q, epsilon.max(0.0));
+        let (nodes, heap, moves) = (&mut self.backward, &mut self.heaps[1], &self.moves);
+        for v in grid.voxels_within(&goal.center, goal.radius) {
+            if field.cells[v][BLOCKED].is_nan() {
+                continue;
+            }
+            nodes[v] = Node::new(0.0, open, NO_PARENT);
+            let c = grid.coords(v);
+            heap.push(heuristic.at(grid.center_in_grid(c), c[2]), v);
+        }
+        let mut expansions = 0usize;
+        let unreached = |expansions| SearchResult {
+            path: Vec::new(),
+            cost: f32::INFINITY,
+            expansions,
+            reached: false,
+        };
+        while let Some((_, node)) = heap.pop() {
+            if nodes[node].stamp() == closed {
+                continue;
+            }
+            nodes[node].set_stamp(closed);
+            expansions += 1;
+            if expansions > self.expansion_cap {
+                return unreached(expansions);
+            }
+            if node == start {
+                return SearchResult {
+                    path: chain(&graph, nodes, start),
+                    cost: nodes[start].g,
+                    expansions,
+                    reached: true,
+                };
+            }
+            let c = grid.coords(node);
+            let qc = grid.center_in_grid(c);
+            let g_node = nodes[node].g;
+            let cost = graph.move_costs(moves, node, c, qc);
+            let h = heuristic.around(moves, grid.cell, c, qc);
+            for l in (0..SLOTS).filter(|&l| l != CENTRE) {
+                if cost[l].is_nan() {
+                    continue;
+                }
+                let next = graph.neighbour(node, l);
+                let state = nodes[next];
+                if state.stamp() == closed {
+                    continue;
+                }
+                let g_next = g_node + cost[l];
+                if state.stamp() != open || g_next < state.g {
+                    nodes[next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
+                    heap.push(g_next + h[l], next);
+                }
+            }
+        }
+        unreached(expansions)
+    }
+
     /// The same optimal search from both ends at once (NBA*, Pijls & Post 2009): a
     /// forward search from `start` and a backward one from every free goal voxel, with
     /// the heuristics above (consistent both ways; c_ij is symmetric). A node is

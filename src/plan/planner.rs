@@ -527,9 +527,10 @@ fn search_ends(
 
 /// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
 /// paths on the benchmark sets); ε = 1: the optimal bidirectional search. A goal in a
-/// pocket the weighted search runs into the wrong way (the shelf scene: 159 k expansions
-/// against 21 k for the bidirectional search) is capped at 60 k expansions (3× the
-/// usual) and handed to the optimal search.
+/// pocket the forward search runs into the wrong way (the shelf scene: 159 k expansions
+/// against 21 k for the bidirectional search) stops it at 60 k expansions (3× the usual);
+/// the same weighted search then runs backwards from the goal (out of the pocket), and
+/// only if that stops too the optimal search decides.
 fn seed_search(
     astar: &mut AStar,
     grid: &Grid,
@@ -542,13 +543,21 @@ fn seed_search(
         return astar.search_bidirectional(grid, field, start, region);
     }
     astar.expansion_cap = 60_000;
-    let weighted = astar.search_weighted(grid, field, start, region, epsilon);
+    let forward = astar.search_weighted(grid, field, start, region, epsilon);
+    if !forward.path.is_empty() {
+        astar.expansion_cap = usize::MAX;
+        return forward;
+    }
+    let reverse = astar.search_weighted_reverse(grid, field, start, region, epsilon);
     astar.expansion_cap = usize::MAX;
-    if !weighted.path.is_empty() {
-        return weighted;
+    if !reverse.path.is_empty() {
+        return SearchResult {
+            expansions: reverse.expansions + forward.expansions,
+            ..reverse
+        };
     }
     let mut optimal = astar.search_bidirectional(grid, field, start, region);
-    optimal.expansions += weighted.expansions;
+    optimal.expansions += forward.expansions + reverse.expansions;
     optimal
 }
 
