@@ -1,8 +1,9 @@
 //! The editor: Bevy + egui plugins over the planner core (no planning maths here).
 //!
-//! [`EditorPlugin`] holds everything the editor does and runs the same with a window
-//! ([`run_editor`]) or without one ([`headless::run_headless`], rendering offscreen into an
-//! image). Systems are ordered Input → Commands → Plan → Visualise → Ui.
+//! [`EditorPlugin`] gathers one plugin per feature and runs the same with a window
+//! ([`run_editor`], which adds the window's dialogs) or without one
+//! ([`headless::run_headless`], rendering offscreen into an image). Systems are ordered
+//! Input → Commands → Plan → Visualise → Ui.
 
 pub mod benchmark;
 pub mod camera;
@@ -77,7 +78,11 @@ pub enum RenderSurface {
     Image(Handle<Image>, UVec2),
 }
 
-/// The whole editor as one plugin (window-independent).
+/// The whole editor, window-independent: one plugin per feature ([`SessionPlugin`]:
+/// the annotation and its commands; [`PlanningPlugin`]: live planning, sweeps and VLM
+/// roles; [`ViewportPlugin`]: camera, point cloud, landscape and overlays;
+/// [`PanelsPlugin`]: the egui panels, shortcuts and exports). The window adds
+/// [`WindowDialogsPlugin`] (quit and file questions).
 pub struct EditorPlugin {
     pub scenes: Vec<PathBuf>,
     /// Autosave unsaved edits and recover them on open (off for headless runs, which
@@ -88,6 +93,39 @@ pub struct EditorPlugin {
 }
 
 impl Plugin for EditorPlugin {
+    fn build(&self, app: &mut App) {
+        app.configure_sets(
+            Update,
+            (
+                EditorSystems::Input,
+                EditorSystems::Commands,
+                EditorSystems::Plan,
+                EditorSystems::Visualise,
+            )
+                .chain(),
+        )
+        .add_plugins((
+            SessionPlugin {
+                scenes: self.scenes.clone(),
+                autosave: self.autosave,
+                tracks: self.tracks.clone(),
+            },
+            PlanningPlugin,
+            ViewportPlugin,
+            PanelsPlugin,
+        ));
+    }
+}
+
+/// The open scene, the annotation being edited and every command queue, applied in
+/// [`EditorSystems::Commands`]; autosave.
+pub struct SessionPlugin {
+    pub scenes: Vec<PathBuf>,
+    pub autosave: bool,
+    pub tracks: Option<tracks_view::TracksOverlay>,
+}
+
+impl Plugin for SessionPlugin {
     fn build(&self, app: &mut App) {
         let mut session = Session {
             paths: self.scenes.clone(),
@@ -114,34 +152,61 @@ impl Plugin for EditorPlugin {
             }
             None => open_scene(&mut session, &mut edit, &mut plan, 0),
         }
-        cloud::register_material(app);
         app.insert_resource(session)
             .insert_resource(edit)
             .insert_resource(plan)
             .init_resource::<ViewSettings>()
             .init_resource::<UiLayout>()
-            .init_resource::<tools::Hover>()
-            .init_resource::<planning::PlanTask>()
-            .init_resource::<landscape::LandscapeLegend>()
-            .init_resource::<sweep::Sweep>()
-            .init_resource::<vlm_roles::VlmRoles>()
-            .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<EditorCommand>()
             .add_message::<commands::ViewCommand>()
             .add_message::<commands::TaskCommand>()
-            .add_message::<CameraCommand>()
-            .add_message::<ExportRequest>()
-            .init_gizmo_group::<overlay::PathGizmos>()
-            .configure_sets(
+            .add_systems(
                 Update,
                 (
-                    EditorSystems::Input,
-                    EditorSystems::Commands,
-                    EditorSystems::Plan,
-                    EditorSystems::Visualise,
+                    commands::apply_commands,
+                    commands::apply_view_commands,
+                    commands::apply_task_commands,
+                    commands::autosave,
                 )
-                    .chain(),
-            )
+                    .chain()
+                    .in_set(EditorSystems::Commands),
+            );
+    }
+}
+
+/// Live re-planning on the task pool, weight sweeps and VLM role requests.
+pub struct PlanningPlugin;
+
+impl Plugin for PlanningPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<planning::PlanTask>()
+            .init_resource::<sweep::Sweep>()
+            .init_resource::<vlm_roles::VlmRoles>()
+            .add_systems(
+                Update,
+                (
+                    planning::drive_planning,
+                    sweep::drive_sweep,
+                    vlm_roles::finish_vlm_request,
+                )
+                    .in_set(EditorSystems::Plan),
+            );
+    }
+}
+
+/// The 3D view: camera and its commands, the point cloud and the object ghost, the cost
+/// landscape, path overlays, video tracks, picking tools and the viewport beside the
+/// panels.
+pub struct ViewportPlugin;
+
+impl Plugin for ViewportPlugin {
+    fn build(&self, app: &mut App) {
+        cloud::register_material(app);
+        app.init_resource::<tools::Hover>()
+            .init_resource::<landscape::LandscapeLegend>()
+            .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
+            .add_message::<CameraCommand>()
+            .init_gizmo_group::<overlay::PathGizmos>()
             .add_systems(Startup, (overlay::configure_gizmos, spawn_camera))
             .add_systems(
                 Update,
@@ -150,25 +215,11 @@ impl Plugin for EditorPlugin {
                         (camera::orbit_input, tools::tool_input)
                             .run_if(not(egui_wants_any_pointer_input)),
                         tools::update_hover,
-                        input::keyboard_shortcuts.run_if(not(egui_wants_any_keyboard_input)),
                     )
                         .in_set(EditorSystems::Input),
-                    (
-                        commands::apply_commands,
-                        commands::apply_view_commands,
-                        commands::apply_task_commands,
-                        camera::apply_camera_commands,
-                        handle_exports,
-                        commands::autosave,
-                    )
-                        .chain()
+                    camera::apply_camera_commands
+                        .after(commands::apply_commands)
                         .in_set(EditorSystems::Commands),
-                    (
-                        planning::drive_planning,
-                        sweep::drive_sweep,
-                        vlm_roles::finish_vlm_request,
-                    )
-                        .in_set(EditorSystems::Plan),
                     (
                         camera::fit_camera_to_scene,
                         camera::sync_camera_transform,
@@ -184,8 +235,39 @@ impl Plugin for EditorPlugin {
                         .chain()
                         .in_set(EditorSystems::Visualise),
                 ),
+            );
+    }
+}
+
+/// The egui panels, keyboard shortcuts and the exports they ask for.
+pub struct PanelsPlugin;
+
+impl Plugin for PanelsPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_message::<ExportRequest>()
+            .add_systems(
+                Update,
+                (
+                    input::keyboard_shortcuts
+                        .run_if(not(egui_wants_any_keyboard_input))
+                        .in_set(EditorSystems::Input),
+                    handle_exports
+                        .after(camera::apply_camera_commands)
+                        .before(commands::autosave)
+                        .in_set(EditorSystems::Commands),
+                ),
             )
-            .add_systems(EguiPrimaryContextPass, (ui::editor_ui, file_dialogs));
+            .add_systems(EguiPrimaryContextPass, ui::editor_ui);
+    }
+}
+
+/// The questions only a window asks: quitting with unsaved edits, an autosave found on
+/// open, a file changed on disk under a save (headless scripts fail instead).
+pub struct WindowDialogsPlugin;
+
+impl Plugin for WindowDialogsPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_systems(EguiPrimaryContextPass, file_dialogs);
     }
 }
 
@@ -533,10 +615,13 @@ pub fn run_editor(scenes: Vec<PathBuf>, tracks: Option<tracks_view::TracksOverla
             ..default()
         })
         .insert_resource(RenderSurface::Window)
-        .add_plugins(EditorPlugin {
-            scenes,
-            autosave: true,
-            tracks,
-        })
+        .add_plugins((
+            EditorPlugin {
+                scenes,
+                autosave: true,
+                tracks,
+            },
+            WindowDialogsPlugin,
+        ))
         .run()
 }
