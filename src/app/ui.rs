@@ -755,7 +755,7 @@ fn energy_plot_ui(ui: &mut egui::Ui, trace: &[f32]) {
     );
 }
 
-/// Legend over the 3D view: role colours, or a colour bar for risk/cost/landscape.
+/// The colour-mode legend and the landscape's colour bar, top right of the 3D view.
 fn legends_ui(
     ctx: &egui::Context,
     view_rect: egui::Rect,
@@ -768,136 +768,136 @@ fn legends_ui(
         egui::Id::new("legend"),
     ));
     let origin = view_rect.right_top() + egui::vec2(-190.0, 10.0);
-    let bar = |label: &str, lo: f32, hi: f32, at: egui::Pos2| {
-        let rect = egui::Rect::from_min_size(at, egui::vec2(170.0, 56.0));
-        painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
-        painter.text(
-            rect.left_top() + egui::vec2(6.0, 4.0),
-            egui::Align2::LEFT_TOP,
-            label,
-            egui::FontId::proportional(12.0),
-            egui::Color32::WHITE,
-        );
-        let n = 32;
-        for i in 0..n {
-            let t = i as f32 / (n - 1) as f32;
-            let x0 = rect.left() + 8.0 + (rect.width() - 16.0) * i as f32 / n as f32;
-            let x1 = rect.left() + 8.0 + (rect.width() - 16.0) * (i + 1) as f32 / n as f32;
-            let r = egui::Rect::from_min_max(
-                egui::pos2(x0, rect.top() + 22.0),
-                egui::pos2(x1 + 0.5, rect.top() + 36.0),
-            );
-            painter.rect_filled(r, 0.0, color32(heat_color(t)));
-        }
-        painter.text(
-            rect.left_bottom() + egui::vec2(8.0, -4.0),
-            egui::Align2::LEFT_BOTTOM,
-            format!("{lo:.2}"),
-            egui::FontId::proportional(11.0),
-            egui::Color32::LIGHT_GRAY,
-        );
-        painter.text(
-            rect.right_bottom() + egui::vec2(-8.0, -4.0),
-            egui::Align2::RIGHT_BOTTOM,
-            format!("{hi:.2}"),
-            egui::FontId::proportional(11.0),
-            egui::Color32::LIGHT_GRAY,
-        );
-    };
-    let mut y = 0.0;
-    match view.color_mode {
+    let y = match view.color_mode {
         ColorMode::Role => {
-            let rect = egui::Rect::from_min_size(
-                origin,
-                egui::vec2(170.0, 16.0 * Role::ALL.len() as f32 + 10.0),
-            );
-            painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
-            for (i, r) in Role::ALL.iter().enumerate() {
-                let p = origin + egui::vec2(10.0, 8.0 + 16.0 * i as f32);
-                let c = r.color();
-                painter.rect_filled(
-                    egui::Rect::from_min_size(p, egui::vec2(10.0, 10.0)),
-                    2.0,
-                    egui::Color32::from_rgb(c[0], c[1], c[2]),
-                );
-                painter.text(
-                    p + egui::vec2(16.0, -1.0),
-                    egui::Align2::LEFT_TOP,
-                    r.as_str(),
-                    egui::FontId::proportional(12.0),
-                    egui::Color32::WHITE,
-                );
-            }
-            y += rect.height() + 8.0;
+            let items: Vec<([u8; 3], String)> = Role::ALL
+                .iter()
+                .map(|r| (r.color(), r.as_str().to_string()))
+                .collect();
+            swatch_list(&painter, origin, 170.0, &items, None)
         }
-        ColorMode::Risk => {
-            bar("risk r", 0.0, 1.0, origin);
-            y += 64.0;
-        }
+        ColorMode::Risk => heat_bar(&painter, "risk r", 0.0, 1.0, origin),
         ColorMode::Cost => {
             let max = if plan.field.is_some() {
                 plan.cost_scale
             } else {
                 1.0
             };
-            bar("V at rest (no goal term)", 0.0, max, origin);
-            y += 64.0;
+            heat_bar(&painter, "V at rest (no goal term)", 0.0, max, origin)
         }
         ColorMode::Filters => {
-            let shown = [
-                PointStatus::OcclusionEdge,
-                PointStatus::Outlier,
-                PointStatus::ObjectRim,
-                PointStatus::ObjectOutlier,
-            ];
-            let rect = egui::Rect::from_min_size(
-                origin,
-                egui::vec2(230.0, 16.0 * (shown.len() + 1) as f32 + 10.0),
-            );
-            painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
             let filtered = plan.world.as_ref().map(|w| &w.filtered);
-            for (i, s) in shown.iter().enumerate() {
-                let p = origin + egui::vec2(10.0, 8.0 + 16.0 * i as f32);
-                let c = super::cloud::filter_color(*s);
-                painter.rect_filled(
-                    egui::Rect::from_min_size(p, egui::vec2(10.0, 10.0)),
-                    2.0,
-                    egui::Color32::from_rgb(c[0], c[1], c[2]),
-                );
-                let name = match s {
-                    PointStatus::OcclusionEdge => "flying pixel (occlusion edge)",
-                    PointStatus::Outlier => "outlier (no support)",
-                    PointStatus::ObjectRim => "object mask rim",
-                    _ => "object depth outlier",
-                };
-                let n = filtered.map_or(0, |f| f.count(*s));
-                painter.text(
-                    p + egui::vec2(16.0, -1.0),
-                    egui::Align2::LEFT_TOP,
-                    format!("{name}: {n}"),
-                    egui::FontId::proportional(12.0),
-                    egui::Color32::WHITE,
-                );
-            }
-            painter.text(
-                origin + egui::vec2(10.0, 8.0 + 16.0 * shown.len() as f32),
-                egui::Align2::LEFT_TOP,
-                "kept points dimmed",
-                egui::FontId::proportional(12.0),
-                egui::Color32::LIGHT_GRAY,
-            );
-            y += rect.height() + 8.0;
+            let items: Vec<([u8; 3], String)> = [
+                (PointStatus::OcclusionEdge, "flying pixel (occlusion edge)"),
+                (PointStatus::Outlier, "outlier (no support)"),
+                (PointStatus::ObjectRim, "object mask rim"),
+                (PointStatus::ObjectOutlier, "object depth outlier"),
+            ]
+            .into_iter()
+            .map(|(s, name)| {
+                let n = filtered.map_or(0, |f| f.count(s));
+                (super::cloud::filter_color(s), format!("{name}: {n}"))
+            })
+            .collect();
+            swatch_list(&painter, origin, 230.0, &items, Some("kept points dimmed"))
         }
-        ColorMode::Photo => {}
-    }
+        ColorMode::Photo => 0.0,
+    };
     if view.landscape != LandscapeMode::Off && legend.slice.is_some() {
-        bar(
+        heat_bar(
+            &painter,
             &format!("landscape: {}", legend.label),
             legend.min,
             legend.max,
             origin + egui::vec2(0.0, y),
         );
     }
+}
+
+/// A labelled heat-colour bar from `lo` to `hi` at `at`; returns the height it takes.
+fn heat_bar(painter: &egui::Painter, label: &str, lo: f32, hi: f32, at: egui::Pos2) -> f32 {
+    let rect = egui::Rect::from_min_size(at, egui::vec2(170.0, 56.0));
+    painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
+    painter.text(
+        rect.left_top() + egui::vec2(6.0, 4.0),
+        egui::Align2::LEFT_TOP,
+        label,
+        egui::FontId::proportional(12.0),
+        egui::Color32::WHITE,
+    );
+    let n = 32;
+    for i in 0..n {
+        let t = i as f32 / (n - 1) as f32;
+        let x0 = rect.left() + 8.0 + (rect.width() - 16.0) * i as f32 / n as f32;
+        let x1 = rect.left() + 8.0 + (rect.width() - 16.0) * (i + 1) as f32 / n as f32;
+        let r = egui::Rect::from_min_max(
+            egui::pos2(x0, rect.top() + 22.0),
+            egui::pos2(x1 + 0.5, rect.top() + 36.0),
+        );
+        painter.rect_filled(r, 0.0, color32(heat_color(t)));
+    }
+    for (text, anchor, corner, dx) in [
+        (
+            format!("{lo:.2}"),
+            egui::Align2::LEFT_BOTTOM,
+            rect.left_bottom(),
+            8.0,
+        ),
+        (
+            format!("{hi:.2}"),
+            egui::Align2::RIGHT_BOTTOM,
+            rect.right_bottom(),
+            -8.0,
+        ),
+    ] {
+        painter.text(
+            corner + egui::vec2(dx, -4.0),
+            anchor,
+            text,
+            egui::FontId::proportional(11.0),
+            egui::Color32::LIGHT_GRAY,
+        );
+    }
+    64.0
+}
+
+/// Colour swatches with their names (and a grey footer line) in a box `width` wide at
+/// `origin`; returns the height it takes.
+fn swatch_list(
+    painter: &egui::Painter,
+    origin: egui::Pos2,
+    width: f32,
+    items: &[([u8; 3], String)],
+    footer: Option<&str>,
+) -> f32 {
+    let lines = items.len() + usize::from(footer.is_some());
+    let rect = egui::Rect::from_min_size(origin, egui::vec2(width, 16.0 * lines as f32 + 10.0));
+    painter.rect_filled(rect, 4.0, egui::Color32::from_black_alpha(190));
+    for (i, (c, name)) in items.iter().enumerate() {
+        let p = origin + egui::vec2(10.0, 8.0 + 16.0 * i as f32);
+        painter.rect_filled(
+            egui::Rect::from_min_size(p, egui::vec2(10.0, 10.0)),
+            2.0,
+            egui::Color32::from_rgb(c[0], c[1], c[2]),
+        );
+        painter.text(
+            p + egui::vec2(16.0, -1.0),
+            egui::Align2::LEFT_TOP,
+            name,
+            egui::FontId::proportional(12.0),
+            egui::Color32::WHITE,
+        );
+    }
+    if let Some(text) = footer {
+        painter.text(
+            origin + egui::vec2(10.0, 8.0 + 16.0 * items.len() as f32),
+            egui::Align2::LEFT_TOP,
+            text,
+            egui::FontId::proportional(12.0),
+            egui::Color32::LIGHT_GRAY,
+        );
+    }
+    rect.height() + 8.0
 }
 
 /// The point-map filter settings (scene::point_filter); any change is one undoable edit.

@@ -13,6 +13,7 @@ use crate::plan::time_law::resample_in_time;
 use crate::plan::{Plan, PlanRequest, Planner, Variant};
 use crate::scene::annotation::Annotation;
 use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
+use crate::world::{CostField, WorldState};
 
 /// Editing options.
 #[derive(Clone, Debug)]
@@ -253,6 +254,97 @@ pub enum EditError {
     Plan(String),
 }
 
+/// The edited curve (scene frame) and its energy trace: refined from a hybrid seed,
+/// halfway between the autonomous curve and the source track where feasible, anchored
+/// to the source track; the autonomous curve when every smoothed seed touched an obstacle.
+fn hybrid_curve(
+    plan: &Plan,
+    world: &WorldState,
+    field: &CostField,
+    source: &[Vec3],
+    anchor: f32,
+) -> (Vec<Vec3>, Vec<f32>) {
+    let g = &world.grid;
+    let weights = plan.weights;
+
+    // Hybrid seed: halfway between the autonomous curve and the source track, where
+    // feasible; the refinement is anchored to the source track.
+    let seed: Vec<Vec3> = plan.seed.iter().map(|p| g.to_grid(&vec3(*p))).collect();
+    let (start_contact, end_contact) = refine::contact_zones(&seed, true, g.cell);
+    let auto_pts: Vec<Vec3> = plan.curve.iter().map(|p| g.to_grid(&vec3(*p))).collect();
+    // The source slides in contact with its support (and jitters into it); the anchor
+    // targets are lifted just out of occupied C-space so the refinement can reach them.
+    let mut src_pts: Vec<Vec3> = source
+        .iter()
+        .map(|p| {
+            let mut q = g.to_grid(p);
+            let mut lifted = 0.0;
+            while !world.is_free(&q) && lifted < 0.1 {
+                q.z += 0.25 * g.cell;
+                lifted += 0.25 * g.cell;
+            }
+            q
+        })
+        .collect();
+    src_pts[0] = world.start;
+    // More control points when the smoothed seed cuts a corner, as the planner does.
+    let (refined, _) = refine::refine_escalating(&[12, 24, 48], |k| {
+        let a = resample_polyline(&auto_pts, k);
+        let s = resample_polyline(&src_pts, k);
+        let problem = Problem {
+            world,
+            field,
+            lambda_dyn: weights.dynamics,
+            lambda_anchor: anchor,
+            anchor: s.clone(),
+            end_in_goal: true,
+            start_contact_m: start_contact,
+            end_contact_m: end_contact,
+        };
+        let settings = RefineSettings {
+            control_points: k,
+            samples: 4 * k,
+            max_iterations: 150,
+        };
+        let samp = refine::sampling(k, settings.samples);
+        let hybrid: Vec<Vec3> = a.iter().zip(&s).map(|(x, y)| (x + y) * 0.5).collect();
+        let init = if problem.feasible(&hybrid, &samp) {
+            hybrid
+        } else {
+            a
+        };
+        (problem, init, settings)
+    });
+    let result = refined.skipped.is_none().then_some(refined);
+    let curve: Vec<Vec3> = match &result {
+        Some(r) => refine::evaluate(&r.control, &refine::sampling(r.control.len(), 200))
+            .iter()
+            .map(|p| g.to_scene(p))
+            .collect(),
+        // Every smoothed seed touched an obstacle: keep the autonomous plan's curve.
+        None => plan.curve.iter().map(|p| vec3(*p)).collect(),
+    };
+    let trace = result.map(|r| r.energy_trace).unwrap_or_default();
+    (curve, trace)
+}
+
+/// Every foreground track moved rigidly along `edited` (its offset from the first
+/// frame); background tracks as in the source.
+fn translate_foreground(tracks: &Tracks, fg: &[bool], edited: &[Vec3]) -> Vec<f32> {
+    let mut coords = tracks.coords.clone();
+    for t in 0..tracks.frames {
+        let d = edited[t] - edited[0];
+        for n in (0..tracks.points).filter(|&n| fg[n]) {
+            let p0 = tracks.at(0, n);
+            let o = (t * tracks.points + n) * 3;
+            coords[o] = p0[0] + d.x;
+            coords[o + 1] = p0[1] + d.y;
+            coords[o + 2] = p0[2] + d.z;
+        }
+    }
+    coords
+}
+
 /// Edits the motion of the foreground object.
 pub fn edit_tracks(
     tracks: &Tracks,
@@ -302,80 +394,10 @@ pub fn edit_tracks(
         Err(why) => return Err(EditError::Plan(why.to_string())),
     };
     let plan = *plan;
-    let g = &world.grid;
-    let weights = plan.weights;
-
-    // Hybrid seed: halfway between the autonomous curve and the source track, where
-    // feasible; the refinement is anchored to the source track.
-    let seed: Vec<Vec3> = plan.seed.iter().map(|p| g.to_grid(&vec3(*p))).collect();
-    let (start_contact, end_contact) = refine::contact_zones(&seed, true, g.cell);
-    let auto_pts: Vec<Vec3> = plan.curve.iter().map(|p| g.to_grid(&vec3(*p))).collect();
-    // The source slides in contact with its support (and jitters into it); the anchor
-    // targets are lifted just out of occupied C-space so the refinement can reach them.
-    let mut src_pts: Vec<Vec3> = source
-        .iter()
-        .map(|p| {
-            let mut q = g.to_grid(p);
-            let mut lifted = 0.0;
-            while !world.is_free(&q) && lifted < 0.1 {
-                q.z += 0.25 * g.cell;
-                lifted += 0.25 * g.cell;
-            }
-            q
-        })
-        .collect();
-    src_pts[0] = world.start;
-    // More control points when the smoothed seed cuts a corner, as the planner does.
-    let (refined, _) = refine::refine_escalating(&[12, 24, 48], |k| {
-        let a = resample_polyline(&auto_pts, k);
-        let s = resample_polyline(&src_pts, k);
-        let problem = Problem {
-            world: &world,
-            field: &field,
-            lambda_dyn: weights.dynamics,
-            lambda_anchor: options.anchor,
-            anchor: s.clone(),
-            end_in_goal: true,
-            start_contact_m: start_contact,
-            end_contact_m: end_contact,
-        };
-        let settings = RefineSettings {
-            control_points: k,
-            samples: 4 * k,
-            max_iterations: 150,
-        };
-        let samp = refine::sampling(k, settings.samples);
-        let hybrid: Vec<Vec3> = a.iter().zip(&s).map(|(x, y)| (x + y) * 0.5).collect();
-        let init = if problem.feasible(&hybrid, &samp) {
-            hybrid
-        } else {
-            a
-        };
-        (problem, init, settings)
-    });
-    let result = refined.skipped.is_none().then_some(refined);
-    let curve: Vec<Vec3> = match &result {
-        Some(r) => refine::evaluate(&r.control, &refine::sampling(r.control.len(), 200))
-            .iter()
-            .map(|p| g.to_scene(p))
-            .collect(),
-        // Every smoothed seed touched an obstacle: keep the autonomous plan's curve.
-        None => plan.curve.iter().map(|p| vec3(*p)).collect(),
-    };
+    let (curve, energy_trace) = hybrid_curve(&plan, &world, &field, &source, options.anchor);
     let edited = retime_like_source(&curve, &source);
 
-    // Rigid translation of every foreground track; background tracks as in the source.
-    let mut coords = tracks.coords.clone();
-    for t in 0..tracks.frames {
-        let d = edited[t] - edited[0];
-        for n in (0..tracks.points).filter(|&n| fg[n]) {
-            let p0 = tracks.at(0, n);
-            let o = (t * tracks.points + n) * 3;
-            coords[o] = p0[0] + d.x;
-            coords[o + 1] = p0[1] + d.y;
-            coords[o + 2] = p0[2] + d.z;
-        }
-    }
+    let coords = translate_foreground(tracks, &fg, &edited);
     let source_metrics = track_metrics(&source, &source);
     let edited_metrics = track_metrics(&edited, &source);
     let mut das_plan = plan;
@@ -384,7 +406,7 @@ pub fn edit_tracks(
         .map(|p| [p.x, p.y, p.z])
         .collect();
     das_plan.curve = curve.iter().map(|p| [p.x, p.y, p.z]).collect();
-    das_plan.energy_trace = result.map(|r| r.energy_trace).unwrap_or_default();
+    das_plan.energy_trace = energy_trace;
     Ok(EditResult {
         source,
         edited,

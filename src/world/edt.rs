@@ -27,16 +27,23 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
     let [nx, ny, nz] = dims;
     let n = nx * ny * nz;
     assert_eq!(site.len(), n, "site mask must match the grid");
-    let slab = nx * ny;
     let mut f = vec![FAR; n];
     let mut feat: Option<Vec<u32>> = features.then(|| vec![NO_SITE; n]);
-    if n == 0 {
-        return DistanceTransform {
-            sq_dist: f,
-            nearest: feat,
-        };
+    if n > 0 {
+        column_pass(dims, site, &mut f, feat.as_deref_mut());
+        slab_passes(dims, &mut f, feat.as_deref_mut());
     }
+    DistanceTransform {
+        sq_dist: f,
+        nearest: feat,
+    }
+}
 
+/// Pass z on the binary sites, forward then backward: the squared distance to the
+/// nearest site above or below in each column (and that site), sweeping whole xy slabs.
+fn column_pass(dims: [usize; 3], site: &[bool], f: &mut [f32], mut feat: Option<&mut [u32]>) {
+    let [nx, ny, nz] = dims;
+    let slab = nx * ny;
     // Pass z, forward then backward: the nearest site above and below in each column.
     let mut last = vec![u32::MAX; slab];
     for k in 0..nz {
@@ -81,7 +88,13 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
             }
         }
     }
+}
 
+/// Passes x and y, slab by slab, in place; the slabs are split over the cores.
+fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>) {
+    let [nx, ny, nz] = dims;
+    let n = nx * ny * nz;
+    let slab = nx * ny;
     // Passes x and y, slab by slab, the slabs split over the cores.
     let threads = if n < 1 << 15 {
         1
@@ -129,7 +142,7 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
     };
     let mut no_feat: Vec<u32> = Vec::new();
     std::thread::scope(|s| {
-        let feat_chunks: Vec<&mut [u32]> = match feat.as_deref_mut() {
+        let feat_chunks: Vec<&mut [u32]> = match feat {
             Some(ft) => ft.chunks_mut(per).collect(),
             None => Vec::new(),
         };
@@ -146,10 +159,6 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
             }
         }
     });
-    DistanceTransform {
-        sq_dist: f,
-        nearest: feat,
-    }
 }
 
 /// Per-line buffers of the lower envelope, one entry per parabola (site) on it: its

@@ -347,13 +347,7 @@ impl WorldState {
             ((occupied, d_obs, points, ms), hazard)
         });
         let (d_haz, risk, hazard_points, hazard_ms) = hazard;
-        let slab = grid.dims[0] * grid.dims[1];
-        let lift: Vec<f32> = (0..grid.dims[2])
-            .flat_map(|k| {
-                let z = grid.center_in_grid([0, 0, k]).z - start.z;
-                std::iter::repeat_n(z, slab)
-            })
-            .collect();
+        let lift = lift_field(&grid, start.z);
 
         Ok(WorldState {
             grid,
@@ -631,6 +625,14 @@ fn goal_states(
         goals.push(Vec3::new(s.x, s.y, s.z - body_min_z));
     }
     Ok((goals, surfaces))
+}
+
+/// Height of every voxel centre above the start, metres (grid z is up).
+fn lift_field(grid: &Grid, start_z: f32) -> Vec<f32> {
+    let slab = grid.dims[0] * grid.dims[1];
+    (0..grid.dims[2])
+        .flat_map(|k| std::iter::repeat_n(grid.center_in_grid([0, 0, k]).z - start_z, slab))
+        .collect()
 }
 
 /// The grid around start and goals (grid frame): a horizontal margin (more for long
