@@ -99,43 +99,8 @@ impl Scene {
         let image = read_rgb(&image_path)?;
         let (iw, ih) = (image.width() as usize, image.height() as usize);
 
-        let (width, height, points, intrinsics) = if let Some(points_entry) = &manifest.points {
-            let points_path = resolve(points_entry)?;
-            let (w, h, points) = exr_io::read_points_exr(&points_path)?;
-            size_must_match(&image_path, iw, ih, w, h)?;
-            let intrinsics = match (&manifest.intrinsics, &manifest.fov) {
-                (Some(k), _) => *k,
-                (None, Some(fov)) => moge::read_fov_json(&resolve(fov)?, w as u32, h as u32)?,
-                (None, None) => {
-                    return Err(SceneError::format(
-                        manifest_path,
-                        "needs `intrinsics` or `fov`",
-                    ));
-                }
-            };
-            (w, h, points, intrinsics)
-        } else if let Some(rgbd) = &manifest.rgbd {
-            let intrinsics = match (&manifest.intrinsics, &rgbd.intrinsics_json) {
-                (Some(k), _) => *k,
-                (None, Some(j)) => rgbd::read_open3d_intrinsics(&resolve(j)?)?,
-                (None, None) => {
-                    return Err(SceneError::format(
-                        manifest_path,
-                        "rgbd needs `intrinsics` or `intrinsics_json`",
-                    ));
-                }
-            };
-            let depth_path = resolve(&rgbd.depth)?;
-            let (w, h, points) =
-                rgbd::depth_png_to_points(&depth_path, rgbd.depth_scale, &intrinsics)?;
-            size_must_match(&image_path, iw, ih, w, h)?;
-            (w, h, points, intrinsics)
-        } else {
-            return Err(SceneError::format(
-                manifest_path,
-                "manifest needs `points` or `rgbd`",
-            ));
-        };
+        let (width, height, points, intrinsics) =
+            read_geometry(&manifest, manifest_path, &image_path, (iw, ih), &resolve)?;
         if !intrinsics.is_sane()
             || (intrinsics.width as usize, intrinsics.height as usize) != (width, height)
         {
@@ -145,24 +110,7 @@ impl Scene {
             ));
         }
 
-        let mut valid: Vec<bool> = points.iter().map(is_finite3).collect();
-        if let Some(mask_entry) = &manifest.mask {
-            let mask_path = resolve(mask_entry)?;
-            if mask_path.is_file() {
-                let (mw, mh, mask) = masks::read_binary_png(&mask_path)?;
-                size_must_match(&mask_path, width, height, mw, mh)
-                    .map_err(|_| mismatch(&mask_path, mw, mh, width, height))?;
-                for (v, m) in valid.iter_mut().zip(mask) {
-                    *v &= m;
-                }
-            }
-        }
-        // Absurd values (a corrupt map) would blow up the workspace bounds.
-        for (v, p) in valid.iter_mut().zip(&points) {
-            if *v && p.iter().any(|c| c.abs() > 1.0e4) {
-                *v = false;
-            }
-        }
+        let valid = valid_points(&points, &manifest, (width, height), &resolve)?;
         if !valid.iter().any(|&v| v) {
             let path = manifest
                 .points
@@ -172,28 +120,7 @@ impl Scene {
         }
 
         let label_map = read_labels(&manifest, width, height, &resolve)?;
-        let mut labels = manifest.labels.entries.clone();
-        for id in distinct_ids(&label_map.ids) {
-            if !labels.iter().any(|l| l.id == id) {
-                labels.push(Label {
-                    id,
-                    name: format!("object {id}"),
-                    role: None,
-                    risk: None,
-                });
-            }
-        }
-        labels.sort_by_key(|l| l.id);
-        for l in &labels {
-            if let Some(r) = l.risk
-                && !(0.0..=1.0).contains(&r)
-            {
-                return Err(SceneError::format(
-                    manifest_path,
-                    format!("label {:?} has risk {r}, must be within [0, 1]", l.name),
-                ));
-            }
-        }
+        let labels = complete_labels(&manifest, &label_map.ids, manifest_path)?;
 
         let extra_points = match &manifest.point_cloud {
             Some(entry) => {
@@ -364,6 +291,114 @@ fn mismatch(path: &Path, w: usize, h: usize, want_w: usize, want_h: usize) -> Sc
         want_w,
         want_h,
     }
+}
+
+/// The point map and intrinsics: a MoGe-style `points` EXR (intrinsics given or from
+/// `fov`), or an RGB-D depth PNG unprojected with its intrinsics; sized like the image.
+fn read_geometry(
+    manifest: &Manifest,
+    manifest_path: &Path,
+    image_path: &Path,
+    (iw, ih): (usize, usize),
+    resolve: &dyn Fn(&str) -> Result<PathBuf, SceneError>,
+) -> Result<(usize, usize, Vec<[f32; 3]>, Intrinsics), SceneError> {
+    let geometry = if let Some(points_entry) = &manifest.points {
+        let points_path = resolve(points_entry)?;
+        let (w, h, points) = exr_io::read_points_exr(&points_path)?;
+        size_must_match(image_path, iw, ih, w, h)?;
+        let intrinsics = match (&manifest.intrinsics, &manifest.fov) {
+            (Some(k), _) => *k,
+            (None, Some(fov)) => moge::read_fov_json(&resolve(fov)?, w as u32, h as u32)?,
+            (None, None) => {
+                return Err(SceneError::format(
+                    manifest_path,
+                    "needs `intrinsics` or `fov`",
+                ));
+            }
+        };
+        (w, h, points, intrinsics)
+    } else if let Some(rgbd) = &manifest.rgbd {
+        let intrinsics = match (&manifest.intrinsics, &rgbd.intrinsics_json) {
+            (Some(k), _) => *k,
+            (None, Some(j)) => rgbd::read_open3d_intrinsics(&resolve(j)?)?,
+            (None, None) => {
+                return Err(SceneError::format(
+                    manifest_path,
+                    "rgbd needs `intrinsics` or `intrinsics_json`",
+                ));
+            }
+        };
+        let depth_path = resolve(&rgbd.depth)?;
+        let (w, h, points) = rgbd::depth_png_to_points(&depth_path, rgbd.depth_scale, &intrinsics)?;
+        size_must_match(image_path, iw, ih, w, h)?;
+        (w, h, points, intrinsics)
+    } else {
+        return Err(SceneError::format(
+            manifest_path,
+            "manifest needs `points` or `rgbd`",
+        ));
+    };
+    Ok(geometry)
+}
+
+/// Which points are usable: finite, inside the optional validity mask, not absurdly far.
+fn valid_points(
+    points: &[[f32; 3]],
+    manifest: &Manifest,
+    (width, height): (usize, usize),
+    resolve: &dyn Fn(&str) -> Result<PathBuf, SceneError>,
+) -> Result<Vec<bool>, SceneError> {
+    let mut valid: Vec<bool> = points.iter().map(is_finite3).collect();
+    if let Some(mask_entry) = &manifest.mask {
+        let mask_path = resolve(mask_entry)?;
+        if mask_path.is_file() {
+            let (mw, mh, mask) = masks::read_binary_png(&mask_path)?;
+            size_must_match(&mask_path, width, height, mw, mh)
+                .map_err(|_| mismatch(&mask_path, mw, mh, width, height))?;
+            for (v, m) in valid.iter_mut().zip(mask) {
+                *v &= m;
+            }
+        }
+    }
+    // Absurd values (a corrupt map) would blow up the workspace bounds.
+    for (v, p) in valid.iter_mut().zip(points) {
+        if *v && p.iter().any(|c| c.abs() > 1.0e4) {
+            *v = false;
+        }
+    }
+    Ok(valid)
+}
+
+/// The manifest's labels plus one for every id of the label map it does not name,
+/// sorted by id; risks must lie in [0, 1].
+fn complete_labels(
+    manifest: &Manifest,
+    ids: &[u16],
+    manifest_path: &Path,
+) -> Result<Vec<Label>, SceneError> {
+    let mut labels = manifest.labels.entries.clone();
+    for id in distinct_ids(ids) {
+        if !labels.iter().any(|l| l.id == id) {
+            labels.push(Label {
+                id,
+                name: format!("object {id}"),
+                role: None,
+                risk: None,
+            });
+        }
+    }
+    labels.sort_by_key(|l| l.id);
+    for l in &labels {
+        if let Some(r) = l.risk
+            && !(0.0..=1.0).contains(&r)
+        {
+            return Err(SceneError::format(
+                manifest_path,
+                format!("label {:?} has risk {r}, must be within [0, 1]", l.name),
+            ));
+        }
+    }
+    Ok(labels)
 }
 
 fn size_must_match(
