@@ -67,9 +67,18 @@ pub fn write_recording(
     let rec = rerun::RecordingStreamBuilder::new("optiworld")
         .save(path)
         .map_err(|e| err(&e))?;
-    let log = |r: rerun::RecordingStreamResult<()>| r.map_err(|e| err(&e));
+    log_scene(&rec, scene).map_err(|e| err(&e))?;
+    if let Some(plan) = plan {
+        log_plan(&rec, scene, plan, tracking).map_err(|e| err(&e))?;
+    }
+    rec.flush_blocking().map_err(|e| err(&e))?;
+    Ok(())
+}
 
-    log(rec.log_static("world", &rerun::ViewCoordinates::RDF()))?;
+/// The point cloud (photo and role colours), hazards and the camera with its image.
+#[cfg(feature = "rerun")]
+fn log_scene(rec: &rerun::RecordingStream, scene: &Scene) -> rerun::RecordingStreamResult<()> {
+    rec.log_static("world", &rerun::ViewCoordinates::RDF())?;
     let idx: Vec<usize> = scene.valid_indices().collect();
     let positions: Vec<[f32; 3]> = idx.iter().map(|&i| scene.points[i]).collect();
     let rgb: Vec<rerun::Color> = idx
@@ -79,12 +88,12 @@ pub fn write_recording(
             rerun::Color::from_rgb(p[i * 3], p[i * 3 + 1], p[i * 3 + 2])
         })
         .collect();
-    log(rec.log_static(
+    rec.log_static(
         "world/points",
         &rerun::Points3D::new(positions.clone())
             .with_colors(rgb)
             .with_radii([0.002]),
-    ))?;
+    )?;
     let (roles, risks) = resolve_pixel_roles(scene, &scene.annotation);
     let role_colors: Vec<rerun::Color> = idx
         .iter()
@@ -93,100 +102,108 @@ pub fn write_recording(
             rerun::Color::from_rgb(c[0], c[1], c[2])
         })
         .collect();
-    log(rec.log_static(
+    rec.log_static(
         "world/roles",
         &rerun::Points3D::new(positions)
             .with_colors(role_colors)
             .with_radii([0.002]),
-    ))?;
+    )?;
     let hazards: Vec<[f32; 3]> = idx
         .iter()
         .filter(|&&i| roles[i].is_hazard() && risks[i] > 0.0 && roles[i] != Role::ManipulableObject)
         .map(|&i| scene.points[i])
         .collect();
-    log(rec.log_static(
+    rec.log_static(
         "world/hazards",
         &rerun::Points3D::new(hazards)
             .with_colors([rerun::Color::from_rgb(240, 50, 50)])
             .with_radii([0.004]),
-    ))?;
+    )?;
 
     let k = scene.intrinsics;
-    log(rec.log_static(
+    rec.log_static(
         "world/camera",
         &rerun::Pinhole::from_focal_length_and_resolution(
             [k.fx, k.fy],
             [k.width as f32, k.height as f32],
         )
         .with_principal_point([k.cx, k.cy]),
-    ))?;
-    log(rec.log_static(
+    )?;
+    rec.log_static(
         "world/camera/image",
         &rerun::Image::from_rgb24(
             scene.image.as_raw().clone(),
             [scene.width as u32, scene.height as u32],
         ),
-    ))?;
+    )?;
+    Ok(())
+}
 
-    if let Some(plan) = plan {
-        log(rec.log_static(
-            "world/goal",
-            &rerun::Points3D::new([plan.goal])
-                .with_colors([rerun::Color::from_rgb(80, 220, 90)])
-                .with_radii([0.015]),
-        ))?;
-        log(rec.log_static(
-            "world/plan/seed",
-            &rerun::LineStrips3D::new([plan.seed.clone()])
-                .with_colors([rerun::Color::from_rgb(200, 200, 200)])
-                .with_radii([0.002]),
-        ))?;
-        log(rec.log_static(
-            "world/plan/refined",
-            &rerun::LineStrips3D::new([plan.curve.clone()])
-                .with_colors([rerun::Color::from_rgb(255, 170, 0)])
-                .with_radii([0.005]),
-        ))?;
-        log(rec.log_static(
-            "world/plan/frames",
-            &rerun::Points3D::new(plan.frames.clone()).with_radii([0.004]),
-        ))?;
-        let body: Vec<[f32; 3]> = scene
-            .valid_indices()
-            .filter(|&i| scene.label_map[i] == plan.object)
-            .map(|i| scene.points[i])
+/// The goal, seed, refined curve and frames, the moving object per frame (with the
+/// tracking video beside it) and the refinement's energy per iteration.
+#[cfg(feature = "rerun")]
+fn log_plan(
+    rec: &rerun::RecordingStream,
+    scene: &Scene,
+    plan: &Plan,
+    tracking: Option<(&[Vec<u8>], [u32; 2])>,
+) -> rerun::RecordingStreamResult<()> {
+    rec.log_static(
+        "world/goal",
+        &rerun::Points3D::new([plan.goal])
+            .with_colors([rerun::Color::from_rgb(80, 220, 90)])
+            .with_radii([0.015]),
+    )?;
+    rec.log_static(
+        "world/plan/seed",
+        &rerun::LineStrips3D::new([plan.seed.clone()])
+            .with_colors([rerun::Color::from_rgb(200, 200, 200)])
+            .with_radii([0.002]),
+    )?;
+    rec.log_static(
+        "world/plan/refined",
+        &rerun::LineStrips3D::new([plan.curve.clone()])
+            .with_colors([rerun::Color::from_rgb(255, 170, 0)])
+            .with_radii([0.005]),
+    )?;
+    rec.log_static(
+        "world/plan/frames",
+        &rerun::Points3D::new(plan.frames.clone()).with_radii([0.004]),
+    )?;
+    let body: Vec<[f32; 3]> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == plan.object)
+        .map(|i| scene.points[i])
+        .collect();
+    let p0 = plan.frames.first().map(|p| vec3(*p)).unwrap_or_default();
+    for (t, p) in plan.frames.iter().enumerate() {
+        rec.set_time_sequence("frame", t as i64);
+        let d = vec3(*p) - p0;
+        let moved: Vec<[f32; 3]> = body
+            .iter()
+            .map(|b| [b[0] + d.x, b[1] + d.y, b[2] + d.z])
             .collect();
-        let p0 = plan.frames.first().map(|p| vec3(*p)).unwrap_or_default();
-        for (t, p) in plan.frames.iter().enumerate() {
-            rec.set_time_sequence("frame", t as i64);
-            let d = vec3(*p) - p0;
-            let moved: Vec<[f32; 3]> = body
-                .iter()
-                .map(|b| [b[0] + d.x, b[1] + d.y, b[2] + d.z])
-                .collect();
-            log(rec.log(
-                "world/object",
-                &rerun::Points3D::new(moved)
-                    .with_colors([rerun::Color::from_rgb(60, 200, 255)])
-                    .with_radii([0.003]),
-            ))?;
-            if let Some((frames, size)) = tracking
-                && let Some(f) = frames.get(t)
-            {
-                log(rec.log(
-                    "world/camera/tracking",
-                    &rerun::Image::from_rgb24(f.clone(), size),
-                ))?;
-            }
+        rec.log(
+            "world/object",
+            &rerun::Points3D::new(moved)
+                .with_colors([rerun::Color::from_rgb(60, 200, 255)])
+                .with_radii([0.003]),
+        )?;
+        if let Some((frames, size)) = tracking
+            && let Some(f) = frames.get(t)
+        {
+            rec.log(
+                "world/camera/tracking",
+                &rerun::Image::from_rgb24(f.clone(), size),
+            )?;
         }
-        rec.disable_timeline("frame");
-        for (i, e) in plan.energy_trace.iter().enumerate() {
-            rec.set_time_sequence("iteration", i as i64);
-            log(rec.log("plots/energy", &rerun::Scalars::single(*e as f64)))?;
-        }
-        rec.disable_timeline("iteration");
     }
-    rec.flush_blocking().map_err(|e| err(&e))?;
+    rec.disable_timeline("frame");
+    for (i, e) in plan.energy_trace.iter().enumerate() {
+        rec.set_time_sequence("iteration", i as i64);
+        rec.log("plots/energy", &rerun::Scalars::single(*e as f64))?;
+    }
+    rec.disable_timeline("iteration");
     Ok(())
 }
 
