@@ -330,9 +330,23 @@ fn post_json(url: &str, body: &str, timeout: Duration) -> Result<(u16, String), 
             return Err(timed_out());
         }
     }
+    let out = read_body(&mut reader, length, chunked, &fail, &io)?;
+    Ok((status, String::from_utf8_lossy(&out).into_owned()))
+}
+
+/// The body of an HTTP response after its headers: chunked, `Content-Length` bytes, or
+/// up to the end; at most 16 MiB.
+fn read_body(
+    reader: &mut BufReader<TcpStream>,
+    length: Option<usize>,
+    chunked: bool,
+    fail: &dyn Fn(String) -> VlmError,
+    io: &dyn Fn(std::io::Error) -> VlmError,
+) -> Result<Vec<u8>, VlmError> {
     // Answers are small; 16 MiB bounds a hostile or broken server.
     const MAX: usize = 16 << 20;
     let mut out = Vec::new();
+    let mut line = String::new();
     if chunked {
         loop {
             line.clear();
@@ -358,9 +372,13 @@ fn post_json(url: &str, body: &str, timeout: Duration) -> Result<(u16, String), 
         out.resize(n, 0);
         reader.read_exact(&mut out).map_err(io)?;
     } else {
-        reader.take(MAX as u64).read_to_end(&mut out).map_err(io)?;
+        reader
+            .by_ref()
+            .take(MAX as u64)
+            .read_to_end(&mut out)
+            .map_err(io)?;
     }
-    Ok((status, String::from_utf8_lossy(&out).into_owned()))
+    Ok(out)
 }
 
 /// Standard base64 (RFC 4648, padded).
