@@ -160,11 +160,78 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
 /// fuzzer mutates headers rather than megabytes of samples. Every seed must be accepted
 /// by [`feed`] (the replay test checks it).
 pub fn write_seeds(dir: &Path) -> Result<usize, String> {
-    let io = |p: &Path, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
     let scratch = crate::scratch::tempdir().map_err(|e| io(dir, &e))?;
     let tmp = scratch.path();
     let (w, h) = SEED_SIZE;
     let k = Intrinsics::from_fov_deg(60.0, 45.0, w as u32, h as u32);
+    let mut files = json_seeds(tmp, &k)?;
+    files.extend(raster_seeds(tmp, &k)?);
+    files.push(tracks_seed(tmp, &k)?);
+    for (i, (target, path, prefix)) in files.iter().enumerate() {
+        let mut bytes = prefix.map(|b| vec![b]).unwrap_or_default();
+        bytes.extend(std::fs::read(path).map_err(|e| io(path, &e))?);
+        let d = dir.join(target);
+        std::fs::create_dir_all(&d).map_err(|e| io(&d, &e))?;
+        let p = d.join(format!("seed-{i:02}"));
+        std::fs::write(&p, bytes).map_err(|e| io(&p, &e))?;
+    }
+    Ok(files.len())
+}
+
+/// A seed file: the fuzz target it feeds, the file, and the selector byte prepended (the
+/// `scene_json` target reads its first byte as which JSON format follows).
+type SeedFile = (&'static str, PathBuf, Option<u8>);
+
+fn io(p: &Path, e: &dyn std::fmt::Display) -> String {
+    format!("{}: {e}", p.display())
+}
+
+fn scene_err(e: crate::scene::SceneError) -> String {
+    e.to_string()
+}
+
+/// JSON seeds: a bundled-style manifest and annotation, fov.json, Open3D intrinsics and
+/// a headless script.
+fn json_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
+    let mut out = Vec::new();
+    // JSON: a bundled-style manifest and annotation, fov.json, Open3D intrinsics, script.
+    let manifest = tmp.join("scene.json");
+    crate::scene::manifest::Manifest::moge_default()
+        .save(&manifest)
+        .map_err(scene_err)?;
+    out.push(("scene_json", manifest.clone(), Some(0)));
+    let ann = tmp.join("annotation.json");
+    let mut a = crate::scene::Annotation::default();
+    a.goals.push(crate::scene::Goal {
+        pixel: Some([3, 2]),
+        point: Some([0.1, 0.0, 1.0]),
+    });
+    a.save(&ann).map_err(scene_err)?;
+    out.push(("scene_json", ann.clone(), Some(1)));
+    let fov = tmp.join("fov.json");
+    std::fs::write(&fov, br#"{"fov_x": 60.00, "fov_y": 45.00}"#).map_err(|e| io(&fov, &e))?;
+    out.push(("scene_json", fov.clone(), Some(2)));
+    let intr = tmp.join("intrinsic.json");
+    crate::scene::rgbd::write_open3d_intrinsics(&intr, k).map_err(scene_err)?;
+    out.push(("scene_json", intr.clone(), Some(3)));
+    let script = tmp.join("script.json");
+    std::fs::write(
+        &script,
+        br#"{"size": [320, 240], "timeout_s": 30, "steps": [
+            {"select_object": 1}, {"set_goal": {"pixel": [10, 20]}},
+            {"paint": {"points": [[1, 2], [3, 4]], "radius": 5}},
+            {"set": {"safe": 1.5}}, {"variant": "full"}, {"camera": {"yaw": 10, "pitch": 20}},
+            {"sweep": {"name": "safe", "start": 0, "stop": 3, "steps": 3}},
+            "wait_plan", {"screenshot": "a"}, "quit"]}"#,
+    )
+    .map_err(|e| io(&script, &e))?;
+    out.push(("script", script.clone(), None));
+    Ok(out)
+}
+
+/// Point maps, images, masks and clouds.
+fn raster_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
+    let (w, h) = SEED_SIZE;
     let points: Vec<[f32; 3]> = (0..w * h)
         .map(|i| {
             let (u, v) = ((i % w) as f32 + 0.5, (i / w) as f32 + 0.5);
@@ -178,82 +245,40 @@ pub fn write_seeds(dir: &Path) -> Result<usize, String> {
         })
         .collect();
     let ids: Vec<u16> = (0..w * h).map(|i| ((i % w) / 3) as u16).collect();
-    let mut seeds: Vec<(&str, Vec<u8>)> = Vec::new();
-    let mut read = |target: &'static str, path: &Path, prefix: Option<u8>| -> Result<(), String> {
-        let mut bytes = prefix.map(|b| vec![b]).unwrap_or_default();
-        bytes.extend(std::fs::read(path).map_err(|e| io(path, &e))?);
-        seeds.push((target, bytes));
-        Ok(())
-    };
-    let scene_err = |e: crate::scene::SceneError| e.to_string();
-
-    // JSON: a bundled-style manifest and annotation, fov.json, Open3D intrinsics, script.
-    let manifest = tmp.join("scene.json");
-    crate::scene::manifest::Manifest::moge_default()
-        .save(&manifest)
-        .map_err(scene_err)?;
-    read("scene_json", &manifest, Some(0))?;
-    let ann = tmp.join("annotation.json");
-    let mut a = crate::scene::Annotation::default();
-    a.goals.push(crate::scene::Goal {
-        pixel: Some([3, 2]),
-        point: Some([0.1, 0.0, 1.0]),
-    });
-    a.save(&ann).map_err(scene_err)?;
-    read("scene_json", &ann, Some(1))?;
-    let fov = tmp.join("fov.json");
-    std::fs::write(&fov, br#"{"fov_x": 60.00, "fov_y": 45.00}"#).map_err(|e| io(&fov, &e))?;
-    read("scene_json", &fov, Some(2))?;
-    let intr = tmp.join("intrinsic.json");
-    crate::scene::rgbd::write_open3d_intrinsics(&intr, &k).map_err(scene_err)?;
-    read("scene_json", &intr, Some(3))?;
-    let script = tmp.join("script.json");
-    std::fs::write(
-        &script,
-        br#"{"size": [320, 240], "timeout_s": 30, "steps": [
-            {"select_object": 1}, {"set_goal": {"pixel": [10, 20]}},
-            {"paint": {"points": [[1, 2], [3, 4]], "radius": 5}},
-            {"set": {"safe": 1.5}}, {"variant": "full"}, {"camera": {"yaw": 10, "pitch": 20}},
-            {"sweep": {"name": "safe", "start": 0, "stop": 3, "steps": 3}},
-            "wait_plan", {"screenshot": "a"}, "quit"]}"#,
-    )
-    .map_err(|e| io(&script, &e))?;
-    read("script", &script, None)?;
-
-    // Point maps, images, masks, clouds, tracks.
+    let mut out = Vec::new();
     let exr = tmp.join("points.exr");
     crate::scene::exr_io::write_points_exr(&exr, w, h, &points).map_err(scene_err)?;
-    read("exr", &exr, None)?;
+    out.push(("exr", exr.clone(), None));
     let rgb = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
         image::Rgb([(x * 30) as u8, (y * 40) as u8, 128])
     });
     let jpg = tmp.join("image.jpg");
     rgb.save(&jpg).map_err(|e| io(&jpg, &e))?;
-    read("image", &jpg, None)?;
+    out.push(("image", jpg.clone(), None));
     let pal = tmp.join("labels.png");
     crate::scene::masks::write_palettised_png(&pal, w, h, &ids).map_err(scene_err)?;
-    read("image", &pal, None)?;
+    out.push(("image", pal.clone(), None));
     let id16 = tmp.join("ids16.png");
     image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w as u32, h as u32, |x, y| {
         image::Luma([ids[y as usize * w + x as usize]])
     })
     .save(&id16)
     .map_err(|e| io(&id16, &e))?;
-    read("image", &id16, None)?;
-    read("depth_png", &id16, None)?;
+    out.push(("image", id16.clone(), None));
+    out.push(("depth_png", id16.clone(), None));
     let binary = tmp.join("mask.png");
     image::GrayImage::from_fn(w as u32, h as u32, |x, _| {
         image::Luma([if x < 4 { 255 } else { 0 }])
     })
     .save(&binary)
     .map_err(|e| io(&binary, &e))?;
-    read("image", &binary, None)?;
+    out.push(("image", binary.clone(), None));
     let npy = tmp.join("masks.npy");
     let masks: Vec<Vec<bool>> = (0..2u16)
         .map(|m| ids.iter().map(|&i| i == m).collect())
         .collect();
     crate::scene::masks::write_npy_masks(&npy, w, h, &masks).map_err(scene_err)?;
-    read("npy", &npy, None)?;
+    out.push(("npy", npy.clone(), None));
     let cloud = crate::scene::ply::PointCloud {
         points: points
             .iter()
@@ -266,8 +291,14 @@ pub fn write_seeds(dir: &Path) -> Result<usize, String> {
     for (name, binary) in [("ascii.ply", false), ("binary.ply", true)] {
         let ply = tmp.join(name);
         crate::scene::ply::write_ply(&ply, &cloud, binary).map_err(scene_err)?;
-        read("ply", &ply, None)?;
+        out.push(("ply", ply.clone(), None));
     }
+    Ok(out)
+}
+
+/// A SpatialTrackerV2 result (tracks.npz) of 4 frames and 3 tracks.
+fn tracks_seed(tmp: &Path, k: &Intrinsics) -> Result<SeedFile, String> {
+    let (w, h) = SEED_SIZE;
     let npz = tmp.join("tracks.npz");
     let (t, n) = (4usize, 3usize);
     let coords: Vec<f32> = (0..t * n * 3).map(|i| 0.1 * (i % 5) as f32 + 1.0).collect();
@@ -299,14 +330,5 @@ pub fn write_seeds(dir: &Path) -> Result<usize, String> {
         },
     )
     .map_err(|e| e.to_string())?;
-    read("npz", &npz, None)?;
-
-    let count = seeds.len();
-    for (i, (target, bytes)) in seeds.into_iter().enumerate() {
-        let d = dir.join(target);
-        std::fs::create_dir_all(&d).map_err(|e| io(&d, &e))?;
-        let p = d.join(format!("seed-{i:02}"));
-        std::fs::write(&p, bytes).map_err(|e| io(&p, &e))?;
-    }
-    Ok(count)
+    Ok(("npz", npz, None))
 }
