@@ -478,3 +478,62 @@ fn thresholded_clearance_equals_the_exact_check() {
         assert_eq!(p.metrics.unsafe_frames, unsafe_frames, "{name} {variant}");
     }
 }
+
+/// A rebuild that may reuse the previous world's C-space gives the same world as a build
+/// from scratch: after hazard strokes (a hazard painted on the table makes it solid below,
+/// so the obstacles change) and after a label's risk change (same obstacles: the
+/// C-space is kept).
+#[test]
+fn rebuild_after_an_edit_equals_a_fresh_build() {
+    use optiworld::scene::{HazardStroke, Role};
+    use optiworld::{WorldConfig, WorldState};
+    let scene = Scene::load(&scenes().join("teaser")).expect("teaser");
+    let config = WorldConfig::default();
+    let before = WorldState::build(&scene, &scene.annotation, &config).expect("world");
+    // A disc of pixels between the object and the goal, on the table.
+    let (w, h) = (scene.width as i64, scene.height as i64);
+    let disc = |cu: i64, cv: i64| -> Vec<u32> {
+        (-10i64..=10)
+            .flat_map(|dv| (-10i64..=10).map(move |du| (du, dv)))
+            .filter(|(du, dv)| du * du + dv * dv <= 100)
+            .map(|(du, dv)| ((cv + dv).clamp(0, h - 1) * w + (cu + du).clamp(0, w - 1)) as u32)
+            .collect()
+    };
+    for (role, at) in [
+        (Role::SafetyHazard, (w / 2, h * 2 / 3)),
+        (Role::Obstacle, (w / 2, h * 3 / 4)),
+    ] {
+        let mut ann = scene.annotation.clone();
+        ann.hazard_strokes.push(HazardStroke {
+            role,
+            risk: 0.9,
+            erase: false,
+            pixels: disc(at.0, at.1),
+        });
+        let fresh = WorldState::build(&scene, &ann, &config).expect("fresh");
+        let reused =
+            WorldState::build_with(&scene, &ann, &config, None, Some(&before)).expect("reused");
+        assert_eq!(reused.obstacle_voxels, fresh.obstacle_voxels, "{role:?}");
+        assert_eq!(reused.occupied, fresh.occupied, "{role:?}");
+        assert_eq!(reused.d_obs, fresh.d_obs, "{role:?}");
+        assert_eq!(reused.d_haz, fresh.d_haz, "{role:?}");
+        assert_eq!(reused.risk, fresh.risk, "{role:?}");
+    }
+    // A label's risk changed (the editor's risk field): same obstacles, C-space kept.
+    let mut ann = scene.annotation.clone();
+    let laptop = scene
+        .labels
+        .iter()
+        .find(|l| l.name.contains("laptop"))
+        .expect("laptop label");
+    ann.label_overrides.entry(laptop.id).or_default().risk = Some(0.3);
+    let fresh = WorldState::build(&scene, &ann, &config).expect("fresh");
+    let reused =
+        WorldState::build_with(&scene, &ann, &config, None, Some(&before)).expect("reused");
+    assert!(reused.timing.obstacle_reused);
+    assert!(!fresh.timing.obstacle_reused);
+    assert_eq!(reused.occupied, fresh.occupied);
+    assert_eq!(reused.d_obs, fresh.d_obs);
+    assert_eq!(reused.risk, fresh.risk);
+    assert_ne!(reused.risk, before.risk, "the risk change shows");
+}

@@ -366,7 +366,7 @@ impl Bench {
             );
             t.filters.push(ms(start));
             let start = Instant::now();
-            let w = optiworld::WorldState::build_with(&scene, &ann, &config, Some(&g))?;
+            let w = optiworld::WorldState::build_with(&scene, &ann, &config, Some(&g), None)?;
             t.rebuilds.push(ms(start));
             t.phases.push(w.timing);
         }

@@ -286,11 +286,13 @@ impl Planner {
                 g
             }
         };
+        let previous = self.world.as_ref().map(|(_, w)| &**w);
         let w = Arc::new(WorldState::build_with(
             scene,
             &req.annotation,
             &key.config,
             Some(&geometry),
+            previous,
         )?);
         let ms = t.elapsed().as_secs_f64() * 1e3;
         self.world = Some((key, w.clone()));

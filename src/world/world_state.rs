@@ -84,6 +84,8 @@ pub struct WorldTiming {
     pub obstacle_ms: f64,
     /// C-space risk, hazard distance and nearest risk (runs beside the obstacle side).
     pub hazard_ms: f64,
+    /// Whether the C-space occupancy and distance came from the previous world.
+    pub obstacle_reused: bool,
     pub total_ms: f64,
 }
 
@@ -105,6 +107,9 @@ pub struct WorldState {
     pub body_max: Vec3,
     /// Object points relative to the centroid, grid frame (for exact body checks).
     pub body_points: Vec<Vec3>,
+    /// Voxels with obstacle points (objects filled down to their support), before the
+    /// C-space dilation.
+    pub obstacle_voxels: Vec<bool>,
     /// Configuration-space occupancy (body would overlap an obstacle).
     pub occupied: Vec<bool>,
     /// Signed C-space distance to obstacles, metres (negative inside).
@@ -255,16 +260,19 @@ impl WorldState {
         annotation: &Annotation,
         config: &WorldConfig,
     ) -> Result<WorldState, WorldError> {
-        Self::build_with(scene, annotation, config, None)
+        Self::build_with(scene, annotation, config, None, None)
     }
 
     /// [`WorldState::build`] reusing the object-independent point-map filtering of an
-    /// earlier build of the same scene (used when its settings match).
+    /// earlier build of the same scene (used when its settings match), and the C-space
+    /// obstacle fields of `previous` when every obstacle voxel, the grid, the body and
+    /// the settings are the same (a hazard stroke, a risk change).
     pub fn build_with(
         scene: &Scene,
         annotation: &Annotation,
         config: &WorldConfig,
         geometry: Option<&GeometryFilter>,
+        previous: Option<&WorldState>,
     ) -> Result<WorldState, WorldError> {
         let t0 = Instant::now();
         let object = annotation.object.ok_or(WorldError::NoObject)?;
@@ -320,32 +328,49 @@ impl WorldState {
             hazard_points,
             hazard_cells,
         } = voxels;
-        let ((occupied, d_obs, obstacle_points, obstacle_ms), hazard) = std::thread::scope(|s| {
-            let hazard = s.spawn(|| {
+        let ((occupied, d_obs, obstacle_points, obstacle_ms, obstacle_reused), hazard) =
+            std::thread::scope(|s| {
+                let hazard = s.spawn(|| {
+                    let t = Instant::now();
+                    let mut hazard_risk = hazard_risk;
+                    if spill > 0.0 {
+                        extrude_up(
+                            &grid,
+                            &mut hazard_risk,
+                            (spill / grid.cell).round() as usize,
+                        );
+                    }
+                    let hazard_c = dilate_max(&grid, &hazard_risk, windows);
+                    let (d_haz, risk) = hazard_distance(&grid, &hazard_c);
+                    let points = PointBuckets::with_cells(&grid, hazard_points, &hazard_cells);
+                    (d_haz, risk, points, t.elapsed().as_secs_f64() * 1e3)
+                });
                 let t = Instant::now();
-                let mut hazard_risk = hazard_risk;
-                if spill > 0.0 {
-                    extrude_up(
-                        &grid,
-                        &mut hazard_risk,
-                        (spill / grid.cell).round() as usize,
-                    );
-                }
-                let hazard_c = dilate_max(&grid, &hazard_risk, windows);
-                let (d_haz, risk) = hazard_distance(&grid, &hazard_c);
-                let points = PointBuckets::with_cells(&grid, hazard_points, &hazard_cells);
-                (d_haz, risk, points, t.elapsed().as_secs_f64() * 1e3)
+                // C-space occupancy and distance are functions of the obstacle voxels, the
+                // grid, the body box and the settings: a hazard stroke or a risk change that
+                // leaves all of them as they were keeps the previous world's.
+                let (occupied, d_obs, reused) = match previous {
+                    Some(p)
+                        if p.grid == grid
+                            && p.config == *config
+                            && (p.body_min, p.body_max) == (body_min, body_max)
+                            && p.obstacle_voxels == obstacle_voxel =>
+                    {
+                        (p.occupied.clone(), p.d_obs.clone(), true)
+                    }
+                    _ => {
+                        let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
+                        let d_obs = signed_obstacle_distance(&grid, &occupied);
+                        (occupied, d_obs, false)
+                    }
+                };
+                let points = PointBuckets::with_cells(&grid, obstacle_points, &obstacle_cells);
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                let hazard = hazard
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+                ((occupied, d_obs, points, ms, reused), hazard)
             });
-            let t = Instant::now();
-            let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
-            let d_obs = signed_obstacle_distance(&grid, &occupied);
-            let points = PointBuckets::with_cells(&grid, obstacle_points, &obstacle_cells);
-            let ms = t.elapsed().as_secs_f64() * 1e3;
-            let hazard = hazard
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            ((occupied, d_obs, points, ms), hazard)
-        });
         let (d_haz, risk, hazard_points, hazard_ms) = hazard;
         let lift = lift_field(&grid, start.z);
 
@@ -359,6 +384,7 @@ impl WorldState {
             body_min,
             body_max,
             body_points: body.points,
+            obstacle_voxels: obstacle_voxel,
             occupied,
             d_obs,
             d_haz,
@@ -374,6 +400,7 @@ impl WorldState {
                 voxelize_ms,
                 obstacle_ms,
                 hazard_ms,
+                obstacle_reused,
                 total_ms: t0.elapsed().as_secs_f64() * 1e3,
             },
         })
