@@ -63,6 +63,8 @@ struct Runner {
     phase: Phase,
     /// Sweeps finished before this step started its own.
     sweeps_before: u64,
+    /// Exports finished before this step started its own.
+    exports_before: u64,
     captured: Arc<Mutex<Option<Image>>>,
     previous: Option<Vec<u8>>,
     captures: usize,
@@ -144,6 +146,7 @@ pub fn run_headless(
         started: Instant::now(),
         phase: Phase::Start,
         sweeps_before: 0,
+        exports_before: 0,
         captured: Arc::new(Mutex::new(None)),
         previous: None,
         captures: 0,
@@ -270,6 +273,7 @@ struct ScriptView<'w, 's> {
     task: Res<'w, PlanTask>,
     view: Res<'w, ViewSettings>,
     sweep: Res<'w, super::sweep::Sweep>,
+    exports: Res<'w, super::ExportTasks>,
     surface: Res<'w, RenderSurface>,
     cams: Query<'w, 's, (&'static Camera, &'static GlobalTransform), With<OrbitCamera>>,
 }
@@ -292,6 +296,7 @@ fn run_script(
     let progress = match blocked(runner, &state) {
         Some(why) => Progress::Fail(why),
         None => match runner.script.steps.get(runner.step).cloned() {
+            None if state.exports.busy() => Progress::Wait,
             None => Progress::Quit,
             Some(step) => run_step(runner, step, &state, &mut commands, &mut out),
         },
@@ -416,10 +421,19 @@ fn run_step(
             }
             _ => Progress::Wait,
         },
-        Step::ExportDas(dir) => {
-            out.export.write(ExportRequest::Das(Some(dir)));
-            Progress::Next
-        }
+        Step::ExportDas(dir) => match runner.phase {
+            Phase::Start => {
+                out.export.write(ExportRequest::Das(Some(dir)));
+                runner.exports_before = state.exports.finished;
+                runner.phase = Phase::Capture;
+                Progress::Wait
+            }
+            // The export runs on the task pool; the step ends when it has written.
+            _ if state.exports.finished > runner.exports_before => Progress::Next,
+            _ => Progress::Wait,
+        },
+        // Nothing is left half-written.
+        Step::Quit if state.exports.busy() => Progress::Wait,
         Step::Quit => Progress::Quit,
         Step::Screenshot(name) => screenshot_step(runner, &name, state, commands),
         _ => Progress::Wait,

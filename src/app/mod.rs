@@ -239,12 +239,13 @@ impl Plugin for ViewportPlugin {
     }
 }
 
-/// The egui panels, keyboard shortcuts and the exports they ask for.
+/// The egui panels, keyboard shortcuts and the exports they ask for (on the task pool).
 pub struct PanelsPlugin;
 
 impl Plugin for PanelsPlugin {
     fn build(&self, app: &mut App) {
         app.add_message::<ExportRequest>()
+            .init_resource::<ExportTasks>()
             .add_systems(
                 Update,
                 (
@@ -255,6 +256,7 @@ impl Plugin for PanelsPlugin {
                         .after(camera::apply_camera_commands)
                         .before(commands::autosave)
                         .in_set(EditorSystems::Commands),
+                    finish_exports.in_set(EditorSystems::Plan),
                 ),
             )
             .add_systems(EguiPrimaryContextPass, ui::editor_ui);
@@ -380,6 +382,44 @@ fn plan_stamp() -> String {
     format!("{secs}")
 }
 
+/// Exports running on the task pool (DaS render and encode, Rerun recordings, the
+/// benchmark manifest): the editor stays responsive while they write. Each ends with
+/// its status message.
+#[derive(Resource, Default)]
+pub struct ExportTasks {
+    running: Vec<bevy::tasks::Task<String>>,
+    /// Exports finished so far (scripts wait for theirs).
+    pub finished: u64,
+}
+
+impl ExportTasks {
+    fn spawn(&mut self, job: impl std::future::Future<Output = String> + Send + 'static) {
+        self.running
+            .push(bevy::tasks::AsyncComputeTaskPool::get().spawn(job));
+    }
+
+    /// Whether an export is still writing.
+    pub fn busy(&self) -> bool {
+        !self.running.is_empty()
+    }
+}
+
+/// Collects finished exports and shows their messages.
+fn finish_exports(mut exports: ResMut<ExportTasks>, mut edit: ResMut<Edit>) {
+    let exports = &mut *exports;
+    let mut i = 0;
+    while i < exports.running.len() {
+        match bevy::tasks::futures::check_ready(&mut exports.running[i]) {
+            Some(message) => {
+                edit.message = message;
+                drop(exports.running.swap_remove(i));
+                exports.finished += 1;
+            }
+            None => i += 1,
+        }
+    }
+}
+
 fn handle_exports(
     mut reader: MessageReader<ExportRequest>,
     mut commands: Commands,
@@ -388,6 +428,7 @@ fn handle_exports(
     surface: Res<RenderSurface>,
     mut edit: ResMut<Edit>,
     mut out: MessageWriter<EditorCommand>,
+    mut exports: ResMut<ExportTasks>,
 ) {
     for req in reader.read() {
         let Some(scene) = &session.scene else {
@@ -413,18 +454,22 @@ fn handle_exports(
                 };
                 let mut scene_now = (**scene).clone();
                 scene_now.annotation = edit.annotation.clone();
-                let options = crate::export::das::DasOptions {
-                    fit: crate::export::das::Fit::Stretch,
-                    prompt: None,
-                };
-                edit.message = match crate::export::das::export_das(&scene_now, p, &options, &dir) {
-                    Ok(r) => format!(
-                        "DaS inputs written to {} ({:.0} ms)",
-                        r.dir.display(),
-                        r.render_ms + r.encode_ms
-                    ),
-                    Err(e) => format!("export failed: {e}"),
-                };
+                let plan = p.clone();
+                edit.message = format!("exporting DaS inputs to {}…", dir.display());
+                exports.spawn(async move {
+                    let options = crate::export::das::DasOptions {
+                        fit: crate::export::das::Fit::Stretch,
+                        prompt: None,
+                    };
+                    match crate::export::das::export_das(&scene_now, &plan, &options, &dir) {
+                        Ok(r) => format!(
+                            "DaS inputs written to {} ({:.0} ms)",
+                            r.dir.display(),
+                            r.render_ms + r.encode_ms
+                        ),
+                        Err(e) => format!("export failed: {e}"),
+                    }
+                });
             }
             ExportRequest::Rerun(path) => {
                 let path = path.clone().unwrap_or_else(|| {
@@ -434,15 +479,19 @@ fn handle_exports(
                 });
                 let mut scene_now = (**scene).clone();
                 scene_now.annotation = edit.annotation.clone();
-                edit.message = match crate::export::rerun_log::write_recording(
-                    &path,
-                    &scene_now,
-                    plan.plan.as_deref(),
-                    None,
-                ) {
-                    Ok(()) => format!("Rerun recording written to {}", path.display()),
-                    Err(e) => e.to_string(),
-                };
+                let plan = plan.plan.clone();
+                edit.message = format!("writing the Rerun recording {}…", path.display());
+                exports.spawn(async move {
+                    match crate::export::rerun_log::write_recording(
+                        &path,
+                        &scene_now,
+                        plan.as_deref(),
+                        None,
+                    ) {
+                        Ok(()) => format!("Rerun recording written to {}", path.display()),
+                        Err(e) => e.to_string(),
+                    }
+                });
             }
             ExportRequest::Screenshot(path) => {
                 let path = path
@@ -463,10 +512,16 @@ fn handle_exports(
                     .map_or(PathBuf::from("manifest.jsonl"), |d| {
                         d.join("manifest.jsonl")
                     });
-                edit.message = match benchmark::write_manifest(&session.paths, &path) {
-                    Ok(n) => format!("benchmark manifest with {n} examples → {}", path.display()),
-                    Err(e) => format!("manifest failed: {e}"),
-                };
+                let paths = session.paths.clone();
+                edit.message = "writing the benchmark manifest…".into();
+                exports.spawn(async move {
+                    match benchmark::write_manifest(&paths, &path) {
+                        Ok(n) => {
+                            format!("benchmark manifest with {n} examples → {}", path.display())
+                        }
+                        Err(e) => format!("manifest failed: {e}"),
+                    }
+                });
             }
             ExportRequest::OpenAnnotationDialog => {
                 if windowed
