@@ -528,11 +528,13 @@ fn search_ends(
 }
 
 /// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
-/// paths on the benchmark sets); ε = 1: the optimal bidirectional search. A goal in a
-/// pocket the forward search runs into the wrong way (the shelf scene: 159 k expansions
-/// against 21 k for the bidirectional search) stops it at 60 k expansions (3× the usual);
-/// the same weighted search then runs backwards from the goal (out of the pocket), and
-/// only if that stops too the optimal search decides.
+/// paths on the benchmark sets); ε = 1: the optimal bidirectional search.
+///
+/// A goal under an overhang (a shelf board, a table top, a lid: C-space blocked straight
+/// above it) is a pocket: searched from outside, the forward search floods the space in
+/// front of it (the shelf: 159 k expansions), searched from the goal it walks out (1.3 k).
+/// Such goals are searched backwards first. Each weighted direction stops at 60 k
+/// expansions (3× the usual) and hands over to the other, then to the optimal search.
 fn seed_search(
     astar: &mut AStar,
     grid: &Grid,
@@ -544,23 +546,35 @@ fn seed_search(
     if epsilon <= 1.0 {
         return astar.search_bidirectional(grid, field, start, region);
     }
+    let backward_first = covered_from_above(grid, field, &region.center);
     astar.expansion_cap = 60_000;
-    let forward = astar.search_weighted(grid, field, start, region, epsilon);
-    if !forward.path.is_empty() {
-        astar.expansion_cap = usize::MAX;
-        return forward;
-    }
-    let reverse = astar.search_weighted_reverse(grid, field, start, region, epsilon);
-    astar.expansion_cap = usize::MAX;
-    if !reverse.path.is_empty() {
-        return SearchResult {
-            expansions: reverse.expansions + forward.expansions,
-            ..reverse
+    let mut spent = 0;
+    for backward in [backward_first, !backward_first] {
+        let r = if backward {
+            astar.search_weighted_reverse(grid, field, start, region, epsilon)
+        } else {
+            astar.search_weighted(grid, field, start, region, epsilon)
         };
+        if !r.path.is_empty() {
+            astar.expansion_cap = usize::MAX;
+            return SearchResult {
+                expansions: spent + r.expansions,
+                ..r
+            };
+        }
+        spent += r.expansions;
     }
+    astar.expansion_cap = usize::MAX;
     let mut optimal = astar.search_bidirectional(grid, field, start, region);
-    optimal.expansions += forward.expansions + reverse.expansions;
+    optimal.expansions += spent;
     optimal
+}
+
+/// Whether some voxel straight above `p` (grid frame, z up) is blocked in C-space.
+fn covered_from_above(grid: &Grid, field: &CostField, p: &Vec3) -> bool {
+    let c = grid.cell_clamped(p);
+    (c[2] + 1..grid.dims[2])
+        .any(|k| field.cells[grid.index(c[0], c[1], k)][crate::world::fields::BLOCKED].is_nan())
 }
 
 /// Continuous refinement of `seed` (Eq. 8), with more control points when the smoothed
