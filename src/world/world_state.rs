@@ -280,24 +280,10 @@ impl WorldState {
             return Err(WorldError::NoGoal);
         }
         let rot = Grid::frame_for_up(&scene.up);
-        let filters = &annotation.filters;
-        let fresh;
-        let geometry = match geometry {
-            Some(g) if g.settings == filters.geometry_part() => g,
-            _ => {
-                fresh = filter_scene_geometry(
-                    &scene.points,
-                    &scene.valid,
-                    scene.width,
-                    scene.height,
-                    filters,
-                );
-                &fresh
-            }
-        };
+        let geometry = geometry_for(scene, &annotation.filters, geometry);
         let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t_roles = Instant::now();
-        let (filtered, roles, risks) = filter_and_roles(scene, annotation, geometry, object);
+        let (filtered, roles, risks) = filter_and_roles(scene, annotation, &geometry, object);
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
 
         let body = ObjectBody::of(scene, &filtered, object, rot)?;
@@ -307,18 +293,10 @@ impl WorldState {
         let t_voxels = Instant::now();
         let voxels = voxelize(scene, &filtered, &roles, &risks, object, &grid, config);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
-        let spill = if super::roles::carries_liquid(
-            scene.label(object).map_or("", |l| l.name.as_str()),
-            &annotation.instruction,
-        ) {
-            config.spill_column_m.max(0.0)
-        } else {
-            0.0
-        };
+        let spill = spill_column_m(scene, annotation, object, config);
         let windows = body_windows(&grid, body_min, body_max, config);
-        // The obstacle side (C-space occupancy, signed distance) and the hazard side
-        // (C-space risk, distance and nearest risk) are independent: one runs beside
-        // the other (each transform also splits its slabs over the cores).
+        // The obstacle side and the hazard side are independent: one runs beside the
+        // other (each transform also splits its slabs over the cores).
         let Voxels {
             obstacle_voxel,
             solid_column: _,
@@ -328,50 +306,36 @@ impl WorldState {
             hazard_points,
             hazard_cells,
         } = voxels;
-        let ((occupied, d_obs, obstacle_points, obstacle_ms, obstacle_reused), hazard) =
-            std::thread::scope(|s| {
-                let hazard = s.spawn(|| {
-                    let t = Instant::now();
-                    let mut hazard_risk = hazard_risk;
-                    if spill > 0.0 {
-                        extrude_up(
-                            &grid,
-                            &mut hazard_risk,
-                            (spill / grid.cell).round() as usize,
-                        );
-                    }
-                    let hazard_c = dilate_max(&grid, &hazard_risk, windows);
-                    let (d_haz, risk) = hazard_distance(&grid, &hazard_c);
-                    let points = PointBuckets::with_cells(&grid, hazard_points, &hazard_cells);
-                    (d_haz, risk, points, t.elapsed().as_secs_f64() * 1e3)
-                });
-                let t = Instant::now();
-                // C-space occupancy and distance are functions of the obstacle voxels, the
-                // grid, the body box and the settings: a hazard stroke or a risk change that
-                // leaves all of them as they were keeps the previous world's.
-                let (occupied, d_obs, reused) = match previous {
-                    Some(p)
-                        if p.grid == grid
-                            && p.config == *config
-                            && (p.body_min, p.body_max) == (body_min, body_max)
-                            && p.obstacle_voxels == obstacle_voxel =>
-                    {
-                        (p.occupied.clone(), p.d_obs.clone(), true)
-                    }
-                    _ => {
-                        let occupied = dilate_bool(&grid, &obstacle_voxel, windows);
-                        let d_obs = signed_obstacle_distance(&grid, &occupied);
-                        (occupied, d_obs, false)
-                    }
-                };
-                let points = PointBuckets::with_cells(&grid, obstacle_points, &obstacle_cells);
-                let ms = t.elapsed().as_secs_f64() * 1e3;
-                let hazard = hazard
-                    .join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-                ((occupied, d_obs, points, ms, reused), hazard)
+        let reusable = previous.filter(|p| {
+            p.grid == grid
+                && p.config == *config
+                && (p.body_min, p.body_max) == (body_min, body_max)
+                && p.obstacle_voxels == obstacle_voxel
+        });
+        let (obstacle, hazard) = std::thread::scope(|s| {
+            let hazard = s.spawn(|| {
+                hazard_side(
+                    &grid,
+                    hazard_risk,
+                    hazard_points,
+                    &hazard_cells,
+                    spill,
+                    windows,
+                )
             });
-        let (d_haz, risk, hazard_points, hazard_ms) = hazard;
+            let obstacle = obstacle_side(
+                &grid,
+                &obstacle_voxel,
+                obstacle_points,
+                &obstacle_cells,
+                windows,
+                reusable,
+            );
+            let hazard = hazard
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (obstacle, hazard)
+        });
         let lift = lift_field(&grid, start.z);
 
         Ok(WorldState {
@@ -385,22 +349,22 @@ impl WorldState {
             body_max,
             body_points: body.points,
             obstacle_voxels: obstacle_voxel,
-            occupied,
-            d_obs,
-            d_haz,
-            risk,
+            occupied: obstacle.occupied,
+            d_obs: obstacle.d_obs,
+            d_haz: hazard.d_haz,
+            risk: hazard.risk,
             lift,
-            obstacle_points,
-            hazard_points,
+            obstacle_points: obstacle.points,
+            hazard_points: hazard.points,
             spill_column_m: spill,
             filtered,
             timing: WorldTiming {
                 geometry_filter_ms,
                 roles_ms,
                 voxelize_ms,
-                obstacle_ms,
-                hazard_ms,
-                obstacle_reused,
+                obstacle_ms: obstacle.ms,
+                hazard_ms: hazard.ms,
+                obstacle_reused: obstacle.reused,
                 total_ms: t0.elapsed().as_secs_f64() * 1e3,
             },
         })
@@ -547,6 +511,116 @@ impl PointBuckets {
                 self.points[s..e].iter()
             })
         })
+    }
+}
+
+/// The object-independent point-map filtering: `given` when its settings match, else
+/// computed now.
+fn geometry_for<'a>(
+    scene: &Scene,
+    filters: &crate::scene::PointFilters,
+    given: Option<&'a GeometryFilter>,
+) -> std::borrow::Cow<'a, GeometryFilter> {
+    match given {
+        Some(g) if g.settings == filters.geometry_part() => std::borrow::Cow::Borrowed(g),
+        _ => std::borrow::Cow::Owned(filter_scene_geometry(
+            &scene.points,
+            &scene.valid,
+            scene.width,
+            scene.height,
+            filters,
+        )),
+    }
+}
+
+/// Height of the spill column above hazards: the setting when the object carries liquid
+/// (by its name or the instruction), else 0.
+fn spill_column_m(
+    scene: &Scene,
+    annotation: &Annotation,
+    object: u16,
+    config: &WorldConfig,
+) -> f32 {
+    let name = scene.label(object).map_or("", |l| l.name.as_str());
+    if super::roles::carries_liquid(name, &annotation.instruction) {
+        config.spill_column_m.max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// The obstacle side of the world: C-space occupancy, its signed distance, the points.
+struct ObstacleSide {
+    occupied: Vec<bool>,
+    d_obs: Vec<f32>,
+    points: PointBuckets,
+    ms: f64,
+    reused: bool,
+}
+
+/// C-space occupancy and distance are functions of the obstacle voxels, the grid, the body
+/// box and the settings: a `reusable` world (all of them the same: a hazard stroke off
+/// the obstacles, a risk change) gives its own.
+fn obstacle_side(
+    grid: &Grid,
+    obstacle_voxel: &[bool],
+    points: Vec<(Vec3, f32)>,
+    cells: &[u32],
+    windows: [(i64, i64); 3],
+    reusable: Option<&WorldState>,
+) -> ObstacleSide {
+    let t = Instant::now();
+    let (occupied, d_obs) = match reusable {
+        Some(p) => (p.occupied.clone(), p.d_obs.clone()),
+        None => {
+            let occupied = dilate_bool(grid, obstacle_voxel, windows);
+            let d_obs = signed_obstacle_distance(grid, &occupied);
+            (occupied, d_obs)
+        }
+    };
+    ObstacleSide {
+        occupied,
+        d_obs,
+        points: PointBuckets::with_cells(grid, points, cells),
+        ms: t.elapsed().as_secs_f64() * 1e3,
+        reused: reusable.is_some(),
+    }
+}
+
+/// The hazard side of the world: distance to the C-hazards, the nearest one's risk, the
+/// hazard points.
+struct HazardSide {
+    d_haz: Vec<f32>,
+    risk: Vec<f32>,
+    points: PointBuckets,
+    ms: f64,
+}
+
+/// Hazard risk per voxel → spill column (when the object carries liquid) → C-space
+/// dilation by the body → distance and nearest risk.
+fn hazard_side(
+    grid: &Grid,
+    mut hazard_risk: Vec<f32>,
+    points: Vec<(Vec3, f32)>,
+    cells: &[u32],
+    spill_m: f32,
+    windows: [(i64, i64); 3],
+) -> HazardSide {
+    let t = Instant::now();
+    if spill_m > 0.0 {
+        extrude_up(
+            grid,
+            &mut hazard_risk,
+            (spill_m / grid.cell).round() as usize,
+        );
+    }
+    let hazard_c = dilate_max(grid, &hazard_risk, windows);
+    let (d_haz, risk) = hazard_distance(grid, &hazard_c);
+    HazardSide {
+        d_haz,
+        risk,
+        points: PointBuckets::with_cells(grid, points, cells),
+        ms: t.elapsed().as_secs_f64() * 1e3,
     }
 }
 
