@@ -25,7 +25,8 @@ pub struct EditVideo {
     /// A scene for the same first frame (else built from the npz's depth and intrinsics).
     #[arg(long)]
     scene: Option<PathBuf>,
-    /// Set a weight, e.g. --set anchor=6 (repeatable); `anchor` pulls toward the source track.
+    /// Set a weight, e.g. --set anchor=6 (repeatable); `anchor` is λ_anchor toward the
+    /// source track (default 4: video editing keeps the source's intent).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
     /// Name of the foreground object (drives role rules, e.g. "cup of water").
@@ -62,18 +63,7 @@ impl EditVideo {
             }
             None => None,
         };
-        let mut options = EditOptions {
-            object_name: self.object_name.clone(),
-            ..Default::default()
-        };
-        for s in &self.set {
-            options
-                .annotation
-                .weights
-                .set_from_str(s)
-                .with_context(|| format!("--set {s}"))?;
-        }
-        options.anchor = options.annotation.weights.anchor.max(options.anchor);
+        let options = edit_options(&self.set, &self.object_name)?;
         let result = edit_tracks(&tracks, &mask, scene, &options)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
@@ -117,5 +107,44 @@ impl EditVideo {
             self.out.join("das").display()
         );
         Ok(())
+    }
+}
+
+/// The editing options from `--set NAME=VALUE` settings: `anchor` is the edit's λ_anchor
+/// (toward the source track), every other name a planner weight.
+fn edit_options(sets: &[String], object_name: &str) -> anyhow::Result<EditOptions> {
+    let mut options = EditOptions {
+        object_name: object_name.to_string(),
+        ..Default::default()
+    };
+    for s in sets {
+        let mut weights = options.annotation.weights;
+        weights
+            .set_from_str(s)
+            .with_context(|| format!("--set {s}"))?;
+        if s.split('=').next().map(str::trim) == Some("anchor") {
+            options.anchor = weights.anchor;
+        } else {
+            options.annotation.weights = weights;
+        }
+    }
+    Ok(options)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn anchor_sets_the_edit_anchor_whatever_its_value() {
+        let default = edit_options(&[], "cup").expect("default");
+        assert_eq!(default.anchor, 4.0);
+        // Below the default too (it was the max of the two and ignored this).
+        let low = edit_options(&["anchor=1".into()], "cup").expect("low");
+        assert_eq!(low.anchor, 1.0);
+        let high = edit_options(&["anchor=6".into(), "safe=2".into()], "cup").expect("high");
+        assert_eq!(high.anchor, 6.0);
+        assert_eq!(high.annotation.weights.safe, 2.0);
+        assert!(edit_options(&["nonsense=1".into()], "cup").is_err());
     }
 }
