@@ -454,6 +454,107 @@ fn chain(graph: &Graph, nodes: &[Node], mut v: usize) -> Vec<usize> {
     out
 }
 
+/// What a [`WeightedSearch`] ended with: the end voxel and whether it is a target
+/// (`None`: stopped by the expansion cap).
+struct WeightedOutcome {
+    end: Option<(usize, bool)>,
+    expansions: usize,
+}
+
+/// One direction of weighted A* (no re-expansions): the loop both weighted searches share.
+struct WeightedSearch<'a> {
+    graph: Graph<'a>,
+    heuristic: Heuristic,
+    moves: &'a MoveTable,
+    open: u32,
+    closed: u32,
+    cap: usize,
+}
+
+impl WeightedSearch<'_> {
+    /// Expands from `sources` until `is_target(voxel, centre)`; the open list empties at
+    /// the voxel with the smallest `closeness` (not a target); the cap ends it with `None`.
+    fn run(
+        &self,
+        nodes: &mut [Node],
+        heap: &mut OpenList,
+        sources: impl IntoIterator<Item = usize>,
+        is_target: impl Fn(usize, &Vec3) -> bool,
+        closeness: impl Fn(&Vec3) -> f32,
+    ) -> WeightedOutcome {
+        let grid = self.graph.grid;
+        let mut first = None;
+        for v in sources {
+            nodes[v] = Node::new(0.0, self.open, NO_PARENT);
+            let c = grid.coords(v);
+            heap.push(self.heuristic.at(grid.center_in_grid(c), c[2]), v);
+            first.get_or_insert(v);
+        }
+        let mut expansions = 0usize;
+        let mut best_end = (f32::INFINITY, first);
+        while let Some((_, node)) = heap.pop() {
+            if nodes[node].stamp() == self.closed {
+                continue;
+            }
+            nodes[node].set_stamp(self.closed);
+            expansions += 1;
+            if expansions > self.cap {
+                return WeightedOutcome {
+                    end: None,
+                    expansions,
+                };
+            }
+            let c = grid.coords(node);
+            let qc = grid.center_in_grid(c);
+            if is_target(node, &qc) {
+                return WeightedOutcome {
+                    end: Some((node, true)),
+                    expansions,
+                };
+            }
+            let d = closeness(&qc);
+            if d < best_end.0 {
+                best_end = (d, Some(node));
+            }
+            let g_node = nodes[node].g;
+            let cost = self.graph.move_costs(self.moves, node, c, qc);
+            let h = self.heuristic.around(self.moves, grid.cell, c, qc);
+            for l in (0..SLOTS).filter(|&l| l != CENTRE) {
+                if cost[l].is_nan() {
+                    continue;
+                }
+                let next = self.graph.neighbour(node, l);
+                let state = nodes[next];
+                if state.stamp() == self.closed {
+                    continue;
+                }
+                let g_next = g_node + cost[l];
+                if state.stamp() != self.open || g_next < state.g {
+                    // The parent is the target's opposite neighbour.
+                    nodes[next] = Node::new(g_next, self.open, (SLOTS - 1 - l) as u32);
+                    heap.push(g_next + h[l], next);
+                }
+            }
+        }
+        WeightedOutcome {
+            end: best_end.1.map(|v| (v, false)),
+            expansions,
+        }
+    }
+}
+
+impl SearchResult {
+    /// A search stopped by the expansion cap: no path.
+    fn stopped(expansions: usize) -> Self {
+        Self {
+            path: Vec::new(),
+            cost: f32::INFINITY,
+            expansions,
+            reached: false,
+        }
+    }
+}
+
 impl AStar {
     /// New buffers.
     pub fn new() -> Self {
@@ -518,72 +619,28 @@ impl AStar {
         epsilon: f32,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
-        let graph = Graph::new(grid, field);
         let heuristic = Heuristic::toward_goal(grid, field, &goal, epsilon.max(0.0));
-        let (nodes, heap, moves) = (&mut self.forward, &mut self.heaps[0], &self.moves);
-        let is_goal = |c: &Vec3| (c - goal.center).norm() <= goal.radius;
-
-        nodes[start] = Node::new(0.0, open, NO_PARENT);
-        let start_c = grid.coords(start);
-        let start_h = heuristic.at(grid.center_in_grid(start_c), start_c[2]);
-        heap.push(start_h, start);
-        let mut expansions = 0usize;
-        let mut best_end = (f32::INFINITY, start);
-        let mut found = None;
-        while let Some((_, node)) = heap.pop() {
-            if nodes[node].stamp() == closed {
-                continue;
-            }
-            nodes[node].set_stamp(closed);
-            expansions += 1;
-            if expansions > self.expansion_cap {
-                return SearchResult {
-                    path: Vec::new(),
-                    cost: f32::INFINITY,
-                    expansions,
-                    reached: false,
-                };
-            }
-            let c = grid.coords(node);
-            let qc = grid.center_in_grid(c);
-            if is_goal(&qc) {
-                found = Some(node);
-                break;
-            }
-            let dg = (qc - goal.center).norm();
-            if dg < best_end.0 {
-                best_end = (dg, node);
-            }
-            let g_node = nodes[node].g;
-            let cost = graph.move_costs(moves, node, c, qc);
-            let h = heuristic.around(moves, grid.cell, c, qc);
-            for l in (0..SLOTS).filter(|&l| l != CENTRE) {
-                if cost[l].is_nan() {
-                    continue;
-                }
-                let next = graph.neighbour(node, l);
-                let state = nodes[next];
-                if state.stamp() == closed {
-                    continue;
-                }
-                let g_next = g_node + cost[l];
-                if state.stamp() != open || g_next < state.g {
-                    // The parent is the target's opposite neighbour.
-                    nodes[next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
-                    heap.push(g_next + h[l], next);
-                }
-            }
-        }
-        let (end, reached) = match found {
-            Some(e) => (e, true),
-            None => (best_end.1, false),
+        let search = WeightedSearch {
+            graph: Graph::new(grid, field),
+            heuristic,
+            moves: &self.moves,
+            open,
+            closed,
+            cap: self.expansion_cap,
         };
-        let mut path = chain(&graph, nodes, end);
+        let is_goal = |_: usize, c: &Vec3| (c - goal.center).norm() <= goal.radius;
+        let closeness = |c: &Vec3| (c - goal.center).norm();
+        let (nodes, heap) = (&mut self.forward[..], &mut self.heaps[0]);
+        let out = search.run(nodes, heap, [start], is_goal, closeness);
+        let Some((end, reached)) = out.end else {
+            return SearchResult::stopped(out.expansions);
+        };
+        let mut path = chain(&search.graph, nodes, end);
         path.reverse();
         SearchResult {
             path,
             cost: nodes[end].g,
-            expansions,
+            expansions: out.expansions,
             reached,
         }
     }
@@ -604,64 +661,30 @@ impl AStar {
         epsilon: f32,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
-        let graph = Graph::new(grid, field);
         let start_q = grid.center_in_grid(grid.coords(start));
-        let heuristic = Heuristic::toward_start(grid, field, start_q, epsilon.max(0.0));
-        let (nodes, heap, moves) = (&mut self.backward, &mut self.heaps[1], &self.moves);
-        for v in grid.voxels_within(&goal.center, goal.radius) {
-            if field.cells[v][BLOCKED].is_nan() {
-                continue;
-            }
-            nodes[v] = Node::new(0.0, open, NO_PARENT);
-            let c = grid.coords(v);
-            heap.push(heuristic.at(grid.center_in_grid(c), c[2]), v);
-        }
-        let mut expansions = 0usize;
-        let unreached = |expansions| SearchResult {
-            path: Vec::new(),
-            cost: f32::INFINITY,
-            expansions,
-            reached: false,
+        let search = WeightedSearch {
+            graph: Graph::new(grid, field),
+            heuristic: Heuristic::toward_start(grid, field, start_q, epsilon.max(0.0)),
+            moves: &self.moves,
+            open,
+            closed,
+            cap: self.expansion_cap,
         };
-        while let Some((_, node)) = heap.pop() {
-            if nodes[node].stamp() == closed {
-                continue;
-            }
-            nodes[node].set_stamp(closed);
-            expansions += 1;
-            if expansions > self.expansion_cap {
-                return unreached(expansions);
-            }
-            if node == start {
-                return SearchResult {
-                    path: chain(&graph, nodes, start),
-                    cost: nodes[start].g,
-                    expansions,
-                    reached: true,
-                };
-            }
-            let c = grid.coords(node);
-            let qc = grid.center_in_grid(c);
-            let g_node = nodes[node].g;
-            let cost = graph.move_costs(moves, node, c, qc);
-            let h = heuristic.around(moves, grid.cell, c, qc);
-            for l in (0..SLOTS).filter(|&l| l != CENTRE) {
-                if cost[l].is_nan() {
-                    continue;
-                }
-                let next = graph.neighbour(node, l);
-                let state = nodes[next];
-                if state.stamp() == closed {
-                    continue;
-                }
-                let g_next = g_node + cost[l];
-                if state.stamp() != open || g_next < state.g {
-                    nodes[next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
-                    heap.push(g_next + h[l], next);
-                }
-            }
+        let sources: Vec<usize> = grid
+            .voxels_within(&goal.center, goal.radius)
+            .filter(|&v| !field.cells[v][BLOCKED].is_nan())
+            .collect();
+        let (nodes, heap) = (&mut self.backward[..], &mut self.heaps[1]);
+        let out = search.run(nodes, heap, sources, |v, _| v == start, |_| 0.0);
+        match out.end {
+            Some((end, true)) => SearchResult {
+                path: chain(&search.graph, nodes, end),
+                cost: nodes[end].g,
+                expansions: out.expansions,
+                reached: true,
+            },
+            _ => SearchResult::stopped(out.expansions),
         }
-        unreached(expansions)
     }
 
     /// The same optimal search from both ends at once (NBA*, Pijls & Post 2009): a
