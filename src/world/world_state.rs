@@ -1039,53 +1039,70 @@ fn extrude_down(grid: &Grid, occ: &mut [bool], solid: &[bool]) {
 /// one backward sweep for the next occupied cell and one forward pass reading it.
 fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool> {
     let mut cur = occ.to_vec();
-    let dims = grid.dims;
-    let strides = [1usize, dims[0], dims[0] * dims[1]];
+    let full = grid.dims.map(|d| (0, d.saturating_sub(1)));
     let mut next_true = Vec::new();
     for a in 0..3 {
         let (wlo, whi) = windows[a];
         if wlo == 0 && whi == 0 {
             continue;
         }
-        let (b1, b2) = match a {
-            0 => (1, 2),
-            1 => (0, 2),
-            _ => (0, 1),
-        };
-        let len = dims[a];
-        let stride = strides[a];
         let mut out = vec![false; cur.len()];
-        for outer in 0..dims[b2] {
-            for inner in 0..dims[b1] {
-                let base = inner * strides[b1] + outer * strides[b2];
-                // next_true[t]: the first occupied cell at or after t (len when none).
-                next_true.clear();
-                next_true.resize(len + 1, len);
-                let mut any = false;
-                for t in (0..len).rev() {
-                    next_true[t] = if cur[base + t * stride] {
-                        any = true;
-                        t
-                    } else {
-                        next_true[t + 1]
-                    };
-                }
-                if !any {
-                    continue;
-                }
-                for t in 0..len {
-                    // Occupied when some cell of [t + wlo, t + whi] is.
-                    let from = (t as i64 + wlo).clamp(0, len as i64) as usize;
-                    let to = t as i64 + whi;
-                    if to >= 0 && (next_true[from] as i64) <= to.min(len as i64 - 1) {
-                        out[base + t * stride] = true;
-                    }
+        for_each_line(grid.dims, a, full, |base, stride, len| {
+            // next_true[t]: the first occupied cell at or after t (len when none).
+            next_true.clear();
+            next_true.resize(len + 1, len);
+            let mut any = false;
+            for t in (0..len).rev() {
+                next_true[t] = if cur[base + t * stride] {
+                    any = true;
+                    t
+                } else {
+                    next_true[t + 1]
+                };
+            }
+            if !any {
+                return;
+            }
+            for t in 0..len {
+                // Occupied when some cell of [t + wlo, t + whi] is.
+                let from = (t as i64 + wlo).clamp(0, len as i64) as usize;
+                let to = t as i64 + whi;
+                if to >= 0 && (next_true[from] as i64) <= to.min(len as i64 - 1) {
+                    out[base + t * stride] = true;
                 }
             }
-        }
+        });
         cur = out;
     }
     cur
+}
+
+/// Calls `f(base, stride, len)` for every grid line along `axis` whose coordinates on
+/// the other two axes lie in `bbox` (inclusive ranges per axis).
+fn for_each_line(
+    dims: [usize; 3],
+    axis: usize,
+    bbox: [(usize, usize); 3],
+    mut f: impl FnMut(usize, usize, usize),
+) {
+    let strides = [1usize, dims[0], dims[0] * dims[1]];
+    let (b1, b2) = match axis {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    if dims.contains(&0) {
+        return;
+    }
+    for outer in bbox[b2].0..=bbox[b2].1 {
+        for inner in bbox[b1].0..=bbox[b1].1 {
+            f(
+                inner * strides[b1] + outer * strides[b2],
+                strides[axis],
+                dims[axis],
+            );
+        }
+    }
 }
 
 /// `out[q] = max(0, max v[q + o])` for offsets `o` in the per-axis windows (separable),
@@ -1107,32 +1124,23 @@ fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
     if bbox[0].0 == usize::MAX {
         return cur;
     }
-    let strides = [1usize, dims[0], dims[0] * dims[1]];
     let mut line = SlidingMax::default();
     for a in 0..3 {
         let (wlo, whi) = windows[a];
         if wlo == 0 && whi == 0 {
             continue;
         }
-        let (b1, b2) = match a {
-            0 => (1, 2),
-            1 => (0, 2),
-            _ => (0, 1),
-        };
         let mut next = vec![0f32; cur.len()];
-        for outer in bbox[b2].0..=bbox[b2].1 {
-            for inner in bbox[b1].0..=bbox[b1].1 {
-                let base = inner * strides[b1] + outer * strides[b2];
-                // Most lines are free air (all 0): their output is 0 already.
-                if (0..dims[a]).all(|t| cur[base + t * strides[a]] <= 0.0) {
-                    continue;
-                }
-                line.run(&cur, base, strides[a], dims[a], wlo, whi);
-                for (t, m) in line.out.iter().enumerate() {
-                    next[base + t * strides[a]] = *m;
-                }
+        for_each_line(dims, a, bbox, |base, stride, len| {
+            // Most lines are free air (all 0): their output is 0 already.
+            if (0..len).all(|t| cur[base + t * stride] <= 0.0) {
+                return;
             }
-        }
+            line.run(&cur, base, stride, len, wlo, whi);
+            for (t, m) in line.out.iter().enumerate() {
+                next[base + t * stride] = *m;
+            }
+        });
         cur = next;
         // A non-zero cell s reaches the outputs t with s ∈ [t + wlo, t + whi].
         let last = dims[a] as i64 - 1;
