@@ -1041,8 +1041,7 @@ fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool>
     let mut cur = occ.to_vec();
     let full = grid.dims.map(|d| (0, d.saturating_sub(1)));
     let mut next_true = Vec::new();
-    for a in 0..3 {
-        let (wlo, whi) = windows[a];
+    for (a, &(wlo, whi)) in windows.iter().enumerate() {
         if wlo == 0 && whi == 0 {
             continue;
         }
