@@ -24,13 +24,24 @@ pub struct DistanceTransform {
 /// (contiguous rows, no parabolas needed for 0/∞ input); the x and y passes both stay
 /// inside one slab, so the slabs are split over the cores and transformed in place.
 pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform {
+    transform(dims, site, false, features)
+}
+
+/// [`edt`] with the sites where `not_site` is false (the distance inside a region to its
+/// outside), without building the complement.
+pub fn edt_of_complement(dims: [usize; 3], not_site: &[bool]) -> DistanceTransform {
+    transform(dims, not_site, true, false)
+}
+
+/// Sites where `mask[i] != invert`.
+fn transform(dims: [usize; 3], mask: &[bool], invert: bool, features: bool) -> DistanceTransform {
     let [nx, ny, nz] = dims;
     let n = nx * ny * nz;
-    assert_eq!(site.len(), n, "site mask must match the grid");
+    assert_eq!(mask.len(), n, "site mask must match the grid");
     let mut f = vec![FAR; n];
     let mut feat: Option<Vec<u32>> = features.then(|| vec![NO_SITE; n]);
     if n > 0 {
-        column_pass(dims, site, &mut f, feat.as_deref_mut());
+        column_pass(dims, mask, invert, &mut f, feat.as_deref_mut());
         slab_passes(dims, &mut f, feat.as_deref_mut());
     }
     DistanceTransform {
@@ -41,7 +52,13 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
 
 /// Pass z on the binary sites, forward then backward: the squared distance to the
 /// nearest site above or below in each column (and that site), sweeping whole xy slabs.
-fn column_pass(dims: [usize; 3], site: &[bool], f: &mut [f32], mut feat: Option<&mut [u32]>) {
+fn column_pass(
+    dims: [usize; 3],
+    site: &[bool],
+    invert: bool,
+    f: &mut [f32],
+    mut feat: Option<&mut [u32]>,
+) {
     let [nx, ny, nz] = dims;
     let slab = nx * ny;
     // Pass z, forward then backward: the nearest site above and below in each column.
@@ -53,7 +70,7 @@ fn column_pass(dims: [usize; 3], site: &[bool], f: &mut [f32], mut feat: Option<
             .zip(&mut f[row.clone()])
             .enumerate()
         {
-            if s {
+            if s != invert {
                 last[c] = k as u32;
             }
             if last[c] != u32::MAX {
@@ -74,7 +91,7 @@ fn column_pass(dims: [usize; 3], site: &[bool], f: &mut [f32], mut feat: Option<
         let row = k * slab..(k + 1) * slab;
         for (c, l) in last.iter_mut().enumerate() {
             let i = row.start + c;
-            if site[i] {
+            if site[i] != invert {
                 *l = k as u32;
             }
             if *l != u32::MAX {
@@ -185,7 +202,39 @@ impl Scratch {
     /// 1D squared distance transform of `f` in place; `feat` (if non-empty) follows.
     /// Returns false when the line is left as it was: no finite value (no site reaches
     /// it yet), or all zero (every voxel is a site).
+    ///
+    /// A zero is a site on the line itself, and no parabola from beyond it gets below
+    /// its own on this side: (q − p)² + f(p) ≥ (q − p)² > (q − z)² for q < z < p. So the
+    /// line splits at its zeros into independent runs, each bounded by its zeros, and
+    /// only the cells that are not sites cost envelope work. That is most of the work
+    /// saved where sites are dense (the inside of the obstacles is the free space's
+    /// transform) and nothing lost where they are sparse.
     fn run(&mut self, f: &mut [f32], feat: &mut [u32]) -> bool {
+        let with_feat = !feat.is_empty();
+        let n = f.len();
+        let mut changed = false;
+        let mut previous_zero: Option<usize> = None;
+        for q in 0..=n {
+            if q < n && f[q] != 0.0 {
+                continue;
+            }
+            let first_inner = previous_zero.map_or(0, |z| z + 1);
+            if q > first_inner {
+                let run = previous_zero.unwrap_or(0)..(q + 1).min(n);
+                let feat_run = if with_feat {
+                    &mut feat[run.clone()]
+                } else {
+                    &mut [][..]
+                };
+                changed |= self.envelope(&mut f[run], feat_run);
+            }
+            previous_zero = Some(q);
+        }
+        changed
+    }
+
+    /// [`Scratch::run`] on one run of the line: the lower envelope of all its parabolas.
+    fn envelope(&mut self, f: &mut [f32], feat: &mut [u32]) -> bool {
         let with_feat = !feat.is_empty();
         // Lower envelope of the parabolas (x − p)² + f(p), left to right, in one scan
         // that also notices the lines with nothing to do. Values are integers below
@@ -281,20 +330,71 @@ mod tests {
         let [nx, ny, _] = dims;
         let n = dims.iter().product::<usize>();
         let mut rng = 0xD15C_u64;
-        let mut site = vec![false; n];
+        // Sparse sites, then dense ones (the free space, as for the inside transform:
+        // everything but 40 random 5-voxel cubes).
+        let mut sparse = vec![false; n];
         for _ in 0..60 {
-            site[(splitmix(&mut rng) as usize) % n] = true;
+            sparse[(splitmix(&mut rng) as usize) % n] = true;
         }
+        check_against_sites(dims, &sparse);
+        let mut dense = vec![true; n];
+        for _ in 0..40 {
+            let c = [nx, ny, dims[2]].map(|d| (splitmix(&mut rng) as usize) % d);
+            for k in c[2].saturating_sub(2)..(c[2] + 3).min(dims[2]) {
+                for j in c[1].saturating_sub(2)..(c[1] + 3).min(ny) {
+                    for i in c[0].saturating_sub(2)..(c[0] + 3).min(nx) {
+                        dense[(k * ny + j) * nx + i] = false;
+                    }
+                }
+            }
+        }
+        check_against_sites(dims, &dense);
+    }
+
+    fn check_against_sites(dims: [usize; 3], site: &[bool]) {
+        let [nx, ny, _] = dims;
+        let n = site.len();
         let coords = |i: usize| [i % nx, (i / nx) % ny, i / (nx * ny)];
         let sites: Vec<[usize; 3]> = (0..n).filter(|&i| site[i]).map(coords).collect();
-        let dt = edt(dims, &site, true);
+        // Dense sites: the nearest is close, search cubes of growing radius r (a site in
+        // shell r is at least r away) until the best so far beats the next shell.
+        let shell_search = |a: [usize; 3]| -> f32 {
+            let mut best = FAR;
+            for r in 0..dims.into_iter().max().unwrap_or(0) as i64 {
+                for dk in -r..=r {
+                    for dj in -r..=r {
+                        for di in -r..=r {
+                            if di.abs().max(dj.abs()).max(dk.abs()) != r {
+                                continue;
+                            }
+                            let b = [a[0] as i64 + di, a[1] as i64 + dj, a[2] as i64 + dk];
+                            if (0..3).any(|k| b[k] < 0 || b[k] >= dims[k] as i64) {
+                                continue;
+                            }
+                            if site[(b[2] as usize * ny + b[1] as usize) * nx + b[0] as usize] {
+                                best = best.min((di * di + dj * dj + dk * dk) as f32);
+                            }
+                        }
+                    }
+                }
+                if best <= ((r + 1) * (r + 1)) as f32 {
+                    break;
+                }
+            }
+            best
+        };
+        let dt = edt(dims, site, true);
         let nearest = dt.nearest.expect("features");
         for i in 0..n {
             let a = coords(i);
             let sq = |b: &[usize; 3]| -> f32 {
                 (0..3).map(|k| (a[k] as f32 - b[k] as f32).powi(2)).sum()
             };
-            let want = sites.iter().map(sq).fold(FAR, f32::min);
+            let want = if sites.len() * 4 > n {
+                shell_search(a)
+            } else {
+                sites.iter().map(sq).fold(FAR, f32::min)
+            };
             assert_eq!(dt.sq_dist[i], want, "voxel {i}");
             assert!(site[nearest[i] as usize]);
             assert_eq!(sq(&coords(nearest[i] as usize)), want, "voxel {i}");
@@ -304,10 +404,12 @@ mod tests {
     #[test]
     fn edt_matches_brute_force() {
         let mut rng = 0x5EED_u64;
-        for case in 0..64 {
+        for case in 0..128 {
             let mut pick = |lo: usize, hi: usize| lo + (splitmix(&mut rng) as usize) % (hi - lo);
             let (nx, ny, nz) = (pick(1, 9), pick(1, 9), pick(1, 9));
-            let density = (splitmix(&mut rng) >> 11) as f64 / (1u64 << 53) as f64 * 0.4;
+            // Sparse and dense sites: dense lines split at their sites.
+            let density = (splitmix(&mut rng) >> 11) as f64 / (1u64 << 53) as f64
+                * if case % 2 == 0 { 0.4 } else { 0.95 };
             let seed = splitmix(&mut rng);
             let dims = [nx, ny, nz];
             let n = nx * ny * nz;
@@ -322,6 +424,12 @@ mod tests {
                 .collect();
             let dt = edt(dims, &site, true);
             let expect = brute(dims, &site);
+            let not_site: Vec<bool> = site.iter().map(|s| !s).collect();
+            assert_eq!(
+                edt_of_complement(dims, &not_site).sq_dist,
+                dt.sq_dist,
+                "case {case}: the complement's transform"
+            );
             let nearest = dt.nearest.expect("features");
             for i in 0..n {
                 assert_eq!(dt.sq_dist[i], expect[i], "case {case} voxel {i}");

@@ -112,7 +112,9 @@ impl Grid {
     /// The voxel containing a grid-frame point, if inside.
     #[inline]
     pub fn cell_of(&self, p_grid: &Vec3) -> Option<[usize; 3]> {
-        let f = (p_grid - self.origin) / self.cell;
+        // One reciprocal, three products: the hot loop of the voxelisation (`cell_clamped`
+        // rounds the same way).
+        let f = (p_grid - self.origin) * (1.0 / self.cell);
         let mut c = [0usize; 3];
         for k in 0..3 {
             if f[k].is_nan() || f[k] < 0.0 || f[k] >= self.dims[k] as f32 {
@@ -126,7 +128,7 @@ impl Grid {
     /// The voxel containing a grid-frame point, clamped into the grid.
     #[inline]
     pub fn cell_clamped(&self, p_grid: &Vec3) -> [usize; 3] {
-        let f = (p_grid - self.origin) / self.cell;
+        let f = (p_grid - self.origin) * (1.0 / self.cell);
         let mut c = [0usize; 3];
         for k in 0..3 {
             c[k] = (f[k].max(0.0) as usize).min(self.dims[k] - 1);

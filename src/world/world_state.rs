@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::edt::edt;
+use super::edt::{edt, edt_of_complement};
 use super::grid::Grid;
 use super::roles::{grow_hazards, resolve_pixel_roles};
 use crate::math::{Vec3, vec3};
@@ -857,6 +857,8 @@ fn voxelize(
     let solidify = config.solidify_objects;
     let band = |pixels: std::ops::Range<usize>| {
         let mut v = Voxels::empty(n);
+        v.obstacle_points.reserve(pixels.len());
+        v.obstacle_cells.reserve(pixels.len());
         for i in pixels {
             if !scene.valid[i]
                 || scene.label_map[i] == object
@@ -945,8 +947,7 @@ fn body_windows(
 /// has no obstacle.
 fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
     let outside = edt(grid.dims, occupied, false).sq_dist;
-    let free: Vec<bool> = occupied.iter().map(|o| !o).collect();
-    let inside = edt(grid.dims, &free, false).sq_dist;
+    let inside = edt_of_complement(grid.dims, occupied).sq_dist;
     let (cell, half) = (grid.cell, 0.5 * grid.cell);
     occupied
         .iter()
@@ -967,28 +968,36 @@ fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
 fn hazard_distance(grid: &Grid, hazard_c: &[f32]) -> (Vec<f32>, Vec<f32>) {
     let n = grid.len();
     let site: Vec<bool> = hazard_c.iter().map(|&r| r > 0.0).collect();
-    if !site.iter().any(|&s| s) {
+    let Some(first) = hazard_c.iter().copied().find(|&r| r > 0.0) else {
         return (vec![f32::INFINITY; n], vec![0.0; n]);
-    }
-    let dt = edt(grid.dims, &site, true);
+    };
+    // One risk everywhere (a single hazard, or several alike): the nearest hazard's risk
+    // is that one wherever a hazard is reachable, and the feature transform is not needed.
+    let uniform = hazard_c.iter().all(|&r| r <= 0.0 || r == first);
+    let dt = edt(grid.dims, &site, !uniform);
     let half = 0.5 * grid.cell;
     let d = dt
         .sq_dist
         .iter()
         .map(|&s| (s.sqrt() * grid.cell - half).max(0.0))
         .collect();
-    let r = dt
-        .nearest
-        .unwrap_or_default()
-        .iter()
-        .map(|&j| {
-            if j == super::edt::NO_SITE {
-                0.0
-            } else {
-                hazard_c[j as usize]
-            }
-        })
-        .collect();
+    let r = match dt.nearest {
+        Some(nearest) => nearest
+            .iter()
+            .map(|&j| {
+                if j == super::edt::NO_SITE {
+                    0.0
+                } else {
+                    hazard_c[j as usize]
+                }
+            })
+            .collect(),
+        None => dt
+            .sq_dist
+            .iter()
+            .map(|s| if s.is_finite() { first } else { 0.0 })
+            .collect(),
+    };
     (d, r)
 }
 
