@@ -5,9 +5,10 @@ mod common;
 
 use common::scenes;
 use optiworld::math::Vec3;
+use optiworld::plan::CostField;
 use optiworld::plan::astar::{AStar, GoalRegion};
 use optiworld::plan::metrics;
-use optiworld::world::{CostField, Grid};
+use optiworld::world::Grid;
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant};
 
 fn plan(scene: &Scene, variant: Variant) -> optiworld::Plan {
@@ -38,7 +39,7 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
         goal_weight: 2.0,
         goal,
         goal_radius: 0.01,
-        climb: optiworld::world::Climb::default(),
+        climb: optiworld::plan::Climb::default(),
     };
     (occupied, field)
 }
@@ -64,7 +65,7 @@ fn pick(rng: &mut u64, lo: usize, hi: usize) -> usize {
 fn random_world(dims: [usize; 3], seed: u64) -> (Grid, Vec<bool>, CostField) {
     let grid = Grid {
         dims,
-        cell: 0.1,
+        cell_m: 0.1,
         origin: Vec3::zeros(),
         grid_from_scene: optiworld::math::Mat3::identity(),
     };
@@ -91,7 +92,7 @@ fn astar_is_optimal() {
         let (grid, occupied, field) = random_world([nx, ny, nz], seed);
         let region = GoalRegion {
             center: field.goal,
-            radius: goal_cells * grid.cell,
+            radius: goal_cells * grid.cell_m,
         };
         assert_optimal(&grid, &occupied, &field, region);
     }
@@ -121,7 +122,7 @@ fn astar_is_optimal_when_climbing() {
             c[1] += up * lift * lift;
             c[2] += eff * lift * lift;
         }
-        field.climb = optiworld::world::Climb {
+        field.climb = optiworld::plan::Climb {
             base,
             potential_weight: eff,
             metric_weight: eff + up,
@@ -351,8 +352,8 @@ fn lambda_change_reuses_the_world() {
         std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")),
         "a λ change must not rebuild the world"
     );
-    assert_eq!(second.plan().expect("plan").timing_ms.world, 0.0);
-    assert!(first.plan().expect("plan").timing_ms.world > 0.0);
+    assert_eq!(second.plan().expect("plan").timing_ms.world_ms, 0.0);
+    assert!(first.plan().expect("plan").timing_ms.world_ms > 0.0);
     req.annotation.weights.resolution = 48;
     planner.plan(&scene, &req).expect("plan");
     assert!(!std::sync::Arc::ptr_eq(

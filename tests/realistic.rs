@@ -179,7 +179,8 @@ fn stray_points_at_the_start_are_repaired_or_named() {
         .find(|l| l.name == "table")
         .expect("table")
         .id;
-    let inside = world.start + optiworld::math::Vec3::new(0.8 * world.body_max.x, 0.0, 0.0);
+    let inside =
+        world.start_in_grid + optiworld::math::Vec3::new(0.8 * world.body_max_in_grid.x, 0.0, 0.0);
     let p = world.grid.to_scene(&inside);
     let far: Vec<usize> = (0..3).map(|k| k * 7 + 3).collect();
     for (k, &i) in far.iter().enumerate() {

@@ -211,12 +211,12 @@ pub fn fit_camera_to_scene(
 ) {
     let Some(scene) = &session.scene else { return };
     for (mut cam, mut proj) in &mut cams {
-        if cam.fitted == session.generation {
+        if cam.fitted == session.scene_generation {
             continue;
         }
         let fov_y = scene.intrinsics.fov_y();
         *cam = OrbitCamera {
-            fitted: session.generation,
+            fitted: session.scene_generation,
             ..OrbitCamera::photo(median_depth(scene), fov_y)
         };
         *proj = Projection::custom(PinholeProjection::new(&scene.intrinsics));

@@ -18,8 +18,8 @@ use super::convert::arr_to_bevy;
 use super::state::{ColorMode, Edit, PlanState, Session, ViewSettings};
 use crate::editing::slice::heat_color;
 use crate::math::vec3;
+use crate::plan::cost_field::POTENTIAL;
 use crate::scene::{PointStatus, Role, Scene};
-use crate::world::fields::POTENTIAL;
 use crate::world::roles::resolve_pixel_roles;
 
 /// The material of the point cloud and the object ghost: per-vertex colour, unlit, both
@@ -309,7 +309,7 @@ pub fn filter_color(status: PointStatus) -> [u8; 3] {
 /// sampled where the object's centroid would be when resting there).
 fn cost_values(scene: &Scene, plan: &PlanState, pixels: &[u32]) -> Option<Vec<f32>> {
     let (world, field) = (plan.world.as_ref()?, plan.field.as_ref()?);
-    let lift = -world.body_min.z + world.grid.cell;
+    let lift = -world.body_min_in_grid.z + world.grid.cell_m;
     let raw: Vec<f32> = pixels
         .iter()
         .map(|&p| {
@@ -353,7 +353,7 @@ pub fn update_point_cloud(
     };
     let mut found = false;
     for (e, mut cloud) in &mut clouds {
-        if cloud.scene_generation != session.generation {
+        if cloud.scene_generation != session.scene_generation {
             commands.entity(e).despawn();
             continue;
         }
@@ -362,7 +362,7 @@ pub fn update_point_cloud(
         // long), and recolour only when they changed.
         let mode = view.color_mode;
         let cost_generation = mode.needs_plan().then_some(plan.result_generation);
-        let seen = (mode, edit.revision, cost_generation);
+        let seen = (mode, edit.annotation_revision, cost_generation);
         if cloud.seen == Some(seen) {
             continue;
         }
@@ -395,7 +395,7 @@ pub fn update_point_cloud(
             PointCloud {
                 pixels,
                 mesh: handle,
-                scene_generation: session.generation,
+                scene_generation: session.scene_generation,
                 colored: None,
                 seen: None,
             },
@@ -429,7 +429,8 @@ pub fn update_object_ghost(
         .map(|(scene, p)| (scene, p, p.object));
     let mut found = false;
     for (e, ghost, mut transform, mut visibility) in &mut ghosts {
-        let Some((_, p, object)) = target.filter(|_| ghost.scene_generation == session.generation)
+        let Some((_, p, object)) =
+            target.filter(|_| ghost.scene_generation == session.scene_generation)
         else {
             commands.entity(e).despawn();
             continue;
@@ -465,7 +466,7 @@ pub fn update_object_ghost(
             Transform::IDENTITY,
             Visibility::Hidden,
             ObjectGhost {
-                scene_generation: session.generation,
+                scene_generation: session.scene_generation,
                 object,
             },
         ));
@@ -484,7 +485,7 @@ mod tests {
         let mut plan = PlanState::default();
         let photo = ColourInputs::of(ColorMode::Photo, &edit, &plan);
         edit.annotation.weights.safe = 0.5;
-        edit.revision += 1;
+        edit.annotation_revision += 1;
         plan.result_generation += 1;
         assert!(photo.current(ColorMode::Photo, &edit, &plan));
         assert!(!photo.current(ColorMode::Role, &edit, &plan));

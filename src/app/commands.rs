@@ -280,11 +280,11 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
         kept = Some(file.autosave_path());
     }
     session.current = index;
-    session.generation += 1;
+    session.scene_generation += 1;
     *plan = PlanState::default();
     edit.history.clear();
     edit.dirty = false;
-    edit.revision += 1;
+    edit.annotation_revision += 1;
     edit.goal_index = 0;
     edit.prompt = None;
     match Scene::load(&path) {
@@ -381,7 +381,7 @@ fn apply_file_command(
                     edit.annotation = annotation;
                     edit.dirty = dirty;
                     edit.history.clear();
-                    edit.revision += 1;
+                    edit.annotation_revision += 1;
                     edit.message = message;
                 }
                 Err(e) => edit.message = format!("could not keep both: {e}"),
@@ -498,7 +498,7 @@ fn apply_one(
                 if edit.history.apply(what, &mut current, next) {
                     edit.annotation = current;
                     edit.dirty = true;
-                    edit.revision += 1;
+                    edit.annotation_revision += 1;
                     edit.message = what.to_string();
                 }
             }
@@ -623,11 +623,11 @@ fn apply_session(
         }
         EditorCommand::SetVariant(v) => {
             edit.variant = v;
-            edit.revision += 1;
+            edit.annotation_revision += 1;
         }
         EditorCommand::SetGoalIndex(i) => {
             edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
-            edit.revision += 1;
+            edit.annotation_revision += 1;
         }
         EditorCommand::Undo | EditorCommand::Redo => {
             let undo = matches!(cmd, EditorCommand::Undo);
@@ -647,7 +647,7 @@ fn apply_session(
             if done.is_some() {
                 edit.annotation = a;
                 edit.dirty = true;
-                edit.revision += 1;
+                edit.annotation_revision += 1;
             }
         }
         EditorCommand::LoadAnnotation(path) => match Annotation::load(&path) {
@@ -741,7 +741,7 @@ mod tests {
         app.update();
         let edit = app.world().resource::<Edit>();
         assert!(!edit.dirty);
-        assert_eq!(edit.revision, 0);
+        assert_eq!(edit.annotation_revision, 0);
         assert!(!edit.history.can_redo());
     }
 
@@ -761,7 +761,7 @@ mod tests {
         app.update();
         let edit = app.world().resource::<Edit>();
         assert!(edit.dirty);
-        assert_eq!(edit.revision, 1);
+        assert_eq!(edit.annotation_revision, 1);
         assert_eq!(edit.annotation.instruction, "put the cup on the shelf");
         let view = app.world().resource::<ViewSettings>();
         assert_eq!(view.brush_radius_px, 200.0, "clamped to the slider's range");
@@ -771,7 +771,10 @@ mod tests {
         app.update();
         let edit = app.world().resource::<Edit>();
         assert_eq!(edit.annotation.instruction, "");
-        assert_eq!(edit.revision, 2, "an undo is a new revision to plan");
+        assert_eq!(
+            edit.annotation_revision, 2,
+            "an undo is a new revision to plan"
+        );
     }
 
     fn session(paths: Vec<PathBuf>) -> (Session, Edit, PlanState) {
@@ -780,7 +783,7 @@ mod tests {
             current: 0,
             scene: None,
             load_error: None,
-            generation: 0,
+            scene_generation: 0,
             statuses: Default::default(),
         };
         let edit = Edit {

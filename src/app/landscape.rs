@@ -67,7 +67,7 @@ pub fn update_landscape(
         commands.spawn((Landscape { key }, Transform::IDENTITY));
         return;
     }
-    let z = world.start.z + view.slice_offset_m;
+    let z = world.start_in_grid.z + view.slice_offset_m;
     let cap = 50.0;
     let s = slice::sample(world, field, view.slice_quantity, z, cap);
     let up = world.grid.to_scene(&crate::math::Vec3::z());
@@ -143,8 +143,8 @@ pub fn draw_path_on_terrain(
     let pts = p.curve.iter().map(|q| {
         let mut qg = g.to_grid(&vec3(*q));
         let (fi, fj) = (
-            ((qg.x - g.origin.x) / g.cell - 0.5).round(),
-            ((qg.y - g.origin.y) / g.cell - 0.5).round(),
+            ((qg.x - g.origin.x) / g.cell_m - 0.5).round(),
+            ((qg.y - g.origin.y) / g.cell_m - 0.5).round(),
         );
         let (i, j) = (
             (fi.max(0.0) as usize).min(s.nx - 1),

@@ -132,7 +132,7 @@ impl Plugin for SessionPlugin {
             current: 0,
             scene: None,
             load_error: None,
-            generation: 0,
+            scene_generation: 0,
             statuses: Default::default(),
         };
         let mut edit = Edit::default();
@@ -143,7 +143,7 @@ impl Plugin for SessionPlugin {
                 edit.annotation = t.scene.annotation.clone();
                 edit.message = "video editing session: source (blue) vs edited (green)".into();
                 session.scene = Some(t.scene.clone());
-                session.generation = 1;
+                session.scene_generation = 1;
                 edit.autosave = false;
                 edit.file = Some(crate::editing::annotation_file::OpenAnnotation::open(
                     &t.scene.annotation_path,

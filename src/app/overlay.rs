@@ -49,7 +49,7 @@ fn speed_colors(plan: &Plan) -> Vec<Color> {
 fn body_box(gizmos: &mut Gizmos, world: &WorldState, centroid_scene: NVec3, color: Color) {
     let g = &world.grid;
     let c = g.to_grid(&centroid_scene);
-    let (lo, hi) = (c + world.body_min, c + world.body_max);
+    let (lo, hi) = (c + world.body_min_in_grid, c + world.body_max_in_grid);
     let corner = |i: usize| {
         let p = NVec3::new(
             if i & 1 == 0 { lo.x } else { hi.x },

@@ -12,11 +12,12 @@ use bevy::tasks::futures::check_ready;
 use bevy::tasks::{AsyncComputeTaskPool, Task};
 
 use super::state::{Edit, PlanState, Session};
+use crate::plan::CostField;
+use crate::plan::cost_field::POTENTIAL;
 use crate::plan::planner::{PlanRequest, PlannedInWorld};
 use crate::plan::{Plan, Planner};
 use crate::scene::Scene;
-use crate::world::fields::POTENTIAL;
-use crate::world::{CostField, WorldState};
+use crate::world::WorldState;
 
 struct Finished {
     planner: Planner,
@@ -86,9 +87,9 @@ pub fn drive_planning(
         task.task = None;
         task.planner = Some(done.planner);
         task.planner_scene = done.scene_generation;
-        state.running = None;
-        if done.scene_generation == session.generation {
-            state.answered_revision = Some(done.revision);
+        state.running_annotation_revision = None;
+        if done.scene_generation == session.scene_generation {
+            state.answered_annotation_revision = Some(done.revision);
             state.last_ms = done.ms;
             state.result_generation += 1;
             match done.result {
@@ -106,7 +107,7 @@ pub fn drive_planning(
             }
         }
     }
-    if task.task.is_some() || state.answered_revision == Some(edit.revision) {
+    if task.task.is_some() || state.answered_annotation_revision == Some(edit.annotation_revision) {
         return;
     }
     let Some(scene) = session.scene.clone() else {
@@ -114,8 +115,8 @@ pub fn drive_planning(
     };
     let ann = &edit.annotation;
     if ann.object.is_none() || ann.goals.is_empty() {
-        if state.answered_revision != Some(edit.revision) {
-            state.answered_revision = Some(edit.revision);
+        if state.answered_annotation_revision != Some(edit.annotation_revision) {
+            state.answered_annotation_revision = Some(edit.annotation_revision);
             state.plan = None;
             state.problem = Some(if ann.object.is_none() {
                 "select the object to move (tool O, click one of its points)".into()
@@ -127,14 +128,14 @@ pub fn drive_planning(
         return;
     }
     let planner = match task.planner.take() {
-        Some(p) if task.planner_scene == session.generation => p,
+        Some(p) if task.planner_scene == session.scene_generation => p,
         _ => Planner::new(),
     };
     let mut req = PlanRequest::new(ann.clone());
     req.variant = edit.variant;
     req.goal_index = edit.goal_index.min(ann.goals.len() - 1);
-    let (revision, generation) = (edit.revision, session.generation);
-    state.running = Some(revision);
+    let (revision, generation) = (edit.annotation_revision, session.scene_generation);
+    state.running_annotation_revision = Some(revision);
     task.task = Some(
         AsyncComputeTaskPool::get()
             .spawn(async move { run_plan(planner, scene, req, revision, generation) }),
@@ -143,5 +144,5 @@ pub fn drive_planning(
 
 /// Whether the newest edit is planned and shown (used by headless waits).
 pub fn plan_settled(state: &PlanState, edit: &Edit, task: &PlanTask) -> bool {
-    task.task.is_none() && state.answered_revision == Some(edit.revision)
+    task.task.is_none() && state.answered_annotation_revision == Some(edit.annotation_revision)
 }

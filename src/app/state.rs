@@ -9,9 +9,10 @@ use bevy::prelude::*;
 use crate::editing::History;
 use crate::editing::annotation_file::{OpenAnnotation, Recovery};
 use crate::editing::slice::SliceQuantity;
+use crate::plan::CostField;
 use crate::plan::{Plan, Variant};
 use crate::scene::{Annotation, Role, Scene};
-use crate::world::{CostField, WorldState};
+use crate::world::WorldState;
 
 /// The scenes of this session (one scene, or a benchmark folder) and the open one.
 #[derive(Resource)]
@@ -22,7 +23,7 @@ pub struct Session {
     /// Why the current scene failed to load, shown in the UI.
     pub load_error: Option<String>,
     /// Bumped whenever another scene is opened.
-    pub generation: u64,
+    pub scene_generation: u64,
     /// The other scenes' saved annotation status, for the scene list.
     pub statuses: super::benchmark::StatusCache,
 }
@@ -190,7 +191,7 @@ pub struct Edit {
     /// Unsaved changes.
     pub dirty: bool,
     /// Bumped on every change that needs a re-plan.
-    pub revision: u64,
+    pub annotation_revision: u64,
     /// Seconds since the last autosave check.
     pub autosave_timer: f32,
     /// Last message for the status line.
@@ -222,11 +223,11 @@ pub struct PlanState {
     pub field: Option<Arc<CostField>>,
     /// Top of the colour scale of V in cost views (98th percentile of `field`).
     pub cost_scale: f32,
-    pub answered_revision: Option<u64>,
+    pub answered_annotation_revision: Option<u64>,
     /// Why there is no plan (unreachable, no object, …).
     pub problem: Option<String>,
-    /// Revision currently being planned.
-    pub running: Option<u64>,
+    /// Annotation revision currently being planned.
+    pub running_annotation_revision: Option<u64>,
     /// Wall time of the last plan, ms.
     pub last_ms: f64,
     /// Bumped when a new result arrives (views rebuild on change).
@@ -236,6 +237,7 @@ pub struct PlanState {
 impl PlanState {
     /// Whether the shown plan answers the latest edit.
     pub fn is_current(&self, revision: u64) -> bool {
-        self.answered_revision == Some(revision) && self.running.is_none()
+        self.answered_annotation_revision == Some(revision)
+            && self.running_annotation_revision.is_none()
     }
 }

@@ -360,9 +360,9 @@ fn plan_result_ui(
     view: &ViewSettings,
     out: &mut CommandWriters,
 ) {
-    let status = if plan.running.is_some() {
+    let status = if plan.running_annotation_revision.is_some() {
         "planning…"
-    } else if plan.is_current(edit.revision) {
+    } else if plan.is_current(edit.annotation_revision) {
         "current"
     } else {
         "pending"
@@ -377,7 +377,7 @@ fn plan_result_ui(
     let t = p.timing_ms;
     ui.label(format!(
         "world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms",
-        t.world, t.seed, t.refine, t.total
+        t.world_ms, t.seed_ms, t.refine_ms, t.total_ms
     ));
     ui.label(format!(
         "{} expansions, {} refinement steps, grid {}×{}×{}",

@@ -52,7 +52,7 @@ impl VlmRoles {
                 .map(|a| (a, vlm::source_mark(&cfg.model)))
                 .map_err(|e| e.to_string())
         });
-        self.task = Some((session.generation, task));
+        self.task = Some((session.scene_generation, task));
     }
 }
 
@@ -71,7 +71,7 @@ pub fn finish_vlm_request(
     };
     let generation = *generation;
     roles.task = None;
-    if generation != session.generation {
+    if generation != session.scene_generation {
         return; // another scene was opened meanwhile
     }
     match result {

@@ -340,10 +340,7 @@ impl Bench {
         let scene: Scene = load_scene(path)?;
         let mut ann = scene.annotation.clone();
         ann.weights.resolution = res;
-        let config = optiworld::WorldConfig {
-            resolution: res,
-            ..Default::default()
-        };
+        let config = optiworld::WorldConfig::default();
         let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
         let mut t = SceneTiming {
             scene: scene.name.clone(),
@@ -377,12 +374,12 @@ impl Bench {
             // A λ change, as a slider drag makes it.
             req.annotation.weights.safe = ann.weights.safe * (0.5 + (i % 10) as f32 * 0.1);
             if let PlanOutcome::Planned(p) = planner.plan(&scene, &req)? {
-                t.replans.push(p.timing_ms.total);
-                t.seeds.push(p.timing_ms.seed);
-                t.refines.push(p.timing_ms.refine);
+                t.replans.push(p.timing_ms.total_ms);
+                t.seeds.push(p.timing_ms.seed_ms);
+                t.refines.push(p.timing_ms.refine_ms);
                 t.expansions = t.expansions.max(p.expansions);
-                t.fields.push(p.timing_ms.fields);
-                t.frames.push(p.timing_ms.resample);
+                t.fields.push(p.timing_ms.fields_ms);
+                t.frames.push(p.timing_ms.resample_ms);
             }
         }
         // Edit-to-path latency: what a person waits for after a goal click (some clicks

@@ -79,7 +79,13 @@ impl PlanCmd {
         let t = plan.timing_ms;
         println!(
             "timing       world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",
-            t.world, t.fields, t.seed, plan.expansions, t.refine, plan.refine_iterations, t.total
+            t.world_ms,
+            t.fields_ms,
+            t.seed_ms,
+            plan.expansions,
+            t.refine_ms,
+            plan.refine_iterations,
+            t.total_ms
         );
         println!(
             "grid         {}x{}x{} at {:.1} mm",

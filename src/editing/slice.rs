@@ -3,8 +3,9 @@
 //! the metric stretch — for the heat map and the terrain view.
 
 use crate::math::Vec3;
-use crate::world::fields::{ISO, POTENTIAL};
-use crate::world::{CostField, WorldState};
+use crate::plan::CostField;
+use crate::plan::cost_field::{ISO, POTENTIAL};
+use crate::world::WorldState;
 
 /// Which quantity the slice shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]

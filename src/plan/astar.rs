@@ -32,8 +32,9 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use crate::math::Vec3;
-use crate::world::fields::BLOCKED;
-use crate::world::{CostField, Grid};
+use crate::plan::CostField;
+use crate::plan::cost_field::BLOCKED;
+use crate::world::Grid;
 
 /// Slots of the 3×3×3 neighbourhood, indexed by `local`; slot 13 is the centre.
 const SLOTS: usize = 27;
@@ -296,7 +297,7 @@ impl Heuristic {
         weight: f32,
     ) -> Self {
         let climb = &field.climb;
-        let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell).max(0.0);
+        let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell_m).max(0.0);
         let (z_lo, z_hi) = (lifted(target.z - radius), lifted(target.z + radius));
         // F and λ_eff/3·Z³ are potentials in Z: moving between two heights costs at
         // least their difference, up or down; the target's nearest height is the end.
@@ -304,7 +305,7 @@ impl Heuristic {
         let psi = |z: f32| climb.potential_weight / 3.0 * z * z * z;
         let (metric, potential) = (0..grid.dims[2])
             .map(|k| {
-                let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell);
+                let z = lifted(grid.origin.z + (k as f32 + 0.5) * grid.cell_m);
                 let end = z.clamp(z_lo, z_hi);
                 ((f(z) - f(end)).abs(), (psi(z) - psi(end)).abs())
             })
@@ -318,7 +319,7 @@ impl Heuristic {
             lambda_goal: field.goal_weight,
             goal: field.goal,
             goal_radius: field.goal_radius,
-            delta_half: 0.5 * 3f32.sqrt() * grid.cell,
+            delta_half: 0.5 * 3f32.sqrt() * grid.cell_m,
             metric,
             potential,
         };
@@ -425,7 +426,7 @@ impl<'a> Graph<'a> {
             }
         }
         let boxes = box_sums(&block);
-        let cell = self.grid.cell;
+        let cell = self.grid.cell_m;
         let rg = qc - field.goal;
         let mut cost = [0f32; SLOTS];
         for (l, cost) in cost.iter_mut().enumerate() {
@@ -518,7 +519,7 @@ impl WeightedSearch<'_> {
             }
             let g_node = nodes[node].g;
             let cost = self.graph.move_costs(self.moves, node, c, qc);
-            let h = self.heuristic.around(self.moves, grid.cell, c, qc);
+            let h = self.heuristic.around(self.moves, grid.cell_m, c, qc);
             for l in (0..SLOTS).filter(|&l| l != CENTRE) {
                 if cost[l].is_nan() {
                     continue;
@@ -762,7 +763,7 @@ impl AStar {
             }
             expansions += 1;
             let cost = graph.move_costs(moves, node, c, qc);
-            let h = heuristics[side].around(moves, grid.cell, c, qc);
+            let h = heuristics[side].around(moves, grid.cell_m, c, qc);
             for l in (0..SLOTS).filter(|&l| l != CENTRE) {
                 if cost[l].is_nan() {
                     continue;

@@ -142,10 +142,10 @@ fn to_parry(v: &Vec3) -> Vector {
 impl Body {
     /// The hull of `world.body_points` (a box when the hull is degenerate).
     pub fn new(world: &WorldState) -> Body {
-        let pts: Vec<Vector> = world.body_points.iter().map(to_parry).collect();
+        let pts: Vec<Vector> = world.body_points_in_grid.iter().map(to_parry).collect();
         let mut hull = ConvexPolyhedron::from_convex_hull(&pts);
         if hull.is_none() {
-            let (a, b) = (world.body_min, world.body_max);
+            let (a, b) = (world.body_min_in_grid, world.body_max_in_grid);
             let corners: Vec<Vector> = (0..8)
                 .map(|i| {
                     Vector::new(
@@ -171,8 +171,8 @@ impl Body {
         Body {
             hull,
             planes,
-            min: world.body_min,
-            max: world.body_max,
+            min: world.body_min_in_grid,
+            max: world.body_max_in_grid,
         }
     }
 

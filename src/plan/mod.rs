@@ -2,6 +2,7 @@
 //! law and the metrics, tied together by [`Planner`].
 
 pub mod astar;
+pub mod cost_field;
 pub mod metrics;
 pub mod planner;
 pub mod refine;
@@ -10,6 +11,7 @@ pub mod time_law;
 // (below `world`), re-exported here where the planner's users look for them.
 pub use crate::scene::{variant, weights};
 
+pub use cost_field::{Climb, CostField};
 pub use metrics::Metrics;
 pub use planner::{NoPlan, Plan, PlanOutcome, PlanRequest, PlanStatus, PlanTiming, Planner};
 pub use variant::Variant;

@@ -14,11 +14,12 @@ use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
 use super::weights::Weights;
 use crate::math::Vec3;
+use crate::plan::CostField;
 use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
 use crate::world::grid::Grid;
 use crate::world::world_state::Blocker;
-use crate::world::{CostField, WorldConfig, WorldError, WorldState};
+use crate::world::{WorldConfig, WorldError, WorldState};
 
 /// Current `plan.json` version.
 pub const PLAN_VERSION: u32 = 1;
@@ -65,13 +66,19 @@ pub enum PlanStatus {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanTiming {
     /// World build (0 when the cached world was reused).
-    pub world: f64,
-    pub fields: f64,
-    pub seed: f64,
-    pub refine: f64,
+    #[serde(alias = "world")]
+    pub world_ms: f64,
+    #[serde(alias = "fields")]
+    pub fields_ms: f64,
+    #[serde(alias = "seed")]
+    pub seed_ms: f64,
+    #[serde(alias = "refine")]
+    pub refine_ms: f64,
     /// Time law, metrics and output conversion.
-    pub resample: f64,
-    pub total: f64,
+    #[serde(alias = "resample")]
+    pub resample_ms: f64,
+    #[serde(alias = "total")]
+    pub total_ms: f64,
 }
 
 /// A plan: the `plan.json` document. Points are in the scene frame, metres.
@@ -169,14 +176,14 @@ struct WorldKey {
     overrides: std::collections::BTreeMap<u16, LabelOverride>,
     strokes: Vec<HazardStroke>,
     filters: crate::scene::PointFilters,
+    /// Voxels along the longest side (`weights.resolution`, the one weight that is not a λ).
+    resolution: u32,
     config: WorldConfig,
 }
 
 impl WorldKey {
     fn of(req: &PlanRequest) -> Self {
         let a = &req.annotation;
-        let mut config = req.world;
-        config.resolution = a.weights.resolution;
         Self {
             object: a.object,
             goals: a.goals.clone(),
@@ -184,7 +191,8 @@ impl WorldKey {
             overrides: a.label_overrides.clone(),
             strokes: a.hazard_strokes.clone(),
             filters: a.filters,
-            config,
+            resolution: a.weights.resolution,
+            config: req.world,
         }
     }
 }
@@ -226,7 +234,7 @@ impl SceneFingerprint {
 #[derive(Default)]
 pub struct Planner {
     world: Option<(WorldKey, Arc<WorldState>)>,
-    safety: Option<crate::world::fields::SafetyFields>,
+    safety: Option<crate::world::safety_fields::SafetyFields>,
     /// The last plan's cost field, re-evaluated in place on the next plan.
     field: Option<Arc<CostField>>,
     /// The object's hull for the metrics (depends on the world only).
@@ -318,7 +326,7 @@ impl Planner {
     ) -> Result<Result<PlannedInWorld, NoPlan>, WorldError> {
         let t_total = Instant::now();
         let (world, world_ms) = self.world_for(scene, req)?;
-        let Some(&goal) = world.goals.get(req.goal_index) else {
+        let Some(&goal) = world.goals_in_grid.get(req.goal_index) else {
             return Err(WorldError::BadGoal {
                 index: req.goal_index,
                 why: "no such goal".into(),
@@ -391,9 +399,9 @@ impl Planner {
             curve: curve.iter().map(to_scene).collect(),
             control_points: refined.control.iter().map(to_scene).collect(),
             object: world.object,
-            start: to_scene(&world.start),
+            start: to_scene(&world.start_in_grid),
             goal: to_scene(&goal),
-            goal_surface: to_scene(&world.goal_surfaces[req.goal_index]),
+            goal_surface: to_scene(&world.goal_surfaces_in_grid[req.goal_index]),
             up: arr(&scene.up),
             metrics,
             energy_trace: refined.energy_trace.clone(),
@@ -403,15 +411,15 @@ impl Planner {
             notes,
             timing_ms: PlanTiming::default(),
             grid_dims: grid.dims,
-            cell_m: grid.cell,
+            cell_m: grid.cell_m,
         };
         plan.timing_ms = PlanTiming {
-            world: world_ms,
-            fields: fields_ms,
-            seed: seed_ms,
-            refine: refine_ms,
-            resample: t.elapsed().as_secs_f64() * 1e3,
-            total: t_total.elapsed().as_secs_f64() * 1e3,
+            world_ms: world_ms,
+            fields_ms: fields_ms,
+            seed_ms: seed_ms,
+            refine_ms: refine_ms,
+            resample_ms: t.elapsed().as_secs_f64() * 1e3,
+            total_ms: t_total.elapsed().as_secs_f64() * 1e3,
         };
         let field = Arc::new(field);
         self.field = Some(field.clone());
@@ -434,7 +442,7 @@ impl Planner {
     ) -> CostField {
         let safety = match &mut self.safety {
             Some(s) if s.fits(weights, variant) => s,
-            slot => slot.insert(crate::world::fields::SafetyFields::new(
+            slot => slot.insert(crate::world::safety_fields::SafetyFields::new(
                 world, weights, variant,
             )),
         };
@@ -466,19 +474,19 @@ fn search_ends(
     notes: &mut Vec<String>,
 ) -> Result<(usize, GoalRegion), NoPlan> {
     let grid = &world.grid;
-    let cell = grid.cell;
+    let cell = grid.cell_m;
     let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
     // Points overlapping the body are looked up only where the voxel is blocked (not on
     // every re-plan); blocked only by the grid's one-voxel conservatism, the start moves
     // silently, blocked by points, the note says which.
-    let start_cell = grid.cell_clamped(&world.start);
+    let start_cell = grid.cell_clamped(&world.start_in_grid);
     let start_blockers = if world.occupied[grid.index(start_cell[0], start_cell[1], start_cell[2])]
     {
-        world.blockers_at(scene, &world.start)
+        world.blockers_at(scene, &world.start_in_grid)
     } else {
         Vec::new()
     };
-    let Some(start_voxel) = nearest_free(world, &world.start, repair_cells) else {
+    let Some(start_voxel) = nearest_free(world, &world.start_in_grid, repair_cells) else {
         return Err(NoPlan::StartInObstacle {
             radius_m: repair_m,
             blockers: Blocker::describe(&start_blockers),
@@ -488,7 +496,7 @@ fn search_ends(
         let c = grid.center_in_grid(grid.coords(start_voxel));
         notes.push(format!(
             "start moved {:.1} cm to the nearest free state: {} overlap the object at rest",
-            (c - world.start).norm() * 100.0,
+            (c - world.start_in_grid).norm() * 100.0,
             Blocker::describe(&start_blockers)
         ));
     }
@@ -574,7 +582,7 @@ fn seed_search(
 fn covered_from_above(grid: &Grid, field: &CostField, p: &Vec3) -> bool {
     let c = grid.cell_clamped(p);
     (c[2] + 1..grid.dims[2])
-        .any(|k| field.cells[grid.index(c[0], c[1], k)][crate::world::fields::BLOCKED].is_nan())
+        .any(|k| field.cells[grid.index(c[0], c[1], k)][crate::plan::cost_field::BLOCKED].is_nan())
 }
 
 /// Continuous refinement of `seed` (Eq. 8), with more control points when the smoothed
@@ -587,7 +595,7 @@ fn refine_seed(
     seed: &[Vec3],
     reached: bool,
 ) -> (refine::Refined, RefineSettings) {
-    let (start_contact, end_contact) = refine::contact_zones(seed, reached, world.grid.cell);
+    let (start_contact, end_contact) = refine::contact_zones(seed, reached, world.grid.cell_m);
     let k0 = base.control_points.max(4);
     let ladder: Vec<usize> = [k0, 2 * k0, 4 * k0]
         .into_iter()
@@ -618,7 +626,7 @@ fn refine_seed(
 /// goal when reached (repeated points dropped; at least two points).
 fn seed_polyline(world: &WorldState, found: &SearchResult, goal: Vec3) -> Vec<Vec3> {
     let grid = &world.grid;
-    let mut seed: Vec<Vec3> = vec![world.start];
+    let mut seed: Vec<Vec3> = vec![world.start_in_grid];
     seed.extend(
         found
             .path
@@ -630,7 +638,7 @@ fn seed_polyline(world: &WorldState, found: &SearchResult, goal: Vec3) -> Vec<Ve
     }
     seed.dedup_by(|a, b| (*a - *b).norm() < 1e-6);
     if seed.len() < 2 {
-        seed.push(world.start);
+        seed.push(world.start_in_grid);
     }
     seed
 }

@@ -21,8 +21,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::math::Vec3;
-use crate::world::fields::{ISO, POTENTIAL, UP};
-use crate::world::{CostField, WorldState};
+use crate::plan::CostField;
+use crate::plan::cost_field::{ISO, POTENTIAL, UP};
+use crate::world::WorldState;
 
 /// Refinement sizes and limits.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -252,7 +253,7 @@ impl Problem<'_> {
         let w = self.world;
         let start = p[0];
         let end = p[p.len() - 1];
-        let step = 0.5 * w.grid.cell;
+        let step = 0.5 * w.grid.cell_m;
         for seg in p.windows(2) {
             let d = seg[1] - seg[0];
             let n = ((d.norm() / step).ceil() as usize).max(1);
@@ -356,7 +357,7 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             skipped: Some("the smoothed seed touches an obstacle; kept the seed".into()),
         };
     }
-    let cell = problem.world.grid.cell;
+    let cell = problem.world.grid.cell_m;
     let mut alpha = 0.5 * cell;
     let mut iterations = 0;
     let mut trial = c.clone();

@@ -83,14 +83,11 @@ impl Judge {
     pub fn new(clean_scene: &Scene, clean_plan: &crate::Plan) -> Result<Judge, String> {
         let mut annotation = clean_scene.annotation.clone();
         annotation.filters = crate::scene::PointFilters::off();
-        let config = crate::WorldConfig {
-            resolution: annotation.weights.resolution,
-            ..Default::default()
-        };
+        let config = crate::WorldConfig::default();
         let truth = WorldState::build(clean_scene, &annotation, &config)
             .map_err(|e| format!("no true world: {e}"))?;
         let grid = &truth.grid;
-        let goal = grid.to_grid(&vec3(clean_plan.goal)) + truth.start
+        let goal = grid.to_grid(&vec3(clean_plan.goal)) + truth.start_in_grid
             - grid.to_grid(&vec3(clean_plan.start));
         let body = metrics::Body::new(&truth);
         Ok(Judge { truth, body, goal })
@@ -99,7 +96,7 @@ impl Judge {
     /// The metrics of `plan` applied to the true object.
     pub fn metrics(&self, plan: &crate::Plan) -> Metrics {
         let grid = &self.truth.grid;
-        let shift = grid.to_scene(&self.truth.start) - vec3(plan.start);
+        let shift = grid.to_scene(&self.truth.start_in_grid) - vec3(plan.start);
         let frames: Vec<Vec3> = plan
             .frames
             .iter()
@@ -167,7 +164,7 @@ pub fn study_scene(
             .and_then(|s| plan_of(&s));
         match result {
             Ok((plan, world)) => {
-                let size = |w: &WorldState| w.body_max - w.body_min;
+                let size = |w: &WorldState| w.body_max_in_grid - w.body_min_in_grid;
                 let d = size(&world) - size(clean_world.as_ref());
                 case.body_diff_m = [d.x, d.y, d.z];
                 case.start_offset_m = (vec3(plan.start) - vec3(clean_plan.start)).norm();

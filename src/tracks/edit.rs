@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::spatracker::Tracks;
 use crate::math::{Vec3, vec3};
+use crate::plan::CostField;
 use crate::plan::metrics;
 use crate::plan::planner::PlannedInWorld;
 use crate::plan::refine::{self, Problem, RefineSettings, cumulative_lengths, resample_polyline};
@@ -13,7 +14,7 @@ use crate::plan::time_law::resample_in_time;
 use crate::plan::{Plan, PlanRequest, Planner, Variant};
 use crate::scene::annotation::Annotation;
 use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
-use crate::world::{CostField, WorldState};
+use crate::world::WorldState;
 
 /// Editing options.
 #[derive(Clone, Debug)]
@@ -270,7 +271,7 @@ fn hybrid_curve(
     // Hybrid seed: halfway between the autonomous curve and the source track, where
     // feasible; the refinement is anchored to the source track.
     let seed: Vec<Vec3> = plan.seed.iter().map(|p| g.to_grid(&vec3(*p))).collect();
-    let (start_contact, end_contact) = refine::contact_zones(&seed, true, g.cell);
+    let (start_contact, end_contact) = refine::contact_zones(&seed, true, g.cell_m);
     let auto_pts: Vec<Vec3> = plan.curve.iter().map(|p| g.to_grid(&vec3(*p))).collect();
     // The source slides in contact with its support (and jitters into it); the anchor
     // targets are lifted just out of occupied C-space so the refinement can reach them.
@@ -280,13 +281,13 @@ fn hybrid_curve(
             let mut q = g.to_grid(p);
             let mut lifted = 0.0;
             while !world.is_free(&q) && lifted < 0.1 {
-                q.z += 0.25 * g.cell;
-                lifted += 0.25 * g.cell;
+                q.z += 0.25 * g.cell_m;
+                lifted += 0.25 * g.cell_m;
             }
             q
         })
         .collect();
-    src_pts[0] = world.start;
+    src_pts[0] = world.start_in_grid;
     // More control points when the smoothed seed cuts a corner, as the planner does.
     let (refined, _) = refine::refine_escalating(&[12, 24, 48], |k| {
         let a = resample_polyline(&auto_pts, k);

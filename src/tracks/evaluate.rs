@@ -211,14 +211,14 @@ pub fn evaluate_video(
     let mut planner = Planner::new();
     let (world, _) = planner.world_for(scene, &req)?;
     let grid = &world.grid;
-    let origin = grid.to_scene(&world.start);
+    let origin = grid.to_scene(&world.start_in_grid);
     let goal = match plan {
         Some(p) => vec3(p.goal),
         None => grid.to_scene(
             world
-                .goals
+                .goals_in_grid
                 .get(req.goal_index)
-                .or(world.goals.first())
+                .or(world.goals_in_grid.first())
                 .ok_or_else(|| EvaluateError::Input("the annotation has no goal".into()))?,
         ),
     };

@@ -12,7 +12,7 @@ use crate::math::{Mat3, Vec3};
 pub struct Grid {
     pub dims: [usize; 3],
     /// Edge length of a cubic cell, metres.
-    pub cell: f32,
+    pub cell_m: f32,
     /// Grid-frame position of the grid's minimum corner.
     pub origin: Vec3,
     /// Rotation scene → grid; its third row is the up direction in the scene frame.
@@ -94,7 +94,8 @@ impl Grid {
     /// Grid-frame centre of a voxel.
     #[inline]
     pub fn center_in_grid(&self, c: [usize; 3]) -> Vec3 {
-        self.origin + Vec3::new(c[0] as f32 + 0.5, c[1] as f32 + 0.5, c[2] as f32 + 0.5) * self.cell
+        self.origin
+            + Vec3::new(c[0] as f32 + 0.5, c[1] as f32 + 0.5, c[2] as f32 + 0.5) * self.cell_m
     }
 
     /// Scene-frame point → grid frame.
@@ -114,7 +115,7 @@ impl Grid {
     pub fn cell_of(&self, p_grid: &Vec3) -> Option<[usize; 3]> {
         // One reciprocal, three products: the hot loop of the voxelisation (`cell_clamped`
         // rounds the same way).
-        let f = (p_grid - self.origin) * (1.0 / self.cell);
+        let f = (p_grid - self.origin) * (1.0 / self.cell_m);
         let mut c = [0usize; 3];
         for k in 0..3 {
             if f[k].is_nan() || f[k] < 0.0 || f[k] >= self.dims[k] as f32 {
@@ -128,7 +129,7 @@ impl Grid {
     /// The voxel containing a grid-frame point, clamped into the grid.
     #[inline]
     pub fn cell_clamped(&self, p_grid: &Vec3) -> [usize; 3] {
-        let f = (p_grid - self.origin) * (1.0 / self.cell);
+        let f = (p_grid - self.origin) * (1.0 / self.cell_m);
         let mut c = [0usize; 3];
         for k in 0..3 {
             c[k] = (f[k].max(0.0) as usize).min(self.dims[k] - 1);
@@ -140,8 +141,8 @@ impl Grid {
     pub fn clamp_inside(&self, p_grid: &Vec3) -> Vec3 {
         let mut q = *p_grid;
         for k in 0..3 {
-            let lo = self.origin[k] + 0.5 * self.cell;
-            let hi = self.origin[k] + (self.dims[k] as f32 - 0.5) * self.cell;
+            let lo = self.origin[k] + 0.5 * self.cell_m;
+            let hi = self.origin[k] + (self.dims[k] as f32 - 0.5) * self.cell_m;
             q[k] = q[k].clamp(lo, hi);
         }
         q
@@ -184,7 +185,7 @@ impl Grid {
             + ((c101 - c001) * (1.0 - wy) + (c111 - c011) * wy) * wz;
         let dy = (x10 - x00) * (1.0 - wz) + (x11 - x01) * wz;
         let dz = y1 - y0;
-        let inv = 1.0 / self.cell;
+        let inv = 1.0 / self.cell_m;
         let mut g = Vec3::new(dx, dy, dz) * inv;
         // Outside the centre box the clamped field is flat.
         for a in 0..3 {
@@ -198,11 +199,11 @@ impl Grid {
     }
 
     fn outside_low(&self, p: &Vec3, a: usize) -> bool {
-        p[a] < self.origin[a] + 0.5 * self.cell
+        p[a] < self.origin[a] + 0.5 * self.cell_m
     }
 
     fn outside_high(&self, p: &Vec3, a: usize) -> bool {
-        p[a] > self.origin[a] + (self.dims[a] as f32 - 0.5) * self.cell
+        p[a] > self.origin[a] + (self.dims[a] as f32 - 0.5) * self.cell_m
     }
 
     fn strides(&self, base: [usize; 3]) -> (usize, usize, usize) {
@@ -221,7 +222,7 @@ impl Grid {
     }
 
     fn trilinear_setup(&self, p_grid: &Vec3) -> ([usize; 3], [f32; 3]) {
-        let f = (p_grid - self.origin) / self.cell - Vec3::repeat(0.5);
+        let f = (p_grid - self.origin) / self.cell_m - Vec3::repeat(0.5);
         let mut base = [0usize; 3];
         let mut w = [0f32; 3];
         for a in 0..3 {
@@ -246,10 +247,10 @@ impl Grid {
     pub fn voxels_within(&self, p: &Vec3, radius: f32) -> impl Iterator<Item = usize> + '_ {
         let grid = self;
         let range = |a: usize| {
-            let lo = ((p[a] - radius - grid.origin[a]) / grid.cell - 0.5)
+            let lo = ((p[a] - radius - grid.origin[a]) / grid.cell_m - 0.5)
                 .ceil()
                 .max(0.0) as usize;
-            let hi = ((p[a] + radius - grid.origin[a]) / grid.cell - 0.5).floor();
+            let hi = ((p[a] + radius - grid.origin[a]) / grid.cell_m - 0.5).floor();
             let hi = if hi < 0.0 {
                 0
             } else {
@@ -275,7 +276,7 @@ mod tests {
     fn grid() -> Grid {
         Grid {
             dims: [4, 3, 5],
-            cell: 0.1,
+            cell_m: 0.1,
             origin: Vec3::new(-0.2, 0.0, 0.3),
             grid_from_scene: Mat3::identity(),
         }
@@ -320,7 +321,7 @@ mod tests {
     fn voxels_within_matches_a_scan_of_the_grid() {
         let grid = Grid {
             dims: [7, 5, 6],
-            cell: 0.1,
+            cell_m: 0.1,
             origin: Vec3::new(-0.2, 0.1, 0.05),
             grid_from_scene: Mat3::identity(),
         };

@@ -1,14 +1,14 @@
 //! World state and fields: the voxel grid, C-space occupancy, exact distance transforms,
-//! role rules, and the constraint fields that induce the metric G and the potential V.
+//! role rules, and the λ-free safety fields φ_obs, φ_haz (the planner's cost field turns
+//! them into the metric G and the potential V).
 
 pub mod edt;
-pub mod fields;
 pub mod grid;
 pub mod instruction;
 pub mod roles;
+pub mod safety_fields;
 pub mod vlm;
 pub mod world_state;
 
-pub use fields::{Climb, CostField};
 pub use grid::Grid;
 pub use world_state::{WorldConfig, WorldError, WorldState, WorldTiming};

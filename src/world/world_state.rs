@@ -23,10 +23,10 @@ use crate::scene::point_filter::{
 use crate::scene::{Annotation, Goal, PointStatus, Role, Scene};
 
 /// Parameters of the world build (not λ weights: changing these rebuilds the world).
+/// The grid resolution is the annotation's (`weights.resolution`): it is saved with the
+/// scene, so it has one source.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct WorldConfig {
-    /// Voxels along the longest workspace side.
-    pub resolution: u32,
     /// Horizontal margin around start and goals, metres (at least this, more for long moves).
     pub margin_m: f32,
     /// Head room above the higher of start and goal, metres.
@@ -44,7 +44,6 @@ pub struct WorldConfig {
 impl Default for WorldConfig {
     fn default() -> Self {
         Self {
-            resolution: 96,
             margin_m: 0.25,
             headroom_m: 0.35,
             contact_tolerance_m: 0.01,
@@ -97,16 +96,16 @@ pub struct WorldState {
     /// Object label id.
     pub object: u16,
     /// Start centroid q_s, grid frame.
-    pub start: Vec3,
+    pub start_in_grid: Vec3,
     /// Goal centroids (object resting on the goal surface), grid frame.
-    pub goals: Vec<Vec3>,
+    pub goals_in_grid: Vec<Vec3>,
     /// The goal surface points as given, grid frame.
-    pub goal_surfaces: Vec<Vec3>,
+    pub goal_surfaces_in_grid: Vec<Vec3>,
     /// Body bounding box relative to the centroid, grid frame (min, max corners).
-    pub body_min: Vec3,
-    pub body_max: Vec3,
+    pub body_min_in_grid: Vec3,
+    pub body_max_in_grid: Vec3,
     /// Object points relative to the centroid, grid frame (for exact body checks).
-    pub body_points: Vec<Vec3>,
+    pub body_points_in_grid: Vec<Vec3>,
     /// Voxels with obstacle points (objects filled down to their support), before the
     /// C-space dilation.
     pub obstacle_voxels: Vec<bool>,
@@ -289,7 +288,14 @@ impl WorldState {
         let body = ObjectBody::of(scene, &filtered, object, rot)?;
         let (start, body_min, body_max) = (body.start, body.min, body.max);
         let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
-        let grid = workspace_grid(start, &goals, body_min, body_max, config, rot);
+        let grid = workspace_grid(
+            start,
+            &goals,
+            (body_min, body_max),
+            annotation.weights.resolution,
+            config,
+            rot,
+        );
         let t_voxels = Instant::now();
         let voxels = voxelize(scene, &filtered, &roles, &risks, object, &grid, config);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
@@ -309,7 +315,7 @@ impl WorldState {
         let reusable = previous.filter(|p| {
             p.grid == grid
                 && p.config == *config
-                && (p.body_min, p.body_max) == (body_min, body_max)
+                && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
                 && p.obstacle_voxels == obstacle_voxel
         });
         let (obstacle, hazard) = std::thread::scope(|s| {
@@ -342,12 +348,12 @@ impl WorldState {
             grid,
             config: *config,
             object,
-            start,
-            goals,
-            goal_surfaces,
-            body_min,
-            body_max,
-            body_points: body.points,
+            start_in_grid: start,
+            goals_in_grid: goals,
+            goal_surfaces_in_grid: goal_surfaces,
+            body_min_in_grid: body_min,
+            body_max_in_grid: body_max,
+            body_points_in_grid: body.points,
             obstacle_voxels: obstacle_voxel,
             occupied: obstacle.occupied,
             d_obs: obstacle.d_obs,
@@ -376,11 +382,11 @@ impl WorldState {
         let tol = self.config.contact_tolerance_m.max(0.0);
         let lo = p_grid
             + Vec3::new(
-                self.body_min.x,
-                self.body_min.y,
-                (self.body_min.z + tol).min(0.0),
+                self.body_min_in_grid.x,
+                self.body_min_in_grid.y,
+                (self.body_min_in_grid.z + tol).min(0.0),
             );
-        let hi = p_grid + self.body_max;
+        let hi = p_grid + self.body_max_in_grid;
         let mut groups: Vec<(i64, usize, Vec3)> = Vec::new();
         for (q, label) in self.obstacle_points.in_box(&lo, &hi) {
             if (0..3).any(|a| q[a] < lo[a] || q[a] > hi[a]) {
@@ -611,7 +617,7 @@ fn hazard_side(
         extrude_up(
             grid,
             &mut hazard_risk,
-            (spill_m / grid.cell).round() as usize,
+            (spill_m / grid.cell_m).round() as usize,
         );
     }
     let hazard_c = dilate_max(grid, &hazard_risk, windows);
@@ -741,8 +747,8 @@ fn lift_field(grid: &Grid, start_z: f32) -> Vec<f32> {
 fn workspace_grid(
     start: Vec3,
     goals: &[Vec3],
-    body_min: Vec3,
-    body_max: Vec3,
+    (body_min, body_max): (Vec3, Vec3),
+    resolution: u32,
     config: &WorldConfig,
     grid_from_scene: crate::math::Mat3,
 ) -> Grid {
@@ -762,7 +768,7 @@ fn workspace_grid(
     lo.z = lo.z + body_min.z - 0.06;
     hi.z += config.headroom_m + body_max.z;
     let extent = hi - lo;
-    let cell = extent.max() / config.resolution.max(8) as f32;
+    let cell = extent.max() / resolution.max(8) as f32;
     let dims = [
         ((extent.x / cell).ceil() as usize).max(2),
         ((extent.y / cell).ceil() as usize).max(2),
@@ -770,7 +776,7 @@ fn workspace_grid(
     ];
     Grid {
         dims,
-        cell,
+        cell_m: cell,
         origin: lo,
         grid_from_scene,
     }
@@ -935,8 +941,8 @@ fn body_windows(
     let tol = config.contact_tolerance_m.max(0.0);
     let dil_min = Vec3::new(body_min.x, body_min.y, (body_min.z + tol).min(0.0));
     let window = |a: usize| -> (i64, i64) {
-        let lo = (dil_min[a] / grid.cell - 0.5).floor() as i64;
-        let hi = (body_max[a] / grid.cell + 0.5).ceil() as i64;
+        let lo = (dil_min[a] / grid.cell_m - 0.5).floor() as i64;
+        let hi = (body_max[a] / grid.cell_m + 0.5).ceil() as i64;
         (lo, hi)
     };
     [window(0), window(1), window(2)]
@@ -948,7 +954,7 @@ fn body_windows(
 fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
     let outside = edt(grid.dims, occupied, false).sq_dist;
     let inside = edt_of_complement(grid.dims, occupied).sq_dist;
-    let (cell, half) = (grid.cell, 0.5 * grid.cell);
+    let (cell, half) = (grid.cell_m, 0.5 * grid.cell_m);
     occupied
         .iter()
         .zip(outside.iter().zip(&inside))
@@ -975,11 +981,11 @@ fn hazard_distance(grid: &Grid, hazard_c: &[f32]) -> (Vec<f32>, Vec<f32>) {
     // is that one wherever a hazard is reachable, and the feature transform is not needed.
     let uniform = hazard_c.iter().all(|&r| r <= 0.0 || r == first);
     let dt = edt(grid.dims, &site, !uniform);
-    let half = 0.5 * grid.cell;
+    let half = 0.5 * grid.cell_m;
     let d = dt
         .sq_dist
         .iter()
-        .map(|&s| (s.sqrt() * grid.cell - half).max(0.0))
+        .map(|&s| (s.sqrt() * grid.cell_m - half).max(0.0))
         .collect();
     let r = match dt.nearest {
         Some(nearest) => nearest
@@ -1235,7 +1241,7 @@ mod tests {
             ];
             let grid = Grid {
                 dims,
-                cell: 0.01,
+                cell_m: 0.01,
                 origin: Vec3::zeros(),
                 grid_from_scene: crate::math::Mat3::identity(),
             };

@@ -1,7 +1,6 @@
-//! The constraint fields and the cost they induce (appendix "Constraint fields"):
+//! The metric and potential the planner searches and refines (appendix "Constraint
+//! fields"), from the world's λ-free safety fields and the λ weights:
 //!
-//! - φ_obs(q) = exp(−(d_obs(q) − m_obs)/σ_obs)
-//! - φ_haz(q) = r(q) · exp(−(d_haz(q) − m_haz)/σ_haz)
 //! - φ_safe = φ_obs + φ_haz,  φ_eff(q) = max((q − q_s)·a, 0)²
 //! - G(q) = (1 + λ_safe φ_safe + λ_eff φ_eff) I + λ_up φ_eff a aᵀ  — stored as the two
 //!   scalars iso = 1 + λ_safe φ_safe + λ_eff φ_eff and up = λ_up φ_eff (a = grid z)
@@ -10,19 +9,13 @@
 //!
 //! The three stored fields are interleaved per voxel with an occupancy lane, so the seed
 //! search reads a voxel in one load and a λ change writes one array.
-//!
-//! Built from a [`WorldState`] in one pass over the voxels: changing a λ, a margin or a
-//! falloff never recomputes a distance transform.
 
 use crate::math::Vec3;
 use crate::scene::variant::Variant;
 use crate::scene::weights::Weights;
-
-use super::grid::Lane;
-use super::world_state::WorldState;
-
-/// Exponents are clamped here so fields stay finite deep inside obstacles.
-const MAX_EXPONENT: f32 = 12.0;
+use crate::world::WorldState;
+use crate::world::grid::Lane;
+use crate::world::safety_fields::SafetyFields;
 
 /// Lanes of [`CostField::cells`]: the isotropic metric factor 1 + λ_safe φ_safe +
 /// λ_eff φ_eff (1 for `euclidean`)…
@@ -61,69 +54,6 @@ pub struct Climb {
     pub potential_weight: f32,
     /// λ_eff + λ_up on the manifold, 0 for `euclidean`.
     pub metric_weight: f32,
-}
-
-/// φ_obs for a signed distance.
-#[inline]
-pub fn phi_obs(d_obs: f32, w: &Weights) -> f32 {
-    (-(d_obs - w.m_obs) / w.sigma_obs).min(MAX_EXPONENT).exp()
-}
-
-/// φ_haz for a distance and risk.
-#[inline]
-pub fn phi_haz(d_haz: f32, risk: f32, w: &Weights) -> f32 {
-    if risk <= 0.0 || !d_haz.is_finite() {
-        return 0.0;
-    }
-    risk * (-(d_haz - w.m_haz) / w.sigma_haz).min(MAX_EXPONENT).exp()
-}
-
-/// φ_obs and φ_haz per voxel: they depend on the margins and falloffs but not on any λ,
-/// so a λ change re-weights them without a single `exp`.
-#[derive(Clone, Debug)]
-pub struct SafetyFields {
-    /// (m_obs, σ_obs, m_haz, σ_haz, semantics on) they were computed for.
-    pub key: (u32, u32, u32, u32, bool),
-    pub phi_obs: Vec<f32>,
-    pub phi_haz: Vec<f32>,
-}
-
-impl SafetyFields {
-    fn key(weights: &Weights, variant: Variant) -> (u32, u32, u32, u32, bool) {
-        (
-            weights.m_obs.to_bits(),
-            weights.sigma_obs.to_bits(),
-            weights.m_haz.to_bits(),
-            weights.sigma_haz.to_bits(),
-            variant.uses_semantics(),
-        )
-    }
-
-    /// Computes φ_obs and φ_haz on every voxel.
-    pub fn new(world: &WorldState, weights: &Weights, variant: Variant) -> Self {
-        let use_hazards = variant.uses_semantics();
-        let phi_obs = world.d_obs.iter().map(|&d| phi_obs(d, weights)).collect();
-        let phi_haz = if use_hazards {
-            world
-                .d_haz
-                .iter()
-                .zip(&world.risk)
-                .map(|(&d, &r)| phi_haz(d, r, weights))
-                .collect()
-        } else {
-            vec![0.0; world.grid.len()]
-        };
-        Self {
-            key: Self::key(weights, variant),
-            phi_obs,
-            phi_haz,
-        }
-    }
-
-    /// Whether these fields fit `weights` and `variant`.
-    pub fn fits(&self, weights: &Weights, variant: Variant) -> bool {
-        self.key == Self::key(weights, variant)
-    }
 }
 
 impl CostField {
@@ -192,7 +122,7 @@ impl CostField {
         self.goal = goal;
         self.goal_radius = weights.goal_radius;
         self.climb = Climb {
-            base: world.start.z,
+            base: world.start_in_grid.z,
             potential_weight: eff_w,
             metric_weight: if manifold { eff_w + up_w } else { 0.0 },
         };
