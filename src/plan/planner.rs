@@ -414,10 +414,10 @@ impl Planner {
             cell_m: grid.cell_m,
         };
         plan.timing_ms = PlanTiming {
-            world_ms: world_ms,
-            fields_ms: fields_ms,
-            seed_ms: seed_ms,
-            refine_ms: refine_ms,
+            world_ms,
+            fields_ms,
+            seed_ms,
+            refine_ms,
             resample_ms: t.elapsed().as_secs_f64() * 1e3,
             total_ms: t_total.elapsed().as_secs_f64() * 1e3,
         };
