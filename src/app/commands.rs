@@ -1,6 +1,9 @@
 //! Editor commands: everything a panel, a shortcut, a click or a headless script wants
-//! done goes through [`EditorCommand`], applied in one place ([`apply_commands`]), so
-//! the UI and scripts share one code path and every edit lands in the undo history.
+//! done is a message, one queue per kind, each applied by its own system: annotation
+//! edits ([`EditCommand`], undoable, [`apply_edit_commands`]), the scene and its file
+//! ([`SessionCommand`], [`apply_session_commands`]), how things are shown
+//! ([`ViewCommand`]) and background tasks ([`TaskCommand`]). The UI and scripts share
+//! one code path and every edit lands in the undo history.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -15,9 +18,10 @@ use crate::editing::slice::SliceQuantity;
 use crate::plan::Variant;
 use crate::scene::{Annotation, Goal, HazardStroke, Role, Scene};
 
-/// A request to change the editor's state.
+/// A change of the annotation (undoable), of what is planned (variant, goal: they re-plan
+/// but are not annotation edits), or undo/redo.
 #[derive(Message, Clone, Debug)]
-pub enum EditorCommand {
+pub enum EditCommand {
     SelectObject(u16),
     /// Set the goal to a surface pixel/point; `add` keeps the other goals.
     SetGoal {
@@ -47,8 +51,16 @@ pub enum EditorCommand {
         risk: Option<f32>,
     },
     ReplaceAnnotation(Box<Annotation>, String),
+    /// Make pinned plan `i` current (its weights, variant and goal).
+    MakeCurrent(usize),
     Undo,
     Redo,
+}
+
+/// The open scene and its annotation file: switching scenes, loading, saving,
+/// autosaving, quitting, and the answers to the editor's prompts.
+#[derive(Message, Clone, Debug)]
+pub enum SessionCommand {
     /// Save to the open file; asks first (a [`Prompt::Conflict`]) when the file changed
     /// on disk since it was opened.
     Save,
@@ -68,16 +80,6 @@ pub enum EditorCommand {
     OpenScene(usize),
     NextScene,
     PreviousScene,
-    SetTool(Tool),
-    SetColorMode(ColorMode),
-    SetLandscape(LandscapeMode),
-    SetFrame(usize),
-    TogglePlay,
-    /// Keep the current plan on screen beside new ones.
-    PinPlan,
-    /// Make pinned plan `i` current (its weights, variant and goal).
-    MakeCurrent(usize),
-    ClearPinned,
 }
 
 /// A change of how the editor shows things: never part of the annotation, never undone.
@@ -101,11 +103,24 @@ pub enum ViewCommand {
         path_by_speed: bool,
     },
     /// Show or hide pinned plan `index`.
-    PinVisible { index: usize, visible: bool },
+    PinVisible {
+        index: usize,
+        visible: bool,
+    },
     /// Show or hide the video-editing tracks (source and edited).
     ShowTracks(bool),
     /// Show or hide the side panels and the status bar (the 3D view fills the window).
     ShowPanels(bool),
+    /// The tool a click in the 3D view uses.
+    Tool(Tool),
+    ColorMode(ColorMode),
+    Landscape(LandscapeMode),
+    /// Show frame `f` of the planned motion (stops playback).
+    Frame(usize),
+    TogglePlay,
+    /// Keep the current plan on screen beside new ones.
+    PinPlan,
+    ClearPinned,
 }
 
 /// Settings and starts of the editor's background tasks besides planning.
@@ -129,7 +144,8 @@ pub enum TaskCommand {
 /// One message to any of the editor's command queues.
 #[derive(Clone, Debug)]
 pub enum Emit {
-    Edit(EditorCommand),
+    Edit(EditCommand),
+    Session(SessionCommand),
     View(ViewCommand),
     Task(TaskCommand),
     Camera(super::camera::CameraCommand),
@@ -139,7 +155,8 @@ pub enum Emit {
 /// The writers of every command queue: what panels and scripts send through.
 #[derive(bevy::ecs::system::SystemParam)]
 pub struct CommandWriters<'w> {
-    pub edit: MessageWriter<'w, EditorCommand>,
+    pub edit: MessageWriter<'w, EditCommand>,
+    pub session: MessageWriter<'w, SessionCommand>,
     pub view: MessageWriter<'w, ViewCommand>,
     pub task: MessageWriter<'w, TaskCommand>,
     pub camera: MessageWriter<'w, super::camera::CameraCommand>,
@@ -152,6 +169,9 @@ impl CommandWriters<'_> {
         match e {
             Emit::Edit(c) => {
                 self.edit.write(c);
+            }
+            Emit::Session(c) => {
+                self.session.write(c);
             }
             Emit::View(c) => {
                 self.view.write(c);
@@ -173,6 +193,7 @@ impl CommandWriters<'_> {
 pub fn apply_view_commands(
     mut commands: MessageReader<ViewCommand>,
     mut view: ResMut<ViewSettings>,
+    plan: Res<PlanState>,
     mut tracks: Option<ResMut<super::tracks_view::TracksOverlay>>,
     mut layout: ResMut<super::UiLayout>,
 ) {
@@ -211,7 +232,34 @@ pub fn apply_view_commands(
                 }
             }
             ViewCommand::ShowPanels(show) => layout.hidden = !show,
+            ViewCommand::Tool(t) => view.tool = t,
+            ViewCommand::ColorMode(m) => view.color_mode = m,
+            ViewCommand::Landscape(m) => view.landscape = m,
+            ViewCommand::Frame(f) => {
+                view.frame = f;
+                view.playing = false;
+            }
+            ViewCommand::TogglePlay => {
+                view.playing = !view.playing;
+                view.play_time = 0.0;
+            }
+            ViewCommand::PinPlan => pin_plan(&mut view, &plan),
+            ViewCommand::ClearPinned => view.pinned.clear(),
         }
+    }
+}
+
+/// Keeps the current plan on screen in its own colour.
+fn pin_plan(view: &mut ViewSettings, plan: &PlanState) {
+    if let Some(p) = &plan.plan {
+        let color = crate::export::overview::palette_color(view.pinned.len());
+        let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
+        view.pinned.push(super::state::Pinned {
+            name,
+            plan: p.clone(),
+            color,
+            visible: true,
+        });
     }
 }
 
@@ -329,9 +377,10 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
     }
 }
 
-/// Applies every pending command.
-pub fn apply_commands(
-    mut commands: MessageReader<EditorCommand>,
+/// Applies [`SessionCommand`]s. Exits are written only after the save they wait for
+/// has succeeded.
+pub fn apply_session_commands(
+    mut commands: MessageReader<SessionCommand>,
     mut session: ResMut<Session>,
     mut edit: ResMut<Edit>,
     mut view: ResMut<ViewSettings>,
@@ -340,38 +389,49 @@ pub fn apply_commands(
 ) {
     for cmd in commands.read() {
         if !apply_file_command(cmd, &mut edit, &mut exit) {
-            apply_one(cmd.clone(), &mut session, &mut edit, &mut view, &mut plan);
+            apply_scene_command(cmd.clone(), &mut session, &mut edit, &mut view, &mut plan);
         }
     }
 }
 
-/// Saving, autosaving, quitting and the answers to prompts; `false` for other commands.
-/// Exits are written only after the save they wait for has succeeded.
+/// Applies [`EditCommand`]s.
+pub fn apply_edit_commands(
+    mut commands: MessageReader<EditCommand>,
+    mut edit: ResMut<Edit>,
+    view: Res<ViewSettings>,
+) {
+    for cmd in commands.read() {
+        apply_edit(cmd.clone(), &mut edit, &view);
+    }
+}
+
+/// Saving, autosaving, quitting and the answers to prompts; `false` for the scene
+/// commands.
 fn apply_file_command(
-    cmd: &EditorCommand,
+    cmd: &SessionCommand,
     edit: &mut Edit,
     exit: &mut MessageWriter<AppExit>,
 ) -> bool {
     match cmd {
-        EditorCommand::Save => {
+        SessionCommand::Save => {
             save_open_file(edit, false, false, exit);
         }
-        EditorCommand::SaveAndQuit => {
+        SessionCommand::SaveAndQuit => {
             save_open_file(edit, false, true, exit);
         }
-        EditorCommand::QuitWithoutSaving => {
+        SessionCommand::QuitWithoutSaving => {
             // Discarded edits must not be offered again on the next open.
             if let Some(file) = &mut edit.file {
                 file.remove_own_autosave();
             }
             exit.write(AppExit::Success);
         }
-        EditorCommand::Autosave => write_autosave(edit),
-        EditorCommand::SaveAs(path) => match edit.annotation.save(path) {
+        SessionCommand::Autosave => write_autosave(edit),
+        SessionCommand::SaveAs(path) => match edit.annotation.save(path) {
             Ok(()) => edit.message = format!("saved a copy as {}", path.display()),
             Err(e) => edit.message = format!("save failed: {e}"),
         },
-        EditorCommand::ResolveRecovery(choice) => {
+        SessionCommand::ResolveRecovery(choice) => {
             let (Some(Prompt::Recover(r)), Some(file)) = (edit.prompt.take(), &mut edit.file)
             else {
                 return true;
@@ -387,7 +447,7 @@ fn apply_file_command(
                 Err(e) => edit.message = format!("could not keep both: {e}"),
             }
         }
-        EditorCommand::ResolveConflict(choice) => {
+        SessionCommand::ResolveConflict(choice) => {
             let Some(Prompt::Conflict { then_quit }) = edit.prompt.take() else {
                 return true;
             };
@@ -459,39 +519,20 @@ fn write_autosave(edit: &mut Edit) {
     }
 }
 
-/// Applies one command: view commands, session commands, or an undoable annotation edit.
-fn apply_one(
-    cmd: EditorCommand,
-    session: &mut Session,
-    edit: &mut Edit,
-    view: &mut ViewSettings,
-    plan: &mut PlanState,
-) {
-    use EditorCommand as C;
+/// Applies one edit: the plan choices, undo/redo, or an undoable annotation edit.
+fn apply_edit(cmd: EditCommand, edit: &mut Edit, view: &ViewSettings) {
     match cmd {
-        C::SetTool(_)
-        | C::SetColorMode(_)
-        | C::SetLandscape(_)
-        | C::SetFrame(_)
-        | C::TogglePlay
-        | C::PinPlan
-        | C::ClearPinned => apply_view(cmd, view, plan),
-        C::OpenScene(_)
-        | C::NextScene
-        | C::PreviousScene
-        | C::SetVariant(_)
-        | C::SetGoalIndex(_)
-        | C::Undo
-        | C::Redo
-        | C::LoadAnnotation(_) => apply_session(cmd, session, edit, view, plan),
-        // Written by `apply_file_command`.
-        C::Save
-        | C::SaveAndQuit
-        | C::QuitWithoutSaving
-        | C::Autosave
-        | C::SaveAs(_)
-        | C::ResolveRecovery(_)
-        | C::ResolveConflict(_) => {}
+        EditCommand::SetVariant(v) => {
+            edit.variant = v;
+            edit.annotation_revision += 1;
+        }
+        EditCommand::SetGoalIndex(i) => {
+            edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
+            edit.annotation_revision += 1;
+        }
+        EditCommand::Undo | EditCommand::Redo => {
+            undo_or_redo(matches!(cmd, EditCommand::Undo), edit)
+        }
         _ => {
             if let Some((what, next)) = annotation_edit(cmd, edit, view) {
                 let mut current = edit.annotation.clone();
@@ -506,20 +547,42 @@ fn apply_one(
     }
 }
 
+/// Steps the history back (`undo`) or forward; nothing to step is no edit.
+fn undo_or_redo(undo: bool, edit: &mut Edit) {
+    let mut a = edit.annotation.clone();
+    let done = if undo {
+        edit.history.undo(&mut a)
+    } else {
+        edit.history.redo(&mut a)
+    };
+    edit.message = match (done.as_deref(), undo) {
+        (Some(w), true) => format!("undid {w}"),
+        (Some(w), false) => format!("redid {w}"),
+        (None, true) => "nothing to undo".into(),
+        (None, false) => "nothing to redo".into(),
+    };
+    // Nothing undone is no edit: not dirty, nothing to re-plan.
+    if done.is_some() {
+        edit.annotation = a;
+        edit.dirty = true;
+        edit.annotation_revision += 1;
+    }
+}
+
 /// The undoable edits: the next annotation and what the edit is called in the history;
 /// `None` when there is nothing to change (the message says why, if anything is wrong).
 fn annotation_edit(
-    cmd: EditorCommand,
+    cmd: EditCommand,
     edit: &mut Edit,
     view: &ViewSettings,
 ) -> Option<(&'static str, Annotation)> {
     let mut next = edit.annotation.clone();
     let what = match cmd {
-        EditorCommand::SelectObject(id) => {
+        EditCommand::SelectObject(id) => {
             next.object = Some(id);
             "select object"
         }
-        EditorCommand::SetGoal { goal, add } => {
+        EditCommand::SetGoal { goal, add } => {
             if !add {
                 next.goals.clear();
                 edit.goal_index = 0;
@@ -527,12 +590,12 @@ fn annotation_edit(
             next.goals.push(goal);
             "set goal"
         }
-        EditorCommand::ClearGoals => {
+        EditCommand::ClearGoals => {
             next.goals.clear();
             edit.goal_index = 0;
             "clear goals"
         }
-        EditorCommand::Paint {
+        EditCommand::Paint {
             pixels,
             role,
             risk,
@@ -549,14 +612,14 @@ fn annotation_edit(
             });
             if erase { "erase paint" } else { "paint hazard" }
         }
-        EditorCommand::SetWeight { name, value } => {
+        EditCommand::SetWeight { name, value } => {
             if let Err(e) = next.weights.set(&name, value) {
                 edit.message = e.to_string();
                 return None;
             }
             "change weight"
         }
-        EditorCommand::SetFilters(f) => {
+        EditCommand::SetFilters(f) => {
             if let Err(e) = f.validate() {
                 edit.message = e;
                 return None;
@@ -564,11 +627,11 @@ fn annotation_edit(
             next.filters = f;
             "change point filters"
         }
-        EditorCommand::SetInstruction(text) => {
+        EditCommand::SetInstruction(text) => {
             next.instruction = text;
             "edit instruction"
         }
-        EditorCommand::SetLabel { id, role, risk } => {
+        EditCommand::SetLabel { id, role, risk } => {
             let entry = next.label_overrides.entry(id).or_default();
             // A person's edit: no longer the model's answer.
             entry.source = None;
@@ -581,12 +644,12 @@ fn annotation_edit(
             }
             "edit label"
         }
-        EditorCommand::ReplaceAnnotation(a, why) => {
+        EditCommand::ReplaceAnnotation(a, why) => {
             next = *a;
             edit.message = why;
             "load annotation"
         }
-        EditorCommand::MakeCurrent(i) => {
+        EditCommand::MakeCurrent(i) => {
             let pinned = view.pinned.get(i)?;
             edit.variant = pinned.plan.variant;
             edit.goal_index = pinned.plan.goal_index;
@@ -598,9 +661,9 @@ fn annotation_edit(
     Some((what, next))
 }
 
-/// Scene switching, the planned variant and goal, undo/redo and loading an annotation.
-fn apply_session(
-    cmd: EditorCommand,
+/// Scene switching and loading an annotation (an undoable replacement).
+fn apply_scene_command(
+    cmd: SessionCommand,
     session: &mut Session,
     edit: &mut Edit,
     view: &mut ViewSettings,
@@ -608,87 +671,27 @@ fn apply_session(
 ) {
     let n = session.paths.len();
     match cmd {
-        EditorCommand::OpenScene(i) => {
+        SessionCommand::OpenScene(i) => {
             open_scene(session, edit, plan, i);
             view.pinned.clear();
         }
-        EditorCommand::NextScene | EditorCommand::PreviousScene if n > 1 => {
-            let step = if matches!(cmd, EditorCommand::NextScene) {
+        SessionCommand::NextScene | SessionCommand::PreviousScene if n > 1 => {
+            let step = if matches!(cmd, SessionCommand::NextScene) {
                 1
             } else {
                 n - 1
             };
             let i = (session.current + step) % n;
-            apply_session(EditorCommand::OpenScene(i), session, edit, view, plan);
+            open_scene(session, edit, plan, i);
+            view.pinned.clear();
         }
-        EditorCommand::SetVariant(v) => {
-            edit.variant = v;
-            edit.annotation_revision += 1;
-        }
-        EditorCommand::SetGoalIndex(i) => {
-            edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
-            edit.annotation_revision += 1;
-        }
-        EditorCommand::Undo | EditorCommand::Redo => {
-            let undo = matches!(cmd, EditorCommand::Undo);
-            let mut a = edit.annotation.clone();
-            let done = if undo {
-                edit.history.undo(&mut a)
-            } else {
-                edit.history.redo(&mut a)
-            };
-            edit.message = match (done.as_deref(), undo) {
-                (Some(w), true) => format!("undid {w}"),
-                (Some(w), false) => format!("redid {w}"),
-                (None, true) => "nothing to undo".into(),
-                (None, false) => "nothing to redo".into(),
-            };
-            // Nothing undone is no edit: not dirty, nothing to re-plan.
-            if done.is_some() {
-                edit.annotation = a;
-                edit.dirty = true;
-                edit.annotation_revision += 1;
-            }
-        }
-        EditorCommand::LoadAnnotation(path) => match Annotation::load(&path) {
+        SessionCommand::LoadAnnotation(path) => match Annotation::load(&path) {
             Ok(a) => {
                 let why = format!("loaded {}", path.display());
-                let replace = EditorCommand::ReplaceAnnotation(Box::new(a), why);
-                apply_one(replace, session, edit, view, plan);
+                apply_edit(EditCommand::ReplaceAnnotation(Box::new(a), why), edit, view);
             }
             Err(e) => edit.message = e.to_string(),
         },
-        _ => {}
-    }
-}
-
-/// Tool, colour mode, landscape, playback and pinned plans: never part of the annotation.
-fn apply_view(cmd: EditorCommand, view: &mut ViewSettings, plan: &PlanState) {
-    match cmd {
-        EditorCommand::SetTool(t) => view.tool = t,
-        EditorCommand::SetColorMode(m) => view.color_mode = m,
-        EditorCommand::SetLandscape(m) => view.landscape = m,
-        EditorCommand::SetFrame(f) => {
-            view.frame = f;
-            view.playing = false;
-        }
-        EditorCommand::TogglePlay => {
-            view.playing = !view.playing;
-            view.play_time = 0.0;
-        }
-        EditorCommand::PinPlan => {
-            if let Some(p) = &plan.plan {
-                let color = crate::export::overview::palette_color(view.pinned.len());
-                let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
-                view.pinned.push(super::state::Pinned {
-                    name,
-                    plan: p.clone(),
-                    color,
-                    visible: true,
-                });
-            }
-        }
-        EditorCommand::ClearPinned => view.pinned.clear(),
         _ => {}
     }
 }
@@ -726,18 +729,27 @@ mod tests {
             .insert_resource(plan)
             .init_resource::<ViewSettings>()
             .init_resource::<super::super::UiLayout>()
-            .add_message::<EditorCommand>()
+            .add_message::<EditCommand>()
+            .add_message::<SessionCommand>()
             .add_message::<ViewCommand>()
             .add_message::<AppExit>()
-            .add_systems(Update, (apply_commands, apply_view_commands));
+            .add_systems(
+                Update,
+                (
+                    apply_session_commands,
+                    apply_edit_commands,
+                    apply_view_commands,
+                )
+                    .chain(),
+            );
         app
     }
 
     #[test]
     fn undo_and_redo_with_empty_history_leave_the_annotation_clean() {
         let mut app = command_app();
-        app.world_mut().write_message(EditorCommand::Undo);
-        app.world_mut().write_message(EditorCommand::Redo);
+        app.world_mut().write_message(EditCommand::Undo);
+        app.world_mut().write_message(EditCommand::Redo);
         app.update();
         let edit = app.world().resource::<Edit>();
         assert!(!edit.dirty);
@@ -748,7 +760,7 @@ mod tests {
     #[test]
     fn an_edit_is_undoable_and_a_view_command_is_not_an_edit() {
         let mut app = command_app();
-        app.world_mut().write_message(EditorCommand::SetInstruction(
+        app.world_mut().write_message(EditCommand::SetInstruction(
             "put the cup on the shelf".into(),
         ));
         app.world_mut().write_message(ViewCommand::Brush {
@@ -767,7 +779,7 @@ mod tests {
         assert_eq!(view.brush_radius_px, 200.0, "clamped to the slider's range");
         assert_eq!(view.paint_role, Role::SafetyBuffer);
         assert!(app.world().resource::<super::super::UiLayout>().hidden);
-        app.world_mut().write_message(EditorCommand::Undo);
+        app.world_mut().write_message(EditCommand::Undo);
         app.update();
         let edit = app.world().resource::<Edit>();
         assert_eq!(edit.annotation.instruction, "");
@@ -775,6 +787,29 @@ mod tests {
             edit.annotation_revision, 2,
             "an undo is a new revision to plan"
         );
+    }
+
+    #[test]
+    fn plan_choices_replan_without_entering_the_history() {
+        let mut app = command_app();
+        app.world_mut()
+            .write_message(EditCommand::SetVariant(Variant::NoSafety));
+        app.world_mut().write_message(ViewCommand::TogglePlay);
+        app.update();
+        let edit = app.world().resource::<Edit>();
+        assert_eq!(edit.variant, Variant::NoSafety);
+        assert_eq!(edit.annotation_revision, 1, "a new variant is planned");
+        assert!(!edit.dirty, "a variant is not an annotation edit");
+        assert!(app.world().resource::<ViewSettings>().playing);
+        app.world_mut().write_message(EditCommand::Undo);
+        app.world_mut().write_message(ViewCommand::Frame(3));
+        app.update();
+        let edit = app.world().resource::<Edit>();
+        assert_eq!(edit.variant, Variant::NoSafety, "nothing to undo");
+        assert_eq!(edit.annotation_revision, 1);
+        let view = app.world().resource::<ViewSettings>();
+        assert_eq!(view.frame, 3);
+        assert!(!view.playing, "choosing a frame stops playback");
     }
 
     fn session(paths: Vec<PathBuf>) -> (Session, Edit, PlanState) {

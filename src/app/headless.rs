@@ -26,7 +26,9 @@ use bevy_egui::{EguiGlobalSettings, EguiPlugin};
 use serde::{Deserialize, Serialize};
 
 use super::camera::{CameraCommand, OrbitCamera};
-use super::commands::{CommandWriters, EditorCommand, Emit, TaskCommand, ViewCommand};
+use super::commands::{
+    CommandWriters, EditCommand, Emit, SessionCommand, TaskCommand, ViewCommand,
+};
 use super::convert::arr_to_bevy;
 use super::planning::{PlanTask, plan_settled};
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, ViewSettings};
@@ -176,21 +178,22 @@ struct FailureSink(Arc<Mutex<Option<String>>>);
 pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit>, String>> {
     let edit = |c| Some(Ok(vec![Emit::Edit(c)]));
     let view_cmd = |c| Some(Ok(vec![Emit::View(c)]));
+    let session = |c| Some(Ok(vec![Emit::Session(c)]));
     match step.clone() {
-        Step::LoadAnnotation(p) => edit(EditorCommand::LoadAnnotation(p)),
-        Step::SelectObject(id) => edit(EditorCommand::SelectObject(id)),
-        Step::SetGoal { pixel, point, add } => edit(EditorCommand::SetGoal {
+        Step::LoadAnnotation(p) => session(SessionCommand::LoadAnnotation(p)),
+        Step::SelectObject(id) => edit(EditCommand::SelectObject(id)),
+        Step::SetGoal { pixel, point, add } => edit(EditCommand::SetGoal {
             goal: Goal { pixel, point },
             add,
         }),
         Step::Set(map) => Some(Ok(map
             .into_iter()
-            .map(|(name, value)| Emit::Edit(EditorCommand::SetWeight { name, value }))
+            .map(|(name, value)| Emit::Edit(EditCommand::SetWeight { name, value }))
             .collect())),
-        Step::Variant(v) => edit(EditorCommand::SetVariant(v)),
+        Step::Variant(v) => edit(EditCommand::SetVariant(v)),
         Step::ColorMode(m) => Some(
             ColorMode::parse(&m)
-                .map(|m| vec![Emit::Edit(EditorCommand::SetColorMode(m))])
+                .map(|m| vec![Emit::View(ViewCommand::ColorMode(m))])
                 .ok_or_else(|| format!("unknown colour mode {m:?} (photo, role, risk, cost)")),
         ),
         Step::Landscape(m) => Some(
@@ -200,7 +203,7 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
                 "terrain" => Ok(LandscapeMode::Terrain),
                 _ => Err(format!("unknown landscape {m:?} (off, slice, terrain)")),
             }
-            .map(|mode| vec![Emit::Edit(EditorCommand::SetLandscape(mode))]),
+            .map(|mode| vec![Emit::View(ViewCommand::Landscape(mode))]),
         ),
         Step::SliceQuantity(q) => Some(
             match q.as_str() {
@@ -215,15 +218,15 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
                 })]
             }),
         ),
-        Step::Frame(f) => edit(EditorCommand::SetFrame(f)),
+        Step::Frame(f) => view_cmd(ViewCommand::Frame(f)),
         Step::PathColor(c) => view_cmd(ViewCommand::Overlays {
             seed: view.show_seed,
             frames: view.show_frames,
             path_by_speed: c != "flat",
         }),
         Step::Panels(show) => view_cmd(ViewCommand::ShowPanels(show)),
-        Step::Save => edit(EditorCommand::Save),
-        Step::Autosave => edit(EditorCommand::Autosave),
+        Step::Save => session(SessionCommand::Save),
+        Step::Autosave => session(SessionCommand::Autosave),
         Step::Paint { .. }
         | Step::Camera(_)
         | Step::WaitPlan
@@ -376,7 +379,7 @@ fn run_step(
             erase,
         } => match paint_pixels(state, &points, radius) {
             Some(pixels) => {
-                out.edit.write(EditorCommand::Paint {
+                out.edit.write(EditCommand::Paint {
                     pixels,
                     role,
                     risk,
@@ -631,7 +634,7 @@ mod script_tests {
         );
         assert_eq!(
             sent(Step::Variant(Variant::NoSafety)),
-            ui(Emit::Edit(EditorCommand::SetVariant(Variant::NoSafety)))
+            ui(Emit::Edit(EditCommand::SetVariant(Variant::NoSafety)))
         );
         let bad = step_messages(&Step::Landscape("cubist".into()), &view);
         assert!(matches!(bad, Some(Err(e)) if e.contains("cubist")));

@@ -4,7 +4,7 @@ use bevy::prelude::*;
 
 use super::ExportRequest;
 use super::camera::CameraCommand;
-use super::commands::EditorCommand;
+use super::commands::{CommandWriters, EditCommand, SessionCommand, ViewCommand};
 use super::state::{ColorMode, LandscapeMode, Tool, ViewSettings};
 
 /// Every shortcut, for the help overlay (F1).
@@ -37,32 +37,30 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
 pub fn keyboard_shortcuts(
     keys: Res<ButtonInput<KeyCode>>,
     mut view: ResMut<ViewSettings>,
-    mut out: MessageWriter<EditorCommand>,
-    mut cam: MessageWriter<CameraCommand>,
-    mut export: MessageWriter<ExportRequest>,
+    mut out: CommandWriters,
 ) {
     let ctrl = keys.pressed(KeyCode::ControlLeft) || keys.pressed(KeyCode::ControlRight);
     let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
     let pressed = |k| keys.just_pressed(k);
     if ctrl {
         if pressed(KeyCode::KeyZ) {
-            out.write(if shift {
-                EditorCommand::Redo
+            out.edit.write(if shift {
+                EditCommand::Redo
             } else {
-                EditorCommand::Undo
+                EditCommand::Undo
             });
         }
         if pressed(KeyCode::KeyY) {
-            out.write(EditorCommand::Redo);
+            out.edit.write(EditCommand::Redo);
         }
         if pressed(KeyCode::KeyS) {
-            out.write(EditorCommand::Save);
+            out.session.write(SessionCommand::Save);
         }
         if pressed(KeyCode::KeyO) {
-            export.write(ExportRequest::OpenAnnotationDialog);
+            out.export.write(ExportRequest::OpenAnnotationDialog);
         }
         if pressed(KeyCode::KeyE) {
-            export.write(ExportRequest::Das(None));
+            out.export.write(ExportRequest::Das(None));
         }
         return;
     }
@@ -74,7 +72,7 @@ pub fn keyboard_shortcuts(
     ];
     for (k, t) in tools {
         if pressed(k) {
-            out.write(EditorCommand::SetTool(t));
+            out.view.write(ViewCommand::Tool(t));
         }
     }
     let modes = [
@@ -86,17 +84,17 @@ pub fn keyboard_shortcuts(
     ];
     for (k, m) in modes {
         if pressed(k) {
-            out.write(EditorCommand::SetColorMode(m));
+            out.view.write(ViewCommand::ColorMode(m));
         }
     }
     if pressed(KeyCode::KeyP) {
-        cam.write(CameraCommand::Photo);
+        out.camera.write(CameraCommand::Photo);
     }
     if pressed(KeyCode::KeyR) {
-        cam.write(CameraCommand::Reset);
+        out.camera.write(CameraCommand::Reset);
     }
     if pressed(KeyCode::KeyF) {
-        cam.write(CameraCommand::FocusObject);
+        out.camera.write(CameraCommand::FocusObject);
     }
     if pressed(KeyCode::KeyT) {
         if shift {
@@ -105,9 +103,9 @@ pub fn keyboard_shortcuts(
             } else {
                 LandscapeMode::Terrain
             };
-            out.write(EditorCommand::SetLandscape(next));
+            out.view.write(ViewCommand::Landscape(next));
         } else {
-            cam.write(CameraCommand::TopDown);
+            out.camera.write(CameraCommand::TopDown);
         }
     }
     if pressed(KeyCode::KeyL) {
@@ -116,25 +114,26 @@ pub fn keyboard_shortcuts(
         } else {
             LandscapeMode::Slice
         };
-        out.write(EditorCommand::SetLandscape(next));
+        out.view.write(ViewCommand::Landscape(next));
     }
     if pressed(KeyCode::Space) {
-        out.write(EditorCommand::TogglePlay);
+        out.view.write(ViewCommand::TogglePlay);
     }
     if pressed(KeyCode::ArrowRight) {
-        out.write(EditorCommand::SetFrame(view.frame + 1));
+        out.view.write(ViewCommand::Frame(view.frame + 1));
     }
     if pressed(KeyCode::ArrowLeft) {
-        out.write(EditorCommand::SetFrame(view.frame.saturating_sub(1)));
+        out.view
+            .write(ViewCommand::Frame(view.frame.saturating_sub(1)));
     }
     if pressed(KeyCode::PageDown) {
-        out.write(EditorCommand::NextScene);
+        out.session.write(SessionCommand::NextScene);
     }
     if pressed(KeyCode::PageUp) {
-        out.write(EditorCommand::PreviousScene);
+        out.session.write(SessionCommand::PreviousScene);
     }
     if pressed(KeyCode::F12) {
-        export.write(ExportRequest::Screenshot(None));
+        out.export.write(ExportRequest::Screenshot(None));
     }
     if pressed(KeyCode::F1) || (shift && pressed(KeyCode::Slash)) {
         view.show_help = !view.show_help;

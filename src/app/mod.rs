@@ -32,7 +32,7 @@ use bevy_egui::input::{egui_wants_any_keyboard_input, egui_wants_any_pointer_inp
 use bevy_egui::{EguiPlugin, EguiPrimaryContextPass};
 
 use camera::{CameraCommand, OrbitCamera};
-use commands::{EditorCommand, open_scene};
+use commands::{SessionCommand, open_scene};
 use state::{Edit, PlanState, Session, ViewSettings};
 
 /// Export and file actions (they may open native dialogs, so they are not edits).
@@ -157,13 +157,15 @@ impl Plugin for SessionPlugin {
             .insert_resource(plan)
             .init_resource::<ViewSettings>()
             .init_resource::<UiLayout>()
-            .add_message::<EditorCommand>()
+            .add_message::<SessionCommand>()
+            .add_message::<commands::EditCommand>()
             .add_message::<commands::ViewCommand>()
             .add_message::<commands::TaskCommand>()
             .add_systems(
                 Update,
                 (
-                    commands::apply_commands,
+                    commands::apply_session_commands,
+                    commands::apply_edit_commands,
                     commands::apply_view_commands,
                     commands::apply_task_commands,
                     commands::autosave,
@@ -218,7 +220,7 @@ impl Plugin for ViewportPlugin {
                     )
                         .in_set(EditorSystems::Input),
                     camera::apply_camera_commands
-                        .after(commands::apply_commands)
+                        .after(commands::apply_edit_commands)
                         .in_set(EditorSystems::Commands),
                     (
                         camera::fit_camera_to_scene,
@@ -427,7 +429,7 @@ fn handle_exports(
     plan: Res<PlanState>,
     surface: Res<RenderSurface>,
     mut edit: ResMut<Edit>,
-    mut out: MessageWriter<EditorCommand>,
+    mut out: MessageWriter<SessionCommand>,
     mut exports: ResMut<ExportTasks>,
 ) {
     for req in reader.read() {
@@ -530,7 +532,7 @@ fn handle_exports(
                         .set_directory(&scene.dir)
                         .pick_file()
                 {
-                    out.write(EditorCommand::LoadAnnotation(f));
+                    out.write(SessionCommand::LoadAnnotation(f));
                 }
             }
         }
@@ -539,13 +541,13 @@ fn handle_exports(
 
 /// The questions the editor asks in its window: quitting with unsaved edits, an
 /// autosave found on open, a file changed on disk under a save. Each answer is an
-/// [`EditorCommand`]; nothing here writes files or exits by itself.
+/// [`SessionCommand`]; nothing here writes files or exits by itself.
 fn file_dialogs(
     mut contexts: bevy_egui::EguiContexts,
     mut close: MessageReader<WindowCloseRequested>,
     mut layout: ResMut<UiLayout>,
     edit: Res<Edit>,
-    mut out: MessageWriter<EditorCommand>,
+    mut out: MessageWriter<SessionCommand>,
     mut exit: MessageWriter<AppExit>,
 ) -> Result {
     for _ in close.read() {
@@ -586,7 +588,7 @@ fn file_dialogs(
                         ),
                     ] {
                         if ui.button(label).on_hover_text(hint).clicked() {
-                            out.write(EditorCommand::ResolveRecovery(choice));
+                            out.write(SessionCommand::ResolveRecovery(choice));
                         }
                     }
                 });
@@ -610,7 +612,7 @@ fn file_dialogs(
                         ("Cancel", C::Cancel),
                     ] {
                         if ui.button(label).clicked() {
-                            out.write(EditorCommand::ResolveConflict(choice));
+                            out.write(SessionCommand::ResolveConflict(choice));
                         }
                     }
                 });
@@ -628,11 +630,11 @@ fn file_dialogs(
             // The exit is written by the command once the file is saved (a failed or
             // refused save does not quit).
             if ui.button("Save and quit").clicked() {
-                out.write(EditorCommand::SaveAndQuit);
+                out.write(SessionCommand::SaveAndQuit);
                 layout.confirm_quit = false;
             }
             if ui.button("Quit without saving").clicked() {
-                out.write(EditorCommand::QuitWithoutSaving);
+                out.write(SessionCommand::QuitWithoutSaving);
             }
             if ui.button("Cancel").clicked() {
                 layout.confirm_quit = false;

@@ -6,7 +6,7 @@ use bevy::input::mouse::AccumulatedMouseScroll;
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-use super::commands::EditorCommand;
+use super::commands::EditCommand;
 use super::convert::clip_from_scene;
 use super::state::{Session, Tool, ViewSettings};
 use crate::editing::brush::{self, Brush};
@@ -95,7 +95,7 @@ pub fn tool_input(
     session: Res<Session>,
     mut view: ResMut<ViewSettings>,
     mut hover: ResMut<Hover>,
-    mut out: MessageWriter<EditorCommand>,
+    mut out: MessageWriter<EditCommand>,
 ) {
     let Some(scene) = &session.scene else { return };
     let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
@@ -113,12 +113,12 @@ pub fn tool_input(
             if view.tool == Tool::SelectObject {
                 let label = scene.label_map[pixel];
                 if label != 0 {
-                    out.write(EditorCommand::SelectObject(label));
+                    out.write(EditCommand::SelectObject(label));
                 }
             } else {
                 let (x, y) = ((pixel % scene.width) as u32, (pixel / scene.width) as u32);
                 let p = scene.points[pixel];
-                out.write(EditorCommand::SetGoal {
+                out.write(EditCommand::SetGoal {
                     goal: Goal {
                         pixel: Some([x, y]),
                         point: Some(p),
@@ -142,7 +142,7 @@ pub fn tool_input(
                 else {
                     return;
                 };
-                out.write(EditorCommand::Paint {
+                out.write(EditCommand::Paint {
                     pixels,
                     role: view.paint_role,
                     risk: view.paint_risk,

@@ -6,7 +6,7 @@ use bevy::prelude::*;
 use bevy_egui::{EguiContexts, egui};
 
 use super::camera::CameraCommand;
-use super::commands::{CommandWriters, EditorCommand, TaskCommand, ViewCommand};
+use super::commands::{CommandWriters, EditCommand, SessionCommand, TaskCommand, ViewCommand};
 use super::landscape::LandscapeLegend;
 use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
 use super::tools::Hover;
@@ -147,11 +147,11 @@ fn scene_list_ui(
 ) {
     ui.horizontal(|ui| {
         if ui.button("◀ PgUp").clicked() {
-            out.edit.write(EditorCommand::PreviousScene);
+            out.session.write(SessionCommand::PreviousScene);
         }
         ui.label(format!("{}/{}", session.current + 1, session.paths.len()));
         if ui.button("PgDn ▶").clicked() {
-            out.edit.write(EditorCommand::NextScene);
+            out.session.write(SessionCommand::NextScene);
         }
     });
     egui::ScrollArea::vertical()
@@ -174,7 +174,7 @@ fn scene_list_ui(
                     .selectable_label(i == session.current, format!("{mark} {name}"))
                     .clicked()
                 {
-                    out.edit.write(EditorCommand::OpenScene(i));
+                    out.session.write(SessionCommand::OpenScene(i));
                 }
             }
         });
@@ -214,7 +214,7 @@ fn annotation_ui(
                     .selectable_label(edit.annotation.object == Some(l.id), &l.name)
                     .clicked()
                 {
-                    out.edit.write(EditorCommand::SelectObject(l.id));
+                    out.edit.write(EditCommand::SelectObject(l.id));
                 }
             }
         });
@@ -226,11 +226,11 @@ fn annotation_ui(
             _ => format!("#{i}"),
         };
         if ui.selectable_label(i == edit.goal_index, text).clicked() {
-            out.edit.write(EditorCommand::SetGoalIndex(i));
+            out.edit.write(EditCommand::SetGoalIndex(i));
         }
     }
     if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
-        out.edit.write(EditorCommand::ClearGoals);
+        out.edit.write(EditCommand::ClearGoals);
     }
     ui.strong("Instruction");
     let mut text = edit.annotation.instruction.clone();
@@ -242,13 +242,13 @@ fn annotation_ui(
         )
         .changed()
     {
-        out.edit.write(EditorCommand::SetInstruction(text));
+        out.edit.write(EditCommand::SetInstruction(text));
     }
     ui.separator();
     ui.strong("Tool");
     for t in Tool::ALL {
         if ui.radio(view.tool == t, t.label()).clicked() {
-            out.edit.write(EditorCommand::SetTool(t));
+            out.view.write(ViewCommand::Tool(t));
         }
     }
     if matches!(view.tool, Tool::Paint | Tool::Erase) {
@@ -291,7 +291,7 @@ fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWri
                     }
                 });
             if role != r.role {
-                out.edit.write(EditorCommand::SetLabel {
+                out.edit.write(EditCommand::SetLabel {
                     id: l.id,
                     role: Some(role),
                     risk: None,
@@ -302,7 +302,7 @@ fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWri
                 .add(egui::DragValue::new(&mut risk).range(0.0..=1.0).speed(0.01))
                 .changed()
             {
-                out.edit.write(EditorCommand::SetLabel {
+                out.edit.write(EditCommand::SetLabel {
                     id: l.id,
                     role: None,
                     risk: Some(risk),
@@ -324,7 +324,7 @@ fn weights_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriters) {
             }
         });
     if variant != edit.variant {
-        out.edit.write(EditorCommand::SetVariant(variant));
+        out.edit.write(EditCommand::SetVariant(variant));
     }
     let w = edit.annotation.weights;
     for (name, (lo, hi)) in Weights::NAMES.iter().zip(RANGES) {
@@ -343,7 +343,7 @@ fn weights_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriters) {
             slider = slider.integer();
         }
         if ui.add(slider).changed() {
-            out.edit.write(EditorCommand::SetWeight {
+            out.edit.write(EditCommand::SetWeight {
                 name: name.to_string(),
                 value: v,
             });
@@ -415,14 +415,14 @@ fn plan_result_ui(
     let n = p.frames.len();
     ui.horizontal(|ui| {
         if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
-            out.edit.write(EditorCommand::TogglePlay);
+            out.view.write(ViewCommand::TogglePlay);
         }
         let mut f = view.frame;
         if ui
             .add(egui::Slider::new(&mut f, 0..=n.saturating_sub(1)).text("frame"))
             .changed()
         {
-            out.edit.write(EditorCommand::SetFrame(f));
+            out.view.write(ViewCommand::Frame(f));
         }
     });
 }
@@ -436,7 +436,7 @@ fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
                 .selectable_label(view.color_mode == m, m.label())
                 .clicked()
             {
-                out.edit.write(EditorCommand::SetColorMode(m));
+                out.view.write(ViewCommand::ColorMode(m));
             }
         }
     });
@@ -447,7 +447,7 @@ fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
             (LandscapeMode::Terrain, "top view (T)"),
         ] {
             if ui.selectable_label(view.landscape == m, name).clicked() {
-                out.edit.write(EditorCommand::SetLandscape(m));
+                out.view.write(ViewCommand::Landscape(m));
             }
         }
     });
@@ -490,10 +490,10 @@ fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) 
     ui.strong("Compare");
     ui.horizontal(|ui| {
         if ui.button("Pin plan").clicked() {
-            out.edit.write(EditorCommand::PinPlan);
+            out.view.write(ViewCommand::PinPlan);
         }
         if ui.button("Clear").clicked() {
-            out.edit.write(EditorCommand::ClearPinned);
+            out.view.write(ViewCommand::ClearPinned);
         }
     });
     egui::Grid::new("pinned").striped(true).show(ui, |ui| {
@@ -523,7 +523,7 @@ fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) 
                 .on_hover_text("make this plan's weights current")
                 .clicked()
             {
-                out.edit.write(EditorCommand::MakeCurrent(index));
+                out.edit.write(EditCommand::MakeCurrent(index));
             }
             ui.end_row();
         }
@@ -581,7 +581,7 @@ fn export_ui(ui: &mut egui::Ui, out: &mut CommandWriters) {
     });
     ui.horizontal(|ui| {
         if ui.button("Save (Ctrl+S)").clicked() {
-            out.edit.write(EditorCommand::Save);
+            out.session.write(SessionCommand::Save);
         }
         if ui.button("Open… (Ctrl+O)").clicked() {
             out.export.write(ExportRequest::OpenAnnotationDialog);
@@ -904,7 +904,7 @@ fn swatch_list(
 fn filters_panel(
     ui: &mut egui::Ui,
     filters: &crate::scene::PointFilters,
-    out: &mut MessageWriter<EditorCommand>,
+    out: &mut MessageWriter<EditCommand>,
 ) {
     egui::CollapsingHeader::new("Point-map filters")
         .default_open(false)
@@ -940,7 +940,7 @@ fn filters_panel(
                 }
             });
             if f != *filters {
-                out.write(EditorCommand::SetFilters(f));
+                out.write(EditCommand::SetFilters(f));
             }
             ui.label("Colour mode Filters (5) shows what they drop.");
         });

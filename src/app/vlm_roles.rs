@@ -6,7 +6,7 @@ use bevy::prelude::*;
 use bevy::tasks::futures::check_ready;
 use bevy::tasks::{AsyncComputeTaskPool, Task};
 
-use super::commands::EditorCommand;
+use super::commands::EditCommand;
 use super::state::{Edit, Session};
 use crate::world::vlm::{self, VlmConfig};
 
@@ -61,7 +61,7 @@ pub fn finish_vlm_request(
     mut roles: ResMut<VlmRoles>,
     session: Res<Session>,
     mut edit: ResMut<Edit>,
-    mut out: MessageWriter<EditorCommand>,
+    mut out: MessageWriter<EditCommand>,
 ) {
     let Some((generation, task)) = &mut roles.task else {
         return;
@@ -83,7 +83,7 @@ pub fn finish_vlm_request(
             } else {
                 format!("; left to the rules: {}", answer.dropped.join(", "))
             };
-            out.write(EditorCommand::ReplaceAnnotation(
+            out.write(EditCommand::ReplaceAnnotation(
                 Box::new(next),
                 format!(
                     "{source}: roles for {} labels{dropped}",
