@@ -22,6 +22,7 @@
 
 pub mod editing;
 pub mod export;
+pub mod files;
 pub mod fuzzing;
 pub mod math;
 pub mod paths;

@@ -77,6 +77,6 @@ pub fn write_manifest(paths: &[std::path::PathBuf], out: &Path) -> Result<usize,
         text.push('\n');
         n += 1;
     }
-    crate::scene::annotation::write_atomic(out, text.as_bytes()).map_err(|e| e.to_string())?;
+    crate::files::write_atomic(out, text.as_bytes()).map_err(|e| e.to_string())?;
     Ok(n)
 }

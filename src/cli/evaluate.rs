@@ -112,12 +112,12 @@ impl Evaluate {
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         let m = &eval.metrics;
-        optiworld::scene::annotation::write_atomic(
+        optiworld::files::write_atomic(
             &self.out.join("metrics.json"),
             serde_json::to_string_pretty(m)?.as_bytes(),
         )?;
         let report = report_md(&self.tracks, m);
-        optiworld::scene::annotation::write_atomic(&self.out.join("report.md"), report.as_bytes())?;
+        optiworld::files::write_atomic(&self.out.join("report.md"), report.as_bytes())?;
         if self.rerun {
             // The aligned track is logged as the plan's frames of a copy of the plan (or
             // of an empty one), beside the scene.
@@ -270,7 +270,7 @@ impl EvaluateBench {
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         let w = |name: &str, s: &str| {
-            optiworld::scene::annotation::write_atomic(&self.out.join(name), s.as_bytes())
+            optiworld::files::write_atomic(&self.out.join(name), s.as_bytes())
         };
         w("table.md", &md)?;
         w("table.csv", &csv)?;

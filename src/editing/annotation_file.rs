@@ -11,7 +11,7 @@ use std::hash::Hasher as _;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
-use crate::scene::annotation::write_atomic;
+use crate::files::write_atomic;
 use crate::scene::{Annotation, SceneError};
 
 /// What a file was on disk: modification time, length and a hash of its bytes.

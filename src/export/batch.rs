@@ -16,11 +16,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::{Deserialize, Serialize};
 
+use super::ExportError;
 use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, Fit};
 use super::video;
+use crate::files::write_atomic;
 use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
-use crate::scene::annotation::write_atomic;
-use crate::scene::{Scene, SceneError};
+use crate::scene::Scene;
 
 /// One case of a dataset.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -100,9 +101,9 @@ fn hex(h: u64) -> String {
 
 /// A hash of the scene folder's input files (sorted by name; hidden files such as
 /// autosaves excluded).
-pub fn scene_hash(dir: &Path) -> Result<String, SceneError> {
+pub fn scene_hash(dir: &Path) -> Result<String, ExportError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| SceneError::io(dir, e))?
+        .map_err(|e| ExportError::read(dir, e))?
         .flatten()
         .map(|e| e.path())
         .filter(|p| {
@@ -115,7 +116,7 @@ pub fn scene_hash(dir: &Path) -> Result<String, SceneError> {
     files.sort();
     let mut h = crate::editing::annotation_file::content_hash(b"optiworld-scene");
     for f in files {
-        let bytes = std::fs::read(&f).map_err(|e| SceneError::io(&f, e))?;
+        let bytes = std::fs::read(&f).map_err(|e| ExportError::read(&f, e))?;
         let name = f
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -134,7 +135,7 @@ pub fn expand(
     variants: &[Variant],
     all_goals: bool,
     sweeps: &[Sweep],
-) -> Result<Vec<Case>, SceneError> {
+) -> Result<Vec<Case>, ExportError> {
     let mut combos: Vec<Vec<String>> = vec![Vec::new()];
     for s in sweeps {
         combos = combos
@@ -184,28 +185,28 @@ pub fn expand(
 }
 
 /// Reads a case list (JSONL).
-pub fn read_cases(path: &Path) -> Result<Vec<Case>, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+pub fn read_cases(path: &Path) -> Result<Vec<Case>, ExportError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ExportError::read(path, e))?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| {
             serde_json::from_str(l)
-                .map_err(|e| SceneError::format(path, format!("line {}: {e}", i + 1)))
+                .map_err(|e| ExportError::format(path, format!("line {}: {e}", i + 1)))
         })
         .collect()
 }
 
 /// Writes a case list (JSONL), atomically.
-pub fn write_cases(path: &Path, cases: &[Case]) -> Result<(), SceneError> {
+pub fn write_cases(path: &Path, cases: &[Case]) -> Result<(), ExportError> {
     let mut text = String::new();
     for c in cases {
         text.push_str(
-            &serde_json::to_string(c).map_err(|e| SceneError::format(path, e.to_string()))?,
+            &serde_json::to_string(c).map_err(|e| ExportError::format(path, e.to_string()))?,
         );
         text.push('\n');
     }
-    write_atomic(path, text.as_bytes())
+    write_atomic(path, text.as_bytes()).map_err(Into::into)
 }
 
 /// The cases of shard `index` of `count`.
@@ -305,10 +306,10 @@ pub fn run(
     fit: Fit,
     jobs: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<RunSummary, SceneError> {
+) -> Result<RunSummary, ExportError> {
     for sub in ["cases", "failures"] {
         let d = out.join(sub);
-        std::fs::create_dir_all(&d).map_err(|e| SceneError::io(&d, e))?;
+        std::fs::create_dir_all(&d).map_err(|e| ExportError::create_folder(&d, e))?;
     }
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
@@ -439,10 +440,10 @@ pub fn write_das_sample(
     fit: Fit,
     image: &Path,
     tracking: &Path,
-) -> Result<(), SceneError> {
+) -> Result<(), ExportError> {
     das::first_frame(scene, fit)
         .save(image)
-        .map_err(|e| SceneError::format(image, format!("cannot write PNG: {e}")))?;
+        .map_err(|e| ExportError::format(image, format!("cannot write PNG: {e}")))?;
     let k = fit.intrinsics(&scene.intrinsics);
     let points = das::tracking_points(scene, |p| scene.label_map[p] == plan.object);
     let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
@@ -453,7 +454,7 @@ pub fn write_das_sample(
         DAS_FPS,
         &frames,
     )
-    .map_err(|e| SceneError::format(tracking, e.to_string()))
+    .map_err(|e| ExportError::format(tracking, e.to_string()))
 }
 
 /// Done / failed / missing ids of `cases` under `out`.

@@ -18,10 +18,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::ExportError;
 use super::video;
 use crate::math::{Vec3, vec3};
 use crate::plan::Plan;
-use crate::scene::{Intrinsics, Scene, SceneError};
+use crate::scene::{Intrinsics, Scene};
 
 /// DaS's frame size.
 pub const DAS_WIDTH: u32 = 720;
@@ -281,8 +282,8 @@ pub fn shell_quote(text: &str) -> String {
     format!("'{}'", text.replace('\'', "'\\''"))
 }
 
-fn write_text(path: &Path, text: &str) -> Result<(), SceneError> {
-    crate::scene::annotation::write_atomic(path, text.as_bytes())
+fn write_text(path: &Path, text: &str) -> Result<(), ExportError> {
+    crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
 }
 
 /// Writes the full DaS input folder for `plan` on `scene`.
@@ -291,10 +292,10 @@ pub fn export_das(
     plan: &Plan,
     options: &DasOptions,
     dir: &Path,
-) -> Result<DasExport, SceneError> {
-    std::fs::create_dir_all(dir).map_err(|e| SceneError::io(dir, e))?;
+) -> Result<DasExport, ExportError> {
+    std::fs::create_dir_all(dir).map_err(|e| ExportError::create_folder(dir, e))?;
     if plan.frames.len() != DAS_FRAMES {
-        return Err(SceneError::format(
+        return Err(ExportError::format(
             dir.join("plan.json"),
             format!(
                 "DaS needs {DAS_FRAMES} frames, the plan has {}",
@@ -305,7 +306,7 @@ pub fn export_das(
     let ff_path = dir.join("first_frame.png");
     first_frame(scene, options.fit)
         .save(&ff_path)
-        .map_err(|e| SceneError::format(&ff_path, format!("cannot write PNG: {e}")))?;
+        .map_err(|e| ExportError::format(&ff_path, format!("cannot write PNG: {e}")))?;
 
     let t = std::time::Instant::now();
     let k = options.fit.intrinsics(&scene.intrinsics);
@@ -324,7 +325,7 @@ pub fn export_das(
         DAS_FPS,
         &frames,
     )
-    .map_err(|e| SceneError::format(&video_path, e.to_string()))?;
+    .map_err(|e| ExportError::format(&video_path, e.to_string()))?;
     let encode_ms = t.elapsed().as_secs_f64() * 1e3;
 
     let prompt = options
@@ -350,10 +351,10 @@ pub fn export_das(
 }
 
 /// Reads `object_motions.json` back (for checks).
-pub fn read_object_motions(path: &Path) -> Result<Vec<[[f32; 4]; 4]>, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+pub fn read_object_motions(path: &Path) -> Result<Vec<[[f32; 4]; 4]>, ExportError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ExportError::read(path, e))?;
     serde_json::from_str(&text)
-        .map_err(|e| SceneError::format(path, format!("invalid motions: {e}")))
+        .map_err(|e| ExportError::format(path, format!("invalid motions: {e}")))
 }
 
 /// The scene-frame position of a point after frame `t`'s motion.

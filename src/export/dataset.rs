@@ -10,9 +10,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use super::ExportError;
 use super::das::Fit;
 use crate::plan::{Metrics, Plan, Variant, Weights};
-use crate::scene::{Scene, SceneError};
+use crate::scene::Scene;
 
 /// One line of `labels.jsonl`.
 #[derive(Clone, Debug, Serialize)]
@@ -42,10 +43,10 @@ pub struct DatasetWriter {
 
 impl DatasetWriter {
     /// Creates `root/images` and `root/tracking`.
-    pub fn create(root: &Path, fit: Fit) -> Result<Self, SceneError> {
+    pub fn create(root: &Path, fit: Fit) -> Result<Self, ExportError> {
         for sub in ["images", "tracking"] {
             let d = root.join(sub);
-            std::fs::create_dir_all(&d).map_err(|e| SceneError::io(&d, e))?;
+            std::fs::create_dir_all(&d).map_err(|e| ExportError::create_folder(&d, e))?;
         }
         Ok(Self {
             root: root.to_path_buf(),
@@ -64,7 +65,7 @@ impl DatasetWriter {
         plan: &Plan,
         case: &str,
         prompt: &str,
-    ) -> Result<(), SceneError> {
+    ) -> Result<(), ExportError> {
         let i = self.labels.len();
         let image = format!("images/{i:05}.png");
         let tracking = format!("tracking/{i:05}_tracking.mp4");
@@ -106,11 +107,11 @@ impl DatasetWriter {
     }
 
     /// Writes the index files and `labels.jsonl`.
-    pub fn finish(self) -> Result<Vec<SampleLabel>, SceneError> {
-        let write_lines = |name: &str, lines: &[String]| -> Result<(), SceneError> {
+    pub fn finish(self) -> Result<Vec<SampleLabel>, ExportError> {
+        let write_lines = |name: &str, lines: &[String]| -> Result<(), ExportError> {
             let mut text = lines.join("\n");
             text.push('\n');
-            crate::scene::annotation::write_atomic(&self.root.join(name), text.as_bytes())
+            crate::files::write_atomic(&self.root.join(name), text.as_bytes()).map_err(Into::into)
         };
         write_lines("prompt.txt", &self.prompts)?;
         write_lines("images.txt", &self.images)?;
@@ -119,10 +120,10 @@ impl DatasetWriter {
         let mut buf = Vec::new();
         for l in &self.labels {
             let line =
-                serde_json::to_string(l).map_err(|e| SceneError::format(&path, e.to_string()))?;
-            writeln!(buf, "{line}").map_err(|e| SceneError::io(&path, e))?;
+                serde_json::to_string(l).map_err(|e| ExportError::format(&path, e.to_string()))?;
+            writeln!(buf, "{line}").map_err(|e| ExportError::format(&path, e.to_string()))?;
         }
-        crate::scene::annotation::write_atomic(&path, &buf)?;
+        crate::files::write_atomic(&path, &buf)?;
         Ok(self.labels)
     }
 }

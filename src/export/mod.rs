@@ -4,6 +4,9 @@
 pub mod batch;
 pub mod das;
 pub mod dataset;
+pub mod error;
 pub mod overview;
 pub mod rerun_log;
 pub mod video;
+
+pub use error::ExportError;

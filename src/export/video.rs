@@ -62,7 +62,7 @@ pub fn write_mp4(
     frames: &[Vec<u8>],
 ) -> Result<(), VideoError> {
     let bytes = encode_mp4(width, height, fps, frames)?;
-    crate::scene::annotation::write_atomic(path, &bytes).map_err(|e| VideoError::Io {
+    crate::files::write_atomic(path, &bytes).map_err(|e| VideoError::Io {
         path: path.display().to_string(),
         reason: e.to_string(),
     })

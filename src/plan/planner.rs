@@ -686,7 +686,7 @@ impl Plan {
         let text = serde_json::to_string_pretty(self).map_err(|e| {
             crate::scene::SceneError::format(path, format!("cannot serialise: {e}"))
         })?;
-        crate::scene::annotation::write_atomic(path, text.as_bytes())
+        crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
     }
 
     /// Reads a `plan.json`.

@@ -170,44 +170,14 @@ impl Annotation {
             .map_err(|why| SceneError::format(path, format!("not saved: {why}")))?;
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
-        write_atomic(path, text.as_bytes())
+        crate::files::write_atomic(path, text.as_bytes())?;
+        Ok(())
     }
 
     /// Whether an example is complete: object, goal and instruction set.
     pub fn is_complete(&self) -> bool {
         self.object.is_some() && !self.goals.is_empty() && !self.instruction.trim().is_empty()
     }
-}
-
-/// Writes `bytes` to `path` so that a crash leaves either the old or the new file:
-/// a temporary file in the same folder, fsync, rename over the target, fsync the folder.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SceneError> {
-    use std::io::Write as _;
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-    let dir = dir.unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        name.unwrap_or_default(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        // The rename itself reaches the disk with the folder's metadata (power loss).
-        #[cfg(unix)]
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(SceneError::io(path, e));
-    }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! Errors of loading and importing scenes. Each names the file and the cause.
+//! Errors of loading, importing and saving scenes. Each names the file and the cause.
 
 use std::path::PathBuf;
 
@@ -36,6 +36,9 @@ pub enum SceneError {
     /// The point map has no finite point at all.
     #[error("{path}: the point map has no valid (finite) point")]
     NoValidPoints { path: PathBuf },
+    /// Saving the annotation (or a manifest) failed; the file on disk is unchanged.
+    #[error(transparent)]
+    Write(#[from] crate::files::WriteError),
 }
 
 impl SceneError {

@@ -198,7 +198,7 @@ impl Manifest {
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
-        super::annotation::write_atomic(path, text.as_bytes())
+        crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
     }
 }
 
