@@ -25,10 +25,51 @@ pub fn is_finite3(p: &[f32; 3]) -> bool {
 
 /// The median of `v` (the upper middle for an even count), reordering `v`; NaN when empty.
 pub fn median_in_place(v: &mut [f32]) -> f32 {
+    quantile_in_place(v, 0.5)
+}
+
+/// The value at quantile `q` ∈ [0, 1] of `v`, nearest rank (index round((n − 1)·q)), in
+/// linear time, reordering `v`; NaN when empty. What the benchmarks' p50/p95, the colour
+/// scales' 98th percentile and the medians of the filters all use.
+pub fn quantile_in_place(v: &mut [f32], q: f64) -> f32 {
     if v.is_empty() {
         return f32::NAN;
     }
-    let mid = v.len() / 2;
-    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
+    let k = nearest_rank(v.len(), q);
+    let (_, m, _) = v.select_nth_unstable_by(k, f32::total_cmp);
     *m
+}
+
+/// [`quantile_in_place`] for `f64` samples (timings), leaving `v` as it is.
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = v.to_vec();
+    let k = nearest_rank(v.len(), q);
+    let (_, m, _) = v.select_nth_unstable_by(k, f64::total_cmp);
+    *m
+}
+
+fn nearest_rank(n: usize, q: f64) -> usize {
+    (((n - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize).min(n - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_are_nearest_rank() {
+        let mut v = [5.0f32, 1.0, 4.0, 2.0, 3.0];
+        assert_eq!(median_in_place(&mut v), 3.0);
+        let mut even = [4.0f32, 1.0, 3.0, 2.0];
+        assert_eq!(median_in_place(&mut even), 3.0, "the upper middle");
+        let t: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(quantile(&t, 0.95), 95.0);
+        assert_eq!(quantile(&t, 0.0), 1.0);
+        assert_eq!(quantile(&t, 1.0), 100.0);
+        assert!(quantile(&[], 0.5).is_nan());
+        assert!(median_in_place(&mut []).is_nan());
+    }
 }

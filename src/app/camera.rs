@@ -184,9 +184,7 @@ pub fn median_depth(scene: &crate::scene::Scene) -> f32 {
     if z.is_empty() {
         return 1.0;
     }
-    let k = z.len() / 2;
-    let (_, m, _) = z.select_nth_unstable_by(k, f32::total_cmp);
-    m.max(0.1)
+    crate::math::median_in_place(&mut z).max(0.1)
 }
 
 /// Which view to go to.

@@ -328,9 +328,7 @@ pub fn legend_max(values: impl Iterator<Item = f32>) -> f32 {
     if v.is_empty() {
         return 1.0;
     }
-    let k = ((v.len() - 1) as f32 * 0.98) as usize;
-    let (_, kth, _) = v.select_nth_unstable_by(k, f32::total_cmp);
-    kth.max(1e-6)
+    crate::math::quantile_in_place(&mut v, 0.98).max(1e-6)
 }
 
 /// Rebuilds the mesh when another scene opens and recolours it when needed.

@@ -1,7 +1,7 @@
 //! Gizmo overlays: the A* seed (thin), the refined geodesic (thick, coloured by speed or
-//! cost), the 49 frame positions, the goal marker(s), the box of the object's C-space
-//! extent at the scrubbed frame (its points are moved there by `cloud::update_object_ghost`),
-//! and pinned plans in their own colours.
+//! cost), the T frame positions (49 for DaS), the goal marker(s), the box of the object's
+//! C-space extent at the scrubbed frame (its points are moved there by
+//! `cloud::update_object_ghost`), and pinned plans in their own colours.
 
 use bevy::prelude::*;
 

@@ -463,7 +463,7 @@ fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
     let (mut seed, mut frames, mut path_by_speed) =
         (view.show_seed, view.show_frames, view.path_by_speed);
     ui.checkbox(&mut seed, "show A* seed");
-    ui.checkbox(&mut frames, "show 49 frames");
+    ui.checkbox(&mut frames, "show the frame positions");
     ui.checkbox(&mut path_by_speed, "colour path by speed");
     if (seed, frames, path_by_speed) != (view.show_seed, view.show_frames, view.path_by_speed) {
         out.view.write(ViewCommand::Overlays {

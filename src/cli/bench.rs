@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::{Context as _, bail};
 use clap::Parser;
 
+use optiworld::math::quantile;
 use optiworld::plan::{Metrics, Variant};
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene};
 
@@ -433,17 +434,6 @@ impl SceneTiming {
 /// The median of `v` (NaN when empty).
 fn p50(v: &[f64]) -> f64 {
     quantile(v, 0.5)
-}
-
-/// The value at quantile `p` of `v` (nearest rank; NaN when empty).
-fn quantile(v: &[f64], p: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[((v.len() - 1) as f64 * p).round() as usize]
-    }
 }
 
 /// The `i`-th edit of the latency benchmark, alternating as a person works: even `i` a

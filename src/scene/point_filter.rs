@@ -427,9 +427,9 @@ fn filter_object_in(
             .map(|i| points[i][2])
             .collect();
         if zs.len() >= 8 {
-            let med = median(&mut zs);
+            let med = crate::math::median_in_place(&mut zs);
             let mut dev: Vec<f32> = zs.iter().map(|z| (z - med).abs()).collect();
-            let mad = median(&mut dev);
+            let mad = crate::math::median_in_place(&mut dev);
             let bound = settings.object_depth_mads * 1.4826 * mad + settings.depth_tol * med;
             for i in 0..n {
                 if interior[i] && status[i].is_kept() && (points[i][2] - med).abs() > bound {
@@ -599,10 +599,6 @@ pub fn smooth_depth(
         }
     }
     out
-}
-
-fn median(v: &mut [f32]) -> f32 {
-    crate::math::median_in_place(v)
 }
 
 /// Mask-weighted window mean of `disp` and window minimum of `z` over masked pixels,
