@@ -393,23 +393,20 @@ fn plan_result_ui(
             ui.label(v);
             ui.end_row();
         };
-        row("goal error", format!("{:.3} m", m.goal_error));
-        row(
-            "violation",
-            format!(
-                "{} ({} frames)",
-                if m.violation { "YES" } else { "no" },
-                m.unsafe_frames
-            ),
-        );
-        row(
-            "hazard clearance",
-            format!("{:.3} m", m.min_hazard_clearance),
-        );
-        row("accel", format!("{:.2e}", m.acceleration));
-        row("jerk", format!("{:.2e}", m.jerk));
-        row("path length", format!("{:.3} m", m.path_length));
-        row("energy", format!("{:.2e}", m.energy));
+        for shown in m.shown() {
+            if shown.name == "violation" {
+                row(
+                    shown.name,
+                    format!("{} ({} frames)", shown.value, m.unsafe_frames),
+                );
+                row(
+                    "hazard clearance",
+                    format!("{:.3} m", m.min_hazard_clearance),
+                );
+            } else {
+                row(shown.name, shown.with_unit());
+            }
+        }
     });
     energy_plot_ui(ui, &p.energy_trace);
     let n = p.frames.len();
@@ -499,7 +496,7 @@ fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) 
     egui::Grid::new("pinned").striped(true).show(ui, |ui| {
         ui.label("");
         ui.label("plan");
-        ui.label("goal err · viol · accel · jerk · len · energy");
+        ui.label(crate::plan::metrics::shown_headers().join(" · "));
         ui.label("");
         ui.end_row();
         for (index, pin) in view.pinned.iter().enumerate() {
@@ -508,16 +505,9 @@ fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) 
                 out.view.write(ViewCommand::PinVisible { index, visible });
             }
             ui.colored_label(color32(pin.color), &pin.name);
-            let m = pin.plan.metrics;
-            ui.label(format!(
-                "{:.3} · {} · {:.1e} · {:.1e} · {:.2} · {:.1e}",
-                m.goal_error,
-                if m.violation { "yes" } else { "no" },
-                m.acceleration,
-                m.jerk,
-                m.path_length,
-                m.energy
-            ));
+            let shown = pin.plan.metrics.shown();
+            let values: Vec<&str> = shown.iter().map(|s| s.value.as_str()).collect();
+            ui.label(values.join(" · "));
             if ui
                 .small_button("use")
                 .on_hover_text("make this plan's weights current")

@@ -121,8 +121,11 @@ impl Counterfactual {
         let mut planner = Planner::new();
         let mut plans: Vec<(String, Plan)> = Vec::new();
         let mut labels = String::new();
-        let mut table = String::from(
-            "| # | case | variant | goal error (m) | violation | accel | jerk | path (m) | energy |\n|---|---|---|---|---|---|---|---|---|\n",
+        let headers = optiworld::plan::metrics::shown_headers();
+        let mut table = format!(
+            "| # | case | variant | {} |\n|---|---|---|{}\n",
+            headers.join(" | "),
+            "---|".repeat(headers.len())
         );
         let bar = indicatif::ProgressBar::new(cases.len() as u64);
         for (i, case) in cases.iter().enumerate() {
@@ -139,19 +142,14 @@ impl Counterfactual {
                     let c = PALETTE[plans.len() % PALETTE.len()];
                     writeln!(
                         table,
-                        "| {} <span style=\"color:#{:02x}{:02x}{:02x}\">■</span> | {} | {} | {:.4} | {} | {:.2e} | {:.2e} | {:.3} | {:.2e} |",
+                        "| {} <span style=\"color:#{:02x}{:02x}{:02x}\">■</span> | {} | {} | {} |",
                         plans.len(),
                         c[0],
                         c[1],
                         c[2],
                         case.name,
                         p.variant,
-                        m.goal_error,
-                        m.violation,
-                        m.acceleration,
-                        m.jerk,
-                        m.path_length,
-                        m.energy
+                        m.shown().map(|s| s.value).join(" | ")
                     )?;
                     plans.push((case.name.clone(), *p));
                 }

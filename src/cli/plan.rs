@@ -67,15 +67,20 @@ impl PlanCmd {
         for n in &plan.notes {
             println!("note         {n}");
         }
-        println!("goal error   {:.4} m", m.goal_error);
-        println!(
-            "violation    {} ({} unsafe frames, min hazard clearance {:.3} m, max penetration {:.4} m)",
-            m.violation, m.unsafe_frames, m.min_hazard_clearance, m.max_penetration
-        );
-        println!("accel        {:.3e}", m.acceleration);
-        println!("jerk         {:.3e}", m.jerk);
-        println!("path length  {:.4} m", m.path_length);
-        println!("energy       {:.3e}", m.energy);
+        for shown in m.shown() {
+            if shown.name == "violation" {
+                println!(
+                    "{:<12} {} ({} unsafe frames, min hazard clearance {:.3} m, max penetration {:.4} m)",
+                    shown.name,
+                    shown.value,
+                    m.unsafe_frames,
+                    m.min_hazard_clearance,
+                    m.max_penetration
+                );
+            } else {
+                println!("{:<12} {}", shown.name, shown.with_unit());
+            }
+        }
         let t = plan.timing_ms;
         println!(
             "timing       world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",

@@ -59,6 +59,67 @@ impl Metrics {
     pub fn success(&self) -> bool {
         self.goal_error < SUCCESS_GOAL_ERROR_M
     }
+
+    /// The paper's per-plan metrics in its table's order, as people read them: one
+    /// name, unit and number format for the command line, the editor and the tables.
+    pub fn shown(&self) -> [ShownMetric; 6] {
+        let sci = |v: f32| format!("{v:.2e}");
+        [
+            ShownMetric::new("goal error", "m", format!("{:.4}", self.goal_error)),
+            ShownMetric::new(
+                "violation",
+                "",
+                if self.violation { "yes" } else { "no" }.to_string(),
+            ),
+            ShownMetric::new("accel", "", sci(self.acceleration)),
+            ShownMetric::new("jerk", "", sci(self.jerk)),
+            ShownMetric::new("path length", "m", format!("{:.3}", self.path_length)),
+            ShownMetric::new("energy", "", sci(self.energy)),
+        ]
+    }
+}
+
+/// The column headers of [`Metrics::shown`], with units.
+pub fn shown_headers() -> Vec<String> {
+    Metrics::default()
+        .shown()
+        .iter()
+        .map(ShownMetric::header)
+        .collect()
+}
+
+/// One metric as shown: see [`Metrics::shown`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShownMetric {
+    pub name: &'static str,
+    /// "m", or empty for unitless numbers.
+    pub unit: &'static str,
+    /// The value, formatted.
+    pub value: String,
+}
+
+impl ShownMetric {
+    fn new(name: &'static str, unit: &'static str, value: String) -> Self {
+        Self { name, unit, value }
+    }
+
+    /// The column header: the name, with the unit in parentheses.
+    pub fn header(&self) -> String {
+        if self.unit.is_empty() {
+            self.name.to_string()
+        } else {
+            format!("{} ({})", self.name, self.unit)
+        }
+    }
+
+    /// The value with its unit.
+    pub fn with_unit(&self) -> String {
+        if self.unit.is_empty() {
+            self.value.clone()
+        } else {
+            format!("{} {}", self.value, self.unit)
+        }
+    }
 }
 
 /// JSON has no infinity: write ∞ as `null` and read `null` back as ∞.
