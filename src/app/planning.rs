@@ -131,9 +131,7 @@ pub fn drive_planning(
         Some(p) if task.planner_scene == session.scene_generation => p,
         _ => Planner::new(),
     };
-    let mut req = PlanRequest::new(ann.clone());
-    req.variant = edit.variant;
-    req.goal_index = edit.goal_index.min(ann.goals.len() - 1);
+    let req = PlanRequest::for_goal(ann.clone(), edit.variant, edit.goal_index);
     let (revision, generation) = (edit.annotation_revision, session.scene_generation);
     state.running_annotation_revision = Some(revision);
     task.task = Some(

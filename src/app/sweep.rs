@@ -9,6 +9,7 @@ use bevy::tasks::{AsyncComputeTaskPool, Task};
 
 use super::state::{Edit, Session, ViewSettings};
 use crate::plan::{Plan, PlanOutcome, PlanRequest, Planner};
+use crate::scene::weights::WeightSweep;
 
 /// Sweep settings and results.
 #[derive(Resource)]
@@ -51,22 +52,16 @@ impl Sweep {
             return;
         };
         let (name, a, b, n) = (self.name.clone(), self.start, self.stop, self.steps.max(1));
-        let mut req = PlanRequest::new(edit.annotation.clone());
-        req.variant = edit.variant;
-        req.goal_index = edit
-            .goal_index
-            .min(edit.annotation.goals.len().saturating_sub(1));
+        let req = PlanRequest::for_goal(edit.annotation.clone(), edit.variant, edit.goal_index);
         self.results.clear();
         self.message = format!("sweeping {name} over {n} steps…");
         self.task = Some(AsyncComputeTaskPool::get().spawn(async move {
             let mut planner = Planner::new();
-            (0..n)
-                .map(|i| {
-                    let v = if n == 1 {
-                        a
-                    } else {
-                        a + (b - a) * i as f32 / (n - 1) as f32
-                    };
+            let sweep = WeightSweep::new(&name, a, b, n);
+            sweep
+                .values
+                .iter()
+                .map(|&v| {
                     let mut r = req.clone();
                     let out = match r.annotation.weights.set(&name, v) {
                         Err(e) => Err(e.to_string()),

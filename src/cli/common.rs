@@ -5,9 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, bail};
 use clap::Args;
 
-use optiworld::plan::refine::RefineSettings;
 use optiworld::scene::Goal;
-use optiworld::world::WorldConfig;
 use optiworld::{PlanRequest, Scene, Variant};
 
 /// Where the bundled scenes live (next to Cargo.toml, or next to the binary).
@@ -173,12 +171,8 @@ impl PlannerArgs {
             bail!("--frames must be at least 4");
         }
         Ok(PlanRequest {
-            annotation: ann,
-            variant: parse_variant(&self.variant)?,
-            goal_index,
             frames: self.frames,
-            world: WorldConfig::default(),
-            refine: RefineSettings::default(),
+            ..PlanRequest::for_goal(ann, parse_variant(&self.variant)?, goal_index)
         })
     }
 }

@@ -9,6 +9,7 @@ use clap::Parser;
 use optiworld::export::dataset::DatasetWriter;
 use optiworld::export::overview::{PALETTE, render_overview};
 use optiworld::scene::Goal;
+use optiworld::scene::weights::WeightSweep;
 use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 
 use super::common::{load_scene, parse_variant};
@@ -66,27 +67,9 @@ impl Counterfactual {
                 });
             }
         } else if let Some(s) = &self.sweep {
-            let (name, range) = s
-                .split_once('=')
-                .with_context(|| format!("--sweep {s:?}: expected NAME=START:STOP:N"))?;
-            let parts: Vec<&str> = range.split(':').collect();
-            let [a, b, n] = parts.as_slice() else {
-                bail!("--sweep {s:?}: expected NAME=START:STOP:N")
-            };
-            let (a, b): (f32, f32) = (
-                a.parse().context("sweep start")?,
-                b.parse().context("sweep stop")?,
-            );
-            let n: usize = n.parse().context("sweep count")?;
-            if n < 1 {
-                bail!("--sweep needs at least one case");
-            }
-            for i in 0..n {
-                let v = if n == 1 {
-                    a
-                } else {
-                    a + (b - a) * i as f32 / (n - 1) as f32
-                };
+            let sweep = WeightSweep::parse(s).map_err(|e| anyhow::anyhow!("--{e}"))?;
+            let name = &sweep.name;
+            for &v in &sweep.values {
                 let mut r = base.clone();
                 r.annotation
                     .weights

@@ -7,8 +7,9 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
-use optiworld::export::batch::{self, Sweep};
+use optiworld::export::batch;
 use optiworld::export::das::Fit;
+use optiworld::scene::weights::WeightSweep;
 
 use super::bench::collect_scenes;
 use super::common::parse_variants;
@@ -57,10 +58,10 @@ impl Cases {
     fn run(&self) -> anyhow::Result<()> {
         let scenes = collect_scenes(&self.scenes)?;
         let variants = parse_variants(&self.variants)?;
-        let sweeps: Vec<Sweep> = self
+        let sweeps: Vec<WeightSweep> = self
             .sweeps
             .iter()
-            .map(|s| Sweep::parse(s).map_err(anyhow::Error::msg))
+            .map(|s| WeightSweep::parse(s).map_err(anyhow::Error::msg))
             .collect::<anyhow::Result<_>>()?;
         for s in &sweeps {
             optiworld::Weights::default()

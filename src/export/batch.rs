@@ -22,6 +22,7 @@ use super::video;
 use crate::files::write_atomic;
 use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
 use crate::scene::Scene;
+use crate::scene::weights::WeightSweep;
 
 /// One case of a dataset.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,46 +54,6 @@ pub struct CaseLabel {
     pub prompt: String,
     /// Whether the DaS inputs were written.
     pub das: bool,
-}
-
-/// A sweep of one weight: `NAME=A:B:N`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Sweep {
-    pub name: String,
-    pub values: Vec<f32>,
-}
-
-impl Sweep {
-    /// Parses `NAME=A:B:N` (N values from A to B).
-    pub fn parse(s: &str) -> Result<Sweep, String> {
-        let (name, range) = s
-            .split_once('=')
-            .ok_or_else(|| format!("sweep {s:?}: expected NAME=A:B:N"))?;
-        let p: Vec<&str> = range.split(':').collect();
-        let bad = || format!("sweep {s:?}: expected NAME=A:B:N with numbers");
-        if p.len() != 3 {
-            return Err(bad());
-        }
-        let a: f32 = p[0].trim().parse().map_err(|_| bad())?;
-        let b: f32 = p[1].trim().parse().map_err(|_| bad())?;
-        let n: usize = p[2].trim().parse().map_err(|_| bad())?;
-        if !(a.is_finite() && b.is_finite()) || n == 0 || n > 10_000 {
-            return Err(format!("sweep {s:?}: A, B finite and 1 ≤ N ≤ 10000"));
-        }
-        let values = (0..n)
-            .map(|k| {
-                if n == 1 {
-                    a
-                } else {
-                    a + (b - a) * k as f32 / (n - 1) as f32
-                }
-            })
-            .collect();
-        Ok(Sweep {
-            name: name.trim().to_string(),
-            values,
-        })
-    }
 }
 
 fn hex(h: u64) -> String {
@@ -134,7 +95,7 @@ pub fn expand(
     scenes: &[PathBuf],
     variants: &[Variant],
     all_goals: bool,
-    sweeps: &[Sweep],
+    sweeps: &[WeightSweep],
 ) -> Result<Vec<Case>, ExportError> {
     let mut combos: Vec<Vec<String>> = vec![Vec::new()];
     for s in sweeps {
@@ -371,9 +332,12 @@ fn run_case(
         scenes.insert(case.scene.clone(), scene);
     }
     let scene = &scenes[&case.scene];
-    let mut req = PlanRequest::new(scene.annotation.clone());
-    req.variant = case.variant;
-    req.goal_index = case.goal_index;
+    // Not `for_goal`: a case naming a goal the scene lacks is an error, not another goal.
+    let mut req = PlanRequest {
+        variant: case.variant,
+        goal_index: case.goal_index,
+        ..PlanRequest::new(scene.annotation.clone())
+    };
     for s in &case.set {
         req.annotation
             .weights

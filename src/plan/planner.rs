@@ -50,6 +50,17 @@ impl PlanRequest {
             refine: RefineSettings::default(),
         }
     }
+
+    /// A request for `variant` and goal `goal_index` (clamped to the annotation's goals)
+    /// with default settings: what the editor, sweeps, batches and the CLI plan.
+    pub fn for_goal(annotation: Annotation, variant: Variant, goal_index: usize) -> Self {
+        let goal_index = goal_index.min(annotation.goals.len().saturating_sub(1));
+        Self {
+            variant,
+            goal_index,
+            ..Self::new(annotation)
+        }
+    }
 }
 
 /// Whether the plan ends in the goal set.

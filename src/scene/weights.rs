@@ -207,9 +207,77 @@ impl Weights {
     }
 }
 
+/// A sweep of one weight: N evenly spaced values from A to B (`NAME=A:B:N`), what the
+/// editor's sweep, `counterfactual --sweep` and `dataset cases --sweep` plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightSweep {
+    pub name: String,
+    pub values: Vec<f32>,
+}
+
+impl WeightSweep {
+    /// Parses `NAME=A:B:N` (N values from A to B).
+    pub fn parse(s: &str) -> Result<WeightSweep, String> {
+        let (name, range) = s
+            .split_once('=')
+            .ok_or_else(|| format!("sweep {s:?}: expected NAME=A:B:N"))?;
+        let p: Vec<&str> = range.split(':').collect();
+        let bad = || format!("sweep {s:?}: expected NAME=A:B:N with numbers");
+        if p.len() != 3 {
+            return Err(bad());
+        }
+        let a: f32 = p[0].trim().parse().map_err(|_| bad())?;
+        let b: f32 = p[1].trim().parse().map_err(|_| bad())?;
+        let n: usize = p[2].trim().parse().map_err(|_| bad())?;
+        if !(a.is_finite() && b.is_finite()) || n == 0 || n > 10_000 {
+            return Err(format!("sweep {s:?}: A, B finite and 1 ≤ N ≤ 10000"));
+        }
+        Ok(WeightSweep::new(name.trim(), a, b, n))
+    }
+
+    /// `steps` values from `start` to `stop` (just `start` for one step).
+    pub fn new(name: &str, start: f32, stop: f32, steps: usize) -> WeightSweep {
+        let n = steps.max(1);
+        let values = (0..n)
+            .map(|k| {
+                if n == 1 {
+                    start
+                } else {
+                    start + (stop - start) * k as f32 / (n - 1) as f32
+                }
+            })
+            .collect();
+        WeightSweep {
+            name: name.to_string(),
+            values,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sweep_spaces_its_values_evenly_and_rejects_bad_ranges() {
+        let s = WeightSweep::parse("safe=0:4:5").expect("sweep");
+        assert_eq!(s.name, "safe");
+        assert_eq!(s.values, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(WeightSweep::new("up", 2.0, 9.0, 1).values, vec![2.0]);
+        assert_eq!(
+            WeightSweep::new("up", 1.0, 0.0, 3).values,
+            vec![1.0, 0.5, 0.0]
+        );
+        for bad in [
+            "safe",
+            "safe=0:1",
+            "safe=0:x:3",
+            "safe=0:1:0",
+            "safe=nan:1:2",
+        ] {
+            assert!(WeightSweep::parse(bad).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn set_get_by_name() {

@@ -11,7 +11,7 @@ use crate::plan::metrics;
 use crate::plan::planner::PlannedInWorld;
 use crate::plan::refine::{self, Problem, RefineSettings, cumulative_lengths, resample_polyline};
 use crate::plan::time_law::resample_in_time;
-use crate::plan::{Plan, PlanRequest, Planner, Variant};
+use crate::plan::{Plan, PlanRequest, Planner};
 use crate::scene::annotation::Annotation;
 use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
 use crate::world::WorldState;
@@ -383,10 +383,7 @@ pub fn edit_tracks(
 
     // The autonomous plan.
     let mut planner = Planner::new();
-    let req = PlanRequest {
-        variant: Variant::Full,
-        ..PlanRequest::new(ann.clone())
-    };
+    let req = PlanRequest::new(ann.clone());
     let PlannedInWorld { plan, world, field } = match planner
         .plan_in_world(&scene, &req)
         .map_err(|e| EditError::Plan(e.to_string()))?
