@@ -346,7 +346,7 @@ fn lambda_change_reuses_the_world() {
     let mut req = PlanRequest::new(scene.annotation.clone());
     let first = planner.plan(&scene, &req).expect("plan");
     let w1 = planner.world().expect("world").clone();
-    req.annotation.weights.safe = 1.0;
+    req.annotation.weights.lambda_safe = 1.0;
     let second = planner.plan(&scene, &req).expect("plan");
     assert!(
         std::sync::Arc::ptr_eq(&w1, planner.world().expect("world")),

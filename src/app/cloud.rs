@@ -482,7 +482,7 @@ mod tests {
         let mut edit = Edit::default();
         let mut plan = PlanState::default();
         let photo = ColourInputs::of(ColorMode::Photo, &edit, &plan);
-        edit.annotation.weights.safe = 0.5;
+        edit.annotation.weights.lambda_safe = 0.5;
         edit.annotation_revision += 1;
         plan.result_generation += 1;
         assert!(photo.current(ColorMode::Photo, &edit, &plan));

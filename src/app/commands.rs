@@ -253,7 +253,7 @@ pub fn apply_view_commands(
 fn pin_plan(view: &mut ViewSettings, plan: &PlanState) {
     if let Some(p) = &plan.plan {
         let color = crate::export::overview::palette_color(view.pinned.len());
-        let name = format!("{} λ_safe={:.2}", p.variant, p.weights.safe);
+        let name = format!("{} λ_safe={:.2}", p.variant, p.weights.lambda_safe);
         view.pinned.push(super::state::Pinned {
             name,
             plan: p.clone(),

@@ -373,7 +373,8 @@ impl Bench {
         let _ = planner.plan(&scene, &req)?;
         for i in 0..self.repeats {
             // A λ change, as a slider drag makes it.
-            req.annotation.weights.safe = ann.weights.safe * (0.5 + (i % 10) as f32 * 0.1);
+            req.annotation.weights.lambda_safe =
+                ann.weights.lambda_safe * (0.5 + (i % 10) as f32 * 0.1);
             if let PlanOutcome::Planned(p) = planner.plan(&scene, &req)? {
                 t.replans.push(p.timing_ms.total_ms);
                 t.seeds.push(p.timing_ms.seed_ms);
@@ -385,7 +386,7 @@ impl Bench {
         }
         // Edit-to-path latency: what a person waits for after a goal click (some clicks
         // enlarge the grid) or a hazard stroke: world rebuild + plan.
-        req.annotation.weights.safe = ann.weights.safe;
+        req.annotation.weights.lambda_safe = ann.weights.lambda_safe;
         for i in 0..self.repeats {
             req.annotation = edit_of(&scene, &ann, i);
             let start = Instant::now();

@@ -123,7 +123,7 @@ fn edit_options(sets: &[String], object_name: &str) -> anyhow::Result<EditOption
             .set_from_str(s)
             .with_context(|| format!("--set {s}"))?;
         if s.split('=').next().map(str::trim) == Some("anchor") {
-            options.anchor = weights.anchor;
+            options.anchor = weights.lambda_anchor;
         } else {
             options.annotation.weights = weights;
         }
@@ -144,7 +144,7 @@ mod tests {
         assert_eq!(low.anchor, 1.0);
         let high = edit_options(&["anchor=6".into(), "safe=2".into()], "cup").expect("high");
         assert_eq!(high.anchor, 6.0);
-        assert_eq!(high.annotation.weights.safe, 2.0);
+        assert_eq!(high.annotation.weights.lambda_safe, 2.0);
         assert!(edit_options(&["nonsense=1".into()], "cup").is_err());
     }
 }

@@ -98,7 +98,7 @@ impl CostField {
         goal: Vec3,
     ) {
         let manifold = variant.uses_manifold();
-        let (safe_w, eff_w, up_w) = (weights.safe, weights.eff, weights.up);
+        let (safe_w, eff_w, up_w) = (weights.lambda_safe, weights.lambda_eff, weights.lambda_up);
         let cells = safety
             .phi_obs
             .iter()
@@ -118,7 +118,7 @@ impl CostField {
             });
         self.cells.clear();
         self.cells.extend(cells);
-        self.goal_weight = weights.goal;
+        self.goal_weight = weights.lambda_goal;
         self.goal = goal;
         self.goal_radius = weights.goal_radius;
         self.climb = Climb {

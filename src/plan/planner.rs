@@ -617,8 +617,8 @@ fn refine_seed(
         let problem = Problem {
             world,
             field,
-            lambda_dyn: weights.dynamics,
-            lambda_anchor: weights.anchor,
+            lambda_dyn: weights.lambda_dyn,
+            lambda_anchor: weights.lambda_anchor,
             anchor: initial.clone(),
             end_in_goal: reached,
             start_contact_m: start_contact,

@@ -55,12 +55,12 @@ impl Variant {
     pub fn apply(self, w: &Weights) -> Weights {
         let mut w = *w;
         match self {
-            Variant::NoSafety => w.safe = 0.0,
+            Variant::NoSafety => w.lambda_safe = 0.0,
             Variant::NoEfficiency => {
-                w.eff = 0.0;
-                w.up = 0.0;
+                w.lambda_eff = 0.0;
+                w.lambda_up = 0.0;
             }
-            Variant::NoSmoothness => w.dynamics = 0.0,
+            Variant::NoSmoothness => w.lambda_dyn = 0.0,
             Variant::Full | Variant::Euclidean | Variant::NoSemantics => {}
         }
         w

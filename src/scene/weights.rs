@@ -26,13 +26,19 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Weights {
-    pub goal: f32,
-    pub safe: f32,
-    pub eff: f32,
-    pub up: f32,
+    /// λ_goal (the file and `--set` call it `goal`; likewise for the other λs).
+    #[serde(rename = "goal")]
+    pub lambda_goal: f32,
+    #[serde(rename = "safe")]
+    pub lambda_safe: f32,
+    #[serde(rename = "eff")]
+    pub lambda_eff: f32,
+    #[serde(rename = "up")]
+    pub lambda_up: f32,
     #[serde(rename = "dyn")]
-    pub dynamics: f32,
-    pub anchor: f32,
+    pub lambda_dyn: f32,
+    #[serde(rename = "anchor")]
+    pub lambda_anchor: f32,
     pub m_obs: f32,
     pub sigma_obs: f32,
     pub m_haz: f32,
@@ -46,12 +52,12 @@ pub struct Weights {
 impl Default for Weights {
     fn default() -> Self {
         Self {
-            goal: 4.0,
-            safe: 3.0,
-            eff: 40.0,
-            up: 200.0,
-            dynamics: 40.0,
-            anchor: 0.5,
+            lambda_goal: 4.0,
+            lambda_safe: 3.0,
+            lambda_eff: 40.0,
+            lambda_up: 200.0,
+            lambda_dyn: 40.0,
+            lambda_anchor: 0.5,
             m_obs: 0.01,
             sigma_obs: 0.03,
             m_haz: 0.08,
@@ -99,12 +105,12 @@ impl Weights {
     /// Reads a parameter by name.
     pub fn get(&self, name: &str) -> Option<f32> {
         Some(match name {
-            "goal" => self.goal,
-            "safe" => self.safe,
-            "eff" => self.eff,
-            "up" => self.up,
-            "dyn" => self.dynamics,
-            "anchor" => self.anchor,
+            "goal" => self.lambda_goal,
+            "safe" => self.lambda_safe,
+            "eff" => self.lambda_eff,
+            "up" => self.lambda_up,
+            "dyn" => self.lambda_dyn,
+            "anchor" => self.lambda_anchor,
             "m_obs" => self.m_obs,
             "sigma_obs" => self.sigma_obs,
             "m_haz" => self.m_haz,
@@ -133,12 +139,12 @@ impl Weights {
             return Err(invalid("a falloff must be positive"));
         }
         let slot = match name {
-            "goal" => &mut self.goal,
-            "safe" => &mut self.safe,
-            "eff" => &mut self.eff,
-            "up" => &mut self.up,
-            "dyn" => &mut self.dynamics,
-            "anchor" => &mut self.anchor,
+            "goal" => &mut self.lambda_goal,
+            "safe" => &mut self.lambda_safe,
+            "eff" => &mut self.lambda_eff,
+            "up" => &mut self.lambda_up,
+            "dyn" => &mut self.lambda_dyn,
+            "anchor" => &mut self.lambda_anchor,
             "m_obs" => &mut self.m_obs,
             "sigma_obs" => &mut self.sigma_obs,
             "m_haz" => &mut self.m_haz,
@@ -287,7 +293,7 @@ mod tests {
             w.set(name, v).expect("settable");
         }
         w.set_from_str("safe=0").expect("ok");
-        assert_eq!(w.safe, 0.0);
+        assert_eq!(w.lambda_safe, 0.0);
         assert!(matches!(
             w.set_from_str("nope=1"),
             Err(WeightError::Unknown(_))

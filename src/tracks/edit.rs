@@ -295,7 +295,7 @@ fn hybrid_curve(
         let problem = Problem {
             world,
             field,
-            lambda_dyn: weights.dynamics,
+            lambda_dyn: weights.lambda_dyn,
             lambda_anchor: anchor,
             anchor: s.clone(),
             end_in_goal: true,
