@@ -306,6 +306,7 @@ impl WorldState {
         let Voxels {
             obstacle_voxel,
             solid_column: _,
+            solid_cells: _,
             hazard_risk,
             obstacle_points,
             obstacle_cells,
@@ -792,21 +793,43 @@ struct Voxels {
     /// Grid-frame points and their label ids (as f32, [`EXTRA_POINT_LABEL`] for extras).
     obstacle_points: Vec<(Vec3, f32)>,
     obstacle_cells: Vec<u32>,
+    /// Voxels of the solid points (one entry per point).
+    solid_cells: Vec<u32>,
     /// Grid-frame hazard points and their risks.
     hazard_points: Vec<(Vec3, f32)>,
     hazard_cells: Vec<u32>,
 }
 
 impl Voxels {
-    fn empty(n: usize) -> Self {
+    /// Point lists only; [`Voxels::mark`] fills the voxel arrays once they are merged
+    /// (so the bands share no grid-sized arrays to clear and combine).
+    fn empty(points: usize) -> Self {
         Self {
-            obstacle_voxel: vec![false; n],
-            solid_column: vec![false; n],
-            hazard_risk: vec![0f32; n],
-            obstacle_points: Vec::new(),
-            obstacle_cells: Vec::new(),
+            obstacle_voxel: Vec::new(),
+            solid_column: Vec::new(),
+            hazard_risk: Vec::new(),
+            obstacle_points: Vec::with_capacity(points),
+            obstacle_cells: Vec::with_capacity(points),
+            solid_cells: Vec::new(),
             hazard_points: Vec::new(),
             hazard_cells: Vec::new(),
+        }
+    }
+
+    /// The voxel arrays of a grid of `n` voxels from the point lists.
+    fn mark(&mut self, n: usize) {
+        self.obstacle_voxel = vec![false; n];
+        for &c in &self.obstacle_cells {
+            self.obstacle_voxel[c as usize] = true;
+        }
+        self.solid_column = vec![false; n];
+        for &c in &self.solid_cells {
+            self.solid_column[c as usize] = true;
+        }
+        self.hazard_risk = vec![0f32; n];
+        for (&c, &(_, risk)) in self.hazard_cells.iter().zip(&self.hazard_points) {
+            let r = &mut self.hazard_risk[c as usize];
+            *r = r.max(risk);
         }
     }
 
@@ -814,16 +837,14 @@ impl Voxels {
     fn push(&mut self, grid: &Grid, solidify: bool, p: Vec3, role: Role, risk: f32, label: f32) {
         let Some(c) = grid.cell_of(&p) else { return };
         let idx = grid.index(c[0], c[1], c[2]);
-        self.obstacle_voxel[idx] = true;
         self.obstacle_points.push((p, label));
         self.obstacle_cells.push(idx as u32);
         // Supports and targets (what the object is put on or in: a shelf board, a bowl)
         // are surfaces with space under them; background is far.
         if solidify && !matches!(role, Role::SupportSurface | Role::Target | Role::Background) {
-            self.solid_column[idx] = true;
+            self.solid_cells.push(idx as u32);
         }
         if role.is_hazard() && risk > 0.0 {
-            self.hazard_risk[idx] = self.hazard_risk[idx].max(risk);
             self.hazard_points.push((p, risk));
             self.hazard_cells.push(idx as u32);
         }
@@ -831,14 +852,7 @@ impl Voxels {
 
     /// Adds the voxels and points of `other` (its points after these).
     fn merge(&mut self, mut other: Voxels) {
-        let cells = self.obstacle_voxel.iter_mut().zip(&other.obstacle_voxel);
-        for (a, b) in cells.zip(self.solid_column.iter_mut().zip(&other.solid_column)) {
-            *a.0 |= *a.1;
-            *b.0 |= *b.1;
-        }
-        for (a, b) in self.hazard_risk.iter_mut().zip(&other.hazard_risk) {
-            *a = a.max(*b);
-        }
+        self.solid_cells.append(&mut other.solid_cells);
         self.obstacle_points.append(&mut other.obstacle_points);
         self.obstacle_cells.append(&mut other.obstacle_cells);
         self.hazard_points.append(&mut other.hazard_points);
@@ -862,9 +876,7 @@ fn voxelize(
     let rot = grid.grid_from_scene;
     let solidify = config.solidify_objects;
     let band = |pixels: std::ops::Range<usize>| {
-        let mut v = Voxels::empty(n);
-        v.obstacle_points.reserve(pixels.len());
-        v.obstacle_cells.reserve(pixels.len());
+        let mut v = Voxels::empty(pixels.len());
         for i in pixels {
             if !scene.valid[i]
                 || scene.label_map[i] == object
@@ -921,6 +933,7 @@ fn voxelize(
             EXTRA_POINT_LABEL,
         );
     }
+    v.mark(n);
     if solidify {
         extrude_down(grid, &mut v.obstacle_voxel, &v.solid_column);
     }
