@@ -32,27 +32,22 @@ pub fn median_in_place(v: &mut [f32]) -> f32 {
 /// linear time, reordering `v`; NaN when empty. What the benchmarks' p50/p95, the colour
 /// scales' 98th percentile and the medians of the filters all use.
 pub fn quantile_in_place(v: &mut [f32], q: f64) -> f32 {
-    if v.is_empty() {
-        return f32::NAN;
-    }
-    let k = nearest_rank(v.len(), q);
-    let (_, m, _) = v.select_nth_unstable_by(k, f32::total_cmp);
-    *m
+    select_quantile(v, q, f32::total_cmp).unwrap_or(f32::NAN)
 }
 
 /// [`quantile_in_place`] for `f64` samples (timings), leaving `v` as it is.
 pub fn quantile(v: &[f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = v.to_vec();
-    let k = nearest_rank(v.len(), q);
-    let (_, m, _) = v.select_nth_unstable_by(k, f64::total_cmp);
-    *m
+    select_quantile(&mut v.to_vec(), q, f64::total_cmp).unwrap_or(f64::NAN)
 }
 
-fn nearest_rank(n: usize, q: f64) -> usize {
-    (((n - 1) as f64 * q.clamp(0.0, 1.0)).round() as usize).min(n - 1)
+fn select_quantile<T: Copy>(
+    v: &mut [T],
+    q: f64,
+    cmp: fn(&T, &T) -> std::cmp::Ordering,
+) -> Option<T> {
+    let last = v.len().checked_sub(1)?;
+    let k = ((last as f64 * q.clamp(0.0, 1.0)).round() as usize).min(last);
+    Some(*v.select_nth_unstable_by(k, cmp).1)
 }
 
 #[cfg(test)]

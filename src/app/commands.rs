@@ -670,29 +670,25 @@ fn apply_scene_command(
     plan: &mut PlanState,
 ) {
     let n = session.paths.len();
-    match cmd {
-        SessionCommand::OpenScene(i) => {
-            open_scene(session, edit, plan, i);
-            view.pinned.clear();
-        }
-        SessionCommand::NextScene | SessionCommand::PreviousScene if n > 1 => {
-            let step = if matches!(cmd, SessionCommand::NextScene) {
-                1
-            } else {
-                n - 1
-            };
-            let i = (session.current + step) % n;
-            open_scene(session, edit, plan, i);
-            view.pinned.clear();
-        }
-        SessionCommand::LoadAnnotation(path) => match Annotation::load(&path) {
+    let open = match cmd {
+        SessionCommand::OpenScene(i) => Some(i),
+        SessionCommand::NextScene if n > 1 => Some((session.current + 1) % n),
+        SessionCommand::PreviousScene if n > 1 => Some((session.current + n - 1) % n),
+        _ => None,
+    };
+    if let Some(i) = open {
+        open_scene(session, edit, plan, i);
+        view.pinned.clear();
+        return;
+    }
+    if let SessionCommand::LoadAnnotation(path) = cmd {
+        match Annotation::load(&path) {
             Ok(a) => {
                 let why = format!("loaded {}", path.display());
                 apply_edit(EditCommand::ReplaceAnnotation(Box::new(a), why), edit, view);
             }
             Err(e) => edit.message = e.to_string(),
-        },
-        _ => {}
+        }
     }
 }
 
