@@ -406,7 +406,7 @@ fn plan_cli_writes_plan_json() {
         out.to_str().expect("utf8"),
     ]);
     assert!(ok, "{err}");
-    assert!(stdout.contains("violation    yes"), "{stdout}");
+    assert!(stdout.contains("violation        yes"), "{stdout}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).expect("plan")).expect("json");
     assert_eq!(v["frames"].as_array().expect("frames").len(), 49);

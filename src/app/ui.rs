@@ -393,19 +393,8 @@ fn plan_result_ui(
             ui.label(v);
             ui.end_row();
         };
-        for shown in m.shown() {
-            if shown.name == "violation" {
-                row(
-                    shown.name,
-                    format!("{} ({} frames)", shown.value, m.unsafe_frames),
-                );
-                row(
-                    "hazard clearance",
-                    format!("{:.3} m", m.min_hazard_clearance),
-                );
-            } else {
-                row(shown.name, shown.with_unit());
-            }
+        for shown in m.shown().iter().chain(&m.shown_safety()) {
+            row(shown.name, shown.with_unit());
         }
     });
     energy_plot_ui(ui, &p.energy_trace);

@@ -57,47 +57,46 @@ impl PlanCmd {
             );
             return Ok(());
         }
-        println!(
-            "scene        {} ({}), variant {}",
-            scene.name,
-            self.scene.display(),
-            plan.variant
+        let line = |key: &str, value: String| println!("{key:<16} {value}");
+        line(
+            "scene",
+            format!(
+                "{} ({}), variant {}",
+                scene.name,
+                self.scene.display(),
+                plan.variant
+            ),
         );
-        println!("status       {:?}", plan.status);
+        line("status", format!("{:?}", plan.status));
         for n in &plan.notes {
-            println!("note         {n}");
+            line("note", n.clone());
         }
-        for shown in m.shown() {
-            if shown.name == "violation" {
-                println!(
-                    "{:<12} {} ({} unsafe frames, min hazard clearance {:.3} m, max penetration {:.4} m)",
-                    shown.name,
-                    shown.value,
-                    m.unsafe_frames,
-                    m.min_hazard_clearance,
-                    m.max_penetration
-                );
-            } else {
-                println!("{:<12} {}", shown.name, shown.with_unit());
-            }
+        for shown in m.shown().iter().chain(&m.shown_safety()) {
+            line(shown.name, shown.with_unit());
         }
         let t = plan.timing_ms;
-        println!(
-            "timing       world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",
-            t.world_ms,
-            t.fields_ms,
-            t.seed_ms,
-            plan.expansions,
-            t.refine_ms,
-            plan.refine_iterations,
-            t.total_ms
+        line(
+            "timing",
+            format!(
+                "world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",
+                t.world_ms,
+                t.fields_ms,
+                t.seed_ms,
+                plan.expansions,
+                t.refine_ms,
+                plan.refine_iterations,
+                t.total_ms
+            ),
         );
-        println!(
-            "grid         {}x{}x{} at {:.1} mm",
-            plan.grid_dims[0],
-            plan.grid_dims[1],
-            plan.grid_dims[2],
-            plan.cell_m * 1000.0
+        line(
+            "grid",
+            format!(
+                "{}x{}x{} at {:.1} mm",
+                plan.grid_dims[0],
+                plan.grid_dims[1],
+                plan.grid_dims[2],
+                plan.cell_m * 1000.0
+            ),
         );
         Ok(())
     }

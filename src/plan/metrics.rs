@@ -77,6 +77,20 @@ impl Metrics {
             ShownMetric::new("energy", "", sci(self.energy)),
         ]
     }
+
+    /// What lies behind the violation flag, shown after [`Metrics::shown`] where there is
+    /// room (the command line, the editor's metric panel).
+    pub fn shown_safety(&self) -> [ShownMetric; 3] {
+        [
+            ShownMetric::new("unsafe frames", "", self.unsafe_frames.to_string()),
+            ShownMetric::new(
+                "hazard clearance",
+                "m",
+                format!("{:.3}", self.min_hazard_clearance),
+            ),
+            ShownMetric::new("penetration", "m", format!("{:.4}", self.max_penetration)),
+        ]
+    }
 }
 
 /// The column headers of [`Metrics::shown`], with units.

@@ -546,6 +546,9 @@ fn search_ends(
     Ok((start_voxel, region))
 }
 
+/// How many expansions each weighted direction may spend before handing over.
+const DIRECTIONAL_EXPANSION_CAP: usize = 60_000;
+
 /// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
 /// paths on the benchmark sets); ε = 1: the optimal bidirectional search.
 ///
@@ -566,7 +569,7 @@ fn seed_search(
         return astar.search_bidirectional(grid, field, start, region);
     }
     let backward_first = covered_from_above(grid, field, &region.center);
-    astar.expansion_cap = 60_000;
+    astar.expansion_cap = DIRECTIONAL_EXPANSION_CAP;
     let mut spent = 0;
     for backward in [backward_first, !backward_first] {
         let r = if backward {
