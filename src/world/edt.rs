@@ -5,6 +5,10 @@
 //! *feature transform*), which the hazard field uses to read the risk r(q) of the nearest
 //! hazard. Distances are between voxel centres, in cells; callers scale by the cell size.
 //! The z pass sweeps whole slabs; the x and y passes of each xy slab run on one core.
+//!
+//! [`edt_to_other_side`] is the two transforms a signed distance needs (outside a region
+//! to it, inside it to the outside) in one: each voxel's envelope work is done once, on
+//! the side it lies.
 
 /// Squared distance of a voxel with no site in its connected grid.
 pub const FAR: f32 = f32::INFINITY;
@@ -24,25 +28,13 @@ pub struct DistanceTransform {
 /// (contiguous rows, no parabolas needed for 0/∞ input); the x and y passes both stay
 /// inside one slab, so the slabs are split over the cores and transformed in place.
 pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform {
-    transform(dims, site, false, features)
-}
-
-/// [`edt`] with the sites where `not_site` is false (the distance inside a region to its
-/// outside), without building the complement.
-pub fn edt_of_complement(dims: [usize; 3], not_site: &[bool]) -> DistanceTransform {
-    transform(dims, not_site, true, false)
-}
-
-/// Sites where `mask[i] != invert`.
-fn transform(dims: [usize; 3], mask: &[bool], invert: bool, features: bool) -> DistanceTransform {
-    let [nx, ny, nz] = dims;
-    let n = nx * ny * nz;
-    assert_eq!(mask.len(), n, "site mask must match the grid");
+    let n = dims.iter().product::<usize>();
+    assert_eq!(site.len(), n, "site mask must match the grid");
     let mut f = vec![FAR; n];
     let mut feat: Option<Vec<u32>> = features.then(|| vec![NO_SITE; n]);
     if n > 0 {
-        column_pass(dims, mask, invert, &mut f, feat.as_deref_mut());
-        slab_passes(dims, &mut f, feat.as_deref_mut());
+        column_pass(dims, site, &mut f, feat.as_deref_mut());
+        slab_passes(dims, &mut f, feat.as_deref_mut(), None);
     }
     DistanceTransform {
         sq_dist: f,
@@ -50,18 +42,30 @@ fn transform(dims: [usize; 3], mask: &[bool], invert: bool, features: bool) -> D
     }
 }
 
+/// Squared distance (cells²) from every voxel to the nearest voxel on the other side of
+/// the region `inside`: for a voxel outside, [`edt`] of `inside`; for one inside, `edt`
+/// of its complement. [`FAR`] where the other side is empty.
+///
+/// Exactly those two transforms, in one: a line of either transform splits at its sites
+/// (see [`Scratch::run`]), and the sites of one are the voxels the other computes, so a
+/// line splits into runs of one side each, bounded by voxels of the other, and every
+/// voxel takes part in the envelope of its own side only.
+pub fn edt_to_other_side(dims: [usize; 3], inside: &[bool]) -> Vec<f32> {
+    let n = dims.iter().product::<usize>();
+    assert_eq!(inside.len(), n, "region mask must match the grid");
+    let mut f = vec![FAR; n];
+    if n > 0 {
+        column_pass_to_other_side(dims, inside, &mut f);
+        slab_passes(dims, &mut f, None, Some(inside));
+    }
+    f
+}
+
 /// Pass z on the binary sites, forward then backward: the squared distance to the
 /// nearest site above or below in each column (and that site), sweeping whole xy slabs.
-fn column_pass(
-    dims: [usize; 3],
-    site: &[bool],
-    invert: bool,
-    f: &mut [f32],
-    mut feat: Option<&mut [u32]>,
-) {
+fn column_pass(dims: [usize; 3], site: &[bool], f: &mut [f32], mut feat: Option<&mut [u32]>) {
     let [nx, ny, nz] = dims;
     let slab = nx * ny;
-    // Pass z, forward then backward: the nearest site above and below in each column.
     let mut last = vec![u32::MAX; slab];
     for k in 0..nz {
         let row = k * slab..(k + 1) * slab;
@@ -70,7 +74,7 @@ fn column_pass(
             .zip(&mut f[row.clone()])
             .enumerate()
         {
-            if s != invert {
+            if s {
                 last[c] = k as u32;
             }
             if last[c] != u32::MAX {
@@ -91,7 +95,7 @@ fn column_pass(
         let row = k * slab..(k + 1) * slab;
         for (c, l) in last.iter_mut().enumerate() {
             let i = row.start + c;
-            if site[i] != invert {
+            if site[i] {
                 *l = k as u32;
             }
             if *l != u32::MAX {
@@ -107,12 +111,45 @@ fn column_pass(
     }
 }
 
-/// Passes x and y, slab by slab, in place; the slabs are split over the cores.
-fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>) {
+/// Pass z of [`edt_to_other_side`]: the squared distance to the nearest voxel of the
+/// other side above or below in each column, sweeping whole xy slabs.
+fn column_pass_to_other_side(dims: [usize; 3], inside: &[bool], f: &mut [f32]) {
+    let [nx, ny, nz] = dims;
+    let slab = nx * ny;
+    // The last layer seen of each side, per column (NONE: not yet).
+    const NONE: i64 = i64::MIN / 2;
+    let mut last = vec![[NONE; 2]; slab];
+    for k in 0..nz {
+        let row = k * slab..(k + 1) * slab;
+        for ((&s, out), l) in inside[row.clone()].iter().zip(&mut f[row]).zip(&mut last) {
+            l[s as usize] = k as i64;
+            let other = l[!s as usize];
+            if other != NONE {
+                let d = (k as i64 - other) as f32;
+                *out = d * d;
+            }
+        }
+    }
+    last.fill([NONE; 2]);
+    for k in (0..nz).rev() {
+        let row = k * slab..(k + 1) * slab;
+        for ((&s, out), l) in inside[row.clone()].iter().zip(&mut f[row]).zip(&mut last) {
+            l[s as usize] = k as i64;
+            let other = l[!s as usize];
+            if other != NONE {
+                let d = (other - k as i64) as f32;
+                *out = out.min(d * d);
+            }
+        }
+    }
+}
+
+/// Passes x and y, slab by slab, in place; the slabs are split over the cores. Lines
+/// split at their zeros (sites), or with `sides`, where the side changes.
+fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>, sides: Option<&[bool]>) {
     let [nx, ny, nz] = dims;
     let n = nx * ny * nz;
     let slab = nx * ny;
-    // Passes x and y, slab by slab, the slabs split over the cores.
     let threads = if n < 1 << 15 {
         1
     } else {
@@ -120,16 +157,22 @@ fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>) {
             .map_or(1, |t| t.get())
             .clamp(1, 8)
     };
-    let per = nz.div_ceil(threads).max(1) * slab;
-    let transform = |f: &mut [f32], ft: &mut [u32]| {
+    let per_slabs = nz.div_ceil(threads).max(1);
+    let per = per_slabs * slab;
+    let transform = |first_slab: usize, f: &mut [f32], ft: &mut [u32]| {
         let mut scratch = Scratch::new(nx.max(ny));
-        let (mut lf, mut lfeat) = (Vec::with_capacity(ny), Vec::with_capacity(ny));
+        let (mut lf, mut lfeat, mut lside) = (
+            Vec::with_capacity(ny),
+            Vec::with_capacity(ny),
+            Vec::with_capacity(ny),
+        );
         for (k, fs) in f.chunks_mut(slab).enumerate() {
             let fts = if ft.is_empty() {
                 &mut [][..]
             } else {
                 &mut ft[k * slab..(k + 1) * slab]
             };
+            let ss = sides.map(|s| &s[(first_slab + k) * slab..(first_slab + k + 1) * slab]);
             for j in 0..ny {
                 let row = j * nx..(j + 1) * nx;
                 let fr = if fts.is_empty() {
@@ -137,7 +180,7 @@ fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>) {
                 } else {
                     &mut fts[row.clone()]
                 };
-                scratch.run(&mut fs[row], fr);
+                scratch.run(&mut fs[row.clone()], fr, ss.map(|s| &s[row]));
             }
             for i in 0..nx {
                 lf.clear();
@@ -146,7 +189,11 @@ fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>) {
                 if !fts.is_empty() {
                     lfeat.extend((0..ny).map(|j| fts[j * nx + i]));
                 }
-                if scratch.run(&mut lf, &mut lfeat) {
+                if let Some(ss) = ss {
+                    lside.clear();
+                    lside.extend((0..ny).map(|j| ss[j * nx + i]));
+                }
+                if scratch.run(&mut lf, &mut lfeat, ss.map(|_| &lside[..])) {
                     for (j, &v) in lf.iter().enumerate() {
                         fs[j * nx + i] = v;
                     }
@@ -164,44 +211,47 @@ fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>) {
             None => Vec::new(),
         };
         let mut feat_chunks = feat_chunks.into_iter();
-        let mut jobs = f.chunks_mut(per).peekable();
-        while let Some(fc) = jobs.next() {
+        let mut jobs = f.chunks_mut(per).enumerate().peekable();
+        while let Some((c, fc)) = jobs.next() {
             let fc_feat = feat_chunks.next();
             let transform = &transform;
             if jobs.peek().is_none() {
                 // The last chunk runs on this thread.
-                transform(fc, fc_feat.unwrap_or(&mut no_feat[..]));
+                transform(c * per_slabs, fc, fc_feat.unwrap_or(&mut no_feat[..]));
             } else {
-                s.spawn(move || transform(fc, fc_feat.unwrap_or(&mut [][..])));
+                s.spawn(move || transform(c * per_slabs, fc, fc_feat.unwrap_or(&mut [][..])));
             }
         }
     });
 }
 
 /// Per-line buffers of the lower envelope, one entry per parabola (site) on it: its
-/// position, its value f(p), f(p) + p², where it starts to be the lowest, its feature.
+/// position p, its value f(p), its height f(p) + p², its feature.
+///
+/// The arithmetic is in integers (squared cell distances are integers) and has no
+/// division: where two parabolas cross is compared by cross-multiplying, exactly.
 struct Scratch {
-    site: Vec<f32>,
-    value: Vec<f32>,
-    height: Vec<f32>,
-    from: Vec<f32>,
+    site: Vec<i64>,
+    value: Vec<i64>,
+    height: Vec<i64>,
     feature: Vec<u32>,
 }
 
 impl Scratch {
     fn new(len: usize) -> Self {
+        // A run's envelope has its cells and the two sites that bound it.
+        let len = len + 2;
         Self {
-            site: vec![0.0; len],
-            value: vec![0.0; len],
-            height: vec![0.0; len],
-            from: vec![0.0; len],
+            site: vec![0; len],
+            value: vec![0; len],
+            height: vec![0; len],
             feature: vec![0; len],
         }
     }
 
     /// 1D squared distance transform of `f` in place; `feat` (if non-empty) follows.
-    /// Returns false when the line is left as it was: no finite value (no site reaches
-    /// it yet), or all zero (every voxel is a site).
+    /// Returns false when the line is left as it was (no finite value: no site reaches
+    /// it yet; or every voxel a site).
     ///
     /// A zero is a site on the line itself, and no parabola from beyond it gets below
     /// its own on this side: (q − p)² + f(p) ≥ (q − p)² > (q − z)² for q < z < p. So the
@@ -209,81 +259,110 @@ impl Scratch {
     /// only the cells that are not sites cost envelope work. That is most of the work
     /// saved where sites are dense (the inside of the obstacles is the free space's
     /// transform) and nothing lost where they are sparse.
-    fn run(&mut self, f: &mut [f32], feat: &mut [u32]) -> bool {
+    ///
+    /// With `sides` (for [`edt_to_other_side`]), the runs are the cells of one side and
+    /// the voxels of the other side that bound them are the zeros.
+    fn run(&mut self, f: &mut [f32], feat: &mut [u32], sides: Option<&[bool]>) -> bool {
         let with_feat = !feat.is_empty();
         let n = f.len();
         let mut changed = false;
-        let mut previous_zero: Option<usize> = None;
-        for q in 0..=n {
-            if q < n && f[q] != 0.0 {
-                continue;
+        let mut q = 0;
+        while q < n {
+            let first = q;
+            match sides {
+                None => {
+                    if f[q] == 0.0 {
+                        q += 1;
+                        continue;
+                    }
+                    while q < n && f[q] != 0.0 {
+                        q += 1;
+                    }
+                }
+                Some(sides) => {
+                    let side = sides[q];
+                    while q < n && sides[q] == side {
+                        q += 1;
+                    }
+                }
             }
-            let first_inner = previous_zero.map_or(0, |z| z + 1);
-            if q > first_inner {
-                let run = previous_zero.unwrap_or(0)..(q + 1).min(n);
-                let feat_run = if with_feat {
-                    &mut feat[run.clone()]
-                } else {
-                    &mut [][..]
-                };
-                changed |= self.envelope(&mut f[run], feat_run);
-            }
-            previous_zero = Some(q);
+            // The run is first..q; the cells beside it (if any) are its bounding zeros.
+            let feature_at = |i: usize| if with_feat { feat[i] } else { NO_SITE };
+            let before = (first > 0).then(|| feature_at(first - 1));
+            let after = (q < n).then(|| feature_at(q));
+            let feat_run = if with_feat {
+                &mut feat[first..q]
+            } else {
+                &mut [][..]
+            };
+            changed |= self.envelope(&mut f[first..q], feat_run, before, after);
         }
         changed
     }
 
-    /// [`Scratch::run`] on one run of the line: the lower envelope of all its parabolas.
-    fn envelope(&mut self, f: &mut [f32], feat: &mut [u32]) -> bool {
+    /// [`Scratch::run`] on one run of the line: the lower envelope of its parabolas and
+    /// of the zero sites just before and after it (`Some(their feature)` where present).
+    /// Returns false when there is nothing to write (no parabola).
+    fn envelope(
+        &mut self,
+        f: &mut [f32],
+        feat: &mut [u32],
+        before: Option<u32>,
+        after: Option<u32>,
+    ) -> bool {
         let with_feat = !feat.is_empty();
-        // Lower envelope of the parabolas (x − p)² + f(p), left to right, in one scan
-        // that also notices the lines with nothing to do. Values are integers below
-        // 2^24 (squared cell distances), so the f32 arithmetic is exact.
+        // Lower envelope of the parabolas (x − p)² + f(p), left to right, the bounding
+        // sites at −1 and len. Parabola b (right of a) is below a from
+        // x_ab = (h_b − h_a) / 2(p_b − p_a) on; the top parabola k is hidden by a new one
+        // n when x_kn ≤ x_jk (j below k), i.e. (h_n − h_k)(p_k − p_j) ≤ (h_k − h_j)(p_n − p_k).
         let mut count = 0usize;
-        let mut all_zero = true;
-        for (q, &fq) in f.iter().enumerate() {
-            all_zero &= fq == 0.0;
-            if fq == FAR {
-                continue;
-            }
-            let qf = q as f32;
-            let hq = fq + qf * qf;
-            let mut s = f32::NEG_INFINITY;
-            while count > 0 {
-                let k = count - 1;
-                // Where parabola q gets below parabola k.
-                s = (hq - self.height[k]) / (2.0 * (qf - self.site[k]));
-                if s <= self.from[k] {
+        let mut add = |this: &mut Self, p: i64, fp: i64, feature: u32| {
+            let hp = fp + p * p;
+            while count >= 2 {
+                let (k, j) = (count - 1, count - 2);
+                let (pk, hk) = (this.site[k], this.height[k]);
+                if (hp - hk) * (pk - this.site[j]) <= (hk - this.height[j]) * (p - pk) {
                     count -= 1;
-                    s = f32::NEG_INFINITY;
                 } else {
                     break;
                 }
             }
-            self.site[count] = qf;
-            self.value[count] = fq;
-            self.height[count] = hq;
-            self.from[count] = s;
-            if with_feat {
-                self.feature[count] = feat[q];
-            }
+            this.site[count] = p;
+            this.value[count] = fp;
+            this.height[count] = hp;
+            this.feature[count] = feature;
             count += 1;
+        };
+        if let Some(feature) = before {
+            add(self, -1, 0, feature);
         }
-        if count == 0 || all_zero {
+        for (q, &fq) in f.iter().enumerate() {
+            if fq != FAR {
+                let feature = if with_feat { feat[q] } else { NO_SITE };
+                add(self, q as i64, fq as i64, feature);
+            }
+        }
+        if let Some(feature) = after {
+            add(self, f.len() as i64, 0, feature);
+        }
+        if count == 0 {
             return false;
         }
-        // Read the envelope left to right; everything it needs is in the buffers, so the
-        // line is overwritten in place.
+        // Read the envelope left to right (parabola k + 1 takes over where
+        // x_k,k+1 < q); everything it needs is in the buffers, so the run is overwritten
+        // in place. Values stay below 2^24, exact in f32.
         let mut k = 0usize;
         for (q, out) in f.iter_mut().enumerate() {
-            let qf = q as f32;
-            while k + 1 < count && self.from[k + 1] < qf {
+            let q = q as i64;
+            while k + 1 < count
+                && self.height[k + 1] - self.height[k] < 2 * q * (self.site[k + 1] - self.site[k])
+            {
                 k += 1;
             }
-            let dq = qf - self.site[k];
-            *out = dq * dq + self.value[k];
+            let dq = q - self.site[k];
+            *out = (dq * dq + self.value[k]) as f32;
             if with_feat {
-                feat[q] = self.feature[k];
+                feat[q as usize] = self.feature[k];
             }
         }
         true
@@ -349,6 +428,19 @@ mod tests {
             }
         }
         check_against_sites(dims, &dense);
+        // The two-sided transform on the threaded path: each side the transform of the
+        // other (both checked against brute force above and below).
+        let free: Vec<bool> = dense.iter().map(|s| !s).collect();
+        check_against_sites(dims, &free);
+        let (to_dense, to_free) = (edt(dims, &dense, false), edt(dims, &free, false));
+        for (i, d) in edt_to_other_side(dims, &dense).into_iter().enumerate() {
+            let want = if dense[i] {
+                to_free.sq_dist[i]
+            } else {
+                to_dense.sq_dist[i]
+            };
+            assert_eq!(d, want, "voxel {i}");
+        }
     }
 
     fn check_against_sites(dims: [usize; 3], site: &[bool]) {
@@ -424,12 +516,15 @@ mod tests {
                 .collect();
             let dt = edt(dims, &site, true);
             let expect = brute(dims, &site);
+            // The two-sided transform: outside the sites, the distance to them; on
+            // them, the distance to the nearest non-site.
             let not_site: Vec<bool> = site.iter().map(|s| !s).collect();
-            assert_eq!(
-                edt_of_complement(dims, &not_site).sq_dist,
-                dt.sq_dist,
-                "case {case}: the complement's transform"
-            );
+            let to_free = brute(dims, &not_site);
+            let two_sided = edt_to_other_side(dims, &site);
+            for i in 0..n {
+                let want = if site[i] { to_free[i] } else { expect[i] };
+                assert_eq!(two_sided[i], want, "case {case} voxel {i}: two-sided");
+            }
             let nearest = dt.nearest.expect("features");
             for i in 0..n {
                 assert_eq!(dt.sq_dist[i], expect[i], "case {case} voxel {i}");

@@ -1,7 +1,8 @@
-//! World state and fields: the voxel grid, C-space occupancy, exact distance transforms,
-//! role rules, and the λ-free safety fields φ_obs, φ_haz (the planner's cost field turns
-//! them into the metric G and the potential V).
+//! World state and fields: the voxel grid, C-space occupancy (box dilations), exact
+//! distance transforms, role rules, and the λ-free safety fields φ_obs, φ_haz (the
+//! planner's cost field turns them into the metric G and the potential V).
 
+pub mod dilation;
 pub mod edt;
 pub mod grid;
 pub mod instruction;

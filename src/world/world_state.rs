@@ -13,7 +13,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::edt::{edt, edt_of_complement};
+use super::dilation::{dilate_any, dilate_max};
+use super::edt::{edt, edt_to_other_side};
 use super::grid::Grid;
 use super::roles::{grow_hazards, resolve_pixel_roles};
 use crate::math::{Vec3, vec3};
@@ -580,7 +581,7 @@ fn obstacle_side(
     let (occupied, d_obs) = match reusable {
         Some(p) => (p.occupied.clone(), p.d_obs.clone()),
         None => {
-            let occupied = dilate_bool(grid, obstacle_voxel, windows);
+            let occupied = dilate_any(grid.dims, obstacle_voxel, windows);
             let d_obs = signed_obstacle_distance(grid, &occupied);
             (occupied, d_obs)
         }
@@ -621,7 +622,7 @@ fn hazard_side(
             (spill_m / grid.cell_m).round() as usize,
         );
     }
-    let hazard_c = dilate_max(grid, &hazard_risk, windows);
+    let hazard_c = dilate_max(grid.dims, &hazard_risk, windows);
     let (d_haz, risk) = hazard_distance(grid, &hazard_c);
     HazardSide {
         d_haz,
@@ -965,17 +966,16 @@ fn body_windows(
 /// occupied voxel's face), negative inside (to the nearest free one), 1000 when the grid
 /// has no obstacle.
 fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
-    let outside = edt(grid.dims, occupied, false).sq_dist;
-    let inside = edt_of_complement(grid.dims, occupied).sq_dist;
+    let to_other_side = edt_to_other_side(grid.dims, occupied);
     let (cell, half) = (grid.cell_m, 0.5 * grid.cell_m);
     occupied
         .iter()
-        .zip(outside.iter().zip(&inside))
-        .map(|(&occ, (&out, &inn))| {
+        .zip(&to_other_side)
+        .map(|(&occ, &sq)| {
             if occ {
-                -(inn.sqrt() * cell - half).max(0.0)
-            } else if out.is_finite() {
-                out.sqrt() * cell - half
+                -(sq.sqrt() * cell - half).max(0.0)
+            } else if sq.is_finite() {
+                sq.sqrt() * cell - half
             } else {
                 1.0e3
             }
@@ -1058,249 +1058,6 @@ fn extrude_down(grid: &Grid, occ: &mut [bool], solid: &[bool]) {
                 } else if filling {
                     occ[idx] = true;
                 }
-            }
-        }
-    }
-}
-
-/// `out[q] = OR occ[q + o]` for offsets `o` in the per-axis windows (separable): per line,
-/// one backward sweep for the next occupied cell and one forward pass reading it.
-fn dilate_bool(grid: &Grid, occ: &[bool], windows: [(i64, i64); 3]) -> Vec<bool> {
-    let mut cur = occ.to_vec();
-    let full = grid.dims.map(|d| (0, d.saturating_sub(1)));
-    let mut next_true = Vec::new();
-    for (a, &(wlo, whi)) in windows.iter().enumerate() {
-        if wlo == 0 && whi == 0 {
-            continue;
-        }
-        let mut out = vec![false; cur.len()];
-        for_each_line(grid.dims, a, full, |base, stride, len| {
-            // next_true[t]: the first occupied cell at or after t (len when none).
-            next_true.clear();
-            next_true.resize(len + 1, len);
-            let mut any = false;
-            for t in (0..len).rev() {
-                next_true[t] = if cur[base + t * stride] {
-                    any = true;
-                    t
-                } else {
-                    next_true[t + 1]
-                };
-            }
-            if !any {
-                return;
-            }
-            for t in 0..len {
-                // Occupied when some cell of [t + wlo, t + whi] is.
-                let from = (t as i64 + wlo).clamp(0, len as i64) as usize;
-                let to = t as i64 + whi;
-                if to >= 0 && (next_true[from] as i64) <= to.min(len as i64 - 1) {
-                    out[base + t * stride] = true;
-                }
-            }
-        });
-        cur = out;
-    }
-    cur
-}
-
-/// Calls `f(base, stride, len)` for every grid line along `axis` whose coordinates on
-/// the other two axes lie in `bbox` (inclusive ranges per axis).
-fn for_each_line(
-    dims: [usize; 3],
-    axis: usize,
-    bbox: [(usize, usize); 3],
-    mut f: impl FnMut(usize, usize, usize),
-) {
-    let strides = [1usize, dims[0], dims[0] * dims[1]];
-    let (b1, b2) = match axis {
-        0 => (1, 2),
-        1 => (0, 2),
-        _ => (0, 1),
-    };
-    if dims.contains(&0) {
-        return;
-    }
-    for outer in bbox[b2].0..=bbox[b2].1 {
-        for inner in bbox[b1].0..=bbox[b1].1 {
-            f(
-                inner * strides[b1] + outer * strides[b2],
-                strides[axis],
-                dims[axis],
-            );
-        }
-    }
-}
-
-/// `out[q] = max(0, max v[q + o])` for offsets `o` in the per-axis windows (separable),
-/// one line at a time with the van Herk / Gil-Werman sliding maximum: three comparisons
-/// a voxel whatever the window (the direct loop was O(n·w) and the world build's
-/// largest cost at 96³).
-fn dilate_max(grid: &Grid, v: &[f32], windows: [(i64, i64); 3]) -> Vec<f32> {
-    let dims = grid.dims;
-    // Only lines through the box of non-zero cells carry anything (hazards are small):
-    // the box grows by the window along each axis as the passes run.
-    let mut bbox = [(usize::MAX, 0usize); 3];
-    for (idx, _) in v.iter().enumerate().filter(|(_, x)| **x > 0.0) {
-        let c = grid.coords(idx);
-        for a in 0..3 {
-            bbox[a] = (bbox[a].0.min(c[a]), bbox[a].1.max(c[a]));
-        }
-    }
-    let mut cur: Vec<f32> = v.iter().map(|&x| x.max(0.0)).collect();
-    if bbox[0].0 == usize::MAX {
-        return cur;
-    }
-    let mut line = SlidingMax::default();
-    for a in 0..3 {
-        let (wlo, whi) = windows[a];
-        if wlo == 0 && whi == 0 {
-            continue;
-        }
-        let mut next = vec![0f32; cur.len()];
-        for_each_line(dims, a, bbox, |base, stride, len| {
-            // Most lines are free air (all 0): their output is 0 already.
-            if (0..len).all(|t| cur[base + t * stride] <= 0.0) {
-                return;
-            }
-            line.run(&cur, base, stride, len, wlo, whi);
-            for (t, m) in line.out.iter().enumerate() {
-                next[base + t * stride] = *m;
-            }
-        });
-        cur = next;
-        // A non-zero cell s reaches the outputs t with s ∈ [t + wlo, t + whi].
-        let last = dims[a] as i64 - 1;
-        bbox[a] = (
-            (bbox[a].0 as i64 - whi).clamp(0, last) as usize,
-            (bbox[a].1 as i64 - wlo).clamp(0, last) as usize,
-        );
-    }
-    cur
-}
-
-/// Buffers of the sliding maximum over one grid line.
-#[derive(Default)]
-struct SlidingMax {
-    padded: Vec<f32>,
-    prefix: Vec<f32>,
-    suffix: Vec<f32>,
-    out: Vec<f32>,
-}
-
-impl SlidingMax {
-    /// `out[t] = max(0, max line[t + wlo ..= t + whi])` for the `len` samples of `v` at
-    /// `base + t·stride` (samples outside the line count as 0).
-    fn run(&mut self, v: &[f32], base: usize, stride: usize, len: usize, wlo: i64, whi: i64) {
-        let k = (whi - wlo + 1).max(1) as usize;
-        // Zero padding wide enough for any window position: index `pad + t` holds sample t.
-        let pad = wlo.unsigned_abs().max(whi.unsigned_abs()) as usize;
-        let total = len + 2 * pad;
-        self.padded.clear();
-        self.padded.resize(total, 0.0);
-        for t in 0..len {
-            self.padded[pad + t] = v[base + t * stride];
-        }
-        self.prefix.resize(total, 0.0);
-        self.suffix.resize(total, 0.0);
-        // Running maxima within blocks of k, forwards and backwards (no division in the
-        // loops: block by block).
-        for (x, (p, q)) in self
-            .padded
-            .chunks(k)
-            .zip(self.prefix.chunks_mut(k).zip(self.suffix.chunks_mut(k)))
-        {
-            let mut m = f32::NEG_INFINITY;
-            for (xi, pi) in x.iter().zip(p.iter_mut()) {
-                m = m.max(*xi);
-                *pi = m;
-            }
-            let mut m = f32::NEG_INFINITY;
-            for (xi, qi) in x.iter().zip(q.iter_mut()).rev() {
-                m = m.max(*xi);
-                *qi = m;
-            }
-        }
-        self.out.clear();
-        for t in 0..len {
-            let s = (pad as i64 + t as i64 + wlo) as usize;
-            let e = s + k - 1;
-            self.out.push(self.suffix[s].max(self.prefix[e]).max(0.0));
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The sliding-maximum dilation equals the direct definition on random grids and
-    /// windows (lopsided, one-sided, wider than the grid).
-    #[test]
-    fn sliding_max_dilation_matches_the_definition() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = seed;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
-        };
-        for case in 0..40 {
-            let dims = [
-                1 + (next() % 9) as usize,
-                1 + (next() % 7) as usize,
-                1 + (next() % 6) as usize,
-            ];
-            let grid = Grid {
-                dims,
-                cell_m: 0.01,
-                origin: Vec3::zeros(),
-                grid_from_scene: crate::math::Mat3::identity(),
-            };
-            let n = dims[0] * dims[1] * dims[2];
-            let v: Vec<f32> = (0..n)
-                .map(|_| {
-                    if next() % 3 == 0 {
-                        (next() % 100) as f32 / 100.0
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let mut w = || {
-                let lo = -((next() % 5) as i64);
-                let hi = (next() % 12) as i64 - 2;
-                (lo.min(hi), hi.max(lo))
-            };
-            let windows = [w(), w(), w()];
-            let fast = dilate_max(&grid, &v, windows);
-            let occ: Vec<bool> = v.iter().map(|&x| x > 0.0).collect();
-            let fast_bool = dilate_bool(&grid, &occ, windows);
-            for (idx, &got) in fast.iter().enumerate() {
-                assert_eq!(
-                    fast_bool[idx],
-                    got > 0.0,
-                    "boolean dilation, case {case} dims {dims:?} windows {windows:?} at {idx}"
-                );
-                let c = grid.coords(idx);
-                let mut want = 0f32;
-                for dz in windows[2].0..=windows[2].1 {
-                    for dy in windows[1].0..=windows[1].1 {
-                        for dx in windows[0].0..=windows[0].1 {
-                            let q = [c[0] as i64 + dx, c[1] as i64 + dy, c[2] as i64 + dz];
-                            if (0..3).all(|a| q[a] >= 0 && q[a] < dims[a] as i64) {
-                                let j = q[0] as usize
-                                    + dims[0] * (q[1] as usize + dims[1] * q[2] as usize);
-                                want = want.max(v[j]);
-                            }
-                        }
-                    }
-                }
-                assert_eq!(
-                    got, want,
-                    "case {case} dims {dims:?} windows {windows:?} at {c:?}"
-                );
             }
         }
     }
