@@ -302,17 +302,13 @@ impl WorldState {
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
         let spill = spill_column_m(scene, annotation, object, config);
         let windows = body_windows(&grid, body_min, body_max, config);
-        // The obstacle side and the hazard side are independent: one runs beside the
-        // other (each transform also splits its slabs over the cores).
         let Voxels {
             obstacle_voxel,
             solid_column: _,
-            solid_cells: _,
             hazard_risk,
-            obstacle_points,
-            obstacle_cells,
-            hazard_points,
-            hazard_cells,
+            pixel_cells,
+            hazard_pixels,
+            extra,
         } = voxels;
         let reusable = previous.filter(|p| {
             p.grid == grid
@@ -320,25 +316,41 @@ impl WorldState {
                 && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
                 && p.obstacle_voxels == obstacle_voxel
         });
-        let (obstacle, hazard) = std::thread::scope(|s| {
-            let hazard = s.spawn(|| {
-                hazard_side(
-                    &grid,
-                    hazard_risk,
-                    hazard_points,
-                    &hazard_cells,
-                    spill,
-                    windows,
-                )
-            });
-            let obstacle = obstacle_side(
+        // Each side buckets its points (grid frame) by voxel, computed again from the
+        // filtered map rather than copied through a list.
+        let point_at = |i: usize| rot * vec3(filtered.points[i]);
+        let obstacle_points = || {
+            let pixels = pixel_cells.len();
+            PointBuckets::from_items(
                 &grid,
-                &obstacle_voxel,
-                obstacle_points,
-                &obstacle_cells,
-                windows,
-                reusable,
-            );
+                pixels + extra.len(),
+                |i| match pixel_cells.get(i) {
+                    Some(&c) => c,
+                    None => extra[i - pixels].1,
+                },
+                |i| match i < pixels {
+                    true => (point_at(i), scene.label_map[i] as f32),
+                    false => (extra[i - pixels].0, EXTRA_POINT_LABEL),
+                },
+            )
+        };
+        let hazard_points = || {
+            PointBuckets::from_items(
+                &grid,
+                hazard_pixels.len(),
+                |h| pixel_cells[hazard_pixels[h] as usize],
+                |h| {
+                    let i = hazard_pixels[h] as usize;
+                    (point_at(i), risks[i])
+                },
+            )
+        };
+        // The obstacle side and the hazard side are independent: one runs beside the
+        // other (each transform also splits its slabs over the cores).
+        let (obstacle, hazard) = std::thread::scope(|s| {
+            let hazard = s.spawn(|| hazard_side(&grid, hazard_risk, hazard_points, spill, windows));
+            let obstacle =
+                obstacle_side(&grid, &obstacle_voxel, obstacle_points, windows, reusable);
             let hazard = hazard
                 .join()
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
@@ -449,34 +461,43 @@ pub struct PointBuckets {
 impl PointBuckets {
     /// Buckets `points` (clamped into the grid).
     pub fn new(grid: &Grid, points: Vec<(Vec3, f32)>) -> Self {
-        let cells: Vec<u32> = points
-            .iter()
-            .map(|(p, _)| {
-                let c = grid.cell_clamped(p);
-                grid.index(c[0], c[1], c[2]) as u32
-            })
-            .collect();
-        Self::with_cells(grid, points, &cells)
+        let cell = |i: usize| {
+            let c = grid.cell_clamped(&points[i].0);
+            grid.index(c[0], c[1], c[2]) as u32
+        };
+        Self::from_items(grid, points.len(), cell, |i| points[i])
     }
 
-    /// Buckets `points` whose flat voxel indices are already known (`cells[i]` for
-    /// `points[i]`, all inside the grid).
-    fn with_cells(grid: &Grid, points: Vec<(Vec3, f32)>, cells: &[u32]) -> Self {
+    /// Buckets items `0..count`: item `i` is `point(i)` in voxel `cell(i)` (a flat index
+    /// inside the grid, or [`NO_CELL`] to leave it out). Within a voxel the points keep
+    /// their item order. Two passes over the items (count, then place), so the points
+    /// are written once, where they belong.
+    fn from_items(
+        grid: &Grid,
+        count: usize,
+        cell: impl Fn(usize) -> u32,
+        point: impl Fn(usize) -> (Vec3, f32),
+    ) -> Self {
         let n = grid.len();
-        debug_assert_eq!(points.len(), cells.len());
         let mut start = vec![0u32; n + 1];
-        for &c in cells {
-            start[c as usize + 1] += 1;
+        for i in 0..count {
+            let c = cell(i);
+            if c != NO_CELL {
+                start[c as usize + 1] += 1;
+            }
         }
         for i in 0..n {
             start[i + 1] += start[i];
         }
         let mut fill = start.clone();
-        let mut sorted = vec![(Vec3::zeros(), 0.0); points.len()];
-        for (p, &c) in points.into_iter().zip(cells) {
-            let c = c as usize;
-            sorted[fill[c] as usize] = p;
-            fill[c] += 1;
+        let mut sorted = vec![(Vec3::zeros(), 0.0); start[n] as usize];
+        for i in 0..count {
+            let c = cell(i);
+            if c != NO_CELL {
+                let slot = &mut fill[c as usize];
+                sorted[*slot as usize] = point(i);
+                *slot += 1;
+            }
         }
         Self {
             dims: grid.dims,
@@ -572,8 +593,7 @@ struct ObstacleSide {
 fn obstacle_side(
     grid: &Grid,
     obstacle_voxel: &[bool],
-    points: Vec<(Vec3, f32)>,
-    cells: &[u32],
+    points: impl FnOnce() -> PointBuckets,
     windows: [(i64, i64); 3],
     reusable: Option<&WorldState>,
 ) -> ObstacleSide {
@@ -589,7 +609,7 @@ fn obstacle_side(
     ObstacleSide {
         occupied,
         d_obs,
-        points: PointBuckets::with_cells(grid, points, cells),
+        points: points(),
         ms: t.elapsed().as_secs_f64() * 1e3,
         reused: reusable.is_some(),
     }
@@ -609,8 +629,7 @@ struct HazardSide {
 fn hazard_side(
     grid: &Grid,
     mut hazard_risk: Vec<f32>,
-    points: Vec<(Vec3, f32)>,
-    cells: &[u32],
+    points: impl FnOnce() -> PointBuckets,
     spill_m: f32,
     windows: [(i64, i64); 3],
 ) -> HazardSide {
@@ -627,7 +646,7 @@ fn hazard_side(
     HazardSide {
         d_haz,
         risk,
-        points: PointBuckets::with_cells(grid, points, cells),
+        points: points(),
         ms: t.elapsed().as_secs_f64() * 1e3,
     }
 }
@@ -739,9 +758,11 @@ fn goal_states(
 /// Height of every voxel centre above the start, metres (grid z is up).
 fn lift_field(grid: &Grid, start_z: f32) -> Vec<f32> {
     let slab = grid.dims[0] * grid.dims[1];
-    (0..grid.dims[2])
-        .flat_map(|k| std::iter::repeat_n(grid.center_in_grid([0, 0, k]).z - start_z, slab))
-        .collect()
+    let mut lift = vec![0f32; grid.len()];
+    for (k, layer) in lift.chunks_mut(slab.max(1)).enumerate() {
+        layer.fill(grid.center_in_grid([0, 0, k]).z - start_z);
+    }
+    lift
 }
 
 /// The grid around start and goals (grid frame): a horizontal margin (more for long
@@ -784,86 +805,27 @@ fn workspace_grid(
     }
 }
 
+/// Flat voxel index of a point left out of the grid (or of a pixel that is no obstacle).
+const NO_CELL: u32 = u32::MAX;
+
 /// What the point map puts in the grid: occupied voxels (objects solid down to their
-/// support), hazard risk per voxel, and the points themselves with their voxels.
+/// support), hazard risk per voxel, and where each point went.
 struct Voxels {
     obstacle_voxel: Vec<bool>,
     /// Voxels of points of solid things (objects), filled down to their support.
     solid_column: Vec<bool>,
     hazard_risk: Vec<f32>,
-    /// Grid-frame points and their label ids (as f32, [`EXTRA_POINT_LABEL`] for extras).
-    obstacle_points: Vec<(Vec3, f32)>,
-    obstacle_cells: Vec<u32>,
-    /// Voxels of the solid points (one entry per point).
-    solid_cells: Vec<u32>,
-    /// Grid-frame hazard points and their risks.
-    hazard_points: Vec<(Vec3, f32)>,
-    hazard_cells: Vec<u32>,
-}
-
-impl Voxels {
-    /// Point lists only; [`Voxels::mark`] fills the voxel arrays once they are merged
-    /// (so the bands share no grid-sized arrays to clear and combine).
-    fn empty(points: usize) -> Self {
-        Self {
-            obstacle_voxel: Vec::new(),
-            solid_column: Vec::new(),
-            hazard_risk: Vec::new(),
-            obstacle_points: Vec::with_capacity(points),
-            obstacle_cells: Vec::with_capacity(points),
-            solid_cells: Vec::new(),
-            hazard_points: Vec::new(),
-            hazard_cells: Vec::new(),
-        }
-    }
-
-    /// The voxel arrays of a grid of `n` voxels from the point lists.
-    fn mark(&mut self, n: usize) {
-        self.obstacle_voxel = vec![false; n];
-        for &c in &self.obstacle_cells {
-            self.obstacle_voxel[c as usize] = true;
-        }
-        self.solid_column = vec![false; n];
-        for &c in &self.solid_cells {
-            self.solid_column[c as usize] = true;
-        }
-        self.hazard_risk = vec![0f32; n];
-        for (&c, &(_, risk)) in self.hazard_cells.iter().zip(&self.hazard_points) {
-            let r = &mut self.hazard_risk[c as usize];
-            *r = r.max(risk);
-        }
-    }
-
-    /// Adds one grid-frame point of `role` (outside the grid: ignored).
-    fn push(&mut self, grid: &Grid, solidify: bool, p: Vec3, role: Role, risk: f32, label: f32) {
-        let Some(c) = grid.cell_of(&p) else { return };
-        let idx = grid.index(c[0], c[1], c[2]);
-        self.obstacle_points.push((p, label));
-        self.obstacle_cells.push(idx as u32);
-        // Supports and targets (what the object is put on or in: a shelf board, a bowl)
-        // are surfaces with space under them; background is far.
-        if solidify && !matches!(role, Role::SupportSurface | Role::Target | Role::Background) {
-            self.solid_cells.push(idx as u32);
-        }
-        if role.is_hazard() && risk > 0.0 {
-            self.hazard_points.push((p, risk));
-            self.hazard_cells.push(idx as u32);
-        }
-    }
-
-    /// Adds the voxels and points of `other` (its points after these).
-    fn merge(&mut self, mut other: Voxels) {
-        self.solid_cells.append(&mut other.solid_cells);
-        self.obstacle_points.append(&mut other.obstacle_points);
-        self.obstacle_cells.append(&mut other.obstacle_cells);
-        self.hazard_points.append(&mut other.hazard_points);
-        self.hazard_cells.append(&mut other.hazard_cells);
-    }
+    /// Per pixel: the voxel of its obstacle point, [`NO_CELL`] for none.
+    pixel_cells: Vec<u32>,
+    /// The pixels of hazard points (risk above 0), in pixel order.
+    hazard_pixels: Vec<u32>,
+    /// The extra points (grid frame) in the grid and their voxels.
+    extra: Vec<(Vec3, u32)>,
 }
 
 /// Puts every kept point of the scene but the object's (and the other movable things')
-/// into the grid, the image split in bands over the cores (merged in pixel order, so the
-/// result does not depend on the split).
+/// into the grid: the voxel of each pixel's point is found in image bands over the cores,
+/// then the voxels are marked in pixel order (so nothing depends on the split).
 fn voxelize(
     scene: &Scene,
     filtered: &FilteredPoints,
@@ -875,67 +837,82 @@ fn voxelize(
 ) -> Voxels {
     let n = grid.len();
     let rot = grid.grid_from_scene;
-    let solidify = config.solidify_objects;
-    let band = |pixels: std::ops::Range<usize>| {
-        let mut v = Voxels::empty(pixels.len());
-        for i in pixels {
-            if !scene.valid[i]
+    let cell = |p: &Vec3| {
+        grid.cell_of(p)
+            .map_or(NO_CELL, |c| grid.index(c[0], c[1], c[2]) as u32)
+    };
+    let band = |first: usize, cells: &mut [u32]| {
+        for (i, out) in (first..).zip(cells.iter_mut()) {
+            *out = if !scene.valid[i]
                 || scene.label_map[i] == object
                 || roles[i] == Role::ManipulableObject
                 || filtered.status[i] != PointStatus::Kept
             {
-                continue;
-            }
-            let p = rot * vec3(filtered.points[i]);
-            v.push(
-                grid,
-                solidify,
-                p,
-                roles[i],
-                risks[i],
-                scene.label_map[i] as f32,
-            );
+                NO_CELL
+            } else {
+                cell(&(rot * vec3(filtered.points[i])))
+            };
         }
-        v
     };
     let pixels = scene.valid.len();
+    let mut pixel_cells = vec![NO_CELL; pixels];
     let bands = if pixels < 1 << 16 {
         1
     } else {
         std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
     };
-    let per = pixels.div_ceil(bands);
-    let mut parts: Vec<Voxels> = std::thread::scope(|s| {
+    let per = pixels.div_ceil(bands).max(1);
+    std::thread::scope(|s| {
         let band = &band;
-        let handles: Vec<_> = (1..bands)
-            .map(|b| s.spawn(move || band(b * per..((b + 1) * per).min(pixels))))
-            .collect();
-        let mut parts = vec![band(0..per.min(pixels))];
-        parts.extend(
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
-        );
-        parts
-    })
-    .into_iter()
-    .collect();
-    let mut v = parts.remove(0);
-    for part in parts {
-        v.merge(part);
+        let mut chunks = pixel_cells.chunks_mut(per).enumerate();
+        let first = chunks.next();
+        for (b, chunk) in chunks {
+            s.spawn(move || band(b * per, chunk));
+        }
+        if let Some((_, chunk)) = first {
+            band(0, chunk);
+        }
+    });
+    let mut v = Voxels {
+        obstacle_voxel: vec![false; n],
+        solid_column: vec![false; n],
+        hazard_risk: vec![0f32; n],
+        pixel_cells,
+        hazard_pixels: Vec::new(),
+        extra: Vec::new(),
+    };
+    // Supports and targets (what the object is put on or in: a shelf board, a bowl) are
+    // surfaces with space under them; background is far.
+    let solid = |role: Role| {
+        config.solidify_objects
+            && !matches!(role, Role::SupportSurface | Role::Target | Role::Background)
+    };
+    for (i, &c) in v.pixel_cells.iter().enumerate() {
+        if c == NO_CELL {
+            continue;
+        }
+        let c = c as usize;
+        v.obstacle_voxel[c] = true;
+        if solid(roles[i]) {
+            v.solid_column[c] = true;
+        }
+        if roles[i].is_hazard() && risks[i] > 0.0 {
+            v.hazard_risk[c] = v.hazard_risk[c].max(risks[i]);
+            v.hazard_pixels.push(i as u32);
+        }
     }
     for p in &scene.extra_points {
-        v.push(
-            grid,
-            solidify,
-            rot * vec3(*p),
-            Role::Obstacle,
-            0.0,
-            EXTRA_POINT_LABEL,
-        );
+        let p = rot * vec3(*p);
+        let c = cell(&p);
+        if c != NO_CELL {
+            v.obstacle_voxel[c as usize] = true;
+            if solid(Role::Obstacle) {
+                v.solid_column[c as usize] = true;
+            }
+            v.extra.push((p, c));
+        }
     }
-    v.mark(n);
-    if solidify {
+    if config.solidify_objects {
         extrude_down(grid, &mut v.obstacle_voxel, &v.solid_column);
     }
     v
