@@ -26,7 +26,7 @@ pub struct Bench {
     /// Timing mode instead of the ablation table.
     #[arg(long)]
     timing: bool,
-    /// Re-plans per scene and resolution in timing mode.
+    /// Re-plans and edits per scene and resolution in timing mode (world builds: 3 to 10).
     #[arg(long, default_value_t = 30)]
     repeats: usize,
     /// Grid resolutions timed in timing mode.
@@ -334,9 +334,9 @@ impl Bench {
         Ok(())
     }
 
-    /// One scene at one resolution: 3 world builds (fresh, then a rebuild reusing the
-    /// point-map filters), `repeats` re-plans after a λ change and `repeats` edits (world
-    /// rebuild + plan after a goal click or a hazard stroke).
+    /// One scene at one resolution: `repeats` (3 to 10) world builds, each fresh and then
+    /// rebuilt reusing the point-map filters, `repeats` re-plans after a λ change and
+    /// `repeats` edits (world rebuild + plan after a goal click or a hazard stroke).
     fn time_scene(&self, path: &Path, res: u32) -> anyhow::Result<SceneTiming> {
         let scene: Scene = load_scene(path)?;
         let mut ann = scene.annotation.clone();
@@ -347,7 +347,7 @@ impl Bench {
             scene: scene.name.clone(),
             ..Default::default()
         };
-        for _ in 0..3 {
+        for _ in 0..self.repeats.clamp(3, 10) {
             let start = Instant::now();
             let w = optiworld::WorldState::build(&scene, &ann, &config)?;
             t.builds.push(ms(start));

@@ -217,13 +217,24 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
 pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
     let label_roles = resolve_label_roles(scene, annotation);
     // Role and risk by label id (unlisted ids are unlabelled obstacles, 0 background).
-    let mut by_id = vec![(Role::Obstacle, 0f32); u16::MAX as usize + 1];
+    let ids = scene.label_map.iter().copied().max().unwrap_or(0) as usize + 1;
+    let mut by_id = vec![(Role::Obstacle, 0f32); ids];
     by_id[0] = (Role::Background, 0.0);
     for (l, rr) in scene.labels.iter().zip(&label_roles) {
-        by_id[l.id as usize] = (rr.role, rr.risk);
+        if let Some(entry) = by_id.get_mut(l.id as usize) {
+            *entry = (rr.role, rr.risk);
+        }
     }
-    let (mut roles, mut risks): (Vec<Role>, Vec<f32>) =
-        scene.label_map.iter().map(|&id| by_id[id as usize]).unzip();
+    let mut roles: Vec<Role> = scene
+        .label_map
+        .iter()
+        .map(|&id| by_id[id as usize].0)
+        .collect();
+    let mut risks: Vec<f32> = scene
+        .label_map
+        .iter()
+        .map(|&id| by_id[id as usize].1)
+        .collect();
     for stroke in &annotation.hazard_strokes {
         for &p in &stroke.pixels {
             let p = p as usize;

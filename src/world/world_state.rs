@@ -660,16 +660,23 @@ fn filter_and_roles(
     object: u16,
 ) -> (FilteredPoints, Vec<Role>, Vec<f32>) {
     let filters = &annotation.filters;
-    let filtered = filter_object_with(
-        geometry,
-        &scene.points,
-        &scene.label_map,
-        scene.width,
-        scene.height,
-        Some(object),
-        filters,
-    );
-    let (mut roles, mut risks) = resolve_pixel_roles(scene, annotation);
+    // The object's filters and the pixels' roles do not depend on each other.
+    let (filtered, (mut roles, mut risks)) = std::thread::scope(|s| {
+        let roles = s.spawn(|| resolve_pixel_roles(scene, annotation));
+        let filtered = filter_object_with(
+            geometry,
+            &scene.points,
+            &scene.label_map,
+            scene.width,
+            scene.height,
+            Some(object),
+            filters,
+        );
+        let roles = roles
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (filtered, roles)
+    });
     if filters.hazard_grow_px > 0 {
         let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
         grow_hazards(
