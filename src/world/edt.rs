@@ -26,15 +26,16 @@ pub struct DistanceTransform {
 ///
 /// The first pass runs along z on the binary sites as two sweeps over whole xy slabs
 /// (contiguous rows, no parabolas needed for 0/∞ input); the x and y passes both stay
-/// inside one slab, so the slabs are split over the cores and transformed in place.
-pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform {
+/// inside one slab, so the slabs are split over up to `threads` threads (grids under
+/// 2^15 voxels stay on this one) and transformed in place.
+pub fn edt(dims: [usize; 3], site: &[bool], features: bool, threads: usize) -> DistanceTransform {
     let n = dims.iter().product::<usize>();
     assert_eq!(site.len(), n, "site mask must match the grid");
     let mut f = vec![FAR; n];
     let mut feat: Option<Vec<u32>> = features.then(|| vec![NO_SITE; n]);
     if n > 0 {
         column_pass(dims, site, &mut f, feat.as_deref_mut());
-        slab_passes(dims, &mut f, feat.as_deref_mut(), None);
+        slab_passes(dims, &mut f, feat.as_deref_mut(), None, threads);
     }
     DistanceTransform {
         sq_dist: f,
@@ -49,14 +50,14 @@ pub fn edt(dims: [usize; 3], site: &[bool], features: bool) -> DistanceTransform
 /// Exactly those two transforms, in one: a line of either transform splits at its sites
 /// (see [`Scratch::run`]), and the sites of one are the voxels the other computes, so a
 /// line splits into runs of one side each, bounded by voxels of the other, and every
-/// voxel takes part in the envelope of its own side only.
-pub fn edt_to_other_side(dims: [usize; 3], inside: &[bool]) -> Vec<f32> {
+/// voxel takes part in the envelope of its own side only. Threads as for [`edt`].
+pub fn edt_to_other_side(dims: [usize; 3], inside: &[bool], threads: usize) -> Vec<f32> {
     let n = dims.iter().product::<usize>();
     assert_eq!(inside.len(), n, "region mask must match the grid");
     let mut f = vec![FAR; n];
     if n > 0 {
         column_pass_to_other_side(dims, inside, &mut f);
-        slab_passes(dims, &mut f, None, Some(inside));
+        slab_passes(dims, &mut f, None, Some(inside), threads);
     }
     f
 }
@@ -144,19 +145,19 @@ fn column_pass_to_other_side(dims: [usize; 3], inside: &[bool], f: &mut [f32]) {
     }
 }
 
-/// Passes x and y, slab by slab, in place; the slabs are split over the cores. Lines
+/// Passes x and y, slab by slab, in place; the slabs are split over `threads`. Lines
 /// split at their zeros (sites), or with `sides`, where the side changes.
-fn slab_passes(dims: [usize; 3], f: &mut [f32], feat: Option<&mut [u32]>, sides: Option<&[bool]>) {
+fn slab_passes(
+    dims: [usize; 3],
+    f: &mut [f32],
+    feat: Option<&mut [u32]>,
+    sides: Option<&[bool]>,
+    threads: usize,
+) {
     let [nx, ny, nz] = dims;
     let n = nx * ny * nz;
     let slab = nx * ny;
-    let threads = if n < 1 << 15 {
-        1
-    } else {
-        std::thread::available_parallelism()
-            .map_or(1, |t| t.get())
-            .clamp(1, 8)
-    };
+    let threads = if n < 1 << 15 { 1 } else { threads.clamp(1, 8) };
     let per_slabs = nz.div_ceil(threads).max(1);
     let per = per_slabs * slab;
     let transform = |first_slab: usize, f: &mut [f32], ft: &mut [u32]| {
@@ -432,8 +433,8 @@ mod tests {
         // other (both checked against brute force above and below).
         let free: Vec<bool> = dense.iter().map(|s| !s).collect();
         check_against_sites(dims, &free);
-        let (to_dense, to_free) = (edt(dims, &dense, false), edt(dims, &free, false));
-        for (i, d) in edt_to_other_side(dims, &dense).into_iter().enumerate() {
+        let (to_dense, to_free) = (edt(dims, &dense, false, 3), edt(dims, &free, false, 3));
+        for (i, d) in edt_to_other_side(dims, &dense, 3).into_iter().enumerate() {
             let want = if dense[i] {
                 to_free.sq_dist[i]
             } else {
@@ -475,7 +476,7 @@ mod tests {
             }
             best
         };
-        let dt = edt(dims, site, true);
+        let dt = edt(dims, site, true, 3);
         let nearest = dt.nearest.expect("features");
         for i in 0..n {
             let a = coords(i);
@@ -514,13 +515,13 @@ mod tests {
                     ((s >> 33) as f64 / (1u64 << 31) as f64) < density
                 })
                 .collect();
-            let dt = edt(dims, &site, true);
+            let dt = edt(dims, &site, true, 1);
             let expect = brute(dims, &site);
             // The two-sided transform: outside the sites, the distance to them; on
             // them, the distance to the nearest non-site.
             let not_site: Vec<bool> = site.iter().map(|s| !s).collect();
             let to_free = brute(dims, &not_site);
-            let two_sided = edt_to_other_side(dims, &site);
+            let two_sided = edt_to_other_side(dims, &site, 1);
             for i in 0..n {
                 let want = if site[i] { to_free[i] } else { expect[i] };
                 assert_eq!(two_sided[i], want, "case {case} voxel {i}: two-sided");

@@ -346,11 +346,22 @@ impl WorldState {
             )
         };
         // The obstacle side and the hazard side are independent: one runs beside the
-        // other (each transform also splits its slabs over the cores).
+        // other, each transform on half the cores (splitting their slabs further only
+        // made the two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores).
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |t| t.get() / 2)
+            .max(1);
         let (obstacle, hazard) = std::thread::scope(|s| {
-            let hazard = s.spawn(|| hazard_side(&grid, hazard_risk, hazard_points, spill, windows));
-            let obstacle =
-                obstacle_side(&grid, &obstacle_voxel, obstacle_points, windows, reusable);
+            let hazard =
+                s.spawn(|| hazard_side(&grid, hazard_risk, hazard_points, spill, windows, threads));
+            let obstacle = obstacle_side(
+                &grid,
+                &obstacle_voxel,
+                obstacle_points,
+                windows,
+                reusable,
+                threads,
+            );
             let hazard = hazard
                 .join()
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
@@ -596,13 +607,14 @@ fn obstacle_side(
     points: impl FnOnce() -> PointBuckets,
     windows: [(i64, i64); 3],
     reusable: Option<&WorldState>,
+    threads: usize,
 ) -> ObstacleSide {
     let t = Instant::now();
     let (occupied, d_obs) = match reusable {
         Some(p) => (p.occupied.clone(), p.d_obs.clone()),
         None => {
             let occupied = dilate_any(grid.dims, obstacle_voxel, windows);
-            let d_obs = signed_obstacle_distance(grid, &occupied);
+            let d_obs = signed_obstacle_distance(grid, &occupied, threads);
             (occupied, d_obs)
         }
     };
@@ -632,6 +644,7 @@ fn hazard_side(
     points: impl FnOnce() -> PointBuckets,
     spill_m: f32,
     windows: [(i64, i64); 3],
+    threads: usize,
 ) -> HazardSide {
     let t = Instant::now();
     if spill_m > 0.0 {
@@ -642,7 +655,7 @@ fn hazard_side(
         );
     }
     let hazard_c = dilate_max(grid.dims, &hazard_risk, windows);
-    let (d_haz, risk) = hazard_distance(grid, &hazard_c);
+    let (d_haz, risk) = hazard_distance(grid, &hazard_c, threads);
     HazardSide {
         d_haz,
         risk,
@@ -949,8 +962,8 @@ fn body_windows(
 /// Signed distance to the C-obstacles, metres: positive outside (to the nearest
 /// occupied voxel's face), negative inside (to the nearest free one), 1000 when the grid
 /// has no obstacle.
-fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
-    let to_other_side = edt_to_other_side(grid.dims, occupied);
+fn signed_obstacle_distance(grid: &Grid, occupied: &[bool], threads: usize) -> Vec<f32> {
+    let to_other_side = edt_to_other_side(grid.dims, occupied, threads);
     let (cell, half) = (grid.cell_m, 0.5 * grid.cell_m);
     occupied
         .iter()
@@ -968,7 +981,7 @@ fn signed_obstacle_distance(grid: &Grid, occupied: &[bool]) -> Vec<f32> {
 }
 
 /// Distance to the C-hazards (metres, ∞ without hazards) and the risk of the nearest one.
-fn hazard_distance(grid: &Grid, hazard_c: &[f32]) -> (Vec<f32>, Vec<f32>) {
+fn hazard_distance(grid: &Grid, hazard_c: &[f32], threads: usize) -> (Vec<f32>, Vec<f32>) {
     let n = grid.len();
     let site: Vec<bool> = hazard_c.iter().map(|&r| r > 0.0).collect();
     let Some(first) = hazard_c.iter().copied().find(|&r| r > 0.0) else {
@@ -977,7 +990,7 @@ fn hazard_distance(grid: &Grid, hazard_c: &[f32]) -> (Vec<f32>, Vec<f32>) {
     // One risk everywhere (a single hazard, or several alike): the nearest hazard's risk
     // is that one wherever a hazard is reachable, and the feature transform is not needed.
     let uniform = hazard_c.iter().all(|&r| r <= 0.0 || r == first);
-    let dt = edt(grid.dims, &site, !uniform);
+    let dt = edt(grid.dims, &site, !uniform, threads);
     let half = 0.5 * grid.cell_m;
     let d = dt
         .sq_dist
