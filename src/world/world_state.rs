@@ -316,35 +316,17 @@ impl WorldState {
                 && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
                 && p.obstacle_voxels == obstacle_voxel
         });
-        // Each side buckets its points (grid frame) by voxel, computed again from the
-        // filtered map rather than copied through a list.
-        let point_at = |i: usize| rot * vec3(filtered.points[i]);
-        let obstacle_points = || {
-            let pixels = pixel_cells.len();
-            PointBuckets::from_items(
-                &grid,
-                pixels + extra.len(),
-                |i| match pixel_cells.get(i) {
-                    Some(&c) => c,
-                    None => extra[i - pixels].1,
-                },
-                |i| match i < pixels {
-                    true => (point_at(i), scene.label_map[i] as f32),
-                    false => (extra[i - pixels].0, EXTRA_POINT_LABEL),
-                },
-            )
+        let sources = PointSources {
+            grid: &grid,
+            scene,
+            filtered: &filtered,
+            risks: &risks,
+            pixel_cells: &pixel_cells,
+            hazard_pixels: &hazard_pixels,
+            extra: &extra,
         };
-        let hazard_points = || {
-            PointBuckets::from_items(
-                &grid,
-                hazard_pixels.len(),
-                |h| pixel_cells[hazard_pixels[h] as usize],
-                |h| {
-                    let i = hazard_pixels[h] as usize;
-                    (point_at(i), risks[i])
-                },
-            )
-        };
+        let obstacle_points = || sources.obstacles();
+        let hazard_points = || sources.hazards();
         // The obstacle side and the hazard side are independent: one runs beside the
         // other, each transform on half the cores (splitting their slabs further only
         // made the two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores).
@@ -551,6 +533,54 @@ impl PointBuckets {
                 self.points[s..e].iter()
             })
         })
+    }
+}
+
+/// Where the world's points come from: each side buckets its points (grid frame) by voxel,
+/// computed again from the filtered map rather than copied through a list.
+struct PointSources<'a> {
+    grid: &'a Grid,
+    scene: &'a Scene,
+    filtered: &'a FilteredPoints,
+    risks: &'a [f32],
+    pixel_cells: &'a [u32],
+    hazard_pixels: &'a [u32],
+    extra: &'a [(Vec3, u32)],
+}
+
+impl PointSources<'_> {
+    fn point_at(&self, pixel: usize) -> Vec3 {
+        self.grid.grid_from_scene * vec3(self.filtered.points[pixel])
+    }
+
+    /// The obstacle points with their label ids: the pixels', then the extra points.
+    fn obstacles(&self) -> PointBuckets {
+        let pixels = self.pixel_cells.len();
+        PointBuckets::from_items(
+            self.grid,
+            pixels + self.extra.len(),
+            |i| match self.pixel_cells.get(i) {
+                Some(&c) => c,
+                None => self.extra[i - pixels].1,
+            },
+            |i| match i < pixels {
+                true => (self.point_at(i), self.scene.label_map[i] as f32),
+                false => (self.extra[i - pixels].0, EXTRA_POINT_LABEL),
+            },
+        )
+    }
+
+    /// The hazard points with their risks.
+    fn hazards(&self) -> PointBuckets {
+        PointBuckets::from_items(
+            self.grid,
+            self.hazard_pixels.len(),
+            |h| self.pixel_cells[self.hazard_pixels[h] as usize],
+            |h| {
+                let i = self.hazard_pixels[h] as usize;
+                (self.point_at(i), self.risks[i])
+            },
+        )
     }
 }
 
