@@ -658,7 +658,11 @@ fn window_mean_and_min(
 /// Fills `out`, an image `width` wide, row by row with `row(y, out_row)`; the rows are
 /// split in bands over the cores when the image is large enough to pay for the threads.
 /// Each row is computed from read-only inputs, so the result does not depend on the split.
-fn rows_in_parallel<T: Send>(out: &mut [T], width: usize, row: impl Fn(usize, &mut [T]) + Sync) {
+pub(crate) fn rows_in_parallel<T: Send>(
+    out: &mut [T],
+    width: usize,
+    row: impl Fn(usize, &mut [T]) + Sync,
+) {
     if width == 0 {
         return;
     }

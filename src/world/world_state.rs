@@ -20,6 +20,7 @@ use super::roles::{grow_hazards, resolve_pixel_roles};
 use crate::math::{Vec3, vec3};
 use crate::scene::point_filter::{
     FilteredPoints, GeometryFilter, filter_object_with, filter_points, filter_scene_geometry,
+    rows_in_parallel,
 };
 use crate::scene::{Annotation, Goal, PointStatus, Role, Scene};
 
@@ -304,7 +305,6 @@ impl WorldState {
         let windows = body_windows(&grid, body_min, body_max, config);
         let Voxels {
             obstacle_voxel,
-            solid_column: _,
             hazard_risk,
             pixel_cells,
             hazard_pixels,
@@ -333,22 +333,13 @@ impl WorldState {
         let threads = std::thread::available_parallelism()
             .map_or(1, |t| t.get() / 2)
             .max(1);
-        let (obstacle, hazard) = std::thread::scope(|s| {
-            let hazard =
-                s.spawn(|| hazard_side(&grid, hazard_risk, hazard_points, spill, windows, threads));
-            let obstacle = obstacle_side(
-                &grid,
-                &obstacle_voxel,
-                obstacle_points,
-                windows,
-                reusable,
-                threads,
-            );
-            let hazard = hazard
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            (obstacle, hazard)
-        });
+        let (obstacle, hazard) = side_by_side(
+            || {
+                let voxels = &obstacle_voxel;
+                obstacle_side(&grid, voxels, obstacle_points, windows, reusable, threads)
+            },
+            || hazard_side(&grid, hazard_risk, hazard_points, spill, windows, threads),
+        );
         let lift = lift_field(&grid, start.z);
 
         Ok(WorldState {
@@ -694,6 +685,19 @@ fn hazard_side(
     }
 }
 
+/// `a()` on this thread and `b()` on another, at the same time (a panic in either is
+/// raised here).
+fn side_by_side<A, B: Send>(a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
+    std::thread::scope(|s| {
+        let b = s.spawn(b);
+        let a = a();
+        let b = b
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (a, b)
+    })
+}
+
 /// The object's filters, then every pixel's role and risk (hazard masks grown by
 /// `hazard_grow_px` onto kept neighbours at the same depth).
 fn filter_and_roles(
@@ -704,22 +708,20 @@ fn filter_and_roles(
 ) -> (FilteredPoints, Vec<Role>, Vec<f32>) {
     let filters = &annotation.filters;
     // The object's filters and the pixels' roles do not depend on each other.
-    let (filtered, (mut roles, mut risks)) = std::thread::scope(|s| {
-        let roles = s.spawn(|| resolve_pixel_roles(scene, annotation));
-        let filtered = filter_object_with(
-            geometry,
-            &scene.points,
-            &scene.label_map,
-            scene.width,
-            scene.height,
-            Some(object),
-            filters,
-        );
-        let roles = roles
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        (filtered, roles)
-    });
+    let (filtered, (mut roles, mut risks)) = side_by_side(
+        || {
+            filter_object_with(
+                geometry,
+                &scene.points,
+                &scene.label_map,
+                scene.width,
+                scene.height,
+                Some(object),
+                filters,
+            )
+        },
+        || resolve_pixel_roles(scene, annotation),
+    );
     if filters.hazard_grow_px > 0 {
         let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
         grow_hazards(
@@ -862,8 +864,6 @@ const NO_CELL: u32 = u32::MAX;
 /// support), hazard risk per voxel, and where each point went.
 struct Voxels {
     obstacle_voxel: Vec<bool>,
-    /// Voxels of points of solid things (objects), filled down to their support.
-    solid_column: Vec<bool>,
     hazard_risk: Vec<f32>,
     /// Per pixel: the voxel of its obstacle point, [`NO_CELL`] for none.
     pixel_cells: Vec<u32>,
@@ -874,8 +874,9 @@ struct Voxels {
 }
 
 /// Puts every kept point of the scene but the object's (and the other movable things')
-/// into the grid: the voxel of each pixel's point is found in image bands over the cores,
-/// then the voxels are marked in pixel order (so nothing depends on the split).
+/// into the grid: the voxel of each pixel's point is found in image bands over the cores
+/// (`rows_in_parallel`), then the voxels are marked in pixel order (so nothing depends on
+/// the split).
 fn voxelize(
     scene: &Scene,
     filtered: &FilteredPoints,
@@ -891,41 +892,31 @@ fn voxelize(
         grid.cell_of(p)
             .map_or(NO_CELL, |c| grid.index(c[0], c[1], c[2]) as u32)
     };
-    let band = |first: usize, cells: &mut [u32]| {
-        for (i, out) in (first..).zip(cells.iter_mut()) {
-            *out = if !scene.valid[i]
-                || scene.label_map[i] == object
-                || roles[i] == Role::ManipulableObject
-                || filtered.status[i] != PointStatus::Kept
+    let mut pixel_cells = vec![NO_CELL; scene.valid.len()];
+    rows_in_parallel(&mut pixel_cells, scene.width, |y, row| {
+        let pixels = y * scene.width..(y + 1) * scene.width;
+        let inputs = scene.valid[pixels.clone()]
+            .iter()
+            .zip(&scene.label_map[pixels.clone()])
+            .zip(&roles[pixels.clone()])
+            .zip(&filtered.status[pixels.clone()])
+            .zip(&filtered.points[pixels]);
+        for (out, ((((&valid, &label), &role), &status), point)) in row.iter_mut().zip(inputs) {
+            *out = if !valid
+                || label == object
+                || role == Role::ManipulableObject
+                || status != PointStatus::Kept
             {
                 NO_CELL
             } else {
-                cell(&(rot * vec3(filtered.points[i])))
+                cell(&(rot * vec3(*point)))
             };
         }
-    };
-    let pixels = scene.valid.len();
-    let mut pixel_cells = vec![NO_CELL; pixels];
-    let bands = if pixels < 1 << 16 {
-        1
-    } else {
-        std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
-    };
-    let per = pixels.div_ceil(bands).max(1);
-    std::thread::scope(|s| {
-        let band = &band;
-        let mut chunks = pixel_cells.chunks_mut(per).enumerate();
-        let first = chunks.next();
-        for (b, chunk) in chunks {
-            s.spawn(move || band(b * per, chunk));
-        }
-        if let Some((_, chunk)) = first {
-            band(0, chunk);
-        }
     });
+    // Voxels of points of solid things (objects), filled down to their support below.
+    let mut solid_column = vec![false; n];
     let mut v = Voxels {
         obstacle_voxel: vec![false; n],
-        solid_column: vec![false; n],
         hazard_risk: vec![0f32; n],
         pixel_cells,
         hazard_pixels: Vec::new(),
@@ -944,7 +935,7 @@ fn voxelize(
         let c = c as usize;
         v.obstacle_voxel[c] = true;
         if solid(roles[i]) {
-            v.solid_column[c] = true;
+            solid_column[c] = true;
         }
         if roles[i].is_hazard() && risks[i] > 0.0 {
             v.hazard_risk[c] = v.hazard_risk[c].max(risks[i]);
@@ -957,13 +948,13 @@ fn voxelize(
         if c != NO_CELL {
             v.obstacle_voxel[c as usize] = true;
             if solid(Role::Obstacle) {
-                v.solid_column[c as usize] = true;
+                solid_column[c as usize] = true;
             }
             v.extra.push((p, c));
         }
     }
     if config.solidify_objects {
-        extrude_down(grid, &mut v.obstacle_voxel, &v.solid_column);
+        extrude_down(grid, &mut v.obstacle_voxel, &solid_column);
     }
     v
 }
