@@ -20,6 +20,12 @@
 //!   Z is taken half a cell low (a move rises at most a cell, its midpoint half of it).
 //!   Backward (toward the start s, for the bidirectional search) the same parts read
 //!   max(|q − s|, |F(Z) − F(Z_s)|), max(Φ(s) − Φ(q), 0) and λ_eff/3 · |Z³ − Z_s³|.
+//! - With [`AStar::coarse_bound`] (the default), h = max(that sum, h_coarse): the cost to
+//!   go on a grid of half the resolution, which sees the detours around obstacles and
+//!   the cost of the space along them ([`super::coarse_bound`], consistent, tested on
+//!   every move of random fields). The maximum of two consistent heuristics is one.
+//!   Where the straight line misses a detour the weighted seed then expands 0.1–2 k
+//!   voxels instead of 30–40 k (bench_7_006 at 96³), the optimal search about half.
 //! - Optimal searches: from both ends at once ([`AStar::search_bidirectional`], NBA*) and
 //!   forward ([`AStar::search`]), tested against Dijkstra. The planner's default is
 //!   weighted A* ([`AStar::search_weighted`], ε = `seed_epsilon` = 2: cost ≤ 2 × optimal,
@@ -30,7 +36,10 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::coarse_bound::CoarseBound;
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::plan::cost_field::BLOCKED;
@@ -214,11 +223,19 @@ pub struct AStar {
     /// Expansions after which the forward search gives up with an empty path (the
     /// planner's weighted seed then falls back to the optimal bidirectional search).
     pub expansion_cap: usize,
+    /// Whether the heuristic adds the coarse cost-to-go ([`CoarseBound`]: ~1–4 ms to
+    /// compute at 96³, a tenth of the expansions where obstacles force a detour).
+    pub coarse_bound: bool,
     forward: Vec<Node>,
     backward: Vec<Node>,
     generation: u32,
     heaps: [OpenList; 2],
     moves: MoveTable,
+    /// Coarse cost-to-go toward the goal and toward the start ([`CoarseBound`]).
+    bounds: [CoarseBound; 2],
+    /// Set from another thread, stops a weighted search (and its coarse bound) early,
+    /// with an empty path ([`AStar::stop_handle`]).
+    stop: Arc<AtomicBool>,
 }
 
 impl Default for AStar {
@@ -259,9 +276,11 @@ fn rise_length(z: f32, k: f32) -> f32 {
 /// A lower bound on the cost between a voxel and one end of the search (module docs):
 /// h = max(|q − T| − R, metric[z]) + max(sign·(Φ(q) − Φ_ref), 0) + potential[z], with
 /// Φ(q) = λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³ and the z-only climb parts per layer.
-struct Heuristic {
+struct Heuristic<'a> {
     /// 0 turns the search into Dijkstra.
     weight: f32,
+    /// The coarse cost-to-go toward the same end, where the search uses it.
+    coarse: Option<&'a CoarseBound>,
     target: Vec3,
     target_radius: f32,
     /// +1 toward the goal (Φ falls to 0 there), −1 toward the start (Φ rises to Φ(s)).
@@ -276,15 +295,27 @@ struct Heuristic {
     potential: Vec<f32>,
 }
 
-impl Heuristic {
+impl<'a> Heuristic<'a> {
     /// Toward the goal region.
-    fn toward_goal(grid: &Grid, field: &CostField, goal: &GoalRegion, weight: f32) -> Self {
-        Self::toward(grid, field, goal.center, goal.radius, 1.0, weight)
+    fn toward_goal(
+        grid: &Grid,
+        field: &CostField,
+        goal: &GoalRegion,
+        weight: f32,
+        coarse: Option<&'a CoarseBound>,
+    ) -> Self {
+        Self::toward(grid, field, goal.center, goal.radius, 1.0, weight, coarse)
     }
 
     /// Toward the start voxel centre `start`.
-    fn toward_start(grid: &Grid, field: &CostField, start: Vec3, weight: f32) -> Self {
-        Self::toward(grid, field, start, 0.0, -1.0, weight)
+    fn toward_start(
+        grid: &Grid,
+        field: &CostField,
+        start: Vec3,
+        weight: f32,
+        coarse: Option<&'a CoarseBound>,
+    ) -> Self {
+        Self::toward(grid, field, start, 0.0, -1.0, weight, coarse)
     }
 
     /// Toward the voxels within `radius` of `target`; `sign` as in [`Heuristic::sign`].
@@ -295,6 +326,7 @@ impl Heuristic {
         radius: f32,
         sign: f32,
         weight: f32,
+        coarse: Option<&'a CoarseBound>,
     ) -> Self {
         let climb = &field.climb;
         let lifted = |z: f32| (z - climb.base - 0.5 * grid.cell_m).max(0.0);
@@ -312,6 +344,7 @@ impl Heuristic {
             .unzip();
         let mut h = Self {
             weight,
+            coarse: coarse.filter(|_| weight > 0.0),
             target,
             target_radius: radius,
             sign,
@@ -336,11 +369,32 @@ impl Heuristic {
         self.lambda_goal * d * d * d / 3.0
     }
 
-    /// h at a point of layer `k`.
-    fn at(&self, q: Vec3, k: usize) -> f32 {
+    /// h at voxel `c` with centre `q`.
+    fn at(&self, q: Vec3, c: [usize; 3]) -> f32 {
         let euclid = ((q - self.target).norm() - self.target_radius).max(0.0);
         let phi = (self.sign * (self.phi(q) - self.reference)).max(0.0);
-        self.weight * (euclid.max(self.metric[k]) + phi + self.potential[k])
+        let h = self.weight * (euclid.max(self.metric[c[2]]) + phi + self.potential[c[2]]);
+        self.with_coarse(h, c)
+    }
+
+    /// The analytic value `h` of voxel `c` raised to the coarse bound there.
+    #[inline]
+    fn with_coarse(&self, h: f32, c: [usize; 3]) -> f32 {
+        match self.coarse {
+            Some(coarse) => h.max(self.weight * coarse.at(c)),
+            None => h,
+        }
+    }
+
+    /// h at the neighbour of `c` in slot `l`, from its analytic value `h`.
+    #[inline]
+    fn at_neighbour(&self, h: f32, c: [usize; 3], l: usize) -> f32 {
+        if self.coarse.is_none() {
+            return h;
+        }
+        let o = offset(l);
+        let n = [0, 1, 2].map(|a| (c[a] as i64 + o[a] as i64) as usize);
+        self.with_coarse(h, n)
     }
 
     /// h at the 27 voxels around the voxel `c` with centre `qc`, branch-free.
@@ -445,6 +499,22 @@ impl<'a> Graph<'a> {
     }
 }
 
+/// The free voxels of the goal region.
+fn goal_voxels<'g>(
+    grid: &'g Grid,
+    field: &'g CostField,
+    goal: &GoalRegion,
+) -> impl Iterator<Item = usize> + 'g {
+    grid.voxels_within(&goal.center, goal.radius)
+        .filter(|&v| !field.cells[v][BLOCKED].is_nan())
+}
+
+/// The voxel holding the goal region's centre (clamped to the grid).
+fn goal_centre_voxel(grid: &Grid, goal: &GoalRegion) -> usize {
+    let [i, j, k] = grid.cell_clamped(&goal.center);
+    grid.index(i, j, k)
+}
+
 /// Follows parents from `v` to a source.
 fn chain(graph: &Graph, nodes: &[Node], mut v: usize) -> Vec<usize> {
     let mut out = vec![v];
@@ -465,11 +535,12 @@ struct WeightedOutcome {
 /// One direction of weighted A* (no re-expansions): the loop both weighted searches share.
 struct WeightedSearch<'a> {
     graph: Graph<'a>,
-    heuristic: Heuristic,
+    heuristic: Heuristic<'a>,
     moves: &'a MoveTable,
     open: u32,
     closed: u32,
     cap: usize,
+    stop: &'a AtomicBool,
 }
 
 impl WeightedSearch<'_> {
@@ -488,7 +559,7 @@ impl WeightedSearch<'_> {
         for v in sources {
             nodes[v] = Node::new(0.0, self.open, NO_PARENT);
             let c = grid.coords(v);
-            heap.push(self.heuristic.at(grid.center_in_grid(c), c[2]), v);
+            heap.push(self.heuristic.at(grid.center_in_grid(c), c), v);
             first.get_or_insert(v);
         }
         let mut expansions = 0usize;
@@ -499,7 +570,9 @@ impl WeightedSearch<'_> {
             }
             nodes[node].set_stamp(self.closed);
             expansions += 1;
-            if expansions > self.cap {
+            if expansions > self.cap
+                || (expansions.is_multiple_of(1024) && self.stop.load(Ordering::Relaxed))
+            {
                 return WeightedOutcome {
                     end: None,
                     expansions,
@@ -533,7 +606,7 @@ impl WeightedSearch<'_> {
                 if state.stamp() != self.open || g_next < state.g {
                     // The parent is the target's opposite neighbour.
                     nodes[next] = Node::new(g_next, self.open, (SLOTS - 1 - l) as u32);
-                    heap.push(g_next + h[l], next);
+                    heap.push(g_next + self.heuristic.at_neighbour(h[l], c, l), next);
                 }
             }
         }
@@ -561,12 +634,21 @@ impl AStar {
     pub fn new() -> Self {
         Self {
             expansion_cap: usize::MAX,
+            coarse_bound: true,
             forward: Vec::new(),
             backward: Vec::new(),
             generation: 0,
             heaps: [OpenList::default(), OpenList::default()],
             moves: MoveTable::new(),
+            bounds: [CoarseBound::default(), CoarseBound::default()],
+            stop: Arc::new(AtomicBool::new(false)),
         }
+    }
+
+    /// The flag that stops this searcher's weighted searches (checked every 1024
+    /// expansions and between the coarse bound's steps); the searcher never clears it.
+    pub fn stop_handle(&self) -> Arc<AtomicBool> {
+        self.stop.clone()
     }
 
     /// Starts a search: fresh stamps for both directions. Returns (open, closed).
@@ -620,7 +702,19 @@ impl AStar {
         epsilon: f32,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
-        let heuristic = Heuristic::toward_goal(grid, field, &goal, epsilon.max(0.0));
+        let bound = if self.coarse_bound && epsilon > 0.0 {
+            let b = &mut self.bounds[0];
+            let stop = &self.stop;
+            if !(b.set_field(grid, field, stop)
+                && b.set_targets(grid, goal_voxels(grid, field, &goal), start, stop))
+            {
+                return SearchResult::stopped(0);
+            }
+            Some(&*b)
+        } else {
+            None
+        };
+        let heuristic = Heuristic::toward_goal(grid, field, &goal, epsilon.max(0.0), bound);
         let search = WeightedSearch {
             graph: Graph::new(grid, field),
             heuristic,
@@ -628,6 +722,7 @@ impl AStar {
             open,
             closed,
             cap: self.expansion_cap,
+            stop: &self.stop,
         };
         let is_goal = |_: usize, c: &Vec3| (c - goal.center).norm() <= goal.radius;
         let closeness = |c: &Vec3| (c - goal.center).norm();
@@ -663,18 +758,28 @@ impl AStar {
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
         let start_q = grid.center_in_grid(grid.coords(start));
+        let bound = if self.coarse_bound && epsilon > 0.0 {
+            let b = &mut self.bounds[1];
+            let stop = &self.stop;
+            if !(b.set_field(grid, field, stop)
+                && b.set_targets(grid, [start], goal_centre_voxel(grid, &goal), stop))
+            {
+                return SearchResult::stopped(0);
+            }
+            Some(&*b)
+        } else {
+            None
+        };
         let search = WeightedSearch {
             graph: Graph::new(grid, field),
-            heuristic: Heuristic::toward_start(grid, field, start_q, epsilon.max(0.0)),
+            heuristic: Heuristic::toward_start(grid, field, start_q, epsilon.max(0.0), bound),
             moves: &self.moves,
             open,
             closed,
             cap: self.expansion_cap,
+            stop: &self.stop,
         };
-        let sources: Vec<usize> = grid
-            .voxels_within(&goal.center, goal.radius)
-            .filter(|&v| !field.cells[v][BLOCKED].is_nan())
-            .collect();
+        let sources: Vec<usize> = goal_voxels(grid, field, &goal).collect();
         let (nodes, heap) = (&mut self.backward[..], &mut self.heaps[1]);
         let out = search.run(nodes, heap, sources, |v, _| v == start, |_| 0.0);
         match out.end {
@@ -706,9 +811,15 @@ impl AStar {
         let (open, closed) = self.begin(grid.len());
         let graph = Graph::new(grid, field);
         let start_q = grid.center_in_grid(grid.coords(start));
+        let [toward_goal, toward_start] = &mut self.bounds;
+        let never = AtomicBool::new(false);
+        toward_goal.set_field(grid, field, &never);
+        toward_goal.set_targets(grid, goal_voxels(grid, field, &goal), start, &never);
+        toward_start.clone_field(toward_goal);
+        toward_start.set_targets(grid, [start], goal_centre_voxel(grid, &goal), &never);
         let heuristics = [
-            Heuristic::toward_goal(grid, field, &goal, 1.0),
-            Heuristic::toward_start(grid, field, start_q, 1.0),
+            Heuristic::toward_goal(grid, field, &goal, 1.0, Some(toward_goal)),
+            Heuristic::toward_start(grid, field, start_q, 1.0, Some(toward_start)),
         ];
         let moves = &self.moves;
         let [heap_f, heap_b] = &mut self.heaps;
@@ -717,16 +828,13 @@ impl AStar {
 
         // Sources: the start forward, every free goal voxel backward.
         sides[0][start] = Node::new(0.0, open, NO_PARENT);
-        heaps[0].push(heuristics[0].at(start_q, grid.coords(start)[2]), start);
+        heaps[0].push(heuristics[0].at(start_q, grid.coords(start)), start);
         let mut best = f32::INFINITY;
         let mut meet = None;
-        for v in grid.voxels_within(&goal.center, goal.radius) {
-            if field.cells[v][BLOCKED].is_nan() {
-                continue;
-            }
+        for v in goal_voxels(grid, field, &goal) {
             sides[1][v] = Node::new(0.0, open, NO_PARENT);
             let c = grid.coords(v);
-            heaps[1].push(heuristics[1].at(grid.center_in_grid(c), c[2]), v);
+            heaps[1].push(heuristics[1].at(grid.center_in_grid(c), c), v);
             if v == start {
                 best = 0.0;
                 meet = Some(v);
@@ -757,7 +865,7 @@ impl AStar {
             let qc = grid.center_in_grid(c);
             // (No bound to prune against before the sides first meet.)
             if best < f32::INFINITY
-                && g_node + smallest[other] - heuristics[other].at(qc, c[2]) >= best
+                && g_node + smallest[other] - heuristics[other].at(qc, c) >= best
             {
                 continue;
             }
@@ -776,8 +884,9 @@ impl AStar {
                 let g_next = g_node + cost[l];
                 if mine.stamp() != open || g_next < mine.g {
                     sides[side][next] = Node::new(g_next, open, (SLOTS - 1 - l) as u32);
-                    if g_next + h[l] < best {
-                        heaps[side].push(g_next + h[l], next);
+                    let f = g_next + heuristics[side].at_neighbour(h[l], c, l);
+                    if f < best {
+                        heaps[side].push(f, next);
                     }
                     if theirs.stamp() == open && g_next + theirs.g < best {
                         best = g_next + theirs.g;
@@ -800,5 +909,159 @@ impl AStar {
             expansions,
             reached: true,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Mat3;
+    use crate::plan::Climb;
+
+    /// xorshift in [0, 1).
+    fn next(s: &mut u64) -> f32 {
+        *s ^= *s << 13;
+        *s ^= *s >> 7;
+        *s ^= *s << 17;
+        (*s >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    /// A random world: blocked voxels, metric, climb and goal term all switched on; or,
+    /// one case in three, a uniform free one with a one-voxel goal on a coarse node,
+    /// where the coarse bound is tightest (a move away from the goal node changes the
+    /// interpolated distance by β × its cost there, the worst case).
+    /// A third of the others has a wall of 10⁵ × the usual penalty (the coarse search's
+    /// buckets then widen).
+    fn random_case(s: &mut u64) -> (Grid, CostField, GoalRegion, usize) {
+        let uniform = next(s) < 0.34;
+        let spiky = !uniform && next(s) < 0.34;
+        let dims = [
+            3 + (next(s) * 10.0) as usize,
+            3 + (next(s) * 9.0) as usize,
+            2 + (next(s) * 8.0) as usize,
+        ];
+        let grid = Grid {
+            dims,
+            cell_m: 0.1,
+            origin: Vec3::new(-0.3, 0.2, 0.05),
+            grid_from_scene: Mat3::identity(),
+        };
+        let n = grid.len();
+        let density = if uniform { 0.0 } else { 0.35 * next(s) };
+        let occupied: Vec<bool> = (0..n).map(|_| next(s) < density).collect();
+        let start = (0..n).find(|&v| !occupied[v]).unwrap_or(0);
+        let base = grid.center_in_grid(grid.coords(start)).z;
+        let (eff, up) = if uniform {
+            (0.0, 0.0)
+        } else {
+            (20.0 * next(s), 50.0 * next(s))
+        };
+        let cells = (0..n)
+            .map(|v| {
+                let lift = (grid.center_in_grid(grid.coords(v)).z - base).max(0.0);
+                let x = grid.coords(v)[0];
+                let spike = if spiky && (2..6).contains(&x) {
+                    1e5
+                } else {
+                    1.0
+                };
+                let pen = if uniform {
+                    3.0
+                } else {
+                    spike * 6.0 * next(s) * next(s) + eff * lift * lift
+                };
+                [1.0 + pen, up * lift * lift, pen, 0.0]
+            })
+            .collect();
+        let mut goal_voxel = (next(s) * n as f32) as usize % n;
+        if uniform {
+            let c = grid.coords(goal_voxel).map(|c| c & !1);
+            goal_voxel = grid.index(c[0], c[1], c[2]);
+        }
+        let mut field = CostField {
+            cells,
+            goal_weight: if uniform { 0.0 } else { 4.0 * next(s) },
+            goal: grid.center_in_grid(grid.coords(goal_voxel)),
+            goal_radius: 0.05 * next(s),
+            climb: Climb {
+                base,
+                potential_weight: eff,
+                metric_weight: eff + up,
+            },
+        };
+        let mut occupied = occupied;
+        occupied[start] = false;
+        occupied[goal_voxel] = false;
+        field.block(&occupied);
+        let region = GoalRegion {
+            center: field.goal,
+            radius: grid.cell_m * if uniform { 0.3 } else { 0.5 + 1.5 * next(s) },
+        };
+        (grid, field, region, start)
+    }
+
+    /// The heuristics with the coarse bound, toward the goal and toward the start, never
+    /// drop along a move by more than the move costs (consistency, so A* stays optimal
+    /// and weighted A* within ε), are 0 on their targets, and the coarse bound raises
+    /// them somewhere (it is not a bound of 0).
+    #[test]
+    fn coarse_bound_keeps_the_heuristic_consistent() {
+        let mut s = 0x5EED_C0A5_u64;
+        let never = AtomicBool::new(false);
+        let moves = MoveTable::new();
+        let mut raised = 0;
+        for _ in 0..60 {
+            let (grid, field, goal, start) = random_case(&mut s);
+            let mut bounds = [CoarseBound::default(), CoarseBound::default()];
+            let [toward_goal, toward_start] = &mut bounds;
+            assert!(toward_goal.set_field(&grid, &field, &never));
+            assert!(toward_goal.set_targets(
+                &grid,
+                goal_voxels(&grid, &field, &goal),
+                start,
+                &never
+            ));
+            toward_start.clone_field(toward_goal);
+            assert!(toward_start.set_targets(
+                &grid,
+                [start],
+                goal_centre_voxel(&grid, &goal),
+                &never
+            ));
+            let start_q = grid.center_in_grid(grid.coords(start));
+            let heuristics = [
+                Heuristic::toward_goal(&grid, &field, &goal, 1.0, Some(toward_goal)),
+                Heuristic::toward_start(&grid, &field, start_q, 1.0, Some(toward_start)),
+            ];
+            let analytic = Heuristic::toward_goal(&grid, &field, &goal, 1.0, None);
+            let graph = Graph::new(&grid, &field);
+            for v in (0..grid.len()).filter(|&v| !field.cells[v][BLOCKED].is_nan()) {
+                let c = grid.coords(v);
+                let q = grid.center_in_grid(c);
+                let cost = graph.move_costs(&moves, v, c, q);
+                for h in &heuristics {
+                    let hv = h.at(q, c);
+                    for l in (0..SLOTS).filter(|&l| l != CENTRE && !cost[l].is_nan()) {
+                        let n = graph.neighbour(v, l);
+                        let cn = grid.coords(n);
+                        let hn = h.at(grid.center_in_grid(cn), cn);
+                        assert!(
+                            hv.is_infinite() && hn.is_infinite()
+                                || hv <= cost[l] + hn + 1e-4 * (1.0 + hv),
+                            "h {hv} > c {} + h {hn}",
+                            cost[l]
+                        );
+                    }
+                }
+                if heuristics[0].at(q, c) > 1.01 * analytic.at(q, c) + 1e-3 {
+                    raised += 1;
+                }
+            }
+            for v in goal_voxels(&grid, &field, &goal) {
+                assert_eq!(toward_goal.at(grid.coords(v)), 0.0);
+            }
+            assert_eq!(toward_start.at(grid.coords(start)), 0.0);
+        }
+        assert!(raised > 1000, "the coarse bound raised {raised} voxels");
     }
 }

@@ -3,6 +3,7 @@
 //! distance transforms) between requests, so a λ change re-plans without rebuilding it.
 
 use std::sync::Arc;
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -253,7 +254,8 @@ pub struct Planner {
     /// The object-independent point-map filtering of the last scene, with its scene's
     /// fingerprint: reused by every world rebuild of that scene (goal click, paint).
     geometry: Option<(SceneFingerprint, Arc<GeometryFilter>)>,
-    astar: Option<AStar>,
+    /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
+    astar: Option<[AStar; 2]>,
 }
 
 fn arr(v: &Vec3) -> [f32; 3] {
@@ -358,9 +360,12 @@ impl Planner {
                 Ok(ends) => ends,
                 Err(why) => return Ok(Err(why)),
             };
-        let astar = self.astar.get_or_insert_with(AStar::new);
+        let [astar, helper] = self
+            .astar
+            .get_or_insert_with(|| [AStar::new(), AStar::new()]);
         let found = seed_search(
             astar,
+            helper,
             grid,
             &field,
             start_voxel,
@@ -549,16 +554,33 @@ fn search_ends(
 /// How many expansions each weighted direction may spend before handing over.
 const DIRECTIONAL_EXPANSION_CAP: usize = 60_000;
 
+/// How many expansions the first weighted search spends with the analytic heuristic
+/// alone: most seeds end within it, sooner than the coarse bound is computed.
+const ANALYTIC_EXPANSION_CAP: usize = 8_000;
+
+/// How long the coarse-bound try waits before it starts (an eighth of what the analytic
+/// try's cap takes here).
+const HELPER_DELAY: std::time::Duration = std::time::Duration::from_micros(500);
+
 /// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
 /// paths on the benchmark sets); ε = 1: the optimal bidirectional search.
+///
+/// Two tries at once, on two cores: the straight-line heuristic within
+/// [`ANALYTIC_EXPANSION_CAP`] here, and on `helper`'s thread the coarse cost-to-go added
+/// to it (computing it takes ~1–4 ms at 96³; it follows the detours the straight line
+/// misses and needs a tenth of the expansions there). The first try's result is taken
+/// if it found a path, else the second's — a rule on the first try's expansion count,
+/// never on timing, so the seed is the same on any machine (one core: one after the
+/// other). The helper is stopped when its result is not needed.
 ///
 /// A goal under an overhang (a shelf board, a table top, a lid: C-space blocked straight
 /// above it) is a pocket: searched from outside, the forward search floods the space in
 /// front of it (the shelf: 159 k expansions), searched from the goal it walks out (1.3 k).
-/// Such goals are searched backwards first. Each weighted direction stops at 60 k
-/// expansions (3× the usual) and hands over to the other, then to the optimal search.
+/// Such goals are searched backwards first. Each coarse-bound direction stops at 60 k
+/// expansions and hands over to the other, then to the optimal search.
 fn seed_search(
     astar: &mut AStar,
+    helper: &mut AStar,
     grid: &Grid,
     field: &CostField,
     start: usize,
@@ -569,27 +591,109 @@ fn seed_search(
         return astar.search_bidirectional(grid, field, start, region);
     }
     let backward_first = covered_from_above(grid, field, &region.center);
-    astar.expansion_cap = DIRECTIONAL_EXPANSION_CAP;
+    let tries = SeedTries {
+        grid,
+        field,
+        start,
+        region,
+        epsilon,
+    };
     let mut spent = 0;
-    for backward in [backward_first, !backward_first] {
-        let r = if backward {
-            astar.search_weighted_reverse(grid, field, start, region, epsilon)
-        } else {
-            astar.search_weighted(grid, field, start, region, epsilon)
-        };
-        if !r.path.is_empty() {
-            astar.expansion_cap = usize::MAX;
-            return SearchResult {
-                expansions: spent + r.expansions,
-                ..r
-            };
-        }
+    let mut found = |r: SearchResult| {
         spent += r.expansions;
+        (!r.path.is_empty()).then_some(SearchResult {
+            expansions: spent,
+            ..r
+        })
+    };
+    for r in tries
+        .side_by_side(astar, helper, backward_first)
+        .into_iter()
+        .flatten()
+    {
+        if let Some(r) = found(r) {
+            return r;
+        }
     }
-    astar.expansion_cap = usize::MAX;
+    let other = tries.run(astar, !backward_first, true, DIRECTIONAL_EXPANSION_CAP);
+    if let Some(r) = found(other) {
+        return r;
+    }
     let mut optimal = astar.search_bidirectional(grid, field, start, region);
     optimal.expansions += spent;
     optimal
+}
+
+/// The weighted tries of one seed search.
+struct SeedTries<'a> {
+    grid: &'a Grid,
+    field: &'a CostField,
+    start: usize,
+    region: GoalRegion,
+    epsilon: f32,
+}
+
+impl SeedTries<'_> {
+    /// One weighted search, from the goal region if `backward`, with the coarse bound
+    /// if `coarse`, stopped after `cap` expansions (an empty path).
+    fn run(&self, a: &mut AStar, backward: bool, coarse: bool, cap: usize) -> SearchResult {
+        let Self {
+            grid,
+            field,
+            start,
+            region,
+            epsilon,
+        } = *self;
+        a.coarse_bound = coarse;
+        a.expansion_cap = cap;
+        let r = if backward {
+            a.search_weighted_reverse(grid, field, start, region, epsilon)
+        } else {
+            a.search_weighted(grid, field, start, region, epsilon)
+        };
+        a.coarse_bound = true;
+        a.expansion_cap = usize::MAX;
+        r
+    }
+
+    /// The analytic try on `astar` and, when it does not find a path, the coarse-bound
+    /// try on `helper` (started beside it on another core, stopped when not needed).
+    fn side_by_side(
+        &self,
+        astar: &mut AStar,
+        helper: &mut AStar,
+        backward: bool,
+    ) -> [Option<SearchResult>; 2] {
+        let analytic = |a: &mut AStar| self.run(a, backward, false, ANALYTIC_EXPANSION_CAP);
+        let coarse = |a: &mut AStar| self.run(a, backward, true, DIRECTIONAL_EXPANSION_CAP);
+        if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+            let first = analytic(astar);
+            if !first.path.is_empty() {
+                return [Some(first), None];
+            }
+            return [Some(first), Some(coarse(helper))];
+        }
+        let stop = helper.stop_handle();
+        stop.store(false, Ordering::Relaxed);
+        std::thread::scope(|s| {
+            let second = s.spawn(|| {
+                // Most seeds end sooner: then the helper reads nothing (its reads of
+                // the field would cost the next λ change's field update ~1 ms of cache
+                // traffic between the cores).
+                std::thread::park_timeout(HELPER_DELAY);
+                coarse(helper)
+            });
+            let first = analytic(astar);
+            if !first.path.is_empty() {
+                stop.store(true, Ordering::Relaxed);
+                second.thread().unpark();
+            }
+            let second = second
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            [Some(first), Some(second)]
+        })
+    }
 }
 
 /// Whether some voxel straight above `p` (grid frame, z up) is blocked in C-space.
