@@ -40,6 +40,7 @@ fn random_field(grid: &Grid, seed: u64) -> (Vec<bool>, CostField) {
         goal,
         goal_radius: 0.01,
         climb: optiworld::plan::Climb::default(),
+        coarse_penalties: None,
     };
     (occupied, field)
 }

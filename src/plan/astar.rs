@@ -571,7 +571,7 @@ impl WeightedSearch<'_> {
             nodes[node].set_stamp(self.closed);
             expansions += 1;
             if expansions > self.cap
-                || (expansions.is_multiple_of(1024) && self.stop.load(Ordering::Relaxed))
+                || (expansions.is_multiple_of(256) && self.stop.load(Ordering::Relaxed))
             {
                 return WeightedOutcome {
                     end: None,
@@ -645,7 +645,7 @@ impl AStar {
         }
     }
 
-    /// The flag that stops this searcher's weighted searches (checked every 1024
+    /// The flag that stops this searcher's weighted searches (checked every 256
     /// expansions and between the coarse bound's steps); the searcher never clears it.
     pub fn stop_handle(&self) -> Arc<AtomicBool> {
         self.stop.clone()
@@ -917,6 +917,7 @@ mod tests {
     use super::*;
     use crate::math::Mat3;
     use crate::plan::Climb;
+    use crate::plan::coarse_bound::{CoarsePenalties, CubeMinima};
 
     /// xorshift in [0, 1).
     fn next(s: &mut u64) -> f32 {
@@ -931,8 +932,9 @@ mod tests {
     /// where the coarse bound is tightest (a move away from the goal node changes the
     /// interpolated distance by β × its cost there, the worst case).
     /// A third of the others has a wall of 10⁵ × the usual penalty (the coarse search's
-    /// buckets then widen).
-    fn random_case(s: &mut u64) -> (Grid, CostField, GoalRegion, usize) {
+    /// buckets then widen). The field reads its coarse rates from its voxels; the
+    /// penalties returned beside it give the same field's rates from λ-free minima.
+    fn random_case(s: &mut u64) -> (Grid, CostField, GoalRegion, usize, CoarsePenalties) {
         let uniform = next(s) < 0.34;
         let spiky = !uniform && next(s) < 0.34;
         let dims = [
@@ -956,20 +958,24 @@ mod tests {
         } else {
             (20.0 * next(s), 50.0 * next(s))
         };
+        let mut phi = vec![0f32; n];
+        let mut lifts = vec![0f32; n];
         let cells = (0..n)
             .map(|v| {
                 let lift = (grid.center_in_grid(grid.coords(v)).z - base).max(0.0);
+                lifts[v] = lift;
                 let x = grid.coords(v)[0];
                 let spike = if spiky && (2..6).contains(&x) {
                     1e5
                 } else {
                     1.0
                 };
-                let pen = if uniform {
+                phi[v] = if uniform {
                     3.0
                 } else {
-                    spike * 6.0 * next(s) * next(s) + eff * lift * lift
+                    spike * 6.0 * next(s) * next(s)
                 };
+                let pen = phi[v] + eff * lift * lift;
                 [1.0 + pen, up * lift * lift, pen, 0.0]
             })
             .collect();
@@ -988,16 +994,29 @@ mod tests {
                 potential_weight: eff,
                 metric_weight: eff + up,
             },
+            coarse_penalties: None,
         };
         let mut occupied = occupied;
         occupied[start] = false;
         occupied[goal_voxel] = false;
         field.block(&occupied);
+        let zeros = vec![0f32; n];
+        let penalties = CoarsePenalties {
+            minima: Arc::new(CubeMinima::penalties(
+                &grid,
+                &occupied,
+                [&phi, &zeros],
+                &lifts,
+            )),
+            safe_weight: 1.0,
+            eff_weight: eff,
+            manifold: true,
+        };
         let region = GoalRegion {
             center: field.goal,
             radius: grid.cell_m * if uniform { 0.3 } else { 0.5 + 1.5 * next(s) },
         };
-        (grid, field, region, start)
+        (grid, field, region, start, penalties)
     }
 
     /// The heuristics with the coarse bound, toward the goal and toward the start, never
@@ -1010,8 +1029,12 @@ mod tests {
         let never = AtomicBool::new(false);
         let moves = MoveTable::new();
         let mut raised = 0;
-        for _ in 0..60 {
-            let (grid, field, goal, start) = random_case(&mut s);
+        for case in 0..120 {
+            let (grid, mut field, goal, start, penalties) = random_case(&mut s);
+            // Every other case: the rates from the λ-free minima.
+            if case % 2 == 1 {
+                field.coarse_penalties = Some(penalties);
+            }
             let mut bounds = [CoarseBound::default(), CoarseBound::default()];
             let [toward_goal, toward_start] = &mut bounds;
             assert!(toward_goal.set_field(&grid, &field, &never));

@@ -12,7 +12,11 @@
 //! - Its rate ρ(c) = sqrt(min iso) + min V + λ_goal · d(cube, G(g))² over the free voxels
 //!   of the cube bounds the cost per metre of every move inside it (a move's metric is
 //!   the mean over the voxels it spans, its potential too, and its goal term is taken at
-//!   its midpoint, inside the cube); a cube without a free voxel has none.
+//!   its midpoint, inside the cube); a cube without a free voxel has none. The planner's
+//!   fields carry the λ-free minima per cube (least φ_safe, least lift², once per world
+//!   and safety fields: [`CubeMinima::penalties`]), so a λ change costs a pass over the
+//!   cubes, min V ≥ λ_safe · min φ_safe + λ_eff · min lift², and the search never reads
+//!   the field's voxels for it (fields without them: from the voxels).
 //! - D is the multi-source Dijkstra distance over the coarse nodes (26-connected), an
 //!   edge costing its length × the least ρ of the cubes it borders; the sources are the
 //!   corners a target voxel interpolates from, so D = 0 there.
@@ -25,11 +29,12 @@
 //!   the targets, hence a lower bound.
 //! - D is computed up to 1.5 × its value at the other end of the search and held at
 //!   that value beyond (min(D, T) is still a feasible potential: consistent), by Dial's
-//!   bucket queue (rates are ≥ 1, so buckets one cheapest edge wide pop nodes in order).
+//!   bucket queue (rates are ≥ 1, so buckets one cheapest edge wide pop nodes in order;
+//!   wider where the rates span more than 4096 : 1, then correcting labels in place).
 //!
-//! Half resolution (K = 2) measured best at 96³: ~1.5 ms for the rates and ~2 ms for D;
-//! K = 3 or 4 take 0.7–1.5 ms but leave 3–7× more fine expansions (β 1.43, 1.50 and wider
-//! minima).
+//! Half resolution (K = 2) measured best at 96³: ~2 ms for D (rates from the voxels took
+//! 1.5 ms more); K = 3 or 4 take 0.7–1.5 ms but leave 3–7× more fine expansions (β 1.43,
+//! 1.50 and wider minima).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -56,7 +61,7 @@ const REACH: f32 = 1.5;
 /// is computed on the other core beside a search and must not push that search's
 /// fields out of the shared cache.
 #[derive(Default)]
-pub(crate) struct CoarseBound {
+pub struct CoarseBound {
     /// Coarse nodes per axis, without the padding.
     dims: [usize; 3],
     /// ρ per cube; infinite where the cube has no free voxel and in the padding.
@@ -67,43 +72,53 @@ pub(crate) struct CoarseBound {
     max_rate: f32,
     /// Dial's buckets of node indices, a ring over the values D / β can hold at once.
     buckets: Vec<Vec<u32>>,
-    /// [min iso, min potential] per cube column: of one fine layer, and of the cube
-    /// layer being gathered.
-    layer: Vec<[f32; 2]>,
-    gathered: Vec<[f32; 2]>,
-    /// The same for one fine row.
-    row: Vec<[f32; 2]>,
 }
 
-/// No free voxel yet: [min iso, min potential].
+/// No free voxel yet.
 const NONE: [f32; 2] = [f32::INFINITY; 2];
 
 fn min2(a: [f32; 2], b: [f32; 2]) -> [f32; 2] {
     [a[0].min(b[0]), a[1].min(b[1])]
 }
 
-impl CoarseBound {
-    /// Rates of `field` on `grid` (what a λ change or a new goal changes). False when
-    /// `stop` ended it first.
-    pub(crate) fn set_field(&mut self, grid: &Grid, field: &CostField, stop: &AtomicBool) -> bool {
+/// Per cube, the least of two per-voxel values over the cube's free voxels (infinite
+/// where it has none), cubes x fastest.
+#[derive(Clone, Debug, Default)]
+pub struct CubeMinima {
+    /// Cubes per axis.
+    dims: [usize; 3],
+    min: Vec<[f32; 2]>,
+}
+
+impl CubeMinima {
+    /// [least φ_obs + φ_haz, least max(lift, 0)²] per cube: the λ-free parts of the
+    /// penalty, once per world and safety fields, so that a λ change needs only a pass
+    /// over the cubes (and the search's helper thread never reads the cost field, which
+    /// the next λ change rewrites: writing memory another core holds is slow).
+    pub fn penalties(grid: &Grid, occupied: &[bool], phi: [&[f32]; 2], lift: &[f32]) -> Self {
+        let never = AtomicBool::new(false);
+        let value = |v: usize| {
+            let l = lift[v].max(0.0);
+            (!occupied[v]).then(|| [phi[0][v] + phi[1][v], l * l])
+        };
+        Self::reduce(grid, value, &never).unwrap_or_default()
+    }
+
+    /// The minima of `value` (None: a blocked voxel); None when `stop` ended it first.
+    fn reduce(
+        grid: &Grid,
+        value: impl Fn(usize) -> Option<[f32; 2]>,
+        stop: &AtomicBool,
+    ) -> Option<Self> {
         let [nx, ny, nz] = grid.dims;
-        // Node i covers fine voxel K·i; one spare node where the last voxel is between.
-        let nodes = |n: usize| n.saturating_sub(1) / K + 2;
-        self.dims = [nodes(nx), nodes(ny), nodes(nz)];
-        let [cx, cy, cz] = self.dims.map(|m| m - 1);
-        let [px, py, pz] = self.padded();
-        self.rate.clear();
-        self.rate.resize(px * py * pz, f32::INFINITY);
-        self.layer.clear();
-        self.layer.resize(cx * cy, NONE);
-        self.gathered.clear();
-        self.gathered.resize(cx * cy, NONE);
-        self.row.clear();
-        self.row.resize(cx, NONE);
-        self.max_rate = 0.0;
+        let dims = node_dims(grid).map(|m| m - 1);
+        let [cx, cy, cz] = dims;
+        let mut min = vec![NONE; cx * cy * cz];
+        let mut layer = vec![NONE; cx * cy];
+        let mut row = vec![NONE; cx];
         // A voxel at a multiple of K is in two cubes along that axis (the one it starts
-        // and the one it ends), else in one. Fine layers one at a time: each is reduced
-        // over x and y into `layer`, then gathered into its cube layers along z.
+        // and the one it ends), else in one. Fine layers one at a time, each reduced over
+        // x, then y, then into its cube layers.
         let cubes_of = |i: usize, cubes: usize| {
             let c = i / K;
             let below = (i.is_multiple_of(K) && c > 0).then(|| c - 1);
@@ -113,70 +128,106 @@ impl CoarseBound {
         };
         for z in 0..nz {
             if stop.load(Ordering::Relaxed) {
-                return false;
+                return None;
             }
-            self.layer.fill(NONE);
+            layer.fill(NONE);
             for y in 0..ny {
-                // The row's minima per cube along x, then into the cube rows along y.
-                let row = &field.cells[(z * ny + y) * nx..][..nx];
-                for (c, out) in self.row.iter_mut().enumerate() {
-                    *out = row[K * c..=(K * c + K).min(nx - 1)]
-                        .iter()
-                        .map(|cell| {
-                            if cell[BLOCKED].is_nan() {
-                                NONE
-                            } else {
-                                [cell[ISO], cell[POTENTIAL]]
-                            }
-                        })
+                let first = (z * ny + y) * nx;
+                for (c, out) in row.iter_mut().enumerate() {
+                    *out = (K * c..=(K * c + K).min(nx - 1))
+                        .filter_map(|x| value(first + x))
                         .fold(NONE, min2);
                 }
                 for cyi in cubes_of(y, cy) {
-                    let out = &mut self.layer[cyi * cx..][..cx];
-                    for (o, &r) in out.iter_mut().zip(&self.row) {
+                    for (o, &r) in layer[cyi * cx..][..cx].iter_mut().zip(&row) {
                         *o = min2(*o, r);
                     }
                 }
             }
-            let k = z / K;
-            if z.is_multiple_of(K) && k > 0 {
-                // The last layer of cube layer k − 1: gather it and finish that layer.
-                for (g, &l) in self.gathered.iter_mut().zip(&self.layer) {
-                    *g = min2(*g, l);
-                }
-                self.finish_layer(grid, field, k - 1);
-                self.gathered.fill(NONE);
-            }
-            if k < cz {
-                for (g, &l) in self.gathered.iter_mut().zip(&self.layer) {
-                    *g = min2(*g, l);
+            for k in cubes_of(z, cz) {
+                for (o, &l) in min[k * cx * cy..][..cx * cy].iter_mut().zip(&layer) {
+                    *o = min2(*o, l);
                 }
             }
         }
-        // The last cube layer ends past the last fine layer.
-        self.finish_layer(grid, field, cz - 1);
-        true
+        Some(Self { dims, min })
     }
+}
 
-    /// Rates of cube layer `k` from the gathered minima.
-    fn finish_layer(&mut self, grid: &Grid, field: &CostField, k: usize) {
-        let [cx, _, _] = self.dims.map(|m| m - 1);
-        let [px, py, _] = self.padded();
+/// The penalty's λ-free minima per cube with the weights of one cost field: how
+/// [`CoarseBound`] gets its rates without reading the field's voxels.
+#[derive(Clone, Debug)]
+pub struct CoarsePenalties {
+    pub minima: std::sync::Arc<CubeMinima>,
+    /// λ_safe and λ_eff: penalty = λ_safe φ_safe + λ_eff max(lift, 0)².
+    pub safe_weight: f32,
+    pub eff_weight: f32,
+    /// Whether the metric carries the penalty (iso = 1 + penalty), else iso = 1.
+    pub manifold: bool,
+}
+
+/// Coarse nodes per axis for `grid`: node i covers fine voxel K·i, one spare node where
+/// the last voxel lies between two.
+fn node_dims(grid: &Grid) -> [usize; 3] {
+    grid.dims.map(|n| n.saturating_sub(1) / K + 2)
+}
+
+impl CoarseBound {
+    /// Rates of `field` on `grid` (what a λ change or a new goal changes): from its
+    /// [`CoarsePenalties`] where it has them, else from its voxels. False when `stop`
+    /// ended it first.
+    pub(crate) fn set_field(&mut self, grid: &Grid, field: &CostField, stop: &AtomicBool) -> bool {
+        self.dims = node_dims(grid);
+        let [px, py, pz] = self.padded();
+        self.rate.clear();
+        self.rate.resize(px * py * pz, f32::INFINITY);
+        self.max_rate = 0.0;
+        // Per cube, the least metric factor iso and the least potential.
+        let from_voxels;
+        let (minima, metric_and_potential): (&CubeMinima, Box<dyn Fn([f32; 2]) -> [f32; 2]>) =
+            match &field.coarse_penalties {
+                Some(p) if p.minima.dims == node_dims(grid).map(|m| m - 1) => {
+                    let (safe, eff, manifold) = (p.safe_weight, p.eff_weight, p.manifold);
+                    let to = move |m: [f32; 2]| {
+                        let pen = safe * m[0] + eff * m[1];
+                        [if manifold { 1.0 + pen } else { 1.0 }, pen]
+                    };
+                    (&p.minima, Box::new(to))
+                }
+                _ => {
+                    let cells = &field.cells;
+                    let value = |v: usize| {
+                        let c = cells[v];
+                        (!c[BLOCKED].is_nan()).then_some([c[ISO], c[POTENTIAL]])
+                    };
+                    let Some(m) = CubeMinima::reduce(grid, value, stop) else {
+                        return false;
+                    };
+                    from_voxels = m;
+                    (&from_voxels, Box::new(|m| m))
+                }
+            };
+        let [cx, cy, _] = minima.dims;
         let cell = grid.cell_m;
-        for (idx, m) in self.gathered.iter().enumerate() {
+        for (idx, &m) in minima.min.iter().enumerate() {
+            if idx.is_multiple_of(4096) && stop.load(Ordering::Relaxed) {
+                return false;
+            }
             if m[0].is_infinite() {
                 continue;
             }
-            let c = [idx % cx, idx / cx, k];
+            let c = [idx % cx, (idx / cx) % cy, idx / (cx * cy)];
+            let [iso, potential] = metric_and_potential(m);
             // The cube's box of voxel centres holds the midpoints of its moves.
             let lo = grid.center_in_grid(c.map(|c| K * c));
             let hi = lo + Vec3::repeat(K as f32 * cell);
             let nearest = field.goal.sup(&lo).inf(&hi);
             let d = ((nearest - field.goal).norm() - field.goal_radius).max(0.0);
-            let rate = m[0].max(0.0).sqrt() + m[1].max(0.0) + field.goal_weight * d * d;
-            self.rate[((k + 1) * py + c[1] + 1) * px + c[0] + 1] = rate;
+            let rate = iso.max(0.0).sqrt() + potential.max(0.0) + field.goal_weight * d * d;
+            self.rate[((c[2] + 1) * py + c[1] + 1) * px + c[0] + 1] = rate;
             self.max_rate = self.max_rate.max(rate);
         }
+        true
     }
 
     /// The rates of `other` (the same field, toward the other end).
@@ -246,9 +297,14 @@ impl CoarseBound {
         let end = self.corners(grid.coords(other_end));
         let mut limit = f32::INFINITY;
         let mut b = 0;
+        let mut popped = 0usize;
         while open > 0 && (b as f32) * width < limit {
             while let Some(node) = self.buckets[b % ring].pop() {
                 open -= 1;
+                popped += 1;
+                if popped.is_multiple_of(256) && stop.load(Ordering::Relaxed) {
+                    return false;
+                }
                 let node = node as usize;
                 let d = self.dist[node];
                 if ((d * per_width) as usize) < b {
@@ -282,9 +338,6 @@ impl CoarseBound {
                 }
             }
             b += 1;
-            if b.is_multiple_of(16) && stop.load(Ordering::Relaxed) {
-                return false;
-            }
         }
         if limit.is_finite() {
             for d in &mut self.dist {

@@ -10,7 +10,10 @@
 //! The three stored fields are interleaved per voxel with an occupancy lane, so the seed
 //! search reads a voxel in one load and a λ change writes one array.
 
+use std::sync::Arc;
+
 use crate::math::Vec3;
+use crate::plan::coarse_bound::{CoarsePenalties, CubeMinima};
 use crate::scene::variant::Variant;
 use crate::scene::weights::Weights;
 use crate::world::WorldState;
@@ -40,6 +43,9 @@ pub struct CostField {
     pub goal_radius: f32,
     /// What the efficiency terms charge for rising above the start (for A*'s heuristic).
     pub climb: Climb,
+    /// The penalty's minima per coarse cube with these weights, for the seed search's
+    /// coarse bound (None: it reads them from `cells`).
+    pub coarse_penalties: Option<CoarsePenalties>,
 }
 
 /// The part of the cost that rising above the start must pay, as lower bounds: with
@@ -62,16 +68,19 @@ impl CostField {
         Self::with_safety(
             world,
             &SafetyFields::new(world, weights, variant),
+            None,
             weights,
             variant,
             goal,
         )
     }
 
-    /// Like [`CostField::new`] with φ_obs/φ_haz already computed.
+    /// Like [`CostField::new`] with φ_obs/φ_haz (and their minima per coarse cube, from
+    /// [`CubeMinima::penalties`]) already computed.
     pub fn with_safety(
         world: &WorldState,
         safety: &SafetyFields,
+        minima: Option<&Arc<CubeMinima>>,
         weights: &Weights,
         variant: Variant,
         goal: Vec3,
@@ -82,8 +91,9 @@ impl CostField {
             goal,
             goal_radius: 0.0,
             climb: Climb::default(),
+            coarse_penalties: None,
         };
-        field.update(world, safety, weights, variant, goal);
+        field.update(world, safety, minima, weights, variant, goal);
         field
     }
 
@@ -93,6 +103,7 @@ impl CostField {
         &mut self,
         world: &WorldState,
         safety: &SafetyFields,
+        minima: Option<&Arc<CubeMinima>>,
         weights: &Weights,
         variant: Variant,
         goal: Vec3,
@@ -126,6 +137,12 @@ impl CostField {
             potential_weight: eff_w,
             metric_weight: if manifold { eff_w + up_w } else { 0.0 },
         };
+        self.coarse_penalties = minima.map(|m| CoarsePenalties {
+            minima: m.clone(),
+            safe_weight: safe_w,
+            eff_weight: eff_w,
+            manifold,
+        });
     }
 
     /// Marks `occupied` voxels in the [`BLOCKED`] lane (0 free, NaN occupied).
@@ -133,6 +150,8 @@ impl CostField {
         for (c, &o) in self.cells.iter_mut().zip(occupied) {
             c[BLOCKED] = if o { f32::NAN } else { 0.0 };
         }
+        // The minima were taken over the world's free voxels, not these.
+        self.coarse_penalties = None;
     }
 
     /// One lane of the cells, for sampling (e.g. `grid.sample(&field.lane(POTENTIAL), p)`).

@@ -2,7 +2,7 @@
 //! law and the metrics, tied together by [`Planner`].
 
 pub mod astar;
-mod coarse_bound;
+pub mod coarse_bound;
 pub mod cost_field;
 pub mod metrics;
 pub mod planner;

@@ -9,6 +9,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::astar::{AStar, GoalRegion, SearchResult};
+use super::coarse_bound::CubeMinima;
 use super::metrics::{self, Metrics};
 use super::refine::{self, EnergyTerms, Problem, RefineSettings};
 use super::time_law::{DAS_FRAMES, resample_in_time};
@@ -247,6 +248,8 @@ impl SceneFingerprint {
 pub struct Planner {
     world: Option<(WorldKey, Arc<WorldState>)>,
     safety: Option<crate::world::safety_fields::SafetyFields>,
+    /// Their penalty minima per coarse cube (for the seed's coarse bound).
+    cube_minima: Option<Arc<CubeMinima>>,
     /// The last plan's cost field, re-evaluated in place on the next plan.
     field: Option<Arc<CostField>>,
     /// The object's hull for the metrics (depends on the world only).
@@ -318,6 +321,7 @@ impl Planner {
         let ms = t.elapsed().as_secs_f64() * 1e3;
         self.world = Some((key, w.clone()));
         self.safety = None;
+        self.cube_minima = None;
         self.body = None;
         Ok((w, ms))
     }
@@ -458,16 +462,28 @@ impl Planner {
     ) -> CostField {
         let safety = match &mut self.safety {
             Some(s) if s.fits(weights, variant) => s,
-            slot => slot.insert(crate::world::safety_fields::SafetyFields::new(
-                world, weights, variant,
-            )),
+            slot => {
+                self.cube_minima = None;
+                slot.insert(crate::world::safety_fields::SafetyFields::new(
+                    world, weights, variant,
+                ))
+            }
         };
+        let minima = self.cube_minima.get_or_insert_with(|| {
+            let phi = [&safety.phi_obs[..], &safety.phi_haz[..]];
+            Arc::new(CubeMinima::penalties(
+                &world.grid,
+                &world.occupied,
+                phi,
+                &world.lift,
+            ))
+        });
         match self.field.take().and_then(|f| Arc::try_unwrap(f).ok()) {
             Some(mut field) => {
-                field.update(world, safety, weights, variant, goal);
+                field.update(world, safety, Some(minima), weights, variant, goal);
                 field
             }
-            None => CostField::with_safety(world, safety, weights, variant, goal),
+            None => CostField::with_safety(world, safety, Some(minima), weights, variant, goal),
         }
     }
 }
@@ -567,7 +583,7 @@ const HELPER_DELAY: std::time::Duration = std::time::Duration::from_micros(500);
 ///
 /// Two tries at once, on two cores: the straight-line heuristic within
 /// [`ANALYTIC_EXPANSION_CAP`] here, and on `helper`'s thread the coarse cost-to-go added
-/// to it (computing it takes ~1–4 ms at 96³; it follows the detours the straight line
+/// to it (computing it takes ~2–3 ms at 96³; it follows the detours the straight line
 /// misses and needs a tenth of the expansions there). The first try's result is taken
 /// if it found a path, else the second's — a rule on the first try's expansion count,
 /// never on timing, so the seed is the same on any machine (one core: one after the
@@ -677,9 +693,7 @@ impl SeedTries<'_> {
         stop.store(false, Ordering::Relaxed);
         std::thread::scope(|s| {
             let second = s.spawn(|| {
-                // Most seeds end sooner: then the helper reads nothing (its reads of
-                // the field would cost the next λ change's field update ~1 ms of cache
-                // traffic between the cores).
+                // Most seeds end sooner: then the helper has done nothing.
                 std::thread::park_timeout(HELPER_DELAY);
                 coarse(helper)
             });
