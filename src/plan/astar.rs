@@ -938,9 +938,9 @@ mod tests {
         let uniform = next(s) < 0.34;
         let spiky = !uniform && next(s) < 0.34;
         let dims = [
-            3 + (next(s) * 10.0) as usize,
-            3 + (next(s) * 9.0) as usize,
-            2 + (next(s) * 8.0) as usize,
+            1 + (next(s) * 12.0) as usize,
+            1 + (next(s) * 11.0) as usize,
+            1 + (next(s) * 9.0) as usize,
         ];
         let grid = Grid {
             dims,
