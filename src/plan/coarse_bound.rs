@@ -114,6 +114,9 @@ impl CubeMinima {
         let dims = node_dims(grid).map(|m| m - 1);
         let [cx, cy, cz] = dims;
         let mut min = vec![NONE; cx * cy * cz];
+        if grid.is_empty() {
+            return Some(Self { dims, min });
+        }
         let mut layer = vec![NONE; cx * cy];
         let mut row = vec![NONE; cx];
         // A voxel at a multiple of K is in two cubes along that axis (the one it starts
