@@ -97,17 +97,28 @@ impl CubeMinima {
     /// the next λ change rewrites: writing memory another core holds is slow).
     pub fn penalties(grid: &Grid, occupied: &[bool], phi: [&[f32]; 2], lift: &[f32]) -> Self {
         let never = AtomicBool::new(false);
-        let value = |v: usize| {
-            let l = lift[v].max(0.0);
-            (!occupied[v]).then(|| [phi[0][v] + phi[1][v], l * l])
+        let row = |first: usize, out: &mut [[f32; 2]]| {
+            let n = out.len();
+            let (o, a, b, l) = (
+                &occupied[first..][..n],
+                &phi[0][first..][..n],
+                &phi[1][first..][..n],
+                &lift[first..][..n],
+            );
+            for ((((out, &o), &a), &b), &l) in out.iter_mut().zip(o).zip(a).zip(b).zip(l) {
+                let l = l.max(0.0);
+                *out = if o { NONE } else { [a + b, l * l] };
+            }
         };
-        Self::reduce(grid, value, &never).unwrap_or_default()
+        Self::reduce(grid, row, &never).unwrap_or_default()
     }
 
-    /// The minima of `value` (None: a blocked voxel); None when `stop` ended it first.
+    /// The minima of the values `row(first, out)` writes for the voxels of the row that
+    /// starts at flat index `first` ([`NONE`] for a blocked voxel); None when `stop`
+    /// ended it first.
     fn reduce(
         grid: &Grid,
-        value: impl Fn(usize) -> Option<[f32; 2]>,
+        values: impl Fn(usize, &mut [[f32; 2]]),
         stop: &AtomicBool,
     ) -> Option<Self> {
         let [nx, ny, nz] = grid.dims;
@@ -119,6 +130,7 @@ impl CubeMinima {
         }
         let mut layer = vec![NONE; cx * cy];
         let mut row = vec![NONE; cx];
+        let mut voxels = vec![NONE; nx];
         // A voxel at a multiple of K is in two cubes along that axis (the one it starts
         // and the one it ends), else in one. Fine layers one at a time, each reduced over
         // x, then y, then into its cube layers.
@@ -135,11 +147,11 @@ impl CubeMinima {
             }
             layer.fill(NONE);
             for y in 0..ny {
-                let first = (z * ny + y) * nx;
+                values((z * ny + y) * nx, &mut voxels);
                 for (c, out) in row.iter_mut().enumerate() {
-                    *out = (K * c..=(K * c + K).min(nx - 1))
-                        .filter_map(|x| value(first + x))
-                        .fold(NONE, min2);
+                    *out = voxels[K * c..=(K * c + K).min(nx - 1)]
+                        .iter()
+                        .fold(NONE, |m, &v| min2(m, v));
                 }
                 for cyi in cubes_of(y, cy) {
                     for (o, &r) in layer[cyi * cx..][..cx].iter_mut().zip(&row) {
@@ -198,12 +210,16 @@ impl CoarseBound {
                     (&p.minima, Box::new(to))
                 }
                 _ => {
-                    let cells = &field.cells;
-                    let value = |v: usize| {
-                        let c = cells[v];
-                        (!c[BLOCKED].is_nan()).then_some([c[ISO], c[POTENTIAL]])
+                    let row = |first: usize, out: &mut [[f32; 2]]| {
+                        for (out, c) in out.iter_mut().zip(&field.cells[first..]) {
+                            *out = if c[BLOCKED].is_nan() {
+                                NONE
+                            } else {
+                                [c[ISO], c[POTENTIAL]]
+                            };
+                        }
                     };
-                    let Some(m) = CubeMinima::reduce(grid, value, stop) else {
+                    let Some(m) = CubeMinima::reduce(grid, row, stop) else {
                         return false;
                     };
                     from_voxels = m;
