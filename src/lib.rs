@@ -25,6 +25,7 @@ pub mod export;
 pub mod files;
 pub mod fuzzing;
 pub mod math;
+pub mod parallel;
 pub mod paths;
 pub mod plan;
 pub mod scene;

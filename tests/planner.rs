@@ -6,7 +6,7 @@ mod common;
 use common::scenes;
 use optiworld::math::Vec3;
 use optiworld::plan::CostField;
-use optiworld::plan::astar::{AStar, GoalRegion};
+use optiworld::plan::astar::{AStar, Budget, GoalRegion};
 use optiworld::plan::metrics;
 use optiworld::world::Grid;
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant};
@@ -172,13 +172,21 @@ fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: Goa
         }
     }
     assert!(forward.expansions <= dijkstra.expansions);
-    // Weighted A* (the planner's default seed search): within ε of the optimum.
+    // Weighted A* (the planner's default seed search): within ε of the optimum, with the
+    // straight-line heuristic alone and with the coarse bound added.
+    let budgets = [false, true].map(|coarse_bound| Budget {
+        coarse_bound,
+        ..Budget::UNLIMITED
+    });
     if dijkstra.reached {
-        for eps in [1.0f32, 1.5, 2.0, 3.0] {
-            let forward = a.search_weighted(grid, field, 0, region, eps);
+        for (eps, budget) in [1.0f32, 1.5, 2.0, 3.0]
+            .into_iter()
+            .flat_map(|eps| budgets.map(|b| (eps, b)))
+        {
+            let forward = a.search_weighted(grid, field, 0, region, eps, budget);
             // Backwards from the goal region (the planner's second try): the same bound,
             // a path from the start into the region.
-            let reverse = a.search_weighted_reverse(grid, field, 0, region, eps);
+            let reverse = a.search_weighted_reverse(grid, field, 0, region, eps, budget);
             for (dir, w) in [("forward", forward), ("reverse", reverse)] {
                 assert!(w.reached, "{dir}");
                 assert_eq!(w.path[0], 0, "{dir}");
@@ -192,7 +200,7 @@ fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: Goa
                 assert!(
                     w.cost >= dijkstra.cost * (1.0 - 1e-4)
                         && w.cost <= eps * dijkstra.cost * (1.0 + 1e-4),
-                    "{dir} ε {eps}: {} vs optimal {}",
+                    "{dir} ε {eps} {budget:?}: {} vs optimal {}",
                     w.cost,
                     dijkstra.cost
                 );

@@ -20,7 +20,7 @@
 //!   Z is taken half a cell low (a move rises at most a cell, its midpoint half of it).
 //!   Backward (toward the start s, for the bidirectional search) the same parts read
 //!   max(|q − s|, |F(Z) − F(Z_s)|), max(Φ(s) − Φ(q), 0) and λ_eff/3 · |Z³ − Z_s³|.
-//! - With [`AStar::coarse_bound`] (the default), h = max(that sum, h_coarse): the cost to
+//! - With [`Budget::coarse_bound`] (the default), h = max(that sum, h_coarse): the cost to
 //!   go on a grid of half the resolution, which sees the detours around obstacles and
 //!   the cost of the space along them ([`super::coarse_bound`], consistent, tested on
 //!   every move of random fields). The maximum of two consistent heuristics is one.
@@ -46,8 +46,8 @@ use crate::plan::cost_field::BLOCKED;
 use crate::world::Grid;
 
 /// Slots of the 3×3×3 neighbourhood, indexed by `local`; slot 13 is the centre.
-const SLOTS: usize = 27;
-const CENTRE: usize = local([0, 0, 0]);
+pub(super) const SLOTS: usize = 27;
+pub(super) const CENTRE: usize = local([0, 0, 0]);
 
 /// Index of offset `s` in a 3×3×3 neighbourhood.
 #[inline]
@@ -56,7 +56,7 @@ const fn local(s: [i32; 3]) -> usize {
 }
 
 /// Offset of neighbourhood slot `l`.
-const fn offset(l: usize) -> [i32; 3] {
+pub(super) const fn offset(l: usize) -> [i32; 3] {
     [
         (l % 3) as i32 - 1,
         ((l / 3) % 3) as i32 - 1,
@@ -218,14 +218,26 @@ impl Node {
     }
 }
 
-/// Reusable search buffers (both directions).
-pub struct AStar {
-    /// Expansions after which the forward search gives up with an empty path (the
-    /// planner's weighted seed then falls back to the optimal bidirectional search).
-    pub expansion_cap: usize,
-    /// Whether the heuristic adds the coarse cost-to-go ([`CoarseBound`]: ~1–4 ms to
+/// What one weighted search may spend, and which heuristic it uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Budget {
+    /// Expansions after which it gives up with an empty path.
+    pub expansions: usize,
+    /// Whether the heuristic adds the coarse cost-to-go ([`CoarseBound`]: ~2–3 ms to
     /// compute at 96³, a tenth of the expansions where obstacles force a detour).
     pub coarse_bound: bool,
+}
+
+impl Budget {
+    /// No cap, with the coarse bound.
+    pub const UNLIMITED: Budget = Budget {
+        expansions: usize::MAX,
+        coarse_bound: true,
+    };
+}
+
+/// Reusable search buffers (both directions).
+pub struct AStar {
     forward: Vec<Node>,
     backward: Vec<Node>,
     generation: u32,
@@ -633,8 +645,6 @@ impl AStar {
     /// New buffers.
     pub fn new() -> Self {
         Self {
-            expansion_cap: usize::MAX,
-            coarse_bound: true,
             forward: Vec::new(),
             backward: Vec::new(),
             generation: 0,
@@ -677,13 +687,8 @@ impl AStar {
         goal: GoalRegion,
         use_heuristic: bool,
     ) -> SearchResult {
-        self.search_weighted(
-            grid,
-            field,
-            start,
-            goal,
-            if use_heuristic { 1.0 } else { 0.0 },
-        )
+        let epsilon = if use_heuristic { 1.0 } else { 0.0 };
+        self.search_weighted(grid, field, start, goal, epsilon, Budget::UNLIMITED)
     }
 
     /// Weighted A* (Pohl): the forward search with the heuristic scaled by `epsilon` ≥ 1,
@@ -693,6 +698,7 @@ impl AStar {
     /// bidirectional search on the bundled + 24 benchmark scenes at 96³ (seed 3.9 vs
     /// 15.6 ms median) with the same refined paths there (`bench`: violations, energy and
     /// path length within 1 %): refinement removes the suboptimality a seed keeps.
+    /// `budget` stops it with an empty path and chooses the heuristic.
     pub fn search_weighted(
         &mut self,
         grid: &Grid,
@@ -700,14 +706,13 @@ impl AStar {
         start: usize,
         goal: GoalRegion,
         epsilon: f32,
+        budget: Budget,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
-        let bound = if self.coarse_bound && epsilon > 0.0 {
+        let bound = if budget.coarse_bound && epsilon > 0.0 {
             let b = &mut self.bounds[0];
-            let stop = &self.stop;
-            if !(b.set_field(grid, field, stop)
-                && b.set_targets(grid, goal_voxels(grid, field, &goal), start, stop))
-            {
+            let targets = goal_voxels(grid, field, &goal);
+            if !b.compute(grid, field, targets, start, &self.stop) {
                 return SearchResult::stopped(0);
             }
             Some(&*b)
@@ -721,7 +726,7 @@ impl AStar {
             moves: &self.moves,
             open,
             closed,
-            cap: self.expansion_cap,
+            cap: budget.expansions,
             stop: &self.stop,
         };
         let is_goal = |_: usize, c: &Vec3| (c - goal.center).norm() <= goal.radius;
@@ -746,8 +751,8 @@ impl AStar {
     /// ε bound holds. A goal in a pocket (under a shelf board, inside a box) is hard to
     /// find from outside and easy to leave: the forward search floods the space in front
     /// of the pocket, the backward one walks out of it. The path runs from `start` to a
-    /// goal voxel like the forward search's; empty when `expansion_cap` stops it or the
-    /// start is not reached.
+    /// goal voxel like the forward search's; empty when `budget` stops it or the start
+    /// is not reached.
     pub fn search_weighted_reverse(
         &mut self,
         grid: &Grid,
@@ -755,15 +760,19 @@ impl AStar {
         start: usize,
         goal: GoalRegion,
         epsilon: f32,
+        budget: Budget,
     ) -> SearchResult {
         let (open, closed) = self.begin(grid.len());
         let start_q = grid.center_in_grid(grid.coords(start));
-        let bound = if self.coarse_bound && epsilon > 0.0 {
+        let bound = if budget.coarse_bound && epsilon > 0.0 {
             let b = &mut self.bounds[1];
-            let stop = &self.stop;
-            if !(b.set_field(grid, field, stop)
-                && b.set_targets(grid, [start], goal_centre_voxel(grid, &goal), stop))
-            {
+            if !b.compute(
+                grid,
+                field,
+                [start],
+                goal_centre_voxel(grid, &goal),
+                &self.stop,
+            ) {
                 return SearchResult::stopped(0);
             }
             Some(&*b)
@@ -776,7 +785,7 @@ impl AStar {
             moves: &self.moves,
             open,
             closed,
-            cap: self.expansion_cap,
+            cap: budget.expansions,
             stop: &self.stop,
         };
         let sources: Vec<usize> = goal_voxels(grid, field, &goal).collect();
@@ -813,8 +822,7 @@ impl AStar {
         let start_q = grid.center_in_grid(grid.coords(start));
         let [toward_goal, toward_start] = &mut self.bounds;
         let never = AtomicBool::new(false);
-        toward_goal.set_field(grid, field, &never);
-        toward_goal.set_targets(grid, goal_voxels(grid, field, &goal), start, &never);
+        toward_goal.compute(grid, field, goal_voxels(grid, field, &goal), start, &never);
         toward_start.clone_field(toward_goal);
         toward_start.set_targets(grid, [start], goal_centre_voxel(grid, &goal), &never);
         let heuristics = [
@@ -1037,13 +1045,8 @@ mod tests {
             }
             let mut bounds = [CoarseBound::default(), CoarseBound::default()];
             let [toward_goal, toward_start] = &mut bounds;
-            assert!(toward_goal.set_field(&grid, &field, &never));
-            assert!(toward_goal.set_targets(
-                &grid,
-                goal_voxels(&grid, &field, &goal),
-                start,
-                &never
-            ));
+            let targets = goal_voxels(&grid, &field, &goal);
+            assert!(toward_goal.compute(&grid, &field, targets, start, &never));
             toward_start.clone_field(toward_goal);
             assert!(toward_start.set_targets(
                 &grid,

@@ -38,6 +38,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::astar::{CENTRE, SLOTS, offset};
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::plan::cost_field::{BLOCKED, ISO, POTENTIAL};
@@ -197,35 +198,40 @@ impl CoarseBound {
         self.rate.clear();
         self.rate.resize(px * py * pz, f32::INFINITY);
         self.max_rate = 0.0;
-        // Per cube, the least metric factor iso and the least potential.
+        // Per cube, the least metric factor iso and the least potential: from the
+        // penalty's minima (with the weights they are turned into iso and V by), else
+        // straight from the voxels.
+        let penalties = field
+            .coarse_penalties
+            .as_ref()
+            .filter(|p| p.minima.dims == self.dims.map(|m| m - 1));
         let from_voxels;
-        let (minima, metric_and_potential): (&CubeMinima, Box<dyn Fn([f32; 2]) -> [f32; 2]>) =
-            match &field.coarse_penalties {
-                Some(p) if p.minima.dims == node_dims(grid).map(|m| m - 1) => {
-                    let (safe, eff, manifold) = (p.safe_weight, p.eff_weight, p.manifold);
-                    let to = move |m: [f32; 2]| {
-                        let pen = safe * m[0] + eff * m[1];
-                        [if manifold { 1.0 + pen } else { 1.0 }, pen]
-                    };
-                    (&p.minima, Box::new(to))
-                }
-                _ => {
-                    let row = |first: usize, out: &mut [[f32; 2]]| {
-                        for (out, c) in out.iter_mut().zip(&field.cells[first..]) {
-                            *out = if c[BLOCKED].is_nan() {
-                                NONE
-                            } else {
-                                [c[ISO], c[POTENTIAL]]
-                            };
-                        }
-                    };
-                    let Some(m) = CubeMinima::reduce(grid, row, stop) else {
-                        return false;
-                    };
-                    from_voxels = m;
-                    (&from_voxels, Box::new(|m| m))
-                }
-            };
+        let minima = match penalties {
+            Some(p) => &*p.minima,
+            None => {
+                let row = |first: usize, out: &mut [[f32; 2]]| {
+                    for (out, c) in out.iter_mut().zip(&field.cells[first..]) {
+                        *out = if c[BLOCKED].is_nan() {
+                            NONE
+                        } else {
+                            [c[ISO], c[POTENTIAL]]
+                        };
+                    }
+                };
+                let Some(m) = CubeMinima::reduce(grid, row, stop) else {
+                    return false;
+                };
+                from_voxels = m;
+                &from_voxels
+            }
+        };
+        let metric_and_potential = |m: [f32; 2]| match penalties {
+            Some(p) => {
+                let pen = p.safe_weight * m[0] + p.eff_weight * m[1];
+                [if p.manifold { 1.0 + pen } else { 1.0 }, pen]
+            }
+            None => m,
+        };
         let [cx, cy, _] = minima.dims;
         let cell = grid.cell_m;
         for (idx, &m) in minima.min.iter().enumerate() {
@@ -247,6 +253,19 @@ impl CoarseBound {
             self.max_rate = self.max_rate.max(rate);
         }
         true
+    }
+
+    /// The bound of `field` toward `targets` ([`CoarseBound::set_field`], then
+    /// [`CoarseBound::set_targets`]). False when `stop` ended it first.
+    pub(crate) fn compute(
+        &mut self,
+        grid: &Grid,
+        field: &CostField,
+        targets: impl IntoIterator<Item = usize>,
+        other_end: usize,
+        stop: &AtomicBool,
+    ) -> bool {
+        self.set_field(grid, field, stop) && self.set_targets(grid, targets, other_end, stop)
     }
 
     /// The rates of `other` (the same field, toward the other end).
@@ -279,9 +298,9 @@ impl CoarseBound {
         let step = K as f32 * grid.cell_m / BETA;
         let width = step * (self.max_rate / 4096.0).max(1.0);
         let per_width = 1.0 / width;
-        let ring = (LENGTH[3] * self.max_rate * step * per_width).ceil() as usize + 2;
+        let needed = (LENGTH[3] * self.max_rate * step * per_width).ceil() as usize + 2;
         self.buckets
-            .resize_with(ring.max(self.buckets.len()), Vec::new);
+            .resize_with(needed.max(self.buckets.len()), Vec::new);
         for bucket in &mut self.buckets {
             bucket.clear();
         }
@@ -304,12 +323,8 @@ impl CoarseBound {
             (flat(d) + flat([1, 1, 1])) as usize
         });
         let below = flat([1, 1, 1]) as usize;
-        let slot: [(i64, f32); 27] = std::array::from_fn(|l| {
-            let o = [
-                (l % 3) as i64 - 1,
-                ((l / 3) % 3) as i64 - 1,
-                (l / 9) as i64 - 1,
-            ];
+        let slot: [(i64, f32); SLOTS] = std::array::from_fn(|l| {
+            let o = offset(l).map(i64::from);
             let moved = o.iter().filter(|&&v| v != 0).count();
             (flat(o), step * LENGTH[moved])
         });
@@ -406,15 +421,12 @@ impl CoarseBound {
 /// Edge lengths in node spacings by the number of axes an edge moves along.
 const LENGTH: [f32; 4] = [0.0, 1.0, std::f32::consts::SQRT_2, 1.732_050_8];
 
-/// The neighbour slot of the node itself.
-const CENTRE: usize = 13;
-
 /// Per neighbour slot (offset o ∈ {−1, 0, 1}³, x fastest), the least rate of the cubes
 /// the edge along o borders, from the rates of the 8 cubes around the node (index bit
 /// a set: the cube on the upper side along axis a). Per axis, o = +1 keeps the upper
 /// cubes, −1 the lower ones, 0 both: three reductions of a 2×2×2 block.
 #[inline]
-fn edge_rates(around: &[f32; 8]) -> [f32; 27] {
+fn edge_rates(around: &[f32; 8]) -> [f32; SLOTS] {
     let pick = |lower: f32, upper: f32, o: usize| match o {
         0 => lower,
         1 => lower.min(upper),

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::astar::{AStar, GoalRegion, SearchResult};
+use super::astar::{AStar, Budget, GoalRegion, SearchResult};
 use super::coarse_bound::CubeMinima;
 use super::metrics::{self, Metrics};
 use super::refine::{self, EnergyTerms, Problem, RefineSettings};
@@ -16,6 +16,7 @@ use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
 use super::weights::Weights;
 use crate::math::Vec3;
+use crate::parallel::side_by_side;
 use crate::plan::CostField;
 use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
@@ -622,17 +623,17 @@ fn seed_search(
             ..r
         })
     };
-    for r in tries
-        .side_by_side(astar, helper, backward_first)
-        .into_iter()
-        .flatten()
-    {
+    let (first, second) = tries.analytic_beside_coarse(astar, helper, backward_first);
+    for r in std::iter::once(first).chain(second) {
         if let Some(r) = found(r) {
             return r;
         }
     }
-    let other = tries.run(astar, !backward_first, true, DIRECTIONAL_EXPANSION_CAP);
-    if let Some(r) = found(other) {
+    let coarse = Budget {
+        expansions: DIRECTIONAL_EXPANSION_CAP,
+        coarse_bound: true,
+    };
+    if let Some(r) = found(tries.run(astar, !backward_first, coarse)) {
         return r;
     }
     let mut optimal = astar.search_bidirectional(grid, field, start, region);
@@ -650,9 +651,8 @@ struct SeedTries<'a> {
 }
 
 impl SeedTries<'_> {
-    /// One weighted search, from the goal region if `backward`, with the coarse bound
-    /// if `coarse`, stopped after `cap` expansions (an empty path).
-    fn run(&self, a: &mut AStar, backward: bool, coarse: bool, cap: usize) -> SearchResult {
+    /// One weighted search, from the goal region if `backward`.
+    fn run(&self, a: &mut AStar, backward: bool, budget: Budget) -> SearchResult {
         let Self {
             grid,
             field,
@@ -660,53 +660,57 @@ impl SeedTries<'_> {
             region,
             epsilon,
         } = *self;
-        a.coarse_bound = coarse;
-        a.expansion_cap = cap;
-        let r = if backward {
-            a.search_weighted_reverse(grid, field, start, region, epsilon)
+        if backward {
+            a.search_weighted_reverse(grid, field, start, region, epsilon, budget)
         } else {
-            a.search_weighted(grid, field, start, region, epsilon)
-        };
-        a.coarse_bound = true;
-        a.expansion_cap = usize::MAX;
-        r
+            a.search_weighted(grid, field, start, region, epsilon, budget)
+        }
     }
 
-    /// The analytic try on `astar` and, when it does not find a path, the coarse-bound
-    /// try on `helper` (started beside it on another core, stopped when not needed).
-    fn side_by_side(
+    /// The analytic try on `astar` and, unless it finds a path, the coarse-bound try on
+    /// `helper`: started beside it on another core (after [`HELPER_DELAY`], or as soon
+    /// as the analytic try ends) and stopped when its result is not needed.
+    fn analytic_beside_coarse(
         &self,
         astar: &mut AStar,
         helper: &mut AStar,
         backward: bool,
-    ) -> [Option<SearchResult>; 2] {
-        let analytic = |a: &mut AStar| self.run(a, backward, false, ANALYTIC_EXPANSION_CAP);
-        let coarse = |a: &mut AStar| self.run(a, backward, true, DIRECTIONAL_EXPANSION_CAP);
+    ) -> (SearchResult, Option<SearchResult>) {
+        let analytic = Budget {
+            expansions: ANALYTIC_EXPANSION_CAP,
+            coarse_bound: false,
+        };
+        let coarse = Budget {
+            expansions: DIRECTIONAL_EXPANSION_CAP,
+            coarse_bound: true,
+        };
         if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
-            let first = analytic(astar);
-            if !first.path.is_empty() {
-                return [Some(first), None];
-            }
-            return [Some(first), Some(coarse(helper))];
+            let first = self.run(astar, backward, analytic);
+            let second = first
+                .path
+                .is_empty()
+                .then(|| self.run(helper, backward, coarse));
+            return (first, second);
         }
         let stop = helper.stop_handle();
         stop.store(false, Ordering::Relaxed);
-        std::thread::scope(|s| {
-            let second = s.spawn(|| {
-                // Most seeds end sooner: then the helper has done nothing.
-                std::thread::park_timeout(HELPER_DELAY);
-                coarse(helper)
-            });
-            let first = analytic(astar);
-            if !first.path.is_empty() {
-                stop.store(true, Ordering::Relaxed);
-                second.thread().unpark();
-            }
-            let second = second
-                .join()
-                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            [Some(first), Some(second)]
-        })
+        let (ended, wait) = std::sync::mpsc::channel::<()>();
+        let (first, second) = side_by_side(
+            move || {
+                let first = self.run(astar, backward, analytic);
+                if !first.path.is_empty() {
+                    stop.store(true, Ordering::Relaxed);
+                }
+                drop(ended); // wakes the helper
+                first
+            },
+            move || {
+                // Most seeds end sooner: then the helper does nothing.
+                let _ = wait.recv_timeout(HELPER_DELAY);
+                self.run(helper, backward, coarse)
+            },
+        );
+        (first, Some(second))
     }
 }
 

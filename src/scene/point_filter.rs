@@ -45,6 +45,8 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use crate::parallel::rows_in_parallel;
+
 /// Parameters of the point-map filters; defaults are on. Changing one rebuilds the world.
 ///
 /// | name | default | unit | what |
@@ -653,46 +655,6 @@ fn window_mean_and_min(
         }
     });
     both.into_iter().unzip()
-}
-
-/// Fills `out`, an image `width` wide, row by row with `row(y, out_row)`; the rows are
-/// split in bands over the cores when the image is large enough to pay for the threads.
-/// Each row is computed from read-only inputs, so the result does not depend on the split.
-pub(crate) fn rows_in_parallel<T: Send>(
-    out: &mut [T],
-    width: usize,
-    row: impl Fn(usize, &mut [T]) + Sync,
-) {
-    if width == 0 {
-        return;
-    }
-    let height = out.len() / width;
-    let bands = if out.len() < 1 << 16 {
-        1
-    } else {
-        std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
-    };
-    let per = height.div_ceil(bands).max(1);
-    let band = |b: usize, chunk: &mut [T]| {
-        for (r, line) in chunk.chunks_mut(width).enumerate() {
-            row(b * per + r, line);
-        }
-    };
-    if bands == 1 {
-        band(0, out);
-        return;
-    }
-    std::thread::scope(|s| {
-        let band = &band;
-        let mut chunks = out.chunks_mut(per * width).enumerate();
-        let first = chunks.next();
-        for (b, chunk) in chunks {
-            s.spawn(move || band(b, chunk));
-        }
-        if let Some((b, chunk)) = first {
-            band(b, chunk);
-        }
-    });
 }
 
 /// Square dilation by `r` pixels (MoGe's 3×3 dilation `r` times), separable.

@@ -18,9 +18,9 @@ use super::edt::{edt, edt_to_other_side};
 use super::grid::Grid;
 use super::roles::{grow_hazards, resolve_pixel_roles};
 use crate::math::{Vec3, vec3};
+use crate::parallel::{rows_in_parallel, side_by_side};
 use crate::scene::point_filter::{
     FilteredPoints, GeometryFilter, filter_object_with, filter_points, filter_scene_geometry,
-    rows_in_parallel,
 };
 use crate::scene::{Annotation, Goal, PointStatus, Role, Scene};
 
@@ -683,19 +683,6 @@ fn hazard_side(
         points: points(),
         ms: t.elapsed().as_secs_f64() * 1e3,
     }
-}
-
-/// `a()` on this thread and `b()` on another, at the same time (a panic in either is
-/// raised here).
-fn side_by_side<A, B: Send>(a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
-    std::thread::scope(|s| {
-        let b = s.spawn(b);
-        let a = a();
-        let b = b
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        (a, b)
-    })
 }
 
 /// The object's filters, then every pixel's role and risk (hazard masks grown by

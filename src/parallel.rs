@@ -1,0 +1,55 @@
+//! Work split over the cores without changing its result: two jobs at once, or an
+//! image's rows in bands.
+
+/// `a()` on this thread and `b()` on another, at the same time (a panic in either is
+/// raised here).
+pub fn side_by_side<A, B: Send>(a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
+    std::thread::scope(|s| {
+        let b = s.spawn(b);
+        let a = a();
+        let b = b
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (a, b)
+    })
+}
+
+/// Fills `out`, an image `width` wide, row by row with `row(y, out_row)`; the rows are
+/// split in bands over the cores when the image is large enough to pay for the threads.
+/// Each row is computed from read-only inputs, so the result does not depend on the split.
+pub fn rows_in_parallel<T: Send>(
+    out: &mut [T],
+    width: usize,
+    row: impl Fn(usize, &mut [T]) + Sync,
+) {
+    if width == 0 {
+        return;
+    }
+    let height = out.len() / width;
+    let bands = if out.len() < 1 << 16 {
+        1
+    } else {
+        std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
+    };
+    let per = height.div_ceil(bands).max(1);
+    let band = |b: usize, chunk: &mut [T]| {
+        for (r, line) in chunk.chunks_mut(width).enumerate() {
+            row(b * per + r, line);
+        }
+    };
+    if bands == 1 {
+        band(0, out);
+        return;
+    }
+    std::thread::scope(|s| {
+        let band = &band;
+        let mut chunks = out.chunks_mut(per * width).enumerate();
+        let first = chunks.next();
+        for (b, chunk) in chunks {
+            s.spawn(move || band(b, chunk));
+        }
+        if let Some((b, chunk)) = first {
+            band(b, chunk);
+        }
+    });
+}
