@@ -22,6 +22,23 @@ pub fn rows_in_parallel<T: Send>(
     width: usize,
     row: impl Fn(usize, &mut [T]) + Sync,
 ) {
+    bands_in_parallel(out, width, |rows, band| {
+        for (y, line) in rows.zip(band.chunks_mut(width)) {
+            row(y, line);
+        }
+    });
+}
+
+/// Fills `out`, an image `width` wide, a band of rows at a time with
+/// `band(rows, out_rows)`: one band per core when the image is large enough to pay for
+/// the threads, else one. For work that streams through its rows (keeping a few rows of
+/// intermediate results instead of whole images); the result must not depend on where
+/// the bands split.
+pub fn bands_in_parallel<T: Send>(
+    out: &mut [T],
+    width: usize,
+    band: impl Fn(std::ops::Range<usize>, &mut [T]) + Sync,
+) {
     if width == 0 {
         return;
     }
@@ -32,13 +49,9 @@ pub fn rows_in_parallel<T: Send>(
         std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
     };
     let per = height.div_ceil(bands).max(1);
-    let band = |b: usize, chunk: &mut [T]| {
-        for (r, line) in chunk.chunks_mut(width).enumerate() {
-            row(b * per + r, line);
-        }
-    };
+    let rows = |b: usize, chunk: &[T]| b * per..b * per + chunk.len() / width;
     if bands == 1 {
-        band(0, out);
+        band(0..height, out);
         return;
     }
     std::thread::scope(|s| {
@@ -46,10 +59,10 @@ pub fn rows_in_parallel<T: Send>(
         let mut chunks = out.chunks_mut(per * width).enumerate();
         let first = chunks.next();
         for (b, chunk) in chunks {
-            s.spawn(move || band(b, chunk));
+            s.spawn(move || band(rows(b, chunk), chunk));
         }
         if let Some((b, chunk)) = first {
-            band(b, chunk);
+            band(rows(b, chunk), chunk);
         }
     });
 }
