@@ -81,9 +81,11 @@ pub struct WorldTiming {
     pub roles_ms: f64,
     /// Points into voxels (objects solid down to their support).
     pub voxelize_ms: f64,
-    /// C-space occupancy, its signed distance and the obstacle point buckets.
+    /// C-space occupancy and its signed distance (the obstacle point buckets follow on
+    /// whichever side is done first).
     pub obstacle_ms: f64,
-    /// C-space risk, hazard distance and nearest risk (runs beside the obstacle side).
+    /// C-space risk, hazard distance, nearest risk and the hazard point buckets (runs
+    /// beside the obstacle side).
     pub hazard_ms: f64,
     /// Whether the C-space occupancy and distance came from the previous world.
     pub obstacle_reused: bool,
@@ -333,13 +335,23 @@ impl WorldState {
         let threads = std::thread::available_parallelism()
             .map_or(1, |t| t.get() / 2)
             .max(1);
-        let (obstacle, hazard) = side_by_side(
+        // The obstacle points are bucketed by whichever side is done first: which side
+        // is longer depends on the scene (hazards with several risks need the feature
+        // transform). The same points whichever thread buckets them.
+        let spare = std::sync::Mutex::new(Some(obstacle_points));
+        let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
+        let ((obstacle, points_a), (hazard, points_b)) = side_by_side(
             || {
                 let voxels = &obstacle_voxel;
-                obstacle_side(&grid, voxels, obstacle_points, windows, reusable, threads)
+                let side = obstacle_side(&grid, voxels, windows, reusable, threads);
+                (side, spare_work())
             },
-            || hazard_side(&grid, hazard_risk, hazard_points, spill, windows, threads),
+            || {
+                let side = hazard_side(&grid, hazard_risk, hazard_points, spill, windows, threads);
+                (side, spare_work())
+            },
         );
+        let obstacle_points = points_a.or(points_b).unwrap_or_else(|| sources.obstacles());
         let lift = lift_field(&grid, start.z);
 
         Ok(WorldState {
@@ -358,7 +370,7 @@ impl WorldState {
             d_haz: hazard.d_haz,
             risk: hazard.risk,
             lift,
-            obstacle_points: obstacle.points,
+            obstacle_points,
             hazard_points: hazard.points,
             spill_column_m: spill,
             filtered,
@@ -610,11 +622,10 @@ fn spill_column_m(
     }
 }
 
-/// The obstacle side of the world: C-space occupancy, its signed distance, the points.
+/// The obstacle side of the world: C-space occupancy and its signed distance.
 struct ObstacleSide {
     occupied: Vec<bool>,
     d_obs: Vec<f32>,
-    points: PointBuckets,
     ms: f64,
     reused: bool,
 }
@@ -625,7 +636,6 @@ struct ObstacleSide {
 fn obstacle_side(
     grid: &Grid,
     obstacle_voxel: &[bool],
-    points: impl FnOnce() -> PointBuckets,
     windows: [(i64, i64); 3],
     reusable: Option<&WorldState>,
     threads: usize,
@@ -642,7 +652,6 @@ fn obstacle_side(
     ObstacleSide {
         occupied,
         d_obs,
-        points: points(),
         ms: t.elapsed().as_secs_f64() * 1e3,
         reused: reusable.is_some(),
     }
