@@ -413,16 +413,8 @@ pub fn filter_scene_geometry(
     height: usize,
     settings: &PointFilters,
 ) -> GeometryFilter {
-    let t = std::time::Instant::now();
     let status = filter_geometry(points, valid, width, height, settings);
-    let a = t.elapsed().as_secs_f64() * 1e3;
     let smoothed = smooth_depth(points, &status, width, height, settings);
-    if std::env::var("OW_PROF").is_ok() {
-        eprintln!(
-            "PROF geometry {a:.2} smooth {:.2}",
-            t.elapsed().as_secs_f64() * 1e3 - a
-        );
-    }
     GeometryFilter {
         settings: settings.geometry_part(),
         status,
