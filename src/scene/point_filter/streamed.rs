@@ -63,9 +63,9 @@ fn window(y: usize, r: usize, height: usize) -> std::ops::RangeInclusive<usize> 
     y.saturating_sub(r)..=(y + r).min(height - 1)
 }
 
-/// Step 2's per-pixel flags: a foreground edge (disparity above its window's mean by
-/// the tolerance), a background edge (below it), and behind the nearest kept surface of
-/// its window.
+// Step 2's per-pixel flags: a foreground edge (disparity above its window's mean by
+// the tolerance), a background edge (below it), and behind the nearest kept surface of
+// its window.
 const FOREGROUND: u8 = 1;
 const BACKGROUND: u8 = 2;
 const BEHIND: u8 = 4;
@@ -92,8 +92,11 @@ struct GeometryStream<'a> {
     flags: Ring<u8>,
     /// The edge flags OR-ed over each pixel's row window.
     row_edges: Ring<u8>,
-    /// One row each of disparity, count and depth of kept pixels (0, 0, ∞ elsewhere).
-    scratch: [Vec<f32>; 3],
+    /// Rows of intermediate values, one per stage at a time (what each holds is named
+    /// where it is used).
+    scratch: [Vec<f32>; 4],
+    counts: Vec<u32>,
+    edges: Vec<u8>,
 }
 
 impl GeometryStream<'_> {
@@ -142,9 +145,13 @@ impl GeometryStream<'_> {
         }
         if self.settings.outliers && self.settings.min_support > 0 {
             let tol = self.settings.depth_tol;
-            let lo: Vec<f32> = zl.iter().map(|&zi| zi * (1.0 - tol)).collect();
-            let hi: Vec<f32> = zl.iter().map(|&zi| zi * (1.0 + tol)).collect();
-            let mut count = vec![0u32; width];
+            let [lo, hi, ..] = &mut self.scratch;
+            for ((lo, hi), &zi) in lo.iter_mut().zip(hi.iter_mut()).zip(zl) {
+                *lo = zi * (1.0 - tol);
+                *hi = zi * (1.0 + tol);
+            }
+            let count = &mut self.counts;
+            count.fill(0);
             for yy in window(y, self.w, self.height) {
                 let zo = self.z.row(yy);
                 for (xs, first) in row_taps(width, self.w) {
@@ -155,7 +162,7 @@ impl GeometryStream<'_> {
                     }
                 }
             }
-            for ((o, &zi), &c) in out.iter_mut().zip(zl).zip(&count) {
+            for ((o, &zi), &c) in out.iter_mut().zip(zl).zip(&*count) {
                 if zi > 0.0 && c <= self.settings.min_support {
                     *o = PointStatus::Outlier;
                 }
@@ -167,7 +174,8 @@ impl GeometryStream<'_> {
     fn sums_row(&mut self, y: usize) {
         let width = self.width;
         let (kl, zl) = (self.kept.row(y), self.z.row(y));
-        let [disp, ones, depth] = &mut self.scratch;
+        // Disparity, 1 and depth of the kept pixels; 0, 0 and ∞ elsewhere.
+        let [disp, ones, depth, _] = &mut self.scratch;
         for (o, &k) in ones.iter_mut().zip(kl) {
             *o = k.is_kept() as u8 as f32;
         }
@@ -210,8 +218,10 @@ impl GeometryStream<'_> {
     /// edge bits OR-ed over the row window.
     fn flags_row(&mut self, y: usize) {
         let width = self.width;
-        let (mut sum, mut count) = (vec![0f32; width], vec![0f32; width]);
-        let mut least = vec![f32::INFINITY; width];
+        let [sum, count, least, disp] = &mut self.scratch;
+        sum.fill(0.0);
+        count.fill(0.0);
+        least.fill(f32::INFINITY);
         for yy in window(y, self.t, self.height) {
             let line = self.sums.row(yy);
             let (hs, rest) = line.split_at(width);
@@ -229,12 +239,11 @@ impl GeometryStream<'_> {
         let tol = 1.0 + self.settings.edge_tol;
         let keep_tol = 1.0 + self.settings.depth_tol.max(self.settings.edge_tol);
         // The window means and the pixels' disparities first (vectorised divisions).
-        for (s, &c) in sum.iter_mut().zip(&count) {
+        for (s, &c) in sum.iter_mut().zip(&*count) {
             let mean = *s / c;
             *s = if c > 0.0 { mean } else { 0.0 };
         }
         let (kl, zl) = (self.kept.row(y), self.z.row(y));
-        let disp = &mut self.scratch[0];
         for ((d, &k), &z) in disp.iter_mut().zip(kl).zip(zl) {
             let inv = 1.0 / z;
             *d = if k.is_kept() { inv } else { 0.0 };
@@ -267,14 +276,15 @@ impl GeometryStream<'_> {
             return;
         }
         self.flags_through((y + self.t).min(self.height - 1));
-        let mut edges = vec![0u8; self.width];
+        let edges = &mut self.edges;
+        edges.fill(0);
         for yy in window(y, self.t, self.height) {
             for (e, &v) in edges.iter_mut().zip(self.row_edges.row(yy)) {
                 *e |= v;
             }
         }
         let (kl, fl) = (self.kept.row(y), self.flags.row(y));
-        for (((o, &k), &e), &f) in out.iter_mut().zip(kl).zip(&edges).zip(fl) {
+        for (((o, &k), &e), &f) in out.iter_mut().zip(kl).zip(&*edges).zip(fl) {
             *o = if k.is_kept() && e == FOREGROUND | BACKGROUND && f & BEHIND != 0 {
                 PointStatus::OcclusionEdge
             } else {
@@ -323,6 +333,8 @@ pub(super) fn geometry_band(
         flags: Ring::new(width, t + 1, first_flags, 0),
         row_edges: Ring::new(width, 2 * t + 1, first_flags, 0),
         scratch: std::array::from_fn(|_| vec![0.0; width]),
+        counts: vec![0; width],
+        edges: vec![0; width],
     };
     for (y, line) in rows.zip(out.chunks_mut(width)) {
         stream.status_row(y, line);
