@@ -475,26 +475,30 @@ impl PointBuckets {
         point: impl Fn(usize) -> (Vec3, f32),
     ) -> Self {
         let n = grid.len();
-        let mut start = vec![0u32; n + 1];
+        // Voxel c's count goes to start[c + 2]; summed up, start[c + 1] is where its
+        // points begin. Placing them moves it on to where they end, which is where voxel
+        // c + 1's begin: start[..=n] is then the buckets' table, with no second copy of
+        // it as the cursors.
+        let mut start = vec![0u32; n + 2];
         for i in 0..count {
             let c = cell(i);
             if c != NO_CELL {
-                start[c as usize + 1] += 1;
+                start[c as usize + 2] += 1;
             }
         }
-        for i in 0..n {
-            start[i + 1] += start[i];
+        for i in 2..n + 2 {
+            start[i] += start[i - 1];
         }
-        let mut fill = start.clone();
-        let mut sorted = vec![(Vec3::zeros(), 0.0); start[n] as usize];
+        let mut sorted = vec![(Vec3::zeros(), 0.0); start[n + 1] as usize];
         for i in 0..count {
             let c = cell(i);
             if c != NO_CELL {
-                let slot = &mut fill[c as usize];
+                let slot = &mut start[c as usize + 1];
                 sorted[*slot as usize] = point(i);
                 *slot += 1;
             }
         }
+        start.truncate(n + 1);
         Self {
             dims: grid.dims,
             points: sorted,
@@ -898,15 +902,13 @@ fn voxelize(
             .zip(&filtered.status[pixels.clone()])
             .zip(&filtered.points[pixels]);
         for (out, ((((&valid, &label), &role), &status), point)) in row.iter_mut().zip(inputs) {
-            *out = if !valid
-                || label == object
-                || role == Role::ManipulableObject
-                || status != PointStatus::Kept
-            {
-                NO_CELL
-            } else {
-                cell(&(rot * vec3(*point)))
-            };
+            // Without a branch: which pixels are kept has no pattern to predict.
+            let kept = valid
+                & (label != object)
+                & (role != Role::ManipulableObject)
+                & (status == PointStatus::Kept);
+            let c = grid.flat_index_or(&(rot * vec3(*point)), NO_CELL);
+            *out = if kept { c } else { NO_CELL };
         }
     });
     // Voxels of points of solid things (objects), filled down to their support below.
@@ -986,13 +988,10 @@ fn signed_obstacle_distance(grid: &Grid, occupied: &[bool], threads: usize) -> V
         .iter()
         .zip(&to_other_side)
         .map(|(&occ, &sq)| {
-            if occ {
-                -(sq.sqrt() * cell - half).max(0.0)
-            } else if sq.is_finite() {
-                sq.sqrt() * cell - half
-            } else {
-                1.0e3
-            }
+            // Selects rather than branches, so the loop is vectorised.
+            let d = sq.sqrt() * cell - half;
+            let outside = if sq.is_finite() { d } else { 1.0e3 };
+            if occ { -d.max(0.0) } else { outside }
         })
         .collect()
 }
@@ -1057,22 +1056,99 @@ fn extrude_up(grid: &Grid, risk: &mut [f32], cells: usize) {
     }
 }
 
-/// Fills each column below a solid (object) voxel down to the next occupied voxel.
+/// Fills each column below a solid (object) voxel down to the next occupied voxel: the
+/// columns side by side, a layer at a time from the top (contiguous, vectorised; column
+/// by column, each step was a slab away).
 fn extrude_down(grid: &Grid, occ: &mut [bool], solid: &[bool]) {
-    let [nx, ny, nz] = grid.dims;
-    for j in 0..ny {
-        for i in 0..nx {
-            let mut filling = false;
-            for k in (0..nz).rev() {
-                let idx = grid.index(i, j, k);
-                if solid[idx] {
-                    filling = true;
-                } else if occ[idx] {
-                    filling = false;
-                } else if filling {
-                    occ[idx] = true;
+    let slab = grid.dims[0] * grid.dims[1];
+    let mut filling = vec![false; slab];
+    for (layer, solid) in occ.chunks_mut(slab).zip(solid.chunks(slab)).rev() {
+        for ((f, o), &s) in filling.iter_mut().zip(layer).zip(solid) {
+            // A solid voxel starts filling, an occupied one below it stops it.
+            let fill = *f & !s & !*o;
+            *f = s | (*f & !*o);
+            *o |= fill;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extrude_down_fills_each_column_from_a_solid_voxel_to_the_next_occupied_one() {
+        let grid = Grid {
+            dims: [5, 4, 9],
+            cell_m: 0.1,
+            origin: Vec3::zeros(),
+            grid_from_scene: crate::math::Mat3::identity(),
+        };
+        // Column by column from the top, as the rule reads.
+        let reference = |occ: &mut [bool], solid: &[bool]| {
+            let [nx, ny, nz] = grid.dims;
+            for j in 0..ny {
+                for i in 0..nx {
+                    let mut filling = false;
+                    for k in (0..nz).rev() {
+                        let idx = grid.index(i, j, k);
+                        if solid[idx] {
+                            filling = true;
+                        } else if occ[idx] {
+                            filling = false;
+                        } else if filling {
+                            occ[idx] = true;
+                        }
+                    }
                 }
             }
+        };
+        let mut state = 0x0bad_5eed_u64;
+        let mut coin = |percent: u64| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) % 100 < percent
+        };
+        for (p_occ, p_solid) in [(5, 5), (20, 10), (40, 30), (70, 60), (0, 15)] {
+            let mut occ: Vec<bool> = (0..grid.len()).map(|_| coin(p_occ)).collect();
+            let solid: Vec<bool> = (0..grid.len()).map(|_| coin(p_solid)).collect();
+            // Solid voxels are occupied ones (as the voxelisation marks them).
+            for (o, &s) in occ.iter_mut().zip(&solid) {
+                *o |= s;
+            }
+            let mut want = occ.clone();
+            reference(&mut want, &solid);
+            extrude_down(&grid, &mut occ, &solid);
+            assert_eq!(occ, want, "occupied {p_occ} %, solid {p_solid} %");
         }
+    }
+
+    #[test]
+    fn point_buckets_keep_item_order_within_each_voxel() {
+        let grid = Grid {
+            dims: [3, 2, 2],
+            cell_m: 1.0,
+            origin: Vec3::zeros(),
+            grid_from_scene: crate::math::Mat3::identity(),
+        };
+        let cells = [4u32, NO_CELL, 0, 4, 11, 0, 4, NO_CELL, 11];
+        let b = PointBuckets::from_items(
+            &grid,
+            cells.len(),
+            |i| cells[i],
+            |i| (Vec3::repeat(i as f32), i as f32),
+        );
+        let order: Vec<f32> = b.all().iter().map(|p| p.1).collect();
+        assert_eq!(order, [2.0, 5.0, 0.0, 3.0, 6.0, 4.0, 8.0]);
+        assert_eq!(b.start.len(), grid.len() + 1);
+        let expected_start = [0, 2, 2, 2, 2, 5, 5, 5, 5, 5, 5, 5, 7];
+        assert_eq!(b.start, expected_start);
+        // Voxel 4 is (1, 1, 0): a box around its centre gives its three points.
+        let near: Vec<f32> = b
+            .in_box(&Vec3::new(1.2, 1.2, 0.2), &Vec3::new(1.8, 1.8, 0.8))
+            .map(|p| p.1)
+            .collect();
+        assert_eq!(near, [0.0, 3.0, 6.0]);
     }
 }
