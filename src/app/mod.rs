@@ -10,6 +10,7 @@ pub mod camera;
 pub mod cloud;
 pub mod commands;
 pub mod convert;
+pub mod frame_times;
 pub mod headless;
 pub mod input;
 pub mod landscape;
@@ -206,6 +207,7 @@ impl Plugin for ViewportPlugin {
         cloud::register_material(app);
         app.init_resource::<tools::Hover>()
             .init_resource::<landscape::LandscapeLegend>()
+            .init_resource::<frame_times::FrameTimes>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<CameraCommand>()
             .init_gizmo_group::<overlay::PathGizmos>()
@@ -213,6 +215,10 @@ impl Plugin for ViewportPlugin {
             .add_systems(
                 Update,
                 (
+                    frame_times::record_frame_time,
+                    frame_times::report_frame_times
+                        .after(frame_times::record_frame_time)
+                        .run_if(resource_exists::<frame_times::FrameStatsReport>),
                     (
                         (camera::orbit_input, tools::tool_input)
                             .run_if(not(egui_wants_any_pointer_input)),
@@ -654,31 +660,39 @@ fn age_text(t: std::time::SystemTime) -> String {
     }
 }
 
-/// Opens the editor window on `scenes` (the first is shown).
-pub fn run_editor(scenes: Vec<PathBuf>, tracks: Option<tracks_view::TracksOverlay>) -> AppExit {
-    App::new()
-        .add_plugins(DefaultPlugins.set(WindowPlugin {
-            primary_window: Some(Window {
-                title: "OptiWorld Studio".into(),
-                resolution: (1600, 960).into(),
-                ..default()
-            }),
-            close_when_requested: false,
+/// Opens the editor window on `scenes` (the first is shown); `frame_stats` prints the
+/// frame times to stderr every so often.
+pub fn run_editor(
+    scenes: Vec<PathBuf>,
+    tracks: Option<tracks_view::TracksOverlay>,
+    frame_stats: Option<std::time::Duration>,
+) -> AppExit {
+    let mut app = App::new();
+    if let Some(every) = frame_stats {
+        app.insert_resource(frame_times::FrameStatsReport { every });
+    }
+    app.add_plugins(DefaultPlugins.set(WindowPlugin {
+        primary_window: Some(Window {
+            title: "OptiWorld Studio".into(),
+            resolution: (1600, 960).into(),
             ..default()
-        }))
-        .add_plugins(EguiPlugin::default())
-        .insert_resource(bevy_egui::EguiGlobalSettings {
-            auto_create_primary_context: false,
-            ..default()
-        })
-        .insert_resource(RenderSurface::Window)
-        .add_plugins((
-            EditorPlugin {
-                scenes,
-                autosave: true,
-                tracks,
-            },
-            WindowDialogsPlugin,
-        ))
-        .run()
+        }),
+        close_when_requested: false,
+        ..default()
+    }))
+    .add_plugins(EguiPlugin::default())
+    .insert_resource(bevy_egui::EguiGlobalSettings {
+        auto_create_primary_context: false,
+        ..default()
+    })
+    .insert_resource(RenderSurface::Window)
+    .add_plugins((
+        EditorPlugin {
+            scenes,
+            autosave: true,
+            tracks,
+        },
+        WindowDialogsPlugin,
+    ))
+    .run()
 }

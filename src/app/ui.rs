@@ -57,6 +57,7 @@ pub fn editor_ui(
     sweep: Res<super::sweep::Sweep>,
     tracks: Option<Res<super::tracks_view::TracksOverlay>>,
     vlm: Res<super::vlm_roles::VlmRoles>,
+    frames: Res<super::frame_times::FrameTimes>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     if layout.hidden {
@@ -116,7 +117,7 @@ pub fn editor_ui(
             });
         });
     let bottom = egui::Panel::bottom("status").show(&mut root, |ui| {
-        status_bar_ui(ui, &session, &edit, &plan, &hover);
+        status_bar_ui(ui, &session, &edit, &plan, &hover, &frames);
     });
 
     layout.left = left.response.rect.width();
@@ -568,17 +569,22 @@ fn export_ui(ui: &mut egui::Ui, out: &mut CommandWriters) {
     });
 }
 
-/// Saved state, the last message and what is under the cursor (label, role, filter
-/// verdict, distances).
+/// Saved state, the frame time, the last message and what is under the cursor (label,
+/// role, filter verdict, distances).
 fn status_bar_ui(
     ui: &mut egui::Ui,
     session: &Session,
     edit: &Edit,
     plan: &PlanState,
     hover: &Hover,
+    frames: &super::frame_times::FrameTimes,
 ) {
     ui.horizontal(|ui| {
         ui.label(if edit.dirty { "* unsaved" } else { "saved" });
+        if let Some(text) = frames.status_text() {
+            ui.separator();
+            ui.label(text);
+        }
         ui.separator();
         ui.label(&edit.message);
         ui.separator();

@@ -16,6 +16,9 @@ pub struct View {
     scene: Option<PathBuf>,
     #[command(flatten)]
     tracks: TracksArgs,
+    /// Print the frame times (median, 95th percentile) to stderr every SECONDS.
+    #[arg(long, value_name = "SECONDS")]
+    frame_stats: Option<f32>,
 }
 
 /// A video-editing session to open instead of a scene.
@@ -69,6 +72,7 @@ impl View {
         Self {
             scene: Some(scenes_dir().join("teaser")),
             tracks: TracksArgs::default(),
+            frame_stats: None,
         }
     }
 
@@ -93,7 +97,12 @@ impl View {
                  window; use `optiworld headless` for offscreen work"
             );
         }
-        optiworld::app::run_editor(scenes, overlay);
+        let frame_stats = match self.frame_stats {
+            Some(s) if s.is_finite() && s > 0.0 => Some(std::time::Duration::from_secs_f32(s)),
+            Some(s) => bail!("--frame-stats must be a positive number of seconds, not {s}"),
+            None => None,
+        };
+        optiworld::app::run_editor(scenes, overlay, frame_stats);
         Ok(())
     }
 }
