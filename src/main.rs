@@ -9,11 +9,22 @@ fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();
     match args.run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        // The reader of the output went away (`optiworld inspect … | head`): nothing
+        // more to say.
+        Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 /// Keeps the memory of one world build for the next (glibc only).

@@ -238,3 +238,23 @@ fn a_crafted_exr_header_is_refused_before_decoding() {
     std::fs::copy(&fixture, scene.join("points.exr")).expect("copy fixture");
     run_fails_with(&["inspect", s(&scene)], &["points.exr", "decode budget"]);
 }
+
+#[test]
+fn a_reader_that_closes_the_pipe_ends_the_command_quietly() {
+    // `optiworld inspect … | head -1`: the reader goes away before the output is written.
+    for args in [&["inspect", "teaser"][..], &["inspect", "teaser", "--json"][..]] {
+        let scene = scenes().join(args[1]);
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"));
+        cmd.arg(args[0]).arg(&scene).args(&args[2..]);
+        let mut child = cmd
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?}\n{stderr}", out.status);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}

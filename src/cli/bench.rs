@@ -189,11 +189,11 @@ impl Bench {
         let (md, csv) = render_table(&rows);
         std::fs::write(self.out.join("table.md"), &md)?;
         std::fs::write(self.out.join("table.csv"), &csv)?;
-        print!("{md}");
+        out!("{md}");
         for f in &failures {
-            println!("failed: {f}");
+            outln!("failed: {f}");
         }
-        println!(
+        outln!(
             "wrote {}/table.md and table.csv ({} scenes)",
             self.out.display(),
             scenes.len()
@@ -231,8 +231,8 @@ impl Bench {
             self.out.join("robustness.json"),
             serde_json::to_string_pretty(&all)?,
         )?;
-        print!("{md}");
-        println!(
+        out!("{md}");
+        outln!(
             "wrote {}/robustness.md and robustness.json ({} scenes × {} cases, {:.1} s; scenes in {})",
             self.out.display(),
             scenes.len(),
@@ -330,7 +330,7 @@ impl Bench {
             self.out.join("timing.json"),
             serde_json::to_string_pretty(&rows_json)?,
         )?;
-        print!("{md}");
+        out!("{md}");
         Ok(())
     }
 

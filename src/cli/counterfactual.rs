@@ -155,8 +155,8 @@ impl Counterfactual {
             }
             writer.finish()?;
         }
-        print!("{table}");
-        println!("wrote {} case(s) to {}", plans.len(), self.out.display());
+        out!("{table}");
+        outln!("wrote {} case(s) to {}", plans.len(), self.out.display());
         let _ = Variant::Full;
         Ok(())
     }

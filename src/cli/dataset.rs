@@ -70,7 +70,7 @@ impl Cases {
         }
         let cases = batch::expand(&scenes, &variants, self.goals == "all", &sweeps)?;
         batch::write_cases(&self.out, &cases)?;
-        println!("wrote {} cases to {}", cases.len(), self.out.display());
+        outln!("wrote {} cases to {}", cases.len(), self.out.display());
         Ok(())
     }
 }
@@ -151,7 +151,7 @@ impl Run {
         let summary = batch::run(&cases, &self.out, self.das, fit, jobs, &progress)?;
         bar.finish_and_clear();
         let s = t.elapsed().as_secs_f64();
-        println!(
+        outln!(
             "shard {i}/{n}: {} done, {} already complete, {} failed in {s:.1} s ({:.2} cases/s, {jobs} jobs)",
             summary.done,
             summary.skipped,
@@ -172,7 +172,7 @@ impl Merge {
     fn run(&self) -> anyhow::Result<()> {
         let cases = batch::read_cases(&self.dir.join("cases.jsonl"))?;
         let n = batch::merge(&cases, &self.dir).map_err(anyhow::Error::msg)?;
-        println!("merged {n} cases into {}", self.dir.display());
+        outln!("merged {n} cases into {}", self.dir.display());
         Ok(())
     }
 }
@@ -189,11 +189,11 @@ pub struct Status {
 impl Status {
     fn run(&self) -> anyhow::Result<()> {
         let cases = batch::read_cases(&self.dir.join("cases.jsonl"))?;
-        println!("| shard | cases | done | failed | missing |\n|---|---|---|---|---|");
+        outln!("| shard | cases | done | failed | missing |\n|---|---|---|---|---|");
         for i in 0..self.shards.max(1) {
             let part = batch::shard(&cases, i, self.shards.max(1));
             let (d, f, m) = batch::status(&part, &self.dir);
-            println!(
+            outln!(
                 "| {i}/{} | {} | {} | {} | {} |",
                 self.shards.max(1),
                 part.len(),

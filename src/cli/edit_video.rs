@@ -100,8 +100,8 @@ impl EditVideo {
                 &serde_json::json!({ "source": s, "edited": e, "foreground_tracks": result.foreground.iter().filter(|f| **f).count() }),
             )?,
         )?;
-        print!("{md}");
-        println!(
+        out!("{md}");
+        outln!(
             "wrote {} and DaS inputs to {}",
             npz.display(),
             self.out.join("das").display()

@@ -132,8 +132,8 @@ impl Evaluate {
                 None,
             )?;
         }
-        print!("{report}");
-        println!("wrote {}/metrics.json and report.md", self.out.display());
+        out!("{report}");
+        outln!("wrote {}/metrics.json and report.md", self.out.display());
         Ok(())
     }
 }
@@ -275,7 +275,7 @@ impl EvaluateBench {
         w("table.md", &md)?;
         w("table.csv", &csv)?;
         w("cases.jsonl", &lines)?;
-        print!("{md}");
+        out!("{md}");
         Ok(())
     }
 }

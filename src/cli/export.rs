@@ -91,14 +91,14 @@ impl Das {
                 Some((&frames, [k.width, k.height])),
             )?;
         }
-        println!(
+        outln!(
             "wrote DaS inputs to {} ({} frames; render {:.0} ms, encode {:.0} ms)",
             r.dir.display(),
             r.frames,
             r.render_ms,
             r.encode_ms
         );
-        println!(
+        outln!(
             "run DaS with: (cd {} && sh das_command.txt)",
             r.dir.display()
         );
@@ -152,7 +152,7 @@ impl DasDataset {
             .filter(|c| batch::is_done(&self.out, &c.id))
             .collect();
         let n = batch::merge(&kept, &self.out).map_err(anyhow::Error::msg)?;
-        println!("wrote {n} samples to {}", self.out.display());
+        outln!("wrote {n} samples to {}", self.out.display());
         Ok(())
     }
 }

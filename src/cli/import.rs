@@ -106,7 +106,7 @@ impl Rgbd {
         manifest.save(&self.out.join("scene.json"))?;
         let scene = Scene::load(&self.out)
             .with_context(|| format!("the imported scene {} does not load", self.out.display()))?;
-        println!(
+        outln!(
             "imported {}x{} RGB-D frame, {} valid points → {}",
             scene.width,
             scene.height,

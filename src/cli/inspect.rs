@@ -64,27 +64,33 @@ impl Inspect {
             },
         });
         if self.json {
-            println!("{}", serde_json::to_string_pretty(&out)?);
+            outln!("{}", serde_json::to_string_pretty(&out)?);
             return Ok(());
         }
-        println!("scene       {} ({})", scene.name, scene.dir.display());
-        println!("image       {}x{}", scene.width, scene.height);
-        println!(
+        outln!("scene       {} ({})", scene.name, scene.dir.display());
+        outln!("image       {}x{}", scene.width, scene.height);
+        outln!(
             "valid       {} of {} points",
             scene.valid_count(),
             scene.width * scene.height
         );
-        println!(
+        outln!(
             "intrinsics  fx {:.2} fy {:.2} cx {:.2} cy {:.2}",
-            k.fx, k.fy, k.cx, k.cy
+            k.fx,
+            k.fy,
+            k.cx,
+            k.cy
         );
-        println!(
+        outln!(
             "up          [{:.3}, {:.3}, {:.3}] ({:?})",
-            scene.up.x, scene.up.y, scene.up.z, scene.up_source
+            scene.up.x,
+            scene.up.y,
+            scene.up.z,
+            scene.up_source
         );
-        println!("labels");
+        outln!("labels");
         for (l, r) in scene.labels.iter().zip(&roles) {
-            println!(
+            outln!(
                 "  {:>3}  {:<22} {:<19} risk {:.2}  {:>7} points  ({}: {})",
                 l.id,
                 l.name,
@@ -99,13 +105,13 @@ impl Inspect {
             .object
             .and_then(|o| scene.label(o))
             .map_or("-".to_string(), |l| l.name.clone());
-        println!(
+        outln!(
             "annotation  object {object}, {} goal(s), {} hazard stroke(s)",
             a.goals.len(),
             a.hazard_strokes.len()
         );
         if !a.instruction.is_empty() {
-            println!("            \"{}\"", a.instruction);
+            outln!("            \"{}\"", a.instruction);
         }
         Ok(())
     }
@@ -126,15 +132,15 @@ impl Inspect {
             "bounds": { "min": lo, "max": hi },
         });
         if self.json {
-            println!("{}", serde_json::to_string_pretty(&out)?);
+            outln!("{}", serde_json::to_string_pretty(&out)?);
         } else {
-            println!(
+            outln!(
                 "point cloud {} ({} points, colours: {})",
                 self.scene.display(),
                 cloud.points.len(),
                 cloud.colors.is_some()
             );
-            println!("bounds      min {lo:?} max {hi:?}");
+            outln!("bounds      min {lo:?} max {hi:?}");
         }
         Ok(())
     }

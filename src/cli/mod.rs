@@ -1,5 +1,24 @@
 //! Subcommands, one file each. Each is a `clap::Parser` whose doc comments are its `--help`.
 
+/// `println!` that returns the write's error (`?`) instead of panicking: a closed pipe
+/// (`optiworld inspect … | head`) ends the command quietly (see `main`).
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)?
+    }};
+}
+
+/// `print!` as [`outln!`] (with a flush, as the output may be a partial line).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut stdout = std::io::stdout().lock();
+        write!(stdout, $($arg)*)?;
+        stdout.flush()?
+    }};
+}
+
 mod bench;
 mod common;
 mod counterfactual;

@@ -48,7 +48,7 @@ impl PlanCmd {
         }
         let m = plan.metrics;
         if self.json {
-            println!(
+            outln!(
                 "{}",
                 serde_json::to_string_pretty(&serde_json::json!({
                     "status": plan.status, "variant": plan.variant, "metrics": m,
@@ -57,7 +57,10 @@ impl PlanCmd {
             );
             return Ok(());
         }
-        let line = |key: &str, value: String| println!("{key:<16} {value}");
+        let line = |key: &str, value: String| -> std::io::Result<()> {
+            outln!("{key:<16} {value}");
+            Ok(())
+        };
         line(
             "scene",
             format!(
@@ -66,13 +69,13 @@ impl PlanCmd {
                 self.scene.display(),
                 plan.variant
             ),
-        );
-        line("status", format!("{:?}", plan.status));
+        )?;
+        line("status", format!("{:?}", plan.status))?;
         for n in &plan.notes {
-            line("note", n.clone());
+            line("note", n.clone())?;
         }
         for shown in m.shown().iter().chain(&m.shown_safety()) {
-            line(shown.name, shown.with_unit());
+            line(shown.name, shown.with_unit())?;
         }
         let t = plan.timing_ms;
         line(
@@ -87,7 +90,7 @@ impl PlanCmd {
                 plan.refine_iterations,
                 t.total_ms
             ),
-        );
+        )?;
         line(
             "grid",
             format!(
@@ -97,7 +100,7 @@ impl PlanCmd {
                 plan.grid_dims[2],
                 plan.cell_m * 1000.0
             ),
-        );
+        )?;
         Ok(())
     }
 }

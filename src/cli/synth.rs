@@ -106,7 +106,7 @@ impl Synth {
             bar.inc(1);
         }
         bar.finish_and_clear();
-        println!("wrote {} scene(s) to {}", scenes.len(), self.out.display());
+        outln!("wrote {} scene(s) to {}", scenes.len(), self.out.display());
         Ok(())
     }
 }
