@@ -242,7 +242,10 @@ fn a_crafted_exr_header_is_refused_before_decoding() {
 #[test]
 fn a_reader_that_closes_the_pipe_ends_the_command_quietly() {
     // `optiworld inspect … | head -1`: the reader goes away before the output is written.
-    for args in [&["inspect", "teaser"][..], &["inspect", "teaser", "--json"][..]] {
+    for args in [
+        &["inspect", "teaser"][..],
+        &["inspect", "teaser", "--json"][..],
+    ] {
         let scene = scenes().join(args[1]);
         let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"));
         cmd.arg(args[0]).arg(&scene).args(&args[2..]);
