@@ -79,13 +79,13 @@ pub struct WorldTiming {
     pub geometry_filter_ms: f64,
     /// The object's filters, role resolution and hazard growing.
     pub roles_ms: f64,
-    /// Points into voxels (objects solid down to their support).
+    /// The voxel of every point (each side then marks its own voxels, in its time).
     pub voxelize_ms: f64,
-    /// C-space occupancy and its signed distance (the obstacle point buckets follow on
-    /// whichever side is done first).
+    /// The obstacle voxels, C-space occupancy and its signed distance (the obstacle point
+    /// buckets follow on whichever side is done first).
     pub obstacle_ms: f64,
-    /// C-space risk, hazard distance, nearest risk and the hazard point buckets (runs
-    /// beside the obstacle side).
+    /// The hazard voxels, C-space risk, hazard distance, nearest risk and the hazard
+    /// point buckets (runs beside the obstacle side).
     pub hazard_ms: f64,
     /// Whether the C-space occupancy and distance came from the previous world.
     pub obstacle_reused: bool,
@@ -177,17 +177,22 @@ impl Blocker {
 /// The pixels of the object's body: what the filters kept of its label, or every valid
 /// pixel of it when the filters left nothing (a tiny object).
 fn body_pixels(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<usize> {
-    let kept: Vec<usize> = scene
-        .valid_indices()
-        .filter(|&i| scene.label_map[i] == object && filtered.kept(i))
+    // The label first: a plain scan of the label map, the rest only on the object's
+    // pixels (from the valid pixels first, the scan cost 0.2 ms of a 10 ms build).
+    let valid: Vec<usize> = scene
+        .label_map
+        .iter()
+        .enumerate()
+        .filter(|&(_, &l)| l == object)
+        .map(|(i, _)| i)
+        .filter(|&i| scene.valid[i])
         .collect();
-    if !kept.is_empty() {
-        return kept;
-    }
-    scene
-        .valid_indices()
-        .filter(|&i| scene.label_map[i] == object)
-        .collect()
+    let kept: Vec<usize> = valid
+        .iter()
+        .copied()
+        .filter(|&i| filtered.kept(i))
+        .collect();
+    if kept.is_empty() { valid } else { kept }
 }
 
 /// The object's body points in the scene frame, as the world build takes them (after the
@@ -301,36 +306,29 @@ impl WorldState {
             rot,
         );
         let t_voxels = Instant::now();
-        let voxels = voxelize(scene, &filtered, &roles, &risks, object, &grid, config);
+        let cells = voxel_cells(scene, &filtered, &roles, object, &grid);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
         let spill = spill_column_m(scene, annotation, object, config);
         let windows = body_windows(&grid, body_min, body_max, config);
-        let Voxels {
-            obstacle_voxel,
-            hazard_risk,
-            pixel_cells,
-            hazard_pixels,
-            extra,
-        } = voxels;
-        let reusable = previous.filter(|p| {
-            p.grid == grid
-                && p.config == *config
-                && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
-                && p.obstacle_voxels == obstacle_voxel
-        });
+        let reusable = |obstacle_voxel: &[bool]| {
+            previous.filter(|p| {
+                p.grid == grid
+                    && p.config == *config
+                    && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
+                    && p.obstacle_voxels == obstacle_voxel
+            })
+        };
         let sources = PointSources {
             grid: &grid,
             scene,
             filtered: &filtered,
             risks: &risks,
-            pixel_cells: &pixel_cells,
-            hazard_pixels: &hazard_pixels,
-            extra: &extra,
+            pixel_cells: &cells.pixels,
+            extra: &cells.extra,
         };
         let obstacle_points = || sources.obstacles();
-        let hazard_points = || sources.hazards();
         // The obstacle side and the hazard side are independent: one runs beside the
-        // other, each transform on half the cores (splitting their slabs further only
+        // other, each marking its own voxels, each transform on half the cores (splitting their slabs further only
         // made the two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores).
         let threads = std::thread::available_parallelism()
             .map_or(1, |t| t.get() / 2)
@@ -342,15 +340,22 @@ impl WorldState {
         let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
         let ((obstacle, points_a), (hazard, points_b)) = side_by_side(
             || {
-                let voxels = &obstacle_voxel;
-                let side = obstacle_side(&grid, voxels, windows, reusable, threads);
-                (side, spare_work())
+                let t = Instant::now();
+                let voxels = obstacle_voxels(&grid, &cells, &roles, config);
+                let mut side = obstacle_side(&grid, &voxels, windows, reusable(&voxels), threads);
+                side.ms = t.elapsed().as_secs_f64() * 1e3;
+                ((side, voxels), spare_work())
             },
             || {
-                let side = hazard_side(&grid, hazard_risk, hazard_points, spill, windows, threads);
+                let t = Instant::now();
+                let (risk, pixels) = hazard_voxels(&grid, &cells.pixels, &roles, &risks);
+                let points = || sources.hazards(&pixels);
+                let mut side = hazard_side(&grid, risk, points, spill, windows, threads);
+                side.ms = t.elapsed().as_secs_f64() * 1e3;
                 (side, spare_work())
             },
         );
+        let (obstacle, obstacle_voxel) = obstacle;
         let obstacle_points = points_a.or(points_b).unwrap_or_else(|| sources.obstacles());
         let lift = lift_field(&grid, start.z);
 
@@ -551,7 +556,6 @@ struct PointSources<'a> {
     filtered: &'a FilteredPoints,
     risks: &'a [f32],
     pixel_cells: &'a [u32],
-    hazard_pixels: &'a [u32],
     extra: &'a [(Vec3, u32)],
 }
 
@@ -577,14 +581,14 @@ impl PointSources<'_> {
         )
     }
 
-    /// The hazard points with their risks.
-    fn hazards(&self) -> PointBuckets {
+    /// The points of the hazard pixels `hazard_pixels` with their risks.
+    fn hazards(&self, hazard_pixels: &[u32]) -> PointBuckets {
         PointBuckets::from_items(
             self.grid,
-            self.hazard_pixels.len(),
-            |h| self.pixel_cells[self.hazard_pixels[h] as usize],
+            hazard_pixels.len(),
+            |h| self.pixel_cells[hazard_pixels[h] as usize],
             |h| {
-                let i = self.hazard_pixels[h] as usize;
+                let i = hazard_pixels[h] as usize;
                 (self.point_at(i), self.risks[i])
             },
         )
@@ -860,40 +864,28 @@ fn workspace_grid(
 /// Flat voxel index of a point left out of the grid (or of a pixel that is no obstacle).
 const NO_CELL: u32 = u32::MAX;
 
-/// What the point map puts in the grid: occupied voxels (objects solid down to their
-/// support), hazard risk per voxel, and where each point went.
-struct Voxels {
-    obstacle_voxel: Vec<bool>,
-    hazard_risk: Vec<f32>,
+/// Where the point map's points go in the grid.
+struct VoxelCells {
     /// Per pixel: the voxel of its obstacle point, [`NO_CELL`] for none.
-    pixel_cells: Vec<u32>,
-    /// The pixels of hazard points (risk above 0), in pixel order.
-    hazard_pixels: Vec<u32>,
+    pixels: Vec<u32>,
     /// The extra points (grid frame) in the grid and their voxels.
     extra: Vec<(Vec3, u32)>,
 }
 
-/// Puts every kept point of the scene but the object's (and the other movable things')
-/// into the grid: the voxel of each pixel's point is found in image bands over the cores
-/// (`rows_in_parallel`), then the voxels are marked in pixel order (so nothing depends on
-/// the split).
-fn voxelize(
+/// The voxel of every kept point of the scene but the object's (and the other movable
+/// things'), found in image bands over the cores (`rows_in_parallel`), and of the extra
+/// points in the grid. Each side of the world marks its voxels from these in pixel order
+/// (so nothing depends on the split).
+fn voxel_cells(
     scene: &Scene,
     filtered: &FilteredPoints,
     roles: &[Role],
-    risks: &[f32],
     object: u16,
     grid: &Grid,
-    config: &WorldConfig,
-) -> Voxels {
-    let n = grid.len();
+) -> VoxelCells {
     let rot = grid.grid_from_scene;
-    let cell = |p: &Vec3| {
-        grid.cell_of(p)
-            .map_or(NO_CELL, |c| grid.index(c[0], c[1], c[2]) as u32)
-    };
-    let mut pixel_cells = vec![NO_CELL; scene.valid.len()];
-    rows_in_parallel(&mut pixel_cells, scene.width, |y, row| {
+    let mut pixels = vec![NO_CELL; scene.valid.len()];
+    rows_in_parallel(&mut pixels, scene.width, |y, row| {
         let pixels = y * scene.width..(y + 1) * scene.width;
         let inputs = scene.valid[pixels.clone()]
             .iter()
@@ -911,50 +903,65 @@ fn voxelize(
             *out = if kept { c } else { NO_CELL };
         }
     });
-    // Voxels of points of solid things (objects), filled down to their support below.
-    let mut solid_column = vec![false; n];
-    let mut v = Voxels {
-        obstacle_voxel: vec![false; n],
-        hazard_risk: vec![0f32; n],
-        pixel_cells,
-        hazard_pixels: Vec::new(),
-        extra: Vec::new(),
-    };
+    let extra = scene
+        .extra_points
+        .iter()
+        .map(|p| rot * vec3(*p))
+        .map(|p| (p, grid.flat_index_or(&p, NO_CELL)))
+        .filter(|&(_, c)| c != NO_CELL)
+        .collect();
+    VoxelCells { pixels, extra }
+}
+
+/// The voxels with obstacle points, objects solid down to their support below.
+fn obstacle_voxels(
+    grid: &Grid,
+    cells: &VoxelCells,
+    roles: &[Role],
+    config: &WorldConfig,
+) -> Vec<bool> {
+    let n = grid.len();
+    let mut occupied = vec![false; n];
     // Supports and targets (what the object is put on or in: a shelf board, a bowl) are
     // surfaces with space under them; background is far.
     let solid = |role: Role| {
         config.solidify_objects
             && !matches!(role, Role::SupportSurface | Role::Target | Role::Background)
     };
-    for (i, &c) in v.pixel_cells.iter().enumerate() {
-        if c == NO_CELL {
-            continue;
-        }
-        let c = c as usize;
-        v.obstacle_voxel[c] = true;
-        if solid(roles[i]) {
-            solid_column[c] = true;
-        }
-        if roles[i].is_hazard() && risks[i] > 0.0 {
-            v.hazard_risk[c] = v.hazard_risk[c].max(risks[i]);
-            v.hazard_pixels.push(i as u32);
+    let mut solid_column = vec![false; n];
+    for (&c, &role) in cells.pixels.iter().zip(roles) {
+        if c != NO_CELL {
+            occupied[c as usize] = true;
+            solid_column[c as usize] |= solid(role);
         }
     }
-    for p in &scene.extra_points {
-        let p = rot * vec3(*p);
-        let c = cell(&p);
-        if c != NO_CELL {
-            v.obstacle_voxel[c as usize] = true;
-            if solid(Role::Obstacle) {
-                solid_column[c as usize] = true;
-            }
-            v.extra.push((p, c));
-        }
+    for &(_, c) in &cells.extra {
+        occupied[c as usize] = true;
+        solid_column[c as usize] |= solid(Role::Obstacle);
     }
     if config.solidify_objects {
-        extrude_down(grid, &mut v.obstacle_voxel, &solid_column);
+        extrude_down(grid, &mut occupied, &solid_column);
     }
-    v
+    occupied
+}
+
+/// Hazard risk per voxel (the largest of its points') and the hazard pixels (risk above
+/// 0) in pixel order.
+fn hazard_voxels(
+    grid: &Grid,
+    cells: &[u32],
+    roles: &[Role],
+    risks: &[f32],
+) -> (Vec<f32>, Vec<u32>) {
+    let mut risk = vec![0f32; grid.len()];
+    let mut pixels = Vec::new();
+    for (i, ((&c, &role), &r)) in cells.iter().zip(roles).zip(risks).enumerate() {
+        if c != NO_CELL && role.is_hazard() && r > 0.0 {
+            risk[c as usize] = risk[c as usize].max(r);
+            pixels.push(i as u32);
+        }
+    }
+    (risk, pixels)
 }
 
 /// The C-space windows of the body box, in cells per axis: centroid q is blocked by
