@@ -571,9 +571,18 @@ fn search_ends(
 /// How many expansions each weighted direction may spend before handing over.
 const DIRECTIONAL_EXPANSION_CAP: usize = 60_000;
 
-/// How many expansions the first weighted search spends with the analytic heuristic
-/// alone: most seeds end within it, sooner than the coarse bound is computed.
-const ANALYTIC_EXPANSION_CAP: usize = 8_000;
+/// The first weighted search: the analytic heuristic alone, for 8 k expansions (most
+/// seeds end within them, sooner than the coarse bound is computed).
+const ANALYTIC_BUDGET: Budget = Budget {
+    expansions: 8_000,
+    coarse_bound: false,
+};
+
+/// The weighted searches with the coarse bound, one direction each.
+const COARSE_BUDGET: Budget = Budget {
+    expansions: DIRECTIONAL_EXPANSION_CAP,
+    coarse_bound: true,
+};
 
 /// How long the coarse-bound try waits before it starts (an eighth of what the analytic
 /// try's cap takes here).
@@ -583,7 +592,7 @@ const HELPER_DELAY: std::time::Duration = std::time::Duration::from_micros(500);
 /// paths on the benchmark sets); ε = 1: the optimal bidirectional search.
 ///
 /// Two tries at once, on two cores: the straight-line heuristic within
-/// [`ANALYTIC_EXPANSION_CAP`] here, and on `helper`'s thread the coarse cost-to-go added
+/// [`ANALYTIC_BUDGET`] here, and on `helper`'s thread the coarse cost-to-go added
 /// to it (computing it takes ~2–3 ms at 96³; it follows the detours the straight line
 /// misses and needs a tenth of the expansions there). The first try's result is taken
 /// if it found a path, else the second's — a rule on the first try's expansion count,
@@ -629,11 +638,7 @@ fn seed_search(
             return r;
         }
     }
-    let coarse = Budget {
-        expansions: DIRECTIONAL_EXPANSION_CAP,
-        coarse_bound: true,
-    };
-    if let Some(r) = found(tries.run(astar, !backward_first, coarse)) {
+    if let Some(r) = found(tries.run(astar, !backward_first, COARSE_BUDGET)) {
         return r;
     }
     let mut optimal = astar.search_bidirectional(grid, field, start, region);
@@ -676,20 +681,12 @@ impl SeedTries<'_> {
         helper: &mut AStar,
         backward: bool,
     ) -> (SearchResult, Option<SearchResult>) {
-        let analytic = Budget {
-            expansions: ANALYTIC_EXPANSION_CAP,
-            coarse_bound: false,
-        };
-        let coarse = Budget {
-            expansions: DIRECTIONAL_EXPANSION_CAP,
-            coarse_bound: true,
-        };
         if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
-            let first = self.run(astar, backward, analytic);
+            let first = self.run(astar, backward, ANALYTIC_BUDGET);
             let second = first
                 .path
                 .is_empty()
-                .then(|| self.run(helper, backward, coarse));
+                .then(|| self.run(helper, backward, COARSE_BUDGET));
             return (first, second);
         }
         let stop = helper.stop_handle();
@@ -697,7 +694,7 @@ impl SeedTries<'_> {
         let (ended, wait) = std::sync::mpsc::channel::<()>();
         let (first, second) = side_by_side(
             move || {
-                let first = self.run(astar, backward, analytic);
+                let first = self.run(astar, backward, ANALYTIC_BUDGET);
                 if !first.path.is_empty() {
                     stop.store(true, Ordering::Relaxed);
                 }
@@ -707,7 +704,7 @@ impl SeedTries<'_> {
             move || {
                 // Most seeds end sooner: then the helper does nothing.
                 let _ = wait.recv_timeout(HELPER_DELAY);
-                self.run(helper, backward, coarse)
+                self.run(helper, backward, COARSE_BUDGET)
             },
         );
         (first, Some(second))

@@ -110,36 +110,32 @@ impl Grid {
         self.grid_from_scene.transpose() * p_grid
     }
 
+    /// A grid-frame point in cells from the origin, and whether it lies in the grid. One
+    /// reciprocal, three products (`cell_clamped` rounds the same way); NaN fails every
+    /// comparison, so it is never inside.
+    #[inline]
+    fn in_cells(&self, p_grid: &Vec3) -> (Vec3, bool) {
+        let f = (p_grid - self.origin) * (1.0 / self.cell_m);
+        let [nx, ny, nz] = self.dims.map(|d| d as f32);
+        let inside =
+            (f.x >= 0.0) & (f.y >= 0.0) & (f.z >= 0.0) & (f.x < nx) & (f.y < ny) & (f.z < nz);
+        (f, inside)
+    }
+
     /// The voxel containing a grid-frame point, if inside.
     #[inline]
     pub fn cell_of(&self, p_grid: &Vec3) -> Option<[usize; 3]> {
-        // One reciprocal, three products: the hot loop of the voxelisation (`cell_clamped`
-        // rounds the same way).
-        let f = (p_grid - self.origin) * (1.0 / self.cell_m);
-        let mut c = [0usize; 3];
-        for k in 0..3 {
-            if f[k].is_nan() || f[k] < 0.0 || f[k] >= self.dims[k] as f32 {
-                return None;
-            }
-            c[k] = f[k] as usize;
-        }
-        Some(c)
+        let (f, inside) = self.in_cells(p_grid);
+        inside.then(|| [f.x as usize, f.y as usize, f.z as usize])
     }
 
     /// Flat index of the voxel containing a grid-frame point, `outside` when it is not in
-    /// the grid: the voxel [`Grid::cell_of`] gives, computed without a branch (the
-    /// voxelisation's hot loop: 1.7 → 1.1 ms for 154 k points on one core).
+    /// the grid: [`Grid::cell_of`]'s voxel without a branch (the voxelisation's hot loop:
+    /// 1.7 → 1.1 ms for 154 k points on one core).
     #[inline]
     pub fn flat_index_or(&self, p_grid: &Vec3, outside: u32) -> u32 {
-        let f = (p_grid - self.origin) * (1.0 / self.cell_m);
-        let [nx, ny, nz] = self.dims;
-        // NaN fails every comparison.
-        let inside = (f.x >= 0.0)
-            & (f.y >= 0.0)
-            & (f.z >= 0.0)
-            & (f.x < nx as f32)
-            & (f.y < ny as f32)
-            & (f.z < nz as f32);
+        let (f, inside) = self.in_cells(p_grid);
+        let [nx, ny, _] = self.dims;
         // Saturating casts: garbage, but in range, where the point is outside.
         let index = ((f.z as usize * ny + f.y as usize) * nx + f.x as usize) as u32;
         if inside { index } else { outside }
