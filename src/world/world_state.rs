@@ -328,8 +328,9 @@ impl WorldState {
         };
         let obstacle_points = || sources.obstacles();
         // The obstacle side and the hazard side are independent: one runs beside the
-        // other, each marking its own voxels, each transform on half the cores (splitting their slabs further only
-        // made the two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores).
+        // other, each marking its own voxels, each transform on half the cores (splitting
+        // their slabs further only made the two sides wait for each other: 12.0 → 10.1
+        // ms on the teaser, 2 cores).
         let threads = std::thread::available_parallelism()
             .map_or(1, |t| t.get() / 2)
             .max(1);
@@ -340,22 +341,17 @@ impl WorldState {
         let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
         let ((obstacle, points_a), (hazard, points_b)) = side_by_side(
             || {
-                let t = Instant::now();
-                let voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                let mut side = obstacle_side(&grid, &voxels, windows, reusable(&voxels), threads);
-                side.ms = t.elapsed().as_secs_f64() * 1e3;
-                ((side, voxels), spare_work())
+                let voxels = || obstacle_voxels(&grid, &cells, &roles, config);
+                let side = obstacle_side(&grid, voxels, windows, reusable, threads);
+                (side, spare_work())
             },
             || {
-                let t = Instant::now();
-                let (risk, pixels) = hazard_voxels(&grid, &cells.pixels, &roles, &risks);
-                let points = || sources.hazards(&pixels);
-                let mut side = hazard_side(&grid, risk, points, spill, windows, threads);
-                side.ms = t.elapsed().as_secs_f64() * 1e3;
+                let voxels = || hazard_voxels(&grid, &cells.pixels, &roles, &risks);
+                let points = |pixels: &[u32]| sources.hazards(pixels);
+                let side = hazard_side(&grid, voxels, points, spill, windows, threads);
                 (side, spare_work())
             },
         );
-        let (obstacle, obstacle_voxel) = obstacle;
         let obstacle_points = points_a.or(points_b).unwrap_or_else(|| sources.obstacles());
         let lift = lift_field(&grid, start.z);
 
@@ -369,7 +365,7 @@ impl WorldState {
             body_min_in_grid: body_min,
             body_max_in_grid: body_max,
             body_points_in_grid: body.points,
-            obstacle_voxels: obstacle_voxel,
+            obstacle_voxels: obstacle.voxels,
             occupied: obstacle.occupied,
             d_obs: obstacle.d_obs,
             d_haz: hazard.d_haz,
@@ -630,34 +626,40 @@ fn spill_column_m(
     }
 }
 
-/// The obstacle side of the world: C-space occupancy and its signed distance.
+/// The obstacle side of the world: the obstacle voxels, C-space occupancy and its
+/// signed distance.
 struct ObstacleSide {
+    voxels: Vec<bool>,
     occupied: Vec<bool>,
     d_obs: Vec<f32>,
     ms: f64,
     reused: bool,
 }
 
-/// C-space occupancy and distance are functions of the obstacle voxels, the grid, the body
-/// box and the settings: a `reusable` world (all of them the same: a hazard stroke off
-/// the obstacles, a risk change) gives its own.
-fn obstacle_side(
+/// The obstacle `voxels` (marked here) → C-space dilation by the body → signed distance.
+/// C-space occupancy and distance are functions of the obstacle voxels, the grid, the
+/// body box and the settings: the world `reusable` finds for the voxels (all of them the
+/// same: a hazard stroke off the obstacles, a risk change) gives its own.
+fn obstacle_side<'p>(
     grid: &Grid,
-    obstacle_voxel: &[bool],
+    voxels: impl FnOnce() -> Vec<bool>,
     windows: [(i64, i64); 3],
-    reusable: Option<&WorldState>,
+    reusable: impl FnOnce(&[bool]) -> Option<&'p WorldState>,
     threads: usize,
 ) -> ObstacleSide {
     let t = Instant::now();
+    let obstacle_voxel = voxels();
+    let reusable = reusable(&obstacle_voxel);
     let (occupied, d_obs) = match reusable {
         Some(p) => (p.occupied.clone(), p.d_obs.clone()),
         None => {
-            let occupied = dilate_any(grid.dims, obstacle_voxel, windows);
+            let occupied = dilate_any(grid.dims, &obstacle_voxel, windows);
             let d_obs = signed_obstacle_distance(grid, &occupied, threads);
             (occupied, d_obs)
         }
     };
     ObstacleSide {
+        voxels: obstacle_voxel,
         occupied,
         d_obs,
         ms: t.elapsed().as_secs_f64() * 1e3,
@@ -674,17 +676,19 @@ struct HazardSide {
     ms: f64,
 }
 
-/// Hazard risk per voxel → spill column (when the object carries liquid) → C-space
-/// dilation by the body → distance and nearest risk.
+/// Hazard risk per voxel and the hazard pixels (`voxels`, marked here) → spill column
+/// (when the object carries liquid) → C-space dilation by the body → distance and
+/// nearest risk; the hazard pixels' `points`.
 fn hazard_side(
     grid: &Grid,
-    mut hazard_risk: Vec<f32>,
-    points: impl FnOnce() -> PointBuckets,
+    voxels: impl FnOnce() -> (Vec<f32>, Vec<u32>),
+    points: impl FnOnce(&[u32]) -> PointBuckets,
     spill_m: f32,
     windows: [(i64, i64); 3],
     threads: usize,
 ) -> HazardSide {
     let t = Instant::now();
+    let (mut hazard_risk, hazard_pixels) = voxels();
     if spill_m > 0.0 {
         extrude_up(
             grid,
@@ -697,7 +701,7 @@ fn hazard_side(
     HazardSide {
         d_haz,
         risk,
-        points: points(),
+        points: points(&hazard_pixels),
         ms: t.elapsed().as_secs_f64() * 1e3,
     }
 }
