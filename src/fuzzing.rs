@@ -32,11 +32,19 @@ pub enum Importer {
     Ply,
     /// A SpatialTrackerV2 result (`.npz`).
     Npz,
+    /// A generated video (H.264 in MP4), as `evaluate --video` reads it.
+    Mp4,
+    /// The VLM server's HTTP response, as the role client parses it.
+    Http,
+    /// A dataset case list (`cases.jsonl`).
+    Cases,
+    /// A `plan.json` (`evaluate --plan`, `export das --plan`).
+    Plan,
 }
 
 impl Importer {
     /// Every importer, with the fuzz target's name.
-    pub const ALL: [(Importer, &'static str); 8] = [
+    pub const ALL: [(Importer, &'static str); 12] = [
         (Importer::SceneJson, "scene_json"),
         (Importer::Script, "script"),
         (Importer::Exr, "exr"),
@@ -45,6 +53,10 @@ impl Importer {
         (Importer::Npy, "npy"),
         (Importer::Ply, "ply"),
         (Importer::Npz, "npz"),
+        (Importer::Mp4, "mp4"),
+        (Importer::Http, "http"),
+        (Importer::Cases, "cases"),
+        (Importer::Plan, "plan"),
     ];
 
     /// The importer a fuzz target name stands for.
@@ -68,6 +80,10 @@ impl Importer {
             Importer::Npy => "masks.npy",
             Importer::Ply => "cloud.ply",
             Importer::Npz => "tracks.npz",
+            Importer::Mp4 => "tracking.mp4",
+            Importer::Http => "response.http",
+            Importer::Cases => "cases.jsonl",
+            Importer::Plan => "plan.json",
         }
     }
 }
@@ -152,6 +168,18 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
         Importer::Npz => crate::tracks::spatracker::Tracks::load(&path)
             .map(|t| format!("tracks {}x{}", t.frames, t.points))
             .map_err(|e| text(&e)),
+        Importer::Mp4 => crate::export::video::read_mp4(&path)
+            .map(|v| format!("video {}x{}, {} frames", v.width, v.height, v.frames.len()))
+            .map_err(|e| text(&e)),
+        Importer::Http => crate::world::vlm::read_response(std::io::Cursor::new(body))
+            .map(|r| format!("HTTP {}, {} body bytes", r.status, r.body.len()))
+            .map_err(|e| text(&e)),
+        Importer::Cases => crate::export::batch::read_cases(&path)
+            .map(|c| format!("{} cases", c.len()))
+            .map_err(|e| text(&e)),
+        Importer::Plan => crate::plan::Plan::load(&path)
+            .map(|p| format!("plan, {} frames", p.frames.len()))
+            .map_err(|e| text(&e)),
     }
 }
 
@@ -167,6 +195,7 @@ pub fn write_seeds(dir: &Path) -> Result<usize, String> {
     let mut files = json_seeds(tmp, &k)?;
     files.extend(raster_seeds(tmp, &k)?);
     files.push(tracks_seed(tmp, &k)?);
+    files.extend(batch_seeds(tmp)?);
     for (i, (target, path, prefix)) in files.iter().enumerate() {
         let mut bytes = prefix.map(|b| vec![b]).unwrap_or_default();
         bytes.extend(std::fs::read(path).map_err(|e| io(path, &e))?);
@@ -293,6 +322,59 @@ fn raster_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
         crate::scene::ply::write_ply(&ply, &cloud, binary).map_err(scene_err)?;
         out.push(("ply", ply.clone(), None));
     }
+    Ok(out)
+}
+
+/// A short video as the DaS export writes it, two HTTP responses (sized and chunked), a
+/// case list and a plan.
+fn batch_seeds(tmp: &Path) -> Result<Vec<SeedFile>, String> {
+    let mut out = Vec::new();
+    let (w, h) = (32usize, 16usize);
+    let frames: Vec<Vec<u8>> = (0..3)
+        .map(|t| (0..w * h * 3).map(|i| ((i + 40 * t) % 251) as u8).collect())
+        .collect();
+    let mp4 = tmp.join("tracking.mp4");
+    crate::export::video::write_mp4(&mp4, w, h, 8, &frames).map_err(|e| io(&mp4, &e))?;
+    out.push(("mp4", mp4, None));
+    let body = r#"{"choices":[{"message":{"content":"{\"labels\":[]}"}}]}"#;
+    let sized = tmp.join("sized.http");
+    let text = format!(
+        "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    std::fs::write(&sized, text).map_err(|e| io(&sized, &e))?;
+    out.push(("http", sized, None));
+    let chunked = tmp.join("chunked.http");
+    let (a, b) = body.split_at(10);
+    let text = format!(
+        "HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n{:x}\r\n{a}\r\n{:x}\r\n{b}\r\n0\r\n\r\n",
+        a.len(),
+        b.len()
+    );
+    std::fs::write(&chunked, text).map_err(|e| io(&chunked, &e))?;
+    out.push(("http", chunked, None));
+    let cases = tmp.join("cases.jsonl");
+    let list: Vec<crate::export::batch::Case> = (0..2)
+        .map(|g| {
+            let set = vec![format!("safe={g}")];
+            crate::export::batch::Case {
+                id: crate::export::batch::case_id("teaser", "00ff", g, crate::Variant::Full, &set),
+                scene: PathBuf::from("scenes/teaser"),
+                scene_name: "teaser".into(),
+                scene_hash: "00ff".into(),
+                goal_index: g,
+                variant: crate::Variant::Full,
+                set,
+            }
+        })
+        .collect();
+    crate::export::batch::write_cases(&cases, &list).map_err(|e| io(&cases, &e))?;
+    out.push(("cases", cases, None));
+    // The teaser's plan as the CLI writes it (the snapshot test keeps it current).
+    let plan = tmp.join("plan.json");
+    std::fs::write(&plan, include_str!("../tests/snapshots/teaser.plan.json"))
+        .map_err(|e| io(&plan, &e))?;
+    out.push(("plan", plan, None));
     Ok(out)
 }
 

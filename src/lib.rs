@@ -20,6 +20,7 @@
 //! `app` (the Bevy editor and its headless twin, feature `viewer`) and the CLI sit on
 //! top and call the same functions; nothing in the core names Bevy.
 
+pub mod contain;
 pub mod editing;
 pub mod export;
 pub mod files;

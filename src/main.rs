@@ -6,6 +6,7 @@ use clap::Parser as _;
 
 fn main() -> std::process::ExitCode {
     keep_freed_memory();
+    ensure_runtime_dir();
     let args = cli::Cli::parse();
     match args.run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -13,10 +14,30 @@ fn main() -> std::process::ExitCode {
         // more to say.
         Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            std::process::ExitCode::FAILURE
+            eprintln!("error: {}", message(&e));
+            match e.downcast_ref::<cli::CasesFailed>() {
+                Some(_) => std::process::ExitCode::from(2),
+                None => std::process::ExitCode::FAILURE,
+            }
         }
     }
+}
+
+/// The error and its causes on one line, each cause once: an error that already quotes
+/// its source (`…: cannot create folder: File exists`) is not followed by it again.
+fn message(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let part = cause.to_string();
+        if text.contains(&part) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&part);
+    }
+    text
 }
 
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
@@ -25,6 +46,34 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
             .downcast_ref::<std::io::Error>()
             .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
+}
+
+/// Gives the process a private `XDG_RUNTIME_DIR` when it has none that is usable (CI, a
+/// container, `sudo`): the graphics stack looks for it when the editor or its headless
+/// twin starts and otherwise prints "error: XDG_RUNTIME_DIR is invalid", which reads as
+/// a failure. A usable one (a folder only its owner may enter) is left alone.
+fn ensure_runtime_dir() {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt as _, PermissionsExt as _};
+        let usable = |p: &std::path::Path| {
+            std::fs::metadata(p).is_ok_and(|m| m.is_dir() && m.permissions().mode() & 0o077 == 0)
+        };
+        if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(std::path::Path::new(&d))) {
+            return;
+        }
+        let user = std::env::var("USER").unwrap_or_else(|_| "user".into());
+        let dir = std::env::temp_dir().join(format!("optiworld-runtime-{user}"));
+        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+        if usable(&dir) {
+            // SAFETY: called first thing in `main`, before any other thread exists, so
+            // nothing reads the environment concurrently.
+            #[allow(unsafe_code)]
+            unsafe {
+                std::env::set_var("XDG_RUNTIME_DIR", &dir);
+            }
+        }
+    }
 }
 
 /// Keeps the memory of one world build for the next (glibc only).

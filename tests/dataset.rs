@@ -208,23 +208,41 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
         .lines()
         .map(String::from)
         .collect();
-    let mut v: serde_json::Value = serde_json::from_str(&lines[1]).expect("json");
-    v["id"] = serde_json::json!("badcase");
-    v["set"] = serde_json::json!(["nonsense=1"]);
-    lines[1] = v.to_string();
+    let mut case: optiworld::export::batch::Case = serde_json::from_str(&lines[1]).expect("json");
+    case.set = vec!["nonsense=1".into()];
+    // The id a case list made by `dataset cases` would give this content.
+    case.id = optiworld::export::batch::case_id(
+        &case.scene_name,
+        &case.scene_hash,
+        case.goal_index,
+        case.variant,
+        &case.set,
+    );
+    let badcase = case.id.clone();
+    lines[1] = serde_json::to_string(&case).expect("json");
     std::fs::write(&bad, lines.join("\n")).expect("bad");
     let out = dir.path().join("with-failure");
-    let text = ok(bin()
+    let run = bin()
         .args(["dataset", "run"])
         .arg(&bad)
         .arg("--out")
         .arg(&out)
-        .args(["--jobs", "2"]));
+        .args(["--jobs", "2"])
+        .output()
+        .expect("run");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // Exit code 2: the run finished, some cases failed.
+    assert_eq!(run.status.code(), Some(2), "{text}");
     assert!(
         text.contains("7 done") && text.contains("1 failed"),
         "{text}"
     );
-    let failure = std::fs::read_to_string(out.join("failures/badcase.json")).expect("failure");
+    let failure =
+        std::fs::read_to_string(out.join(format!("failures/{badcase}.json"))).expect("failure");
     assert!(failure.contains("nonsense"), "{failure}");
     let refused = bin()
         .args(["dataset", "merge"])
@@ -232,5 +250,5 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
         .output()
         .expect("merge");
     assert!(!refused.status.success());
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("badcase"));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains(&badcase));
 }

@@ -409,10 +409,10 @@ fn photo_view_lines_up_with_an_off_centre_image() {
         "--script",
         dir.join("script.json").to_str().expect("utf8"),
         "--out",
-        dir.to_str().expect("utf8"),
+        dir.join("out").to_str().expect("utf8"),
     ]);
     assert!(ok, "headless run failed:\n{out}\n{err}");
-    let shot = image::open(dir.join("photo.png"))
+    let shot = image::open(dir.join("out").join("photo.png"))
         .expect("screenshot")
         .to_rgb8();
     let photo = image::open(scene_dir.join("image.jpg"))
@@ -471,5 +471,68 @@ fn the_editor_without_a_display_is_a_clear_error() {
     assert!(
         err.contains("no display") && err.contains("headless"),
         "{err}"
+    );
+}
+
+/// A step that fails (an annotation that is not one, a weight out of range, an export
+/// onto a file) ends the script with a non-zero exit code naming the step; export
+/// folders stay inside --out; the scene folder is not an output folder.
+#[test]
+fn failed_steps_fail_the_script_and_outputs_stay_inside_out() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let not_annotation = dir.path().join("not-annotation.json");
+    std::fs::write(&not_annotation, b"[1, 2, 3]").expect("write");
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    std::fs::write(out.join("taken"), b"a file").expect("write");
+    let teaser = scenes().join("teaser");
+    let cases = [
+        (
+            serde_json::json!([{ "load_annotation": not_annotation }, "quit"]),
+            "step 0",
+        ),
+        (
+            serde_json::json!(["wait_plan", { "set": { "safe": -1.0 } }, "quit"]),
+            "step 1",
+        ),
+        (
+            serde_json::json!(["wait_plan", { "export_das": "taken" }, "quit"]),
+            "step 1",
+        ),
+        (
+            serde_json::json!(["wait_plan", { "export_das": "../../x" }, "quit"]),
+            "export_das",
+        ),
+    ];
+    for (i, (steps, needle)) in cases.into_iter().enumerate() {
+        let script = dir.path().join(format!("script{i}.json"));
+        let body = serde_json::json!({ "size": [160, 120], "timeout_s": 120, "steps": steps });
+        std::fs::write(&script, body.to_string()).expect("script");
+        common::run_fails_with(
+            &[
+                "headless",
+                teaser.to_str().expect("utf8"),
+                "--script",
+                script.to_str().expect("utf8"),
+                "--out",
+                out.to_str().expect("utf8"),
+            ],
+            &[needle],
+        );
+    }
+    assert_eq!(std::fs::read(out.join("taken")).expect("read"), b"a file");
+    assert!(!dir.path().join("x").exists());
+    // --out onto the scene: refused before anything runs.
+    let script = dir.path().join("script0.json");
+    common::run_fails_with(
+        &[
+            "headless",
+            teaser.to_str().expect("utf8"),
+            "--script",
+            script.to_str().expect("utf8"),
+            "--out",
+            teaser.to_str().expect("utf8"),
+        ],
+        &["--out", "input folder"],
     );
 }

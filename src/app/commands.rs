@@ -429,7 +429,7 @@ fn apply_file_command(
         SessionCommand::Autosave => write_autosave(edit),
         SessionCommand::SaveAs(path) => match edit.annotation.save(path) {
             Ok(()) => edit.message = format!("saved a copy as {}", path.display()),
-            Err(e) => edit.message = format!("save failed: {e}"),
+            Err(e) => edit.fail(format!("save failed: {e}")),
         },
         SessionCommand::ResolveRecovery(choice) => {
             let (Some(Prompt::Recover(r)), Some(file)) = (edit.prompt.take(), &mut edit.file)
@@ -444,7 +444,7 @@ fn apply_file_command(
                     edit.annotation_revision += 1;
                     edit.message = message;
                 }
-                Err(e) => edit.message = format!("could not keep both: {e}"),
+                Err(e) => edit.fail(format!("could not keep both: {e}")),
             }
         }
         SessionCommand::ResolveConflict(choice) => {
@@ -455,13 +455,15 @@ fn apply_file_command(
                 ConflictChoice::Overwrite => save_open_file(edit, true, then_quit, exit),
                 ConflictChoice::SaveCopy => {
                     let Some(file) = &edit.file else { return true };
-                    edit.message = match file.save_copy(&edit.annotation, "mine") {
-                        Ok(p) => format!(
-                            "the file on disk was left as it is; yours is saved as {} (still unsaved here)",
-                            p.display()
-                        ),
-                        Err(e) => format!("save failed: {e}"),
-                    };
+                    match file.save_copy(&edit.annotation, "mine") {
+                        Ok(p) => {
+                            edit.message = format!(
+                                "the file on disk was left as it is; yours is saved as {} (still unsaved here)",
+                                p.display()
+                            )
+                        }
+                        Err(e) => edit.fail(format!("save failed: {e}")),
+                    }
                 }
                 ConflictChoice::Cancel => edit.message = "not saved".into(),
             }
@@ -497,13 +499,11 @@ fn save_open_file(
             edit.message = e.to_string();
             edit.prompt = Some(Prompt::Conflict { then_quit });
         }
-        Err(e) => {
-            edit.message = if then_quit {
-                format!("save failed, not quitting: {e}")
-            } else {
-                format!("save failed: {e}")
-            }
-        }
+        Err(e) => edit.fail(if then_quit {
+            format!("save failed, not quitting: {e}")
+        } else {
+            format!("save failed: {e}")
+        }),
     }
 }
 
@@ -515,7 +515,7 @@ fn write_autosave(edit: &mut Edit) {
     if let Some(file) = &mut edit.file
         && let Err(e) = file.autosave(&edit.annotation)
     {
-        edit.message = format!("autosave failed: {e}");
+        edit.fail(format!("autosave failed: {e}"));
     }
 }
 
@@ -614,14 +614,14 @@ fn annotation_edit(
         }
         EditCommand::SetWeight { name, value } => {
             if let Err(e) = next.weights.set(&name, value) {
-                edit.message = e.to_string();
+                edit.fail(e.to_string());
                 return None;
             }
             "change weight"
         }
         EditCommand::SetFilters(f) => {
             if let Err(e) = f.validate() {
-                edit.message = e;
+                edit.fail(e);
                 return None;
             }
             next.filters = f;
@@ -687,7 +687,7 @@ fn apply_scene_command(
                 let why = format!("loaded {}", path.display());
                 apply_edit(EditCommand::ReplaceAnnotation(Box::new(a), why), edit, view);
             }
-            Err(e) => edit.message = e.to_string(),
+            Err(e) => edit.fail(e.to_string()),
         }
     }
 }

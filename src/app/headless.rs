@@ -76,6 +76,11 @@ struct Runner {
     /// The longest frame of the current step.
     slowest_frame: Duration,
     failure: Option<String>,
+    /// The editor's failure count when the script started or last checked (`None`
+    /// before the first frame): a step that adds one fails the script.
+    failures_seen: Option<u64>,
+    /// The step whose commands were sent last (the one a new failure belongs to).
+    acting: usize,
 }
 
 #[derive(PartialEq, Debug)]
@@ -156,6 +161,8 @@ pub fn run_headless(
         last_frame: Instant::now(),
         slowest_frame: Duration::ZERO,
         failure: None,
+        failures_seen: None,
+        acting: 0,
     });
     app.insert_resource(FailureSink(failure.clone()));
     app.add_systems(Update, run_script.after(super::EditorSystems::Visualise));
@@ -296,12 +303,23 @@ fn run_script(
     runner.frames += 1;
     runner.slowest_frame = runner.slowest_frame.max(runner.last_frame.elapsed());
     runner.last_frame = Instant::now();
+    let seen = *runner.failures_seen.get_or_insert(state.edit.failures);
     let progress = match blocked(runner, &state) {
         Some(why) => Progress::Fail(why),
+        // A command of an earlier step (or of this one, still waiting) was refused.
+        None if state.edit.failures > seen => Progress::Fail(format!(
+            "step {} {:?} failed: {}",
+            runner.acting,
+            runner.script.steps.get(runner.acting),
+            state.edit.message
+        )),
         None => match runner.script.steps.get(runner.step).cloned() {
             None if state.exports.busy() => Progress::Wait,
             None => Progress::Quit,
-            Some(step) => run_step(runner, step, &state, &mut commands, &mut out),
+            Some(step) => {
+                runner.acting = runner.step;
+                run_step(runner, step, &state, &mut commands, &mut out)
+            }
         },
     };
     match progress {
@@ -426,7 +444,9 @@ fn run_step(
         },
         Step::ExportDas(dir) => match runner.phase {
             Phase::Start => {
-                out.export.write(ExportRequest::Das(Some(dir)));
+                // Inside --out (the script's validation keeps the name relative).
+                out.export
+                    .write(ExportRequest::Das(Some(runner.out.join(dir))));
                 runner.exports_before = state.exports.finished;
                 runner.phase = Phase::Capture;
                 Progress::Wait

@@ -395,13 +395,16 @@ fn plan_stamp() -> String {
 /// its status message.
 #[derive(Resource, Default)]
 pub struct ExportTasks {
-    running: Vec<bevy::tasks::Task<String>>,
+    running: Vec<bevy::tasks::Task<Result<String, String>>>,
     /// Exports finished so far (scripts wait for theirs).
     pub finished: u64,
 }
 
 impl ExportTasks {
-    fn spawn(&mut self, job: impl std::future::Future<Output = String> + Send + 'static) {
+    fn spawn(
+        &mut self,
+        job: impl std::future::Future<Output = Result<String, String>> + Send + 'static,
+    ) {
         self.running
             .push(bevy::tasks::AsyncComputeTaskPool::get().spawn(job));
     }
@@ -418,8 +421,11 @@ fn finish_exports(mut exports: ResMut<ExportTasks>, mut edit: ResMut<Edit>) {
     let mut i = 0;
     while i < exports.running.len() {
         match bevy::tasks::futures::check_ready(&mut exports.running[i]) {
-            Some(message) => {
-                edit.message = message;
+            Some(result) => {
+                match result {
+                    Ok(message) => edit.message = message,
+                    Err(why) => edit.fail(why),
+                }
                 drop(exports.running.swap_remove(i));
                 exports.finished += 1;
             }
@@ -446,7 +452,7 @@ fn handle_exports(
         match req {
             ExportRequest::Das(dir) => {
                 let Some(p) = &plan.plan else {
-                    edit.message = "no plan to export".into();
+                    edit.fail("no plan to export");
                     continue;
                 };
                 let dir = match dir {
@@ -470,12 +476,12 @@ fn handle_exports(
                         prompt: None,
                     };
                     match crate::export::das::export_das(&scene_now, &plan, &options, &dir) {
-                        Ok(r) => format!(
+                        Ok(r) => Ok(format!(
                             "DaS inputs written to {} ({:.0} ms)",
                             r.dir.display(),
                             r.render_ms + r.encode_ms
-                        ),
-                        Err(e) => format!("export failed: {e}"),
+                        )),
+                        Err(e) => Err(format!("export failed: {e}")),
                     }
                 });
             }
@@ -496,8 +502,8 @@ fn handle_exports(
                         plan.as_deref(),
                         None,
                     ) {
-                        Ok(()) => format!("Rerun recording written to {}", path.display()),
-                        Err(e) => e.to_string(),
+                        Ok(()) => Ok(format!("Rerun recording written to {}", path.display())),
+                        Err(e) => Err(e.to_string()),
                     }
                 });
             }
@@ -524,10 +530,11 @@ fn handle_exports(
                 edit.message = "writing the benchmark manifest…".into();
                 exports.spawn(async move {
                     match benchmark::write_manifest(&paths, &path) {
-                        Ok(n) => {
-                            format!("benchmark manifest with {n} examples → {}", path.display())
-                        }
-                        Err(e) => format!("manifest failed: {e}"),
+                        Ok(n) => Ok(format!(
+                            "benchmark manifest with {n} examples → {}",
+                            path.display()
+                        )),
+                        Err(e) => Err(format!("manifest failed: {e}")),
                     }
                 });
             }

@@ -202,6 +202,16 @@ pub struct Edit {
     pub file: Option<OpenAnnotation>,
     /// A question waiting for the user (recover an autosave, overwrite a changed file).
     pub prompt: Option<Prompt>,
+    /// Commands refused or failed so far (a script step that adds one fails).
+    pub failures: u64,
+}
+
+impl Edit {
+    /// A command failed: says why on the status line and counts it.
+    pub fn fail(&mut self, why: impl Into<String>) {
+        self.message = why.into();
+        self.failures += 1;
+    }
 }
 
 /// A question the editor must ask before going on; nothing is decided silently.

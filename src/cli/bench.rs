@@ -26,10 +26,11 @@ pub struct Bench {
     /// Timing mode instead of the ablation table.
     #[arg(long)]
     timing: bool,
-    /// Re-plans and edits per scene and resolution in timing mode (world builds: 3 to 10).
+    /// Re-plans and edits per scene and resolution in timing mode (world builds: 3 to 10;
+    /// at most 10000).
     #[arg(long, default_value_t = 30)]
     repeats: usize,
-    /// Grid resolutions timed in timing mode.
+    /// Grid resolutions timed in timing mode (each within 8..=512, at most 16 of them).
     #[arg(long, value_delimiter = ',', default_values_t = [64u32, 96, 128, 192])]
     resolutions: Vec<u32>,
     /// Write one Rerun recording per scene (full variant) into OUT/rerun/.
@@ -142,12 +143,33 @@ impl Row {
 
 impl Bench {
     pub fn run(&self) -> anyhow::Result<()> {
+        if self.resolutions.is_empty()
+            || self.resolutions.len() > 16
+            || self.resolutions.iter().any(|r| !(8..=512).contains(r))
+        {
+            bail!(
+                "--resolutions {:?}: 1 to 16 values, each within 8..=512",
+                self.resolutions
+            );
+        }
+        if !(1..=10_000).contains(&self.repeats) {
+            bail!("--repeats {}: must be within 1..=10000", self.repeats);
+        }
+        let scenes = if self.robustness {
+            Vec::new()
+        } else {
+            collect_scenes(&self.scenes)?
+        };
+        let inputs: Vec<_> = scenes
+            .iter()
+            .map(|d| optiworld::files::Input::Folder(d))
+            .collect();
+        optiworld::files::check_output_folder("--out", &self.out, &inputs)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         if self.robustness {
             return self.run_robustness();
         }
-        let scenes = collect_scenes(&self.scenes)?;
         if self.timing {
             return self.run_timing(&scenes);
         }

@@ -26,6 +26,9 @@ pub fn load_scene(path: &Path) -> anyhow::Result<Scene> {
     Scene::load(path).with_context(|| format!("cannot load scene {}", path.display()))
 }
 
+/// The most frame positions a plan may have (`--frames`).
+pub const MAX_FRAMES: usize = 10_000;
+
 /// Planner options as given on the command line.
 #[derive(Args, Debug, Clone)]
 pub struct PlannerArgs {
@@ -44,7 +47,7 @@ pub struct PlannerArgs {
     /// Set a weight or parameter, e.g. --set safe=0 --set resolution=64 (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
-    /// Number of frame positions.
+    /// Number of frame positions (4 to 10000; DaS takes 49).
     #[arg(long, default_value_t = 49)]
     pub frames: usize,
     /// Label id of the object to move (overrides the annotation).
@@ -99,6 +102,9 @@ pub fn parse_variant(s: &str) -> anyhow::Result<Variant> {
 impl PlannerArgs {
     /// The request these options make on `scene`.
     pub fn request(&self, scene: &Scene) -> anyhow::Result<PlanRequest> {
+        if !(4..=MAX_FRAMES).contains(&self.frames) {
+            bail!("--frames {}: must be within 4..={MAX_FRAMES}", self.frames);
+        }
         let mut ann = scene.annotation.clone();
         if let Some(o) = self.object {
             if scene.label(o).is_none() {
@@ -166,9 +172,6 @@ impl PlannerArgs {
                 }
                 Err(e) => eprintln!("warning: VLM roles unavailable, using the rules: {e}"),
             }
-        }
-        if self.frames < 4 {
-            bail!("--frames must be at least 4");
         }
         Ok(PlanRequest {
             frames: self.frames,

@@ -97,6 +97,11 @@ impl Counterfactual {
 
     pub fn run(&self) -> anyhow::Result<()> {
         let scene = load_scene(&self.scene)?;
+        optiworld::files::check_output_folder(
+            "--out",
+            &self.out,
+            &[optiworld::files::Input::Folder(&scene.dir)],
+        )?;
         let base = PlanRequest::new(scene.annotation.clone());
         let cases = self.cases(&base)?;
         std::fs::create_dir_all(&self.out)

@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 use optiworld::export::batch;
 use optiworld::export::das::Fit;
+use optiworld::files::{Input, check_output_file};
 use optiworld::scene::weights::WeightSweep;
 
 use super::bench::collect_scenes;
@@ -18,7 +19,8 @@ use super::common::parse_variants;
 pub enum Dataset {
     /// Expand scenes × goals × variants × sweep values into cases.jsonl (stable ids).
     Cases(Cases),
-    /// Run the cases of one shard into DIR/cases/<id>/ (resumable; failures recorded).
+    /// Run the cases of one shard into DIR/cases/<id>/ (resumable; failures recorded in
+    /// DIR/failures/). Exit code 0: every case done; 2: some cases failed; 1: an error.
     Run(Run),
     /// Check every case is complete and write labels.jsonl and the DaS layout.
     Merge(Merge),
@@ -47,7 +49,8 @@ pub struct Cases {
     /// `annotation` (the first annotated goal) or `all` (every annotated goal).
     #[arg(long, default_value = "annotation", value_parser = ["annotation", "all"])]
     goals: String,
-    /// A weight sweep NAME=A:B:N (repeatable; the product of all sweeps).
+    /// A weight sweep NAME=A:B:N (repeatable; the product of all sweeps; at most 1000000
+    /// cases in all).
     #[arg(long = "sweep", value_name = "NAME=A:B:N")]
     sweeps: Vec<String>,
     #[arg(long)]
@@ -68,6 +71,8 @@ impl Cases {
                 .set_from_str(&format!("{}=1", s.name))
                 .with_context(|| format!("--sweep {}", s.name))?;
         }
+        let inputs: Vec<_> = scenes.iter().map(|d| Input::Folder(d)).collect();
+        check_output_file("--out", &self.out, &inputs)?;
         let cases = batch::expand(&scenes, &variants, self.goals == "all", &sweeps)?;
         batch::write_cases(&self.out, &cases)?;
         outln!("wrote {} cases to {}", cases.len(), self.out.display());
@@ -105,18 +110,26 @@ impl Run {
             Some(s) => batch::parse_shard(s).map_err(anyhow::Error::msg)?,
             None => batch::shard_from_env(self.shard_count).map_err(anyhow::Error::msg)?,
         };
+        let scenes: std::collections::BTreeSet<_> = all.iter().map(|c| c.scene.as_path()).collect();
+        for scene in scenes {
+            optiworld::files::check_output_folder("--out", &self.out, &[Input::Folder(scene)])?;
+        }
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         // The case list travels with the run (merge reads it); a different list for the
         // same folder is refused.
         let copy = self.out.join("cases.jsonl");
-        match batch::read_cases(&copy) {
-            Ok(existing) if existing != all => anyhow::bail!(
-                "{} holds another case list; use a fresh --out",
-                copy.display()
-            ),
-            Ok(_) => {}
-            Err(_) => batch::write_cases(&copy, &all)?,
+        if copy.exists() {
+            let existing = batch::read_cases(&copy)
+                .with_context(|| format!("{} is not this run's case list", copy.display()))?;
+            if existing != all {
+                anyhow::bail!(
+                    "{} holds another case list; use a fresh --out",
+                    copy.display()
+                );
+            }
+        } else {
+            batch::write_cases(&copy, &all)?;
         }
         let cases = batch::shard(&all, i, n);
         let fit = Fit::parse(&self.fit).with_context(|| format!("--fit {:?}", self.fit))?;
@@ -150,6 +163,7 @@ impl Run {
         };
         let summary = batch::run(&cases, &self.out, self.das, fit, jobs, &progress)?;
         bar.finish_and_clear();
+        let failed = summary.failed;
         let s = t.elapsed().as_secs_f64();
         outln!(
             "shard {i}/{n}: {} done, {} already complete, {} failed in {s:.1} s ({:.2} cases/s, {jobs} jobs)",
@@ -158,6 +172,14 @@ impl Run {
             summary.failed,
             summary.done as f64 / s.max(1e-9)
         );
+        if failed > 0 {
+            return Err(crate::cli::CasesFailed {
+                failed,
+                total: cases.len(),
+                record: self.out.join("failures"),
+            }
+            .into());
+        }
         Ok(())
     }
 }
@@ -181,26 +203,51 @@ impl Merge {
 pub struct Status {
     /// The run folder.
     dir: PathBuf,
-    /// Shards to report (default 1: the whole list).
+    /// Shards to report (default 1: the whole list; at most 100000).
     #[arg(long, default_value_t = 1)]
     shards: usize,
 }
 
 impl Status {
     fn run(&self) -> anyhow::Result<()> {
-        let cases = batch::read_cases(&self.dir.join("cases.jsonl"))?;
-        outln!("| shard | cases | done | failed | missing |\n|---|---|---|---|---|");
-        for i in 0..self.shards.max(1) {
-            let part = batch::shard(&cases, i, self.shards.max(1));
-            let (d, f, m) = batch::status(&part, &self.dir);
-            outln!(
-                "| {i}/{} | {} | {} | {} | {} |",
-                self.shards.max(1),
-                part.len(),
-                d.len(),
-                f.len(),
-                m.len()
+        if !(1..=batch::MAX_SHARDS).contains(&self.shards) {
+            anyhow::bail!(
+                "--shards {}: must be within 1..={}",
+                self.shards,
+                batch::MAX_SHARDS
             );
+        }
+        let cases = batch::read_cases(&self.dir.join("cases.jsonl"))?;
+        // One pass over the cases, counted into their shards (k mod N).
+        let mut rows = vec![[0usize; 4]; self.shards.min(cases.len()).max(1)];
+        let (done, failed, _) = batch::status(&cases, &self.dir);
+        let (done, failed): (std::collections::HashSet<_>, std::collections::HashSet<_>) =
+            (done.into_iter().collect(), failed.into_iter().collect());
+        for (k, c) in cases.iter().enumerate() {
+            let row = &mut rows[k % self.shards];
+            row[0] += 1;
+            let col = if done.contains(&c.id) {
+                1
+            } else if failed.contains(&c.id) {
+                2
+            } else {
+                3
+            };
+            row[col] += 1;
+        }
+        outln!("| shard | cases | done | failed | missing |\n|---|---|---|---|---|");
+        for i in 0..self.shards {
+            // Shards past the list's length hold no cases: one line says so.
+            if i >= rows.len() {
+                outln!(
+                    "| {i}..{}/{} | 0 | 0 | 0 | 0 |",
+                    self.shards - 1,
+                    self.shards
+                );
+                break;
+            }
+            let [n, d, f, m] = rows[i];
+            outln!("| {i}/{} | {n} | {d} | {f} | {m} |", self.shards);
         }
         Ok(())
     }

@@ -7,6 +7,7 @@ use anyhow::{Context as _, bail};
 use clap::Parser;
 
 use optiworld::export::das::{DasOptions, Fit, export_das};
+use optiworld::files::{Input, check_output_folder};
 use optiworld::scene::masks::read_binary_png;
 use optiworld::tracks::{EditOptions, Tracks, edit_tracks};
 
@@ -64,6 +65,11 @@ impl EditVideo {
             None => None,
         };
         let options = edit_options(&self.set, &self.object_name)?;
+        let mut inputs = vec![Input::File(&self.tracks), Input::File(&self.mask)];
+        if let Some(s) = &self.scene {
+            inputs.push(Input::Folder(s));
+        }
+        check_output_folder("--out", &self.out, &inputs)?;
         let result = edit_tracks(&tracks, &mask, scene, &options)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;

@@ -103,6 +103,17 @@ impl Evaluate {
             plan: self.plan.as_deref(),
             source: self.source.as_deref(),
         };
+        let mut inputs = vec![
+            optiworld::files::Input::Folder(&self.scene),
+            optiworld::files::Input::File(&self.tracks),
+        ];
+        for f in [&self.mask, &self.plan, &self.source, &self.video]
+            .into_iter()
+            .flatten()
+        {
+            inputs.push(optiworld::files::Input::File(f));
+        }
+        optiworld::files::check_output_folder("--out", &self.out, &inputs)?;
         let (mut eval, scene, plan) = run_case(&case)?;
         if let Some(v) = &self.video {
             let decoded = optiworld::export::video::read_mp4(v)?;
@@ -206,6 +217,11 @@ struct Row {
 
 impl EvaluateBench {
     pub fn run(&self) -> anyhow::Result<()> {
+        optiworld::files::check_output_folder(
+            "--out",
+            &self.out,
+            &[optiworld::files::Input::File(&self.manifest)],
+        )?;
         let text = std::fs::read_to_string(&self.manifest)
             .with_context(|| format!("cannot read {}", self.manifest.display()))?;
         let base = self.manifest.parent().unwrap_or(Path::new("."));
@@ -237,6 +253,12 @@ impl EvaluateBench {
                 row.plan.as_deref().map(at),
                 row.source.as_deref().map(at),
             );
+            optiworld::files::check_output_folder(
+                "--out",
+                &self.out,
+                &[optiworld::files::Input::Folder(&scene)],
+            )
+            .with_context(|| format!("{} line {}", self.manifest.display(), i + 1))?;
             let case = Case {
                 scene: &scene,
                 tracks: &tracks,

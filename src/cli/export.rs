@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 
-use optiworld::export::das::{DasOptions, Fit, export_das};
+use optiworld::export::das::{DAS_FRAMES, DasOptions, Fit, export_das};
+use optiworld::files::{Input, check_output_file, check_output_folder};
 use optiworld::{Plan, PlanOutcome, Planner};
 
 use super::bench::collect_scenes;
@@ -59,8 +60,32 @@ pub struct Das {
 impl Das {
     pub fn run(&self) -> anyhow::Result<()> {
         let scene = load_scene(&self.scene)?;
+        let mut inputs = vec![Input::Folder(&scene.dir)];
+        if let Some(p) = &self.plan {
+            inputs.push(Input::File(p));
+        }
+        check_output_folder("--out", &self.out, &inputs)?;
+        if let Some(rrd) = &self.rerun {
+            check_output_file("--rerun", rrd, &inputs)?;
+        }
+        if self.planner.frames != DAS_FRAMES {
+            bail!(
+                "--frames {}: DaS takes {DAS_FRAMES} frames (leave --frames out)",
+                self.planner.frames
+            );
+        }
         let plan: Plan = match &self.plan {
-            Some(p) => Plan::load(p)?,
+            Some(p) => {
+                let plan = Plan::load(p)?;
+                if plan.frames.len() != DAS_FRAMES {
+                    bail!(
+                        "{}: the plan has {} frame positions; DaS takes {DAS_FRAMES}",
+                        p.display(),
+                        plan.frames.len()
+                    );
+                }
+                plan
+            }
             None => {
                 let req = self.planner.request(&scene)?;
                 match Planner::new().plan(&scene, &req)? {
@@ -132,6 +157,8 @@ impl DasDataset {
         let variants = parse_variants(&self.variants)?;
         let fit = parse_fit(&self.fit)?;
         let cases = batch::expand(&scenes, &variants, self.all_goals, &[])?;
+        let inputs: Vec<_> = scenes.iter().map(|d| Input::Folder(d)).collect();
+        check_output_folder("--out", &self.out, &inputs)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         batch::write_cases(&self.out.join("cases.jsonl"), &cases)?;

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 
+use optiworld::files::{Input, check_output_folder};
 use optiworld::scene::manifest::{MANIFEST_FORMAT, MANIFEST_VERSION, Manifest, RgbdSource};
 use optiworld::scene::{Intrinsics, Scene};
 
@@ -45,13 +46,27 @@ pub struct Rgbd {
     cx: Option<f32>,
     #[arg(long)]
     cy: Option<f32>,
-    /// Output scene folder (the frame's files are copied into it).
+    /// Output scene folder, new or empty (the frame's files are copied into it).
     #[arg(long)]
     out: PathBuf,
 }
 
 impl Rgbd {
     pub fn run(&self) -> anyhow::Result<()> {
+        let mut inputs = vec![Input::File(&self.color), Input::File(&self.depth)];
+        if let Some(j) = &self.intrinsics {
+            inputs.push(Input::File(j));
+        }
+        check_output_folder("--out", &self.out, &inputs)?;
+        // A new scene goes into a new (or empty) folder: nothing there is replaced.
+        if let Ok(mut entries) = std::fs::read_dir(&self.out)
+            && entries.next().is_some()
+        {
+            bail!(
+                "--out {}: the folder is not empty (an existing scene?); import into a new folder",
+                self.out.display()
+            );
+        }
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         let copy = |src: &PathBuf, name: &str| -> anyhow::Result<String> {

@@ -32,6 +32,7 @@ impl Inspect {
         }
         let scene = load_scene(&self.scene)?;
         let roles = resolve_label_roles(&scene, &scene.annotation);
+        let counts = scene.label_point_counts();
         let labels: Vec<_> = scene
             .labels
             .iter()
@@ -39,7 +40,7 @@ impl Inspect {
             .map(|(l, r)| {
                 json!({
                     "id": l.id, "name": l.name, "role": r.role.as_str(), "risk": r.risk,
-                    "points": scene.label_point_count(l.id),
+                    "points": counts[l.id as usize],
                     "role_source": r.source.as_str(), "role_reason": r.reason,
                 })
             })
@@ -96,7 +97,7 @@ impl Inspect {
                 l.name,
                 r.role.as_str(),
                 r.risk,
-                scene.label_point_count(l.id),
+                counts[l.id as usize],
                 r.source.as_str(),
                 r.reason
             );

@@ -35,6 +35,16 @@ mod view;
 
 use clap::{Parser, Subcommand};
 
+/// A batch command finished but some of its cases failed (exit code 2; each failure is
+/// recorded where the command says).
+#[derive(Debug, thiserror::Error)]
+#[error("{failed} of {total} cases failed; see {}", record.display())]
+pub struct CasesFailed {
+    pub failed: usize,
+    pub total: usize,
+    pub record: std::path::PathBuf,
+}
+
 /// OptiWorld Studio: plan physically preferable object motion for video generation, and
 /// export it as Diffusion-as-Shader inputs. Without a subcommand, opens the editor on the
 /// bundled teaser scene.
@@ -83,6 +93,21 @@ enum Command {
 impl Cli {
     /// Runs the chosen subcommand.
     pub fn run(&self) -> anyhow::Result<()> {
+        // A command that reads one scene and its companions (tracks, a video) decodes
+        // them all against one budget; commands that go through scene after scene (and
+        // the editor) hold one at a time, each against its own (`Scene::load`).
+        let _budget = matches!(
+            &self.command,
+            Some(
+                Command::Inspect(_)
+                    | Command::Import(_)
+                    | Command::Plan(_)
+                    | Command::EditVideo(_)
+                    | Command::Evaluate(_)
+                    | Command::Export(export::Export::Das(_))
+            )
+        )
+        .then(optiworld::scene::limits::DecodeScope::begin);
         match &self.command {
             Some(Command::Inspect(c)) => c.run(),
             Some(Command::Synth(c)) => c.run(),

@@ -7,6 +7,8 @@ use clap::Parser;
 
 use optiworld::{PlanOutcome, Planner};
 
+use optiworld::files::{Input, check_output_file};
+
 use super::common::{PlannerArgs, load_scene};
 
 /// Plan the object's motion: world → fields → A* seed → refinement → 49 frames. Prints
@@ -31,6 +33,13 @@ pub struct PlanCmd {
 impl PlanCmd {
     pub fn run(&self) -> anyhow::Result<()> {
         let scene = load_scene(&self.scene)?;
+        let inputs = [Input::Folder(&scene.dir)];
+        if let Some(out) = &self.out {
+            check_output_file("--out", out, &inputs)?;
+        }
+        if let Some(rrd) = &self.rerun {
+            check_output_file("--rerun", rrd, &inputs)?;
+        }
         let req = self.planner.request(&scene)?;
         let mut planner = Planner::new();
         let outcome = planner

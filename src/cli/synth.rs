@@ -8,6 +8,9 @@ use clap::Parser;
 use optiworld::synth::realism::{Defect, Realism};
 use optiworld::synth::{catalog, write_scene_with};
 
+/// The most scenes one benchmark set holds (`--bench`).
+const MAX_BENCH_SCENES: usize = 10_000;
+
 /// Generate synthetic scenes with the built-in ray caster: the bundled scenes by name
 /// (default: all six into ./scenes), or a seeded benchmark set with --bench N.
 #[derive(Parser, Debug)]
@@ -17,7 +20,7 @@ pub struct Synth {
     /// Output folder (one sub-folder per scene).
     #[arg(long, default_value = "scenes")]
     out: PathBuf,
-    /// Make a benchmark set of N varied scenes instead.
+    /// Make a benchmark set of N varied scenes instead (1 to 10000).
     #[arg(long, value_name = "N")]
     bench: Option<usize>,
     /// Seed of the benchmark set.
@@ -44,6 +47,11 @@ impl Synth {
             .with_context(|| format!("--size {:?}: expected WxH, e.g. 480x320", self.size))?;
         if w < 16 || h < 16 || w > 4096 || h > 4096 || w % 2 != 0 || h % 2 != 0 {
             bail!("--size must be even sides within 16..=4096");
+        }
+        if let Some(n) = self.bench
+            && !(1..=MAX_BENCH_SCENES).contains(&n)
+        {
+            bail!("--bench {n}: must be within 1..={MAX_BENCH_SCENES}");
         }
         let scenes: Vec<_> = if let Some(n) = self.bench {
             (0..n)

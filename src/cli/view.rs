@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::Parser;
 
+use optiworld::files::{Input, check_output_folder};
+
 use super::bench::collect_scenes;
 use super::common::scenes_dir;
 
@@ -147,6 +149,15 @@ impl Headless {
         if overlay.is_none() && !scene.is_dir() {
             bail!("{}: no such scene folder", scene.display());
         }
+        // Screenshots, sidecars and exports go into --out: not into the scene, and not
+        // onto the script or annotation file if those lie in --out.
+        if scene.is_dir() {
+            check_output_folder("--out", &self.out, &[Input::Folder(&scene)])?;
+        }
+        let files: Vec<&std::path::Path> = std::iter::once(self.script.as_path())
+            .chain(self.annotation.as_deref())
+            .collect();
+        check_script_outputs(&script, &self.out, &files)?;
         optiworld::app::headless::run_headless(
             scene,
             self.annotation.clone(),
@@ -156,4 +167,37 @@ impl Headless {
         )
         .map_err(anyhow::Error::msg)
     }
+}
+
+/// Refuses a script whose outputs (`NAME.png`, `NAME.json`, `NAME.plan.json`, export
+/// folders) would replace one of `inputs`.
+fn check_script_outputs(
+    script: &optiworld::app::headless::Script,
+    out: &std::path::Path,
+    inputs: &[&std::path::Path],
+) -> anyhow::Result<()> {
+    use optiworld::app::headless::Step;
+    use optiworld::files::resolve;
+    let inputs: Vec<_> = inputs.iter().map(|p| (resolve(p), *p)).collect();
+    for (i, step) in script.steps.iter().enumerate() {
+        let written: Vec<PathBuf> = match step {
+            Step::Screenshot(name) => ["png", "json", "plan.json"]
+                .iter()
+                .map(|ext| out.join(format!("{name}.{ext}")))
+                .collect(),
+            Step::ExportDas(dir) => vec![out.join(dir)],
+            _ => continue,
+        };
+        for w in written {
+            let w = resolve(&w);
+            if let Some((_, input)) = inputs.iter().find(|(r, _)| r.starts_with(&w)) {
+                bail!(
+                    "step {i}: it would write {} over the input {}; rename the step's output",
+                    w.display(),
+                    input.display()
+                );
+            }
+        }
+    }
+    Ok(())
 }

@@ -62,20 +62,60 @@ pub fn select(
         projected.push(pr);
     }
     let r2 = brush.radius_px * brush.radius_px;
+    let discs = StrokeIndex::new(stroke, brush.radius_px);
     let mut out = Vec::new();
     for (i, pr) in projected.iter().enumerate() {
         let Some((x, y, w)) = *pr else { continue };
         if w > depth[cell_of(x, y)] * (1.0 + brush.depth_tolerance) {
             continue;
         }
-        if stroke
-            .iter()
+        if discs
+            .near(x, y)
             .any(|s| (x - s.0).powi(2) + (y - s.1).powi(2) <= r2)
         {
             out.push(i as u32);
         }
     }
     out
+}
+
+/// The stroke's points bucketed in square cells one brush radius wide, so a pixel is
+/// tested against the points of the 3×3 cells around it only, not against the whole
+/// stroke (a long stroke costs the pixels plus its length, not their product).
+struct StrokeIndex {
+    cell: f32,
+    buckets: std::collections::HashMap<(i64, i64), Vec<(f32, f32)>>,
+}
+
+impl StrokeIndex {
+    fn new(stroke: &[(f32, f32)], radius: f32) -> StrokeIndex {
+        let cell = radius.max(1.0);
+        let mut buckets: std::collections::HashMap<(i64, i64), Vec<(f32, f32)>> =
+            std::collections::HashMap::new();
+        for &(x, y) in stroke
+            .iter()
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+        {
+            buckets
+                .entry(((x / cell).floor() as i64, (y / cell).floor() as i64))
+                .or_default()
+                .push((x, y));
+        }
+        StrokeIndex { cell, buckets }
+    }
+
+    /// The stroke points within one cell of (x, y) in each axis (a superset of those
+    /// within the radius).
+    fn near(&self, x: f32, y: f32) -> impl Iterator<Item = &(f32, f32)> {
+        let (cx, cy) = (
+            (x / self.cell).floor() as i64,
+            (y / self.cell).floor() as i64,
+        );
+        (-1..=1)
+            .flat_map(move |dy| (-1..=1).map(move |dx| (cx + dx, cy + dy)))
+            .filter_map(|k| self.buckets.get(&k))
+            .flatten()
+    }
 }
 
 #[cfg(test)]

@@ -123,8 +123,8 @@ impl Script {
     }
 
     /// Checks what a script may ask for: a render size of 64..=8192 per side, a step
-    /// timeout within (0, 3600] s, sweeps of at most 256 steps, screenshot names inside
-    /// the output folder.
+    /// timeout within (0, 3600] s, sweeps of at most 256 steps, screenshot names and
+    /// export folders inside the output folder.
     pub fn validate(&self) -> Result<(), String> {
         let [w, h] = self.size;
         if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
@@ -147,6 +147,26 @@ impl Script {
                 }
                 Step::Screenshot(name) => crate::paths::check_relative(name)
                     .map_err(|e| format!("step {i}: screenshot {e}"))?,
+                Step::Paint {
+                    points,
+                    radius,
+                    risk,
+                    ..
+                } => {
+                    if !(radius.is_finite() && *radius > 0.0 && *radius <= 4096.0) {
+                        return Err(format!(
+                            "step {i}: paint radius {radius} must be within (0, 4096] pixels"
+                        ));
+                    }
+                    if !(0.0..=1.0).contains(risk) {
+                        return Err(format!("step {i}: paint risk {risk} must be within [0, 1]"));
+                    }
+                    if let Some(p) = points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
+                        return Err(format!("step {i}: paint point {p:?} is not finite"));
+                    }
+                }
+                Step::ExportDas(dir) => crate::paths::check_relative(&dir.to_string_lossy())
+                    .map_err(|e| format!("step {i}: export_das {e}"))?,
                 _ => {}
             }
         }

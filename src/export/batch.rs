@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::ExportError;
 use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, Fit};
 use super::video;
-use crate::files::write_atomic;
+use crate::files::{Input, check_output_folder, write_atomic};
 use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
 use crate::scene::Scene;
 use crate::scene::weights::WeightSweep;
@@ -88,6 +88,16 @@ pub fn scene_hash(dir: &Path) -> Result<String, ExportError> {
     Ok(hex(h))
 }
 
+fn too_many_cases(scenes: &[PathBuf]) -> ExportError {
+    ExportError::format(
+        scenes.first().map_or(Path::new("."), PathBuf::as_path),
+        format!(
+            "scenes × goals × variants × sweep values is more than {MAX_CASES} cases; \
+             split the list (fewer sweep steps or scenes per list)"
+        ),
+    )
+}
+
 /// Expands scenes × goals × variants × sweep values into cases, in a deterministic
 /// order (scenes as given, then goals, variants, sweep values; the first sweep varies
 /// slowest).
@@ -97,6 +107,13 @@ pub fn expand(
     all_goals: bool,
     sweeps: &[WeightSweep],
 ) -> Result<Vec<Case>, ExportError> {
+    let per_goal = sweeps
+        .iter()
+        .try_fold(variants.len().max(1), |n, s| n.checked_mul(s.values.len()))
+        .filter(|&n| n <= MAX_CASES);
+    let Some(per_goal) = per_goal else {
+        return Err(too_many_cases(scenes));
+    };
     let mut combos: Vec<Vec<String>> = vec![Vec::new()];
     for s in sweeps {
         combos = combos
@@ -119,18 +136,14 @@ pub fn expand(
         } else {
             1
         };
+        if out.len() + goals.saturating_mul(per_goal) > MAX_CASES {
+            return Err(too_many_cases(scenes));
+        }
         for goal_index in 0..goals {
             for &variant in variants {
                 for set in &combos {
-                    let key = serde_json::json!({
-                        "scene": scene.name, "hash": hash, "goal": goal_index,
-                        "variant": variant, "set": set,
-                    })
-                    .to_string();
                     out.push(Case {
-                        id: hex(crate::editing::annotation_file::content_hash(
-                            key.as_bytes(),
-                        )),
+                        id: case_id(&scene.name, &hash, goal_index, variant, set),
                         scene: dir.clone(),
                         scene_name: scene.name.clone(),
                         scene_hash: hash.clone(),
@@ -145,17 +158,93 @@ pub fn expand(
     Ok(out)
 }
 
-/// Reads a case list (JSONL).
+/// The most cases one list may hold (`dataset cases` refuses to expand past it): a list
+/// is held in memory whole by every shard.
+pub const MAX_CASES: usize = 1_000_000;
+
+/// The most shards a run may be split into.
+pub const MAX_SHARDS: usize = 100_000;
+
+/// The id of a case's content: a hash of the scene name, the scene's input hash, the
+/// goal, the variant and the weight settings (16 lowercase hex digits).
+pub fn case_id(
+    scene_name: &str,
+    scene_hash: &str,
+    goal: usize,
+    variant: Variant,
+    set: &[String],
+) -> String {
+    let key = serde_json::json!({
+        "scene": scene_name, "hash": scene_hash, "goal": goal,
+        "variant": variant, "set": set,
+    })
+    .to_string();
+    hex(crate::editing::annotation_file::content_hash(
+        key.as_bytes(),
+    ))
+}
+
+/// Whether `id` has the form [`case_id`] writes: 16 lowercase hex digits (so it is a
+/// plain file name, never a path).
+pub fn is_case_id(id: &str) -> bool {
+    id.len() == 16
+        && id
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+}
+
+/// Reads a case list (JSONL). Every id must be the one `dataset cases` gives the case's
+/// content (ids become folder names: nothing else is accepted) and appear once.
 pub fn read_cases(path: &Path) -> Result<Vec<Case>, ExportError> {
+    let meta = std::fs::metadata(path).map_err(|e| ExportError::read(path, e))?;
+    // ~300 bytes a case; far past it is not a case list.
+    if meta.len() > (MAX_CASES as u64) * 4096 {
+        return Err(ExportError::format(
+            path,
+            format!(
+                "{} bytes: larger than any list of at most {MAX_CASES} cases",
+                meta.len()
+            ),
+        ));
+    }
     let text = std::fs::read_to_string(path).map_err(|e| ExportError::read(path, e))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| {
-            serde_json::from_str(l)
-                .map_err(|e| ExportError::format(path, format!("line {}: {e}", i + 1)))
-        })
-        .collect()
+    let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    let mut cases = Vec::new();
+    for (i, l) in text.lines().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let bad = |why: String| ExportError::format(path, format!("line {}: {why}", i + 1));
+        let case: Case = serde_json::from_str(l).map_err(|e| bad(e.to_string()))?;
+        if !is_case_id(&case.id) {
+            return Err(bad(format!(
+                "case id {:?} is not 16 lowercase hex digits (the ids `dataset cases` writes)",
+                case.id
+            )));
+        }
+        let expected = case_id(
+            &case.scene_name,
+            &case.scene_hash,
+            case.goal_index,
+            case.variant,
+            &case.set,
+        );
+        if case.id != expected {
+            return Err(bad(format!(
+                "case id {} does not match the case's content (expected {expected}); make \
+                 the list again with `dataset cases`",
+                case.id
+            )));
+        }
+        if let Some(first) = seen.insert(case.id.clone(), i + 1) {
+            return Err(bad(format!("case id {} is also on line {first}", case.id)));
+        }
+        if cases.len() == MAX_CASES {
+            return Err(bad(format!("more than {MAX_CASES} cases")));
+        }
+        cases.push(case);
+    }
+    Ok(cases)
 }
 
 /// Writes a case list (JSONL), atomically.
@@ -211,6 +300,9 @@ pub fn shard_from_env(count: Option<usize>) -> Result<(usize, usize), String> {
     } else {
         (0, 1)
     };
+    if pair.1 > MAX_SHARDS {
+        return Err(format!("{} shards: at most {MAX_SHARDS}", pair.1));
+    }
     if pair.1 == 0 || pair.0 >= pair.1 {
         return Err(format!(
             "shard {}/{} is not within 0..{}",
@@ -233,6 +325,9 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
             .parse()
             .map_err(|_| format!("--shard {s:?}: expected I/N"))?,
     );
+    if n > MAX_SHARDS {
+        return Err(format!("--shard {s:?}: at most {MAX_SHARDS} shards"));
+    }
     if n == 0 || i >= n {
         return Err(format!("--shard {s:?}: I must be within 0..N"));
     }
@@ -268,6 +363,28 @@ pub fn run(
     jobs: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RunSummary, ExportError> {
+    // Ids become folder names and scenes are read while cases are written: both are
+    // checked before anything is written.
+    let mut seen = std::collections::HashSet::new();
+    let mut scenes = std::collections::BTreeSet::new();
+    for c in cases {
+        if !is_case_id(&c.id) {
+            return Err(ExportError::format(
+                out,
+                format!("case id {:?} is not 16 lowercase hex digits", c.id),
+            ));
+        }
+        if !seen.insert(c.id.as_str()) {
+            return Err(ExportError::format(
+                out,
+                format!("case id {} appears twice", c.id),
+            ));
+        }
+        scenes.insert(c.scene.as_path());
+    }
+    for scene in scenes {
+        check_output_folder("--out", out, &[Input::Folder(scene)])?;
+    }
     for sub in ["cases", "failures"] {
         let d = out.join(sub);
         std::fs::create_dir_all(&d).map_err(|e| ExportError::create_folder(&d, e))?;
@@ -348,11 +465,24 @@ fn run_case(
         PlanOutcome::Planned(p) => p,
         PlanOutcome::NoPlan(why) => return Err(format!("no plan: {why}")),
     };
+    if !is_case_id(&case.id) {
+        return Err(format!("case id {:?} is not a case id", case.id));
+    }
+    let dst = case_dir(out, &case.id);
+    if dst.exists() {
+        // Not complete (a complete case is skipped before planning), and every case this
+        // tool writes is renamed into place whole: the folder is someone else's.
+        return Err(format!(
+            "{} exists but is not a complete case; move it away and run again",
+            dst.display()
+        ));
+    }
+    // This process's own temporary folder (`.tmp-<id>-<pid>`): the only folder a run
+    // ever removes.
     let tmp = out
         .join("cases")
         .join(format!(".tmp-{}-{}", case.id, std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+    std::fs::create_dir(&tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
     let result = (|| -> Result<(), String> {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         plan.save(&tmp.join("plan.json")).map_err(|x| e(&x))?;
@@ -386,8 +516,11 @@ fn run_case(
             serde_json::to_string(&label).map_err(|x| e(&x))?,
         )
         .map_err(|x| e(&x))?;
-        let dst = case_dir(out, &case.id);
-        let _ = std::fs::remove_dir_all(&dst);
+        // Onto a missing name only: a folder that appeared meanwhile (another process
+        // finished the same case) is not replaced.
+        if dst.exists() {
+            return Err(format!("{} appeared while the case ran", dst.display()));
+        }
         std::fs::rename(&tmp, &dst).map_err(|x| e(&x))
     })();
     if result.is_err() {

@@ -293,16 +293,16 @@ pub fn export_das(
     options: &DasOptions,
     dir: &Path,
 ) -> Result<DasExport, ExportError> {
-    std::fs::create_dir_all(dir).map_err(|e| ExportError::create_folder(dir, e))?;
     if plan.frames.len() != DAS_FRAMES {
         return Err(ExportError::format(
-            dir.join("plan.json"),
+            dir,
             format!(
-                "DaS needs {DAS_FRAMES} frames, the plan has {}",
+                "the plan to export has {} frame positions; DaS takes {DAS_FRAMES}",
                 plan.frames.len()
             ),
         ));
     }
+    std::fs::create_dir_all(dir).map_err(|e| ExportError::create_folder(dir, e))?;
     let ff_path = dir.join("first_frame.png");
     first_frame(scene, options.fit)
         .save(&ff_path)

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::files::WriteError;
+use crate::files::{OverlapError, WriteError};
 use crate::scene::SceneError;
 
 /// Why an export (DaS inputs, a dataset, a batch run) could not be written.
@@ -29,6 +29,9 @@ pub enum ExportError {
     /// An input is not what its format says, or an output could not be encoded.
     #[error("{}: {reason}", path.display())]
     Format { path: PathBuf, reason: String },
+    /// The output would overwrite, or mix with, the files the export reads.
+    #[error(transparent)]
+    Overlap(#[from] OverlapError),
     /// A scene the export reads could not be loaded.
     #[error(transparent)]
     Scene(#[from] SceneError),

@@ -185,12 +185,34 @@ pub struct DecodedVideo {
 
 /// Decodes an H.264 MP4 written by [`write_mp4`] (or any baseline AVC MP4) to RGB frames.
 pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
+    // The container's claims are checked against the stream below; what the crates
+    // still panic on (their sample tables, their buffer asserts) is a clean error too.
+    crate::contain::contain(|| read_mp4_checked(path)).unwrap_or_else(|panic| {
+        Err(VideoError::Decode {
+            path: path.display().to_string(),
+            reason: format!("malformed MP4/H.264 (the decoder stopped: {panic})"),
+        })
+    })
+}
+
+fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
     use openh264::decoder::{Decoder, DecoderConfig, Flush};
+    use openh264::formats::YUVSource as _;
     let p = path.display().to_string();
     let derr = |reason: String| VideoError::Decode {
         path: p.clone(),
         reason,
     };
+    let budget = |bytes: u64, what: &str| {
+        crate::scene::limits::check_decode(path, bytes, what).map_err(|e| match e {
+            crate::scene::SceneError::Format { reason, .. } => derr(reason),
+            other => derr(other.to_string()),
+        })
+    };
+    let size = std::fs::metadata(path)
+        .map_err(|e| derr(e.to_string()))?
+        .len();
+    budget(size, "the file")?;
     let data = std::fs::read(path).map_err(|e| derr(e.to_string()))?;
     let size = data.len() as u64;
     let mut reader =
@@ -221,6 +243,32 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
             "frame size {width}x{height} is outside 1..=16384"
         )));
     }
+    budget(
+        (count as u64).saturating_mul((width * height * 3) as u64),
+        &format!("{count} frames of {width}x{height}"),
+    )?;
+    // Every sample must have a time (the `mp4` crate unwraps it).
+    let timed: u64 = reader.tracks().get(&track_id).map_or(0, |t| {
+        t.trak
+            .mdia
+            .minf
+            .stbl
+            .stts
+            .entries
+            .iter()
+            .map(|e| u64::from(e.sample_count))
+            .sum()
+    });
+    if timed < u64::from(count) {
+        return Err(derr(format!(
+            "the time table (stts) covers {timed} of the track's {count} samples"
+        )));
+    }
+    let mismatch = |(w, h): (usize, usize)| {
+        derr(format!(
+            "the stream's frames are {w}x{h}, the container (avc1) says {width}x{height}"
+        ))
+    };
     let config = DecoderConfig::new().flush_after_decode(Flush::NoFlush);
     let mut decoder = Decoder::with_api_config(OpenH264API::from_source(), config)
         .map_err(|e| derr(e.to_string()))?;
@@ -258,11 +306,17 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
             .decode(&annex_b)
             .map_err(|e| derr(format!("sample {i}: {e}")))?
         {
+            if img.dimensions() != (width, height) {
+                return Err(mismatch(img.dimensions()));
+            }
             img.write_rgb8(&mut rgb);
             frames.push(rgb.clone());
         }
     }
     for img in decoder.flush_remaining().map_err(|e| derr(e.to_string()))? {
+        if img.dimensions() != (width, height) {
+            return Err(mismatch(img.dimensions()));
+        }
         img.write_rgb8(&mut rgb);
         frames.push(rgb.clone());
     }

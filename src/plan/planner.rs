@@ -134,6 +134,13 @@ pub struct Plan {
     pub cell_m: f32,
 }
 
+/// The most points one list of a plan file may hold (frames, seed, curve, control
+/// points); the planner writes a few thousand at most.
+pub const MAX_PLAN_POINTS: usize = 1_000_000;
+
+/// The largest plan file read (a plan of [`MAX_PLAN_POINTS`]-point lists is far smaller).
+pub const MAX_PLAN_FILE_BYTES: u64 = 256 << 20;
+
 /// Why no plan exists. "No path" is an outcome, not an error.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum NoPlan {
@@ -822,11 +829,83 @@ impl Plan {
         crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
     }
 
-    /// Reads a `plan.json`.
+    /// Reads a `plan.json` and checks every value it holds ([`Plan::validate`]), as an
+    /// annotation is checked: a plan file comes from outside like any other.
     pub fn load(path: &std::path::Path) -> Result<Plan, crate::scene::SceneError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| crate::scene::SceneError::io(path, e))?;
-        serde_json::from_str(&text)
-            .map_err(|e| crate::scene::SceneError::format(path, format!("invalid plan JSON: {e}")))
+        use crate::scene::SceneError;
+        let len = std::fs::metadata(path)
+            .map_err(|e| SceneError::io(path, e))?
+            .len();
+        if len > MAX_PLAN_FILE_BYTES {
+            return Err(SceneError::format(
+                path,
+                format!(
+                    "{len} bytes: larger than any plan ({} MiB at most)",
+                    MAX_PLAN_FILE_BYTES >> 20
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+        let plan: Plan = serde_json::from_str(&text)
+            .map_err(|e| SceneError::format(path, format!("invalid plan JSON: {e}")))?;
+        plan.validate()
+            .map_err(|why| SceneError::format(path, why))?;
+        Ok(plan)
+    }
+
+    /// Checks what a plan file may hold: weights in range (the annotation's rules), at
+    /// most [`MAX_PLAN_POINTS`] points per list, every point finite and within
+    /// [`crate::scene::annotation::MAX_COORDINATE_M`] of the camera, a unit-length `up`.
+    pub fn validate(&self) -> Result<(), String> {
+        use crate::scene::annotation::MAX_COORDINATE_M;
+        self.weights
+            .validate()
+            .map_err(|e| format!("weights: {e}"))?;
+        if self.frames.len() < 2 {
+            return Err(format!(
+                "frames: {} frame positions, at least 2 needed",
+                self.frames.len()
+            ));
+        }
+        let lists: [(&str, &[[f32; 3]]); 4] = [
+            ("frames", &self.frames),
+            ("seed", &self.seed),
+            ("curve", &self.curve),
+            ("control_points", &self.control_points),
+        ];
+        let singles = [
+            ("start", self.start),
+            ("goal", self.goal),
+            ("goal_surface", self.goal_surface),
+        ];
+        for (name, list) in lists {
+            if list.len() > MAX_PLAN_POINTS {
+                return Err(format!(
+                    "{name}: {} points, at most {MAX_PLAN_POINTS}",
+                    list.len()
+                ));
+            }
+            let points = list
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (format!("{name}[{i}]"), *p));
+            for (what, p) in points.chain(singles.iter().map(|(n, p)| (n.to_string(), *p))) {
+                if p.iter()
+                    .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
+                {
+                    return Err(format!(
+                        "{what}: {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                    ));
+                }
+            }
+        }
+        let n = (self.up[0].powi(2) + self.up[1].powi(2) + self.up[2].powi(2)).sqrt();
+        if !(n.is_finite() && (n - 1.0).abs() < 1e-2) {
+            return Err(format!("up: {:?} is not a unit vector", self.up));
+        }
+        if !(self.cell_m.is_finite() && self.cell_m >= 0.0) {
+            return Err(format!("cell_m: {} must be finite and ≥ 0", self.cell_m));
+        }
+        Ok(())
     }
 }

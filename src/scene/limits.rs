@@ -33,20 +33,66 @@ pub fn decode_budget() -> u64 {
         .unwrap_or(DEFAULT_DECODE_BUDGET)
 }
 
+thread_local! {
+    /// Bytes decoded so far in the open [`DecodeScope`] of this thread (`None`: none open).
+    static SPENT: std::cell::Cell<Option<u64>> = const { std::cell::Cell::new(None) };
+}
+
+/// One budget for everything decoded while it lives (on this thread): a command, or one
+/// file of several arrays. Scopes nest: an inner one counts into the outer one.
+pub struct DecodeScope {
+    outermost: bool,
+}
+
+impl DecodeScope {
+    /// Opens a scope (or joins the one already open on this thread).
+    pub fn begin() -> DecodeScope {
+        let outermost = SPENT.with(|s| {
+            let none = s.get().is_none();
+            if none {
+                s.set(Some(0));
+            }
+            none
+        });
+        DecodeScope { outermost }
+    }
+}
+
+impl Drop for DecodeScope {
+    fn drop(&mut self) {
+        if self.outermost {
+            SPENT.with(|s| s.set(None));
+        }
+    }
+}
+
 /// Refuses a decode of `bytes` (what the file declares, computed without overflow by
 /// the caller or saturated) above the budget, naming the file and what was declared.
+/// Inside a [`DecodeScope`] the budget covers this decode and every one before it.
 pub fn check_decode(path: &Path, bytes: u64, what: &str) -> Result<(), SceneError> {
     let budget = decode_budget();
-    if bytes > budget {
+    let before = SPENT.with(|s| s.get());
+    let total = before.unwrap_or(0).saturating_add(bytes);
+    if total > budget {
+        let earlier = match before {
+            Some(b) if b > 0 => format!(
+                " with the {} MiB decoded before it in this command",
+                b / (1 << 20)
+            ),
+            _ => String::new(),
+        };
         return Err(SceneError::format(
             path,
             format!(
-                "{what} would need {} MiB, above the decode budget of {} MiB \
+                "{what} would need {} MiB{earlier}, above the decode budget of {} MiB \
                  (OPTIWORLD_MAX_DECODE_BYTES raises it)",
                 bytes / (1 << 20),
                 budget / (1 << 20)
             ),
         ));
+    }
+    if before.is_some() {
+        SPENT.with(|s| s.set(Some(total)));
     }
     Ok(())
 }

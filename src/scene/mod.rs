@@ -68,6 +68,8 @@ pub struct Scene {
 impl Scene {
     /// Loads a scene folder: `scene.json` if present, else a MoGe `infer` folder.
     pub fn load(dir: &Path) -> Result<Scene, SceneError> {
+        // Every file of the scene against one decode budget.
+        let _budget = limits::DecodeScope::begin();
         if !dir.is_dir() {
             return Err(SceneError::io(
                 dir,
@@ -186,18 +188,10 @@ impl Scene {
             })
             .map(|l| l.id)
             .collect();
+        let counts = self.label_point_counts();
         let best = support_ids
             .iter()
-            .map(|&id| {
-                (
-                    id,
-                    self.label_map
-                        .iter()
-                        .zip(&self.valid)
-                        .filter(|(l, v)| **l == id && **v)
-                        .count(),
-                )
-            })
+            .map(|&id| (id, counts[id as usize]))
             .max_by_key(|&(id, n)| (n, std::cmp::Reverse(id)));
         if let Some((id, _)) = best {
             let pts: Vec<Vec3> = self
@@ -226,18 +220,31 @@ impl Scene {
         self.valid.iter().filter(|&&v| v).count()
     }
 
-    /// The label with `id`.
+    /// The label with `id` (labels are sorted by id, each id once).
     pub fn label(&self, id: u16) -> Option<&Label> {
-        self.labels.iter().find(|l| l.id == id)
+        self.labels
+            .binary_search_by_key(&id, |l| l.id)
+            .ok()
+            .map(|i| &self.labels[i])
     }
 
-    /// Number of valid points of each label id.
+    /// Number of valid points of label `id` (one pass over the pixels; for many labels
+    /// use [`Scene::label_point_counts`]).
     pub fn label_point_count(&self, id: u16) -> usize {
         self.label_map
             .iter()
             .zip(&self.valid)
             .filter(|(l, v)| **l == id && **v)
             .count()
+    }
+
+    /// Number of valid points of every label id, indexed by id (one pass for all).
+    pub fn label_point_counts(&self) -> Vec<usize> {
+        let mut counts = vec![0usize; u16::MAX as usize + 1];
+        for (&l, &v) in self.label_map.iter().zip(&self.valid) {
+            counts[l as usize] += usize::from(v);
+        }
+        counts
     }
 
     /// The valid point at pixel `(x, y)`.
@@ -377,8 +384,20 @@ fn complete_labels(
     manifest_path: &Path,
 ) -> Result<Vec<Label>, SceneError> {
     let mut labels = manifest.labels.entries.clone();
+    let mut named = vec![false; u16::MAX as usize + 1];
+    for l in &labels {
+        if std::mem::replace(&mut named[l.id as usize], true) {
+            return Err(SceneError::format(
+                manifest_path,
+                format!(
+                    "label id {} is named twice in labels.entries; each id once",
+                    l.id
+                ),
+            ));
+        }
+    }
     for id in distinct_ids(ids) {
-        if !labels.iter().any(|l| l.id == id) {
+        if !named[id as usize] {
             labels.push(Label {
                 id,
                 name: format!("object {id}"),

@@ -52,6 +52,14 @@ pub struct Tracks {
     pub visibs: Vec<f32>,
 }
 
+/// A scene error's cause without its path (a track error names the path once, in front).
+fn reason_only(e: crate::scene::SceneError) -> String {
+    match e {
+        crate::scene::SceneError::Format { reason, .. } => reason,
+        other => other.to_string(),
+    }
+}
+
 fn read_f32(
     arc: &mut NpzArchive<std::io::BufReader<std::fs::File>>,
     path: &Path,
@@ -77,7 +85,7 @@ fn read_f32(
         crate::scene::limits::check_npy_header(path, &head, Some(size)).map_err(|e| {
             TrackError::Io {
                 path: path.to_path_buf(),
-                reason: format!("`{key}`: {e}"),
+                reason: format!("`{key}`: {}", reason_only(e)),
             }
         })?;
     }
@@ -91,7 +99,7 @@ fn read_f32(
     crate::scene::limits::check_decode(path, declared, &format!("`{key}` of shape {shape:?}"))
         .map_err(|e| TrackError::Io {
             path: path.to_path_buf(),
-            reason: e.to_string(),
+            reason: reason_only(e),
         })?;
     let data = match npy.into_vec::<f32>() {
         Ok(v) => v,
@@ -113,6 +121,8 @@ fn read_f32(
 impl Tracks {
     /// Reads and validates a SpatialTrackerV2 result.
     pub fn load(path: &Path) -> Result<Tracks, TrackError> {
+        // Every array of the file against one budget.
+        let _budget = crate::scene::limits::DecodeScope::begin();
         let mut arc = NpzArchive::open(path).map_err(|e| TrackError::Io {
             path: path.to_path_buf(),
             reason: format!("not a .npz archive: {e}"),

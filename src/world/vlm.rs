@@ -270,7 +270,7 @@ fn post_json(url: &str, body: &str, timeout: Duration) -> Result<(u16, String), 
         .map_err(|e| fail(format!("cannot resolve {addr}: {e}")))?
         .next()
         .ok_or_else(|| fail(format!("cannot resolve {addr}")))?;
-    let mut stream = TcpStream::connect_timeout(&sock, timeout).map_err(|e| {
+    let stream = TcpStream::connect_timeout(&sock, timeout).map_err(|e| {
         if e.kind() == std::io::ErrorKind::TimedOut {
             timed_out()
         } else {
@@ -287,98 +287,215 @@ fn post_json(url: &str, body: &str, timeout: Duration) -> Result<(u16, String), 
             fail(e.to_string())
         }
     };
-    let left = || {
-        deadline
-            .saturating_duration_since(Instant::now())
-            .max(Duration::from_millis(1))
-    };
-    stream.set_write_timeout(Some(left())).map_err(io)?;
-    write!(
-        stream,
+    let mut request = format!(
         "POST {path} HTTP/1.1\r\nHost: {hostport}\r\nContent-Type: application/json\r\n\
          Accept: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
         body.len()
     )
-    .map_err(io)?;
-    stream.write_all(body.as_bytes()).map_err(io)?;
-    stream.set_read_timeout(Some(left())).map_err(io)?;
-    let mut reader = BufReader::new(stream);
-    let mut line = String::new();
-    reader.read_line(&mut line).map_err(io)?;
+    .into_bytes();
+    request.extend_from_slice(body.as_bytes());
+    let mut stream = DeadlineStream { stream, deadline };
+    stream.write_all(&request).map_err(io)?;
+    let reader = BufReader::new(stream);
+    let response = read_response(reader).map_err(|e| match e {
+        ResponseError::Io(e) => io(e),
+        ResponseError::Malformed(why) => fail(why),
+    })?;
+    Ok((
+        response.status,
+        String::from_utf8_lossy(&response.body).into_owned(),
+    ))
+}
+
+/// A socket whose reads all end by one deadline: each read may wait only for what is
+/// left of it, so a server that sends a byte a second cannot stretch the exchange.
+struct DeadlineStream {
+    stream: TcpStream,
+    deadline: Instant,
+}
+
+impl DeadlineStream {
+    /// What is left of the deadline, or a timeout error once it has passed.
+    fn left(&self) -> std::io::Result<Duration> {
+        let left = self.deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                "deadline passed",
+            ));
+        }
+        Ok(left)
+    }
+}
+
+impl Read for DeadlineStream {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let left = self.left()?;
+        self.stream.set_read_timeout(Some(left))?;
+        self.stream.read(buf)
+    }
+}
+
+impl Write for DeadlineStream {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let left = self.left()?;
+        self.stream.set_write_timeout(Some(left))?;
+        self.stream.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.stream.flush()
+    }
+}
+
+/// The caps on what a server may send: the status line, each header line, the number of
+/// headers and the body. Answers are a few kilobytes; these bound a hostile or broken
+/// server.
+pub const MAX_STATUS_LINE: usize = 8 << 10;
+pub const MAX_HEADER_LINE: usize = 8 << 10;
+pub const MAX_HEADERS: usize = 100;
+pub const MAX_BODY: usize = 16 << 20;
+
+/// A parsed HTTP/1.1 response.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Response {
+    pub status: u16,
+    pub body: Vec<u8>,
+}
+
+/// Why a response could not be read.
+#[derive(Debug)]
+pub enum ResponseError {
+    /// The connection failed or timed out.
+    Io(std::io::Error),
+    /// The bytes are not an HTTP response within the caps (the message says which).
+    Malformed(String),
+}
+
+impl std::fmt::Display for ResponseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ResponseError::Io(e) => write!(f, "{e}"),
+            ResponseError::Malformed(why) => f.write_str(why),
+        }
+    }
+}
+
+impl From<std::io::Error> for ResponseError {
+    fn from(e: std::io::Error) -> Self {
+        ResponseError::Io(e)
+    }
+}
+
+/// Reads an HTTP/1.1 response: the status line, headers, and the body (chunked,
+/// `Content-Length` bytes, or up to the end), each within its cap. Pure over any reader,
+/// so the fuzz target runs exactly the client's parser.
+pub fn read_response(mut reader: impl BufRead) -> Result<Response, ResponseError> {
+    let bad = |why: String| ResponseError::Malformed(why);
+    let line = read_line_capped(&mut reader, MAX_STATUS_LINE, "the status line")?;
     let status: u16 = line
         .split_whitespace()
         .nth(1)
         .and_then(|s| s.parse().ok())
-        .ok_or_else(|| fail(format!("not an HTTP response: {:?}", line.trim())))?;
+        .filter(|s| (100..=999).contains(s))
+        .ok_or_else(|| bad(format!("not an HTTP response: {:?}", clip(&line))))?;
     let (mut length, mut chunked) = (None, false);
+    let mut headers = 0usize;
     loop {
-        line.clear();
-        reader.read_line(&mut line).map_err(io)?;
-        let l = line.trim();
-        if l.is_empty() {
+        let line = read_line_capped(&mut reader, MAX_HEADER_LINE, "a header line")?;
+        if line.is_empty() {
             break;
         }
-        if let Some((k, v)) = l.split_once(':') {
+        headers += 1;
+        if headers > MAX_HEADERS {
+            return Err(bad(format!("more than {MAX_HEADERS} header lines")));
+        }
+        if let Some((k, v)) = line.split_once(':') {
             let (k, v) = (k.trim().to_ascii_lowercase(), v.trim());
             if k == "content-length" {
-                length = v.parse::<usize>().ok();
-            } else if k == "transfer-encoding" && v.eq_ignore_ascii_case("chunked") {
+                length = Some(
+                    v.parse::<u64>()
+                        .map_err(|_| bad(format!("bad Content-Length {:?}", clip(v))))?,
+                );
+            } else if k == "transfer-encoding" && v.to_ascii_lowercase().contains("chunked") {
                 chunked = true;
             }
         }
-        if Instant::now() > deadline {
-            return Err(timed_out());
-        }
     }
-    let out = read_body(&mut reader, length, chunked, &fail, &io)?;
-    Ok((status, String::from_utf8_lossy(&out).into_owned()))
-}
-
-/// The body of an HTTP response after its headers: chunked, `Content-Length` bytes, or
-/// up to the end; at most 16 MiB.
-fn read_body(
-    reader: &mut BufReader<TcpStream>,
-    length: Option<usize>,
-    chunked: bool,
-    fail: &dyn Fn(String) -> VlmError,
-    io: &dyn Fn(std::io::Error) -> VlmError,
-) -> Result<Vec<u8>, VlmError> {
-    // Answers are small; 16 MiB bounds a hostile or broken server.
-    const MAX: usize = 16 << 20;
-    let mut out = Vec::new();
-    let mut line = String::new();
+    let too_big = || {
+        bad(format!(
+            "the answer was cut at the cap of {} MiB: it is larger than any chat answer",
+            MAX_BODY >> 20
+        ))
+    };
+    let mut body = Vec::new();
     if chunked {
         loop {
-            line.clear();
-            reader.read_line(&mut line).map_err(io)?;
-            let size = usize::from_str_radix(line.trim().split(';').next().unwrap_or(""), 16)
-                .map_err(|_| fail(format!("bad chunk size {:?}", line.trim())))?;
+            let line = read_line_capped(&mut reader, MAX_HEADER_LINE, "a chunk size line")?;
+            let digits = line.split(';').next().unwrap_or("").trim();
+            let size = u64::from_str_radix(digits, 16)
+                .map_err(|_| bad(format!("bad chunk size {:?}", clip(&line))))?;
             if size == 0 {
                 break;
             }
-            if out.len() + size > MAX {
-                return Err(fail("answer larger than 16 MiB".into()));
+            if size > (MAX_BODY - body.len()) as u64 {
+                return Err(too_big());
             }
-            let start = out.len();
-            out.resize(start + size, 0);
-            reader.read_exact(&mut out[start..]).map_err(io)?;
-            line.clear();
-            reader.read_line(&mut line).map_err(io)?;
+            let got = (&mut reader).take(size).read_to_end(&mut body)?;
+            if (got as u64) < size {
+                return Err(bad(format!(
+                    "the connection closed inside a chunk ({got} of {size} bytes)"
+                )));
+            }
+            // The CRLF after the chunk.
+            read_line_capped(&mut reader, MAX_HEADER_LINE, "the end of a chunk")?;
         }
     } else if let Some(n) = length {
-        if n > MAX {
-            return Err(fail("answer larger than 16 MiB".into()));
+        if n > MAX_BODY as u64 {
+            return Err(too_big());
         }
-        out.resize(n, 0);
-        reader.read_exact(&mut out).map_err(io)?;
+        let got = (&mut reader).take(n).read_to_end(&mut body)?;
+        if (got as u64) < n {
+            return Err(bad(format!(
+                "the connection closed after {got} of {n} body bytes"
+            )));
+        }
     } else {
-        reader
-            .by_ref()
-            .take(MAX as u64)
-            .read_to_end(&mut out)
-            .map_err(io)?;
+        (&mut reader)
+            .take(MAX_BODY as u64 + 1)
+            .read_to_end(&mut body)?;
+        if body.len() > MAX_BODY {
+            return Err(too_big());
+        }
     }
-    Ok(out)
+    Ok(Response { status, body })
+}
+
+/// One line without its CRLF, at most `cap` bytes (a longer one is refused before it is
+/// held); the end of the stream ends the line.
+fn read_line_capped(
+    reader: &mut impl BufRead,
+    cap: usize,
+    what: &str,
+) -> Result<String, ResponseError> {
+    let mut line = Vec::new();
+    (&mut *reader)
+        .take(cap as u64 + 1)
+        .read_until(b'\n', &mut line)?;
+    if line.len() > cap && !line.ends_with(b"\n") {
+        return Err(ResponseError::Malformed(format!(
+            "{what} is longer than {cap} bytes"
+        )));
+    }
+    while matches!(line.last(), Some(b'\n' | b'\r')) {
+        line.pop();
+    }
+    Ok(String::from_utf8_lossy(&line).into_owned())
+}
+
+/// The start of a long string, for messages.
+fn clip(s: &str) -> String {
+    s.chars().take(80).collect()
 }
 
 /// Standard base64 (RFC 4648, padded).
