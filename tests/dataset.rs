@@ -162,7 +162,10 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
     let done = |d: &Path| {
         std::fs::read_dir(d.join("cases"))
             .map(|r| {
+                // Complete cases: not a killed process's temporary folder, which may
+                // hold its labels.json just before the rename.
                 r.flatten()
+                    .filter(|e| !e.file_name().to_string_lossy().starts_with(".tmp-"))
                     .filter(|e| e.path().join("labels.json").is_file())
                     .count()
             })

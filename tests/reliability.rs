@@ -293,30 +293,7 @@ fn import_rgbd_never_truncates_its_inputs_nor_replaces_a_scene() {
 
 /// Serves one connection with whatever `respond` writes, after reading the request.
 fn serve(respond: impl FnOnce(&mut std::net::TcpStream) + Send + 'static) -> String {
-    use std::io::{BufRead, BufReader, Read};
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
-    let url = format!("http://{}/v1", listener.local_addr().expect("addr"));
-    std::thread::spawn(move || {
-        let Ok((mut stream, _)) = listener.accept() else {
-            return;
-        };
-        let mut reader = BufReader::new(stream.try_clone().expect("clone"));
-        let mut length = 0usize;
-        let mut line = String::new();
-        loop {
-            line.clear();
-            if reader.read_line(&mut line).unwrap_or(0) == 0 || line.trim().is_empty() {
-                break;
-            }
-            if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
-                length = v.trim().parse().unwrap_or(0);
-            }
-        }
-        let mut body = vec![0u8; length];
-        let _ = reader.read_exact(&mut body);
-        respond(&mut stream);
-    });
-    url
+    common::serve_http(respond).0
 }
 
 fn ask(url: &str, timeout_s: u64) -> Result<optiworld::world::vlm::VlmAnswer, String> {
@@ -429,7 +406,9 @@ fn crafted_mp4_files_are_clean_errors_not_panics() {
     stts[at..at + 4].copy_from_slice(&1u32.to_be_bytes());
     let p = dir.path().join("stts.mp4");
     std::fs::write(&p, &stts).expect("write");
-    let e = optiworld::export::video::read_mp4(&p).expect_err("refused");
+    let Err(e) = optiworld::export::video::read_mp4(&p) else {
+        panic!("{} accepted", p.display())
+    };
     assert!(e.to_string().contains("stts.mp4"), "{e}");
     // avc1 says 16×16, the frames are 64×48.
     let mut avc1 = bytes.clone();
@@ -437,7 +416,9 @@ fn crafted_mp4_files_are_clean_errors_not_panics() {
     avc1[at..at + 4].copy_from_slice(&[0, 16, 0, 16]);
     let p = dir.path().join("avc1.mp4");
     std::fs::write(&p, &avc1).expect("write");
-    let e = optiworld::export::video::read_mp4(&p).expect_err("refused");
+    let Err(e) = optiworld::export::video::read_mp4(&p) else {
+        panic!("{} accepted", p.display())
+    };
     assert!(e.to_string().contains("avc1.mp4"), "{e}");
     // Truncations and byte flips anywhere: never a panic.
     for k in (0..bytes.len()).step_by(97) {
@@ -735,4 +716,43 @@ fn error_messages_name_the_cause_once() {
     let os = "File exists";
     assert!(err.contains("cannot create folder"), "{err}");
     assert!(err.matches(os).count() <= 1, "{err}");
+}
+
+/// The editor's export (a folder picked in a dialog) goes through the library: into the
+/// scene's own folder it may not replace a file the scene reads.
+#[test]
+fn a_das_export_into_the_scene_folder_never_replaces_a_scene_file() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene_dir = teaser_copy(dir.path(), "scene");
+    let path = scene_dir.join("scene.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+    let image = m["image"].as_str().expect("image").to_string();
+    image::open(scene_dir.join(&image))
+        .expect("image")
+        .save(scene_dir.join("first_frame.png"))
+        .expect("png");
+    m["image"] = serde_json::json!("first_frame.png");
+    std::fs::write(&path, m.to_string()).expect("write");
+    let scene = optiworld::Scene::load(&scene_dir).expect("scene");
+    let before = snapshot(&scene_dir);
+    let req = optiworld::PlanRequest::new(scene.annotation.clone());
+    let optiworld::PlanOutcome::Planned(plan) =
+        optiworld::Planner::new().plan(&scene, &req).expect("plan")
+    else {
+        panic!("no plan");
+    };
+    let Err(e) = optiworld::export::das::export_das(
+        &scene,
+        &plan,
+        &optiworld::export::das::DasOptions {
+            fit: optiworld::export::das::Fit::Stretch,
+            prompt: None,
+        },
+        &scene_dir,
+    ) else {
+        panic!("exported into the scene folder");
+    };
+    assert!(e.to_string().contains("first_frame.png"), "{e}");
+    assert_eq!(snapshot(&scene_dir), before);
 }

@@ -6,7 +6,7 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::Write;
 use std::net::TcpListener;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -17,33 +17,10 @@ use optiworld::world::vlm::{self, VlmConfig, VlmError};
 
 /// Serves one request with `response` (raw HTTP) and sends the request body back.
 fn serve_once(response: String, delay: Duration) -> (String, mpsc::Receiver<String>) {
-    let listener = TcpListener::bind("127.0.0.1:0").expect("bind");
-    let url = format!("http://{}/v1", listener.local_addr().expect("addr"));
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        let Ok((stream, _)) = listener.accept() else {
-            return;
-        };
-        let mut reader = BufReader::new(stream.try_clone().expect("clone"));
-        let mut length = 0usize;
-        let mut line = String::new();
-        loop {
-            line.clear();
-            if reader.read_line(&mut line).unwrap_or(0) == 0 || line.trim().is_empty() {
-                break;
-            }
-            if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
-                length = v.trim().parse().unwrap_or(0);
-            }
-        }
-        let mut body = vec![0u8; length];
-        let _ = reader.read_exact(&mut body);
-        let _ = tx.send(String::from_utf8_lossy(&body).into_owned());
+    common::serve_http(move |stream| {
         std::thread::sleep(delay);
-        let mut stream = stream;
         let _ = stream.write_all(response.as_bytes());
-    });
-    (url, rx)
+    })
 }
 
 fn ok_response(content: &str) -> String {

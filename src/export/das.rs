@@ -302,6 +302,16 @@ pub fn export_das(
             ),
         ));
     }
+    // The folder may be the scene's own (the editor's folder dialog): no file written
+    // here may be one the scene reads.
+    let inputs: Vec<PathBuf> = scene.input_files();
+    let inputs: Vec<crate::files::Input> = inputs
+        .iter()
+        .map(|f| crate::files::Input::File(f))
+        .collect();
+    for name in DAS_FILES {
+        crate::files::check_output_file("the export folder", &dir.join(name), &inputs)?;
+    }
     std::fs::create_dir_all(dir).map_err(|e| ExportError::create_folder(dir, e))?;
     let ff_path = dir.join("first_frame.png");
     first_frame(scene, options.fit)
@@ -349,6 +359,16 @@ pub fn export_das(
         encode_ms,
     })
 }
+
+/// The files [`export_das`] writes into its folder.
+pub const DAS_FILES: [&str; 6] = [
+    "first_frame.png",
+    "tracking.mp4",
+    "prompt.txt",
+    "object_motions.json",
+    "plan.json",
+    "das_command.txt",
+];
 
 /// Reads `object_motions.json` back (for checks).
 pub fn read_object_motions(path: &Path) -> Result<Vec<[[f32; 4]; 4]>, ExportError> {

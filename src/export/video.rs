@@ -195,6 +195,70 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
     })
 }
 
+/// The boxes the `mp4` crate reads children of in a loop, with the bytes before their
+/// children (full boxes: version and flags).
+const CONTAINER_BOXES: [(&[u8; 4], usize); 13] = [
+    (b"moov", 0),
+    (b"trak", 0),
+    (b"mdia", 0),
+    (b"minf", 0),
+    (b"stbl", 0),
+    (b"dinf", 0),
+    (b"edts", 0),
+    (b"mvex", 0),
+    (b"moof", 0),
+    (b"traf", 0),
+    (b"udta", 0),
+    (b"meta", 4),
+    (b"ilst", 0),
+];
+
+/// Checks the box tree before the `mp4` crate walks it: every box at least its header
+/// long and inside its parent (the crate's loops seek back to a box's start when it
+/// claims less than its header and never end), at most 16 levels deep. Only the top
+/// level's last box may say 0 (to the end of the file), as the crate allows there.
+fn check_boxes(data: &[u8], depth: usize) -> Result<(), String> {
+    if depth > 16 {
+        return Err("boxes nested more than 16 deep".into());
+    }
+    let mut at = 0usize;
+    while at < data.len() {
+        let rest = &data[at..];
+        if rest.len() < 8 {
+            return Err(format!(
+                "{} stray bytes where a box header should be",
+                rest.len()
+            ));
+        }
+        let tag: [u8; 4] = [rest[4], rest[5], rest[6], rest[7]];
+        let name = String::from_utf8_lossy(&tag).into_owned();
+        let (size, header) = match u32::from_be_bytes([rest[0], rest[1], rest[2], rest[3]]) {
+            0 if depth == 0 => return Ok(()),
+            1 if rest.len() >= 16 => {
+                let mut large = [0u8; 8];
+                large.copy_from_slice(&rest[8..16]);
+                (u64::from_be_bytes(large), 16u64)
+            }
+            n => (u64::from(n), 8u64),
+        };
+        if size < header || size > rest.len() as u64 {
+            return Err(format!(
+                "box `{name}` claims {size} bytes, {} are left",
+                rest.len()
+            ));
+        }
+        let body = &rest[header as usize..size as usize];
+        if let Some((_, skip)) = CONTAINER_BOXES.iter().find(|(t, _)| **t == tag) {
+            if body.len() < *skip {
+                return Err(format!("box `{name}` is too short"));
+            }
+            check_boxes(&body[*skip..], depth + 1)?;
+        }
+        at += size as usize;
+    }
+    Ok(())
+}
+
 fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
     use openh264::decoder::{Decoder, DecoderConfig, Flush};
     use openh264::formats::YUVSource as _;
@@ -214,6 +278,7 @@ fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
         .len();
     budget(size, "the file")?;
     let data = std::fs::read(path).map_err(|e| derr(e.to_string()))?;
+    check_boxes(&data, 0).map_err(|why| derr(format!("malformed MP4: {why}")))?;
     let size = data.len() as u64;
     let mut reader =
         mp4::Mp4Reader::read_header(Cursor::new(&data), size).map_err(|e| derr(e.to_string()))?;

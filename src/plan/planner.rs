@@ -78,6 +78,7 @@ pub enum PlanStatus {
 
 /// Timings of one plan, milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PlanTiming {
     /// World build (0 when the cached world was reused).
     #[serde(alias = "world")]
@@ -128,6 +129,8 @@ pub struct Plan {
     /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// Informational: a plan without timings (stripped for comparison) still loads.
+    #[serde(default)]
     pub timing_ms: PlanTiming,
     /// Voxel counts of the grid.
     pub grid_dims: [usize; 3],

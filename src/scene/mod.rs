@@ -206,6 +206,39 @@ impl Scene {
         }
     }
 
+    /// The files the scene was read from (the manifest, every file it names, the
+    /// annotation): what no output may replace.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let m = &self.manifest;
+        let mut names: Vec<&str> = vec![
+            manifest::MANIFEST_FILE,
+            m.image.as_str(),
+            m.annotation.as_str(),
+        ];
+        names.extend(m.points.as_deref());
+        names.extend(m.mask.as_deref());
+        names.extend(m.fov.as_deref());
+        names.extend(m.point_cloud.as_deref());
+        names.extend(m.labels.map.as_deref());
+        names.extend(m.labels.npy.as_deref());
+        names.extend(m.labels.masks.iter().map(|f| f.file.as_str()));
+        if let Some(r) = &m.rgbd {
+            names.push(r.depth.as_str());
+            names.extend(r.intrinsics_json.as_deref());
+        }
+        // A MoGe folder's implicit files.
+        names.extend([
+            "points.exr",
+            "depth.exr",
+            "mask.png",
+            "fov.json",
+            "image.jpg",
+        ]);
+        let mut files: Vec<PathBuf> = names.into_iter().map(|n| self.dir.join(n)).collect();
+        files.push(self.annotation_path.clone());
+        files
+    }
+
     /// Indices of valid pixels.
     pub fn valid_indices(&self) -> impl Iterator<Item = usize> + '_ {
         self.valid
