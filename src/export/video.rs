@@ -197,7 +197,7 @@ pub fn read_mp4(path: &Path) -> Result<DecodedVideo, VideoError> {
 
 /// The boxes the `mp4` crate reads children of in a loop, with the bytes before their
 /// children (full boxes: version and flags).
-const CONTAINER_BOXES: [(&[u8; 4], usize); 13] = [
+const CONTAINER_BOXES: [(&[u8; 4], usize); 14] = [
     (b"moov", 0),
     (b"trak", 0),
     (b"mdia", 0),
@@ -211,6 +211,7 @@ const CONTAINER_BOXES: [(&[u8; 4], usize); 13] = [
     (b"udta", 0),
     (b"meta", 4),
     (b"ilst", 0),
+    (b"dref", 8),
 ];
 
 /// Checks the box tree before the `mp4` crate walks it: every box at least its header
@@ -312,18 +313,31 @@ fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
         (count as u64).saturating_mul((width * height * 3) as u64),
         &format!("{count} frames of {width}x{height}"),
     )?;
-    // Every sample must have a time (the `mp4` crate unwraps it).
-    let timed: u64 = reader.tracks().get(&track_id).map_or(0, |t| {
-        t.trak
-            .mdia
-            .minf
-            .stbl
-            .stts
+    let stbl = reader
+        .tracks()
+        .get(&track_id)
+        .map(|t| &t.trak.mdia.minf.stbl);
+    // Every sample must have a time (the `mp4` crate unwraps it)…
+    let timed: u64 = stbl.map_or(0, |stbl| {
+        stbl.stts
             .entries
             .iter()
             .map(|e| u64::from(e.sample_count))
             .sum()
     });
+    // …and fit in the file (the crate allocates what the size table says).
+    let sized: u64 = stbl.map_or(0, |stbl| {
+        if stbl.stsz.sample_size > 0 {
+            u64::from(stbl.stsz.sample_size) * u64::from(count)
+        } else {
+            stbl.stsz.sample_sizes.iter().map(|&s| u64::from(s)).sum()
+        }
+    });
+    if sized > size {
+        return Err(derr(format!(
+            "the sample size table (stsz) claims {sized} bytes, the file has {size}"
+        )));
+    }
     if timed < u64::from(count) {
         return Err(derr(format!(
             "the time table (stts) covers {timed} of the track's {count} samples"
