@@ -536,3 +536,31 @@ fn failed_steps_fail_the_script_and_outputs_stay_inside_out() {
         &["--out", "input folder"],
     );
 }
+
+/// Without a usable XDG_RUNTIME_DIR (CI, containers) a headless run says nothing that
+/// reads as an error.
+#[cfg(unix)]
+#[test]
+fn a_headless_run_without_a_runtime_dir_prints_no_error() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let script = dir.path().join("script.json");
+    let body =
+        serde_json::json!({ "size": [160, 120], "timeout_s": 120, "steps": ["wait_plan", "quit"] });
+    std::fs::write(&script, body.to_string()).expect("script");
+    for runtime in [None, Some("/nonexistent-runtime-dir")] {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"));
+        cmd.args(["headless", scenes().join("teaser").to_str().expect("utf8")])
+            .arg("--script")
+            .arg(&script)
+            .arg("--out")
+            .arg(dir.path().join("out"));
+        match runtime {
+            None => cmd.env_remove("XDG_RUNTIME_DIR"),
+            Some(r) => cmd.env("XDG_RUNTIME_DIR", r),
+        };
+        let out = cmd.output().expect("spawn");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{err}");
+        assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
+    }
+}
