@@ -229,12 +229,13 @@ fn das_export_folder_decodes_as_das_reads_it() {
     assert_eq!((ff.width(), ff.height()), (720, 480));
     let cmd = std::fs::read_to_string(dir.path().join("das_command.txt")).expect("cmd");
     assert!(
-        cmd.starts_with(
-            "python demo.py --input_path first_frame.png --prompt 'Move the cup of water"
+        cmd.contains(
+            "demo.py --input_path \"$here/first_frame.png\" --prompt 'Move the cup of water"
         ),
         "{cmd}"
     );
-    assert!(cmd.contains("--tracking_path tracking.mp4"));
+    assert!(cmd.contains("--tracking_path \"$here/tracking.mp4\""));
+    das_command_runs_from_anywhere(dir.path(), &scene.annotation.instruction);
     assert_eq!(
         std::fs::read_to_string(dir.path().join("prompt.txt"))
             .expect("p")
@@ -356,4 +357,66 @@ fn das_dataset_layout() {
     let l1: serde_json::Value = serde_json::from_str(&labels[1]).expect("json");
     assert_eq!(l1["variant"], "no-safety");
     assert_eq!(l1["metrics"]["violation"], true);
+}
+
+/// Runs `das_command.txt` from another working directory against a stub DaS checkout
+/// whose `demo.py` checks what DaS's own would read: it runs in the checkout, and the
+/// first frame, the prompt and the tracking video it is given exist.
+fn das_command_runs_from_anywhere(export: &std::path::Path, prompt: &str) {
+    let Ok(python) = which_python() else {
+        eprintln!("no python3: das_command.txt not run");
+        return;
+    };
+    let stub = optiworld::scratch::tempdir().expect("tmp");
+    std::fs::write(
+        stub.path().join("demo.py"),
+        r#"import argparse, os, sys
+p = argparse.ArgumentParser()
+for a in ["--input_path", "--prompt", "--tracking_path", "--checkpoint_path", "--output_dir"]:
+    p.add_argument(a, required=True)
+a = p.parse_args()
+assert os.path.isfile("demo.py"), "not run inside the DaS checkout"
+for f in [a.input_path, a.tracking_path]:
+    assert os.path.isabs(f) and os.path.isfile(f), f
+os.makedirs(a.output_dir, exist_ok=True)
+open(os.path.join(a.output_dir, "ran.txt"), "w").write(a.prompt)
+"#,
+    )
+    .expect("stub");
+    let elsewhere = optiworld::scratch::tempdir().expect("tmp");
+    let out = std::process::Command::new("sh")
+        .arg(export.join("das_command.txt"))
+        .current_dir(elsewhere.path())
+        .env("DAS_ROOT", stub.path())
+        .env("PYTHON", &python)
+        .output()
+        .expect("sh");
+    assert!(
+        out.status.success(),
+        "das_command.txt failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ran = std::fs::read_to_string(export.join("outputs/ran.txt")).expect("demo.py ran");
+    assert_eq!(ran, prompt);
+    // Without DAS_ROOT it says what to set.
+    let out = std::process::Command::new("sh")
+        .arg(export.join("das_command.txt"))
+        .env_remove("DAS_ROOT")
+        .output()
+        .expect("sh");
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("set DAS_ROOT"));
+}
+
+fn which_python() -> Result<String, ()> {
+    for p in ["python3", "python"] {
+        if std::process::Command::new(p)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+        {
+            return Ok(p.to_string());
+        }
+    }
+    Err(())
 }

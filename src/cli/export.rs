@@ -124,8 +124,8 @@ impl Das {
             r.encode_ms
         );
         outln!(
-            "run DaS with: (cd {} && sh das_command.txt)",
-            r.dir.display()
+            "run DaS with: DAS_ROOT=/path/to/DiffusionAsShader sh {}",
+            r.dir.join("das_command.txt").display()
         );
         Ok(())
     }

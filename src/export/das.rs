@@ -282,6 +282,25 @@ pub fn shell_quote(text: &str) -> String {
     format!("'{}'", text.replace('\'', "'\\''"))
 }
 
+/// The shell script that runs DaS's `demo.py` on an export folder, from any working
+/// directory: `DAS_ROOT=/path/to/DiffusionAsShader sh DIR/das_command.txt`. It runs
+/// inside the DaS checkout (DaS loads its own files relative to it) with the export's
+/// files given as absolute paths; the video goes to `DIR/outputs/`. `PYTHON` picks the
+/// interpreter (default `python`, as DaS's README runs it).
+pub fn das_command(prompt: &str) -> String {
+    format!(
+        "#!/bin/sh\n\
+         # Diffusion as Shader on this export: DAS_ROOT=/path/to/DiffusionAsShader sh das_command.txt\n\
+         set -e\n\
+         here=$(cd \"$(dirname \"$0\")\" && pwd)\n\
+         cd \"${{DAS_ROOT:?set DAS_ROOT to your DiffusionAsShader checkout}}\"\n\
+         exec \"${{PYTHON:-python}}\" demo.py --input_path \"$here/first_frame.png\" --prompt {} \
+         --tracking_path \"$here/tracking.mp4\" --checkpoint_path EXCAI/Diffusion-As-Shader \
+         --output_dir \"$here/outputs\"\n",
+        shell_quote(prompt)
+    )
+}
+
 fn write_text(path: &Path, text: &str) -> Result<(), ExportError> {
     crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
 }
@@ -347,11 +366,7 @@ pub fn export_das(
     let motions = serde_json::to_string(&object_motions(&shifts)).unwrap_or_default();
     write_text(&dir.join("object_motions.json"), &motions)?;
     plan.save(&dir.join("plan.json"))?;
-    let command = format!(
-        "python demo.py --input_path first_frame.png --prompt {} --tracking_path tracking.mp4 --checkpoint_path EXCAI/Diffusion-As-Shader --output_dir outputs\n",
-        shell_quote(&prompt)
-    );
-    write_text(&dir.join("das_command.txt"), &command)?;
+    write_text(&dir.join("das_command.txt"), &das_command(&prompt))?;
     Ok(DasExport {
         dir: dir.to_path_buf(),
         frames: frames.len(),
