@@ -46,6 +46,39 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     Ok(())
 }
 
+/// The largest text file (JSON, JSONL) read: far above any annotation, plan or case
+/// list this tool writes.
+pub const MAX_TEXT_FILE: u64 = 256 << 20;
+
+/// Reads a text file the way every JSON input is read: a regular file only (a FIFO or a
+/// device would block or never end; checked before it is opened), at most
+/// [`MAX_TEXT_FILE`] bytes, UTF-8.
+pub fn read_text(path: &Path) -> std::io::Result<String> {
+    use std::io::Read as _;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a folder, FIFO or device)",
+        ));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(MAX_TEXT_FILE + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_TEXT_FILE {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "larger than {} MiB, more than any file of this kind",
+                MAX_TEXT_FILE >> 20
+            ),
+        ));
+    }
+    String::from_utf8(bytes)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+}
+
 /// An output location that would overwrite, or mix its files with, the files a command
 /// reads: the command is refused before it writes anything.
 #[derive(Debug, thiserror::Error)]

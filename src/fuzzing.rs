@@ -96,15 +96,21 @@ pub const FUZZ_DECODE_BUDGET: u64 = 64 << 20;
 /// the depth PNG, the masks' H×W): other sizes are refused after decoding.
 pub const SEED_SIZE: (usize, usize) = (8, 6);
 
-/// One folder per process for the files the bytes are written to.
-fn work_dir() -> &'static Path {
+/// One folder per process and thread for the files the bytes are written to (tests
+/// feed from several threads at once; one file each).
+fn work_dir() -> PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    thread_local! {
+        static THREAD: usize = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    let root = DIR.get_or_init(|| {
         crate::scene::limits::set_decode_budget(FUZZ_DECODE_BUDGET);
-        let dir = std::env::temp_dir().join(format!("optiworld-fuzz-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        dir
-    })
+        std::env::temp_dir().join(format!("optiworld-fuzz-{}", std::process::id()))
+    });
+    let dir = root.join(format!("t{}", THREAD.with(|t| *t)));
+    let _ = std::fs::create_dir_all(&dir);
+    dir
 }
 
 /// Feeds `data` to `importer`. `Ok` with a short description of what was read, or the

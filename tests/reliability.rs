@@ -756,3 +756,32 @@ fn a_das_export_into_the_scene_folder_never_replaces_a_scene_file() {
     assert!(e.to_string().contains("first_frame.png"), "{e}");
     assert_eq!(snapshot(&scene_dir), before);
 }
+
+/// JSON inputs named on the command line are read as regular files only, and within a
+/// size: a device never ends and a FIFO blocks its reader.
+#[cfg(unix)]
+#[test]
+fn devices_and_fifos_given_as_json_inputs_are_refused_at_once() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let fifo = dir.path().join("fifo.json");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    let teaser = scenes().join("teaser");
+    let out = dir.path().join("out");
+    let mut inputs = vec![PathBuf::from("/dev/zero")];
+    if made.is_ok_and(|s| s.success()) {
+        inputs.push(fifo);
+    }
+    let t = Instant::now();
+    for input in &inputs {
+        let i = s(input);
+        for args in [
+            vec!["export", "das", s(&teaser), "--plan", i, "--out", s(&out)],
+            vec!["dataset", "run", i, "--out", s(&out)],
+            vec!["headless", s(&teaser), "--script", i, "--out", s(&out)],
+            vec!["evaluate-bench", i, "--out", s(&out)],
+        ] {
+            run_fails_with(&args, &[i, "not a regular file"]);
+        }
+    }
+    assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
+}

@@ -49,8 +49,8 @@ impl Counterfactual {
             let goals: Vec<Goal> = if g == "annotation" {
                 base.annotation.goals.clone()
             } else {
-                let text =
-                    std::fs::read_to_string(g).with_context(|| format!("cannot read {g}"))?;
+                let text = optiworld::files::read_text(std::path::Path::new(g))
+                    .with_context(|| format!("cannot read {g}"))?;
                 serde_json::from_str(&text)
                     .with_context(|| format!("{g}: expected a JSON list of goals"))?
             };

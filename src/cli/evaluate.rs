@@ -222,7 +222,7 @@ impl EvaluateBench {
             &self.out,
             &[optiworld::files::Input::File(&self.manifest)],
         )?;
-        let text = std::fs::read_to_string(&self.manifest)
+        let text = optiworld::files::read_text(&self.manifest)
             .with_context(|| format!("cannot read {}", self.manifest.display()))?;
         let base = self.manifest.parent().unwrap_or(Path::new("."));
         let at = |p: &Path| {

@@ -197,7 +197,7 @@ impl OpenAnnotation {
         if file_time.is_some_and(|f| f >= modified) {
             return None;
         }
-        let text = std::fs::read_to_string(&auto).ok()?;
+        let text = crate::files::read_text(&auto).ok()?;
         let annotation: Annotation = serde_json::from_str(&text).ok()?;
         (annotation.validate().is_ok() && annotation != *loaded).then_some(Recovery {
             autosave: auto,

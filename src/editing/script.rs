@@ -113,7 +113,7 @@ fn default_timeout() -> f32 {
 impl Script {
     /// Reads a script (JSON).
     pub fn load(path: &Path) -> Result<Script, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::files::read_text(path).map_err(|e| format!("{}: {e}", path.display()))?;
         let script: Script = serde_json::from_str(&text)
             .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
         script

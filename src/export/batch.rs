@@ -196,18 +196,7 @@ pub fn is_case_id(id: &str) -> bool {
 /// Reads a case list (JSONL). Every id must be the one `dataset cases` gives the case's
 /// content (ids become folder names: nothing else is accepted) and appear once.
 pub fn read_cases(path: &Path) -> Result<Vec<Case>, ExportError> {
-    let meta = std::fs::metadata(path).map_err(|e| ExportError::read(path, e))?;
-    // ~300 bytes a case; far past it is not a case list.
-    if meta.len() > (MAX_CASES as u64) * 4096 {
-        return Err(ExportError::format(
-            path,
-            format!(
-                "{} bytes: larger than any list of at most {MAX_CASES} cases",
-                meta.len()
-            ),
-        ));
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| ExportError::read(path, e))?;
+    let text = crate::files::read_text(path).map_err(|e| ExportError::read(path, e))?;
     let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     let mut cases = Vec::new();
     for (i, l) in text.lines().enumerate() {
@@ -607,7 +596,7 @@ pub fn merge(cases: &[Case], out: &Path) -> Result<usize, String> {
     for (i, c) in cases.iter().enumerate() {
         let dir = case_dir(out, &c.id);
         let lp = dir.join("labels.json");
-        let text = std::fs::read_to_string(&lp).map_err(|e| io(&lp, &e))?;
+        let text = crate::files::read_text(&lp).map_err(|e| io(&lp, &e))?;
         let label: CaseLabel = serde_json::from_str(&text).map_err(|e| io(&lp, &e))?;
         let mut v = serde_json::to_value(&label).map_err(|e| io(&lp, &e))?;
         v["index"] = serde_json::json!(i);

@@ -387,7 +387,7 @@ pub const DAS_FILES: [&str; 6] = [
 
 /// Reads `object_motions.json` back (for checks).
 pub fn read_object_motions(path: &Path) -> Result<Vec<[[f32; 4]; 4]>, ExportError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ExportError::read(path, e))?;
+    let text = crate::files::read_text(path).map_err(|e| ExportError::read(path, e))?;
     serde_json::from_str(&text)
         .map_err(|e| ExportError::format(path, format!("invalid motions: {e}")))
 }

@@ -141,9 +141,6 @@ pub struct Plan {
 /// points); the planner writes a few thousand at most.
 pub const MAX_PLAN_POINTS: usize = 1_000_000;
 
-/// The largest plan file read (a plan of [`MAX_PLAN_POINTS`]-point lists is far smaller).
-pub const MAX_PLAN_FILE_BYTES: u64 = 256 << 20;
-
 /// Why no plan exists. "No path" is an outcome, not an error.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum NoPlan {
@@ -836,19 +833,7 @@ impl Plan {
     /// annotation is checked: a plan file comes from outside like any other.
     pub fn load(path: &std::path::Path) -> Result<Plan, crate::scene::SceneError> {
         use crate::scene::SceneError;
-        let len = std::fs::metadata(path)
-            .map_err(|e| SceneError::io(path, e))?
-            .len();
-        if len > MAX_PLAN_FILE_BYTES {
-            return Err(SceneError::format(
-                path,
-                format!(
-                    "{len} bytes: larger than any plan ({} MiB at most)",
-                    MAX_PLAN_FILE_BYTES >> 20
-                ),
-            ));
-        }
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
         let plan: Plan = serde_json::from_str(&text)
             .map_err(|e| SceneError::format(path, format!("invalid plan JSON: {e}")))?;
         plan.validate()

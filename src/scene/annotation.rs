@@ -109,7 +109,7 @@ impl Default for Annotation {
 impl Annotation {
     /// Reads an annotation file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
         let ann: Annotation = serde_json::from_str(&text)
             .map_err(|e| SceneError::format(path, format!("invalid annotation JSON: {e}")))?;
         ann.validate()

@@ -133,7 +133,7 @@ impl Manifest {
 
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
         let m: Manifest = serde_json::from_str(&text)
             .map_err(|e| SceneError::format(path, format!("invalid scene manifest: {e}")))?;
         if m.format != MANIFEST_FORMAT {

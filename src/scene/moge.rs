@@ -18,7 +18,7 @@ pub struct FovJson {
 
 /// Reads `fov.json` and derives pixel intrinsics (fx = W / (2 tan(fov_x/2)), cx = W/2).
 pub fn read_fov_json(path: &Path, width: u32, height: u32) -> Result<Intrinsics, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+    let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
     let fov: FovJson = serde_json::from_str(&text).map_err(|e| {
         SceneError::format(
             path,

@@ -22,7 +22,7 @@ struct Open3dIntrinsic {
 
 /// Reads Open3D's `PinholeCameraIntrinsic` JSON into half-integer-centre intrinsics.
 pub fn read_open3d_intrinsics(path: &Path) -> Result<Intrinsics, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::io(path, e))?;
+    let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
     let o: Open3dIntrinsic = serde_json::from_str(&text).map_err(|e| {
         SceneError::format(
             path,
