@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Side by side, in one run: OptiWorld's planner (`optiworld bench --timing`) and the
-NumPy/SciPy/scikit-image peer (../shared/peers/ref_planner.py, or --peer PATH) on the same
+NumPy/SciPy/scikit-image peer (its ref_planner.py given with --peer PATH) on the same
 scenes and grid resolution. Prints one Markdown table with per-scene medians and ratios.
 
-usage: compare_peer.py [--optiworld BIN] [--peer ref_planner.py] [--n 96] [--runs 3] SCENE...
+usage: compare_peer.py [--optiworld BIN] --peer ref_planner.py [--n 96] [--runs 3] SCENE...
 
 For each scene the peer gets the object and a hazard by name and the goal and up vector
 of the project's own plan (plan.json), so both solve the same problem on the same grid
@@ -14,7 +14,7 @@ import argparse, json, os, statistics, subprocess, sys, tempfile
 ap = argparse.ArgumentParser()
 ap.add_argument("scenes", nargs="+")
 ap.add_argument("--optiworld", default="target/release/optiworld")
-ap.add_argument("--peer", default=os.path.join(os.path.dirname(__file__), "../../../shared/peers/ref_planner.py"))
+ap.add_argument("--peer", required=True, help="the peer's ref_planner.py")
 ap.add_argument("--n", type=int, default=96)
 ap.add_argument("--runs", type=int, default=3)
 ap.add_argument("--repeats", type=int, default=20)
