@@ -504,35 +504,26 @@ fn failed_steps_fail_the_script_and_outputs_stay_inside_out() {
             "export_das",
         ),
     ];
+    let fails = |script: &Path, out: &Path, needles: &[&str]| {
+        let s = |p: &Path| p.to_str().expect("utf8").to_string();
+        let (teaser, script, out) = (s(&teaser), s(script), s(out));
+        common::run_fails_with(
+            &["headless", &teaser, "--script", &script, "--out", &out],
+            needles,
+        );
+    };
     for (i, (steps, needle)) in cases.into_iter().enumerate() {
         let script = dir.path().join(format!("script{i}.json"));
         let body = serde_json::json!({ "size": [160, 120], "timeout_s": 120, "steps": steps });
         std::fs::write(&script, body.to_string()).expect("script");
-        common::run_fails_with(
-            &[
-                "headless",
-                teaser.to_str().expect("utf8"),
-                "--script",
-                script.to_str().expect("utf8"),
-                "--out",
-                out.to_str().expect("utf8"),
-            ],
-            &[needle],
-        );
+        fails(&script, &out, &[needle]);
     }
     assert_eq!(std::fs::read(out.join("taken")).expect("read"), b"a file");
     assert!(!dir.path().join("x").exists());
     // --out onto the scene: refused before anything runs.
-    let script = dir.path().join("script0.json");
-    common::run_fails_with(
-        &[
-            "headless",
-            teaser.to_str().expect("utf8"),
-            "--script",
-            script.to_str().expect("utf8"),
-            "--out",
-            teaser.to_str().expect("utf8"),
-        ],
+    fails(
+        &dir.path().join("script0.json"),
+        &teaser,
         &["--out", "input folder"],
     );
 }

@@ -308,9 +308,8 @@ fn run_script(
         Some(why) => Progress::Fail(why),
         // A command of an earlier step (or of this one, still waiting) was refused.
         None if state.edit.failures > seen => Progress::Fail(format!(
-            "step {} {:?} failed: {}",
-            runner.acting,
-            runner.script.steps.get(runner.acting),
+            "{} failed: {}",
+            step_name(&runner.script, runner.acting),
             state.edit.message
         )),
         None => match runner.script.steps.get(runner.step).cloned() {
@@ -338,7 +337,6 @@ fn run_script(
             exit.write(AppExit::Success);
         }
         Progress::Fail(msg) => {
-            eprintln!("headless: {msg}");
             if let Ok(mut f) = sink.0.lock() {
                 *f = Some(msg.clone());
             }
@@ -347,6 +345,16 @@ fn run_script(
             exit.write(AppExit::error());
         }
     }
+}
+
+/// Step `i` as the script wrote it, for messages: `step 3 {"set":{"safe":-1.0}}`.
+fn step_name(script: &Script, i: usize) -> String {
+    let json = script
+        .steps
+        .get(i)
+        .and_then(|s| serde_json::to_string(s).ok())
+        .unwrap_or_default();
+    format!("step {i} {json}")
 }
 
 /// Why the script cannot go on at all: no scene, the step's timeout, or a question (a
@@ -358,10 +366,10 @@ fn blocked(runner: &Runner, state: &ScriptView) -> Option<String> {
     }
     let timeout = Duration::from_secs_f32(runner.script.timeout_s.clamp(1.0, 3600.0));
     if runner.started.elapsed() > timeout {
-        let step = runner.script.steps.get(runner.step);
         return Some(format!(
-            "step {} {:?} did not complete within {:?}",
-            runner.step, step, timeout
+            "{} did not complete within {:?}",
+            step_name(&runner.script, runner.step),
+            timeout
         ));
     }
     if let Some(super::state::Prompt::Conflict { .. }) = &state.edit.prompt {

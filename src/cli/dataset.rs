@@ -110,10 +110,7 @@ impl Run {
             Some(s) => batch::parse_shard(s).map_err(anyhow::Error::msg)?,
             None => batch::shard_from_env(self.shard_count).map_err(anyhow::Error::msg)?,
         };
-        let scenes: std::collections::BTreeSet<_> = all.iter().map(|c| c.scene.as_path()).collect();
-        for scene in scenes {
-            optiworld::files::check_output_folder("--out", &self.out, &[Input::Folder(scene)])?;
-        }
+        batch::check_run(&all, &self.out)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         // The case list travels with the run (merge reads it); a different list for the

@@ -157,8 +157,7 @@ impl DasDataset {
         let variants = parse_variants(&self.variants)?;
         let fit = parse_fit(&self.fit)?;
         let cases = batch::expand(&scenes, &variants, self.all_goals, &[])?;
-        let inputs: Vec<_> = scenes.iter().map(|d| Input::Folder(d)).collect();
-        check_output_folder("--out", &self.out, &inputs)?;
+        batch::check_run(&cases, &self.out)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         batch::write_cases(&self.out.join("cases.jsonl"), &cases)?;

@@ -5,9 +5,8 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use clap::Parser;
 
-use optiworld::{PlanOutcome, Planner};
-
 use optiworld::files::{Input, check_output_file};
+use optiworld::{PlanOutcome, Planner};
 
 use super::common::{PlannerArgs, load_scene};
 

@@ -333,27 +333,9 @@ pub fn is_done(out: &Path, id: &str) -> bool {
     case_dir(out, id).join("labels.json").is_file()
 }
 
-/// What a run did.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct RunSummary {
-    pub done: usize,
-    pub skipped: usize,
-    pub failed: usize,
-}
-
-/// Runs `cases` into `out` with `jobs` worker threads (each plans its cases on its own
-/// planner), writing DaS inputs when `das`. `progress` is called after every case with
-/// (finished, total).
-pub fn run(
-    cases: &[Case],
-    out: &Path,
-    das: bool,
-    fit: Fit,
-    jobs: usize,
-    progress: &(dyn Fn(usize, usize) + Sync),
-) -> Result<RunSummary, ExportError> {
-    // Ids become folder names and scenes are read while cases are written: both are
-    // checked before anything is written.
+/// Checks a run before anything is written: ids become folder names (each a case id,
+/// once) and the scenes are read while cases are written (`out` apart from every one).
+pub fn check_run(cases: &[Case], out: &Path) -> Result<(), ExportError> {
     let mut seen = std::collections::HashSet::new();
     let mut scenes = std::collections::BTreeSet::new();
     for c in cases {
@@ -374,6 +356,29 @@ pub fn run(
     for scene in scenes {
         check_output_folder("--out", out, &[Input::Folder(scene)])?;
     }
+    Ok(())
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    pub done: usize,
+    pub skipped: usize,
+    pub failed: usize,
+}
+
+/// Runs `cases` into `out` with `jobs` worker threads (each plans its cases on its own
+/// planner), writing DaS inputs when `das`. `progress` is called after every case with
+/// (finished, total).
+pub fn run(
+    cases: &[Case],
+    out: &Path,
+    das: bool,
+    fit: Fit,
+    jobs: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<RunSummary, ExportError> {
+    check_run(cases, out)?;
     for sub in ["cases", "failures"] {
         let d = out.join(sub);
         std::fs::create_dir_all(&d).map_err(|e| ExportError::create_folder(&d, e))?;
@@ -454,9 +459,6 @@ fn run_case(
         PlanOutcome::Planned(p) => p,
         PlanOutcome::NoPlan(why) => return Err(format!("no plan: {why}")),
     };
-    if !is_case_id(&case.id) {
-        return Err(format!("case id {:?} is not a case id", case.id));
-    }
     let dst = case_dir(out, &case.id);
     if dst.exists() {
         // Not complete (a complete case is skipped before planning), and every case this

@@ -226,14 +226,6 @@ impl Scene {
             names.push(r.depth.as_str());
             names.extend(r.intrinsics_json.as_deref());
         }
-        // A MoGe folder's implicit files.
-        names.extend([
-            "points.exr",
-            "depth.exr",
-            "mask.png",
-            "fov.json",
-            "image.jpg",
-        ]);
         let mut files: Vec<PathBuf> = names.into_iter().map(|n| self.dir.join(n)).collect();
         files.push(self.annotation_path.clone());
         files

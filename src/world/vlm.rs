@@ -391,7 +391,7 @@ impl From<std::io::Error> for ResponseError {
 /// `Content-Length` bytes, or up to the end), each within its cap. Pure over any reader,
 /// so the fuzz target runs exactly the client's parser.
 pub fn read_response(mut reader: impl BufRead) -> Result<Response, ResponseError> {
-    let bad = |why: String| ResponseError::Malformed(why);
+    let bad = ResponseError::Malformed;
     let line = read_line_capped(&mut reader, MAX_STATUS_LINE, "the status line")?;
     let status: u16 = line
         .split_whitespace()
