@@ -62,7 +62,7 @@ pub fn select(
         projected.push(pr);
     }
     let r2 = brush.radius_px * brush.radius_px;
-    let discs = StrokeIndex::new(stroke, brush.radius_px);
+    let discs = StrokeIndex::new(stroke, brush.radius_px, projector.width, projector.height);
     let mut out = Vec::new();
     for (i, pr) in projected.iter().enumerate() {
         let Some((x, y, w)) = *pr else { continue };
@@ -70,7 +70,7 @@ pub fn select(
             continue;
         }
         if discs
-            .near(x, y)
+            .near(x, y, brush.radius_px)
             .any(|s| (x - s.0).powi(2) + (y - s.1).powi(2) <= r2)
         {
             out.push(i as u32);
@@ -79,42 +79,94 @@ pub fn select(
     out
 }
 
-/// The stroke's points bucketed in square cells one brush radius wide, so a pixel is
-/// tested against the points of the 3×3 cells around it only, not against the whole
-/// stroke (a long stroke costs the pixels plus its length, not their product).
+/// The stroke's points bucketed in a grid over the viewport (cells at least one brush
+/// radius wide; points farther than the radius outside the viewport dropped, as nothing
+/// there is drawn), so a pixel is tested against the points of the 3×3 cells around it
+/// only, not against the whole stroke: a long stroke costs the pixels plus its length,
+/// not their product. Pixels outside the stroke's bounding box are rejected first.
 struct StrokeIndex {
     cell: f32,
-    buckets: std::collections::HashMap<(i64, i64), Vec<(f32, f32)>>,
+    /// Grid size in cells.
+    cols: usize,
+    rows: usize,
+    /// The stroke's bounding box grown by the radius: (min x, min y, max x, max y).
+    reach: [f32; 4],
+    /// Cell `c` holds `points[starts[c]..starts[c + 1]]` (counting sort by cell).
+    starts: Vec<usize>,
+    points: Vec<(f32, f32)>,
 }
 
 impl StrokeIndex {
-    fn new(stroke: &[(f32, f32)], radius: f32) -> StrokeIndex {
-        let cell = radius.max(1.0);
-        let mut buckets: std::collections::HashMap<(i64, i64), Vec<(f32, f32)>> =
-            std::collections::HashMap::new();
-        for &(x, y) in stroke
-            .iter()
-            .filter(|(x, y)| x.is_finite() && y.is_finite())
-        {
-            buckets
-                .entry(((x / cell).floor() as i64, (y / cell).floor() as i64))
-                .or_default()
-                .push((x, y));
+    /// At most this many cells a side (a 1-px brush on an 8192-px viewport still gets a
+    /// grid of a few MB).
+    const MAX_SIDE: f32 = 1024.0;
+
+    fn new(stroke: &[(f32, f32)], radius: f32, width: f32, height: f32) -> StrokeIndex {
+        let cell = radius.max(1.0).max(width.max(height) / Self::MAX_SIDE);
+        let inside = |&&(x, y): &&(f32, f32)| {
+            (-radius..=width + radius).contains(&x) && (-radius..=height + radius).contains(&y)
+        };
+        let kept: Vec<(f32, f32)> = stroke.iter().filter(inside).copied().collect();
+        let cols = ((width + 2.0 * radius) / cell).ceil() as usize + 1;
+        let rows = ((height + 2.0 * radius) / cell).ceil() as usize + 1;
+        let mut reach = [
+            f32::INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        let cell_of = |(x, y): (f32, f32)| {
+            let cx = (((x + radius) / cell) as usize).min(cols - 1);
+            let cy = (((y + radius) / cell) as usize).min(rows - 1);
+            cy * cols + cx
+        };
+        let mut starts = vec![0usize; cols * rows + 1];
+        for &p in &kept {
+            starts[cell_of(p) + 1] += 1;
+            reach = [
+                reach[0].min(p.0 - radius),
+                reach[1].min(p.1 - radius),
+                reach[2].max(p.0 + radius),
+                reach[3].max(p.1 + radius),
+            ];
         }
-        StrokeIndex { cell, buckets }
+        for c in 1..starts.len() {
+            starts[c] += starts[c - 1];
+        }
+        let mut cursor = starts.clone();
+        let mut points = vec![(0.0, 0.0); kept.len()];
+        for &p in &kept {
+            let c = cell_of(p);
+            points[cursor[c]] = p;
+            cursor[c] += 1;
+        }
+        StrokeIndex {
+            cell,
+            cols,
+            rows,
+            reach,
+            starts,
+            points,
+        }
     }
 
     /// The stroke points within one cell of (x, y) in each axis (a superset of those
-    /// within the radius).
-    fn near(&self, x: f32, y: f32) -> impl Iterator<Item = &(f32, f32)> {
-        let (cx, cy) = (
-            (x / self.cell).floor() as i64,
-            (y / self.cell).floor() as i64,
-        );
-        (-1..=1)
-            .flat_map(move |dy| (-1..=1).map(move |dx| (cx + dx, cy + dy)))
-            .filter_map(|k| self.buckets.get(&k))
-            .flatten()
+    /// within the radius); none outside the stroke's reach.
+    fn near(&self, x: f32, y: f32, radius: f32) -> impl Iterator<Item = &(f32, f32)> {
+        let [x0, y0, x1, y1] = self.reach;
+        let hit = (x0..=x1).contains(&x) && (y0..=y1).contains(&y);
+        let cx = (((x + radius) / self.cell).max(0.0) as usize).min(self.cols - 1);
+        let cy = (((y + radius) / self.cell).max(0.0) as usize).min(self.rows - 1);
+        let (c0, c1) = (cx.saturating_sub(1), (cx + 1).min(self.cols - 1));
+        let rows = if hit {
+            cy.saturating_sub(1)..(cy + 2).min(self.rows)
+        } else {
+            0..0
+        };
+        rows.flat_map(move |r| {
+            let (a, b) = (r * self.cols + c0, r * self.cols + c1 + 1);
+            &self.points[self.starts[a]..self.starts[b]]
+        })
     }
 }
 
@@ -160,6 +212,50 @@ mod tests {
             let p = pts[i as usize];
             let (x, y) = (100.0 + 100.0 * p[0] / p[2], 100.0 - 100.0 * p[1] / p[2]);
             assert!((x - 100.0).powi(2) + (y - 100.0).powi(2) <= 100.0 + 1e-3);
+        }
+    }
+
+    /// The bucketed search picks exactly what testing every stroke point would, for
+    /// strokes inside, across and far outside the viewport and radii from 1 px to wider
+    /// than the viewport.
+    #[test]
+    fn bucketed_strokes_select_what_the_full_scan_selects() {
+        let pr = projector();
+        let mut pts = Vec::new();
+        for i in 0..4000u32 {
+            let (u, v) = ((i % 63) as f32 / 63.0, (i / 63) as f32 / 64.0);
+            pts.push([1.8 * u - 0.9, 1.8 * v - 0.9, 1.0 + 0.001 * (i % 7) as f32]);
+        }
+        let valid = vec![true; pts.len()];
+        let mut seed = 7u64;
+        let mut rand = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as f32 / (1u64 << 31) as f32
+        };
+        for radius in [1.0f32, 4.5, 18.0, 300.0] {
+            let stroke: Vec<(f32, f32)> = (0..200)
+                .map(|_| (rand() * 600.0 - 200.0, rand() * 600.0 - 200.0))
+                .collect();
+            let brush = Brush {
+                radius_px: radius,
+                depth_tolerance: 1.0,
+                ..Default::default()
+            };
+            let got = select(&pr, &pts, &valid, &stroke, &brush);
+            let want: Vec<u32> = (0..pts.len() as u32)
+                .filter(|&i| {
+                    let p = pts[i as usize];
+                    pr.project(&Vec3::new(p[0], p[1], p[2]))
+                        .is_some_and(|(x, y, _)| {
+                            stroke
+                                .iter()
+                                .any(|s| (x - s.0).powi(2) + (y - s.1).powi(2) <= radius * radius)
+                        })
+                })
+                .collect();
+            assert_eq!(got, want, "radius {radius}");
         }
     }
 }
