@@ -81,3 +81,50 @@ pub fn serve_http(
     });
     (url, rx)
 }
+
+/// Loads a dataset folder the way DaS's dataset code does (`training/dataset.py`,
+/// `testing/evaluation.py`): `prompt.txt`, `videos.txt`, `trackings.txt` and `images.txt`
+/// read as stripped non-empty lines, their counts equal, every listed file present and
+/// readable, every video and tracking video 49 frames of 720×480, every image 720×480.
+/// Returns the number of samples.
+pub fn das_loader(root: &Path) -> Result<usize, String> {
+    let lines = |name: &str| -> Result<Vec<String>, String> {
+        let text = std::fs::read_to_string(root.join(name)).map_err(|e| format!("{name}: {e}"))?;
+        Ok(text
+            .lines()
+            .map(|l| l.trim().to_string())
+            .filter(|l| !l.is_empty())
+            .collect())
+    };
+    let prompts = lines("prompt.txt")?;
+    let videos = lines("videos.txt")?;
+    let trackings = lines("trackings.txt")?;
+    let images = lines("images.txt")?;
+    let n = prompts.len();
+    if [videos.len(), trackings.len(), images.len()] != [n; 3] {
+        return Err(format!(
+            "counts differ: {n} prompts, {} videos, {} trackings, {} images",
+            videos.len(),
+            trackings.len(),
+            images.len()
+        ));
+    }
+    for v in videos.iter().chain(&trackings) {
+        let d = optiworld::export::video::read_mp4(&root.join(v)).map_err(|e| e.to_string())?;
+        if (d.width, d.height, d.frames.len()) != (720, 480, 49) {
+            return Err(format!(
+                "{v}: {}×{} with {} frames",
+                d.width,
+                d.height,
+                d.frames.len()
+            ));
+        }
+    }
+    for i in &images {
+        let img = image::open(root.join(i)).map_err(|e| format!("{i}: {e}"))?;
+        if (img.width(), img.height()) != (720, 480) {
+            return Err(format!("{i}: {}×{}", img.width(), img.height()));
+        }
+    }
+    Ok(n)
+}

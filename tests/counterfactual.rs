@@ -98,11 +98,5 @@ fn two_goals_give_two_paths_ending_at_their_goals() {
     let d = (vec3(ends[0].goal) - vec3(ends[1].goal)).norm();
     assert!(d > 0.1, "the two goals should differ ({d})");
     assert!(out.join("das/tracking/00001_tracking.mp4").is_file());
-    assert_eq!(
-        std::fs::read_to_string(out.join("das/prompt.txt"))
-            .expect("p")
-            .lines()
-            .count(),
-        2
-    );
+    assert_eq!(common::das_loader(&out.join("das")), Ok(2));
 }

@@ -75,6 +75,11 @@ fn three_shards_in_parallel_merge_to_the_single_run_byte_for_byte() {
         .arg(&single)
         .args(["--das", "--jobs", "2"]));
     ok(bin().args(["dataset", "merge"]).arg(&single));
+    let n = std::fs::read_to_string(&cases)
+        .expect("cases")
+        .lines()
+        .count();
+    assert_eq!(common::das_loader(&single), Ok(n));
 
     let sharded = dir.path().join("sharded");
     let children: Vec<_> = (0..3)

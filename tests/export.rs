@@ -20,10 +20,18 @@ fn teaser_plan() -> (Scene, Plan) {
     (scene, *p)
 }
 
-/// The DaS colour of point-map pixel `i`, computed independently of the exporter.
-fn das_color(scene: &Scene, i: usize) -> [u8; 3] {
+/// DaS's colours (`visualize_tracking_moge`) of every point-map pixel, computed
+/// independently of the exporter: numpy's linspace ramps over the columns and rows the
+/// fit frames, cast to uint8; B from the framed points' inverse-depth percentiles.
+fn das_colors(scene: &Scene, fit: Fit) -> Vec<[u8; 3]> {
+    let (x0, y0, w, h) = fit.window(scene.width as u32, scene.height as u32);
+    let inside = |i: usize| {
+        let (x, y) = ((i % scene.width) as u32, (i / scene.width) as u32);
+        (x0..x0 + w).contains(&x) && (y0..y0 + h).contains(&y)
+    };
     let mut inv: Vec<f64> = scene
         .valid_indices()
+        .filter(|&j| inside(j))
         .map(|j| 1.0 / scene.points[j][2] as f64)
         .collect();
     inv.sort_by(f64::total_cmp);
@@ -33,13 +41,62 @@ fn das_color(scene: &Scene, i: usize) -> [u8; 3] {
         inv[lo] + (inv[hi] - inv[lo]) * (pos - lo as f64)
     };
     let (p2, p98) = (pct(2.0), pct(98.0));
-    let (x, y) = (i % scene.width, i / scene.width);
-    let b = ((1.0 / scene.points[i][2] as f64 - p2) / (p98 - p2)).clamp(0.0, 1.0);
-    [
-        (255.0 * x as f64 / (scene.width - 1) as f64).round() as u8,
-        (255.0 * y as f64 / (scene.height - 1) as f64).round() as u8,
-        (b * 255.0).round() as u8,
-    ]
+    // np.linspace(0, 255, n): k * (255 / (n - 1)), the last exactly 255.
+    let linspace = |k: i64, n: u32| -> u8 {
+        let k = k.clamp(0, n as i64 - 1);
+        if k == n as i64 - 1 {
+            255
+        } else {
+            (k as f64 * (255.0 / (n - 1) as f64)) as u8
+        }
+    };
+    (0..scene.points.len())
+        .map(|i| {
+            let (x, y) = ((i % scene.width) as i64, (i / scene.width) as i64);
+            let b = ((1.0 / scene.points[i][2] as f64 - p2) / (p98 - p2)).clamp(0.0, 1.0);
+            [
+                linspace(x - x0 as i64, w),
+                linspace(y - y0 as i64, h),
+                (b * 255.0) as u8,
+            ]
+        })
+        .collect()
+}
+
+/// A DaS tracking frame rendered as DaS renders it: project, truncate, keep
+/// `0 <= u < W, 0 < v < H`, sort far to near, draw 3×3 squares clipped to the frame.
+fn das_reference_frame(
+    scene: &Scene,
+    fit: Fit,
+    object: u16,
+    shift: optiworld::math::Vec3,
+) -> Vec<u8> {
+    let k = fit.intrinsics(&scene.intrinsics);
+    let colors = das_colors(scene, fit);
+    let (w, h) = (DAS_WIDTH as i64, DAS_HEIGHT as i64);
+    let mut pts: Vec<(f64, i64, i64, [u8; 3])> = Vec::new();
+    for i in scene.valid_indices() {
+        let mut p = scene.points[i];
+        if scene.label_map[i] == object {
+            p = [p[0] + shift.x, p[1] + shift.y, p[2] + shift.z];
+        }
+        let u = (k.fx * p[0] / p[2] + k.cx) as i64;
+        let v = (k.fy * p[1] / p[2] + k.cy) as i64;
+        if u >= 0 && u < w && v > 0 && v < h {
+            pts.push((p[2] as f64, u, v, colors[i]));
+        }
+    }
+    pts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut frame = vec![0u8; (w * h * 3) as usize];
+    for (_, u, v, c) in pts {
+        for y in (v - 1).max(0)..=(v + 1).min(h - 1) {
+            for x in (u - 1).max(0)..=(u + 1).min(w - 1) {
+                let o = ((y * w + x) * 3) as usize;
+                frame[o..o + 3].copy_from_slice(&c);
+            }
+        }
+    }
+    frame
 }
 
 fn project(k: &optiworld::scene::Intrinsics, p: [f32; 3]) -> (i64, i64) {
@@ -65,7 +122,9 @@ fn tracking_frames_follow_the_das_rule_to_the_pixel() {
     }
     let k = Fit::Stretch.intrinsics(&scene.intrinsics);
     let object = plan.object;
-    let pts = das::tracking_points(&scene, |i| scene.label_map[i] == object);
+    let pts = das::tracking_points(&scene, Fit::Stretch, |i| scene.label_map[i] == object);
+    let colors = das_colors(&scene, Fit::Stretch);
+    let das_color = |_: &Scene, i: usize| colors[i];
     let shifts = das::plan_shifts(&plan);
     let frames = das::render_frames(&pts, &k, &shifts);
     assert_eq!(frames.len(), DAS_FRAMES);
@@ -158,6 +217,155 @@ fn tracking_frames_follow_the_das_rule_to_the_pixel() {
     }
 }
 
+/// A 640×480 (4:3) teaser, for the crop fit.
+fn teaser_4_3() -> (optiworld::scratch::ScratchDir, Scene, Plan) {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    optiworld::synth::write_scene(&optiworld::synth::catalog::teaser((640, 480)), dir.path())
+        .expect("synth");
+    let scene = Scene::load(dir.path()).expect("load");
+    let req = PlanRequest::new(scene.annotation.clone());
+    let PlanOutcome::Planned(p) = Planner::new().plan(&scene, &req).expect("plan") else {
+        panic!("no plan")
+    };
+    (dir, scene, *p)
+}
+
+#[test]
+fn tracking_frames_equal_an_independent_das_renderer() {
+    let (scene, plan) = teaser_plan();
+    let (_dir, scene43, plan43) = teaser_4_3();
+    for (scene, plan, fit) in [
+        (&scene, &plan, Fit::Stretch),
+        (&scene43, &plan43, Fit::Crop),
+        (&scene43, &plan43, Fit::Stretch),
+    ] {
+        let k = fit.intrinsics(&scene.intrinsics);
+        let pts = das::tracking_points(scene, fit, |i| scene.label_map[i] == plan.object);
+        let shifts = das::plan_shifts(plan);
+        for t in [0, DAS_FRAMES / 2, DAS_FRAMES - 1] {
+            let ours = das::render_frame(&pts, &k, shifts[t]);
+            let theirs = das_reference_frame(scene, fit, plan.object, shifts[t]);
+            // Colours may differ by a level where float rounding lands on either side of
+            // a truncation (f32 against f64), and ties in depth may be drawn in another
+            // order; nothing else.
+            let (mut off_by_one, mut wrong) = (0, 0);
+            for (a, b) in ours.chunks(3).zip(theirs.chunks(3)) {
+                match a.iter().zip(b).map(|(x, y)| x.abs_diff(*y)).max() {
+                    Some(0) | None => {}
+                    Some(1) => off_by_one += 1,
+                    Some(_) => wrong += 1,
+                }
+            }
+            let n = ours.len() / 3;
+            assert!(
+                wrong <= 20 && off_by_one * 1000 <= n,
+                "{fit:?} frame {t}: {wrong} pixels differ from DaS's rule, {off_by_one} by one level"
+            );
+        }
+    }
+}
+
+#[test]
+fn crop_fit_colour_ramps_span_the_output() {
+    let (_dir, scene, plan) = teaser_4_3();
+    let k = Fit::Crop.intrinsics(&scene.intrinsics);
+    let pts = das::tracking_points(&scene, Fit::Crop, |i| scene.label_map[i] == plan.object);
+    let frame = das::render_frame(&pts, &k, vec3([0.0; 3]));
+    let (mut r, mut g) = ((255u8, 0u8), (255u8, 0u8));
+    for y in 0..DAS_HEIGHT as i64 {
+        for x in 0..DAS_WIDTH as i64 {
+            let c = px(&frame, x, y);
+            if c != [0, 0, 0] {
+                r = (r.0.min(c[0]), r.1.max(c[0]));
+                g = (g.0.min(c[1]), g.1.max(c[1]));
+            }
+        }
+    }
+    assert!(r.0 <= 1 && r.1 >= 254, "R spans {r:?}");
+    assert!(g.0 <= 1 && g.1 >= 254, "G spans {g:?}");
+}
+
+/// Frames `which` of `video` decoded by PyAV (ffmpeg, as DaS's loaders decode) as RGB24,
+/// or `None` where PyAV is missing (required under OPTIWORLD_REQUIRE_PYTHON_DECODERS).
+fn pyav_frames(video: &Path, which: &[usize]) -> Option<Vec<Vec<u8>>> {
+    let out_dir = optiworld::scratch::tempdir().expect("tmp");
+    let script = r#"
+import sys, av
+p, out, which = sys.argv[1], sys.argv[2], [int(w) for w in sys.argv[3].split(",")]
+c = av.open(p)
+for i, f in enumerate(c.decode(video=0)):
+    if i in which:
+        open(f"{out}/{i}.rgb", "wb").write(f.to_ndarray(format="rgb24").tobytes())
+"#;
+    let list: Vec<String> = which.iter().map(|w| w.to_string()).collect();
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(video)
+        .arg(out_dir.path())
+        .arg(list.join(","))
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
+            "PyAV decode failed: {err}"
+        );
+        eprintln!(
+            "PyAV unavailable, skipped: {}",
+            err.lines().last().unwrap_or("")
+        );
+        return None;
+    }
+    which
+        .iter()
+        .map(|w| std::fs::read(out_dir.path().join(format!("{w}.rgb"))).ok())
+        .collect()
+}
+
+#[test]
+fn decoded_tracking_video_matches_das_rule_within_encoder_noise() {
+    let (scene, plan) = teaser_plan();
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    das::export_das(&scene, &plan, &DasOptions::default(), dir.path()).expect("export");
+    let shifts = das::plan_shifts(&plan);
+    let which = [0, DAS_FRAMES / 2, DAS_FRAMES - 1];
+    let Some(decoded) = pyav_frames(&dir.path().join("tracking.mp4"), &which) else {
+        return;
+    };
+    for (frame, &t) in decoded.iter().zip(&which) {
+        let reference = das_reference_frame(&scene, Fit::Stretch, plan.object, shifts[t]);
+        assert_eq!(frame.len(), reference.len());
+        let n = reference.len() / 3;
+        let within = |tol: u8| {
+            frame
+                .chunks(3)
+                .zip(reference.chunks(3))
+                .filter(|(a, b)| a.iter().zip(b.iter()).all(|(x, y)| x.abs_diff(*y) <= tol))
+                .count() as f64
+                / n as f64
+        };
+        let mean: f64 = frame
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| *a as f64 - *b as f64)
+            .sum::<f64>()
+            / reference.len() as f64;
+        // H.264 at the export's quality leaves ±1–3 levels of quantisation noise (and 4:2:0
+        // chroma blurs colour edges): no bias (the encoder crate's truncating conversion
+        // gave −1.05), most pixels within ±2, nearly all within ±3.
+        let (two, three) = (within(2), within(3));
+        assert!(
+            three >= 0.93 && two >= 0.8,
+            "frame {t}: {:.2} % within ±2 levels, {:.2} % within ±3 (mean bias {mean:+.2})",
+            100.0 * two,
+            100.0 * three
+        );
+        assert!(mean.abs() < 0.5, "frame {t}: mean bias {mean:+.2} levels");
+    }
+}
+
 fn python_decode(video: &Path) -> Option<(usize, usize, usize, usize, usize, usize)> {
     let script = r#"
 import sys, av, cv2
@@ -204,16 +412,7 @@ print(len(frames), frames[0].shape[1], frames[0].shape[0], n, w, h)
 fn das_export_folder_decodes_as_das_reads_it() {
     let (scene, plan) = teaser_plan();
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let r = das::export_das(
-        &scene,
-        &plan,
-        &DasOptions {
-            fit: Fit::Stretch,
-            prompt: None,
-        },
-        dir.path(),
-    )
-    .expect("export");
+    let r = das::export_das(&scene, &plan, &DasOptions::default(), dir.path()).expect("export");
     assert_eq!(r.frames, 49);
     for f in [
         "first_frame.png",
@@ -227,21 +426,20 @@ fn das_export_folder_decodes_as_das_reads_it() {
     }
     let ff = image::open(dir.path().join("first_frame.png")).expect("png");
     assert_eq!((ff.width(), ff.height()), (720, 480));
+    // The default prompt is a caption of the motion, as DaS was trained on.
+    let prompt = std::fs::read_to_string(dir.path().join("prompt.txt")).expect("p");
+    assert_eq!(
+        prompt,
+        "A hand carefully carries the cup of water around the laptop to another place on \
+         the table.\n"
+    );
     let cmd = std::fs::read_to_string(dir.path().join("das_command.txt")).expect("cmd");
     assert!(
-        cmd.contains(
-            "demo.py --input_path \"$here/first_frame.png\" --prompt 'Move the cup of water"
-        ),
+        cmd.contains("demo.py --input_path \"$here/first_frame.png\" --prompt 'A hand carefully"),
         "{cmd}"
     );
     assert!(cmd.contains("--tracking_path \"$here/tracking.mp4\""));
-    das_command_runs_from_anywhere(dir.path(), &scene.annotation.instruction);
-    assert_eq!(
-        std::fs::read_to_string(dir.path().join("prompt.txt"))
-            .expect("p")
-            .trim(),
-        scene.annotation.instruction
-    );
+    das_command_runs_from_anywhere(dir.path(), prompt.trim_end());
 
     // Rust decoder: exactly 49 frames of 720×480, colours close to the rendered ones.
     let decoded = video::read_mp4(&dir.path().join("tracking.mp4")).expect("decode");
@@ -250,7 +448,7 @@ fn das_export_folder_decodes_as_das_reads_it() {
         (720, 480, 49)
     );
     let k = Fit::Stretch.intrinsics(&scene.intrinsics);
-    let pts = das::tracking_points(&scene, |i| scene.label_map[i] == plan.object);
+    let pts = das::tracking_points(&scene, Fit::Stretch, |i| scene.label_map[i] == plan.object);
     let rendered = das::render_frame(&pts, &k, vec3([0.0; 3]));
     let err: f64 = rendered
         .iter()
@@ -274,6 +472,66 @@ fn das_export_folder_decodes_as_das_reads_it() {
         assert!((das::apply_motion(m, saved.start) - vec3(*f)).norm() < 1e-5);
         assert_eq!(m[3], [0.0, 0.0, 0.0, 1.0]);
     }
+}
+
+#[test]
+fn prompts_are_the_caption_the_instruction_or_the_text_given_and_never_empty() {
+    let (mut scene, plan) = teaser_plan();
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let prompt_of = |scene: &Scene, options: &DasOptions, name: &str| {
+        let out = dir.path().join(name);
+        das::export_das(scene, &plan, options, &out).map(|_| {
+            std::fs::read_to_string(out.join("prompt.txt"))
+                .expect("prompt")
+                .trim_end()
+                .to_string()
+        })
+    };
+    let instruction = DasOptions {
+        prompt_from: das::PromptFrom::Instruction,
+        ..DasOptions::default()
+    };
+    assert_eq!(
+        prompt_of(&scene, &instruction, "i").expect("export"),
+        scene.annotation.instruction
+    );
+    let given = DasOptions {
+        prompt: Some("a red cup\r\nslides".into()),
+        ..DasOptions::default()
+    };
+    assert_eq!(
+        prompt_of(&scene, &given, "g").expect("export"),
+        "a red cup slides"
+    );
+    // An empty instruction falls back to the caption; an empty prompt given is refused.
+    scene.annotation.instruction = " \n ".into();
+    let p = prompt_of(&scene, &instruction, "e").expect("export");
+    assert!(
+        p.starts_with("A hand") && p.contains("the cup of water"),
+        "{p}"
+    );
+    let empty = DasOptions {
+        prompt: Some("  ".into()),
+        ..DasOptions::default()
+    };
+    let e = prompt_of(&scene, &empty, "x").expect_err("empty prompt");
+    assert!(e.to_string().contains("prompt is empty"), "{e}");
+    assert!(
+        !dir.path().join("x").exists(),
+        "nothing written for a refused prompt"
+    );
+    common::run_fails_with(
+        &[
+            "export",
+            "das",
+            scenes().join("teaser").to_str().expect("utf8"),
+            "--prompt",
+            "",
+            "--out",
+            dir.path().join("cli").to_str().expect("utf8"),
+        ],
+        &["--prompt is empty"],
+    );
 }
 
 #[test]
@@ -349,7 +607,9 @@ fn das_dataset_layout() {
             .map(String::from)
             .collect::<Vec<_>>()
     };
+    assert_eq!(common::das_loader(&out), Ok(4));
     assert_eq!(lines("prompt.txt").len(), 4);
+    assert_eq!(lines("videos.txt")[3], "videos/00003.mp4");
     assert_eq!(lines("images.txt")[0], "images/00000.png");
     assert_eq!(lines("trackings.txt")[3], "tracking/00003_tracking.mp4");
     assert!(out.join("tracking/00003_tracking.mp4").is_file());

@@ -555,3 +555,94 @@ fn a_headless_run_without_a_runtime_dir_prints_no_error() {
         assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
     }
 }
+
+/// A raw frame (the clutter scene rendered without labels) annotated end to end by a
+/// script: propose the supports, segment the mug with one click and make it the object,
+/// rename it, set a goal, plan, screenshot, save — and the saved scene reopens with the
+/// same labels, the annotation naming the new label.
+#[test]
+fn a_script_annotates_a_raw_frame_end_to_end() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene_dir = dir.path().join("raw");
+    let s = optiworld::synth::catalog::clutter((480, 320));
+    optiworld::synth::write_scene(&s, &scene_dir).expect("synth");
+    let truth = optiworld::Scene::load(&scene_dir).expect("truth");
+    let mug_id = truth
+        .labels
+        .iter()
+        .find(|l| l.name == "mug")
+        .expect("mug")
+        .id;
+    let mug: Vec<usize> = truth
+        .valid_indices()
+        .filter(|&i| truth.label_map[i] == mug_id)
+        .collect();
+    let click = mug[mug.len() / 2];
+    let (u, v) = (click % truth.width, click / truth.width);
+    // Raw: no labels, no object, no up.
+    let manifest = scene_dir.join("scene.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).expect("m")).expect("json");
+    m.as_object_mut().expect("obj").remove("up");
+    m["labels"] = serde_json::json!({"entries": []});
+    std::fs::write(&manifest, m.to_string()).expect("write");
+    let mut a: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(scene_dir.join("annotation.json")).expect("a"),
+    )
+    .expect("json");
+    let goal = a["goals"][0]["pixel"].clone();
+    a.as_object_mut().expect("obj").remove("object");
+    a["goals"] = serde_json::json!([]);
+    std::fs::write(scene_dir.join("annotation.json"), a.to_string()).expect("write");
+
+    let out = dir.path().join("shots");
+    let script = serde_json::json!({ "size": SIZE, "timeout_s": 240, "steps": [
+        { "propose_labels": {} },
+        { "segment": { "pixels": [[u, v]], "name": "cup", "object": true } },
+        { "set_goal": { "pixel": goal } },
+        "wait_plan",
+        { "screenshot": "raw_annotated" },
+        "save",
+        "quit",
+    ]});
+    let path = dir.path().join("script.json");
+    std::fs::write(&path, script.to_string()).expect("script");
+    let (ok, stdout, err) = common::run(&[
+        "headless",
+        scene_dir.to_str().expect("utf8"),
+        "--script",
+        path.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "headless run failed:\n{stdout}\n{err}");
+    let shot = load(&out, "raw_annotated");
+    assert!(distinct_colors(&shot.img) > 50, "blank screenshot");
+    let plan = optiworld::Plan::load(&out.join("raw_annotated.plan.json")).expect("plan");
+
+    let saved = optiworld::Scene::load(&scene_dir).expect("reopen");
+    let object = saved.annotation.object.expect("the object is saved");
+    let cup = saved.label(object).expect("label");
+    assert_eq!(cup.name, "cup");
+    assert_eq!(plan.object, object);
+    let got: Vec<u32> = saved
+        .valid_indices()
+        .filter(|&i| saved.label_map[i] == object)
+        .map(|i| i as u32)
+        .collect();
+    let want: Vec<u32> = mug.iter().map(|&i| i as u32).collect();
+    let score = optiworld::editing::segment::iou(&got, &want);
+    assert!(
+        score >= 0.85,
+        "the saved cup label has IoU {score:.2} with the mug"
+    );
+    assert!(
+        saved
+            .labels
+            .iter()
+            .any(|l| l.name.starts_with("support") || l.name == "floor")
+    );
+    let again = optiworld::Scene::load(&scene_dir).expect("reopen twice");
+    assert_eq!(again.labels, saved.labels);
+    assert_eq!(again.label_map, saved.label_map);
+}

@@ -185,7 +185,7 @@ fn ply_ascii_and_binary_inspect() {
 }
 
 #[test]
-fn up_is_estimated_from_the_support_plane() {
+fn up_is_estimated_from_the_planes_whatever_the_labels_are_called() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     copy_dir(&scenes().join("teaser"), dir.path());
     let given = Scene::load(dir.path()).expect("load").up;
@@ -193,9 +193,14 @@ fn up_is_estimated_from_the_support_plane() {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("scene.json")).expect("m"))
             .expect("json");
     m.as_object_mut().expect("obj").remove("up");
+    // No label is named like a support: the geometry alone gives up.
+    for e in m["labels"]["entries"].as_array_mut().expect("entries") {
+        let id = e["id"].as_u64().expect("id");
+        e["name"] = serde_json::json!(format!("thing {id}"));
+    }
     std::fs::write(dir.path().join("scene.json"), m.to_string()).expect("write");
     let scene = Scene::load(dir.path()).expect("load");
-    assert_eq!(scene.up_source, optiworld::scene::UpSource::SupportPlane);
+    assert_eq!(scene.up_source, optiworld::scene::UpSource::Planes);
     assert!(
         scene.up.dot(&given) > 0.999,
         "{:?} vs {:?}",

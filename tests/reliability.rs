@@ -745,10 +745,7 @@ fn a_das_export_into_the_scene_folder_never_replaces_a_scene_file() {
     let Err(e) = optiworld::export::das::export_das(
         &scene,
         &plan,
-        &optiworld::export::das::DasOptions {
-            fit: optiworld::export::das::Fit::Stretch,
-            prompt: None,
-        },
+        &optiworld::export::das::DasOptions::default(),
         &scene_dir,
     ) else {
         panic!("exported into the scene folder");

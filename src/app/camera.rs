@@ -75,8 +75,9 @@ impl OrbitCamera {
 /// edges as the intrinsics place them around the principal point (off-axis when the
 /// principal point is off the image centre, as in most RGB-D calibrations), so the photo
 /// view lines the point map up with the image pixel for pixel at the image's aspect. The
-/// image fills the view's height; a wider or narrower view shows more or less on both
-/// sides of the image centre.
+/// whole image is always in view: it fills the view's height when the view is wider than
+/// the image (more is seen left and right), its width when the view is narrower (more
+/// above and below).
 /// Reverse-z with an infinite far plane, like Bevy's perspective.
 #[derive(Clone, Copy, Debug)]
 pub struct PinholeProjection {
@@ -113,9 +114,16 @@ impl PinholeProjection {
     /// the view has the image's aspect (non-square pixels stretched as an image viewer
     /// shows them), wider or narrower about the image centre otherwise.
     fn bounds(&self) -> (f32, f32, f32, f32) {
-        let mid = 0.5 * (self.left + self.right);
-        let half = 0.5 * (self.right - self.left) * self.aspect / self.image_aspect;
-        (mid - half, mid + half, self.bottom, self.top)
+        if self.aspect >= self.image_aspect {
+            let mid = 0.5 * (self.left + self.right);
+            let half = 0.5 * (self.right - self.left) * self.aspect / self.image_aspect;
+            (mid - half, mid + half, self.bottom, self.top)
+        } else {
+            // A view narrower than the image: the whole width, letterboxed above and below.
+            let mid = 0.5 * (self.bottom + self.top);
+            let half = 0.5 * (self.top - self.bottom) * self.image_aspect / self.aspect;
+            (self.left, self.right, mid - half, mid + half)
+        }
     }
 
     fn matrix(&self, (l, r, b, t): (f32, f32, f32, f32)) -> Mat4 {
@@ -209,12 +217,12 @@ pub fn fit_camera_to_scene(
 ) {
     let Some(scene) = &session.scene else { return };
     for (mut cam, mut proj) in &mut cams {
-        if cam.fitted == session.scene_generation {
+        if cam.fitted == session.opened {
             continue;
         }
         let fov_y = scene.intrinsics.fov_y();
         *cam = OrbitCamera {
-            fitted: session.scene_generation,
+            fitted: session.opened,
             ..OrbitCamera::photo(median_depth(scene), fov_y)
         };
         *proj = Projection::custom(PinholeProjection::new(&scene.intrinsics));
@@ -349,6 +357,47 @@ mod tests {
                 "{p:?}: ({pu}, {pv}) vs ({u}, {v})"
             );
             assert!(ndc.z > 0.0 && ndc.z < 1.0);
+        }
+    }
+
+    /// Whatever the view's shape, the photo view shows the whole image: its corners land
+    /// inside the view, touching two opposite edges.
+    #[test]
+    fn photo_view_letterboxes_the_whole_image() {
+        let k = Intrinsics {
+            fx: 500.0,
+            fy: 500.0,
+            cx: 320.0,
+            cy: 240.0,
+            width: 640,
+            height: 480,
+        };
+        for (w, h) in [
+            (300.0, 600.0),
+            (1600.0, 400.0),
+            (640.0, 480.0),
+            (500.0, 500.0),
+        ] {
+            let mut projection = PinholeProjection::new(&k);
+            projection.update(w, h);
+            let m = projection.get_clip_from_view();
+            let z = 2.0;
+            let corner = |u: f32, v: f32| {
+                let p = Vec4::new((u - k.cx) / k.fx * z, -(v - k.cy) / k.fy * z, -z, 1.0);
+                let c = m * p;
+                (c.x / c.w, c.y / c.w)
+            };
+            let (x0, y0) = corner(0.0, 0.0);
+            let (x1, y1) = corner(640.0, 480.0);
+            for v in [x0, y0, x1, y1] {
+                assert!(v.abs() <= 1.0 + 1e-4, "view {w}x{h}: corner at {v}");
+            }
+            let fills_width = (x0 + 1.0).abs() < 1e-3 && (x1 - 1.0).abs() < 1e-3;
+            let fills_height = (y0 - 1.0).abs() < 1e-3 && (y1 + 1.0).abs() < 1e-3;
+            assert!(
+                fills_width || fills_height,
+                "view {w}x{h}: ({x0},{y0}) ({x1},{y1})"
+            );
         }
     }
 }

@@ -15,7 +15,7 @@ use bevy::prelude::*;
 use bevy::render::render_resource::AsBindGroup;
 
 use super::convert::arr_to_bevy;
-use super::state::{ColorMode, Edit, PlanState, Session, ViewSettings};
+use super::state::{ColorMode, Edit, PlanState, SegmentTool, Session, ViewSettings};
 use crate::editing::slice::heat_color;
 use crate::math::vec3;
 use crate::plan::cost_field::POTENTIAL;
@@ -57,8 +57,8 @@ pub struct PointCloud {
     mesh: Handle<Mesh>,
     scene_generation: u64,
     colored: Option<ColourInputs>,
-    /// (mode, edit revision, cost-mode result) last looked at.
-    seen: Option<(ColorMode, u64, Option<u64>)>,
+    /// (mode, edit revision, cost-mode result, segment revision) last looked at.
+    seen: Option<(ColorMode, u64, Option<u64>, u64)>,
 }
 
 /// Everything the cloud's colours depend on: the mode, what decides roles and painted
@@ -72,10 +72,11 @@ struct ColourInputs {
     overrides: std::collections::BTreeMap<u16, crate::scene::LabelOverride>,
     strokes: Vec<crate::scene::HazardStroke>,
     cost_generation: u64,
+    segment_revision: u64,
 }
 
 impl ColourInputs {
-    fn of(mode: ColorMode, edit: &Edit, plan: &PlanState) -> Self {
+    fn of(mode: ColorMode, edit: &Edit, plan: &PlanState, segment: &SegmentTool) -> Self {
         let a = &edit.annotation;
         Self {
             mode,
@@ -88,13 +89,21 @@ impl ColourInputs {
             } else {
                 0
             },
+            segment_revision: segment.revision,
         }
     }
 
     /// Whether these are the inputs now, compared without cloning.
-    fn current(&self, mode: ColorMode, edit: &Edit, plan: &PlanState) -> bool {
+    fn current(
+        &self,
+        mode: ColorMode,
+        edit: &Edit,
+        plan: &PlanState,
+        segment: &SegmentTool,
+    ) -> bool {
         let a = &edit.annotation;
         self.mode == mode
+            && self.segment_revision == segment.revision
             && self.object == a.object
             && self.instruction == a.instruction
             && self.overrides == a.label_overrides
@@ -248,6 +257,7 @@ pub fn vertex_colors(
     plan: &PlanState,
     mode: ColorMode,
     pixels: &[u32],
+    segment: &[u32],
 ) -> Vec<[f32; 4]> {
     let (roles, risks) = resolve_pixel_roles(scene, &edit.annotation);
     let mut painted = vec![false; scene.width * scene.height];
@@ -287,6 +297,10 @@ pub fn vertex_colors(
             }
             if roles[p] == Role::ManipulableObject && mode == ColorMode::Photo {
                 c = [c[0] * 0.7, c[1] * 0.7 + 0.15, c[2] * 0.7 + 0.3];
+            }
+            // The segment being grown: bright green over every mode.
+            if segment.binary_search(&(p as u32)).is_ok() {
+                c = [0.4 * c[0] + 0.1, 0.4 * c[1] + 0.6, 0.4 * c[2] + 0.1];
             }
             [c[0], c[1], c[2], 1.0]
         })
@@ -338,6 +352,7 @@ pub fn update_point_cloud(
     edit: Res<Edit>,
     plan: Res<PlanState>,
     view: Res<ViewSettings>,
+    segment: Res<SegmentTool>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<CloudMaterial>>,
     mut clouds: Query<(Entity, &mut PointCloud)>,
@@ -360,7 +375,12 @@ pub fn update_point_cloud(
         // long), and recolour only when they changed.
         let mode = view.color_mode;
         let cost_generation = mode.needs_plan().then_some(plan.result_generation);
-        let seen = (mode, edit.annotation_revision, cost_generation);
+        let seen = (
+            mode,
+            edit.annotation_revision,
+            cost_generation,
+            segment.revision,
+        );
         if cloud.seen == Some(seen) {
             continue;
         }
@@ -368,13 +388,13 @@ pub fn update_point_cloud(
         if !cloud
             .colored
             .as_ref()
-            .is_some_and(|c| c.current(mode, &edit, &plan))
+            .is_some_and(|c| c.current(mode, &edit, &plan, &segment))
         {
-            let colors = vertex_colors(scene, &edit, &plan, mode, &cloud.pixels);
+            let colors = vertex_colors(scene, &edit, &plan, mode, &cloud.pixels, &segment.pixels);
             if let Some(mut mesh) = meshes.get_mut(&cloud.mesh) {
                 mesh.insert_attribute(Mesh::ATTRIBUTE_COLOR, colors);
             }
-            cloud.colored = Some(ColourInputs::of(mode, &edit, &plan));
+            cloud.colored = Some(ColourInputs::of(mode, &edit, &plan, &segment));
         }
     }
     if !found {
@@ -481,15 +501,16 @@ mod tests {
     fn colours_follow_their_inputs_only() {
         let mut edit = Edit::default();
         let mut plan = PlanState::default();
-        let photo = ColourInputs::of(ColorMode::Photo, &edit, &plan);
+        let mut seg = SegmentTool::default();
+        let photo = ColourInputs::of(ColorMode::Photo, &edit, &plan, &seg);
         edit.annotation.weights.lambda_safe = 0.5;
         edit.annotation_revision += 1;
         plan.result_generation += 1;
-        assert!(photo.current(ColorMode::Photo, &edit, &plan));
-        assert!(!photo.current(ColorMode::Role, &edit, &plan));
-        let cost = ColourInputs::of(ColorMode::Cost, &edit, &plan);
+        assert!(photo.current(ColorMode::Photo, &edit, &plan, &seg));
+        assert!(!photo.current(ColorMode::Role, &edit, &plan, &seg));
+        let cost = ColourInputs::of(ColorMode::Cost, &edit, &plan, &seg);
         plan.result_generation += 1;
-        assert!(!cost.current(ColorMode::Cost, &edit, &plan));
+        assert!(!cost.current(ColorMode::Cost, &edit, &plan, &seg));
         edit.annotation
             .hazard_strokes
             .push(crate::scene::HazardStroke {
@@ -498,9 +519,14 @@ mod tests {
                 risk: 0.9,
                 erase: false,
             });
-        assert!(!photo.current(ColorMode::Photo, &edit, &plan));
+        assert!(!photo.current(ColorMode::Photo, &edit, &plan, &seg));
         edit.annotation.hazard_strokes.clear();
         edit.annotation.object = Some(3);
-        assert!(!photo.current(ColorMode::Photo, &edit, &plan));
+        assert!(!photo.current(ColorMode::Photo, &edit, &plan, &seg));
+        // A new segment preview recolours too.
+        edit.annotation.object = None;
+        let before = ColourInputs::of(ColorMode::Photo, &edit, &plan, &seg);
+        seg.revision += 1;
+        assert!(!before.current(ColorMode::Photo, &edit, &plan, &seg));
     }
 }

@@ -11,9 +11,12 @@ use std::sync::Arc;
 use bevy::prelude::*;
 
 use super::state::{
-    ColorMode, Edit, LandscapeMode, PlanState, Prompt, Session, Tool, ViewSettings,
+    ColorMode, Edit, LandscapeMode, PlanState, Prompt, Session, Snapshot, Tool, ViewSettings,
 };
 use crate::editing::annotation_file::{OpenAnnotation, RecoveryChoice, SaveError};
+use crate::editing::label_edit::SceneLabels;
+use crate::editing::proposals;
+use crate::editing::segment::{GrowOptions, SegmentIndex};
 use crate::editing::slice::SliceQuantity;
 use crate::plan::Variant;
 use crate::scene::{Annotation, Goal, HazardStroke, Role, Scene};
@@ -53,8 +56,66 @@ pub enum EditCommand {
     ReplaceAnnotation(Box<Annotation>, String),
     /// Make pinned plan `i` current (its weights, variant and goal).
     MakeCurrent(usize),
+    /// An edit of the scene's labels (undoable with the annotation; saved to the scene).
+    Label(LabelCommand),
     Undo,
     Redo,
+}
+
+/// Edits of the scene's labels.
+#[derive(Clone, Debug)]
+pub enum LabelCommand {
+    /// Add pixels as a new label (the Segment tool's accept); `object` also makes it the
+    /// object to move.
+    Add {
+        name: String,
+        pixels: Arc<Vec<u32>>,
+        object: bool,
+    },
+    /// Grow a segment from seed pixels and add it (a script's `segment` step).
+    Segment {
+        seeds: Vec<usize>,
+        options: GrowOptions,
+        name: String,
+        object: bool,
+    },
+    /// Add every proposed support and object.
+    Propose,
+    Rename {
+        id: u16,
+        name: String,
+    },
+    Delete(u16),
+    Merge {
+        into: u16,
+        from: u16,
+    },
+    /// Paint pixels into (or out of) a label.
+    Paint {
+        id: u16,
+        pixels: Vec<u32>,
+        erase: bool,
+    },
+}
+
+/// The plane detection of the open scene, computed on first use (segmenting, proposing)
+/// and kept until another scene opens.
+#[derive(Resource, Default)]
+pub struct SegmentCache {
+    opened: u64,
+    index: Option<Arc<SegmentIndex>>,
+}
+
+impl SegmentCache {
+    /// The open scene's index.
+    pub fn get(&mut self, session: &Session) -> Option<Arc<SegmentIndex>> {
+        let scene = session.scene.as_ref()?;
+        if self.opened != session.opened || self.index.is_none() {
+            self.index = Some(Arc::new(SegmentIndex::new(scene)));
+            self.opened = session.opened;
+        }
+        self.index.clone()
+    }
 }
 
 /// The open scene and its annotation file: switching scenes, loading, saving,
@@ -161,6 +222,77 @@ pub struct CommandWriters<'w> {
     pub task: MessageWriter<'w, TaskCommand>,
     pub camera: MessageWriter<'w, super::camera::CameraCommand>,
     pub export: MessageWriter<'w, super::ExportRequest>,
+    pub segment: MessageWriter<'w, SegmentCommand>,
+}
+
+/// Settings of the Segment tool and the label brush (not edits: nothing is undone).
+#[derive(Message, Clone, Debug)]
+pub enum SegmentCommand {
+    /// The name the segment will be accepted under.
+    Name(String),
+    /// How the segment grows (it regrows at once), and whether accepting it also makes
+    /// it the object to move.
+    Options {
+        options: GrowOptions,
+        as_object: bool,
+    },
+    /// Accept the segment as a label (then clear it).
+    Accept,
+    /// Drop the segment.
+    Clear,
+    /// The label the label brush paints into, and whether it erases.
+    Brush { label: Option<u16>, erase: bool },
+}
+
+/// Applies [`SegmentCommand`]s.
+pub fn apply_segment_commands(
+    mut commands: MessageReader<SegmentCommand>,
+    session: Res<Session>,
+    mut segment: ResMut<super::state::SegmentTool>,
+    mut segments: ResMut<SegmentCache>,
+    mut edits: MessageWriter<EditCommand>,
+) {
+    for cmd in commands.read() {
+        match cmd.clone() {
+            SegmentCommand::Name(n) => segment.name = n,
+            SegmentCommand::Options { options, as_object } => {
+                segment.as_object = as_object;
+                if options != segment.options {
+                    segment.options = options;
+                    if let Some(scene) = &session.scene {
+                        super::tools::regrow(scene, &session, &mut segment, &mut segments);
+                    }
+                }
+            }
+            SegmentCommand::Accept => {
+                if segment.pixels.is_empty() {
+                    continue;
+                }
+                edits.write(EditCommand::Label(LabelCommand::Add {
+                    name: segment.name.clone(),
+                    pixels: segment.pixels.clone(),
+                    object: segment.as_object,
+                }));
+                *segment = super::state::SegmentTool {
+                    options: segment.options,
+                    brush_label: segment.brush_label,
+                    brush_erase: segment.brush_erase,
+                    revision: segment.revision + 1,
+                    ..Default::default()
+                };
+            }
+            SegmentCommand::Clear => {
+                segment.seeds.clear();
+                segment.cuts.clear();
+                segment.pixels = Arc::new(Vec::new());
+                segment.revision += 1;
+            }
+            SegmentCommand::Brush { label, erase } => {
+                segment.brush_label = label;
+                segment.brush_erase = erase;
+            }
+        }
+    }
 }
 
 impl CommandWriters<'_> {
@@ -329,6 +461,7 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
     }
     session.current = index;
     session.scene_generation += 1;
+    session.opened += 1;
     *plan = PlanState::default();
     edit.history.clear();
     edit.dirty = false;
@@ -365,11 +498,16 @@ pub fn open_scene(session: &mut Session, edit: &mut Edit, plan: &mut PlanState, 
             }
             edit.annotation = scene.annotation.clone();
             edit.file = Some(file);
+            let labels = Arc::new(SceneLabels::of(&scene));
+            edit.labels = Some(labels.clone());
+            session.scene_labels = Some(labels);
             session.scene = Some(Arc::new(scene));
             session.load_error = None;
         }
         Err(e) => {
             session.scene = None;
+            session.scene_labels = None;
+            edit.labels = None;
             session.load_error = Some(e.to_string());
             edit.file = None;
             edit.message = format!("cannot open scene: {e}");
@@ -399,10 +537,146 @@ pub fn apply_edit_commands(
     mut commands: MessageReader<EditCommand>,
     mut edit: ResMut<Edit>,
     view: Res<ViewSettings>,
+    session: Res<Session>,
+    mut segments: ResMut<SegmentCache>,
 ) {
     for cmd in commands.read() {
+        if let EditCommand::Label(label) = cmd {
+            if let Some((what, next)) =
+                label_edit(label.clone(), &mut edit, &session, &mut segments)
+            {
+                record(what, next, &mut edit);
+            }
+            continue;
+        }
         apply_edit(cmd.clone(), &mut edit, &view);
     }
+}
+
+/// The snapshot after a label edit, and what it is called; `None` (with the reason on
+/// the status line) when it is refused.
+fn label_edit(
+    cmd: LabelCommand,
+    edit: &mut Edit,
+    session: &Session,
+    segments: &mut SegmentCache,
+) -> Option<(&'static str, Snapshot)> {
+    let scene = session.scene.as_ref()?;
+    let mut labels = edit.labels.as_deref()?.clone();
+    let mut annotation = edit.annotation.clone();
+    let mut add = |labels: &mut SceneLabels, name: &str, pixels: &[u32], object: bool| {
+        labels.add(name, pixels).map(|id| {
+            if object {
+                annotation.object = Some(id);
+            }
+        })
+    };
+    let result = match cmd {
+        LabelCommand::Add {
+            name,
+            pixels,
+            object,
+        } => add(&mut labels, &name, &pixels, object).map(|_| "add label"),
+        LabelCommand::Segment {
+            seeds,
+            options,
+            name,
+            object,
+        } => {
+            let index = segments.get(session)?;
+            let pixels = crate::editing::segment::grow(scene, &index, &seeds, &options);
+            add(&mut labels, &name, &pixels, object).map(|_| "add label")
+        }
+        LabelCommand::Propose => {
+            let index = segments.get(session)?;
+            let mut all = proposals::supports(scene, &index);
+            all.extend(proposals::objects(scene, &index));
+            if all.is_empty() {
+                edit.fail("no supports or objects found in the geometry");
+                return None;
+            }
+            all.iter()
+                .try_for_each(|p| add(&mut labels, &p.name, &p.pixels, false))
+                .map(|_| "add proposed labels")
+        }
+        LabelCommand::Rename { id, name } => labels.rename(id, &name).map(|_| "rename label"),
+        LabelCommand::Delete(id) => labels.delete(id).map(|_| {
+            if annotation.object == Some(id) {
+                annotation.object = None;
+            }
+            annotation.label_overrides.remove(&id);
+            "delete label"
+        }),
+        LabelCommand::Merge { into, from } => labels.merge(into, from).map(|_| {
+            if annotation.object == Some(from) {
+                annotation.object = Some(into);
+            }
+            annotation.label_overrides.remove(&from);
+            "merge labels"
+        }),
+        LabelCommand::Paint { id, pixels, erase } => labels.paint(id, &pixels, erase).map(|_| {
+            if erase {
+                "erase label pixels"
+            } else {
+                "paint label"
+            }
+        }),
+    };
+    match result {
+        Ok(what) => Some((
+            what,
+            Snapshot {
+                annotation,
+                labels: Some(Arc::new(labels)),
+            },
+        )),
+        Err(e) => {
+            edit.fail(e.to_string());
+            None
+        }
+    }
+}
+
+/// Records an undoable edit to `next`.
+fn record(what: &'static str, next: Snapshot, edit: &mut Edit) {
+    let mut current = edit.snapshot();
+    if edit.history.apply(what, &mut current, next) {
+        restore(edit, current);
+        edit.message = what.to_string();
+    }
+}
+
+/// Makes `s` the edited state: dirty, re-planned.
+fn restore(edit: &mut Edit, s: Snapshot) {
+    edit.annotation = s.annotation;
+    edit.labels = s.labels;
+    edit.dirty = true;
+    edit.annotation_revision += 1;
+}
+
+/// Rebuilds the open scene when its labels were edited (an edit, an undo) and saves
+/// them into the scene folder (`labels.edited.png`, `scene.json`).
+pub fn sync_scene_labels(mut session: ResMut<Session>, mut edit: ResMut<Edit>) {
+    let (Some(scene), Some(labels)) = (session.scene.as_ref(), edit.labels.as_ref()) else {
+        return;
+    };
+    if session
+        .scene_labels
+        .as_ref()
+        .is_some_and(|l| Arc::ptr_eq(l, labels))
+    {
+        return;
+    }
+    let labels = labels.clone();
+    let mut next = (**scene).clone();
+    labels.apply_to(&mut next);
+    match crate::editing::label_edit::save_labels(&mut next) {
+        Ok(path) => edit.message = format!("{}; labels saved to {}", edit.message, path.display()),
+        Err(e) => edit.fail(format!("labels not saved: {e}")),
+    }
+    session.scene_labels = Some(labels);
+    session.scene = Some(Arc::new(next));
+    session.scene_generation += 1;
 }
 
 /// Saving, autosaving, quitting and the answers to prompts; `false` for the scene
@@ -534,14 +808,12 @@ fn apply_edit(cmd: EditCommand, edit: &mut Edit, view: &ViewSettings) {
             undo_or_redo(matches!(cmd, EditCommand::Undo), edit)
         }
         _ => {
-            if let Some((what, next)) = annotation_edit(cmd, edit, view) {
-                let mut current = edit.annotation.clone();
-                if edit.history.apply(what, &mut current, next) {
-                    edit.annotation = current;
-                    edit.dirty = true;
-                    edit.annotation_revision += 1;
-                    edit.message = what.to_string();
-                }
+            if let Some((what, annotation)) = annotation_edit(cmd, edit, view) {
+                let next = Snapshot {
+                    annotation,
+                    labels: edit.labels.clone(),
+                };
+                record(what, next, edit);
             }
         }
     }
@@ -549,7 +821,7 @@ fn apply_edit(cmd: EditCommand, edit: &mut Edit, view: &ViewSettings) {
 
 /// Steps the history back (`undo`) or forward; nothing to step is no edit.
 fn undo_or_redo(undo: bool, edit: &mut Edit) {
-    let mut a = edit.annotation.clone();
+    let mut a = edit.snapshot();
     let done = if undo {
         edit.history.undo(&mut a)
     } else {
@@ -563,9 +835,7 @@ fn undo_or_redo(undo: bool, edit: &mut Edit) {
     };
     // Nothing undone is no edit: not dirty, nothing to re-plan.
     if done.is_some() {
-        edit.annotation = a;
-        edit.dirty = true;
-        edit.annotation_revision += 1;
+        restore(edit, a);
     }
 }
 
@@ -725,9 +995,11 @@ mod tests {
             .insert_resource(plan)
             .init_resource::<ViewSettings>()
             .init_resource::<super::super::UiLayout>()
+            .init_resource::<SegmentCache>()
             .add_message::<EditCommand>()
             .add_message::<SessionCommand>()
             .add_message::<ViewCommand>()
+            .add_message::<SegmentCommand>()
             .add_message::<AppExit>()
             .add_systems(
                 Update,
@@ -815,6 +1087,8 @@ mod tests {
             scene: None,
             load_error: None,
             scene_generation: 0,
+            opened: 0,
+            scene_labels: None,
             statuses: Default::default(),
         };
         let edit = Edit {

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use super::camera::{CameraCommand, OrbitCamera};
 use super::commands::{
-    CommandWriters, EditCommand, Emit, SessionCommand, TaskCommand, ViewCommand,
+    CommandWriters, EditCommand, Emit, LabelCommand, SessionCommand, TaskCommand, ViewCommand,
 };
 use super::convert::arr_to_bevy;
 use super::planning::{PlanTask, plan_settled};
@@ -234,6 +234,12 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
         Step::Panels(show) => view_cmd(ViewCommand::ShowPanels(show)),
         Step::Save => session(SessionCommand::Save),
         Step::Autosave => session(SessionCommand::Autosave),
+        Step::ProposeLabels {} => edit(EditCommand::Label(LabelCommand::Propose)),
+        Step::RenameLabel { id, name } => {
+            edit(EditCommand::Label(LabelCommand::Rename { id, name }))
+        }
+        Step::DeleteLabel { id } => edit(EditCommand::Label(LabelCommand::Delete(id))),
+        Step::Segment { .. } | Step::LabelPaint { .. } => None,
         Step::Paint { .. }
         | Step::Camera(_)
         | Step::WaitPlan
@@ -411,6 +417,53 @@ fn run_step(
                     risk,
                     erase,
                 });
+                Progress::Next
+            }
+            None => Progress::Wait,
+        },
+        Step::Segment {
+            pixels,
+            name,
+            object,
+            tolerance,
+        } => {
+            let Some(scene) = state.session.scene.as_ref() else {
+                return Progress::Wait;
+            };
+            let mut seeds = Vec::new();
+            for [u, v] in pixels {
+                if u as usize >= scene.width || v as usize >= scene.height {
+                    return Progress::Fail(format!(
+                        "segment pixel ({u}, {v}) is outside the {}x{} image",
+                        scene.width, scene.height
+                    ));
+                }
+                seeds.push(v as usize * scene.width + u as usize);
+            }
+            let mut options = crate::editing::segment::GrowOptions::default();
+            if let Some(t) = tolerance {
+                options.depth_step = t;
+            }
+            out.edit.write(EditCommand::Label(LabelCommand::Segment {
+                seeds,
+                options,
+                name,
+                object,
+            }));
+            Progress::Next
+        }
+        Step::LabelPaint {
+            id,
+            points,
+            radius,
+            erase,
+        } => match paint_pixels(state, &points, radius) {
+            Some(pixels) => {
+                out.edit.write(EditCommand::Label(LabelCommand::Paint {
+                    id,
+                    pixels,
+                    erase,
+                }));
                 Progress::Next
             }
             None => Progress::Wait,

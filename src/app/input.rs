@@ -11,9 +11,10 @@ use super::state::{ColorMode, LandscapeMode, Tool, ViewSettings};
 pub const SHORTCUTS: &[(&str, &str)] = &[
     (
         "Left click",
-        "use the tool: select object (O) / set goal (G) / paint (B) / erase (E)",
+        "use the tool: select object (O) / set goal (G) / paint (B) / erase (E) / segment (S) / label brush (K)",
     ),
-    ("Shift+click", "add another goal (counterfactual goal set)"),
+    ("Shift+click", "add another goal; segment: add a seed"),
+    ("Ctrl+click", "segment: cut the region under the cursor"),
     ("Right drag", "orbit"),
     ("Middle drag / Shift+right drag", "pan"),
     ("Scroll", "zoom; Ctrl+scroll: brush radius"),
@@ -69,6 +70,8 @@ pub fn keyboard_shortcuts(
         (KeyCode::KeyG, Tool::Goal),
         (KeyCode::KeyB, Tool::Paint),
         (KeyCode::KeyE, Tool::Erase),
+        (KeyCode::KeyS, Tool::Segment),
+        (KeyCode::KeyK, Tool::LabelBrush),
     ];
     for (k, t) in tools {
         if pressed(k) {

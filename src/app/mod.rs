@@ -24,6 +24,7 @@ pub mod ui;
 pub mod vlm_roles;
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use bevy::camera::Viewport;
 use bevy::prelude::*;
@@ -134,6 +135,8 @@ impl Plugin for SessionPlugin {
             scene: None,
             load_error: None,
             scene_generation: 0,
+            opened: 0,
+            scene_labels: None,
             statuses: Default::default(),
         };
         let mut edit = Edit::default();
@@ -143,8 +146,12 @@ impl Plugin for SessionPlugin {
             Some(t) => {
                 edit.annotation = t.scene.annotation.clone();
                 edit.message = "video editing session: source (blue) vs edited (green)".into();
+                let labels = Arc::new(crate::editing::label_edit::SceneLabels::of(&t.scene));
+                edit.labels = Some(labels.clone());
+                session.scene_labels = Some(labels);
                 session.scene = Some(t.scene.clone());
                 session.scene_generation = 1;
+                session.opened = 1;
                 edit.autosave = false;
                 edit.file = Some(crate::editing::annotation_file::OpenAnnotation::open(
                     &t.scene.annotation_path,
@@ -158,15 +165,20 @@ impl Plugin for SessionPlugin {
             .insert_resource(plan)
             .init_resource::<ViewSettings>()
             .init_resource::<UiLayout>()
+            .init_resource::<commands::SegmentCache>()
+            .init_resource::<state::SegmentTool>()
             .add_message::<SessionCommand>()
             .add_message::<commands::EditCommand>()
             .add_message::<commands::ViewCommand>()
             .add_message::<commands::TaskCommand>()
+            .add_message::<commands::SegmentCommand>()
             .add_systems(
                 Update,
                 (
                     commands::apply_session_commands,
+                    commands::apply_segment_commands,
                     commands::apply_edit_commands,
+                    commands::sync_scene_labels,
                     commands::apply_view_commands,
                     commands::apply_task_commands,
                     commands::autosave,
@@ -471,10 +483,7 @@ fn handle_exports(
                 let plan = p.clone();
                 edit.message = format!("exporting DaS inputs to {}…", dir.display());
                 exports.spawn(async move {
-                    let options = crate::export::das::DasOptions {
-                        fit: crate::export::das::Fit::Stretch,
-                        prompt: None,
-                    };
+                    let options = crate::export::das::DasOptions::default();
                     match crate::export::das::export_das(&scene_now, &plan, &options, &dir) {
                         Ok(r) => Ok(format!(
                             "DaS inputs written to {} ({:.0} ms)",

@@ -8,6 +8,7 @@ use bevy::prelude::*;
 
 use crate::editing::History;
 use crate::editing::annotation_file::{OpenAnnotation, Recovery};
+use crate::editing::label_edit::SceneLabels;
 use crate::editing::slice::SliceQuantity;
 use crate::plan::CostField;
 use crate::plan::{Plan, Variant};
@@ -22,8 +23,12 @@ pub struct Session {
     pub scene: Option<Arc<Scene>>,
     /// Why the current scene failed to load, shown in the UI.
     pub load_error: Option<String>,
-    /// Bumped whenever another scene is opened.
+    /// Bumped whenever another scene is opened or the open one's labels change.
     pub scene_generation: u64,
+    /// Bumped whenever another scene is opened (the camera fits it anew).
+    pub opened: u64,
+    /// The labels `scene` was built with (compared with the edited ones by identity).
+    pub scene_labels: Option<Arc<SceneLabels>>,
     /// The other scenes' saved annotation status, for the scene list.
     pub statuses: super::benchmark::StatusCache,
 }
@@ -50,10 +55,22 @@ pub enum Tool {
     Paint,
     /// Erase hazard paint.
     Erase,
+    /// Click to grow a segment (Shift adds a seed, Ctrl removes the region under the
+    /// cursor); accept it as a label.
+    Segment,
+    /// Paint pixels into (or out of) a label with the brush.
+    LabelBrush,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 4] = [Tool::SelectObject, Tool::Goal, Tool::Paint, Tool::Erase];
+    pub const ALL: [Tool; 6] = [
+        Tool::SelectObject,
+        Tool::Goal,
+        Tool::Paint,
+        Tool::Erase,
+        Tool::Segment,
+        Tool::LabelBrush,
+    ];
 
     pub fn label(self) -> &'static str {
         match self {
@@ -61,7 +78,71 @@ impl Tool {
             Tool::Goal => "Goal (G)",
             Tool::Paint => "Paint hazard (B)",
             Tool::Erase => "Erase paint (E)",
+            Tool::Segment => "Segment (S)",
+            Tool::LabelBrush => "Label brush (K)",
         }
+    }
+
+    /// Whether the tool paints with the brush.
+    pub fn is_brush(self) -> bool {
+        matches!(self, Tool::Paint | Tool::Erase | Tool::LabelBrush)
+    }
+}
+
+/// The segment being grown with the Segment tool, before it is accepted as a label.
+#[derive(Resource, Clone, Debug)]
+pub struct SegmentTool {
+    /// Seeds (pixel indices) and the regions cut out of the segment (Ctrl+click).
+    pub seeds: Vec<usize>,
+    pub cuts: Vec<usize>,
+    /// The grown segment, sorted pixel indices.
+    pub pixels: Arc<Vec<u32>>,
+    /// Bumped when `pixels` changes (the cloud's highlight).
+    pub revision: u64,
+    pub name: String,
+    pub options: crate::editing::segment::GrowOptions,
+    /// Accepting also makes it the object to move.
+    pub as_object: bool,
+    /// How long the last grow took, ms.
+    pub last_ms: f64,
+    /// The label the label brush paints into, and whether it erases.
+    pub brush_label: Option<u16>,
+    pub brush_erase: bool,
+}
+
+impl Default for SegmentTool {
+    fn default() -> Self {
+        Self {
+            seeds: Vec::new(),
+            cuts: Vec::new(),
+            pixels: Arc::new(Vec::new()),
+            revision: 0,
+            name: String::new(),
+            options: Default::default(),
+            as_object: false,
+            last_ms: 0.0,
+            brush_label: None,
+            brush_erase: false,
+        }
+    }
+}
+
+/// What one undo step restores: the annotation and the scene's labels (shared; two
+/// snapshots hold the same labels when they hold the same `Arc`).
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    pub annotation: Annotation,
+    pub labels: Option<Arc<SceneLabels>>,
+}
+
+impl PartialEq for Snapshot {
+    fn eq(&self, other: &Self) -> bool {
+        self.annotation == other.annotation
+            && match (&self.labels, &other.labels) {
+                (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+                (None, None) => true,
+                _ => false,
+            }
     }
 }
 
@@ -185,9 +266,11 @@ impl Default for ViewSettings {
 #[derive(Resource, Default)]
 pub struct Edit {
     pub annotation: Annotation,
+    /// The scene's labels as edited (the scene is rebuilt from them when they change).
+    pub labels: Option<Arc<SceneLabels>>,
     pub variant: Variant,
     pub goal_index: usize,
-    pub history: History,
+    pub history: History<Snapshot>,
     /// Unsaved changes.
     pub dirty: bool,
     /// Bumped on every change that needs a re-plan.
@@ -207,6 +290,14 @@ pub struct Edit {
 }
 
 impl Edit {
+    /// The state an undo step restores.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            annotation: self.annotation.clone(),
+            labels: self.labels.clone(),
+        }
+    }
+
     /// A command failed: says why on the status line and counts it.
     pub fn fail(&mut self, why: impl Into<String>) {
         self.message = why.into();

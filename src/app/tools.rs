@@ -1,16 +1,17 @@
 //! Mouse tools over the 3D view: hover read-out, click to select the object or set a goal
-//! (shift adds a goal), and the screen-space hazard brush (drag to paint, scroll with Ctrl
-//! to resize). All maths lives in `crate::editing`; this file only gathers input.
+//! (shift adds a goal), click to grow a segment (shift adds a seed, ctrl cuts), and the
+//! screen-space brush for hazards and labels (drag to paint, scroll with Ctrl to resize). All maths lives in `crate::editing`; this file only gathers input.
 
 use bevy::input::mouse::AccumulatedMouseScroll;
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-use super::commands::EditCommand;
+use super::commands::{EditCommand, LabelCommand, SegmentCache};
 use super::convert::clip_from_scene;
-use super::state::{Session, Tool, ViewSettings};
+use super::state::{SegmentTool, Session, Tool, ViewSettings};
 use crate::editing::brush::{self, Brush};
 use crate::editing::pick::{ScreenProjector, pick_point};
+use crate::editing::segment;
 use crate::scene::Goal;
 
 /// What is under the cursor.
@@ -95,6 +96,8 @@ pub fn tool_input(
     session: Res<Session>,
     mut view: ResMut<ViewSettings>,
     mut hover: ResMut<Hover>,
+    mut segment: ResMut<SegmentTool>,
+    mut segments: ResMut<SegmentCache>,
     mut out: MessageWriter<EditCommand>,
 ) {
     let Some(scene) = &session.scene else { return };
@@ -114,6 +117,14 @@ pub fn tool_input(
                 let label = scene.label_map[pixel];
                 if label != 0 {
                     out.write(EditCommand::SelectObject(label));
+                } else {
+                    // An unlabelled point: grow its segment, to be named and accepted as
+                    // the object.
+                    segment.seeds = vec![pixel];
+                    segment.cuts.clear();
+                    segment.as_object = true;
+                    regrow(scene, &session, &mut segment, &mut segments);
+                    view.tool = Tool::Segment;
                 }
             } else {
                 let (x, y) = ((pixel % scene.width) as u32, (pixel / scene.width) as u32);
@@ -127,7 +138,22 @@ pub fn tool_input(
                 });
             }
         }
-        Tool::Paint | Tool::Erase => {
+        Tool::Segment => {
+            if !buttons.just_pressed(MouseButton::Left) {
+                return;
+            }
+            let Some(pixel) = hover.pixel else { return };
+            if ctrl {
+                segment.cuts.push(pixel);
+            } else if shift {
+                segment.seeds.push(pixel);
+            } else {
+                segment.seeds = vec![pixel];
+                segment.cuts.clear();
+            }
+            regrow(scene, &session, &mut segment, &mut segments);
+        }
+        Tool::Paint | Tool::Erase | Tool::LabelBrush => {
             if buttons.pressed(MouseButton::Left)
                 && let Some(c) = hover.cursor
             {
@@ -142,6 +168,17 @@ pub fn tool_input(
                 else {
                     return;
                 };
+                if view.tool == Tool::LabelBrush {
+                    let Some(id) = segment.brush_label else {
+                        return;
+                    };
+                    out.write(EditCommand::Label(LabelCommand::Paint {
+                        id,
+                        pixels,
+                        erase: segment.brush_erase,
+                    }));
+                    return;
+                }
                 out.write(EditCommand::Paint {
                     pixels,
                     role: view.paint_role,
@@ -151,4 +188,24 @@ pub fn tool_input(
             }
         }
     }
+}
+
+/// Grows the Segment tool's region anew from its seeds, minus its cuts.
+pub fn regrow(
+    scene: &crate::scene::Scene,
+    session: &Session,
+    segment: &mut SegmentTool,
+    segments: &mut SegmentCache,
+) {
+    let Some(index) = segments.get(session) else {
+        return;
+    };
+    let t = std::time::Instant::now();
+    let mut pixels = segment::grow(scene, &index, &segment.seeds, &segment.options);
+    for &cut in &segment.cuts {
+        pixels = segment::subtract(scene, &index, &pixels, cut, &segment.options);
+    }
+    segment.last_ms = t.elapsed().as_secs_f64() * 1e3;
+    segment.pixels = std::sync::Arc::new(pixels);
+    segment.revision += 1;
 }

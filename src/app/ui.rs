@@ -6,9 +6,14 @@ use bevy::prelude::*;
 use bevy_egui::{EguiContexts, egui};
 
 use super::camera::CameraCommand;
-use super::commands::{CommandWriters, EditCommand, SessionCommand, TaskCommand, ViewCommand};
+use super::commands::{
+    CommandWriters, EditCommand, LabelCommand, SegmentCommand, SessionCommand, TaskCommand,
+    ViewCommand,
+};
 use super::landscape::LandscapeLegend;
-use super::state::{ColorMode, Edit, LandscapeMode, PlanState, Session, Tool, ViewSettings};
+use super::state::{
+    ColorMode, Edit, LandscapeMode, PlanState, SegmentTool, Session, Tool, ViewSettings,
+};
 use super::tools::Hover;
 use super::{ExportRequest, UiLayout};
 use crate::editing::slice::{SliceQuantity, heat_color};
@@ -58,6 +63,7 @@ pub fn editor_ui(
     tracks: Option<Res<super::tracks_view::TracksOverlay>>,
     vlm: Res<super::vlm_roles::VlmRoles>,
     frames: Res<super::frame_times::FrameTimes>,
+    segment: Res<SegmentTool>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     if layout.hidden {
@@ -71,9 +77,13 @@ pub fn editor_ui(
             .layer_id(egui::LayerId::background())
             .max_rect(ctx.viewport_rect()),
     );
+    // Each side panel takes at most a quarter of the window, so the 3D view keeps at least
+    // half of it (at 960 px wide: 240 px panels, a 480 px view).
+    let budget = (0.25 * ctx.viewport_rect().width()).max(120.0);
     let left = egui::Panel::left("scene_panel")
         .resizable(true)
-        .default_size(270.0)
+        .default_size(270.0_f32.min(budget))
+        .max_size(budget)
         .show(&mut root, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Scene");
@@ -88,15 +98,18 @@ pub fn editor_ui(
                     return;
                 };
                 annotation_ui(ui, scene, &edit, &view, &mut out);
+                segment_tool_ui(ui, scene, &view, &segment, &mut out);
                 ui.separator();
                 ui.strong("Labels");
                 vlm_row(ui, &vlm, &mut out);
                 labels_ui(ui, scene, &edit, &mut out);
+                label_edits_ui(ui, scene, &mut out);
             });
         });
     let right = egui::Panel::right("plan_panel")
         .resizable(true)
-        .default_size(300.0)
+        .default_size(300.0_f32.min(budget))
+        .max_size(budget)
         .show(&mut root, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Plan");
@@ -252,7 +265,7 @@ fn annotation_ui(
             out.view.write(ViewCommand::Tool(t));
         }
     }
-    if matches!(view.tool, Tool::Paint | Tool::Erase) {
+    if view.tool.is_brush() {
         let (mut radius_px, mut role, mut risk) =
             (view.brush_radius_px, view.paint_role, view.paint_risk);
         ui.add(egui::Slider::new(&mut radius_px, 2.0..=200.0).text("brush px (Ctrl+scroll)"));
@@ -272,6 +285,139 @@ fn annotation_ui(
             });
         }
     }
+}
+
+/// The Segment tool's segment (name, growth settings, accept) and the label brush's label.
+fn segment_tool_ui(
+    ui: &mut egui::Ui,
+    scene: &Scene,
+    view: &ViewSettings,
+    segment: &SegmentTool,
+    out: &mut CommandWriters,
+) {
+    match view.tool {
+        Tool::Segment => {
+            ui.label("Click a point: its segment grows over the surface; Shift+click adds a seed, Ctrl+click cuts.");
+            let mut options = segment.options;
+            let mut as_object = segment.as_object;
+            let mut percent = options.depth_step * 100.0;
+            ui.add(egui::Slider::new(&mut percent, 0.2..=10.0).text("depth step % of depth"));
+            options.depth_step = percent / 100.0;
+            let mut use_colour = options.colour_step.is_some();
+            let mut colour = options.colour_step.unwrap_or(48);
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut use_colour, "colour step");
+                ui.add_enabled(use_colour, egui::Slider::new(&mut colour, 4..=255));
+            });
+            options.colour_step = use_colour.then_some(colour);
+            ui.checkbox(&mut as_object, "the object to move");
+            if options != segment.options || as_object != segment.as_object {
+                out.segment
+                    .write(SegmentCommand::Options { options, as_object });
+            }
+            let mut name = segment.name.clone();
+            ui.horizontal(|ui| {
+                ui.label("name");
+                if ui.text_edit_singleline(&mut name).changed() {
+                    out.segment.write(SegmentCommand::Name(name.clone()));
+                }
+            });
+            ui.label(format!(
+                "{} pixels ({:.0} ms)",
+                segment.pixels.len(),
+                segment.last_ms
+            ));
+            ui.horizontal(|ui| {
+                let ready = !segment.pixels.is_empty() && !name.trim().is_empty();
+                if ui
+                    .add_enabled(ready, egui::Button::new("Accept as label"))
+                    .on_disabled_hover_text("click a point and type a name first")
+                    .clicked()
+                {
+                    out.segment.write(SegmentCommand::Accept);
+                }
+                if ui.button("Clear").clicked() {
+                    out.segment.write(SegmentCommand::Clear);
+                }
+            });
+        }
+        Tool::LabelBrush => {
+            let current = segment
+                .brush_label
+                .and_then(|id| scene.label(id))
+                .map_or("— pick a label —".to_string(), |l| l.name.clone());
+            let mut label = segment.brush_label;
+            let mut erase = segment.brush_erase;
+            egui::ComboBox::from_id_salt("brush_label")
+                .selected_text(current)
+                .show_ui(ui, |ui| {
+                    for l in &scene.labels {
+                        ui.selectable_value(&mut label, Some(l.id), &l.name);
+                    }
+                });
+            ui.checkbox(&mut erase, "erase (pixels leave the label)");
+            if label != segment.brush_label || erase != segment.brush_erase {
+                out.segment.write(SegmentCommand::Brush { label, erase });
+            }
+        }
+        _ => {}
+    }
+}
+
+/// Proposals, renames, merges and deletions of labels.
+fn label_edits_ui(ui: &mut egui::Ui, scene: &Scene, out: &mut CommandWriters) {
+    if ui
+        .button("Propose labels from the geometry")
+        .on_hover_text(
+            "supports (floor, support 2, …) and the things standing on them (object 1, …)",
+        )
+        .clicked()
+    {
+        out.edit.write(EditCommand::Label(LabelCommand::Propose));
+    }
+    egui::CollapsingHeader::new("Edit labels").show(ui, |ui| {
+        for l in &scene.labels {
+            ui.horizontal(|ui| {
+                let id = ui.make_persistent_id(("rename", l.id));
+                let mut name = ui
+                    .data_mut(|d| d.get_temp::<String>(id))
+                    .unwrap_or_else(|| l.name.clone());
+                let r = ui.add(egui::TextEdit::singleline(&mut name).desired_width(110.0));
+                if r.changed() {
+                    ui.data_mut(|d| d.insert_temp(id, name.clone()));
+                }
+                if r.lost_focus() {
+                    ui.data_mut(|d| d.remove::<String>(id));
+                    if name.trim() != l.name && !name.trim().is_empty() {
+                        out.edit.write(EditCommand::Label(LabelCommand::Rename {
+                            id: l.id,
+                            name: name.clone(),
+                        }));
+                    }
+                }
+                egui::ComboBox::from_id_salt(("merge", l.id))
+                    .width(60.0)
+                    .selected_text("merge")
+                    .show_ui(ui, |ui| {
+                        for other in scene.labels.iter().filter(|o| o.id != l.id) {
+                            if ui
+                                .selectable_label(false, format!("into {}", other.name))
+                                .clicked()
+                            {
+                                out.edit.write(EditCommand::Label(LabelCommand::Merge {
+                                    into: other.id,
+                                    from: l.id,
+                                }));
+                            }
+                        }
+                    });
+                if ui.small_button("delete").clicked() {
+                    out.edit
+                        .write(EditCommand::Label(LabelCommand::Delete(l.id)));
+                }
+            });
+        }
+    });
 }
 
 /// Every label's role and risk, with where the role came from; changes are edits.
@@ -617,7 +763,7 @@ fn status_bar_ui(
 
 /// The brush outline at the cursor while painting or erasing.
 fn brush_cursor_ui(ctx: &egui::Context, view: &ViewSettings, hover: &Hover, left: f32) {
-    let (Tool::Paint | Tool::Erase, Some(c)) = (view.tool, hover.cursor) else {
+    let (true, Some(c)) = (view.tool.is_brush(), hover.cursor) else {
         return;
     };
     let painter = ctx.layer_painter(egui::LayerId::new(

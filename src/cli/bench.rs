@@ -50,6 +50,14 @@ pub struct Bench {
     /// Seed of the defects and of the benchmark set in robustness mode.
     #[arg(long, default_value_t = 7)]
     seed: u64,
+    /// Segmentation mode: the bundled scenes rendered at `--size` without labels; times
+    /// the plane detection (once per scene) and one click per object (p50/p95), with the
+    /// IoU of each click's segment → OUT/segment.md.
+    #[arg(long)]
+    segment: bool,
+    /// Image size in segmentation mode.
+    #[arg(long, default_value = "1280x720", value_name = "WxH")]
+    size: String,
 }
 
 /// Every scene folder under `paths` (a folder with scene.json or points.exr is a scene).
@@ -170,6 +178,9 @@ impl Bench {
         if self.robustness {
             return self.run_robustness();
         }
+        if self.segment {
+            return self.run_segment();
+        }
         if self.timing {
             return self.run_timing(&scenes);
         }
@@ -220,6 +231,79 @@ impl Bench {
             self.out.display(),
             scenes.len()
         );
+        Ok(())
+    }
+
+    fn run_segment(&self) -> anyhow::Result<()> {
+        use optiworld::editing::segment::{GrowOptions, SegmentIndex, grow, iou};
+        use optiworld::synth::catalog;
+        let (w, h) = self
+            .size
+            .split_once('x')
+            .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+            .filter(|&(w, h)| (64..=8192).contains(&w) && (64..=8192).contains(&h))
+            .with_context(|| format!("--size {:?}: expected WxH, each 64..=8192", self.size))?;
+        let work = self.out.join("segment-scenes");
+        let mut clicks: Vec<f64> = Vec::new();
+        let mut rows = String::from(
+            "| scene | plane detection ms | object | pixels | click ms (p50 of repeats) | IoU |\n|---|---|---|---|---|---|\n",
+        );
+        for name in catalog::BUNDLED {
+            let Some(s) = catalog::bundled(name, (w, h)) else {
+                continue;
+            };
+            let dir = work.join(name);
+            optiworld::synth::write_scene(&s, &dir)?;
+            let truth = load_scene(&dir)?;
+            let mut raw = truth.clone();
+            raw.label_map.iter_mut().for_each(|v| *v = 0);
+            raw.labels.clear();
+            let t = std::time::Instant::now();
+            let index = SegmentIndex::new(&raw);
+            let index_ms = t.elapsed().as_secs_f64() * 1e3;
+            for l in &truth.labels {
+                let mask: Vec<u32> = truth
+                    .valid_indices()
+                    .filter(|&i| truth.label_map[i] == l.id)
+                    .map(|i| i as u32)
+                    .collect();
+                if mask.len() < 80 || index.plane_at(mask[mask.len() / 2] as usize).is_some() {
+                    continue;
+                }
+                let seed = mask[mask.len() / 2] as usize;
+                let mut times = Vec::new();
+                let mut got = Vec::new();
+                for _ in 0..self.repeats.clamp(1, 50) {
+                    let t = std::time::Instant::now();
+                    got = grow(&raw, &index, &[seed], &GrowOptions::default());
+                    times.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                times.sort_by(f64::total_cmp);
+                let p50 = times[times.len() / 2];
+                clicks.extend(&times);
+                rows.push_str(&format!(
+                    "| {name} | {index_ms:.1} | {} | {} | {p50:.2} | {:.3} |\n",
+                    l.name,
+                    mask.len(),
+                    iou(&got, &mask)
+                ));
+            }
+        }
+        clicks.sort_by(f64::total_cmp);
+        let pct = |q: f64| {
+            clicks
+                .get(((clicks.len() as f64 - 1.0) * q) as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        let text = format!(
+            "# Click-to-segment at {w}x{h}\n\n{rows}\nAll clicks: p50 {:.2} ms, p95 {:.2} ms ({} clicks).\n",
+            pct(0.5),
+            pct(0.95),
+            clicks.len()
+        );
+        std::fs::write(self.out.join("segment.md"), &text)?;
+        out!("{text}");
         Ok(())
     }
 

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, bail};
 use clap::Args;
 
+use optiworld::export::das::{DasOptions, Fit, PromptFrom};
 use optiworld::scene::Goal;
 use optiworld::{PlanRequest, Scene, Variant};
 
@@ -28,6 +29,42 @@ pub fn load_scene(path: &Path) -> anyhow::Result<Scene> {
 
 /// The most frame positions a plan may have (`--frames`).
 pub const MAX_FRAMES: usize = 10_000;
+
+/// How DaS inputs are framed and prompted.
+#[derive(Args, Debug, Clone)]
+pub struct DasArgs {
+    /// stretch (DaS's own resize, default) or crop (centre crop to 3:2, intrinsics adjusted).
+    #[arg(long, default_value = "stretch")]
+    pub fit: String,
+    /// caption (default: a description of the planned motion, as DaS was trained on) or
+    /// instruction (the annotation's instruction; the caption where it is empty).
+    #[arg(long, default_value = "caption")]
+    pub prompt_from: String,
+}
+
+impl DasArgs {
+    /// The export options these arguments ask for, with an optional prompt as given.
+    pub fn options(&self, prompt: Option<String>) -> anyhow::Result<DasOptions> {
+        let fit = Fit::parse(&self.fit)
+            .with_context(|| format!("--fit {:?}: expected stretch or crop", self.fit))?;
+        let prompt_from = PromptFrom::parse(&self.prompt_from).with_context(|| {
+            format!(
+                "--prompt-from {:?}: expected caption or instruction",
+                self.prompt_from
+            )
+        })?;
+        if let Some(p) = &prompt
+            && optiworld::export::das::one_line(p).is_empty()
+        {
+            bail!("--prompt is empty: DaS needs a text prompt (leave --prompt out for a caption)");
+        }
+        Ok(DasOptions {
+            fit,
+            prompt,
+            prompt_from,
+        })
+    }
+}
 
 /// Planner options as given on the command line.
 #[derive(Args, Debug, Clone)]
@@ -69,7 +106,7 @@ pub struct PlannerArgs {
     pub vlm_timeout_s: f32,
 }
 
-fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]> {
+pub fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != N {
         bail!("{what} needs {N} comma-separated numbers, got {s:?}");

@@ -12,7 +12,7 @@ use optiworld::scene::Goal;
 use optiworld::scene::weights::WeightSweep;
 use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 
-use super::common::{load_scene, parse_variant};
+use super::common::{DasArgs, load_scene, parse_variant};
 
 /// Counterfactual exploration (paper §5.4): one scene, one plan per case where only the
 /// goal, one weight, or the variant changes. Writes one plan per case, `labels.jsonl`
@@ -33,6 +33,8 @@ pub struct Counterfactual {
     /// Also export every case as DaS inputs (dataset layout) into OUT/das.
     #[arg(long)]
     das: bool,
+    #[command(flatten)]
+    das_style: DasArgs,
     #[arg(long)]
     out: PathBuf,
 }
@@ -96,6 +98,7 @@ impl Counterfactual {
     }
 
     pub fn run(&self) -> anyhow::Result<()> {
+        let style = self.das_style.options(None)?;
         let scene = load_scene(&self.scene)?;
         optiworld::files::check_output_folder(
             "--out",
@@ -153,10 +156,9 @@ impl Counterfactual {
         img.save(self.out.join("overview.png"))
             .context("writing overview.png")?;
         if self.das {
-            let mut writer =
-                DatasetWriter::create(&self.out.join("das"), optiworld::export::das::Fit::Stretch)?;
+            let mut writer = DatasetWriter::create(&self.out.join("das"))?;
             for (name, p) in &plans {
-                writer.add(&scene, p, name, &scene.annotation.instruction)?;
+                writer.add(&scene, p, name, &style)?;
             }
             writer.finish()?;
         }

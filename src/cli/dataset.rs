@@ -8,12 +8,11 @@ use anyhow::Context as _;
 use clap::{Parser, Subcommand};
 
 use optiworld::export::batch;
-use optiworld::export::das::Fit;
 use optiworld::files::{Input, check_output_file};
 use optiworld::scene::weights::WeightSweep;
 
 use super::bench::collect_scenes;
-use super::common::parse_variants;
+use super::common::{DasArgs, parse_variants};
 
 #[derive(Subcommand, Debug)]
 pub enum Dataset {
@@ -96,8 +95,8 @@ pub struct Run {
     /// Also write the DaS inputs of each case.
     #[arg(long)]
     das: bool,
-    #[arg(long, default_value = "stretch")]
-    fit: String,
+    #[command(flatten)]
+    das_style: DasArgs,
     /// Worker threads (default: the machine's cores).
     #[arg(long)]
     jobs: Option<usize>,
@@ -129,7 +128,7 @@ impl Run {
             batch::write_cases(&copy, &all)?;
         }
         let cases = batch::shard(&all, i, n);
-        let fit = Fit::parse(&self.fit).with_context(|| format!("--fit {:?}", self.fit))?;
+        let style = self.das_style.options(None)?;
         let jobs = self
             .jobs
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -158,7 +157,7 @@ impl Run {
                 );
             }
         };
-        let summary = batch::run(&cases, &self.out, self.das, fit, jobs, &progress)?;
+        let summary = batch::run(&cases, &self.out, self.das, &style, jobs, &progress)?;
         bar.finish_and_clear();
         let failed = summary.failed;
         let s = t.elapsed().as_secs_f64();

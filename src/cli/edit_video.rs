@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::Parser;
 
-use optiworld::export::das::{DasOptions, Fit, export_das};
+use optiworld::export::das::{DasOptions, export_das};
 use optiworld::files::{Input, check_output_folder};
 use optiworld::scene::masks::read_binary_png;
 use optiworld::tracks::{EditOptions, Tracks, edit_tracks};
@@ -82,10 +82,7 @@ impl EditVideo {
         export_das(
             &result.scene,
             &result.plan,
-            &DasOptions {
-                fit: Fit::Stretch,
-                prompt: None,
-            },
+            &DasOptions::default(),
             &self.out.join("das"),
         )?;
         let (s, e) = (result.source_metrics, result.edited_metrics);

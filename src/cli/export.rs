@@ -5,12 +5,12 @@ use std::path::PathBuf;
 use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 
-use optiworld::export::das::{DAS_FRAMES, DasOptions, Fit, export_das};
+use optiworld::export::das::{DAS_FRAMES, export_das};
 use optiworld::files::{Input, check_output_file, check_output_folder};
 use optiworld::{Plan, PlanOutcome, Planner};
 
 use super::bench::collect_scenes;
-use super::common::{PlannerArgs, load_scene, parse_variants};
+use super::common::{DasArgs, PlannerArgs, load_scene, parse_variants};
 
 #[derive(Subcommand, Debug)]
 // Parsed once per run: the size difference of the variants costs nothing.
@@ -32,10 +32,6 @@ impl Export {
     }
 }
 
-fn parse_fit(s: &str) -> anyhow::Result<Fit> {
-    Fit::parse(s).with_context(|| format!("--fit {s:?}: expected stretch or crop"))
-}
-
 #[derive(Parser, Debug)]
 pub struct Das {
     scene: PathBuf,
@@ -44,10 +40,9 @@ pub struct Das {
     plan: Option<PathBuf>,
     #[command(flatten)]
     planner: PlannerArgs,
-    /// stretch (DaS's own resize, default) or crop (centre crop to 3:2, intrinsics adjusted).
-    #[arg(long, default_value = "stretch")]
-    fit: String,
-    /// Prompt (default: the annotation's instruction).
+    #[command(flatten)]
+    das: DasArgs,
+    /// The prompt as written (default: see --prompt-from).
     #[arg(long)]
     prompt: Option<String>,
     /// Also write a Rerun recording with the tracking frames.
@@ -59,6 +54,7 @@ pub struct Das {
 
 impl Das {
     pub fn run(&self) -> anyhow::Result<()> {
+        let options = self.das.options(self.prompt.clone())?;
         let scene = load_scene(&self.scene)?;
         let mut inputs = vec![Input::Folder(&scene.dir)];
         if let Some(p) = &self.plan {
@@ -94,14 +90,10 @@ impl Das {
                 }
             }
         };
-        let options = DasOptions {
-            fit: parse_fit(&self.fit)?,
-            prompt: self.prompt.clone(),
-        };
         let r = export_das(&scene, &plan, &options, &self.out)?;
         if let Some(rrd) = &self.rerun {
             let k = options.fit.intrinsics(&scene.intrinsics);
-            let points = optiworld::export::das::tracking_points(&scene, |i| {
+            let points = optiworld::export::das::tracking_points(&scene, options.fit, |i| {
                 scene.label_map[i] == plan.object
             });
             let frames = optiworld::export::das::render_frames(
@@ -141,8 +133,8 @@ pub struct DasDataset {
     /// Also one sample per annotated goal (counterfactual goals).
     #[arg(long)]
     all_goals: bool,
-    #[arg(long, default_value = "stretch")]
-    fit: String,
+    #[command(flatten)]
+    das: DasArgs,
     #[arg(long)]
     out: PathBuf,
 }
@@ -155,7 +147,7 @@ impl DasDataset {
         use optiworld::export::batch;
         let scenes = collect_scenes(&self.scenes)?;
         let variants = parse_variants(&self.variants)?;
-        let fit = parse_fit(&self.fit)?;
+        let style = self.das.options(None)?;
         let cases = batch::expand(&scenes, &variants, self.all_goals, &[])?;
         batch::check_run(&cases, &self.out)?;
         std::fs::create_dir_all(&self.out)
@@ -163,7 +155,7 @@ impl DasDataset {
         batch::write_cases(&self.out.join("cases.jsonl"), &cases)?;
         let bar = indicatif::ProgressBar::new(cases.len() as u64);
         let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
-        batch::run(&cases, &self.out, true, fit, jobs, &|k, _| {
+        batch::run(&cases, &self.out, true, &style, jobs, &|k, _| {
             bar.set_position(k as u64)
         })?;
         bar.finish_and_clear();

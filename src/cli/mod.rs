@@ -28,6 +28,7 @@ mod evaluate;
 mod export;
 mod import;
 mod inspect;
+mod label;
 mod plan;
 mod synth;
 #[cfg(feature = "viewer")]
@@ -64,6 +65,9 @@ enum Command {
     /// Turn other tools' outputs into a scene folder (RGB-D frames).
     #[command(subcommand)]
     Import(import::Import),
+    /// Label a frame from its geometry: segment a click, propose supports and objects,
+    /// rename, delete, merge, list.
+    Label(label::Label),
     /// Plan the object's motion on a scene and print its metrics.
     Plan(plan::PlanCmd),
     /// Run every variant on every scene (ablation table) or time re-planning.
@@ -101,6 +105,7 @@ impl Cli {
             Some(
                 Command::Inspect(_)
                     | Command::Import(_)
+                    | Command::Label(_)
                     | Command::Plan(_)
                     | Command::EditVideo(_)
                     | Command::Evaluate(_)
@@ -112,6 +117,7 @@ impl Cli {
             Some(Command::Inspect(c)) => c.run(),
             Some(Command::Synth(c)) => c.run(),
             Some(Command::Import(c)) => c.run(),
+            Some(Command::Label(c)) => c.run(),
             Some(Command::Plan(c)) => c.run(),
             Some(Command::Bench(c)) => c.run(),
             Some(Command::Export(c)) => c.run(),

@@ -4,8 +4,11 @@
 
 pub mod annotation_file;
 pub mod brush;
+pub mod label_edit;
 pub mod pick;
+pub mod proposals;
 pub mod script;
+pub mod segment;
 pub mod slice;
 pub mod undo;
 

@@ -50,6 +50,37 @@ pub enum Step {
         #[serde(default)]
         erase: bool,
     },
+    /// Grow a segment from image pixels and add it as a label:
+    /// `{"segment": {"pixels": [[408, 72]], "name": "bottle of oil", "object": true}}`.
+    Segment {
+        pixels: Vec<[u32; 2]>,
+        name: String,
+        /// Also make it the object to move.
+        #[serde(default)]
+        object: bool,
+        /// Largest depth step between neighbours, as a fraction of the depth.
+        #[serde(default)]
+        tolerance: Option<f32>,
+    },
+    /// Add the proposed supports and objects as labels: `{"propose_labels": {}}`.
+    ProposeLabels {},
+    /// `{"rename_label": {"id": 3, "name": "shelf board"}}`.
+    RenameLabel {
+        id: u16,
+        name: String,
+    },
+    /// `{"delete_label": {"id": 3}}`.
+    DeleteLabel {
+        id: u16,
+    },
+    /// Paint pixels into (or out of) a label with the brush: screen points as in `paint`.
+    LabelPaint {
+        id: u16,
+        points: Vec<[f32; 2]>,
+        radius: f32,
+        #[serde(default)]
+        erase: bool,
+    },
     /// Weights by name, e.g. `{"set": {"safe": 0.0}}`.
     Set(BTreeMap<String, f32>),
     Variant(Variant),
@@ -167,6 +198,28 @@ impl Script {
                 }
                 Step::ExportDas(dir) => crate::paths::check_relative(&dir.to_string_lossy())
                     .map_err(|e| format!("step {i}: export_das {e}"))?,
+                Step::Segment {
+                    pixels, tolerance, ..
+                } => {
+                    if pixels.is_empty() {
+                        return Err(format!("step {i}: segment needs at least one pixel"));
+                    }
+                    if let Some(t) = tolerance
+                        && !(t.is_finite() && *t > 0.0 && *t <= 1.0)
+                    {
+                        return Err(format!("step {i}: segment tolerance {t} must be in (0, 1]"));
+                    }
+                }
+                Step::LabelPaint { points, radius, .. } => {
+                    if !(radius.is_finite() && *radius > 0.0 && *radius <= 4096.0) {
+                        return Err(format!(
+                            "step {i}: label_paint radius {radius} must be within (0, 4096] pixels"
+                        ));
+                    }
+                    if let Some(p) = points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
+                        return Err(format!("step {i}: label_paint point {p:?} is not finite"));
+                    }
+                }
                 _ => {}
             }
         }

@@ -1,24 +1,24 @@
-//! Undo/redo over whole annotations: every edit pushes the annotation before it. The
-//! annotation is small (ids, goals, strokes of pixel indices), so snapshots are simpler
-//! and safer than inverse operations.
+//! Undo/redo over whole snapshots: every edit pushes the state before it. The
+//! annotation is small (ids, goals, strokes of pixel indices) and the editor's label map
+//! is shared behind an `Arc`, so snapshots are simpler and safer than inverse operations.
 
 use crate::scene::Annotation;
 
-/// A bounded undo/redo history of annotation snapshots.
+/// A bounded undo/redo history of snapshots (annotations by default).
 #[derive(Clone, Debug)]
-pub struct History {
-    undo: Vec<(String, Annotation)>,
-    redo: Vec<(String, Annotation)>,
+pub struct History<T = Annotation> {
+    undo: Vec<(String, T)>,
+    redo: Vec<(String, T)>,
     limit: usize,
 }
 
-impl Default for History {
+impl<T> Default for History<T> {
     fn default() -> Self {
         Self::new(200)
     }
 }
 
-impl History {
+impl<T> History<T> {
     /// A history keeping at most `limit` undo steps.
     pub fn new(limit: usize) -> Self {
         Self {
@@ -30,7 +30,10 @@ impl History {
 
     /// Records an edit named `what` that changes `current` into `next`; returns `next`.
     /// Does nothing when they are equal.
-    pub fn apply(&mut self, what: &str, current: &mut Annotation, next: Annotation) -> bool {
+    pub fn apply(&mut self, what: &str, current: &mut T, next: T) -> bool
+    where
+        T: PartialEq,
+    {
         if *current == next {
             return false;
         }
@@ -44,7 +47,7 @@ impl History {
     }
 
     /// Undoes the last edit; returns its name.
-    pub fn undo(&mut self, current: &mut Annotation) -> Option<String> {
+    pub fn undo(&mut self, current: &mut T) -> Option<String> {
         let (what, before) = self.undo.pop()?;
         let after = std::mem::replace(current, before);
         self.redo.push((what.clone(), after));
@@ -52,7 +55,7 @@ impl History {
     }
 
     /// Redoes the last undone edit; returns its name.
-    pub fn redo(&mut self, current: &mut Annotation) -> Option<String> {
+    pub fn redo(&mut self, current: &mut T) -> Option<String> {
         let (what, after) = self.redo.pop()?;
         let before = std::mem::replace(current, after);
         self.undo.push((what.clone(), before));
@@ -76,7 +79,7 @@ mod tests {
 
     #[test]
     fn undo_redo_round_trip() {
-        let mut h = History::new(10);
+        let mut h: History = History::new(10);
         let mut a = Annotation::default();
         let mut b = a.clone();
         b.object = Some(2);
@@ -104,7 +107,7 @@ mod tests {
 
     #[test]
     fn limit_is_kept() {
-        let mut h = History::new(3);
+        let mut h: History = History::new(3);
         let mut a = Annotation::default();
         for i in 0..10 {
             let mut n = a.clone();

@@ -17,7 +17,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use serde::{Deserialize, Serialize};
 
 use super::ExportError;
-use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, Fit};
+use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, DasOptions, Fit};
+use super::dataset::DatasetWriter;
 use super::video;
 use crate::files::{Input, check_output_folder, write_atomic};
 use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
@@ -374,7 +375,7 @@ pub fn run(
     cases: &[Case],
     out: &Path,
     das: bool,
-    fit: Fit,
+    style: &DasOptions,
     jobs: usize,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RunSummary, ExportError> {
@@ -401,7 +402,7 @@ pub fn run(
                     if is_done(out, &case.id) {
                         skipped.fetch_add(1, Ordering::Relaxed);
                     } else {
-                        match run_case(case, out, das, fit, &mut planner, &mut scenes) {
+                        match run_case(case, out, das, style, &mut planner, &mut scenes) {
                             Ok(()) => {
                                 done.fetch_add(1, Ordering::Relaxed);
                                 let _ = std::fs::remove_file(
@@ -434,7 +435,7 @@ fn run_case(
     case: &Case,
     out: &Path,
     das: bool,
-    fit: Fit,
+    style: &DasOptions,
     planner: &mut Planner,
     scenes: &mut BTreeMap<PathBuf, Scene>,
 ) -> Result<(), String> {
@@ -477,12 +478,15 @@ fn run_case(
     let result = (|| -> Result<(), String> {
         let e = |e: &dyn std::fmt::Display| e.to_string();
         plan.save(&tmp.join("plan.json")).map_err(|x| e(&x))?;
-        let prompt = das::one_line(&scene.annotation.instruction);
+        let prompt = match &style.prompt {
+            Some(text) => das::one_line(text),
+            None => das::das_prompt(scene, &plan, style.prompt_from),
+        };
         if das {
             write_das_sample(
                 scene,
                 &plan,
-                fit,
+                style.fit,
                 &tmp.join("first_frame.png"),
                 &tmp.join("tracking.mp4"),
             )
@@ -533,7 +537,7 @@ pub fn write_das_sample(
         .save(image)
         .map_err(|e| ExportError::format(image, format!("cannot write PNG: {e}")))?;
     let k = fit.intrinsics(&scene.intrinsics);
-    let points = das::tracking_points(scene, |p| scene.label_map[p] == plan.object);
+    let points = das::tracking_points(scene, fit, |p| scene.label_map[p] == plan.object);
     let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
     video::write_mp4(
         tracking,
@@ -591,48 +595,35 @@ pub fn merge(cases: &[Case], out: &Path) -> Result<usize, String> {
         ));
     }
     let io = |p: &Path, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
-    let mut labels = String::new();
-    let (mut prompts, mut images, mut trackings, mut videos) =
-        (String::new(), String::new(), String::new(), String::new());
-    let mut any_das = false;
-    for (i, c) in cases.iter().enumerate() {
-        let dir = case_dir(out, &c.id);
-        let lp = dir.join("labels.json");
+    let mut labels = Vec::with_capacity(cases.len());
+    for c in cases {
+        let lp = case_dir(out, &c.id).join("labels.json");
         let text = crate::files::read_text(&lp).map_err(|e| io(&lp, &e))?;
         let label: CaseLabel = serde_json::from_str(&text).map_err(|e| io(&lp, &e))?;
-        let mut v = serde_json::to_value(&label).map_err(|e| io(&lp, &e))?;
+        labels.push(label);
+    }
+    let mut writer = if labels.iter().any(|l| l.das) {
+        DatasetWriter::create(out).map_err(|e| e.to_string())?
+    } else {
+        DatasetWriter::labels_only(out)
+    };
+    for (i, label) in labels.iter().enumerate() {
+        let mut v = serde_json::to_value(label).map_err(|e| e.to_string())?;
         v["index"] = serde_json::json!(i);
         if label.das {
-            any_das = true;
-            let image = format!("images/{i:05}.png");
-            let tracking = format!("tracking/{i:05}_tracking.mp4");
-            for sub in ["images", "tracking", "videos"] {
-                let d = out.join(sub);
-                std::fs::create_dir_all(&d).map_err(|e| io(&d, &e))?;
-            }
-            for (from, to) in [("first_frame.png", &image), ("tracking.mp4", &tracking)] {
-                let (src, dst) = (dir.join(from), out.join(to));
-                std::fs::copy(&src, &dst).map_err(|e| io(&src, &e))?;
-            }
-            prompts.push_str(&format!("{}\n", label.prompt));
-            images.push_str(&format!("{image}\n"));
-            trackings.push_str(&format!("{tracking}\n"));
-            videos.push_str(&format!("videos/{i:05}.mp4\n"));
-            v["image"] = serde_json::json!(image);
-            v["tracking"] = serde_json::json!(tracking);
+            let dir = case_dir(out, &label.id);
+            writer
+                .add_rendered(
+                    &dir.join("first_frame.png"),
+                    &dir.join("tracking.mp4"),
+                    &label.prompt,
+                    v,
+                )
+                .map_err(|e| e.to_string())?;
+        } else {
+            writer.add_label(v);
         }
-        labels.push_str(&v.to_string());
-        labels.push('\n');
     }
-    let w = |name: &str, s: &str| {
-        write_atomic(&out.join(name), s.as_bytes()).map_err(|e| e.to_string())
-    };
-    w("labels.jsonl", &labels)?;
-    if any_das {
-        w("prompt.txt", &prompts)?;
-        w("images.txt", &images)?;
-        w("trackings.txt", &trackings)?;
-        w("videos.txt", &videos)?;
-    }
+    writer.finish().map_err(|e| e.to_string())?;
     Ok(cases.len())
 }

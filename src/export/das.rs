@@ -2,14 +2,24 @@
 //! the 720×480 first frame, the 49-frame tracking video, the prompt, the per-frame object
 //! motions and the exact `demo.py` command.
 //!
-//! The tracking video follows DaS's MoGe path to the pixel:
-//! - every valid point-map pixel is a point, coloured once from frame 0: R = column,
-//!   G = row (each mapped linearly onto 0..255 across the point map), B = inverse depth
-//!   normalised by its 2nd/98th percentiles (numpy's linear percentile), clipped, ×255;
+//! The tracking video follows DaS's MoGe path (`visualize_tracking_moge`) to the pixel:
+//! - every valid point-map pixel is a point, coloured once from frame 0 on the output grid:
+//!   R = column, G = row (numpy's `linspace(0, 255, n)` over the columns and rows the fit
+//!   frames into 720×480, truncated to `uint8`), B = inverse depth normalised by the 2nd
+//!   and 98th percentiles (numpy's linear percentile) of the framed points, clipped, ×255,
+//!   truncated;
 //! - per frame the object's points get the planned rigid translation (DaS's
 //!   `M_t = T(c)·A_t·T(−c)` with A_t a translation), the rest stay static;
 //! - projection with the scene intrinsics rescaled to 720×480; pixel = truncation of
-//!   (u, v); a filled 3×3 splat; painter's order far → near, no z-buffer; black background.
+//!   (u, v), kept when 0 ≤ u < 720 and 0 < v < 480; a filled 3×3 square clipped to the
+//!   frame; painter's order far → near, no z-buffer; black background.
+//!
+//! `object_motions.json` is this project's file (no DaS code reads a motions file): 49
+//! row-major 4×4 matrices M_t, metric, in the scene's OpenCV camera frame, mapping an
+//! object point at frame 0 to frame t as p′ = M_t·p (homogeneous). They are DaS's
+//! `M_t = T(c)·A_t·T(−c)` for a pure translation, so R = I and the last column is the
+//! centroid's displacement. DaS's own `apply_motion` works in MoGe-v1 units with x and y
+//! translation divided by the image size; these matrices are not in those units.
 //!
 //! Points are sorted by depth once: the background never moves and a translation shifts
 //! all object depths equally, so each frame merges two presorted lists in O(n).
@@ -19,6 +29,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ExportError;
+pub use super::prompt::{PromptFrom, das_prompt, one_line};
 use super::video;
 use crate::math::{Vec3, vec3};
 use crate::plan::Plan;
@@ -111,20 +122,43 @@ pub struct TrackingPoints {
     pub moving: Vec<([f32; 3], [u8; 3])>,
 }
 
+/// numpy's `np.linspace(0, 255, n)[k]` cast to `uint8` (DaS's R and G ramps): `k·step`
+/// in double precision, the last value exactly 255, truncated. `k` outside `0..n` is
+/// clamped (a pixel outside the crop window takes the nearest edge's colour).
+pub fn ramp(k: i64, n: u32) -> u8 {
+    if n < 2 || k <= 0 {
+        return 0;
+    }
+    if k >= n as i64 - 1 {
+        return 255;
+    }
+    let step = 255.0 / (n - 1) as f64;
+    (k as f64 * step) as u8
+}
+
 /// DaS colours for every valid point; `moving(i)` says which pixels belong to the object.
-pub fn tracking_points(scene: &Scene, moving: impl Fn(usize) -> bool) -> TrackingPoints {
-    let (w, h) = (scene.width, scene.height);
+///
+/// DaS computes its colours on the 720×480 grid it renders to, so they are taken over the
+/// part of the point map `fit` frames into the output: R and G run 0 → 255 across the
+/// window's columns and rows, and the B percentiles are those of the points inside it.
+/// Colours are truncated as DaS's `uint8` casts do.
+pub fn tracking_points(scene: &Scene, fit: Fit, moving: impl Fn(usize) -> bool) -> TrackingPoints {
+    let w = scene.width;
+    let (x0, y0, ww, wh) = fit.window(scene.width as u32, scene.height as u32);
+    let inside = |i: usize| {
+        let (x, y) = ((i % w) as u32, (i / w) as u32);
+        x >= x0 && x < x0 + ww && y >= y0 && y < y0 + wh
+    };
     let mut inv: Vec<f32> = scene
         .valid_indices()
+        .filter(|&i| inside(i))
         .map(|i| 1.0 / scene.points[i][2])
         .filter(|v| v.is_finite())
         .collect();
     inv.sort_by(f32::total_cmp);
-    let p2 = percentile_sorted(&inv, 2.0);
-    let p98 = percentile_sorted(&inv, 98.0);
+    let p2 = percentile_sorted(&inv, 2.0) as f64;
+    let p98 = percentile_sorted(&inv, 98.0) as f64;
     let span = (p98 - p2).max(1e-12);
-    let sx = 255.0 / (w.max(2) - 1) as f32;
-    let sy = 255.0 / (h.max(2) - 1) as f32;
     let mut statics = Vec::new();
     let mut movers = Vec::new();
     for i in scene.valid_indices() {
@@ -132,12 +166,12 @@ pub fn tracking_points(scene: &Scene, moving: impl Fn(usize) -> bool) -> Trackin
         if p[2] <= 0.0 {
             continue;
         }
-        let (x, y) = ((i % w) as f32, (i / w) as f32);
-        let b = ((1.0 / p[2] - p2) / span).clamp(0.0, 1.0);
+        let (x, y) = ((i % w) as i64, (i / w) as i64);
+        let b = ((1.0 / p[2] as f64 - p2) / span).clamp(0.0, 1.0);
         let color = [
-            (x * sx).round() as u8,
-            (y * sy).round() as u8,
-            (b * 255.0).round() as u8,
+            ramp(x - x0 as i64, ww),
+            ramp(y - y0 as i64, wh),
+            (b * 255.0) as u8,
         ];
         if moving(i) {
             movers.push((p, color));
@@ -154,6 +188,9 @@ pub fn tracking_points(scene: &Scene, moving: impl Fn(usize) -> bool) -> Trackin
     }
 }
 
+/// DaS's `draw_rectangle(side_length=2)` at a projected point: the pixel is the
+/// truncation of (u, v), kept when `0 ≤ u < W` and `0 < v < H` (DaS's `valid_mask`, row 0
+/// excluded as there), and the filled 3×3 square around it is clipped to the frame.
 #[inline]
 fn splat(frame: &mut [u8], k: &Intrinsics, p: [f32; 3], c: [u8; 3]) {
     if p[2] <= 1e-6 {
@@ -161,17 +198,15 @@ fn splat(frame: &mut [u8], k: &Intrinsics, p: [f32; 3], c: [u8; 3]) {
     }
     let u = k.fx * p[0] / p[2] + k.cx;
     let v = k.fy * p[1] / p[2] + k.cy;
-    if !(u.is_finite() && v.is_finite())
-        || u < -2.0
-        || v < -2.0
-        || u > k.width as f32 + 2.0
-        || v > k.height as f32 + 2.0
-    {
+    if !(u.is_finite() && v.is_finite()) {
         return;
     }
-    // Truncation, as DaS's `int(u)`.
+    // Truncation toward zero, as numpy's `astype(int)`.
     let (px, py) = (u as i64, v as i64);
     let (w, h) = (k.width as i64, k.height as i64);
+    if px < 0 || px >= w || py <= 0 || py >= h {
+        return;
+    }
     for y in (py - 1).max(0)..=(py + 1).min(h - 1) {
         let row = (y * w) as usize;
         for x in (px - 1).max(0)..=(px + 1).min(w - 1) {
@@ -249,11 +284,13 @@ pub fn object_motions(shifts: &[Vec3]) -> Vec<[[f32; 4]; 4]> {
 }
 
 /// Options of a DaS export.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct DasOptions {
     pub fit: Fit,
-    /// Prompt override; the annotation's instruction otherwise.
+    /// The prompt as given (never empty); `prompt_from` decides otherwise.
     pub prompt: Option<String>,
+    /// Caption (default) or instruction.
+    pub prompt_from: PromptFrom,
 }
 
 /// What was written.
@@ -263,17 +300,6 @@ pub struct DasExport {
     pub frames: usize,
     pub render_ms: f64,
     pub encode_ms: f64,
-}
-
-/// A prompt as one line: control characters (a `\r` would shift every later line of a
-/// dataset's `prompt.txt`) become spaces, runs of white space one space.
-pub fn one_line(text: &str) -> String {
-    text.chars()
-        .map(|c| if c.is_control() { ' ' } else { c })
-        .collect::<String>()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
 }
 
 /// `text` as one POSIX shell word: single-quoted, with `'` written as `'\''`, so no
@@ -321,6 +347,17 @@ pub fn export_das(
             ),
         ));
     }
+    let prompt = match &options.prompt {
+        Some(text) => one_line(text),
+        None => das_prompt(scene, plan, options.prompt_from),
+    };
+    if prompt.is_empty() {
+        return Err(ExportError::format(
+            dir.join("prompt.txt"),
+            "the prompt is empty; DaS needs a text prompt (leave the prompt out for a \
+             caption of the motion)",
+        ));
+    }
     // The folder may be the scene's own (the editor's folder dialog): no file written
     // here may be one the scene reads.
     let inputs: Vec<PathBuf> = scene.input_files();
@@ -340,7 +377,7 @@ pub fn export_das(
     let t = std::time::Instant::now();
     let k = options.fit.intrinsics(&scene.intrinsics);
     let object = plan.object;
-    let points = tracking_points(scene, |i| scene.label_map[i] == object);
+    let points = tracking_points(scene, options.fit, |i| scene.label_map[i] == object);
     let shifts = plan_shifts(plan);
     let frames = render_frames(&points, &k, &shifts);
     let render_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -357,11 +394,6 @@ pub fn export_das(
     .map_err(|e| ExportError::format(&video_path, e.to_string()))?;
     let encode_ms = t.elapsed().as_secs_f64() * 1e3;
 
-    let prompt = options
-        .prompt
-        .clone()
-        .unwrap_or_else(|| scene.annotation.instruction.clone());
-    let prompt = one_line(&prompt);
     write_text(&dir.join("prompt.txt"), &format!("{prompt}\n"))?;
     let motions = serde_json::to_string(&object_motions(&shifts)).unwrap_or_default();
     write_text(&dir.join("object_motions.json"), &motions)?;

@@ -72,7 +72,7 @@ mod tests {
         let dir = crate::scratch::tempdir().expect("tmp");
         let out = dir.path().join("out");
         std::fs::write(&out, b"a file where the output folder should go").expect("write");
-        let e = crate::export::batch::run(&[], &out, false, Default::default(), 1, &|_, _| {})
+        let e = crate::export::batch::run(&[], &out, false, &Default::default(), 1, &|_, _| {})
             .expect_err("a file is in the way");
         assert!(matches!(e, ExportError::CreateFolder { .. }), "{e:?}");
         let text = e.to_string();

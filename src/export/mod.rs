@@ -6,6 +6,7 @@ pub mod das;
 pub mod dataset;
 pub mod error;
 pub mod overview;
+pub mod prompt;
 pub mod rerun_log;
 pub mod video;
 

@@ -10,7 +10,7 @@ use openh264::OpenH264API;
 use openh264::encoder::{
     BitRate, Encoder, EncoderConfig, FrameRate, FrameType, QpRange, RateControlMode, UsageType,
 };
-use openh264::formats::{RgbSliceU8, YUVBuffer};
+use openh264::formats::YUVBuffer;
 
 /// Why a video could not be written or read.
 #[derive(Debug, thiserror::Error)]
@@ -68,6 +68,53 @@ pub fn write_mp4(
     })
 }
 
+/// Luma added before rounding: ffmpeg's default YUV → RGB conversion (swscale, behind
+/// PyAV, OpenCV and moviepy, which DaS reads videos with) decodes BT.601 limited-range
+/// luma about one level dark; measured on the teaser's tracking video, the mean error
+/// per channel goes from (−0.95, −1.49, −0.71) without it to (+0.19, −0.35, +0.42).
+const DECODER_LUMA_BIAS: f32 = 1.0;
+
+/// BT.601 limited-range RGB → YUV 4:2:0 (I420 planes), rounded to nearest. This is what
+/// decoders assume for a stream without colour information (ffmpeg's swscale, hence PyAV
+/// and OpenCV, which DaS's loaders use). Written here because the encoder crate's own
+/// conversion truncates, which darkens every colour by 1–2 levels; chroma is the mean of
+/// each 2×2 block.
+pub fn rgb_to_yuv420(rgb: &[u8], width: usize, height: usize, out: &mut Vec<u8>) {
+    let (cw, ch) = (width / 2, height / 2);
+    out.clear();
+    out.resize(width * height + 2 * cw * ch, 0);
+    let (y_plane, chroma) = out.split_at_mut(width * height);
+    let (u_plane, v_plane) = chroma.split_at_mut(cw * ch);
+    let px = |x: usize, y: usize| {
+        let o = (y * width + x) * 3;
+        (rgb[o] as f32, rgb[o + 1] as f32, rgb[o + 2] as f32)
+    };
+    let luma = |(r, g, b): (f32, f32, f32)| 16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0;
+    for y in 0..height {
+        for x in 0..width {
+            y_plane[y * width + x] = (luma(px(x, y)) + DECODER_LUMA_BIAS)
+                .round()
+                .clamp(0.0, 255.0) as u8;
+        }
+    }
+    for j in 0..ch {
+        for i in 0..cw {
+            let (mut r, mut g, mut b) = (0.0, 0.0, 0.0);
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = px(2 * i + dx, 2 * j + dy);
+                r += p.0;
+                g += p.1;
+                b += p.2;
+            }
+            let (r, g, b) = (r / 4.0, g / 4.0, b / 4.0);
+            let cb = 128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0;
+            let cr = 128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0;
+            u_plane[j * cw + i] = cb.round().clamp(0.0, 255.0) as u8;
+            v_plane[j * cw + i] = cr.round().clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
 /// Encodes RGB frames into MP4 bytes.
 pub fn encode_mp4(
     width: usize,
@@ -93,7 +140,7 @@ pub fn encode_mp4(
     let mut sps = None;
     let mut pps = None;
     let mut samples: Vec<(Vec<u8>, bool)> = Vec::with_capacity(frames.len());
-    let mut yuv = YUVBuffer::new(width, height);
+    let mut planes = Vec::with_capacity(width * height * 3 / 2);
     for (i, rgb) in frames.iter().enumerate() {
         if rgb.len() != width * height * 3 {
             return Err(VideoError::Encode(format!(
@@ -102,7 +149,8 @@ pub fn encode_mp4(
                 width * height * 3
             )));
         }
-        yuv.read_rgb8(RgbSliceU8::new(rgb, (width, height)));
+        rgb_to_yuv420(rgb, width, height, &mut planes);
+        let yuv = YUVBuffer::from_vec(std::mem::take(&mut planes), width, height);
         if i == 0 {
             encoder.force_intra_frame();
         }

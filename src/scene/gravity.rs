@@ -1,6 +1,7 @@
-//! The gravity-up direction: given, or estimated from the support surface by a
-//! least-squares plane fit (normal = smallest principal axis of the support points),
-//! falling back to the camera's −y.
+//! The gravity-up direction: given; or from the planes of the point map
+//! ([`super::planes`]: the horizontal levels agree on it, no label is read); or, where
+//! the geometry shows no such planes, from the largest support label by a least-squares
+//! plane fit (normal = smallest principal axis of its points); else the camera's −y.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,7 +13,9 @@ use crate::math::Vec3;
 pub enum UpSource {
     /// Written in the manifest.
     Given,
-    /// Fitted on support-surface points.
+    /// The detected planes of the point map (parallel support levels).
+    Planes,
+    /// Fitted on a support label's points (no planes found in the geometry).
     SupportPlane,
     /// No support points: the camera's −y.
     CameraFallback,

@@ -13,6 +13,7 @@ pub mod limits;
 pub mod manifest;
 pub mod masks;
 pub mod moge;
+pub mod planes;
 pub mod ply;
 pub mod point_filter;
 pub mod rgbd;
@@ -168,7 +169,8 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Sets `up` from the manifest, a support-plane fit, or the camera fallback.
+    /// Sets `up` from the manifest, the point map's planes, a support label's plane, or
+    /// the camera fallback.
     fn settle_up(&mut self) {
         if let Some(up) = self.manifest.up {
             let up = vec3(up);
@@ -177,6 +179,11 @@ impl Scene {
                 self.up_source = UpSource::Given;
                 return;
             }
+        }
+        if let Some(up) = planes::detect(&self.points, &self.valid, self.width, self.height).up {
+            self.up = up;
+            self.up_source = UpSource::Planes;
+            return;
         }
         // The largest support label gives the plane.
         let support_ids: Vec<u16> = self

@@ -1,0 +1,170 @@
+//! Label proposals for a frame that arrives without labels: the supports (each
+//! connected region of a horizontal plane: "floor", "support 2", …) and the things
+//! standing on them ("object 1", …), so a person names segments instead of drawing them.
+
+use super::segment::{GrowOptions, SegmentIndex, grow};
+use crate::math::Vec3;
+use crate::scene::Scene;
+use crate::scene::planes;
+
+/// What a proposal is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProposalKind {
+    /// A connected region of a horizontal plane.
+    Support,
+    /// A thing standing on a support.
+    Object,
+}
+
+/// A proposed label: a name to accept, change or reject, and its pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proposal {
+    pub name: String,
+    pub kind: ProposalKind,
+    /// Pixel indices, sorted.
+    pub pixels: Vec<u32>,
+}
+
+/// The smallest region worth proposing: 0.05 % of the valid pixels, at least 120.
+fn min_pixels(scene: &Scene) -> usize {
+    (scene.valid.iter().filter(|v| **v).count() / 2000).max(120)
+}
+
+/// The supports: each connected region of each horizontal plane, largest plane first.
+/// The lowest level is named "floor" when it lies more than 0.9 m below the camera (a
+/// table top seen from standing height is closer), the others "support N".
+pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
+    let Some(up) = index.detection.up else {
+        return Vec::new();
+    };
+    let min = min_pixels(scene);
+    let n = scene.width * scene.height;
+    let mut taken = vec![false; n];
+    // (height of the plane along up, pixels)
+    let mut regions: Vec<(f32, Vec<u32>)> = Vec::new();
+    let options = GrowOptions {
+        colour_step: None,
+        ..GrowOptions::default()
+    };
+    for &k in &index.detection.horizontal {
+        for &s in &index.detection.planes[k].samples {
+            let s = s as usize;
+            if taken[s] || index.plane_at(s) != Some(k) {
+                continue;
+            }
+            let region = grow(scene, index, &[s], &options);
+            for &i in &region {
+                taken[i as usize] = true;
+            }
+            if region.len() >= min {
+                let heights: f32 = region
+                    .iter()
+                    .map(|&i| up.dot(&Vec3::from(scene.points[i as usize])))
+                    .sum();
+                regions.push((heights / region.len() as f32, region));
+            }
+        }
+    }
+    let lowest = regions
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.0.total_cmp(&b.1.0))
+        .map(|(k, r)| (k, r.0));
+    let mut out = Vec::new();
+    let mut number = 1;
+    for (k, (height, pixels)) in regions.into_iter().enumerate() {
+        let is_floor = lowest.is_some_and(|(l, _)| l == k) && height < -0.9;
+        let name = if is_floor {
+            "floor".to_string()
+        } else {
+            number += 1;
+            format!("support {number}")
+        };
+        out.push(Proposal {
+            name,
+            kind: ProposalKind::Support,
+            pixels,
+        });
+    }
+    out
+}
+
+/// The things standing on a support: connected regions on no plane (grown by depth
+/// continuity alone), touching a support plane in the image with their lowest point
+/// within 4 cm of it, neither tiny nor a quarter of the frame.
+pub fn objects(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
+    let min = min_pixels(scene);
+    let valid = scene.valid.iter().filter(|v| **v).count();
+    let max = valid / 4;
+    let n = scene.width * scene.height;
+    let w = scene.width;
+    let options = GrowOptions {
+        colour_step: None,
+        ..GrowOptions::default()
+    };
+    let mut taken = vec![false; n];
+    let mut found: Vec<Vec<u32>> = Vec::new();
+    for i in 0..n {
+        if taken[i] || !scene.valid[i] || index.plane_at(i).is_some() {
+            continue;
+        }
+        let region = grow(scene, index, &[i], &options);
+        for &j in &region {
+            taken[j as usize] = true;
+        }
+        if region.len() < min || region.len() > max {
+            continue;
+        }
+        if stands_on_support(scene, index, &region, w) {
+            found.push(region);
+        }
+    }
+    // Left to right, as a person reads the frame.
+    found.sort_by_key(|r| {
+        r.iter().map(|&i| (i as usize % w) as u64).sum::<u64>() / r.len().max(1) as u64
+    });
+    found
+        .into_iter()
+        .enumerate()
+        .map(|(k, pixels)| Proposal {
+            name: format!("object {}", k + 1),
+            kind: ProposalKind::Object,
+            pixels,
+        })
+        .collect()
+}
+
+/// Whether a region touches a support plane's pixels in the image where it is within
+/// 4 cm of that plane (it rests on it rather than hanging in front of it).
+fn stands_on_support(scene: &Scene, index: &SegmentIndex, region: &[u32], w: usize) -> bool {
+    let h = scene.height;
+    let mut contacts = 0;
+    for &i in region {
+        let i = i as usize;
+        let (x, y) = (i % w, i / w);
+        let p = Vec3::from(scene.points[i]);
+        // Below and beside (the contact line of a thing on a support).
+        for (dx, dy) in [(0i64, 1i64), (0, 2), (-1, 1), (1, 1), (-1, 0), (1, 0)] {
+            let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+            if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                continue;
+            }
+            let j = ny as usize * w + nx as usize;
+            let Some(k) = index.plane_at(j) else { continue };
+            if !index.is_support_plane(k) {
+                continue;
+            }
+            let plane = &index.detection.planes[k];
+            let d = plane.distance(&p);
+            // The normal points towards the camera's up: a thing on the plane is above.
+            if d > -planes::tolerance(p.z) && d < 0.04 + planes::tolerance(p.z) {
+                contacts += 1;
+                break;
+            }
+        }
+        if contacts >= 3 {
+            return true;
+        }
+    }
+    false
+}

@@ -1,0 +1,598 @@
+//! Click-to-segment on the organised point map: a region grown from the clicked pixels
+//! over 4-neighbours joined by 3D continuity (a depth step within a fraction of the
+//! depth) and, optionally, colour, stopping at the scene's planes (the supports the
+//! object stands on, the walls behind it) and at depth discontinuities. No network: the
+//! geometry of a metric point map separates a thing from what it stands on.
+//!
+//! [`SegmentIndex`] holds what depends only on the scene (which pixels lie on a detected
+//! plane), computed once; each click is then a flood fill over the object's own pixels.
+
+use crate::math::Vec3;
+use crate::scene::Scene;
+use crate::scene::planes::{self, PlaneDetection};
+
+/// How far a region grows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrowOptions {
+    /// Largest depth step between neighbours, as a fraction of the depth (0.02 = 2 cm at
+    /// 1 m).
+    pub depth_step: f32,
+    /// Largest colour step between neighbours (max over R, G, B, 0–255); `None` (the
+    /// default: texture and printed labels have sharp colour edges) ignores colour.
+    pub colour_step: Option<u8>,
+    /// How far a neighbour may lie off the surface through the current pixel (its
+    /// tangent plane), as a fraction of the depth: small where one thing stands flush on
+    /// or against another (a bottle on a shelf's lip), while the surface itself curves
+    /// smoothly from pixel to pixel.
+    /// `None` (the default) takes it from the point map's own noise.
+    pub bend: Option<f32>,
+    /// Whether the segment grows across creases (a box's edges, a laptop's hinge).
+    pub creases: bool,
+}
+
+impl Default for GrowOptions {
+    fn default() -> Self {
+        Self {
+            depth_step: 0.02,
+            colour_step: None,
+            bend: None,
+            creases: true,
+        }
+    }
+}
+
+/// No plane at this pixel.
+const NO_PLANE: u8 = u8::MAX;
+
+/// The per-scene part of segmentation: the detected planes and, per pixel, the plane it
+/// lies on.
+#[derive(Clone, Debug)]
+pub struct SegmentIndex {
+    pub width: usize,
+    pub height: usize,
+    pub detection: PlaneDetection,
+    /// Per pixel: the index into `detection.planes`, or `u8::MAX`.
+    plane_of: Vec<u8>,
+    /// The point map's noise: robust spread of a pixel's depth about its neighbour's
+    /// tangent plane, as a fraction of the depth.
+    pub surface_noise: f32,
+}
+
+/// A plane region smaller than this (m²) is part of a thing (a laptop's base, a box's
+/// top), not a support or a wall the segment should stop at.
+const MIN_SUPPORT_AREA_M2: f32 = 0.12;
+const MIN_WALL_AREA_M2: f32 = 0.2;
+
+impl SegmentIndex {
+    /// Detects the planes of `scene` and marks their pixels: connected regions grown from
+    /// each plane's inliers over pixels within the plane's thickness whose surface normal
+    /// agrees, kept where they are large enough to be a support (a horizontal plane) or a
+    /// wall (any other), measured in square metres.
+    pub fn new(scene: &Scene) -> Self {
+        let (w, h) = (scene.width, scene.height);
+        let detection = planes::detect(&scene.points, &scene.valid, w, h);
+        // Per pixel: the plane it could lie on.
+        let mut candidate = vec![NO_PLANE; w * h];
+        crate::parallel::rows_in_parallel(&mut candidate, w, |y, row| {
+            for (x, out) in row.iter_mut().enumerate() {
+                let i = y * w + x;
+                if !scene.valid[i] {
+                    continue;
+                }
+                let p = Vec3::from(scene.points[i]);
+                let Some((k, d)) = detection
+                    .planes
+                    .iter()
+                    .enumerate()
+                    .map(|(k, pl)| (k, pl.distance(&p).abs() / pl.thickness(p.z)))
+                    .filter(|(_, d)| *d < 1.0)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                else {
+                    continue;
+                };
+                // Right on the plane, or near it with a surface normal that agrees.
+                let agrees = d < 0.5
+                    || planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2)
+                        .is_some_and(|n| n.dot(&detection.planes[k].normal).abs() > 0.8);
+                if agrees {
+                    *out = k as u8;
+                }
+            }
+        });
+        let k_px = &scene.intrinsics;
+        let pixel_area = |i: usize, normal: &Vec3| {
+            let p = Vec3::from(scene.points[i]);
+            let facing = (normal.dot(&p) / p.norm().max(1e-6)).abs().max(0.2);
+            p.z * p.z / (k_px.fx * k_px.fy) / facing
+        };
+        let mut plane_of = vec![NO_PLANE; w * h];
+        let mut seen = vec![false; w * h];
+        let options = GrowOptions {
+            colour_step: None,
+            ..GrowOptions::default()
+        };
+        for (k, plane) in detection.planes.iter().enumerate() {
+            let min_area = if detection.horizontal.contains(&k) {
+                MIN_SUPPORT_AREA_M2
+            } else {
+                MIN_WALL_AREA_M2
+            };
+            for &s in &plane.samples {
+                let s = s as usize;
+                if seen[s] || candidate[s] != k as u8 {
+                    continue;
+                }
+                let region = flood(scene, &candidate, &mut seen, s, &options);
+                let area: f32 = region.iter().map(|&i| pixel_area(i, &plane.normal)).sum();
+                if area >= min_area {
+                    for i in region {
+                        plane_of[i] = k as u8;
+                    }
+                }
+            }
+        }
+        let surface_noise = surface_noise(scene);
+        Self {
+            width: w,
+            height: h,
+            detection,
+            plane_of,
+            surface_noise,
+        }
+    }
+
+    /// The bend tolerance `options` ask for: as given, or three times the point map's
+    /// noise (at least 0.03 % of the depth).
+    pub fn bend(&self, options: &GrowOptions) -> f32 {
+        options
+            .bend
+            .unwrap_or_else(|| (3.0 * self.surface_noise).max(0.0003))
+    }
+
+    /// The plane pixel `i` lies on.
+    pub fn plane_at(&self, i: usize) -> Option<usize> {
+        let k = self.plane_of[i];
+        (k != NO_PLANE).then_some(k as usize)
+    }
+
+    /// Whether plane `k` is a support level (parallel to up).
+    pub fn is_support_plane(&self, k: usize) -> bool {
+        self.detection.horizontal.contains(&k)
+    }
+}
+
+/// The 4-connected region of pixels with `candidate[seed]`'s value around `seed`, joined
+/// by depth continuity; marks them in `seen`.
+fn flood(
+    scene: &Scene,
+    candidate: &[u8],
+    seen: &mut [bool],
+    seed: usize,
+    options: &GrowOptions,
+) -> Vec<usize> {
+    let want = candidate[seed];
+    let w = scene.width;
+    let mut region = Vec::new();
+    let mut stack = vec![seed];
+    seen[seed] = true;
+    while let Some(i) = stack.pop() {
+        region.push(i);
+        let (x, y) = (i % w, i / w);
+        let mut visit = |j: usize| {
+            if !seen[j] && candidate[j] == want && joined(scene, options, i, j) {
+                seen[j] = true;
+                stack.push(j);
+            }
+        };
+        if x > 0 {
+            visit(i - 1);
+        }
+        if x + 1 < w {
+            visit(i + 1);
+        }
+        if y > 0 {
+            visit(i - w);
+        }
+        if y + 1 < scene.height {
+            visit(i + w);
+        }
+    }
+    region
+}
+
+/// Whether neighbours `a` and `b` belong together.
+fn joined(scene: &Scene, options: &GrowOptions, a: usize, b: usize) -> bool {
+    if !scene.valid[b] {
+        return false;
+    }
+    let (za, zb) = (scene.points[a][2], scene.points[b][2]);
+    if (za - zb).abs() > options.depth_step * za.abs().max(zb.abs()) + 0.002 {
+        return false;
+    }
+    if let Some(step) = options.colour_step {
+        let rgb = scene.image.as_raw();
+        let (ca, cb) = (&rgb[a * 3..a * 3 + 3], &rgb[b * 3..b * 3 + 3]);
+        if ca.iter().zip(cb).any(|(x, y)| x.abs_diff(*y) > step) {
+            return false;
+        }
+    }
+    true
+}
+
+/// How a neighbour relates to the surface being grown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Join {
+    /// It continues the surface (or meets it at a crease): joined.
+    Yes,
+    /// A step off the surface: an occlusion or another thing.
+    No,
+    /// A crease onto an up-facing surface below: what the thing stands on, unless that
+    /// surface turns out to be small (a laptop's base below its screen).
+    Support,
+}
+
+/// Whether pixel `b` continues the surface of pixel `a` (normal `normal`): it lies on
+/// `a`'s tangent plane within the bend tolerance (the depth where `b`'s ray meets that
+/// plane against `b`'s depth), or the two meet at a crease (their normals more than 35°
+/// apart: a box's edge, a laptop's hinge). A small step between parallel surfaces is an
+/// occlusion — a bottle behind the shelf's lip it stands on — and stops the segment.
+/// No normal (an edge, a hole) leaves the plain depth step to decide.
+fn on_surface(
+    scene: &Scene,
+    index: &SegmentIndex,
+    bend: f32,
+    creases: bool,
+    a: usize,
+    normal: Option<Vec3>,
+    b: usize,
+) -> Join {
+    let Some(n) = normal else {
+        return Join::Yes;
+    };
+    let pa = Vec3::from(scene.points[a]);
+    let pb = Vec3::from(scene.points[b]);
+    if pb.z.abs() < 1e-6 {
+        return Join::Yes;
+    }
+    let ray = pb / pb.z;
+    let denom = n.dot(&ray);
+    // A ray grazing the tangent plane (a silhouette) cannot predict a depth: only a
+    // crease joins there.
+    if denom.abs() >= 0.1 * ray.norm()
+        && (pb.z - n.dot(&pa) / denom).abs() <= bend * pb.z.abs() + 0.0005
+    {
+        return Join::Yes;
+    }
+    if !creases {
+        return Join::No;
+    }
+    // Faces meeting at a crease touch: the step is a few pixel footprints, not the gap
+    // between a silhouette and what lies behind it.
+    let footprint = pb.z.abs() / scene.intrinsics.fx.max(1e-3);
+    if (pb - pa).norm() > 3.0 * footprint + 0.001 {
+        return Join::No;
+    }
+    // The normals a few pixels back on either side, clear of the crease itself (normals
+    // at the crease blend both faces).
+    let (w, h) = (scene.width as i64, scene.height as i64);
+    let (ax, ay) = ((a % scene.width) as i64, (a / scene.width) as i64);
+    let (dx, dy) = ((b % scene.width) as i64 - ax, (b / scene.width) as i64 - ay);
+    let normal_at = |x: i64, y: i64| {
+        (x >= 0 && y >= 0 && x < w && y < h)
+            .then(|| {
+                planes::normal_at(
+                    &scene.points,
+                    &scene.valid,
+                    scene.width,
+                    scene.height,
+                    x as usize,
+                    y as usize,
+                    1,
+                )
+            })
+            .flatten()
+    };
+    let (Some(back), Some(ahead)) = (
+        normal_at(ax - 3 * dx, ay - 3 * dy),
+        normal_at(ax + 4 * dx, ay + 4 * dy),
+    ) else {
+        return Join::No;
+    };
+    if back.dot(&ahead).abs() >= CREASE_COS {
+        return Join::No;
+    }
+    match index.detection.up {
+        Some(up) if ahead.dot(&up).abs() > SUPPORT_COS && up.dot(&(pb - pa)) < 0.0 => Join::Support,
+        _ => Join::Yes,
+    }
+}
+
+/// An up-facing surface: normal within 25° of up.
+const SUPPORT_COS: f32 = 0.9;
+
+/// Normals further apart than this (35°) meet at a crease.
+const CREASE_COS: f32 = 0.82;
+
+/// Off-surface residual of a right neighbour, relative to depth: `None` where there is
+/// no neighbour, no normal or the ray grazes.
+fn residual(scene: &Scene, x: usize, y: usize) -> Option<f32> {
+    let w = scene.width;
+    if x + 1 >= w {
+        return None;
+    }
+    let (a, b) = (y * w + x, y * w + x + 1);
+    if !scene.valid[a] || !scene.valid[b] {
+        return None;
+    }
+    let n = planes::normal_at(&scene.points, &scene.valid, w, scene.height, x, y, 2)?;
+    let pa = Vec3::from(scene.points[a]);
+    let pb = Vec3::from(scene.points[b]);
+    let ray = pb / pb.z;
+    let denom = n.dot(&ray);
+    if denom.abs() < 0.1 * ray.norm() {
+        return None;
+    }
+    Some(((pb.z - n.dot(&pa) / denom) / pb.z).abs())
+}
+
+/// The point map's relative noise: 1.4826 × the median tangent-plane residual over a
+/// regular sample of about 20 000 pixels.
+fn surface_noise(scene: &Scene) -> f32 {
+    let n = scene.width * scene.height;
+    let step = ((n as f64 / 20_000.0).sqrt() as usize).max(1);
+    let mut r: Vec<f32> = (0..scene.height)
+        .step_by(step)
+        .flat_map(|y| (0..scene.width).step_by(step).map(move |x| (x, y)))
+        .filter_map(|(x, y)| residual(scene, x, y))
+        .collect();
+    if r.is_empty() {
+        return 0.0;
+    }
+    1.4826 * crate::math::quantile_in_place(&mut r, 0.5)
+}
+
+/// Grows a region from `seeds` (pixel indices). A seed on a plane grows over that
+/// plane's pixels (clicking a table top selects the table top); any other seed grows
+/// over pixels on no plane. Returns the region's pixel indices, sorted.
+pub fn grow(
+    scene: &Scene,
+    index: &SegmentIndex,
+    seeds: &[usize],
+    options: &GrowOptions,
+) -> Vec<u32> {
+    let n = scene.width * scene.height;
+    let mut inside = vec![false; n];
+    let mut region: Vec<u32> = Vec::new();
+    for &seed in seeds {
+        if seed >= n || !scene.valid[seed] || inside[seed] {
+            continue;
+        }
+        let own_plane = index.plane_of[seed];
+        let mut grower = Grower {
+            scene,
+            index,
+            options,
+            bend: index.bend(options),
+            own_plane,
+        };
+        inside[seed] = true;
+        let mut part = vec![seed];
+        let mut deferred = Vec::new();
+        grower.flood(&mut part, 0, &mut inside, &mut deferred, None);
+        // Up-facing surfaces below the thing join it when they are small (its own base),
+        // not when they are what it stands on.
+        let mut rejected: Vec<usize> = Vec::new();
+        for _ in 0..4 {
+            let mut merged = false;
+            for j in std::mem::take(&mut deferred) {
+                if inside[j] || rejected.binary_search(&j).is_ok() {
+                    continue;
+                }
+                let cap = 3 * part.len();
+                inside[j] = true;
+                let mut extra = vec![j];
+                let mut beyond = Vec::new();
+                if grower.flood(&mut extra, 0, &mut inside, &mut beyond, Some(cap)) {
+                    part.extend(&extra);
+                    deferred.extend(beyond);
+                    merged = true;
+                } else {
+                    // Too large to be the thing's own: undo, and skip what it reached.
+                    for &p in &extra {
+                        inside[p] = false;
+                    }
+                    rejected.extend(extra);
+                    rejected.sort_unstable();
+                    rejected.dedup();
+                }
+            }
+            if !merged {
+                break;
+            }
+        }
+        region.extend(part.iter().map(|&i| i as u32));
+    }
+    region.sort_unstable();
+    region.dedup();
+    fill_holes(scene, &region)
+}
+
+/// `region` with its enclosed holes filled where they lie at the region's own depths
+/// (the sockets of a power strip, a sticker on a bottle), not where they look through
+/// it (the background seen through a mug's handle).
+fn fill_holes(scene: &Scene, region: &[u32]) -> Vec<u32> {
+    if region.is_empty() {
+        return Vec::new();
+    }
+    let w = scene.width;
+    let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+    let (mut z0, mut z1) = (f32::INFINITY, f32::NEG_INFINITY);
+    for &i in region {
+        let i = i as usize;
+        let (x, y) = (i % w, i / w);
+        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+        let z = scene.points[i][2];
+        (z0, z1) = (z0.min(z), z1.max(z));
+    }
+    let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
+    // 0 = unknown, 1 = region, 2 = outside (reached from the box's border).
+    let mut state = vec![0u8; bw * bh];
+    for &i in region {
+        let i = i as usize;
+        state[(i / w - y0) * bw + (i % w - x0)] = 1;
+    }
+    let mut stack: Vec<usize> = (0..bw * bh)
+        .filter(|&k| {
+            let (x, y) = (k % bw, k / bw);
+            state[k] == 0 && (x == 0 || y == 0 || x + 1 == bw || y + 1 == bh)
+        })
+        .collect();
+    for &k in &stack {
+        state[k] = 2;
+    }
+    while let Some(k) = stack.pop() {
+        let (x, y) = (k % bw, k / bw);
+        let mut visit = |n: usize| {
+            if state[n] == 0 {
+                state[n] = 2;
+                stack.push(n);
+            }
+        };
+        if x > 0 {
+            visit(k - 1);
+        }
+        if x + 1 < bw {
+            visit(k + 1);
+        }
+        if y > 0 {
+            visit(k - bw);
+        }
+        if y + 1 < bh {
+            visit(k + bw);
+        }
+    }
+    let margin = 0.02 + 0.01 * z1.abs();
+    let mut out: Vec<u32> = region.to_vec();
+    for (k, &st) in state.iter().enumerate() {
+        if st != 0 {
+            continue;
+        }
+        let i = (k / bw + y0) * w + (k % bw + x0);
+        let z = scene.points[i][2];
+        if scene.valid[i] && z >= z0 - margin && z <= z1 + margin {
+            out.push(i as u32);
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// One seed's flood fill.
+struct Grower<'a> {
+    scene: &'a Scene,
+    index: &'a SegmentIndex,
+    options: &'a GrowOptions,
+    bend: f32,
+    own_plane: u8,
+}
+
+impl Grower<'_> {
+    /// Grows `part` (pixels already in `inside`) from its entries at `from..`: joined
+    /// neighbours are added, support creases go to `deferred`. With a `cap`, gives up
+    /// (returns `false`) once `part` holds more pixels.
+    fn flood(
+        &mut self,
+        part: &mut Vec<usize>,
+        from: usize,
+        inside: &mut [bool],
+        deferred: &mut Vec<usize>,
+        cap: Option<usize>,
+    ) -> bool {
+        let scene = self.scene;
+        let (w, h) = (scene.width, scene.height);
+        let mut stack: Vec<usize> = part[from..].to_vec();
+        while let Some(i) = stack.pop() {
+            if cap.is_some_and(|c| part.len() > c) {
+                return false;
+            }
+            let (x, y) = (i % w, i / w);
+            let normal = planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2);
+            let mut visit = |j: usize| {
+                if inside[j]
+                    || self.index.plane_of[j] != self.own_plane
+                    || !joined(scene, self.options, i, j)
+                {
+                    return;
+                }
+                match on_surface(
+                    scene,
+                    self.index,
+                    self.bend,
+                    self.options.creases,
+                    i,
+                    normal,
+                    j,
+                ) {
+                    Join::Yes => {
+                        inside[j] = true;
+                        part.push(j);
+                        stack.push(j);
+                    }
+                    Join::Support => deferred.push(j),
+                    Join::No => {}
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
+            }
+        }
+        true
+    }
+}
+
+/// `region` without the part grown from `seed` within it (Ctrl+click).
+pub fn subtract(
+    scene: &Scene,
+    index: &SegmentIndex,
+    region: &[u32],
+    seed: usize,
+    options: &GrowOptions,
+) -> Vec<u32> {
+    let cut = grow(scene, index, &[seed], options);
+    region
+        .iter()
+        .copied()
+        .filter(|i| cut.binary_search(i).is_err())
+        .collect()
+}
+
+/// Intersection over union of two sorted pixel lists.
+pub fn iou(a: &[u32], b: &[u32]) -> f64 {
+    let (mut i, mut j, mut both) = (0, 0, 0usize);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Less => i += 1,
+            std::cmp::Ordering::Greater => j += 1,
+            std::cmp::Ordering::Equal => {
+                both += 1;
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    let union = a.len() + b.len() - both;
+    if union == 0 {
+        1.0
+    } else {
+        both as f64 / union as f64
+    }
+}

@@ -1,0 +1,443 @@
+//! Annotating frames that arrive without labels: up and supports from the geometry,
+//! click-to-segment, proposals, label edits saved as the scene's own label map — on
+//! rendered frames whose truth is known, and on a real RGB-D frame nobody here made
+//! (Middlebury 2014 "Motorcycle", as scikit-image ships it).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use optiworld::editing::label_edit;
+use optiworld::editing::proposals;
+use optiworld::editing::segment::{GrowOptions, SegmentIndex, grow, iou};
+use optiworld::math::{Vec3, vec3};
+use optiworld::scene::{Role, Scene};
+use optiworld::synth::{self, catalog};
+use optiworld::world::roles::resolve_label_roles;
+
+/// A bundled scene rendered without labels and without a given up; returns the scene
+/// (labels cleared in memory) and the truth: label map, labels, up.
+fn raw_frame(name: &str) -> (optiworld::scratch::ScratchDir, Scene, Vec<u16>, Scene) {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let s = catalog::bundled(name, (480, 320)).expect("bundled");
+    synth::write_scene(&s, dir.path()).expect("write");
+    let truth = Scene::load(dir.path()).expect("load");
+    let manifest = dir.path().join("scene.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).expect("m")).expect("json");
+    m.as_object_mut().expect("obj").remove("up");
+    m["labels"] = serde_json::json!({"entries": []});
+    std::fs::write(&manifest, m.to_string()).expect("write");
+    let raw = Scene::load(dir.path()).expect("raw");
+    assert!(raw.labels.is_empty() && raw.label_map.iter().all(|&v| v == 0));
+    let map = truth.label_map.clone();
+    (dir, raw, map, truth)
+}
+
+/// The table-top things of a truth scene: labels that are neither supports nor
+/// background and lie wholly in view (not cut by the image border, as a robot arm
+/// reaching in from above is), with their valid pixels.
+fn things(truth: &Scene) -> Vec<(String, Vec<u32>)> {
+    let roles = resolve_label_roles(truth, &truth.annotation);
+    truth
+        .labels
+        .iter()
+        .zip(&roles)
+        .filter(|(_, r)| !matches!(r.role, Role::SupportSurface | Role::Background))
+        .map(|(l, _)| {
+            let px: Vec<u32> = truth
+                .valid_indices()
+                .filter(|&i| truth.label_map[i] == l.id)
+                .map(|i| i as u32)
+                .collect();
+            (l.name.clone(), px)
+        })
+        .filter(|(_, px)| px.len() >= 80)
+        .filter(|(_, px)| {
+            px.iter().all(|&i| {
+                let (x, y) = (i as usize % truth.width, i as usize / truth.width);
+                x > 0 && y > 0 && x + 1 < truth.width && y + 1 < truth.height
+            })
+        })
+        .collect()
+}
+
+/// The pixel of `mask` nearest its centroid (a click a person would make).
+fn click_in(scene: &Scene, mask: &[u32]) -> usize {
+    let w = scene.width as f64;
+    let (sx, sy) = mask.iter().fold((0.0, 0.0), |(a, b), &i| {
+        (a + (i as f64 % w), b + (i as f64 / w).floor())
+    });
+    let (cx, cy) = (sx / mask.len() as f64, sy / mask.len() as f64);
+    *mask
+        .iter()
+        .min_by(|&&a, &&b| {
+            let d = |i: u32| {
+                let (x, y) = (i as f64 % w, (i as f64 / w).floor());
+                (x - cx).powi(2) + (y - cy).powi(2)
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .expect("pixel") as usize
+}
+
+fn angle_deg(a: Vec3, b: Vec3) -> f32 {
+    a.normalize()
+        .dot(&b.normalize())
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees()
+}
+
+const RAW_SCENES: [&str; 5] = ["teaser", "clutter", "droid", "outlet", "shelf"];
+
+#[test]
+fn up_comes_from_the_geometry_of_raw_frames() {
+    for name in RAW_SCENES {
+        let (_dir, raw, _, truth) = raw_frame(name);
+        assert_eq!(raw.up_source, optiworld::scene::UpSource::Planes, "{name}");
+        let err = angle_deg(raw.up, truth.up);
+        assert!(err < 2.0, "{name}: up {err:.2}° off");
+    }
+}
+
+#[test]
+fn one_click_segments_each_table_top_object() {
+    let mut checked = 0;
+    for name in RAW_SCENES {
+        let (_dir, raw, _, truth) = raw_frame(name);
+        let index = SegmentIndex::new(&raw);
+        for (thing, mask) in things(&truth) {
+            let seed = click_in(&raw, &mask);
+            let got = grow(&raw, &index, &[seed], &GrowOptions::default());
+            let score = iou(&got, &mask);
+            assert!(
+                score >= 0.85,
+                "{name}: one click on '{thing}' gives IoU {score:.3} ({} px vs {} px)",
+                got.len(),
+                mask.len()
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 8, "only {checked} objects checked");
+}
+
+#[test]
+fn proposals_find_every_object_standing_on_the_support() {
+    for name in ["teaser", "clutter", "droid"] {
+        let (_dir, raw, _, truth) = raw_frame(name);
+        let index = SegmentIndex::new(&raw);
+        let supports = proposals::supports(&raw, &index);
+        assert!(!supports.is_empty(), "{name}: no support proposed");
+        let objects = proposals::objects(&raw, &index);
+        for (thing, mask) in things(&truth) {
+            let best = objects
+                .iter()
+                .map(|p| iou(&p.pixels, &mask))
+                .fold(0.0, f64::max);
+            assert!(
+                best >= 0.7,
+                "{name}: no proposal for '{thing}' (best IoU {best:.2}; {} proposals)",
+                objects.len()
+            );
+        }
+        // The table top is one of the supports.
+        let table: Vec<u32> = truth
+            .valid_indices()
+            .filter(|&i| {
+                truth
+                    .label(truth.label_map[i])
+                    .is_some_and(|l| l.name == "table")
+            })
+            .map(|i| i as u32)
+            .collect();
+        if !table.is_empty() {
+            let best = supports
+                .iter()
+                .map(|p| iou(&p.pixels, &table))
+                .fold(0.0, f64::max);
+            assert!(best >= 0.6, "{name}: table top proposed with IoU {best:.2}");
+        }
+    }
+}
+
+#[test]
+fn label_edits_are_saved_as_the_scenes_own_label_map_and_reopen_identically() {
+    let (dir, mut raw, _, truth) = raw_frame("teaser");
+    let inputs: Vec<(PathBuf, Vec<u8>)> = ["image.jpg", "points.exr", "labels.png", "mask.png"]
+        .iter()
+        .map(|f| {
+            let p = dir.path().join(f);
+            let bytes = std::fs::read(&p).expect("input");
+            (p, bytes)
+        })
+        .collect();
+    let index = SegmentIndex::new(&raw);
+    let cup = things(&truth)
+        .into_iter()
+        .find(|(n, _)| n == "cup of water")
+        .expect("cup")
+        .1;
+    let seg = grow(
+        &raw,
+        &index,
+        &[click_in(&raw, &cup)],
+        &GrowOptions::default(),
+    );
+    let id = label_edit::add_label(&mut raw, "mug", &seg).expect("add");
+    label_edit::rename_label(&mut raw, id, "cup of water").expect("rename");
+    let other = label_edit::add_label(&mut raw, "blob", &seg[..10]).expect("add");
+    label_edit::merge_labels(&mut raw, id, other).expect("merge");
+    assert!(label_edit::rename_label(&mut raw, 99, "x").is_err());
+    assert!(label_edit::add_label(&mut raw, "  ", &seg).is_err());
+    label_edit::save_labels(&mut raw).expect("save");
+    let again = Scene::load(dir.path()).expect("reopen");
+    assert_eq!(again.labels, raw.labels);
+    assert_eq!(again.label_map, raw.label_map);
+    // The role rules read the name at once: a cup of water is the object kind of thing.
+    assert_eq!(again.labels.len(), 1);
+    for (p, bytes) in inputs {
+        assert_eq!(
+            std::fs::read(&p).expect("input"),
+            bytes,
+            "{} changed",
+            p.display()
+        );
+    }
+    // scene.json changed on disk since the scene was loaded: refused, nothing written.
+    let manifest = dir.path().join("scene.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).expect("m")).expect("json");
+    m["name"] = serde_json::json!("renamed elsewhere");
+    std::fs::write(&manifest, m.to_string()).expect("write");
+    let before = std::fs::read(dir.path().join(label_edit::EDITED_LABEL_MAP)).expect("map");
+    let mut stale = again;
+    label_edit::delete_label(&mut stale, id).expect("delete");
+    let e = label_edit::save_labels(&mut stale).expect_err("changed on disk");
+    assert!(e.to_string().contains("changed on disk"), "{e}");
+    assert_eq!(
+        std::fs::read(dir.path().join(label_edit::EDITED_LABEL_MAP)).expect("map"),
+        before
+    );
+}
+
+/// The Motorcycle frame as an RGB-D pair: the left image and the depth from the
+/// disparity, Z = f·B / (d + doffs) in millimetres (16-bit PNG; `inf` disparity = 0).
+/// `None` (or a failure under `OPTIWORLD_REQUIRE_REAL_FRAMES`) where scikit-image is
+/// not installed.
+fn motorcycle(dir: &Path) -> Option<(PathBuf, PathBuf)> {
+    let out = std::process::Command::new("python3")
+        .args([
+            "-c",
+            "import os, skimage; print(os.path.join(os.path.dirname(skimage.__file__), 'data'))",
+        ])
+        .output();
+    let data = match out {
+        Ok(o) if o.status.success() => PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()),
+        _ => {
+            assert!(
+                std::env::var("OPTIWORLD_REQUIRE_REAL_FRAMES").is_err(),
+                "scikit-image (the Motorcycle frame) is required here"
+            );
+            eprintln!("scikit-image not installed: the Motorcycle test is skipped");
+            return None;
+        }
+    };
+    let color = data.join("motorcycle_left.png");
+    let disp = data.join("motorcycle_disp.npz");
+    let mut npz = npyz::npz::NpzArchive::open(&disp).expect("motorcycle_disp.npz");
+    let arr = npz.by_name("arr_0").expect("read").expect("arr_0");
+    let shape = arr.shape().to_vec();
+    let d: Vec<f32> = arr.into_vec().expect("f32");
+    let (h, w) = (shape[0] as u32, shape[1] as u32);
+    let (f, baseline_mm, doffs) = (994.978f32, 193.001f32, 31.086f32);
+    let depth: Vec<u16> = d
+        .iter()
+        .map(|&d| {
+            if d.is_finite() {
+                (f * baseline_mm / (d + doffs)).round().clamp(0.0, 65535.0) as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    let depth_path = dir.join("depth.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, depth)
+        .expect("size")
+        .save(&depth_path)
+        .expect("depth png");
+    Some((color, depth_path))
+}
+
+#[test]
+fn a_real_frame_is_annotated_from_scratch_and_planned_clear_of_its_points() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let Some((color, depth)) = motorcycle(dir.path()) else {
+        return;
+    };
+    let scene_dir = dir.path().join("motorcycle");
+    let s = |p: &Path| p.to_str().expect("utf8").to_string();
+    let (ok, _, err) = common::run(&[
+        "import",
+        "rgbd",
+        "--color",
+        &s(&color),
+        "--depth",
+        &s(&depth),
+        "--depth-scale",
+        "1000",
+        "--fx",
+        "994.978",
+        "--fy",
+        "994.978",
+        "--cx",
+        "311.193",
+        "--cy",
+        "254.877",
+        "--out",
+        &s(&scene_dir),
+    ]);
+    assert!(ok, "import: {err}");
+    // One click on the yellow bottle of oil on the top shelf.
+    let (ok, out, err) = common::run(&[
+        "label",
+        &s(&scene_dir),
+        "--segment",
+        "408,72",
+        "--name",
+        "bottle of oil",
+        "--object",
+        "--json",
+    ]);
+    assert!(ok, "label: {err}");
+    let report: serde_json::Value = serde_json::from_str(&out).expect("json");
+    let pixels = report["edits"][0]["pixels"].as_u64().expect("pixels");
+    assert!(
+        (300..6000).contains(&pixels),
+        "the bottle's segment has {pixels} pixels"
+    );
+    let scene = Scene::load(&scene_dir).expect("scene");
+    let object = scene.annotation.object.expect("object set");
+
+    // Up within 3° of the floor's normal, the floor fitted here on its own pixels (the
+    // concrete in the bottom-left corner, in front of the bench).
+    let floor: Vec<Vec3> = (430..495)
+        .flat_map(|y| (5..110).map(move |x| (x, y)))
+        .map(|(x, y)| y * scene.width + x)
+        .filter(|&i| scene.valid[i])
+        .map(|i| vec3(scene.points[i]))
+        .collect();
+    let normal = optiworld::scene::gravity::fit_up(&floor).expect("floor fit");
+    let err = angle_deg(scene.up, normal);
+    assert!(err < 3.0, "up is {err:.2}° off the floor's normal");
+
+    // Plan to the floor in front of the motorcycle, and to a spot further along the shelf.
+    for (goal, what) in [("120,470", "the floor"), ("440,80", "the shelf")] {
+        let plan_path = dir.path().join("plan.json");
+        let (ok, _, err) = common::run(&[
+            "plan",
+            &s(&scene_dir),
+            "--goal-pixel",
+            goal,
+            "--out",
+            &s(&plan_path),
+        ]);
+        assert!(ok, "plan to {what}: {err}");
+        let plan = optiworld::Plan::load(&plan_path).expect("plan");
+        assert!(
+            plan.metrics.goal_error < 0.05,
+            "to {what}: ends {:.3} m from the goal",
+            plan.metrics.goal_error
+        );
+        assert_clear_of_the_frame(&scene, object, &plan, what);
+    }
+}
+
+/// The object's own points, carried along the plan, never pass through the frame's
+/// other points: away from where it starts and ends (where it rests on a surface), no
+/// other point of the frame lies more than 5 mm inside the convex hull of the object's
+/// points moved to that frame (an independent check: the frame's raw points, not the
+/// planner's world).
+fn assert_clear_of_the_frame(scene: &Scene, object: u16, plan: &optiworld::Plan, what: &str) {
+    use parry3d::math::Vector;
+    let obj: Vec<Vec3> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == object)
+        .map(|i| vec3(scene.points[i]))
+        .collect();
+    let pts: Vec<Vector> = obj.iter().map(|p| Vector::new(p.x, p.y, p.z)).collect();
+    let hull = parry3d::shape::ConvexPolyhedron::from_convex_hull(&pts).expect("hull");
+    let faces: Vec<(Vec3, f32)> = hull
+        .faces()
+        .iter()
+        .map(|f| {
+            let n = Vec3::new(f.normal.x, f.normal.y, f.normal.z);
+            let v = hull.points()
+                [hull.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
+            (n, n.dot(&Vec3::new(v.x, v.y, v.z)))
+        })
+        .collect();
+    let (lo, hi) = obj.iter().fold(
+        (Vec3::repeat(f32::INFINITY), Vec3::repeat(f32::NEG_INFINITY)),
+        |(a, b), p| (a.inf(p), b.sup(p)),
+    );
+    // The frame's other points: not the object's, nor mixed pixels on a depth edge (a
+    // depth between a nearer neighbour and a farther or missing one on the opposite side:
+    // the stereo matcher's blend of a silhouette and what lies behind it).
+    let (w, h) = (scene.width, scene.height);
+    let depth = |x: i64, y: i64| {
+        (x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h)
+            .then(|| y as usize * w + x as usize)
+            .filter(|&j| scene.valid[j])
+            .map(|j| scene.points[j][2])
+    };
+    let mixed = |i: usize| {
+        let (x, y, z) = ((i % w) as i64, (i / w) as i64, scene.points[i][2]);
+        [((-1, 0), (1, 0)), ((0, -1), (0, 1))]
+            .iter()
+            .any(|&((ax, ay), (bx, by))| {
+                let (a, b) = (depth(x + ax, y + ay), depth(x + bx, y + by));
+                let nearer = |d: Option<f32>| d.is_some_and(|d| d < z - 0.01 * z);
+                let farther = |d: Option<f32>| d.is_none_or(|d| d > z + 0.01 * z);
+                (nearer(a) && farther(b)) || (nearer(b) && farther(a))
+            })
+    };
+    // Nor the object's own silhouette pixels the segment left out (within 1.5 cm of its
+    // points where it stands: a cylinder's side seen edge-on).
+    let own = |q: &Vec3| obj.iter().any(|p| (p - q).norm() < 0.015);
+    let others: Vec<Vec3> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] != object && !mixed(i))
+        .map(|i| vec3(scene.points[i]))
+        .filter(|q| !own(q))
+        .collect();
+    let start = vec3(plan.frames[0]);
+    let end = vec3(*plan.frames.last().expect("frames"));
+    let mut worst = (0usize, 0usize);
+    for (t, f) in plan.frames.iter().enumerate() {
+        let f = vec3(*f);
+        if (f - start).norm() < 0.04 || (f - end).norm() < 0.04 {
+            continue;
+        }
+        let d = f - start;
+        let hits: Vec<&Vec3> = others
+            .iter()
+            .filter(|q| {
+                let q = *q - d;
+                (0..3).all(|k| q[k] > lo[k] && q[k] < hi[k])
+                    && faces.iter().all(|(n, o)| n.dot(&q) < o - 0.005)
+            })
+            .collect();
+        let inside = hits.len();
+        if inside > worst.0 {
+            worst = (inside, t);
+        }
+    }
+    assert!(
+        worst.0 == 0,
+        "to {what}: frame {} puts {} of the frame's points inside the object",
+        worst.1,
+        worst.0
+    );
+}
