@@ -379,8 +379,18 @@ pub fn grow(
         let mut part = vec![seed];
         let mut deferred = Vec::new();
         grower.flood(&mut part, 0, &mut inside, &mut deferred, None);
-        // Up-facing surfaces below the thing join it when they are small (its own base),
-        // not when they are what it stands on.
+        // Up-facing surfaces below the thing join it when they are its own (a laptop's
+        // base below its screen: no larger than twice what the click grew, no wider than
+        // it in the image), not when they are what it stands on (a shelf board, a tray).
+        let cap = 2 * part.len();
+        let width = |px: &[usize]| {
+            let (lo, hi) = px.iter().fold((usize::MAX, 0), |(lo, hi), &i| {
+                let x = i % scene.width;
+                (lo.min(x), hi.max(x))
+            });
+            hi.saturating_sub(lo) + 1
+        };
+        let own_width = width(&part);
         let mut rejected: Vec<usize> = Vec::new();
         for _ in 0..4 {
             let mut merged = false;
@@ -388,16 +398,18 @@ pub fn grow(
                 if inside[j] || rejected.binary_search(&j).is_ok() {
                     continue;
                 }
-                let cap = 3 * part.len();
                 inside[j] = true;
                 let mut extra = vec![j];
                 let mut beyond = Vec::new();
-                if grower.flood(&mut extra, 0, &mut inside, &mut beyond, Some(cap)) {
+                let fits = grower.flood(&mut extra, 0, &mut inside, &mut beyond, Some(cap))
+                    && part.len() + extra.len() <= cap + part.len() / 2
+                    && 2 * width(&extra) <= 3 * own_width + 4;
+                if fits {
                     part.extend(&extra);
                     deferred.extend(beyond);
                     merged = true;
                 } else {
-                    // Too large to be the thing's own: undo, and skip what it reached.
+                    // Not the thing's own: undo, and skip what it reached.
                     for &p in &extra {
                         inside[p] = false;
                     }
