@@ -547,3 +547,32 @@ fn rebuild_after_an_edit_equals_a_fresh_build() {
     assert_eq!(reused.risk, fresh.risk);
     assert_ne!(reused.risk, before.risk, "the risk change shows");
 }
+
+/// A hazard named only in the instruction ("avoid the keyboard" with no keyboard label)
+/// is not dropped silently: the plan carries a note naming the word and how to label it;
+/// once a label has that name, the note goes.
+#[test]
+fn a_hazard_named_only_in_the_instruction_is_reported() {
+    let mut scene = Scene::load(&scenes().join("teaser")).expect("teaser");
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    req.annotation.instruction =
+        "Move the cup of water to the other side, avoid the keyboard.".into();
+    let notes = |scene: &Scene, req: &PlanRequest| match Planner::new().plan(scene, req) {
+        Ok(PlanOutcome::Planned(p)) => p.notes.clone(),
+        other => panic!("no plan: {other:?}"),
+    };
+    let n = notes(&scene, &req);
+    assert!(
+        n.iter()
+            .any(|t| t.contains("\"keyboard\"") && t.contains("Segment tool")),
+        "{n:?}"
+    );
+    let laptop = scene
+        .labels
+        .iter_mut()
+        .find(|l| l.name == "laptop")
+        .expect("laptop");
+    laptop.name = "keyboard".into();
+    let n = notes(&scene, &req);
+    assert!(!n.iter().any(|t| t.contains("\"keyboard\"")), "{n:?}");
+}

@@ -238,6 +238,30 @@ impl Intent {
             .is_some_and(|np| names_same_thing(np, &vocabulary::tokens(label)))
     }
 
+    /// The phrases the instruction names (to avoid, or as the destination) that name none
+    /// of `labels`: what the planner cannot see. Each as (`"avoid"` or `"destination"`,
+    /// the phrase as written in lemmas).
+    pub fn unmatched<'a>(&self, labels: impl Iterator<Item = &'a str> + Clone) -> Vec<(&'static str, String)> {
+        let named = |np: &[String]| {
+            labels
+                .clone()
+                .any(|l| names_same_thing(np, &vocabulary::tokens(l)))
+        };
+        let mut out = Vec::new();
+        for np in &self.avoid {
+            if !np.is_empty() && !named(np) {
+                out.push(("avoid", np.join(" ")));
+            }
+        }
+        if let Some(np) = &self.destination
+            && !np.is_empty()
+            && !named(np)
+        {
+            out.push(("destination", np.join(" ")));
+        }
+        out
+    }
+
     /// Whether the instruction says to keep away from `label`.
     pub fn avoids(&self, label: &str) -> bool {
         let words = vocabulary::tokens(label);
