@@ -152,13 +152,18 @@ fn unseen_phrases(scene: &Scene, annotation: &crate::scene::Annotation) -> Vec<S
             let kin: Vec<&str> = scene
                 .labels
                 .iter()
-                .filter(|l| group.is_some() && vocabulary::classify(&l.name).map(|m| m.group) == group)
+                .filter(|l| {
+                    group.is_some() && vocabulary::classify(&l.name).map(|m| m.group) == group
+                })
                 .map(|l| l.name.as_str())
                 .collect();
             let kin = if kin.is_empty() {
                 String::new()
             } else {
-                format!(" (labels of that kind keep their own roles: {})", kin.join(", "))
+                format!(
+                    " (labels of that kind keep their own roles: {})",
+                    kin.join(", ")
+                )
             };
             match kind {
                 "avoid" => format!(

@@ -241,7 +241,10 @@ impl Intent {
     /// The phrases the instruction names (to avoid, or as the destination) that name none
     /// of `labels`: what the planner cannot see. Each as (`"avoid"` or `"destination"`,
     /// the phrase as written in lemmas).
-    pub fn unmatched<'a>(&self, labels: impl Iterator<Item = &'a str> + Clone) -> Vec<(&'static str, String)> {
+    pub fn unmatched<'a>(
+        &self,
+        labels: impl Iterator<Item = &'a str> + Clone,
+    ) -> Vec<(&'static str, String)> {
         let named = |np: &[String]| {
             labels
                 .clone()
