@@ -82,6 +82,9 @@ pub enum WeightError {
         value: String,
         why: &'static str,
     },
+    /// The value is above the largest the planner accepts for it.
+    #[error("invalid value {value} for {name}: above its largest allowed value, {max}")]
+    TooLarge { name: String, value: f32, max: f32 },
 }
 
 impl Weights {
@@ -188,10 +191,10 @@ impl Weights {
                 v > max
             };
             if too_big {
-                return Err(WeightError::Invalid {
+                return Err(WeightError::TooLarge {
                     name: name.to_string(),
-                    value: v.to_string(),
-                    why: "out of range (see the table in plan/weights.rs)",
+                    value: v,
+                    max,
                 });
             }
         }
@@ -283,6 +286,17 @@ mod tests {
         ] {
             assert!(WeightSweep::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_value_above_its_bound_names_the_bound() {
+        let mut w = Weights::default();
+        w.set("goal", 2.0e4).expect("a positive number is settable");
+        let e = w.validate().expect_err("above the bound");
+        assert_eq!(
+            e.to_string(),
+            "invalid value 20000 for goal: above its largest allowed value, 10000"
+        );
     }
 
     #[test]
