@@ -441,3 +441,34 @@ fn assert_clear_of_the_frame(scene: &Scene, object: u16, plan: &optiworld::Plan,
         worst.0
     );
 }
+
+/// `label --propose` on a raw frame: every proposed label keeps the pixels it was
+/// proposed with (no region takes another's through its filled holes), and the supports
+/// are supports to the planner whatever they are called.
+#[test]
+fn proposed_labels_are_whole_and_supports_are_supports() {
+    for name in ["teaser", "clutter"] {
+        let (dir, _, _, _) = raw_frame(name);
+        let s = dir.path().to_str().expect("utf8");
+        let (ok, out, err) = common::run(&["label", s, "--propose", "--json"]);
+        assert!(ok, "{err}");
+        let report: serde_json::Value = serde_json::from_str(&out).expect("json");
+        let labels = report["labels"].as_array().expect("labels");
+        assert!(labels.len() >= 3, "{name}: {labels:?}");
+        for (edit, label) in report["edits"]
+            .as_array()
+            .expect("edits")
+            .iter()
+            .zip(labels)
+        {
+            assert_eq!(edit["pixels"], label["points"], "{name}: {label}");
+            let support = label["name"] == "floor"
+                || label["name"]
+                    .as_str()
+                    .is_some_and(|n| n.starts_with("support"));
+            if support {
+                assert_eq!(label["role"], "support_surface", "{name}: {label}");
+            }
+        }
+    }
+}

@@ -596,7 +596,11 @@ fn label_edit(
                 return None;
             }
             all.iter()
-                .try_for_each(|p| add(&mut labels, &p.name, &p.pixels, false))
+                .try_for_each(|p| {
+                    labels
+                        .add_with_role(&p.name, &p.pixels, p.role())
+                        .map(|_| ())
+                })
                 .map(|_| "add proposed labels")
         }
         LabelCommand::Rename { id, name } => labels.rename(id, &name).map(|_| "rename label"),

@@ -124,7 +124,7 @@ impl Label {
                 bail!("no supports or objects found in the geometry");
             }
             for p in &all {
-                let id = label_edit::add_label(&mut scene, &p.name, &p.pixels)?;
+                let id = label_edit::add_label_with_role(&mut scene, &p.name, &p.pixels, p.role())?;
                 report.push(json!({"added": id, "name": p.name, "pixels": p.pixels.len()}));
             }
             changed = true;

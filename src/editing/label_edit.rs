@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::scene::manifest::{self, LabelSource, Manifest};
-use crate::scene::{Label, Scene, SceneError};
+use crate::scene::{Label, Role, Scene, SceneError};
 
 /// The label map this tool writes into a scene folder.
 pub const EDITED_LABEL_MAP: &str = "labels.edited.png";
@@ -79,6 +79,17 @@ impl SceneLabels {
     /// Adds `pixels` as a new label named `name` (they leave whatever label they had) and
     /// returns its id: one more than the largest in use.
     pub fn add(&mut self, name: &str, pixels: &[u32]) -> Result<u16, LabelEditError> {
+        self.add_with_role(name, pixels, None)
+    }
+
+    /// [`SceneLabels::add`] with a role set on the label (a proposed support is one,
+    /// whatever its name says); `None` leaves the role to the rules.
+    pub fn add_with_role(
+        &mut self,
+        name: &str,
+        pixels: &[u32],
+        role: Option<Role>,
+    ) -> Result<u16, LabelEditError> {
         let name = clean_name(name)?;
         if pixels.is_empty() {
             return Err(LabelEditError::EmptySegment);
@@ -94,7 +105,7 @@ impl SceneLabels {
         self.labels.push(Label {
             id,
             name,
-            role: None,
+            role,
             risk: None,
         });
         self.labels.sort_by_key(|l| l.id);
@@ -155,6 +166,16 @@ impl SceneLabels {
 /// [`SceneLabels::add`] on a scene.
 pub fn add_label(scene: &mut Scene, name: &str, pixels: &[u32]) -> Result<u16, LabelEditError> {
     edit(scene, |l| l.add(name, pixels))
+}
+
+/// [`SceneLabels::add_with_role`] on a scene.
+pub fn add_label_with_role(
+    scene: &mut Scene,
+    name: &str,
+    pixels: &[u32],
+    role: Option<Role>,
+) -> Result<u16, LabelEditError> {
+    edit(scene, |l| l.add_with_role(name, pixels, role))
 }
 
 /// [`SceneLabels::rename`] on a scene.

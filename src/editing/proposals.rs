@@ -1,5 +1,5 @@
 //! Label proposals for a frame that arrives without labels: the supports (each
-//! connected region of a horizontal plane: "floor", "support 2", …) and the things
+//! horizontal level's regions: "floor", "support 2", …) and the things
 //! standing on them ("object 1", …), so a person names segments instead of drawing them.
 
 use super::segment::{GrowOptions, SegmentIndex, grow};
@@ -25,12 +25,25 @@ pub struct Proposal {
     pub pixels: Vec<u32>,
 }
 
+impl Proposal {
+    /// The role the proposal's label is given: a support is one whatever it is called
+    /// ("support 2" is no word the role rules know); an object's role is left to the rules,
+    /// which read the name the person gives it.
+    pub fn role(&self) -> Option<crate::scene::Role> {
+        match self.kind {
+            ProposalKind::Support => Some(crate::scene::Role::SupportSurface),
+            ProposalKind::Object => None,
+        }
+    }
+}
+
 /// The smallest region worth proposing: 0.05 % of the valid pixels, at least 120.
 fn min_pixels(scene: &Scene) -> usize {
     (scene.valid.iter().filter(|v| **v).count() / 2000).max(120)
 }
 
-/// The supports: each connected region of each horizontal plane, largest plane first.
+/// The supports: each horizontal plane's connected regions (one proposal per plane),
+/// largest plane first.
 /// The lowest level is named "floor" when it lies more than 0.9 m below the camera (a
 /// table top seen from standing height is closer), the others "support N".
 pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
@@ -46,23 +59,31 @@ pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
         colour_step: None,
         ..GrowOptions::default()
     };
+    // One proposal per level: the regions of one plane (a floor cut in two by the thing
+    // standing on it) are one support.
     for &k in &index.detection.horizontal {
+        let mut level: Vec<u32> = Vec::new();
         for &s in &index.detection.planes[k].samples {
             let s = s as usize;
             if taken[s] || index.plane_at(s) != Some(k) {
                 continue;
             }
-            let region = grow(scene, index, &[s], &options);
+            let mut region = grow(scene, index, &[s], &options);
+            region.retain(|&i| !taken[i as usize]);
             for &i in &region {
                 taken[i as usize] = true;
             }
             if region.len() >= min {
-                let heights: f32 = region
-                    .iter()
-                    .map(|&i| up.dot(&Vec3::from(scene.points[i as usize])))
-                    .sum();
-                regions.push((heights / region.len() as f32, region));
+                level.extend(region);
             }
+        }
+        if !level.is_empty() {
+            level.sort_unstable();
+            let heights: f32 = level
+                .iter()
+                .map(|&i| up.dot(&Vec3::from(scene.points[i as usize])))
+                .sum();
+            regions.push((heights / level.len() as f32, level));
         }
     }
     let lowest = regions
@@ -108,7 +129,9 @@ pub fn objects(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
         if taken[i] || !scene.valid[i] || index.plane_at(i).is_some() {
             continue;
         }
-        let region = grow(scene, index, &[i], &options);
+        // Holes filled inside a region may hold pixels another region already has.
+        let mut region = grow(scene, index, &[i], &options);
+        region.retain(|&j| !taken[j as usize]);
         for &j in &region {
             taken[j as usize] = true;
         }

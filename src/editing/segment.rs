@@ -426,6 +426,13 @@ pub fn grow(
     }
     region.sort_unstable();
     region.dedup();
+    // A plane region (a table top clicked) keeps its holes: they are the things on it.
+    if seeds
+        .iter()
+        .any(|&s| s < n && index.plane_of[s] != NO_PLANE)
+    {
+        return region;
+    }
     fill_holes(scene, &region)
 }
 
