@@ -298,26 +298,11 @@ for i, f in enumerate(c.decode(video=0)):
         open(f"{out}/{i}.rgb", "wb").write(f.to_ndarray(format="rgb24").tobytes())
 "#;
     let list: Vec<String> = which.iter().map(|w| w.to_string()).collect();
-    let out = std::process::Command::new("python3")
-        .arg("-c")
-        .arg(script)
-        .arg(video)
-        .arg(out_dir.path())
-        .arg(list.join(","))
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
-            "PyAV decode failed: {err}"
-        );
-        eprintln!(
-            "PyAV unavailable, skipped: {}",
-            err.lines().last().unwrap_or("")
-        );
-        return None;
-    }
+    let out_path = out_dir.path().to_str().expect("utf8").to_string();
+    python_decoders(
+        script,
+        &[video.to_str().expect("utf8"), &out_path, &list.join(",")],
+    )?;
     which
         .iter()
         .map(|w| std::fs::read(out_dir.path().join(format!("{w}.rgb"))).ok())
@@ -366,6 +351,31 @@ fn decoded_tracking_video_matches_das_rule_within_encoder_noise() {
     }
 }
 
+/// Runs a Python `script` with `args` that needs the real decoders (PyAV, OpenCV); its
+/// stdout, or `None` where they are missing (a failure under
+/// `OPTIWORLD_REQUIRE_PYTHON_DECODERS`, which CI sets).
+fn python_decoders(script: &str, args: &[&str]) -> Option<String> {
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .args(args)
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
+            "PyAV/OpenCV decode failed: {err}"
+        );
+        eprintln!(
+            "python decoders unavailable, skipped: {}",
+            err.lines().last().unwrap_or("")
+        );
+        return None;
+    }
+    Some(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 fn python_decode(video: &Path) -> Option<(usize, usize, usize, usize, usize, usize)> {
     let script = r#"
 import sys, av, cv2
@@ -383,25 +393,8 @@ while True:
     h, w = img.shape[:2]
 print(len(frames), frames[0].shape[1], frames[0].shape[0], n, w, h)
 "#;
-    let out = std::process::Command::new("python3")
-        .arg("-c")
-        .arg(script)
-        .arg(video)
-        .output()
-        .ok()?;
-    if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
-            "PyAV/OpenCV decode failed: {err}"
-        );
-        eprintln!(
-            "python decoders unavailable, skipped: {}",
-            err.lines().last().unwrap_or("")
-        );
-        return None;
-    }
-    let v: Vec<usize> = String::from_utf8_lossy(&out.stdout)
+    let stdout = python_decoders(script, &[video.to_str().expect("utf8")])?;
+    let v: Vec<usize> = stdout
         .split_whitespace()
         .filter_map(|s| s.parse().ok())
         .collect();

@@ -21,6 +21,26 @@ pub struct Inspect {
     json: bool,
 }
 
+/// Each label of `scene` as JSON: id, name, resolved role and risk, where the role came
+/// from, its point count, and whether it is the object to move.
+pub fn label_rows(scene: &optiworld::Scene) -> Vec<serde_json::Value> {
+    let roles = resolve_label_roles(scene, &scene.annotation);
+    let counts = scene.label_point_counts();
+    scene
+        .labels
+        .iter()
+        .zip(&roles)
+        .map(|(l, r)| {
+            json!({
+                "id": l.id, "name": l.name, "role": r.role.as_str(), "risk": r.risk,
+                "points": counts[l.id as usize],
+                "role_source": r.source.as_str(), "role_reason": r.reason,
+                "object": scene.annotation.object == Some(l.id),
+            })
+        })
+        .collect()
+}
+
 impl Inspect {
     pub fn run(&self) -> anyhow::Result<()> {
         if self
@@ -31,20 +51,7 @@ impl Inspect {
             return self.run_ply();
         }
         let scene = load_scene(&self.scene)?;
-        let roles = resolve_label_roles(&scene, &scene.annotation);
-        let counts = scene.label_point_counts();
-        let labels: Vec<_> = scene
-            .labels
-            .iter()
-            .zip(&roles)
-            .map(|(l, r)| {
-                json!({
-                    "id": l.id, "name": l.name, "role": r.role.as_str(), "risk": r.risk,
-                    "points": counts[l.id as usize],
-                    "role_source": r.source.as_str(), "role_reason": r.reason,
-                })
-            })
-            .collect();
+        let labels = label_rows(&scene);
         let k = scene.intrinsics;
         let a = &scene.annotation;
         let out = json!({
@@ -90,16 +97,16 @@ impl Inspect {
             scene.up_source
         );
         outln!("labels");
-        for (l, r) in scene.labels.iter().zip(&roles) {
+        for l in &labels {
             outln!(
                 "  {:>3}  {:<22} {:<19} risk {:.2}  {:>7} points  ({}: {})",
-                l.id,
-                l.name,
-                r.role.as_str(),
-                r.risk,
-                counts[l.id as usize],
-                r.source.as_str(),
-                r.reason
+                l["id"],
+                l["name"].as_str().unwrap_or(""),
+                l["role"].as_str().unwrap_or(""),
+                l["risk"].as_f64().unwrap_or(0.0),
+                l["points"],
+                l["role_source"].as_str().unwrap_or(""),
+                l["role_reason"].as_str().unwrap_or("")
             );
         }
         let object = a

@@ -10,7 +10,6 @@ use serde_json::json;
 use optiworld::editing::label_edit::{self, save_labels};
 use optiworld::editing::proposals;
 use optiworld::editing::segment::{GrowOptions, SegmentIndex, grow};
-use optiworld::world::roles::resolve_label_roles;
 
 use super::common::{load_scene, parse_floats};
 
@@ -188,18 +187,7 @@ impl Label {
             );
         }
         if self.list || self.json {
-            let roles = resolve_label_roles(&scene, &scene.annotation);
-            let counts = scene.label_point_counts();
-            let labels: Vec<_> = scene
-                .labels
-                .iter()
-                .zip(&roles)
-                .map(|(l, r)| {
-                    json!({"id": l.id, "name": l.name, "role": r.role.as_str(),
-                           "risk": r.risk, "points": counts[l.id as usize],
-                           "object": scene.annotation.object == Some(l.id)})
-                })
-                .collect();
+            let labels = super::inspect::label_rows(&scene);
             if self.json {
                 let out = json!({"edits": report, "labels": labels, "up": [scene.up.x, scene.up.y, scene.up.z],
                                  "up_source": scene.up_source});

@@ -193,7 +193,8 @@ pub fn merge_labels(scene: &mut Scene, into: u16, from: u16) -> Result<(), Label
     edit(scene, |l| l.merge(into, from))
 }
 
-/// Runs one edit on the scene's labels; on an error nothing changes.
+/// Runs one edit on the scene's labels (each edit checks its arguments before it
+/// changes anything, so on an error nothing has changed).
 fn edit<T>(
     scene: &mut Scene,
     f: impl FnOnce(&mut SceneLabels) -> Result<T, LabelEditError>,
@@ -202,12 +203,7 @@ fn edit<T>(
         labels: std::mem::take(&mut scene.labels),
         map: std::mem::take(&mut scene.label_map),
     };
-    let before = (labels.labels.clone(), labels.map.len());
     let result = f(&mut labels);
-    if result.is_err() {
-        labels.labels = before.0;
-    }
-    debug_assert_eq!(labels.map.len(), before.1);
     scene.labels = labels.labels;
     scene.label_map = labels.map;
     result

@@ -2,7 +2,7 @@
 //! horizontal level's regions: "floor", "support 2", …) and the things
 //! standing on them ("object 1", …), so a person names segments instead of drawing them.
 
-use super::segment::{GrowOptions, SegmentIndex, grow};
+use super::segment::{GrowOptions, SegmentIndex, grow_in};
 use crate::math::Vec3;
 use crate::scene::Scene;
 use crate::scene::planes;
@@ -53,6 +53,7 @@ pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
     let min = min_pixels(scene);
     let n = scene.width * scene.height;
     let mut taken = vec![false; n];
+    let mut scratch = vec![false; n];
     // (height of the plane along up, pixels)
     let mut regions: Vec<(f32, Vec<u32>)> = Vec::new();
     let options = GrowOptions {
@@ -68,7 +69,7 @@ pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
             if taken[s] || index.plane_at(s) != Some(k) {
                 continue;
             }
-            let mut region = grow(scene, index, &[s], &options);
+            let mut region = grow_in(scene, index, &[s], &options, &mut scratch);
             region.retain(|&i| !taken[i as usize]);
             for &i in &region {
                 taken[i as usize] = true;
@@ -124,13 +125,14 @@ pub fn objects(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
         ..GrowOptions::default()
     };
     let mut taken = vec![false; n];
+    let mut scratch = vec![false; n];
     let mut found: Vec<Vec<u32>> = Vec::new();
     for i in 0..n {
         if taken[i] || !scene.valid[i] || index.plane_at(i).is_some() {
             continue;
         }
         // Holes filled inside a region may hold pixels another region already has.
-        let mut region = grow(scene, index, &[i], &options);
+        let mut region = grow_in(scene, index, &[i], &options, &mut scratch);
         region.retain(|&j| !taken[j as usize]);
         for &j in &region {
             taken[j as usize] = true;

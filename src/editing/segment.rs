@@ -161,6 +161,24 @@ impl SegmentIndex {
     }
 }
 
+/// The 4-neighbours of pixel `i` in a `w`×`h` grid.
+#[inline]
+fn neighbours(i: usize, w: usize, h: usize, mut visit: impl FnMut(usize)) {
+    let (x, y) = (i % w, i / w);
+    if x > 0 {
+        visit(i - 1);
+    }
+    if x + 1 < w {
+        visit(i + 1);
+    }
+    if y > 0 {
+        visit(i - w);
+    }
+    if y + 1 < h {
+        visit(i + w);
+    }
+}
+
 /// The 4-connected region of pixels with `candidate[seed]`'s value around `seed`, joined
 /// by depth continuity; marks them in `seen`.
 fn flood(
@@ -177,25 +195,12 @@ fn flood(
     seen[seed] = true;
     while let Some(i) = stack.pop() {
         region.push(i);
-        let (x, y) = (i % w, i / w);
-        let mut visit = |j: usize| {
+        neighbours(i, w, scene.height, |j| {
             if !seen[j] && candidate[j] == want && joined(scene, options, i, j) {
                 seen[j] = true;
                 stack.push(j);
             }
-        };
-        if x > 0 {
-            visit(i - 1);
-        }
-        if x + 1 < w {
-            visit(i + 1);
-        }
-        if y > 0 {
-            visit(i - w);
-        }
-        if y + 1 < scene.height {
-            visit(i + w);
-        }
+        });
     }
     region
 }
@@ -360,8 +365,25 @@ pub fn grow(
     seeds: &[usize],
     options: &GrowOptions,
 ) -> Vec<u32> {
+    grow_in(
+        scene,
+        index,
+        seeds,
+        options,
+        &mut vec![false; scene.width * scene.height],
+    )
+}
+
+/// [`grow`] with the caller's per-pixel scratch (all `false`, left all `false`): a caller
+/// growing region after region (the proposals) pays for the pixels grown, not the image.
+pub fn grow_in(
+    scene: &Scene,
+    index: &SegmentIndex,
+    seeds: &[usize],
+    options: &GrowOptions,
+    inside: &mut [bool],
+) -> Vec<u32> {
     let n = scene.width * scene.height;
-    let mut inside = vec![false; n];
     let mut region: Vec<u32> = Vec::new();
     for &seed in seeds {
         if seed >= n || !scene.valid[seed] || inside[seed] {
@@ -378,7 +400,7 @@ pub fn grow(
         inside[seed] = true;
         let mut part = vec![seed];
         let mut deferred = Vec::new();
-        grower.flood(&mut part, 0, &mut inside, &mut deferred, None);
+        grower.flood(&mut part, inside, &mut deferred, None);
         // Up-facing surfaces below the thing join it when they are its own (a laptop's
         // base below its screen: no larger than twice what the click grew, no wider than
         // it in the image), not when they are what it stands on (a shelf board, a tray).
@@ -401,7 +423,7 @@ pub fn grow(
                 inside[j] = true;
                 let mut extra = vec![j];
                 let mut beyond = Vec::new();
-                let fits = grower.flood(&mut extra, 0, &mut inside, &mut beyond, Some(cap))
+                let fits = grower.flood(&mut extra, inside, &mut beyond, Some(cap))
                     && part.len() + extra.len() <= cap + part.len() / 2
                     && 2 * width(&extra) <= 3 * own_width + 4;
                 if fits {
@@ -423,6 +445,9 @@ pub fn grow(
             }
         }
         region.extend(part.iter().map(|&i| i as u32));
+    }
+    for &i in &region {
+        inside[i as usize] = false;
     }
     region.sort_unstable();
     region.dedup();
@@ -470,25 +495,12 @@ fn fill_holes(scene: &Scene, region: &[u32]) -> Vec<u32> {
         state[k] = 2;
     }
     while let Some(k) = stack.pop() {
-        let (x, y) = (k % bw, k / bw);
-        let mut visit = |n: usize| {
+        neighbours(k, bw, bh, |n| {
             if state[n] == 0 {
                 state[n] = 2;
                 stack.push(n);
             }
-        };
-        if x > 0 {
-            visit(k - 1);
-        }
-        if x + 1 < bw {
-            visit(k + 1);
-        }
-        if y > 0 {
-            visit(k - bw);
-        }
-        if y + 1 < bh {
-            visit(k + bw);
-        }
+        });
     }
     let margin = 0.02 + 0.01 * z1.abs();
     let mut out: Vec<u32> = region.to_vec();
@@ -516,27 +528,26 @@ struct Grower<'a> {
 }
 
 impl Grower<'_> {
-    /// Grows `part` (pixels already in `inside`) from its entries at `from..`: joined
-    /// neighbours are added, support creases go to `deferred`. With a `cap`, gives up
+    /// Grows `part` (pixels already in `inside`): joined neighbours are added, support
+    /// creases go to `deferred`. With a `cap`, gives up
     /// (returns `false`) once `part` holds more pixels.
     fn flood(
         &mut self,
         part: &mut Vec<usize>,
-        from: usize,
         inside: &mut [bool],
         deferred: &mut Vec<usize>,
         cap: Option<usize>,
     ) -> bool {
         let scene = self.scene;
         let (w, h) = (scene.width, scene.height);
-        let mut stack: Vec<usize> = part[from..].to_vec();
+        let mut stack: Vec<usize> = part.clone();
         while let Some(i) = stack.pop() {
             if cap.is_some_and(|c| part.len() > c) {
                 return false;
             }
             let (x, y) = (i % w, i / w);
             let normal = planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2);
-            let mut visit = |j: usize| {
+            neighbours(i, w, h, |j| {
                 if inside[j]
                     || self.index.plane_of[j] != self.own_plane
                     || !joined(scene, self.options, i, j)
@@ -560,19 +571,7 @@ impl Grower<'_> {
                     Join::Support => deferred.push(j),
                     Join::No => {}
                 }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - w);
-            }
-            if y + 1 < h {
-                visit(i + w);
-            }
+            });
         }
         true
     }

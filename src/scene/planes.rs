@@ -155,6 +155,19 @@ fn fit(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, f32)> {
     Some((n, n.dot(&mean.cast::<f32>())))
 }
 
+/// The robust spread (1.4826 × median) of the points' distances to the plane, relative
+/// to their depth.
+fn relative_noise(samples: &[Sample], members: &[usize], normal: &Vec3, offset: f32) -> f32 {
+    let mut rel: Vec<f32> = members
+        .iter()
+        .map(|&k| {
+            let p = &samples[k].p;
+            ((normal.dot(p) - offset) / p.z.abs().max(1e-3)).abs()
+        })
+        .collect();
+    1.4826 * crate::math::quantile_in_place(&mut rel, 0.5)
+}
+
 fn is_inlier(normal: &Vec3, offset: f32, s: &Sample) -> bool {
     (normal.dot(&s.p) - offset).abs() < tolerance(s.p.z) && normal.dot(&s.n).abs() > NORMAL_COS
 }
@@ -231,14 +244,7 @@ pub fn detect(points: &[[f32; 3]], valid: &[bool], width: usize, height: usize) 
             taken[k] = true;
         }
         remaining.retain(|&k| !taken[k]);
-        let mut rel: Vec<f32> = inliers
-            .iter()
-            .map(|&k| {
-                let p = &samples[k].p;
-                ((normal.dot(p) - offset) / p.z.abs().max(1e-3)).abs()
-            })
-            .collect();
-        let noise = 1.4826 * crate::math::quantile_in_place(&mut rel, 0.5);
+        let noise = relative_noise(&samples, &inliers, &normal, offset);
         planes.push(Plane {
             normal,
             offset,
@@ -336,14 +342,7 @@ fn support_levels(
         if normal.dot(&up) < PARALLEL_DEG.to_radians().cos() {
             continue;
         }
-        let mut rel: Vec<f32> = members
-            .iter()
-            .map(|&k| {
-                let p = &samples[k].p;
-                ((normal.dot(p) - offset) / p.z.abs().max(1e-3)).abs()
-            })
-            .collect();
-        let noise = 1.4826 * crate::math::quantile_in_place(&mut rel, 0.5);
+        let noise = relative_noise(samples, &members, &normal, offset);
         levels.push(centre);
         out.push(Plane {
             normal,
