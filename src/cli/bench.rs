@@ -44,6 +44,11 @@ pub struct Bench {
     /// Seeded benchmark scenes added in robustness mode.
     #[arg(long, default_value_t = 0, value_name = "N")]
     robustness_set: usize,
+    /// Which layouts robustness mode studies: the bundled scenes, the furniture / desk /
+    /// rolled-camera / far-table layouts that test the world model (`up` not given), or
+    /// both.
+    #[arg(long, value_enum, default_value_t = Layouts::Bundled)]
+    layouts: Layouts,
     /// Defect level in robustness mode (1 = typical MoGe/SAM output).
     #[arg(long, default_value_t = 1.0)]
     level: f32,
@@ -58,6 +63,14 @@ pub struct Bench {
     /// Image size in segmentation mode.
     #[arg(long, default_value = "1280x720", value_name = "WxH")]
     size: String,
+}
+
+/// The layouts of robustness mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Layouts {
+    Bundled,
+    Hard,
+    Both,
 }
 
 /// Every scene folder under `paths` (a folder with scene.json or points.exr is a scene).
@@ -313,10 +326,17 @@ impl Bench {
             bail!("--level must be within 0..=4");
         }
         let size = (480, 320);
-        let mut scenes: Vec<_> = catalog::BUNDLED
-            .iter()
-            .filter_map(|n| catalog::bundled(n, size))
-            .collect();
+        let mut scenes: Vec<_> = Vec::new();
+        if self.layouts != Layouts::Hard {
+            scenes.extend(catalog::BUNDLED.iter().filter_map(|n| catalog::bundled(n, size)));
+        }
+        if self.layouts != Layouts::Bundled {
+            scenes.extend(
+                optiworld::synth::hard::LAYOUTS
+                    .iter()
+                    .filter_map(|n| optiworld::synth::hard::layout(n, size)),
+            );
+        }
         scenes.extend((0..self.robustness_set).map(|i| catalog::bench_scene(self.seed, i, size)));
         let cases = robustness::standard_cases(self.level, self.seed);
         let work = self.out.join("robustness-scenes");

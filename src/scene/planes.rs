@@ -357,13 +357,20 @@ fn support_levels(
 /// `up` from planes: each plane's normal is a candidate, scored by the points of the
 /// planes parallel to it (support levels agree) plus a quarter of those perpendicular to
 /// it (walls, panels), times a prior that the camera is not upside down or looking
-/// straight down. The winner's parallel planes are averaged.
+/// straight down. Only a plane the camera sees from the side its normal points to can
+/// give `up` (a floor or a top is seen from above): at a 45° pitch a wall's normal is as
+/// close to the camera's −y as a top's, but the camera sees the wall from the other
+/// side. The winner's parallel planes are averaged.
 fn agree_on_up(planes: &[Plane]) -> (Option<Vec3>, Vec<usize>) {
     let par = PARALLEL_DEG.to_radians().cos();
     let perp = PARALLEL_DEG.to_radians().sin();
     let camera_up = Vec3::new(0.0, -1.0, 0.0);
     let mut best: Option<(f32, usize)> = None;
     for (c, cand) in planes.iter().enumerate() {
+        // The camera (the origin) on the side the normal points to: `normal · 0 > offset`.
+        if cand.offset >= 0.0 {
+            continue;
+        }
         let prior = cand.normal.dot(&camera_up);
         // More than 70° from the camera's up: a wall, not a floor (or a view from above,
         // which the planes cannot tell from a wall).

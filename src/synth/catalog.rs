@@ -12,25 +12,25 @@ use crate::scene::Label;
 /// Default render size of bundled scenes (3:2 like DaS's 720×480, small on disk).
 pub const DEFAULT_SIZE: (u32, u32) = (480, 320);
 
-const TABLE_Z: f32 = 0.75;
+pub(super) const TABLE_Z: f32 = 0.75;
 
 /// Names of the bundled scenes, in order.
 pub const BUNDLED: [&str; 6] = ["teaser", "outlet", "chair", "clutter", "shelf", "droid"];
 
-struct Builder {
+pub(super) struct Builder {
     prims: Vec<Primitive>,
     labels: Vec<Label>,
 }
 
 impl Builder {
-    fn new() -> Self {
+    pub(super) fn new() -> Self {
         Self {
             prims: Vec::new(),
             labels: Vec::new(),
         }
     }
 
-    fn label(&mut self, name: &str) -> u16 {
+    pub(super) fn label(&mut self, name: &str) -> u16 {
         if let Some(l) = self.labels.iter().find(|l| l.name == name) {
             return l.id;
         }
@@ -44,7 +44,7 @@ impl Builder {
         id
     }
 
-    fn add(&mut self, name: &str, shape: Shape, color: [u8; 3], texture: Texture) -> u16 {
+    pub(super) fn add(&mut self, name: &str, shape: Shape, color: [u8; 3], texture: Texture) -> u16 {
         let label = self.label(name);
         self.prims.push(Primitive {
             shape,
@@ -55,7 +55,7 @@ impl Builder {
         label
     }
 
-    fn cuboid(&mut self, name: &str, center: Vec3, half: Vec3, rot: Mat3, color: [u8; 3]) -> u16 {
+    pub(super) fn cuboid(&mut self, name: &str, center: Vec3, half: Vec3, rot: Mat3, color: [u8; 3]) -> u16 {
         self.add(
             name,
             Shape::Cuboid {
@@ -68,7 +68,7 @@ impl Builder {
         )
     }
 
-    fn room(&mut self, wall_y: f32) {
+    pub(super) fn room(&mut self, wall_y: f32) {
         self.add(
             "floor",
             Shape::Plane {
@@ -92,7 +92,7 @@ impl Builder {
         );
     }
 
-    fn table(&mut self, name: &str, cx: f32, cy: f32, hx: f32, hy: f32) {
+    pub(super) fn table(&mut self, name: &str, cx: f32, cy: f32, hx: f32, hy: f32) {
         let id = self.label(name);
         let wood = [168, 124, 82];
         self.prims.push(Primitive {
@@ -128,7 +128,7 @@ impl Builder {
     }
 
     /// An open laptop whose base is centred at `(x, y)` on the table, screen at the back.
-    fn laptop(&mut self, x: f32, y: f32, yaw: f32) {
+    pub(super) fn laptop(&mut self, x: f32, y: f32, yaw: f32) {
         let r = rot_z(yaw);
         let base_half = Vec3::new(0.17, 0.12, 0.01);
         let base_c = Vec3::new(x, y, TABLE_Z + base_half.z);
@@ -140,7 +140,7 @@ impl Builder {
         self.cuboid("laptop", screen_c, screen_half, r * tilt, [50, 52, 58]);
     }
 
-    fn cylinder(
+    pub(super) fn cylinder(
         &mut self,
         name: &str,
         x: f32,
@@ -162,7 +162,7 @@ impl Builder {
         )
     }
 
-    fn finish(
+    pub(super) fn finish(
         self,
         name: &str,
         camera: Camera,
@@ -183,11 +183,12 @@ impl Builder {
             object,
             goal_world: goal,
             instruction: instruction.into(),
+            up_known: true,
         }
     }
 }
 
-fn desk_camera(size: (u32, u32), x_shift: f32) -> Camera {
+pub(super) fn desk_camera(size: (u32, u32), x_shift: f32) -> Camera {
     Camera::look_at(
         Vec3::new(x_shift, -0.45, 1.38),
         Vec3::new(0.0, 0.5, TABLE_Z),

@@ -4,6 +4,7 @@
 //! benchmark generator.
 
 pub mod catalog;
+pub mod hard;
 pub mod raycast;
 pub mod realism;
 pub mod robustness;
@@ -27,6 +28,9 @@ pub struct SynthScene {
     /// Goal surface point in the world frame.
     pub goal_world: Vec3,
     pub instruction: String,
+    /// Whether `scene.json` states `up` (MoGe's own output does not: `up` is then found
+    /// from the geometry).
+    pub up_known: bool,
 }
 
 /// Renders `scene` and writes it to `dir` (created if needed).
@@ -84,7 +88,7 @@ pub fn write_rendered(
             npy: None,
             entries: scene.labels.clone(),
         },
-        up: Some([up.x, up.y, up.z]),
+        up: scene.up_known.then_some([up.x, up.y, up.z]),
         annotation: "annotation.json".into(),
         point_cloud: None,
     };

@@ -51,6 +51,102 @@ pub enum Shape {
     },
 }
 
+impl Shape {
+    /// How deep `p` lies inside the solid, metres (0 outside). A plane's solid is the
+    /// half-space behind it (under a floor, behind a wall).
+    pub fn depth_inside(&self, p: &Vec3) -> f32 {
+        match *self {
+            Shape::Plane { point, normal } => (point - p).dot(&normal).max(0.0),
+            Shape::Cuboid {
+                center,
+                half,
+                world_from_local,
+            } => {
+                let l = world_from_local.transpose() * (p - center);
+                (0..3)
+                    .map(|k| half[k] - l[k].abs())
+                    .fold(f32::INFINITY, f32::min)
+                    .max(0.0)
+            }
+            Shape::Cylinder {
+                base,
+                radius,
+                height,
+            } => {
+                let r = radius - (p - base).xy().norm();
+                let z = (p.z - base.z).min(base.z + height - p.z);
+                r.min(z).max(0.0)
+            }
+            Shape::Sphere { center, radius } => (radius - (p - center).norm()).max(0.0),
+        }
+    }
+
+    /// Points on the surface about `step` metres apart (none for an unbounded plane).
+    pub fn surface_samples(&self, step: f32) -> Vec<Vec3> {
+        let n = |len: f32| ((len / step).ceil() as usize).max(1);
+        let ramp = |k: usize, n: usize| -1.0 + 2.0 * k as f32 / n as f32;
+        let mut out = Vec::new();
+        match *self {
+            Shape::Plane { .. } => {}
+            Shape::Cuboid {
+                center,
+                half,
+                world_from_local,
+            } => {
+                for axis in 0..3 {
+                    let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+                    let (na, nb) = (n(2.0 * half[a]), n(2.0 * half[b]));
+                    for side in [-1.0, 1.0] {
+                        for i in 0..=na {
+                            for j in 0..=nb {
+                                let mut l = Vec3::zeros();
+                                l[axis] = side * half[axis];
+                                l[a] = ramp(i, na) * half[a];
+                                l[b] = ramp(j, nb) * half[b];
+                                out.push(center + world_from_local * l);
+                            }
+                        }
+                    }
+                }
+            }
+            Shape::Cylinder {
+                base,
+                radius,
+                height,
+            } => {
+                let around = n(std::f32::consts::TAU * radius).max(8);
+                let rings = n(height);
+                let discs = n(radius);
+                for k in 0..around {
+                    let a = std::f32::consts::TAU * k as f32 / around as f32;
+                    let (c, s) = (a.cos(), a.sin());
+                    for i in 0..=rings {
+                        let z = height * i as f32 / rings as f32;
+                        out.push(base + Vec3::new(radius * c, radius * s, z));
+                    }
+                    for i in 0..discs {
+                        let r = radius * i as f32 / discs as f32;
+                        out.push(base + Vec3::new(r * c, r * s, 0.0));
+                        out.push(base + Vec3::new(r * c, r * s, height));
+                    }
+                }
+            }
+            Shape::Sphere { center, radius } => {
+                // A Fibonacci sphere.
+                let count = n(4.0 * std::f32::consts::PI * radius * radius / step).max(32);
+                let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+                for k in 0..count {
+                    let z = 1.0 - 2.0 * (k as f32 + 0.5) / count as f32;
+                    let r = (1.0 - z * z).sqrt();
+                    let a = golden * k as f32;
+                    out.push(center + radius * Vec3::new(r * a.cos(), r * a.sin(), z));
+                }
+            }
+        }
+        out
+    }
+}
+
 /// One primitive: shape, label id and appearance.
 #[derive(Clone, Copy, Debug)]
 pub struct Primitive {

@@ -9,6 +9,9 @@
 //! | `metric` | a smooth scale warp of ±1.5 % across the image and 0.5 % per-pixel depth noise |
 //! | `masks` | the object's mask bleeds 1–3 px onto its surroundings, every other mask is eroded 1–2 px, small holes |
 //! | `holes` | RGB-D zero-depth holes: 0.3 % of the pixels in small blobs, more at depth edges |
+//! | `undersegment` | SAM under-segmentation: 30 % of the object's mask (one side of it) is left unlabelled |
+//! | `shadow` | the object's mask takes in its cast shadow: a patch of the support beside it half the object's size |
+//! | `gap` | the support has no points in a disc as wide as the object next to it, toward the goal (glass, a dark mat) |
 //!
 //! Level scales the amounts (0 = clean, 2 = twice as bad).
 
@@ -24,11 +27,26 @@ pub enum Defect {
     Metric,
     Masks,
     Holes,
+    Undersegment,
+    Shadow,
+    Gap,
 }
 
 impl Defect {
     /// All classes, in the order they are applied.
-    pub const ALL: [Defect; 5] = [
+    pub const ALL: [Defect; 8] = [
+        Defect::Flying,
+        Defect::Outliers,
+        Defect::Metric,
+        Defect::Masks,
+        Defect::Holes,
+        Defect::Undersegment,
+        Defect::Shadow,
+        Defect::Gap,
+    ];
+
+    /// The classes the point-map filters were built for (the first robustness set).
+    pub const FILTERED: [Defect; 5] = [
         Defect::Flying,
         Defect::Outliers,
         Defect::Metric,
@@ -44,6 +62,9 @@ impl Defect {
             Defect::Metric => "metric",
             Defect::Masks => "masks",
             Defect::Holes => "holes",
+            Defect::Undersegment => "undersegment",
+            Defect::Shadow => "shadow",
+            Defect::Gap => "gap",
         }
     }
 
@@ -80,17 +101,18 @@ impl Realism {
         }
     }
 
-    /// Applies the defects to a render of `scene` (its moved object's mask bleeds).
+    /// Applies the defects to a render of `scene` (its moved object's mask bleeds, the
+    /// gap opens toward its goal).
     pub fn apply_to(&self, rendered: &mut super::raycast::Rendered, scene: &super::SynthScene) {
         let k = scene.camera.intrinsics;
-        apply(
-            self,
-            &mut rendered.points,
-            &mut rendered.labels,
-            k.width as usize,
-            k.height as usize,
-            scene.object,
-        );
+        let goal = k.project(&scene.camera.to_camera(&scene.goal_world));
+        let mut map = Map {
+            points: &mut rendered.points,
+            labels: &mut rendered.labels,
+            width: k.width as usize,
+            height: k.height as usize,
+        };
+        apply(self, &mut map, scene.object, goal);
     }
 
     fn has(&self, d: Defect) -> bool {
@@ -98,19 +120,32 @@ impl Realism {
     }
 }
 
-/// Applies `realism` to a rendered point map (camera frame, +inf where nothing was hit)
-/// and its label map, `width`×`height`. `object` is the moved object's label (its mask
-/// bleeds; the others erode).
-pub fn apply(
-    realism: &Realism,
-    points: &mut [[f32; 3]],
-    labels: &mut [u16],
-    width: usize,
-    height: usize,
-    object: u16,
-) {
+/// A rendered point map (camera frame, +inf where nothing was hit) and its label map,
+/// `width`×`height`, row-major.
+pub struct Map<'a> {
+    pub points: &'a mut [[f32; 3]],
+    pub labels: &'a mut [u16],
+    pub width: usize,
+    pub height: usize,
+}
+
+/// Applies `realism` to `map`. `object` is the moved object's label (its mask bleeds;
+/// the others erode), `goal` its goal's pixel (the support's gap opens toward it).
+pub fn apply(realism: &Realism, map: &mut Map, object: u16, goal: Option<(f32, f32)>) {
     let mut rng = SplitMix64::new(realism.seed ^ 0x5EA1_15E0);
     let level = realism.level;
+    // Support damage first: it reads the support under the object as rendered.
+    if realism.has(Defect::Gap) {
+        support_gap(map, object, goal, level);
+    }
+    if realism.has(Defect::Shadow) {
+        shadow_patch(map, object, level, &mut rng);
+    }
+    if realism.has(Defect::Undersegment) {
+        undersegment(map, object, level, &mut rng);
+    }
+    let (width, height) = (map.width, map.height);
+    let (points, labels) = (&mut *map.points, &mut *map.labels);
     if realism.has(Defect::Masks) {
         damage_masks(labels, width, height, object, level, &mut rng);
     }
@@ -133,6 +168,127 @@ pub fn apply(
     }
     if realism.has(Defect::Holes) {
         zero_depth_holes(points, width, height, level, &mut rng);
+    }
+}
+
+/// The object's pixels: their indices and centroid.
+fn object_pixels(map: &Map, object: u16) -> (Vec<usize>, [f32; 2]) {
+    let pixels: Vec<usize> = (0..map.labels.len())
+        .filter(|&i| map.labels[i] == object)
+        .collect();
+    let n = pixels.len().max(1) as f32;
+    let (sx, sy) = pixels.iter().fold((0f32, 0f32), |(x, y), &i| {
+        (x + (i % map.width) as f32, y + (i / map.width) as f32)
+    });
+    (pixels, [sx / n, sy / n])
+}
+
+/// The label the object stands on: the commonest label just below its mask in the
+/// image (0 when there is none).
+fn support_label(map: &Map, object: u16) -> u16 {
+    let mut counts = std::collections::HashMap::<u16, usize>::new();
+    for y in 0..map.height.saturating_sub(3) {
+        for x in 0..map.width {
+            if map.labels[y * map.width + x] != object {
+                continue;
+            }
+            for dy in 1..=3 {
+                let l = map.labels[(y + dy) * map.width + x];
+                if l != object && l != 0 {
+                    *counts.entry(l).or_default() += 1;
+                }
+            }
+        }
+    }
+    counts
+        .into_iter()
+        .max_by_key(|&(l, c)| (c, std::cmp::Reverse(l)))
+        .map_or(0, |(l, _)| l)
+}
+
+/// The object's size in pixels: the square root of its area.
+fn object_size_px(pixels: &[usize]) -> f32 {
+    (pixels.len() as f32).sqrt().max(1.0)
+}
+
+/// A disc of the support with no points, as wide as the object, beside it toward the goal
+/// (or the image centre): a glass top, a dark mat the sensor does not see. The labels
+/// stay (segmentation still sees the surface).
+fn support_gap(map: &mut Map, object: u16, goal: Option<(f32, f32)>, level: f32) {
+    let (pixels, [cx, cy]) = object_pixels(map, object);
+    let support = support_label(map, object);
+    if pixels.is_empty() || support == 0 {
+        return;
+    }
+    let size = object_size_px(&pixels);
+    let (gx, gy) = goal.unwrap_or((map.width as f32 * 0.5, map.height as f32 * 0.5));
+    let (dx, dy) = (gx - cx, gy - cy);
+    let len = (dx * dx + dy * dy).sqrt().max(1e-3);
+    let r = 0.5 * size * level.sqrt();
+    let (ox, oy) = (cx + dx / len * (size + r), cy + dy / len * (size + r));
+    disc_pixels(map.width, map.height, ox, oy, r, |i| {
+        if map.labels[i] == support {
+            map.points[i] = [f32::NAN; 3];
+        }
+    });
+}
+
+/// The object's mask takes in the patch of support its shadow falls on: a disc half
+/// the object's size beside it, on a side drawn from the seed.
+fn shadow_patch(map: &mut Map, object: u16, level: f32, rng: &mut SplitMix64) {
+    let (pixels, [cx, cy]) = object_pixels(map, object);
+    let support = support_label(map, object);
+    if pixels.is_empty() || support == 0 {
+        return;
+    }
+    let size = object_size_px(&pixels);
+    let a = rng.range(0.0, std::f32::consts::TAU);
+    let r = 0.35 * size * level.sqrt();
+    let (ox, oy) = (cx + a.cos() * 0.6 * size, cy + a.sin() * 0.6 * size);
+    disc_pixels(map.width, map.height, ox, oy, r, |i| {
+        if map.labels[i] == support {
+            map.labels[i] = object;
+        }
+    });
+}
+
+/// SAM under-segmentation: the part of the object's mask beyond a line through it (30 %
+/// of its pixels at level 1, on a side drawn from the seed) is left unlabelled.
+fn undersegment(map: &mut Map, object: u16, level: f32, rng: &mut SplitMix64) {
+    let (pixels, _) = object_pixels(map, object);
+    if pixels.len() < 10 {
+        return;
+    }
+    let a = rng.range(0.0, std::f32::consts::TAU);
+    let (ux, uy) = (a.cos(), a.sin());
+    let mut along: Vec<(f32, usize)> = pixels
+        .iter()
+        .map(|&i| {
+            let (x, y) = ((i % map.width) as f32, (i / map.width) as f32);
+            (x * ux + y * uy, i)
+        })
+        .collect();
+    along.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let cut = ((0.3 * level).min(0.6) * pixels.len() as f32) as usize;
+    for &(_, i) in &along[..cut] {
+        map.labels[i] = 0;
+    }
+}
+
+/// Calls `f` with every pixel of the disc at (`cx`, `cy`), radius `r`, inside the image.
+fn disc_pixels(width: usize, height: usize, cx: f32, cy: f32, r: f32, mut f: impl FnMut(usize)) {
+    let (y0, y1) = ((cy - r).floor().max(0.0), (cy + r).ceil().min(height as f32 - 1.0));
+    let (x0, x1) = ((cx - r).floor().max(0.0), (cx + r).ceil().min(width as f32 - 1.0));
+    if y0 > y1 || x0 > x1 {
+        return;
+    }
+    for y in y0 as usize..=y1 as usize {
+        for x in x0 as usize..=x1 as usize {
+            let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
+            if dx * dx + dy * dy <= r * r {
+                f(y * width + x);
+            }
+        }
     }
 }
 
@@ -337,7 +493,13 @@ mod tests {
             .collect();
         let run = |seed| {
             let (mut p, mut l) = (base.clone(), labels.clone());
-            apply(&Realism::all(1.0, seed), &mut p, &mut l, w, h, 2);
+            let mut map = Map {
+                points: &mut p,
+                labels: &mut l,
+                width: w,
+                height: h,
+            };
+            apply(&Realism::all(1.0, seed), &mut map, 2, None);
             (p, l)
         };
         let (a, la) = run(3);

@@ -38,20 +38,78 @@ pub struct RobustnessCase {
     pub body_diff_m: [f32; 3],
     /// Realistic minus clean start centroid distance, metres.
     pub start_offset_m: f32,
+    /// Deepest the true object goes into any other true solid (a support's board, an
+    /// obstacle's hidden back) over the frames, metres.
+    pub sink_m: f32,
     /// Why there is no realistic plan, or its notes.
     pub note: String,
 }
 
 impl RobustnessCase {
-    /// Success without violation, path length within 15 % and hazard clearance within
-    /// 2 cm of the clean plan's (issue "real-world inputs").
+    /// Success without violation, no sinking into a true solid by more than
+    /// [`MAX_SINK_M`], path length within 15 % and hazard clearance within 2 cm of the
+    /// clean plan's.
     pub fn passes(&self) -> bool {
         self.metrics.as_ref().is_some_and(|m| {
             m.success()
                 && !m.violation
+                && self.sink_m <= MAX_SINK_M
                 && (self.path_length_ratio - 1.0).abs() <= 0.15
                 && self.clearance_diff_m.abs() <= 0.02
         })
+    }
+}
+
+/// How deep the true object may go into another true solid: the contact tolerance
+/// plus the depth noise of a resting contact.
+pub const MAX_SINK_M: f32 = 0.01;
+
+/// The generator's true solids, to judge what point maps cannot show: how deep the
+/// true object's surface goes into anything else (the inside of a board, the hidden back
+/// of a box) when moved as a plan says.
+pub struct TrueSolids {
+    camera: raycast::Camera,
+    /// Every primitive but the moved object's, world frame.
+    solids: Vec<raycast::Shape>,
+    /// Points on the moved object's surface, 5 mm apart, world frame.
+    object: Vec<Vec3>,
+}
+
+impl TrueSolids {
+    pub fn of(scene: &SynthScene) -> Self {
+        let (object, solids): (Vec<&raycast::Primitive>, Vec<&raycast::Primitive>) = scene
+            .primitives
+            .iter()
+            .partition(|p| p.label == scene.object);
+        Self {
+            camera: scene.camera,
+            solids: solids.iter().map(|p| p.shape).collect(),
+            object: object
+                .iter()
+                .flat_map(|p| p.shape.surface_samples(0.005))
+                .collect(),
+        }
+    }
+
+    /// The deepest any point of the true object goes into another solid when moved by
+    /// `plan`'s displacements (frame − start, scene frame), metres.
+    pub fn sink_m(&self, plan: &crate::Plan) -> f32 {
+        let world_from_camera = self.camera.camera_from_world.transpose();
+        let mut deepest = 0f32;
+        for f in &plan.frames {
+            let d = world_from_camera * (vec3(*f) - vec3(plan.start));
+            for p in &self.object {
+                let q = p + d;
+                for (k, s) in self.solids.iter().enumerate() {
+                    let dd = s.depth_inside(&q);
+                    if std::env::var_os("SINKDBG").is_some() && dd > 0.008 {
+                        eprintln!("frame {:?} solid {k} {s:?} p {q:?} depth {dd}", f);
+                    }
+                    deepest = deepest.max(dd);
+                }
+            }
+        }
+        deepest
     }
 }
 
@@ -133,6 +191,7 @@ pub fn study_scene(
             let m = judge.metrics(plan);
             Ok((judge, m, plan, world))
         });
+    let solids = TrueSolids::of(scene);
     let mut out = Vec::new();
     for (name, realism) in cases {
         let mut r = rendered.clone();
@@ -148,6 +207,7 @@ pub fn study_scene(
             clearance_diff_m: f32::NAN,
             body_diff_m: [f32::NAN; 3],
             start_offset_m: f32::NAN,
+            sink_m: f32::NAN,
             note: String::new(),
         };
         let (judge, clean_m, clean_plan, clean_world) = match &judged {
@@ -158,7 +218,8 @@ pub fn study_scene(
                 continue;
             }
         };
-        case.clean_ok = clean_m.success() && !clean_m.violation;
+        case.clean_ok =
+            clean_m.success() && !clean_m.violation && solids.sink_m(clean_plan) <= MAX_SINK_M;
         let result = Scene::load(&dir)
             .map_err(|e| e.to_string())
             .and_then(|s| plan_of(&s));
@@ -171,6 +232,7 @@ pub fn study_scene(
                 let m = judge.metrics(&plan);
                 case.path_length_ratio = m.path_length / clean_m.path_length.max(1e-6);
                 case.clearance_diff_m = clearance(&m) - clearance(clean_m);
+                case.sink_m = solids.sink_m(&plan);
                 case.note = plan.notes.join("; ");
                 case.metrics = Some(m);
             }
@@ -194,7 +256,7 @@ pub fn standard_cases(level: f32, seed: u64) -> Vec<(String, Realism)> {
 /// A markdown table of the cases plus the pass rate over clean successes.
 pub fn render_markdown(cases: &[RobustnessCase]) -> String {
     let mut md = String::from(
-        "| scene | defects | clean ok | success | violation | goal err (cm) | path len ratio | clearance diff (cm) | body size diff (cm) | start offset (cm) | pass | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| scene | defects | clean ok | success | violation | goal err (cm) | path len ratio | clearance diff (cm) | body size diff (cm) | start offset (cm) | sink (cm) | pass | note |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for c in cases {
         let (succ, viol, err) = match &c.metrics {
@@ -206,7 +268,7 @@ pub fn render_markdown(cases: &[RobustnessCase]) -> String {
             None => ("–".into(), "–".into(), "–".into()),
         };
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.1} | {:.1}, {:.1}, {:.1} | {:.1} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.1} | {:.1}, {:.1}, {:.1} | {:.1} | {:.1} | {} | {} |\n",
             c.scene,
             c.defects,
             c.clean_ok,
@@ -219,6 +281,7 @@ pub fn render_markdown(cases: &[RobustnessCase]) -> String {
             c.body_diff_m[1] * 100.0,
             c.body_diff_m[2] * 100.0,
             c.start_offset_m * 100.0,
+            c.sink_m * 100.0,
             if c.passes() { "✔" } else { "✘" },
             c.note.replace('|', "/")
         ));

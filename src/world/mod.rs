@@ -2,6 +2,7 @@
 //! distance transforms, role rules, and the λ-free safety fields φ_obs, φ_haz (the
 //! planner's cost field turns them into the metric G and the potential V).
 
+pub mod body;
 pub mod dilation;
 pub mod edt;
 pub mod grid;

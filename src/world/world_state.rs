@@ -174,27 +174,6 @@ impl Blocker {
     }
 }
 
-/// The pixels of the object's body: what the filters kept of its label, or every valid
-/// pixel of it when the filters left nothing (a tiny object).
-fn body_pixels(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<usize> {
-    // The label first: a plain scan of the label map, the rest only on the object's
-    // pixels (from the valid pixels first, the scan cost 0.2 ms of a 10 ms build).
-    let valid: Vec<usize> = scene
-        .label_map
-        .iter()
-        .enumerate()
-        .filter(|&(_, &l)| l == object)
-        .map(|(i, _)| i)
-        .filter(|&i| scene.valid[i])
-        .collect();
-    let kept: Vec<usize> = valid
-        .iter()
-        .copied()
-        .filter(|&i| filtered.kept(i))
-        .collect();
-    if kept.is_empty() { valid } else { kept }
-}
-
 /// The object's body points in the scene frame, as the world build takes them (after the
 /// point-map filters of `annotation`): what the planner's start centroid averages.
 pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -> Vec<Vec3> {
@@ -207,7 +186,9 @@ pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -
         Some(object),
         &annotation.filters,
     );
-    body_pixels(scene, &filtered, object)
+    let rot = Grid::frame_for_up(&scene.up);
+    super::body::body_pixels(scene, &filtered, object, rot)
+        .pixels
         .into_iter()
         .map(|i| vec3(filtered.points[i]))
         .collect()
@@ -291,10 +272,14 @@ impl WorldState {
         let geometry = geometry_for(scene, &annotation.filters, geometry);
         let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t_roles = Instant::now();
-        let (filtered, roles, risks) = filter_and_roles(scene, annotation, &geometry, object);
+        let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, &geometry, object);
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
 
         let body = ObjectBody::of(scene, &filtered, object, rot)?;
+        // What the mask held of the support is the support.
+        for &i in &body.pixels.trimmed {
+            roles[i] = Role::SupportSurface;
+        }
         let (start, body_min, body_max) = (body.start, body.min, body.max);
         let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
         let grid = workspace_grid(
@@ -306,7 +291,7 @@ impl WorldState {
             rot,
         );
         let t_voxels = Instant::now();
-        let cells = voxel_cells(scene, &filtered, &roles, object, &grid);
+        let cells = voxel_cells(scene, &filtered, &roles, &body.pixels, object, &grid);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
         let spill = spill_column_m(scene, annotation, object, config);
         let windows = body_windows(&grid, body_min, body_max, config);
@@ -746,7 +731,8 @@ fn filter_and_roles(
     (filtered, roles, risks)
 }
 
-/// The moved object as the world sees it (grid frame): what the filters kept of it.
+/// The moved object as the world sees it (grid frame): its body pixels
+/// ([`super::body`]), their centroid and box, the box's bottom on the support it rests on.
 struct ObjectBody {
     /// Centroid: the start state.
     start: Vec3,
@@ -755,6 +741,7 @@ struct ObjectBody {
     max: Vec3,
     /// The points relative to the centroid.
     points: Vec<Vec3>,
+    pixels: super::body::BodyPixels,
 }
 
 impl ObjectBody {
@@ -764,7 +751,9 @@ impl ObjectBody {
         object: u16,
         grid_from_scene: crate::math::Mat3,
     ) -> Result<Self, WorldError> {
-        let pts: Vec<Vec3> = body_pixels(scene, filtered, object)
+        let pixels = super::body::body_pixels(scene, filtered, object, grid_from_scene);
+        let pts: Vec<Vec3> = pixels
+            .pixels
             .iter()
             .map(|&i| grid_from_scene * vec3(filtered.points[i]))
             .collect();
@@ -779,11 +768,17 @@ impl ObjectBody {
             min = min.inf(p);
             max = max.sup(p);
         }
+        // The object stands on its support: the bottom is there, whatever was seen of it
+        // (no lower than the points: a support under their lowest is a gap, not contact).
+        if let Some(rest) = pixels.rest_height {
+            min.z = (rest - start.z).min(max.z - 1e-3);
+        }
         Ok(Self {
             start,
             min,
             max,
             points,
+            pixels,
         })
     }
 }
@@ -884,6 +879,7 @@ fn voxel_cells(
     scene: &Scene,
     filtered: &FilteredPoints,
     roles: &[Role],
+    body: &super::body::BodyPixels,
     object: u16,
     grid: &Grid,
 ) -> VoxelCells {
@@ -907,6 +903,14 @@ fn voxel_cells(
             *out = if kept { c } else { NO_CELL };
         }
     });
+    // The body's corrections: the trimmed pixels are the support's, the completed ones
+    // the object's.
+    for &i in &body.trimmed {
+        pixels[i] = grid.flat_index_or(&(rot * vec3(filtered.points[i])), NO_CELL);
+    }
+    for &i in &body.completed {
+        pixels[i] = NO_CELL;
+    }
     let extra = scene
         .extra_points
         .iter()
