@@ -328,7 +328,11 @@ impl Bench {
         let size = (480, 320);
         let mut scenes: Vec<_> = Vec::new();
         if self.layouts != Layouts::Hard {
-            scenes.extend(catalog::BUNDLED.iter().filter_map(|n| catalog::bundled(n, size)));
+            scenes.extend(
+                catalog::BUNDLED
+                    .iter()
+                    .filter_map(|n| catalog::bundled(n, size)),
+            );
         }
         if self.layouts != Layouts::Bundled {
             scenes.extend(

@@ -27,6 +27,10 @@ use crate::world::{WorldConfig, WorldError, WorldState};
 /// Current `plan.json` version.
 pub const PLAN_VERSION: u32 = 1;
 
+/// The finest grid [`Planner::plan_in_world`] retries on when the grid's conservatism
+/// alone blocks a plan (a 192³ world builds in about 0.1 s).
+pub const FINEST_RETRY_RESOLUTION: u32 = 192;
+
 /// What to plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlanRequest {
@@ -189,22 +193,45 @@ pub const MAX_PLAN_POINTS: usize = 1_000_000;
 pub enum NoPlan {
     /// The object's start is inside an obstacle (no free state within the repair
     /// radius); `blockers` says what overlaps it.
-    StartInObstacle { radius_m: f32, blockers: String },
+    StartInObstacle {
+        radius_m: f32,
+        blockers: String,
+        /// No point overlaps the body: only the grid's one-voxel conservatism blocks it.
+        grid_only: bool,
+    },
     /// The goal (object resting on the chosen surface) collides with an obstacle.
-    GoalInObstacle { radius_m: f32, blockers: String },
+    GoalInObstacle {
+        radius_m: f32,
+        blockers: String,
+        grid_only: bool,
+    },
+}
+
+impl NoPlan {
+    /// Whether only the grid's conservatism blocks the plan (a finer grid may not).
+    pub fn grid_only(&self) -> bool {
+        match self {
+            NoPlan::StartInObstacle { grid_only, .. }
+            | NoPlan::GoalInObstacle { grid_only, .. } => *grid_only,
+        }
+    }
 }
 
 impl std::fmt::Display for NoPlan {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            NoPlan::StartInObstacle { radius_m, blockers } => write!(
+            NoPlan::StartInObstacle {
+                radius_m, blockers, ..
+            } => write!(
                 f,
                 "the object's start is inside an obstacle, with no free state within {:.0} cm: \
                  {blockers}; erase those points with the brush, fix the label's role or the \
                  object mask, or check the up direction",
                 radius_m * 100.0
             ),
-            NoPlan::GoalInObstacle { radius_m, blockers } => write!(
+            NoPlan::GoalInObstacle {
+                radius_m, blockers, ..
+            } => write!(
                 f,
                 "the goal is inside an obstacle, with no free state within {:.0} cm: {blockers}; \
                  the object does not fit there: pick another surface point",
@@ -387,7 +414,49 @@ impl Planner {
 
     /// [`Planner::plan`] with the world and cost field the plan was made in (what the
     /// editor shows and what the video editor refines in).
+    ///
+    /// Where only the grid's one-voxel conservatism blocks the start or the goal (no
+    /// point overlaps the body: a vase into a gap 1.5 times its width), it plans again on
+    /// grids 1.5 and 2 times finer (at most [`FINEST_RETRY_RESOLUTION`]) and says so.
     pub fn plan_in_world(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<Result<PlannedInWorld, NoPlan>, WorldError> {
+        let first = self.plan_on_grid(scene, req)?;
+        let base = req.annotation.weights.resolution;
+        match &first {
+            Err(why) if why.grid_only() => {}
+            _ => return Ok(first),
+        }
+        let mut finer = req.clone();
+        for factor in [1.5f32, 2.0] {
+            let r = ((base as f32 * factor).round() as u32).min(FINEST_RETRY_RESOLUTION);
+            if r <= finer.annotation.weights.resolution {
+                break;
+            }
+            finer.annotation.weights.resolution = r;
+            match self.plan_on_grid(scene, &finer)? {
+                Ok(mut planned) => {
+                    planned.plan.notes.push(format!(
+                        "planned on a {r}³ grid: at {base}³ the grid's one-voxel margin \
+                         left no room for the object ({})",
+                        match first {
+                            Err(NoPlan::StartInObstacle { .. }) => "at its start",
+                            _ => "at the goal",
+                        }
+                    ));
+                    return Ok(Ok(planned));
+                }
+                Err(why) if why.grid_only() => continue,
+                Err(why) => return Ok(Err(why)),
+            }
+        }
+        Ok(first)
+    }
+
+    /// One plan on the grid `req` asks for.
+    fn plan_on_grid(
         &mut self,
         scene: &Scene,
         req: &PlanRequest,
@@ -574,6 +643,7 @@ fn search_ends(
         return Err(NoPlan::StartInObstacle {
             radius_m: repair_m,
             blockers: Blocker::describe(&start_blockers),
+            grid_only: start_blockers.is_empty(),
         });
     };
     if !start_blockers.is_empty() {
@@ -600,6 +670,7 @@ fn search_ends(
         return Err(NoPlan::GoalInObstacle {
             radius_m: repair_m,
             blockers: Blocker::describe(&blockers),
+            grid_only: blockers.is_empty(),
         });
     };
     let c = grid.center_in_grid(grid.coords(v));

@@ -44,7 +44,13 @@ impl Builder {
         id
     }
 
-    pub(super) fn add(&mut self, name: &str, shape: Shape, color: [u8; 3], texture: Texture) -> u16 {
+    pub(super) fn add(
+        &mut self,
+        name: &str,
+        shape: Shape,
+        color: [u8; 3],
+        texture: Texture,
+    ) -> u16 {
         let label = self.label(name);
         self.prims.push(Primitive {
             shape,
@@ -55,7 +61,14 @@ impl Builder {
         label
     }
 
-    pub(super) fn cuboid(&mut self, name: &str, center: Vec3, half: Vec3, rot: Mat3, color: [u8; 3]) -> u16 {
+    pub(super) fn cuboid(
+        &mut self,
+        name: &str,
+        center: Vec3,
+        half: Vec3,
+        rot: Mat3,
+        color: [u8; 3],
+    ) -> u16 {
         self.add(
             name,
             Shape::Cuboid {

@@ -180,15 +180,7 @@ fn vase_gap(size: (u32, u32)) -> SynthScene {
             k += 1;
         }
     }
-    b.cylinder(
-        "vase",
-        -0.3,
-        0.42,
-        TABLE_Z,
-        radius,
-        0.16,
-        [90, 130, 170],
-    );
+    b.cylinder("vase", -0.3, 0.42, TABLE_Z, radius, 0.16, [90, 130, 170]);
     let camera = Camera::look_at(
         Vec3::new(0.0, -0.45, 1.5),
         Vec3::new(0.0, 0.8, 0.85),

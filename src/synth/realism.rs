@@ -277,8 +277,14 @@ fn undersegment(map: &mut Map, object: u16, level: f32, rng: &mut SplitMix64) {
 
 /// Calls `f` with every pixel of the disc at (`cx`, `cy`), radius `r`, inside the image.
 fn disc_pixels(width: usize, height: usize, cx: f32, cy: f32, r: f32, mut f: impl FnMut(usize)) {
-    let (y0, y1) = ((cy - r).floor().max(0.0), (cy + r).ceil().min(height as f32 - 1.0));
-    let (x0, x1) = ((cx - r).floor().max(0.0), (cx + r).ceil().min(width as f32 - 1.0));
+    let (y0, y1) = (
+        (cy - r).floor().max(0.0),
+        (cy + r).ceil().min(height as f32 - 1.0),
+    );
+    let (x0, x1) = (
+        (cx - r).floor().max(0.0),
+        (cx + r).ceil().min(width as f32 - 1.0),
+    );
     if y0 > y1 || x0 > x1 {
         return;
     }

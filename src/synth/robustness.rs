@@ -100,12 +100,8 @@ impl TrueSolids {
             let d = world_from_camera * (vec3(*f) - vec3(plan.start));
             for p in &self.object {
                 let q = p + d;
-                for (k, s) in self.solids.iter().enumerate() {
-                    let dd = s.depth_inside(&q);
-                    if std::env::var_os("SINKDBG").is_some() && dd > 0.008 {
-                        eprintln!("frame {:?} solid {k} {s:?} p {q:?} depth {dd}", f);
-                    }
-                    deepest = deepest.max(dd);
+                for s in &self.solids {
+                    deepest = deepest.max(s.depth_inside(&q));
                 }
             }
         }

@@ -13,13 +13,23 @@
 //!    object) are the object's, never an obstacle fused to it.
 
 use crate::math::{Mat3, Vec3, vec3};
-use crate::scene::Scene;
 use crate::scene::PointStatus;
+use crate::scene::Scene;
 use crate::scene::point_filter::FilteredPoints;
 
-/// Height band above the support that counts as the support itself, metres: depth noise
-/// on a surface seen at an angle (a 1.2 cm knife keeps most of its points).
+/// Height band above the support that counts as the support itself, metres: three times
+/// the support's own height noise, at least this (a 1.2 cm knife keeps most of its
+/// points) and at most [`MAX_SUPPORT_BAND_M`].
 const SUPPORT_BAND_M: f32 = 0.006;
+const MAX_SUPPORT_BAND_M: f32 = 0.025;
+
+/// The support under the object: its height (grid z) and the band above it that is
+/// still its surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Support {
+    pub height: f32,
+    pub band: f32,
+}
 
 /// How far below the body's lowest point a support is looked for, metres.
 const SUPPORT_BELOW_M: f32 = 0.06;
@@ -34,8 +44,8 @@ const DEPTH_STEP_M: f32 = 0.005;
 pub struct BodyPixels {
     /// Pixels of the body, increasing.
     pub pixels: Vec<usize>,
-    /// Height (grid z) of the support the object rests on, when one was found.
-    pub rest_height: Option<f32>,
+    /// The support the object rests on, when one was found.
+    pub support: Option<Support>,
     /// Mask pixels at the support's height: the support's surface, not the object.
     pub trimmed: Vec<usize>,
     /// Unlabelled pixels joined to the body.
@@ -68,29 +78,30 @@ pub fn body_pixels(
     let height = |i: usize| (grid_from_scene * vec3(filtered.points[i])).z;
     let lowest = low_height(kept.iter().map(|&i| height(i)));
     let rest = rest_height(scene, filtered, object, &kept, lowest, &height);
-    if std::env::var_os("BODYDBG").is_some() {
-        eprintln!("body: {} kept, lowest {lowest}, rest {rest:?}", kept.len());
-    }
     let mut body = BodyPixels {
         pixels: kept,
-        rest_height: rest,
+        support: rest,
         ..Default::default()
     };
-    let Some(rest) = rest else {
+    let Some(support) = rest else {
         return body;
     };
     let (on_support, above): (Vec<usize>, Vec<usize>) = body
         .pixels
         .iter()
-        .partition(|&&i| height(i) < rest + SUPPORT_BAND_M);
+        .partition(|&&i| height(i) < support.height + support.band);
     if !on_support.is_empty() && above.len() * 2 >= body.pixels.len() {
         body.trimmed = on_support;
         body.pixels = above;
     }
-    body.completed = complete(scene, filtered, &body.pixels, &masked, rest, grid_from_scene);
-    if std::env::var_os("BODYDBG").is_some() {
-        eprintln!("trimmed {} completed {}", body.trimmed.len(), body.completed.len());
-    }
+    body.completed = complete(
+        scene,
+        filtered,
+        &body.pixels,
+        &masked,
+        support,
+        grid_from_scene,
+    );
     if !body.completed.is_empty() {
         body.pixels.extend_from_slice(&body.completed);
         body.pixels.sort_unstable();
@@ -135,7 +146,7 @@ fn rest_height(
     pixels: &[usize],
     lowest: f32,
     height: &impl Fn(usize) -> f32,
-) -> Option<f32> {
+) -> Option<Support> {
     let w = scene.width;
     // Past the filtered rim just outside the mask (a few pixels).
     let r = (scene.width.max(scene.height) / 50).clamp(6, 48);
@@ -170,18 +181,39 @@ fn rest_height(
             }
         }
     }
-    let (best, &count) = hist.iter().enumerate().max_by_key(|&(b, &c)| (c, b))?;
+    // The densest bin of three (noise spreads a support over a few).
+    let (best, count) = (0..bins)
+        .map(|b| {
+            (
+                b,
+                hist[b.saturating_sub(1)..(b + 2).min(bins)]
+                    .iter()
+                    .sum::<usize>(),
+            )
+        })
+        .max_by_key(|&(b, c)| (c, b))?;
     if count < 12 {
         return None;
     }
     let centre = lo + (best as f32 + 0.5) * BIN;
     let mut band: Vec<f32> = heights
         .into_iter()
-        .filter(|h| (h - centre).abs() <= 1.5 * BIN)
+        .filter(|h| (h - centre).abs() <= 0.02)
         .collect();
-    let mid = band.len() / 2;
-    band.select_nth_unstable_by(mid, f32::total_cmp);
-    Some(band[mid])
+    let rest = median(&mut band);
+    let mut spread: Vec<f32> = band.iter().map(|h| (h - rest).abs()).collect();
+    let sigma = 1.4826 * median(&mut spread);
+    Some(Support {
+        height: rest,
+        band: (3.0 * sigma).clamp(SUPPORT_BAND_M, MAX_SUPPORT_BAND_M),
+    })
+}
+
+/// The median (the upper one of an even count) of a non-empty slice, reordering it.
+fn median(v: &mut [f32]) -> f32 {
+    let mid = v.len() / 2;
+    v.select_nth_unstable_by(mid, f32::total_cmp);
+    v[mid]
 }
 
 /// Unlabelled pixels joined to the mask (`masked`, its filtered rim included) over
@@ -193,7 +225,7 @@ fn complete(
     filtered: &FilteredPoints,
     pixels: &[usize],
     masked: &[usize],
-    rest: f32,
+    support: Support,
     grid_from_scene: Mat3,
 ) -> Vec<usize> {
     if pixels.is_empty() {
@@ -214,7 +246,6 @@ fn complete(
     inside.extend(masked.iter().copied());
     let mut queue: Vec<usize> = masked.to_vec();
     let mut added = Vec::new();
-    let mut why = [0usize; 4];
     while let Some(i) = queue.pop() {
         let (x, y) = (i % w, i / w);
         let zi = filtered.points[i][2];
@@ -223,17 +254,14 @@ fn complete(
             // The mask's filtered rim runs on both sides of its edge: crossed, not added.
             let rim = filtered.status[j] == PointStatus::ObjectRim;
             if scene.label_map[j] != 0 || !scene.valid[j] || !(rim || filtered.kept(j)) {
-                if scene.label_map[j] == 0 { why[0] += 1; }
                 return;
             }
             if inside.contains(&j) || (filtered.points[j][2] - zi).abs() > step {
-                why[1] += 1;
                 return;
             }
             let p = at(j);
             let within = p.x >= lo_xy.x && p.y >= lo_xy.y && p.x <= hi_xy.x && p.y <= hi_xy.y;
-            if !within || p.z < rest + SUPPORT_BAND_M || p.z > top {
-                why[2] += 1;
+            if !within || p.z < support.height + support.band || p.z > top {
                 return;
             }
             inside.insert(j);
@@ -256,8 +284,5 @@ fn complete(
         }
     }
     added.sort_unstable();
-    if std::env::var_os("BODYDBG").is_some() {
-        eprintln!("why {why:?}");
-    }
     added
 }

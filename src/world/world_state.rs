@@ -770,8 +770,8 @@ impl ObjectBody {
         }
         // The object stands on its support: the bottom is there, whatever was seen of it
         // (no lower than the points: a support under their lowest is a gap, not contact).
-        if let Some(rest) = pixels.rest_height {
-            min.z = (rest - start.z).min(max.z - 1e-3);
+        if let Some(support) = pixels.support {
+            min.z = (support.height - start.z).min(max.z - 1e-3);
         }
         Ok(Self {
             start,
