@@ -15,9 +15,12 @@ fn main() -> std::process::ExitCode {
         Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", message(&e));
-            match e.downcast_ref::<cli::CasesFailed>() {
-                Some(_) => std::process::ExitCode::from(2),
-                None => std::process::ExitCode::FAILURE,
+            if e.downcast_ref::<cli::CasesFailed>().is_some() {
+                std::process::ExitCode::from(2)
+            } else if e.downcast_ref::<cli::PartialPlan>().is_some() {
+                std::process::ExitCode::from(3)
+            } else {
+                std::process::ExitCode::FAILURE
             }
         }
     }

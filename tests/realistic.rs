@@ -20,7 +20,7 @@ fn summary(cases: &[RobustnessCase]) -> (usize, usize) {
 #[test]
 fn bundled_scenes_plan_on_realistic_inputs() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let cases = robustness::standard_cases(1.0, 11);
+    let cases = robustness::standard_cases(&Defect::FILTERED, 1.0, 11);
     let mut all = Vec::new();
     for name in catalog::BUNDLED {
         let s = catalog::bundled(name, catalog::DEFAULT_SIZE).expect("bundled");
@@ -34,7 +34,7 @@ fn bundled_scenes_plan_on_realistic_inputs() {
         "{passed}/{counted} passed:\n{md}"
     );
     // Each defect class on its own is handled on every scene whose clean plan succeeds.
-    for d in Defect::ALL {
+    for d in Defect::FILTERED {
         let failed: Vec<_> = all
             .iter()
             .filter(|c| c.defects == d.name() && c.clean_ok && !c.passes())
@@ -43,13 +43,74 @@ fn bundled_scenes_plan_on_realistic_inputs() {
     }
 }
 
+/// The layouts that test the world model (furniture whose boards, panels and back are
+/// one mask, no floor in view; a shelf gap 1.5 times the object's width; a desk with a
+/// 1 cm cable; a rolled 1280×720 camera; a table 3 m away; `up` never given), each
+/// defect alone and all together, under-segmented masks, shadow patches and support gaps
+/// included: ≥ 95 % judged right on the true solids (goal, no collision, no sinking into
+/// a support by more than 1 cm, path within 15 %), every clean plan right.
+#[test]
+fn hard_layouts_plan_on_realistic_inputs() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let cases = robustness::standard_cases(&Defect::ALL, 1.0, 7);
+    let mut all = Vec::new();
+    for name in optiworld::synth::hard::LAYOUTS {
+        let s = optiworld::synth::hard::layout(name, catalog::DEFAULT_SIZE).expect("layout");
+        all.extend(robustness::study_scene(&s, &cases, dir.path()).expect("study"));
+    }
+    let md = robustness::render_markdown(&all);
+    assert!(all.iter().all(|c| c.clean_ok), "every clean plan:\n{md}");
+    let (passed, counted) = summary(&all);
+    assert!(
+        passed as f64 >= 0.95 * counted as f64,
+        "{passed}/{counted} passed:\n{md}"
+    );
+    // The defects of segmentation, alone, on every layout.
+    for d in [Defect::Undersegment, Defect::Shadow, Defect::Gap] {
+        let failed: Vec<_> = all
+            .iter()
+            .filter(|c| c.defects == d.name() && !c.passes())
+            .collect();
+        assert!(failed.is_empty(), "{}:\n{md}", d.name());
+    }
+}
+
+/// `up` from the geometry on every hard layout (none states it): a dresser and a
+/// bookcase with no floor in view, whose fronts, sides and backs stand as large as their
+/// tops, and a camera rolled 30°.
+#[test]
+fn up_comes_from_the_planes_seen_from_above() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    for name in optiworld::synth::hard::LAYOUTS {
+        let s = optiworld::synth::hard::layout(name, catalog::DEFAULT_SIZE).expect("layout");
+        let path = dir.path().join(name);
+        optiworld::synth::write_scene(&s, &path).expect("write");
+        let scene = Scene::load(&path).expect("load");
+        assert_eq!(
+            scene.up_source,
+            optiworld::scene::UpSource::Planes,
+            "{name}"
+        );
+        let truth = s.camera.dir_to_camera(&optiworld::math::Vec3::z());
+        let angle = scene.up.dot(&truth).clamp(-1.0, 1.0).acos().to_degrees();
+        assert!(angle < 3.0, "{name}: up {:?} is {angle:.1}° off", scene.up);
+    }
+}
+
 /// A seeded benchmark set: each defect alone and all together meet the same criteria;
 /// at twice the typical defect level every plan still exists and stays safe.
 #[test]
 fn benchmark_scenes_plan_on_realistic_inputs() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let mut cases = robustness::standard_cases(1.0, 5);
-    cases.push(("all-x2".to_string(), Realism::all(2.0, 6)));
+    let mut cases = robustness::standard_cases(&Defect::FILTERED, 1.0, 5);
+    cases.push((
+        "all-x2".to_string(),
+        Realism {
+            level: 2.0,
+            defects: Defect::FILTERED.to_vec(),
+            seed: 6,
+        },
+    ));
     let mut all = Vec::new();
     for i in 0..10 {
         let s = catalog::bench_scene(99, i, catalog::DEFAULT_SIZE);
@@ -106,7 +167,7 @@ fn without_filters_flying_pixels_block_the_start() {
 fn thin_obstacles_survive_the_filters() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let s = catalog::thin_panel(catalog::DEFAULT_SIZE);
-    let cases = robustness::standard_cases(1.0, 21);
+    let cases = robustness::standard_cases(&Defect::FILTERED, 1.0, 21);
     let results = robustness::study_scene(&s, &cases, dir.path()).expect("study");
     let md = robustness::render_markdown(&results);
     for c in &results {

@@ -1062,6 +1062,11 @@ fn filters_panel(
             ui.add(
                 egui::Slider::new(&mut f.repair_radius_m, 0.0..=0.2).text("start/goal repair m"),
             );
+            ui.checkbox(&mut f.body_from_geometry, "object body from the geometry")
+                .on_hover_text(
+                    "rests on its support, sheds the support its mask holds, completes an \
+                     under-segmented mask",
+                );
             ui.horizontal(|ui| {
                 if ui.button("defaults").clicked() {
                     f = crate::scene::PointFilters::default();

@@ -342,7 +342,11 @@ impl Bench {
             );
         }
         scenes.extend((0..self.robustness_set).map(|i| catalog::bench_scene(self.seed, i, size)));
-        let cases = robustness::standard_cases(self.level, self.seed);
+        let cases = robustness::standard_cases(
+            &optiworld::synth::realism::Defect::ALL,
+            self.level,
+            self.seed,
+        );
         let work = self.out.join("robustness-scenes");
         let bar = indicatif::ProgressBar::new(scenes.len() as u64);
         let mut all = Vec::new();

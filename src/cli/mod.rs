@@ -46,6 +46,20 @@ pub struct CasesFailed {
     pub record: std::path::PathBuf,
 }
 
+/// A plan that does not reach the goal, not asked for with `--allow-partial` (exit code
+/// 3: the command did its work, but the motion is not what was asked).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "the plan does not reach the goal: it ends {:.1} cm from it (status closest){}; pass \
+     --allow-partial to accept such a plan",
+    goal_error_m * 100.0,
+    match written { Some(p) => format!(", written to {} for inspection", p.display()), None => String::new() }
+)]
+pub struct PartialPlan {
+    pub goal_error_m: f32,
+    pub written: Option<std::path::PathBuf>,
+}
+
 /// OptiWorld Studio: plan physically preferable object motion for video generation, and
 /// export it as Diffusion-as-Shader inputs. Without a subcommand, opens the editor on the
 /// bundled teaser scene.

@@ -27,6 +27,10 @@ pub struct PlanCmd {
     /// Print the plan summary as JSON.
     #[arg(long)]
     json: bool,
+    /// Accept a plan that does not reach the goal (status "closest": it ends where the
+    /// goal is nearest in reach) with exit code 0; without it such a plan exits with 3.
+    #[arg(long)]
+    allow_partial: bool,
 }
 
 impl PlanCmd {
@@ -63,7 +67,7 @@ impl PlanCmd {
                     "timing_ms": plan.timing_ms, "expansions": plan.expansions, "notes": plan.notes,
                 }))?
             );
-            return Ok(());
+            return self.reached(&plan);
         }
         let line = |key: &str, value: String| -> std::io::Result<()> {
             outln!("{key:<16} {value}");
@@ -109,6 +113,18 @@ impl PlanCmd {
                 plan.cell_m * 1000.0
             ),
         )?;
-        Ok(())
+        self.reached(&plan)
+    }
+
+    /// An error unless the plan reaches the goal or partial plans are allowed.
+    fn reached(&self, plan: &optiworld::Plan) -> anyhow::Result<()> {
+        if plan.status == optiworld::plan::PlanStatus::Reached || self.allow_partial {
+            return Ok(());
+        }
+        Err(super::PartialPlan {
+            goal_error_m: plan.metrics.goal_error,
+            written: self.out.clone(),
+        }
+        .into())
     }
 }

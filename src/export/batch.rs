@@ -460,6 +460,12 @@ fn run_case(
         PlanOutcome::Planned(p) => p,
         PlanOutcome::NoPlan(why) => return Err(format!("no plan: {why}")),
     };
+    if plan.status != crate::plan::PlanStatus::Reached {
+        return Err(format!(
+            "the plan does not reach the goal: it ends {:.1} cm from it (status closest)",
+            plan.metrics.goal_error * 100.0
+        ));
+    }
     let dst = case_dir(out, &case.id);
     if dst.exists() {
         // Not complete (a complete case is skipped before planning), and every case this

@@ -14,7 +14,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::realism::{self, Realism};
+use super::realism::{Defect, Realism};
 use super::{SynthScene, raycast, write_rendered};
 use crate::math::{Vec3, vec3};
 use crate::plan::metrics::{self, Metrics};
@@ -239,13 +239,20 @@ pub fn study_scene(
     Ok(out)
 }
 
-/// The standard cases: each defect alone at `level`, then all together.
-pub fn standard_cases(level: f32, seed: u64) -> Vec<(String, Realism)> {
-    let mut cases: Vec<(String, Realism)> = realism::Defect::ALL
+/// The standard cases: each of `defects` alone at `level`, then all of them together.
+pub fn standard_cases(defects: &[Defect], level: f32, seed: u64) -> Vec<(String, Realism)> {
+    let mut cases: Vec<(String, Realism)> = defects
         .iter()
         .map(|&d| (d.name().to_string(), Realism::only(d, level, seed)))
         .collect();
-    cases.push(("all".into(), Realism::all(level, seed)));
+    cases.push((
+        "all".into(),
+        Realism {
+            level,
+            defects: defects.to_vec(),
+            seed,
+        },
+    ));
     cases
 }
 

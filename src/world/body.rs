@@ -53,12 +53,14 @@ pub struct BodyPixels {
 }
 
 /// The body of `object` in `scene` after the point-map filters (`filtered`), heights
-/// taken along grid z (`grid_from_scene`).
+/// taken along grid z (`grid_from_scene`); with `from_geometry` off, the mask's kept
+/// pixels as they are.
 pub fn body_pixels(
     scene: &Scene,
     filtered: &FilteredPoints,
     object: u16,
     grid_from_scene: Mat3,
+    from_geometry: bool,
 ) -> BodyPixels {
     let masked: Vec<usize> = (0..scene.label_map.len())
         .filter(|&i| scene.label_map[i] == object && scene.valid[i])
@@ -69,9 +71,10 @@ pub fn body_pixels(
         .filter(|&i| filtered.kept(i))
         .collect();
     // A tiny object the filters left nothing of: every valid pixel, as they are.
-    if kept.is_empty() {
+    if kept.is_empty() || !from_geometry {
+        let pixels = if kept.is_empty() { masked } else { kept };
         return BodyPixels {
-            pixels: masked,
+            pixels,
             ..Default::default()
         };
     }

@@ -41,6 +41,9 @@ pub struct WorldConfig {
     /// Height of the spill column above hazards when the object carries liquid, metres:
     /// a cup of water above a laptop is as unsafe as beside it (0 disables).
     pub spill_column_m: f32,
+    /// Supports are solid slabs this thick below their seen top surface, metres: the
+    /// inside of a table top or a board is not free space to plan through (0 disables).
+    pub support_thickness_m: f32,
 }
 
 impl Default for WorldConfig {
@@ -51,6 +54,7 @@ impl Default for WorldConfig {
             contact_tolerance_m: 0.01,
             solidify_objects: true,
             spill_column_m: 0.3,
+            support_thickness_m: 0.04,
         }
     }
 }
@@ -187,7 +191,8 @@ pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -
         &annotation.filters,
     );
     let rot = Grid::frame_for_up(&scene.up);
-    super::body::body_pixels(scene, &filtered, object, rot)
+    let from_geometry = annotation.filters.body_from_geometry;
+    super::body::body_pixels(scene, &filtered, object, rot, from_geometry)
         .pixels
         .into_iter()
         .map(|i| vec3(filtered.points[i]))
@@ -275,7 +280,8 @@ impl WorldState {
         let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, &geometry, object);
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
 
-        let body = ObjectBody::of(scene, &filtered, object, rot)?;
+        let from_geometry = annotation.filters.body_from_geometry;
+        let body = ObjectBody::of(scene, &filtered, object, rot, from_geometry)?;
         // What the mask held of the support is the support.
         for &i in &body.pixels.trimmed {
             roles[i] = Role::SupportSurface;
@@ -750,8 +756,10 @@ impl ObjectBody {
         filtered: &FilteredPoints,
         object: u16,
         grid_from_scene: crate::math::Mat3,
+        from_geometry: bool,
     ) -> Result<Self, WorldError> {
-        let pixels = super::body::body_pixels(scene, filtered, object, grid_from_scene);
+        let pixels =
+            super::body::body_pixels(scene, filtered, object, grid_from_scene, from_geometry);
         let pts: Vec<Vec3> = pixels
             .pixels
             .iter()
@@ -937,10 +945,12 @@ fn obstacle_voxels(
             && !matches!(role, Role::SupportSurface | Role::Target | Role::Background)
     };
     let mut solid_column = vec![false; n];
+    let mut slab = vec![false; n];
     for (&c, &role) in cells.pixels.iter().zip(roles) {
         if c != NO_CELL {
             occupied[c as usize] = true;
             solid_column[c as usize] |= solid(role);
+            slab[c as usize] |= role == Role::SupportSurface;
         }
     }
     for &(_, c) in &cells.extra {
@@ -950,7 +960,27 @@ fn obstacle_voxels(
     if config.solidify_objects {
         extrude_down(grid, &mut occupied, &solid_column);
     }
+    let slab_cells = (config.support_thickness_m.max(0.0) / grid.cell_m).round() as usize;
+    if slab_cells > 0 {
+        extrude_down_by(grid, &mut occupied, &slab, slab_cells);
+    }
     occupied
+}
+
+/// Fills `cells` voxels below each `seed` voxel (a support's seen top: its slab).
+fn extrude_down_by(grid: &Grid, occ: &mut [bool], seed: &[bool], cells: usize) {
+    let slab = grid.dims[0] * grid.dims[1];
+    let nz = grid.dims[2];
+    for k in (0..nz).rev() {
+        for c in 0..slab {
+            if !seed[k * slab + c] {
+                continue;
+            }
+            for below in (k.saturating_sub(cells)..k).rev() {
+                occ[below * slab + c] = true;
+            }
+        }
+    }
 }
 
 /// Hazard risk per voxel (the largest of its points') and the hazard pixels (risk above

@@ -71,6 +71,7 @@ mod streamed;
 /// | `hazard_grow_px` | 2 | px | hazard masks grown onto same-depth neighbours |
 /// | `smooth_px` | 2 | px | half-size of the edge-preserving depth smoothing (0 = off) |
 /// | `repair_radius_m` | 0.05 | m | how far start and goal may move off stray points |
+/// | `body_from_geometry` | true | – | the object's body rests on its support, sheds the support its mask holds, completes an under-segmented mask (`world::body`) |
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PointFilters {
@@ -87,6 +88,7 @@ pub struct PointFilters {
     pub hazard_grow_px: u32,
     pub smooth_px: u32,
     pub repair_radius_m: f32,
+    pub body_from_geometry: bool,
 }
 
 impl Default for PointFilters {
@@ -105,6 +107,7 @@ impl Default for PointFilters {
             hazard_grow_px: 2,
             smooth_px: 2,
             repair_radius_m: 0.05,
+            body_from_geometry: true,
         }
     }
 }
@@ -121,6 +124,7 @@ impl PointFilters {
             hazard_grow_px: 0,
             smooth_px: 0,
             repair_radius_m: 0.0,
+            body_from_geometry: false,
             ..Self::default()
         }
     }
