@@ -75,6 +75,71 @@ fn hard_layouts_plan_on_realistic_inputs() {
     }
 }
 
+/// Space behind what the camera sees is not free space. The teaser's goal inside a pen
+/// of four walls 70 cm high and 4 cm thick: the camera sees the front and left walls from outside, not
+/// the right wall. Counting unseen space as free, the plan goes round to the right and in
+/// through the wall it cannot see (judged on the true solids); counting it occupied, the
+/// goal is refused and the message says why.
+#[test]
+fn unseen_space_is_not_planned_through() {
+    use optiworld::math::{Mat3, Vec3};
+    use optiworld::synth::raycast::{Primitive, Shape, Texture};
+    let mut s = catalog::teaser(catalog::DEFAULT_SIZE);
+    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
+    s.labels.push(optiworld::scene::Label {
+        id,
+        name: "fence".into(),
+        role: None,
+        risk: None,
+    });
+    let (g, r, h) = (s.goal_world, 0.12, 0.7);
+    for (dx, dy) in [(-r, 0.0), (r, 0.0), (0.0, -r), (0.0, r)] {
+        let half = if dx != 0.0 {
+            Vec3::new(0.02, r, h * 0.5)
+        } else {
+            Vec3::new(r, 0.02, h * 0.5)
+        };
+        s.primitives.push(Primitive {
+            shape: Shape::Cuboid {
+                center: Vec3::new(g.x + dx, g.y + dy, g.z + h * 0.5),
+                half,
+                world_from_local: Mat3::identity(),
+            },
+            label: id,
+            color: [180, 180, 175],
+            texture: Texture::Plain,
+        });
+    }
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    optiworld::synth::write_scene(&s, dir.path()).expect("write");
+    let scene = Scene::load(dir.path()).expect("load");
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    req.world.unseen_is_occupied = false;
+    let blind = Planner::new().plan(&scene, &req).expect("plan");
+    let plan = blind.plan().unwrap_or_else(|| panic!("{blind:?}"));
+    let sink = robustness::TrueSolids::of(&s).sink_m(plan);
+    assert!(
+        plan.metrics.success() && sink > 0.015,
+        "sink {sink}: {:?}",
+        plan.frames
+    );
+    req.world.unseen_is_occupied = true;
+    match Planner::new().plan(&scene, &req).expect("plan") {
+        PlanOutcome::NoPlan(why) => {
+            let text = why.to_string();
+            assert!(text.contains("camera does not see"), "{text}");
+            assert!(!why.grid_only(), "{text}");
+        }
+        PlanOutcome::Planned(p) => {
+            let sink = robustness::TrueSolids::of(&s).sink_m(&p);
+            assert!(
+                !p.metrics.success() && sink <= robustness::MAX_SINK_M,
+                "{p:?}"
+            );
+        }
+    }
+}
+
 /// `up` from the geometry on every hard layout (none states it): a dresser and a
 /// bookcase with no floor in view, whose fronts, sides and backs stand as large as their
 /// tops, and a camera rolled 30°.
@@ -136,7 +201,9 @@ fn benchmark_scenes_plan_on_realistic_inputs() {
     );
 }
 
-/// Without the filters the same inputs fail: the test above measures the filters.
+/// Without the filters the same inputs fail: the test above measures the filters. The
+/// flying pixels left on the cup's rim make its body too wide to leave its start on the
+/// grid the annotation asks for; at best a grid twice as fine gets it out.
 #[test]
 fn without_filters_flying_pixels_block_the_start() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
@@ -146,13 +213,15 @@ fn without_filters_flying_pixels_block_the_start() {
     let mut scene = Scene::load(&dir.path().join("teaser/flying")).expect("load");
     let mut req = PlanRequest::new(scene.annotation.clone());
     let filtered = Planner::new().plan(&scene, &req).expect("plan");
-    assert!(filtered.plan().is_some(), "{filtered:?}");
+    let plan = filtered.plan().unwrap_or_else(|| panic!("{filtered:?}"));
+    let finer = |p: &optiworld::Plan| p.notes.iter().any(|n| n.starts_with("planned on a"));
+    assert!(!finer(plan), "{:?}", plan.notes);
     req.annotation.filters = PointFilters::off();
     scene.annotation = req.annotation.clone();
     let raw = Planner::new().plan(&scene, &req).expect("plan");
     let broken = match &raw {
         PlanOutcome::NoPlan(_) => true,
-        PlanOutcome::Planned(p) => !p.metrics.success() || p.metrics.path_length > 2.0,
+        PlanOutcome::Planned(p) => !p.metrics.success() || p.metrics.path_length > 2.0 || finer(p),
     };
     assert!(
         broken,

@@ -782,3 +782,87 @@ fn devices_and_fifos_given_as_json_inputs_are_refused_at_once() {
     }
     assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
 }
+
+/// The teaser seen from above with a partition between the cup and its goal, wider than
+/// the workspace and higher than its head room: both sides are seen, the goal is free,
+/// and no plan reaches it.
+fn partitioned_teaser(root: &Path) -> PathBuf {
+    use optiworld::math::{Mat3, Vec3};
+    use optiworld::synth::raycast::{Camera, Primitive, Shape, Texture};
+    let mut s = optiworld::synth::catalog::teaser(optiworld::synth::catalog::DEFAULT_SIZE);
+    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
+    s.labels.push(optiworld::scene::Label {
+        id,
+        name: "partition".into(),
+        role: None,
+        risk: None,
+    });
+    s.primitives.push(Primitive {
+        shape: Shape::Cuboid {
+            center: Vec3::new(0.2, 0.6, 1.4),
+            half: Vec3::new(0.01, 0.62, 0.65),
+            world_from_local: Mat3::identity(),
+        },
+        label: id,
+        color: [180, 180, 175],
+        texture: Texture::Plain,
+    });
+    let (w, h) = optiworld::synth::catalog::DEFAULT_SIZE;
+    s.camera = Camera::look_at(
+        Vec3::new(0.2, 0.2, 2.6),
+        Vec3::new(0.2, 0.5, 0.75),
+        70.0,
+        w,
+        h,
+    );
+    let dir = root.join("partitioned");
+    optiworld::synth::write_scene(&s, &dir).expect("write");
+    dir
+}
+
+#[test]
+fn a_plan_that_does_not_reach_the_goal_exits_3_unless_partial_plans_are_allowed() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene = partitioned_teaser(dir.path());
+    let plan = dir.path().join("plan.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_optiworld"))
+        .args(["plan", s(&scene), "--out", s(&plan)])
+        .output()
+        .expect("spawn");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("does not reach the goal"), "{err}");
+    assert!(err.contains("--allow-partial"), "{err}");
+    assert!(err.contains("for inspection"), "{err}");
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).expect("plan.json")).expect("json");
+    assert_eq!(saved["status"], "closest", "{saved}");
+    let (ok, out, err) = run(&["plan", s(&scene), "--allow-partial"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("Closest"), "{out}");
+    // A plan that reaches its goal (the bundled teaser) exits with 0.
+    let (ok, _, err) = run(&["plan", s(&scenes().join("teaser"))]);
+    assert!(ok, "{err}");
+    // A batch run records it as a failed case.
+    let (cases, _) = cases_of(dir.path(), &scene);
+    let o = Command::new(env!("CARGO_BIN_EXE_optiworld"))
+        .args([
+            "dataset",
+            "run",
+            s(&cases),
+            "--out",
+            s(&dir.path().join("run")),
+        ])
+        .output()
+        .expect("spawn");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let failure = std::fs::read_dir(dir.path().join("run/failures"))
+        .expect("ls")
+        .next()
+        .expect("a failure")
+        .expect("entry")
+        .path();
+    let text = std::fs::read_to_string(failure).expect("read");
+    assert!(text.contains("does not reach the goal"), "{text}");
+}

@@ -50,13 +50,12 @@ pub struct CasesFailed {
 /// 3: the command did its work, but the motion is not what was asked).
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "the plan does not reach the goal: it ends {:.1} cm from it (status closest){}; pass \
-     --allow-partial to accept such a plan",
-    goal_error_m * 100.0,
+    "{why}{}; pass --allow-partial to accept such a plan",
     match written { Some(p) => format!(", written to {} for inspection", p.display()), None => String::new() }
 )]
 pub struct PartialPlan {
-    pub goal_error_m: f32,
+    /// [`optiworld::Plan::unreached`].
+    pub why: String,
     pub written: Option<std::path::PathBuf>,
 }
 

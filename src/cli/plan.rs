@@ -118,13 +118,13 @@ impl PlanCmd {
 
     /// An error unless the plan reaches the goal or partial plans are allowed.
     fn reached(&self, plan: &optiworld::Plan) -> anyhow::Result<()> {
-        if plan.status == optiworld::plan::PlanStatus::Reached || self.allow_partial {
-            return Ok(());
+        match plan.unreached() {
+            Some(why) if !self.allow_partial => Err(super::PartialPlan {
+                why,
+                written: self.out.clone(),
+            }
+            .into()),
+            _ => Ok(()),
         }
-        Err(super::PartialPlan {
-            goal_error_m: plan.metrics.goal_error,
-            written: self.out.clone(),
-        }
-        .into())
     }
 }

@@ -460,11 +460,8 @@ fn run_case(
         PlanOutcome::Planned(p) => p,
         PlanOutcome::NoPlan(why) => return Err(format!("no plan: {why}")),
     };
-    if plan.status != crate::plan::PlanStatus::Reached {
-        return Err(format!(
-            "the plan does not reach the goal: it ends {:.1} cm from it (status closest)",
-            plan.metrics.goal_error * 100.0
-        ));
+    if let Some(why) = plan.unreached() {
+        return Err(why);
     }
     let dst = case_dir(out, &case.id);
     if dst.exists() {

@@ -931,6 +931,18 @@ fn nearest_free(world: &WorldState, p: &Vec3, radius: i64) -> Option<usize> {
 }
 
 impl Plan {
+    /// Why the plan is not what was asked, when it does not reach the goal (status
+    /// closest): where it ends. Batch runs record it as the case's failure; `plan` exits
+    /// with it unless partial plans are allowed.
+    pub fn unreached(&self) -> Option<String> {
+        (self.status != PlanStatus::Reached).then(|| {
+            format!(
+                "the plan does not reach the goal: it ends {:.1} cm from it (status closest)",
+                self.metrics.goal_error * 100.0
+            )
+        })
+    }
+
     /// Frame positions as vectors.
     pub fn frame_points(&self) -> Vec<Vec3> {
         self.frames.iter().map(|p| crate::math::vec3(*p)).collect()

@@ -52,7 +52,8 @@ pub enum Shape {
 }
 
 impl Shape {
-    /// How deep `p` lies inside the solid, metres (0 outside). A plane's solid is the
+    /// How deep `p` lies inside the solid, metres (0 outside): the distance to its
+    /// nearest face, so at most half a thin solid's thickness. A plane's solid is the
     /// half-space behind it (under a floor, behind a wall).
     pub fn depth_inside(&self, p: &Vec3) -> f32 {
         match *self {

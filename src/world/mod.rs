@@ -9,6 +9,7 @@ pub mod grid;
 pub mod instruction;
 pub mod roles;
 pub mod safety_fields;
+pub mod unseen;
 pub mod vlm;
 pub mod world_state;
 

@@ -44,6 +44,9 @@ pub struct WorldConfig {
     /// Supports are solid slabs this thick below their seen top surface, metres: the
     /// inside of a table top or a board is not free space to plan through (0 disables).
     pub support_thickness_m: f32,
+    /// Space the camera does not see (behind the surfaces it sees) is occupied
+    /// ([`super::unseen`]).
+    pub unseen_is_occupied: bool,
 }
 
 impl Default for WorldConfig {
@@ -55,6 +58,7 @@ impl Default for WorldConfig {
             solidify_objects: true,
             spill_column_m: 0.3,
             support_thickness_m: 0.04,
+            unseen_is_occupied: true,
         }
     }
 }
@@ -114,9 +118,12 @@ pub struct WorldState {
     pub body_max_in_grid: Vec3,
     /// Object points relative to the centroid, grid frame (for exact body checks).
     pub body_points_in_grid: Vec<Vec3>,
-    /// Voxels with obstacle points (objects filled down to their support), before the
-    /// C-space dilation.
+    /// Voxels with obstacle points (objects filled down to their support, supports as
+    /// slabs) or unseen, before the C-space dilation.
     pub obstacle_voxels: Vec<bool>,
+    /// The voxels the camera does not see ([`super::unseen`]; all false when unseen
+    /// space is not occupied).
+    pub unseen: Vec<bool>,
     /// Configuration-space occupancy (body would overlap an obstacle).
     pub occupied: Vec<bool>,
     /// Signed C-space distance to obstacles, metres (negative inside).
@@ -142,14 +149,18 @@ pub struct WorldState {
 /// The label value of obstacle points from the scene's extra point cloud.
 pub const EXTRA_POINT_LABEL: f32 = -1.0;
 
-/// Obstacle points of one label that overlap the body at some position.
+/// What overlaps the body at some position: obstacle points of one label, or space the
+/// camera does not see.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Blocker {
-    /// Label name (or "extra point cloud").
+    /// Label name (or "extra point cloud"); empty for unseen space.
     pub label: String,
+    /// Points of the label, or unseen voxels.
     pub points: usize,
     /// Their mean, scene frame, metres.
     pub center: [f32; 3],
+    /// Unseen space ([`super::unseen`]) rather than points.
+    pub unseen: bool,
 }
 
 impl Blocker {
@@ -163,6 +174,13 @@ impl Blocker {
         blockers
             .iter()
             .map(|b| {
+                if b.unseen {
+                    return format!(
+                        "space the camera does not see around ({:.2}, {:.2}, {:.2}) m (behind \
+                         the surfaces it sees)",
+                        b.center[0], b.center[1], b.center[2]
+                    );
+                }
                 format!(
                     "{} point{} of '{}' around ({:.2}, {:.2}, {:.2}) m",
                     b.points,
@@ -332,7 +350,20 @@ impl WorldState {
         let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
         let ((obstacle, points_a), (hazard, points_b)) = side_by_side(
             || {
-                let voxels = || obstacle_voxels(&grid, &cells, &roles, config);
+                let voxels = || {
+                    let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
+                    let unseen = if config.unseen_is_occupied {
+                        let depth =
+                            super::unseen::seen_depth(scene, &filtered, &body.pixels, object);
+                        super::unseen::unseen_voxels(&grid, scene, &depth)
+                    } else {
+                        vec![false; grid.len()]
+                    };
+                    for (v, &u) in voxels.iter_mut().zip(&unseen) {
+                        *v |= u;
+                    }
+                    (voxels, unseen)
+                };
                 let side = obstacle_side(&grid, voxels, windows, reusable, threads);
                 (side, spare_work())
             },
@@ -357,6 +388,7 @@ impl WorldState {
             body_max_in_grid: body_max,
             body_points_in_grid: body.points,
             obstacle_voxels: obstacle.voxels,
+            unseen: obstacle.unseen,
             occupied: obstacle.occupied,
             d_obs: obstacle.d_obs,
             d_haz: hazard.d_haz,
@@ -379,7 +411,8 @@ impl WorldState {
     }
 
     /// The obstacle points that overlap the body (its box, bottom raised by the contact
-    /// tolerance) with its centroid at `p_grid`, grouped by label, most points first.
+    /// tolerance) with its centroid at `p_grid`, grouped by label, most points first,
+    /// then the unseen space it overlaps, if any.
     pub fn blockers_at(&self, scene: &Scene, p_grid: &Vec3) -> Vec<Blocker> {
         let tol = self.config.contact_tolerance_m.max(0.0);
         let lo = p_grid
@@ -421,9 +454,38 @@ impl WorldState {
                     label,
                     points: count,
                     center: [c.x, c.y, c.z],
+                    unseen: false,
                 }
             })
+            .chain(self.unseen_in_box(&lo, &hi))
             .collect()
+    }
+
+    /// The unseen voxels whose centres lie in the grid-frame box `lo`..`hi`.
+    fn unseen_in_box(&self, lo: &Vec3, hi: &Vec3) -> Option<Blocker> {
+        let (a, b) = (self.grid.cell_clamped(lo), self.grid.cell_clamped(hi));
+        let (mut count, mut sum) = (0usize, Vec3::zeros());
+        for k in a[2]..=b[2] {
+            for j in a[1]..=b[1] {
+                for i in a[0]..=b[0] {
+                    let c = self.grid.center_in_grid([i, j, k]);
+                    let inside = (0..3).all(|d| c[d] >= lo[d] && c[d] <= hi[d]);
+                    if inside && self.unseen[self.grid.index(i, j, k)] {
+                        count += 1;
+                        sum += c;
+                    }
+                }
+            }
+        }
+        (count > 0).then(|| {
+            let c = self.grid.to_scene(&(sum / count as f32));
+            Blocker {
+                label: String::new(),
+                points: count,
+                center: [c.x, c.y, c.z],
+                unseen: true,
+            }
+        })
     }
 
     /// Whether the centroid at a grid-frame point is in free C-space (nearest voxel).
@@ -621,25 +683,27 @@ fn spill_column_m(
 /// signed distance.
 struct ObstacleSide {
     voxels: Vec<bool>,
+    unseen: Vec<bool>,
     occupied: Vec<bool>,
     d_obs: Vec<f32>,
     ms: f64,
     reused: bool,
 }
 
-/// The obstacle `voxels` (marked here) → C-space dilation by the body → signed distance.
+/// The obstacle `voxels` and the unseen ones among them (marked here) → C-space dilation
+/// by the body → signed distance.
 /// C-space occupancy and distance are functions of the obstacle voxels, the grid, the
 /// body box and the settings: the world `reusable` finds for the voxels (all of them the
 /// same: a hazard stroke off the obstacles, a risk change) gives its own.
 fn obstacle_side<'p>(
     grid: &Grid,
-    voxels: impl FnOnce() -> Vec<bool>,
+    voxels: impl FnOnce() -> (Vec<bool>, Vec<bool>),
     windows: [(i64, i64); 3],
     reusable: impl FnOnce(&[bool]) -> Option<&'p WorldState>,
     threads: usize,
 ) -> ObstacleSide {
     let t = Instant::now();
-    let obstacle_voxel = voxels();
+    let (obstacle_voxel, unseen) = voxels();
     let reusable = reusable(&obstacle_voxel);
     let (occupied, d_obs) = match reusable {
         Some(p) => (p.occupied.clone(), p.d_obs.clone()),
@@ -651,6 +715,7 @@ fn obstacle_side<'p>(
     };
     ObstacleSide {
         voxels: obstacle_voxel,
+        unseen,
         occupied,
         d_obs,
         ms: t.elapsed().as_secs_f64() * 1e3,
