@@ -114,7 +114,7 @@ fn unseen_space_is_not_planned_through() {
     optiworld::synth::write_scene(&s, dir.path()).expect("write");
     let scene = Scene::load(dir.path()).expect("load");
     let mut req = PlanRequest::new(scene.annotation.clone());
-    req.world.unseen_is_occupied = false;
+    req.annotation.filters.unseen_occupied = false;
     let blind = Planner::new().plan(&scene, &req).expect("plan");
     let plan = blind.plan().unwrap_or_else(|| panic!("{blind:?}"));
     let sink = robustness::TrueSolids::of(&s).sink_m(plan);
@@ -123,7 +123,7 @@ fn unseen_space_is_not_planned_through() {
         "sink {sink}: {:?}",
         plan.frames
     );
-    req.world.unseen_is_occupied = true;
+    req.annotation.filters.unseen_occupied = true;
     match Planner::new().plan(&scene, &req).expect("plan") {
         PlanOutcome::NoPlan(why) => {
             let text = why.to_string();

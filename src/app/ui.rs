@@ -1067,6 +1067,11 @@ fn filters_panel(
                     "rests on its support, sheds the support its mask holds, completes an \
                      under-segmented mask",
                 );
+            ui.checkbox(&mut f.unseen_occupied, "unseen space is occupied")
+                .on_hover_text(
+                    "space behind the surfaces the camera sees is not planned through; off \
+                     in clutter where it leaves no way",
+                );
             ui.horizontal(|ui| {
                 if ui.button("defaults").clicked() {
                     f = crate::scene::PointFilters::default();

@@ -6,7 +6,8 @@
 //! A voxel is unseen when its centre lies behind the surface seen at its pixel by more
 //! than the margin (one and a half voxels plus 2 % of the depth: the surface's own voxel
 //! and its depth noise stay free to touch). The moved object's own pixels show no surface
-//! here: what is behind them is the object itself, and its start must stay free.
+//! here: what is behind them is the object itself. Nor is the box the object fills at
+//! rest unseen: something hides part of the object, but the object is there.
 //!
 //! Space outside the view is *not* counted unseen: the table in front of the image's
 //! bottom edge is where a path around a keyboard goes, and closing it forced the desk
@@ -83,4 +84,20 @@ pub fn unseen_voxels(grid: &Grid, scene: &Scene, depth: &[f32]) -> Vec<bool> {
         }
     });
     unseen
+}
+
+/// Marks the voxels whose centres lie in the grid-frame box `lo`..`hi` seen (the box
+/// the moved object fills at rest).
+pub fn clear_box(grid: &Grid, unseen: &mut [bool], lo: &Vec3, hi: &Vec3) {
+    let (a, b) = (grid.cell_clamped(lo), grid.cell_clamped(hi));
+    for k in a[2]..=b[2] {
+        for j in a[1]..=b[1] {
+            for i in a[0]..=b[0] {
+                let c = grid.center_in_grid([i, j, k]);
+                if (0..3).all(|d| c[d] >= lo[d] && c[d] <= hi[d]) {
+                    unseen[grid.index(i, j, k)] = false;
+                }
+            }
+        }
+    }
 }

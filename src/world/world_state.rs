@@ -44,9 +44,6 @@ pub struct WorldConfig {
     /// Supports are solid slabs this thick below their seen top surface, metres: the
     /// inside of a table top or a board is not free space to plan through (0 disables).
     pub support_thickness_m: f32,
-    /// Space the camera does not see (behind the surfaces it sees) is occupied
-    /// ([`super::unseen`]).
-    pub unseen_is_occupied: bool,
 }
 
 impl Default for WorldConfig {
@@ -58,7 +55,6 @@ impl Default for WorldConfig {
             solidify_objects: true,
             spill_column_m: 0.3,
             support_thickness_m: 0.04,
-            unseen_is_occupied: true,
         }
     }
 }
@@ -121,8 +117,8 @@ pub struct WorldState {
     /// Voxels with obstacle points (objects filled down to their support, supports as
     /// slabs) or unseen, before the C-space dilation.
     pub obstacle_voxels: Vec<bool>,
-    /// The voxels the camera does not see ([`super::unseen`]; all false when unseen
-    /// space is not occupied).
+    /// The voxels the camera does not see ([`super::unseen`]; all false with
+    /// `filters.unseen_occupied` off).
     pub unseen: Vec<bool>,
     /// Configuration-space occupancy (body would overlap an obstacle).
     pub occupied: Vec<bool>,
@@ -352,10 +348,17 @@ impl WorldState {
             || {
                 let voxels = || {
                     let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                    let unseen = if config.unseen_is_occupied {
+                    let unseen = if annotation.filters.unseen_occupied {
                         let depth =
                             super::unseen::seen_depth(scene, &filtered, &body.pixels, object);
-                        super::unseen::unseen_voxels(&grid, scene, &depth)
+                        let mut unseen = super::unseen::unseen_voxels(&grid, scene, &depth);
+                        // The object's own surroundings at rest, as far as a start may be
+                        // repaired: what it hides of them is where it stands.
+                        let repair = annotation.filters.repair_radius_m.max(0.0);
+                        let reach = Vec3::repeat((2.0 * grid.cell_m).max(repair));
+                        let (lo, hi) = (start + body_min - reach, start + body_max + reach);
+                        super::unseen::clear_box(&grid, &mut unseen, &lo, &hi);
+                        unseen
                     } else {
                         vec![false; grid.len()]
                     };

@@ -72,6 +72,7 @@ mod streamed;
 /// | `smooth_px` | 2 | px | half-size of the edge-preserving depth smoothing (0 = off) |
 /// | `repair_radius_m` | 0.05 | m | how far start and goal may move off stray points |
 /// | `body_from_geometry` | true | – | the object's body rests on its support, sheds the support its mask holds, completes an under-segmented mask (`world::body`) |
+/// | `unseen_occupied` | true | – | space behind the surfaces the camera sees is occupied (`world::unseen`) |
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PointFilters {
@@ -89,6 +90,7 @@ pub struct PointFilters {
     pub smooth_px: u32,
     pub repair_radius_m: f32,
     pub body_from_geometry: bool,
+    pub unseen_occupied: bool,
 }
 
 impl Default for PointFilters {
@@ -108,6 +110,7 @@ impl Default for PointFilters {
             smooth_px: 2,
             repair_radius_m: 0.05,
             body_from_geometry: true,
+            unseen_occupied: true,
         }
     }
 }
@@ -125,6 +128,7 @@ impl PointFilters {
             smooth_px: 0,
             repair_radius_m: 0.0,
             body_from_geometry: false,
+            unseen_occupied: false,
             ..Self::default()
         }
     }
