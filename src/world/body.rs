@@ -12,7 +12,7 @@
 //!    support, within the object's reach (an under-segmented mask misses a side of the
 //!    object) are the object's, never an obstacle fused to it.
 
-use crate::math::{Mat3, Vec3, vec3};
+use crate::math::{Mat3, Vec3, quantile_in_place, vec3};
 use crate::scene::PointStatus;
 use crate::scene::Scene;
 use crate::scene::point_filter::FilteredPoints;
@@ -79,7 +79,9 @@ pub fn body_pixels(
         };
     }
     let height = |i: usize| (grid_from_scene * vec3(filtered.points[i])).z;
-    let lowest = low_height(kept.iter().map(|&i| height(i)));
+    let mut heights: Vec<f32> = kept.iter().map(|&i| height(i)).collect();
+    // The 2nd percentile: one stray point is not the bottom.
+    let lowest = quantile_in_place(&mut heights, 0.02);
     let rest = rest_height(scene, filtered, object, &kept, lowest, &height);
     let mut body = BodyPixels {
         pixels: kept,
@@ -110,14 +112,6 @@ pub fn body_pixels(
         body.pixels.sort_unstable();
     }
     body
-}
-
-/// The 2nd percentile of `heights` (one stray point is not the bottom).
-fn low_height(heights: impl Iterator<Item = f32>) -> f32 {
-    let mut h: Vec<f32> = heights.collect();
-    let k = ((h.len() as f32 * 0.02) as usize).min(h.len() - 1);
-    h.select_nth_unstable_by(k, f32::total_cmp);
-    h[k]
 }
 
 /// The mask's bounding box in pixels, grown by `r` and clipped to the image.
@@ -203,20 +197,13 @@ fn rest_height(
         .into_iter()
         .filter(|h| (h - centre).abs() <= 0.02)
         .collect();
-    let rest = median(&mut band);
+    let rest = quantile_in_place(&mut band, 0.5);
     let mut spread: Vec<f32> = band.iter().map(|h| (h - rest).abs()).collect();
-    let sigma = 1.4826 * median(&mut spread);
+    let sigma = 1.4826 * quantile_in_place(&mut spread, 0.5);
     Some(Support {
         height: rest,
         band: (3.0 * sigma).clamp(SUPPORT_BAND_M, MAX_SUPPORT_BAND_M),
     })
-}
-
-/// The median (the upper one of an even count) of a non-empty slice, reordering it.
-fn median(v: &mut [f32]) -> f32 {
-    let mid = v.len() / 2;
-    v.select_nth_unstable_by(mid, f32::total_cmp);
-    v[mid]
 }
 
 /// Unlabelled pixels joined to the mask (`masked`, its filtered rim included) over

@@ -258,6 +258,36 @@ impl Grid {
         (base, w)
     }
 
+    /// The voxels whose centres lie in the grid-frame box `lo`..`hi` (faces included).
+    pub fn voxels_in_box(&self, lo: &Vec3, hi: &Vec3) -> impl Iterator<Item = usize> + '_ {
+        let grid = self;
+        // A voxel wider on each side, then the exact test on the centres (a centre on a
+        // face is inside, whatever the rounding of the division).
+        let range = |a: usize| {
+            let first = ((lo[a] - grid.origin[a]) / grid.cell_m - 1.5)
+                .ceil()
+                .max(0.0) as usize;
+            let last = ((hi[a] - grid.origin[a]) / grid.cell_m + 0.5).floor();
+            let end = if last < 0.0 {
+                0
+            } else {
+                (last as usize + 1).min(grid.dims[a])
+            };
+            first..end
+        };
+        let (rx, ry, rz) = (range(0), range(1), range(2));
+        let (lo, hi) = (*lo, *hi);
+        rz.flat_map(move |k| {
+            let rx = rx.clone();
+            ry.clone()
+                .flat_map(move |j| rx.clone().map(move |i| grid.index(i, j, k)))
+        })
+        .filter(move |&i| {
+            let c = grid.center_in_grid(grid.coords(i));
+            (0..3).all(|a| c[a] >= lo[a] && c[a] <= hi[a])
+        })
+    }
+
     /// The voxels whose centres lie within `radius` of `p` (grid frame).
     pub fn voxels_within(&self, p: &Vec3, radius: f32) -> impl Iterator<Item = usize> + '_ {
         let grid = self;
@@ -294,6 +324,28 @@ mod tests {
             cell_m: 0.1,
             origin: Vec3::new(-0.2, 0.0, 0.3),
             grid_from_scene: Mat3::identity(),
+        }
+    }
+
+    #[test]
+    fn voxels_in_box_are_the_centres_inside_it() {
+        let g = grid();
+        let boxes = [
+            (Vec3::new(-0.13, 0.02, 0.41), Vec3::new(0.06, 0.2, 0.65)),
+            (Vec3::new(-1.0, -1.0, -1.0), Vec3::new(1.0, 1.0, 1.0)),
+            (Vec3::new(0.5, 0.5, 0.5), Vec3::new(0.9, 0.9, 0.9)),
+            (Vec3::new(-0.15, 0.05, 0.35), Vec3::new(-0.15, 0.05, 0.35)),
+        ];
+        for (lo, hi) in boxes {
+            let mut got: Vec<usize> = g.voxels_in_box(&lo, &hi).collect();
+            got.sort_unstable();
+            let want: Vec<usize> = (0..g.len())
+                .filter(|&i| {
+                    let c = g.center_in_grid(g.coords(i));
+                    (0..3).all(|a| c[a] >= lo[a] && c[a] <= hi[a])
+                })
+                .collect();
+            assert_eq!(got, want, "{lo:?}..{hi:?}");
         }
     }
 

@@ -89,15 +89,7 @@ pub fn unseen_voxels(grid: &Grid, scene: &Scene, depth: &[f32]) -> Vec<bool> {
 /// Marks the voxels whose centres lie in the grid-frame box `lo`..`hi` seen (the box
 /// the moved object fills at rest).
 pub fn clear_box(grid: &Grid, unseen: &mut [bool], lo: &Vec3, hi: &Vec3) {
-    let (a, b) = (grid.cell_clamped(lo), grid.cell_clamped(hi));
-    for k in a[2]..=b[2] {
-        for j in a[1]..=b[1] {
-            for i in a[0]..=b[0] {
-                let c = grid.center_in_grid([i, j, k]);
-                if (0..3).all(|d| c[d] >= lo[d] && c[d] <= hi[d]) {
-                    unseen[grid.index(i, j, k)] = false;
-                }
-            }
-        }
+    for i in grid.voxels_in_box(lo, hi) {
+        unseen[i] = false;
     }
 }

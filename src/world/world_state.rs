@@ -466,19 +466,10 @@ impl WorldState {
 
     /// The unseen voxels whose centres lie in the grid-frame box `lo`..`hi`.
     fn unseen_in_box(&self, lo: &Vec3, hi: &Vec3) -> Option<Blocker> {
-        let (a, b) = (self.grid.cell_clamped(lo), self.grid.cell_clamped(hi));
         let (mut count, mut sum) = (0usize, Vec3::zeros());
-        for k in a[2]..=b[2] {
-            for j in a[1]..=b[1] {
-                for i in a[0]..=b[0] {
-                    let c = self.grid.center_in_grid([i, j, k]);
-                    let inside = (0..3).all(|d| c[d] >= lo[d] && c[d] <= hi[d]);
-                    if inside && self.unseen[self.grid.index(i, j, k)] {
-                        count += 1;
-                        sum += c;
-                    }
-                }
-            }
+        for i in self.grid.voxels_in_box(lo, hi).filter(|&i| self.unseen[i]) {
+            count += 1;
+            sum += self.grid.center_in_grid(self.grid.coords(i));
         }
         (count > 0).then(|| {
             let c = self.grid.to_scene(&(sum / count as f32));
