@@ -840,6 +840,25 @@ fn a_plan_that_does_not_reach_the_goal_exits_3_unless_partial_plans_are_allowed(
     let (ok, out, err) = run(&["plan", s(&scene), "--allow-partial"]);
     assert!(ok, "{err}");
     assert!(out.contains("Closest"), "{out}");
+    // Nor is it exported for DaS: nothing is written unless partial plans are allowed.
+    let das = dir.path().join("das");
+    let o = Command::new(env!("CARGO_BIN_EXE_optiworld"))
+        .args(["export", "das", s(&scene), "--out", s(&das)])
+        .output()
+        .expect("spawn");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(!das.exists(), "{err}");
+    let (ok, _, err) = run(&[
+        "export",
+        "das",
+        s(&scene),
+        "--out",
+        s(&das),
+        "--allow-partial",
+    ]);
+    assert!(ok, "{err}");
+    assert!(das.join("tracking.mp4").is_file(), "{err}");
     // A plan that reaches its goal (the bundled teaser) exits with 0.
     let (ok, _, err) = run(&["plan", s(&scenes().join("teaser"))]);
     assert!(ok, "{err}");

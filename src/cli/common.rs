@@ -104,6 +104,29 @@ pub struct PlannerArgs {
     /// Seconds to wait for the model.
     #[arg(long, default_value_t = 60.0)]
     pub vlm_timeout_s: f32,
+    /// Accept a plan that does not reach the goal (status "closest": it ends where the
+    /// goal is nearest in reach) with exit code 0; without it such a plan exits with 3.
+    #[arg(long)]
+    pub allow_partial: bool,
+}
+
+impl PlannerArgs {
+    /// An error (exit code 3) when `plan` does not reach its goal and partial plans are
+    /// not allowed; `written` is where the plan was saved for inspection, if anywhere.
+    pub fn accept(
+        &self,
+        plan: &optiworld::Plan,
+        written: Option<&std::path::Path>,
+    ) -> anyhow::Result<()> {
+        match plan.unreached() {
+            Some(why) if !self.allow_partial => Err(super::PartialPlan {
+                why,
+                written: written.map(std::path::Path::to_path_buf),
+            }
+            .into()),
+            _ => Ok(()),
+        }
+    }
 }
 
 pub fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32; N]> {

@@ -90,6 +90,8 @@ impl Das {
                 }
             }
         };
+        // A video of a motion that does not get there is not what was asked for.
+        self.planner.accept(&plan, None)?;
         let r = export_das(&scene, &plan, &options, &self.out)?;
         if let Some(rrd) = &self.rerun {
             let k = options.fit.intrinsics(&scene.intrinsics);

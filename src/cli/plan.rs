@@ -27,10 +27,6 @@ pub struct PlanCmd {
     /// Print the plan summary as JSON.
     #[arg(long)]
     json: bool,
-    /// Accept a plan that does not reach the goal (status "closest": it ends where the
-    /// goal is nearest in reach) with exit code 0; without it such a plan exits with 3.
-    #[arg(long)]
-    allow_partial: bool,
 }
 
 impl PlanCmd {
@@ -67,7 +63,7 @@ impl PlanCmd {
                     "timing_ms": plan.timing_ms, "expansions": plan.expansions, "notes": plan.notes,
                 }))?
             );
-            return self.reached(&plan);
+            return self.planner.accept(&plan, self.out.as_deref());
         }
         let line = |key: &str, value: String| -> std::io::Result<()> {
             outln!("{key:<16} {value}");
@@ -113,18 +109,6 @@ impl PlanCmd {
                 plan.cell_m * 1000.0
             ),
         )?;
-        self.reached(&plan)
-    }
-
-    /// An error unless the plan reaches the goal or partial plans are allowed.
-    fn reached(&self, plan: &optiworld::Plan) -> anyhow::Result<()> {
-        match plan.unreached() {
-            Some(why) if !self.allow_partial => Err(super::PartialPlan {
-                why,
-                written: self.out.clone(),
-            }
-            .into()),
-            _ => Ok(()),
-        }
+        self.planner.accept(&plan, self.out.as_deref())
     }
 }
