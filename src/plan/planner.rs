@@ -416,8 +416,11 @@ impl Planner {
     /// editor shows and what the video editor refines in).
     ///
     /// Where only the grid's one-voxel conservatism blocks the start or the goal (no
-    /// point overlaps the body: a vase into a gap 1.5 times its width), it plans again on
-    /// grids 1.5 and 2 times finer (at most [`FINEST_RETRY_RESOLUTION`]) and says so.
+    /// point overlaps the body: a vase into a gap 1.5 times its width), or the goal is out
+    /// of reach (the margin closes a narrow way to it), it plans again on grids 1.5 and 2
+    /// times finer (at most [`FINEST_RETRY_RESOLUTION`]) and says so. A finer grid's plan
+    /// is taken only when it does better: it plans where the first could not, or reaches
+    /// the goal where the first ended short.
     pub fn plan_in_world(
         &mut self,
         scene: &Scene,
@@ -425,10 +428,17 @@ impl Planner {
     ) -> Result<Result<PlannedInWorld, NoPlan>, WorldError> {
         let first = self.plan_on_grid(scene, req)?;
         let base = req.annotation.weights.resolution;
-        match &first {
-            Err(why) if why.grid_only() => {}
+        let why = match &first {
+            Err(why) if why.grid_only() => match why {
+                NoPlan::StartInObstacle { .. } => "left no room for the object at its start",
+                _ => "left no room for the object at the goal",
+            },
+            Ok(planned) if planned.plan.status == PlanStatus::Closest => {
+                "closed the way to the goal"
+            }
             _ => return Ok(first),
-        }
+        };
+        let short_of_goal = first.is_ok();
         let mut finer = req.clone();
         for factor in [1.5f32, 2.0] {
             let r = ((base as f32 * factor).round() as u32).min(FINEST_RETRY_RESOLUTION);
@@ -437,18 +447,16 @@ impl Planner {
             }
             finer.annotation.weights.resolution = r;
             match self.plan_on_grid(scene, &finer)? {
+                Ok(planned) if short_of_goal && planned.plan.status == PlanStatus::Closest => {
+                    continue;
+                }
                 Ok(mut planned) => {
                     planned.plan.notes.push(format!(
-                        "planned on a {r}³ grid: at {base}³ the grid's one-voxel margin \
-                         left no room for the object ({})",
-                        match first {
-                            Err(NoPlan::StartInObstacle { .. }) => "at its start",
-                            _ => "at the goal",
-                        }
+                        "planned on a {r}³ grid: at {base}³ the grid's one-voxel margin {why}"
                     ));
                     return Ok(Ok(planned));
                 }
-                Err(why) if why.grid_only() => continue,
+                Err(why) if why.grid_only() || short_of_goal => continue,
                 Err(why) => return Ok(Err(why)),
             }
         }

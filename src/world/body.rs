@@ -208,8 +208,8 @@ fn rest_height(
 
 /// Unlabelled pixels joined to the mask (`masked`, its filtered rim included) over
 /// 4-neighbours with continuous depth, above the support (`rest` + the band), whose
-/// points lie within the horizontal reach of the body's box (`pixels`; so a growth never
-/// runs over a whole unlabelled table).
+/// points lie within the reach of the body's box (`pixels`), sideways and in depth (so a
+/// growth never runs over a whole unlabelled table, nor down a flying edge).
 fn complete(
     scene: &Scene,
     filtered: &FilteredPoints,
@@ -229,16 +229,26 @@ fn complete(
         lo = lo.inf(&p);
         hi = hi.sup(&p);
     }
-    let reach = (hi - lo).xy().max().max(0.02);
+    // A mask missing up to a third of the object misses at most half the box's size on
+    // a side.
+    let reach = (0.5 * (hi - lo).xy().max()).max(0.02);
     let (lo_xy, hi_xy) = (lo.xy().add_scalar(-reach), hi.xy().add_scalar(reach));
     let top = hi.z + reach;
+    // The object's depth range, as far again as that reach: a smooth ramp of flying
+    // pixels between the object and what lies behind it is continuous in depth too.
+    let depths = pixels.iter().map(|&i| filtered.points[i][2]);
+    let near = depths.clone().fold(f32::INFINITY, f32::min) - reach;
+    let far = depths.fold(f32::NEG_INFINITY, f32::max) + reach;
     let mut inside = std::collections::HashSet::with_capacity(masked.len() * 2);
     inside.extend(masked.iter().copied());
-    let mut queue: Vec<usize> = masked.to_vec();
+    // Each queued pixel carries the depth continuity is judged from: its own, or through
+    // the filtered rim (flying pixels between the object and what lies behind it) the
+    // depth of the last pixel before the rim, so a growth never walks along a flying edge
+    // onto the background.
+    let mut queue: Vec<(usize, f32)> = masked.iter().map(|&i| (i, filtered.points[i][2])).collect();
     let mut added = Vec::new();
-    while let Some(i) = queue.pop() {
+    while let Some((i, zi)) = queue.pop() {
         let (x, y) = (i % w, i / w);
-        let zi = filtered.points[i][2];
         let step = DEPTH_STEP * zi.abs() + DEPTH_STEP_M;
         let mut try_join = |j: usize| {
             // The mask's filtered rim runs on both sides of its edge: crossed, not added.
@@ -246,7 +256,8 @@ fn complete(
             if scene.label_map[j] != 0 || !scene.valid[j] || !(rim || filtered.kept(j)) {
                 return;
             }
-            if inside.contains(&j) || (filtered.points[j][2] - zi).abs() > step {
+            let zj = filtered.points[j][2];
+            if inside.contains(&j) || (zj - zi).abs() > step || zj < near || zj > far {
                 return;
             }
             let p = at(j);
@@ -255,10 +266,12 @@ fn complete(
                 return;
             }
             inside.insert(j);
-            if !rim {
+            if rim {
+                queue.push((j, zi));
+            } else {
                 added.push(j);
+                queue.push((j, zj));
             }
-            queue.push(j);
         };
         if x > 0 {
             try_join(i - 1);
