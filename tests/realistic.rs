@@ -75,6 +75,21 @@ fn hard_layouts_plan_on_realistic_inputs() {
     }
 }
 
+/// The grid's one-voxel margin can close a narrow way: with a metric error the vase's
+/// gap under the shelf board is shut at 96³ and the plan ends 34 cm short. A finer grid
+/// opens it; the plan says which grid it was made on.
+#[test]
+fn a_way_the_grid_margin_closes_is_planned_on_a_finer_grid() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let s = optiworld::synth::hard::layout("vase_gap", catalog::DEFAULT_SIZE).expect("layout");
+    let cases = vec![("metric".to_string(), Realism::only(Defect::Metric, 1.0, 7))];
+    let all = robustness::study_scene(&s, &cases, dir.path()).expect("study");
+    let md = robustness::render_markdown(&all);
+    let case = all.iter().find(|c| c.defects == "metric").expect("case");
+    assert!(case.passes(), "{md}");
+    assert!(case.note.contains("closed the way to the goal"), "{md}");
+}
+
 /// Space behind what the camera sees is not free space. The teaser's goal inside a pen
 /// of four walls 70 cm high and 4 cm thick: the camera sees the front and left walls from outside, not
 /// the right wall. Counting unseen space as free, the plan goes round to the right and in
