@@ -20,7 +20,7 @@ use crate::editing::slice::heat_color;
 use crate::math::vec3;
 use crate::plan::cost_field::POTENTIAL;
 use crate::scene::{PointStatus, Role, Scene};
-use crate::world::roles::resolve_pixel_roles;
+use crate::world::roles::PixelRoles;
 
 /// The material of the point cloud and the object ghost: per-vertex colour, unlit, both
 /// faces (src/app/cloud.wgsl).
@@ -259,15 +259,8 @@ pub fn vertex_colors(
     pixels: &[u32],
     segment: &[u32],
 ) -> Vec<[f32; 4]> {
-    let (roles, risks) = resolve_pixel_roles(scene, &edit.annotation);
-    let mut painted = vec![false; scene.width * scene.height];
-    for s in &edit.annotation.hazard_strokes {
-        for &p in &s.pixels {
-            if let Some(v) = painted.get_mut(p as usize) {
-                *v = !s.erase;
-            }
-        }
-    }
+    // Per drawn vertex, not per pixel: a 12-megapixel map draws a few hundred thousand.
+    let pixel_roles = PixelRoles::new(scene, &edit.annotation);
     let cost = (mode == ColorMode::Cost)
         .then(|| cost_values(scene, plan, pixels))
         .flatten();
@@ -276,26 +269,27 @@ pub fn vertex_colors(
         .enumerate()
         .map(|(v, &p)| {
             let p = p as usize;
+            let (role, risk) = pixel_roles.at(scene, p);
             let mut c = match mode {
                 ColorMode::Photo => photo_color(scene, p),
-                ColorMode::Role => roles[p].color().map(srgb_to_linear),
+                ColorMode::Role => role.color().map(srgb_to_linear),
                 ColorMode::Risk => {
-                    let r = if roles[p].is_hazard() { risks[p] } else { 0.0 };
+                    let r = if role.is_hazard() { risk } else { 0.0 };
                     heat_color(r).map(|x| x * x)
                 }
                 ColorMode::Cost => match &cost {
                     Some(values) => heat_color(values[v]).map(|x| x * x),
                     None => [0.2, 0.2, 0.2],
                 },
-                ColorMode::Filters => match plan.world.as_ref().map(|w| w.filtered.status[p]) {
+                ColorMode::Filters => match plan.world.as_ref().map(|w| w.status_at(p)) {
                     Some(PointStatus::Kept) | None => photo_color(scene, p).map(|x| 0.25 * x),
                     Some(status) => filter_color(status).map(srgb_to_linear),
                 },
             };
-            if painted[p] && roles[p].is_hazard() && mode == ColorMode::Photo {
+            if pixel_roles.is_painted(p) && role.is_hazard() && mode == ColorMode::Photo {
                 c = [0.5 * c[0] + 0.5 * 0.85, 0.5 * c[1] * 0.3, 0.5 * c[2] * 0.3];
             }
-            if roles[p] == Role::ManipulableObject && mode == ColorMode::Photo {
+            if role == Role::ManipulableObject && mode == ColorMode::Photo {
                 c = [c[0] * 0.7, c[1] * 0.7 + 0.15, c[2] * 0.7 + 0.3];
             }
             // The segment being grown: bright green over every mode.

@@ -536,7 +536,7 @@ fn paint_pixels(state: &ScriptView, points: &[[f32; 2]], radius: f32) -> Option<
         .iter()
         .map(|p| (p[0] - offset.x, p[1] - offset.y))
         .collect();
-    super::tools::brush_pixels(scene, camera, t, &stroke, radius)
+    super::tools::brush_pixels(scene, None, camera, t, &stroke, radius)
 }
 
 /// Captures until two consecutive captures are identical and not blank, then saves.

@@ -10,9 +10,11 @@ use super::commands::{EditCommand, LabelCommand, SegmentCache};
 use super::convert::clip_from_scene;
 use super::state::{SegmentTool, Session, Tool, ViewSettings};
 use crate::editing::brush::{self, Brush};
-use crate::editing::pick::{ScreenProjector, pick_point};
+use crate::editing::pick::{ScreenProjector, pick_point_in};
+use crate::editing::pixel_bounds::PixelBounds;
 use crate::editing::segment;
-use crate::scene::Goal;
+use crate::scene::{Goal, Scene};
+use std::sync::{Arc, Weak};
 
 /// What is under the cursor.
 #[derive(Resource, Default, Clone, Debug)]
@@ -22,6 +24,28 @@ pub struct Hover {
     pub pixel: Option<usize>,
     /// The stroke being painted (screen points).
     pub stroke: Vec<(f32, f32)>,
+    /// The open scene's pixel-block bounds, for picking and painting (the `Weak` keeps
+    /// the scene's allocation, so another scene is never taken for it).
+    bounds: Option<(Weak<Scene>, Arc<PixelBounds>)>,
+}
+
+impl Hover {
+    /// The pixel-block bounds of `scene`, computed once per scene.
+    pub fn bounds_for(&mut self, scene: &Arc<Scene>) -> Arc<PixelBounds> {
+        if let Some((s, b)) = &self.bounds
+            && Weak::ptr_eq(s, &Arc::downgrade(scene))
+        {
+            return b.clone();
+        }
+        let b = Arc::new(PixelBounds::new(
+            &scene.points,
+            &scene.valid,
+            scene.width,
+            scene.height,
+        ));
+        self.bounds = Some((Arc::downgrade(scene), b.clone()));
+        b
+    }
 }
 
 /// The scene-frame projector of a camera (viewport in logical pixels).
@@ -39,22 +63,23 @@ pub fn projector(camera: &Camera, transform: &GlobalTransform) -> Option<ScreenP
 /// brush path for mouse strokes and scripted ones.
 pub fn brush_pixels(
     scene: &crate::scene::Scene,
+    bounds: Option<&PixelBounds>,
     camera: &Camera,
     transform: &GlobalTransform,
     stroke: &[(f32, f32)],
     radius_px: f32,
 ) -> Option<Vec<u32>> {
     let pr = projector(camera, transform)?;
-    Some(brush::select(
-        &pr,
-        &scene.points,
-        &scene.valid,
-        stroke,
-        &Brush {
-            radius_px,
-            ..Default::default()
-        },
-    ))
+    let brush = Brush {
+        radius_px,
+        ..Default::default()
+    };
+    Some(match bounds {
+        Some(b) if b.fits(scene.width, scene.height) => {
+            brush::select_in(&pr, &scene.points, &scene.valid, b, stroke, &brush)
+        }
+        _ => brush::select(&pr, &scene.points, &scene.valid, stroke, &brush),
+    })
 }
 
 /// Updates the hover read-out from the cursor (skipped when the cursor did not move).
@@ -84,7 +109,8 @@ pub fn update_hover(
     let Some(pr) = projector(camera, t) else {
         return;
     };
-    hover.pixel = pick_point(&pr, &scene.points, &scene.valid, (c.x, c.y), 6.0);
+    let bounds = hover.bounds_for(scene);
+    hover.pixel = pick_point_in(&pr, &scene.points, &scene.valid, &bounds, (c.x, c.y), 6.0);
 }
 
 /// Clicks and brush strokes → editor commands.
@@ -164,8 +190,15 @@ pub fn tool_input(
                     return;
                 };
                 let stroke = std::mem::take(&mut hover.stroke);
-                let Some(pixels) = brush_pixels(scene, camera, t, &stroke, view.brush_radius_px)
-                else {
+                let bounds = hover.bounds_for(scene);
+                let Some(pixels) = brush_pixels(
+                    scene,
+                    Some(&bounds),
+                    camera,
+                    t,
+                    &stroke,
+                    view.brush_radius_px,
+                ) else {
                     return;
                 };
                 if view.tool == Tool::LabelBrush {

@@ -746,7 +746,7 @@ fn status_bar_ui(
             text += &format!("  {} r={:.2}", rr.role.as_str(), rr.risk);
         }
         if let Some(world) = &plan.world {
-            let status = world.filtered.status[px];
+            let status = world.status_at(px);
             if !status.is_kept() {
                 text += &format!("  dropped: {}", status.reason());
             }
@@ -918,6 +918,11 @@ fn legends_ui(
         }
         ColorMode::Filters => {
             let filtered = plan.world.as_ref().map(|w| &w.filtered);
+            // A large scene's world is built from blocks of pixels: the counts are blocks.
+            let unit = match plan.world.as_ref().map(|w| w.blocks.block) {
+                Some(k) if k > 1 => format!(" ({k}×{k}-pixel blocks)"),
+                _ => String::new(),
+            };
             let items: Vec<([u8; 3], String)> = [
                 (PointStatus::OcclusionEdge, "flying pixel (occlusion edge)"),
                 (PointStatus::Outlier, "outlier (no support)"),
@@ -927,7 +932,7 @@ fn legends_ui(
             .into_iter()
             .map(|(s, name)| {
                 let n = filtered.map_or(0, |f| f.count(s));
-                (super::cloud::filter_color(s), format!("{name}: {n}"))
+                (super::cloud::filter_color(s), format!("{name}: {n}{unit}"))
             })
             .collect();
             swatch_list(&painter, origin, 230.0, &items, Some("kept points dimmed"))

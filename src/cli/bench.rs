@@ -379,10 +379,10 @@ impl Bench {
 
     fn run_timing(&self, scenes: &[PathBuf]) -> anyhow::Result<()> {
         let mut md = String::from(
-            "| resolution | voxels | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "| resolution | voxels | open ms (p50) | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         let mut per_scene = String::from(
-            "\n| resolution | scene | voxels | A* expansions | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 | re-plan ms p95 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "\n| resolution | scene | image | voxels | A* expansions | open ms p50 | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 | re-plan ms p95 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         let mut phases = String::from(
             "\nWorld rebuild phases (the point-map filters reused), p50 over scenes and builds; obstacle and hazard sides run side by side.\n\n| resolution | roles ms | voxelize ms | obstacle side ms | hazard side ms | rebuild ms |\n|---|---|---|---|---|---|\n",
@@ -398,10 +398,13 @@ impl Bench {
                 voxels = voxels.max(t.voxels);
                 writeln!(
                     per_scene,
-                    "| {res}³ | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                    "| {res}³ | {} | {}×{} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
                     t.scene,
+                    t.size.0,
+                    t.size.1,
                     t.voxels,
                     t.expansions,
+                    p50(&t.opens),
                     p50(&t.fields),
                     p50(&t.seeds),
                     p50(&t.refines),
@@ -415,6 +418,9 @@ impl Bench {
                     "scene": t.scene,
                     "folder": path,
                     "resolution": res,
+                    "width": t.size.0,
+                    "height": t.size.1,
+                    "open_ms_p50": p50(&t.opens),
                     "voxels": t.voxels,
                     "expansions": t.expansions,
                     "world_build_ms_p50": p50(&t.builds),
@@ -432,7 +438,8 @@ impl Bench {
             }
             writeln!(
                 md,
-                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                p50(&all.opens),
                 p50(&all.builds),
                 p50(&all.replans),
                 quantile(&all.replans, 0.95),
@@ -459,6 +466,9 @@ impl Bench {
         bar.finish_and_clear();
         md.push_str(&per_scene);
         md.push_str(&phases);
+        if let Some(mb) = peak_rss_mb() {
+            writeln!(md, "\nPeak resident memory of this run: {mb:.0} MB.")?;
+        }
         std::fs::write(self.out.join("timing.md"), &md)?;
         std::fs::write(
             self.out.join("timing.json"),
@@ -472,24 +482,43 @@ impl Bench {
     /// rebuilt reusing the point-map filters, `repeats` re-plans after a λ change and
     /// `repeats` edits (world rebuild + plan after a goal click or a hazard stroke).
     fn time_scene(&self, path: &Path, res: u32) -> anyhow::Result<SceneTiming> {
-        let scene: Scene = load_scene(path)?;
+        let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
+        // Opening, as the editor opens a scene: decode, point-map filters, first world,
+        // first plan (a fresh planner each time).
+        let mut opens = Vec::new();
+        let mut loaded = None;
+        for _ in 0..3 {
+            // One scene in memory at a time.
+            drop(loaded.take());
+            let start = Instant::now();
+            let scene: Scene = load_scene(path)?;
+            let mut ann = scene.annotation.clone();
+            ann.weights.resolution = res;
+            let _ = Planner::new().plan(&scene, &PlanRequest::new(ann))?;
+            opens.push(ms(start));
+            loaded = Some(scene);
+        }
+        let scene = loaded.context("no scene")?;
         let mut ann = scene.annotation.clone();
         ann.weights.resolution = res;
-        let config = optiworld::WorldConfig::default();
-        let ms = |t: Instant| t.elapsed().as_secs_f64() * 1e3;
         let mut t = SceneTiming {
             scene: scene.name.clone(),
+            size: (scene.width, scene.height),
+            opens,
             ..Default::default()
         };
+        let req = PlanRequest::new(ann.clone());
         for _ in 0..self.repeats.clamp(3, 10) {
+            // A world from nothing, as the planner builds it (large images in blocks).
             let start = Instant::now();
-            let w = optiworld::WorldState::build(&scene, &ann, &config)?;
+            let mut fresh = Planner::new();
+            let (w, _) = fresh.world_for(&scene, &req)?;
             t.builds.push(ms(start));
             t.voxels = t.voxels.max(w.grid.len());
             // The object-independent filtering (once per scene and setting) and a rebuild
             // that reuses it (a goal click or a hazard stroke).
             let start = Instant::now();
-            let g = optiworld::scene::point_filter::filter_scene_geometry(
+            let _ = optiworld::scene::point_filter::filter_scene_geometry(
                 &scene.points,
                 &scene.valid,
                 scene.width,
@@ -497,9 +526,8 @@ impl Bench {
                 &ann.filters,
             );
             t.filters.push(ms(start));
-            let start = Instant::now();
-            let w = optiworld::WorldState::build_with(&scene, &ann, &config, Some(&g), None)?;
-            t.rebuilds.push(ms(start));
+            let (w, rebuild_ms) = fresh.rebuild_world(&scene, &req)?;
+            t.rebuilds.push(rebuild_ms);
             t.phases.push(w.timing);
         }
         let mut planner = Planner::new();
@@ -536,6 +564,8 @@ impl Bench {
 #[derive(Default)]
 struct SceneTiming {
     scene: String,
+    size: (usize, usize),
+    opens: Vec<f64>,
     voxels: usize,
     expansions: usize,
     builds: Vec<f64>,
@@ -553,6 +583,7 @@ struct SceneTiming {
 impl SceneTiming {
     /// Pools another scene's samples into these.
     fn append(&mut self, mut other: SceneTiming) {
+        self.opens.append(&mut other.opens);
         self.builds.append(&mut other.builds);
         self.filters.append(&mut other.filters);
         self.rebuilds.append(&mut other.rebuilds);
@@ -564,6 +595,15 @@ impl SceneTiming {
         self.frames.append(&mut other.frames);
         self.edits.append(&mut other.edits);
     }
+}
+
+/// This process's peak resident memory, megabytes (Linux: `VmHWM` in
+/// `/proc/self/status`; elsewhere none).
+fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 /// The median of `v` (NaN when empty).

@@ -37,35 +37,70 @@ pub fn select(
     stroke: &[(f32, f32)],
     brush: &Brush,
 ) -> Vec<u32> {
+    select_among(projector, points, valid, stroke, brush, |_| {
+        (0..points.len() as u32).collect()
+    })
+}
+
+/// [`select`] over the pixels of the blocks `bounds` finds near the stroke only (the same
+/// pixels: a point that projects outside the stroke's reach and its depth cells neither
+/// is painted nor hides one that is), at a cost that grows with what the stroke covers, not with the map.
+pub fn select_in(
+    projector: &ScreenProjector,
+    points: &[[f32; 3]],
+    valid: &[bool],
+    bounds: &super::pixel_bounds::PixelBounds,
+    stroke: &[(f32, f32)],
+    brush: &Brush,
+) -> Vec<u32> {
+    select_among(projector, points, valid, stroke, brush, |reach| {
+        bounds.candidates(projector, reach)
+    })
+}
+
+/// The brush over the pixels `candidates` gives for the stroke's reach (increasing).
+fn select_among(
+    projector: &ScreenProjector,
+    points: &[[f32; 3]],
+    valid: &[bool],
+    stroke: &[(f32, f32)],
+    brush: &Brush,
+    candidates: impl FnOnce([f32; 4]) -> Vec<u32>,
+) -> Vec<u32> {
     if stroke.is_empty() {
         return Vec::new();
     }
+    let discs = StrokeIndex::new(stroke, brush.radius_px, projector.width, projector.height);
+    if discs.points.is_empty() {
+        return Vec::new();
+    }
+    // Every point of a depth cell the reach touches: those hide each other.
+    let [x0, y0, x1, y1] = discs.reach;
+    let c = brush.cell_px;
+    let pixels = candidates([x0 - c, y0 - c, x1 + c, y1 + c]);
     let cw = (projector.width / brush.cell_px).ceil().max(1.0) as usize;
     let ch = (projector.height / brush.cell_px).ceil().max(1.0) as usize;
     let mut depth = vec![f32::INFINITY; cw * ch];
-    let mut projected: Vec<Option<(f32, f32, f32)>> = Vec::with_capacity(points.len());
+    let mut projected: Vec<(u32, (f32, f32, f32))> = Vec::with_capacity(pixels.len());
     let cell_of = |x: f32, y: f32| -> usize {
         let cx = ((x / brush.cell_px) as usize).min(cw - 1);
         let cy = ((y / brush.cell_px) as usize).min(ch - 1);
         cy * cw + cx
     };
-    for (i, p) in points.iter().enumerate() {
-        let pr = if valid[i] {
-            projector.project(&Vec3::new(p[0], p[1], p[2]))
-        } else {
-            None
-        };
-        if let Some((x, y, w)) = pr {
+    for i in pixels {
+        if !valid[i as usize] {
+            continue;
+        }
+        let p = points[i as usize];
+        if let Some((x, y, w)) = projector.project(&Vec3::new(p[0], p[1], p[2])) {
             let c = cell_of(x, y);
             depth[c] = depth[c].min(w);
+            projected.push((i, (x, y, w)));
         }
-        projected.push(pr);
     }
     let r2 = brush.radius_px * brush.radius_px;
-    let discs = StrokeIndex::new(stroke, brush.radius_px, projector.width, projector.height);
     let mut out = Vec::new();
-    for (i, pr) in projected.iter().enumerate() {
-        let Some((x, y, w)) = *pr else { continue };
+    for &(i, (x, y, w)) in &projected {
         if w > depth[cell_of(x, y)] * (1.0 + brush.depth_tolerance) {
             continue;
         }
@@ -73,7 +108,7 @@ pub fn select(
             .near(x, y, brush.radius_px)
             .any(|s| (x - s.0).powi(2) + (y - s.1).powi(2) <= r2)
         {
-            out.push(i as u32);
+            out.push(i);
         }
     }
     out

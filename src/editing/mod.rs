@@ -6,6 +6,7 @@ pub mod annotation_file;
 pub mod brush;
 pub mod label_edit;
 pub mod pick;
+pub mod pixel_bounds;
 pub mod proposals;
 pub mod script;
 pub mod segment;

@@ -47,12 +47,48 @@ pub fn pick_point(
     cursor: (f32, f32),
     radius_px: f32,
 ) -> Option<usize> {
+    front_most(projector, points, valid, 0..points.len(), cursor, radius_px)
+}
+
+/// [`pick_point`] over the pixels of the blocks `bounds` finds near the cursor only (the
+/// same answer at a cost that does not grow with the map).
+pub fn pick_point_in(
+    projector: &ScreenProjector,
+    points: &[[f32; 3]],
+    valid: &[bool],
+    bounds: &super::pixel_bounds::PixelBounds,
+    cursor: (f32, f32),
+    radius_px: f32,
+) -> Option<usize> {
+    let (x, y, r) = (cursor.0, cursor.1, radius_px);
+    let near = bounds.candidates(projector, [x - r, y - r, x + r, y + r]);
+    front_most(
+        projector,
+        points,
+        valid,
+        near.into_iter().map(|i| i as usize),
+        cursor,
+        radius_px,
+    )
+}
+
+/// The front-most of the valid points `indices` (increasing) within `radius_px` of
+/// `cursor`.
+fn front_most(
+    projector: &ScreenProjector,
+    points: &[[f32; 3]],
+    valid: &[bool],
+    indices: impl Iterator<Item = usize>,
+    cursor: (f32, f32),
+    radius_px: f32,
+) -> Option<usize> {
     let r2 = radius_px * radius_px;
     let mut best: Option<(f32, f32, usize)> = None;
-    for (i, p) in points.iter().enumerate() {
+    for i in indices {
         if !valid[i] {
             continue;
         }
+        let p = points[i];
         let Some((x, y, w)) = projector.project(&Vec3::new(p[0], p[1], p[2])) else {
             continue;
         };
@@ -72,7 +108,7 @@ pub fn pick_point(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A camera at the origin looking down +z (scene frame), 90° fov, as a clip matrix.

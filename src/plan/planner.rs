@@ -21,6 +21,7 @@ use crate::plan::CostField;
 use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
 use crate::world::grid::Grid;
+use crate::world::working_scene::{WorkingScene, block_for_size, block_for_voxels};
 use crate::world::world_state::Blocker;
 use crate::world::{WorldConfig, WorldError, WorldState};
 
@@ -335,8 +336,37 @@ pub struct Planner {
     /// The object-independent point-map filtering of the last scene, with its scene's
     /// fingerprint: reused by every world rebuild of that scene (goal click, paint).
     geometry: Option<(SceneFingerprint, Arc<GeometryFilter>)>,
+    /// The last large scene in blocks ([`WorkingScene`]), with what it was made from.
+    working: Option<(WorkingKey, Arc<WorkingScene>)>,
     /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
     astar: Option<[AStar; 2]>,
+}
+
+/// What a [`WorkingScene`] is made from.
+#[derive(Clone, Debug, PartialEq)]
+struct WorkingKey {
+    print: SceneFingerprint,
+    labels: u64,
+    object: Option<u16>,
+    settings: crate::scene::PointFilters,
+    block: usize,
+}
+
+/// A hash of a label map that changes with any edit of it (a multiply-rotate over 64-bit
+/// words: a few milliseconds at 12 megapixels, where hashing byte by byte takes tens).
+fn labels_hash(labels: &[u16]) -> u64 {
+    let mut h = labels.len() as u64;
+    let mut chunks = labels.chunks_exact(4);
+    for c in &mut chunks {
+        let w = c[0] as u64 | (c[1] as u64) << 16 | (c[2] as u64) << 32 | (c[3] as u64) << 48;
+        h = (h ^ w).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(29);
+    }
+    for &l in chunks.remainder() {
+        h = (h ^ l as u64)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .rotate_left(29);
+    }
+    h
 }
 
 fn arr(v: &Vec3) -> [f32; 3] {
@@ -384,24 +414,93 @@ impl Planner {
                     scene.height,
                     filters,
                 ));
-                self.geometry = Some((print, g.clone()));
+                self.geometry = Some((print.clone(), g.clone()));
                 g
             }
         };
-        let previous = self.world.as_ref().map(|(_, w)| &**w);
-        let w = Arc::new(WorldState::build_with(
-            scene,
-            &req.annotation,
-            &key.config,
-            Some(&geometry),
-            previous,
-        )?);
+        let previous = self.world.as_ref().map(|(_, w)| w.clone());
+        let previous = previous.as_deref();
+        let mut block = block_for_size(scene.width, scene.height, key.config.working_pixels);
+        let w = loop {
+            if block == 1 {
+                break WorldState::build_with(
+                    scene,
+                    &req.annotation,
+                    &key.config,
+                    Some(&geometry),
+                    previous,
+                )?;
+            }
+            let working = self.working_for(scene, &print, &geometry, &req.annotation, block);
+            let annotation = working.annotation(scene, &geometry, &req.annotation)?;
+            let mut w = WorldState::build_with(
+                &working.scene,
+                &annotation,
+                &key.config,
+                Some(&working.geometry),
+                previous,
+            )?;
+            // Blocks must stay within half a voxel; a fine grid wants smaller ones.
+            let fits = block_for_voxels(scene, block, w.grid.cell_m);
+            if fits < block {
+                block = fits;
+                continue;
+            }
+            w.blocks = working.blocks;
+            break w;
+        };
+        let w = Arc::new(w);
         let ms = t.elapsed().as_secs_f64() * 1e3;
         self.world = Some((key, w.clone()));
         self.safety = None;
         self.cube_minima = None;
         self.body = None;
         Ok((w, ms))
+    }
+
+    /// The world for `req` built again (the cached one forgotten), reusing the point-map
+    /// filtering and the blocks of a large scene: what a goal click or a hazard stroke
+    /// costs. Returns it and the build time.
+    pub fn rebuild_world(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<(Arc<WorldState>, f64), WorldError> {
+        self.world = None;
+        self.world_for(scene, req)
+    }
+
+    /// The blocks of `scene` at `block` (cached per scene, labels, object, filters and
+    /// block).
+    fn working_for(
+        &mut self,
+        scene: &Scene,
+        print: &SceneFingerprint,
+        geometry: &GeometryFilter,
+        annotation: &Annotation,
+        block: usize,
+    ) -> Arc<WorkingScene> {
+        let key = WorkingKey {
+            print: print.clone(),
+            labels: labels_hash(&scene.label_map),
+            object: annotation.object,
+            settings: annotation.filters,
+            block,
+        };
+        if let Some((k, w)) = &self.working
+            && *k == key
+        {
+            return w.clone();
+        }
+        let w = Arc::new(WorkingScene::of(
+            scene,
+            geometry,
+            annotation.object,
+            &annotation.filters,
+            block,
+        ));
+        self.working = Some((key, w.clone()));
+        w
     }
 
     /// Plans `req` on `scene`.

@@ -57,7 +57,11 @@ fn read_channels(path: &Path) -> std::result::Result<FloatChannels, SceneError> 
         .list
         .into_iter()
         .map(|c| {
-            let values: Vec<f32> = c.sample_data.values_as_f32().collect();
+            // f32 samples are taken as they are (a 12-megapixel map is 48 MB a channel).
+            let values: Vec<f32> = match c.sample_data {
+                FlatSamples::F32(v) => v,
+                other => other.values_as_f32().collect(),
+            };
             (c.name.to_string(), values)
         })
         .collect();

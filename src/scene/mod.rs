@@ -99,11 +99,15 @@ impl Scene {
         let resolve = |entry: &str| manifest::resolve_in(dir, manifest_path, entry);
 
         let image_path = resolve(&manifest.image)?;
-        let image = read_rgb(&image_path)?;
-        let (iw, ih) = (image.width() as usize, image.height() as usize);
-
-        let (width, height, points, intrinsics) =
-            read_geometry(&manifest, manifest_path, &image_path, (iw, ih), &resolve)?;
+        let (iw, ih) = image_dimensions(&image_path)?;
+        // The colour image decodes beside the point map (on this thread, in the decode
+        // budget's scope): a 12-megapixel JPEG costs as much as the EXR's last fifth.
+        let (geometry, image) = crate::parallel::side_by_side(
+            || read_geometry(&manifest, manifest_path, &image_path, (iw, ih), &resolve),
+            || read_rgb(&image_path),
+        );
+        let image = image?;
+        let (width, height, points, intrinsics) = geometry?;
         if !intrinsics.is_sane()
             || (intrinsics.width as usize, intrinsics.height as usize) != (width, height)
         {
@@ -305,6 +309,18 @@ pub fn to_camera_axes(points: Vec<[f32; 3]>) -> Vec<[f32; 3]> {
 /// Reads the first image (PNG or JPEG, format guessed from the bytes) as RGB, refusing
 /// sizes above the pixel cap before decoding.
 pub fn read_rgb(path: &Path) -> Result<image::RgbImage, SceneError> {
+    image_dimensions(path)?;
+    let img = image::ImageReader::open(path)
+        .map_err(|e| SceneError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| SceneError::io(path, e))?
+        .decode()
+        .map_err(|e| SceneError::format(path, format!("corrupt or truncated image: {e}")))?;
+    Ok(img.to_rgb8())
+}
+
+/// An image's size from its header, refused above the pixel cap.
+fn image_dimensions(path: &Path) -> Result<(usize, usize), SceneError> {
     let reader = image::ImageReader::open(path)
         .map_err(|e| SceneError::io(path, e))?
         .with_guessed_format()
@@ -313,13 +329,7 @@ pub fn read_rgb(path: &Path) -> Result<image::RgbImage, SceneError> {
         .into_dimensions()
         .map_err(|e| SceneError::format(path, format!("not a readable image: {e}")))?;
     error::check_size(path, w as usize, h as usize)?;
-    let img = image::ImageReader::open(path)
-        .map_err(|e| SceneError::io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| SceneError::io(path, e))?
-        .decode()
-        .map_err(|e| SceneError::format(path, format!("corrupt or truncated image: {e}")))?;
-    Ok(img.to_rgb8())
+    Ok((w as usize, h as usize))
 }
 
 fn mismatch(path: &Path, w: usize, h: usize, want_w: usize, want_h: usize) -> SceneError {

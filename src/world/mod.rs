@@ -11,7 +11,9 @@ pub mod roles;
 pub mod safety_fields;
 pub mod unseen;
 pub mod vlm;
+pub mod working_scene;
 pub mod world_state;
 
 pub use grid::Grid;
-pub use world_state::{WorldConfig, WorldError, WorldState, WorldTiming};
+pub use working_scene::WorkingScene;
+pub use world_state::{PixelBlocks, WorldConfig, WorldError, WorldState, WorldTiming};

@@ -213,43 +213,84 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
         .collect()
 }
 
+/// Every pixel's role and risk without a per-pixel table: the label's, unless a hazard
+/// paint stroke (the last that covers the pixel) says otherwise. What the editor's cloud
+/// colours read for the pixels it draws, at a cost that does not grow with the image.
+#[derive(Clone, Debug)]
+pub struct PixelRoles {
+    /// Role and risk by label id (unlisted ids are unlabelled obstacles, 0 background).
+    by_id: Vec<(Role, f32)>,
+    /// The painted pixels and what the strokes left them.
+    painted: std::collections::HashMap<u32, (Role, f32)>,
+}
+
+impl PixelRoles {
+    /// The label roles of `annotation` over `scene`, then its strokes in order.
+    pub fn new(scene: &Scene, annotation: &Annotation) -> Self {
+        let label_roles = resolve_label_roles(scene, annotation);
+        let ids = scene.labels.iter().map(|l| l.id).max().unwrap_or(0) as usize + 1;
+        let mut by_id = vec![(Role::Obstacle, 0f32); ids];
+        by_id[0] = (Role::Background, 0.0);
+        for (l, rr) in scene.labels.iter().zip(&label_roles) {
+            by_id[l.id as usize] = (rr.role, rr.risk);
+        }
+        let mut roles = Self {
+            by_id,
+            painted: std::collections::HashMap::new(),
+        };
+        for stroke in &annotation.hazard_strokes {
+            for &p in &stroke.pixels {
+                let Some(&id) = scene.label_map.get(p as usize) else {
+                    continue;
+                };
+                let label = roles.of_label(id);
+                if label.0 == Role::ManipulableObject {
+                    continue;
+                }
+                if stroke.erase {
+                    roles.painted.remove(&p);
+                } else {
+                    roles
+                        .painted
+                        .insert(p, (stroke.role, stroke.risk.clamp(0.0, 1.0)));
+                }
+            }
+        }
+        roles
+    }
+
+    /// Role and risk of label `id`.
+    pub fn of_label(&self, id: u16) -> (Role, f32) {
+        self.by_id
+            .get(id as usize)
+            .copied()
+            .unwrap_or((Role::Obstacle, 0.0))
+    }
+
+    /// Role and risk of pixel `p` of `scene`.
+    pub fn at(&self, scene: &Scene, p: usize) -> (Role, f32) {
+        match self.painted.get(&(p as u32)) {
+            Some(&painted) => painted,
+            None => self.of_label(scene.label_map[p]),
+        }
+    }
+
+    /// Whether a stroke left paint on pixel `p`.
+    pub fn is_painted(&self, p: usize) -> bool {
+        self.painted.contains_key(&(p as u32))
+    }
+}
+
 /// Per-pixel role and risk: label roles, then hazard paint strokes in order.
 pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
-    let label_roles = resolve_label_roles(scene, annotation);
-    // Role and risk by label id (unlisted ids are unlabelled obstacles, 0 background).
-    let ids = scene.label_map.iter().copied().max().unwrap_or(0) as usize + 1;
-    let mut by_id = vec![(Role::Obstacle, 0f32); ids];
-    by_id[0] = (Role::Background, 0.0);
-    for (l, rr) in scene.labels.iter().zip(&label_roles) {
-        if let Some(entry) = by_id.get_mut(l.id as usize) {
-            *entry = (rr.role, rr.risk);
-        }
+    let roles = PixelRoles::new(scene, annotation);
+    let (mut role, mut risk): (Vec<Role>, Vec<f32>) =
+        scene.label_map.iter().map(|&id| roles.of_label(id)).unzip();
+    for (&p, &(r, k)) in &roles.painted {
+        role[p as usize] = r;
+        risk[p as usize] = k;
     }
-    let mut roles: Vec<Role> = scene
-        .label_map
-        .iter()
-        .map(|&id| by_id[id as usize].0)
-        .collect();
-    let mut risks: Vec<f32> = scene
-        .label_map
-        .iter()
-        .map(|&id| by_id[id as usize].1)
-        .collect();
-    for stroke in &annotation.hazard_strokes {
-        for &p in &stroke.pixels {
-            let p = p as usize;
-            if p >= roles.len() || roles[p] == Role::ManipulableObject {
-                continue;
-            }
-            if stroke.erase {
-                (roles[p], risks[p]) = by_id[scene.label_map[p] as usize];
-            } else {
-                roles[p] = stroke.role;
-                risks[p] = stroke.risk.clamp(0.0, 1.0);
-            }
-        }
-    }
-    (roles, risks)
+    (role, risk)
 }
 
 /// Grows hazard pixels by up to `px` pixels onto kept neighbours at the same depth

@@ -44,6 +44,10 @@ pub struct WorldConfig {
     /// Supports are solid slabs this thick below their seen top surface, metres: the
     /// inside of a table top or a board is not free space to plan through (0 disables).
     pub support_thickness_m: f32,
+    /// The most pixels a world is built from: a larger point map is reduced to blocks of
+    /// pixels first ([`super::working_scene`]), so that an edit costs the same at every
+    /// image size (`usize::MAX`: always the full image).
+    pub working_pixels: usize,
 }
 
 impl Default for WorldConfig {
@@ -55,6 +59,7 @@ impl Default for WorldConfig {
             solidify_objects: true,
             spill_column_m: 0.3,
             support_thickness_m: 0.04,
+            working_pixels: super::working_scene::WORKING_PIXELS,
         }
     }
 }
@@ -137,9 +142,41 @@ pub struct WorldState {
     pub hazard_points: PointBuckets,
     /// Spill column height in use (0 unless the object carries liquid), metres.
     pub spill_column_m: f32,
-    /// What the point-map filters kept and dropped, per pixel.
+    /// What the point-map filters kept and dropped, per pixel of the image the world was
+    /// built from (see `blocks`).
     pub filtered: FilteredPoints,
+    /// The blocks of full-resolution pixels that image's pixels stand for.
+    pub blocks: PixelBlocks,
     pub timing: WorldTiming,
+}
+
+/// How the pixels of the image a world was built from map to the scene's own pixels:
+/// blocks of `block`×`block` ([`super::working_scene`]; 1 when built from the scene
+/// itself).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelBlocks {
+    pub block: usize,
+    /// Width of the scene's own image.
+    pub full_width: usize,
+    /// Width of the image the world was built from.
+    pub width: usize,
+}
+
+impl PixelBlocks {
+    /// Each pixel its own block.
+    pub fn identity(width: usize) -> Self {
+        Self {
+            block: 1,
+            full_width: width,
+            width,
+        }
+    }
+
+    /// The world pixel holding the scene's pixel `full_px`.
+    pub fn pixel(&self, full_px: usize) -> usize {
+        let (x, y) = (full_px % self.full_width, full_px / self.full_width);
+        (y / self.block) * self.width + x / self.block
+    }
 }
 
 /// The label value of obstacle points from the scene's extra point cloud.
@@ -401,6 +438,7 @@ impl WorldState {
             hazard_points: hazard.points,
             spill_column_m: spill,
             filtered,
+            blocks: PixelBlocks::identity(scene.width),
             timing: WorldTiming {
                 geometry_filter_ms,
                 roles_ms,
@@ -411,6 +449,16 @@ impl WorldState {
                 total_ms: t0.elapsed().as_secs_f64() * 1e3,
             },
         })
+    }
+
+    /// What the point-map filters did with the scene's pixel `full_px` (the block holding
+    /// it, where the world was built from blocks).
+    pub fn status_at(&self, full_px: usize) -> PointStatus {
+        self.filtered
+            .status
+            .get(self.blocks.pixel(full_px))
+            .copied()
+            .unwrap_or(PointStatus::Invalid)
     }
 
     /// The obstacle points that overlap the body (its box, bottom raised by the contact

@@ -396,6 +396,9 @@ pub struct GeometryFilter {
     pub settings: PointFilters,
     pub status: Vec<PointStatus>,
     pub points: Arc<Vec<[f32; 3]>>,
+    /// The object whose mask filter (step 3) `status` already holds, with the erosion it
+    /// used: a point map reduced after filtering at full resolution is not filtered again.
+    pub object_done: Option<(u16, u32)>,
 }
 
 impl PointFilters {
@@ -424,6 +427,7 @@ pub fn filter_scene_geometry(
     let status = filter_geometry(points, valid, width, height, settings);
     let smoothed = smooth_depth(points, &status, width, height, settings);
     GeometryFilter {
+        object_done: None,
         settings: settings.geometry_part(),
         status,
         points: Arc::new(smoothed),
@@ -441,9 +445,10 @@ pub fn filter_object_with(
     settings: &PointFilters,
 ) -> FilteredPoints {
     let mut status = geometry.status.clone();
-    let object_erode_px = match object {
-        Some(id) => filter_object(&mut status, points, label_map, width, height, id, settings),
-        None => 0,
+    let object_erode_px = match (object, geometry.object_done) {
+        (Some(id), Some((done, erode_px))) if id == done => erode_px,
+        (Some(id), _) => filter_object(&mut status, points, label_map, width, height, id, settings),
+        (None, _) => 0,
     };
     FilteredPoints {
         status,

@@ -1,0 +1,287 @@
+//! The scene at the resolution the world is built at: large point maps (a 12-megapixel
+//! phone photo) reduced to blocks of `block`×`block` pixels, so that a goal click or a
+//! hazard stroke costs the same at every image size.
+//!
+//! A world of 96³ voxels over a table holds about 1.5 cm per voxel; a 4032×3024 point
+//! map puts some 40 pixels across one. The world needs a few points per voxel, not
+//! thousands, but it must not lose what is thin: a 1-pixel cable, a screen seen edge-on.
+//! So each block keeps **one pixel of the rarest label in it** (the label with the
+//! fewest pixels in the whole image, counted with the unlabelled ones as one more label:
+//! a cable, a phone or the moved object win over the desk they lie on), at that
+//! label's median depth in the block, among the pixels the point-map filters kept. Blocks
+//! with no kept pixel keep one that was dropped (its status says why). The filters,
+//! the moved object's mask filter included, run at full resolution first, once per
+//! scene, object and setting.
+//!
+//! Block size: by pixel count ([`block_for_size`]: 1, the full image, up to 800×800 at
+//! the default of [`WORKING_PIXELS`]), and never so large that a block spans more than
+//! half a voxel at the scene's typical depth ([`block_for_voxels`]).
+
+use std::sync::Arc;
+
+use crate::math::vec3;
+use crate::parallel::rows_in_parallel;
+use crate::scene::point_filter::{GeometryFilter, filter_object_with};
+use crate::scene::{Annotation, Intrinsics, PointFilters, PointStatus, Scene};
+
+use super::world_state::{PixelBlocks, WorldError, goal_surface_point};
+
+/// How many pixels the world is built from, at most, when the image is larger
+/// (`WorldConfig::working_pixels`' default).
+pub const WORKING_PIXELS: usize = 160_000;
+
+/// A working pixel with no full-resolution pixel behind it (never valid).
+const NONE: u32 = u32::MAX;
+
+/// The block size for a `width`×`height` image by pixel count alone: the largest whole
+/// number whose blocks are at most `working_pixels` (1 = the full image, below 4 times
+/// that: 800×800 at the default).
+pub fn block_for_size(width: usize, height: usize, working_pixels: usize) -> usize {
+    (((width * height) as f64 / working_pixels.max(1) as f64)
+        .sqrt()
+        .floor() as usize)
+        .max(1)
+}
+
+/// The largest block size (at most `block`) whose blocks span at most half a voxel of
+/// `cell_m` at the scene's typical depth (the 75th percentile of the valid depths): the
+/// world's voxels keep seeing every surface that crosses them.
+pub fn block_for_voxels(scene: &Scene, block: usize, cell_m: f32) -> usize {
+    let step = (scene.points.len() / 4099).max(1);
+    let mut depths: Vec<f32> = (0..scene.points.len())
+        .step_by(step)
+        .filter(|&i| scene.valid[i])
+        .map(|i| scene.points[i][2].abs())
+        .collect();
+    if depths.is_empty() {
+        return block;
+    }
+    let depth = crate::math::quantile_in_place(&mut depths, 0.75);
+    let footprint = depth / scene.intrinsics.fx.min(scene.intrinsics.fy).max(1e-3);
+    let fits = (0.5 * cell_m / footprint.max(1e-9)).floor() as usize;
+    block.min(fits.max(1))
+}
+
+/// A scene reduced to blocks, with the point-map filtering of its blocks.
+#[derive(Clone, Debug)]
+pub struct WorkingScene {
+    /// The blocks as a scene: one pixel per block (no colour image: the world needs none).
+    pub scene: Scene,
+    /// The full-resolution filtering as the blocks see it.
+    pub geometry: GeometryFilter,
+    /// Which full-resolution pixels each working pixel stands for.
+    pub blocks: PixelBlocks,
+    /// For each working pixel, the full-resolution pixel it took ([`u32::MAX`]: none).
+    pub source: Vec<u32>,
+}
+
+impl WorkingScene {
+    /// `full` in blocks of `block` pixels, from its full-resolution filtering `geometry`
+    /// and the mask filter of `object` (`filters`), also at full resolution.
+    pub fn of(
+        full: &Scene,
+        geometry: &GeometryFilter,
+        object: Option<u16>,
+        filters: &PointFilters,
+        block: usize,
+    ) -> Self {
+        let block = block.max(1);
+        let filtered = filter_object_with(
+            geometry,
+            &full.points,
+            &full.label_map,
+            full.width,
+            full.height,
+            object,
+            filters,
+        );
+        let (w, h) = (full.width.div_ceil(block), full.height.div_ceil(block));
+        let rarity = label_counts(&full.label_map);
+        let mut source = vec![NONE; w * h];
+        rows_in_parallel(&mut source, w, |by, row| {
+            let mut kept: Vec<(u16, f32, u32)> = Vec::with_capacity(block * block);
+            for (bx, out) in row.iter_mut().enumerate() {
+                kept.clear();
+                let mut dropped = NONE;
+                for y in by * block..((by + 1) * block).min(full.height) {
+                    for x in bx * block..((bx + 1) * block).min(full.width) {
+                        let i = y * full.width + x;
+                        if filtered.status[i].is_kept() {
+                            kept.push((full.label_map[i], geometry.points[i][2], i as u32));
+                        } else if dropped == NONE && full.valid[i] {
+                            dropped = i as u32;
+                        }
+                    }
+                }
+                *out = pick(&mut kept, &rarity).unwrap_or(dropped);
+            }
+        });
+        let at = |s: u32| (s != NONE).then_some(s as usize);
+        let nan = [f32::NAN; 3];
+        let points: Vec<[f32; 3]> = source
+            .iter()
+            .map(|&s| at(s).map_or(nan, |i| geometry.points[i]))
+            .collect();
+        let status: Vec<PointStatus> = source
+            .iter()
+            .map(|&s| at(s).map_or(PointStatus::Invalid, |i| filtered.status[i]))
+            .collect();
+        let scene = Scene {
+            name: full.name.clone(),
+            dir: full.dir.clone(),
+            width: w,
+            height: h,
+            image: image::RgbImage::new(0, 0),
+            valid: source.iter().map(|&s| s != NONE).collect(),
+            label_map: source
+                .iter()
+                .map(|&s| at(s).map_or(0, |i| full.label_map[i]))
+                .collect(),
+            points: points.clone(),
+            intrinsics: blocks_intrinsics(&full.intrinsics, block, w, h),
+            labels: full.labels.clone(),
+            up: full.up,
+            up_source: full.up_source,
+            extra_points: full.extra_points.clone(),
+            annotation_path: full.annotation_path.clone(),
+            annotation: full.annotation.clone(),
+            manifest: full.manifest.clone(),
+        };
+        Self {
+            scene,
+            geometry: GeometryFilter {
+                settings: geometry.settings,
+                status,
+                points: Arc::new(points),
+                object_done: object.map(|id| (id, filtered.object_erode_px)),
+            },
+            blocks: PixelBlocks {
+                block,
+                full_width: full.width,
+                width: w,
+            },
+            source,
+        }
+    }
+
+    /// `annotation` (of the full scene) for the blocks: a goal clicked on a pixel is the
+    /// full-resolution surface point there (the filters' smoothed point where they kept
+    /// it; a pixel outside the image or with no point near it is refused as the full
+    /// scene would refuse it), a hazard stroke covers the blocks its pixels fall in.
+    pub fn annotation(
+        &self,
+        full: &Scene,
+        full_geometry: &GeometryFilter,
+        annotation: &Annotation,
+    ) -> Result<Annotation, WorldError> {
+        let mut a = annotation.clone();
+        // Hazard masks grow by at least one block where they grew at all.
+        let grow = a.filters.hazard_grow_px as usize;
+        a.filters.hazard_grow_px = grow.div_ceil(self.blocks.block) as u32;
+        for (i, g) in a.goals.iter_mut().enumerate() {
+            let (None, Some([u, v])) = (g.point, g.pixel) else {
+                continue;
+            };
+            let (u, v) = (u as usize, v as usize);
+            let kept = (u < full.width && v < full.height)
+                .then_some(v * full.width + u)
+                .filter(|&p| full_geometry.status[p].is_kept());
+            let point = match kept {
+                Some(p) => vec3(full_geometry.points[p]),
+                None => goal_surface_point(full, g, i)?,
+            };
+            let b = self
+                .blocks
+                .pixel(v.min(full.height - 1) * full.width + u.min(full.width - 1));
+            g.pixel = Some([(b % self.scene.width) as u32, (b / self.scene.width) as u32]);
+            g.point = Some([point.x, point.y, point.z]);
+        }
+        for stroke in &mut a.hazard_strokes {
+            let mut blocks: Vec<u32> = stroke
+                .pixels
+                .iter()
+                .filter(|&&p| (p as usize) < full.points.len())
+                .map(|&p| self.blocks.pixel(p as usize) as u32)
+                .collect();
+            blocks.sort_unstable();
+            blocks.dedup();
+            stroke.pixels = blocks;
+        }
+        Ok(a)
+    }
+}
+
+/// Pixels per label id.
+fn label_counts(labels: &[u16]) -> Vec<u32> {
+    let mut counts = vec![0u32; labels.iter().copied().max().unwrap_or(0) as usize + 1];
+    for &l in labels {
+        counts[l as usize] += 1;
+    }
+    counts
+}
+
+/// The kept pixel a block keeps: of its rarest label (ties: the lower id), the one at
+/// that label's median depth in the block.
+fn pick(kept: &mut [(u16, f32, u32)], rarity: &[u32]) -> Option<u32> {
+    let label = kept
+        .iter()
+        .map(|k| k.0)
+        .min_by_key(|&l| (rarity[l as usize], l))?;
+    let mut n = 0;
+    for i in 0..kept.len() {
+        if kept[i].0 == label {
+            kept.swap(n, i);
+            n += 1;
+        }
+    }
+    let same = &mut kept[..n];
+    let mid = n / 2;
+    same.select_nth_unstable_by(mid, |a, b| a.1.total_cmp(&b.1));
+    Some(same[mid].2)
+}
+
+/// The intrinsics of the block image: block (bx, by) covers full pixels
+/// `[bx·block, (bx + 1)·block)`, so its centre is at `(bx + ½)·block − ½`.
+fn blocks_intrinsics(k: &Intrinsics, block: usize, width: usize, height: usize) -> Intrinsics {
+    let b = block as f32;
+    Intrinsics {
+        fx: k.fx / b,
+        fy: k.fy / b,
+        cx: (k.cx + 0.5) / b - 0.5,
+        cy: (k.cy + 0.5) / b - 0.5,
+        width: width as u32,
+        height: height as u32,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_block_keeps_its_rarest_label_at_its_median_depth() {
+        // Label 1 everywhere but a 1-pixel line of label 2: every block on the line
+        // keeps label 2.
+        let rarity = vec![0, 100, 3];
+        let mut kept = vec![
+            (1, 1.0, 0),
+            (2, 1.3, 1),
+            (1, 0.9, 2),
+            (2, 1.1, 3),
+            (2, 1.2, 4),
+        ];
+        assert_eq!(pick(&mut kept, &rarity), Some(4));
+        assert_eq!(pick(&mut [], &rarity), None);
+    }
+
+    #[test]
+    fn block_sizes_grow_with_the_image_and_shrink_with_the_voxels() {
+        let at = |w, h| block_for_size(w, h, WORKING_PIXELS);
+        assert_eq!(at(480, 320), 1);
+        assert_eq!(at(640, 480), 1);
+        assert_eq!(at(1280, 720), 2);
+        assert_eq!(at(1920, 1080), 3);
+        assert_eq!(at(4032, 3024), 8);
+        assert_eq!(block_for_size(4032, 3024, usize::MAX), 1);
+    }
+}

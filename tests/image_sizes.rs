@@ -1,0 +1,126 @@
+//! Large point maps: the world is built from blocks of pixels, so an edit costs the same
+//! at every image size. Judged against the full-resolution world: the same plans where
+//! it matters, and thin things kept.
+
+use optiworld::math::{Mat3, Vec3};
+use optiworld::plan::metrics::SUCCESS_GOAL_ERROR_M;
+use optiworld::synth::raycast::{self, Primitive, Shape, Texture};
+use optiworld::synth::{SynthScene, catalog, write_rendered};
+use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, WorldConfig};
+
+const FULL_HD: (u32, u32) = (1920, 1080);
+
+fn load(s: &SynthScene, dir: &std::path::Path) -> Scene {
+    let r = raycast::render(&s.primitives, &s.camera);
+    write_rendered(s, &r, dir).expect("write");
+    Scene::load(dir).expect("load")
+}
+
+/// The plan of `scene` with the world built from at most `working_pixels` pixels.
+fn plan(scene: &Scene, working_pixels: usize) -> (optiworld::Plan, usize) {
+    let mut req = PlanRequest::new(scene.annotation.clone());
+    req.world = WorldConfig {
+        working_pixels,
+        ..WorldConfig::default()
+    };
+    let mut planner = Planner::new();
+    let PlanOutcome::Planned(p) = planner.plan(scene, &req).expect("plan") else {
+        panic!("{}: no plan", scene.name);
+    };
+    let block = planner.world().expect("world").blocks.block;
+    (*p, block)
+}
+
+#[test]
+fn plans_from_blocks_are_the_plans_from_every_pixel() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let mut scenes: Vec<SynthScene> = ["teaser", "outlet", "clutter", "shelf"]
+        .iter()
+        .filter_map(|n| catalog::bundled(n, FULL_HD))
+        .collect();
+    scenes.extend(
+        ["desk", "knife"]
+            .iter()
+            .filter_map(|n| optiworld::synth::hard::layout(n, FULL_HD)),
+    );
+    assert_eq!(scenes.len(), 6);
+    for s in &scenes {
+        let scene = load(s, &dir.path().join(&s.name));
+        let (full, full_block) = plan(&scene, usize::MAX);
+        let (blocks, block) = plan(&scene, WorldConfig::default().working_pixels);
+        assert_eq!((full_block, block), (1, 3), "{}", s.name);
+        let ok = |p: &optiworld::Plan| p.metrics.goal_error < SUCCESS_GOAL_ERROR_M;
+        assert_eq!(ok(&blocks), ok(&full), "{}: success", s.name);
+        assert_eq!(
+            blocks.metrics.violation, full.metrics.violation,
+            "{}: violation",
+            s.name
+        );
+        let ratio = blocks.metrics.path_length / full.metrics.path_length;
+        assert!(
+            (ratio - 1.0).abs() <= 0.02,
+            "{}: path length {:.3} m from blocks, {:.3} m from every pixel",
+            s.name,
+            blocks.metrics.path_length,
+            full.metrics.path_length
+        );
+    }
+}
+
+/// A 0.8 mm wire on the table, about one pixel wide at 1920×1080, a minority of every
+/// 3×3 block it crosses: every one of its points at full resolution has a point of it
+/// within a voxel in the blocks.
+#[test]
+fn thin_things_survive_the_blocks() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let mut s = catalog::teaser(FULL_HD);
+    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
+    s.labels.push(optiworld::scene::Label {
+        id,
+        name: "wire".into(),
+        role: None,
+        risk: None,
+    });
+    let g = s.goal_world;
+    s.primitives.push(Primitive {
+        shape: Shape::Cuboid {
+            center: Vec3::new(g.x - 0.1, g.y, g.z + 0.0004),
+            half: Vec3::new(0.2, 0.0004, 0.0004),
+            world_from_local: Mat3::identity(),
+        },
+        label: id,
+        color: [30, 30, 30],
+        texture: Texture::Plain,
+    });
+    let scene = load(&s, dir.path());
+    let world = |working_pixels| {
+        let mut req = PlanRequest::new(scene.annotation.clone());
+        req.world.working_pixels = working_pixels;
+        let mut planner = Planner::new();
+        planner.world_for(&scene, &req).expect("world").0
+    };
+    let (full, blocks) = (world(usize::MAX), world(160_000));
+    assert_eq!(blocks.blocks.block, 3);
+    let wire = |w: &optiworld::WorldState| -> Vec<Vec3> {
+        w.obstacle_points
+            .all()
+            .iter()
+            .filter(|(_, l)| *l == id as f32)
+            .map(|(p, _)| w.grid.to_scene(p))
+            .collect()
+    };
+    let (at_full, in_blocks) = (wire(&full), wire(&blocks));
+    assert!(at_full.len() > 200, "{} wire points", at_full.len());
+    let cell = blocks.grid.cell_m;
+    let missed = at_full
+        .iter()
+        .filter(|p| !in_blocks.iter().any(|q| (*p - q).abs().max() <= cell))
+        .count();
+    assert_eq!(
+        missed,
+        0,
+        "{missed} of {} wire points have no block point within a voxel ({} in blocks)",
+        at_full.len(),
+        in_blocks.len()
+    );
+}
