@@ -352,19 +352,24 @@ struct WorkingKey {
     block: usize,
 }
 
-/// A hash of a label map that changes with any edit of it (a multiply-rotate over 64-bit
-/// words: a few milliseconds at 12 megapixels, where hashing byte by byte takes tens).
+/// A hash of a label map that changes with any edit of it: multiply-rotate over 64-bit
+/// words in four independent lanes (about a millisecond at 12 megapixels, where one
+/// dependent chain, or hashing byte by byte, takes several).
 fn labels_hash(labels: &[u16]) -> u64 {
-    let mut h = labels.len() as u64;
-    let mut chunks = labels.chunks_exact(4);
+    const K: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mix = |h: u64, w: u64| (h ^ w).wrapping_mul(K).rotate_left(29);
+    let word =
+        |c: &[u16]| c[0] as u64 | (c[1] as u64) << 16 | (c[2] as u64) << 32 | (c[3] as u64) << 48;
+    let mut lanes = [labels.len() as u64, 1, 2, 3];
+    let mut chunks = labels.chunks_exact(16);
     for c in &mut chunks {
-        let w = c[0] as u64 | (c[1] as u64) << 16 | (c[2] as u64) << 32 | (c[3] as u64) << 48;
-        h = (h ^ w).wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(29);
+        for (k, lane) in lanes.iter_mut().enumerate() {
+            *lane = mix(*lane, word(&c[4 * k..4 * k + 4]));
+        }
     }
+    let mut h = lanes.iter().fold(0, |h, &l| mix(h, l));
     for &l in chunks.remainder() {
-        h = (h ^ l as u64)
-            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            .rotate_left(29);
+        h = mix(h, l as u64);
     }
     h
 }
