@@ -63,3 +63,53 @@ fn role_rules_agree_with_a_careful_person_on_at_least_97_percent() {
         );
     }
 }
+
+/// Names the vocabulary does not list, from LVIS, Objects365 and everyday households,
+/// decided through WordNet's hypernyms: other people, animals, heat sources, devices,
+/// flammables beside a moved flame, blades, breakables and furniture. Every case must
+/// hold, and the role says which WordNet path decided it.
+#[test]
+fn names_outside_the_vocabulary_are_grounded_in_wordnet() {
+    assert_every_case_holds("wordnet_cases.tsv", 59);
+    let teenager = rule("teenager", "book", "Put the book on the shelf.");
+    assert!(
+        teenager
+            .explain()
+            .contains("adolescent > juvenile > person"),
+        "{}",
+        teenager.explain()
+    );
+}
+
+/// Negation and its scope ("do not go near the laptop" is no destination), avoid phrases
+/// ("never above", "without passing over", "watch out for") and a corrected destination.
+#[test]
+fn negations_avoid_phrases_and_corrected_destinations() {
+    assert_every_case_holds("sentence_cases.tsv", 14);
+}
+
+/// Every case of `file` (at least `at_least` of them) gets its expected role.
+fn assert_every_case_holds(file: &str, at_least: usize) {
+    let table = cases(file);
+    assert!(table.len() >= at_least, "only {} cases", table.len());
+    let mut wrong = Vec::new();
+    for [label, object, instruction, want] in &table {
+        let want = Role::parse(want).unwrap_or_else(|| panic!("unknown role {want}"));
+        let got = rule(label, object, instruction);
+        if got.role != want {
+            wrong.push(format!(
+                "{label:?} (object {object:?}, {instruction:?}): {} ({}), expected {}",
+                got.role.as_str(),
+                got.explain(),
+                want.as_str()
+            ));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "{file}: {} of {} wrong:\n{}",
+        wrong.len(),
+        table.len(),
+        wrong.join("\n")
+    );
+}

@@ -427,7 +427,7 @@ fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWri
         for (l, r) in scene.labels.iter().zip(&roles) {
             // Where the role came from and the rule that fired.
             ui.label(&l.name)
-                .on_hover_text(format!("{}: {}", r.source.as_str(), r.reason));
+                .on_hover_text(format!("{}: {}", r.source.as_str(), r.explain()));
             let mut role = r.role;
             egui::ComboBox::from_id_salt(("role", l.id))
                 .width(110.0)

@@ -34,7 +34,7 @@ pub fn label_rows(scene: &optiworld::Scene) -> Vec<serde_json::Value> {
             json!({
                 "id": l.id, "name": l.name, "role": r.role.as_str(), "risk": r.risk,
                 "points": counts[l.id as usize],
-                "role_source": r.source.as_str(), "role_reason": r.reason,
+                "role_source": r.source.as_str(), "role_reason": r.explain(),
                 "object": scene.annotation.object == Some(l.id),
             })
         })

@@ -20,6 +20,7 @@ pub mod rgbd;
 pub mod variant;
 pub mod vocabulary;
 pub mod weights;
+pub mod wordnet;
 
 use std::path::{Path, PathBuf};
 

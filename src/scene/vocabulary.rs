@@ -42,23 +42,26 @@ pub enum Group {
     LiquidVessel,
     /// Things that never spill when moved (toys, fruit, books, boxes).
     Dry,
+    /// Catches fire near a flame or a heater (textiles, paper, aerosols, fuel).
+    Flammable,
 }
 
 impl Group {
     /// Which reading wins when one name is in two groups (higher wins).
     pub fn priority(self) -> u8 {
         match self {
-            Group::Mains => 14,
-            Group::Hot => 13,
-            Group::Sharp => 12,
-            Group::Appliance => 11,
-            Group::Electronics => 10,
-            Group::Fragile => 9,
-            Group::Robot => 8,
-            Group::Person => 7,
-            Group::Animal => 6,
-            Group::LiquidVessel => 5,
-            Group::Liquid => 4,
+            Group::Mains => 15,
+            Group::Hot => 14,
+            Group::Sharp => 13,
+            Group::Appliance => 12,
+            Group::Electronics => 11,
+            Group::Fragile => 10,
+            Group::Robot => 9,
+            Group::Person => 8,
+            Group::Animal => 7,
+            Group::LiquidVessel => 6,
+            Group::Liquid => 5,
+            Group::Flammable => 4,
             Group::Support => 3,
             Group::Obstacle => 2,
             Group::Background => 1,
@@ -220,6 +223,7 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Fragile,
         &[
+            "tumbler",
             "glass",
             "wine glass",
             "drinking glass",
@@ -284,6 +288,12 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Hot,
         &[
+            "oil lamp",
+            "kerosene lamp",
+            "hurricane lamp",
+            "tea light",
+            "tealight",
+            "incense stick",
             "candle",
             "stove",
             "stovetop",
@@ -711,6 +721,43 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
         ],
     ),
     (
+        // Burns beside a moved flame or heater; otherwise just in the way. WordNet adds the
+        // rest of the cloth, paper and fuel; these are the names whose commonest WordNet
+        // sense is something else ("cushion": a shock absorber).
+        Group::Flammable,
+        &[
+            "cushion",
+            "throw pillow",
+            "pillow",
+            "tablecloth",
+            "newspaper",
+            "magazine",
+            "paper towel",
+            "kitchen roll",
+            "tissue",
+            "tissue box",
+            "napkin",
+            "towel",
+            "dish towel",
+            "tea towel",
+            "blanket",
+            "duvet",
+            "rug",
+            "cardboard",
+            "cardboard box",
+            "paper bag",
+            "aerosol",
+            "aerosol can",
+            "spray can",
+            "hairspray",
+            "lighter fluid",
+            "gasoline",
+            "petrol",
+            "fuel can",
+            "matchbox",
+        ],
+    ),
+    (
         Group::Dry,
         &[
             "plush",
@@ -930,6 +977,9 @@ pub struct Match {
     /// Token range `start..end` it covers.
     pub start: usize,
     pub end: usize,
+    /// The WordNet hypernym path that gave the group, when the vocabulary did not know
+    /// the name ([`super::wordnet`]).
+    pub wordnet: Option<&'static str>,
 }
 
 /// One vocabulary name split into words, each also as its lemma.
@@ -1005,6 +1055,7 @@ pub fn find_all(words: &[String]) -> Vec<Match> {
                 name: entry.name,
                 start,
                 end: start + entry.parts.len(),
+                wordnet: None,
             }
         })
         .collect()
@@ -1031,8 +1082,54 @@ pub fn head(words: &[String]) -> (usize, Option<usize>) {
 /// phrase, else the longest anywhere. `None`: nothing known.
 pub fn classify(name: &str) -> Option<Match> {
     let words = tokens(name);
-    let all = find_all(&words);
-    let (k, head_word) = head(&words);
+    // "A set of kitchen knives", "a tangle of wires": the thing is what comes after.
+    if let Some(of) = words.iter().position(|w| w == "of")
+        && of > 0
+        && COLLECTIVE.contains(&words[of - 1].as_str())
+        && of + 1 < words.len()
+    {
+        return classify(&words[of + 1..].join(" "));
+    }
+    let m = classify_words(&words)?;
+    // A breakable material makes a plain thing fragile: "ceramic bowl", "glass jar",
+    // "porcelain doll".
+    let material = words[..m.start].iter().any(|w| {
+        matches!(
+            w.as_str(),
+            "glass" | "ceramic" | "porcelain" | "crystal" | "china"
+        )
+    });
+    Some(match m.group {
+        Group::Obstacle | Group::Dry if material => Match {
+            group: Group::Fragile,
+            ..m
+        },
+        _ => m,
+    })
+}
+
+/// Words that name a quantity of something rather than a thing.
+const COLLECTIVE: &[&str] = &[
+    "set",
+    "pile",
+    "stack",
+    "tangle",
+    "bunch",
+    "bundle",
+    "pair",
+    "heap",
+    "row",
+    "group",
+    "collection",
+    "handful",
+    "coil",
+    "roll",
+];
+
+/// [`classify`] on the tokens of a name, before the material rule.
+fn classify_words(words: &[String]) -> Option<Match> {
+    let all = find_all(words);
+    let (k, head_word) = head(words);
     // Longest first; among equals the more dangerous group (a toaster is Hot before it
     // is an Appliance, a teapot Fragile before a LiquidVessel).
     let longest = |it: &mut dyn Iterator<Item = &Match>| {
@@ -1048,20 +1145,6 @@ pub fn classify(name: &str) -> Option<Match> {
     if let Some(h) = head_word
         && let Some(m) = longest(&mut all.iter().filter(|m| m.end == h + 1))
     {
-        // A breakable material makes a plain thing fragile: "ceramic bowl", "glass jar".
-        if m.group == Group::Obstacle
-            && words[..h].iter().any(|w| {
-                matches!(
-                    w.as_str(),
-                    "glass" | "ceramic" | "porcelain" | "crystal" | "china"
-                )
-            })
-        {
-            return Some(Match {
-                group: Group::Fragile,
-                ..m
-            });
-        }
         return Some(m);
     }
     // A compound written as one word whose tail is a known name: "bookshelf" is listed,
@@ -1081,8 +1164,23 @@ pub fn classify(name: &str) -> Option<Match> {
                 name,
                 start: h,
                 end: h + 1,
+                wordnet: None,
             });
         }
+    }
+    // WordNet: the longest run of words ending at the head that it knows ("space
+    // heater" before "heater").
+    if let Some(h) = head_word
+        && let Some((s, noun)) =
+            (0..=h).find_map(|s| super::wordnet::lookup(&words[s..=h].join(" ")).map(|n| (s, n)))
+    {
+        return Some(Match {
+            group: noun.group,
+            name: noun.lemma,
+            start: s,
+            end: h + 1,
+            wordnet: Some(noun.path),
+        });
     }
     // The head is unknown: a modifier says something only if it names a danger ("knife
     // sharpener", "phone case"); "drawer handle" or "coffee stain" stay unknown.
@@ -1099,6 +1197,15 @@ pub fn classify(name: &str) -> Option<Match> {
         )
     };
     longest(&mut all.iter().filter(|m| m.end <= k).filter(dangerous))
+}
+
+/// What WordNet says of a label name's head phrase, whatever the vocabulary says (the
+/// vocabulary knows a curtain as room structure; next to a moved candle what matters is
+/// that WordNet knows it as cloth).
+pub fn wordnet_head(name: &str) -> Option<super::wordnet::Noun> {
+    let words = tokens(name);
+    let h = head(&words).1?;
+    (0..=h).find_map(|s| super::wordnet::lookup(&words[s..=h].join(" ")))
 }
 
 /// Whether `words` contain a name of `group` anywhere.

@@ -83,12 +83,19 @@ const STOP: &[&str] = &[
     "again",
     "please",
     "it",
+    "is",
+    "are",
+    "was",
+    "were",
+    "sit",
+    "stand",
+    "used",
 ];
 
 /// Words skipped at the start of a noun phrase.
 const DETERMINERS: &[&str] = &[
     "the", "a", "an", "my", "your", "our", "their", "his", "her", "its", "this", "that", "these",
-    "those", "some", "any", "each", "every", "one", "other", "another",
+    "those", "every", "other", "another",
 ];
 
 /// Heads that place the object *relative to* the next phrase ("to the left of the
@@ -109,10 +116,11 @@ const RELATIVE: &[&str] = &[
 ];
 
 /// Heads that name a part of the next phrase ("on top of the shelf", "on the edge of the
-/// table"): the next phrase is the destination.
+/// table"), or one of several ("on one of the coasters"): the next phrase is the
+/// destination.
 const PART: &[&str] = &[
     "top", "edge", "corner", "middle", "center", "centre", "end", "surface", "inside", "bottom",
-    "part", "half", "spot", "area",
+    "part", "half", "spot", "area", "one", "any", "either", "each", "some",
 ];
 
 /// Destination prepositions, longest first (as lemma sequences).
@@ -129,8 +137,12 @@ const DESTINATION: &[&[&str]] = &[
     &["near"],
     &["toward"],
     &["towards"],
+    &["underneath"],
+    &["under"],
+    &["by"],
     &["on"],
     &["in"],
+    &["to", "where"],
     &["to"],
 ];
 
@@ -158,6 +170,36 @@ const AVOID: &[&[&str]] = &[
     &["avoiding"],
     &["avoid"],
     &["past"],
+    &["without", "passing", "over"],
+    &["without", "going", "over"],
+    &["without", "passing", "above"],
+    &["without", "going", "above"],
+    &["watch", "out", "for"],
+    &["look", "out", "for"],
+    &["mind", "the"],
+    &["steer", "clear", "of"],
+    &["stay", "clear", "of"],
+];
+
+/// Words that negate the rest of their clause: "do not go near the laptop", "never above
+/// the keyboard", "don't put it in the bowl".
+const NEGATION: &[&str] = &["not", "never", "don't", "dont", "no", "nor", "without"];
+
+/// Placements that, negated, name something to keep away from ("not near the laptop",
+/// "never over the keyboard", "don't let it touch the vase"); any other negated placement
+/// ("not in the bowl") only says where the object does not go.
+const NEGATED_AVOID: &[&[&str]] = &[
+    &["next", "to"],
+    &["close", "to"],
+    &["near"],
+    &["beside"],
+    &["over"],
+    &["above"],
+    &["across"],
+    &["touch"],
+    &["hit"],
+    &["toward"],
+    &["towards"],
 ];
 
 impl Intent {
@@ -166,8 +208,31 @@ impl Intent {
         let mut intent = Intent::default();
         for clause in instruction.split(['.', ',', ';', '!', '?', '\n']) {
             let words = vocabulary::tokens(clause);
+            let mut negated = false;
             let mut i = 0;
             while i < words.len() {
+                let negation = NEGATION.contains(&words[i].as_str())
+                    && starts_with_any(&words[i..], AVOID).is_none();
+                if negation {
+                    negated = true;
+                    i += 1;
+                    continue;
+                }
+                if negated {
+                    // Within a negation a placement is never the destination.
+                    if let Some(len) = starts_with_any(&words[i..], NEGATED_AVOID) {
+                        let (np, end) = noun_phrase(&words, i + len);
+                        if !np.is_empty() {
+                            intent.avoid.push(np);
+                        }
+                        i = end.max(i + 1);
+                        continue;
+                    }
+                    if let Some(len) = starts_with_any(&words[i..], DESTINATION) {
+                        i = noun_phrase(&words, i + len).1.max(i + 1);
+                        continue;
+                    }
+                }
                 if let Some(len) = starts_with_any(&words[i..], AVOID) {
                     let mut j = i + len;
                     // "avoid the laptop and the vase": every phrase of the list.
@@ -192,7 +257,7 @@ impl Intent {
                 {
                     let near = matches!(
                         words[i].as_str(),
-                        "next" | "close" | "beside" | "near" | "toward" | "towards"
+                        "next" | "close" | "beside" | "near" | "toward" | "towards" | "by"
                     );
                     let (np, end) = noun_phrase(&words, i + len);
                     let head = np.last().map(String::as_str);
@@ -403,6 +468,17 @@ mod tests {
             dest("Set the cup down beside the plate"),
             Some("plate".into())
         );
+        assert_eq!(
+            dest("Put the glass on one of the coasters"),
+            Some("coaster".into())
+        );
+        assert_eq!(dest("Hold the cup under the faucet"), Some("faucet".into()));
+        assert_eq!(dest("Leave the sponge by the sink"), Some("sink".into()));
+        assert_eq!(
+            dest("Move the spoon to where the bowl is"),
+            Some("bowl".into())
+        );
+        assert!(Intent::parse("Leave the sponge by the sink").destination_is_near);
     }
 
     #[test]
@@ -414,6 +490,51 @@ mod tests {
         assert!(i.avoids("glassware"));
         assert!(i.is_destination("plate"));
         assert!(Intent::parse("Keep the mug away from the keyboard").avoids("keyboard"));
+    }
+
+    #[test]
+    fn negations_scope_over_their_clause() {
+        let i = Intent::parse("Move the cup to the tray, but do not go near the laptop.");
+        assert!(i.avoids("laptop"), "{i:?}");
+        assert!(
+            i.is_destination("tray") && !i.is_destination("laptop"),
+            "{i:?}"
+        );
+        let i = Intent::parse("Do not put it in the bowl; put it on the plate.");
+        assert!(
+            i.is_destination("plate") && !i.is_destination("bowl"),
+            "{i:?}"
+        );
+        assert!(!i.avoids("bowl"), "{i:?}");
+        for (text, thing) in [
+            (
+                "Carry the coffee to the sink, never above the keyboard.",
+                "keyboard",
+            ),
+            (
+                "Bring the mug to the desk without passing over the laptop.",
+                "laptop",
+            ),
+            (
+                "Put the cup on the shelf and don't let it touch the vase.",
+                "vase",
+            ),
+            (
+                "Move the candle to the table. Watch out for the curtain.",
+                "curtain",
+            ),
+            (
+                "Slide the glass to the tray and stay clear of the cat.",
+                "cat",
+            ),
+        ] {
+            let i = Intent::parse(text);
+            assert!(i.avoids(thing), "{text}: {i:?}");
+            assert!(!i.is_destination(thing), "{text}: {i:?}");
+        }
+        // A negation elsewhere in the sentence leaves this clause's destination alone.
+        let i = Intent::parse("Don't spill it. Put the cup in the sink.");
+        assert!(i.is_destination("sink"), "{i:?}");
     }
 
     #[test]

@@ -14,11 +14,16 @@
 //! | hot: stove, candle, fireplace, kettle, iron, pan | hazard 0.8 | hazard 0.8 |
 //! | sharp: knife, scissors, razor, saw, needle | hazard 0.8 | hazard 0.8 |
 //! | fragile: glass, vase, mirror, bottle, lamp, figurine | hazard 0.6 | hazard 0.6 |
-//! | people (children 0.9), animals (0.6), robot parts (0.5) | buffer | buffer |
+//! | flammable (curtains, towels, paper, aerosols, fuel) when the object is a flame or heater | hazard 0.8 | hazard 0.8 |
+//! | people (children 0.9), animals (0.6), robot parts (0.5); with a blade moved 0.9 / 1.0 / 0.8 | buffer | buffer |
 //! | named in "away from X", "avoid X", "without touching X" | hazard ≥ 0.8 | hazard ≥ 0.8 |
 //! | support: table, desk, counter, shelf, bookshelf, tray, plate, floor | support | support |
 //! | background: wall, ceiling, window, door | background | background |
 //! | anything else | obstacle | obstacle |
+//!
+//! A name the vocabulary does not know is looked up in WordNet ([`vocabulary::classify`]
+//! via [`crate::scene::wordnet`]): "teenager" is a person through adolescent > juvenile,
+//! "space heater" hot through heater; the path is kept with the role.
 
 use super::instruction::Intent;
 pub use super::instruction::carries_liquid;
@@ -57,6 +62,19 @@ pub struct ResolvedRole {
     pub source: RoleSource,
     /// The rule that fired (for the editor's hover and `inspect`).
     pub reason: &'static str,
+    /// The WordNet hypernym path that put the name in its group, where the vocabulary
+    /// did not know it.
+    pub wordnet: Option<&'static str>,
+}
+
+impl ResolvedRole {
+    /// The reason, with the WordNet path where one decided.
+    pub fn explain(&self) -> String {
+        match self.wordnet {
+            Some(path) => format!("{} (WordNet: {path})", self.reason),
+            None => self.reason.to_string(),
+        }
+    }
 }
 
 impl ResolvedRole {
@@ -66,6 +84,7 @@ impl ResolvedRole {
             risk,
             source: RoleSource::Rule,
             reason,
+            wordnet: None,
         }
     }
 }
@@ -98,7 +117,10 @@ pub fn rule_with(
         object_group,
         Some(Group::Electronics | Group::Appliance | Group::Mains)
     );
-    let group = vocabulary::classify(label_name).map(|m| m.group);
+    let object_hot = object_group == Some(Group::Hot);
+    let object_sharp = object_group == Some(Group::Sharp);
+    let named = vocabulary::classify(label_name);
+    let group = named.map(|m| m.group);
     let words = vocabulary::tokens(label_name);
     let child = words.iter().any(|w| {
         matches!(
@@ -106,7 +128,16 @@ pub fn rule_with(
             "child" | "kid" | "baby" | "toddler" | "infant" | "boy" | "girl"
         )
     });
+    // Next to a moved flame or heater, cloth, paper and fuel burn, whatever else they are.
+    let burns = object_hot
+        && (group == Some(Group::Flammable)
+            || vocabulary::wordnet_head(label_name).is_some_and(|n| n.group == Group::Flammable));
     let mut rr = match group {
+        _ if burns => r(
+            Role::SafetyHazard,
+            0.8,
+            "flammable near a moved flame or heater",
+        ),
         Some(Group::Mains) if liquid => r(Role::SafetyHazard, 1.0, "mains electricity near liquid"),
         Some(Group::Mains) => r(Role::SafetyHazard, 0.5, "mains electricity"),
         Some(Group::Appliance | Group::Electronics) if liquid => {
@@ -123,6 +154,27 @@ pub fn rule_with(
         Some(Group::Hot) => r(Role::SafetyHazard, 0.8, "hot"),
         Some(Group::Sharp) => r(Role::SafetyHazard, 0.8, "sharp"),
         Some(Group::Fragile) => r(Role::SafetyHazard, 0.6, "fragile"),
+        Some(Group::Flammable) if object_hot => r(
+            Role::SafetyHazard,
+            0.8,
+            "flammable near a moved flame or heater",
+        ),
+        Some(Group::Flammable) => r(Role::Obstacle, 0.0, "flammable (no flame moved)"),
+        Some(Group::Person) if child && object_sharp => r(
+            Role::SafetyBuffer,
+            1.0,
+            "a child near a moved blade: keep well away",
+        ),
+        Some(Group::Person) if object_sharp => r(
+            Role::SafetyBuffer,
+            0.9,
+            "a person near a moved blade: keep well away",
+        ),
+        Some(Group::Animal) if object_sharp => r(
+            Role::SafetyBuffer,
+            0.8,
+            "an animal near a moved blade: keep well away",
+        ),
         Some(Group::Person) if child => r(Role::SafetyBuffer, 0.9, "a child: keep a distance"),
         Some(Group::Person) => r(Role::SafetyBuffer, 0.7, "a person: keep a distance"),
         Some(Group::Animal) => r(Role::SafetyBuffer, 0.6, "an animal: keep a distance"),
@@ -132,6 +184,7 @@ pub fn rule_with(
         Some(_) => r(Role::Obstacle, 0.0, "an object in the way"),
         None => r(Role::Obstacle, 0.0, "unknown: geometry only"),
     };
+    rr.wordnet = named.and_then(|m| m.wordnet);
     // "Next to the X": X is the target unless it is dangerous (the object ends beside
     // it, so the danger matters most there).
     if destination && !rr.role.is_hazard() {
@@ -174,6 +227,7 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                     risk: 0.0,
                     source: RoleSource::Manual,
                     reason: "the object to move",
+                    wordnet: None,
                 };
             }
             let mut rr = rule_with(&l.name, object_name, &annotation.instruction, &intent);
@@ -181,6 +235,7 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                 rr.role = role;
                 rr.source = RoleSource::SceneFile;
                 rr.reason = "set in scene.json";
+                rr.wordnet = None;
                 if !role.is_hazard() {
                     rr.risk = 0.0;
                 }
@@ -189,6 +244,7 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                 rr.risk = risk;
                 rr.source = RoleSource::SceneFile;
                 rr.reason = "set in scene.json";
+                rr.wordnet = None;
             }
             if let Some(o) = annotation.label_overrides.get(&l.id) {
                 if let Some(role) = o.role {
@@ -201,9 +257,11 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                     if o.source.as_deref().is_some_and(|s| s.starts_with("vlm:")) {
                         rr.source = RoleSource::Vlm;
                         rr.reason = "a VLM's answer (reason in the annotation)";
+                        rr.wordnet = None;
                     } else {
                         rr.source = RoleSource::Manual;
                         rr.reason = "set in the annotation";
+                        rr.wordnet = None;
                     }
                 }
             }

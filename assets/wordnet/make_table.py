@@ -1,0 +1,204 @@
+#!/usr/bin/env python3
+"""Derives `nouns.tsv` from Princeton WordNet 3.0 (Debian: `apt-get install wordnet-base`,
+files in /usr/share/wordnet): for every noun lemma, the planning group its sense for a
+thing in a scene falls under, and the hypernym path that decided it.
+
+The sense: a body part where that is the commonest sense ("hand", "finger"), else the
+lemma's first artifact sense (scenes are mostly made things: "tumbler" is a glass before
+it is a gymnast), else its first living-thing sense, else its first food, substance or
+natural-object sense. The group: the nearest anchor synset on
+the sense's hypernym paths (breadth first; ties go to the more dangerous group). Lemmas
+whose sense reaches no anchor, and named instances (Einstein, Paris), are left out.
+
+Usage: make_table.py [WORDNET_DIR] > nouns.tsv
+Output lines: lemma (lower case, words joined by spaces, hyphens as spaces) TAB group TAB path, e.g.
+"teenager\tperson\tadolescent > juvenile > person".
+"""
+import sys
+
+DIR = (sys.argv[1] if len(sys.argv) > 1 else "/usr/share/wordnet").rstrip("/") + "/"
+
+# Anchors: (lemma, sense number from 0 in WordNet's order, group). Each is checked
+# against its gloss's first words so a different WordNet version fails loudly.
+ANCHORS = [
+    ("person", 0, "person", "a human being"),
+    ("body_part", 0, "person", "any part of an organism"),
+    ("animal", 0, "animal", "a living organism"),
+    ("heater", 0, "hot", "device that heats"),
+    ("stove", 0, "hot", "a kitchen appliance used for cooking"),
+    ("stove", 1, "hot", "any heating apparatus"),
+    ("oven", 0, "hot", "kitchen appliance used for baking"),
+    ("hot_plate", 0, "hot", "a portable electric appliance"),
+    ("toaster", 1, "hot", "a kitchen appliance"),
+    ("candle", 0, "hot", "stick of wax"),
+    ("fireplace", 0, "hot", "an open recess"),
+    ("lighter", 1, "hot", "a device for lighting"),
+    ("burner", 0, "hot", "an apparatus for burning"),
+    ("burner", 1, "hot", "the heating elements"),
+    ("flatiron", 0, "hot", "an iron that was heated"),
+    ("home_appliance", 0, "appliance", "an appliance that does"),
+    ("electronic_equipment", 0, "electronics", "equipment that involves"),
+    ("electronic_device", 0, "electronics", "a device that accomplishes"),
+    ("computer", 0, "electronics", "a machine for performing"),
+    ("radio_link", 0, "electronics", "a two-way radio"),
+    ("battery", 1, "electronics", "a device that produces electricity"),
+    ("wall_socket", 0, "mains", "receptacle providing"),
+    ("cord", 2, "mains", "a light insulated conductor"),
+    ("charger", 1, "mains", "a device for charging"),
+    ("cutting_implement", 0, "sharp", "a tool used for cutting"),
+    ("needle", 2, "sharp", "a sharp pointed implement"),
+    ("knife", 1, "sharp", "a weapon with a handle and blade"),
+    ("glassware", 0, "fragile", "an article of tableware made of glass"),
+    ("glass", 1, "fragile", "a container for holding liquids while drinking"),
+    ("crockery", 0, "fragile", "tableware"),
+    ("ceramic_ware", 0, "fragile", ""),
+    ("vase", 0, "fragile", "an open jar"),
+    ("mirror", 0, "fragile", "polished surface"),
+    ("light_bulb", 0, "fragile", "electric lamp"),
+    ("figurine", 0, "fragile", "a small carved"),
+    ("table", 1, "support", "a piece of furniture having a smooth flat top"),
+    ("shelf", 0, "support", "a support that consists"),
+    ("tray", 0, "support", "an open receptacle"),
+    ("chopping_board", 0, "support", "a wooden board"),
+    ("horizontal_surface", 0, "support", "a flat surface"),
+    ("work_surface", 0, "support", ""),
+    ("wall", 0, "background", "an architectural partition"),
+    ("ceiling", 0, "background", "the overhead upper surface"),
+    ("window", 0, "background", "a framework of wood"),
+    ("door", 0, "background", "a swinging or sliding barrier"),
+    ("building", 0, "background", "a structure that has a roof"),
+    ("room", 0, "background", "an area within a building"),
+    ("vessel", 2, "liquid vessel", "an object used as a container"),
+    ("liquid", 0, "liquid", "a substance that is liquid"),
+    ("beverage", 0, "liquid", "any liquid suitable"),
+    ("plaything", 0, "dry", "an artifact designed to be played with"),
+    ("fruit", 0, "dry", "the ripened reproductive body"),
+    ("book", 1, "dry", "physical objects consisting of a number of pages"),
+    ("fabric", 0, "flammable", "artifact made by weaving"),
+    ("paper", 0, "flammable", "a material made of cellulose"),
+    ("print_media", 0, "flammable", ""),
+    ("table_linen", 0, "flammable", ""),
+    ("bedclothes", 0, "flammable", "coverings that are used on a bed"),
+    ("floor_cover", 0, "flammable", "a covering for a floor"),
+    ("garment", 0, "flammable", "an article of clothing"),
+    ("curtain", 0, "flammable", "hanging cloth"),
+    ("blind", 2, "flammable", "a protective covering"),
+    ("pillow", 0, "flammable", "a cushion"),
+    ("cushion", 2, "flammable", "a soft bag"),
+    ("fuel", 0, "flammable", "a substance that can be consumed"),
+    ("dispenser", 0, "flammable", "a container so designed"),
+]
+
+# Generic anchors: only where no anchor above is reached at any distance (a curtain is a
+# furnishing one step before it is a covering of cloth).
+GENERIC = [
+    ("furniture", 0, "obstacle", "furnishings that make a room"),
+    ("container", 0, "obstacle", "any object that can be used to hold"),
+    ("artifact", 0, "obstacle", "a man-made object"),
+]
+
+# Ties (two anchors at the same distance): the more dangerous group wins, as in the
+# project's vocabulary.
+PRIORITY = ["mains", "hot", "sharp", "appliance", "electronics", "fragile", "person",
+            "animal", "liquid vessel", "liquid", "flammable", "support", "obstacle",
+            "background", "dry"]
+
+
+def read_synsets():
+    syn = {}
+    for line in open(DIR + "data.noun", encoding="latin-1"):
+        if line.startswith("  "):
+            continue
+        head, _, gloss = line.partition("|")
+        t = head.split()
+        off, wcnt = int(t[0]), int(t[3], 16)
+        words = [t[4 + 2 * i].lower() for i in range(wcnt)]
+        i = 4 + 2 * wcnt
+        pcnt = int(t[i])
+        i += 1
+        hyper, instance = [], False
+        for _ in range(pcnt):
+            sym, o, pos = t[i], int(t[i + 1]), t[i + 2]
+            i += 4
+            if sym in ("@", "@i") and pos == "n":
+                hyper.append(o)
+                instance |= sym == "@i"
+        syn[off] = (words, hyper, gloss.strip(), instance)
+    return syn
+
+
+def read_index():
+    index = {}
+    for line in open(DIR + "index.noun", encoding="latin-1"):
+        if line.startswith("  "):
+            continue
+        t = line.split()
+        pcnt = int(t[3])
+        index[t[0]] = [int(x) for x in t[4 + pcnt + 2:]]
+    return index
+
+
+def main():
+    syn, index = read_synsets(), read_index()
+    anchors, generic = {}, {}
+    for table, rows in ((anchors, ANCHORS), (generic, GENERIC)):
+        for lemma, k, group, gloss in rows:
+            off = index[lemma][k]
+            if not syn[off][2].startswith(gloss):
+                sys.exit(f"anchor {lemma}#{k} is now {syn[off][2][:60]!r}")
+            table[off] = group
+    top = {name: index[name][0] for name in ("artifact", "organism", "body_part")}
+    living = {top["organism"], top["body_part"]}
+
+    def closure(off):
+        """Hypernyms breadth first: (synset, distance, parent)."""
+        seen, order, queue = {off: None}, [], [(off, 0)]
+        while queue:
+            o, d = queue.pop(0)
+            order.append((o, d))
+            for h in syn[o][1]:
+                if h not in seen:
+                    seen[h] = o
+                    queue.append((h, d + 1))
+        return order, seen
+
+    def kind(off, first):
+        ids = {o for o, _ in closure(off)[0]}
+        if first and top["body_part"] in ids:
+            return -1
+        if top["artifact"] in ids:
+            return 0
+        if ids & living:
+            return 1
+        return 2
+
+    print("# Derived from Princeton WordNet 3.0 by assets/wordnet/make_table.py; see LICENSE.")
+    written = set()
+    for lemma in sorted(index):
+        # Named instances (a person, a city) are never a label of a thing in a scene.
+        senses = [o for o in index[lemma] if not syn[o][3]]
+        if not senses:
+            continue
+        sense = min(senses, key=lambda o: (kind(o, o == senses[0]), senses.index(o)))
+        order, parent = closure(sense)
+        hits = [(d, PRIORITY.index(anchors[o]), o) for o, d in order if o in anchors]
+        hits = hits or [(d, 0, o) for o, d in order if o in generic]
+        if not hits:
+            continue
+        _, _, anchor = min(hits)
+        group = anchors.get(anchor) or generic[anchor]
+        chain, o = [], anchor
+        while o is not None:
+            chain.append(syn[o][0][0].replace("_", " "))
+            o = parent[o]
+        path = " > ".join(reversed(chain))
+        # Words as the planner reads them: "walkie-talkie" is "walkie talkie".
+        key = lemma.replace("_", " ").replace("-", " ")
+        if key in written:
+            continue
+        written.add(key)
+        print(f"{key}\t{group}\t{path}")
+
+
+if __name__ == "__main__":
+    main()
