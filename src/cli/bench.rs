@@ -63,6 +63,11 @@ pub struct Bench {
     /// Image size in segmentation mode.
     #[arg(long, default_value = "1280x720", value_name = "WxH")]
     size: String,
+    /// Roles mode: the rule roles of 1000 label names (from the vocabulary and the
+    /// WordNet table) under four moved objects and instructions, `--repeats` times; p50
+    /// and p95 per 1000 labels → OUT/roles.md.
+    #[arg(long)]
+    roles: bool,
 }
 
 /// The layouts of robustness mode.
@@ -193,6 +198,9 @@ impl Bench {
         }
         if self.segment {
             return self.run_segment();
+        }
+        if self.roles {
+            return self.run_roles();
         }
         if self.timing {
             return self.run_timing(&scenes);
@@ -374,6 +382,61 @@ impl Bench {
             t.elapsed().as_secs_f64(),
             work.display()
         );
+        Ok(())
+    }
+
+    fn run_roles(&self) -> anyhow::Result<()> {
+        use optiworld::world::instruction::Intent;
+        use optiworld::world::roles::{Move, rule_in};
+        let vocabulary: Vec<&str> = optiworld::scene::vocabulary::VOCABULARY
+            .iter()
+            .flat_map(|(_, names)| names.iter().copied())
+            .collect();
+        let wordnet: Vec<&str> = optiworld::scene::wordnet::lemmas().collect();
+        // Half names the vocabulary knows, half WordNet's (spread over the table).
+        let names: Vec<&str> = (0..500)
+            .map(|i| vocabulary[i * vocabulary.len() / 500])
+            .chain((0..500).map(|i| wordnet[i * wordnet.len() / 500]))
+            .collect();
+        let moves = [
+            (
+                "cup of water",
+                "Move the cup of water to the tray, but do not go near the laptop.",
+            ),
+            (
+                "lit candle",
+                "Put the lit candle on the table, away from the curtains.",
+            ),
+            ("knife", "Put the knife on the cutting board past the hand."),
+            ("book", "Put the book back in its place on the shelf."),
+        ];
+        let start = Instant::now();
+        let _ = optiworld::scene::wordnet::lookup("table");
+        let load_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut per_thousand = Vec::new();
+        let mut hazards = 0usize;
+        for _ in 0..self.repeats {
+            for (object, instruction) in moves {
+                let start = Instant::now();
+                let intent = Intent::parse(instruction);
+                let mv = Move::new(object, instruction, &intent);
+                for name in &names {
+                    hazards += rule_in(name, &mv).role.is_hazard() as usize;
+                }
+                per_thousand.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        let md = format!(
+            "| labels | moves × repeats | ms per 1000 labels p50 | p95 | WordNet table load ms (once) |\n|---|---|---|---|---|\n| {} | {} | {:.2} | {:.2} | {:.1} |\n\n{} hazard or buffer roles in all.\n",
+            names.len(),
+            per_thousand.len(),
+            p50(&per_thousand),
+            quantile(&per_thousand, 0.95),
+            load_ms,
+            hazards
+        );
+        std::fs::write(self.out.join("roles.md"), &md)?;
+        out!("{md}");
         Ok(())
     }
 

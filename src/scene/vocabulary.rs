@@ -157,6 +157,12 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Electronics,
         &[
+            "power bank",
+            "battery pack",
+            "portable charger",
+            "motherboard",
+            "logic board",
+            "graphics card",
             "laptop",
             "notebook computer",
             "computer",
@@ -223,6 +229,10 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Fragile,
         &[
+            "fluorescent tube",
+            "fluorescent lamp",
+            "neon tube",
+            "light tube",
             "tumbler",
             "glass",
             "wine glass",
@@ -288,6 +298,14 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Hot,
         &[
+            "electric kettle",
+            "deep fryer",
+            "deep fat fryer",
+            "air fryer",
+            "fryer",
+            "slow cooker",
+            "rice cooker",
+            "hot water bottle",
             "oil lamp",
             "kerosene lamp",
             "hurricane lamp",
@@ -742,7 +760,6 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
             "tea towel",
             "blanket",
             "duvet",
-            "rug",
             "cardboard",
             "cardboard box",
             "paper bag",
@@ -1091,6 +1108,20 @@ pub fn classify(name: &str) -> Option<Match> {
         return classify(&words[of + 1..].join(" "));
     }
     let m = classify_words(&words)?;
+    // Something burning or boiling is hot, whatever it is: "a pot of boiling water", "a
+    // lit lantern".
+    let heat = words.iter().any(|w| {
+        matches!(
+            w.as_str(),
+            "boiling" | "steaming" | "lit" | "burning" | "scalding" | "sizzling" | "smoking"
+        )
+    });
+    if heat && m.group != Group::Mains {
+        return Some(Match {
+            group: Group::Hot,
+            ..m
+        });
+    }
     // A breakable material makes a plain thing fragile: "ceramic bowl", "glass jar",
     // "porcelain doll".
     let material = words[..m.start].iter().any(|w| {

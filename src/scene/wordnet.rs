@@ -64,6 +64,14 @@ fn table() -> &'static HashMap<&'static str, Noun> {
     })
 }
 
+/// Every lemma of the table, in its order (for benchmarks and tests).
+pub fn lemmas() -> impl Iterator<Item = &'static str> {
+    TABLE
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| l.split('\t').next())
+}
+
 /// The noun `words` name (lower case, singular, separated by spaces), if WordNet knows it
 /// as a thing in a scene.
 pub fn lookup(words: &str) -> Option<Noun> {

@@ -123,6 +123,10 @@ const PART: &[&str] = &[
     "part", "half", "spot", "area", "one", "any", "either", "each", "some",
 ];
 
+/// Heads that stand for a place a later placement names ("back in its place on the
+/// shelf").
+const PLACE: &[&str] = &["place", "home", "position", "spot", "usual place"];
+
 /// Destination prepositions, longest first (as lemma sequences).
 const DESTINATION: &[&[&str]] = &[
     &["on", "top", "of"],
@@ -272,6 +276,15 @@ impl Intent {
                             };
                             continue;
                         }
+                        // "in its place on the shelf": the place is where the next
+                        // placement says.
+                        Some(h)
+                            if PLACE.contains(&h)
+                                && starts_with_any(&words[end..], DESTINATION).is_some() =>
+                        {
+                            i = end;
+                            continue;
+                        }
                         Some(h) if PART.contains(&h) && of_next => {
                             let (inner, e) = noun_phrase(&words, end + 1);
                             if !inner.is_empty() {
@@ -392,7 +405,7 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
         return true;
     }
     let head = vocabulary::classify(object_name).map(|m| m.group);
-    if head == Some(Group::Dry) {
+    if matches!(head, Some(Group::Dry | Group::Flammable)) {
         return false;
     }
     let Some(object_head) = name.last() else {
@@ -479,6 +492,10 @@ mod tests {
             Some("bowl".into())
         );
         assert!(Intent::parse("Leave the sponge by the sink").destination_is_near);
+        assert_eq!(
+            dest("Put the vase back in its place on the shelf"),
+            Some("shelf".into())
+        );
     }
 
     #[test]

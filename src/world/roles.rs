@@ -106,13 +106,39 @@ pub fn rule_with(
     instruction: &str,
     intent: &Intent,
 ) -> ResolvedRole {
+    rule_in(label_name, &Move::new(object_name, instruction, intent))
+}
+
+/// What the rules need of the move itself, read once for all of a scene's labels: the
+/// instruction's intent and what the moved object is.
+#[derive(Clone, Copy, Debug)]
+pub struct Move<'a> {
+    intent: &'a Intent,
+    liquid: bool,
+    object_group: Option<Group>,
+}
+
+impl<'a> Move<'a> {
+    /// The move of `object_name` under `instruction` (read as `intent`).
+    pub fn new(object_name: &str, instruction: &str, intent: &'a Intent) -> Self {
+        Self {
+            intent,
+            liquid: carries_liquid(object_name, instruction),
+            object_group: vocabulary::classify(object_name).map(|m| m.group),
+        }
+    }
+}
+
+/// The rule table for one label in `mv`.
+pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
     let r = ResolvedRole::rule;
+    let intent = mv.intent;
     let destination = intent.is_destination(label_name);
     if destination && !intent.destination_is_near {
         return r(Role::Target, 0.0, "the instruction's destination");
     }
-    let liquid = carries_liquid(object_name, instruction);
-    let object_group = vocabulary::classify(object_name).map(|m| m.group);
+    let liquid = mv.liquid;
+    let object_group = mv.object_group;
     let object_electric = matches!(
         object_group,
         Some(Group::Electronics | Group::Appliance | Group::Mains)
@@ -217,6 +243,7 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
         .and_then(|id| scene.label(id))
         .map_or("", |l| l.name.as_str());
     let intent = Intent::parse(&annotation.instruction);
+    let mv = Move::new(object_name, &annotation.instruction, &intent);
     scene
         .labels
         .iter()
@@ -230,7 +257,7 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
                     wordnet: None,
                 };
             }
-            let mut rr = rule_with(&l.name, object_name, &annotation.instruction, &intent);
+            let mut rr = rule_in(&l.name, &mv);
             if let Some(role) = l.role {
                 rr.role = role;
                 rr.source = RoleSource::SceneFile;
