@@ -210,9 +210,12 @@ fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: Goa
 }
 
 /// Over many random benchmark worlds (obstacles placed at random), the full planner's
-/// body never penetrates an obstacle deeper than the contact tolerance.
+/// body never penetrates an obstacle deeper than the contact tolerance, and nearly every
+/// world plans (a planner that planned nothing would pass the first part alone).
 #[test]
 fn body_never_enters_obstacles() {
+    let mut planned = 0;
+    let mut tried = 0;
     for i in 0..12 {
         let s = optiworld::synth::catalog::bench_scene(1234, i, (160, 108));
         let dir = optiworld::scratch::tempdir().expect("tmp");
@@ -222,9 +225,11 @@ fn body_never_enters_obstacles() {
             let mut req = PlanRequest::new(scene.annotation.clone());
             req.variant = variant;
             req.annotation.weights.resolution = 64;
+            tried += 1;
             let Ok(PlanOutcome::Planned(p)) = Planner::new().plan(&scene, &req) else {
                 continue;
             };
+            planned += 1;
             assert!(
                 p.metrics.max_penetration <= 0.01 + 1e-4,
                 "scene {i} {variant}: body penetrates {:.4} m",
@@ -232,6 +237,8 @@ fn body_never_enters_obstacles() {
             );
         }
     }
+    eprintln!("{planned} of {tried} planned");
+    assert!(planned * 10 >= tried * 9, "only {planned} of {tried} worlds planned");
 }
 
 #[test]
@@ -386,13 +393,20 @@ fn unreachable_goal_and_goal_in_obstacle_are_outcomes() {
         pixel: None,
         point: Some(p),
     }];
+    // Refused, naming the wall and saying what to do.
     match Planner::new().plan(&scene, &req).expect("runs") {
-        PlanOutcome::NoPlan(why) => assert!(why.to_string().contains("obstacle"), "{why}"),
-        PlanOutcome::Planned(plan) => assert!(
-            plan.status == optiworld::plan::PlanStatus::Closest
-                || plan.notes.iter().any(|n| n.contains("goal")),
-            "a goal inside an obstacle must be reported: {:?}",
-            plan.notes
+        PlanOutcome::NoPlan(why) => {
+            let why = why.to_string();
+            assert!(
+                why.contains("goal is inside an obstacle")
+                    && why.contains("'wall'")
+                    && why.contains("pick another surface point"),
+                "{why}"
+            );
+        }
+        PlanOutcome::Planned(plan) => panic!(
+            "a goal inside the wall was planned ({:?}, notes {:?})",
+            plan.status, plan.notes
         ),
     }
     let mut none = PlanRequest::new(scene.annotation.clone());

@@ -24,7 +24,7 @@ fn cases(file: &str) -> Vec<[String; 4]> {
 }
 
 #[test]
-fn role_rules_agree_with_a_careful_person_on_at_least_97_percent() {
+fn role_rules_agree_with_a_careful_person_on_every_case() {
     let table = cases("cases.tsv");
     assert!(table.len() >= 150, "only {} cases", table.len());
     let mut wrong = Vec::new();
@@ -49,7 +49,7 @@ fn role_rules_agree_with_a_careful_person_on_at_least_97_percent() {
         wrong.iter().map(|w| format!("\n  {w}")).collect::<String>()
     );
     assert!(
-        accuracy >= 0.97,
+        wrong.is_empty(),
         "accuracy {:.1} %:\n{}",
         accuracy * 100.0,
         wrong.join("\n")
