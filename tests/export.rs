@@ -355,18 +355,23 @@ fn decoded_tracking_video_matches_das_rule_within_encoder_noise() {
 /// stdout, or `None` where they are missing (a failure under
 /// `OPTIWORLD_REQUIRE_PYTHON_DECODERS`, which CI sets).
 fn python_decoders(script: &str, args: &[&str]) -> Option<String> {
-    let out = std::process::Command::new("python3")
+    let required = std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_ok();
+    let out = match std::process::Command::new("python3")
         .arg("-c")
         .arg(script)
         .args(args)
         .output()
-        .ok()?;
+    {
+        Ok(out) => out,
+        Err(e) => {
+            assert!(!required, "python3 does not start: {e}");
+            eprintln!("python3 unavailable, skipped: {e}");
+            return None;
+        }
+    };
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            std::env::var("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_err(),
-            "PyAV/OpenCV decode failed: {err}"
-        );
+        assert!(!required, "PyAV/OpenCV decode failed: {err}");
         eprintln!(
             "python decoders unavailable, skipped: {}",
             err.lines().last().unwrap_or("")

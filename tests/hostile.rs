@@ -169,13 +169,12 @@ fn prompts_are_one_shell_word_and_one_line() {
     let q = shell_quote(&p);
     assert_eq!(q, "'Move the cup to '\\''the'\\'' $(rm -rf ~) `x`'");
     // What a POSIX shell makes of it: the same text, one word.
-    if let Ok(out) = std::process::Command::new("sh")
+    let out = std::process::Command::new("sh")
         .arg("-c")
         .arg(format!("printf '%s' {q}"))
         .output()
-    {
-        assert_eq!(String::from_utf8_lossy(&out.stdout), p);
-    }
+        .expect("a POSIX shell runs");
+    assert_eq!(String::from_utf8_lossy(&out.stdout), p);
 }
 
 #[test]

@@ -238,7 +238,10 @@ fn body_never_enters_obstacles() {
         }
     }
     eprintln!("{planned} of {tried} planned");
-    assert!(planned * 10 >= tried * 9, "only {planned} of {tried} worlds planned");
+    assert!(
+        planned * 10 >= tried * 9,
+        "only {planned} of {tried} worlds planned"
+    );
 }
 
 #[test]
