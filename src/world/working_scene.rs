@@ -24,7 +24,7 @@ use crate::parallel::rows_in_parallel;
 use crate::scene::point_filter::{GeometryFilter, filter_object_with};
 use crate::scene::{Annotation, Intrinsics, PointFilters, PointStatus, Scene};
 
-use super::world_state::{PixelBlocks, WorldError, goal_surface_point};
+use super::world_state::{WorldError, goal_surface_point};
 
 /// How many pixels the world is built from, at most, when the image is larger
 /// (`WorldConfig::working_pixels`' default).
@@ -251,6 +251,35 @@ fn blocks_intrinsics(k: &Intrinsics, block: usize, width: usize, height: usize) 
         cy: (k.cy + 0.5) / b - 0.5,
         width: width as u32,
         height: height as u32,
+    }
+}
+
+/// How the pixels of the image a world was built from map to the scene's own pixels:
+/// blocks of `block`×`block` ([`super::working_scene`]; 1 when built from the scene
+/// itself).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelBlocks {
+    pub block: usize,
+    /// Width of the scene's own image.
+    pub full_width: usize,
+    /// Width of the image the world was built from.
+    pub width: usize,
+}
+
+impl PixelBlocks {
+    /// Each pixel its own block.
+    pub fn identity(width: usize) -> Self {
+        Self {
+            block: 1,
+            full_width: width,
+            width,
+        }
+    }
+
+    /// The world pixel holding the scene's pixel `full_px`.
+    pub fn pixel(&self, full_px: usize) -> usize {
+        let (x, y) = (full_px % self.full_width, full_px / self.full_width);
+        (y / self.block) * self.width + x / self.block
     }
 }
 
