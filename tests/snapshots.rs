@@ -8,27 +8,17 @@ mod common;
 use std::path::PathBuf;
 
 /// Every subcommand, nested ones as their words.
-const SUBCOMMANDS: [&[&str]; 19] = [
-    &["inspect"],
-    &["synth"],
-    &["import"],
-    &["plan"],
-    &["bench"],
-    &["counterfactual"],
-    &["edit-video"],
-    &["evaluate"],
-    &["evaluate-bench"],
-    &["dataset"],
-    &["dataset", "cases"],
-    &["dataset", "run"],
-    &["dataset", "merge"],
-    &["dataset", "status"],
-    &["export"],
-    &["export", "das"],
-    &["export", "das-dataset"],
-    &["view"],
-    &["headless"],
-];
+/// The subcommands `--help` output lists under "Commands:" (clap's layout), but `help`.
+fn listed(help: &str) -> Vec<String> {
+    help.lines()
+        .skip_while(|l| l.trim() != "Commands:")
+        .skip(1)
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .map(str::to_string)
+        .collect()
+}
 
 fn snapshot_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots")
@@ -75,17 +65,45 @@ fn every_subcommand_help_matches_its_snapshot() {
     let (ok, top, err) = common::run(&["--help"]);
     assert!(ok, "{err}");
     check_text("help/optiworld.txt", &top);
-    for words in SUBCOMMANDS {
-        let args: Vec<&str> = words.iter().copied().chain(["--help"]).collect();
+    // Every subcommand clap lists, and theirs, one level down: a new one needs its
+    // snapshot, a removed one leaves a snapshot nothing checks.
+    let mut commands: Vec<Vec<String>> = listed(&top).into_iter().map(|c| vec![c]).collect();
+    assert!(commands.len() >= 10, "{top}");
+    let mut checked = vec!["optiworld.txt".to_string()];
+    let mut i = 0;
+    while i < commands.len() {
+        let words = commands[i].clone();
+        let args: Vec<&str> = words.iter().map(String::as_str).chain(["--help"]).collect();
         let (ok, out, err) = common::run(&args);
         assert!(ok, "{words:?} --help: {err}");
-        check_text(&format!("help/{}.txt", words.join("-")), &out);
-        // Every top-level subcommand is listed in the top-level help.
-        assert!(
-            top.contains(words[0]),
-            "{} missing from optiworld --help",
-            words[0]
-        );
+        let name = format!("{}.txt", words.join("-"));
+        check_text(&format!("help/{name}"), &out);
+        checked.push(name);
+        if words.len() == 1 {
+            commands.extend(listed(&out).into_iter().map(|c| vec![words[0].clone(), c]));
+        }
+        i += 1;
+    }
+    let mut stored: Vec<String> = std::fs::read_dir(snapshot_dir().join("help"))
+        .expect("help snapshots")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    stored.sort();
+    checked.sort();
+    assert_eq!(
+        stored, checked,
+        "help snapshots without a subcommand, or the reverse"
+    );
+}
+
+/// `v` with every number replaced by 0: its structure, keys and strings, exactly.
+fn shape(v: &serde_json::Value) -> serde_json::Value {
+    match v {
+        serde_json::Value::Number(_) => serde_json::json!(0),
+        serde_json::Value::Array(a) => a.iter().map(shape).collect(),
+        serde_json::Value::Object(o) => o.iter().map(|(k, x)| (k.clone(), shape(x))).collect(),
+        other => other.clone(),
     }
 }
 
@@ -135,12 +153,11 @@ fn teaser_plan_matches_its_snapshot() {
         serde_json::from_str(&std::fs::read_to_string(&path).expect("snapshot")).expect("json");
     // Structure and strings exactly; numbers to 1e-4 relative (libm's expf differs in
     // the last bits between CPUs with and without FMA).
-    let strip = |v: &serde_json::Value| {
-        let mut t = v.to_string();
-        t.retain(|c| !c.is_ascii_digit() && c != '.' && c != '-' && c != 'e' && c != '+');
-        t
-    };
-    assert_eq!(strip(&want), strip(&plan), "plan.json structure changed");
+    assert_eq!(
+        shape(&want),
+        shape(&plan),
+        "plan.json structure or strings changed"
+    );
     let (mut a, mut b) = (Vec::new(), Vec::new());
     numbers(&want, String::new(), &mut a);
     numbers(&plan, String::new(), &mut b);
