@@ -25,35 +25,7 @@ fn cases(file: &str) -> Vec<[String; 4]> {
 
 #[test]
 fn role_rules_agree_with_a_careful_person_on_every_case() {
-    let table = cases("cases.tsv");
-    assert!(table.len() >= 150, "only {} cases", table.len());
-    let mut wrong = Vec::new();
-    for [label, object, instruction, want] in &table {
-        let want = Role::parse(want).unwrap_or_else(|| panic!("unknown role {want}"));
-        let got = rule(label, object, instruction);
-        if got.role != want {
-            wrong.push(format!(
-                "{label:?} (object {object:?}, {instruction:?}): {} ({}), expected {}",
-                got.role.as_str(),
-                got.reason,
-                want.as_str()
-            ));
-        }
-    }
-    let accuracy = 1.0 - wrong.len() as f64 / table.len() as f64;
-    eprintln!(
-        "role accuracy {:.1} % ({} of {} cases){}",
-        accuracy * 100.0,
-        table.len() - wrong.len(),
-        table.len(),
-        wrong.iter().map(|w| format!("\n  {w}")).collect::<String>()
-    );
-    assert!(
-        wrong.is_empty(),
-        "accuracy {:.1} %:\n{}",
-        accuracy * 100.0,
-        wrong.join("\n")
-    );
+    assert_every_case_holds("cases.tsv", 150);
     for [label, object, instruction, note] in cases("ambiguous.tsv") {
         let got = rule(&label, &object, &instruction);
         eprintln!(
@@ -105,6 +77,11 @@ fn assert_every_case_holds(file: &str, at_least: usize) {
             ));
         }
     }
+    eprintln!(
+        "{file}: {} of {} cases hold",
+        table.len() - wrong.len(),
+        table.len()
+    );
     assert!(
         wrong.is_empty(),
         "{file}: {} of {} wrong:\n{}",
