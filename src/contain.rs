@@ -13,8 +13,15 @@ thread_local! {
     static CONTAINED: Cell<bool> = const { Cell::new(false) };
 }
 
-/// Runs `f`; a panic inside it comes back as `Err` with the panic's message.
-pub fn contain<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+/// A third-party decoder panicked; `message` is its panic message.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct Panicked {
+    pub message: String,
+}
+
+/// Runs `f`; a panic inside it comes back as [`Panicked`] with the panic's message.
+pub fn contain<T>(f: impl FnOnce() -> T) -> Result<T, Panicked> {
     static HOOK: Once = Once::new();
     HOOK.call_once(|| {
         let previous = panic::take_hook();
@@ -27,12 +34,12 @@ pub fn contain<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     let was = CONTAINED.with(|c| c.replace(true));
     let result = panic::catch_unwind(AssertUnwindSafe(f));
     CONTAINED.with(|c| c.set(was));
-    result.map_err(|payload| {
-        payload
+    result.map_err(|payload| Panicked {
+        message: payload
             .downcast_ref::<&str>()
             .map(|s| s.to_string())
             .or_else(|| payload.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "the decoder failed".into())
+            .unwrap_or_else(|| "the decoder failed".into()),
     })
 }
 
@@ -44,7 +51,7 @@ mod tests {
     fn a_panic_becomes_an_error_and_values_pass_through() {
         assert_eq!(contain(|| 7), Ok(7));
         let e = contain(|| -> u8 { panic!("bad sample table") }).expect_err("panics");
-        assert!(e.contains("bad sample table"), "{e}");
+        assert!(e.message.contains("bad sample table"), "{e}");
         // Panics outside still panic (the hook passes them on).
         assert!(panic::catch_unwind(|| contain(|| 1).map(|_| panic!("outside"))).is_err());
     }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 /// A file could not be written; the old file, if any, is left as it was.
 #[derive(Debug, thiserror::Error)]
-#[error("{}: cannot write file: {source}", path.display())]
+#[error("{path}: cannot write file: {source}")]
 pub struct WriteError {
     pub path: PathBuf,
     #[source]
@@ -82,7 +82,7 @@ pub fn read_text(path: &Path) -> std::io::Result<String> {
 /// An output location that would overwrite, or mix its files with, the files a command
 /// reads: the command is refused before it writes anything.
 #[derive(Debug, thiserror::Error)]
-#[error("{flag} {}: {reason}", out.display())]
+#[error("{flag} {out}: {reason}")]
 pub struct OverlapError {
     /// The flag (or script step) that named the output.
     pub flag: String,

@@ -113,19 +113,35 @@ fn work_dir() -> PathBuf {
     dir
 }
 
+/// What an importer said when it refused a file (its error, as a user reads it).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct Refused(pub String);
+
+/// Why the seed corpus could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum SeedError {
+    #[error("{path}: {why}")]
+    Write { path: PathBuf, why: String },
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
+    #[error(transparent)]
+    Tracks(#[from] crate::tracks::TrackError),
+}
+
 /// Feeds `data` to `importer`. `Ok` with a short description of what was read, or the
-/// importer's error message; a panic here is a bug.
-pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
+/// importer's refusal; a panic here is a bug.
+pub fn feed(importer: Importer, data: &[u8]) -> Result<String, Refused> {
     let (selector, body) = match importer {
         Importer::SceneJson => match data.split_first() {
             Some((s, rest)) => (*s, rest),
-            None => return Err("empty".into()),
+            None => return Err(Refused("empty".into())),
         },
         _ => (0, data),
     };
     let path = work_dir().join(importer.file_name(selector));
-    std::fs::write(&path, body).map_err(|e| format!("{}: {e}", path.display()))?;
-    let text = |e: &dyn std::fmt::Display| e.to_string();
+    std::fs::write(&path, body).map_err(|e| Refused(format!("{}: {e}", path.display())))?;
+    let text = |e: &dyn std::fmt::Display| Refused(e.to_string());
     let k = Intrinsics::from_fov_deg(60.0, 45.0, SEED_SIZE.0 as u32, SEED_SIZE.1 as u32);
     match importer {
         Importer::SceneJson => match selector % 4 {
@@ -143,7 +159,8 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
                 .map_err(|e| text(&e)),
         },
         Importer::Script => crate::editing::script::Script::load(&path)
-            .map(|s| format!("script, {} steps", s.steps.len())),
+            .map(|s| format!("script, {} steps", s.steps.len()))
+            .map_err(|e| text(&e)),
         Importer::Exr => crate::scene::exr_io::read_points_exr(&path)
             .map(|(w, h, _)| format!("points {w}x{h}"))
             .map_err(|e| text(&e)),
@@ -155,12 +172,16 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
             let any = rgb.is_ok() || raw.is_ok() || ids.is_ok() || binary.is_ok();
             let summary = format!(
                 "rgb {:?}, raw {:?}, ids {:?}, binary {:?}",
-                rgb.map_err(|e| text(&e)),
-                raw.map_err(|e| text(&e)),
-                ids.map_err(|e| text(&e)),
-                binary.map_err(|e| text(&e))
+                rgb.map_err(|e| e.to_string()),
+                raw.map_err(|e| e.to_string()),
+                ids.map_err(|e| e.to_string()),
+                binary.map_err(|e| e.to_string())
             );
-            if any { Ok(summary) } else { Err(summary) }
+            if any {
+                Ok(summary)
+            } else {
+                Err(Refused(summary))
+            }
         }
         Importer::DepthPng => crate::scene::rgbd::depth_png_to_points(&path, 1000.0, &k)
             .map(|(w, h, _)| format!("depth {w}x{h}"))
@@ -177,7 +198,7 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
         Importer::Mp4 => crate::export::video::read_mp4(&path)
             .map(|v| format!("video {}x{}, {} frames", v.width, v.height, v.frames.len()))
             .map_err(|e| text(&e)),
-        Importer::Http => crate::world::vlm::read_response(std::io::Cursor::new(body))
+        Importer::Http => crate::http::read_response(std::io::Cursor::new(body))
             .map(|r| format!("HTTP {}, {} body bytes", r.status, r.body.len()))
             .map_err(|e| text(&e)),
         Importer::Cases => crate::export::batch::read_cases(&path)
@@ -193,7 +214,7 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, String> {
 /// the project's own writers (the formats the real tools write) and small, so the
 /// fuzzer mutates headers rather than megabytes of samples. Every seed must be accepted
 /// by [`feed`] (the replay test checks it).
-pub fn write_seeds(dir: &Path) -> Result<usize, String> {
+pub fn write_seeds(dir: &Path) -> Result<usize, SeedError> {
     let scratch = crate::scratch::tempdir().map_err(|e| io(dir, &e))?;
     let tmp = scratch.path();
     let (w, h) = SEED_SIZE;
@@ -217,17 +238,20 @@ pub fn write_seeds(dir: &Path) -> Result<usize, String> {
 /// `scene_json` target reads its first byte as which JSON format follows).
 type SeedFile = (&'static str, PathBuf, Option<u8>);
 
-fn io(p: &Path, e: &dyn std::fmt::Display) -> String {
-    format!("{}: {e}", p.display())
+fn io(p: &Path, e: &dyn std::fmt::Display) -> SeedError {
+    SeedError::Write {
+        path: p.to_path_buf(),
+        why: e.to_string(),
+    }
 }
 
-fn scene_err(e: crate::scene::SceneError) -> String {
-    e.to_string()
+fn scene_err(e: crate::scene::SceneError) -> SeedError {
+    SeedError::Scene(e)
 }
 
 /// JSON seeds: a bundled-style manifest and annotation, fov.json, Open3D intrinsics and
 /// a headless script.
-fn json_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
+fn json_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, SeedError> {
     let mut out = Vec::new();
     // JSON: a bundled-style manifest and annotation, fov.json, Open3D intrinsics, script.
     let manifest = tmp.join("scene.json");
@@ -265,7 +289,7 @@ fn json_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
 }
 
 /// Point maps, images, masks and clouds.
-fn raster_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
+fn raster_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, SeedError> {
     let (w, h) = SEED_SIZE;
     let points: Vec<[f32; 3]> = (0..w * h)
         .map(|i| {
@@ -333,7 +357,7 @@ fn raster_seeds(tmp: &Path, k: &Intrinsics) -> Result<Vec<SeedFile>, String> {
 
 /// A short video as the DaS export writes it, two HTTP responses (sized and chunked), a
 /// case list and a plan.
-fn batch_seeds(tmp: &Path) -> Result<Vec<SeedFile>, String> {
+fn batch_seeds(tmp: &Path) -> Result<Vec<SeedFile>, SeedError> {
     let mut out = Vec::new();
     let (w, h) = (32usize, 16usize);
     let frames: Vec<Vec<u8>> = (0..3)
@@ -385,7 +409,7 @@ fn batch_seeds(tmp: &Path) -> Result<Vec<SeedFile>, String> {
 }
 
 /// A SpatialTrackerV2 result (tracks.npz) of 4 frames and 3 tracks.
-fn tracks_seed(tmp: &Path, k: &Intrinsics) -> Result<SeedFile, String> {
+fn tracks_seed(tmp: &Path, k: &Intrinsics) -> Result<SeedFile, SeedError> {
     let (w, h) = SEED_SIZE;
     let npz = tmp.join("tracks.npz");
     let (t, n) = (4usize, 3usize);
@@ -416,7 +440,6 @@ fn tracks_seed(tmp: &Path, k: &Intrinsics) -> Result<SeedFile, String> {
             video: &video,
             visibs: &visibs,
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     Ok(("npz", npz, None))
 }

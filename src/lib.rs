@@ -25,6 +25,8 @@ pub mod editing;
 pub mod export;
 pub mod files;
 pub mod fuzzing;
+pub mod http;
+pub mod invalid;
 pub mod math;
 pub mod parallel;
 pub mod paths;

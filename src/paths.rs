@@ -22,9 +22,16 @@ pub fn file_stem(name: &str) -> String {
     }
 }
 
+/// A name that would leave the output folder.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{name:?} must be a relative name inside the output folder (no `..`, no absolute path)")]
+pub struct NotRelative {
+    pub name: String,
+}
+
 /// Checks that `name` is a plain relative path below an output folder: not empty, not
-/// absolute, no `..`, no control characters. Says what is wrong.
-pub fn check_relative(name: &str) -> Result<(), String> {
+/// absolute, no `..`, no control characters.
+pub fn check_relative(name: &str) -> Result<(), NotRelative> {
     let p = std::path::Path::new(name);
     let bad = name.is_empty()
         || name.chars().any(|c| c.is_control())
@@ -36,9 +43,9 @@ pub fn check_relative(name: &str) -> Result<(), String> {
             )
         });
     if bad {
-        return Err(format!(
-            "{name:?} must be a relative name inside the output folder (no `..`, no absolute path)"
-        ));
+        return Err(NotRelative {
+            name: name.to_string(),
+        });
     }
     Ok(())
 }

@@ -57,8 +57,15 @@ fn kill_9_during_saves_and_autosaves_never_leaves_an_unloadable_annotation() {
     let body = serde_json::json!({ "size": [320, 240], "timeout_s": 120, "steps": steps });
     std::fs::write(&script, body.to_string()).expect("script");
 
+    // Trials until three kills have landed inside a write (a temporary file left
+    // behind), at most 24: a test whose kills all missed the writes would test nothing.
     let mut torn_writes_interrupted = 0;
-    for trial in 0..8u64 {
+    let mut trials = 0;
+    for trial in 0..24u64 {
+        if torn_writes_interrupted >= 3 {
+            break;
+        }
+        trials += 1;
         let before = modified(&ann);
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"))
             .args(["headless", scene.to_str().expect("utf8"), "--script"])
@@ -82,7 +89,8 @@ fn kill_9_during_saves_and_autosaves_never_leaves_an_unloadable_annotation() {
             before,
             "trial {trial}: no save within 120 s"
         );
-        std::thread::sleep(Duration::from_millis(20 + 29 * trial));
+        // Kill moments spread over a save's length (~tens of ms), not in step with it.
+        std::thread::sleep(Duration::from_millis(20 + (trial * 37) % 150));
         child.kill().expect("kill -9");
         child.wait().expect("reap");
 
@@ -104,7 +112,11 @@ fn kill_9_during_saves_and_autosaves_never_leaves_an_unloadable_annotation() {
             }
         }
     }
-    eprintln!("kills that landed inside a write: {torn_writes_interrupted} of 8");
+    eprintln!("kills that landed inside a write: {torn_writes_interrupted} of {trials}");
+    assert!(
+        torn_writes_interrupted >= 1,
+        "no kill of {trials} landed inside a write: the test did not test the writes"
+    );
 }
 
 /// A headless save refuses to overwrite an annotation changed on disk after the editor

@@ -314,8 +314,21 @@ fn the_bench_table_is_mean_and_std_by_method() {
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(one.join("metrics.json")).expect("m"))
             .expect("json");
-    assert!(m["scale"].as_f64().expect("scale") > 1.6);
-    let flicker = m["temporal_flickering"].as_f64().expect("flickering");
-    assert!(flicker > 0.5 && flicker <= 1.0, "{flicker}");
+    let scale = m["scale"].as_f64().expect("scale") as f32;
+    assert!(
+        (scale / TRUE_SCALE - 1.0).abs() < 0.02,
+        "scale {scale} vs {TRUE_SCALE}"
+    );
+    // The flickering of the video the command was given: the decoded frames' score (a
+    // moving object: below 1, a tracking video's sparse points: well above 0.9).
+    let flicker = m["temporal_flickering"].as_f64().expect("flickering") as f32;
+    let video = optiworld::export::video::read_mp4(&das.join("tracking.mp4")).expect("decode");
+    let (want, _) = optiworld::tracks::evaluate::temporal_flickering(&video.frames)
+        .expect("two frames or more");
+    assert!(
+        (flicker - want).abs() < 1e-4,
+        "{flicker} vs the video's {want}"
+    );
+    assert!(flicker > 0.9 && flicker < 1.0, "{flicker}");
     assert!(one.join("report.md").exists());
 }

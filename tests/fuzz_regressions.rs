@@ -40,7 +40,7 @@ fn every_committed_fuzz_finding_is_refused_cleanly() {
                 ("channels", "decode budget"),
             ] {
                 if name.contains(tag) {
-                    assert!(e.contains(needle), "{}: {e}", file.display());
+                    assert!(e.0.contains(needle), "{}: {e}", file.display());
                 }
             }
             replayed += 1;

@@ -50,7 +50,11 @@ fn run_script(dir: &Path, steps: serde_json::Value) {
 fn shots() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("optiworld-headless-{}", std::process::id()));
+        // In cargo's scratch folder for tests (inside the target directory, replaced on
+        // each run), where the screenshots can be looked at after the run; no process
+        // can drop a static, so a temporary folder here would be left in /tmp.
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("headless-shots");
+        let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("mkdir");
         run_script(
             &dir,
@@ -393,7 +397,8 @@ fn panels_render_in_headless_mode() {
 /// principal point is off the image centre (a teaser rendered with cx, cy shifted).
 #[test]
 fn photo_view_lines_up_with_an_off_centre_image() {
-    let dir = std::env::temp_dir().join(format!("optiworld-offcentre-{}", std::process::id()));
+    let scratch = optiworld::scratch::tempdir().expect("tmp");
+    let dir = scratch.path().to_path_buf();
     let scene_dir = dir.join("scene");
     let mut synth = optiworld::synth::catalog::teaser((SIZE[0], SIZE[1]));
     synth.camera.intrinsics.cx -= 55.0;

@@ -642,7 +642,7 @@ fn many_labels_are_linear_and_duplicate_ids_are_refused() {
 #[test]
 fn a_million_point_brush_stroke_is_linear() {
     use optiworld::editing::brush::{Brush, select};
-    use optiworld::editing::pick::ScreenProjector;
+    use optiworld::editing::projector::ScreenProjector;
     let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
     let k = scene.intrinsics;
     let (w, h) = (k.width as f32, k.height as f32);

@@ -11,6 +11,7 @@ use std::net::TcpListener;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use optiworld::http::HttpError;
 use optiworld::scene::{Role, Scene};
 use optiworld::world::roles::{RoleSource, resolve_label_roles};
 use optiworld::world::vlm::{self, VlmConfig, VlmError};
@@ -142,7 +143,10 @@ fn errors_come_back_as_errors() {
     let (url, _r) = serve_once(ok_response("{}"), Duration::from_secs(30));
     let t = Instant::now();
     let err = vlm::ask(&scene, &scene.annotation, &cfg(&url, 1)).expect_err("silence");
-    assert!(matches!(err, VlmError::Timeout { .. }), "{err}");
+    assert!(
+        matches!(err, VlmError::Transport(HttpError::Timeout { .. })),
+        "{err}"
+    );
     assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
 
     let err =

@@ -2,10 +2,13 @@
 
 use bevy::prelude::*;
 
-use super::ExportRequest;
 use super::camera::CameraCommand;
-use super::commands::{CommandWriters, EditCommand, SessionCommand, ViewCommand};
+use super::commands::CommandWriters;
+use super::edit_commands::EditCommand;
+use super::exports::ExportRequest;
+use super::session::SessionCommand;
 use super::state::{ColorMode, LandscapeMode, Tool, ViewSettings};
+use super::view_commands::ViewCommand;
 
 /// Every shortcut, for the help overlay (F1).
 pub const SHORTCUTS: &[(&str, &str)] = &[

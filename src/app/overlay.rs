@@ -89,7 +89,7 @@ pub fn draw_overlays(
     let up = to_bevy(&scene.up);
     // Goal markers for every annotated goal (the planned one brighter).
     for (i, g) in edit.annotation.goals.iter().enumerate() {
-        let Ok(p) = crate::world::world_state::goal_surface_point(scene, g, i) else {
+        let Ok(p) = crate::world::goal_surface_point(scene, g, i) else {
             continue;
         };
         let p = to_bevy(&p);

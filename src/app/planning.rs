@@ -11,10 +11,13 @@ use bevy::prelude::*;
 use bevy::tasks::futures::check_ready;
 use bevy::tasks::{AsyncComputeTaskPool, Task};
 
+use super::schedule::EditorSystems;
 use super::state::{Edit, PlanState, Session};
+use super::sweep::{Sweep, drive_sweep};
+use super::vlm_roles::{VlmRoles, finish_vlm_request};
 use crate::plan::CostField;
 use crate::plan::cost_field::POTENTIAL;
-use crate::plan::planner::{PlanRequest, PlannedInWorld};
+use crate::plan::planner::{InWorld, PlanRequest, PlannedInWorld};
 use crate::plan::{Plan, Planner};
 use crate::scene::Scene;
 use crate::world::WorldState;
@@ -52,7 +55,7 @@ fn run_plan(
 ) -> Finished {
     let t = Instant::now();
     let result = match planner.plan_in_world(&scene, &req) {
-        Ok(Ok(PlannedInWorld { plan, world, field })) => {
+        Ok(InWorld::Planned(PlannedInWorld { plan, world, field })) => {
             // The colour scale of cost views, once per result, off the main thread.
             let cost_scale = super::cloud::legend_max(field.cells.iter().map(|c| c[POTENTIAL]));
             Ok(Planned {
@@ -62,7 +65,7 @@ fn run_plan(
                 cost_scale,
             })
         }
-        Ok(Err(why)) => Err(format!("no plan: {why}")),
+        Ok(InWorld::NoPlan(why)) => Err(format!("no plan: {why}")),
         Err(e) => Err(e.to_string()),
     };
     Finished {
@@ -143,4 +146,19 @@ pub fn drive_planning(
 /// Whether the newest edit is planned and shown (used by headless waits).
 pub fn plan_settled(state: &PlanState, edit: &Edit, task: &PlanTask) -> bool {
     task.task.is_none() && state.answered_annotation_revision == Some(edit.annotation_revision)
+}
+
+/// Live re-planning on the task pool, weight sweeps and VLM role requests.
+pub struct PlanningPlugin;
+
+impl Plugin for PlanningPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<PlanTask>()
+            .init_resource::<Sweep>()
+            .init_resource::<VlmRoles>()
+            .add_systems(
+                Update,
+                (drive_planning, drive_sweep, finish_vlm_request).in_set(EditorSystems::Plan),
+            );
+    }
 }

@@ -9,6 +9,7 @@ use bevy::prelude::*;
 use crate::editing::History;
 use crate::editing::annotation_file::{OpenAnnotation, Recovery};
 use crate::editing::label_edit::SceneLabels;
+use crate::editing::segment::SegmentIndex;
 use crate::editing::slice::SliceQuantity;
 use crate::plan::CostField;
 use crate::plan::{Plan, Variant};
@@ -341,4 +342,43 @@ impl PlanState {
         self.answered_annotation_revision == Some(revision)
             && self.running_annotation_revision.is_none()
     }
+}
+
+/// The plane detection of the open scene, computed on first use (segmenting, proposing)
+/// and kept until another scene opens.
+#[derive(Resource, Default)]
+pub struct SegmentCache {
+    opened: u64,
+    index: Option<Arc<SegmentIndex>>,
+}
+
+impl SegmentCache {
+    /// The open scene's index.
+    pub fn get(&mut self, session: &Session) -> Option<Arc<SegmentIndex>> {
+        let scene = session.scene.as_ref()?;
+        if self.opened != session.opened || self.index.is_none() {
+            self.index = Some(Arc::new(SegmentIndex::new(scene)));
+            self.opened = session.opened;
+        }
+        self.index.clone()
+    }
+}
+
+/// Sizes of the egui panels (logical pixels), for the 3D viewport.
+#[derive(Resource, Default, Clone, Copy, Debug)]
+pub struct UiLayout {
+    pub left: f32,
+    pub right: f32,
+    pub bottom: f32,
+    /// Show the side panels (Tab toggles; headless scripts may hide them).
+    pub hidden: bool,
+    /// Whether a quit with unsaved edits waits for an answer.
+    pub confirm_quit: bool,
+}
+
+/// Whether the app renders to a window or to an offscreen image.
+#[derive(Resource, Clone, Debug)]
+pub enum RenderSurface {
+    Window,
+    Image(Handle<Image>, UVec2),
 }

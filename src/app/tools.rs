@@ -2,19 +2,21 @@
 //! (shift adds a goal), click to grow a segment (shift adds a seed, ctrl cuts), and the
 //! screen-space brush for hazards and labels (drag to paint, scroll with Ctrl to resize). All maths lives in `crate::editing`; this file only gathers input.
 
+use std::sync::{Arc, Weak};
+
 use bevy::input::mouse::AccumulatedMouseScroll;
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-use super::commands::{EditCommand, LabelCommand, SegmentCache};
 use super::convert::clip_from_scene;
-use super::state::{SegmentTool, Session, Tool, ViewSettings};
+use super::edit_commands::{EditCommand, LabelCommand};
+use super::segmenting::regrow;
+use super::state::{SegmentCache, SegmentTool, Session, Tool, ViewSettings};
 use crate::editing::brush::{self, Brush};
-use crate::editing::pick::{ScreenProjector, pick_point_in};
+use crate::editing::pick::pick_point_in;
 use crate::editing::pixel_bounds::PixelBounds;
-use crate::editing::segment;
+use crate::editing::projector::ScreenProjector;
 use crate::scene::{Goal, Scene};
-use std::sync::{Arc, Weak};
 
 /// What is under the cursor.
 #[derive(Resource, Default, Clone, Debug)]
@@ -87,7 +89,7 @@ pub fn update_hover(
     window: Query<&Window, With<PrimaryWindow>>,
     cams: Query<(&Camera, &GlobalTransform), With<super::camera::OrbitCamera>>,
     session: Res<Session>,
-    layout: Res<super::UiLayout>,
+    layout: Res<super::state::UiLayout>,
     mut hover: ResMut<Hover>,
 ) {
     let Some(scene) = &session.scene else { return };
@@ -221,24 +223,4 @@ pub fn tool_input(
             }
         }
     }
-}
-
-/// Grows the Segment tool's region anew from its seeds, minus its cuts.
-pub fn regrow(
-    scene: &crate::scene::Scene,
-    session: &Session,
-    segment: &mut SegmentTool,
-    segments: &mut SegmentCache,
-) {
-    let Some(index) = segments.get(session) else {
-        return;
-    };
-    let t = std::time::Instant::now();
-    let mut pixels = segment::grow(scene, &index, &segment.seeds, &segment.options);
-    for &cut in &segment.cuts {
-        pixels = segment::subtract(scene, &index, &pixels, cut, &segment.options);
-    }
-    segment.last_ms = t.elapsed().as_secs_f64() * 1e3;
-    segment.pixels = std::sync::Arc::new(pixels);
-    segment.revision += 1;
 }

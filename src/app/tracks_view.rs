@@ -5,7 +5,6 @@
 use std::sync::Arc;
 
 use bevy::prelude::*;
-use bevy_egui::egui;
 
 use super::convert::to_bevy;
 use crate::math::Vec3;
@@ -80,41 +79,4 @@ pub fn draw_tracks(
         thin.linestrip(s.iter().map(to_bevy), c(SOURCE_COLOR).with_alpha(0.5));
         thin.linestrip(e.iter().map(to_bevy), c(EDITED_COLOR).with_alpha(0.5));
     }
-}
-
-/// The source-vs-edited table (in the plan panel).
-pub fn tracks_ui(
-    ui: &mut egui::Ui,
-    overlay: &TracksOverlay,
-    out: &mut MessageWriter<super::commands::ViewCommand>,
-) {
-    ui.separator();
-    ui.strong("Video editing: source vs edited");
-    let mut show = overlay.show;
-    if ui
-        .checkbox(&mut show, "show tracks (source blue, edited green)")
-        .changed()
-    {
-        out.write(super::commands::ViewCommand::ShowTracks(show));
-    }
-    egui::Grid::new("tracks_metrics")
-        .striped(true)
-        .show(ui, |ui| {
-            for h in ["", "track dev.", "accel", "jerk", "path", "energy"] {
-                ui.label(h);
-            }
-            ui.end_row();
-            for (name, m) in [
-                ("source", overlay.source_metrics),
-                ("edited", overlay.edited_metrics),
-            ] {
-                ui.label(name);
-                ui.label(format!("{:.3}", m.track_deviation));
-                ui.label(format!("{:.1e}", m.acceleration));
-                ui.label(format!("{:.1e}", m.jerk));
-                ui.label(format!("{:.3}", m.path_length));
-                ui.label(format!("{:.1e}", m.energy));
-                ui.end_row();
-            }
-        });
 }

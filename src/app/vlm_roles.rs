@@ -6,7 +6,7 @@ use bevy::prelude::*;
 use bevy::tasks::futures::check_ready;
 use bevy::tasks::{AsyncComputeTaskPool, Task};
 
-use super::commands::EditCommand;
+use super::edit_commands::EditCommand;
 use super::state::{Edit, Session};
 use crate::world::vlm::{self, VlmConfig};
 

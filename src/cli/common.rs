@@ -67,6 +67,16 @@ impl DasArgs {
 }
 
 /// Planner options as given on the command line.
+/// Where label roles come from.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RolesFrom {
+    /// The rule table.
+    Rules,
+    /// Ask the model at --vlm-url first; what it gets wrong or leaves out falls back to
+    /// the rules.
+    Vlm,
+}
+
 #[derive(Args, Debug, Clone)]
 pub struct PlannerArgs {
     /// Goal as a 3D surface point in the scene frame, metres: X,Y,Z.
@@ -81,7 +91,8 @@ pub struct PlannerArgs {
     /// Planner variant: full, euclidean, no-safety, no-efficiency, no-smoothness, no-semantics.
     #[arg(long, default_value = "full")]
     pub variant: String,
-    /// Set a weight or parameter, e.g. --set safe=0 --set resolution=64 (repeatable).
+    /// Set a weight or parameter, e.g. --set safe=0 --set resolution=64 (repeatable;
+    /// `optiworld weights` lists them with their ranges).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
     /// Number of frame positions (4 to 10000; DaS takes 49).
@@ -92,8 +103,8 @@ pub struct PlannerArgs {
     pub object: Option<u16>,
     /// Where label roles come from: `rules` (the rule table) or `vlm` (ask the model at
     /// --vlm-url first; what it gets wrong or leaves out falls back to the rules).
-    #[arg(long, default_value = "rules", value_parser = ["rules", "vlm"])]
-    pub roles: String,
+    #[arg(long, value_enum, default_value_t = RolesFrom::Rules)]
+    pub roles: RolesFrom,
     /// OpenAI-compatible endpoint (vLLM, Ollama, llama.cpp server), e.g.
     /// http://localhost:8000/v1 (or OPTIWORLD_VLM_URL).
     #[arg(long)]
@@ -201,7 +212,7 @@ impl PlannerArgs {
                 .set_from_str(s)
                 .with_context(|| format!("--set {s}"))?;
         }
-        if self.roles == "vlm" {
+        if self.roles == RolesFrom::Vlm {
             let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
             let Some(url) = self.vlm_url.clone().or_else(|| env("OPTIWORLD_VLM_URL")) else {
                 bail!("--roles vlm needs --vlm-url (or OPTIWORLD_VLM_URL)");

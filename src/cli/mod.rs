@@ -33,6 +33,7 @@ mod plan;
 mod synth;
 #[cfg(feature = "viewer")]
 mod view;
+mod weights;
 
 use clap::{Parser, Subcommand};
 
@@ -83,6 +84,8 @@ enum Command {
     Label(label::Label),
     /// Plan the object's motion on a scene and print its metrics.
     Plan(plan::PlanCmd),
+    /// List the planner's weights and parameters: defaults, units, accepted values.
+    Weights(weights::WeightsCmd),
     /// Run every variant on every scene (ablation table) or time re-planning.
     Bench(bench::Bench),
     /// One scene, many plans: other goals, a weight sweep or variants, labelled.
@@ -132,6 +135,7 @@ impl Cli {
             Some(Command::Import(c)) => c.run(),
             Some(Command::Label(c)) => c.run(),
             Some(Command::Plan(c)) => c.run(),
+            Some(Command::Weights(c)) => c.run(),
             Some(Command::Bench(c)) => c.run(),
             Some(Command::Export(c)) => c.run(),
             Some(Command::Counterfactual(c)) => c.run(),

@@ -90,9 +90,8 @@ pub enum SaveError {
     /// The file was changed on disk (another editor, a script) since it was read or last
     /// saved here; nothing was written.
     #[error(
-        "{}: not saved: the file changed on disk since it was opened (another editor?); \
-         overwrite it, save yours as a copy, or cancel",
-        path.display()
+        "{path}: not saved: the file changed on disk since it was opened (another editor?); \
+         overwrite it, save yours as a copy, or cancel"
     )]
     ChangedOnDisk { path: PathBuf },
     #[error(transparent)]

@@ -5,7 +5,8 @@
 //! `depth_tolerance` (relative) of the nearest depth in its cell — so painting never reaches
 //! through surfaces to the points behind them.
 
-use super::pick::ScreenProjector;
+use super::pixel_bounds::PixelBounds;
+use super::projector::ScreenProjector;
 use crate::math::Vec3;
 
 /// Brush settings.
@@ -49,7 +50,7 @@ pub fn select_in(
     projector: &ScreenProjector,
     points: &[[f32; 3]],
     valid: &[bool],
-    bounds: &super::pixel_bounds::PixelBounds,
+    bounds: &PixelBounds,
     stroke: &[(f32, f32)],
     brush: &Brush,
 ) -> Vec<u32> {
@@ -208,18 +209,8 @@ impl StrokeIndex {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::Mat4;
-
-    fn projector() -> ScreenProjector {
-        let m = Mat4::new(
-            1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 1.0, 0.0,
-        );
-        ScreenProjector {
-            view_proj: m,
-            width: 200.0,
-            height: 200.0,
-        }
-    }
+    use crate::editing::pick::{pick_point, pick_point_in};
+    use crate::editing::projector::test_projector;
 
     #[test]
     fn selects_inside_radius_and_not_through_surfaces() {
@@ -237,7 +228,7 @@ mod tests {
             radius_px: 10.0,
             ..Default::default()
         };
-        let sel = select(&projector(), &pts, &valid, &[(100.0, 100.0)], &brush);
+        let sel = select(&test_projector(), &pts, &valid, &[(100.0, 100.0)], &brush);
         assert!(!sel.is_empty());
         assert!(
             sel.iter().all(|&i| pts[i as usize][2] == 1.0),
@@ -255,7 +246,7 @@ mod tests {
     /// than the viewport.
     #[test]
     fn bucketed_strokes_select_what_the_full_scan_selects() {
-        let pr = projector();
+        let pr = test_projector();
         let mut pts = Vec::new();
         for i in 0..4000u32 {
             let (u, v) = ((i % 63) as f32 / 63.0, (i / 63) as f32 / 64.0);
@@ -292,5 +283,61 @@ mod tests {
                 .collect();
             assert_eq!(got, want, "radius {radius}");
         }
+    }
+
+    /// A 100×80 map of two slanted walls, a few holes.
+    fn map() -> (Vec<[f32; 3]>, Vec<bool>, usize, usize) {
+        let (w, h) = (100, 80);
+        let mut pts = Vec::new();
+        let mut valid = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let z = if x < 50 { 1.0 + 0.004 * x as f32 } else { 2.0 };
+                let (u, v) = ((x as f32 - 50.0) / 60.0, (y as f32 - 40.0) / 60.0);
+                pts.push([u * z, v * z, z]);
+                valid.push((x * 7 + y * 3) % 11 != 0);
+            }
+        }
+        (pts, valid, w, h)
+    }
+
+    #[test]
+    fn picking_through_the_bounds_finds_what_picking_everything_finds() {
+        let (pts, valid, w, h) = map();
+        let bounds = PixelBounds::new(&pts, &valid, w, h);
+        let pr = test_projector();
+        for cx in (0..200).step_by(7) {
+            for cy in (0..200).step_by(9) {
+                let c = (cx as f32, cy as f32);
+                assert_eq!(
+                    pick_point_in(&pr, &pts, &valid, &bounds, c, 6.0),
+                    pick_point(&pr, &pts, &valid, c, 6.0),
+                    "cursor {c:?}"
+                );
+            }
+        }
+        // Painting: the same pixels, strokes across both walls and the occlusion edge.
+        for radius in [2.0f32, 9.0, 40.0] {
+            let brush = Brush {
+                radius_px: radius,
+                ..Default::default()
+            };
+            for k in 0..12 {
+                let stroke: Vec<(f32, f32)> = (0..30)
+                    .map(|j| (10.0 + 15.0 * k as f32 + j as f32, 30.0 + 4.0 * j as f32))
+                    .collect();
+                assert_eq!(
+                    select_in(&pr, &pts, &valid, &bounds, &stroke, &brush),
+                    select(&pr, &pts, &valid, &stroke, &brush),
+                    "radius {radius}, stroke {k}"
+                );
+            }
+        }
+        // A far rectangle holds no candidate.
+        assert!(
+            bounds
+                .candidates(&pr, [-500.0, -500.0, -400.0, -400.0])
+                .is_empty()
+        );
     }
 }

@@ -213,9 +213,8 @@ fn edit<T>(
 #[derive(Debug, thiserror::Error)]
 pub enum SaveLabelsError {
     #[error(
-        "{}: changed on disk since the scene was opened; reopen the scene (your label \
-         edits are not saved)",
-        path.display()
+        "{path}: changed on disk since the scene was opened; reopen the scene (your label \
+         edits are not saved)"
     )]
     ChangedOnDisk { path: PathBuf },
     #[error(transparent)]

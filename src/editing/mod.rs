@@ -7,11 +7,12 @@ pub mod brush;
 pub mod label_edit;
 pub mod pick;
 pub mod pixel_bounds;
+pub mod projector;
 pub mod proposals;
 pub mod script;
 pub mod segment;
 pub mod slice;
 pub mod undo;
 
-pub use pick::ScreenProjector;
+pub use projector::ScreenProjector;
 pub use undo::History;

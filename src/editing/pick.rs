@@ -1,40 +1,9 @@
-//! Screen-space picking: which scene point is under the cursor.
-//!
-//! A [`ScreenProjector`] maps scene-frame points to viewport pixels through a
-//! view-projection matrix (built by the app from its camera, in the scene frame). Picking
-//! takes the front-most point within a pixel radius of the cursor.
+//! Screen-space picking: which scene point is under the cursor. Picking takes the
+//! front-most point within a pixel radius of the cursor, as a [`ScreenProjector`] sees it.
 
-use crate::math::{Mat4, Vec3};
-
-/// Projects scene-frame points to viewport pixels (origin top-left, y down).
-#[derive(Clone, Copy, Debug)]
-pub struct ScreenProjector {
-    /// clip = view_proj · [p, 1] (OpenGL/wgpu style clip space, x right, y up).
-    pub view_proj: Mat4,
-    /// Viewport size in pixels.
-    pub width: f32,
-    pub height: f32,
-}
-
-impl ScreenProjector {
-    /// Pixel coordinates and NDC depth of `p`, or `None` when behind the camera or clipped.
-    #[inline]
-    pub fn project(&self, p: &Vec3) -> Option<(f32, f32, f32)> {
-        let c = self.view_proj * nalgebra::Vector4::new(p.x, p.y, p.z, 1.0);
-        if c.w <= 1e-6 {
-            return None;
-        }
-        let (x, y) = (c.x / c.w, c.y / c.w);
-        if !(-1.0..=1.0).contains(&x) || !(-1.0..=1.0).contains(&y) {
-            return None;
-        }
-        Some((
-            (x + 1.0) * 0.5 * self.width,
-            (1.0 - y) * 0.5 * self.height,
-            c.w,
-        ))
-    }
-}
+use super::pixel_bounds::PixelBounds;
+use super::projector::ScreenProjector;
+use crate::math::Vec3;
 
 /// The index of the front-most valid point within `radius_px` of `cursor`.
 ///
@@ -56,7 +25,7 @@ pub fn pick_point_in(
     projector: &ScreenProjector,
     points: &[[f32; 3]],
     valid: &[bool],
-    bounds: &super::pixel_bounds::PixelBounds,
+    bounds: &PixelBounds,
     cursor: (f32, f32),
     radius_px: f32,
 ) -> Option<usize> {
@@ -108,24 +77,9 @@ fn front_most(
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
+mod tests {
     use super::*;
-
-    /// A camera at the origin looking down +z (scene frame), 90° fov, as a clip matrix.
-    pub fn test_projector() -> ScreenProjector {
-        // x_ndc = x/z, y_ndc = -y/z (scene y is down), w = z.
-        let m = Mat4::new(
-            1.0, 0.0, 0.0, 0.0, //
-            0.0, -1.0, 0.0, 0.0, //
-            0.0, 0.0, 0.0, 0.1, //
-            0.0, 0.0, 1.0, 0.0,
-        );
-        ScreenProjector {
-            view_proj: m,
-            width: 200.0,
-            height: 200.0,
-        }
-    }
+    use crate::editing::projector::test_projector;
 
     #[test]
     fn picks_front_most_under_cursor() {

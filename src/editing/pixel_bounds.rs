@@ -3,7 +3,7 @@
 //! cursor and painting a stroke cost the blocks plus the pixels near them, not the whole
 //! map: at 12 megapixels, 47 k blocks instead of 12 M projections per cursor move.
 
-use super::pick::ScreenProjector;
+use super::projector::ScreenProjector;
 use crate::math::Vec3;
 
 /// Pixels a block a side.
@@ -95,67 +95,4 @@ fn may_project_into(pr: &ScreenProjector, lo: &Vec3, hi: &Vec3, rect: [f32; 4]) 
         max = (max.0.max(x), max.1.max(y));
     }
     max.0 >= rect[0] && min.0 <= rect[2] && max.1 >= rect[1] && min.1 <= rect[3]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::editing::brush::{Brush, select, select_in};
-    use crate::editing::pick::{pick_point, pick_point_in, tests::test_projector};
-
-    /// A 100×80 map of two slanted walls, a few holes.
-    fn map() -> (Vec<[f32; 3]>, Vec<bool>, usize, usize) {
-        let (w, h) = (100, 80);
-        let mut pts = Vec::new();
-        let mut valid = Vec::new();
-        for y in 0..h {
-            for x in 0..w {
-                let z = if x < 50 { 1.0 + 0.004 * x as f32 } else { 2.0 };
-                let (u, v) = ((x as f32 - 50.0) / 60.0, (y as f32 - 40.0) / 60.0);
-                pts.push([u * z, v * z, z]);
-                valid.push((x * 7 + y * 3) % 11 != 0);
-            }
-        }
-        (pts, valid, w, h)
-    }
-
-    #[test]
-    fn picking_through_the_bounds_finds_what_picking_everything_finds() {
-        let (pts, valid, w, h) = map();
-        let bounds = PixelBounds::new(&pts, &valid, w, h);
-        let pr = test_projector();
-        for cx in (0..200).step_by(7) {
-            for cy in (0..200).step_by(9) {
-                let c = (cx as f32, cy as f32);
-                assert_eq!(
-                    pick_point_in(&pr, &pts, &valid, &bounds, c, 6.0),
-                    pick_point(&pr, &pts, &valid, c, 6.0),
-                    "cursor {c:?}"
-                );
-            }
-        }
-        // Painting: the same pixels, strokes across both walls and the occlusion edge.
-        for radius in [2.0f32, 9.0, 40.0] {
-            let brush = Brush {
-                radius_px: radius,
-                ..Default::default()
-            };
-            for k in 0..12 {
-                let stroke: Vec<(f32, f32)> = (0..30)
-                    .map(|j| (10.0 + 15.0 * k as f32 + j as f32, 30.0 + 4.0 * j as f32))
-                    .collect();
-                assert_eq!(
-                    select_in(&pr, &pts, &valid, &bounds, &stroke, &brush),
-                    select(&pr, &pts, &valid, &stroke, &brush),
-                    "radius {radius}, stroke {k}"
-                );
-            }
-        }
-        // A far rectangle holds no candidate.
-        assert!(
-            bounds
-                .candidates(&pr, [-500.0, -500.0, -400.0, -400.0])
-                .is_empty()
-        );
-    }
 }

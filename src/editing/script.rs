@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::invalid::InvalidValue;
 use crate::plan::Variant;
 use crate::scene::Role;
 
@@ -141,30 +142,57 @@ fn default_timeout() -> f32 {
     120.0
 }
 
+/// Why a script could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptError {
+    #[error("{path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: invalid script: {source}")]
+    Json {
+        path: PathBuf,
+        source: serde_json::Error,
+    },
+    #[error("{path}: invalid script: {source}")]
+    Invalid { path: PathBuf, source: InvalidValue },
+}
+
 impl Script {
-    /// Reads a script (JSON).
-    pub fn load(path: &Path) -> Result<Script, String> {
-        let text = crate::files::read_text(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let script: Script = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
-        script
-            .validate()
-            .map_err(|e| format!("{}: invalid script: {e}", path.display()))?;
+    /// Reads a script (JSON) and checks it ([`Script::validate`]).
+    pub fn load(path: &Path) -> Result<Script, ScriptError> {
+        let path_buf = || path.to_path_buf();
+        let text = crate::files::read_text(path).map_err(|source| ScriptError::Read {
+            path: path_buf(),
+            source,
+        })?;
+        let script: Script = serde_json::from_str(&text).map_err(|source| ScriptError::Json {
+            path: path_buf(),
+            source,
+        })?;
+        script.validate().map_err(|source| ScriptError::Invalid {
+            path: path_buf(),
+            source,
+        })?;
         Ok(script)
     }
 
     /// Checks what a script may ask for: a render size of 64..=8192 per side, a step
     /// timeout within (0, 3600] s, sweeps of at most 256 steps, screenshot names and
     /// export folders inside the output folder.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidValue> {
         let [w, h] = self.size;
         if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
-            return Err(format!("size {w}x{h}: each side must be within 64..=8192"));
+            return Err(InvalidValue::new(
+                format!("size {w}x{h}"),
+                "each side must be within 64..=8192",
+            ));
         }
         if !self.timeout_s.is_finite() || self.timeout_s <= 0.0 || self.timeout_s > 3600.0 {
-            return Err(format!(
-                "timeout_s {}: must be within (0, 3600] seconds",
-                self.timeout_s
+            return Err(InvalidValue::new(
+                format!("timeout_s {}", self.timeout_s),
+                "must be within (0, 3600] seconds",
             ));
         }
         for (i, step) in self.steps.iter().enumerate() {
@@ -172,12 +200,14 @@ impl Script {
                 Step::Sweep {
                     steps, start, stop, ..
                 } if *steps == 0 || *steps > 256 || !start.is_finite() || !stop.is_finite() => {
-                    return Err(format!(
-                        "step {i}: sweep needs 1..=256 steps and finite start/stop"
+                    return Err(InvalidValue::new(
+                        format!("step {i}"),
+                        "sweep needs 1..=256 steps and finite start/stop",
                     ));
                 }
-                Step::Screenshot(name) => crate::paths::check_relative(name)
-                    .map_err(|e| format!("step {i}: screenshot {e}"))?,
+                Step::Screenshot(name) => crate::paths::check_relative(name).map_err(|e| {
+                    InvalidValue::new(format!("step {i}"), format!("screenshot {e}"))
+                })?,
                 Step::Paint {
                     points,
                     radius,
@@ -185,39 +215,58 @@ impl Script {
                     ..
                 } => {
                     if !(radius.is_finite() && *radius > 0.0 && *radius <= 4096.0) {
-                        return Err(format!(
-                            "step {i}: paint radius {radius} must be within (0, 4096] pixels"
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("paint radius {radius} must be within (0, 4096] pixels"),
                         ));
                     }
                     if !(0.0..=1.0).contains(risk) {
-                        return Err(format!("step {i}: paint risk {risk} must be within [0, 1]"));
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("paint risk {risk} must be within [0, 1]"),
+                        ));
                     }
                     if let Some(p) = points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
-                        return Err(format!("step {i}: paint point {p:?} is not finite"));
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("paint point {p:?} is not finite"),
+                        ));
                     }
                 }
                 Step::ExportDas(dir) => crate::paths::check_relative(&dir.to_string_lossy())
-                    .map_err(|e| format!("step {i}: export_das {e}"))?,
+                    .map_err(|e| {
+                        InvalidValue::new(format!("step {i}"), format!("export_das {e}"))
+                    })?,
                 Step::Segment {
                     pixels, tolerance, ..
                 } => {
                     if pixels.is_empty() {
-                        return Err(format!("step {i}: segment needs at least one pixel"));
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            "segment needs at least one pixel",
+                        ));
                     }
                     if let Some(t) = tolerance
                         && !(t.is_finite() && *t > 0.0 && *t <= 1.0)
                     {
-                        return Err(format!("step {i}: segment tolerance {t} must be in (0, 1]"));
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("segment tolerance {t} must be in (0, 1]"),
+                        ));
                     }
                 }
                 Step::LabelPaint { points, radius, .. } => {
                     if !(radius.is_finite() && *radius > 0.0 && *radius <= 4096.0) {
-                        return Err(format!(
-                            "step {i}: label_paint radius {radius} must be within (0, 4096] pixels"
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("label_paint radius {radius} must be within (0, 4096] pixels"),
                         ));
                     }
                     if let Some(p) = points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
-                        return Err(format!("step {i}: label_paint point {p:?} is not finite"));
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("label_paint point {p:?} is not finite"),
+                        ));
                     }
                 }
                 _ => {}

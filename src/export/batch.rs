@@ -17,10 +17,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use serde::{Deserialize, Serialize};
 
 use super::ExportError;
-use super::das::{self, DAS_FPS, DAS_HEIGHT, DAS_WIDTH, DasOptions, Fit};
+use super::das::{self, DasOptions};
 use super::dataset::DatasetWriter;
-use super::video;
 use crate::files::{Input, check_output_folder, write_atomic};
+use crate::invalid::InvalidValue;
 use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
 use crate::scene::Scene;
 use crate::scene::weights::WeightSweep;
@@ -262,16 +262,20 @@ pub fn shard(cases: &[Case], index: usize, count: usize) -> Vec<Case> {
 /// The shard from the job runner's environment: `SLURM_ARRAY_TASK_ID` /
 /// `SLURM_ARRAY_TASK_COUNT` (Slurm arrays), else `JOB_COMPLETION_INDEX` with `count`
 /// or `OPTIWORLD_SHARD_COUNT` (Kubernetes Indexed Jobs), else 0 of 1.
-pub fn shard_from_env(count: Option<usize>) -> Result<(usize, usize), String> {
+pub fn shard_from_env(count: Option<usize>) -> Result<(usize, usize), InvalidValue> {
     let var = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
     let num = |k: &str, v: String| {
         v.trim()
             .parse::<usize>()
-            .map_err(|_| format!("{k}={v:?} is not a number"))
+            .map_err(|_| InvalidValue::new(format!("{k}={v:?}"), "is not a number"))
     };
     let pair = if let Some(id) = var("SLURM_ARRAY_TASK_ID") {
-        let n = var("SLURM_ARRAY_TASK_COUNT")
-            .ok_or("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not")?;
+        let n = var("SLURM_ARRAY_TASK_COUNT").ok_or_else(|| {
+            InvalidValue::new(
+                "SLURM_ARRAY_TASK_ID",
+                "is set but SLURM_ARRAY_TASK_COUNT is not",
+            )
+        })?;
         (
             num("SLURM_ARRAY_TASK_ID", id)?,
             num("SLURM_ARRAY_TASK_COUNT", n)?,
@@ -281,45 +285,43 @@ pub fn shard_from_env(count: Option<usize>) -> Result<(usize, usize), String> {
             Some(n) => n,
             None => num(
                 "OPTIWORLD_SHARD_COUNT",
-                var("OPTIWORLD_SHARD_COUNT").ok_or(
-                    "JOB_COMPLETION_INDEX is set: give --shard-count or OPTIWORLD_SHARD_COUNT",
-                )?,
+                var("OPTIWORLD_SHARD_COUNT").ok_or_else(|| {
+                    InvalidValue::new(
+                        "JOB_COMPLETION_INDEX",
+                        "is set: give --shard-count or OPTIWORLD_SHARD_COUNT",
+                    )
+                })?,
             )?,
         };
         (num("JOB_COMPLETION_INDEX", id)?, n)
     } else {
         (0, 1)
     };
-    if pair.1 > MAX_SHARDS {
-        return Err(format!("{} shards: at most {MAX_SHARDS}", pair.1));
-    }
-    if pair.1 == 0 || pair.0 >= pair.1 {
-        return Err(format!(
-            "shard {}/{} is not within 0..{}",
-            pair.0, pair.1, pair.1
-        ));
-    }
-    Ok(pair)
+    check_shard(&format!("shard {}/{}", pair.0, pair.1), pair)
 }
 
 /// Parses `I/N`.
-pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
-    let (i, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("--shard {s:?}: expected I/N"))?;
-    let (i, n): (usize, usize) = (
-        i.trim()
-            .parse()
-            .map_err(|_| format!("--shard {s:?}: expected I/N"))?,
-        n.trim()
-            .parse()
-            .map_err(|_| format!("--shard {s:?}: expected I/N"))?,
+pub fn parse_shard(s: &str) -> Result<(usize, usize), InvalidValue> {
+    let what = format!("--shard {s:?}");
+    let bad = || InvalidValue::new(&what, "expected I/N");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let pair = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
     );
+    check_shard(&what, pair)
+}
+
+/// Shard `I/N` with N ≤ [`MAX_SHARDS`] and I within 0..N.
+fn check_shard(what: &str, (i, n): (usize, usize)) -> Result<(usize, usize), InvalidValue> {
     if n > MAX_SHARDS {
-        return Err(format!("--shard {s:?}: at most {MAX_SHARDS} shards"));
+        return Err(InvalidValue::new(
+            what,
+            format!("at most {MAX_SHARDS} shards"),
+        ));
     }
     if n == 0 || i >= n {
-        return Err(format!("--shard {s:?}: I must be within 0..N"));
+        return Err(InvalidValue::new(what, "I must be within 0..N"));
     }
     Ok((i, n))
 }
@@ -486,7 +488,7 @@ fn run_case(
             None => das::das_prompt(scene, &plan, style.prompt_from),
         };
         if das {
-            write_das_sample(
+            das::write_das_sample(
                 scene,
                 &plan,
                 style.fit,
@@ -527,31 +529,6 @@ fn run_case(
     result
 }
 
-/// Writes one DaS sample: the scene's first frame at DaS's size and the plan's tracking
-/// video (the files `export das` and the dataset layout hold).
-pub fn write_das_sample(
-    scene: &Scene,
-    plan: &crate::plan::Plan,
-    fit: Fit,
-    image: &Path,
-    tracking: &Path,
-) -> Result<(), ExportError> {
-    das::first_frame(scene, fit)
-        .save(image)
-        .map_err(|e| ExportError::format(image, format!("cannot write PNG: {e}")))?;
-    let k = fit.intrinsics(&scene.intrinsics);
-    let points = das::tracking_points(scene, fit, |p| scene.label_map[p] == plan.object);
-    let frames = das::render_frames(&points, &k, &das::plan_shifts(plan));
-    video::write_mp4(
-        tracking,
-        DAS_WIDTH as usize,
-        DAS_HEIGHT as usize,
-        DAS_FPS,
-        &frames,
-    )
-    .map_err(|e| ExportError::format(tracking, e.to_string()))
-}
-
 /// Done / failed / missing ids of `cases` under `out`.
 pub fn status(cases: &[Case], out: &Path) -> (Vec<String>, Vec<String>, Vec<String>) {
     let (mut done, mut failed, mut missing) = (Vec::new(), Vec::new(), Vec::new());
@@ -575,58 +552,64 @@ pub fn status(cases: &[Case], out: &Path) -> (Vec<String>, Vec<String>, Vec<Stri
 /// inputs, DaS's dataset layout (`prompt.txt`, `images.txt`, `trackings.txt`,
 /// `videos.txt`, `images/`, `tracking/`). Refuses with the missing and failed ids when
 /// the run is incomplete. The output depends only on the case list and the cases.
-pub fn merge(cases: &[Case], out: &Path) -> Result<usize, String> {
+pub fn merge(cases: &[Case], out: &Path) -> Result<usize, MergeError> {
     let (_, failed, missing) = status(cases, out);
     if !failed.is_empty() || !missing.is_empty() {
-        return Err(format!(
-            "the run is incomplete: {} missing ({}), {} failed ({}); run the missing shards \
-             again (complete cases are skipped)",
-            missing.len(),
-            missing
-                .iter()
-                .take(10)
-                .cloned()
-                .collect::<Vec<_>>()
-                .join(", "),
-            failed.len(),
-            failed
-                .iter()
-                .take(10)
-                .cloned()
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
+        return Err(MergeError::Incomplete { missing, failed });
     }
-    let io = |p: &Path, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
     let mut labels = Vec::with_capacity(cases.len());
     for c in cases {
         let lp = case_dir(out, &c.id).join("labels.json");
-        let text = crate::files::read_text(&lp).map_err(|e| io(&lp, &e))?;
-        let label: CaseLabel = serde_json::from_str(&text).map_err(|e| io(&lp, &e))?;
+        let text = crate::files::read_text(&lp).map_err(|e| ExportError::read(&lp, e))?;
+        let label: CaseLabel = serde_json::from_str(&text)
+            .map_err(|e| ExportError::format(&lp, format!("invalid case labels JSON: {e}")))?;
         labels.push(label);
     }
     let mut writer = if labels.iter().any(|l| l.das) {
-        DatasetWriter::create(out).map_err(|e| e.to_string())?
+        DatasetWriter::create(out)?
     } else {
         DatasetWriter::labels_only(out)
     };
     for (i, label) in labels.iter().enumerate() {
-        let mut v = serde_json::to_value(label).map_err(|e| e.to_string())?;
+        let mut v = serde_json::to_value(label)
+            .map_err(|e| ExportError::format(out, format!("cannot serialise labels: {e}")))?;
         v["index"] = serde_json::json!(i);
         if label.das {
             let dir = case_dir(out, &label.id);
-            writer
-                .add_rendered(
-                    &dir.join("first_frame.png"),
-                    &dir.join("tracking.mp4"),
-                    &label.prompt,
-                    v,
-                )
-                .map_err(|e| e.to_string())?;
+            writer.add_rendered(
+                &dir.join("first_frame.png"),
+                &dir.join("tracking.mp4"),
+                &label.prompt,
+                v,
+            )?;
         } else {
             writer.add_label(v);
         }
     }
-    writer.finish().map_err(|e| e.to_string())?;
+    writer.finish()?;
     Ok(cases.len())
+}
+
+/// Why a run could not be merged.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    /// Cases are missing or failed: run the missing shards again (complete cases are
+    /// skipped).
+    #[error(
+        "the run is incomplete: {} missing ({}), {} failed ({}); run the missing shards \
+         again (complete cases are skipped)",
+        missing.len(), first_ids(missing), failed.len(), first_ids(failed)
+    )]
+    Incomplete {
+        missing: Vec<String>,
+        failed: Vec<String>,
+    },
+    /// A case's files could not be read, or the dataset could not be written.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+}
+
+/// The first ten ids, comma-separated.
+fn first_ids(ids: &[String]) -> String {
+    ids.iter().take(10).cloned().collect::<Vec<_>>().join(", ")
 }

@@ -433,3 +433,28 @@ pub fn apply_motion(m: &[[f32; 4]; 4], p: [f32; 3]) -> Vec3 {
         m[2][0] * v.x + m[2][1] * v.y + m[2][2] * v.z + m[2][3],
     )
 }
+
+/// Writes one DaS sample: the scene's first frame at DaS's size and the plan's tracking
+/// video (the files `export das` and the dataset layout hold).
+pub fn write_das_sample(
+    scene: &Scene,
+    plan: &Plan,
+    fit: Fit,
+    image: &Path,
+    tracking: &Path,
+) -> Result<(), ExportError> {
+    first_frame(scene, fit)
+        .save(image)
+        .map_err(|e| ExportError::format(image, format!("cannot write PNG: {e}")))?;
+    let k = fit.intrinsics(&scene.intrinsics);
+    let points = tracking_points(scene, fit, |p| scene.label_map[p] == plan.object);
+    let frames = render_frames(&points, &k, &plan_shifts(plan));
+    video::write_mp4(
+        tracking,
+        DAS_WIDTH as usize,
+        DAS_HEIGHT as usize,
+        DAS_FPS,
+        &frames,
+    )
+    .map_err(|e| ExportError::format(tracking, e.to_string()))
+}

@@ -91,7 +91,7 @@ impl DatasetWriter {
         let label = serde_json::to_value(&label)
             .map_err(|e| ExportError::format(&self.root, e.to_string()))?;
         let (image, tracking) = self.next_names();
-        super::batch::write_das_sample(
+        super::das::write_das_sample(
             scene,
             plan,
             options.fit,

@@ -13,21 +13,21 @@ pub enum ExportError {
     #[error(transparent)]
     Write(#[from] WriteError),
     /// An output folder could not be created.
-    #[error("{}: cannot create folder: {source}", path.display())]
+    #[error("{path}: cannot create folder: {source}")]
     CreateFolder {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
     /// An input file could not be read.
-    #[error("{}: cannot read file: {source}", path.display())]
+    #[error("{path}: cannot read file: {source}")]
     Read {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
     /// An input is not what its format says, or an output could not be encoded.
-    #[error("{}: {reason}", path.display())]
+    #[error("{path}: {reason}")]
     Format { path: PathBuf, reason: String },
     /// The output would overwrite, or mix with, the files the export reads.
     #[error(transparent)]

@@ -13,7 +13,7 @@
 use std::sync::Arc;
 
 use crate::math::Vec3;
-use crate::plan::coarse_bound::{CoarsePenalties, CubeMinima};
+use crate::plan::cube_minima::{CoarsePenalties, CubeMinima};
 use crate::scene::variant::Variant;
 use crate::scene::weights::Weights;
 use crate::world::WorldState;

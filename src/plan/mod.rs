@@ -4,9 +4,16 @@
 pub mod astar;
 pub mod coarse_bound;
 pub mod cost_field;
+pub mod cube_minima;
+mod heuristic;
+mod instruction_notes;
 pub mod metrics;
+pub mod neighbourhood;
+pub mod outcome;
+pub mod plan_file;
 pub mod planner;
 pub mod refine;
+mod seed_search;
 pub mod time_law;
 // Weights and variants are part of the annotation file format: they live in `scene`
 // (below `world`), re-exported here where the planner's users look for them.
@@ -14,6 +21,8 @@ pub use crate::scene::{variant, weights};
 
 pub use cost_field::{Climb, CostField};
 pub use metrics::Metrics;
-pub use planner::{NoPlan, Plan, PlanOutcome, PlanRequest, PlanStatus, PlanTiming, Planner};
+pub use outcome::{NoPlan, PlanOutcome};
+pub use plan_file::{Plan, PlanStatus, PlanTiming};
+pub use planner::{PlanRequest, Planner};
 pub use variant::Variant;
 pub use weights::Weights;

@@ -3,30 +3,25 @@
 //! distance transforms) between requests, so a λ change re-plans without rebuilding it.
 
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
-
-use super::astar::{AStar, Budget, GoalRegion, SearchResult};
-use super::coarse_bound::CubeMinima;
-use super::metrics::{self, Metrics};
-use super::refine::{self, EnergyTerms, Problem, RefineSettings};
+use super::astar::AStar;
+use super::cube_minima::CubeMinima;
+use super::instruction_notes::unseen_phrases;
+use super::metrics::{self};
+use super::outcome::{NoPlan, PlanOutcome};
+use super::plan_file::{PLAN_VERSION, Plan, PlanStatus, PlanTiming};
+use super::refine::{self, RefineSettings};
+use super::seed_search::{refine_seed, search_ends, seed_polyline, seed_search};
 use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
 use super::weights::Weights;
 use crate::math::Vec3;
-use crate::parallel::side_by_side;
 use crate::plan::CostField;
 use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
 use crate::scene::{Annotation, Goal, HazardStroke, LabelOverride, Scene};
-use crate::world::grid::Grid;
 use crate::world::working_scene::{WorkingScene, block_for_size, block_for_voxels};
-use crate::world::world_state::Blocker;
 use crate::world::{WorldConfig, WorldError, WorldState};
-
-/// Current `plan.json` version.
-pub const PLAN_VERSION: u32 = 1;
 
 /// The finest grid [`Planner::plan_in_world`] retries on when the grid's conservatism
 /// alone blocks a plan (a 192³ world builds in about 0.1 s).
@@ -67,194 +62,6 @@ impl PlanRequest {
             variant,
             goal_index,
             ..Self::new(annotation)
-        }
-    }
-}
-
-/// Whether the plan ends in the goal set.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlanStatus {
-    /// The path ends inside G(g).
-    Reached,
-    /// The goal is unreachable; the path ends at the closest reachable state.
-    Closest,
-}
-
-/// Timings of one plan, milliseconds.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
-pub struct PlanTiming {
-    /// World build (0 when the cached world was reused).
-    #[serde(alias = "world")]
-    pub world_ms: f64,
-    #[serde(alias = "fields")]
-    pub fields_ms: f64,
-    #[serde(alias = "seed")]
-    pub seed_ms: f64,
-    #[serde(alias = "refine")]
-    pub refine_ms: f64,
-    /// Time law, metrics and output conversion.
-    #[serde(alias = "resample")]
-    pub resample_ms: f64,
-    #[serde(alias = "total")]
-    pub total_ms: f64,
-}
-
-/// A plan: the `plan.json` document. Points are in the scene frame, metres.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Plan {
-    pub version: u32,
-    pub scene: String,
-    pub variant: Variant,
-    /// Weights as used (after the variant).
-    pub weights: Weights,
-    pub goal_index: usize,
-    pub status: PlanStatus,
-    /// T frame positions of the object's centroid.
-    pub frames: Vec<[f32; 3]>,
-    /// The A* seed as points (start, voxel centres, goal).
-    pub seed: Vec<[f32; 3]>,
-    /// The refined curve, densely sampled.
-    pub curve: Vec<[f32; 3]>,
-    pub control_points: Vec<[f32; 3]>,
-    /// Object label id, start centroid, goal centroid, goal surface point.
-    pub object: u16,
-    pub start: [f32; 3],
-    pub goal: [f32; 3],
-    pub goal_surface: [f32; 3],
-    /// Gravity up (scene frame).
-    pub up: [f32; 3],
-    pub metrics: Metrics,
-    /// Total energy after each accepted refinement step.
-    pub energy_trace: Vec<f32>,
-    pub energy_terms: EnergyTerms,
-    pub expansions: usize,
-    pub refine_iterations: usize,
-    /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub notes: Vec<String>,
-    /// Informational: a plan without timings (stripped for comparison) still loads.
-    #[serde(default)]
-    pub timing_ms: PlanTiming,
-    /// Voxel counts of the grid.
-    pub grid_dims: [usize; 3],
-    pub cell_m: f32,
-}
-
-/// Notes for the things the instruction names that no label is: nothing keeps the path
-/// away from an unlabelled hazard, and an unlabelled destination is only a goal point.
-fn unseen_phrases(scene: &Scene, annotation: &crate::scene::Annotation) -> Vec<String> {
-    use crate::scene::vocabulary;
-    let intent = crate::world::instruction::Intent::parse(&annotation.instruction);
-    intent
-        .unmatched(scene.labels.iter().map(|l| l.name.as_str()))
-        .into_iter()
-        .map(|(kind, phrase)| {
-            // Labels of the same kind (a "wine glass" for "glassware"): their own roles
-            // still apply.
-            let group = vocabulary::classify(&phrase).map(|m| m.group);
-            let kin: Vec<&str> = scene
-                .labels
-                .iter()
-                .filter(|l| {
-                    group.is_some() && vocabulary::classify(&l.name).map(|m| m.group) == group
-                })
-                .map(|l| l.name.as_str())
-                .collect();
-            let kin = if kin.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    " (labels of that kind keep their own roles: {})",
-                    kin.join(", ")
-                )
-            };
-            match kind {
-                "avoid" => format!(
-                    "the instruction says to avoid \"{phrase}\" but no label is called that, so \
-                     nothing keeps the path away from it{kin}: label it (Segment tool S, or \
-                     `optiworld label SCENE --segment U,V --name \"{phrase}\"`)"
-                ),
-                _ => format!(
-                    "the instruction's destination \"{phrase}\" is not a label: the goal is the \
-                     point given, not that thing{kin} (label it to plan onto it)"
-                ),
-            }
-        })
-        .collect()
-}
-
-/// The most points one list of a plan file may hold (frames, seed, curve, control
-/// points); the planner writes a few thousand at most.
-pub const MAX_PLAN_POINTS: usize = 1_000_000;
-
-/// Why no plan exists. "No path" is an outcome, not an error.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub enum NoPlan {
-    /// The object's start is inside an obstacle (no free state within the repair
-    /// radius); `blockers` says what overlaps it.
-    StartInObstacle {
-        radius_m: f32,
-        blockers: String,
-        /// No point overlaps the body: only the grid's one-voxel conservatism blocks it.
-        grid_only: bool,
-    },
-    /// The goal (object resting on the chosen surface) collides with an obstacle.
-    GoalInObstacle {
-        radius_m: f32,
-        blockers: String,
-        grid_only: bool,
-    },
-}
-
-impl NoPlan {
-    /// Whether only the grid's conservatism blocks the plan (a finer grid may not).
-    pub fn grid_only(&self) -> bool {
-        match self {
-            NoPlan::StartInObstacle { grid_only, .. }
-            | NoPlan::GoalInObstacle { grid_only, .. } => *grid_only,
-        }
-    }
-}
-
-impl std::fmt::Display for NoPlan {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            NoPlan::StartInObstacle {
-                radius_m, blockers, ..
-            } => write!(
-                f,
-                "the object's start is inside an obstacle, with no free state within {:.0} cm: \
-                 {blockers}; erase those points with the brush, fix the label's role or the \
-                 object mask, or check the up direction",
-                radius_m * 100.0
-            ),
-            NoPlan::GoalInObstacle {
-                radius_m, blockers, ..
-            } => write!(
-                f,
-                "the goal is inside an obstacle, with no free state within {:.0} cm: {blockers}; \
-                 the object does not fit there: pick another surface point",
-                radius_m * 100.0
-            ),
-        }
-    }
-}
-
-/// Result of planning.
-#[derive(Clone, Debug, PartialEq)]
-pub enum PlanOutcome {
-    Planned(Box<Plan>),
-    NoPlan(NoPlan),
-}
-
-impl PlanOutcome {
-    /// The plan, if any.
-    pub fn plan(&self) -> Option<&Plan> {
-        match self {
-            PlanOutcome::Planned(p) => Some(p),
-            PlanOutcome::NoPlan(_) => None,
         }
     }
 }
@@ -511,8 +318,8 @@ impl Planner {
     /// Plans `req` on `scene`.
     pub fn plan(&mut self, scene: &Scene, req: &PlanRequest) -> Result<PlanOutcome, WorldError> {
         Ok(match self.plan_in_world(scene, req)? {
-            Ok(planned) => PlanOutcome::Planned(planned.plan),
-            Err(why) => PlanOutcome::NoPlan(why),
+            InWorld::Planned(planned) => PlanOutcome::Planned(planned.plan),
+            InWorld::NoPlan(why) => PlanOutcome::NoPlan(why),
         })
     }
 
@@ -526,6 +333,18 @@ impl Planner {
     /// is taken only when it does better: it plans where the first could not, or reaches
     /// the goal where the first ended short.
     pub fn plan_in_world(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<InWorld, WorldError> {
+        self.plan_on_finer_grids(scene, req).map(|r| match r {
+            Ok(planned) => InWorld::Planned(planned),
+            Err(why) => InWorld::NoPlan(why),
+        })
+    }
+
+    /// [`Planner::plan_in_world`]'s grid retries.
+    fn plan_on_finer_grids(
         &mut self,
         scene: &Scene,
         req: &PlanRequest,
@@ -721,418 +540,16 @@ impl Planner {
     }
 }
 
+/// What [`Planner::plan_in_world`] answers: a plan with its world and field, or why
+/// there is none.
+pub enum InWorld {
+    Planned(PlannedInWorld),
+    NoPlan(NoPlan),
+}
+
 /// A plan with the world and the cost field it was made in.
 pub struct PlannedInWorld {
     pub plan: Box<Plan>,
     pub world: Arc<WorldState>,
     pub field: Arc<CostField>,
-}
-
-/// The start voxel and the goal region of the search, each moved off obstacles within
-/// `repair_m` if needed (with a note naming what overlapped the object there).
-fn search_ends(
-    scene: &Scene,
-    world: &WorldState,
-    weights: &Weights,
-    goal: Vec3,
-    repair_m: f32,
-    notes: &mut Vec<String>,
-) -> Result<(usize, GoalRegion), NoPlan> {
-    let grid = &world.grid;
-    let cell = grid.cell_m;
-    let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
-    // Points overlapping the body are looked up only where the voxel is blocked (not on
-    // every re-plan); blocked only by the grid's one-voxel conservatism, the start moves
-    // silently, blocked by points, the note says which.
-    let start_cell = grid.cell_clamped(&world.start_in_grid);
-    let start_blockers = if world.occupied[grid.index(start_cell[0], start_cell[1], start_cell[2])]
-    {
-        world.blockers_at(scene, &world.start_in_grid)
-    } else {
-        Vec::new()
-    };
-    let Some(start_voxel) = nearest_free(world, &world.start_in_grid, repair_cells) else {
-        return Err(NoPlan::StartInObstacle {
-            radius_m: repair_m,
-            blockers: Blocker::describe(&start_blockers),
-            grid_only: start_blockers.is_empty(),
-        });
-    };
-    if !start_blockers.is_empty() {
-        let c = grid.center_in_grid(grid.coords(start_voxel));
-        notes.push(format!(
-            "start moved {:.1} cm to the nearest free state: {} overlap the object at rest",
-            (c - world.start_in_grid).norm() * 100.0,
-            Blocker::describe(&start_blockers)
-        ));
-    }
-    let goal_radius = weights.goal_radius.max(0.866 * cell);
-    if grid
-        .voxels_within(&goal, goal_radius)
-        .any(|i| !world.occupied[i])
-    {
-        let region = GoalRegion {
-            center: goal,
-            radius: goal_radius,
-        };
-        return Ok((start_voxel, region));
-    }
-    let blockers = world.blockers_at(scene, &goal);
-    let Some(v) = nearest_free(world, &goal, repair_cells) else {
-        return Err(NoPlan::GoalInObstacle {
-            radius_m: repair_m,
-            blockers: Blocker::describe(&blockers),
-            grid_only: blockers.is_empty(),
-        });
-    };
-    let c = grid.center_in_grid(grid.coords(v));
-    let moved = (c - goal).norm() * 100.0;
-    notes.push(if blockers.is_empty() {
-        format!("goal region moved {moved:.1} cm to the nearest free state")
-    } else {
-        format!(
-            "goal region moved {moved:.1} cm to the nearest free state: {} overlap the object there",
-            Blocker::describe(&blockers)
-        )
-    });
-    let region = GoalRegion {
-        center: c,
-        radius: 0.5 * cell,
-    };
-    Ok((start_voxel, region))
-}
-
-/// How many expansions each weighted direction may spend before handing over.
-const DIRECTIONAL_EXPANSION_CAP: usize = 60_000;
-
-/// The first weighted search: the analytic heuristic alone, for 8 k expansions (most
-/// seeds end within them, sooner than the coarse bound is computed).
-const ANALYTIC_BUDGET: Budget = Budget {
-    expansions: 8_000,
-    coarse_bound: false,
-};
-
-/// The weighted searches with the coarse bound, one direction each.
-const COARSE_BUDGET: Budget = Budget {
-    expansions: DIRECTIONAL_EXPANSION_CAP,
-    coarse_bound: true,
-};
-
-/// How long the coarse-bound try waits before it starts (an eighth of what the analytic
-/// try's cap takes here).
-const HELPER_DELAY: std::time::Duration = std::time::Duration::from_micros(500);
-
-/// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
-/// paths on the benchmark sets); ε = 1: the optimal bidirectional search.
-///
-/// Two tries at once, on two cores: the straight-line heuristic within
-/// [`ANALYTIC_BUDGET`] here, and on `helper`'s thread the coarse cost-to-go added
-/// to it (computing it takes ~2–3 ms at 96³; it follows the detours the straight line
-/// misses and needs a tenth of the expansions there). The first try's result is taken
-/// if it found a path, else the second's — a rule on the first try's expansion count,
-/// never on timing, so the seed is the same on any machine (one core: one after the
-/// other). The helper is stopped when its result is not needed.
-///
-/// A goal under an overhang (a shelf board, a table top, a lid: C-space blocked straight
-/// above it) is a pocket: searched from outside, the forward search floods the space in
-/// front of it (the shelf: 159 k expansions), searched from the goal it walks out (1.3 k).
-/// Such goals are searched backwards first. Each coarse-bound direction stops at 60 k
-/// expansions and hands over to the other, then to the optimal search.
-fn seed_search(
-    astar: &mut AStar,
-    helper: &mut AStar,
-    grid: &Grid,
-    field: &CostField,
-    start: usize,
-    region: GoalRegion,
-    epsilon: f32,
-) -> SearchResult {
-    if epsilon <= 1.0 {
-        return astar.search_bidirectional(grid, field, start, region);
-    }
-    let backward_first = covered_from_above(grid, field, &region.center);
-    let tries = SeedTries {
-        grid,
-        field,
-        start,
-        region,
-        epsilon,
-    };
-    let mut spent = 0;
-    let mut found = |r: SearchResult| {
-        spent += r.expansions;
-        (!r.path.is_empty()).then_some(SearchResult {
-            expansions: spent,
-            ..r
-        })
-    };
-    let (first, second) = tries.analytic_beside_coarse(astar, helper, backward_first);
-    for r in std::iter::once(first).chain(second) {
-        if let Some(r) = found(r) {
-            return r;
-        }
-    }
-    if let Some(r) = found(tries.run(astar, !backward_first, COARSE_BUDGET)) {
-        return r;
-    }
-    let mut optimal = astar.search_bidirectional(grid, field, start, region);
-    optimal.expansions += spent;
-    optimal
-}
-
-/// The weighted tries of one seed search.
-struct SeedTries<'a> {
-    grid: &'a Grid,
-    field: &'a CostField,
-    start: usize,
-    region: GoalRegion,
-    epsilon: f32,
-}
-
-impl SeedTries<'_> {
-    /// One weighted search, from the goal region if `backward`.
-    fn run(&self, a: &mut AStar, backward: bool, budget: Budget) -> SearchResult {
-        let Self {
-            grid,
-            field,
-            start,
-            region,
-            epsilon,
-        } = *self;
-        if backward {
-            a.search_weighted_reverse(grid, field, start, region, epsilon, budget)
-        } else {
-            a.search_weighted(grid, field, start, region, epsilon, budget)
-        }
-    }
-
-    /// The analytic try on `astar` and, unless it finds a path, the coarse-bound try on
-    /// `helper`: started beside it on another core (after [`HELPER_DELAY`], or as soon
-    /// as the analytic try ends) and stopped when its result is not needed.
-    fn analytic_beside_coarse(
-        &self,
-        astar: &mut AStar,
-        helper: &mut AStar,
-        backward: bool,
-    ) -> (SearchResult, Option<SearchResult>) {
-        if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
-            let first = self.run(astar, backward, ANALYTIC_BUDGET);
-            let second = first
-                .path
-                .is_empty()
-                .then(|| self.run(helper, backward, COARSE_BUDGET));
-            return (first, second);
-        }
-        let stop = helper.stop_handle();
-        stop.store(false, Ordering::Relaxed);
-        let (ended, wait) = std::sync::mpsc::channel::<()>();
-        let (first, second) = side_by_side(
-            move || {
-                let first = self.run(astar, backward, ANALYTIC_BUDGET);
-                if !first.path.is_empty() {
-                    stop.store(true, Ordering::Relaxed);
-                }
-                drop(ended); // wakes the helper
-                first
-            },
-            move || {
-                // Most seeds end sooner: then the helper does nothing.
-                let _ = wait.recv_timeout(HELPER_DELAY);
-                self.run(helper, backward, COARSE_BUDGET)
-            },
-        );
-        (first, Some(second))
-    }
-}
-
-/// Whether some voxel straight above `p` (grid frame, z up) is blocked in C-space.
-fn covered_from_above(grid: &Grid, field: &CostField, p: &Vec3) -> bool {
-    let c = grid.cell_clamped(p);
-    (c[2] + 1..grid.dims[2])
-        .any(|k| field.cells[grid.index(c[0], c[1], k)][crate::plan::cost_field::BLOCKED].is_nan())
-}
-
-/// Continuous refinement of `seed` (Eq. 8), with more control points when the smoothed
-/// seed cuts a corner (up to 4×).
-fn refine_seed(
-    world: &WorldState,
-    field: &CostField,
-    weights: &Weights,
-    base: &RefineSettings,
-    seed: &[Vec3],
-    reached: bool,
-) -> (refine::Refined, RefineSettings) {
-    let (start_contact, end_contact) = refine::contact_zones(seed, reached, world.grid.cell_m);
-    let k0 = base.control_points.max(4);
-    let ladder: Vec<usize> = [k0, 2 * k0, 4 * k0]
-        .into_iter()
-        .take_while(|&k| k == k0 || k / 2 < seed.len())
-        .collect();
-    refine::refine_escalating(&ladder, |k| {
-        let initial = refine::resample_polyline(seed, k);
-        let problem = Problem {
-            world,
-            field,
-            lambda_dyn: weights.lambda_dyn,
-            lambda_anchor: weights.lambda_anchor,
-            anchor: initial.clone(),
-            end_in_goal: reached,
-            start_contact_m: start_contact,
-            end_contact_m: end_contact,
-        };
-        let settings = RefineSettings {
-            control_points: k,
-            samples: base.samples.max(4 * k),
-            ..*base
-        };
-        (problem, initial, settings)
-    })
-}
-
-/// The seed polyline in the grid frame: the start, the searched voxel centres, and the
-/// goal when reached (repeated points dropped; at least two points).
-fn seed_polyline(world: &WorldState, found: &SearchResult, goal: Vec3) -> Vec<Vec3> {
-    let grid = &world.grid;
-    let mut seed: Vec<Vec3> = vec![world.start_in_grid];
-    seed.extend(
-        found
-            .path
-            .iter()
-            .map(|&v| grid.center_in_grid(grid.coords(v))),
-    );
-    if found.reached {
-        seed.push(goal);
-    }
-    seed.dedup_by(|a, b| (*a - *b).norm() < 1e-6);
-    if seed.len() < 2 {
-        seed.push(world.start_in_grid);
-    }
-    seed
-}
-
-/// The free voxel nearest to `p` (grid frame) within `radius` cells.
-fn nearest_free(world: &WorldState, p: &Vec3, radius: i64) -> Option<usize> {
-    let grid = &world.grid;
-    let c = grid.cell_clamped(p);
-    let mut best: Option<(f32, usize)> = None;
-    for dk in -radius..=radius {
-        for dj in -radius..=radius {
-            for di in -radius..=radius {
-                let (i, j, k) = (c[0] as i64 + di, c[1] as i64 + dj, c[2] as i64 + dk);
-                if i < 0
-                    || j < 0
-                    || k < 0
-                    || i >= grid.dims[0] as i64
-                    || j >= grid.dims[1] as i64
-                    || k >= grid.dims[2] as i64
-                {
-                    continue;
-                }
-                let idx = grid.index(i as usize, j as usize, k as usize);
-                if world.occupied[idx] {
-                    continue;
-                }
-                let d = (grid.center_in_grid([i as usize, j as usize, k as usize]) - p).norm();
-                if best.is_none_or(|(bd, bi)| d < bd || (d == bd && idx < bi)) {
-                    best = Some((d, idx));
-                }
-            }
-        }
-    }
-    best.map(|(_, i)| i)
-}
-
-impl Plan {
-    /// Why the plan is not what was asked, when it does not reach the goal (status
-    /// closest): where it ends. Batch runs record it as the case's failure; `plan` exits
-    /// with it unless partial plans are allowed.
-    pub fn unreached(&self) -> Option<String> {
-        (self.status != PlanStatus::Reached).then(|| {
-            format!(
-                "the plan does not reach the goal: it ends {:.1} cm from it (status closest)",
-                self.metrics.goal_error * 100.0
-            )
-        })
-    }
-
-    /// Frame positions as vectors.
-    pub fn frame_points(&self) -> Vec<Vec3> {
-        self.frames.iter().map(|p| crate::math::vec3(*p)).collect()
-    }
-
-    /// Writes `plan.json` atomically.
-    pub fn save(&self, path: &std::path::Path) -> Result<(), crate::scene::SceneError> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| {
-            crate::scene::SceneError::format(path, format!("cannot serialise: {e}"))
-        })?;
-        crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
-    }
-
-    /// Reads a `plan.json` and checks every value it holds ([`Plan::validate`]), as an
-    /// annotation is checked: a plan file comes from outside like any other.
-    pub fn load(path: &std::path::Path) -> Result<Plan, crate::scene::SceneError> {
-        use crate::scene::SceneError;
-        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
-        let plan: Plan = serde_json::from_str(&text)
-            .map_err(|e| SceneError::format(path, format!("invalid plan JSON: {e}")))?;
-        plan.validate()
-            .map_err(|why| SceneError::format(path, why))?;
-        Ok(plan)
-    }
-
-    /// Checks what a plan file may hold: weights in range (the annotation's rules), at
-    /// most [`MAX_PLAN_POINTS`] points per list, every point finite and within
-    /// [`crate::scene::annotation::MAX_COORDINATE_M`] of the camera, a unit-length `up`.
-    pub fn validate(&self) -> Result<(), String> {
-        use crate::scene::annotation::MAX_COORDINATE_M;
-        self.weights
-            .validate()
-            .map_err(|e| format!("weights: {e}"))?;
-        if self.frames.len() < 2 {
-            return Err(format!(
-                "frames: {} frame positions, at least 2 needed",
-                self.frames.len()
-            ));
-        }
-        let lists: [(&str, &[[f32; 3]]); 4] = [
-            ("frames", &self.frames),
-            ("seed", &self.seed),
-            ("curve", &self.curve),
-            ("control_points", &self.control_points),
-        ];
-        let singles = [
-            ("start", self.start),
-            ("goal", self.goal),
-            ("goal_surface", self.goal_surface),
-        ];
-        for (name, list) in lists {
-            if list.len() > MAX_PLAN_POINTS {
-                return Err(format!(
-                    "{name}: {} points, at most {MAX_PLAN_POINTS}",
-                    list.len()
-                ));
-            }
-            let points = list
-                .iter()
-                .enumerate()
-                .map(|(i, p)| (format!("{name}[{i}]"), *p));
-            for (what, p) in points.chain(singles.iter().map(|(n, p)| (n.to_string(), *p))) {
-                if p.iter()
-                    .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
-                {
-                    return Err(format!(
-                        "{what}: {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
-                    ));
-                }
-            }
-        }
-        let n = (self.up[0].powi(2) + self.up[1].powi(2) + self.up[2].powi(2)).sqrt();
-        if !(n.is_finite() && (n - 1.0).abs() < 1e-2) {
-            return Err(format!("up: {:?} is not a unit vector", self.up));
-        }
-        if !(self.cell_m.is_finite() && self.cell_m >= 0.0) {
-            return Err(format!("cell_m: {} must be finite and ≥ 0", self.cell_m));
-        }
-        Ok(())
-    }
 }

@@ -11,6 +11,7 @@ use super::SceneError;
 use super::labels::Role;
 use super::point_filter::PointFilters;
 use super::weights::Weights;
+use crate::invalid::InvalidValue;
 
 /// Largest scene coordinate a goal may have, metres: farther is a corrupt value (and
 /// would make a grid of absurd cells).
@@ -110,36 +111,38 @@ impl Annotation {
     /// Reads an annotation file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
-        let ann: Annotation = serde_json::from_str(&text)
-            .map_err(|e| SceneError::format(path, format!("invalid annotation JSON: {e}")))?;
+        let ann: Annotation =
+            serde_json::from_str(&text).map_err(|e| SceneError::json(path, "annotation", e))?;
         ann.validate()
-            .map_err(|why| SceneError::format(path, why))?;
+            .map_err(|why| SceneError::invalid(path, why))?;
         if ann.version > ANNOTATION_VERSION {
-            return Err(SceneError::format(
-                path,
-                format!(
-                    "annotation version {} is newer than this build ({ANNOTATION_VERSION})",
-                    ann.version
-                ),
-            ));
+            return Err(SceneError::Newer {
+                path: path.to_path_buf(),
+                what: "annotation",
+                version: ann.version,
+                supported: ANNOTATION_VERSION,
+            });
         }
         Ok(ann)
     }
 
     /// Checks every value a file may hold: weights and filters in range, risks in
     /// [0, 1], goal points finite and within 10 km. Says which value is wrong.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidValue> {
         self.weights
             .validate()
-            .map_err(|e| format!("weights: {e}"))?;
+            .map_err(|e| InvalidValue::new("weights", e.to_string()))?;
         self.filters.validate()?;
         for (i, g) in self.goals.iter().enumerate() {
             if let Some(p) = g.point
                 && p.iter()
                     .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
             {
-                return Err(format!(
-                    "goal {i}: point {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                return Err(InvalidValue::new(
+                    format!("goal {i}"),
+                    format!(
+                        "point {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                    ),
                 ));
             }
         }
@@ -147,16 +150,17 @@ impl Annotation {
             if let Some(r) = o.risk
                 && !(0.0..=1.0).contains(&r)
             {
-                return Err(format!(
-                    "label_overrides.{id}: risk {r} must be within [0, 1]"
+                return Err(InvalidValue::new(
+                    format!("label_overrides.{id}"),
+                    format!("risk {r} must be within [0, 1]"),
                 ));
             }
         }
         for (i, s) in self.hazard_strokes.iter().enumerate() {
             if !(0.0..=1.0).contains(&s.risk) {
-                return Err(format!(
-                    "hazard_strokes[{i}]: risk {} must be within [0, 1]",
-                    s.risk
+                return Err(InvalidValue::new(
+                    format!("hazard_strokes[{i}]"),
+                    format!("risk {} must be within [0, 1]", s.risk),
                 ));
             }
         }
@@ -167,7 +171,7 @@ impl Annotation {
     /// Refuses to write what this build could not read back.
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
         self.validate()
-            .map_err(|why| SceneError::format(path, format!("not saved: {why}")))?;
+            .map_err(|why| SceneError::invalid(path, why.inside("not saved")))?;
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
         crate::files::write_atomic(path, text.as_bytes())?;

@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::invalid::InvalidValue;
+
 /// Why a scene or one of its files could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -12,8 +14,35 @@ pub enum SceneError {
         #[source]
         source: std::io::Error,
     },
-    /// The file exists but its contents are not what its format says (truncated, corrupt,
-    /// wrong type). Re-export it with the tool that made it.
+    /// A JSON file (annotation, manifest, plan, intrinsics) that does not parse as its
+    /// kind: `source` says where and what. Fix the file, or write it again with the tool
+    /// that made it.
+    #[error("{path}: invalid {what} JSON: {source}")]
+    Json {
+        path: PathBuf,
+        what: &'static str,
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A value in the file out of what it may be (a weight, a risk, a point): the
+    /// message names the value and its range.
+    #[error("{path}: {source}")]
+    Invalid {
+        path: PathBuf,
+        #[source]
+        source: InvalidValue,
+    },
+    /// Written by a newer version of this product than this build reads.
+    #[error("{path}: {what} version {version} is newer than this build ({supported})")]
+    Newer {
+        path: PathBuf,
+        what: &'static str,
+        version: u32,
+        supported: u32,
+    },
+    /// A binary file (image, EXR, PLY, NPY) whose contents are not what its format says
+    /// (truncated, corrupt, wrong type or layout): `reason` is the decoder's. Re-export
+    /// it with the tool that made it.
     #[error("{path}: {reason}")]
     Format { path: PathBuf, reason: String },
     /// Two files disagree on the image size (e.g. a mask of another resolution).
@@ -42,6 +71,23 @@ pub enum SceneError {
 }
 
 impl SceneError {
+    /// A [`SceneError::Json`] for `path`.
+    pub fn json(path: impl Into<PathBuf>, what: &'static str, source: serde_json::Error) -> Self {
+        Self::Json {
+            path: path.into(),
+            what,
+            source,
+        }
+    }
+
+    /// A [`SceneError::Invalid`] for `path`.
+    pub fn invalid(path: impl Into<PathBuf>, source: InvalidValue) -> Self {
+        Self::Invalid {
+            path: path.into(),
+            source,
+        }
+    }
+
     /// A [`SceneError::Format`] for `path`.
     pub fn format(path: impl Into<PathBuf>, reason: impl Into<String>) -> Self {
         Self::Format {

@@ -134,8 +134,8 @@ impl Manifest {
     /// Reads and checks a manifest file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
-        let m: Manifest = serde_json::from_str(&text)
-            .map_err(|e| SceneError::format(path, format!("invalid scene manifest: {e}")))?;
+        let m: Manifest =
+            serde_json::from_str(&text).map_err(|e| SceneError::json(path, "scene manifest", e))?;
         if m.format != MANIFEST_FORMAT {
             return Err(SceneError::format(
                 path,

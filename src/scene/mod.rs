@@ -7,6 +7,7 @@ pub mod annotation;
 pub mod error;
 pub mod exr_io;
 pub mod gravity;
+pub mod groups;
 pub mod intrinsics;
 pub mod labels;
 pub mod limits;

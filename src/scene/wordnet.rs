@@ -8,7 +8,7 @@
 use std::collections::HashMap;
 use std::sync::OnceLock;
 
-use super::vocabulary::Group;
+use super::groups::Group;
 
 /// `lemma TAB group TAB path` lines, `#` comments.
 const TABLE: &str = include_str!("../../assets/wordnet/nouns.tsv");

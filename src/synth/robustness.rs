@@ -18,6 +18,7 @@ use super::realism::{Defect, Realism};
 use super::{SynthScene, raycast, write_rendered};
 use crate::math::{Vec3, vec3};
 use crate::plan::metrics::{self, Metrics};
+use crate::world::WorldError;
 use crate::{PlanOutcome, PlanRequest, Planner, Scene, WorldState};
 
 /// One scene under one set of defects.
@@ -134,12 +135,11 @@ pub struct Judge {
 
 impl Judge {
     /// The judge of plans made for `clean_scene`, whose own plan is `clean_plan`.
-    pub fn new(clean_scene: &Scene, clean_plan: &crate::Plan) -> Result<Judge, String> {
+    pub fn new(clean_scene: &Scene, clean_plan: &crate::Plan) -> Result<Judge, WorldError> {
         let mut annotation = clean_scene.annotation.clone();
         annotation.filters = crate::scene::PointFilters::off();
         let config = crate::WorldConfig::default();
-        let truth = WorldState::build(clean_scene, &annotation, &config)
-            .map_err(|e| format!("no true world: {e}"))?;
+        let truth = WorldState::build(clean_scene, &annotation, &config)?;
         let grid = &truth.grid;
         let goal = grid.to_grid(&vec3(clean_plan.goal)) + truth.start_in_grid
             - grid.to_grid(&vec3(clean_plan.start));
@@ -183,7 +183,7 @@ pub fn study_scene(
         .as_ref()
         .map_err(Clone::clone)
         .and_then(|(plan, world)| {
-            let judge = Judge::new(&clean_scene, plan)?;
+            let judge = Judge::new(&clean_scene, plan).map_err(|e| e.to_string())?;
             let m = judge.metrics(plan);
             Ok((judge, m, plan, world))
         });

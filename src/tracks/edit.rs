@@ -8,7 +8,7 @@ use super::spatracker::Tracks;
 use crate::math::{Vec3, vec3};
 use crate::plan::CostField;
 use crate::plan::metrics;
-use crate::plan::planner::PlannedInWorld;
+use crate::plan::planner::{InWorld, PlannedInWorld};
 use crate::plan::refine::{self, Problem, RefineSettings, cumulative_lengths, resample_polyline};
 use crate::plan::time_law::resample_in_time;
 use crate::plan::{Plan, PlanRequest, Planner};
@@ -360,8 +360,7 @@ pub fn edit_tracks(
     let mut scene = scene.unwrap_or_else(|| scene_from_tracks(tracks, mask, &options.object_name));
     let object = scene.annotation.object.unwrap_or(1);
     // The body as the planner takes it (filtered), so the track's origin is the start.
-    let obj: Vec<Vec3> =
-        crate::world::world_state::object_body_points(&scene, &options.annotation, object);
+    let obj: Vec<Vec3> = crate::world::object_body_points(&scene, &options.annotation, object);
     if obj.is_empty() {
         return Err(EditError::EmptyObject);
     }
@@ -388,8 +387,8 @@ pub fn edit_tracks(
         .plan_in_world(&scene, &req)
         .map_err(|e| EditError::Plan(e.to_string()))?
     {
-        Ok(planned) => planned,
-        Err(why) => return Err(EditError::Plan(why.to_string())),
+        InWorld::Planned(planned) => planned,
+        InWorld::NoPlan(why) => return Err(EditError::Plan(why.to_string())),
     };
     let plan = *plan;
     let (curve, energy_trace) = hybrid_curve(&plan, &world, &field, &source, options.anchor);

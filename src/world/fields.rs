@@ -4,11 +4,11 @@
 
 use std::time::Instant;
 
+use super::config::WorldConfig;
 use super::dilation::{dilate_any, dilate_max};
 use super::edt::{edt, edt_to_other_side};
 use super::grid::Grid;
 use super::point_buckets::PointBuckets;
-use super::world_state::{WorldConfig, WorldState};
 use crate::math::Vec3;
 
 /// The obstacle side of the world: the obstacle voxels, C-space occupancy and its
@@ -31,14 +31,14 @@ pub(super) fn obstacle_side<'p>(
     grid: &Grid,
     voxels: impl FnOnce() -> (Vec<bool>, Vec<bool>),
     windows: [(i64, i64); 3],
-    reusable: impl FnOnce(&[bool]) -> Option<&'p WorldState>,
+    reusable: impl FnOnce(&[bool]) -> Option<(&'p [bool], &'p [f32])>,
     threads: usize,
 ) -> ObstacleSide {
     let t = Instant::now();
     let (obstacle_voxel, unseen) = voxels();
     let reusable = reusable(&obstacle_voxel);
     let (occupied, d_obs) = match reusable {
-        Some(p) => (p.occupied.clone(), p.d_obs.clone()),
+        Some((occupied, d_obs)) => (occupied.to_vec(), d_obs.to_vec()),
         None => {
             let occupied = dilate_any(grid.dims, &obstacle_voxel, windows);
             let d_obs = signed_obstacle_distance(grid, &occupied, threads);

@@ -3,9 +3,9 @@
 //! hazard voxels with their risk, and the lift field.
 
 use super::body::BodyPixels;
+use super::config::WorldConfig;
 use super::grid::Grid;
 use super::point_buckets::NO_CELL;
-use super::world_state::WorldConfig;
 use crate::math::{Vec3, vec3};
 use crate::parallel::rows_in_parallel;
 use crate::scene::point_filter::FilteredPoints;

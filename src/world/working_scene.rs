@@ -24,7 +24,8 @@ use crate::parallel::rows_in_parallel;
 use crate::scene::point_filter::{GeometryFilter, filter_object_with};
 use crate::scene::{Annotation, Intrinsics, PointFilters, PointStatus, Scene};
 
-use super::world_state::{WorldError, goal_surface_point};
+use super::error::WorldError;
+use super::scene_points::goal_surface_point;
 
 /// How many pixels the world is built from, at most, when the image is larger
 /// (`WorldConfig::working_pixels`' default).

@@ -24,76 +24,21 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-pub use super::blockers::Blocker;
+use super::config::WorldConfig;
+use super::error::WorldError;
 use super::fields::{body_windows, hazard_side, obstacle_side};
 use super::grid::Grid;
-pub use super::point_buckets::PointBuckets;
+use super::point_buckets::PointBuckets;
 use super::roles::{grow_hazards, resolve_pixel_roles};
+use super::scene_points::goal_surface_point;
 use super::voxels::{hazard_voxels, lift_field, obstacle_voxels, voxel_cells};
-pub use super::working_scene::PixelBlocks;
+use super::working_scene::PixelBlocks;
 use crate::math::{Vec3, vec3};
 use crate::parallel::side_by_side;
 use crate::scene::point_filter::{
-    FilteredPoints, GeometryFilter, filter_object_with, filter_points, filter_scene_geometry,
+    FilteredPoints, GeometryFilter, filter_object_with, filter_scene_geometry,
 };
-use crate::scene::{Annotation, Goal, PointStatus, Role, Scene};
-
-/// Parameters of the world build (not λ weights: changing these rebuilds the world).
-/// The grid resolution is the annotation's (`weights.resolution`): it is saved with the
-/// scene, so it has one source.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct WorldConfig {
-    /// Horizontal margin around start and goals, metres (at least this, more for long moves).
-    pub margin_m: f32,
-    /// Head room above the higher of start and goal, metres.
-    pub headroom_m: f32,
-    /// Contact tolerance: how far the body may sink into its support (metres).
-    pub contact_tolerance_m: f32,
-    /// Treat objects as solid down to their support along −up (hidden volume is occupied);
-    /// supports, targets and background are not.
-    pub solidify_objects: bool,
-    /// Height of the spill column above hazards when the object carries liquid, metres:
-    /// a cup of water above a laptop is as unsafe as beside it (0 disables).
-    pub spill_column_m: f32,
-    /// Supports are solid slabs this thick below their seen top surface, metres: the
-    /// inside of a table top or a board is not free space to plan through (0 disables).
-    pub support_thickness_m: f32,
-    /// The most pixels a world is built from: a larger point map is reduced to blocks of
-    /// pixels first ([`super::working_scene`]), so that an edit costs the same at every
-    /// image size (`usize::MAX`: always the full image).
-    pub working_pixels: usize,
-}
-
-impl Default for WorldConfig {
-    fn default() -> Self {
-        Self {
-            margin_m: 0.25,
-            headroom_m: 0.35,
-            contact_tolerance_m: 0.01,
-            solidify_objects: true,
-            spill_column_m: 0.3,
-            support_thickness_m: 0.04,
-            working_pixels: super::working_scene::WORKING_PIXELS,
-        }
-    }
-}
-
-/// Why no world could be built. Each says how to fix it.
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum WorldError {
-    /// The annotation names no object: click one of its points (or set `object`).
-    #[error("no object selected: choose the object to move")]
-    NoObject,
-    /// The object label has no valid point in the point map.
-    #[error("object label {0} has no valid point in the point map")]
-    EmptyObject(u16),
-    /// No goal: click a surface point (or pass --goal / --goal-pixel).
-    #[error("no goal set: click a surface point for the object to go to")]
-    NoGoal,
-    /// A goal pixel outside the image or on an invalid point.
-    #[error("goal {index}: {why}")]
-    BadGoal { index: usize, why: String },
-}
+use crate::scene::{Annotation, PointStatus, Role, Scene};
 
 /// Timings of the build, milliseconds.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
@@ -167,75 +112,6 @@ pub struct WorldState {
 /// The label value of obstacle points from the scene's extra point cloud.
 pub const EXTRA_POINT_LABEL: f32 = -1.0;
 
-/// The object's body points in the scene frame, as the world build takes them (after the
-/// point-map filters of `annotation`): what the planner's start centroid averages.
-pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -> Vec<Vec3> {
-    let filtered = filter_points(
-        &scene.points,
-        &scene.valid,
-        &scene.label_map,
-        scene.width,
-        scene.height,
-        Some(object),
-        &annotation.filters,
-    );
-    let rot = Grid::frame_for_up(&scene.up);
-    let from_geometry = annotation.filters.body_from_geometry;
-    super::body::body_pixels(scene, &filtered, object, rot, from_geometry)
-        .pixels
-        .into_iter()
-        .map(|i| vec3(filtered.points[i]))
-        .collect()
-}
-
-/// Resolves a goal to a surface point in the scene frame.
-pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Vec3, WorldError> {
-    if let Some(p) = goal.point {
-        let v = vec3(p);
-        let limit = crate::scene::annotation::MAX_COORDINATE_M;
-        if v.iter().all(|c| c.is_finite() && c.abs() <= limit) {
-            return Ok(v);
-        }
-        return Err(WorldError::BadGoal {
-            index,
-            why: format!("goal point {p:?} must be finite and within {limit} m of the camera"),
-        });
-    }
-    let Some([u, v]) = goal.pixel else {
-        return Err(WorldError::BadGoal {
-            index,
-            why: "goal has neither pixel nor point".into(),
-        });
-    };
-    if u as usize >= scene.width || v as usize >= scene.height {
-        return Err(WorldError::BadGoal {
-            index,
-            why: format!(
-                "pixel ({u}, {v}) is outside the {}x{} image",
-                scene.width, scene.height
-            ),
-        });
-    }
-    // The clicked pixel, or the nearest valid pixel within a few pixels.
-    for r in 0..=4i64 {
-        for dv in -r..=r {
-            for du in -r..=r {
-                let (x, y) = (u as i64 + du, v as i64 + dv);
-                if x < 0 || y < 0 {
-                    continue;
-                }
-                if let Some(p) = scene.point_at(x as u32, y as u32) {
-                    return Ok(p);
-                }
-            }
-        }
-    }
-    Err(WorldError::BadGoal {
-        index,
-        why: format!("no valid 3D point at pixel ({u}, {v})"),
-    })
-}
-
 impl WorldState {
     /// Builds the world: grid, C-space occupancy, EDTs, risk and lift fields.
     pub fn build(
@@ -291,12 +167,14 @@ impl WorldState {
         let spill = spill_column_m(scene, annotation, object, config);
         let windows = body_windows(&grid, body_min, body_max, config);
         let reusable = |obstacle_voxel: &[bool]| {
-            previous.filter(|p| {
-                p.grid == grid
-                    && p.config == *config
-                    && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
-                    && p.obstacle_voxels == obstacle_voxel
-            })
+            previous
+                .filter(|p| {
+                    p.grid == grid
+                        && p.config == *config
+                        && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
+                        && p.obstacle_voxels == obstacle_voxel
+                })
+                .map(|p| (p.occupied.as_slice(), p.d_obs.as_slice()))
         };
         let sources = PointSources {
             grid: &grid,

@@ -1,0 +1,380 @@
+//! Annotation edits ([`EditCommand`]): undoable, each recorded in the history, plus the
+//! plan choices (variant, goal index) that re-plan without being edits; label edits
+//! ([`LabelCommand`]) are saved into the scene folder.
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+
+use super::state::{Edit, SegmentCache, Session, Snapshot, ViewSettings};
+use crate::editing::label_edit::SceneLabels;
+use crate::editing::proposals;
+use crate::editing::segment::GrowOptions;
+use crate::plan::Variant;
+use crate::scene::{Annotation, Goal, HazardStroke, Role};
+
+/// A change of the annotation (undoable), of what is planned (variant, goal: they re-plan
+/// but are not annotation edits), or undo/redo.
+#[derive(Message, Clone, Debug)]
+pub enum EditCommand {
+    SelectObject(u16),
+    /// Set the goal to a surface pixel/point; `add` keeps the other goals.
+    SetGoal {
+        goal: Goal,
+        add: bool,
+    },
+    ClearGoals,
+    /// Paint (or erase) hazard on point-map pixels.
+    Paint {
+        pixels: Vec<u32>,
+        role: Role,
+        risk: f32,
+        erase: bool,
+    },
+    SetWeight {
+        name: String,
+        value: f32,
+    },
+    /// Replace the point-map filter settings (rebuilds the world).
+    SetFilters(crate::scene::PointFilters),
+    SetVariant(Variant),
+    SetGoalIndex(usize),
+    SetInstruction(String),
+    SetLabel {
+        id: u16,
+        role: Option<Role>,
+        risk: Option<f32>,
+    },
+    ReplaceAnnotation(Box<Annotation>, String),
+    /// Make pinned plan `i` current (its weights, variant and goal).
+    MakeCurrent(usize),
+    /// An edit of the scene's labels (undoable with the annotation; saved to the scene).
+    Label(LabelCommand),
+    Undo,
+    Redo,
+}
+
+/// Edits of the scene's labels.
+#[derive(Clone, Debug)]
+pub enum LabelCommand {
+    /// Add pixels as a new label (the Segment tool's accept); `object` also makes it the
+    /// object to move.
+    Add {
+        name: String,
+        pixels: Arc<Vec<u32>>,
+        object: bool,
+    },
+    /// Grow a segment from seed pixels and add it (a script's `segment` step).
+    Segment {
+        seeds: Vec<usize>,
+        options: GrowOptions,
+        name: String,
+        object: bool,
+    },
+    /// Add every proposed support and object.
+    Propose,
+    Rename {
+        id: u16,
+        name: String,
+    },
+    Delete(u16),
+    Merge {
+        into: u16,
+        from: u16,
+    },
+    /// Paint pixels into (or out of) a label.
+    Paint {
+        id: u16,
+        pixels: Vec<u32>,
+        erase: bool,
+    },
+}
+
+/// Applies [`EditCommand`]s.
+pub fn apply_edit_commands(
+    mut commands: MessageReader<EditCommand>,
+    mut edit: ResMut<Edit>,
+    view: Res<ViewSettings>,
+    session: Res<Session>,
+    mut segments: ResMut<SegmentCache>,
+) {
+    for cmd in commands.read() {
+        if let EditCommand::Label(label) = cmd {
+            if let Some((what, next)) =
+                label_edit(label.clone(), &mut edit, &session, &mut segments)
+            {
+                record(what, next, &mut edit);
+            }
+            continue;
+        }
+        apply_edit(cmd.clone(), &mut edit, &view);
+    }
+}
+
+/// The snapshot after a label edit, and what it is called; `None` (with the reason on
+/// the status line) when it is refused.
+fn label_edit(
+    cmd: LabelCommand,
+    edit: &mut Edit,
+    session: &Session,
+    segments: &mut SegmentCache,
+) -> Option<(&'static str, Snapshot)> {
+    let scene = session.scene.as_ref()?;
+    let mut labels = edit.labels.as_deref()?.clone();
+    let mut annotation = edit.annotation.clone();
+    let mut add = |labels: &mut SceneLabels, name: &str, pixels: &[u32], object: bool| {
+        labels.add(name, pixels).map(|id| {
+            if object {
+                annotation.object = Some(id);
+            }
+        })
+    };
+    let result = match cmd {
+        LabelCommand::Add {
+            name,
+            pixels,
+            object,
+        } => add(&mut labels, &name, &pixels, object).map(|_| "add label"),
+        LabelCommand::Segment {
+            seeds,
+            options,
+            name,
+            object,
+        } => {
+            let index = segments.get(session)?;
+            let pixels = crate::editing::segment::grow(scene, &index, &seeds, &options);
+            add(&mut labels, &name, &pixels, object).map(|_| "add label")
+        }
+        LabelCommand::Propose => {
+            let index = segments.get(session)?;
+            let mut all = proposals::supports(scene, &index);
+            all.extend(proposals::objects(scene, &index));
+            if all.is_empty() {
+                edit.fail("no supports or objects found in the geometry");
+                return None;
+            }
+            all.iter()
+                .try_for_each(|p| {
+                    labels
+                        .add_with_role(&p.name, &p.pixels, p.role())
+                        .map(|_| ())
+                })
+                .map(|_| "add proposed labels")
+        }
+        LabelCommand::Rename { id, name } => labels.rename(id, &name).map(|_| "rename label"),
+        LabelCommand::Delete(id) => labels.delete(id).map(|_| {
+            if annotation.object == Some(id) {
+                annotation.object = None;
+            }
+            annotation.label_overrides.remove(&id);
+            "delete label"
+        }),
+        LabelCommand::Merge { into, from } => labels.merge(into, from).map(|_| {
+            if annotation.object == Some(from) {
+                annotation.object = Some(into);
+            }
+            annotation.label_overrides.remove(&from);
+            "merge labels"
+        }),
+        LabelCommand::Paint { id, pixels, erase } => labels.paint(id, &pixels, erase).map(|_| {
+            if erase {
+                "erase label pixels"
+            } else {
+                "paint label"
+            }
+        }),
+    };
+    match result {
+        Ok(what) => Some((
+            what,
+            Snapshot {
+                annotation,
+                labels: Some(Arc::new(labels)),
+            },
+        )),
+        Err(e) => {
+            edit.fail(e.to_string());
+            None
+        }
+    }
+}
+
+/// Records an undoable edit to `next`.
+fn record(what: &'static str, next: Snapshot, edit: &mut Edit) {
+    let mut current = edit.snapshot();
+    if edit.history.apply(what, &mut current, next) {
+        restore(edit, current);
+        edit.message = what.to_string();
+    }
+}
+
+/// Makes `s` the edited state: dirty, re-planned.
+fn restore(edit: &mut Edit, s: Snapshot) {
+    edit.annotation = s.annotation;
+    edit.labels = s.labels;
+    edit.dirty = true;
+    edit.annotation_revision += 1;
+}
+
+/// Rebuilds the open scene when its labels were edited (an edit, an undo) and saves
+/// them into the scene folder (`labels.edited.png`, `scene.json`).
+pub fn sync_scene_labels(mut session: ResMut<Session>, mut edit: ResMut<Edit>) {
+    let (Some(scene), Some(labels)) = (session.scene.as_ref(), edit.labels.as_ref()) else {
+        return;
+    };
+    if session
+        .scene_labels
+        .as_ref()
+        .is_some_and(|l| Arc::ptr_eq(l, labels))
+    {
+        return;
+    }
+    let labels = labels.clone();
+    let mut next = (**scene).clone();
+    labels.apply_to(&mut next);
+    match crate::editing::label_edit::save_labels(&mut next) {
+        Ok(path) => edit.message = format!("{}; labels saved to {}", edit.message, path.display()),
+        Err(e) => edit.fail(format!("labels not saved: {e}")),
+    }
+    session.scene_labels = Some(labels);
+    session.scene = Some(Arc::new(next));
+    session.scene_generation += 1;
+}
+
+/// Applies one edit: the plan choices, undo/redo, or an undoable annotation edit.
+pub(super) fn apply_edit(cmd: EditCommand, edit: &mut Edit, view: &ViewSettings) {
+    match cmd {
+        EditCommand::SetVariant(v) => {
+            edit.variant = v;
+            edit.annotation_revision += 1;
+        }
+        EditCommand::SetGoalIndex(i) => {
+            edit.goal_index = i.min(edit.annotation.goals.len().saturating_sub(1));
+            edit.annotation_revision += 1;
+        }
+        EditCommand::Undo | EditCommand::Redo => {
+            undo_or_redo(matches!(cmd, EditCommand::Undo), edit)
+        }
+        _ => {
+            if let Some((what, annotation)) = annotation_edit(cmd, edit, view) {
+                let next = Snapshot {
+                    annotation,
+                    labels: edit.labels.clone(),
+                };
+                record(what, next, edit);
+            }
+        }
+    }
+}
+
+/// Steps the history back (`undo`) or forward; nothing to step is no edit.
+fn undo_or_redo(undo: bool, edit: &mut Edit) {
+    let mut a = edit.snapshot();
+    let done = if undo {
+        edit.history.undo(&mut a)
+    } else {
+        edit.history.redo(&mut a)
+    };
+    edit.message = match (done.as_deref(), undo) {
+        (Some(w), true) => format!("undid {w}"),
+        (Some(w), false) => format!("redid {w}"),
+        (None, true) => "nothing to undo".into(),
+        (None, false) => "nothing to redo".into(),
+    };
+    // Nothing undone is no edit: not dirty, nothing to re-plan.
+    if done.is_some() {
+        restore(edit, a);
+    }
+}
+
+/// The undoable edits: the next annotation and what the edit is called in the history;
+/// `None` when there is nothing to change (the message says why, if anything is wrong).
+fn annotation_edit(
+    cmd: EditCommand,
+    edit: &mut Edit,
+    view: &ViewSettings,
+) -> Option<(&'static str, Annotation)> {
+    let mut next = edit.annotation.clone();
+    let what = match cmd {
+        EditCommand::SelectObject(id) => {
+            next.object = Some(id);
+            "select object"
+        }
+        EditCommand::SetGoal { goal, add } => {
+            if !add {
+                next.goals.clear();
+                edit.goal_index = 0;
+            }
+            next.goals.push(goal);
+            "set goal"
+        }
+        EditCommand::ClearGoals => {
+            next.goals.clear();
+            edit.goal_index = 0;
+            "clear goals"
+        }
+        EditCommand::Paint {
+            pixels,
+            role,
+            risk,
+            erase,
+        } => {
+            if pixels.is_empty() {
+                return None;
+            }
+            next.hazard_strokes.push(HazardStroke {
+                role,
+                risk,
+                erase,
+                pixels,
+            });
+            if erase { "erase paint" } else { "paint hazard" }
+        }
+        EditCommand::SetWeight { name, value } => {
+            if let Err(e) = next.weights.set(&name, value) {
+                edit.fail(e.to_string());
+                return None;
+            }
+            "change weight"
+        }
+        EditCommand::SetFilters(f) => {
+            if let Err(e) = f.validate() {
+                edit.fail(e.to_string());
+                return None;
+            }
+            next.filters = f;
+            "change point filters"
+        }
+        EditCommand::SetInstruction(text) => {
+            next.instruction = text;
+            "edit instruction"
+        }
+        EditCommand::SetLabel { id, role, risk } => {
+            let entry = next.label_overrides.entry(id).or_default();
+            // A person's edit: no longer the model's answer.
+            entry.source = None;
+            entry.reason = None;
+            if role.is_some() {
+                entry.role = role;
+            }
+            if let Some(r) = risk {
+                entry.risk = Some(r.clamp(0.0, 1.0));
+            }
+            "edit label"
+        }
+        EditCommand::ReplaceAnnotation(a, why) => {
+            next = *a;
+            edit.message = why;
+            "load annotation"
+        }
+        EditCommand::MakeCurrent(i) => {
+            let pinned = view.pinned.get(i)?;
+            edit.variant = pinned.plan.variant;
+            edit.goal_index = pinned.plan.goal_index;
+            next.weights = pinned.plan.weights;
+            "use pinned plan's weights"
+        }
+        _ => return None,
+    };
+    Some((what, next))
+}

@@ -1,0 +1,220 @@
+//! The exports and file actions the panels and scripts ask for ([`ExportRequest`],
+//! [`ExportsPlugin`]): DaS inputs, Rerun recordings, screenshots and the benchmark
+//! manifest, written on the task pool so the editor stays responsive.
+
+use std::path::PathBuf;
+
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+
+use super::benchmark;
+use super::camera::apply_camera_commands;
+use super::schedule::EditorSystems;
+use super::session::{SessionCommand, autosave};
+use super::state::{Edit, PlanState, RenderSurface, Session};
+
+/// Applies [`ExportRequest`]s after the camera moved (a screenshot sees the new view)
+/// and collects the finished exports.
+pub struct ExportsPlugin;
+
+impl Plugin for ExportsPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_message::<ExportRequest>()
+            .init_resource::<ExportTasks>()
+            .add_systems(
+                Update,
+                (
+                    handle_exports
+                        .after(apply_camera_commands)
+                        .before(autosave)
+                        .in_set(EditorSystems::Commands),
+                    finish_exports.in_set(EditorSystems::Plan),
+                ),
+            );
+    }
+}
+
+/// Export and file actions (they may open native dialogs, so they are not edits).
+#[derive(Message, Clone, Debug)]
+pub enum ExportRequest {
+    /// Export DaS inputs to a folder (a dialog asks when `None`).
+    Das(Option<PathBuf>),
+    /// Save a Rerun recording.
+    Rerun(Option<PathBuf>),
+    /// Save a screenshot of the window.
+    Screenshot(Option<PathBuf>),
+    /// Write the benchmark manifest of the session.
+    BenchmarkManifest,
+    /// Pick an annotation file to open.
+    OpenAnnotationDialog,
+}
+
+fn default_export_dir(scene: &crate::scene::Scene, what: &str) -> PathBuf {
+    scene.dir.join(format!("{what}-{}", plan_stamp()))
+}
+
+fn plan_stamp() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    format!("{secs}")
+}
+
+/// Exports running on the task pool (DaS render and encode, Rerun recordings, the
+/// benchmark manifest): the editor stays responsive while they write. Each ends with
+/// its status message.
+#[derive(Resource, Default)]
+pub struct ExportTasks {
+    running: Vec<bevy::tasks::Task<Result<String, String>>>,
+    /// Exports finished so far (scripts wait for theirs).
+    pub finished: u64,
+}
+
+impl ExportTasks {
+    fn spawn(
+        &mut self,
+        job: impl std::future::Future<Output = Result<String, String>> + Send + 'static,
+    ) {
+        self.running
+            .push(bevy::tasks::AsyncComputeTaskPool::get().spawn(job));
+    }
+
+    /// Whether an export is still writing.
+    pub fn busy(&self) -> bool {
+        !self.running.is_empty()
+    }
+}
+
+/// Collects finished exports and shows their messages.
+fn finish_exports(mut exports: ResMut<ExportTasks>, mut edit: ResMut<Edit>) {
+    let exports = &mut *exports;
+    let mut i = 0;
+    while i < exports.running.len() {
+        match bevy::tasks::futures::check_ready(&mut exports.running[i]) {
+            Some(result) => {
+                match result {
+                    Ok(message) => edit.message = message,
+                    Err(why) => edit.fail(why),
+                }
+                drop(exports.running.swap_remove(i));
+                exports.finished += 1;
+            }
+            None => i += 1,
+        }
+    }
+}
+
+fn handle_exports(
+    mut reader: MessageReader<ExportRequest>,
+    mut commands: Commands,
+    session: Res<Session>,
+    plan: Res<PlanState>,
+    surface: Res<RenderSurface>,
+    mut edit: ResMut<Edit>,
+    mut out: MessageWriter<SessionCommand>,
+    mut exports: ResMut<ExportTasks>,
+) {
+    for req in reader.read() {
+        let Some(scene) = &session.scene else {
+            continue;
+        };
+        let windowed = matches!(*surface, RenderSurface::Window);
+        match req {
+            ExportRequest::Das(dir) => {
+                let Some(p) = &plan.plan else {
+                    edit.fail("no plan to export");
+                    continue;
+                };
+                let dir = match dir {
+                    Some(d) => d.clone(),
+                    None if windowed => match rfd::FileDialog::new()
+                        .set_directory(&scene.dir)
+                        .pick_folder()
+                    {
+                        Some(d) => d,
+                        None => continue,
+                    },
+                    None => default_export_dir(scene, "das"),
+                };
+                let mut scene_now = (**scene).clone();
+                scene_now.annotation = edit.annotation.clone();
+                let plan = p.clone();
+                edit.message = format!("exporting DaS inputs to {}…", dir.display());
+                exports.spawn(async move {
+                    let options = crate::export::das::DasOptions::default();
+                    match crate::export::das::export_das(&scene_now, &plan, &options, &dir) {
+                        Ok(r) => Ok(format!(
+                            "DaS inputs written to {} ({:.0} ms)",
+                            r.dir.display(),
+                            r.render_ms + r.encode_ms
+                        )),
+                        Err(e) => Err(format!("export failed: {e}")),
+                    }
+                });
+            }
+            ExportRequest::Rerun(path) => {
+                let path = path.clone().unwrap_or_else(|| {
+                    scene
+                        .dir
+                        .join(format!("{}-{}.rrd", scene.name, plan_stamp()))
+                });
+                let mut scene_now = (**scene).clone();
+                scene_now.annotation = edit.annotation.clone();
+                let plan = plan.plan.clone();
+                edit.message = format!("writing the Rerun recording {}…", path.display());
+                exports.spawn(async move {
+                    match crate::export::rerun_log::write_recording(
+                        &path,
+                        &scene_now,
+                        plan.as_deref(),
+                        None,
+                    ) {
+                        Ok(()) => Ok(format!("Rerun recording written to {}", path.display())),
+                        Err(e) => Err(e.to_string()),
+                    }
+                });
+            }
+            ExportRequest::Screenshot(path) => {
+                let path = path
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from(format!("optiworld-{}.png", plan_stamp())));
+                let shot = match &*surface {
+                    RenderSurface::Window => Screenshot::primary_window(),
+                    RenderSurface::Image(h, _) => Screenshot::image(h.clone()),
+                };
+                commands.spawn(shot).observe(save_to_disk(path.clone()));
+                edit.message = format!("screenshot → {}", path.display());
+            }
+            ExportRequest::BenchmarkManifest => {
+                let path = session
+                    .paths
+                    .first()
+                    .and_then(|p| p.parent())
+                    .map_or(PathBuf::from("manifest.jsonl"), |d| {
+                        d.join("manifest.jsonl")
+                    });
+                let paths = session.paths.clone();
+                edit.message = "writing the benchmark manifest…".into();
+                exports.spawn(async move {
+                    match benchmark::write_manifest(&paths, &path) {
+                        Ok(n) => Ok(format!(
+                            "benchmark manifest with {n} examples → {}",
+                            path.display()
+                        )),
+                        Err(e) => Err(format!("manifest failed: {e}")),
+                    }
+                });
+            }
+            ExportRequest::OpenAnnotationDialog => {
+                if windowed
+                    && let Some(f) = rfd::FileDialog::new()
+                        .add_filter("annotation", &["json"])
+                        .set_directory(&scene.dir)
+                        .pick_file()
+                {
+                    out.write(SessionCommand::LoadAnnotation(f));
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,100 @@
+//! The Segment tool's settings and accept ([`SegmentCommand`]), and growing its region
+//! from seeds and cuts.
+
+use std::sync::Arc;
+
+use bevy::prelude::*;
+
+use super::edit_commands::{EditCommand, LabelCommand};
+use super::state::{SegmentCache, SegmentTool, Session};
+use crate::editing::segment::{self, GrowOptions};
+
+/// Settings of the Segment tool and the label brush (not edits: nothing is undone).
+#[derive(Message, Clone, Debug)]
+pub enum SegmentCommand {
+    /// The name the segment will be accepted under.
+    Name(String),
+    /// How the segment grows (it regrows at once), and whether accepting it also makes
+    /// it the object to move.
+    Options {
+        options: GrowOptions,
+        as_object: bool,
+    },
+    /// Accept the segment as a label (then clear it).
+    Accept,
+    /// Drop the segment.
+    Clear,
+    /// The label the label brush paints into, and whether it erases.
+    Brush { label: Option<u16>, erase: bool },
+}
+
+/// Applies [`SegmentCommand`]s.
+pub fn apply_segment_commands(
+    mut commands: MessageReader<SegmentCommand>,
+    session: Res<Session>,
+    mut segment: ResMut<SegmentTool>,
+    mut segments: ResMut<SegmentCache>,
+    mut edits: MessageWriter<EditCommand>,
+) {
+    for cmd in commands.read() {
+        match cmd.clone() {
+            SegmentCommand::Name(n) => segment.name = n,
+            SegmentCommand::Options { options, as_object } => {
+                segment.as_object = as_object;
+                if options != segment.options {
+                    segment.options = options;
+                    if let Some(scene) = &session.scene {
+                        regrow(scene, &session, &mut segment, &mut segments);
+                    }
+                }
+            }
+            SegmentCommand::Accept => {
+                if segment.pixels.is_empty() {
+                    continue;
+                }
+                edits.write(EditCommand::Label(LabelCommand::Add {
+                    name: segment.name.clone(),
+                    pixels: segment.pixels.clone(),
+                    object: segment.as_object,
+                }));
+                *segment = SegmentTool {
+                    options: segment.options,
+                    brush_label: segment.brush_label,
+                    brush_erase: segment.brush_erase,
+                    revision: segment.revision + 1,
+                    ..Default::default()
+                };
+            }
+            SegmentCommand::Clear => {
+                segment.seeds.clear();
+                segment.cuts.clear();
+                segment.pixels = Arc::new(Vec::new());
+                segment.revision += 1;
+            }
+            SegmentCommand::Brush { label, erase } => {
+                segment.brush_label = label;
+                segment.brush_erase = erase;
+            }
+        }
+    }
+}
+
+/// Grows the Segment tool's region anew from its seeds, minus its cuts.
+pub fn regrow(
+    scene: &crate::scene::Scene,
+    session: &Session,
+    segment: &mut SegmentTool,
+    segments: &mut SegmentCache,
+) {
+    let Some(index) = segments.get(session) else {
+        return;
+    };
+    let t = std::time::Instant::now();
+    let mut pixels = segment::grow(scene, &index, &segment.seeds, &segment.options);
+    for &cut in &segment.cuts {
+        pixels = segment::subtract(scene, &index, &pixels, cut, &segment.options);
+    }
+    segment.last_ms = t.elapsed().as_secs_f64() * 1e3;
+    segment.pixels = Arc::new(pixels);
+    segment.revision += 1;
+}

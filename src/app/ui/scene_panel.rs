@@ -1,0 +1,360 @@
+//! The left panel: the session's scenes, the annotation (object, goals, instruction),
+//! the Segment tool and the labels with their roles.
+
+use bevy::prelude::*;
+use bevy_egui::egui;
+
+use crate::app::commands::CommandWriters;
+use crate::app::edit_commands::{EditCommand, LabelCommand};
+use crate::app::exports::ExportRequest;
+use crate::app::segmenting::SegmentCommand;
+use crate::app::session::SessionCommand;
+use crate::app::state::{Edit, PlanState, SegmentTool, Session, Tool, ViewSettings};
+use crate::app::task_commands::TaskCommand;
+use crate::app::view_commands::ViewCommand;
+use crate::scene::{Role, Scene};
+use crate::world::roles::resolve_label_roles;
+
+/// The session's scenes with their annotation status (multi-scene sessions).
+pub(super) fn scene_list_ui(
+    ui: &mut egui::Ui,
+    session: &Session,
+    edit: &Edit,
+    plan: &PlanState,
+    out: &mut CommandWriters,
+) {
+    ui.horizontal(|ui| {
+        if ui.button("◀ PgUp").clicked() {
+            out.session.write(SessionCommand::PreviousScene);
+        }
+        ui.label(format!("{}/{}", session.current + 1, session.paths.len()));
+        if ui.button("PgDn ▶").clicked() {
+            out.session.write(SessionCommand::NextScene);
+        }
+    });
+    egui::ScrollArea::vertical()
+        .id_salt("scene_list")
+        .max_height(140.0)
+        .show(ui, |ui| {
+            for (i, p) in session.paths.iter().enumerate() {
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                let current =
+                    (i == session.current).then_some((&edit.annotation, plan.plan.is_some()));
+                let mark = if session.example_status(i, current) {
+                    "✔"
+                } else {
+                    "✖"
+                };
+                if ui
+                    .selectable_label(i == session.current, format!("{mark} {name}"))
+                    .clicked()
+                {
+                    out.session.write(SessionCommand::OpenScene(i));
+                }
+            }
+        });
+    if ui.button("Export benchmark manifest").clicked() {
+        out.export.write(ExportRequest::BenchmarkManifest);
+    }
+    ui.separator();
+}
+
+/// Scene facts, the object, goals, instruction and the tools with the brush.
+pub(super) fn annotation_ui(
+    ui: &mut egui::Ui,
+    scene: &Scene,
+    edit: &Edit,
+    view: &ViewSettings,
+    out: &mut CommandWriters,
+) {
+    ui.label(format!(
+        "{}  ({}×{}, {} points)",
+        scene.name,
+        scene.width,
+        scene.height,
+        scene.valid_count()
+    ));
+    ui.separator();
+    ui.strong("Object");
+    let current = edit
+        .annotation
+        .object
+        .and_then(|o| scene.label(o))
+        .map_or("— none —".to_string(), |l| l.name.clone());
+    egui::ComboBox::from_id_salt("object")
+        .selected_text(current)
+        .show_ui(ui, |ui| {
+            for l in &scene.labels {
+                if ui
+                    .selectable_label(edit.annotation.object == Some(l.id), &l.name)
+                    .clicked()
+                {
+                    out.edit.write(EditCommand::SelectObject(l.id));
+                }
+            }
+        });
+    ui.strong("Goals");
+    for (i, g) in edit.annotation.goals.iter().enumerate() {
+        let text = match (g.pixel, g.point) {
+            (Some(px), _) => format!("#{i} pixel ({}, {})", px[0], px[1]),
+            (None, Some(p)) => format!("#{i} ({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]),
+            _ => format!("#{i}"),
+        };
+        if ui.selectable_label(i == edit.goal_index, text).clicked() {
+            out.edit.write(EditCommand::SetGoalIndex(i));
+        }
+    }
+    if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
+        out.edit.write(EditCommand::ClearGoals);
+    }
+    ui.strong("Instruction");
+    let mut text = edit.annotation.instruction.clone();
+    if ui
+        .add(
+            egui::TextEdit::multiline(&mut text)
+                .desired_rows(2)
+                .desired_width(f32::INFINITY),
+        )
+        .changed()
+    {
+        out.edit.write(EditCommand::SetInstruction(text));
+    }
+    ui.separator();
+    ui.strong("Tool");
+    for t in Tool::ALL {
+        if ui.radio(view.tool == t, t.label()).clicked() {
+            out.view.write(ViewCommand::Tool(t));
+        }
+    }
+    if view.tool.is_brush() {
+        let (mut radius_px, mut role, mut risk) =
+            (view.brush_radius_px, view.paint_role, view.paint_risk);
+        ui.add(egui::Slider::new(&mut radius_px, 2.0..=200.0).text("brush px (Ctrl+scroll)"));
+        egui::ComboBox::from_id_salt("paint_role")
+            .selected_text(role.as_str())
+            .show_ui(ui, |ui| {
+                for r in [Role::SafetyHazard, Role::SafetyBuffer, Role::Obstacle] {
+                    ui.selectable_value(&mut role, r, r.as_str());
+                }
+            });
+        ui.add(egui::Slider::new(&mut risk, 0.0..=1.0).text("risk"));
+        if (radius_px, role, risk) != (view.brush_radius_px, view.paint_role, view.paint_risk) {
+            out.view.write(ViewCommand::Brush {
+                radius_px,
+                role,
+                risk,
+            });
+        }
+    }
+}
+
+/// The Segment tool's segment (name, growth settings, accept) and the label brush's label.
+pub(super) fn segment_tool_ui(
+    ui: &mut egui::Ui,
+    scene: &Scene,
+    view: &ViewSettings,
+    segment: &SegmentTool,
+    out: &mut CommandWriters,
+) {
+    match view.tool {
+        Tool::Segment => {
+            ui.label("Click a point: its segment grows over the surface; Shift+click adds a seed, Ctrl+click cuts.");
+            let mut options = segment.options;
+            let mut as_object = segment.as_object;
+            let mut percent = options.depth_step * 100.0;
+            ui.add(egui::Slider::new(&mut percent, 0.2..=10.0).text("depth step % of depth"));
+            options.depth_step = percent / 100.0;
+            let mut use_colour = options.colour_step.is_some();
+            let mut colour = options.colour_step.unwrap_or(48);
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut use_colour, "colour step");
+                ui.add_enabled(use_colour, egui::Slider::new(&mut colour, 4..=255));
+            });
+            options.colour_step = use_colour.then_some(colour);
+            ui.checkbox(&mut as_object, "the object to move");
+            if options != segment.options || as_object != segment.as_object {
+                out.segment
+                    .write(SegmentCommand::Options { options, as_object });
+            }
+            let mut name = segment.name.clone();
+            ui.horizontal(|ui| {
+                ui.label("name");
+                if ui.text_edit_singleline(&mut name).changed() {
+                    out.segment.write(SegmentCommand::Name(name.clone()));
+                }
+            });
+            ui.label(format!(
+                "{} pixels ({:.0} ms)",
+                segment.pixels.len(),
+                segment.last_ms
+            ));
+            ui.horizontal(|ui| {
+                let ready = !segment.pixels.is_empty() && !name.trim().is_empty();
+                if ui
+                    .add_enabled(ready, egui::Button::new("Accept as label"))
+                    .on_disabled_hover_text("click a point and type a name first")
+                    .clicked()
+                {
+                    out.segment.write(SegmentCommand::Accept);
+                }
+                if ui.button("Clear").clicked() {
+                    out.segment.write(SegmentCommand::Clear);
+                }
+            });
+        }
+        Tool::LabelBrush => {
+            let current = segment
+                .brush_label
+                .and_then(|id| scene.label(id))
+                .map_or("— pick a label —".to_string(), |l| l.name.clone());
+            let mut label = segment.brush_label;
+            let mut erase = segment.brush_erase;
+            egui::ComboBox::from_id_salt("brush_label")
+                .selected_text(current)
+                .show_ui(ui, |ui| {
+                    for l in &scene.labels {
+                        ui.selectable_value(&mut label, Some(l.id), &l.name);
+                    }
+                });
+            ui.checkbox(&mut erase, "erase (pixels leave the label)");
+            if label != segment.brush_label || erase != segment.brush_erase {
+                out.segment.write(SegmentCommand::Brush { label, erase });
+            }
+        }
+        _ => {}
+    }
+}
+
+/// Proposals, renames, merges and deletions of labels.
+pub(super) fn label_edits_ui(ui: &mut egui::Ui, scene: &Scene, out: &mut CommandWriters) {
+    if ui
+        .button("Propose labels from the geometry")
+        .on_hover_text(
+            "supports (floor, support 2, …) and the things standing on them (object 1, …)",
+        )
+        .clicked()
+    {
+        out.edit.write(EditCommand::Label(LabelCommand::Propose));
+    }
+    egui::CollapsingHeader::new("Edit labels").show(ui, |ui| {
+        for l in &scene.labels {
+            ui.horizontal(|ui| {
+                let id = ui.make_persistent_id(("rename", l.id));
+                let mut name = ui
+                    .data_mut(|d| d.get_temp::<String>(id))
+                    .unwrap_or_else(|| l.name.clone());
+                let r = ui.add(egui::TextEdit::singleline(&mut name).desired_width(110.0));
+                if r.changed() {
+                    ui.data_mut(|d| d.insert_temp(id, name.clone()));
+                }
+                if r.lost_focus() {
+                    ui.data_mut(|d| d.remove::<String>(id));
+                    if name.trim() != l.name && !name.trim().is_empty() {
+                        out.edit.write(EditCommand::Label(LabelCommand::Rename {
+                            id: l.id,
+                            name: name.clone(),
+                        }));
+                    }
+                }
+                egui::ComboBox::from_id_salt(("merge", l.id))
+                    .width(60.0)
+                    .selected_text("merge")
+                    .show_ui(ui, |ui| {
+                        for other in scene.labels.iter().filter(|o| o.id != l.id) {
+                            if ui
+                                .selectable_label(false, format!("into {}", other.name))
+                                .clicked()
+                            {
+                                out.edit.write(EditCommand::Label(LabelCommand::Merge {
+                                    into: other.id,
+                                    from: l.id,
+                                }));
+                            }
+                        }
+                    });
+                if ui.small_button("delete").clicked() {
+                    out.edit
+                        .write(EditCommand::Label(LabelCommand::Delete(l.id)));
+                }
+            });
+        }
+    });
+}
+
+/// Every label's role and risk, with where the role came from; changes are edits.
+pub(super) fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWriters) {
+    let roles = resolve_label_roles(scene, &edit.annotation);
+    egui::Grid::new("labels").striped(true).show(ui, |ui| {
+        for (l, r) in scene.labels.iter().zip(&roles) {
+            // Where the role came from and the rule that fired.
+            ui.label(&l.name)
+                .on_hover_text(format!("{}: {}", r.source.as_str(), r.explain()));
+            let mut role = r.role;
+            egui::ComboBox::from_id_salt(("role", l.id))
+                .width(110.0)
+                .selected_text(role.as_str())
+                .show_ui(ui, |ui| {
+                    for cand in Role::ALL {
+                        ui.selectable_value(&mut role, cand, cand.as_str());
+                    }
+                });
+            if role != r.role {
+                out.edit.write(EditCommand::SetLabel {
+                    id: l.id,
+                    role: Some(role),
+                    risk: None,
+                });
+            }
+            let mut risk = r.risk;
+            if ui
+                .add(egui::DragValue::new(&mut risk).range(0.0..=1.0).speed(0.01))
+                .changed()
+            {
+                out.edit.write(EditCommand::SetLabel {
+                    id: l.id,
+                    role: None,
+                    risk: Some(risk),
+                });
+            }
+            ui.end_row();
+        }
+    });
+}
+
+/// "Roles from a VLM" (collapsed by default): endpoint, model, and the button (greyed
+/// while a request runs). Stacked, so the panel keeps its width.
+pub(super) fn vlm_row(
+    ui: &mut egui::Ui,
+    vlm: &crate::app::vlm_roles::VlmRoles,
+    out: &mut CommandWriters,
+) {
+    ui.collapsing("Roles from a VLM", |ui| {
+        let w = ui.available_width().min(220.0);
+        let (mut url, mut model) = (vlm.url.clone(), vlm.model.clone());
+        ui.add(
+            egui::TextEdit::singleline(&mut url)
+                .desired_width(w)
+                .hint_text("http://host:port/v1"),
+        )
+        .on_hover_text("OpenAI-compatible endpoint (vLLM, Ollama, llama.cpp server)");
+        ui.add(egui::TextEdit::singleline(&mut model).desired_width(w))
+            .on_hover_text("model name");
+        if (&url, &model) != (&vlm.url, &vlm.model) {
+            out.task.write(TaskCommand::VlmEndpoint { url, model });
+        }
+        let busy = vlm.busy();
+        if ui
+            .add_enabled(
+                !busy,
+                egui::Button::new(if busy { "asking…" } else { "Ask VLM" }),
+            )
+            .on_hover_text("roles from the model: the first frame, the labels and the instruction")
+            .clicked()
+        {
+            out.task.write(TaskCommand::AskVlm);
+        }
+    });
+}

@@ -1,0 +1,46 @@
+//! Notes for what the instruction names that no label is.
+
+use crate::scene::Scene;
+
+/// Notes for the things the instruction names that no label is: nothing keeps the path
+/// away from an unlabelled hazard, and an unlabelled destination is only a goal point.
+pub(super) fn unseen_phrases(scene: &Scene, annotation: &crate::scene::Annotation) -> Vec<String> {
+    use crate::scene::vocabulary;
+    let intent = crate::world::instruction::Intent::parse(&annotation.instruction);
+    intent
+        .unmatched(scene.labels.iter().map(|l| l.name.as_str()))
+        .into_iter()
+        .map(|(kind, phrase)| {
+            // Labels of the same kind (a "wine glass" for "glassware"): their own roles
+            // still apply.
+            let group = vocabulary::classify(&phrase).map(|m| m.group);
+            let kin: Vec<&str> = scene
+                .labels
+                .iter()
+                .filter(|l| {
+                    group.is_some() && vocabulary::classify(&l.name).map(|m| m.group) == group
+                })
+                .map(|l| l.name.as_str())
+                .collect();
+            let kin = if kin.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " (labels of that kind keep their own roles: {})",
+                    kin.join(", ")
+                )
+            };
+            match kind {
+                "avoid" => format!(
+                    "the instruction says to avoid \"{phrase}\" but no label is called that, so \
+                     nothing keeps the path away from it{kin}: label it (Segment tool S, or \
+                     `optiworld label SCENE --segment U,V --name \"{phrase}\"`)"
+                ),
+                _ => format!(
+                    "the instruction's destination \"{phrase}\" is not a label: the goal is the \
+                     point given, not that thing{kin} (label it to plan onto it)"
+                ),
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,76 @@
+//! What planning answers: a plan, or why there is none ([`NoPlan`]: an outcome, not an
+//! error).
+
+use serde::Serialize;
+
+use super::plan_file::Plan;
+
+/// Why no plan exists. "No path" is an outcome, not an error.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum NoPlan {
+    /// The object's start is inside an obstacle (no free state within the repair
+    /// radius); `blockers` says what overlaps it.
+    StartInObstacle {
+        radius_m: f32,
+        blockers: String,
+        /// No point overlaps the body: only the grid's one-voxel conservatism blocks it.
+        grid_only: bool,
+    },
+    /// The goal (object resting on the chosen surface) collides with an obstacle.
+    GoalInObstacle {
+        radius_m: f32,
+        blockers: String,
+        grid_only: bool,
+    },
+}
+
+impl NoPlan {
+    /// Whether only the grid's conservatism blocks the plan (a finer grid may not).
+    pub fn grid_only(&self) -> bool {
+        match self {
+            NoPlan::StartInObstacle { grid_only, .. }
+            | NoPlan::GoalInObstacle { grid_only, .. } => *grid_only,
+        }
+    }
+}
+
+impl std::fmt::Display for NoPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NoPlan::StartInObstacle {
+                radius_m, blockers, ..
+            } => write!(
+                f,
+                "the object's start is inside an obstacle, with no free state within {:.0} cm: \
+                 {blockers}; erase those points with the brush, fix the label's role or the \
+                 object mask, or check the up direction",
+                radius_m * 100.0
+            ),
+            NoPlan::GoalInObstacle {
+                radius_m, blockers, ..
+            } => write!(
+                f,
+                "the goal is inside an obstacle, with no free state within {:.0} cm: {blockers}; \
+                 the object does not fit there: pick another surface point",
+                radius_m * 100.0
+            ),
+        }
+    }
+}
+
+/// Result of planning.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PlanOutcome {
+    Planned(Box<Plan>),
+    NoPlan(NoPlan),
+}
+
+impl PlanOutcome {
+    /// The plan, if any.
+    pub fn plan(&self) -> Option<&Plan> {
+        match self {
+            PlanOutcome::Planned(p) => Some(p),
+            PlanOutcome::NoPlan(_) => None,
+        }
+    }
+}

@@ -1,0 +1,193 @@
+//! The plan: the frame trajectory τ* with its seed, curve, metrics and timings, and its
+//! file `plan.json` (written atomically, every value checked when read).
+
+use serde::{Deserialize, Serialize};
+
+use super::metrics::Metrics;
+use super::refine::EnergyTerms;
+use super::variant::Variant;
+use super::weights::Weights;
+use crate::invalid::InvalidValue;
+use crate::math::Vec3;
+
+/// Current `plan.json` version.
+pub const PLAN_VERSION: u32 = 1;
+
+/// Whether the plan ends in the goal set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanStatus {
+    /// The path ends inside G(g).
+    Reached,
+    /// The goal is unreachable; the path ends at the closest reachable state.
+    Closest,
+}
+
+/// Timings of one plan, milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PlanTiming {
+    /// World build (0 when the cached world was reused).
+    #[serde(alias = "world")]
+    pub world_ms: f64,
+    #[serde(alias = "fields")]
+    pub fields_ms: f64,
+    #[serde(alias = "seed")]
+    pub seed_ms: f64,
+    #[serde(alias = "refine")]
+    pub refine_ms: f64,
+    /// Time law, metrics and output conversion.
+    #[serde(alias = "resample")]
+    pub resample_ms: f64,
+    #[serde(alias = "total")]
+    pub total_ms: f64,
+}
+
+/// A plan: the `plan.json` document. Points are in the scene frame, metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub version: u32,
+    pub scene: String,
+    pub variant: Variant,
+    /// Weights as used (after the variant).
+    pub weights: Weights,
+    pub goal_index: usize,
+    pub status: PlanStatus,
+    /// T frame positions of the object's centroid.
+    pub frames: Vec<[f32; 3]>,
+    /// The A* seed as points (start, voxel centres, goal).
+    pub seed: Vec<[f32; 3]>,
+    /// The refined curve, densely sampled.
+    pub curve: Vec<[f32; 3]>,
+    pub control_points: Vec<[f32; 3]>,
+    /// Object label id, start centroid, goal centroid, goal surface point.
+    pub object: u16,
+    pub start: [f32; 3],
+    pub goal: [f32; 3],
+    pub goal_surface: [f32; 3],
+    /// Gravity up (scene frame).
+    pub up: [f32; 3],
+    pub metrics: Metrics,
+    /// Total energy after each accepted refinement step.
+    pub energy_trace: Vec<f32>,
+    pub energy_terms: EnergyTerms,
+    pub expansions: usize,
+    pub refine_iterations: usize,
+    /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
+    /// Informational: a plan without timings (stripped for comparison) still loads.
+    #[serde(default)]
+    pub timing_ms: PlanTiming,
+    /// Voxel counts of the grid.
+    pub grid_dims: [usize; 3],
+    pub cell_m: f32,
+}
+
+/// The most points one list of a plan file may hold (frames, seed, curve, control
+/// points); the planner writes a few thousand at most.
+pub const MAX_PLAN_POINTS: usize = 1_000_000;
+
+impl Plan {
+    /// Why the plan is not what was asked, when it does not reach the goal (status
+    /// closest): where it ends. Batch runs record it as the case's failure; `plan` exits
+    /// with it unless partial plans are allowed.
+    pub fn unreached(&self) -> Option<String> {
+        (self.status != PlanStatus::Reached).then(|| {
+            format!(
+                "the plan does not reach the goal: it ends {:.1} cm from it (status closest)",
+                self.metrics.goal_error * 100.0
+            )
+        })
+    }
+
+    /// Frame positions as vectors.
+    pub fn frame_points(&self) -> Vec<Vec3> {
+        self.frames.iter().map(|p| crate::math::vec3(*p)).collect()
+    }
+
+    /// Writes `plan.json` atomically.
+    pub fn save(&self, path: &std::path::Path) -> Result<(), crate::scene::SceneError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| {
+            crate::scene::SceneError::format(path, format!("cannot serialise: {e}"))
+        })?;
+        crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
+    }
+
+    /// Reads a `plan.json` and checks every value it holds ([`Plan::validate`]), as an
+    /// annotation is checked: a plan file comes from outside like any other.
+    pub fn load(path: &std::path::Path) -> Result<Plan, crate::scene::SceneError> {
+        use crate::scene::SceneError;
+        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
+        let plan: Plan =
+            serde_json::from_str(&text).map_err(|e| SceneError::json(path, "plan", e))?;
+        plan.validate()
+            .map_err(|why| SceneError::invalid(path, why))?;
+        Ok(plan)
+    }
+
+    /// Checks what a plan file may hold: weights in range (the annotation's rules), at
+    /// most [`MAX_PLAN_POINTS`] points per list, every point finite and within
+    /// [`crate::scene::annotation::MAX_COORDINATE_M`] of the camera, a unit-length `up`.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        use crate::scene::annotation::MAX_COORDINATE_M;
+        self.weights
+            .validate()
+            .map_err(|e| InvalidValue::new("weights", e.to_string()))?;
+        if self.frames.len() < 2 {
+            return Err(InvalidValue::new(
+                "frames",
+                format!("{} frame positions, at least 2 needed", self.frames.len()),
+            ));
+        }
+        let lists: [(&str, &[[f32; 3]]); 4] = [
+            ("frames", &self.frames),
+            ("seed", &self.seed),
+            ("curve", &self.curve),
+            ("control_points", &self.control_points),
+        ];
+        let singles = [
+            ("start", self.start),
+            ("goal", self.goal),
+            ("goal_surface", self.goal_surface),
+        ];
+        for (name, list) in lists {
+            if list.len() > MAX_PLAN_POINTS {
+                return Err(InvalidValue::new(
+                    name,
+                    format!("{} points, at most {MAX_PLAN_POINTS}", list.len()),
+                ));
+            }
+            let points = list
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (format!("{name}[{i}]"), *p));
+            for (what, p) in points.chain(singles.iter().map(|(n, p)| (n.to_string(), *p))) {
+                if p.iter()
+                    .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
+                {
+                    return Err(InvalidValue::new(
+                        what,
+                        format!(
+                            "{p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                        ),
+                    ));
+                }
+            }
+        }
+        let n = (self.up[0].powi(2) + self.up[1].powi(2) + self.up[2].powi(2)).sqrt();
+        if !(n.is_finite() && (n - 1.0).abs() < 1e-2) {
+            return Err(InvalidValue::new(
+                "up",
+                format!("{:?} is not a unit vector", self.up),
+            ));
+        }
+        if !(self.cell_m.is_finite() && self.cell_m >= 0.0) {
+            return Err(InvalidValue::new(
+                "cell_m",
+                format!("{} must be finite and ≥ 0", self.cell_m),
+            ));
+        }
+        Ok(())
+    }
+}

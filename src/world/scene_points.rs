@@ -1,0 +1,77 @@
+//! The scene points the world build starts from: the moved object's body and the goal
+//! surface points.
+
+use super::error::WorldError;
+use super::grid::Grid;
+use crate::math::{Vec3, vec3};
+use crate::scene::point_filter::filter_points;
+use crate::scene::{Annotation, Goal, Scene};
+
+/// The object's body points in the scene frame, as the world build takes them (after the
+/// point-map filters of `annotation`): what the planner's start centroid averages.
+pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -> Vec<Vec3> {
+    let filtered = filter_points(
+        &scene.points,
+        &scene.valid,
+        &scene.label_map,
+        scene.width,
+        scene.height,
+        Some(object),
+        &annotation.filters,
+    );
+    let rot = Grid::frame_for_up(&scene.up);
+    let from_geometry = annotation.filters.body_from_geometry;
+    super::body::body_pixels(scene, &filtered, object, rot, from_geometry)
+        .pixels
+        .into_iter()
+        .map(|i| vec3(filtered.points[i]))
+        .collect()
+}
+
+/// Resolves a goal to a surface point in the scene frame.
+pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Vec3, WorldError> {
+    if let Some(p) = goal.point {
+        let v = vec3(p);
+        let limit = crate::scene::annotation::MAX_COORDINATE_M;
+        if v.iter().all(|c| c.is_finite() && c.abs() <= limit) {
+            return Ok(v);
+        }
+        return Err(WorldError::BadGoal {
+            index,
+            why: format!("goal point {p:?} must be finite and within {limit} m of the camera"),
+        });
+    }
+    let Some([u, v]) = goal.pixel else {
+        return Err(WorldError::BadGoal {
+            index,
+            why: "goal has neither pixel nor point".into(),
+        });
+    };
+    if u as usize >= scene.width || v as usize >= scene.height {
+        return Err(WorldError::BadGoal {
+            index,
+            why: format!(
+                "pixel ({u}, {v}) is outside the {}x{} image",
+                scene.width, scene.height
+            ),
+        });
+    }
+    // The clicked pixel, or the nearest valid pixel within a few pixels.
+    for r in 0..=4i64 {
+        for dv in -r..=r {
+            for du in -r..=r {
+                let (x, y) = (u as i64 + du, v as i64 + dv);
+                if x < 0 || y < 0 {
+                    continue;
+                }
+                if let Some(p) = scene.point_at(x as u32, y as u32) {
+                    return Ok(p);
+                }
+            }
+        }
+    }
+    Err(WorldError::BadGoal {
+        index,
+        why: format!("no valid 3D point at pixel ({u}, {v})"),
+    })
+}
