@@ -169,3 +169,12 @@ fn teaser_plan_matches_its_snapshot() {
         );
     }
 }
+
+/// The weights table (`optiworld weights`): every name, default, unit and range, as the
+/// one table of the planner's parameters gives them.
+#[test]
+fn weights_table_matches_its_snapshot() {
+    let (ok, out, err) = common::run(&["weights"]);
+    assert!(ok, "{err}");
+    check_text("weights.md", &out);
+}

@@ -70,10 +70,9 @@ impl DasArgs {
 /// Where label roles come from.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RolesFrom {
-    /// The rule table.
+    // The flag's help says what each does (doc comments here would switch clap to its
+    // long help layout).
     Rules,
-    /// Ask the model at --vlm-url first; what it gets wrong or leaves out falls back to
-    /// the rules.
     Vlm,
 }
 
