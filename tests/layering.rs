@@ -80,7 +80,7 @@ fn code_of(text: &str, tests: bool) -> String {
             while j < b.len() {
                 if !raw && b[j] == b'\\' {
                     j += 2;
-                } else if text[j..].starts_with(&close) {
+                } else if b[j..].starts_with(close.as_bytes()) {
                     j += close.len();
                     break;
                 } else {
@@ -91,9 +91,10 @@ fn code_of(text: &str, tests: bool) -> String {
             i = j;
         } else if let Some(after) = rest.strip_prefix('\'') {
             // A character literal ('a', '\n', '\u{..}'), else a lifetime.
+            let first = after.chars().next().map_or(1, char::len_utf8);
             let lit = after
                 .find('\'')
-                .filter(|&e| e <= 10 && (e == 1 || after.starts_with('\\')));
+                .filter(|&e| e <= 10 && (e == first || after.starts_with('\\')));
             match lit {
                 Some(e) => {
                     out.push_str("' '");
@@ -230,6 +231,10 @@ fn inline_paths(code: &str) -> Vec<Vec<String>> {
                 .chars()
                 .take_while(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == ':')
                 .collect();
+            // `super::{a, b}` and `super::*` are a `use` tree's prefix: `uses_in` reads it.
+            if path.ends_with("::") {
+                continue;
+            }
             paths.push(
                 path.split("::")
                     .filter(|s| !s.is_empty())
@@ -492,7 +497,9 @@ fn the_reader_sees_grouped_imports_strings_and_re_exports() {
     let code = code_of(
         "use crate::{world::{Grid, grid::Lane}, scene as s};\n\
          let u = \"http://example.com/crate::app\"; // crate::app in a comment\n\
-         let v = super::super::plan::Planner::new();\n",
+         let v = super::super::plan::Planner::new();\n\
+         let w = \"… naïve \\\" crate::app\"; let c = 'é';\n\
+         use super::{cloud, tools};\n",
         true,
     );
     let uses = uses_in(&code);
@@ -516,6 +523,15 @@ fn the_reader_sees_grouped_imports_strings_and_re_exports() {
         inline.iter().all(|p| !p.contains(&"app".to_string())),
         "a path inside a string or a comment is no import: {inline:?}"
     );
+    // A grouped import's prefix is not a path of its own (`super` alone: the parent).
+    assert!(
+        inline.iter().all(|p| p != &["super".to_string()]),
+        "{inline:?}"
+    );
+    assert!(uses_in(&code).iter().any(|u| {
+        u.paths
+            .contains(&["super", "tools"].map(String::from).to_vec())
+    }));
     let (krate, _) = read_crate();
     // `crate::Plan` is the root's re-export of the plan file's type.
     let abs = krate
