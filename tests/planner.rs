@@ -91,11 +91,13 @@ fn astar_is_optimal() {
         let goal_cells = uniform(&mut rng, 0.4, 2.5);
         let seed = splitmix(&mut rng);
         let (grid, occupied, field) = random_world([nx, ny, nz], seed);
-        let region = GoalRegion {
-            center: field.goal,
-            radius: goal_cells * grid.cell_m,
-        };
+        let region = GoalRegion::goal(field.goal, goal_cells * grid.cell_m);
         assert_optimal(&grid, &occupied, &field, region);
+        // A via-point's region away from the goal: Φ does not fall to 0 there.
+        let mut c = grid.center_in_grid([nx / 3, ny / 2, nz / 2]);
+        c.z += 0.1 * grid.cell_m;
+        let via = GoalRegion::via(&grid, &field, c, goal_cells * grid.cell_m);
+        assert_optimal(&grid, &occupied, &field, via);
     }
 }
 
@@ -128,10 +130,7 @@ fn astar_is_optimal_when_climbing() {
             potential_weight: eff,
             metric_weight: eff + up,
         };
-        let region = GoalRegion {
-            center: field.goal,
-            radius: 0.05,
-        };
+        let region = GoalRegion::goal(field.goal, 0.05);
         assert_optimal(&grid, &occupied, &field, region);
     }
 }

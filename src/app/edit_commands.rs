@@ -6,12 +6,13 @@ use std::sync::Arc;
 
 use bevy::prelude::*;
 
-use super::state::{Edit, SegmentCache, Session, Snapshot, ViewSettings};
+use super::state::{Edit, PlanState, SegmentCache, Session, Snapshot, ViewSettings};
 use crate::editing::label_edit::SceneLabels;
 use crate::editing::proposals;
 use crate::editing::segment::GrowOptions;
+use crate::editing::steering;
 use crate::plan::Variant;
-use crate::scene::{Annotation, Goal, HazardStroke, Role};
+use crate::scene::{Annotation, Goal, HazardStroke, Role, ViaPoint};
 
 /// A change of the annotation (undoable), of what is planned (variant, goal: they re-plan
 /// but are not annotation edits), or undo/redo.
@@ -24,6 +25,22 @@ pub enum EditCommand {
         add: bool,
     },
     ClearGoals,
+    /// Append a via-point.
+    AddVia(ViaPoint),
+    /// Replace the via-points: with `preview`, only planned (a drag in progress, not
+    /// recorded); else one undoable edit named `what` (the drag's release, a reorder).
+    SetVias {
+        vias: Vec<ViaPoint>,
+        preview: bool,
+        what: &'static str,
+    },
+    /// Drag frame position `frame` of the current plan to `via` (a script's `drag_path`):
+    /// a via-point inserted where the path passes that frame.
+    DragFrame {
+        frame: usize,
+        via: ViaPoint,
+    },
+    ClearVias,
     /// Paint (or erase) hazard on point-map pixels.
     Paint {
         pixels: Vec<u32>,
@@ -96,9 +113,37 @@ pub fn apply_edit_commands(
     mut edit: ResMut<Edit>,
     view: Res<ViewSettings>,
     session: Res<Session>,
+    plan: Res<PlanState>,
     mut segments: ResMut<SegmentCache>,
 ) {
     for cmd in commands.read() {
+        if let EditCommand::DragFrame { frame, via } = cmd {
+            let Some(current) = plan.plan.as_deref() else {
+                edit.fail("drag_path: there is no plan to drag yet");
+                continue;
+            };
+            if *frame >= current.frames.len() {
+                edit.fail(format!(
+                    "drag_path: frame {frame} does not exist (the plan has {})",
+                    current.frames.len()
+                ));
+                continue;
+            }
+            let at = steering::insertion_index(current, *frame);
+            let vias = steering::dragged(
+                &edit.annotation.via_points,
+                steering::Grab::Frame(*frame),
+                at,
+                via.clone(),
+            );
+            let set = EditCommand::SetVias {
+                vias,
+                preview: false,
+                what: "drag path",
+            };
+            apply_edit(set, &mut edit, &view);
+            continue;
+        }
         if let EditCommand::Label(label) = cmd {
             if let Some((what, next)) =
                 label_edit(label.clone(), &mut edit, &session, &mut segments)
@@ -312,6 +357,37 @@ fn annotation_edit(
             next.goals.clear();
             edit.goal_index = 0;
             "clear goals"
+        }
+        EditCommand::AddVia(via) => {
+            next.via_points.push(via);
+            "add via-point"
+        }
+        EditCommand::SetVias { vias, preview, what } => {
+            next.via_points = vias;
+            if preview {
+                edit.preview = Some(next);
+                edit.annotation_revision += 1;
+                return None;
+            }
+            edit.preview = None;
+            if next.via_points == edit.annotation.via_points {
+                // A drag released where it started: nothing to record, the plan is back.
+                edit.annotation_revision += 1;
+                return None;
+            }
+            what
+        }
+        EditCommand::DragFrame { .. } => {
+            // Turned into `SetVias` against the current plan by `apply_edit_commands`.
+            edit.fail("no plan to drag");
+            return None;
+        }
+        EditCommand::ClearVias => {
+            if next.via_points.is_empty() {
+                return None;
+            }
+            next.via_points.clear();
+            "clear via-points"
         }
         EditCommand::Paint {
             pixels,

@@ -75,6 +75,7 @@ pub fn keyboard_shortcuts(
         (KeyCode::KeyE, Tool::Erase),
         (KeyCode::KeyS, Tool::Segment),
         (KeyCode::KeyK, Tool::LabelBrush),
+        (KeyCode::KeyV, Tool::Steer),
     ];
     for (k, t) in tools {
         if pressed(k) {

@@ -23,6 +23,7 @@ pub mod script_steps;
 pub mod segmenting;
 pub mod session;
 pub mod state;
+pub mod steer_tool;
 pub mod sweep;
 pub mod task_commands;
 pub mod tools;

@@ -1,7 +1,7 @@
 //! Gizmo overlays: the A* seed (thin), the refined geodesic (thick, coloured by speed or
-//! cost), the T frame positions (49 for DaS), the goal marker(s), the box of the object's
-//! C-space extent at the scrubbed frame (its points are moved there by
-//! `cloud::update_object_ghost`), and pinned plans in their own colours.
+//! cost), the T frame positions (49 for DaS), the goal marker(s), the via-points the path
+//! passes, the box of the object's C-space extent at the scrubbed frame (its points are
+//! moved there by `cloud::update_object_ghost`), and pinned plans in their own colours.
 
 use bevy::prelude::*;
 
@@ -20,6 +20,8 @@ pub struct PathGizmos;
 pub const PATH_COLOR: [f32; 3] = [1.0, 0.62, 0.0];
 /// Colour of goal markers.
 pub const GOAL_COLOR: [f32; 3] = [0.1, 1.0, 0.35];
+/// Colour of via-point markers.
+pub const VIA_COLOR: [f32; 3] = [1.0, 0.25, 0.9];
 
 /// Configures the gizmo groups once.
 pub fn configure_gizmos(mut store: ResMut<GizmoConfigStore>) {
@@ -124,6 +126,13 @@ pub fn draw_overlays(
             p.curve.iter().map(|q| arr_to_bevy(*q)),
             Color::srgb(PATH_COLOR[0], PATH_COLOR[1], PATH_COLOR[2]),
         );
+    }
+    // Via-points: a ring where the path passes each, numbered by order on the panel.
+    let via_color = Color::srgb(VIA_COLOR[0], VIA_COLOR[1], VIA_COLOR[2]);
+    for v in &p.vias {
+        let c = arr_to_bevy(v.state);
+        gizmos.sphere(Isometry3d::from_translation(c), 0.018, via_color);
+        path_gizmos.line(c - up * 0.02, c + up * 0.02, via_color);
     }
     if view.show_frames {
         for f in &frames {

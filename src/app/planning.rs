@@ -116,7 +116,7 @@ pub fn drive_planning(
     let Some(scene) = session.scene.clone() else {
         return;
     };
-    let ann = &edit.annotation;
+    let ann = edit.planned();
     if ann.object.is_none() || ann.goals.is_empty() {
         if state.answered_annotation_revision != Some(edit.annotation_revision) {
             state.answered_annotation_revision = Some(edit.annotation_revision);

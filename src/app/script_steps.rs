@@ -9,7 +9,7 @@ use super::state::{ColorMode, LandscapeMode, ViewSettings};
 use super::view_commands::ViewCommand;
 use crate::editing::script::{CameraStep, Step};
 use crate::editing::slice::SliceQuantity;
-use crate::scene::Goal;
+use crate::scene::{Goal, ViaPoint};
 
 /// What a script step sends when it only sends messages: the same messages the panels
 /// send for the same change. `None` for the steps that wait, paint or capture; an error
@@ -25,6 +25,28 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
             goal: Goal { pixel, point },
             add,
         }),
+        Step::Via {
+            pixel,
+            point,
+            height_m,
+        } => edit(EditCommand::AddVia(ViaPoint {
+            pixel,
+            point,
+            height_m,
+        })),
+        Step::DragPath {
+            frame,
+            to_pixel,
+            height_m,
+        } => edit(EditCommand::DragFrame {
+            frame,
+            via: ViaPoint {
+                pixel: Some(to_pixel),
+                point: None,
+                height_m,
+            },
+        }),
+        Step::ClearVia {} => edit(EditCommand::ClearVias),
         Step::Set(map) => Some(Ok(map
             .into_iter()
             .map(|(name, value)| Emit::Edit(EditCommand::SetWeight { name, value }))

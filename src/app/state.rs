@@ -61,12 +61,16 @@ pub enum Tool {
     Segment,
     /// Paint pixels into (or out of) a label with the brush.
     LabelBrush,
+    /// Drag a point of the path (or a via-point) across the surfaces to steer it; Alt
+    /// drags the height.
+    Steer,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 6] = [
+    pub const ALL: [Tool; 7] = [
         Tool::SelectObject,
         Tool::Goal,
+        Tool::Steer,
         Tool::Paint,
         Tool::Erase,
         Tool::Segment,
@@ -81,6 +85,7 @@ impl Tool {
             Tool::Erase => "Erase paint (E)",
             Tool::Segment => "Segment (S)",
             Tool::LabelBrush => "Label brush (K)",
+            Tool::Steer => "Steer the path (V)",
         }
     }
 
@@ -288,6 +293,8 @@ pub struct Edit {
     pub prompt: Option<Prompt>,
     /// Commands refused or failed so far (a script step that adds one fails).
     pub failures: u64,
+    /// The annotation a drag of the path previews (planned, not recorded), while it lasts.
+    pub preview: Option<Annotation>,
 }
 
 impl Edit {
@@ -297,6 +304,11 @@ impl Edit {
             annotation: self.annotation.clone(),
             labels: self.labels.clone(),
         }
+    }
+
+    /// What is planned: the drag's preview while one lasts, else the annotation.
+    pub fn planned(&self) -> &Annotation {
+        self.preview.as_ref().unwrap_or(&self.annotation)
     }
 
     /// A command failed: says why on the status line and counts it.

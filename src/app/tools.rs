@@ -181,6 +181,8 @@ pub fn tool_input(
             }
             regrow(scene, &session, &mut segment, &mut segments);
         }
+        // `super::steer_tool::steer_input` drags the path.
+        Tool::Steer => {}
         Tool::Paint | Tool::Erase | Tool::LabelBrush => {
             if buttons.pressed(MouseButton::Left)
                 && let Some(c) = hover.cursor

@@ -11,7 +11,7 @@ use super::camera::{self, CameraCommand, OrbitCamera};
 use super::edit_commands::apply_edit_commands;
 use super::schedule::EditorSystems;
 use super::state::{RenderSurface, UiLayout};
-use super::{cloud, frame_times, landscape, overlay, tools, tracks_view};
+use super::{cloud, frame_times, landscape, overlay, steer_tool, tools, tracks_view};
 
 /// The 3D view: camera and its commands, the point cloud and the object ghost, the cost
 /// landscape, path overlays, video tracks, picking tools and the viewport beside the
@@ -24,6 +24,7 @@ impl Plugin for ViewportPlugin {
         app.init_resource::<tools::Hover>()
             .init_resource::<landscape::LandscapeLegend>()
             .init_resource::<frame_times::FrameTimes>()
+            .init_resource::<steer_tool::SteerDrag>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<CameraCommand>()
             .init_gizmo_group::<overlay::PathGizmos>()
@@ -36,7 +37,11 @@ impl Plugin for ViewportPlugin {
                         .after(frame_times::record_frame_time)
                         .run_if(resource_exists::<frame_times::FrameStatsReport>),
                     (
-                        (camera::orbit_input, tools::tool_input)
+                        (
+                            camera::orbit_input,
+                            tools::tool_input,
+                            steer_tool::steer_input.after(tools::update_hover),
+                        )
                             .run_if(not(egui_wants_any_pointer_input)),
                         tools::update_hover,
                     )

@@ -6,7 +6,7 @@ use anyhow::{Context as _, bail};
 use clap::Args;
 
 use optiworld::export::das::{DasOptions, Fit, PromptFrom};
-use optiworld::scene::Goal;
+use optiworld::scene::{Goal, ViaPoint};
 use optiworld::{PlanRequest, Scene, Variant};
 
 /// Where the bundled scenes live (next to Cargo.toml, or next to the binary).
@@ -85,6 +85,18 @@ pub struct PlannerArgs {
     /// Goal as the surface seen at pixel U,V of the first frame.
     #[arg(long, value_name = "U,V")]
     pub goal_pixel: Option<String>,
+    /// A via-point the path passes on its way, as a 3D point in the scene frame, metres:
+    /// X,Y,Z (the object's bottom passes through it). Repeatable, in order; given, these
+    /// and --via-pixel replace the annotation's via-points (--via ones first).
+    #[arg(long = "via", value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub via: Vec<String>,
+    /// A via-point HEIGHT_M metres (default 0.03) above the surface seen at pixel U,V of
+    /// the first frame. Repeatable, in order.
+    #[arg(long = "via-pixel", value_name = "U,V[,HEIGHT_M]")]
+    pub via_pixel: Vec<String>,
+    /// Plan without the annotation's via-points.
+    #[arg(long, conflicts_with_all = ["via", "via_pixel"])]
+    pub no_via: bool,
     /// Which annotated goal to plan to (when no --goal is given).
     #[arg(long, default_value_t = 0)]
     pub goal_index: usize,
@@ -170,7 +182,47 @@ pub fn parse_variant(s: &str) -> anyhow::Result<Variant> {
     })
 }
 
+/// Height of a `--via-pixel` via-point above its surface when none is given, metres.
+pub const DEFAULT_VIA_HEIGHT_M: f32 = 0.03;
+
 impl PlannerArgs {
+    /// The via-points of `--via` and `--via-pixel`, in that order.
+    fn via_points(&self) -> anyhow::Result<Vec<ViaPoint>> {
+        let mut out = Vec::new();
+        for v in &self.via {
+            out.push(ViaPoint {
+                pixel: None,
+                point: Some(parse_floats::<3>(v, "--via")?),
+                height_m: 0.0,
+            });
+        }
+        for v in &self.via_pixel {
+            let parts = v.split(',').count();
+            let (u, px, height_m) = if parts == 3 {
+                let [u, px, h] = parse_floats::<3>(v, "--via-pixel")?;
+                (u, px, h)
+            } else {
+                let [u, px] = parse_floats::<2>(v, "--via-pixel")?;
+                (u, px, DEFAULT_VIA_HEIGHT_M)
+            };
+            if u < 0.0 || px < 0.0 || u > u32::MAX as f32 || px > u32::MAX as f32 {
+                bail!("--via-pixel {v:?}: pixel coordinates must be non-negative");
+            }
+            if !(0.0..=optiworld::scene::annotation::MAX_VIA_HEIGHT_M).contains(&height_m) {
+                bail!(
+                    "--via-pixel {v:?}: the height must be within 0..={} m",
+                    optiworld::scene::annotation::MAX_VIA_HEIGHT_M
+                );
+            }
+            out.push(ViaPoint {
+                pixel: Some([u as u32, px as u32]),
+                point: None,
+                height_m,
+            });
+        }
+        Ok(out)
+    }
+
     /// The request these options make on `scene`.
     pub fn request(&self, scene: &Scene) -> anyhow::Result<PlanRequest> {
         if !(4..=MAX_FRAMES).contains(&self.frames) {
@@ -200,6 +252,11 @@ impl PlannerArgs {
                 point: None,
             }];
             goal_index = 0;
+        }
+        if self.no_via {
+            ann.via_points.clear();
+        } else if !self.via.is_empty() || !self.via_pixel.is_empty() {
+            ann.via_points = self.via_points()?;
         }
         if goal_index >= ann.goals.len().max(1) {
             bail!(

@@ -61,6 +61,7 @@ impl PlanCmd {
                 serde_json::to_string_pretty(&serde_json::json!({
                     "status": plan.status, "variant": plan.variant, "metrics": m,
                     "timing_ms": plan.timing_ms, "expansions": plan.expansions, "notes": plan.notes,
+                    "vias": plan.vias,
                 }))?
             );
             return self.planner.accept(&plan, self.out.as_deref());
@@ -84,6 +85,12 @@ impl PlanCmd {
         }
         for shown in m.shown().iter().chain(&m.shown_safety()) {
             line(shown.name, shown.with_unit())?;
+        }
+        for (i, v) in plan.vias.iter().enumerate() {
+            line(
+                &format!("via-point {}", i + 1),
+                format!("passed at {:.2} cm", v.distance_m * 100.0),
+            )?;
         }
         let t = plan.timing_ms;
         line(

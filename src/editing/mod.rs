@@ -1,5 +1,5 @@
 //! The editor's logic without the editor: the open annotation file and its autosave,
-//! undo history, picking and brush maths, cost-slice sampling and headless scripts. Pure functions over core types, so they are unit-tested here
+//! undo history, picking and brush maths, steering the path by hand, cost-slice sampling and headless scripts. Pure functions over core types, so they are unit-tested here
 //! and the Bevy app stays a thin shell.
 
 pub mod annotation_file;
@@ -12,6 +12,7 @@ pub mod proposals;
 pub mod script;
 pub mod segment;
 pub mod slice;
+pub mod steering;
 pub mod undo;
 
 pub use projector::ScreenProjector;

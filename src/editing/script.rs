@@ -40,6 +40,27 @@ pub enum Step {
         #[serde(default)]
         add: bool,
     },
+    /// Append a via-point: `{"via": {"pixel": [u, v], "height_m": 0.08}}` (or a scene
+    /// `point`).
+    Via {
+        #[serde(default)]
+        pixel: Option<[u32; 2]>,
+        #[serde(default)]
+        point: Option<[f32; 3]>,
+        #[serde(default)]
+        height_m: f32,
+    },
+    /// Drag frame position `frame` of the current plan over the surface seen at image
+    /// pixel `to_pixel`, `height_m` above it: a via-point inserted where the path passes
+    /// that frame, as a drag in the editor makes it.
+    DragPath {
+        frame: usize,
+        to_pixel: [u32; 2],
+        #[serde(default)]
+        height_m: f32,
+    },
+    /// Remove every via-point: `{"clear_via": {}}`.
+    ClearVia {},
     /// A brush stroke: screen points in image pixels, radius in pixels.
     Paint {
         points: Vec<[f32; 2]>,
@@ -252,6 +273,33 @@ impl Script {
                         return Err(InvalidValue::new(
                             format!("step {i}"),
                             format!("segment tolerance {t} must be in (0, 1]"),
+                        ));
+                    }
+                }
+                Step::Via {
+                    pixel,
+                    point,
+                    height_m,
+                } => {
+                    let via = crate::scene::ViaPoint {
+                        pixel: *pixel,
+                        point: *point,
+                        height_m: *height_m,
+                    };
+                    let probe = crate::scene::Annotation {
+                        via_points: vec![via],
+                        ..Default::default()
+                    };
+                    probe
+                        .validate()
+                        .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
+                }
+                Step::DragPath { height_m, .. } => {
+                    let max = crate::scene::annotation::MAX_VIA_HEIGHT_M;
+                    if !(0.0..=max).contains(height_m) {
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            format!("drag_path height_m {height_m} must be within 0..={max}"),
                         ));
                     }
                 }

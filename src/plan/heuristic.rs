@@ -13,6 +13,31 @@ use crate::world::Grid;
 pub struct GoalRegion {
     pub center: Vec3,
     pub radius: f32,
+    /// The largest Φ over the region (see [`Heuristic`]): 0 for the goal set, more for a
+    /// via-point's region away from the goal (where a path toward it may end with Φ > 0).
+    pub phi_max: f32,
+}
+
+impl GoalRegion {
+    /// The region of a search that ends in the goal set (Φ = 0 there).
+    pub fn goal(center: Vec3, radius: f32) -> Self {
+        Self {
+            center,
+            radius,
+            phi_max: 0.0,
+        }
+    }
+
+    /// The region of a search toward a via-point: Φ at its farthest voxel from the goal.
+    pub fn via(grid: &Grid, field: &CostField, center: Vec3, radius: f32) -> Self {
+        let far = (center - field.goal).norm() + radius;
+        let d = ((far - field.goal_radius).max(0.0) - 0.5 * 3f32.sqrt() * grid.cell_m).max(0.0);
+        Self {
+            center,
+            radius,
+            phi_max: field.goal_weight * d * d * d / 3.0,
+        }
+    }
 }
 
 /// ∫₀^Z sqrt(1 + k z²) dz, the least metric length of rising from lift 0 to Z.
@@ -26,7 +51,9 @@ fn rise_length(z: f32, k: f32) -> f32 {
 
 /// A lower bound on the cost between a voxel and one end of the search (module docs):
 /// h = max(|q − T| − R, metric[z]) + max(sign·(Φ(q) − Φ_ref), 0) + potential[z], with
-/// Φ(q) = λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³ and the z-only climb parts per layer.
+/// Φ(q) = λ_goal/3 · max(d(q, G(g)) − δ/2, 0)³ and the z-only climb parts per layer;
+/// Φ_ref is the largest Φ at the end (0 in the goal set, [`GoalRegion::phi_max`] at a
+/// via-point, Φ(s) toward the start).
 pub(super) struct Heuristic<'a> {
     /// 0 turns the search into Dijkstra.
     pub(super) weight: f32,
@@ -55,7 +82,9 @@ impl<'a> Heuristic<'a> {
         weight: f32,
         coarse: Option<&'a CoarseBound>,
     ) -> Self {
-        Self::toward(grid, field, goal.center, goal.radius, 1.0, weight, coarse)
+        let mut h = Self::toward(grid, field, goal.center, goal.radius, 1.0, weight, coarse);
+        h.reference = goal.phi_max;
+        h
     }
 
     /// Toward the start voxel centre `start`.

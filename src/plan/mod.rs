@@ -15,6 +15,7 @@ pub mod planner;
 pub mod refine;
 mod seed_search;
 pub mod time_law;
+pub mod via_points;
 // Weights and variants are part of the annotation file format: they live in `scene`
 // (below `world`), re-exported here where the planner's users look for them.
 pub use crate::scene::{variant, weights};
@@ -25,4 +26,5 @@ pub use outcome::{NoPlan, PlanOutcome};
 pub use plan_file::{Plan, PlanStatus, PlanTiming};
 pub use planner::{PlanRequest, Planner};
 pub use variant::Variant;
+pub use via_points::ViaPassage;
 pub use weights::Weights;

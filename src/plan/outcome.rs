@@ -22,6 +22,18 @@ pub enum NoPlan {
         blockers: String,
         grid_only: bool,
     },
+    /// A via-point (the object's state there) collides with an obstacle, with no free
+    /// state within the repair radius.
+    ViaInObstacle {
+        index: usize,
+        radius_m: f32,
+        blockers: String,
+        grid_only: bool,
+    },
+    /// A via-point lies outside the planning workspace around start and goal.
+    ViaOutside { index: usize },
+    /// No free way leads to a via-point from the one before it (or from the start).
+    ViaUnreachable { index: usize },
 }
 
 impl NoPlan {
@@ -29,7 +41,9 @@ impl NoPlan {
     pub fn grid_only(&self) -> bool {
         match self {
             NoPlan::StartInObstacle { grid_only, .. }
-            | NoPlan::GoalInObstacle { grid_only, .. } => *grid_only,
+            | NoPlan::GoalInObstacle { grid_only, .. }
+            | NoPlan::ViaInObstacle { grid_only, .. } => *grid_only,
+            NoPlan::ViaOutside { .. } | NoPlan::ViaUnreachable { .. } => false,
         }
     }
 }
@@ -53,6 +67,34 @@ impl std::fmt::Display for NoPlan {
                 "the goal is inside an obstacle, with no free state within {:.0} cm: {blockers}; \
                  the object does not fit there: pick another surface point",
                 radius_m * 100.0
+            ),
+            NoPlan::ViaInObstacle {
+                index,
+                radius_m,
+                blockers,
+                ..
+            } => write!(
+                f,
+                "via-point {} is inside an obstacle, with no free state within {:.0} cm: \
+                 {blockers}; raise it, move it, or delete it",
+                index + 1,
+                radius_m * 100.0
+            ),
+            NoPlan::ViaOutside { index } => write!(
+                f,
+                "via-point {} lies outside the workspace around the start and the goal; move \
+                 it closer to them",
+                index + 1
+            ),
+            NoPlan::ViaUnreachable { index } => write!(
+                f,
+                "no free way leads to via-point {}{}; move it or delete it",
+                index + 1,
+                if *index == 0 {
+                    " from the start".to_string()
+                } else {
+                    format!(" from via-point {index}")
+                }
             ),
         }
     }

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::Metrics;
 use super::refine::EnergyTerms;
+use super::via_points::ViaPassage;
 use super::variant::Variant;
 use super::weights::Weights;
 use crate::invalid::InvalidValue;
@@ -73,6 +74,9 @@ pub struct Plan {
     pub energy_terms: EnergyTerms,
     pub expansions: usize,
     pub refine_iterations: usize,
+    /// The via-points in order, as planned through (absent without via-points).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vias: Vec<ViaPassage>,
     /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
@@ -173,6 +177,21 @@ impl Plan {
                         ),
                     ));
                 }
+            }
+        }
+        if self.vias.len() > MAX_PLAN_POINTS {
+            return Err(InvalidValue::new(
+                "vias",
+                format!("{} via-points, at most {MAX_PLAN_POINTS}", self.vias.len()),
+            ));
+        }
+        for (i, v) in self.vias.iter().enumerate() {
+            let finite = v.state.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE_M);
+            if !finite || !(v.distance_m.is_finite() && v.distance_m >= 0.0) {
+                return Err(InvalidValue::new(
+                    format!("vias[{i}]"),
+                    "state must be finite and within reach of the camera, distance_m finite and ≥ 0",
+                ));
             }
         }
         let n = (self.up[0].powi(2) + self.up[1].powi(2) + self.up[2].powi(2)).sqrt();

@@ -12,7 +12,8 @@ use super::metrics::{self};
 use super::outcome::{NoPlan, PlanOutcome};
 use super::plan_file::{PLAN_VERSION, Plan, PlanStatus, PlanTiming};
 use super::refine::{self, RefineSettings};
-use super::seed_search::{refine_seed, search_ends, seed_polyline, seed_search};
+use super::seed_search::{refine_seed, search_ends, seed_polyline};
+use super::via_points::{ViaPassage, seed_through, via_distances, via_states, via_targets};
 use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
 use super::weights::Weights;
@@ -415,18 +416,35 @@ impl Planner {
                 Ok(ends) => ends,
                 Err(why) => return Ok(Err(why)),
             };
+        let via_states = via_states(scene, &world, &req.annotation)?;
+        let vias = match via_targets(
+            scene,
+            &world,
+            &field,
+            &weights,
+            &via_states,
+            repair_m,
+            &mut notes,
+        ) {
+            Ok(vias) => vias,
+            Err(why) => return Ok(Err(why)),
+        };
         let [astar, helper] = self
             .astar
             .get_or_insert_with(|| [AStar::new(), AStar::new()]);
-        let found = seed_search(
+        let found = match seed_through(
             astar,
             helper,
-            grid,
+            &world,
             &field,
             start_voxel,
+            &vias,
             region,
             weights.seed_epsilon,
-        );
+        ) {
+            Ok(found) => found,
+            Err(why) => return Ok(Err(why)),
+        };
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
@@ -435,8 +453,16 @@ impl Planner {
         let seed = seed_polyline(&world, &found, goal);
 
         let t = Instant::now();
-        let (refined, settings) =
-            refine_seed(&world, &field, &weights, &req.refine, &seed, found.reached);
+        let via_points: Vec<Vec3> = vias.iter().map(|v| v.state).collect();
+        let (refined, settings) = refine_seed(
+            &world,
+            &field,
+            &weights,
+            &req.refine,
+            &seed,
+            found.reached,
+            &via_points,
+        );
         let refine_ms = t.elapsed().as_secs_f64() * 1e3;
 
         // Curve and frames.
@@ -451,6 +477,18 @@ impl Planner {
                 &refine::sampling(refined.control.len(), settings.samples.max(160)),
             ),
         };
+        let via_distances = via_distances(&curve, &via_points);
+        for (i, d) in via_distances.iter().enumerate() {
+            if *d > weights.via_radius + refine::VIA_TOLERANCE_M {
+                notes.push(format!(
+                    "the path passes via-point {} at {:.1} cm, not within {:.1} cm: obstacles \
+                     or the smoothness keep it away",
+                    i + 1,
+                    d * 100.0,
+                    weights.via_radius * 100.0
+                ));
+            }
+        }
         let frames = resample_in_time(&curve, req.frames);
         let body = self.body.get_or_insert_with(|| metrics::Body::new(&world));
         let metrics = metrics::evaluate(&world, body, &frames, &goal);
@@ -480,6 +518,14 @@ impl Planner {
             energy_terms: refined.terms,
             expansions: found.expansions,
             refine_iterations: refined.iterations,
+            vias: via_points
+                .iter()
+                .zip(&via_distances)
+                .map(|(v, &distance_m)| ViaPassage {
+                    state: to_scene(v),
+                    distance_m,
+                })
+                .collect(),
             notes,
             timing_ms: PlanTiming::default(),
             grid_dims: grid.dims,

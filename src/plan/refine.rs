@@ -10,7 +10,10 @@
 //! - E_V = Σ_i |Δp_i| V(m_i) — the potential along the curve, weighted by arc length
 //!   exactly as in the seed's edge cost, so seed and refinement share one objective;
 //! - E_dyn = Σ_k ‖c_{k+1} − 2c_k + c_{k−1}‖² (the appendix's formula, on the control points);
-//! - E_anchor = Σ_k ‖c_k − a_k‖², a_k the seed (or the source track) at the same arc length.
+//! - E_anchor = Σ_k ‖c_k − a_k‖², a_k the seed (or the source track) at the same arc length;
+//! - E_via = μ Σ_j max(0, d_j − r_via)², d_j the distance from via-point v_j to the
+//!   nearest sample after the previous via-point's: the curve passes each via-point in
+//!   order within r_via, at a parameter it chooses (a stiff penalty, μ = [`VIA_STIFFNESS`]).
 //!
 //! The solver is projected gradient descent with an analytic gradient (trilinear field
 //! gradients chained through the spline basis) and a backtracking step in metres: the
@@ -53,8 +56,19 @@ pub struct EnergyTerms {
     pub potential: f32,
     pub dynamics: f32,
     pub anchor: f32,
+    /// E_via (0 without via-points).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub via: f32,
     pub total: f32,
 }
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
+}
+
+/// μ of E_via: a via-point missed by 1 mm costs as much as a few centimetres of path
+/// (the other terms' gradients are ~10²; μ·2·10⁻³ outweighs them).
+pub const VIA_STIFFNESS: f32 = 1.0e5;
 
 /// Result of [`refine`].
 #[derive(Clone, Debug, PartialEq)]
@@ -67,6 +81,9 @@ pub struct Refined {
     pub iterations: usize,
     /// Why the seed was kept unrefined, when it was.
     pub skipped: Option<String>,
+    /// How far the curve misses its farthest via-point beyond r_via, metres (0: passes
+    /// them all).
+    pub via_excess_m: f32,
 }
 
 /// The four non-zero basis functions of a clamped uniform cubic B-spline with `k`
@@ -165,6 +182,24 @@ pub struct Problem<'a> {
     /// Radii around start and end where contact (occupied voxels) is allowed.
     pub start_contact_m: f32,
     pub end_contact_m: f32,
+    /// Via-points to pass in order (grid frame), and how close.
+    pub vias: Vec<Vec3>,
+    pub via_radius: f32,
+}
+
+/// For each via-point in order, the sample nearest to it after the previous one's, and
+/// the distance: `(sample, distance)`.
+pub fn via_samples(p: &[Vec3], vias: &[Vec3]) -> Vec<(usize, f32)> {
+    let mut from = 0;
+    vias.iter()
+        .map(|v| {
+            let (i, d) = (from..p.len())
+                .map(|i| (i, (p[i] - v).norm()))
+                .fold((from, f32::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
+            from = i;
+            (i, d)
+        })
+        .collect()
 }
 
 impl Problem<'_> {
@@ -229,8 +264,20 @@ impl Problem<'_> {
                 gc[j] += a * (2.0 * self.lambda_anchor);
             }
         }
-        e.total =
-            e.metric + e.potential + self.lambda_dyn * e.dynamics + self.lambda_anchor * e.anchor;
+        for ((i, d), v) in via_samples(&p, &self.vias).into_iter().zip(&self.vias) {
+            let excess = d - self.via_radius;
+            if excess > 0.0 {
+                e.via += VIA_STIFFNESS * excess * excess;
+                if want_grad && d > 1e-9 {
+                    gp[i] += (p[i] - v) * (2.0 * VIA_STIFFNESS * excess / d);
+                }
+            }
+        }
+        e.total = e.metric
+            + e.potential
+            + self.lambda_dyn * e.dynamics
+            + self.lambda_anchor * e.anchor
+            + e.via;
         if let Some(out) = grad {
             for (i, (first, w)) in samp.iter().enumerate() {
                 for j in 0..4 {
@@ -240,6 +287,14 @@ impl Problem<'_> {
             *out = gc;
         }
         e
+    }
+
+    /// How far the sampled curve `p` misses its farthest via-point beyond r_via.
+    pub fn via_excess(&self, p: &[Vec3]) -> f32 {
+        via_samples(p, &self.vias)
+            .iter()
+            .map(|&(_, d)| d - self.via_radius)
+            .fold(0.0, f32::max)
     }
 
     /// Whether the sampled curve stays in free C-space (ends' contact zones excepted).
@@ -314,8 +369,13 @@ pub fn contact_zones(seed: &[Vec3], reached: bool, cell: f32) -> (f32, f32) {
     (start, end)
 }
 
+/// How far beyond r_via a refined curve may miss a via-point and still count as passing
+/// it (the penalty leaves a fraction of a millimetre).
+pub const VIA_TOLERANCE_M: f32 = 1.0e-3;
+
 /// Refines with each control-point count of `ladder` in turn until the smoothed seed
-/// stays clear of obstacles (`skipped` is `None`), and returns that try, or the last one.
+/// stays clear of obstacles (`skipped` is `None`) and passes its via-points, and returns
+/// that try, or the last one.
 /// `setup(k)` gives the problem, the initial control points and the settings for `k`
 /// control points. The planner and the video editor escalate the same way.
 pub fn refine_escalating<'a>(
@@ -326,7 +386,7 @@ pub fn refine_escalating<'a>(
     for &k in ladder {
         let (problem, initial, settings) = setup(k);
         let r = refine(&problem, initial, &settings);
-        let done = r.skipped.is_none();
+        let done = r.skipped.is_none() && r.via_excess_m <= VIA_TOLERANCE_M;
         last = Some((r, settings));
         if done {
             break;
@@ -355,6 +415,7 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             terms,
             iterations: 0,
             skipped: Some("the smoothed seed touches an obstacle; kept the seed".into()),
+            via_excess_m: 0.0,
         };
     }
     let cell = problem.world.grid.cell_m;
@@ -395,12 +456,14 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             break;
         }
     }
+    let via_excess_m = problem.via_excess(&evaluate(&c, &samp));
     Refined {
         control: c,
         energy_trace: trace,
         terms,
         iterations,
         skipped: None,
+        via_excess_m,
     }
 }
 

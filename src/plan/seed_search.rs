@@ -58,10 +58,7 @@ pub(super) fn search_ends(
         .voxels_within(&goal, goal_radius)
         .any(|i| !world.occupied[i])
     {
-        let region = GoalRegion {
-            center: goal,
-            radius: goal_radius,
-        };
+        let region = GoalRegion::goal(goal, goal_radius);
         return Ok((start_voxel, region));
     }
     let blockers = world.blockers_at(scene, &goal);
@@ -82,10 +79,7 @@ pub(super) fn search_ends(
             Blocker::describe(&blockers)
         )
     });
-    let region = GoalRegion {
-        center: c,
-        radius: 0.5 * cell,
-    };
+    let region = GoalRegion::goal(c, 0.5 * cell);
     Ok((start_voxel, region))
 }
 
@@ -240,7 +234,7 @@ fn covered_from_above(grid: &Grid, field: &CostField, p: &Vec3) -> bool {
 }
 
 /// Continuous refinement of `seed` (Eq. 8), with more control points when the smoothed
-/// seed cuts a corner (up to 4×).
+/// seed cuts a corner or misses a via-point (up to 4×).
 pub(super) fn refine_seed(
     world: &WorldState,
     field: &CostField,
@@ -248,6 +242,7 @@ pub(super) fn refine_seed(
     base: &RefineSettings,
     seed: &[Vec3],
     reached: bool,
+    vias: &[Vec3],
 ) -> (refine::Refined, RefineSettings) {
     let (start_contact, end_contact) = refine::contact_zones(seed, reached, world.grid.cell_m);
     let k0 = base.control_points.max(4);
@@ -266,6 +261,8 @@ pub(super) fn refine_seed(
             end_in_goal: reached,
             start_contact_m: start_contact,
             end_contact_m: end_contact,
+            vias: vias.to_vec(),
+            via_radius: weights.via_radius,
         };
         let settings = RefineSettings {
             control_points: k,

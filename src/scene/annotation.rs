@@ -32,6 +32,33 @@ pub struct Goal {
     pub point: Option<[f32; 3]>,
 }
 
+/// A point the path passes on its way, in order (a via-point): where the object's
+/// bottom passes `height_m` above a scene point, or above the surface seen at a pixel of
+/// the first frame. With both, the point wins and the pixel is kept for display.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ViaPoint {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pixel: Option<[u32; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f32; 3]>,
+    /// Height of the object's bottom above the point, metres (0: touching it).
+    #[serde(default)]
+    pub height_m: f32,
+}
+
+impl ViaPoint {
+    /// The via-point as the goal at the same place (what resolves it to a surface point).
+    pub fn surface(&self) -> Goal {
+        Goal {
+            pixel: self.pixel,
+            point: self.point,
+        }
+    }
+}
+
+/// Highest a via-point may be above its surface, metres.
+pub const MAX_VIA_HEIGHT_M: f32 = 10.0;
+
 /// Per-label role and risk set by hand or by a VLM.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LabelOverride {
@@ -72,6 +99,9 @@ pub struct Annotation {
     /// Goals; the first is the main one, more make a counterfactual goal set.
     #[serde(default)]
     pub goals: Vec<Goal>,
+    /// Points the path passes in order between the start and the goal.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub via_points: Vec<ViaPoint>,
     /// Language instruction (also the DaS prompt).
     #[serde(default)]
     pub instruction: String,
@@ -98,6 +128,7 @@ impl Default for Annotation {
             version: ANNOTATION_VERSION,
             object: None,
             goals: Vec::new(),
+            via_points: Vec::new(),
             instruction: String::new(),
             label_overrides: BTreeMap::new(),
             hazard_strokes: Vec::new(),
@@ -142,6 +173,32 @@ impl Annotation {
                     format!("goal {i}"),
                     format!(
                         "point {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                    ),
+                ));
+            }
+        }
+        for (i, via) in self.via_points.iter().enumerate() {
+            let what = || format!("via_points[{i}]");
+            if via.point.is_none() && via.pixel.is_none() {
+                return Err(InvalidValue::new(what(), "needs a point or a pixel"));
+            }
+            if let Some(p) = via.point
+                && p.iter()
+                    .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
+            {
+                return Err(InvalidValue::new(
+                    what(),
+                    format!(
+                        "point {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                    ),
+                ));
+            }
+            if !(0.0..=MAX_VIA_HEIGHT_M).contains(&via.height_m) {
+                return Err(InvalidValue::new(
+                    what(),
+                    format!(
+                        "height_m {} must be within 0..={MAX_VIA_HEIGHT_M}",
+                        via.height_m
                     ),
                 ));
             }

@@ -26,6 +26,8 @@ pub struct Weights {
     pub m_haz: f32,
     pub sigma_haz: f32,
     pub goal_radius: f32,
+    /// How close the path passes each via-point, metres.
+    pub via_radius: f32,
     pub resolution: u32,
     /// The seed search's suboptimality bound ε (1 = optimal A*).
     pub seed_epsilon: f32,
@@ -123,7 +125,7 @@ macro_rules! real {
 }
 
 /// Every parameter, in display order: the single description of [`Weights`].
-pub const WEIGHTS: [WeightSpec; 13] = [
+pub const WEIGHTS: [WeightSpec; 14] = [
     real!(
         "goal",
         lambda_goal,
@@ -236,6 +238,9 @@ pub const WEIGHTS: [WeightSpec; 13] = [
         (0.005, 0.1),
         "radius of the goal set G(g)"
     ),
+    real!("via_radius", via_radius, "r_via", "m", 0.01, 0.0 open true, 1.0,
+        "a radius must be positive", (0.002, 0.05),
+        "how close the path passes each via-point"),
     WeightSpec {
         name: "resolution",
         symbol: "",
@@ -306,6 +311,7 @@ impl Default for Weights {
             m_haz: 0.0,
             sigma_haz: 0.0,
             goal_radius: 0.0,
+            via_radius: 0.0,
             resolution: 0,
             seed_epsilon: 0.0,
         };

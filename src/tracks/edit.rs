@@ -301,6 +301,8 @@ fn hybrid_curve(
             end_in_goal: true,
             start_contact_m: start_contact,
             end_contact_m: end_contact,
+            vias: Vec::new(),
+            via_radius: weights.via_radius,
         };
         let settings = RefineSettings {
             control_points: k,

@@ -15,4 +15,7 @@ pub enum WorldError {
     /// A goal pixel outside the image or on an invalid point.
     #[error("goal {index}: {why}")]
     BadGoal { index: usize, why: String },
+    /// A via-point pixel outside the image or on an invalid point.
+    #[error("via-point {}: {why}", index + 1)]
+    BadVia { index: usize, why: String },
 }

@@ -93,6 +93,12 @@ pub(super) fn plan_result_ui(
         for shown in m.shown().iter().chain(&m.shown_safety()) {
             row(shown.name, shown.with_unit());
         }
+        for (i, v) in p.vias.iter().enumerate() {
+            row(
+                &format!("via-point {}", i + 1),
+                format!("passed at {:.1} cm", v.distance_m * 100.0),
+            );
+        }
     });
     energy_plot_ui(ui, &p.energy_trace);
     let n = p.frames.len();

@@ -110,6 +110,7 @@ pub(super) fn annotation_ui(
     if !edit.annotation.goals.is_empty() && ui.small_button("clear goals").clicked() {
         out.edit.write(EditCommand::ClearGoals);
     }
+    via_points_ui(ui, edit, out);
     ui.strong("Instruction");
     let mut text = edit.annotation.instruction.clone();
     if ui
@@ -148,6 +149,59 @@ pub(super) fn annotation_ui(
                 risk,
             });
         }
+    }
+}
+
+/// The via-points in order: reorder (▲ ▼), delete (✕), clear; the Steer tool (V) drags
+/// the path to add them.
+fn via_points_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriters) {
+    let vias = &edit.annotation.via_points;
+    ui.strong("Via-points").on_hover_text(
+        "points the path passes in order: drag the path with the Steer tool (V), Alt+drag for \
+         the height",
+    );
+    if vias.is_empty() {
+        ui.weak("none: drag the path with the Steer tool (V)");
+        return;
+    }
+    let mut next: Option<(Vec<crate::scene::ViaPoint>, &'static str)> = None;
+    for (i, v) in vias.iter().enumerate() {
+        ui.horizontal(|ui| {
+            let place = match (v.pixel, v.point) {
+                (Some(px), _) => format!("pixel ({}, {})", px[0], px[1]),
+                (None, Some(p)) => format!("({:.2}, {:.2}, {:.2})", p[0], p[1], p[2]),
+                _ => String::new(),
+            };
+            ui.label(format!("{} {place} +{:.0} cm", i + 1, v.height_m * 100.0));
+            if ui.add_enabled(i > 0, egui::Button::new("▲").small()).clicked() {
+                let mut l = vias.clone();
+                l.swap(i, i - 1);
+                next = Some((l, "reorder via-points"));
+            }
+            if ui
+                .add_enabled(i + 1 < vias.len(), egui::Button::new("▼").small())
+                .clicked()
+            {
+                let mut l = vias.clone();
+                l.swap(i, i + 1);
+                next = Some((l, "reorder via-points"));
+            }
+            if ui.small_button("✕").on_hover_text("delete").clicked() {
+                let mut l = vias.clone();
+                l.remove(i);
+                next = Some((l, "delete via-point"));
+            }
+        });
+    }
+    if let Some((vias, what)) = next {
+        out.edit.write(EditCommand::SetVias {
+            vias,
+            preview: false,
+            what,
+        });
+    }
+    if ui.small_button("clear via-points").clicked() {
+        out.edit.write(EditCommand::ClearVias);
     }
 }
 

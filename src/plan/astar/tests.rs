@@ -98,10 +98,10 @@ fn random_case(s: &mut u64) -> (Grid, CostField, GoalRegion, usize, CoarsePenalt
         eff_weight: eff,
         manifold: true,
     };
-    let region = GoalRegion {
-        center: field.goal,
-        radius: grid.cell_m * if uniform { 0.3 } else { 0.5 + 1.5 * next(s) },
-    };
+    let region = GoalRegion::goal(
+        field.goal,
+        grid.cell_m * if uniform { 0.3 } else { 0.5 + 1.5 * next(s) },
+    );
     (grid, field, region, start, penalties)
 }
 

@@ -1,0 +1,188 @@
+//! Via-points: where the path passes on its way, in order. Each is resolved to the
+//! object's state there (grid frame: its bottom `height_m` above the surface point), moved
+//! off obstacles within the repair radius as the goal is, and the seed is searched
+//! through them: start → via 1 → … → goal. The refinement's E_via then keeps the curve
+//! within r_via of each ([`super::refine`]).
+
+use serde::{Deserialize, Serialize};
+
+use super::astar::{AStar, GoalRegion, SearchResult};
+use super::outcome::NoPlan;
+use super::seed_search::{nearest_free, seed_search};
+use super::weights::Weights;
+use crate::math::Vec3;
+use crate::plan::CostField;
+use crate::scene::{Annotation, Scene};
+use crate::world::{Blocker, WorldError, WorldState, goal_surface_point};
+
+/// One via-point of a plan: the object's centroid there (scene frame) and how far the
+/// planned curve passes from it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViaPassage {
+    pub state: [f32; 3],
+    pub distance_m: f32,
+}
+
+/// A via-point in the search: the state the curve passes and the region the seed reaches.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct ViaTarget {
+    pub(super) state: Vec3,
+    pub(super) region: GoalRegion,
+}
+
+/// The object's centroid at each via-point of `annotation`, grid frame.
+pub fn via_states(
+    scene: &Scene,
+    world: &WorldState,
+    annotation: &Annotation,
+) -> Result<Vec<Vec3>, WorldError> {
+    let lift = -world.body_min_in_grid.z;
+    let mut states = Vec::with_capacity(annotation.via_points.len());
+    for (index, via) in annotation.via_points.iter().enumerate() {
+        let surface = goal_surface_point(scene, &via.surface(), index).map_err(|e| match e {
+            WorldError::BadGoal { why, .. } => WorldError::BadVia {
+                index,
+                why: why.replace("goal point", "point"),
+            },
+            other => other,
+        })?;
+        let s = world.grid.to_grid(&surface);
+        states.push(Vec3::new(s.x, s.y, s.z + lift + via.height_m.max(0.0)));
+    }
+    Ok(states)
+}
+
+/// The search regions of the via-points at `states`: a via-point whose neighbourhood is
+/// blocked moves to the nearest free state within `repair_m` (with a note naming what
+/// overlaps the object there), or the plan is refused naming it.
+pub(super) fn via_targets(
+    scene: &Scene,
+    world: &WorldState,
+    field: &CostField,
+    weights: &Weights,
+    states: &[Vec3],
+    repair_m: f32,
+    notes: &mut Vec<String>,
+) -> Result<Vec<ViaTarget>, NoPlan> {
+    let grid = &world.grid;
+    let cell = grid.cell_m;
+    let repair_cells = ((repair_m / cell).ceil() as i64).max(1);
+    let radius = weights.via_radius.max(0.866 * cell);
+    let hi = grid.origin
+        + Vec3::new(
+            grid.dims[0] as f32,
+            grid.dims[1] as f32,
+            grid.dims[2] as f32,
+        ) * cell;
+    let mut targets = Vec::with_capacity(states.len());
+    for (index, &state) in states.iter().enumerate() {
+        if (0..3).any(|a| !(state[a] >= grid.origin[a] && state[a] <= hi[a])) {
+            return Err(NoPlan::ViaOutside { index });
+        }
+        if grid
+            .voxels_within(&state, radius)
+            .any(|i| !world.occupied[i])
+        {
+            targets.push(ViaTarget {
+                state,
+                region: GoalRegion::via(grid, field, state, radius),
+            });
+            continue;
+        }
+        let blockers = world.blockers_at(scene, &state);
+        let Some(v) = nearest_free(world, &state, repair_cells) else {
+            return Err(NoPlan::ViaInObstacle {
+                index,
+                radius_m: repair_m,
+                blockers: Blocker::describe(&blockers),
+                grid_only: blockers.is_empty(),
+            });
+        };
+        let c = grid.center_in_grid(grid.coords(v));
+        let moved = (c - state).norm() * 100.0;
+        notes.push(if blockers.is_empty() {
+            format!(
+                "via-point {} moved {moved:.1} cm to the nearest free state",
+                index + 1
+            )
+        } else {
+            format!(
+                "via-point {} moved {moved:.1} cm to the nearest free state: {} overlap the \
+                 object there",
+                index + 1,
+                Blocker::describe(&blockers)
+            )
+        });
+        targets.push(ViaTarget {
+            state: c,
+            region: GoalRegion::via(grid, field, c, 0.5 * cell),
+        });
+    }
+    Ok(targets)
+}
+
+/// The seed search from `start` through each via-point's region in order, then to
+/// `goal`: one [`seed_search`] per leg, the legs joined. A via-point no leg reaches
+/// refuses the plan; the last leg may end short of the goal (the closest plan).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn seed_through(
+    astar: &mut AStar,
+    helper: &mut AStar,
+    world: &WorldState,
+    field: &CostField,
+    start: usize,
+    vias: &[ViaTarget],
+    goal: GoalRegion,
+    epsilon: f32,
+) -> Result<SearchResult, NoPlan> {
+    let grid = &world.grid;
+    if vias.is_empty() {
+        return Ok(seed_search(astar, helper, grid, field, start, goal, epsilon));
+    }
+    let mut joined = SearchResult {
+        path: vec![start],
+        cost: 0.0,
+        expansions: 0,
+        reached: false,
+    };
+    let mut from = start;
+    let legs = vias.iter().map(|v| v.region).chain(std::iter::once(goal));
+    for (index, region) in legs.enumerate() {
+        let leg = seed_search(astar, helper, grid, field, from, region, epsilon);
+        joined.expansions += leg.expansions;
+        joined.cost += leg.cost;
+        let last_leg = index == vias.len();
+        if !leg.reached && !last_leg {
+            return Err(NoPlan::ViaUnreachable { index });
+        }
+        joined.reached = leg.reached;
+        let skip = usize::from(leg.path.first() == Some(&from));
+        joined.path.extend(leg.path.into_iter().skip(skip));
+        from = joined.path.last().copied().unwrap_or(start);
+    }
+    Ok(joined)
+}
+
+/// Distance from each via-point `state` to the polyline `curve` (grid frame).
+pub fn via_distances(curve: &[Vec3], states: &[Vec3]) -> Vec<f32> {
+    states
+        .iter()
+        .map(|v| {
+            curve
+                .windows(2)
+                .map(|s| {
+                    let d = s[1] - s[0];
+                    let t = if d.norm_squared() > 1e-12 {
+                        ((v - s[0]).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    (s[0] + d * t - v).norm()
+                })
+                .fold(
+                    curve.first().map_or(f32::INFINITY, |p| (p - v).norm()),
+                    f32::min,
+                )
+        })
+        .collect()
+}
