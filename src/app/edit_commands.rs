@@ -12,7 +12,7 @@ use crate::editing::proposals;
 use crate::editing::segment::GrowOptions;
 use crate::editing::steering;
 use crate::plan::Variant;
-use crate::scene::{Annotation, Goal, HazardStroke, Role, ViaPoint};
+use crate::scene::{Annotation, Goal, HazardStroke, Role, RouteSketch, ViaPoint};
 
 /// A change of the annotation (undoable), of what is planned (variant, goal: they re-plan
 /// but are not annotation edits), or undo/redo.
@@ -41,6 +41,8 @@ pub enum EditCommand {
         via: ViaPoint,
     },
     ClearVias,
+    /// Set (or remove) the sketched route.
+    SetRoute(Option<RouteSketch>),
     /// Paint (or erase) hazard on point-map pixels.
     Paint {
         pixels: Vec<u32>,
@@ -362,7 +364,11 @@ fn annotation_edit(
             next.via_points.push(via);
             "add via-point"
         }
-        EditCommand::SetVias { vias, preview, what } => {
+        EditCommand::SetVias {
+            vias,
+            preview,
+            what,
+        } => {
             next.via_points = vias;
             if preview {
                 edit.preview = Some(next);
@@ -381,6 +387,19 @@ fn annotation_edit(
             // Turned into `SetVias` against the current plan by `apply_edit_commands`.
             edit.fail("no plan to drag");
             return None;
+        }
+        EditCommand::SetRoute(route) => {
+            if let Some(Err(e)) = route.as_ref().map(RouteSketch::validate) {
+                edit.fail(e.to_string());
+                return None;
+            }
+            let what = if route.is_some() {
+                "sketch route"
+            } else {
+                "remove route"
+            };
+            next.route = route;
+            what
         }
         EditCommand::ClearVias => {
             if next.via_points.is_empty() {

@@ -76,6 +76,7 @@ pub fn keyboard_shortcuts(
         (KeyCode::KeyS, Tool::Segment),
         (KeyCode::KeyK, Tool::LabelBrush),
         (KeyCode::KeyV, Tool::Steer),
+        (KeyCode::KeyD, Tool::Sketch),
     ];
     for (k, t) in tools {
         if pressed(k) {

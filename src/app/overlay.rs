@@ -78,6 +78,43 @@ fn body_box(gizmos: &mut Gizmos, world: &WorldState, centroid_scene: NVec3, colo
     }
 }
 
+/// Colours of a sketched route where it is safe and where it is not.
+pub const ROUTE_SAFE_COLOR: [f32; 3] = [0.2, 0.9, 0.3];
+pub const ROUTE_UNSAFE_COLOR: [f32; 3] = [1.0, 0.1, 0.1];
+
+/// The sketched route lifted into the world, green where it is safe and red where it is
+/// not (before and after planning), and the stroke being drawn, white.
+fn draw_route(
+    gizmos: &mut Gizmos,
+    scene: &crate::scene::Scene,
+    edit: &Edit,
+    plan: &PlanState,
+    stroke: &super::steer_tool::SketchStroke,
+) {
+    let drawn: Vec<Vec3> = stroke
+        .pixels
+        .iter()
+        .filter_map(|&[u, v]| scene.point_at(u as u32, v as u32))
+        .map(|p| to_bevy(&p))
+        .collect();
+    gizmos.linestrip(drawn, Color::WHITE);
+    let (Some(route), Some(world)) = (&edit.planned().route, &plan.world) else {
+        return;
+    };
+    let lifted = crate::plan::route_sketch::lift(scene, world, route);
+    let safe = crate::plan::route_sketch::safety(world, &lifted);
+    let [safe_c, unsafe_c] =
+        [ROUTE_SAFE_COLOR, ROUTE_UNSAFE_COLOR].map(|c| Color::srgb(c[0], c[1], c[2]));
+    for (w, ok) in lifted.windows(2).zip(&safe) {
+        let (a, b) = (world.grid.to_scene(&w[0]), world.grid.to_scene(&w[1]));
+        gizmos.line(
+            to_bevy(&a),
+            to_bevy(&b),
+            if *ok { safe_c } else { unsafe_c },
+        );
+    }
+}
+
 /// Draws the overlays for the current and pinned plans.
 pub fn draw_overlays(
     mut gizmos: Gizmos,
@@ -86,8 +123,10 @@ pub fn draw_overlays(
     edit: Res<Edit>,
     plan: Res<PlanState>,
     view: Res<ViewSettings>,
+    stroke: Res<super::steer_tool::SketchStroke>,
 ) {
     let Some(scene) = &session.scene else { return };
+    draw_route(&mut gizmos, scene, &edit, &plan, &stroke);
     let up = to_bevy(&scene.up);
     // Goal markers for every annotated goal (the planned one brighter).
     for (i, g) in edit.annotation.goals.iter().enumerate() {

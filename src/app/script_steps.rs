@@ -9,7 +9,7 @@ use super::state::{ColorMode, LandscapeMode, ViewSettings};
 use super::view_commands::ViewCommand;
 use crate::editing::script::{CameraStep, Step};
 use crate::editing::slice::SliceQuantity;
-use crate::scene::{Goal, ViaPoint};
+use crate::scene::{Goal, RouteSketch, ViaPoint};
 
 /// What a script step sends when it only sends messages: the same messages the panels
 /// send for the same change. `None` for the steps that wait, paint or capture; an error
@@ -47,6 +47,9 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
             },
         }),
         Step::ClearVia {} => edit(EditCommand::ClearVias),
+        Step::SketchRoute { points, height_m } => edit(EditCommand::SetRoute(
+            (!points.is_empty()).then_some(RouteSketch { points, height_m }),
+        )),
         Step::Set(map) => Some(Ok(map
             .into_iter()
             .map(|(name, value)| Emit::Edit(EditCommand::SetWeight { name, value }))

@@ -64,13 +64,16 @@ pub enum Tool {
     /// Drag a point of the path (or a via-point) across the surfaces to steer it; Alt
     /// drags the height.
     Steer,
+    /// Draw the route on the surfaces: the plan follows it where it is safe.
+    Sketch,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 7] = [
+    pub const ALL: [Tool; 8] = [
         Tool::SelectObject,
         Tool::Goal,
         Tool::Steer,
+        Tool::Sketch,
         Tool::Paint,
         Tool::Erase,
         Tool::Segment,
@@ -86,6 +89,7 @@ impl Tool {
             Tool::Segment => "Segment (S)",
             Tool::LabelBrush => "Label brush (K)",
             Tool::Steer => "Steer the path (V)",
+            Tool::Sketch => "Sketch the route (D)",
         }
     }
 

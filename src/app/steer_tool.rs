@@ -1,7 +1,9 @@
-//! The Steer tool: press on the drawn path (a frame position or a via-point marker),
+//! The Steer and Sketch tools. Steer: press on the drawn path (a frame position or a via-point marker),
 //! drag across the surfaces under the cursor (Alt+drag: the height), release. While the
 //! drag lasts the plan previews the via-point (not recorded); the release is one
-//! undoable edit. The maths is `crate::editing::steering`'s.
+//! undoable edit. Sketch: draw over the surfaces; the release sets the route (the
+//! surface points under the stroke, [`SKETCH_HEIGHT_M`] above them). The maths is
+//! `crate::editing::steering`'s and `crate::plan::route_sketch`'s.
 
 use bevy::input::mouse::AccumulatedMouseMotion;
 use bevy::prelude::*;
@@ -16,6 +18,48 @@ use crate::math::vec3;
 const GRAB_RADIUS_PX: f32 = 12.0;
 /// Height change per pixel of Alt+drag, metres.
 const HEIGHT_PER_PX_M: f32 = 0.002;
+
+/// Height of the object's bottom above the surfaces along a sketched route, metres.
+pub const SKETCH_HEIGHT_M: f32 = 0.05;
+
+/// The stroke being sketched: image pixels under the cursor, in order.
+#[derive(Resource, Default)]
+pub struct SketchStroke {
+    pub pixels: Vec<[f32; 2]>,
+}
+
+/// Mouse input of the Sketch tool → the route.
+pub fn sketch_input(
+    buttons: Res<ButtonInput<MouseButton>>,
+    session: Res<Session>,
+    view: Res<ViewSettings>,
+    hover: Res<Hover>,
+    mut stroke: ResMut<SketchStroke>,
+    mut out: MessageWriter<EditCommand>,
+) {
+    let Some(scene) = &session.scene else { return };
+    if view.tool != Tool::Sketch {
+        stroke.pixels.clear();
+        return;
+    }
+    if buttons.pressed(MouseButton::Left)
+        && let Some(px) = hover.pixel
+    {
+        let p = [(px % scene.width) as f32, (px / scene.width) as f32];
+        if stroke.pixels.last() != Some(&p) {
+            stroke.pixels.push(p);
+        }
+    }
+    if buttons.just_released(MouseButton::Left) {
+        let pixels = std::mem::take(&mut stroke.pixels);
+        if pixels.len() >= 2 {
+            out.write(EditCommand::SetRoute(Some(crate::scene::RouteSketch {
+                points: pixels,
+                height_m: SKETCH_HEIGHT_M,
+            })));
+        }
+    }
+}
 
 /// The drag in progress.
 #[derive(Resource, Default)]

@@ -181,8 +181,8 @@ pub fn tool_input(
             }
             regrow(scene, &session, &mut segment, &mut segments);
         }
-        // `super::steer_tool::steer_input` drags the path.
-        Tool::Steer => {}
+        // `super::steer_tool` drags the path and draws the route.
+        Tool::Steer | Tool::Sketch => {}
         Tool::Paint | Tool::Erase | Tool::LabelBrush => {
             if buttons.pressed(MouseButton::Left)
                 && let Some(c) = hover.cursor

@@ -25,6 +25,7 @@ impl Plugin for ViewportPlugin {
             .init_resource::<landscape::LandscapeLegend>()
             .init_resource::<frame_times::FrameTimes>()
             .init_resource::<steer_tool::SteerDrag>()
+            .init_resource::<steer_tool::SketchStroke>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<CameraCommand>()
             .init_gizmo_group::<overlay::PathGizmos>()
@@ -41,6 +42,7 @@ impl Plugin for ViewportPlugin {
                             camera::orbit_input,
                             tools::tool_input,
                             steer_tool::steer_input.after(tools::update_hover),
+                            steer_tool::sketch_input.after(tools::update_hover),
                         )
                             .run_if(not(egui_wants_any_pointer_input)),
                         tools::update_hover,

@@ -94,6 +94,10 @@ pub struct PlannerArgs {
     /// the first frame. Repeatable, in order.
     #[arg(long = "via-pixel", value_name = "U,V[,HEIGHT_M]")]
     pub via_pixel: Vec<String>,
+    /// A route sketched on the first frame, followed where it is safe: a JSON file
+    /// `{"points": [[u, v], …], "height_m": 0.05}` (image pixels in order).
+    #[arg(long, value_name = "FILE.json")]
+    pub route_stroke: Option<PathBuf>,
     /// Plan without the annotation's via-points.
     #[arg(long, conflicts_with_all = ["via", "via_pixel"])]
     pub no_via: bool,
@@ -257,6 +261,9 @@ impl PlannerArgs {
             ann.via_points.clear();
         } else if !self.via.is_empty() || !self.via_pixel.is_empty() {
             ann.via_points = self.via_points()?;
+        }
+        if let Some(path) = &self.route_stroke {
+            ann.route = Some(optiworld::scene::RouteSketch::load(path)?);
         }
         if goal_index >= ann.goals.len().max(1) {
             bail!(

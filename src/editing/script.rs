@@ -61,6 +61,13 @@ pub enum Step {
     },
     /// Remove every via-point: `{"clear_via": {}}`.
     ClearVia {},
+    /// Sketch the route on the image: `{"sketch_route": {"points": [[u, v], …],
+    /// "height_m": 0.05}}`; an empty list removes it.
+    SketchRoute {
+        points: Vec<[f32; 2]>,
+        #[serde(default)]
+        height_m: f32,
+    },
     /// A brush stroke: screen points in image pixels, radius in pixels.
     Paint {
         points: Vec<[f32; 2]>,
@@ -291,6 +298,15 @@ impl Script {
                         ..Default::default()
                     };
                     probe
+                        .validate()
+                        .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
+                }
+                Step::SketchRoute { points, height_m } if !points.is_empty() => {
+                    let route = crate::scene::RouteSketch {
+                        points: points.clone(),
+                        height_m: *height_m,
+                    };
+                    route
                         .validate()
                         .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
                 }

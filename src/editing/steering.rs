@@ -109,7 +109,9 @@ mod tests {
     fn plan_along_z() -> Plan {
         let text = include_str!("../../tests/snapshots/teaser.plan.json");
         let mut plan: Plan = serde_json::from_str(text).expect("plan");
-        plan.frames = (0..49).map(|i| [-0.5 + i as f32 * 0.02, 0.0, 2.0]).collect();
+        plan.frames = (0..49)
+            .map(|i| [-0.5 + i as f32 * 0.02, 0.0, 2.0])
+            .collect();
         plan.vias = vec![ViaPassage {
             state: [0.0, 0.0, 2.0],
             distance_m: 0.0,
@@ -144,7 +146,7 @@ mod tests {
             height_m: 0.2,
             ..a.clone()
         };
-        let both = dragged(&[a.clone()], Grab::Frame(10), 0, b.clone());
+        let both = dragged(std::slice::from_ref(&a), Grab::Frame(10), 0, b.clone());
         assert_eq!(both, vec![b.clone(), a.clone()]);
         assert_eq!(dragged(&[a], Grab::Via(0), 0, b.clone()), vec![b]);
     }

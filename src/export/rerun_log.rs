@@ -5,8 +5,9 @@
 //! Entity layout (scene frame = the first camera's frame, RDF):
 //! `world/points`, `world/roles`, `world/hazards`, `world/goal`, `world/camera`
 //! (Pinhole), `world/camera/image`, `world/camera/tracking` (per frame),
-//! `world/plan/seed`, `world/plan/refined`, `world/plan/frames`, `world/object`
-//! (per frame), `plots/energy` (per `iteration`).
+//! `world/plan/seed`, `world/plan/refined`, `world/plan/frames`, `world/plan/vias`
+//! (when the plan passes via-points), `world/object` (per frame), `plots/energy` (per
+//! `iteration`).
 
 use std::path::Path;
 
@@ -154,6 +155,15 @@ fn log_plan(
             .with_colors([rerun::Color::from_rgb(80, 220, 90)])
             .with_radii([0.015]),
     )?;
+    if !plan.vias.is_empty() {
+        rec.log_static(
+            "world/plan/vias",
+            &rerun::Points3D::new(plan.vias.iter().map(|v| v.state))
+                .with_colors([rerun::Color::from_rgb(255, 64, 230)])
+                .with_radii([0.012])
+                .with_labels((1..=plan.vias.len()).map(|i| format!("via-point {i}"))),
+        )?;
+    }
     rec.log_static(
         "world/plan/seed",
         &rerun::LineStrips3D::new([plan.seed.clone()])

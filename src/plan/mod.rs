@@ -13,6 +13,7 @@ pub mod outcome;
 pub mod plan_file;
 pub mod planner;
 pub mod refine;
+pub mod route_sketch;
 mod seed_search;
 pub mod time_law;
 pub mod via_points;

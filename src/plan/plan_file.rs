@@ -5,8 +5,9 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::Metrics;
 use super::refine::EnergyTerms;
-use super::via_points::ViaPassage;
+use super::route_sketch::RouteReport;
 use super::variant::Variant;
+use super::via_points::ViaPassage;
 use super::weights::Weights;
 use crate::invalid::InvalidValue;
 use crate::math::Vec3;
@@ -77,6 +78,9 @@ pub struct Plan {
     /// The via-points in order, as planned through (absent without via-points).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub vias: Vec<ViaPassage>,
+    /// How the plan followed its sketched route (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route: Option<RouteReport>,
     /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
@@ -186,11 +190,30 @@ impl Plan {
             ));
         }
         for (i, v) in self.vias.iter().enumerate() {
-            let finite = v.state.iter().all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE_M);
-            if !finite || !(v.distance_m.is_finite() && v.distance_m >= 0.0) {
+            let finite = v
+                .state
+                .iter()
+                .all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE_M);
+            if !(finite && v.distance_m.is_finite() && v.distance_m >= 0.0) {
                 return Err(InvalidValue::new(
                     format!("vias[{i}]"),
                     "state must be finite and within reach of the camera, distance_m finite and ≥ 0",
+                ));
+            }
+        }
+        if let Some(r) = &self.route {
+            let finite = r.lifted.len() <= MAX_PLAN_POINTS
+                && r.lifted.len() == r.safe.len()
+                && r.lifted.iter().all(|p| {
+                    p.iter()
+                        .all(|c| c.is_finite() && c.abs() <= MAX_COORDINATE_M)
+                })
+                && r.mean_distance_m.is_finite()
+                && r.mean_distance_safe_m.is_finite();
+            if !finite {
+                return Err(InvalidValue::new(
+                    "route",
+                    "lifted points and safe flags must match, every value finite",
                 ));
             }
         }

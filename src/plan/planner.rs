@@ -12,10 +12,11 @@ use super::metrics::{self};
 use super::outcome::{NoPlan, PlanOutcome};
 use super::plan_file::{PLAN_VERSION, Plan, PlanStatus, PlanTiming};
 use super::refine::{self, RefineSettings};
+use super::route_sketch;
 use super::seed_search::{refine_seed, search_ends, seed_polyline};
-use super::via_points::{ViaPassage, seed_through, via_distances, via_states, via_targets};
 use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
+use super::via_points::{ViaPassage, seed_through, via_distances, via_states, via_targets};
 use super::weights::Weights;
 use crate::math::Vec3;
 use crate::plan::CostField;
@@ -432,13 +433,27 @@ impl Planner {
         let [astar, helper] = self
             .astar
             .get_or_insert_with(|| [AStar::new(), AStar::new()]);
+        let route = req
+            .annotation
+            .route
+            .as_ref()
+            .map(|r| {
+                let lifted = route_sketch::lift(scene, &world, r);
+                let safe = route_sketch::safety(&world, &lifted);
+                (lifted, safe)
+            })
+            .filter(|(lifted, _)| lifted.len() >= 2);
+        let legs = match &route {
+            Some((lifted, safe)) => route_sketch::legs(&world, &field, lifted, safe, goal, &vias),
+            None => vias.clone(),
+        };
         let found = match seed_through(
             astar,
             helper,
             &world,
             &field,
             start_voxel,
-            &vias,
+            &legs,
             region,
             weights.seed_epsilon,
         ) {
@@ -489,6 +504,18 @@ impl Planner {
                 ));
             }
         }
+        let route = route.map(|(lifted, safe)| {
+            let unsafe_share = safe.iter().filter(|s| !**s).count() as f32 / safe.len() as f32;
+            if unsafe_share > 0.0 {
+                notes.push(format!(
+                    "the sketch is unsafe along {:.0} % of it (obstacles, or hazards nearer \
+                     than {:.0} cm): the plan leaves it there",
+                    unsafe_share * 100.0,
+                    super::metrics::HAZARD_CLEARANCE_M * 100.0
+                ));
+            }
+            route_sketch::report(&world, &lifted, &safe, &curve)
+        });
         let frames = resample_in_time(&curve, req.frames);
         let body = self.body.get_or_insert_with(|| metrics::Body::new(&world));
         let metrics = metrics::evaluate(&world, body, &frames, &goal);
@@ -526,6 +553,7 @@ impl Planner {
                     distance_m,
                 })
                 .collect(),
+            route,
             notes,
             timing_ms: PlanTiming::default(),
             grid_dims: grid.dims,

@@ -28,6 +28,8 @@ pub struct ViaPassage {
 pub(super) struct ViaTarget {
     pub(super) state: Vec3,
     pub(super) region: GoalRegion,
+    /// A sketch's guide: the seed skips it when no way leads there (a via-point refuses).
+    pub(super) soft: bool,
 }
 
 /// The object's centroid at each via-point of `annotation`, grid frame.
@@ -86,6 +88,7 @@ pub(super) fn via_targets(
             targets.push(ViaTarget {
                 state,
                 region: GoalRegion::via(grid, field, state, radius),
+                soft: false,
             });
             continue;
         }
@@ -116,6 +119,7 @@ pub(super) fn via_targets(
         targets.push(ViaTarget {
             state: c,
             region: GoalRegion::via(grid, field, c, 0.5 * cell),
+            soft: false,
         });
     }
     Ok(targets)
@@ -123,7 +127,8 @@ pub(super) fn via_targets(
 
 /// The seed search from `start` through each via-point's region in order, then to
 /// `goal`: one [`seed_search`] per leg, the legs joined. A via-point no leg reaches
-/// refuses the plan; the last leg may end short of the goal (the closest plan).
+/// refuses the plan (a soft one is skipped); the last leg may end short of the goal (the
+/// closest plan).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn seed_through(
     astar: &mut AStar,
@@ -137,7 +142,9 @@ pub(super) fn seed_through(
 ) -> Result<SearchResult, NoPlan> {
     let grid = &world.grid;
     if vias.is_empty() {
-        return Ok(seed_search(astar, helper, grid, field, start, goal, epsilon));
+        return Ok(seed_search(
+            astar, helper, grid, field, start, goal, epsilon,
+        ));
     }
     let mut joined = SearchResult {
         path: vec![start],
@@ -146,15 +153,23 @@ pub(super) fn seed_through(
         reached: false,
     };
     let mut from = start;
-    let legs = vias.iter().map(|v| v.region).chain(std::iter::once(goal));
-    for (index, region) in legs.enumerate() {
+    let legs = vias
+        .iter()
+        .map(|v| (v.region, v.soft))
+        .chain(std::iter::once((goal, false)));
+    let mut hard = 0;
+    for (index, (region, soft)) in legs.enumerate() {
         let leg = seed_search(astar, helper, grid, field, from, region, epsilon);
         joined.expansions += leg.expansions;
-        joined.cost += leg.cost;
         let last_leg = index == vias.len();
         if !leg.reached && !last_leg {
-            return Err(NoPlan::ViaUnreachable { index });
+            if soft {
+                continue;
+            }
+            return Err(NoPlan::ViaUnreachable { index: hard });
         }
+        hard += usize::from(!soft && !last_leg);
+        joined.cost += leg.cost;
         joined.reached = leg.reached;
         let skip = usize::from(leg.path.first() == Some(&from));
         joined.path.extend(leg.path.into_iter().skip(skip));

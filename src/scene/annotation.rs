@@ -56,6 +56,66 @@ impl ViaPoint {
     }
 }
 
+/// A route drawn on the first frame: image pixels in order, lifted `height_m` above the
+/// surfaces under them. The planner follows it where it is safe and leaves it where it
+/// is not.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RouteSketch {
+    pub points: Vec<[f32; 2]>,
+    /// Height of the object's bottom above the surfaces, metres.
+    #[serde(default)]
+    pub height_m: f32,
+}
+
+/// The most points a route sketch may hold.
+pub const MAX_ROUTE_POINTS: usize = 100_000;
+
+impl RouteSketch {
+    /// Reads a route file (`{"points": [[u, v], …], "height_m": 0.05}`) and checks it.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
+        let route: RouteSketch =
+            serde_json::from_str(&text).map_err(|e| SceneError::json(path, "route", e))?;
+        route
+            .validate()
+            .map_err(|why| SceneError::invalid(path, why))?;
+        Ok(route)
+    }
+
+    /// Checks the points (finite, non-negative, at most [`MAX_ROUTE_POINTS`]) and the height.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        if self.points.len() < 2 || self.points.len() > MAX_ROUTE_POINTS {
+            return Err(InvalidValue::new(
+                "route",
+                format!(
+                    "{} points: a route needs 2 to {MAX_ROUTE_POINTS}",
+                    self.points.len()
+                ),
+            ));
+        }
+        if let Some(p) = self
+            .points
+            .iter()
+            .find(|p| !p.iter().all(|c| c.is_finite() && *c >= 0.0))
+        {
+            return Err(InvalidValue::new(
+                "route",
+                format!("point {p:?} must be a finite, non-negative pixel"),
+            ));
+        }
+        if !(0.0..=MAX_VIA_HEIGHT_M).contains(&self.height_m) {
+            return Err(InvalidValue::new(
+                "route",
+                format!(
+                    "height_m {} must be within 0..={MAX_VIA_HEIGHT_M}",
+                    self.height_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Highest a via-point may be above its surface, metres.
 pub const MAX_VIA_HEIGHT_M: f32 = 10.0;
 
@@ -102,6 +162,9 @@ pub struct Annotation {
     /// Points the path passes in order between the start and the goal.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub via_points: Vec<ViaPoint>,
+    /// A route sketched on the image, followed where safe.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route: Option<RouteSketch>,
     /// Language instruction (also the DaS prompt).
     #[serde(default)]
     pub instruction: String,
@@ -129,6 +192,7 @@ impl Default for Annotation {
             object: None,
             goals: Vec::new(),
             via_points: Vec::new(),
+            route: None,
             instruction: String::new(),
             label_overrides: BTreeMap::new(),
             hazard_strokes: Vec::new(),
@@ -202,6 +266,9 @@ impl Annotation {
                     ),
                 ));
             }
+        }
+        if let Some(route) = &self.route {
+            route.validate()?;
         }
         for (id, o) in &self.label_overrides {
             if let Some(r) = o.risk

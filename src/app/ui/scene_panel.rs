@@ -152,9 +152,22 @@ pub(super) fn annotation_ui(
     }
 }
 
-/// The via-points in order: reorder (▲ ▼), delete (✕), clear; the Steer tool (V) drags
-/// the path to add them.
+/// The sketched route (remove) and the via-points in order: reorder (▲ ▼), delete (✕),
+/// clear; the Steer tool (V) drags the path to add them, the Sketch tool (D) draws it.
 fn via_points_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriters) {
+    if let Some(route) = &edit.annotation.route {
+        ui.horizontal(|ui| {
+            ui.label(format!(
+                "route: {} points, +{:.0} cm",
+                route.points.len(),
+                route.height_m * 100.0
+            ))
+            .on_hover_text("drawn green where it is safe, red where the plan must leave it");
+            if ui.small_button("remove route").clicked() {
+                out.edit.write(EditCommand::SetRoute(None));
+            }
+        });
+    }
     let vias = &edit.annotation.via_points;
     ui.strong("Via-points").on_hover_text(
         "points the path passes in order: drag the path with the Steer tool (V), Alt+drag for \
@@ -173,7 +186,10 @@ fn via_points_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriters) {
                 _ => String::new(),
             };
             ui.label(format!("{} {place} +{:.0} cm", i + 1, v.height_m * 100.0));
-            if ui.add_enabled(i > 0, egui::Button::new("▲").small()).clicked() {
+            if ui
+                .add_enabled(i > 0, egui::Button::new("▲").small())
+                .clicked()
+            {
                 let mut l = vias.clone();
                 l.swap(i, i - 1);
                 next = Some((l, "reorder via-points"));

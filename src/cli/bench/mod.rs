@@ -9,6 +9,7 @@ use clap::Parser;
 use optiworld::plan::{Metrics, Variant};
 use optiworld::{PlanOutcome, PlanRequest, Planner};
 
+mod drag;
 mod studies;
 mod timing;
 
@@ -69,6 +70,10 @@ pub struct Bench {
     /// and p95 per 1000 labels → OUT/roles.md.
     #[arg(long)]
     roles: bool,
+    /// Drag mode: what one update of a path drag costs (a via-point moved sideways in 30
+    /// steps, the world cached as in the editor), per scene at 96³ → OUT/drag.md.
+    #[arg(long)]
+    drag: bool,
 }
 
 /// The layouts of robustness mode.
@@ -196,6 +201,9 @@ impl Bench {
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         if self.robustness {
             return self.run_robustness();
+        }
+        if self.drag {
+            return self.run_drag(&scenes);
         }
         if self.segment {
             return self.run_segment();
