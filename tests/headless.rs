@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 
 use common::scenes;
 use optiworld::app::headless::ShotInfo;
-use optiworld::app::overlay::{GOAL_COLOR, PATH_COLOR};
+use optiworld::app::overlay::{GOAL_COLOR, PATH_COLOR, VIA_COLOR};
 
 const SIZE: [u32; 2] = [480, 320];
 
@@ -369,6 +369,80 @@ fn a_sweep_pins_one_coloured_path_per_step() {
         shown, 3,
         "each of the 3 swept plans should show in its own colour"
     );
+}
+
+/// A table pixel just behind the laptop (above it in the image).
+fn behind_laptop_pixel(scene: &optiworld::Scene) -> [u32; 2] {
+    let laptop: Vec<usize> = (0..scene.label_map.len())
+        .filter(|&i| scene.valid[i] && scene.label_map[i] == 4)
+        .collect();
+    let u = laptop.iter().map(|i| i % scene.width).sum::<usize>() / laptop.len();
+    let top = laptop
+        .iter()
+        .map(|i| i / scene.width)
+        .min()
+        .expect("laptop");
+    let v = (0..top.saturating_sub(6))
+        .rev()
+        .find(|&v| scene.valid[v * scene.width + u] && scene.label_map[v * scene.width + u] == 3)
+        .expect("table behind the laptop");
+    [u as u32, v as u32]
+}
+
+#[test]
+fn a_dragged_path_passes_its_via_point_and_shows_it() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("headless-drag");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
+    let to = behind_laptop_pixel(&scene);
+    run_script(
+        &dir,
+        serde_json::json!([
+            { "panels": false }, { "path_color": "flat" }, { "camera": "top" }, "wait_plan",
+            { "screenshot": "before" },
+            { "drag_path": { "frame": 24, "to_pixel": to, "height_m": 0.04 } }, "wait_plan",
+            { "screenshot": "dragged" },
+            { "clear_via": {} }, "wait_plan", { "screenshot": "cleared" },
+            "quit"
+        ]),
+    );
+    let (before, dragged, cleared) = (
+        load(&dir, "before"),
+        load(&dir, "dragged"),
+        load(&dir, "cleared"),
+    );
+    assert!(before.info.via_px.is_empty() && cleared.info.via_px.is_empty());
+    assert_eq!(dragged.info.via_px.len(), 1, "{:?}", dragged.info);
+    let marker = hit_fraction(&dragged.img, &dragged.info.via_px, VIA_COLOR, 7);
+    assert_eq!(marker, 1.0, "no via marker near {:?}", dragged.info.via_px);
+    assert!(count_color(&before.img, VIA_COLOR, 30) < 5);
+    // The drawn path passes the marker, and it moved.
+    let v = dragged.info.via_px[0];
+    let gap = |px: &[[f32; 2]]| {
+        px.iter()
+            .map(|p| ((p[0] - v[0]).powi(2) + (p[1] - v[1]).powi(2)).sqrt())
+            .fold(f32::INFINITY, f32::min)
+    };
+    assert!(
+        gap(&dragged.info.path_px) < 6.0,
+        "path {} px from the via-point",
+        gap(&dragged.info.path_px)
+    );
+    assert!(
+        gap(&before.info.path_px) > 15.0,
+        "the path was already there"
+    );
+    let plan = optiworld::Plan::load(Path::new(dragged.info.plan.as_deref().expect("plan")))
+        .expect("plan");
+    assert!(
+        plan.vias[0].distance_m <= plan.weights.via_radius + 1e-3,
+        "{:?}",
+        plan.vias
+    );
+    assert!(!plan.metrics.violation, "{:?}", plan.metrics);
+    // Cleared, the plan is the first one again.
+    assert_eq!(cleared.info.path_px, before.info.path_px);
 }
 
 #[test]

@@ -53,6 +53,9 @@ pub struct ShotInfo {
     pub path_px: Vec<[f32; 2]>,
     pub seed_px: Vec<[f32; 2]>,
     pub goal_px: Vec<[f32; 2]>,
+    /// Projected via-points the plan passes, in order.
+    #[serde(default)]
+    pub via_px: Vec<[f32; 2]>,
     pub variant: Option<Variant>,
     pub plan: Option<String>,
 }
@@ -556,11 +559,13 @@ fn save_shot(
         Some([x + offset.x, y + offset.y])
     };
     let (mut path_px, mut seed_px, mut goal_px) = (Vec::new(), Vec::new(), Vec::new());
+    let mut via_px = Vec::new();
     let mut plan_file = None;
     if let Some(p) = &plan.plan {
         path_px = p.curve.iter().filter_map(|q| project(*q)).collect();
         seed_px = p.seed.iter().filter_map(|q| project(*q)).collect();
         goal_px = project(p.goal_surface).into_iter().collect();
+        via_px = p.vias.iter().filter_map(|v| project(v.state)).collect();
         let f = out.join(format!("{name}.plan.json"));
         p.save(&f).map_err(|e| e.to_string())?;
         plan_file = Some(f.display().to_string());
@@ -574,6 +579,7 @@ fn save_shot(
         path_px,
         seed_px,
         goal_px,
+        via_px,
         variant: Some(variant),
         plan: plan_file,
     };

@@ -1,13 +1,15 @@
-//! Via-points: the plan passes each within r_via in order, a via-point behind the laptop
-//! turns the teaser's plan behind it (judged on the scene's own points), and a via-point
-//! inside an obstacle is repaired or refused with the blocker named.
+//! Steering by hand. Via-points: the plan passes each within r_via in order, a via-point
+//! behind the laptop turns the teaser's plan behind it (judged on the scene's own
+//! points), a via-point inside an obstacle is repaired or refused with the blocker named.
+//! Sketched routes: followed where safe, left where they cross a hazard.
 
 mod common;
 
 use common::scenes;
 use optiworld::math::Vec3;
 use optiworld::plan::NoPlan;
-use optiworld::scene::ViaPoint;
+use optiworld::plan::metrics::HAZARD_CLEARANCE_M;
+use optiworld::scene::{RouteSketch, ViaPoint};
 use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Scene};
 
 const TABLE: u16 = 3;
@@ -298,4 +300,136 @@ fn cli_plans_through_via_points_and_reports_them() {
         ],
         &["--via-pixel", "height"],
     );
+}
+
+/// The image pixel where `p` (scene frame) is seen.
+fn pixel_of(scene: &Scene, p: Vec3) -> [f32; 2] {
+    let (u, v) = scene
+        .intrinsics
+        .project(&p)
+        .expect("in front of the camera");
+    [u, v]
+}
+
+/// A stroke through `corners` (image pixels), 20 pixels per leg.
+fn stroke(corners: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    let mut out = Vec::new();
+    for w in corners.windows(2) {
+        for k in 0..20 {
+            let t = k as f32 / 20.0;
+            out.push([
+                w[0][0] + (w[1][0] - w[0][0]) * t,
+                w[0][1] + (w[1][1] - w[0][1]) * t,
+            ]);
+        }
+    }
+    out.push(*corners.last().expect("corners"));
+    out
+}
+
+fn route_plan(scene: &Scene, corners: &[[f32; 2]]) -> Plan {
+    let mut ann = scene.annotation.clone();
+    ann.route = Some(RouteSketch {
+        points: stroke(corners),
+        height_m: 0.04,
+    });
+    match Planner::new()
+        .plan(scene, &PlanRequest::new(ann))
+        .expect("world")
+    {
+        PlanOutcome::Planned(p) => *p,
+        PlanOutcome::NoPlan(why) => panic!("no plan: {why}"),
+    }
+}
+
+#[test]
+fn a_sketch_across_the_laptop_gives_a_safe_plan_that_follows_it_elsewhere() {
+    let scene = teaser();
+    let free = planned(&scene, Vec::new());
+    let (start, goal) = (
+        pixel_of(&scene, optiworld::math::vec3(free.start)),
+        pixel_of(&scene, optiworld::math::vec3(free.goal_surface)),
+    );
+    let laptop = Footprint::of(&scene, LAPTOP);
+    let over = pixel_of(&scene, laptop.centre);
+    let plan = route_plan(&scene, &[start, over, goal]);
+    let route = plan.route.as_ref().expect("route report");
+    let unsafe_points = route.safe.iter().filter(|s| !**s).count();
+    assert!(
+        unsafe_points > 0,
+        "the sketch over the laptop should be unsafe somewhere"
+    );
+    assert!(route.safe.iter().any(|s| *s), "some of the sketch is safe");
+    assert!(!plan.metrics.violation, "{:?}", plan.metrics);
+    assert!(plan.metrics.success(), "{:?}", plan.metrics);
+    assert!(plan.metrics.min_hazard_clearance >= HAZARD_CLEARANCE_M);
+    assert!(
+        route.mean_distance_safe_m < 0.04,
+        "the plan keeps {:.1} cm from the safe part of the sketch on average",
+        route.mean_distance_safe_m * 100.0
+    );
+    assert!(
+        plan.notes.iter().any(|n| n.contains("sketch is unsafe")),
+        "{:?}",
+        plan.notes
+    );
+}
+
+#[test]
+fn a_sketch_behind_the_laptop_is_followed_behind_it() {
+    let scene = teaser();
+    let free = planned(&scene, Vec::new());
+    let laptop = Footprint::of(&scene, LAPTOP);
+    let start = pixel_of(&scene, optiworld::math::vec3(free.start));
+    let goal = pixel_of(&scene, optiworld::math::vec3(free.goal_surface));
+    let behind = match table_via(
+        &scene,
+        laptop.centre + laptop.away * (laptop.far + 0.08),
+        0.0,
+    )
+    .point
+    {
+        Some(p) => pixel_of(&scene, optiworld::math::vec3(p)),
+        None => unreachable!(),
+    };
+    let plan = route_plan(&scene, &[start, behind, goal]);
+    let depth = laptop.crossing_depth(&plan.frames);
+    assert!(
+        depth > laptop.far,
+        "the sketch goes behind the laptop, the plan crosses at depth {depth:.3} (laptop ends at {:.3})",
+        laptop.far
+    );
+    assert!(!plan.metrics.violation, "{:?}", plan.metrics);
+    let route = plan.route.as_ref().expect("route report");
+    assert!(route.mean_distance_safe_m < 0.04, "{route:?}");
+}
+
+#[test]
+fn dataset_case_ids_change_with_the_via_points() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene = dir.path().join("teaser");
+    common::copy_dir(&scenes().join("teaser"), &scene);
+    let ids = || {
+        optiworld::export::batch::expand(
+            std::slice::from_ref(&scene),
+            &[optiworld::Variant::Full],
+            false,
+            &[],
+        )
+        .expect("cases")[0]
+            .id
+            .clone()
+    };
+    let before = ids();
+    let path = scene.join("annotation.json");
+    let mut ann = optiworld::Annotation::load(&path).expect("annotation");
+    ann.via_points.push(ViaPoint {
+        pixel: Some([200, 150]),
+        point: None,
+        height_m: 0.05,
+    });
+    ann.save(&path).expect("save");
+    assert_ne!(ids(), before, "a case with a via-point is another case");
+    let back = optiworld::Annotation::load(&path).expect("annotation");
+    assert_eq!(back.via_points, ann.via_points, "the via-points are kept");
 }
