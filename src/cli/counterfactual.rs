@@ -8,8 +8,8 @@ use clap::Parser;
 
 use optiworld::export::dataset::DatasetWriter;
 use optiworld::export::overview::{PALETTE, render_overview};
-use optiworld::scene::Goal;
 use optiworld::scene::weights::WeightSweep;
+use optiworld::scene::{Goal, ViaPoint};
 use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 
 use super::common::{DasArgs, load_scene, parse_variant};
@@ -22,8 +22,12 @@ use super::common::{DasArgs, load_scene, parse_variant};
 pub struct Counterfactual {
     scene: PathBuf,
     /// JSON list of goals ([{"pixel": [u, v]} | {"point": [x, y, z]}, …]); `annotation` uses the annotated goals.
-    #[arg(long, conflicts_with_all = ["sweep", "variants"])]
+    #[arg(long, conflicts_with_all = ["sweep", "variants", "via_sets"])]
     goals: Option<String>,
+    /// JSON list of via-point lists, one case each ([[{"pixel": [u, v], "height_m": 0.05}, …], [], …];
+    /// `[]` plans without via-points).
+    #[arg(long, value_name = "FILE.json", conflicts_with_all = ["sweep", "variants"])]
+    via_sets: Option<PathBuf>,
     /// Sweep one weight: NAME=START:STOP:N (N cases, inclusive).
     #[arg(long, conflicts_with = "variants")]
     sweep: Option<String>,
@@ -68,6 +72,29 @@ impl Counterfactual {
                     request: r,
                 });
             }
+        } else if let Some(path) = &self.via_sets {
+            let text = optiworld::files::read_text(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let sets: Vec<Vec<ViaPoint>> = serde_json::from_str(&text).with_context(|| {
+                format!(
+                    "{}: expected a JSON list of via-point lists",
+                    path.display()
+                )
+            })?;
+            if sets.is_empty() {
+                bail!("{}: no via-point lists", path.display());
+            }
+            for (i, vias) in sets.into_iter().enumerate() {
+                let mut r = base.clone();
+                r.annotation.via_points = vias;
+                r.annotation
+                    .validate()
+                    .with_context(|| format!("{}: list {i}", path.display()))?;
+                cases.push(Case {
+                    name: format!("via-points {i} ({})", r.annotation.via_points.len()),
+                    request: r,
+                });
+            }
         } else if let Some(s) = &self.sweep {
             let sweep = WeightSweep::parse(s).map_err(|e| anyhow::anyhow!("--{e}"))?;
             let name = &sweep.name;
@@ -92,7 +119,7 @@ impl Counterfactual {
                 });
             }
         } else {
-            bail!("give --goals, --sweep or --variants");
+            bail!("give --goals, --via-sets, --sweep or --variants");
         }
         Ok(cases)
     }
