@@ -75,6 +75,8 @@ pub fn keyboard_shortcuts(
         (KeyCode::KeyE, Tool::Erase),
         (KeyCode::KeyS, Tool::Segment),
         (KeyCode::KeyK, Tool::LabelBrush),
+        (KeyCode::KeyV, Tool::Steer),
+        (KeyCode::KeyD, Tool::Sketch),
     ];
     for (k, t) in tools {
         if pressed(k) {

@@ -32,6 +32,93 @@ pub struct Goal {
     pub point: Option<[f32; 3]>,
 }
 
+/// A point the path passes on its way, in order (a via-point): where the object's
+/// bottom passes `height_m` above a scene point, or above the surface seen at a pixel of
+/// the first frame. With both, the point wins and the pixel is kept for display.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ViaPoint {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pixel: Option<[u32; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f32; 3]>,
+    /// Height of the object's bottom above the point, metres (0: touching it).
+    #[serde(default)]
+    pub height_m: f32,
+}
+
+impl ViaPoint {
+    /// The via-point as the goal at the same place (what resolves it to a surface point).
+    pub fn surface(&self) -> Goal {
+        Goal {
+            pixel: self.pixel,
+            point: self.point,
+        }
+    }
+}
+
+/// A route drawn on the first frame: image pixels in order, lifted `height_m` above the
+/// surfaces under them. The planner follows it where it is safe and leaves it where it
+/// is not.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RouteSketch {
+    pub points: Vec<[f32; 2]>,
+    /// Height of the object's bottom above the surfaces, metres.
+    #[serde(default)]
+    pub height_m: f32,
+}
+
+/// The most points a route sketch may hold.
+pub const MAX_ROUTE_POINTS: usize = 100_000;
+
+impl RouteSketch {
+    /// Reads a route file (`{"points": [[u, v], …], "height_m": 0.05}`) and checks it.
+    pub fn load(path: &Path) -> Result<Self, SceneError> {
+        let text = crate::files::read_text(path).map_err(|e| SceneError::io(path, e))?;
+        let route: RouteSketch =
+            serde_json::from_str(&text).map_err(|e| SceneError::json(path, "route", e))?;
+        route
+            .validate()
+            .map_err(|why| SceneError::invalid(path, why))?;
+        Ok(route)
+    }
+
+    /// Checks the points (finite, non-negative, at most [`MAX_ROUTE_POINTS`]) and the height.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        if self.points.len() < 2 || self.points.len() > MAX_ROUTE_POINTS {
+            return Err(InvalidValue::new(
+                "route",
+                format!(
+                    "{} points: a route needs 2 to {MAX_ROUTE_POINTS}",
+                    self.points.len()
+                ),
+            ));
+        }
+        if let Some(p) = self
+            .points
+            .iter()
+            .find(|p| !p.iter().all(|c| c.is_finite() && *c >= 0.0))
+        {
+            return Err(InvalidValue::new(
+                "route",
+                format!("point {p:?} must be a finite, non-negative pixel"),
+            ));
+        }
+        if !(0.0..=MAX_VIA_HEIGHT_M).contains(&self.height_m) {
+            return Err(InvalidValue::new(
+                "route",
+                format!(
+                    "height_m {} must be within 0..={MAX_VIA_HEIGHT_M}",
+                    self.height_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Highest a via-point may be above its surface, metres.
+pub const MAX_VIA_HEIGHT_M: f32 = 10.0;
+
 /// Per-label role and risk set by hand or by a VLM.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LabelOverride {
@@ -72,6 +159,12 @@ pub struct Annotation {
     /// Goals; the first is the main one, more make a counterfactual goal set.
     #[serde(default)]
     pub goals: Vec<Goal>,
+    /// Points the path passes in order between the start and the goal.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub via_points: Vec<ViaPoint>,
+    /// A route sketched on the image, followed where safe.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub route: Option<RouteSketch>,
     /// Language instruction (also the DaS prompt).
     #[serde(default)]
     pub instruction: String,
@@ -98,6 +191,8 @@ impl Default for Annotation {
             version: ANNOTATION_VERSION,
             object: None,
             goals: Vec::new(),
+            via_points: Vec::new(),
+            route: None,
             instruction: String::new(),
             label_overrides: BTreeMap::new(),
             hazard_strokes: Vec::new(),
@@ -145,6 +240,35 @@ impl Annotation {
                     ),
                 ));
             }
+        }
+        for (i, via) in self.via_points.iter().enumerate() {
+            let what = || format!("via_points[{i}]");
+            if via.point.is_none() && via.pixel.is_none() {
+                return Err(InvalidValue::new(what(), "needs a point or a pixel"));
+            }
+            if let Some(p) = via.point
+                && p.iter()
+                    .any(|c| !c.is_finite() || c.abs() > MAX_COORDINATE_M)
+            {
+                return Err(InvalidValue::new(
+                    what(),
+                    format!(
+                        "point {p:?} must be finite and within {MAX_COORDINATE_M} m of the camera"
+                    ),
+                ));
+            }
+            if !(0.0..=MAX_VIA_HEIGHT_M).contains(&via.height_m) {
+                return Err(InvalidValue::new(
+                    what(),
+                    format!(
+                        "height_m {} must be within 0..={MAX_VIA_HEIGHT_M}",
+                        via.height_m
+                    ),
+                ));
+            }
+        }
+        if let Some(route) = &self.route {
+            route.validate()?;
         }
         for (id, o) in &self.label_overrides {
             if let Some(r) = o.risk
