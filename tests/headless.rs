@@ -371,21 +371,22 @@ fn a_sweep_pins_one_coloured_path_per_step() {
     );
 }
 
-/// A table pixel just behind the laptop (above it in the image).
-fn behind_laptop_pixel(scene: &optiworld::Scene) -> [u32; 2] {
+/// A table pixel in front of the laptop near the table's edge (below the laptop in the
+/// image, where the camera sees the table; behind it the screen hides the table).
+fn table_edge_pixel(scene: &optiworld::Scene) -> [u32; 2] {
     let laptop: Vec<usize> = (0..scene.label_map.len())
         .filter(|&i| scene.valid[i] && scene.label_map[i] == 4)
         .collect();
     let u = laptop.iter().map(|i| i % scene.width).sum::<usize>() / laptop.len();
-    let top = laptop
+    let bottom = laptop
         .iter()
         .map(|i| i / scene.width)
-        .min()
+        .max()
         .expect("laptop");
-    let v = (0..top.saturating_sub(6))
-        .rev()
-        .find(|&v| scene.valid[v * scene.width + u] && scene.label_map[v * scene.width + u] == 3)
-        .expect("table behind the laptop");
+    let table: Vec<usize> = (bottom..scene.height)
+        .filter(|&v| scene.valid[v * scene.width + u] && scene.label_map[v * scene.width + u] == 3)
+        .collect();
+    let v = table[table.len().saturating_sub(12)];
     [u as u32, v as u32]
 }
 
@@ -395,7 +396,7 @@ fn a_dragged_path_passes_its_via_point_and_shows_it() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("mkdir");
     let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
-    let to = behind_laptop_pixel(&scene);
+    let to = table_edge_pixel(&scene);
     run_script(
         &dir,
         serde_json::json!([

@@ -5,9 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::metrics::Metrics;
 use super::refine::EnergyTerms;
-use super::route_sketch::RouteReport;
 use super::variant::Variant;
-use super::via_points::ViaPassage;
 use super::weights::Weights;
 use crate::invalid::InvalidValue;
 use crate::math::Vec3;
@@ -90,6 +88,27 @@ pub struct Plan {
     /// Voxel counts of the grid.
     pub grid_dims: [usize; 3],
     pub cell_m: f32,
+}
+
+/// One via-point of a plan: the object's centroid there (scene frame) and how far the
+/// planned curve passes from it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViaPassage {
+    pub state: [f32; 3],
+    pub distance_m: f32,
+}
+
+/// How a plan followed its sketch.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RouteReport {
+    /// The sketch lifted into the world (object centroid, scene frame).
+    pub lifted: Vec<[f32; 3]>,
+    /// Whether each lifted point is safe.
+    pub safe: Vec<bool>,
+    /// Mean distance from the safe lifted points to the plan's curve, metres.
+    pub mean_distance_safe_m: f32,
+    /// Mean distance from every lifted point to the curve, metres.
+    pub mean_distance_m: f32,
 }
 
 /// The most points one list of a plan file may hold (frames, seed, curve, control

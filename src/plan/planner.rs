@@ -73,6 +73,8 @@ impl PlanRequest {
 struct WorldKey {
     object: Option<u16>,
     goals: Vec<Goal>,
+    /// The via-points as points (they widen the workspace).
+    vias: Vec<[f32; 3]>,
     instruction: String,
     overrides: std::collections::BTreeMap<u16, LabelOverride>,
     strokes: Vec<HazardStroke>,
@@ -88,6 +90,7 @@ impl WorldKey {
         Self {
             object: a.object,
             goals: a.goals.clone(),
+            vias: Vec::new(),
             instruction: a.instruction.clone(),
             overrides: a.label_overrides.clone(),
             strokes: a.hazard_strokes.clone(),
@@ -209,7 +212,27 @@ impl Planner {
         scene: &Scene,
         req: &PlanRequest,
     ) -> Result<(Arc<WorldState>, f64), WorldError> {
-        let key = WorldKey::of(req);
+        // Via-points given by pixel are resolved on the full-resolution scene here (the
+        // world of a large scene is built from blocks of pixels).
+        let mut resolved;
+        let req = if req.annotation.via_points.iter().any(|v| v.point.is_none()) {
+            resolved = req.clone();
+            for (i, v) in resolved.annotation.via_points.iter_mut().enumerate() {
+                if let Ok(p) = crate::world::goal_surface_point(scene, &v.surface(), i) {
+                    v.point = Some([p.x, p.y, p.z]);
+                }
+            }
+            &resolved
+        } else {
+            req
+        };
+        let mut key = WorldKey::of(req);
+        key.vias = req
+            .annotation
+            .via_points
+            .iter()
+            .filter_map(|v| v.point.map(|p| [p[0], p[1], p[2] + v.height_m]))
+            .collect();
         if let Some((k, w)) = &self.world
             && *k == key
         {
@@ -469,10 +492,16 @@ impl Planner {
 
         let t = Instant::now();
         let via_points: Vec<Vec3> = vias.iter().map(|v| v.state).collect();
+        // A sketch's seed is kept by a stronger anchor (the energy alone slides the curve
+        // back to the plan the sketch steers away from).
+        let mut refine_weights = weights;
+        if route.is_some() {
+            refine_weights.lambda_anchor = weights.lambda_anchor.max(route_sketch::ANCHOR);
+        }
         let (refined, settings) = refine_seed(
             &world,
             &field,
-            &weights,
+            &refine_weights,
             &req.refine,
             &seed,
             found.reached,

@@ -5,28 +5,18 @@
 //! near those it can reach and skips the rest; the refinement's anchor keeps the curve
 //! on that seed. Where the sketch is unsafe the plan departs from it.
 
-use serde::{Deserialize, Serialize};
-
 use super::astar::GoalRegion;
 use super::metrics::HAZARD_CLEARANCE_M;
+pub use super::plan_file::RouteReport;
 use super::via_points::{ViaTarget, via_distances};
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::scene::{Goal, RouteSketch, Scene};
 use crate::world::{WorldState, goal_surface_point};
 
-/// How a plan followed its sketch.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RouteReport {
-    /// The sketch lifted into the world (object centroid, scene frame).
-    pub lifted: Vec<[f32; 3]>,
-    /// Whether each lifted point is safe.
-    pub safe: Vec<bool>,
-    /// Mean distance from the safe lifted points to the plan's curve, metres.
-    pub mean_distance_safe_m: f32,
-    /// Mean distance from every lifted point to the curve, metres.
-    pub mean_distance_m: f32,
-}
+/// λ_anchor of the refinement of a seed that follows a sketch (at least; a larger
+/// annotated λ_anchor stays).
+pub const ANCHOR: f32 = 400.0;
 
 /// Lifted points per metre of sketch at most (the sketch is resampled by arc length).
 const SAMPLE_SPACING_M: f32 = 0.01;

@@ -4,24 +4,15 @@
 //! through them: start → via 1 → … → goal. The refinement's E_via then keeps the curve
 //! within r_via of each ([`super::refine`]).
 
-use serde::{Deserialize, Serialize};
-
 use super::astar::{AStar, GoalRegion, SearchResult};
 use super::outcome::NoPlan;
+pub use super::plan_file::ViaPassage;
 use super::seed_search::{nearest_free, seed_search};
 use super::weights::Weights;
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::scene::{Annotation, Scene};
 use crate::world::{Blocker, WorldError, WorldState, goal_surface_point};
-
-/// One via-point of a plan: the object's centroid there (scene frame) and how far the
-/// planned curve passes from it.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ViaPassage {
-    pub state: [f32; 3],
-    pub distance_m: f32,
-}
 
 /// A via-point in the search: the state the curve passes and the region the seed reaches.
 #[derive(Clone, Copy, Debug)]

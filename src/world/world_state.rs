@@ -153,9 +153,22 @@ impl WorldState {
         }
         let (start, body_min, body_max) = (body.start, body.min, body.max);
         let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
+        // The workspace holds the via-points too (a via-point the planner cannot resolve
+        // is its error to report, not the world's).
+        let mut extent = goals.clone();
+        for (i, via) in annotation.via_points.iter().enumerate() {
+            if let Ok(p) = goal_surface_point(scene, &via.surface(), i) {
+                let s = rot * p;
+                extent.push(Vec3::new(
+                    s.x,
+                    s.y,
+                    s.z - body_min.z + via.height_m.max(0.0),
+                ));
+            }
+        }
         let grid = workspace_grid(
             start,
-            &goals,
+            &extent,
             (body_min, body_max),
             annotation.weights.resolution,
             config,
