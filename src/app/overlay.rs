@@ -101,8 +101,23 @@ fn draw_route(
     let (Some(route), Some(world)) = (&edit.planned().route, &plan.world) else {
         return;
     };
-    let lifted = crate::plan::route_sketch::lift(scene, world, route);
-    let safe = crate::plan::route_sketch::safety(world, &lifted);
+    // The current plan's report holds the lifted route and its safety; only a route not
+    // planned yet is lifted here (for the frames until its plan arrives).
+    let current = plan.answered_annotation_revision == Some(edit.annotation_revision);
+    let (lifted, safe) = match plan.plan.as_ref().and_then(|p| p.route.as_ref()) {
+        Some(r) if current => (
+            r.lifted
+                .iter()
+                .map(|p| world.grid.to_grid(&vec3(*p)))
+                .collect(),
+            r.safe.clone(),
+        ),
+        _ => {
+            let lifted = crate::plan::route_sketch::lift(scene, world, route);
+            let safe = crate::plan::route_sketch::safety(world, &lifted);
+            (lifted, safe)
+        }
+    };
     let [safe_c, unsafe_c] =
         [ROUTE_SAFE_COLOR, ROUTE_UNSAFE_COLOR].map(|c| Color::srgb(c[0], c[1], c[2]));
     for (w, ok) in lifted.windows(2).zip(&safe) {

@@ -12,7 +12,7 @@ use super::via_points::{ViaTarget, via_distances};
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::scene::{Goal, RouteSketch, Scene};
-use crate::world::{WorldState, goal_surface_point};
+use crate::world::{WorldState, goal_surface_point, state_above};
 
 /// λ_anchor of the refinement of a seed that follows a sketch (at least; a larger
 /// annotated λ_anchor stays).
@@ -27,7 +27,6 @@ const MAX_GUIDES: usize = 16;
 /// valid pixel within a few) with the object's centroid `height_m` above its bottom
 /// there; pixels with no surface are left out. Resampled every centimetre.
 pub fn lift(scene: &Scene, world: &WorldState, sketch: &RouteSketch) -> Vec<Vec3> {
-    let lift = -world.body_min_in_grid.z + sketch.height_m.max(0.0);
     let raw: Vec<Vec3> = sketch
         .points
         .iter()
@@ -36,10 +35,13 @@ pub fn lift(scene: &Scene, world: &WorldState, sketch: &RouteSketch) -> Vec<Vec3
                 pixel: Some([u.round() as u32, v.round() as u32]),
                 point: None,
             };
-            let s = world
-                .grid
-                .to_grid(&goal_surface_point(scene, &goal, 0).ok()?);
-            Some(Vec3::new(s.x, s.y, s.z + lift))
+            let surface = goal_surface_point(scene, &goal, 0).ok()?;
+            Some(state_above(
+                &surface,
+                sketch.height_m,
+                &world.grid.grid_from_scene,
+                world.body_min_in_grid.z,
+            ))
         })
         .collect();
     if raw.len() < 2 {

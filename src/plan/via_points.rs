@@ -12,7 +12,7 @@ use super::weights::Weights;
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::scene::{Annotation, Scene};
-use crate::world::{Blocker, WorldError, WorldState, goal_surface_point};
+use crate::world::{Blocker, WorldError, WorldState, goal_surface_point, state_above};
 
 /// A via-point in the search: the state the curve passes and the region the seed reaches.
 #[derive(Clone, Copy, Debug)]
@@ -29,7 +29,6 @@ pub fn via_states(
     world: &WorldState,
     annotation: &Annotation,
 ) -> Result<Vec<Vec3>, WorldError> {
-    let lift = -world.body_min_in_grid.z;
     let mut states = Vec::with_capacity(annotation.via_points.len());
     for (index, via) in annotation.via_points.iter().enumerate() {
         let surface = goal_surface_point(scene, &via.surface(), index).map_err(|e| match e {
@@ -39,8 +38,12 @@ pub fn via_states(
             },
             other => other,
         })?;
-        let s = world.grid.to_grid(&surface);
-        states.push(Vec3::new(s.x, s.y, s.z + lift + via.height_m.max(0.0)));
+        states.push(state_above(
+            &surface,
+            via.height_m,
+            &world.grid.grid_from_scene,
+            world.body_min_in_grid.z,
+        ));
     }
     Ok(states)
 }

@@ -28,6 +28,19 @@ pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -
         .collect()
 }
 
+/// The object's centroid (grid frame) when its bottom is `height_m` above the scene-frame
+/// surface point `surface`: the body's lowest point lies `-body_min_z` below its centroid.
+/// A goal is this at height 0; via-points and sketched routes are raised.
+pub fn state_above(
+    surface: &Vec3,
+    height_m: f32,
+    grid_from_scene: &crate::math::Mat3,
+    body_min_z: f32,
+) -> Vec3 {
+    let s = grid_from_scene * surface;
+    Vec3::new(s.x, s.y, s.z - body_min_z + height_m.max(0.0))
+}
+
 /// Resolves a goal to a surface point in the scene frame.
 pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Vec3, WorldError> {
     if let Some(p) = goal.point {

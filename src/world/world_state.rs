@@ -30,7 +30,7 @@ use super::fields::{body_windows, hazard_side, obstacle_side};
 use super::grid::Grid;
 use super::point_buckets::PointBuckets;
 use super::roles::{grow_hazards, resolve_pixel_roles};
-use super::scene_points::goal_surface_point;
+use super::scene_points::{goal_surface_point, state_above};
 use super::voxels::{hazard_voxels, lift_field, obstacle_voxels, voxel_cells};
 use super::working_scene::PixelBlocks;
 use crate::math::{Vec3, vec3};
@@ -158,12 +158,7 @@ impl WorldState {
         let mut extent = goals.clone();
         for (i, via) in annotation.via_points.iter().enumerate() {
             if let Ok(p) = goal_surface_point(scene, &via.surface(), i) {
-                let s = rot * p;
-                extent.push(Vec3::new(
-                    s.x,
-                    s.y,
-                    s.z - body_min.z + via.height_m.max(0.0),
-                ));
+                extent.push(state_above(&p, via.height_m, &rot, body_min.z));
             }
         }
         let grid = workspace_grid(
@@ -495,9 +490,9 @@ fn goal_states(
             }
             _ => None,
         };
-        let s = grid_from_scene * smoothed.map_or_else(|| goal_surface_point(scene, g, i), Ok)?;
-        surfaces.push(s);
-        goals.push(Vec3::new(s.x, s.y, s.z - body_min_z));
+        let p = smoothed.map_or_else(|| goal_surface_point(scene, g, i), Ok)?;
+        surfaces.push(grid_from_scene * p);
+        goals.push(state_above(&p, 0.0, &grid_from_scene, body_min_z));
     }
     Ok((goals, surfaces))
 }
