@@ -12,6 +12,15 @@ const T: usize = 40;
 /// A teaser-like scene rendered small, with source tracks: the cup moves around the laptop
 /// with a detour upward and per-frame jitter; background tracks stay put.
 fn write_source(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    write_source_turning(dir, 0.0)
+}
+
+/// [`write_source`] with the cup also turned `turn_deg` about the camera's up (−y) by
+/// the last frame, steadily, about the centroid of its tracks, with jitter in the turn.
+fn write_source_turning(
+    dir: &std::path::Path,
+    turn_deg: f32,
+) -> (std::path::PathBuf, std::path::PathBuf) {
     let s = catalog::teaser((160, 108));
     let r = raycast::render(&s.primitives, &s.camera);
     let k = s.camera.intrinsics;
@@ -34,6 +43,12 @@ fn write_source(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBu
         }
     }
     let n = queries.len();
+    let fg: Vec<Vec3> = queries
+        .iter()
+        .filter(|q| q.1)
+        .map(|q| Vec3::from(r.points[q.0]))
+        .collect();
+    let centre = fg.iter().sum::<Vec3>() / fg.len().max(1) as f32;
     // A source motion in the camera frame: to the goal around the front of the laptop,
     // lifted in the middle (a detour), with jitter.
     let start = s.camera.to_camera(&Vec3::new(-0.36, 0.5, 0.8));
@@ -54,10 +69,13 @@ fn write_source(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBu
         let p = start * (1.0 - a) * (1.0 - a) + front * (2.0 * a * (1.0 - a)) + goal * (a * a);
         let d = p - start + Vec3::new(jitter(), jitter(), jitter());
         let d = if t == 0 || t == T - 1 { p - start } else { d };
+        let wobble = if t == 0 || t == T - 1 { 0.0 } else { jitter() * 40.0 };
+        let angle = (turn_deg * a + turn_deg.signum() * wobble).to_radians();
+        let turn = nalgebra::Rotation3::from_axis_angle(&-Vec3::y_axis(), angle).into_inner();
         for &(i, fg) in &queries {
-            let q = r.points[i];
-            let shift = if fg { d } else { Vec3::zeros() };
-            coords.extend_from_slice(&[q[0] + shift.x, q[1] + shift.y, q[2] + shift.z]);
+            let q = Vec3::from(r.points[i]);
+            let q = if fg { turn * (q - centre) + centre + d } else { q };
+            coords.extend_from_slice(&[q.x, q.y, q.z]);
             visibs.push(if fg && t % 7 == 3 && i % 3 == 0 {
                 0.3
             } else {
@@ -153,6 +171,50 @@ fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
             - Vec3::from(tracks.at(0, fg));
         assert!((d - (r.edited[t] - r.edited[0])).norm() < 1e-5);
     }
+}
+
+/// A source in which the cup turns 60°: the edit keeps the turn, smoothed (the final
+/// orientation within a degree, less angular acceleration than the jittering source),
+/// the DaS plan carries it, and `drop` carries the cup without turning.
+#[test]
+fn a_turn_in_the_source_is_kept_smoothed_or_dropped() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let (npz, mask_path) = write_source_turning(dir.path(), 60.0);
+    let tracks = Tracks::load(&npz).expect("load");
+    let (_, _, mask) = optiworld::scene::masks::read_binary_png(&mask_path).expect("mask");
+    let mut options = EditOptions {
+        object_name: "toy".into(),
+        ..Default::default()
+    };
+    options.annotation.weights.resolution = 64;
+    let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    let angle = |m: &optiworld::math::Mat3| ((m.trace() - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees();
+    let source_end = angle(r.source_rotations.last().expect("source rotations"));
+    assert!((source_end - 60.0).abs() < 1.0, "the source turns {source_end:.2}°");
+    let edited_end = angle(r.edited_rotations.last().expect("edited rotations"));
+    assert!((edited_end - 60.0).abs() < 1.0, "the edit turns {edited_end:.2}°");
+    assert!(
+        r.edited_metrics.angular_acceleration < 0.5 * r.source_metrics.angular_acceleration,
+        "{:?} vs {:?}",
+        r.edited_metrics,
+        r.source_metrics
+    );
+    assert_eq!(r.plan.rotations.len(), r.plan.frames.len());
+    let last = optiworld::plan::plan_file::from_rows(r.plan.rotations.last().expect("rows"));
+    assert!((angle(&last) - edited_end).abs() < 0.5);
+    // A foreground track follows the edited rotation and translation exactly.
+    let fg = r.foreground.iter().position(|&f| f).expect("fg");
+    let c = r.source[0];
+    for t in [T / 2, T - 1] {
+        let o = (t * tracks.points + fg) * 3;
+        let got = Vec3::new(r.coords[o], r.coords[o + 1], r.coords[o + 2]);
+        let want = r.edited_rotations[t] * (Vec3::from(tracks.at(0, fg)) - c) + c + r.edited[t]
+            - r.edited[0];
+        assert!((got - want).norm() < 1e-5, "frame {t}");
+    }
+    options.rotation = optiworld::tracks::RotationEdit::Drop;
+    let dropped = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    assert!(dropped.edited_rotations.is_empty() && dropped.plan.rotations.is_empty());
 }
 
 #[test]

@@ -11,7 +11,7 @@ use std::sync::OnceLock;
 
 use common::scenes;
 use optiworld::app::headless::ShotInfo;
-use optiworld::app::overlay::{GOAL_COLOR, PATH_COLOR, VIA_COLOR};
+use optiworld::app::overlay::{GOAL_COLOR, PATH_COLOR, TURN_COLOR, VIA_COLOR};
 
 const SIZE: [u32; 2] = [480, 320];
 
@@ -444,6 +444,47 @@ fn a_dragged_path_passes_its_via_point_and_shows_it() {
     assert!(!plan.metrics.violation, "{:?}", plan.metrics);
     // Cleared, the plan is the first one again.
     assert_eq!(cleared.info.path_px, before.info.path_px);
+}
+
+/// A turn set by a script step is planned (the last frame turned 90° about up), the ring
+/// at the goal shows it, and removing it plans the object unturned again.
+#[test]
+fn a_turn_at_the_goal_is_planned_and_shown_by_its_ring() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("headless-turn");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    run_script(
+        &dir,
+        serde_json::json!([
+            { "panels": false }, { "camera": "top" }, "wait_plan", { "frame": 48 },
+            { "screenshot": "straight" },
+            { "goal_rotation": { "yaw_deg": 90 } }, "wait_plan", { "frame": 48 },
+            { "screenshot": "turned" },
+            { "goal_rotation": null }, "wait_plan", { "screenshot": "unturned" },
+            "quit"
+        ]),
+    );
+    let (straight, turned, unturned) = (
+        load(&dir, "straight"),
+        load(&dir, "turned"),
+        load(&dir, "unturned"),
+    );
+    let plan_of = |s: &Shot| {
+        optiworld::Plan::load(Path::new(s.info.plan.as_deref().expect("plan"))).expect("plan")
+    };
+    let plan = plan_of(&turned);
+    let last = plan.frame_rotations()[plan.frames.len() - 1];
+    let up = optiworld::math::vec3(plan.up);
+    let angle = (((last.trace() - 1.0) * 0.5).clamp(-1.0, 1.0)).acos().to_degrees();
+    assert!((angle - 90.0).abs() < 2.0, "turned {angle:.1}°");
+    assert!((last * up - up).norm() < 1e-3, "the turn is about up: {last}");
+    assert!(plan_of(&unturned).rotations.is_empty());
+    assert!(plan_of(&straight).rotations.is_empty());
+    // The ring is drawn where the object ends, only while there is a turn.
+    let ring = count_color(&turned.img, TURN_COLOR, 40);
+    assert!(ring > 40, "{ring} ring pixels");
+    assert!(count_color(&straight.img, TURN_COLOR, 40) < 5);
+    assert!(count_color(&unturned.img, TURN_COLOR, 40) < 5);
 }
 
 #[test]

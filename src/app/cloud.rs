@@ -423,7 +423,8 @@ pub struct ObjectGhost {
 }
 
 /// Keeps the object's ghost mesh in step with the plan: rebuilt when the scene or the
-/// object changes, translated by frame[t] − frame[0] for the scrubbed frame t, hidden
+/// object changes, turned by the plan's rotation R_t about the object's centroid and
+/// translated by frame[t] − frame[0] for the scrubbed frame t, hidden
 /// while there is no plan or at frame 0 (where it is the object itself).
 pub fn update_object_ghost(
     mut commands: Commands,
@@ -457,8 +458,16 @@ pub fn update_object_ghost(
             (Some(&f), Some(&f0)) => arr_to_bevy(f) - arr_to_bevy(f0),
             _ => Vec3::ZERO,
         };
-        transform.translation = offset;
-        *visibility = if offset.length() > 1e-3 {
+        // Turned about the object's centroid c: p' = R (p − c) + c + offset.
+        let rotation = p
+            .rotations
+            .get(t)
+            .map_or(Quat::IDENTITY, super::convert::rotation_to_bevy);
+        let c = arr_to_bevy(p.start);
+        transform.rotation = rotation;
+        transform.translation = c + offset - rotation * c;
+        let turned = rotation.angle_between(Quat::IDENTITY) > 0.5f32.to_radians();
+        *visibility = if offset.length() > 1e-3 || turned {
             Visibility::Visible
         } else {
             Visibility::Hidden

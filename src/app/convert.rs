@@ -24,6 +24,16 @@ pub fn to_scene(p: Vec3) -> NVec3 {
     NVec3::new(p.x, -p.y, -p.z)
 }
 
+/// A scene-frame rotation (row-major rows) as a Bevy rotation: F·R·F with F = diag(1, −1,
+/// −1), the frame change both ways.
+pub fn rotation_to_bevy(rows: &[[f32; 3]; 3]) -> bevy::math::Quat {
+    let f = [1.0f32, -1.0, -1.0];
+    let m = bevy::math::Mat3::from_cols_array_2d(&[0, 1, 2].map(|j| {
+        [0, 1, 2].map(|i| f[i] * rows[i][j] * f[j])
+    }));
+    bevy::math::Quat::from_mat3(&m).normalize()
+}
+
 /// A Bevy clip-from-world matrix as a clip-from-scene nalgebra matrix.
 pub fn clip_from_scene(clip_from_world: Mat4) -> NMat4 {
     let flip = Mat4::from_diagonal(bevy::math::Vec4::new(1.0, -1.0, -1.0, 1.0));

@@ -12,7 +12,7 @@ use crate::editing::proposals;
 use crate::editing::segment::GrowOptions;
 use crate::editing::steering;
 use crate::plan::Variant;
-use crate::scene::{Annotation, Goal, HazardStroke, Role, RouteSketch, ViaPoint};
+use crate::scene::{Annotation, Goal, GoalRotation, HazardStroke, Role, RouteSketch, ViaPoint};
 
 /// A change of the annotation (undoable), of what is planned (variant, goal: they re-plan
 /// but are not annotation edits), or undo/redo.
@@ -43,6 +43,14 @@ pub enum EditCommand {
     ClearVias,
     /// Set (or remove) the sketched route.
     SetRoute(Option<RouteSketch>),
+    /// Set (or remove) the goal rotation: with `preview`, only planned (a drag of the
+    /// turn ring in progress, not recorded); else one undoable edit.
+    SetGoalRotation {
+        rotation: Option<GoalRotation>,
+        preview: bool,
+    },
+    /// Let an object that carries liquid tilt (pouring), or hold it upright.
+    SetAllowTilt(bool),
     /// Paint (or erase) hazard on point-map pixels.
     Paint {
         pixels: Vec<u32>,
@@ -443,6 +451,35 @@ fn annotation_edit(
         EditCommand::SetInstruction(text) => {
             next.instruction = text;
             "edit instruction"
+        }
+        EditCommand::SetGoalRotation { rotation, preview } => {
+            if let Some(Err(e)) = rotation.as_ref().map(GoalRotation::validate) {
+                edit.fail(e.to_string());
+                return None;
+            }
+            next.goal_rotation = rotation.filter(|r| !r.is_identity());
+            if preview {
+                edit.preview = Some(next);
+                edit.annotation_revision += 1;
+                return None;
+            }
+            edit.preview = None;
+            if next.goal_rotation == edit.annotation.goal_rotation {
+                edit.annotation_revision += 1;
+                return None;
+            }
+            if next.goal_rotation.is_some() {
+                "turn at the goal"
+            } else {
+                "remove goal rotation"
+            }
+        }
+        EditCommand::SetAllowTilt(allow) => {
+            if next.allow_tilt == allow {
+                return None;
+            }
+            next.allow_tilt = allow;
+            if allow { "allow tilting" } else { "hold upright" }
         }
         EditCommand::SetLabel { id, role, risk } => {
             let entry = next.label_overrides.entry(id).or_default();

@@ -16,6 +16,10 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
         "Left click",
         "use the tool: select object (O) / set goal (G) / paint (B) / erase (E) / segment (S) / label brush (K)",
     ),
+    (
+        "Drag",
+        "steer the path (V) / sketch the route (D) / turn at the goal (Y; Shift: tilt)",
+    ),
     ("Shift+click", "add another goal; segment: add a seed"),
     ("Ctrl+click", "segment: cut the region under the cursor"),
     ("Right drag", "orbit"),
@@ -77,6 +81,7 @@ pub fn keyboard_shortcuts(
         (KeyCode::KeyK, Tool::LabelBrush),
         (KeyCode::KeyV, Tool::Steer),
         (KeyCode::KeyD, Tool::Sketch),
+        (KeyCode::KeyY, Tool::Turn),
     ];
     for (k, t) in tools {
         if pressed(k) {

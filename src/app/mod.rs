@@ -24,6 +24,7 @@ pub mod segmenting;
 pub mod session;
 pub mod state;
 pub mod steer_tool;
+pub mod turn_tool;
 pub mod sweep;
 pub mod task_commands;
 pub mod tools;

@@ -48,17 +48,23 @@ fn speed_colors(plan: &Plan) -> Vec<Color> {
     out
 }
 
-fn body_box(gizmos: &mut Gizmos, world: &WorldState, centroid_scene: NVec3, color: Color) {
+/// The object's box at `centroid_scene`, turned by `rotation` (scene frame) about it.
+fn body_box(
+    gizmos: &mut Gizmos,
+    world: &WorldState,
+    centroid_scene: NVec3,
+    rotation: &crate::math::Mat3,
+    color: Color,
+) {
     let g = &world.grid;
-    let c = g.to_grid(&centroid_scene);
-    let (lo, hi) = (c + world.body_min_in_grid, c + world.body_max_in_grid);
+    let (lo, hi) = (world.body_min_in_grid, world.body_max_in_grid);
     let corner = |i: usize| {
         let p = NVec3::new(
             if i & 1 == 0 { lo.x } else { hi.x },
             if i & 2 == 0 { lo.y } else { hi.y },
             if i & 4 == 0 { lo.z } else { hi.z },
         );
-        to_bevy(&g.to_scene(&p))
+        to_bevy(&(centroid_scene + rotation * g.to_scene(&p)))
     };
     for (a, b) in [
         (0, 1),
@@ -199,13 +205,54 @@ pub fn draw_overlays(
     }
     if let Some(world) = &plan.world {
         let t = view.frame.min(p.frames.len().saturating_sub(1));
+        let rotation = p
+            .rotations
+            .get(t)
+            .map_or_else(crate::math::Mat3::identity, crate::plan::plan_file::from_rows);
         body_box(
             &mut gizmos,
             world,
             vec3(p.frames[t]),
+            &rotation,
             Color::srgb(0.3, 0.85, 1.0),
         );
+        if edit.planned().goal_rotation.is_some() || view.tool == super::state::Tool::Turn {
+            turn_ring(&mut gizmos, &mut path_gizmos, scene, world, edit.planned(), p);
+        }
     }
+}
+
+/// Colour of the turn ring at the goal.
+pub const TURN_COLOR: [f32; 3] = [1.0, 0.85, 0.1];
+
+/// The turn ring: a circle about up at the goal state, a dim spoke where the object's
+/// first axis points now and a bright one where the goal rotation turns it (its tilt
+/// shown by the spoke leaving the ring's plane).
+fn turn_ring(
+    gizmos: &mut Gizmos,
+    path_gizmos: &mut Gizmos<PathGizmos>,
+    scene: &crate::scene::Scene,
+    world: &WorldState,
+    annotation: &crate::scene::Annotation,
+    p: &Plan,
+) {
+    let up = scene.up;
+    let extent = world.body_max_in_grid - world.body_min_in_grid;
+    let radius = 0.6 * extent.x.max(extent.y).max(0.04);
+    let centre = vec3(p.goal);
+    let c = Color::srgb(TURN_COLOR[0], TURN_COLOR[1], TURN_COLOR[2]);
+    let normal = to_bevy(&up).normalize();
+    let ring = Isometry3d::new(to_bevy(&centre), Quat::from_rotation_arc(Vec3::Z, normal));
+    path_gizmos.circle(ring, radius, c);
+    // The grid's x axis is horizontal: the object's "first axis" as the ring shows it.
+    let axis = world.grid.grid_from_scene.row(0).transpose();
+    let r = crate::editing::turning::goal_matrix(annotation.goal_rotation.as_ref(), &up);
+    gizmos.line(
+        to_bevy(&centre),
+        to_bevy(&(centre + axis * radius)),
+        Color::srgba(TURN_COLOR[0], TURN_COLOR[1], TURN_COLOR[2], 0.4),
+    );
+    path_gizmos.line(to_bevy(&centre), to_bevy(&(centre + r * axis * radius)), c);
 }
 
 /// Advances the scrubbed frame while playing (49 frames in ~3 s).

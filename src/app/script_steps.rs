@@ -47,6 +47,11 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
             },
         }),
         Step::ClearVia {} => edit(EditCommand::ClearVias),
+        Step::GoalRotation(rotation) => edit(EditCommand::SetGoalRotation {
+            rotation,
+            preview: false,
+        }),
+        Step::AllowTilt(allow) => edit(EditCommand::SetAllowTilt(allow)),
         Step::SketchRoute { points, height_m } => edit(EditCommand::SetRoute(
             (!points.is_empty()).then_some(RouteSketch { points, height_m }),
         )),

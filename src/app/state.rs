@@ -66,14 +66,17 @@ pub enum Tool {
     Steer,
     /// Draw the route on the surfaces: the plan follows it where it is safe.
     Sketch,
+    /// Drag to turn the object at the goal (Shift: tilt).
+    Turn,
 }
 
 impl Tool {
-    pub const ALL: [Tool; 8] = [
+    pub const ALL: [Tool; 9] = [
         Tool::SelectObject,
         Tool::Goal,
         Tool::Steer,
         Tool::Sketch,
+        Tool::Turn,
         Tool::Paint,
         Tool::Erase,
         Tool::Segment,
@@ -90,6 +93,7 @@ impl Tool {
             Tool::LabelBrush => "Label brush (K)",
             Tool::Steer => "Steer the path (V)",
             Tool::Sketch => "Sketch the route (D)",
+            Tool::Turn => "Turn at the goal (Y)",
         }
     }
 

@@ -181,8 +181,8 @@ pub fn tool_input(
             }
             regrow(scene, &session, &mut segment, &mut segments);
         }
-        // `super::steer_tool` drags the path and draws the route.
-        Tool::Steer | Tool::Sketch => {}
+        // `super::steer_tool` drags the path and draws the route; `super::turn_tool` turns.
+        Tool::Steer | Tool::Sketch | Tool::Turn => {}
         Tool::Paint | Tool::Erase | Tool::LabelBrush => {
             if buttons.pressed(MouseButton::Left)
                 && let Some(c) = hover.cursor

@@ -11,7 +11,9 @@ use super::camera::{self, CameraCommand, OrbitCamera};
 use super::edit_commands::apply_edit_commands;
 use super::schedule::EditorSystems;
 use super::state::{RenderSurface, UiLayout};
-use super::{cloud, frame_times, landscape, overlay, steer_tool, tools, tracks_view};
+use super::{
+    cloud, frame_times, landscape, overlay, steer_tool, tools, tracks_view, turn_tool,
+};
 
 /// The 3D view: camera and its commands, the point cloud and the object ghost, the cost
 /// landscape, path overlays, video tracks, picking tools and the viewport beside the
@@ -26,6 +28,7 @@ impl Plugin for ViewportPlugin {
             .init_resource::<frame_times::FrameTimes>()
             .init_resource::<steer_tool::SteerDrag>()
             .init_resource::<steer_tool::SketchStroke>()
+            .init_resource::<turn_tool::TurnDrag>()
             .insert_resource(ClearColor(Color::srgb(0.07, 0.075, 0.09)))
             .add_message::<CameraCommand>()
             .init_gizmo_group::<overlay::PathGizmos>()
@@ -43,6 +46,7 @@ impl Plugin for ViewportPlugin {
                             tools::tool_input,
                             steer_tool::steer_input.after(tools::update_hover),
                             steer_tool::sketch_input.after(tools::update_hover),
+                            turn_tool::turn_input,
                         )
                             .run_if(not(egui_wants_any_pointer_input)),
                         tools::update_hover,

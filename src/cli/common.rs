@@ -6,7 +6,7 @@ use anyhow::{Context as _, bail};
 use clap::Args;
 
 use optiworld::export::das::{DasOptions, Fit, PromptFrom};
-use optiworld::scene::{Goal, ViaPoint};
+use optiworld::scene::{Goal, GoalRotation, ViaPoint};
 use optiworld::{PlanRequest, Scene, Variant};
 
 /// Where the bundled scenes live (next to Cargo.toml, or next to the binary).
@@ -100,6 +100,25 @@ pub struct PlannerArgs {
     /// Plan without the annotation's via-points.
     #[arg(long, conflicts_with_all = ["via", "via_pixel"])]
     pub no_via: bool,
+    /// Turn the object by DEG degrees about up by the goal (positive: counter-clockwise
+    /// seen from above). Replaces the annotation's goal rotation.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub goal_yaw: Option<f32>,
+    /// Turn the object by the goal by a rotation vector in the scene frame, degrees:
+    /// RX,RY,RZ (the axis times the angle, right-handed).
+    #[arg(
+        long,
+        value_name = "RX,RY,RZ",
+        allow_hyphen_values = true,
+        conflicts_with = "goal_yaw"
+    )]
+    pub goal_rotation: Option<String>,
+    /// Plan without the annotation's goal rotation (the object is carried without turning).
+    #[arg(long, conflicts_with_all = ["goal_yaw", "goal_rotation"])]
+    pub no_rotation: bool,
+    /// Let an object that carries liquid tilt past `max_tilt` (pouring).
+    #[arg(long)]
+    pub allow_tilt: bool,
     /// Which annotated goal to plan to (when no --goal is given).
     #[arg(long, default_value_t = 0)]
     pub goal_index: usize,
@@ -263,6 +282,23 @@ impl PlannerArgs {
         }
         if let Some(path) = &self.route_stroke {
             ann.route = Some(optiworld::scene::RouteSketch::load(path)?);
+        }
+        if self.no_rotation {
+            ann.goal_rotation = None;
+        } else if let Some(deg) = self.goal_yaw {
+            ann.goal_rotation = Some(GoalRotation::YawDeg(deg));
+        } else if let Some(v) = &self.goal_rotation {
+            ann.goal_rotation = Some(GoalRotation::AxisAngleDeg(parse_floats::<3>(
+                v,
+                "--goal-rotation",
+            )?));
+        }
+        if let Some(r) = &ann.goal_rotation {
+            r.validate()
+                .map_err(|e| anyhow::anyhow!("--goal-yaw/--goal-rotation: {e}"))?;
+        }
+        if self.allow_tilt {
+            ann.allow_tilt = true;
         }
         if goal_index >= ann.goals.len().max(1) {
             bail!(

@@ -9,9 +9,27 @@ use clap::Parser;
 use optiworld::export::das::{DasOptions, export_das};
 use optiworld::files::{Input, check_output_folder};
 use optiworld::scene::masks::read_binary_png;
-use optiworld::tracks::{EditOptions, Tracks, edit_tracks};
+use optiworld::tracks::{EditOptions, RotationEdit, Tracks, edit_tracks};
 
 use super::common::load_scene;
+
+/// What `--rotation` asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum RotationArg {
+    Smooth,
+    Keep,
+    Drop,
+}
+
+impl From<RotationArg> for RotationEdit {
+    fn from(r: RotationArg) -> Self {
+        match r {
+            RotationArg::Smooth => RotationEdit::Smooth,
+            RotationArg::Keep => RotationEdit::Keep,
+            RotationArg::Drop => RotationEdit::Drop,
+        }
+    }
+}
 
 /// Video dynamics editing: improve the object motion of a SpatialTrackerV2 result.
 /// Writes the edited tracks (same npz keys/layout), DaS inputs for the edited motion and a
@@ -33,6 +51,10 @@ pub struct EditVideo {
     /// Name of the foreground object (drives role rules, e.g. "cup of water").
     #[arg(long, default_value = "object")]
     object_name: String,
+    /// The object's rotation in the source video (Kabsch over its tracks): smooth it,
+    /// keep it as tracked, or drop it (carry the object without turning).
+    #[arg(long, value_enum, default_value_t = RotationArg::Smooth)]
+    rotation: RotationArg,
     #[arg(long)]
     out: PathBuf,
 }
@@ -64,7 +86,8 @@ impl EditVideo {
             }
             None => None,
         };
-        let options = edit_options(&self.set, &self.object_name)?;
+        let mut options = edit_options(&self.set, &self.object_name)?;
+        options.rotation = self.rotation.into();
         let mut inputs = vec![Input::File(&self.tracks), Input::File(&self.mask)];
         if let Some(s) = &self.scene {
             inputs.push(Input::Folder(s));
@@ -87,13 +110,18 @@ impl EditVideo {
         )?;
         let (s, e) = (result.source_metrics, result.edited_metrics);
         let mut md = String::from(
-            "| track | Track dev. ↓ (m) | Accel. ↓ | Jerk ↓ | Path len. ↓ (m) | Energy ↓ |\n|---|---|---|---|---|---|\n",
+            "| track | Track dev. ↓ (m) | Accel. ↓ | Jerk ↓ | Path len. ↓ (m) | Energy ↓ | Ang. accel. ↓ (rad) |\n|---|---|---|---|---|---|---|\n",
         );
         for (name, m) in [("source", s), ("edited", e)] {
             writeln!(
                 md,
-                "| {name} | {:.4} | {:.3e} | {:.3e} | {:.4} | {:.3e} |",
-                m.track_deviation, m.acceleration, m.jerk, m.path_length, m.energy
+                "| {name} | {:.4} | {:.3e} | {:.3e} | {:.4} | {:.3e} | {:.3e} |",
+                m.track_deviation,
+                m.acceleration,
+                m.jerk,
+                m.path_length,
+                m.energy,
+                m.angular_acceleration
             )?;
         }
         std::fs::write(self.out.join("metrics.md"), &md)?;

@@ -158,6 +158,7 @@ fn report_md(tracks: &Path, m: &VideoMetrics) -> String {
          | scale (scene m per tracker unit) | {:.4} (spread {:.1} %, {} px) |\n\
          | goal error (m) | {:.4} |\n| success | {} |\n| violation | {} ({} unsafe frames) |\n\
          | acceleration (m/frame²) | {:.3e} |\n| jerk (m/frame³) | {:.3e} |\n\
+         | final orientation error (°) | {:.2} |\n| angular acceleration (rad/frame²) | {:.3e} |\n\
          | path length (m) | {:.4} |\n| energy (m²) | {:.3e} |\n\
          | min hazard clearance (m) | {} |\n| max penetration (m) | {:.4} |\n\
          | track deviation vs source (m) | {} |\n\
@@ -175,6 +176,8 @@ fn report_md(tracks: &Path, m: &VideoMetrics) -> String {
         m.unsafe_frames,
         m.acceleration_m,
         m.jerk_m,
+        m.final_orientation_error_deg,
+        m.angular_acceleration,
         m.path_length_m,
         m.energy_m2,
         if m.min_hazard_clearance_m.is_finite() {

@@ -98,10 +98,10 @@ impl Das {
             let points = optiworld::export::das::tracking_points(&scene, options.fit, |i| {
                 scene.label_map[i] == plan.object
             });
-            let frames = optiworld::export::das::render_frames(
+            let frames = optiworld::export::das::render_motions(
                 &points,
                 &k,
-                &optiworld::export::das::plan_shifts(&plan),
+                &optiworld::export::das::plan_motions(&plan),
             );
             optiworld::export::rerun_log::write_recording(
                 rrd,

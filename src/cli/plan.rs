@@ -61,7 +61,7 @@ impl PlanCmd {
                 serde_json::to_string_pretty(&serde_json::json!({
                     "status": plan.status, "variant": plan.variant, "metrics": m,
                     "timing_ms": plan.timing_ms, "expansions": plan.expansions, "notes": plan.notes,
-                    "vias": plan.vias,
+                    "vias": plan.vias, "turn": plan.turn,
                 }))?
             );
             return self.planner.accept(&plan, self.out.as_deref());
@@ -90,6 +90,27 @@ impl PlanCmd {
             line(
                 &format!("via-point {}", i + 1),
                 format!("passed at {:.2} cm", v.distance_m * 100.0),
+            )?;
+        }
+        if let (Some(turn), Some(o)) = (&plan.turn, &m.orientation) {
+            let last = plan.frames.len().saturating_sub(1) as f32;
+            let angle = optiworld::plan::orientation::log(
+                &optiworld::plan::plan_file::from_rows(&turn.goal_rotation),
+            )
+            .norm()
+            .to_degrees();
+            line(
+                "turn",
+                format!(
+                    "{angle:.1}° from frame {:.0} to {:.0}; ends {:.2}° from the goal rotation,                      tilt at most {:.1}°{}, angular accel {:.2e} rad/frame²",
+                    turn.window.start * last,
+                    turn.window.end * last,
+                    o.final_error_deg,
+                    o.max_tilt_deg,
+                    turn.upright_limit_deg
+                        .map_or(String::new(), |l| format!(" (held within {l:.0}°)")),
+                    o.angular_acceleration
+                ),
             )?;
         }
         let t = plan.timing_ms;

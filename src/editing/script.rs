@@ -68,6 +68,11 @@ pub enum Step {
         #[serde(default)]
         height_m: f32,
     },
+    /// Turn the object at the goal: `{"goal_rotation": {"yaw_deg": 90}}` or
+    /// `{"goal_rotation": {"axis_angle_deg": [0, -30, 0]}}`; `null` removes the turn.
+    GoalRotation(Option<crate::scene::GoalRotation>),
+    /// Let an object that carries liquid tilt (pouring): `{"allow_tilt": true}`.
+    AllowTilt(bool),
     /// A brush stroke: screen points in image pixels, radius in pixels.
     Paint {
         points: Vec<[f32; 2]>,
@@ -307,6 +312,11 @@ impl Script {
                         height_m: *height_m,
                     };
                     route
+                        .validate()
+                        .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
+                }
+                Step::GoalRotation(Some(rotation)) => {
+                    rotation
                         .validate()
                         .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
                 }

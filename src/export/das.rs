@@ -8,8 +8,10 @@
 //!   frames into 720×480, truncated to `uint8`), B = inverse depth normalised by the 2nd
 //!   and 98th percentiles (numpy's linear percentile) of the framed points, clipped, ×255,
 //!   truncated;
-//! - per frame the object's points get the planned rigid translation (DaS's
-//!   `M_t = T(c)·A_t·T(−c)` with A_t a translation), the rest stay static;
+//! - per frame the object's points get the planned rigid motion M_t (DaS's
+//!   `M_t = T(c)·A_t·T(−c)`: the object turned by R_t about its centroid c and carried
+//!   along the path), the rest stay static; a moved point is M_t·p evaluated in double
+//!   precision and rounded to single;
 //! - projection with the scene intrinsics rescaled to 720×480; pixel = truncation of
 //!   (u, v), kept when 0 ≤ u < 720 and 0 < v < 480; a filled 3×3 square clipped to the
 //!   frame; painter's order far → near, no z-buffer; black background.
@@ -17,12 +19,18 @@
 //! `object_motions.json` is this project's file (no DaS code reads a motions file): 49
 //! row-major 4×4 matrices M_t, metric, in the scene's OpenCV camera frame, mapping an
 //! object point at frame 0 to frame t as p′ = M_t·p (homogeneous). They are DaS's
-//! `M_t = T(c)·A_t·T(−c)` for a pure translation, so R = I and the last column is the
-//! centroid's displacement. DaS's own `apply_motion` works in MoGe-v1 units with x and y
-//! translation divided by the image size; these matrices are not in those units.
+//! `M_t = T(c)·A_t·T(−c)` with A_t = [R_t | Δ_t]: p′ = R_t (p − c) + c + Δ_t, c the
+//! object's centroid in frame 0 (`plan.json`'s `start`), R_t the plan's rotation at frame
+//! t (I when the object does not turn) and Δ_t = frames[t] − frames[0]; so the upper
+//! left 3×3 block is R_t and the last column c + Δ_t − R_t c. DaS's own `apply_motion`
+//! works in MoGe-v1 units with x and y translation divided by the image size; these
+//! matrices are not in those units.
 //!
 //! Points are sorted by depth once: the background never moves and a translation shifts
-//! all object depths equally, so each frame merges two presorted lists in O(n).
+//! all object depths equally, so each frame merges two presorted lists in O(n). A turned
+//! object's points are sorted again per frame (far first; points of equal depth in their
+//! frame-0 order), then merged with the background's (the background first where depths
+//! are equal).
 
 use std::path::{Path, PathBuf};
 
@@ -235,6 +243,76 @@ pub fn render_frame(points: &TrackingPoints, k: &Intrinsics, shift: Vec3) -> Vec
     frame
 }
 
+/// Frame `t`'s position of an object point: `m·p` in double precision, rounded to single.
+#[inline]
+pub fn moved(m: &[[f32; 4]; 4], p: [f32; 3]) -> [f32; 3] {
+    let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+    let row = |r: &[f32; 4]| {
+        (r[0] as f64 * x + r[1] as f64 * y + r[2] as f64 * z + r[3] as f64) as f32
+    };
+    [row(&m[0]), row(&m[1]), row(&m[2])]
+}
+
+/// Whether the motion `m` only translates (its 3×3 block is exactly the identity).
+fn translates_only(m: &[[f32; 4]; 4]) -> bool {
+    (0..3).all(|i| (0..3).all(|j| m[i][j] == if i == j { 1.0 } else { 0.0 }))
+}
+
+/// Renders one tracking frame (RGB, `k.width`×`k.height`) with the object moved by `m`
+/// (an `object_motions.json` matrix).
+pub fn render_frame_moved(points: &TrackingPoints, k: &Intrinsics, m: &[[f32; 4]; 4]) -> Vec<u8> {
+    if translates_only(m) {
+        return render_frame(points, k, Vec3::new(m[0][3], m[1][3], m[2][3]));
+    }
+    let mut movers: Vec<([f32; 3], [u8; 3])> =
+        points.moving.iter().map(|(p, c)| (moved(m, *p), *c)).collect();
+    // Far first; the stable sort keeps the frame-0 order among equal depths.
+    movers.sort_by(|a, b| b.0[2].total_cmp(&a.0[2]));
+    let mut frame = vec![0u8; (k.width * k.height * 3) as usize];
+    let (mut i, mut j) = (0, 0);
+    let s = &points.statics;
+    while i < s.len() || j < movers.len() {
+        let take_static = j >= movers.len() || (i < s.len() && s[i].0[2] >= movers[j].0[2]);
+        if take_static {
+            splat(&mut frame, k, s[i].0, s[i].1);
+            i += 1;
+        } else {
+            splat(&mut frame, k, movers[j].0, movers[j].1);
+            j += 1;
+        }
+    }
+    frame
+}
+
+/// Renders all frames for per-frame object motions (`object_motions.json`'s matrices),
+/// in parallel over the cores.
+pub fn render_motions(
+    points: &TrackingPoints,
+    k: &Intrinsics,
+    motions: &[[[f32; 4]; 4]],
+) -> Vec<Vec<u8>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, 8);
+    let chunk = motions.len().div_ceil(threads).max(1);
+    std::thread::scope(|s| {
+        let handles: Vec<_> = motions
+            .chunks(chunk)
+            .map(|part| {
+                s.spawn(move || {
+                    part.iter()
+                        .map(|m| render_frame_moved(points, k, m))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_default())
+            .collect()
+    })
+}
+
 /// Renders all frames for per-frame object translations, in parallel over the cores.
 pub fn render_frames(points: &TrackingPoints, k: &Intrinsics, shifts: &[Vec3]) -> Vec<Vec<u8>> {
     let threads = std::thread::available_parallelism()
@@ -268,15 +346,33 @@ pub fn plan_shifts(plan: &Plan) -> Vec<Vec3> {
     f.iter().map(|p| p - p0).collect()
 }
 
-/// DaS's `[T,4,4]` object motions: M_t = T(c)·A_t·T(−c) with A_t = translation → T(Δ_t).
-pub fn object_motions(shifts: &[Vec3]) -> Vec<[[f32; 4]; 4]> {
+/// DaS's `[T,4,4]` object motions of a plan: M_t = T(c)·A_t·T(−c), p′ = R_t (p − c) + c +
+/// Δ_t (see the module's documentation); `[I | Δ_t]` for an object that does not turn.
+pub fn plan_motions(plan: &Plan) -> Vec<[[f32; 4]; 4]> {
+    let shifts = plan_shifts(plan);
+    if plan.rotations.is_empty() {
+        return shifts
+            .iter()
+            .map(|d| {
+                [
+                    [1.0, 0.0, 0.0, d.x],
+                    [0.0, 1.0, 0.0, d.y],
+                    [0.0, 0.0, 1.0, d.z],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]
+            })
+            .collect();
+    }
+    let c = vec3(plan.start);
     shifts
         .iter()
-        .map(|d| {
+        .zip(plan.frame_rotations())
+        .map(|(d, r)| {
+            let t = c + d - r * c;
             [
-                [1.0, 0.0, 0.0, d.x],
-                [0.0, 1.0, 0.0, d.y],
-                [0.0, 0.0, 1.0, d.z],
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)], t.x],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)], t.y],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)], t.z],
                 [0.0, 0.0, 0.0, 1.0],
             ]
         })
@@ -378,8 +474,8 @@ pub fn export_das(
     let k = options.fit.intrinsics(&scene.intrinsics);
     let object = plan.object;
     let points = tracking_points(scene, options.fit, |i| scene.label_map[i] == object);
-    let shifts = plan_shifts(plan);
-    let frames = render_frames(&points, &k, &shifts);
+    let motions = plan_motions(plan);
+    let frames = render_motions(&points, &k, &motions);
     let render_ms = t.elapsed().as_secs_f64() * 1e3;
 
     let t = std::time::Instant::now();
@@ -395,7 +491,7 @@ pub fn export_das(
     let encode_ms = t.elapsed().as_secs_f64() * 1e3;
 
     write_text(&dir.join("prompt.txt"), &format!("{prompt}\n"))?;
-    let motions = serde_json::to_string(&object_motions(&shifts)).unwrap_or_default();
+    let motions = serde_json::to_string(&motions).unwrap_or_default();
     write_text(&dir.join("object_motions.json"), &motions)?;
     plan.save(&dir.join("plan.json"))?;
     write_text(&dir.join("das_command.txt"), &das_command(&prompt))?;
@@ -448,7 +544,7 @@ pub fn write_das_sample(
         .map_err(|e| ExportError::format(image, format!("cannot write PNG: {e}")))?;
     let k = fit.intrinsics(&scene.intrinsics);
     let points = tracking_points(scene, fit, |p| scene.label_map[p] == plan.object);
-    let frames = render_frames(&points, &k, &plan_shifts(plan));
+    let frames = render_motions(&points, &k, &plan_motions(plan));
     video::write_mp4(
         tracking,
         DAS_WIDTH as usize,

@@ -11,8 +11,6 @@
 
 use std::path::Path;
 
-#[cfg(feature = "rerun")]
-use crate::math::vec3;
 use crate::plan::Plan;
 #[cfg(feature = "rerun")]
 use crate::scene::Role;
@@ -185,14 +183,11 @@ fn log_plan(
         .filter(|&i| scene.label_map[i] == plan.object)
         .map(|i| scene.points[i])
         .collect();
-    let p0 = plan.frames.first().map(|p| vec3(*p)).unwrap_or_default();
-    for (t, p) in plan.frames.iter().enumerate() {
+    // The object as the tracking video moves it: turned and carried (object_motions.json).
+    let motions = super::das::plan_motions(plan);
+    for (t, m) in motions.iter().enumerate() {
         rec.set_time_sequence("frame", t as i64);
-        let d = vec3(*p) - p0;
-        let moved: Vec<[f32; 3]> = body
-            .iter()
-            .map(|b| [b[0] + d.x, b[1] + d.y, b[2] + d.z])
-            .collect();
+        let moved: Vec<[f32; 3]> = body.iter().map(|b| super::das::moved(m, *b)).collect();
         rec.log(
             "world/object",
             &rerun::Points3D::new(moved)

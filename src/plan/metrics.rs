@@ -5,8 +5,10 @@
 //!
 //! ## The unsafe set S_unsafe
 //!
-//! The body at p is the convex hull of the object's points (parry3d) translated by p. A
-//! frame is unsafe when
+//! The body at p is the convex hull of the object's points (parry3d) translated by p; a
+//! turning object's body at frame t is turned by R_t about its centroid, and taken solid
+//! down to its support (the hull of its points and their feet on the support: turned,
+//! the sides the camera did not see face the scene). A frame is unsafe when
 //! 1. an obstacle point lies inside the body deeper than the contact tolerance ε
 //!    (`WorldConfig::contact_tolerance_m`, 1 cm): resting on a support is contact, not a
 //!    violation; or
@@ -24,7 +26,7 @@ use parry3d::query::PointQuery;
 use parry3d::shape::ConvexPolyhedron;
 use serde::{Deserialize, Serialize};
 
-use crate::math::Vec3;
+use crate::math::{Mat3, Vec3};
 use crate::world::WorldState;
 
 /// Clearance to a hazard below which a frame is unsafe, metres.
@@ -52,6 +54,38 @@ pub struct Metrics {
     /// Deepest obstacle penetration over the frames, metres (penetrations shallower than
     /// the contact tolerance read as 0).
     pub max_penetration: f32,
+    /// How the object turned (absent when it is carried without turning).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<OrientationMetrics>,
+}
+
+/// The metrics of a turning object's orientations R_1..R_T.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OrientationMetrics {
+    /// The angle between the last frame's orientation and the goal rotation, degrees.
+    pub final_error_deg: f32,
+    /// Mean ‖ω_{t+1} − ω_t‖, ω_t = log(R_{t+1} R_tᵀ), radians per frame².
+    pub angular_acceleration: f32,
+    /// The largest tilt (angle between R·up and up) over the frames, degrees.
+    pub max_tilt_deg: f32,
+}
+
+impl OrientationMetrics {
+    /// The metrics of `rotations` (grid frame, z = up) against the `goal` rotation.
+    pub fn of(rotations: &[Mat3], goal: &Mat3) -> Self {
+        use super::orientation::{angle_between, angular_acceleration, tilt};
+        let up = Vec3::z();
+        Self {
+            final_error_deg: rotations
+                .last()
+                .map_or(0.0, |r| angle_between(r, goal).to_degrees()),
+            angular_acceleration: angular_acceleration(rotations),
+            max_tilt_deg: rotations
+                .iter()
+                .map(|r| tilt(r, &up).to_degrees())
+                .fold(0.0, f32::max),
+        }
+    }
 }
 
 impl Metrics {
@@ -208,6 +242,22 @@ pub struct Body {
     planes: Vec<(Vec3, f32)>,
     min: Vec3,
     max: Vec3,
+    /// The body as a turned object shows it: solid down to its support (the hull of its
+    /// points and of their feet on the support). A point map sees one side of the object;
+    /// turned, its unseen sides face the scene, and it stands on its support.
+    solid: Option<(ConvexPolyhedron, Vec<(Vec3, f32)>)>,
+}
+
+/// The face planes of `hull` (see [`Body`]'s `planes`).
+fn face_planes(h: &ConvexPolyhedron) -> Vec<(Vec3, f32)> {
+    h.faces()
+        .iter()
+        .map(|f| {
+            let n = Vec3::new(f.normal.x, f.normal.y, f.normal.z);
+            let v = h.points()[h.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
+            (n, n.dot(&Vec3::new(v.x, v.y, v.z)))
+        })
+        .collect()
 }
 
 fn to_parry(v: &Vec3) -> Vector {
@@ -232,22 +282,25 @@ impl Body {
                 .collect();
             hull = ConvexPolyhedron::from_convex_hull(&corners);
         }
-        let planes = hull.as_ref().map_or_else(Vec::new, |h| {
-            h.faces()
-                .iter()
-                .map(|f| {
-                    let n = Vec3::new(f.normal.x, f.normal.y, f.normal.z);
-                    let v = h.points()
-                        [h.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
-                    (n, n.dot(&Vec3::new(v.x, v.y, v.z)))
-                })
-                .collect()
-        });
+        let planes = hull.as_ref().map_or_else(Vec::new, face_planes);
+        let bottom = world.body_min_in_grid.z;
+        let mut with_feet: Vec<Vector> = Vec::with_capacity(pts.len() * 2);
+        for p in &pts {
+            with_feet.push(*p);
+            with_feet.push(Vector::new(p.x, p.y, bottom));
+        }
+        let solid = ConvexPolyhedron::from_convex_hull(&with_feet)
+            .or_else(|| hull.clone())
+            .map(|h| {
+                let planes = face_planes(&h);
+                (h, planes)
+            });
         Body {
             hull,
             planes,
             min: world.body_min_in_grid,
             max: world.body_max_in_grid,
+            solid,
         }
     }
 
@@ -261,14 +314,53 @@ impl Body {
     /// the clearance returned is some value ≥ `needed` (the exact distance is not worth its
     /// hull queries when it can change neither the verdict nor the minimum).
     pub fn check_below(&self, world: &WorldState, p: &Vec3, needed: f32) -> (f32, f32) {
+        self.check_posed(world, p, None, needed)
+    }
+
+    /// [`Body::check_below`] for the body turned by `rotation` (grid frame, about its
+    /// centroid) at centroid `p`: each point near the body is taken into the body's own
+    /// frame, Rᵀ(q − p), and measured against the unturned hull.
+    pub fn check_posed(
+        &self,
+        world: &WorldState,
+        p: &Vec3,
+        rotation: Option<&Mat3>,
+        needed: f32,
+    ) -> (f32, f32) {
         let tolerance = world.config.contact_tolerance_m;
-        let Some(hull) = &self.hull else {
-            return (0.0, f32::INFINITY);
+        let (hull, planes) = match (rotation, &self.hull, &self.solid) {
+            (None, Some(h), _) => (h, &self.planes),
+            (Some(_), _, Some((h, planes))) => (h, planes),
+            _ => return (0.0, f32::INFINITY),
         };
-        let pose = Pose::from_translation(to_parry(p));
+        // The turned body's box: the box of its turned hull vertices.
+        let (min, max) = match rotation {
+            None => (self.min, self.max),
+            Some(r) => {
+                let mut min = Vec3::repeat(f32::INFINITY);
+                let mut max = Vec3::repeat(f32::NEG_INFINITY);
+                for v in hull.points() {
+                    let q = r * Vec3::new(v.x, v.y, v.z);
+                    min = min.inf(&q);
+                    max = max.sup(&q);
+                }
+                (min, max)
+            }
+        };
+        // Where a point is measured: in the scene (the hull at p) or in the body's frame
+        // (the hull at the origin).
+        let back = rotation.map(|r| r.transpose());
+        let pose = match rotation {
+            None => Pose::from_translation(to_parry(p)),
+            Some(_) => Pose::IDENTITY,
+        };
+        let local = |q: &Vec3| match &back {
+            None => *q,
+            Some(b) => b * (q - p),
+        };
         let mut depth = 0f32;
-        let lo = p + self.min;
-        let hi = p + self.max;
+        let lo = p + min;
+        let hi = p + max;
         for (q, _) in world.obstacle_points.in_box(&lo, &hi) {
             // The hull lies inside its box, so a point less than the tolerance deep in the
             // box cannot be deeper than that in the hull: skip the exact query for it.
@@ -276,9 +368,10 @@ impl Body {
             if inside <= tolerance {
                 continue;
             }
-            let proj = hull.project_point(&pose, to_parry(q), false);
+            let q = local(q);
+            let proj = hull.project_point(&pose, to_parry(&q), false);
             if proj.is_inside {
-                let d = (proj.point - to_parry(q)).length();
+                let d = (proj.point - to_parry(&q)).length();
                 depth = depth.max(d);
             }
         }
@@ -310,11 +403,14 @@ impl Body {
             if gap >= bound {
                 break;
             }
-            let local = h - p;
-            if self.planes.iter().any(|(n, o)| n.dot(&local) - o >= bound) {
+            let in_body = match &back {
+                None => h - p,
+                Some(b) => b * (h - p),
+            };
+            if planes.iter().any(|(n, o)| n.dot(&in_body) - o >= bound) {
                 continue;
             }
-            clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&h), true));
+            clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&local(&h)), true));
             if clearance <= 0.0 {
                 break;
             }
@@ -326,14 +422,29 @@ impl Body {
 /// All metrics of `frames` (grid frame) against goal `goal` (grid frame), for the body
 /// of `world` (built once per world: its hull does not change with the weights).
 pub fn evaluate(world: &WorldState, body: &Body, frames: &[Vec3], goal: &Vec3) -> Metrics {
+    evaluate_posed(world, body, frames, &[], goal)
+}
+
+/// [`evaluate`] for a turning body: `rotations` (grid frame, one per frame; empty for an
+/// object carried without turning) turn it about its centroid. The orientation metrics
+/// are against the last rotation's goal only where [`OrientationMetrics::of`] is called
+/// with it (the planner does).
+pub fn evaluate_posed(
+    world: &WorldState,
+    body: &Body,
+    frames: &[Vec3],
+    rotations: &[Mat3],
+    goal: &Vec3,
+) -> Metrics {
     let tol = world.config.contact_tolerance_m;
     let mut unsafe_frames = 0;
     let mut min_clear = f32::INFINITY;
     let mut max_pen = 0f32;
-    for p in frames {
+    for (t, p) in frames.iter().enumerate() {
         // Exact where it matters: below the unsafe threshold (the verdict) or below the
         // smallest clearance so far (the metric).
-        let (pen, clear) = body.check_below(world, p, min_clear.max(HAZARD_CLEARANCE_M));
+        let needed = min_clear.max(HAZARD_CLEARANCE_M);
+        let (pen, clear) = body.check_posed(world, p, rotations.get(t), needed);
         max_pen = max_pen.max(pen);
         min_clear = min_clear.min(clear);
         if pen > tol || clear < HAZARD_CLEARANCE_M {
@@ -350,6 +461,7 @@ pub fn evaluate(world: &WorldState, body: &Body, frames: &[Vec3], goal: &Vec3) -
         unsafe_frames,
         min_hazard_clearance: min_clear,
         max_penetration: max_pen,
+        orientation: None,
     }
 }
 

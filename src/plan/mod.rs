@@ -9,6 +9,7 @@ mod heuristic;
 mod instruction_notes;
 pub mod metrics;
 pub mod neighbourhood;
+pub mod orientation;
 pub mod outcome;
 pub mod plan_file;
 pub mod planner;

@@ -79,6 +79,14 @@ pub struct Plan {
     /// How the plan followed its sketched route (absent without one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub route: Option<RouteReport>,
+    /// The object's orientation at each frame, row-major 3×3 rotations in the scene
+    /// frame about its centroid: a point p of the object in the first frame is at
+    /// R_t (p − start) + frames[t] in frame t. Absent when the object does not turn.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rotations: Vec<[[f32; 3]; 3]>,
+    /// How the turn was planned (absent when the object does not turn).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<TurnReport>,
     /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
@@ -98,6 +106,18 @@ pub struct ViaPassage {
     pub distance_m: f32,
 }
 
+/// How a plan turns the object.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TurnReport {
+    /// The rotation the object ends in (scene frame, row-major), after the upright limit.
+    pub goal_rotation: [[f32; 3]; 3],
+    /// When the turn is made, fractions of the motion's duration.
+    pub window: super::orientation::TurnWindow,
+    /// The object carries liquid and was held upright: the tilt limit, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub upright_limit_deg: Option<f32>,
+}
+
 /// How a plan followed its sketch.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RouteReport {
@@ -115,7 +135,35 @@ pub struct RouteReport {
 /// points); the planner writes a few thousand at most.
 pub const MAX_PLAN_POINTS: usize = 1_000_000;
 
+/// Whether `r` is a rotation: finite, orthonormal and of determinant 1 (within 10⁻³).
+pub fn is_rotation(r: &[[f32; 3]; 3]) -> bool {
+    let m = crate::math::Mat3::from_fn(|i, j| r[i][j]);
+    m.iter().all(|c| c.is_finite())
+        && (m.transpose() * m - crate::math::Mat3::identity()).abs().max() < 1e-3
+        && (m.determinant() - 1.0).abs() < 1e-3
+}
+
+/// A 3×3 matrix as rows.
+pub fn rows(m: &crate::math::Mat3) -> [[f32; 3]; 3] {
+    [0, 1, 2].map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]])
+}
+
+/// Rows as a 3×3 matrix.
+pub fn from_rows(r: &[[f32; 3]; 3]) -> crate::math::Mat3 {
+    crate::math::Mat3::from_fn(|i, j| r[i][j])
+}
+
 impl Plan {
+    /// The object's rotation at each frame (scene frame): the identity throughout when
+    /// it does not turn.
+    pub fn frame_rotations(&self) -> Vec<crate::math::Mat3> {
+        if self.rotations.is_empty() {
+            vec![crate::math::Mat3::identity(); self.frames.len()]
+        } else {
+            self.rotations.iter().map(from_rows).collect()
+        }
+    }
+
     /// Why the plan is not what was asked, when it does not reach the goal (status
     /// closest): where it ends. Batch runs record it as the case's failure; `plan` exits
     /// with it unless partial plans are allowed.
@@ -233,6 +281,26 @@ impl Plan {
                 return Err(InvalidValue::new(
                     "route",
                     "lifted points and safe flags must match, every value finite",
+                ));
+            }
+        }
+        if !self.rotations.is_empty() && self.rotations.len() != self.frames.len() {
+            return Err(InvalidValue::new(
+                "rotations",
+                format!(
+                    "{} rotations for {} frames: one per frame, or none",
+                    self.rotations.len(),
+                    self.frames.len()
+                ),
+            ));
+        }
+        let turns = self.turn.iter().map(|t| ("turn.goal_rotation".to_string(), &t.goal_rotation));
+        let listed = self.rotations.iter().enumerate().map(|(i, r)| (format!("rotations[{i}]"), r));
+        for (what, r) in listed.chain(turns) {
+            if !is_rotation(r) {
+                return Err(InvalidValue::new(
+                    what,
+                    format!("{r:?} is not a rotation (orthonormal, determinant 1)"),
                 ));
             }
         }

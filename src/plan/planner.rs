@@ -10,7 +10,8 @@ use super::cube_minima::CubeMinima;
 use super::instruction_notes::unseen_phrases;
 use super::metrics::{self};
 use super::outcome::{NoPlan, PlanOutcome};
-use super::plan_file::{PLAN_VERSION, Plan, PlanStatus, PlanTiming};
+use super::orientation;
+use super::plan_file::{self, PLAN_VERSION, Plan, PlanStatus, PlanTiming, TurnReport};
 use super::refine::{self, RefineSettings};
 use super::route_sketch;
 use super::seed_search::{refine_seed, search_ends, seed_polyline};
@@ -547,7 +548,28 @@ impl Planner {
         });
         let frames = resample_in_time(&curve, req.frames);
         let body = self.body.get_or_insert_with(|| metrics::Body::new(&world));
-        let metrics = metrics::evaluate(&world, body, &frames, &goal);
+        let object_name = scene.label(world.object).map_or("", |l| l.name.as_str());
+        let turn = orientation::plan_turn(
+            &world,
+            object_name,
+            body,
+            &frames,
+            &req.annotation,
+            weights.max_tilt,
+            &via_points,
+            &mut notes,
+        );
+        let metrics = match &turn {
+            None => metrics::evaluate(&world, body, &frames, &goal),
+            Some(turn) => {
+                let rotations = &turn.schedule.rotations;
+                let mut m = metrics::evaluate_posed(&world, body, &frames, rotations, &goal);
+                m.orientation = Some(metrics::OrientationMetrics::of(rotations, &turn.goal));
+                m
+            }
+        };
+        let g = grid.grid_from_scene;
+        let in_scene = |r: &crate::math::Mat3| plan_file::rows(&(g.transpose() * r * g));
         let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
         let mut plan = Plan {
             version: PLAN_VERSION,
@@ -583,6 +605,15 @@ impl Planner {
                 })
                 .collect(),
             route,
+            rotations: turn
+                .as_ref()
+                .map(|t| t.schedule.rotations.iter().map(in_scene).collect())
+                .unwrap_or_default(),
+            turn: turn.as_ref().map(|t| TurnReport {
+                goal_rotation: in_scene(&t.goal),
+                window: t.schedule.window,
+                upright_limit_deg: t.upright_limit_deg,
+            }),
             notes,
             timing_ms: PlanTiming::default(),
             grid_dims: grid.dims,

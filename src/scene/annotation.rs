@@ -119,6 +119,62 @@ impl RouteSketch {
 /// Highest a via-point may be above its surface, metres.
 pub const MAX_VIA_HEIGHT_M: f32 = 10.0;
 
+/// How the object is turned by the time it reaches the goal, relative to how it stands in
+/// the first frame. `{"yaw_deg": 90}` or `{"axis_angle_deg": [0, -90, 0]}`.
+///
+/// The object turns the shorter way: a turn of more than 180° is the same orientation as
+/// the shorter turn the other way, and that is the turn planned.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalRotation {
+    /// A turn about the scene's up, degrees; positive turns counter-clockwise seen from
+    /// above.
+    YawDeg(f32),
+    /// A rotation vector in the scene frame (OpenCV camera axes), degrees: the axis
+    /// times the angle, right-handed.
+    AxisAngleDeg([f32; 3]),
+}
+
+/// Largest turn a goal rotation may state, degrees.
+pub const MAX_TURN_DEG: f32 = 360.0;
+
+impl GoalRotation {
+    /// The rotation vector in the scene frame, radians, for a scene whose up is `up`.
+    pub fn rotation_vector(&self, up: [f32; 3]) -> [f32; 3] {
+        match *self {
+            GoalRotation::YawDeg(deg) => {
+                let n = (up[0] * up[0] + up[1] * up[1] + up[2] * up[2]).sqrt().max(1e-9);
+                let a = deg.to_radians() / n;
+                [up[0] * a, up[1] * a, up[2] * a]
+            }
+            GoalRotation::AxisAngleDeg(v) => v.map(f32::to_radians),
+        }
+    }
+
+    /// Whether the rotation turns at all.
+    pub fn is_identity(&self) -> bool {
+        match *self {
+            GoalRotation::YawDeg(deg) => deg == 0.0,
+            GoalRotation::AxisAngleDeg(v) => v == [0.0; 3],
+        }
+    }
+
+    /// Checks the angles: finite, at most [`MAX_TURN_DEG`].
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let angle = match *self {
+            GoalRotation::YawDeg(deg) => deg.abs(),
+            GoalRotation::AxisAngleDeg(v) => (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+        };
+        if !angle.is_finite() || angle > MAX_TURN_DEG {
+            return Err(InvalidValue::new(
+                "goal_rotation",
+                format!("{self:?}: the angle must be finite and at most {MAX_TURN_DEG}°"),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Per-label role and risk set by hand or by a VLM.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LabelOverride {
@@ -165,6 +221,12 @@ pub struct Annotation {
     /// A route sketched on the image, followed where safe.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub route: Option<RouteSketch>,
+    /// How the object is turned at the goal (absent: carried without turning).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_rotation: Option<GoalRotation>,
+    /// Let an object that carries liquid tilt past `max_tilt` (pouring).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_tilt: bool,
     /// Language instruction (also the DaS prompt).
     #[serde(default)]
     pub instruction: String,
@@ -193,6 +255,8 @@ impl Default for Annotation {
             goals: Vec::new(),
             via_points: Vec::new(),
             route: None,
+            goal_rotation: None,
+            allow_tilt: false,
             instruction: String::new(),
             label_overrides: BTreeMap::new(),
             hazard_strokes: Vec::new(),
@@ -269,6 +333,9 @@ impl Annotation {
         }
         if let Some(route) = &self.route {
             route.validate()?;
+        }
+        if let Some(rotation) = &self.goal_rotation {
+            rotation.validate()?;
         }
         for (id, o) in &self.label_overrides {
             if let Some(r) = o.risk

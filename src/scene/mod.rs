@@ -25,7 +25,9 @@ pub mod wordnet;
 
 use std::path::{Path, PathBuf};
 
-pub use annotation::{Annotation, Goal, HazardStroke, LabelOverride, RouteSketch, ViaPoint};
+pub use annotation::{
+    Annotation, Goal, GoalRotation, HazardStroke, LabelOverride, RouteSketch, ViaPoint,
+};
 pub use error::SceneError;
 pub use gravity::UpSource;
 pub use intrinsics::Intrinsics;

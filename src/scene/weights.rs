@@ -28,6 +28,8 @@ pub struct Weights {
     pub goal_radius: f32,
     /// How close the path passes each via-point, metres.
     pub via_radius: f32,
+    /// Largest tilt of an object that carries liquid, degrees (the upright constraint).
+    pub max_tilt: f32,
     pub resolution: u32,
     /// The seed search's suboptimality bound ε (1 = optimal A*).
     pub seed_epsilon: f32,
@@ -125,7 +127,7 @@ macro_rules! real {
 }
 
 /// Every parameter, in display order: the single description of [`Weights`].
-pub const WEIGHTS: [WeightSpec; 14] = [
+pub const WEIGHTS: [WeightSpec; 15] = [
     real!(
         "goal",
         lambda_goal,
@@ -241,6 +243,18 @@ pub const WEIGHTS: [WeightSpec; 14] = [
     real!("via_radius", via_radius, "r_via", "m", 0.01, 0.0 open true, 1.0,
         "a radius must be positive", (0.002, 0.05),
         "how close the path passes each via-point"),
+    real!(
+        "max_tilt",
+        max_tilt,
+        "θ_tilt",
+        "°",
+        10.0,
+        0.0,
+        180.0,
+        NON_NEGATIVE,
+        (0.0, 90.0),
+        "largest tilt of an object that carries liquid (upright constraint)"
+    ),
     WeightSpec {
         name: "resolution",
         symbol: "",
@@ -312,6 +326,7 @@ impl Default for Weights {
             sigma_haz: 0.0,
             goal_radius: 0.0,
             via_radius: 0.0,
+            max_tilt: 0.0,
             resolution: 0,
             seed_epsilon: 0.0,
         };
@@ -536,7 +551,7 @@ mod tests {
             text,
             "{\"goal\":4.0,\"safe\":3.0,\"eff\":40.0,\"up\":200.0,\"dyn\":40.0,\"anchor\":0.5,\
              \"m_obs\":0.01,\"sigma_obs\":0.03,\"m_haz\":0.08,\"sigma_haz\":0.03,\
-             \"goal_radius\":0.02,\"via_radius\":0.01,\"resolution\":96,\"seed_epsilon\":2.0}"
+             \"goal_radius\":0.02,\"via_radius\":0.01,\"max_tilt\":10.0,\"resolution\":96,\"seed_epsilon\":2.0}"
         );
         let w: Weights = serde_json::from_str(r#"{"safe": 1.5, "resolution": 64, "later": [1]}"#)
             .expect("partial map");

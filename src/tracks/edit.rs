@@ -1,6 +1,7 @@
 //! The editing method: representative object track → hybrid seed (autonomous plan and
-//! source track) → refinement anchored to the source track → rigid per-frame translation
-//! of every foreground track.
+//! source track) → refinement anchored to the source track → rigid per-frame motion of
+//! every foreground track: the edited translation, and the object's own rotation in the
+//! source video (Kabsch over its tracks, [`super::rotation`]) kept, smoothed or dropped.
 
 use serde::Serialize;
 
@@ -16,9 +17,23 @@ use crate::scene::annotation::Annotation;
 use crate::scene::{Goal, Intrinsics, Label, Role, Scene};
 use crate::world::WorldState;
 
+/// What editing does with the object's rotation in the source video.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RotationEdit {
+    /// Keep it, smoothed on SO(3) (jitter removed, the turn kept).
+    #[default]
+    Smooth,
+    /// Keep it as the tracks give it.
+    Keep,
+    /// Carry the object without turning it.
+    Drop,
+}
+
 /// Editing options.
 #[derive(Clone, Debug)]
 pub struct EditOptions {
+    /// The object's rotation in the source video.
+    pub rotation: RotationEdit,
     /// λ_anchor towards the source track (the intent to keep).
     pub anchor: f32,
     /// Tracks with a visibility score below this are ignored in a frame (SpatialTrackerV2
@@ -33,6 +48,7 @@ pub struct EditOptions {
 impl Default for EditOptions {
     fn default() -> Self {
         Self {
+            rotation: RotationEdit::Smooth,
             anchor: 4.0,
             visibility_min: 0.5,
             object_name: "object".into(),
@@ -49,10 +65,13 @@ pub struct TrackMetrics {
     pub jerk: f32,
     pub path_length: f32,
     pub energy: f32,
+    /// Of the object's rotation (0 when it does not turn), radians per frame².
+    pub angular_acceleration: f32,
 }
 
-fn track_metrics(p: &[Vec3], source: &[Vec3]) -> TrackMetrics {
+fn track_metrics(p: &[Vec3], source: &[Vec3], rotations: &[crate::math::Mat3]) -> TrackMetrics {
     TrackMetrics {
+        angular_acceleration: crate::plan::orientation::angular_acceleration(rotations),
         track_deviation: metrics::track_deviation(p, source),
         acceleration: metrics::acceleration(p),
         jerk: metrics::jerk(p),
@@ -70,6 +89,10 @@ pub struct EditResult {
     pub edited: Vec<Vec3>,
     /// Edited coords (T, N, 3) for all tracks.
     pub coords: Vec<f32>,
+    /// The object's rotation in the source video per frame (scene frame, relative to
+    /// frame 0), and as edited (empty when it does not turn or the rotation is dropped).
+    pub source_rotations: Vec<crate::math::Mat3>,
+    pub edited_rotations: Vec<crate::math::Mat3>,
     /// Which tracks are foreground.
     pub foreground: Vec<bool>,
     pub source_metrics: TrackMetrics,
@@ -331,18 +354,27 @@ fn hybrid_curve(
     (curve, trace)
 }
 
-/// Every foreground track moved rigidly along `edited` (its offset from the first
-/// frame); background tracks as in the source.
-fn translate_foreground(tracks: &Tracks, fg: &[bool], edited: &[Vec3]) -> Vec<f32> {
+/// Every foreground track moved rigidly: turned by `rotations[t]` (none: not turned)
+/// about `centre` and carried along `edited` (its offset from the first frame);
+/// background tracks as in the source.
+fn move_foreground(
+    tracks: &Tracks,
+    fg: &[bool],
+    edited: &[Vec3],
+    rotations: &[crate::math::Mat3],
+    centre: Vec3,
+) -> Vec<f32> {
     let mut coords = tracks.coords.clone();
     for t in 0..tracks.frames {
         let d = edited[t] - edited[0];
         for n in (0..tracks.points).filter(|&n| fg[n]) {
-            let p0 = tracks.at(0, n);
+            let p0 = vec3(tracks.at(0, n));
+            let p = match rotations.get(t) {
+                Some(r) => r * (p0 - centre) + centre + d,
+                None => p0 + d,
+            };
             let o = (t * tracks.points + n) * 3;
-            coords[o] = p0[0] + d.x;
-            coords[o + 1] = p0[1] + d.y;
-            coords[o + 2] = p0[2] + d.z;
+            coords[o..o + 3].copy_from_slice(&[p.x, p.y, p.z]);
         }
     }
     coords
@@ -367,7 +399,17 @@ pub fn edit_tracks(
         return Err(EditError::EmptyObject);
     }
     let origin = obj.iter().sum::<Vec3>() / obj.len() as f32;
-    let source = representative_track(tracks, &fg, options.visibility_min, origin);
+    // A turning object's centre is where its rigid motion takes it (the tracks' median
+    // displacement is not the centre's when the object turns).
+    let motions = super::rotation::track_motions(tracks, &fg, options.visibility_min);
+    let source_rotations: Vec<crate::math::Mat3> = motions.iter().map(|m| m.0).collect();
+    let turns =
+        super::rotation::largest_turn_deg(&source_rotations) > super::rotation::NOISE_TURN_DEG;
+    let source = if turns {
+        motions.iter().map(|(r, t)| r * origin + t).collect()
+    } else {
+        representative_track(tracks, &fg, options.visibility_min, origin)
+    };
 
     // The goal: the object resting where the source track ends.
     let up = scene.up;
@@ -396,20 +438,42 @@ pub fn edit_tracks(
     let (curve, energy_trace) = hybrid_curve(&plan, &world, &field, &source, options.anchor);
     let edited = retime_like_source(&curve, &source);
 
-    let coords = translate_foreground(tracks, &fg, &edited);
-    let source_metrics = track_metrics(&source, &source);
-    let edited_metrics = track_metrics(&edited, &source);
+    let source_rotations = if turns { source_rotations } else { Vec::new() };
+    let edited_rotations = match options.rotation {
+        RotationEdit::Drop => Vec::new(),
+        RotationEdit::Keep => source_rotations.clone(),
+        RotationEdit::Smooth => super::rotation::smooth_rotations(&source_rotations, 2),
+    };
+    let coords = move_foreground(tracks, &fg, &edited, &edited_rotations, source[0]);
+    let source_metrics = track_metrics(&source, &source, &source_rotations);
+    let edited_metrics = track_metrics(&edited, &source, &edited_rotations);
     let mut das_plan = plan;
     das_plan.frames = resample_in_time(&curve, crate::plan::time_law::DAS_FRAMES)
         .iter()
         .map(|p| [p.x, p.y, p.z])
         .collect();
     das_plan.curve = curve.iter().map(|p| [p.x, p.y, p.z]).collect();
+    // The rotation at each DaS frame: the edited rotation at the same time fraction.
+    let das_frames = das_plan.frames.len();
+    das_plan.rotations = if edited_rotations.is_empty() {
+        Vec::new()
+    } else {
+        (0..das_frames)
+            .map(|j| {
+                let tau = j as f32 / das_frames.saturating_sub(1).max(1) as f32;
+                let r = super::rotation::rotation_at(&edited_rotations, tau);
+                crate::plan::plan_file::rows(&r)
+            })
+            .collect()
+    };
+    das_plan.turn = None;
     das_plan.energy_trace = energy_trace;
     Ok(EditResult {
         source,
         edited,
         coords,
+        source_rotations,
+        edited_rotations,
         foreground: fg,
         source_metrics,
         edited_metrics,

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use super::edit::{foreground_tracks, representative_track};
 use super::spatracker::Tracks;
-use crate::math::{Vec3, vec3};
+use crate::math::{Mat3, Vec3, vec3};
 use crate::plan::{Plan, PlanRequest, Planner, metrics};
 use crate::scene::{Annotation, Scene};
 
@@ -56,6 +56,13 @@ pub struct VideoMetrics {
     /// frame_t|) / 255 over RGB 0..255 (1 = no flicker); with a decoded video only.
     #[serde(default)]
     pub temporal_flickering: Option<f32>,
+    /// The angle between the object's orientation in the last frame and the one asked
+    /// for (the plan's goal rotation, else the annotation's, else none), degrees.
+    #[serde(default)]
+    pub final_orientation_error_deg: f32,
+    /// Mean ‖ω_{t+1} − ω_t‖ of the object's rotation, radians per frame².
+    #[serde(default)]
+    pub angular_acceleration: f32,
 }
 
 /// VBench's temporal flickering: (255 − mean absolute difference of consecutive RGB
@@ -156,14 +163,18 @@ pub fn resample(track: &[Vec3], n: usize) -> Vec<Vec3> {
         .collect()
 }
 
-/// The representative track of `tracks` in the scene frame: the object's start
-/// `origin` plus the scaled median displacement of the visible foreground tracks.
+/// The object's representative track in the scene frame, its foreground track count
+/// and the scale, and its rotations (scene frame; empty when it does not turn). The
+/// track is the object's start `origin` plus the scaled median displacement of the
+/// visible foreground tracks; for a turning object, where its rigid motion (Kabsch,
+/// [`super::rotation`]) takes the centre: R_t·origin + s·t_t, s the scale.
+#[allow(clippy::type_complexity)]
 fn scene_track(
     scene: &Scene,
     tracks: &Tracks,
     mask: &[bool],
     origin: Vec3,
-) -> Result<(Vec<Vec3>, usize, (f32, f32, usize)), EvaluateError> {
+) -> Result<(Vec<Vec3>, usize, (f32, f32, usize), Vec<Mat3>), EvaluateError> {
     let fg = foreground_tracks(tracks, mask);
     let n_fg = fg.iter().filter(|&&f| f).count();
     if n_fg == 0 {
@@ -179,9 +190,18 @@ fn scene_track(
             tracks.path.display()
         ))
     })?;
+    let motions = super::rotation::track_motions(tracks, &fg, VISIBILITY_MIN);
+    let rotations: Vec<Mat3> = motions.iter().map(|m| m.0).collect();
+    if super::rotation::largest_turn_deg(&rotations) > super::rotation::NOISE_TURN_DEG {
+        let track = motions
+            .iter()
+            .map(|(r, t)| r * origin + t * scale.0)
+            .collect();
+        return Ok((track, n_fg, scale, rotations));
+    }
     let raw = representative_track(tracks, &fg, VISIBILITY_MIN, Vec3::zeros());
     let track = raw.iter().map(|d| origin + d * scale.0).collect();
-    Ok((track, n_fg, scale))
+    Ok((track, n_fg, scale, Vec::new()))
 }
 
 /// Evaluates the generated video's `tracks` on `scene` under `annotation` (object, goal,
@@ -238,7 +258,8 @@ pub fn evaluate_video(
             &object_mask_default
         }
     };
-    let (track, n_fg, (scale, spread, samples)) = scene_track(scene, tracks, mask, origin)?;
+    let (track, n_fg, (scale, spread, samples), rotations) =
+        scene_track(scene, tracks, mask, origin)?;
     let source_track = match source {
         Some(s) => {
             let m = object_mask(scene, object, s);
@@ -248,7 +269,28 @@ pub fn evaluate_video(
     };
     let body = metrics::Body::new(&world);
     let in_grid: Vec<Vec3> = track.iter().map(|p| grid.to_grid(p)).collect();
-    let m = metrics::evaluate(&world, &body, &in_grid, &grid.to_grid(&goal));
+    let g = grid.grid_from_scene;
+    let rotations_in_grid: Vec<Mat3> = rotations.iter().map(|r| g * r * g.transpose()).collect();
+    let m = metrics::evaluate_posed(
+        &world,
+        &body,
+        &in_grid,
+        &rotations_in_grid,
+        &grid.to_grid(&goal),
+    );
+    // The orientation asked for: the plan's, else the annotation's goal rotation, else
+    // none (the object should not turn).
+    let goal_rotation = match plan.and_then(|p| p.turn) {
+        Some(turn) => crate::plan::plan_file::from_rows(&turn.goal_rotation),
+        None => match &req.annotation.goal_rotation {
+            Some(r) => crate::plan::orientation::exp(&vec3(r.rotation_vector([scene.up.x, scene.up.y, scene.up.z]))),
+            None => Mat3::identity(),
+        },
+    };
+    let final_rotation = rotations.last().copied().unwrap_or_else(Mat3::identity);
+    let final_orientation_error_deg =
+        crate::plan::orientation::angle_between(&final_rotation, &goal_rotation).to_degrees();
+    let angular_acceleration = crate::plan::orientation::angular_acceleration(&rotations);
     let track_deviation_m = source_track
         .as_ref()
         .map(|s| metrics::track_deviation(&track, &resample(s, track.len())));
@@ -288,6 +330,8 @@ pub fn evaluate_video(
             plan_deviation_mean_m: plan_mean,
             plan_deviation_max_m: plan_max,
             temporal_flickering: None,
+            final_orientation_error_deg,
+            angular_acceleration,
         },
         track,
         source_track,
@@ -308,6 +352,9 @@ pub struct MethodRow {
     pub path_length_m: (f32, f32),
     pub energy_m2: (f32, f32),
     pub track_deviation_m: Option<(f32, f32)>,
+    /// Final orientation error, degrees, and angular acceleration, radians per frame².
+    pub orientation_error_deg: (f32, f32),
+    pub angular_acceleration: (f32, f32),
 }
 
 /// Mean and sample standard deviation (0 for one value).
@@ -340,6 +387,8 @@ impl MethodRow {
             jerk_m: col(|m| m.jerk_m),
             path_length_m: col(|m| m.path_length_m),
             energy_m2: col(|m| m.energy_m2),
+            orientation_error_deg: col(|m| m.final_orientation_error_deg),
+            angular_acceleration: col(|m| m.angular_acceleration),
             track_deviation_m: (!devs.is_empty()).then(|| mean_std(&devs)),
         }
     }
@@ -359,15 +408,15 @@ impl MethodRow {
 pub fn render_table(rows: &[MethodRow]) -> (String, String) {
     let pm = |(m, s): (f32, f32), k: f32| format!("{:.3} ± {:.3}", m * k, s * k);
     let mut md = String::from(
-        "| Method | Goal err. ↓ (m) | Viol.@succ. ↓ | Accel. ↓ (1e-4 m) | Jerk ↓ (1e-4 m) | Path len. (m) | Energy ↓ (1e-4 m²) | Track dev. ↓ (m) | Success |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| Method | Goal err. ↓ (m) | Viol.@succ. ↓ | Accel. ↓ (1e-4 m) | Jerk ↓ (1e-4 m) | Path len. (m) | Energy ↓ (1e-4 m²) | Track dev. ↓ (m) | Orient. err. ↓ (°) | Ang. accel. ↓ (1e-4 rad) | Success |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut csv = String::from(
-        "method,goal_error_m,goal_error_std,viol_at_succ,accel,accel_std,jerk,jerk_std,path_length_m,path_length_std,energy,energy_std,track_deviation_m,track_deviation_std,successes,cases\n",
+        "method,goal_error_m,goal_error_std,viol_at_succ,accel,accel_std,jerk,jerk_std,path_length_m,path_length_std,energy,energy_std,track_deviation_m,track_deviation_std,orientation_error_deg,orientation_error_std,angular_acceleration,angular_acceleration_std,successes,cases\n",
     );
     for r in rows {
         let dev = r.track_deviation_m.map_or("—".to_string(), |d| pm(d, 1.0));
         md.push_str(&format!(
-            "| {} | {} | {:.3} | {} | {} | {} | {} | {dev} | {}/{} |\n",
+            "| {} | {} | {:.3} | {} | {} | {} | {} | {dev} | {} | {} | {}/{} |\n",
             r.method,
             pm(r.goal_error_m, 1.0),
             r.viol_at_succ(),
@@ -375,6 +424,8 @@ pub fn render_table(rows: &[MethodRow]) -> (String, String) {
             pm(r.jerk_m, 1e4),
             pm(r.path_length_m, 1.0),
             pm(r.energy_m2, 1e4),
+            pm(r.orientation_error_deg, 1.0),
+            pm(r.angular_acceleration, 1e4),
             r.successes,
             r.cases
         ));
@@ -384,7 +435,7 @@ pub fn render_table(rows: &[MethodRow]) -> (String, String) {
                 (m.to_string(), s.to_string())
             });
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{dm},{ds},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{dm},{ds},{},{},{},{},{},{}\n",
             r.method,
             r.goal_error_m.0,
             r.goal_error_m.1,
@@ -397,6 +448,10 @@ pub fn render_table(rows: &[MethodRow]) -> (String, String) {
             r.path_length_m.1,
             r.energy_m2.0,
             r.energy_m2.1,
+            r.orientation_error_deg.0,
+            r.orientation_error_deg.1,
+            r.angular_acceleration.0,
+            r.angular_acceleration.1,
             r.successes,
             r.cases
         ));

@@ -6,7 +6,8 @@
 
 pub mod edit;
 pub mod evaluate;
+pub mod rotation;
 pub mod spatracker;
 
-pub use edit::{EditOptions, EditResult, edit_tracks, representative_track};
+pub use edit::{EditOptions, EditResult, RotationEdit, edit_tracks, representative_track};
 pub use spatracker::{TrackError, Tracks};

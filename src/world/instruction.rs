@@ -442,6 +442,25 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
     false
 }
 
+/// Words that ask for the object to be tilted ("pour the tea into the cup", "tip the
+/// jug").
+const TILT_WORDS: &[&str] = &[
+    "pour", "pours", "pouring", "tilt", "tilts", "tilting", "tip", "tips", "tipping",
+];
+
+/// Whether the instruction asks for the object to be tilted (pouring): a tilt word
+/// ([`TILT_WORDS`]) that no negation before it in its clause takes back ("pour the water
+/// into the bowl" asks; "carry it without tilting" and "do not pour" do not).
+pub fn asks_to_tilt(instruction: &str) -> bool {
+    instruction
+        .split(['.', ',', ';', '!', '?', '\n'])
+        .any(|clause| {
+            let words = vocabulary::tokens(clause);
+            let first_tilt = words.iter().position(|w| TILT_WORDS.contains(&w.as_str()));
+            first_tilt.is_some_and(|k| !words[..k].iter().any(|w| NEGATION.contains(&w.as_str())))
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -552,6 +571,17 @@ mod tests {
         // A negation elsewhere in the sentence leaves this clause's destination alone.
         let i = Intent::parse("Don't spill it. Put the cup in the sink.");
         assert!(i.is_destination("sink"), "{i:?}");
+    }
+
+    #[test]
+    fn tilting_is_asked_for_by_pouring_never_when_negated() {
+        assert!(asks_to_tilt("Pour the water into the bowl."));
+        assert!(asks_to_tilt("Move the jug to the glass and tip it."));
+        assert!(!asks_to_tilt("Carry the mug of coffee without tilting it."));
+        assert!(!asks_to_tilt("Do not pour it; put the cup on the tray."));
+        assert!(!asks_to_tilt("Put the cup on the tray."));
+        // A negation in another clause does not take it back.
+        assert!(asks_to_tilt("Don't touch the laptop; pour the tea into the cup."));
     }
 
     #[test]

@@ -111,6 +111,7 @@ pub(super) fn annotation_ui(
         out.edit.write(EditCommand::ClearGoals);
     }
     via_points_ui(ui, edit, out);
+    turn_ui(ui, scene, edit, out);
     ui.strong("Instruction");
     let mut text = edit.annotation.instruction.clone();
     if ui
@@ -149,6 +150,58 @@ pub(super) fn annotation_ui(
                 risk,
             });
         }
+    }
+}
+
+/// The turn at the goal: yaw (dragged, or typed in degrees), the tilt it carries, remove;
+/// whether an object that carries liquid may tilt. The Turn tool (Y) drags it.
+fn turn_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWriters) {
+    use crate::editing::turning;
+    ui.strong("Turn at the goal").on_hover_text(
+        "how the object is turned by the goal: drag with the Turn tool (Y), Shift+drag to \
+         tilt; it turns where there is room along the way",
+    );
+    let rotation = edit.annotation.goal_rotation;
+    let m = turning::goal_matrix(rotation.as_ref(), &scene.up);
+    let (yaw, tilt) = turning::yaw_and_tilt(&m, &scene.up);
+    ui.horizontal(|ui| {
+        let mut deg = yaw;
+        let changed = ui
+            .add(
+                egui::DragValue::new(&mut deg)
+                    .range(-180.0..=180.0)
+                    .speed(1.0)
+                    .suffix("° yaw"),
+            )
+            .on_hover_text("counter-clockwise seen from above")
+            .changed();
+        if changed {
+            let side = scene.up.cross(&crate::math::Vec3::z());
+            out.edit.write(EditCommand::SetGoalRotation {
+                rotation: Some(turning::dragged(&m, &scene.up, &side, deg - yaw, 0.0)),
+                preview: false,
+            });
+        }
+        if tilt > 0.05 {
+            ui.label(format!("tilt {tilt:.0}°"));
+        }
+        if rotation.is_some() && ui.small_button("no turn").clicked() {
+            out.edit.write(EditCommand::SetGoalRotation {
+                rotation: None,
+                preview: false,
+            });
+        }
+    });
+    let mut allow = edit.annotation.allow_tilt;
+    if ui
+        .checkbox(&mut allow, "allow tilting (pouring)")
+        .on_hover_text(
+            "an object that carries liquid is held within max_tilt of upright unless this is \
+             on or the instruction says to pour",
+        )
+        .changed()
+    {
+        out.edit.write(EditCommand::SetAllowTilt(allow));
     }
 }
 

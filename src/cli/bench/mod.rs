@@ -12,6 +12,7 @@ use optiworld::{PlanOutcome, PlanRequest, Planner};
 mod drag;
 mod studies;
 mod timing;
+mod turn;
 
 use super::common::{load_scene, scenes_dir};
 
@@ -74,6 +75,11 @@ pub struct Bench {
     /// steps, the world cached as in the editor), per scene at 96³ → OUT/drag.md.
     #[arg(long)]
     drag: bool,
+    /// Turn mode: what a re-plan costs with a turn at the goal (its rotation swept 0 to
+    /// 180° about up in 30 steps, the world cached as in the editor), next to the same
+    /// re-plan without one, per scene at 96³ → OUT/turn.md.
+    #[arg(long)]
+    turn: bool,
 }
 
 /// The layouts of robustness mode.
@@ -201,6 +207,9 @@ impl Bench {
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         if self.robustness {
             return self.run_robustness();
+        }
+        if self.turn {
+            return self.run_turn(&scenes);
         }
         if self.drag {
             return self.run_drag(&scenes);
