@@ -69,12 +69,22 @@ fn write_source_turning(
         let p = start * (1.0 - a) * (1.0 - a) + front * (2.0 * a * (1.0 - a)) + goal * (a * a);
         let d = p - start + Vec3::new(jitter(), jitter(), jitter());
         let d = if t == 0 || t == T - 1 { p - start } else { d };
-        let wobble = if t == 0 || t == T - 1 { 0.0 } else { jitter() * 40.0 };
-        let angle = (turn_deg * a + turn_deg.signum() * wobble).to_radians();
+        // Jitter in the turn (±0.6°), only for a turning source (the plain one keeps its
+        // draws).
+        let wobble = if turn_deg == 0.0 || t == 0 || t == T - 1 {
+            0.0
+        } else {
+            jitter() * 40.0
+        };
+        let angle = (turn_deg * a + wobble).to_radians();
         let turn = nalgebra::Rotation3::from_axis_angle(&-Vec3::y_axis(), angle).into_inner();
         for &(i, fg) in &queries {
             let q = Vec3::from(r.points[i]);
-            let q = if fg { turn * (q - centre) + centre + d } else { q };
+            let q = if fg {
+                turn * (q - centre) + centre + d
+            } else {
+                q
+            };
             coords.extend_from_slice(&[q.x, q.y, q.z]);
             visibs.push(if fg && t % 7 == 3 && i % 3 == 0 {
                 0.3
@@ -169,7 +179,11 @@ fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
         let of = (t * tracks.points + fg) * 3;
         let d = Vec3::new(r.coords[of], r.coords[of + 1], r.coords[of + 2])
             - Vec3::from(tracks.at(0, fg));
-        assert!((d - (r.edited[t] - r.edited[0])).norm() < 1e-5);
+        assert!(
+            (d - (r.edited[t] - r.edited[0])).norm() < 1e-5,
+            "frame {t}: {d} vs {}",
+            r.edited[t] - r.edited[0]
+        );
     }
 }
 
@@ -188,11 +202,22 @@ fn a_turn_in_the_source_is_kept_smoothed_or_dropped() {
     };
     options.annotation.weights.resolution = 64;
     let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
-    let angle = |m: &optiworld::math::Mat3| ((m.trace() - 1.0) * 0.5).clamp(-1.0, 1.0).acos().to_degrees();
+    let angle = |m: &optiworld::math::Mat3| {
+        ((m.trace() - 1.0) * 0.5)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    };
     let source_end = angle(r.source_rotations.last().expect("source rotations"));
-    assert!((source_end - 60.0).abs() < 1.0, "the source turns {source_end:.2}°");
+    assert!(
+        (source_end - 60.0).abs() < 1.0,
+        "the source turns {source_end:.2}°"
+    );
     let edited_end = angle(r.edited_rotations.last().expect("edited rotations"));
-    assert!((edited_end - 60.0).abs() < 1.0, "the edit turns {edited_end:.2}°");
+    assert!(
+        (edited_end - 60.0).abs() < 1.0,
+        "the edit turns {edited_end:.2}°"
+    );
     assert!(
         r.edited_metrics.angular_acceleration < 0.5 * r.source_metrics.angular_acceleration,
         "{:?} vs {:?}",

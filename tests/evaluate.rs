@@ -34,6 +34,18 @@ fn plan_of(scene: &Scene) -> optiworld::Plan {
 /// Writes the tracks a tracker would give for the object moving along `frames` (scene
 /// frame, starting at `start`), in tracker units, at 1/DOWN of the scene's resolution.
 fn write_tracks(scene: &Scene, frames: &[Vec3], start: Vec3, path: &Path) {
+    write_turning_tracks(scene, frames, &[], start, path)
+}
+
+/// [`write_tracks`] for an object also turned by `rotations` (scene frame, about
+/// `start`; none: not turned).
+fn write_turning_tracks(
+    scene: &Scene,
+    frames: &[Vec3],
+    rotations: &[optiworld::math::Mat3],
+    start: Vec3,
+    path: &Path,
+) {
     let object = scene.annotation.object.expect("object");
     let (w, h) = (scene.width / DOWN, scene.height / DOWN);
     let t_n = frames.len();
@@ -50,7 +62,11 @@ fn write_tracks(scene: &Scene, frames: &[Vec3], start: Vec3, path: &Path) {
     let mut visibs = Vec::with_capacity(t_n * n);
     for (t, f) in frames.iter().enumerate() {
         for (k, (p, fg)) in pts.iter().enumerate() {
-            let q = if *fg { p + (f - start) } else { *p };
+            let q = match (fg, rotations.get(t)) {
+                (true, Some(r)) => r * (p - start) + f,
+                (true, None) => p + (f - start),
+                (false, _) => *p,
+            };
             coords.extend_from_slice(&[q.x / TRUE_SCALE, q.y / TRUE_SCALE, q.z / TRUE_SCALE]);
             // Some foreground points occluded now and then.
             visibs.push(if *fg && t % 5 == 2 && k % 3 == 0 {
@@ -196,6 +212,58 @@ fn metrics_match_the_known_motion_and_the_scale_is_recovered() {
     assert!(m.success && !m.violation, "{m:?}");
     assert!(m.plan_deviation_mean_m.expect("deviation") < 0.01, "{m:?}");
     assert!(m.foreground_tracks > 10);
+}
+
+/// A video whose cup turns as its plan says ends within a degree of the plan's goal
+/// rotation, with the plan's angular acceleration; one whose cup does not turn is off by
+/// the whole turn.
+#[test]
+fn the_final_orientation_error_and_the_angular_acceleration_are_reported() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene = teaser();
+    let mut ann = scene.annotation.clone();
+    ann.goal_rotation = Some(optiworld::scene::GoalRotation::YawDeg(60.0));
+    let plan = match Planner::new()
+        .plan(&scene, &PlanRequest::new(ann.clone()))
+        .expect("plan")
+    {
+        PlanOutcome::Planned(p) => *p,
+        PlanOutcome::NoPlan(why) => panic!("no plan: {why}"),
+    };
+    let frames: Vec<Vec3> = plan.frames.iter().map(|f| vec3(*f)).collect();
+    let start = vec3(plan.start);
+    let turning = dir.path().join("turning.npz");
+    write_turning_tracks(&scene, &frames, &plan.frame_rotations(), start, &turning);
+    let carried = dir.path().join("carried.npz");
+    write_tracks(&scene, &frames, start, &carried);
+    let score = |path: &Path| {
+        let tracks = Tracks::load(path).expect("tracks");
+        evaluate_video(&scene, &ann, &tracks, None, Some(&plan), None)
+            .expect("evaluate")
+            .metrics
+    };
+    let m = score(&turning);
+    assert!(m.final_orientation_error_deg < 1.0, "{m:?}");
+    let planned = plan
+        .metrics
+        .orientation
+        .expect("orientation")
+        .angular_acceleration;
+    assert!(
+        (m.angular_acceleration - planned).abs() <= 0.05 * planned,
+        "angular acceleration {} vs the plan's {planned}",
+        m.angular_acceleration
+    );
+    assert!(
+        m.success && !m.violation && m.plan_deviation_mean_m.expect("dev") < 0.01,
+        "{m:?}"
+    );
+    let still = score(&carried);
+    assert!(
+        (still.final_orientation_error_deg - 60.0).abs() < 1.0,
+        "{still:?}"
+    );
+    assert_eq!(still.angular_acceleration, 0.0);
 }
 
 #[test]

@@ -456,8 +456,8 @@ fn a_turn_at_the_goal_is_planned_and_shown_by_its_ring() {
     run_script(
         &dir,
         serde_json::json!([
-            { "panels": false }, { "camera": "top" }, "wait_plan", { "frame": 48 },
-            { "screenshot": "straight" },
+            { "panels": false }, { "path_color": "flat" }, { "camera": "top" }, "wait_plan",
+            { "frame": 48 }, { "screenshot": "straight" },
             { "goal_rotation": { "yaw_deg": 90 } }, "wait_plan", { "frame": 48 },
             { "screenshot": "turned" },
             { "goal_rotation": null }, "wait_plan", { "screenshot": "unturned" },
@@ -475,9 +475,14 @@ fn a_turn_at_the_goal_is_planned_and_shown_by_its_ring() {
     let plan = plan_of(&turned);
     let last = plan.frame_rotations()[plan.frames.len() - 1];
     let up = optiworld::math::vec3(plan.up);
-    let angle = (((last.trace() - 1.0) * 0.5).clamp(-1.0, 1.0)).acos().to_degrees();
+    let angle = (((last.trace() - 1.0) * 0.5).clamp(-1.0, 1.0))
+        .acos()
+        .to_degrees();
     assert!((angle - 90.0).abs() < 2.0, "turned {angle:.1}°");
-    assert!((last * up - up).norm() < 1e-3, "the turn is about up: {last}");
+    assert!(
+        (last * up - up).norm() < 1e-3,
+        "the turn is about up: {last}"
+    );
     assert!(plan_of(&unturned).rotations.is_empty());
     assert!(plan_of(&straight).rotations.is_empty());
     // The ring is drawn where the object ends, only while there is a turn.

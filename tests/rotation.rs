@@ -129,7 +129,11 @@ fn a_quarter_yaw_ends_within_two_degrees_with_rotations_in_every_frame() {
     assert!(plan.unreached().is_none(), "{:?}", plan.unreached());
     assert_eq!(plan.rotations.len(), plan.frames.len());
     for (t, r) in plan.frame_rotations().iter().enumerate() {
-        assert!((r.determinant() - 1.0).abs() < 1e-4, "frame {t}: det {}", r.determinant());
+        assert!(
+            (r.determinant() - 1.0).abs() < 1e-4,
+            "frame {t}: det {}",
+            r.determinant()
+        );
         assert!(
             (r.transpose() * r - Mat3::identity()).abs().max() < 1e-4,
             "frame {t} is not orthonormal: {r}"
@@ -137,14 +141,24 @@ fn a_quarter_yaw_ends_within_two_degrees_with_rotations_in_every_frame() {
     }
     let asked = rodrigues(scene.up, 90f32.to_radians());
     let end = plan.frame_rotations()[plan.frames.len() - 1];
-    assert!(angle_deg(&end, &asked) < 2.0, "ends {:.2}° off", angle_deg(&end, &asked));
+    assert!(
+        angle_deg(&end, &asked) < 2.0,
+        "ends {:.2}° off",
+        angle_deg(&end, &asked)
+    );
     assert!(angle_deg(&plan.frame_rotations()[0], &Mat3::identity()) < 1e-3);
     // Counter-clockwise seen from above: the box's long axis (world X, the camera's x
     // nearly) turns towards world Y (away from the camera).
     let away = scene.up.cross(&Vec3::x()).normalize();
-    assert!((end * Vec3::x()).dot(&away) > 0.9, "turned the wrong way: {end}");
+    assert!(
+        (end * Vec3::x()).dot(&away) > 0.9,
+        "turned the wrong way: {end}"
+    );
     let o = plan.metrics.orientation.expect("orientation metrics");
-    assert!(o.final_error_deg < 2.0 && o.angular_acceleration > 0.0, "{o:?}");
+    assert!(
+        o.final_error_deg < 2.0 && o.angular_acceleration > 0.0,
+        "{o:?}"
+    );
 
     // plan.json and object_motions.json carry the same rotations.
     let out = optiworld::scratch::tempdir().expect("tmp");
@@ -185,7 +199,12 @@ fn frames_in_walls(scene: &Scene, plan: &Plan, rotations: &[Mat3]) -> Vec<usize>
         .collect();
     let walls: Vec<Vec3> = scene
         .valid_indices()
-        .filter(|&i| scene.labels.iter().any(|l| l.id == scene.label_map[i] && l.name == "book"))
+        .filter(|&i| {
+            scene
+                .labels
+                .iter()
+                .any(|l| l.id == scene.label_map[i] && l.name == "book")
+        })
         .map(|i| vec3(scene.points[i]))
         .collect();
     assert!(!walls.is_empty() && !body.is_empty());
@@ -222,7 +241,7 @@ fn a_turn_that_would_sweep_through_the_slot_at_the_start_is_made_where_it_clears
     // Turning over the whole motion (what a planner blind to the walls would do) puts
     // the box into a wall: the case is a real one.
     let goal = from_rows(&turn.goal_rotation);
-    let axis_angle = optiworld::plan::orientation::log(&goal);
+    let axis_angle = optiworld::plan::so3::log(&goal);
     let n = plan.frames.len();
     let whole: Vec<Mat3> = (0..n)
         .map(|t| {
@@ -241,13 +260,18 @@ fn a_turn_that_would_sweep_through_the_slot_at_the_start_is_made_where_it_clears
     );
     // The plan turns later, clear of the walls, and still ends turned.
     let planned = frames_in_walls(&scene, &plan, &plan.frame_rotations());
-    assert!(planned.is_empty(), "the planned turn enters the slot at frames {planned:?}");
+    assert!(
+        planned.is_empty(),
+        "the planned turn enters the slot at frames {planned:?}"
+    );
     assert!(turn.window.start > 0.0, "{:?}", turn.window);
     assert!(!plan.metrics.violation, "{:?}", plan.metrics);
     let end = plan.frame_rotations()[n - 1];
     assert!(angle_deg(&end, &rodrigues(scene.up, 90f32.to_radians())) < 2.0);
     assert!(
-        plan.notes.iter().any(|n| n.contains("turning over the whole motion")),
+        plan.notes
+            .iter()
+            .any(|n| n.contains("turning over the whole motion")),
         "{:?}",
         plan.notes
     );
@@ -271,14 +295,17 @@ fn a_cup_of_water_never_tilts_past_its_limit_unless_pouring_is_asked_for() {
     // 45° about a horizontal axis, plus a quarter turn about up.
     let side = scene.up.cross(&Vec3::x()).normalize();
     let tip = rodrigues(side, 45f32.to_radians()) * rodrigues(scene.up, 90f32.to_radians());
-    let v = optiworld::plan::orientation::log(&tip).map(f32::to_degrees);
+    let v = optiworld::plan::so3::log(&tip).map(f32::to_degrees);
     let asked = Some(GoalRotation::AxisAngleDeg([v.x, v.y, v.z]));
     let upright = plan_with(&scene, asked, false);
     let limit = upright.weights.max_tilt;
     assert_eq!(limit, 10.0);
     let tilt = largest_tilt(&upright, scene.up);
     assert!(tilt <= limit + 0.01, "tilts {tilt:.2}° past {limit}°");
-    assert!(tilt > limit - 0.5, "the tilt asked is kept up to the limit: {tilt:.2}°");
+    assert!(
+        tilt > limit - 0.5,
+        "the tilt asked is kept up to the limit: {tilt:.2}°"
+    );
     assert!(
         upright.notes.iter().any(|n| n.contains("carries liquid")),
         "{:?}",
@@ -291,7 +318,10 @@ fn a_cup_of_water_never_tilts_past_its_limit_unless_pouring_is_asked_for() {
     let mut ann = scene.annotation.clone();
     ann.goal_rotation = asked;
     ann.instruction = "Pour the water onto the other side of the laptop.".into();
-    let said = match Planner::new().plan(&scene, &PlanRequest::new(ann)).expect("world") {
+    let said = match Planner::new()
+        .plan(&scene, &PlanRequest::new(ann))
+        .expect("world")
+    {
         PlanOutcome::Planned(p) => *p,
         PlanOutcome::NoPlan(why) => panic!("{why}"),
     };
@@ -310,12 +340,11 @@ fn reference_frame(
     let turn = |p: [f32; 3]| -> [f32; 3] {
         let mut q = [0f32; 3];
         for (i, row) in m.iter().take(3).enumerate() {
-            let mut acc = row[3] as f64;
             // The same sum order as M·p written out (x, y, z, then the translation).
-            acc = row[0] as f64 * p[0] as f64
+            let acc = row[0] as f64 * p[0] as f64
                 + row[1] as f64 * p[1] as f64
                 + row[2] as f64 * p[2] as f64
-                + acc;
+                + row[3] as f64;
             q[i] = acc as f32;
         }
         q
@@ -376,7 +405,8 @@ fn the_tracking_video_of_a_turning_box_is_its_turned_points_projected() {
         .count();
     assert!(turned > 500, "only {turned} pixels show the turn");
     // The video holds those frames (within the encoder's loss).
-    let decoded = optiworld::export::video::read_mp4(&out.path().join("tracking.mp4")).expect("mp4");
+    let decoded =
+        optiworld::export::video::read_mp4(&out.path().join("tracking.mp4")).expect("mp4");
     assert_eq!(decoded.frames.len(), 49);
     let err: f64 = rendered[48]
         .iter()

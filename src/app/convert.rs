@@ -28,9 +28,9 @@ pub fn to_scene(p: Vec3) -> NVec3 {
 /// −1), the frame change both ways.
 pub fn rotation_to_bevy(rows: &[[f32; 3]; 3]) -> bevy::math::Quat {
     let f = [1.0f32, -1.0, -1.0];
-    let m = bevy::math::Mat3::from_cols_array_2d(&[0, 1, 2].map(|j| {
-        [0, 1, 2].map(|i| f[i] * rows[i][j] * f[j])
-    }));
+    let m = bevy::math::Mat3::from_cols_array_2d(
+        &[0, 1, 2].map(|j| [0, 1, 2].map(|i| f[i] * rows[i][j] * f[j])),
+    );
     bevy::math::Quat::from_mat3(&m).normalize()
 }
 

@@ -479,7 +479,11 @@ fn annotation_edit(
                 return None;
             }
             next.allow_tilt = allow;
-            if allow { "allow tilting" } else { "hold upright" }
+            if allow {
+                "allow tilting"
+            } else {
+                "hold upright"
+            }
         }
         EditCommand::SetLabel { id, role, risk } => {
             let entry = next.label_overrides.entry(id).or_default();

@@ -205,10 +205,10 @@ pub fn draw_overlays(
     }
     if let Some(world) = &plan.world {
         let t = view.frame.min(p.frames.len().saturating_sub(1));
-        let rotation = p
-            .rotations
-            .get(t)
-            .map_or_else(crate::math::Mat3::identity, crate::plan::plan_file::from_rows);
+        let rotation = p.rotations.get(t).map_or_else(
+            crate::math::Mat3::identity,
+            crate::plan::plan_file::from_rows,
+        );
         body_box(
             &mut gizmos,
             world,
@@ -217,7 +217,14 @@ pub fn draw_overlays(
             Color::srgb(0.3, 0.85, 1.0),
         );
         if edit.planned().goal_rotation.is_some() || view.tool == super::state::Tool::Turn {
-            turn_ring(&mut gizmos, &mut path_gizmos, scene, world, edit.planned(), p);
+            turn_ring(
+                &mut gizmos,
+                &mut path_gizmos,
+                scene,
+                world,
+                edit.planned(),
+                p,
+            );
         }
     }
 }

@@ -11,9 +11,7 @@ use super::camera::{self, CameraCommand, OrbitCamera};
 use super::edit_commands::apply_edit_commands;
 use super::schedule::EditorSystems;
 use super::state::{RenderSurface, UiLayout};
-use super::{
-    cloud, frame_times, landscape, overlay, steer_tool, tools, tracks_view, turn_tool,
-};
+use super::{cloud, frame_times, landscape, overlay, steer_tool, tools, tracks_view, turn_tool};
 
 /// The 3D view: camera and its commands, the point cloud and the object ghost, the cost
 /// landscape, path overlays, video tracks, picking tools and the viewport beside the

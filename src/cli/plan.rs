@@ -94,15 +94,16 @@ impl PlanCmd {
         }
         if let (Some(turn), Some(o)) = (&plan.turn, &m.orientation) {
             let last = plan.frames.len().saturating_sub(1) as f32;
-            let angle = optiworld::plan::orientation::log(
-                &optiworld::plan::plan_file::from_rows(&turn.goal_rotation),
-            )
+            let angle = optiworld::plan::so3::log(&optiworld::plan::plan_file::from_rows(
+                &turn.goal_rotation,
+            ))
             .norm()
             .to_degrees();
             line(
                 "turn",
                 format!(
-                    "{angle:.1}° from frame {:.0} to {:.0}; ends {:.2}° from the goal rotation,                      tilt at most {:.1}°{}, angular accel {:.2e} rad/frame²",
+                    "{angle:.1}° from frame {:.0} to {:.0}; ends {:.2}° from the goal rotation, \
+                     tilt at most {:.1}°{}, angular accel {:.2e} rad/frame²",
                     turn.window.start * last,
                     turn.window.end * last,
                     o.final_error_deg,

@@ -3,7 +3,7 @@
 //! up (yaw); a vertical drag with Shift tilts it about the view's horizontal axis.
 
 use crate::math::{Mat3, Vec3, vec3};
-use crate::plan::orientation::{exp, log};
+use crate::plan::so3::{exp, log};
 use crate::scene::GoalRotation;
 
 /// Degrees of turn per pixel of drag.
@@ -21,11 +21,13 @@ pub fn goal_matrix(rotation: Option<&GoalRotation>, up: &Vec3) -> Mat3 {
 /// up is written as a yaw; anything else as a rotation vector.
 pub fn dragged(start: &Mat3, up: &Vec3, side: &Vec3, yaw_deg: f32, tilt_deg: f32) -> GoalRotation {
     let up = up.normalize();
-    let side = (side - up * side.dot(&up)).try_normalize(1e-6).unwrap_or_else(|| {
-        // Looking straight down: any horizontal axis will do.
-        let x = Vec3::x() - up * up.x;
-        x.try_normalize(1e-6).unwrap_or_else(Vec3::z)
-    });
+    let side = (side - up * side.dot(&up))
+        .try_normalize(1e-6)
+        .unwrap_or_else(|| {
+            // Looking straight down: any horizontal axis will do.
+            let x = Vec3::x() - up * up.x;
+            x.try_normalize(1e-6).unwrap_or_else(Vec3::z)
+        });
     let turned = exp(&(side * tilt_deg.to_radians())) * exp(&(up * yaw_deg.to_radians())) * start;
     let v = log(&turned);
     let along = v.dot(&up);
@@ -50,7 +52,9 @@ pub fn yaw_and_tilt(rotation: &Mat3, up: &Vec3) -> (f32, f32) {
     let along = q.vector().dot(&up);
     let yaw = 2.0 * along.atan2(q.w);
     let tilt = (rotation * up).dot(&up).clamp(-1.0, 1.0).acos();
-    let wrap = |a: f32| (a + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
+    let wrap = |a: f32| {
+        (a + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI
+    };
     (wrap(yaw).to_degrees(), tilt.to_degrees())
 }
 
@@ -71,6 +75,9 @@ mod tests {
         let t = dragged(&m, &up, &side, 0.0, 20.0);
         assert!(matches!(t, GoalRotation::AxisAngleDeg(_)));
         let (yaw, tilt) = yaw_and_tilt(&goal_matrix(Some(&t), &up), &up);
-        assert!((yaw - 90.0).abs() < 0.5 && (tilt - 20.0).abs() < 0.05, "{yaw} {tilt}");
+        assert!(
+            (yaw - 90.0).abs() < 0.5 && (tilt - 20.0).abs() < 0.05,
+            "{yaw} {tilt}"
+        );
     }
 }

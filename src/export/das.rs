@@ -247,9 +247,8 @@ pub fn render_frame(points: &TrackingPoints, k: &Intrinsics, shift: Vec3) -> Vec
 #[inline]
 pub fn moved(m: &[[f32; 4]; 4], p: [f32; 3]) -> [f32; 3] {
     let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
-    let row = |r: &[f32; 4]| {
-        (r[0] as f64 * x + r[1] as f64 * y + r[2] as f64 * z + r[3] as f64) as f32
-    };
+    let row =
+        |r: &[f32; 4]| (r[0] as f64 * x + r[1] as f64 * y + r[2] as f64 * z + r[3] as f64) as f32;
     [row(&m[0]), row(&m[1]), row(&m[2])]
 }
 
@@ -264,8 +263,11 @@ pub fn render_frame_moved(points: &TrackingPoints, k: &Intrinsics, m: &[[f32; 4]
     if translates_only(m) {
         return render_frame(points, k, Vec3::new(m[0][3], m[1][3], m[2][3]));
     }
-    let mut movers: Vec<([f32; 3], [u8; 3])> =
-        points.moving.iter().map(|(p, c)| (moved(m, *p), *c)).collect();
+    let mut movers: Vec<([f32; 3], [u8; 3])> = points
+        .moving
+        .iter()
+        .map(|(p, c)| (moved(m, *p), *c))
+        .collect();
     // Far first; the stable sort keeps the frame-0 order among equal depths.
     movers.sort_by(|a, b| b.0[2].total_cmp(&a.0[2]));
     let mut frame = vec![0u8; (k.width * k.height * 3) as usize];

@@ -149,6 +149,9 @@ pub fn caption(scene: &Scene, plan: &Plan) -> String {
         (Some(t), _) => text.push_str(&format!(" onto the {t}")),
         (None, _) => text.push_str(" to its new place"),
     }
+    if let Some(turn) = turn_words(plan) {
+        text.push_str(&format!(", {turn}"));
+    }
     text.push('.');
     // A few other things in view, so the caption describes the scene DaS sees.
     let mentioned = |id: u16| {
@@ -172,6 +175,27 @@ pub fn caption(scene: &Scene, plan: &Plan) -> String {
         text.push_str(&format!(" {l} {verb} in place."));
     }
     text
+}
+
+/// How the plan turns the object, in words ("turning it a quarter turn", "tilting it"),
+/// when it turns by more than 15°.
+fn turn_words(plan: &Plan) -> Option<String> {
+    let turn = plan.turn?;
+    let r = crate::plan::plan_file::from_rows(&turn.goal_rotation);
+    let angle = crate::plan::so3::log(&r).norm().to_degrees();
+    if angle < 15.0 {
+        return None;
+    }
+    let up = vec3(plan.up);
+    let tilt = crate::plan::so3::tilt(&r, &up).to_degrees();
+    if tilt > 20.0 {
+        return Some("tilting it".into());
+    }
+    Some(match angle {
+        a if a >= 150.0 => "turning it around".into(),
+        a if (70.0..=110.0).contains(&a) => "turning it a quarter turn".into(),
+        _ => "turning it".into(),
+    })
 }
 
 /// The label, among those `keep` accepts, of the valid point nearest to `p`.

@@ -73,7 +73,7 @@ pub struct OrientationMetrics {
 impl OrientationMetrics {
     /// The metrics of `rotations` (grid frame, z = up) against the `goal` rotation.
     pub fn of(rotations: &[Mat3], goal: &Mat3) -> Self {
-        use super::orientation::{angle_between, angular_acceleration, tilt};
+        use super::so3::{angle_between, angular_acceleration, tilt};
         let up = Vec3::z();
         Self {
             final_error_deg: rotations

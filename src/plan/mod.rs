@@ -16,6 +16,7 @@ pub mod planner;
 pub mod refine;
 pub mod route_sketch;
 mod seed_search;
+pub mod so3;
 pub mod time_law;
 pub mod via_points;
 // Weights and variants are part of the annotation file format: they live in `scene`

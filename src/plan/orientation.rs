@@ -24,53 +24,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::metrics::{Body, HAZARD_CLEARANCE_M};
+use super::so3::{exp, limit_tilt, log, tilt};
 use super::time_law::min_jerk;
 use crate::math::{Mat3, Vec3};
 use crate::world::WorldState;
-
-/// The rotation with rotation vector `v` (axis × angle, radians): exp(v).
-pub fn exp(v: &Vec3) -> Mat3 {
-    nalgebra::Rotation3::new(*v).into_inner()
-}
-
-/// The rotation vector of `r` (axis × angle, angle in [0, π]): log(r).
-pub fn log(r: &Mat3) -> Vec3 {
-    nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis()
-}
-
-/// The angle of the rotation `a⁻¹ b`, radians: how far apart two orientations are.
-pub fn angle_between(a: &Mat3, b: &Mat3) -> f32 {
-    let c = ((a.transpose() * b).trace() - 1.0) * 0.5;
-    c.clamp(-1.0, 1.0).acos()
-}
-
-/// The tilt of `r`: the angle between `r · up` and `up`, radians.
-pub fn tilt(r: &Mat3, up: &Vec3) -> f32 {
-    (r * up).dot(up).clamp(-1.0, 1.0).acos()
-}
-
-/// `r` with its tilt limited to `max` radians and its turn about `up` kept: r = S·T with
-/// T a turn about up (the twist) and S a rotation about an axis perpendicular to up (the
-/// swing, whose angle is the tilt); S's angle is clamped.
-pub fn limit_tilt(r: &Mat3, up: &Vec3, max: f32) -> Mat3 {
-    let tilted = tilt(r, up);
-    if tilted <= max {
-        return *r;
-    }
-    let q = nalgebra::UnitQuaternion::from_matrix(r);
-    let v = q.vector();
-    let along = up * v.dot(up);
-    let twist = nalgebra::Quaternion::new(q.w, along.x, along.y, along.z);
-    let twist = if twist.norm() < 1e-9 {
-        nalgebra::UnitQuaternion::identity()
-    } else {
-        nalgebra::UnitQuaternion::from_quaternion(twist)
-    };
-    let swing = q * twist.inverse();
-    let (axis, angle) = swing.axis_angle().unwrap_or((nalgebra::Vector3::x_axis(), 0.0));
-    let swing = nalgebra::UnitQuaternion::from_axis_angle(&axis, angle.min(max));
-    (swing * twist).to_rotation_matrix().into_inner()
-}
 
 /// When the turn is made: fractions of the motion's duration (0 = the first frame, 1 =
 /// the last).
@@ -163,7 +120,11 @@ pub fn schedule_turn(
         start: (f - VIA_HALF_WIDTH).max(0.0),
         end: (f + VIA_HALF_WIDTH).min(1.0),
     }));
-    windows.extend(WINDOWS.iter().map(|&(start, end)| TurnWindow { start, end }));
+    windows.extend(
+        WINDOWS
+            .iter()
+            .map(|&(start, end)| TurnWindow { start, end }),
+    );
     // Checks at every frame and half-frame: position interpolated, σ from the window.
     let steps = 2 * n.saturating_sub(1);
     let samples: Vec<(f32, Vec3)> = (0..=steps)
@@ -274,7 +235,9 @@ pub fn plan_turn(
         let asked_tilt = tilt(&asked_in_grid, &up);
         if asked_tilt > limit + 1e-4 {
             notes.push(format!(
-                "the object carries liquid: it is kept within {max_tilt_deg:.0}° of upright                  (the goal rotation tilts it {:.0}°); to pour, say so in the instruction or                  allow tilting (--allow-tilt)",
+                "the object carries liquid: it is kept within {max_tilt_deg:.0}° of upright \
+                 (the goal rotation tilts it {:.0}°); to pour, say so in the instruction or \
+                 allow tilting (--allow-tilt)",
                 asked_tilt.to_degrees()
             ));
         }
@@ -288,14 +251,16 @@ pub fn plan_turn(
     if let Some(frame) = schedule.whole_motion_clash {
         let w = schedule.window;
         notes.push(format!(
-            "turning over the whole motion would bring the turned object into an obstacle or              near a hazard at frame {frame}: it turns from frame {} to {} instead",
+            "turning over the whole motion would bring the turned object into an obstacle or \
+             near a hazard at frame {frame}: it turns from frame {} to {} instead",
             (w.start * last as f32).round(),
             (w.end * last as f32).round()
         ));
     }
     if schedule.unsafe_checks > 0 {
         notes.push(format!(
-            "wherever the turn is made, the turned object overlaps an obstacle or nears a              hazard ({} of {} checks along the motion)",
+            "wherever the turn is made, the turned object overlaps an obstacle or nears a \
+             hazard ({} of {} checks along the motion)",
             schedule.unsafe_checks, schedule.checks
         ));
     }
@@ -322,23 +287,10 @@ pub fn passing_fractions(frames: &[Vec3], points: &[Vec3]) -> Vec<f32> {
         .collect()
 }
 
-/// Mean ‖ω_{t+1} − ω_t‖ with ω_t = log(R_{t+1} R_tᵀ), radians per frame²: the angular
-/// counterpart of the acceleration metric.
-pub fn angular_acceleration(rotations: &[Mat3]) -> f32 {
-    if rotations.len() < 3 {
-        return 0.0;
-    }
-    let omega: Vec<Vec3> = rotations
-        .windows(2)
-        .map(|w| log(&(w[1] * w[0].transpose())))
-        .collect();
-    let s: f32 = omega.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-    s / (rotations.len() - 2) as f32
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::so3::{angle_between, angular_acceleration};
 
     #[test]
     fn a_quarter_turn_ends_there_through_rotations() {
@@ -352,7 +304,9 @@ mod tests {
             assert!((m.transpose() * m - Mat3::identity()).norm() < 1e-4);
         }
         // Halfway in time is halfway round (the minimum-jerk law is symmetric).
-        assert!((angle_between(&r[24], &Mat3::identity()) - std::f32::consts::FRAC_PI_4).abs() < 1e-4);
+        assert!(
+            (angle_between(&r[24], &Mat3::identity()) - std::f32::consts::FRAC_PI_4).abs() < 1e-4
+        );
         assert!(angular_acceleration(&r) > 0.0);
     }
 

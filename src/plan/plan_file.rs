@@ -139,7 +139,10 @@ pub const MAX_PLAN_POINTS: usize = 1_000_000;
 pub fn is_rotation(r: &[[f32; 3]; 3]) -> bool {
     let m = crate::math::Mat3::from_fn(|i, j| r[i][j]);
     m.iter().all(|c| c.is_finite())
-        && (m.transpose() * m - crate::math::Mat3::identity()).abs().max() < 1e-3
+        && (m.transpose() * m - crate::math::Mat3::identity())
+            .abs()
+            .max()
+            < 1e-3
         && (m.determinant() - 1.0).abs() < 1e-3
 }
 
@@ -294,8 +297,15 @@ impl Plan {
                 ),
             ));
         }
-        let turns = self.turn.iter().map(|t| ("turn.goal_rotation".to_string(), &t.goal_rotation));
-        let listed = self.rotations.iter().enumerate().map(|(i, r)| (format!("rotations[{i}]"), r));
+        let turns = self
+            .turn
+            .iter()
+            .map(|t| ("turn.goal_rotation".to_string(), &t.goal_rotation));
+        let listed = self
+            .rotations
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (format!("rotations[{i}]"), r));
         for (what, r) in listed.chain(turns) {
             if !is_rotation(r) {
                 return Err(InvalidValue::new(

@@ -143,7 +143,9 @@ impl GoalRotation {
     pub fn rotation_vector(&self, up: [f32; 3]) -> [f32; 3] {
         match *self {
             GoalRotation::YawDeg(deg) => {
-                let n = (up[0] * up[0] + up[1] * up[1] + up[2] * up[2]).sqrt().max(1e-9);
+                let n = (up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
+                    .sqrt()
+                    .max(1e-9);
                 let a = deg.to_radians() / n;
                 [up[0] * a, up[1] * a, up[2] * a]
             }

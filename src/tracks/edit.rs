@@ -71,7 +71,7 @@ pub struct TrackMetrics {
 
 fn track_metrics(p: &[Vec3], source: &[Vec3], rotations: &[crate::math::Mat3]) -> TrackMetrics {
     TrackMetrics {
-        angular_acceleration: crate::plan::orientation::angular_acceleration(rotations),
+        angular_acceleration: crate::plan::so3::angular_acceleration(rotations),
         track_deviation: metrics::track_deviation(p, source),
         acceleration: metrics::acceleration(p),
         jerk: metrics::jerk(p),

@@ -283,14 +283,16 @@ pub fn evaluate_video(
     let goal_rotation = match plan.and_then(|p| p.turn) {
         Some(turn) => crate::plan::plan_file::from_rows(&turn.goal_rotation),
         None => match &req.annotation.goal_rotation {
-            Some(r) => crate::plan::orientation::exp(&vec3(r.rotation_vector([scene.up.x, scene.up.y, scene.up.z]))),
+            Some(r) => crate::plan::so3::exp(&vec3(
+                r.rotation_vector([scene.up.x, scene.up.y, scene.up.z]),
+            )),
             None => Mat3::identity(),
         },
     };
     let final_rotation = rotations.last().copied().unwrap_or_else(Mat3::identity);
     let final_orientation_error_deg =
-        crate::plan::orientation::angle_between(&final_rotation, &goal_rotation).to_degrees();
-    let angular_acceleration = crate::plan::orientation::angular_acceleration(&rotations);
+        crate::plan::so3::angle_between(&final_rotation, &goal_rotation).to_degrees();
+    let angular_acceleration = crate::plan::so3::angular_acceleration(&rotations);
     let track_deviation_m = source_track
         .as_ref()
         .map(|s| metrics::track_deviation(&track, &resample(s, track.len())));

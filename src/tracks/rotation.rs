@@ -4,7 +4,7 @@
 //! cross-covariance, its determinant forced to +1), and that rotation smoothed on SO(3).
 
 use crate::math::{Mat3, Vec3};
-use crate::plan::orientation::{exp, log};
+use crate::plan::so3::{exp, log};
 
 use super::spatracker::Tracks;
 
@@ -24,7 +24,9 @@ pub fn kabsch(a: &[Vec3], b: &[Vec3]) -> Option<(Mat3, Vec3)> {
     let mean = |v: &[Vec3]| {
         v[..n]
             .iter()
-            .fold(nalgebra::Vector3::<f64>::zeros(), |s, p| s + p.cast::<f64>())
+            .fold(nalgebra::Vector3::<f64>::zeros(), |s, p| {
+                s + p.cast::<f64>()
+            })
             / n as f64
     };
     let (ca, cb) = (mean(a), mean(b));
@@ -47,10 +49,44 @@ pub fn kabsch(a: &[Vec3], b: &[Vec3]) -> Option<(Mat3, Vec3)> {
     Some((r.cast::<f32>(), t.cast::<f32>()))
 }
 
+/// [`kabsch`] robust to tracks that do not move with the object (a mask that bleeds onto
+/// the background, a track that slips): fitted, then refitted twice on the pairs whose
+/// residual is within three times the median residual (at least [`INLIER_M`]).
+pub fn kabsch_trimmed(a: &[Vec3], b: &[Vec3]) -> Option<(Mat3, Vec3)> {
+    let mut fit = kabsch(a, b)?;
+    for _ in 0..2 {
+        let residual: Vec<f32> = a
+            .iter()
+            .zip(b)
+            .map(|(p, q)| (fit.0 * p + fit.1 - q).norm())
+            .collect();
+        let mut sorted = residual.clone();
+        let limit = (3.0 * crate::math::median_in_place(&mut sorted)).max(INLIER_M);
+        let (ia, ib): (Vec<Vec3>, Vec<Vec3>) = a
+            .iter()
+            .zip(b)
+            .zip(&residual)
+            .filter(|(_, r)| **r <= limit)
+            .map(|((p, q), _)| (*p, *q))
+            .unzip();
+        if ia.len() == a.len() {
+            break;
+        }
+        match kabsch(&ia, &ib) {
+            Some(f) => fit = f,
+            None => break,
+        }
+    }
+    Some(fit)
+}
+
+/// Residual under which a track always counts as moving with the object, metres.
+pub const INLIER_M: f32 = 0.005;
+
 /// The object's rigid motion at each frame of `tracks` relative to frame 0, (R_t, t_t)
-/// with p_t ≈ R_t p_0 + t_t: Kabsch over the foreground tracks (`fg`) visible in both
-/// frames (score ≥ `visibility_min`); a frame with fewer than three such tracks keeps the
-/// previous frame's motion.
+/// with p_t ≈ R_t p_0 + t_t: [`kabsch_trimmed`] over the foreground tracks (`fg`) visible
+/// in both frames (score ≥ `visibility_min`); a frame with fewer than three such tracks
+/// keeps the previous frame's motion.
 pub fn track_motions(tracks: &Tracks, fg: &[bool], visibility_min: f32) -> Vec<(Mat3, Vec3)> {
     let n = tracks.points;
     let seen = |t: usize, k: usize| tracks.visibs[t * n + k] >= visibility_min;
@@ -63,7 +99,7 @@ pub fn track_motions(tracks: &Tracks, fg: &[bool], visibility_min: f32) -> Vec<(
             b.push(crate::math::vec3(tracks.at(t, k)));
         }
         if t > 0
-            && let Some(motion) = kabsch(&a, &b)
+            && let Some(motion) = kabsch_trimmed(&a, &b)
         {
             last = motion;
         }
@@ -103,7 +139,7 @@ pub fn smooth_rotations(rotations: &[Mat3], half_window: usize) -> Vec<Mat3> {
 pub fn largest_turn_deg(rotations: &[Mat3]) -> f32 {
     rotations
         .iter()
-        .map(|r| crate::plan::orientation::angle_between(&Mat3::identity(), r).to_degrees())
+        .map(|r| crate::plan::so3::angle_between(&Mat3::identity(), r).to_degrees())
         .fold(0.0, f32::max)
 }
 
@@ -140,6 +176,31 @@ mod tests {
         assert!((r2 - r).norm() < 1e-4 && (t2 - t).norm() < 1e-5);
         let line: Vec<Vec3> = (0..5).map(|i| Vec3::x() * i as f32).collect();
         assert!(kabsch(&line, &line).is_none());
+    }
+
+    #[test]
+    fn trimmed_kabsch_ignores_tracks_that_stay_behind() {
+        let r = exp(&Vec3::new(0.0, 0.6, 0.0));
+        let t = Vec3::new(0.2, 0.0, 0.0);
+        let a: Vec<Vec3> = (0..40)
+            .map(|i| {
+                let f = i as f32;
+                Vec3::new((f * 0.37).sin(), (f * 0.71).cos(), (f * 1.3).sin()) * 0.05
+            })
+            .collect();
+        // A quarter of the tracks are background the mask bled onto: they do not move.
+        let b: Vec<Vec3> = a
+            .iter()
+            .enumerate()
+            .map(|(i, p)| if i % 4 == 0 { *p } else { r * p + t })
+            .collect();
+        let plain = kabsch(&a, &b).expect("fit");
+        let (trimmed, _) = kabsch_trimmed(&a, &b).expect("fit");
+        assert!((trimmed - r).norm() < 1e-4, "{trimmed} vs {r}");
+        assert!(
+            (plain.0 - r).norm() > 1e-2,
+            "the outliers should bias the plain fit"
+        );
     }
 
     #[test]

@@ -581,7 +581,9 @@ mod tests {
         assert!(!asks_to_tilt("Do not pour it; put the cup on the tray."));
         assert!(!asks_to_tilt("Put the cup on the tray."));
         // A negation in another clause does not take it back.
-        assert!(asks_to_tilt("Don't touch the laptop; pour the tea into the cup."));
+        assert!(asks_to_tilt(
+            "Don't touch the laptop; pour the tea into the cup."
+        ));
     }
 
     #[test]

@@ -51,7 +51,9 @@ impl Bench {
                     turned.push(t.elapsed().as_secs_f64() * 1e3);
                     if let PlanOutcome::Planned(p) = outcome {
                         planned += 1;
-                        whole += p.turn.is_some_and(|t| t.window.start == 0.0 && t.window.end == 1.0)
+                        whole += p
+                            .turn
+                            .is_some_and(|t| t.window.start == 0.0 && t.window.end == 1.0)
                             as usize;
                         if let Some(o) = p.metrics.orientation {
                             worst = worst.max(o.final_error_deg);
