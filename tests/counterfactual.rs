@@ -100,3 +100,38 @@ fn two_goals_give_two_paths_ending_at_their_goals() {
     assert!(out.join("das/tracking/00001_tracking.mp4").is_file());
     assert_eq!(common::das_loader(&out.join("das")), Ok(2));
 }
+
+/// Turns as counterfactuals: one case per yaw, each ending turned by its own angle (the
+/// first not turned at all), side by side in one DaS dataset.
+#[test]
+fn yaws_give_one_turned_plan_each() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let out = dir.path().join("cf");
+    let (ok, _, err) = run(&[
+        "counterfactual",
+        scenes().join("teaser").to_str().expect("utf8"),
+        "--yaws",
+        "0,45,-90",
+        "--das",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{err}");
+    let l = labels(&out);
+    assert_eq!(l.len(), 3);
+    for (line, want) in l.iter().zip([0.0f32, 45.0, 90.0]) {
+        let p = Plan::load(&out.join(line["plan"].as_str().expect("p"))).expect("plan");
+        let last = p.frame_rotations()[p.frames.len() - 1];
+        let angle = ((last.trace() - 1.0) * 0.5)
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
+        assert!(
+            (angle - want).abs() < 1.0,
+            "{}: turned {angle:.2}°",
+            line["case"]
+        );
+        assert_eq!(line["turn"].is_null(), want == 0.0, "{line}");
+    }
+    assert_eq!(common::das_loader(&out.join("das")), Ok(3));
+}

@@ -450,3 +450,44 @@ fn kabsch_recovers_a_known_rotation_from_noisy_tracks_within_a_degree() {
     assert!((t - shift).norm() < 0.01, "translation {t} vs {shift}");
     assert!((r.determinant() - 1.0).abs() < 1e-4);
 }
+
+#[test]
+fn a_bad_rotation_is_refused_naming_the_flag_or_the_file() {
+    let teaser = scenes().join("teaser");
+    let teaser = teaser.to_str().expect("utf8");
+    common::run_fails_with(
+        &["plan", teaser, "--goal-yaw", "400"],
+        &["--goal-yaw", "360"],
+    );
+    common::run_fails_with(
+        &["plan", teaser, "--goal-rotation", "1,2"],
+        &["--goal-rotation", "3 comma-separated"],
+    );
+    common::run_fails_with(
+        &[
+            "plan",
+            teaser,
+            "--goal-yaw",
+            "90",
+            "--goal-rotation",
+            "0,0,1",
+        ],
+        &["cannot be used with"],
+    );
+    // In a file: the annotation names itself and the value.
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    common::copy_dir(&scenes().join("teaser"), dir.path());
+    let path = dir.path().join("annotation.json");
+    let mut ann: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+    ann["goal_rotation"] = serde_json::json!({ "axis_angle_deg": [0.0, 500.0, 0.0] });
+    std::fs::write(&path, ann.to_string()).expect("write");
+    let scene = dir.path().to_str().expect("utf8");
+    common::run_fails_with(
+        &["plan", scene],
+        &["annotation.json", "goal_rotation", "360"],
+    );
+    ann["goal_rotation"] = serde_json::json!({ "pitch": 3 });
+    std::fs::write(&path, ann.to_string()).expect("write");
+    common::run_fails_with(&["plan", scene], &["annotation.json", "expected `yaw_deg`"]);
+}

@@ -15,15 +15,23 @@ use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 use super::common::{DasArgs, load_scene, parse_variant};
 
 /// Counterfactual exploration (paper §5.4): one scene, one plan per case where only the
-/// goal, one weight, or the variant changes. Writes one plan per case, `labels.jsonl`
+/// goal, the via-points, the turn at the goal, one weight, or the variant changes. Writes one plan per case, `labels.jsonl`
 /// (parameters and metrics), `overview.png` (all paths over the first frame, numbered
 /// legend) with `overview.md`, and with --das a DaS dataset of every case.
 #[derive(Parser, Debug)]
 pub struct Counterfactual {
     scene: PathBuf,
     /// JSON list of goals ([{"pixel": [u, v]} | {"point": [x, y, z]}, …]); `annotation` uses the annotated goals.
-    #[arg(long, conflicts_with_all = ["sweep", "variants", "via_sets"])]
+    #[arg(long, conflicts_with_all = ["sweep", "variants", "via_sets", "yaws"])]
     goals: Option<String>,
+    /// Comma-separated turns at the goal about up, degrees (e.g. 0,45,90): one case each.
+    #[arg(
+        long,
+        value_name = "DEG,…",
+        allow_hyphen_values = true,
+        conflicts_with_all = ["sweep", "variants", "via_sets"]
+    )]
+    yaws: Option<String>,
     /// JSON list of via-point lists, one case each ([[{"pixel": [u, v], "height_m": 0.05}, …], [], …];
     /// `[]` plans without via-points).
     #[arg(long, value_name = "FILE.json", conflicts_with_all = ["sweep", "variants"])]
@@ -95,6 +103,23 @@ impl Counterfactual {
                     request: r,
                 });
             }
+        } else if let Some(list) = &self.yaws {
+            for y in list.split(',') {
+                let deg: f32 = y
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("--yaws: {y:?} is not a number of degrees"))?;
+                let mut r = base.clone();
+                let rotation = optiworld::scene::GoalRotation::YawDeg(deg);
+                rotation
+                    .validate()
+                    .with_context(|| format!("--yaws {deg}"))?;
+                r.annotation.goal_rotation = (deg != 0.0).then_some(rotation);
+                cases.push(Case {
+                    name: format!("yaw {deg}°"),
+                    request: r,
+                });
+            }
         } else if let Some(s) = &self.sweep {
             let sweep = WeightSweep::parse(s).map_err(|e| anyhow::anyhow!("--{e}"))?;
             let name = &sweep.name;
@@ -119,7 +144,7 @@ impl Counterfactual {
                 });
             }
         } else {
-            bail!("give --goals, --via-sets, --sweep or --variants");
+            bail!("give --goals, --via-sets, --yaws, --sweep or --variants");
         }
         Ok(cases)
     }
@@ -155,6 +180,7 @@ impl Counterfactual {
                     let line = serde_json::json!({
                         "index": i, "case": case.name, "plan": file, "variant": p.variant,
                         "goal": p.goal, "goal_surface": p.goal_surface, "weights": p.weights, "metrics": m,
+                        "turn": p.turn,
                     });
                     writeln!(labels, "{line}")?;
                     let c = PALETTE[plans.len() % PALETTE.len()];

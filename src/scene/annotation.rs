@@ -168,9 +168,13 @@ impl GoalRotation {
             GoalRotation::AxisAngleDeg(v) => (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
         };
         if !angle.is_finite() || angle > MAX_TURN_DEG {
+            let given = match *self {
+                GoalRotation::YawDeg(deg) => format!("yaw_deg {deg}"),
+                GoalRotation::AxisAngleDeg(v) => format!("axis_angle_deg {v:?}"),
+            };
             return Err(InvalidValue::new(
                 "goal_rotation",
-                format!("{self:?}: the angle must be finite and at most {MAX_TURN_DEG}°"),
+                format!("{given}: the angle must be finite and at most {MAX_TURN_DEG}°"),
             ));
         }
         Ok(())
