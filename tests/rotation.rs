@@ -84,6 +84,35 @@ fn box_scene(slot: bool) -> SynthScene {
     }
 }
 
+/// The box of [`box_scene`] to be put into a compartment 12 cm wide (along X) and 40 cm
+/// deep between two 15 cm high blocks on the left of the table, seen from above: it fits
+/// there only turned a quarter turn.
+fn compartment_scene() -> SynthScene {
+    let mut s = box_scene(false);
+    for x in [-0.36, -0.14] {
+        s.primitives.push(Primitive {
+            shape: Shape::Cuboid {
+                center: Vec3::new(x, 0.5, TABLE_Z + 0.075),
+                half: Vec3::new(0.05, 0.2, 0.075),
+                world_from_local: Mat3::identity(),
+            },
+            label: 3,
+            color: [60, 90, 160],
+            texture: Texture::Plain,
+        });
+    }
+    s.camera = Camera::look_at(
+        Vec3::new(0.0, 0.47, 1.6),
+        Vec3::new(0.0, 0.5, TABLE_Z),
+        62.0,
+        480,
+        320,
+    );
+    s.goal_world = Vec3::new(-0.25, 0.5, TABLE_Z);
+    s.instruction = "Put the box into the gap between the blocks.".into();
+    s
+}
+
 /// The scene written and loaded, with unseen space free (the box hides the slot's floor
 /// from the camera; the turn, not the unseen space, is under test here).
 fn load(s: &SynthScene, dir: &std::path::Path) -> Scene {
@@ -184,18 +213,24 @@ fn a_quarter_yaw_ends_within_two_degrees_with_rotations_in_every_frame() {
 }
 
 /// Frames at which the box, turned by `rotations` about its start centroid and carried
-/// to `frames`, holds a point of the slot's sides deeper than 1 cm inside its convex
-/// hull (parry3d): the hull of the points the camera sees on it and of the same points
-/// 6 cm lower (the camera sees its top; the box is 6 cm tall).
+/// to `frames`, holds a point of the blocks (the slot's sides, the compartment's) deeper
+/// than 1 cm inside its convex hull (parry3d): the hull of the points the camera sees on
+/// it and of the same points dropped to its lowest one along up (the camera sees its top
+/// and one end; the box is solid below them).
 fn frames_in_walls(scene: &Scene, plan: &Plan, rotations: &[Mat3]) -> Vec<usize> {
     let c = vec3(plan.start);
-    let body: Vec<Vec3> = scene
+    let seen: Vec<Vec3> = scene
         .valid_indices()
         .filter(|&i| scene.label_map[i] == plan.object)
-        .flat_map(|i| {
-            let p = vec3(scene.points[i]) - c;
-            [p, p - scene.up * 0.06]
-        })
+        .map(|i| vec3(scene.points[i]) - c)
+        .collect();
+    let lowest = seen
+        .iter()
+        .map(|p| p.dot(&scene.up))
+        .fold(f32::INFINITY, f32::min);
+    let body: Vec<Vec3> = seen
+        .iter()
+        .flat_map(|p| [*p, p - scene.up * (p.dot(&scene.up) - lowest)])
         .collect();
     let walls: Vec<Vec3> = scene
         .valid_indices()
@@ -275,6 +310,43 @@ fn a_turn_that_would_sweep_through_the_slot_at_the_start_is_made_where_it_clears
         "{:?}",
         plan.notes
     );
+}
+
+#[test]
+fn a_box_that_fits_its_goal_only_turned_is_turned_into_it() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let scene = load(&compartment_scene(), dir.path());
+    // As it stands the box cannot be there: the blocks overlap it.
+    let mut ann = scene.annotation.clone();
+    ann.goal_rotation = None;
+    let unturned = Planner::new()
+        .plan(&scene, &PlanRequest::new(ann))
+        .expect("world");
+    let refused = match &unturned {
+        PlanOutcome::NoPlan(why) => why.to_string(),
+        PlanOutcome::Planned(p) => p.notes.join("; "),
+    };
+    assert!(refused.contains("book"), "{refused}");
+    // Turned a quarter turn it goes in, clear of the blocks all the way.
+    let plan = plan_with(&scene, Some(GoalRotation::YawDeg(90.0)), false);
+    assert!(plan.unreached().is_none(), "{:?}", plan.unreached());
+    assert!(plan.metrics.goal_error < 0.03, "{:?}", plan.metrics);
+    assert!(
+        plan.notes
+            .iter()
+            .any(|n| n.contains("fits its goal only turned")),
+        "{:?}",
+        plan.notes
+    );
+    let n = plan.frames.len();
+    let end = plan.frame_rotations()[n - 1];
+    assert!(angle_deg(&end, &rodrigues(scene.up, 90f32.to_radians())) < 2.0);
+    let inside = frames_in_walls(&scene, &plan, &plan.frame_rotations());
+    assert!(
+        inside.is_empty(),
+        "the box enters a block at frames {inside:?}"
+    );
+    assert!(!plan.metrics.violation, "{:?}", plan.metrics);
 }
 
 fn teaser() -> Scene {

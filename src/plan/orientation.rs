@@ -222,10 +222,7 @@ pub fn plan_turn(
     notes: &mut Vec<String>,
 ) -> Option<PlannedTurn> {
     let asked = annotation.goal_rotation.filter(|r| !r.is_identity())?;
-    let g = &world.grid.grid_from_scene;
-    let up_scene = g.row(2).transpose();
-    let v = crate::math::vec3(asked.rotation_vector([up_scene.x, up_scene.y, up_scene.z]));
-    let asked_in_grid = g * exp(&v) * g.transpose();
+    let asked_in_grid = goal_in_grid(world, &asked);
     let up = Vec3::z();
     let liquid = crate::world::roles::carries_liquid(object_name, &annotation.instruction);
     let tilting_asked =
@@ -269,6 +266,14 @@ pub fn plan_turn(
         goal,
         upright_limit_deg,
     })
+}
+
+/// The goal rotation `rotation` asks for, in `world`'s grid frame (its up is the grid's z).
+pub fn goal_in_grid(world: &WorldState, rotation: &crate::scene::GoalRotation) -> Mat3 {
+    let g = &world.grid.grid_from_scene;
+    let up = g.row(2).transpose();
+    let v = crate::math::vec3(rotation.rotation_vector([up.x, up.y, up.z]));
+    g * exp(&v) * g.transpose()
 }
 
 /// The time fraction at which the frames pass nearest each of `points` (grid frame).

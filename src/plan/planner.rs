@@ -363,10 +363,54 @@ impl Planner {
         scene: &Scene,
         req: &PlanRequest,
     ) -> Result<InWorld, WorldError> {
-        self.plan_on_finer_grids(scene, req).map(|r| match r {
+        let first = self.plan_on_finer_grids(scene, req)?;
+        let result = match self.fits_only_turned(scene, req) {
+            Some((turned, blockers)) => match self.plan_on_finer_grids(scene, &turned)? {
+                Ok(mut planned)
+                    if planned.plan.status == PlanStatus::Reached
+                        && !planned.plan.metrics.violation =>
+                {
+                    planned.plan.notes.push(format!(
+                        "the object fits its goal only turned ({blockers} overlap it there as it \
+                         stands): the path was searched for the outline it keeps through the turn"
+                    ));
+                    Ok(planned)
+                }
+                _ => first,
+            },
+            None => first,
+        };
+        Ok(match result {
             Ok(planned) => InWorld::Planned(planned),
             Err(why) => InWorld::NoPlan(why),
         })
+    }
+
+    /// The request again with the C-space of the turned object's outline
+    /// ([`WorldConfig::turned_body`]), and what overlaps the object at its goal, when it
+    /// fits there only turned: a goal rotation is asked for, points of the scene overlap
+    /// the body at the goal as it stands, and none lies deeper than the contact tolerance
+    /// in the turned body (a box turned to fit a shelf).
+    fn fits_only_turned(&self, scene: &Scene, req: &PlanRequest) -> Option<(PlanRequest, String)> {
+        if req.world.turned_body.is_some() {
+            return None;
+        }
+        let rotation = req.annotation.goal_rotation.filter(|r| !r.is_identity())?;
+        let world = self.world()?;
+        let goal = *world.goals_in_grid.get(req.goal_index)?;
+        let blockers = world.blockers_at(scene, &goal);
+        if blockers.is_empty() {
+            return None;
+        }
+        let turned = orientation::goal_in_grid(world, &rotation);
+        let body = metrics::Body::new(world);
+        let (depth, _) = body.check_posed(world, &goal, Some(&turned), f32::INFINITY);
+        if depth > world.config.contact_tolerance_m {
+            return None;
+        }
+        let mut retry = req.clone();
+        retry.world.turned_body = Some(plan_file::rows(&turned));
+        Some((retry, crate::world::Blocker::describe(&blockers)))
     }
 
     /// [`Planner::plan_in_world`]'s grid retries.

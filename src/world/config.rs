@@ -27,6 +27,11 @@ pub struct WorldConfig {
     /// pixels first ([`super::working_scene`]), so that an edit costs the same at every
     /// image size (`usize::MAX`: always the full image).
     pub working_pixels: usize,
+    /// The object's goal rotation (grid frame, rows) when it fits its goal only turned:
+    /// the C-space is then dilated by the outline it keeps through the turn (its box
+    /// where it overlaps the box of the turned body, along the ground; its full height),
+    /// and the turn is checked with the whole turned body. `None`: the box as it stands.
+    pub turned_body: Option<[[f32; 3]; 3]>,
 }
 
 impl Default for WorldConfig {
@@ -39,6 +44,7 @@ impl Default for WorldConfig {
             spill_column_m: 0.3,
             support_thickness_m: 0.04,
             working_pixels: super::working_scene::WORKING_PIXELS,
+            turned_body: None,
         }
     }
 }

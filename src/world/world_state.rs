@@ -173,7 +173,8 @@ impl WorldState {
         let cells = voxel_cells(scene, &filtered, &roles, &body.pixels, object, &grid);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
         let spill = spill_column_m(scene, annotation, object, config);
-        let windows = body_windows(&grid, body_min, body_max, config);
+        let (core_min, core_max) = cspace_box(&body.points, body_min, body_max, config);
+        let windows = body_windows(&grid, core_min, core_max, config);
         let reusable = |obstacle_voxel: &[bool]| {
             previous
                 .filter(|p| {
@@ -468,6 +469,28 @@ impl ObjectBody {
             pixels,
         })
     }
+}
+
+/// The box the C-space is dilated by: the body's, or with [`WorldConfig::turned_body`] the
+/// part of it along the ground that the turned body's box also covers (the outline the
+/// object keeps through a turn about up; its full height either way).
+fn cspace_box(points: &[Vec3], min: Vec3, max: Vec3, config: &WorldConfig) -> (Vec3, Vec3) {
+    let Some(rows) = config.turned_body else {
+        return (min, max);
+    };
+    let r = crate::math::Mat3::from_fn(|i, j| rows[i][j]);
+    let (mut tmin, mut tmax) = (Vec3::repeat(f32::INFINITY), Vec3::repeat(f32::NEG_INFINITY));
+    for p in points {
+        let q = r * p;
+        tmin = tmin.inf(&q);
+        tmax = tmax.sup(&q);
+    }
+    let (mut cmin, mut cmax) = (min, max);
+    for k in 0..2 {
+        cmin[k] = min[k].max(tmin[k]);
+        cmax[k] = max[k].min(tmax[k]).max(cmin[k] + 1e-3);
+    }
+    (cmin, cmax)
 }
 
 /// Goal states (the object resting on each goal surface point: the centroid `-body_min_z`
