@@ -126,7 +126,7 @@ fn tracking_frames_follow_the_das_rule_to_the_pixel() {
     let colors = das_colors(&scene, Fit::Stretch);
     let das_color = |_: &Scene, i: usize| colors[i];
     let shifts = das::plan_shifts(&plan);
-    let frames = das::render_frames(&pts, &k, &shifts);
+    let frames = das::render_motions(&pts, &k, &das::plan_motions(&plan));
     assert_eq!(frames.len(), DAS_FRAMES);
 
     // Frame 0: the winner at a pixel is the nearest point whose 3×3 splat covers it.

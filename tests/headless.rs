@@ -47,15 +47,22 @@ fn run_script(dir: &Path, steps: serde_json::Value) {
 }
 
 /// Runs the two headless sessions once for all tests.
+/// An empty folder `name` in cargo's scratch folder for tests (inside the target
+/// directory, replaced on each run), where the screenshots can be looked at after it.
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    dir
+}
+
 fn shots() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
         // In cargo's scratch folder for tests (inside the target directory, replaced on
         // each run), where the screenshots can be looked at after the run; no process
         // can drop a static, so a temporary folder here would be left in /tmp.
-        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("headless-shots");
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("mkdir");
+        let dir = fresh_dir("headless-shots");
         run_script(
             &dir,
             serde_json::json!([
@@ -392,9 +399,7 @@ fn table_edge_pixel(scene: &optiworld::Scene) -> [u32; 2] {
 
 #[test]
 fn a_dragged_path_passes_its_via_point_and_shows_it() {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("headless-drag");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("mkdir");
+    let dir = fresh_dir("headless-drag");
     let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
     let to = table_edge_pixel(&scene);
     run_script(
@@ -450,9 +455,7 @@ fn a_dragged_path_passes_its_via_point_and_shows_it() {
 /// at the goal shows it, and removing it plans the object unturned again.
 #[test]
 fn a_turn_at_the_goal_is_planned_and_shown_by_its_ring() {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("headless-turn");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("mkdir");
+    let dir = fresh_dir("headless-turn");
     run_script(
         &dir,
         serde_json::json!([

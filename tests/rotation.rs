@@ -126,6 +126,10 @@ fn plan_with(scene: &Scene, rotation: Option<GoalRotation>, allow_tilt: bool) ->
     let mut ann = scene.annotation.clone();
     ann.goal_rotation = rotation;
     ann.allow_tilt = allow_tilt;
+    plan_of(scene, ann)
+}
+
+fn plan_of(scene: &Scene, ann: optiworld::Annotation) -> Plan {
     match Planner::new()
         .plan(scene, &PlanRequest::new(ann))
         .expect("world")
@@ -390,13 +394,7 @@ fn a_cup_of_water_never_tilts_past_its_limit_unless_pouring_is_asked_for() {
     let mut ann = scene.annotation.clone();
     ann.goal_rotation = asked;
     ann.instruction = "Pour the water onto the other side of the laptop.".into();
-    let said = match Planner::new()
-        .plan(&scene, &PlanRequest::new(ann))
-        .expect("world")
-    {
-        PlanOutcome::Planned(p) => *p,
-        PlanOutcome::NoPlan(why) => panic!("{why}"),
-    };
+    let said = plan_of(&scene, ann);
     assert!((largest_tilt(&said, scene.up) - 45.0).abs() < 1.0);
 }
 

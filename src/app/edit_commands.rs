@@ -342,6 +342,25 @@ fn undo_or_redo(undo: bool, edit: &mut Edit) {
     }
 }
 
+/// One step of a drag (the Steer tool's path, the Turn tool's ring): while it lasts
+/// (`preview`), `next` is only planned, not recorded; at its release the preview ends and
+/// `next` is the edit to record, unless the drag ended where it started (nothing to
+/// record, the plan is back to the annotation's).
+fn drag_step(edit: &mut Edit, next: Annotation, preview: bool) -> Option<Annotation> {
+    if preview {
+        edit.preview = Some(next);
+        edit.annotation_revision += 1;
+        return None;
+    }
+    edit.preview = None;
+    if next == edit.annotation {
+        // Released where it started: the plan goes back to the annotation's.
+        edit.annotation_revision += 1;
+        return None;
+    }
+    Some(next)
+}
+
 /// The undoable edits: the next annotation and what the edit is called in the history;
 /// `None` when there is nothing to change (the message says why, if anything is wrong).
 fn annotation_edit(
@@ -378,17 +397,7 @@ fn annotation_edit(
             what,
         } => {
             next.via_points = vias;
-            if preview {
-                edit.preview = Some(next);
-                edit.annotation_revision += 1;
-                return None;
-            }
-            edit.preview = None;
-            if next.via_points == edit.annotation.via_points {
-                // A drag released where it started: nothing to record, the plan is back.
-                edit.annotation_revision += 1;
-                return None;
-            }
+            next = drag_step(edit, next, preview)?;
             what
         }
         EditCommand::DragFrame { .. } => {
@@ -458,16 +467,7 @@ fn annotation_edit(
                 return None;
             }
             next.goal_rotation = rotation.filter(|r| !r.is_identity());
-            if preview {
-                edit.preview = Some(next);
-                edit.annotation_revision += 1;
-                return None;
-            }
-            edit.preview = None;
-            if next.goal_rotation == edit.annotation.goal_rotation {
-                edit.annotation_revision += 1;
-                return None;
-            }
+            next = drag_step(edit, next, preview)?;
             if next.goal_rotation.is_some() {
                 "turn at the goal"
             } else {

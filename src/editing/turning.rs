@@ -2,7 +2,7 @@
 //! matrix, and the rotation a drag makes of it. A horizontal drag turns the object about
 //! up (yaw); a vertical drag with Shift tilts it about the view's horizontal axis.
 
-use crate::math::{Mat3, Vec3, vec3};
+use crate::math::{Mat3, Vec3};
 use crate::plan::so3::{exp, log};
 use crate::scene::GoalRotation;
 
@@ -11,9 +11,7 @@ pub const DEG_PER_PX: f32 = 0.5;
 
 /// The goal rotation `rotation` asks for, scene frame (the identity without one).
 pub fn goal_matrix(rotation: Option<&GoalRotation>, up: &Vec3) -> Mat3 {
-    rotation.map_or_else(Mat3::identity, |r| {
-        exp(&vec3(r.rotation_vector([up.x, up.y, up.z])))
-    })
+    rotation.map_or_else(Mat3::identity, |r| r.matrix(up))
 }
 
 /// The goal rotation after a drag from `start` (scene frame): `yaw_deg` about `up`,

@@ -315,30 +315,6 @@ pub fn render_motions(
     })
 }
 
-/// Renders all frames for per-frame object translations, in parallel over the cores.
-pub fn render_frames(points: &TrackingPoints, k: &Intrinsics, shifts: &[Vec3]) -> Vec<Vec<u8>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8);
-    let chunk = shifts.len().div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        let handles: Vec<_> = shifts
-            .chunks(chunk)
-            .map(|part| {
-                s.spawn(move || {
-                    part.iter()
-                        .map(|d| render_frame(points, k, *d))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_default())
-            .collect()
-    })
-}
-
 /// Per-frame object translations of a plan (frame t minus frame 0), scene frame.
 pub fn plan_shifts(plan: &Plan) -> Vec<Vec3> {
     let f = plan.frame_points();

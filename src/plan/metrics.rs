@@ -403,14 +403,14 @@ impl Body {
             if gap >= bound {
                 break;
             }
-            let in_body = match &back {
-                None => h - p,
-                Some(b) => b * (h - p),
-            };
+            // The hazard where the hull's pose measures it, and relative to the centroid
+            // in the body's frame (where the face planes are).
+            let q = local(&h);
+            let in_body = if back.is_some() { q } else { h - p };
             if planes.iter().any(|(n, o)| n.dot(&in_body) - o >= bound) {
                 continue;
             }
-            clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&local(&h)), true));
+            clearance = clearance.min(hull.distance_to_point(&pose, to_parry(&q), true));
             if clearance <= 0.0 {
                 break;
             }

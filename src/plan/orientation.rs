@@ -55,19 +55,22 @@ impl TurnWindow {
     }
 }
 
+/// The turn to `goal` (rotation vector `goal_vector` = log `goal`) at progress `sigma`:
+/// exp(σ · log R_g), and exactly R_g once the turn is done.
+fn turned_by(goal: &Mat3, goal_vector: &Vec3, sigma: f32) -> Mat3 {
+    if sigma >= 1.0 {
+        *goal
+    } else {
+        exp(&(goal_vector * sigma))
+    }
+}
+
 /// The rotation per frame (`frames` of them) of the turn to `goal` made in `window`.
 pub fn rotations(goal: &Mat3, window: TurnWindow, frames: usize) -> Vec<Mat3> {
     let v = log(goal);
     let last = frames.saturating_sub(1).max(1) as f32;
     (0..frames)
-        .map(|t| {
-            let sigma = window.progress(t as f32 / last);
-            if sigma >= 1.0 {
-                *goal
-            } else {
-                exp(&(v * sigma))
-            }
-        })
+        .map(|t| turned_by(goal, &v, window.progress(t as f32 / last)))
         .collect()
 }
 
@@ -140,11 +143,7 @@ pub fn schedule_turn(
         .collect();
     let goal_vector = log(goal);
     let unsafe_at = |p: &Vec3, sigma: f32| {
-        let r = if sigma >= 1.0 {
-            *goal
-        } else {
-            exp(&(goal_vector * sigma))
-        };
+        let r = turned_by(goal, &goal_vector, sigma);
         let (pen, clear) = body.check_posed(world, p, Some(&r), HAZARD_CLEARANCE_M);
         pen > tol || clear < HAZARD_CLEARANCE_M
     };
@@ -271,9 +270,7 @@ pub fn plan_turn(
 /// The goal rotation `rotation` asks for, in `world`'s grid frame (its up is the grid's z).
 pub fn goal_in_grid(world: &WorldState, rotation: &crate::scene::GoalRotation) -> Mat3 {
     let g = &world.grid.grid_from_scene;
-    let up = g.row(2).transpose();
-    let v = crate::math::vec3(rotation.rotation_vector([up.x, up.y, up.z]));
-    g * exp(&v) * g.transpose()
+    g * rotation.matrix(&g.row(2).transpose()) * g.transpose()
 }
 
 /// The time fraction at which the frames pass nearest each of `points` (grid frame).

@@ -403,7 +403,15 @@ impl Planner {
             return None;
         }
         let turned = orientation::goal_in_grid(world, &rotation);
-        let body = metrics::Body::new(world);
+        // The planner's hull belongs to its cached world (dropped when the world changes).
+        let fresh;
+        let body = match &self.body {
+            Some(b) => b,
+            None => {
+                fresh = metrics::Body::new(world);
+                &fresh
+            }
+        };
         let (depth, _) = body.check_posed(world, &goal, Some(&turned), f32::INFINITY);
         if depth > world.config.contact_tolerance_m {
             return None;

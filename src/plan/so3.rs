@@ -10,8 +10,37 @@ pub fn exp(v: &Vec3) -> Mat3 {
 }
 
 /// The rotation vector of `r` (axis × angle, angle in [0, π]): log(r).
+///
+/// Written out rather than taken from nalgebra's `scaled_axis`, which reads the angle
+/// from acos((tr R − 1)/2) and gives NaN where rounding puts the trace of a product of
+/// rotations a hair above 3. Here the angle is atan2(|w|, tr R − 1) with w = 2 sin θ · axis
+/// the antisymmetric part (finite for any matrix); near π, where w vanishes, the axis
+/// comes from the symmetric part (R + I)/2 ≈ a aᵀ, signed by w.
 pub fn log(r: &Mat3) -> Vec3 {
-    nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis()
+    let w = Vec3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    );
+    let s = w.norm();
+    let angle = s.atan2(r.trace() - 1.0);
+    if angle < 1e-6 {
+        // exp(v) ≈ I + [v]×: w = 2v.
+        return w * 0.5;
+    }
+    if std::f32::consts::PI - angle > 1e-3 {
+        return w * (angle / s);
+    }
+    let b = (r + Mat3::identity()) * 0.5;
+    let column = (0..3)
+        .map(|j| b.column(j).into_owned())
+        .max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared()))
+        .unwrap_or_else(Vec3::x);
+    let mut axis = column.try_normalize(1e-12).unwrap_or_else(Vec3::x);
+    if axis.dot(&w) < 0.0 {
+        axis = -axis;
+    }
+    axis * angle
 }
 
 /// The angle of the rotation `a⁻¹ b`, radians: how far apart two orientations are.
@@ -62,4 +91,30 @@ pub fn angular_acceleration(rotations: &[Mat3]) -> f32 {
         .collect();
     let s: f32 = omega.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     s / (rotations.len() - 2) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_inverts_exp_from_zero_to_a_half_turn_and_stays_finite() {
+        let axis = Vec3::new(0.3, -0.8, 0.5).normalize();
+        for angle in [0.0, 1e-7, 1e-3, 0.5, 1.5, 3.0, std::f32::consts::PI - 1e-4] {
+            let v = axis * angle;
+            let back = log(&exp(&v));
+            assert!((back - v).norm() < 2e-4, "{angle}: {back} vs {v}");
+        }
+        // A product of rotations whose trace rounds a hair above 3.
+        let a = exp(&(axis * 0.3));
+        let near = a * a.transpose() * (1.0 + 1e-6);
+        assert!(near.trace() > 3.0);
+        assert!(log(&near).iter().all(|c| c.is_finite()));
+        // Exactly half a turn: the axis up to its sign.
+        let half = log(&exp(&(Vec3::z() * std::f32::consts::PI)));
+        assert!(
+            (half.abs() - Vec3::z() * std::f32::consts::PI).norm() < 1e-3,
+            "{half}"
+        );
+    }
 }

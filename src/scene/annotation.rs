@@ -12,6 +12,7 @@ use super::labels::Role;
 use super::point_filter::PointFilters;
 use super::weights::Weights;
 use crate::invalid::InvalidValue;
+use crate::math::{Mat3, Vec3, vec3};
 
 /// Largest scene coordinate a goal may have, metres: farther is a corrupt value (and
 /// would make a grid of absurd cells).
@@ -140,17 +141,16 @@ pub const MAX_TURN_DEG: f32 = 360.0;
 
 impl GoalRotation {
     /// The rotation vector in the scene frame, radians, for a scene whose up is `up`.
-    pub fn rotation_vector(&self, up: [f32; 3]) -> [f32; 3] {
+    pub fn rotation_vector(&self, up: &Vec3) -> Vec3 {
         match *self {
-            GoalRotation::YawDeg(deg) => {
-                let n = (up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
-                    .sqrt()
-                    .max(1e-9);
-                let a = deg.to_radians() / n;
-                [up[0] * a, up[1] * a, up[2] * a]
-            }
-            GoalRotation::AxisAngleDeg(v) => v.map(f32::to_radians),
+            GoalRotation::YawDeg(deg) => up.normalize() * deg.to_radians(),
+            GoalRotation::AxisAngleDeg(v) => vec3(v).map(f32::to_radians),
         }
+    }
+
+    /// The rotation in the scene frame, for a scene whose up is `up`.
+    pub fn matrix(&self, up: &Vec3) -> Mat3 {
+        nalgebra::Rotation3::new(self.rotation_vector(up)).into_inner()
     }
 
     /// Whether the rotation turns at all.

@@ -282,12 +282,10 @@ pub fn evaluate_video(
     // none (the object should not turn).
     let goal_rotation = match plan.and_then(|p| p.turn) {
         Some(turn) => crate::plan::plan_file::from_rows(&turn.goal_rotation),
-        None => match &req.annotation.goal_rotation {
-            Some(r) => crate::plan::so3::exp(&vec3(
-                r.rotation_vector([scene.up.x, scene.up.y, scene.up.z]),
-            )),
-            None => Mat3::identity(),
-        },
+        None => req
+            .annotation
+            .goal_rotation
+            .map_or_else(Mat3::identity, |r| r.matrix(&scene.up)),
     };
     let final_rotation = rotations.last().copied().unwrap_or_else(Mat3::identity);
     let final_orientation_error_deg =

@@ -61,30 +61,32 @@ impl Bench {
                     }
                 }
             }
-            md.push_str(&format!(
-                "| {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.2} | {whole} of {planned} | {worst:.2} |\n",
-                scene.name,
-                turned.len(),
-                p50(&plain),
-                quantile(&plain, 0.95),
-                p50(&turned),
-                quantile(&turned, 0.95),
-                p50(&turned) / p50(&plain).max(1e-9),
+            md.push_str(&row(
+                &scene.name,
+                &plain,
+                &turned,
+                &format!("{whole} of {planned} | {worst:.2}"),
             ));
             all_plain.extend(plain);
             all_turn.extend(turned);
         }
-        md.push_str(&format!(
-            "| all | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.2} | | |\n",
-            all_turn.len(),
-            p50(&all_plain),
-            quantile(&all_plain, 0.95),
-            p50(&all_turn),
-            quantile(&all_turn, 0.95),
-            p50(&all_turn) / p50(&all_plain).max(1e-9),
-        ));
+        md.push_str(&row("all", &all_plain, &all_turn, " | "));
         std::fs::write(self.out.join("turn.md"), &md)?;
         out!("{md}");
         Ok(())
     }
+}
+
+/// One row of the table: re-plan times without and with a turn (p50 / p95), their
+/// ratio, then `rest` (the last two columns).
+fn row(name: &str, plain: &[f64], turned: &[f64], rest: &str) -> String {
+    format!(
+        "| {name} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {:.2} | {rest} |\n",
+        turned.len(),
+        p50(plain),
+        quantile(plain, 0.95),
+        p50(turned),
+        quantile(turned, 0.95),
+        p50(turned) / p50(plain).max(1e-9),
+    )
 }
