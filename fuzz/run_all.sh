@@ -8,11 +8,13 @@ set -u
 cd "$(dirname "$0")"
 secs=${1:-600}
 shift || true
-targets=${*:-"scene_json script exr image depth_png npy ply npz mp4 http cases plan"}
+targets=${*:-"scene_json script exr image depth_png npy ply npz mp4 http cases plan text_rules"}
 mkdir -p logs
 for t in $targets; do
   mkdir -p corpus/$t artifacts/$t
-  cargo +nightly fuzz run "$t" "corpus/$t" -- \
+  # The text rules are fed names and instructions up to past their limits.
+  len=""; [ "$t" = text_rules ] && len="-max_len=20000"
+  cargo +nightly fuzz run "$t" "corpus/$t" -- $len \
     -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 \
     -fork=1 -ignore_crashes=1 -ignore_ooms=1 -ignore_timeouts=1 \
     -artifact_prefix="artifacts/$t/" > "logs/$t.log" 2>&1

@@ -40,11 +40,15 @@ pub enum Importer {
     Cases,
     /// A `plan.json` (`evaluate --plan`, `export das --plan`).
     Plan,
+    /// The text rules: a label name, the moved object's name and an instruction, one per
+    /// line, through the vocabulary, WordNet, the instruction parser and the role rules
+    /// (names and instructions over their limits are refused as the product refuses them).
+    Text,
 }
 
 impl Importer {
     /// Every importer, with the fuzz target's name.
-    pub const ALL: [(Importer, &'static str); 12] = [
+    pub const ALL: [(Importer, &'static str); 13] = [
         (Importer::SceneJson, "scene_json"),
         (Importer::Script, "script"),
         (Importer::Exr, "exr"),
@@ -57,6 +61,7 @@ impl Importer {
         (Importer::Http, "http"),
         (Importer::Cases, "cases"),
         (Importer::Plan, "plan"),
+        (Importer::Text, "text_rules"),
     ];
 
     /// The importer a fuzz target name stands for.
@@ -84,6 +89,7 @@ impl Importer {
             Importer::Http => "response.http",
             Importer::Cases => "cases.jsonl",
             Importer::Plan => "plan.json",
+            Importer::Text => "names.txt",
         }
     }
 }
@@ -137,6 +143,7 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, Refused> {
             Some((s, rest)) => (*s, rest),
             None => return Err(Refused("empty".into())),
         },
+        Importer::Text => return text_rules(data),
         _ => (0, data),
     };
     let path = work_dir().join(importer.file_name(selector));
@@ -207,7 +214,35 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, Refused> {
         Importer::Plan => crate::plan::Plan::load(&path)
             .map(|p| format!("plan, {} frames", p.frames.len()))
             .map_err(|e| text(&e)),
+        Importer::Text => text_rules(body),
     }
+}
+
+/// [`Importer::Text`]: every text rule on a label name, an object name and an
+/// instruction (the first three lines of `data`).
+fn text_rules(data: &[u8]) -> Result<String, Refused> {
+    let text = String::from_utf8_lossy(data);
+    let mut lines = text.splitn(3, '\n');
+    let label = lines.next().unwrap_or("");
+    let object = lines.next().unwrap_or("");
+    let instruction = lines.next().unwrap_or("");
+    for name in [label, object] {
+        crate::scene::labels::check_name_length(name).map_err(|e| Refused(e.to_string()))?;
+    }
+    let chars = instruction.chars().count();
+    if chars > crate::scene::annotation::MAX_INSTRUCTION_CHARS {
+        return Err(Refused(format!("instruction of {chars} characters")));
+    }
+    let group = crate::scene::vocabulary::classify(label).map(|m| m.group);
+    let _ = crate::scene::vocabulary::wordnet_head(label);
+    let intent = crate::world::instruction::Intent::parse(instruction);
+    let role = crate::world::roles::rule_with(label, object, instruction, &intent);
+    let liquid = crate::world::instruction::carries_liquid(object, instruction);
+    let tilt = crate::world::instruction::asks_to_tilt(instruction);
+    Ok(format!(
+        "{group:?} {:?} liquid {liquid} tilt {tilt}",
+        role.role
+    ))
 }
 
 /// Writes a small seed corpus, `dir/<target>/<n>`: valid files of every kind, made by
@@ -223,6 +258,7 @@ pub fn write_seeds(dir: &Path) -> Result<usize, SeedError> {
     files.extend(raster_seeds(tmp, &k)?);
     files.push(tracks_seed(tmp, &k)?);
     files.extend(batch_seeds(tmp)?);
+    files.extend(text_seeds(tmp)?);
     for (i, (target, path, prefix)) in files.iter().enumerate() {
         let mut bytes = prefix.map(|b| vec![b]).unwrap_or_default();
         bytes.extend(std::fs::read(path).map_err(|e| io(path, &e))?);
@@ -232,6 +268,24 @@ pub fn write_seeds(dir: &Path) -> Result<usize, SeedError> {
         std::fs::write(&p, bytes).map_err(|e| io(&p, &e))?;
     }
     Ok(files.len())
+}
+
+/// Label names, object names and instructions of the kinds the role rules read.
+fn text_seeds(tmp: &Path) -> Result<Vec<SeedFile>, SeedError> {
+    let texts = [
+        "laptop\ncup of water\nMove the cup of water to the other side of the laptop.",
+        "set of kitchen knives\nmug of tea\nPut the mug next to the sink without spilling.",
+        "chest of drawers\nvase\nplace the vase on top of the chest of drawers",
+        "oil-filled radiator\nbook\nslide the book away from the radiator, avoid the candle",
+        "space heater\nempty glass\nbring the glass to the shelf",
+    ];
+    let mut out = Vec::new();
+    for (i, t) in texts.iter().enumerate() {
+        let p = tmp.join(format!("names-{i}.txt"));
+        std::fs::write(&p, t).map_err(|e| io(&p, &e))?;
+        out.push(("text_rules", p, None));
+    }
+    Ok(out)
 }
 
 /// A seed file: the fuzz target it feeds, the file, and the selector byte prepended (the

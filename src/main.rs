@@ -6,9 +6,14 @@ use clap::Parser as _;
 
 fn main() -> std::process::ExitCode {
     keep_freed_memory();
-    ensure_runtime_dir();
     let args = cli::Cli::parse();
-    match args.run() {
+    // Only the editor and its headless twin start the graphics stack.
+    let runtime = args.needs_graphics().then(ensure_runtime_dir).flatten();
+    let result = args.run();
+    if let Some(dir) = runtime {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // The reader of the output went away (`optiworld inspect … | head`): nothing
         // more to say.
@@ -54,29 +59,45 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
 /// Gives the process a private `XDG_RUNTIME_DIR` when it has none that is usable (CI, a
 /// container, `sudo`): the graphics stack looks for it when the editor or its headless
 /// twin starts and otherwise prints "error: XDG_RUNTIME_DIR is invalid", which reads as
-/// a failure. A usable one (a folder only its owner may enter) is left alone.
-fn ensure_runtime_dir() {
+/// a failure. A usable one (a real folder of this user's that only its owner may enter)
+/// is left alone.
+///
+/// The new folder has a fresh unpredictable name and is made by this process (`mkdir`
+/// with mode 0700 fails on any existing name, a planted link or another user's folder
+/// included), so nobody else can have prepared it; it is removed when the process ends.
+fn ensure_runtime_dir() -> Option<std::path::PathBuf> {
     #[cfg(unix)]
     {
-        use std::os::unix::fs::{DirBuilderExt as _, PermissionsExt as _};
+        use std::os::unix::fs::{DirBuilderExt as _, MetadataExt as _, PermissionsExt as _};
+        // This process's user: the owner of its own /proc entry (Linux); elsewhere the
+        // mode check alone.
+        let own_uid = std::fs::metadata("/proc/self").ok().map(|m| m.uid());
         let usable = |p: &std::path::Path| {
-            std::fs::metadata(p).is_ok_and(|m| m.is_dir() && m.permissions().mode() & 0o077 == 0)
+            std::fs::symlink_metadata(p).is_ok_and(|m| {
+                m.is_dir()
+                    && m.permissions().mode() & 0o077 == 0
+                    && own_uid.is_none_or(|uid| uid == m.uid())
+            })
         };
+        let me = std::env::temp_dir();
         if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(std::path::Path::new(&d))) {
-            return;
+            return None;
         }
-        let user = std::env::var("USER").unwrap_or_else(|_| "user".into());
-        let dir = std::env::temp_dir().join(format!("optiworld-runtime-{user}"));
-        let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
-        if usable(&dir) {
+        let dir = me.join(format!(
+            "optiworld-runtime-{}",
+            optiworld::files::unique_suffix()
+        ));
+        if std::fs::DirBuilder::new().mode(0o700).create(&dir).is_ok() {
             // SAFETY: called first thing in `main`, before any other thread exists, so
             // nothing reads the environment concurrently.
             #[allow(unsafe_code)]
             unsafe {
                 std::env::set_var("XDG_RUNTIME_DIR", &dir);
             }
+            return Some(dir);
         }
     }
+    None
 }
 
 /// Keeps the memory of one world build for the next (glibc only).

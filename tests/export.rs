@@ -433,7 +433,7 @@ fn das_export_folder_decodes_as_das_reads_it() {
     );
     let cmd = std::fs::read_to_string(dir.path().join("das_command.txt")).expect("cmd");
     assert!(
-        cmd.contains("demo.py --input_path \"$here/first_frame.png\" --prompt 'A hand carefully"),
+        cmd.contains("demo.py --input_path \"$here/first_frame.png\" --prompt='A hand carefully"),
         "{cmd}"
     );
     assert!(cmd.contains("--tracking_path \"$here/tracking.mp4\""));

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use bevy::prelude::*;
-use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 
 use super::benchmark;
 use super::camera::apply_camera_commands;
@@ -182,7 +182,7 @@ fn handle_exports(
                     RenderSurface::Window => Screenshot::primary_window(),
                     RenderSurface::Image(h, _) => Screenshot::image(h.clone()),
                 };
-                commands.spawn(shot).observe(save_to_disk(path.clone()));
+                commands.spawn(shot).observe(save_png(path.clone()));
                 edit.message = format!("screenshot → {}", path.display());
             }
             ExportRequest::BenchmarkManifest => {
@@ -215,6 +215,33 @@ fn handle_exports(
                     out.write(SessionCommand::LoadAnnotation(f));
                 }
             }
+        }
+    }
+}
+
+/// Writes a captured screenshot as PNG through `files::write_atomic` (Bevy's
+/// `save_to_disk` writes to the path directly, through any link planted there).
+fn save_png(path: PathBuf) -> impl FnMut(On<ScreenshotCaptured>) {
+    move |shot: On<ScreenshotCaptured>| {
+        let written = shot
+            .image
+            .clone()
+            .try_into_dynamic()
+            .map_err(|e| e.to_string())
+            .and_then(|img| {
+                let rgb = img.to_rgb8();
+                crate::files::write_png(
+                    &path,
+                    rgb.width(),
+                    rgb.height(),
+                    ::image::ExtendedColorType::Rgb8,
+                    rgb.as_raw(),
+                )
+                .map_err(|e| e.to_string())
+            });
+        match written {
+            Ok(()) => info!("screenshot written to {}", path.display()),
+            Err(e) => error!("screenshot {}: {e}", path.display()),
         }
     }
 }

@@ -85,6 +85,33 @@ struct Runner {
     failures_seen: Option<u64>,
     /// The step whose commands were sent last (the one a new failure belongs to).
     acting: usize,
+    /// When the current step started and what it is, for the [`watchdog`].
+    heartbeat: Arc<Mutex<(Instant, String)>>,
+}
+
+/// How long past a step's timeout the watchdog waits for the script to end by itself
+/// before it ends the process.
+const WATCHDOG_GRACE: Duration = Duration::from_secs(5);
+
+/// Ends the process when a step runs past its timeout and the script could not stop it:
+/// work that blocks the frame loop (or a plan that never yields) would otherwise keep
+/// the run going forever. The script's own timeout check fails it first when it can.
+fn watchdog(heartbeat: Arc<Mutex<(Instant, String)>>, timeout: Duration) {
+    std::thread::spawn(move || {
+        loop {
+            std::thread::sleep(Duration::from_millis(200));
+            let Ok(beat) = heartbeat.lock() else { return };
+            let (started, step) = (beat.0, beat.1.clone());
+            drop(beat);
+            if started.elapsed() > timeout + WATCHDOG_GRACE {
+                eprintln!(
+                    "error: {step} did not complete within {timeout:?}; its work did not \
+                     stop, so the run ends here"
+                );
+                std::process::exit(1);
+            }
+        }
+    });
 }
 
 #[derive(PartialEq, Debug)]
@@ -150,6 +177,11 @@ pub fn run_headless(
         tracks,
     });
     let failure = Arc::new(Mutex::new(None::<String>));
+    let heartbeat = Arc::new(Mutex::new((Instant::now(), step_name(&script, 0))));
+    watchdog(
+        heartbeat.clone(),
+        Duration::from_secs_f32(script.timeout_s.clamp(1.0, 3600.0)),
+    );
     app.insert_resource(Runner {
         script,
         out,
@@ -167,6 +199,7 @@ pub fn run_headless(
         failure: None,
         failures_seen: None,
         acting: 0,
+        heartbeat,
     });
     app.insert_resource(FailureSink(failure.clone()));
     app.add_systems(
@@ -238,7 +271,14 @@ fn run_script(
             None => Progress::Quit,
             Some(step) => {
                 runner.acting = runner.step;
-                run_step(runner, step, &state, &mut commands, &mut out)
+                match run_step(runner, step, &state, &mut commands, &mut out) {
+                    // Every failure names the step it ended.
+                    Progress::Fail(why) => Progress::Fail(format!(
+                        "{} failed: {why}",
+                        step_name(&runner.script, runner.acting)
+                    )),
+                    other => other,
+                }
             }
         },
     };
@@ -247,6 +287,9 @@ fn run_script(
         Progress::Next => {
             runner.step += 1;
             runner.started = Instant::now();
+            if let Ok(mut beat) = runner.heartbeat.lock() {
+                *beat = (runner.started, step_name(&runner.script, runner.step));
+            }
             runner.phase = Phase::Start;
             runner.previous = None;
             runner.captures = 0;
@@ -420,9 +463,13 @@ fn run_step(
         },
         Step::ExportDas(dir) => match runner.phase {
             Phase::Start => {
-                // Inside --out (the script's validation keeps the name relative).
-                out.export
-                    .write(ExportRequest::Das(Some(runner.out.join(dir))));
+                // Inside --out (the script's validation keeps the name relative), through
+                // real folders only: a planted link there would lead the export elsewhere.
+                let dir = match crate::files::create_folder_in(&runner.out, &dir) {
+                    Ok(dir) => dir,
+                    Err(e) => return Progress::Fail(e.to_string()),
+                };
+                out.export.write(ExportRequest::Das(Some(dir)));
                 runner.exports_before = state.exports.finished;
                 runner.phase = Phase::Capture;
                 Progress::Wait
@@ -545,9 +592,19 @@ fn save_shot(
         .try_into_dynamic()
         .map_err(|e| format!("screenshot conversion: {e}"))?
         .to_rgb8();
+    // A name may hold sub-folders: real folders under --out, never a planted link.
+    if let Some(parent) = std::path::Path::new(name).parent() {
+        crate::files::create_folder_in(out, parent).map_err(|e| e.to_string())?;
+    }
     let png = out.join(format!("{name}.png"));
-    rgba.save(&png)
-        .map_err(|e| format!("{}: {e}", png.display()))?;
+    crate::files::write_png(
+        &png,
+        rgba.width(),
+        rgba.height(),
+        ::image::ExtendedColorType::Rgb8,
+        rgba.as_raw(),
+    )
+    .map_err(|e| e.to_string())?;
     let (camera, t) = cams.single().map_err(|e| e.to_string())?;
     let pr = projector(camera, t).ok_or("camera has no viewport")?;
     let offset = camera
@@ -584,11 +641,13 @@ fn save_shot(
         plan: plan_file,
     };
     let json = out.join(format!("{name}.json"));
-    std::fs::write(
+    crate::files::write_atomic(
         &json,
-        serde_json::to_string_pretty(&info).unwrap_or_default(),
+        serde_json::to_string_pretty(&info)
+            .unwrap_or_default()
+            .as_bytes(),
     )
-    .map_err(|e| format!("{}: {e}", json.display()))?;
+    .map_err(|e| e.to_string())?;
     println!("screenshot {}", png.display());
     Ok(())
 }

@@ -58,6 +58,12 @@ impl DasArgs {
         {
             bail!("--prompt is empty: DaS needs a text prompt (leave --prompt out for a caption)");
         }
+        if let Some(p) = &prompt {
+            optiworld::export::das::check_prompt_length(
+                &optiworld::export::das::one_line(p),
+                std::path::Path::new("--prompt"),
+            )?;
+        }
         Ok(DasOptions {
             fit,
             prompt,
@@ -156,6 +162,11 @@ pub struct PlannerArgs {
 }
 
 impl PlannerArgs {
+    /// The files these options read (besides the scene): inputs no output may replace.
+    pub fn input_files(&self) -> Vec<&Path> {
+        self.route_stroke.iter().map(PathBuf::as_path).collect()
+    }
+
     /// An error (exit code 3) when `plan` does not reach its goal and partial plans are
     /// not allowed; `written` is where the plan was saved for inspection, if anywhere.
     pub fn accept(
@@ -311,6 +322,8 @@ impl PlannerArgs {
                 .set_from_str(s)
                 .with_context(|| format!("--set {s}"))?;
         }
+        ann.validate()
+            .map_err(|e| anyhow::anyhow!("the plan request: {e}"))?;
         if self.roles == RolesFrom::Vlm {
             let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
             let Some(url) = self.vlm_url.clone().or_else(|| env("OPTIWORLD_VLM_URL")) else {

@@ -71,6 +71,7 @@ impl Counterfactual {
             if goals.is_empty() {
                 bail!("no goals to plan to");
             }
+            check_case_count(goals.len(), "--goals")?;
             for (i, goal) in goals.into_iter().enumerate() {
                 let mut r = base.clone();
                 r.annotation.goals = vec![goal];
@@ -92,6 +93,7 @@ impl Counterfactual {
             if sets.is_empty() {
                 bail!("{}: no via-point lists", path.display());
             }
+            check_case_count(sets.len(), "--via-sets")?;
             for (i, vias) in sets.into_iter().enumerate() {
                 let mut r = base.clone();
                 r.annotation.via_points = vias;
@@ -104,6 +106,7 @@ impl Counterfactual {
                 });
             }
         } else if let Some(list) = &self.yaws {
+            check_case_count(list.split(',').count(), "--yaws")?;
             for y in list.split(',') {
                 let deg: f32 = y
                     .trim()
@@ -123,6 +126,7 @@ impl Counterfactual {
         } else if let Some(s) = &self.sweep {
             let sweep = WeightSweep::parse(s).map_err(|e| anyhow::anyhow!("--{e}"))?;
             let name = &sweep.name;
+            check_case_count(sweep.values.len(), "--sweep")?;
             for &v in &sweep.values {
                 let mut r = base.clone();
                 r.annotation
@@ -135,6 +139,7 @@ impl Counterfactual {
                 });
             }
         } else if let Some(list) = &self.variants {
+            check_case_count(list.split(',').count(), "--variants")?;
             for v in list.split(',') {
                 let mut r = base.clone();
                 r.variant = parse_variant(v.trim())?;
@@ -152,11 +157,16 @@ impl Counterfactual {
     pub fn run(&self) -> anyhow::Result<()> {
         let style = self.das_style.options(None)?;
         let scene = load_scene(&self.scene)?;
-        optiworld::files::check_output_folder(
-            "--out",
-            &self.out,
-            &[optiworld::files::Input::Folder(&scene.dir)],
-        )?;
+        // Every file this command reads is an input no output may replace.
+        let mut inputs = vec![optiworld::files::Input::Folder(&scene.dir)];
+        let goals_file = self
+            .goals
+            .as_deref()
+            .filter(|g| *g != "annotation")
+            .map(std::path::Path::new);
+        inputs.extend(goals_file.map(optiworld::files::Input::File));
+        inputs.extend(self.via_sets.as_deref().map(optiworld::files::Input::File));
+        optiworld::files::check_output_folder("--out", &self.out, &inputs)?;
         let base = PlanRequest::new(scene.annotation.clone());
         let cases = self.cases(&base)?;
         std::fs::create_dir_all(&self.out)
@@ -202,11 +212,17 @@ impl Counterfactual {
             bar.inc(1);
         }
         bar.finish_and_clear();
-        std::fs::write(self.out.join("labels.jsonl"), &labels)?;
-        std::fs::write(self.out.join("overview.md"), &table)?;
+        optiworld::files::write_file(self.out.join("labels.jsonl"), &labels)?;
+        optiworld::files::write_file(self.out.join("overview.md"), &table)?;
         let refs: Vec<&Plan> = plans.iter().map(|(_, p)| p).collect();
         let img = render_overview(&scene, &refs, 2);
-        img.save(self.out.join("overview.png"))
+        optiworld::files::write_png(
+            &self.out.join("overview.png"),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgb8,
+            img.as_raw(),
+        )
             .context("writing overview.png")?;
         if self.das {
             let mut writer = DatasetWriter::create(&self.out.join("das"))?;
@@ -220,4 +236,18 @@ impl Counterfactual {
         let _ = Variant::Full;
         Ok(())
     }
+}
+
+/// The most cases one counterfactual run plans (each is a plan, a row of the table and
+/// a path in the overview): larger studies are datasets (`optiworld dataset`).
+pub const MAX_COUNTERFACTUAL_CASES: usize = 256;
+
+fn check_case_count(n: usize, flag: &str) -> anyhow::Result<()> {
+    if n > MAX_COUNTERFACTUAL_CASES {
+        bail!(
+            "{flag}: {n} cases; a counterfactual plans at most {MAX_COUNTERFACTUAL_CASES} \
+             (use `optiworld dataset` for larger studies)"
+        );
+    }
+    Ok(())
 }

@@ -65,10 +65,13 @@ impl Cases {
             .iter()
             .map(|s| WeightSweep::parse(s).map_err(anyhow::Error::msg))
             .collect::<anyhow::Result<_>>()?;
+        // Every value as the cases will apply it (a count must be whole).
         for s in &sweeps {
-            optiworld::Weights::default()
-                .set_from_str(&format!("{}=1", s.name))
-                .with_context(|| format!("--sweep {}", s.name))?;
+            for v in &s.values {
+                optiworld::Weights::default()
+                    .set_from_str(&format!("{}={v}", s.name))
+                    .with_context(|| format!("--sweep {}", s.name))?;
+            }
         }
         let inputs: Vec<_> = scenes.iter().map(|d| Input::Folder(d)).collect();
         check_output_file("--out", &self.out, &inputs)?;

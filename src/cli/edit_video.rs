@@ -124,8 +124,8 @@ impl EditVideo {
                 m.angular_acceleration
             )?;
         }
-        std::fs::write(self.out.join("metrics.md"), &md)?;
-        std::fs::write(
+        optiworld::files::write_file(self.out.join("metrics.md"), &md)?;
+        optiworld::files::write_file(
             self.out.join("metrics.json"),
             serde_json::to_string_pretty(
                 &serde_json::json!({ "source": s, "edited": e, "foreground_tracks": result.foreground.iter().filter(|f| **f).count() }),

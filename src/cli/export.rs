@@ -60,9 +60,19 @@ impl Das {
         if let Some(p) = &self.plan {
             inputs.push(Input::File(p));
         }
+        inputs.extend(self.planner.input_files().into_iter().map(Input::File));
         check_output_folder("--out", &self.out, &inputs)?;
         if let Some(rrd) = &self.rerun {
             check_output_file("--rerun", rrd, &inputs)?;
+            // Not one of the export's own files either.
+            let das_files: Vec<PathBuf> = optiworld::export::das::DAS_FILES
+                .iter()
+                .map(|f| self.out.join(f))
+                .collect();
+            let mut outputs: Vec<(&str, &std::path::Path)> =
+                das_files.iter().map(|f| ("--out", f.as_path())).collect();
+            outputs.push(("--rerun", rrd.as_path()));
+            optiworld::files::check_distinct_outputs(&outputs)?;
         }
         if self.planner.frames != DAS_FRAMES {
             bail!(

@@ -71,6 +71,10 @@ impl Label {
         {
             bail!("--bend must be in (0, 1] (a fraction of the depth)");
         }
+        // Read, edit and write back under the scene's lock: a second `label` on the same
+        // scene waits and then edits what this one saved (no edit is lost).
+        let _lock = optiworld::files::lock_folder(&self.scene)
+            .with_context(|| format!("cannot lock scene {}", self.scene.display()))?;
         let mut scene = load_scene(&self.scene)?;
         let options = GrowOptions {
             depth_step: self.tolerance,

@@ -111,6 +111,16 @@ enum Command {
 }
 
 impl Cli {
+    /// Whether the command starts the graphics stack (the editor or its headless twin).
+    pub fn needs_graphics(&self) -> bool {
+        match &self.command {
+            None => true,
+            #[cfg(feature = "viewer")]
+            Some(Command::View(_) | Command::Headless(_)) => true,
+            Some(_) => false,
+        }
+    }
+
     /// Runs the chosen subcommand.
     pub fn run(&self) -> anyhow::Result<()> {
         // A command that reads one scene and its companions (tracks, a video) decodes

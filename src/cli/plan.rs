@@ -32,13 +32,18 @@ pub struct PlanCmd {
 impl PlanCmd {
     pub fn run(&self) -> anyhow::Result<()> {
         let scene = load_scene(&self.scene)?;
-        let inputs = [Input::Folder(&scene.dir)];
+        let mut inputs = vec![Input::Folder(&scene.dir)];
+        inputs.extend(self.planner.input_files().into_iter().map(Input::File));
+        let mut outputs = Vec::new();
         if let Some(out) = &self.out {
             check_output_file("--out", out, &inputs)?;
+            outputs.push(("--out", out.as_path()));
         }
         if let Some(rrd) = &self.rerun {
             check_output_file("--rerun", rrd, &inputs)?;
+            outputs.push(("--rerun", rrd.as_path()));
         }
+        optiworld::files::check_distinct_outputs(&outputs)?;
         let req = self.planner.request(&scene)?;
         let mut planner = Planner::new();
         let outcome = planner

@@ -20,6 +20,8 @@ pub enum LabelEditError {
     NoSuchLabel(u16),
     #[error("a label needs a name")]
     EmptyName,
+    #[error("{0}")]
+    TooLong(String),
     #[error("the segment is empty: nothing grew from the clicked pixels")]
     EmptySegment,
     #[error("every label id is taken")]
@@ -38,10 +40,11 @@ fn clean_name(name: &str) -> Result<String, LabelEditError> {
         .collect::<Vec<_>>()
         .join(" ");
     if name.is_empty() {
-        Err(LabelEditError::EmptyName)
-    } else {
-        Ok(name)
+        return Err(LabelEditError::EmptyName);
     }
+    crate::scene::labels::check_name_length(&name)
+        .map_err(|e| LabelEditError::TooLong(e.to_string()))?;
+    Ok(name)
 }
 
 /// A scene's labels as one value: the entries and the per-pixel id map (what a label
@@ -237,6 +240,14 @@ pub fn save_labels(scene: &mut Scene) -> Result<PathBuf, SaveLabelsError> {
             });
         }
     }
+    // The edited map may replace the map an earlier label save wrote, never a file the
+    // manifest names as another input (its colour image, a SAM mask…).
+    scene.manifest.check_output_name(
+        &manifest_path,
+        "the edited label map",
+        EDITED_LABEL_MAP,
+        Some("labels.map"),
+    )?;
     let map_path = scene.dir.join(EDITED_LABEL_MAP);
     write_id_png(&map_path, scene.width, scene.height, &scene.label_map)?;
     let mut next = scene.manifest.clone();

@@ -128,10 +128,23 @@ pub fn expand(
             })
             .collect();
     }
-    let mut out = Vec::new();
+    let mut out: Vec<Case> = Vec::new();
+    // Which scene folder gave each (scene name, input hash): two copies of one scene
+    // would give every case twice under one id.
+    let mut seen: std::collections::HashMap<(String, String), &PathBuf> = Default::default();
     for dir in scenes {
         let scene = Scene::load(dir)?;
         let hash = scene_hash(dir)?;
+        if let Some(first) = seen.insert((scene.name.clone(), hash.clone()), dir) {
+            return Err(ExportError::format(
+                dir,
+                format!(
+                    "is the same scene as {} (same name and files), so its cases would \
+                     have the same ids; give each scene once",
+                    first.display()
+                ),
+            ));
+        }
         let goals = if all_goals {
             scene.annotation.goals.len().max(1)
         } else {
@@ -331,9 +344,14 @@ pub fn case_dir(out: &Path, id: &str) -> PathBuf {
     out.join("cases").join(id)
 }
 
-/// Whether a case is complete (its folder exists: it was renamed into place whole).
+/// Whether a case is complete (its folder exists: it was renamed into place whole). The
+/// case folder and its `labels.json` must be real (no symbolic link: a planted link
+/// would make another folder's files a case of this run).
 pub fn is_done(out: &Path, id: &str) -> bool {
-    case_dir(out, id).join("labels.json").is_file()
+    let dir = case_dir(out, id);
+    crate::files::is_real_folder(&out.join("cases"))
+        && crate::files::is_real_folder(&dir)
+        && std::fs::symlink_metadata(dir.join("labels.json")).is_ok_and(|m| m.is_file())
 }
 
 /// Checks a run before anything is written: ids become folder names (each a case id,
@@ -382,10 +400,7 @@ pub fn run(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RunSummary, ExportError> {
     check_run(cases, out)?;
-    for sub in ["cases", "failures"] {
-        let d = out.join(sub);
-        std::fs::create_dir_all(&d).map_err(|e| ExportError::create_folder(&d, e))?;
-    }
+    crate::files::create_output_folders(out, &["cases", "failures"])?;
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
     let (done, skipped, failed) = (
@@ -397,7 +412,7 @@ pub fn run(
         for _ in 0..jobs.max(1) {
             s.spawn(|| {
                 let mut planner = Planner::new();
-                let mut scenes: BTreeMap<PathBuf, Scene> = BTreeMap::new();
+                let mut scenes: BTreeMap<PathBuf, (Scene, String)> = BTreeMap::new();
                 loop {
                     let k = next.fetch_add(1, Ordering::Relaxed);
                     let Some(case) = cases.get(k) else { break };
@@ -439,13 +454,24 @@ fn run_case(
     das: bool,
     style: &DasOptions,
     planner: &mut Planner,
-    scenes: &mut BTreeMap<PathBuf, Scene>,
+    scenes: &mut BTreeMap<PathBuf, (Scene, String)>,
 ) -> Result<(), String> {
     if !scenes.contains_key(&case.scene) {
         let scene = Scene::load(&case.scene).map_err(|e| e.to_string())?;
-        scenes.insert(case.scene.clone(), scene);
+        let hash = scene_hash(&case.scene).map_err(|e| e.to_string())?;
+        scenes.insert(case.scene.clone(), (scene, hash));
     }
-    let scene = &scenes[&case.scene];
+    let (scene, hash) = &scenes[&case.scene];
+    // The id names the scene's files as `dataset cases` read them: a scene edited since
+    // is another case, not this one.
+    if *hash != case.scene_hash {
+        return Err(format!(
+            "scene {} changed since `dataset cases` listed it (its files hash to {hash}, the \
+             case list says {}); make the case list again",
+            case.scene.display(),
+            case.scene_hash
+        ));
+    }
     // Not `for_goal`: a case naming a goal the scene lacks is an error, not another goal.
     let mut req = PlanRequest {
         variant: case.variant,
@@ -466,7 +492,7 @@ fn run_case(
         return Err(why);
     }
     let dst = case_dir(out, &case.id);
-    if dst.exists() {
+    if std::fs::symlink_metadata(&dst).is_ok() {
         // Not complete (a complete case is skipped before planning), and every case this
         // tool writes is renamed into place whole: the folder is someone else's.
         return Err(format!(
@@ -496,7 +522,8 @@ fn run_case(
                 &tmp.join("tracking.mp4"),
             )
             .map_err(|x| e(&x))?;
-            std::fs::write(tmp.join("prompt.txt"), format!("{prompt}\n")).map_err(|x| e(&x))?;
+            write_atomic(&tmp.join("prompt.txt"), format!("{prompt}\n").as_bytes())
+                .map_err(|x| e(&x))?;
         }
         let label = CaseLabel {
             id: case.id.clone(),
@@ -511,14 +538,14 @@ fn run_case(
             das,
         };
         // labels.json last: the mark of a complete case.
-        std::fs::write(
-            tmp.join("labels.json"),
-            serde_json::to_string(&label).map_err(|x| e(&x))?,
+        write_atomic(
+            &tmp.join("labels.json"),
+            serde_json::to_string(&label).map_err(|x| e(&x))?.as_bytes(),
         )
         .map_err(|x| e(&x))?;
         // Onto a missing name only: a folder that appeared meanwhile (another process
         // finished the same case) is not replaced.
-        if dst.exists() {
+        if std::fs::symlink_metadata(&dst).is_ok() {
             return Err(format!("{} appeared while the case ran", dst.display()));
         }
         std::fs::rename(&tmp, &dst).map_err(|x| e(&x))
@@ -559,11 +586,23 @@ pub fn merge(cases: &[Case], out: &Path) -> Result<usize, MergeError> {
     }
     let mut labels = Vec::with_capacity(cases.len());
     for c in cases {
-        let lp = case_dir(out, &c.id).join("labels.json");
-        let text = crate::files::read_text(&lp).map_err(|e| ExportError::read(&lp, e))?;
-        let label: CaseLabel = serde_json::from_str(&text)
-            .map_err(|e| ExportError::format(&lp, format!("invalid case labels JSON: {e}")))?;
-        labels.push(label);
+        labels.push(read_case(c, out)?);
+    }
+    // One setting for the whole run: a dataset with some cases' DaS files and not
+    // others' would list labels and prompts for samples it does not hold.
+    let with_das = labels.iter().filter(|l| l.das).count();
+    if with_das > 0 && with_das < labels.len() {
+        let first_without = labels.iter().find(|l| !l.das).map_or("", |l| l.id.as_str());
+        return Err(ExportError::format(
+            out.join("cases"),
+            format!(
+                "{with_das} of {} cases were run with --das and the others without (first: \
+                 {first_without}); run every shard with the same options (move cases/ aside \
+                 and run again)",
+                labels.len()
+            ),
+        )
+        .into());
     }
     let mut writer = if labels.iter().any(|l| l.das) {
         DatasetWriter::create(out)?
@@ -588,6 +627,85 @@ pub fn merge(cases: &[Case], out: &Path) -> Result<usize, MergeError> {
     }
     writer.finish()?;
     Ok(cases.len())
+}
+
+/// Reads and checks one finished case: every file a regular file at its own name (a
+/// planted link is refused, not followed), `labels.json` about this very case (its id,
+/// scene, goal, variant and settings are the case list's), `plan.json` a valid plan,
+/// and with DaS inputs a PNG first frame and an MP4 tracking video.
+fn read_case(case: &Case, out: &Path) -> Result<CaseLabel, ExportError> {
+    use crate::files::{MAX_TEXT_FILE, read_plain};
+    let dir = case_dir(out, &case.id);
+    let read = |name: &str, max: u64| {
+        let p = dir.join(name);
+        read_plain(&p, max).map_err(|e| ExportError::read(&p, e))
+    };
+    let lp = dir.join("labels.json");
+    let text = String::from_utf8(read("labels.json", MAX_TEXT_FILE)?)
+        .map_err(|_| ExportError::format(&lp, "not UTF-8 text"))?;
+    let label: CaseLabel = serde_json::from_str(&text)
+        .map_err(|e| ExportError::format(&lp, format!("invalid case labels JSON: {e}")))?;
+    let disagree = |what: &str, got: String, want: String| {
+        ExportError::format(
+            &lp,
+            format!(
+                "{what} is {got} but the case list's case {} has {want}: the record is not \
+                 this case's; remove the folder and run the case again",
+                case.id
+            ),
+        )
+    };
+    if label.id != case.id {
+        return Err(disagree("id", label.id.clone(), case.id.clone()));
+    }
+    if label.scene != case.scene_name {
+        return Err(disagree("scene", label.scene.clone(), case.scene_name.clone()));
+    }
+    if label.goal_index != case.goal_index {
+        return Err(disagree(
+            "goal_index",
+            label.goal_index.to_string(),
+            case.goal_index.to_string(),
+        ));
+    }
+    if label.variant != case.variant {
+        return Err(disagree(
+            "variant",
+            label.variant.to_string(),
+            case.variant.to_string(),
+        ));
+    }
+    if label.set != case.set {
+        return Err(disagree(
+            "set",
+            format!("{:?}", label.set),
+            format!("{:?}", case.set),
+        ));
+    }
+    let pp = dir.join("plan.json");
+    let plan_text = String::from_utf8(read("plan.json", MAX_TEXT_FILE)?)
+        .map_err(|_| ExportError::format(&pp, "not UTF-8 text"))?;
+    let plan: crate::plan::Plan = serde_json::from_str(&plan_text)
+        .map_err(|e| ExportError::format(&pp, format!("not a plan: {e}")))?;
+    plan.validate()
+        .map_err(|e| ExportError::format(&pp, e.to_string()))?;
+    if label.das {
+        let png = read("first_frame.png", 64 << 20)?;
+        if !png.starts_with(b"\x89PNG\r\n\x1a\n") {
+            return Err(ExportError::format(
+                dir.join("first_frame.png"),
+                "is not a PNG image",
+            ));
+        }
+        let mp4 = read("tracking.mp4", 1 << 30)?;
+        if mp4.len() < 12 || &mp4[4..8] != b"ftyp" {
+            return Err(ExportError::format(
+                dir.join("tracking.mp4"),
+                "is not an MP4 video (no `ftyp` box at its start)",
+            ));
+        }
+    }
+    Ok(label)
 }
 
 /// Why a run could not be merged.

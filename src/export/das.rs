@@ -387,18 +387,58 @@ pub fn shell_quote(text: &str) -> String {
 /// inside the DaS checkout (DaS loads its own files relative to it) with the export's
 /// files given as absolute paths; the video goes to `DIR/outputs/`. `PYTHON` picks the
 /// interpreter (default `python`, as DaS's README runs it).
+///
+/// The prompt is passed as `--prompt=TEXT` (argparse reads a separate word that begins
+/// with `-` as an option), `CDPATH` is unset (it would redirect the `cd`s), and `cd --`
+/// takes folder names that begin with `-`.
 pub fn das_command(prompt: &str) -> String {
     format!(
         "#!/bin/sh\n\
          # Diffusion as Shader on this export: DAS_ROOT=/path/to/DiffusionAsShader sh das_command.txt\n\
          set -e\n\
-         here=$(cd \"$(dirname \"$0\")\" && pwd)\n\
-         cd \"${{DAS_ROOT:?set DAS_ROOT to your DiffusionAsShader checkout}}\"\n\
-         exec \"${{PYTHON:-python}}\" demo.py --input_path \"$here/first_frame.png\" --prompt {} \
+         unset CDPATH\n\
+         here=$(cd -- \"$(dirname -- \"$0\")\" && pwd)\n\
+         cd -- \"${{DAS_ROOT:?set DAS_ROOT to your DiffusionAsShader checkout}}\"\n\
+         exec \"${{PYTHON:-python}}\" demo.py --input_path \"$here/first_frame.png\" --prompt={} \
          --tracking_path \"$here/tracking.mp4\" --checkpoint_path EXCAI/Diffusion-As-Shader \
          --output_dir \"$here/outputs\"\n",
         shell_quote(prompt)
     )
+}
+
+/// The longest DaS prompt, in bytes: Linux passes one argument of at most 128 KiB
+/// (`MAX_ARG_STRLEN`), and `--prompt=` with the terminating NUL takes 10 of them. (DaS's
+/// T5 encoder reads the first 226 tokens; a prompt this long is a mistake.)
+pub const MAX_PROMPT_BYTES: usize = 128 * 1024 - 10;
+
+/// Refuses a prompt DaS cannot be given as one argument.
+pub fn check_prompt_length(prompt: &str, file: &Path) -> Result<(), ExportError> {
+    if prompt.len() > MAX_PROMPT_BYTES {
+        return Err(ExportError::format(
+            file,
+            format!(
+                "the prompt is {} bytes; one command-line argument holds at most \
+                 {MAX_PROMPT_BYTES} (DaS reads only its first 226 tokens): shorten it",
+                prompt.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses an export folder whose path holds a control character: `sh` strips the
+/// trailing newlines of `$(pwd)`, so a folder ending in one would point DaS at a
+/// sibling folder, and a newline inside splits the lists DaS reads.
+pub fn check_folder_name(dir: &Path) -> Result<(), ExportError> {
+    let abs = crate::files::resolve(dir);
+    if abs.to_string_lossy().chars().any(char::is_control) {
+        return Err(ExportError::format(
+            dir,
+            "the export folder's path holds a control character (a newline?); DaS's \
+             command line cannot name it: choose a plain folder name",
+        ));
+    }
+    Ok(())
 }
 
 fn write_text(path: &Path, text: &str) -> Result<(), ExportError> {
@@ -432,6 +472,9 @@ pub fn export_das(
              caption of the motion)",
         ));
     }
+    check_plan_object(scene, plan, dir)?;
+    check_folder_name(dir)?;
+    check_prompt_length(&prompt, &dir.join("prompt.txt"))?;
     // The folder may be the scene's own (the editor's folder dialog): no file written
     // here may be one the scene reads.
     let inputs: Vec<PathBuf> = scene.input_files();
@@ -443,10 +486,7 @@ pub fn export_das(
         crate::files::check_output_file("the export folder", &dir.join(name), &inputs)?;
     }
     std::fs::create_dir_all(dir).map_err(|e| ExportError::create_folder(dir, e))?;
-    let ff_path = dir.join("first_frame.png");
-    first_frame(scene, options.fit)
-        .save(&ff_path)
-        .map_err(|e| ExportError::format(&ff_path, format!("cannot write PNG: {e}")))?;
+    write_first_frame(scene, options.fit, &dir.join("first_frame.png"))?;
 
     let t = std::time::Instant::now();
     let k = options.fit.intrinsics(&scene.intrinsics);
@@ -508,6 +548,44 @@ pub fn apply_motion(m: &[[f32; 4]; 4], p: [f32; 3]) -> Vec3 {
     )
 }
 
+/// Refuses a plan whose object the scene does not show (a plan file made on another
+/// scene, or an id the labels lack): its video would hold no moving point at all.
+fn check_plan_object(scene: &Scene, plan: &Plan, out: &Path) -> Result<(), ExportError> {
+    let id = plan.object;
+    let seen = scene.label(id).is_some()
+        && scene
+            .valid_indices()
+            .any(|i| scene.label_map[i] == id);
+    if seen {
+        return Ok(());
+    }
+    Err(ExportError::format(
+        out,
+        format!(
+            "the plan moves label {id}, which scene {} {}; export a plan made on this scene",
+            scene.name,
+            if scene.label(id).is_some() {
+                "has no valid point of"
+            } else {
+                "does not have"
+            }
+        ),
+    ))
+}
+
+/// Writes the scene's first frame at DaS's size as PNG.
+fn write_first_frame(scene: &Scene, fit: Fit, path: &Path) -> Result<(), ExportError> {
+    let image = first_frame(scene, fit);
+    crate::files::write_png(
+        path,
+        image.width(),
+        image.height(),
+        image::ExtendedColorType::Rgb8,
+        image.as_raw(),
+    )
+    .map_err(Into::into)
+}
+
 /// Writes one DaS sample: the scene's first frame at DaS's size and the plan's tracking
 /// video (the files `export das` and the dataset layout hold).
 pub fn write_das_sample(
@@ -517,9 +595,8 @@ pub fn write_das_sample(
     image: &Path,
     tracking: &Path,
 ) -> Result<(), ExportError> {
-    first_frame(scene, fit)
-        .save(image)
-        .map_err(|e| ExportError::format(image, format!("cannot write PNG: {e}")))?;
+    check_plan_object(scene, plan, tracking)?;
+    write_first_frame(scene, fit, image)?;
     let k = fit.intrinsics(&scene.intrinsics);
     let points = tracking_points(scene, fit, |p| scene.label_map[p] == plan.object);
     let frames = render_motions(&points, &k, &plan_motions(plan));

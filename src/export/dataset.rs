@@ -47,10 +47,7 @@ pub struct DatasetWriter {
 impl DatasetWriter {
     /// Creates `root/images`, `root/tracking` and `root/videos`.
     pub fn create(root: &Path) -> Result<Self, ExportError> {
-        for sub in ["images", "tracking", "videos"] {
-            let d = root.join(sub);
-            std::fs::create_dir_all(&d).map_err(|e| ExportError::create_folder(&d, e))?;
-        }
+        crate::files::create_output_folders(root, &["images", "tracking", "videos"])?;
         Ok(Self::labels_only(root))
     }
 
@@ -112,7 +109,10 @@ impl DatasetWriter {
         let (image, tracking) = self.next_names();
         for (from, to) in [(first_frame, &image), (tracking_video, &tracking)] {
             let to = self.root.join(to);
-            std::fs::copy(from, &to).map_err(|e| ExportError::read(from, e))?;
+            crate::files::copy_plain(from, &to, 1 << 30).map_err(|e| match e {
+                crate::files::CopyError::Read { path, source } => ExportError::read(&path, source),
+                crate::files::CopyError::Write(w) => w.into(),
+            })?;
         }
         self.push(prompt, label)
     }
@@ -145,6 +145,7 @@ impl DatasetWriter {
                 ),
             ));
         }
+        super::das::check_prompt_length(&prompt, &self.root.join("prompt.txt"))?;
         let video = format!("videos/{:05}.mp4", self.images.len());
         write_placeholder_video(&self.root.join(&image), &self.root.join(&video))?;
         label["index"] = serde_json::json!(self.labels.len());

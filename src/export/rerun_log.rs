@@ -63,15 +63,18 @@ pub fn write_recording(
         path: path.display().to_string(),
         reason: e.to_string(),
     };
-    let rec = rerun::RecordingStreamBuilder::new("optiworld")
-        .save(path)
+    // Recorded in memory and written through `write_atomic`: the SDK's file sink
+    // creates the file itself and would follow a link planted at its name.
+    let (rec, storage) = rerun::RecordingStreamBuilder::new("optiworld")
+        .memory()
         .map_err(|e| err(&e))?;
     log_scene(&rec, scene).map_err(|e| err(&e))?;
     if let Some(plan) = plan {
         log_plan(&rec, scene, plan, tracking).map_err(|e| err(&e))?;
     }
     rec.flush_blocking().map_err(|e| err(&e))?;
-    Ok(())
+    let bytes = storage.drain_as_bytes().map_err(|e| err(&e))?;
+    crate::files::write_atomic(path, &bytes).map_err(|e| err(&e))
 }
 
 /// The point cloud (photo and role colours), hazards and the camera with its image.

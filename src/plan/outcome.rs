@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::metrics::HAZARD_CLEARANCE_M;
 use super::plan_file::Plan;
 
 /// Why no plan exists. "No path" is an outcome, not an error.
@@ -30,6 +31,14 @@ pub enum NoPlan {
         blockers: String,
         grid_only: bool,
     },
+    /// The object would touch a hazard at a via-point, with no hazard-free state within
+    /// the repair radius.
+    ViaInHazard {
+        index: usize,
+        radius_m: f32,
+        clearance_m: f32,
+        risk: f32,
+    },
     /// A via-point lies outside the planning workspace around start and goal.
     ViaOutside { index: usize },
     /// No free way leads to a via-point from the one before it (or from the start).
@@ -43,7 +52,9 @@ impl NoPlan {
             NoPlan::StartInObstacle { grid_only, .. }
             | NoPlan::GoalInObstacle { grid_only, .. }
             | NoPlan::ViaInObstacle { grid_only, .. } => *grid_only,
-            NoPlan::ViaOutside { .. } | NoPlan::ViaUnreachable { .. } => false,
+            NoPlan::ViaOutside { .. }
+            | NoPlan::ViaUnreachable { .. }
+            | NoPlan::ViaInHazard { .. } => false,
         }
     }
 }
@@ -78,6 +89,21 @@ impl std::fmt::Display for NoPlan {
                 "via-point {} is inside an obstacle, with no free state within {:.0} cm: \
                  {blockers}; raise it, move it, or delete it",
                 index + 1,
+                radius_m * 100.0
+            ),
+            NoPlan::ViaInHazard {
+                index,
+                radius_m,
+                clearance_m,
+                risk,
+            } => write!(
+                f,
+                "via-point {} puts the object {:.1} cm from a hazard (risk {risk:.2}), with no \
+                 state {:.0} cm clear of it within {:.0} cm; move it away from the hazard, \
+                 raise it, or delete it",
+                index + 1,
+                clearance_m * 100.0,
+                HAZARD_CLEARANCE_M * 100.0,
                 radius_m * 100.0
             ),
             NoPlan::ViaOutside { index } => write!(

@@ -363,6 +363,9 @@ impl Planner {
         scene: &Scene,
         req: &PlanRequest,
     ) -> Result<InWorld, WorldError> {
+        // The bounds that keep a plan's work in proportion (via-points, text lengths)
+        // hold for every caller, not only for files read.
+        req.annotation.validate()?;
         let first = self.plan_on_finer_grids(scene, req)?;
         let result = match self.fits_only_turned(scene, req) {
             Some((turned, blockers)) => match self.plan_on_finer_grids(scene, &turned)? {

@@ -296,6 +296,16 @@ pub(super) fn seed_polyline(world: &WorldState, found: &SearchResult, goal: Vec3
 
 /// The free voxel nearest to `p` (grid frame) within `radius` cells.
 pub(super) fn nearest_free(world: &WorldState, p: &Vec3, radius: i64) -> Option<usize> {
+    nearest_where(world, p, radius, |_| true)
+}
+
+/// [`nearest_free`] among the free voxels that also pass `ok`.
+pub(super) fn nearest_where(
+    world: &WorldState,
+    p: &Vec3,
+    radius: i64,
+    ok: impl Fn(usize) -> bool,
+) -> Option<usize> {
     let grid = &world.grid;
     let c = grid.cell_clamped(p);
     let mut best: Option<(f32, usize)> = None;
@@ -313,7 +323,7 @@ pub(super) fn nearest_free(world: &WorldState, p: &Vec3, radius: i64) -> Option<
                     continue;
                 }
                 let idx = grid.index(i as usize, j as usize, k as usize);
-                if world.occupied[idx] {
+                if world.occupied[idx] || !ok(idx) {
                     continue;
                 }
                 let d = (grid.center_in_grid([i as usize, j as usize, k as usize]) - p).norm();

@@ -7,7 +7,8 @@
 use super::astar::{AStar, GoalRegion, SearchResult};
 use super::outcome::NoPlan;
 pub use super::plan_file::ViaPassage;
-use super::seed_search::{nearest_free, seed_search};
+use super::metrics::HAZARD_CLEARANCE_M;
+use super::seed_search::{nearest_free, nearest_where, seed_search};
 use super::weights::Weights;
 use crate::math::Vec3;
 use crate::plan::CostField;
@@ -71,48 +72,77 @@ pub(super) fn via_targets(
             grid.dims[2] as f32,
         ) * cell;
     let mut targets = Vec::with_capacity(states.len());
-    for (index, &state) in states.iter().enumerate() {
-        if (0..3).any(|a| !(state[a] >= grid.origin[a] && state[a] <= hi[a])) {
+    for (index, &given) in states.iter().enumerate() {
+        if (0..3).any(|a| !(given[a] >= grid.origin[a] && given[a] <= hi[a])) {
             return Err(NoPlan::ViaOutside { index });
         }
-        if grid
-            .voxels_within(&state, radius)
+        let (state, region_radius) = if grid
+            .voxels_within(&given, radius)
             .any(|i| !world.occupied[i])
         {
+            (given, radius)
+        } else {
+            let blockers = world.blockers_at(scene, &given);
+            let Some(v) = nearest_free(world, &given, repair_cells) else {
+                return Err(NoPlan::ViaInObstacle {
+                    index,
+                    radius_m: repair_m,
+                    blockers: Blocker::describe(&blockers),
+                    grid_only: blockers.is_empty(),
+                });
+            };
+            let c = grid.center_in_grid(grid.coords(v));
+            let moved = (c - given).norm() * 100.0;
+            notes.push(if blockers.is_empty() {
+                format!(
+                    "via-point {} moved {moved:.1} cm to the nearest free state",
+                    index + 1
+                )
+            } else {
+                format!(
+                    "via-point {} moved {moved:.1} cm to the nearest free state: {} overlap \
+                     the object there",
+                    index + 1,
+                    Blocker::describe(&blockers)
+                )
+            });
+            (c, 0.5 * cell)
+        };
+        // A via-point where the object would touch a hazard (an open laptop) is moved
+        // off it within the same radius, or refused: the person asked to pass there,
+        // not to pass through the hazard.
+        let at = grid.cell_of(&state).map(|[i, j, k]| grid.index(i, j, k));
+        if let Some(at) = at
+            && world.d_haz[at] < HAZARD_CLEARANCE_M
+        {
+            let clear = |i: usize| world.d_haz[i] >= HAZARD_CLEARANCE_M;
+            let Some(v) = nearest_where(world, &state, repair_cells, clear) else {
+                return Err(NoPlan::ViaInHazard {
+                    index,
+                    radius_m: repair_m,
+                    clearance_m: world.d_haz[at].max(0.0),
+                    risk: world.risk[at],
+                });
+            };
+            let c = grid.center_in_grid(grid.coords(v));
+            notes.push(format!(
+                "via-point {} moved {:.1} cm out of a hazard's reach (risk {:.2}): the object \
+                 would have passed {:.1} cm from it there",
+                index + 1,
+                (c - state).norm() * 100.0,
+                world.risk[at],
+                world.d_haz[at].max(0.0) * 100.0
+            ));
             targets.push(ViaTarget {
-                state,
-                region: GoalRegion::via(grid, field, state, radius),
+                state: c,
+                region: GoalRegion::via(grid, field, c, 0.5 * cell),
                 soft: false,
             });
             continue;
         }
-        let blockers = world.blockers_at(scene, &state);
-        let Some(v) = nearest_free(world, &state, repair_cells) else {
-            return Err(NoPlan::ViaInObstacle {
-                index,
-                radius_m: repair_m,
-                blockers: Blocker::describe(&blockers),
-                grid_only: blockers.is_empty(),
-            });
-        };
-        let c = grid.center_in_grid(grid.coords(v));
-        let moved = (c - state).norm() * 100.0;
-        notes.push(if blockers.is_empty() {
-            format!(
-                "via-point {} moved {moved:.1} cm to the nearest free state",
-                index + 1
-            )
-        } else {
-            format!(
-                "via-point {} moved {moved:.1} cm to the nearest free state: {} overlap the \
-                 object there",
-                index + 1,
-                Blocker::describe(&blockers)
-            )
-        });
         targets.push(ViaTarget {
-            state: c,
-            region: GoalRegion::via(grid, field, c, 0.5 * cell),
+            state,
+            region: GoalRegion::via(grid, field, state, region_radius),
             soft: false,
         });
     }

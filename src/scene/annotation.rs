@@ -120,6 +120,14 @@ impl RouteSketch {
 /// Highest a via-point may be above its surface, metres.
 pub const MAX_VIA_HEIGHT_M: f32 = 10.0;
 
+/// The most via-points one plan passes through: a person steers a path with a handful;
+/// each one adds a search and a refinement term.
+pub const MAX_VIA_POINTS: usize = 64;
+
+/// The longest instruction, in characters (a few sentences; DaS's T5 encoder reads 226
+/// tokens of it).
+pub const MAX_INSTRUCTION_CHARS: usize = 4000;
+
 /// How the object is turned by the time it reaches the goal, relative to how it stands in
 /// the first frame. `{"yaw_deg": 90}` or `{"axis_angle_deg": [0, -90, 0]}`.
 ///
@@ -310,6 +318,22 @@ impl Annotation {
                     ),
                 ));
             }
+        }
+        if self.via_points.len() > MAX_VIA_POINTS {
+            return Err(InvalidValue::new(
+                "via_points",
+                format!(
+                    "{} via-points; at most {MAX_VIA_POINTS} (each is searched through in turn)",
+                    self.via_points.len()
+                ),
+            ));
+        }
+        let chars = self.instruction.chars().count();
+        if chars > MAX_INSTRUCTION_CHARS {
+            return Err(InvalidValue::new(
+                "instruction",
+                format!("is {chars} characters long; at most {MAX_INSTRUCTION_CHARS}"),
+            ));
         }
         for (i, via) in self.via_points.iter().enumerate() {
             let what = || format!("via_points[{i}]");

@@ -116,10 +116,12 @@ fn write_layer(
         encoding,
         AnyChannels::sort(SmallVec::from_vec(channels)),
     );
+    let mut bytes = std::io::Cursor::new(Vec::new());
     Image::from_layer(layer)
         .write()
-        .to_file(path)
-        .map_err(|e| SceneError::format(path, format!("cannot write OpenEXR: {e}")))
+        .to_buffered(&mut bytes)
+        .map_err(|e| SceneError::format(path, format!("cannot write OpenEXR: {e}")))?;
+    crate::files::write_atomic(path, bytes.get_ref()).map_err(Into::into)
 }
 
 /// Writes a point map the way `cv2.imwrite` does for MoGe (`B,G,R` float32, ZIP).

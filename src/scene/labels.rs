@@ -86,3 +86,19 @@ pub struct Label {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub risk: Option<f32>,
 }
+
+/// The longest label name, in characters: far above any name a person or a model gives
+/// ("large white ceramic mug of hot coffee" is 37); the text rules' work grows with it.
+pub const MAX_LABEL_NAME_CHARS: usize = 200;
+
+/// Refuses a label name over [`MAX_LABEL_NAME_CHARS`].
+pub fn check_name_length(name: &str) -> Result<(), crate::invalid::InvalidValue> {
+    let n = name.chars().count();
+    if n > MAX_LABEL_NAME_CHARS {
+        return Err(crate::invalid::InvalidValue::new(
+            "label name",
+            format!("is {n} characters long; at most {MAX_LABEL_NAME_CHARS}"),
+        ));
+    }
+    Ok(())
+}

@@ -171,6 +171,22 @@ impl Manifest {
                 ));
             }
         }
+        // The annotation is written by the editor and `label`: it may not be one of the
+        // scene's inputs, the manifest, or the label map those save.
+        m.check_output_name(path, "annotation", &m.annotation, None)?;
+        if normal_name(&m.annotation) == crate::editing::label_edit::EDITED_LABEL_MAP {
+            return Err(SceneError::format(
+                path,
+                format!(
+                    "annotation {:?} is the label map label edits save; name another file",
+                    m.annotation
+                ),
+            ));
+        }
+        for l in &m.labels.entries {
+            crate::scene::labels::check_name_length(&l.name)
+                .map_err(|e| SceneError::format(path, format!("labels.entries id {}: {e}", l.id)))?;
+        }
         if let Some(up) = m.up {
             let v = up.map(f64::from);
             let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -194,12 +210,77 @@ impl Manifest {
         Ok(m)
     }
 
+    /// The files the manifest names as inputs, with what each is (the annotation, an
+    /// output of the editor and of `label`, is not among them).
+    pub fn input_names(&self) -> Vec<(&'static str, &str)> {
+        let mut names: Vec<(&'static str, &str)> = vec![("image", self.image.as_str())];
+        names.extend(self.points.as_deref().map(|n| ("points", n)));
+        names.extend(self.mask.as_deref().map(|n| ("mask", n)));
+        names.extend(self.fov.as_deref().map(|n| ("fov", n)));
+        names.extend(self.point_cloud.as_deref().map(|n| ("point_cloud", n)));
+        names.extend(self.labels.map.as_deref().map(|n| ("labels.map", n)));
+        names.extend(self.labels.npy.as_deref().map(|n| ("labels.npy", n)));
+        names.extend(self.labels.masks.iter().map(|f| ("labels.masks", f.file.as_str())));
+        if let Some(r) = &self.rgbd {
+            names.push(("rgbd.depth", r.depth.as_str()));
+            names.extend(r.intrinsics_json.as_deref().map(|n| ("rgbd.intrinsics_json", n)));
+        }
+        names
+    }
+
+    /// Refuses an output file name inside the scene folder that the manifest names as
+    /// an input (or that is the manifest itself): `what` says which output it is.
+    /// `except` names the one input role the output may replace (`labels.map`: the map an
+    /// earlier label save wrote).
+    pub fn check_output_name(
+        &self,
+        manifest_path: &Path,
+        what: &str,
+        name: &str,
+        except: Option<&str>,
+    ) -> Result<(), SceneError> {
+        let key = normal_name(name);
+        if key == MANIFEST_FILE {
+            return Err(SceneError::format(
+                manifest_path,
+                format!(
+                    "{what} {name:?} is the manifest itself; writing it would replace the \
+                     scene's description: name another file"
+                ),
+            ));
+        }
+        for (role, input) in self.input_names() {
+            if normal_name(input) == key && except != Some(role) {
+                return Err(SceneError::format(
+                    manifest_path,
+                    format!(
+                        "{what} {name:?} is also the scene's `{role}` input; writing it \
+                         would replace that file: name another file"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Writes the manifest atomically.
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| SceneError::format(path, format!("cannot serialise: {e}")))?;
         crate::files::write_atomic(path, text.as_bytes()).map_err(Into::into)
     }
+}
+
+/// A manifest entry by its names alone (`./a//b.png` is `a/b.png`), to compare entries.
+fn normal_name(entry: &str) -> String {
+    Path::new(entry)
+        .components()
+        .filter_map(|c| match c {
+            Component::Normal(n) => Some(n.to_string_lossy().into_owned()),
+            _ => None,
+        })
+        .collect::<Vec<_>>()
+        .join("/")
 }
 
 /// Resolves a manifest entry inside `dir`, refusing absolute paths and `..`.

@@ -168,18 +168,19 @@ pub fn write_npy_masks(
     masks: &[Vec<bool>],
 ) -> Result<(), SceneError> {
     use npyz::WriterBuilder as _;
-    let io = |e| SceneError::io(path, e);
-    let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-    let mut writer = npyz::WriteOptions::new()
-        .default_dtype()
-        .shape(&[masks.len() as u64, height as u64, width as u64])
-        .writer(&mut file)
-        .begin_nd()
-        .map_err(io)?;
-    for m in masks {
-        writer.extend(m.iter().copied()).map_err(io)?;
-    }
-    writer.finish().map_err(io)?;
+    crate::files::write_atomic_with(path, |file| {
+        let mut file = std::io::BufWriter::new(file);
+        let mut writer = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(&[masks.len() as u64, height as u64, width as u64])
+            .writer(&mut file)
+            .begin_nd()?;
+        for m in masks {
+            writer.extend(m.iter().copied())?;
+        }
+        writer.finish()?;
+        std::io::Write::flush(&mut file)
+    })?;
     Ok(())
 }
 
@@ -190,9 +191,8 @@ pub fn write_palettised_png(
     height: usize,
     ids: &[u16],
 ) -> Result<(), SceneError> {
-    let io = |e| SceneError::io(path, e);
-    let file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-    let mut enc = png::Encoder::new(file, width as u32, height as u32);
+    let mut bytes = Vec::new();
+    let mut enc = png::Encoder::new(&mut bytes, width as u32, height as u32);
     enc.set_color(png::ColorType::Indexed);
     enc.set_depth(png::BitDepth::Eight);
     // A DAVIS-style palette: id 0 black, then distinct colours.
@@ -221,6 +221,9 @@ pub fn write_palettised_png(
     let data: Vec<u8> = ids.iter().map(|&v| v as u8).collect();
     w.write_image_data(&data)
         .map_err(|e| SceneError::format(path, format!("cannot write PNG: {e}")))?;
+    w.finish()
+        .map_err(|e| SceneError::format(path, format!("cannot write PNG: {e}")))?;
+    crate::files::write_atomic(path, &bytes)?;
     Ok(())
 }
 

@@ -55,7 +55,7 @@ pub fn write_moge_folder(
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 92)
         .encode_image(image)
         .map_err(|e| SceneError::format(&img_path, format!("cannot encode JPEG: {e}")))?;
-    std::fs::write(&img_path, jpeg).map_err(|e| SceneError::io(&img_path, e))?;
+    crate::files::write_atomic(&img_path, &jpeg)?;
     exr_io::write_points_exr(&dir.join("points.exr"), w, h, points)?;
     let depth: Vec<f32> = points.iter().map(|p| p[2]).collect();
     exr_io::write_depth_exr(&dir.join("depth.exr"), w, h, &depth)?;
@@ -64,14 +64,19 @@ pub fn write_moge_folder(
         image::Luma([if crate::math::is_finite3(&p) { 255 } else { 0 }])
     });
     let mask_path = dir.join("mask.png");
-    mask.save(&mask_path)
-        .map_err(|e| SceneError::format(&mask_path, format!("cannot write PNG: {e}")))?;
+    crate::files::write_png(
+        &mask_path,
+        mask.width(),
+        mask.height(),
+        image::ExtendedColorType::L8,
+        mask.as_raw(),
+    )?;
     let fov = format!(
         "{{\"fov_x\": {:.2}, \"fov_y\": {:.2}}}",
         intrinsics.fov_x().to_degrees(),
         intrinsics.fov_y().to_degrees()
     );
     let fov_path = dir.join("fov.json");
-    std::fs::write(&fov_path, fov).map_err(|e| SceneError::io(&fov_path, e))?;
+    crate::files::write_atomic(&fov_path, fov.as_bytes())?;
     Ok(())
 }

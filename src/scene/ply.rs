@@ -159,11 +159,11 @@ pub fn write_ply(path: &Path, cloud: &PointCloud, binary: bool) -> Result<(), Sc
         rows.push(e);
     }
     ply.payload.insert("vertex".to_string(), rows);
-    let file = std::fs::File::create(path).map_err(|e| SceneError::io(path, e))?;
-    let mut out = std::io::BufWriter::new(file);
+    let mut out = Vec::new();
     ply_rs_bw::writer::Writer::new()
         .write_ply(&mut out, &mut ply)
         .map_err(|e| SceneError::format(path, format!("cannot write PLY: {e}")))?;
+    crate::files::write_atomic(path, &out)?;
     Ok(())
 }
 

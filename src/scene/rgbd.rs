@@ -61,7 +61,7 @@ pub fn write_open3d_intrinsics(path: &Path, k: &Intrinsics) -> Result<(), SceneE
         "height": k.height,
         "intrinsic_matrix": [k.fx, 0.0, 0.0, 0.0, k.fy, 0.0, k.cx - 0.5, k.cy - 0.5, 1.0],
     });
-    std::fs::write(path, json.to_string()).map_err(|e| SceneError::io(path, e))
+    crate::files::write_atomic(path, json.to_string().as_bytes()).map_err(Into::into)
 }
 
 /// Back-projects a 16-bit depth PNG into a point map (0 depth = invalid = `+inf`).

@@ -233,16 +233,19 @@ pub fn head(words: &[String]) -> (usize, Option<usize>) {
 /// longest such, "wine glass" over "glass"), else the longest name inside the head
 /// phrase, else the longest anywhere. `None`: nothing known.
 pub fn classify(name: &str) -> Option<Match> {
-    let words = tokens(name);
-    // "A set of kitchen knives", "a tangle of wires": the thing is what comes after.
-    if let Some(of) = words.iter().position(|w| w == "of")
+    let all = tokens(name);
+    // "A set of kitchen knives", "a tangle of wires": the thing is what comes after
+    // ("a set of sets of cups": each quantity word in turn). One pass over the words:
+    // the work stays linear in the name's length however many "of"s it holds.
+    let mut words: &[String] = &all;
+    while let Some(of) = words.iter().position(|w| w == "of")
         && of > 0
         && COLLECTIVE.contains(&words[of - 1].as_str())
         && of + 1 < words.len()
     {
-        return classify(&words[of + 1..].join(" "));
+        words = &words[of + 1..];
     }
-    let m = classify_words(&words)?;
+    let m = classify_words(words)?;
     // Something burning or boiling is hot, whatever it is: "a pot of boiling water", "a
     // lit lantern".
     let heat = words.iter().any(|w| {
@@ -337,8 +340,7 @@ fn classify_words(words: &[String]) -> Option<Match> {
     // WordNet: the longest run of words ending at the head that it knows ("space
     // heater" before "heater").
     if let Some(h) = head_word
-        && let Some((s, noun)) =
-            (0..=h).find_map(|s| super::wordnet::lookup(&words[s..=h].join(" ")).map(|n| (s, n)))
+        && let Some((s, noun)) = wordnet_longest(words, h)
     {
         return Some(Match {
             group: noun.group,
@@ -371,7 +373,15 @@ fn classify_words(words: &[String]) -> Option<Match> {
 pub fn wordnet_head(name: &str) -> Option<super::wordnet::Noun> {
     let words = tokens(name);
     let h = head(&words).1?;
-    (0..=h).find_map(|s| super::wordnet::lookup(&words[s..=h].join(" ")))
+    wordnet_longest(&words, h).map(|(_, n)| n)
+}
+
+/// The longest run of words ending at `h` that WordNet knows, with its first index.
+/// Runs longer than WordNet's longest lemma are not tried, so the work is bounded by
+/// that length, not by the name's.
+fn wordnet_longest(words: &[String], h: usize) -> Option<(usize, super::wordnet::Noun)> {
+    let first = (h + 1).saturating_sub(super::wordnet::max_lemma_words());
+    (first..=h).find_map(|s| super::wordnet::lookup(&words[s..=h].join(" ")).map(|n| (s, n)))
 }
 
 /// Whether `words` contain a name of `group` anywhere.
@@ -412,6 +422,20 @@ mod tests {
         ] {
             assert_eq!(lemma(plural), singular, "{plural}");
         }
+    }
+
+    #[test]
+    fn long_names_cost_work_in_proportion_to_their_length() {
+        // "set of set of … cups": each "of" once (the old recursion re-joined the rest
+        // of the name per "of": quadratic, and 10 GB at 126 KB).
+        let name = format!("{}kitchen knives", "set of ".repeat(20_000));
+        let t = std::time::Instant::now();
+        assert_eq!(classify(&name).map(|m| m.group), Some(Group::Sharp));
+        // A long head phrase: WordNet is asked only about runs as long as its lemmas.
+        let long = format!("{}space heater", "big ".repeat(50_000));
+        assert!(wordnet_head(&long).is_some(), "the head is still found");
+        assert!(t.elapsed().as_secs_f32() < 5.0, "{:?}", t.elapsed());
+        assert!(super::super::wordnet::max_lemma_words() >= 3);
     }
 
     #[test]

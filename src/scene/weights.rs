@@ -386,6 +386,17 @@ impl Weights {
             value: value.to_string(),
             why: "not a number",
         })?;
+        // A count is a whole number, as in the annotation file (which refuses 96.5).
+        if spec(name).is_some_and(|s| matches!(s.kind, WeightKind::Count))
+            && parsed.is_finite()
+            && parsed.fract() != 0.0
+        {
+            return Err(WeightError::Invalid {
+                name: name.to_string(),
+                value: value.trim().to_string(),
+                why: "must be a whole number",
+            });
+        }
         self.set(name, parsed)
     }
 }

@@ -72,6 +72,18 @@ pub fn lemmas() -> impl Iterator<Item = &'static str> {
         .filter_map(|l| l.split('\t').next())
 }
 
+/// The most words any lemma of the table has ("chest of drawers" has 3).
+pub fn max_lemma_words() -> usize {
+    static MAX: OnceLock<usize> = OnceLock::new();
+    *MAX.get_or_init(|| {
+        table()
+            .keys()
+            .map(|k| k.split(' ').count())
+            .max()
+            .unwrap_or(1)
+    })
+}
+
 /// The noun `words` name (lower case, singular, separated by spaces), if WordNet knows it
 /// as a thing in a scene.
 pub fn lookup(words: &str) -> Option<Noun> {

@@ -220,9 +220,8 @@ impl Tracks {
         };
         let mut src = NpzArchive::open(&self.path).map_err(|e| io(&e))?;
         let names: Vec<String> = src.zip_archive().file_names().map(String::from).collect();
-        let tmp = out.with_extension("npz.tmp");
-        {
-            let mut dst = npyz::npz::NpzWriter::create(&tmp).map_err(|e| io(&e))?;
+        let bytes = {
+            let mut dst = npyz::npz::NpzWriter::new(std::io::Cursor::new(Vec::new()));
             let opts = npyz::zip::write::FileOptions::default()
                 .compression_method(npyz::zip::CompressionMethod::Stored);
             for name in &names {
@@ -249,9 +248,9 @@ impl Tracks {
                     dst.zip_writer().write_all(&bytes).map_err(|e| io(&e))?;
                 }
             }
-            dst.zip_writer().finish().map_err(|e| io(&e))?;
-        }
-        std::fs::rename(&tmp, out).map_err(|e| io(&e))
+            dst.zip_writer().finish().map_err(|e| io(&e))?.into_inner()
+        };
+        crate::files::write_atomic(out, &bytes).map_err(|e| io(&e))
     }
 }
 
@@ -299,7 +298,7 @@ pub fn write_npz(path: &Path, arrays: &[(&str, Vec<u64>, &[f32])]) -> Result<(),
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let mut dst = npyz::npz::NpzWriter::create(path).map_err(|e| io(&e))?;
+    let mut dst = npyz::npz::NpzWriter::new(std::io::Cursor::new(Vec::new()));
     let opts = npyz::zip::write::FileOptions::default()
         .compression_method(npyz::zip::CompressionMethod::Stored);
     for (name, shape, data) in arrays {
@@ -313,6 +312,6 @@ pub fn write_npz(path: &Path, arrays: &[(&str, Vec<u64>, &[f32])]) -> Result<(),
         w.extend(data.iter().copied()).map_err(|e| io(&e))?;
         w.finish().map_err(|e| io(&e))?;
     }
-    dst.zip_writer().finish().map_err(|e| io(&e))?;
-    Ok(())
+    let bytes = dst.zip_writer().finish().map_err(|e| io(&e))?.into_inner();
+    crate::files::write_atomic(path, &bytes).map_err(|e| io(&e))
 }

@@ -18,4 +18,8 @@ pub enum WorldError {
     /// A via-point pixel outside the image or on an invalid point.
     #[error("via-point {}: {why}", index + 1)]
     BadVia { index: usize, why: String },
+    /// A value of the request out of its documented range (too many via-points, an
+    /// instruction too long…).
+    #[error(transparent)]
+    Invalid(#[from] crate::invalid::InvalidValue),
 }

@@ -69,7 +69,7 @@ impl Bench {
             quantile(&all, 0.95),
             all.iter().copied().fold(0.0, f64::max)
         ));
-        std::fs::write(self.out.join("drag.md"), &md)?;
+        optiworld::files::write_file(self.out.join("drag.md"), &md)?;
         out!("{md}");
         Ok(())
     }

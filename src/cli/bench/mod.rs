@@ -236,8 +236,10 @@ impl Bench {
                     Ok(PlanOutcome::Planned(p)) => {
                         rows[vi].add(&p.metrics);
                         if self.rerun && *v == Variant::Full {
-                            let dir = self.out.join("rerun");
-                            std::fs::create_dir_all(&dir)?;
+                            let dir = optiworld::files::create_folder_in(
+                                &self.out,
+                                std::path::Path::new("rerun"),
+                            )?;
                             optiworld::export::rerun_log::write_recording(
                                 &dir.join(format!(
                                     "{}.rrd",
@@ -259,8 +261,8 @@ impl Bench {
         }
         bar.finish_and_clear();
         let (md, csv) = render_table(&rows);
-        std::fs::write(self.out.join("table.md"), &md)?;
-        std::fs::write(self.out.join("table.csv"), &csv)?;
+        optiworld::files::write_file(self.out.join("table.md"), &md)?;
+        optiworld::files::write_file(self.out.join("table.csv"), &csv)?;
         out!("{md}");
         for f in &failures {
             outln!("failed: {f}");

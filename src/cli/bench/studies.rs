@@ -79,7 +79,7 @@ impl Bench {
             pct(0.95),
             clicks.len()
         );
-        std::fs::write(self.out.join("segment.md"), &text)?;
+        optiworld::files::write_file(self.out.join("segment.md"), &text)?;
         out!("{text}");
         Ok(())
     }
@@ -124,8 +124,8 @@ impl Bench {
         }
         bar.finish_and_clear();
         let md = robustness::render_markdown(&all);
-        std::fs::write(self.out.join("robustness.md"), &md)?;
-        std::fs::write(
+        optiworld::files::write_file(self.out.join("robustness.md"), &md)?;
+        optiworld::files::write_file(
             self.out.join("robustness.json"),
             serde_json::to_string_pretty(&all)?,
         )?;
@@ -191,7 +191,7 @@ impl Bench {
             load_ms,
             hazards
         );
-        std::fs::write(self.out.join("roles.md"), &md)?;
+        optiworld::files::write_file(self.out.join("roles.md"), &md)?;
         out!("{md}");
         Ok(())
     }

@@ -105,8 +105,8 @@ impl Bench {
         if let Some(mb) = peak_rss_mb() {
             writeln!(md, "\nPeak resident memory of this run: {mb:.0} MB.")?;
         }
-        std::fs::write(self.out.join("timing.md"), &md)?;
-        std::fs::write(
+        optiworld::files::write_file(self.out.join("timing.md"), &md)?;
+        optiworld::files::write_file(
             self.out.join("timing.json"),
             serde_json::to_string_pretty(&rows_json)?,
         )?;

@@ -71,7 +71,7 @@ impl Bench {
             all_turn.extend(turned);
         }
         md.push_str(&row("all", &all_plain, &all_turn, " | "));
-        std::fs::write(self.out.join("turn.md"), &md)?;
+        optiworld::files::write_file(self.out.join("turn.md"), &md)?;
         out!("{md}");
         Ok(())
     }
