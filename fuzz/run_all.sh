@@ -8,7 +8,7 @@ set -u
 cd "$(dirname "$0")"
 secs=${1:-600}
 shift || true
-targets=${*:-"scene_json script exr image depth_png npy ply npz mp4 http cases plan text_rules"}
+targets=${*:-"scene_json script exr image depth_png npy ply npz mp4 http cases plan text_rules pcd"}
 mkdir -p logs
 for t in $targets; do
   mkdir -p corpus/$t artifacts/$t

@@ -40,6 +40,9 @@ pub enum Importer {
     Cases,
     /// A `plan.json` (`evaluate --plan`, `export das --plan`).
     Plan,
+    /// A PCL point cloud (`.pcd`: ascii, binary or binary_compressed), as `import pcd`
+    /// reads it.
+    Pcd,
     /// The text rules: a label name, the moved object's name and an instruction, one per
     /// line, through the vocabulary, WordNet, the instruction parser and the role rules
     /// (names and instructions over their limits are refused as the product refuses them).
@@ -48,7 +51,7 @@ pub enum Importer {
 
 impl Importer {
     /// Every importer, with the fuzz target's name.
-    pub const ALL: [(Importer, &'static str); 13] = [
+    pub const ALL: [(Importer, &'static str); 14] = [
         (Importer::SceneJson, "scene_json"),
         (Importer::Script, "script"),
         (Importer::Exr, "exr"),
@@ -62,6 +65,7 @@ impl Importer {
         (Importer::Cases, "cases"),
         (Importer::Plan, "plan"),
         (Importer::Text, "text_rules"),
+        (Importer::Pcd, "pcd"),
     ];
 
     /// The importer a fuzz target name stands for.
@@ -90,6 +94,7 @@ impl Importer {
             Importer::Cases => "cases.jsonl",
             Importer::Plan => "plan.json",
             Importer::Text => "names.txt",
+            Importer::Pcd => "cloud.pcd",
         }
     }
 }
@@ -215,6 +220,12 @@ pub fn feed(importer: Importer, data: &[u8]) -> Result<String, Refused> {
             .map(|p| format!("plan, {} frames", p.frames.len()))
             .map_err(|e| text(&e)),
         Importer::Text => text_rules(body),
+        Importer::Pcd => crate::scene::pcd::read_pcd(&path)
+            .map(|c| {
+                let k = crate::scene::pcd::recover_intrinsics(&c);
+                format!("{}x{} cloud, intrinsics {}", c.width, c.height, k.is_some())
+            })
+            .map_err(|e| text(&e)),
     }
 }
 
@@ -259,6 +270,7 @@ pub fn write_seeds(dir: &Path) -> Result<usize, SeedError> {
     files.push(tracks_seed(tmp, &k)?);
     files.extend(batch_seeds(tmp)?);
     files.extend(text_seeds(tmp)?);
+    files.extend(pcd_seeds(tmp)?);
     for (i, (target, path, prefix)) in files.iter().enumerate() {
         let mut bytes = prefix.map(|b| vec![b]).unwrap_or_default();
         bytes.extend(std::fs::read(path).map_err(|e| io(path, &e))?);
@@ -268,6 +280,17 @@ pub fn write_seeds(dir: &Path) -> Result<usize, SeedError> {
         std::fs::write(&p, bytes).map_err(|e| io(&p, &e))?;
     }
     Ok(files.len())
+}
+
+/// Small organised clouds in the three encodings, with colour and labels.
+fn pcd_seeds(tmp: &Path) -> Result<Vec<SeedFile>, SeedError> {
+    let mut out = Vec::new();
+    for (k, (name, bytes)) in crate::scene::pcd::sample_files().into_iter().enumerate() {
+        let p = tmp.join(format!("cloud-{k}-{name}.pcd"));
+        std::fs::write(&p, bytes).map_err(|e| io(&p, &e))?;
+        out.push(("pcd", p, None));
+    }
+    Ok(out)
 }
 
 /// Label names, object names and instructions of the kinds the role rules read.

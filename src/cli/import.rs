@@ -1,4 +1,4 @@
-//! `optiworld import rgbd`.
+//! `optiworld import rgbd` and `optiworld import pcd`.
 
 use std::path::PathBuf;
 
@@ -14,13 +14,112 @@ pub enum Import {
     /// Make a scene folder from an RGB-D frame: colour image, 16-bit depth PNG, depth
     /// scale and intrinsics (Open3D JSON or --fx/--fy/--cx/--cy in OpenCV's convention).
     Rgbd(Rgbd),
+    /// Make a scene folder from an organised PCL point cloud (.pcd v0.7: ascii, binary or
+    /// binary_compressed; x y z with rgb or rgba). Intrinsics are recovered from the
+    /// organised points unless --fx/--fy/--cx/--cy are given.
+    Pcd(Pcd),
 }
 
 impl Import {
     pub fn run(&self) -> anyhow::Result<()> {
         match self {
             Import::Rgbd(r) => r.run(),
+            Import::Pcd(p) => p.run(),
         }
+    }
+}
+
+/// Refuses a non-empty output folder: a new scene goes into a new (or empty) folder.
+fn check_new_folder(out: &std::path::Path) -> anyhow::Result<()> {
+    if let Ok(mut entries) = std::fs::read_dir(out)
+        && entries.next().is_some()
+    {
+        bail!(
+            "--out {}: the folder is not empty (an existing scene?); import into a new folder",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+#[derive(Parser, Debug)]
+pub struct Pcd {
+    /// The point cloud (organised: HEIGHT > 1).
+    file: PathBuf,
+    /// Take the scene's labels from this integer field of the cloud (e.g. `label`); 0 is
+    /// unlabelled, every other value one label.
+    #[arg(long, value_name = "FIELD")]
+    labels_from_field: Option<String>,
+    /// Intrinsics in OpenCV's convention (all four, or none to recover them).
+    #[arg(long)]
+    fx: Option<f32>,
+    #[arg(long)]
+    fy: Option<f32>,
+    #[arg(long)]
+    cx: Option<f32>,
+    #[arg(long)]
+    cy: Option<f32>,
+    /// Output scene folder, new or empty.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl Pcd {
+    pub fn run(&self) -> anyhow::Result<()> {
+        use optiworld::scene::pcd;
+        check_output_folder("--out", &self.out, &[Input::File(&self.file)])?;
+        check_new_folder(&self.out)?;
+        let cloud = pcd::read_pcd(&self.file)?;
+        let (w, h) = (cloud.width, cloud.height);
+        if !cloud.is_organised() {
+            bail!(
+                "{}: an unorganised cloud ({w} points in one row); a scene needs an organised \
+                 cloud (an image of points, HEIGHT > 1)",
+                self.file.display()
+            );
+        }
+        let k = match (self.fx, self.fy, self.cx, self.cy) {
+            (Some(fx), Some(fy), Some(cx), Some(cy)) => Intrinsics {
+                fx,
+                fy,
+                cx: cx + 0.5,
+                cy: cy + 0.5,
+                width: w as u32,
+                height: h as u32,
+            },
+            (None, None, None, None) => pcd::recover_intrinsics(&cloud).with_context(|| {
+                format!(
+                    "{}: the points do not follow one pinhole camera (or too few are valid); \
+                     give --fx --fy --cx --cy",
+                    self.file.display()
+                )
+            })?,
+            _ => bail!("give all of --fx --fy --cx --cy, or none to recover them"),
+        };
+        let labels = match &self.labels_from_field {
+            None => None,
+            Some(name) => Some(pcd::label_ids(&cloud, name, &self.file)?),
+        };
+        optiworld::files::create_folder_in(&self.out, std::path::Path::new(""))?;
+        let name = self
+            .file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned());
+        pcd::write_scene_folder(&cloud, &k, labels.as_deref(), name, &self.out)?;
+        let scene = Scene::load(&self.out)
+            .with_context(|| format!("the imported scene {} does not load", self.out.display()))?;
+        outln!(
+            "imported {w}x{h} point cloud, {} valid points, fx {:.1} fy {:.1} cx {:.1} cy {:.1} \
+             (OpenCV), {} labels → {}",
+            scene.valid_count(),
+            k.fx,
+            k.fy,
+            k.cx - 0.5,
+            k.cy - 0.5,
+            scene.labels.len(),
+            self.out.display()
+        );
+        Ok(())
     }
 }
 
@@ -59,14 +158,7 @@ impl Rgbd {
         }
         check_output_folder("--out", &self.out, &inputs)?;
         // A new scene goes into a new (or empty) folder: nothing there is replaced.
-        if let Ok(mut entries) = std::fs::read_dir(&self.out)
-            && entries.next().is_some()
-        {
-            bail!(
-                "--out {}: the folder is not empty (an existing scene?); import into a new folder",
-                self.out.display()
-            );
-        }
+        check_new_folder(&self.out)?;
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         let copy = |src: &PathBuf, name: &str| -> anyhow::Result<String> {

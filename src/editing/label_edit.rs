@@ -269,17 +269,5 @@ fn write_id_png(
     height: usize,
     ids: &[u16],
 ) -> Result<(), SaveLabelsError> {
-    let mut bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut bytes, width as u32, height as u32);
-        enc.set_color(png::ColorType::Grayscale);
-        enc.set_depth(png::BitDepth::Sixteen);
-        let err =
-            |e: png::EncodingError| SceneError::format(path, format!("cannot encode PNG: {e}"));
-        let mut w = enc.write_header().map_err(err)?;
-        let data: Vec<u8> = ids.iter().flat_map(|v| v.to_be_bytes()).collect();
-        w.write_image_data(&data).map_err(err)?;
-    }
-    crate::files::write_atomic(path, &bytes)?;
-    Ok(())
+    crate::scene::masks::write_id_png(path, width, height, ids).map_err(Into::into)
 }

@@ -13,6 +13,7 @@ pub mod script;
 pub mod segment;
 pub mod slice;
 pub mod steering;
+pub mod surfaces;
 pub mod turning;
 pub mod undo;
 

@@ -111,39 +111,25 @@ pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
     out
 }
 
-/// The things standing on a support: connected regions on no plane (grown by depth
-/// continuity alone), touching a support plane in the image with their lowest point
-/// within 4 cm of it, neither tiny nor a quarter of the frame.
+/// The things standing on a support: the surface segments of the pixels on no plane
+/// ([`SegmentIndex::segments`]), touching a support plane in the image with their lowest
+/// point within 4 cm of it and rising above it by more than the depth noise (a bump of
+/// the table is no thing), neither tiny nor a quarter of the frame.
 pub fn objects(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
     let min = min_pixels(scene);
     let valid = scene.valid.iter().filter(|v| **v).count();
     let max = valid / 4;
-    let n = scene.width * scene.height;
     let w = scene.width;
-    let options = GrowOptions {
-        colour_step: None,
-        ..GrowOptions::default()
-    };
-    let mut taken = vec![false; n];
-    let mut scratch = vec![false; n];
-    let mut found: Vec<Vec<u32>> = Vec::new();
-    for i in 0..n {
-        if taken[i] || !scene.valid[i] || index.plane_at(i).is_some() {
-            continue;
-        }
-        // Holes filled inside a region may hold pixels another region already has.
-        let mut region = grow_in(scene, index, &[i], &options, &mut scratch);
-        region.retain(|&j| !taken[j as usize]);
-        for &j in &region {
-            taken[j as usize] = true;
-        }
-        if region.len() < min || region.len() > max {
-            continue;
-        }
-        if stands_on_support(scene, index, &region, w) {
-            found.push(region);
-        }
-    }
+    let mut found: Vec<Vec<u32>> = index
+        .segments()
+        .iter()
+        .filter(|r| r.len() >= min && r.len() <= max)
+        .filter(|r| {
+            stands_on_support(scene, index, r, w)
+                .is_some_and(|k| rises_above(scene, index, r, k))
+        })
+        .cloned()
+        .collect();
     // Left to right, as a person reads the frame.
     found.sort_by_key(|r| {
         r.iter().map(|&i| (i as usize % w) as u64).sum::<u64>() / r.len().max(1) as u64
@@ -159,9 +145,34 @@ pub fn objects(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
         .collect()
 }
 
-/// Whether a region touches a support plane's pixels in the image where it is within
-/// 4 cm of that plane (it rests on it rather than hanging in front of it).
-fn stands_on_support(scene: &Scene, index: &SegmentIndex, region: &[u32], w: usize) -> bool {
+/// Whether a region's top (its 98th percentile of height above support plane `k`) rises
+/// above the plane by more than 1 cm and six times the depth noise there.
+fn rises_above(scene: &Scene, index: &SegmentIndex, region: &[u32], k: usize) -> bool {
+    let plane = &index.detection.planes[k];
+    let mut heights: Vec<f32> = region
+        .iter()
+        .map(|&i| plane.distance(&Vec3::from(scene.points[i as usize])))
+        .collect();
+    if heights.is_empty() {
+        return false;
+    }
+    let mean_z = region
+        .iter()
+        .map(|&i| scene.points[i as usize][2].abs())
+        .sum::<f32>()
+        / region.len() as f32;
+    let top = crate::math::quantile_in_place(&mut heights, 0.98);
+    top > 0.01f32.max(6.0 * index.noise.sigma(mean_z))
+}
+
+/// The support plane a region touches in the image where it is within 4 cm of that
+/// plane (it rests on it rather than hanging in front of it), if any.
+fn stands_on_support(
+    scene: &Scene,
+    index: &SegmentIndex,
+    region: &[u32],
+    w: usize,
+) -> Option<usize> {
     let h = scene.height;
     let mut contacts = 0;
     for &i in region {
@@ -184,12 +195,12 @@ fn stands_on_support(scene: &Scene, index: &SegmentIndex, region: &[u32], w: usi
             // The normal points towards the camera's up: a thing on the plane is above.
             if d > -planes::tolerance(p.z) && d < 0.04 + planes::tolerance(p.z) {
                 contacts += 1;
+                if contacts >= 3 {
+                    return Some(k);
+                }
                 break;
             }
         }
-        if contacts >= 3 {
-            return true;
-        }
     }
-    false
+    None
 }

@@ -9,6 +9,8 @@
 
 use crate::math::Vec3;
 use crate::scene::Scene;
+use super::surfaces;
+use crate::scene::depth_noise::DepthNoise;
 use crate::scene::planes::{self, PlaneDetection};
 
 /// How far a region grows.
@@ -56,6 +58,13 @@ pub struct SegmentIndex {
     /// The point map's noise: robust spread of a pixel's depth about its neighbour's
     /// tangent plane, as a fraction of the depth.
     pub surface_noise: f32,
+    /// The depth noise as a function of depth, measured from the frame.
+    pub noise: DepthNoise,
+    /// Per pixel on no plane: its surface segment ([`surfaces::segment`]), or
+    /// [`surfaces::NONE`].
+    segment_of: Vec<u32>,
+    /// The pixels of each surface segment, sorted.
+    segments: Vec<Vec<u32>>,
 }
 
 /// A plane region smaller than this (m²) is part of a thing (a laptop's base, a box's
@@ -71,6 +80,11 @@ impl SegmentIndex {
     pub fn new(scene: &Scene) -> Self {
         let (w, h) = (scene.width, scene.height);
         let detection = planes::detect(&scene.points, &scene.valid, w, h);
+        let noise = DepthNoise::measure(&scene.points, &scene.valid, w, h);
+        // Windows of about 3 pixels at 640 wide, as many more as the image is wider.
+        let radius = ((3 * w + 320) / 640).max(3);
+        let normals = surfaces::normals(&scene.points, &scene.valid, w, h, radius);
+        let fx = scene.intrinsics.fx.max(1e-3);
         // Per pixel: the plane it could lie on.
         let mut candidate = vec![NO_PLANE; w * h];
         crate::parallel::rows_in_parallel(&mut candidate, w, |y, row| {
@@ -80,20 +94,33 @@ impl SegmentIndex {
                     continue;
                 }
                 let p = Vec3::from(scene.points[i]);
-                let Some((k, d)) = detection
+                // On a plane within its own thickness, or within the depth noise at this
+                // depth (three σ and a pixel footprint: consumer depth is noisier near
+                // than a plane's average says, and quantised far).
+                let sigma = noise.sigma(p.z);
+                let footprint = p.z.abs() / fx;
+                let Some((k, d, near)) = detection
                     .planes
                     .iter()
                     .enumerate()
-                    .map(|(k, pl)| (k, pl.distance(&p).abs() / pl.thickness(p.z)))
-                    .filter(|(_, d)| *d < 1.0)
+                    .map(|(k, pl)| {
+                        let dist = pl.distance(&p).abs();
+                        let by_noise = dist / (3.0 * sigma + footprint);
+                        let d = (dist / pl.thickness(p.z)).min(by_noise);
+                        (k, d, dist < 1.5 * sigma + 0.5 * footprint)
+                    })
+                    .filter(|(_, d, _)| *d < 1.0)
                     .min_by(|a, b| a.1.total_cmp(&b.1))
                 else {
                     continue;
                 };
                 // Right on the plane, or near it with a surface normal that agrees.
+                let normal = normals.normal[i].or_else(|| {
+                    planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2)
+                });
                 let agrees = d < 0.5
-                    || planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2)
-                        .is_some_and(|n| n.dot(&detection.planes[k].normal).abs() > 0.8);
+                    || near
+                    || normal.is_some_and(|n| n.dot(&detection.planes[k].normal).abs() > 0.8);
                 if agrees {
                     *out = k as u8;
                 }
@@ -132,13 +159,53 @@ impl SegmentIndex {
             }
         }
         let surface_noise = surface_noise(scene);
+        // The things on no plane, as surface segments.
+        let candidate: Vec<bool> = (0..w * h)
+            .map(|i| scene.valid[i] && plane_of[i] == NO_PLANE)
+            .collect();
+        let frame = surfaces::Frame {
+            points: &scene.points,
+            valid: &scene.valid,
+            width: w,
+            height: h,
+            focal: fx,
+            noise,
+            normals: &normals,
+        };
+        let segment_of = surfaces::segment(&frame, &candidate);
+        let count = segment_of
+            .iter()
+            .filter(|&&l| l != surfaces::NONE)
+            .map(|&l| l as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut segments = vec![Vec::new(); count];
+        for (i, &l) in segment_of.iter().enumerate() {
+            if l != surfaces::NONE {
+                segments[l as usize].push(i as u32);
+            }
+        }
         Self {
             width: w,
             height: h,
             detection,
             plane_of,
             surface_noise,
+            noise,
+            segment_of,
+            segments,
         }
+    }
+
+    /// The surface segment pixel `i` lies in (pixels on no plane only).
+    pub fn segment_at(&self, i: usize) -> Option<&[u32]> {
+        let l = *self.segment_of.get(i)?;
+        (l != surfaces::NONE).then(|| self.segments[l as usize].as_slice())
+    }
+
+    /// Every surface segment's pixels (sorted), in no particular order.
+    pub fn segments(&self) -> &[Vec<u32>] {
+        &self.segments
     }
 
     /// The bend tolerance `options` ask for: as given, or three times the point map's
@@ -384,6 +451,24 @@ pub fn grow_in(
     inside: &mut [bool],
 ) -> Vec<u32> {
     let n = scene.width * scene.height;
+    // With the default options a click on no plane selects its surface segment (the
+    // frame's measured noise decides its edges); given options grow a region as asked.
+    if *options == GrowOptions::default()
+        && !seeds.is_empty()
+        && seeds
+            .iter()
+            .all(|&s| s < n && scene.valid[s] && index.segment_at(s).is_some())
+    {
+        let mut region: Vec<u32> = seeds
+            .iter()
+            .filter_map(|&s| index.segment_at(s))
+            .flatten()
+            .copied()
+            .collect();
+        region.sort_unstable();
+        region.dedup();
+        return region;
+    }
     let mut region: Vec<u32> = Vec::new();
     for &seed in seeds {
         if seed >= n || !scene.valid[seed] || inside[seed] {

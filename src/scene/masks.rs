@@ -184,6 +184,28 @@ pub fn write_npy_masks(
     Ok(())
 }
 
+/// A 16-bit grey PNG of ids, written atomically (the label map format scenes read).
+pub fn write_id_png(
+    path: &Path,
+    width: usize,
+    height: usize,
+    ids: &[u16],
+) -> Result<(), SceneError> {
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, width as u32, height as u32);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Sixteen);
+        let err =
+            |e: png::EncodingError| SceneError::format(path, format!("cannot encode PNG: {e}"));
+        let mut w = enc.write_header().map_err(err)?;
+        let data: Vec<u8> = ids.iter().flat_map(|v| v.to_be_bytes()).collect();
+        w.write_image_data(&data).map_err(err)?;
+    }
+    crate::files::write_atomic(path, &bytes)?;
+    Ok(())
+}
+
 /// Writes a palettised 8-bit PNG of ids, the way SAM 2's `vos_inference.py` saves masks.
 pub fn write_palettised_png(
     path: &Path,

@@ -4,6 +4,7 @@
 //! its files (MoGe `infer`, an RGB-D camera, SAM masks), into one in-memory [`Scene`].
 
 pub mod annotation;
+pub mod depth_noise;
 pub mod error;
 pub mod exr_io;
 pub mod gravity;
@@ -14,6 +15,7 @@ pub mod limits;
 pub mod manifest;
 pub mod masks;
 pub mod moge;
+pub mod pcd;
 pub mod planes;
 pub mod ply;
 pub mod point_filter;

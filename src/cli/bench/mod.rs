@@ -10,6 +10,7 @@ use optiworld::plan::{Metrics, Variant};
 use optiworld::{PlanOutcome, PlanRequest, Planner};
 
 mod drag;
+mod segment_real;
 mod studies;
 mod timing;
 mod turn;
@@ -63,6 +64,12 @@ pub struct Bench {
     /// IoU of each click's segment → OUT/segment.md.
     #[arg(long)]
     segment: bool,
+    /// Real-frame segmentation mode: every labelled organised PCL cloud (.pcd) in DIR
+    /// (the mOSD layout: label 0 missing, 1–9 the table, 10·k + part object k) imported,
+    /// segmented without its labels, one click per object, proposals, table and `up`
+    /// scored → OUT/segment-real.md, segment-real.json.
+    #[arg(long, value_name = "DIR")]
+    segment_real: Option<PathBuf>,
     /// Image size in segmentation mode.
     #[arg(long, default_value = "1280x720", value_name = "WxH")]
     size: String,
@@ -216,6 +223,9 @@ impl Bench {
         }
         if self.segment {
             return self.run_segment();
+        }
+        if let Some(dir) = &self.segment_real {
+            return self.run_segment_real(dir);
         }
         if self.roles {
             return self.run_roles();
