@@ -233,7 +233,10 @@ pub fn create_folder_in(root: &Path, rel: &Path) -> Result<PathBuf, WriteError> 
         if !meta.is_dir() {
             return Err(fail(
                 &p,
-                std::io::Error::new(std::io::ErrorKind::InvalidInput, "exists and is not a folder"),
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    "exists and is not a folder",
+                ),
             ));
         }
     }
@@ -513,10 +516,17 @@ mod tests {
         std::os::unix::fs::symlink(&victim, &out).expect("link");
         write_atomic(&out, b"{}").expect("write");
         assert_eq!(std::fs::read(&victim).expect("read"), b"secret");
-        assert!(!std::fs::symlink_metadata(&out).expect("meta").file_type().is_symlink());
+        assert!(
+            !std::fs::symlink_metadata(&out)
+                .expect("meta")
+                .file_type()
+                .is_symlink()
+        );
         assert_eq!(std::fs::read(&out).expect("read"), b"{}");
         // Links at every temporary name the old scheme used (`.NAME.tmp<PID>`).
-        let old_tmp = dir.path().join(format!(".labels.json.tmp{}", std::process::id()));
+        let old_tmp = dir
+            .path()
+            .join(format!(".labels.json.tmp{}", std::process::id()));
         std::os::unix::fs::symlink(&victim, &old_tmp).expect("link");
         write_atomic(&dir.path().join("labels.json"), b"new").expect("write");
         assert_eq!(std::fs::read(&victim).expect("read"), b"secret");
@@ -557,8 +567,13 @@ mod tests {
         let a = dir.path().join("x");
         let b = dir.path().join("sub/../x");
         let e = check_distinct_outputs(&[("--out", &a), ("--rerun", &b)]).expect_err("same");
-        assert!(e.to_string().contains("--rerun") && e.to_string().contains("--out"), "{e}");
-        assert!(check_distinct_outputs(&[("--out", &a), ("--rerun", &dir.path().join("y"))]).is_ok());
+        assert!(
+            e.to_string().contains("--rerun") && e.to_string().contains("--out"),
+            "{e}"
+        );
+        assert!(
+            check_distinct_outputs(&[("--out", &a), ("--rerun", &dir.path().join("y"))]).is_ok()
+        );
     }
 
     #[test]
@@ -566,7 +581,10 @@ mod tests {
         let dir = crate::scratch::tempdir().expect("tmp");
         let held = lock_folder(dir.path()).expect("lock");
         let file = std::fs::File::open(dir.path()).expect("open");
-        assert!(matches!(file.try_lock(), Err(std::fs::TryLockError::WouldBlock)));
+        assert!(matches!(
+            file.try_lock(),
+            Err(std::fs::TryLockError::WouldBlock)
+        ));
         drop(held);
         assert!(file.try_lock().is_ok());
     }

@@ -63,7 +63,13 @@ fn every_pcd_encoding_imports_and_bad_files_are_refused() {
         assert_eq!(scene.label_map[4], 1, "{name}: labels from the field");
         // Without intrinsics, too few points say so.
         run_fails_with(
-            &["import", "pcd", s(&file), "--out", s(&dir.path().join(format!("k-{name}")))],
+            &[
+                "import",
+                "pcd",
+                s(&file),
+                "--out",
+                s(&dir.path().join(format!("k-{name}"))),
+            ],
             &["pinhole", "--fx"],
         );
     }
@@ -72,7 +78,13 @@ fn every_pcd_encoding_imports_and_bad_files_are_refused() {
     let cut = dir.path().join("cut.pcd");
     std::fs::write(&cut, &bytes[..bytes.len() - 5]).expect("write");
     run_fails_with(
-        &["import", "pcd", s(&cut), "--out", s(&dir.path().join("cut"))],
+        &[
+            "import",
+            "pcd",
+            s(&cut),
+            "--out",
+            s(&dir.path().join("cut")),
+        ],
         &["cut.pcd", "truncated"],
     );
     let file = dir.path().join("binary.pcd");
@@ -159,7 +171,10 @@ fn one_click_gives_the_object_on_real_kinect_frames() {
     let mean = ious.iter().sum::<f64>() / ious.len() as f64;
     let good = ious.iter().filter(|&&v| v >= 0.85).count() as f64 / ious.len() as f64;
     let sum = |k: &str| frames.iter().map(|f| f[k].as_u64().expect(k)).sum::<u64>() as f64;
-    let (p, r) = (sum("matched") / sum("proposals"), sum("matched") / sum("objects"));
+    let (p, r) = (
+        sum("matched") / sum("proposals"),
+        sum("matched") / sum("objects"),
+    );
     let f1 = 2.0 * p * r / (p + r);
     let table_iou = frames
         .iter()

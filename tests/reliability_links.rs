@@ -76,7 +76,9 @@ fn every_writer_goes_through_the_atomic_writer() {
                 continue;
             }
             if p.extension().is_none_or(|x| x != "rs")
-                || allowed.iter().any(|a| p.file_name().is_some_and(|n| n == *a))
+                || allowed
+                    .iter()
+                    .any(|a| p.file_name().is_some_and(|n| n == *a))
             {
                 continue;
             }
@@ -154,7 +156,10 @@ fn inputs_named_as_outputs_are_refused() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     // The annotation named as the manifest or the MoGe fov file.
     for target in ["scene.json", "fov.json", "./image.jpg"] {
-        let scene = teaser_copy(dir.path(), &format!("ann-{}", target.replace(['/', '.'], "")));
+        let scene = teaser_copy(
+            dir.path(),
+            &format!("ann-{}", target.replace(['/', '.'], "")),
+        );
         edit_json(&scene.join("scene.json"), |v| {
             v["annotation"] = serde_json::json!(target);
         });
@@ -188,11 +193,21 @@ fn inputs_named_as_outputs_are_refused() {
     // Flag files are inputs: `--route-stroke` and `--rerun` are not `--out`.
     let scene = teaser_copy(dir.path(), "flags");
     let stroke = dir.path().join("stroke.json");
-    std::fs::write(&stroke, r#"{"points": [[200, 200], [300, 150]], "height_m": 0.05}"#)
-        .expect("write");
+    std::fs::write(
+        &stroke,
+        r#"{"points": [[200, 200], [300, 150]], "height_m": 0.05}"#,
+    )
+    .expect("write");
     let stroke_before = std::fs::read(&stroke).expect("read");
     run_fails_with(
-        &["plan", s(&scene), "--route-stroke", s(&stroke), "--out", s(&stroke)],
+        &[
+            "plan",
+            s(&scene),
+            "--route-stroke",
+            s(&stroke),
+            "--out",
+            s(&stroke),
+        ],
         &["--out", "input file"],
     );
     assert_eq!(std::fs::read(&stroke).expect("read"), stroke_before);
@@ -305,7 +320,10 @@ fn merges_check_every_record_against_the_case_list() {
     );
     std::fs::remove_file(&video).expect("rm");
     std::fs::write(&video, b"just some text, not a video").expect("write");
-    run_fails_with(&["dataset", "merge", s(&out)], &["tracking.mp4", "not an MP4"]);
+    run_fails_with(
+        &["dataset", "merge", s(&out)],
+        &["tracking.mp4", "not an MP4"],
+    );
     restore(&video, &saved_video);
 
     // A case folder without plan.json.
@@ -455,9 +473,12 @@ open(os.path.join(a.output_dir, "ran.txt"), "w").write(a.prompt)
     // CDPATH names a folder holding another `das`: `cd das` would go there.
     let decoy = dir.path().join("decoy");
     std::fs::create_dir_all(decoy.join("das")).expect("mkdir");
-    let python = ["python3", "python"]
-        .into_iter()
-        .find(|p| std::process::Command::new(p).arg("--version").output().is_ok());
+    let python = ["python3", "python"].into_iter().find(|p| {
+        std::process::Command::new(p)
+            .arg("--version")
+            .output()
+            .is_ok()
+    });
     let Some(python) = python else {
         eprintln!("no python: das_command.txt not run");
         return;

@@ -223,7 +223,7 @@ impl Counterfactual {
             image::ExtendedColorType::Rgb8,
             img.as_raw(),
         )
-            .context("writing overview.png")?;
+        .context("writing overview.png")?;
         if self.das {
             let mut writer = DatasetWriter::create(&self.out.join("das"))?;
             for (name, p) in &plans {

@@ -164,8 +164,8 @@ impl Rgbd {
         let copy = |src: &PathBuf, name: &str| -> anyhow::Result<String> {
             let ext = src.extension().and_then(|e| e.to_str()).unwrap_or("png");
             let file = format!("{name}.{ext}");
-            let bytes = std::fs::read(src)
-                .with_context(|| format!("cannot copy {}", src.display()))?;
+            let bytes =
+                std::fs::read(src).with_context(|| format!("cannot copy {}", src.display()))?;
             optiworld::files::write_atomic(&self.out.join(&file), &bytes)?;
             Ok(file)
         };

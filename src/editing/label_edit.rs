@@ -11,7 +11,7 @@ use crate::scene::manifest::{self, LabelSource, Manifest};
 use crate::scene::{Label, Role, Scene, SceneError};
 
 /// The label map this tool writes into a scene folder.
-pub const EDITED_LABEL_MAP: &str = "labels.edited.png";
+pub use crate::scene::manifest::EDITED_LABEL_MAP;
 
 /// Why a label edit was refused.
 #[derive(Debug, thiserror::Error, PartialEq, Eq)]

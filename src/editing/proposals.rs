@@ -2,7 +2,7 @@
 //! horizontal level's regions: "floor", "support 2", …) and the things
 //! standing on them ("object 1", …), so a person names segments instead of drawing them.
 
-use super::segment::{GrowOptions, SegmentIndex, grow_in};
+use super::segment::SegmentIndex;
 use crate::math::Vec3;
 use crate::scene::Scene;
 use crate::scene::planes;
@@ -42,8 +42,8 @@ fn min_pixels(scene: &Scene) -> usize {
     (scene.valid.iter().filter(|v| **v).count() / 2000).max(120)
 }
 
-/// The supports: each horizontal plane's connected regions (one proposal per plane),
-/// largest plane first.
+/// The supports: each support level's pixels (the horizontal planes' regions; planes at
+/// one height are one level), largest plane first.
 /// The lowest level is named "floor" when it lies more than 0.9 m below the camera (a
 /// table top seen from standing height is closer), the others "support N".
 pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
@@ -53,38 +53,43 @@ pub fn supports(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
     let min = min_pixels(scene);
     let n = scene.width * scene.height;
     let mut taken = vec![false; n];
-    let mut scratch = vec![false; n];
     // (height of the plane along up, pixels)
     let mut regions: Vec<(f32, Vec<u32>)> = Vec::new();
-    let options = GrowOptions {
-        colour_step: None,
-        ..GrowOptions::default()
-    };
-    // One proposal per level: the regions of one plane (a floor cut in two by the thing
-    // standing on it) are one support.
+    // One proposal per level: every pixel on the plane (a table cut in two by the things
+    // standing on it, its near half and its far half, is one support); planes at one
+    // height (one level fitted twice) are one level.
     for &k in &index.detection.horizontal {
-        let mut level: Vec<u32> = Vec::new();
-        for &s in &index.detection.planes[k].samples {
-            let s = s as usize;
-            if taken[s] || index.plane_at(s) != Some(k) {
-                continue;
-            }
-            let mut region = grow_in(scene, index, &[s], &options, &mut scratch);
-            region.retain(|&i| !taken[i as usize]);
-            for &i in &region {
-                taken[i as usize] = true;
-            }
-            if region.len() >= min {
-                level.extend(region);
-            }
+        let level: Vec<u32> = (0..n)
+            .filter(|&i| !taken[i] && index.plane_at(i) == Some(k))
+            .map(|i| i as u32)
+            .collect();
+        if level.len() < min {
+            continue;
         }
-        if !level.is_empty() {
-            level.sort_unstable();
-            let heights: f32 = level
-                .iter()
+        for &i in &level {
+            taken[i as usize] = true;
+        }
+        let mean = |px: &[u32]| {
+            px.iter()
                 .map(|&i| up.dot(&Vec3::from(scene.points[i as usize])))
-                .sum();
-            regions.push((heights / level.len() as f32, level));
+                .sum::<f32>()
+                / px.len() as f32
+        };
+        let height = mean(&level);
+        let z = level
+            .iter()
+            .map(|&i| scene.points[i as usize][2].abs())
+            .sum::<f32>()
+            / level.len() as f32;
+        let same = 0.02 + 3.0 * index.noise.sigma(z);
+        match regions.iter_mut().find(|(h, _)| (h - height).abs() < same) {
+            Some((h, px)) => {
+                let total = (px.len() + level.len()) as f32;
+                *h = (*h * px.len() as f32 + height * level.len() as f32) / total;
+                px.extend(level);
+                px.sort_unstable();
+            }
+            None => regions.push((height, level)),
         }
     }
     let lowest = regions
@@ -125,8 +130,7 @@ pub fn objects(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
         .iter()
         .filter(|r| r.len() >= min && r.len() <= max)
         .filter(|r| {
-            stands_on_support(scene, index, r, w)
-                .is_some_and(|k| rises_above(scene, index, r, k))
+            stands_on_support(scene, index, r, w).is_some_and(|k| rises_above(scene, index, r, k))
         })
         .cloned()
         .collect();

@@ -7,9 +7,9 @@
 //! [`SegmentIndex`] holds what depends only on the scene (which pixels lie on a detected
 //! plane), computed once; each click is then a flood fill over the object's own pixels.
 
+use super::surfaces;
 use crate::math::Vec3;
 use crate::scene::Scene;
-use super::surfaces;
 use crate::scene::depth_noise::DepthNoise;
 use crate::scene::planes::{self, PlaneDetection};
 
@@ -79,12 +79,26 @@ impl SegmentIndex {
     /// wall (any other), measured in square metres.
     pub fn new(scene: &Scene) -> Self {
         let (w, h) = (scene.width, scene.height);
-        let detection = planes::detect(&scene.points, &scene.valid, w, h);
+        let mut detection = planes::detect(&scene.points, &scene.valid, w, h);
         let noise = DepthNoise::measure(&scene.points, &scene.valid, w, h);
         // Windows of about 3 pixels at 640 wide, as many more as the image is wider.
         let radius = ((3 * w + 320) / 640).max(3);
         let normals = surfaces::normals(&scene.points, &scene.valid, w, h, radius);
         let fx = scene.intrinsics.fx.max(1e-3);
+        // Per plane: how far its surface strays from the plane (a consumer sensor's depth
+        // bends a flat table by millimetres, correlated over the image: more than the
+        // pixel-to-pixel noise says).
+        let mut spread = vec![0f32; detection.planes.len()];
+        for k in detection.horizontal.clone() {
+            spread[k] = refine_support(
+                scene,
+                &normals,
+                &noise,
+                detection.stride,
+                &mut detection.planes[k],
+            );
+        }
+        let alias = same_supports(&detection);
         // Per pixel: the plane it could lie on.
         let mut candidate = vec![NO_PLANE; w * h];
         crate::parallel::rows_in_parallel(&mut candidate, w, |y, row| {
@@ -99,25 +113,34 @@ impl SegmentIndex {
                 // than a plane's average says, and quantised far).
                 let sigma = noise.sigma(p.z);
                 let footprint = p.z.abs() / fx;
-                let Some((k, d, near)) = detection
+                let normal = normals.normal[i]
+                    .or_else(|| planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2));
+                // Of the planes it lies on, the one its surface faces like (a noisy
+                // strip of table also lies within a steep plane fitted through it), then
+                // the nearest.
+                let facing = |pl: &planes::Plane| normal.map_or(1.0, |n| n.dot(&pl.normal).abs());
+                let Some((k, d, near, _)) = detection
                     .planes
                     .iter()
                     .enumerate()
+                    .filter(|(k, _)| alias[*k] == *k)
                     .map(|(k, pl)| {
                         let dist = pl.distance(&p).abs();
-                        let by_noise = dist / (3.0 * sigma + footprint);
+                        let by_noise = dist / (3.0 * sigma.max(spread[k]) + footprint);
                         let d = (dist / pl.thickness(p.z)).min(by_noise);
-                        (k, d, dist < 1.5 * sigma + 0.5 * footprint)
+                        let near = dist < 1.5 * sigma + 0.5 * footprint;
+                        (k, d, near, facing(pl))
                     })
-                    .filter(|(_, d, _)| *d < 1.0)
-                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .filter(|(_, d, _, _)| *d < 1.0)
+                    .max_by(|a, b| {
+                        // Facing within 5° counts as alike; then the nearer.
+                        let (fa, fb) = ((a.3 * 200.0).round(), (b.3 * 200.0).round());
+                        fa.total_cmp(&fb).then(b.1.total_cmp(&a.1))
+                    })
                 else {
                     continue;
                 };
                 // Right on the plane, or near it with a surface normal that agrees.
-                let normal = normals.normal[i].or_else(|| {
-                    planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2)
-                });
                 let agrees = d < 0.5
                     || near
                     || normal.is_some_and(|n| n.dot(&detection.planes[k].normal).abs() > 0.8);
@@ -138,14 +161,21 @@ impl SegmentIndex {
             colour_step: None,
             ..GrowOptions::default()
         };
+        // Every connected region of each plane's pixels, large enough (a table's near
+        // half too, where the plane's RANSAC samples do not reach).
+        let mut by_plane: Vec<Vec<usize>> = vec![Vec::new(); detection.planes.len()];
+        for (i, &c) in candidate.iter().enumerate() {
+            if c != NO_PLANE {
+                by_plane[c as usize].push(i);
+            }
+        }
         for (k, plane) in detection.planes.iter().enumerate() {
             let min_area = if detection.horizontal.contains(&k) {
                 MIN_SUPPORT_AREA_M2
             } else {
                 MIN_WALL_AREA_M2
             };
-            for &s in &plane.samples {
-                let s = s as usize;
+            for &s in &by_plane[k] {
                 if seen[s] || candidate[s] != k as u8 {
                     continue;
                 }
@@ -226,6 +256,137 @@ impl SegmentIndex {
     pub fn is_support_plane(&self, k: usize) -> bool {
         self.detection.horizontal.contains(&k)
     }
+}
+
+/// Refits a support plane from the windowed normals: RANSAC scores its planes on sparse
+/// pixel normals, which quantised consumer depth turns to noise, and on such a sensor's
+/// table the plane it keeps fits the far half only. Here each hypothesis is one sampled
+/// pixel of this level (normal within 10° of the plane's, within 5 × [`planes::tolerance`]
+/// of it) with its windowed normal, scored by the samples within 3σ + 3 mm of it whose
+/// normal agrees within 16°; the best is refitted by least squares on its inliers three
+/// times. Returns the robust spread (m) of the last inliers about the plane (0 when the
+/// plane was kept as it was).
+fn refine_support(
+    scene: &Scene,
+    normals: &surfaces::Normals,
+    noise: &DepthNoise,
+    stride: usize,
+    plane: &mut planes::Plane,
+) -> f32 {
+    let (w, h) = (scene.width, scene.height);
+    let step = stride.max(1);
+    let samples: Vec<(Vec3, Vec3)> = (0..h)
+        .step_by(step)
+        .flat_map(|y| (0..w).step_by(step).map(move |x| y * w + x))
+        .filter(|&i| scene.valid[i])
+        .filter_map(|i| Some((Vec3::from(scene.points[i]), normals.normal[i]?)))
+        .collect();
+    if samples.len() < 100 {
+        return 0.0;
+    }
+    let inlier = |n: &Vec3, d: f32, (p, pn): &(Vec3, Vec3)| {
+        (n.dot(p) - d).abs() < 3.0 * noise.sigma(p.z) + 0.003 && pn.dot(n).abs() > 0.96
+    };
+    let cos10 = 10f32.to_radians().cos();
+    let level: Vec<usize> = (0..samples.len())
+        .filter(|&k| {
+            let (p, pn) = &samples[k];
+            pn.dot(&plane.normal).abs() > cos10
+                && plane.distance(p).abs() < 5.0 * planes::tolerance(p.z)
+        })
+        .collect();
+    if level.len() < 50 {
+        return 0.0;
+    }
+    // A fixed generator (splitmix64): the same frame gives the same support.
+    let mut state = 0x005E_ED0F_7AB1_Eu64;
+    let mut next = |n: usize| {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) % n.max(1) as u64) as usize
+    };
+    let score_set: Vec<usize> = (0..2000.min(samples.len()))
+        .map(|_| next(samples.len()))
+        .collect();
+    let score = |n: &Vec3, d: f32| {
+        score_set
+            .iter()
+            .filter(|&&k| inlier(n, d, &samples[k]))
+            .count()
+    };
+    let mut best = (
+        score(&plane.normal, plane.offset),
+        plane.normal,
+        plane.offset,
+    );
+    for _ in 0..200 {
+        let (p, n) = samples[level[next(level.len())]];
+        if n.dot(&plane.normal).abs() < cos10 {
+            continue;
+        }
+        let d = n.dot(&p);
+        let s = score(&n, d);
+        if s > best.0 {
+            best = (s, n, d);
+        }
+    }
+    let (_, mut n, mut d) = best;
+    let mut spread = 0.0;
+    for _ in 0..3 {
+        let members: Vec<Vec3> = samples
+            .iter()
+            .filter(|s| inlier(&n, d, s))
+            .map(|s| s.0)
+            .collect();
+        if members.len() < 100 {
+            break;
+        }
+        let Some((m, o)) = planes::fit(members.iter().copied()) else {
+            break;
+        };
+        let (m, o) = if m.dot(&n) < 0.0 { (-m, -o) } else { (m, o) };
+        n = m;
+        d = o;
+        let mut dist: Vec<f32> = members.iter().map(|p| (n.dot(p) - d).abs()).collect();
+        spread = 1.4826 * crate::math::quantile_in_place(&mut dist, 0.5);
+    }
+    // A support stays the level it was found as (never a jump to another one).
+    let (n, d) = if n.dot(&plane.normal) < 0.0 {
+        (-n, -d)
+    } else {
+        (n, d)
+    };
+    if n.dot(&plane.normal) < cos10 || spread == 0.0 {
+        return 0.0;
+    }
+    plane.normal = n;
+    plane.offset = d;
+    spread
+}
+
+/// Support planes that one refit made the same (normals within 3°, within 1 cm of each
+/// other): each maps to the first of them, so that one table found as two levels is one
+/// plane again.
+fn same_supports(detection: &PlaneDetection) -> Vec<usize> {
+    let mut alias: Vec<usize> = (0..detection.planes.len()).collect();
+    let cos3 = 3f32.to_radians().cos();
+    for (a, &ka) in detection.horizontal.iter().enumerate() {
+        if alias[ka] != ka {
+            continue;
+        }
+        let pa = &detection.planes[ka];
+        for &kb in &detection.horizontal[a + 1..] {
+            let pb = &detection.planes[kb];
+            // The gap between them at the point of `b` nearest the camera's centre.
+            let gap = pa.distance(&(pb.normal * pb.offset)).abs();
+            if pa.normal.dot(&pb.normal).abs() > cos3 && gap < 0.01 {
+                alias[kb] = ka;
+            }
+        }
+    }
+    alias
 }
 
 /// The 4-neighbours of pixel `i` in a `w`×`h` grid.

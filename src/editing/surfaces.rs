@@ -11,12 +11,12 @@
 //! 3. Facets joined where they meet convexly (the normals open away from each other:
 //!    a box's top and side) or smoothly (a bowl's curved inside); a concave crease (a
 //!    box standing on a box, a cup on a saucer) keeps them apart.
-//! 4. A segment mostly enclosed by another and not in front of it is its inside (a
+//! 4. What is left (crease pixels) takes the segment of its nearest labelled pixel.
+//! 5. A segment mostly enclosed by another and not in front of it is its inside (a
 //!    bowl's, a tin's); a small fragment joins the segment it mostly borders.
-//! 5. Two segments whose large flat faces lie on one plane, with only nearer surfaces
+//! 6. Two segments whose large flat faces lie on one plane, with only nearer surfaces
 //!    (or the sensor's shadow beside them) between them in the image, are one thing
 //!    seen around an occluder.
-//! 6. What is left (crease pixels) takes the segment of its nearest labelled pixel.
 
 use std::collections::HashMap;
 
@@ -93,13 +93,19 @@ pub fn normals(
     let mut normal = vec![None; w * h];
     let mut roughness = vec![f32::NAN; w * h];
     for y in 0..h {
-        let (y0, y1) = ((y as i64 - r).max(0) as usize, (y as i64 + r + 1).min(h as i64) as usize);
+        let (y0, y1) = (
+            (y as i64 - r).max(0) as usize,
+            (y as i64 + r + 1).min(h as i64) as usize,
+        );
         for x in 0..w {
             let i = y * w + x;
             if !valid[i] {
                 continue;
             }
-            let (x0, x1) = ((x as i64 - r).max(0) as usize, (x as i64 + r + 1).min(w as i64) as usize);
+            let (x0, x1) = (
+                (x as i64 - r).max(0) as usize,
+                (x as i64 + r + 1).min(w as i64) as usize,
+            );
             let (a, b, c, d) = (
                 &sat[y0 * stride + x0],
                 &sat[y0 * stride + x1],
@@ -113,7 +119,11 @@ pub fn normals(
             }
             let m = [s[1] / n, s[2] / n, s[3] / n];
             let cov = [
-                [s[4] / n - m[0] * m[0], s[5] / n - m[0] * m[1], s[6] / n - m[0] * m[2]],
+                [
+                    s[4] / n - m[0] * m[0],
+                    s[5] / n - m[0] * m[1],
+                    s[6] / n - m[0] * m[2],
+                ],
                 [0.0, s[7] / n - m[1] * m[1], s[8] / n - m[1] * m[2]],
                 [0.0, 0.0, s[9] / n - m[2] * m[2]],
             ];
@@ -246,9 +256,17 @@ pub fn segment(frame: &Frame, candidate: &[bool]) -> Vec<u32> {
     let scale = (valid_count as f32 / 200_000.0).max(0.05);
     let facets = grow_facets(frame, candidate, ((30.0 * scale) as usize).max(8));
     let mut label = join_facets(frame, &facets);
-    absorb(frame, &mut label, ((800.0 * scale) as usize).max(40));
-    join_around_occluders(frame, candidate, &facets, &mut label, ((150.0 * scale) as usize).max(30));
+    // Crease pixels first take their nearest segment, so that segments border each
+    // other directly for the two steps after.
     fill(frame, candidate, &mut label);
+    absorb(frame, &mut label, ((800.0 * scale) as usize).max(40));
+    join_around_occluders(
+        frame,
+        candidate,
+        &facets,
+        &mut label,
+        ((150.0 * scale) as usize).max(30),
+    );
     compact(&mut label);
     debug_assert_eq!(label.len(), n);
     label
@@ -338,7 +356,12 @@ fn mean_normals(frame: &Frame, label: &[u32], count: usize) -> Vec<Vec3> {
 /// Step 3: facets joined where they meet convexly or smoothly.
 fn join_facets(frame: &Frame, facets: &[u32]) -> Vec<u32> {
     let (w, h) = (frame.width, frame.height);
-    let count = facets.iter().filter(|&&l| l != NONE).map(|&l| l + 1).max().unwrap_or(0) as usize;
+    let count = facets
+        .iter()
+        .filter(|&&l| l != NONE)
+        .map(|&l| l + 1)
+        .max()
+        .unwrap_or(0) as usize;
     let means = mean_normals(frame, facets, count);
     let gap = frame.normals.radius.max(2) as i64;
     let offsets: Vec<(i64, i64)> = (0..=gap)
@@ -398,7 +421,7 @@ fn join_facets(frame: &Frame, facets: &[u32]) -> Vec<u32> {
         .collect()
 }
 
-/// Step 4: insides of containers and small fragments join the segment around them.
+/// Step 5: insides of containers and small fragments join the segment around them.
 fn absorb(frame: &Frame, label: &mut [u32], small: usize) {
     let (w, h) = (frame.width, frame.height);
     for _ in 0..3 {
@@ -492,7 +515,7 @@ struct Face {
     pixel: (f32, f32),
 }
 
-/// Step 5: segments whose large flat faces lie on one plane with only nearer surfaces
+/// Step 6: segments whose large flat faces lie on one plane with only nearer surfaces
 /// between them in the image.
 fn join_around_occluders(
     frame: &Frame,
@@ -632,13 +655,12 @@ fn occluded_between(frame: &Frame, candidate: &[bool], label: &[u32], a: &Face, 
     nearer
 }
 
-/// Step 6: candidate pixels without a segment take their nearest segment's (a
+/// Step 4: candidate pixels without a segment take their nearest segment's (a
 /// breadth-first flood from the labelled pixels over the candidates).
 fn fill(frame: &Frame, candidate: &[bool], label: &mut [u32]) {
     let (w, h) = (frame.width, frame.height);
-    let mut queue: std::collections::VecDeque<usize> = (0..w * h)
-        .filter(|&i| label[i] != NONE)
-        .collect();
+    let mut queue: std::collections::VecDeque<usize> =
+        (0..w * h).filter(|&i| label[i] != NONE).collect();
     while let Some(i) = queue.pop_front() {
         let (x, y) = (i % w, i / w);
         let nbrs = [

@@ -400,7 +400,8 @@ pub fn run(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RunSummary, ExportError> {
     check_run(cases, out)?;
-    crate::files::create_output_folders(out, &["cases", "failures"])?;
+    crate::files::create_output_folders(out, &["cases", "failures"])
+        .map_err(ExportError::folder)?;
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(0);
     let (done, skipped, failed) = (
@@ -659,7 +660,11 @@ fn read_case(case: &Case, out: &Path) -> Result<CaseLabel, ExportError> {
         return Err(disagree("id", label.id.clone(), case.id.clone()));
     }
     if label.scene != case.scene_name {
-        return Err(disagree("scene", label.scene.clone(), case.scene_name.clone()));
+        return Err(disagree(
+            "scene",
+            label.scene.clone(),
+            case.scene_name.clone(),
+        ));
     }
     if label.goal_index != case.goal_index {
         return Err(disagree(

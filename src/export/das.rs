@@ -552,10 +552,7 @@ pub fn apply_motion(m: &[[f32; 4]; 4], p: [f32; 3]) -> Vec3 {
 /// scene, or an id the labels lack): its video would hold no moving point at all.
 fn check_plan_object(scene: &Scene, plan: &Plan, out: &Path) -> Result<(), ExportError> {
     let id = plan.object;
-    let seen = scene.label(id).is_some()
-        && scene
-            .valid_indices()
-            .any(|i| scene.label_map[i] == id);
+    let seen = scene.label(id).is_some() && scene.valid_indices().any(|i| scene.label_map[i] == id);
     if seen {
         return Ok(());
     }

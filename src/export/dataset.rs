@@ -47,7 +47,8 @@ pub struct DatasetWriter {
 impl DatasetWriter {
     /// Creates `root/images`, `root/tracking` and `root/videos`.
     pub fn create(root: &Path) -> Result<Self, ExportError> {
-        crate::files::create_output_folders(root, &["images", "tracking", "videos"])?;
+        crate::files::create_output_folders(root, &["images", "tracking", "videos"])
+            .map_err(ExportError::folder)?;
         Ok(Self::labels_only(root))
     }
 

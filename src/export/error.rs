@@ -38,6 +38,11 @@ pub enum ExportError {
 }
 
 impl ExportError {
+    /// A folder [`crate::files::create_folder_in`] could not make (or refused: a link).
+    pub fn folder(e: WriteError) -> Self {
+        Self::create_folder(&e.path, e.source)
+    }
+
     /// An [`ExportError::CreateFolder`] for `path`.
     pub fn create_folder(path: &Path, source: std::io::Error) -> Self {
         Self::CreateFolder {

@@ -5,9 +5,9 @@
 //! within r_via of each ([`super::refine`]).
 
 use super::astar::{AStar, GoalRegion, SearchResult};
+use super::metrics::HAZARD_CLEARANCE_M;
 use super::outcome::NoPlan;
 pub use super::plan_file::ViaPassage;
-use super::metrics::HAZARD_CLEARANCE_M;
 use super::seed_search::{nearest_free, nearest_where, seed_search};
 use super::weights::Weights;
 use crate::math::Vec3;

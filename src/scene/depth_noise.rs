@@ -95,10 +95,10 @@ impl DepthNoise {
         fits.sort_by(|a, b| a.0.total_cmp(&b.0));
         // Bins of equal count (at least 300 windows each, at most 16 bins).
         let bins = (fits.len() / 300).clamp(1, 16);
-        let per = fits.len() / bins;
+        let (len, per) = (fits.len(), fits.len() / bins);
         let mut rows: Vec<(f64, f64, f64)> = Vec::new(); // (z, σ, weight)
         for b in 0..bins {
-            let chunk = &mut fits[b * per..((b + 1) * per).min(fits.len())];
+            let chunk = &fits[b * per..((b + 1) * per).min(len)];
             let mut s: Vec<f32> = chunk.iter().map(|f| f.1).collect();
             let median = crate::math::quantile_in_place(&mut s, 0.5);
             // Windows across an edge or a crease are not noise.
@@ -106,8 +106,8 @@ impl DepthNoise {
             if kept.is_empty() {
                 continue;
             }
-            let rms = (kept.iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / kept.len() as f64)
-                .sqrt();
+            let rms =
+                (kept.iter().map(|v| (*v as f64).powi(2)).sum::<f64>() / kept.len() as f64).sqrt();
             let z = chunk.iter().map(|f| f.0 as f64).sum::<f64>() / chunk.len() as f64;
             rows.push((z, rms, kept.len() as f64));
         }
@@ -163,7 +163,11 @@ mod tests {
                 if step > 0.0 {
                     z = (z / step).round() * step;
                 }
-                pts.push([(x as f32 - 160.0) / 300.0 * z, (y as f32 - 120.0) / 300.0 * z, z]);
+                pts.push([
+                    (x as f32 - 160.0) / 300.0 * z,
+                    (y as f32 - 120.0) / 300.0 * z,
+                    z,
+                ]);
             }
         }
         let valid = vec![true; w * h];

@@ -28,6 +28,8 @@ pub const MANIFEST_FORMAT: &str = "optiworld-scene";
 pub const MANIFEST_VERSION: u32 = 1;
 /// The manifest's file name inside a scene folder.
 pub const MANIFEST_FILE: &str = "scene.json";
+/// The label map label edits save into a scene folder (the editor's and `label`'s).
+pub const EDITED_LABEL_MAP: &str = "labels.edited.png";
 
 /// An RGB-D frame as the geometry source instead of a point map.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -174,7 +176,7 @@ impl Manifest {
         // The annotation is written by the editor and `label`: it may not be one of the
         // scene's inputs, the manifest, or the label map those save.
         m.check_output_name(path, "annotation", &m.annotation, None)?;
-        if normal_name(&m.annotation) == crate::editing::label_edit::EDITED_LABEL_MAP {
+        if normal_name(&m.annotation) == EDITED_LABEL_MAP {
             return Err(SceneError::format(
                 path,
                 format!(
@@ -184,8 +186,9 @@ impl Manifest {
             ));
         }
         for l in &m.labels.entries {
-            crate::scene::labels::check_name_length(&l.name)
-                .map_err(|e| SceneError::format(path, format!("labels.entries id {}: {e}", l.id)))?;
+            crate::scene::labels::check_name_length(&l.name).map_err(|e| {
+                SceneError::format(path, format!("labels.entries id {}: {e}", l.id))
+            })?;
         }
         if let Some(up) = m.up {
             let v = up.map(f64::from);
@@ -220,10 +223,19 @@ impl Manifest {
         names.extend(self.point_cloud.as_deref().map(|n| ("point_cloud", n)));
         names.extend(self.labels.map.as_deref().map(|n| ("labels.map", n)));
         names.extend(self.labels.npy.as_deref().map(|n| ("labels.npy", n)));
-        names.extend(self.labels.masks.iter().map(|f| ("labels.masks", f.file.as_str())));
+        names.extend(
+            self.labels
+                .masks
+                .iter()
+                .map(|f| ("labels.masks", f.file.as_str())),
+        );
         if let Some(r) = &self.rgbd {
             names.push(("rgbd.depth", r.depth.as_str()));
-            names.extend(r.intrinsics_json.as_deref().map(|n| ("rgbd.intrinsics_json", n)));
+            names.extend(
+                r.intrinsics_json
+                    .as_deref()
+                    .map(|n| ("rgbd.intrinsics_json", n)),
+            );
         }
         names
     }

@@ -260,16 +260,23 @@ pub fn parse_pcd(path: &Path, bytes: &[u8]) -> Result<PointCloud, SceneError> {
                     continue;
                 }
                 if rows == n {
-                    return Err(bad(format!("DATA ascii holds more than the {n} points declared")));
+                    return Err(bad(format!(
+                        "DATA ascii holds more than the {n} points declared"
+                    )));
                 }
                 let mut words = line.split_ascii_whitespace();
                 for (f, col) in header.fields.iter().zip(columns.iter_mut()) {
                     for _ in 0..f.count {
                         let w = words.next().ok_or_else(|| {
-                            bad(format!("point {rows}: fewer values than the fields declare"))
+                            bad(format!(
+                                "point {rows}: fewer values than the fields declare"
+                            ))
                         })?;
                         let (v, bits) = ascii_value(f, w).ok_or_else(|| {
-                            bad(format!("point {rows}: {w:?} is not a value of field {}", f.name))
+                            bad(format!(
+                                "point {rows}: {w:?} is not a value of field {}",
+                                f.name
+                            ))
                         })?;
                         push_value(col, f.kind, v, bits);
                     }
@@ -328,7 +335,9 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
     let (mut width, mut height, mut points) = (None, None, None);
     loop {
         if pos >= bytes.len() {
-            return Err(bad("the header ends without a DATA line: not a PCD file".into()));
+            return Err(bad(
+                "the header ends without a DATA line: not a PCD file".into()
+            ));
         }
         if pos > MAX_HEADER {
             return Err(bad(format!(
@@ -357,7 +366,9 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
                     .ok()
                     .filter(|&v| v <= MAX_POINTS)
                     .map(|v| v as usize)
-                    .ok_or_else(|| bad(format!("{what} {v:?}: expected a count up to {MAX_POINTS}"))),
+                    .ok_or_else(|| {
+                        bad(format!("{what} {v:?}: expected a count up to {MAX_POINTS}"))
+                    }),
                 _ => Err(bad(format!("{what}: expected one number"))),
             }
         };
@@ -373,7 +384,10 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
         };
         match key.as_str() {
             "VERSION" => {
-                if !matches!(rest.as_slice(), ["0.7" | ".7" | "0.6" | ".6" | "0.5" | ".5"]) {
+                if !matches!(
+                    rest.as_slice(),
+                    ["0.7" | ".7" | "0.6" | ".6" | "0.5" | ".5"]
+                ) {
                     return Err(bad(format!(
                         "VERSION {}: this reader takes PCD 0.5 to 0.7",
                         rest.join(" ")
@@ -424,7 +438,10 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
                             "field {name}: TYPE {ty} with SIZE {size} is not a PCD type"
                         ))
                     })?;
-                    if fields.iter().any(|f: &Field| f.name == *name && name != "_") {
+                    if fields
+                        .iter()
+                        .any(|f: &Field| f.name == *name && name != "_")
+                    {
                         return Err(bad(format!("field {name} is named twice")));
                     }
                     fields.push(Field {
@@ -467,7 +484,11 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
                     &bytes[pos..],
                 ));
             }
-            other => return Err(bad(format!("unknown header line {other:?}: not a PCD file"))),
+            other => {
+                return Err(bad(format!(
+                    "unknown header line {other:?}: not a PCD file"
+                )));
+            }
         }
     }
 }
@@ -666,7 +687,13 @@ pub fn write_scene_folder(
     let points: Vec<[f32; 3]> = cloud
         .points
         .iter()
-        .map(|p| if p[2].is_finite() { *p } else { [f32::INFINITY; 3] })
+        .map(|p| {
+            if p[2].is_finite() {
+                *p
+            } else {
+                [f32::INFINITY; 3]
+            }
+        })
         .collect();
     super::exr_io::write_points_exr(&dir.join("points.exr"), w, h, &points)?;
     let mask: Vec<u8> = points
@@ -738,7 +765,13 @@ pub fn sample_files() -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
     let mut ascii = sample_header("ascii", fields, "4 4 4 4 4", "F F F U U", w, h).into_bytes();
     for p in &pts {
-        let f = |v: f32| if v.is_nan() { "nan".to_string() } else { v.to_string() };
+        let f = |v: f32| {
+            if v.is_nan() {
+                "nan".to_string()
+            } else {
+                v.to_string()
+            }
+        };
         ascii.extend(format!("{} {} {} {} {}\n", f(p.0), f(p.1), f(p.2), p.3, p.4).bytes());
     }
     out.push(("ascii".to_string(), ascii));
@@ -765,7 +798,6 @@ pub fn sample_files() -> Vec<(String, Vec<u8>)> {
     out.push(("binary_compressed".to_string(), comp));
     out
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -815,8 +847,14 @@ mod tests {
             extra: vec![],
         };
         let k = recover_intrinsics(&c).expect("fit");
-        assert!((k.fx - 50.0).abs() < 1e-2 && (k.fy - 50.0).abs() < 1e-2, "{k:?}");
-        assert!((k.cx - 32.0).abs() < 1e-2 && (k.cy - 24.0).abs() < 1e-2, "{k:?}");
+        assert!(
+            (k.fx - 50.0).abs() < 1e-2 && (k.fy - 50.0).abs() < 1e-2,
+            "{k:?}"
+        );
+        assert!(
+            (k.cx - 32.0).abs() < 1e-2 && (k.cy - 24.0).abs() < 1e-2,
+            "{k:?}"
+        );
     }
 
     #[test]
@@ -829,7 +867,11 @@ mod tests {
             ("TYPE F F F U U", "TYPE F F F U Q", "not a PCD type"),
             ("POINTS 12", "POINTS 99999999999", "expected a count"),
             ("DATA binary", "DATA zip", "expected ascii"),
-            ("FIELDS x y z rgba label", "FIELDS a y z rgba label", "no field x"),
+            (
+                "FIELDS x y z rgba label",
+                "FIELDS a y z rgba label",
+                "no field x",
+            ),
             ("VERSION 0.7", "VERSION 9", "VERSION 9"),
         ] {
             let bytes = text.replacen(from, to, 1).into_bytes();

@@ -130,7 +130,7 @@ pub fn normal_at(
 }
 
 /// Least-squares plane through `points` (normal = smallest principal axis).
-fn fit(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, f32)> {
+pub fn fit(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, f32)> {
     let pts: Vec<nalgebra::Vector3<f64>> = points.map(|p| p.cast::<f64>()).collect();
     if pts.len() < 3 {
         return None;

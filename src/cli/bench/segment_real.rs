@@ -63,7 +63,8 @@ impl Bench {
             let stem = stem.unwrap_or_default();
             let digits: String = stem.chars().filter(char::is_ascii_digit).collect();
             (
-                stem.trim_end_matches(|c: char| c.is_ascii_digit()).to_string(),
+                stem.trim_end_matches(|c: char| c.is_ascii_digit())
+                    .to_string(),
                 digits.parse::<u64>().unwrap_or(0),
             )
         });
@@ -214,7 +215,13 @@ fn plane_normal(scene: &Scene, pixels: &[u32]) -> Option<optiworld::math::Vec3> 
     }
     let eig = nalgebra::SymmetricEigen::new(cov);
     let k = (0..3).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))?;
-    Some(eig.eigenvectors.column(k).into_owned().normalize().cast::<f32>())
+    Some(
+        eig.eigenvectors
+            .column(k)
+            .into_owned()
+            .normalize()
+            .cast::<f32>(),
+    )
 }
 
 fn pct(v: &mut [f64], q: f64) -> f64 {
@@ -250,7 +257,11 @@ fn report(frames: &[Frame]) -> String {
         let tp: usize = fs.iter().map(|f| f.matched).sum();
         let p = tp as f64 / props.max(1) as f64;
         let r = tp as f64 / objects.max(1) as f64;
-        let f1 = if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 };
+        let f1 = if p + r > 0.0 {
+            2.0 * p * r / (p + r)
+        } else {
+            0.0
+        };
         let mean = ious.iter().sum::<f64>() / ious.len().max(1) as f64;
         let good = ious.iter().filter(|&&v| v >= 0.85).count() as f64 / ious.len().max(1) as f64;
         let table = fs.iter().map(|f| f.table_iou).fold(f64::INFINITY, f64::min);
