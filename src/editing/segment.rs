@@ -299,7 +299,7 @@ fn refine_support(
         return 0.0;
     }
     // A fixed generator (splitmix64): the same frame gives the same support.
-    let mut state = 0x005E_ED0F_7AB1_Eu64;
+    let mut state = 0x0000_05EE_D0F7_AB1E_u64;
     let mut next = |n: usize| {
         state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = state;
@@ -604,6 +604,13 @@ pub fn grow(
 
 /// [`grow`] with the caller's per-pixel scratch (all `false`, left all `false`): a caller
 /// growing region after region (the proposals) pays for the pixels grown, not the image.
+///
+/// With the default options, a click on no plane is checked against its surface segment
+/// ([`SegmentIndex::segment_at`]): the flood's stopping rules read one depth step and one
+/// bend for the whole frame, and on a consumer sensor's noisy depth it runs on across the
+/// concave creases where a thing meets what it stands on or leans against. A flood that
+/// holds the seeds' segments and more than half as much again has leaked, and the
+/// segments are the answer.
 pub fn grow_in(
     scene: &Scene,
     index: &SegmentIndex,
@@ -611,25 +618,82 @@ pub fn grow_in(
     options: &GrowOptions,
     inside: &mut [bool],
 ) -> Vec<u32> {
+    let flood = grow_flood(scene, index, seeds, options, inside);
     let n = scene.width * scene.height;
-    // With the default options a click on no plane selects its surface segment (the
-    // frame's measured noise decides its edges); given options grow a region as asked.
-    if *options == GrowOptions::default()
-        && !seeds.is_empty()
-        && seeds
+    if *options != GrowOptions::default()
+        || seeds.is_empty()
+        || !seeds
             .iter()
             .all(|&s| s < n && scene.valid[s] && index.segment_at(s).is_some())
     {
-        let mut region: Vec<u32> = seeds
-            .iter()
-            .filter_map(|&s| index.segment_at(s))
-            .flatten()
-            .copied()
-            .collect();
-        region.sort_unstable();
-        region.dedup();
-        return region;
+        return flood;
     }
+    let mut segment: Vec<u32> = seeds
+        .iter()
+        .filter_map(|&s| index.segment_at(s))
+        .flatten()
+        .copied()
+        .collect();
+    segment.sort_unstable();
+    segment.dedup();
+    let shared = segment
+        .iter()
+        .filter(|i| flood.binary_search(i).is_ok())
+        .count();
+    let leaked = 2 * flood.len() > 3 * segment.len() && 5 * shared >= 4 * segment.len();
+    // The segment also holds a part the flood cannot reach, with no border between them
+    // in the image: the same thing seen on the far side of an occluder.
+    let around = 5 * shared >= 4 * flood.len() && apart_part(scene, &segment, &flood);
+    if leaked || around { segment } else { flood }
+}
+
+/// Whether `segment` holds a connected part outside `flood`, at least a fifth of it,
+/// that borders no pixel of `flood` (both sorted).
+fn apart_part(scene: &Scene, segment: &[u32], flood: &[u32]) -> bool {
+    let (w, n) = (scene.width, scene.width * scene.height);
+    let in_flood = |j: usize| flood.binary_search(&(j as u32)).is_ok();
+    let in_rest = |j: usize| segment.binary_search(&(j as u32)).is_ok() && !in_flood(j);
+    let mut seen = std::collections::HashSet::new();
+    for &s in segment {
+        let s = s as usize;
+        if in_flood(s) || !seen.insert(s) {
+            continue;
+        }
+        let (mut size, mut touches) = (0usize, false);
+        let mut stack = vec![s];
+        while let Some(i) = stack.pop() {
+            size += 1;
+            let (x, y) = (i % w, i / w);
+            let nbrs = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (i + w < n).then(|| i + w),
+            ];
+            for j in nbrs.into_iter().flatten() {
+                if in_flood(j) {
+                    touches = true;
+                } else if in_rest(j) && seen.insert(j) {
+                    stack.push(j);
+                }
+            }
+        }
+        if !touches && 5 * size >= segment.len() {
+            return true;
+        }
+    }
+    false
+}
+
+/// The region growing of [`grow_in`] alone.
+fn grow_flood(
+    scene: &Scene,
+    index: &SegmentIndex,
+    seeds: &[usize],
+    options: &GrowOptions,
+    inside: &mut [bool],
+) -> Vec<u32> {
+    let n = scene.width * scene.height;
     let mut region: Vec<u32> = Vec::new();
     for &seed in seeds {
         if seed >= n || !scene.valid[seed] || inside[seed] {

@@ -154,7 +154,7 @@ fn smallest_eigen(c: &[[f64; 3]; 3]) -> Option<(f64, [f64; 3])> {
     let q = (a00 + a11 + a22) / 3.0;
     let p2 = (a00 - q).powi(2) + (a11 - q).powi(2) + (a22 - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
-    if !(p > 1e-18) {
+    if p.is_nan() || p <= 1e-18 {
         return None;
     }
     let b = |v: f64, diag: bool| (if diag { v - q } else { v }) / p;
