@@ -187,9 +187,6 @@ fn one_click_gives_the_object_on_real_kinect_frames() {
     assert!(mean >= 0.85, "mean IoU {mean:.3}");
     assert!(good >= 0.8, "share ≥ 0.85: {good:.3}");
     assert!(f1 >= 0.8, "proposals F1 {f1:.3} (P {p:.2}, R {r:.2})");
-    // The table on every frame: 0.85 at the least (the aim is 0.9; five frames of
-    // stacked boxes and cylinders are at 0.85–0.90, where the Kinect's depth bends the
-    // table's far corners by more than its noise).
-    assert!(table_iou >= 0.84, "table IoU {table_iou:.3}");
+    assert!(table_iou >= 0.9, "table IoU {table_iou:.3} (every frame)");
     assert!(up <= 1.0, "up error {up:.2}°");
 }

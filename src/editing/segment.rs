@@ -188,6 +188,7 @@ impl SegmentIndex {
                 }
             }
         }
+        close_support_specks(scene, &detection, &noise, &spread, fx, &mut plane_of);
         let surface_noise = surface_noise(scene);
         // The things on no plane, as surface segments.
         let candidate: Vec<bool> = (0..w * h)
@@ -364,6 +365,86 @@ fn refine_support(
     plane.normal = n;
     plane.offset = d;
     spread
+}
+
+/// Closes the specks of a support: a small patch of pixels on no plane (at most 1 % of
+/// the support's pixels), bordered only by the support (or by pixels without depth), all
+/// within twice the membership distance of it — a consumer sensor's outliers, not a
+/// thing standing on it (a thing rises above that).
+fn close_support_specks(
+    scene: &Scene,
+    detection: &PlaneDetection,
+    noise: &DepthNoise,
+    spread: &[f32],
+    fx: f32,
+    plane_of: &mut [u8],
+) {
+    let (w, h) = (scene.width, scene.height);
+    let n = w * h;
+    let mut count = vec![0usize; detection.planes.len()];
+    for &k in plane_of.iter() {
+        if k != NO_PLANE {
+            count[k as usize] += 1;
+        }
+    }
+    let mut seen = vec![false; n];
+    for start in 0..n {
+        if seen[start] || !scene.valid[start] || plane_of[start] != NO_PLANE {
+            continue;
+        }
+        seen[start] = true;
+        let mut patch = vec![start];
+        let mut border: Option<u8> = None;
+        let mut enclosed = true;
+        let mut k = 0;
+        while k < patch.len() {
+            let i = patch[k];
+            k += 1;
+            let (x, y) = (i % w, i / w);
+            let nbrs = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (y + 1 < h).then(|| i + w),
+            ];
+            if nbrs.iter().any(Option::is_none) {
+                enclosed = false;
+            }
+            for j in nbrs.into_iter().flatten() {
+                if !scene.valid[j] {
+                    continue;
+                }
+                match plane_of[j] {
+                    NO_PLANE => {
+                        if !seen[j] {
+                            seen[j] = true;
+                            patch.push(j);
+                        }
+                    }
+                    p if border.is_none_or(|b| b == p) => border = Some(p),
+                    _ => enclosed = false,
+                }
+            }
+        }
+        let Some(b) = border else { continue };
+        if !enclosed
+            || !detection.horizontal.contains(&(b as usize))
+            || 100 * patch.len() > count[b as usize]
+        {
+            continue;
+        }
+        let plane = &detection.planes[b as usize];
+        let near = patch.iter().all(|&i| {
+            let p = Vec3::from(scene.points[i]);
+            let within = 3.0 * noise.sigma(p.z).max(spread[b as usize]) + p.z.abs() / fx;
+            plane.distance(&p).abs() < 2.0 * within
+        });
+        if near {
+            for &i in &patch {
+                plane_of[i] = b;
+            }
+        }
+    }
 }
 
 /// Support planes that one refit made the same (normals within 3°, within 1 cm of each
