@@ -77,7 +77,8 @@ fn scene() -> (Vec<[f32; 3]>, Vec<bool>, Vec<u16>, Camera) {
         v = (v ^ (v >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         let u = ((v ^ (v >> 31)) >> 40) as f32 / (1u64 << 24) as f32;
         let z = p[2];
-        let noisy = ((z + (u - 0.5) * 2.0 * 3f32.sqrt() * 1.4e-3 * z * z) * 1000.0).round() / 1000.0;
+        let noisy =
+            ((z + (u - 0.5) * 2.0 * 3f32.sqrt() * 1.4e-3 * z * z) * 1000.0).round() / 1000.0;
         let s = noisy / z;
         *p = [p[0] * s, p[1] * s, noisy];
     }

@@ -400,13 +400,7 @@ fn close_support_specks(
         while k < patch.len() {
             let i = patch[k];
             k += 1;
-            let (x, y) = (i % w, i / w);
-            let nbrs = [
-                (x > 0).then(|| i - 1),
-                (x + 1 < w).then(|| i + 1),
-                (y > 0).then(|| i - w),
-                (y + 1 < h).then(|| i + w),
-            ];
+            let nbrs = surfaces::neighbours4(i, w, h);
             if nbrs.iter().any(Option::is_none) {
                 enclosed = false;
             }
@@ -731,7 +725,7 @@ pub fn grow_in(
 /// Whether `segment` holds a connected part outside `flood`, at least a fifth of it,
 /// that borders no pixel of `flood` (both sorted).
 fn apart_part(scene: &Scene, segment: &[u32], flood: &[u32]) -> bool {
-    let (w, n) = (scene.width, scene.width * scene.height);
+    let (w, h) = (scene.width, scene.height);
     let in_flood = |j: usize| flood.binary_search(&(j as u32)).is_ok();
     let in_rest = |j: usize| segment.binary_search(&(j as u32)).is_ok() && !in_flood(j);
     let mut seen = std::collections::HashSet::new();
@@ -744,13 +738,7 @@ fn apart_part(scene: &Scene, segment: &[u32], flood: &[u32]) -> bool {
         let mut stack = vec![s];
         while let Some(i) = stack.pop() {
             size += 1;
-            let (x, y) = (i % w, i / w);
-            let nbrs = [
-                (x > 0).then(|| i - 1),
-                (x + 1 < w).then(|| i + 1),
-                (y > 0).then(|| i - w),
-                (i + w < n).then(|| i + w),
-            ];
+            let nbrs = surfaces::neighbours4(i, w, h);
             for j in nbrs.into_iter().flatten() {
                 if in_flood(j) {
                     touches = true;

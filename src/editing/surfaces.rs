@@ -222,6 +222,19 @@ impl Frame<'_> {
     }
 }
 
+/// The 4-neighbours of pixel `i` in a `w`×`h` grid (left, right, up, down; `None` past
+/// the edge).
+#[inline]
+pub fn neighbours4(i: usize, w: usize, h: usize) -> [Option<usize>; 4] {
+    let (x, y) = (i % w, i / w);
+    [
+        (x > 0).then(|| i - 1),
+        (x + 1 < w).then(|| i + 1),
+        (y > 0).then(|| i - w),
+        (y + 1 < h).then(|| i + w),
+    ]
+}
+
 /// A minimal union–find.
 struct Sets(Vec<u32>);
 
@@ -301,13 +314,7 @@ fn grow_facets(frame: &Frame, candidate: &[bool], min_pixels: usize) -> Vec<u32>
         let mut size = 1;
         queue.push_back(s);
         while let Some(i) = queue.pop_front() {
-            let (x, y) = (i % w, i / w);
-            let nbrs = [
-                (x > 0).then(|| i - 1),
-                (x + 1 < w).then(|| i + 1),
-                (y > 0).then(|| i - w),
-                (y + 1 < h).then(|| i + w),
-            ];
+            let nbrs = neighbours4(i, w, h);
             for j in nbrs.into_iter().flatten() {
                 if label[j] != NONE || !candidate[j] {
                     continue;
@@ -662,13 +669,7 @@ fn fill(frame: &Frame, candidate: &[bool], label: &mut [u32]) {
     let mut queue: std::collections::VecDeque<usize> =
         (0..w * h).filter(|&i| label[i] != NONE).collect();
     while let Some(i) = queue.pop_front() {
-        let (x, y) = (i % w, i / w);
-        let nbrs = [
-            (x > 0).then(|| i - 1),
-            (x + 1 < w).then(|| i + 1),
-            (y > 0).then(|| i - w),
-            (y + 1 < h).then(|| i + w),
-        ];
+        let nbrs = neighbours4(i, w, h);
         for j in nbrs.into_iter().flatten() {
             if label[j] == NONE && candidate[j] {
                 label[j] = label[i];

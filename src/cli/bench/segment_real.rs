@@ -200,28 +200,12 @@ fn matched<'a>(found: &[Proposal], objects: impl Iterator<Item = &'a Vec<u32>>) 
 
 /// The least-squares normal of the table's points.
 fn plane_normal(scene: &Scene, pixels: &[u32]) -> Option<optiworld::math::Vec3> {
-    if pixels.len() < 3 {
-        return None;
-    }
-    let pts: Vec<nalgebra::Vector3<f64>> = pixels
-        .iter()
-        .map(|&i| nalgebra::Vector3::from(scene.points[i as usize]).cast::<f64>())
-        .collect();
-    let mean = pts.iter().sum::<nalgebra::Vector3<f64>>() / pts.len() as f64;
-    let mut cov = nalgebra::Matrix3::<f64>::zeros();
-    for p in &pts {
-        let d = p - mean;
-        cov += d * d.transpose();
-    }
-    let eig = nalgebra::SymmetricEigen::new(cov);
-    let k = (0..3).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))?;
-    Some(
-        eig.eigenvectors
-            .column(k)
-            .into_owned()
-            .normalize()
-            .cast::<f32>(),
+    optiworld::scene::planes::fit(
+        pixels
+            .iter()
+            .map(|&i| optiworld::math::Vec3::from(scene.points[i as usize])),
     )
+    .map(|(n, _)| n)
 }
 
 fn pct(v: &mut [f64], q: f64) -> f64 {
