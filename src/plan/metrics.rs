@@ -284,8 +284,12 @@ impl Body {
         }
         let planes = hull.as_ref().map_or_else(Vec::new, face_planes);
         let bottom = world.body_min_in_grid.z;
-        let mut with_feet: Vec<Vector> = Vec::with_capacity(pts.len() * 2);
-        for p in &pts {
+        // The hull's vertices and their feet: the same solid as every point and its foot
+        // (the foot is an affine map, so a point's foot lies in the hull of the vertices'
+        // feet), from a few dozen points instead of thousands.
+        let corners = hull.as_ref().map_or(&pts[..], |h| h.points());
+        let mut with_feet: Vec<Vector> = Vec::with_capacity(corners.len() * 2);
+        for p in corners {
             with_feet.push(*p);
             with_feet.push(Vector::new(p.x, p.y, bottom));
         }

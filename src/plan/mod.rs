@@ -19,6 +19,7 @@ mod seed_search;
 pub mod so3;
 pub mod time_law;
 pub mod via_points;
+pub mod work;
 // Weights and variants are part of the annotation file format: they live in `scene`
 // (below `world`), re-exported here where the planner's users look for them.
 pub use crate::scene::{variant, weights};
@@ -31,3 +32,4 @@ pub use planner::{PlanRequest, Planner};
 pub use variant::Variant;
 pub use via_points::ViaPassage;
 pub use weights::Weights;
+pub use work::WorkCounters;

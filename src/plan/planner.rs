@@ -19,6 +19,7 @@ use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
 use super::via_points::{ViaPassage, seed_through, via_distances, via_states, via_targets};
 use super::weights::Weights;
+use super::work::{self, WorkCounters};
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::scene::point_filter::{GeometryFilter, filter_scene_geometry};
@@ -144,8 +145,10 @@ pub struct Planner {
     cube_minima: Option<Arc<CubeMinima>>,
     /// The last plan's cost field, re-evaluated in place on the next plan.
     field: Option<Arc<CostField>>,
-    /// The object's hull for the metrics (depends on the world only).
-    body: Option<metrics::Body>,
+    /// The object's hull for the metrics, with the body points it was made from: kept
+    /// across world rebuilds that leave the body as it was (a goal click, a hazard
+    /// stroke).
+    body: Option<(BodyKey, metrics::Body)>,
     /// The object-independent point-map filtering of the last scene, with its scene's
     /// fingerprint: reused by every world rebuild of that scene (goal click, paint).
     geometry: Option<(SceneFingerprint, Arc<GeometryFilter>)>,
@@ -153,6 +156,33 @@ pub struct Planner {
     working: Option<(WorkingKey, Arc<WorkingScene>)>,
     /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
     astar: Option<[AStar; 2]>,
+    /// What the last [`Planner::plan_in_world`] call did, counted.
+    work: WorkCounters,
+}
+
+/// What a [`metrics::Body`] is made from: the object's points and box relative to its
+/// centroid (grid frame).
+#[derive(Clone, Debug, PartialEq)]
+struct BodyKey {
+    points: Vec<Vec3>,
+    min: Vec3,
+    max: Vec3,
+}
+
+impl BodyKey {
+    fn of(world: &WorldState) -> Self {
+        Self {
+            points: world.body_points_in_grid.clone(),
+            min: world.body_min_in_grid,
+            max: world.body_max_in_grid,
+        }
+    }
+
+    fn fits(&self, world: &WorldState) -> bool {
+        self.min == world.body_min_in_grid
+            && self.max == world.body_max_in_grid
+            && self.points == world.body_points_in_grid
+    }
 }
 
 /// What a [`WorkingScene`] is made from.
@@ -205,6 +235,12 @@ impl Planner {
     /// The cost field of the last plan.
     pub fn field(&self) -> Option<&Arc<CostField>> {
         self.field.as_ref()
+    }
+
+    /// What the last plan did, counted ([`WorkCounters`]): its world builds, fields,
+    /// seed search and refinement, over every grid and turn it tried.
+    pub fn work(&self) -> WorkCounters {
+        self.work
     }
 
     /// Builds (or reuses) the world for `req`. Returns it and the build time (0 if cached).
@@ -261,13 +297,15 @@ impl Planner {
         let mut block = block_for_size(scene.width, scene.height, key.config.working_pixels);
         let w = loop {
             if block == 1 {
-                break WorldState::build_with(
+                let w = WorldState::build_with(
                     scene,
                     &req.annotation,
                     &key.config,
                     Some(&geometry),
                     previous,
                 )?;
+                self.work.add(&work::of_world(&w.work));
+                break w;
             }
             let working = self.working_for(scene, &print, &geometry, &req.annotation, block);
             let annotation = working.annotation(scene, &geometry, &req.annotation)?;
@@ -278,6 +316,7 @@ impl Planner {
                 Some(&working.geometry),
                 previous,
             )?;
+            self.work.add(&work::of_world(&w.work));
             // Blocks must stay within half a voxel; a fine grid wants smaller ones.
             let fits = block_for_voxels(scene, block, w.grid.cell_m);
             if fits < block {
@@ -292,7 +331,6 @@ impl Planner {
         self.world = Some((key, w.clone()));
         self.safety = None;
         self.cube_minima = None;
-        self.body = None;
         Ok((w, ms))
     }
 
@@ -366,6 +404,7 @@ impl Planner {
         // The bounds that keep a plan's work in proportion (via-points, text lengths)
         // hold for every caller, not only for files read.
         req.annotation.validate()?;
+        self.work = WorkCounters::default();
         let first = self.plan_on_finer_grids(scene, req)?;
         let result = match self.fits_only_turned(scene, req) {
             Some((turned, blockers)) => match self.plan_on_finer_grids(scene, &turned)? {
@@ -406,11 +445,11 @@ impl Planner {
             return None;
         }
         let turned = orientation::goal_in_grid(world, &rotation);
-        // The planner's hull belongs to its cached world (dropped when the world changes).
+        // The planner's hull, where it is this world's body's.
         let fresh;
         let body = match &self.body {
-            Some(b) => b,
-            None => {
+            Some((key, b)) if key.fits(world) => b,
+            _ => {
                 fresh = metrics::Body::new(world);
                 &fresh
             }
@@ -540,6 +579,7 @@ impl Planner {
             Err(why) => return Ok(Err(why)),
         };
         let seed_ms = t.elapsed().as_secs_f64() * 1e3;
+        self.work.expansions += found.expansions as u64;
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
         }
@@ -564,6 +604,8 @@ impl Planner {
             &via_points,
         );
         let refine_ms = t.elapsed().as_secs_f64() * 1e3;
+        self.work.refine_iterations += refined.spent_iterations as u64;
+        self.work.energy_evaluations += refined.evaluations as u64;
 
         // Curve and frames.
         let t = Instant::now();
@@ -602,7 +644,14 @@ impl Planner {
             route_sketch::report(&world, &lifted, &safe, &curve)
         });
         let frames = resample_in_time(&curve, req.frames);
-        let body = self.body.get_or_insert_with(|| metrics::Body::new(&world));
+        let body = match &mut self.body {
+            Some((key, b)) if key.fits(&world) => &*b,
+            slot => {
+                &slot
+                    .insert((BodyKey::of(&world), metrics::Body::new(&world)))
+                    .1
+            }
+        };
         let object_name = scene.label(world.object).map_or("", |l| l.name.as_str());
         let turn = orientation::plan_turn(
             &world,
@@ -614,6 +663,7 @@ impl Planner {
             &via_points,
             &mut notes,
         );
+        self.work.metric_frames += frames.len() as u64;
         let metrics = match &turn {
             None => metrics::evaluate(&world, body, &frames, &goal),
             Some(turn) => {
@@ -705,12 +755,16 @@ impl Planner {
             Some(s) if s.fits(weights, variant) => s,
             slot => {
                 self.cube_minima = None;
+                self.work.safety_cells += world.grid.len() as u64;
                 slot.insert(crate::world::safety_fields::SafetyFields::new(
                     world, weights, variant,
                 ))
             }
         };
+        self.work.field_cells += world.grid.len() as u64;
+        let work = &mut self.work;
         let minima = self.cube_minima.get_or_insert_with(|| {
+            work.safety_cells += world.grid.len() as u64;
             let phi = [&safety.phi_obs[..], &safety.phi_haz[..]];
             Arc::new(CubeMinima::penalties(
                 &world.grid,

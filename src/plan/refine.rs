@@ -84,6 +84,10 @@ pub struct Refined {
     /// How far the curve misses its farthest via-point beyond r_via, metres (0: passes
     /// them all).
     pub via_excess_m: f32,
+    /// The work done, over every rung of [`refine_escalating`]'s ladder: steps, and
+    /// energy and feasibility evaluations.
+    pub spent_iterations: usize,
+    pub evaluations: usize,
 }
 
 /// The four non-zero basis functions of a clamped uniform cubic B-spline with `k`
@@ -382,20 +386,26 @@ pub fn refine_escalating<'a>(
     ladder: &[usize],
     mut setup: impl FnMut(usize) -> (Problem<'a>, Vec<Vec3>, RefineSettings),
 ) -> (Refined, RefineSettings) {
-    let mut last = None;
+    let mut last: Option<(Refined, RefineSettings)> = None;
+    let (mut iterations, mut evaluations) = (0, 0);
     for &k in ladder {
         let (problem, initial, settings) = setup(k);
         let r = refine(&problem, initial, &settings);
+        iterations += r.spent_iterations;
+        evaluations += r.evaluations;
         let done = r.skipped.is_none() && r.via_excess_m <= VIA_TOLERANCE_M;
         last = Some((r, settings));
         if done {
             break;
         }
     }
-    last.unwrap_or_else(|| {
+    let (mut r, settings) = last.unwrap_or_else(|| {
         let (problem, initial, settings) = setup(4);
         (refine(&problem, initial, &settings), settings)
-    })
+    });
+    r.spent_iterations = r.spent_iterations.max(iterations);
+    r.evaluations = r.evaluations.max(evaluations);
+    (r, settings)
 }
 
 /// Refines `initial` control points (grid frame; `initial[0]` is the fixed start).
@@ -408,6 +418,7 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
     let mut grad = Vec::new();
     let mut terms = problem.energy(&c, &samp, Some(&mut grad));
     let mut trace = vec![terms.total];
+    let mut evaluations = 2;
     if !problem.feasible(&c, &samp) {
         return Refined {
             control: c,
@@ -416,6 +427,8 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             iterations: 0,
             skipped: Some("the smoothed seed touches an obstacle; kept the seed".into()),
             via_excess_m: 0.0,
+            spent_iterations: 0,
+            evaluations,
         };
     }
     let cell = problem.world.grid.cell_m;
@@ -436,8 +449,10 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
             }
             problem.project(&mut trial, start);
             let t = problem.energy(&trial, &samp, None);
-            if t.total <= terms.total - 1e-4 * alpha / gmax * gsq && problem.feasible(&trial, &samp)
-            {
+            let decreases = t.total <= terms.total - 1e-4 * alpha / gmax * gsq;
+            // The energy, and the feasibility where the energy decreases.
+            evaluations += 1 + usize::from(decreases);
+            if decreases && problem.feasible(&trial, &samp) {
                 std::mem::swap(&mut c, &mut trial);
                 accepted = true;
                 break;
@@ -450,6 +465,7 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
         }
         let prev = terms.total;
         terms = problem.energy(&c, &samp, Some(&mut grad));
+        evaluations += 1;
         trace.push(terms.total);
         alpha = (alpha * 1.6).min(4.0 * cell);
         if (prev - terms.total).abs() <= 1e-6 * prev.abs().max(1e-6) {
@@ -464,6 +480,8 @@ pub fn refine(problem: &Problem<'_>, initial: Vec<Vec3>, settings: &RefineSettin
         iterations,
         skipped: None,
         via_excess_m,
+        spent_iterations: iterations,
+        evaluations,
     }
 }
 

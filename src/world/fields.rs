@@ -62,6 +62,10 @@ pub(super) struct HazardSide {
     pub(super) risk: Vec<f32>,
     pub(super) points: PointBuckets,
     pub(super) ms: f64,
+    /// Hazard voxels marked (before the spill column and the dilation).
+    pub(super) marked: u64,
+    /// Cells the hazard distance transform computed (0 without hazards).
+    pub(super) transform_cells: u64,
 }
 
 /// Hazard risk per voxel and the hazard pixels (`voxels`, marked here) → spill column
@@ -77,6 +81,7 @@ pub(super) fn hazard_side(
 ) -> HazardSide {
     let t = Instant::now();
     let (mut hazard_risk, hazard_pixels) = voxels();
+    let marked = hazard_risk.iter().filter(|&&r| r > 0.0).count() as u64;
     if spill_m > 0.0 {
         extrude_up(
             grid,
@@ -91,6 +96,8 @@ pub(super) fn hazard_side(
         risk,
         points: points(&hazard_pixels),
         ms: t.elapsed().as_secs_f64() * 1e3,
+        marked,
+        transform_cells: if marked > 0 { grid.len() as u64 } else { 0 },
     }
 }
 

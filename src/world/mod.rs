@@ -29,4 +29,4 @@ pub use point_buckets::PointBuckets;
 pub use scene_points::{goal_surface_point, object_body_points, state_above};
 pub use working_scene::PixelBlocks;
 pub use working_scene::WorkingScene;
-pub use world_state::{EXTRA_POINT_LABEL, WorldState, WorldTiming};
+pub use world_state::{EXTRA_POINT_LABEL, WorldState, WorldTiming, WorldWork};

@@ -100,21 +100,32 @@ impl WorkingScene {
         let rarity = label_counts(&full.label_map);
         let mut source = vec![NONE; w * h];
         rows_in_parallel(&mut source, w, |by, row| {
-            let mut kept: Vec<(u16, f32, u32)> = Vec::with_capacity(block * block);
+            let mut kept = vec![(0u16, 0f32, 0u32); block * block];
+            let rows = by * block..((by + 1) * block).min(full.height);
             for (bx, out) in row.iter_mut().enumerate() {
-                kept.clear();
-                let mut dropped = NONE;
-                for y in by * block..((by + 1) * block).min(full.height) {
-                    for x in bx * block..((bx + 1) * block).min(full.width) {
-                        let i = y * full.width + x;
-                        if filtered.status[i].is_kept() {
-                            kept.push((full.label_map[i], geometry.points[i][2], i as u32));
-                        } else if dropped == NONE && full.valid[i] {
-                            dropped = i as u32;
+                let (mut n, mut dropped) = (0, NONE);
+                let xs = bx * block..((bx + 1) * block).min(full.width);
+                for y in rows.clone() {
+                    let line = y * full.width;
+                    let span = line + xs.start..line + xs.end;
+                    let status = &filtered.status[span.clone()];
+                    let (labels, points) = (
+                        &full.label_map[span.clone()],
+                        &geometry.points[span.clone()],
+                    );
+                    for (x, (&st, (&label, p))) in
+                        status.iter().zip(labels.iter().zip(points)).enumerate()
+                    {
+                        let i = (span.start + x) as u32;
+                        if st.is_kept() {
+                            kept[n] = (label, p[2], i);
+                            n += 1;
+                        } else if dropped == NONE && full.valid[i as usize] {
+                            dropped = i;
                         }
                     }
                 }
-                *out = pick(&mut kept, &rarity).unwrap_or(dropped);
+                *out = pick(&mut kept[..n], &rarity).unwrap_or(dropped);
             }
         });
         let at = |s: u32| (s != NONE).then_some(s as usize);
@@ -224,20 +235,39 @@ fn label_counts(labels: &[u16]) -> Vec<u32> {
 /// The kept pixel a block keeps: of its rarest label (ties: the lower id), the one at
 /// that label's median depth in the block.
 fn pick(kept: &mut [(u16, f32, u32)], rarity: &[u32]) -> Option<u32> {
-    let label = kept
-        .iter()
-        .map(|k| k.0)
-        .min_by_key(|&l| (rarity[l as usize], l))?;
-    let mut n = 0;
-    for i in 0..kept.len() {
-        if kept[i].0 == label {
-            kept.swap(n, i);
-            n += 1;
+    let first = kept.first()?.0;
+    // Most blocks hold one label: no rarity to compare.
+    let n = if kept.iter().all(|k| k.0 == first) {
+        kept.len()
+    } else {
+        let label = kept
+            .iter()
+            .map(|k| k.0)
+            .min_by_key(|&l| (rarity[l as usize], l))?;
+        let mut n = 0;
+        for i in 0..kept.len() {
+            if kept[i].0 == label {
+                kept.swap(n, i);
+                n += 1;
+            }
         }
-    }
+        n
+    };
     let same = &mut kept[..n];
     let mid = n / 2;
-    same.select_nth_unstable_by(mid, |a, b| a.1.total_cmp(&b.1));
+    if n <= 16 {
+        // Insertion sort by depth, then pixel (a block of 2×2 to 4×4 pixels: cheaper
+        // than a selection's partitions).
+        for i in 1..n {
+            let mut j = i;
+            while j > 0 && (same[j - 1].1, same[j - 1].2) > (same[j].1, same[j].2) {
+                same.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+    } else {
+        same.select_nth_unstable_by(mid, |a, b| a.1.total_cmp(&b.1).then(a.2.cmp(&b.2)));
+    }
     Some(same[mid].2)
 }
 

@@ -60,6 +60,21 @@ pub struct WorldTiming {
     pub total_ms: f64,
 }
 
+/// What a world build did, counted (see `plan::work`): the same inputs give the same
+/// counts on any machine.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WorldWork {
+    /// Pixels of the image the world was built from.
+    pub pixels: u64,
+    /// Obstacle (unseen included) and hazard voxels marked, before the C-space dilation.
+    pub voxels_marked: u64,
+    /// Grid cells the distance transforms computed (none for a transform kept from the
+    /// previous world).
+    pub transform_cells: u64,
+    /// Obstacle and hazard points bucketed by voxel.
+    pub points_bucketed: u64,
+}
+
 /// The planning world for one scene + annotation.
 #[derive(Clone, Debug)]
 pub struct WorldState {
@@ -107,6 +122,7 @@ pub struct WorldState {
     /// The blocks of full-resolution pixels that image's pixels stand for.
     pub blocks: PixelBlocks,
     pub timing: WorldTiming,
+    pub work: WorldWork,
 }
 
 /// The label value of obstacle points from the scene's extra point cloud.
@@ -241,6 +257,14 @@ impl WorldState {
         );
         let obstacle_points = points_a.or(points_b).unwrap_or_else(|| sources.obstacles());
         let lift = lift_field(&grid, start.z);
+        let cells = grid.len() as u64;
+        let work = WorldWork {
+            pixels: (scene.width * scene.height) as u64,
+            voxels_marked: obstacle.voxels.iter().filter(|&&v| v).count() as u64 + hazard.marked,
+            // The obstacle side's transform unless kept, and the hazard side's.
+            transform_cells: if obstacle.reused { 0 } else { cells } + hazard.transform_cells,
+            points_bucketed: (obstacle_points.len() + hazard.points.len()) as u64,
+        };
 
         Ok(WorldState {
             grid,
@@ -273,6 +297,7 @@ impl WorldState {
                 obstacle_reused: obstacle.reused,
                 total_ms: t0.elapsed().as_secs_f64() * 1e3,
             },
+            work,
         })
     }
 

@@ -23,6 +23,9 @@ impl Bench {
         let mut phases = String::from(
             "\nWorld rebuild phases (the point-map filters reused), p50 over scenes and builds; obstacle and hazard sides run side by side.\n\n| resolution | roles ms | voxelize ms | obstacle side ms | hazard side ms | rebuild ms |\n|---|---|---|---|---|---|\n",
         );
+        let mut work = String::from(
+            "\nWork counted per scene (the same on any machine: what `tests/work_counters.rs` holds to its baseline), the last re-plan and the last edit.\n\n| resolution | scene | step | worlds built | world pixels | voxels marked | transform cells | points bucketed | safety cells | field cells | A* expansions | refinement steps | energy evaluations |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
         let bar = indicatif::ProgressBar::new((scenes.len() * self.resolutions.len()) as u64);
         // Per scene and resolution, for scripts (assets/bench/compare_peer.py).
         let mut rows_json = Vec::new();
@@ -50,6 +53,13 @@ impl Bench {
                     p50(&t.edits),
                     quantile(&t.edits, 0.95),
                 )?;
+                for (step, w) in [("re-plan", &t.replan_work), ("edit", &t.edit_work)] {
+                    write!(work, "| {res}³ | {} | {step} |", t.scene)?;
+                    for (_, v) in w.named().iter().take(10) {
+                        write!(work, " {v} |")?;
+                    }
+                    writeln!(work)?;
+                }
                 rows_json.push(serde_json::json!({
                     "scene": t.scene,
                     "folder": path,
@@ -68,6 +78,8 @@ impl Bench {
                     "refine_ms_p50": p50(&t.refines),
                     "edit_ms_p50": p50(&t.edits),
                     "edit_ms_p95": quantile(&t.edits, 0.95),
+                    "replan_work": t.replan_work,
+                    "edit_work": t.edit_work,
                 }));
                 all.append(t);
                 bar.inc(1);
@@ -102,6 +114,7 @@ impl Bench {
         bar.finish_and_clear();
         md.push_str(&per_scene);
         md.push_str(&phases);
+        md.push_str(&work);
         if let Some(mb) = peak_rss_mb() {
             writeln!(md, "\nPeak resident memory of this run: {mb:.0} MB.")?;
         }
@@ -180,6 +193,7 @@ impl Bench {
                 t.expansions = t.expansions.max(p.expansions);
                 t.fields.push(p.timing_ms.fields_ms);
                 t.frames.push(p.timing_ms.resample_ms);
+                t.replan_work = planner.work();
             }
         }
         // Edit-to-path latency: what a person waits for after a goal click (some clicks
@@ -190,6 +204,7 @@ impl Bench {
             let start = Instant::now();
             let _ = planner.plan(&scene, &req)?;
             t.edits.push(ms(start));
+            t.edit_work = planner.work();
         }
         t.voxels = planner.world().map_or(t.voxels, |w| w.grid.len());
         Ok(t)
@@ -214,6 +229,9 @@ struct SceneTiming {
     fields: Vec<f64>,
     frames: Vec<f64>,
     edits: Vec<f64>,
+    /// What the last re-plan and the last edit did, counted.
+    replan_work: optiworld::plan::WorkCounters,
+    edit_work: optiworld::plan::WorkCounters,
 }
 
 impl SceneTiming {
