@@ -14,6 +14,7 @@ pub mod outcome;
 pub mod plan_file;
 pub mod planner;
 pub mod refine;
+pub mod resting;
 pub mod route_sketch;
 mod seed_search;
 pub mod so3;

@@ -13,6 +13,7 @@ use super::orientation;
 use super::outcome::{NoPlan, PlanOutcome};
 use super::plan_file::{self, PLAN_VERSION, Plan, PlanStatus, PlanTiming, TurnReport};
 use super::refine::{self, RefineSettings};
+use super::resting;
 use super::route_sketch;
 use super::seed_search::{refine_seed, search_ends, seed_polyline};
 use super::time_law::{DAS_FRAMES, resample_in_time};
@@ -643,7 +644,6 @@ impl Planner {
             }
             route_sketch::report(&world, &lifted, &safe, &curve)
         });
-        let frames = resample_in_time(&curve, req.frames);
         let body = match &mut self.body {
             Some((key, b)) if key.fits(&world) => &*b,
             slot => {
@@ -652,6 +652,14 @@ impl Planner {
                     .1
             }
         };
+        // The search and the refinement end inside the goal region: the object is set
+        // down on its support from there.
+        let curve = if found.reached {
+            resting::settle(&world, body, &curve, &goal)
+        } else {
+            curve
+        };
+        let frames = resample_in_time(&curve, req.frames);
         let object_name = scene.label(world.object).map_or("", |l| l.name.as_str());
         let turn = orientation::plan_turn(
             &world,

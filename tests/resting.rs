@@ -1,0 +1,317 @@
+//! Resting ends: a plan's last frame puts the object on its support — its bottom within
+//! 3 mm of the support's plane under it, nothing overlapping, the last approach along up —
+//! on the bundled scenes and on real Kinect frames (the mOSD learn set, where
+//! `OPTIWORLD_MOSD_DIR` names it), whose table plane is fitted to its ground-truth labels.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use optiworld::math::Vec3;
+use optiworld::plan::planner::InWorld;
+use optiworld::scene::Goal;
+use optiworld::{PlanRequest, Planner, Scene};
+
+/// How far the body's bottom may end from its support's plane, metres.
+const CONTACT_M: f32 = 0.003;
+
+/// The plane (unit normal along `up`, offset: n·x = d) fitted by least squares to `pts`.
+fn plane(pts: &[Vec3], up: &Vec3) -> (Vec3, f32) {
+    let c = pts.iter().sum::<Vec3>() / pts.len() as f32;
+    let mut m = optiworld::math::Mat3::zeros();
+    for p in pts {
+        let d = p - c;
+        m += d * d.transpose();
+    }
+    let eig = m.symmetric_eigen();
+    let k = eig.eigenvalues.imin();
+    let mut n: Vec3 = eig.eigenvectors.column(k).into_owned();
+    if n.dot(up) < 0.0 {
+        n = -n;
+    }
+    (n, n.dot(&c))
+}
+
+/// What one plan's end looks like: the bottom's signed height above the support's plane
+/// (fitted to `support` points within 12 cm of the final centroid), the angle of the last
+/// 5 mm of motion from up, and whether the plan reached its goal without a violation.
+struct End {
+    gap_m: f32,
+    /// The plane's RMS residual over the points it was fitted to, metres.
+    rms_m: f32,
+    /// The bottom's height above the highest support point under the middle half of the
+    /// body's footprint, metres.
+    above_highest_m: f32,
+    approach_deg: f32,
+    clean: bool,
+}
+
+fn end_of(scene: &Scene, annotation: optiworld::Annotation, support: &[Vec3]) -> Option<End> {
+    let mut planner = Planner::new();
+    let planned = match planner
+        .plan_in_world(scene, &PlanRequest::new(annotation))
+        .unwrap_or_else(|e| panic!("{}: {e}", scene.name))
+    {
+        InWorld::Planned(p) => p,
+        InWorld::NoPlan(why) => {
+            eprintln!("{}: no plan: {why}", scene.name);
+            return None;
+        }
+    };
+    let plan = &planned.plan;
+    let up = scene.up;
+    let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
+    // The bottom: the centroid less its height above the bottom (the world's body box).
+    let bottom = last + up * planned.world.body_min_in_grid.z;
+    // The support's points within 12 cm across and 5 cm along up of the bottom (the
+    // board under it, not the shelf's others).
+    let near: Vec<Vec3> = support
+        .iter()
+        .copied()
+        .filter(|p| {
+            let d = p - bottom;
+            (d - up * d.dot(&up)).norm() < 0.12 && d.dot(&up).abs() < 0.05
+        })
+        .collect();
+    assert!(
+        near.len() >= 50,
+        "{}: {} support points",
+        scene.name,
+        near.len()
+    );
+    let (n, d) = plane(&near, &up);
+    let gap_m = (n.dot(&bottom) - d) / n.dot(&up);
+    let rms_m =
+        (near.iter().map(|p| (n.dot(p) - d).powi(2)).sum::<f32>() / near.len() as f32).sqrt();
+    // Under the middle half of the footprint (grid frame: x, y across, z up).
+    let g = planned.world.grid.grid_from_scene;
+    let (lo, hi) = (
+        planned.world.body_min_in_grid,
+        planned.world.body_max_in_grid,
+    );
+    let last_g = g * last;
+    let under = support
+        .iter()
+        .map(|p| g * p)
+        .filter(|q| {
+            let d = q - last_g;
+            (0..2).all(|a| d[a] >= 0.5 * lo[a] && d[a] <= 0.5 * hi[a]) && (d.z - lo.z).abs() < 0.05
+        })
+        .map(|q| q.z)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let above_highest_m = last_g.z + lo.z - under;
+    // The last 5 mm of the motion, frames back from the end.
+    let frames: Vec<Vec3> = plan
+        .frames
+        .iter()
+        .map(|f| optiworld::math::vec3(*f))
+        .collect();
+    let from = frames
+        .iter()
+        .rev()
+        .find(|f| (*f - last).norm() >= 0.005)
+        .copied()
+        .unwrap_or(frames[0]);
+    let way = last - from;
+    let approach_deg = (-way.normalize().dot(&up))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees();
+    Some(End {
+        gap_m,
+        rms_m,
+        above_highest_m,
+        approach_deg,
+        clean: plan.status == optiworld::plan::PlanStatus::Reached && !plan.metrics.violation,
+    })
+}
+
+/// The scene points of the pixels whose label passes `keep`.
+fn points_where(scene: &Scene, keep: impl Fn(u16) -> bool) -> Vec<Vec3> {
+    (0..scene.points.len())
+        .filter(|&i| scene.valid[i] && keep(scene.label_map[i]))
+        .map(|i| optiworld::math::vec3(scene.points[i]))
+        .collect()
+}
+
+#[test]
+fn bundled_plans_end_resting_on_their_support() {
+    for name in ["chair", "clutter", "droid", "outlet", "shelf", "teaser"] {
+        let scene = Scene::load(&common::scenes().join(name)).expect("scene");
+        let annotation = scene.annotation.clone();
+        // The support: the label under the goal pixel (or point).
+        let goal_px = {
+            let g = &annotation.goals[0];
+            g.pixel
+                .map(|p| p[1] as usize * scene.width + p[0] as usize)
+                .or_else(|| {
+                    let (u, v) = scene.intrinsics.project(&optiworld::math::vec3(g.point?))?;
+                    Some(v as usize * scene.width + u as usize)
+                })
+                .expect("goal pixel")
+        };
+        let support_label = scene.label_map[goal_px];
+        let support = points_where(&scene, |l| l == support_label);
+        let end = end_of(&scene, annotation, &support).expect("a plan");
+        eprintln!(
+            "{name}: gap {:.2} mm (plane rms {:.2} mm), above the highest point under it {:.2} mm, approach {:.1}°",
+            end.gap_m * 1e3,
+            end.rms_m * 1e3,
+            end.above_highest_m * 1e3,
+            end.approach_deg
+        );
+        assert!(end.clean, "{name}: not reached cleanly");
+        // A flat support by its plane; a curved one (the droid's bowl) by the points
+        // under the body: resting on them, at most the contact tolerance into them.
+        if end.rms_m <= CONTACT_M {
+            assert!(
+                end.gap_m.abs() <= CONTACT_M,
+                "{name}: the bottom ends {:.1} mm from its support's plane",
+                end.gap_m * 1e3
+            );
+        } else {
+            assert!(
+                (-0.01..=CONTACT_M).contains(&end.above_highest_m),
+                "{name}: the bottom ends {:.1} mm above the support under it",
+                end.above_highest_m * 1e3
+            );
+        }
+        assert!(
+            end.approach_deg <= 10.0,
+            "{name}: the last 5 mm come in {:.0}° from up",
+            end.approach_deg
+        );
+    }
+}
+
+/// The learn set's folder, or `None` (skipped) when it is not there.
+fn learn_set() -> Option<PathBuf> {
+    match std::env::var_os("OPTIWORLD_MOSD_DIR").map(PathBuf::from) {
+        Some(d) if d.is_dir() => Some(d),
+        _ => {
+            eprintln!("skipped: OPTIWORLD_MOSD_DIR is not set (the mOSD learn set)");
+            None
+        }
+    }
+}
+
+/// A goal on the table for `object`: a table pixel whose 81×81 window is all table,
+/// about 150 pixels from the object's mean pixel.
+fn table_goal(scene: &Scene, object: u16) -> Option<[u32; 2]> {
+    let (w, h) = (scene.width as i64, scene.height as i64);
+    let table = |u: i64, v: i64| {
+        u >= 0 && v >= 0 && u < w && v < h && {
+            let k = (v * w + u) as usize;
+            scene.valid[k] && (1..10).contains(&scene.label_map[k])
+        }
+    };
+    let (mut su, mut sv, mut n) = (0i64, 0i64, 0i64);
+    for (k, &l) in scene.label_map.iter().enumerate() {
+        if l == object {
+            su += k as i64 % w;
+            sv += k as i64 / w;
+            n += 1;
+        }
+    }
+    let (cu, cv) = (su / n.max(1), sv / n.max(1));
+    let mut best: Option<(i64, [u32; 2])> = None;
+    for v in (40..h - 40).step_by(8) {
+        for u in (40..w - 40).step_by(8) {
+            let all_table = (-40..=40)
+                .step_by(5)
+                .all(|dv| (-40..=40).step_by(5).all(|du| table(u + du, v + dv)));
+            if !all_table {
+                continue;
+            }
+            let d = (((u - cu).pow(2) + (v - cv).pow(2)) as f64).sqrt() as i64;
+            let score = (d - 150).abs();
+            if best.is_none_or(|(s, _)| score < s) {
+                best = Some((score, [u as u32, v as u32]));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+fn import(pcd: &Path, out: &Path) {
+    let (ok, _, err) = common::run(&[
+        "import",
+        "pcd",
+        pcd.to_str().expect("utf8"),
+        "--labels-from-field",
+        "label",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert!(ok, "{}: {err}", pcd.display());
+}
+
+#[test]
+fn kinect_plans_end_resting_on_the_table() {
+    let Some(set) = learn_set() else { return };
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&set)
+        .expect("ls")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
+        .collect();
+    files.sort();
+    let (mut planned, mut refused, mut resting, mut failures) = (0, 0, 0, Vec::new());
+    let mut gaps = Vec::new();
+    for f in files.iter().step_by(3) {
+        let out = dir.path().join(f.file_stem().expect("stem"));
+        import(f, &out);
+        let scene = Scene::load(&out).expect("scene");
+        // The object: the largest labelled object (mOSD: 10·k + part).
+        let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+        for (k, &l) in scene.label_map.iter().enumerate() {
+            if l >= 10 && scene.valid[k] {
+                *counts.entry(l).or_default() += 1;
+            }
+        }
+        let Some((&object, _)) = counts.iter().max_by_key(|(l, n)| (**n, **l)) else {
+            continue;
+        };
+        let Some(goal) = table_goal(&scene, object) else {
+            continue;
+        };
+        let mut annotation = scene.annotation.clone();
+        annotation.object = Some(object);
+        annotation.goals = vec![Goal {
+            pixel: Some(goal),
+            point: None,
+        }];
+        let support = points_where(&scene, |l| (1..10).contains(&l));
+        let Some(end) = end_of(&scene, annotation, &support) else {
+            refused += 1;
+            continue;
+        };
+        planned += 1;
+        gaps.push(end.gap_m);
+        if end.clean && end.gap_m.abs() <= CONTACT_M && end.approach_deg <= 10.0 {
+            resting += 1;
+        } else {
+            failures.push(format!(
+                "{}: clean {} gap {:.1} mm approach {:.0}°",
+                scene.name,
+                end.clean,
+                end.gap_m * 1e3,
+                end.approach_deg
+            ));
+        }
+    }
+    eprintln!(
+        "{resting} of {planned} Kinect plans end resting ({refused} goals refused); gaps (mm): {:?}",
+        gaps.iter()
+            .map(|g| (g * 1e4).round() / 10.0)
+            .collect::<Vec<_>>()
+    );
+    assert!(planned >= 12, "{planned} frames planned");
+    assert!(
+        failures.is_empty(),
+        "{} of {planned} do not end resting:\n  {}",
+        failures.len(),
+        failures.join("\n  ")
+    );
+}
