@@ -21,6 +21,22 @@ fn write_source_turning(
     dir: &std::path::Path,
     turn_deg: f32,
 ) -> (std::path::PathBuf, std::path::PathBuf) {
+    write_source_to(
+        dir,
+        turn_deg,
+        Vec3::new(0.36, 0.5, 0.8),
+        Vec3::new(0.0, 0.2, 0.86),
+    )
+}
+
+/// [`write_source_turning`] to the goal `goal_world` by way of `via_world` (the
+/// Bézier's control point; the catalogue's frame: x right, y away from the camera, z up).
+fn write_source_to(
+    dir: &std::path::Path,
+    turn_deg: f32,
+    goal_world: Vec3,
+    via_world: Vec3,
+) -> (std::path::PathBuf, std::path::PathBuf) {
     let s = catalog::teaser((160, 108));
     let r = raycast::render(&s.primitives, &s.camera);
     let k = s.camera.intrinsics;
@@ -52,8 +68,8 @@ fn write_source_turning(
     // A source motion in the camera frame: to the goal around the front of the laptop,
     // lifted in the middle (a detour), with jitter.
     let start = s.camera.to_camera(&Vec3::new(-0.36, 0.5, 0.8));
-    let goal = s.camera.to_camera(&Vec3::new(0.36, 0.5, 0.8));
-    let front = s.camera.to_camera(&Vec3::new(0.0, 0.2, 0.86));
+    let goal = s.camera.to_camera(&goal_world);
+    let front = s.camera.to_camera(&via_world);
     let mut seed = 17u64;
     let mut jitter = || {
         seed = seed
@@ -190,6 +206,44 @@ fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
 /// A source in which the cup turns 60°: the edit keeps the turn, smoothed (the final
 /// orientation within a degree, less angular acceleration than the jittering source),
 /// the DaS plan carries it, and `drop` carries the cup without turning.
+/// The space a source video's object moves into was seen free in that video: a source
+/// that ends behind the laptop's screen (space the first frame does not see) is edited,
+/// not refused, and the edit ends where the source does.
+#[test]
+fn a_source_that_ends_behind_what_the_first_frame_sees_is_edited() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    // Around the laptop's left and in behind its screen.
+    let (npz, mask_path) = write_source_to(
+        dir.path(),
+        0.0,
+        Vec3::new(0.05, 0.93, 0.8),
+        Vec3::new(-0.5, 1.0, 0.86),
+    );
+    let tracks = Tracks::load(&npz).expect("load");
+    let (_, _, mask) = optiworld::scene::masks::read_binary_png(&mask_path).expect("mask");
+    let mut options = EditOptions {
+        object_name: "cup of water".into(),
+        ..Default::default()
+    };
+    options.annotation.weights.resolution = 64;
+    let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    assert_eq!(
+        r.plan.status,
+        optiworld::plan::PlanStatus::Reached,
+        "{:?}",
+        r.plan.notes
+    );
+    let (a, b) = (
+        r.edited.last().expect("edited"),
+        r.source.last().expect("source"),
+    );
+    assert!(
+        (a - b).norm() < 0.03,
+        "ends {:.1} cm from the source's end",
+        (a - b).norm() * 100.0
+    );
+}
+
 #[test]
 fn a_turn_in_the_source_is_kept_smoothed_or_dropped() {
     let dir = optiworld::scratch::tempdir().expect("tmp");

@@ -44,6 +44,10 @@ pub struct PlanRequest {
     pub frames: usize,
     pub world: WorldConfig,
     pub refine: RefineSettings,
+    /// Where the object was seen (centroids, scene frame: a source video's object along
+    /// its track): the space its body took there is not unseen
+    /// ([`WorldState::build_observed`]).
+    pub seen_at: Vec<Vec3>,
 }
 
 impl PlanRequest {
@@ -56,6 +60,7 @@ impl PlanRequest {
             frames: DAS_FRAMES,
             world: WorldConfig::default(),
             refine: RefineSettings::default(),
+            seen_at: Vec::new(),
         }
     }
 
@@ -85,6 +90,7 @@ struct WorldKey {
     /// Voxels along the longest side (`weights.resolution`, the one weight that is not a λ).
     resolution: u32,
     config: WorldConfig,
+    seen_at: Vec<[f32; 3]>,
 }
 
 impl WorldKey {
@@ -100,6 +106,7 @@ impl WorldKey {
             filters: a.filters,
             resolution: a.weights.resolution,
             config: req.world,
+            seen_at: req.seen_at.iter().map(|p| [p.x, p.y, p.z]).collect(),
         }
     }
 }
@@ -298,24 +305,26 @@ impl Planner {
         let mut block = block_for_size(scene.width, scene.height, key.config.working_pixels);
         let w = loop {
             if block == 1 {
-                let w = WorldState::build_with(
+                let w = WorldState::build_observed(
                     scene,
                     &req.annotation,
                     &key.config,
                     Some(&geometry),
                     previous,
+                    &req.seen_at,
                 )?;
                 self.work.add(&work::of_world(&w.work));
                 break w;
             }
             let working = self.working_for(scene, &print, &geometry, &req.annotation, block);
             let annotation = working.annotation(scene, &geometry, &req.annotation)?;
-            let mut w = WorldState::build_with(
+            let mut w = WorldState::build_observed(
                 &working.scene,
                 &annotation,
                 &key.config,
                 Some(&working.geometry),
                 previous,
+                &req.seen_at,
             )?;
             self.work.add(&work::of_world(&w.work));
             // Blocks must stay within half a voxel; a fine grid wants smaller ones.

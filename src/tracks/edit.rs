@@ -426,7 +426,12 @@ pub fn edit_tracks(
 
     // The autonomous plan.
     let mut planner = Planner::new();
-    let req = PlanRequest::new(ann.clone());
+    // The source video saw the object along its track: the space it moved into is no
+    // unseen wall, whatever the first frame hides of it.
+    let req = PlanRequest {
+        seen_at: source.clone(),
+        ..PlanRequest::new(ann.clone())
+    };
     let PlannedInWorld { plan, world, field } = match planner
         .plan_in_world(&scene, &req)
         .map_err(|e| EditError::Plan(e.to_string()))?

@@ -149,6 +149,21 @@ impl WorldState {
         geometry: Option<&GeometryFilter>,
         previous: Option<&WorldState>,
     ) -> Result<WorldState, WorldError> {
+        Self::build_observed(scene, annotation, config, geometry, previous, &[])
+    }
+
+    /// [`WorldState::build_with`] for an object that was seen at `seen_at` (centroids,
+    /// scene frame: a source video's object along its track). The space its body took
+    /// there was seen free, so none of it is unseen space, whatever the first frame
+    /// hides of it.
+    pub fn build_observed(
+        scene: &Scene,
+        annotation: &Annotation,
+        config: &WorldConfig,
+        geometry: Option<&GeometryFilter>,
+        previous: Option<&WorldState>,
+        seen_at: &[Vec3],
+    ) -> Result<WorldState, WorldError> {
         let t0 = Instant::now();
         let object = annotation.object.ok_or(WorldError::NoObject)?;
         if annotation.goals.is_empty() {
@@ -236,6 +251,17 @@ impl WorldState {
                         let reach = Vec3::repeat((2.0 * grid.cell_m).max(repair));
                         let (lo, hi) = (start + body_min - reach, start + body_max + reach);
                         super::unseen::clear_box(&grid, &mut unseen, &lo, &hi);
+                        // Where the object was seen, as far (the track's noise, its
+                        // bottom as the world sees it) as around its start.
+                        for w in seen_at
+                            .windows(2)
+                            .chain((seen_at.len() == 1).then_some(seen_at))
+                        {
+                            let (a, b) = (rot * w[0], rot * w[w.len() - 1]);
+                            let lo = a.inf(&b) + body_min - reach;
+                            let hi = a.sup(&b) + body_max + reach;
+                            super::unseen::clear_box(&grid, &mut unseen, &lo, &hi);
+                        }
                         unseen
                     } else {
                         vec![false; grid.len()]
