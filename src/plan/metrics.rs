@@ -117,11 +117,24 @@ impl Metrics {
     pub fn shown_safety(&self) -> [ShownMetric; 3] {
         [
             ShownMetric::new("unsafe frames", "", self.unsafe_frames.to_string()),
-            ShownMetric::new(
-                "hazard clearance",
-                "m",
-                format!("{:.3}", self.min_hazard_clearance),
-            ),
+            // Hazards farther than twice the clearance are not measured: "none near",
+            // not an infinite distance.
+            if self.min_hazard_clearance.is_finite() {
+                ShownMetric::new(
+                    "hazard clearance",
+                    "m",
+                    format!("{:.3}", self.min_hazard_clearance),
+                )
+            } else {
+                ShownMetric::new(
+                    "hazard clearance",
+                    "",
+                    format!(
+                        "no hazard within {:.0} cm",
+                        2.0 * HAZARD_CLEARANCE_M * 100.0
+                    ),
+                )
+            },
             ShownMetric::new("penetration", "m", format!("{:.4}", self.max_penetration)),
         ]
     }
@@ -485,5 +498,17 @@ mod tests {
         assert!(track_deviation(&p, &p).abs() < 1e-9);
         let shifted: Vec<Vec3> = p.iter().map(|q| q + Vec3::new(0.0, 5.0, 0.0)).collect();
         assert!(track_deviation(&shifted, &p).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_clearance_nobody_measured_reads_as_none_near() {
+        let mut m = Metrics {
+            min_hazard_clearance: f32::INFINITY,
+            ..Default::default()
+        };
+        let shown = m.shown_safety()[1].with_unit();
+        assert_eq!(shown, "no hazard within 10 cm");
+        m.min_hazard_clearance = 0.0421;
+        assert_eq!(m.shown_safety()[1].with_unit(), "0.042 m");
     }
 }
