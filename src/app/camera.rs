@@ -291,7 +291,7 @@ pub fn orbit_input(
 ) {
     for mut cam in &mut cams {
         let d = motion.delta;
-        let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
+        let shift = super::modifiers::shift_held(&keys);
         if buttons.pressed(MouseButton::Middle) || (buttons.pressed(MouseButton::Right) && shift) {
             let t = cam.transform();
             let scale = cam.distance * 0.0015;
@@ -302,7 +302,8 @@ pub fn orbit_input(
             cam.yaw -= d.x * 0.005;
             cam.pitch = (cam.pitch - d.y * 0.005).clamp(-1.55, 1.55);
         }
-        if scroll.delta.y != 0.0 && !keys.pressed(KeyCode::ControlLeft) {
+        // Ctrl+scroll (either Ctrl) resizes the brush instead.
+        if scroll.delta.y != 0.0 && !super::modifiers::ctrl_held(&keys) {
             cam.distance = (cam.distance * (1.0 - scroll.delta.y * 0.1)).clamp(0.05, 50.0);
         }
     }

@@ -6,6 +6,7 @@ use super::camera::CameraCommand;
 use super::commands::CommandWriters;
 use super::edit_commands::EditCommand;
 use super::exports::ExportRequest;
+use super::modifiers::{ctrl_held, shift_held};
 use super::session::SessionCommand;
 use super::state::{ColorMode, LandscapeMode, Tool, ViewSettings};
 use super::view_commands::ViewCommand;
@@ -47,8 +48,7 @@ pub fn keyboard_shortcuts(
     mut view: ResMut<ViewSettings>,
     mut out: CommandWriters,
 ) {
-    let ctrl = keys.pressed(KeyCode::ControlLeft) || keys.pressed(KeyCode::ControlRight);
-    let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
+    let (ctrl, shift) = (ctrl_held(&keys), shift_held(&keys));
     let pressed = |k| keys.just_pressed(k);
     if ctrl {
         if pressed(KeyCode::KeyZ) {

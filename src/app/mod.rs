@@ -16,6 +16,7 @@ pub mod frame_times;
 pub mod headless;
 pub mod input;
 pub mod landscape;
+pub mod modifiers;
 pub mod overlay;
 pub mod planning;
 pub mod schedule;

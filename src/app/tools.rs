@@ -129,8 +129,10 @@ pub fn tool_input(
     mut out: MessageWriter<EditCommand>,
 ) {
     let Some(scene) = &session.scene else { return };
-    let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
-    let ctrl = keys.pressed(KeyCode::ControlLeft) || keys.pressed(KeyCode::ControlRight);
+    let (shift, ctrl) = (
+        super::modifiers::shift_held(&keys),
+        super::modifiers::ctrl_held(&keys),
+    );
     if ctrl && scroll.delta.y != 0.0 {
         view.brush_radius_px =
             (view.brush_radius_px * (1.0 + 0.1 * scroll.delta.y)).clamp(2.0, 200.0);

@@ -51,7 +51,7 @@ pub fn turn_input(
         return;
     }
     let Some(start) = drag.start else { return };
-    let shift = keys.pressed(KeyCode::ShiftLeft) || keys.pressed(KeyCode::ShiftRight);
+    let shift = super::modifiers::shift_held(&keys);
     if shift {
         // Up tips the object's top away from the viewer.
         drag.tilt_deg += motion.delta.y * DEG_PER_PX;
