@@ -21,6 +21,7 @@ impl Plugin for ExportsPlugin {
     fn build(&self, app: &mut App) {
         app.add_message::<ExportRequest>()
             .init_resource::<ExportTasks>()
+            .init_resource::<PathPrompt>()
             .add_systems(
                 Update,
                 (
@@ -47,7 +48,61 @@ pub enum ExportRequest {
     BenchmarkManifest,
     /// Pick an annotation file to open.
     OpenAnnotationDialog,
+    /// Open this annotation file (a path typed in [`PathPrompt`]).
+    OpenAnnotation(PathBuf),
 }
+
+/// A path the editor asks for in its own window: where no native file dialog can open
+/// (no desktop portal, no zenity or kdialog), or the one that opened was closed without a
+/// choice, the action does not end there — the path is typed in, from a default beside
+/// the scene ([`super::window_dialogs`] shows it).
+#[derive(Resource, Default, Debug)]
+pub struct PathPrompt {
+    pub ask: Option<PathAsk>,
+}
+
+/// One path asked for: what it is for and the text typed so far.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathAsk {
+    pub purpose: PathPurpose,
+    pub text: String,
+}
+
+/// What a typed path is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathPurpose {
+    /// The folder DaS inputs are exported to.
+    DasFolder,
+    /// An annotation file to open.
+    AnnotationFile,
+}
+
+impl PathAsk {
+    /// The question, for the prompt's title.
+    pub fn title(&self) -> &'static str {
+        match self.purpose {
+            PathPurpose::DasFolder => "Export DaS inputs to",
+            PathPurpose::AnnotationFile => "Open the annotation",
+        }
+    }
+
+    /// The request the typed path makes (`None` while it is empty).
+    pub fn request(&self) -> Option<ExportRequest> {
+        let text = self.text.trim();
+        if text.is_empty() {
+            return None;
+        }
+        let path = PathBuf::from(text);
+        Some(match self.purpose {
+            PathPurpose::DasFolder => ExportRequest::Das(Some(path)),
+            PathPurpose::AnnotationFile => ExportRequest::OpenAnnotation(path),
+        })
+    }
+}
+
+/// What the status bar says when no native dialog gave a path.
+const NO_DIALOG: &str =
+    "no path chosen in a file dialog (none may open on this desktop): type it in the window";
 
 fn default_export_dir(scene: &crate::scene::Scene, what: &str) -> PathBuf {
     scene.dir.join(format!("{what}-{}", plan_stamp()))
@@ -113,6 +168,7 @@ fn handle_exports(
     mut edit: ResMut<Edit>,
     mut out: MessageWriter<SessionCommand>,
     mut exports: ResMut<ExportTasks>,
+    mut prompt: ResMut<PathPrompt>,
 ) {
     for req in reader.read() {
         let Some(scene) = &session.scene else {
@@ -132,7 +188,15 @@ fn handle_exports(
                         .pick_folder()
                     {
                         Some(d) => d,
-                        None => continue,
+                        None => {
+                            warn!("{NO_DIALOG}");
+                            edit.message = NO_DIALOG.into();
+                            prompt.ask = Some(PathAsk {
+                                purpose: PathPurpose::DasFolder,
+                                text: default_export_dir(scene, "das").display().to_string(),
+                            });
+                            continue;
+                        }
                     },
                     None => default_export_dir(scene, "das"),
                 };
@@ -206,13 +270,32 @@ fn handle_exports(
                 });
             }
             ExportRequest::OpenAnnotationDialog => {
-                if windowed
-                    && let Some(f) = rfd::FileDialog::new()
-                        .add_filter("annotation", &["json"])
-                        .set_directory(&scene.dir)
-                        .pick_file()
+                if !windowed {
+                    continue;
+                }
+                match rfd::FileDialog::new()
+                    .add_filter("annotation", &["json"])
+                    .set_directory(&scene.dir)
+                    .pick_file()
                 {
-                    out.write(SessionCommand::LoadAnnotation(f));
+                    Some(f) => {
+                        out.write(SessionCommand::LoadAnnotation(f));
+                    }
+                    None => {
+                        warn!("{NO_DIALOG}");
+                        edit.message = NO_DIALOG.into();
+                        prompt.ask = Some(PathAsk {
+                            purpose: PathPurpose::AnnotationFile,
+                            text: scene.annotation_path.display().to_string(),
+                        });
+                    }
+                }
+            }
+            ExportRequest::OpenAnnotation(f) => {
+                if f.is_file() {
+                    out.write(SessionCommand::LoadAnnotation(f.clone()));
+                } else {
+                    edit.fail(format!("{}: no such annotation file", f.display()));
                 }
             }
         }
@@ -243,5 +326,29 @@ fn save_png(path: PathBuf) -> impl FnMut(On<ScreenshotCaptured>) {
             Ok(()) => info!("screenshot written to {}", path.display()),
             Err(e) => error!("screenshot {}: {e}", path.display()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_typed_path_makes_its_request_and_an_empty_one_none() {
+        let mut ask = PathAsk {
+            purpose: PathPurpose::DasFolder,
+            text: "  /tmp/out/das  ".into(),
+        };
+        assert!(matches!(
+            ask.request(),
+            Some(ExportRequest::Das(Some(p))) if p == std::path::Path::new("/tmp/out/das")
+        ));
+        ask.purpose = PathPurpose::AnnotationFile;
+        assert!(matches!(
+            ask.request(),
+            Some(ExportRequest::OpenAnnotation(_))
+        ));
+        ask.text = "   ".into();
+        assert!(ask.request().is_none());
     }
 }

@@ -4,11 +4,13 @@ use bevy::prelude::*;
 use bevy::window::WindowCloseRequested;
 use bevy_egui::EguiPrimaryContextPass;
 
+use super::exports::{ExportRequest, PathPrompt};
 use super::session::{ConflictChoice, SessionCommand};
 use super::state::{Edit, Prompt, UiLayout};
 
 /// The questions only a window asks: quitting with unsaved edits, an autosave found on
-/// open, a file changed on disk under a save (headless scripts fail instead).
+/// open, a file changed on disk under a save (headless scripts fail instead), and a path
+/// no native file dialog gave.
 pub struct WindowDialogsPlugin;
 
 impl Plugin for WindowDialogsPlugin {
@@ -27,6 +29,8 @@ fn file_dialogs(
     edit: Res<Edit>,
     mut out: MessageWriter<SessionCommand>,
     mut exit: MessageWriter<AppExit>,
+    mut prompt: ResMut<PathPrompt>,
+    mut export: MessageWriter<ExportRequest>,
 ) -> Result {
     for _ in close.read() {
         if edit.dirty {
@@ -98,6 +102,28 @@ fn file_dialogs(
             return Ok(());
         }
         None => {}
+    }
+    if let Some(ask) = &mut prompt.ask {
+        let (mut done, mut cancel) = (false, false);
+        modal(ask.title()).show(ctx, |ui| {
+            let field = ui.add(
+                egui::TextEdit::singleline(&mut ask.text)
+                    .desired_width(420.0)
+                    .hint_text("a path"),
+            );
+            let entered = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            ui.horizontal(|ui| {
+                done = ui.button("OK").clicked() || entered;
+                cancel = ui.button("Cancel").clicked();
+            });
+        });
+        if done && let Some(request) = ask.request() {
+            export.write(request);
+            prompt.ask = None;
+        } else if cancel {
+            prompt.ask = None;
+        }
+        return Ok(());
     }
     if !layout.confirm_quit {
         return Ok(());
