@@ -128,3 +128,31 @@ pub fn das_loader(root: &Path) -> Result<usize, String> {
     }
     Ok(n)
 }
+
+/// The mOSD learn set's folder (`OPTIWORLD_MOSD_DIR`), or `None` (the test says it is
+/// skipped) when it is not there; with `OPTIWORLD_REQUIRE_MOSD=1` a missing set fails.
+pub fn learn_set() -> Option<PathBuf> {
+    match std::env::var_os("OPTIWORLD_MOSD_DIR").map(PathBuf::from) {
+        Some(d) if d.is_dir() => Some(d),
+        _ => {
+            assert!(
+                std::env::var_os("OPTIWORLD_REQUIRE_MOSD").is_none(),
+                "OPTIWORLD_REQUIRE_MOSD is set but OPTIWORLD_MOSD_DIR names no folder"
+            );
+            eprintln!("skipped: OPTIWORLD_MOSD_DIR is not set (the mOSD learn set)");
+            None
+        }
+    }
+}
+
+/// The learn set's PCL clouds (`*.pcd`), sorted by name.
+pub fn learn_files(set: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(set)
+        .expect("ls")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
+        .collect();
+    files.sort();
+    files
+}

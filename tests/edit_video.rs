@@ -150,18 +150,28 @@ fn write_source_to(
     (path, mask_path)
 }
 
-#[test]
-fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
-    let dir = optiworld::scratch::tempdir().expect("tmp");
-    let (npz, mask_path) = write_source(dir.path());
-    let tracks = Tracks::load(&npz).expect("load");
-    let (_, _, mask) = optiworld::scene::masks::read_binary_png(&mask_path).expect("mask");
+/// The source at `npz` with its mask edited as the cup of water at 64³: the tracks, the
+/// mask and the edit.
+fn edit_cup(
+    npz: &std::path::Path,
+    mask_path: &std::path::Path,
+) -> (Tracks, Vec<bool>, optiworld::tracks::EditResult) {
+    let tracks = Tracks::load(npz).expect("load");
+    let (_, _, mask) = optiworld::scene::masks::read_binary_png(mask_path).expect("mask");
     let mut options = EditOptions {
         object_name: "cup of water".into(),
         ..Default::default()
     };
     options.annotation.weights.resolution = 64;
     let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    (tracks, mask, r)
+}
+
+#[test]
+fn edited_motion_is_smoother_and_shorter_and_keeps_the_intent() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let (npz, mask_path) = write_source(dir.path());
+    let (tracks, mask, r) = edit_cup(&npz, &mask_path);
     // A scene made from tracks saves its annotation beside the tracks file.
     let scene = optiworld::tracks::edit::scene_from_tracks(&tracks, &mask, "cup of water");
     assert_eq!(scene.annotation_path.parent(), npz.parent());
@@ -219,14 +229,7 @@ fn a_source_that_ends_behind_what_the_first_frame_sees_is_edited() {
         Vec3::new(0.05, 0.93, 0.8),
         Vec3::new(-0.5, 1.0, 0.86),
     );
-    let tracks = Tracks::load(&npz).expect("load");
-    let (_, _, mask) = optiworld::scene::masks::read_binary_png(&mask_path).expect("mask");
-    let mut options = EditOptions {
-        object_name: "cup of water".into(),
-        ..Default::default()
-    };
-    options.annotation.weights.resolution = 64;
-    let r = edit_tracks(&tracks, &mask, None, &options).expect("edit");
+    let (_, _, r) = edit_cup(&npz, &mask_path);
     assert_eq!(
         r.plan.status,
         optiworld::plan::PlanStatus::Reached,

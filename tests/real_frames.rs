@@ -7,28 +7,12 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use common::{run, run_fails_with};
 
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf8")
-}
-
-/// The learn set's folder, or `None` (skipped) when it is not there.
-fn learn_set() -> Option<PathBuf> {
-    let dir = std::env::var_os("OPTIWORLD_MOSD_DIR").map(PathBuf::from);
-    match dir {
-        Some(d) if d.is_dir() => Some(d),
-        _ => {
-            assert!(
-                std::env::var_os("OPTIWORLD_REQUIRE_MOSD").is_none(),
-                "OPTIWORLD_REQUIRE_MOSD is set but OPTIWORLD_MOSD_DIR names no folder"
-            );
-            eprintln!("skipped: OPTIWORLD_MOSD_DIR is not set (the mOSD learn set)");
-            None
-        }
-    }
 }
 
 #[test]
@@ -112,15 +96,11 @@ fn every_pcd_encoding_imports_and_bad_files_are_refused() {
 
 #[test]
 fn the_learn_set_imports_with_its_camera() {
-    let Some(set) = learn_set() else { return };
+    let Some(set) = common::learn_set() else {
+        return;
+    };
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&set)
-        .expect("ls")
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
-        .collect();
-    files.sort();
+    let files = common::learn_files(&set);
     assert!(files.len() >= 45, "{} clouds", files.len());
     for f in &files {
         let out = dir.path().join(f.file_stem().expect("stem"));
@@ -145,7 +125,9 @@ fn the_learn_set_imports_with_its_camera() {
 
 #[test]
 fn one_click_gives_the_object_on_real_kinect_frames() {
-    let Some(set) = learn_set() else { return };
+    let Some(set) = common::learn_set() else {
+        return;
+    };
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let out = dir.path().join("bench");
     let (ok, table, err) = run(&[

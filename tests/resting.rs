@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use optiworld::math::Vec3;
 use optiworld::plan::planner::InWorld;
@@ -184,17 +184,6 @@ fn bundled_plans_end_resting_on_their_support() {
     }
 }
 
-/// The learn set's folder, or `None` (skipped) when it is not there.
-fn learn_set() -> Option<PathBuf> {
-    match std::env::var_os("OPTIWORLD_MOSD_DIR").map(PathBuf::from) {
-        Some(d) if d.is_dir() => Some(d),
-        _ => {
-            eprintln!("skipped: OPTIWORLD_MOSD_DIR is not set (the mOSD learn set)");
-            None
-        }
-    }
-}
-
 /// A goal on the table for `object`: a table pixel whose 81×81 window is all table,
 /// about 150 pixels from the object's mean pixel.
 fn table_goal(scene: &Scene, object: u16) -> Option<[u32; 2]> {
@@ -248,15 +237,11 @@ fn import(pcd: &Path, out: &Path) {
 
 #[test]
 fn kinect_plans_end_resting_on_the_table() {
-    let Some(set) = learn_set() else { return };
+    let Some(set) = common::learn_set() else {
+        return;
+    };
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&set)
-        .expect("ls")
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
-        .collect();
-    files.sort();
+    let files = common::learn_files(&set);
     let (mut planned, mut refused, mut resting, mut failures) = (0, 0, 0, Vec::new());
     let mut gaps = Vec::new();
     for f in files.iter().step_by(3) {
