@@ -89,8 +89,17 @@ fn kill_9_during_saves_and_autosaves_never_leaves_an_unloadable_annotation() {
             before,
             "trial {trial}: no save within 120 s"
         );
-        // Kill moments spread over a save's length (~tens of ms), not in step with it.
-        std::thread::sleep(Duration::from_millis(20 + (trial * 37) % 150));
+        // Odd trials kill at moments spread over a save's length (~tens of ms), not in
+        // step with it; even ones the moment a temporary file shows a write under way
+        // (on a busy machine timed kills alone can all miss the writes).
+        if trial % 2 == 1 {
+            std::thread::sleep(Duration::from_millis(20 + (trial * 37) % 150));
+        } else {
+            let watch = Instant::now();
+            while watch.elapsed() < Duration::from_secs(5) && !writing(&scene) {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+        }
         child.kill().expect("kill -9");
         child.wait().expect("reap");
 
@@ -171,4 +180,15 @@ fn a_save_over_a_file_changed_by_someone_else_is_refused() {
         Annotation::load(&ann).expect("load").instruction,
         "written by another editor"
     );
+}
+
+/// Whether a temporary file in `dir` shows a write under way.
+fn writing(dir: &std::path::Path) -> bool {
+    std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        })
+        .unwrap_or(false)
 }
