@@ -222,58 +222,10 @@ fn label_edits_are_saved_as_the_scenes_own_label_map_and_reopen_identically() {
     );
 }
 
-/// The Motorcycle frame as an RGB-D pair: the left image and the depth from the
-/// disparity, Z = f·B / (d + doffs) in millimetres (16-bit PNG; `inf` disparity = 0).
-/// `None` (or a failure under `OPTIWORLD_REQUIRE_REAL_FRAMES`) where scikit-image is
-/// not installed.
-fn motorcycle(dir: &Path) -> Option<(PathBuf, PathBuf)> {
-    let out = std::process::Command::new("python3")
-        .args([
-            "-c",
-            "import os, skimage; print(os.path.join(os.path.dirname(skimage.__file__), 'data'))",
-        ])
-        .output();
-    let data = match out {
-        Ok(o) if o.status.success() => PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()),
-        _ => {
-            assert!(
-                std::env::var("OPTIWORLD_REQUIRE_REAL_FRAMES").is_err(),
-                "scikit-image (the Motorcycle frame) is required here"
-            );
-            eprintln!("scikit-image not installed: the Motorcycle test is skipped");
-            return None;
-        }
-    };
-    let color = data.join("motorcycle_left.png");
-    let disp = data.join("motorcycle_disp.npz");
-    let mut npz = npyz::npz::NpzArchive::open(&disp).expect("motorcycle_disp.npz");
-    let arr = npz.by_name("arr_0").expect("read").expect("arr_0");
-    let shape = arr.shape().to_vec();
-    let d: Vec<f32> = arr.into_vec().expect("f32");
-    let (h, w) = (shape[0] as u32, shape[1] as u32);
-    let (f, baseline_mm, doffs) = (994.978f32, 193.001f32, 31.086f32);
-    let depth: Vec<u16> = d
-        .iter()
-        .map(|&d| {
-            if d.is_finite() {
-                (f * baseline_mm / (d + doffs)).round().clamp(0.0, 65535.0) as u16
-            } else {
-                0
-            }
-        })
-        .collect();
-    let depth_path = dir.join("depth.png");
-    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, depth)
-        .expect("size")
-        .save(&depth_path)
-        .expect("depth png");
-    Some((color, depth_path))
-}
-
 #[test]
 fn a_real_frame_is_annotated_from_scratch_and_planned_clear_of_its_points() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let Some((color, depth)) = motorcycle(dir.path()) else {
+    let Some((color, depth)) = common::motorcycle(dir.path()) else {
         return;
     };
     let scene_dir = dir.path().join("motorcycle");

@@ -156,3 +156,162 @@ pub fn learn_files(set: &Path) -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// The Motorcycle frame as an RGB-D pair: the left image and the depth from the
+/// disparity, Z = f·B / (d + doffs) in millimetres (16-bit PNG; `inf` disparity = 0).
+/// `None` (or a failure under `OPTIWORLD_REQUIRE_REAL_FRAMES`) where scikit-image is
+/// not installed.
+pub fn motorcycle(dir: &Path) -> Option<(PathBuf, PathBuf)> {
+    let out = std::process::Command::new("python3")
+        .args([
+            "-c",
+            "import os, skimage; print(os.path.join(os.path.dirname(skimage.__file__), 'data'))",
+        ])
+        .output();
+    let data = match out {
+        Ok(o) if o.status.success() => PathBuf::from(String::from_utf8_lossy(&o.stdout).trim()),
+        _ => {
+            assert!(
+                std::env::var("OPTIWORLD_REQUIRE_REAL_FRAMES").is_err(),
+                "scikit-image (the Motorcycle frame) is required here"
+            );
+            eprintln!("scikit-image not installed: the Motorcycle test is skipped");
+            return None;
+        }
+    };
+    let color = data.join("motorcycle_left.png");
+    let disp = data.join("motorcycle_disp.npz");
+    let mut npz = npyz::npz::NpzArchive::open(&disp).expect("motorcycle_disp.npz");
+    let arr = npz.by_name("arr_0").expect("read").expect("arr_0");
+    let shape = arr.shape().to_vec();
+    let d: Vec<f32> = arr.into_vec().expect("f32");
+    let (h, w) = (shape[0] as u32, shape[1] as u32);
+    let (f, baseline_mm, doffs) = (994.978f32, 193.001f32, 31.086f32);
+    let depth: Vec<u16> = d
+        .iter()
+        .map(|&d| {
+            if d.is_finite() {
+                (f * baseline_mm / (d + doffs)).round().clamp(0.0, 65535.0) as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    let depth_path = dir.join("depth.png");
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, depth)
+        .expect("size")
+        .save(&depth_path)
+        .expect("depth png");
+    Some((color, depth_path))
+}
+
+/// A goal on the table for `object`: a table pixel whose 81×81 window is all table,
+/// about 150 pixels from the object's mean pixel.
+pub fn table_goal(scene: &optiworld::Scene, object: u16) -> Option<[u32; 2]> {
+    let (w, h) = (scene.width as i64, scene.height as i64);
+    let table = |u: i64, v: i64| {
+        u >= 0 && v >= 0 && u < w && v < h && {
+            let k = (v * w + u) as usize;
+            scene.valid[k] && (1..10).contains(&scene.label_map[k])
+        }
+    };
+    let (mut su, mut sv, mut n) = (0i64, 0i64, 0i64);
+    for (k, &l) in scene.label_map.iter().enumerate() {
+        if l == object {
+            su += k as i64 % w;
+            sv += k as i64 / w;
+            n += 1;
+        }
+    }
+    let (cu, cv) = (su / n.max(1), sv / n.max(1));
+    let mut best: Option<(i64, [u32; 2])> = None;
+    for v in (40..h - 40).step_by(8) {
+        for u in (40..w - 40).step_by(8) {
+            let all_table = (-40..=40)
+                .step_by(5)
+                .all(|dv| (-40..=40).step_by(5).all(|du| table(u + du, v + dv)));
+            if !all_table {
+                continue;
+            }
+            let d = (((u - cu).pow(2) + (v - cv).pow(2)) as f64).sqrt() as i64;
+            let score = (d - 150).abs();
+            if best.is_none_or(|(s, _)| score < s) {
+                best = Some((score, [u as u32, v as u32]));
+            }
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// Checks a DaS input folder as DaS's `demo.py` takes it: `first_frame.png` (720×480),
+/// `tracking.mp4` (49 frames of 720×480, as DaS's loader reads it), a non-empty one-line
+/// `prompt.txt`, and `das_command.txt` naming both files.
+pub fn das_inputs_load(dir: &Path) -> Result<(), String> {
+    let first =
+        image::open(dir.join("first_frame.png")).map_err(|e| format!("first_frame.png: {e}"))?;
+    if (first.width(), first.height()) != (720, 480) {
+        return Err(format!(
+            "first_frame.png is {}×{}",
+            first.width(),
+            first.height()
+        ));
+    }
+    let video = optiworld::export::video::read_mp4(&dir.join("tracking.mp4"))
+        .map_err(|e| format!("tracking.mp4: {e}"))?;
+    if (video.width, video.height, video.frames.len()) != (720, 480, 49) {
+        return Err(format!(
+            "tracking.mp4: {}×{} with {} frames",
+            video.width,
+            video.height,
+            video.frames.len()
+        ));
+    }
+    let prompt =
+        std::fs::read_to_string(dir.join("prompt.txt")).map_err(|e| format!("prompt.txt: {e}"))?;
+    if prompt.trim().is_empty() || prompt.trim().contains('\n') {
+        return Err(format!("prompt.txt is not one line: {prompt:?}"));
+    }
+    let command = std::fs::read_to_string(dir.join("das_command.txt"))
+        .map_err(|e| format!("das_command.txt: {e}"))?;
+    for f in ["first_frame.png", "tracking.mp4"] {
+        if !command.contains(f) {
+            return Err(format!("das_command.txt does not name {f}"));
+        }
+    }
+    Ok(())
+}
+
+/// The pixel of the labels `of` picks farthest from their outline (a click a person
+/// makes in the middle of a thing, or on the most open part of a table), by repeated
+/// erosion.
+pub fn innermost_pixel(scene: &optiworld::Scene, of: impl Fn(u16) -> bool) -> Option<[u32; 2]> {
+    let (w, h) = (scene.width, scene.height);
+    let mut inside: Vec<bool> = (0..w * h)
+        .map(|i| scene.valid[i] && of(scene.label_map[i]))
+        .collect();
+    let mut last = None;
+    loop {
+        let kept: Vec<usize> = (0..w * h).filter(|&i| inside[i]).collect();
+        if kept.is_empty() {
+            return last;
+        }
+        last = kept
+            .get(kept.len() / 2)
+            .map(|&i| [(i % w) as u32, (i / w) as u32]);
+        let before = inside.clone();
+        for &i in &kept {
+            let (x, y) = (i % w, i / w);
+            let edge = x == 0
+                || y == 0
+                || x + 1 == w
+                || y + 1 == h
+                || !before[i - 1]
+                || !before[i + 1]
+                || !before[i - w]
+                || !before[i + w];
+            if edge {
+                inside[i] = false;
+            }
+        }
+    }
+}

@@ -775,3 +775,287 @@ fn a_script_annotates_a_raw_frame_end_to_end() {
     assert_eq!(again.labels, saved.labels);
     assert_eq!(again.label_map, saved.label_map);
 }
+
+/// A raw frame's folder made the way a user makes it: the Motorcycle frame through
+/// `import rgbd`, or a Kinect frame of the mOSD learn set through `import pcd` (its
+/// labels set aside as the truth). Returns the raw scene, the truth scene (labels) when
+/// there is one, the thing to click and the goal pixel.
+struct RawFrame {
+    name: String,
+    raw: PathBuf,
+    truth: Option<(optiworld::Scene, u16)>,
+    object_px: [u32; 2],
+    goal_px: [u32; 2],
+}
+
+fn raw_frames(dir: &Path) -> Vec<RawFrame> {
+    let s = |p: &Path| p.to_str().expect("utf8").to_string();
+    let mut frames = Vec::new();
+    if let Some((color, depth)) = common::motorcycle(dir) {
+        let raw = dir.join("motorcycle");
+        let (ok, _, err) = common::run(&[
+            "import",
+            "rgbd",
+            "--color",
+            &s(&color),
+            "--depth",
+            &s(&depth),
+            "--depth-scale",
+            "1000",
+            "--fx",
+            "994.978",
+            "--fy",
+            "994.978",
+            "--cx",
+            "311.193",
+            "--cy",
+            "254.877",
+            "--out",
+            &s(&raw),
+        ]);
+        assert!(ok, "import rgbd: {err}");
+        // The yellow bottle of oil on the top shelf, to the floor in front of the bench.
+        frames.push(RawFrame {
+            name: "motorcycle".into(),
+            raw,
+            truth: None,
+            object_px: [408, 72],
+            goal_px: [120, 470],
+        });
+    }
+    if let Some(set) = common::learn_set() {
+        // Every fourth frame: boxes, stacks, occluded objects, cylinders.
+        for f in common::learn_files(&set).iter().step_by(4) {
+            let stem = f.file_stem().expect("stem").to_string_lossy().into_owned();
+            let (raw, truth_dir) = (dir.join(&stem), dir.join(format!("{stem}-truth")));
+            let (ok, _, err) = common::run(&["import", "pcd", &s(f), "--out", &s(&raw)]);
+            assert!(ok, "import pcd {stem}: {err}");
+            let (ok, _, err) = common::run(&[
+                "import",
+                "pcd",
+                &s(f),
+                "--labels-from-field",
+                "label",
+                "--out",
+                &s(&truth_dir),
+            ]);
+            assert!(ok, "import pcd {stem}: {err}");
+            let truth = optiworld::Scene::load(&truth_dir).expect("truth");
+            // The largest object (mOSD labels: 10·k + part).
+            let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+            for (k, &l) in truth.label_map.iter().enumerate() {
+                if l >= 10 && truth.valid[k] {
+                    *counts.entry(l).or_default() += 1;
+                }
+            }
+            let (&object, _) = counts
+                .iter()
+                .max_by_key(|(l, n)| (**n, **l))
+                .expect("objects");
+            let object_px = common::innermost_pixel(&truth, |l| l == object).expect("object");
+            // The most open part of the table (mOSD labels 1–9), as a person picks it.
+            let goal_px = common::innermost_pixel(&truth, |l| (1..10).contains(&l)).expect("table");
+            frames.push(RawFrame {
+                name: stem,
+                raw,
+                truth: Some((truth, object)),
+                object_px,
+                goal_px,
+            });
+        }
+    }
+    frames
+}
+
+/// What a user does from opening a raw frame to DaS inputs written: the Object tool,
+/// a click on the thing, Enter (or a second click on it), a click on the goal, Ctrl+E —
+/// five actions, each a real
+/// key press or click through the editor's own input handling (waiting for the plan
+/// is no action). The object is the clicked thing (its truth mask on Kinect frames),
+/// the export lands in the run's output folder and loads as DaS loads it.
+#[test]
+fn a_raw_frame_takes_five_actions_to_das_inputs() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let frames = raw_frames(dir.path());
+    if frames.is_empty() {
+        eprintln!("skipped: no real frame (scikit-image, OPTIWORLD_MOSD_DIR)");
+        return;
+    }
+    let mut failures = Vec::new();
+    let mut kinect = 0;
+    for f in &frames {
+        kinect += f.truth.is_some() as usize;
+        // Half the frames accept the segment with a second click on it instead of Enter.
+        let second_click = f.truth.is_some() && kinect % 2 == 0;
+        if let Err(why) = five_actions(dir.path(), f, second_click) {
+            eprintln!("{}: {why}", f.name);
+            assert!(f.truth.is_some(), "{}: {why}", f.name);
+            failures.push(format!("{}: {why}", f.name));
+        }
+    }
+    // On Kinect frames the test's object is the largest (a box under another box is
+    // then correctly unreachable) and an occluded one may need a second seed.
+    assert!(
+        4 * failures.len() <= kinect,
+        "{} of {kinect} Kinect frames fail the five actions:\n  {}",
+        failures.len(),
+        failures.join("\n  ")
+    );
+}
+
+/// The five actions on frame `f`: why they did not end in DaS inputs of the clicked
+/// object at its goal.
+fn five_actions(dir: &Path, f: &RawFrame, second_click: bool) -> Result<(), String> {
+    let accept = if second_click {
+        serde_json::json!({ "click": { "pixel": f.object_px } })
+    } else {
+        serde_json::json!({ "key": "Enter" })
+    };
+    let steps = serde_json::json!([
+        { "key": "O" },
+        { "click": { "pixel": f.object_px } },
+        accept,
+        { "click": { "pixel": f.goal_px } },
+        "wait_plan",
+        { "key": "Ctrl+E" },
+        "quit",
+    ]);
+    let actions = steps
+        .as_array()
+        .expect("steps")
+        .iter()
+        .filter(|s| s.get("key").is_some() || s.get("click").is_some())
+        .count();
+    assert_eq!(actions, 5);
+    let out = dir.join(format!("{}-out", f.name));
+    let script = serde_json::json!({ "size": [1280, 720], "timeout_s": 240, "steps": steps });
+    let path = dir.join(format!("{}-flow.json", f.name));
+    std::fs::write(&path, script.to_string()).expect("script");
+    let (ok, stdout, err) = common::run(&[
+        "headless",
+        f.raw.to_str().expect("utf8"),
+        "--script",
+        path.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    if !ok {
+        let last = err.lines().rfind(|l| l.contains("error"));
+        return Err(format!(
+            "headless run failed: {}\n{stdout}",
+            last.unwrap_or(&err)
+        ));
+    }
+    let exports: Vec<PathBuf> = std::fs::read_dir(&out)
+        .expect("out")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("das-"))
+        })
+        .collect();
+    assert_eq!(exports.len(), 1, "{}: exports {exports:?}", f.name);
+    common::das_inputs_load(&exports[0]).unwrap_or_else(|e| panic!("{}: {e}", f.name));
+    let plan = optiworld::Plan::load(&exports[0].join("plan.json")).expect("plan");
+    let scene = optiworld::Scene::load(&f.raw).expect("scene");
+    let label = scene.label(plan.object).expect("the object is a label");
+    assert_eq!(label.name, "object 1", "{}: the proposed name", f.name);
+    let got: Vec<u32> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == plan.object)
+        .map(|i| i as u32)
+        .collect();
+    match &f.truth {
+        Some((truth, object)) => {
+            let want: Vec<u32> = truth
+                .valid_indices()
+                .filter(|&i| truth.label_map[i] == *object)
+                .map(|i| i as u32)
+                .collect();
+            let score = optiworld::editing::segment::iou(&got, &want);
+            if score < 0.7 {
+                return Err(format!(
+                    "the clicked object has IoU {score:.2} with its truth"
+                ));
+            }
+        }
+        None if !(300..6000).contains(&got.len()) => {
+            return Err(format!("the bottle's segment has {} pixels", got.len()));
+        }
+        None => {}
+    }
+    if plan.metrics.goal_error >= 0.05 {
+        return Err(format!(
+            "object pixel {:?}, goal pixel {:?}: ends {:.3} m from the goal ({:?})",
+            f.object_px, f.goal_px, plan.metrics.goal_error, plan.notes
+        ));
+    }
+    Ok(())
+}
+
+/// The side panels at 1280×720 and 1600×960, through a raw frame's annotation (a grown
+/// segment waiting, a plan, the Segment tool's options, a dozen proposed labels): all
+/// of each panel is in view without scrolling, none wider than the panel, and the 3D
+/// view stays where it is whatever the tool.
+#[test]
+fn panels_fit_the_window_and_tools_never_move_the_view() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let Some(f) = raw_frames(dir.path()).into_iter().next() else {
+        eprintln!("skipped: no real frame (scikit-image, OPTIWORLD_MOSD_DIR)");
+        return;
+    };
+    for size in [[1280u32, 720], [1600, 960]] {
+        let scene = dir.path().join(format!("panels-{}", size[0]));
+        common::copy_dir(&f.raw, &scene);
+        let out = dir.path().join(format!("panels-{}-out", size[0]));
+        let script = serde_json::json!({ "size": size, "timeout_s": 240, "steps": [
+            { "key": "O" },
+            { "click": { "pixel": f.object_px } },
+            { "screenshot": "pending" },
+            { "key": "Enter" },
+            { "click": { "pixel": f.goal_px } },
+            "wait_plan",
+            { "screenshot": "planned" },
+            { "key": "S" },
+            { "click": { "pixel": f.goal_px } },
+            { "screenshot": "segment_tool" },
+            { "propose_labels": {} },
+            "wait_plan",
+            { "screenshot": "proposed" },
+            "quit",
+        ]});
+        let path = dir.path().join(format!("panels-{}.json", size[0]));
+        std::fs::write(&path, script.to_string()).expect("script");
+        let (ok, stdout, err) = common::run(&[
+            "headless",
+            scene.to_str().expect("utf8"),
+            "--script",
+            path.to_str().expect("utf8"),
+            "--out",
+            out.to_str().expect("utf8"),
+        ]);
+        assert!(ok, "headless run failed:\n{stdout}\n{err}");
+        let mut viewports = Vec::new();
+        for shot in ["pending", "planned", "segment_tool", "proposed"] {
+            let s = load(&out, shot);
+            let [left, right] = s.info.panel_overflow.expect("panels shown");
+            for (panel, [across, down]) in [("left", left), ("right", right)] {
+                assert!(
+                    across <= 0.5 && down <= 0.5,
+                    "{}×{} {shot}: the {panel} panel's content reaches {across:.0} px past \
+                     its width and {down:.0} px below its view",
+                    size[0],
+                    size[1]
+                );
+            }
+            viewports.push(s.info.viewport);
+        }
+        assert!(
+            viewports.windows(2).all(|v| v[0] == v[1]),
+            "{}×{}: the 3D view moved: {viewports:?}",
+            size[0],
+            size[1]
+        );
+    }
+}

@@ -184,44 +184,6 @@ fn bundled_plans_end_resting_on_their_support() {
     }
 }
 
-/// A goal on the table for `object`: a table pixel whose 81×81 window is all table,
-/// about 150 pixels from the object's mean pixel.
-fn table_goal(scene: &Scene, object: u16) -> Option<[u32; 2]> {
-    let (w, h) = (scene.width as i64, scene.height as i64);
-    let table = |u: i64, v: i64| {
-        u >= 0 && v >= 0 && u < w && v < h && {
-            let k = (v * w + u) as usize;
-            scene.valid[k] && (1..10).contains(&scene.label_map[k])
-        }
-    };
-    let (mut su, mut sv, mut n) = (0i64, 0i64, 0i64);
-    for (k, &l) in scene.label_map.iter().enumerate() {
-        if l == object {
-            su += k as i64 % w;
-            sv += k as i64 / w;
-            n += 1;
-        }
-    }
-    let (cu, cv) = (su / n.max(1), sv / n.max(1));
-    let mut best: Option<(i64, [u32; 2])> = None;
-    for v in (40..h - 40).step_by(8) {
-        for u in (40..w - 40).step_by(8) {
-            let all_table = (-40..=40)
-                .step_by(5)
-                .all(|dv| (-40..=40).step_by(5).all(|du| table(u + du, v + dv)));
-            if !all_table {
-                continue;
-            }
-            let d = (((u - cu).pow(2) + (v - cv).pow(2)) as f64).sqrt() as i64;
-            let score = (d - 150).abs();
-            if best.is_none_or(|(s, _)| score < s) {
-                best = Some((score, [u as u32, v as u32]));
-            }
-        }
-    }
-    best.map(|(_, p)| p)
-}
-
 fn import(pcd: &Path, out: &Path) {
     let (ok, _, err) = common::run(&[
         "import",
@@ -258,7 +220,7 @@ fn kinect_plans_end_resting_on_the_table() {
         let Some((&object, _)) = counts.iter().max_by_key(|(l, n)| (**n, **l)) else {
             continue;
         };
-        let Some(goal) = table_goal(&scene, object) else {
+        let Some(goal) = common::table_goal(&scene, object) else {
             continue;
         };
         let mut annotation = scene.annotation.clone();

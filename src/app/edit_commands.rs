@@ -202,10 +202,9 @@ fn label_edit(
         }
         LabelCommand::Propose => {
             let index = segments.get(session)?;
-            let mut all = proposals::supports(scene, &index);
-            all.extend(proposals::objects(scene, &index));
+            let all = proposals::new_labels(scene, &index);
             if all.is_empty() {
-                edit.fail("no supports or objects found in the geometry");
+                edit.fail("no supports or objects found in the geometry that are not labelled yet");
                 return None;
             }
             all.iter()

@@ -22,6 +22,7 @@ impl Plugin for ExportsPlugin {
         app.add_message::<ExportRequest>()
             .init_resource::<ExportTasks>()
             .init_resource::<PathPrompt>()
+            .init_resource::<FileDialogs>()
             .add_systems(
                 Update,
                 (
@@ -50,6 +51,27 @@ pub enum ExportRequest {
     OpenAnnotationDialog,
     /// Open this annotation file (a path typed in [`PathPrompt`]).
     OpenAnnotation(PathBuf),
+    /// Pick a new file to save a copy of the annotation to.
+    SaveAnnotationAsDialog,
+    /// Save a copy of the annotation to this new file (a path typed in [`PathPrompt`]; an
+    /// existing file is left as it is).
+    SaveAnnotationAs(PathBuf),
+}
+
+/// Whether the editor asks native file dialogs (the desktop portal, zenity or kdialog,
+/// through `rfd`) before its own path prompt: on unless `OPTIWORLD_NO_FILE_DIALOG` is set
+/// (a desktop whose dialog hangs or is missing), and never without a window.
+#[derive(Resource, Debug)]
+pub struct FileDialogs {
+    pub native: bool,
+}
+
+impl Default for FileDialogs {
+    fn default() -> Self {
+        Self {
+            native: std::env::var_os("OPTIWORLD_NO_FILE_DIALOG").is_none(),
+        }
+    }
 }
 
 /// A path the editor asks for in its own window: where no native file dialog can open
@@ -75,6 +97,8 @@ pub enum PathPurpose {
     DasFolder,
     /// An annotation file to open.
     AnnotationFile,
+    /// A new file for a copy of the annotation.
+    AnnotationCopy,
 }
 
 impl PathAsk {
@@ -83,6 +107,7 @@ impl PathAsk {
         match self.purpose {
             PathPurpose::DasFolder => "Export DaS inputs to",
             PathPurpose::AnnotationFile => "Open the annotation",
+            PathPurpose::AnnotationCopy => "Save a copy of the annotation as",
         }
     }
 
@@ -96,6 +121,7 @@ impl PathAsk {
         Some(match self.purpose {
             PathPurpose::DasFolder => ExportRequest::Das(Some(path)),
             PathPurpose::AnnotationFile => ExportRequest::OpenAnnotation(path),
+            PathPurpose::AnnotationCopy => ExportRequest::SaveAnnotationAs(path),
         })
     }
 }
@@ -104,8 +130,19 @@ impl PathAsk {
 const NO_DIALOG: &str =
     "no path chosen in a file dialog (none may open on this desktop): type it in the window";
 
-fn default_export_dir(scene: &crate::scene::Scene, what: &str) -> PathBuf {
-    scene.dir.join(format!("{what}-{}", plan_stamp()))
+/// Where exports go when no path is given and no dialog is asked: a headless run puts
+/// them in its output folder (it leaves nothing beside the scene); without this
+/// resource they go into the scene's folder.
+#[derive(Resource, Clone, Debug)]
+pub struct ExportRoot(pub PathBuf);
+
+fn default_export_dir(
+    scene: &crate::scene::Scene,
+    root: Option<&ExportRoot>,
+    what: &str,
+) -> PathBuf {
+    root.map_or(scene.dir.as_path(), |r| r.0.as_path())
+        .join(format!("{what}-{}", plan_stamp()))
 }
 
 fn plan_stamp() -> String {
@@ -169,12 +206,26 @@ fn handle_exports(
     mut out: MessageWriter<SessionCommand>,
     mut exports: ResMut<ExportTasks>,
     mut prompt: ResMut<PathPrompt>,
+    (root, dialogs): (Option<Res<ExportRoot>>, Res<FileDialogs>),
 ) {
+    let root = root.as_deref();
     for req in reader.read() {
         let Some(scene) = &session.scene else {
             continue;
         };
         let windowed = matches!(*surface, RenderSurface::Window);
+        // A native dialog where there is a window and it is not turned off.
+        let dialog = |d: rfd::FileDialog| {
+            (windowed && dialogs.native).then_some(d.set_directory(&scene.dir))
+        };
+        let mut ask = |purpose, text: PathBuf| {
+            warn!("{NO_DIALOG}");
+            edit.message = NO_DIALOG.into();
+            prompt.ask = Some(PathAsk {
+                purpose,
+                text: text.display().to_string(),
+            });
+        };
         match req {
             ExportRequest::Das(dir) => {
                 let Some(p) = &plan.plan else {
@@ -183,22 +234,19 @@ fn handle_exports(
                 };
                 let dir = match dir {
                     Some(d) => d.clone(),
-                    None if windowed => match rfd::FileDialog::new()
-                        .set_directory(&scene.dir)
-                        .pick_folder()
-                    {
-                        Some(d) => d,
-                        None => {
-                            warn!("{NO_DIALOG}");
-                            edit.message = NO_DIALOG.into();
-                            prompt.ask = Some(PathAsk {
-                                purpose: PathPurpose::DasFolder,
-                                text: default_export_dir(scene, "das").display().to_string(),
-                            });
-                            continue;
+                    None if windowed => {
+                        match dialog(rfd::FileDialog::new()).and_then(|d| d.pick_folder()) {
+                            Some(d) => d,
+                            None => {
+                                ask(
+                                    PathPurpose::DasFolder,
+                                    default_export_dir(scene, root, "das"),
+                                );
+                                continue;
+                            }
                         }
-                    },
-                    None => default_export_dir(scene, "das"),
+                    }
+                    None => default_export_dir(scene, root, "das"),
                 };
                 let mut scene_now = (**scene).clone();
                 scene_now.annotation = edit.annotation.clone();
@@ -273,22 +321,42 @@ fn handle_exports(
                 if !windowed {
                     continue;
                 }
-                match rfd::FileDialog::new()
-                    .add_filter("annotation", &["json"])
-                    .set_directory(&scene.dir)
-                    .pick_file()
-                {
+                let picked = dialog(rfd::FileDialog::new().add_filter("annotation", &["json"]))
+                    .and_then(|d| d.pick_file());
+                match picked {
                     Some(f) => {
                         out.write(SessionCommand::LoadAnnotation(f));
                     }
-                    None => {
-                        warn!("{NO_DIALOG}");
-                        edit.message = NO_DIALOG.into();
-                        prompt.ask = Some(PathAsk {
-                            purpose: PathPurpose::AnnotationFile,
-                            text: scene.annotation_path.display().to_string(),
-                        });
+                    None => ask(PathPurpose::AnnotationFile, scene.annotation_path.clone()),
+                }
+            }
+            ExportRequest::SaveAnnotationAsDialog => {
+                if !windowed {
+                    continue;
+                }
+                let name = format!("annotation-{}.json", plan_stamp());
+                let picked = dialog(
+                    rfd::FileDialog::new()
+                        .add_filter("annotation", &["json"])
+                        .set_file_name(&name),
+                )
+                .and_then(|d| d.save_file());
+                match picked {
+                    // The native dialog asked before replacing a file.
+                    Some(f) => {
+                        out.write(SessionCommand::SaveAs(f));
                     }
+                    None => ask(PathPurpose::AnnotationCopy, scene.dir.join(name)),
+                }
+            }
+            ExportRequest::SaveAnnotationAs(f) => {
+                if f.exists() {
+                    edit.fail(format!(
+                        "{}: the file exists; a copy goes to a new file (Save writes the open one)",
+                        f.display()
+                    ));
+                } else {
+                    out.write(SessionCommand::SaveAs(f.clone()));
                 }
             }
             ExportRequest::OpenAnnotation(f) => {
@@ -332,6 +400,137 @@ fn save_png(path: PathBuf) -> impl FnMut(On<ScreenshotCaptured>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Arc;
+
+    /// An app with the export systems, the teaser scene (a copy) and its plan, on a
+    /// window surface whose native dialogs are off: what a desktop with no portal, no
+    /// zenity and no kdialog gives.
+    fn app_without_dialogs(dir: &std::path::Path) -> App {
+        let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/teaser");
+        let scene_dir = dir.join("teaser");
+        std::fs::create_dir_all(&scene_dir).expect("mkdir");
+        for e in std::fs::read_dir(&src).expect("read_dir").flatten() {
+            std::fs::copy(e.path(), scene_dir.join(e.file_name())).expect("copy");
+        }
+        let scene = crate::scene::Scene::load(&scene_dir).expect("scene");
+        let request = crate::plan::PlanRequest::new(scene.annotation.clone());
+        let crate::plan::PlanOutcome::Planned(plan) = crate::plan::Planner::new()
+            .plan(&scene, &request)
+            .expect("plan")
+        else {
+            panic!("no plan");
+        };
+        bevy::tasks::AsyncComputeTaskPool::get_or_init(bevy::tasks::TaskPool::default);
+        let mut app = App::new();
+        app.insert_resource(Session {
+            paths: vec![scene_dir],
+            current: 0,
+            scene: Some(Arc::new(scene)),
+            load_error: None,
+            scene_generation: 1,
+            opened: 1,
+            scene_labels: None,
+            statuses: Default::default(),
+        })
+        .insert_resource(PlanState {
+            plan: Some(Arc::new(*plan)),
+            ..Default::default()
+        })
+        .insert_resource(Edit::default())
+        .insert_resource(RenderSurface::Window)
+        .insert_resource(FileDialogs { native: false })
+        .init_resource::<PathPrompt>()
+        .init_resource::<ExportTasks>()
+        .add_message::<ExportRequest>()
+        .add_message::<SessionCommand>()
+        .add_systems(Update, (handle_exports, finish_exports).chain());
+        app
+    }
+
+    /// The path prompt asked for `purpose`; the request its typed `text` makes.
+    fn answer(app: &mut App, purpose: PathPurpose, text: &std::path::Path) -> ExportRequest {
+        let mut prompt = app.world_mut().resource_mut::<PathPrompt>();
+        let mut ask = prompt.ask.take().expect("the editor asks for the path");
+        assert_eq!(ask.purpose, purpose);
+        ask.text = text.display().to_string();
+        ask.request().expect("a request")
+    }
+
+    fn session_commands(app: &mut App) -> Vec<SessionCommand> {
+        let mut messages = app.world_mut().resource_mut::<Messages<SessionCommand>>();
+        messages.drain().collect()
+    }
+
+    /// Export, Open and Save as with no native dialog: each asks for its path in the
+    /// editor's own prompt, from a default beside the scene, says so in the status bar,
+    /// and does what it was asked with the typed path; a copy never replaces a file.
+    #[test]
+    fn export_open_and_save_as_work_without_a_dialog() {
+        let dir = crate::scratch::tempdir().expect("tmp");
+        let mut app = app_without_dialogs(dir.path());
+        let scene_dir = dir.path().join("teaser");
+
+        app.world_mut().write_message(ExportRequest::Das(None));
+        app.update();
+        assert_eq!(app.world().resource::<Edit>().message, NO_DIALOG);
+        let default = app
+            .world()
+            .resource::<PathPrompt>()
+            .ask
+            .clone()
+            .expect("asked");
+        assert!(
+            default.text.starts_with(&scene_dir.display().to_string()),
+            "{default:?}"
+        );
+        let folder = dir.path().join("das inputs");
+        let request = answer(&mut app, PathPurpose::DasFolder, &folder);
+        app.world_mut().write_message(request);
+        let started = std::time::Instant::now();
+        while app.world().resource::<ExportTasks>().finished == 0 {
+            assert!(
+                started.elapsed().as_secs() < 120,
+                "the export did not finish"
+            );
+            app.update();
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        let edit = app.world().resource::<Edit>();
+        assert_eq!(edit.failures, 0, "{}", edit.message);
+        assert!(folder.join("tracking.mp4").is_file() && folder.join("first_frame.png").is_file());
+
+        app.world_mut()
+            .write_message(ExportRequest::OpenAnnotationDialog);
+        app.update();
+        let annotation = scene_dir.join("annotation.json");
+        let request = answer(&mut app, PathPurpose::AnnotationFile, &annotation);
+        app.world_mut().write_message(request);
+        app.update();
+        assert!(matches!(
+            session_commands(&mut app).as_slice(),
+            [SessionCommand::LoadAnnotation(p)] if *p == annotation
+        ));
+
+        app.world_mut()
+            .write_message(ExportRequest::SaveAnnotationAsDialog);
+        app.update();
+        let copy = dir.path().join("copy.json");
+        let request = answer(&mut app, PathPurpose::AnnotationCopy, &copy);
+        app.world_mut().write_message(request);
+        app.update();
+        assert!(matches!(
+            session_commands(&mut app).as_slice(),
+            [SessionCommand::SaveAs(p)] if *p == copy
+        ));
+        // An existing file is refused, not replaced.
+        let before = std::fs::read(&annotation).expect("annotation");
+        app.world_mut()
+            .write_message(ExportRequest::SaveAnnotationAs(annotation.clone()));
+        app.update();
+        assert!(session_commands(&mut app).is_empty());
+        assert_eq!(app.world().resource::<Edit>().failures, 1);
+        assert_eq!(std::fs::read(&annotation).expect("annotation"), before);
+    }
 
     #[test]
     fn a_typed_path_makes_its_request_and_an_empty_one_none() {

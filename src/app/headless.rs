@@ -33,6 +33,7 @@ use super::edit_commands::{EditCommand, LabelCommand};
 use super::exports::{ExportRequest, ExportTasks};
 use super::planning::{PlanTask, plan_settled};
 use super::script_steps::{camera_command, step_messages};
+use super::scripted_input::ScriptedInput;
 use super::state::{Edit, PlanState, RenderSurface, Session, ViewSettings};
 use super::sweep::Sweep;
 use super::task_commands::TaskCommand;
@@ -58,6 +59,11 @@ pub struct ShotInfo {
     pub via_px: Vec<[f32; 2]>,
     pub variant: Option<Variant>,
     pub plan: Option<String>,
+    /// The side panels' content beyond what they show without scrolling, across and
+    /// down, logical pixels (`[left, right]`; ≤ 0 where nothing is cut); `None` while
+    /// the panels are hidden.
+    #[serde(default)]
+    pub panel_overflow: Option<[[f32; 2]; 2]>,
 }
 
 #[derive(Resource)]
@@ -170,7 +176,9 @@ pub fn run_headless(
             | TextureUsages::RENDER_ATTACHMENT;
         app.world_mut().resource_mut::<Assets<Image>>().add(img)
     };
-    app.insert_resource(RenderSurface::Image(image, size));
+    app.insert_resource(RenderSurface::Image(image, size))
+        .insert_resource(super::exports::ExportRoot(out.clone()))
+        .add_plugins(super::scripted_input::ScriptedInputPlugin);
     app.add_plugins(EditorPlugin {
         scenes: vec![scene],
         autosave: false,
@@ -239,6 +247,7 @@ struct ScriptView<'w, 's> {
     sweep: Res<'w, Sweep>,
     exports: Res<'w, ExportTasks>,
     surface: Res<'w, RenderSurface>,
+    layout: Res<'w, super::state::UiLayout>,
     cams: Query<'w, 's, (&'static Camera, &'static GlobalTransform), With<OrbitCamera>>,
 }
 
@@ -246,6 +255,7 @@ fn run_script(
     mut runner: ResMut<Runner>,
     mut commands: Commands,
     state: ScriptView,
+    mut input: ResMut<ScriptedInput>,
     mut out: CommandWriters,
     mut exit: MessageWriter<AppExit>,
     sink: Res<FailureSink>,
@@ -271,7 +281,13 @@ fn run_script(
             None => Progress::Quit,
             Some(step) => {
                 runner.acting = runner.step;
-                match run_step(runner, step, &state, &mut commands, &mut out) {
+                let progress = match &step {
+                    Step::Key(_) | Step::Click { .. } => {
+                        input_step(runner, &step, &state, &mut input)
+                    }
+                    _ => run_step(runner, step, &state, &mut commands, &mut out),
+                };
+                match progress {
                     // Every failure names the step it ended.
                     Progress::Fail(why) => Progress::Fail(format!(
                         "{} failed: {why}",
@@ -486,6 +502,99 @@ fn run_step(
     }
 }
 
+/// One frame of a key or click step, made as a person makes it: a key is pressed for
+/// one frame, then released; a click first puts the pointer there (the hover picks the
+/// point under it), then presses the left button for one frame.
+fn input_step(
+    runner: &mut Runner,
+    step: &Step,
+    state: &ScriptView,
+    input: &mut ScriptedInput,
+) -> Progress {
+    let frame = runner.frames;
+    match step {
+        Step::Key(name) => {
+            let chord = match crate::editing::script::KeyChord::parse(name) {
+                Ok(c) => c,
+                Err(e) => return Progress::Fail(e),
+            };
+            let done = if frame == 1 {
+                input.press_chord(&chord)
+            } else {
+                input.release_chord(&chord)
+            };
+            match done {
+                Err(e) => Progress::Fail(e),
+                Ok(()) if frame == 1 => Progress::Wait,
+                Ok(()) => Progress::Next,
+            }
+        }
+        &Step::Click {
+            at,
+            pixel,
+            shift,
+            ctrl,
+        } => match frame {
+            1 => {
+                let point = match (at, pixel) {
+                    (Some([x, y]), _) => Some(Vec2::new(x, y)),
+                    (None, Some(px)) => match window_point_of_pixel(state, px) {
+                        Ok(p) => p,
+                        Err(e) => return Progress::Fail(e),
+                    },
+                    (None, None) => None,
+                };
+                let Some(point) = point else {
+                    return Progress::Fail("the clicked point is not in the view".into());
+                };
+                input.pointer = Some(point);
+                Progress::Wait
+            }
+            2 => {
+                input.press_left(shift, ctrl);
+                Progress::Wait
+            }
+            _ => {
+                input.release_left(shift, ctrl);
+                Progress::Next
+            }
+        },
+        _ => Progress::Next,
+    }
+}
+
+/// Where the 3D view shows image pixel `[u, v]` of the scene, in window coordinates
+/// (`None` where it is behind the camera or outside the view).
+fn window_point_of_pixel(state: &ScriptView, [u, v]: [u32; 2]) -> Result<Option<Vec2>, String> {
+    let scene = state.session.scene.as_ref().ok_or("no scene")?;
+    let (u, v) = (u as usize, v as usize);
+    if u >= scene.width || v >= scene.height {
+        return Err(format!(
+            "click pixel ({u}, {v}) is outside the {}x{} image",
+            scene.width, scene.height
+        ));
+    }
+    let i = v * scene.width + u;
+    if !scene.valid[i] {
+        return Err(format!("click pixel ({u}, {v}) has no point"));
+    }
+    let Ok((camera, t)) = state.cams.single() else {
+        return Ok(None);
+    };
+    let Some(pr) = projector(camera, t) else {
+        return Ok(None);
+    };
+    let left = if state.layout.hidden {
+        0.0
+    } else {
+        state.layout.left
+    };
+    Ok(pr
+        .project(&crate::math::vec3(scene.points[i]))
+        .filter(|&(x, y, _)| x >= 0.0 && y >= 0.0 && x < pr.width && y < pr.height)
+        .map(|(x, y, _)| Vec2::new(x + left, y)))
+}
+
 /// The point-map pixels under a brush stroke given in image pixels.
 fn paint_pixels(state: &ScriptView, points: &[[f32; 2]], radius: f32) -> Option<Vec<u32>> {
     let scene = state.session.scene.as_ref()?;
@@ -527,15 +636,7 @@ fn screenshot_step(
             let blank = data.chunks(4).all(|p| p[..3] == data[..3]);
             if runner.previous.as_ref() == Some(&data) && !blank {
                 let variant = state.edit.variant;
-                return match save_shot(
-                    &runner.out,
-                    name,
-                    &img,
-                    *size,
-                    &state.cams,
-                    &state.plan,
-                    variant,
-                ) {
+                return match save_shot(&runner.out, name, &img, *size, state, variant) {
                     Ok(()) => {
                         println!(
                             "  {:.1} s, {} frames (slowest {:.0} ms), {} captures",
@@ -583,10 +684,10 @@ fn save_shot(
     name: &str,
     img: &Image,
     size: UVec2,
-    cams: &Query<(&Camera, &GlobalTransform), With<OrbitCamera>>,
-    plan: &PlanState,
+    state: &ScriptView,
     variant: Variant,
 ) -> Result<(), String> {
+    let (cams, plan, layout) = (&state.cams, &*state.plan, &*state.layout);
     let rgba = img
         .clone()
         .try_into_dynamic()
@@ -639,6 +740,7 @@ fn save_shot(
         via_px,
         variant: Some(variant),
         plan: plan_file,
+        panel_overflow: (!layout.hidden).then_some(layout.overflow),
     };
     let json = out.join(format!("{name}.json"));
     crate::files::write_atomic(

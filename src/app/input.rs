@@ -7,6 +7,7 @@ use super::commands::CommandWriters;
 use super::edit_commands::EditCommand;
 use super::exports::ExportRequest;
 use super::modifiers::{ctrl_held, shift_held};
+use super::segmenting::SegmentCommand;
 use super::session::SessionCommand;
 use super::state::{ColorMode, LandscapeMode, Tool, ViewSettings};
 use super::view_commands::ViewCommand;
@@ -23,6 +24,10 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ),
     ("Shift+click", "add another goal; segment: add a seed"),
     ("Ctrl+click", "segment: cut the region under the cursor"),
+    (
+        "O, click, Enter",
+        "an unlabelled thing becomes the object (a second click accepts too); then G's click sets the goal",
+    ),
     ("Right drag", "orbit"),
     ("Middle drag / Shift+right drag", "pan"),
     ("Scroll", "zoom; Ctrl+scroll: brush radius"),
@@ -35,7 +40,14 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Space", "play the motion"),
     ("← →", "scrub frames"),
     ("Ctrl+Z, Ctrl+Shift+Z / Ctrl+Y", "undo, redo"),
-    ("Ctrl+S / Ctrl+O", "save / open annotation"),
+    (
+        "Ctrl+S / Ctrl+Shift+S / Ctrl+O",
+        "save / save a copy as / open annotation",
+    ),
+    (
+        "Enter / Esc",
+        "accept the grown segment (as the object with O) / drop it",
+    ),
     ("Ctrl+E", "export DaS inputs"),
     ("PageDown / PageUp", "next / previous scene"),
     ("F12", "screenshot"),
@@ -62,7 +74,11 @@ pub fn keyboard_shortcuts(
             out.edit.write(EditCommand::Redo);
         }
         if pressed(KeyCode::KeyS) {
-            out.session.write(SessionCommand::Save);
+            if shift {
+                out.export.write(ExportRequest::SaveAnnotationAsDialog);
+            } else {
+                out.session.write(SessionCommand::Save);
+            }
         }
         if pressed(KeyCode::KeyO) {
             out.export.write(ExportRequest::OpenAnnotationDialog);
@@ -128,6 +144,12 @@ pub fn keyboard_shortcuts(
             LandscapeMode::Slice
         };
         out.view.write(ViewCommand::Landscape(next));
+    }
+    if pressed(KeyCode::Enter) || pressed(KeyCode::NumpadEnter) {
+        out.segment.write(SegmentCommand::Accept);
+    }
+    if pressed(KeyCode::Escape) {
+        out.segment.write(SegmentCommand::Clear);
     }
     if pressed(KeyCode::Space) {
         out.view.write(ViewCommand::TogglePlay);

@@ -21,6 +21,7 @@ pub mod overlay;
 pub mod planning;
 pub mod schedule;
 pub mod script_steps;
+pub mod scripted_input;
 pub mod segmenting;
 pub mod session;
 pub mod state;

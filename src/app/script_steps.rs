@@ -108,7 +108,9 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
         | Step::Sweep { .. }
         | Step::ExportDas(_)
         | Step::Quit
-        | Step::Screenshot(_) => None,
+        | Step::Screenshot(_)
+        | Step::Key(_)
+        | Step::Click { .. } => None,
     }
 }
 

@@ -6,8 +6,9 @@ use std::sync::Arc;
 use bevy::prelude::*;
 
 use super::edit_commands::{EditCommand, LabelCommand};
-use super::state::{SegmentCache, SegmentTool, Session};
+use super::state::{SegmentCache, SegmentTool, Session, Tool, ViewSettings};
 use crate::editing::segment::{self, GrowOptions};
+use crate::scene::Scene;
 
 /// Settings of the Segment tool and the label brush (not edits: nothing is undone).
 #[derive(Message, Clone, Debug)]
@@ -20,7 +21,8 @@ pub enum SegmentCommand {
         options: GrowOptions,
         as_object: bool,
     },
-    /// Accept the segment as a label (then clear it).
+    /// Accept the segment as a label under its name, or the proposed one when none was
+    /// typed (then clear it). Accepted as the object, the Goal tool comes next.
     Accept,
     /// Drop the segment.
     Clear,
@@ -34,6 +36,7 @@ pub fn apply_segment_commands(
     session: Res<Session>,
     mut segment: ResMut<SegmentTool>,
     mut segments: ResMut<SegmentCache>,
+    mut view: ResMut<ViewSettings>,
     mut edits: MessageWriter<EditCommand>,
 ) {
     for cmd in commands.read() {
@@ -49,14 +52,25 @@ pub fn apply_segment_commands(
                 }
             }
             SegmentCommand::Accept => {
+                let Some(scene) = &session.scene else {
+                    continue;
+                };
                 if segment.pixels.is_empty() {
                     continue;
                 }
+                let name = match segment.name.trim() {
+                    "" => proposed_name(scene),
+                    typed => typed.to_string(),
+                };
                 edits.write(EditCommand::Label(LabelCommand::Add {
-                    name: segment.name.clone(),
+                    name,
                     pixels: segment.pixels.clone(),
                     object: segment.as_object,
                 }));
+                // The object is set: what is left to say is where it goes.
+                if segment.as_object && matches!(view.tool, Tool::SelectObject | Tool::Segment) {
+                    view.tool = Tool::Goal;
+                }
                 *segment = SegmentTool {
                     options: segment.options,
                     brush_label: segment.brush_label,
@@ -77,6 +91,20 @@ pub fn apply_segment_commands(
             }
         }
     }
+}
+
+/// The name a segment is accepted under when none was typed: "object N", the first N no
+/// label of `scene` is named (rename it later in the labels list).
+pub fn proposed_name(scene: &Scene) -> String {
+    (1..)
+        .map(|n| format!("object {n}"))
+        .find(|name| {
+            !scene
+                .labels
+                .iter()
+                .any(|l| l.name.eq_ignore_ascii_case(name))
+        })
+        .unwrap_or_else(|| "object".into())
 }
 
 /// Grows the Segment tool's region anew from its seeds, minus its cuts.

@@ -390,6 +390,9 @@ pub struct UiLayout {
     pub left: f32,
     pub right: f32,
     pub bottom: f32,
+    /// How far the left and right panels' content reaches past their view, across and
+    /// down (≤ 0: nothing cut, nothing to scroll to).
+    pub overflow: [[f32; 2]; 2],
     /// Show the side panels (Tab toggles; headless scripts may hide them).
     pub hidden: bool,
     /// Whether a quit with unsaved edits waits for an answer.

@@ -10,7 +10,7 @@ use bevy::window::PrimaryWindow;
 
 use super::convert::clip_from_scene;
 use super::edit_commands::{EditCommand, LabelCommand};
-use super::segmenting::regrow;
+use super::segmenting::{SegmentCommand, regrow};
 use super::state::{SegmentCache, SegmentTool, Session, Tool, ViewSettings};
 use crate::editing::brush::{self, Brush};
 use crate::editing::pick::pick_point_in;
@@ -90,14 +90,18 @@ pub fn update_hover(
     cams: Query<(&Camera, &GlobalTransform), With<super::camera::OrbitCamera>>,
     session: Res<Session>,
     layout: Res<super::state::UiLayout>,
+    scripted: Option<Res<super::scripted_input::ScriptedInput>>,
     mut hover: ResMut<Hover>,
 ) {
     let Some(scene) = &session.scene else { return };
-    let Ok(window) = window.single() else { return };
+    // The window's cursor, or where a headless script put its pointer.
+    let pointer = match window.single() {
+        Ok(window) => window.cursor_position(),
+        Err(_) => scripted.and_then(|s| s.pointer),
+    };
     // Cursor in 3D-viewport coordinates (the viewport starts right of the left panel).
     let left = if layout.hidden { 0.0 } else { layout.left };
-    let cursor = window
-        .cursor_position()
+    let cursor = pointer
         .map(|c| c - Vec2::new(left, 0.0))
         .filter(|c| c.x >= 0.0);
     if cursor == hover.cursor {
@@ -115,6 +119,28 @@ pub fn update_hover(
     hover.pixel = pick_point_in(&pr, &scene.points, &scene.valid, &bounds, (c.x, c.y), 6.0);
 }
 
+/// On opening a scene, the tool its annotation needs first: the Object tool where no
+/// object is set (a raw frame), else the Goal tool — only in place of those two, never of
+/// a brush or a drag tool the person chose.
+pub fn first_tool_for_scene(
+    session: Res<Session>,
+    edit: Res<super::state::Edit>,
+    mut view: ResMut<ViewSettings>,
+    mut opened: Local<Option<u64>>,
+) {
+    if session.scene.is_none() || *opened == Some(session.opened) {
+        return;
+    }
+    *opened = Some(session.opened);
+    if matches!(view.tool, Tool::SelectObject | Tool::Goal) {
+        view.tool = if edit.annotation.object.is_none() {
+            Tool::SelectObject
+        } else {
+            Tool::Goal
+        };
+    }
+}
+
 /// Clicks and brush strokes → editor commands.
 pub fn tool_input(
     buttons: Res<ButtonInput<MouseButton>>,
@@ -127,6 +153,7 @@ pub fn tool_input(
     mut segment: ResMut<SegmentTool>,
     mut segments: ResMut<SegmentCache>,
     mut out: MessageWriter<EditCommand>,
+    mut segment_out: MessageWriter<SegmentCommand>,
 ) {
     let Some(scene) = &session.scene else { return };
     let (shift, ctrl) = (
@@ -145,16 +172,20 @@ pub fn tool_input(
             let Some(pixel) = hover.pixel else { return };
             if view.tool == Tool::SelectObject {
                 let label = scene.label_map[pixel];
-                if label != 0 {
+                if segment.as_object && segment.pixels.binary_search(&(pixel as u32)).is_ok() {
+                    // A second click on the grown segment accepts it as the object.
+                    segment_out.write(SegmentCommand::Accept);
+                } else if label != 0 {
+                    segment_out.write(SegmentCommand::Clear);
                     out.write(EditCommand::SelectObject(label));
+                    view.tool = Tool::Goal;
                 } else {
-                    // An unlabelled point: grow its segment, to be named and accepted as
-                    // the object.
+                    // An unlabelled point: grow its segment, to be accepted as the object
+                    // (Enter or a second click) under the proposed name or a typed one.
                     segment.seeds = vec![pixel];
                     segment.cuts.clear();
                     segment.as_object = true;
                     regrow(scene, &session, &mut segment, &mut segments);
-                    view.tool = Tool::Segment;
                 }
             } else {
                 let (x, y) = ((pixel % scene.width) as u32, (pixel / scene.width) as u32);

@@ -41,13 +41,16 @@ impl Plugin for ViewportPlugin {
                     (
                         (
                             camera::orbit_input,
-                            tools::tool_input,
+                            tools::tool_input
+                                .after(tools::update_hover)
+                                .after(tools::first_tool_for_scene),
                             steer_tool::steer_input.after(tools::update_hover),
                             steer_tool::sketch_input.after(tools::update_hover),
                             turn_tool::turn_input,
                         )
                             .run_if(not(egui_wants_any_pointer_input)),
                         tools::update_hover,
+                        tools::first_tool_for_scene,
                     )
                         .in_set(EditorSystems::Input),
                     camera::apply_camera_commands

@@ -121,10 +121,9 @@ impl Label {
         }
         if self.propose {
             let index = SegmentIndex::new(&scene);
-            let mut all = proposals::supports(&scene, &index);
-            all.extend(proposals::objects(&scene, &index));
+            let all = proposals::new_labels(&scene, &index);
             if all.is_empty() {
-                bail!("no supports or objects found in the geometry");
+                bail!("no supports or objects found in the geometry that are not labelled yet");
             }
             for p in &all {
                 let id = label_edit::add_label_with_role(&mut scene, &p.name, &p.pixels, p.role())?;

@@ -37,6 +37,51 @@ impl Proposal {
     }
 }
 
+/// What proposing adds to `scene`'s labels: the [`supports`] and the [`objects`], less
+/// those already labelled (half or more of their pixels in a label: a segment accepted
+/// by hand is not proposed again), each under a name no label has yet ("object 3" when
+/// "object 1" and "object 2" are taken, "floor 2" beside an existing "floor").
+pub fn new_labels(scene: &Scene, index: &SegmentIndex) -> Vec<Proposal> {
+    let mut all = supports(scene, index);
+    all.extend(objects(scene, index));
+    all.retain(|p| {
+        let labelled = p
+            .pixels
+            .iter()
+            .filter(|&&i| scene.label_map[i as usize] != 0)
+            .count();
+        2 * labelled < p.pixels.len()
+    });
+    let mut taken: Vec<String> = scene.labels.iter().map(|l| l.name.to_lowercase()).collect();
+    let mut objects = 0;
+    for p in &mut all {
+        let stem = match p.kind {
+            ProposalKind::Object => "object".to_string(),
+            ProposalKind::Support => p.name.clone(),
+        };
+        let mut n = match p.kind {
+            ProposalKind::Object => {
+                objects += 1;
+                objects
+            }
+            ProposalKind::Support => 1,
+        };
+        let name_for = |n: usize| match (p.kind, n) {
+            (ProposalKind::Support, 1) => stem.clone(),
+            _ => format!("{stem} {n}"),
+        };
+        while taken.contains(&name_for(n).to_lowercase()) {
+            n += 1;
+        }
+        p.name = name_for(n);
+        if p.kind == ProposalKind::Object {
+            objects = n;
+        }
+        taken.push(p.name.to_lowercase());
+    }
+    all
+}
+
 /// The smallest region worth proposing: 0.05 % of the valid pixels, at least 120.
 fn min_pixels(scene: &Scene) -> usize {
     (scene.valid.iter().filter(|v| **v).count() / 2000).max(120)

@@ -138,6 +138,22 @@ pub enum Step {
         steps: usize,
     },
     Screenshot(String),
+    /// A key pressed as a person presses it, through the editor's own keyboard handling:
+    /// `{"key": "O"}`, `{"key": "Ctrl+E"}`, `{"key": "Enter"}` ([`KeyChord`]).
+    Key(String),
+    /// A left click as a person makes it, through the pointer, the pick and the tool in
+    /// use: at a point of the rendered image (`at`, image pixels), or where the view
+    /// shows pixel `pixel` of the scene's image; Shift or Ctrl held as asked.
+    Click {
+        #[serde(default)]
+        at: Option<[f32; 2]>,
+        #[serde(default)]
+        pixel: Option<[u32; 2]>,
+        #[serde(default)]
+        shift: bool,
+        #[serde(default)]
+        ctrl: bool,
+    },
     ExportDas(PathBuf),
     /// Save the annotation to the scene's file (fails the script if the file changed on
     /// disk since it was opened).
@@ -145,6 +161,74 @@ pub enum Step {
     /// Write the autosave of unsaved edits now.
     Autosave,
     Quit,
+}
+
+/// The keys a [`Step::Key`] can name (besides the modifiers): letters, digits, `F1`–`F12`
+/// and these.
+pub const NAMED_KEYS: &[&str] = &[
+    "Enter",
+    "Escape",
+    "Space",
+    "Tab",
+    "Backspace",
+    "Delete",
+    "Left",
+    "Right",
+    "Up",
+    "Down",
+    "PageUp",
+    "PageDown",
+    "Slash",
+];
+
+/// A key with its modifiers, as a [`Step::Key`] names it: `Ctrl+Shift+Z`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct KeyChord {
+    pub ctrl: bool,
+    pub shift: bool,
+    pub alt: bool,
+    /// `A`–`Z`, `0`–`9`, `F1`–`F12` or one of [`NAMED_KEYS`].
+    pub key: String,
+}
+
+impl KeyChord {
+    /// Reads `Ctrl+E`, `shift+/`… (modifiers in any case and order, `+`-separated).
+    pub fn parse(text: &str) -> Result<KeyChord, String> {
+        let mut chord = KeyChord {
+            ctrl: false,
+            shift: false,
+            alt: false,
+            key: String::new(),
+        };
+        let parts: Vec<&str> = text.split('+').map(str::trim).collect();
+        let (key, modifiers) = parts.split_last().ok_or("no key")?;
+        for m in modifiers {
+            match m.to_ascii_lowercase().as_str() {
+                "ctrl" | "control" => chord.ctrl = true,
+                "shift" => chord.shift = true,
+                "alt" => chord.alt = true,
+                other => return Err(format!("unknown modifier {other:?} (Ctrl, Shift, Alt)")),
+            }
+        }
+        let single = key.len() == 1 && key.chars().all(|c| c.is_ascii_alphanumeric());
+        let function = key
+            .strip_prefix(['F', 'f'])
+            .and_then(|n| n.parse::<u8>().ok())
+            .is_some_and(|n| (1..=12).contains(&n));
+        chord.key = if single || function {
+            key.to_ascii_uppercase()
+        } else if let Some(named) = NAMED_KEYS.iter().find(|n| n.eq_ignore_ascii_case(key)) {
+            named.to_string()
+        } else if *key == "/" {
+            "Slash".into()
+        } else {
+            return Err(format!(
+                "unknown key {key:?} (a letter, a digit, F1–F12, {})",
+                NAMED_KEYS.join(", ")
+            ));
+        };
+        Ok(chord)
+    }
 }
 
 fn default_role() -> Role {
@@ -263,6 +347,19 @@ impl Script {
                         return Err(InvalidValue::new(
                             format!("step {i}"),
                             format!("paint point {p:?} is not finite"),
+                        ));
+                    }
+                }
+                Step::Key(chord) => {
+                    KeyChord::parse(chord)
+                        .map_err(|e| InvalidValue::new(format!("step {i}"), format!("key {e}")))?;
+                }
+                Step::Click { at, pixel, .. } => {
+                    let point_ok = at.is_none_or(|p| p.iter().all(|c| c.is_finite()));
+                    if at.is_some() == pixel.is_some() || !point_ok {
+                        return Err(InvalidValue::new(
+                            format!("step {i}"),
+                            "click needs either a finite `at` (image point) or a `pixel`",
                         ));
                     }
                 }

@@ -67,6 +67,10 @@ pub struct SegmentIndex {
     segments: Vec<Vec<u32>>,
 }
 
+/// Above this many pixels the index is built on a regular subset of the pixels (every
+/// `s`-th in each direction) and carried back to every pixel ([`SegmentIndex::new`]).
+const INDEX_PIXELS: usize = 1_400_000;
+
 /// A plane region smaller than this (m²) is part of a thing (a laptop's base, a box's
 /// top), not a support or a wall the segment should stop at.
 const MIN_SUPPORT_AREA_M2: f32 = 0.12;
@@ -77,7 +81,23 @@ impl SegmentIndex {
     /// each plane's inliers over pixels within the plane's thickness whose surface normal
     /// agrees, kept where they are large enough to be a support (a horizontal plane) or a
     /// wall (any other), measured in square metres.
+    ///
+    /// A frame of more than [`INDEX_PIXELS`] pixels (a 12 MP phone photo's point map)
+    /// is indexed on every `s`-th pixel in each direction, with `s` the smallest stride
+    /// that fits (planes, noise and surfaces are properties of the surfaces, not of the
+    /// pixel count), and each pixel then takes the plane or segment of the nearest of
+    /// its four surrounding samples in 3D — so a boundary at a depth step stays on the
+    /// step, and elsewhere moves by at most half a stride.
     pub fn new(scene: &Scene) -> Self {
+        let stride = index_stride(scene.width, scene.height);
+        if stride == 1 {
+            return Self::build(scene);
+        }
+        let coarse = Self::build(&sampled(scene, stride));
+        coarse.carried_to(scene, stride)
+    }
+
+    fn build(scene: &Scene) -> Self {
         let (w, h) = (scene.width, scene.height);
         let mut detection = planes::detect(&scene.points, &scene.valid, w, h);
         let noise = DepthNoise::measure(&scene.points, &scene.valid, w, h);
@@ -228,6 +248,69 @@ impl SegmentIndex {
         }
     }
 
+    /// This index (built on `sampled(scene, stride)`) for every pixel of `scene`.
+    fn carried_to(self, scene: &Scene, stride: usize) -> Self {
+        let (w, h) = (scene.width, scene.height);
+        let (cw, ch) = (self.width, self.height);
+        let offset = stride / 2;
+        // The samples around pixel coordinate `c` along an axis of `n` samples.
+        let around = |c: usize, n: usize| {
+            let lo = (c.saturating_sub(offset) / stride).min(n - 1);
+            [lo, (lo + 1).min(n - 1)]
+        };
+        let source = |j: usize| {
+            let (sx, sy) = (j % cw, j / cw);
+            (sy * stride + offset) * w + sx * stride + offset
+        };
+        let coarse = &self;
+        let mut labels = vec![(NO_PLANE, surfaces::NONE); w * h];
+        crate::parallel::rows_in_parallel(&mut labels, w, |y, row| {
+            let ys = around(y, ch);
+            for (x, out) in row.iter_mut().enumerate() {
+                let i = y * w + x;
+                if !scene.valid[i] {
+                    continue;
+                }
+                let p = Vec3::from(scene.points[i]);
+                let xs = around(x, cw);
+                let nearest = ys
+                    .iter()
+                    .flat_map(|&sy| xs.iter().map(move |&sx| sy * cw + sx))
+                    .filter(|&j| scene.valid[source(j)])
+                    .map(|j| (j, (Vec3::from(scene.points[source(j)]) - p).norm_squared()))
+                    .min_by(|a, b| a.1.total_cmp(&b.1));
+                if let Some((j, _)) = nearest {
+                    *out = (coarse.plane_of[j], coarse.segment_of[j]);
+                }
+            }
+        });
+        let (plane_of, segment_of): (Vec<u8>, Vec<u32>) = labels.into_iter().unzip();
+        let mut segments = vec![Vec::new(); self.segments.len()];
+        for (i, &l) in segment_of.iter().enumerate() {
+            if l != surfaces::NONE {
+                segments[l as usize].push(i as u32);
+            }
+        }
+        let mut detection = self.detection;
+        for plane in &mut detection.planes {
+            for j in &mut plane.samples {
+                *j = source(*j as usize) as u32;
+            }
+        }
+        detection.stride *= stride;
+        Self {
+            width: w,
+            height: h,
+            detection,
+            plane_of,
+            // The flood runs over every pixel: its bend tolerance is their own noise.
+            surface_noise: surface_noise(scene),
+            noise: self.noise,
+            segment_of,
+            segments,
+        }
+    }
+
     /// The surface segment pixel `i` lies in (pixels on no plane only).
     pub fn segment_at(&self, i: usize) -> Option<&[u32]> {
         let l = *self.segment_of.get(i)?;
@@ -256,6 +339,64 @@ impl SegmentIndex {
     /// Whether plane `k` is a support level (parallel to up).
     pub fn is_support_plane(&self, k: usize) -> bool {
         self.detection.horizontal.contains(&k)
+    }
+}
+
+/// The stride [`SegmentIndex::new`] samples a `w`×`h` frame at (1: every pixel).
+fn index_stride(w: usize, h: usize) -> usize {
+    let mut s = 1;
+    while (w / s) * (h / s) > INDEX_PIXELS {
+        s += 1;
+    }
+    s
+}
+
+/// Every `stride`-th pixel of `scene` in each direction (from `stride / 2`), as a scene
+/// of its own with the intrinsics that project onto it.
+fn sampled(scene: &Scene, stride: usize) -> Scene {
+    let (w, h) = (scene.width / stride, scene.height / stride);
+    let offset = stride / 2;
+    let pick = |x: usize, y: usize| (y * stride + offset) * scene.width + x * stride + offset;
+    let points: Vec<[f32; 3]> = (0..w * h)
+        .map(|j| scene.points[pick(j % w, j / w)])
+        .collect();
+    let valid: Vec<bool> = (0..w * h)
+        .map(|j| scene.valid[pick(j % w, j / w)])
+        .collect();
+    let label_map: Vec<u16> = (0..w * h)
+        .map(|j| scene.label_map[pick(j % w, j / w)])
+        .collect();
+    let image = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let (sx, sy) = (x as usize * stride + offset, y as usize * stride + offset);
+        *scene.image.get_pixel(sx as u32, sy as u32)
+    });
+    let k = &scene.intrinsics;
+    let s = stride as f32;
+    let o = offset as f32;
+    Scene {
+        name: scene.name.clone(),
+        dir: scene.dir.clone(),
+        width: w,
+        height: h,
+        image,
+        points,
+        valid,
+        intrinsics: crate::scene::Intrinsics {
+            fx: k.fx / s,
+            fy: k.fy / s,
+            cx: (k.cx - o) / s,
+            cy: (k.cy - o) / s,
+            width: w as u32,
+            height: h as u32,
+        },
+        label_map,
+        labels: scene.labels.clone(),
+        up: scene.up,
+        up_source: scene.up_source,
+        extra_points: Vec::new(),
+        annotation_path: scene.annotation_path.clone(),
+        annotation: scene.annotation.clone(),
+        manifest: scene.manifest.clone(),
     }
 }
 

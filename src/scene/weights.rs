@@ -94,6 +94,12 @@ impl WeightSpec {
     }
 
     /// The label of the editor's slider: the symbol where there is one.
+    /// Whether this is one of the energy's λ weights (goal, safety, efficiency, upright,
+    /// dynamics, anchor), the ones a person moves most.
+    pub fn is_lambda(&self) -> bool {
+        self.symbol.starts_with("λ_")
+    }
+
     pub fn label(&self) -> &'static str {
         if self.symbol.is_empty() {
             self.name

@@ -40,6 +40,17 @@ impl Plugin for PanelsPlugin {
     }
 }
 
+/// The side panels' widths (logical pixels), each at most a quarter of the window.
+const LEFT_WIDTH: f32 = 270.0;
+const RIGHT_WIDTH: f32 = 300.0;
+
+/// How far a panel's content reaches past what its scroll area shows, across and down
+/// (logical pixels; ≤ 0 where all of it is in view without scrolling).
+fn overflow<R>(out: &egui::scroll_area::ScrollAreaOutput<R>) -> [f32; 2] {
+    let shown = out.inner_rect.size();
+    [out.content_size.x - shown.x, out.content_size.y - shown.y]
+}
+
 /// Draws all panels: each panel function reads what it shows and sends commands; none
 /// writes editor state itself.
 #[allow(clippy::too_many_arguments)]
@@ -71,57 +82,57 @@ pub fn editor_ui(
             .layer_id(egui::LayerId::background())
             .max_rect(ctx.viewport_rect()),
     );
-    // Each side panel takes at most a quarter of the window, so the 3D view keeps at least
-    // half of it (at 960 px wide: 240 px panels, a 480 px view).
+    // Each side panel has a fixed width, at most a quarter of the window, so the 3D view
+    // keeps at least half of it (at 960 px wide: 240 px panels, a 480 px view) and no
+    // tool's options move the view under the cursor; what is taller than the window
+    // scrolls.
     let budget = (0.25 * ctx.viewport_rect().width()).max(120.0);
     let left = egui::Panel::left("scene_panel")
-        .resizable(true)
-        .default_size(270.0_f32.min(budget))
-        .max_size(budget)
+        .exact_size(LEFT_WIDTH.min(budget))
         .show(&mut root, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                ui.heading("Scene");
-                if session.paths.len() > 1 {
-                    scene_list_ui(ui, &session, &edit, &plan, &mut out);
-                }
-                let Some(scene) = &session.scene else {
-                    ui.colored_label(
-                        egui::Color32::LIGHT_RED,
-                        session.load_error.as_deref().unwrap_or("no scene"),
-                    );
-                    return;
-                };
-                annotation_ui(ui, scene, &edit, &view, &mut out);
-                segment_tool_ui(ui, scene, &view, &segment, &mut out);
-                ui.separator();
-                ui.strong("Labels");
-                vlm_row(ui, &vlm, &mut out);
-                labels_ui(ui, scene, &edit, &mut out);
-                label_edits_ui(ui, scene, &mut out);
-            });
+            egui::ScrollArea::vertical()
+                .auto_shrink(false)
+                .show(ui, |ui| {
+                    ui.heading("Scene");
+                    if session.paths.len() > 1 {
+                        scene_list_ui(ui, &session, &edit, &plan, &mut out);
+                    }
+                    let Some(scene) = &session.scene else {
+                        ui.colored_label(
+                            egui::Color32::LIGHT_RED,
+                            session.load_error.as_deref().unwrap_or("no scene"),
+                        );
+                        return;
+                    };
+                    annotation_ui(ui, scene, &edit, &view, &mut out);
+                    segment_tool_ui(ui, scene, &view, &segment, &mut out);
+                    ui.separator();
+                    ui.strong("Labels");
+                    vlm_row(ui, &vlm, &mut out);
+                    labels_ui(ui, scene, &edit, &mut out);
+                    label_edits_ui(ui, scene, &mut out);
+                })
         });
     let right = egui::Panel::right("plan_panel")
-        .resizable(true)
-        .default_size(300.0_f32.min(budget))
-        .max_size(budget)
+        .exact_size(RIGHT_WIDTH.min(budget))
         .show(&mut root, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| {
-                ui.heading("Plan");
-                weights_ui(ui, &edit, &mut out);
-                ui.separator();
-                plan_result_ui(ui, &edit, &plan, &view, &mut out);
-                ui.separator();
-                view_ui(ui, &view, &mut out);
-                ui.separator();
-                compare_ui(ui, &view, &mut out);
-                ui.separator();
-                sweep_ui(ui, &sweep, &mut out);
-                if let Some(t) = tracks.as_deref() {
-                    plan_panel::tracks_ui(ui, t, &mut out.view);
-                }
-                ui.separator();
-                export_ui(ui, &mut out);
-            });
+            egui::ScrollArea::vertical()
+                .auto_shrink(false)
+                .show(ui, |ui| {
+                    ui.heading("Plan");
+                    weights_ui(ui, &edit, &mut out);
+                    ui.separator();
+                    plan_result_ui(ui, &edit, &plan, &view, &mut out);
+                    ui.separator();
+                    export_ui(ui, &mut out);
+                    ui.separator();
+                    view_ui(ui, &view, &mut out);
+                    compare_ui(ui, &view, &mut out);
+                    sweep_ui(ui, &sweep, &mut out);
+                    if let Some(t) = tracks.as_deref() {
+                        plan_panel::tracks_ui(ui, t, &mut out.view);
+                    }
+                })
         });
     let bottom = egui::Panel::bottom("status").show(&mut root, |ui| {
         status_bar_ui(ui, &session, &edit, &plan, &hover, &frames);
@@ -129,6 +140,7 @@ pub fn editor_ui(
 
     layout.left = left.response.rect.width();
     layout.right = right.response.rect.width();
+    layout.overflow = [overflow(&left.inner), overflow(&right.inner)];
     layout.bottom = bottom.response.rect.height();
     let view_rect = egui::Rect::from_min_max(
         egui::pos2(layout.left, 0.0),

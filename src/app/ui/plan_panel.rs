@@ -32,20 +32,31 @@ pub(super) fn weights_ui(ui: &mut egui::Ui, edit: &Edit, out: &mut CommandWriter
         out.edit.write(EditCommand::SetVariant(variant));
     }
     let w = edit.annotation.weights;
-    for spec in &WEIGHTS {
-        let mut v = spec.get(&w);
-        let (lo, hi) = spec.slider;
-        let mut slider = egui::Slider::new(&mut v, lo..=hi).text(spec.label());
-        if spec.kind == WeightKind::Count {
-            slider = slider.integer();
-        }
-        if ui.add(slider).changed() {
-            out.edit.write(EditCommand::SetWeight {
-                name: spec.name.to_string(),
-                value: v,
-            });
-        }
+    let slider =
+        |ui: &mut egui::Ui, out: &mut CommandWriters, spec: &crate::scene::weights::WeightSpec| {
+            let mut v = spec.get(&w);
+            let (lo, hi) = spec.slider;
+            let mut slider = egui::Slider::new(&mut v, lo..=hi).text(spec.label());
+            if spec.kind == WeightKind::Count {
+                slider = slider.integer();
+            }
+            if ui.add(slider).on_hover_text(spec.doc).changed() {
+                out.edit.write(EditCommand::SetWeight {
+                    name: spec.name.to_string(),
+                    value: v,
+                });
+            }
+        };
+    for spec in WEIGHTS.iter().filter(|s| s.is_lambda()) {
+        slider(ui, out, spec);
     }
+    egui::CollapsingHeader::new("Margins, radii, grid")
+        .default_open(false)
+        .show(ui, |ui| {
+            for spec in WEIGHTS.iter().filter(|s| !s.is_lambda()) {
+                slider(ui, out, spec);
+            }
+        });
     filters_panel(ui, &edit.annotation.filters, &mut out.edit);
 }
 
@@ -64,22 +75,31 @@ pub(super) fn plan_result_ui(
     } else {
         "pending"
     };
-    ui.label(format!("status: {status}"));
-    if let Some(problem) = &plan.problem {
-        ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
-    }
     let Some(p) = &plan.plan else {
+        ui.label(format!("status: {status}"));
+        if let Some(problem) = &plan.problem {
+            ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
+        }
         return;
     };
     let t = p.timing_ms;
-    ui.label(format!(
-        "world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms",
-        t.world_ms, t.seed_ms, t.refine_ms, t.total_ms
-    ));
-    ui.label(format!(
-        "{} expansions, {} refinement steps, grid {}×{}×{}",
-        p.expansions, p.refine_iterations, p.grid_dims[0], p.grid_dims[1], p.grid_dims[2]
-    ));
+    ui.label(format!("status: {status} · {:.0} ms", t.total_ms))
+        .on_hover_text(format!(
+            "world {:.1} ms · seed {:.1} ms · refine {:.1} ms · total {:.1} ms\n\
+             {} expansions, {} refinement steps, grid {}×{}×{}",
+            t.world_ms,
+            t.seed_ms,
+            t.refine_ms,
+            t.total_ms,
+            p.expansions,
+            p.refine_iterations,
+            p.grid_dims[0],
+            p.grid_dims[1],
+            p.grid_dims[2]
+        ));
+    if let Some(problem) = &plan.problem {
+        ui.colored_label(egui::Color32::from_rgb(255, 140, 100), problem);
+    }
     for n in &p.notes {
         ui.colored_label(egui::Color32::YELLOW, n);
     }
@@ -100,7 +120,9 @@ pub(super) fn plan_result_ui(
             );
         }
     });
-    energy_plot_ui(ui, &p.energy_trace);
+    egui::CollapsingHeader::new("Energy while refining")
+        .default_open(false)
+        .show(ui, |ui| energy_plot_ui(ui, &p.energy_trace));
     let n = p.frames.len();
     ui.horizontal(|ui| {
         if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
@@ -118,7 +140,12 @@ pub(super) fn plan_result_ui(
 
 /// Colour mode, landscape, slice, overlays and camera presets.
 pub(super) fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
-    ui.strong("View");
+    egui::CollapsingHeader::new("View")
+        .default_open(false)
+        .show(ui, |ui| view_settings_ui(ui, view, out));
+}
+
+fn view_settings_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
     ui.horizontal_wrapped(|ui| {
         for m in ColorMode::ALL {
             if ui
@@ -129,7 +156,7 @@ pub(super) fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandW
             }
         }
     });
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         for (m, name) in [
             (LandscapeMode::Off, "no landscape"),
             (LandscapeMode::Slice, "slice (L)"),
@@ -161,7 +188,7 @@ pub(super) fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandW
             path_by_speed,
         });
     }
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         if ui.button("Photo view (P)").clicked() {
             out.camera.write(CameraCommand::Photo);
         }
@@ -176,7 +203,15 @@ pub(super) fn view_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandW
 
 /// Pinned plans side by side: visibility, metrics, "use".
 pub(super) fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
-    ui.strong("Compare");
+    egui::CollapsingHeader::new(format!("Compare ({} pinned)", view.pinned.len()))
+        .id_salt("compare")
+        .default_open(false)
+        .show(ui, |ui| pinned_ui(ui, view, out));
+}
+
+/// Each pinned plan: shown or not, its name in its colour, "use", and its metrics
+/// wrapped to the panel's width below.
+fn pinned_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWriters) {
     ui.horizontal(|ui| {
         if ui.button("Pin plan").clicked() {
             out.view.write(ViewCommand::PinPlan);
@@ -185,21 +220,14 @@ pub(super) fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Comma
             out.view.write(ViewCommand::ClearPinned);
         }
     });
-    egui::Grid::new("pinned").striped(true).show(ui, |ui| {
-        ui.label("");
-        ui.label("plan");
-        ui.label(crate::plan::metrics::shown_headers().join(" · "));
-        ui.label("");
-        ui.end_row();
-        for (index, pin) in view.pinned.iter().enumerate() {
+    let headers = crate::plan::metrics::shown_headers();
+    for (index, pin) in view.pinned.iter().enumerate() {
+        ui.horizontal(|ui| {
             let mut visible = pin.visible;
             if ui.checkbox(&mut visible, "").changed() {
                 out.view.write(ViewCommand::PinVisible { index, visible });
             }
             ui.colored_label(color32(pin.color), &pin.name);
-            let shown = pin.plan.metrics.shown();
-            let values: Vec<&str> = shown.iter().map(|s| s.value.as_str()).collect();
-            ui.label(values.join(" · "));
             if ui
                 .small_button("use")
                 .on_hover_text("make this plan's weights current")
@@ -207,9 +235,15 @@ pub(super) fn compare_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut Comma
             {
                 out.edit.write(EditCommand::MakeCurrent(index));
             }
-            ui.end_row();
-        }
-    });
+        });
+        let shown = pin.plan.metrics.shown();
+        let values: Vec<String> = headers
+            .iter()
+            .zip(&shown)
+            .map(|(h, s)| format!("{h} {}", s.value))
+            .collect();
+        ui.add(egui::Label::new(egui::RichText::new(values.join(" · ")).small()).wrap());
+    }
 }
 
 /// The weight sweep's settings, its button and its plot.
@@ -218,10 +252,19 @@ pub(super) fn sweep_ui(
     sweep: &crate::app::sweep::Sweep,
     out: &mut CommandWriters,
 ) {
-    ui.strong("Sweep");
+    egui::CollapsingHeader::new("Sweep a weight")
+        .default_open(false)
+        .show(ui, |ui| sweep_settings_ui(ui, sweep, out));
+}
+
+fn sweep_settings_ui(
+    ui: &mut egui::Ui,
+    sweep: &crate::app::sweep::Sweep,
+    out: &mut CommandWriters,
+) {
     let (mut name, mut start, mut stop, mut steps) =
         (sweep.name.clone(), sweep.start, sweep.stop, sweep.steps);
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         egui::ComboBox::from_id_salt("sweep_name")
             .selected_text(name.clone())
             .show_ui(ui, |ui| {
@@ -241,13 +284,11 @@ pub(super) fn sweep_ui(
             steps,
         });
     }
-    ui.horizontal(|ui| {
-        let run = ui.add_enabled(!sweep.running(), egui::Button::new("Run sweep"));
-        if run.clicked() {
-            out.task.write(TaskCommand::RunSweep);
-        }
-        ui.label(&sweep.message);
-    });
+    let run = ui.add_enabled(!sweep.running(), egui::Button::new("Run sweep"));
+    if run.clicked() {
+        out.task.write(TaskCommand::RunSweep);
+    }
+    ui.add(egui::Label::new(&sweep.message).wrap());
     sweep_plot_ui(ui, sweep);
 }
 
@@ -265,9 +306,12 @@ pub(super) fn export_ui(ui: &mut egui::Ui, out: &mut CommandWriters) {
             out.export.write(ExportRequest::Screenshot(None));
         }
     });
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         if ui.button("Save (Ctrl+S)").clicked() {
             out.session.write(SessionCommand::Save);
+        }
+        if ui.button("Save as…").clicked() {
+            out.export.write(ExportRequest::SaveAnnotationAsDialog);
         }
         if ui.button("Open… (Ctrl+O)").clicked() {
             out.export.write(ExportRequest::OpenAnnotationDialog);

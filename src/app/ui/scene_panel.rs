@@ -126,11 +126,13 @@ pub(super) fn annotation_ui(
     }
     ui.separator();
     ui.strong("Tool");
-    for t in Tool::ALL {
-        if ui.radio(view.tool == t, t.label()).clicked() {
-            out.view.write(ViewCommand::Tool(t));
+    ui.horizontal_wrapped(|ui| {
+        for t in Tool::ALL {
+            if ui.selectable_label(view.tool == t, t.label()).clicked() {
+                out.view.write(ViewCommand::Tool(t));
+            }
         }
-    }
+    });
     if view.tool.is_brush() {
         let (mut radius_px, mut role, mut risk) =
             (view.brush_radius_px, view.paint_role, view.paint_risk);
@@ -287,46 +289,38 @@ pub(super) fn segment_tool_ui(
             ui.label("Click a point: its segment grows over the surface; Shift+click adds a seed, Ctrl+click cuts.");
             let mut options = segment.options;
             let mut as_object = segment.as_object;
-            let mut percent = options.depth_step * 100.0;
-            ui.add(egui::Slider::new(&mut percent, 0.2..=10.0).text("depth step % of depth"));
-            options.depth_step = percent / 100.0;
-            let mut use_colour = options.colour_step.is_some();
-            let mut colour = options.colour_step.unwrap_or(48);
-            ui.horizontal(|ui| {
-                ui.checkbox(&mut use_colour, "colour step");
-                ui.add_enabled(use_colour, egui::Slider::new(&mut colour, 4..=255));
-            });
-            options.colour_step = use_colour.then_some(colour);
             ui.checkbox(&mut as_object, "the object to move");
+            egui::CollapsingHeader::new("How it grows")
+                .default_open(false)
+                .show(ui, |ui| {
+                    let mut percent = options.depth_step * 100.0;
+                    ui.add(egui::Slider::new(&mut percent, 0.2..=10.0).text("depth step %"))
+                        .on_hover_text("largest depth step between neighbours, % of the depth");
+                    options.depth_step = percent / 100.0;
+                    let mut use_colour = options.colour_step.is_some();
+                    let mut colour = options.colour_step.unwrap_or(48);
+                    ui.checkbox(&mut use_colour, "stop at colour steps");
+                    ui.add_enabled(
+                        use_colour,
+                        egui::Slider::new(&mut colour, 4..=255).text("colour step"),
+                    );
+                    options.colour_step = use_colour.then_some(colour);
+                });
             if options != segment.options || as_object != segment.as_object {
                 out.segment
                     .write(SegmentCommand::Options { options, as_object });
             }
-            let mut name = segment.name.clone();
-            ui.horizontal(|ui| {
-                ui.label("name");
-                if ui.text_edit_singleline(&mut name).changed() {
-                    out.segment.write(SegmentCommand::Name(name.clone()));
-                }
-            });
-            ui.label(format!(
-                "{} pixels ({:.0} ms)",
-                segment.pixels.len(),
-                segment.last_ms
-            ));
-            ui.horizontal(|ui| {
-                let ready = !segment.pixels.is_empty() && !name.trim().is_empty();
-                if ui
-                    .add_enabled(ready, egui::Button::new("Accept as label"))
-                    .on_disabled_hover_text("click a point and type a name first")
-                    .clicked()
-                {
-                    out.segment.write(SegmentCommand::Accept);
-                }
-                if ui.button("Clear").clicked() {
-                    out.segment.write(SegmentCommand::Clear);
-                }
-            });
+            segment_accept_ui(ui, scene, segment, out, "Accept as label");
+        }
+        Tool::SelectObject if !segment.pixels.is_empty() => {
+            ui.label(
+                "The clicked thing's segment: Enter or a second click on it makes it the \
+                 object; another click grows another, Esc drops it.",
+            );
+            segment_accept_ui(ui, scene, segment, out, "Accept as the object");
+        }
+        Tool::SelectObject => {
+            ui.weak("Click the thing to move: a label selects it, an unlabelled point grows it.");
         }
         Tool::LabelBrush => {
             let current = segment
@@ -349,6 +343,50 @@ pub(super) fn segment_tool_ui(
         }
         _ => {}
     }
+}
+
+/// The grown segment's name (the proposed one shown until one is typed), its size and
+/// the accept and clear buttons.
+fn segment_accept_ui(
+    ui: &mut egui::Ui,
+    scene: &Scene,
+    segment: &SegmentTool,
+    out: &mut CommandWriters,
+    accept: &str,
+) {
+    let mut name = segment.name.clone();
+    ui.horizontal(|ui| {
+        ui.label("name");
+        let field = egui::TextEdit::singleline(&mut name)
+            .hint_text(crate::app::segmenting::proposed_name(scene))
+            .desired_width(ui.available_width());
+        let field = ui.add(field);
+        if field.changed() {
+            out.segment.write(SegmentCommand::Name(name.clone()));
+        }
+        // Enter in the field accepts too (the shortcut is not heard while it has focus).
+        if field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)) {
+            out.segment.write(SegmentCommand::Accept);
+        }
+    });
+    ui.label(format!(
+        "{} pixels ({:.0} ms)",
+        segment.pixels.len(),
+        segment.last_ms
+    ));
+    ui.horizontal(|ui| {
+        if ui
+            .add_enabled(!segment.pixels.is_empty(), egui::Button::new(accept))
+            .on_disabled_hover_text("click a point first")
+            .on_hover_text("Enter; without a typed name, under the one shown greyed")
+            .clicked()
+        {
+            out.segment.write(SegmentCommand::Accept);
+        }
+        if ui.button("Clear").on_hover_text("Esc").clicked() {
+            out.segment.write(SegmentCommand::Clear);
+        }
+    });
 }
 
 /// Proposals, renames, merges and deletions of labels.
@@ -409,6 +447,21 @@ pub(super) fn label_edits_ui(ui: &mut egui::Ui, scene: &Scene, out: &mut Command
 
 /// Every label's role and risk, with where the role came from; changes are edits.
 pub(super) fn labels_ui(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWriters) {
+    // Many labels (a frame's proposals) scroll in their own list, in the room left above
+    // the panel's last rows (the proposal button and the label edits), so those stay in
+    // view.
+    let room = ui.clip_rect().bottom() - ui.cursor().top() - LAST_ROWS_PX;
+    egui::ScrollArea::vertical()
+        .id_salt("labels")
+        .max_height(room.max(MIN_LABEL_LIST_PX))
+        .show(ui, |ui| label_roles_grid(ui, scene, edit, out));
+}
+
+/// What the left panel shows below the labels list, and the least the list is given.
+const LAST_ROWS_PX: f32 = 64.0;
+const MIN_LABEL_LIST_PX: f32 = 66.0;
+
+fn label_roles_grid(ui: &mut egui::Ui, scene: &Scene, edit: &Edit, out: &mut CommandWriters) {
     let roles = resolve_label_roles(scene, &edit.annotation);
     egui::Grid::new("labels").striped(true).show(ui, |ui| {
         for (l, r) in scene.labels.iter().zip(&roles) {
