@@ -123,6 +123,55 @@ fn one_click_segments_each_table_top_object() {
     assert!(checked >= 8, "only {checked} objects checked");
 }
 
+/// A frame large enough to be indexed on a subset of its pixels (the clutter frame at
+/// 5× per side, 2400×1600) gives each object the segment the frame gives at its own
+/// size: the same pixels, five times finer.
+#[test]
+fn a_larger_frame_gives_the_same_segments() {
+    let (_dir, raw, _, truth) = raw_frame("clutter");
+    let big = optiworld::scene::resample::upsampled(&raw, 5.0);
+    let big_truth = optiworld::scene::resample::upsampled(&truth, 5.0);
+    assert_eq!((big.width, big.height), (2400, 1600));
+    let (index, big_index) = (SegmentIndex::new(&raw), SegmentIndex::new(&big));
+    let mut checked = 0;
+    let big_things: std::collections::HashMap<String, Vec<u32>> =
+        things(&big_truth).into_iter().collect();
+    for (thing, mask) in things(&truth) {
+        let big_mask = &big_things[&thing];
+        let small = grow(
+            &raw,
+            &index,
+            &[click_in(&raw, &mask)],
+            &GrowOptions::default(),
+        );
+        let large = grow(
+            &big,
+            &big_index,
+            &[click_in(&big, big_mask)],
+            &GrowOptions::default(),
+        );
+        // The large segment seen at the frame's own size: a pixel is in it when the
+        // middle of its 5×5 block is.
+        let seen: Vec<u32> = (0..raw.width * raw.height)
+            .filter(|&i| {
+                let (x, y) = (i % raw.width, i / raw.width);
+                large
+                    .binary_search(&(((5 * y + 2) * big.width + 5 * x + 2) as u32))
+                    .is_ok()
+            })
+            .map(|i| i as u32)
+            .collect();
+        let (alike, own) = (iou(&seen, &small), iou(&large, big_mask));
+        assert!(
+            alike >= 0.9 && own >= 0.85,
+            "{thing}: the 2400×1600 segment has IoU {alike:.3} with the 480×320 one and \
+             {own:.3} with the object"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 2, "only {checked} objects checked");
+}
+
 #[test]
 fn proposals_find_every_object_standing_on_the_support() {
     for name in ["teaser", "clutter", "droid"] {

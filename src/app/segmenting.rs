@@ -93,6 +93,19 @@ pub fn apply_segment_commands(
     }
 }
 
+/// Builds a raw frame's segmentation index in the background as it opens (no object
+/// set: a segment click comes next), so that click does not wait for it.
+pub fn prepare_segment_index(
+    session: Res<Session>,
+    edit: Res<super::state::Edit>,
+    mut segments: ResMut<SegmentCache>,
+) {
+    if session.scene.is_some() && edit.annotation.object.is_none() {
+        segments.prepare(&session);
+    }
+    segments.poll();
+}
+
 /// The name a segment is accepted under when none was typed: "object N", the first N no
 /// label of `scene` is named (rename it later in the labels list).
 pub fn proposed_name(scene: &Scene) -> String {

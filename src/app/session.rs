@@ -356,6 +356,7 @@ impl Plugin for SessionPlugin {
                 Update,
                 (
                     apply_session_commands,
+                    segmenting::prepare_segment_index,
                     segmenting::apply_segment_commands,
                     edit_commands::apply_edit_commands,
                     edit_commands::sync_scene_labels,

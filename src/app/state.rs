@@ -364,22 +364,59 @@ impl PlanState {
     }
 }
 
-/// The plane detection of the open scene, computed on first use (segmenting, proposing)
-/// and kept until another scene opens.
+/// The segmentation index of the open scene (planes, surface segments): built in the
+/// background as a raw frame opens (no object yet: segmenting is what comes next), else
+/// on first use (segmenting, proposing), and kept until another scene opens.
 #[derive(Resource, Default)]
 pub struct SegmentCache {
     opened: u64,
     index: Option<Arc<SegmentIndex>>,
+    /// The build under way, for the scene opened as `.0`.
+    building: Option<(u64, bevy::tasks::Task<SegmentIndex>)>,
 }
 
 impl SegmentCache {
-    /// The open scene's index.
+    /// Starts building the open scene's index on the task pool, unless it is built or
+    /// being built.
+    pub fn prepare(&mut self, session: &Session) {
+        let Some(scene) = session.scene.clone() else {
+            return;
+        };
+        let ready = self.opened == session.opened && self.index.is_some();
+        let started = self
+            .building
+            .as_ref()
+            .is_some_and(|(o, _)| *o == session.opened);
+        if ready || started {
+            return;
+        }
+        let task = bevy::tasks::AsyncComputeTaskPool::get()
+            .spawn(async move { SegmentIndex::new(&scene) });
+        self.building = Some((session.opened, task));
+    }
+
+    /// Takes a finished background build (the next click finds it ready).
+    pub fn poll(&mut self) {
+        let Some((opened, task)) = &mut self.building else {
+            return;
+        };
+        if let Some(index) = bevy::tasks::futures::check_ready(task) {
+            (self.opened, self.index) = (*opened, Some(Arc::new(index)));
+            self.building = None;
+        }
+    }
+
+    /// The open scene's index: kept, or the background build waited for, or built now.
     pub fn get(&mut self, session: &Session) -> Option<Arc<SegmentIndex>> {
         let scene = session.scene.as_ref()?;
-        if self.opened != session.opened || self.index.is_none() {
-            self.index = Some(Arc::new(SegmentIndex::new(scene)));
-            self.opened = session.opened;
+        if self.opened == session.opened && self.index.is_some() {
+            return self.index.clone();
         }
+        let index = match self.building.take() {
+            Some((opened, task)) if opened == session.opened => bevy::tasks::block_on(task),
+            _ => SegmentIndex::new(scene),
+        };
+        (self.opened, self.index) = (session.opened, Some(Arc::new(index)));
         self.index.clone()
     }
 }

@@ -93,7 +93,7 @@ impl SegmentIndex {
         if stride == 1 {
             return Self::build(scene);
         }
-        let coarse = Self::build(&sampled(scene, stride));
+        let coarse = Self::build(&crate::scene::resample::decimated(scene, stride));
         coarse.carried_to(scene, stride)
     }
 
@@ -248,7 +248,8 @@ impl SegmentIndex {
         }
     }
 
-    /// This index (built on `sampled(scene, stride)`) for every pixel of `scene`.
+    /// This index (built on `resample::decimated(scene, stride)`) for every pixel of
+    /// `scene`.
     fn carried_to(self, scene: &Scene, stride: usize) -> Self {
         let (w, h) = (scene.width, scene.height);
         let (cw, ch) = (self.width, self.height);
@@ -349,55 +350,6 @@ fn index_stride(w: usize, h: usize) -> usize {
         s += 1;
     }
     s
-}
-
-/// Every `stride`-th pixel of `scene` in each direction (from `stride / 2`), as a scene
-/// of its own with the intrinsics that project onto it.
-fn sampled(scene: &Scene, stride: usize) -> Scene {
-    let (w, h) = (scene.width / stride, scene.height / stride);
-    let offset = stride / 2;
-    let pick = |x: usize, y: usize| (y * stride + offset) * scene.width + x * stride + offset;
-    let points: Vec<[f32; 3]> = (0..w * h)
-        .map(|j| scene.points[pick(j % w, j / w)])
-        .collect();
-    let valid: Vec<bool> = (0..w * h)
-        .map(|j| scene.valid[pick(j % w, j / w)])
-        .collect();
-    let label_map: Vec<u16> = (0..w * h)
-        .map(|j| scene.label_map[pick(j % w, j / w)])
-        .collect();
-    let image = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
-        let (sx, sy) = (x as usize * stride + offset, y as usize * stride + offset);
-        *scene.image.get_pixel(sx as u32, sy as u32)
-    });
-    let k = &scene.intrinsics;
-    let s = stride as f32;
-    let o = offset as f32;
-    Scene {
-        name: scene.name.clone(),
-        dir: scene.dir.clone(),
-        width: w,
-        height: h,
-        image,
-        points,
-        valid,
-        intrinsics: crate::scene::Intrinsics {
-            fx: k.fx / s,
-            fy: k.fy / s,
-            cx: (k.cx - o) / s,
-            cy: (k.cy - o) / s,
-            width: w as u32,
-            height: h as u32,
-        },
-        label_map,
-        labels: scene.labels.clone(),
-        up: scene.up,
-        up_source: scene.up_source,
-        extra_points: Vec::new(),
-        annotation_path: scene.annotation_path.clone(),
-        annotation: scene.annotation.clone(),
-        manifest: scene.manifest.clone(),
-    }
 }
 
 /// Refits a support plane from the windowed normals: RANSAC scores its planes on sparse

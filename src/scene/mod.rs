@@ -19,6 +19,7 @@ pub mod pcd;
 pub mod planes;
 pub mod ply;
 pub mod point_filter;
+pub mod resample;
 pub mod rgbd;
 pub mod variant;
 pub mod vocabulary;

@@ -10,6 +10,7 @@ use optiworld::plan::{Metrics, Variant};
 use optiworld::{PlanOutcome, PlanRequest, Planner};
 
 mod drag;
+mod image_sizes;
 mod segment_real;
 mod studies;
 mod timing;
@@ -87,6 +88,21 @@ pub struct Bench {
     /// re-plan without one, per scene at 96³ → OUT/turn.md.
     #[arg(long)]
     turn: bool,
+    /// Image-size mode: the editor's clicks (first and later segment click, the goal
+    /// click that builds the world, a goal click with it kept) on each scene at its own
+    /// size and upsampled to `--megapixels`, in one run → OUT/image-sizes.md.
+    #[arg(long)]
+    image_sizes: bool,
+    /// The pixel count image-size mode upsamples to, in millions.
+    #[arg(long, default_value_t = 12.0, value_name = "MP")]
+    megapixels: f32,
+    /// Image-size mode: the pixel clicked to segment (default: the middle of the
+    /// annotation's object).
+    #[arg(long, value_name = "U,V")]
+    click: Option<String>,
+    /// Image-size mode: the goal pixel (default: the annotation's first goal).
+    #[arg(long, value_name = "U,V")]
+    goal: Option<String>,
 }
 
 /// The layouts of robustness mode.
@@ -220,6 +236,9 @@ impl Bench {
         }
         if self.drag {
             return self.run_drag(&scenes);
+        }
+        if self.image_sizes {
+            return self.run_image_sizes(&scenes);
         }
         if self.segment {
             return self.run_segment();
