@@ -124,3 +124,31 @@ fn thin_things_survive_the_blocks() {
         in_blocks.len()
     );
 }
+
+/// A frame resampled to another size keeps its camera: each new pixel's point projects
+/// onto that pixel's centre (decimated and upsampled alike).
+#[test]
+fn resampled_pixels_project_where_their_points_are() {
+    use optiworld::scene::resample::{decimated, upsampled};
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let s = catalog::bundled("teaser", (96, 64)).expect("teaser");
+    let scene = load(&s, dir.path());
+    for resampled in [upsampled(&scene, 3.0), decimated(&scene, 3)] {
+        let k = &resampled.intrinsics;
+        let mut checked = 0;
+        for (i, p) in resampled.points.iter().enumerate() {
+            if !resampled.valid[i] {
+                continue;
+            }
+            let x = (i % resampled.width) as f32 + 0.5;
+            let y = (i / resampled.width) as f32 + 0.5;
+            let (u, v) = (k.fx * p[0] / p[2] + k.cx, k.fy * p[1] / p[2] + k.cy);
+            assert!(
+                (u - x).abs() <= 0.01 && (v - y).abs() <= 0.01,
+                "{u} {v} vs {x} {y}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 500, "{checked} points");
+    }
+}

@@ -88,9 +88,9 @@ pub struct Bench {
     /// re-plan without one, per scene at 96³ → OUT/turn.md.
     #[arg(long)]
     turn: bool,
-    /// Image-size mode: the editor's clicks (first and later segment click, the goal
-    /// click that builds the world, a goal click with it kept) on each scene at its own
-    /// size and upsampled to `--megapixels`, in one run → OUT/image-sizes.md.
+    /// Image-size mode: the editor's steps (the segmentation index, a segment click, the
+    /// goal click that builds the world, a goal click with it kept) on each scene at its
+    /// own size and upsampled to `--megapixels`, in one run → OUT/image-sizes.md.
     #[arg(long)]
     image_sizes: bool,
     /// The pixel count image-size mode upsamples to, in millions.
