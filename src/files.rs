@@ -91,6 +91,7 @@ pub fn write_atomic_with(
         fill(&mut f)?;
         f.sync_all()?;
         drop(f);
+        hold_for_test(dir, &name);
         std::fs::rename(&tmp, path)?;
         // The rename itself reaches the disk with the folder's metadata (power loss).
         #[cfg(unix)]
@@ -104,6 +105,21 @@ pub fn write_atomic_with(
         return Err(fail(source));
     }
     Ok(())
+}
+
+/// The fault-injection point of the data-safety tests: with `OPTIWORLD_FAULT_HOLD_WRITE`
+/// naming a file (its name, not its path), a write of that file stops once its
+/// temporary file is complete and before it replaces the file, marks the moment with
+/// `.NAME.held` beside it, and waits there until the process is killed — so the test's
+/// `kill -9` lands inside the write by construction, not by timing. Unset (everywhere
+/// but those tests) it does nothing.
+fn hold_for_test(dir: &Path, name: &str) {
+    if std::env::var_os("OPTIWORLD_FAULT_HOLD_WRITE").is_some_and(|n| n == name) {
+        let _ = std::fs::write(dir.join(format!(".{name}.held")), b"");
+        loop {
+            std::thread::sleep(std::time::Duration::from_secs(3600));
+        }
+    }
 }
 
 /// Encodes 8-bit pixels (`color`: L8, Rgb8, Rgba8…) as PNG and writes them with

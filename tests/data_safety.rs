@@ -57,26 +57,77 @@ fn kill_9_during_saves_and_autosaves_never_leaves_an_unloadable_annotation() {
     let body = serde_json::json!({ "size": [320, 240], "timeout_s": 120, "steps": steps });
     std::fs::write(&script, body.to_string()).expect("script");
 
-    // Trials until three kills have landed inside a write (a temporary file left
-    // behind), at most 24: a test whose kills all missed the writes would test nothing.
-    let mut torn_writes_interrupted = 0;
-    let mut trials = 0;
-    for trial in 0..24u64 {
-        if torn_writes_interrupted >= 3 {
-            break;
-        }
-        trials += 1;
-        let before = modified(&ann);
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"))
+    let spawn = |hold: Option<&str>| {
+        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_optiworld"));
+        command
             .args(["headless", scene.to_str().expect("utf8"), "--script"])
             .arg(&script)
             .arg("--out")
             .arg(dir.path().join("out"))
             .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .expect("spawn headless editor");
-        // Wait until saves are happening, then kill at a different moment each trial.
+            .stderr(std::process::Stdio::null());
+        if let Some(name) = hold {
+            command.env("OPTIWORLD_FAULT_HOLD_WRITE", name);
+        }
+        command.spawn().expect("spawn headless editor")
+    };
+    let check = |trial: &str| {
+        let loaded = Annotation::load(&ann)
+            .unwrap_or_else(|e| panic!("{trial}: annotation unloadable after kill: {e}"));
+        assert_eq!(loaded.hazard_strokes.len(), 1500, "{trial}");
+        if auto.exists() {
+            let text = std::fs::read_to_string(&auto).expect("autosave");
+            let a: Annotation = serde_json::from_str(&text)
+                .unwrap_or_else(|e| panic!("{trial}: autosave torn after kill: {e}"));
+            a.validate().expect("autosave valid");
+        }
+        // What the killed write left: its complete temporary file, never the file.
+        let mut left = 0;
+        for e in std::fs::read_dir(&scene).expect("read_dir").flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.contains(".tmp") || name.ends_with(".held") {
+                left += name.contains(".tmp") as usize;
+                std::fs::remove_file(e.path()).expect("rm tmp");
+            }
+        }
+        left
+    };
+
+    // The kill inside a write, by construction: the editor holds its save (then its
+    // autosave) between the complete temporary file and the rename, and is killed there.
+    let auto_name = auto
+        .file_name()
+        .expect("name")
+        .to_string_lossy()
+        .into_owned();
+    for held in ["annotation.json", auto_name.as_str()] {
+        let before = std::fs::read(&ann).expect("annotation");
+        let mut child = spawn(Some(held));
+        let marker = scene.join(format!(".{held}.held"));
+        let start = Instant::now();
+        while !marker.exists() {
+            if let Ok(Some(status)) = child.try_wait() {
+                panic!("{held}: the editor exited before its write: {status}");
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(120),
+                "{held}: no write in 120 s"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        child.kill().expect("kill -9");
+        child.wait().expect("reap");
+        let left = check(&format!("killed inside the write of {held}"));
+        assert_eq!(left, 1, "{held}: the held write left its temporary file");
+        if held == "annotation.json" {
+            assert_eq!(std::fs::read(&ann).expect("annotation"), before, "replaced");
+        }
+    }
+
+    // And kills at moments spread over the saves' length, as a person's would land.
+    for trial in 0..4u64 {
+        let before = modified(&ann);
+        let mut child = spawn(None);
         let start = Instant::now();
         while modified(&ann) == before && start.elapsed() < Duration::from_secs(120) {
             if let Ok(Some(status)) = child.try_wait() {
@@ -89,43 +140,11 @@ fn kill_9_during_saves_and_autosaves_never_leaves_an_unloadable_annotation() {
             before,
             "trial {trial}: no save within 120 s"
         );
-        // Odd trials kill at moments spread over a save's length (~tens of ms), not in
-        // step with it; even ones the moment a temporary file shows a write under way
-        // (on a busy machine timed kills alone can all miss the writes).
-        if trial % 2 == 1 {
-            std::thread::sleep(Duration::from_millis(20 + (trial * 37) % 150));
-        } else {
-            let watch = Instant::now();
-            while watch.elapsed() < Duration::from_secs(5) && !writing(&scene) {
-                std::thread::sleep(Duration::from_micros(200));
-            }
-        }
+        std::thread::sleep(Duration::from_millis(20 + (trial * 37) % 150));
         child.kill().expect("kill -9");
         child.wait().expect("reap");
-
-        let loaded = Annotation::load(&ann)
-            .unwrap_or_else(|e| panic!("trial {trial}: annotation unloadable after kill: {e}"));
-        assert_eq!(loaded.hazard_strokes.len(), 1500, "trial {trial}");
-        if auto.exists() {
-            let text = std::fs::read_to_string(&auto).expect("autosave");
-            let a: Annotation = serde_json::from_str(&text)
-                .unwrap_or_else(|e| panic!("trial {trial}: autosave torn after kill: {e}"));
-            a.validate().expect("autosave valid");
-        }
-        // A leftover temporary file means the kill landed inside a write.
-        for e in std::fs::read_dir(&scene).expect("read_dir").flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.contains(".tmp") {
-                torn_writes_interrupted += 1;
-                std::fs::remove_file(e.path()).expect("rm tmp");
-            }
-        }
+        check(&format!("timed trial {trial}"));
     }
-    eprintln!("kills that landed inside a write: {torn_writes_interrupted} of {trials}");
-    assert!(
-        torn_writes_interrupted >= 1,
-        "no kill of {trials} landed inside a write: the test did not test the writes"
-    );
 }
 
 /// A headless save refuses to overwrite an annotation changed on disk after the editor
@@ -180,15 +199,4 @@ fn a_save_over_a_file_changed_by_someone_else_is_refused() {
         Annotation::load(&ann).expect("load").instruction,
         "written by another editor"
     );
-}
-
-/// Whether a temporary file in `dir` shows a write under way.
-fn writing(dir: &std::path::Path) -> bool {
-    std::fs::read_dir(dir)
-        .map(|entries| {
-            entries
-                .flatten()
-                .any(|e| e.file_name().to_string_lossy().contains(".tmp"))
-        })
-        .unwrap_or(false)
 }

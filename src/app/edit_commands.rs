@@ -509,7 +509,14 @@ fn annotation_edit(
             next.weights = pinned.plan.weights;
             "use pinned plan's weights"
         }
-        _ => return None,
+        // Not annotation edits: the plan choices and undo/redo ([`apply_edit`]) and the
+        // label edits ([`label_edit`]). Listed so that a new command nobody handles does
+        // not compile instead of vanishing.
+        EditCommand::SetVariant(_)
+        | EditCommand::SetGoalIndex(_)
+        | EditCommand::Undo
+        | EditCommand::Redo
+        | EditCommand::Label(_) => return None,
     };
     Some((what, next))
 }

@@ -281,13 +281,7 @@ fn run_script(
             None => Progress::Quit,
             Some(step) => {
                 runner.acting = runner.step;
-                let progress = match &step {
-                    Step::Key(_) | Step::Click { .. } => {
-                        input_step(runner, &step, &state, &mut input)
-                    }
-                    _ => run_step(runner, step, &state, &mut commands, &mut out),
-                };
-                match progress {
+                match run_step(runner, step, &state, &mut commands, &mut out, &mut input) {
                     // Every failure names the step it ended.
                     Progress::Fail(why) => Progress::Fail(format!(
                         "{} failed: {why}",
@@ -365,6 +359,7 @@ fn run_step(
     state: &ScriptView,
     commands: &mut Commands,
     out: &mut CommandWriters,
+    input: &mut ScriptedInput,
 ) -> Progress {
     if let Some(messages) = step_messages(&step, &state.view) {
         return match messages {
@@ -498,68 +493,93 @@ fn run_step(
         Step::Quit if state.exports.busy() => Progress::Wait,
         Step::Quit => Progress::Quit,
         Step::Screenshot(name) => screenshot_step(runner, &name, state, commands),
-        _ => Progress::Wait,
-    }
-}
-
-/// One frame of a key or click step, made as a person makes it: a key is pressed for
-/// one frame, then released; a click first puts the pointer there (the hover picks the
-/// point under it), then presses the left button for one frame.
-fn input_step(
-    runner: &mut Runner,
-    step: &Step,
-    state: &ScriptView,
-    input: &mut ScriptedInput,
-) -> Progress {
-    let frame = runner.frames;
-    match step {
-        Step::Key(name) => {
-            let chord = match crate::editing::script::KeyChord::parse(name) {
-                Ok(c) => c,
-                Err(e) => return Progress::Fail(e),
-            };
-            let done = if frame == 1 {
-                input.press_chord(&chord)
-            } else {
-                input.release_chord(&chord)
-            };
-            match done {
-                Err(e) => Progress::Fail(e),
-                Ok(()) if frame == 1 => Progress::Wait,
-                Ok(()) => Progress::Next,
-            }
-        }
-        &Step::Click {
+        Step::WaitPlan => Progress::Wait,
+        Step::Key(name) => key_step(runner, &name, input),
+        Step::Click {
             at,
             pixel,
             shift,
             ctrl,
-        } => match frame {
-            1 => {
-                let point = match (at, pixel) {
-                    (Some([x, y]), _) => Some(Vec2::new(x, y)),
-                    (None, Some(px)) => match window_point_of_pixel(state, px) {
-                        Ok(p) => p,
-                        Err(e) => return Progress::Fail(e),
-                    },
-                    (None, None) => None,
-                };
-                let Some(point) = point else {
-                    return Progress::Fail("the clicked point is not in the view".into());
-                };
-                input.pointer = Some(point);
-                Progress::Wait
-            }
-            2 => {
-                input.press_left(shift, ctrl);
-                Progress::Wait
-            }
-            _ => {
-                input.release_left(shift, ctrl);
-                Progress::Next
-            }
-        },
-        _ => Progress::Next,
+        } => click_step(runner, (at, pixel), (shift, ctrl), state, input),
+        // Sent above ([`step_messages`]): listed here so that a new step nobody handles
+        // does not compile, instead of waiting for its timeout.
+        Step::LoadAnnotation(_)
+        | Step::SelectObject(_)
+        | Step::SetGoal { .. }
+        | Step::Via { .. }
+        | Step::DragPath { .. }
+        | Step::ClearVia {}
+        | Step::GoalRotation(_)
+        | Step::AllowTilt(_)
+        | Step::SketchRoute { .. }
+        | Step::Set(_)
+        | Step::Variant(_)
+        | Step::ColorMode(_)
+        | Step::Landscape(_)
+        | Step::SliceQuantity(_)
+        | Step::Frame(_)
+        | Step::PathColor(_)
+        | Step::Panels(_)
+        | Step::Save
+        | Step::Autosave
+        | Step::ProposeLabels {}
+        | Step::RenameLabel { .. }
+        | Step::DeleteLabel { .. } => Progress::Next,
+    }
+}
+
+/// One frame of a key step, pressed as a person presses it: down for one frame, then up.
+fn key_step(runner: &Runner, name: &str, input: &mut ScriptedInput) -> Progress {
+    let chord = match crate::editing::script::KeyChord::parse(name) {
+        Ok(c) => c,
+        Err(e) => return Progress::Fail(e),
+    };
+    let first = runner.frames == 1;
+    let done = if first {
+        input.press_chord(&chord)
+    } else {
+        input.release_chord(&chord)
+    };
+    match done {
+        Err(e) => Progress::Fail(e),
+        Ok(()) if first => Progress::Wait,
+        Ok(()) => Progress::Next,
+    }
+}
+
+/// One frame of a click step, made as a person makes it: the pointer put there first
+/// (the hover picks the point under it), then the left button down for one frame.
+fn click_step(
+    runner: &Runner,
+    (at, pixel): (Option<[f32; 2]>, Option<[u32; 2]>),
+    (shift, ctrl): (bool, bool),
+    state: &ScriptView,
+    input: &mut ScriptedInput,
+) -> Progress {
+    match runner.frames {
+        1 => {
+            let point = match (at, pixel) {
+                (Some([x, y]), _) => Some(Vec2::new(x, y)),
+                (None, Some(px)) => match window_point_of_pixel(state, px) {
+                    Ok(p) => p,
+                    Err(e) => return Progress::Fail(e),
+                },
+                (None, None) => None,
+            };
+            let Some(point) = point else {
+                return Progress::Fail("the clicked point is not in the view".into());
+            };
+            input.pointer = Some(point);
+            Progress::Wait
+        }
+        2 => {
+            input.press_left(shift, ctrl);
+            Progress::Wait
+        }
+        _ => {
+            input.release_left(shift, ctrl);
+            Progress::Next
+        }
     }
 }
 
