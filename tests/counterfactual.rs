@@ -119,12 +119,20 @@ fn yaws_give_one_turned_plan_each() {
     assert!(ok, "{err}");
     let l = labels(&out);
     assert_eq!(l.len(), 3);
-    for (line, want) in l.iter().zip([0.0f32, 45.0, 90.0]) {
+    for (line, want) in l.iter().zip([0.0f32, 45.0, -90.0]) {
         let p = Plan::load(&out.join(line["plan"].as_str().expect("p"))).expect("plan");
         let last = p.frame_rotations()[p.frames.len() - 1];
-        let angle = ((last.trace() - 1.0) * 0.5)
-            .clamp(-1.0, 1.0)
-            .acos()
+        // The signed turn about up (counter-clockwise seen from above is positive): the
+        // rotation's axis·sin(angle) along up, against its cos(angle).
+        let up = optiworld::math::vec3(p.up);
+        let axis_sin = optiworld::math::Vec3::new(
+            last[(2, 1)] - last[(1, 2)],
+            last[(0, 2)] - last[(2, 0)],
+            last[(1, 0)] - last[(0, 1)],
+        ) * 0.5;
+        let angle = axis_sin
+            .dot(&up)
+            .atan2((last.trace() - 1.0) * 0.5)
             .to_degrees();
         assert!(
             (angle - want).abs() < 1.0,

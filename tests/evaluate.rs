@@ -281,12 +281,34 @@ fn a_detour_through_the_hazard_is_a_violation_and_the_track_deviation_is_closed_
     )
     .expect("evaluate");
     assert!(e.metrics.violation, "{:?}", e.metrics);
-    // Track deviation: mean ‖(p_t − p_1) − (q_t − q_1)‖ of the two known motions.
+    // Track deviation: mean ‖(p_t − p_1) − (q_t − q_1)‖ of the two known motions,
+    // written out here in f64 (not the metric's own code).
     let p = straight(vec3(f.plan.start), vec3(f.plan.goal), f.plan.frames.len());
     let q: Vec<Vec3> = f.plan.frames.iter().map(|v| vec3(*v)).collect();
-    let want = metrics::track_deviation(&p, &q);
-    let got = e.metrics.track_deviation_m.expect("track dev");
+    let want = (0..p.len())
+        .map(|t| {
+            let d = (p[t] - p[0]) - (q[t] - q[0]);
+            (d.x as f64).hypot(d.y as f64).hypot(d.z as f64)
+        })
+        .sum::<f64>()
+        / p.len() as f64;
+    let got = e.metrics.track_deviation_m.expect("track dev") as f64;
     assert!((got - want).abs() <= 0.03 * want, "{got} vs {want}");
+}
+
+/// Two straight motions from one start, by `a` and by `b` over n frames: they part
+/// linearly, so the mean deviation is |a − b| / 2 exactly.
+#[test]
+fn the_track_deviation_of_two_straight_motions_is_half_their_parting() {
+    let (a, b) = (Vec3::new(0.3, 0.0, 0.1), Vec3::new(0.0, 0.2, 0.1));
+    let line = |d: Vec3| -> Vec<Vec3> {
+        (0..49)
+            .map(|t| Vec3::new(1.0, 2.0, 3.0) + d * (t as f32 / 48.0))
+            .collect()
+    };
+    let got = metrics::track_deviation(&line(a), &line(b));
+    let want = (a - b).norm() / 2.0;
+    assert!((got - want).abs() < 1e-5, "{got} vs {want}");
 }
 
 #[test]

@@ -515,6 +515,28 @@ fn panels_render_in_headless_mode() {
         s.info.viewport[0] > 50.0,
         "the 3D viewport should start right of the left panel"
     );
+    // And they hold their widgets: light text on the grey down a good part of each panel
+    // (an empty panel has none).
+    let [vx, _, vw, _] = s.info.viewport;
+    let text_rows = |xs: std::ops::Range<u32>| {
+        (0..s.img.height())
+            .filter(|&y| {
+                xs.clone().any(|x| {
+                    let c = s.img.get_pixel(x, y);
+                    c[0] > 120 && c[1] > 120 && c[2] > 120
+                })
+            })
+            .count()
+    };
+    let (left, right) = (
+        text_rows(0..vx as u32),
+        text_rows((vx + vw) as u32..SIZE[0]),
+    );
+    let h = SIZE[1] as usize;
+    assert!(
+        left > h / 4 && right > h / 4,
+        "panels without text: {left} and {right} of {h} rows hold text"
+    );
 }
 
 /// The photo view lines the point map up with the image pixel for pixel, also when the

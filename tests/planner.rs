@@ -414,6 +414,56 @@ fn unreachable_goal_and_goal_in_obstacle_are_outcomes() {
     let mut none = PlanRequest::new(scene.annotation.clone());
     none.annotation.object = None;
     assert!(Planner::new().plan(&scene, &none).is_err());
+
+    // A goal the object fits at but cannot get to: walled in by extra geometry 12 cm
+    // around it on four sides, the walls higher than the workspace. The plan is the
+    // closest reachable one, and says so.
+    let free = match Planner::new().plan(&scene, &PlanRequest::new(scene.annotation.clone())) {
+        Ok(PlanOutcome::Planned(p)) => p,
+        other => panic!("the annotated goal: {other:?}"),
+    };
+    let centre = optiworld::math::vec3(*free.frames.last().expect("frames"));
+    let up = scene.up;
+    let side = up.cross(&optiworld::math::Vec3::z()).normalize();
+    let across = up.cross(&side);
+    let mut caged = scene.clone();
+    let (half, step) = (0.12f32, 0.005f32);
+    for a in 0..=(2.0 * half / step) as i32 {
+        let u = -half + a as f32 * step;
+        for b in 0..=(2.0 / step) as i32 {
+            let h = -0.1 + b as f32 * step;
+            for p in [
+                side * u + across * half,
+                side * u - across * half,
+                across * u + side * half,
+                across * u - side * half,
+            ] {
+                let q = centre + p + up * h;
+                caged.extra_points.push([q.x, q.y, q.z]);
+            }
+        }
+    }
+    match Planner::new().plan(&caged, &PlanRequest::new(caged.annotation.clone())) {
+        Ok(PlanOutcome::Planned(p)) => {
+            assert_eq!(
+                p.status,
+                optiworld::plan::PlanStatus::Closest,
+                "{:?}",
+                p.notes
+            );
+            assert!(
+                p.metrics.goal_error > 0.1,
+                "ends {} m from the goal",
+                p.metrics.goal_error
+            );
+            assert!(
+                p.notes.iter().any(|n| n.contains("goal unreachable")),
+                "{:?}",
+                p.notes
+            );
+        }
+        other => panic!("the caged goal: {other:?}"),
+    }
 }
 
 #[test]

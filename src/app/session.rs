@@ -514,10 +514,17 @@ mod tests {
         let mut stale = Annotation::load(&ann_path).expect("annotation");
         stale.instruction = "stale autosave".into();
         std::fs::write(&auto, serde_json::to_string(&stale).expect("json")).expect("write");
-        // The annotation saved after the autosave.
-        std::thread::sleep(std::time::Duration::from_millis(20));
-        let saved = std::fs::read_to_string(&ann_path).expect("read");
-        std::fs::write(&ann_path, saved).expect("touch");
+        // The annotation saved after the autosave (times set, not waited for).
+        let now = std::time::SystemTime::now();
+        let at = |p: &std::path::Path, t: std::time::SystemTime| {
+            std::fs::File::options()
+                .write(true)
+                .open(p)
+                .and_then(|f| f.set_modified(t))
+                .expect("set mtime");
+        };
+        at(&auto, now - std::time::Duration::from_secs(60));
+        at(&ann_path, now - std::time::Duration::from_secs(30));
         let (mut s, mut e, mut p) = session(vec![a.clone(), b.clone()]);
         open_scene(&mut s, &mut e, &mut p, 0);
         assert_ne!(e.annotation.instruction, "stale autosave", "{}", e.message);
@@ -525,9 +532,9 @@ mod tests {
         assert!(e.prompt.is_none());
 
         // A newer autosave is offered, not applied.
-        std::thread::sleep(std::time::Duration::from_millis(20));
         stale.instruction = "newer autosave".into();
         std::fs::write(&auto, serde_json::to_string(&stale).expect("json")).expect("write");
+        at(&auto, now);
         open_scene(&mut s, &mut e, &mut p, 0);
         assert_ne!(e.annotation.instruction, "newer autosave");
         assert!(
