@@ -249,6 +249,11 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
         text.contains("7 done") && text.contains("1 failed"),
         "{text}"
     );
+    // The log names the failed case and why (what a cluster job's log shows).
+    assert!(
+        text.contains(&format!("case {badcase} failed: ")) && text.contains("nonsense"),
+        "{text}"
+    );
     let failure =
         std::fs::read_to_string(out.join(format!("failures/{badcase}.json"))).expect("failure");
     assert!(failure.contains("nonsense"), "{failure}");
@@ -259,4 +264,116 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
         .expect("merge");
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains(&badcase));
+}
+
+/// The Slurm job array on a real Slurm (one node): `sbatch --array=0-2` of
+/// `assets/cluster/slurm_array.sh`, one task cancelled while it runs and requeued, the
+/// array waited for; every task's log reads its progress, `dataset status` shows every
+/// shard done, and the merge equals one unsharded run byte for byte. Needs a running
+/// Slurm (`.ci/slurm start DIR`, which CI runs, gives its `SLURM_CONF`): without
+/// `OPTIWORLD_SLURM_CONF` the test says it is skipped.
+#[test]
+fn the_slurm_array_requeued_merges_to_the_single_run() {
+    let Some(conf) = std::env::var_os("OPTIWORLD_SLURM_CONF") else {
+        eprintln!("skipped: no Slurm (OPTIWORLD_SLURM_CONF unset; `.ci/slurm start DIR` starts one)");
+        return;
+    };
+    let slurm = |program: &str, args: &[&str]| -> String {
+        let out = Command::new(program)
+            .args(args)
+            .env("SLURM_CONF", &conf)
+            .env("OPTIWORLD", env!("CARGO_BIN_EXE_optiworld"))
+            .output()
+            .unwrap_or_else(|e| panic!("{program}: {e}"));
+        let text = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(
+            out.status.success(),
+            "{program} {args:?}: {text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        text
+    };
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let cases = make_cases(dir.path());
+    let single = dir.path().join("single");
+    ok(bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&single)
+        .args(["--das", "--shard", "0/1"]));
+    ok(bin().args(["dataset", "merge"]).arg(&single));
+
+    let out = dir.path().join("slurm-run");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cluster/slurm_array.sh");
+    let logs = dir.path().join("task-%A_%a.log");
+    let s = |p: &Path| p.to_str().expect("utf8").to_string();
+    let submitted = slurm(
+        "sbatch",
+        &[
+            "--parsable",
+            "--array=0-2",
+            // The script asks for 4 cores and 8 GB; a CI node has fewer.
+            "--cpus-per-task=1",
+            "--mem=1G",
+            &format!("--output={}", s(&logs)),
+            &s(&script),
+            &s(&cases),
+            &s(&out),
+        ],
+    );
+    let job = submitted.trim().split(';').next().expect("job id").to_string();
+    let task = format!("{job}_1");
+    let state = |id: &str| slurm("squeue", &["-h", "-j", id, "-t", "all", "-o", "%T"]);
+    let wait = |what: &str, done: &dyn Fn() -> bool| {
+        let start = Instant::now();
+        while !done() {
+            assert!(start.elapsed() < Duration::from_secs(300), "{what} within 300 s");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    // Cancel task 1 while it runs (or, on a fast machine, once it has run), then
+    // requeue it: it runs again and skips its complete cases.
+    wait("task 1 running", &|| {
+        let st = state(&task);
+        st.contains("RUNNING") || st.contains("COMPLETED")
+    });
+    slurm("scancel", &[&task]);
+    wait("task 1 ended", &|| {
+        let st = state(&task);
+        !st.contains("RUNNING") && !st.contains("COMPLETING")
+    });
+    slurm("scontrol", &["requeue", &task]);
+    // A requeued job waits two minutes before it is eligible again; not here.
+    slurm("scontrol", &["update", &format!("jobid={task}"), "StartTime=now"]);
+    wait("the array", &|| {
+        slurm("squeue", &["-h", "-j", &job, "-t", "PD,R,CG,CF", "-o", "%i"])
+            .trim()
+            .is_empty()
+    });
+    let shown = slurm("scontrol", &["show", "job", &task]);
+    assert!(shown.contains("Restarts=1"), "{shown}");
+    let states = slurm("squeue", &["-h", "-j", &job, "-t", "all", "-o", "%i %T"]);
+    assert!(
+        states.lines().all(|l| l.ends_with("COMPLETED")) && states.lines().count() == 3,
+        "{states}"
+    );
+    for t in 0..3 {
+        let log = std::fs::read_to_string(dir.path().join(format!("task-{job}_{t}.log")))
+            .expect("task log");
+        assert!(log.contains(&format!("shard {t}/3:")), "task {t}'s log: {log}");
+    }
+    let status = ok(bin()
+        .args(["dataset", "status"])
+        .arg(&out)
+        .args(["--shards", "3"]));
+    for t in 0..3 {
+        let row = status
+            .lines()
+            .find(|l| l.starts_with(&format!("| {t}/3 |")))
+            .unwrap_or_else(|| panic!("{status}"));
+        assert!(row.ends_with("| 0 | 0 |"), "shard {t} not all done: {row}");
+    }
+    ok(bin().args(["dataset", "merge"]).arg(&out));
+    assert_eq!(merged_files(&single), merged_files(&out));
 }

@@ -162,6 +162,10 @@ impl Run {
         };
         let summary = batch::run(&cases, &self.out, self.das, &style, jobs, &progress)?;
         bar.finish_and_clear();
+        // Each failure by its case id, for a cluster job's log.
+        for (id, why) in &summary.failures {
+            eprintln!("shard {i}/{n}: case {id} failed: {why}");
+        }
         let failed = summary.failed;
         let s = t.elapsed().as_secs_f64();
         outln!(

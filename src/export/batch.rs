@@ -386,6 +386,8 @@ pub struct RunSummary {
     pub done: usize,
     pub skipped: usize,
     pub failed: usize,
+    /// The failed cases' ids with why, sorted by id.
+    pub failures: Vec<(String, String)>,
 }
 
 /// Runs `cases` into `out` with `jobs` worker threads (each plans its cases on its own
@@ -409,6 +411,7 @@ pub fn run(
         AtomicUsize::new(0),
         AtomicUsize::new(0),
     );
+    let failures = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
         for _ in 0..jobs.max(1) {
             s.spawn(|| {
@@ -433,6 +436,9 @@ pub fn run(
                                 let body = serde_json::json!({"id": case.id, "case": case,
                                                               "error": e});
                                 let _ = write_atomic(&f, body.to_string().as_bytes());
+                                if let Ok(mut list) = failures.lock() {
+                                    list.push((case.id.clone(), e));
+                                }
                             }
                         }
                     }
@@ -441,10 +447,13 @@ pub fn run(
             });
         }
     });
+    let mut failures = failures.into_inner().unwrap_or_default();
+    failures.sort();
     Ok(RunSummary {
         done: done.into_inner(),
         skipped: skipped.into_inner(),
         failed: failed.into_inner(),
+        failures,
     })
 }
 
