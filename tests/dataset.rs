@@ -275,7 +275,9 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
 #[test]
 fn the_slurm_array_requeued_merges_to_the_single_run() {
     let Some(conf) = std::env::var_os("OPTIWORLD_SLURM_CONF") else {
-        eprintln!("skipped: no Slurm (OPTIWORLD_SLURM_CONF unset; `.ci/slurm start DIR` starts one)");
+        eprintln!(
+            "skipped: no Slurm (OPTIWORLD_SLURM_CONF unset; `.ci/slurm start DIR` starts one)"
+        );
         return;
     };
     let slurm = |program: &str, args: &[&str]| -> String {
@@ -322,13 +324,21 @@ fn the_slurm_array_requeued_merges_to_the_single_run() {
             &s(&out),
         ],
     );
-    let job = submitted.trim().split(';').next().expect("job id").to_string();
+    let job = submitted
+        .trim()
+        .split(';')
+        .next()
+        .expect("job id")
+        .to_string();
     let task = format!("{job}_1");
     let state = |id: &str| slurm("squeue", &["-h", "-j", id, "-t", "all", "-o", "%T"]);
     let wait = |what: &str, done: &dyn Fn() -> bool| {
         let start = Instant::now();
         while !done() {
-            assert!(start.elapsed() < Duration::from_secs(300), "{what} within 300 s");
+            assert!(
+                start.elapsed() < Duration::from_secs(300),
+                "{what} within 300 s"
+            );
             std::thread::sleep(Duration::from_millis(50));
         }
     };
@@ -345,11 +355,17 @@ fn the_slurm_array_requeued_merges_to_the_single_run() {
     });
     slurm("scontrol", &["requeue", &task]);
     // A requeued job waits two minutes before it is eligible again; not here.
-    slurm("scontrol", &["update", &format!("jobid={task}"), "StartTime=now"]);
+    slurm(
+        "scontrol",
+        &["update", &format!("jobid={task}"), "StartTime=now"],
+    );
     wait("the array", &|| {
-        slurm("squeue", &["-h", "-j", &job, "-t", "PD,R,CG,CF", "-o", "%i"])
-            .trim()
-            .is_empty()
+        slurm(
+            "squeue",
+            &["-h", "-j", &job, "-t", "PD,R,CG,CF", "-o", "%i"],
+        )
+        .trim()
+        .is_empty()
     });
     let shown = slurm("scontrol", &["show", "job", &task]);
     assert!(shown.contains("Restarts=1"), "{shown}");
@@ -361,7 +377,10 @@ fn the_slurm_array_requeued_merges_to_the_single_run() {
     for t in 0..3 {
         let log = std::fs::read_to_string(dir.path().join(format!("task-{job}_{t}.log")))
             .expect("task log");
-        assert!(log.contains(&format!("shard {t}/3:")), "task {t}'s log: {log}");
+        assert!(
+            log.contains(&format!("shard {t}/3:")),
+            "task {t}'s log: {log}"
+        );
     }
     let status = ok(bin()
         .args(["dataset", "status"])
@@ -376,4 +395,123 @@ fn the_slurm_array_requeued_merges_to_the_single_run() {
     }
     ok(bin().args(["dataset", "merge"]).arg(&out));
     assert_eq!(merged_files(&single), merged_files(&out));
+}
+
+/// The Kubernetes Job file as Kubernetes reads it (YAML, parsed) agrees with the CLI:
+/// its command runs as `dataset run` with the shard the Job's variables give, its image
+/// is the one the Containerfile builds, and the Containerfile builds with the flags CI
+/// tests the core with.
+#[test]
+fn the_kubernetes_job_and_the_containerfile_agree_with_the_cli() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let job_file = root.join("assets/cluster/k8s_indexed_job.yaml");
+    let parsed = Command::new("python3")
+        .args([
+            "-c",
+            "import json, sys, yaml; print(json.dumps(yaml.safe_load(open(sys.argv[1]))))",
+        ])
+        .arg(&job_file)
+        .output();
+    let job: serde_json::Value = match parsed {
+        Ok(o) if o.status.success() => serde_json::from_slice(&o.stdout).expect("json"),
+        _ => {
+            assert!(
+                std::env::var_os("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_none(),
+                "python3 with PyYAML is required here"
+            );
+            eprintln!("skipped: python3 with PyYAML is not installed");
+            return;
+        }
+    };
+    assert_eq!(job["kind"], "Job");
+    let spec = &job["spec"];
+    assert_eq!(spec["completionMode"], "Indexed");
+    let completions = spec["completions"].as_u64().expect("completions");
+    let pod = &spec["template"]["spec"];
+    let container = &pod["containers"][0];
+    let strings = |v: &serde_json::Value| -> Vec<String> {
+        v.as_array()
+            .expect("list")
+            .iter()
+            .map(|s| s.as_str().expect("string").to_string())
+            .collect()
+    };
+    let command = strings(&container["command"]);
+    let env: Vec<(String, String)> = container["env"]
+        .as_array()
+        .expect("env")
+        .iter()
+        .map(|e| {
+            let s = |k: &str| e[k].as_str().expect("env entry").to_string();
+            (s("name"), s("value"))
+        })
+        .collect();
+    assert!(
+        env.contains(&("OPTIWORLD_SHARD_COUNT".into(), completions.to_string())),
+        "the shard count must equal completions ({completions}): {env:?}"
+    );
+    assert_eq!(command[0], "optiworld");
+    let mount = container["volumeMounts"][0]["mountPath"]
+        .as_str()
+        .expect("mount");
+
+    // The command, run as a pod runs it (the volume here, the first and last index).
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(&data).expect("mkdir");
+    ok(bin().args([
+        "dataset",
+        "cases",
+        common::scenes().join("teaser").to_str().expect("utf8"),
+        "--variants",
+        "full,no-safety",
+        "--out",
+        data.join("cases.jsonl").to_str().expect("utf8"),
+    ]));
+    for index in [0, completions - 1] {
+        let args: Vec<String> = command[1..]
+            .iter()
+            .map(|a| a.replace(mount, data.to_str().expect("utf8")))
+            .collect();
+        let text = ok(bin()
+            .args(&args)
+            .envs(env.iter().cloned())
+            .env("JOB_COMPLETION_INDEX", index.to_string()));
+        assert!(
+            text.contains(&format!("shard {index}/{completions}:")),
+            "index {index}: {text}"
+        );
+    }
+
+    // The image the Job names is the one the Containerfile's build makes, with the
+    // binary on PATH, built as CI tests the core (release, no default features).
+    let containerfile = std::fs::read_to_string(root.join("Containerfile")).expect("Containerfile");
+    let image = container["image"].as_str().expect("image");
+    assert!(
+        containerfile.contains(&format!("-t {image} ")),
+        "the Containerfile does not build {image}"
+    );
+    let build = containerfile
+        .lines()
+        .find(|l| l.starts_with("RUN cargo build"))
+        .expect("a cargo build step");
+    let ci = std::fs::read_to_string(root.join(".ci/run")).expect(".ci/run");
+    let tested = ci
+        .lines()
+        .find(|l| l.starts_with("cargo test") && l.contains("--no-default-features"))
+        .expect("CI tests the core without default features");
+    for flag in ["--release", "--no-default-features"] {
+        assert!(
+            build.split_whitespace().any(|f| f == flag),
+            "{build}: no {flag}"
+        );
+        assert!(
+            tested.split_whitespace().any(|f| f == flag),
+            "{tested}: no {flag}"
+        );
+    }
+    assert!(
+        containerfile.contains("/src/target/release/optiworld /usr/local/bin/optiworld"),
+        "the runtime stage puts optiworld on PATH"
+    );
 }

@@ -23,7 +23,7 @@ spec:
       restartPolicy: Never
       containers:
         - name: optiworld
-          image: optiworld:latest   # an image with the `optiworld` binary (built with `cargo build --release`)
+          image: optiworld:latest   # built from the Containerfile (README: "Datasets on a cluster"); push it and name it here
           command: ["optiworld", "dataset", "run", "/data/cases.jsonl", "--out", "/data/run", "--das", "--jobs", "4"]
           env:
             - name: OPTIWORLD_SHARD_COUNT
