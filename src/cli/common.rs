@@ -34,25 +34,33 @@ pub const MAX_FRAMES: usize = 10_000;
 #[derive(Args, Debug, Clone)]
 pub struct DasArgs {
     /// stretch (DaS's own resize, default) or crop (centre crop to 3:2, intrinsics adjusted).
-    #[arg(long, default_value = "stretch")]
-    pub fit: String,
+    #[arg(long, default_value = "stretch", value_parser = fit_value)]
+    pub fit: Fit,
     /// caption (default: a description of the planned motion, as DaS was trained on) or
     /// instruction (the annotation's instruction; the caption where it is empty).
-    #[arg(long, default_value = "caption")]
-    pub prompt_from: String,
+    #[arg(long, default_value = "caption", value_parser = prompt_from_value)]
+    pub prompt_from: PromptFrom,
+}
+
+/// `--fit`, read as the flags are parsed.
+fn fit_value(s: &str) -> Result<Fit, String> {
+    Fit::parse(s).ok_or_else(|| "expected stretch or crop".to_string())
+}
+
+/// `--prompt-from`, read as the flags are parsed.
+fn prompt_from_value(s: &str) -> Result<PromptFrom, String> {
+    PromptFrom::parse(s).ok_or_else(|| "expected caption or instruction".to_string())
+}
+
+/// `--variant` (and each of `--variants`), read as the flags are parsed.
+pub fn variant_value(s: &str) -> Result<Variant, String> {
+    parse_variant(s.trim()).map_err(|e| e.to_string())
 }
 
 impl DasArgs {
     /// The export options these arguments ask for, with an optional prompt as given.
     pub fn options(&self, prompt: Option<String>) -> anyhow::Result<DasOptions> {
-        let fit = Fit::parse(&self.fit)
-            .with_context(|| format!("--fit {:?}: expected stretch or crop", self.fit))?;
-        let prompt_from = PromptFrom::parse(&self.prompt_from).with_context(|| {
-            format!(
-                "--prompt-from {:?}: expected caption or instruction",
-                self.prompt_from
-            )
-        })?;
+        let (fit, prompt_from) = (self.fit, self.prompt_from);
         if let Some(p) = &prompt
             && optiworld::export::das::one_line(p).is_empty()
         {
@@ -129,8 +137,8 @@ pub struct PlannerArgs {
     #[arg(long, default_value_t = 0)]
     pub goal_index: usize,
     /// Planner variant: full, euclidean, no-safety, no-efficiency, no-smoothness, no-semantics.
-    #[arg(long, default_value = "full")]
-    pub variant: String,
+    #[arg(long, default_value = "full", value_parser = variant_value)]
+    pub variant: Variant,
     /// Set a weight or parameter, e.g. --set safe=0 --set resolution=64 (repeatable;
     /// `optiworld weights` lists them with their ranges).
     #[arg(long = "set", value_name = "NAME=VALUE")]
@@ -200,11 +208,6 @@ pub fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32;
         }
     }
     Ok(out)
-}
-
-/// Parses a comma-separated list of variant names.
-pub fn parse_variants(list: &str) -> anyhow::Result<Vec<Variant>> {
-    list.split(',').map(|v| parse_variant(v.trim())).collect()
 }
 
 /// Parses a variant name with a helpful error.
@@ -358,7 +361,7 @@ impl PlannerArgs {
         }
         Ok(PlanRequest {
             frames: self.frames,
-            ..PlanRequest::for_goal(ann, parse_variant(&self.variant)?, goal_index)
+            ..PlanRequest::for_goal(ann, self.variant, goal_index)
         })
     }
 }

@@ -12,7 +12,7 @@ use optiworld::files::{Input, check_output_file};
 use optiworld::scene::weights::WeightSweep;
 
 use super::bench::collect_scenes;
-use super::common::{DasArgs, parse_variants};
+use super::common::DasArgs;
 
 #[derive(Subcommand, Debug)]
 pub enum Dataset {
@@ -43,8 +43,8 @@ pub struct Cases {
     /// Scene folders or folders of scenes.
     scenes: Vec<PathBuf>,
     /// Variants (comma-separated).
-    #[arg(long, default_value = "full")]
-    variants: String,
+    #[arg(long, default_value = "full", value_delimiter = ',', value_parser = super::common::variant_value)]
+    variants: Vec<optiworld::plan::Variant>,
     /// `annotation` (the first annotated goal) or `all` (every annotated goal).
     #[arg(long, default_value = "annotation", value_parser = ["annotation", "all"])]
     goals: String,
@@ -59,7 +59,7 @@ pub struct Cases {
 impl Cases {
     fn run(&self) -> anyhow::Result<()> {
         let scenes = collect_scenes(&self.scenes)?;
-        let variants = parse_variants(&self.variants)?;
+        let variants = self.variants.clone();
         let sweeps: Vec<WeightSweep> = self
             .sweeps
             .iter()

@@ -10,7 +10,7 @@ use optiworld::files::{Input, check_output_file, check_output_folder};
 use optiworld::{Plan, PlanOutcome, Planner};
 
 use super::bench::collect_scenes;
-use super::common::{DasArgs, PlannerArgs, load_scene, parse_variants};
+use super::common::{DasArgs, PlannerArgs, load_scene};
 
 #[derive(Subcommand, Debug)]
 // Parsed once per run: the size difference of the variants costs nothing.
@@ -140,8 +140,8 @@ pub struct DasDataset {
     /// Scene folders or folders of scenes.
     scenes: Vec<PathBuf>,
     /// Variants per scene (comma-separated), e.g. full,no-safety.
-    #[arg(long, default_value = "full")]
-    variants: String,
+    #[arg(long, default_value = "full", value_delimiter = ',', value_parser = super::common::variant_value)]
+    variants: Vec<optiworld::plan::Variant>,
     /// Also one sample per annotated goal (counterfactual goals).
     #[arg(long)]
     all_goals: bool,
@@ -158,7 +158,7 @@ impl DasDataset {
     pub fn run(&self) -> anyhow::Result<()> {
         use optiworld::export::batch;
         let scenes = collect_scenes(&self.scenes)?;
-        let variants = parse_variants(&self.variants)?;
+        let variants = self.variants.clone();
         let style = self.das.options(None)?;
         let cases = batch::expand(&scenes, &variants, self.all_goals, &[])?;
         batch::check_run(&cases, &self.out)?;
