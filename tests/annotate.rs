@@ -274,32 +274,10 @@ fn label_edits_are_saved_as_the_scenes_own_label_map_and_reopen_identically() {
 #[test]
 fn a_real_frame_is_annotated_from_scratch_and_planned_clear_of_its_points() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    let Some((color, depth)) = common::motorcycle(dir.path()) else {
+    let Some(scene_dir) = common::motorcycle_scene(dir.path()) else {
         return;
     };
-    let scene_dir = dir.path().join("motorcycle");
     let s = |p: &Path| p.to_str().expect("utf8").to_string();
-    let (ok, _, err) = common::run(&[
-        "import",
-        "rgbd",
-        "--color",
-        &s(&color),
-        "--depth",
-        &s(&depth),
-        "--depth-scale",
-        "1000",
-        "--fx",
-        "994.978",
-        "--fy",
-        "994.978",
-        "--cx",
-        "311.193",
-        "--cy",
-        "254.877",
-        "--out",
-        &s(&scene_dir),
-    ]);
-    assert!(ok, "import: {err}");
     // One click on the yellow bottle of oil on the top shelf.
     let (ok, out, err) = common::run(&[
         "label",

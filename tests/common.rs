@@ -205,6 +205,36 @@ pub fn motorcycle(dir: &Path) -> Option<(PathBuf, PathBuf)> {
     Some((color, depth_path))
 }
 
+/// The Motorcycle frame imported as a user imports it (`import rgbd` with its camera)
+/// into `dir/motorcycle`; `None` as [`motorcycle`] says.
+pub fn motorcycle_scene(dir: &Path) -> Option<PathBuf> {
+    let (color, depth) = motorcycle(dir)?;
+    let scene = dir.join("motorcycle");
+    let s = |p: &Path| p.to_str().expect("utf8").to_string();
+    let (ok, _, err) = run(&[
+        "import",
+        "rgbd",
+        "--color",
+        &s(&color),
+        "--depth",
+        &s(&depth),
+        "--depth-scale",
+        "1000",
+        "--fx",
+        "994.978",
+        "--fy",
+        "994.978",
+        "--cx",
+        "311.193",
+        "--cy",
+        "254.877",
+        "--out",
+        &s(&scene),
+    ]);
+    assert!(ok, "import rgbd: {err}");
+    Some(scene)
+}
+
 /// A goal on the table for `object`: a table pixel whose 81×81 window is all table,
 /// about 150 pixels from the object's mean pixel.
 pub fn table_goal(scene: &optiworld::Scene, object: u16) -> Option<[u32; 2]> {
@@ -279,39 +309,4 @@ pub fn das_inputs_load(dir: &Path) -> Result<(), String> {
         }
     }
     Ok(())
-}
-
-/// The pixel of the labels `of` picks farthest from their outline (a click a person
-/// makes in the middle of a thing, or on the most open part of a table), by repeated
-/// erosion.
-pub fn innermost_pixel(scene: &optiworld::Scene, of: impl Fn(u16) -> bool) -> Option<[u32; 2]> {
-    let (w, h) = (scene.width, scene.height);
-    let mut inside: Vec<bool> = (0..w * h)
-        .map(|i| scene.valid[i] && of(scene.label_map[i]))
-        .collect();
-    let mut last = None;
-    loop {
-        let kept: Vec<usize> = (0..w * h).filter(|&i| inside[i]).collect();
-        if kept.is_empty() {
-            return last;
-        }
-        last = kept
-            .get(kept.len() / 2)
-            .map(|&i| [(i % w) as u32, (i / w) as u32]);
-        let before = inside.clone();
-        for &i in &kept {
-            let (x, y) = (i % w, i / w);
-            let edge = x == 0
-                || y == 0
-                || x + 1 == w
-                || y + 1 == h
-                || !before[i - 1]
-                || !before[i + 1]
-                || !before[i - w]
-                || !before[i + w];
-            if edge {
-                inside[i] = false;
-            }
-        }
-    }
 }

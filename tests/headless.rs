@@ -813,29 +813,7 @@ struct RawFrame {
 fn raw_frames(dir: &Path) -> Vec<RawFrame> {
     let s = |p: &Path| p.to_str().expect("utf8").to_string();
     let mut frames = Vec::new();
-    if let Some((color, depth)) = common::motorcycle(dir) {
-        let raw = dir.join("motorcycle");
-        let (ok, _, err) = common::run(&[
-            "import",
-            "rgbd",
-            "--color",
-            &s(&color),
-            "--depth",
-            &s(&depth),
-            "--depth-scale",
-            "1000",
-            "--fx",
-            "994.978",
-            "--fy",
-            "994.978",
-            "--cx",
-            "311.193",
-            "--cy",
-            "254.877",
-            "--out",
-            &s(&raw),
-        ]);
-        assert!(ok, "import rgbd: {err}");
+    if let Some(raw) = common::motorcycle_scene(dir) {
         // The yellow bottle of oil on the top shelf, to the floor in front of the bench.
         frames.push(RawFrame {
             name: "motorcycle".into(),
@@ -874,9 +852,12 @@ fn raw_frames(dir: &Path) -> Vec<RawFrame> {
                 .iter()
                 .max_by_key(|(l, n)| (**n, **l))
                 .expect("objects");
-            let object_px = common::innermost_pixel(&truth, |l| l == object).expect("object");
+            let object_px =
+                optiworld::editing::pick::innermost_pixel(&truth, |l| l == object).expect("object");
             // The most open part of the table (mOSD labels 1–9), as a person picks it.
-            let goal_px = common::innermost_pixel(&truth, |l| (1..10).contains(&l)).expect("table");
+            let goal_px =
+                optiworld::editing::pick::innermost_pixel(&truth, |l| (1..10).contains(&l))
+                    .expect("table");
             frames.push(RawFrame {
                 name: stem,
                 raw,

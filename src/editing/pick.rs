@@ -1,9 +1,35 @@
 //! Screen-space picking: which scene point is under the cursor. Picking takes the
 //! front-most point within a pixel radius of the cursor, as a [`ScreenProjector`] sees it.
+//! And where a person clicks on a region of the image: [`innermost_pixel`].
 
 use super::pixel_bounds::PixelBounds;
 use super::projector::ScreenProjector;
 use crate::math::Vec3;
+
+/// The valid pixel of the labels `of` picks that lies farthest from their outline (by
+/// repeated 4-neighbour erosion): where a person clicks in the middle of a thing, or on
+/// the most open part of a table. `None` when no valid pixel has such a label.
+pub fn innermost_pixel(scene: &crate::scene::Scene, of: impl Fn(u16) -> bool) -> Option<[u32; 2]> {
+    let (w, h) = (scene.width, scene.height);
+    let mut inside: Vec<bool> = (0..w * h)
+        .map(|i| scene.valid[i] && of(scene.label_map[i]))
+        .collect();
+    loop {
+        let kept: Vec<usize> = (0..w * h).filter(|&i| inside[i]).collect();
+        let &middle = kept.get(kept.len() / 2)?;
+        let before = inside.clone();
+        for &i in &kept {
+            let (x, y) = (i % w, i / w);
+            let edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+            if edge || !before[i - 1] || !before[i + 1] || !before[i - w] || !before[i + w] {
+                inside[i] = false;
+            }
+        }
+        if !inside.iter().any(|&v| v) {
+            return Some([(middle % w) as u32, (middle / w) as u32]);
+        }
+    }
+}
 
 /// The index of the front-most valid point within `radius_px` of `cursor`.
 ///

@@ -12,49 +12,21 @@ pub fn decimated(scene: &Scene, stride: usize) -> Scene {
     let (w, h) = (scene.width / stride, scene.height / stride);
     let offset = stride / 2;
     let pick = |x: usize, y: usize| (y * stride + offset) * scene.width + x * stride + offset;
-    let points: Vec<[f32; 3]> = (0..w * h)
-        .map(|j| scene.points[pick(j % w, j / w)])
-        .collect();
-    let valid: Vec<bool> = (0..w * h)
-        .map(|j| scene.valid[pick(j % w, j / w)])
-        .collect();
-    let label_map: Vec<u16> = (0..w * h)
-        .map(|j| scene.label_map[pick(j % w, j / w)])
-        .collect();
-    let image = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
-        let (sx, sy) = (x as usize * stride + offset, y as usize * stride + offset);
-        *scene.image.get_pixel(sx as u32, sy as u32)
-    });
+    let source = |j: usize| pick(j % w, j / w);
+    let points: Vec<[f32; 3]> = (0..w * h).map(|j| scene.points[source(j)]).collect();
     let k = &scene.intrinsics;
-    let s = stride as f32;
-    let o = offset as f32;
-    Scene {
-        name: scene.name.clone(),
-        dir: scene.dir.clone(),
-        width: w,
-        height: h,
-        image,
-        points,
-        valid,
-        // Pixel centres at half-integers: the sample of pixel x' is the centre of pixel
-        // s·x' + o, at s·x' + o + 0.5.
-        intrinsics: Intrinsics {
-            fx: k.fx / s,
-            fy: k.fy / s,
-            cx: (k.cx - o - 0.5) / s + 0.5,
-            cy: (k.cy - o - 0.5) / s + 0.5,
-            width: w as u32,
-            height: h as u32,
-        },
-        label_map,
-        labels: scene.labels.clone(),
-        up: scene.up,
-        up_source: scene.up_source,
-        extra_points: Vec::new(),
-        annotation_path: scene.annotation_path.clone(),
-        annotation: scene.annotation.clone(),
-        manifest: scene.manifest.clone(),
-    }
+    let (s, o) = (stride as f32, offset as f32);
+    // Pixel centres at half-integers: the sample of pixel x' is the centre of pixel
+    // s·x' + o, at s·x' + o + 0.5.
+    let intrinsics = Intrinsics {
+        fx: k.fx / s,
+        fy: k.fy / s,
+        cx: (k.cx - o - 0.5) / s + 0.5,
+        cy: (k.cy - o - 0.5) / s + 0.5,
+        width: w as u32,
+        height: h as u32,
+    };
+    with_pixels(scene, (w, h), source, points, intrinsics)
 }
 
 /// `scene` at `factor` times its size per side, with the intrinsics of the larger image:
@@ -90,12 +62,34 @@ pub fn upsampled(scene: &Scene, factor: f32) -> Scene {
             [(px / pz + du / k.fx) * z, (py / pz + dv / k.fy) * z, z]
         })
         .collect();
-    let valid: Vec<bool> = (0..w * h).map(|i| scene.valid[source(i)]).collect();
-    let label_map: Vec<u16> = (0..w * h).map(|i| scene.label_map[source(i)]).collect();
+    let intrinsics = Intrinsics {
+        fx: k.fx * sx,
+        fy: k.fy * sy,
+        // Pixel centres at half-integers: a new pixel's centre x' + 0.5 is source
+        // coordinate (x' + 0.5) / factor.
+        cx: k.cx * sx,
+        cy: k.cy * sy,
+        width: w as u32,
+        height: h as u32,
+    };
+    with_pixels(scene, (w, h), source, points, intrinsics)
+}
+
+/// A `w`×`h` scene whose pixel `j` has the colour, validity and label of `scene`'s
+/// pixel `source(j)`, the point `points[j]` and the camera `intrinsics`; everything else
+/// (labels, up, annotation, extra geometry) as `scene`'s.
+fn with_pixels(
+    scene: &Scene,
+    (w, h): (usize, usize),
+    source: impl Fn(usize) -> usize,
+    points: Vec<[f32; 3]>,
+    intrinsics: Intrinsics,
+) -> Scene {
     let image = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let i = source(y as usize * w + x as usize);
         *scene
             .image
-            .get_pixel(source_x[x as usize] as u32, source_y[y as usize] as u32)
+            .get_pixel((i % scene.width) as u32, (i / scene.width) as u32)
     });
     Scene {
         name: scene.name.clone(),
@@ -104,18 +98,9 @@ pub fn upsampled(scene: &Scene, factor: f32) -> Scene {
         height: h,
         image,
         points,
-        valid,
-        intrinsics: Intrinsics {
-            fx: k.fx * sx,
-            fy: k.fy * sy,
-            // Pixel centres at half-integers: a new pixel's centre x' + 0.5 is source
-            // coordinate (x' + 0.5) / factor.
-            cx: k.cx * sx,
-            cy: k.cy * sy,
-            width: w as u32,
-            height: h as u32,
-        },
-        label_map,
+        valid: (0..w * h).map(|j| scene.valid[source(j)]).collect(),
+        intrinsics,
+        label_map: (0..w * h).map(|j| scene.label_map[source(j)]).collect(),
         labels: scene.labels.clone(),
         up: scene.up,
         up_source: scene.up_source,

@@ -135,7 +135,7 @@ impl Bench {
                     .annotation
                     .object
                     .with_context(|| format!("{}: no object; give --click U,V", scene.name))?;
-                middle_of(scene, object)
+                optiworld::editing::pick::innermost_pixel(scene, |l| l == object)
                     .with_context(|| format!("{}: the object has no pixels", scene.name))?
             }
         };
@@ -149,29 +149,6 @@ impl Bench {
                 .with_context(|| format!("{}: no goal pixel; give --goal U,V", scene.name))?,
         };
         Ok((click, goal))
-    }
-}
-
-/// The pixel of label `id` farthest from the label's outline (by repeated erosion).
-fn middle_of(scene: &Scene, id: u16) -> Option<[u32; 2]> {
-    let (w, h) = (scene.width, scene.height);
-    let mut inside: Vec<bool> = (0..w * h)
-        .map(|i| scene.valid[i] && scene.label_map[i] == id)
-        .collect();
-    loop {
-        let kept: Vec<usize> = (0..w * h).filter(|&i| inside[i]).collect();
-        let &middle = kept.get(kept.len() / 2)?;
-        let before = inside.clone();
-        for &i in &kept {
-            let (x, y) = (i % w, i / w);
-            let edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
-            if edge || !before[i - 1] || !before[i + 1] || !before[i - w] || !before[i + w] {
-                inside[i] = false;
-            }
-        }
-        if !inside.iter().any(|&v| v) {
-            return Some([(middle % w) as u32, (middle / w) as u32]);
-        }
     }
 }
 
