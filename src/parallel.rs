@@ -1,6 +1,25 @@
 //! Work split over the cores without changing its result: two jobs at once, or an
 //! image's rows in bands.
 
+use std::sync::OnceLock;
+
+/// The environment variable that sets how many cores the work may use (a cluster job's
+/// share of a node, or a check that results do not depend on the count).
+pub const THREADS_VAR: &str = "OPTIWORLD_THREADS";
+
+/// The cores this process works on: `OPTIWORLD_THREADS` where set to a positive number,
+/// else the cores the operating system lets it run on. Read once.
+pub fn cores() -> usize {
+    static CORES: OnceLock<usize> = OnceLock::new();
+    *CORES.get_or_init(|| {
+        std::env::var(THREADS_VAR)
+            .ok()
+            .and_then(|v| v.trim().parse::<usize>().ok())
+            .filter(|&n| n > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    })
+}
+
 /// `a()` on this thread and `b()` on another, at the same time (a panic in either is
 /// raised here).
 pub fn side_by_side<A, B: Send>(a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
@@ -46,7 +65,7 @@ pub fn bands_in_parallel<T: Send>(
     let bands = if out.len() < 1 << 16 {
         1
     } else {
-        std::thread::available_parallelism().map_or(1, |t| t.get().clamp(1, 4))
+        cores().clamp(1, 4)
     };
     let per = height.div_ceil(bands).max(1);
     let rows = |b: usize, chunk: &[T]| b * per..b * per + chunk.len() / width;

@@ -45,6 +45,49 @@ fn merged_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     out
 }
 
+/// Fails naming every merged file that is missing, extra or different between the two
+/// runs (for a text file, its first differing line of each).
+fn assert_same_dataset(reference: &Path, other: &Path) {
+    let (a, b) = (merged_files(reference), merged_files(other));
+    let mut problems = Vec::new();
+    let names = |v: &[(PathBuf, Vec<u8>)]| v.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
+    let (na, nb) = (names(&a), names(&b));
+    for p in na.iter().filter(|p| !nb.contains(p)) {
+        problems.push(format!("{} only in {}", p.display(), reference.display()));
+    }
+    for p in nb.iter().filter(|p| !na.contains(p)) {
+        problems.push(format!("{} only in {}", p.display(), other.display()));
+    }
+    for (p, x) in &a {
+        let Some((_, y)) = b.iter().find(|(q, _)| q == p) else {
+            continue;
+        };
+        if x == y {
+            continue;
+        }
+        let line = match (std::str::from_utf8(x), std::str::from_utf8(y)) {
+            (Ok(x), Ok(y)) => x
+                .lines()
+                .zip(y.lines())
+                .enumerate()
+                .find(|(_, (l, m))| l != m)
+                .map(|(i, (l, m))| format!(": line {}:\n  {l}\n  {m}", i + 1))
+                .unwrap_or_else(|| {
+                    format!(": {} vs {} lines", x.lines().count(), y.lines().count())
+                }),
+            _ => format!(": {} vs {} bytes", x.len(), y.len()),
+        };
+        problems.push(format!("{} differs{line}", p.display()));
+    }
+    assert!(
+        problems.is_empty(),
+        "{} and {} differ:\n{}",
+        reference.display(),
+        other.display(),
+        problems.join("\n")
+    );
+}
+
 fn make_cases(dir: &Path) -> PathBuf {
     let cases = dir.join("cases.jsonl");
     let scenes = common::scenes();
@@ -123,20 +166,10 @@ fn three_shards_in_parallel_merge_to_the_single_run_byte_for_byte() {
         .args(["--shards", "3"]));
     assert!(status.contains("| 2/3 |"), "{status}");
     ok(bin().args(["dataset", "merge"]).arg(&sharded));
-    let (a, b) = (merged_files(&single), merged_files(&sharded));
+    let a = merged_files(&single);
     assert!(a.iter().any(|(p, _)| p.ends_with("labels.jsonl")));
     assert!(a.iter().any(|(p, _)| p.starts_with("tracking")));
-    assert_eq!(
-        a.iter().map(|(p, _)| p).collect::<Vec<_>>(),
-        b.iter().map(|(p, _)| p).collect::<Vec<_>>()
-    );
-    for ((p, x), (_, y)) in a.iter().zip(&b) {
-        assert!(
-            x == y,
-            "{} differs between the single and the sharded run",
-            p.display()
-        );
-    }
+    assert_same_dataset(&single, &sharded);
 }
 
 #[cfg(unix)]
@@ -207,7 +240,7 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
         "{text}"
     );
     ok(bin().args(["dataset", "merge"]).arg(&out));
-    assert_eq!(merged_files(&reference), merged_files(&out));
+    assert_same_dataset(&reference, &out);
 
     // A case that cannot run lands in failures/ and the others still complete.
     let bad = dir.path().join("bad.jsonl");
@@ -394,7 +427,7 @@ fn the_slurm_array_requeued_merges_to_the_single_run() {
         assert!(row.ends_with("| 0 | 0 |"), "shard {t} not all done: {row}");
     }
     ok(bin().args(["dataset", "merge"]).arg(&out));
-    assert_eq!(merged_files(&single), merged_files(&out));
+    assert_same_dataset(&single, &out);
 }
 
 /// The Kubernetes Job file as Kubernetes reads it (YAML, parsed) agrees with the CLI:

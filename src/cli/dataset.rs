@@ -134,7 +134,7 @@ impl Run {
         let style = self.das_style.options(None)?;
         let jobs = self
             .jobs
-            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+            .unwrap_or_else(optiworld::parallel::cores)
             .clamp(1, 256);
         let t = Instant::now();
         let terminal = std::io::stderr().is_terminal();

@@ -166,7 +166,7 @@ impl DasDataset {
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         batch::write_cases(&self.out.join("cases.jsonl"), &cases)?;
         let bar = indicatif::ProgressBar::new(cases.len() as u64);
-        let jobs = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let jobs = optiworld::parallel::cores();
         batch::run(&cases, &self.out, true, &style, jobs, &|k, _| {
             bar.set_position(k as u64)
         })?;

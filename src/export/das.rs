@@ -293,9 +293,7 @@ pub fn render_motions(
     k: &Intrinsics,
     motions: &[[[f32; 4]; 4]],
 ) -> Vec<Vec<u8>> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .clamp(1, 8);
+    let threads = crate::parallel::cores().clamp(1, 8);
     let chunk = motions.len().div_ceil(threads).max(1);
     std::thread::scope(|s| {
         let handles: Vec<_> = motions

@@ -196,7 +196,7 @@ impl SeedTries<'_> {
         helper: &mut AStar,
         backward: bool,
     ) -> (SearchResult, Option<SearchResult>) {
-        if std::thread::available_parallelism().map_or(1, |n| n.get()) < 2 {
+        if crate::parallel::cores() < 2 {
             let first = self.run(astar, backward, ANALYTIC_BUDGET);
             let second = first
                 .path

@@ -229,9 +229,7 @@ impl WorldState {
         // other, each marking its own voxels, each transform on half the cores (splitting
         // their slabs further only made the two sides wait for each other: 12.0 → 10.1
         // ms on the teaser, 2 cores).
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |t| t.get() / 2)
-            .max(1);
+        let threads = (crate::parallel::cores() / 2).max(1);
         // The obstacle points are bucketed by whichever side is done first: which side
         // is longer depends on the scene (hazards with several risks need the feature
         // transform). The same points whichever thread buckets them.
