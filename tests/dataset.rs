@@ -305,6 +305,70 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
 /// shard done, and the merge equals one unsharded run byte for byte. Needs a running
 /// Slurm (`.ci/slurm start DIR`, which CI runs, gives its `SLURM_CONF`): without
 /// `OPTIWORLD_SLURM_CONF` the test says it is skipped.
+/// A shard killed inside its first write (the case list's copy: where a Slurm
+/// `scancel` lands when it cancels a task that has just started) leaves a temporary file
+/// in the run folder; `dataset status` says so, and `dataset merge` removes it with the
+/// killed shard's temporary case folders, so the dataset is the single run's, byte for
+/// byte.
+#[cfg(unix)]
+#[test]
+fn a_shard_killed_inside_a_write_leaves_nothing_in_the_merged_dataset() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let cases = make_cases(dir.path());
+    let single = dir.path().join("single");
+    ok(bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&single)
+        .args(["--das", "--shard", "0/1"]));
+    ok(bin().args(["dataset", "merge"]).arg(&single));
+
+    let out = dir.path().join("killed");
+    let mut child = bin()
+        .args(["dataset", "run"])
+        .arg(&cases)
+        .arg("--out")
+        .arg(&out)
+        .args(["--das", "--shard", "1/3"])
+        .env("OPTIWORLD_FAULT_HOLD_WRITE", "cases.jsonl")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let held = out.join(".cases.jsonl.held");
+    let t = Instant::now();
+    while !held.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "the write was not held"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().expect("kill -9");
+    child.wait().expect("reap");
+    std::fs::remove_file(&held).expect("the test's own marker");
+    // A killed case too: its temporary folder, as a kill inside a case leaves it.
+    std::fs::create_dir_all(out.join("cases/.tmp-0123456789abcdef-4242")).expect("mkdir");
+    std::fs::write(out.join("cases/.tmp-0123456789abcdef-4242/plan.json"), b"{").expect("w");
+    for shard in ["0/3", "1/3", "2/3"] {
+        ok(bin()
+            .args(["dataset", "run"])
+            .arg(&cases)
+            .arg("--out")
+            .arg(&out)
+            .args(["--das", "--shard", shard]));
+    }
+    let status = ok(bin().args(["dataset", "status"]).arg(&out));
+    assert!(
+        status.contains("2 temporary file(s) left by killed shards"),
+        "{status}"
+    );
+    ok(bin().args(["dataset", "merge"]).arg(&out));
+    assert!(optiworld::export::batch::leftovers(&out).is_empty());
+    assert_same_dataset(&single, &out);
+}
+
 #[test]
 fn the_slurm_array_requeued_merges_to_the_single_run() {
     let Some(conf) = std::env::var_os("OPTIWORLD_SLURM_CONF") else {

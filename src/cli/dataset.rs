@@ -252,6 +252,14 @@ impl Status {
             let [n, d, f, m] = rows[i];
             outln!("| {i}/{} | {n} | {d} | {f} | {m} |", self.shards);
         }
+        let debris = batch::leftovers(&self.dir);
+        if !debris.is_empty() {
+            outln!(
+                "{} temporary file(s) left by killed shards (e.g. {}); `dataset merge` removes them",
+                debris.len(),
+                debris[0].display()
+            );
+        }
         Ok(())
     }
 }

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::ExportError;
 use super::das::{self, DasOptions};
 use super::dataset::DatasetWriter;
-use crate::files::{Input, check_output_folder, write_atomic};
+use crate::files::{Input, WriteError, check_output_folder, write_atomic};
 use crate::invalid::InvalidValue;
 use crate::plan::{Metrics, PlanOutcome, PlanRequest, Planner, Variant};
 use crate::scene::Scene;
@@ -598,6 +598,9 @@ pub fn merge(cases: &[Case], out: &Path) -> Result<usize, MergeError> {
     for c in cases {
         labels.push(read_case(c, out)?);
     }
+    // Every case is complete, so no shard writes here any more: what a killed shard left
+    // half-written is debris, not part of the dataset.
+    remove_leftovers(out)?;
     // One setting for the whole run: a dataset with some cases' DaS files and not
     // others' would list labels and prompts for samples it does not hold.
     let with_das = labels.iter().filter(|l| l.das).count();
@@ -637,6 +640,56 @@ pub fn merge(cases: &[Case], out: &Path) -> Result<usize, MergeError> {
     }
     writer.finish()?;
     Ok(cases.len())
+}
+
+/// What killed shards left in run folder `out`: the temporary files of writes they did
+/// not finish (`.NAME.tmpPID-…` beside the run's own files, the case list's copy among
+/// them) and their temporary case folders (`cases/.tmp-ID-PID`). Only names of those
+/// two forms, only regular files and real folders (never through a link).
+pub fn leftovers(out: &Path) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut scan = |dir: &Path, is_leftover: &dyn Fn(&str, &std::fs::FileType) -> bool| {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let (Ok(kind), Some(name)) = (e.file_type(), e.file_name().to_str().map(String::from))
+            else {
+                continue;
+            };
+            if is_leftover(&name, &kind) {
+                found.push(e.path());
+            }
+        }
+    };
+    let temporary_file = |name: &str, kind: &std::fs::FileType| {
+        kind.is_file() && name.starts_with('.') && name.contains(".tmp")
+    };
+    scan(out, &temporary_file);
+    if crate::files::is_real_folder(&out.join("cases")) {
+        scan(&out.join("cases"), &|name, kind| {
+            (kind.is_dir() && name.starts_with(".tmp-")) || temporary_file(name, kind)
+        });
+    }
+    found.sort();
+    found
+}
+
+/// Removes [`leftovers`] of `out`.
+fn remove_leftovers(out: &Path) -> Result<(), ExportError> {
+    for p in leftovers(out) {
+        let removed = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+        match removed {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => return Err(WriteError { path: p, source }.into()),
+        }
+    }
+    Ok(())
 }
 
 /// Reads and checks one finished case: every file a regular file at its own name (a
