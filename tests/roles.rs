@@ -60,6 +60,54 @@ fn negations_avoid_phrases_and_corrected_destinations() {
     assert_every_case_holds("sentence_cases.tsv", 14);
 }
 
+/// Mains and battery devices WordNet files under machine, instrument, utensil or tool
+/// (its glosses say "electric", "battery", "heated"), and hot devices.
+#[test]
+fn devices_are_read_as_electrical_and_hot() {
+    assert_every_case_holds("devices.tsv", 30);
+}
+
+/// The head of a compound decides; whole words only; plurals lemmatised.
+#[test]
+fn compounds_are_read_by_their_head() {
+    assert_every_case_holds("compounds.tsv", 30);
+}
+
+/// The household sense of a name: WordNet's tagged sense counts, people and food before
+/// a rare artifact sense, portions of food ("joint of beef") as food.
+#[test]
+fn names_take_their_household_sense() {
+    assert_every_case_holds("senses.tsv", 30);
+}
+
+/// What the moved object carries ("cup of tea", "beaker of saline") and is (a soldering
+/// iron is hot and electrical).
+#[test]
+fn the_moved_object_carries_its_contents_and_its_dangers() {
+    assert_every_case_holds("moved.tsv", 30);
+}
+
+/// Paper goods, dried plants, wicker, fuels, solvents and aerosols beside a flame; a
+/// hot-water bottle is hot but no flame.
+#[test]
+fn what_burns_beside_a_flame_and_heat_that_is_no_flame() {
+    assert_every_case_holds("flame_heat.tsv", 30);
+}
+
+/// A heavy moved object makes the glass and the screens it passes over hazards.
+#[test]
+fn glass_and_screens_under_a_heavy_object() {
+    assert_every_case_holds("heavy_fragile.tsv", 30);
+}
+
+/// One label among several by a word of its name ("the middle shelf"), pronoun goals,
+/// avoid phrases, lists, either/or, neither/nor, "stand" and "back" in names, and the
+/// final destination of two steps.
+#[test]
+fn instructions_pick_one_thing_and_keep_their_avoid_phrases() {
+    assert_every_case_holds("instructions.tsv", 30);
+}
+
 /// Every case of `file` (at least `at_least` of them) gets its expected role.
 fn assert_every_case_holds(file: &str, at_least: usize) {
     let table = cases(file);

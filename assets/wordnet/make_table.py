@@ -3,10 +3,21 @@
 files in /usr/share/wordnet): for every noun lemma, the planning group its sense for a
 thing in a scene falls under, and the hypernym path that decided it.
 
-The sense: a body part where that is the commonest sense ("hand", "finger"), else the
-lemma's first artifact sense (scenes are mostly made things: "tumbler" is a glass before
-it is a gymnast), else its first living-thing sense, else its first food, substance or
-natural-object sense. The group: the nearest anchor synset on
+The sense: among the lemma's senses for a thing in a scene (artifacts, living things and
+body parts, food and substances; not places, acts or ideas), the one WordNet's sense-tagged
+corpus saw most often (`cntlist.rev`: "granny" is a grandmother, "chicken" food); where
+the counts tie (most lemmas are never tagged), a body part where that is the first sense
+("hand"), else an artifact sense (scenes are mostly made things: "tumbler" is a glass
+before it is a gymnast) that reaches a specific anchor before one that reaches only a
+generic one ("monitor": the display, not the ironclad), else a food or substance sense
+("remover": the solvent, not the removal man), else a living thing.
+
+The gloss adds what the hypernyms miss: an artifact whose gloss (or its parent's) says
+"electric", "electrically", "electronic", "battery" or "electricity" is electrical (an
+electric sander, a hand blower); one whose gloss says "heated", "heating element",
+"heatable" or "flame" is hot (a soldering iron, a blowtorch). A substance whose gloss
+calls it a solution is a liquid (mouthwash). The fourth column says "electric" where the
+gloss made a hot device electrical too. The group: the nearest anchor synset on
 the sense's hypernym paths (breadth first; ties go to the more dangerous group). Lemmas
 whose sense reaches no anchor, and named instances (Einstein, Paris), are left out.
 
@@ -86,6 +97,22 @@ ANCHORS = [
     ("pillow", 0, "flammable", "a cushion"),
     ("cushion", 2, "flammable", "a soft bag"),
     ("fuel", 0, "flammable", "a substance that can be consumed"),
+    ("solvent", 0, "flammable liquid", "a liquid substance capable of dissolving"),
+    ("ethyl_alcohol", 0, "flammable liquid", "the intoxicating agent"),
+    ("solution", 0, "liquid", "a homogeneous mixture"),
+    ("food", 1, "dry", "any solid substance"),
+    ("meat", 0, "dry", "the flesh of animals"),
+    ("baked_goods", 0, "dry", "foods (like breads and cakes and pastries)"),
+    ("produce", 0, "dry", "fresh fruits and vegetable grown for the market"),
+    ("oil", 0, "flammable liquid", "a slippery or viscous liquid"),
+    ("electrical_device", 0, "appliance", "a device that produces or is powered by electricity"),
+    ("power_tool", 0, "appliance", "a tool driven by a motor"),
+    ("wickerwork", 0, "flammable", "work made of interlaced"),
+    ("straw", 0, "flammable", "plant fiber used e.g. for making baskets"),
+    ("hay", 0, "flammable", "grass mowed and cured"),
+    ("charcoal", 0, "flammable", "a carbonaceous material"),
+    ("sawdust", 0, "flammable", "fine particles of wood"),
+    ("potpourri", 2, "flammable", "a jar of mixed flower petals"),
     ("dispenser", 0, "flammable", "a container so designed"),
 ]
 
@@ -100,8 +127,21 @@ GENERIC = [
 # Ties (two anchors at the same distance): the more dangerous group wins, as in the
 # project's vocabulary.
 PRIORITY = ["mains", "hot", "sharp", "appliance", "electronics", "fragile", "person",
-            "animal", "liquid vessel", "liquid", "flammable", "support", "obstacle",
-            "background", "dry"]
+            "animal", "liquid vessel", "flammable liquid", "liquid", "flammable", "support",
+            "obstacle", "background", "dry"]
+
+ELECTRIC_WORDS = ("electric", "electrically", "electronic", "battery", "electricity",
+                  "electrical")
+HOT_WORDS = ("heated", "heating element", "heatable", "flame", "heats")
+# Cooking words make an appliance hot ("a kitchen appliance for baking waffles"), not a
+# utensil ("a turner ... for frying").
+COOKING_WORDS = ("baking", "frying", "toasting", "grilling")
+
+
+def says(gloss, words):
+    """Whether the gloss's definition (before its examples) has one of `words`."""
+    text = " " + gloss.split('"')[0].lower().replace(";", " ").replace(",", " ") + " "
+    return any(f" {w} " in text or f" {w}s " in text for w in words)
 
 
 def read_synsets():
@@ -138,8 +178,30 @@ def read_index():
     return index
 
 
+def read_counts():
+    """Tagged counts per (lemma, synset offset), from `cntlist.rev`'s sense keys
+    (`lemma%1:LEXFILE:LEXID::`, made from `data.noun`'s lexicographer file and lex ids)."""
+    by_key = {}
+    for line in open(DIR + "data.noun", encoding="latin-1"):
+        if line.startswith("  "):
+            continue
+        t = line.split("|")[0].split()
+        off, lexfile, wcnt = int(t[0]), int(t[1]), int(t[3], 16)
+        for i in range(wcnt):
+            word, lexid = t[4 + 2 * i].lower(), int(t[5 + 2 * i], 16)
+            word = word.split("(")[0]
+            by_key[f"{word}%1:{lexfile:02d}:{lexid:02d}::"] = off
+    counts = {}
+    for line in open(DIR + "cntlist.rev", encoding="latin-1"):
+        key, _, n = line.split()
+        if key in by_key:
+            counts[(key.split("%")[0], by_key[key])] = int(n)
+    return counts
+
+
 def main():
     syn, index = read_synsets(), read_index()
+    counts = read_counts()
     anchors, generic = {}, {}
     for table, rows in ((anchors, ANCHORS), (generic, GENERIC)):
         for lemma, k, group, gloss in rows:
@@ -162,42 +224,92 @@ def main():
                     queue.append((h, d + 1))
         return order, seen
 
+    top["physical"] = index["physical_entity"][0]
+    matter = {index["food"][0], index["food"][1], index["substance"][0], index["matter"][0]}
+    places = {index["location"][0], index["geological_formation"][0]}
+
     def kind(off, first):
+        """0 artifact, 1 food or substance, 2 living thing or body part, None for what is
+        not a thing in a scene."""
         ids = {o for o, _ in closure(off)[0]}
-        if first and top["body_part"] in ids:
-            return -1
+        if top["physical"] not in ids or ids & places:
+            return None
+        # An organ is never a label of a thing in a scene; a hand or a leg is a person's.
+        if top["body_part"] in ids and index["external_body_part"][0] not in ids:
+            return None
         if top["artifact"] in ids:
             return 0
         if ids & living:
+            return 2
+        if ids & matter:
             return 1
-        return 2
+        return None
 
-    print("# Derived from Princeton WordNet 3.0 by assets/wordnet/make_table.py; see LICENSE.")
-    written = set()
-    for lemma in sorted(index):
-        # Named instances (a person, a city) are never a label of a thing in a scene.
-        senses = [o for o in index[lemma] if not syn[o][3]]
-        if not senses:
-            continue
-        sense = min(senses, key=lambda o: (kind(o, o == senses[0]), senses.index(o)))
-        order, parent = closure(sense)
+    def anchored(off):
+        """The nearest anchor of a sense (breadth first, ties to the more dangerous),
+        whether it is a specific one, and the parent map."""
+        order, parent = closure(off)
         hits = [(d, PRIORITY.index(anchors[o]), o) for o, d in order if o in anchors]
+        specific = bool(hits)
         hits = hits or [(d, 0, o) for o, d in order if o in generic]
         if not hits:
+            return None, False, parent
+        return min(hits)[2], specific, parent
+
+    print("# Derived from Princeton WordNet 3.0 by assets/wordnet/make_table.py; see LICENSE.")
+    # Words as the planner reads them: "walkie-talkie" is "walkie talkie"; the senses of
+    # every spelling of a key together ("glass-cutter", "glass_cutter").
+    spellings = {}
+    for lemma in sorted(index):
+        spellings.setdefault(lemma.replace("_", " ").replace("-", " "), []).append(lemma)
+    for key in sorted(spellings):
+        # Named instances (a person, a city) are never a label of a thing in a scene.
+        senses, owner = [], {}
+        for lemma in spellings[key]:
+            for o in index[lemma]:
+                if not syn[o][3] and o not in owner:
+                    senses.append(o)
+                    owner[o] = lemma
+        if not senses:
             continue
-        _, _, anchor = min(hits)
+        kinds = [(o, kind(o, o == senses[0])) for o in senses]
+        things = [(o, k) for o, k in kinds if k is not None] or [(o, 2) for o in senses]
+        ranked = []
+        for rank, (o, k) in enumerate(things):
+            anchor, specific, parent = anchored(o)
+            if anchor is None and k == 1 and says(syn[o][2], ("solution", "liquid")):
+                # A substance no anchor reaches that its gloss calls a liquid.
+                anchor, specific, parent = o, True, {o: None}
+                anchors.setdefault(o, "liquid")
+            if anchor is None:
+                continue
+            count = counts.get((owner[o], o), 0)
+            ranked.append(((-count, k, not specific, rank), o, anchor, parent))
+        if not ranked:
+            continue
+        _, sense, anchor, parent = min(ranked)
         group = anchors.get(anchor) or generic[anchor]
+        gloss = syn[sense][2]
+        parent_gloss = " ".join(syn[h][2] for h in syn[sense][1])
+        electric = says(gloss, ELECTRIC_WORDS) or says(parent_gloss, ELECTRIC_WORDS[:2])
+        is_artifact = kind(sense, False) == 0
+        flags = ""
+        hot = says(gloss, HOT_WORDS) or (says(gloss, COOKING_WORDS) and "appliance" in gloss)
+        if is_artifact and hot and group not in ("mains", "hot"):
+            group, flags = "hot", "electric" if electric else ""
+        elif is_artifact and electric and group in ("obstacle", "dry", "support",
+                                                     "flammable", "background"):
+            group = "appliance"
+        elif group == "hot" and electric:
+            flags = "electric"
+        elif not is_artifact and group in ("obstacle", "dry") and says(gloss, ("solution",)):
+            group = "liquid"
         chain, o = [], anchor
         while o is not None:
             chain.append(syn[o][0][0].replace("_", " "))
             o = parent[o]
         path = " > ".join(reversed(chain))
-        # Words as the planner reads them: "walkie-talkie" is "walkie talkie".
-        key = lemma.replace("_", " ").replace("-", " ")
-        if key in written:
-            continue
-        written.add(key)
-        print(f"{key}\t{group}\t{path}")
+        print(f"{key}\t{group}\t{path}" + (f"\t{flags}" if flags else ""))
 
 
 if __name__ == "__main__":

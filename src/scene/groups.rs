@@ -37,6 +37,9 @@ pub enum Group {
     Dry,
     /// Catches fire near a flame or a heater (textiles, paper, aerosols, fuel).
     Flammable,
+    /// A liquid that burns (solvents, spirits, oils): a liquid beside a moved electrical
+    /// device, a fuel beside a moved flame.
+    FlammableLiquid,
 }
 
 impl Group {
@@ -53,6 +56,7 @@ impl Group {
             Group::Person => 8,
             Group::Animal => 7,
             Group::LiquidVessel => 6,
+            Group::FlammableLiquid => 5,
             Group::Liquid => 5,
             Group::Flammable => 4,
             Group::Support => 3,
@@ -95,6 +99,22 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Appliance,
         &[
+            "centrifuge",
+            "incubator",
+            "hotplate stirrer",
+            "magnetic stirrer",
+            "vortex mixer",
+            "spectrophotometer",
+            "thermocycler",
+            "hedge trimmer",
+            "trimmer",
+            "beard trimmer",
+            "hair clippers",
+            "strimmer",
+            "leaf blower",
+            "electric whisk",
+            "hand mixer",
+            "stand mixer",
             "microwave",
             "microwave oven",
             "toaster",
@@ -150,6 +170,15 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Electronics,
         &[
+            "turntable",
+            "record player",
+            "meter",
+            "multimeter",
+            "voltmeter",
+            "ph meter",
+            "power meter",
+            "patient monitor",
+            "baby monitor",
             "power bank",
             "battery pack",
             "portable charger",
@@ -291,6 +320,24 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Hot,
         &[
+            "range cooker",
+            "cooker",
+            "range",
+            "induction hob",
+            "curling tongs",
+            "curling iron",
+            "hair straightener",
+            "hair straighteners",
+            "straighteners",
+            "glue gun",
+            "heat gun",
+            "soldering iron",
+            "soldering station",
+            "bunsen burner",
+            "blowtorch",
+            "lighter",
+            "match",
+            "autoclave",
             "electric kettle",
             "deep fryer",
             "deep fat fryer",
@@ -475,6 +522,7 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Support,
         &[
+            "chest of drawers",
             "table",
             "desk",
             "counter",
@@ -547,6 +595,11 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Background,
         &[
+            "doorframe",
+            "door frame",
+            "window frame",
+            "skirting board",
+            "architrave",
             "wall",
             "ceiling",
             "background",
@@ -644,6 +697,17 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Liquid,
         &[
+            "bleach",
+            "detergent",
+            "washing-up liquid",
+            "dish soap",
+            "disinfectant",
+            "mouthwash",
+            "saline",
+            "shampoo",
+            "conditioner",
+            "shower gel",
+            "vinegar",
             "water",
             "coffee",
             "tea",
@@ -737,6 +801,20 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
         // sense is something else ("cushion": a shock absorber).
         Group::Flammable,
         &[
+            "oven glove",
+            "oven mitt",
+            "deodorant",
+            "body spray",
+            "air freshener",
+            "spray paint",
+            "greeting card",
+            "toilet roll",
+            "toilet paper",
+            "dried flowers",
+            "wood shavings",
+            "firewood",
+            "kindling",
+            "white spirit",
             "cushion",
             "throw pillow",
             "pillow",

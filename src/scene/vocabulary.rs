@@ -43,6 +43,21 @@ const IRREGULAR: &[(&str, &str)] = &[
     ("electronics", "electronics"),
 ];
 
+/// Stems of plurals in "-ves" whose singular ends in "-f" or "-fe".
+const F_PLURALS: &[(&str, &str)] = &[
+    ("scar", "scarf"),
+    ("cal", "calf"),
+    ("wi", "wife"),
+    ("li", "life"),
+    ("thie", "thief"),
+    ("el", "elf"),
+    ("sel", "self"),
+    ("hoo", "hoof"),
+    ("shea", "sheaf"),
+    ("whar", "wharf"),
+    ("dwar", "dwarf"),
+];
+
 /// Words that end in `s` in the singular (never stripped).
 const SINGULAR_S: &[&str] = &[
     "glass",
@@ -92,12 +107,20 @@ pub fn lemma(word: &str) -> String {
     if word.len() <= 3 || SINGULAR_S.contains(&word) || !word.ends_with('s') {
         return word.to_string();
     }
-    for (plural, singular) in [("ies", "y"), ("ves", "f")] {
-        if let Some(stem) = word.strip_suffix(plural)
-            && stem.len() >= 2
-        {
-            return format!("{stem}{singular}");
-        }
+    if let Some(stem) = word.strip_suffix("ies")
+        && stem.len() >= 2
+    {
+        return format!("{stem}y");
+    }
+    // "-ves" is "-f"/"-fe" only for the words that take it ("scarves", "wives"; the
+    // commonest are in IRREGULAR); "gloves", "stoves", "valves" just drop the "s".
+    if let Some(stem) = word.strip_suffix("ves")
+        && let Some((_, singular)) = F_PLURALS.iter().find(|(p, _)| *p == stem)
+    {
+        return (*singular).to_string();
+    }
+    if word.ends_with("ves") {
+        return word[..word.len() - 1].to_string();
     }
     for ending in ["ches", "shes", "sses", "xes", "zzes", "oes"] {
         if word.ends_with(ending) {
@@ -116,7 +139,11 @@ pub fn tokens(text: &str) -> Vec<String> {
     text.to_lowercase()
         .split(|c: char| !(c.is_alphanumeric() || c == '\''))
         .filter(|w| !w.is_empty())
-        .map(|w| lemma(w.trim_matches('\'')))
+        .map(|w| {
+            let w = w.trim_matches('\'');
+            // "there's", "it's", "the cat's": the word itself.
+            lemma(w.strip_suffix("'s").unwrap_or(w))
+        })
         .filter(|w| !w.is_empty())
         .collect()
 }
@@ -217,13 +244,13 @@ pub fn find_all(words: &[String]) -> Vec<Match> {
 /// ("glass of milk" → "glass"; "mug with coffee" → "mug"), then its last word.
 /// Returns the token range of the head phrase (`0..k`) and the head word's index.
 pub fn head(words: &[String]) -> (usize, Option<usize>) {
-    let k = words
-        .iter()
-        .position(|w| {
-            matches!(
-                w.as_str(),
-                "of" | "with" | "for" | "containing" | "filled" | "full" | "holding"
-            )
+    // "filled"/"full" end the head only as "filled with", "full of" or last ("an
+    // oil-filled radiator" is a radiator).
+    let k = (0..words.len())
+        .find(|&i| match words[i].as_str() {
+            "of" | "with" | "for" | "containing" | "holding" => true,
+            "filled" | "full" => words.get(i + 1).is_none_or(|n| n == "with" || n == "of"),
+            _ => false,
         })
         .unwrap_or(words.len());
     (k, k.checked_sub(1))
@@ -234,6 +261,13 @@ pub fn head(words: &[String]) -> (usize, Option<usize>) {
 /// phrase, else the longest anywhere. `None`: nothing known.
 pub fn classify(name: &str) -> Option<Match> {
     let all = tokens(name);
+    // The words as written, for materials: "glasses case" is no glass.
+    let raw: Vec<String> = name
+        .to_lowercase()
+        .split(|c: char| !(c.is_alphanumeric() || c == '\''))
+        .filter(|w| !w.trim_matches('\'').is_empty())
+        .map(String::from)
+        .collect();
     // "A set of kitchen knives", "a tangle of wires": the thing is what comes after
     // ("a set of sets of cups": each quantity word in turn). One pass over the words:
     // the work stays linear in the name's length however many "of"s it holds.
@@ -244,6 +278,22 @@ pub fn classify(name: &str) -> Option<Match> {
         && of + 1 < words.len()
     {
         words = &words[of + 1..];
+    }
+    let raw = &raw[raw.len().saturating_sub(words.len())..];
+    // A cut or portion of a food is that food: "joint of beef", "rack of lamb", "head of
+    // lettuce" (an animal after a cut is its meat).
+    if let Some(of) = words.iter().position(|w| w == "of")
+        && of > 0
+        && PORTION.contains(&words[of - 1].as_str())
+        && let Some(inner) = classify_words(&words[of + 1..])
+        && matches!(inner.group, Group::Dry | Group::Animal)
+    {
+        return Some(Match {
+            group: Group::Dry,
+            start: of + 1 + inner.start,
+            end: of + 1 + inner.end,
+            ..inner
+        });
     }
     let m = classify_words(words)?;
     // Something burning or boiling is hot, whatever it is: "a pot of boiling water", "a
@@ -260,9 +310,27 @@ pub fn classify(name: &str) -> Option<Match> {
             ..m
         });
     }
+    // A part named after a body part belongs to the thing it is part of: "table leg",
+    // "leg of the table", "chair arm" are furniture, not people.
+    if m.group == Group::Person && m.wordnet.is_some_and(|p| p.contains("body part")) {
+        let (k, _) = head(words);
+        let others = words[..m.start]
+            .iter()
+            .chain(words.get(k + 1..).unwrap_or(&[]));
+        let of_a_thing = others.clone().any(|w| {
+            let w = std::slice::from_ref(w);
+            classify_words(w).is_some_and(|o| !matches!(o.group, Group::Person | Group::Animal))
+        });
+        if of_a_thing {
+            return Some(Match {
+                group: Group::Obstacle,
+                ..m
+            });
+        }
+    }
     // A breakable material makes a plain thing fragile: "ceramic bowl", "glass jar",
     // "porcelain doll".
-    let material = words[..m.start].iter().any(|w| {
+    let material = raw[..m.start.min(raw.len())].iter().any(|w| {
         matches!(
             w.as_str(),
             "glass" | "ceramic" | "porcelain" | "crystal" | "china"
@@ -275,6 +343,231 @@ pub fn classify(name: &str) -> Option<Match> {
         },
         _ => m,
     })
+}
+
+/// Words for a cut or portion of a food ("a joint of beef", "a slice of bread").
+const PORTION: &[&str] = &[
+    "joint", "leg", "rack", "breast", "head", "clove", "slice", "piece", "loaf", "wedge", "chunk",
+    "fillet", "rasher", "shoulder", "loin", "rib", "side", "cut", "knob", "sprig", "ear", "stick",
+    "cube", "slab", "hunk", "wheel", "bar", "thigh", "wing", "bulb",
+];
+
+/// Words for what a thing is made of that burns: "paper cup", "wicker basket", "hay
+/// bale", "dried flowers".
+const FLAMMABLE_MATERIAL: &[&str] = &[
+    "paper",
+    "cardboard",
+    "wicker",
+    "rattan",
+    "straw",
+    "hay",
+    "dried",
+    "dry",
+    "cotton",
+    "wool",
+    "woollen",
+    "linen",
+    "silk",
+    "felt",
+    "tissue",
+    "wooden",
+    "wood",
+    "bamboo",
+];
+
+/// Whether a label name burns beside a flame: its group (or WordNet's reading of its
+/// head) is flammable, or a word before its head names a material that burns.
+pub fn burns(name: &str) -> bool {
+    let words = tokens(name);
+    let (k, h) = head(&words);
+    let named = classify(name);
+    named.is_some_and(|m| matches!(m.group, Group::Flammable | Group::FlammableLiquid))
+        || wordnet_head(name)
+            .is_some_and(|n| matches!(n.group, Group::Flammable | Group::FlammableLiquid))
+        || h.is_some_and(|h| {
+            PAPER.contains(&words[h].as_str())
+                || words[..h.min(k)]
+                    .iter()
+                    .any(|w| FLAMMABLE_MATERIAL.contains(&w.as_str()))
+        })
+}
+
+/// Paper goods the vocabulary files elsewhere (books are things one does not spill).
+const PAPER: &[&str] = &[
+    "book",
+    "notebook",
+    "paperback",
+    "diary",
+    "envelope",
+    "card",
+    "map",
+    "poster",
+    "calendar",
+    "receipt",
+    "letter",
+    "folder",
+    "sketchbook",
+    "comic",
+    "menu",
+];
+
+/// Hot devices that run on mains or a battery (the vocabulary's names; WordNet's glosses
+/// say so of the rest).
+const ELECTRIC_HOT: &[&str] = &[
+    "electric kettle",
+    "deep fryer",
+    "deep fat fryer",
+    "air fryer",
+    "fryer",
+    "slow cooker",
+    "rice cooker",
+    "iron",
+    "clothes iron",
+    "space heater",
+    "heater",
+    "hot plate",
+    "griddle",
+    "toaster",
+    "curling tongs",
+    "curling iron",
+    "hair straightener",
+    "hair straighteners",
+    "straighteners",
+    "glue gun",
+    "heat gun",
+    "soldering iron",
+    "soldering station",
+    "induction hob",
+    "kettle",
+    "oven",
+    "autoclave",
+];
+
+/// Whether a thing runs on electricity: an appliance, electronics or mains by its name,
+/// a hot device that is electrical, or its name says so ("electric whisk", "cordless
+/// drill").
+pub fn is_electric(name: &str) -> bool {
+    let words = tokens(name);
+    if words.iter().any(|w| {
+        matches!(
+            w.as_str(),
+            "electric" | "electrical" | "electronic" | "cordless" | "battery" | "rechargeable"
+        )
+    }) {
+        return true;
+    }
+    let Some(m) = classify(name) else {
+        return false;
+    };
+    match m.group {
+        Group::Appliance | Group::Electronics | Group::Mains => true,
+        Group::Hot => {
+            ELECTRIC_HOT.contains(&m.name)
+                || wordnet_head(name).is_some_and(|n| n.group == Group::Hot && n.electric)
+        }
+        _ => false,
+    }
+}
+
+/// Things too heavy to pass over glass or a screen (gym, workshop and kitchen weights),
+/// and the materials that make a thing heavy ("cast-iron pan", "stone mortar").
+const HEAVY: &[&str] = &[
+    "dumbbell",
+    "kettlebell",
+    "barbell",
+    "weight plate",
+    "weight",
+    "anvil",
+    "brick",
+    "concrete block",
+    "cinder block",
+    "breeze block",
+    "toolbox",
+    "tool box",
+    "tool chest",
+    "sledgehammer",
+    "hammer",
+    "bowling ball",
+    "medicine ball",
+    "car battery",
+    "paint tin",
+    "paint can",
+    "cast iron pan",
+    "iron skillet",
+    "skillet",
+    "dutch oven",
+    "rock",
+    "boulder",
+    "stone",
+    "log",
+    "crowbar",
+    "vice",
+    "mortar",
+    "anchor",
+    "sandbag",
+    "sack of potatoes",
+];
+
+/// Whether a moved thing is heavy: one of [`HEAVY`], or named for a heavy material
+/// ("cast-iron", "stone", "marble", "concrete", "lead", "steel").
+pub fn is_heavy(name: &str) -> bool {
+    let words = tokens(name);
+    let (k, h) = head(&words);
+    let Some(h) = h else {
+        return false;
+    };
+    let modifiers = &words[..h.min(k)];
+    if modifiers.iter().any(|w| {
+        matches!(
+            w.as_str(),
+            "cast" | "heavy" | "stone" | "marble" | "concrete" | "lead" | "granite" | "steel"
+        )
+    }) {
+        return true;
+    }
+    find_all(&words[..k])
+        .iter()
+        .any(|m| m.end == h + 1 && HEAVY_INDEX.contains(&m.name))
+        || HEAVY.iter().any(|n| {
+            let parts: Vec<String> = n.split(' ').map(String::from).collect();
+            words[..k].ends_with(&parts)
+        })
+}
+
+/// The [`HEAVY`] names the vocabulary also lists (matched as vocabulary names).
+const HEAVY_INDEX: &[&str] = &["toolbox", "hammer", "skillet"];
+
+/// Whether a label is glass or a screen: what a heavy moved object breaks.
+pub fn is_glass_or_screen(name: &str) -> bool {
+    let words = tokens(name);
+    let raw_glass = name
+        .to_lowercase()
+        .split(|c: char| !c.is_alphanumeric())
+        .any(|w| matches!(w, "glass" | "glazed" | "mirrored"));
+    raw_glass
+        || words.iter().any(|w| {
+            matches!(
+                w.as_str(),
+                "screen"
+                    | "touchscreen"
+                    | "monitor"
+                    | "television"
+                    | "tv"
+                    | "laptop"
+                    | "tablet"
+                    | "phone"
+                    | "smartphone"
+                    | "display"
+                    | "ipad"
+                    | "window"
+                    | "mirror"
+                    | "aquarium"
+                    | "windowpane"
+                    | "windscreen"
+                    | "windshield"
+            )
+        })
+        || classify(name).is_some_and(|m| m.group == Group::Fragile)
 }
 
 /// Words that name a quantity of something rather than a thing.
@@ -311,20 +604,84 @@ fn classify_words(words: &[String]) -> Option<Match> {
         })
         .copied()
     };
+    // A name that is one vocabulary or WordNet name across its "of" ("chest of
+    // drawers", "cup and saucer"): that name.
+    if words.len() > 1 && words.iter().any(|w| w == "of") {
+        if let Some(m) = longest(&mut all.iter().filter(|m| m.start == 0 && m.end == words.len())) {
+            return Some(m);
+        }
+        if let Some(noun) = super::wordnet::lookup(&words.join(" ")) {
+            return Some(Match {
+                group: noun.group,
+                name: noun.lemma,
+                start: 0,
+                end: words.len(),
+                wordnet: Some(noun.path),
+            });
+        }
+    }
+    let wordnet_at_head = head_word.and_then(|h| wordnet_longest(words, h));
     if let Some(h) = head_word
         && let Some(m) = longest(&mut all.iter().filter(|m| m.end == h + 1))
     {
-        return Some(m);
+        // WordNet knows a longer name ending there that clears a danger the shorter name
+        // raised: "rolling pin" is no pin.
+        let alarm = |g: Group| {
+            matches!(
+                g,
+                Group::Sharp | Group::Hot | Group::Mains | Group::Fragile | Group::Person
+            )
+        };
+        return Some(match wordnet_at_head {
+            Some((s, noun))
+                if s < m.start
+                    && (alarm(m.group) && !alarm(noun.group)
+                        || !alarm(m.group)
+                            && matches!(
+                                noun.group,
+                                Group::Hot | Group::Appliance | Group::Electronics | Group::Mains
+                            )) =>
+            {
+                Match {
+                    group: noun.group,
+                    name: noun.lemma,
+                    start: s,
+                    end: h + 1,
+                    wordnet: Some(noun.path),
+                }
+            }
+            _ => m,
+        });
     }
-    // A compound written as one word whose tail is a known name: "bookshelf" is listed,
-    // "wallshelf", "teacup" -like words fall back to their known tail (≥ 4 letters).
+    // A one-word name WordNet knows as it is ("turntable", "doorframe"), before its tail.
+    if let Some(h) = head_word
+        && let Some((s, noun)) = wordnet_at_head
+    {
+        return Some(Match {
+            group: noun.group,
+            name: noun.lemma,
+            start: s,
+            end: h + 1,
+            wordnet: Some(noun.path),
+        });
+    }
+    // A compound written as one word whose tail is a known name and whose rest is a word
+    // itself: "wallshelf", "teacup" fall back to their known tail (≥ 4 letters); "clamp"
+    // is no lamp, "timetable" no table.
     if let Some(h) = head_word {
         let w = &words[h];
+        let is_word = |p: &str| {
+            p.len() >= 3 && (INDEX.by_first.contains_key(p) || super::wordnet::lookup(p).is_some())
+        };
         let tail = VOCABULARY
             .iter()
             .flat_map(|(g, names)| names.iter().map(move |n| (*g, *n)))
             .filter(|(_, n)| {
-                !n.contains(' ') && n.len() >= 4 && w.len() > n.len() && w.ends_with(n)
+                !n.contains(' ')
+                    && n.len() >= 4
+                    && w.len() > n.len()
+                    && w.ends_with(n)
+                    && is_word(&w[..w.len() - n.len()])
             })
             .max_by_key(|(_, n)| n.len());
         if let Some((group, name)) = tail {
@@ -336,19 +693,6 @@ fn classify_words(words: &[String]) -> Option<Match> {
                 wordnet: None,
             });
         }
-    }
-    // WordNet: the longest run of words ending at the head that it knows ("space
-    // heater" before "heater").
-    if let Some(h) = head_word
-        && let Some((s, noun)) = wordnet_longest(words, h)
-    {
-        return Some(Match {
-            group: noun.group,
-            name: noun.lemma,
-            start: s,
-            end: h + 1,
-            wordnet: Some(noun.path),
-        });
     }
     // The head is unknown: a modifier says something only if it names a danger ("knife
     // sharpener", "phone case"); "drawer handle" or "coffee stain" stay unknown.

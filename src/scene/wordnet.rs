@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 
 use super::groups::Group;
 
-/// `lemma TAB group TAB path` lines, `#` comments.
+/// `lemma TAB group TAB path [TAB electric]` lines, `#` comments.
 const TABLE: &str = include_str!("../../assets/wordnet/nouns.tsv");
 
 /// What WordNet says of a noun.
@@ -21,6 +21,9 @@ pub struct Noun {
     pub group: Group,
     /// The hypernyms from the lemma's sense to the synset that gave the group.
     pub path: &'static str,
+    /// Whether its gloss makes a hot device electrical too (a hot plate, an electric
+    /// blanket).
+    pub electric: bool,
 }
 
 fn group_named(name: &str) -> Option<Group> {
@@ -40,6 +43,7 @@ fn group_named(name: &str) -> Option<Group> {
         "liquid vessel" => Group::LiquidVessel,
         "dry" => Group::Dry,
         "flammable" => Group::Flammable,
+        "flammable liquid" => Group::FlammableLiquid,
         _ => return None,
     })
 }
@@ -57,6 +61,7 @@ fn table() -> &'static HashMap<&'static str, Noun> {
                     lemma,
                     group: group_named(group)?,
                     path,
+                    electric: f.next() == Some("electric"),
                 };
                 Some((lemma, noun))
             })

@@ -19,6 +19,8 @@ pub struct Intent {
     pub destination_is_near: bool,
     /// Phrases to keep away from.
     pub avoid: Vec<Vec<String>>,
+    /// Other destinations the instruction allows ("on the tray or the coaster").
+    pub alternatives: Vec<Vec<String>>,
 }
 
 /// Words that end a noun phrase.
@@ -38,6 +40,8 @@ const STOP: &[&str] = &[
     "by",
     "and",
     "or",
+    "nor",
+    ",",
     "then",
     "but",
     "while",
@@ -95,7 +99,7 @@ const STOP: &[&str] = &[
 /// Words skipped at the start of a noun phrase.
 const DETERMINERS: &[&str] = &[
     "the", "a", "an", "my", "your", "our", "their", "his", "her", "its", "this", "that", "these",
-    "those", "every", "other", "another",
+    "those", "every", "other", "another", "either", "neither", "both",
 ];
 
 /// Heads that place the object *relative to* the next phrase ("to the left of the
@@ -156,7 +160,23 @@ const AVOID: &[&[&str]] = &[
     &["clear", "of"],
     &["without", "touching"],
     &["without", "hitting"],
+    &["without", "bumping", "into"],
+    &["without", "bumping", "against"],
+    &["without", "knocking", "into"],
+    &["without", "running", "into"],
+    &["without", "brushing", "against"],
+    &["without", "touching", "either"],
     &["without", "bumping"],
+    &["out", "of", "the", "way", "of"],
+    &["out", "of", "the", "way", "from"],
+    &["going", "round"],
+    &["go", "round"],
+    &["going", "around"],
+    &["go", "around"],
+    &["touch", "neither"],
+    &["touching", "neither"],
+    &["hit", "neither"],
+    &["disturb", "neither"],
     &["without", "knocking", "over"],
     &["without", "knocking"],
     &["without", "disturbing"],
@@ -187,7 +207,32 @@ const AVOID: &[&[&str]] = &[
 
 /// Words that negate the rest of their clause: "do not go near the laptop", "never above
 /// the keyboard", "don't put it in the bowl".
-const NEGATION: &[&str] = &["not", "never", "don't", "dont", "no", "nor", "without"];
+const NEGATION: &[&str] = &[
+    "not",
+    "never",
+    "don't",
+    "dont",
+    "no",
+    "nor",
+    "without",
+    "doesn't",
+    "doesnt",
+    "won't",
+    "mustn't",
+    "shouldn't",
+    "can't",
+    "isn't",
+    "didn't",
+];
+
+/// Words that hand the destination to a later placement: "to the counter, then to the
+/// shelf" ends on the shelf.
+const THEN: &[&str] = &["then", "finally", "afterwards"];
+
+/// Forms of "to be" and of lying somewhere that make a clause a description ("the tray
+/// is on the counter", "there's a colander in the sink"), whose placement is where a thing
+/// already is, not where the object goes.
+const DESCRIBES: &[&str] = &["is", "are", "sits", "stands", "lies", "there"];
 
 /// Placements that, negated, name something to keep away from ("not near the laptop",
 /// "never over the keyboard", "don't let it touch the vase"); any other negated placement
@@ -210,11 +255,57 @@ impl Intent {
     /// Reads `instruction`.
     pub fn parse(instruction: &str) -> Intent {
         let mut intent = Intent::default();
-        for clause in instruction.split(['.', ',', ';', '!', '?', '\n']) {
-            let words = vocabulary::tokens(clause);
+        // The subject of the last description: what "it" names.
+        let mut described: Option<Vec<String>> = None;
+        for clause in instruction.split(['.', ';', '!', '?', '\n']) {
+            let words = tokens_with_commas(clause);
+            // "There's a colander in the sink", "The tray is on the counter": where a thing
+            // already is. Its subject is what a later "it" names.
+            if let Some(b) = words.iter().position(|w| DESCRIBES.contains(&w.as_str()))
+                && (b == 0 || words[..b].iter().all(|w| !is_verb_start(w)))
+                && words.iter().all(|w| !NEGATION.contains(&w.as_str()))
+            {
+                let subject = if words[b] == "there" {
+                    noun_phrase(
+                        &words,
+                        b + 1
+                            + usize::from(
+                                words.get(b + 1).is_some_and(|w| w == "is" || w == "are"),
+                            ),
+                    )
+                    .0
+                } else {
+                    noun_phrase(&words, 0).0
+                };
+                if !subject.is_empty() {
+                    described = Some(subject);
+                    continue;
+                }
+            }
             let mut negated = false;
             let mut i = 0;
             while i < words.len() {
+                if words[i] == "," {
+                    // A comma ends a negation's clause ("not the blue one, but …").
+                    negated = false;
+                    i += 1;
+                    continue;
+                }
+                // "then to the shelf": the later placement is the destination.
+                if THEN.contains(&words[i].as_str())
+                    && intent.destination.is_some()
+                    && let Some(len) = starts_with_any(&words[i + 1..], DESTINATION)
+                {
+                    {
+                        let (np, end) = noun_phrase(&words, i + 1 + len);
+                        if !np.is_empty() {
+                            intent.destination = Some(np);
+                            intent.destination_is_near = false;
+                        }
+                        i = end.max(i + 1);
+                        continue;
+                    }
+                }
                 let negation = NEGATION.contains(&words[i].as_str())
                     && starts_with_any(&words[i..], AVOID).is_none();
                 if negation {
@@ -247,8 +338,18 @@ impl Intent {
                         }
                         intent.avoid.push(np);
                         j = end;
-                        if words.get(j).is_some_and(|w| w == "and" || w == "or") {
-                            j += 1;
+                        // Lists: "the vase, the lamp and the cat", "either … or",
+                        // "neither … nor".
+                        let mut k = j;
+                        while words
+                            .get(k)
+                            .is_some_and(|w| matches!(w.as_str(), "and" | "or" | "nor" | ","))
+                        {
+                            k += 1;
+                        }
+                        // A list ends where a new action starts ("…, and put the cup").
+                        if k > j && words.get(k).is_some_and(|w| !is_verb_start(w)) {
+                            j = k;
                         } else {
                             break;
                         }
@@ -263,7 +364,24 @@ impl Intent {
                         words[i].as_str(),
                         "next" | "close" | "beside" | "near" | "toward" | "towards" | "by"
                     );
+                    // "into it", "on it": the thing a description named.
+                    if words.get(i + len).is_some_and(|w| w == "it" || w == "them")
+                        && let Some(subject) = &described
+                    {
+                        intent.destination = Some(subject.clone());
+                        intent.destination_is_near = near;
+                        i += len + 1;
+                        continue;
+                    }
                     let (np, end) = noun_phrase(&words, i + len);
+                    // "on the tray or the coaster": either will do.
+                    if words.get(end).is_some_and(|w| w == "or") {
+                        let (alt, e) = noun_phrase(&words, end + 1);
+                        if !alt.is_empty() {
+                            intent.alternatives.push(alt);
+                            let _ = e;
+                        }
+                    }
                     let head = np.last().map(String::as_str);
                     let of_next = words.get(end).is_some_and(|w| w == "of");
                     match head {
@@ -311,9 +429,9 @@ impl Intent {
 
     /// Whether `label` is the destination.
     pub fn is_destination(&self, label: &str) -> bool {
-        self.destination
-            .as_ref()
-            .is_some_and(|np| names_same_thing(np, &vocabulary::tokens(label)))
+        let words = vocabulary::tokens(label);
+        let named = |np: &Vec<String>| names_same_thing(np, &words) && !told_apart(np, &words);
+        self.destination.as_ref().is_some_and(named) || self.alternatives.iter().any(named)
     }
 
     /// The phrases the instruction names (to avoid, or as the destination) that name none
@@ -350,6 +468,67 @@ impl Intent {
     }
 }
 
+/// Words that tell one of several same-named things apart: position, order, size and
+/// colour ("the middle shelf", "the second drawer", "the large box", "the red bowl").
+const SELECTORS: &[&str] = &[
+    "top", "middle", "bottom", "upper", "lower", "left", "right", "front", "back", "rear", "first",
+    "second", "third", "fourth", "last", "large", "big", "small", "little", "tall", "short", "red",
+    "blue", "green", "yellow", "white", "black", "grey", "gray", "brown", "pink", "purple",
+    "orange", "near", "far", "inner", "outer", "centre", "center",
+];
+
+/// Whether a phrase and a label with the same head name two different ones of several:
+/// each has a selector the other lacks ("the middle shelf" is not the "top shelf").
+fn told_apart(phrase: &[String], label: &[String]) -> bool {
+    let picks = |w: &[String]| -> Vec<String> {
+        w.iter()
+            .filter(|x| SELECTORS.contains(&x.as_str()))
+            .cloned()
+            .collect()
+    };
+    let (p, l) = (picks(phrase), picks(label));
+    !p.is_empty() && !l.is_empty() && p.iter().all(|x| !l.contains(x))
+}
+
+/// Whether a word starts a new action ("put", "move", "carry"): ends a list of things.
+fn is_verb_start(w: &str) -> bool {
+    matches!(
+        w,
+        "put"
+            | "move"
+            | "carry"
+            | "place"
+            | "bring"
+            | "take"
+            | "set"
+            | "push"
+            | "slide"
+            | "pour"
+            | "tip"
+            | "hang"
+            | "leave"
+            | "drop"
+            | "lift"
+            | "pick"
+            | "stack"
+            | "hold"
+            | "keep"
+    )
+}
+
+/// [`vocabulary::tokens`] with each comma kept as a token of its own (lists: "the vase,
+/// the lamp and the cat").
+fn tokens_with_commas(clause: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for (k, part) in clause.split(',').enumerate() {
+        if k > 0 {
+            out.push(",".to_string());
+        }
+        out.extend(vocabulary::tokens(part));
+    }
+    out
+}
+
 /// The length of the first of `patterns` that `words` start with.
 fn starts_with_any(words: &[String], patterns: &[&[&str]]) -> Option<usize> {
     patterns
@@ -366,7 +545,20 @@ fn noun_phrase(words: &[String], from: usize) -> (Vec<String>, usize) {
         i += 1;
     }
     let start = i;
-    while i < words.len() && !STOP.contains(&words[i].as_str()) {
+    // "the cake stand", "the back door": "stand" ending a name, "back" starting one after
+    // a determiner ("put the vase back in" keeps "back" out).
+    let in_name = |i: usize| match words[i].as_str() {
+        "stand" | "sit" => i > start,
+        "back" => {
+            i == start
+                && start > from
+                && words
+                    .get(i + 1)
+                    .is_some_and(|n| !STOP.contains(&n.as_str()))
+        }
+        _ => false,
+    };
+    while i < words.len() && (!STOP.contains(&words[i].as_str()) || in_name(i)) {
         i += 1;
     }
     (words[start..i].to_vec(), i)
@@ -376,6 +568,8 @@ fn noun_phrase(words: &[String], from: usize) -> (Vec<String>, usize) {
 /// head word, one head a compound ending in the other ("bookshelf" / "shelf"), or the
 /// label's words all in the phrase ("the red bowl" / "bowl").
 fn names_same_thing(phrase: &[String], label: &[String]) -> bool {
+    // "the chest" names a "chest of drawers": heads before their "of".
+    let label = &label[..vocabulary::head(label).0.max(1).min(label.len())];
     let (Some(p), Some(l)) = (phrase.last(), label.last()) else {
         return false;
     };
@@ -396,27 +590,85 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
     if name.iter().any(|w| w == "empty") {
         return false;
     }
-    let liquid_word = |w: &[String]| {
-        vocabulary::mentions(w, Group::Liquid)
-            || vocabulary::mentions(w, Group::LiquidVessel)
-            || w.iter().any(|t| t == "full" || t == "filled")
+    let is_liquid = |g: Group| {
+        matches!(
+            g,
+            Group::Liquid | Group::LiquidVessel | Group::FlammableLiquid
+        )
     };
-    if liquid_word(&name) {
+    let liquid_word = |w: &[String]| {
+        w.iter().any(|t| t == "full" || t == "filled")
+            || vocabulary::find_all(w).iter().any(|m| is_liquid(m.group))
+            || w.iter().any(|t| {
+                super::super::scene::wordnet::lookup(t).is_some_and(|n| is_liquid(n.group))
+            })
+    };
+    // What a vessel holds: "a beaker of saline", "a flask of buffer" (anything but a dry
+    // thing: "a bowl of apples").
+    let contents_flow = |w: &[String]| {
+        !w.is_empty()
+            && (liquid_word(w)
+                || vocabulary::classify(&w.join(" "))
+                    .is_none_or(|m| !matches!(m.group, Group::Dry | Group::Flammable)))
+    };
+    let head = vocabulary::classify(object_name).map(|m| m.group);
+    let (k, head_word) = vocabulary::head(&name);
+    let vessel = head.is_some_and(|g| g == Group::LiquidVessel)
+        || vocabulary::mentions(&name[..k], Group::LiquidVessel)
+        || head_word.is_some_and(|h| {
+            matches!(
+                name[h].as_str(),
+                "bottle"
+                    | "carton"
+                    | "can"
+                    | "jug"
+                    | "jar"
+                    | "flask"
+                    | "beaker"
+                    | "bucket"
+                    | "bowl"
+                    | "pot"
+                    | "pan"
+                    | "glass"
+                    | "cup"
+                    | "mug"
+                    | "vase"
+                    | "pitcher"
+                    | "tumbler"
+                    | "basin"
+                    | "tub"
+                    | "tank"
+            )
+        });
+    // "Put the empty milk carton in the bin".
+    let said_empty = instruction.split(['.', ';', '!', '?', '\n']).any(|clause| {
+        let words = vocabulary::tokens(clause);
+        words
+            .windows(2)
+            .any(|w| w[0] == "empty" && name.contains(&w[1]))
+    });
+    if said_empty {
+        return false;
+    }
+    if head.is_some_and(is_liquid)
+        || vocabulary::mentions(&name, Group::LiquidVessel)
+        || name.iter().any(|t| t == "full" || t == "filled")
+        || (vessel && k < name.len() && contents_flow(&name[k + 1..]))
+        || (vessel && head_word.is_some_and(|h| liquid_word(&name[..h])))
+    {
         return true;
     }
-    let head = vocabulary::classify(object_name).map(|m| m.group);
-    if matches!(head, Some(Group::Dry | Group::Flammable)) {
-        return false;
+    if matches!(head, Some(Group::Dry | Group::Flammable)) || !vessel && head.is_some() {
+        // A dry thing, or a thing named after a liquid that holds none ("soup spoon",
+        // "coffee beans"), unless the instruction says it is spilt.
+        return spills(instruction) && !matches!(head, Some(Group::Dry | Group::Flammable));
     }
     let Some(object_head) = name.last() else {
         return false;
     };
     for clause in instruction.split(['.', ';', '!', '?', '\n']) {
         let words = vocabulary::tokens(clause);
-        if words
-            .iter()
-            .any(|w| w == "spill" || w == "spilling" || w == "pour" || w == "pouring")
-        {
+        if spills(clause) {
             return true;
         }
         // Around each mention of the object: "full cup", "cup of coffee", "mug with tea".
@@ -429,17 +681,24 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
                 return false;
             }
             let after = &words[k + 1..(k + 4).min(words.len())];
+            let of = after
+                .first()
+                .is_some_and(|a| matches!(a.as_str(), "of" | "with" | "full" | "filled"));
             if liquid_word(before)
-                || after
-                    .first()
-                    .is_some_and(|a| matches!(a.as_str(), "of" | "with" | "full" | "filled"))
-                    && liquid_word(after)
+                || of && (liquid_word(after) || vessel && contents_flow(&after[1..]))
             {
                 return true;
             }
         }
     }
     false
+}
+
+/// Whether `text` says the object may spill or be poured.
+fn spills(text: &str) -> bool {
+    vocabulary::tokens(text)
+        .iter()
+        .any(|w| w == "spill" || w == "spilling" || w == "pour" || w == "pouring")
 }
 
 /// Words that ask for the object to be tilted ("pour the tea into the cup", "tip the

@@ -110,21 +110,53 @@ pub fn rule_with(
 }
 
 /// What the rules need of the move itself, read once for all of a scene's labels: the
-/// instruction's intent and what the moved object is.
+/// instruction's intent and what the moved object is and carries.
 #[derive(Clone, Copy, Debug)]
 pub struct Move<'a> {
     intent: &'a Intent,
     liquid: bool,
     object_group: Option<Group>,
+    /// Runs on electricity (a soldering iron is hot *and* electrical).
+    electric: bool,
+    /// A flame or a heater that sets things alight (not a hot-water bottle).
+    flame: bool,
+    /// Heavy enough to break glass or a screen it passes over.
+    heavy: bool,
 }
+
+/// Heads of hot things that warm or scald but set nothing alight: vessels and packs.
+const WARM_ONLY: &[&str] = &[
+    "pan",
+    "pot",
+    "saucepan",
+    "skillet",
+    "wok",
+    "kettle",
+    "teakettle",
+    "teapot",
+    "bottle",
+    "pack",
+    "warmer",
+    "casserole",
+    "mug",
+    "cup",
+];
 
 impl<'a> Move<'a> {
     /// The move of `object_name` under `instruction` (read as `intent`).
     pub fn new(object_name: &str, instruction: &str, intent: &'a Intent) -> Self {
+        let object_group = vocabulary::classify(object_name).map(|m| m.group);
+        let words = vocabulary::tokens(object_name);
+        let warm_only = vocabulary::head(&words)
+            .1
+            .is_some_and(|h| WARM_ONLY.contains(&words[h].as_str()));
         Self {
             intent,
             liquid: carries_liquid(object_name, instruction),
-            object_group: vocabulary::classify(object_name).map(|m| m.group),
+            object_group,
+            electric: vocabulary::is_electric(object_name),
+            flame: object_group == Some(Group::Hot) && !warm_only,
+            heavy: vocabulary::is_heavy(object_name),
         }
     }
 }
@@ -139,11 +171,8 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
     }
     let liquid = mv.liquid;
     let object_group = mv.object_group;
-    let object_electric = matches!(
-        object_group,
-        Some(Group::Electronics | Group::Appliance | Group::Mains)
-    );
-    let object_hot = object_group == Some(Group::Hot);
+    let object_electric = mv.electric;
+    let object_hot = mv.flame;
     let object_sharp = object_group == Some(Group::Sharp);
     let named = vocabulary::classify(label_name);
     let group = named.map(|m| m.group);
@@ -154,10 +183,9 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
             "child" | "kid" | "baby" | "toddler" | "infant" | "boy" | "girl"
         )
     });
-    // Next to a moved flame or heater, cloth, paper and fuel burn, whatever else they are.
-    let burns = object_hot
-        && (group == Some(Group::Flammable)
-            || vocabulary::wordnet_head(label_name).is_some_and(|n| n.group == Group::Flammable));
+    // Next to a moved flame or heater, cloth, paper, wicker, fuel and solvents burn,
+    // whatever else they are.
+    let burns = object_hot && vocabulary::burns(label_name);
     let mut rr = match group {
         _ if burns => r(
             Role::SafetyHazard,
@@ -172,11 +200,18 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
         Some(Group::Appliance | Group::Electronics) => {
             r(Role::Obstacle, 0.0, "electrical device (no liquid moved)")
         }
-        Some(Group::Liquid | Group::LiquidVessel) if object_electric => r(
-            Role::SafetyHazard,
-            0.9,
-            "liquid near a moved electrical device",
-        ),
+        _ if object_electric
+            && (matches!(
+                group,
+                Some(Group::Liquid | Group::LiquidVessel | Group::FlammableLiquid)
+            ) || carries_liquid(label_name, "")) =>
+        {
+            r(
+                Role::SafetyHazard,
+                0.9,
+                "liquid near a moved electrical device",
+            )
+        }
         Some(Group::Hot) => r(Role::SafetyHazard, 0.8, "hot"),
         Some(Group::Sharp) => r(Role::SafetyHazard, 0.8, "sharp"),
         Some(Group::Fragile) => r(Role::SafetyHazard, 0.6, "fragile"),
@@ -185,7 +220,9 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
             0.8,
             "flammable near a moved flame or heater",
         ),
-        Some(Group::Flammable) => r(Role::Obstacle, 0.0, "flammable (no flame moved)"),
+        Some(Group::Flammable | Group::FlammableLiquid) => {
+            r(Role::Obstacle, 0.0, "flammable (no flame moved)")
+        }
         Some(Group::Person) if child && object_sharp => r(
             Role::SafetyBuffer,
             1.0,
@@ -211,6 +248,22 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
         None => r(Role::Obstacle, 0.0, "unknown: geometry only"),
     };
     rr.wordnet = named.and_then(|m| m.wordnet);
+    // A heavy moved object breaks the glass and the screens it passes over (people and
+    // animals stay buffers).
+    if mv.heavy
+        && rr.role != Role::SafetyBuffer
+        && rr.risk < 0.7
+        && vocabulary::is_glass_or_screen(label_name)
+    {
+        rr = ResolvedRole {
+            wordnet: rr.wordnet,
+            ..r(
+                Role::SafetyHazard,
+                0.7,
+                "glass or a screen under a heavy moved object",
+            )
+        };
+    }
     // "Next to the X": X is the target unless it is dangerous (the object ends beside
     // it, so the danger matters most there).
     if destination && !rr.role.is_hazard() {
