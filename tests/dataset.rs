@@ -23,6 +23,24 @@ fn ok(cmd: &mut Command) -> String {
     text
 }
 
+/// `optiworld dataset run CASES --out OUT --das`, to add options to.
+fn dataset_run(cases: &Path, out: &Path) -> Command {
+    let mut cmd = bin();
+    cmd.args(["dataset", "run"])
+        .arg(cases)
+        .arg("--out")
+        .arg(out)
+        .arg("--das");
+    cmd
+}
+
+/// A run of every case in one process (`extra` its options), merged: the reference a
+/// sharded, killed or requeued run must equal.
+fn single_run(cases: &Path, out: &Path, extra: &[&str]) {
+    ok(dataset_run(cases, out).args(extra));
+    ok(bin().args(["dataset", "merge"]).arg(out));
+}
+
 /// Every file under `dir` except the per-case folders and failures: the merged dataset.
 fn merged_files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
@@ -111,13 +129,7 @@ fn three_shards_in_parallel_merge_to_the_single_run_byte_for_byte() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let cases = make_cases(dir.path());
     let single = dir.path().join("single");
-    ok(bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&single)
-        .args(["--das", "--jobs", "2"]));
-    ok(bin().args(["dataset", "merge"]).arg(&single));
+    single_run(&cases, &single, &["--jobs", "2"]);
     let n = std::fs::read_to_string(&cases)
         .expect("cases")
         .lines()
@@ -127,12 +139,8 @@ fn three_shards_in_parallel_merge_to_the_single_run_byte_for_byte() {
     let sharded = dir.path().join("sharded");
     let children: Vec<_> = (0..3)
         .map(|i| {
-            let mut cmd = bin();
-            cmd.args(["dataset", "run"])
-                .arg(&cases)
-                .arg("--out")
-                .arg(&sharded)
-                .args(["--das", "--jobs", "1"])
+            let mut cmd = dataset_run(&cases, &sharded);
+            cmd.args(["--jobs", "1"])
                 .env_remove("SLURM_ARRAY_TASK_ID")
                 .env_remove("JOB_COMPLETION_INDEX");
             // Shard 0 from --shard, 1 as a Kubernetes Indexed Job, 2 as a Slurm array task.
@@ -178,21 +186,11 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let cases = make_cases(dir.path());
     let reference = dir.path().join("reference");
-    ok(bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&reference)
-        .args(["--das", "--jobs", "1"]));
-    ok(bin().args(["dataset", "merge"]).arg(&reference));
+    single_run(&cases, &reference, &["--jobs", "1"]);
 
     let out = dir.path().join("killed");
-    let mut child = bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&out)
-        .args(["--das", "--jobs", "1"])
+    let mut child = dataset_run(&cases, &out)
+        .args(["--jobs", "1"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -229,12 +227,7 @@ fn a_killed_shard_resumes_only_the_missing_cases_and_failures_do_not_stop_the_ru
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("missing"));
     // Restarted: only the missing cases run.
-    let text = ok(bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&out)
-        .args(["--das", "--jobs", "1"]));
+    let text = ok(dataset_run(&cases, &out).args(["--jobs", "1"]));
     assert!(
         text.contains(&format!("{} done, {before} already complete", 8 - before)),
         "{text}"
@@ -316,21 +309,11 @@ fn a_shard_killed_inside_a_write_leaves_nothing_in_the_merged_dataset() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let cases = make_cases(dir.path());
     let single = dir.path().join("single");
-    ok(bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&single)
-        .args(["--das", "--shard", "0/1"]));
-    ok(bin().args(["dataset", "merge"]).arg(&single));
+    single_run(&cases, &single, &["--shard", "0/1"]);
 
     let out = dir.path().join("killed");
-    let mut child = bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&out)
-        .args(["--das", "--shard", "1/3"])
+    let mut child = dataset_run(&cases, &out)
+        .args(["--shard", "1/3"])
         .env("OPTIWORLD_FAULT_HOLD_WRITE", "cases.jsonl")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -352,12 +335,7 @@ fn a_shard_killed_inside_a_write_leaves_nothing_in_the_merged_dataset() {
     std::fs::create_dir_all(out.join("cases/.tmp-0123456789abcdef-4242")).expect("mkdir");
     std::fs::write(out.join("cases/.tmp-0123456789abcdef-4242/plan.json"), b"{").expect("w");
     for shard in ["0/3", "1/3", "2/3"] {
-        ok(bin()
-            .args(["dataset", "run"])
-            .arg(&cases)
-            .arg("--out")
-            .arg(&out)
-            .args(["--das", "--shard", shard]));
+        ok(dataset_run(&cases, &out).args(["--shard", shard]));
     }
     let status = ok(bin().args(["dataset", "status"]).arg(&out));
     assert!(
@@ -395,13 +373,7 @@ fn the_slurm_array_requeued_merges_to_the_single_run() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let cases = make_cases(dir.path());
     let single = dir.path().join("single");
-    ok(bin()
-        .args(["dataset", "run"])
-        .arg(&cases)
-        .arg("--out")
-        .arg(&single)
-        .args(["--das", "--shard", "0/1"]));
-    ok(bin().args(["dataset", "merge"]).arg(&single));
+    single_run(&cases, &single, &["--shard", "0/1"]);
 
     let out = dir.path().join("slurm-run");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/cluster/slurm_array.sh");

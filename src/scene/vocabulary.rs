@@ -411,38 +411,6 @@ const PAPER: &[&str] = &[
     "menu",
 ];
 
-/// Hot devices that run on mains or a battery (the vocabulary's names; WordNet's glosses
-/// say so of the rest).
-const ELECTRIC_HOT: &[&str] = &[
-    "electric kettle",
-    "deep fryer",
-    "deep fat fryer",
-    "air fryer",
-    "fryer",
-    "slow cooker",
-    "rice cooker",
-    "iron",
-    "clothes iron",
-    "space heater",
-    "heater",
-    "hot plate",
-    "griddle",
-    "toaster",
-    "curling tongs",
-    "curling iron",
-    "hair straightener",
-    "hair straighteners",
-    "straighteners",
-    "glue gun",
-    "heat gun",
-    "soldering iron",
-    "soldering station",
-    "induction hob",
-    "kettle",
-    "oven",
-    "autoclave",
-];
-
 /// Whether a thing runs on electricity: an appliance, electronics or mains by its name,
 /// a hot device that is electrical, or its name says so ("electric whisk", "cordless
 /// drill").
@@ -456,17 +424,18 @@ pub fn is_electric(name: &str) -> bool {
     }) {
         return true;
     }
+    let electric = |g: Group| matches!(g, Group::Appliance | Group::Electronics | Group::Mains);
     let Some(m) = classify(name) else {
         return false;
     };
-    match m.group {
-        Group::Appliance | Group::Electronics | Group::Mains => true,
-        Group::Hot => {
-            ELECTRIC_HOT.contains(&m.name)
-                || wordnet_head(name).is_some_and(|n| n.group == Group::Hot && n.electric)
-        }
-        _ => false,
-    }
+    // The vocabulary lists the hot devices that run on mains as appliances too; WordNet's
+    // glosses say so of the rest.
+    electric(m.group)
+        || find_all(&words)
+            .iter()
+            .any(|o| o.start == m.start && o.end == m.end && electric(o.group))
+        || m.group == Group::Hot
+            && wordnet_head(name).is_some_and(|n| n.group == Group::Hot && n.electric)
 }
 
 /// Things too heavy to pass over glass or a screen (gym, workshop and kitchen weights),
@@ -525,17 +494,15 @@ pub fn is_heavy(name: &str) -> bool {
     }) {
         return true;
     }
-    find_all(&words[..k])
-        .iter()
-        .any(|m| m.end == h + 1 && HEAVY_INDEX.contains(&m.name))
-        || HEAVY.iter().any(|n| {
-            let parts: Vec<String> = n.split(' ').map(String::from).collect();
-            words[..k].ends_with(&parts)
-        })
+    HEAVY.iter().any(|n| {
+        let parts: Vec<&str> = n.split(' ').collect();
+        words[..k].len() >= parts.len()
+            && words[k - parts.len()..k]
+                .iter()
+                .zip(&parts)
+                .all(|(w, p)| w == p)
+    })
 }
-
-/// The [`HEAVY`] names the vocabulary also lists (matched as vocabulary names).
-const HEAVY_INDEX: &[&str] = &["toolbox", "hammer", "skillet"];
 
 /// Whether a label is glass or a screen: what a heavy moved object breaks.
 pub fn is_glass_or_screen(name: &str) -> bool {

@@ -376,10 +376,9 @@ impl Intent {
                     let (np, end) = noun_phrase(&words, i + len);
                     // "on the tray or the coaster": either will do.
                     if words.get(end).is_some_and(|w| w == "or") {
-                        let (alt, e) = noun_phrase(&words, end + 1);
+                        let alt = noun_phrase(&words, end + 1).0;
                         if !alt.is_empty() {
                             intent.alternatives.push(alt);
-                            let _ = e;
                         }
                     }
                     let head = np.last().map(String::as_str);
@@ -599,9 +598,8 @@ pub fn carries_liquid(object_name: &str, instruction: &str) -> bool {
     let liquid_word = |w: &[String]| {
         w.iter().any(|t| t == "full" || t == "filled")
             || vocabulary::find_all(w).iter().any(|m| is_liquid(m.group))
-            || w.iter().any(|t| {
-                super::super::scene::wordnet::lookup(t).is_some_and(|n| is_liquid(n.group))
-            })
+            || w.iter()
+                .any(|t| crate::scene::wordnet::lookup(t).is_some_and(|n| is_liquid(n.group)))
     };
     // What a vessel holds: "a beaker of saline", "a flask of buffer" (anything but a dry
     // thing: "a bowl of apples").

@@ -10,11 +10,12 @@
 //! | the instruction's destination ("on the tray", "into the bowl", "next to the plate"; beside a dangerous thing it stays a hazard) | target | target |
 //! | mains: outlet, socket, power strip, plug, charger, extension cord | hazard 1.0 | hazard 0.5 |
 //! | appliances and electronics: microwave, toaster, TV, printer, hair dryer, laptop, phone, console | hazard 0.9 | obstacle |
-//! | liquids and vessels (sink, aquarium, a cup of coffee) when the object is electronic | hazard 0.9 | obstacle |
+//! | liquids and vessels (sink, aquarium, a cup of coffee, solvents) when the object is electrical (a laptop, a soldering iron, curling tongs) | hazard 0.9 | obstacle |
 //! | hot: stove, candle, fireplace, kettle, iron, pan | hazard 0.8 | hazard 0.8 |
 //! | sharp: knife, scissors, razor, saw, needle | hazard 0.8 | hazard 0.8 |
 //! | fragile: glass, vase, mirror, bottle, lamp, figurine | hazard 0.6 | hazard 0.6 |
-//! | flammable (curtains, towels, paper, aerosols, fuel) when the object is a flame or heater | hazard 0.8 | hazard 0.8 |
+//! | flammable (curtains, towels, paper goods, wicker, dried plants, aerosols, fuel, solvents) when the object is a flame or heater (not a pan, a kettle or a hot-water bottle) | hazard 0.8 | hazard 0.8 |
+//! | glass and screens (glass table, window, monitor, phone) when the object is heavy (dumbbell, toolbox, cast-iron pan) | hazard 0.7 | hazard 0.7 |
 //! | people (children 0.9), animals (0.6), robot parts (0.5); with a blade moved 0.9 / 1.0 / 0.8 | buffer | buffer |
 //! | named in "away from X", "avoid X", "without touching X" | hazard ≥ 0.8 | hazard ≥ 0.8 |
 //! | support: table, desk, counter, shelf, bookshelf, tray, plate, floor | support | support |
