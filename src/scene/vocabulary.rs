@@ -587,42 +587,30 @@ fn classify_words(words: &[String]) -> Option<Match> {
             });
         }
     }
-    let wordnet_at_head = head_word.and_then(|h| wordnet_longest(words, h));
+    // Asked only where it can change the answer (WordNet lookups cost most of a role).
+    let wordnet_at_head = || head_word.and_then(|h| wordnet_longest(words, h));
     if let Some(h) = head_word
         && let Some(m) = longest(&mut all.iter().filter(|m| m.end == h + 1))
     {
-        // WordNet knows a longer name ending there that clears a danger the shorter name
-        // raised: "rolling pin" is no pin.
-        let alarm = |g: Group| {
-            matches!(
-                g,
-                Group::Sharp | Group::Hot | Group::Mains | Group::Fragile | Group::Person
-            )
-        };
-        return Some(match wordnet_at_head {
-            Some((s, noun))
-                if s < m.start
-                    && (alarm(m.group) && !alarm(noun.group)
-                        || !alarm(m.group)
-                            && matches!(
-                                noun.group,
-                                Group::Hot | Group::Appliance | Group::Electronics | Group::Mains
-                            )) =>
-            {
-                Match {
-                    group: noun.group,
-                    name: noun.lemma,
-                    start: s,
-                    end: h + 1,
-                    wordnet: Some(noun.path),
-                }
-            }
-            _ => m,
+        // Only a name starting before the vocabulary's can be longer.
+        let longer = (m.start > 0)
+            .then(wordnet_at_head)
+            .flatten()
+            .filter(|(s, noun)| *s < m.start && wordnet_overrules(m.group, noun.group));
+        return Some(match longer {
+            Some((s, noun)) => Match {
+                group: noun.group,
+                name: noun.lemma,
+                start: s,
+                end: h + 1,
+                wordnet: Some(noun.path),
+            },
+            None => m,
         });
     }
     // A one-word name WordNet knows as it is ("turntable", "doorframe"), before its tail.
     if let Some(h) = head_word
-        && let Some((s, noun)) = wordnet_at_head
+        && let Some((s, noun)) = wordnet_at_head()
     {
         return Some(Match {
             group: noun.group,
@@ -676,6 +664,30 @@ fn classify_words(words: &[String]) -> Option<Match> {
         )
     };
     longest(&mut all.iter().filter(|m| m.end <= k).filter(dangerous))
+}
+
+/// Whether WordNet's longer name overrules the vocabulary's shorter one at the same head:
+/// where it clears a danger the shorter name raised ("rolling pin" is no pin), or finds a
+/// hot or electrical device in a plain thing ("electric blanket"). Elsewhere the
+/// vocabulary's reading stands ("coffee cup", "plate rack").
+fn wordnet_overrules(vocabulary: Group, wordnet: Group) -> bool {
+    let alarm = |g: Group| {
+        matches!(
+            g,
+            Group::Sharp | Group::Hot | Group::Mains | Group::Fragile | Group::Person
+        )
+    };
+    let device = |g: Group| {
+        matches!(
+            g,
+            Group::Hot | Group::Appliance | Group::Electronics | Group::Mains
+        )
+    };
+    if alarm(vocabulary) {
+        !alarm(wordnet)
+    } else {
+        device(wordnet)
+    }
 }
 
 /// What WordNet says of a label name's head phrase, whatever the vocabulary says (the
