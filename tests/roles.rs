@@ -108,6 +108,98 @@ fn instructions_pick_one_thing_and_keep_their_avoid_phrases() {
     assert_every_case_holds("instructions.tsv", 30);
 }
 
+/// Several labels with the destination's name, picked by size, place or order where the
+/// names do not tell them apart (`tests/roles/picks.tsv`: each label's centre and area).
+#[test]
+fn the_larger_the_left_the_second_picks_one_of_several() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/roles/picks.tsv");
+    let text = std::fs::read_to_string(&path).expect("picks.tsv");
+    let up = optiworld::math::Vec3::new(0.0, -1.0, 0.0);
+    let mut n = 0;
+    for line in text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+    {
+        let f: Vec<&str> = line.split('\t').collect();
+        assert_eq!(f.len(), 3, "bad line {line:?}");
+        let intent = optiworld::world::instruction::Intent::parse(f[0]);
+        let things: Vec<(String, optiworld::math::Vec3, f32)> = f[1]
+            .split(';')
+            .map(|t| {
+                let (name, at) = t.split_once('@').expect("name@x,y,z,area");
+                let v: Vec<f32> = at.split(',').map(|x| x.parse().expect("number")).collect();
+                (
+                    name.to_string(),
+                    optiworld::math::Vec3::new(v[0], v[1], v[2]),
+                    v[3],
+                )
+            })
+            .collect();
+        assert!(
+            things.iter().all(|t| intent.is_main_destination(&t.0)),
+            "{}: every label is named by {:?}",
+            f[0],
+            intent.destination
+        );
+        let pick = intent
+            .destination_pick()
+            .unwrap_or_else(|| panic!("{}: no pick in {:?}", f[0], intent.destination));
+        let shapes: Vec<_> = things.iter().map(|t| (t.1, t.2)).collect();
+        let want: usize = f[2].parse().expect("index");
+        assert_eq!(pick.choose(&shapes, &up), Some(want), "{}: {pick:?}", f[0]);
+        n += 1;
+    }
+    assert!(n >= 20, "only {n} cases");
+}
+
+/// The same on a scene's real points: two of the clutter scene's labels renamed "box";
+/// "the larger box" and "the smaller box" each make one of them the target and leave the
+/// other what it would be unnamed.
+#[test]
+fn a_pick_among_same_named_labels_uses_their_points() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/clutter");
+    let mut scene = optiworld::scene::Scene::load(&dir).expect("clutter");
+    let id = |name: &str| {
+        scene
+            .labels
+            .iter()
+            .position(|l| l.name == name)
+            .expect(name)
+    };
+    let (book, mug) = (id("book"), id("mug"));
+    let count = |i: usize| {
+        let id = scene.labels[i].id;
+        (0..scene.label_map.len())
+            .filter(|&p| scene.label_map[p] == id && scene.valid[p])
+            .count()
+    };
+    // The book shows four times the mug's points at about the same depth.
+    assert!(count(book) > 3 * count(mug));
+    scene.labels[book].name = "box".into();
+    scene.labels[mug].name = "box".into();
+    for (instruction, target, other) in [
+        ("Put the apple in the larger box.", book, mug),
+        ("Put the apple in the smaller box.", mug, book),
+        ("Put the apple in the box.", usize::MAX, usize::MAX),
+    ] {
+        let mut annotation = scene.annotation.clone();
+        annotation.instruction = instruction.into();
+        let roles = optiworld::world::roles::resolve_label_roles(&scene, &annotation);
+        if target == usize::MAX {
+            // No pick: both are the destination.
+            assert!(roles[book].role == Role::Target && roles[mug].role == Role::Target);
+            continue;
+        }
+        assert_eq!(roles[target].role, Role::Target, "{instruction}");
+        assert_ne!(
+            roles[other].role,
+            Role::Target,
+            "{instruction}: {:?}",
+            roles[other]
+        );
+    }
+}
+
 /// Every case of `file` (at least `at_least` of them) gets its expected role.
 fn assert_every_case_holds(file: &str, at_least: usize) {
     let table = cases(file);

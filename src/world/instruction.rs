@@ -7,6 +7,7 @@
 //! Token rules over [`crate::scene::vocabulary`], not a parser: they cover the sentence
 //! shapes of the benchmarks' instructions (imperative verb, object, one destination).
 
+use crate::math::Vec3;
 use crate::scene::vocabulary::{self, Group};
 
 /// The noun phrases an instruction names as the destination and as things to avoid.
@@ -402,9 +403,21 @@ impl Intent {
                             i = end;
                             continue;
                         }
-                        Some(h) if PART.contains(&h) && of_next => {
-                            let (inner, e) = noun_phrase(&words, end + 1);
+                        // "on top of the shelf", "in one of the boxes", and "the
+                        // smallest of the boxes" (the pick kept with the boxes).
+                        Some(h)
+                            if of_next
+                                && (PART.contains(&h)
+                                    || Pick::from_words(std::slice::from_ref(
+                                        &np[np.len() - 1],
+                                    ))
+                                    .is_some()) =>
+                        {
+                            let (mut inner, e) = noun_phrase(&words, end + 1);
                             if !inner.is_empty() {
+                                if !PART.contains(&h) {
+                                    inner.insert(0, h.to_string());
+                                }
                                 intent.destination = Some(inner);
                                 intent.destination_is_near = near;
                             }
@@ -424,6 +437,19 @@ impl Intent {
             }
         }
         intent
+    }
+
+    /// How the destination phrase picks one of several same-named things, if it does.
+    pub fn destination_pick(&self) -> Option<Pick> {
+        self.destination.as_deref().and_then(Pick::from_words)
+    }
+
+    /// Whether `label` is the destination phrase's (not an alternative's).
+    pub fn is_main_destination(&self, label: &str) -> bool {
+        let words = vocabulary::tokens(label);
+        self.destination
+            .as_ref()
+            .is_some_and(|np| names_same_thing(np, &words) && !told_apart(np, &words))
     }
 
     /// Whether `label` is the destination.
@@ -479,14 +505,116 @@ const SELECTORS: &[&str] = &[
 /// Whether a phrase and a label with the same head name two different ones of several:
 /// each has a selector the other lacks ("the middle shelf" is not the "top shelf").
 fn told_apart(phrase: &[String], label: &[String]) -> bool {
-    let picks = |w: &[String]| -> Vec<String> {
+    fn picks(w: &[String]) -> Vec<&str> {
         w.iter()
-            .filter(|x| SELECTORS.contains(&x.as_str()))
-            .cloned()
+            .map(|x| base_degree(x))
+            .filter(|x| SELECTORS.contains(x))
             .collect()
-    };
+    }
     let (p, l) = (picks(phrase), picks(label));
     !p.is_empty() && !l.is_empty() && p.iter().all(|x| !l.contains(x))
+}
+
+/// The plain form of a comparative or superlative selector ("larger", "largest" → "large").
+fn base_degree(word: &str) -> &str {
+    match word {
+        "larger" | "largest" => "large",
+        "bigger" | "biggest" => "big",
+        "smaller" | "smallest" => "small",
+        "taller" | "tallest" => "tall",
+        "shorter" | "shortest" => "short",
+        "leftmost" => "left",
+        "rightmost" => "right",
+        "topmost" | "uppermost" | "highest" | "higher" => "top",
+        "lowest" | "lowermost" => "bottom",
+        "nearest" | "nearer" | "closest" | "closer" => "near",
+        "farthest" | "furthest" | "farther" | "further" => "far",
+        w => w,
+    }
+}
+
+/// How an instruction picks one of several things with the destination's name when the
+/// names do not tell them apart: by size, place or order ("the larger box", "the left
+/// hook", "the second drawer").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pick {
+    Largest,
+    Smallest,
+    Leftmost,
+    Rightmost,
+    Highest,
+    Lowest,
+    /// The middle one along the direction the things are spread most.
+    Middle,
+    Nearest,
+    Farthest,
+    /// The n-th (from 0) from the top where the things are stacked, else from the left.
+    Nth(usize),
+}
+
+impl Pick {
+    /// The pick a phrase's words ask for, if any.
+    fn from_words(words: &[String]) -> Option<Pick> {
+        words.iter().find_map(|w| {
+            Some(match base_degree(w) {
+                "large" | "big" | "tall" => Pick::Largest,
+                "small" | "little" | "tiny" | "short" => Pick::Smallest,
+                "left" => Pick::Leftmost,
+                "right" => Pick::Rightmost,
+                "top" | "upper" => Pick::Highest,
+                "bottom" | "lower" => Pick::Lowest,
+                "middle" | "centre" | "center" => Pick::Middle,
+                "near" | "front" => Pick::Nearest,
+                "far" | "back" | "rear" => Pick::Farthest,
+                "first" => Pick::Nth(0),
+                "second" => Pick::Nth(1),
+                "third" => Pick::Nth(2),
+                "fourth" => Pick::Nth(3),
+                "fifth" => Pick::Nth(4),
+                _ => return None,
+            })
+        })
+    }
+
+    /// Which of `things` (each its centre, scene frame, and its visible area in m²) this
+    /// pick names, `up` the scene's up. None when there are none, or fewer than the
+    /// ordinal asks for.
+    pub fn choose(self, things: &[(Vec3, f32)], up: &Vec3) -> Option<usize> {
+        let along = |d: Vec3| -> Vec<usize> {
+            let mut order: Vec<usize> = (0..things.len()).collect();
+            order.sort_by(|&a, &b| things[a].0.dot(&d).total_cmp(&things[b].0.dot(&d)));
+            order
+        };
+        let right = Vec3::new(1.0, 0.0, 0.0);
+        let spread = |d: Vec3| {
+            let v = things.iter().map(|t| t.0.dot(&d));
+            v.clone().fold(f32::NEG_INFINITY, f32::max) - v.fold(f32::INFINITY, f32::min)
+        };
+        // Stacked things (shelves, drawers) count from the top; a row from the left.
+        let stacked = spread(*up) >= spread(right);
+        let order = match self {
+            Pick::Largest | Pick::Smallest => {
+                let mut o: Vec<usize> = (0..things.len()).collect();
+                o.sort_by(|&a, &b| things[a].1.total_cmp(&things[b].1));
+                o
+            }
+            Pick::Leftmost | Pick::Rightmost => along(right),
+            Pick::Highest | Pick::Lowest => along(*up),
+            Pick::Nearest | Pick::Farthest => along(Vec3::new(0.0, 0.0, 1.0)),
+            Pick::Middle => along(if stacked { *up } else { right }),
+            Pick::Nth(_) => along(if stacked { -*up } else { right }),
+        };
+        match self {
+            Pick::Largest | Pick::Rightmost | Pick::Highest | Pick::Farthest => {
+                order.last().copied()
+            }
+            Pick::Smallest | Pick::Leftmost | Pick::Lowest | Pick::Nearest => {
+                order.first().copied()
+            }
+            Pick::Middle => order.get(order.len() / 2).copied(),
+            Pick::Nth(n) => order.get(n).copied(),
+        }
+    }
 }
 
 /// Whether a word starts a new action ("put", "move", "carry"): ends a list of things.

@@ -291,6 +291,9 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
 }
 
 /// Roles of every label of `scene` under `annotation`, indexed like `scene.labels`.
+/// Where several labels carry the destination's name and the instruction picks one by
+/// size, place or order ("the larger box", "the left hook"), only that one is the target;
+/// the others get the roles they would have without being named.
 pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<ResolvedRole> {
     let object_name = annotation
         .object
@@ -298,58 +301,123 @@ pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<Resolv
         .map_or("", |l| l.name.as_str());
     let intent = Intent::parse(&annotation.instruction);
     let mv = Move::new(object_name, &annotation.instruction, &intent);
-    scene
+    let mut roles: Vec<ResolvedRole> = scene
         .labels
         .iter()
-        .map(|l| {
-            if Some(l.id) == annotation.object {
-                return ResolvedRole {
-                    role: Role::ManipulableObject,
-                    risk: 0.0,
-                    source: RoleSource::Manual,
-                    reason: "the object to move",
-                    wordnet: None,
-                };
-            }
-            let mut rr = rule_in(&l.name, &mv);
-            if let Some(role) = l.role {
-                rr.role = role;
-                rr.source = RoleSource::SceneFile;
-                rr.reason = "set in scene.json";
-                rr.wordnet = None;
-                if !role.is_hazard() {
-                    rr.risk = 0.0;
-                }
-            }
-            if let Some(risk) = l.risk {
-                rr.risk = risk;
-                rr.source = RoleSource::SceneFile;
-                rr.reason = "set in scene.json";
-                rr.wordnet = None;
-            }
-            if let Some(o) = annotation.label_overrides.get(&l.id) {
-                if let Some(role) = o.role {
-                    rr.role = role;
-                }
-                if let Some(risk) = o.risk {
-                    rr.risk = risk;
-                }
-                if o.role.is_some() || o.risk.is_some() {
-                    if o.source.as_deref().is_some_and(|s| s.starts_with("vlm:")) {
-                        rr.source = RoleSource::Vlm;
-                        rr.reason = "a VLM's answer (reason in the annotation)";
-                        rr.wordnet = None;
-                    } else {
-                        rr.source = RoleSource::Manual;
-                        rr.reason = "set in the annotation";
-                        rr.wordnet = None;
-                    }
-                }
-            }
-            rr.risk = rr.risk.clamp(0.0, 1.0);
-            rr
+        .map(|l| resolve_one(l, &mv, annotation))
+        .collect();
+    let Some(pick) = intent.destination_pick() else {
+        return roles;
+    };
+    let named: Vec<usize> = (0..roles.len())
+        .filter(|&i| {
+            roles[i].source == RoleSource::Rule
+                && roles[i].role == Role::Target
+                && intent.is_main_destination(&scene.labels[i].name)
         })
+        .collect();
+    if named.len() < 2 {
+        return roles;
+    }
+    let ids: Vec<u16> = named.iter().map(|&i| scene.labels[i].id).collect();
+    let Some(chosen) = pick.choose(&label_shapes(scene, &ids), &scene.up) else {
+        return roles;
+    };
+    let unnamed = Intent {
+        destination: None,
+        ..intent.clone()
+    };
+    let others = Move::new(object_name, &annotation.instruction, &unnamed);
+    for (k, &i) in named.iter().enumerate() {
+        if k == chosen {
+            roles[i].reason = "the instruction's destination, picked by size or place among \
+                               things of that name";
+        } else {
+            roles[i] = resolve_one(&scene.labels[i], &others, annotation);
+        }
+    }
+    roles
+}
+
+/// Each of labels `ids`' centre (mean point, scene frame) and visible area (m²), from
+/// its valid points (every s-th row and column of a large image: a pick needs a rough
+/// size and place, not every pixel).
+fn label_shapes(scene: &Scene, ids: &[u16]) -> Vec<(crate::math::Vec3, f32)> {
+    let (w, h) = (scene.width, scene.height);
+    let s = ((w * h) as f32 / 320_000.0).sqrt().ceil().max(1.0) as usize;
+    let k = &scene.intrinsics;
+    let mut sums = vec![(crate::math::Vec3::zeros(), 0usize, 0f32); ids.len()];
+    for y in (0..h).step_by(s) {
+        for x in (0..w).step_by(s) {
+            let i = y * w + x;
+            let Some(slot) = ids.iter().position(|&id| id == scene.label_map[i]) else {
+                continue;
+            };
+            if !scene.valid[i] {
+                continue;
+            }
+            let p = crate::math::vec3(scene.points[i]);
+            let sum = &mut sums[slot];
+            sum.0 += p;
+            sum.1 += 1;
+            // A pixel at depth z covers z²/(fx·fy) m², s² pixels per sample.
+            sum.2 += p.z * p.z / (k.fx * k.fy) * (s * s) as f32;
+        }
+    }
+    sums.into_iter()
+        .map(|(p, n, area)| (p / n.max(1) as f32, area))
         .collect()
+}
+
+/// The role of label `l` in `mv`: the rules, then the scene file's and the annotation's
+/// overrides.
+fn resolve_one(l: &crate::scene::Label, mv: &Move, annotation: &Annotation) -> ResolvedRole {
+    if Some(l.id) == annotation.object {
+        return ResolvedRole {
+            role: Role::ManipulableObject,
+            risk: 0.0,
+            source: RoleSource::Manual,
+            reason: "the object to move",
+            wordnet: None,
+        };
+    }
+    let mut rr = rule_in(&l.name, mv);
+    if let Some(role) = l.role {
+        rr.role = role;
+        rr.source = RoleSource::SceneFile;
+        rr.reason = "set in scene.json";
+        rr.wordnet = None;
+        if !role.is_hazard() {
+            rr.risk = 0.0;
+        }
+    }
+    if let Some(risk) = l.risk {
+        rr.risk = risk;
+        rr.source = RoleSource::SceneFile;
+        rr.reason = "set in scene.json";
+        rr.wordnet = None;
+    }
+    if let Some(o) = annotation.label_overrides.get(&l.id) {
+        if let Some(role) = o.role {
+            rr.role = role;
+        }
+        if let Some(risk) = o.risk {
+            rr.risk = risk;
+        }
+        if o.role.is_some() || o.risk.is_some() {
+            if o.source.as_deref().is_some_and(|s| s.starts_with("vlm:")) {
+                rr.source = RoleSource::Vlm;
+                rr.reason = "a VLM's answer (reason in the annotation)";
+                rr.wordnet = None;
+            } else {
+                rr.source = RoleSource::Manual;
+                rr.reason = "set in the annotation";
+                rr.wordnet = None;
+            }
+        }
+    }
+    rr.risk = rr.risk.clamp(0.0, 1.0);
+    rr
 }
 
 /// Every pixel's role and risk without a per-pixel table: the label's, unless a hazard
