@@ -99,6 +99,26 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Appliance,
         &[
+            "ventilator",
+            "infusion pump",
+            "syringe pump",
+            "dialysis machine",
+            "suction machine",
+            "pulse oximeter",
+            "ecg machine",
+            "nebuliser",
+            "nebulizer",
+            "angle grinder",
+            "grinder",
+            "circular saw",
+            "power drill",
+            "drill",
+            "nail gun",
+            "planer",
+            "electric fan",
+            "fan",
+            "nightlight",
+            "night light",
             // Hot devices that run on mains (also listed as Hot, which wins).
             "iron",
             "clothes iron",
@@ -272,6 +292,8 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Fragile,
         &[
+            "goldfish bowl",
+            "fish bowl",
             "fluorescent tube",
             "fluorescent lamp",
             "neon tube",
@@ -341,6 +363,11 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Hot,
         &[
+            "welding torch",
+            "blowlamp",
+            "gas torch",
+            "propane torch",
+            "bottle warmer",
             "range cooker",
             "cooker",
             "range",
@@ -419,6 +446,9 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::Sharp,
         &[
+            "syringe",
+            "hypodermic needle",
+            "lancet",
             "knife",
             "kitchen knife",
             "chef knife",
@@ -782,6 +812,8 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
     (
         Group::LiquidVessel,
         &[
+            "goldfish bowl",
+            "fish bowl",
             "teapot",
             "coffee pot",
             "pitcher",
@@ -822,6 +854,9 @@ pub const VOCABULARY: &[(Group, &[&str])] = &[
         // sense is something else ("cushion": a shock absorber).
         Group::Flammable,
         &[
+            "rag",
+            "cloth",
+            "dust cloth",
             "oven glove",
             "oven mitt",
             "deodorant",

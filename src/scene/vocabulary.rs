@@ -380,12 +380,14 @@ const FLAMMABLE_MATERIAL: &[&str] = &[
 pub fn burns(name: &str) -> bool {
     let words = tokens(name);
     let (k, h) = head(&words);
-    let named = classify(name);
-    named.is_some_and(|m| matches!(m.group, Group::Flammable | Group::FlammableLiquid))
-        || wordnet_head(name)
-            .is_some_and(|n| matches!(n.group, Group::Flammable | Group::FlammableLiquid))
+    let flammable = |g: Group| matches!(g, Group::Flammable | Group::FlammableLiquid);
+    let wordnet = wordnet_head(name);
+    // Paper goods by name or by WordNet's path ("cookbook > reference book > book").
+    let paper = |w: &str| w == "paper" || PAPER.contains(&w);
+    classify(name).is_some_and(|m| flammable(m.group) || paper(m.name))
+        || wordnet.is_some_and(|n| flammable(n.group) || n.path.split(" > ").any(paper))
         || h.is_some_and(|h| {
-            PAPER.contains(&words[h].as_str())
+            paper(&words[h])
                 || words[..h.min(k)]
                     .iter()
                     .any(|w| FLAMMABLE_MATERIAL.contains(&w.as_str()))
