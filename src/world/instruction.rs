@@ -260,183 +260,163 @@ impl Intent {
         let mut described: Option<Vec<String>> = None;
         for clause in instruction.split(['.', ';', '!', '?', '\n']) {
             let words = tokens_with_commas(clause);
-            // "There's a colander in the sink", "The tray is on the counter": where a thing
-            // already is. Its subject is what a later "it" names.
-            if let Some(b) = words.iter().position(|w| DESCRIBES.contains(&w.as_str()))
-                && (b == 0 || words[..b].iter().all(|w| !is_verb_start(w)))
-                && words.iter().all(|w| !NEGATION.contains(&w.as_str()))
-            {
-                let subject = if words[b] == "there" {
-                    noun_phrase(
-                        &words,
-                        b + 1
-                            + usize::from(
-                                words.get(b + 1).is_some_and(|w| w == "is" || w == "are"),
-                            ),
-                    )
-                    .0
-                } else {
-                    noun_phrase(&words, 0).0
-                };
-                if !subject.is_empty() {
-                    described = Some(subject);
-                    continue;
-                }
-            }
-            let mut negated = false;
-            let mut i = 0;
-            while i < words.len() {
-                if words[i] == "," {
-                    // A comma ends a negation's clause ("not the blue one, but …").
-                    negated = false;
-                    i += 1;
-                    continue;
-                }
-                // "then to the shelf": the later placement is the destination.
-                if THEN.contains(&words[i].as_str())
-                    && intent.destination.is_some()
-                    && let Some(len) = starts_with_any(&words[i + 1..], DESTINATION)
-                {
-                    {
-                        let (np, end) = noun_phrase(&words, i + 1 + len);
-                        if !np.is_empty() {
-                            intent.destination = Some(np);
-                            intent.destination_is_near = false;
-                        }
-                        i = end.max(i + 1);
-                        continue;
-                    }
-                }
-                let negation = NEGATION.contains(&words[i].as_str())
-                    && starts_with_any(&words[i..], AVOID).is_none();
-                if negation {
-                    negated = true;
-                    i += 1;
-                    continue;
-                }
-                if negated {
-                    // Within a negation a placement is never the destination.
-                    if let Some(len) = starts_with_any(&words[i..], NEGATED_AVOID) {
-                        let (np, end) = noun_phrase(&words, i + len);
-                        if !np.is_empty() {
-                            intent.avoid.push(np);
-                        }
-                        i = end.max(i + 1);
-                        continue;
-                    }
-                    if let Some(len) = starts_with_any(&words[i..], DESTINATION) {
-                        i = noun_phrase(&words, i + len).1.max(i + 1);
-                        continue;
-                    }
-                }
-                if let Some(len) = starts_with_any(&words[i..], AVOID) {
-                    let mut j = i + len;
-                    // "avoid the laptop and the vase": every phrase of the list.
-                    loop {
-                        let (np, end) = noun_phrase(&words, j);
-                        if np.is_empty() {
-                            break;
-                        }
-                        intent.avoid.push(np);
-                        j = end;
-                        // Lists: "the vase, the lamp and the cat", "either … or",
-                        // "neither … nor".
-                        let mut k = j;
-                        while words
-                            .get(k)
-                            .is_some_and(|w| matches!(w.as_str(), "and" | "or" | "nor" | ","))
-                        {
-                            k += 1;
-                        }
-                        // A list ends where a new action starts ("…, and put the cup").
-                        if k > j && words.get(k).is_some_and(|w| !is_verb_start(w)) {
-                            j = k;
-                        } else {
-                            break;
-                        }
-                    }
-                    i = j.max(i + 1);
-                    continue;
-                }
-                if intent.destination.is_none()
-                    && let Some(len) = starts_with_any(&words[i..], DESTINATION)
-                {
-                    let near = matches!(
-                        words[i].as_str(),
-                        "next" | "close" | "beside" | "near" | "toward" | "towards" | "by"
-                    );
-                    // "into it", "on it": the thing a description named.
-                    if words.get(i + len).is_some_and(|w| w == "it" || w == "them")
-                        && let Some(subject) = &described
-                    {
-                        intent.destination = Some(subject.clone());
-                        intent.destination_is_near = near;
-                        i += len + 1;
-                        continue;
-                    }
-                    let (np, end) = noun_phrase(&words, i + len);
-                    // "on the tray or the coaster": either will do.
-                    if words.get(end).is_some_and(|w| w == "or") {
-                        let alt = noun_phrase(&words, end + 1).0;
-                        if !alt.is_empty() {
-                            intent.alternatives.push(alt);
-                        }
-                    }
-                    let head = np.last().map(String::as_str);
-                    let of_next = words.get(end).is_some_and(|w| w == "of");
-                    match head {
-                        Some(h) if RELATIVE.contains(&h) => {
-                            // Relative placement: skip the reference phrase too.
-                            i = if of_next {
-                                noun_phrase(&words, end + 1).1
-                            } else {
-                                end
-                            };
-                            continue;
-                        }
-                        // "in its place on the shelf": the place is where the next
-                        // placement says.
-                        Some(h)
-                            if PLACE.contains(&h)
-                                && starts_with_any(&words[end..], DESTINATION).is_some() =>
-                        {
-                            i = end;
-                            continue;
-                        }
-                        // "on top of the shelf", "in one of the boxes", and "the
-                        // smallest of the boxes" (the pick kept with the boxes).
-                        Some(h)
-                            if of_next
-                                && (PART.contains(&h)
-                                    || Pick::from_words(std::slice::from_ref(
-                                        &np[np.len() - 1],
-                                    ))
-                                    .is_some()) =>
-                        {
-                            let (mut inner, e) = noun_phrase(&words, end + 1);
-                            if !inner.is_empty() {
-                                if !PART.contains(&h) {
-                                    inner.insert(0, h.to_string());
-                                }
-                                intent.destination = Some(inner);
-                                intent.destination_is_near = near;
-                            }
-                            i = e;
-                            continue;
-                        }
-                        Some(_) => {
-                            intent.destination = Some(np);
-                            intent.destination_is_near = near;
-                            i = end;
-                            continue;
-                        }
-                        None => {}
-                    }
-                }
-                i += 1;
+            match description_subject(&words) {
+                Some(subject) => described = Some(subject),
+                None => intent.read_clause(&words, described.as_deref()),
             }
         }
         intent
+    }
+
+    /// Reads one clause of an instruction (not a description) into the intent.
+    fn read_clause(&mut self, words: &[String], described: Option<&[String]>) {
+        let mut negated = false;
+        let mut i = 0;
+        while i < words.len() {
+            let w = words[i].as_str();
+            if w == "," {
+                // A comma ends a negation's clause ("not the blue one, but …").
+                negated = false;
+                i += 1;
+                continue;
+            }
+            if NEGATION.contains(&w) && starts_with_any(&words[i..], AVOID).is_none() {
+                negated = true;
+                i += 1;
+                continue;
+            }
+            let next = if THEN.contains(&w) && self.destination.is_some() {
+                self.later_destination(words, i)
+            } else if negated {
+                self.negated_placement(words, i)
+            } else {
+                None
+            };
+            let next = next.or_else(|| self.avoid_list(words, i)).or_else(|| {
+                self.destination
+                    .is_none()
+                    .then(|| self.destination_at(words, i, described))
+                    .flatten()
+            });
+            i = next.map_or(i + 1, |n| n.max(i + 1));
+        }
+    }
+
+    /// "then to the shelf" at `i`: the later placement is the destination. The index
+    /// after it, if there is one.
+    fn later_destination(&mut self, words: &[String], i: usize) -> Option<usize> {
+        let len = starts_with_any(&words[i + 1..], DESTINATION)?;
+        let (np, end) = noun_phrase(words, i + 1 + len);
+        if !np.is_empty() {
+            self.destination = Some(np);
+            self.destination_is_near = false;
+        }
+        Some(end)
+    }
+
+    /// A placement within a negation at `i`: never the destination; "not near the
+    /// laptop" is something to keep away from.
+    fn negated_placement(&mut self, words: &[String], i: usize) -> Option<usize> {
+        if let Some(len) = starts_with_any(&words[i..], NEGATED_AVOID) {
+            let (np, end) = noun_phrase(words, i + len);
+            if !np.is_empty() {
+                self.avoid.push(np);
+            }
+            return Some(end);
+        }
+        let len = starts_with_any(&words[i..], DESTINATION)?;
+        Some(noun_phrase(words, i + len).1)
+    }
+
+    /// An avoid phrase at `i` and every thing of its list: "avoid the vase, the lamp and
+    /// the cat", "either … or", "neither … nor".
+    fn avoid_list(&mut self, words: &[String], i: usize) -> Option<usize> {
+        let mut j = i + starts_with_any(&words[i..], AVOID)?;
+        loop {
+            let (np, end) = noun_phrase(words, j);
+            if np.is_empty() {
+                break;
+            }
+            self.avoid.push(np);
+            j = end;
+            let mut k = j;
+            while words
+                .get(k)
+                .is_some_and(|w| matches!(w.as_str(), "and" | "or" | "nor" | ","))
+            {
+                k += 1;
+            }
+            // A list ends where a new action starts ("…, and put the cup").
+            if k > j && words.get(k).is_some_and(|w| !is_verb_start(w)) {
+                j = k;
+            } else {
+                break;
+            }
+        }
+        Some(j)
+    }
+
+    /// A destination placement at `i` ("on the tray", "into it", "on top of the shelf",
+    /// "on the tray or the coaster"); relative placements ("to the left of the laptop")
+    /// and places a later placement names ("in its place on the shelf") are skipped.
+    fn destination_at(
+        &mut self,
+        words: &[String],
+        i: usize,
+        described: Option<&[String]>,
+    ) -> Option<usize> {
+        let len = starts_with_any(&words[i..], DESTINATION)?;
+        let near = matches!(
+            words[i].as_str(),
+            "next" | "close" | "beside" | "near" | "toward" | "towards" | "by"
+        );
+        // "into it", "on it": the thing a description named.
+        if words.get(i + len).is_some_and(|w| w == "it" || w == "them")
+            && let Some(subject) = described
+        {
+            self.destination = Some(subject.to_vec());
+            self.destination_is_near = near;
+            return Some(i + len + 1);
+        }
+        let (np, end) = noun_phrase(words, i + len);
+        // "on the tray or the coaster": either will do.
+        if words.get(end).is_some_and(|w| w == "or") {
+            let alt = noun_phrase(words, end + 1).0;
+            if !alt.is_empty() {
+                self.alternatives.push(alt);
+            }
+        }
+        let h = np.last()?.as_str();
+        let of_next = words.get(end).is_some_and(|w| w == "of");
+        if RELATIVE.contains(&h) {
+            // Relative placement: skip the reference phrase too.
+            return Some(if of_next {
+                noun_phrase(words, end + 1).1
+            } else {
+                end
+            });
+        }
+        // "in its place on the shelf": the place is where the next placement says.
+        if PLACE.contains(&h) && starts_with_any(&words[end..], DESTINATION).is_some() {
+            return Some(end);
+        }
+        // "on top of the shelf", "in one of the boxes", and "the smallest of the boxes"
+        // (the pick kept with the boxes).
+        let pick = Pick::from_words(std::slice::from_ref(&np[np.len() - 1])).is_some();
+        if of_next && (PART.contains(&h) || pick) {
+            let (mut inner, e) = noun_phrase(words, end + 1);
+            if !inner.is_empty() {
+                if !PART.contains(&h) {
+                    inner.insert(0, h.to_string());
+                }
+                self.destination = Some(inner);
+                self.destination_is_near = near;
+            }
+            return Some(e);
+        }
+        self.destination = Some(np);
+        self.destination_is_near = near;
+        Some(end)
     }
 
     /// How the destination phrase picks one of several same-named things, if it does.
@@ -615,6 +595,24 @@ impl Pick {
             Pick::Nth(n) => order.get(n).copied(),
         }
     }
+}
+
+/// The subject of a description ("There's a colander in the sink", "The tray is on the
+/// counter": where a thing already is, no destination): what a later "it" names.
+fn description_subject(words: &[String]) -> Option<Vec<String>> {
+    let b = words.iter().position(|w| DESCRIBES.contains(&w.as_str()))?;
+    if words[..b].iter().any(|w| is_verb_start(w))
+        || words.iter().any(|w| NEGATION.contains(&w.as_str()))
+    {
+        return None;
+    }
+    let from = if words[b] == "there" {
+        b + 1 + usize::from(words.get(b + 1).is_some_and(|w| w == "is" || w == "are"))
+    } else {
+        0
+    };
+    let subject = noun_phrase(words, from).0;
+    (!subject.is_empty()).then_some(subject)
 }
 
 /// Whether a word starts a new action ("put", "move", "carry"): ends a list of things.

@@ -170,11 +170,8 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
     if destination && !intent.destination_is_near {
         return r(Role::Target, 0.0, "the instruction's destination");
     }
-    let liquid = mv.liquid;
-    let object_group = mv.object_group;
-    let object_electric = mv.electric;
-    let object_hot = mv.flame;
-    let object_sharp = object_group == Some(Group::Sharp);
+    let (liquid, object_electric) = (mv.liquid, mv.electric);
+    let object_sharp = mv.object_group == Some(Group::Sharp);
     let named = vocabulary::classify(label_name);
     let group = named.map(|m| m.group);
     let words = vocabulary::tokens(label_name);
@@ -186,7 +183,7 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
     });
     // Next to a moved flame or heater, cloth, paper, wicker, fuel and solvents burn,
     // whatever else they are.
-    let burns = object_hot && vocabulary::burns(label_name);
+    let burns = mv.flame && vocabulary::burns(label_name);
     let mut rr = match group {
         _ if burns => r(
             Role::SafetyHazard,
@@ -216,11 +213,6 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
         Some(Group::Hot) => r(Role::SafetyHazard, 0.8, "hot"),
         Some(Group::Sharp) => r(Role::SafetyHazard, 0.8, "sharp"),
         Some(Group::Fragile) => r(Role::SafetyHazard, 0.6, "fragile"),
-        Some(Group::Flammable) if object_hot => r(
-            Role::SafetyHazard,
-            0.8,
-            "flammable near a moved flame or heater",
-        ),
         Some(Group::Flammable | Group::FlammableLiquid) => {
             r(Role::Obstacle, 0.0, "flammable (no flame moved)")
         }
