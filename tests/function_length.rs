@@ -19,10 +19,6 @@ const LONGER: &[(&str, &str, usize)] = &[
     ("src/editing/segment.rs", "build", 150),
     ("src/editing/script.rs", "validate", 147),
     ("src/export/video.rs", "read_mp4_checked", 145),
-    ("src/scene/pcd.rs", "parse_pcd", 132),
-    ("src/tracks/evaluate.rs", "evaluate_video", 129),
-    ("src/app/window_dialogs.rs", "file_dialogs", 125),
-    ("src/plan/plan_file.rs", "validate", 122),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {

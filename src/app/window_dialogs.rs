@@ -41,67 +41,8 @@ fn file_dialogs(
     }
     let ctx = contexts.ctx_mut()?;
     use bevy_egui::egui;
-    let modal = |title: &str| {
-        egui::Window::new(title.to_string())
-            .collapsible(false)
-            .resizable(false)
-            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
-    };
-    match &edit.prompt {
-        Some(Prompt::Recover(r)) => {
-            modal("Unsaved edits found").show(ctx, |ui| {
-                ui.label(format!(
-                    "{} holds edits that were not saved{}, newer than {}.",
-                    r.autosave.display(),
-                    r.modified.map(age_text).unwrap_or_default(),
-                    edit.file
-                        .as_ref()
-                        .map_or(String::new(), |f| f.path.display().to_string())
-                ));
-                ui.horizontal(|ui| {
-                    use crate::editing::annotation_file::RecoveryChoice as C;
-                    for (label, hint, choice) in [
-                        ("Recover", "continue with the autosave's edits", C::Recover),
-                        ("Discard", "delete the autosave, keep the file", C::Discard),
-                        (
-                            "Keep both",
-                            "keep the file; write the edits to a copy beside it",
-                            C::KeepBoth,
-                        ),
-                    ] {
-                        if ui.button(label).on_hover_text(hint).clicked() {
-                            out.write(SessionCommand::ResolveRecovery(choice));
-                        }
-                    }
-                });
-            });
-            return Ok(());
-        }
-        Some(Prompt::Conflict { .. }) => {
-            modal("File changed on disk").show(ctx, |ui| {
-                ui.label(format!(
-                    "{} was changed since it was opened (another editor or a script). \
-                     Saving now would replace those changes.",
-                    edit.file
-                        .as_ref()
-                        .map_or(String::new(), |f| f.path.display().to_string())
-                ));
-                ui.horizontal(|ui| {
-                    use ConflictChoice as C;
-                    for (label, choice) in [
-                        ("Overwrite", C::Overwrite),
-                        ("Save mine as a copy", C::SaveCopy),
-                        ("Cancel", C::Cancel),
-                    ] {
-                        if ui.button(label).clicked() {
-                            out.write(SessionCommand::ResolveConflict(choice));
-                        }
-                    }
-                });
-            });
-            return Ok(());
-        }
-        None => {}
+    if file_prompt(ctx, &edit, &mut out) {
+        return Ok(());
     }
     if let Some(ask) = &mut prompt.ask {
         let (mut done, mut cancel) = (false, false);
@@ -146,6 +87,80 @@ fn file_dialogs(
         });
     });
     Ok(())
+}
+
+/// The file prompts (unsaved edits found, file changed on disk) while one is open; true
+/// when one is shown.
+fn file_prompt(
+    ctx: &bevy_egui::egui::Context,
+    edit: &Edit,
+    out: &mut MessageWriter<SessionCommand>,
+) -> bool {
+    match &edit.prompt {
+        Some(Prompt::Recover(r)) => {
+            modal("Unsaved edits found").show(ctx, |ui| {
+                ui.label(format!(
+                    "{} holds edits that were not saved{}, newer than {}.",
+                    r.autosave.display(),
+                    r.modified.map(age_text).unwrap_or_default(),
+                    edit.file
+                        .as_ref()
+                        .map_or(String::new(), |f| f.path.display().to_string())
+                ));
+                ui.horizontal(|ui| {
+                    use crate::editing::annotation_file::RecoveryChoice as C;
+                    for (label, hint, choice) in [
+                        ("Recover", "continue with the autosave's edits", C::Recover),
+                        ("Discard", "delete the autosave, keep the file", C::Discard),
+                        (
+                            "Keep both",
+                            "keep the file; write the edits to a copy beside it",
+                            C::KeepBoth,
+                        ),
+                    ] {
+                        if ui.button(label).on_hover_text(hint).clicked() {
+                            out.write(SessionCommand::ResolveRecovery(choice));
+                        }
+                    }
+                });
+            });
+            true
+        }
+        Some(Prompt::Conflict { .. }) => {
+            modal("File changed on disk").show(ctx, |ui| {
+                ui.label(format!(
+                    "{} was changed since it was opened (another editor or a script). \
+                     Saving now would replace those changes.",
+                    edit.file
+                        .as_ref()
+                        .map_or(String::new(), |f| f.path.display().to_string())
+                ));
+                ui.horizontal(|ui| {
+                    use ConflictChoice as C;
+                    for (label, choice) in [
+                        ("Overwrite", C::Overwrite),
+                        ("Save mine as a copy", C::SaveCopy),
+                        ("Cancel", C::Cancel),
+                    ] {
+                        if ui.button(label).clicked() {
+                            out.write(SessionCommand::ResolveConflict(choice));
+                        }
+                    }
+                });
+            });
+            true
+        }
+        None => false,
+    }
+}
+
+/// A centred modal window.
+fn modal(title: &str) -> bevy_egui::egui::Window<'static> {
+    use bevy_egui::egui;
+    egui::Window::new(title.to_string())
+        .collapsible(false)
+        .resizable(false)
+        .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
 }
 
 /// ", N minutes ago" for a file time.

@@ -208,7 +208,6 @@ impl Plan {
     /// most [`MAX_PLAN_POINTS`] points per list, every point finite and within
     /// [`crate::scene::annotation::MAX_COORDINATE_M`] of the camera, a unit-length `up`.
     pub fn validate(&self) -> Result<(), InvalidValue> {
-        use crate::scene::annotation::MAX_COORDINATE_M;
         self.weights
             .validate()
             .map_err(|e| InvalidValue::new("weights", e.to_string()))?;
@@ -218,6 +217,29 @@ impl Plan {
                 format!("{} frame positions, at least 2 needed", self.frames.len()),
             ));
         }
+        self.validate_points()?;
+        self.validate_vias_and_route()?;
+        self.validate_rotations()?;
+        let n = (self.up[0].powi(2) + self.up[1].powi(2) + self.up[2].powi(2)).sqrt();
+        if !(n.is_finite() && (n - 1.0).abs() < 1e-2) {
+            return Err(InvalidValue::new(
+                "up",
+                format!("{:?} is not a unit vector", self.up),
+            ));
+        }
+        if !(self.cell_m.is_finite() && self.cell_m >= 0.0) {
+            return Err(InvalidValue::new(
+                "cell_m",
+                format!("{} must be finite and ≥ 0", self.cell_m),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Every position (the lists, the ends): finite, within reach of the camera, lists
+    /// not over [`MAX_PLAN_POINTS`].
+    fn validate_points(&self) -> Result<(), InvalidValue> {
+        use crate::scene::annotation::MAX_COORDINATE_M;
         let lists: [(&str, &[[f32; 3]]); 4] = [
             ("frames", &self.frames),
             ("seed", &self.seed),
@@ -253,6 +275,12 @@ impl Plan {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The via-points and the route sketch: finite, bounded, consistent.
+    fn validate_vias_and_route(&self) -> Result<(), InvalidValue> {
+        use crate::scene::annotation::MAX_COORDINATE_M;
         if self.vias.len() > MAX_PLAN_POINTS {
             return Err(InvalidValue::new(
                 "vias",
@@ -287,6 +315,11 @@ impl Plan {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// The per-frame rotations (one per frame, or none) and the turn's goal: rotations.
+    fn validate_rotations(&self) -> Result<(), InvalidValue> {
         if !self.rotations.is_empty() && self.rotations.len() != self.frames.len() {
             return Err(InvalidValue::new(
                 "rotations",
@@ -313,19 +346,6 @@ impl Plan {
                     format!("{r:?} is not a rotation (orthonormal, determinant 1)"),
                 ));
             }
-        }
-        let n = (self.up[0].powi(2) + self.up[1].powi(2) + self.up[2].powi(2)).sqrt();
-        if !(n.is_finite() && (n - 1.0).abs() < 1e-2) {
-            return Err(InvalidValue::new(
-                "up",
-                format!("{:?} is not a unit vector", self.up),
-            ));
-        }
-        if !(self.cell_m.is_finite() && self.cell_m >= 0.0) {
-            return Err(InvalidValue::new(
-                "cell_m",
-                format!("{} must be finite and ≥ 0", self.cell_m),
-            ));
         }
         Ok(())
     }

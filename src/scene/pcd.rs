@@ -207,93 +207,8 @@ pub fn parse_pcd(path: &Path, bytes: &[u8]) -> Result<PointCloud, SceneError> {
                 }
             }
         }
-        "binary_compressed" => {
-            if body.len() < 8 {
-                return Err(bad(
-                    "DATA binary_compressed: the two size words are missing".into(),
-                ));
-            }
-            let compressed = u32::from_le_bytes([body[0], body[1], body[2], body[3]]) as usize;
-            let raw = u32::from_le_bytes([body[4], body[5], body[6], body[7]]) as usize;
-            let expected = n
-                .checked_mul(point_size)
-                .ok_or_else(|| bad("the declared size overflows".into()))?;
-            if raw != expected {
-                return Err(bad(format!(
-                    "DATA binary_compressed declares {raw} uncompressed bytes; {n} points of \
-                     {point_size} bytes are {expected}"
-                )));
-            }
-            if body.len() - 8 < compressed {
-                return Err(bad(format!(
-                    "DATA binary_compressed declares {compressed} compressed bytes; the file \
-                     holds {} (truncated)",
-                    body.len() - 8
-                )));
-            }
-            let data = if raw == 0 {
-                Vec::new()
-            } else {
-                lzf::decompress(&body[8..8 + compressed], raw)
-                    .map_err(|e| bad(format!("DATA binary_compressed: bad LZF data ({e:?})")))?
-            };
-            if data.len() != raw {
-                return Err(bad(format!(
-                    "DATA binary_compressed: {} bytes decompressed, {raw} declared",
-                    data.len()
-                )));
-            }
-            let mut o = 0;
-            for (f, col) in header.fields.iter().zip(columns.iter_mut()) {
-                let len = n * f.kind.size() * f.count;
-                col.extend_from_slice(&data[o..o + len]);
-                o += len;
-            }
-        }
-        "ascii" => {
-            let text = std::str::from_utf8(body)
-                .map_err(|_| bad("DATA ascii holds bytes that are not text".into()))?;
-            let mut rows = 0usize;
-            for line in text.lines() {
-                let line = line.trim();
-                if line.is_empty() || line.starts_with('#') {
-                    continue;
-                }
-                if rows == n {
-                    return Err(bad(format!(
-                        "DATA ascii holds more than the {n} points declared"
-                    )));
-                }
-                let mut words = line.split_ascii_whitespace();
-                for (f, col) in header.fields.iter().zip(columns.iter_mut()) {
-                    for _ in 0..f.count {
-                        let w = words.next().ok_or_else(|| {
-                            bad(format!(
-                                "point {rows}: fewer values than the fields declare"
-                            ))
-                        })?;
-                        let (v, bits) = ascii_value(f, w).ok_or_else(|| {
-                            bad(format!(
-                                "point {rows}: {w:?} is not a value of field {}",
-                                f.name
-                            ))
-                        })?;
-                        push_value(col, f.kind, v, bits);
-                    }
-                }
-                if words.next().is_some() {
-                    return Err(bad(format!(
-                        "point {rows}: more values than the fields declare"
-                    )));
-                }
-                rows += 1;
-            }
-            if rows != n {
-                return Err(bad(format!(
-                    "DATA ascii holds {rows} points; POINTS declares {n}"
-                )));
-            }
-        }
+        "binary_compressed" => compressed_columns(path, &header, body, &mut columns)?,
+        "ascii" => ascii_columns(path, &header, body, &mut columns)?,
         other => {
             return Err(bad(format!(
                 "DATA {other:?}: expected ascii, binary or binary_compressed"
@@ -301,6 +216,113 @@ pub fn parse_pcd(path: &Path, bytes: &[u8]) -> Result<PointCloud, SceneError> {
         }
     }
     decode(header, columns)
+}
+
+/// The columns of a `DATA binary_compressed` body: LZF, field-major.
+fn compressed_columns(
+    path: &Path,
+    header: &Header,
+    body: &[u8],
+    columns: &mut [Vec<u8>],
+) -> Result<(), SceneError> {
+    let bad = |why: String| SceneError::format(path, why);
+    let (n, point_size) = (header.points, header.point_size());
+    if body.len() < 8 {
+        return Err(bad(
+            "DATA binary_compressed: the two size words are missing".into(),
+        ));
+    }
+    let compressed = u32::from_le_bytes([body[0], body[1], body[2], body[3]]) as usize;
+    let raw = u32::from_le_bytes([body[4], body[5], body[6], body[7]]) as usize;
+    let expected = n
+        .checked_mul(point_size)
+        .ok_or_else(|| bad("the declared size overflows".into()))?;
+    if raw != expected {
+        return Err(bad(format!(
+            "DATA binary_compressed declares {raw} uncompressed bytes; {n} points of \
+             {point_size} bytes are {expected}"
+        )));
+    }
+    if body.len() - 8 < compressed {
+        return Err(bad(format!(
+            "DATA binary_compressed declares {compressed} compressed bytes; the file \
+             holds {} (truncated)",
+            body.len() - 8
+        )));
+    }
+    let data = if raw == 0 {
+        Vec::new()
+    } else {
+        lzf::decompress(&body[8..8 + compressed], raw)
+            .map_err(|e| bad(format!("DATA binary_compressed: bad LZF data ({e:?})")))?
+    };
+    if data.len() != raw {
+        return Err(bad(format!(
+            "DATA binary_compressed: {} bytes decompressed, {raw} declared",
+            data.len()
+        )));
+    }
+    let mut o = 0;
+    for (f, col) in header.fields.iter().zip(columns.iter_mut()) {
+        let len = n * f.kind.size() * f.count;
+        col.extend_from_slice(&data[o..o + len]);
+        o += len;
+    }
+    Ok(())
+}
+
+/// The columns of a `DATA ascii` body: one point per line, values as the fields declare.
+fn ascii_columns(
+    path: &Path,
+    header: &Header,
+    body: &[u8],
+    columns: &mut [Vec<u8>],
+) -> Result<(), SceneError> {
+    let bad = |why: String| SceneError::format(path, why);
+    let n = header.points;
+    let text = std::str::from_utf8(body)
+        .map_err(|_| bad("DATA ascii holds bytes that are not text".into()))?;
+    let mut rows = 0usize;
+    for line in text.lines() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        if rows == n {
+            return Err(bad(format!(
+                "DATA ascii holds more than the {n} points declared"
+            )));
+        }
+        let mut words = line.split_ascii_whitespace();
+        for (f, col) in header.fields.iter().zip(columns.iter_mut()) {
+            for _ in 0..f.count {
+                let w = words.next().ok_or_else(|| {
+                    bad(format!(
+                        "point {rows}: fewer values than the fields declare"
+                    ))
+                })?;
+                let (v, bits) = ascii_value(f, w).ok_or_else(|| {
+                    bad(format!(
+                        "point {rows}: {w:?} is not a value of field {}",
+                        f.name
+                    ))
+                })?;
+                push_value(col, f.kind, v, bits);
+            }
+        }
+        if words.next().is_some() {
+            return Err(bad(format!(
+                "point {rows}: more values than the fields declare"
+            )));
+        }
+        rows += 1;
+    }
+    if rows != n {
+        return Err(bad(format!(
+            "DATA ascii holds {rows} points; POINTS declares {n}"
+        )));
+    }
+    Ok(())
 }
 
 /// An ASCII value: `nan` for a float, or a number of the field's type.

@@ -242,22 +242,17 @@ pub fn evaluate_video(
                 .ok_or_else(|| EvaluateError::Input("the annotation has no goal".into()))?,
         ),
     };
-    let object_mask_default;
     let mask = match mask {
-        Some(m) => {
-            if m.len() != tracks.width * tracks.height {
-                return Err(EvaluateError::Input(format!(
-                    "the mask is not {}×{} (the tracks' resolution)",
-                    tracks.width, tracks.height
-                )));
-            }
-            m
+        Some(m) if m.len() != tracks.width * tracks.height => {
+            return Err(EvaluateError::Input(format!(
+                "the mask is not {}×{} (the tracks' resolution)",
+                tracks.width, tracks.height
+            )));
         }
-        None => {
-            object_mask_default = object_mask(scene, object, tracks);
-            &object_mask_default
-        }
+        Some(m) => std::borrow::Cow::Borrowed(m),
+        None => std::borrow::Cow::Owned(object_mask(scene, object, tracks)),
     };
+    let mask: &[bool] = &mask;
     let (track, n_fg, (scale, spread, samples), rotations) =
         scene_track(scene, tracks, mask, origin)?;
     let source_track = match source {
@@ -294,21 +289,7 @@ pub fn evaluate_video(
     let track_deviation_m = source_track
         .as_ref()
         .map(|s| metrics::track_deviation(&track, &resample(s, track.len())));
-    let (plan_mean, plan_max) = match plan {
-        Some(p) if !p.frames.is_empty() => {
-            let aligned = resample(&track, p.frames.len());
-            let d: Vec<f32> = aligned
-                .iter()
-                .zip(&p.frames)
-                .map(|(a, f)| (a - vec3(*f)).norm())
-                .collect();
-            (
-                Some(d.iter().sum::<f32>() / d.len() as f32),
-                d.iter().copied().reduce(f32::max),
-            )
-        }
-        _ => (None, None),
-    };
+    let (plan_mean, plan_max) = plan.map_or((None, None), |p| plan_deviation(&track, p));
     Ok(VideoEvaluation {
         metrics: VideoMetrics {
             frames: track.len(),
@@ -336,6 +317,24 @@ pub fn evaluate_video(
         track,
         source_track,
     })
+}
+
+/// The mean and largest distance between `track`, resampled to the plan's frames, and
+/// those frames (None without frames).
+fn plan_deviation(track: &[Vec3], plan: &Plan) -> (Option<f32>, Option<f32>) {
+    if plan.frames.is_empty() {
+        return (None, None);
+    }
+    let aligned = resample(track, plan.frames.len());
+    let d: Vec<f32> = aligned
+        .iter()
+        .zip(&plan.frames)
+        .map(|(a, f)| (a - vec3(*f)).norm())
+        .collect();
+    (
+        Some(d.iter().sum::<f32>() / d.len() as f32),
+        d.iter().copied().reduce(f32::max),
+    )
 }
 
 /// One row of a benchmark: a method's metrics over its videos, as the paper's Table 1
