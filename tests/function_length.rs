@@ -9,7 +9,6 @@ const MAX_LINES: usize = 120;
 
 /// Functions still over the limit (file, name, lines when listed), to be split.
 const LONGER: &[(&str, &str, usize)] = &[
-    ("src/plan/planner.rs", "plan_on_grid", 240),
     ("src/app/headless.rs", "run_step", 174),
     ("src/app/exports.rs", "handle_exports", 173),
     ("src/world/world_state.rs", "build_observed", 168),

@@ -531,7 +531,13 @@ impl Planner {
             });
         };
         let weights = req.variant.apply(&req.annotation.weights);
-        let grid = &world.grid;
+        let ask = Asked {
+            scene,
+            req,
+            world: &world,
+            weights,
+            goal,
+        };
         let mut notes = Vec::new();
 
         let t = Instant::now();
@@ -539,22 +545,58 @@ impl Planner {
         let fields_ms = t.elapsed().as_secs_f64() * 1e3;
 
         let t = Instant::now();
-        let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
-        let (start_voxel, region) =
-            match search_ends(scene, &world, &weights, goal, repair_m, &mut notes) {
-                Ok(ends) => ends,
-                Err(why) => return Ok(Err(why)),
-            };
-        let via_states = via_states(scene, &world, &req.annotation)?;
-        let vias = match via_targets(
+        let seeded = match self.seed_stage(&ask, &field, &mut notes)? {
+            Ok(seeded) => seeded,
+            Err(why) => return Ok(Err(why)),
+        };
+        let seed_ms = t.elapsed().as_secs_f64() * 1e3;
+
+        let t = Instant::now();
+        let refined = self.refine_stage(&ask, &field, &seeded, &mut notes);
+        let refine_ms = t.elapsed().as_secs_f64() * 1e3;
+
+        let t = Instant::now();
+        let mut plan = self.frames_stage(&ask, seeded, refined, notes);
+        plan.timing_ms = PlanTiming {
+            world_ms,
+            fields_ms,
+            seed_ms,
+            refine_ms,
+            resample_ms: t.elapsed().as_secs_f64() * 1e3,
+            total_ms: t_total.elapsed().as_secs_f64() * 1e3,
+        };
+        let field = Arc::new(field);
+        self.field = Some(field.clone());
+        Ok(Ok(PlannedInWorld {
+            plan: Box::new(plan),
+            world,
+            field,
+        }))
+    }
+
+    /// Ends, via-points, the route sketch's legs and the seed search, with the notes they
+    /// add: the seed polyline, or why there is none.
+    fn seed_stage(
+        &mut self,
+        ask: &Asked,
+        field: &CostField,
+        notes: &mut Vec<String>,
+    ) -> Result<Result<Seeded, NoPlan>, WorldError> {
+        let Asked {
             scene,
-            &world,
-            &field,
-            &weights,
-            &via_states,
-            repair_m,
-            &mut notes,
-        ) {
+            req,
+            world,
+            weights,
+            goal,
+        } = *ask;
+        let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
+        let (start_voxel, region) = match search_ends(scene, world, &weights, goal, repair_m, notes)
+        {
+            Ok(ends) => ends,
+            Err(why) => return Ok(Err(why)),
+        };
+        let via_states = via_states(scene, world, &req.annotation)?;
+        let vias = match via_targets(scene, world, field, &weights, &via_states, repair_m, notes) {
             Ok(vias) => vias,
             Err(why) => return Ok(Err(why)),
         };
@@ -566,20 +608,20 @@ impl Planner {
             .route
             .as_ref()
             .map(|r| {
-                let lifted = route_sketch::lift(scene, &world, r);
-                let safe = route_sketch::safety(&world, &lifted);
+                let lifted = route_sketch::lift(scene, world, r);
+                let safe = route_sketch::safety(world, &lifted);
                 (lifted, safe)
             })
             .filter(|(lifted, _)| lifted.len() >= 2);
         let legs = match &route {
-            Some((lifted, safe)) => route_sketch::legs(&world, &field, lifted, safe, goal, &vias),
+            Some((lifted, safe)) => route_sketch::legs(world, field, lifted, safe, goal, &vias),
             None => vias.clone(),
         };
         let found = match seed_through(
             astar,
             helper,
-            &world,
-            &field,
+            world,
+            field,
             start_voxel,
             &legs,
             region,
@@ -588,48 +630,58 @@ impl Planner {
             Ok(found) => found,
             Err(why) => return Ok(Err(why)),
         };
-        let seed_ms = t.elapsed().as_secs_f64() * 1e3;
         self.work.expansions += found.expansions as u64;
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
         }
         notes.extend(unseen_phrases(scene, &req.annotation));
-        let seed = seed_polyline(&world, &found, goal);
+        let seed = seed_polyline(world, &found, goal);
+        Ok(Ok(Seeded {
+            via_points: vias.iter().map(|v| v.state).collect(),
+            route,
+            found,
+            seed,
+        }))
+    }
 
-        let t = Instant::now();
-        let via_points: Vec<Vec3> = vias.iter().map(|v| v.state).collect();
-        // A sketch's seed is kept by a stronger anchor (the energy alone slides the curve
-        // back to the plan the sketch steers away from).
+    /// The refinement of the seed (a route sketch's seed kept by a stronger anchor: the
+    /// energy alone slides the curve back to the plan the sketch steers away from), the
+    /// curve it gives and the sketch's report on it, with a note where it was skipped,
+    /// misses a via-point or leaves an unsafe sketch.
+    fn refine_stage(
+        &mut self,
+        ask: &Asked,
+        field: &CostField,
+        seeded: &Seeded,
+        notes: &mut Vec<String>,
+    ) -> Refined {
+        let weights = ask.weights;
         let mut refine_weights = weights;
-        if route.is_some() {
+        if seeded.route.is_some() {
             refine_weights.lambda_anchor = weights.lambda_anchor.max(route_sketch::ANCHOR);
         }
         let (refined, settings) = refine_seed(
-            &world,
-            &field,
+            ask.world,
+            field,
             &refine_weights,
-            &req.refine,
-            &seed,
-            found.reached,
-            &via_points,
+            &ask.req.refine,
+            &seeded.seed,
+            seeded.found.reached,
+            &seeded.via_points,
         );
-        let refine_ms = t.elapsed().as_secs_f64() * 1e3;
         self.work.refine_iterations += refined.spent_iterations as u64;
         self.work.energy_evaluations += refined.evaluations as u64;
-
-        // Curve and frames.
-        let t = Instant::now();
         let curve: Vec<Vec3> = match &refined.skipped {
             Some(why) => {
                 notes.push(why.clone());
-                seed.clone()
+                seeded.seed.clone()
             }
             None => refine::evaluate(
                 &refined.control,
                 &refine::sampling(refined.control.len(), settings.samples.max(160)),
             ),
         };
-        let via_distances = via_distances(&curve, &via_points);
+        let via_distances = via_distances(&curve, &seeded.via_points);
         for (i, d) in via_distances.iter().enumerate() {
             if *d > weights.via_radius + refine::VIA_TOLERANCE_M {
                 notes.push(format!(
@@ -641,7 +693,7 @@ impl Planner {
                 ));
             }
         }
-        let route = route.map(|(lifted, safe)| {
+        let route = seeded.route.as_ref().map(|(lifted, safe)| {
             let unsafe_share = safe.iter().filter(|s| !**s).count() as f32 / safe.len() as f32;
             if unsafe_share > 0.0 {
                 notes.push(format!(
@@ -651,49 +703,81 @@ impl Planner {
                     super::metrics::HAZARD_CLEARANCE_M * 100.0
                 ));
             }
-            route_sketch::report(&world, &lifted, &safe, &curve)
+            route_sketch::report(ask.world, lifted, safe, &curve)
         });
+        Refined {
+            refined,
+            curve,
+            via_distances,
+            route,
+        }
+    }
+
+    /// The object set down on its support, the 49 frame positions, the turn, the metrics
+    /// and the plan record (timings left to the caller).
+    fn frames_stage(
+        &mut self,
+        ask: &Asked,
+        seeded: Seeded,
+        refined: Refined,
+        mut notes: Vec<String>,
+    ) -> Plan {
+        let Asked {
+            scene,
+            req,
+            world,
+            weights,
+            goal,
+        } = *ask;
+        let Refined {
+            refined,
+            curve,
+            via_distances,
+            route,
+        } = refined;
         let body = match &mut self.body {
-            Some((key, b)) if key.fits(&world) => &*b,
+            Some((key, b)) if key.fits(world) => &*b,
             slot => {
                 &slot
-                    .insert((BodyKey::of(&world), metrics::Body::new(&world)))
+                    .insert((BodyKey::of(world), metrics::Body::new(world)))
                     .1
             }
         };
+        let found = &seeded.found;
         // The search and the refinement end inside the goal region: the object is set
         // down on its support from there.
         let curve = if found.reached {
-            resting::settle(&world, body, &curve, &goal)
+            resting::settle(world, body, &curve, &goal)
         } else {
             curve
         };
         let frames = resample_in_time(&curve, req.frames);
         let object_name = scene.label(world.object).map_or("", |l| l.name.as_str());
         let turn = orientation::plan_turn(
-            &world,
+            world,
             object_name,
             body,
             &frames,
             &req.annotation,
             weights.max_tilt,
-            &via_points,
+            &seeded.via_points,
             &mut notes,
         );
         self.work.metric_frames += frames.len() as u64;
         let metrics = match &turn {
-            None => metrics::evaluate(&world, body, &frames, &goal),
+            None => metrics::evaluate(world, body, &frames, &goal),
             Some(turn) => {
                 let rotations = &turn.schedule.rotations;
-                let mut m = metrics::evaluate_posed(&world, body, &frames, rotations, &goal);
+                let mut m = metrics::evaluate_posed(world, body, &frames, rotations, &goal);
                 m.orientation = Some(metrics::OrientationMetrics::of(rotations, &turn.goal));
                 m
             }
         };
+        let grid = &world.grid;
         let g = grid.grid_from_scene;
         let in_scene = |r: &crate::math::Mat3| plan_file::rows(&(g.transpose() * r * g));
         let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
-        let mut plan = Plan {
+        Plan {
             version: PLAN_VERSION,
             scene: scene.name.clone(),
             variant: req.variant,
@@ -705,7 +789,7 @@ impl Planner {
                 PlanStatus::Closest
             },
             frames: frames.iter().map(to_scene).collect(),
-            seed: seed.iter().map(to_scene).collect(),
+            seed: seeded.seed.iter().map(to_scene).collect(),
             curve: curve.iter().map(to_scene).collect(),
             control_points: refined.control.iter().map(to_scene).collect(),
             object: world.object,
@@ -718,7 +802,8 @@ impl Planner {
             energy_terms: refined.terms,
             expansions: found.expansions,
             refine_iterations: refined.iterations,
-            vias: via_points
+            vias: seeded
+                .via_points
                 .iter()
                 .zip(&via_distances)
                 .map(|(v, &distance_m)| ViaPassage {
@@ -740,22 +825,7 @@ impl Planner {
             timing_ms: PlanTiming::default(),
             grid_dims: grid.dims,
             cell_m: grid.cell_m,
-        };
-        plan.timing_ms = PlanTiming {
-            world_ms,
-            fields_ms,
-            seed_ms,
-            refine_ms,
-            resample_ms: t.elapsed().as_secs_f64() * 1e3,
-            total_ms: t_total.elapsed().as_secs_f64() * 1e3,
-        };
-        let field = Arc::new(field);
-        self.field = Some(field.clone());
-        Ok(Ok(PlannedInWorld {
-            plan: Box::new(plan),
-            world,
-            field,
-        }))
+        }
     }
 
     /// The cost field for `goal` under `weights`: the λ-scaled safety fields are kept
@@ -805,6 +875,38 @@ impl Planner {
 pub enum InWorld {
     Planned(PlannedInWorld),
     NoPlan(NoPlan),
+}
+
+/// What a plan request asks of one world: the stages of [`Planner::plan`] read it.
+#[derive(Clone, Copy)]
+struct Asked<'a> {
+    scene: &'a Scene,
+    req: &'a PlanRequest,
+    world: &'a WorldState,
+    /// The request's weights under its variant.
+    weights: Weights,
+    /// The goal (grid frame).
+    goal: Vec3,
+}
+
+/// What the seed stage leaves for the refinement.
+struct Seeded {
+    /// The via-points' states (grid frame), in order.
+    via_points: Vec<Vec3>,
+    /// The route sketch lifted into the grid and its safety per point, if one is drawn.
+    route: Option<(Vec<Vec3>, Vec<bool>)>,
+    found: crate::plan::astar::SearchResult,
+    seed: Vec<Vec3>,
+}
+
+/// What the refinement stage leaves: the refinement, its curve and the distance of the
+/// curve to each via-point.
+struct Refined {
+    refined: refine::Refined,
+    curve: Vec<Vec3>,
+    via_distances: Vec<f32>,
+    /// The route sketch's report against the curve, if one is drawn.
+    route: Option<plan_file::RouteReport>,
 }
 
 /// A plan with the world and the cost field it was made in.
