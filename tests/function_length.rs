@@ -17,7 +17,6 @@ const LONGER: &[(&str, &str, usize)] = &[
     ("src/cli/label.rs", "run", 152),
     ("src/editing/segment.rs", "build", 150),
     ("src/editing/script.rs", "validate", 147),
-    ("src/export/video.rs", "read_mp4_checked", 145),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {

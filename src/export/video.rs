@@ -308,6 +308,58 @@ fn check_boxes(data: &[u8], depth: usize) -> Result<(), String> {
     Ok(())
 }
 
+/// Whether a track's sample tables can be read safely: every sample has a time (the `mp4`
+/// crate unwraps it) and the sizes fit in the file's `size` bytes (the crate allocates
+/// what the size table says).
+fn check_sample_tables(track: &mp4::Mp4Track, count: u32, size: u64) -> Result<(), String> {
+    let stbl = &track.trak.mdia.minf.stbl;
+    let timed: u64 = stbl
+        .stts
+        .entries
+        .iter()
+        .map(|e| u64::from(e.sample_count))
+        .sum();
+    let sized: u64 = if stbl.stsz.sample_size > 0 {
+        u64::from(stbl.stsz.sample_size) * u64::from(count)
+    } else {
+        stbl.stsz.sample_sizes.iter().map(|&s| u64::from(s)).sum()
+    };
+    if sized > size {
+        return Err(format!(
+            "the sample size table (stsz) claims {sized} bytes, the file has {size}"
+        ));
+    }
+    if timed < u64::from(count) {
+        return Err(format!(
+            "the time table (stts) covers {timed} of the track's {count} samples"
+        ));
+    }
+    Ok(())
+}
+
+/// An MP4 sample (length-prefixed NAL units) as the Annex B stream the decoder reads,
+/// after `parameter_sets` (SPS and PPS before the first sample); None when a unit runs
+/// past the sample's end.
+fn annex_b(sample: &[u8], parameter_sets: &[&[u8]]) -> Option<Vec<u8>> {
+    const START: [u8; 4] = [0, 0, 0, 1];
+    let mut out = Vec::with_capacity(sample.len() + 64);
+    for ps in parameter_sets {
+        out.extend_from_slice(&START);
+        out.extend_from_slice(ps);
+    }
+    let mut k = 0;
+    while k + 4 <= sample.len() {
+        let len =
+            u32::from_be_bytes([sample[k], sample[k + 1], sample[k + 2], sample[k + 3]]) as usize;
+        k += 4;
+        let unit = sample.get(k..k.checked_add(len)?)?;
+        out.extend_from_slice(&START);
+        out.extend_from_slice(unit);
+        k += len;
+    }
+    Some(out)
+}
+
 fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
     use openh264::decoder::{Decoder, DecoderConfig, Flush};
     use openh264::formats::YUVSource as _;
@@ -361,36 +413,11 @@ fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
         (count as u64).saturating_mul((width * height * 3) as u64),
         &format!("{count} frames of {width}x{height}"),
     )?;
-    let stbl = reader
+    let track = reader
         .tracks()
         .get(&track_id)
-        .map(|t| &t.trak.mdia.minf.stbl);
-    // Every sample must have a time (the `mp4` crate unwraps it)…
-    let timed: u64 = stbl.map_or(0, |stbl| {
-        stbl.stts
-            .entries
-            .iter()
-            .map(|e| u64::from(e.sample_count))
-            .sum()
-    });
-    // …and fit in the file (the crate allocates what the size table says).
-    let sized: u64 = stbl.map_or(0, |stbl| {
-        if stbl.stsz.sample_size > 0 {
-            u64::from(stbl.stsz.sample_size) * u64::from(count)
-        } else {
-            stbl.stsz.sample_sizes.iter().map(|&s| u64::from(s)).sum()
-        }
-    });
-    if sized > size {
-        return Err(derr(format!(
-            "the sample size table (stsz) claims {sized} bytes, the file has {size}"
-        )));
-    }
-    if timed < u64::from(count) {
-        return Err(derr(format!(
-            "the time table (stts) covers {timed} of the track's {count} samples"
-        )));
-    }
+        .ok_or_else(|| derr("no H.264 track".into()))?;
+    check_sample_tables(track, count, size).map_err(derr)?;
     let mismatch = |(w, h): (usize, usize)| {
         derr(format!(
             "the stream's frames are {w}x{h}, the container (avc1) says {width}x{height}"
@@ -401,7 +428,6 @@ fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
         .map_err(|e| derr(e.to_string()))?;
     let mut frames = Vec::new();
     let mut rgb = vec![0u8; width * height * 3];
-    let start = [0u8, 0, 0, 1];
     for i in 1..=count {
         let Some(sample) = reader
             .read_sample(track_id, i)
@@ -409,26 +435,9 @@ fn read_mp4_checked(path: &Path) -> Result<DecodedVideo, VideoError> {
         else {
             continue;
         };
-        let mut annex_b = Vec::new();
-        if i == 1 {
-            for ps in [&sps, &pps] {
-                annex_b.extend_from_slice(&start);
-                annex_b.extend_from_slice(ps);
-            }
-        }
-        let bytes = &sample.bytes[..];
-        let mut k = 0;
-        while k + 4 <= bytes.len() {
-            let len =
-                u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]) as usize;
-            k += 4;
-            if k + len > bytes.len() {
-                return Err(derr(format!("sample {i} is truncated")));
-            }
-            annex_b.extend_from_slice(&start);
-            annex_b.extend_from_slice(&bytes[k..k + len]);
-            k += len;
-        }
+        let parameter_sets: &[&[u8]] = if i == 1 { &[&sps, &pps] } else { &[] };
+        let annex_b = annex_b(&sample.bytes, parameter_sets)
+            .ok_or_else(|| derr(format!("sample {i} is truncated")))?;
         if let Some(img) = decoder
             .decode(&annex_b)
             .map_err(|e| derr(format!("sample {i}: {e}")))?
