@@ -16,7 +16,6 @@ const LONGER: &[(&str, &str, usize)] = &[
     ("src/app/edit_commands.rs", "annotation_edit", 158),
     ("src/cli/label.rs", "run", 152),
     ("src/editing/segment.rs", "build", 150),
-    ("src/editing/script.rs", "validate", 147),
 ];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {

@@ -313,136 +313,112 @@ impl Script {
             ));
         }
         for (i, step) in self.steps.iter().enumerate() {
-            match step {
-                Step::Sweep {
-                    steps, start, stop, ..
-                } if *steps == 0 || *steps > 256 || !start.is_finite() || !stop.is_finite() => {
-                    return Err(InvalidValue::new(
-                        format!("step {i}"),
-                        "sweep needs 1..=256 steps and finite start/stop",
-                    ));
-                }
-                Step::Screenshot(name) => crate::paths::check_relative(name).map_err(|e| {
-                    InvalidValue::new(format!("step {i}"), format!("screenshot {e}"))
-                })?,
-                Step::Paint {
-                    points,
-                    radius,
-                    risk,
-                    ..
-                } => {
-                    if !(radius.is_finite() && *radius > 0.0 && *radius <= 4096.0) {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("paint radius {radius} must be within (0, 4096] pixels"),
-                        ));
-                    }
-                    if !(0.0..=1.0).contains(risk) {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("paint risk {risk} must be within [0, 1]"),
-                        ));
-                    }
-                    if let Some(p) = points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("paint point {p:?} is not finite"),
-                        ));
-                    }
-                }
-                Step::Key(chord) => {
-                    KeyChord::parse(chord)
-                        .map_err(|e| InvalidValue::new(format!("step {i}"), format!("key {e}")))?;
-                }
-                Step::Click { at, pixel, .. } => {
-                    let point_ok = at.is_none_or(|p| p.iter().all(|c| c.is_finite()));
-                    if at.is_some() == pixel.is_some() || !point_ok {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            "click needs either a finite `at` (image point) or a `pixel`",
-                        ));
-                    }
-                }
-                Step::ExportDas(dir) => crate::paths::check_relative(&dir.to_string_lossy())
-                    .map_err(|e| {
-                        InvalidValue::new(format!("step {i}"), format!("export_das {e}"))
-                    })?,
-                Step::Segment {
-                    pixels, tolerance, ..
-                } => {
-                    if pixels.is_empty() {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            "segment needs at least one pixel",
-                        ));
-                    }
-                    if let Some(t) = tolerance
-                        && !(t.is_finite() && *t > 0.0 && *t <= 1.0)
-                    {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("segment tolerance {t} must be in (0, 1]"),
-                        ));
-                    }
-                }
-                Step::Via {
-                    pixel,
-                    point,
-                    height_m,
-                } => {
-                    let via = crate::scene::ViaPoint {
-                        pixel: *pixel,
-                        point: *point,
-                        height_m: *height_m,
-                    };
-                    let probe = crate::scene::Annotation {
-                        via_points: vec![via],
-                        ..Default::default()
-                    };
-                    probe
-                        .validate()
-                        .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
-                }
-                Step::SketchRoute { points, height_m } if !points.is_empty() => {
-                    let route = crate::scene::RouteSketch {
-                        points: points.clone(),
-                        height_m: *height_m,
-                    };
-                    route
-                        .validate()
-                        .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
-                }
-                Step::GoalRotation(Some(rotation)) => {
-                    rotation
-                        .validate()
-                        .map_err(|e| InvalidValue::new(format!("step {i}"), e.to_string()))?;
-                }
-                Step::DragPath { height_m, .. } => {
-                    let max = crate::scene::annotation::MAX_VIA_HEIGHT_M;
-                    if !(0.0..=max).contains(height_m) {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("drag_path height_m {height_m} must be within 0..={max}"),
-                        ));
-                    }
-                }
-                Step::LabelPaint { points, radius, .. } => {
-                    if !(radius.is_finite() && *radius > 0.0 && *radius <= 4096.0) {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("label_paint radius {radius} must be within (0, 4096] pixels"),
-                        ));
-                    }
-                    if let Some(p) = points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
-                        return Err(InvalidValue::new(
-                            format!("step {i}"),
-                            format!("label_paint point {p:?} is not finite"),
-                        ));
-                    }
-                }
-                _ => {}
-            }
+            step.validate()
+                .map_err(|why| InvalidValue::new(format!("step {i}"), why))?;
         }
         Ok(())
+    }
+}
+
+impl Step {
+    /// Why this step cannot run, if it cannot (its values out of range or not finite).
+    fn validate(&self) -> Result<(), String> {
+        match self {
+            Step::Sweep {
+                steps, start, stop, ..
+            } if *steps == 0 || *steps > 256 || !start.is_finite() || !stop.is_finite() => {
+                Err("sweep needs 1..=256 steps and finite start/stop".into())
+            }
+            Step::Screenshot(name) => {
+                crate::paths::check_relative(name).map_err(|e| format!("screenshot {e}"))
+            }
+            Step::Paint {
+                points,
+                radius,
+                risk,
+                ..
+            } => {
+                check_brush("paint", *radius, points)?;
+                if !(0.0..=1.0).contains(risk) {
+                    return Err(format!("paint risk {risk} must be within [0, 1]"));
+                }
+                Ok(())
+            }
+            Step::Key(chord) => KeyChord::parse(chord)
+                .map(|_| ())
+                .map_err(|e| format!("key {e}")),
+            Step::Click { at, pixel, .. } => {
+                let point_ok = at.is_none_or(|p| p.iter().all(|c| c.is_finite()));
+                if at.is_some() == pixel.is_some() || !point_ok {
+                    return Err(
+                        "click needs either a finite `at` (image point) or a `pixel`".into(),
+                    );
+                }
+                Ok(())
+            }
+            Step::ExportDas(dir) => crate::paths::check_relative(&dir.to_string_lossy())
+                .map_err(|e| format!("export_das {e}")),
+            Step::Segment {
+                pixels, tolerance, ..
+            } => {
+                if pixels.is_empty() {
+                    return Err("segment needs at least one pixel".into());
+                }
+                match tolerance {
+                    Some(t) if !(t.is_finite() && *t > 0.0 && *t <= 1.0) => {
+                        Err(format!("segment tolerance {t} must be in (0, 1]"))
+                    }
+                    _ => Ok(()),
+                }
+            }
+            Step::Via {
+                pixel,
+                point,
+                height_m,
+            } => {
+                let via = crate::scene::ViaPoint {
+                    pixel: *pixel,
+                    point: *point,
+                    height_m: *height_m,
+                };
+                let probe = crate::scene::Annotation {
+                    via_points: vec![via],
+                    ..Default::default()
+                };
+                probe.validate().map_err(|e| e.to_string())
+            }
+            Step::SketchRoute { points, height_m } if !points.is_empty() => {
+                let route = crate::scene::RouteSketch {
+                    points: points.clone(),
+                    height_m: *height_m,
+                };
+                route.validate().map_err(|e| e.to_string())
+            }
+            Step::GoalRotation(Some(rotation)) => rotation.validate().map_err(|e| e.to_string()),
+            Step::DragPath { height_m, .. } => {
+                let max = crate::scene::annotation::MAX_VIA_HEIGHT_M;
+                if !(0.0..=max).contains(height_m) {
+                    return Err(format!(
+                        "drag_path height_m {height_m} must be within 0..={max}"
+                    ));
+                }
+                Ok(())
+            }
+            Step::LabelPaint { points, radius, .. } => check_brush("label_paint", *radius, points),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A brush stroke's radius (pixels) and points: within (0, 4096] and finite.
+fn check_brush(what: &str, radius: f32, points: &[[f32; 2]]) -> Result<(), String> {
+    if !(radius.is_finite() && radius > 0.0 && radius <= 4096.0) {
+        return Err(format!(
+            "{what} radius {radius} must be within (0, 4096] pixels"
+        ));
+    }
+    match points.iter().find(|p| !p.iter().all(|c| c.is_finite())) {
+        Some(p) => Err(format!("{what} point {p:?} is not finite")),
+        None => Ok(()),
     }
 }
