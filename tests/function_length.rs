@@ -12,7 +12,6 @@ const LONGER: &[(&str, &str, usize)] = &[
     ("src/app/headless.rs", "run_step", 174),
     ("src/app/exports.rs", "handle_exports", 173),
     ("src/world/world_state.rs", "build_observed", 168),
-    ("src/scene/pcd.rs", "parse_header", 167),
     ("src/app/edit_commands.rs", "annotation_edit", 158),
     ("src/cli/label.rs", "run", 152),
     ("src/editing/segment.rs", "build", 150),

@@ -346,6 +346,67 @@ fn push_value(col: &mut Vec<u8>, kind: Kind, v: f64, bits: u32) {
     }
 }
 
+/// The fields the FIELDS, SIZE, TYPE and COUNT lines declare (COUNT 1 where absent),
+/// each a PCD type, named once, with x, y and z single floats.
+fn fields_of(
+    path: &Path,
+    names: Option<Vec<String>>,
+    sizes: Option<Vec<usize>>,
+    types: Option<Vec<String>>,
+    counts: Option<Vec<usize>>,
+) -> Result<Vec<Field>, SceneError> {
+    let bad = |why: String| SceneError::format(path, why);
+    let names = names.ok_or_else(|| bad("no FIELDS line".into()))?;
+    if names.is_empty() {
+        return Err(bad("FIELDS names no field".into()));
+    }
+    let sizes = sizes.ok_or_else(|| bad("no SIZE line".into()))?;
+    let types = types.ok_or_else(|| bad("no TYPE line".into()))?;
+    let counts = counts.unwrap_or_else(|| vec![1; names.len()]);
+    if sizes.len() != names.len() || types.len() != names.len() || counts.len() != names.len() {
+        return Err(bad(format!(
+            "FIELDS names {} fields but SIZE has {}, TYPE {} and COUNT {}",
+            names.len(),
+            sizes.len(),
+            types.len(),
+            counts.len()
+        )));
+    }
+    let mut fields = Vec::with_capacity(names.len());
+    for (((name, size), ty), count) in names.iter().zip(&sizes).zip(&types).zip(&counts) {
+        let kind = Kind::of(ty, *size).ok_or_else(|| {
+            bad(format!(
+                "field {name}: TYPE {ty} with SIZE {size} is not a PCD type"
+            ))
+        })?;
+        if fields
+            .iter()
+            .any(|f: &Field| f.name == *name && name != "_")
+        {
+            return Err(bad(format!("field {name} is named twice")));
+        }
+        fields.push(Field {
+            name: name.clone(),
+            kind,
+            count: *count,
+        });
+    }
+    for axis in ["x", "y", "z"] {
+        match fields.iter().find(|f| f.name == axis) {
+            None => {
+                return Err(bad(format!(
+                    "no field {axis}: a point cloud needs x, y and z"
+                )));
+            }
+            Some(f) if f.count != 1 || !matches!(f.kind, Kind::F32 | Kind::F64) => {
+                return Err(bad(format!("field {axis} must be one float (F 4 or F 8)")));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(fields)
+}
+
 /// The header and the bytes after its `DATA` line.
 fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), SceneError> {
     let bad = |why: String| SceneError::format(path, why);
@@ -433,45 +494,7 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
                     [d] => d.to_ascii_lowercase(),
                     _ => return Err(bad("DATA: expected one word".into())),
                 };
-                let names = names.ok_or_else(|| bad("no FIELDS line".into()))?;
-                if names.is_empty() {
-                    return Err(bad("FIELDS names no field".into()));
-                }
-                let sizes = sizes.ok_or_else(|| bad("no SIZE line".into()))?;
-                let types = types.ok_or_else(|| bad("no TYPE line".into()))?;
-                let counts = counts.unwrap_or_else(|| vec![1; names.len()]);
-                if sizes.len() != names.len()
-                    || types.len() != names.len()
-                    || counts.len() != names.len()
-                {
-                    return Err(bad(format!(
-                        "FIELDS names {} fields but SIZE has {}, TYPE {} and COUNT {}",
-                        names.len(),
-                        sizes.len(),
-                        types.len(),
-                        counts.len()
-                    )));
-                }
-                let mut fields = Vec::with_capacity(names.len());
-                for (((name, size), ty), count) in names.iter().zip(&sizes).zip(&types).zip(&counts)
-                {
-                    let kind = Kind::of(ty, *size).ok_or_else(|| {
-                        bad(format!(
-                            "field {name}: TYPE {ty} with SIZE {size} is not a PCD type"
-                        ))
-                    })?;
-                    if fields
-                        .iter()
-                        .any(|f: &Field| f.name == *name && name != "_")
-                    {
-                        return Err(bad(format!("field {name} is named twice")));
-                    }
-                    fields.push(Field {
-                        name: name.clone(),
-                        kind,
-                        count: *count,
-                    });
-                }
+                let fields = fields_of(path, names, sizes, types, counts)?;
                 let width = width.ok_or_else(|| bad("no WIDTH line".into()))?;
                 let height = height.unwrap_or(1);
                 let points = points.unwrap_or(width.saturating_mul(height));
@@ -479,21 +502,6 @@ fn parse_header<'a>(path: &Path, bytes: &'a [u8]) -> Result<(Header, &'a [u8]), 
                     return Err(bad(format!(
                         "WIDTH {width} × HEIGHT {height} is not POINTS {points}"
                     )));
-                }
-                for axis in ["x", "y", "z"] {
-                    match fields.iter().find(|f| f.name == axis) {
-                        None => {
-                            return Err(bad(format!(
-                                "no field {axis}: a point cloud needs x, y and z"
-                            )));
-                        }
-                        Some(f) if f.count != 1 || !matches!(f.kind, Kind::F32 | Kind::F64) => {
-                            return Err(bad(format!(
-                                "field {axis} must be one float (F 4 or F 8)"
-                            )));
-                        }
-                        Some(_) => {}
-                    }
                 }
                 return Ok((
                     Header {
