@@ -1,21 +1,9 @@
 //! Function length, read from the source: every function of `src/` is at most
-//! [`MAX_LINES`] lines (signature to closing brace), but for the ones [`LONGER`] lists,
-//! each held to the length it had when listed. The list only shrinks: a listed function
-//! that grows fails, and one brought within the limit must leave the list.
+//! [`MAX_LINES`] lines (signature to closing brace, as rustfmt lays it out).
 
 use std::path::{Path, PathBuf};
 
 const MAX_LINES: usize = 120;
-
-/// Functions still over the limit (file, name, lines when listed), to be split.
-const LONGER: &[(&str, &str, usize)] = &[
-    ("src/app/headless.rs", "run_step", 174),
-    ("src/app/exports.rs", "handle_exports", 173),
-    ("src/world/world_state.rs", "build_observed", 168),
-    ("src/app/edit_commands.rs", "annotation_edit", 158),
-    ("src/cli/label.rs", "run", 152),
-    ("src/editing/segment.rs", "build", 150),
-];
 
 fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).expect("read src").flatten() {
@@ -73,13 +61,12 @@ fn functions(text: &str) -> Vec<(String, usize)> {
 }
 
 #[test]
-fn no_function_grows_past_the_limit() {
+fn no_function_is_longer_than_the_limit() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
     rust_files(&root.join("src"), &mut files);
     files.sort();
     let mut problems = Vec::new();
-    let mut seen = Vec::new();
     for file in &files {
         let rel = file
             .strip_prefix(root)
@@ -88,30 +75,9 @@ fn no_function_grows_past_the_limit() {
             .replace('\\', "/");
         let text = std::fs::read_to_string(file).expect("read");
         for (name, n) in functions(&text) {
-            let listed = LONGER
-                .iter()
-                .find(|(f, fname, _)| *f == rel && *fname == name);
-            match listed {
-                Some(&(_, _, was)) => {
-                    seen.push((rel.clone(), name.clone()));
-                    if n > was {
-                        problems.push(format!("{rel}: {name} grew from {was} to {n} lines"));
-                    } else if n <= MAX_LINES {
-                        problems.push(format!(
-                            "{rel}: {name} is {n} lines now: take it off LONGER"
-                        ));
-                    }
-                }
-                None if n > MAX_LINES => {
-                    problems.push(format!("{rel}: {name} is {n} lines (at most {MAX_LINES})"))
-                }
-                None => {}
+            if n > MAX_LINES {
+                problems.push(format!("{rel}: {name} is {n} lines (at most {MAX_LINES})"));
             }
-        }
-    }
-    for (f, name, _) in LONGER {
-        if !seen.iter().any(|(sf, sn)| sf == f && sn == name) {
-            problems.push(format!("{f}: {name} is gone: take it off LONGER"));
         }
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use bevy::prelude::*;
 
 use super::state::{Edit, PlanState, SegmentCache, Session, Snapshot, ViewSettings};
-use crate::editing::label_edit::SceneLabels;
+use crate::editing::label_edit::{self, SceneLabels};
 use crate::editing::proposals;
 use crate::editing::segment::GrowOptions;
 use crate::editing::steering;
@@ -217,17 +217,11 @@ fn label_edit(
         }
         LabelCommand::Rename { id, name } => labels.rename(id, &name).map(|_| "rename label"),
         LabelCommand::Delete(id) => labels.delete(id).map(|_| {
-            if annotation.object == Some(id) {
-                annotation.object = None;
-            }
-            annotation.label_overrides.remove(&id);
+            label_edit::forget_label(&mut annotation, id);
             "delete label"
         }),
         LabelCommand::Merge { into, from } => labels.merge(into, from).map(|_| {
-            if annotation.object == Some(from) {
-                annotation.object = Some(into);
-            }
-            annotation.label_overrides.remove(&from);
+            label_edit::merged_label(&mut annotation, into, from);
             "merge labels"
         }),
         LabelCommand::Paint { id, pixels, erase } => labels.paint(id, &pixels, erase).map(|_| {
@@ -309,7 +303,25 @@ pub(super) fn apply_edit(cmd: EditCommand, edit: &mut Edit, view: &ViewSettings)
         EditCommand::Undo | EditCommand::Redo => {
             undo_or_redo(matches!(cmd, EditCommand::Undo), edit)
         }
-        _ => {
+        // Label edits change the labels too: [`apply_edit_commands`] runs them.
+        EditCommand::Label(_) => {}
+        EditCommand::SelectObject(_)
+        | EditCommand::SetGoal { .. }
+        | EditCommand::ClearGoals
+        | EditCommand::AddVia(_)
+        | EditCommand::SetVias { .. }
+        | EditCommand::DragFrame { .. }
+        | EditCommand::ClearVias
+        | EditCommand::SetRoute(_)
+        | EditCommand::SetGoalRotation { .. }
+        | EditCommand::SetAllowTilt(_)
+        | EditCommand::Paint { .. }
+        | EditCommand::SetWeight { .. }
+        | EditCommand::SetFilters(_)
+        | EditCommand::SetInstruction(_)
+        | EditCommand::SetLabel { .. }
+        | EditCommand::ReplaceAnnotation(..)
+        | EditCommand::MakeCurrent(_) => {
             if let Some((what, annotation)) = annotation_edit(cmd, edit, view) {
                 let next = Snapshot {
                     annotation,
@@ -360,6 +372,88 @@ fn drag_step(edit: &mut Edit, next: Annotation, preview: bool) -> Option<Annotat
     Some(next)
 }
 
+/// A route sketch set or removed (a sketch that does not validate is no edit).
+fn set_route(
+    route: Option<RouteSketch>,
+    edit: &mut Edit,
+    mut next: Annotation,
+) -> Option<(&'static str, Annotation)> {
+    if let Some(Err(e)) = route.as_ref().map(RouteSketch::validate) {
+        edit.fail(e.to_string());
+        return None;
+    }
+    let what = if route.is_some() {
+        "sketch route"
+    } else {
+        "remove route"
+    };
+    next.route = route;
+    Some((what, next))
+}
+
+/// A hazard stroke painted or erased (an empty stroke is no edit).
+fn paint(stroke: HazardStroke, mut next: Annotation) -> Option<(&'static str, Annotation)> {
+    if stroke.pixels.is_empty() {
+        return None;
+    }
+    let what = if stroke.erase {
+        "erase paint"
+    } else {
+        "paint hazard"
+    };
+    next.hazard_strokes.push(stroke);
+    Some((what, next))
+}
+
+/// The turn at the goal set (the identity removes it), as one step of a drag where it
+/// is a `preview`.
+fn set_goal_rotation(
+    rotation: Option<GoalRotation>,
+    preview: bool,
+    edit: &mut Edit,
+    mut next: Annotation,
+) -> Option<(&'static str, Annotation)> {
+    if let Some(Err(e)) = rotation.as_ref().map(GoalRotation::validate) {
+        edit.fail(e.to_string());
+        return None;
+    }
+    next.goal_rotation = rotation.filter(|r| !r.is_identity());
+    let next = drag_step(edit, next, preview)?;
+    let what = if next.goal_rotation.is_some() {
+        "turn at the goal"
+    } else {
+        "remove goal rotation"
+    };
+    Some((what, next))
+}
+
+/// A person's role or risk for a label: no longer the model's answer.
+fn set_label(next: &mut Annotation, id: u16, role: Option<Role>, risk: Option<f32>) {
+    let entry = next.label_overrides.entry(id).or_default();
+    entry.source = None;
+    entry.reason = None;
+    if role.is_some() {
+        entry.role = role;
+    }
+    if let Some(r) = risk {
+        entry.risk = Some(r.clamp(0.0, 1.0));
+    }
+}
+
+/// Pinned plan `i` made current: its variant and goal, and its weights as the edit.
+fn make_current(
+    i: usize,
+    view: &ViewSettings,
+    edit: &mut Edit,
+    mut next: Annotation,
+) -> Option<(&'static str, Annotation)> {
+    let pinned = view.pinned.get(i)?;
+    edit.variant = pinned.plan.variant;
+    edit.goal_index = pinned.plan.goal_index;
+    next.weights = pinned.plan.weights;
+    Some(("use pinned plan's weights", next))
+}
+
 /// The undoable edits: the next annotation and what the edit is called in the history;
 /// `None` when there is nothing to change (the message says why, if anything is wrong).
 fn annotation_edit(
@@ -404,19 +498,7 @@ fn annotation_edit(
             edit.fail("no plan to drag");
             return None;
         }
-        EditCommand::SetRoute(route) => {
-            if let Some(Err(e)) = route.as_ref().map(RouteSketch::validate) {
-                edit.fail(e.to_string());
-                return None;
-            }
-            let what = if route.is_some() {
-                "sketch route"
-            } else {
-                "remove route"
-            };
-            next.route = route;
-            what
-        }
+        EditCommand::SetRoute(route) => return set_route(route, edit, next),
         EditCommand::ClearVias => {
             if next.via_points.is_empty() {
                 return None;
@@ -430,16 +512,13 @@ fn annotation_edit(
             risk,
             erase,
         } => {
-            if pixels.is_empty() {
-                return None;
-            }
-            next.hazard_strokes.push(HazardStroke {
+            let stroke = HazardStroke {
                 role,
                 risk,
                 erase,
                 pixels,
-            });
-            if erase { "erase paint" } else { "paint hazard" }
+            };
+            return paint(stroke, next);
         }
         EditCommand::SetWeight { name, value } => {
             if let Err(e) = next.weights.set(&name, value) {
@@ -461,17 +540,7 @@ fn annotation_edit(
             "edit instruction"
         }
         EditCommand::SetGoalRotation { rotation, preview } => {
-            if let Some(Err(e)) = rotation.as_ref().map(GoalRotation::validate) {
-                edit.fail(e.to_string());
-                return None;
-            }
-            next.goal_rotation = rotation.filter(|r| !r.is_identity());
-            next = drag_step(edit, next, preview)?;
-            if next.goal_rotation.is_some() {
-                "turn at the goal"
-            } else {
-                "remove goal rotation"
-            }
+            return set_goal_rotation(rotation, preview, edit, next);
         }
         EditCommand::SetAllowTilt(allow) => {
             if next.allow_tilt == allow {
@@ -485,16 +554,7 @@ fn annotation_edit(
             }
         }
         EditCommand::SetLabel { id, role, risk } => {
-            let entry = next.label_overrides.entry(id).or_default();
-            // A person's edit: no longer the model's answer.
-            entry.source = None;
-            entry.reason = None;
-            if role.is_some() {
-                entry.role = role;
-            }
-            if let Some(r) = risk {
-                entry.risk = Some(r.clamp(0.0, 1.0));
-            }
+            set_label(&mut next, id, role, risk);
             "edit label"
         }
         EditCommand::ReplaceAnnotation(a, why) => {
@@ -502,13 +562,7 @@ fn annotation_edit(
             edit.message = why;
             "load annotation"
         }
-        EditCommand::MakeCurrent(i) => {
-            let pinned = view.pinned.get(i)?;
-            edit.variant = pinned.plan.variant;
-            edit.goal_index = pinned.plan.goal_index;
-            next.weights = pinned.plan.weights;
-            "use pinned plan's weights"
-        }
+        EditCommand::MakeCurrent(i) => return make_current(i, view, edit, next),
         // Not annotation edits: the plan choices and undo/redo ([`apply_edit`]) and the
         // label edits ([`label_edit`]). Listed so that a new command nobody handles does
         // not compile instead of vanishing.

@@ -12,6 +12,8 @@ use super::camera::apply_camera_commands;
 use super::schedule::EditorSystems;
 use super::session::{SessionCommand, autosave};
 use super::state::{Edit, PlanState, RenderSurface, Session};
+use crate::plan::Plan;
+use crate::scene::Scene;
 
 /// Applies [`ExportRequest`]s after the camera moved (a screenshot sees the new view)
 /// and collects the finished exports.
@@ -215,17 +217,7 @@ fn handle_exports(
         };
         let windowed = matches!(*surface, RenderSurface::Window);
         // A native dialog where there is a window and it is not turned off.
-        let dialog = |d: rfd::FileDialog| {
-            (windowed && dialogs.native).then_some(d.set_directory(&scene.dir))
-        };
-        let mut ask = |purpose, text: PathBuf| {
-            warn!("{NO_DIALOG}");
-            edit.message = NO_DIALOG.into();
-            prompt.ask = Some(PathAsk {
-                purpose,
-                text: text.display().to_string(),
-            });
-        };
+        let native = windowed && dialogs.native;
         match req {
             ExportRequest::Das(dir) => {
                 let Some(p) = &plan.plan else {
@@ -235,13 +227,13 @@ fn handle_exports(
                 let dir = match dir {
                     Some(d) => d.clone(),
                     None if windowed => {
-                        match dialog(rfd::FileDialog::new()).and_then(|d| d.pick_folder()) {
+                        match native_dialog(native, scene, rfd::FileDialog::new())
+                            .and_then(|d| d.pick_folder())
+                        {
                             Some(d) => d,
                             None => {
-                                ask(
-                                    PathPurpose::DasFolder,
-                                    default_export_dir(scene, root, "das"),
-                                );
+                                let default = default_export_dir(scene, root, "das");
+                                ask_path(&mut edit, &mut prompt, PathPurpose::DasFolder, default);
                                 continue;
                             }
                         }
@@ -252,17 +244,7 @@ fn handle_exports(
                 scene_now.annotation = edit.annotation.clone();
                 let plan = p.clone();
                 edit.message = format!("exporting DaS inputs to {}…", dir.display());
-                exports.spawn(async move {
-                    let options = crate::export::das::DasOptions::default();
-                    match crate::export::das::export_das(&scene_now, &plan, &options, &dir) {
-                        Ok(r) => Ok(format!(
-                            "DaS inputs written to {} ({:.0} ms)",
-                            r.dir.display(),
-                            r.render_ms + r.encode_ms
-                        )),
-                        Err(e) => Err(format!("export failed: {e}")),
-                    }
-                });
+                exports.spawn(async move { das_job(&scene_now, &plan, &dir) });
             }
             ExportRequest::Rerun(path) => {
                 let path = path.clone().unwrap_or_else(|| {
@@ -274,17 +256,7 @@ fn handle_exports(
                 scene_now.annotation = edit.annotation.clone();
                 let plan = plan.plan.clone();
                 edit.message = format!("writing the Rerun recording {}…", path.display());
-                exports.spawn(async move {
-                    match crate::export::rerun_log::write_recording(
-                        &path,
-                        &scene_now,
-                        plan.as_deref(),
-                        None,
-                    ) {
-                        Ok(()) => Ok(format!("Rerun recording written to {}", path.display())),
-                        Err(e) => Err(e.to_string()),
-                    }
-                });
+                exports.spawn(async move { rerun_job(&path, &scene_now, plan.as_deref()) });
             }
             ExportRequest::Screenshot(path) => {
                 let path = path
@@ -307,66 +279,154 @@ fn handle_exports(
                     });
                 let paths = session.paths.clone();
                 edit.message = "writing the benchmark manifest…".into();
-                exports.spawn(async move {
-                    match benchmark::write_manifest(&paths, &path) {
-                        Ok(n) => Ok(format!(
-                            "benchmark manifest with {n} examples → {}",
-                            path.display()
-                        )),
-                        Err(e) => Err(format!("manifest failed: {e}")),
-                    }
-                });
+                exports.spawn(async move { manifest_job(&paths, &path) });
             }
-            ExportRequest::OpenAnnotationDialog => {
-                if !windowed {
-                    continue;
-                }
-                let picked = dialog(rfd::FileDialog::new().add_filter("annotation", &["json"]))
-                    .and_then(|d| d.pick_file());
-                match picked {
-                    Some(f) => {
-                        out.write(SessionCommand::LoadAnnotation(f));
-                    }
-                    None => ask(PathPurpose::AnnotationFile, scene.annotation_path.clone()),
-                }
-            }
-            ExportRequest::SaveAnnotationAsDialog => {
-                if !windowed {
-                    continue;
-                }
-                let name = format!("annotation-{}.json", plan_stamp());
-                let picked = dialog(
-                    rfd::FileDialog::new()
-                        .add_filter("annotation", &["json"])
-                        .set_file_name(&name),
-                )
-                .and_then(|d| d.save_file());
-                match picked {
-                    // The native dialog asked before replacing a file.
-                    Some(f) => {
-                        out.write(SessionCommand::SaveAs(f));
-                    }
-                    None => ask(PathPurpose::AnnotationCopy, scene.dir.join(name)),
-                }
-            }
-            ExportRequest::SaveAnnotationAs(f) => {
-                if f.exists() {
-                    edit.fail(format!(
-                        "{}: the file exists; a copy goes to a new file (Save writes the open one)",
-                        f.display()
-                    ));
-                } else {
-                    out.write(SessionCommand::SaveAs(f.clone()));
-                }
-            }
-            ExportRequest::OpenAnnotation(f) => {
-                if f.is_file() {
-                    out.write(SessionCommand::LoadAnnotation(f.clone()));
-                } else {
-                    edit.fail(format!("{}: no such annotation file", f.display()));
-                }
+            ExportRequest::OpenAnnotationDialog
+            | ExportRequest::SaveAnnotationAsDialog
+            | ExportRequest::SaveAnnotationAs(_)
+            | ExportRequest::OpenAnnotation(_) => {
+                let to = AnnotationFileTo {
+                    windowed,
+                    native,
+                    edit: &mut edit,
+                    prompt: &mut prompt,
+                    out: &mut out,
+                };
+                annotation_file_request(req, scene, to);
             }
         }
+    }
+}
+
+/// Where an annotation-file request goes: the editor's state it reports in and asks
+/// through, and the session it sends the open or the save to.
+struct AnnotationFileTo<'a, 'w> {
+    windowed: bool,
+    native: bool,
+    edit: &'a mut Edit,
+    prompt: &'a mut PathPrompt,
+    out: &'a mut MessageWriter<'w, SessionCommand>,
+}
+
+/// Opening an annotation file or saving a copy: through a native dialog where there is
+/// one, the editor's own path prompt where not; a typed path is checked first (a copy
+/// never replaces a file).
+fn annotation_file_request(req: &ExportRequest, scene: &Scene, to: AnnotationFileTo) {
+    match req {
+        ExportRequest::OpenAnnotationDialog if to.windowed => {
+            let picked = native_dialog(
+                to.native,
+                scene,
+                rfd::FileDialog::new().add_filter("annotation", &["json"]),
+            )
+            .and_then(|d| d.pick_file());
+            match picked {
+                Some(f) => {
+                    to.out.write(SessionCommand::LoadAnnotation(f));
+                }
+                None => ask_path(
+                    to.edit,
+                    to.prompt,
+                    PathPurpose::AnnotationFile,
+                    scene.annotation_path.clone(),
+                ),
+            }
+        }
+        ExportRequest::SaveAnnotationAsDialog if to.windowed => {
+            let name = format!("annotation-{}.json", plan_stamp());
+            let picked = native_dialog(
+                to.native,
+                scene,
+                rfd::FileDialog::new()
+                    .add_filter("annotation", &["json"])
+                    .set_file_name(&name),
+            )
+            .and_then(|d| d.save_file());
+            match picked {
+                // The native dialog asked before replacing a file.
+                Some(f) => {
+                    to.out.write(SessionCommand::SaveAs(f));
+                }
+                None => ask_path(
+                    to.edit,
+                    to.prompt,
+                    PathPurpose::AnnotationCopy,
+                    scene.dir.join(name),
+                ),
+            }
+        }
+        ExportRequest::SaveAnnotationAs(f) => {
+            if f.exists() {
+                to.edit.fail(format!(
+                    "{}: the file exists; a copy goes to a new file (Save writes the open one)",
+                    f.display()
+                ));
+            } else {
+                to.out.write(SessionCommand::SaveAs(f.clone()));
+            }
+        }
+        ExportRequest::OpenAnnotation(f) => {
+            if f.is_file() {
+                to.out.write(SessionCommand::LoadAnnotation(f.clone()));
+            } else {
+                to.edit
+                    .fail(format!("{}: no such annotation file", f.display()));
+            }
+        }
+        // Dialogs need a window.
+        ExportRequest::OpenAnnotationDialog | ExportRequest::SaveAnnotationAsDialog => {}
+        // Not about annotation files: [`handle_exports`] runs them.
+        ExportRequest::Das(_)
+        | ExportRequest::Rerun(_)
+        | ExportRequest::Screenshot(_)
+        | ExportRequest::BenchmarkManifest => {}
+    }
+}
+
+/// The native dialog, opened in the scene's folder, where one is wanted (`native`).
+fn native_dialog(native: bool, scene: &Scene, d: rfd::FileDialog) -> Option<rfd::FileDialog> {
+    native.then_some(d.set_directory(&scene.dir))
+}
+
+/// No native dialog: the editor's own path prompt asks instead, with `text` filled in.
+fn ask_path(edit: &mut Edit, prompt: &mut PathPrompt, purpose: PathPurpose, text: PathBuf) {
+    warn!("{NO_DIALOG}");
+    edit.message = NO_DIALOG.into();
+    prompt.ask = Some(PathAsk {
+        purpose,
+        text: text.display().to_string(),
+    });
+}
+
+/// The DaS export, run on the task pool.
+fn das_job(scene: &Scene, plan: &Plan, dir: &std::path::Path) -> Result<String, String> {
+    let options = crate::export::das::DasOptions::default();
+    match crate::export::das::export_das(scene, plan, &options, dir) {
+        Ok(r) => Ok(format!(
+            "DaS inputs written to {} ({:.0} ms)",
+            r.dir.display(),
+            r.render_ms + r.encode_ms
+        )),
+        Err(e) => Err(format!("export failed: {e}")),
+    }
+}
+
+/// The Rerun recording, run on the task pool.
+fn rerun_job(path: &std::path::Path, scene: &Scene, plan: Option<&Plan>) -> Result<String, String> {
+    match crate::export::rerun_log::write_recording(path, scene, plan, None) {
+        Ok(()) => Ok(format!("Rerun recording written to {}", path.display())),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// The benchmark manifest of the session's examples, run on the task pool.
+fn manifest_job(paths: &[PathBuf], path: &std::path::Path) -> Result<String, String> {
+    match benchmark::write_manifest(paths, path) {
+        Ok(n) => Ok(format!(
+            "benchmark manifest with {n} examples → {}",
+            path.display()
+        )),
+        Err(e) => Err(format!("manifest failed: {e}")),
     }
 }
 

@@ -395,32 +395,7 @@ fn run_step(
             name,
             object,
             tolerance,
-        } => {
-            let Some(scene) = state.session.scene.as_ref() else {
-                return Progress::Wait;
-            };
-            let mut seeds = Vec::new();
-            for [u, v] in pixels {
-                if u as usize >= scene.width || v as usize >= scene.height {
-                    return Progress::Fail(format!(
-                        "segment pixel ({u}, {v}) is outside the {}x{} image",
-                        scene.width, scene.height
-                    ));
-                }
-                seeds.push(v as usize * scene.width + u as usize);
-            }
-            let mut options = crate::editing::segment::GrowOptions::default();
-            if let Some(t) = tolerance {
-                options.depth_step = t;
-            }
-            out.edit.write(EditCommand::Label(LabelCommand::Segment {
-                seeds,
-                options,
-                name,
-                object,
-            }));
-            Progress::Next
-        }
+        } => segment_step(state, pixels, name, object, tolerance, out),
         Step::LabelPaint {
             id,
             points,
@@ -453,42 +428,8 @@ fn run_step(
             start,
             stop,
             steps,
-        } => match runner.phase {
-            Phase::Start => {
-                out.task.write(TaskCommand::SweepSettings {
-                    name,
-                    start,
-                    stop,
-                    steps,
-                });
-                out.task.write(TaskCommand::RunSweep);
-                runner.sweeps_before = state.sweep.finished;
-                runner.phase = Phase::Capture;
-                Progress::Wait
-            }
-            _ if state.sweep.finished > runner.sweeps_before => {
-                println!("sweep: {}", state.sweep.message);
-                Progress::Next
-            }
-            _ => Progress::Wait,
-        },
-        Step::ExportDas(dir) => match runner.phase {
-            Phase::Start => {
-                // Inside --out (the script's validation keeps the name relative), through
-                // real folders only: a planted link there would lead the export elsewhere.
-                let dir = match crate::files::create_folder_in(&runner.out, &dir) {
-                    Ok(dir) => dir,
-                    Err(e) => return Progress::Fail(e.to_string()),
-                };
-                out.export.write(ExportRequest::Das(Some(dir)));
-                runner.exports_before = state.exports.finished;
-                runner.phase = Phase::Capture;
-                Progress::Wait
-            }
-            // The export runs on the task pool; the step ends when it has written.
-            _ if state.exports.finished > runner.exports_before => Progress::Next,
-            _ => Progress::Wait,
-        },
+        } => sweep_step(runner, (name, start, stop, steps), state, out),
+        Step::ExportDas(dir) => export_step(runner, dir, state, out),
         // Nothing is left half-written.
         Step::Quit if state.exports.busy() => Progress::Wait,
         Step::Quit => Progress::Quit,
@@ -525,6 +466,95 @@ fn run_step(
         | Step::ProposeLabels {}
         | Step::RenameLabel { .. }
         | Step::DeleteLabel { .. } => Progress::Next,
+    }
+}
+
+/// A segment step: the grow from its seed pixels, as a label command.
+fn segment_step(
+    state: &ScriptView,
+    pixels: Vec<[u32; 2]>,
+    name: String,
+    object: bool,
+    tolerance: Option<f32>,
+    out: &mut CommandWriters,
+) -> Progress {
+    let Some(scene) = state.session.scene.as_ref() else {
+        return Progress::Wait;
+    };
+    let mut seeds = Vec::new();
+    for [u, v] in pixels {
+        if u as usize >= scene.width || v as usize >= scene.height {
+            return Progress::Fail(format!(
+                "segment pixel ({u}, {v}) is outside the {}x{} image",
+                scene.width, scene.height
+            ));
+        }
+        seeds.push(v as usize * scene.width + u as usize);
+    }
+    let mut options = crate::editing::segment::GrowOptions::default();
+    if let Some(t) = tolerance {
+        options.depth_step = t;
+    }
+    out.edit.write(EditCommand::Label(LabelCommand::Segment {
+        seeds,
+        options,
+        name,
+        object,
+    }));
+    Progress::Next
+}
+
+/// A sweep step: the settings and the run sent once, then waiting for it to finish.
+fn sweep_step(
+    runner: &mut Runner,
+    (name, start, stop, steps): (String, f32, f32, usize),
+    state: &ScriptView,
+    out: &mut CommandWriters,
+) -> Progress {
+    match runner.phase {
+        Phase::Start => {
+            out.task.write(TaskCommand::SweepSettings {
+                name,
+                start,
+                stop,
+                steps,
+            });
+            out.task.write(TaskCommand::RunSweep);
+            runner.sweeps_before = state.sweep.finished;
+            runner.phase = Phase::Capture;
+            Progress::Wait
+        }
+        _ if state.sweep.finished > runner.sweeps_before => {
+            println!("sweep: {}", state.sweep.message);
+            Progress::Next
+        }
+        _ => Progress::Wait,
+    }
+}
+
+/// A DaS export step: the export asked for once, then waiting until it has written.
+fn export_step(
+    runner: &mut Runner,
+    dir: std::path::PathBuf,
+    state: &ScriptView,
+    out: &mut CommandWriters,
+) -> Progress {
+    match runner.phase {
+        Phase::Start => {
+            // Inside --out (the script's validation keeps the name relative), through
+            // real folders only: a planted link there would lead the export elsewhere.
+            let dir = match crate::files::create_folder_in(&runner.out, &dir) {
+                Ok(dir) => dir,
+                Err(e) => return Progress::Fail(e.to_string()),
+            };
+            out.export.write(ExportRequest::Das(Some(dir)));
+            runner.exports_before = state.exports.finished;
+            runner.phase = Phase::Capture;
+            Progress::Wait
+        }
+        // The export runs on the task pool; the step ends when it has written.
+        _ if state.exports.finished > runner.exports_before => Progress::Next,
+        _ => Progress::Wait,
     }
 }
 

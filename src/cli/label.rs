@@ -11,6 +11,8 @@ use optiworld::editing::label_edit::{self, save_labels};
 use optiworld::editing::proposals;
 use optiworld::editing::segment::{GrowOptions, SegmentIndex, grow};
 
+use optiworld::scene::Scene;
+
 use super::common::{load_scene, parse_floats};
 
 /// Label a scene from its geometry: `--segment U,V --name NAME [--object]` grows a segment
@@ -88,26 +90,7 @@ impl Label {
             let Some(name) = &self.name else {
                 bail!("--segment needs --name (what the segment is)");
             };
-            let mut seeds = Vec::new();
-            for s in &self.segment {
-                let [u, v] = parse_floats::<2>(s, "--segment")?;
-                if !(u >= 0.0
-                    && v >= 0.0
-                    && (u as usize) < scene.width
-                    && (v as usize) < scene.height)
-                {
-                    bail!(
-                        "--segment {s}: outside the {}x{} image",
-                        scene.width,
-                        scene.height
-                    );
-                }
-                let i = v as usize * scene.width + u as usize;
-                if !scene.valid[i] {
-                    bail!("--segment {s}: the pixel has no depth; click a point of the object");
-                }
-                seeds.push(i);
-            }
+            let seeds = self.segment_seeds(&scene)?;
             let index = SegmentIndex::new(&scene);
             let t = std::time::Instant::now();
             let pixels = grow(&scene, &index, &seeds, &options);
@@ -144,10 +127,7 @@ impl Label {
         }
         for &id in &self.delete {
             label_edit::delete_label(&mut scene, id)?;
-            if scene.annotation.object == Some(id) {
-                scene.annotation.object = None;
-            }
-            scene.annotation.label_overrides.remove(&id);
+            label_edit::forget_label(&mut scene.annotation, id);
             changed = true;
         }
         for m in &self.merge {
@@ -160,10 +140,7 @@ impl Label {
                 .with_context(|| format!("--merge {m:?}: expected INTO,FROM (two label ids)"))?;
             let (into, from) = (ids[0], ids[1]);
             label_edit::merge_labels(&mut scene, into, from)?;
-            if scene.annotation.object == Some(from) {
-                scene.annotation.object = Some(into);
-            }
-            scene.annotation.label_overrides.remove(&from);
+            label_edit::merged_label(&mut scene.annotation, into, from);
             changed = true;
         }
         if changed {
@@ -190,26 +167,54 @@ impl Label {
             );
         }
         if self.list || self.json {
-            let labels = super::inspect::label_rows(&scene);
-            if self.json {
-                let out = json!({"edits": report, "labels": labels, "up": [scene.up.x, scene.up.y, scene.up.z],
-                                 "up_source": scene.up_source});
-                outln!("{}", serde_json::to_string_pretty(&out)?);
-            } else {
-                for l in &labels {
-                    outln!(
-                        "{:>5}  {:<24} {:<10} {:>8} points{}",
-                        l["id"],
-                        l["name"].as_str().unwrap_or(""),
-                        l["role"].as_str().unwrap_or(""),
-                        l["points"],
-                        if l["object"] == true {
-                            "  (object to move)"
-                        } else {
-                            ""
-                        }
-                    );
-                }
+            self.print_labels(&scene, report)?;
+        }
+        Ok(())
+    }
+
+    /// The pixels of `--segment`, checked: inside the image, with depth.
+    fn segment_seeds(&self, scene: &Scene) -> anyhow::Result<Vec<usize>> {
+        let mut seeds = Vec::new();
+        for s in &self.segment {
+            let [u, v] = parse_floats::<2>(s, "--segment")?;
+            if !(u >= 0.0 && v >= 0.0 && (u as usize) < scene.width && (v as usize) < scene.height)
+            {
+                bail!(
+                    "--segment {s}: outside the {}x{} image",
+                    scene.width,
+                    scene.height
+                );
+            }
+            let i = v as usize * scene.width + u as usize;
+            if !scene.valid[i] {
+                bail!("--segment {s}: the pixel has no depth; click a point of the object");
+            }
+            seeds.push(i);
+        }
+        Ok(seeds)
+    }
+
+    /// The scene's labels after the edits: a table, or with `--json` the edits too.
+    fn print_labels(&self, scene: &Scene, report: Vec<serde_json::Value>) -> anyhow::Result<()> {
+        let labels = super::inspect::label_rows(scene);
+        if self.json {
+            let out = json!({"edits": report, "labels": labels, "up": [scene.up.x, scene.up.y, scene.up.z],
+                             "up_source": scene.up_source});
+            outln!("{}", serde_json::to_string_pretty(&out)?);
+        } else {
+            for l in &labels {
+                outln!(
+                    "{:>5}  {:<24} {:<10} {:>8} points{}",
+                    l["id"],
+                    l["name"].as_str().unwrap_or(""),
+                    l["role"].as_str().unwrap_or(""),
+                    l["points"],
+                    if l["object"] == true {
+                        "  (object to move)"
+                    } else {
+                        ""
+                    }
+                );
             }
         }
         Ok(())

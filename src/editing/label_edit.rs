@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::scene::manifest::{self, LabelSource, Manifest};
-use crate::scene::{Label, Role, Scene, SceneError};
+use crate::scene::{Annotation, Label, Role, Scene, SceneError};
 
 /// The label map this tool writes into a scene folder.
 pub use crate::scene::manifest::EDITED_LABEL_MAP;
@@ -194,6 +194,24 @@ pub fn delete_label(scene: &mut Scene, id: u16) -> Result<(), LabelEditError> {
 /// [`SceneLabels::merge`] on a scene.
 pub fn merge_labels(scene: &mut Scene, into: u16, from: u16) -> Result<(), LabelEditError> {
     edit(scene, |l| l.merge(into, from))
+}
+
+/// What deleting label `id` does to the annotation: it is no longer the object to move
+/// (there is none until one is chosen) and its role override goes with it.
+pub fn forget_label(annotation: &mut Annotation, id: u16) {
+    if annotation.object == Some(id) {
+        annotation.object = None;
+    }
+    annotation.label_overrides.remove(&id);
+}
+
+/// What merging label `from` into `into` does to the annotation: the object to move, if
+/// it was `from`, is `into`; `from`'s role override goes (`into`'s stands).
+pub fn merged_label(annotation: &mut Annotation, into: u16, from: u16) {
+    if annotation.object == Some(from) {
+        annotation.object = Some(into);
+    }
+    annotation.label_overrides.remove(&from);
 }
 
 /// Runs one edit on the scene's labels (each edit checks its arguments before it

@@ -120,55 +120,14 @@ impl SegmentIndex {
         }
         let alias = same_supports(&detection);
         // Per pixel: the plane it could lie on.
-        let mut candidate = vec![NO_PLANE; w * h];
-        crate::parallel::rows_in_parallel(&mut candidate, w, |y, row| {
-            for (x, out) in row.iter_mut().enumerate() {
-                let i = y * w + x;
-                if !scene.valid[i] {
-                    continue;
-                }
-                let p = Vec3::from(scene.points[i]);
-                // On a plane within its own thickness, or within the depth noise at this
-                // depth (three σ and a pixel footprint: consumer depth is noisier near
-                // than a plane's average says, and quantised far).
-                let sigma = noise.sigma(p.z);
-                let footprint = p.z.abs() / fx;
-                let normal = normals.normal[i]
-                    .or_else(|| planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2));
-                // Of the planes it lies on, the one its surface faces like (a noisy
-                // strip of table also lies within a steep plane fitted through it), then
-                // the nearest.
-                let facing = |pl: &planes::Plane| normal.map_or(1.0, |n| n.dot(&pl.normal).abs());
-                let Some((k, d, near, _)) = detection
-                    .planes
-                    .iter()
-                    .enumerate()
-                    .filter(|(k, _)| alias[*k] == *k)
-                    .map(|(k, pl)| {
-                        let dist = pl.distance(&p).abs();
-                        let by_noise = dist / (3.0 * sigma.max(spread[k]) + footprint);
-                        let d = (dist / pl.thickness(p.z)).min(by_noise);
-                        let near = dist < 1.5 * sigma + 0.5 * footprint;
-                        (k, d, near, facing(pl))
-                    })
-                    .filter(|(_, d, _, _)| *d < 1.0)
-                    .max_by(|a, b| {
-                        // Facing within 5° counts as alike; then the nearer.
-                        let (fa, fb) = ((a.3 * 200.0).round(), (b.3 * 200.0).round());
-                        fa.total_cmp(&fb).then(b.1.total_cmp(&a.1))
-                    })
-                else {
-                    continue;
-                };
-                // Right on the plane, or near it with a surface normal that agrees.
-                let agrees = d < 0.5
-                    || near
-                    || normal.is_some_and(|n| n.dot(&detection.planes[k].normal).abs() > 0.8);
-                if agrees {
-                    *out = k as u8;
-                }
-            }
-        });
+        let fit = PlaneFit {
+            detection: &detection,
+            alias: &alias,
+            spread: &spread,
+            noise: &noise,
+            normals: &normals,
+        };
+        let candidate = plane_candidates(scene, &fit);
         let k_px = &scene.intrinsics;
         let pixel_area = |i: usize, normal: &Vec3| {
             let p = Vec3::from(scene.points[i]);
@@ -350,6 +309,74 @@ fn index_stride(w: usize, h: usize) -> usize {
         s += 1;
     }
     s
+}
+
+/// What a pixel's plane is judged by: the detected planes (those not an alias of
+/// another support), how far each plane's surface strays from it, the depth noise and
+/// the surface normals.
+struct PlaneFit<'a> {
+    detection: &'a PlaneDetection,
+    alias: &'a [usize],
+    spread: &'a [f32],
+    noise: &'a DepthNoise,
+    normals: &'a surfaces::Normals,
+}
+
+/// Per pixel: the plane it could lie on ([`NO_PLANE`] for none).
+fn plane_candidates(scene: &Scene, fit: &PlaneFit) -> Vec<u8> {
+    let (w, h) = (scene.width, scene.height);
+    let fx = scene.intrinsics.fx.max(1e-3);
+    let mut candidate = vec![NO_PLANE; w * h];
+    crate::parallel::rows_in_parallel(&mut candidate, w, |y, row| {
+        for (x, out) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            if !scene.valid[i] {
+                continue;
+            }
+            let p = Vec3::from(scene.points[i]);
+            // On a plane within its own thickness, or within the depth noise at this
+            // depth (three σ and a pixel footprint: consumer depth is noisier near
+            // than a plane's average says, and quantised far).
+            let sigma = fit.noise.sigma(p.z);
+            let footprint = p.z.abs() / fx;
+            let normal = fit.normals.normal[i]
+                .or_else(|| planes::normal_at(&scene.points, &scene.valid, w, h, x, y, 2));
+            // Of the planes it lies on, the one its surface faces like (a noisy
+            // strip of table also lies within a steep plane fitted through it), then
+            // the nearest.
+            let facing = |pl: &planes::Plane| normal.map_or(1.0, |n| n.dot(&pl.normal).abs());
+            let Some((k, d, near, _)) = fit
+                .detection
+                .planes
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| fit.alias[*k] == *k)
+                .map(|(k, pl)| {
+                    let dist = pl.distance(&p).abs();
+                    let by_noise = dist / (3.0 * sigma.max(fit.spread[k]) + footprint);
+                    let d = (dist / pl.thickness(p.z)).min(by_noise);
+                    let near = dist < 1.5 * sigma + 0.5 * footprint;
+                    (k, d, near, facing(pl))
+                })
+                .filter(|(_, d, _, _)| *d < 1.0)
+                .max_by(|a, b| {
+                    // Facing within 5° counts as alike; then the nearer.
+                    let (fa, fb) = ((a.3 * 200.0).round(), (b.3 * 200.0).round());
+                    fa.total_cmp(&fb).then(b.1.total_cmp(&a.1))
+                })
+            else {
+                continue;
+            };
+            // Right on the plane, or near it with a surface normal that agrees.
+            let agrees = d < 0.5
+                || near
+                || normal.is_some_and(|n| n.dot(&fit.detection.planes[k].normal).abs() > 0.8);
+            if agrees {
+                *out = k as u8;
+            }
+        }
+    });
+    candidate
 }
 
 /// Refits a support plane from the windowed normals: RANSAC scores its planes on sparse

@@ -173,48 +173,19 @@ impl WorldState {
         let geometry = geometry_for(scene, &annotation.filters, geometry);
         let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t_roles = Instant::now();
-        let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, &geometry, object);
+        let (filtered, roles, risks, body) = filtered_body(scene, annotation, &geometry, rot)?;
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
-
-        let from_geometry = annotation.filters.body_from_geometry;
-        let body = ObjectBody::of(scene, &filtered, object, rot, from_geometry)?;
-        // What the mask held of the support is the support.
-        for &i in &body.pixels.trimmed {
-            roles[i] = Role::SupportSurface;
-        }
         let (start, body_min, body_max) = (body.start, body.min, body.max);
         let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
-        // The workspace holds the via-points too (a via-point the planner cannot resolve
-        // is its error to report, not the world's).
-        let mut extent = goals.clone();
-        for (i, via) in annotation.via_points.iter().enumerate() {
-            if let Ok(p) = goal_surface_point(scene, &via.surface(), i) {
-                extent.push(state_above(&p, via.height_m, &rot, body_min.z));
-            }
-        }
-        let grid = workspace_grid(
-            start,
-            &extent,
-            (body_min, body_max),
-            annotation.weights.resolution,
-            config,
-            rot,
-        );
+        let grid = workspace(scene, annotation, &goals, &body, config, rot);
         let t_voxels = Instant::now();
         let cells = voxel_cells(scene, &filtered, &roles, &body.pixels, object, &grid);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
         let spill = spill_column_m(scene, annotation, object, config);
         let (core_min, core_max) = cspace_box(&body.points, body_min, body_max, config);
         let windows = body_windows(&grid, core_min, core_max, config);
-        let reusable = |obstacle_voxel: &[bool]| {
-            previous
-                .filter(|p| {
-                    p.grid == grid
-                        && p.config == *config
-                        && (p.body_min_in_grid, p.body_max_in_grid) == (body_min, body_max)
-                        && p.obstacle_voxels == obstacle_voxel
-                })
-                .map(|p| (p.occupied.as_slice(), p.d_obs.as_slice()))
+        let reusable = |voxels: &[bool]| {
+            previous.and_then(|p| p.obstacle_side_for(&grid, config, (body_min, body_max), voxels))
         };
         let sources = PointSources {
             grid: &grid,
@@ -239,31 +210,13 @@ impl WorldState {
             || {
                 let voxels = || {
                     let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                    let unseen = if annotation.filters.unseen_occupied {
-                        let depth =
-                            super::unseen::seen_depth(scene, &filtered, &body.pixels, object);
-                        let mut unseen = super::unseen::unseen_voxels(&grid, scene, &depth);
-                        // The object's own surroundings at rest, as far as a start may be
-                        // repaired: what it hides of them is where it stands.
-                        let repair = annotation.filters.repair_radius_m.max(0.0);
-                        let reach = Vec3::repeat((2.0 * grid.cell_m).max(repair));
-                        let (lo, hi) = (start + body_min - reach, start + body_max + reach);
-                        super::unseen::clear_box(&grid, &mut unseen, &lo, &hi);
-                        // Where the object was seen, as far (the track's noise, its
-                        // bottom as the world sees it) as around its start.
-                        for w in seen_at
-                            .windows(2)
-                            .chain((seen_at.len() == 1).then_some(seen_at))
-                        {
-                            let (a, b) = (rot * w[0], rot * w[w.len() - 1]);
-                            let lo = a.inf(&b) + body_min - reach;
-                            let hi = a.sup(&b) + body_max + reach;
-                            super::unseen::clear_box(&grid, &mut unseen, &lo, &hi);
-                        }
-                        unseen
-                    } else {
-                        vec![false; grid.len()]
+                    let seen = Seen {
+                        pixels: &body.pixels,
+                        start,
+                        body: (body_min, body_max),
+                        along: seen_at,
                     };
+                    let unseen = unseen_space(scene, annotation, &filtered, object, &grid, seen);
                     for (v, &u) in voxels.iter_mut().zip(&unseen) {
                         *v |= u;
                     }
@@ -281,12 +234,11 @@ impl WorldState {
         );
         let obstacle_points = points_a.or(points_b).unwrap_or_else(|| sources.obstacles());
         let lift = lift_field(&grid, start.z);
-        let cells = grid.len() as u64;
         let work = WorldWork {
             pixels: (scene.width * scene.height) as u64,
             voxels_marked: obstacle.voxels.iter().filter(|&&v| v).count() as u64 + hazard.marked,
             // The obstacle side's transform unless kept, and the hazard side's.
-            transform_cells: if obstacle.reused { 0 } else { cells } + hazard.transform_cells,
+            transform_cells: (!obstacle.reused as u64) * grid.len() as u64 + hazard.transform_cells,
             points_bucketed: (obstacle_points.len() + hazard.points.len()) as u64,
         };
 
@@ -323,6 +275,22 @@ impl WorldState {
             },
             work,
         })
+    }
+
+    /// This world's obstacle side (occupancy and its distance transform) where it holds
+    /// for a new build with the same grid, settings, body box and obstacle voxels.
+    fn obstacle_side_for(
+        &self,
+        grid: &Grid,
+        config: &WorldConfig,
+        body: (Vec3, Vec3),
+        obstacle_voxels: &[bool],
+    ) -> Option<(&[bool], &[f32])> {
+        let same = self.grid == *grid
+            && self.config == *config
+            && (self.body_min_in_grid, self.body_max_in_grid) == body
+            && self.obstacle_voxels == obstacle_voxels;
+        same.then_some((self.occupied.as_slice(), self.d_obs.as_slice()))
     }
 
     /// What the point-map filters did with the scene's pixel `full_px` (the block holding
@@ -464,6 +432,96 @@ fn filter_and_roles(
         );
     }
     (filtered, roles, risks)
+}
+
+/// The point-map filters, the roles, and the moved object's body (grid frame): what
+/// its mask held of the support is the support.
+fn filtered_body(
+    scene: &Scene,
+    annotation: &Annotation,
+    geometry: &GeometryFilter,
+    rot: crate::math::Mat3,
+) -> Result<(FilteredPoints, Vec<Role>, Vec<f32>, ObjectBody), WorldError> {
+    let object = annotation.object.ok_or(WorldError::NoObject)?;
+    let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, geometry, object);
+    let from_geometry = annotation.filters.body_from_geometry;
+    let body = ObjectBody::of(scene, &filtered, object, rot, from_geometry)?;
+    for &i in &body.pixels.trimmed {
+        roles[i] = Role::SupportSurface;
+    }
+    Ok((filtered, roles, risks, body))
+}
+
+/// The workspace's grid: around the start, the goals and the via-points that resolve
+/// (one the planner cannot resolve is its error to report, not the world's).
+fn workspace(
+    scene: &Scene,
+    annotation: &Annotation,
+    goals: &[Vec3],
+    body: &ObjectBody,
+    config: &WorldConfig,
+    rot: crate::math::Mat3,
+) -> Grid {
+    let mut extent = goals.to_vec();
+    for (i, via) in annotation.via_points.iter().enumerate() {
+        if let Ok(p) = goal_surface_point(scene, &via.surface(), i) {
+            extent.push(state_above(&p, via.height_m, &rot, body.min.z));
+        }
+    }
+    workspace_grid(
+        body.start,
+        &extent,
+        (body.min, body.max),
+        annotation.weights.resolution,
+        config,
+        rot,
+    )
+}
+
+/// Where the moved object was seen, so never unseen space: its own pixels, its start and
+/// body box (grid frame), and its centroids along a source video's track (scene frame).
+struct Seen<'a> {
+    pixels: &'a super::body::BodyPixels,
+    start: Vec3,
+    body: (Vec3, Vec3),
+    along: &'a [Vec3],
+}
+
+/// The unseen voxels (none where the annotation's filters leave unseen space free): the
+/// space behind what the first frame sees, but around the object
+/// at rest, as far as a start may be repaired (what it hides of its surroundings is
+/// where it stands), and along where it was seen, as far (the track's noise, its bottom
+/// as the world sees it) as around its start.
+fn unseen_space(
+    scene: &Scene,
+    annotation: &Annotation,
+    filtered: &FilteredPoints,
+    object: u16,
+    grid: &Grid,
+    seen: Seen,
+) -> Vec<bool> {
+    if !annotation.filters.unseen_occupied {
+        return vec![false; grid.len()];
+    }
+    let depth = super::unseen::seen_depth(scene, filtered, seen.pixels, object);
+    let mut unseen = super::unseen::unseen_voxels(grid, scene, &depth);
+    let repair = annotation.filters.repair_radius_m.max(0.0);
+    let reach = Vec3::repeat((2.0 * grid.cell_m).max(repair));
+    let (body_min, body_max) = seen.body;
+    let (lo, hi) = (seen.start + body_min - reach, seen.start + body_max + reach);
+    super::unseen::clear_box(grid, &mut unseen, &lo, &hi);
+    let rot = grid.grid_from_scene;
+    for w in seen
+        .along
+        .windows(2)
+        .chain((seen.along.len() == 1).then_some(seen.along))
+    {
+        let (a, b) = (rot * w[0], rot * w[w.len() - 1]);
+        let lo = a.inf(&b) + body_min - reach;
+        let hi = a.sup(&b) + body_max + reach;
+        super::unseen::clear_box(grid, &mut unseen, &lo, &hi);
+    }
+    unseen
 }
 
 /// The moved object as the world sees it (grid frame): its body pixels
