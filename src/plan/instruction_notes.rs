@@ -1,19 +1,18 @@
 //! Notes for what the instruction names that no label is.
 
 use crate::scene::Scene;
+use crate::world::Task;
 
 /// Notes for the things the instruction names that no label is: nothing keeps the path
 /// away from an unlabelled hazard, and an unlabelled destination is only a goal point.
-pub(super) fn unseen_phrases(scene: &Scene, annotation: &crate::scene::Annotation) -> Vec<String> {
+pub(super) fn unseen_phrases(scene: &Scene, task: &Task) -> Vec<String> {
     use crate::scene::vocabulary;
-    let intent = crate::world::instruction::Intent::parse(&annotation.instruction);
-    intent
-        .unmatched(scene.labels.iter().map(|l| l.name.as_str()))
-        .into_iter()
+    task.unmatched
+        .iter()
         .map(|(kind, phrase)| {
             // Labels of the same kind (a "wine glass" for "glassware"): their own roles
             // still apply.
-            let group = vocabulary::classify(&phrase).map(|m| m.group);
+            let group = vocabulary::classify(phrase).map(|m| m.group);
             let kin: Vec<&str> = scene
                 .labels
                 .iter()
@@ -30,7 +29,7 @@ pub(super) fn unseen_phrases(scene: &Scene, annotation: &crate::scene::Annotatio
                     kin.join(", ")
                 )
             };
-            match kind {
+            match *kind {
                 "avoid" => format!(
                     "the instruction says to avoid \"{phrase}\" but no label is called that, so \
                      nothing keeps the path away from it{kin}: label it (Segment tool S, or \

@@ -204,15 +204,12 @@ pub struct PlannedTurn {
 
 /// The turn `annotation` asks for (its goal rotation; none when absent or zero), along
 /// `frames` (grid frame) in `world`: the goal rotation in the grid frame, held within
-/// `max_tilt_deg` of upright when the object (`object_name`) carries liquid and no
-/// tilting is asked for
-/// (the annotation's `allow_tilt`, or "pour"/"tilt"/"tip" in the instruction), and
+/// `max_tilt_deg` of upright when the object carries liquid and no tilting is asked for
+/// (the annotation's `allow_tilt`, or "pour"/"tilt"/"tip" in the world's [`crate::world::Task`]), and
 /// scheduled by [`schedule_turn`] (via-points at `vias`, grid frame). What was limited or
 /// moved is told in `notes`.
-#[allow(clippy::too_many_arguments)]
 pub fn plan_turn(
     world: &WorldState,
-    object_name: &str,
     body: &Body,
     frames: &[Vec3],
     annotation: &crate::scene::Annotation,
@@ -223,9 +220,8 @@ pub fn plan_turn(
     let asked = annotation.goal_rotation.filter(|r| !r.is_identity())?;
     let asked_in_grid = goal_in_grid(world, &asked);
     let up = Vec3::z();
-    let liquid = crate::world::roles::carries_liquid(object_name, &annotation.instruction);
-    let tilting_asked =
-        annotation.allow_tilt || crate::world::instruction::asks_to_tilt(&annotation.instruction);
+    let liquid = world.task.carries_liquid;
+    let tilting_asked = annotation.allow_tilt || world.task.asks_to_tilt;
     let limit = max_tilt_deg.to_radians();
     let (goal, upright_limit_deg) = if liquid && !tilting_asked {
         let asked_tilt = tilt(&asked_in_grid, &up);

@@ -18,7 +18,7 @@ use super::route_sketch;
 use super::seed_search::{refine_seed, search_ends, seed_polyline};
 use super::time_law::{DAS_FRAMES, resample_in_time};
 use super::variant::Variant;
-use super::via_points::{ViaPassage, seed_through, via_distances, via_states, via_targets};
+use super::via_points::{ViaPassage, seed_through, via_distances, via_targets};
 use super::weights::Weights;
 use super::work::{self, WorkCounters};
 use crate::math::Vec3;
@@ -81,8 +81,9 @@ impl PlanRequest {
 struct WorldKey {
     object: Option<u16>,
     goals: Vec<Goal>,
-    /// The via-points as points (they widen the workspace).
-    vias: Vec<[f32; 3]>,
+    /// The via-points as surface points and heights, or why each has none (they widen
+    /// the workspace).
+    vias: Vec<Result<[f32; 4], String>>,
     instruction: String,
     overrides: std::collections::BTreeMap<u16, LabelOverride>,
     strokes: Vec<HazardStroke>,
@@ -257,26 +258,16 @@ impl Planner {
         scene: &Scene,
         req: &PlanRequest,
     ) -> Result<(Arc<WorldState>, f64), WorldError> {
-        // Via-points given by pixel are resolved on the full-resolution scene here (the
-        // world of a large scene is built from blocks of pixels).
-        let mut resolved;
-        let req = if req.annotation.via_points.iter().any(|v| v.point.is_none()) {
-            resolved = req.clone();
-            for (i, v) in resolved.annotation.via_points.iter_mut().enumerate() {
-                if let Ok(p) = crate::world::goal_surface_point(scene, &v.surface(), i) {
-                    v.point = Some([p.x, p.y, p.z]);
-                }
-            }
-            &resolved
-        } else {
-            req
+        // Via-points are resolved once, on the full-resolution scene (the world of a large
+        // scene is built from blocks of pixels), for the world to carry.
+        let via_points = crate::world::via_surface_points(scene, &req.annotation);
+        let resolved = crate::world::Resolved {
+            via_points: &via_points,
+            seen_at: &req.seen_at,
         };
         let mut key = WorldKey::of(req);
-        key.vias = req
-            .annotation
-            .via_points
-            .iter()
-            .filter_map(|v| v.point.map(|p| [p[0], p[1], p[2] + v.height_m]))
+        key.vias = (via_points.iter().zip(&req.annotation.via_points))
+            .map(|(p, v)| p.clone().map(|p| [p.x, p.y, p.z, v.height_m]))
             .collect();
         if let Some((k, w)) = &self.world
             && *k == key
@@ -287,7 +278,7 @@ impl Planner {
         let print = SceneFingerprint::of(scene);
         let filters = &req.annotation.filters;
         let geometry = match &self.geometry {
-            Some((p, g)) if *p == print && g.settings == filters.geometry_part() => g.clone(),
+            Some((p, g)) if *p == print && g.serves(filters) => g.clone(),
             _ => {
                 let g = Arc::new(filter_scene_geometry(
                     &scene.points,
@@ -311,7 +302,7 @@ impl Planner {
                     &key.config,
                     Some(&geometry),
                     previous,
-                    &req.seen_at,
+                    resolved,
                 )?;
                 self.work.add(&work::of_world(&w.work));
                 break w;
@@ -324,7 +315,7 @@ impl Planner {
                 &key.config,
                 Some(&working.geometry),
                 previous,
-                &req.seen_at,
+                resolved,
             )?;
             self.work.add(&work::of_world(&w.work));
             // Blocks must stay within half a voxel; a fine grid wants smaller ones.
@@ -595,7 +586,7 @@ impl Planner {
             Ok(ends) => ends,
             Err(why) => return Ok(Err(why)),
         };
-        let via_states = via_states(scene, world, &req.annotation)?;
+        let via_states = world.via_states()?;
         let vias = match via_targets(scene, world, field, &weights, &via_states, repair_m, notes) {
             Ok(vias) => vias,
             Err(why) => return Ok(Err(why)),
@@ -634,7 +625,7 @@ impl Planner {
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
         }
-        notes.extend(unseen_phrases(scene, &req.annotation));
+        notes.extend(unseen_phrases(scene, &world.task));
         let seed = seed_polyline(world, &found, goal);
         Ok(Ok(Seeded {
             via_points: vias.iter().map(|v| v.state).collect(),
@@ -752,10 +743,8 @@ impl Planner {
             curve
         };
         let frames = resample_in_time(&curve, req.frames);
-        let object_name = scene.label(world.object).map_or("", |l| l.name.as_str());
         let turn = orientation::plan_turn(
             world,
-            object_name,
             body,
             &frames,
             &req.annotation,

@@ -12,8 +12,8 @@ use super::seed_search::{nearest_free, nearest_where, seed_search};
 use super::weights::Weights;
 use crate::math::Vec3;
 use crate::plan::CostField;
-use crate::scene::{Annotation, Scene};
-use crate::world::{Blocker, WorldError, WorldState, goal_surface_point, state_above};
+use crate::scene::Scene;
+use crate::world::{Blocker, WorldState};
 
 /// A via-point in the search: the state the curve passes and the region the seed reaches.
 #[derive(Clone, Copy, Debug)]
@@ -22,31 +22,6 @@ pub(super) struct ViaTarget {
     pub(super) region: GoalRegion,
     /// A sketch's guide: the seed skips it when no way leads there (a via-point refuses).
     pub(super) soft: bool,
-}
-
-/// The object's centroid at each via-point of `annotation`, grid frame.
-pub fn via_states(
-    scene: &Scene,
-    world: &WorldState,
-    annotation: &Annotation,
-) -> Result<Vec<Vec3>, WorldError> {
-    let mut states = Vec::with_capacity(annotation.via_points.len());
-    for (index, via) in annotation.via_points.iter().enumerate() {
-        let surface = goal_surface_point(scene, &via.surface(), index).map_err(|e| match e {
-            WorldError::BadGoal { why, .. } => WorldError::BadVia {
-                index,
-                why: why.replace("goal point", "point"),
-            },
-            other => other,
-        })?;
-        states.push(state_above(
-            &surface,
-            via.height_m,
-            &world.grid.grid_from_scene,
-            world.body_min_in_grid.z,
-        ));
-    }
-    Ok(states)
 }
 
 /// The search regions of the via-points at `states`: a via-point whose neighbourhood is

@@ -287,12 +287,20 @@ pub fn rule_in(label_name: &str, mv: &Move) -> ResolvedRole {
 /// size, place or order ("the larger box", "the left hook"), only that one is the target;
 /// the others get the roles they would have without being named.
 pub fn resolve_label_roles(scene: &Scene, annotation: &Annotation) -> Vec<ResolvedRole> {
+    resolve_label_roles_with(scene, annotation, &Intent::parse(&annotation.instruction))
+}
+
+/// [`resolve_label_roles`] with the instruction already read (`intent`).
+pub fn resolve_label_roles_with(
+    scene: &Scene,
+    annotation: &Annotation,
+    intent: &Intent,
+) -> Vec<ResolvedRole> {
     let object_name = annotation
         .object
         .and_then(|id| scene.label(id))
         .map_or("", |l| l.name.as_str());
-    let intent = Intent::parse(&annotation.instruction);
-    let mv = Move::new(object_name, &annotation.instruction, &intent);
+    let mv = Move::new(object_name, &annotation.instruction, intent);
     let mut roles: Vec<ResolvedRole> = scene
         .labels
         .iter()
@@ -426,7 +434,12 @@ pub struct PixelRoles {
 impl PixelRoles {
     /// The label roles of `annotation` over `scene`, then its strokes in order.
     pub fn new(scene: &Scene, annotation: &Annotation) -> Self {
-        let label_roles = resolve_label_roles(scene, annotation);
+        Self::with_intent(scene, annotation, &Intent::parse(&annotation.instruction))
+    }
+
+    /// [`PixelRoles::new`] with the instruction already read (`intent`).
+    pub fn with_intent(scene: &Scene, annotation: &Annotation, intent: &Intent) -> Self {
+        let label_roles = resolve_label_roles_with(scene, annotation, intent);
         let ids = scene.labels.iter().map(|l| l.id).max().unwrap_or(0) as usize + 1;
         let mut by_id = vec![(Role::Obstacle, 0f32); ids];
         by_id[0] = (Role::Background, 0.0);
@@ -482,7 +495,16 @@ impl PixelRoles {
 
 /// Per-pixel role and risk: label roles, then hazard paint strokes in order.
 pub fn resolve_pixel_roles(scene: &Scene, annotation: &Annotation) -> (Vec<Role>, Vec<f32>) {
-    let roles = PixelRoles::new(scene, annotation);
+    resolve_pixel_roles_with(scene, annotation, &Intent::parse(&annotation.instruction))
+}
+
+/// [`resolve_pixel_roles`] with the instruction already read (`intent`).
+pub fn resolve_pixel_roles_with(
+    scene: &Scene,
+    annotation: &Annotation,
+    intent: &Intent,
+) -> (Vec<Role>, Vec<f32>) {
+    let roles = PixelRoles::with_intent(scene, annotation, intent);
     let (mut role, mut risk): (Vec<Role>, Vec<f32>) =
         scene.label_map.iter().map(|&id| roles.of_label(id)).unzip();
     for (&p, &(r, k)) in &roles.painted {

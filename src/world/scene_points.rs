@@ -41,35 +41,43 @@ pub fn state_above(
     Vec3::new(s.x, s.y, s.z - body_min_z + height_m.max(0.0))
 }
 
-/// Resolves a goal to a surface point in the scene frame.
+/// Resolves goal `index` to a surface point in the scene frame.
 pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Vec3, WorldError> {
+    surface_point(scene, goal).map_err(|why| WorldError::BadGoal { index, why })
+}
+
+/// The surface point (scene frame) of each via-point of `annotation`, or why it has none:
+/// resolved once per request, on the full-resolution scene, for the world to carry.
+pub fn via_surface_points(scene: &Scene, annotation: &Annotation) -> Vec<Result<Vec3, String>> {
+    annotation
+        .via_points
+        .iter()
+        .map(|v| surface_point(scene, &v.surface()))
+        .collect()
+}
+
+/// A clicked place as a surface point in the scene frame: its point, or its pixel's point
+/// (the nearest valid pixel within a few pixels), or why there is none.
+fn surface_point(scene: &Scene, goal: &Goal) -> Result<Vec3, String> {
     if let Some(p) = goal.point {
         let v = vec3(p);
         let limit = crate::scene::annotation::MAX_COORDINATE_M;
         if v.iter().all(|c| c.is_finite() && c.abs() <= limit) {
             return Ok(v);
         }
-        return Err(WorldError::BadGoal {
-            index,
-            why: format!("goal point {p:?} must be finite and within {limit} m of the camera"),
-        });
+        return Err(format!(
+            "point {p:?} must be finite and within {limit} m of the camera"
+        ));
     }
     let Some([u, v]) = goal.pixel else {
-        return Err(WorldError::BadGoal {
-            index,
-            why: "goal has neither pixel nor point".into(),
-        });
+        return Err("neither a pixel nor a point is given".into());
     };
     if u as usize >= scene.width || v as usize >= scene.height {
-        return Err(WorldError::BadGoal {
-            index,
-            why: format!(
-                "pixel ({u}, {v}) is outside the {}x{} image",
-                scene.width, scene.height
-            ),
-        });
+        return Err(format!(
+            "pixel ({u}, {v}) is outside the {}x{} image",
+            scene.width, scene.height
+        ));
     }
-    // The clicked pixel, or the nearest valid pixel within a few pixels.
     for r in 0..=4i64 {
         for dv in -r..=r {
             for du in -r..=r {
@@ -83,8 +91,5 @@ pub fn goal_surface_point(scene: &Scene, goal: &Goal, index: usize) -> Result<Ve
             }
         }
     }
-    Err(WorldError::BadGoal {
-        index,
-        why: format!("no valid 3D point at pixel ({u}, {v})"),
-    })
+    Err(format!("no valid 3D point at pixel ({u}, {v})"))
 }

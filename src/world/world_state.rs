@@ -29,8 +29,9 @@ use super::error::WorldError;
 use super::fields::{body_windows, hazard_side, obstacle_side};
 use super::grid::Grid;
 use super::point_buckets::PointBuckets;
-use super::roles::{grow_hazards, resolve_pixel_roles};
+use super::roles::{grow_hazards, resolve_pixel_roles_with};
 use super::scene_points::{goal_surface_point, state_above};
+use super::task::Task;
 use super::voxels::{hazard_voxels, lift_field, obstacle_voxels, voxel_cells};
 use super::working_scene::PixelBlocks;
 use crate::math::{Vec3, vec3};
@@ -75,6 +76,17 @@ pub struct WorldWork {
     pub points_bucketed: u64,
 }
 
+/// What a request resolved beyond its annotation, once, on the full-resolution scene:
+/// its via-points' surface points (scene frame, [`super::via_surface_points`]; or why each
+/// has none) and where a source video saw the object (its centroids along the track,
+/// scene frame: the space its body took there was seen free, so none of it is unseen
+/// space, whatever the first frame hides of it).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Resolved<'a> {
+    pub via_points: &'a [Result<Vec3, String>],
+    pub seen_at: &'a [Vec3],
+}
+
 /// The planning world for one scene + annotation.
 #[derive(Clone, Debug)]
 pub struct WorldState {
@@ -88,6 +100,11 @@ pub struct WorldState {
     pub goals_in_grid: Vec<Vec3>,
     /// The goal surface points as given, grid frame.
     pub goal_surfaces_in_grid: Vec<Vec3>,
+    /// The object's centroid at each via-point (grid frame), or why that via-point has
+    /// no surface point ([`WorldState::via_states`]).
+    pub via_states_in_grid: Vec<Result<Vec3, String>>,
+    /// The annotation's instruction as read for this world.
+    pub task: Task,
     /// Body bounding box relative to the centroid, grid frame (min, max corners).
     pub body_min_in_grid: Vec3,
     pub body_max_in_grid: Vec3,
@@ -149,20 +166,23 @@ impl WorldState {
         geometry: Option<&GeometryFilter>,
         previous: Option<&WorldState>,
     ) -> Result<WorldState, WorldError> {
-        Self::build_observed(scene, annotation, config, geometry, previous, &[])
+        let via_points = super::scene_points::via_surface_points(scene, annotation);
+        let resolved = Resolved {
+            via_points: &via_points,
+            seen_at: &[],
+        };
+        Self::build_observed(scene, annotation, config, geometry, previous, resolved)
     }
 
-    /// [`WorldState::build_with`] for an object that was seen at `seen_at` (centroids,
-    /// scene frame: a source video's object along its track). The space its body took
-    /// there was seen free, so none of it is unseen space, whatever the first frame
-    /// hides of it.
+    /// [`WorldState::build_with`] with what the request resolved beyond its annotation:
+    /// its via-points' surface points and where a source video saw the object.
     pub fn build_observed(
         scene: &Scene,
         annotation: &Annotation,
         config: &WorldConfig,
         geometry: Option<&GeometryFilter>,
         previous: Option<&WorldState>,
-        seen_at: &[Vec3],
+        resolved: Resolved,
     ) -> Result<WorldState, WorldError> {
         let t0 = Instant::now();
         let object = annotation.object.ok_or(WorldError::NoObject)?;
@@ -173,15 +193,23 @@ impl WorldState {
         let geometry = geometry_for(scene, &annotation.filters, geometry);
         let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t_roles = Instant::now();
-        let (filtered, roles, risks, body) = filtered_body(scene, annotation, &geometry, rot)?;
+        let task = Task::read(scene, annotation);
+        let (filtered, roles, risks, body) =
+            filtered_body(scene, annotation, &task, &geometry, rot)?;
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
         let (start, body_min, body_max) = (body.start, body.min, body.max);
         let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
-        let grid = workspace(scene, annotation, &goals, &body, config, rot);
+        let via_states: Vec<_> = (resolved.via_points.iter().zip(&annotation.via_points))
+            .map(|(p, via)| {
+                p.clone()
+                    .map(|p| state_above(&p, via.height_m, &rot, body_min.z))
+            })
+            .collect();
+        let grid = workspace(&body, &goals, &via_states, annotation, config, rot);
         let t_voxels = Instant::now();
         let cells = voxel_cells(scene, &filtered, &roles, &body.pixels, object, &grid);
         let voxelize_ms = t_voxels.elapsed().as_secs_f64() * 1e3;
-        let spill = spill_column_m(scene, annotation, object, config);
+        let spill = spill_column_m(&task, config);
         let (core_min, core_max) = cspace_box(&body.points, body_min, body_max, config);
         let windows = body_windows(&grid, core_min, core_max, config);
         let reusable = |voxels: &[bool]| {
@@ -214,7 +242,7 @@ impl WorldState {
                         pixels: &body.pixels,
                         start,
                         body: (body_min, body_max),
-                        along: seen_at,
+                        along: resolved.seen_at,
                     };
                     let unseen = unseen_space(scene, annotation, &filtered, object, &grid, seen);
                     for (v, &u) in voxels.iter_mut().zip(&unseen) {
@@ -248,6 +276,8 @@ impl WorldState {
             object,
             start_in_grid: start,
             goals_in_grid: goals,
+            via_states_in_grid: via_states,
+            task,
             goal_surfaces_in_grid: goal_surfaces,
             body_min_in_grid: body_min,
             body_max_in_grid: body_max,
@@ -291,6 +321,14 @@ impl WorldState {
             && (self.body_min_in_grid, self.body_max_in_grid) == body
             && self.obstacle_voxels == obstacle_voxels;
         same.then_some((self.occupied.as_slice(), self.d_obs.as_slice()))
+    }
+
+    /// The object's centroid at each via-point (grid frame), or the first via-point
+    /// without a surface point, by its index.
+    pub fn via_states(&self) -> Result<Vec<Vec3>, WorldError> {
+        (self.via_states_in_grid.iter().enumerate())
+            .map(|(index, s)| s.clone().map_err(|why| WorldError::BadVia { index, why }))
+            .collect()
     }
 
     /// What the point-map filters did with the scene's pixel `full_px` (the block holding
@@ -367,7 +405,7 @@ fn geometry_for<'a>(
     given: Option<&'a GeometryFilter>,
 ) -> std::borrow::Cow<'a, GeometryFilter> {
     match given {
-        Some(g) if g.settings == filters.geometry_part() => std::borrow::Cow::Borrowed(g),
+        Some(g) if g.serves(filters) => std::borrow::Cow::Borrowed(g),
         _ => std::borrow::Cow::Owned(filter_scene_geometry(
             &scene.points,
             &scene.valid,
@@ -380,14 +418,8 @@ fn geometry_for<'a>(
 
 /// Height of the spill column above hazards: the setting when the object carries liquid
 /// (by its name or the instruction), else 0.
-fn spill_column_m(
-    scene: &Scene,
-    annotation: &Annotation,
-    object: u16,
-    config: &WorldConfig,
-) -> f32 {
-    let name = scene.label(object).map_or("", |l| l.name.as_str());
-    if super::roles::carries_liquid(name, &annotation.instruction) {
+fn spill_column_m(task: &Task, config: &WorldConfig) -> f32 {
+    if task.carries_liquid {
         config.spill_column_m.max(0.0)
     } else {
         0.0
@@ -399,6 +431,7 @@ fn spill_column_m(
 fn filter_and_roles(
     scene: &Scene,
     annotation: &Annotation,
+    task: &Task,
     geometry: &GeometryFilter,
     object: u16,
 ) -> (FilteredPoints, Vec<Role>, Vec<f32>) {
@@ -416,7 +449,7 @@ fn filter_and_roles(
                 filters,
             )
         },
-        || resolve_pixel_roles(scene, annotation),
+        || resolve_pixel_roles_with(scene, annotation, &task.intent),
     );
     if filters.hazard_grow_px > 0 {
         let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
@@ -439,11 +472,12 @@ fn filter_and_roles(
 fn filtered_body(
     scene: &Scene,
     annotation: &Annotation,
+    task: &Task,
     geometry: &GeometryFilter,
     rot: crate::math::Mat3,
 ) -> Result<(FilteredPoints, Vec<Role>, Vec<f32>, ObjectBody), WorldError> {
     let object = annotation.object.ok_or(WorldError::NoObject)?;
-    let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, geometry, object);
+    let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, task, geometry, object);
     let from_geometry = annotation.filters.body_from_geometry;
     let body = ObjectBody::of(scene, &filtered, object, rot, from_geometry)?;
     for &i in &body.pixels.trimmed {
@@ -453,21 +487,17 @@ fn filtered_body(
 }
 
 /// The workspace's grid: around the start, the goals and the via-points that resolve
-/// (one the planner cannot resolve is its error to report, not the world's).
+/// (one that does not is the planner's error to report, not the world's).
 fn workspace(
-    scene: &Scene,
-    annotation: &Annotation,
-    goals: &[Vec3],
     body: &ObjectBody,
+    goals: &[Vec3],
+    via_states: &[Result<Vec3, String>],
+    annotation: &Annotation,
     config: &WorldConfig,
     rot: crate::math::Mat3,
 ) -> Grid {
     let mut extent = goals.to_vec();
-    for (i, via) in annotation.via_points.iter().enumerate() {
-        if let Ok(p) = goal_surface_point(scene, &via.surface(), i) {
-            extent.push(state_above(&p, via.height_m, &rot, body.min.z));
-        }
-    }
+    extent.extend(via_states.iter().flatten());
     workspace_grid(
         body.start,
         &extent,

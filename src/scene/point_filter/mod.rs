@@ -281,6 +281,14 @@ pub struct GeometryFilter {
     pub object_done: Option<(u16, u32)>,
 }
 
+impl GeometryFilter {
+    /// Whether this filtering holds for `filters` (the same geometry part: the object
+    /// and hazard settings do not change it). The one rule for reusing it.
+    pub fn serves(&self, filters: &PointFilters) -> bool {
+        self.settings == filters.geometry_part()
+    }
+}
+
 impl PointFilters {
     /// The settings with the object-only ones zeroed: equal for two settings exactly
     /// when their [`GeometryFilter`]s are equal.
