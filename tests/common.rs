@@ -129,6 +129,24 @@ pub fn das_loader(root: &Path) -> Result<usize, String> {
     Ok(n)
 }
 
+/// Says that a check is skipped and why where `cargo test` shows it (written past the
+/// test harness's output capture), counted: "skipped (2 in export): …". CI sets the
+/// `OPTIWORLD_REQUIRE_*` variables, under which nothing is skipped but fails instead.
+pub fn skipped(why: &str) {
+    use std::io::Write as _;
+    static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+    let binary = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .map(|s| {
+            s.rsplit_once('-')
+                .map_or(s.clone(), |(name, _)| name.to_string())
+        })
+        .unwrap_or_default();
+    let _ = writeln!(std::io::stderr(), "skipped ({n} in {binary}): {why}");
+}
+
 /// The mOSD learn set's folder (`OPTIWORLD_MOSD_DIR`), or `None` (the test says it is
 /// skipped) when it is not there; with `OPTIWORLD_REQUIRE_MOSD=1` a missing set fails.
 pub fn learn_set() -> Option<PathBuf> {
@@ -139,7 +157,7 @@ pub fn learn_set() -> Option<PathBuf> {
                 std::env::var_os("OPTIWORLD_REQUIRE_MOSD").is_none(),
                 "OPTIWORLD_REQUIRE_MOSD is set but OPTIWORLD_MOSD_DIR names no folder"
             );
-            eprintln!("skipped: OPTIWORLD_MOSD_DIR is not set (the mOSD learn set)");
+            skipped("OPTIWORLD_MOSD_DIR is not set (the mOSD learn set)");
             None
         }
     }
@@ -175,7 +193,7 @@ pub fn motorcycle(dir: &Path) -> Option<(PathBuf, PathBuf)> {
                 std::env::var("OPTIWORLD_REQUIRE_REAL_FRAMES").is_err(),
                 "scikit-image (the Motorcycle frame) is required here"
             );
-            eprintln!("scikit-image not installed: the Motorcycle test is skipped");
+            skipped("scikit-image is not installed (the Motorcycle frame)");
             return None;
         }
     };

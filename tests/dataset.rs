@@ -350,9 +350,7 @@ fn a_shard_killed_inside_a_write_leaves_nothing_in_the_merged_dataset() {
 #[test]
 fn the_slurm_array_requeued_merges_to_the_single_run() {
     let Some(conf) = std::env::var_os("OPTIWORLD_SLURM_CONF") else {
-        eprintln!(
-            "skipped: no Slurm (OPTIWORLD_SLURM_CONF unset; `.ci/slurm start DIR` starts one)"
-        );
+        common::skipped("no Slurm (OPTIWORLD_SLURM_CONF unset; `.ci/slurm start DIR` starts one)");
         return;
     };
     let slurm = |program: &str, args: &[&str]| -> String {
@@ -488,7 +486,7 @@ fn the_kubernetes_job_and_the_containerfile_agree_with_the_cli() {
                 std::env::var_os("OPTIWORLD_REQUIRE_PYTHON_DECODERS").is_none(),
                 "python3 with PyYAML is required here"
             );
-            eprintln!("skipped: python3 with PyYAML is not installed");
+            common::skipped("python3 with PyYAML is not installed");
             return;
         }
     };

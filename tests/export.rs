@@ -365,17 +365,17 @@ fn python_decoders(script: &str, args: &[&str]) -> Option<String> {
         Ok(out) => out,
         Err(e) => {
             assert!(!required, "python3 does not start: {e}");
-            eprintln!("python3 unavailable, skipped: {e}");
+            common::skipped(&format!("python3 does not start: {e}"));
             return None;
         }
     };
     if !out.status.success() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!required, "PyAV/OpenCV decode failed: {err}");
-        eprintln!(
-            "python decoders unavailable, skipped: {}",
+        common::skipped(&format!(
+            "the Python decoders (PyAV, OpenCV) are unavailable: {}",
             err.lines().last().unwrap_or("")
-        );
+        ));
         return None;
     }
     Some(String::from_utf8_lossy(&out.stdout).into_owned())

@@ -881,7 +881,7 @@ fn a_raw_frame_takes_five_actions_to_das_inputs() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let frames = raw_frames(dir.path());
     if frames.is_empty() {
-        eprintln!("skipped: no real frame (scikit-image, OPTIWORLD_MOSD_DIR)");
+        common::skipped("no real frame (scikit-image, OPTIWORLD_MOSD_DIR)");
         return;
     }
     let mut failures = Vec::new();
@@ -1005,7 +1005,7 @@ fn five_actions(dir: &Path, f: &RawFrame, second_click: bool) -> Result<(), Stri
 fn panels_fit_the_window_and_tools_never_move_the_view() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
     let Some(f) = raw_frames(dir.path()).into_iter().next() else {
-        eprintln!("skipped: no real frame (scikit-image, OPTIWORLD_MOSD_DIR)");
+        common::skipped("no real frame (scikit-image, OPTIWORLD_MOSD_DIR)");
         return;
     };
     for size in [[1280u32, 720], [1600, 960]] {

@@ -1,7 +1,7 @@
 //! Real sensor frames: `import pcd` on PCL clouds, and click-to-segment, supports and
-//! proposals on the real Kinect frames of the mOSD learn set (issue "Real sensor frames").
+//! proposals on the real Kinect frames of the mOSD learn set.
 //!
-//! The learn set is not in the repository (see the README, "Real sensor frames"): point
+//! The learn set is not in the repository (see the README, "Annotating a raw frame"): point
 //! `OPTIWORLD_MOSD_DIR` at it. Without it the learn-set tests say so and count as
 //! skipped; with `OPTIWORLD_REQUIRE_MOSD=1` a missing set fails.
 

@@ -714,18 +714,12 @@ impl Planner {
         mut notes: Vec<String>,
     ) -> Plan {
         let Asked {
-            scene,
             req,
             world,
             weights,
             goal,
+            ..
         } = *ask;
-        let Refined {
-            refined,
-            curve,
-            via_distances,
-            route,
-        } = refined;
         let body = match &mut self.body {
             Some((key, b)) if key.fits(world) => &*b,
             slot => {
@@ -734,13 +728,12 @@ impl Planner {
                     .1
             }
         };
-        let found = &seeded.found;
         // The search and the refinement end inside the goal region: the object is set
         // down on its support from there.
-        let curve = if found.reached {
-            resting::settle(world, body, &curve, &goal)
+        let curve = if seeded.found.reached {
+            resting::settle(world, body, &refined.curve, &goal)
         } else {
-            curve
+            refined.curve.clone()
         };
         let frames = resample_in_time(&curve, req.frames);
         let turn = orientation::plan_turn(
@@ -762,59 +755,14 @@ impl Planner {
                 m
             }
         };
-        let grid = &world.grid;
-        let g = grid.grid_from_scene;
-        let in_scene = |r: &crate::math::Mat3| plan_file::rows(&(g.transpose() * r * g));
-        let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
-        Plan {
-            version: PLAN_VERSION,
-            scene: scene.name.clone(),
-            variant: req.variant,
-            weights,
-            goal_index: req.goal_index,
-            status: if found.reached {
-                PlanStatus::Reached
-            } else {
-                PlanStatus::Closest
-            },
-            frames: frames.iter().map(to_scene).collect(),
-            seed: seeded.seed.iter().map(to_scene).collect(),
-            curve: curve.iter().map(to_scene).collect(),
-            control_points: refined.control.iter().map(to_scene).collect(),
-            object: world.object,
-            start: to_scene(&world.start_in_grid),
-            goal: to_scene(&goal),
-            goal_surface: to_scene(&world.goal_surfaces_in_grid[req.goal_index]),
-            up: arr(&scene.up),
+        let made = Made {
+            curve,
+            frames,
+            turn,
             metrics,
-            energy_trace: refined.energy_trace.clone(),
-            energy_terms: refined.terms,
-            expansions: found.expansions,
-            refine_iterations: refined.iterations,
-            vias: seeded
-                .via_points
-                .iter()
-                .zip(&via_distances)
-                .map(|(v, &distance_m)| ViaPassage {
-                    state: to_scene(v),
-                    distance_m,
-                })
-                .collect(),
-            route,
-            rotations: turn
-                .as_ref()
-                .map(|t| t.schedule.rotations.iter().map(in_scene).collect())
-                .unwrap_or_default(),
-            turn: turn.as_ref().map(|t| TurnReport {
-                goal_rotation: in_scene(&t.goal),
-                window: t.schedule.window,
-                upright_limit_deg: t.upright_limit_deg,
-            }),
             notes,
-            timing_ms: PlanTiming::default(),
-            grid_dims: grid.dims,
-            cell_m: grid.cell_m,
-        }
+        };
+        plan_record(ask, seeded, refined, made)
     }
 
     /// The cost field for `goal` under `weights`: the λ-scaled safety fields are kept
@@ -864,6 +812,94 @@ impl Planner {
 pub enum InWorld {
     Planned(PlannedInWorld),
     NoPlan(NoPlan),
+}
+
+/// What the frames stage made: the settled curve, its frames, the turn along them, the
+/// metrics and the notes.
+struct Made {
+    curve: Vec<Vec3>,
+    frames: Vec<Vec3>,
+    turn: Option<orientation::PlannedTurn>,
+    metrics: metrics::Metrics,
+    notes: Vec<String>,
+}
+
+/// The plan record (scene frame) of what the stages made.
+fn plan_record(ask: &Asked, seeded: Seeded, refined: Refined, made: Made) -> Plan {
+    let Asked {
+        scene,
+        req,
+        world,
+        weights,
+        goal,
+    } = *ask;
+    let Refined {
+        refined,
+        via_distances,
+        route,
+        ..
+    } = refined;
+    let Made {
+        curve,
+        frames,
+        turn,
+        metrics,
+        notes,
+    } = made;
+    let found = &seeded.found;
+    let grid = &world.grid;
+    let g = grid.grid_from_scene;
+    let in_scene = |r: &crate::math::Mat3| plan_file::rows(&(g.transpose() * r * g));
+    let to_scene = |v: &Vec3| arr(&grid.to_scene(v));
+    Plan {
+        version: PLAN_VERSION,
+        scene: scene.name.clone(),
+        variant: req.variant,
+        weights,
+        goal_index: req.goal_index,
+        status: if found.reached {
+            PlanStatus::Reached
+        } else {
+            PlanStatus::Closest
+        },
+        frames: frames.iter().map(to_scene).collect(),
+        seed: seeded.seed.iter().map(to_scene).collect(),
+        curve: curve.iter().map(to_scene).collect(),
+        control_points: refined.control.iter().map(to_scene).collect(),
+        object: world.object,
+        start: to_scene(&world.start_in_grid),
+        goal: to_scene(&goal),
+        goal_surface: to_scene(&world.goal_surfaces_in_grid[req.goal_index]),
+        up: arr(&scene.up),
+        metrics,
+        energy_trace: refined.energy_trace.clone(),
+        energy_terms: refined.terms,
+        expansions: found.expansions,
+        refine_iterations: refined.iterations,
+        vias: seeded
+            .via_points
+            .iter()
+            .zip(&via_distances)
+            .map(|(v, &distance_m)| ViaPassage {
+                state: to_scene(v),
+                distance_m,
+            })
+            .collect(),
+        route,
+        rotations: turn
+            .as_ref()
+            .map(|t| t.schedule.rotations.iter().map(in_scene).collect())
+            .unwrap_or_default(),
+        turn: turn.as_ref().map(|t| TurnReport {
+            goal_rotation: in_scene(&t.goal),
+            window: t.schedule.window,
+            upright_limit_deg: t.upright_limit_deg,
+        }),
+        notes,
+        timing_ms: PlanTiming::default(),
+        grid_dims: grid.dims,
+        cell_m: grid.cell_m,
+    }
 }
 
 /// What a plan request asks of one world: the stages of [`Planner::plan`] read it.

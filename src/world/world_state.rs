@@ -193,18 +193,12 @@ impl WorldState {
         let geometry = geometry_for(scene, &annotation.filters, geometry);
         let geometry_filter_ms = t0.elapsed().as_secs_f64() * 1e3;
         let t_roles = Instant::now();
-        let task = Task::read(scene, annotation);
-        let (filtered, roles, risks, body) =
-            filtered_body(scene, annotation, &task, &geometry, rot)?;
+        let (filtered, roles, risks, body, task) =
+            filtered_body(scene, annotation, &geometry, rot)?;
         let roles_ms = t_roles.elapsed().as_secs_f64() * 1e3;
         let (start, body_min, body_max) = (body.start, body.min, body.max);
         let (goals, goal_surfaces) = goal_states(scene, annotation, &filtered, rot, body_min.z)?;
-        let via_states: Vec<_> = (resolved.via_points.iter().zip(&annotation.via_points))
-            .map(|(p, via)| {
-                p.clone()
-                    .map(|p| state_above(&p, via.height_m, &rot, body_min.z))
-            })
-            .collect();
+        let via_states = via_states(resolved.via_points, annotation, &rot, body_min.z);
         let grid = workspace(&body, &goals, &via_states, annotation, config, rot);
         let t_voxels = Instant::now();
         let cells = voxel_cells(scene, &filtered, &roles, &body.pixels, object, &grid);
@@ -238,13 +232,9 @@ impl WorldState {
             || {
                 let voxels = || {
                     let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                    let seen = Seen {
-                        pixels: &body.pixels,
-                        start,
-                        body: (body_min, body_max),
-                        along: resolved.seen_at,
-                    };
-                    let unseen = unseen_space(scene, annotation, &filtered, object, &grid, seen);
+                    let (filters, seen_at) = (&annotation.filters, resolved.seen_at);
+                    let unseen =
+                        unseen_space(scene, filters, &filtered, object, &grid, &body, seen_at);
                     for (v, &u) in voxels.iter_mut().zip(&unseen) {
                         *v |= u;
                     }
@@ -426,18 +416,17 @@ fn spill_column_m(task: &Task, config: &WorldConfig) -> f32 {
     }
 }
 
-/// The object's filters, then every pixel's role and risk (hazard masks grown by
+/// The object's filters beside the instruction read and every pixel's role and risk (hazard masks grown by
 /// `hazard_grow_px` onto kept neighbours at the same depth).
 fn filter_and_roles(
     scene: &Scene,
     annotation: &Annotation,
-    task: &Task,
     geometry: &GeometryFilter,
     object: u16,
-) -> (FilteredPoints, Vec<Role>, Vec<f32>) {
+) -> (FilteredPoints, Vec<Role>, Vec<f32>, Task) {
     let filters = &annotation.filters;
     // The object's filters and the pixels' roles do not depend on each other.
-    let (filtered, (mut roles, mut risks)) = side_by_side(
+    let (filtered, ((mut roles, mut risks), task)) = side_by_side(
         || {
             filter_object_with(
                 geometry,
@@ -449,7 +438,13 @@ fn filter_and_roles(
                 filters,
             )
         },
-        || resolve_pixel_roles_with(scene, annotation, &task.intent),
+        || {
+            let task = Task::read(scene, annotation);
+            (
+                resolve_pixel_roles_with(scene, annotation, &task.intent),
+                task,
+            )
+        },
     );
     if filters.hazard_grow_px > 0 {
         let kept: Vec<bool> = filtered.status.iter().map(|s| s.is_kept()).collect();
@@ -464,7 +459,7 @@ fn filter_and_roles(
             filters.depth_tol,
         );
     }
-    (filtered, roles, risks)
+    (filtered, roles, risks, task)
 }
 
 /// The point-map filters, the roles, and the moved object's body (grid frame): what
@@ -472,18 +467,30 @@ fn filter_and_roles(
 fn filtered_body(
     scene: &Scene,
     annotation: &Annotation,
-    task: &Task,
     geometry: &GeometryFilter,
     rot: crate::math::Mat3,
-) -> Result<(FilteredPoints, Vec<Role>, Vec<f32>, ObjectBody), WorldError> {
+) -> Result<(FilteredPoints, Vec<Role>, Vec<f32>, ObjectBody, Task), WorldError> {
     let object = annotation.object.ok_or(WorldError::NoObject)?;
-    let (filtered, mut roles, risks) = filter_and_roles(scene, annotation, task, geometry, object);
+    let (filtered, mut roles, risks, task) = filter_and_roles(scene, annotation, geometry, object);
     let from_geometry = annotation.filters.body_from_geometry;
     let body = ObjectBody::of(scene, &filtered, object, rot, from_geometry)?;
     for &i in &body.pixels.trimmed {
         roles[i] = Role::SupportSurface;
     }
-    Ok((filtered, roles, risks, body))
+    Ok((filtered, roles, risks, body, task))
+}
+
+/// The object's centroid (grid frame) at each via-point whose surface point resolved,
+/// or why one did not.
+fn via_states(
+    via_points: &[Result<Vec3, String>],
+    annotation: &Annotation,
+    rot: &crate::math::Mat3,
+    body_min_z: f32,
+) -> Vec<Result<Vec3, String>> {
+    (via_points.iter().zip(&annotation.via_points))
+        .map(|(p, via)| (p.clone()).map(|p| state_above(&p, via.height_m, rot, body_min_z)))
+        .collect()
 }
 
 /// The workspace's grid: around the start, the goals and the via-points that resolve
@@ -508,47 +515,37 @@ fn workspace(
     )
 }
 
-/// Where the moved object was seen, so never unseen space: its own pixels, its start and
-/// body box (grid frame), and its centroids along a source video's track (scene frame).
-struct Seen<'a> {
-    pixels: &'a super::body::BodyPixels,
-    start: Vec3,
-    body: (Vec3, Vec3),
-    along: &'a [Vec3],
-}
-
-/// The unseen voxels (none where the annotation's filters leave unseen space free): the
-/// space behind what the first frame sees, but around the object
-/// at rest, as far as a start may be repaired (what it hides of its surroundings is
+/// The unseen voxels (none where the `filters` leave unseen space free): the space
+/// behind what the first frame sees, but around the moved object at rest, as far as a
+/// start may be repaired (what it hides of its surroundings is
 /// where it stands), and along where it was seen, as far (the track's noise, its bottom
 /// as the world sees it) as around its start.
 fn unseen_space(
     scene: &Scene,
-    annotation: &Annotation,
+    filters: &crate::scene::PointFilters,
     filtered: &FilteredPoints,
     object: u16,
     grid: &Grid,
-    seen: Seen,
+    body: &ObjectBody,
+    seen_at: &[Vec3],
 ) -> Vec<bool> {
-    if !annotation.filters.unseen_occupied {
+    if !filters.unseen_occupied {
         return vec![false; grid.len()];
     }
-    let depth = super::unseen::seen_depth(scene, filtered, seen.pixels, object);
+    let depth = super::unseen::seen_depth(scene, filtered, &body.pixels, object);
     let mut unseen = super::unseen::unseen_voxels(grid, scene, &depth);
-    let repair = annotation.filters.repair_radius_m.max(0.0);
+    let repair = filters.repair_radius_m.max(0.0);
     let reach = Vec3::repeat((2.0 * grid.cell_m).max(repair));
-    let (body_min, body_max) = seen.body;
-    let (lo, hi) = (seen.start + body_min - reach, seen.start + body_max + reach);
+    let (lo, hi) = (body.start + body.min - reach, body.start + body.max + reach);
     super::unseen::clear_box(grid, &mut unseen, &lo, &hi);
     let rot = grid.grid_from_scene;
-    for w in seen
-        .along
+    for w in seen_at
         .windows(2)
-        .chain((seen.along.len() == 1).then_some(seen.along))
+        .chain((seen_at.len() == 1).then_some(seen_at))
     {
         let (a, b) = (rot * w[0], rot * w[w.len() - 1]);
-        let lo = a.inf(&b) + body_min - reach;
-        let hi = a.sup(&b) + body_max + reach;
+        let lo = a.inf(&b) + body.min - reach;
+        let hi = a.sup(&b) + body.max + reach;
         super::unseen::clear_box(grid, &mut unseen, &lo, &hi);
     }
     unseen
