@@ -341,6 +341,12 @@ fn decoded_tracking_video_matches_das_rule_within_encoder_noise() {
         // chroma blurs colour edges): no bias (the encoder crate's truncating conversion
         // gave −1.05), most pixels within ±2, nearly all within ±3.
         let (two, three) = (within(2), within(3));
+        println!(
+            "frame {t}: {:.2} % within ±2 levels, {:.2} % within ±3, {:.2} % within ±8 (mean bias {mean:+.2})",
+            100.0 * two,
+            100.0 * three,
+            100.0 * within(8)
+        );
         assert!(
             three >= 0.93 && two >= 0.8,
             "frame {t}: {:.2} % within ±2 levels, {:.2} % within ±3 (mean bias {mean:+.2})",
