@@ -7,6 +7,7 @@ use clap::Args;
 
 use optiworld::export::das::{DasOptions, Fit, PromptFrom};
 use optiworld::scene::{Goal, GoalRotation, ViaPoint};
+use optiworld::world::vlm::VlmConfig;
 use optiworld::{PlanRequest, Scene, Variant};
 
 /// Where the bundled scenes live (next to Cargo.toml, or next to the binary).
@@ -34,27 +35,38 @@ pub const MAX_FRAMES: usize = 10_000;
 #[derive(Args, Debug, Clone)]
 pub struct DasArgs {
     /// stretch (DaS's own resize, default) or crop (centre crop to 3:2, intrinsics adjusted).
-    #[arg(long, default_value = "stretch", value_parser = fit_value)]
+    #[arg(long, default_value = "stretch", value_parser = fit_value())]
     pub fit: Fit,
     /// caption (default: a description of the planned motion, as DaS was trained on) or
     /// instruction (the annotation's instruction; the caption where it is empty).
-    #[arg(long, default_value = "caption", value_parser = prompt_from_value)]
+    #[arg(long, default_value = "caption", value_parser = prompt_from_value())]
     pub prompt_from: PromptFrom,
 }
 
-/// `--fit`, read as the flags are parsed.
-fn fit_value(s: &str) -> Result<Fit, String> {
-    Fit::parse(s).ok_or_else(|| "expected stretch or crop".to_string())
+/// A flag that takes one of `names`: clap lists them in the help, completes them and
+/// refuses any other as the flags are parsed; `parse` reads the name into its type.
+fn one_of<T: Clone + Send + Sync + 'static>(
+    names: impl IntoIterator<Item = &'static str>,
+    parse: fn(&str) -> Option<T>,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(names)
+        .try_map(move |s| parse(&s).ok_or_else(|| format!("{s:?} is not a known value")))
 }
 
-/// `--prompt-from`, read as the flags are parsed.
-fn prompt_from_value(s: &str) -> Result<PromptFrom, String> {
-    PromptFrom::parse(s).ok_or_else(|| "expected caption or instruction".to_string())
+/// `--fit`.
+fn fit_value() -> impl clap::builder::TypedValueParser<Value = Fit> {
+    one_of(["stretch", "crop"], Fit::parse)
 }
 
-/// `--variant` (and each of `--variants`), read as the flags are parsed.
-pub fn variant_value(s: &str) -> Result<Variant, String> {
-    parse_variant(s.trim()).map_err(|e| e.to_string())
+/// `--prompt-from`.
+fn prompt_from_value() -> impl clap::builder::TypedValueParser<Value = PromptFrom> {
+    one_of(["caption", "instruction"], PromptFrom::parse)
+}
+
+/// `--variant` (and each of `--variants`).
+pub fn variant_value() -> impl clap::builder::TypedValueParser<Value = Variant> {
+    one_of(Variant::ALL.map(Variant::as_str), Variant::parse)
 }
 
 impl DasArgs {
@@ -136,8 +148,8 @@ pub struct PlannerArgs {
     /// Which annotated goal to plan to (when no --goal is given).
     #[arg(long, default_value_t = 0)]
     pub goal_index: usize,
-    /// Planner variant: full, euclidean, no-safety, no-efficiency, no-smoothness, no-semantics.
-    #[arg(long, default_value = "full", value_parser = variant_value)]
+    /// Planner variant (the paper's ablations).
+    #[arg(long, default_value = "full", value_parser = variant_value())]
     pub variant: Variant,
     /// Set a weight or parameter, e.g. --set safe=0 --set resolution=64 (repeatable;
     /// `optiworld weights` lists them with their ranges).
@@ -210,14 +222,6 @@ pub fn parse_floats<const N: usize>(s: &str, what: &str) -> anyhow::Result<[f32;
     Ok(out)
 }
 
-/// Parses a variant name with a helpful error.
-pub fn parse_variant(s: &str) -> anyhow::Result<Variant> {
-    Variant::parse(s).with_context(|| {
-        let names: Vec<&str> = Variant::ALL.iter().map(|v| v.as_str()).collect();
-        format!("unknown variant {s:?}; known: {}", names.join(", "))
-    })
-}
-
 /// Height of a `--via-pixel` via-point above its surface when none is given, metres.
 pub const DEFAULT_VIA_HEIGHT_M: f32 = 0.03;
 
@@ -259,7 +263,44 @@ impl PlannerArgs {
         Ok(out)
     }
 
-    /// The request these options make on `scene`.
+    /// Where `--roles vlm` asks (`None` for the rules): the endpoint, the model and the
+    /// timeout, from the flags or `OPTIWORLD_VLM_URL` / `OPTIWORLD_VLM_MODEL`.
+    pub fn vlm(&self) -> anyhow::Result<Option<VlmConfig>> {
+        if self.roles != RolesFrom::Vlm {
+            return Ok(None);
+        }
+        let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
+        let Some(url) = self.vlm_url.clone().or_else(|| env("OPTIWORLD_VLM_URL")) else {
+            bail!("--roles vlm needs --vlm-url (or OPTIWORLD_VLM_URL)");
+        };
+        let model = self
+            .vlm_model
+            .clone()
+            .or_else(|| env("OPTIWORLD_VLM_MODEL"))
+            .unwrap_or_else(|| optiworld::world::vlm::DEFAULT_MODEL.to_string());
+        if !(self.vlm_timeout_s.is_finite() && self.vlm_timeout_s > 0.0) {
+            bail!("--vlm-timeout-s must be a positive number of seconds");
+        }
+        Ok(Some(VlmConfig {
+            url,
+            model,
+            timeout: std::time::Duration::from_secs_f32(self.vlm_timeout_s.min(3600.0)),
+        }))
+    }
+
+    /// The request these options make on `scene`, with the labels' roles from where
+    /// `--roles` says: the flags read ([`PlannerArgs::request`]), then, with `--roles
+    /// vlm`, the model asked.
+    pub fn request_with_roles(&self, scene: &Scene) -> anyhow::Result<PlanRequest> {
+        let mut req = self.request(scene)?;
+        if let Some(cfg) = self.vlm()? {
+            ask_vlm_roles(scene, &mut req.annotation, &cfg);
+        }
+        Ok(req)
+    }
+
+    /// The request these options make on `scene`: the flags read and checked against
+    /// the scene and nothing asked of anyone.
     pub fn request(&self, scene: &Scene) -> anyhow::Result<PlanRequest> {
         if !(4..=MAX_FRAMES).contains(&self.frames) {
             bail!("--frames {}: must be within 4..={MAX_FRAMES}", self.frames);
@@ -327,41 +368,26 @@ impl PlannerArgs {
         }
         ann.validate()
             .map_err(|e| anyhow::anyhow!("the plan request: {e}"))?;
-        if self.roles == RolesFrom::Vlm {
-            let env = |k: &str| std::env::var(k).ok().filter(|v| !v.is_empty());
-            let Some(url) = self.vlm_url.clone().or_else(|| env("OPTIWORLD_VLM_URL")) else {
-                bail!("--roles vlm needs --vlm-url (or OPTIWORLD_VLM_URL)");
-            };
-            let model = self
-                .vlm_model
-                .clone()
-                .or_else(|| env("OPTIWORLD_VLM_MODEL"))
-                .unwrap_or_else(|| optiworld::world::vlm::DEFAULT_MODEL.to_string());
-            if !(self.vlm_timeout_s.is_finite() && self.vlm_timeout_s > 0.0) {
-                bail!("--vlm-timeout-s must be a positive number of seconds");
-            }
-            let cfg = optiworld::world::vlm::VlmConfig {
-                url,
-                model,
-                timeout: std::time::Duration::from_secs_f32(self.vlm_timeout_s.min(3600.0)),
-            };
-            match optiworld::world::vlm::ask(scene, &ann, &cfg) {
-                Ok(answer) => {
-                    for d in &answer.dropped {
-                        eprintln!("note: VLM answer: {d} (the rules decide that label)");
-                    }
-                    optiworld::world::vlm::apply(
-                        &mut ann,
-                        &answer,
-                        &optiworld::world::vlm::source_mark(&cfg.model),
-                    );
-                }
-                Err(e) => eprintln!("warning: VLM roles unavailable, using the rules: {e}"),
-            }
-        }
         Ok(PlanRequest {
             frames: self.frames,
             ..PlanRequest::for_goal(ann, self.variant, goal_index)
         })
+    }
+}
+
+/// Asks the model at `cfg` for the roles of `scene`'s labels and stores its answer in
+/// `annotation` as label overrides marked with the model's name; what it leaves out or
+/// gets wrong stays with the rules, and where it cannot be reached the rules decide all
+/// (each said on stderr).
+fn ask_vlm_roles(scene: &Scene, annotation: &mut optiworld::Annotation, cfg: &VlmConfig) {
+    match optiworld::world::vlm::ask(scene, annotation, cfg) {
+        Ok(answer) => {
+            for d in &answer.dropped {
+                eprintln!("note: VLM answer: {d} (the rules decide that label)");
+            }
+            let mark = optiworld::world::vlm::source_mark(&cfg.model);
+            optiworld::world::vlm::apply(annotation, &answer, &mark);
+        }
+        Err(e) => eprintln!("warning: VLM roles unavailable, using the rules: {e}"),
     }
 }

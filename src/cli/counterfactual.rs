@@ -12,7 +12,7 @@ use optiworld::scene::weights::WeightSweep;
 use optiworld::scene::{Goal, ViaPoint};
 use optiworld::{Plan, PlanOutcome, PlanRequest, Planner, Variant};
 
-use super::common::{DasArgs, load_scene, parse_variant};
+use super::common::{DasArgs, load_scene};
 
 /// Counterfactual exploration (paper §5.4): one scene, one plan per case where only the
 /// goal, the via-points, the turn at the goal, one weight, or the variant changes. Writes one plan per case, `labels.jsonl`
@@ -29,9 +29,10 @@ pub struct Counterfactual {
         long,
         value_name = "DEG,…",
         allow_hyphen_values = true,
+        value_delimiter = ',',
         conflicts_with_all = ["sweep", "variants", "via_sets"]
     )]
-    yaws: Option<String>,
+    yaws: Option<Vec<f32>>,
     /// JSON list of via-point lists, one case each ([[{"pixel": [u, v], "height_m": 0.05}, …], [], …];
     /// `[]` plans without via-points).
     #[arg(long, value_name = "FILE.json", conflicts_with_all = ["sweep", "variants"])]
@@ -40,8 +41,8 @@ pub struct Counterfactual {
     #[arg(long, conflicts_with = "variants")]
     sweep: Option<String>,
     /// Comma-separated variants.
-    #[arg(long)]
-    variants: Option<String>,
+    #[arg(long, value_delimiter = ',', value_parser = super::common::variant_value())]
+    variants: Option<Vec<Variant>>,
     /// Also export every case as DaS inputs (dataset layout) into OUT/das.
     #[arg(long)]
     das: bool,
@@ -105,13 +106,9 @@ impl Counterfactual {
                     request: r,
                 });
             }
-        } else if let Some(list) = &self.yaws {
-            check_case_count(list.split(',').count(), "--yaws")?;
-            for y in list.split(',') {
-                let deg: f32 = y
-                    .trim()
-                    .parse()
-                    .with_context(|| format!("--yaws: {y:?} is not a number of degrees"))?;
+        } else if let Some(yaws) = &self.yaws {
+            check_case_count(yaws.len(), "--yaws")?;
+            for &deg in yaws {
                 let mut r = base.clone();
                 let rotation = optiworld::scene::GoalRotation::YawDeg(deg);
                 rotation
@@ -138,13 +135,13 @@ impl Counterfactual {
                     request: r,
                 });
             }
-        } else if let Some(list) = &self.variants {
-            check_case_count(list.split(',').count(), "--variants")?;
-            for v in list.split(',') {
+        } else if let Some(variants) = &self.variants {
+            check_case_count(variants.len(), "--variants")?;
+            for &variant in variants {
                 let mut r = base.clone();
-                r.variant = parse_variant(v.trim())?;
+                r.variant = variant;
                 cases.push(Case {
-                    name: r.variant.to_string(),
+                    name: variant.to_string(),
                     request: r,
                 });
             }

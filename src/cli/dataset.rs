@@ -43,7 +43,7 @@ pub struct Cases {
     /// Scene folders or folders of scenes.
     scenes: Vec<PathBuf>,
     /// Variants (comma-separated).
-    #[arg(long, default_value = "full", value_delimiter = ',', value_parser = super::common::variant_value)]
+    #[arg(long, default_value = "full", value_delimiter = ',', value_parser = super::common::variant_value())]
     variants: Vec<optiworld::plan::Variant>,
     /// `annotation` (the first annotated goal) or `all` (every annotated goal).
     #[arg(long, default_value = "annotation", value_parser = ["annotation", "all"])]

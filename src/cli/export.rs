@@ -93,7 +93,7 @@ impl Das {
                 plan
             }
             None => {
-                let req = self.planner.request(&scene)?;
+                let req = self.planner.request_with_roles(&scene)?;
                 match Planner::new().plan(&scene, &req)? {
                     PlanOutcome::Planned(p) => *p,
                     PlanOutcome::NoPlan(why) => bail!("no plan: {why}"),
@@ -140,7 +140,7 @@ pub struct DasDataset {
     /// Scene folders or folders of scenes.
     scenes: Vec<PathBuf>,
     /// Variants per scene (comma-separated), e.g. full,no-safety.
-    #[arg(long, default_value = "full", value_delimiter = ',', value_parser = super::common::variant_value)]
+    #[arg(long, default_value = "full", value_delimiter = ',', value_parser = super::common::variant_value())]
     variants: Vec<optiworld::plan::Variant>,
     /// Also one sample per annotated goal (counterfactual goals).
     #[arg(long)]

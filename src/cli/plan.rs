@@ -44,7 +44,7 @@ impl PlanCmd {
             outputs.push(("--rerun", rrd.as_path()));
         }
         optiworld::files::check_distinct_outputs(&outputs)?;
-        let req = self.planner.request(&scene)?;
+        let req = self.planner.request_with_roles(&scene)?;
         let mut planner = Planner::new();
         let outcome = planner
             .plan(&scene, &req)
