@@ -342,39 +342,43 @@ impl Plugin for SessionPlugin {
         }
         app.insert_resource(session)
             .insert_resource(edit)
-            .insert_resource(plan)
-            .init_resource::<ViewSettings>()
-            .init_resource::<UiLayout>()
-            .init_resource::<SegmentCache>()
-            .init_resource::<SegmentTool>()
-            .add_message::<SessionCommand>()
-            .add_message::<EditCommand>()
-            .add_message::<ViewCommand>()
-            .add_message::<TaskCommand>()
-            .add_message::<SegmentCommand>()
-            .add_systems(
-                Update,
-                (
-                    apply_session_commands,
-                    segmenting::prepare_segment_index,
-                    segmenting::apply_segment_commands,
-                    edit_commands::apply_edit_commands,
-                    edit_commands::sync_scene_labels,
-                    view_commands::apply_view_commands,
-                    task_commands::apply_task_commands,
-                    autosave,
-                )
-                    .chain()
-                    .in_set(EditorSystems::Commands),
-            );
+            .insert_resource(plan);
+        add_session_commands(app);
     }
+}
+
+/// The session's resources, command queues and command systems (after its [`Session`],
+/// [`Edit`] and [`PlanState`]): what [`SessionPlugin`] adds, and what its tests run.
+fn add_session_commands(app: &mut App) {
+    app.init_resource::<ViewSettings>()
+        .init_resource::<UiLayout>()
+        .init_resource::<SegmentCache>()
+        .init_resource::<SegmentTool>()
+        .add_message::<SessionCommand>()
+        .add_message::<EditCommand>()
+        .add_message::<ViewCommand>()
+        .add_message::<TaskCommand>()
+        .add_message::<SegmentCommand>()
+        .add_systems(
+            Update,
+            (
+                apply_session_commands,
+                segmenting::prepare_segment_index,
+                segmenting::apply_segment_commands,
+                edit_commands::apply_edit_commands,
+                edit_commands::sync_scene_labels,
+                view_commands::apply_view_commands,
+                task_commands::apply_task_commands,
+                autosave,
+            )
+                .chain()
+                .in_set(EditorSystems::Commands),
+        );
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::app::edit_commands::apply_edit_commands;
-    use crate::app::view_commands::apply_view_commands;
     use crate::plan::Variant;
     use crate::scene::Role;
 
@@ -388,30 +392,21 @@ mod tests {
         dst
     }
 
-    /// An app with the command systems and the editor's resources, no window or GPU.
+    /// An app with the session's command systems as the editor wires them (and what
+    /// other plugins give them: the task pool, time, the sweep and VLM state), no window
+    /// or GPU.
     fn command_app() -> App {
         let (session, edit, plan) = session(Vec::new());
         let mut app = App::new();
-        app.insert_resource(session)
-            .insert_resource(edit)
-            .insert_resource(plan)
-            .init_resource::<ViewSettings>()
-            .init_resource::<UiLayout>()
-            .init_resource::<SegmentCache>()
-            .add_message::<EditCommand>()
-            .add_message::<SessionCommand>()
-            .add_message::<ViewCommand>()
-            .add_message::<SegmentCommand>()
+        app.add_plugins(bevy::app::TaskPoolPlugin::default())
+            .init_resource::<Time>()
+            .init_resource::<crate::app::sweep::Sweep>()
+            .init_resource::<crate::app::vlm_roles::VlmRoles>()
             .add_message::<AppExit>()
-            .add_systems(
-                Update,
-                (
-                    apply_session_commands,
-                    apply_edit_commands,
-                    apply_view_commands,
-                )
-                    .chain(),
-            );
+            .insert_resource(session)
+            .insert_resource(edit)
+            .insert_resource(plan);
+        add_session_commands(&mut app);
         app
     }
 
