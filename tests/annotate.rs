@@ -451,3 +451,79 @@ fn proposed_labels_are_whole_and_supports_are_supports() {
         }
     }
 }
+
+/// The Segment tool's Ctrl+click cuts the thing under it out of the segment (two things
+/// grown from two seeds, one cut: the other is left, whole), and a colour step stops the
+/// grow at a colour edge the geometry does not have (one thing painted half red, half
+/// blue: the click's half only; without the step, the whole thing).
+#[test]
+fn a_cut_removes_the_clicked_thing_and_a_colour_step_stops_at_a_colour_edge() {
+    use optiworld::editing::segment::subtract;
+    let (_dir, raw, _, truth) = raw_frame("clutter");
+    let index = SegmentIndex::new(&raw);
+    let mut found = things(&truth);
+    found.sort_by_key(|(_, px)| std::cmp::Reverse(px.len()));
+    let [(a_name, a), (b_name, b)] = [found[0].clone(), found[1].clone()];
+    let options = GrowOptions::default();
+    let both = grow(
+        &raw,
+        &index,
+        &[click_in(&raw, &a), click_in(&raw, &b)],
+        &options,
+    );
+    assert!(
+        iou(&both, &a) < 0.8 && iou(&both, &b) < 0.8,
+        "two seeds grow both '{a_name}' and '{b_name}'"
+    );
+    let cut = subtract(&raw, &index, &both, click_in(&raw, &b), &options);
+    let left_of_b = cut.iter().filter(|i| b.binary_search(i).is_ok()).count();
+    assert!(
+        iou(&cut, &a) >= 0.85 && left_of_b * 20 <= b.len(),
+        "the cut on '{b_name}' leaves IoU {:.3} with '{a_name}' and {left_of_b} of its {} pixels",
+        iou(&cut, &a),
+        b.len()
+    );
+    assert!(cut.len() < both.len() && cut.iter().all(|i| both.binary_search(i).is_ok()));
+
+    // Half of `a` red, half blue (by image column through its centroid).
+    let mut painted = raw.clone();
+    let centre_x = click_in(&raw, &a) % raw.width;
+    for &i in &a {
+        let x = i as usize % raw.width;
+        let colour = if x < centre_x {
+            [220, 30, 30]
+        } else {
+            [30, 30, 220]
+        };
+        painted.image.put_pixel(
+            x as u32,
+            (i as usize / raw.width) as u32,
+            image::Rgb(colour),
+        );
+    }
+    let left: Vec<u32> = a
+        .iter()
+        .copied()
+        .filter(|&i| (i as usize % raw.width) < centre_x)
+        .collect();
+    let seed = click_in(&painted, &left);
+    let whole = grow(&painted, &index, &[seed], &options);
+    assert!(
+        iou(&whole, &a) >= 0.85,
+        "without a colour step: the whole '{a_name}'"
+    );
+    let by_colour = GrowOptions {
+        colour_step: Some(40),
+        ..GrowOptions::default()
+    };
+    let half = grow(&painted, &index, &[seed], &by_colour);
+    let right = half
+        .iter()
+        .filter(|&&i| a.binary_search(&i).is_ok() && (i as usize % raw.width) >= centre_x)
+        .count();
+    assert!(
+        right * 50 <= a.len() && iou(&half, &left) >= 0.7,
+        "with a colour step: {right} pixels across the colour edge, IoU {:.3} with the red half",
+        iou(&half, &left)
+    );
+}

@@ -379,6 +379,7 @@ fn add_session_commands(app: &mut App) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::app::edit_commands::LabelCommand;
     use crate::plan::Variant;
     use crate::scene::Role;
 
@@ -397,6 +398,19 @@ mod tests {
     /// or GPU.
     fn command_app() -> App {
         let (session, edit, plan) = session(Vec::new());
+        app_with(session, edit, plan)
+    }
+
+    /// [`command_app`] with `scene` open, as the editor opens it.
+    fn scene_app(scene: PathBuf) -> App {
+        let (mut session, mut edit, mut plan) = session(vec![scene]);
+        edit.autosave = false;
+        open_scene(&mut session, &mut edit, &mut plan, 0);
+        assert!(session.scene.is_some(), "{}", edit.message);
+        app_with(session, edit, plan)
+    }
+
+    fn app_with(session: Session, edit: Edit, plan: PlanState) -> App {
         let mut app = App::new();
         app.add_plugins(bevy::app::TaskPoolPlugin::default())
             .init_resource::<Time>()
@@ -548,5 +562,148 @@ mod tests {
         assert_eq!(kept.instruction, "unsaved edit");
         assert!(e.message.contains("kept in"), "{}", e.message);
         assert!(e.prompt.is_none(), "b has no autosave");
+    }
+
+    fn via(x: f32) -> crate::scene::ViaPoint {
+        crate::scene::ViaPoint {
+            pixel: None,
+            point: Some([x, 0.1, 1.5]),
+            height_m: 0.03,
+        }
+    }
+
+    fn send(app: &mut App, cmd: EditCommand) -> &Edit {
+        app.world_mut().write_message(cmd);
+        app.update();
+        app.world().resource::<Edit>()
+    }
+
+    /// A path drag's updates are planned (the preview) but not recorded; its release is
+    /// one edit, undone in one step back to before the drag; a release where the drag
+    /// started records nothing.
+    #[test]
+    fn a_drag_is_previewed_then_recorded_once_at_its_release() {
+        let mut app = command_app();
+        let drag = |vias: Vec<crate::scene::ViaPoint>, preview| EditCommand::SetVias {
+            vias,
+            preview,
+            what: "drag path",
+        };
+        for x in [0.1, 0.2, 0.3] {
+            let edit = send(&mut app, drag(vec![via(x)], true));
+            assert_eq!(
+                edit.planned().via_points,
+                vec![via(x)],
+                "the preview is planned"
+            );
+            assert!(edit.annotation.via_points.is_empty() && !edit.dirty);
+        }
+        let edit = send(&mut app, drag(vec![via(0.4)], false));
+        assert!(edit.preview.is_none());
+        assert_eq!(edit.annotation.via_points, vec![via(0.4)]);
+        assert!(edit.dirty);
+        let edit = send(&mut app, EditCommand::Undo);
+        assert!(
+            edit.annotation.via_points.is_empty(),
+            "one undo goes back to before the drag, past its previews"
+        );
+        let edit = send(&mut app, EditCommand::Redo);
+        assert_eq!(edit.annotation.via_points, vec![via(0.4)]);
+
+        // A drag released where it started: the preview ends, nothing is recorded.
+        send(&mut app, drag(vec![via(0.4), via(0.5)], true));
+        let edit = send(&mut app, drag(vec![via(0.4)], false));
+        assert!(edit.preview.is_none());
+        assert_eq!(edit.planned().via_points, vec![via(0.4)]);
+        let edit = send(&mut app, EditCommand::Undo);
+        assert!(
+            edit.annotation.via_points.is_empty(),
+            "the undo undid the first drag: the second recorded nothing"
+        );
+    }
+
+    /// Label edits are undone with the annotation they changed: renaming, deleting the
+    /// object's label (no object then, its role override gone) and merging it into
+    /// another (the object follows), each undone to the labels and annotation before.
+    #[test]
+    fn label_edits_and_their_side_effects_are_undone_together() {
+        let dir = crate::scratch::tempdir().expect("tmp");
+        let mut app = scene_app(teaser_copy(dir.path(), "teaser"));
+        let before = app.world().resource::<Edit>().snapshot();
+        let object = before.annotation.object.expect("the teaser's object");
+        let labels = || -> Vec<crate::scene::Label> {
+            let edit = app.world().resource::<Edit>();
+            edit.labels.as_ref().expect("labels").labels.clone()
+        };
+        let other = labels()
+            .iter()
+            .map(|l| l.id)
+            .find(|&id| id != object)
+            .expect("another label");
+        let name_of = |edit: &Edit, id: u16| {
+            let labels = &edit.labels.as_ref().expect("labels").labels;
+            labels.iter().find(|l| l.id == id).map(|l| l.name.clone())
+        };
+        let old_name = name_of(app.world().resource::<Edit>(), other).expect("name");
+
+        let rename = LabelCommand::Rename {
+            id: other,
+            name: "fruit bowl".into(),
+        };
+        let edit = send(&mut app, EditCommand::Label(rename));
+        assert_eq!(name_of(edit, other).as_deref(), Some("fruit bowl"));
+        let edit = send(&mut app, EditCommand::Undo);
+        assert_eq!(name_of(edit, other), Some(old_name.clone()));
+        let edit = send(&mut app, EditCommand::Redo);
+        assert_eq!(name_of(edit, other).as_deref(), Some("fruit bowl"));
+        send(&mut app, EditCommand::Undo);
+
+        // A role override on the object's label, then the label deleted.
+        let set = EditCommand::SetLabel {
+            id: object,
+            role: Some(Role::Obstacle),
+            risk: Some(0.3),
+        };
+        let with_override = send(&mut app, set).snapshot();
+        assert!(
+            with_override
+                .annotation
+                .label_overrides
+                .contains_key(&object)
+        );
+        let edit = send(&mut app, EditCommand::Label(LabelCommand::Delete(object)));
+        assert_eq!(
+            edit.annotation.object, None,
+            "no object once its label is gone"
+        );
+        assert!(!edit.annotation.label_overrides.contains_key(&object));
+        assert_eq!(name_of(edit, object), None);
+        let map = &edit.labels.as_ref().expect("labels").map;
+        assert!(!map.contains(&object), "its pixels are unlabelled");
+        let edit = send(&mut app, EditCommand::Undo);
+        assert_eq!(
+            edit.snapshot(),
+            with_override,
+            "the delete undone, side effects too"
+        );
+
+        // Merged into another label: the object is that label now.
+        let merge = LabelCommand::Merge {
+            into: other,
+            from: object,
+        };
+        let edit = send(&mut app, EditCommand::Label(merge));
+        assert_eq!(edit.annotation.object, Some(other));
+        assert!(!edit.annotation.label_overrides.contains_key(&object));
+        let map = &edit.labels.as_ref().expect("labels").map;
+        assert!(!map.contains(&object));
+        let edit = send(&mut app, EditCommand::Undo);
+        assert_eq!(
+            edit.snapshot(),
+            with_override,
+            "the merge undone, side effects too"
+        );
+        let edit = send(&mut app, EditCommand::Undo);
+        assert_eq!(edit.snapshot(), before);
     }
 }
