@@ -562,6 +562,70 @@ fn crop_fit_keeps_projection_consistent() {
     assert!((u - 360.0).abs() < 0.01 && (v - (240.0 - 26.0) * 480.0 / 427.0).abs() < 0.01);
 }
 
+/// The Rerun recording shows the object as the tracking video moves it: turned a
+/// quarter turn about up by the last frame (each point where `object_motions.json`'s
+/// matrix puts it), carried without turning in the first.
+#[test]
+fn the_rerun_recording_shows_the_object_turned() {
+    let (scene, _) = teaser_plan();
+    let mut annotation = scene.annotation.clone();
+    annotation.goal_rotation = Some(optiworld::scene::GoalRotation::YawDeg(90.0));
+    let req = optiworld::PlanRequest::new(annotation);
+    let optiworld::PlanOutcome::Planned(turned) =
+        optiworld::Planner::new().plan(&scene, &req).expect("plan")
+    else {
+        panic!("no turned plan");
+    };
+    assert!(turned.turn.is_some(), "{:?}", turned.notes);
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let path = dir.path().join("turned.rrd");
+    rerun_log::write_recording(&path, &scene, Some(&turned), None).expect("write");
+    let logged = rerun_log::read_points_per_frame(&path, "world/object").expect("decode");
+    assert_eq!(logged.len(), turned.frames.len(), "one object per frame");
+    let body: Vec<[f32; 3]> = scene
+        .valid_indices()
+        .filter(|&i| scene.label_map[i] == turned.object)
+        .map(|i| scene.points[i])
+        .collect();
+    let first = &logged[&0];
+    let last = &logged[&(turned.frames.len() as i64 - 1)];
+    assert_eq!((first.len(), last.len()), (body.len(), body.len()));
+    // Frame 0 is the object where it stands; the last frame the body turned by the plan's
+    // rotation about its start centroid and carried to the last frame position.
+    let near = |a: [f32; 3], b: [f32; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-4);
+    assert!(first.iter().zip(&body).all(|(a, b)| near(*a, *b)));
+    let r = turned.frame_rotations()[turned.frames.len() - 1];
+    let (c, end) = (
+        optiworld::math::vec3(turned.start),
+        optiworld::math::vec3(turned.frames[turned.frames.len() - 1]),
+    );
+    let offset = end - optiworld::math::vec3(turned.frames[0]);
+    for (got, b) in last.iter().zip(&body) {
+        let want = r * (optiworld::math::vec3(*b) - c) + c + offset;
+        assert!(near(*got, [want.x, want.y, want.z]), "{got:?} vs {want:?}");
+    }
+    // A quarter turn about up: the body's spread moves from one horizontal axis to the
+    // other (against the untouched plan's last frame, which only carries it).
+    let up = optiworld::math::vec3(turned.up);
+    let side = up.cross(&optiworld::math::Vec3::z()).normalize();
+    let turned_side: f32 = last
+        .iter()
+        .zip(first)
+        .map(|(a, b)| {
+            let (a, b) = (
+                optiworld::math::vec3(*a) - end,
+                optiworld::math::vec3(*b) - c,
+            );
+            (a.dot(&side) - b.dot(&side)).abs()
+        })
+        .sum::<f32>()
+        / body.len() as f32;
+    assert!(
+        turned_side > 0.005,
+        "the body did not turn: {turned_side:.4} m"
+    );
+}
+
 #[test]
 fn rerun_recording_is_written_and_reread() {
     let (scene, plan) = teaser_plan();
@@ -621,6 +685,29 @@ fn das_dataset_layout() {
     let l1: serde_json::Value = serde_json::from_str(&labels[1]).expect("json");
     assert_eq!(l1["variant"], "no-safety");
     assert_eq!(l1["metrics"]["violation"], true);
+    // Each sample's placeholder video is its first frame held for DaS's 49 frames (as the
+    // labels say), within H.264's noise.
+    assert_eq!(l1["video_placeholder"], true);
+    for k in [0, 3] {
+        let first = image::open(out.join(format!("images/{k:05}.png")))
+            .expect("first frame")
+            .to_rgb8();
+        let video = video::read_mp4(&out.join(format!("videos/{k:05}.mp4"))).expect("decode");
+        assert_eq!((video.width, video.height), (720, 480));
+        assert_eq!(video.frames.len(), 49);
+        for (t, frame) in video.frames.iter().enumerate() {
+            let off = frame
+                .iter()
+                .zip(first.as_raw())
+                .filter(|(a, b)| a.abs_diff(**b) > 8)
+                .count();
+            assert!(
+                off * 50 <= frame.len(),
+                "sample {k} frame {t}: {off} of {} values differ from the first frame by more than 8",
+                frame.len()
+            );
+        }
+    }
 }
 
 /// Runs `das_command.txt` from another working directory against a stub DaS checkout

@@ -247,6 +247,43 @@ pub fn read_entity_paths(
     Ok(out)
 }
 
+/// Reads a recording back with the SDK's decoder: the 3D points logged at `entity`
+/// (`Points3D` positions) at each time of the `frame` timeline.
+#[cfg(feature = "rerun")]
+pub fn read_points_per_frame(
+    path: &Path,
+    entity: &str,
+) -> Result<std::collections::BTreeMap<i64, Vec<[f32; 3]>>, RerunError> {
+    use rerun::external::re_log_encoding::Decoder;
+    let err = |e: &dyn std::fmt::Display| RerunError {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
+    let file = std::fs::File::open(path).map_err(|e| err(&e))?;
+    let decoder = Decoder::<rerun::log::LogMsg>::decode_eager(std::io::BufReader::new(file))
+        .map_err(|e| err(&e))?;
+    let positions = rerun::Points3D::descriptor_positions().component;
+    let frame = rerun::TimelineName::from_static_str("frame");
+    let mut out = std::collections::BTreeMap::new();
+    for msg in decoder {
+        let msg = msg.map_err(|e| err(&e))?;
+        let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg else {
+            continue;
+        };
+        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).map_err(|e| err(&e))?;
+        if chunk.entity_path().to_string().trim_start_matches('/') != entity {
+            continue;
+        }
+        let times = chunk.iter_component_indices(frame, positions);
+        let values = chunk.iter_component::<rerun::components::Position3D>(positions);
+        for ((time, _), points) in times.zip(values) {
+            let points = points.iter().map(|p| [p.x(), p.y(), p.z()]).collect();
+            out.insert(time.as_i64(), points);
+        }
+    }
+    Ok(out)
+}
+
 /// Writes a recording (this build has no Rerun support: always an error).
 #[cfg(not(feature = "rerun"))]
 pub fn write_recording(
