@@ -175,6 +175,7 @@ fn laptop_mask(info: &ShotInfo) -> Vec<bool> {
 #[test]
 fn screenshots_are_not_blank() {
     let dir = shots();
+    let scene = optiworld::Scene::load(&scenes().join("teaser")).expect("teaser");
     for name in [
         "top_full",
         "top_nosafety",
@@ -189,7 +190,49 @@ fn screenshots_are_not_blank() {
             distinct_colors(&s.img) > 40,
             "{name} looks blank or uniform"
         );
+        // Not the bare photo: the photo view draws the plan over it, every other view
+        // is the scene seen from elsewhere (or coloured by role or cost).
+        if name == "photo_full" {
+            let f = hit_fraction(&s.img, &s.info.path_px, PATH_COLOR, 3);
+            assert!(f > 0.8, "{name}: the plan is not drawn over the photo");
+            // The measure below sees a photo as one: this view is mostly the photo.
+            let like = like_the_photo(&s, &scene.image);
+            assert!(
+                like > 0.5,
+                "{name}: only {:.0} % like the photo",
+                100.0 * like
+            );
+        } else {
+            let like = like_the_photo(&s, &scene.image);
+            assert!(
+                like < 0.5,
+                "{name}: {:.0} % of the view is the bare photo",
+                100.0 * like
+            );
+        }
     }
+}
+
+/// The fraction of the 3D view's pixels within 24 levels of the scene's photo stretched
+/// over the view.
+fn like_the_photo(s: &Shot, photo: &image::RgbImage) -> f32 {
+    let [vx, vy, vw, vh] = s.info.viewport;
+    let (x0, y0) = (vx.max(0.0) as u32, vy.max(0.0) as u32);
+    let (w, h) = (
+        (vw as u32).min(s.img.width() - x0),
+        (vh as u32).min(s.img.height() - y0),
+    );
+    let mut like = 0usize;
+    for y in 0..h {
+        for x in 0..w {
+            let p = photo.get_pixel(x * photo.width() / w.max(1), y * photo.height() / h.max(1));
+            let c = s.img.get_pixel(x0 + x, y0 + y);
+            if (0..3).all(|k| c[k].abs_diff(p[k]) <= 24) {
+                like += 1;
+            }
+        }
+    }
+    like as f32 / (w * h).max(1) as f32
 }
 
 #[test]
