@@ -208,6 +208,38 @@ fn assert_optimal(grid: &Grid, occupied: &[bool], field: &CostField, region: Goa
     }
 }
 
+/// The first scene point (not the object's) deeper than the 1 cm contact tolerance
+/// inside the moved body at some frame, judged from the scene's own points: the body is
+/// the box of the object's points in the frame of `up`, carried along the frames; the
+/// planner's grid, fields and metrics play no part.
+fn first_point_inside_the_body(scene: &Scene, plan: &optiworld::Plan) -> Option<(usize, [f32; 3])> {
+    let rot = Grid::frame_for_up(&optiworld::math::vec3(plan.up));
+    let start = rot * optiworld::math::vec3(plan.start);
+    let (mut lo, mut hi) = (Vec3::repeat(f32::INFINITY), Vec3::repeat(f32::NEG_INFINITY));
+    let mut others = Vec::new();
+    for i in scene.valid_indices() {
+        let q = rot * optiworld::math::vec3(scene.points[i]);
+        if scene.label_map[i] == plan.object {
+            lo = lo.inf(&(q - start));
+            hi = hi.sup(&(q - start));
+        } else {
+            others.push((q, scene.points[i]));
+        }
+    }
+    let tolerance = Vec3::repeat(0.01);
+    for (t, f) in plan.frame_points().iter().enumerate() {
+        let c = rot * f;
+        let (a, b) = (c + lo + tolerance, c + hi - tolerance);
+        if let Some((_, p)) = others
+            .iter()
+            .find(|(q, _)| (0..3).all(|k| q[k] > a[k] && q[k] < b[k]))
+        {
+            return Some((t, *p));
+        }
+    }
+    None
+}
+
 /// Over many random benchmark worlds (obstacles placed at random), the full planner's
 /// body never penetrates an obstacle deeper than the contact tolerance, and nearly every
 /// world plans (a planner that planned nothing would pass the first part alone).
@@ -233,6 +265,21 @@ fn body_never_enters_obstacles() {
                 p.metrics.max_penetration <= 0.01 + 1e-4,
                 "scene {i} {variant}: body penetrates {:.4} m",
                 p.metrics.max_penetration
+            );
+            // Judged from the scene itself too, not by the planner's own metric.
+            if let Some((t, point)) = first_point_inside_the_body(&scene, &p) {
+                panic!("scene {i} {variant}: scene point {point:?} inside the body at frame {t}");
+            }
+            // The same path 3 cm lower, into the support: the judge sees it.
+            let mut sunk = (*p).clone();
+            for f in &mut sunk.frames {
+                for k in 0..3 {
+                    f[k] -= 0.03 * p.up[k];
+                }
+            }
+            assert!(
+                first_point_inside_the_body(&scene, &sunk).is_some(),
+                "scene {i} {variant}: a body sunk 3 cm into its support is not caught"
             );
         }
     }
