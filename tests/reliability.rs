@@ -605,38 +605,68 @@ fn counts_from_flags_are_bounded_before_anything_is_allocated() {
 #[test]
 fn many_labels_are_linear_and_duplicate_ids_are_refused() {
     let dir = optiworld::scratch::tempdir().expect("tmp");
-    // 10^6 entries (ids repeat: u16) in scene.json.
-    let scene = teaser_copy(dir.path(), "entries");
-    let path = scene.join("scene.json");
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
-    let entries: Vec<serde_json::Value> = (0..1_000_000u32)
-        .map(|i| serde_json::json!({ "id": 1 + (i % 65535), "name": format!("thing {i}") }))
-        .collect();
-    m["labels"]["entries"] = serde_json::Value::Array(entries);
-    std::fs::write(&path, m.to_string()).expect("write");
-    let t = Instant::now();
-    run_fails_with(&["inspect", s(&scene)], &["scene.json", "named twice"]);
-    assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
-    // A label map holding 65 535 distinct ids.
-    let scene = teaser_copy(dir.path(), "ids");
-    let path = scene.join("scene.json");
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
-    let map = m["labels"]["map"].as_str().expect("map").to_string();
-    let (w, h) = image::image_dimensions(scene.join(&map)).expect("dims");
-    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
-        image::Luma([1 + ((y * w + x) % 65535) as u16])
-    })
-    .save(scene.join("ids.png"))
-    .expect("ids");
-    m["labels"]["map"] = serde_json::json!("ids.png");
-    std::fs::write(&path, m.to_string()).expect("write");
-    let t = Instant::now();
-    let (ok, out, err) = run(&["inspect", s(&scene)]);
-    assert!(ok, "{err}");
-    assert!(out.contains("65535"), "all labels listed");
-    assert!(t.elapsed() < Duration::from_secs(6), "{:?}", t.elapsed());
+    // 10^6 entries (ids repeat: u16) in scene.json, and a quarter of them: refused as
+    // fast as they are read, four times the entries in about four times the time (a
+    // quadratic duplicate check would take sixteen).
+    let entries_scene = |name: &str, n: u32| {
+        let scene = teaser_copy(dir.path(), name);
+        let path = scene.join("scene.json");
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+        let entries: Vec<serde_json::Value> = (0..n)
+            .map(|i| serde_json::json!({ "id": 1 + (i % 65535), "name": format!("thing {i}") }))
+            .collect();
+        m["labels"]["entries"] = serde_json::Value::Array(entries);
+        std::fs::write(&path, m.to_string()).expect("write");
+        scene
+    };
+    let timed = |scene: &Path| {
+        let t = Instant::now();
+        run_fails_with(&["inspect", s(scene)], &["scene.json", "named twice"]);
+        t.elapsed()
+    };
+    let (quarter, whole) = (
+        entries_scene("quarter", 250_000),
+        entries_scene("entries", 1_000_000),
+    );
+    let (tq, tw) = (timed(&quarter), timed(&whole));
+    assert!(
+        tw < tq * 9 + Duration::from_millis(200),
+        "4× the entries took {:.1}× as long ({tq:?} → {tw:?})",
+        tw.as_secs_f64() / tq.as_secs_f64()
+    );
+    // A label map holding 65 535 distinct ids, and one holding a quarter of them: every
+    // label listed, in about the time of the smaller map per id.
+    let ids_scene = |name: &str, ids: u32| {
+        let scene = teaser_copy(dir.path(), name);
+        let path = scene.join("scene.json");
+        let mut m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("json");
+        let map = m["labels"]["map"].as_str().expect("map").to_string();
+        let (w, h) = image::image_dimensions(scene.join(&map)).expect("dims");
+        image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+            image::Luma([1 + ((y * w + x) % ids) as u16])
+        })
+        .save(scene.join("ids.png"))
+        .expect("ids");
+        m["labels"]["map"] = serde_json::json!("ids.png");
+        std::fs::write(&path, m.to_string()).expect("write");
+        scene
+    };
+    let listed = |scene: &Path, last: &str| {
+        let t = Instant::now();
+        let (ok, out, err) = run(&["inspect", s(scene)]);
+        assert!(ok, "{err}");
+        assert!(out.contains(last), "all labels listed");
+        t.elapsed()
+    };
+    let (few, many) = (ids_scene("ids-quarter", 16_384), ids_scene("ids", 65_535));
+    let (tf, tm) = (listed(&few, "16384"), listed(&many, "65535"));
+    assert!(
+        tm < tf * 9 + Duration::from_millis(200),
+        "4× the ids took {:.1}× as long ({tf:?} → {tm:?})",
+        tm.as_secs_f64() / tf.as_secs_f64()
+    );
 }
 
 #[test]
@@ -679,9 +709,25 @@ fn a_million_point_brush_stroke_is_linear() {
         radius_px: 12.0,
         ..Default::default()
     };
-    let t = Instant::now();
+    // Linear: four times the stroke takes about four times as long (a quadratic select
+    // would take sixteen); the fastest of three runs of each, to see past a busy machine.
+    let fastest = |points: &[(f32, f32)]| {
+        (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                select(&projector, &scene.points, &scene.valid, points, &brush);
+                t.elapsed()
+            })
+            .min()
+            .expect("runs")
+    };
+    let (quarter, whole) = (fastest(&stroke[..250_000]), fastest(&stroke));
+    assert!(
+        whole < quarter * 9 + Duration::from_millis(30),
+        "4× the stroke took {:.1}× as long ({quarter:?} → {whole:?})",
+        whole.as_secs_f64() / quarter.as_secs_f64()
+    );
     let picked = select(&projector, &scene.points, &scene.valid, &stroke, &brush);
-    assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
     // The same pixels as the stroke's every 1000th point with a slightly larger brush
     // contains (a superset check that needs no quadratic reference).
     assert!(!picked.is_empty());
