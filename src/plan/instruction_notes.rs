@@ -1,26 +1,13 @@
 //! Notes for what the instruction names that no label is.
 
-use crate::scene::Scene;
-use crate::world::Task;
+use crate::world::task::{Task, Unmatched};
 
 /// Notes for the things the instruction names that no label is: nothing keeps the path
 /// away from an unlabelled hazard, and an unlabelled destination is only a goal point.
-pub(super) fn unseen_phrases(scene: &Scene, task: &Task) -> Vec<String> {
-    use crate::scene::vocabulary;
+pub(super) fn unseen_phrases(task: &Task) -> Vec<String> {
     task.unmatched
         .iter()
-        .map(|(kind, phrase)| {
-            // Labels of the same kind (a "wine glass" for "glassware"): their own roles
-            // still apply.
-            let group = vocabulary::classify(phrase).map(|m| m.group);
-            let kin: Vec<&str> = scene
-                .labels
-                .iter()
-                .filter(|l| {
-                    group.is_some() && vocabulary::classify(&l.name).map(|m| m.group) == group
-                })
-                .map(|l| l.name.as_str())
-                .collect();
+        .map(|Unmatched { kind, phrase, kin }| {
             let kin = if kin.is_empty() {
                 String::new()
             } else {

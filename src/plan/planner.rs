@@ -625,7 +625,7 @@ impl Planner {
         if !found.reached {
             notes.push("goal unreachable: this is the closest reachable plan".into());
         }
-        notes.extend(unseen_phrases(scene, &world.task));
+        notes.extend(unseen_phrases(&world.task));
         let seed = seed_polyline(world, &found, goal);
         Ok(Ok(Seeded {
             via_points: vias.iter().map(|v| v.state).collect(),

@@ -4,7 +4,7 @@
 //! all read this one reading.
 
 use super::instruction::{Intent, asks_to_tilt, carries_liquid};
-use crate::scene::{Annotation, Scene};
+use crate::scene::{Annotation, Scene, vocabulary};
 
 /// The instruction of an annotation as the world and the planner read it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -15,9 +15,21 @@ pub struct Task {
     pub carries_liquid: bool,
     /// Whether the instruction asks to tilt the object ("pour", "tip it", not "don't tilt").
     pub asks_to_tilt: bool,
-    /// The phrases it names to avoid or as the destination that no label of the scene is
-    /// (`"avoid"` or `"destination"`, the phrase in lemmas): what the planner cannot see.
-    pub unmatched: Vec<(&'static str, String)>,
+    /// What it names to avoid or as the destination that no label of the scene is: what
+    /// the planner cannot see.
+    pub unmatched: Vec<Unmatched>,
+}
+
+/// A phrase of the instruction that names no label.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Unmatched {
+    /// `"avoid"` or `"destination"`.
+    pub kind: &'static str,
+    /// The phrase, in lemmas.
+    pub phrase: String,
+    /// The labels of the same kind (a "wine glass" for "glassware"): their own roles
+    /// still apply.
+    pub kin: Vec<String>,
 }
 
 impl Task {
@@ -29,7 +41,14 @@ impl Task {
             .object
             .and_then(|id| scene.label(id))
             .map_or("", |l| l.name.as_str());
-        let unmatched = intent.unmatched(scene.labels.iter().map(|l| l.name.as_str()));
+        let unmatched = (intent.unmatched(scene.labels.iter().map(|l| l.name.as_str())))
+            .into_iter()
+            .map(|(kind, phrase)| Unmatched {
+                kin: kin(scene, &phrase),
+                kind,
+                phrase,
+            })
+            .collect();
         Task {
             carries_liquid: carries_liquid(object_name, instruction),
             asks_to_tilt: asks_to_tilt(instruction),
@@ -37,4 +56,15 @@ impl Task {
             intent,
         }
     }
+}
+
+/// The names of `scene`'s labels of the same kind as `phrase` (by the vocabulary's group).
+fn kin(scene: &Scene, phrase: &str) -> Vec<String> {
+    let Some(group) = vocabulary::classify(phrase).map(|m| m.group) else {
+        return Vec::new();
+    };
+    (scene.labels.iter())
+        .filter(|l| vocabulary::classify(&l.name).is_some_and(|m| m.group == group))
+        .map(|l| l.name.clone())
+        .collect()
 }
