@@ -273,8 +273,8 @@ fn body_never_enters_obstacles() {
             // The same path 3 cm lower, into the support: the judge sees it.
             let mut sunk = (*p).clone();
             for f in &mut sunk.frames {
-                for k in 0..3 {
-                    f[k] -= 0.03 * p.up[k];
+                for (c, u) in f.iter_mut().zip(p.up) {
+                    *c -= 0.03 * u;
                 }
             }
             assert!(
