@@ -561,7 +561,7 @@ fn plan_cli_writes_plan_json() {
             "--variant",
             "fast",
         ],
-        &["unknown variant"],
+        &["invalid value 'fast'", "possible values: full, euclidean"],
     );
 }
 
