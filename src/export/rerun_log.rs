@@ -215,12 +215,10 @@ fn log_plan(
     Ok(())
 }
 
-/// Reads a recording back with the SDK's decoder and lists its entity paths (sorted),
-/// with the number of chunks per path.
+/// Reads a recording back with the SDK's decoder: its data chunks, each with its entity
+/// path (without the leading `/`).
 #[cfg(feature = "rerun")]
-pub fn read_entity_paths(
-    path: &Path,
-) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
+fn read_chunks(path: &Path) -> Result<Vec<(String, rerun::log::Chunk)>, RerunError> {
     use rerun::external::re_log_encoding::Decoder;
     let err = |e: &dyn std::fmt::Display| RerunError {
         path: path.display().to_string(),
@@ -229,51 +227,41 @@ pub fn read_entity_paths(
     let file = std::fs::File::open(path).map_err(|e| err(&e))?;
     let decoder = Decoder::<rerun::log::LogMsg>::decode_eager(std::io::BufReader::new(file))
         .map_err(|e| err(&e))?;
-    let mut out = std::collections::BTreeMap::new();
+    let mut chunks = Vec::new();
     for msg in decoder {
-        let msg = msg.map_err(|e| err(&e))?;
-        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg {
+        if let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg.map_err(|e| err(&e))? {
             let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).map_err(|e| err(&e))?;
-            *out.entry(
-                chunk
-                    .entity_path()
-                    .to_string()
-                    .trim_start_matches('/')
-                    .to_string(),
-            )
-            .or_insert(0) += 1;
+            let entity = chunk.entity_path().to_string();
+            chunks.push((entity.trim_start_matches('/').to_string(), chunk));
         }
+    }
+    Ok(chunks)
+}
+
+/// Reads a recording back and lists its entity paths (sorted), with the number of
+/// chunks per path.
+#[cfg(feature = "rerun")]
+pub fn read_entity_paths(
+    path: &Path,
+) -> Result<std::collections::BTreeMap<String, usize>, RerunError> {
+    let mut out = std::collections::BTreeMap::new();
+    for (entity, _) in read_chunks(path)? {
+        *out.entry(entity).or_insert(0) += 1;
     }
     Ok(out)
 }
 
-/// Reads a recording back with the SDK's decoder: the 3D points logged at `entity`
-/// (`Points3D` positions) at each time of the `frame` timeline.
+/// Reads a recording back: the 3D points logged at `entity` (`Points3D` positions) at
+/// each time of the `frame` timeline.
 #[cfg(feature = "rerun")]
 pub fn read_points_per_frame(
     path: &Path,
     entity: &str,
 ) -> Result<std::collections::BTreeMap<i64, Vec<[f32; 3]>>, RerunError> {
-    use rerun::external::re_log_encoding::Decoder;
-    let err = |e: &dyn std::fmt::Display| RerunError {
-        path: path.display().to_string(),
-        reason: e.to_string(),
-    };
-    let file = std::fs::File::open(path).map_err(|e| err(&e))?;
-    let decoder = Decoder::<rerun::log::LogMsg>::decode_eager(std::io::BufReader::new(file))
-        .map_err(|e| err(&e))?;
     let positions = rerun::Points3D::descriptor_positions().component;
     let frame = rerun::TimelineName::from_static_str("frame");
     let mut out = std::collections::BTreeMap::new();
-    for msg in decoder {
-        let msg = msg.map_err(|e| err(&e))?;
-        let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg else {
-            continue;
-        };
-        let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).map_err(|e| err(&e))?;
-        if chunk.entity_path().to_string().trim_start_matches('/') != entity {
-            continue;
-        }
+    for (_, chunk) in read_chunks(path)?.into_iter().filter(|(e, _)| e == entity) {
         let times = chunk.iter_component_indices(frame, positions);
         let values = chunk.iter_component::<rerun::components::Position3D>(positions);
         for ((time, _), points) in times.zip(values) {
