@@ -6,6 +6,7 @@ use anyhow::{Context as _, bail};
 use clap::Args;
 
 use optiworld::export::das::{DasOptions, Fit, PromptFrom};
+use optiworld::plan::risk::PerceptionModel;
 use optiworld::scene::{Goal, GoalRotation, ViaPoint};
 use optiworld::world::vlm::VlmConfig;
 use optiworld::{PlanRequest, Scene, Variant};
@@ -179,9 +180,54 @@ pub struct PlannerArgs {
     /// goal is nearest in reach) with exit code 0; without it such a plan exits with 3.
     #[arg(long)]
     pub allow_partial: bool,
+    /// Worlds sampled from the perception model to estimate the plan's violation
+    /// probability (0: no estimate).
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u32).range(0..=1024))]
+    pub samples: u32,
+    /// Seed of the sampled worlds.
+    #[arg(long, default_value_t = 1)]
+    pub risk_seed: u64,
+    /// A perception model parameter, e.g. --perception depth_scale=0.05 (repeatable):
+    /// depth_scale (σ of the log depth scale), depth_noise (least per-pixel depth noise,
+    /// relative), mask_px (σ of the mask boundary, pixels), thickness (σ of the log unseen
+    /// thickness).
+    #[arg(long = "perception", value_name = "NAME=VALUE")]
+    pub perception: Vec<String>,
 }
 
 impl PlannerArgs {
+    /// The perception model the flags ask for, `None` with `--samples 0`.
+    pub fn perception_model(&self) -> anyhow::Result<Option<PerceptionModel>> {
+        let mut m = PerceptionModel {
+            samples: self.samples as usize,
+            seed: self.risk_seed,
+            ..Default::default()
+        };
+        for a in &self.perception {
+            let (name, value) = a
+                .split_once('=')
+                .with_context(|| format!("--perception {a}: expected NAME=VALUE"))?;
+            let v: f32 = value
+                .trim()
+                .parse()
+                .with_context(|| format!("--perception {a}: {value:?} is not a number"))?;
+            let slot = match name.trim() {
+                "depth_scale" => &mut m.depth_scale,
+                "depth_noise" => &mut m.depth_noise,
+                "mask_px" => &mut m.mask_px,
+                "thickness" => &mut m.thickness,
+                other => bail!(
+                    "--perception {a}: unknown parameter {other:?}; known: depth_scale, \
+                     depth_noise, mask_px, thickness"
+                ),
+            };
+            *slot = v;
+        }
+        m.validate()
+            .map_err(|e| anyhow::anyhow!("--perception: {e}"))?;
+        Ok((m.samples > 0).then_some(m))
+    }
+
     /// The files these options read (besides the scene): inputs no output may replace.
     pub fn input_files(&self) -> Vec<&Path> {
         self.route_stroke.iter().map(PathBuf::as_path).collect()
@@ -370,6 +416,7 @@ impl PlannerArgs {
             .map_err(|e| anyhow::anyhow!("the plan request: {e}"))?;
         Ok(PlanRequest {
             frames: self.frames,
+            risk: self.perception_model()?,
             ..PlanRequest::for_goal(ann, self.variant, goal_index)
         })
     }

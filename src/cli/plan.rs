@@ -66,7 +66,7 @@ impl PlanCmd {
                 serde_json::to_string_pretty(&serde_json::json!({
                     "status": plan.status, "variant": plan.variant, "metrics": m,
                     "timing_ms": plan.timing_ms, "expansions": plan.expansions, "notes": plan.notes,
-                    "vias": plan.vias, "turn": plan.turn,
+                    "vias": plan.vias, "turn": plan.turn, "risk": plan.risk,
                 }))?
             );
             return self.planner.accept(&plan, self.out.as_deref());
@@ -97,6 +97,9 @@ impl PlanCmd {
                 format!("passed at {:.2} cm", v.distance_m * 100.0),
             )?;
         }
+        if let Some(risk) = &plan.risk {
+            line("P(violation)", risk.describe())?;
+        }
         if let (Some(turn), Some(o)) = (&plan.turn, &m.orientation) {
             let last = plan.frames.len().saturating_sub(1) as f32;
             let angle = optiworld::plan::so3::log(&optiworld::plan::plan_file::from_rows(
@@ -123,14 +126,19 @@ impl PlanCmd {
         line(
             "timing",
             format!(
-                "world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms",
+                "world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms{}",
                 t.world_ms,
                 t.fields_ms,
                 t.seed_ms,
                 plan.expansions,
                 t.refine_ms,
                 plan.refine_iterations,
-                t.total_ms
+                t.total_ms,
+                if plan.risk.is_some() {
+                    format!("; P(violation) {:.1} ms", t.risk_ms)
+                } else {
+                    String::new()
+                }
             ),
         )?;
         line(

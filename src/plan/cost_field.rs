@@ -4,8 +4,10 @@
 //! - φ_safe = φ_obs + φ_haz,  φ_eff(q) = max((q − q_s)·a, 0)²
 //! - G(q) = (1 + λ_safe φ_safe + λ_eff φ_eff) I + λ_up φ_eff a aᵀ  — stored as the two
 //!   scalars iso = 1 + λ_safe φ_safe + λ_eff φ_eff and up = λ_up φ_eff (a = grid z)
-//! - V(q) = λ_goal d(q, G(g))² + λ_safe φ_safe + λ_eff φ_eff — the λ_goal term is
-//!   analytic (a ball), the rest is stored as the potential.
+//! - V(q) = λ_goal d(q, G(g))² + λ_safe φ_safe + λ_eff φ_eff + λ_unseen u(q) — the
+//!   λ_goal term is analytic (a ball), the rest is stored as the potential; u(q) is 1
+//!   where the body overlaps space the camera does not see beyond its thickness prior
+//!   (`world::unseen`), 0 elsewhere: unknown space costs, it does not forbid.
 //!
 //! The three stored fields are interleaved per voxel with an occupancy lane, so the seed
 //! search reads a voxel in one load and a λ change writes one array.
@@ -25,7 +27,7 @@ use crate::world::safety_fields::SafetyFields;
 pub const ISO: usize = 0;
 /// … the extra metric along up, λ_up φ_eff (0 for `euclidean`)…
 pub const UP: usize = 1;
-/// … the potential without the goal term, λ_safe φ_safe + λ_eff φ_eff…
+/// … the potential without the goal term, λ_safe φ_safe + λ_eff φ_eff + λ_unseen u…
 pub const POTENTIAL: usize = 2;
 /// … and 0 on free voxels, NaN on occupied ones (a sum over voxels that include an
 /// occupied one is NaN: how the seed search rules out moves through obstacles).
@@ -110,16 +112,19 @@ impl CostField {
     ) {
         let manifold = variant.uses_manifold();
         let (safe_w, eff_w, up_w) = (weights.lambda_safe, weights.lambda_eff, weights.lambda_up);
+        let unseen_w = weights.lambda_unseen;
         let cells = safety
             .phi_obs
             .iter()
             .zip(&safety.phi_haz)
             .zip(&world.lift)
             .zip(&world.occupied)
-            .map(|(((&o, &h), &lift), &occupied)| {
+            .zip(&world.unknown)
+            .map(|((((&o, &h), &lift), &occupied), &unknown)| {
                 let lift = lift.max(0.0);
                 let eff = lift * lift;
-                let pen = safe_w * (o + h) + eff_w * eff;
+                let unseen = if unknown { unseen_w } else { 0.0 };
+                let pen = safe_w * (o + h) + eff_w * eff + unseen;
                 let blocked = if occupied { f32::NAN } else { 0.0 };
                 if manifold {
                     [1.0 + pen, up_w * eff, pen, blocked]

@@ -54,6 +54,10 @@ pub struct Metrics {
     /// Deepest obstacle penetration over the frames, metres (penetrations shallower than
     /// the contact tolerance read as 0).
     pub max_penetration: f32,
+    /// Length of the path along which the body overlaps space the camera does not see
+    /// beyond its thickness prior (`world::unseen`), metres.
+    #[serde(default)]
+    pub unseen_m: f32,
     /// How the object turned (absent when it is carried without turning).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientation: Option<OrientationMetrics>,
@@ -114,7 +118,7 @@ impl Metrics {
 
     /// What lies behind the violation flag, shown after [`Metrics::shown`] where there is
     /// room (the command line, the editor's metric panel).
-    pub fn shown_safety(&self) -> [ShownMetric; 3] {
+    pub fn shown_safety(&self) -> [ShownMetric; 4] {
         [
             ShownMetric::new("unsafe frames", "", self.unsafe_frames.to_string()),
             // Hazards farther than twice the clearance are not measured: "none near",
@@ -136,6 +140,7 @@ impl Metrics {
                 )
             },
             ShownMetric::new("penetration", "m", format!("{:.4}", self.max_penetration)),
+            ShownMetric::new("unseen space", "m", format!("{:.3}", self.unseen_m)),
         ]
     }
 }
@@ -321,6 +326,45 @@ impl Body {
         }
     }
 
+    /// The hull and its face planes (relative to the centroid) that judge the body as it
+    /// stands, or `turned` (solid down to its support); `None` for no body.
+    pub fn shape(&self, turned: bool) -> Option<(&ConvexPolyhedron, &[(Vec3, f32)])> {
+        match (turned, &self.hull, &self.solid) {
+            (false, Some(h), _) => Some((h, &self.planes)),
+            (true, _, Some((h, planes))) => Some((h, planes)),
+            _ => None,
+        }
+    }
+
+    /// The box of the body (relative to its centroid) as it stands, or turned by
+    /// `rotation`: the box of its turned hull vertices.
+    pub fn posed_bounds(&self, rotation: Option<&Mat3>) -> (Vec3, Vec3) {
+        let (Some(r), Some((hull, _))) = (rotation, self.shape(true)) else {
+            return (self.min, self.max);
+        };
+        let mut min = Vec3::repeat(f32::INFINITY);
+        let mut max = Vec3::repeat(f32::NEG_INFINITY);
+        for v in hull.points() {
+            let q = r * Vec3::new(v.x, v.y, v.z);
+            min = min.inf(&q);
+            max = max.sup(&q);
+        }
+        (min, max)
+    }
+
+    /// Half the body's mean extent across up, metres: how far its side is from its
+    /// centroid.
+    pub fn half_width(&self) -> f32 {
+        0.25 * ((self.max.x - self.min.x) + (self.max.y - self.min.y))
+    }
+
+    /// The farthest a corner of the body's box is from its centroid across up, metres.
+    pub fn radius(&self) -> f32 {
+        let x = self.min.x.abs().max(self.max.x.abs());
+        let y = self.min.y.abs().max(self.max.y.abs());
+        x.hypot(y)
+    }
+
     /// (penetration depth of the deepest obstacle point, clearance to the nearest risky
     /// hazard) for the body at centroid `p` (grid frame).
     pub fn check(&self, world: &WorldState, p: &Vec3) -> (f32, f32) {
@@ -345,25 +389,10 @@ impl Body {
         needed: f32,
     ) -> (f32, f32) {
         let tolerance = world.config.contact_tolerance_m;
-        let (hull, planes) = match (rotation, &self.hull, &self.solid) {
-            (None, Some(h), _) => (h, &self.planes),
-            (Some(_), _, Some((h, planes))) => (h, planes),
-            _ => return (0.0, f32::INFINITY),
+        let Some((hull, planes)) = self.shape(rotation.is_some()) else {
+            return (0.0, f32::INFINITY);
         };
-        // The turned body's box: the box of its turned hull vertices.
-        let (min, max) = match rotation {
-            None => (self.min, self.max),
-            Some(r) => {
-                let mut min = Vec3::repeat(f32::INFINITY);
-                let mut max = Vec3::repeat(f32::NEG_INFINITY);
-                for v in hull.points() {
-                    let q = r * Vec3::new(v.x, v.y, v.z);
-                    min = min.inf(&q);
-                    max = max.sup(&q);
-                }
-                (min, max)
-            }
-        };
+        let (min, max) = self.posed_bounds(rotation);
         // Where a point is measured: in the scene (the hull at p) or in the body's frame
         // (the hull at the origin).
         let back = rotation.map(|r| r.transpose());
@@ -478,8 +507,22 @@ pub fn evaluate_posed(
         unsafe_frames,
         min_hazard_clearance: min_clear,
         max_penetration: max_pen,
+        unseen_m: unseen_length(world, frames),
         orientation: None,
     }
+}
+
+/// The length of the path `frames` (grid frame) along which the body overlaps unknown
+/// space ([`WorldState::unknown`]): each step counted by the share of its two ends there.
+pub fn unseen_length(world: &WorldState, frames: &[Vec3]) -> f32 {
+    let unknown = |p: &Vec3| {
+        let c = world.grid.cell_clamped(p);
+        world.unknown[world.grid.index(c[0], c[1], c[2])] as u8 as f32
+    };
+    frames
+        .windows(2)
+        .map(|w| 0.5 * (unknown(&w[0]) + unknown(&w[1])) * (w[1] - w[0]).norm())
+        .sum()
 }
 
 #[cfg(test)]

@@ -15,6 +15,8 @@ pub mod plan_file;
 pub mod planner;
 pub mod refine;
 pub mod resting;
+pub mod risk;
+mod robust;
 pub mod route_sketch;
 mod seed_search;
 pub mod so3;

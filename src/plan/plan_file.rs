@@ -41,6 +41,9 @@ pub struct PlanTiming {
     pub resample_ms: f64,
     #[serde(alias = "total")]
     pub total_ms: f64,
+    /// The violation-probability estimate after the plan (0 where none was made; not
+    /// in `total_ms`).
+    pub risk_ms: f64,
 }
 
 /// A plan: the `plan.json` document. Points are in the scene frame, metres.
@@ -90,6 +93,10 @@ pub struct Plan {
     /// Notes for the user (goal moved off an obstacle, refinement skipped, …).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// The probability that the motion violates in the true world, over worlds sampled
+    /// from the perception model (absent where it was not estimated).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub risk: Option<super::risk::Risk>,
     /// Informational: a plan without timings (stripped for comparison) still loads.
     #[serde(default)]
     pub timing_ms: PlanTiming,

@@ -14,6 +14,7 @@ use super::outcome::{NoPlan, PlanOutcome};
 use super::plan_file::{self, PLAN_VERSION, Plan, PlanStatus, PlanTiming, TurnReport};
 use super::refine::{self, RefineSettings};
 use super::resting;
+use super::risk::{self, PerceptionModel, Risk};
 use super::route_sketch;
 use super::seed_search::{refine_seed, search_ends, seed_polyline};
 use super::time_law::{DAS_FRAMES, resample_in_time};
@@ -48,6 +49,11 @@ pub struct PlanRequest {
     /// its track): the space its body took there is not unseen
     /// ([`WorldState::build_observed`]).
     pub seen_at: Vec<Vec3>,
+    /// The perception model whose sampled worlds estimate the plan's violation
+    /// probability after it is made (`plan::risk`); `None`: not estimated (what the
+    /// editor's live re-plan asks: it estimates off its UI thread afterwards). The
+    /// `robust` variant estimates with this model, or the default one.
+    pub risk: Option<PerceptionModel>,
 }
 
 impl PlanRequest {
@@ -61,6 +67,7 @@ impl PlanRequest {
             world: WorldConfig::default(),
             refine: RefineSettings::default(),
             seen_at: Vec::new(),
+            risk: None,
         }
     }
 
@@ -167,6 +174,8 @@ pub struct Planner {
     astar: Option<[AStar; 2]>,
     /// What the last [`Planner::plan_in_world`] call did, counted.
     work: WorkCounters,
+    /// The last scene's measured depth noise (for the risk estimate).
+    noise: Option<(SceneFingerprint, risk::FrameNoise)>,
 }
 
 /// What a [`metrics::Body`] is made from: the object's points and box relative to its
@@ -406,6 +415,49 @@ impl Planner {
         // hold for every caller, not only for files read.
         req.annotation.validate()?;
         self.work = WorkCounters::default();
+        if req.variant == Variant::Robust {
+            return super::robust::plan(self, scene, req);
+        }
+        let mut result = self.plan_as_asked(scene, req)?;
+        if let (Some(model), InWorld::Planned(planned)) = (&req.risk, &mut result) {
+            let t = Instant::now();
+            planned.plan.risk = Some(self.risk_of(scene, planned, model));
+            planned.plan.timing_ms.risk_ms = t.elapsed().as_secs_f64() * 1e3;
+        }
+        Ok(result)
+    }
+
+    /// P(violation) of `planned`'s motion under `model` ([`super::risk`]), with this
+    /// planner's hull of the body and the scene's measured depth noise.
+    pub fn risk_of(
+        &mut self,
+        scene: &Scene,
+        planned: &PlannedInWorld,
+        model: &PerceptionModel,
+    ) -> Risk {
+        let print = SceneFingerprint::of(scene);
+        let noise = match &self.noise {
+            Some((p, n)) if *p == print => *n,
+            _ => {
+                let n = risk::FrameNoise::of(scene);
+                self.noise = Some((print, n));
+                n
+            }
+        };
+        let world = &planned.world;
+        let body = match &mut self.body {
+            Some((key, b)) if key.fits(world) => &*b,
+            slot => &slot.insert((BodyKey::of(world), metrics::Body::new(world))).1,
+        };
+        risk::of_plan_with(world, body, &planned.plan, &noise, model)
+    }
+
+    /// [`Planner::plan_in_world`] for the variant as asked, without the risk estimate.
+    pub(super) fn plan_as_asked(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<InWorld, WorldError> {
         let first = self.plan_on_finer_grids(scene, req)?;
         let result = match self.fits_only_turned(scene, req) {
             Some((turned, blockers)) => match self.plan_on_finer_grids(scene, &turned)? {
@@ -555,6 +607,7 @@ impl Planner {
             refine_ms,
             resample_ms: t.elapsed().as_secs_f64() * 1e3,
             total_ms: t_total.elapsed().as_secs_f64() * 1e3,
+            risk_ms: 0.0,
         };
         let field = Arc::new(field);
         self.field = Some(field.clone());
@@ -755,6 +808,14 @@ impl Planner {
                 m
             }
         };
+        if metrics.unseen_m >= 0.005 {
+            notes.push(format!(
+                "the path crosses {:.0} cm of space the camera does not see (beyond what is \
+                 seen of the things in front of it; λ_unseen = {} charges it)",
+                metrics.unseen_m * 100.0,
+                weights.lambda_unseen
+            ));
+        }
         let made = Made {
             curve,
             frames,
@@ -896,6 +957,7 @@ fn plan_record(ask: &Asked, seeded: Seeded, refined: Refined, made: Made) -> Pla
             upright_limit_deg: t.upright_limit_deg,
         }),
         notes,
+        risk: None,
         timing_ms: PlanTiming::default(),
         grid_dims: grid.dims,
         cell_m: grid.cell_m,

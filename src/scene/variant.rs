@@ -21,17 +21,22 @@ pub enum Variant {
     NoSmoothness,
     /// w/o VLM: no semantic hazards (geometry and segmentation only).
     NoSemantics,
+    /// The full method, chance-constrained: where the plan's violation probability over
+    /// the perception model's sampled worlds (`plan::risk`) is above `risk_max`, it plans
+    /// again with wider safety margins and keeps the plan that violates least.
+    Robust,
 }
 
 impl Variant {
     /// Every variant, in table order.
-    pub const ALL: [Variant; 6] = [
+    pub const ALL: [Variant; 7] = [
         Variant::Full,
         Variant::Euclidean,
         Variant::NoSafety,
         Variant::NoEfficiency,
         Variant::NoSmoothness,
         Variant::NoSemantics,
+        Variant::Robust,
     ];
 
     /// The kebab-case name used on the command line and in files.
@@ -43,6 +48,7 @@ impl Variant {
             Variant::NoEfficiency => "no-efficiency",
             Variant::NoSmoothness => "no-smoothness",
             Variant::NoSemantics => "no-semantics",
+            Variant::Robust => "robust",
         }
     }
 
@@ -61,7 +67,7 @@ impl Variant {
                 w.lambda_up = 0.0;
             }
             Variant::NoSmoothness => w.lambda_dyn = 0.0,
-            Variant::Full | Variant::Euclidean | Variant::NoSemantics => {}
+            Variant::Full | Variant::Euclidean | Variant::NoSemantics | Variant::Robust => {}
         }
         w
     }

@@ -21,6 +21,9 @@ pub struct Weights {
     pub lambda_up: f32,
     pub lambda_dyn: f32,
     pub lambda_anchor: f32,
+    /// Cost per metre the body spends in space the camera does not see beyond its
+    /// thickness prior (`world::unseen`).
+    pub lambda_unseen: f32,
     pub m_obs: f32,
     pub sigma_obs: f32,
     pub m_haz: f32,
@@ -33,6 +36,8 @@ pub struct Weights {
     pub resolution: u32,
     /// The seed search's suboptimality bound ε (1 = optimal A*).
     pub seed_epsilon: f32,
+    /// The largest violation probability the `robust` variant accepts.
+    pub risk_max: f32,
 }
 
 /// How a parameter is stored and written.
@@ -133,7 +138,7 @@ macro_rules! real {
 }
 
 /// Every parameter, in display order: the single description of [`Weights`].
-pub const WEIGHTS: [WeightSpec; 15] = [
+pub const WEIGHTS: [WeightSpec; 17] = [
     real!(
         "goal",
         lambda_goal,
@@ -205,6 +210,18 @@ pub const WEIGHTS: [WeightSpec; 15] = [
         NON_NEGATIVE,
         (0.0, 20.0),
         "pull towards the seed (or source track)"
+    ),
+    real!(
+        "unseen",
+        lambda_unseen,
+        "λ_unseen",
+        "–",
+        1.0,
+        0.0,
+        1.0e3,
+        NON_NEGATIVE,
+        (0.0, 10.0),
+        "cost in V of space the camera does not see (beyond the thickness prior)"
     ),
     real!(
         "m_obs",
@@ -288,6 +305,18 @@ pub const WEIGHTS: [WeightSpec; 15] = [
         (1.0, 3.0),
         "seed search bound: cost ≤ ε × optimal (1 = optimal)"
     ),
+    real!(
+        "risk_max",
+        risk_max,
+        "ε_risk",
+        "–",
+        0.1,
+        0.0,
+        1.0,
+        NON_NEGATIVE,
+        (0.0, 0.5),
+        "the largest P(violation) the robust variant accepts"
+    ),
 ];
 
 /// The parameter called `name`.
@@ -326,6 +355,7 @@ impl Default for Weights {
             lambda_up: 0.0,
             lambda_dyn: 0.0,
             lambda_anchor: 0.0,
+            lambda_unseen: 0.0,
             m_obs: 0.0,
             sigma_obs: 0.0,
             m_haz: 0.0,
@@ -335,6 +365,7 @@ impl Default for Weights {
             max_tilt: 0.0,
             resolution: 0,
             seed_epsilon: 0.0,
+            risk_max: 0.0,
         };
         for s in &WEIGHTS {
             (s.put)(&mut w, s.default);

@@ -16,26 +16,31 @@ use crate::math::Vec3;
 pub(super) struct ObstacleSide {
     pub(super) voxels: Vec<bool>,
     pub(super) unseen: Vec<bool>,
+    pub(super) behind: super::unseen::Behind,
+    /// C-space unknown (the body overlaps space beyond the thickness prior).
+    pub(super) unknown: Vec<bool>,
     pub(super) occupied: Vec<bool>,
     pub(super) d_obs: Vec<f32>,
     pub(super) ms: f64,
     pub(super) reused: bool,
 }
 
-/// The obstacle `voxels` and the unseen ones among them (marked here) → C-space dilation
-/// by the body → signed distance.
+/// The obstacle `voxels`, the unseen ones among them and how far behind the seen
+/// surfaces every voxel lies (marked here) → C-space dilation by the body → signed
+/// distance; the unknown voxels' C-space dilation.
 /// C-space occupancy and distance are functions of the obstacle voxels, the grid, the
 /// body box and the settings: the world `reusable` finds for the voxels (all of them the
 /// same: a hazard stroke off the obstacles, a risk change) gives its own.
 pub(super) fn obstacle_side<'p>(
     grid: &Grid,
-    voxels: impl FnOnce() -> (Vec<bool>, Vec<bool>),
+    voxels: impl FnOnce() -> (Vec<bool>, Vec<bool>, super::unseen::Behind),
     windows: [(i64, i64); 3],
     reusable: impl FnOnce(&[bool]) -> Option<(&'p [bool], &'p [f32])>,
     threads: usize,
 ) -> ObstacleSide {
     let t = Instant::now();
-    let (obstacle_voxel, unseen) = voxels();
+    let (obstacle_voxel, unseen, behind) = voxels();
+    let unknown = unknown_cspace(grid, &behind, windows);
     let reusable = reusable(&obstacle_voxel);
     let (occupied, d_obs) = match reusable {
         Some((occupied, d_obs)) => (occupied.to_vec(), d_obs.to_vec()),
@@ -48,10 +53,23 @@ pub(super) fn obstacle_side<'p>(
     ObstacleSide {
         voxels: obstacle_voxel,
         unseen,
+        behind,
+        unknown,
         occupied,
         d_obs,
         ms: t.elapsed().as_secs_f64() * 1e3,
         reused: reusable.is_some(),
+    }
+}
+
+/// Where the body overlaps unknown space: the unknown voxels of `behind` dilated by the
+/// body's C-space `windows` (none marked: no work).
+fn unknown_cspace(grid: &Grid, behind: &super::unseen::Behind, windows: [(i64, i64); 3]) -> Vec<bool> {
+    let unknown = behind.unknown_voxels();
+    if unknown.iter().any(|&u| u) {
+        dilate_any(grid.dims, &unknown, windows)
+    } else {
+        unknown
     }
 }
 

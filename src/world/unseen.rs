@@ -1,13 +1,26 @@
 //! Space the camera does not see. A point map shows the first surface along each
 //! camera ray; what lies behind it (the inside of a board, the back of a box, the far
-//! side of a partition) is unknown, and planning through it is planning through whatever
-//! may be there. Unknown space counts as occupied.
+//! side of a partition) is not known. It is not a wall of infinite depth either: what is
+//! seen says how thick the thing behind a surface likely is.
 //!
-//! A voxel is unseen when its centre lies behind the surface seen at its pixel by more
-//! than the margin (one and a half voxels plus 2 % of the depth: the surface's own voxel
-//! and its depth noise stay free to touch). The moved object's own pixels show no surface
-//! here: what is behind them is the object itself. Nor is the box the object fills at
-//! rest unseen: something hides part of the object, but the object is there.
+//! **The thickness prior.** Behind the surface seen at a pixel, space is likely occupied
+//! for the thickness of what is seen there, and unknown beyond it:
+//! - a support (a table top, a shelf board) is as thick as its slab
+//!   (`WorldConfig::support_thickness_m`);
+//! - any other labelled thing is about as deep as it is wide: the smaller of its visible
+//!   extents across the image (x and y of the camera frame, 5th to 95th percentile of its
+//!   kept points), within [`MIN_THICKNESS_M`]..[`MAX_THICKNESS_M`];
+//! - background and unlabelled surfaces (walls, far things) get [`BACKGROUND_THICKNESS_M`].
+//!
+//! A voxel counts from the surface only past the noise band: one and a half voxels plus
+//! [`DEPTH_MARGIN`] of the depth (the surface's own voxel and its depth noise stay free to
+//! touch). [`Behind`] keeps, per voxel, how far behind its surface it lies in thicknesses:
+//! up to 1 it is occupied (an obstacle voxel); beyond 1 it is unknown, which the planner
+//! charges (λ_unseen in V) and reports, and never forbids.
+//!
+//! The moved object's own pixels show no surface here: what is behind them is the object
+//! itself. Nor is the box the object fills at rest unseen: something hides part of the
+//! object, but the object is there.
 //!
 //! Space outside the view is *not* counted unseen: the table in front of the image's
 //! bottom edge is where a path around a keyboard goes, and closing it forced the desk
@@ -18,30 +31,79 @@ use super::body::BodyPixels;
 use super::grid::Grid;
 use crate::math::Vec3;
 use crate::parallel::rows_in_parallel;
-use crate::scene::Scene;
 use crate::scene::point_filter::FilteredPoints;
+use crate::scene::{Role, Scene};
 
 /// Relative depth noise a seen surface is allowed beyond its voxel.
-const DEPTH_MARGIN: f32 = 0.02;
+pub const DEPTH_MARGIN: f32 = 0.02;
+/// The thinnest a labelled thing is taken to be behind its seen surface, metres.
+pub const MIN_THICKNESS_M: f32 = 0.02;
+/// The thickest, metres (a wall-sized thing seen face on is not a metre deep).
+pub const MAX_THICKNESS_M: f32 = 0.30;
+/// Background and unlabelled surfaces, metres.
+pub const BACKGROUND_THICKNESS_M: f32 = 0.10;
 
-/// The depth (camera z) of the surface seen at every pixel: the kept points but the
-/// moved object's (its label and the pixels its body took in); +∞ where no surface is
-/// known (dropped points, the object).
-pub fn seen_depth(
+/// What the camera sees at each pixel: the depth (camera z) of the surface there and the
+/// thickness the thing seen there likely has behind it.
+pub struct SeenSurfaces {
+    /// +∞ where no surface is known (dropped points, the object).
+    pub depth: Vec<f32>,
+    /// Metres.
+    pub thickness: Vec<f32>,
+}
+
+/// How far each voxel lies behind the surface seen at its pixel, in thicknesses of that
+/// surface's prior ([`SeenSurfaces::thickness`]); 0 where it is not behind any (seen
+/// free, outside the view, the object's own space).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Behind(pub Vec<f32>);
+
+impl Behind {
+    /// Occupied by the thickness prior scaled by `scale` (1: the prior itself).
+    #[inline]
+    pub fn occupied(&self, i: usize, scale: f32) -> bool {
+        let r = self.0[i];
+        r > 0.0 && r <= scale
+    }
+
+    /// Beyond the prior's thickness: unknown.
+    #[inline]
+    pub fn unknown(&self, i: usize) -> bool {
+        self.0[i] > 1.0
+    }
+
+    /// The voxels the prior occupies.
+    pub fn occupied_voxels(&self) -> Vec<bool> {
+        self.0.iter().map(|&r| r > 0.0 && r <= 1.0).collect()
+    }
+
+    /// The unknown voxels.
+    pub fn unknown_voxels(&self) -> Vec<bool> {
+        self.0.iter().map(|&r| r > 1.0).collect()
+    }
+
+    /// Marks the voxels whose centres lie in the grid-frame box `lo`..`hi` seen (the box
+    /// the moved object fills at rest, the space a source video saw it move through).
+    pub fn clear_box(&mut self, grid: &Grid, lo: &Vec3, hi: &Vec3) {
+        for i in grid.voxels_in_box(lo, hi) {
+            self.0[i] = 0.0;
+        }
+    }
+}
+
+/// The surfaces seen at every pixel: the kept points but the moved object's (its label
+/// and the pixels its body took in), each with its thickness prior by its `roles`.
+pub fn seen_surfaces(
     scene: &Scene,
     filtered: &FilteredPoints,
+    roles: &[Role],
     body: &BodyPixels,
     object: u16,
-) -> Vec<f32> {
+    support_thickness_m: f32,
+) -> SeenSurfaces {
+    let seen = |i: usize| filtered.kept(i) && scene.label_map[i] != object;
     let mut depth: Vec<f32> = (0..scene.label_map.len())
-        .map(|i| {
-            let seen = filtered.kept(i) && scene.label_map[i] != object;
-            if seen {
-                filtered.points[i][2]
-            } else {
-                f32::INFINITY
-            }
-        })
+        .map(|i| if seen(i) { filtered.points[i][2] } else { f32::INFINITY })
         .collect();
     for &i in &body.completed {
         depth[i] = f32::INFINITY;
@@ -49,11 +111,60 @@ pub fn seen_depth(
     for &i in &body.trimmed {
         depth[i] = filtered.points[i][2];
     }
-    depth
+    let widths = label_widths(scene, filtered, object);
+    let support = support_thickness_m.max(MIN_THICKNESS_M);
+    let thickness = (0..depth.len())
+        .map(|i| match roles[i] {
+            Role::SupportSurface => support,
+            Role::Background => BACKGROUND_THICKNESS_M,
+            _ => widths
+                .get(scene.label_map[i] as usize)
+                .copied()
+                .flatten()
+                .unwrap_or(BACKGROUND_THICKNESS_M),
+        })
+        .collect();
+    SeenSurfaces { depth, thickness }
 }
 
-/// The unseen voxels of `grid` given the `depth` seen at each pixel of `scene`.
-pub fn unseen_voxels(grid: &Grid, scene: &Scene, depth: &[f32]) -> Vec<bool> {
+/// Per label id: the smaller of its visible extents across the image (x and y, camera
+/// frame, 5th..95th percentile of its kept points), clamped to the prior's range; `None`
+/// for unlabelled points, the object and labels with too few points to say.
+fn label_widths(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<Option<f32>> {
+    let top = scene.label_map.iter().copied().max().unwrap_or(0) as usize;
+    let mut xs: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
+    let mut ys: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
+    // Every fourth pixel of each fourth row is plenty for a percentile.
+    for y in (0..scene.height).step_by(4) {
+        for x in (0..scene.width).step_by(4) {
+            let i = y * scene.width + x;
+            let l = scene.label_map[i];
+            if l != 0 && l != object && filtered.kept(i) {
+                xs[l as usize].push(filtered.points[i][0]);
+                ys[l as usize].push(filtered.points[i][1]);
+            }
+        }
+    }
+    let extent = |v: &mut Vec<f32>| {
+        let lo = crate::math::quantile_in_place(v, 0.05);
+        let hi = crate::math::quantile_in_place(v, 0.95);
+        hi - lo
+    };
+    xs.iter_mut()
+        .zip(ys.iter_mut())
+        .map(|(x, y)| {
+            (x.len() >= 8).then(|| {
+                extent(x)
+                    .min(extent(y))
+                    .clamp(MIN_THICKNESS_M, MAX_THICKNESS_M)
+            })
+        })
+        .collect()
+}
+
+/// How far each voxel of `grid` lies behind the surface `seen` at its pixel of `scene`
+/// ([`Behind`]).
+pub fn behind_surfaces(grid: &Grid, scene: &Scene, seen: &SeenSurfaces) -> Behind {
     let k = scene.intrinsics;
     let (w, h) = (scene.width, scene.height);
     let margin = 1.5 * grid.cell_m;
@@ -67,29 +178,28 @@ pub fn unseen_voxels(grid: &Grid, scene: &Scene, depth: &[f32]) -> Vec<bool> {
     };
     let (dx, dy, dz) = (step(0), step(1), step(2));
     let [nx, ny, _] = grid.dims;
-    let mut unseen = vec![false; grid.len()];
+    let mut behind = vec![0f32; grid.len()];
     // One grid row (fixed j, k) at a time, rows over the cores.
-    rows_in_parallel(&mut unseen, nx, |row, out| {
+    rows_in_parallel(&mut behind, nx, |row, out| {
         let (j, kk) = (row % ny, row / ny);
         let start = base + dy * j as f32 + dz * kk as f32;
         for (i, cell) in out.iter_mut().enumerate() {
             let p = start + dx * i as f32;
             *cell = match k.project(&p) {
                 Some((u, v)) if u >= 0.0 && v >= 0.0 && u < w as f32 && v < h as f32 => {
-                    let d = depth[v as usize * w + u as usize];
-                    p.z > d + margin + DEPTH_MARGIN * d
+                    let px = v as usize * w + u as usize;
+                    let d = seen.depth[px];
+                    let past = p.z - (d + margin + DEPTH_MARGIN * d);
+                    // `past` is −∞ (never behind) where no surface is known.
+                    if past > 0.0 {
+                        (past / seen.thickness[px]).max(f32::MIN_POSITIVE)
+                    } else {
+                        0.0
+                    }
                 }
-                _ => false,
+                _ => 0.0,
             };
         }
     });
-    unseen
-}
-
-/// Marks the voxels whose centres lie in the grid-frame box `lo`..`hi` seen (the box
-/// the moved object fills at rest).
-pub fn clear_box(grid: &Grid, unseen: &mut [bool], lo: &Vec3, hi: &Vec3) {
-    for i in grid.voxels_in_box(lo, hi) {
-        unseen[i] = false;
-    }
+    Behind(behind)
 }

@@ -113,9 +113,15 @@ pub struct WorldState {
     /// Voxels with obstacle points (objects filled down to their support, supports as
     /// slabs) or unseen, before the C-space dilation.
     pub obstacle_voxels: Vec<bool>,
-    /// The voxels the camera does not see ([`super::unseen`]; all false with
-    /// `filters.unseen_occupied` off).
+    /// The voxels the camera does not see that its thickness prior occupies
+    /// ([`super::unseen`]; all false with `filters.unseen_occupied` off).
     pub unseen: Vec<bool>,
+    /// How far each voxel lies behind the surface seen at its pixel, in thicknesses of
+    /// its prior ([`super::unseen::Behind`]: up to 1 occupied, beyond it unknown).
+    pub behind: super::unseen::Behind,
+    /// Configuration-space unknown: the body with its centroid here overlaps space
+    /// beyond the thickness prior (what λ_unseen charges; never forbidden).
+    pub unknown: Vec<bool>,
     /// Configuration-space occupancy (body would overlap an obstacle).
     pub occupied: Vec<bool>,
     /// Signed C-space distance to obstacles, metres (negative inside).
@@ -232,13 +238,20 @@ impl WorldState {
             || {
                 let voxels = || {
                     let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                    let (filters, seen_at) = (&annotation.filters, resolved.seen_at);
-                    let unseen =
-                        unseen_space(scene, filters, &filtered, object, &grid, &body, seen_at);
+                    let seen = Seen {
+                        scene,
+                        filtered: &filtered,
+                        roles: &roles,
+                        body: &body,
+                        object,
+                        seen_at: resolved.seen_at,
+                    };
+                    let behind = unseen_space(&seen, &annotation.filters, config, &grid);
+                    let unseen = behind.occupied_voxels();
                     for (v, &u) in voxels.iter_mut().zip(&unseen) {
                         *v |= u;
                     }
-                    (voxels, unseen)
+                    (voxels, unseen, behind)
                 };
                 let side = obstacle_side(&grid, voxels, windows, reusable, threads);
                 (side, spare_work())
@@ -274,6 +287,8 @@ impl WorldState {
             body_points_in_grid: body.points,
             obstacle_voxels: obstacle.voxels,
             unseen: obstacle.unseen,
+            behind: obstacle.behind,
+            unknown: obstacle.unknown,
             occupied: obstacle.occupied,
             d_obs: obstacle.d_obs,
             d_haz: hazard.d_haz,
@@ -515,40 +530,62 @@ fn workspace(
     )
 }
 
-/// The unseen voxels (none where the `filters` leave unseen space free): the space
-/// behind what the first frame sees, but around the moved object at rest, as far as a
-/// start may be repaired (what it hides of its surroundings is
-/// where it stands), and along where it was seen, as far (the track's noise, its bottom
-/// as the world sees it) as around its start.
-fn unseen_space(
-    scene: &Scene,
-    filters: &crate::scene::PointFilters,
-    filtered: &FilteredPoints,
+/// What the first frame saw around the moved object: its point map as filtered, the
+/// roles, the object's body and where a source video saw it.
+struct Seen<'a> {
+    scene: &'a Scene,
+    filtered: &'a FilteredPoints,
+    roles: &'a [crate::scene::Role],
+    body: &'a ObjectBody,
     object: u16,
+    seen_at: &'a [Vec3],
+}
+
+/// How far each voxel lies behind what the first frame sees ([`super::unseen`]; nothing
+/// where the `filters` leave unseen space free): but around the moved object at rest, as
+/// far as a start may be repaired (what it hides of its surroundings is where it stands),
+/// and along where it was seen, as far (the track's noise, its bottom as the world sees
+/// it) as around its start.
+fn unseen_space(
+    seen: &Seen,
+    filters: &crate::scene::PointFilters,
+    config: &WorldConfig,
     grid: &Grid,
-    body: &ObjectBody,
-    seen_at: &[Vec3],
-) -> Vec<bool> {
+) -> super::unseen::Behind {
     if !filters.unseen_occupied {
-        return vec![false; grid.len()];
+        return super::unseen::Behind(vec![0.0; grid.len()]);
     }
-    let depth = super::unseen::seen_depth(scene, filtered, &body.pixels, object);
-    let mut unseen = super::unseen::unseen_voxels(grid, scene, &depth);
+    let Seen {
+        scene,
+        body,
+        object,
+        ..
+    } = *seen;
+    let surfaces = super::unseen::seen_surfaces(
+        scene,
+        seen.filtered,
+        seen.roles,
+        &body.pixels,
+        object,
+        config.support_thickness_m,
+    );
+    let mut behind = super::unseen::behind_surfaces(grid, scene, &surfaces);
     let repair = filters.repair_radius_m.max(0.0);
     let reach = Vec3::repeat((2.0 * grid.cell_m).max(repair));
     let (lo, hi) = (body.start + body.min - reach, body.start + body.max + reach);
-    super::unseen::clear_box(grid, &mut unseen, &lo, &hi);
+    behind.clear_box(grid, &lo, &hi);
     let rot = grid.grid_from_scene;
-    for w in seen_at
+    for w in seen
+        .seen_at
         .windows(2)
-        .chain((seen_at.len() == 1).then_some(seen_at))
+        .chain((seen.seen_at.len() == 1).then_some(seen.seen_at))
     {
         let (a, b) = (rot * w[0], rot * w[w.len() - 1]);
         let lo = a.inf(&b) + body.min - reach;
         let hi = a.sup(&b) + body.max + reach;
-        super::unseen::clear_box(grid, &mut unseen, &lo, &hi);
+        behind.clear_box(grid, &lo, &hi);
     }
-    unseen
+    behind
 }
 
 /// The moved object as the world sees it (grid frame): its body pixels
