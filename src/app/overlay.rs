@@ -6,7 +6,7 @@
 use bevy::prelude::*;
 
 use super::convert::{arr_to_bevy, to_bevy};
-use super::state::{Edit, PlanState, Session, ViewSettings};
+use super::state::{Edit, PathColour, PlanState, Session, ViewSettings};
 use crate::editing::slice::heat_color;
 use crate::math::{Vec3 as NVec3, vec3};
 use crate::plan::Plan;
@@ -46,6 +46,36 @@ fn speed_colors(plan: &Plan) -> Vec<Color> {
         .collect();
     out.push(*out.last().unwrap_or(&Color::WHITE));
     out
+}
+
+/// Each frame's violation probability as a colour: green (none) through yellow to red
+/// (every sampled world).
+fn risk_colors(risk: &crate::plan::risk::Risk) -> Vec<Color> {
+    risk.per_frame
+        .iter()
+        .map(|&r| {
+            let r = r.clamp(0.0, 1.0);
+            Color::srgb((2.0 * r).min(1.0), (2.0 * (1.0 - r)).min(1.0), 0.1)
+        })
+        .collect()
+}
+
+/// The risk tube: a ring about the path at every frame some sampled world finds unsafe,
+/// as wide as the object and coloured by that frame's violation probability.
+fn risk_tube(gizmos: &mut Gizmos, world: &WorldState, frames: &[Vec3], risk: &crate::plan::risk::Risk) {
+    let (lo, hi) = (world.body_min_in_grid, world.body_max_in_grid);
+    let radius = 0.25 * ((hi.x - lo.x) + (hi.y - lo.y)).max(0.01);
+    let colors = risk_colors(risk);
+    for (t, (&r, color)) in risk.per_frame.iter().zip(colors).enumerate() {
+        let Some(&f) = frames.get(t) else { break };
+        if r <= 0.0 {
+            continue;
+        }
+        let next = frames.get(t + 1).or_else(|| t.checked_sub(1).and_then(|s| frames.get(s)));
+        let along = next.map_or(Vec3::Y, |n| (*n - f).normalize_or(Vec3::Y));
+        let facing = Quat::from_rotation_arc(Vec3::Z, along);
+        gizmos.circle(Isometry3d::new(f, facing), radius * (0.6 + 0.4 * r), color);
+    }
 }
 
 /// The object's box at `centroid_scene`, turned by `rotation` (scene frame) about it.
@@ -179,13 +209,20 @@ pub fn draw_overlays(
         );
     }
     let frames: Vec<Vec3> = p.frames.iter().map(|q| arr_to_bevy(*q)).collect();
-    if view.path_by_speed {
-        path_gizmos.linestrip_gradient(frames.iter().copied().zip(speed_colors(p)));
-    } else {
-        path_gizmos.linestrip(
+    match (view.path_colour, &p.risk) {
+        (PathColour::Risk, Some(risk)) => {
+            path_gizmos.linestrip_gradient(frames.iter().copied().zip(risk_colors(risk)));
+        }
+        (PathColour::Speed | PathColour::Risk, _) => {
+            path_gizmos.linestrip_gradient(frames.iter().copied().zip(speed_colors(p)));
+        }
+        (PathColour::Flat, _) => path_gizmos.linestrip(
             p.curve.iter().map(|q| arr_to_bevy(*q)),
             Color::srgb(PATH_COLOR[0], PATH_COLOR[1], PATH_COLOR[2]),
-        );
+        ),
+    }
+    if let (Some(risk), Some(world)) = (&p.risk, &plan.world) {
+        risk_tube(&mut gizmos, world, &frames, risk);
     }
     // Via-points: a ring where the path passes each, numbered by order on the panel.
     let via_color = Color::srgb(VIA_COLOR[0], VIA_COLOR[1], VIA_COLOR[2]);

@@ -18,6 +18,7 @@ use super::vlm_roles::{VlmRoles, finish_vlm_request};
 use crate::plan::CostField;
 use crate::plan::cost_field::POTENTIAL;
 use crate::plan::planner::{InWorld, PlanRequest, PlannedInWorld};
+use crate::plan::risk::{self, PerceptionModel, Risk};
 use crate::plan::{Plan, Planner};
 use crate::scene::Scene;
 use crate::world::WorldState;
@@ -143,9 +144,68 @@ pub fn drive_planning(
     );
 }
 
-/// Whether the newest edit is planned and shown (used by headless waits).
+/// Whether the newest edit is planned and shown, its violation probability with it
+/// (used by headless waits).
 pub fn plan_settled(state: &PlanState, edit: &Edit, task: &PlanTask) -> bool {
+    plan_current(state, edit, task) && state.risk_for == Some(state.result_generation)
+}
+
+/// Whether the newest edit is planned and shown.
+fn plan_current(state: &PlanState, edit: &Edit, task: &PlanTask) -> bool {
     task.task.is_none() && state.answered_annotation_revision == Some(edit.annotation_revision)
+}
+
+/// The running violation-probability estimate: the result it is for and its answer.
+#[derive(Resource, Default)]
+pub struct RiskTask {
+    task: Option<Task<(u64, Risk)>>,
+}
+
+/// Estimates the shown plan's violation probability ([`crate::plan::risk`]) on the task
+/// pool once the plan answers the newest edit (so that it never slows a live re-plan: a
+/// drag estimates where it stops), and puts it into the plan when it still is the shown
+/// one. A plan that carries one already (the robust variant's) keeps it.
+pub fn drive_risk(
+    mut task: ResMut<RiskTask>,
+    plans: Res<PlanTask>,
+    session: Res<Session>,
+    edit: Res<Edit>,
+    mut state: ResMut<PlanState>,
+) {
+    if let Some(t) = task.task.as_mut()
+        && let Some((generation, risk)) = check_ready(t)
+    {
+        task.task = None;
+        if generation == state.result_generation
+            && let Some(plan) = &state.plan
+        {
+            let mut with_risk = (**plan).clone();
+            with_risk.risk = Some(risk);
+            state.plan = Some(Arc::new(with_risk));
+            state.risk_for = Some(generation);
+        }
+    }
+    let generation = state.result_generation;
+    if task.task.is_some() || state.risk_for == Some(generation) {
+        return;
+    }
+    let (Some(plan), Some(world), Some(scene)) =
+        (state.plan.clone(), state.world.clone(), session.scene.clone())
+    else {
+        state.risk_for = Some(generation);
+        return;
+    };
+    if plan.risk.is_some() {
+        state.risk_for = Some(generation);
+        return;
+    }
+    if !plan_current(&state, &edit, &plans) {
+        return;
+    }
+    let model = PerceptionModel::default();
+    task.task = Some(AsyncComputeTaskPool::get().spawn(async move {
+        (generation, risk::of_plan(&scene, &world, &plan, &model))
+    }));
 }
 
 /// Live re-planning on the task pool, weight sweeps and VLM role requests.
@@ -154,11 +214,18 @@ pub struct PlanningPlugin;
 impl Plugin for PlanningPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<PlanTask>()
+            .init_resource::<RiskTask>()
             .init_resource::<Sweep>()
             .init_resource::<VlmRoles>()
             .add_systems(
                 Update,
-                (drive_planning, drive_sweep, finish_vlm_request).in_set(EditorSystems::Plan),
+                (
+                    drive_planning,
+                    drive_risk.after(drive_planning),
+                    drive_sweep,
+                    finish_vlm_request,
+                )
+                    .in_set(EditorSystems::Plan),
             );
     }
 }

@@ -5,7 +5,7 @@ use super::camera::CameraCommand;
 use super::commands::Emit;
 use super::edit_commands::{EditCommand, LabelCommand};
 use super::session::SessionCommand;
-use super::state::{ColorMode, LandscapeMode, ViewSettings};
+use super::state::{ColorMode, LandscapeMode, PathColour, ViewSettings};
 use super::view_commands::ViewCommand;
 use crate::editing::script::{CameraStep, Step};
 use crate::editing::slice::SliceQuantity;
@@ -88,11 +88,19 @@ pub fn step_messages(step: &Step, view: &ViewSettings) -> Option<Result<Vec<Emit
             }),
         ),
         Step::Frame(f) => view_cmd(ViewCommand::Frame(f)),
-        Step::PathColor(c) => view_cmd(ViewCommand::Overlays {
-            seed: view.show_seed,
-            frames: view.show_frames,
-            path_by_speed: c != "flat",
-        }),
+        Step::PathColor(c) => Some(
+            PathColour::ALL
+                .into_iter()
+                .find(|p| p.as_str() == c)
+                .map(|path_colour| {
+                    vec![Emit::View(ViewCommand::Overlays {
+                        seed: view.show_seed,
+                        frames: view.show_frames,
+                        path_colour,
+                    })]
+                })
+                .ok_or_else(|| format!("unknown path colour {c:?} (speed, risk, flat)")),
+        ),
         Step::Panels(show) => view_cmd(ViewCommand::ShowPanels(show)),
         Step::Save => session(SessionCommand::Save),
         Step::Autosave => session(SessionCommand::Autosave),
@@ -161,7 +169,7 @@ mod tests {
             ui(Emit::View(ViewCommand::Overlays {
                 seed: false,
                 frames: view.show_frames,
-                path_by_speed: false,
+                path_colour: PathColour::Flat,
             }))
         );
         assert_eq!(

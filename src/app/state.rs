@@ -228,6 +228,32 @@ pub struct Pinned {
     pub visible: bool,
 }
 
+/// How the refined path is coloured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PathColour {
+    /// One colour.
+    Flat,
+    /// By the speed between frames.
+    Speed,
+    /// By each frame's violation probability over the perception model's sampled
+    /// worlds (the speed colours until the estimate arrives).
+    Risk,
+}
+
+impl PathColour {
+    /// Every colouring, in the panel's order.
+    pub const ALL: [PathColour; 3] = [PathColour::Speed, PathColour::Risk, PathColour::Flat];
+
+    /// Its name on the panel and in scripts (`path_color`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PathColour::Flat => "flat",
+            PathColour::Speed => "speed",
+            PathColour::Risk => "risk",
+        }
+    }
+}
+
 /// What the view shows and how.
 #[derive(Resource)]
 pub struct ViewSettings {
@@ -239,8 +265,8 @@ pub struct ViewSettings {
     pub slice_offset_m: f32,
     pub show_seed: bool,
     pub show_frames: bool,
-    /// Colour the refined path by speed (else by cost).
-    pub path_by_speed: bool,
+    /// How the refined path is coloured.
+    pub path_colour: PathColour,
     /// The scrubbed frame.
     pub frame: usize,
     pub playing: bool,
@@ -263,7 +289,7 @@ impl Default for ViewSettings {
             slice_offset_m: 0.0,
             show_seed: true,
             show_frames: true,
-            path_by_speed: true,
+            path_colour: PathColour::Speed,
             frame: 0,
             playing: false,
             play_time: 0.0,
@@ -354,6 +380,9 @@ pub struct PlanState {
     pub last_ms: f64,
     /// Bumped when a new result arrives (views rebuild on change).
     pub result_generation: u64,
+    /// The result whose violation probability is in `plan` (estimated off the UI thread
+    /// once the plan is current; see `planning::drive_risk`), or that has no plan.
+    pub risk_for: Option<u64>,
 }
 
 impl PlanState {

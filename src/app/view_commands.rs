@@ -26,7 +26,7 @@ pub enum ViewCommand {
     Overlays {
         seed: bool,
         frames: bool,
-        path_by_speed: bool,
+        path_colour: super::state::PathColour,
     },
     /// Show or hide pinned plan `index`.
     PinVisible {
@@ -75,11 +75,11 @@ pub fn apply_view_commands(
             ViewCommand::Overlays {
                 seed,
                 frames,
-                path_by_speed,
+                path_colour,
             } => {
                 view.show_seed = seed;
                 view.show_frames = frames;
-                view.path_by_speed = path_by_speed;
+                view.path_colour = path_colour;
             }
             ViewCommand::PinVisible { index, visible } => {
                 if let Some(pin) = view.pinned.get_mut(index) {

@@ -125,7 +125,8 @@ pub enum Step {
     SliceQuantity(String),
     Camera(CameraStep),
     Frame(usize),
-    /// `speed` or `flat` (a single colour, for pixel tests).
+    /// `speed`, `risk` (by each frame's violation probability) or `flat` (a single
+    /// colour, for pixel tests).
     PathColor(String),
     /// Show or hide the side panels.
     Panels(bool),

@@ -52,6 +52,10 @@ pub struct CaseLabel {
     pub weights: crate::plan::Weights,
     pub set: Vec<String>,
     pub metrics: Metrics,
+    /// The violation probability over worlds sampled from the default perception model
+    /// (`plan::risk`), with its interval and where it concentrates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub risk: Option<crate::plan::risk::Risk>,
     pub prompt: String,
     /// Whether the DaS inputs were written.
     pub das: bool,
@@ -486,6 +490,7 @@ fn run_case(
     let mut req = PlanRequest {
         variant: case.variant,
         goal_index: case.goal_index,
+        risk: Some(crate::plan::risk::PerceptionModel::default()),
         ..PlanRequest::new(scene.annotation.clone())
     };
     for s in &case.set {
@@ -544,6 +549,7 @@ fn run_case(
             weights: plan.weights,
             set: case.set.clone(),
             metrics: plan.metrics,
+            risk: plan.risk.clone(),
             prompt,
             das,
         };

@@ -10,7 +10,7 @@ use crate::app::commands::CommandWriters;
 use crate::app::edit_commands::EditCommand;
 use crate::app::exports::ExportRequest;
 use crate::app::session::SessionCommand;
-use crate::app::state::{ColorMode, Edit, LandscapeMode, PlanState, ViewSettings};
+use crate::app::state::{ColorMode, Edit, LandscapeMode, PathColour, PlanState, ViewSettings};
 use crate::app::task_commands::TaskCommand;
 use crate::app::tracks_view::TracksOverlay;
 use crate::app::view_commands::ViewCommand;
@@ -113,6 +113,13 @@ pub(super) fn plan_result_ui(
         for shown in m.shown().iter().chain(&m.shown_safety()) {
             row(shown.name, shown.with_unit());
         }
+        match &p.risk {
+            Some(risk) => row("P(violation)", risk.describe()),
+            None if plan.risk_for != Some(plan.result_generation) => {
+                row("P(violation)", "estimating…".into())
+            }
+            None => {}
+        }
         for (i, v) in p.vias.iter().enumerate() {
             row(
                 &format!("via-point {}", i + 1),
@@ -176,16 +183,21 @@ fn view_settings_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWri
     if (quantity, offset_m) != (view.slice_quantity, view.slice_offset_m) {
         out.view.write(ViewCommand::Slice { quantity, offset_m });
     }
-    let (mut seed, mut frames, mut path_by_speed) =
-        (view.show_seed, view.show_frames, view.path_by_speed);
+    let (mut seed, mut frames, mut path_colour) =
+        (view.show_seed, view.show_frames, view.path_colour);
     ui.checkbox(&mut seed, "show A* seed");
     ui.checkbox(&mut frames, "show the frame positions");
-    ui.checkbox(&mut path_by_speed, "colour path by speed");
-    if (seed, frames, path_by_speed) != (view.show_seed, view.show_frames, view.path_by_speed) {
+    ui.horizontal(|ui| {
+        ui.label("colour path by");
+        for c in PathColour::ALL {
+            ui.radio_value(&mut path_colour, c, c.as_str());
+        }
+    });
+    if (seed, frames, path_colour) != (view.show_seed, view.show_frames, view.path_colour) {
         out.view.write(ViewCommand::Overlays {
             seed,
             frames,
-            path_by_speed,
+            path_colour,
         });
     }
     ui.horizontal_wrapped(|ui| {

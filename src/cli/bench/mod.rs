@@ -154,6 +154,9 @@ pub struct Row {
     pub path_length: f64,
     /// Smallest hazard clearance of any plan (∞ when no plan came within reach of one).
     pub min_hazard_clearance: f64,
+    /// Σ P(violation) over the successful plans (`plan::risk`, the default perception
+    /// model's 32 worlds).
+    pub p_violation_among_success: f64,
 }
 
 impl Default for Row {
@@ -168,18 +171,20 @@ impl Default for Row {
             goal_error: 0.0,
             path_length: 0.0,
             min_hazard_clearance: f64::INFINITY,
+            p_violation_among_success: 0.0,
         }
     }
 }
 
 impl Row {
-    pub fn add(&mut self, m: &Metrics) {
+    pub fn add(&mut self, m: &Metrics, risk: Option<&optiworld::plan::risk::Risk>) {
         self.plans += 1;
         if m.success() {
             self.successes += 1;
             if m.violation {
                 self.violations_among_success += 1;
             }
+            self.p_violation_among_success += risk.map_or(0.0, |r| r.p_violation as f64);
         }
         self.accel += m.acceleration as f64;
         self.jerk += m.jerk as f64;
@@ -187,6 +192,15 @@ impl Row {
         self.goal_error += m.goal_error as f64;
         self.path_length += m.path_length as f64;
         self.min_hazard_clearance = self.min_hazard_clearance.min(m.min_hazard_clearance as f64);
+    }
+
+    /// The mean P(violation) of the successful plans.
+    pub fn p_violation_at_succ(&self) -> f64 {
+        if self.successes == 0 {
+            f64::NAN
+        } else {
+            self.p_violation_among_success / self.successes as f64
+        }
     }
 
     pub fn viol_at_succ(&self) -> f64 {
@@ -261,9 +275,10 @@ impl Bench {
             for (vi, v) in Variant::ALL.iter().enumerate() {
                 let mut req = PlanRequest::new(scene.annotation.clone());
                 req.variant = *v;
+                req.risk = Some(optiworld::plan::risk::PerceptionModel::default());
                 match planner.plan(&scene, &req) {
                     Ok(PlanOutcome::Planned(p)) => {
-                        rows[vi].add(&p.metrics);
+                        rows[vi].add(&p.metrics, p.risk.as_ref());
                         if self.rerun && *v == Variant::Full {
                             let dir = optiworld::files::create_folder_in(
                                 &self.out,
@@ -308,10 +323,10 @@ impl Bench {
 /// The ablation table in the paper's form, as Markdown and CSV.
 pub fn render_table(rows: &[Row]) -> (String, String) {
     let mut md = String::from(
-        "| Variant | Viol.@succ. ↓ | Accel. ↓ (1e-4) | Jerk ↓ (1e-4) | Energy ↓ (1e-4) | Goal err. ↓ (m) | Path len. (m) | Min. hazard clearance ↑ (m) | Success |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| Variant | Viol.@succ. ↓ | P(viol.)@succ. ↓ | Accel. ↓ (1e-4) | Jerk ↓ (1e-4) | Energy ↓ (1e-4) | Goal err. ↓ (m) | Path len. (m) | Min. hazard clearance ↑ (m) | Success |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut csv = String::from(
-        "variant,viol_at_succ,accel,jerk,energy,goal_error,path_length,min_hazard_clearance,successes,plans\n",
+        "variant,viol_at_succ,p_violation_at_succ,accel,jerk,energy,goal_error,path_length,min_hazard_clearance,successes,plans\n",
     );
     for (v, r) in Variant::ALL.iter().zip(rows) {
         // ∞: no plan came within reach (10 cm) of a risky hazard.
@@ -325,8 +340,9 @@ pub fn render_table(rows: &[Row]) -> (String, String) {
         };
         let _ = writeln!(
             md,
-            "| {v} | {:.3} | {:.2} | {:.2} | {:.2} | {:.4} | {:.3} | {clear_md} | {}/{} |",
+            "| {v} | {:.3} | {:.3} | {:.2} | {:.2} | {:.2} | {:.4} | {:.3} | {clear_md} | {}/{} |",
             r.viol_at_succ(),
+            r.p_violation_at_succ(),
             r.mean(r.accel) * 1e4,
             r.mean(r.jerk) * 1e4,
             r.mean(r.energy) * 1e4,
@@ -337,8 +353,9 @@ pub fn render_table(rows: &[Row]) -> (String, String) {
         );
         let _ = writeln!(
             csv,
-            "{v},{},{},{},{},{},{},{clear_csv},{},{}",
+            "{v},{},{},{},{},{},{},{},{clear_csv},{},{}",
             r.viol_at_succ(),
+            r.p_violation_at_succ(),
             r.mean(r.accel),
             r.mean(r.jerk),
             r.mean(r.energy),

@@ -7,6 +7,7 @@ use std::time::Instant;
 use anyhow::Context as _;
 
 use optiworld::math::quantile;
+use optiworld::plan::planner::InWorld;
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene};
 
 use super::super::common::load_scene;
@@ -15,7 +16,7 @@ use super::Bench;
 impl Bench {
     pub(super) fn run_timing(&self, scenes: &[PathBuf]) -> anyhow::Result<()> {
         let mut md = String::from(
-            "| resolution | voxels | open ms (p50) | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+            "| resolution | voxels | open ms (p50) | world build ms (p50) | re-plan ms p50 | re-plan ms p95 | seed ms p50 | refine ms p50 | point filters ms p50 | rebuild ms p50 | edit ms p50 | edit ms p95 | P(violation) ms p50 | P(violation) ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         );
         let mut per_scene = String::from(
             "\n| resolution | scene | image | voxels | A* expansions | open ms p50 | fields ms p50 | seed ms p50 | refine ms p50 | frames + metrics ms p50 | re-plan ms p50 | re-plan ms p95 | edit ms p50 | edit ms p95 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
@@ -78,6 +79,8 @@ impl Bench {
                     "refine_ms_p50": p50(&t.refines),
                     "edit_ms_p50": p50(&t.edits),
                     "edit_ms_p95": quantile(&t.edits, 0.95),
+                    "risk_ms_p50": p50(&t.risks),
+                    "risk_ms_p95": quantile(&t.risks, 0.95),
                     "replan_work": t.replan_work,
                     "edit_work": t.edit_work,
                 }));
@@ -86,7 +89,7 @@ impl Bench {
             }
             writeln!(
                 md,
-                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                "| {res}³ | {voxels} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
                 p50(&all.opens),
                 p50(&all.builds),
                 p50(&all.replans),
@@ -96,7 +99,9 @@ impl Bench {
                 p50(&all.filters),
                 p50(&all.rebuilds),
                 p50(&all.edits),
-                quantile(&all.edits, 0.95)
+                quantile(&all.edits, 0.95),
+                p50(&all.risks),
+                quantile(&all.risks, 0.95)
             )?;
             let phase = |f: fn(&optiworld::world::WorldTiming) -> f64| {
                 p50(&all.phases.iter().map(f).collect::<Vec<_>>())
@@ -196,6 +201,17 @@ impl Bench {
                 t.replan_work = planner.work();
             }
         }
+        // The violation probability of the last plan as the editor estimates it after a
+        // re-plan, off its UI thread: the frame's noise and the body's hull taken afresh,
+        // the default perception model's 32 worlds.
+        if let InWorld::Planned(planned) = planner.plan_in_world(&scene, &req)? {
+            let model = optiworld::plan::risk::PerceptionModel::default();
+            for _ in 0..self.repeats.clamp(3, 10) {
+                let start = Instant::now();
+                let _ = optiworld::plan::risk::of_plan(&scene, &planned.world, &planned.plan, &model);
+                t.risks.push(ms(start));
+            }
+        }
         // Edit-to-path latency: what a person waits for after a goal click (some clicks
         // enlarge the grid) or a hazard stroke: world rebuild + plan.
         req.annotation.weights.lambda_safe = ann.weights.lambda_safe;
@@ -229,6 +245,8 @@ struct SceneTiming {
     fields: Vec<f64>,
     frames: Vec<f64>,
     edits: Vec<f64>,
+    /// The violation-probability estimate after a plan.
+    risks: Vec<f64>,
     /// What the last re-plan and the last edit did, counted.
     replan_work: optiworld::plan::WorkCounters,
     edit_work: optiworld::plan::WorkCounters,
@@ -248,6 +266,7 @@ impl SceneTiming {
         self.fields.append(&mut other.fields);
         self.frames.append(&mut other.frames);
         self.edits.append(&mut other.edits);
+        self.risks.append(&mut other.risks);
     }
 }
 
