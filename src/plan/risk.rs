@@ -13,7 +13,10 @@
 //!   ray by σ(d)·n, n ~ N(0, 1) for every point and world, σ(d) the frame's own measured
 //!   noise (`scene::depth_noise`) and at least `depth_noise`·d;
 //! - **the mask's boundary**: the object's extent across the image grows or shrinks by
-//!   m pixels at its depth, m ~ N(0, σ_mask²) (a SAM mask a pixel or two off);
+//!   m pixels at its depth, m ~ N(e, σ_mask²) (a SAM mask a pixel or two off), where e
+//!   is the erosion the point-map filters took off the object's mask for its body
+//!   (`object_erode_px`): the eroded rim is the object's too, so the true object is that
+//!   much wider than the body the world plans with, on average;
 //! - **unseen thickness**: what is behind a seen surface is occupied for the thickness
 //!   prior (`world::unseen`) times f, log f ~ N(0, σ_thick²).
 //!
@@ -247,11 +250,14 @@ pub fn estimate(
     let start = frames[0];
     let depth = world.grid.to_scene(&start).z.max(0.05);
     let radius = body.half_width().max(1e-3);
+    // The erosion in full-resolution pixels (a world built in blocks erodes blocks).
+    let eroded_px = (world.filtered.object_erode_px as usize * world.blocks.block) as f32;
     let worlds: Vec<World> = (0..n)
         .map(|s| {
             let key = mix(model.seed ^ mix(s as u64 + 1));
             let k = (model.depth_scale * normal(key, 1)).exp();
-            let grow = model.mask_px * normal(key, 2) * depth / noise.focal_px.max(1.0);
+            let grow_px = eroded_px + model.mask_px * normal(key, 2);
+            let grow = grow_px * depth / noise.focal_px.max(1.0);
             let h = (1.0 + grow / radius).max(0.25);
             World {
                 inv_scale: 1.0 / k,

@@ -3,6 +3,7 @@
 //! manifest and annotation. [`catalog`] holds the bundled scenes and the seeded
 //! benchmark generator.
 
+pub mod calibration;
 pub mod catalog;
 pub mod hard;
 pub mod raycast;

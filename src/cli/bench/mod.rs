@@ -9,6 +9,7 @@ use clap::Parser;
 use optiworld::plan::{Metrics, Variant};
 use optiworld::{PlanOutcome, PlanRequest, Planner};
 
+mod calibration;
 mod drag;
 mod image_sizes;
 mod segment_real;
@@ -46,6 +47,12 @@ pub struct Bench {
     /// the clean geometry → OUT/robustness.md, robustness.json.
     #[arg(long)]
     robustness: bool,
+    /// Calibration mode: N seeded benchmark scenes (`--seed`), each perceived with
+    /// errors drawn from the perception model at 1, 2 and 4 times its σs, planned by the
+    /// full, euclidean and no-safety variants; the predicted P(violation) against the
+    /// violations in the true geometry → OUT/calibration.md, calibration.json.
+    #[arg(long, value_name = "N")]
+    calibration: Option<usize>,
     /// Seeded benchmark scenes added in robustness mode.
     #[arg(long, default_value_t = 0, value_name = "N")]
     robustness_set: usize,
@@ -244,6 +251,9 @@ impl Bench {
             .with_context(|| format!("cannot create {}", self.out.display()))?;
         if self.robustness {
             return self.run_robustness();
+        }
+        if let Some(n) = self.calibration {
+            return self.run_calibration(n);
         }
         if self.turn {
             return self.run_turn(&scenes);
