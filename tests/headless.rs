@@ -69,6 +69,8 @@ fn shots() -> &'static PathBuf {
                 { "panels": false }, { "path_color": "flat" }, { "camera": "top" }, "wait_plan",
                 { "screenshot": "top_full" },
                 { "variant": "no-safety" }, { "screenshot": "top_nosafety" },
+                { "path_color": "risk" }, { "screenshot": "top_nosafety_risk" },
+                { "path_color": "flat" },
                 { "variant": "full" }, { "camera": "photo" }, { "screenshot": "photo_full" },
                 { "frame": 48 }, { "screenshot": "photo_frame48" },
                 "quit"
@@ -309,6 +311,29 @@ fn the_object_is_drawn_where_the_scrubbed_frame_puts_it() {
     assert!(
         at_end_first * 5 <= at_end_last,
         "the object's colour is at the goal already at frame 0 ({at_end_first} vs {at_end_last} px)"
+    );
+}
+
+/// The editor estimates each shown plan's violation probability (off its UI thread)
+/// and writes it with the plan; coloured by risk, the no-safety path over the laptop is
+/// red where every sampled world finds it unsafe, and the risk tube rings it there.
+#[test]
+fn the_violation_probability_is_shown_and_saved() {
+    let dir = shots();
+    let risk_of = |name: &str| {
+        let plan = optiworld::Plan::load(&dir.join(format!("{name}.plan.json"))).expect("plan");
+        plan.risk
+            .unwrap_or_else(|| panic!("{name}: no risk in the saved plan"))
+    };
+    let (full, bare) = (risk_of("top_full"), risk_of("top_nosafety"));
+    assert!(full.p_violation <= 0.1, "{}", full.describe());
+    assert!(bare.p_violation >= 0.9, "{}", bare.describe());
+    let red = [1.0, 0.0, 0.1];
+    let flat = count_color(&load(dir, "top_nosafety").img, red, 40);
+    let by_risk = count_color(&load(dir, "top_nosafety_risk").img, red, 40);
+    assert!(
+        by_risk > 40 && by_risk > 4 * flat.max(1),
+        "red pixels: {by_risk} coloured by risk, {flat} flat"
     );
 }
 

@@ -91,10 +91,11 @@ fn a_way_the_grid_margin_closes_is_planned_on_a_finer_grid() {
 }
 
 /// Space behind what the camera sees is not free space. The teaser's goal inside a pen
-/// of four walls 70 cm high and 4 cm thick: the camera sees the front and left walls from outside, not
-/// the right wall. Counting unseen space as free, the plan goes round to the right and in
-/// through the wall it cannot see (judged on the true solids); counting it occupied, the
-/// goal is refused and the message says why.
+/// of four walls 70 cm high and 4 cm thick: the camera sees the front and left walls from
+/// outside, not the right wall. Counting unseen space as free, the plan goes round to the
+/// right and in through the wall it cannot see (judged on the true solids), and nothing
+/// says so; with the thickness prior, the plan is refused, or it says that it crosses
+/// unseen space and its violation probability flags where.
 #[test]
 fn unseen_space_is_not_planned_through() {
     use optiworld::math::{Mat3, Vec3};
@@ -139,18 +140,40 @@ fn unseen_space_is_not_planned_through() {
         plan.frames
     );
     req.annotation.filters.unseen_occupied = true;
+    req.risk = Some(optiworld::plan::risk::PerceptionModel::default());
     match Planner::new().plan(&scene, &req).expect("plan") {
         PlanOutcome::NoPlan(why) => {
             let text = why.to_string();
             assert!(text.contains("camera does not see"), "{text}");
             assert!(!why.grid_only(), "{text}");
         }
+        // Unseen space beyond the walls' thickness prior is unknown, not forbidden: a
+        // plan that goes in through it says how much of it it crosses, and its violation
+        // probability says that it is likely wrong, most of all where it goes in (the
+        // true geometry agrees: the wall it cannot see is there).
+        PlanOutcome::Planned(p) if p.metrics.success() => {
+            let risk = p.risk.as_ref().expect("risk");
+            let summary = format!("unseen {} m, risk {}", p.metrics.unseen_m, risk.describe());
+            assert!(p.metrics.unseen_m > 0.05, "{summary}");
+            assert!(
+                p.notes
+                    .iter()
+                    .any(|n| n.contains("space the camera does not see")),
+                "{:?}",
+                p.notes
+            );
+            assert!(risk.p_violation >= 0.3, "{summary}");
+            let last = p.frames.len() - 1;
+            assert!(
+                risk.concentrated.iter().any(|r| r[1] >= last - 10),
+                "{summary}"
+            );
+            let sink = robustness::TrueSolids::of(&s).sink_m(&p);
+            assert!(sink > robustness::MAX_SINK_M, "sink {sink}: {summary}");
+        }
         PlanOutcome::Planned(p) => {
             let sink = robustness::TrueSolids::of(&s).sink_m(&p);
-            assert!(
-                !p.metrics.success() && sink <= robustness::MAX_SINK_M,
-                "{p:?}"
-            );
+            assert!(sink <= robustness::MAX_SINK_M, "{p:?}");
         }
     }
 }

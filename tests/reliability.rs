@@ -829,9 +829,11 @@ fn devices_and_fifos_given_as_json_inputs_are_refused_at_once() {
     assert!(t.elapsed() < Duration::from_secs(30), "{:?}", t.elapsed());
 }
 
-/// The teaser seen from above with a partition between the cup and its goal, wider than
-/// the workspace and higher than its head room: both sides are seen, the goal is free,
-/// and no plan reaches it.
+/// The teaser seen from above, from the cup's side, with a partition between the cup and
+/// its goal, wider than the workspace and higher than its head room: its face toward the
+/// cup is seen from the table up, the goal is free, and no plan reaches it. (Seen edge on
+/// from straight above, only its top edge shows, and what is under that edge deeper than
+/// the thickness prior is unknown space a plan may cross.)
 fn partitioned_teaser(root: &Path) -> PathBuf {
     use optiworld::math::{Mat3, Vec3};
     use optiworld::synth::raycast::{Camera, Primitive, Shape, Texture};
@@ -855,7 +857,7 @@ fn partitioned_teaser(root: &Path) -> PathBuf {
     });
     let (w, h) = optiworld::synth::catalog::DEFAULT_SIZE;
     s.camera = Camera::look_at(
-        Vec3::new(0.2, 0.2, 2.6),
+        Vec3::new(-0.4, 0.2, 2.6),
         Vec3::new(0.2, 0.5, 0.75),
         70.0,
         w,
@@ -876,7 +878,12 @@ fn a_plan_that_does_not_reach_the_goal_exits_3_unless_partial_plans_are_allowed(
         .output()
         .expect("spawn");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{err}\n{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     assert!(err.contains("does not reach the goal"), "{err}");
     assert!(err.contains("--allow-partial"), "{err}");
     assert!(err.contains("for inspection"), "{err}");

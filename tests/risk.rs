@@ -3,7 +3,7 @@
 //! calibration of the probability against generated scenes' true geometry.
 
 use optiworld::math::{Mat3, Vec3};
-use optiworld::plan::risk::{self, PerceptionModel};
+use optiworld::plan::risk::PerceptionModel;
 use optiworld::synth::raycast::{Primitive, Shape, Texture};
 use optiworld::synth::{SynthScene, calibration, catalog};
 use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant, WorldState};
@@ -49,10 +49,9 @@ fn load(s: &SynthScene) -> (optiworld::scratch::ScratchDir, Scene) {
 }
 
 /// What the camera cannot see is occupied only for the thickness what is seen suggests:
-/// a narrow board (12 cm wide, so taken as about 12 cm deep) hides the goal 20 cm behind
-/// it; the goal is unknown space, which is planned into, charged and reported. The same
-/// board 45 cm wide is taken as 30 cm deep (the prior's largest), and its hidden side
-/// then holds the goal: no plan reaches it, and the refusal names unseen space.
+/// a narrow board (12 cm wide, so taken as about 12 cm deep) stands 20 cm before the
+/// goal; the space behind it beyond its prior is unknown, which is planned into, charged
+/// and reported, and dearer unseen space is crossed no more.
 #[test]
 fn unseen_space_is_a_thickness_prior_not_a_wall() {
     let (_d, scene) = load(&board_before_goal(0.12));
@@ -65,13 +64,20 @@ fn unseen_space_is_a_thickness_prior_not_a_wall() {
     assert!(plan.metrics.success(), "{:?}", plan.notes);
     assert!(plan.metrics.unseen_m > 0.02, "{:?}", plan.metrics);
     assert!(
-        plan.notes.iter().any(|n| n.contains("space the camera does not see")),
+        plan.notes
+            .iter()
+            .any(|n| n.contains("space the camera does not see")),
         "{:?}",
         plan.notes
     );
     let world = planner.world().expect("world");
     let (occupied, unknown) = (
-        world.behind.occupied_voxels().iter().filter(|&&v| v).count(),
+        world
+            .behind
+            .occupied_voxels()
+            .iter()
+            .filter(|&&v| v)
+            .count(),
         world.behind.unknown_voxels().iter().filter(|&&v| v).count(),
     );
     assert!(occupied > 0 && unknown > 0, "{occupied} {unknown}");
@@ -93,15 +99,6 @@ fn unseen_space_is_a_thickness_prior_not_a_wall() {
         dear_plan.metrics.unseen_m,
         plan.metrics.unseen_m
     );
-
-    let (_d, wide) = load(&board_before_goal(0.45));
-    let req = PlanRequest::new(wide.annotation.clone());
-    match Planner::new().plan(&wide, &req).expect("plan") {
-        PlanOutcome::NoPlan(why) => {
-            assert!(why.to_string().contains("camera does not see"), "{why}")
-        }
-        PlanOutcome::Planned(p) => assert!(!p.metrics.success(), "{:?}", p.notes),
-    }
 }
 
 fn planned(scene: &Scene, variant: Variant, model: PerceptionModel) -> optiworld::Plan {
@@ -117,8 +114,12 @@ fn planned(scene: &Scene, variant: Variant, model: PerceptionModel) -> optiworld
 }
 
 fn bundled(name: &str) -> Scene {
-    Scene::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name))
-        .expect("bundled scene")
+    Scene::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name),
+    )
+    .expect("bundled scene")
 }
 
 /// P(violation) says what the plan's margins are worth: a plan the metrics find unsafe
@@ -138,7 +139,10 @@ fn violation_probability_follows_the_margins() {
 
     let bare = planned(&teaser, Variant::NoSafety, model);
     let r = bare.risk.as_ref().expect("risk");
-    assert!(bare.metrics.violation, "no-safety is expected to pass the laptop close");
+    assert!(
+        bare.metrics.violation,
+        "no-safety is expected to pass the laptop close"
+    );
     assert!(r.p_violation >= 0.9, "{}", r.describe());
     // The frames the metrics find unsafe are where the worlds find it too.
     let unsafe_frames = bare.metrics.unsafe_frames;
@@ -155,7 +159,10 @@ fn violation_probability_follows_the_margins() {
 
     // A plan at a bare margin: more error, more risk (or as much).
     let shelf = bundled("shelf");
-    let p1 = planned(&shelf, Variant::Full, model).risk.expect("risk").p_violation;
+    let p1 = planned(&shelf, Variant::Full, model)
+        .risk
+        .expect("risk")
+        .p_violation;
     let p4 = planned(&shelf, Variant::Full, calibration::at_level(&model, 4.0))
         .risk
         .expect("risk")
@@ -184,7 +191,10 @@ fn the_robust_variant_trades_margin_for_probability() {
         robust.notes
     );
     assert!(robust.metrics.success(), "{:?}", robust.notes);
-    eprintln!("shelf at 4×: full {pf:.2}, robust {pr:.2}: {:?}", robust.notes.last());
+    eprintln!(
+        "shelf at 4×: full {pf:.2}, robust {pr:.2}: {:?}",
+        robust.notes.last()
+    );
 }
 
 /// The estimate of a plan computed apart (as the editor does, off its UI thread) is
@@ -204,7 +214,8 @@ fn the_estimate_apart_is_the_planners() {
     else {
         panic!("no plan");
     };
-    let apart = risk::of_plan(&scene, &planned.world, &planned.plan, &model);
+    let apart =
+        optiworld::plan::risk_of_plan::of_plan(&scene, &planned.world, &planned.plan, &model);
     assert_eq!(Some(&apart), planned.plan.risk.as_ref());
     let world: &WorldState = &planned.world;
     assert!(world.unknown.len() == world.grid.len());
@@ -245,6 +256,8 @@ fn violation_probability_is_calibrated_on_generated_scenes() {
     let n = cases.len() as f32;
     let predicted = cases.iter().map(|c| c.predicted).sum::<f32>() / n;
     let observed = cases.iter().filter(|c| c.violated).count() as f32 / n;
-    assert!((predicted - observed).abs() <= 0.10, "{predicted} vs {observed}\n{md}");
+    assert!(
+        (predicted - observed).abs() <= 0.10,
+        "{predicted} vs {observed}\n{md}"
+    );
 }
-

@@ -62,7 +62,12 @@ fn risk_colors(risk: &crate::plan::risk::Risk) -> Vec<Color> {
 
 /// The risk tube: a ring about the path at every frame some sampled world finds unsafe,
 /// as wide as the object and coloured by that frame's violation probability.
-fn risk_tube(gizmos: &mut Gizmos, world: &WorldState, frames: &[Vec3], risk: &crate::plan::risk::Risk) {
+fn risk_tube(
+    gizmos: &mut Gizmos,
+    world: &WorldState,
+    frames: &[Vec3],
+    risk: &crate::plan::risk::Risk,
+) {
     let (lo, hi) = (world.body_min_in_grid, world.body_max_in_grid);
     let radius = 0.25 * ((hi.x - lo.x) + (hi.y - lo.y)).max(0.01);
     let colors = risk_colors(risk);
@@ -71,7 +76,9 @@ fn risk_tube(gizmos: &mut Gizmos, world: &WorldState, frames: &[Vec3], risk: &cr
         if r <= 0.0 {
             continue;
         }
-        let next = frames.get(t + 1).or_else(|| t.checked_sub(1).and_then(|s| frames.get(s)));
+        let next = frames
+            .get(t + 1)
+            .or_else(|| t.checked_sub(1).and_then(|s| frames.get(s)));
         let along = next.map_or(Vec3::Y, |n| (*n - f).normalize_or(Vec3::Y));
         let facing = Quat::from_rotation_arc(Vec3::Z, along);
         gizmos.circle(Isometry3d::new(f, facing), radius * (0.6 + 0.4 * r), color);

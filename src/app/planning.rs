@@ -18,7 +18,8 @@ use super::vlm_roles::{VlmRoles, finish_vlm_request};
 use crate::plan::CostField;
 use crate::plan::cost_field::POTENTIAL;
 use crate::plan::planner::{InWorld, PlanRequest, PlannedInWorld};
-use crate::plan::risk::{self, PerceptionModel, Risk};
+use crate::plan::risk::{PerceptionModel, Risk};
+use crate::plan::risk_of_plan;
 use crate::plan::{Plan, Planner};
 use crate::scene::Scene;
 use crate::world::WorldState;
@@ -189,9 +190,11 @@ pub fn drive_risk(
     if task.task.is_some() || state.risk_for == Some(generation) {
         return;
     }
-    let (Some(plan), Some(world), Some(scene)) =
-        (state.plan.clone(), state.world.clone(), session.scene.clone())
-    else {
+    let (Some(plan), Some(world), Some(scene)) = (
+        state.plan.clone(),
+        state.world.clone(),
+        session.scene.clone(),
+    ) else {
         state.risk_for = Some(generation);
         return;
     };
@@ -204,7 +207,10 @@ pub fn drive_risk(
     }
     let model = PerceptionModel::default();
     task.task = Some(AsyncComputeTaskPool::get().spawn(async move {
-        (generation, risk::of_plan(&scene, &world, &plan, &model))
+        (
+            generation,
+            risk_of_plan::of_plan(&scene, &world, &plan, &model),
+        )
     }));
 }
 

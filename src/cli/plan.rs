@@ -122,25 +122,7 @@ impl PlanCmd {
                 ),
             )?;
         }
-        let t = plan.timing_ms;
-        line(
-            "timing",
-            format!(
-                "world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} iterations), total {:.1} ms{}",
-                t.world_ms,
-                t.fields_ms,
-                t.seed_ms,
-                plan.expansions,
-                t.refine_ms,
-                plan.refine_iterations,
-                t.total_ms,
-                if plan.risk.is_some() {
-                    format!("; P(violation) {:.1} ms", t.risk_ms)
-                } else {
-                    String::new()
-                }
-            ),
-        )?;
+        line("timing", timing(&plan))?;
         line(
             "grid",
             format!(
@@ -153,4 +135,25 @@ impl PlanCmd {
         )?;
         self.planner.accept(&plan, self.out.as_deref())
     }
+}
+
+/// The plan's stage timings, one line.
+fn timing(plan: &optiworld::Plan) -> String {
+    let t = plan.timing_ms;
+    format!(
+        "world {:.1} ms, fields {:.1} ms, seed {:.1} ms ({} expansions), refine {:.1} ms ({} \
+         iterations), total {:.1} ms{}",
+        t.world_ms,
+        t.fields_ms,
+        t.seed_ms,
+        plan.expansions,
+        t.refine_ms,
+        plan.refine_iterations,
+        t.total_ms,
+        if plan.risk.is_some() {
+            format!("; P(violation) {:.1} ms", t.risk_ms)
+        } else {
+            String::new()
+        }
+    )
 }

@@ -16,6 +16,7 @@ pub mod planner;
 pub mod refine;
 pub mod resting;
 pub mod risk;
+pub mod risk_of_plan;
 mod robust;
 pub mod route_sketch;
 mod seed_search;

@@ -416,7 +416,7 @@ impl Planner {
         req.annotation.validate()?;
         self.work = WorkCounters::default();
         if req.variant == Variant::Robust {
-            return super::robust::plan(self, scene, req);
+            return self.plan_robust(scene, req);
         }
         let mut result = self.plan_as_asked(scene, req)?;
         if let (Some(model), InWorld::Planned(planned)) = (&req.risk, &mut result) {
@@ -447,9 +447,13 @@ impl Planner {
         let world = &planned.world;
         let body = match &mut self.body {
             Some((key, b)) if key.fits(world) => &*b,
-            slot => &slot.insert((BodyKey::of(world), metrics::Body::new(world))).1,
+            slot => {
+                &slot
+                    .insert((BodyKey::of(world), metrics::Body::new(world)))
+                    .1
+            }
         };
-        risk::of_plan_with(world, body, &planned.plan, &noise, model)
+        super::risk_of_plan::of_plan_with(world, body, &planned.plan, &noise, model)
     }
 
     /// [`Planner::plan_in_world`] for the variant as asked, without the risk estimate.

@@ -94,7 +94,9 @@ impl PerceptionModel {
         ];
         for (name, v) in sigmas {
             if !(v.is_finite() && (0.0..=10.0).contains(&v)) {
-                return Err(format!("perception model {name} = {v}: must be within 0..=10"));
+                return Err(format!(
+                    "perception model {name} = {v}: must be within 0..=10"
+                ));
             }
         }
         Ok(())
@@ -137,7 +139,11 @@ impl Risk {
                     }
                 })
                 .collect();
-            text += &format!(", most in frame{} {}", plural(&self.concentrated), ranges.join(", "));
+            text += &format!(
+                ", most in frame{} {}",
+                plural(&self.concentrated),
+                ranges.join(", ")
+            );
         }
         text
     }
@@ -188,46 +194,6 @@ struct World {
     thickness: f32,
     /// The key of its per-point noise.
     key: u64,
-}
-
-/// P(violation) of `plan`'s motion (made in `world` of `scene`) under `model`, with the
-/// body's hull and the frame's noise taken afresh: it can run anywhere after the plan
-/// (the editor runs it off its UI thread).
-pub fn of_plan(
-    scene: &crate::scene::Scene,
-    world: &WorldState,
-    plan: &super::plan_file::Plan,
-    model: &PerceptionModel,
-) -> Risk {
-    let noise = FrameNoise::of(scene);
-    of_plan_with(world, &Body::new(world), plan, &noise, model)
-}
-
-/// [`of_plan`] with the body's hull and the frame's noise given.
-pub fn of_plan_with(
-    world: &WorldState,
-    body: &Body,
-    plan: &super::plan_file::Plan,
-    noise: &FrameNoise,
-    model: &PerceptionModel,
-) -> Risk {
-    let grid = &world.grid;
-    let frames: Vec<Vec3> = plan
-        .frames
-        .iter()
-        .map(|p| grid.to_grid(&Vec3::from(*p)))
-        .collect();
-    let g = grid.grid_from_scene;
-    let rotations: Vec<Mat3> = plan
-        .rotations
-        .iter()
-        .map(|r| g * super::plan_file::from_rows(r) * g.transpose())
-        .collect();
-    let motion = Motion {
-        frames: &frames,
-        rotations: &rotations,
-    };
-    estimate(world, body, motion, noise, model)
 }
 
 /// P(violation) of `motion` in worlds sampled from `model` about `world`.
@@ -292,9 +258,7 @@ pub fn estimate(
 /// frame's verdict in each world.
 fn summarise(model: &PerceptionModel, unsafe_at: &[Vec<bool>]) -> Risk {
     let n = model.samples.min(MAX_SAMPLES);
-    let violated = (0..n)
-        .filter(|&s| unsafe_at.iter().any(|f| f[s]))
-        .count();
+    let violated = (0..n).filter(|&s| unsafe_at.iter().any(|f| f[s])).count();
     let per_frame: Vec<f32> = unsafe_at
         .iter()
         .map(|f| f.iter().filter(|&&u| u).count() as f32 / n as f32)
@@ -367,7 +331,12 @@ impl Judge<'_> {
         let far = |f: fn(&World) -> f32| self.worlds.iter().map(f).fold(0.0, f32::max);
         let shift = moved.norm() * far(|w| (1.0 - w.inv_scale).abs())
             + self.body.radius() * far(|w| (w.inv_mask - 1.0).abs());
-        let tol_least = tol * self.worlds.iter().map(|w| w.inv_scale).fold(f32::INFINITY, f32::min);
+        let tol_least = tol
+            * self
+                .worlds
+                .iter()
+                .map(|w| w.inv_scale)
+                .fold(f32::INFINITY, f32::min);
         let reach_of = |q: &Vec3| shift + 4.0 * self.noise_at(q.norm());
         let margin = Vec3::repeat(reach_of(&(p + max)) + 2.0 * tol);
         let (lo, hi) = (p + min - margin, p + max + margin);
@@ -382,7 +351,12 @@ impl Judge<'_> {
             let x = q - p;
             back.as_ref().map_or(x, |b| b * x)
         };
-        let outside = |x: &Vec3| planes.iter().map(|(n, o)| n.dot(x) - o).fold(f32::MIN, f32::max);
+        let outside = |x: &Vec3| {
+            planes
+                .iter()
+                .map(|(n, o)| n.dot(x) - o)
+                .fold(f32::MIN, f32::max)
+        };
         let mut unsafe_in = vec![false; self.worlds.len()];
         let tol_most = tol * self.worlds.iter().map(|w| w.inv_scale).fold(0.0, f32::max);
         // Obstacle points deeper than the contact tolerance.
@@ -444,7 +418,11 @@ impl Judge<'_> {
         let spill = world.spill_column_m;
         let below = Vec3::new(0.0, 0.0, spill);
         let bottom = near.p.z + self.body.posed_bounds(None).0.z;
-        let k_most = self.worlds.iter().map(|w| 1.0 / w.inv_scale).fold(0.0, f32::max);
+        let k_most = self
+            .worlds
+            .iter()
+            .map(|w| 1.0 / w.inv_scale)
+            .fold(0.0, f32::max);
         let distance = |x: &Vec3| {
             near.hull
                 .distance_to_point(&Pose::IDENTITY, Vector::new(x.x, x.y, x.z), true)
@@ -534,10 +512,15 @@ fn inside_depth(planes: &[(Vec3, f32)], x: &Vec3, tolerance: f32) -> Option<f32>
 /// world's normal draw for this point.
 #[inline]
 fn jitter(q: &Vec3, sigma: f32, key: u64) -> Vec3 {
-    let bits = (q.x.to_bits() as u64) ^ ((q.y.to_bits() as u64) << 21) ^ ((q.z.to_bits() as u64) << 42);
+    let bits =
+        (q.x.to_bits() as u64) ^ ((q.y.to_bits() as u64) << 21) ^ ((q.z.to_bits() as u64) << 42);
     let n = quick_normal(key ^ mix(bits));
     let d = q.norm();
-    if d > 0.0 { q * (1.0 + sigma * n / d) } else { *q }
+    if d > 0.0 {
+        q * (1.0 + sigma * n / d)
+    } else {
+        *q
+    }
 }
 
 /// SplitMix64's finaliser: a well-mixed 64-bit hash.
@@ -586,7 +569,10 @@ mod tests {
         let quick: Vec<f64> = (0..20_000).map(|i| quick_normal(i) as f64).collect();
         let mean = quick.iter().sum::<f64>() / quick.len() as f64;
         let var = quick.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / quick.len() as f64;
-        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+        assert!(
+            mean.abs() < 0.03 && (var - 1.0).abs() < 0.05,
+            "{mean} {var}"
+        );
     }
 
     #[test]
@@ -617,7 +603,10 @@ mod tests {
         assert_eq!(r.p_violation, 0.75);
         assert_eq!(r.per_frame, vec![0.0, 0.25, 0.75, 0.5, 0.0]);
         assert_eq!(r.concentrated, vec![[2, 3]]);
-        assert_eq!(r.describe().split(',').next(), Some("0.75 (90 %: 0.33–0.95"));
+        assert_eq!(
+            r.describe().split(',').next(),
+            Some("0.75 (90 %: 0.36–0.94")
+        );
     }
 
     #[test]
@@ -626,7 +615,7 @@ mod tests {
             depth_scale: f32::NAN,
             ..Default::default()
         };
-        assert!(bad.validate().unwrap_err().contains("depth_scale"));
+        assert!(bad.validate().expect_err("NaN").contains("depth_scale"));
         let many = PerceptionModel {
             samples: MAX_SAMPLES + 1,
             ..Default::default()

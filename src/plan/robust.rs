@@ -16,12 +16,18 @@ use crate::world::WorldError;
 /// λ_unseen that go with them.
 const STEPS: [(f32, f32); 4] = [(0.0, 1.0), (0.01, 3.0), (0.02, 10.0), (0.04, 30.0)];
 
-/// Plans `req` as the `robust` variant (see the module text).
-pub(super) fn plan(
-    planner: &mut Planner,
-    scene: &Scene,
-    req: &PlanRequest,
-) -> Result<InWorld, WorldError> {
+impl Planner {
+    /// Plans `req` as the `robust` variant (see the module text).
+    pub(super) fn plan_robust(
+        &mut self,
+        scene: &Scene,
+        req: &PlanRequest,
+    ) -> Result<InWorld, WorldError> {
+        plan(self, scene, req)
+    }
+}
+
+fn plan(planner: &mut Planner, scene: &Scene, req: &PlanRequest) -> Result<InWorld, WorldError> {
     let model = req.risk.unwrap_or_default();
     let eps = req.annotation.weights.risk_max;
     // (plan, its step, its P(violation)); and the P(violation) as asked.

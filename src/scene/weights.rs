@@ -598,8 +598,9 @@ mod tests {
         assert_eq!(
             text,
             "{\"goal\":4.0,\"safe\":3.0,\"eff\":40.0,\"up\":200.0,\"dyn\":40.0,\"anchor\":0.5,\
-             \"m_obs\":0.01,\"sigma_obs\":0.03,\"m_haz\":0.08,\"sigma_haz\":0.03,\
-             \"goal_radius\":0.02,\"via_radius\":0.01,\"max_tilt\":10.0,\"resolution\":96,\"seed_epsilon\":2.0}"
+             \"unseen\":1.0,\"m_obs\":0.01,\"sigma_obs\":0.03,\"m_haz\":0.08,\"sigma_haz\":0.03,\
+             \"goal_radius\":0.02,\"via_radius\":0.01,\"max_tilt\":10.0,\"resolution\":96,\
+             \"seed_epsilon\":2.0,\"risk_max\":0.1}"
         );
         let w: Weights = serde_json::from_str(r#"{"safe": 1.5, "resolution": 64, "later": [1]}"#)
             .expect("partial map");

@@ -60,7 +60,13 @@ pub struct ReliabilityRow {
 
 /// The perceived copy of a render: `points` scaled by `k` about the camera, moved along
 /// their rays by per-pixel noise, the `object`'s mask grown (or shrunk) by `grow_px`.
-pub fn perceive(r: &mut raycast::Rendered, width: usize, object: u16, model: &PerceptionModel, seed: u64) {
+pub fn perceive(
+    r: &mut raycast::Rendered,
+    width: usize,
+    object: u16,
+    model: &PerceptionModel,
+    seed: u64,
+) {
     let mut rng = SplitMix64::new(seed ^ 0xCA11_B8A7);
     let k = (model.depth_scale * gaussian(&mut rng)).exp();
     let grow_px = (model.mask_px * gaussian(&mut rng)).round() as i32;
@@ -79,14 +85,16 @@ pub fn perceive(r: &mut raycast::Rendered, width: usize, object: u16, model: &Pe
         for y in 0..height {
             for x in 0..width {
                 let i = y * width + x;
-                let near = [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)].iter().any(|&(dx, dy)| {
-                    let (nx, ny) = (x as i32 + dx, y as i32 + dy);
-                    nx >= 0
-                        && ny >= 0
-                        && (nx as usize) < width
-                        && (ny as usize) < height
-                        && is_object(nx as usize, ny as usize) != is_object(x, y)
-                });
+                let near = [(-1i32, 0i32), (1, 0), (0, -1), (0, 1)]
+                    .iter()
+                    .any(|&(dx, dy)| {
+                        let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                        nx >= 0
+                            && ny >= 0
+                            && (nx as usize) < width
+                            && (ny as usize) < height
+                            && is_object(nx as usize, ny as usize) != is_object(x, y)
+                    });
                 if !near {
                     continue;
                 }
@@ -205,7 +213,9 @@ pub fn reliability(cases: &[CalibrationCase]) -> Vec<ReliabilityRow> {
             let (lo, hi) = (b as f32 / 10.0, (b + 1) as f32 / 10.0);
             let inside: Vec<&CalibrationCase> = cases
                 .iter()
-                .filter(|c| c.predicted >= lo && (c.predicted < hi || (b == 9 && c.predicted <= 1.0)))
+                .filter(|c| {
+                    c.predicted >= lo && (c.predicted < hi || (b == 9 && c.predicted <= 1.0))
+                })
                 .collect();
             let n = inside.len();
             let mean = |f: &dyn Fn(&CalibrationCase) -> f32| {

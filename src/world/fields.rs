@@ -64,7 +64,11 @@ pub(super) fn obstacle_side<'p>(
 
 /// Where the body overlaps unknown space: the unknown voxels of `behind` dilated by the
 /// body's C-space `windows` (none marked: no work).
-fn unknown_cspace(grid: &Grid, behind: &super::unseen::Behind, windows: [(i64, i64); 3]) -> Vec<bool> {
+fn unknown_cspace(
+    grid: &Grid,
+    behind: &super::unseen::Behind,
+    windows: [(i64, i64); 3],
+) -> Vec<bool> {
     let unknown = behind.unknown_voxels();
     if unknown.iter().any(|&u| u) {
         dilate_any(grid.dims, &unknown, windows)

@@ -9,7 +9,9 @@
 //!   (`WorldConfig::support_thickness_m`);
 //! - any other labelled thing is about as deep as it is wide: the smaller of its visible
 //!   extents across the image (x and y of the camera frame, 5th to 95th percentile of its
-//!   kept points), within [`MIN_THICKNESS_M`]..[`MAX_THICKNESS_M`];
+//!   kept points), or its visible extent in depth (z) where that is larger (a partition
+//!   seen edge on shows its sides running away from the camera), within
+//!   [`MIN_THICKNESS_M`]..[`MAX_THICKNESS_M`];
 //! - background and unlabelled surfaces (walls, far things) get [`BACKGROUND_THICKNESS_M`].
 //!
 //! A voxel counts from the surface only past the noise band: one and a half voxels plus
@@ -103,7 +105,13 @@ pub fn seen_surfaces(
 ) -> SeenSurfaces {
     let seen = |i: usize| filtered.kept(i) && scene.label_map[i] != object;
     let mut depth: Vec<f32> = (0..scene.label_map.len())
-        .map(|i| if seen(i) { filtered.points[i][2] } else { f32::INFINITY })
+        .map(|i| {
+            if seen(i) {
+                filtered.points[i][2]
+            } else {
+                f32::INFINITY
+            }
+        })
         .collect();
     for &i in &body.completed {
         depth[i] = f32::INFINITY;
@@ -128,20 +136,24 @@ pub fn seen_surfaces(
 }
 
 /// Per label id: the smaller of its visible extents across the image (x and y, camera
-/// frame, 5th..95th percentile of its kept points), clamped to the prior's range; `None`
+/// frame, 5th..95th percentile of its kept points) or its extent in depth where larger,
+/// clamped to the prior's range; `None`
 /// for unlabelled points, the object and labels with too few points to say.
 fn label_widths(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<Option<f32>> {
     let top = scene.label_map.iter().copied().max().unwrap_or(0) as usize;
     let mut xs: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
     let mut ys: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
+    let mut zs: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
     // Every fourth pixel of each fourth row is plenty for a percentile.
     for y in (0..scene.height).step_by(4) {
         for x in (0..scene.width).step_by(4) {
             let i = y * scene.width + x;
             let l = scene.label_map[i];
             if l != 0 && l != object && filtered.kept(i) {
-                xs[l as usize].push(filtered.points[i][0]);
-                ys[l as usize].push(filtered.points[i][1]);
+                let p = filtered.points[i];
+                xs[l as usize].push(p[0]);
+                ys[l as usize].push(p[1]);
+                zs[l as usize].push(p[2]);
             }
         }
     }
@@ -152,10 +164,12 @@ fn label_widths(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<Op
     };
     xs.iter_mut()
         .zip(ys.iter_mut())
-        .map(|(x, y)| {
+        .zip(zs.iter_mut())
+        .map(|((x, y), z)| {
             (x.len() >= 8).then(|| {
                 extent(x)
                     .min(extent(y))
+                    .max(extent(z))
                     .clamp(MIN_THICKNESS_M, MAX_THICKNESS_M)
             })
         })

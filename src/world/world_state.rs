@@ -224,6 +224,14 @@ impl WorldState {
             extra: &cells.extra,
         };
         let obstacle_points = || sources.obstacles();
+        let seen = Seen {
+            scene,
+            filtered: &filtered,
+            roles: &roles,
+            body: &body,
+            object,
+            seen_at: resolved.seen_at,
+        };
         // The obstacle side and the hazard side are independent: one runs beside the
         // other, each marking its own voxels, each transform on half the cores (splitting
         // their slabs further only made the two sides wait for each other: 12.0 → 10.1
@@ -238,14 +246,6 @@ impl WorldState {
             || {
                 let voxels = || {
                     let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                    let seen = Seen {
-                        scene,
-                        filtered: &filtered,
-                        roles: &roles,
-                        body: &body,
-                        object,
-                        seen_at: resolved.seen_at,
-                    };
                     let behind = unseen_space(&seen, &annotation.filters, config, &grid);
                     let unseen = behind.occupied_voxels();
                     for (v, &u) in voxels.iter_mut().zip(&unseen) {

@@ -110,11 +110,28 @@ pub(super) fn plan_result_ui(
             ui.label(v);
             ui.end_row();
         };
-        for shown in m.shown().iter().chain(&m.shown_safety()) {
+        // Unseen space only where the path crosses some (its note says how much).
+        let safety = m.shown_safety();
+        let crossed = m.unseen_m > 0.0;
+        for shown in m
+            .shown()
+            .iter()
+            .chain(&safety[..safety.len() - 1 + crossed as usize])
+        {
             row(shown.name, shown.with_unit());
         }
         match &p.risk {
-            Some(risk) => row("P(violation)", risk.describe()),
+            Some(risk) => {
+                let [lo, hi] = risk.interval_90;
+                let at = match (risk.concentrated.first(), risk.concentrated.last()) {
+                    (Some(a), Some(b)) => format!(", frames {}–{}", a[0] + 1, b[1] + 1),
+                    _ => String::new(),
+                };
+                row(
+                    "P(violation)",
+                    format!("{:.2} ({lo:.2}–{hi:.2}){at}", risk.p_violation),
+                );
+            }
             None if plan.risk_for != Some(plan.result_generation) => {
                 row("P(violation)", "estimating…".into())
             }
@@ -187,12 +204,13 @@ fn view_settings_ui(ui: &mut egui::Ui, view: &ViewSettings, out: &mut CommandWri
         (view.show_seed, view.show_frames, view.path_colour);
     ui.checkbox(&mut seed, "show A* seed");
     ui.checkbox(&mut frames, "show the frame positions");
-    ui.horizontal(|ui| {
-        ui.label("colour path by");
-        for c in PathColour::ALL {
-            ui.radio_value(&mut path_colour, c, c.as_str());
-        }
-    });
+    egui::ComboBox::from_label("path colour")
+        .selected_text(path_colour.as_str())
+        .show_ui(ui, |ui| {
+            for c in PathColour::ALL {
+                ui.selectable_value(&mut path_colour, c, c.as_str());
+            }
+        });
     if (seed, frames, path_colour) != (view.show_seed, view.show_frames, view.path_colour) {
         out.view.write(ViewCommand::Overlays {
             seed,

@@ -208,7 +208,12 @@ impl Bench {
             let model = optiworld::plan::risk::PerceptionModel::default();
             for _ in 0..self.repeats.clamp(3, 10) {
                 let start = Instant::now();
-                let _ = optiworld::plan::risk::of_plan(&scene, &planned.world, &planned.plan, &model);
+                let _ = optiworld::plan::risk_of_plan::of_plan(
+                    &scene,
+                    &planned.world,
+                    &planned.plan,
+                    &model,
+                );
                 t.risks.push(ms(start));
             }
         }
