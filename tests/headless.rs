@@ -328,12 +328,14 @@ fn the_violation_probability_is_shown_and_saved() {
     let (full, bare) = (risk_of("top_full"), risk_of("top_nosafety"));
     assert!(full.p_violation <= 0.1, "{}", full.describe());
     assert!(bare.p_violation >= 0.9, "{}", bare.describe());
+    // Along the drawn path: red where the risk is, none on the flat-coloured path.
     let red = [1.0, 0.0, 0.1];
-    let flat = count_color(&load(dir, "top_nosafety").img, red, 40);
-    let by_risk = count_color(&load(dir, "top_nosafety_risk").img, red, 40);
+    let (flat, by_risk) = (load(dir, "top_nosafety"), load(dir, "top_nosafety_risk"));
+    let on_path = |s: &Shot| hit_fraction(&s.img, &s.info.path_px, red, 2);
+    let (flat, by_risk) = (on_path(&flat), on_path(&by_risk));
     assert!(
-        by_risk > 40 && by_risk > 4 * flat.max(1),
-        "red pixels: {by_risk} coloured by risk, {flat} flat"
+        by_risk >= 0.2 && by_risk >= 3.0 * flat,
+        "path points with red about them: {by_risk:.2} coloured by risk, {flat:.2} flat"
     );
 }
 

@@ -814,10 +814,8 @@ impl Planner {
         };
         if metrics.unseen_m >= 0.005 {
             notes.push(format!(
-                "the path crosses {:.0} cm of space the camera does not see (beyond what is \
-                 seen of the things in front of it; λ_unseen = {} charges it)",
-                metrics.unseen_m * 100.0,
-                weights.lambda_unseen
+                "the path crosses {:.0} cm of space the camera does not see",
+                metrics.unseen_m * 100.0
             ));
         }
         let made = Made {

@@ -235,24 +235,15 @@ impl WorldState {
         // The obstacle side and the hazard side are independent: one runs beside the
         // other, each marking its own voxels, each transform on half the cores (splitting
         // their slabs further only made the two sides wait for each other: 12.0 → 10.1
-        // ms on the teaser, 2 cores).
+        // ms on the teaser, 2 cores). The obstacle points are bucketed by whichever side
+        // is done first (hazards with several risks need the feature transform): the
+        // same points whichever thread buckets them.
         let threads = (crate::parallel::cores() / 2).max(1);
-        // The obstacle points are bucketed by whichever side is done first: which side
-        // is longer depends on the scene (hazards with several risks need the feature
-        // transform). The same points whichever thread buckets them.
         let spare = std::sync::Mutex::new(Some(obstacle_points));
         let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
         let ((obstacle, points_a), (hazard, points_b)) = side_by_side(
             || {
-                let voxels = || {
-                    let mut voxels = obstacle_voxels(&grid, &cells, &roles, config);
-                    let behind = unseen_space(&seen, &annotation.filters, config, &grid);
-                    let unseen = behind.occupied_voxels();
-                    for (v, &u) in voxels.iter_mut().zip(&unseen) {
-                        *v |= u;
-                    }
-                    (voxels, unseen, behind)
-                };
+                let voxels = || with_unseen(&grid, &cells, config, &seen, &annotation.filters);
                 let side = obstacle_side(&grid, voxels, windows, reusable, threads);
                 (side, spare_work())
             },
@@ -528,6 +519,25 @@ fn workspace(
         config,
         rot,
     )
+}
+
+/// The obstacle voxels ([`obstacle_voxels`]) with the unseen ones the thickness prior
+/// occupies ([`unseen_space`]), those among them, and how far behind what is seen every
+/// voxel lies.
+fn with_unseen(
+    grid: &Grid,
+    cells: &super::voxels::VoxelCells,
+    config: &WorldConfig,
+    seen: &Seen,
+    filters: &crate::scene::PointFilters,
+) -> (Vec<bool>, Vec<bool>, super::unseen::Behind) {
+    let mut voxels = obstacle_voxels(grid, cells, seen.roles, config);
+    let behind = unseen_space(seen, filters, config, grid);
+    let unseen = behind.occupied_voxels();
+    for (v, &u) in voxels.iter_mut().zip(&unseen) {
+        *v |= u;
+    }
+    (voxels, unseen, behind)
 }
 
 /// What the first frame saw around the moved object: its point map as filtered, the

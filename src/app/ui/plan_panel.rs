@@ -110,32 +110,23 @@ pub(super) fn plan_result_ui(
             ui.label(v);
             ui.end_row();
         };
-        // Unseen space only where the path crosses some (its note says how much).
-        let safety = m.shown_safety();
-        let crossed = m.unseen_m > 0.0;
-        for shown in m
-            .shown()
-            .iter()
-            .chain(&safety[..safety.len() - 1 + crossed as usize])
-        {
-            row(shown.name, shown.with_unit());
-        }
-        match &p.risk {
-            Some(risk) => {
-                let [lo, hi] = risk.interval_90;
-                let at = match (risk.concentrated.first(), risk.concentrated.last()) {
-                    (Some(a), Some(b)) => format!(", frames {}–{}", a[0] + 1, b[1] + 1),
-                    _ => String::new(),
-                };
-                row(
-                    "P(violation)",
-                    format!("{:.2} ({lo:.2}–{hi:.2}){at}", risk.p_violation),
-                );
-            }
-            None if plan.risk_for != Some(plan.result_generation) => {
-                row("P(violation)", "estimating…".into())
-            }
-            None => {}
+        // The violation flag with its probability over the sampled worlds (the risk
+        // tube shows where it is).
+        let risk = match &p.risk {
+            Some(r) => format!(
+                " · P {:.2} ({:.2}–{:.2})",
+                r.p_violation, r.interval_90[0], r.interval_90[1]
+            ),
+            None if plan.risk_for != Some(plan.result_generation) => " · P …".into(),
+            None => String::new(),
+        };
+        for shown in m.shown() {
+            let extra = if shown.name == "violation" {
+                &risk[..]
+            } else {
+                ""
+            };
+            row(shown.name, format!("{}{extra}", shown.with_unit()));
         }
         for (i, v) in p.vias.iter().enumerate() {
             row(
@@ -144,9 +135,19 @@ pub(super) fn plan_result_ui(
             );
         }
     });
-    egui::CollapsingHeader::new("Energy while refining")
+    egui::CollapsingHeader::new("Safety and energy")
         .default_open(false)
-        .show(ui, |ui| energy_plot_ui(ui, &p.energy_trace));
+        .show(ui, |ui| {
+            egui::Grid::new("safety").striped(true).show(ui, |ui| {
+                for shown in m.shown_safety() {
+                    ui.label(shown.name);
+                    ui.label(shown.with_unit());
+                    ui.end_row();
+                }
+            });
+            ui.label("energy while refining");
+            energy_plot_ui(ui, &p.energy_trace);
+        });
     let n = p.frames.len();
     ui.horizontal(|ui| {
         if ui.button(if view.playing { "⏸" } else { "▶" }).clicked() {
