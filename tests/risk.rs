@@ -261,3 +261,68 @@ fn violation_probability_is_calibrated_on_generated_scenes() {
         "{predicted} vs {observed}\n{md}"
     );
 }
+
+/// A partition seen edge on from straight above shows only its top edge, 2 cm wide and
+/// higher than the workspace; under it, deeper than any thickness prior, is unseen space.
+/// What stands on the table is solid down to it (the support-contact prior), from above
+/// the workspace too: no plan passes under the edge it sees (it may go round the end the
+/// camera does not see, and says so).
+#[test]
+fn a_partition_seen_edge_on_is_solid_under_its_edge() {
+    use optiworld::synth::raycast::Camera;
+    let mut s = catalog::teaser(catalog::DEFAULT_SIZE);
+    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
+    s.labels.push(optiworld::scene::Label {
+        id,
+        name: "partition".into(),
+        role: None,
+        risk: None,
+    });
+    s.primitives.push(Primitive {
+        shape: Shape::Cuboid {
+            center: Vec3::new(0.2, 0.6, 1.4),
+            half: Vec3::new(0.01, 0.62, 0.65),
+            world_from_local: Mat3::identity(),
+        },
+        label: id,
+        color: [180, 180, 175],
+        texture: Texture::Plain,
+    });
+    let (w, h) = catalog::DEFAULT_SIZE;
+    let (eye, at) = (Vec3::new(0.2, 0.2, 2.6), Vec3::new(0.2, 0.5, 0.75));
+    s.camera = Camera::look_at(eye, at, 70.0, w, h);
+    let (_d, scene) = load(&s);
+    let mut planner = Planner::new();
+    let req = PlanRequest::new(scene.annotation.clone());
+    let plan = match planner.plan(&scene, &req).expect("plan") {
+        PlanOutcome::Planned(p) => p,
+        PlanOutcome::NoPlan(_) => return,
+    };
+    let world = planner.world().expect("world");
+    let grid = &world.grid;
+    // The partition's seen top edge, grid frame.
+    let edge: Vec<Vec3> = (0..scene.label_map.len())
+        .filter(|&i| scene.label_map[i] == id && world.filtered.kept(i))
+        .map(|i| grid.to_grid(&optiworld::math::vec3(world.filtered.points[i])))
+        .collect();
+    assert!(edge.len() > 100, "the edge is seen ({} points)", edge.len());
+    let x = edge.iter().map(|p| p.x).sum::<f32>() / edge.len() as f32;
+    let (lo, hi) = edge.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| {
+        (lo.min(p.y), hi.max(p.y))
+    });
+    let frames: Vec<Vec3> = plan
+        .frames
+        .iter()
+        .map(|f| grid.to_grid(&optiworld::math::vec3(*f)))
+        .collect();
+    for w in frames.windows(2) {
+        if (w[0].x - x).signum() != (w[1].x - x).signum() {
+            let t = (x - w[0].x) / (w[1].x - w[0].x);
+            let y = w[0].y + t * (w[1].y - w[0].y);
+            assert!(
+                y < lo || y > hi,
+                "the path passes under the seen edge at y {y:.2} (edge {lo:.2}..{hi:.2})"
+            );
+        }
+    }
+}

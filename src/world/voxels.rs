@@ -17,6 +17,9 @@ pub(super) struct VoxelCells {
     pub(super) pixels: Vec<u32>,
     /// The extra points (grid frame) in the grid and their voxels.
     pub(super) extra: Vec<(Vec3, u32)>,
+    /// Obstacle pixels whose point lies above the grid's top within its footprint: (pixel,
+    /// column `i + j·nx`). What stands there is solid down to its support, into the grid.
+    pub(super) above: Vec<(u32, u32)>,
 }
 
 /// The voxel of every kept point of the scene but the object's (and the other movable
@@ -51,6 +54,7 @@ pub(super) fn voxel_cells(
             *out = if kept { c } else { NO_CELL };
         }
     });
+    let above = above_the_grid(scene, filtered, roles, &pixels, object, grid);
     // The body's corrections: the trimmed pixels are the support's, the completed ones
     // the object's.
     for &i in &body.trimmed {
@@ -66,7 +70,46 @@ pub(super) fn voxel_cells(
         .map(|p| (p, grid.flat_index_or(&p, NO_CELL)))
         .filter(|&(_, c)| c != NO_CELL)
         .collect();
-    VoxelCells { pixels, extra }
+    VoxelCells {
+        pixels,
+        extra,
+        above,
+    }
+}
+
+/// The kept obstacle pixels (not the object's, not another movable thing's) left out of
+/// the grid because their point lies above its top, inside its footprint: (pixel,
+/// column). A partition seen edge on from above shows only its top edge, higher than
+/// the workspace: the rest of it is under that edge, down to the table.
+fn above_the_grid(
+    scene: &Scene,
+    filtered: &FilteredPoints,
+    roles: &[Role],
+    pixels: &[u32],
+    object: u16,
+    grid: &Grid,
+) -> Vec<(u32, u32)> {
+    let rot = grid.grid_from_scene;
+    let [nx, ny, nz] = grid.dims;
+    let top = grid.origin.z + nz as f32 * grid.cell_m;
+    let mut above = Vec::new();
+    for (i, &c) in pixels.iter().enumerate() {
+        if c != NO_CELL
+            || !scene.valid[i]
+            || scene.label_map[i] == object
+            || roles[i] == Role::ManipulableObject
+            || filtered.status[i] != PointStatus::Kept
+        {
+            continue;
+        }
+        let q = rot * vec3(filtered.points[i]);
+        let x = ((q.x - grid.origin.x) / grid.cell_m).floor();
+        let y = ((q.y - grid.origin.y) / grid.cell_m).floor();
+        if q.z >= top && x >= 0.0 && y >= 0.0 && (x as usize) < nx && (y as usize) < ny {
+            above.push((i as u32, (y as usize * nx + x as usize) as u32));
+        }
+    }
+    above
 }
 
 /// The voxels with obstacle points, objects solid down to their support below.
@@ -96,6 +139,15 @@ pub(super) fn obstacle_voxels(
     for &(_, c) in &cells.extra {
         occupied[c as usize] = true;
         solid_column[c as usize] |= solid(Role::Obstacle);
+    }
+    // What stands above the grid reaches into it from its top layer, where it is solid.
+    let top_layer = (grid.dims[2].max(1) - 1) * grid.dims[0] * grid.dims[1];
+    for &(px, column) in &cells.above {
+        if solid(roles[px as usize]) {
+            let c = top_layer + column as usize;
+            occupied[c] = true;
+            solid_column[c] = true;
+        }
     }
     if config.solidify_objects {
         extrude_down(grid, &mut occupied, &solid_column);
