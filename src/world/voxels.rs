@@ -94,10 +94,14 @@ fn above_the_grid(
     let top = grid.origin.z + nz as f32 * grid.cell_m;
     let mut above = Vec::new();
     for (i, &c) in pixels.iter().enumerate() {
+        // Cheapest first: most pixels out of the grid are walls, floor or the table.
         if c != NO_CELL
+            || matches!(
+                roles[i],
+                Role::Background | Role::SupportSurface | Role::Target | Role::ManipulableObject
+            )
             || !scene.valid[i]
             || scene.label_map[i] == object
-            || roles[i] == Role::ManipulableObject
             || filtered.status[i] != PointStatus::Kept
         {
             continue;
