@@ -328,3 +328,38 @@ pub fn das_inputs_load(dir: &Path) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// Adds a label called `name` (no role or risk given) to `scene`; its id.
+pub fn add_label(scene: &mut optiworld::synth::SynthScene, name: &str) -> u16 {
+    let id = scene.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
+    scene.labels.push(optiworld::scene::Label {
+        id,
+        name: name.into(),
+        role: None,
+        risk: None,
+    });
+    id
+}
+
+/// The teaser with a partition between the cup and its goal, 2 cm thick, wider than the
+/// workspace and higher than its head room, seen from a camera at `eye` looking down at
+/// the table; the partition's label id.
+pub fn partitioned_teaser(eye: optiworld::math::Vec3) -> (optiworld::synth::SynthScene, u16) {
+    use optiworld::math::{Mat3, Vec3};
+    use optiworld::synth::raycast::{Camera, Primitive, Shape, Texture};
+    let mut s = optiworld::synth::catalog::teaser(optiworld::synth::catalog::DEFAULT_SIZE);
+    let id = add_label(&mut s, "partition");
+    s.primitives.push(Primitive {
+        shape: Shape::Cuboid {
+            center: Vec3::new(0.2, 0.6, 1.4),
+            half: Vec3::new(0.01, 0.62, 0.65),
+            world_from_local: Mat3::identity(),
+        },
+        label: id,
+        color: [180, 180, 175],
+        texture: Texture::Plain,
+    });
+    let (w, h) = optiworld::synth::catalog::DEFAULT_SIZE;
+    s.camera = Camera::look_at(eye, Vec3::new(0.2, 0.5, 0.75), 70.0, w, h);
+    (s, id)
+}

@@ -101,13 +101,7 @@ fn unseen_space_is_not_planned_through() {
     use optiworld::math::{Mat3, Vec3};
     use optiworld::synth::raycast::{Primitive, Shape, Texture};
     let mut s = catalog::teaser(catalog::DEFAULT_SIZE);
-    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
-    s.labels.push(optiworld::scene::Label {
-        id,
-        name: "fence".into(),
-        role: None,
-        risk: None,
-    });
+    let id = common::add_label(&mut s, "fence");
     let (g, r, h) = (s.goal_world, 0.12, 0.7);
     for (dx, dy) in [(-r, 0.0), (r, 0.0), (0.0, -r), (0.0, r)] {
         let half = if dx != 0.0 {

@@ -835,34 +835,8 @@ fn devices_and_fifos_given_as_json_inputs_are_refused_at_once() {
 /// from straight above, only its top edge shows, and what is under that edge deeper than
 /// the thickness prior is unknown space a plan may cross.)
 fn partitioned_teaser(root: &Path) -> PathBuf {
-    use optiworld::math::{Mat3, Vec3};
-    use optiworld::synth::raycast::{Camera, Primitive, Shape, Texture};
-    let mut s = optiworld::synth::catalog::teaser(optiworld::synth::catalog::DEFAULT_SIZE);
-    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
-    s.labels.push(optiworld::scene::Label {
-        id,
-        name: "partition".into(),
-        role: None,
-        risk: None,
-    });
-    s.primitives.push(Primitive {
-        shape: Shape::Cuboid {
-            center: Vec3::new(0.2, 0.6, 1.4),
-            half: Vec3::new(0.01, 0.62, 0.65),
-            world_from_local: Mat3::identity(),
-        },
-        label: id,
-        color: [180, 180, 175],
-        texture: Texture::Plain,
-    });
-    let (w, h) = optiworld::synth::catalog::DEFAULT_SIZE;
-    s.camera = Camera::look_at(
-        Vec3::new(-0.4, 0.2, 2.6),
-        Vec3::new(0.2, 0.5, 0.75),
-        70.0,
-        w,
-        h,
-    );
+    let eye = optiworld::math::Vec3::new(-0.4, 0.2, 2.6);
+    let (s, _) = common::partitioned_teaser(eye);
     let dir = root.join("partitioned");
     optiworld::synth::write_scene(&s, &dir).expect("write");
     dir

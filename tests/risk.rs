@@ -2,6 +2,8 @@
 //! the violation probability over sampled worlds, the robust variant and the
 //! calibration of the probability against generated scenes' true geometry.
 
+mod common;
+
 use optiworld::math::{Mat3, Vec3};
 use optiworld::plan::risk::PerceptionModel;
 use optiworld::synth::raycast::{Primitive, Shape, Texture};
@@ -13,13 +15,7 @@ use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant, WorldState};
 /// the goal's table is hidden behind it.
 fn board_before_goal(width: f32) -> SynthScene {
     let mut s = catalog::teaser(catalog::DEFAULT_SIZE);
-    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
-    s.labels.push(optiworld::scene::Label {
-        id,
-        name: "board".into(),
-        role: None,
-        risk: None,
-    });
+    let id = common::add_label(&mut s, "board");
     let g = s.goal_world;
     let mut toward = s.camera.eye - g;
     toward.z = 0.0;
@@ -269,28 +265,7 @@ fn violation_probability_is_calibrated_on_generated_scenes() {
 /// camera does not see, and says so).
 #[test]
 fn a_partition_seen_edge_on_is_solid_under_its_edge() {
-    use optiworld::synth::raycast::Camera;
-    let mut s = catalog::teaser(catalog::DEFAULT_SIZE);
-    let id = s.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
-    s.labels.push(optiworld::scene::Label {
-        id,
-        name: "partition".into(),
-        role: None,
-        risk: None,
-    });
-    s.primitives.push(Primitive {
-        shape: Shape::Cuboid {
-            center: Vec3::new(0.2, 0.6, 1.4),
-            half: Vec3::new(0.01, 0.62, 0.65),
-            world_from_local: Mat3::identity(),
-        },
-        label: id,
-        color: [180, 180, 175],
-        texture: Texture::Plain,
-    });
-    let (w, h) = catalog::DEFAULT_SIZE;
-    let (eye, at) = (Vec3::new(0.2, 0.2, 2.6), Vec3::new(0.2, 0.5, 0.75));
-    s.camera = Camera::look_at(eye, at, 70.0, w, h);
+    let (s, id) = common::partitioned_teaser(Vec3::new(0.2, 0.2, 2.6));
     let (_d, scene) = load(&s);
     let mut planner = Planner::new();
     let req = PlanRequest::new(scene.annotation.clone());
