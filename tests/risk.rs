@@ -8,7 +8,7 @@ use optiworld::math::{Mat3, Vec3};
 use optiworld::plan::risk::PerceptionModel;
 use optiworld::synth::raycast::{Primitive, Shape, Texture};
 use optiworld::synth::{SynthScene, calibration, catalog};
-use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant, WorldState};
+use optiworld::{PlanOutcome, PlanRequest, Planner, Scene, Variant};
 
 /// The teaser with a board standing on the table between the camera and the goal,
 /// `width` wide across the view, 4 cm deep and 30 cm tall, 20 cm in front of the goal:
@@ -67,15 +67,9 @@ fn unseen_space_is_a_thickness_prior_not_a_wall() {
         plan.notes
     );
     let world = planner.world().expect("world");
-    let (occupied, unknown) = (
-        world
-            .behind
-            .occupied_voxels()
-            .iter()
-            .filter(|&&v| v)
-            .count(),
-        world.behind.unknown_voxels().iter().filter(|&&v| v).count(),
-    );
+    let n = world.grid.len();
+    let occupied = (0..n).filter(|&i| world.behind.occupied(i, 1.0)).count();
+    let unknown = (0..n).filter(|&i| world.behind.unknown(i)).count();
     assert!(occupied > 0 && unknown > 0, "{occupied} {unknown}");
     // The prior's occupied voxels are obstacles; the unknown ones are not.
     for (i, &v) in world.obstacle_voxels.iter().enumerate() {
@@ -213,8 +207,6 @@ fn the_estimate_apart_is_the_planners() {
     let apart =
         optiworld::plan::risk_of_plan::of_plan(&scene, &planned.world, &planned.plan, &model);
     assert_eq!(Some(&apart), planned.plan.risk.as_ref());
-    let world: &WorldState = &planned.world;
-    assert!(world.unknown.len() == world.grid.len());
 }
 
 /// Calibration on generated scenes: the predicted P(violation) against the violations in

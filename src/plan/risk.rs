@@ -351,17 +351,12 @@ impl Judge<'_> {
             let x = q - p;
             back.as_ref().map_or(x, |b| b * x)
         };
-        let outside = |x: &Vec3| {
-            planes
-                .iter()
-                .map(|(n, o)| n.dot(x) - o)
-                .fold(f32::MIN, f32::max)
-        };
+
         let mut unsafe_in = vec![false; self.worlds.len()];
         let tol_most = tol * self.worlds.iter().map(|w| w.inv_scale).fold(0.0, f32::max);
         // Obstacle points deeper than the contact tolerance.
         for (q, _) in world.obstacle_points.in_box(&lo, &hi) {
-            let (out, reach) = (outside(&nominal(q)), reach_of(q));
+            let (out, reach) = (plane_excess(planes, &nominal(q)), reach_of(q));
             if out >= reach - tol_least {
                 continue;
             }
@@ -384,7 +379,7 @@ impl Judge<'_> {
                 continue;
             }
             let v = world.grid.center_in_grid(world.grid.coords(i));
-            if outside(&nominal(&v)) >= shift - tol_least {
+            if plane_excess(planes, &nominal(&v)) >= shift - tol_least {
                 continue;
             }
             for (s, w) in self.worlds.iter().enumerate() {
@@ -486,11 +481,22 @@ struct Near<'a> {
     local: &'a dyn Fn(&Vec3, &World) -> Vec3,
 }
 
+/// How far `x` lies outside the face plane it is farthest outside of (negative inside:
+/// minus its depth), for the convex body of face planes `planes`: a lower bound on its
+/// distance to the body.
+#[inline]
+fn plane_excess(planes: &[(Vec3, f32)], x: &Vec3) -> f32 {
+    planes
+        .iter()
+        .map(|(n, o)| n.dot(x) - o)
+        .fold(f32::MIN, f32::max)
+}
+
 /// A lower bound on the distance from `x` to the convex body of face planes `planes`
 /// (0 inside).
 #[inline]
 fn planes_bound(planes: &[(Vec3, f32)], x: &Vec3) -> f32 {
-    planes.iter().map(|(n, o)| n.dot(x) - o).fold(0.0, f32::max)
+    plane_excess(planes, x).max(0.0)
 }
 
 /// How deep `x` (the body's frame) lies in the convex body of face planes `planes`,

@@ -20,6 +20,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::catalog::{SplitMix64, bench_scene};
+use super::realism::gaussian;
 use super::robustness::{Judge, MAX_SINK_M, TrueSolids};
 use super::{raycast, write_rendered};
 use crate::plan::risk::PerceptionModel;
@@ -106,13 +107,6 @@ pub fn perceive(
             }
         }
     }
-}
-
-/// Standard normal sample (Box–Muller).
-fn gaussian(rng: &mut SplitMix64) -> f32 {
-    let u1 = rng.range(1e-7, 1.0);
-    let u2 = rng.range(0.0, 1.0);
-    (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
 }
 
 /// The model with every σ scaled by `level`.

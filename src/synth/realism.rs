@@ -384,7 +384,7 @@ fn metric_error(
 }
 
 /// Standard normal sample (Box–Muller).
-fn gaussian(rng: &mut SplitMix64) -> f32 {
+pub(super) fn gaussian(rng: &mut SplitMix64) -> f32 {
     let u1 = rng.range(1e-7, 1.0);
     let u2 = rng.range(0.0, 1.0);
     (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()

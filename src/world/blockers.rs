@@ -109,7 +109,11 @@ impl WorldState {
     /// The unseen voxels whose centres lie in the grid-frame box `lo`..`hi`.
     fn unseen_in_box(&self, lo: &Vec3, hi: &Vec3) -> Option<Blocker> {
         let (mut count, mut sum) = (0usize, Vec3::zeros());
-        for i in self.grid.voxels_in_box(lo, hi).filter(|&i| self.unseen[i]) {
+        for i in self
+            .grid
+            .voxels_in_box(lo, hi)
+            .filter(|&i| self.behind.occupied(i, 1.0))
+        {
             count += 1;
             sum += self.grid.center_in_grid(self.grid.coords(i));
         }

@@ -15,7 +15,6 @@ use crate::math::Vec3;
 /// signed distance.
 pub(super) struct ObstacleSide {
     pub(super) voxels: Vec<bool>,
-    pub(super) unseen: Vec<bool>,
     pub(super) behind: super::unseen::Behind,
     /// C-space unknown (the body overlaps space beyond the thickness prior).
     pub(super) unknown: Vec<bool>,
@@ -25,21 +24,21 @@ pub(super) struct ObstacleSide {
     pub(super) reused: bool,
 }
 
-/// The obstacle `voxels`, the unseen ones among them and how far behind the seen
-/// surfaces every voxel lies (marked here) → C-space dilation by the body → signed
+/// The obstacle `voxels` and how far behind the seen surfaces every voxel lies (marked
+/// here) → C-space dilation by the body → signed
 /// distance; the unknown voxels' C-space dilation.
 /// C-space occupancy and distance are functions of the obstacle voxels, the grid, the
 /// body box and the settings: the world `reusable` finds for the voxels (all of them the
 /// same: a hazard stroke off the obstacles, a risk change) gives its own.
 pub(super) fn obstacle_side<'p>(
     grid: &Grid,
-    voxels: impl FnOnce() -> (Vec<bool>, Vec<bool>, super::unseen::Behind),
+    voxels: impl FnOnce() -> (Vec<bool>, super::unseen::Behind),
     windows: [(i64, i64); 3],
     reusable: impl FnOnce(&[bool]) -> Option<(&'p [bool], &'p [f32])>,
     threads: usize,
 ) -> ObstacleSide {
     let t = Instant::now();
-    let (obstacle_voxel, unseen, behind) = voxels();
+    let (obstacle_voxel, behind) = voxels();
     let unknown = unknown_cspace(grid, &behind, windows);
     let reusable = reusable(&obstacle_voxel);
     let (occupied, d_obs) = match reusable {
@@ -52,7 +51,6 @@ pub(super) fn obstacle_side<'p>(
     };
     ObstacleSide {
         voxels: obstacle_voxel,
-        unseen,
         behind,
         unknown,
         occupied,

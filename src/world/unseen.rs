@@ -74,11 +74,6 @@ impl Behind {
         self.0[i] > 1.0
     }
 
-    /// The voxels the prior occupies.
-    pub fn occupied_voxels(&self) -> Vec<bool> {
-        self.0.iter().map(|&r| r > 0.0 && r <= 1.0).collect()
-    }
-
     /// The unknown voxels.
     pub fn unknown_voxels(&self) -> Vec<bool> {
         self.0.iter().map(|&r| r > 1.0).collect()

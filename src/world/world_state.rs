@@ -113,11 +113,9 @@ pub struct WorldState {
     /// Voxels with obstacle points (objects filled down to their support, supports as
     /// slabs) or unseen, before the C-space dilation.
     pub obstacle_voxels: Vec<bool>,
-    /// The voxels the camera does not see that its thickness prior occupies
-    /// ([`super::unseen`]; all false with `filters.unseen_occupied` off).
-    pub unseen: Vec<bool>,
     /// How far each voxel lies behind the surface seen at its pixel, in thicknesses of
-    /// its prior ([`super::unseen::Behind`]: up to 1 occupied, beyond it unknown).
+    /// its prior ([`super::unseen::Behind`]: up to 1 occupied, beyond it unknown; 0
+    /// everywhere with `filters.unseen_occupied` off).
     pub behind: super::unseen::Behind,
     /// Configuration-space unknown: the body with its centroid here overlaps space
     /// beyond the thickness prior (what λ_unseen charges; never forbidden).
@@ -277,7 +275,6 @@ impl WorldState {
             body_max_in_grid: body_max,
             body_points_in_grid: body.points,
             obstacle_voxels: obstacle.voxels,
-            unseen: obstacle.unseen,
             behind: obstacle.behind,
             unknown: obstacle.unknown,
             occupied: obstacle.occupied,
@@ -522,22 +519,20 @@ fn workspace(
 }
 
 /// The obstacle voxels ([`obstacle_voxels`]) with the unseen ones the thickness prior
-/// occupies ([`unseen_space`]), those among them, and how far behind what is seen every
-/// voxel lies.
+/// occupies ([`unseen_space`]), and how far behind what is seen every voxel lies.
 fn with_unseen(
     grid: &Grid,
     cells: &super::voxels::VoxelCells,
     config: &WorldConfig,
     seen: &Seen,
     filters: &crate::scene::PointFilters,
-) -> (Vec<bool>, Vec<bool>, super::unseen::Behind) {
+) -> (Vec<bool>, super::unseen::Behind) {
     let mut voxels = obstacle_voxels(grid, cells, seen.roles, config);
     let behind = unseen_space(seen, filters, config, grid);
-    let unseen = behind.occupied_voxels();
-    for (v, &u) in voxels.iter_mut().zip(&unseen) {
-        *v |= u;
+    for (i, v) in voxels.iter_mut().enumerate() {
+        *v |= behind.occupied(i, 1.0);
     }
-    (voxels, unseen, behind)
+    (voxels, behind)
 }
 
 /// What the first frame saw around the moved object: its point map as filtered, the
