@@ -165,9 +165,10 @@ pub struct Planner {
     /// across world rebuilds that leave the body as it was (a goal click, a hazard
     /// stroke).
     body: Option<(BodyKey, metrics::Body)>,
-    /// The object-independent point-map filtering of the last scene, with its scene's
-    /// fingerprint: reused by every world rebuild of that scene (goal click, paint).
-    geometry: Option<(SceneFingerprint, Arc<GeometryFilter>)>,
+    /// The object-independent point-map filtering of the last scene (of its blocks where
+    /// the world is built from blocks), with its scene's fingerprint and the block size:
+    /// reused by every world rebuild of that scene (goal click, paint).
+    geometry: Option<(SceneFingerprint, usize, Arc<GeometryFilter>)>,
     /// The last large scene in blocks ([`WorkingScene`]), with what it was made from.
     working: Option<(WorkingKey, Arc<WorkingScene>)>,
     /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
@@ -208,8 +209,6 @@ impl BodyKey {
 struct WorkingKey {
     print: SceneFingerprint,
     labels: u64,
-    object: Option<u16>,
-    settings: crate::scene::PointFilters,
     block: usize,
 }
 
@@ -286,25 +285,12 @@ impl Planner {
         let t = Instant::now();
         let print = SceneFingerprint::of(scene);
         let filters = &req.annotation.filters;
-        let geometry = match &self.geometry {
-            Some((p, g)) if *p == print && g.serves(filters) => g.clone(),
-            _ => {
-                let g = Arc::new(filter_scene_geometry(
-                    &scene.points,
-                    &scene.valid,
-                    scene.width,
-                    scene.height,
-                    filters,
-                ));
-                self.geometry = Some((print.clone(), g.clone()));
-                g
-            }
-        };
         let previous = self.world.as_ref().map(|(_, w)| w.clone());
         let previous = previous.as_deref();
         let mut block = block_for_size(scene.width, scene.height, key.config.working_pixels);
         let w = loop {
             if block == 1 {
+                let geometry = self.geometry_for(scene, &print, 1, filters);
                 let w = WorldState::build_observed(
                     scene,
                     &req.annotation,
@@ -316,13 +302,14 @@ impl Planner {
                 self.work.add(&work::of_world(&w.work));
                 break w;
             }
-            let working = self.working_for(scene, &print, &geometry, &req.annotation, block);
+            let working = self.working_for(scene, &print, block);
+            let geometry = self.geometry_for(&working.scene, &print, block, filters);
             let annotation = working.annotation(scene, &geometry, &req.annotation)?;
             let mut w = WorldState::build_observed(
                 &working.scene,
                 &annotation,
                 &key.config,
-                Some(&working.geometry),
+                Some(&geometry),
                 previous,
                 resolved,
             )?;
@@ -356,21 +343,16 @@ impl Planner {
         self.world_for(scene, req)
     }
 
-    /// The blocks of `scene` at `block` (cached per scene, labels, object, filters and
-    /// block).
+    /// The blocks of `scene` at `block` (cached per scene, labels and block).
     fn working_for(
         &mut self,
         scene: &Scene,
         print: &SceneFingerprint,
-        geometry: &GeometryFilter,
-        annotation: &Annotation,
         block: usize,
     ) -> Arc<WorkingScene> {
         let key = WorkingKey {
             print: print.clone(),
             labels: labels_hash(&scene.label_map),
-            object: annotation.object,
-            settings: annotation.filters,
             block,
         };
         if let Some((k, w)) = &self.working
@@ -378,15 +360,35 @@ impl Planner {
         {
             return w.clone();
         }
-        let w = Arc::new(WorkingScene::of(
-            scene,
-            geometry,
-            annotation.object,
-            &annotation.filters,
-            block,
-        ));
+        let w = Arc::new(WorkingScene::of(scene, block));
         self.working = Some((key, w.clone()));
         w
+    }
+
+    /// The object-independent point-map filtering of `scene` (the scene itself, or its
+    /// blocks at `block` of the scene whose fingerprint is `print`), cached per scene,
+    /// block and setting: every world rebuild of that scene reuses it.
+    fn geometry_for(
+        &mut self,
+        scene: &Scene,
+        print: &SceneFingerprint,
+        block: usize,
+        filters: &crate::scene::PointFilters,
+    ) -> Arc<GeometryFilter> {
+        match &self.geometry {
+            Some((p, b, g)) if p == print && *b == block && g.serves(filters) => g.clone(),
+            _ => {
+                let g = Arc::new(filter_scene_geometry(
+                    &scene.points,
+                    &scene.valid,
+                    scene.width,
+                    scene.height,
+                    filters,
+                ));
+                self.geometry = Some((print.clone(), block, g.clone()));
+                g
+            }
+        }
     }
 
     /// Plans `req` on `scene`.

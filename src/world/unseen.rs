@@ -45,15 +45,21 @@ pub const MAX_THICKNESS_M: f32 = 0.30;
 /// Background and unlabelled surfaces, metres.
 pub const BACKGROUND_THICKNESS_M: f32 = 0.10;
 
-/// What the camera sees at each pixel: the depth (camera z) of the surface there and the
+/// What the camera sees at one pixel: the depth (camera z) of the surface there and the
 /// thickness the thing seen there likely has behind it.
-pub struct SeenSurfaces {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
     /// +∞ where no surface is known (dropped points, the object).
-    pub depth: Vec<f32>,
+    pub depth: f32,
     /// Metres.
-    pub thickness: Vec<f32>,
+    pub thickness: f32,
 }
 
+/// The surface seen at every pixel (one array: a voxel's projection reads both values
+/// of its pixel at once).
+pub struct SeenSurfaces {
+    pub pixels: Vec<Surface>,
+}
 /// How far each voxel lies behind the surface seen at its pixel, in thicknesses of that
 /// surface's prior ([`SeenSurfaces::thickness`]); 0 where it is not behind any (seen
 /// free, outside the view, the object's own space).
@@ -98,36 +104,38 @@ pub fn seen_surfaces(
     object: u16,
     support_thickness_m: f32,
 ) -> SeenSurfaces {
-    let seen = |i: usize| filtered.kept(i) && scene.label_map[i] != object;
-    let mut depth: Vec<f32> = (0..scene.label_map.len())
-        .map(|i| {
-            if seen(i) {
-                filtered.points[i][2]
+    let widths = label_widths(scene, filtered, object);
+    let support = support_thickness_m.max(MIN_THICKNESS_M);
+    let thickness_of = |role: Role, label: u16| match role {
+        Role::SupportSurface => support,
+        Role::Background => BACKGROUND_THICKNESS_M,
+        _ => widths
+            .get(label as usize)
+            .copied()
+            .flatten()
+            .unwrap_or(BACKGROUND_THICKNESS_M),
+    };
+    // One pass over the pixels (the world's hot path: every build).
+    let mut pixels: Vec<Surface> = (filtered.status.iter())
+        .zip(&scene.label_map)
+        .zip(roles)
+        .zip(filtered.points.iter())
+        .map(|(((status, &label), &role), p)| Surface {
+            depth: if status.is_kept() && label != object {
+                p[2]
             } else {
                 f32::INFINITY
-            }
+            },
+            thickness: thickness_of(role, label),
         })
         .collect();
     for &i in &body.completed {
-        depth[i] = f32::INFINITY;
+        pixels[i].depth = f32::INFINITY;
     }
     for &i in &body.trimmed {
-        depth[i] = filtered.points[i][2];
+        pixels[i].depth = filtered.points[i][2];
     }
-    let widths = label_widths(scene, filtered, object);
-    let support = support_thickness_m.max(MIN_THICKNESS_M);
-    let thickness = (0..depth.len())
-        .map(|i| match roles[i] {
-            Role::SupportSurface => support,
-            Role::Background => BACKGROUND_THICKNESS_M,
-            _ => widths
-                .get(scene.label_map[i] as usize)
-                .copied()
-                .flatten()
-                .unwrap_or(BACKGROUND_THICKNESS_M),
-        })
-        .collect();
-    SeenSurfaces { depth, thickness }
+    SeenSurfaces { pixels }
 }
 
 /// Per label id: the smaller of its visible extents across the image (x and y, camera
@@ -135,36 +143,57 @@ pub fn seen_surfaces(
 /// clamped to the prior's range; `None`
 /// for unlabelled points, the object and labels with too few points to say.
 fn label_widths(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<Option<f32>> {
-    let top = scene.label_map.iter().copied().max().unwrap_or(0) as usize;
-    let mut xs: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
-    let mut ys: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
-    let mut zs: Vec<Vec<f32>> = vec![Vec::new(); top + 1];
     // Every fourth pixel of each fourth row is plenty for a percentile.
-    for y in (0..scene.height).step_by(4) {
-        for x in (0..scene.width).step_by(4) {
-            let i = y * scene.width + x;
-            let l = scene.label_map[i];
-            if l != 0 && l != object && filtered.kept(i) {
-                let p = filtered.points[i];
-                xs[l as usize].push(p[0]);
-                ys[l as usize].push(p[1]);
-                zs[l as usize].push(p[2]);
+    const STEP: usize = 4;
+    let mut samples: Vec<(u16, [f32; 3])> = Vec::new();
+    for y in (0..scene.height).step_by(STEP) {
+        let row = y * scene.width..(y + 1) * scene.width;
+        let labels = scene.label_map[row.clone()].iter();
+        let status = filtered.status[row.clone()].iter();
+        let points = filtered.points[row].iter();
+        for ((&l, st), p) in labels.zip(status).zip(points).step_by(STEP) {
+            if l != 0 && l != object && st.is_kept() {
+                samples.push((l, *p));
             }
         }
     }
-    let extent = |v: &mut Vec<f32>| {
-        let lo = crate::math::quantile_in_place(v, 0.05);
-        let hi = crate::math::quantile_in_place(v, 0.95);
+    // Grouped by label (a counting sort), each group's three coordinates in turn.
+    let top = samples.iter().map(|s| s.0).max().unwrap_or(0) as usize;
+    let mut first = vec![0usize; top + 2];
+    for s in &samples {
+        first[s.0 as usize + 1] += 1;
+    }
+    for l in 0..=top {
+        first[l + 1] += first[l];
+    }
+    let mut next = first.clone();
+    let mut coords = vec![[0f32; 3]; samples.len()];
+    for (l, p) in &samples {
+        coords[next[*l as usize]] = *p;
+        next[*l as usize] += 1;
+    }
+    let mut axis = Vec::new();
+    let mut extent = |group: &[[f32; 3]], a: usize| {
+        // A couple of thousand samples place a 5th percentile within a few tenths of a
+        // percent.
+        axis.clear();
+        axis.extend(
+            group
+                .iter()
+                .step_by(group.len().div_ceil(2048))
+                .map(|p| p[a]),
+        );
+        let lo = crate::math::quantile_in_place(&mut axis, 0.05);
+        let hi = crate::math::quantile_in_place(&mut axis, 0.95);
         hi - lo
     };
-    xs.iter_mut()
-        .zip(ys.iter_mut())
-        .zip(zs.iter_mut())
-        .map(|((x, y), z)| {
-            (x.len() >= 8).then(|| {
-                extent(x)
-                    .min(extent(y))
-                    .max(extent(z))
+    (0..=top)
+        .map(|l| {
+            let group = &coords[first[l]..first[l + 1]];
+            (group.len() >= 8).then(|| {
+                extent(group, 0)
+                    .min(extent(group, 1))
+                    .max(extent(group, 2))
                     .clamp(MIN_THICKNESS_M, MAX_THICKNESS_M)
             })
         })
@@ -175,7 +204,7 @@ fn label_widths(scene: &Scene, filtered: &FilteredPoints, object: u16) -> Vec<Op
 /// ([`Behind`]).
 pub fn behind_surfaces(grid: &Grid, scene: &Scene, seen: &SeenSurfaces) -> Behind {
     let k = scene.intrinsics;
-    let (w, h) = (scene.width, scene.height);
+    let (w, h) = (scene.width as f32, scene.height as f32);
     let margin = 1.5 * grid.cell_m;
     let scene_from_grid = grid.grid_from_scene.transpose();
     // Each voxel centre in the scene frame is `base + i·dx + j·dy + k·dz`.
@@ -194,20 +223,20 @@ pub fn behind_surfaces(grid: &Grid, scene: &Scene, seen: &SeenSurfaces) -> Behin
         let start = base + dy * j as f32 + dz * kk as f32;
         for (i, cell) in out.iter_mut().enumerate() {
             let p = start + dx * i as f32;
-            *cell = match k.project(&p) {
-                Some((u, v)) if u >= 0.0 && v >= 0.0 && u < w as f32 && v < h as f32 => {
-                    let px = v as usize * w + u as usize;
-                    let d = seen.depth[px];
-                    let past = p.z - (d + margin + DEPTH_MARGIN * d);
-                    // `past` is −∞ (never behind) where no surface is known.
-                    if past > 0.0 {
-                        (past / seen.thickness[px]).max(f32::MIN_POSITIVE)
-                    } else {
-                        0.0
-                    }
-                }
-                _ => 0.0,
-            };
+            if p.z <= 1e-6 {
+                continue;
+            }
+            let inv_z = 1.0 / p.z;
+            let (u, v) = (k.fx * p.x * inv_z + k.cx, k.fy * p.y * inv_z + k.cy);
+            if !(u >= 0.0 && v >= 0.0 && u < w && v < h) {
+                continue;
+            }
+            let s = seen.pixels[v as usize * scene.width + u as usize];
+            let past = p.z - (s.depth * (1.0 + DEPTH_MARGIN) + margin);
+            // `past` is −∞ (never behind) where no surface is known.
+            if past > 0.0 {
+                *cell = (past / s.thickness).max(f32::MIN_POSITIVE);
+            }
         }
     });
     Behind(behind)

@@ -8,21 +8,24 @@
 //! So each block keeps **one pixel of the rarest label in it** (the label with the
 //! fewest pixels in the whole image, counted with the unlabelled ones as one more label:
 //! a cable, a phone or the moved object win over the desk they lie on), at that
-//! label's median depth in the block, among the pixels the point-map filters kept. Blocks
-//! with no kept pixel keep one that was dropped (its status says why). The filters,
-//! the moved object's mask filter included, run at full resolution first, once per
-//! scene, object and setting.
+//! label's median depth among the block's valid pixels (a flying pixel between two
+//! surfaces is not the median of either).
+//!
+//! The point-map filters then run on the blocks, not on the full image: their windows,
+//! erosions and edge bands are in pixels, and a frame upsampled to 12 megapixels would
+//! otherwise be filtered as a different frame (a mask eroded by 3 of its 40 pixels per
+//! voxel keeps its bleed; an occlusion edge spread over 6 interpolated pixels outlasts a
+//! 2-pixel band). On the blocks the same frame at any size is filtered alike, and the
+//! filters cost what they cost on a frame of the working size.
 //!
 //! Block size: by pixel count ([`block_for_size`]: 1, the full image, up to 800×800 at
 //! the default of [`WORKING_PIXELS`]), and never so large that a block spans more than
 //! half a voxel at the scene's typical depth ([`block_for_voxels`]).
 
-use std::sync::Arc;
-
 use crate::math::vec3;
 use crate::parallel::rows_in_parallel;
-use crate::scene::point_filter::{GeometryFilter, filter_object_with};
-use crate::scene::{Annotation, Intrinsics, PointFilters, PointStatus, Scene};
+use crate::scene::point_filter::GeometryFilter;
+use crate::scene::{Annotation, Intrinsics, Scene};
 
 use super::error::WorldError;
 use super::scene_points::goal_surface_point;
@@ -63,13 +66,11 @@ pub fn block_for_voxels(scene: &Scene, block: usize, cell_m: f32) -> usize {
     block.min(fits.max(1))
 }
 
-/// A scene reduced to blocks, with the point-map filtering of its blocks.
+/// A scene reduced to blocks.
 #[derive(Clone, Debug)]
 pub struct WorkingScene {
     /// The blocks as a scene: one pixel per block (no colour image: the world needs none).
     pub scene: Scene,
-    /// The full-resolution filtering as the blocks see it.
-    pub geometry: GeometryFilter,
     /// Which full-resolution pixels each working pixel stands for.
     pub blocks: PixelBlocks,
     /// For each working pixel, the full-resolution pixel it took ([`u32::MAX`]: none).
@@ -77,67 +78,38 @@ pub struct WorkingScene {
 }
 
 impl WorkingScene {
-    /// `full` in blocks of `block` pixels, from its full-resolution filtering `geometry`
-    /// and the mask filter of `object` (`filters`), also at full resolution.
-    pub fn of(
-        full: &Scene,
-        geometry: &GeometryFilter,
-        object: Option<u16>,
-        filters: &PointFilters,
-        block: usize,
-    ) -> Self {
+    /// `full` in blocks of `block` pixels (the point-map filters run on the result).
+    pub fn of(full: &Scene, block: usize) -> Self {
         let block = block.max(1);
-        let filtered = filter_object_with(
-            geometry,
-            &full.points,
-            &full.label_map,
-            full.width,
-            full.height,
-            object,
-            filters,
-        );
         let (w, h) = (full.width.div_ceil(block), full.height.div_ceil(block));
         let rarity = label_counts(&full.label_map);
         let mut source = vec![NONE; w * h];
         rows_in_parallel(&mut source, w, |by, row| {
-            let mut kept = vec![(0u16, 0f32, 0u32); block * block];
+            let mut valid = vec![(0u16, 0f32, 0u32); block * block];
             let rows = by * block..((by + 1) * block).min(full.height);
             for (bx, out) in row.iter_mut().enumerate() {
-                let (mut n, mut dropped) = (0, NONE);
+                let mut n = 0;
                 let xs = bx * block..((bx + 1) * block).min(full.width);
                 for y in rows.clone() {
                     let line = y * full.width;
                     let span = line + xs.start..line + xs.end;
-                    let status = &filtered.status[span.clone()];
-                    let (labels, points) = (
+                    let (ok, labels, points) = (
+                        &full.valid[span.clone()],
                         &full.label_map[span.clone()],
-                        &geometry.points[span.clone()],
+                        &full.points[span.clone()],
                     );
-                    for (x, (&st, (&label, p))) in
-                        status.iter().zip(labels.iter().zip(points)).enumerate()
-                    {
-                        let i = (span.start + x) as u32;
-                        if st.is_kept() {
-                            kept[n] = (label, p[2], i);
+                    for (x, ((&ok, &label), p)) in ok.iter().zip(labels).zip(points).enumerate() {
+                        if ok {
+                            valid[n] = (label, p[2], (span.start + x) as u32);
                             n += 1;
-                        } else if dropped == NONE && full.valid[i as usize] {
-                            dropped = i;
                         }
                     }
                 }
-                *out = pick(&mut kept[..n], &rarity).unwrap_or(dropped);
+                *out = pick(&mut valid[..n], &rarity).unwrap_or(NONE);
             }
         });
         let at = |s: u32| (s != NONE).then_some(s as usize);
         let nan = [f32::NAN; 3];
-        let points: Vec<[f32; 3]> = source
-            .iter()
-            .map(|&s| at(s).map_or(nan, |i| geometry.points[i]))
-            .collect();
-        let status: Vec<PointStatus> = source
-            .iter()
-            .map(|&s| at(s).map_or(PointStatus::Invalid, |i| filtered.status[i]))
-            .collect();
         let scene = Scene {
             name: full.name.clone(),
             dir: full.dir.clone(),
@@ -149,7 +121,10 @@ impl WorkingScene {
                 .iter()
                 .map(|&s| at(s).map_or(0, |i| full.label_map[i]))
                 .collect(),
-            points: points.clone(),
+            points: source
+                .iter()
+                .map(|&s| at(s).map_or(nan, |i| full.points[i]))
+                .collect(),
             intrinsics: blocks_intrinsics(&full.intrinsics, block, w, h),
             labels: full.labels.clone(),
             up: full.up,
@@ -161,12 +136,6 @@ impl WorkingScene {
         };
         Self {
             scene,
-            geometry: GeometryFilter {
-                settings: geometry.settings,
-                status,
-                points: Arc::new(points),
-                object_done: object.map(|id| (id, filtered.object_erode_px)),
-            },
             blocks: PixelBlocks {
                 block,
                 full_width: full.width,
@@ -177,34 +146,44 @@ impl WorkingScene {
     }
 
     /// `annotation` (of the full scene) for the blocks: a goal clicked on a pixel is the
-    /// full-resolution surface point there (the filters' smoothed point where they kept
-    /// it; a pixel outside the image or with no point near it is refused as the full
-    /// scene would refuse it), a hazard stroke covers the blocks its pixels fall in.
+    /// full-resolution surface point there, at the depth the filters gave its block
+    /// (`geometry`, the blocks' filtering) where the block kept a point of the same
+    /// surface (its label, within the filters' depth tolerance); else the pixel's own
+    /// point, or a pixel outside the image or with no point near it is refused as the
+    /// full scene would refuse it. A hazard stroke covers the blocks its pixels fall in.
     pub fn annotation(
         &self,
         full: &Scene,
-        full_geometry: &GeometryFilter,
+        geometry: &GeometryFilter,
         annotation: &Annotation,
     ) -> Result<Annotation, WorldError> {
         let mut a = annotation.clone();
         // Hazard masks grow by at least one block where they grew at all.
         let grow = a.filters.hazard_grow_px as usize;
         a.filters.hazard_grow_px = grow.div_ceil(self.blocks.block) as u32;
+        let tol = annotation.filters.depth_tol;
         for (i, g) in a.goals.iter_mut().enumerate() {
             let (None, Some([u, v])) = (g.point, g.pixel) else {
                 continue;
             };
             let (u, v) = (u as usize, v as usize);
-            let kept = (u < full.width && v < full.height)
-                .then_some(v * full.width + u)
-                .filter(|&p| full_geometry.status[p].is_kept());
-            let point = match kept {
-                Some(p) => vec3(full_geometry.points[p]),
-                None => goal_surface_point(full, g, i)?,
-            };
+            let inside = u < full.width && v < full.height;
             let b = self
                 .blocks
                 .pixel(v.min(full.height - 1) * full.width + u.min(full.width - 1));
+            let own = inside.then_some(v * full.width + u);
+            let same_surface = own.filter(|&p| {
+                let z = full.points[p][2];
+                geometry.status[b].is_kept()
+                    && full.valid[p]
+                    && full.label_map[p] == self.scene.label_map[b]
+                    && (geometry.points[b][2] - z).abs() <= tol * z.abs()
+            });
+            // The pixel's own point moved along its ray to the block's filtered depth.
+            let point = match same_surface {
+                Some(p) => vec3(full.points[p]) * (geometry.points[b][2] / full.points[p][2]),
+                None => goal_surface_point(full, g, i)?,
+            };
             g.pixel = Some([(b % self.scene.width) as u32, (b / self.scene.width) as u32]);
             g.point = Some([point.x, point.y, point.z]);
         }

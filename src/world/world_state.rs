@@ -230,27 +230,14 @@ impl WorldState {
             object,
             seen_at: resolved.seen_at,
         };
-        // The obstacle side and the hazard side are independent: one runs beside the
-        // other, each marking its own voxels, each transform on half the cores (splitting
-        // their slabs further only made the two sides wait for each other: 12.0 → 10.1
-        // ms on the teaser, 2 cores). The obstacle points are bucketed by whichever side
-        // is done first (hazards with several risks need the feature transform): the
-        // same points whichever thread buckets them.
-        let threads = (crate::parallel::cores() / 2).max(1);
-        let spare = std::sync::Mutex::new(Some(obstacle_points));
-        let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
-        let ((obstacle, points_a), (hazard, points_b)) = side_by_side(
-            || {
-                let voxels = || with_unseen(&grid, &cells, config, &seen, &annotation.filters);
-                let side = obstacle_side(&grid, voxels, windows, reusable, threads);
-                (side, spare_work())
-            },
-            || {
-                let voxels = || hazard_voxels(&grid, &cells.pixels, &roles, &risks);
-                let points = |pixels: &[u32]| sources.hazards(pixels);
-                let side = hazard_side(&grid, voxels, points, spill, windows, threads);
-                (side, spare_work())
-            },
+        let ((obstacle, points_a), (hazard, points_b)) = world_sides(
+            &sources,
+            &cells,
+            &seen,
+            (annotation, config),
+            (spill, windows),
+            reusable,
+            obstacle_points,
         );
         let obstacle_points = points_a.or(points_b).unwrap_or_else(|| sources.obstacles());
         let lift = lift_field(&grid, start.z);
@@ -518,17 +505,64 @@ fn workspace(
     )
 }
 
-/// The obstacle voxels ([`obstacle_voxels`]) with the unseen ones the thickness prior
-/// occupies ([`unseen_space`]), and how far behind what is seen every voxel lies.
-fn with_unseen(
-    grid: &Grid,
+/// The obstacle side and the hazard side of the world, side by side, with the obstacle
+/// points bucketed by whichever is done first.
+///
+/// The two sides are independent: one runs beside the other, each marking its own
+/// voxels, each transform on half the cores (splitting their slabs further only made the
+/// two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores). The unseen
+/// space needs only the seen surfaces, not the obstacle voxels: the hazard side computes
+/// it first and hands it over while the obstacle side marks its voxels (the obstacle
+/// side, with its signed distance, is the longer: 7.4 → 5.9 ms on the teaser at
+/// 640×480). The obstacle points are bucketed by whichever side is done first (hazards
+/// with several risks need the feature transform): the same points whichever thread
+/// buckets them.
+fn world_sides<'p>(
+    sources: &PointSources,
     cells: &super::voxels::VoxelCells,
-    config: &WorldConfig,
     seen: &Seen,
-    filters: &crate::scene::PointFilters,
+    (annotation, config): (&Annotation, &WorldConfig),
+    (spill, windows): (f32, [(i64, i64); 3]),
+    reusable: impl FnOnce(&[bool]) -> Option<(&'p [bool], &'p [f32])>,
+    obstacle_points: impl FnOnce() -> PointBuckets + Send,
+) -> (
+    (super::fields::ObstacleSide, Option<PointBuckets>),
+    (super::fields::HazardSide, Option<PointBuckets>),
+) {
+    let grid = sources.grid;
+    let threads = (crate::parallel::cores() / 2).max(1);
+    let spare = std::sync::Mutex::new(Some(obstacle_points));
+    let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
+    let (unseen_done, unseen) = std::sync::mpsc::sync_channel(1);
+    let unseen_here = || unseen_space(seen, &annotation.filters, config, grid);
+    side_by_side(
+        || {
+            let voxels = || {
+                let voxels = obstacle_voxels(grid, cells, seen.roles, config);
+                // The other side sends it (or, had it failed, this one computes it).
+                let behind = unseen.recv().unwrap_or_else(|_| unseen_here());
+                with_unseen(voxels, behind)
+            };
+            let side = obstacle_side(grid, voxels, windows, reusable, threads);
+            (side, spare_work())
+        },
+        || {
+            let _ = unseen_done.send(unseen_here());
+            let voxels = || hazard_voxels(grid, &cells.pixels, seen.roles, sources.risks);
+            let points = |pixels: &[u32]| sources.hazards(pixels);
+            let side = hazard_side(grid, voxels, points, spill, windows, threads);
+            (side, spare_work())
+        },
+    )
+}
+
+/// The obstacle voxels ([`obstacle_voxels`]) with the unseen ones the thickness prior
+/// occupies (`behind`, [`unseen_space`]), and how far behind what is seen every voxel
+/// lies.
+fn with_unseen(
+    mut voxels: Vec<bool>,
+    behind: super::unseen::Behind,
 ) -> (Vec<bool>, super::unseen::Behind) {
-    let mut voxels = obstacle_voxels(grid, cells, seen.roles, config);
-    let behind = unseen_space(seen, filters, config, grid);
     for (i, v) in voxels.iter_mut().enumerate() {
         *v |= behind.occupied(i, 1.0);
     }

@@ -169,14 +169,18 @@ impl Bench {
             let (w, _) = fresh.world_for(&scene, &req)?;
             t.builds.push(ms(start));
             t.voxels = t.voxels.max(w.grid.len());
-            // The object-independent filtering (once per scene and setting) and a rebuild
-            // that reuses it (a goal click or a hazard stroke).
+            // The object-independent filtering (once per scene and setting; of the blocks
+            // where the world is built from blocks) and a rebuild that reuses it (a goal
+            // click or a hazard stroke).
+            let working = (w.blocks.block > 1)
+                .then(|| optiworld::world::WorkingScene::of(&scene, w.blocks.block));
+            let filtered = working.as_ref().map_or(&scene, |w| &w.scene);
             let start = Instant::now();
             let _ = optiworld::scene::point_filter::filter_scene_geometry(
-                &scene.points,
-                &scene.valid,
-                scene.width,
-                scene.height,
+                &filtered.points,
+                &filtered.valid,
+                filtered.width,
+                filtered.height,
                 &ann.filters,
             );
             t.filters.push(ms(start));
