@@ -512,11 +512,12 @@ fn workspace(
 /// voxels, each transform on half the cores (splitting their slabs further only made the
 /// two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores). The unseen
 /// space needs only the seen surfaces, not the obstacle voxels: the hazard side computes
-/// it first and hands it over while the obstacle side marks its voxels (the obstacle
-/// side, with its signed distance, is the longer: 7.4 → 5.9 ms on the teaser at
-/// 640×480). The obstacle points are bucketed by whichever side is done first (hazards
-/// with several risks need the feature transform): the same points whichever thread
-/// buckets them.
+/// it first and hands it over while the obstacle side marks its voxels and buckets the
+/// obstacle points (the obstacle side, with its signed distance, is the longer: 7.4 →
+/// 6.2 ms on the teaser at 640×480). Where the obstacle side found the unseen space
+/// ready, the obstacle points are bucketed by whichever side is done first (hazards with
+/// several risks need the feature transform): the same points whichever thread buckets
+/// them.
 fn world_sides<'p>(
     sources: &PointSources,
     cells: &super::voxels::VoxelCells,
@@ -537,14 +538,19 @@ fn world_sides<'p>(
     let unseen_here = || unseen_space(seen, &annotation.filters, config, grid);
     side_by_side(
         || {
+            let mut points = None;
             let voxels = || {
                 let voxels = obstacle_voxels(grid, cells, seen.roles, config);
-                // The other side sends it (or, had it failed, this one computes it).
-                let behind = unseen.recv().unwrap_or_else(|_| unseen_here());
-                with_unseen(voxels, behind)
+                // The other side sends it (or, had it failed, this one computes it); the
+                // obstacle points are bucketed while it is on its way.
+                let behind = unseen.try_recv().or_else(|_| {
+                    points = spare_work();
+                    unseen.recv()
+                });
+                with_unseen(voxels, behind.unwrap_or_else(|_| unseen_here()))
             };
             let side = obstacle_side(grid, voxels, windows, reusable, threads);
-            (side, spare_work())
+            (side, points.or_else(spare_work))
         },
         || {
             let _ = unseen_done.send(unseen_here());
