@@ -234,12 +234,32 @@ fn pick(kept: &mut [(u16, f32, u32)], rarity: &[u32]) -> Option<u32> {
     };
     let same = &mut kept[..n];
     let mid = n / 2;
+    if n <= 9 {
+        // Blocks of 2×2 and 3×3 pixels: the element of rank `mid` by (depth, pixel),
+        // counted without branches (a sort's comparisons mispredict on noisy depths:
+        // the reduction took longer than the world it feeds at 1280×720).
+        for &(_, d, p) in same.iter() {
+            let below = same
+                .iter()
+                .map(|&(_, e, q)| ((e < d) | ((e == d) & (q < p))) as usize)
+                .sum::<usize>();
+            if below == mid {
+                return Some(p);
+            }
+        }
+    }
     if n <= 16 {
-        // Insertion sort by depth, then pixel (a block of 2×2 to 4×4 pixels: cheaper
-        // than a selection's partitions).
+        // Insertion sort by depth, then pixel (a block of 4×4 pixels: cheaper than a
+        // selection's partitions; non-finite depths end here too).
         for i in 1..n {
             let mut j = i;
-            while j > 0 && (same[j - 1].1, same[j - 1].2) > (same[j].1, same[j].2) {
+            while j > 0
+                && same[j - 1]
+                    .1
+                    .total_cmp(&same[j].1)
+                    .then(same[j - 1].2.cmp(&same[j].2))
+                    .is_gt()
+            {
                 same.swap(j - 1, j);
                 j -= 1;
             }

@@ -532,6 +532,15 @@ fn world_sides<'p>(
 ) {
     let grid = sources.grid;
     let threads = (crate::parallel::cores() / 2).max(1);
+    // Without hazard pixels in the grid the hazard side has nothing to transform: the
+    // obstacle side's takes every core.
+    let hazards = (cells.pixels.iter().zip(seen.roles).zip(sources.risks))
+        .any(|((&c, role), &r)| c != super::point_buckets::NO_CELL && role.is_hazard() && r > 0.0);
+    let obstacle_threads = if hazards {
+        threads
+    } else {
+        crate::parallel::cores()
+    };
     let spare = std::sync::Mutex::new(Some(obstacle_points));
     let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
     let (unseen_done, unseen) = std::sync::mpsc::sync_channel(1);
@@ -549,7 +558,7 @@ fn world_sides<'p>(
                 });
                 with_unseen(voxels, behind.unwrap_or_else(|_| unseen_here()))
             };
-            let side = obstacle_side(grid, voxels, windows, reusable, threads);
+            let side = obstacle_side(grid, voxels, windows, reusable, obstacle_threads);
             (side, points.or_else(spare_work))
         },
         || {
