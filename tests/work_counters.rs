@@ -164,7 +164,9 @@ fn steps(scene: &Scene) -> BTreeMap<&'static str, Step> {
         .filter_map(|(du, dv)| off_object(scene, &base, cu + du, cv + dv))
         .map(|k| k as u32)
         .collect();
-    let mut stroke = base.clone();
+    // Painted after the click, as a person does: the same grid, so the obstacle side
+    // (occupancy and its distance) is kept and only the hazard side is built.
+    let mut stroke = click.clone();
     stroke.hazard_strokes.push(HazardStroke {
         role: Role::SafetyHazard,
         risk: 0.9,
