@@ -168,3 +168,58 @@ fn resampled_pixels_project_where_their_points_are() {
         assert!(checked > 500, "{checked} points");
     }
 }
+
+/// A label edit on a large frame changes which pixel its blocks keep: the world the next
+/// edit builds filters those blocks, not the ones before the label edit (the planner's
+/// blocks and their filtering are keyed by the labels).
+#[test]
+fn a_label_edit_on_a_large_frame_filters_its_new_blocks() {
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let mut scene = load(&catalog::teaser(FULL_HD), dir.path());
+    let req = PlanRequest::new(scene.annotation.clone());
+    let mut planner = Planner::new();
+    planner.plan(&scene, &req).expect("plan");
+    let before = planner.world().expect("world").clone();
+    assert_eq!(before.blocks.block, 3);
+    // A 1-pixel stripe down the middle of the image: the rarest label of every block it
+    // crosses.
+    let id = scene.labels.iter().map(|l| l.id).max().unwrap_or(0) + 1;
+    scene.labels.push(optiworld::scene::Label {
+        id,
+        name: "stripe".into(),
+        role: None,
+        risk: None,
+    });
+    let x = scene.width / 2 + 1;
+    for y in 0..scene.height {
+        scene.label_map[y * scene.width + x] = id;
+    }
+    // The next edit (a hazard stroke in a corner) rebuilds the world in the same
+    // planner.
+    let mut painted = req.clone();
+    painted
+        .annotation
+        .hazard_strokes
+        .push(optiworld::scene::HazardStroke {
+            role: optiworld::scene::Role::SafetyHazard,
+            risk: 0.5,
+            erase: false,
+            pixels: vec![0],
+        });
+    planner.plan(&scene, &painted).expect("plan");
+    let mut fresh = Planner::new();
+    fresh.plan(&scene, &painted).expect("plan");
+    let (kept, anew) = (
+        planner.world().expect("world"),
+        fresh.world().expect("world"),
+    );
+    assert_ne!(
+        before.filtered.points, anew.filtered.points,
+        "the edit changes the blocks"
+    );
+    assert!(
+        kept.filtered.points == anew.filtered.points
+            && kept.filtered.status == anew.filtered.status,
+        "the world after the edit is filtered from the blocks before it"
+    );
+}

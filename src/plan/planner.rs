@@ -166,9 +166,9 @@ pub struct Planner {
     /// stroke).
     body: Option<(BodyKey, metrics::Body)>,
     /// The object-independent point-map filtering of the last scene (of its blocks where
-    /// the world is built from blocks), with its scene's fingerprint and the block size:
-    /// reused by every world rebuild of that scene (goal click, paint).
-    geometry: Option<(SceneFingerprint, usize, Arc<GeometryFilter>)>,
+    /// the world is built from blocks), with what it was made from: reused by every world
+    /// rebuild of that scene (goal click, paint).
+    geometry: Option<(WorkingKey, Arc<GeometryFilter>)>,
     /// The last large scene in blocks ([`WorkingScene`]), with what it was made from.
     working: Option<(WorkingKey, Arc<WorkingScene>)>,
     /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
@@ -204,10 +204,12 @@ impl BodyKey {
     }
 }
 
-/// What a [`WorkingScene`] is made from.
+/// What a [`WorkingScene`] is made from, and so the filtering of its pixels.
 #[derive(Clone, Debug, PartialEq)]
 struct WorkingKey {
     print: SceneFingerprint,
+    /// [`labels_hash`] of the label map, which picks each block's pixel (0 for the scene
+    /// itself: its filtering does not read the labels).
     labels: u64,
     block: usize,
 }
@@ -290,7 +292,12 @@ impl Planner {
         let mut block = block_for_size(scene.width, scene.height, key.config.working_pixels);
         let w = loop {
             if block == 1 {
-                let geometry = self.geometry_for(scene, &print, 1, filters);
+                let itself = WorkingKey {
+                    print: print.clone(),
+                    labels: 0,
+                    block,
+                };
+                let geometry = self.geometry_for(scene, itself, filters);
                 let w = WorldState::build_observed(
                     scene,
                     &req.annotation,
@@ -302,8 +309,8 @@ impl Planner {
                 self.work.add(&work::of_world(&w.work));
                 break w;
             }
-            let working = self.working_for(scene, &print, block);
-            let geometry = self.geometry_for(&working.scene, &print, block, filters);
+            let (working, working_key) = self.working_for(scene, &print, block);
+            let geometry = self.geometry_for(&working.scene, working_key, filters);
             let annotation = working.annotation(scene, &geometry, &req.annotation)?;
             let mut w = WorldState::build_observed(
                 &working.scene,
@@ -343,13 +350,14 @@ impl Planner {
         self.world_for(scene, req)
     }
 
-    /// The blocks of `scene` at `block` (cached per scene, labels and block).
+    /// The blocks of `scene` at `block` (cached per scene, labels and block), with their
+    /// key.
     fn working_for(
         &mut self,
         scene: &Scene,
         print: &SceneFingerprint,
         block: usize,
-    ) -> Arc<WorkingScene> {
+    ) -> (Arc<WorkingScene>, WorkingKey) {
         let key = WorkingKey {
             print: print.clone(),
             labels: labels_hash(&scene.label_map),
@@ -358,25 +366,24 @@ impl Planner {
         if let Some((k, w)) = &self.working
             && *k == key
         {
-            return w.clone();
+            return (w.clone(), key);
         }
         let w = Arc::new(WorkingScene::of(scene, block));
-        self.working = Some((key, w.clone()));
-        w
+        self.working = Some((key.clone(), w.clone()));
+        (w, key)
     }
 
     /// The object-independent point-map filtering of `scene` (the scene itself, or its
-    /// blocks at `block` of the scene whose fingerprint is `print`), cached per scene,
-    /// block and setting: every world rebuild of that scene reuses it.
+    /// blocks, as `key` says), cached per key and setting: every world rebuild of that
+    /// scene reuses it.
     fn geometry_for(
         &mut self,
         scene: &Scene,
-        print: &SceneFingerprint,
-        block: usize,
+        key: WorkingKey,
         filters: &crate::scene::PointFilters,
     ) -> Arc<GeometryFilter> {
         match &self.geometry {
-            Some((p, b, g)) if p == print && *b == block && g.serves(filters) => g.clone(),
+            Some((k, g)) if *k == key && g.serves(filters) => g.clone(),
             _ => {
                 let g = Arc::new(filter_scene_geometry(
                     &scene.points,
@@ -385,7 +392,7 @@ impl Planner {
                     scene.height,
                     filters,
                 ));
-                self.geometry = Some((print.clone(), block, g.clone()));
+                self.geometry = Some((key, g.clone()));
                 g
             }
         }

@@ -532,14 +532,13 @@ fn world_sides<'p>(
 ) {
     let grid = sources.grid;
     let threads = (crate::parallel::cores() / 2).max(1);
+    let hazards = hazard_voxels(grid, &cells.pixels, seen.roles, sources.risks);
     // Without hazard pixels in the grid the hazard side has nothing to transform: the
     // obstacle side's takes every core.
-    let hazards = (cells.pixels.iter().zip(seen.roles).zip(sources.risks))
-        .any(|((&c, role), &r)| c != super::point_buckets::NO_CELL && role.is_hazard() && r > 0.0);
-    let obstacle_threads = if hazards {
-        threads
-    } else {
+    let obstacle_threads = if hazards.1.is_empty() {
         crate::parallel::cores()
+    } else {
+        threads
     };
     let spare = std::sync::Mutex::new(Some(obstacle_points));
     let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
@@ -563,7 +562,7 @@ fn world_sides<'p>(
         },
         || {
             let _ = unseen_done.send(unseen_here());
-            let voxels = || hazard_voxels(grid, &cells.pixels, seen.roles, sources.risks);
+            let voxels = || hazards;
             let points = |pixels: &[u32]| sources.hazards(pixels);
             let side = hazard_side(grid, voxels, points, spill, windows, threads);
             (side, spare_work())
