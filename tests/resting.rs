@@ -262,3 +262,57 @@ fn kinect_plans_end_resting_on_the_table() {
         failures.join("\n  ")
     );
 }
+
+/// Generated scenes at small and large image sizes, judged in the generator's true solids
+/// (not in the point map the plan was made from): the true object ends on its table, at
+/// most [`CONTACT_M`] into it and at most that above it. The filters drop a rim of pixels
+/// around the object's mask; at 320×240 that rim was wider than the search for the
+/// support under the object, the support was never found and every plan ended 16–20 mm
+/// into the table.
+#[test]
+fn generated_plans_rest_on_their_table_at_every_image_size() {
+    use optiworld::synth::{catalog::bench_scene, raycast, robustness::TrueSolids, write_rendered};
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let mut failures = Vec::new();
+    for size in [(160u32, 120u32), (320, 240), (640, 480), (1280, 720)] {
+        let mut planned = 0;
+        for i in 0..6 {
+            let scene = bench_scene(13, i, size);
+            let rendered = raycast::render(&scene.primitives, &scene.camera);
+            let out = dir
+                .path()
+                .join(format!("{}_{}x{}", scene.name, size.0, size.1));
+            write_rendered(&scene, &rendered, &out).expect("write");
+            let loaded = Scene::load(&out).expect("scene");
+            let solids = TrueSolids::of(&scene);
+            let req = PlanRequest::new(loaded.annotation.clone());
+            let Ok(optiworld::PlanOutcome::Planned(plan)) = Planner::new().plan(&loaded, &req)
+            else {
+                failures.push(format!("{} {size:?}: no plan", scene.name));
+                continue;
+            };
+            planned += 1;
+            let sink = solids.sink_m(&plan);
+            // Hovering: the last frame lowered by the contact tolerance must touch.
+            let mut lowered = (*plan).clone();
+            let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
+            let down = last - loaded.up * CONTACT_M;
+            lowered.frames = vec![[down.x, down.y, down.z]];
+            let touches = solids.sink_m(&lowered) > 0.0;
+            if sink > CONTACT_M || !touches {
+                failures.push(format!(
+                    "{} {size:?}: {:.1} mm into a true solid, touching when {} mm lower: {touches}",
+                    scene.name,
+                    sink * 1e3,
+                    CONTACT_M * 1e3
+                ));
+            }
+        }
+        assert!(planned >= 5, "{size:?}: {planned} of 6 planned");
+    }
+    assert!(
+        failures.is_empty(),
+        "plans that do not rest on their table:\n  {}",
+        failures.join("\n  ")
+    );
+}

@@ -13,6 +13,7 @@
 //!    object) are the object's, never an obstacle fused to it.
 
 use crate::math::{Mat3, Vec3, quantile_in_place, vec3};
+use crate::scene::PointFilters;
 use crate::scene::PointStatus;
 use crate::scene::Scene;
 use crate::scene::point_filter::FilteredPoints;
@@ -53,14 +54,14 @@ pub struct BodyPixels {
 }
 
 /// The body of `object` in `scene` after the point-map filters (`filtered`), heights
-/// taken along grid z (`grid_from_scene`); with `from_geometry` off, the mask's kept
-/// pixels as they are.
+/// taken along grid z (`grid_from_scene`); with the `filters`' `body_from_geometry` off,
+/// the mask's kept pixels as they are.
 pub fn body_pixels(
     scene: &Scene,
     filtered: &FilteredPoints,
     object: u16,
     grid_from_scene: Mat3,
-    from_geometry: bool,
+    filters: &PointFilters,
 ) -> BodyPixels {
     let masked: Vec<usize> = (0..scene.label_map.len())
         .filter(|&i| scene.label_map[i] == object && scene.valid[i])
@@ -71,7 +72,7 @@ pub fn body_pixels(
         .filter(|&i| filtered.kept(i))
         .collect();
     // A tiny object the filters left nothing of: every valid pixel, as they are.
-    if kept.is_empty() || !from_geometry {
+    if kept.is_empty() || !filters.body_from_geometry {
         let pixels = if kept.is_empty() { masked } else { kept };
         return BodyPixels {
             pixels,
@@ -82,7 +83,10 @@ pub fn body_pixels(
     let mut heights: Vec<f32> = kept.iter().map(|&i| height(i)).collect();
     // The 2nd percentile: one stray point is not the bottom.
     let lowest = quantile_in_place(&mut heights, 0.02);
-    let rest = rest_height(scene, filtered, object, &kept, lowest, &height);
+    // Between the kept object pixels and the kept pixels around them lie the mask's
+    // eroded rim and the ring the filters drop around the mask.
+    let rim_px = (filtered.object_erode_px + filters.object_band_px) as usize;
+    let rest = rest_height(scene, filtered, object, (&kept, rim_px), lowest, &height);
     let mut body = BodyPixels {
         pixels: kept,
         support: rest,
@@ -134,19 +138,24 @@ fn bounding_box(scene: &Scene, pixels: &[usize], r: usize) -> [usize; 4] {
 }
 
 /// The support under the object: the densest 5 mm height bin of the kept non-object
-/// points within a few pixels of the mask, between [`SUPPORT_BELOW_M`] below the body's
+/// points within a few pixels of the mask past the `rim_px` the filters drop between the
+/// body's `pixels` and their surroundings, between [`SUPPORT_BELOW_M`] below the body's
 /// `lowest` point and 2 cm above it; the median of that bin and its neighbours.
 fn rest_height(
     scene: &Scene,
     filtered: &FilteredPoints,
     object: u16,
-    pixels: &[usize],
+    (pixels, rim_px): (&[usize], usize),
     lowest: f32,
     height: &impl Fn(usize) -> f32,
 ) -> Option<Support> {
     let w = scene.width;
-    // Past the filtered rim just outside the mask (a few pixels).
-    let r = (scene.width.max(scene.height) / 50).clamp(6, 48);
+    // Past the filtered rim just outside the mask, by a few pixels: at 320×240 the rim
+    // (3 px eroded, 3 px dropped) is wider than a fiftieth of the image, and a support
+    // looked for inside it was never found (the object ended 2 cm into the table).
+    let r = (scene.width.max(scene.height) / 50)
+        .clamp(6, 48)
+        .max(rim_px + 3);
     let [x0, y0, x1, y1] = bounding_box(scene, pixels, r);
     let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
     let mut near = vec![false; bw * bh];

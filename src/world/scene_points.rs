@@ -20,8 +20,7 @@ pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -
         &annotation.filters,
     );
     let rot = Grid::frame_for_up(&scene.up);
-    let from_geometry = annotation.filters.body_from_geometry;
-    super::body::body_pixels(scene, &filtered, object, rot, from_geometry)
+    super::body::body_pixels(scene, &filtered, object, rot, &annotation.filters)
         .pixels
         .into_iter()
         .map(|i| vec3(filtered.points[i]))

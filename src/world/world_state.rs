@@ -462,8 +462,7 @@ fn filtered_body(
 ) -> Result<(FilteredPoints, Vec<Role>, Vec<f32>, ObjectBody, Task), WorldError> {
     let object = annotation.object.ok_or(WorldError::NoObject)?;
     let (filtered, mut roles, risks, task) = filter_and_roles(scene, annotation, geometry, object);
-    let from_geometry = annotation.filters.body_from_geometry;
-    let body = ObjectBody::of(scene, &filtered, object, rot, from_geometry)?;
+    let body = ObjectBody::of(scene, &filtered, object, rot, &annotation.filters)?;
     for &i in &body.pixels.trimmed {
         roles[i] = Role::SupportSurface;
     }
@@ -660,10 +659,9 @@ impl ObjectBody {
         filtered: &FilteredPoints,
         object: u16,
         grid_from_scene: crate::math::Mat3,
-        from_geometry: bool,
+        filters: &crate::scene::PointFilters,
     ) -> Result<Self, WorldError> {
-        let pixels =
-            super::body::body_pixels(scene, filtered, object, grid_from_scene, from_geometry);
+        let pixels = super::body::body_pixels(scene, filtered, object, grid_from_scene, filters);
         let pts: Vec<Vec3> = pixels
             .pixels
             .iter()
