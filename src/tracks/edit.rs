@@ -394,7 +394,8 @@ pub fn edit_tracks(
     let mut scene = scene.unwrap_or_else(|| scene_from_tracks(tracks, mask, &options.object_name));
     let object = scene.annotation.object.unwrap_or(1);
     // The body as the planner takes it (filtered), so the track's origin is the start.
-    let obj: Vec<Vec3> = crate::world::object_body_points(&scene, &options.annotation, object);
+    let body = crate::world::object_body_points(&scene, &options.annotation, object);
+    let obj = &body.points;
     if obj.is_empty() {
         return Err(EditError::EmptyObject);
     }
@@ -413,7 +414,9 @@ pub fn edit_tracks(
 
     // The goal: the object resting where the source track ends.
     let up = scene.up;
-    let rest = origin.dot(&up) - obj.iter().map(|p| p.dot(&up)).fold(f32::INFINITY, f32::min);
+    // The centroid's height above the body's bottom as the world takes it (on its
+    // support where one is found under it, not its lowest visible point).
+    let rest = origin.dot(&up) - body.bottom;
     let end = *source.last().unwrap_or(&origin);
     let surface = end - up * rest;
     let mut ann = options.annotation.clone();

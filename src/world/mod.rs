@@ -27,7 +27,9 @@ pub use config::WorldConfig;
 pub use error::WorldError;
 pub use grid::Grid;
 pub use point_buckets::PointBuckets;
-pub use scene_points::{goal_surface_point, object_body_points, state_above, via_surface_points};
+pub use scene_points::{
+    ObjectBodyPoints, goal_surface_point, object_body_points, state_above, via_surface_points,
+};
 pub use task::Task;
 pub use working_scene::PixelBlocks;
 pub use working_scene::WorkingScene;

@@ -7,9 +7,17 @@ use crate::math::{Vec3, vec3};
 use crate::scene::point_filter::filter_points;
 use crate::scene::{Annotation, Goal, Scene};
 
-/// The object's body points in the scene frame, as the world build takes them (after the
-/// point-map filters of `annotation`): what the planner's start centroid averages.
-pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -> Vec<Vec3> {
+/// The object's body as the world build takes it (after the point-map filters of
+/// `annotation`): its points in the scene frame (what the planner's start centroid
+/// averages) and its bottom's height along up (`p · up`): the support it rests on where
+/// one was found under it, else its lowest point — where the world's body box ends.
+pub struct ObjectBodyPoints {
+    pub points: Vec<Vec3>,
+    pub bottom: f32,
+}
+
+/// [`ObjectBodyPoints`] of `object` in `scene`.
+pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -> ObjectBodyPoints {
     let filtered = filter_points(
         &scene.points,
         &scene.valid,
@@ -20,11 +28,16 @@ pub fn object_body_points(scene: &Scene, annotation: &Annotation, object: u16) -
         &annotation.filters,
     );
     let rot = Grid::frame_for_up(&scene.up);
-    super::body::body_pixels(scene, &filtered, object, rot, &annotation.filters)
-        .pixels
-        .into_iter()
-        .map(|i| vec3(filtered.points[i]))
-        .collect()
+    let body = super::body::body_pixels(scene, &filtered, object, rot, &annotation.filters);
+    let points: Vec<Vec3> = (body.pixels.iter())
+        .map(|&i| vec3(filtered.points[i]))
+        .collect();
+    // Grid z is the height along up (the grid frame only turns the scene frame).
+    let lowest = (points.iter())
+        .map(|p| (rot * p).z)
+        .fold(f32::INFINITY, f32::min);
+    let bottom = body.support.map_or(lowest, |s| s.height);
+    ObjectBodyPoints { points, bottom }
 }
 
 /// The object's centroid (grid frame) when its bottom is `height_m` above the scene-frame
