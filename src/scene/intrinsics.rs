@@ -39,7 +39,12 @@ impl Intrinsics {
         if p.z <= 1e-6 {
             return None;
         }
-        Some((self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy))
+        // One division for both coordinates (the world projects every voxel centre).
+        let inv_z = 1.0 / p.z;
+        Some((
+            self.fx * p.x * inv_z + self.cx,
+            self.fy * p.y * inv_z + self.cy,
+        ))
     }
 
     /// The camera-frame ray direction (z = 1) through continuous pixel `(u, v)`.

@@ -223,11 +223,9 @@ pub fn behind_surfaces(grid: &Grid, scene: &Scene, seen: &SeenSurfaces) -> Behin
         let start = base + dy * j as f32 + dz * kk as f32;
         for (i, cell) in out.iter_mut().enumerate() {
             let p = start + dx * i as f32;
-            if p.z <= 1e-6 {
+            let Some((u, v)) = k.project(&p) else {
                 continue;
-            }
-            let inv_z = 1.0 / p.z;
-            let (u, v) = (k.fx * p.x * inv_z + k.cx, k.fy * p.y * inv_z + k.cy);
+            };
             if !(u >= 0.0 && v >= 0.0 && u < w && v < h) {
                 continue;
             }
