@@ -38,8 +38,9 @@ fn plan(scene: &Scene, working_pixels: usize) -> (optiworld::Plan, usize) {
 /// three times, the blocks are the frame's own pixels again (frames within 0.1 mm to
 /// 1.4 cm, the desk's the farthest); at 12 megapixels the blocks (of 8) make a
 /// 577×325 image of the 640×360 frame, and its plans keep their success, their frames
-/// 0.2 to 4.2 cm from the frame's own (held to 5 cm: not yet the 1 cm of a frame at three
-/// times its size).
+/// 0.1 to 1.6 cm from the frame's own (held to 2 cm: not yet the 1 cm the filters' radii
+/// in pixels of a 577-pixel image allow; 0.2 to 4.2 cm when the rarest label took every
+/// block it touched).
 #[test]
 fn a_frame_plans_alike_at_every_size() {
     use optiworld::scene::resample::upsampled;
@@ -62,7 +63,7 @@ fn a_frame_plans_alike_at_every_size() {
         let (native, native_block) = plan(&scene, budget);
         assert_eq!(native_block, 1, "{}", s.name);
         let ok = |p: &optiworld::Plan| p.metrics.goal_error < SUCCESS_GOAL_ERROR_M;
-        for (factor, within_m) in [(3.0, 0.015), (twelve, 0.05)] {
+        for (factor, within_m) in [(3.0, 0.015), (twelve, 0.02)] {
             let (large, block) = plan(&upsampled(&scene, factor), budget);
             assert_eq!(
                 block,

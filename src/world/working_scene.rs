@@ -5,11 +5,16 @@
 //! A world of 96³ voxels over a table holds about 1.5 cm per voxel; a 4032×3024 point
 //! map puts some 40 pixels across one. The world needs a few points per voxel, not
 //! thousands, but it must not lose what is thin: a 1-pixel cable, a screen seen edge-on.
-//! So each block keeps **one pixel of the rarest label in it** (the label with the
-//! fewest pixels in the whole image, counted with the unlabelled ones as one more label:
-//! a cable, a phone or the moved object win over the desk they lie on), at that
+//! So each block keeps **one pixel of the rarest label that holds it** (the label with
+//! the fewest pixels in the whole image, counted with the unlabelled ones as one more
+//! label: a cable, a phone or the moved object win over the desk they lie on), at that
 //! label's median depth among the block's valid pixels (a flying pixel between two
-//! surfaces is not the median of either).
+//! surfaces is not the median of either). A label holds a block where it has half of
+//! the block's valid pixels, or where it is thinner than a block there (no block beside
+//! it is its by half): along the edge of a region, the block goes to the label with the
+//! most of it. Had the rarest label won every block it touched, every region would grow
+//! by half a block on each side, the moved object's body by a centimetre at 12
+//! megapixels, and its plan would pass its obstacles farther out than the frame's own.
 //!
 //! The point-map filters then run on the blocks, not on the full image: their windows,
 //! erosions and edge bands are in pixels, and a frame upsampled to 12 megapixels would
@@ -36,6 +41,8 @@ pub const WORKING_PIXELS: usize = 160_000;
 
 /// A working pixel with no full-resolution pixel behind it (never valid).
 const NONE: u32 = u32::MAX;
+/// A block of several labels, not yet given its pixel (see [`WorkingScene::of`]).
+const MIXED: u32 = u32::MAX - 1;
 
 /// The block size for a `width`×`height` image by pixel count alone: the largest whole
 /// number whose blocks are at most `working_pixels` (1 = the full image, below 4 times
@@ -83,29 +90,48 @@ impl WorkingScene {
         let block = block.max(1);
         let (w, h) = (full.width.div_ceil(block), full.height.div_ceil(block));
         let rarity = label_counts(&full.label_map);
-        let mut source = vec![NONE; w * h];
-        rows_in_parallel(&mut source, w, |by, row| {
-            let mut valid = vec![(0u16, 0f32, 0u32); block * block];
-            let rows = by * block..((by + 1) * block).min(full.height);
+        // One pass over the pixels settles the blocks of one label and finds each block's
+        // majority label; a second visits only the blocks of several labels, which need
+        // their neighbours' majorities (a block's edge, a small part of them).
+        let mut first = vec![(NONE, NONE); w * h];
+        rows_in_parallel(&mut first, w, |by, row| {
+            let mut buffer = vec![(0u16, 0f32, 0u32); block * block];
+            let mut counts = Vec::new();
             for (bx, out) in row.iter_mut().enumerate() {
-                let mut n = 0;
-                let xs = bx * block..((bx + 1) * block).min(full.width);
-                for y in rows.clone() {
-                    let line = y * full.width;
-                    let span = line + xs.start..line + xs.end;
-                    let (ok, labels, points) = (
-                        &full.valid[span.clone()],
-                        &full.label_map[span.clone()],
-                        &full.points[span.clone()],
-                    );
-                    for (x, ((&ok, &label), p)) in ok.iter().zip(labels).zip(points).enumerate() {
-                        if ok {
-                            valid[n] = (label, p[2], (span.start + x) as u32);
-                            n += 1;
-                        }
-                    }
+                let (n, mixed) = block_pixels(full, block, (bx, by), &mut buffer);
+                let valid = &mut buffer[..n];
+                let Some(&(label, ..)) = valid.first() else {
+                    continue;
+                };
+                if !mixed {
+                    *out = (label as u32, median_pixel(valid).unwrap_or(NONE));
+                    continue;
                 }
-                *out = pick(&mut valid[..n], &rarity).unwrap_or(NONE);
+                counts.clear();
+                for k in valid.iter() {
+                    add_count(&mut counts, k.0);
+                }
+                let half = counts.iter().find(|c| 2 * c.1 as usize >= valid.len());
+                *out = (half.map_or(NONE, |c| c.0 as u32), MIXED);
+            }
+        });
+        let majority: Vec<u32> = first.iter().map(|f| f.0).collect();
+        let mut source: Vec<u32> = first.iter().map(|f| f.1).collect();
+        rows_in_parallel(&mut source, w, |by, row| {
+            let mut buffer = vec![(0u16, 0f32, 0u32); block * block];
+            let mut counts = Vec::new();
+            for (bx, out) in row.iter_mut().enumerate().filter(|(_, s)| **s == MIXED) {
+                let (n, _) = block_pixels(full, block, (bx, by), &mut buffer);
+                let valid = &mut buffer[..n];
+                // A label is thin here where no block beside this one is its by half.
+                let beside = [
+                    (bx > 0).then(|| majority[by * w + bx - 1]),
+                    (bx + 1 < w).then(|| majority[by * w + bx + 1]),
+                    (by > 0).then(|| majority[(by - 1) * w + bx]),
+                    (by + 1 < h).then(|| majority[(by + 1) * w + bx]),
+                ];
+                let thin = |l: u16| !beside.contains(&Some(l as u32));
+                *out = pick(valid, &rarity, thin, &mut counts).unwrap_or(NONE);
             }
         });
         let at = |s: u32| (s != NONE).then_some(s as usize);
@@ -211,28 +237,92 @@ fn label_counts(labels: &[u16]) -> Vec<u32> {
     counts
 }
 
-/// The kept pixel a block keeps: of its rarest label (ties: the lower id), the one at
-/// that label's median depth in the block.
-fn pick(kept: &mut [(u16, f32, u32)], rarity: &[u32]) -> Option<u32> {
-    let first = kept.first()?.0;
-    // Most blocks hold one label: no rarity to compare.
-    let n = if kept.iter().all(|k| k.0 == first) {
-        kept.len()
-    } else {
-        let label = kept
-            .iter()
-            .map(|k| k.0)
-            .min_by_key(|&l| (rarity[l as usize], l))?;
-        let mut n = 0;
-        for i in 0..kept.len() {
-            if kept[i].0 == label {
-                kept.swap(n, i);
+/// The valid pixels of block (`bx`, `by`) as (label, depth, pixel), into the start of
+/// `out` (`block`² long); how many, and whether they hold more than one label.
+fn block_pixels(
+    full: &Scene,
+    block: usize,
+    (bx, by): (usize, usize),
+    out: &mut [(u16, f32, u32)],
+) -> (usize, bool) {
+    let (mut n, mut first, mut mixed) = (0, None, false);
+    let xs = bx * block..((bx + 1) * block).min(full.width);
+    for y in by * block..((by + 1) * block).min(full.height) {
+        let span = y * full.width + xs.start..y * full.width + xs.end;
+        let (ok, labels, points) = (
+            &full.valid[span.clone()],
+            &full.label_map[span.clone()],
+            &full.points[span.clone()],
+        );
+        for (x, ((&ok, &label), p)) in ok.iter().zip(labels).zip(points).enumerate() {
+            if ok {
+                out[n] = (label, p[2], (span.start + x) as u32);
                 n += 1;
+                let first = *first.get_or_insert(label);
+                mixed |= label != first;
             }
         }
-        n
+    }
+    (n, mixed)
+}
+
+/// One more pixel of `label` in a block's (label, pixels) list.
+fn add_count(counts: &mut Vec<(u16, u32)>, label: u16) {
+    match counts.iter_mut().find(|c| c.0 == label) {
+        Some(c) => c.1 += 1,
+        None => counts.push((label, 1)),
+    }
+}
+
+/// The kept pixel a block keeps: of the rarest label that holds it (ties: the lower id;
+/// a label holds it with half of its `kept` pixels, or where it is `thin`; where none
+/// does, the label with the most of them), the one at that label's median depth in the
+/// block. `counts` is scratch.
+fn pick(
+    kept: &mut [(u16, f32, u32)],
+    rarity: &[u32],
+    thin: impl Fn(u16) -> bool,
+    counts: &mut Vec<(u16, u32)>,
+) -> Option<u32> {
+    let first = kept.first()?.0;
+    // Most blocks hold one label: no rarity to compare.
+    if kept.iter().all(|k| k.0 == first) {
+        return median_pixel(kept);
+    }
+    counts.clear();
+    for k in kept.iter() {
+        add_count(counts, k.0);
+    }
+    let holds = |&&(l, c): &&(u16, u32)| 2 * c as usize >= kept.len() || thin(l);
+    let label = match counts
+        .iter()
+        .filter(holds)
+        .min_by_key(|c| (rarity[c.0 as usize], c.0))
+    {
+        Some(&(l, _)) => l,
+        None => {
+            counts
+                .iter()
+                .max_by_key(|c| (c.1, std::cmp::Reverse(rarity[c.0 as usize])))?
+                .0
+        }
     };
-    let same = &mut kept[..n];
+    let mut n = 0;
+    for i in 0..kept.len() {
+        if kept[i].0 == label {
+            kept.swap(n, i);
+            n += 1;
+        }
+    }
+    median_pixel(&mut kept[..n])
+}
+
+/// The pixel of `same` (one label's) at its median depth (ties: the lower pixel).
+fn median_pixel(same: &mut [(u16, f32, u32)]) -> Option<u32> {
+    let n = same.len();
+    if n == 0 {
+        return None;
+    }
     let mid = n / 2;
     if n <= 9 {
         // Blocks of 2×2 and 3×3 pixels: the element of rank `mid` by (depth, pixel),
@@ -316,6 +406,7 @@ impl PixelBlocks {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::Vec3;
 
     #[test]
     fn a_block_keeps_its_rarest_label_at_its_median_depth() {
@@ -329,8 +420,82 @@ mod tests {
             (2, 1.1, 3),
             (2, 1.2, 4),
         ];
-        assert_eq!(pick(&mut kept, &rarity), Some(4));
-        assert_eq!(pick(&mut [], &rarity), None);
+        let mut counts = Vec::new();
+        assert_eq!(pick(&mut kept, &rarity, |_| true, &mut counts), Some(4));
+        assert_eq!(pick(&mut [], &rarity, |_| true, &mut counts), None);
+    }
+
+    #[test]
+    fn along_a_region_edge_the_block_goes_to_the_label_with_most_of_it() {
+        // Label 2 (rare) holds two of five pixels; it is a region's edge (a block beside
+        // is label 2's by half), so label 1 keeps the block; a line of label 2 (no block
+        // beside is its) keeps it.
+        let rarity = vec![0, 100, 3];
+        let block = || {
+            vec![
+                (1, 1.0, 0),
+                (2, 1.3, 1),
+                (1, 0.9, 2),
+                (2, 1.1, 3),
+                (1, 1.2, 4),
+            ]
+        };
+        let mut counts = Vec::new();
+        assert_eq!(
+            pick(&mut block(), &rarity, |l| l != 2, &mut counts),
+            Some(0)
+        );
+        assert_eq!(pick(&mut block(), &rarity, |_| true, &mut counts), Some(1));
+        // Neither thin nor half: the label with the most pixels.
+        assert_eq!(pick(&mut block(), &rarity, |_| false, &mut counts), Some(0));
+    }
+
+    #[test]
+    fn a_region_keeps_its_size_in_blocks() {
+        // A 37-pixel-wide square of a rare label on a background, in blocks of 8: it
+        // covers 37 / 8 ≈ 4.6 blocks a side, so 4 or 5 of them, not the 6 it touches.
+        let (w, h) = (96, 96);
+        let label_map: Vec<u16> = (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if (29..66).contains(&x) && (29..66).contains(&y) {
+                    2
+                } else {
+                    1
+                }
+            })
+            .collect();
+        let intrinsics = Intrinsics {
+            fx: 100.0,
+            fy: 100.0,
+            cx: w as f32 / 2.0,
+            cy: h as f32 / 2.0,
+            width: w as u32,
+            height: h as u32,
+        };
+        let scene = Scene {
+            name: "square".into(),
+            dir: Default::default(),
+            width: w,
+            height: h,
+            image: image::RgbImage::new(0, 0),
+            points: (0..w * h)
+                .map(|i| [(i % w) as f32, (i / w) as f32, 1.0])
+                .collect(),
+            valid: vec![true; w * h],
+            intrinsics,
+            label_map,
+            labels: Vec::new(),
+            up: Vec3::new(0.0, -1.0, 0.0),
+            up_source: crate::scene::UpSource::Given,
+            extra_points: Vec::new(),
+            annotation_path: Default::default(),
+            annotation: Default::default(),
+            manifest: crate::scene::Manifest::moge_default(),
+        };
+        let working = WorkingScene::of(&scene, 8);
+        let side = working.scene.label_map.iter().filter(|&&l| l == 2).count();
+        assert!((16..=25).contains(&side), "{side} blocks of the square");
     }
 
     #[test]
