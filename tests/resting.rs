@@ -316,3 +316,62 @@ fn generated_plans_rest_on_their_table_at_every_image_size() {
         failures.join("\n  ")
     );
 }
+
+/// A goal given as a point off the seen table (a source video's track end, a depth-scale
+/// error: 3.5 cm above or below its surface) is still reached resting on the table, and
+/// no frame on the way goes into it: the search aims at the resting height, not at the
+/// point's own (the curve dipped up to 1.4 cm into the table before it was set down).
+#[test]
+fn goals_off_the_surface_are_reached_resting_without_a_dip() {
+    use optiworld::synth::{catalog::bench_scene, raycast, robustness::TrueSolids, write_rendered};
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let mut failures = Vec::new();
+    let mut planned = 0;
+    for i in 0..6 {
+        let scene = bench_scene(12, i, (480, 320));
+        let rendered = raycast::render(&scene.primitives, &scene.camera);
+        let out = dir.path().join(&scene.name);
+        write_rendered(&scene, &rendered, &out).expect("write");
+        let loaded = Scene::load(&out).expect("scene");
+        let solids = TrueSolids::of(&scene);
+        let [u, v] = loaded.annotation.goals[0].pixel.expect("a goal pixel");
+        let surface = loaded.point_at(u, v).expect("a point at the goal");
+        for offset in [-0.035f32, 0.035] {
+            let mut annotation = loaded.annotation.clone();
+            let p = surface + loaded.up * offset;
+            annotation.goals = vec![Goal {
+                pixel: None,
+                point: Some([p.x, p.y, p.z]),
+            }];
+            let req = PlanRequest::new(annotation);
+            let Ok(optiworld::PlanOutcome::Planned(plan)) = Planner::new().plan(&loaded, &req)
+            else {
+                failures.push(format!("{} {offset:+}: no plan", scene.name));
+                continue;
+            };
+            planned += 1;
+            let sink = solids.sink_m(&plan);
+            let mut lowered = (*plan).clone();
+            let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
+            let down = last - loaded.up * CONTACT_M;
+            lowered.frames = vec![[down.x, down.y, down.z]];
+            let touches = solids.sink_m(&lowered) > 0.0;
+            if sink > CONTACT_M || !touches {
+                failures.push(format!(
+                    "{} goal {:+.1} cm off the table: {:.1} mm into a true solid, touching \
+                     when {} mm lower: {touches}",
+                    scene.name,
+                    offset * 100.0,
+                    sink * 1e3,
+                    CONTACT_M * 1e3
+                ));
+            }
+        }
+    }
+    assert!(planned >= 10, "{planned} of 12 planned");
+    assert!(
+        failures.is_empty(),
+        "plans to goals off the table:\n  {}",
+        failures.join("\n  ")
+    );
+}

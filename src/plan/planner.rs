@@ -586,6 +586,7 @@ impl Planner {
                 why: "no such goal".into(),
             });
         };
+        let goal = self.resting_goal(&world, goal);
         let weights = req.variant.apply(&req.annotation.weights);
         let ask = Asked {
             scene,
@@ -629,6 +630,24 @@ impl Planner {
             world,
             field,
         }))
+    }
+
+    /// The goal state at the height where the object rests on the support under its
+    /// footprint there ([`resting::resting_pose`]): a goal given as a point off the seen
+    /// surface (a source video's track end, a depth-scale error, a noisy pixel) would
+    /// otherwise be searched for and approached at its own height, and the curve would
+    /// dip into the support before it is set down on it. The goal as given where no
+    /// resting pose is free.
+    fn resting_goal(&mut self, world: &crate::world::WorldState, goal: Vec3) -> Vec3 {
+        let body = match &mut self.body {
+            Some((key, b)) if key.fits(world) => &*b,
+            slot => {
+                &slot
+                    .insert((BodyKey::of(world), metrics::Body::new(world)))
+                    .1
+            }
+        };
+        resting::resting_pose(world, body, &goal).unwrap_or(goal)
     }
 
     /// Ends, via-points, the route sketch's legs and the seed search, with the notes they

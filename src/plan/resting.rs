@@ -15,8 +15,9 @@ use crate::world::WorldState;
 /// How far below the body's expected bottom support points are looked for, metres.
 const BELOW_M: f32 = 0.05;
 /// How far above the expected bottom a point still counts as the support (noise, a
-/// slightly wrong surface point), metres.
-const ABOVE_M: f32 = 0.03;
+/// surface point off the seen surface: a source video's track end, a goal point under a
+/// depth-scale error of a few per cent), metres.
+const ABOVE_M: f32 = 0.05;
 /// The band under the support's highest level whose points give its height, metres.
 const LEVEL_BAND_M: f32 = 0.01;
 /// The step by which a resting pose that overlaps the scene is raised, and the most it
