@@ -173,6 +173,8 @@ pub struct Planner {
     working: Option<(WorkingKey, Arc<WorkingScene>)>,
     /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
     astar: Option<[AStar; 2]>,
+    /// The cached world's goals at their resting height ([`Planner::resting_goal`]).
+    resting_goals: Option<Vec<Vec3>>,
     /// What the last [`Planner::plan_in_world`] call did, counted.
     work: WorkCounters,
     /// The last scene's measured depth noise (for the risk estimate).
@@ -335,6 +337,7 @@ impl Planner {
         self.world = Some((key, w.clone()));
         self.safety = None;
         self.cube_minima = None;
+        self.resting_goals = None;
         Ok((w, ms))
     }
 
@@ -580,13 +583,12 @@ impl Planner {
     ) -> Result<Result<PlannedInWorld, NoPlan>, WorldError> {
         let t_total = Instant::now();
         let (world, world_ms) = self.world_for(scene, req)?;
-        let Some(&goal) = world.goals_in_grid.get(req.goal_index) else {
+        let Some(goal) = self.resting_goal(&world, req.goal_index) else {
             return Err(WorldError::BadGoal {
                 index: req.goal_index,
                 why: "no such goal".into(),
             });
         };
-        let goal = self.resting_goal(&world, goal);
         let weights = req.variant.apply(&req.annotation.weights);
         let ask = Asked {
             scene,
@@ -632,22 +634,27 @@ impl Planner {
         }))
     }
 
-    /// The goal state at the height where the object rests on the support under its
-    /// footprint there ([`resting::resting_pose`]): a goal given as a point off the seen
+    /// Goal `index` of the cached `world` at the height where the object rests on the
+    /// support under its footprint there ([`resting::resting_pose`], once per world and
+    /// goal: a λ change costs nothing here). A goal given as a point off the seen
     /// surface (a source video's track end, a depth-scale error, a noisy pixel) would
     /// otherwise be searched for and approached at its own height, and the curve would
     /// dip into the support before it is set down on it. The goal as given where no
     /// resting pose is free.
-    fn resting_goal(&mut self, world: &crate::world::WorldState, goal: Vec3) -> Vec3 {
-        let body = match &mut self.body {
-            Some((key, b)) if key.fits(world) => &*b,
-            slot => {
-                &slot
-                    .insert((BodyKey::of(world), metrics::Body::new(world)))
-                    .1
-            }
-        };
-        resting::resting_pose(world, body, &goal).unwrap_or(goal)
+    fn resting_goal(&mut self, world: &crate::world::WorldState, index: usize) -> Option<Vec3> {
+        if self.resting_goals.is_none() {
+            let body = match &mut self.body {
+                Some((key, b)) if key.fits(world) => &*b,
+                slot => {
+                    &slot
+                        .insert((BodyKey::of(world), metrics::Body::new(world)))
+                        .1
+                }
+            };
+            let rest = |g: &Vec3| resting::resting_pose(world, body, g).unwrap_or(*g);
+            self.resting_goals = Some(world.goals_in_grid.iter().map(rest).collect());
+        }
+        self.resting_goals.as_ref()?.get(index).copied()
     }
 
     /// Ends, via-points, the route sketch's legs and the seed search, with the notes they

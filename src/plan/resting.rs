@@ -15,9 +15,12 @@ use crate::world::WorldState;
 /// How far below the body's expected bottom support points are looked for, metres.
 const BELOW_M: f32 = 0.05;
 /// How far above the expected bottom a point still counts as the support (noise, a
-/// surface point off the seen surface: a source video's track end, a goal point under a
-/// depth-scale error of a few per cent), metres.
-const ABOVE_M: f32 = 0.05;
+/// slightly wrong surface point), metres. Not more: the tops of things beside the goal
+/// (the blocks around a compartment a box is turned into) would be taken for it.
+const ABOVE_M: f32 = 0.03;
+/// How far above the expected bottom the nearest level is looked for where nothing lies
+/// within [`ABOVE_M`] of it, metres.
+const FAR_ABOVE_M: f32 = 0.08;
 /// The band under the support's highest level whose points give its height, metres.
 const LEVEL_BAND_M: f32 = 0.01;
 /// The step by which a resting pose that overlaps the scene is raised, and the most it
@@ -44,6 +47,24 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
         .in_box(&lo, &hi)
         .map(|(p, _)| p.z)
         .collect();
+    if heights.len() < 3 {
+        // Nothing near the expected bottom: a goal point under the seen surface (a
+        // source video's track end, a depth-scale error) rests on the nearest level above.
+        let lo = Vec3::new(lo.x, lo.y, hi.z);
+        let hi = Vec3::new(hi.x, hi.y, bottom + FAR_ABOVE_M);
+        let mut above: Vec<f32> = world
+            .obstacle_points
+            .in_box(&lo, &hi)
+            .map(|(p, _)| p.z)
+            .collect();
+        if above.len() >= 3 {
+            let nearest = quantile_in_place(&mut above, 0.1);
+            heights = above
+                .into_iter()
+                .filter(|&z| z <= nearest + LEVEL_BAND_M)
+                .collect();
+        }
+    }
     let mut rest = *goal;
     if heights.len() >= 3 {
         // The support's highest level (its top, not a speck above it: the 90th
