@@ -269,6 +269,29 @@ fn kinect_plans_end_resting_on_the_table() {
 /// around the object's mask; at 320×240 that rim was wider than the search for the
 /// support under the object, the support was never found and every plan ended 16–20 mm
 /// into the table.
+/// Why `plan` does not rest on `scene`'s true solids, if it does not: a frame more than
+/// [`CONTACT_M`] into one, or the last frame not touching one when lowered by that much
+/// (hovering).
+fn not_resting(
+    solids: &optiworld::synth::robustness::TrueSolids,
+    plan: &optiworld::Plan,
+    up: Vec3,
+) -> Option<String> {
+    let sink = solids.sink_m(plan);
+    let mut lowered = plan.clone();
+    let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
+    let down = last - up * CONTACT_M;
+    lowered.frames = vec![[down.x, down.y, down.z]];
+    let touches = solids.sink_m(&lowered) > 0.0;
+    (sink > CONTACT_M || !touches).then(|| {
+        format!(
+            "{:.1} mm into a true solid, touching when {} mm lower: {touches}",
+            sink * 1e3,
+            CONTACT_M * 1e3
+        )
+    })
+}
+
 #[test]
 fn generated_plans_rest_on_their_table_at_every_image_size() {
     use optiworld::synth::{catalog::bench_scene, raycast, robustness::TrueSolids, write_rendered};
@@ -292,20 +315,8 @@ fn generated_plans_rest_on_their_table_at_every_image_size() {
                 continue;
             };
             planned += 1;
-            let sink = solids.sink_m(&plan);
-            // Hovering: the last frame lowered by the contact tolerance must touch.
-            let mut lowered = (*plan).clone();
-            let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
-            let down = last - loaded.up * CONTACT_M;
-            lowered.frames = vec![[down.x, down.y, down.z]];
-            let touches = solids.sink_m(&lowered) > 0.0;
-            if sink > CONTACT_M || !touches {
-                failures.push(format!(
-                    "{} {size:?}: {:.1} mm into a true solid, touching when {} mm lower: {touches}",
-                    scene.name,
-                    sink * 1e3,
-                    CONTACT_M * 1e3
-                ));
+            if let Some(why) = not_resting(&solids, &plan, loaded.up) {
+                failures.push(format!("{} {size:?}: {why}", scene.name));
             }
         }
         assert!(planned >= 5, "{size:?}: {planned} of 6 planned");
@@ -350,20 +361,11 @@ fn goals_off_the_surface_are_reached_resting_without_a_dip() {
                 continue;
             };
             planned += 1;
-            let sink = solids.sink_m(&plan);
-            let mut lowered = (*plan).clone();
-            let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
-            let down = last - loaded.up * CONTACT_M;
-            lowered.frames = vec![[down.x, down.y, down.z]];
-            let touches = solids.sink_m(&lowered) > 0.0;
-            if sink > CONTACT_M || !touches {
+            if let Some(why) = not_resting(&solids, &plan, loaded.up) {
                 failures.push(format!(
-                    "{} goal {:+.1} cm off the table: {:.1} mm into a true solid, touching \
-                     when {} mm lower: {touches}",
+                    "{} goal {:+.1} cm off the table: {why}",
                     scene.name,
-                    offset * 100.0,
-                    sink * 1e3,
-                    CONTACT_M * 1e3
+                    offset * 100.0
                 ));
             }
         }

@@ -181,6 +181,19 @@ pub struct Planner {
     noise: Option<(SceneFingerprint, risk::FrameNoise)>,
 }
 
+/// The hull kept in `slot` where it is `world`'s body's, else made for it and kept.
+fn body_for<'a>(
+    slot: &'a mut Option<(BodyKey, metrics::Body)>,
+    world: &WorldState,
+) -> &'a metrics::Body {
+    if slot.as_ref().is_some_and(|(key, _)| !key.fits(world)) {
+        *slot = None;
+    }
+    &slot
+        .get_or_insert_with(|| (BodyKey::of(world), metrics::Body::new(world)))
+        .1
+}
+
 /// What a [`metrics::Body`] is made from: the object's points and box relative to its
 /// centroid (grid frame).
 #[derive(Clone, Debug, PartialEq)]
@@ -457,14 +470,7 @@ impl Planner {
             }
         };
         let world = &planned.world;
-        let body = match &mut self.body {
-            Some((key, b)) if key.fits(world) => &*b,
-            slot => {
-                &slot
-                    .insert((BodyKey::of(world), metrics::Body::new(world)))
-                    .1
-            }
-        };
+        let body = body_for(&mut self.body, world);
         super::risk_of_plan::of_plan_with(world, body, &planned.plan, &noise, model)
     }
 
@@ -641,16 +647,9 @@ impl Planner {
     /// otherwise be searched for and approached at its own height, and the curve would
     /// dip into the support before it is set down on it. The goal as given where no
     /// resting pose is free.
-    fn resting_goal(&mut self, world: &crate::world::WorldState, index: usize) -> Option<Vec3> {
+    fn resting_goal(&mut self, world: &WorldState, index: usize) -> Option<Vec3> {
         if self.resting_goals.is_none() {
-            let body = match &mut self.body {
-                Some((key, b)) if key.fits(world) => &*b,
-                slot => {
-                    &slot
-                        .insert((BodyKey::of(world), metrics::Body::new(world)))
-                        .1
-                }
-            };
+            let body = body_for(&mut self.body, world);
             let rest = |g: &Vec3| resting::resting_pose(world, body, g).unwrap_or(*g);
             self.resting_goals = Some(world.goals_in_grid.iter().map(rest).collect());
         }
@@ -812,14 +811,7 @@ impl Planner {
             goal,
             ..
         } = *ask;
-        let body = match &mut self.body {
-            Some((key, b)) if key.fits(world) => &*b,
-            slot => {
-                &slot
-                    .insert((BodyKey::of(world), metrics::Body::new(world)))
-                    .1
-            }
-        };
+        let body = body_for(&mut self.body, world);
         // The search and the refinement end inside the goal region: the object is set
         // down on its support from there.
         let curve = if seeded.found.reached {
