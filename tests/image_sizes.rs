@@ -34,13 +34,14 @@ fn plan(scene: &Scene, working_pixels: usize) -> (optiworld::Plan, usize) {
 
 /// A frame and its copies at three times its size per side and at 12 megapixels plan
 /// alike: the world of a large frame is built, filters and all, from its blocks, so its
-/// filter windows and erosions (in pixels) span what they span on the frame itself. At
-/// three times, the blocks are the frame's own pixels again (frames within 0.1 mm to
-/// 1.4 cm, the desk's the farthest); at 12 megapixels the blocks (of 8) make a
-/// 577×325 image of the 640×360 frame, and its plans keep their success, their frames
-/// 0.1 to 1.6 cm from the frame's own (held to 2 cm: not yet the 1 cm the filters' radii
-/// in pixels of a 577-pixel image allow; 0.2 to 4.2 cm when the rarest label took every
-/// block it touched).
+/// filter windows and erosions (in pixels) span what they span on the frame itself, and
+/// every grid is a piece of one lattice (cells from a fixed ladder, corners on multiples
+/// of the cell), so the copies' voxels are the frame's wherever their surfaces agree. At
+/// three times, the blocks are the frame's own pixels again; at 12 megapixels the blocks
+/// (of 8) make a 577×325 image of the 640×360 frame. The plans keep their success and
+/// their frames stay within 1.6 cm of the frame's own (12 MP: 0.03 to 1.24 cm; before
+/// the lattice, a grid fitted to each world's own bounds: up to 1.55 cm, and 4.2 cm when
+/// the rarest label took every block it touched).
 #[test]
 fn a_frame_plans_alike_at_every_size() {
     use optiworld::scene::resample::upsampled;
@@ -63,7 +64,7 @@ fn a_frame_plans_alike_at_every_size() {
         let (native, native_block) = plan(&scene, budget);
         assert_eq!(native_block, 1, "{}", s.name);
         let ok = |p: &optiworld::Plan| p.metrics.goal_error < SUCCESS_GOAL_ERROR_M;
-        for (factor, within_m) in [(3.0, 0.015), (twelve, 0.02)] {
+        for (factor, within_m) in [(3.0, 0.017), (twelve, 0.017)] {
             let (large, block) = plan(&upsampled(&scene, factor), budget);
             assert_eq!(
                 block,

@@ -743,7 +743,8 @@ fn goal_states(
 }
 
 /// The grid around start and goals (grid frame): a horizontal margin (more for long
-/// moves) plus the body's reach, the body's depth below and head room above.
+/// moves) plus the body's reach, the body's depth below and head room above, on the
+/// lattice of [`on_cell_ladder`].
 fn workspace_grid(
     start: Vec3,
     goals: &[Vec3],
@@ -761,23 +762,89 @@ fn workspace_grid(
     let span = (hi - lo).xy().norm();
     let margin = config.margin_m.max(0.4 * span);
     let reach = body_max.sup(&(-body_min)).xy().norm();
-    lo.x -= margin + reach;
-    lo.y -= margin + reach;
-    hi.x += margin + reach;
-    hi.y += margin + reach;
+    let pad = ((margin + reach) / PAD_STEP_M).ceil() * PAD_STEP_M;
+    lo.x -= pad;
+    lo.y -= pad;
+    hi.x += pad;
+    hi.y += pad;
     lo.z = lo.z + body_min.z - 0.06;
     hi.z += config.headroom_m + body_max.z;
-    let extent = hi - lo;
-    let cell = extent.max() / resolution.max(8) as f32;
-    let dims = [
-        ((extent.x / cell).ceil() as usize).max(2),
-        ((extent.y / cell).ceil() as usize).max(2),
-        ((extent.z / cell).ceil() as usize).max(2),
-    ];
+    let cell = on_cell_ladder((hi - lo).max() / resolution.max(8) as f32);
+    let origin = lo.map(|v| (v / cell).floor() * cell);
+    let dims = [0, 1, 2].map(|a| (((hi[a] - origin[a]) / cell).ceil() as usize).max(2));
     Grid {
         dims,
         cell_m: cell,
-        origin: lo,
+        origin,
         grid_from_scene,
+    }
+}
+
+/// The ratio between neighbouring cell sizes of [`on_cell_ladder`].
+const CELL_LADDER: f32 = 1.05;
+
+/// The step the horizontal margin around start and goals is rounded up to, metres.
+const PAD_STEP_M: f32 = 0.05;
+
+/// The smallest cell size of the ladder 1 mm · 1.05ᵏ that is at least `cell`.
+///
+/// With [`PAD_STEP_M`] and the corner on a multiple of the cell, a grid is a piece of one
+/// lattice of the grid frame, the same for two estimates of one scene a little apart —
+/// the same frame at another image size (its body a few millimetres wider, its start a
+/// millimetre off), a point map with a fraction of a millimetre of other noise: they
+/// voxelise alike wherever their surfaces agree. A grid fitted to each estimate's own
+/// bounds moved every voxel boundary by a fraction of a cell and a horizontal board's
+/// voxels from one layer to the next: the 12 MP copies of the bundled scenes planned up
+/// to 5 cm from the frame's own plan (`tests/image_sizes.rs`).
+fn on_cell_ladder(cell: f32) -> f32 {
+    const RUNG_M: f32 = 1e-3;
+    let rungs = ((cell / RUNG_M).ln() / CELL_LADDER.ln() - 1e-4).ceil();
+    RUNG_M * CELL_LADDER.powf(rungs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cell_ladder_rounds_up_to_its_rungs() {
+        for cell in [0.004f32, 0.0146, 0.0147, 0.0169, 0.025, 0.2] {
+            let c = on_cell_ladder(cell);
+            assert!(c >= cell * 0.9999 && c < cell * CELL_LADDER, "{cell} → {c}");
+            assert_eq!(on_cell_ladder(c), c, "a rung is its own rung");
+        }
+        assert_eq!(on_cell_ladder(0.0150), on_cell_ladder(0.0152));
+    }
+
+    /// Two estimates of one scene a little apart — the start 1.5 mm off, the body 3 mm
+    /// wider — give grids of one lattice: the same cell, voxel boundaries that coincide.
+    #[test]
+    fn near_estimates_of_a_scene_share_a_lattice() {
+        let config = WorldConfig::default();
+        let up = crate::math::Mat3::identity();
+        let body = (Vec3::new(-0.04, -0.03, -0.05), Vec3::new(0.04, 0.03, 0.05));
+        let wider = (
+            body.0 - Vec3::new(0.003, 0.003, 0.0),
+            body.1 + Vec3::new(0.003, 0.0, 0.0),
+        );
+        let goal = [Vec3::new(0.61, 0.23, 0.02)];
+        let a = workspace_grid(Vec3::new(-0.3, 0.1, 0.0), &goal, body, 96, &config, up);
+        let b = workspace_grid(
+            Vec3::new(-0.3015, 0.1009, 0.0004),
+            &goal,
+            wider,
+            96,
+            &config,
+            up,
+        );
+        assert_eq!(a.cell_m, b.cell_m);
+        for k in 0..3 {
+            let shift = (a.origin[k] - b.origin[k]) / a.cell_m;
+            assert!(
+                (shift - shift.round()).abs() < 1e-3,
+                "axis {k}: {shift} cells"
+            );
+        }
+        assert!(a.dims.iter().all(|&d| d <= 97), "{:?}", a.dims);
     }
 }
