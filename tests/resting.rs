@@ -263,12 +263,6 @@ fn kinect_plans_end_resting_on_the_table() {
     );
 }
 
-/// Generated scenes at small and large image sizes, judged in the generator's true solids
-/// (not in the point map the plan was made from): the true object ends on its table, at
-/// most [`CONTACT_M`] into it and at most that above it. The filters drop a rim of pixels
-/// around the object's mask; at 320×240 that rim was wider than the search for the
-/// support under the object, the support was never found and every plan ended 16–20 mm
-/// into the table.
 /// Why `plan` does not rest on `scene`'s true solids, if it does not: a frame more than
 /// [`CONTACT_M`] into one, or the last frame not touching one when lowered by that much
 /// (hovering).
@@ -292,6 +286,12 @@ fn not_resting(
     })
 }
 
+/// Generated scenes at small and large image sizes, judged in the generator's true solids
+/// (not in the point map the plan was made from): the true object ends on its table, at
+/// most [`CONTACT_M`] into it and at most that above it. The filters drop a rim of pixels
+/// around the object's mask; at 320×240 that rim was wider than the search for the
+/// support under the object, the support was never found and every plan ended 16–20 mm
+/// into the table.
 #[test]
 fn generated_plans_rest_on_their_table_at_every_image_size() {
     use optiworld::synth::{catalog::bench_scene, raycast, robustness::TrueSolids, write_rendered};

@@ -42,21 +42,20 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
     let bottom = goal.z + min.z;
     let lo = Vec3::new(goal.x + min.x, goal.y + min.y, bottom - BELOW_M);
     let hi = Vec3::new(goal.x + max.x, goal.y + max.y, bottom + ABOVE_M);
-    let mut heights: Vec<f32> = world
-        .obstacle_points
-        .in_box(&lo, &hi)
-        .map(|(p, _)| p.z)
-        .collect();
+    let heights_in = |lo: &Vec3, hi: &Vec3| -> Vec<f32> {
+        world
+            .obstacle_points
+            .in_box(lo, hi)
+            .map(|(p, _)| p.z)
+            .collect()
+    };
+    let mut heights = heights_in(&lo, &hi);
     if heights.len() < 3 {
         // Nothing near the expected bottom: a goal point under the seen surface (a
         // source video's track end, a depth-scale error) rests on the nearest level above.
         let lo = Vec3::new(lo.x, lo.y, hi.z);
         let hi = Vec3::new(hi.x, hi.y, bottom + FAR_ABOVE_M);
-        let mut above: Vec<f32> = world
-            .obstacle_points
-            .in_box(&lo, &hi)
-            .map(|(p, _)| p.z)
-            .collect();
+        let mut above = heights_in(&lo, &hi);
         if above.len() >= 3 {
             let nearest = quantile_in_place(&mut above, 0.1);
             heights = above

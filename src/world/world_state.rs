@@ -798,6 +798,7 @@ const PAD_STEP_M: f32 = 0.05;
 /// to 5 cm from the frame's own plan (`tests/image_sizes.rs`).
 fn on_cell_ladder(cell: f32) -> f32 {
     const RUNG_M: f32 = 1e-3;
+    // A rung's own size rounds to itself despite the logarithm's last bits.
     let rungs = ((cell / RUNG_M).ln() / CELL_LADDER.ln() - 1e-4).ceil();
     RUNG_M * CELL_LADDER.powf(rungs)
 }
