@@ -60,6 +60,20 @@ fn end_of(scene: &Scene, annotation: optiworld::Annotation, support: &[Vec3]) ->
     };
     let plan = &planned.plan;
     let up = scene.up;
+    // The resting pose is a fixed point: asked for again from itself, it stays (a level
+    // found by a share of the points under the footprint climbed the side of a thing in
+    // the footprint's box, 9 mm each time).
+    let body = optiworld::plan::metrics::Body::new(&planned.world);
+    let rest_of = |g: &Vec3| optiworld::plan::resting::resting_pose(&planned.world, &body, g);
+    if let Some(rest) = planned.world.goals_in_grid.first().and_then(rest_of)
+        && let Some(again) = rest_of(&rest)
+    {
+        assert!(
+            (again - rest).norm() <= 1e-3,
+            "{}: resting pose {rest:?}, asked again from there {again:?}",
+            scene.name
+        );
+    }
     let last = optiworld::math::vec3(*plan.frames.last().expect("frames"));
     // The bottom: the centroid less its height above the bottom (the world's body box).
     let bottom = last + up * planned.world.body_min_in_grid.z;
@@ -261,6 +275,140 @@ fn kinect_plans_end_resting_on_the_table() {
         failures.len(),
         failures.join("\n  ")
     );
+}
+
+/// Table pixels beside other things on `scene` (mOSD labels: 1–9 the table, 10·k + part
+/// object k): table all around the pixel (11×11), another object than `object`'s within
+/// 20 pixels — where the body's box over the goal takes in the side of that thing. At
+/// most `most`, 60 pixels apart.
+fn goals_beside_others(scene: &Scene, object: u16, most: usize) -> Vec<[u32; 2]> {
+    let (w, h) = (scene.width as i64, scene.height as i64);
+    let label = |u: i64, v: i64| {
+        (u >= 0 && v >= 0 && u < w && v < h)
+            .then(|| (v * w + u) as usize)
+            .filter(|&k| scene.valid[k])
+            .map(|k| scene.label_map[k])
+    };
+    let table = |u, v| label(u, v).is_some_and(|l| (1..10).contains(&l));
+    let other = |u, v| label(u, v).is_some_and(|l| l >= 10 && l / 10 != object / 10);
+    let mut goals: Vec<[u32; 2]> = Vec::new();
+    for v in (30..h - 30).step_by(16) {
+        for u in (30..w - 30).step_by(16) {
+            let around = |r: i64, s: usize, f: &dyn Fn(i64, i64) -> bool, all: bool| {
+                let mut it = (-r..=r)
+                    .step_by(s)
+                    .flat_map(|dv| (-r..=r).step_by(s).map(move |du| (du, dv)));
+                if all {
+                    it.all(|(du, dv)| f(u + du, v + dv))
+                } else {
+                    it.any(|(du, dv)| f(u + du, v + dv))
+                }
+            };
+            let far = goals
+                .iter()
+                .all(|g| (g[0] as i64 - u).abs().max((g[1] as i64 - v).abs()) >= 60);
+            if far
+                && goals.len() < most
+                && around(5, 1, &table, true)
+                && around(20, 4, &other, false)
+            {
+                goals.push([u as u32, v as u32]);
+            }
+        }
+    }
+    goals
+}
+
+/// Goals on the table right beside other things (Kinect frames of the mOSD learn set):
+/// the box of the body's footprint over such a goal takes in the side of the thing
+/// beside it. The object rests on the table there (its bottom within 3 mm of the table's
+/// plane) or, where it would overlap that thing at the table, no lower than it must;
+/// and the resting pose asked for again from itself stays where it is. A level taken as a
+/// share of the points under the footprint climbed that side: learn20's box lifted the
+/// rest 1.6 cm over the table, and 9 mm more each time it was asked for from there.
+#[test]
+fn kinect_goals_beside_other_things_rest_on_the_table() {
+    let Some(set) = common::learn_set() else {
+        return;
+    };
+    let dir = optiworld::scratch::tempdir().expect("tmp");
+    let (mut checked, mut on_table, mut failures) = (0, 0, Vec::new());
+    for f in common::learn_files(&set).iter().step_by(3) {
+        let out = dir.path().join(f.file_stem().expect("stem"));
+        import(f, &out);
+        let scene = Scene::load(&out).expect("scene");
+        let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+        for (k, &l) in scene.label_map.iter().enumerate() {
+            if l >= 10 && scene.valid[k] {
+                *counts.entry(l).or_default() += 1;
+            }
+        }
+        let Some((&object, _)) = counts.iter().max_by_key(|(l, n)| (**n, **l)) else {
+            continue;
+        };
+        let mut annotation = scene.annotation.clone();
+        annotation.object = Some(object);
+        annotation.goals = goals_beside_others(&scene, object, 4)
+            .into_iter()
+            .map(|p| Goal {
+                pixel: Some(p),
+                point: None,
+            })
+            .collect();
+        if annotation.goals.is_empty() {
+            continue;
+        }
+        let Ok((world, _)) = Planner::new().world_for(&scene, &PlanRequest::new(annotation)) else {
+            continue;
+        };
+        let body = optiworld::plan::metrics::Body::new(&world);
+        let rot = world.grid.grid_from_scene;
+        let table: Vec<Vec3> = points_where(&scene, |l| (1..10).contains(&l));
+        let tolerance = world.config.contact_tolerance_m;
+        for goal in &world.goals_in_grid {
+            let Some(rest) = optiworld::plan::resting::resting_pose(&world, &body, goal) else {
+                continue;
+            };
+            checked += 1;
+            let again = optiworld::plan::resting::resting_pose(&world, &body, &rest);
+            if again.is_none_or(|a| (a - rest).norm() > 1e-3) {
+                failures.push(format!(
+                    "{}: rest {rest:?}, asked again from there {again:?}",
+                    scene.name
+                ));
+            }
+            // The table's plane under the body, fitted to its ground-truth points.
+            let bottom = rot.transpose() * (rest + Vec3::new(0.0, 0.0, world.body_min_in_grid.z));
+            let near: Vec<Vec3> = (table.iter())
+                .filter(|p| {
+                    let d = *p - bottom;
+                    (d - scene.up * d.dot(&scene.up)).norm() < 0.12 && d.dot(&scene.up).abs() < 0.05
+                })
+                .copied()
+                .collect();
+            if near.len() < 50 {
+                continue;
+            }
+            let (n, d) = plane(&near, &scene.up);
+            let gap = (n.dot(&bottom) - d) / n.dot(&scene.up);
+            if gap.abs() <= CONTACT_M {
+                on_table += 1;
+                continue;
+            }
+            // Higher only where lower overlaps the scene.
+            let lower = rest - Vec3::new(0.0, 0.0, gap - 0.5 * CONTACT_M);
+            if gap < 0.0 || body.check(&world, &lower).0 <= tolerance {
+                failures.push(format!(
+                    "{}: rests {:.1} mm from the table's plane",
+                    scene.name,
+                    gap * 1e3
+                ));
+            }
+        }
+    }
+    eprintln!("{checked} resting poses beside other things, {on_table} on the table");
+    assert!(checked >= 10, "{checked} resting poses checked");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// Why `plan` does not rest on `scene`'s true solids, if it does not: a frame more than

@@ -173,8 +173,9 @@ pub struct Planner {
     working: Option<(WorkingKey, Arc<WorkingScene>)>,
     /// Search buffers: the seed's, and its helper's (the coarse-bound try beside it).
     astar: Option<[AStar; 2]>,
-    /// The cached world's goals at their resting height ([`Planner::resting_goal`]).
-    resting_goals: Option<Vec<Vec3>>,
+    /// The cached world's goals, each with its resting pose where one is free
+    /// ([`Planner::resting_poses`]).
+    resting_goals: Option<Vec<(Vec3, Option<Vec3>)>>,
     /// What the last [`Planner::plan_in_world`] call did, counted.
     work: WorkCounters,
     /// The last scene's measured depth noise (for the risk estimate).
@@ -648,12 +649,20 @@ impl Planner {
     /// dip into the support before it is set down on it. The goal as given where no
     /// resting pose is free.
     fn resting_goal(&mut self, world: &WorldState, index: usize) -> Option<Vec3> {
+        self.resting_poses(world)
+            .get(index)
+            .map(|(goal, rest)| rest.unwrap_or(*goal))
+    }
+
+    /// Each goal of the cached `world` and its resting pose, if one is free (computed
+    /// once per world).
+    fn resting_poses(&mut self, world: &WorldState) -> &[(Vec3, Option<Vec3>)] {
         if self.resting_goals.is_none() {
             let body = body_for(&mut self.body, world);
-            let rest = |g: &Vec3| resting::resting_pose(world, body, g).unwrap_or(*g);
+            let rest = |g: &Vec3| (*g, resting::resting_pose(world, body, g));
             self.resting_goals = Some(world.goals_in_grid.iter().map(rest).collect());
         }
-        self.resting_goals.as_ref()?.get(index).copied()
+        self.resting_goals.as_deref().unwrap_or_default()
     }
 
     /// Ends, via-points, the route sketch's legs and the seed search, with the notes they
@@ -811,11 +820,12 @@ impl Planner {
             goal,
             ..
         } = *ask;
+        let rest = (self.resting_poses(world).get(req.goal_index)).and_then(|(_, rest)| *rest);
         let body = body_for(&mut self.body, world);
         // The search and the refinement end inside the goal region: the object is set
         // down on its support from there.
         let curve = if seeded.found.reached {
-            resting::settle(world, body, &refined.curve, &goal)
+            resting::settle(world, body, &refined.curve, &goal, rest)
         } else {
             refined.curve.clone()
         };

@@ -21,8 +21,12 @@ const ABOVE_M: f32 = 0.03;
 /// How far above the expected bottom the nearest level is looked for where nothing lies
 /// within [`ABOVE_M`] of it, metres.
 const FAR_ABOVE_M: f32 = 0.08;
-/// The band under the support's highest level whose points give its height, metres.
+/// The band under the nearest level above whose points give its height, metres.
 const LEVEL_BAND_M: f32 = 0.01;
+/// The height bins in which the support's levels are told from the sides of things,
+/// metres, and the share of the fullest bin's points that makes a bin part of a level.
+const LEVEL_BIN_M: f32 = 0.002;
+const LEVEL_SHARE: f32 = 0.25;
 /// The step by which a resting pose that overlaps the scene is raised, and the most it
 /// is raised, metres.
 const RAISE_STEP_M: f32 = 0.001;
@@ -66,15 +70,7 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
     }
     let mut rest = *goal;
     if heights.len() >= 3 {
-        // The support's highest level (its top, not a speck above it: the 90th
-        // percentile), its height the median of the points within a centimetre under it.
-        let top = quantile_in_place(&mut heights, 0.9);
-        let mut level: Vec<f32> = heights
-            .iter()
-            .copied()
-            .filter(|&z| z >= top - LEVEL_BAND_M && z <= top)
-            .collect();
-        rest.z = quantile_in_place(&mut level, 0.5) - min.z;
+        rest.z = support_level(&mut heights) - min.z;
     }
     let tolerance = world.config.contact_tolerance_m;
     let steps = (MAX_RAISE_M / RAISE_STEP_M).round() as usize;
@@ -83,11 +79,54 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
         .find(|p| world.grid.cell_of(p).is_some() && body.check(world, p).0 <= tolerance)
 }
 
-/// The curve's end continued to the resting pose over `goal`: over the goal at the
-/// end's height (at least [`APPROACH_M`] over the rest; where that step is free), then
-/// straight down to rest.
+/// The height of the highest level among `heights` (of the points under a footprint):
+/// what the object stands on is a surface, many points in a band as thin as its noise,
+/// where the side of a thing in the footprint's box (beside the body, within its bounds)
+/// holds a few points per millimetre at every height. A bin of [`LEVEL_BIN_M`] with
+/// [`LEVEL_SHARE`] of the fullest bin's points is part of a level; the level's height is
+/// the median of the points in the highest such bin and the level bins run down from it.
+///
+/// A fixed share of the points (the 90th percentile, taken for the top before) climbs
+/// with such a side: on a Kinect frame (mOSD learn20) a box's side filled the footprint's
+/// box above the table, the top was taken 2 cm over the table, and each time the pose
+/// was asked for again from there it came out 9 mm higher.
+fn support_level(heights: &mut [f32]) -> f32 {
+    let lo = heights.iter().copied().fold(f32::INFINITY, f32::min);
+    let bin = |z: f32| ((z - lo) / LEVEL_BIN_M) as usize;
+    let mut counts = vec![0usize; heights.iter().map(|&z| bin(z)).max().unwrap_or(0) + 1];
+    for &z in heights.iter() {
+        counts[bin(z)] += 1;
+    }
+    let fullest = counts.iter().copied().max().unwrap_or(0);
+    let dense = |b: usize| counts[b] as f32 >= LEVEL_SHARE * fullest as f32;
+    let Some(top) = (0..counts.len()).rev().find(|&b| dense(b)) else {
+        return quantile_in_place(heights, 0.5);
+    };
+    let bottom = (0..=top)
+        .rev()
+        .take_while(|&b| dense(b))
+        .last()
+        .unwrap_or(top);
+    let mut level: Vec<f32> = heights
+        .iter()
+        .copied()
+        .filter(|&z| (bottom..=top).contains(&bin(z)))
+        .collect();
+    quantile_in_place(&mut level, 0.5)
+}
+
+/// The curve's end continued to `rest`, the resting pose over `goal` ([`resting_pose`]
+/// of the goal as given: asked again from the pose itself, a level the footprint's box
+/// only reaches from there could lift it): over the goal at the end's height (at least
+/// [`APPROACH_M`] over the rest; where that step is free), then straight down to rest.
 /// The curve as it is when no resting pose is free or the way to it is not.
-pub fn settle(world: &WorldState, body: &Body, curve: &[Vec3], goal: &Vec3) -> Vec<Vec3> {
+pub fn settle(
+    world: &WorldState,
+    body: &Body,
+    curve: &[Vec3],
+    goal: &Vec3,
+    rest: Option<Vec3>,
+) -> Vec<Vec3> {
     let Some(&end) = curve.last() else {
         return curve.to_vec();
     };
@@ -102,7 +141,7 @@ pub fn settle(world: &WorldState, body: &Body, curve: &[Vec3], goal: &Vec3) -> V
     let mut out = curve.to_vec();
     // The last centimetre (at least) straight down: the pose over the rest that high.
     let over = |p: &Vec3, rest: &Vec3| Vec3::new(p.x, p.y, end.z.max(rest.z + APPROACH_M));
-    let (above, rest) = match resting_pose(world, body, goal) {
+    let (above, rest) = match rest {
         Some(rest) if free(&end, &over(goal, &rest)) => (over(goal, &rest), rest),
         // Sideways is blocked, or nothing is free over the goal: down where the curve
         // ends.
@@ -120,4 +159,36 @@ pub fn settle(world: &WorldState, body: &Body, curve: &[Vec3], goal: &Vec3) -> V
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A table under the footprint (4 000 points within ±2 mm of 0) and the side of a box
+    /// in the footprint's box (a point every 0.02 mm of height above it, up to `side_m`:
+    /// as on learn20, a sixth of the points within 3 cm over the table).
+    fn table_and_side(side_m: f32) -> Vec<f32> {
+        let table = (0..4000).map(|i| ((i * 37) % 41) as f32 / 40.0 * 0.004 - 0.002);
+        let side = (0..(side_m / 0.00002) as usize).map(|i| 0.003 + i as f32 * 0.00002);
+        table.chain(side).collect()
+    }
+
+    #[test]
+    fn the_support_level_is_the_table_however_high_a_side_beside_it_reaches() {
+        for side_m in [0.0, 0.02, 0.03, 0.05, 0.08] {
+            let level = support_level(&mut table_and_side(side_m));
+            assert!(level.abs() <= 0.001, "side {side_m} m: level {level}");
+        }
+    }
+
+    #[test]
+    fn the_support_level_is_the_highest_surface_under_the_footprint() {
+        // A book 15 mm thick under part of the footprint: the object rests on it (the
+        // pose is then raised until it overlaps nothing).
+        let mut heights = table_and_side(0.0);
+        heights.extend((0..2500).map(|i| 0.015 + ((i * 13) % 17) as f32 / 16.0 * 0.002 - 0.001));
+        let level = support_level(&mut heights);
+        assert!((level - 0.015).abs() <= 0.001, "level {level}");
+    }
 }
