@@ -88,7 +88,7 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
 ///
 /// A fixed share of the points (the 90th percentile, taken for the top before) climbs
 /// with such a side: on a Kinect frame (mOSD learn20) a box's side filled the footprint's
-/// box above the table, the top was taken 2 cm over the table, and each time the pose
+/// box above the table, the top was taken 1.6 cm over the table, and each time the pose
 /// was asked for again from there it came out 9 mm higher.
 fn support_level(heights: &mut [f32]) -> f32 {
     let lo = heights.iter().copied().fold(f32::INFINITY, f32::min);
