@@ -253,6 +253,21 @@ pub fn motorcycle_scene(dir: &Path) -> Option<PathBuf> {
     Some(scene)
 }
 
+/// The label of the largest labelled object on an mOSD frame (labels 10·k + part), by
+/// its valid pixels; `None` without objects.
+pub fn largest_object(scene: &optiworld::Scene) -> Option<u16> {
+    let mut counts = std::collections::BTreeMap::<u16, usize>::new();
+    for (k, &l) in scene.label_map.iter().enumerate() {
+        if l >= 10 && scene.valid[k] {
+            *counts.entry(l).or_default() += 1;
+        }
+    }
+    counts
+        .into_iter()
+        .max_by_key(|&(l, n)| (n, l))
+        .map(|(l, _)| l)
+}
+
 /// A goal on the table for `object`: a table pixel whose 81×81 window is all table,
 /// about 150 pixels from the object's mean pixel.
 pub fn table_goal(scene: &optiworld::Scene, object: u16) -> Option<[u32; 2]> {

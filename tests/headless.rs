@@ -911,17 +911,7 @@ fn raw_frames(dir: &Path) -> Vec<RawFrame> {
             ]);
             assert!(ok, "import pcd {stem}: {err}");
             let truth = optiworld::Scene::load(&truth_dir).expect("truth");
-            // The largest object (mOSD labels: 10·k + part).
-            let mut counts = std::collections::BTreeMap::<u16, usize>::new();
-            for (k, &l) in truth.label_map.iter().enumerate() {
-                if l >= 10 && truth.valid[k] {
-                    *counts.entry(l).or_default() += 1;
-                }
-            }
-            let (&object, _) = counts
-                .iter()
-                .max_by_key(|(l, n)| (**n, **l))
-                .expect("objects");
+            let object = common::largest_object(&truth).expect("objects");
             let object_px =
                 optiworld::editing::pick::innermost_pixel(&truth, |l| l == object).expect("object");
             // The most open part of the table (mOSD labels 1–9), as a person picks it.

@@ -224,14 +224,7 @@ fn kinect_plans_end_resting_on_the_table() {
         let out = dir.path().join(f.file_stem().expect("stem"));
         import(f, &out);
         let scene = Scene::load(&out).expect("scene");
-        // The object: the largest labelled object (mOSD: 10·k + part).
-        let mut counts = std::collections::BTreeMap::<u16, usize>::new();
-        for (k, &l) in scene.label_map.iter().enumerate() {
-            if l >= 10 && scene.valid[k] {
-                *counts.entry(l).or_default() += 1;
-            }
-        }
-        let Some((&object, _)) = counts.iter().max_by_key(|(l, n)| (**n, **l)) else {
+        let Some(object) = common::largest_object(&scene) else {
             continue;
         };
         let Some(goal) = common::table_goal(&scene, object) else {
@@ -337,13 +330,7 @@ fn kinect_goals_beside_other_things_rest_on_the_table() {
         let out = dir.path().join(f.file_stem().expect("stem"));
         import(f, &out);
         let scene = Scene::load(&out).expect("scene");
-        let mut counts = std::collections::BTreeMap::<u16, usize>::new();
-        for (k, &l) in scene.label_map.iter().enumerate() {
-            if l >= 10 && scene.valid[k] {
-                *counts.entry(l).or_default() += 1;
-            }
-        }
-        let Some((&object, _)) = counts.iter().max_by_key(|(l, n)| (**n, **l)) else {
+        let Some(object) = common::largest_object(&scene) else {
             continue;
         };
         let mut annotation = scene.annotation.clone();
