@@ -398,6 +398,50 @@ fn kinect_goals_beside_other_things_rest_on_the_table() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// What the resting pose's search relies on to skip raises (`plan::resting`): raised by
+/// δ, the body's measured overlap with the scene falls by at most δ and 1 mm (the hull's
+/// projections of inside points are iterative), so a pose raised less than
+/// `depth − tolerance − 1 mm` above an overlapping one is never free. Over a lattice of
+/// poses on the bundled shelf and clutter (in the wall, the boards, the table, the air).
+#[test]
+fn raising_the_body_lowers_its_overlap_by_at_most_the_raise() {
+    for name in ["shelf", "clutter"] {
+        let scene = Scene::load(&common::scenes().join(name)).expect("scene");
+        let (world, _) = Planner::new()
+            .world_for(&scene, &PlanRequest::new(scene.annotation.clone()))
+            .expect("world");
+        let body = optiworld::plan::metrics::Body::new(&world);
+        let tolerance = world.config.contact_tolerance_m;
+        let [nx, ny, nz] = world.grid.dims;
+        let (mut overlapping, mut freed) = (0, 0);
+        for k in (0..nz).step_by(2) {
+            for j in (0..ny).step_by(5) {
+                for i in (0..nx).step_by(5) {
+                    let p = world.grid.center_in_grid([i, j, k]);
+                    let depth = body.check(&world, &p).0;
+                    if depth <= tolerance {
+                        continue;
+                    }
+                    overlapping += 1;
+                    for raise in [0.001f32, 0.002, 0.005, 0.013, 0.03] {
+                        let up = body.check(&world, &(p + Vec3::new(0.0, 0.0, raise))).0;
+                        if up > tolerance {
+                            continue;
+                        }
+                        freed += 1;
+                        assert!(
+                            depth - tolerance - raise < 0.001,
+                            "{name} at {p:?}: {depth} m deep, free {raise} m higher"
+                        );
+                    }
+                }
+            }
+        }
+        eprintln!("{name}: {overlapping} overlapping poses, {freed} raises freed them");
+        assert!(overlapping > 100, "{name}: {overlapping} overlapping poses");
+    }
+}
+
 /// Why `plan` does not rest on `scene`'s true solids, if it does not: a frame more than
 /// [`CONTACT_M`] into one, or the last frame not touching one when lowered by that much
 /// (hovering).

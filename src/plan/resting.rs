@@ -74,9 +74,42 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
     }
     let tolerance = world.config.contact_tolerance_m;
     let steps = (MAX_RAISE_M / RAISE_STEP_M).round() as usize;
-    (0..=steps)
-        .map(|k| rest + Vec3::new(0.0, 0.0, k as f32 * RAISE_STEP_M))
-        .find(|p| world.grid.cell_of(p).is_some() && body.check(world, p).0 <= tolerance)
+    let at = |k: usize| rest + Vec3::new(0.0, 0.0, k as f32 * RAISE_STEP_M);
+    let depth = |k: usize| {
+        let p = at(k);
+        world.grid.cell_of(&p).map(|_| body.check(world, &p).0)
+    };
+    first_free_raise(steps, tolerance, depth).map(at)
+}
+
+/// How much more than the raise a measured overlap may drop by, metres: the hull's
+/// projections of points inside it are iterative (parry's EPA), off by up to 0.9 mm on
+/// the bundled scenes (`tests/resting.rs`). What [`first_free_raise`] leaves unskipped.
+const DEPTH_ERROR_M: f32 = 0.001;
+
+/// The first raise k in `0..=steps` (of [`RAISE_STEP_M`]) whose overlap `depth(k)` is at
+/// most `tolerance` (`None`: off the grid, not free). Raised by δ, no point's depth in the
+/// body drops by more than δ (and the measured one by at most [`DEPTH_ERROR_M`] more), so
+/// the raises less than `depth − tolerance − DEPTH_ERROR_M` above an overlapping one
+/// overlap too and are not checked: a goal on a wall costs one or two body checks instead
+/// of 31 (40–100 ms on the bundled shelf's wall goals).
+fn first_free_raise(
+    steps: usize,
+    tolerance: f32,
+    mut depth: impl FnMut(usize) -> Option<f32>,
+) -> Option<usize> {
+    let mut k = 0;
+    while k <= steps {
+        match depth(k) {
+            Some(d) if d <= tolerance => return Some(k),
+            Some(d) => {
+                let ruled_out = (d - tolerance - DEPTH_ERROR_M) / RAISE_STEP_M;
+                k += (ruled_out.floor().max(0.0) as usize).max(1);
+            }
+            None => k += 1,
+        }
+    }
+    None
 }
 
 /// The height of the highest level among `heights` (of the points under a footprint):
@@ -164,6 +197,34 @@ pub fn settle(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Over overlaps that fall by at most the raise (a wall, a slope, a ledge higher up,
+    /// off-grid raises), the skipping search finds the raise the millimetre scan finds.
+    #[test]
+    fn skipped_raises_are_never_free_ones() {
+        let tolerance = 0.01;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f32 / (1u64 << 53) as f32
+        };
+        for _ in 0..2000 {
+            // Depth falls by at most the raise: a wall's slope up to 1, flat stretches,
+            // a ledge that adds depth above, and a few raises off the grid.
+            let (wall, slope) = (0.06 * next(), next());
+            let (ledge_at, ledge) = ((40.0 * next()) as usize, 0.03 * next());
+            let off: Vec<usize> = (0..3).map(|_| (35.0 * next()) as usize).collect();
+            let depth = |k: usize| {
+                let z = k as f32 * RAISE_STEP_M;
+                let d = (wall - slope * z).max(0.0) + if k >= ledge_at { ledge } else { 0.0 };
+                (!off.contains(&k)).then_some(d)
+            };
+            let scan = (0..=30).find(|&k| depth(k).is_some_and(|d| d <= tolerance));
+            assert_eq!(first_free_raise(30, tolerance, depth), scan);
+        }
+    }
 
     /// A table under the footprint (4 000 points within ±2 mm of 0) and the side of a box
     /// in the footprint's box (a point every 0.02 mm of height above it, up to `side_m`:
