@@ -689,3 +689,39 @@ fn a_hazard_named_only_in_the_instruction_is_reported() {
     let n = notes(&scene, &req);
     assert!(!n.iter().any(|t| t.contains("\"keyboard\"")), "{n:?}");
 }
+
+/// The safety fields of a large grid (the bundled shelf's 0.4 M voxels, computed in two
+/// halves, one per core) are the per-voxel formulas, bit for bit.
+#[test]
+fn safety_fields_split_over_the_cores_are_the_per_voxel_formulas() {
+    use optiworld::world::safety_fields::{SafetyFields, phi_haz, phi_obs};
+    let scene = Scene::load(&scenes().join("shelf")).expect("scene");
+    let req = PlanRequest::new(scene.annotation.clone());
+    let (world, _) = Planner::new().world_for(&scene, &req).expect("world");
+    assert!(world.grid.len() > 1 << 18, "{} voxels", world.grid.len());
+    let w = &req.annotation.weights;
+    for variant in [Variant::Full, Variant::NoSemantics] {
+        let fields = SafetyFields::new(&world, w, variant);
+        let hazards = variant.uses_semantics();
+        for i in 0..world.grid.len() {
+            let haz = if hazards {
+                phi_haz(world.d_haz[i], world.risk[i], w)
+            } else {
+                0.0
+            };
+            assert_eq!(
+                fields.phi_obs[i].to_bits(),
+                phi_obs(world.d_obs[i], w).to_bits()
+            );
+            assert_eq!(
+                fields.phi_haz[i].to_bits(),
+                haz.to_bits(),
+                "{variant:?} voxel {i}"
+            );
+        }
+        assert!(
+            fields.phi_haz.iter().any(|&h| h > 0.0) == hazards,
+            "{variant:?}"
+        );
+    }
+}

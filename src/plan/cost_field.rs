@@ -142,11 +142,20 @@ impl CostField {
             potential_weight: eff_w,
             metric_weight: if manifold { eff_w + up_w } else { 0.0 },
         };
-        self.coarse_penalties = minima.map(|m| CoarsePenalties {
-            minima: m.clone(),
-            safe_weight: safe_w,
-            eff_weight: eff_w,
-            manifold,
+        self.coarse_penalties = None;
+        if let Some(minima) = minima {
+            self.carry_minima(minima, weights, variant);
+        }
+    }
+
+    /// Carries the penalty `minima` per coarse cube of the world and safety fields this
+    /// field was evaluated on, with `weights` and `variant` (its own).
+    pub fn carry_minima(&mut self, minima: &Arc<CubeMinima>, weights: &Weights, variant: Variant) {
+        self.coarse_penalties = Some(CoarsePenalties {
+            minima: minima.clone(),
+            safe_weight: weights.lambda_safe,
+            eff_weight: weights.lambda_eff,
+            manifold: variant.uses_manifold(),
         });
     }
 

@@ -886,24 +886,33 @@ impl Planner {
             }
         };
         self.work.field_cells += world.grid.len() as u64;
-        let work = &mut self.work;
-        let minima = self.cube_minima.get_or_insert_with(|| {
-            work.safety_cells += world.grid.len() as u64;
-            let phi = [&safety.phi_obs[..], &safety.phi_haz[..]];
+        let last = self.field.take().and_then(|f| Arc::try_unwrap(f).ok());
+        let evaluate = |minima: Option<&Arc<CubeMinima>>| match last {
+            Some(mut field) => {
+                field.update(world, safety, minima, weights, variant, goal);
+                field
+            }
+            None => CostField::with_safety(world, safety, minima, weights, variant, goal),
+        };
+        if let Some(minima) = &self.cube_minima {
+            return evaluate(Some(minima));
+        }
+        // A new world or new safety fields: their minima per cube beside the field (the
+        // field only carries them), 0.6 of the shelf's 2.1 ms.
+        self.work.safety_cells += world.grid.len() as u64;
+        let phi = [&safety.phi_obs[..], &safety.phi_haz[..]];
+        let minima = || {
             Arc::new(CubeMinima::penalties(
                 &world.grid,
                 &world.occupied,
                 phi,
                 &world.lift,
             ))
-        });
-        match self.field.take().and_then(|f| Arc::try_unwrap(f).ok()) {
-            Some(mut field) => {
-                field.update(world, safety, Some(minima), weights, variant, goal);
-                field
-            }
-            None => CostField::with_safety(world, safety, Some(minima), weights, variant, goal),
-        }
+        };
+        let (mut field, minima) = crate::parallel::side_by_side(|| evaluate(None), minima);
+        field.carry_minima(&minima, weights, variant);
+        self.cube_minima = Some(minima);
+        field
     }
 }
 

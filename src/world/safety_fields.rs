@@ -7,10 +7,15 @@
 //! ([`crate::plan::cost_field`]) weighs them. Built from a [`WorldState`] in one pass over
 //! the voxels: changing a margin or a falloff never recomputes a distance transform.
 
+use crate::parallel::side_by_side;
 use crate::scene::variant::Variant;
 use crate::scene::weights::Weights;
 
 use super::world_state::WorldState;
+
+/// Grids from this many voxels on compute their fields on two cores (below, a thread
+/// costs about what it saves).
+const PARALLEL_VOXELS: usize = 1 << 17;
 
 /// Exponents are clamped here so fields stay finite deep inside obstacles.
 const MAX_EXPONENT: f32 = 12.0;
@@ -51,20 +56,44 @@ impl SafetyFields {
         )
     }
 
-    /// Computes φ_obs and φ_haz on every voxel.
+    /// Computes φ_obs and φ_haz on every voxel: an `exp` per voxel and field, 5.5 ms of
+    /// every edit on one core at the bundled shelf's 0.4 M voxels, so large grids are
+    /// split in two halves, one per core.
     pub fn new(world: &WorldState, weights: &Weights, variant: Variant) -> Self {
         let use_hazards = variant.uses_semantics();
-        let phi_obs = world.d_obs.iter().map(|&d| phi_obs(d, weights)).collect();
-        let phi_haz = if use_hazards {
-            world
-                .d_haz
-                .iter()
-                .zip(&world.risk)
-                .map(|(&d, &r)| phi_haz(d, r, weights))
-                .collect()
-        } else {
-            vec![0.0; world.grid.len()]
+        let n = world.grid.len();
+        if n < PARALLEL_VOXELS || crate::parallel::cores() < 2 {
+            let phi_obs = world.d_obs.iter().map(|&d| phi_obs(d, weights)).collect();
+            let phi_haz = if use_hazards {
+                (world.d_haz.iter().zip(&world.risk))
+                    .map(|(&d, &r)| phi_haz(d, r, weights))
+                    .collect()
+            } else {
+                vec![0.0; n]
+            };
+            return Self {
+                key: Self::key(weights, variant),
+                phi_obs,
+                phi_haz,
+            };
+        }
+        // The voxels from `first` on, as far as the slices reach.
+        let fill = |first: usize, obs: &mut [f32], haz: &mut [f32]| {
+            for (out, &d) in obs.iter_mut().zip(&world.d_obs[first..]) {
+                *out = self::phi_obs(d, weights);
+            }
+            if use_hazards {
+                let (d_haz, risk) = (&world.d_haz[first..], &world.risk[first..]);
+                for ((out, &d), &r) in haz.iter_mut().zip(d_haz).zip(risk) {
+                    *out = self::phi_haz(d, r, weights);
+                }
+            }
         };
+        let (mut phi_obs, mut phi_haz) = (vec![0.0; n], vec![0.0; n]);
+        let half = n / 2;
+        let (obs_a, obs_b) = phi_obs.split_at_mut(half);
+        let (haz_a, haz_b) = phi_haz.split_at_mut(half);
+        side_by_side(|| fill(0, obs_a, haz_a), || fill(half, obs_b, haz_b));
         Self {
             key: Self::key(weights, variant),
             phi_obs,
