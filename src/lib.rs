@@ -35,6 +35,7 @@ pub mod scene;
 pub mod scratch;
 pub mod synth;
 pub mod tracks;
+pub mod wide;
 pub mod world;
 
 #[cfg(feature = "viewer")]

@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 /// Layer of a top-level module of the library (`src/<name>` or `src/<name>.rs`).
 fn layer(module: &str) -> Option<usize> {
     Some(match module {
-        "math" | "scratch" | "paths" | "files" | "parallel" | "contain" | "invalid" | "http" => 0,
+        "math" | "scratch" | "paths" | "files" | "parallel" | "contain" | "invalid" | "http"
+        | "wide" => 0,
         "scene" => 1,
         "world" => 2,
         "plan" => 3,

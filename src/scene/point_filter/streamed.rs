@@ -33,11 +33,13 @@ impl<T: Clone> Ring<T> {
         }
     }
 
+    #[inline(always)]
     fn row(&self, y: usize) -> &[T] {
         let s = (y & self.mask) * self.width;
         &self.data[s..s + self.width]
     }
 
+    #[inline(always)]
     fn row_mut(&mut self, y: usize) -> &mut [T] {
         let s = (y & self.mask) * self.width;
         &mut self.data[s..s + self.width]
@@ -48,6 +50,7 @@ impl<T: Clone> Ring<T> {
 /// offset k in -t..=t, the pixels x whose neighbour x+k is in a row `width` long and the
 /// index of the first one's neighbour (`xs` and `xs.start + k`). Loops over the taps
 /// with the pixels inside vectorise; a per-pixel loop over its taps does not.
+#[inline(always)]
 fn row_taps(width: usize, t: usize) -> impl Iterator<Item = (Range<usize>, usize)> {
     (0..=2 * t).map(move |k| {
         if k < t {
@@ -59,6 +62,7 @@ fn row_taps(width: usize, t: usize) -> impl Iterator<Item = (Range<usize>, usize
 }
 
 /// The rows `y-r..=y+r` of an image `height` high, clipped to it.
+#[inline(always)]
 fn window(y: usize, r: usize, height: usize) -> std::ops::RangeInclusive<usize> {
     y.saturating_sub(r)..=(y + r).min(height - 1)
 }
@@ -100,6 +104,7 @@ struct GeometryStream<'a> {
 }
 
 impl GeometryStream<'_> {
+    #[inline(always)]
     fn z_through(&mut self, j: usize) {
         while self.z.next <= j {
             let y = self.z.next;
@@ -118,6 +123,7 @@ impl GeometryStream<'_> {
         }
     }
 
+    #[inline(always)]
     fn kept_through(&mut self, j: usize) {
         while self.kept.next <= j {
             let y = self.kept.next;
@@ -132,6 +138,7 @@ impl GeometryStream<'_> {
 
     /// Step 1 for row y: a valid point needs more than `min_support` points (itself
     /// included) within `depth_tol` of its depth in its window.
+    #[inline(always)]
     fn support_row(&mut self, y: usize) {
         let width = self.width;
         let zl = self.z.row(y);
@@ -171,6 +178,7 @@ impl GeometryStream<'_> {
     }
 
     /// Step 2's row windows for row y.
+    #[inline(always)]
     fn sums_row(&mut self, y: usize) {
         let width = self.width;
         let (kl, zl) = (self.kept.row(y), self.z.row(y));
@@ -205,6 +213,7 @@ impl GeometryStream<'_> {
         }
     }
 
+    #[inline(always)]
     fn flags_through(&mut self, j: usize) {
         while self.flags.next <= j {
             let y = self.flags.next;
@@ -216,6 +225,7 @@ impl GeometryStream<'_> {
 
     /// Step 2's flags of row y from its column window of row windows, and those flags'
     /// edge bits OR-ed over the row window.
+    #[inline(always)]
     fn flags_row(&mut self, y: usize) {
         let width = self.width;
         let [sum, count, least, disp] = &mut self.scratch;
@@ -269,6 +279,7 @@ impl GeometryStream<'_> {
 
     /// The final status of row y: step 1's, or an occlusion edge where both edge kinds
     /// reach the pixel and it lies behind the nearest surface.
+    #[inline(always)]
     fn status_row(&mut self, y: usize, out: &mut [PointStatus]) {
         if self.t == 0 {
             self.kept_through(y);
@@ -296,6 +307,20 @@ impl GeometryStream<'_> {
 
 /// Steps 1 and 2 for the image rows `rows`, written to `out` (those rows).
 pub(super) fn geometry_band(
+    points: &[[f32; 3]],
+    valid: &[bool],
+    width: usize,
+    height: usize,
+    settings: &PointFilters,
+    rows: Range<usize>,
+    out: &mut [PointStatus],
+) {
+    crate::wide::wide(|| geometry_rows(points, valid, width, height, settings, rows, out))
+}
+
+/// [`geometry_band`]'s work, inlined into its AVX2 copy.
+#[inline(always)]
+fn geometry_rows(
     points: &[[f32; 3]],
     valid: &[bool],
     width: usize,
@@ -345,6 +370,20 @@ pub(super) fn geometry_band(
 /// kept point moves along its ray to the gated mean disparity of its row window, then
 /// of those means' column window.
 pub(super) fn smooth_band(
+    points: &[[f32; 3]],
+    status: &[PointStatus],
+    width: usize,
+    height: usize,
+    settings: &PointFilters,
+    rows: Range<usize>,
+    out: &mut [[f32; 3]],
+) {
+    crate::wide::wide(|| smooth_rows(points, status, width, height, settings, rows, out))
+}
+
+/// [`smooth_band`]'s work, inlined into its AVX2 copy.
+#[inline(always)]
+fn smooth_rows(
     points: &[[f32; 3]],
     status: &[PointStatus],
     width: usize,
