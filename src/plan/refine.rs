@@ -226,9 +226,10 @@ impl Problem<'_> {
             let mid = grid.clamp_inside(&((p[i] + p[i + 1]) * 0.5));
             let len2 = d.norm_squared();
             let len = len2.sqrt();
-            let (iso, giso) = grid.sample_grad(&f.lane(ISO), &mid);
-            let (up, gup) = grid.sample_grad(&f.lane(UP), &mid);
-            let (pot, gpot) = grid.sample_grad(&f.lane(POTENTIAL), &mid);
+            // The three lanes from one lookup of the eight corners.
+            let (at, g) = grid.sample_grad_cells(&f.cells, &mid);
+            let lane = |l: usize| (at[l], Vec3::new(g[0][l], g[1][l], g[2][l]));
+            let ((iso, giso), (up, gup), (pot, gpot)) = (lane(ISO), lane(UP), lane(POTENTIAL));
             let gd = f.goal_distance(&mid);
             let v = pot + f.goal_weight * gd * gd;
             e.metric += scale * (iso * len2 + up * d.z * d.z);

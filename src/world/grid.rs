@@ -1,6 +1,10 @@
 //! The voxel grid: a box in the gravity-aligned *grid frame* (z = up), cut into cubic
 //! cells, stored as flat arrays with x fastest. Also trilinear sampling of fields.
 
+use std::ops::{Add, Mul, Sub};
+
+use nalgebra::Vector4;
+
 use crate::math::{Mat3, Vec3};
 
 /// Geometry of a voxel grid.
@@ -181,11 +185,34 @@ impl Grid {
 
     /// Trilinear value and gradient (per metre, grid frame) of `field`.
     pub fn sample_grad<F: Lattice + ?Sized>(&self, field: &F, p_grid: &Vec3) -> (f32, Vec3) {
+        let (value, [dx, dy, dz]) = self.trilinear_grad(p_grid, |i| field.at(i));
+        (value, Vec3::new(dx, dy, dz))
+    }
+
+    /// [`Grid::sample_grad`] of the four lanes of `cells` at once, from one lookup of the
+    /// eight corners (the refinement samples three lanes of the cost field at every
+    /// segment): each lane's value and its gradient per axis, the same numbers as
+    /// [`Grid::sample_grad`] of that lane.
+    pub fn sample_grad_cells(
+        &self,
+        cells: &[[f32; 4]],
+        p_grid: &Vec3,
+    ) -> (Vector4<f32>, [Vector4<f32>; 3]) {
+        self.trilinear_grad(p_grid, |i| Vector4::from(cells[i]))
+    }
+
+    /// Trilinear value and gradient per axis (per metre) of the values `corner` gives at
+    /// the voxels (f32, or four lanes at once: every operation is per lane).
+    #[inline(always)]
+    fn trilinear_grad<T>(&self, p_grid: &Vec3, corner: impl Fn(usize) -> T) -> (T, [T; 3])
+    where
+        T: Copy + Add<Output = T> + Sub<Output = T> + Mul<f32, Output = T> + Default,
+    {
         let (base, w) = self.trilinear_setup(p_grid);
         let [i, j, k] = base;
         let (sx, sy, sz) = self.strides(base);
         let i0 = self.index(i, j, k);
-        let c = |o: usize| field.at(i0 + o);
+        let c = |o: usize| corner(i0 + o);
         let (c000, c100, c010, c110) = (c(0), c(sx), c(sy), c(sy + sx));
         let (c001, c101, c011, c111) = (c(sz), c(sz + sx), c(sz + sy), c(sz + sy + sx));
         let (wx, wy, wz) = (w[0], w[1], w[2]);
@@ -201,13 +228,13 @@ impl Grid {
         let dy = (x10 - x00) * (1.0 - wz) + (x11 - x01) * wz;
         let dz = y1 - y0;
         let inv = 1.0 / self.cell_m;
-        let mut g = Vec3::new(dx, dy, dz) * inv;
+        let mut g = [dx * inv, dy * inv, dz * inv];
         // Outside the centre box the clamped field is flat.
         for a in 0..3 {
             if w[a] <= 0.0 && self.outside_low(p_grid, a)
                 || w[a] >= 1.0 && self.outside_high(p_grid, a)
             {
-                g[a] = 0.0;
+                g[a] = T::default();
             }
         }
         (value, g)
@@ -408,6 +435,54 @@ mod tests {
         assert!((v - (2.0 * p.x - 3.0 * p.y + 0.5 * p.z)).abs() < 1e-5);
         assert!((grad - Vec3::new(2.0, -3.0, 0.5)).norm() < 1e-4);
         assert!((g.sample(&f, &p) - v).abs() < 1e-6);
+    }
+
+    /// The lanes sampled at once are each lane sampled alone, bit for bit (the
+    /// refinement's energy reads them so), inside the grid, on its centre box's faces and
+    /// beyond them, where the gradient is flat.
+    #[test]
+    fn four_lanes_sample_as_each_lane_alone() {
+        let g = grid();
+        let mut s = 7u64;
+        let mut unit = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let cells: Vec<[f32; 4]> = (0..g.len())
+            .map(|_| [unit() * 3.0, unit() - 0.5, unit() * 1e-3, f32::NAN])
+            .collect();
+        let lo = g.origin;
+        let hi = g.origin + Vec3::new(0.4, 0.3, 0.5);
+        let mut points: Vec<Vec3> = (0..500)
+            .map(|_| {
+                let t = Vec3::new(unit(), unit(), unit()) * 1.4 - Vec3::repeat(0.2);
+                lo + (hi - lo).component_mul(&t)
+            })
+            .collect();
+        points.push(g.center_in_grid([0, 0, 0]));
+        points.push(g.center_in_grid([3, 2, 4]));
+        for p in &points {
+            let (at, grad) = g.sample_grad_cells(&cells, p);
+            // The blocked lane's NaN stays in its lane.
+            assert!(at[3].is_nan(), "{p:?}");
+            for l in 0..3 {
+                let lane = Lane {
+                    cells: &cells,
+                    lane: l,
+                };
+                let (v, gl) = g.sample_grad(&lane, p);
+                assert_eq!(at[l].to_bits(), v.to_bits(), "lane {l} at {p:?}");
+                for a in 0..3 {
+                    assert_eq!(
+                        grad[a][l].to_bits(),
+                        gl[a].to_bits(),
+                        "lane {l} axis {a} at {p:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
