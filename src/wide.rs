@@ -2,37 +2,43 @@
 //!
 //! The release build targets the x86-64 baseline (SSE2: 4 lanes of f32) so its binary
 //! runs on any x86-64 machine. The point-map filters' loops are written to vectorise;
-//! compiled for AVX2 they take 8 lanes. [`wide`] runs a closure in a copy of its code
-//! compiled for AVX2 when the CPU reports it at run time (the pattern of `memchr` and
-//! `simdutf`), and as it is otherwise. Only lane-wise operations change width, in the
-//! same order, so the results are the same bit for bit (IEEE `+ − × ÷ min`, no fused
-//! multiply-add: Rust never contracts `a * b + c`).
-
-/// `f()`, compiled for AVX2 where the CPU has it. What `f` calls runs in AVX2 code only
-/// where it is inlined into `f` (mark the hot callees `#[inline(always)]`).
-#[inline(always)]
-pub fn wide<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    if avx2_available() {
-        // SAFETY: `with_avx2` needs AVX2, which the CPU reported just above.
-        #[allow(unsafe_code)]
-        return unsafe { with_avx2(f) };
-    }
-    f()
-}
+//! compiled for AVX2 they take 8 lanes. [`with_avx2_copy!`] defines a function that runs
+//! its body's copy compiled for AVX2 when the CPU reports it at run time (the pattern of
+//! `memchr` and `simdutf`), and the baseline one otherwise. Only lane-wise operations
+//! change width, in the same order, so the results are the same bit for bit (IEEE `+ −
+//! × ÷ min`, no fused multiply-add: Rust never contracts `a * b + c`).
 
 /// Whether this CPU runs AVX2 (asked once; `OPTIWORLD_NO_AVX2` set turns it off, to
-/// compare the two builds of a loop).
+/// compare the two copies in one binary).
 #[cfg(target_arch = "x86_64")]
-fn avx2_available() -> bool {
+pub fn avx2() -> bool {
     static AVAILABLE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *AVAILABLE.get_or_init(|| {
         std::is_x86_feature_detected!("avx2") && std::env::var_os("OPTIWORLD_NO_AVX2").is_none()
     })
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
-    f()
+/// `fn name(args) => body`: `name` calls `body` (an `#[inline(always)]` function, so
+/// that it is compiled into each copy) with its arguments, through a copy compiled for
+/// AVX2 where [`avx2`] says so.
+macro_rules! with_avx2_copy {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $body:ident) => {
+        $(#[$doc])*
+        $vis fn $name($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2")]
+                fn avx2_copy($($arg: $ty),*) {
+                    $body($($arg),*)
+                }
+                if $crate::wide::avx2() {
+                    // SAFETY: `avx2_copy` needs AVX2, which the CPU reported just above.
+                    #[allow(unsafe_code)]
+                    return unsafe { avx2_copy($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
 }
+pub(crate) use with_avx2_copy;

@@ -443,12 +443,11 @@ mod tests {
     #[test]
     fn four_lanes_sample_as_each_lane_alone() {
         let g = grid();
-        let mut s = 7u64;
+        // Deterministic values in [0, 1): a hash of a counter.
+        let mut n = 0f32;
         let mut unit = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 40) as f32 / (1u64 << 24) as f32
+            n += 1.0;
+            ((n * 12.9898).sin() * 43_758.547).fract().abs()
         };
         let cells: Vec<[f32; 4]> = (0..g.len())
             .map(|_| [unit() * 3.0, unit() - 0.5, unit() * 1e-3, f32::NAN])

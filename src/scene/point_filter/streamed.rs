@@ -305,17 +305,17 @@ impl GeometryStream<'_> {
     }
 }
 
-/// Steps 1 and 2 for the image rows `rows`, written to `out` (those rows).
-pub(super) fn geometry_band(
-    points: &[[f32; 3]],
-    valid: &[bool],
-    width: usize,
-    height: usize,
-    settings: &PointFilters,
-    rows: Range<usize>,
-    out: &mut [PointStatus],
-) {
-    crate::wide::wide(|| geometry_rows(points, valid, width, height, settings, rows, out))
+crate::wide::with_avx2_copy! {
+    /// Steps 1 and 2 for the image rows `rows`, written to `out` (those rows).
+    pub(super) fn geometry_band(
+        points: &[[f32; 3]],
+        valid: &[bool],
+        width: usize,
+        height: usize,
+        settings: &PointFilters,
+        rows: Range<usize>,
+        out: &mut [PointStatus],
+    ) => geometry_rows
 }
 
 /// [`geometry_band`]'s work, inlined into its AVX2 copy.
@@ -366,19 +366,19 @@ fn geometry_rows(
     }
 }
 
-/// Step 4 for the image rows `rows` of `out` (a copy of those rows of `points`): each
-/// kept point moves along its ray to the gated mean disparity of its row window, then
-/// of those means' column window.
-pub(super) fn smooth_band(
-    points: &[[f32; 3]],
-    status: &[PointStatus],
-    width: usize,
-    height: usize,
-    settings: &PointFilters,
-    rows: Range<usize>,
-    out: &mut [[f32; 3]],
-) {
-    crate::wide::wide(|| smooth_rows(points, status, width, height, settings, rows, out))
+crate::wide::with_avx2_copy! {
+    /// Step 4 for the image rows `rows` of `out` (a copy of those rows of `points`): each
+    /// kept point moves along its ray to the gated mean disparity of its row window, then
+    /// of those means' column window.
+    pub(super) fn smooth_band(
+        points: &[[f32; 3]],
+        status: &[PointStatus],
+        width: usize,
+        height: usize,
+        settings: &PointFilters,
+        rows: Range<usize>,
+        out: &mut [[f32; 3]],
+    ) => smooth_rows
 }
 
 /// [`smooth_band`]'s work, inlined into its AVX2 copy.
