@@ -18,18 +18,20 @@ pub fn avx2() -> bool {
     })
 }
 
-/// `fn name(args) => body`: `name` calls `body` (an `#[inline(always)]` function, so
-/// that it is compiled into each copy) with its arguments, through a copy compiled for
-/// AVX2 where [`avx2`] says so.
+/// `fn name(args) { body }`: `name` runs `body` through a copy compiled for AVX2 where
+/// [`avx2`] says so, and the baseline copy otherwise. The body is one
+/// `#[inline(always)]` function, so that it is compiled into each copy.
 macro_rules! with_avx2_copy {
-    ($(#[$doc:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) => $body:ident) => {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
         $(#[$doc])*
         $vis fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2")]
                 fn avx2_copy($($arg: $ty),*) {
-                    $body($($arg),*)
+                    body($($arg),*)
                 }
                 if $crate::wide::avx2() {
                     // SAFETY: `avx2_copy` needs AVX2, which the CPU reported just above.
@@ -37,7 +39,7 @@ macro_rules! with_avx2_copy {
                     return unsafe { avx2_copy($($arg),*) };
                 }
             }
-            $body($($arg),*)
+            body($($arg),*)
         }
     };
 }

@@ -315,54 +315,42 @@ crate::wide::with_avx2_copy! {
         settings: &PointFilters,
         rows: Range<usize>,
         out: &mut [PointStatus],
-    ) => geometry_rows
-}
-
-/// [`geometry_band`]'s work, inlined into its AVX2 copy.
-#[inline(always)]
-fn geometry_rows(
-    points: &[[f32; 3]],
-    valid: &[bool],
-    width: usize,
-    height: usize,
-    settings: &PointFilters,
-    rows: Range<usize>,
-    out: &mut [PointStatus],
-) {
-    let w = if settings.outliers && settings.min_support > 0 {
-        settings.window_px as usize
-    } else {
-        0
-    };
-    let t = if settings.occlusion_edges {
-        settings.edge_thickness_px as usize
-    } else {
-        0
-    };
-    // The first row each stage needs for this band, and how many rows it keeps: the
-    // farthest reach back of the stages that read it.
-    let first_flags = rows.start.saturating_sub(t);
-    let first_kept = first_flags.saturating_sub(t);
-    let first_z = first_kept.saturating_sub(w);
-    let mut stream = GeometryStream {
-        points,
-        valid,
-        settings,
-        width,
-        height,
-        w,
-        t,
-        z: Ring::new(width, 2 * w + t + 1, first_z, 0.0),
-        kept: Ring::new(width, 2 * t + 1, first_kept, PointStatus::Invalid),
-        sums: Ring::new(3 * width, 2 * t + 1, first_kept, 0.0),
-        flags: Ring::new(width, t + 1, first_flags, 0),
-        row_edges: Ring::new(width, 2 * t + 1, first_flags, 0),
-        scratch: std::array::from_fn(|_| vec![0.0; width]),
-        counts: vec![0; width],
-        edges: vec![0; width],
-    };
-    for (y, line) in rows.zip(out.chunks_mut(width)) {
-        stream.status_row(y, line);
+    ) {
+        let w = if settings.outliers && settings.min_support > 0 {
+            settings.window_px as usize
+        } else {
+            0
+        };
+        let t = if settings.occlusion_edges {
+            settings.edge_thickness_px as usize
+        } else {
+            0
+        };
+        // The first row each stage needs for this band, and how many rows it keeps: the
+        // farthest reach back of the stages that read it.
+        let first_flags = rows.start.saturating_sub(t);
+        let first_kept = first_flags.saturating_sub(t);
+        let first_z = first_kept.saturating_sub(w);
+        let mut stream = GeometryStream {
+            points,
+            valid,
+            settings,
+            width,
+            height,
+            w,
+            t,
+            z: Ring::new(width, 2 * w + t + 1, first_z, 0.0),
+            kept: Ring::new(width, 2 * t + 1, first_kept, PointStatus::Invalid),
+            sums: Ring::new(3 * width, 2 * t + 1, first_kept, 0.0),
+            flags: Ring::new(width, t + 1, first_flags, 0),
+            row_edges: Ring::new(width, 2 * t + 1, first_flags, 0),
+            scratch: std::array::from_fn(|_| vec![0.0; width]),
+            counts: vec![0; width],
+            edges: vec![0; width],
+        };
+        for (y, line) in rows.zip(out.chunks_mut(width)) {
+            stream.status_row(y, line);
+        }
     }
 }
 
@@ -378,113 +366,101 @@ crate::wide::with_avx2_copy! {
         settings: &PointFilters,
         rows: Range<usize>,
         out: &mut [[f32; 3]],
-    ) => smooth_rows
-}
-
-/// [`smooth_band`]'s work, inlined into its AVX2 copy.
-#[inline(always)]
-fn smooth_rows(
-    points: &[[f32; 3]],
-    status: &[PointStatus],
-    width: usize,
-    height: usize,
-    settings: &PointFilters,
-    rows: Range<usize>,
-    out: &mut [[f32; 3]],
-) {
-    let r = settings.smooth_px as usize;
-    let tol = settings.depth_tol;
-    let (lo, hi) = (1.0 - tol, 1.0 + tol);
-    let first = rows.start.saturating_sub(r);
-    // Depth of kept points (0 elsewhere) and the row pass's gated means.
-    let mut z = Ring::new(width, 2 * r + 1, first, 0f32);
-    let mut means = Ring::new(width, 2 * r + 1, first, 0f32);
-    let (mut lower, mut upper) = (vec![0f32; width], vec![0f32; width]);
-    let (mut disp, mut count) = (vec![0f32; width], vec![0f32; width]);
-    let mut row_through = |j: usize, z: &mut Ring<f32>, means: &mut Ring<f32>| {
-        while z.next <= j {
-            let y = z.next;
-            let line = y * width..(y + 1) * width;
-            let zl = z.row_mut(y);
-            for ((zi, p), s) in zl.iter_mut().zip(&points[line.clone()]).zip(&status[line]) {
-                *zi = if s.is_kept() { p[2] } else { 0.0 };
+    ) {
+        let r = settings.smooth_px as usize;
+        let tol = settings.depth_tol;
+        let (lo, hi) = (1.0 - tol, 1.0 + tol);
+        let first = rows.start.saturating_sub(r);
+        // Depth of kept points (0 elsewhere) and the row pass's gated means.
+        let mut z = Ring::new(width, 2 * r + 1, first, 0f32);
+        let mut means = Ring::new(width, 2 * r + 1, first, 0f32);
+        let (mut lower, mut upper) = (vec![0f32; width], vec![0f32; width]);
+        let (mut disp, mut count) = (vec![0f32; width], vec![0f32; width]);
+        let mut row_through = |j: usize, z: &mut Ring<f32>, means: &mut Ring<f32>| {
+            while z.next <= j {
+                let y = z.next;
+                let line = y * width..(y + 1) * width;
+                let zl = z.row_mut(y);
+                for ((zi, p), s) in zl.iter_mut().zip(&points[line.clone()]).zip(&status[line]) {
+                    *zi = if s.is_kept() { p[2] } else { 0.0 };
+                }
+                let zl = z.row(y);
+                for (((d, l), u), &zi) in disp
+                    .iter_mut()
+                    .zip(lower.iter_mut())
+                    .zip(upper.iter_mut())
+                    .zip(zl)
+                {
+                    *d = if zi > 0.0 { 1.0 / zi } else { 0.0 };
+                    *l = zi * lo;
+                    *u = zi * hi;
+                }
+                // Gated, so a neighbour outside the gate adds 0 (no branch, the same sums).
+                let sum = means.row_mut(y);
+                sum.fill(0.0);
+                count.fill(0.0);
+                for (xs, first) in row_taps(width, r) {
+                    let near = first..first + xs.len();
+                    let (s, c) = (&mut sum[xs.clone()], &mut count[xs.clone()]);
+                    for ((((s, c), (&zj, &dj)), &lo), &hi) in s
+                        .iter_mut()
+                        .zip(c.iter_mut())
+                        .zip(zl[near.clone()].iter().zip(&disp[near]))
+                        .zip(&lower[xs.clone()])
+                        .zip(&upper[xs])
+                    {
+                        let inside = (zj >= lo) & (zj <= hi);
+                        *s += if inside { dj } else { 0.0 };
+                        *c += inside as u8 as f32;
+                    }
+                }
+                for ((s, &c), &zi) in sum.iter_mut().zip(&count).zip(zl) {
+                    *s = if zi > 0.0 { *s / c } else { 0.0 };
+                }
+                z.next += 1;
+                means.next += 1;
             }
+        };
+        let (mut col_sum, mut col_count) = (vec![0f32; width], vec![0f32; width]);
+        let (mut col_lower, mut col_upper) = (vec![0f32; width], vec![0f32; width]);
+        for (y, line) in rows.zip(out.chunks_mut(width)) {
+            row_through((y + r).min(height - 1), &mut z, &mut means);
             let zl = z.row(y);
-            for (((d, l), u), &zi) in disp
-                .iter_mut()
-                .zip(lower.iter_mut())
-                .zip(upper.iter_mut())
-                .zip(zl)
-            {
-                *d = if zi > 0.0 { 1.0 / zi } else { 0.0 };
+            for ((l, u), &zi) in col_lower.iter_mut().zip(col_upper.iter_mut()).zip(zl) {
                 *l = zi * lo;
                 *u = zi * hi;
             }
-            // Gated, so a neighbour outside the gate adds 0 (no branch, the same sums).
-            let sum = means.row_mut(y);
-            sum.fill(0.0);
-            count.fill(0.0);
-            for (xs, first) in row_taps(width, r) {
-                let near = first..first + xs.len();
-                let (s, c) = (&mut sum[xs.clone()], &mut count[xs.clone()]);
-                for ((((s, c), (&zj, &dj)), &lo), &hi) in s
+            col_sum.fill(0.0);
+            col_count.fill(0.0);
+            for yy in window(y, r, height) {
+                let (zo, ro) = (z.row(yy), means.row(yy));
+                for (((((s, c), &zi), (&zj, &rj)), &lo), &hi) in col_sum
                     .iter_mut()
-                    .zip(c.iter_mut())
-                    .zip(zl[near.clone()].iter().zip(&disp[near]))
-                    .zip(&lower[xs.clone()])
-                    .zip(&upper[xs])
+                    .zip(col_count.iter_mut())
+                    .zip(zl)
+                    .zip(zo.iter().zip(ro))
+                    .zip(&col_lower)
+                    .zip(&col_upper)
                 {
-                    let inside = (zj >= lo) & (zj <= hi);
-                    *s += if inside { dj } else { 0.0 };
+                    let inside = (zi > 0.0) & (zj >= lo) & (zj <= hi);
+                    *s += if inside { rj } else { 0.0 };
                     *c += inside as u8 as f32;
                 }
             }
-            for ((s, &c), &zi) in sum.iter_mut().zip(&count).zip(zl) {
-                *s = if zi > 0.0 { *s / c } else { 0.0 };
+            // The scale along each ray (0: the point stays), computed for the whole row first
+            // so the divisions vectorise.
+            for ((s, &c), &zi) in col_sum.iter_mut().zip(&col_count).zip(zl) {
+                let mean = if c > 0.0 { *s / c } else { 0.0 };
+                *s = if zi > 0.0 && mean > 0.0 {
+                    (1.0 / mean) / zi
+                } else {
+                    0.0
+                };
             }
-            z.next += 1;
-            means.next += 1;
-        }
-    };
-    let (mut col_sum, mut col_count) = (vec![0f32; width], vec![0f32; width]);
-    let (mut col_lower, mut col_upper) = (vec![0f32; width], vec![0f32; width]);
-    for (y, line) in rows.zip(out.chunks_mut(width)) {
-        row_through((y + r).min(height - 1), &mut z, &mut means);
-        let zl = z.row(y);
-        for ((l, u), &zi) in col_lower.iter_mut().zip(col_upper.iter_mut()).zip(zl) {
-            *l = zi * lo;
-            *u = zi * hi;
-        }
-        col_sum.fill(0.0);
-        col_count.fill(0.0);
-        for yy in window(y, r, height) {
-            let (zo, ro) = (z.row(yy), means.row(yy));
-            for (((((s, c), &zi), (&zj, &rj)), &lo), &hi) in col_sum
-                .iter_mut()
-                .zip(col_count.iter_mut())
-                .zip(zl)
-                .zip(zo.iter().zip(ro))
-                .zip(&col_lower)
-                .zip(&col_upper)
-            {
-                let inside = (zi > 0.0) & (zj >= lo) & (zj <= hi);
-                *s += if inside { rj } else { 0.0 };
-                *c += inside as u8 as f32;
-            }
-        }
-        // The scale along each ray (0: the point stays), computed for the whole row first
-        // so the divisions vectorise.
-        for ((s, &c), &zi) in col_sum.iter_mut().zip(&col_count).zip(zl) {
-            let mean = if c > 0.0 { *s / c } else { 0.0 };
-            *s = if zi > 0.0 && mean > 0.0 {
-                (1.0 / mean) / zi
-            } else {
-                0.0
-            };
-        }
-        for (p, &k) in line.iter_mut().zip(&col_sum) {
-            if k > 0.0 {
-                *p = p.map(|v| v * k);
+            for (p, &k) in line.iter_mut().zip(&col_sum) {
+                if k > 0.0 {
+                    *p = p.map(|v| v * k);
+                }
             }
         }
     }
