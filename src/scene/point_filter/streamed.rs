@@ -376,15 +376,20 @@ crate::wide::with_avx2_copy! {
         let mut means = Ring::new(width, 2 * r + 1, first, 0f32);
         let (mut lower, mut upper) = (vec![0f32; width], vec![0f32; width]);
         let (mut disp, mut count) = (vec![0f32; width], vec![0f32; width]);
-        let mut row_through = |j: usize, z: &mut Ring<f32>, means: &mut Ring<f32>| {
-            while z.next <= j {
-                let y = z.next;
-                let line = y * width..(y + 1) * width;
-                let zl = z.row_mut(y);
-                for ((zi, p), s) in zl.iter_mut().zip(&points[line.clone()]).zip(&status[line]) {
+        let (mut col_sum, mut col_count) = (vec![0f32; width], vec![0f32; width]);
+        let (mut col_lower, mut col_upper) = (vec![0f32; width], vec![0f32; width]);
+        for (y, line) in rows.zip(out.chunks_mut(width)) {
+            // The row pass, through the last row this row's column window reads. Written
+            // here, not as a closure: a closure is its own function, compiled without the
+            // band's AVX2.
+            while z.next <= (y + r).min(height - 1) {
+                let next = z.next;
+                let span = next * width..(next + 1) * width;
+                let zl = z.row_mut(next);
+                for ((zi, p), s) in zl.iter_mut().zip(&points[span.clone()]).zip(&status[span]) {
                     *zi = if s.is_kept() { p[2] } else { 0.0 };
                 }
-                let zl = z.row(y);
+                let zl = z.row(next);
                 for (((d, l), u), &zi) in disp
                     .iter_mut()
                     .zip(lower.iter_mut())
@@ -396,7 +401,7 @@ crate::wide::with_avx2_copy! {
                     *u = zi * hi;
                 }
                 // Gated, so a neighbour outside the gate adds 0 (no branch, the same sums).
-                let sum = means.row_mut(y);
+                let sum = means.row_mut(next);
                 sum.fill(0.0);
                 count.fill(0.0);
                 for (xs, first) in row_taps(width, r) {
@@ -420,11 +425,6 @@ crate::wide::with_avx2_copy! {
                 z.next += 1;
                 means.next += 1;
             }
-        };
-        let (mut col_sum, mut col_count) = (vec![0f32; width], vec![0f32; width]);
-        let (mut col_lower, mut col_upper) = (vec![0f32; width], vec![0f32; width]);
-        for (y, line) in rows.zip(out.chunks_mut(width)) {
-            row_through((y + r).min(height - 1), &mut z, &mut means);
             let zl = z.row(y);
             for ((l, u), &zi) in col_lower.iter_mut().zip(col_upper.iter_mut()).zip(zl) {
                 *l = zi * lo;
