@@ -4,7 +4,8 @@
 //! The transform also carries, for every voxel, the flat index of its nearest site (the
 //! *feature transform*), which the hazard field uses to read the risk r(q) of the nearest
 //! hazard. Distances are between voxel centres, in cells; callers scale by the cell size.
-//! The z pass sweeps whole slabs; the x and y passes of each xy slab run on one core.
+//! The z pass sweeps whole slabs; the x and y passes of each xy slab run on one core,
+//! the threads claiming slabs as they go.
 //!
 //! [`edt_to_other_side`] is the two transforms a signed distance needs (outside a region
 //! to it, inside it to the outside) in one: each voxel's envelope work is done once, on
@@ -26,7 +27,7 @@ pub struct DistanceTransform {
 ///
 /// The first pass runs along z on the binary sites as two sweeps over whole xy slabs
 /// (contiguous rows, no parabolas needed for 0/∞ input); the x and y passes both stay
-/// inside one slab, so the slabs are split over up to `threads` threads (grids under
+/// inside one slab, so the slabs are shared by up to `threads` threads (grids under
 /// 2^15 voxels stay on this one) and transformed in place.
 pub fn edt(dims: [usize; 3], site: &[bool], features: bool, threads: usize) -> DistanceTransform {
     let n = dims.iter().product::<usize>();
@@ -145,8 +146,13 @@ fn column_pass_to_other_side(dims: [usize; 3], inside: &[bool], f: &mut [f32]) {
     }
 }
 
-/// Passes x and y, slab by slab, in place; the slabs are split over `threads`. Lines
-/// split at their zeros (sites), or with `sides`, where the side changes.
+/// Passes x and y, slab by slab, in place, on up to `threads` threads. Lines split at
+/// their zeros (sites), or with `sides`, where the side changes.
+///
+/// The threads claim the slabs a few at a time as they go, not a fixed share each: the
+/// two sides of the world run their transforms at once, each on every core, and a
+/// thread that the other side's work holds up leaves its slabs to whichever is running
+/// (a fixed half each made the sides wait on each other's slowest thread).
 fn slab_passes(
     dims: [usize; 3],
     f: &mut [f32],
@@ -158,24 +164,87 @@ fn slab_passes(
     let n = nx * ny * nz;
     let slab = nx * ny;
     let threads = if n < 1 << 15 { 1 } else { threads.clamp(1, 8) };
-    let per_slabs = nz.div_ceil(threads).max(1);
+    // Jobs of a few slabs: enough for each thread to claim several, few enough that a
+    // claim (a lock) costs nothing beside a job.
+    let per_slabs = nz.div_ceil(4 * threads).max(1);
     let per = per_slabs * slab;
-    let transform = |first_slab: usize, f: &mut [f32], ft: &mut [u32]| {
-        let mut scratch = Scratch::new(nx.max(ny));
+    let feat_chunks: Vec<&mut [u32]> = match feat {
+        Some(ft) => ft.chunks_mut(per).collect(),
+        None => Vec::new(),
+    };
+    let mut feat_chunks = feat_chunks.into_iter();
+    let jobs: Vec<(usize, &mut [f32], &mut [u32])> = f
+        .chunks_mut(per)
+        .enumerate()
+        .map(|(c, fc)| {
+            let fc_feat = feat_chunks.next().unwrap_or(&mut [][..]);
+            (c * per_slabs, fc, fc_feat)
+        })
+        .collect();
+    let jobs = std::sync::Mutex::new(jobs.into_iter());
+    let work = || {
+        let mut pass = SlabPass::new(dims, sides);
+        while let Some((first_slab, fc, ft)) = jobs.lock().ok().and_then(|mut j| j.next()) {
+            pass.run(first_slab, fc, ft);
+        }
+    };
+    if threads == 1 {
+        work();
+    } else {
+        std::thread::scope(|s| {
+            for _ in 1..threads {
+                s.spawn(work);
+            }
+            work();
+        });
+    }
+}
+
+/// One thread's buffers for passes x and y over its slabs.
+struct SlabPass<'a> {
+    dims: [usize; 3],
+    sides: Option<&'a [bool]>,
+    scratch: Scratch,
+    block_f: Vec<f32>,
+    block_feat: Vec<u32>,
+    block_side: Vec<bool>,
+}
+
+impl<'a> SlabPass<'a> {
+    fn new(dims: [usize; 3], sides: Option<&'a [bool]>) -> Self {
+        let [nx, ny, _] = dims;
+        let width = COLUMN_BLOCK.min(nx);
+        Self {
+            dims,
+            sides,
+            scratch: Scratch::new(nx.max(ny)),
+            block_f: vec![0f32; width * ny],
+            block_feat: Vec::new(),
+            block_side: vec![false; if sides.is_some() { width * ny } else { 0 }],
+        }
+    }
+
+    /// Passes x and y over the slabs of `f` (and `ft`, empty without features), the
+    /// first of them slab `first_slab` of the grid.
+    fn run(&mut self, first_slab: usize, f: &mut [f32], ft: &mut [u32]) {
+        let [nx, ny, _] = self.dims;
+        let slab = nx * ny;
         // The y pass reads a block of columns at a time, the block's stretch of each row
         // (a cache line), and writes it back the same way; gathered column by column,
         // each element was a row away (both transforms ~4 % faster on 96-voxel grids).
         let width = COLUMN_BLOCK.min(nx);
-        let mut block_f = vec![0f32; width * ny];
-        let mut block_feat = vec![0u32; if ft.is_empty() { 0 } else { width * ny }];
-        let mut block_side = vec![false; if sides.is_some() { width * ny } else { 0 }];
+        if !ft.is_empty() && self.block_feat.is_empty() {
+            self.block_feat = vec![0u32; width * ny];
+        }
         for (k, fs) in f.chunks_mut(slab).enumerate() {
             let fts = if ft.is_empty() {
                 &mut [][..]
             } else {
                 &mut ft[k * slab..(k + 1) * slab]
             };
-            let ss = sides.map(|s| &s[(first_slab + k) * slab..(first_slab + k + 1) * slab]);
+            let ss = self
+                .sides
+                .map(|s| &s[(first_slab + k) * slab..(first_slab + k + 1) * slab]);
             for j in 0..ny {
                 let row = j * nx..(j + 1) * nx;
                 let fr = if fts.is_empty() {
@@ -183,55 +252,37 @@ fn slab_passes(
                 } else {
                     &mut fts[row.clone()]
                 };
-                scratch.run(&mut fs[row.clone()], fr, ss.map(|s| &s[row]));
+                self.scratch
+                    .run(&mut fs[row.clone()], fr, ss.map(|s| &s[row]));
             }
             for i0 in (0..nx).step_by(width) {
                 let columns = i0..(i0 + width).min(nx);
                 let w = columns.len();
-                gather_columns(fs, nx, columns.clone(), &mut block_f);
+                gather_columns(fs, nx, columns.clone(), &mut self.block_f);
                 if !fts.is_empty() {
-                    gather_columns(fts, nx, columns.clone(), &mut block_feat);
+                    gather_columns(fts, nx, columns.clone(), &mut self.block_feat);
                 }
                 if let Some(ss) = ss {
-                    gather_columns(ss, nx, columns.clone(), &mut block_side);
+                    gather_columns(ss, nx, columns.clone(), &mut self.block_side);
                 }
                 for b in 0..w {
                     let line = b * ny..(b + 1) * ny;
                     let lfeat = if fts.is_empty() {
                         &mut [][..]
                     } else {
-                        &mut block_feat[line.clone()]
+                        &mut self.block_feat[line.clone()]
                     };
-                    let lside = ss.map(|_| &block_side[line.clone()]);
+                    let lside = ss.map(|_| &self.block_side[line.clone()]);
                     // A line left as it was is written back as it was.
-                    scratch.run(&mut block_f[line], lfeat, lside);
+                    self.scratch.run(&mut self.block_f[line], lfeat, lside);
                 }
-                scatter_columns(&block_f, nx, columns.clone(), fs);
+                scatter_columns(&self.block_f, nx, columns.clone(), fs);
                 if !fts.is_empty() {
-                    scatter_columns(&block_feat, nx, columns, fts);
+                    scatter_columns(&self.block_feat, nx, columns, fts);
                 }
             }
         }
-    };
-    let mut no_feat: Vec<u32> = Vec::new();
-    std::thread::scope(|s| {
-        let feat_chunks: Vec<&mut [u32]> = match feat {
-            Some(ft) => ft.chunks_mut(per).collect(),
-            None => Vec::new(),
-        };
-        let mut feat_chunks = feat_chunks.into_iter();
-        let mut jobs = f.chunks_mut(per).enumerate().peekable();
-        while let Some((c, fc)) = jobs.next() {
-            let fc_feat = feat_chunks.next();
-            let transform = &transform;
-            if jobs.peek().is_none() {
-                // The last chunk runs on this thread.
-                transform(c * per_slabs, fc, fc_feat.unwrap_or(&mut no_feat[..]));
-            } else {
-                s.spawn(move || transform(c * per_slabs, fc, fc_feat.unwrap_or(&mut [][..])));
-            }
-        }
-    });
+    }
 }
 
 /// Columns the y pass moves at a time: 16 f32 are a 64-byte cache line of a row.

@@ -508,8 +508,10 @@ fn workspace(
 /// points bucketed by whichever is done first.
 ///
 /// The two sides are independent: one runs beside the other, each marking its own
-/// voxels, each transform on half the cores (splitting their slabs further only made the
-/// two sides wait for each other: 12.0 → 10.1 ms on the teaser, 2 cores). The unseen
+/// voxels, each transform on every core, its threads claiming slabs as they go (a fixed
+/// half of the slabs per thread made the two sides wait for each other: half the cores
+/// per side was 12.0 → 10.1 ms on the teaser, 2 cores; claimed slabs on every core
+/// 12.6 → 12.0 ms rebuild over 9 scenes at 640×480). The unseen
 /// space needs only the seen surfaces, not the obstacle voxels: the hazard side computes
 /// it first and hands it over while the obstacle side marks its voxels and buckets the
 /// obstacle points (the obstacle side, with its signed distance, is the longer: 7.4 →
@@ -530,15 +532,8 @@ fn world_sides<'p>(
     (super::fields::HazardSide, Option<PointBuckets>),
 ) {
     let grid = sources.grid;
-    let threads = (crate::parallel::cores() / 2).max(1);
+    let threads = crate::parallel::cores();
     let hazards = hazard_voxels(grid, &cells.pixels, seen.roles, sources.risks);
-    // Without hazard pixels in the grid the hazard side has nothing to transform: the
-    // obstacle side's takes every core.
-    let obstacle_threads = if hazards.1.is_empty() {
-        crate::parallel::cores()
-    } else {
-        threads
-    };
     let spare = std::sync::Mutex::new(Some(obstacle_points));
     let spare_work = || spare.lock().ok().and_then(|mut s| s.take()).map(|f| f());
     let (unseen_done, unseen) = std::sync::mpsc::sync_channel(1);
@@ -556,7 +551,7 @@ fn world_sides<'p>(
                 });
                 with_unseen(voxels, behind.unwrap_or_else(|_| unseen_here()))
             };
-            let side = obstacle_side(grid, voxels, windows, reusable, obstacle_threads);
+            let side = obstacle_side(grid, voxels, windows, reusable, threads);
             (side, points.or_else(spare_work))
         },
         || {
