@@ -320,13 +320,12 @@ fn scatter_columns<T: Copy>(
 }
 
 /// Per-line buffers of the lower envelope, one entry per parabola (site) on it: its
-/// position p, its value f(p), its height f(p) + p², its feature.
+/// position p, its height f(p) + p², its feature.
 ///
 /// The arithmetic is in integers (squared cell distances are integers) and has no
 /// division: where two parabolas cross is compared by cross-multiplying, exactly.
 struct Scratch {
     site: Vec<i64>,
-    value: Vec<i64>,
     height: Vec<i64>,
     feature: Vec<u32>,
 }
@@ -337,7 +336,6 @@ impl Scratch {
         let len = len + 2;
         Self {
             site: vec![0; len],
-            value: vec![0; len],
             height: vec![0; len],
             feature: vec![0; len],
         }
@@ -389,74 +387,82 @@ impl Scratch {
             } else {
                 &mut [][..]
             };
-            changed |= self.envelope(&mut f[first..q], feat_run, before, after);
+            changed |= if with_feat {
+                self.envelope::<true>(&mut f[first..q], feat_run, before, after)
+            } else {
+                self.envelope::<false>(&mut f[first..q], feat_run, before, after)
+            };
         }
         changed
     }
 
     /// [`Scratch::run`] on one run of the line: the lower envelope of its parabolas and
-    /// of the zero sites just before and after it (`Some(their feature)` where present).
-    /// Returns false when there is nothing to write (no parabola).
-    fn envelope(
+    /// of the zero sites just before and after it (`Some(their feature)` where present),
+    /// with the features where `FEAT`. Returns false when there is nothing to write (no
+    /// parabola).
+    fn envelope<const FEAT: bool>(
         &mut self,
         f: &mut [f32],
         feat: &mut [u32],
         before: Option<u32>,
         after: Option<u32>,
     ) -> bool {
-        let with_feat = !feat.is_empty();
+        let len = f.len();
+        let (site, height, feature) = (
+            &mut self.site[..len + 2],
+            &mut self.height[..len + 2],
+            &mut self.feature[..len + 2],
+        );
         // Lower envelope of the parabolas (x − p)² + f(p), left to right, the bounding
         // sites at −1 and len. Parabola b (right of a) is below a from
         // x_ab = (h_b − h_a) / 2(p_b − p_a) on; the top parabola k is hidden by a new one
         // n when x_kn ≤ x_jk (j below k), i.e. (h_n − h_k)(p_k − p_j) ≤ (h_k − h_j)(p_n − p_k).
         let mut count = 0usize;
-        let mut add = |this: &mut Self, p: i64, fp: i64, feature: u32| {
+        let mut add = |p: i64, fp: i64, id: u32| {
             let hp = fp + p * p;
             while count >= 2 {
-                let (k, j) = (count - 1, count - 2);
-                let (pk, hk) = (this.site[k], this.height[k]);
-                if (hp - hk) * (pk - this.site[j]) <= (hk - this.height[j]) * (p - pk) {
+                let (pk, hk) = (site[count - 1], height[count - 1]);
+                let (pj, hj) = (site[count - 2], height[count - 2]);
+                if (hp - hk) * (pk - pj) <= (hk - hj) * (p - pk) {
                     count -= 1;
                 } else {
                     break;
                 }
             }
-            this.site[count] = p;
-            this.value[count] = fp;
-            this.height[count] = hp;
-            this.feature[count] = feature;
+            site[count] = p;
+            height[count] = hp;
+            if FEAT {
+                feature[count] = id;
+            }
             count += 1;
         };
-        if let Some(feature) = before {
-            add(self, -1, 0, feature);
+        if let Some(id) = before {
+            add(-1, 0, id);
         }
         for (q, &fq) in f.iter().enumerate() {
             if fq != FAR {
-                let feature = if with_feat { feat[q] } else { NO_SITE };
-                add(self, q as i64, fq as i64, feature);
+                add(q as i64, fq as i64, if FEAT { feat[q] } else { NO_SITE });
             }
         }
-        if let Some(feature) = after {
-            add(self, f.len() as i64, 0, feature);
+        if let Some(id) = after {
+            add(len as i64, 0, id);
         }
         if count == 0 {
             return false;
         }
         // Read the envelope left to right (parabola k + 1 takes over where
         // x_k,k+1 < q); everything it needs is in the buffers, so the run is overwritten
-        // in place. Values stay below 2^24, exact in f32.
+        // in place: (q − p)² + f(p) = q² − 2qp + h. Values stay below 2^24, exact in f32.
+        let (site, height) = (&site[..count], &height[..count]);
         let mut k = 0usize;
         for (q, out) in f.iter_mut().enumerate() {
             let q = q as i64;
-            while k + 1 < count
-                && self.height[k + 1] - self.height[k] < 2 * q * (self.site[k + 1] - self.site[k])
-            {
+            while k + 1 < count && height[k + 1] - height[k] < 2 * q * (site[k + 1] - site[k]) {
                 k += 1;
             }
-            let dq = q - self.site[k];
-            *out = (dq * dq + self.value[k]) as f32;
-            if with_feat {
-                feat[q as usize] = self.feature[k];
+            *out = (q * q - 2 * q * site[k] + height[k]) as f32;
+            if FEAT {
+                feat[q as usize] = feature[k];
             }
         }
         true
