@@ -98,6 +98,12 @@ impl WorkingScene {
             let mut buffer = vec![(0u16, 0f32, 0u32); block * block];
             let mut counts = Vec::new();
             for (bx, out) in row.iter_mut().enumerate() {
+                if block == 2
+                    && let Some((label, pixel)) = uniform_pair_block(full, (bx, by))
+                {
+                    *out = (label as u32, pixel);
+                    continue;
+                }
                 let (n, mixed) = block_pixels(full, block, (bx, by), &mut buffer);
                 let valid = &mut buffer[..n];
                 let Some(&(label, ..)) = valid.first() else {
@@ -245,7 +251,9 @@ fn block_pixels(
     (bx, by): (usize, usize),
     out: &mut [(u16, f32, u32)],
 ) -> (usize, bool) {
-    let (mut n, mut first, mut mixed) = (0, None, false);
+    // Without branches on the pixels: every pixel is written at `out[n]` and counted
+    // only where valid (validity and labels have no pattern to predict at an edge).
+    let (mut n, mut first, mut mixed) = (0, u32::MAX, false);
     let xs = bx * block..((bx + 1) * block).min(full.width);
     for y in by * block..((by + 1) * block).min(full.height) {
         let span = y * full.width + xs.start..y * full.width + xs.end;
@@ -255,15 +263,62 @@ fn block_pixels(
             &full.points[span.clone()],
         );
         for (x, ((&ok, &label), p)) in ok.iter().zip(labels).zip(points).enumerate() {
-            if ok {
-                out[n] = (label, p[2], (span.start + x) as u32);
-                n += 1;
-                let first = *first.get_or_insert(label);
-                mixed |= label != first;
-            }
+            out[n] = (label, p[2], (span.start + x) as u32);
+            n += ok as usize;
+            first = if ok & (first == u32::MAX) {
+                label as u32
+            } else {
+                first
+            };
+            mixed |= ok & (first != label as u32);
         }
     }
     (n, mixed)
+}
+
+/// Block (`bx`, `by`) of 2×2 pixels (a 1280×720 image's) where it lies inside the image
+/// with its four pixels valid and of one label, as most blocks do: that label and the
+/// pixel at its median depth, read straight from the four (`None`: the general path).
+fn uniform_pair_block(full: &Scene, (bx, by): (usize, usize)) -> Option<(u16, u32)> {
+    let w = full.width;
+    if 2 * bx + 1 >= w || 2 * by + 1 >= full.height {
+        return None;
+    }
+    let i = 2 * (by * w + bx);
+    let four = [i, i + 1, i + w, i + w + 1];
+    let label = full.label_map[i];
+    if !four
+        .iter()
+        .all(|&p| full.valid[p] & (full.label_map[p] == label))
+    {
+        return None;
+    }
+    let at = |k: usize| (label, full.points[four[k]][2], four[k] as u32);
+    let pixels = [at(0), at(1), at(2), at(3)];
+    if pixels.iter().any(|p| p.1.is_nan()) {
+        return None;
+    }
+    Some((label, rank_two_of_four(pixels)))
+}
+
+/// The pixel of rank 2 of four (finite depths) by (depth, pixel), as [`median_pixel`]
+/// ranks them: from two ordered pairs, without a sort.
+#[inline]
+fn rank_two_of_four(four: [(u16, f32, u32); 4]) -> u32 {
+    let below =
+        |a: &(u16, f32, u32), b: &(u16, f32, u32)| (a.1 < b.1) | ((a.1 == b.1) & (a.2 < b.2));
+    let pair = |a: (u16, f32, u32), b: (u16, f32, u32)| if below(&b, &a) { (b, a) } else { (a, b) };
+    let (lo0, hi0) = pair(four[0], four[1]);
+    let (lo1, hi1) = pair(four[2], four[3]);
+    // Sorted, the four are min(lo) ≤ {max(lo), min(hi)} ≤ max(hi): rank 2 is the
+    // larger of the middle two.
+    let second_low = if below(&lo0, &lo1) { lo1 } else { lo0 };
+    let first_high = if below(&hi0, &hi1) { hi0 } else { hi1 };
+    if below(&second_low, &first_high) {
+        first_high.2
+    } else {
+        second_low.2
+    }
 }
 
 /// One more pixel of `label` in a block's (label, pixels) list.
@@ -324,8 +379,11 @@ fn median_pixel(same: &mut [(u16, f32, u32)]) -> Option<u32> {
         return None;
     }
     let mid = n / 2;
+    if n == 4 && same.iter().all(|k| !k.1.is_nan()) {
+        return Some(rank_two_of_four([same[0], same[1], same[2], same[3]]));
+    }
     if n <= 9 {
-        // Blocks of 2×2 and 3×3 pixels: the element of rank `mid` by (depth, pixel),
+        // Blocks of up to 3×3 pixels: the element of rank `mid` by (depth, pixel),
         // counted without branches (a sort's comparisons mispredict on noisy depths:
         // the reduction took longer than the world it feeds at 1280×720).
         for &(_, d, p) in same.iter() {
@@ -409,6 +467,32 @@ mod tests {
     use crate::math::Vec3;
 
     #[test]
+    fn rank_two_of_four_is_the_third_by_depth_then_pixel() {
+        // Depths from a small set, so that ties (broken by the pixel) are common.
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..5000 {
+            let mut four = [(0u16, 0f32, 0u32); 4];
+            for (k, p) in four.iter_mut().enumerate() {
+                *p = (
+                    1,
+                    (next() % 4) as f32 * 0.5,
+                    (next() % 8) as u32 * 4 + k as u32,
+                );
+            }
+            let mut sorted = four;
+            sorted.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.2.cmp(&b.2)));
+            assert_eq!(rank_two_of_four(four), sorted[2].2, "{four:?}");
+            assert_eq!(median_pixel(&mut four.clone()), Some(sorted[2].2));
+        }
+    }
+
+    #[test]
     fn a_block_keeps_its_rarest_label_at_its_median_depth() {
         // Label 1 everywhere but a 1-pixel line of label 2: every block on the line
         // keeps label 2.
@@ -465,34 +549,10 @@ mod tests {
                 }
             })
             .collect();
-        let intrinsics = Intrinsics {
-            fx: 100.0,
-            fy: 100.0,
-            cx: w as f32 / 2.0,
-            cy: h as f32 / 2.0,
-            width: w as u32,
-            height: h as u32,
-        };
-        let scene = Scene {
-            name: "square".into(),
-            dir: Default::default(),
-            width: w,
-            height: h,
-            image: image::RgbImage::new(0, 0),
-            points: (0..w * h)
-                .map(|i| [(i % w) as f32, (i / w) as f32, 1.0])
-                .collect(),
-            valid: vec![true; w * h],
-            intrinsics,
-            label_map,
-            labels: Vec::new(),
-            up: Vec3::new(0.0, -1.0, 0.0),
-            up_source: crate::scene::UpSource::Given,
-            extra_points: Vec::new(),
-            annotation_path: Default::default(),
-            annotation: Default::default(),
-            manifest: crate::scene::Manifest::moge_default(),
-        };
+        let points = (0..w * h)
+            .map(|i| [(i % w) as f32, (i / w) as f32, 1.0])
+            .collect();
+        let scene = test_scene((w, h), label_map, points, vec![true; w * h]);
         let working = WorkingScene::of(&scene, 8);
         let side = working.scene.label_map.iter().filter(|&&l| l == 2).count();
         assert!((16..=25).contains(&side), "{side} blocks of the square");
@@ -507,5 +567,85 @@ mod tests {
         assert_eq!(at(1920, 1080), 3);
         assert_eq!(at(4032, 3024), 8);
         assert_eq!(block_for_size(4032, 3024, usize::MAX), 1);
+    }
+
+    /// A `w`×`h` scene of these pixels (no colour image, the default annotation).
+    fn test_scene(
+        (w, h): (usize, usize),
+        label_map: Vec<u16>,
+        points: Vec<[f32; 3]>,
+        valid: Vec<bool>,
+    ) -> Scene {
+        let intrinsics = Intrinsics {
+            fx: 100.0,
+            fy: 100.0,
+            cx: w as f32 / 2.0,
+            cy: h as f32 / 2.0,
+            width: w as u32,
+            height: h as u32,
+        };
+        Scene {
+            name: "test".into(),
+            dir: Default::default(),
+            width: w,
+            height: h,
+            image: image::RgbImage::new(0, 0),
+            points,
+            valid,
+            intrinsics,
+            label_map,
+            labels: Vec::new(),
+            up: Vec3::new(0.0, -1.0, 0.0),
+            up_source: crate::scene::UpSource::Given,
+            extra_points: Vec::new(),
+            annotation_path: Default::default(),
+            annotation: Default::default(),
+            manifest: crate::scene::Manifest::moge_default(),
+        }
+    }
+
+    #[test]
+    fn two_pixel_blocks_of_one_label_keep_what_the_general_path_keeps() {
+        // Odd sides (edge blocks of one or two pixels), three labels in patches, some
+        // invalid pixels, depths with ties: the 2×2 reading straight from the pixels
+        // keeps the pixel the general path keeps, block by block.
+        let (w, h) = (61, 47);
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let label_map: Vec<u16> = (0..w * h)
+            .map(|i| 1 + ((i % w) / 9 + (i / w) / 7) as u16 % 3)
+            .collect();
+        let points = (0..w * h)
+            .map(|i| {
+                [
+                    (i % w) as f32,
+                    (i / w) as f32,
+                    1.0 + (next() % 5) as f32 * 0.01,
+                ]
+            })
+            .collect();
+        let valid = (0..w * h).map(|_| next() % 11 != 0).collect();
+        let scene = test_scene((w, h), label_map, points, valid);
+        let working = WorkingScene::of(&scene, 2);
+        let mut buffer = vec![(0u16, 0f32, 0u32); 4];
+        let (bw, bh) = (w.div_ceil(2), h.div_ceil(2));
+        let mut uniform = 0;
+        for by in 0..bh {
+            for bx in 0..bw {
+                let (n, mixed) = block_pixels(&scene, 2, (bx, by), &mut buffer);
+                if n == 0 || mixed {
+                    continue;
+                }
+                uniform += (n == 4) as usize;
+                let expected = median_pixel(&mut buffer[..n]).unwrap_or(NONE);
+                assert_eq!(working.source[by * bw + bx], expected, "block {bx}, {by}");
+            }
+        }
+        assert!(uniform > 300, "{uniform} full blocks of one label");
     }
 }
