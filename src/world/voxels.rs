@@ -38,21 +38,7 @@ pub(super) fn voxel_cells(
     let mut pixels = vec![NO_CELL; scene.valid.len()];
     rows_in_parallel(&mut pixels, scene.width, |y, row| {
         let pixels = y * scene.width..(y + 1) * scene.width;
-        let inputs = scene.valid[pixels.clone()]
-            .iter()
-            .zip(&scene.label_map[pixels.clone()])
-            .zip(&roles[pixels.clone()])
-            .zip(&filtered.status[pixels.clone()])
-            .zip(&filtered.points[pixels]);
-        for (out, ((((&valid, &label), &role), &status), point)) in row.iter_mut().zip(inputs) {
-            // Without a branch: which pixels are kept has no pattern to predict.
-            let kept = valid
-                & (label != object)
-                & (role != Role::ManipulableObject)
-                & (status == PointStatus::Kept);
-            let c = grid.flat_index_or(&(rot * vec3(*point)), NO_CELL);
-            *out = if kept { c } else { NO_CELL };
-        }
+        voxel_row(scene, filtered, roles, grid, object, pixels, row);
     });
     let above = above_the_grid(scene, filtered, roles, &pixels, object, grid);
     // The body's corrections: the trimmed pixels are the support's, the completed ones
@@ -74,6 +60,37 @@ pub(super) fn voxel_cells(
         pixels,
         extra,
         above,
+    }
+}
+
+crate::wide::with_avx2_copy! {
+    /// One image row of [`voxel_cells`]: the voxel of each kept pixel's point that is not
+    /// the object's (nor another movable thing's), [`NO_CELL`] elsewhere.
+    fn voxel_row(
+        scene: &Scene,
+        filtered: &FilteredPoints,
+        roles: &[Role],
+        grid: &Grid,
+        object: u16,
+        pixels: std::ops::Range<usize>,
+        out: &mut [u32],
+    ) {
+        let rot = grid.grid_from_scene;
+        let inputs = scene.valid[pixels.clone()]
+            .iter()
+            .zip(&scene.label_map[pixels.clone()])
+            .zip(&roles[pixels.clone()])
+            .zip(&filtered.status[pixels.clone()])
+            .zip(&filtered.points[pixels]);
+        for (out, ((((&valid, &label), &role), &status), point)) in out.iter_mut().zip(inputs) {
+            // Without a branch: which pixels are kept has no pattern to predict.
+            let kept = valid
+                & (label != object)
+                & (role != Role::ManipulableObject)
+                & (status == PointStatus::Kept);
+            let c = grid.flat_index_or(&(rot * vec3(*point)), NO_CELL);
+            *out = if kept { c } else { NO_CELL };
+        }
     }
 }
 
