@@ -466,16 +466,19 @@ mod tests {
     use super::*;
     use crate::math::Vec3;
 
+    /// The tests' deterministic numbers (Marsaglia's xorshift64).
+    fn xorshift(state: &mut u64) -> u64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        *state
+    }
+
     #[test]
     fn rank_two_of_four_is_the_third_by_depth_then_pixel() {
         // Depths from a small set, so that ties (broken by the pixel) are common.
         let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = || xorshift(&mut state);
         for _ in 0..5000 {
             let mut four = [(0u16, 0f32, 0u32); 4];
             for (k, p) in four.iter_mut().enumerate() {
@@ -611,12 +614,7 @@ mod tests {
         // keeps the pixel the general path keeps, block by block.
         let (w, h) = (61, 47);
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = || xorshift(&mut state);
         let label_map: Vec<u16> = (0..w * h)
             .map(|i| 1 + ((i % w) / 9 + (i / w) / 7) as u16 % 3)
             .collect();
