@@ -341,9 +341,9 @@ impl Scratch {
         }
     }
 
-    /// 1D squared distance transform of `f` in place; `feat` (if non-empty) follows.
-    /// Returns false when the line is left as it was (no finite value: no site reaches
-    /// it yet; or every voxel a site).
+    /// 1D squared distance transform of `f` in place; `feat` (if non-empty) follows. A
+    /// line with no finite value (no site reaches it yet) or with every voxel a site is
+    /// left as it was.
     ///
     /// A zero is a site on the line itself, and no parabola from beyond it gets below
     /// its own on this side: (q − p)² + f(p) ≥ (q − p)² > (q − z)² for q < z < p. So the
@@ -354,10 +354,9 @@ impl Scratch {
     ///
     /// With `sides` (for [`edt_to_other_side`]), the runs are the cells of one side and
     /// the voxels of the other side that bound them are the zeros.
-    fn run(&mut self, f: &mut [f32], feat: &mut [u32], sides: Option<&[bool]>) -> bool {
+    fn run(&mut self, f: &mut [f32], feat: &mut [u32], sides: Option<&[bool]>) {
         let with_feat = !feat.is_empty();
         let n = f.len();
-        let mut changed = false;
         let mut q = 0;
         while q < n {
             let first = q;
@@ -387,26 +386,24 @@ impl Scratch {
             } else {
                 &mut [][..]
             };
-            changed |= if with_feat {
-                self.envelope::<true>(&mut f[first..q], feat_run, before, after)
+            if with_feat {
+                self.envelope::<true>(&mut f[first..q], feat_run, before, after);
             } else {
-                self.envelope::<false>(&mut f[first..q], feat_run, before, after)
-            };
+                self.envelope::<false>(&mut f[first..q], feat_run, before, after);
+            }
         }
-        changed
     }
 
     /// [`Scratch::run`] on one run of the line: the lower envelope of its parabolas and
     /// of the zero sites just before and after it (`Some(their feature)` where present),
-    /// with the features where `FEAT`. Returns false when there is nothing to write (no
-    /// parabola).
+    /// with the features where `FEAT`; left as it was without a parabola.
     fn envelope<const FEAT: bool>(
         &mut self,
         f: &mut [f32],
         feat: &mut [u32],
         before: Option<u32>,
         after: Option<u32>,
-    ) -> bool {
+    ) {
         let len = f.len();
         let (site, height, feature) = (
             &mut self.site[..len + 2],
@@ -448,7 +445,7 @@ impl Scratch {
             add(len as i64, 0, id);
         }
         if count == 0 {
-            return false;
+            return;
         }
         // Read the envelope left to right (parabola k + 1 takes over where
         // x_k,k+1 < q); everything it needs is in the buffers, so the run is overwritten
@@ -465,7 +462,6 @@ impl Scratch {
                 feat[q as usize] = feature[k];
             }
         }
-        true
     }
 }
 
