@@ -86,10 +86,12 @@ pub(super) fn search_ends(
 /// How many expansions each weighted direction may spend before handing over.
 const DIRECTIONAL_EXPANSION_CAP: usize = 60_000;
 
-/// The first weighted search: the analytic heuristic alone, for 8 k expansions (most
-/// seeds end within them, sooner than the coarse bound is computed).
+/// The first weighted search: the analytic heuristic alone, for 4 k expansions. Most
+/// seeds that it finds at all end within them; at 96³ it spends them (~1.5 ms) before
+/// the coarse bound beside it is computed (~2 ms), so a larger cap only makes the seeds
+/// that need the coarse bound wait for it (8 k: re-plans 13 % slower over 11 scenes).
 const ANALYTIC_BUDGET: Budget = Budget {
-    expansions: 8_000,
+    expansions: 4_000,
     coarse_bound: false,
 };
 
@@ -98,10 +100,6 @@ const COARSE_BUDGET: Budget = Budget {
     expansions: DIRECTIONAL_EXPANSION_CAP,
     coarse_bound: true,
 };
-
-/// How long the coarse-bound try waits before it starts (an eighth of what the analytic
-/// try's cap takes here).
-const HELPER_DELAY: std::time::Duration = std::time::Duration::from_micros(500);
 
 /// The seed search. ε > 1: weighted A*, cost ≤ ε × optimal (much faster, same refined
 /// paths on the benchmark sets); ε = 1: the optimal bidirectional search.
@@ -188,8 +186,8 @@ impl SeedTries<'_> {
     }
 
     /// The analytic try on `astar` and, unless it finds a path, the coarse-bound try on
-    /// `helper`: started beside it on another core (after [`HELPER_DELAY`], or as soon
-    /// as the analytic try ends) and stopped when its result is not needed.
+    /// `helper`: started at once beside it on another core, and stopped when the
+    /// analytic try finds a path.
     fn analytic_beside_coarse(
         &self,
         astar: &mut AStar,
@@ -206,21 +204,15 @@ impl SeedTries<'_> {
         }
         let stop = helper.stop_handle();
         stop.store(false, Ordering::Relaxed);
-        let (ended, wait) = std::sync::mpsc::channel::<()>();
         let (first, second) = side_by_side(
             move || {
                 let first = self.run(astar, backward, ANALYTIC_BUDGET);
                 if !first.path.is_empty() {
                     stop.store(true, Ordering::Relaxed);
                 }
-                drop(ended); // wakes the helper
                 first
             },
-            move || {
-                // Most seeds end sooner: then the helper does nothing.
-                let _ = wait.recv_timeout(HELPER_DELAY);
-                self.run(helper, backward, COARSE_BUDGET)
-            },
+            || self.run(helper, backward, COARSE_BUDGET),
         );
         (first, Some(second))
     }
