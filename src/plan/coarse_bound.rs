@@ -39,7 +39,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::cube_minima::{CubeMinima, K, NONE, node_dims};
-use super::neighbourhood::{CENTRE, SLOTS, offset};
+use super::neighbourhood::{SLOTS, offset};
 use crate::math::Vec3;
 use crate::plan::CostField;
 use crate::plan::cost_field::{BLOCKED, ISO, POTENTIAL};
@@ -71,6 +71,8 @@ pub struct CoarseBound {
     max_rate: f32,
     /// Dial's buckets of node indices, a ring over the values D / β can hold at once.
     buckets: Vec<Vec<u32>>,
+    /// Per node, whether its edges were relaxed at its current distance.
+    relaxed: Vec<bool>,
 }
 
 impl CoarseBound {
@@ -175,21 +177,25 @@ impl CoarseBound {
         let [px, py, pz] = self.padded();
         self.dist.clear();
         self.dist.resize(px * py * pz, f32::INFINITY);
+        self.relaxed.clear();
+        self.relaxed.resize(px * py * pz, false);
         // Dial's algorithm. Buckets as wide as the cheapest edge (rates are ≥ 1: a node
         // popped from the current bucket is final) unless the rates span more than
         // 4096 : 1, then wider (a node may be popped again from its bucket when a
         // cheaper path into it shows up there: still exact, slower). An edge reaches at
-        // most `ring − 1` buckets ahead, so a ring of buckets holds every open node.
+        // most `ring − 1` buckets ahead, so a ring of buckets holds every open node. Its
+        // length is a power of two: a bucket's slot is a mask, not a division, on every
+        // push.
         let step = K as f32 * grid.cell_m / BETA;
         let width = step * (self.max_rate / 4096.0).max(1.0);
         let per_width = 1.0 / width;
         let needed = (LENGTH[3] * self.max_rate * step * per_width).ceil() as usize + 2;
-        self.buckets
-            .resize_with(needed.max(self.buckets.len()), Vec::new);
+        let ring = needed.next_power_of_two().max(self.buckets.len());
+        self.buckets.resize_with(ring, Vec::new);
         for bucket in &mut self.buckets {
             bucket.clear();
         }
-        let ring = self.buckets.len();
+        let slot_of = |bucket: usize| bucket & (ring - 1);
         let mut open = 0usize;
         for v in targets {
             for (node, _) in self.corners(grid.coords(v)).into_iter().flatten() {
@@ -218,31 +224,42 @@ impl CoarseBound {
         let mut b = 0;
         let mut popped = 0usize;
         while open > 0 && (b as f32) * width < limit {
-            while let Some(node) = self.buckets[b % ring].pop() {
+            while let Some(node) = self.buckets[slot_of(b)].pop() {
                 open -= 1;
                 popped += 1;
                 if popped.is_multiple_of(256) && stop.load(Ordering::Relaxed) {
                     return false;
                 }
                 let node = node as usize;
+                // A node is pushed again wherever its distance falls: skip the entries
+                // of earlier buckets and a second entry in this one (its edges were
+                // relaxed at this distance already; in the wide buckets a node whose
+                // distance fell since is relaxed again).
                 let d = self.dist[node];
-                if ((d * per_width) as usize) < b {
-                    continue; // settled from an earlier bucket
+                if ((d * per_width) as usize) < b || self.relaxed[node] {
+                    continue;
                 }
+                self.relaxed[node] = true;
                 let around = cube_at.map(|c| self.rate[node + c - below]);
                 let rates = edge_rates(&around);
+                // Every slot's new distance and whether it improves, without a branch
+                // (the centre's edge has length 0: never shorter); then the few that do.
+                let mut nd = [0f32; SLOTS];
+                let mut shorter = 0u32;
                 for (l, (&(off, length), &rate)) in slot.iter().zip(&rates).enumerate() {
-                    if l == CENTRE {
-                        continue;
-                    }
-                    let next = (node as i64 + off) as usize;
-                    let nd = d + length * rate;
-                    if nd < self.dist[next] && nd < limit {
-                        self.dist[next] = nd;
-                        let nb = (nd * per_width) as usize;
-                        self.buckets[nb % ring].push(next as u32);
-                        open += 1;
-                    }
+                    nd[l] = d + length * rate;
+                    let now = self.dist[(node as i64 + off) as usize];
+                    shorter |= u32::from(nd[l] < now && nd[l] < limit) << l;
+                }
+                while shorter != 0 {
+                    let l = shorter.trailing_zeros() as usize;
+                    shorter &= shorter - 1;
+                    let next = (node as i64 + slot[l].0) as usize;
+                    self.dist[next] = nd[l];
+                    self.relaxed[next] = false;
+                    let nb = (nd[l] * per_width) as usize;
+                    self.buckets[slot_of(nb)].push(next as u32);
+                    open += 1;
                 }
             }
             // The other end's corners are final once their buckets are done.
