@@ -27,7 +27,7 @@
 //!   linear programme per move (checked by a test over random fields). So the bound
 //!   changes along a move by less than the move costs — it is consistent — and it is 0 on
 //!   the targets, hence a lower bound.
-//! - D is computed up to 1.5 × its value at the other end of the search and held at
+//! - D is computed up to 1.2 × its value at the other end of the search and held at
 //!   that value beyond (min(D, T) is still a feasible potential: consistent), by Dial's
 //!   bucket queue (rates are ≥ 1, so buckets one cheapest edge wide pop nodes in order;
 //!   wider where the rates span more than 4096 : 1, then correcting labels in place).
@@ -52,7 +52,10 @@ const BETA: f32 = [0.0, 1.0, 1.2954, 1.4253, 1.4961][K];
 
 /// How far past the other end of the search D is computed, as a multiple of D there:
 /// beyond, the bound is that value (a smaller feasible potential, still consistent).
-const REACH: f32 = 1.5;
+/// The seeds expand next to nothing past 1.1 × (the same expansions at 1.1, 1.2 and 1.5
+/// on the bundled and 16 generated scenes at 96³); past 1.2 lay 15–20 % of the nodes the
+/// search settled at 1.5.
+const REACH: f32 = 1.2;
 
 /// Coarse distances toward one end of a search, reusable between searches. Nodes and
 /// cubes live on the node grid padded by one node on every side, so no edge needs a

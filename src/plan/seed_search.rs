@@ -86,12 +86,13 @@ pub(super) fn search_ends(
 /// How many expansions each weighted direction may spend before handing over.
 const DIRECTIONAL_EXPANSION_CAP: usize = 60_000;
 
-/// The first weighted search: the analytic heuristic alone, for 4 k expansions. Most
-/// seeds that it finds at all end within them; at 96³ it spends them (~1.5 ms) before
-/// the coarse bound beside it is computed (~2 ms), so a larger cap only makes the seeds
-/// that need the coarse bound wait for it (8 k: re-plans 13 % slower over 11 scenes).
+/// The first weighted search: the analytic heuristic alone, for 3 k expansions. At 96³
+/// it spends them (~1.1 ms) about when the coarse bound beside it is computed, so a
+/// larger cap only makes the seeds that need the coarse bound wait for it (re-plans over
+/// 11 scenes, geometric means: 8 k 3.65 → 4 k 3.16 ms; with the coarse bound's reach
+/// at 1.2, 4 k 3.10 → 3 k 2.71 ms).
 const ANALYTIC_BUDGET: Budget = Budget {
-    expansions: 4_000,
+    expansions: 3_000,
     coarse_bound: false,
 };
 
