@@ -399,10 +399,11 @@ fn kinect_goals_beside_other_things_rest_on_the_table() {
 }
 
 /// What the resting pose's search relies on to skip raises (`plan::resting`): raised by
-/// δ, the body's measured overlap with the scene falls by at most δ and 1 mm (the hull's
-/// projections of inside points are iterative), so a pose raised less than
-/// `depth − tolerance − 1 mm` above an overlapping one is never free. Over a lattice of
-/// poses on the bundled shelf and clutter (in the wall, the boards, the table, the air).
+/// δ, the body's overlap with the scene (the deepest obstacle point's distance to the
+/// nearest face plane of the hull) falls by at most δ, so a pose raised less than
+/// `depth − tolerance` above an overlapping one is never free. Over a lattice of poses on
+/// the bundled shelf and clutter (in the wall, the boards, the table, the air), every
+/// overlapping pose and raise, whatever the tolerance.
 #[test]
 fn raising_the_body_lowers_its_overlap_by_at_most_the_raise() {
     for name in ["shelf", "clutter"] {
@@ -411,33 +412,29 @@ fn raising_the_body_lowers_its_overlap_by_at_most_the_raise() {
             .world_for(&scene, &PlanRequest::new(scene.annotation.clone()))
             .expect("world");
         let body = optiworld::plan::metrics::Body::new(&world);
-        let tolerance = world.config.contact_tolerance_m;
         let [nx, ny, nz] = world.grid.dims;
-        let (mut overlapping, mut freed) = (0, 0);
+        let (mut overlapping, mut raises) = (0, 0);
         for k in (0..nz).step_by(2) {
             for j in (0..ny).step_by(5) {
                 for i in (0..nx).step_by(5) {
                     let p = world.grid.center_in_grid([i, j, k]);
                     let depth = body.check(&world, &p).0;
-                    if depth <= tolerance {
+                    if depth <= 0.0 {
                         continue;
                     }
                     overlapping += 1;
                     for raise in [0.001f32, 0.002, 0.005, 0.013, 0.03] {
                         let up = body.check(&world, &(p + Vec3::new(0.0, 0.0, raise))).0;
-                        if up > tolerance {
-                            continue;
-                        }
-                        freed += 1;
+                        raises += 1;
                         assert!(
-                            depth - tolerance - raise < 0.001,
-                            "{name} at {p:?}: {depth} m deep, free {raise} m higher"
+                            depth - up <= raise + 1e-5,
+                            "{name} at {p:?}: {depth} m deep, {up} m deep {raise} m higher"
                         );
                     }
                 }
             }
         }
-        eprintln!("{name}: {overlapping} overlapping poses, {freed} raises freed them");
+        eprintln!("{name}: {overlapping} overlapping poses, {raises} raises");
         assert!(overlapping > 100, "{name}: {overlapping} overlapping poses");
     }
 }

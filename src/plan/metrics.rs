@@ -255,8 +255,9 @@ pub fn track_deviation(edited: &[Vec3], source: &[Vec3]) -> f32 {
 pub struct Body {
     hull: Option<ConvexPolyhedron>,
     /// The hull's face planes (outward normal n, offset o: n·x ≤ o inside), relative to
-    /// the centroid. The hull lies in every such half-space, so max(n·x − o) over the
-    /// planes is a lower bound on a point's distance to it: a cheap filter before GJK.
+    /// the centroid. The hull is the intersection of these half-spaces, so max(n·x − o)
+    /// over the planes is a lower bound on an outside point's distance to it (a cheap
+    /// filter before GJK) and min(o − n·x) an inside point's depth ([`depth_beyond`]).
     planes: Vec<(Vec3, f32)>,
     min: Vec3,
     max: Vec3,
@@ -276,6 +277,27 @@ fn face_planes(h: &ConvexPolyhedron) -> Vec<(Vec3, f32)> {
             (n, n.dot(&Vec3::new(v.x, v.y, v.z)))
         })
         .collect()
+}
+
+/// How deep `x` (relative to the centroid, in the body's frame) lies in the convex body of
+/// the face `planes`, where deeper than `beyond`: its distance to the nearest face plane.
+///
+/// Exact for a convex polyhedron: the ball around an inside point that reaches the
+/// nearest plane is inside every other one. parry's projection of an inside point onto
+/// the hull (EPA) is iterative and was measured up to 1 cm deeper than this on the
+/// bundled clutter's body (against the support function over 40 000 directions, which
+/// agrees with this to 0.5 mm). Returns at the first plane within `beyond`.
+#[inline]
+pub(crate) fn depth_beyond(planes: &[(Vec3, f32)], x: &Vec3, beyond: f32) -> Option<f32> {
+    let mut depth = f32::INFINITY;
+    for (n, o) in planes {
+        let d = o - n.dot(x);
+        if d <= beyond {
+            return None;
+        }
+        depth = depth.min(d);
+    }
+    depth.is_finite().then_some(depth)
 }
 
 fn to_parry(v: &Vec3) -> Vector {
@@ -414,11 +436,11 @@ impl Body {
             if inside <= tolerance {
                 continue;
             }
+            // In the body's frame, relative to its centroid (where the face planes are).
             let q = local(q);
-            let proj = hull.project_point(&pose, to_parry(&q), false);
-            if proj.is_inside {
-                let d = (proj.point - to_parry(&q)).length();
-                depth = depth.max(d);
+            let in_body = if back.is_some() { q } else { q - p };
+            if let Some(d) = depth_beyond(planes, &in_body, depth) {
+                depth = d;
             }
         }
         // Only hazards near the body can make the frame unsafe; farther ones are not

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use super::astar::AStar;
 use super::cube_minima::CubeMinima;
+use super::heuristic::GoalRegion;
 use super::instruction_notes::unseen_phrases;
 use super::metrics::{self};
 use super::orientation;
@@ -606,16 +607,26 @@ impl Planner {
         };
         let mut notes = Vec::new();
 
+        // The search's ends first: a goal click on a wall (no free state at the goal) is
+        // answered without the cost field it would not use.
+        let t = Instant::now();
+        let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
+        let ends = match search_ends(scene, &world, &weights, goal, repair_m, &mut notes) {
+            Ok(ends) => ends,
+            Err(why) => return Ok(Err(why)),
+        };
+        let ends_ms = t.elapsed().as_secs_f64() * 1e3;
+
         let t = Instant::now();
         let field = self.cost_field(&world, &weights, req.variant, goal);
         let fields_ms = t.elapsed().as_secs_f64() * 1e3;
 
         let t = Instant::now();
-        let seeded = match self.seed_stage(&ask, &field, &mut notes)? {
+        let seeded = match self.seed_stage(&ask, &field, ends, &mut notes)? {
             Ok(seeded) => seeded,
             Err(why) => return Ok(Err(why)),
         };
-        let seed_ms = t.elapsed().as_secs_f64() * 1e3;
+        let seed_ms = ends_ms + t.elapsed().as_secs_f64() * 1e3;
 
         let t = Instant::now();
         let refined = self.refine_stage(&ask, &field, &seeded, &mut notes);
@@ -665,12 +676,13 @@ impl Planner {
         self.resting_goals.as_deref().unwrap_or_default()
     }
 
-    /// Ends, via-points, the route sketch's legs and the seed search, with the notes they
-    /// add: the seed polyline, or why there is none.
+    /// Via-points, the route sketch's legs and the seed search from the search's `ends`
+    /// ([`search_ends`]), with the notes they add: the seed polyline, or why there is none.
     fn seed_stage(
         &mut self,
         ask: &Asked,
         field: &CostField,
+        (start_voxel, region): (usize, GoalRegion),
         notes: &mut Vec<String>,
     ) -> Result<Result<Seeded, NoPlan>, WorldError> {
         let Asked {
@@ -681,11 +693,6 @@ impl Planner {
             goal,
         } = *ask;
         let repair_m = req.annotation.filters.repair_radius_m.max(0.0);
-        let (start_voxel, region) = match search_ends(scene, world, &weights, goal, repair_m, notes)
-        {
-            Ok(ends) => ends,
-            Err(why) => return Ok(Err(why)),
-        };
         let via_states = world.via_states()?;
         let vias = match via_targets(scene, world, field, &weights, &via_states, repair_m, notes) {
             Ok(vias) => vias,

@@ -82,10 +82,10 @@ pub fn resting_pose(world: &WorldState, body: &Body, goal: &Vec3) -> Option<Vec3
     first_free_raise(steps, tolerance, depth).map(at)
 }
 
-/// How much more than the raise a measured overlap may drop by, metres: the hull's
-/// projections of points inside it are iterative (parry's EPA), off by up to 0.9 mm on
-/// the bundled scenes (`tests/resting.rs`). What [`first_free_raise`] leaves unskipped.
-const DEPTH_ERROR_M: f32 = 0.001;
+/// How much more than the raise a measured overlap may drop by, metres: the overlap is
+/// a distance to a face plane ([`crate::plan::metrics::Body::check`]), exact but for
+/// rounding (`tests/resting.rs`). What [`first_free_raise`] leaves unskipped.
+const DEPTH_ERROR_M: f32 = 1e-5;
 
 /// The first raise k in `0..=steps` (of [`RAISE_STEP_M`]) whose overlap `depth(k)` is at
 /// most `tolerance` (`None`: off the grid, not free). Raised by δ, no point's depth in the

@@ -37,7 +37,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::metrics::{Body, HAZARD_CLEARANCE_M, HAZARD_RISK_MIN};
+use super::metrics::{Body, HAZARD_CLEARANCE_M, HAZARD_RISK_MIN, depth_beyond};
 use crate::math::{Mat3, Vec3};
 use crate::scene::depth_noise::DepthNoise;
 use crate::world::WorldState;
@@ -369,7 +369,7 @@ impl Judge<'_> {
             for (s, w) in self.worlds.iter().enumerate() {
                 if !unsafe_in[s] {
                     let q = jitter(q, sigma, w.key);
-                    unsafe_in[s] = inside_depth(planes, &local(&q, w), tol * w.inv_scale).is_some();
+                    unsafe_in[s] = depth_beyond(planes, &local(&q, w), tol * w.inv_scale).is_some();
                 }
             }
         }
@@ -384,7 +384,7 @@ impl Judge<'_> {
             }
             for (s, w) in self.worlds.iter().enumerate() {
                 if !unsafe_in[s] && world.behind.occupied(i, w.thickness) {
-                    unsafe_in[s] = inside_depth(planes, &local(&v, w), tol * w.inv_scale).is_some();
+                    unsafe_in[s] = depth_beyond(planes, &local(&v, w), tol * w.inv_scale).is_some();
                 }
             }
         }
@@ -497,21 +497,6 @@ fn plane_excess(planes: &[(Vec3, f32)], x: &Vec3) -> f32 {
 #[inline]
 fn planes_bound(planes: &[(Vec3, f32)], x: &Vec3) -> f32 {
     plane_excess(planes, x).max(0.0)
-}
-
-/// How deep `x` (the body's frame) lies in the convex body of face planes `planes`,
-/// where deeper than `tolerance`: the least distance to a face plane.
-#[inline]
-fn inside_depth(planes: &[(Vec3, f32)], x: &Vec3, tolerance: f32) -> Option<f32> {
-    let mut depth = f32::INFINITY;
-    for (n, o) in planes {
-        let d = o - n.dot(x);
-        if d <= tolerance {
-            return None;
-        }
-        depth = depth.min(d);
-    }
-    Some(depth)
 }
 
 /// `q` moved along its camera ray (the grid frame's origin is the camera) by σ·n, n the
