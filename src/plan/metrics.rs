@@ -576,4 +576,64 @@ mod tests {
         m.min_hazard_clearance = 0.0421;
         assert_eq!(m.shown_safety()[1].with_unit(), "0.042 m");
     }
+
+    /// The face-plane depth of a point inside a convex hull is its distance to the hull's
+    /// boundary: the least of h(u) − u·q over unit directions u (h the support function of
+    /// the vertices), here over 20 000 directions, on a flat slab-like hull (a thin object
+    /// seen from one side) and a round one.
+    #[test]
+    fn face_plane_depth_is_the_distance_to_the_hull_boundary() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f32 / (1u64 << 53) as f32 * 2.0 - 1.0
+        };
+        let directions: Vec<Vec3> = (0..20_000)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f32 + 0.5) / 20_000.0;
+                let (r, t) = ((1.0 - z * z).sqrt(), i as f32 * 2.399_963);
+                Vec3::new(r * t.cos(), r * t.sin(), z)
+            })
+            .collect();
+        for scale in [Vec3::new(0.05, 0.012, 0.04), Vec3::new(0.03, 0.03, 0.03)] {
+            let points: Vec<Vector> = (0..300)
+                .map(|_| {
+                    let v = Vec3::new(next(), next(), next());
+                    let v = v / v.norm().max(1e-6) * (0.6 + 0.4 * next().abs());
+                    Vector::new(v.x * scale.x, v.y * scale.y, v.z * scale.z)
+                })
+                .collect();
+            let hull = ConvexPolyhedron::from_convex_hull(&points).expect("hull");
+            let planes = face_planes(&hull);
+            let vertices: Vec<Vec3> = (hull.points().iter())
+                .map(|v| Vec3::new(v.x, v.y, v.z))
+                .collect();
+            let support: Vec<f32> = (directions.iter())
+                .map(|u| vertices.iter().map(|v| u.dot(v)).fold(f32::MIN, f32::max))
+                .collect();
+            let mut inside = 0;
+            for _ in 0..200 {
+                let q = Vec3::new(next() * scale.x, next() * scale.y, next() * scale.z);
+                let truth = (directions.iter().zip(&support))
+                    .map(|(u, h)| h - u.dot(&q))
+                    .fold(f32::INFINITY, f32::min);
+                let depth = depth_beyond(&planes, &q, 0.0);
+                match depth {
+                    Some(d) => {
+                        inside += 1;
+                        assert!((d - truth).abs() < 3e-4, "{q:?}: {d} against {truth}");
+                    }
+                    None => assert!(truth < 3e-4, "{q:?}: outside, but {truth} deep"),
+                }
+                // Only the depths beyond the one asked for.
+                if let Some(d) = depth {
+                    assert_eq!(depth_beyond(&planes, &q, d), None);
+                    assert_eq!(depth_beyond(&planes, &q, 0.5 * d), Some(d));
+                }
+            }
+            assert!(inside > 20, "{inside} points inside");
+        }
+    }
 }
