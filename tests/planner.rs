@@ -725,3 +725,56 @@ fn safety_fields_split_over_the_cores_are_the_per_voxel_formulas() {
         );
     }
 }
+
+/// A goal click on a wall has no plan, and is answered without the cost field or the
+/// safety fields it would not use (the search's ends come first); a goal on a free
+/// surface of the same scene evaluates both.
+#[test]
+fn a_goal_on_a_wall_is_refused_before_the_fields() {
+    let scene = Scene::load(&scenes().join("shelf")).expect("scene");
+    let wall = (scene.labels.iter())
+        .find(|l| l.name == "wall")
+        .expect("the shelf's wall")
+        .id;
+    // The wall pixel farthest into the wall along its row (its middle).
+    let w = scene.width;
+    let pixel = (0..scene.label_map.len())
+        .filter(|&k| scene.label_map[k] == wall && scene.valid[k])
+        .max_by_key(|&k| {
+            let run = |step: isize| {
+                (1..)
+                    .take_while(|&i| {
+                        let x = (k % w) as isize + step * i;
+                        (0..w as isize).contains(&x)
+                            && scene.label_map[k - k % w + x as usize] == wall
+                    })
+                    .count()
+            };
+            (run(-1).min(run(1)), k)
+        })
+        .expect("wall pixels");
+    let mut on_wall = PlanRequest::new(scene.annotation.clone());
+    on_wall.annotation.goals = vec![optiworld::scene::Goal {
+        pixel: Some([(pixel % w) as u32, (pixel / w) as u32]),
+        point: None,
+    }];
+    let mut planner = Planner::new();
+    let outcome = planner.plan(&scene, &on_wall).expect("plan");
+    assert!(
+        matches!(&outcome, PlanOutcome::NoPlan(why) if why.to_string().contains("inside an obstacle")),
+        "{:?}",
+        outcome.plan().map(|p| p.metrics.goal_error)
+    );
+    let work = planner.work();
+    assert!(work.worlds_built >= 1, "{work:?}");
+    assert_eq!((work.field_cells, work.safety_cells), (0, 0), "{work:?}");
+
+    let free = PlanRequest::new(scene.annotation.clone());
+    let mut planner = Planner::new();
+    assert!(matches!(
+        planner.plan(&scene, &free),
+        Ok(PlanOutcome::Planned(_))
+    ));
+    let work = planner.work();
+    assert!(work.field_cells > 0 && work.safety_cells > 0, "{work:?}");
+}
